@@ -9,6 +9,7 @@ import pytest
 
 import pnskit
 from pnskit.avoidance import (
+    ConditioningGuard,
     RepulsiveForce,
     SafetySphere,
     SingularityDistance,
@@ -237,7 +238,8 @@ def test_sphere_bad_input(sd):
 def test_defaults_by_mode(arm):
     prefs, cons = singularity_avoidance(arm)
     assert len(prefs) == 1 and isinstance(prefs[0], RepulsiveForce)
-    assert len(cons) == 1 and isinstance(cons[0], SafetySphere)
+    assert len(cons) == 2 and isinstance(cons[0], SafetySphere)
+    assert isinstance(cons[1], ConditioningGuard)  # σ-guard: on by default (issue: distance ≠ conditioning)
     assert cons[0].d_safe == 0.3 and cons[0].d_circ == 0.1 and prefs[0].gain == 0.5
     assert cons[0].k_out == 5.0 and cons[0].smooth_speed == 0.05
     p, c = singularity_avoidance(arm, mode="force")

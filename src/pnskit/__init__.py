@@ -8,6 +8,7 @@ constraints → singularity-distance layer → planner → viewer.
 from .arm import Arm, Decomposition, default_urdf_path, load_arm
 from .robots import load_robot
 from .avoidance import (  # singularity-distance layer (paper, section 4, eqs. 9–11)
+    ConditioningGuard,
     ManipulabilityGradient,
     RepulsiveForce,
     SafetySphere,
@@ -20,6 +21,7 @@ from .pns import (  # PNS solver (paper, section 4)
     PNS,
     ConfigurationControl,
     DampedLeastSquares,
+    Envelope,
     GradientProjection,
     JointLimits,
     PseudoInverse,
@@ -29,6 +31,8 @@ from .pns import (  # PNS solver (paper, section 4)
 __all__ = [
     "Arm",
     "load_robot",
+    "ConditioningGuard",
+    "Envelope",
     "ManipulabilityGradient",
     "RepulsiveForce",
     "SafetySphere",

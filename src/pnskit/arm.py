@@ -29,12 +29,21 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from .errors import ModelError, UnknownFrameError, URDFError
-from .validation import as_configuration
+from .validation import as_configuration, as_vector
 
 __all__ = ["Arm", "Decomposition", "load_arm", "default_urdf_path"]
 
 #: Joint names of the paper's RTR⁶ arm, in chain order (Fig. 1).
 RTR6_JOINTS = ("TR", "TL", "SH", "UA", "EL", "LA", "WT", "WP")
+
+#: Acceleration limits of the bundled arm [rad/s², m/s² for TL], the "max acceleration"
+#: column of robot-spec.md (a URDF has no acceleration limits), in RTR6_JOINTS order.
+RTR6_ACCELERATION_LIMIT = (2.0, 0.5, 4.0, 4.0, 4.0, 4.0, 8.0, 8.0)
+
+#: Default acceleration limit of an arm that states none: ``a = factor · v`` [1/s],
+#: i.e. full speed is reached from rest in 1/factor = 0.5 s — deliberately gentle; pass
+#: the arm's datasheet values through ``acceleration_limit`` where they are known.
+DEFAULT_ACCELERATION_FACTOR = 2.0
 
 
 def default_urdf_path() -> Path:
@@ -100,6 +109,9 @@ class Arm:
         nq: number of joints ``m`` (the model must have ``nq == nv``).
         lower, upper: position limits [rad or m], arrays of shape ``(nq,)``.
         velocity_limit: speed limits [rad/s or m/s], shape ``(nq,)``.
+        acceleration_limit: acceleration limits [rad/s² or m/s²], shape ``(nq,)``:
+            the ``acceleration_limit`` argument, else
+            :data:`DEFAULT_ACCELERATION_FACTOR` × ``velocity_limit`` (URDFs state none).
         wrist_centre: name of the frame used for :meth:`decomposition`.
     """
 
@@ -110,6 +122,7 @@ class Arm:
         source: str | None = None,
         wrist_centre: str | None = None,
         end_frame: str | None = None,
+        acceleration_limit: Sequence[float] | None = None,
     ) -> None:
         _check_serial(model, source)
         self.model = model
@@ -120,6 +133,16 @@ class Arm:
         self.lower = np.array(model.lowerPositionLimit, dtype=float)
         self.upper = np.array(model.upperPositionLimit, dtype=float)
         self.velocity_limit = np.array(model.velocityLimit, dtype=float)
+        if acceleration_limit is None:
+            v = self.velocity_limit
+            stated = np.isfinite(v) & (v > 0) & (v < 1e300)  # URDFs without a limit give 0 or float max
+            self.acceleration_limit = np.where(stated, DEFAULT_ACCELERATION_FACTOR * np.where(stated, v, 0.0), np.inf)
+        else:
+            acc = as_vector(acceleration_limit, self.nq, "acceleration_limit", self.joint_names)
+            if np.any(acc <= 0):
+                bad = [self.joint_names[i] for i in np.flatnonzero(acc <= 0)]
+                raise ValueError(f"acceleration_limit must be positive; not for {bad}")
+            self.acceleration_limit = acc
         self.joint_types: tuple[str, ...] = tuple(
             _joint_kind(model.joints[i]) for i in range(1, model.njoints)
         )
@@ -229,6 +252,7 @@ def load_arm(
     locked_joints: Sequence[str] = (),
     wrist_centre: str | None = None,
     end_frame: str | None = None,
+    acceleration_limit: Sequence[float] | None = None,
 ) -> Arm:
     """Load a serial arm from a URDF file (default: the bundled RTR⁶ arm).
 
@@ -239,6 +263,9 @@ def load_arm(
         wrist_centre, end_frame: frame names used by :meth:`Arm.decomposition`
             and as the default frame (defaults ``"C"`` and ``"E"`` when present,
             else the last frame).
+        acceleration_limit: (nq,) [rad/s², m/s²]. Default: for the bundled arm
+            the spec's column (:data:`RTR6_ACCELERATION_LIMIT`), for any other
+            :data:`DEFAULT_ACCELERATION_FACTOR` × the URDF's velocity limits.
 
     Raises:
         FileNotFoundError: the file does not exist (the message names it).
@@ -261,10 +288,22 @@ def load_arm(
                 raise ValueError(f"unknown joint {name!r} in locked_joints; valid: {', '.join(model.names[1:])}")
             ids.append(model.getJointId(name))
         model = pin.buildReducedModel(model, ids, pin.neutral(model))
-    return Arm(model, source=str(path), wrist_centre=wrist_centre, end_frame=end_frame)
+    if acceleration_limit is None and not locked_joints and _is_bundled(path):
+        acceleration_limit = RTR6_ACCELERATION_LIMIT
+    return Arm(model, source=str(path), wrist_centre=wrist_centre, end_frame=end_frame,
+               acceleration_limit=acceleration_limit)
 
 
 # ----------------------------------------------------------------- helpers
+def _is_bundled(path: Path) -> bool:
+    """Whether ``path`` holds the bundled URDF (same bytes), wherever it lies."""
+    bundled = default_urdf_path()
+    try:
+        return path.resolve() == bundled.resolve() or path.read_bytes() == bundled.read_bytes()
+    except OSError:
+        return False
+
+
 def singular_values_of(J: np.ndarray) -> np.ndarray:
     """Singular values of a finite matrix, descending (LAPACK dgesdd, no vectors).
 

@@ -37,8 +37,11 @@ def _example_robot_data():
     return example_robot_data
 
 
-def load_robot(name: str) -> Arm:
+def load_robot(name: str, acceleration_limit=None) -> Arm:
     """Load ``"rtr6"`` (bundled), ``"ur5"``, ``"panda"`` (example-robot-data) or a URDF path.
+
+    ``acceleration_limit`` (nq,) [rad/s², m/s²] overrides the default
+    (:attr:`Arm.acceleration_limit`: the spec's for the bundled arm, else 2 /s × speed limit).
 
     Raises:
         ValueError: unknown name (the message lists the known ones).
@@ -48,17 +51,18 @@ def load_robot(name: str) -> Arm:
     if key not in ROBOTS:
         path = Path(name)
         if path.suffix.lower() == ".urdf":
-            return load_arm(path)
+            return load_arm(path, acceleration_limit=acceleration_limit)
         raise ValueError(f"unknown robot {name!r}; known: {', '.join(ROBOTS)} (or a path to a .urdf file)")
     erd_name, end, locked = ROBOTS[key]
     if erd_name is None:
-        return load_arm()
+        return load_arm(acceleration_limit=acceleration_limit)
     erd = _example_robot_data()
     model = erd.load(erd_name).model
     if locked:
         ids = [model.getJointId(j) for j in locked]
         model = pin.buildReducedModel(model, ids, pin.neutral(model))
-    return Arm.from_model(model, source=f"example-robot-data:{erd_name}", end_frame=end)
+    return Arm.from_model(model, source=f"example-robot-data:{erd_name}", end_frame=end,
+                          acceleration_limit=acceleration_limit)
 
 
 def robot_end_frame(name: str) -> str:

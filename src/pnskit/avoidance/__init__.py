@@ -6,6 +6,7 @@
 * :mod:`.force` — :class:`RepulsiveForce`, the virtual force −f(d)·d_S as a
   joint-velocity preference for the PNS criterion (eq. 6).
 * :mod:`.sphere` — :class:`SafetySphere`, the radial safety-sphere rows of eq. (11).
+* :mod:`.guard` — :class:`ConditioningGuard`, one inequality row keeping σ_min/σ_max ≥ r_min.
 * :mod:`.virtual_limits` — :func:`virtual_joint_limits` (the paper's first option).
 * :mod:`.manipulability` — analytic ∂J/∂q and the gradients of log det(JJᵀ)
   and σ_min; :class:`ManipulabilityGradient` for arms without a map.
@@ -17,6 +18,7 @@
 from .defaults import DEFAULT_D_CIRC, DEFAULT_D_SAFE, DEFAULT_GAIN, map_for_arm, singularity_avoidance
 from .distance import ON_SINGULARITY, Nearest, SingularityDistance, default_manifolds
 from .force import RepulsiveForce
+from .guard import DEFAULT_RATIO_MIN, ConditioningGuard
 from .manipulability import (
     ManipulabilityGradient,
     jacobian_derivatives,
@@ -33,6 +35,8 @@ __all__ = [
     "DEFAULT_D_CIRC",
     "DEFAULT_D_SAFE",
     "DEFAULT_GAIN",
+    "DEFAULT_RATIO_MIN",
+    "ConditioningGuard",
     "ManipulabilityGradient",
     "Nearest",
     "ON_SINGULARITY",

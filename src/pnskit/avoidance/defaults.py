@@ -32,6 +32,7 @@ import numpy as np
 from ..arm import Arm
 from .distance import SingularityDistance, default_manifolds
 from .force import RepulsiveForce
+from .guard import DEFAULT_RATIO_MIN, ConditioningGuard
 from .manipulability import ManipulabilityGradient
 from .profiles import check_radii
 from .sphere import SafetySphere
@@ -85,6 +86,8 @@ def singularity_avoidance(
     urgency_offset: float = -1.0,
     sigma_safe: float = 0.05,
     frame: str | None = None,
+    ratio_min: float | None = DEFAULT_RATIO_MIN,
+    dt: float | None = None,
 ) -> tuple[tuple, tuple]:
     """Preferences and constraints for singularity avoidance (paper, section 4, eqs. 9–11).
 
@@ -99,7 +102,10 @@ def singularity_avoidance(
         smooth_speed: ε of the sphere's C¹ switch-off blend [rad/s] (0: literal row).
         urgency_offset: sphere-row urgency offset (−1: joint limits first).
         sigma_safe: activation threshold of the manipulability fallback (units of J).
-        frame: task frame for the fallback (default ``arm.end_frame``).
+        frame: task frame for the fallback and the guard (default ``arm.end_frame``).
+        ratio_min: bound on σ_min/σ_max kept by the :class:`~.guard.ConditioningGuard`
+            (on every arm, with or without a map); ``None`` leaves the guard out.
+        dt: control period [s] for the guard's discrete-time cap (optional).
 
     Returns:
         ``(preferences, constraints)``: tuples of callables ``pref(q) -> (nq,)``
@@ -112,8 +118,9 @@ def singularity_avoidance(
         raise ValueError(f"gain must be a positive finite speed [rad/s], got {gain!r}")
     if manifolds is None:
         manifolds = map_for_arm(arm)
+    guard: tuple = () if ratio_min is None else (ConditioningGuard(arm, frame=frame, ratio_min=ratio_min, dt=dt),)
     if manifolds is None:
-        return (ManipulabilityGradient(arm, sigma_safe=sigma_safe, gain=gain, frame=frame),), ()
+        return (ManipulabilityGradient(arm, sigma_safe=sigma_safe, gain=gain, frame=frame),), guard
     sd = SingularityDistance(manifolds, joint_names=arm.joint_names)
     prefs: tuple = ()
     cons: tuple = ()
@@ -125,4 +132,4 @@ def singularity_avoidance(
                 sd, d_safe=d_safe, d_circ=d_circ, k_out=k_out, urgency_offset=urgency_offset, smooth_speed=smooth_speed
             ),
         )
-    return prefs, cons
+    return prefs, cons + guard

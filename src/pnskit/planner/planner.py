@@ -2,18 +2,30 @@
 
 At each tick (rate f, dt = 1/f):
 
-1. the reference gives the commanded twist of E, ``ẋ = ẋ_ff(t) + K e(t)``;
-2. the solver returns ``q̇`` (PNS: eq. 13 pseudo-inverse, null-space QP of
-   eqs. 6–7, constraint rows of eqs. 8 and 11);
-3. the configuration is integrated explicitly, ``q ← q + q̇ dt`` (the forward
-   Euler step of a position-controlled arm receiving velocity set-points);
-4. the log records q, q̇, q̈, the singular values and the solver's task error;
-   the nearest manifold of the map and its distance (eq. 9) are evaluated
-   once, batched, over the finished run (they do not feed back into it).
+1. the reference gives the commanded twist of E at its *own* time τ,
+   ``ẋ = ẋ_ff(τ) + K e(τ)``;
+2. the solver returns ``q̇`` for that twist, with the previous command and the
+   period (``step(q, ẋ, qdot_prev=…, dt=…)``): PNS keeps it inside the physical
+   envelope (speed, acceleration and position limits) and reports the
+   time-scale ``s ∈ [0, 1]`` at which it could follow the task;
+3. *path, not clock*: the reference time advances by ``s·dt`` (not ``dt``), so
+   when the solver slows the task down, the reference waits for the arm — E
+   stays on the path and arrives late instead of cutting corners. The run ends
+   when τ reaches the reference's duration (or after ``max_delay`` more seconds);
+4. the set-point is sent to the plant: by default the ideal position-controlled
+   arm, ``q ← q + q̇ dt``; with ``plant=`` (e.g. ``pnskit.sim.MujocoPlant``) a
+   dynamic arm whose *measured* q is fed back to the solver;
+5. the log records q, q̇, q̈, the singular values, the task error, s and τ; the
+   nearest manifold of the map and its distance (eq. 9) are evaluated once,
+   batched, over the finished run (they do not feed back into it).
+
+The loop keeps no per-step Jacobian: its memory is the log's arrays, a fixed
+number of floats per step (``record_every`` decimates them for long runs).
 """
 
 from __future__ import annotations
 
+import inspect
 from typing import Callable, Union
 
 import numpy as np
@@ -22,11 +34,15 @@ import pinocchio as pin
 from ..arm import Arm
 from ..validation import as_vector
 from .log import Log
+from .plant import Plant
 from .trajectory import Reference
 
 __all__ = ["Planner"]
 
 TwistSource = Union[Reference, Callable[[float], np.ndarray]]
+
+#: Tolerance [rad | m] for "inside the joint limits" at the start of a run.
+START_TOLERANCE = 1e-9
 
 
 def _default_monitor(arm: Arm):
@@ -39,44 +55,84 @@ def _default_monitor(arm: Arm):
     return SingularityDistance(manifolds)
 
 
+def _takes_state(step) -> bool:
+    """Whether ``step`` accepts ``qdot_prev`` and ``dt`` (PNS does; the baselines ignore the envelope)."""
+    try:
+        params = inspect.signature(step).parameters
+    except (TypeError, ValueError):
+        return False
+    return "dt" in params and "qdot_prev" in params
+
+
 class Planner:
     """Run a solver along a task-space reference at a fixed rate.
 
     Args:
         arm: the arm.
-        solver: anything with ``step(q, xdot) -> StepResult`` (``PNS`` or a baseline).
+        solver: anything with ``step(q, xdot) -> StepResult`` (``PNS`` or a baseline);
+            if it also takes ``qdot_prev`` and ``dt`` (PNS), they are passed every step.
         rate: control rate f [Hz] (default 1 kHz).
         monitor: a :class:`~pnskit.avoidance.SingularityDistance` (its ``nearest_batch``
             gives the logged distance); default: the arm's analytic map if it has one.
         clip_to_limits: also clip q to the joint limits after integration (off
             by default: the planner reports violations instead of hiding them).
+        plant: what executes the set-points (:class:`~pnskit.planner.plant.Plant`);
+            ``None``: the ideal kinematic arm, ``q ← q + q̇ dt``.
+        max_delay: how long [s] a reference may run late before the run stops
+            (default: the reference's duration, at least 1 s).
+        record_every: keep every n-th sample in the log (1: all).
     """
 
-    def __init__(self, arm: Arm, solver, rate: float = 1000.0, monitor="default", clip_to_limits: bool = False) -> None:
+    def __init__(self, arm: Arm, solver, rate: float = 1000.0, monitor="default", clip_to_limits: bool = False,
+                 plant: Plant | None = None, max_delay: float | None = None, record_every: int = 1) -> None:
         if not np.isfinite(rate) or rate <= 0:
             raise ValueError(f"rate must be a positive number of Hz, got {rate}")
         if not hasattr(solver, "step"):
             raise TypeError(f"solver must have a step(q, xdot) method, got {type(solver).__name__}")
+        if plant is not None and not isinstance(plant, Plant):
+            raise TypeError(f"plant must have reset(q0) and step(q_cmd, qdot_cmd, dt) methods, got {type(plant).__name__}")
+        if max_delay is not None and not (np.isfinite(max_delay) and max_delay >= 0):
+            raise ValueError(f"max_delay must be a number of seconds ≥ 0, got {max_delay!r}")
+        if int(record_every) != record_every or record_every < 1:
+            raise ValueError(f"record_every must be a positive integer, got {record_every!r}")
         self.arm = arm
         self.solver = solver
         self.rate = float(rate)
         self.dt = 1.0 / self.rate
         self.monitor = _default_monitor(arm) if monitor == "default" else monitor
         self.clip_to_limits = clip_to_limits
+        self.plant = plant
+        self.max_delay = max_delay
+        self.record_every = int(record_every)
 
-    def run(self, q0, twist: TwistSource, duration: float | None = None, progress: bool = False) -> Log:
-        """Integrate from ``q0`` for ``duration`` seconds (default: the reference's).
-
-        Args:
-            q0: initial configuration (nq,).
-            twist: a :class:`~pnskit.planner.trajectory.Reference` (closed loop when
-                its gain > 0) or a callable ``t -> (6,)`` twist of E [m/s; rad/s],
-                world-aligned, linear first.
-            duration: seconds; required for a bare callable.
-            progress: show a progress bar (rich).
-        """
+    def check_start(self, q0) -> np.ndarray:
+        """``q0`` validated and inside the joint limits (ValueError naming the joints otherwise)."""
         arm = self.arm
         q = arm.check_q(q0).copy()
+        out = (q < arm.lower - START_TOLERANCE) | (q > arm.upper + START_TOLERANCE)
+        if out.any():
+            bad = ", ".join(f"{arm.joint_names[i]}={q[i]:.6g} not in [{arm.lower[i]:.6g}, {arm.upper[i]:.6g}]"
+                            for i in np.flatnonzero(out))
+            raise ValueError(f"q0 is outside the joint limits: {bad}")
+        return np.clip(q, arm.lower, arm.upper)
+
+    def run(self, q0, twist: TwistSource, duration: float | None = None, progress: bool = False) -> Log:
+        """Run from ``q0`` (at rest) until the reference is done (default: its duration).
+
+        Args:
+            q0: initial configuration (nq,), inside the joint limits.
+            twist: a :class:`~pnskit.planner.trajectory.Reference` (closed loop when
+                its gain > 0; its time follows the task scale, module doc) or a
+                callable ``t -> (6,)`` twist of E [m/s; rad/s], world-aligned,
+                linear first (wall-clock time: a bare twist cannot wait).
+            duration: seconds; required for a bare callable.
+            progress: show a progress bar (rich).
+
+        Raises:
+            ValueError: ``q0`` not finite, of the wrong shape, or outside the joint limits.
+        """
+        arm = self.arm
+        q = self.check_start(q0)
         if duration is None:
             duration = getattr(twist, "duration", None)
             if duration is None:
@@ -86,25 +142,41 @@ class Planner:
         if not callable(twist):  # a Reference is callable too
             raise TypeError("twist must be a Reference or a callable t -> 6-vector")
 
-        n = int(round(duration * self.rate)) + 1
+        dt = self.dt
+        is_ref = isinstance(twist, Reference)
+        n_nominal = int(round(duration * self.rate)) + 1
+        max_delay = (max(float(duration), 1.0) if self.max_delay is None else self.max_delay) if is_ref else 0.0
+        n_max = n_nominal + int(round(max_delay * self.rate))
+        every = self.record_every
+        n_rec = (n_max - 1) // every + 1
         nq = arm.nq
         fid = arm.frame_id(arm.end_frame)
-        is_ref = isinstance(twist, Reference)
         model, data = arm.model, arm.data
         step = self.solver.step
-        dt = self.dt
+        stateful = _takes_state(step)
+        plant = self.plant
 
-        t_arr = np.arange(n) * dt
-        t_list = t_arr.tolist()  # Python floats for the references
-        Q = np.empty((n, nq))
-        QD = np.empty((n, nq))
-        SV = np.empty((n, min(6, nq)))
-        XD = np.empty((n, 6))
-        JAC = np.empty((n, 6, nq))
-        POS = np.empty((n, 3))
-        POS_D = np.full((n, 3), np.nan)
-        ACT = np.full(n, "", dtype=object)
-        DROP = np.full(n, "", dtype=object)
+        T = np.empty(n_rec)
+        TAU = np.empty(n_rec)
+        Q = np.empty((n_rec, nq))
+        QD = np.empty((n_rec, nq))
+        QDD = np.empty((n_rec, nq))
+        SV = np.empty((n_rec, min(6, nq)))
+        XD = np.empty((n_rec, 6))
+        TE = np.empty(n_rec)
+        S = np.empty(n_rec)
+        POS = np.empty((n_rec, 3))
+        POS_D = np.full((n_rec, 3), np.nan)
+        ACT = np.full(n_rec, "", dtype=object)
+        DROP = np.full(n_rec, "", dtype=object)
+        if plant is not None:
+            QC = np.empty((n_rec, nq))
+            QDM = np.empty((n_rec, nq))
+            EFF = np.empty((n_rec, nq))
+            SAT = np.zeros((n_rec, nq), dtype=bool)
+            state = plant.reset(q.copy())
+            q = np.array(state.q, dtype=float)
+        q_cmd = q.copy()
 
         bar = None
         if progress:
@@ -112,50 +184,88 @@ class Planner:
 
             bar = Progress(transient=True)
             bar.start()
-            task = bar.add_task(f"planning ({getattr(self.solver, 'name', type(self.solver).__name__)})", total=n)
+            task = bar.add_task(f"planning ({getattr(self.solver, 'name', type(self.solver).__name__)})",
+                                total=n_nominal)
+        qdot_prev = np.zeros(nq)
+        tau = 0.0
+        rate = self.rate
+        r = 0
+        k = 0
         try:
-            for k in range(n):
-                t = t_list[k]
-                pin.forwardKinematics(model, data, q)
-                placement = pin.updateFramePlacement(model, data, fid)  # a copy: arm.data may be reused
-                position = POS[k] = placement.translation
+            while True:
                 if is_ref:
-                    xdot, POS_D[k] = twist.command_at(t, position, placement.rotation)
+                    pin.forwardKinematics(model, data, q)
+                    placement = pin.updateFramePlacement(model, data, fid)  # a copy: arm.data may be reused
+                    position = placement.translation
+                    xdot, p_d = twist.command_at(tau, position, placement.rotation)
                 else:
-                    xdot = as_vector(twist(t), 6, f"twist at t={t:.4f} s")
-                res = step(q, xdot)
-                Q[k] = q
-                qdot = QD[k] = res.qdot
-                SV[k] = res.singular_values
-                XD[k] = xdot
-                JAC[k] = res.jacobian
-                if res.active_constraints:
-                    ACT[k] = ",".join(res.active_constraints)
-                if res.dropped_constraints:
-                    DROP[k] = ",".join(res.dropped_constraints)
-                q = q + dt * qdot
+                    xdot = as_vector(twist(k * dt), 6, f"twist at t={k * dt:.4f} s")
+                res = step(q, xdot, qdot_prev=qdot_prev, dt=dt) if stateful else step(q, xdot)
+                qdot = res.qdot
+                s = float(getattr(res, "task_scale", 1.0))
+                if k % every == 0:
+                    T[r] = k * dt
+                    TAU[r] = tau
+                    Q[r] = q
+                    QD[r] = qdot
+                    QDD[r] = (qdot - qdot_prev) * rate
+                    SV[r] = res.singular_values
+                    XD[r] = xdot
+                    TE[r] = float(np.linalg.norm(res.jacobian.dot(qdot) - s * xdot))
+                    S[r] = s
+                    if is_ref:
+                        POS[r] = position
+                        POS_D[r] = p_d
+                    else:
+                        POS[r] = arm.position(q)
+                    if res.active_constraints:
+                        ACT[r] = ",".join(res.active_constraints)
+                    if res.dropped_constraints:
+                        DROP[r] = ",".join(res.dropped_constraints)
+                    r += 1
+                q_cmd = q_cmd + dt * qdot
                 if self.clip_to_limits:
-                    np.clip(q, arm.lower, arm.upper, out=q)
+                    np.clip(q_cmd, arm.lower, arm.upper, out=q_cmd)
+                if plant is not None:
+                    state = plant.step(q_cmd, qdot, dt)
+                    if (k % every) == 0:
+                        QC[r - 1] = q_cmd
+                        QDM[r - 1] = state.qdot
+                        EFF[r - 1] = state.effort
+                        SAT[r - 1] = state.saturated
+                    q = np.array(state.q, dtype=float)
+                else:
+                    q = q_cmd
+                qdot_prev = qdot
+                done = (tau >= duration - 1e-9 * duration) if is_ref else (k >= n_nominal - 1)
+                k += 1
+                if done or k >= n_max:
+                    break
+                if is_ref:
+                    tau = min(tau + s * dt, float(duration))
                 if bar is not None and k % 200 == 0:
-                    bar.update(task, completed=k + 1)
+                    bar.update(task, completed=min(k, n_nominal))
         finally:
             if bar is not None:
                 bar.stop()
+        completed = (tau >= duration - 1e-9 * duration) if is_ref else True
 
-        # Metrics evaluated once over the run (vectorised), not per tick.
-        TE = np.linalg.norm(np.einsum("nij,nj->ni", JAC, QD) - XD, axis=1)
-        TRK = np.linalg.norm(POS_D - POS, axis=1)
-        DIST = np.full(n, np.nan)
-        NEAR = np.full(n, "", dtype=object)
+        sl = slice(0, r)
+        Q = Q[sl]
+        DIST = np.full(r, np.nan)
+        NEAR = np.full(r, "", dtype=object)
         if self.monitor is not None:  # one batched evaluation over the run, not one per tick
             names, DIST, _ = self.monitor.nearest_batch(Q)
             NEAR = np.asarray(names, dtype=object)
-        QDD = np.zeros_like(QD)
-        QDD[1:] = np.diff(QD, axis=0) * self.rate
+        extra = {}
+        if plant is not None:
+            extra = dict(q_command=QC[sl], qdot_measured=QDM[sl], effort=EFF[sl], saturated=SAT[sl])
         return Log(
-            t=t_arr, q=Q, qdot=QD, qddot=QDD, singular_values=SV,
-            nearest_manifold=NEAR.astype(str), distance=DIST, task_error=TE, tracking_error=TRK,
-            position=POS, active_constraints=ACT.astype(str), dropped_constraints=DROP.astype(str),
-            xdot=XD, method=str(getattr(self.solver, "name", type(self.solver).__name__)),
-            joint_names=arm.joint_names,
+            t=T[sl], q=Q, qdot=QD[sl], qddot=QDD[sl], singular_values=SV[sl],
+            nearest_manifold=NEAR.astype(str), distance=DIST, task_error=TE[sl],
+            tracking_error=np.linalg.norm(POS_D[sl] - POS[sl], axis=1),
+            position=POS[sl], active_constraints=ACT[sl].astype(str), dropped_constraints=DROP[sl].astype(str),
+            xdot=XD[sl], method=str(getattr(self.solver, "name", type(self.solver).__name__)),
+            joint_names=arm.joint_names, task_scale=S[sl], reference_time=TAU[sl],
+            duration=float(duration), completed=bool(completed), rate=rate / every, **extra,
         )

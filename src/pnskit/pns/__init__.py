@@ -5,13 +5,17 @@
 * :mod:`.solver` — :class:`PNS` and :class:`StepResult` (Figs. 11, 14).
 * :mod:`.configuration_control` — saturated P-controllers (Fig. 10).
 * :mod:`.joint_limits` — safety zones, condition (8), scaling of Fig. 12.
-* :mod:`.constraint` — the protocol for equality rows on q̇.
+* :mod:`.constraint` — the protocol for equality (and inequality) rows on q̇.
+* :mod:`.envelope` — speed, acceleration and position limits as a box on q̇ per step.
+* :mod:`.priorities` — envelope > safety rows > time-scaled task, then least squares.
+* :mod:`.small_lp` — exact LPs in a few variables (the largest task scale).
 * :mod:`.baselines` — pseudo-inverse, damped least squares, gradient projection (eq. 5).
 """
 
 from .baselines import DampedLeastSquares, GradientProjection, PseudoInverse
 from .configuration_control import ConfigurationControl
 from .constraint import Constraint, ConstraintRows
+from .envelope import Envelope, EnvelopeBox
 from .handling import HandledSVD, critical_sigma, handled_svd, modify_singular_values
 from .joint_limits import JointLimits, quadratic_scaling
 from .qp import NullSpaceQP, QPSolution
@@ -23,6 +27,8 @@ __all__ = [
     "ConfigurationControl",
     "Constraint",
     "ConstraintRows",
+    "Envelope",
+    "EnvelopeBox",
     "JointLimits",
     "quadratic_scaling",
     "HandledSVD",

@@ -41,6 +41,9 @@ class ConstraintRows:
             limits). A hard row of the form ``q̇_i = b`` that is dropped is still
             enforced, by overriding ``q̇_i`` after the QP — at the cost of the
             task, which the step then reports (``infeasible``, ``task_error``).
+        inequality: the rows are ``A q̇ ≥ b`` instead of equalities (e.g. the
+            conditioning guard). They cost no row budget: they are met in the
+            envelope stage (:mod:`.priorities`), before the task, after the envelope.
     """
 
     A: np.ndarray
@@ -48,6 +51,7 @@ class ConstraintRows:
     urgency: np.ndarray
     labels: tuple[str, ...] = field(default_factory=tuple)
     hard: bool = False
+    inequality: bool = False
 
     def __len__(self) -> int:
         return int(self.b.shape[0])

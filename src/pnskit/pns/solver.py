@@ -36,18 +36,17 @@ B-weighted) damped solution; the weighted optimum is then recovered exactly
 within the null space, which is what makes the result coincide with the
 weighted KKT solution when J is regular.
 
-Velocity limits (beyond the paper). With ``velocity_limits`` the boxes
-``−v_max ≤ q̇ ≤ v_max`` become inequality rows ``−v_max − q̇_p ≤ N t ≤ v_max − q̇_p``.
-They are only passed to the QP when the equality-row solution violates them
-(if it does not, it is the optimum of the boxed problem too). Equality rows
-(safety constraints: joint limits, singularity spheres) and the task take
-precedence over the boxes: when rows and boxes cannot hold together, or the
-boxes alone cannot hold with the task (the particular part already exceeds a
-limit that the null space cannot bring back), the policy
-``infeasible_policy="equalities_first"`` (default) returns the solution with
-the equality rows only and reports ``infeasible=True`` (the excess is in
-``box_violation``); ``"clip"`` then clips q̇ into the boxes (which gives up
-exact task tracking and possibly the rows — reported the same way).
+The envelope (beyond the paper, :mod:`.envelope`, :mod:`.priorities`). A step
+that knows its control period — ``step(q, ẋ, qdot_prev=…, dt=…)``, as the
+:class:`~pnskit.planner.Planner` calls it — returns a q̇ inside the physical
+envelope: ``|q̇_i| ≤ v_i``, ``|q̇_i − q̇_i,prev| ≤ a_i dt`` and
+``lower ≤ q + q̇ dt ≤ upper`` (with the braking distance kept, so the box is
+never empty along a run). Priorities: envelope > safety rows (joint limits,
+safety spheres, the conditioning guard) > the task, which gives way first by a
+uniform time-scaling ``ẋ → s ẋ`` (:attr:`StepResult.task_scale`), only then in
+least squares. A bare ``step(q, ẋ)`` (no ``dt``) is a kinematic query: only
+limits asked for explicitly apply (``velocity_limits=True``).
+:meth:`PNS.paper` is the paper's method without any envelope.
 
 Bad input (NaN, inf, wrong shapes) raises ``ValueError`` naming the argument.
 Huge but finite ``ẋ``/``z_r`` may overflow in ``Σ_mod⁻¹``; the step is then
@@ -69,7 +68,9 @@ import scipy.linalg.lapack as _lapack
 from ..arm import Arm
 from ..validation import as_configuration, as_vector
 from .constraint import Constraint, ConstraintRows
+from .envelope import Envelope, EnvelopeBox
 from .handling import SIGMA_FLOOR, _SVDWorkspace
+from .priorities import solve_within_envelope
 from .qp import NullSpaceQP, solve_unconstrained
 
 __all__ = ["PNS", "StepResult"]
@@ -131,10 +132,19 @@ class StepResult:
         qp_status: ``"closed_form"`` (no QP needed), ``"proxqp"`` or
             ``"proxqp:<status>…"``.
         qp_iterations: ProxQP iterations.
-        infeasible: rows and velocity boxes could not hold together (policy applied).
-        box_violation: largest excess of |q̇| over the velocity limit (0 if none / no boxes).
+        infeasible: rows (or the task) had to give way: hard rows over the budget,
+            or the envelope forced the least-squares stage.
+        box_violation: largest excess of q̇ over the envelope box (0 unless the
+            state was inconsistent and the box had to be repaired).
         scaled, saturated: the huge-input path was taken / the result was saturated.
         jacobian, xdot: the inputs of the step (for :attr:`task_error`).
+        task_scale: s ∈ [0, 1] of the time-scaled task (1: the full ẋ; in least squares the
+            scale the result realises along ẋ).
+        envelope: ``""`` (no envelope), ``"inside"`` (the PNS solution already met it),
+            or the stage of :mod:`.priorities` that met it (``"null_space"``,
+            ``"scaled"``, ``"least_squares"``); ``"+repaired"`` when the state was
+            outside the envelope already.
+        bounds: ``(lo, hi)`` of the envelope box, or ``None``.
 
     Fields may share memory (e.g. ``qdot is qdot_particular`` for the plain
     minimum-norm step): copy an array before modifying it in place.
@@ -145,7 +155,7 @@ class StepResult:
         "singular_values", "singular_values_modified", "modified", "sigma_crit",
         "active_constraints", "dropped_constraints", "drop_reasons", "qp_status",
         "qp_iterations", "infeasible", "box_violation", "scaled", "saturated",
-        "jacobian", "xdot", "rows",
+        "jacobian", "xdot", "rows", "task_scale", "envelope", "bounds",
     )
 
     def __init__(
@@ -153,9 +163,12 @@ class StepResult:
         singular_values, singular_values_modified, modified, sigma_crit,
         active_constraints, dropped_constraints, drop_reasons, qp_status,
         qp_iterations, infeasible, box_violation, scaled, saturated, jacobian, xdot,
-        rows=None,
+        rows=None, task_scale: float = 1.0, envelope: str = "", bounds=None,
     ) -> None:
         self.rows = rows
+        self.task_scale = task_scale
+        self.envelope = envelope
+        self.bounds = bounds
         self.qdot = qdot
         self.qdot_particular = qdot_particular
         self.qdot_unconstrained = qdot_unconstrained
@@ -202,20 +215,23 @@ class PNS:
         arm: the arm (:func:`pnskit.load_arm`).
         epsilon: ε of eq. (12), ``σ_crit = ε σ_max``.
         weights: diagonal of B (positive, (nq,)); default ones (B = I).
-        frame: task frame whose twist is commanded (default ``"E"``).
+        frame: task frame whose twist is commanded (default ``arm.end_frame``).
         constraints: :class:`~pnskit.pns.constraint.Constraint` objects evaluated every step.
         preferences: callables ``pref(q) -> (nq,)`` joint-velocity preferences
             [rad/s]; summed into ``v_pref``, and ``z_r = B v_pref`` (+ the
             ``z_r`` passed to :meth:`step`).
-        velocity_limits: ``False``; ``True`` for ``arm.velocity_limit``; or an
-            (nq,) array of limits [rad/s, m/s].
+        velocity_limits, acceleration_limits, position_limits: the envelope
+            (module doc). ``None`` (default): on for every step that gives ``dt``
+            (a control loop), off for a bare kinematic query. ``True``: always
+            (acceleration and position limits then require ``dt``). ``False``: off.
+            An (nq,) array: these limits instead of the arm's [rad/s | rad/s²];
+            ``position_limits`` takes a ``(lower, upper)`` pair.
         avoid_singularities: add the preferences and constraints of
             :func:`pnskit.avoidance.singularity_avoidance` (paper eqs. 9–11).
         max_rows: row budget (default and maximum ``k = m − p``).
         rank_tol: a row is dropped as dependent when the part of its ``A N``
             row orthogonal to the rows already kept is below ``rank_tol ·‖A_j‖``
             (bounds the amplification of near-dependent rows by ``1/rank_tol``).
-        infeasible_policy: ``"equalities_first"`` or ``"clip"`` (see module doc).
         qp_eps: ProxQP absolute tolerance.
         avoidance_options: keyword arguments for ``singularity_avoidance``.
     """
@@ -225,14 +241,15 @@ class PNS:
         arm: Arm,
         epsilon: float = 1e-3,
         weights: Sequence[float] | None = None,
-        frame: str = "E",
+        frame: str | None = None,
         constraints: Iterable[Constraint] = (),
         preferences: Iterable[Preference] = (),
-        velocity_limits: bool | Sequence[float] = False,
+        velocity_limits: bool | Sequence[float] | None = None,
         avoid_singularities: bool = False,
         max_rows: int | None = None,
         rank_tol: float = 1e-6,
-        infeasible_policy: str = "equalities_first",
+        acceleration_limits: bool | Sequence[float] | None = None,
+        position_limits: bool | tuple | None = None,
         qp_eps: float = 1e-12,
         avoidance_options: dict | None = None,
     ) -> None:
@@ -241,8 +258,8 @@ class PNS:
         if not (isinstance(epsilon, (int, float)) and math.isfinite(epsilon) and 0 < epsilon < 0.5):
             raise ValueError(f"epsilon must be a finite number in (0, 0.5), got {epsilon!r}")
         self.epsilon = float(epsilon)
-        self.frame = frame
-        self._fid = arm.frame_id(frame)
+        self.frame = arm.end_frame if frame is None else frame
+        self._fid = arm.frame_id(self.frame)
         if weights is None:
             w = np.ones(m)
         else:
@@ -270,17 +287,19 @@ class PNS:
             for c in cons:
                 _check_constraint(c)
             self.constraints.extend(cons)
-        if velocity_limits is False or velocity_limits is None:
-            self.velocity_limit = None
-        elif velocity_limits is True:
-            self.velocity_limit = np.array(arm.velocity_limit, dtype=float)
-        else:
-            self.velocity_limit = as_vector(velocity_limits, m, "velocity_limits", arm.joint_names)
-        if self.velocity_limit is not None and np.any(self.velocity_limit <= 0):
-            raise ValueError("velocity limits must be positive")
-        if infeasible_policy not in ("equalities_first", "clip"):
-            raise ValueError(f"infeasible_policy must be 'equalities_first' or 'clip', got {infeasible_policy!r}")
-        self.infeasible_policy = infeasible_policy
+        flags = {"velocity_limits": velocity_limits, "acceleration_limits": acceleration_limits,
+                 "position_limits": position_limits}
+        on = {k: (True if v is None else v) for k, v in flags.items()}
+        #: The envelope of a step that gives ``dt`` (:mod:`.envelope`).
+        self.envelope = Envelope(arm, velocity=on["velocity_limits"], acceleration=on["acceleration_limits"],
+                                 position=on["position_limits"])
+        #: Limits asked for explicitly (``True`` or an array): they apply to bare steps too.
+        self._explicit = {k for k, v in flags.items() if v is not None and v is not False}
+        self._query_envelope = (
+            Envelope(arm, velocity=on["velocity_limits"], acceleration=False, position=False)
+            if "velocity_limits" in self._explicit else None
+        )
+        self.velocity_limit = self.envelope.velocity
         self.n_task = 6
         self.p = min(self.n_task, m)
         self.k = m - self.p
@@ -291,6 +310,9 @@ class PNS:
         self.max_rows = int(max_rows)
         self.rank_tol = float(rank_tol)
         self.qp = NullSpaceQP(eps_abs=qp_eps)
+        # The envelope's QPs (:mod:`.priorities`) are met to 1e-10 and then clipped into the
+        # box exactly; a tighter tolerance only costs iterations there.
+        self.envelope_qp = NullSpaceQP(eps_abs=1e-10, max_iter=200, max_iter_in=200)
         self._lwork = _SVDWorkspace.lwork(m, self.n_task)
         self._no_mod = _frozen_false(self.p)
         self._m = m
@@ -298,6 +320,14 @@ class PNS:
         self._eye_k = np.eye(self.k)
         self._zero_t = np.zeros(self.k)
         self._zero_t.flags.writeable = False
+
+    @classmethod
+    def paper(cls, arm: Arm, **kwargs) -> "PNS":
+        """The paper's method as published (eqs. 6–8, 12–13): no speed, acceleration or
+        position envelope, even in a control loop. Keyword arguments as for :class:`PNS`."""
+        for key in ("velocity_limits", "acceleration_limits", "position_limits"):
+            kwargs.setdefault(key, False)
+        return cls(arm, **kwargs)
 
     # ------------------------------------------------------------------ API
     def jacobian(self, q) -> np.ndarray:
@@ -310,6 +340,9 @@ class PNS:
         xdot,
         z_r=None,
         constraints: Iterable[Constraint] = (),
+        *,
+        qdot_prev=None,
+        dt: float | None = None,
     ) -> StepResult:
         """One PNS step: joint velocity for the twist ``xdot`` of the task frame at ``q``.
 
@@ -319,9 +352,15 @@ class PNS:
             z_r: explicit motion preference of criterion (6), (m,), added to
                 ``B Σ pref(q)``; ``None`` with no preferences = weighted minimum norm.
             constraints: extra constraints for this step only.
+            qdot_prev: the joint velocity commanded in the previous period
+                [rad/s, m/s], for the acceleration limit; ``None`` = at rest.
+            dt: the control period [s] the returned q̇ is held for. Given, the
+                envelope applies (module doc); omitted, the step is a kinematic query.
 
         Raises:
-            ValueError: non-finite or wrongly shaped ``q``, ``xdot`` or ``z_r``.
+            ValueError: non-finite or wrongly shaped ``q``, ``xdot``, ``z_r``,
+                ``qdot_prev``; a non-positive ``dt``; explicit acceleration or
+                position limits without ``dt``.
         """
         # Validation fast path: right type/shape and a finite (math.hypot) norm, below
         # 1e100 for xdot and z_r; anything else goes through the careful checks, which
@@ -347,6 +386,7 @@ class PNS:
                 v = pv if v is None else v + pv
             zb = v if self._unit else self.weights * v
             zr = zb if zr is None else zr + zb
+        box = self._box(q, qdot_prev, dt)
         cons = self.constraints
         if constraints:
             extra = list(constraints)
@@ -355,12 +395,12 @@ class PNS:
             cons = cons + extra
         J = self.arm._jacobian_unchecked(q, self._fid)
         if not huge:
-            res = self._solve(q, J, xdot, zr, cons, 1.0)
+            res = self._solve(q, J, xdot, zr, cons, 1.0, box)
             # Plain minimum-norm step: ‖q̇‖ = ‖q̇_p‖ ≤ ‖ẋ‖/σ_crit < 1e100/σ_crit is finite
             # whenever σ_crit > 1e-200, so the output check is only needed otherwise.
             if (res.qdot is res.qdot_particular and res.sigma_crit > 1e-200) or _finite(res.qdot):
                 return res
-        return self._solve_scaled(q, J, xdot, zr, cons)
+        return self._solve_scaled(q, J, xdot, zr, cons, box)
 
     # ------------------------------------------------------------- internals
     def _check_q(self, q) -> np.ndarray:
@@ -369,13 +409,31 @@ class PNS:
             return arr
         return as_configuration(q, self._m, self.arm.joint_names)
 
-    def _solve_scaled(self, q, J, xdot, zr, cons) -> StepResult:
+    def _box(self, q: np.ndarray, qdot_prev, dt) -> EnvelopeBox | None:
+        """The envelope box of this step (``None`` without an envelope)."""
+        if dt is None:
+            needs = self._explicit & {"acceleration_limits", "position_limits"}
+            if needs:
+                raise ValueError(f"{' and '.join(sorted(needs))} need the control period: pass dt (and qdot_prev) to step")
+            if qdot_prev is not None:
+                raise ValueError("qdot_prev is given without dt: the acceleration limit needs the period dt")
+            return None if self._query_envelope is None else self._query_envelope.box(q)
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a positive, finite number of seconds, got {dt!r}")
+        if qdot_prev is not None:
+            qdot_prev = as_vector(qdot_prev, self._m, "qdot_prev", self.arm.joint_names)
+        if self.envelope.empty:
+            return None
+        return self.envelope.box(q, qdot_prev, float(dt))
+
+    def _solve_scaled(self, q, J, xdot, zr, cons, box=None) -> StepResult:
         """Huge inputs: solve on ``(ẋ, z_r)/c`` and multiply by ``c`` (module doc)."""
         c = float(np.max(np.abs(xdot)))
         if zr is not None:
             c = max(c, float(np.max(np.abs(zr))))
         c = max(c, 1.0)
-        res = self._solve(q, J, xdot / c, None if zr is None else zr / c, cons, c)
+        sbox = None if box is None else EnvelopeBox(box.lower / c, box.upper / c, box.consistent)
+        res = self._solve(q, J, xdot / c, None if zr is None else zr / c, cons, c, sbox)
         with np.errstate(over="ignore", invalid="ignore"):
             for name in ("qdot", "qdot_particular", "qdot_unconstrained", "t"):
                 setattr(res, name, getattr(res, name) * c)
@@ -385,9 +443,12 @@ class PNS:
         if not np.isfinite(res.qdot).all():
             res.qdot = np.nan_to_num(res.qdot, nan=0.0, posinf=_FMAX, neginf=-_FMAX)
             res.saturated = True
+        if box is not None:
+            res.qdot = box.clip(res.qdot)  # the product by c must not round out of the box
+            res.bounds = (box.lower, box.upper)
         return res
 
-    def _solve(self, q, J, xdot, zr, cons, scale: float) -> StepResult:
+    def _solve(self, q, J, xdot, zr, cons, scale: float, box: EnvelopeBox | None = None) -> StepResult:
         p = self.p
         # SVD of Jᵀ (Fortran-ordered view of the C-ordered J: no copy): Jᵀ = V Σ Uᵀ,
         # so LAPACK's "u" is V (m × m) and its "vt" is Uᵀ (6 × 6).
@@ -435,21 +496,21 @@ class PNS:
         enforced = None
         box_violation = 0.0
 
-        vlim = self.velocity_limit
-        if cons or vlim is not None:
+        ineq: list[ConstraintRows] = []
+        if cons:
             if g is None:
                 g = Nt.dot(qp_)
             if H is None:
                 H = self._eye_k
             A_t = b_t = None
-            if cons:
-                gathered = []
-                for c in cons:
-                    rows = c.rows(q, q_unc)
-                    if rows is not None and len(rows):
-                        gathered.append(_check_rows(rows, self._m, c))
-                if gathered:
-                    A_t, b_t, active, dropped, reasons, forced, enforced = self._select(gathered, N, qp_)
+            gathered = []
+            for c in cons:
+                rows = c.rows(q, q_unc)
+                if rows is not None and len(rows):
+                    rows = _check_rows(rows, self._m, c)
+                    (ineq if rows.inequality else gathered).append(rows)
+            if gathered:
+                A_t, b_t, active, dropped, reasons, forced, enforced = self._select(gathered, N, qp_)
             if A_t is not None:
                 sol = self.qp.solve(H, g, A_t, b_t)
                 t, status, iters = sol.t, sol.status, sol.iterations
@@ -484,28 +545,50 @@ class PNS:
                 qdot = qdot.copy()
                 for i, bi in enforced[2]:
                     qdot[i] = bi
-            if vlim is not None:
-                lim = vlim / scale
-                excess = np.abs(qdot) - lim
-                if self.k and float(excess.max()) > 1e-12 * float(lim.max()):
-                    sol = self.qp.solve(H, g, A_t, b_t, np.ascontiguousarray(N), -lim - qp_, lim - qp_)
-                    iters += sol.iterations
-                    t, status, infeasible = sol.t, sol.status, sol.infeasible
-                    qdot = qp_ + t.dot(Nt)
-                    excess = np.abs(qdot) - lim
-                box_violation = max(float(excess.max()), 0.0)
-                if box_violation <= 1e-9 * float(lim.max()):
-                    box_violation = 0.0
-                elif not infeasible:
-                    infeasible = True  # boxes not met (e.g. the particular part alone exceeds them)
-                    status += "->boxes_violated"
-                if infeasible and self.infeasible_policy == "clip":
-                    qdot = np.clip(qdot, -lim, lim)
-                    status += "->clipped"
+            if ineq:
+                labels_in = tuple(lab for r in ineq for lab in r.labels)
+                active = tuple(active) + labels_in
+        task_scale, env_status, bounds = 1.0, "", None
+        if box is not None or ineq:
+            A_in = b_in = None
+            if ineq:
+                A_in = ineq[0].A if len(ineq) == 1 else np.vstack([r.A for r in ineq])
+                b_in = ineq[0].b if len(ineq) == 1 else np.concatenate([r.b for r in ineq])
+            check = box if box is not None else _UNBOUNDED.get(self._m) or _unbounded(self._m)
+            tol = 1e-12 * (1.0 + float(np.abs(qdot).max()))
+            inside = check.contains(qdot, tol) and (A_in is None or bool(np.all(A_in.dot(qdot) >= b_in - tol)))
+            if inside:
+                env_status = "inside"
+            else:
+                A_eq = b_eq = A_x = b_x = None
+                if enforced is not None:
+                    A_eq, b_eq = enforced[0], enforced[1]
+                if forced:
+                    A_x = np.zeros((len(forced), self._m))
+                    for r, (i, _) in enumerate(forced):
+                        A_x[r, i] = 1.0
+                    b_x = np.array([bi for _, bi in forced])
+                task_M = smod[:, None] * v[:, :p].T
+                psol = solve_within_envelope(
+                    qp_, N, self.weights, zr, check, task_M, ux, self.envelope_qp,
+                    A_eq=A_eq, b_eq=b_eq, A_in=A_in, b_in=b_in, A_extra=A_x, b_extra=b_x,
+                )
+                qdot, task_scale, env_status = psol.qdot, psol.task_scale, psol.status
+                iters += psol.iterations
+                if psol.t is not None and psol.t.shape == t.shape:
+                    t = psol.t
+                status += "->envelope:" + psol.status
+                if psol.status == "least_squares":
+                    infeasible = True
+            if box is not None:
+                qdot = box.clip(qdot)
+                bounds = (box.lower, box.upper)
+                if not box.consistent:
+                    env_status += "+repaired"
         return StepResult(
             qdot, qp_, q_unc, N, t, s, smod, mask, sc, active, dropped, reasons,
             status, iters, infeasible, box_violation, False, False, J, xdot,
-            None if enforced is None else enforced[:2],
+            None if enforced is None else enforced[:2], task_scale, env_status, bounds,
         )
 
     def _select(self, gathered: list[ConstraintRows], N: np.ndarray, qp_: np.ndarray):
@@ -569,6 +652,16 @@ class PNS:
         return A_t, b_t, tuple(active), tuple(dropped), tuple(reasons), forced, enforced
 
 
+_UNBOUNDED: dict[int, EnvelopeBox] = {}
+
+
+def _unbounded(m: int) -> EnvelopeBox:
+    """The box without bounds (inequality rows but no envelope)."""
+    box = EnvelopeBox(np.full(m, -np.inf), np.full(m, np.inf))
+    _UNBOUNDED[m] = box
+    return box
+
+
 def _new_rows(cons, q, qdot, seen: set, m: int) -> list[ConstraintRows]:
     """Rows the constraints propose at ``(q, q̇)`` whose labels are not in ``seen``."""
     out = []
@@ -623,4 +716,5 @@ def _check_rows(rows: ConstraintRows, m: int, c) -> ConstraintRows:
         labels = tuple(f"{name}[{i}]" for i in range(k))
     if A is rows.A and b is rows.b and urg is rows.urgency and labels is rows.labels:
         return rows
-    return ConstraintRows(A, b, urg, tuple(labels), bool(getattr(rows, "hard", False)))
+    return ConstraintRows(A, b, urg, tuple(labels), bool(getattr(rows, "hard", False)),
+                          bool(getattr(rows, "inequality", False)))
