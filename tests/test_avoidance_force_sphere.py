@@ -243,7 +243,8 @@ def test_defaults_by_mode(arm):
     assert cons[0].d_safe == 0.3 and cons[0].d_circ == 0.1 and prefs[0].gain == 0.5
     assert cons[0].k_out == 5.0 and cons[0].smooth_speed == 0.05
     p, c = singularity_avoidance(arm, mode="force")
-    assert len(p) == 1 and c == ()
+    assert len(p) == 1 and [type(x) for x in c] == [ConditioningGuard]
+    assert singularity_avoidance(arm, mode="force", ratio_min=None)[1] == ()
     p, c = singularity_avoidance(arm, mode="sphere", d_safe=0.4, d_circ=0.2)
     assert p == () and c[0].d_safe == 0.4
     for bad in [dict(mode="magic"), dict(d_safe=0.1, d_circ=0.1), dict(d_circ=0.5), dict(gain=-1.0)]:

@@ -105,7 +105,8 @@ def test_panda_self_motion_moves_away_from_the_singularity(panda):
     """Zero twist of the hand: the PNS null-space motion along the preference raises σ_min
     monotonically while the hand stays put (no analytic map for Panda)."""
     prefs, cons = singularity_avoidance(panda)
-    assert cons == () and isinstance(prefs[0], ManipulabilityGradient)
+    assert isinstance(prefs[0], ManipulabilityGradient)
+    assert [type(c).__name__ for c in cons] == ["ConditioningGuard"]  # the σ-guard works on any arm
     pref = ManipulabilityGradient(panda, sigma_safe=0.1, gain=0.5)
     solver = PNS(panda, preferences=[pref], frame=panda.end_frame)
     q = PANDA_NEAR_SINGULAR.copy()

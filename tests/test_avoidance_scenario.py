@@ -42,12 +42,19 @@ def _run(arm, solver, scenario, sd):
     line.gain = K
     log = Planner(arm, solver, rate=1.0 / DT, monitor=sd).run(q0, line, duration=duration - DT)
     errors = []
-    for t, q in zip(log.t, log.q):  # pose error e = [p_des − p; log(R_des Rᵀ)] at every sample
-        M, Md = arm.placement(q), line.pose(t)
+    # pose error e = [p_des − p; log(R_des Rᵀ)] at every sample, against the reference's own
+    # time τ (the planner follows the path, not the clock: τ lags t while the envelope scales the task)
+    for tau, q in zip(log.reference_time, log.q):
+        M, Md = arm.placement(q), line.pose(tau)
         errors.append(np.linalg.norm(np.concatenate([Md.translation - M.translation,
                                                      pin.log3(Md.rotation @ M.rotation.T)])))
     d_all = sd.all_distances(log.q)[0]
-    qdd = log.qddot[1:]
+    # q̈ once the arm is up to the path's speed: the constant-speed line starts at full speed
+    # from rest, which the envelope turns into a ramp at the acceleration limit first.
+    # Likewise the dead stop at its end (τ past the duration) is left out.
+    up = int(np.argmax(log.task_scale >= 1.0))
+    end = int(np.searchsorted(log.reference_time, duration - DT - 1e-9))
+    qdd = log.qddot[up + 1:end]
     return dict(
         d_min=float(log.distance[1:].min()),
         d_l2_min=float(d_all[1:, sd.names.index("L2")].min()),
@@ -77,7 +84,7 @@ def test_scenario_construction(arm, scenario, sd):
 
 
 def test_minimum_norm_pns_runs_through_L2(arm, scenario, sd):
-    r = _run(arm, PNS(arm), scenario, sd)
+    r = _run(arm, PNS.paper(arm), scenario, sd)  # the paper's method, without the envelope
     assert r["d_l2_min"] < 1e-3
     assert r["ratio_min"] < 1e-3
 

@@ -37,7 +37,9 @@ def test_reference_twists_are_pose_derivatives(arm):
 
 def test_closed_loop_line_and_circle_are_tracked(arm):
     start = arm.placement(Q0)
-    solver = pnskit.PNS(arm)
+    # The paper's kinematic loop: the 0.47 m/s circle needs more acceleration than the arm's
+    # envelope has (see test_envelope_* for the default, enveloped solver).
+    solver = pnskit.PNS.paper(arm)
     for ref in (
         StraightLine(duration=1.0, start=start, end=start.translation + [0.1, 0.05, -0.05], gain=20.0),
         Circle(duration=1.5, start=start, centre=start.translation + [0.06, 0, 0], gain=20.0),
@@ -62,7 +64,8 @@ def test_pose_target_converges(arm):
 
 
 def test_plain_callable_twist_and_bad_input(arm):
-    log = Planner(arm, pnskit.PNS(arm), rate=200.0).run(Q0, lambda t: np.array([0.0, 0.0, 0.05, 0, 0, 0]), 0.5)
+    # The paper's method (no envelope): the bare twist is integrated exactly, from t = 0.
+    log = Planner(arm, pnskit.PNS.paper(arm), rate=200.0).run(Q0, lambda t: np.array([0.0, 0.0, 0.05, 0, 0, 0]), 0.5)
     assert len(log) == 101 and np.isnan(log.tracking_error).all()
     # E rose 0.05 m/s × 0.5 s (up to Euler error of the last step)
     assert log.position[-1, 2] - log.position[0, 2] == pytest.approx(0.025, abs=1e-6)
@@ -151,7 +154,11 @@ def test_avoidance_goes_around_where_pinv_goes_through(arm, scenario):
     assert pinv.distance.min() < 1e-3
     log = Planner(arm, make_solver("pns+sphere", arm, sc.q0)).run(sc.q0, sc.reference)
     assert log.distance.min() >= DEFAULT_D_CIRC
-    assert log.task_error.max() <= 1e-6
-    assert np.nanmax(log.tracking_error) <= 1e-6
+    # Exact along the path; the constant-speed line ends with a dead stop (the reference's twist
+    # drops to 0 after its duration), which no arm with finite acceleration can follow.
+    on_path = log.reference_time < sc.duration - 1e-9
+    assert log.task_error[on_path].max() <= 1e-6
+    assert np.nanmax(log.tracking_error[on_path]) <= 1e-6
+    assert log.summary(arm)["envelope_violations"] == 0
     assert any(a.startswith("sphere:") for a in log.active_constraints)
     assert (np.abs(log.qdot) <= arm.velocity_limit).all()

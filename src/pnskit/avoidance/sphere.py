@@ -197,6 +197,7 @@ class SafetySphere:
             b=np.array(b),
             urgency=np.array(urg),
             labels=tuple(f"sphere:{sd.names[idx[k]]}" for k in hit),
+            sides=np.ones(len(hit)),  # safe: approach no faster than the target (d_Sᵀq̇ ≤ b)
         )
 
     #: Rows whose directions d_S meet at |cos| above this are one approach, not two:

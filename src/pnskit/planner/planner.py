@@ -242,7 +242,7 @@ class Planner:
                 if done or k >= n_max:
                     break
                 if is_ref:
-                    tau = min(tau + s * dt, float(duration))
+                    tau += s * dt  # not clamped: the last sample may pass the end by < dt
                 if bar is not None and k % 200 == 0:
                     bar.update(task, completed=min(k, n_nominal))
         finally:

@@ -42,7 +42,8 @@ class ConstraintRows:
             enforced, by overriding ``q̇_i`` after the QP — at the cost of the
             task, which the step then reports (``infeasible``, ``task_error``).
         inequality: the rows are ``A q̇ ≥ b`` instead of equalities (e.g. the
-            conditioning guard). They cost no row budget: they are met in the
+            conditioning guard).
+        sides: (k,) safe side of each equality row (see below), or ``None``. They cost no row budget: they are met in the
             envelope stage (:mod:`.priorities`), before the task, after the envelope.
     """
 
@@ -52,6 +53,12 @@ class ConstraintRows:
     labels: tuple[str, ...] = field(default_factory=tuple)
     hard: bool = False
     inequality: bool = False
+    sides: np.ndarray | None = None
+
+    #: ``sides[j]`` says which side of an equality row is the *safe* one, for the envelope
+    #: stage (:mod:`.priorities`), where the row becomes a bound: ``+1`` — ``A_j q̇ ≤ b_j``
+    #: suffices (a speed *toward* a limit or a singularity), ``−1`` — ``A_j q̇ ≥ b_j``,
+    #: ``0`` (or ``sides=None``) — a true equality.
 
     def __len__(self) -> int:
         return int(self.b.shape[0])

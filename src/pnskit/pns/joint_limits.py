@@ -160,9 +160,11 @@ class JointLimits:
             if vi < 0.0 and (qi < zl or qn < zl):
                 dist = qi - lo
                 lab = self._labels_lo[k]
+                side = -1.0  # safe: q̇_i ≥ b (no faster toward the lower limit)
             elif vi > 0.0 and (qi > zh or qn > zh):
                 dist = hi - qi
                 lab = self._labels_hi[k]
+                side = 1.0
             else:
                 continue
             x = dist / w
@@ -171,7 +173,7 @@ class JointLimits:
             if dt is not None:
                 cap = 0.5 * max(dist, 0.0) / dt  # at most half the remaining distance per step
                 v = max(-cap, min(cap, v))
-            hits.append((i, v, 1.0 - x, lab))
+            hits.append((i, v, 1.0 - x, lab, side))
         if not hits:
             return None
         A = np.zeros((len(hits), self._nq))
@@ -183,4 +185,5 @@ class JointLimits:
             urgency=np.array([h[2] for h in hits]),
             labels=tuple(h[3] for h in hits),
             hard=True,
+            sides=np.array([h[4] for h in hits]),
         )

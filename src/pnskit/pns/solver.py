@@ -497,6 +497,7 @@ class PNS:
         box_violation = 0.0
 
         ineq: list[ConstraintRows] = []
+        bounds_of: dict[str, tuple[np.ndarray, float, float]] = {}  # label → (a, b, safe side)
         if cons:
             if g is None:
                 g = Nt.dot(qp_)
@@ -509,6 +510,9 @@ class PNS:
                 if rows is not None and len(rows):
                     rows = _check_rows(rows, self._m, c)
                     (ineq if rows.inequality else gathered).append(rows)
+                    if rows.sides is not None and not rows.inequality:
+                        for j, lab in enumerate(rows.labels):
+                            bounds_of[lab] = (rows.A[j], float(rows.b[j]), float(rows.sides[j]))
             if gathered:
                 A_t, b_t, active, dropped, reasons, forced, enforced = self._select(gathered, N, qp_)
             if A_t is not None:
@@ -525,6 +529,10 @@ class PNS:
                     if not extra:
                         break
                     gathered = gathered + extra
+                    for r_ in extra:
+                        if r_.sides is not None:
+                            for j, lab in enumerate(r_.labels):
+                                bounds_of[lab] = (r_.A[j], float(r_.b[j]), float(r_.sides[j]))
                     A_t, b_t, active, dropped, reasons, forced, enforced = self._select(gathered, N, qp_)
                     if A_t is None:
                         break
@@ -560,9 +568,30 @@ class PNS:
             if inside:
                 env_status = "inside"
             else:
+                # Safety rows become bounds on their safe side (a speed toward a limit or a
+                # singularity no larger than the target): q̇ = 0 with the task scaled to 0 then
+                # always meets them, and rows dropped for the budget are enforced as bounds too.
                 A_eq = b_eq = A_x = b_x = None
+                eq_rows, in_rows = [], []
                 if enforced is not None:
-                    A_eq, b_eq = enforced[0], enforced[1]
+                    for j in range(len(enforced[1])):
+                        lab = active[j] if j < len(active) else None
+                        side = bounds_of[lab][2] if lab in bounds_of else 0.0
+                        row = (enforced[0][j], float(enforced[1][j]))
+                        (in_rows if side else eq_rows).append((row, side))
+                for lab in dropped:
+                    if lab in bounds_of and bounds_of[lab][2]:
+                        a_, b_, side = bounds_of[lab]
+                        in_rows.append(((a_, b_), side))
+                if eq_rows:
+                    A_eq = np.array([r[0][0] for r in eq_rows])
+                    b_eq = np.array([r[0][1] for r in eq_rows])
+                if in_rows:
+                    # side +1: a q̇ ≤ b  ⇔  −a q̇ ≥ −b ;  side −1: a q̇ ≥ b
+                    A_b = np.array([-r[1] * r[0][0] for r in in_rows])
+                    b_b = np.array([-r[1] * r[0][1] for r in in_rows])
+                    A_in = A_b if A_in is None else np.vstack([A_in, A_b])
+                    b_in = b_b if b_in is None else np.concatenate([b_in, b_b])
                 if forced:
                     A_x = np.zeros((len(forced), self._m))
                     for r, (i, _) in enumerate(forced):
@@ -673,7 +702,8 @@ def _new_rows(cons, q, qdot, seen: set, m: int) -> list[ConstraintRows]:
         keep = [i for i, lab in enumerate(rows.labels) if lab not in seen]
         if keep:
             out.append(ConstraintRows(rows.A[keep], rows.b[keep], rows.urgency[keep],
-                                      tuple(rows.labels[i] for i in keep), rows.hard))
+                                      tuple(rows.labels[i] for i in keep), rows.hard, rows.inequality,
+                                      None if rows.sides is None else rows.sides[keep]))
     return out
 
 
@@ -716,5 +746,12 @@ def _check_rows(rows: ConstraintRows, m: int, c) -> ConstraintRows:
         labels = tuple(f"{name}[{i}]" for i in range(k))
     if A is rows.A and b is rows.b and urg is rows.urgency and labels is rows.labels:
         return rows
+    sides = getattr(rows, "sides", None)
+    if sides is not None:
+        sides = np.asarray(sides, dtype=float)
+        if sides.shape != (k,) or not np.isin(sides, (-1.0, 0.0, 1.0)).all():
+            raise ValueError(f"constraint {name!r} returned sides {sides!r}; expected (k,) entries in {{-1, 0, 1}}")
+    if A is rows.A and b is rows.b and urg is rows.urgency and labels is rows.labels:
+        return rows
     return ConstraintRows(A, b, urg, tuple(labels), bool(getattr(rows, "hard", False)),
-                          bool(getattr(rows, "inequality", False)))
+                          bool(getattr(rows, "inequality", False)), sides)
