@@ -49,10 +49,11 @@ def _run(arm, solver, scenario, sd):
         errors.append(np.linalg.norm(np.concatenate([Md.translation - M.translation,
                                                      pin.log3(Md.rotation @ M.rotation.T)])))
     d_all = sd.all_distances(log.q)[0]
-    # q̈ once the arm is up to the path's speed: the constant-speed line starts at full speed
-    # from rest, which the envelope turns into a ramp at the acceleration limit first.
-    # Likewise the dead stop at its end (τ past the duration) is left out.
-    up = int(np.argmax(log.task_scale >= 1.0))
+    # q̈ after the launch: the constant-speed line starts at full speed from rest, which the
+    # envelope turns into a ramp at the acceleration limit (task, then the null-space preference:
+    # 120 ms measured), so the row's own smoothness is measured from t = 0.2 s on. Likewise the
+    # dead stop at its end (τ past the duration) is left out.
+    up = int(np.searchsorted(log.t, 0.2))
     end = int(np.searchsorted(log.reference_time, duration - DT - 1e-9))
     qdd = log.qddot[up + 1:end]
     return dict(

@@ -92,14 +92,20 @@ def test_boxed_step_gives_value_error_or_finite_velocity(q, xdot):
     s_lo, s_hi = jl.scaling(q)
     first = jl.rows(q, r.qdot_unconstrained)
     first_pass = set(first.labels) if first is not None else set()
+    # The speed limit holds for every finite input (the envelope outranks rows and task).
+    assert np.all(np.abs(r.qdot) <= ARM.velocity_limit * (1 + 1e-12))
+    exact_rows = r.envelope == "inside"  # else the rows became bounds on their safe side
     for lab in r.active_constraints:
         _, joint, side = lab.split(":")
         i = ARM.joint_index(joint)
         s = (s_lo if side == "lower" else s_hi)[jl.joint_names.index(joint)]
         if lab in first_pass:  # eq. (8) on the unconstrained velocity
-            assert abs(r.qdot[i] - s * r.qdot_unconstrained[i]) <= 1e-8 * max(1.0, abs(r.qdot_unconstrained[i]))
-    if r.rows is not None:  # second-pass rows (added on the constrained q̇) hold too
+            target = s * r.qdot_unconstrained[i]
+            tol = 1e-8 * max(1.0, abs(r.qdot_unconstrained[i]))
+            if exact_rows:
+                assert abs(r.qdot[i] - target) <= tol
+            else:  # no faster toward the limit than the row allows
+                assert (r.qdot[i] >= target - tol) if side == "lower" else (r.qdot[i] <= target + tol)
+    if r.rows is not None and exact_rows:  # second-pass rows (added on the constrained q̇) hold too
         A, b = r.rows
         assert np.abs(A @ r.qdot - b).max() <= 1e-8 * max(1.0, float(np.abs(b).max()))
-    if not r.infeasible:
-        assert np.all(np.abs(r.qdot) <= ARM.velocity_limit * (1 + 1e-9) + 1e-9)

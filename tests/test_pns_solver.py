@@ -217,35 +217,47 @@ def test_weighted_bound_and_task_error_independent_of_null_space_part():
         assert abs(r_0.task_error - np.linalg.norm((s / sm - 1) * U_x)) < 1e-9
 
 
-def test_velocity_boxes_met_when_feasible_and_reported_otherwise():
+def test_velocity_limits_hold_and_the_task_is_time_scaled_not_bent():
+    """Envelope > task: |q̇| ≤ v always; the full task when some t allows it (checked by an
+    independent LP), else the largest scale s < 1 with the direction kept (J q̇ = s ẋ)."""
     rng = np.random.default_rng(10)
     solver = PNS(ARM, velocity_limits=True)
     lim = ARM.velocity_limit
-    seen_feasible = seen_infeasible = 0
+    seen_full = seen_scaled = 0
     for i in range(120):
         q = ARM.random_configuration(rng)
         xdot = rng.normal(size=6) * rng.uniform(0.05, 2.0)
         r = solver.step(q, xdot)
+        assert np.all(np.abs(r.qdot) <= lim * (1 + 1e-12))
         N, qp = r.null_space_basis, r.qdot_particular
-        lp = linprog(np.zeros(2), A_ub=np.vstack([N, -N]), b_ub=np.concatenate([lim - qp, lim + qp]),
-                     bounds=[(None, None)] * 2)
-        if lp.status == 0:
-            seen_feasible += 1
-            assert not r.infeasible
-            assert np.all(np.abs(r.qdot) <= lim + 1e-8)
+        # independent oracle: the largest s with some t inside the boxes (HiGHS)
+        X = np.column_stack([qp, N])
+        lp = linprog(np.r_[-1.0, 0.0, 0.0], A_ub=np.vstack([X, -X]), b_ub=np.concatenate([lim, lim]),
+                     bounds=[(0, 1), (None, None), (None, None)])
+        assert lp.status == 0
+        assert r.task_scale == pytest.approx(lp.x[0], abs=1e-7)
+        if r.modified.any():
+            continue
+        assert np.linalg.norm(ARM.jacobian(q) @ r.qdot - r.task_scale * xdot) < 1e-8 * (1 + np.linalg.norm(xdot))
+        if r.task_scale == 1.0:
+            seen_full += 1
         else:
-            seen_infeasible += 1
-            assert r.infeasible and r.box_violation > 0
-        if not r.modified.any():
-            assert r.task_error < 1e-9  # the task keeps precedence over the boxes
-    assert seen_feasible > 10 and seen_infeasible > 10
+            seen_scaled += 1
+    assert seen_full > 10 and seen_scaled > 10
 
 
-def test_clip_policy_respects_boxes():
-    q = ARM.random_configuration(11)
-    r = PNS(ARM, velocity_limits=True, infeasible_policy="clip").step(q, np.full(6, 3.0))
-    assert r.infeasible and "clipped" in r.qp_status
-    assert np.all(np.abs(r.qdot) <= ARM.velocity_limit + 1e-12)
+def test_envelope_needs_a_period_and_checks_its_inputs():
+    q, xdot = ARM.random_configuration(11), np.full(6, 3.0)
+    with pytest.raises(ValueError, match="need the control period"):
+        PNS(ARM, acceleration_limits=True).step(q, xdot)
+    with pytest.raises(ValueError, match="dt"):
+        PNS(ARM).step(q, xdot, dt=0.0)
+    with pytest.raises(ValueError, match="qdot_prev"):
+        PNS(ARM).step(q, xdot, qdot_prev=np.full(8, np.nan), dt=1e-3)
+    with pytest.raises(ValueError, match="qdot_prev"):
+        PNS(ARM).step(q, xdot, qdot_prev=np.zeros(8))  # without dt
+    r = PNS.paper(ARM).step(q, xdot, dt=1e-3)  # the paper's method by name: no envelope
+    assert r.envelope == "" and r.task_scale == 1.0 and np.abs(r.qdot).max() > ARM.velocity_limit.max()
 
 
 def test_qp_solver_objects_are_reused_across_steps():
@@ -289,7 +301,7 @@ def test_bad_step_input_raises_value_error_naming_it(kwargs, match):
         (dict(epsilon=float("nan")), "epsilon"),
         (dict(frame="nope"), "unknown frame"),
         (dict(velocity_limits=[-1.0] * 8), "velocity limits"),
-        (dict(infeasible_policy="panic"), "infeasible_policy"),
+        (dict(acceleration_limits=[0.0] * 8), "acceleration limits"),
         (dict(max_rows=3), "max_rows"),
     ],
 )

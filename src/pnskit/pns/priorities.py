@@ -203,8 +203,25 @@ def _max_scale_lp(X, box, A_eq, b_eq, A_in, b_in) -> np.ndarray | None:
 
 
 def _least_squares(box, M, c, weights, zr, qp, A_eq, b_eq, A_in, b_in, A_extra, b_extra, fallback):
-    """Stage 3 of the module doc: rows then task in least squares, within the box."""
+    """Stage 3 of the module doc: rows then task in least squares, within the box.
+
+    First with the rows as hard constraints (they usually fit the box once the task no longer
+    has to: the task alone is then solved in least squares); if that is infeasible, rows and
+    task are weighted (rows first)."""
     m = M.shape[1]
+    H0 = M.T @ M + CRITERION_WEIGHT * np.diag(weights * weights)
+    g0 = -(M.T @ c) - CRITERION_WEIGHT * (weights * zr)
+    scale0 = max(1.0, float(np.abs(H0).max()))
+    C_rows, lo_rows, up_rows = [np.eye(m)], [box.lower], [box.upper]
+    if A_in is not None:
+        C_rows.append(A_in)
+        lo_rows.append(b_in)
+        up_rows.append(np.full(len(b_in), _BIG))
+    sol = qp.solve(H0 / scale0, g0 / scale0, A_eq, b_eq, np.vstack(C_rows), _finite(np.concatenate(lo_rows)),
+                   _finite(np.concatenate(up_rows)))
+    tol = _tol(box)
+    if not sol.infeasible and np.isfinite(sol.t).all() and _feasible(sol.t, box, A_eq, b_eq, A_in, b_in, 1e3 * tol):
+        return box.clip(sol.t), sol.iterations
     rows_A = [a for a in (A_eq, A_extra) if a is not None]
     rows_b = [b for b in (b_eq, b_extra) if b is not None]
     H = M.T @ M + CRITERION_WEIGHT * np.diag(weights * weights)
@@ -233,6 +250,7 @@ def _least_squares(box, M, c, weights, zr, qp, A_eq, b_eq, A_in, b_in, A_extra, 
         up = np.concatenate([up, np.full(n_in, _BIG)])
     # Scale to unit curvature: the row weight would otherwise dominate ProxQP's tolerances.
     scale = max(1.0, float(np.abs(Hx).max()))
+    it0 = sol.iterations
     sol = qp.solve(Hx / scale, gx / scale, None, None, C, _finite(lo), _finite(up))
     qdot = sol.t[:m] if not sol.infeasible and np.isfinite(sol.t).all() else fallback
-    return box.clip(qdot), sol.iterations
+    return box.clip(qdot), it0 + sol.iterations

@@ -670,7 +670,7 @@ class PNS:
         if not kept:
             return None, None, _NO_LABELS, tuple(dropped), tuple(reasons), forced, None
         exact = _forced_rows(A_rows, b, hard, labels, {labels[j] for j in kept}) if any(hard) else ()
-        if len(kept) == len(b):
+        if len(kept) == len(b) and kept == sorted(kept):
             A_t, b_t = AN, b - A.dot(qp_)
             enforced = (A, b, exact)
         else:
