@@ -1,0 +1,118 @@
+"""Seeded random-task fuzz of the safety envelope (issue: commands a real arm can execute).
+
+≥ 500 short runs through the Planner at 1 kHz: starts uniform in the limits, exact members of
+every COMPLETE family and Table 1 branch, the home pose, starts inside joint-limit zones; tasks
+constant twists up to 0.1 m/s and 0.5 rad/s, lines, circles and pose targets (closed loop);
+solvers with and without avoidance, joint limits, configuration control, weights. Every step
+of every run: |q̇| ≤ v, |q̈| ≤ a (consecutive logged q̇, the first from rest), q in the limits,
+all finite. The oracle is independent of the solver: the log and the arm's limits only.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pnskit import PNS, ConfigurationControl, JointLimits, load_arm
+from pnskit.planner import Circle, Planner, PoseTarget, StraightLine
+from pnskit.singularity import COMPLETE, PUBLISHED
+
+ARM = load_arm()
+RUNS = 520
+STEPS = 60  # 0.06 s at 1 kHz per run: 520 runs stay within the suite's time budget
+
+
+def _starts(rng, n):
+    home = np.zeros(8)
+    home[1] = 0.3
+    members = [m.sample(1, rng)[0] for m in (*COMPLETE, *PUBLISHED) for _ in range(2)]
+    out = []
+    for i in range(n):
+        kind = i % 4
+        if kind == 0:
+            q = ARM.random_configuration(rng)
+        elif kind == 1:
+            q = members[i % len(members)].copy()
+        elif kind == 2:
+            q = home.copy()
+        else:  # inside a joint-limit zone
+            q = ARM.random_configuration(rng)
+            j = rng.integers(8)
+            q[j] = (ARM.lower[j] if rng.random() < 0.5 else ARM.upper[j]) + rng.uniform(-0.05, 0.05) * (
+                1 if q[j] < 0 else -1)
+        out.append(np.clip(q, ARM.lower, ARM.upper))
+    return out
+
+
+def _task(rng, q0, i):
+    M = ARM.placement(q0)
+    kind = i % 4
+    if kind == 0:
+        v = rng.normal(size=3)
+        v *= rng.uniform(0.0, 0.1) / np.linalg.norm(v)
+        w = rng.normal(size=3)
+        w *= rng.uniform(0.0, 0.5) / np.linalg.norm(w)
+        xd = np.r_[v, w]
+        return (lambda t, xd=xd: xd), STEPS / 1000.0
+    if kind == 1:
+        return StraightLine(duration=0.06, start=M, end=M.translation + rng.normal(size=3) * 0.01, gain=20.0,
+                            profile="constant"), None
+    if kind == 2:
+        return Circle(duration=0.06, start=M, centre=M.translation + rng.normal(size=3) * 0.02, gain=20.0), None
+    goal = ARM.placement(np.clip(q0 + rng.normal(size=8) * 0.1, ARM.lower, ARM.upper))
+    return PoseTarget(duration=0.06, goal=goal, gain=5.0), None
+
+
+def _solver(rng, i, q0):
+    kind = i % 5
+    if kind == 0:
+        return PNS(ARM)
+    if kind == 1:
+        return PNS(ARM, avoid_singularities=True)
+    if kind == 2:
+        return PNS(ARM, constraints=[JointLimits(ARM, zone=0.1, dt=1e-3)], avoid_singularities=True)
+    if kind == 3:
+        return PNS(ARM, preferences=[ConfigurationControl(ARM, q_pref=ARM.neutral(), gain=0.5)],
+                   constraints=[JointLimits(ARM, zone=0.2)], weights=rng.uniform(0.3, 3.0, 8))
+    return PNS(ARM, avoid_singularities=True, weights=rng.uniform(0.3, 3.0, 8),
+               preferences=[ConfigurationControl(ARM, q_pref=q0, gain=1.0)])
+
+
+def _check(log):
+    v, a = ARM.velocity_limit, ARM.acceleration_limit
+    assert np.isfinite(log.q).all() and np.isfinite(log.qdot).all()
+    assert np.all(np.abs(log.qdot) <= v * (1 + 1e-12) + 1e-15)
+    qdd = np.diff(np.vstack([np.zeros(8), log.qdot]), axis=0) * 1000.0  # from rest, consecutive q̇
+    assert np.all(np.abs(qdd) <= a * (1 + 1e-9) + 1e-9)
+    q_next = log.q + 1e-3 * log.qdot
+    assert np.all(q_next >= ARM.lower - 1e-12) and np.all(q_next <= ARM.upper + 1e-12)
+
+
+@pytest.mark.parametrize("chunk", range(4))
+def test_envelope_holds_on_random_tasks(chunk):
+    rng = np.random.default_rng(1000 + chunk)
+    n = RUNS // 4
+    exact = total = 0
+    for i, q0 in enumerate(_starts(rng, n)):
+        twist, duration = _task(rng, q0, i)
+        log = Planner(ARM, _solver(rng, i, q0), monitor=None, max_delay=0.0).run(q0, twist, duration=duration)
+        _check(log)
+        exact += int(np.sum(log.task_error <= 1e-6))
+        total += len(log)
+    assert exact / total > 0.5  # the path is kept (at the reported scale) on most steps
+
+
+def test_a_start_outside_the_limits_is_a_clear_error():
+    q = ARM.neutral()
+    q[4] = 3.0  # EL beyond +150°
+    with pytest.raises(ValueError, match="EL=3"):
+        Planner(ARM, PNS(ARM)).run(q, lambda t: np.zeros(6), duration=0.01)
+
+
+def test_log_load_of_a_non_log_names_the_file(tmp_path):
+    from pnskit.planner import Log
+
+    bad = tmp_path / "notes.npz"
+    bad.write_text("not a log")
+    with pytest.raises(ValueError, match="notes.npz"):
+        Log.load(bad)
