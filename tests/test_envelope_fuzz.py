@@ -78,13 +78,13 @@ def _solver(rng, i, q0):
                preferences=[ConfigurationControl(ARM, q_pref=q0, gain=1.0)])
 
 
-def _check(log):
+def _check(log, dt=1e-3):
     v, a = ARM.velocity_limit, ARM.acceleration_limit
     assert np.isfinite(log.q).all() and np.isfinite(log.qdot).all()
     assert np.all(np.abs(log.qdot) <= v * (1 + 1e-12) + 1e-15)
-    qdd = np.diff(np.vstack([np.zeros(8), log.qdot]), axis=0) * 1000.0  # from rest, consecutive q̇
+    qdd = np.diff(np.vstack([np.zeros(8), log.qdot]), axis=0) / dt  # from rest, consecutive q̇
     assert np.all(np.abs(qdd) <= a * (1 + 1e-9) + 1e-9)
-    q_next = log.q + 1e-3 * log.qdot
+    q_next = log.q + dt * log.qdot
     assert np.all(q_next >= ARM.lower - 1e-12) and np.all(q_next <= ARM.upper + 1e-12)
 
 
@@ -116,3 +116,49 @@ def test_log_load_of_a_non_log_names_the_file(tmp_path):
     bad.write_text("not a log")
     with pytest.raises(ValueError, match="notes.npz"):
         Log.load(bad)
+
+
+def test_avoidance_with_the_envelope_keeps_d_and_the_ratio_on_random_approaches():
+    """Lines of E built by integrating the pseudo-inverse backwards from a random member of each
+    COMPLETE family (so the paper's method provably walks into it at T/2): with the default
+    avoidance, runs that start outside d_safe keep min d ≥ 0.9 d_circ and σ_min/σ_max ≥ r_min
+    (to 1e-3), inside the envelope."""
+    from pnskit.avoidance import DEFAULT_D_CIRC, DEFAULT_D_SAFE, DEFAULT_RATIO_MIN, SingularityDistance
+    from pnskit.planner.scenarios import straight_line_through
+
+    sd = SingularityDistance()
+    rng = np.random.default_rng(7)
+    runs = approached = 0
+    for fam in COMPLETE:
+        for _ in range(15):
+            p = fam.sample(1, rng)[0]
+            free = [i for i in range(8) if i not in set(getattr(fam, "subspace_indices", range(8)))]
+            p[free] = rng.uniform(ARM.lower[free] + 0.3, ARM.upper[free] - 0.3)
+            p[1] = 0.3
+            sv = ARM.singular_values(p)
+            if not (sv[-1] < 1e-9 * sv[0] and np.all(p > ARM.lower + 0.1) and np.all(p < ARM.upper - 0.1)):
+                continue  # still a member (numerically singular) and inside the limits
+            U, sv, _ = np.linalg.svd(ARM.jacobian(p))
+            L = U[:3, sv < 1e-9 * sv[0]]  # linear parts of the lost directions
+            d = rng.normal(size=3)
+            d -= L @ np.linalg.lstsq(L, d, rcond=None)[0] if L.size else 0.0
+            try:
+                q0, line = straight_line_through(ARM, p, d, speed=0.1, duration=4.0)
+            except ValueError:
+                continue  # the start leaves the limits
+            if sd(q0)[1] > DEFAULT_D_SAFE:
+                break
+        else:
+            continue
+        line.gain = 20.0
+        # 250 Hz keeps the runs short; the envelope and the guard use the planner's period
+        plain = Planner(ARM, PNS.paper(ARM), monitor=sd, rate=250.0).run(q0, line)
+        approached += int(plain.distance.min() < DEFAULT_D_CIRC)
+        log = Planner(ARM, PNS(ARM, avoid_singularities=True, avoidance_options={"dt": 4e-3}), monitor=sd,
+                      rate=250.0, max_delay=2.0).run(q0, line)
+        _check(log, dt=4e-3)
+        assert log.distance.min() >= 0.9 * DEFAULT_D_CIRC, fam.name
+        assert log.sigma_ratio.min() >= DEFAULT_RATIO_MIN * (1 - 1e-3), fam.name
+        runs += 1
+    assert runs >= len(COMPLETE) // 2
+    assert approached >= 0.7 * runs  # the approaches are real: the paper's method crosses d_circ

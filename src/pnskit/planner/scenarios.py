@@ -63,6 +63,10 @@ class Scenario:
         return self.reference.duration
 
 
+class _StepCollapse(Exception):
+    """The backward integration's step size collapsed (internal)."""
+
+
 def straight_line_through(
     arm: Arm, q_sing, direction, speed: float = 0.1, duration: float = 4.0, frame: str = "E"
 ) -> tuple[np.ndarray, StraightLine]:
@@ -86,12 +90,32 @@ def straight_line_through(
     if lost.size and np.abs(lost.T @ xdot).max() > 1e-9 * np.linalg.norm(xdot):
         raise ValueError("direction is not in the range of J(q_sing): no bounded solution passes q_sing")
 
+    evaluations = [0]
+
     def backwards(_t, q):
+        evaluations[0] += 1
+        if evaluations[0] > 20_000:  # the step size collapsed: a singular set is in the way
+            raise _StepCollapse
         return -(np.linalg.pinv(arm._jacobian_unchecked(q, fid), rcond=1e-10) @ xdot)
 
-    sol = solve_ivp(backwards, (0.0, duration / 2), qs, rtol=1e-10, atol=1e-12)
-    if not sol.success:  # pragma: no cover - scipy failure
-        raise RuntimeError(f"backward integration failed: {sol.message}")
+    def meets_another_singularity(t, q):  # terminal event: J⁺ẋ would blow up beyond here
+        if t < 1e-3:
+            return 1.0
+        sv = np.linalg.svd(arm._jacobian_unchecked(q, fid), compute_uv=False)
+        return sv[-1] / sv[0] - 1e-5
+
+    meets_another_singularity.terminal = True
+    try:
+        sol = solve_ivp(backwards, (0.0, duration / 2), qs, rtol=1e-10, atol=1e-12, events=meets_another_singularity)
+    except _StepCollapse:
+        raise ValueError("the backward pseudo-inverse path from q_sing does not leave the singular set "
+                         "(20,000 evaluations); choose another direction") from None
+    if sol.status == 1:
+        raise ValueError(f"the backward pseudo-inverse path from q_sing meets another singularity after "
+                         f"{sol.t[-1]:.3g} s (σ_min/σ_max < 1e-5); choose a shorter duration or another direction")
+    if not sol.success:  # the backward path met another singularity (the step size collapses)
+        raise ValueError(f"the backward pseudo-inverse path from q_sing meets another singularity "
+                         f"within {duration / 2:g} s ({sol.message}); choose a shorter duration or another direction")
     q0 = sol.y[:, -1].copy()
     if np.any(q0 < arm.lower) or np.any(q0 > arm.upper):
         raise ValueError("the constructed start lies outside the joint limits; choose a shorter duration")

@@ -1,0 +1,175 @@
+"""The envelope (speed, acceleration, position limits), the exact small LP and the priorities.
+
+Independent evidence: HiGHS for the LP, central differences for the guard's gradient, the
+limits themselves (never the solver's own bookkeeping) for the envelope.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.optimize import linprog
+
+from pnskit import PNS, ConditioningGuard, ConfigurationControl, Envelope, JointLimits, load_arm
+from pnskit.pns.small_lp import solve_small_lp
+from pnskit.singularity import COMPLETE
+
+ARM = load_arm()
+DT = 1e-3
+SINGULAR = np.vstack([m.sample(5, rng=i) for i, m in enumerate(COMPLETE)])
+
+
+# ------------------------------------------------------------------ the box
+def test_box_is_invariant_along_a_run_of_extreme_commands():
+    """Commands on the box's corners, run after run, never make the next box empty (braking distance)."""
+    env = Envelope(ARM)
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        q = ARM.random_configuration(rng)
+        qd = np.zeros(8)
+        for _ in range(400):
+            box = env.box(q, qd, DT)
+            assert box.consistent and np.all(box.lower <= box.upper)
+            qd = np.where(rng.random(8) < 0.5, box.lower, box.upper)  # bang-bang, the worst case
+            q = q + DT * qd
+            assert np.all(q >= ARM.lower - 1e-12) and np.all(q <= ARM.upper + 1e-12)
+
+
+def test_box_repairs_an_inconsistent_state_by_priority():
+    env = Envelope(ARM)
+    q = ARM.neutral()
+    qd = 3.0 * ARM.velocity_limit  # measured above the speed limit
+    box = env.box(q, qd, DT)
+    assert not box.consistent
+    assert np.all(box.upper <= ARM.velocity_limit + 1e-15)  # speed first, acceleration gives way
+
+
+def test_acceleration_limits_from_the_spec_and_defaults():
+    assert ARM.acceleration_limit.tolist() == [2.0, 0.5, 4.0, 4.0, 4.0, 4.0, 8.0, 8.0]
+    spec = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "robot-spec.md")
+    if os.path.exists(spec):  # the spec's column, read independently
+        rows = [ln for ln in open(spec, encoding="utf-8") if ln.startswith("| q")]
+        col = [float(r.split("|")[-2].split()[0]) for r in rows]
+        assert col == ARM.acceleration_limit.tolist()
+    other = load_arm(acceleration_limit=np.full(8, 3.0))
+    assert np.all(other.acceleration_limit == 3.0)
+    with pytest.raises(ValueError, match="acceleration_limit"):
+        load_arm(acceleration_limit=[1.0] * 7)
+    with pytest.raises(ValueError, match="positive"):
+        load_arm(acceleration_limit=[0.0] * 8)
+
+
+# ------------------------------------------------------------------ the LP
+def test_small_lp_matches_highs():
+    rng = np.random.default_rng(3)
+    checked = 0
+    for _ in range(300):
+        d = rng.integers(1, 5)
+        n = rng.integers(d + 1, 16)
+        G = rng.normal(size=(n, d))
+        h = rng.uniform(0.1, 2.0, n)
+        G = np.vstack([G, np.eye(d), -np.eye(d)])  # bounded
+        h = np.concatenate([h, np.full(2 * d, 3.0)])
+        c = rng.normal(size=d)
+        E = f = None
+        if d > 1 and rng.random() < 0.3:
+            E = rng.normal(size=(1, d))
+            f = np.array([rng.normal() * 0.1])
+        y = solve_small_lp(c, G, h, E, f)
+        ref = linprog(-c, A_ub=G, b_ub=h, A_eq=E, b_eq=f, bounds=[(None, None)] * d, method="highs")
+        if ref.status == 2:
+            assert y is None
+            continue
+        assert ref.status == 0 and y is not None
+        assert c @ y == pytest.approx(-ref.fun, abs=1e-8)
+        assert np.all(G @ y <= h + 1e-8)
+        checked += 1
+    assert checked > 200
+
+
+# ------------------------------------------------------------------ the guard
+def test_guard_gradient_matches_central_differences():
+    guard = ConditioningGuard(ARM)
+    rng = np.random.default_rng(4)
+    for _ in range(10):
+        q = ARM.random_configuration(rng)
+        r, g = guard.ratio_gradient(q)
+        fd = np.zeros(8)
+        for k in range(8):
+            e = np.zeros(8)
+            e[k] = 1e-6
+            s1, s0 = ARM.singular_values(q + e), ARM.singular_values(q - e)
+            fd[k] = (s1[-1] / s1[0] - s0[-1] / s0[0]) / 2e-6
+        np.testing.assert_allclose(g, fd, atol=1e-6)
+
+
+def test_guard_keeps_the_ratio_on_an_approach():
+    """A twist that drives the minimum-norm solution into L2: with the guard, σ_min/σ_max ≥ r_min."""
+    from pnskit.avoidance import straight_line_through_L2
+    from pnskit.planner import Planner
+
+    q0, line, duration = straight_line_through_L2(ARM)
+    line.gain = 100.0
+    guard = ConditioningGuard(ARM, ratio_min=0.02, dt=DT)
+    plain = Planner(ARM, PNS(ARM), monitor=None).run(q0, line, duration=duration)
+    guarded = Planner(ARM, PNS(ARM, constraints=[guard]), monitor=None).run(q0, line, duration=duration)
+    assert plain.sigma_ratio.min() < 0.01
+    assert guarded.sigma_ratio.min() >= 0.02 * (1 - 1e-3)
+
+
+# ------------------------------------------------------------------ the solver's envelope
+OPTIONS = (
+    {},
+    {"avoid_singularities": True},
+    {"constraints": [JointLimits(ARM, zone=0.2, dt=DT)]},
+    {"constraints": [JointLimits(ARM, zone=0.2)], "avoid_singularities": True},
+    {"preferences": [ConfigurationControl(ARM, q_pref=ARM.neutral(), gain=2.0)],
+     "weights": np.linspace(0.3, 3.0, 8)},
+)
+SOLVERS = [PNS(ARM, **kw) for kw in OPTIONS]
+
+
+@st.composite
+def states(draw):
+    """A consistent state: q inside the limits, q̇_prev inside the previous box (or at rest)."""
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    kind = draw(st.integers(0, 3))
+    if kind == 0:
+        q = ARM.random_configuration(rng)
+    elif kind == 1:
+        q = np.clip(SINGULAR[rng.integers(len(SINGULAR))], ARM.lower, ARM.upper)
+    elif kind == 2:
+        q = ARM.neutral()
+        q[1] = 0.3
+    else:  # at a limit
+        q = ARM.random_configuration(rng)
+        j = rng.integers(8)
+        q[j] = ARM.lower[j] if rng.random() < 0.5 else ARM.upper[j]
+    box = Envelope(ARM).box(q, np.zeros(8), DT)  # a q̇_prev that an earlier step could have sent
+    qd = box.lower + rng.random(8) * (box.upper - box.lower) if draw(st.booleans()) else np.zeros(8)
+    prev_q = q - DT * qd
+    if not (np.all(prev_q >= ARM.lower) and np.all(prev_q <= ARM.upper)):
+        qd = np.zeros(8)
+    xdot = rng.normal(size=6) * draw(st.sampled_from((0.0, 0.01, 0.1, 1.0, 1e3, 1e200)))
+    z_r = None if draw(st.booleans()) else rng.normal(size=8) * draw(st.sampled_from((0.1, 10.0)))
+    return q, qd, xdot, z_r, draw(st.integers(0, len(SOLVERS) - 1))
+
+
+@settings(max_examples=int(os.environ.get("ENVELOPE_EXAMPLES", 600)), deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(states())
+def test_every_step_meets_the_envelope_exactly(state):
+    q, qd, xdot, z_r, which = state
+    solver = SOLVERS[which]
+    r = solver.step(q, xdot, z_r, qdot_prev=qd, dt=DT)
+    v, a = ARM.velocity_limit, ARM.acceleration_limit
+    assert np.isfinite(r.qdot).all()
+    assert np.all(np.abs(r.qdot) <= v * (1 + 1e-12))
+    assert np.all(np.abs(r.qdot - qd) <= a * DT * (1 + 1e-12) + 1e-15)
+    q_next = q + DT * r.qdot
+    assert np.all(q_next >= ARM.lower - 1e-12) and np.all(q_next <= ARM.upper + 1e-12)
+    assert 0.0 <= r.task_scale <= 1.0
