@@ -1,0 +1,35 @@
+"""Simulated execution of plans: the arm in MuJoCo (optional extra ``pnskit[sim]``).
+
+Everything the planner computes is a kinematic set-point; this package runs
+those set-points on a dynamic arm before a real one sees them:
+
+* :class:`SimModel` — a MuJoCo model built from an arm's URDF (the bundled arm,
+  or any ``load_arm``/``load_robot`` arm), joints in Pinocchio's order, with
+  position/velocity servos whose total force is clamped at the URDF effort limits;
+* :class:`ServoGains` — the servo law and its stated gains;
+* :class:`MujocoPlant` — the :class:`pnskit.planner.plant.Plant` that steps it.
+
+Needs ``mujoco`` (``pip install "pnskit[sim]"``); ``import pnskit`` does not import it.
+"""
+
+from __future__ import annotations
+
+
+def _require_mujoco():
+    """The ``mujoco`` module, or an ImportError naming the extra that installs it."""
+    try:
+        import mujoco
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ImportError(
+            "pnskit.sim needs MuJoCo: pip install \"pnskit[sim]\" (or pip install \"mujoco>=3.2\")"
+        ) from exc
+    return mujoco
+
+
+_require_mujoco()
+
+from .model import SimModel, mujoco_urdf, urdf_path  # noqa: E402
+from .plant import MujocoPlant, SimulationError  # noqa: E402
+from .servo import ServoGains, effort_limits  # noqa: E402
+
+__all__ = ["MujocoPlant", "ServoGains", "SimModel", "SimulationError", "effort_limits", "mujoco_urdf", "urdf_path"]

@@ -1,0 +1,157 @@
+"""The MuJoCo plant: the planner's set-points executed on a dynamic arm.
+
+:class:`MujocoPlant` implements :class:`pnskit.planner.plant.Plant`. Each
+control period of length ``dt`` (a whole number ``n`` of MuJoCo steps of
+length ``h``) it runs ``n`` substeps; in substep ``j`` (time ``t_j = j h``
+into the period) the servos of :mod:`pnskit.sim.servo` track
+
+    q_ref = q_cmd − q̇_cmd (dt − t_j),     q̇_ref = q̇_cmd,
+
+the set-point line that reaches ``q_cmd`` at the end of the period. It
+returns the measured ``q`` and ``q̇`` at the end of the period, the actuator
+effort of the last substep (servo + gravity compensation, after the clamp at
+the effort limit) and which joints saturated in any substep.
+
+A simulation that blows up (MuJoCo's "bad qacc" warning, or a non-finite
+state) raises :class:`SimulationError` instead of MuJoCo's silent reset.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..planner.plant import PlantState
+from ..validation import as_vector
+from .model import SimModel
+
+__all__ = ["MujocoPlant", "SimulationError"]
+
+
+class SimulationError(RuntimeError):
+    """The simulation diverged (non-finite or huge accelerations)."""
+
+
+class MujocoPlant:
+    """A :class:`~pnskit.planner.plant.Plant` simulated in MuJoCo.
+
+    Args:
+        arm: the :class:`~pnskit.arm.Arm`.
+        sim: an already built :class:`~pnskit.sim.model.SimModel` of ``arm`` to reuse.
+        **kwargs: otherwise passed to :class:`~pnskit.sim.model.SimModel` (``urdf``, ``gains``,
+            ``effort_limit``, ``gravity`` (default on), ``gravity_compensation``,
+            ``timestep``, ``damping``, ``armature``).
+
+    Attributes:
+        sim: the :class:`SimModel`; model, data: MuJoCo's ``MjModel`` and ``MjData``.
+        effort_limit: (nq,) τ_max [N·m | N]; gains: the servo gains.
+        time: simulated time since the last :meth:`reset` [s].
+    """
+
+    def __init__(self, arm, sim: SimModel | None = None, **kwargs) -> None:
+        if sim is not None and (kwargs or sim.arm is not arm):
+            raise ValueError("pass either sim= (a SimModel of this arm) or SimModel keyword arguments, not both")
+        self.arm = arm
+        self.sim = sim if sim is not None else SimModel(arm, **kwargs)
+        self.model = self.sim.model
+        self.data = self.sim.make_data()
+        self.nq = arm.nq
+        self.effort_limit = self.sim.effort_limit.copy()
+        self.gains = self.sim.gains
+        self.time = 0.0
+        self._ready = False
+        from . import _require_mujoco
+
+        self._mj = _require_mujoco()
+        self._warn_badqacc = int(self._mj.mjtWarning.mjWARN_BADQACC)
+
+    def __repr__(self) -> str:
+        return (f"MujocoPlant({self.arm.model.name!r}, {self.gains.mode} servo, "
+                f"h={self.model.opt.timestep:g} s, gravity={'on' if self.sim.gravity else 'off'})")
+
+    # ----------------------------------------------------------- protocol
+    def reset(self, q0, qdot0=None) -> PlantState:
+        """Place the arm at ``q0`` [rad | m] with velocity ``qdot0`` (default 0), servos holding ``q0``."""
+        mj, sim = self._mj, self.sim
+        q0 = as_vector(q0, self.nq, "q0", self.arm.joint_names)
+        qdot0 = np.zeros(self.nq) if qdot0 is None else as_vector(qdot0, self.nq, "qdot0", self.arm.joint_names)
+        mj.mj_resetData(self.model, self.data)
+        sim.set_state(self.data, q0, qdot0)
+        self._set_ctrl(q0, qdot0)
+        mj.mj_forward(self.model, self.data)
+        self.time = 0.0
+        self._warnings = int(self.data.warning[self._warn_badqacc].number)
+        self._ready = True
+        return self._state(self._saturated_now())
+
+    def step(self, q_cmd, qdot_cmd, dt: float) -> PlantState:
+        """Advance ``dt`` [s] tracking ``q_cmd`` (end-of-period set-point) and ``qdot_cmd``.
+
+        Raises:
+            RuntimeError: :meth:`reset` was not called.
+            ValueError: wrong shapes or non-finite set-points (naming the argument), or
+                ``dt`` not a positive multiple of the MuJoCo timestep (within 1e-9 s).
+            SimulationError: the simulation diverged.
+        """
+        if not self._ready:
+            raise RuntimeError("call reset(q0) before step()")
+        q_cmd = as_vector(q_cmd, self.nq, "q_cmd", self.arm.joint_names)
+        qdot_cmd = as_vector(qdot_cmd, self.nq, "qdot_cmd", self.arm.joint_names)
+        n = self.substeps(dt)
+        mj, m, d = self._mj, self.model, self.data
+        h = m.opt.timestep
+        saturated = np.zeros(self.nq, dtype=bool)
+        for j in range(n):
+            self._set_ctrl(q_cmd - qdot_cmd * (dt - j * h), qdot_cmd)
+            mj.mj_step(m, d)
+            saturated |= self._saturated_now()  # forces of this substep (computed at its start)
+        self.time += n * h
+        if d.warning[self._warn_badqacc].number != self._warnings or not (
+                np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+            self._ready = False
+            raise SimulationError(f"the simulation diverged at t = {self.time:.4f} s (bad accelerations); "
+                                  "lower the gains or the timestep")
+        return self._state(saturated)
+
+    def substeps(self, dt: float) -> int:
+        """Number of MuJoCo steps in a control period ``dt`` [s] (ValueError unless a whole number)."""
+        try:
+            dt = float(dt)
+        except (TypeError, ValueError):
+            raise ValueError(f"dt must be a number of seconds, got {dt!r}") from None
+        h = self.model.opt.timestep
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+        n = int(round(dt / h))
+        if n < 1 or abs(n * h - dt) > 1e-9:
+            raise ValueError(f"dt = {dt!r} s is not a whole multiple of the MuJoCo timestep {h!r} s "
+                             "(within 1e-9 s); choose the planner rate or SimModel(timestep=...) to match")
+        return n
+
+    # ------------------------------------------------------- measurements
+    def end_position(self, frame: str | None = None) -> np.ndarray:
+        """(3,) world position [m] of the arm's end frame (or ``frame``) in the simulator, now."""
+        self._mj.mj_kinematics(self.model, self.data)
+        return self.sim.frame_placement(self.data, frame).translation.copy()
+
+    @property
+    def effort(self) -> np.ndarray:
+        """(nq,) actuator effort of the last substep [N·m | N] (after the clamp)."""
+        return self.data.qfrc_actuator[self.sim.dof_adr].copy()
+
+    # ------------------------------------------------------------ helpers
+    def _set_ctrl(self, q_ref: np.ndarray, qdot_ref: np.ndarray) -> None:
+        ctrl = self.data.ctrl
+        ctrl[self.sim.position_actuators] = q_ref
+        ctrl[self.sim.velocity_actuators] = qdot_ref
+
+    def _saturated_now(self) -> np.ndarray:
+        """Joints whose unclamped actuator force (servo + gravity compensation) exceeds τ_max."""
+        d, sim = self.data, self.sim
+        total = d.actuator_force[sim.position_actuators] + d.actuator_force[sim.velocity_actuators]
+        if sim.gravity_compensation:
+            total = total + d.qfrc_gravcomp[sim.dof_adr]
+        return np.abs(total) > self.effort_limit
+
+    def _state(self, saturated: np.ndarray) -> PlantState:
+        sim, d = self.sim, self.data
+        return PlantState(q=sim.q(d), qdot=sim.qdot(d), effort=self.effort, saturated=saturated)

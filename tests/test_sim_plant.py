@@ -1,0 +1,152 @@
+"""The MuJoCo plant: protocol, tracking of a slow regular joint path, effort clamp, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco", reason="pnskit.sim needs the optional extra pnskit[sim]")
+
+from pnskit.planner.plant import KinematicPlant, Plant, PlantState  # noqa: E402
+from pnskit.sim import MujocoPlant, ServoGains, SimulationError  # noqa: E402
+
+DT = 1e-3  # the planner's 1 kHz
+
+
+def _quintic_path(arm, seed=0, duration=2.0, amplitude=0.5):
+    """A slow regular joint-space path: quintic blend from q0 to q1 (zero speed and
+    acceleration at both ends); set-points (q_cmd, q̇_cmd) for the end of each period."""
+    rng = np.random.default_rng(seed)
+    span = np.where(np.array(arm.joint_types) == "prismatic", 0.2, 1.0)
+    q0 = np.clip(0.5 * arm.random_configuration(rng), arm.lower + 0.1 * span, arm.upper - 0.1 * span)
+    q1 = np.clip(q0 + amplitude * span * rng.uniform(-1, 1, arm.nq), arm.lower, arm.upper)
+    t = np.arange(1, int(round(duration / DT)) + 1) * DT
+    x = t / duration
+    s = 10 * x**3 - 15 * x**4 + 6 * x**5
+    sd = (30 * x**2 - 60 * x**3 + 30 * x**4) / duration
+    return q0, q0 + s[:, None] * (q1 - q0), sd[:, None] * (q1 - q0)
+
+
+def _run(plant, arm, q0, Q, QD):
+    plant.reset(q0)
+    err, ratio, sat = np.empty(len(Q)), 0.0, 0
+    for k, (q_cmd, qd_cmd) in enumerate(zip(Q, QD)):
+        st = plant.step(q_cmd, qd_cmd, DT)
+        err[k] = np.linalg.norm(plant.end_position() - arm.position(q_cmd))
+        ratio = max(ratio, float(np.max(np.abs(st.effort) / plant.effort_limit)))
+        sat += bool(st.saturated.any())
+    return err, ratio, sat, st
+
+
+@pytest.fixture(scope="module")
+def plant(arm):
+    return MujocoPlant(arm)
+
+
+def test_satisfies_the_plant_protocol(plant, arm):
+    assert isinstance(plant, Plant) and isinstance(KinematicPlant(arm.nq), Plant)
+    st = plant.reset(arm.neutral())
+    assert isinstance(st, PlantState)
+    for field in (st.q, st.qdot, st.effort, st.saturated):
+        assert field.shape == (arm.nq,)
+    assert st.saturated.dtype == bool
+    assert plant.effort_limit.shape == (arm.nq,) and plant.end_position().shape == (3,)
+    assert plant.model is plant.sim.model and plant.data is not None
+
+
+def test_reset_holds_the_pose_against_gravity(plant, arm):
+    q0 = np.array([0.3, 0.2, 0.6, 0.5, -0.9, 0.3, 0.7, 0.1])
+    st = plant.reset(q0)
+    assert np.allclose(st.q, q0) and np.allclose(st.qdot, 0)
+    for _ in range(500):
+        st = plant.step(q0, np.zeros(arm.nq), DT)
+    assert np.abs(st.q - q0).max() < 1e-6  # gravity compensation: no sag
+    assert np.abs(st.effort).max() > 1.0  # ... but it does hold a weight (TL carries the arm)
+    assert plant.time == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize("name,seed", [("rtr6", 0), ("rtr6", 1), ("ur5", 0), ("panda", 0)])
+def test_slow_regular_path_tracks_the_kinematic_one_within_1mm(request, name, seed):
+    arm = request.getfixturevalue(name)
+    plant = MujocoPlant(arm)  # gravity on, default servo
+    q0, Q, QD = _quintic_path(arm, seed)
+    err, ratio, sat, st = _run(plant, arm, q0, Q, QD)
+    assert err.max() < 1e-3, f"E off the kinematic path by {err.max() * 1e3:.3f} mm"
+    assert sat == 0 and ratio < 1.0
+    assert np.abs(st.q - Q[-1]).max() < 1e-3
+
+
+def test_kinematic_plant_is_the_set_point(arm):
+    p = KinematicPlant(arm.nq)
+    q0, Q, QD = _quintic_path(arm)
+    st = p.reset(q0)
+    assert np.array_equal(st.q, q0) and not st.saturated.any()
+    st = p.step(Q[0], QD[0], DT)
+    assert np.array_equal(st.q, Q[0]) and np.array_equal(st.qdot, QD[0]) and not st.effort.any()
+
+
+def test_effort_is_clamped_at_the_urdf_limits(plant, arm):
+    q0 = np.array([0.0, 0.3, 0.5, 0.5, -0.8, 0.3, 0.7, 0.0])
+    plant.reset(q0)
+    span = np.where(np.array(arm.joint_types) == "prismatic", 0.2, 1.0)
+    seen = np.zeros(arm.nq, dtype=bool)
+    for _ in range(20):  # a huge step of the set-point
+        st = plant.step(q0 + span, np.zeros(arm.nq), DT)
+        assert (np.abs(st.effort) <= plant.effort_limit * (1 + 1e-12)).all()
+        at_limit = np.isclose(np.abs(st.effort), plant.effort_limit, rtol=1e-9)
+        assert not (at_limit & ~st.saturated).any()  # at the limit ⇒ flagged
+        seen |= st.saturated
+    assert seen[:5].all()  # the positioning joints (large inertia, large gains) saturate
+    assert np.allclose(plant.effort_limit, [150, 800, 150, 100, 100, 50, 30, 30])
+
+
+def test_gravity_compensation_is_inside_the_clamp(arm):
+    plant = MujocoPlant(arm, effort_limit=np.full(arm.nq, 1.0))  # too weak to hold the arm
+    q0 = np.array([0.0, 0.3, 0.5, 0.5, -0.8, 0.3, 0.7, 0.0])
+    plant.reset(q0)
+    for _ in range(50):
+        st = plant.step(q0, np.zeros(arm.nq), DT)
+        assert (np.abs(st.effort) <= 1.0 + 1e-12).all()
+    assert st.saturated[arm.joint_index("TL")]  # the lift cannot carry the arm with 1 N
+    assert st.q[arm.joint_index("TL")] < q0[arm.joint_index("TL")] - 1e-3  # ... and sags
+
+
+def test_velocity_servo_and_gravity_off(arm):
+    q0, Q, QD = _quintic_path(arm, amplitude=0.2)
+    plant = MujocoPlant(arm, gains=ServoGains.from_bandwidth(arm, mode="velocity"), gravity=False)
+    err, _, sat, _ = _run(plant, arm, q0, Q[:500], QD[:500])
+    assert np.allclose(plant.model.opt.gravity, 0) and sat == 0
+    assert err.max() < 5e-3  # no position feedback: drift, but small over 0.5 s
+
+
+def test_bad_input_is_named(plant, arm):
+    q0 = arm.neutral()
+    fresh = MujocoPlant(arm, sim=plant.sim)
+    with pytest.raises(RuntimeError, match="reset"):
+        fresh.step(q0, np.zeros(arm.nq), DT)
+    plant.reset(q0)
+    with pytest.raises(ValueError, match="q_cmd"):
+        plant.step(np.full(arm.nq, np.nan), np.zeros(arm.nq), DT)
+    with pytest.raises(ValueError, match="qdot_cmd"):
+        plant.step(q0, np.zeros(arm.nq - 1), DT)
+    with pytest.raises(ValueError, match="q_cmd"):
+        plant.step(q0[:3], np.zeros(arm.nq), DT)
+    with pytest.raises(ValueError, match="qdot0"):
+        plant.reset(q0, np.full(arm.nq, np.inf))
+    with pytest.raises(ValueError, match="multiple"):
+        plant.step(q0, np.zeros(arm.nq), 1.2e-3 + 1e-7)
+    with pytest.raises(ValueError, match="dt"):
+        plant.step(q0, np.zeros(arm.nq), -1e-3)
+    assert plant.substeps(1e-3) == 2 and plant.substeps(1e-3 + 5e-10) == 2
+    with pytest.raises(ValueError, match="not both"):
+        MujocoPlant(arm, sim=plant.sim, gravity=False)
+
+
+def test_divergence_raises_instead_of_a_silent_reset(arm, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT in the working directory
+    stiff = ServoGains(kp=np.full(arm.nq, 1e9), kv=np.full(arm.nq, 1e3))
+    plant = MujocoPlant(arm, gains=stiff, effort_limit=np.full(arm.nq, 1e12), timestep=1e-3)
+    plant.reset(arm.neutral() + 0.1)
+    with pytest.raises(SimulationError, match="diverged"):
+        for _ in range(2000):
+            plant.step(arm.neutral() + 0.5, np.zeros(arm.nq), DT)
