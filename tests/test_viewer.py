@@ -361,3 +361,53 @@ def test_viewer_needs_visual_source_and_sane_scales(arm):
         ArmViewer(arm, serve=False, distance_scale=float("nan"))
     with pytest.raises(ValueError, match="centre"):
         ArmViewer(arm, serve=False, centre=[0.0, 0.0])
+
+
+# ------------------------------------------------------------------- ghost
+def _visible(viewer, path):
+    """The last ``visible`` property set on a node."""
+    props = [_unpack(p) for p in _node(viewer, path).properties]
+    return [p["value"] for p in props if p["property"] == "visible"][-1]
+
+
+def test_replay_with_a_translucent_ghost_of_another_run(arm):
+    viewer = ArmViewer(arm, serve=False)
+    t, Q = _trajectory(30)
+    t_g = np.linspace(0.0, 2.0, 12)  # the ghost has its own times
+    Q_g = Q[np.linspace(0, len(Q) - 1, 12).round().astype(int)] + 0.05
+    viewer.replay(t, Q, ghost={"t": t_g, "q": Q_g})
+    vm = viewer.visual_model
+    g = vm.geometryObjects[3]
+    # the ghost's visuals exist and are translucent
+    obj = _unpack(_node(viewer, f"meshcat/pnskit/ghost/visuals/{g.name}").object)
+    material = obj["object"]["materials"][0]
+    assert material["transparent"] and material["opacity"] == pytest.approx(0.35)
+    clips = {a["path"]: a["clip"] for a in _animation(viewer)["animations"]}
+    main = {tr["name"]: tr for tr in clips[f"/meshcat/pnskit/arm/visuals/{g.name}"]["tracks"]}
+    ghost = {tr["name"]: tr for tr in clips[f"/meshcat/pnskit/ghost/visuals/{g.name}"]["tracks"]}
+    assert len(main[".position"]["keys"]) == len(t) and len(ghost[".position"]["keys"]) == len(t_g)
+    fps = clips[f"/meshcat/pnskit/ghost/visuals/{g.name}"]["fps"]
+    assert np.allclose([k["time"] / fps for k in ghost[".position"]["keys"]], t_g)
+    # independent: the ghost's placement at a middle sample is Pinocchio's at Q_g
+    i = 5
+    vd, data = vm.createData(), arm.model.createData()
+    pin.forwardKinematics(arm.model, data, Q_g[i])
+    pin.updateGeometryPlacements(arm.model, data, vm, vd)
+    assert np.allclose(ghost[".position"]["keys"][i]["value"], vd.oMg[vm.getGeometryId(g.name)].translation, atol=1e-6)
+    assert _node(viewer, "meshcat/pnskit/ghost_path/line").object is not None
+    # a later replay without a ghost hides it; a log object and a (t, q) tuple work too
+    viewer.replay(t, Q)
+    assert _visible(viewer, "meshcat/pnskit/ghost") is False
+    viewer.replay(SimpleNamespace(t=t, q=Q), ghost=(t_g, Q_g))
+    assert _visible(viewer, "meshcat/pnskit/ghost") is True
+
+
+@pytest.mark.parametrize("ghost,colour", [
+    ({"t": np.linspace(0, 1, 5), "q": np.zeros((5, 7))}, (0.5, 0.5, 0.5, 0.3)),  # wrong width
+    (np.zeros((5, 8)), (0.5, 0.5, 0.5, 0.3)),  # an array alone has no times
+    ({"t": np.linspace(0, 1, 5), "q": np.zeros((5, 8))}, (0.5, 0.5, 2.0, 0.3)),  # colour out of range
+])
+def test_replay_rejects_a_bad_ghost(viewer, ghost, colour):
+    t, Q = _trajectory(5)
+    with pytest.raises(ValueError):
+        viewer.replay(t, Q, ghost=ghost, ghost_colour=colour)

@@ -6,6 +6,9 @@ Scene layout (meshcat paths under ``/meshcat/<root>``)::
     marker               sphere at the end frame E, coloured by nearness
     ellipsoid            manipulability ellipsoid at E (translational J Jᵀ)
     path                 polyline of E along a replay
+    ghost/visuals/…      a second, translucent arm replaying another run
+                         (e.g. the kinematic plan beside its simulated execution)
+    ghost_path           polyline of the ghost's E
     gallery/<label>/…    one arm per singular manifold, side by side
 
 The root node is translated by ``-centre`` so that meshcat's orbit camera
@@ -126,12 +129,12 @@ class ArmViewer:
         self.display(q0)
 
     # ----------------------------------------------------------------- setup
-    def _add_robot(self, name: str, parent):
+    def _add_robot(self, name: str, parent, colour=None):
         from pinocchio.visualize import MeshcatVisualizer
 
         robot = MeshcatVisualizer(self.arm.model, visual_model=self.visual_model, collision_model=None)
         robot.initViewer(viewer=parent)
-        robot.loadViewerModel(rootNodeName=name)
+        robot.loadViewerModel(rootNodeName=name, visual_color=colour)
         self._robots[name] = robot
         return robot
 
@@ -162,7 +165,8 @@ class ArmViewer:
         self.vis["/Cameras/default/rotated/<object>"].set_property("position", [p[0], p[2], -p[1]])
 
     def show(self, name: str, visible: bool = True) -> None:
-        """Show or hide a part of the scene: ``arm``, ``marker``, ``ellipsoid``, ``path``, ``gallery``."""
+        """Show or hide a part of the scene: ``arm``, ``marker``, ``ellipsoid``, ``path``,
+        ``ghost``, ``ghost_path``, ``gallery``."""
         self.root[name].set_property("visible", bool(visible))
 
     # --------------------------------------------------------------- drawing
@@ -248,6 +252,8 @@ class ArmViewer:
         max_frames: int = 300,
         play: bool = True,
         repetitions: int = 1,
+        ghost=None,
+        ghost_colour: Sequence[float] = (0.55, 0.6, 0.7, 0.35),
     ) -> Trajectory:
         """Animate a trajectory with meshcat's animation controls.
 
@@ -262,15 +268,29 @@ class ArmViewer:
             max_frames: keyframes kept (uniform subsample, last sample kept);
                 playback time equals the log's time.
             play, repetitions: passed to meshcat.
+            ghost: a second run shown by a translucent arm in the same animation,
+                each at its own times: a log (``t``, ``q``), a mapping with those
+                keys, a :class:`Trajectory` or a ``(t, q)`` tuple — e.g. ``viewer.replay(simulated_log,
+                ghost=kinematic_log)`` shows a simulated execution with its plan
+                as the ghost. Its E path is drawn as ``ghost_path`` when ``path``.
+                ``None`` hides the ghost of an earlier replay.
+            ghost_colour: RGBA in [0, 1] of the ghost (alpha < 1: translucent).
 
         Returns:
-            The validated :class:`Trajectory`.
+            The validated :class:`Trajectory` (of the main run).
         """
         from meshcat.animation import Animation
 
         traj = as_trajectory(t, q, nq=self.arm.nq, distance=distance, singular_values=singular_values)
         if max_frames < 1:
             raise ValueError(f"max_frames must be ≥ 1, got {max_frames}")
+        ghost_traj = None
+        if ghost is not None:
+            ghost_traj = (as_trajectory(*ghost, nq=self.arm.nq) if isinstance(ghost, tuple)
+                          else as_trajectory(ghost, nq=self.arm.nq))
+            ghost_colour = as_vector(ghost_colour, 4, "ghost_colour")
+            if ((ghost_colour < 0) | (ghost_colour > 1)).any():
+                raise ValueError(f"ghost_colour must be RGBA in [0, 1], got {ghost_colour.tolist()}")
         N = len(traj)
         idx = np.unique(np.linspace(0, N - 1, min(N, max_frames)).round().astype(int))
         dist = traj.distance if traj.distance is not None else self._default_distance(traj.q)
@@ -302,9 +322,44 @@ class ArmViewer:
                         e.set_property("scale", "vector3", [float(x) for x in radii])
         finally:
             robot.viewer = real_viewer
+        self._replay_ghost(anim, ghost_traj, ghost_colour, max_frames, fps, path)
         self.display(traj.q[0], float(dist[0]))
         self.vis.set_animation(anim, play=play, repetitions=repetitions)
         return traj
+
+    def _replay_ghost(self, anim, traj: Trajectory | None, colour, max_frames: int, fps: float, path: bool) -> None:
+        """Keyframes of the translucent ghost arm (hidden when ``traj`` is None)."""
+        if traj is None:
+            if "ghost" in self._robots:
+                self.show("ghost", False)
+                self.show("ghost_path", False)
+            return
+        key = "ghost"
+        ghost = self._robots.get(key)
+        rgba = [float(c) for c in colour]
+        if ghost is None or getattr(ghost, "_pnskit_colour", None) != rgba:
+            self.root[key].delete()
+            ghost = self._add_robot(key, self.root, colour=rgba)
+            ghost._pnskit_colour = rgba
+        self.show(key, True)
+        N = len(traj)
+        if path and N >= 2:
+            E = np.array([self.arm.position(qi) for qi in traj.q])
+            rgb = int(round(rgba[0] * 255)) << 16 | int(round(rgba[1] * 255)) << 8 | int(round(rgba[2] * 255))
+            self.draw_path(E, name="ghost_path", colour=rgb)
+            self.show("ghost_path", True)
+        else:
+            self.show("ghost_path", False)
+        idx = np.unique(np.linspace(0, N - 1, min(N, max_frames)).round().astype(int))
+        real_viewer = ghost.viewer
+        try:
+            for i in idx:
+                with anim.at_frame(self.root, float((traj.t[i] - traj.t[0]) * fps)) as f:
+                    ghost.viewer = f
+                    ghost.display(traj.q[i])
+        finally:
+            ghost.viewer = real_viewer
+        ghost.display(traj.q[0])
 
     # --------------------------------------------------------------- gallery
     def show_gallery(self, entries=None, spacing: float = 1.5, columns: int = 5,
@@ -329,7 +384,7 @@ class ArmViewer:
             raise ValueError("the gallery has no entries")
         if columns < 1:
             raise ValueError(f"columns must be ≥ 1, got {columns}")
-        for name in ("arm", "marker", "ellipsoid", "path"):
+        for name in ("arm", "marker", "ellipsoid", "path", "ghost", "ghost_path"):
             self.show(name, False)
         gal = self.root["gallery"]
         n = len(entries)
