@@ -1,0 +1,150 @@
+"""Plans executed on the dynamic arm: scenarios and seeded random tasks × methods in MuJoCo.
+
+Each run is planned twice with the same solver and reference: on the default
+(kinematic) plant and on ``MujocoPlant(arm)`` (gravity on, default servo:
+PD + velocity feed-forward + gravity compensation, 10 Hz, ζ = 1, clamped at
+the URDF effort limits; see ``pnskit.sim.servo``). The plant is wrapped in a
+recorder, so the metrics use the plant protocol only:
+
+* E path err: max ‖E_sim(t) − E_plan(t)‖ [mm], E measured in the simulator
+  against E of the kinematic run at the same time;
+* E track err: max ‖E_sim(t) − p_d(t)‖ [mm] against the reference (kinematic: the log's);
+* saturated: share of control periods in which an actuator was at its effort limit;
+* max |τ|/τmax: largest actuator effort over its limit;
+* finite: the simulated run finished with a finite state (no divergence).
+
+Needs the planner's ``plant=`` keyword; without it the script says so and exits.
+Run: .venv/bin/python benchmarks/bench_sim.py [SCENARIOS] [METHODS] [N_RANDOM]
+Writes benchmarks/results/bench_sim.{json,md}.
+"""
+
+from __future__ import annotations
+
+import inspect
+import sys
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from rich.progress import track
+
+import pnskit
+from pnskit.planner import Planner, StraightLine
+from pnskit.planner.scenarios import SCENARIOS, TRACKING_GAIN, make_scenario, make_solver
+from _common import write_results
+
+RANDOM_METHODS = ("pinv", "dls", "pns")
+
+
+@dataclass
+class Run:
+    """One planning task: a start, a reference of E and a solver factory (a fresh solver per execution)."""
+
+    name: str
+    method: str
+    q0: np.ndarray
+    reference: object
+    make_solver: Callable[[], object]
+
+
+class RecordingPlant:
+    """A plant that records every state the wrapped plant returns (and E measured in it)."""
+
+    def __init__(self, plant) -> None:
+        self.plant = plant
+        self.states, self.end = [], []
+
+    def _keep(self, state):
+        self.states.append(state)
+        self.end.append(self.plant.end_position())
+        return state
+
+    def reset(self, q0, qdot0=None):
+        self.states, self.end = [], []
+        return self._keep(self.plant.reset(q0, qdot0))
+
+    def step(self, q_cmd, qdot_cmd, dt):
+        return self._keep(self.plant.step(q_cmd, qdot_cmd, dt))
+
+
+def scenario_runs(arm, scenarios=None, methods=None) -> list[Run]:
+    """Scenarios (a)–(d) × their methods."""
+    runs = []
+    for name in scenarios or SCENARIOS:
+        sc = make_scenario(name, arm)
+        for method in methods or sc.methods:
+            runs.append(Run(name, method, sc.q0, sc.reference,
+                            lambda m=method, q=sc.q0: make_solver(m, arm, q)))
+    return runs
+
+
+def random_runs(arm, n: int, seed: int = 0, methods=RANDOM_METHODS, length: float = 0.15,
+                duration: float = 3.0) -> list[Run]:
+    """Seeded random tasks: from a well-conditioned start, E moves ``length`` [m] on a straight
+    line of random direction in ``duration`` [s] (quintic profile, closed loop, K = TRACKING_GAIN)."""
+    rng = np.random.default_rng(seed)
+    runs = []
+    while len(runs) < n * len(methods):
+        q0 = arm.random_configuration(rng)
+        s = arm.singular_values(q0)
+        margin = np.minimum(q0 - arm.lower, arm.upper - q0) / (arm.upper - arm.lower)
+        if s[-1] / s[0] < 0.05 or margin.min() < 0.1:
+            continue
+        start = arm.placement(q0)
+        u = rng.normal(size=3)
+        ref = StraightLine(duration=duration, start=start,
+                           end=start.translation + length * u / np.linalg.norm(u), gain=TRACKING_GAIN)
+        k = len(runs) // len(methods)
+        for method in methods:
+            runs.append(Run(f"random{k}", method, q0, ref, lambda m=method, q=q0: make_solver(m, arm, q)))
+    return runs
+
+
+def execute(arm, run: Run) -> dict:
+    """Plan ``run`` kinematically and in MuJoCo; the row of the table."""
+    from pnskit.sim import MujocoPlant, SimulationError
+
+    plan = Planner(arm, run.make_solver()).run(run.q0, run.reference)
+    recorder = RecordingPlant(MujocoPlant(arm))
+    finite = True
+    try:
+        Planner(arm, run.make_solver(), plant=recorder).run(run.q0, run.reference)
+    except SimulationError:
+        finite = False
+    n = min(len(recorder.end), len(plan))
+    E = np.array(recorder.end[:n])
+    effort = np.array([s.effort for s in recorder.states[:n]])
+    saturated = np.array([s.saturated.any() for s in recorder.states[1:n]])  # periods, not the reset
+    p_d = np.array([run.reference.target(t)[0] for t in plan.t[:n]])
+    finite = finite and n == len(plan) and bool(np.isfinite(E).all())
+    limit = recorder.plant.effort_limit
+    return {
+        "task": run.name, "method": run.method,
+        "E path err [mm]": f"{1e3 * np.linalg.norm(E - plan.position[:n], axis=1).max():.3f}",
+        "E track err sim [mm]": f"{1e3 * np.linalg.norm(E - p_d, axis=1).max():.3f}",
+        "E track err plan [mm]": f"{1e3 * np.nanmax(plan.tracking_error):.3f}",
+        "saturated [%]": f"{100 * saturated.mean():.1f}" if saturated.size else "",
+        "max |τ|/τmax": f"{(np.abs(effort) / limit).max():.3f}",
+        "finite": "yes" if finite else "no",
+    }
+
+
+def main(scenarios=None, methods=None, n_random: int = 5) -> str:
+    if "plant" not in inspect.signature(Planner).parameters:
+        print("bench_sim: this Planner has no plant= keyword yet; nothing to run")
+        return ""
+    arm = pnskit.load_arm()
+    runs = scenario_runs(arm, scenarios, methods) + random_runs(arm, n_random)
+    rows = [execute(arm, r) for r in track(runs, description="runs in MuJoCo")]
+    cols = list(rows[0])
+    md = write_results("bench_sim", rows, "Plans executed in MuJoCo (1 kHz, gravity on, PD+FF+gravity "
+                       "compensation at 10 Hz, efforts clamped at the URDF limits)", cols)
+    print(md)
+    return md
+
+
+if __name__ == "__main__":
+    args = sys.argv[1:]
+    main(args[0].split(",") if len(args) > 0 and args[0] else None,
+         args[1].split(",") if len(args) > 1 and args[1] else None,
+         int(args[2]) if len(args) > 2 else 5)
