@@ -96,7 +96,9 @@ def test_effort_is_clamped_at_the_urdf_limits(plant, arm):
         at_limit = np.isclose(np.abs(st.effort), plant.effort_limit, rtol=1e-9)
         assert not (at_limit & ~st.saturated).any()  # at the limit ⇒ flagged
         seen |= st.saturated
-    assert seen[:5].all()  # the positioning joints (large inertia, large gains) saturate
+    assert seen[:5].all()
+    assert np.all(plant.saturated_time <= 20 * DT + 1e-12) and plant.saturated_time[0] >= 10 * DT
+    assert np.array_equal(plant.saturated_time > 0, seen)  # the positioning joints (large inertia, large gains) saturate
     assert np.allclose(plant.effort_limit, [150, 800, 150, 100, 100, 50, 30, 30])
 
 
@@ -150,3 +152,40 @@ def test_divergence_raises_instead_of_a_silent_reset(arm, tmp_path, monkeypatch)
     with pytest.raises(SimulationError, match="diverged"):
         for _ in range(2000):
             plant.step(arm.neutral() + 0.5, np.zeros(arm.nq), DT)
+
+
+# ------------------------------------------------------- behind the planner
+class _Recorder:
+    """Wraps a plant and keeps E measured in it after every reset/step."""
+
+    def __init__(self, plant):
+        self.plant, self.end = plant, []
+
+    def reset(self, q0, qdot0=None):
+        state = self.plant.reset(q0, qdot0)
+        self.end = [self.plant.end_position()]
+        return state
+
+    def step(self, q_cmd, qdot_cmd, dt):
+        state = self.plant.step(q_cmd, qdot_cmd, dt)
+        self.end.append(self.plant.end_position())
+        return state
+
+
+def test_planner_run_in_mujoco_tracks_the_kinematic_run(arm):
+    import inspect
+
+    import pnskit
+    from pnskit.planner import Planner, StraightLine
+
+    if "plant" not in inspect.signature(Planner).parameters:
+        pytest.skip("the Planner has no plant= keyword yet")
+    q0 = np.array([0.1, 0.3, 0.3, 0.4, 0.8, 0.2, 0.6, 0.1])
+    start = arm.placement(q0)
+    line = StraightLine(duration=2.0, start=start, end=start.translation + [0.0, 0.1, -0.05], gain=100.0)
+    plan = Planner(arm, pnskit.PNS(arm)).run(q0, line)
+    recorder = _Recorder(MujocoPlant(arm))
+    Planner(arm, pnskit.PNS(arm), plant=recorder).run(q0, line)
+    E = np.array(recorder.end[: len(plan)])
+    assert len(E) == len(plan)
+    assert np.linalg.norm(E - plan.position, axis=1).max() < 1e-3

@@ -45,6 +45,9 @@ class MujocoPlant:
         sim: the :class:`SimModel`; model, data: MuJoCo's ``MjModel`` and ``MjData``.
         effort_limit: (nq,) τ_max [N·m | N]; gains: the servo gains.
         time: simulated time since the last :meth:`reset` [s].
+        saturated_time: (nq,) time each joint's actuator spent at its effort limit since
+            the last :meth:`reset` [s], counted per MuJoCo step (finer than the
+            per-period ``PlantState.saturated``).
     """
 
     def __init__(self, arm, sim: SimModel | None = None, **kwargs) -> None:
@@ -58,6 +61,7 @@ class MujocoPlant:
         self.effort_limit = self.sim.effort_limit.copy()
         self.gains = self.sim.gains
         self.time = 0.0
+        self.saturated_time = np.zeros(self.nq)
         self._ready = False
         from . import _require_mujoco
 
@@ -79,6 +83,7 @@ class MujocoPlant:
         self._set_ctrl(q0, qdot0)
         mj.mj_forward(self.model, self.data)
         self.time = 0.0
+        self.saturated_time = np.zeros(self.nq)
         self._warnings = int(self.data.warning[self._warn_badqacc].number)
         self._ready = True
         return self._state(self._saturated_now())
@@ -100,11 +105,15 @@ class MujocoPlant:
         mj, m, d = self._mj, self.model, self.data
         h = m.opt.timestep
         saturated = np.zeros(self.nq, dtype=bool)
+        substeps_saturated = np.zeros(self.nq)
         for j in range(n):
             self._set_ctrl(q_cmd - qdot_cmd * (dt - j * h), qdot_cmd)
             mj.mj_step(m, d)
-            saturated |= self._saturated_now()  # forces of this substep (computed at its start)
+            now = self._saturated_now()  # forces of this substep (computed at its start)
+            saturated |= now
+            substeps_saturated += now
         self.time += n * h
+        self.saturated_time += substeps_saturated * h
         if d.warning[self._warn_badqacc].number != self._warnings or not (
                 np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
             self._ready = False
