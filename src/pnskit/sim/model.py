@@ -141,7 +141,9 @@ class SimModel:
         timestep: MuJoCo's integration step h [s] (implicit-in-velocity integrator).
         damping, armature: (nq,) joint damping [N·m·s/rad | N·s/m] and armature
             (reflected rotor inertia) [kg·m² | kg]; defaults: the Pinocchio model's
-            (zero for the bundled arm and the example-robot-data arms).
+            (zero for the bundled arm and the example-robot-data arms). Joint friction
+            is the URDF's ``<dynamics friction>`` as MuJoCo imports it; the URDF's joint
+            ranges are MuJoCo limit constraints.
 
     Attributes:
         model: the compiled ``mujoco.MjModel``; spec: the ``mujoco.MjSpec`` it came from.
