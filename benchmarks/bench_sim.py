@@ -3,8 +3,8 @@
 Each run is planned twice with the same solver and reference: on the default
 (kinematic) plant and on ``MujocoPlant(arm)`` (gravity on, default servo:
 PD + velocity feed-forward + gravity compensation, 10 Hz, ζ = 1, clamped at
-the URDF effort limits; see ``pnskit.sim.servo``). The plant is wrapped in a
-recorder, so the metrics use the plant protocol only:
+the URDF effort limits; see ``pnskit.sim.servo``). The plant is wrapped in
+``pnskit.sim.RecordingPlant``, so the metrics use the plant protocol only:
 
 * E path err: max ‖E_sim(t) − E_plan(t)‖ [mm], E measured in the simulator
   against E of the kinematic run at the same time;
@@ -47,26 +47,6 @@ class Run:
     make_solver: Callable[[], object]
 
 
-class RecordingPlant:
-    """A plant that records every state the wrapped plant returns (and E measured in it)."""
-
-    def __init__(self, plant) -> None:
-        self.plant = plant
-        self.states, self.end = [], []
-
-    def _keep(self, state):
-        self.states.append(state)
-        self.end.append(self.plant.end_position())
-        return state
-
-    def reset(self, q0, qdot0=None):
-        self.states, self.end = [], []
-        return self._keep(self.plant.reset(q0, qdot0))
-
-    def step(self, q_cmd, qdot_cmd, dt):
-        return self._keep(self.plant.step(q_cmd, qdot_cmd, dt))
-
-
 def scenario_runs(arm, scenarios=None, methods=None) -> list[Run]:
     """Scenarios (a)–(d) × their methods."""
     runs = []
@@ -102,29 +82,25 @@ def random_runs(arm, n: int, seed: int = 0, methods=RANDOM_METHODS, length: floa
 
 def execute(arm, run: Run) -> dict:
     """Plan ``run`` kinematically and in MuJoCo; the row of the table."""
-    from pnskit.sim import MujocoPlant, SimulationError
+    from pnskit.sim import MujocoPlant, RecordingPlant, SimulationError
 
     plan = Planner(arm, run.make_solver()).run(run.q0, run.reference)
     recorder = RecordingPlant(MujocoPlant(arm))
-    finite = True
+    diverged = False
     try:
         Planner(arm, run.make_solver(), plant=recorder).run(run.q0, run.reference)
     except SimulationError:
-        finite = False
-    n = min(len(recorder.end), len(plan))
-    E = np.array(recorder.end[:n])
-    effort = np.array([s.effort for s in recorder.states[:n]])
-    saturated = np.array([s.saturated.any() for s in recorder.states[1:n]])  # periods, not the reset
-    p_d = np.array([run.reference.target(t)[0] for t in plan.t[:n]])
-    finite = finite and n == len(plan) and bool(np.isfinite(E).all())
-    limit = recorder.plant.effort_limit
+        diverged = True
+    p_d = np.array([run.reference.target(t)[0] for t in plan.t])
+    m = recorder.summary(plan_position=plan.position, target_position=p_d)
+    finite = not diverged and recorder.samples >= len(plan) and m["finite"] == 1.0
     return {
         "task": run.name, "method": run.method,
-        "E path err [mm]": f"{1e3 * np.linalg.norm(E - plan.position[:n], axis=1).max():.3f}",
-        "E track err sim [mm]": f"{1e3 * np.linalg.norm(E - p_d, axis=1).max():.3f}",
+        "E path err [mm]": f"{1e3 * m['max_path_error']:.3f}",
+        "E track err sim [mm]": f"{1e3 * m['max_tracking_error']:.3f}",
         "E track err plan [mm]": f"{1e3 * np.nanmax(plan.tracking_error):.3f}",
-        "saturated [%]": f"{100 * saturated.mean():.1f}" if saturated.size else "",
-        "max |τ|/τmax": f"{(np.abs(effort) / limit).max():.3f}",
+        "saturated [%]": f"{100 * m['saturated_share']:.1f}",
+        "max |τ|/τmax": f"{m['max_effort_ratio']:.3f}",
         "finite": "yes" if finite else "no",
     }
 

@@ -8,7 +8,7 @@ import pytest
 mujoco = pytest.importorskip("mujoco", reason="pnskit.sim needs the optional extra pnskit[sim]")
 
 from pnskit.planner.plant import KinematicPlant, Plant, PlantState  # noqa: E402
-from pnskit.sim import MujocoPlant, ServoGains, SimulationError  # noqa: E402
+from pnskit.sim import MujocoPlant, RecordingPlant, ServoGains, SimulationError  # noqa: E402
 
 DT = 1e-3  # the planner's 1 kHz
 
@@ -74,6 +74,27 @@ def test_slow_regular_path_tracks_the_kinematic_one_within_1mm(request, name, se
     assert err.max() < 1e-3, f"E off the kinematic path by {err.max() * 1e3:.3f} mm"
     assert sat == 0 and ratio < 1.0
     assert np.abs(st.q - Q[-1]).max() < 1e-3
+
+
+def test_recording_plant_lines_up_with_the_set_points(arm):
+    q0, Q, QD = _quintic_path(arm, amplitude=0.2)
+    rec = RecordingPlant(MujocoPlant(arm))
+    rec.reset(q0)
+    for q_cmd, qd_cmd in zip(Q[:300], QD[:300]):
+        rec.step(q_cmd, qd_cmd, DT)
+    assert bool(RecordingPlant(rec.plant)) and rec.samples == 301 and np.allclose(rec.t, np.arange(301) * DT)
+    assert rec.q.shape == (301, arm.nq) and rec.saturated.dtype == bool
+    assert np.allclose(rec.q[0], q0) and np.abs(rec.q[1:] - Q[:300]).max() < 1e-3
+    plan_E = np.array([arm.position(q) for q in np.vstack([q0, Q[:300]])])
+    m = rec.summary(plan_position=plan_E, target_position=plan_E)
+    assert 0 < m["max_path_error"] == m["max_tracking_error"] < 1e-3
+    assert m["saturated_share"] == 0.0 and m["finite"] == 1.0 and 0 < m["max_effort_ratio"] < 1
+    with pytest.raises(ValueError, match="plan_position"):
+        rec.summary(plan_position=np.zeros((5, 2)))
+    with pytest.raises(ValueError, match="nothing recorded"):
+        RecordingPlant(MujocoPlant(arm, sim=rec.plant.sim)).summary()
+    with pytest.raises(TypeError, match="end_position"):
+        RecordingPlant(KinematicPlant(arm.nq))
 
 
 def test_kinematic_plant_is_the_set_point(arm):
@@ -155,23 +176,6 @@ def test_divergence_raises_instead_of_a_silent_reset(arm, tmp_path, monkeypatch)
 
 
 # ------------------------------------------------------- behind the planner
-class _Recorder:
-    """Wraps a plant and keeps E measured in it after every reset/step."""
-
-    def __init__(self, plant):
-        self.plant, self.end = plant, []
-
-    def reset(self, q0, qdot0=None):
-        state = self.plant.reset(q0, qdot0)
-        self.end = [self.plant.end_position()]
-        return state
-
-    def step(self, q_cmd, qdot_cmd, dt):
-        state = self.plant.step(q_cmd, qdot_cmd, dt)
-        self.end.append(self.plant.end_position())
-        return state
-
-
 def test_planner_run_in_mujoco_tracks_the_kinematic_run(arm):
     import inspect
 
@@ -184,8 +188,8 @@ def test_planner_run_in_mujoco_tracks_the_kinematic_run(arm):
     start = arm.placement(q0)
     line = StraightLine(duration=2.0, start=start, end=start.translation + [0.0, 0.1, -0.05], gain=100.0)
     plan = Planner(arm, pnskit.PNS(arm)).run(q0, line)
-    recorder = _Recorder(MujocoPlant(arm))
+    recorder = RecordingPlant(MujocoPlant(arm))
     Planner(arm, pnskit.PNS(arm), plant=recorder).run(q0, line)
-    E = np.array(recorder.end[: len(plan)])
-    assert len(E) == len(plan)
-    assert np.linalg.norm(E - plan.position, axis=1).max() < 1e-3
+    assert recorder.samples >= len(plan)
+    m = recorder.summary(plan_position=plan.position)
+    assert m["max_path_error"] < 1e-3 and m["finite"] == 1.0 and m["saturated_share"] == 0.0

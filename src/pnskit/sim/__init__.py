@@ -7,7 +7,8 @@ those set-points on a dynamic arm before a real one sees them:
   or any ``load_arm``/``load_robot`` arm), joints in Pinocchio's order, with
   position/velocity servos whose total force is clamped at the URDF effort limits;
 * :class:`ServoGains` — the servo law and its stated gains;
-* :class:`MujocoPlant` — the :class:`pnskit.planner.plant.Plant` that steps it.
+* :class:`MujocoPlant` — the :class:`pnskit.planner.plant.Plant` that steps it;
+* :class:`RecordingPlant` — keeps what a run measured, and its metrics.
 
 Needs ``mujoco`` (``pip install "pnskit[sim]"``); ``import pnskit`` does not import it.
 """
@@ -30,6 +31,7 @@ _require_mujoco()
 
 from .model import SimModel, mujoco_urdf, urdf_path  # noqa: E402
 from .plant import MujocoPlant, SimulationError  # noqa: E402
+from .recording import RecordingPlant  # noqa: E402
 from .servo import ServoGains, effort_limits  # noqa: E402
 
-__all__ = ["MujocoPlant", "ServoGains", "SimModel", "SimulationError", "effort_limits", "mujoco_urdf", "urdf_path"]
+__all__ = ["MujocoPlant", "RecordingPlant", "ServoGains", "SimModel", "SimulationError", "effort_limits", "mujoco_urdf", "urdf_path"]
