@@ -2,19 +2,26 @@
 
 Each run is planned twice with the same solver and reference: on the default
 (kinematic) plant and on ``MujocoPlant(arm)`` (gravity on, default servo:
-PD + velocity feed-forward + gravity compensation, 10 Hz, ζ = 1, clamped at
+PD + velocity feed-forward + gravity compensation, 30 Hz, ζ = 1, clamped at
 the URDF effort limits; see ``pnskit.sim.servo``). The plant is wrapped in
 ``pnskit.sim.RecordingPlant``, so the metrics use the plant protocol only:
 
 * E path err: max ‖E_sim(t) − E_plan(t)‖ [mm], E measured in the simulator
   against E of the kinematic run at the same time;
-* E track err: max ‖E_sim(t) − p_d(t)‖ [mm] against the reference (kinematic: the log's);
+* E track err: max ‖E − p_d(τ)‖ [mm] against the reference at each run's reference time τ
+  (the simulated run's log: E from the measured q; the kinematic run's log);
 * saturated: share of control periods in which an actuator was at its effort limit;
 * max |τ|/τmax: largest actuator effort over its limit;
-* finite: the simulated run finished with a finite state (no divergence).
+* finite: the simulated run stayed finite (no divergence);
+* completed: the simulated (and the kinematic) run finished its reference within the
+  planner's delay allowance (PNS's envelope may slow the task down);
+* plan limit violations: samples of the kinematic plan outside the joint limits (the
+  simulated arm stops at a limit: there its servo saturates and E leaves the plan).
 
-Needs the planner's ``plant=`` keyword; without it the script says so and exits.
-Run: .venv/bin/python benchmarks/bench_sim.py [SCENARIOS] [METHODS] [N_RANDOM]
+Tasks: scenarios (a)–(d) × their methods; ``random`` (0.15 m in 3 s) and
+``fast`` (0.3 m in 1 s) straight lines of E from seeded well-conditioned starts.
+
+Run: .venv/bin/python benchmarks/bench_sim.py [SCENARIOS] [METHODS] [N_RANDOM] [N_FAST]
 Writes benchmarks/results/bench_sim.{json,md}.
 """
 
@@ -59,7 +66,7 @@ def scenario_runs(arm, scenarios=None, methods=None) -> list[Run]:
 
 
 def random_runs(arm, n: int, seed: int = 0, methods=RANDOM_METHODS, length: float = 0.15,
-                duration: float = 3.0) -> list[Run]:
+                duration: float = 3.0, label: str = "random") -> list[Run]:
     """Seeded random tasks: from a well-conditioned start, E moves ``length`` [m] on a straight
     line of random direction in ``duration`` [s] (quintic profile, closed loop, K = TRACKING_GAIN)."""
     rng = np.random.default_rng(seed)
@@ -76,7 +83,7 @@ def random_runs(arm, n: int, seed: int = 0, methods=RANDOM_METHODS, length: floa
                            end=start.translation + length * u / np.linalg.norm(u), gain=TRACKING_GAIN)
         k = len(runs) // len(methods)
         for method in methods:
-            runs.append(Run(f"random{k}", method, q0, ref, lambda m=method, q=q0: make_solver(m, arm, q)))
+            runs.append(Run(f"{label}{k}", method, q0, ref, lambda m=method, q=q0: make_solver(m, arm, q)))
     return runs
 
 
@@ -86,35 +93,41 @@ def execute(arm, run: Run) -> dict:
 
     plan = Planner(arm, run.make_solver()).run(run.q0, run.reference)
     recorder = RecordingPlant(MujocoPlant(arm))
-    diverged = False
+    sim = None
     try:
-        Planner(arm, run.make_solver(), plant=recorder).run(run.q0, run.reference)
+        sim = Planner(arm, run.make_solver(), plant=recorder).run(run.q0, run.reference)
     except SimulationError:
-        diverged = True
-    p_d = np.array([run.reference.target(t)[0] for t in plan.t])
-    m = recorder.summary(plan_position=plan.position, target_position=p_d)
-    finite = not diverged and recorder.samples >= len(plan) and m["finite"] == 1.0
+        pass
+    m = recorder.summary(plan_position=plan.position)
+    finite = sim is not None and m["finite"] == 1.0
+    completed = sim is not None and bool(sim.completed)
+    # tracking against p_d at the run's own reference time (the planner may slow the task down)
+    track_sim = np.nanmax(sim.tracking_error) if sim is not None else float("nan")
     return {
         "task": run.name, "method": run.method,
         "E path err [mm]": f"{1e3 * m['max_path_error']:.3f}",
-        "E track err sim [mm]": f"{1e3 * m['max_tracking_error']:.3f}",
+        "E track err sim [mm]": f"{1e3 * track_sim:.3f}",
         "E track err plan [mm]": f"{1e3 * np.nanmax(plan.tracking_error):.3f}",
         "saturated [%]": f"{100 * m['saturated_share']:.1f}",
         "max |τ|/τmax": f"{m['max_effort_ratio']:.3f}",
         "finite": "yes" if finite else "no",
+        "completed": "yes" if completed else "no",
+        "plan completed": "yes" if plan.completed else "no",
+        "plan limit violations": plan.summary(arm)["limit_violations"],
     }
 
 
-def main(scenarios=None, methods=None, n_random: int = 5) -> str:
+def main(scenarios=None, methods=None, n_random: int = 5, n_fast: int = 3) -> str:
     if "plant" not in inspect.signature(Planner).parameters:
         print("bench_sim: this Planner has no plant= keyword yet; nothing to run")
         return ""
     arm = pnskit.load_arm()
-    runs = scenario_runs(arm, scenarios, methods) + random_runs(arm, n_random)
+    runs = (scenario_runs(arm, scenarios, methods) + random_runs(arm, n_random)
+            + random_runs(arm, n_fast, seed=1, length=0.3, duration=1.0, label="fast"))
     rows = [execute(arm, r) for r in track(runs, description="runs in MuJoCo")]
     cols = list(rows[0])
     md = write_results("bench_sim", rows, "Plans executed in MuJoCo (1 kHz, gravity on, PD+FF+gravity "
-                       "compensation at 10 Hz, efforts clamped at the URDF limits)", cols)
+                       "compensation at 30 Hz, efforts clamped at the URDF limits)", cols)
     print(md)
     return md
 
@@ -123,4 +136,5 @@ if __name__ == "__main__":
     args = sys.argv[1:]
     main(args[0].split(",") if len(args) > 0 and args[0] else None,
          args[1].split(",") if len(args) > 1 and args[1] else None,
-         int(args[2]) if len(args) > 2 else 5)
+         int(args[2]) if len(args) > 2 else 5,
+         int(args[3]) if len(args) > 3 else 3)

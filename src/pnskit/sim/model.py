@@ -134,7 +134,7 @@ class SimModel:
         arm: the :class:`~pnskit.arm.Arm` (its URDF, joint names, effort limits).
         urdf: the URDF file (default :func:`urdf_path` of the arm).
         gains: :class:`~pnskit.sim.servo.ServoGains` (default
-            ``ServoGains.from_bandwidth(arm)``: position servo, 10 Hz, ζ = 1).
+            ``ServoGains.from_bandwidth(arm)``: position servo, 30 Hz, ζ = 1).
         effort_limit: (nq,) effort limits τ_max [N·m | N] (default the URDF's).
         gravity: simulate gravity (−9.81 m/s² along world z).
         gravity_compensation: add g(q) to the servo torque, inside the effort clamp.

@@ -27,6 +27,13 @@ alone)::
 so every joint, decoupled, is a critically damped second-order system of
 bandwidth ``f`` whatever its inertia (lighter configurations are faster and
 more damped).
+
+The default ``f = 30 Hz`` (ω = 188 rad/s) keeps the servo well faster than
+the planner's outer loop on E (gain K = 100 1/s in the scenarios), as a
+cascade needs: at 10 Hz the outer loop through the measured state
+limit-cycles for PNS (its envelope scales the task to a crawl and the run
+does not finish), at 20 Hz on the wrist path; at 30 Hz every scenario
+completes (benchmarks/bench_sim.py). ω·h = 0.094 at h = 0.5 ms.
 """
 
 from __future__ import annotations
@@ -89,7 +96,7 @@ class ServoGains:
     def from_bandwidth(
         cls,
         arm,
-        bandwidth: float = 10.0,
+        bandwidth: float = 30.0,
         damping_ratio: float = 1.0,
         mode: str = "position",
         samples: int = 64,
