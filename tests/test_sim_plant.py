@@ -193,3 +193,27 @@ def test_planner_run_in_mujoco_tracks_the_kinematic_run(arm):
     assert recorder.samples >= len(plan)
     m = recorder.summary(plan_position=plan.position)
     assert m["max_path_error"] < 1e-3 and m["finite"] == 1.0 and m["saturated_share"] == 0.0
+
+
+def test_simulated_run_replays_beside_its_plan(arm):
+    """The viewer shows the simulated run (measured q) with the kinematic plan as the ghost."""
+    import inspect
+
+    import pnskit
+    from pnskit.planner import Planner, StraightLine
+    from pnskit.viewer import ArmViewer
+
+    if "plant" not in inspect.signature(Planner).parameters:
+        pytest.skip("the Planner has no plant= keyword yet")
+    q0 = np.array([0.1, 0.3, 0.3, 0.4, 0.8, 0.2, 0.6, 0.1])
+    start = arm.placement(q0)
+    line = StraightLine(duration=0.5, start=start, end=start.translation + [0.0, 0.05, 0.0], gain=100.0)
+    plan = Planner(arm, pnskit.PseudoInverse(arm)).run(q0, line)
+    sim = Planner(arm, pnskit.PseudoInverse(arm), plant=MujocoPlant(arm)).run(q0, line)
+    assert sim.effort.shape == sim.q.shape and not sim.saturated.any()
+    assert np.abs(sim.q - sim.q_command).max() < 1e-3  # measured vs set-point
+    viewer = ArmViewer(arm, serve=False)
+    traj = viewer.replay(sim, ghost=plan, max_frames=20)
+    assert np.array_equal(traj.q, sim.q)
+    html = viewer.html()
+    assert "ghost" in viewer._robots and len(html) > 100_000
