@@ -136,7 +136,7 @@ class SimModel:
         gains: :class:`~pnskit.sim.servo.ServoGains` (default
             ``ServoGains.from_bandwidth(arm)``: position servo, 30 Hz, ζ = 1).
         effort_limit: (nq,) effort limits τ_max [N·m | N] (default the URDF's).
-        gravity: simulate gravity (−9.81 m/s² along world z).
+        gravity: simulate gravity (the Pinocchio model's, −9.81 m/s² along world z by default).
         gravity_compensation: add g(q) to the servo torque, inside the effort clamp.
         timestep: MuJoCo's integration step h [s] (implicit-in-velocity integrator).
         damping, armature: (nq,) joint damping [N·m·s/rad | N·s/m] and armature
@@ -195,7 +195,8 @@ class SimModel:
             raise URDFError(f"MuJoCo could not load {self.urdf}: {exc}") from exc
         spec.option.timestep = self.timestep
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-        spec.option.gravity = [0.0, 0.0, -9.81 if self.gravity else 0.0]
+        g = np.array(arm.model.gravity.linear, dtype=float)  # Pinocchio's: (0, 0, −9.81) m/s²
+        spec.option.gravity = g if self.gravity else np.zeros(3)
         if self.gravity_compensation:
             for body in spec.bodies:  # spec.bodies excludes the world body
                 body.gravcomp = 1.0
