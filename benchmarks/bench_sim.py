@@ -4,7 +4,7 @@ Each run is planned twice with the same solver and reference: on the default
 (kinematic) plant and on ``MujocoPlant(arm)`` (gravity on, default servo:
 PD + velocity feed-forward + gravity compensation, 30 Hz, ζ = 1, clamped at
 the URDF effort limits; see ``pnskit.sim.servo``). The plant is wrapped in
-``pnskit.sim.RecordingPlant``, so the metrics use the plant protocol only:
+``pnskit.sim.RecordingPlant`` (``pnskit.sim.compare`` runs both):
 
 * E path err: max ‖E_sim(t) − E_plan(t)‖ [mm], E measured in the simulator
   against E of the kinematic run at the same time;
@@ -88,32 +88,22 @@ def random_runs(arm, n: int, seed: int = 0, methods=RANDOM_METHODS, length: floa
 
 
 def execute(arm, run: Run) -> dict:
-    """Plan ``run`` kinematically and in MuJoCo; the row of the table."""
-    from pnskit.sim import MujocoPlant, RecordingPlant, SimulationError
+    """Plan ``run`` kinematically and in MuJoCo (``pnskit.sim.compare``); the row of the table."""
+    from pnskit.sim import compare
 
-    plan = Planner(arm, run.make_solver()).run(run.q0, run.reference)
-    recorder = RecordingPlant(MujocoPlant(arm))
-    sim = None
-    try:
-        sim = Planner(arm, run.make_solver(), plant=recorder).run(run.q0, run.reference)
-    except SimulationError:
-        pass
-    m = recorder.summary(plan_position=plan.position)
-    finite = sim is not None and m["finite"] == 1.0
-    completed = sim is not None and bool(sim.completed)
-    # tracking against p_d at the run's own reference time (the planner may slow the task down)
-    track_sim = np.nanmax(sim.tracking_error) if sim is not None else float("nan")
+    c = compare(arm, run.make_solver, run.q0, run.reference)
+    m = c.metrics()
     return {
         "task": run.name, "method": run.method,
         "E path err [mm]": f"{1e3 * m['max_path_error']:.3f}",
-        "E track err sim [mm]": f"{1e3 * track_sim:.3f}",
-        "E track err plan [mm]": f"{1e3 * np.nanmax(plan.tracking_error):.3f}",
+        "E track err sim [mm]": f"{1e3 * m['sim_tracking_error']:.3f}",
+        "E track err plan [mm]": f"{1e3 * m['plan_tracking_error']:.3f}",
         "saturated [%]": f"{100 * m['saturated_share']:.1f}",
         "max |τ|/τmax": f"{m['max_effort_ratio']:.3f}",
-        "finite": "yes" if finite else "no",
-        "completed": "yes" if completed else "no",
-        "plan completed": "yes" if plan.completed else "no",
-        "plan limit violations": plan.summary(arm)["limit_violations"],
+        "finite": "yes" if m["finite"] == 1.0 else "no",
+        "completed": "yes" if m["sim_completed"] == 1.0 else "no",
+        "plan completed": "yes" if m["plan_completed"] == 1.0 else "no",
+        "plan limit violations": c.plan.summary(arm)["limit_violations"],
     }
 
 

@@ -217,3 +217,31 @@ def test_simulated_run_replays_beside_its_plan(arm):
     assert np.array_equal(traj.q, sim.q)
     html = viewer.html()
     assert "ghost" in viewer._robots and len(html) > 100_000
+
+
+def test_compare_gives_kinematic_and_simulated_rows(arm, tmp_path, monkeypatch):
+    import inspect
+
+    import pnskit
+    from pnskit.planner import Planner, StraightLine
+    from pnskit.sim import compare
+
+    if "plant" not in inspect.signature(Planner).parameters:
+        pytest.skip("the Planner has no plant= keyword yet")
+    q0 = np.array([0.1, 0.3, 0.3, 0.4, 0.8, 0.2, 0.6, 0.1])
+    start = arm.placement(q0)
+    line = StraightLine(duration=0.5, start=start, end=start.translation + [0.0, 0.03, 0.0], gain=100.0)
+    c = compare(arm, lambda: pnskit.PNS(arm), q0, line)
+    m = c.metrics()
+    assert m["max_path_error"] < 1e-3 and m["finite"] == 1.0 and m["sim_completed"] == 1.0
+    plan_row, sim_row = c.rows(arm)
+    assert plan_row.keys() == sim_row.keys() and (plan_row["run"], sim_row["run"]) == ("kinematic", "MuJoCo")
+    assert float(sim_row["max |τ|/τmax"]) > 0 and sim_row["saturated [%]"] == "0.0"
+    with pytest.raises(TypeError, match="make_solver"):
+        compare(arm, pnskit.PNS(arm), q0, line)
+    # a diverging simulation is reported, not raised
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT in the working directory
+    wild = compare(arm, lambda: pnskit.PseudoInverse(arm), q0, line, timestep=1e-3,
+                   gains=ServoGains(kp=np.full(arm.nq, 1e9), kv=np.full(arm.nq, 1e3)),
+                   effort_limit=np.full(arm.nq, 1e12))
+    assert wild.sim is None and "diverged" in wild.error and wild.rows(arm)[1]["run"] == "MuJoCo (diverged)"
