@@ -55,10 +55,13 @@ class Comparison:
         return out
 
     def rows(self, arm) -> list[dict[str, str]]:
-        """Two rows with the same keys: ``kinematic`` and ``MuJoCo``."""
+        """Two rows with the same keys: ``kinematic`` and ``MuJoCo`` (its speeds are the measured ones)."""
         m = self.metrics()
         plan = self.plan.summary(arm)
         sim = self.sim.summary(arm) if self.sim is not None else None
+        measured = getattr(self.sim, "qdot_measured", None)
+        if sim is not None and measured is not None and np.size(measured):
+            sim["max_qdot_over_limit"] = float((np.abs(measured) / arm.velocity_limit).max())  # measured, not commanded
 
         def row(name, summary, tracking, effort, saturated, completed):
             return {
