@@ -755,17 +755,52 @@ show(figures.singular_values_along(logs, title=sc.description, path=OUT / "singu
         speeds but costs task accuracy near the singularity; the force and the sphere keep the
         arm away from L2 (the sphere guarantees d ≥ d_circ up to discretisation) while tracking
         the line exactly, because they act only in the null space.
+
+        The PNS methods run inside the *envelope* (speed, acceleration and position limits,
+        on by default in the planner): the constant-speed line starts at full speed from rest,
+        so the task is time-scaled at first (`time_scaled`) and the reference waits for the
+        arm (`delay`); the path itself is kept exactly. The line also stops dead at its end,
+        which no arm with finite acceleration can follow, so the task error is measured along
+        the path (reference time τ < duration).
         """),
         _code('''
 keys = ["min_distance", "min_sigma_ratio", "max_task_error", "max_tracking_error", "max_qddot", "max_qdot_over_limit",
-        "limit_violations"]
+        "max_qddot_over_limit", "envelope_violations", "time_scaled", "delay", "limit_violations"]
 summary = {m: lg.summary(arm) for m, lg in logs.items()}
+on_path = {m: lg.reference_time < sc.duration - 1e-9 for m, lg in logs.items()}
+for m, lg in logs.items():
+    summary[m]["max_task_error"] = float(lg.task_error[on_path[m]].max())
 display(table(["method"] + keys, [(m, *(s[k] for k in keys)) for m, s in summary.items()], fmt="{:.3g}"))
 nearest = {m: sorted(set(map(str, lg.nearest_manifold[lg.distance < 0.3]))) for m, lg in logs.items()}
 print("manifolds within d_safe along the runs:", nearest)
 assert summary["pinv"]["min_distance"] < 0.01
 assert summary["pns+sphere"]["min_distance"] > 0.09 and summary["pns+force"]["min_distance"] > 0.05
 assert max(summary[m]["max_task_error"] for m in ("pns+force", "pns+sphere")) < 1e-6
+assert all(summary[m]["envelope_violations"] == 0 for m in ("pns", "pns+force", "pns+sphere"))
+'''),
+        _md(r"""
+        ## From the home pose: the paper's method against the envelope
+
+        The home pose (revolute joints at 0, TL = 0.3 m) lies on L2, A1, A5, W0 and WE0 at once.
+        Asked to move E at 5 cm/s from there, the paper's method as published (`PNS.paper`:
+        eq. 13 bounds ‖q̇‖ by 2‖ẋ‖/σ_crit, a mathematical bound) and the default solver
+        (the same method inside the envelope, priorities envelope > safety rows > the
+        time-scaled task):
+        """),
+        _code('''
+from pnskit.planner import StraightLine
+
+home = np.zeros(8); home[1] = 0.3
+line = StraightLine(duration=2.0, start=arm.placement(home), end=arm.position(home) + [0.1, 0.0, 0.0],
+                    gain=10.0, profile="constant")
+home_logs = {"PNS.paper + avoidance": Planner(arm, pnskit.PNS.paper(arm, avoid_singularities=True)).run(home, line),
+             "PNS + avoidance (default envelope)": Planner(arm, pnskit.PNS(arm, avoid_singularities=True)).run(home, line)}
+hk = ["max_qdot_over_limit", "max_qddot_over_limit", "envelope_violations", "min_task_scale", "time_scaled", "delay",
+      "max_tracking_error"]
+hs = {m: lg.summary(arm) for m, lg in home_logs.items()}
+display(table(["solver"] + hk, [(m, *(s[k] for k in hk)) for m, s in hs.items()], fmt="{:.3g}"))
+assert hs["PNS.paper + avoidance"]["max_qdot_over_limit"] > 1.5
+assert hs["PNS + avoidance (default envelope)"]["envelope_violations"] == 0
 '''),
         _md(r"""
         ## The paper's first option: virtual joint limits

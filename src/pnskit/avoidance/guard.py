@@ -15,7 +15,8 @@ barrier function): inside the zone r < r_zone it adds the inequality row
 
 so r decays at most exponentially towards r_min and never crosses it to first
 order; from below r_min (a start on a manifold) the row *demands* r to rise at
-rate γ (r_min − r): an escape at a bounded rate. The gradient is analytic,
+rate γ (r_min − r), with the speed along ∇r/‖∇r‖ capped (``max_escape_speed``,
+0.1 rad/s): an escape at a bounded rate. The gradient is analytic,
 
     ∂r/∂q_k = (u_minᵀ ∂_kJ v_min · σ_max − σ_min · u_maxᵀ ∂_kJ v_max) / σ_max²,
 
@@ -54,13 +55,16 @@ class ConditioningGuard:
         ratio_min: the bound r_min on σ_min/σ_max (dimensionless, J in mixed m/rad units).
         zone: the row is evaluated while ``r < zone · ratio_min``.
         rate: γ of the barrier [1/s].
+        max_escape_speed: cap [rad/s] on the speed along ∇r/‖∇r‖ the row demands below
+            r_min (at an exact singularity ‖∇r‖ can be tiny and γ(r_min − r)/‖∇r‖ huge).
         dt: control period [s] (caps γ at 1/(2 dt) so one step cannot overshoot).
     """
 
     name = "conditioning_guard"
 
     def __init__(self, arm: Arm, frame: str | None = None, ratio_min: float = DEFAULT_RATIO_MIN,
-                 zone: float = 3.0, rate: float = 5.0, dt: float | None = None) -> None:
+                 zone: float = 3.0, rate: float = 5.0, dt: float | None = None,
+                 max_escape_speed: float = 0.1) -> None:
         if not (np.isfinite(ratio_min) and 0 < ratio_min < 1):
             raise ValueError(f"ratio_min must be in (0, 1), got {ratio_min!r}")
         if not (np.isfinite(zone) and zone > 1):
@@ -75,6 +79,9 @@ class ConditioningGuard:
         self.ratio_min = float(ratio_min)
         self.zone = float(zone)
         self.rate = float(rate) if dt is None else min(float(rate), 0.5 / float(dt))
+        if not (np.isfinite(max_escape_speed) and max_escape_speed > 0):
+            raise ValueError(f"max_escape_speed must be a positive speed [rad/s], got {max_escape_speed!r}")
+        self.max_escape_speed = float(max_escape_speed)
         self._labels = ("guard:sigma_ratio",)
 
     def ratio_gradient(self, q: np.ndarray) -> tuple[float, np.ndarray]:
@@ -100,7 +107,7 @@ class ConditioningGuard:
         depth = 1.0 - (r - self.ratio_min) / ((self.zone - 1.0) * self.ratio_min)
         return ConstraintRows(
             A=(grad / norm)[None, :],
-            b=np.array([-self.rate * (r - self.ratio_min) / norm]),
+            b=np.array([min(-self.rate * (r - self.ratio_min) / norm, self.max_escape_speed)]),
             urgency=np.array([depth]),
             labels=self._labels,
             inequality=True,

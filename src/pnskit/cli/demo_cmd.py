@@ -27,7 +27,7 @@ def demo_command(
     rate: float = typer.Option(1000.0, help="Control rate [Hz]."),
 ) -> None:
     """Scenario (a): pinv walks through L2; PNS with avoidance goes around it, tracking exactly."""
-    from .. import figures, load_arm
+    from .. import PNS, figures, load_arm
     from ..planner import Planner
     from ..planner.scenarios import make_scenario, make_solver
     from .run_cmd import metrics_table
@@ -51,6 +51,32 @@ def demo_command(
         rows.append((sc.name, method, log.summary(arm)))
         written.append(log.save(out / f"log_{method.replace('+', '_')}.npz"))
     console.print(metrics_table(rows, "Scenario (a): straight line of E through L2"))
+
+    # 2. From the home pose (on L2, A1, A5, W0, WE0 at once): the paper's method against the envelope.
+    home = arm.neutral()
+    home[arm.joint_index("TL")] = 0.3
+    from ..planner import StraightLine
+
+    line = StraightLine(duration=2.0, start=arm.placement(home), end=arm.position(home) + [0.1, 0.0, 0.0],
+                        gain=10.0, profile="constant")
+    home_rows = []
+    for method, solver in (("paper+avoidance", PNS.paper(arm, avoid_singularities=True)),
+                           ("pns+avoidance", PNS(arm, avoid_singularities=True))):
+        log = Planner(arm, solver, rate=rate).run(home, line, progress=True)
+        home_rows.append(("home pose", method, log.summary(arm)))
+        written.append(log.save(out / f"log_home_{method.replace('+', '_')}.npz"))
+    console.print(metrics_table(home_rows, "From the home pose (singular), E at 5 cm/s: the paper's method vs the envelope"))
+
+    # 3. Scenario (a) executed on a dynamic arm (MuJoCo), beside its kinematic plan.
+    try:
+        from ..sim import compare
+    except ImportError as exc:
+        console.print(f"[yellow]skipped the MuJoCo rows:[/yellow] {exc}")
+    else:
+        from .run_cmd import plan_and_sim_table
+
+        cmp = compare(arm, lambda: make_solver("pns+sphere", arm, sc.q0, rate=rate), sc.q0, sc.reference, rate=rate)
+        console.print(plan_and_sim_table(cmp.rows(arm), "Scenario (a), pns+sphere: kinematic plan and MuJoCo execution"))
 
     figures.singular_values_along(logs, arm=arm, title=sc.description, path=out / "singular_values.png")
     written.append(out / "singular_values.png")

@@ -23,9 +23,12 @@ K = :data:`TRACKING_GAIN` (the pose error e in world axes).
 
 Methods: ``pinv``, ``dls``, ``gp`` (gradient projection, eq. 5), ``pns``
 (PNS with joint-limit rows, eq. 8), ``pns+force`` (plus the repulsive force,
-eq. 10), ``pns+sphere`` (plus the radial safety-sphere rows, eq. 11). The
-null-space methods share one posture preference: configuration control toward
-q0 (Fig. 10, gain 0.2 1/s).
+eq. 10), ``pns+sphere`` (plus the radial safety-sphere rows, eq. 11, and the
+conditioning guard). The null-space methods share one posture preference:
+configuration control toward q0 (Fig. 10, gain 0.2 1/s). The PNS methods run
+inside the envelope (speed, acceleration, position limits) in the planner;
+``paper`` and ``paper+sphere`` are ``pns`` and ``pns+sphere`` as the paper
+states them, without the envelope (:meth:`pnskit.PNS.paper`).
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ from .trajectory import Reference, StraightLine
 
 __all__ = ["Scenario", "SCENARIOS", "METHODS", "make_scenario", "make_solver", "straight_line_through"]
 
-METHODS = ("pinv", "dls", "gp", "pns", "pns+force", "pns+sphere")
+METHODS = ("pinv", "dls", "gp", "pns", "pns+force", "pns+sphere", "paper", "paper+sphere")
 
 #: Feedback gain K [1/s] of the scenarios' closed-loop references (ẋ = ẋ_ff + K e).
 TRACKING_GAIN = 100.0
@@ -191,8 +194,9 @@ def make_solver(method: str, arm: Arm, q_pref=None, rate: float = 1000.0):
     if method == "gp":
         return pnskit.GradientProjection(arm, preferences=posture)
     limits = (JointLimits(arm, zone=0.1, dt=1.0 / rate),)
-    if method == "pns":
-        return pnskit.PNS(arm, constraints=limits, preferences=posture)
+    make = pnskit.PNS.paper if method.startswith("paper") else pnskit.PNS
+    if method in ("pns", "paper"):
+        return make(arm, constraints=limits, preferences=posture)
     mode = "force" if method == "pns+force" else "sphere"
-    return pnskit.PNS(arm, constraints=limits, preferences=posture, avoid_singularities=True,
-                      avoidance_options={"mode": mode})
+    return make(arm, constraints=limits, preferences=posture, avoid_singularities=True,
+                avoidance_options={"mode": mode, "dt": 1.0 / rate})

@@ -222,23 +222,27 @@ def _least_squares(box, M, c, weights, zr, qp, A_eq, b_eq, A_in, b_in, A_extra, 
     tol = _tol(box)
     if not sol.infeasible and np.isfinite(sol.t).all() and _feasible(sol.t, box, A_eq, b_eq, A_in, b_in, 1e3 * tol):
         return box.clip(sol.t), sol.iterations
+    # The rows cannot all hold inside the box: lexicographic least squares. (a) As close to the
+    # rows as the box allows (rows only, tiny regularisation); (b) the rows held at that level,
+    # the task in least squares in the freedom that is left.
+    it0 = sol.iterations
     rows_A = [a for a in (A_eq, A_extra) if a is not None]
     rows_b = [b for b in (b_eq, b_extra) if b is not None]
-    H = M.T @ M + CRITERION_WEIGHT * np.diag(weights * weights)
-    g = -(M.T @ c) - CRITERION_WEIGHT * (weights * zr)
+    Hr = CRITERION_WEIGHT * np.eye(m)
+    gr = -CRITERION_WEIGHT * fallback
     if rows_A:
         A = np.vstack(rows_A)
         b = np.concatenate(rows_b)
-        H = H + ROW_WEIGHT * (A.T @ A)
-        g = g - ROW_WEIGHT * (A.T @ b)
+        Hr = Hr + A.T @ A
+        gr = gr - A.T @ b
     n_in = 0 if A_in is None else len(b_in)
     n = m + n_in
     Hx = np.zeros((n, n))
-    Hx[:m, :m] = H
+    Hx[:m, :m] = Hr
     gx = np.zeros(n)
-    gx[:m] = g
+    gx[:m] = gr
     if n_in:
-        Hx[m:, m:] = ROW_WEIGHT * np.eye(n_in)
+        Hx[m:, m:] = np.eye(n_in)
     C = np.zeros((n + n_in, n))
     C[:n, :n] = np.eye(n)
     lo = np.concatenate([box.lower, np.zeros(n_in)])
@@ -248,9 +252,25 @@ def _least_squares(box, M, c, weights, zr, qp, A_eq, b_eq, A_in, b_in, A_extra, 
         C[n:, m:] = np.eye(n_in)
         lo = np.concatenate([lo, b_in])
         up = np.concatenate([up, np.full(n_in, _BIG)])
-    # Scale to unit curvature: the row weight would otherwise dominate ProxQP's tolerances.
     scale = max(1.0, float(np.abs(Hx).max()))
-    it0 = sol.iterations
     sol = qp.solve(Hx / scale, gx / scale, None, None, C, _finite(lo), _finite(up))
-    qdot = sol.t[:m] if not sol.infeasible and np.isfinite(sol.t).all() else fallback
-    return box.clip(qdot), it0 + sol.iterations
+    it0 += sol.iterations
+    if sol.infeasible or not np.isfinite(sol.t).all():
+        return box.clip(fallback), it0
+    q1 = box.clip(sol.t[:m])
+    # (b) rows at the level (a) reached, task in least squares
+    margin = 1e3 * tol
+    A_eq2 = b_eq2 = None
+    if rows_A:
+        A_eq2, b_eq2 = A, A @ q1
+    A_in2 = b_in2 = None
+    if n_in:
+        A_in2, b_in2 = A_in, np.minimum(b_in, A_in @ q1) - margin
+    sol2 = qp.solve(H0 / scale0, g0 / scale0, A_eq2, b_eq2,
+                    np.vstack([np.eye(m)] + ([A_in2] if n_in else [])),
+                    _finite(np.concatenate([box.lower] + ([b_in2] if n_in else []))),
+                    _finite(np.concatenate([box.upper] + ([np.full(n_in, _BIG)] if n_in else []))))
+    it0 += sol2.iterations
+    if not sol2.infeasible and np.isfinite(sol2.t).all() and box.contains(sol2.t, 1e3 * tol):
+        return box.clip(sol2.t), it0
+    return q1, it0
