@@ -151,12 +151,14 @@ def test_avoidance_with_the_envelope_keeps_d_and_the_ratio_on_random_approaches(
         else:
             continue
         line.gain = 20.0
-        # 250 Hz keeps the runs short; the envelope and the guard use the planner's period
+        # The reference run of the paper's method at 250 Hz (it only has to show the approach);
+        # the checked run at the control rate of the issue, 1 kHz (at 4 ms the sphere overshoots
+        # d_circ near the relation families: 0.082 rad measured on W90).
         plain = Planner(ARM, PNS.paper(ARM), monitor=sd, rate=250.0).run(q0, line)
         approached += int(plain.distance.min() < DEFAULT_D_CIRC)
-        log = Planner(ARM, PNS(ARM, avoid_singularities=True, avoidance_options={"dt": 4e-3}), monitor=sd,
-                      rate=250.0, max_delay=2.0).run(q0, line)
-        _check(log, dt=4e-3)
+        log = Planner(ARM, PNS(ARM, avoid_singularities=True, avoidance_options={"dt": 1e-3}), monitor=sd,
+                      max_delay=2.0).run(q0, line)
+        _check(log)
         assert log.distance.min() >= 0.9 * DEFAULT_D_CIRC, fam.name
         assert log.sigma_ratio.min() >= DEFAULT_RATIO_MIN * (1 - 1e-3), fam.name
         runs += 1

@@ -44,7 +44,9 @@ unit = st.lists(st.floats(-1, 1), min_size=3, max_size=3).map(np.array).filter(l
 @given(q0=starts(), lin=unit, ang=unit, speed=st.floats(0.01, 0.5), spin=st.floats(0.0, 1.0))
 def test_pns_never_exceeds_joint_limits(q0, lin, ang, speed, spin):
     xdot = np.concatenate([speed * lin / np.linalg.norm(lin), spin * ang / np.linalg.norm(ang)])
-    solver = pnskit.PNS(ARM, constraints=(pnskit.JointLimits(ARM, zone=ZONE, dt=1e-3),))  # fresh: no warm start
+    # The rows alone (the paper's method, no envelope: its position bound would hold the limits by
+    # itself); the default solver's envelope is fuzzed in test_envelope_fuzz.py.
+    solver = pnskit.PNS.paper(ARM, constraints=(pnskit.JointLimits(ARM, zone=ZONE, dt=1e-3),))  # fresh: no warm start
     log = Planner(ARM, solver, rate=1000.0, monitor=None).run(q0, lambda t: xdot, 0.25)
     assert np.isfinite(log.qdot).all()
     below = log.q < ARM.lower - 1e-10

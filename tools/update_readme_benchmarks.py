@@ -21,6 +21,11 @@ SECTIONS = [
     ("bench_planner_breakdown", ""),
     ("bench_scenarios", "**Scenarios × methods** (`bench_scenarios.py`; 1 kHz, closed-loop references with "
                         "K = 100/s; \"min d\" to the nearest manifold of the complete map; \"nearest\" names it):"),
+    ("bench_envelope", "**The envelope on seeded random tasks, against Pink** (`bench_envelope.py`; regular starts, "
+                       "constant twists of 4–10 cm/s and ≤ 0.3 rad/s, 3 s at 1 kHz, the same path for every method; "
+                       "a violation is any step over a speed, acceleration or position limit):"),
+    ("bench_conditioning", "**σ_min/σ_max at d = d_circ, per manifold** (`bench_conditioning.py`):"),
+    ("bench_sim", "**Plans executed in MuJoCo** (`bench_sim.py`; torque-limited servos, gravity on):"),
 ]
 
 

@@ -2,6 +2,6 @@
 
 from .log import Log
 from .planner import Planner
-from .trajectory import Circle, JointPath, PoseTarget, Reference, StraightLine, pose_error, quintic
+from .trajectory import Circle, ConstantTwist, JointPath, PoseTarget, Reference, StraightLine, pose_error, quintic
 
-__all__ = ["Circle", "JointPath", "Log", "Planner", "PoseTarget", "Reference", "StraightLine", "pose_error", "quintic"]
+__all__ = ["Circle", "ConstantTwist", "JointPath", "Log", "Planner", "PoseTarget", "Reference", "StraightLine", "pose_error", "quintic"]

@@ -24,7 +24,7 @@ import pinocchio as pin
 
 from ..validation import as_vector
 
-__all__ = ["Reference", "StraightLine", "Circle", "PoseTarget", "JointPath", "quintic", "pose_error"]
+__all__ = ["Reference", "StraightLine", "Circle", "PoseTarget", "JointPath", "ConstantTwist", "quintic", "pose_error"]
 
 
 def quintic(t: float, duration: float) -> tuple[float, float]:
@@ -136,6 +136,37 @@ class StraightLine(Reference):
         wx, wy, wz = pin.log3(self._R0 @ rotation.T).tolist()
         return np.array((ds * dx + K * (p_d[0] - px), ds * dy + K * (p_d[1] - py), ds * dz + K * (p_d[2] - pz),
                          K * wx, K * wy, K * wz)), p_d
+
+
+@dataclass
+class ConstantTwist(Reference):
+    """E moves with a constant twist ``[v; ω]`` (world-aligned axes) for ``duration`` seconds.
+
+    The desired placement is ``p(t) = p₀ + v t``, ``R(t) = exp(ω t) R₀`` (screw about world
+    axes through the moving point), so the reference is also a *path* the planner can slow
+    down along (unlike a bare twist callable, which is wall-clock).
+
+    Args:
+        start: initial placement of E.
+        twist: (6,) ``[v (m/s); ω (rad/s)]``.
+        duration: T [s]; the twist is zero after it.
+        gain: feedback gain K [1/s].
+    """
+
+    start: pin.SE3 = field(default_factory=pin.SE3.Identity)
+    twist_value: np.ndarray = field(default_factory=lambda: np.zeros(6))
+
+    def __post_init__(self) -> None:
+        self.twist_value = as_vector(self.twist_value, 6, "twist_value")
+        self._zero = np.zeros(6)
+
+    def target(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        tc = min(max(t, 0.0), self.duration)
+        v, w = self.twist_value[:3], self.twist_value[3:]
+        return self.start.translation + v * tc, pin.exp3(w * tc) @ self.start.rotation
+
+    def twist(self, t: float) -> np.ndarray:
+        return self.twist_value.copy() if 0.0 <= t <= self.duration else self._zero.copy()
 
 
 @dataclass
