@@ -54,10 +54,10 @@ class _Baseline:
 
     name = "baseline"
 
-    def __init__(self, arm: Arm, frame: str = "E", preferences: Iterable[Preference] = (), alpha: float = 1.0) -> None:
+    def __init__(self, arm: Arm, frame: str | None = None, preferences: Iterable[Preference] = (), alpha: float = 1.0) -> None:
         self.arm = arm
-        self.frame = frame
-        self._fid = arm.frame_id(frame)
+        self.frame = arm.end_frame if frame is None else frame  # the arm's end frame by default
+        self._fid = arm.frame_id(self.frame)
         self._m = arm.nq
         self.p = min(6, arm.nq)
         self.preferences = list(preferences)
@@ -125,7 +125,7 @@ class PseudoInverse(_Baseline):
 
     name = "pinv"
 
-    def __init__(self, arm: Arm, frame: str = "E", rcond: float = 0.0, preferences: Iterable[Preference] = ()) -> None:
+    def __init__(self, arm: Arm, frame: str | None = None, rcond: float = 0.0, preferences: Iterable[Preference] = ()) -> None:
         super().__init__(arm, frame, preferences)
         self.rcond = float(rcond)
 
@@ -148,7 +148,7 @@ class DampedLeastSquares(_Baseline):
     def __init__(
         self,
         arm: Arm,
-        frame: str = "E",
+        frame: str | None = None,
         lambda_max: float = 0.05,
         region: float = 0.05,
         preferences: Iterable[Preference] = (),
@@ -189,7 +189,7 @@ class GradientProjection(_Baseline):
         arm: Arm,
         preferences: Iterable[Preference] = (),
         alpha: float = 1.0,
-        frame: str = "E",
+        frame: str | None = None,
         rcond: float = 0.0,
     ) -> None:
         super().__init__(arm, frame, preferences, alpha)
