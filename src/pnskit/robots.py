@@ -1,11 +1,13 @@
-"""Arms to map: the bundled RTR⁶ arm, and UR5 / Panda from example-robot-data.
+"""Arms to map: the bundled RTR⁶ arm, and UR5 / UR10 / Panda / xArm7 / Z1 from example-robot-data.
 
-``load_robot("rtr6" | "ur5" | "panda" | path/to/arm.urdf)`` returns an
+``load_robot("rtr6" | "ur5" | "ur10" | "panda" | "xarm7" | "z1" | path/to/arm.urdf)`` returns an
 :class:`~pnskit.arm.Arm`. UR5 and Panda come from the ``example_robot_data``
 module, which example-robot-data ≥ 5 ships in the separate
 ``example-robot-data-loaders`` package. The Panda's two finger joints make
 the model a tree (both hang off the hand); they are locked at their neutral
-value with :func:`pinocchio.buildReducedModel`, leaving the 7-joint arm.
+value with :func:`pinocchio.buildReducedModel`, leaving the 7-joint arm; the
+Z1's gripper joint (``jointGripper``, it moves only the gripper jaw) is locked
+the same way, leaving its 6-joint arm with the task frame ``gripperStator``.
 """
 
 from __future__ import annotations
@@ -23,6 +25,9 @@ ROBOTS: dict[str, tuple[str | None, str, tuple[str, ...]]] = {
     "rtr6": (None, "E", ()),
     "ur5": ("ur5", "tool0", ()),
     "panda": ("panda", "panda_hand_tcp", ("panda_finger_joint1", "panda_finger_joint2")),
+    "ur10": ("ur10", "tool0", ()),
+    "xarm7": ("xarm7", "link_eef", ()),
+    "z1": ("z1", "gripperStator", ("jointGripper",)),
 }
 
 
@@ -38,7 +43,7 @@ def _example_robot_data():
 
 
 def load_robot(name: str) -> Arm:
-    """Load ``"rtr6"`` (bundled), ``"ur5"``, ``"panda"`` (example-robot-data) or a URDF path.
+    """Load ``"rtr6"`` (bundled), a name of :data:`ROBOTS` (example-robot-data) or a URDF path.
 
     Raises:
         ValueError: unknown name (the message lists the known ones).
@@ -62,6 +67,11 @@ def load_robot(name: str) -> Arm:
 
 
 def robot_end_frame(name: str) -> str:
-    """Default end frame of a named robot (``E`` for RTR⁶, ``tool0`` UR5, ``panda_hand_tcp`` Panda)."""
+    """Default end frame of a named robot (``E`` for RTR⁶, ``tool0`` UR5/UR10, ``panda_hand_tcp`` Panda,
+    ``link_eef`` xArm7, ``gripperStator`` Z1); for a URDF path the arm's own end frame (last frame)."""
     key = str(name).lower()
-    return ROBOTS[key][1] if key in ROBOTS else "E"
+    if key in ROBOTS:
+        return ROBOTS[key][1]
+    if Path(name).suffix.lower() == ".urdf":
+        return load_arm(Path(name)).end_frame
+    return "E"
