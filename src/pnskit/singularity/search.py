@@ -168,10 +168,18 @@ _ARMS: dict[str, Arm] = {}
 
 
 def _arm_for(spec: str) -> Arm:
+    """Rebuild an arm from ``name`` / ``path.urdf``, optionally ``…#lock=joint:value,…`` (joints frozen)."""
     if spec not in _ARMS:
         from ..robots import load_robot
 
-        _ARMS[spec] = load_robot(spec)
+        base, _, lock = spec.partition("#lock=")
+        arm = load_robot(base)
+        if lock:
+            from .singular_map import reduce_arm
+
+            pairs = [p.split(":") for p in lock.split(",") if p]
+            arm, _ = reduce_arm(arm, [j for j, _ in pairs], [float(v) for _, v in pairs], arm.end_frame)
+        _ARMS[spec] = arm
     return _ARMS[spec]
 
 
@@ -180,8 +188,8 @@ def _chunk_task(spec: str, ids: list[int], seed: int, frame: str, joints: tuple[
     return search_starts(_arm_for(spec), ids, seed, frame, joints)
 
 
-def _chunks(starts: int, chunk: int) -> list[list[int]]:
-    return [list(range(a, min(a + chunk, starts))) for a in range(0, starts, chunk)]
+def _chunks(starts: int, chunk: int, first: int = 0) -> list[list[int]]:
+    return [list(range(first + a, first + min(a + chunk, starts))) for a in range(0, starts, chunk)]
 
 
 def run_search(
@@ -194,6 +202,7 @@ def run_search(
     scheduler: str | None = None,
     chunk: int = 50,
     progress: Callable[[int, int], None] | None = None,
+    first: int = 0,
 ) -> SearchResult:
     """Search ``starts`` random starts on a robot (``load_robot`` name or URDF path).
 
@@ -202,7 +211,8 @@ def run_search(
     Dask cluster (``scheduler="tcp://host:port"`` or a ``distributed.Client``).
     The merged result is sorted by start index, so the same seed gives the
     same result whatever the worker count. ``progress(done, total)`` is called
-    after each finished chunk.
+    after each finished chunk. ``first`` offsets the start indices (starts
+    ``first … first + starts − 1``), so a search can be continued.
     """
     if starts < 1:
         raise ValueError(f"starts must be ≥ 1, got {starts}")
@@ -210,14 +220,14 @@ def run_search(
         raise ValueError(f"workers must be ≥ 1, got {workers}")
     from ..robots import robot_end_frame
 
-    frame = frame or robot_end_frame(robot)
+    frame = frame or robot_end_frame(robot.partition("#lock=")[0])
     arm = _arm_for(robot)
     _check(arm, np.zeros((1, arm.nq)), frame)  # fail early: unknown frame
     jt = tuple(joints) if joints is not None else None
     if jt is not None:
         for j in jt:
             arm.joint_index(j)
-    chunks = _chunks(starts, chunk)
+    chunks = _chunks(starts, chunk, first)
     parts: list[SearchResult] = []
     done = 0
 

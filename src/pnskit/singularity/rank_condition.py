@@ -1,0 +1,70 @@
+"""The smallest singular value of J and its derivative, analytically, for one configuration.
+
+Used by the numerical membership test and the distance of a
+:class:`~pnskit.singularity.singular_map.MapFamily` (the 1 kHz loop calls it),
+so it avoids finite differences: the derivative of a column of the
+LOCAL_WORLD_ALIGNED Jacobian J(q) at a point p (eq. 1, linear rows first) with
+respect to joint k follows from J itself. With a_k the world axis of joint k,
+J_i = [a_i × (p − o_i); a_i] for a revolute joint and [a_i; 0] for a prismatic
+one, and with ∂p/∂q_k = J^lin_k:
+
+* i > k (joint i distal to k): a revolute k rotates the distal chain, so
+  ∂J_i/∂q_k = [a_k × J^lin_i; a_k × J^ang_i]; a prismatic k only translates
+  it: ∂J_i/∂q_k = 0;
+* i ≤ k: only p moves, so ∂J_i/∂q_k = [a_i × J^lin_k; 0] for a revolute i, 0 for a prismatic i.
+
+For left / right vectors u = [u_l; u_a] ∈ ℝ⁶, w ∈ ℝⁿ the bilinear form
+uᵀ(∂J/∂q_k)w is then
+
+    a_k · Σ_{i>k} w_i (J^lin_i × u_l + J^ang_i × u_a)  +  J^lin_k · (u_l × Σ_{i≤k, rev} w_i a_i),
+
+O(n) per joint by cumulative sums. With J = U Σ Vᵀ and a simple σ_min > 0,
+∂σ_min/∂q_k = u_minᵀ (∂J/∂q_k) v_min (u_min, v_min the singular vectors of σ_min).
+The units follow J: σ in m/rad for a purely linear direction, the gradient in
+(m/rad)/rad.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["bilinear_dJ", "sigma_min_and_gradient"]
+
+
+def bilinear_dJ(J: np.ndarray, u: np.ndarray, W: np.ndarray, revolute: np.ndarray) -> np.ndarray:
+    """``G[j, k] = uᵀ (∂J/∂q_k) W[:, j]`` for a 6 × n Jacobian ``J`` (see module docstring).
+
+    Args:
+        J: (6, n) LOCAL_WORLD_ALIGNED Jacobian at the frame point [linear rows in m/rad].
+        u: (6,) left vector.
+        W: (n, m) right vectors (or (n,) for one).
+        revolute: (n,) bool, which joints are revolute.
+
+    Returns:
+        (m, n) array (or (n,) when ``W`` is 1-D).
+    """
+    one = W.ndim == 1
+    W = W[:, None] if one else W
+    Jl, Ja = J[:3], J[3:]
+    ul, ua = u[:3], u[3:]
+    c = np.cross(Jl.T, ul) + np.cross(Ja.T, ua)  # (n, 3): J^lin_i × u_l + J^ang_i × u_a
+    # S_k = Σ_{i>k} w_i c_i: reverse cumulative sum, shifted by one
+    cw = W.T[:, :, None] * c[None, :, :]  # (m, n, 3)
+    rev = np.cumsum(cw[:, ::-1], axis=1)[:, ::-1]
+    S = np.zeros_like(rev)
+    S[:, :-1] = rev[:, 1:]
+    A = np.einsum("kx,mkx->mk", Ja.T, S)  # a_k = J^ang_k (0 for a prismatic k)
+    # T_k = Σ_{i≤k, revolute} w_i a_i
+    aw = (W.T * revolute[None, :])[:, :, None] * Ja.T[None, :, :]
+    T = np.cumsum(aw, axis=1)
+    B = np.einsum("kx,mkx->mk", Jl.T, np.cross(ul[None, None, :], T))
+    G = A + B
+    return G[0] if one else G
+
+
+def sigma_min_and_gradient(J: np.ndarray, revolute: np.ndarray) -> tuple[float, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """σ_min, σ_max, ∂σ_min/∂q (n,), and U, S, Vᵀ of the full SVD of ``J`` (6 × n, n ≥ 6)."""
+    U, S, Vt = np.linalg.svd(J)
+    k = min(J.shape) - 1
+    g = bilinear_dJ(J, U[:, k], Vt[k], revolute)
+    return float(S[k]), float(S[0]), g, U, S, Vt

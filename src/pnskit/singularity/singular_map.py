@@ -1,0 +1,601 @@
+"""The singular map of any serial arm: families with a membership test and a distance.
+
+A :class:`MapFamily` is what Table 1's rows are, for an arm nobody has
+derived by hand:
+
+* **pinned joints** P with their values v (one value set per joint; the
+  *branches* are the combinations that the search showed and that were
+  validated), and
+* the **remaining condition** on the *related* joints R: within the slice
+  q_P = v the family is the zero set of σ_min(J(q)) moved along R only, with
+  the *free* joints (neither pinned nor related) tangent to it.
+
+Membership of q (:meth:`MapFamily.contains`, tolerance ``tol`` in rad):
+
+1. wrapped |q_k − v_k| ≤ tol for every pinned k of some branch;
+2. with the pins snapped (q' = q, q'_P = v) the first-order distance to the
+   condition, the length of the Gauss–Newton step ‖D_R⁺ F‖ of :meth:`_Kin.newton` [rad]
+   (σ_min / ‖∂σ_min/∂q_R‖ for a square J), is ≤ tol (families without
+   related joints skip this: their pins alone were verified to make J singular);
+3. the tangent analysis at q' agrees with the family (so that a point of
+   another family that crosses the slice is not counted): the coverages
+   ‖P_T e_k‖² of the singular set's tangent space T at q' fit one of the joint
+   role patterns (free / pinned / related per joint) that the family's members
+   showed — free ⇒ ≥ 1 − τ, pinned ⇒ ≤ τ, related ⇒ strictly inside (0, 1)
+   (τ = :data:`ROLE_TOL`). Points where the tangent analysis is
+   degenerate (corank ≥ 2, or a local dimension other than the family's — the
+   intersections of families) pass on 1–2 alone.
+
+Distance (:meth:`MapFamily.distance`, eqs. 9–10 in the joint subspace P ∪ R):
+the pins are snapped (exact), then damped Gauss–Newton steps on the rank
+condition (:meth:`_Kin.newton`; q_R ← q_R − σ_min ∇_Rσ_min / ‖∇_Rσ_min‖² for a
+square J), at most ``max_step`` rad each, move the related joints onto σ_min = 0. Near the family this is the minimum-norm
+first-order correction, so the foot point is the nearest point to second
+order and d = ‖wrap(q_foot − q)‖ an upper bound of the true distance that
+agrees with it as d → 0; the direction d_S = (q_foot − q)/d points toward it
+(= −∇d to first order). The foot point is always a singular configuration
+(σ_min/σ_max ≤ 1e-10 is checked), possibly of another family that crosses the
+slice; for avoidance that is what matters. σ_min and its gradient are
+analytic (:mod:`.rank_condition`), one SVD per step.
+
+A :class:`SingularMap` holds the families of one arm and frame, with the
+search's bookkeeping (members per family, coverage of a held-out part of the
+search), and saves to / loads from a plain, versioned JSON file.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from ..arm import Arm
+from .discover import angle_text
+from .manifolds import wrap_angle
+from .rank_condition import bilinear_dJ
+
+__all__ = [
+    "MapFamily",
+    "SingularMap",
+    "MAP_FORMAT",
+    "MAP_VERSION",
+    "model_fingerprint",
+    "default_cache_dir",
+    "ROLE_TOL",
+]
+
+MAP_FORMAT = "pnskit-singular-map"
+MAP_VERSION = 1
+#: τ of the tangent test in :meth:`MapFamily.contains` (‖P_T e_k‖² thresholds).
+ROLE_TOL = 1e-4
+#: A projected point counts as singular when σ_min/σ_max ≤ this.
+FOOT_RATIO = 1e-10
+
+
+@dataclass(frozen=True)
+class PinBranch:
+    """One combination of pinned values: ``pinned`` = ((full joint index, value [rad]), …)."""
+
+    pinned: tuple[tuple[int, float], ...]
+
+
+class _Kin:
+    """Kinematics of the mapped (possibly reduced) arm, shared by the families of one map.
+
+    ``keep`` maps the mapped arm's joints into the full configuration the user
+    passes (locked joints are ignored there)."""
+
+    def __init__(self, arm: Arm, frame: str, keep: np.ndarray, nq_full: int) -> None:
+        self.arm = arm
+        self.frame = frame
+        self.fid = arm.frame_id(frame)
+        self.keep = np.asarray(keep, dtype=int)
+        self.nq_full = int(nq_full)
+        self.revolute = np.array(arm.joint_types) == "revolute"
+        self.n = arm.nq
+
+    def jac(self, qr: np.ndarray) -> np.ndarray:
+        return self.arm._jacobian_unchecked(qr, self.fid)
+
+    def svd_grad(self, qr: np.ndarray):
+        """(σ_min, σ_max, ∂σ_min/∂q (n,), U, S, Vᵀ, J) at reduced configuration ``qr``."""
+        J = self.jac(qr)
+        U, S, Vt = np.linalg.svd(J)
+        k = min(J.shape) - 1
+        g = bilinear_dJ(J, U[:, k], Vt[k], self.revolute)
+        return float(S[k]), float(S[0]), g, U, S, Vt, J
+
+    def newton(self, qr: np.ndarray, rel: np.ndarray):
+        """Minimum-norm Gauss–Newton step on the rank condition, moving only joints ``rel``.
+
+        With J = U Σ Vᵀ, u = U[:, 5] and W = V[:, 5:] (the right vectors of σ_min and of the
+        null space of a wide J), F = Wᵀ Jᵀ u = (σ_min, 0, …) and D = ∂F/∂q has rows
+        D_jk = uᵀ (∂J/∂q_k) w_j, so the step is δq_R = −D_R⁺ F (singular values of D_R below
+        1e-8 of its largest dropped). Unlike the gradient of σ_min alone this stays right
+        when σ_min meets the structural zero singular values of a wide J (codimension > 1).
+
+        Returns (σ_min, σ_max, δq_R, U, S, Vᵀ, J)."""
+        J = self.jac(qr)
+        U, S, Vt = np.linalg.svd(J)
+        k = min(J.shape) - 1
+        W = Vt[k:].T
+        D = bilinear_dJ(J, U[:, k], W, self.revolute)[:, rel]
+        F = np.zeros(W.shape[1])
+        F[0] = S[k]
+        step = -np.linalg.lstsq(D, F, rcond=1e-8)[0] if D.size else np.zeros(0)
+        return float(S[k]), float(S[0]), step, U, S, Vt, J
+
+    def coverage(self, qr: np.ndarray, U, S, Vt, J, rank_tol: float = 1e-6, sing_tol: float = 1e-7):
+        """Tangent analysis at a (near-)singular ``qr``: (corank, local dimension, ‖P_T e_k‖² (n,))."""
+        n = self.n
+        corank = int(np.sum(S / S[0] <= sing_tol))
+        c = max(corank, 1)
+        r = 6 - c
+        u = U[:, 6 - c :]
+        W = Vt[r:].T
+        D = np.vstack([bilinear_dJ(J, u[:, a], W, self.revolute) for a in range(c)])
+        s = np.linalg.svd(D, compute_uv=False)
+        scale = max(float(np.abs(D).max()), 1e-12)
+        rk = int(np.sum(s > rank_tol * max(scale, float(S[0]))))
+        _, _, Vd = np.linalg.svd(D)
+        T = Vd[rk:].T
+        return corank, n - rk, np.sum(T**2, axis=1)
+
+
+class MapFamily:
+    """One singular family of an arm (see the module docstring for the tests it carries).
+
+    Attributes:
+        name: ``F1``, ``F2``, … (by member count, deterministic).
+        joint_names: joint order of the configurations it accepts (the full arm's).
+        pinned: joint → tuple of values [rad] it takes on the family.
+        branches: :class:`PinBranch` per validated combination of pinned values.
+        related: joints tied by the remaining condition.
+        free: joints the family does not depend on (tangent everywhere).
+        dimension: dimension of the family in the mapped joints' space.
+        members: (M, nq) member configurations from the search (full joint order).
+        closed_form: a fitted closed form of the condition, when one was found
+            and validated on independent points, else ``None`` (the numerical
+            condition is the test either way).
+    """
+
+    def __init__(
+        self,
+        name: str,
+        kin: _Kin,
+        joint_names: Sequence[str],
+        pinned: dict[str, tuple[float, ...]],
+        combos: Sequence[tuple[float, ...]],
+        related: Sequence[str],
+        dimension: int,
+        members: np.ndarray,
+        closed_form: str | None = None,
+        patterns: Sequence[Sequence[int]] = (),
+    ) -> None:
+        self.name = name
+        self._kin = kin
+        self.joint_names = tuple(joint_names)
+        self.nq = len(self.joint_names)
+        index = {j: i for i, j in enumerate(self.joint_names)}
+        mapped = [self.joint_names[i] for i in kin.keep]
+        rindex = {j: i for i, j in enumerate(mapped)}
+        self.pinned = {j: tuple(float(v) for v in vals) for j, vals in pinned.items()}
+        self.combos = [tuple(float(v) for v in c) for c in combos]
+        self.related = tuple(related)
+        self.free = tuple(j for j in mapped if j not in self.pinned and j not in self.related)
+        self.dimension = int(dimension)
+        self.members = np.asarray(members, dtype=float).reshape(-1, self.nq)
+        self.closed_form = closed_form
+        self.patterns = sorted({tuple(int(r) for r in p) for p in patterns})
+        self._patterns = np.array(self.patterns, dtype=int).reshape(-1, kin.n)
+        pj = list(self.pinned)
+        self._pin_full = np.array([index[j] for j in pj], dtype=int)
+        self._pin_red = np.array([rindex[j] for j in pj], dtype=int)
+        self._rel_red = np.array([rindex[j] for j in self.related], dtype=int)
+        self._free_red = np.array([rindex[j] for j in self.free], dtype=int)
+        self._combo_arr = np.array(self.combos, dtype=float).reshape(len(self.combos), len(pj))
+        self.branches = tuple(PinBranch(tuple((int(self._pin_full[c]), float(v)) for c, v in enumerate(vals)))
+                              for vals in self.combos)
+        self.subspace = tuple(j for j in self.joint_names if j in self.pinned or j in self.related)
+
+    # ----------------------------------------------------------- text
+    @property
+    def count(self) -> int:
+        """Members found by the search."""
+        return len(self.members)
+
+    @property
+    def condition(self) -> str:
+        """The remaining condition, as text."""
+        if not self.related:
+            return "pins alone (verified singular)"
+        if self.closed_form:
+            return self.closed_form
+        return f"σ_min(J) = 0 over ({', '.join(self.related)})"
+
+    def pins_text(self) -> str:
+        return "; ".join(f"{j}∈{{{', '.join(angle_text(v) for v in vals)}}}" for j, vals in self.pinned.items()) or "-"
+
+    def describe(self) -> str:
+        return (f"{self.name}: dim {self.dimension}, pinned [{self.pins_text()}], condition [{self.condition}], "
+                f"free [{', '.join(self.free) or '-'}], {self.count} members, {len(self.combos)} branch(es)")
+
+    def __repr__(self) -> str:
+        return f"MapFamily({self.name}: pinned {self.pins_text()}, related {self.related}, {self.count} members)"
+
+    # ----------------------------------------------------------- numerics
+    def _reduced(self, Q: np.ndarray) -> np.ndarray:
+        return Q[:, self._kin.keep]
+
+    def _pin_residuals(self, Q: np.ndarray) -> np.ndarray:
+        """(N, B) largest wrapped pinned residual per branch [rad] (0 for a family without pins)."""
+        if not len(self._pin_full):
+            return np.zeros((len(Q), max(len(self.combos), 1)))
+        r = np.abs(wrap_angle(Q[:, None, self._pin_full] - self._combo_arr[None, :, :]))
+        return r.max(axis=2)
+
+    def lower_bound(self, Q) -> np.ndarray:
+        """√Σ_P wrap(q_k − v_k)² to the nearest branch [rad], (N,): a lower bound of :meth:`distance`
+        (the projection never moves a pinned joint further than its residual; 0 without pins)."""
+        Q = np.atleast_2d(np.asarray(Q, float))
+        if not len(self._pin_full):
+            return np.zeros(len(Q))
+        r = wrap_angle(Q[:, None, self._pin_full] - self._combo_arr[None, :, :])
+        return np.sqrt(np.min(np.sum(r * r, axis=2), axis=1))
+
+    def _condition_one(self, qr: np.ndarray, roles: bool, tol: float) -> bool:
+        """Steps 2–3 of the membership test at a reduced configuration with the pins snapped."""
+        kin = self._kin
+        s, smax, step, U, S, Vt, J = kin.newton(qr, self._rel_red)
+        if float(np.linalg.norm(step)) > tol and s > 1e-12 * smax:
+            return False
+        if not roles:
+            return True
+        corank, dim, cov = kin.coverage(qr, U, S, Vt, J)
+        if corank != 1 or dim != self.dimension:
+            return True  # an intersection or a degenerate point: the condition alone decides
+        return self._pattern_match(cov)
+
+    def _pattern_match(self, cov: np.ndarray) -> bool:
+        """Whether the tangent coverages ‖P_T e_k‖² fit one of the role patterns seen on the family:
+        free ⇒ ≥ 1 − ROLE_TOL, pinned ⇒ ≤ ROLE_TOL, related ⇒ strictly between 1e-9 and 1 − 1e-9."""
+        if not len(self._patterns):
+            return True
+        P = self._patterns
+        ok = np.where(P == 0, cov[None, :] >= 1.0 - ROLE_TOL,
+                      np.where(P == 1, cov[None, :] <= ROLE_TOL, (cov[None, :] > 1e-9) & (cov[None, :] < 1.0 - 1e-9)))
+        return bool(np.any(np.all(ok, axis=1)))
+
+    def contains(self, Q, tol: float = 1e-6, roles: bool = True):
+        """Membership test (module docstring): bool for one q (nq,), mask (N,) for Q (N, nq)."""
+        one = np.ndim(Q) == 1
+        Q = np.atleast_2d(np.asarray(Q, float))
+        R = self._pin_residuals(Q)
+        out = np.zeros(len(Q), bool)
+        for i in range(len(Q)):
+            ok_b = np.flatnonzero(R[i] <= tol)
+            if not ok_b.size:
+                continue
+            if not len(self._rel_red):
+                out[i] = True
+                continue
+            for b in ok_b[np.argsort(R[i, ok_b])]:
+                qr = self._snap(Q[i], int(b))
+                if self._condition_one(qr, roles, tol):
+                    out[i] = True
+                    break
+        return bool(out[0]) if one else out
+
+    def _snap(self, q: np.ndarray, b: int) -> np.ndarray:
+        qr = q[self._kin.keep].copy()
+        if len(self._pin_red):
+            v = self._combo_arr[b]
+            qr[self._pin_red] = qr[self._pin_red] - wrap_angle(qr[self._pin_red] - v)
+        return qr
+
+    def project(self, q: np.ndarray, b: int, iters: int = 40, max_step: float = 0.25,
+                bail: float = np.inf) -> tuple[np.ndarray, bool]:
+        """Foot point of full configuration ``q`` on branch ``b``: (reduced foot point, converged).
+
+        Stops early (not converged) when the first step's length alone exceeds ``bail`` [rad]."""
+        kin = self._kin
+        P = self._snap(q, b)
+        if not len(self._rel_red):
+            return P, True
+        rel = self._rel_red
+        for it in range(iters):
+            s, smax, step, *_ = kin.newton(P, rel)
+            if s <= FOOT_RATIO * 1e-2 * smax:
+                return P, True
+            length = float(np.linalg.norm(step))
+            if length == 0.0:
+                return P, False
+            if it == 0 and length > bail:
+                return P, False
+            if length > max_step:
+                step *= max_step / length
+            P[rel] += step
+        s, smax, *_ = kin.newton(P, rel)
+        return P, bool(s <= FOOT_RATIO * smax)
+
+    def distance(self, Q, radius: float = np.inf) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(d, offset, branch)`` per row of ``Q`` (N, nq): d [rad], offset = q_foot − q (wrapped,
+        zero outside P ∪ R), the nearest branch. Branches whose pinned residual alone is ≥ the best
+        distance so far (or ≥ ``radius``) are skipped; d = inf where no branch converged within reach."""
+        Q = np.atleast_2d(np.asarray(Q, float))
+        N = len(Q)
+        kin = self._kin
+        d_out = np.full(N, np.inf)
+        off_out = np.zeros((N, self.nq))
+        b_out = np.zeros(N, dtype=int)
+        lb_all = self._branch_lower_bounds(Q)
+        rev = kin.revolute
+        for i in range(N):
+            order = np.argsort(lb_all[i], kind="stable")
+            best = np.inf
+            for b in order:
+                if lb_all[i, b] >= min(best, radius):
+                    break
+                P, ok = self.project(Q[i], int(b), bail=2.0 * min(best, radius) if np.isfinite(min(best, radius)) else np.inf)
+                if not ok:
+                    continue
+                off = P - Q[i, kin.keep]
+                off = np.where(rev, wrap_angle(off), off)
+                d = float(np.linalg.norm(off))
+                if d < best:
+                    best = d
+                    d_out[i] = d
+                    off_out[i] = 0.0
+                    off_out[i, kin.keep] = off
+                    b_out[i] = int(b)
+        return d_out, off_out, b_out
+
+    def _branch_lower_bounds(self, Q: np.ndarray) -> np.ndarray:
+        if not len(self._pin_full):
+            return np.zeros((len(Q), max(len(self.combos), 1)))
+        r = wrap_angle(Q[:, None, self._pin_full] - self._combo_arr[None, :, :])
+        return np.sqrt(np.sum(r * r, axis=2))
+
+    # ----------------------------------------------------------- file
+    def to_dict(self) -> dict:
+        return {
+            "name": self.name,
+            "pinned": {j: list(v) for j, v in self.pinned.items()},
+            "branches": [list(c) for c in self.combos],
+            "related": list(self.related),
+            "free": list(self.free),
+            "dimension": self.dimension,
+            "condition": self.condition,
+            "closed_form": self.closed_form,
+            "role_patterns": [list(p) for p in self.patterns],
+            "members": self.members.tolist(),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict, kin: _Kin, joint_names: Sequence[str]) -> "MapFamily":
+        return cls(d["name"], kin, joint_names, {j: tuple(v) for j, v in d["pinned"].items()},
+                   [tuple(c) for c in d["branches"]], d["related"], d["dimension"],
+                   np.array(d["members"], dtype=float).reshape(-1, len(joint_names)), d.get("closed_form"),
+                   d.get("role_patterns", ()))
+
+
+def model_fingerprint(arm: Arm) -> str:
+    """SHA-256 (hex) of the arm's kinematics: joint kinds, placements, axes, frames (rounded to 1e-12)."""
+    h = hashlib.sha256()
+    m = arm.model
+    for i in range(1, m.njoints):
+        h.update(m.names[i].encode())
+        h.update(m.joints[i].shortname().encode())
+        h.update(np.round(m.jointPlacements[i].homogeneous, 12).tobytes())
+    for f in m.frames:
+        h.update(f.name.encode())
+        h.update(np.round(f.placement.homogeneous, 12).tobytes())
+    return h.hexdigest()
+
+
+def default_cache_dir() -> Path:
+    """``$PNSKIT_MAP_CACHE`` if set, else ``~/.cache/pnskit/maps``."""
+    env = os.environ.get("PNSKIT_MAP_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "pnskit" / "maps"
+
+
+class SingularMap:
+    """The singular families of one arm and task frame, with their tests and distances.
+
+    Built by :func:`~pnskit.singularity.map_arm.map_arm`; read with :meth:`load`.
+
+    Attributes:
+        families: tuple of :class:`MapFamily`.
+        frame: the task frame whose Jacobian was mapped.
+        joint_names: joint order of q (the full arm's).
+        locked_joints: joints excluded from the map (held at ``lock_values``).
+        meta: the search's bookkeeping (starts, seed, rounds, held-out coverage, timings, notes).
+    """
+
+    def __init__(self, arm: Arm, mapped_arm: Arm, frame: str, families: Sequence[MapFamily],
+                 locked_joints: Sequence[str] = (), lock_values: Sequence[float] = (), meta: dict | None = None,
+                 robot: str | None = None) -> None:
+        self.arm = arm
+        self.mapped_arm = mapped_arm
+        self.frame = frame
+        self.families = tuple(families)
+        self.joint_names = tuple(arm.joint_names)
+        self.nq = len(self.joint_names)
+        self.locked_joints = tuple(locked_joints)
+        self.lock_values = tuple(float(v) for v in lock_values)
+        self.meta = dict(meta or {})
+        self.robot = robot
+        self.names = tuple(f.name for f in self.families)
+
+    # ----------------------------------------------------------- queries
+    def __len__(self) -> int:
+        return len(self.families)
+
+    def __iter__(self):
+        return iter(self.families)
+
+    def __getitem__(self, key):
+        if isinstance(key, str):
+            for f in self.families:
+                if f.name == key:
+                    return f
+            raise KeyError(f"no family {key!r}; families: {', '.join(self.names)}")
+        return self.families[key]
+
+    def _q(self, q) -> np.ndarray:
+        from ..validation import as_configuration
+
+        return as_configuration(q, self.nq, self.joint_names)
+
+    def classify(self, q, tol: float = 1e-6) -> list[str]:
+        """Names of the families that configuration ``q`` (nq,) lies on, ``[]`` if none."""
+        q = self._q(q)
+        return [f.name for f in self.families if f.contains(q, tol)]
+
+    def classify_many(self, Q, tol: float = 1e-6) -> dict[str, np.ndarray]:
+        """Batched :meth:`classify`: family name → bool mask over the rows of ``Q`` (N, nq)."""
+        from ..validation import as_matrix
+
+        Q = as_matrix(Q, self.nq, "Q")
+        return {f.name: f.contains(Q, tol) for f in self.families}
+
+    def on_map(self, Q, tol: float = 1e-6) -> np.ndarray:
+        """(N,) mask: the row lies on at least one family."""
+        masks = self.classify_many(Q, tol)
+        return np.any(np.stack(list(masks.values())), axis=0) if masks else np.zeros(len(Q), bool)
+
+    def distance(self, q) -> tuple[str, float, np.ndarray]:
+        """``(name, d, direction)`` of the nearest family: d [rad] (eq. 9 in its joints), direction
+        the unit joint-space vector toward the foot point (eq. 10; zero on a family)."""
+        q = self._q(q)
+        names, d, D = self.distance_batch(q[None, :])
+        return str(names[0]), float(d[0]), D[0]
+
+    def distance_batch(self, Q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Batched :meth:`distance`: names (N,) object, d (N,) [rad], directions (N, nq)."""
+        from ..validation import as_matrix
+
+        Q = as_matrix(Q, self.nq, "Q")
+        N = len(Q)
+        best = np.full(N, np.inf)
+        off = np.zeros((N, self.nq))
+        who = np.zeros(N, dtype=int)
+        for k, f in enumerate(self.families):
+            lb = f.lower_bound(Q)
+            cand = np.flatnonzero(lb < best)
+            if not cand.size:
+                continue
+            for i in cand:
+                d, o, _ = f.distance(Q[i : i + 1], radius=best[i])
+                if d[0] < best[i]:
+                    best[i], off[i], who[i] = d[0], o[0], k
+        safe = np.where(best > 1e-12, best, 1.0)
+        D = np.where((best > 1e-12)[:, None] & np.isfinite(best)[:, None], off / safe[:, None], 0.0)
+        return np.array(self.names, dtype=object)[who], best, D
+
+    # ----------------------------------------------------------- text
+    def describe(self) -> str:
+        """A compact table in the style of Table 1 (one row per family) and the map's confidence."""
+        rows = [("family", "dim", "pinned", "condition", "free", "members", "branches")]
+        for f in self.families:
+            rows.append((f.name, str(f.dimension), f.pins_text(), f.condition, ", ".join(f.free) or "-",
+                         str(f.count), str(len(f.combos))))
+        w = [max(len(r[c]) for r in rows) for c in range(len(rows[0]))]
+        lines = [f"Singular map of {self.arm.model.name}, frame {self.frame}"
+                 + (f", locked {', '.join(self.locked_joints)}" if self.locked_joints else "")]
+        for r in rows:
+            lines.append("  ".join(s.ljust(x) for s, x in zip(r, w)).rstrip())
+        m = self.meta
+        if "coverage" in m:
+            lines.append(f"coverage of the held-out search: {m['coverage']:.1%} of {m.get('held_out', 0)} singular "
+                         f"configurations; {m.get('starts', 0)} starts in {m.get('rounds', 1)} round(s), "
+                         f"{m.get('time_s', 0.0):.1f} s")
+        for note in m.get("notes", []):
+            lines.append(f"note: {note}")
+        return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        return f"SingularMap({self.arm.model.name!r}, frame={self.frame!r}, families={self.names})"
+
+    # ----------------------------------------------------------- file
+    def to_dict(self) -> dict:
+        return {
+            "format": MAP_FORMAT,
+            "version": MAP_VERSION,
+            "robot": self.robot,
+            "model": self.arm.model.name,
+            "fingerprint": model_fingerprint(self.arm),
+            "frame": self.frame,
+            "joint_names": list(self.joint_names),
+            "locked_joints": list(self.locked_joints),
+            "lock_values": list(self.lock_values),
+            "families": [f.to_dict() for f in self.families],
+            "meta": self.meta,
+        }
+
+    def save(self, path: str | Path) -> Path:
+        """Write the map as JSON (format :data:`MAP_FORMAT`, version :data:`MAP_VERSION`); returns the path."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(path.suffix + ".tmp")
+        tmp.write_text(json.dumps(self.to_dict(), indent=1, ensure_ascii=False))
+        tmp.replace(path)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path, arm: Arm | None = None) -> "SingularMap":
+        """Read a map written by :meth:`save`.
+
+        Args:
+            path: the JSON file.
+            arm: the arm it belongs to; default: rebuilt from the file's ``robot``
+                (a :func:`~pnskit.robots.load_robot` name or URDF path).
+
+        Raises:
+            ValueError: not a map file, an unknown version, or ``arm`` is not the arm it was made for.
+        """
+        path = Path(path)
+        data = json.loads(path.read_text())
+        if data.get("format") != MAP_FORMAT:
+            raise ValueError(f"{path} is not a {MAP_FORMAT} file (format={data.get('format')!r})")
+        if data.get("version") != MAP_VERSION:
+            raise ValueError(f"{path}: map version {data.get('version')!r} is not supported (this pnskit reads {MAP_VERSION})")
+        if arm is None:
+            if not data.get("robot"):
+                raise ValueError(f"{path} names no robot; pass arm=")
+            from ..robots import load_robot
+
+            arm = load_robot(data["robot"])
+        if model_fingerprint(arm) != data["fingerprint"]:
+            raise ValueError(f"{path} was made for another model ({data['model']!r}, fingerprint "
+                             f"{data['fingerprint'][:12]}), not {arm.model.name!r} ({model_fingerprint(arm)[:12]})")
+        mapped, keep = reduce_arm(arm, data["locked_joints"], data["lock_values"], data["frame"])
+        kin = _Kin(mapped, data["frame"], keep, arm.nq)
+        fams = [MapFamily.from_dict(f, kin, arm.joint_names) for f in data["families"]]
+        return cls(arm, mapped, data["frame"], fams, data["locked_joints"], data["lock_values"], data["meta"],
+                   data.get("robot"))
+
+
+def reduce_arm(arm: Arm, locked: Sequence[str], values: Sequence[float], frame: str) -> tuple[Arm, np.ndarray]:
+    """The arm with ``locked`` joints frozen at ``values`` and the indices of the kept joints."""
+    if not locked:
+        return arm, np.arange(arm.nq)
+    import pinocchio as pin
+
+    q0 = pin.neutral(arm.model)
+    ids = []
+    for j, v in zip(locked, values):
+        k = arm.joint_index(j)
+        q0[k] = v
+        ids.append(arm.model.getJointId(j))
+    model = pin.buildReducedModel(arm.model, ids, q0)
+    mapped = Arm.from_model(model, source=arm.source, end_frame=frame)
+    keep = np.array([arm.joint_index(j) for j in mapped.joint_names], dtype=int)
+    return mapped, keep
