@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import os
+import tempfile
+
 import pytest
 
 import pnskit
+
+# Singular maps computed during the tests go to a private cache, never the user's ~/.cache.
+os.environ.setdefault("PNSKIT_MAP_CACHE", tempfile.mkdtemp(prefix="pnskit-maps-"))
 
 
 @pytest.fixture(scope="session")

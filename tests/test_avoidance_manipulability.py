@@ -101,9 +101,12 @@ def test_preference_raises_sigma_min_on_rtr6_near_L2(arm):
     assert np.all(ManipulabilityGradient(arm, sigma_safe=1e-6)(q) == 0)
 
 
-def test_panda_self_motion_moves_away_from_the_singularity(panda):
+def test_panda_self_motion_moves_away_from_the_singularity(panda, monkeypatch):
     """Zero twist of the hand: the PNS null-space motion along the preference raises σ_min
-    monotonically while the hand stays put (no analytic map for Panda)."""
+    monotonically while the hand stays put (the fallback when an arm has no map)."""
+    import pnskit.avoidance.defaults as defaults
+
+    monkeypatch.setattr(defaults, "map_for_arm", lambda arm, **kw: None)
     prefs, cons = singularity_avoidance(panda)
     assert cons == () and isinstance(prefs[0], ManipulabilityGradient)
     pref = ManipulabilityGradient(panda, sigma_safe=0.1, gain=0.5)

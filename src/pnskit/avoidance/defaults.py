@@ -45,17 +45,28 @@ DEFAULT_GAIN = 0.5
 _MAP_JOINTS = ("SH", "UA", "EL", "LA", "WT")
 
 
-def map_for_arm(arm: Arm) -> tuple | None:
-    """The analytic map for ``arm``, or ``None`` if it lacks the RTR⁶ joints.
+def map_for_arm(arm: Arm, cache_dir=None):
+    """The singularity map used for ``arm``'s avoidance layer.
 
-    The bundled arm (same joint names and lengths d3, d4, d5, d8) gets
-    :func:`~.distance.default_manifolds` (complete map if available, else
-    Table 1); an RTR⁶ arm with other lengths gets Table 1 rebuilt for its
-    lengths (L4's angle depends on d3/d4); the complete map is then not used,
-    as its families were derived for the bundled geometry.
+    * The bundled arm (same joint names and lengths d3, d4, d5, d8) gets
+      :func:`~.distance.default_manifolds` (complete map if available, else
+      Table 1); an RTR⁶ arm with other lengths gets Table 1 rebuilt for its
+      lengths (L4's angle depends on d3/d4); the complete map is then not used,
+      as its families were derived for the bundled geometry.
+    * Any other arm gets its :class:`~pnskit.singularity.singular_map.SingularMap`
+      for its end frame, from the disk cache (``cache_dir``, default
+      ``$PNSKIT_MAP_CACHE`` or ``~/.cache/pnskit/maps``) or computed by
+      :func:`~pnskit.singularity.map_arm.map_arm` on first use (seconds to a
+      minute) and stored there. ``None`` if the arm cannot be mapped (the caller
+      then falls back to the manipulability gradient).
     """
     if not set(_MAP_JOINTS) <= set(arm.joint_names):
-        return None
+        from ..singularity.map_arm import map_for
+
+        try:
+            return map_for(arm, cache_dir=cache_dir)
+        except (ValueError, TypeError, RuntimeError):
+            return None
     from ..singularity import PUBLISHED
     from ..singularity.published import arm_lengths, published_manifolds
 

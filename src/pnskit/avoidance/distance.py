@@ -30,6 +30,12 @@ plane is |wrap(UA ± LA − v)|/√2, exactly the formula above with ‖c‖ = �
 (Wrapping the relation is enough on the torus: the lattice shifts
 (2π, 0) and (0, 2π) of (UA, LA) both shift UA ± LA by ±2π.)
 
+A :class:`~pnskit.singularity.singular_map.SingularMap` of any arm (from
+:func:`~pnskit.singularity.map_arm.map_arm`) is accepted as the map: its
+families are evaluated like the relation families below (pinned-joint lower
+bound first, then their Gauss–Newton foot point), and since they accept a
+``radius`` they stop early when the first step alone leaves it.
+
 Families whose relation among joints is *nonlinear* (W0, W90, WE0, WEπ of
 the complete map, :mod:`pnskit.singularity.complete`) do not shrink to points
 in any joint subspace. The brief's fallback — the subspace of their pinned
@@ -155,6 +161,11 @@ class SingularityDistance:
     """
 
     def __init__(self, manifolds: Sequence | None = None, joint_names: Sequence[str] | None = None) -> None:
+        if manifolds is not None and hasattr(manifolds, "families") and hasattr(manifolds, "joint_names"):
+            # a SingularMap (pnskit.singularity.singular_map) of any arm: its families carry
+            # name, joint_names, distance(Q, radius=…) and pinned branches for the pruning bound
+            joint_names = joint_names or manifolds.joint_names
+            manifolds = tuple(manifolds.families)
         manifolds = default_manifolds() if manifolds is None else tuple(manifolds)
         if not manifolds:
             raise ValueError("manifolds must contain at least one manifold")
@@ -386,13 +397,20 @@ class SingularityDistance:
                 best = float(dm.min())
         slow, lbs = st["slow"], st["lb"]
         for mi in self._slow:
-            if mi not in slow:
-                limit = min(radius, best) if nearest_only else radius
+            limit = min(radius, best) if nearest_only else radius
+            cached = slow.get(mi)
+            # a family that stopped early at a smaller radius (d = inf beyond it) is asked again
+            if cached is None or (len(cached) > 3 and math.isinf(cached[0]) and cached[3] < limit):
                 if lbs.get(mi, 0.0) >= limit:
                     continue
-                dmi, omi, bmi = self.manifolds[mi].distance(q[None, :])
-                slow[mi] = (float(dmi[0]), np.asarray(omi[0], dtype=float), int(bmi[0]))
-            dmi, omi, _ = slow[mi]
+                m = self.manifolds[mi]
+                if getattr(m, "accepts_radius", False):
+                    dmi, omi, bmi = m.distance(q[None, :], radius=limit)
+                    slow[mi] = (float(dmi[0]), np.asarray(omi[0], dtype=float), int(bmi[0]), limit)
+                else:
+                    dmi, omi, bmi = m.distance(q[None, :])
+                    slow[mi] = (float(dmi[0]), np.asarray(omi[0], dtype=float), int(bmi[0]))
+            dmi, omi = slow[mi][0], slow[mi][1]
             if nearest_only:
                 best = min(best, dmi)
             if dmi < radius:

@@ -166,6 +166,9 @@ class MapFamily:
             condition is the test either way).
     """
 
+    #: :class:`~pnskit.avoidance.SingularityDistance` may pass ``radius=`` to :meth:`distance`.
+    accepts_radius = True
+
     def __init__(
         self,
         name: str,
