@@ -8,6 +8,10 @@
   on a Dask cluster, merged deterministically, then grouped into families
   (:func:`pnskit.singularity.discover`). For RTR⁶ it also reports the fraction
   of singular configurations that Table 1 and the complete map classify.
+* ``pnskit map --robot NAME|path.urdf [--frame F] [--starts N] [--seed S]
+  [--locked j1,j2] [--scheduler tcp://…] [--out map.json]``: the arm's
+  singular map (:func:`pnskit.singularity.map_arm`) as a compact table, written
+  to a JSON map file (default ``<robot>-singular-map.json``).
 """
 
 from __future__ import annotations
@@ -91,13 +95,41 @@ def _search(console: Console, robot: str, starts: int, seed: int, workers: int, 
         console.print(f"wrote {json_path}")
 
 
+def _map_arm(console: Console, robot: str, starts: int | None, seed: int, scheduler: str | None, frame: str | None,
+             locked: str | None, out: Path | None, workers: int) -> None:
+    from ..robots import load_robot
+    from ..singularity.map_arm import DEFAULT_STARTS, map_arm
+
+    arm = load_robot(robot)
+    locked_joints = None if locked is None else [j.strip() for j in locked.split(",") if j.strip()]
+    m = map_arm(arm, frame=frame, starts=starts or DEFAULT_STARTS, seed=seed, scheduler=scheduler,
+                progress=lambda line: console.print(line), locked_joints=locked_joints, robot=robot,
+                workers=workers if scheduler is None and workers > 1 else 1)
+    title = (f"Singular map of {arm.model.name} ({robot}), frame {m.frame}"
+             + (f", locked {', '.join(m.locked_joints)}" if m.locked_joints else ""))
+    table = Table(title=title)
+    for col in ("family", "dim", "pinned", "condition", "free", "members", "branches"):
+        table.add_column(col, overflow="fold")
+    for row in m.rows(short=True):
+        table.add_row(*row)
+    console.print(table)
+    console.print(m.legend())
+    console.print(m.summary())
+    stem = Path(robot).stem if robot.lower().endswith(".urdf") else robot
+    path = m.save(out or Path(f"{stem}-singular-map.json"))
+    console.print(f"wrote {path}")
+
+
 @app.command("map")
 def map_command(
     verify: bool = typer.Option(False, "--verify", help="Sample every manifold and check σ_min/σ_max."),
     complete: bool = typer.Option(False, "--complete", help="With --verify: also the families Table 1 lacks."),
     search: bool = typer.Option(False, "--search", help="Random-start search + family discovery."),
-    robot: str = typer.Option("rtr6", help="Robot for --search: rtr6, ur5, panda, or a URDF path."),
-    starts: int = typer.Option(2000, "--starts", min=1, help="Random starts for --search."),
+    robot: str = typer.Option("rtr6", help="Robot: rtr6, ur5, ur10, panda, xarm7, z1, or a URDF path. "
+                              "Any robot but rtr6 without --search/--verify: map it (map_arm)."),
+    starts: int = typer.Option(None, "--starts", min=1, help="Random starts (--search: 2000; map: per round, 400)."),
+    locked: str = typer.Option(None, "--locked", help="Map: joints to lock, comma-separated (default: automatic)."),
+    out: Path = typer.Option(None, "--out", help="Map: the JSON map file to write."),
     workers: int = typer.Option(2, "--workers", min=1, help="Local worker processes (1 = in-process)."),
     scheduler: str = typer.Option(None, "--scheduler", help="Dask scheduler address (tcp://host:port)."),
     chunk: int = typer.Option(50, "--chunk", min=1, help="Starts per task."),
@@ -111,8 +143,11 @@ def map_command(
     from ..singularity import PUBLISHED
 
     console = make_console()
+    if not search and not verify and robot.lower() != "rtr6":
+        _map_arm(console, robot, starts, seed, scheduler, frame, locked, out, workers)
+        return
     if search:
-        _search(console, robot, starts, seed, workers, scheduler, frame, chunk, json_out)
+        _search(console, robot, starts or 2000, seed, workers, scheduler, frame, chunk, json_out)
         if not verify:
             return
     arm = load_arm()

@@ -168,7 +168,7 @@ def _fit_closed_form(fam: MapFamily, rng: np.random.Generator) -> str | None:
         return None
     # independent check: fresh points on the family (projected from random configurations)
     pts = []
-    for i in range(20):
+    for i in range(40):
         q = np.zeros(fam.nq)
         q[fam._kin.keep] = rng.uniform(-np.pi, np.pi, fam._kin.n)
         P, ok = fam.project(q, i % len(fam.combos), iters=60)
@@ -177,7 +177,7 @@ def _fit_closed_form(fam: MapFamily, rng: np.random.Generator) -> str | None:
             full[fam._kin.keep] = P
             if fam.contains(full, 1e-6):
                 pts.append(full[cols])
-    if len(pts) < 10:
+    if len(pts) < 8:
         return None
     val, scale = _relation_value(np.array(pts), coef)
     if not np.all(np.abs(val) <= 1e-7 * np.maximum(scale, 1e-300)):

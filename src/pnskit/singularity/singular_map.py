@@ -504,25 +504,50 @@ class SingularMap:
         return np.array(self.names, dtype=object)[who], best, D
 
     # ----------------------------------------------------------- text
-    def describe(self) -> str:
-        """A compact table in the style of Table 1 (one row per family) and the map's confidence."""
-        rows = [("family", "dim", "pinned", "condition", "free", "members", "branches")]
-        for f in self.families:
-            rows.append((f.name, str(f.dimension), f.pins_text(), f.condition, ", ".join(f.free) or "-",
-                         str(f.count), str(len(f.combos))))
-        w = [max(len(r[c]) for r in rows) for c in range(len(rows[0]))]
-        lines = [f"Singular map of {self.arm.model.name}, frame {self.frame}"
-                 + (f", locked {', '.join(self.locked_joints)}" if self.locked_joints else "")]
-        for r in rows:
-            lines.append("  ".join(s.ljust(x) for s, x in zip(r, w)).rstrip())
+    def rows(self, short: bool = True) -> list[tuple[str, ...]]:
+        """One row per family: (family, dim, pinned, condition, free, members, branches); with
+        ``short`` the joints are written q1…qn (see :meth:`legend`)."""
+        sub = self._short_names() if short else {}
+
+        def s(text: str) -> str:
+            for j in sorted(sub, key=len, reverse=True):
+                text = text.replace(j, sub[j])
+            return text
+
+        return [(f.name, f"{f.dimension}/{self.mapped_arm.nq}", s(f.pins_text()), s(f.condition),
+                 s(", ".join(f.free)) or "-", str(f.count), str(len(f.combos))) for f in self.families]
+
+    def _short_names(self) -> dict[str, str]:
+        return {j: f"q{i + 1}" for i, j in enumerate(self.joint_names)}
+
+    def legend(self) -> str:
+        """``q1 = name1, q2 = name2, …`` for the short names of :meth:`rows`."""
+        return ", ".join(f"{v} = {k}" for k, v in self._short_names().items())
+
+    def summary(self) -> str:
+        """The map's confidence: held-out coverage, search size, notes."""
         m = self.meta
+        lines = []
         if "coverage" in m:
             lines.append(f"coverage of the held-out search: {m['coverage']:.1%} of {m.get('held_out', 0)} singular "
                          f"configurations; {m.get('starts', 0)} starts in {m.get('rounds', 1)} round(s), "
                          f"{m.get('time_s', 0.0):.1f} s")
-        for note in m.get("notes", []):
-            lines.append(f"note: {note}")
+        lines += [f"note: {n}" for n in m.get("notes", [])]
         return "\n".join(lines)
+
+    def describe(self, short: bool = True) -> str:
+        """A compact table in the style of Table 1 (one row per family) and the map's confidence."""
+        head = ("family", "dim", "pinned", "condition", "free", "members", "branches")
+        rows = [head] + self.rows(short)
+        w = [max(len(r[c]) for r in rows) for c in range(len(head))]
+        lines = [f"Singular map of {self.arm.model.name}, frame {self.frame}"
+                 + (f", locked {', '.join(self.locked_joints)}" if self.locked_joints else "")]
+        for r in rows:
+            lines.append("  ".join(x.ljust(k) for x, k in zip(r, w)).rstrip())
+        if short:
+            lines.append(self.legend())
+        tail = self.summary()
+        return "\n".join(lines + ([tail] if tail else []))
 
     def __repr__(self) -> str:
         return f"SingularMap({self.arm.model.name!r}, frame={self.frame!r}, families={self.names})"
