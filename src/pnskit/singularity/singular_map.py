@@ -29,14 +29,16 @@ Membership of q (:meth:`MapFamily.contains`, tolerance ``tol`` in rad):
 Distance (:meth:`MapFamily.distance`, eqs. 9–10 in the joint subspace P ∪ R):
 the pins are snapped (exact), then damped Gauss–Newton steps on the rank
 condition (:meth:`_Kin.newton`; q_R ← q_R − σ_min ∇_Rσ_min / ‖∇_Rσ_min‖² for a
-square J), at most ``max_step`` rad each, move the related joints onto σ_min = 0. Near the family this is the minimum-norm
-first-order correction, so the foot point is the nearest point to second
-order and d = ‖wrap(q_foot − q)‖ an upper bound of the true distance that
-agrees with it as d → 0; the direction d_S = (q_foot − q)/d points toward it
-(= −∇d to first order). The foot point is always a singular configuration
-(σ_min/σ_max ≤ 1e-10 is checked), possibly of another family that crosses the
-slice; for avoidance that is what matters. σ_min and its gradient are
-analytic (:mod:`.rank_condition`), one SVD per step.
+square J), at most ``max_step`` rad each, move the related joints onto
+σ_min = 0; then tangent corrections (a step along the family's tangent toward
+q, back onto the family, kept while the distance decreases) make q − q_foot
+normal to the family — the first-order condition of the nearest point. So
+d = ‖wrap(q_foot − q)‖ is the distance to a locally nearest point (an upper
+bound of the global one) and d_S = (q_foot − q)/d = −∇d. The foot point is
+always a singular configuration (σ_min/σ_max ≤ 1e-10 is checked), possibly of
+another family that crosses the slice; for avoidance that is what matters.
+σ_min and the derivative of the rank condition are analytic
+(:mod:`.rank_condition`), one SVD per step.
 
 A :class:`SingularMap` holds the families of one arm and frame, with the
 search's bookkeeping (members per family, coverage of a held-out part of the
@@ -130,6 +132,7 @@ class _Kin:
         F = np.zeros(W.shape[1])
         F[0] = S[k]
         step = -np.linalg.lstsq(D, F, rcond=1e-8)[0] if D.size else np.zeros(0)
+        self._last_D = D
         return float(S[k]), float(S[0]), step, U, S, Vt, J
 
     def coverage(self, qr: np.ndarray, U, S, Vt, J, rank_tol: float = 1e-6, sing_tol: float = 1e-7):
@@ -304,15 +307,51 @@ class MapFamily:
         return qr
 
     def project(self, q: np.ndarray, b: int, iters: int = 40, max_step: float = 0.25,
-                bail: float = np.inf) -> tuple[np.ndarray, bool]:
+                bail: float = np.inf, refine: int = 8) -> tuple[np.ndarray, bool]:
         """Foot point of full configuration ``q`` on branch ``b``: (reduced foot point, converged).
 
-        Stops early (not converged) when the first step's length alone exceeds ``bail`` [rad]."""
+        Gauss–Newton onto the condition, then up to ``refine`` tangent corrections (step along
+        the family's tangent toward q, back onto it; kept while the distance decreases) so that
+        q − foot is normal to the family. Stops early (not converged) when the first step's
+        length alone exceeds ``bail`` [rad]."""
         kin = self._kin
         P = self._snap(q, b)
         if not len(self._rel_red):
             return P, True
         rel = self._rel_red
+        P, ok = self._onto(P, rel, iters, max_step, bail)
+        if not ok or refine <= 0:
+            return P, ok
+        # nearest point: move along the family's tangent toward q, then back onto it, until the
+        # offset q − P is normal to the family (first-order optimality, so direction = −∇d)
+        target = q[kin.keep]
+        rev = kin.revolute[rel]
+        for _ in range(refine):
+            kin.newton(P, rel)
+            D = kin._last_D
+            o = target[rel] - P[rel]
+            o = np.where(rev, wrap_angle(o), o)
+            _, sv, Vd = np.linalg.svd(D, full_matrices=False)
+            N = Vd[sv > 1e-8 * max(float(sv[0]), 1e-300)] if sv.size else np.zeros((0, len(rel)))
+            t = o - N.T @ (N @ o)
+            nt = float(np.linalg.norm(t))
+            if nt <= 1e-12 * max(1.0, float(np.linalg.norm(o))):
+                break
+            P2 = P.copy()
+            P2[rel] += t if nt <= max_step else t * (max_step / nt)
+            P2, ok2 = self._onto(P2, rel, iters, max_step, np.inf)
+            if not ok2:
+                break
+            o2 = target[rel] - P2[rel]
+            o2 = np.where(rev, wrap_angle(o2), o2)
+            if float(o2 @ o2) >= float(o @ o):
+                break
+            P = P2
+        return P, True
+
+    def _onto(self, P: np.ndarray, rel: np.ndarray, iters: int, max_step: float, bail: float) -> tuple[np.ndarray, bool]:
+        """Damped Gauss–Newton steps of the related joints onto the rank condition."""
+        kin = self._kin
         for it in range(iters):
             s, smax, step, *_ = kin.newton(P, rel)
             if s <= FOOT_RATIO * 1e-2 * smax:
