@@ -20,7 +20,10 @@ Pipeline (each step deterministic for a given seed):
    combination of pinned values is then *validated* on random configurations
    (projected onto it, σ_min/σ_max ≤ 1e-10 at the foot point); only validated
    combinations become branches. Groups with few members (< ``min_members``)
-   whose members pass a larger family's membership test join it.
+   whose members pass a larger family's membership test join it, and so does
+   a family pinned on a superset of another's pins whose members all pass the
+   other's test (it lies in that slice: a factor of the same reduced rank
+   condition, e.g. Panda's {q2 ∈ {0, π}, q4 = 0} inside {q2 ∈ {0, π}, σ_min = 0}).
 5. **Confidence.** The held-out singular configurations are classified by the
    map; while that coverage is below ``target_coverage`` (and rounds remain) the
    search goes on with new starts and the families are rebuilt.
@@ -229,8 +232,18 @@ def build_families(kin: _Kin, joint_names: Sequence[str], Q: np.ndarray, min_mem
         patterns.setdefault(key, set()).add(tuple(int(r) for r in A.roles[idx_a[0]]))
     # per group: value sets of the pinned joints
     ginfo = []
+    stray: list[int] = []  # members whose pinned value few others share (points where families cross)
     for (pin, rel), idx in sorted(groups.items(), key=lambda kv: (kv[0][0], kv[0][1])):
         idx = np.array(idx)
+        keep = np.ones(len(idx), bool)
+        for k in pin:
+            lab = _circle_clusters(Qr[idx, k], 0.05)
+            counts = np.bincount(lab)
+            keep &= counts[lab] >= max(2, int(0.1 * len(idx)))
+        stray.extend(int(i) for i in idx[~keep])
+        idx = idx[keep]
+        if not len(idx):
+            continue
         vals = [_values(Qr[idx, k]) for k in pin]
         ginfo.append({"pin": pin, "rel": set(rel), "idx": idx, "vals": vals, "pat": patterns[(pin, rel)]})
     # union-find: same pinned joints, values related by symmetry
@@ -296,8 +309,25 @@ def build_families(kin: _Kin, joint_names: Sequence[str], Q: np.ndarray, min_mem
             f.members = np.array(rest)
             out_small.append(f)
     fams = big + out_small
-    # intersections (corank ≥ 2) join every family whose test they pass
-    for i in high:
+    # a family pinned on a superset of another family's pins whose members all pass that family's
+    # test lies in its slice (a factor of the same reduced rank condition): one family, not two
+    changed = True
+    while changed:
+        changed = False
+        for f in sorted(fams, key=lambda f: f.count):
+            host = next((h for h in fams if h is not f and h.pinned and set(h.pinned) < set(f.pinned)
+                         and bool(np.all(h.contains(f.members, 1e-5, roles=False)))), None)
+            if host is not None:
+                if bool(np.all(f.contains(host.members, 1e-5, roles=False))):
+                    host, f = f, host  # the same set: keep the description with more pins
+                host.members = np.vstack([host.members, f.members])
+                _add_patterns(host, f.patterns)
+                fams.remove(f)
+                stats["merged_slices"] = stats.get("merged_slices", 0) + 1
+                changed = True
+                break
+    # intersections (corank ≥ 2, or a pinned value few members share) join every family whose test they pass
+    for i in list(high) + stray:
         hosts = [f for f in fams if f.contains(Q[i], 1e-5, roles=False)]
         for f in hosts:
             f.members = np.vstack([f.members, Q[i]])

@@ -44,22 +44,25 @@ def bilinear_dJ(J: np.ndarray, u: np.ndarray, W: np.ndarray, revolute: np.ndarra
         (m, n) array (or (n,) when ``W`` is 1-D).
     """
     one = W.ndim == 1
-    W = W[:, None] if one else W
-    Jl, Ja = J[:3], J[3:]
-    ul, ua = u[:3], u[3:]
-    c = np.cross(Jl.T, ul) + np.cross(Ja.T, ua)  # (n, 3): J^lin_i × u_l + J^ang_i × u_a
-    # S_k = Σ_{i>k} w_i c_i: reverse cumulative sum, shifted by one
-    cw = W.T[:, :, None] * c[None, :, :]  # (m, n, 3)
-    rev = np.cumsum(cw[:, ::-1], axis=1)[:, ::-1]
-    S = np.zeros_like(rev)
-    S[:, :-1] = rev[:, 1:]
-    A = np.einsum("kx,mkx->mk", Ja.T, S)  # a_k = J^ang_k (0 for a prismatic k)
-    # T_k = Σ_{i≤k, revolute} w_i a_i
-    aw = (W.T * revolute[None, :])[:, :, None] * Ja.T[None, :, :]
-    T = np.cumsum(aw, axis=1)
-    B = np.einsum("kx,mkx->mk", Jl.T, np.cross(ul[None, None, :], T))
+    Wt = (W[:, None] if one else W).T  # (m, n)
+    Jl, Ja = J[:3].T, J[3:].T  # (n, 3) rows: J^lin_i, J^ang_i
+    Kl, Ka = _skew(u[:3]), _skew(u[3:])
+    # c_i = J^lin_i × u_l + J^ang_i × u_a  (x × b = x @ [b]×, row-wise)
+    c = Jl @ Kl + Ja @ Ka  # (n, 3)
+    # S_k = Σ_{i>k} w_i c_i: total minus inclusive cumulative sum
+    cum = np.cumsum(Wt[:, :, None] * c[None, :, :], axis=1)  # (m, n, 3)
+    S = cum[:, -1:, :] - cum
+    A = np.sum(S * Ja[None, :, :], axis=2)  # a_k = J^ang_k (0 for a prismatic k)
+    # T_k = Σ_{i≤k, revolute} w_i a_i;  B_k = J^lin_k · (u_l × T_k) = −J^lin_k · (T_k @ [u_l]×)
+    T = np.cumsum((Wt * revolute)[:, :, None] * Ja[None, :, :], axis=1)
+    B = -np.sum((T @ Kl) * Jl[None, :, :], axis=2)
     G = A + B
     return G[0] if one else G
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    """[v]× with [v]× x = v × x."""
+    return np.array(((0.0, -v[2], v[1]), (v[2], 0.0, -v[0]), (-v[1], v[0], 0.0)))
 
 
 def sigma_min_and_gradient(J: np.ndarray, revolute: np.ndarray) -> tuple[float, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -88,6 +88,20 @@ class PinBranch:
     pinned: tuple[tuple[int, float], ...]
 
 
+def _min_norm_step(D: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """−D⁺F for a short, wide D (m × r, m = 1 or 2 in practice); directions of D below 1e-8 of
+    its largest singular value are dropped."""
+    if not D.size:
+        return np.zeros(D.shape[1])
+    if D.shape[0] == 1:
+        n2 = float(D[0] @ D[0])
+        return -D[0] * (F[0] / n2) if n2 > 0.0 else np.zeros(D.shape[1])
+    lam, E = np.linalg.eigh(D @ D.T)
+    keep = lam > 1e-16 * max(float(lam[-1]), 1e-300)
+    y = E[:, keep] @ ((E[:, keep].T @ F) / lam[keep])
+    return -(D.T @ y)
+
+
 class _Kin:
     """Kinematics of the mapped (possibly reduced) arm, shared by the families of one map.
 
@@ -131,7 +145,7 @@ class _Kin:
         D = bilinear_dJ(J, U[:, k], W, self.revolute)[:, rel]
         F = np.zeros(W.shape[1])
         F[0] = S[k]
-        step = -np.linalg.lstsq(D, F, rcond=1e-8)[0] if D.size else np.zeros(0)
+        step = _min_norm_step(D, F)
         self._last_D = D
         return float(S[k]), float(S[0]), step, U, S, Vt, J
 
@@ -210,6 +224,7 @@ class MapFamily:
         self.branches = tuple(PinBranch(tuple((int(self._pin_full[c]), float(v)) for c, v in enumerate(vals)))
                               for vals in self.combos)
         self.subspace = tuple(j for j in self.joint_names if j in self.pinned or j in self.related)
+        self._warm: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     # ----------------------------------------------------------- text
     @property
@@ -307,19 +322,30 @@ class MapFamily:
         return qr
 
     def project(self, q: np.ndarray, b: int, iters: int = 40, max_step: float = 0.25,
-                bail: float = np.inf, refine: int = 8) -> tuple[np.ndarray, bool]:
+                bail: float = np.inf, refine: int = 8, start: np.ndarray | None = None,
+                tangent_tol: float = 1e-6) -> tuple[np.ndarray, bool]:
         """Foot point of full configuration ``q`` on branch ``b``: (reduced foot point, converged).
 
         Gauss–Newton onto the condition, then up to ``refine`` tangent corrections (step along
         the family's tangent toward q, back onto it; kept while the distance decreases) so that
         q − foot is normal to the family. Stops early (not converged) when the first step's
-        length alone exceeds ``bail`` [rad]."""
+        length alone exceeds ``bail`` [rad]. ``start``: a (reduced) point already on the branch
+        near the answer (the previous foot point in a control loop) to begin the corrections from;
+        they stop once the tangential part of the offset is below ``tangent_tol`` [rad]."""
         kin = self._kin
         P = self._snap(q, b)
         if not len(self._rel_red):
             return P, True
         rel = self._rel_red
         P, ok = self._onto(P, rel, iters, max_step, bail)
+        if start is not None:
+            # the previous foot point competes with the fresh projection: the closer one is refined
+            # (a warm start alone could keep following a local optimum that is no longer the nearest)
+            target0 = q[kin.keep]
+            dist = lambda X: float(np.linalg.norm(np.where(kin.revolute, wrap_angle(X - target0), X - target0)))  # noqa: E731
+            if not ok or dist(start) < dist(P):
+                P, ok = np.array(start, dtype=float), True
+                kin.newton(P, rel)  # D at the chosen point
         if not ok or refine <= 0:
             return P, ok
         # nearest point: move along the family's tangent toward q, then back onto it, until the
@@ -327,15 +353,14 @@ class MapFamily:
         target = q[kin.keep]
         rev = kin.revolute[rel]
         for _ in range(refine):
-            kin.newton(P, rel)
-            D = kin._last_D
+            D = kin._last_D  # the rank condition's derivative at P (left by the last Newton call at P)
             o = target[rel] - P[rel]
             o = np.where(rev, wrap_angle(o), o)
             _, sv, Vd = np.linalg.svd(D, full_matrices=False)
             N = Vd[sv > 1e-8 * max(float(sv[0]), 1e-300)] if sv.size else np.zeros((0, len(rel)))
             t = o - N.T @ (N @ o)
             nt = float(np.linalg.norm(t))
-            if nt <= 1e-12 * max(1.0, float(np.linalg.norm(o))):
+            if nt <= tangent_tol:
                 break
             P2 = P.copy()
             P2[rel] += t if nt <= max_step else t * (max_step / nt)
@@ -345,6 +370,7 @@ class MapFamily:
             o2 = target[rel] - P2[rel]
             o2 = np.where(rev, wrap_angle(o2), o2)
             if float(o2 @ o2) >= float(o @ o):
+                kin.newton(P, rel)
                 break
             P = P2
         return P, True
@@ -367,10 +393,14 @@ class MapFamily:
         s, smax, *_ = kin.newton(P, rel)
         return P, bool(s <= FOOT_RATIO * smax)
 
-    def distance(self, Q, radius: float = np.inf) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def distance(self, Q, radius: float = np.inf, warm: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(d, offset, branch)`` per row of ``Q`` (N, nq): d [rad], offset = q_foot − q (wrapped,
         zero outside P ∪ R), the nearest branch. Branches whose pinned residual alone is ≥ the best
-        distance so far (or ≥ ``radius``) are skipped; d = inf where no branch converged within reach."""
+        distance so far (or ≥ ``radius``) are skipped; d = inf where no branch converged within reach.
+
+        ``warm``: for a control loop — a branch's previous foot point (when q moved less than
+        0.05 rad since) competes with the fresh Gauss–Newton foot point, and the closer one
+        starts the tangent corrections (fewer corrections; never a farther answer than cold)."""
         Q = np.atleast_2d(np.asarray(Q, float))
         N = len(Q)
         kin = self._kin
@@ -385,9 +415,17 @@ class MapFamily:
             for b in order:
                 if lb_all[i, b] >= min(best, radius):
                     break
-                P, ok = self.project(Q[i], int(b), bail=2.0 * min(best, radius) if np.isfinite(min(best, radius)) else np.inf)
+                start = None
+                if warm and N == 1:
+                    prev = self._warm.get(int(b))
+                    if prev is not None and float(np.max(np.abs(wrap_angle(Q[i] - prev[0])))) < 0.05:
+                        start = prev[1]
+                lim = min(best, radius)
+                P, ok = self.project(Q[i], int(b), bail=2.0 * lim if np.isfinite(lim) else np.inf, start=start)
                 if not ok:
                     continue
+                if warm and N == 1:
+                    self._warm[int(b)] = (Q[i].copy(), P.copy())
                 off = P - Q[i, kin.keep]
                 off = np.where(rev, wrap_angle(off), off)
                 d = float(np.linalg.norm(off))
