@@ -37,6 +37,31 @@ def panda():
     return pnskit.load_robot("panda")
 
 
+#: Search size of the singular maps the map tests share (one map per robot and session).
+MAP_KW = {
+    "ur5": dict(starts=150, max_rounds=1),
+    "ur10": dict(starts=150, max_rounds=1),
+    "panda": dict(starts=300, max_rounds=1),
+    "xarm7": dict(starts=300, max_rounds=1),
+}
+
+
+@pytest.fixture(scope="session")
+def singular_map():
+    """``singular_map(name) -> (arm, SingularMap)``: computed once per robot and test session."""
+    from pnskit.singularity.map_arm import map_arm
+
+    cache: dict = {}
+
+    def get(name: str):
+        if name not in cache:
+            arm = pnskit.load_robot(name)
+            cache[name] = (arm, map_arm(arm, seed=0, progress=False, **MAP_KW[name]))
+        return cache[name]
+
+    return get
+
+
 @pytest.fixture(scope="session")
 def sd():
     """Distance to Table 1's manifolds (eqs. 9–10)."""

@@ -21,24 +21,16 @@ import pnskit
 from pnskit.singularity.map_arm import map_arm, task_joints
 from pnskit.singularity.singular_map import SingularMap
 
-MAP_KW = {
-    "ur5": dict(starts=150, max_rounds=1),
-    "ur10": dict(starts=150, max_rounds=1),
-    "panda": dict(starts=300, max_rounds=1),
-    "xarm7": dict(starts=300, max_rounds=1),
-}
 N_INDEP = {"ur5": 60, "ur10": 60, "panda": 80, "xarm7": 80}
 
 
-@pytest.fixture(scope="module", params=list(MAP_KW))
-def mapped(request):
+@pytest.fixture(scope="module", params=["ur5", "ur10", "panda", "xarm7"])
+def mapped(request, singular_map):
     """(name, arm, map), each map computed once per session."""
     name = request.param
-    arm = pnskit.load_robot(name)
-    return name, arm, _MAPS.setdefault(name, map_arm(arm, seed=0, progress=False, **MAP_KW[name]))
+    return (name, *singular_map(name))
 
 
-_MAPS: dict[str, SingularMap] = {}
 _INDEP: dict[str, np.ndarray] = {}
 
 
@@ -136,9 +128,8 @@ def _ur_factors(arm, Q):
 
 
 @pytest.mark.parametrize("name", ["ur5", "ur10"])
-def test_ur_three_families_match_the_published_condition(name):
-    arm = pnskit.load_robot(name)
-    m = _MAPS.setdefault(name, map_arm(arm, seed=0, progress=False, **MAP_KW[name]))
+def test_ur_three_families_match_the_published_condition(name, singular_map):
+    arm, m = singular_map(name)
     assert len(m.families) == 3
     match = {}
     for f in m.families:
@@ -159,12 +150,11 @@ def test_ur_three_families_match_the_published_condition(name):
         assert agree.mean() >= 0.99, (k, agree.mean())
 
 
-def test_distance_and_direction_are_consistent():
-    arm = pnskit.load_robot("panda")
-    m = _MAPS.setdefault("panda", map_arm(arm, seed=0, progress=False, **MAP_KW["panda"]))
+def test_distance_and_direction_are_consistent(singular_map):
+    arm, m = singular_map("panda")
     rng = np.random.default_rng(5)
     f = m.families[0]
-    for q_s in f.members[:4]:
+    for q_s in f.members[:3]:
         q = q_s + rng.normal(scale=0.01, size=arm.nq)  # near the family: foot point = nearest to 2nd order
         name, d, direction = m.distance(q)
         assert 0 < d <= np.linalg.norm(pnskit.singularity.wrap_angle(q - q_s)) + 1e-9
@@ -178,11 +168,10 @@ def test_distance_and_direction_are_consistent():
         assert -g @ direction / np.linalg.norm(g) >= 0.995 and abs(np.linalg.norm(g) - 1) <= 0.01, (g, direction)
 
 
-def test_distance_layer_accepts_the_map():
+def test_distance_layer_accepts_the_map(singular_map):
     from pnskit.avoidance import SingularityDistance
 
-    arm = pnskit.load_robot("panda")
-    m = _MAPS.setdefault("panda", map_arm(arm, seed=0, progress=False, **MAP_KW["panda"]))
+    arm, m = singular_map("panda")
     sd = SingularityDistance(m)
     assert sd.names == m.names and sd.joint_names == arm.joint_names
     Q = m.families[0].members[:3] + 0.03

@@ -44,7 +44,7 @@ from .discover import _circle_clusters, _circular_mean, analyse_members
 from .manifolds import wrap_angle
 from .singular_map import FOOT_RATIO, MapFamily, SingularMap, _Kin, default_cache_dir, model_fingerprint, reduce_arm
 
-__all__ = ["map_arm", "map_for", "task_joints", "DEFAULT_STARTS", "END_EFFECTOR_PATTERN"]
+__all__ = ["map_arm", "map_for", "map_cache_path", "task_joints", "DEFAULT_STARTS", "END_EFFECTOR_PATTERN"]
 
 #: Random starts per round of the default search.
 DEFAULT_STARTS = 400
@@ -494,13 +494,8 @@ def map_arm(
     return SingularMap(arm, mapped, frame, fams, locked, lock_values, meta, robot=_robot_spec(arm, robot))
 
 
-def map_for(arm: Arm, frame: str | None = None, cache_dir=None, refresh: bool = False, **kwargs) -> SingularMap:
-    """The arm's map from the disk cache, computed (:func:`map_arm`) and stored on first use.
-
-    The file is ``<cache_dir>/<fingerprint[:16]>-<frame>-<locked>.json`` with
-    ``cache_dir`` default :func:`~.singular_map.default_cache_dir` (``$PNSKIT_MAP_CACHE`` or
-    ``~/.cache/pnskit/maps``); ``kwargs`` go to :func:`map_arm` (a different ``seed`` or
-    ``starts`` is part of the file name)."""
+def map_cache_path(arm: Arm, frame: str | None = None, cache_dir=None, **kwargs) -> "Path":
+    """Where :func:`map_for` keeps the map: ``<cache_dir>/<fingerprint[:16]>-<frame>-<locked>[-seedS][-startsN].json``."""
     from pathlib import Path
 
     frame = frame or arm.end_frame
@@ -508,8 +503,17 @@ def map_for(arm: Arm, frame: str | None = None, cache_dir=None, refresh: bool = 
     tag = "auto" if locked is None else ("none" if not locked else "+".join(locked))
     extra = "".join(f"-{k}{kwargs[k]}" for k in ("seed", "starts") if k in kwargs)
     name = f"{model_fingerprint(arm)[:16]}-{re.sub(r'[^A-Za-z0-9_.]+', '_', frame)}-{tag}{extra}.json"
-    path = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    path = path / name
+    return (Path(cache_dir) if cache_dir is not None else default_cache_dir()) / name
+
+
+def map_for(arm: Arm, frame: str | None = None, cache_dir=None, refresh: bool = False, **kwargs) -> SingularMap:
+    """The arm's map from the disk cache, computed (:func:`map_arm`) and stored on first use.
+
+    The file is :func:`map_cache_path` (``cache_dir`` default
+    :func:`~.singular_map.default_cache_dir`: ``$PNSKIT_MAP_CACHE`` or ``~/.cache/pnskit/maps``);
+    ``kwargs`` go to :func:`map_arm` (``seed`` and ``starts`` are part of the file name)."""
+    frame = frame or arm.end_frame
+    path = map_cache_path(arm, frame, cache_dir, **kwargs)
     if path.is_file() and not refresh:
         return SingularMap.load(path, arm)
     kwargs.setdefault("progress", False)
