@@ -49,7 +49,7 @@ MAP_KW = {
 @pytest.fixture(scope="session")
 def singular_map():
     """``singular_map(name) -> (arm, SingularMap)``: computed once per robot and test session."""
-    from pnskit.singularity.map_arm import map_arm
+    from pnskit.singularity.mapper import map_arm
 
     cache: dict = {}
 

@@ -18,7 +18,7 @@ import pytest
 from scipy.optimize import least_squares
 
 import pnskit
-from pnskit.singularity.map_arm import map_arm, task_joints
+from pnskit.singularity.mapper import map_arm, task_joints
 from pnskit.singularity.singular_map import SingularMap
 
 N_INDEP = {"ur5": 60, "ur10": 60, "panda": 80, "xarm7": 80}

@@ -3,7 +3,7 @@
 import pytest
 
 import pnskit
-from pnskit.singularity.map_arm import map_arm
+from pnskit.singularity.mapper import map_arm
 
 
 def _strip(d):

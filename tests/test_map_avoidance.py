@@ -84,7 +84,7 @@ def test_pns_avoid_singularities_uses_the_cached_map(singular_map, tmp_path, mon
     """``PNS(arm, avoid_singularities=True)`` on Panda takes the arm's map from the disk cache
     (pre-filled here with the session's map) for the force and the sphere; without a cached
     file it computes one (a tiny search here) and stores it."""
-    import pnskit.singularity.map_arm as ma
+    import pnskit.singularity.mapper as ma
     from pnskit.avoidance import RepulsiveForce, SafetySphere
     from pnskit.singularity.singular_map import SingularMap
 

@@ -56,12 +56,12 @@ def map_for_arm(arm: Arm, cache_dir=None):
     * Any other arm gets its :class:`~pnskit.singularity.singular_map.SingularMap`
       for its end frame, from the disk cache (``cache_dir``, default
       ``$PNSKIT_MAP_CACHE`` or ``~/.cache/pnskit/maps``) or computed by
-      :func:`~pnskit.singularity.map_arm.map_arm` on first use (seconds to a
+      :func:`~pnskit.singularity.mapper.map_arm` on first use (seconds to a
       minute) and stored there. ``None`` if the arm cannot be mapped (the caller
       then falls back to the manipulability gradient).
     """
     if not set(_MAP_JOINTS) <= set(arm.joint_names):
-        from ..singularity.map_arm import map_for
+        from ..singularity.mapper import map_for
 
         try:
             return map_for(arm, cache_dir=cache_dir)

@@ -31,7 +31,7 @@ plane is |wrap(UA ± LA − v)|/√2, exactly the formula above with ‖c‖ = �
 (2π, 0) and (0, 2π) of (UA, LA) both shift UA ± LA by ±2π.)
 
 A :class:`~pnskit.singularity.singular_map.SingularMap` of any arm (from
-:func:`~pnskit.singularity.map_arm.map_arm`) is accepted as the map: its
+:func:`~pnskit.singularity.mapper.map_arm`) is accepted as the map: its
 families are evaluated like the relation families below (pinned-joint lower
 bound first, then their Gauss–Newton foot point), and since they accept a
 ``radius`` they stop early when the first step alone leaves it.

@@ -98,7 +98,7 @@ def _search(console: Console, robot: str, starts: int, seed: int, workers: int, 
 def _map_arm(console: Console, robot: str, starts: int | None, seed: int, scheduler: str | None, frame: str | None,
              locked: str | None, out: Path | None, workers: int) -> None:
     from ..robots import load_robot
-    from ..singularity.map_arm import DEFAULT_STARTS, map_arm
+    from ..singularity.mapper import DEFAULT_STARTS, map_arm
 
     arm = load_robot(robot)
     locked_joints = None if locked is None else [j.strip() for j in locked.split(",") if j.strip()]

@@ -4,6 +4,8 @@
   executable rules (:class:`Manifold`), built from the bundled arm's lengths.
 * :func:`classify` — names of the manifolds a configuration lies on.
 * :func:`verify_manifold` — numerical check of a manifold against the SVD of J.
+* :func:`map_arm` — the singular map of any serial arm (:class:`SingularMap`:
+  families with a membership test and a distance, saved as JSON).
 """
 
 from __future__ import annotations
@@ -42,6 +44,10 @@ __all__ = [
     "RelationFamily",
     "run_search",
     "SearchResult",
+    "map_arm",
+    "map_for",
+    "SingularMap",
+    "MapFamily",
 ]
 
 
@@ -55,6 +61,14 @@ def __getattr__(name: str):
         from . import search as _search
 
         return getattr(_search, name)
+    if name in ("map_arm", "map_for"):
+        from . import mapper as _mapper
+
+        return getattr(_mapper, name)
+    if name in ("SingularMap", "MapFamily"):
+        from . import singular_map as _singular_map
+
+        return getattr(_singular_map, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 #: Table 1 of the paper for the bundled arm: L1, L2, L3, L4, A1, …, A6.

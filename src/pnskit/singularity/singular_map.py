@@ -489,7 +489,7 @@ def default_cache_dir() -> Path:
 class SingularMap:
     """The singular families of one arm and task frame, with their tests and distances.
 
-    Built by :func:`~pnskit.singularity.map_arm.map_arm`; read with :meth:`load`.
+    Built by :func:`~pnskit.singularity.mapper.map_arm`; read with :meth:`load`.
 
     Attributes:
         families: tuple of :class:`MapFamily`.

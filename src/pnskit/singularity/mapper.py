@@ -476,10 +476,8 @@ def map_arm(
             break
     if closed_forms:
         rng = np.random.default_rng([seed, 104729])
-        from .map_arm import _fit_closed_form as fit
-
         for f in fams:
-            f.closed_form = fit(f, rng)
+            f.closed_form = _fit_closed_form(f, rng)
     few = [f.name for f in fams if f.count < min_members]
     if few:
         notes.append(f"few members (< {min_members}), to be confirmed: {', '.join(few)}")
