@@ -12,7 +12,8 @@ reviewable as plain Python here and stay small in git. Each is executed by
    criterion (6)–(7) against a KKT solve, an exact L2 singularity, joint
    limits (eq. 8, Figs. 12–13).
 3. ``03_avoidance.ipynb`` — the distance layer (eqs. 9–11) and scenario (a)/(d).
-4. ``04_other_robots.ipynb`` — singular families of UR5 and Panda.
+4. ``04_other_robots.ipynb`` — singular families of UR5 and Panda; the maps of UR5, Panda
+   and xArm7 (``map_arm``) and avoidance with Panda's map.
 
 Cell ids are deterministic (``<notebook>-<index>``), so rebuilding an
 unchanged generator leaves the files unchanged. ``--check`` exits non-zero
@@ -920,19 +921,126 @@ assert worst <= 1e-8
 assert all(f.dimension == 5 for f in pfams if not f.relations or not f.relations[0].startswith("corank"))
 '''),
         _md(r"""
-        ## Avoidance without a map: the manipulability gradient on Panda
+        ## The singular map of any arm: `map_arm`
 
-        Without an analytic map, `singularity_avoidance(panda)` falls back to a joint-velocity
-        preference up the gradient of log det(JJᵀ) (eq. 3; ∂J/∂q from Pinocchio's analytic
-        kinematic Hessian), active when σ_min < σ_safe and projected by PNS into the null space.
-        With the hand commanded to stay still (ẋ = 0), the one-dimensional self-motion climbs
-        away from the singularity while the hand does not move.
+        `discover` describes what the members show; `map_arm` turns that into a **map** a
+        planner can use. Every family carries
+
+        * its **pinned** joints and values (branches that differ only by v ↦ −v, v + π, π − v merge),
+        * the **remaining condition** on its related joints — a validated closed form where one
+          fits, otherwise the rank condition itself, σ_min(J) = 0 at the pinned values, and the
+          joint-role patterns of the tangent analysis (so that another family crossing the slice
+          is not counted),
+        * a **distance** (pins snapped, Gauss–Newton onto the condition, tangent corrections to the
+          nearest point) with its direction d_S = −∇d.
+
+        Every fifth start of the search is held out; the map reports the fraction of those
+        singular configurations it classifies. Small searches here, so that the notebook runs fast.
         """),
         _code('''
-from pnskit.avoidance import ManipulabilityGradient, singularity_avoidance
+from pnskit.singularity import map_arm
 
-prefs, cons = singularity_avoidance(panda)
-print("singularity_avoidance(panda) →", prefs, cons)
+xarm7 = load_robot("xarm7")
+maps = {}
+for name, robot, starts in (("ur5", ur5, 150), ("panda", panda, 300), ("xarm7", xarm7, 300)):
+    t0 = time.perf_counter()
+    maps[name] = map_arm(robot, starts=starts, max_rounds=1, seed=0, progress=False)
+    print(maps[name].describe(), f"\\n(map_arm: {time.perf_counter() - t0:.1f} s)\\n")
+'''),
+        _md(r"""
+        ### Checked against evidence the mapper never saw
+
+        An independent singular set: random starts driven to σ_min = 0 by `scipy.optimize.least_squares`
+        on r(q) = J(q)ᵀu(q) (u the left singular vector of σ_min, so ‖r‖ = σ_min), other seeds. The
+        map must classify (almost) all of it, and (almost) none of uniform random configurations.
+        """),
+        _code('''
+from scipy.optimize import least_squares
+
+
+def independent(robot, n, seed=12345):
+    fid = robot.frame_id(robot.end_frame)
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        last = {"u": None}
+
+        def r(q):
+            J = robot._jacobian_unchecked(q, fid)
+            U, S, _ = np.linalg.svd(J)
+            u = U[:, -1] if last["u"] is None or U[:, -1] @ last["u"] >= 0 else -U[:, -1]
+            last["u"] = u
+            return J.T @ u / S[0]
+
+        x = least_squares(r, rng.uniform(-np.pi, np.pi, robot.nq), method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15).x
+        s = np.linalg.svd(robot._jacobian_unchecked(x, fid), compute_uv=False)
+        if s[-1] / s[0] <= 1e-11:
+            out.append(x)
+    return np.array(out)
+
+
+rows = []
+for name, robot in (("ur5", ur5), ("panda", panda), ("xarm7", xarm7)):
+    m = maps[name]
+    S = independent(robot, 40)
+    U = np.random.default_rng(99).uniform(-np.pi, np.pi, size=(300, robot.nq))
+    rows.append((name, len(m.families), sum(f.count for f in m.families), f"{m.meta['coverage']:.0%}",
+                 f"{m.on_map(S).mean():.0%}", f"{m.on_map(U).mean():.1%}"))
+display(table(["arm", "families", "members", "held-out coverage", "independent singular set", "uniform random"], rows))
+assert all(float(r[4][:-1]) >= 97 and float(r[5][:-1]) <= 1 for r in rows)
+'''),
+        _md(r"""
+        ### Avoidance with the map: Panda
+
+        `PNS(arm, avoid_singularities=True)` uses the arm's map (computed on first use and cached on
+        disk, or passed as `manifolds=`) for the repulsive force and the safety spheres, as it uses
+        the complete map on the RTR⁶ arm. A task that walks the pseudo-inverse into the map: E follows
+        the motion of a straight joint path through a singular member of a family, toward the family.
+        """),
+        _code('''
+from pnskit.avoidance import DEFAULT_D_CIRC, singularity_avoidance
+from pnskit.planner import JointPath
+
+m = maps["panda"]
+fid = panda.frame_id(m.frame)
+f = m.families[0]
+q_s = f.members[0]
+_, _, D = m.distance(q_s + 0.05 * np.random.default_rng(1).normal(size=panda.nq))
+ref = JointPath(duration=1.0, gain=50.0, arm=panda, q_start=q_s - 0.4 * D, q_end=q_s + 0.4 * D)
+prefs, cons = singularity_avoidance(panda, manifolds=m)
+solvers = {"pseudo-inverse": pnskit.PseudoInverse(panda, frame=m.frame),
+           "PNS + force + sphere": pnskit.PNS(panda, frame=m.frame, constraints=cons, preferences=prefs)}
+dt = 2e-3
+fig, ax = plt.subplots(figsize=(6, 3.2))
+rows = []
+for label, solver in solvers.items():
+    q = ref.q_start.copy(); ds, rs = [], []
+    for k in range(501):
+        M = panda.placement(q, m.frame)
+        xd, _ = ref.command_at(k * dt, M.translation, M.rotation)
+        q = q + dt * solver.step(q, xd).qdot
+        if k % 5 == 0:
+            ds.append(m.distance_batch(q[None])[1][0])
+            s = np.linalg.svd(panda._jacobian_unchecked(q, fid), compute_uv=False); rs.append(s[-1] / s[0])
+    ax.plot(np.arange(len(ds)) * 5 * dt, ds, label=label)
+    rows.append((label, min(ds), min(rs)))
+ax.axhline(DEFAULT_D_CIRC, ls="--", c="k", lw=0.8, label="d_circ")
+ax.set_xlabel("t [s]"); ax.set_ylabel("distance to the map [rad]"); ax.grid(alpha=0.3); ax.legend()
+show(fig)
+display(table(["method", "min d [rad]", "min σ_min/σ_max"], rows, fmt="{:.3g}"))
+assert rows[0][1] < 0.02 and rows[1][1] > rows[0][1]
+'''),
+        _md(r"""
+        ## The manipulability gradient (the option without a map)
+
+        The gradient of log det(JJᵀ) (eq. 3; ∂J/∂q from Pinocchio's analytic kinematic Hessian)
+        stays available as a joint-velocity preference, active when σ_min < σ_safe and projected
+        by PNS into the null space. With the hand commanded to stay still (ẋ = 0), the
+        one-dimensional self-motion climbs away from the singularity while the hand does not move.
+        """),
+        _code('''
+from pnskit.avoidance import ManipulabilityGradient
+
 q_p = np.array([-0.95, -1.3, 2.06, -0.41, 1.54, 2.56, 0.16])       # σ_min ≈ 6e-4
 runs = {"PNS, no preference": pnskit.PNS(panda, frame=panda.end_frame),
         "PNS + manipulability gradient": pnskit.PNS(panda, frame=panda.end_frame,
