@@ -12,7 +12,10 @@ Pipeline (each step deterministic for a given seed):
    only measures the map's coverage.
 3. **Tangent analysis** (:func:`.discover.analyse_members`): per member the
    corank, local dimension and the role of each joint (pinned / related / free).
-4. **Grouping without fragments.** Members with the same pinned joints form
+4. **Grouping without fragments.** A joint that the tangent analysis calls pinned
+   counts as pinned only if its value is constant (to ``pin_spread`` = 1e-6 rad)
+   over each cluster of members, else it is related (xArm7's joint5 ≈ ±90° drifts by
+   milliradians along its family). Members with the same pinned joints form
    one family when their pinned values are related by the symmetries
    v ↦ −v, v ↦ v + π, v ↦ π − v (per joint); the related joints are the union
    over the merged groups. The pinned values are the circular means of the
@@ -432,8 +435,6 @@ def map_arm(
         say = lambda s: None  # noqa: E731
     t0 = time.perf_counter()
     locked, notes = task_joints(arm, frame, locked_joints)
-    lock_values = [0.0 if not (arm.lower[arm.joint_index(j)] <= 0.0 <= arm.upper[arm.joint_index(j)])
-                   else 0.0 for j in locked]
     import pinocchio as pin
 
     neutral = pin.neutral(arm.model)
@@ -456,9 +457,10 @@ def map_arm(
         res = _search(mapped, spec, ids, seed, frame, scheduler, workers)
         total += len(ids)
         rounds += 1
-        Qf = np.zeros((len(res.start_ids), arm.nq))
+        Qf = np.zeros((len(res.start_ids), arm.nq))  # full configurations: locked joints at their values
         Qf[:, keep] = res.configurations
-        Qf[:, [arm.joint_index(j) for j in locked]] = lock_values if locked else Qf[:, []]
+        for j, v in zip(locked, lock_values):
+            Qf[:, arm.joint_index(j)] = v
         sing = res.singular
         hold = (res.start_ids % 5) == 4
         train.append(Qf[sing & ~hold])
