@@ -63,6 +63,8 @@ from .discover import angle_text
 from .manifolds import wrap_angle
 from .rank_condition import bilinear_dJ
 
+from scipy.linalg.lapack import dgesdd as _dgesdd
+
 __all__ = [
     "MapFamily",
     "SingularMap",
@@ -77,6 +79,10 @@ MAP_FORMAT = "pnskit-singular-map"
 MAP_VERSION = 1
 #: τ of the tangent test in :meth:`MapFamily.contains` (‖P_T e_k‖² thresholds).
 ROLE_TOL = 1e-4
+#: In a control loop (``warm``) a fresh projection competes with the followed foot point every this many
+#: calls. 1 (every call): with 8 the sphere followed a stale local optimum on xArm7 (min d 0.026 rad
+#: instead of 0.087 on a test task) for a saving of ~20 % per query.
+WARM_FRESH_EVERY = 1
 #: A projected point counts as singular when σ_min/σ_max ≤ this.
 FOOT_RATIO = 1e-10
 
@@ -88,6 +94,32 @@ class PinBranch:
     pinned: tuple[tuple[int, float], ...]
 
 
+def _svd(J: np.ndarray):
+    """Full SVD (U, S, Vᵀ) of a small matrix by LAPACK dgesdd (numpy's routine, without its wrapper)."""
+    U, S, Vt, info = _dgesdd(J, compute_uv=1, full_matrices=1)
+    if info != 0:
+        return np.linalg.svd(J)
+    return U, S, Vt
+
+
+def _row_space_projection(D: np.ndarray, x: np.ndarray, rtol: float = 1e-8) -> np.ndarray:
+    """Orthogonal projection of ``x`` onto the row space of a short D (Gram–Schmidt on its rows;
+    rows whose remainder is below ``rtol`` of the largest row norm count as dependent)."""
+    out = np.zeros_like(x)
+    basis: list[np.ndarray] = []
+    scale = max((float(np.sqrt(r @ r)) for r in D), default=0.0)
+    for r in D:
+        v = r.copy()
+        for e in basis:
+            v -= (e @ v) * e
+        n = float(np.sqrt(v @ v))
+        if n > rtol * scale and n > 0.0:
+            e = v / n
+            basis.append(e)
+            out += (e @ x) * e
+    return out
+
+
 def _min_norm_step(D: np.ndarray, F: np.ndarray) -> np.ndarray:
     """−D⁺F for a short, wide D (m × r, m = 1 or 2 in practice); directions of D below 1e-8 of
     its largest singular value are dropped."""
@@ -96,6 +128,23 @@ def _min_norm_step(D: np.ndarray, F: np.ndarray) -> np.ndarray:
     if D.shape[0] == 1:
         n2 = float(D[0] @ D[0])
         return -D[0] * (F[0] / n2) if n2 > 0.0 else np.zeros(D.shape[1])
+    if D.shape[0] == 2:  # 2 × 2 Gram matrix: eigen-decomposition in closed form
+        a, b, c = float(D[0] @ D[0]), float(D[0] @ D[1]), float(D[1] @ D[1])
+        h, r = 0.5 * (a + c), math.hypot(0.5 * (a - c), b)
+        lam1, lam2 = h + r, h - r
+        if lam1 <= 0.0:
+            return np.zeros(D.shape[1])
+        # eigenvector of lam1: (b, lam1 − a) or (lam1 − c, b), the better conditioned one
+        e = (b, lam1 - a) if abs(lam1 - a) >= abs(lam1 - c) else (lam1 - c, b)
+        ne = math.hypot(*e)
+        e1 = (1.0, 0.0) if ne == 0.0 else (e[0] / ne, e[1] / ne)
+        e2 = (-e1[1], e1[0])
+        y0 = e1[0] * (e1[0] * F[0] + e1[1] * F[1]) / lam1
+        y1 = e1[1] * (e1[0] * F[0] + e1[1] * F[1]) / lam1
+        if lam2 > 1e-16 * lam1:
+            p2 = (e2[0] * F[0] + e2[1] * F[1]) / lam2
+            y0, y1 = y0 + e2[0] * p2, y1 + e2[1] * p2
+        return -(D[0] * y0 + D[1] * y1)
     lam, E = np.linalg.eigh(D @ D.T)
     keep = lam > 1e-16 * max(float(lam[-1]), 1e-300)
     y = E[:, keep] @ ((E[:, keep].T @ F) / lam[keep])
@@ -139,7 +188,7 @@ class _Kin:
 
         Returns (σ_min, σ_max, δq_R, U, S, Vᵀ, J)."""
         J = self.jac(qr)
-        U, S, Vt = np.linalg.svd(J)
+        U, S, Vt = _svd(J)
         k = min(J.shape) - 1
         W = Vt[k:].T
         D = bilinear_dJ(J, U[:, k], W, self.revolute)[:, rel]
@@ -225,6 +274,7 @@ class MapFamily:
                               for vals in self.combos)
         self.subspace = tuple(j for j in self.joint_names if j in self.pinned or j in self.related)
         self._warm: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._warm_calls = 0
 
     # ----------------------------------------------------------- text
     @property
@@ -323,22 +373,28 @@ class MapFamily:
 
     def project(self, q: np.ndarray, b: int, iters: int = 40, max_step: float = 0.25,
                 bail: float = np.inf, refine: int = 8, start: np.ndarray | None = None,
-                tangent_tol: float = 1e-6) -> tuple[np.ndarray, bool]:
+                tangent_tol: float = 1e-6, fresh: bool = True) -> tuple[np.ndarray, bool]:
         """Foot point of full configuration ``q`` on branch ``b``: (reduced foot point, converged).
 
         Gauss–Newton onto the condition, then up to ``refine`` tangent corrections (step along
         the family's tangent toward q, back onto it; kept while the distance decreases) so that
         q − foot is normal to the family. Stops early (not converged) when the first step's
         length alone exceeds ``bail`` [rad]. ``start``: a (reduced) point already on the branch
-        near the answer (the previous foot point in a control loop) to begin the corrections from;
-        they stop once the tangential part of the offset is below ``tangent_tol`` [rad]."""
+        near the answer (the previous foot point in a control loop); with ``fresh`` it competes
+        with the Gauss–Newton foot point (the closer one is refined), without it the corrections
+        start from it directly. They stop once the tangential part of the offset is below
+        ``tangent_tol`` [rad]."""
         kin = self._kin
         P = self._snap(q, b)
         if not len(self._rel_red):
             return P, True
         rel = self._rel_red
-        P, ok = self._onto(P, rel, iters, max_step, bail)
-        if start is not None:
+        if start is not None and not fresh:
+            P, ok = np.array(start, dtype=float), True
+            kin.newton(P, rel)
+        else:
+            P, ok = self._onto(P, rel, iters, max_step, bail)
+        if start is not None and fresh:
             # the previous foot point competes with the fresh projection: the closer one is refined
             # (a warm start alone could keep following a local optimum that is no longer the nearest)
             target0 = q[kin.keep]
@@ -356,9 +412,7 @@ class MapFamily:
             D = kin._last_D  # the rank condition's derivative at P (left by the last Newton call at P)
             o = target[rel] - P[rel]
             o = np.where(rev, wrap_angle(o), o)
-            _, sv, Vd = np.linalg.svd(D, full_matrices=False)
-            N = Vd[sv > 1e-8 * max(float(sv[0]), 1e-300)] if sv.size else np.zeros((0, len(rel)))
-            t = o - N.T @ (N @ o)
+            t = o - _row_space_projection(D, o)
             nt = float(np.linalg.norm(t))
             if nt <= tangent_tol:
                 break
@@ -399,8 +453,9 @@ class MapFamily:
         distance so far (or ≥ ``radius``) are skipped; d = inf where no branch converged within reach.
 
         ``warm``: for a control loop — a branch's previous foot point (when q moved less than
-        0.05 rad since) competes with the fresh Gauss–Newton foot point, and the closer one
-        starts the tangent corrections (fewer corrections; never a farther answer than cold)."""
+        0.05 rad since) starts the tangent corrections; every :data:`WARM_FRESH_EVERY`-th call
+        it competes with a fresh Gauss–Newton foot point (the closer one is kept), so a followed
+        local optimum that stopped being the nearest is dropped within that many calls."""
         Q = np.atleast_2d(np.asarray(Q, float))
         N = len(Q)
         kin = self._kin
@@ -415,13 +470,16 @@ class MapFamily:
             for b in order:
                 if lb_all[i, b] >= min(best, radius):
                     break
-                start = None
+                start, fresh = None, True
                 if warm and N == 1:
                     prev = self._warm.get(int(b))
                     if prev is not None and float(np.max(np.abs(wrap_angle(Q[i] - prev[0])))) < 0.05:
                         start = prev[1]
+                        self._warm_calls += 1
+                        fresh = self._warm_calls % WARM_FRESH_EVERY == 0
                 lim = min(best, radius)
-                P, ok = self.project(Q[i], int(b), bail=2.0 * lim if np.isfinite(lim) else np.inf, start=start)
+                P, ok = self.project(Q[i], int(b), bail=2.0 * lim if np.isfinite(lim) else np.inf, start=start,
+                                     fresh=fresh)
                 if not ok:
                     continue
                 if warm and N == 1:
