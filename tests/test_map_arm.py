@@ -206,3 +206,21 @@ def test_bad_input_is_named():
         map_arm(arm, frame="no_such_frame", progress=False)
     with pytest.raises(TypeError, match="pnskit Arm"):
         map_arm("ur5", progress=False)
+
+
+def test_no_fragments(singular_map):
+    """Branches related by v ↦ −v, v + π, π − v are one family; the 7-joint maps stay compact
+    (the 150-start discover of the issue reported 12 families for xArm7)."""
+    from pnskit.singularity.mapper import _related_by_symmetry
+
+    _, panda_map = singular_map("panda")
+    _, xarm_map = singular_map("xarm7")
+    assert len(panda_map.families) <= 5 and len(xarm_map.families) <= 3
+    wrist = [f for f in panda_map.families if set(f.pinned) == {"panda_joint5"}
+             and np.allclose(np.abs(f.pinned["panda_joint5"]), np.pi / 2)]
+    assert len(wrist) == 1 and len(wrist[0].pinned["panda_joint5"]) == 2  # +π/2 and −π/2 together
+    for m in (panda_map, xarm_map):
+        for a in m.families:
+            for b in m.families:
+                if a is not b and a.pinned and set(a.pinned) == set(b.pinned):
+                    assert not all(_related_by_symmetry(a.pinned[j], b.pinned[j]) for j in a.pinned)

@@ -57,16 +57,17 @@ def map_for_arm(arm: Arm, cache_dir=None):
       for its end frame, from the disk cache (``cache_dir``, default
       ``$PNSKIT_MAP_CACHE`` or ``~/.cache/pnskit/maps``) or computed by
       :func:`~pnskit.singularity.mapper.map_arm` on first use (seconds to a
-      minute) and stored there. ``None`` if the arm cannot be mapped (the caller
-      then falls back to the manipulability gradient).
+      minute) and stored there. ``None`` if the arm cannot be mapped or its map
+      has no family (the caller then falls back to the manipulability gradient).
     """
     if not set(_MAP_JOINTS) <= set(arm.joint_names):
         from ..singularity.mapper import map_for
 
         try:
-            return map_for(arm, cache_dir=cache_dir)
+            smap = map_for(arm, cache_dir=cache_dir)
         except (ValueError, TypeError, RuntimeError):
             return None
+        return smap if smap.families else None
     from ..singularity import PUBLISHED
     from ..singularity.published import arm_lengths, published_manifolds
 

@@ -657,7 +657,8 @@ class SingularMap:
 
     def legend(self) -> str:
         """``q1 = name1, q2 = name2, …`` for the short names of :meth:`rows`."""
-        return ", ".join(f"{v} = {k}" for k, v in self._short_names().items())
+        return ", ".join(f"{v} = {k}" + (" (locked)" if k in self.locked_joints else "")
+                         for k, v in self._short_names().items())
 
     def summary(self) -> str:
         """The map's confidence: held-out coverage, search size, notes."""
