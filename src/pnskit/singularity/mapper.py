@@ -7,7 +7,8 @@ Pipeline (each step deterministic for a given seed):
    ``locked_joints`` is given, joints named like end-effector joints
    (``grip``, ``finger``, ``jaw``) are locked at their neutral value
    (:func:`pinocchio.buildReducedModel`); a note says so.
-2. **Search** (:mod:`.search`): random starts pushed onto {rank J < 6}. Every
+2. **Search** (:mod:`.search`): random starts pushed onto {rank J < 6}; results with
+   σ_min/σ_max ≤ :data:`MEMBER_RATIO` (1e-10) are kept. Every
    fifth start (index ≡ 4 mod 5) is *held out*: it never shapes a family and
    only measures the map's coverage.
 3. **Tangent analysis** (:func:`.discover.analyse_members`): per member the
@@ -28,8 +29,10 @@ Pipeline (each step deterministic for a given seed):
    other's test (it lies in that slice: a factor of the same reduced rank
    condition, e.g. Panda's {q2 ∈ {0, π}, q4 = 0} inside {q2 ∈ {0, π}, σ_min = 0}).
 5. **Confidence.** The held-out singular configurations are classified by the
-   map; while that coverage is below ``target_coverage`` (and rounds remain) the
-   search goes on with new starts and the families are rebuilt.
+   map; while that coverage is below ``target_coverage`` or a family has few
+   members (and rounds remain) the search goes on with new starts, and around the
+   members of few-member families (restarts with their pins held), and the
+   families are rebuilt.
 """
 
 from __future__ import annotations
@@ -51,6 +54,8 @@ __all__ = ["map_arm", "map_for", "map_cache_path", "task_joints", "DEFAULT_START
 
 #: Random starts per round of the default search.
 DEFAULT_STARTS = 400
+#: A search result becomes a member (or a held-out point) only when σ_min/σ_max ≤ this.
+MEMBER_RATIO = 1e-10
 #: Joint names treated as end-effector (gripper) joints and locked by default.
 END_EFFECTOR_PATTERN = re.compile(r"grip|finger|jaw", re.IGNORECASE)
 
@@ -345,6 +350,31 @@ def build_families(kin: _Kin, joint_names: Sequence[str], Q: np.ndarray, min_mem
 
 
 # ------------------------------------------------------------------ search
+def _targeted_search(kin: _Kin, few: Sequence[MapFamily], nq_full: int, seed, per: int) -> np.ndarray:
+    """Restarts around the members of few-member families: their non-pinned joints perturbed
+    (N(0, 0.3²) rad) and driven back onto {rank J < 6} with the pins held (:func:`.search._solve_one`).
+    Returns the singular results as full configurations (σ_min/σ_max ≤ :data:`MEMBER_RATIO`)."""
+    from .search import _solve_one
+
+    rng = np.random.default_rng(seed)
+    arm = kin.arm
+    out = []
+    for f in few:
+        idx = np.array(sorted(set(range(kin.n)) - set(f._pin_red.tolist())), dtype=int)
+        if not len(idx):
+            continue
+        for j in range(per):
+            q0 = f.members[j % f.count][kin.keep].copy()
+            q0[idx] += rng.normal(scale=0.3, size=len(idx))
+            q = _solve_one(arm, q0, idx, kin.fid, kin.frame)
+            sv = np.linalg.svd(kin.jac(q), compute_uv=False)
+            if sv[-1] <= MEMBER_RATIO * sv[0]:
+                full = np.zeros(nq_full)
+                full[kin.keep] = np.where(kin.revolute, wrap_angle(q), q)
+                out.append(full)
+    return np.array(out).reshape(-1, nq_full)
+
+
 def _robot_spec(arm: Arm, robot: str | None) -> str | None:
     if robot is not None:
         return robot
@@ -391,6 +421,7 @@ def map_arm(
     workers: int = 1,
     robot: str | None = None,
     closed_forms: bool = True,
+    targeted: int = 20,
 ) -> SingularMap:
     """Map the singular set of a serial arm: families with membership tests and distances.
 
@@ -410,6 +441,7 @@ def map_arm(
         workers: local processes for the search (needs a rebuildable arm, as ``scheduler``).
         robot: :func:`~pnskit.robots.load_robot` name or URDF path of ``arm`` (default: from its source).
         closed_forms: also try to fit (and independently check) closed forms of the conditions.
+        targeted: restarts per few-member family, around its members with its pins held (0: none).
 
     Raises:
         TypeError: ``arm`` is not a pnskit Arm.
@@ -461,13 +493,22 @@ def map_arm(
         Qf[:, keep] = res.configurations
         for j, v in zip(locked, lock_values):
             Qf[:, arm.joint_index(j)] = v
-        sing = res.singular
+        sing = res.ratios <= MEMBER_RATIO
         hold = (res.start_ids % 5) == 4
         train.append(Qf[sing & ~hold])
         held.append(Qf[sing & hold])
         Qt, Qh = np.vstack(train), np.vstack(held)
         fams, stats = build_families(kin, arm.joint_names, Qt, min_members=min_members, seed=seed,
                                      closed_forms=False)
+        few = [f for f in fams if f.count < min_members]
+        if few and targeted:
+            # search where the map is unsure: restarts around the few members, pins held
+            extra = _targeted_search(kin, few, arm.nq, [seed, rnd, 7], targeted)
+            if len(extra):
+                train.append(extra)
+                Qt = np.vstack(train)
+                fams, stats = build_families(kin, arm.joint_names, Qt, min_members=min_members, seed=seed,
+                                             closed_forms=False)
         on = np.zeros(len(Qh), bool)
         for f in fams:
             on |= f.contains(Qh, 1e-6)
