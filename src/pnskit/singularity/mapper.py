@@ -376,8 +376,22 @@ def _targeted_search(kin: _Kin, few: Sequence[MapFamily], nq_full: int, seed, pe
 
 
 def _robot_spec(arm: Arm, robot: str | None) -> str | None:
+    """A :func:`~pnskit.robots.load_robot` spec that rebuilds exactly ``arm`` (same fingerprint), else None."""
     if robot is not None:
         return robot
+    spec = _spec_from_source(arm)
+    if spec is None:
+        return None
+    from ..robots import load_robot
+
+    try:
+        same = model_fingerprint(load_robot(spec)) == model_fingerprint(arm)
+    except Exception:  # the source cannot be loaded here (moved file, missing package)
+        same = False
+    return spec if same else None
+
+
+def _spec_from_source(arm: Arm) -> str | None:
     src = arm.source or ""
     if src.startswith("example-robot-data:"):
         from ..robots import ROBOTS
@@ -447,6 +461,14 @@ def map_arm(
         TypeError: ``arm`` is not a pnskit Arm.
         ValueError: unknown frame or locked joint, ``starts < 5``, or a scheduler/workers
             without a way to rebuild the arm.
+
+    Returns:
+        the :class:`~pnskit.singularity.singular_map.SingularMap` (families named F1, F2, …
+        by member count; ``meta`` holds the search size, rounds, held-out coverage, time, notes).
+
+    Example:
+        >>> smap = map_arm(load_robot("xarm7"))        # ~15–20 s on 2 cores
+        >>> print(smap.describe()); smap.save("xarm7-map.json")
     """
     if not isinstance(arm, Arm):
         raise TypeError(f"arm must be a pnskit Arm, got {type(arm).__name__}")
@@ -475,7 +497,7 @@ def map_arm(
         say(f"note: {n}")
     mapped, keep = reduce_arm(arm, locked, lock_values, frame)
     kin = _Kin(mapped, frame, keep, arm.nq)
-    spec = _robot_spec(arm, robot)
+    spec = spec_plain = _robot_spec(arm, robot)
     if (scheduler is not None or workers > 1) and spec is None:
         raise ValueError("a scheduler or workers > 1 need robot= (a load_robot name or URDF path) to rebuild the arm")
     if spec is not None and locked:
@@ -532,7 +554,7 @@ def map_arm(
         "training_members": int(len(np.vstack(train))), "time_s": time.perf_counter() - t0,
         "notes": notes, "corank_2": int(stats.get("corank_2", 0)),
     }
-    return SingularMap(arm, mapped, frame, fams, locked, lock_values, meta, robot=_robot_spec(arm, robot))
+    return SingularMap(arm, mapped, frame, fams, locked, lock_values, meta, robot=spec_plain)
 
 
 def map_cache_path(arm: Arm, frame: str | None = None, cache_dir=None, **kwargs) -> "Path":
