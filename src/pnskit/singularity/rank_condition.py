@@ -18,7 +18,8 @@ uᵀ(∂J/∂q_k)w is then
 
     a_k · Σ_{i>k} w_i (J^lin_i × u_l + J^ang_i × u_a)  +  J^lin_k · (u_l × Σ_{i≤k, rev} w_i a_i),
 
-O(n) per joint by cumulative sums. With J = U Σ Vᵀ and a simple σ_min > 0,
+i.e. (K w)_k with one n × n kernel K_ki = [i > k] a_k·c_i + [i ≤ k, i revolute] J^lin_k·(u_l × a_i),
+c_i = J^lin_i × u_l + J^ang_i × u_a (a few small matrix products, no loop). With J = U Σ Vᵀ and a simple σ_min > 0,
 ∂σ_min/∂q_k = u_minᵀ (∂J/∂q_k) v_min (u_min, v_min the singular vectors of σ_min).
 The units follow J: σ in m/rad for a purely linear direction, the gradient in
 (m/rad)/rad.
@@ -44,20 +45,29 @@ def bilinear_dJ(J: np.ndarray, u: np.ndarray, W: np.ndarray, revolute: np.ndarra
         (m, n) array (or (n,) when ``W`` is 1-D).
     """
     one = W.ndim == 1
-    Wt = (W[:, None] if one else W).T  # (m, n)
+    W2 = W[:, None] if one else W  # (n, m)
     Jl, Ja = J[:3].T, J[3:].T  # (n, 3) rows: J^lin_i, J^ang_i
-    Kl, Ka = _skew(u[:3]), _skew(u[3:])
-    # c_i = J^lin_i × u_l + J^ang_i × u_a  (x × b = x @ [b]×, row-wise)
-    c = Jl @ Kl + Ja @ Ka  # (n, 3)
-    # S_k = Σ_{i>k} w_i c_i: total minus inclusive cumulative sum
-    cum = np.cumsum(Wt[:, :, None] * c[None, :, :], axis=1)  # (m, n, 3)
-    S = cum[:, -1:, :] - cum
-    A = np.sum(S * Ja[None, :, :], axis=2)  # a_k = J^ang_k (0 for a prismatic k)
-    # T_k = Σ_{i≤k, revolute} w_i a_i;  B_k = J^lin_k · (u_l × T_k) = −J^lin_k · (T_k @ [u_l]×)
-    T = np.cumsum((Wt * revolute)[:, :, None] * Ja[None, :, :], axis=1)
-    B = -np.sum((T @ Kl) * Jl[None, :, :], axis=2)
-    G = A + B
+    Kl = _skew(u[:3])
+    c = Jl @ Kl + Ja @ _skew(u[3:])  # c_i = J^lin_i × u_l + J^ang_i × u_a  (x × b = x @ [b]×)
+    # A_k = Σ_{i>k} w_i a_k·c_i and B_k = Σ_{i≤k, rev i} w_i J^lin_k·(u_l × a_i), as one (n × n) kernel
+    upper, lower = _masks(revolute)
+    K = (Ja @ c.T) * upper + (Jl @ (Ja @ Kl.T).T) * lower
+    G = (K @ W2).T
     return G[0] if one else G
+
+
+_MASKS: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _masks(revolute: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(strict upper i > k, lower i ≤ k with joint i revolute) masks over (k, i), cached per joint kinds."""
+    key = np.asarray(revolute, bool).tobytes()
+    if key not in _MASKS:
+        n = len(revolute)
+        upper = np.triu(np.ones((n, n)), 1)
+        lower = np.tril(np.ones((n, n))) * np.asarray(revolute, float)[None, :]
+        _MASKS[key] = (upper, lower)
+    return _MASKS[key]
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
