@@ -224,3 +224,27 @@ def test_no_fragments(singular_map):
             for b in m.families:
                 if a is not b and a.pinned and set(a.pinned) == set(b.pinned):
                     assert not all(_related_by_symmetry(a.pinned[j], b.pinned[j]) for j in a.pinned)
+
+
+@pytest.mark.parametrize("name", ["ur5", "xarm7", "rtr6"])
+def test_rank_condition_derivative_matches_central_differences(name):
+    """uᵀ(∂J/∂q_k)w from J alone (rank_condition.bilinear_dJ) against central differences of
+    Pinocchio's Jacobian; RTR⁶ has a prismatic joint. And ∂σ_min/∂q against differences of σ_min."""
+    from pnskit.singularity.rank_condition import bilinear_dJ, sigma_min_and_gradient
+
+    arm = pnskit.load_robot(name)
+    fid = arm.frame_id(arm.end_frame)
+    rev = np.array(arm.joint_types) == "revolute"
+    rng = np.random.default_rng(3)
+    q = rng.uniform(-1.0, 1.0, arm.nq)
+    J = arm._jacobian_unchecked(q, fid)
+    u, W = rng.normal(size=6), rng.normal(size=(arm.nq, 3))
+    h = 1e-6
+    dJ = [(arm._jacobian_unchecked(q + h * e, fid) - arm._jacobian_unchecked(q - h * e, fid)) / (2 * h)
+          for e in np.eye(arm.nq)]
+    ref = np.array([[u @ dJ[k] @ W[:, j] for k in range(arm.nq)] for j in range(3)])
+    assert np.abs(bilinear_dJ(J, u, W, rev) - ref).max() < 1e-8
+    s, _, g, *_ = sigma_min_and_gradient(J, rev)
+    sig = lambda x: np.linalg.svd(arm._jacobian_unchecked(x, fid), compute_uv=False)[-1]  # noqa: E731
+    fd = np.array([(sig(q + h * e) - sig(q - h * e)) / (2 * h) for e in np.eye(arm.nq)])
+    assert np.abs(g - fd).max() < 1e-7

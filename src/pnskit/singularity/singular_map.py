@@ -169,14 +169,6 @@ class _Kin:
     def jac(self, qr: np.ndarray) -> np.ndarray:
         return self.arm._jacobian_unchecked(qr, self.fid)
 
-    def svd_grad(self, qr: np.ndarray):
-        """(σ_min, σ_max, ∂σ_min/∂q (n,), U, S, Vᵀ, J) at reduced configuration ``qr``."""
-        J = self.jac(qr)
-        U, S, Vt = np.linalg.svd(J)
-        k = min(J.shape) - 1
-        g = bilinear_dJ(J, U[:, k], Vt[k], self.revolute)
-        return float(S[k]), float(S[0]), g, U, S, Vt, J
-
     def newton(self, qr: np.ndarray, rel: np.ndarray):
         """Minimum-norm Gauss–Newton step on the rank condition, moving only joints ``rel``.
 
@@ -302,9 +294,6 @@ class MapFamily:
         return f"MapFamily({self.name}: pinned {self.pins_text()}, related {self.related}, {self.count} members)"
 
     # ----------------------------------------------------------- numerics
-    def _reduced(self, Q: np.ndarray) -> np.ndarray:
-        return Q[:, self._kin.keep]
-
     def _pin_residuals(self, Q: np.ndarray) -> np.ndarray:
         """(N, B) largest wrapped pinned residual per branch [rad] (0 for a family without pins)."""
         if not len(self._pin_full):
