@@ -405,7 +405,7 @@ class SingularityDistance:
                     continue
                 m = self.manifolds[mi]
                 if getattr(m, "accepts_radius", False):
-                    dmi, omi, bmi = m.distance(q[None, :], radius=limit, warm=True)
+                    dmi, omi, bmi = m.distance(q[None, :], radius=limit)
                     slow[mi] = (float(dmi[0]), np.asarray(omi[0], dtype=float), int(bmi[0]), limit)
                 else:
                     dmi, omi, bmi = m.distance(q[None, :])

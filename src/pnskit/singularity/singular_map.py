@@ -369,33 +369,38 @@ class MapFamily:
         the family's tangent toward q, back onto it; kept while the distance decreases) so that
         q − foot is normal to the family. Stops early (not converged) when the first step's
         length alone exceeds ``bail`` [rad]. ``start``: a (reduced) point already on the branch
-        near the answer (the previous foot point in a control loop); with ``fresh`` it competes
-        with the Gauss–Newton foot point (the closer one is refined), without it the corrections
-        start from it directly. They stop once the tangential part of the offset is below
-        ``tangent_tol`` [rad]."""
+        near the answer (the previous foot point in a control loop), refined too; with ``fresh``
+        it competes with the refined Gauss–Newton foot point (the closer one is returned, so a warm
+        start never gives a farther answer than a cold one), without it only it is refined. The
+        corrections stop once the tangential part of the offset is below ``tangent_tol`` [rad]."""
         kin = self._kin
         P = self._snap(q, b)
         if not len(self._rel_red):
             return P, True
         rel = self._rel_red
-        if start is not None and not fresh:
-            P, ok = np.array(start, dtype=float), True
-            kin.newton(P, rel)
-        else:
-            P, ok = self._onto(P, rel, iters, max_step, bail)
-        if start is not None and fresh:
-            # the previous foot point competes with the fresh projection: the closer one is refined
-            # (a warm start alone could keep following a local optimum that is no longer the nearest)
-            target0 = q[kin.keep]
-            dist = lambda X: float(np.linalg.norm(np.where(kin.revolute, wrap_angle(X - target0), X - target0)))  # noqa: E731
-            if not ok or dist(start) < dist(P):
-                P, ok = np.array(start, dtype=float), True
-                kin.newton(P, rel)  # D at the chosen point
-        if not ok or refine <= 0:
-            return P, ok
-        # nearest point: move along the family's tangent toward q, then back onto it, until the
-        # offset q − P is normal to the family (first-order optimality, so direction = −∇d)
         target = q[kin.keep]
+        cands = []
+        if start is None or fresh:
+            Pf, ok = self._onto(P, rel, iters, max_step, bail)
+            if ok:
+                cands.append(self._refine(Pf, target, rel, iters, max_step, refine, tangent_tol) if refine > 0 else Pf)
+        if start is not None:
+            # the previous foot point competes with the fresh projection, both refined: a warm start
+            # alone could keep following a local optimum that is no longer the nearest
+            Pw = np.array(start, dtype=float)
+            kin.newton(Pw, rel)
+            cands.append(self._refine(Pw, target, rel, iters, max_step, refine, tangent_tol) if refine > 0 else Pw)
+        if not cands:
+            return P, False
+        dist = lambda X: float(np.linalg.norm(np.where(kin.revolute, wrap_angle(X - target), X - target)))  # noqa: E731
+        return min(cands, key=dist), True
+
+    def _refine(self, P: np.ndarray, target: np.ndarray, rel: np.ndarray, iters: int, max_step: float,
+                refine: int, tangent_tol: float) -> np.ndarray:
+        """Tangent corrections from a point P on the family (``_last_D`` computed at P): step along the
+        family's tangent toward ``target``, back onto it, kept while the distance decreases, until the
+        offset target − P is normal to the family (first-order optimality, so direction = −∇d)."""
+        kin = self._kin
         rev = kin.revolute[rel]
         for _ in range(refine):
             D = kin._last_D  # the rank condition's derivative at P (left by the last Newton call at P)
@@ -413,10 +418,9 @@ class MapFamily:
             o2 = target[rel] - P2[rel]
             o2 = np.where(rev, wrap_angle(o2), o2)
             if float(o2 @ o2) >= float(o @ o):
-                kin.newton(P, rel)
                 break
             P = P2
-        return P, True
+        return P
 
     def _onto(self, P: np.ndarray, rel: np.ndarray, iters: int, max_step: float, bail: float) -> tuple[np.ndarray, bool]:
         """Damped Gauss–Newton steps of the related joints onto the rank condition."""
@@ -442,9 +446,11 @@ class MapFamily:
         distance so far (or ≥ ``radius``) are skipped; d = inf where no branch converged within reach.
 
         ``warm``: for a control loop — a branch's previous foot point (when q moved less than
-        0.05 rad since) starts the tangent corrections; every :data:`WARM_FRESH_EVERY`-th call
-        it competes with a fresh Gauss–Newton foot point (the closer one is kept), so a followed
-        local optimum that stopped being the nearest is dropped within that many calls."""
+        0.05 rad since) is refined as a second candidate; every :data:`WARM_FRESH_EVERY`-th call
+        (default: every call) the fresh one competes with it and the closer is kept, so the
+        answer is never farther than the cold one and can be closer (another local optimum).
+        The distance layer does not use it: measured, the cold answer (a function of q alone)
+        costs the same per control step (0.28 ms Panda, 0.70 ms xArm7 inside a zone)."""
         Q = np.atleast_2d(np.asarray(Q, float))
         N = len(Q)
         kin = self._kin
