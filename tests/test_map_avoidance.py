@@ -115,3 +115,15 @@ def test_pns_avoid_singularities_uses_the_cached_map(singular_map, tmp_path, mon
     m2 = ma.map_for(arm, frame="panda_link8", starts=20, max_rounds=1, closed_forms=False)
     stored = ma.map_cache_path(arm, frame="panda_link8", starts=20)
     assert stored.is_file() and SingularMap.load(stored, arm).to_dict() == m2.to_dict()
+
+
+def test_a_stale_cache_file_is_replaced(tmp_path):
+    import json
+
+    import pnskit.singularity.mapper as ma
+
+    arm = pnskit.load_robot("ur5")
+    path = ma.map_cache_path(arm, cache_dir=tmp_path, starts=20)
+    path.write_text(json.dumps({"format": "pnskit-singular-map", "version": 0}))
+    m = ma.map_for(arm, cache_dir=tmp_path, starts=20, max_rounds=1, closed_forms=False)
+    assert json.loads(path.read_text())["version"] == 1 and len(m.families) >= 1

@@ -38,6 +38,7 @@ Pipeline (each step deterministic for a given seed):
 from __future__ import annotations
 
 import itertools
+import json
 import math
 import re
 import time
@@ -574,11 +575,15 @@ def map_for(arm: Arm, frame: str | None = None, cache_dir=None, refresh: bool = 
 
     The file is :func:`map_cache_path` (``cache_dir`` default
     :func:`~.singular_map.default_cache_dir`: ``$PNSKIT_MAP_CACHE`` or ``~/.cache/pnskit/maps``);
-    ``kwargs`` go to :func:`map_arm` (``seed`` and ``starts`` are part of the file name)."""
+    ``kwargs`` go to :func:`map_arm` (``seed`` and ``starts`` are part of the file name). A file
+    of another format version, or one that cannot be read, is replaced."""
     frame = frame or arm.end_frame
     path = map_cache_path(arm, frame, cache_dir, **kwargs)
     if path.is_file() and not refresh:
-        return SingularMap.load(path, arm)
+        try:
+            return SingularMap.load(path, arm)
+        except (ValueError, KeyError, json.JSONDecodeError):  # another version or a damaged file: remap
+            pass
     kwargs.setdefault("progress", False)
     m = map_arm(arm, frame=frame, **kwargs)
     m.save(path)
