@@ -120,9 +120,17 @@ def _row_space_projection(D: np.ndarray, x: np.ndarray, rtol: float = 1e-8) -> n
     return out
 
 
+#: Directions of D_R whose singular value is below this fraction of the largest are dropped in the
+#: Gauss–Newton step. In a pinned slice a family of a 7-joint arm is one equation, and the second
+#: row of D_R (the derivative along the structural null vector) is then nearly dependent; solving
+#: it exactly forces steps of radians along the wrong joint (Panda, q5 = ±π/2: singular values
+#: 0.22 and 3e-4) and the projection stalls.
+STEP_RCOND = 1e-2
+
+
 def _min_norm_step(D: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """−D⁺F for a short, wide D (m × r, m = 1 or 2 in practice); directions of D below 1e-8 of
-    its largest singular value are dropped."""
+    """−D⁺F for a short, wide D (m × r, m = 1 or 2 in practice); directions of D below
+    :data:`STEP_RCOND` of its largest singular value are dropped."""
     if not D.size:
         return np.zeros(D.shape[1])
     if D.shape[0] == 1:
@@ -141,12 +149,12 @@ def _min_norm_step(D: np.ndarray, F: np.ndarray) -> np.ndarray:
         e2 = (-e1[1], e1[0])
         y0 = e1[0] * (e1[0] * F[0] + e1[1] * F[1]) / lam1
         y1 = e1[1] * (e1[0] * F[0] + e1[1] * F[1]) / lam1
-        if lam2 > 1e-16 * lam1:
+        if lam2 > STEP_RCOND * STEP_RCOND * lam1:
             p2 = (e2[0] * F[0] + e2[1] * F[1]) / lam2
             y0, y1 = y0 + e2[0] * p2, y1 + e2[1] * p2
         return -(D[0] * y0 + D[1] * y1)
     lam, E = np.linalg.eigh(D @ D.T)
-    keep = lam > 1e-16 * max(float(lam[-1]), 1e-300)
+    keep = lam > STEP_RCOND * STEP_RCOND * max(float(lam[-1]), 1e-300)
     y = E[:, keep] @ ((E[:, keep].T @ F) / lam[keep])
     return -(D.T @ y)
 
