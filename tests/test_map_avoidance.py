@@ -9,12 +9,12 @@ farther from the map than the pseudo-inverse (min d ≥ 5× and σ_min/σ_max �
 pseudo-inverse's); the map's distance is measured cold every few steps.
 
 Not met, measured (seed-0 maps, these tasks): the issue's d ≥ 0.9 d_circ and σ_min/σ_max ≥ 1e-3.
-Panda: min d = 0.039 and 0.154 rad (σ_min/σ_max 4.5e-4, 3.8e-3; pseudo-inverse 6.7e-6, 4.1e-5);
+Panda: min d = 0.091 and 0.154 rad (σ_min/σ_max 2.8e-4, 3.8e-3; pseudo-inverse 6.7e-6, 4.1e-5);
 xArm7: 0.081 and 0.111 rad (σ 8.4e-4, 3.5e-3; pseudo-inverse 5.7e-5, 5.6e-5). The tasks depend on
 the map (their direction comes from it); over the map versions of this work the minima ranged
 0.039–0.154 rad (Panda) and 0.063–0.136 rad (xArm7). (1) Where the distance dips, two families are
-within d_safe, PNS keeps one sphere row (one redundant DOF) and its q̇ spikes (66 rad/s here,
-~2.6e3 rad/s on another task) while the arm is near-singular; the map's distance agrees with the
+within d_safe, PNS keeps one sphere row (one redundant DOF) and its q̇ spikes (66 rad/s and
+~2.6e3 rad/s on earlier versions of these tasks) while the arm is near-singular; the map's distance agrees with the
 cold one and with an independent SLSQP nearest point there — the spikes are the solver's
 conditioning. (2) Near xArm7's wrist family σ_min/σ_max grows by only ~2e-3 per rad (0.135 rad from
 the map gave 4.2e-4), so 0.1 rad of distance cannot give 1e-3; Panda's elbow family is similar

@@ -121,16 +121,15 @@ def _row_space_projection(D: np.ndarray, x: np.ndarray, rtol: float = 1e-8) -> n
 
 
 #: Directions of D_R whose singular value is below this fraction of the largest are dropped in the
-#: Gauss–Newton step. In a pinned slice a family of a 7-joint arm is one equation, and the second
-#: row of D_R (the derivative along the structural null vector) is then nearly dependent; solving
-#: it exactly forces steps of radians along the wrong joint (Panda, q5 = ±π/2: singular values
-#: 0.22 and 3e-4) and the projection stalls.
-STEP_RCOND = 1e-2
+#: Gauss–Newton step (rounding); beyond that the step keeps at most the family's codimension
+#: within its pinned slice (see :meth:`_Kin.newton`).
+STEP_RCOND = 1e-8
 
 
-def _min_norm_step(D: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """−D⁺F for a short, wide D (m × r, m = 1 or 2 in practice); directions of D below
-    :data:`STEP_RCOND` of its largest singular value are dropped."""
+def _min_norm_step(D: np.ndarray, F: np.ndarray, rank: int | None = None) -> np.ndarray:
+    """−D⁺F for a short, wide D (m × r, m = 1 or 2 in practice) truncated to its ``rank`` largest
+    singular directions (all by default); directions below :data:`STEP_RCOND` of the largest
+    singular value are dropped."""
     if not D.size:
         return np.zeros(D.shape[1])
     if D.shape[0] == 1:
@@ -149,12 +148,14 @@ def _min_norm_step(D: np.ndarray, F: np.ndarray) -> np.ndarray:
         e2 = (-e1[1], e1[0])
         y0 = e1[0] * (e1[0] * F[0] + e1[1] * F[1]) / lam1
         y1 = e1[1] * (e1[0] * F[0] + e1[1] * F[1]) / lam1
-        if lam2 > STEP_RCOND * STEP_RCOND * lam1:
+        if (rank is None or rank >= 2) and lam2 > STEP_RCOND * STEP_RCOND * lam1:
             p2 = (e2[0] * F[0] + e2[1] * F[1]) / lam2
             y0, y1 = y0 + e2[0] * p2, y1 + e2[1] * p2
         return -(D[0] * y0 + D[1] * y1)
     lam, E = np.linalg.eigh(D @ D.T)
     keep = lam > STEP_RCOND * STEP_RCOND * max(float(lam[-1]), 1e-300)
+    if rank is not None:
+        keep &= np.arange(len(lam)) >= len(lam) - rank
     y = E[:, keep] @ ((E[:, keep].T @ F) / lam[keep])
     return -(D.T @ y)
 
@@ -177,7 +178,7 @@ class _Kin:
     def jac(self, qr: np.ndarray) -> np.ndarray:
         return self.arm._jacobian_unchecked(qr, self.fid)
 
-    def newton(self, qr: np.ndarray, rel: np.ndarray):
+    def newton(self, qr: np.ndarray, rel: np.ndarray, codim: int | None = None):
         """Minimum-norm Gauss–Newton step on the rank condition, moving only joints ``rel``.
 
         With J = U Σ Vᵀ, u = U[:, 5] and W = V[:, 5:] (the right vectors of σ_min and of the
@@ -185,6 +186,11 @@ class _Kin:
         D_jk = uᵀ (∂J/∂q_k) w_j, so the step is δq_R = −D_R⁺ F (singular values of D_R below
         1e-8 of its largest dropped). Unlike the gradient of σ_min alone this stays right
         when σ_min meets the structural zero singular values of a wide J (codimension > 1).
+        ``codim``: the family's codimension within its pinned slice; the step keeps at most that
+        many directions of D_R. (In a slice where a 7-joint arm's family is one equation the
+        second row of D_R is nearly dependent; solving it exactly forced steps of radians along
+        the wrong joint on Panda's q5 = ±π/2 family, singular values 0.22 and 3e-4, and the
+        projection stalled at d = 0.70 instead of 0.040.)
 
         Returns (σ_min, σ_max, δq_R, U, S, Vᵀ, J)."""
         J = self.jac(qr)
@@ -194,7 +200,7 @@ class _Kin:
         D = bilinear_dJ(J, U[:, k], W, self.revolute)[:, rel]
         F = np.zeros(W.shape[1])
         F[0] = S[k]
-        step = _min_norm_step(D, F)
+        step = _min_norm_step(D, F, codim)
         self._last_D = D
         return float(S[k]), float(S[0]), step, U, S, Vt, J
 
@@ -274,6 +280,8 @@ class MapFamily:
                               for vals in self.combos)
         self.subspace = tuple(j for j in self.joint_names if j in self.pinned or j in self.related)
         self._warm: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        #: codimension of the family within its pinned slice (equations left for the related joints)
+        self.codim = max(1, kin.n - self.dimension - len(self.pinned))
         self._warm_calls = 0
 
     # ----------------------------------------------------------- text
@@ -321,7 +329,7 @@ class MapFamily:
     def _condition_one(self, qr: np.ndarray, roles: bool, tol: float) -> bool:
         """Steps 2–3 of the membership test at a reduced configuration with the pins snapped."""
         kin = self._kin
-        s, smax, step, U, S, Vt, J = kin.newton(qr, self._rel_red)
+        s, smax, step, U, S, Vt, J = kin.newton(qr, self._rel_red, self.codim)
         if float(np.linalg.norm(step)) > tol and s > 1e-12 * smax:
             return False
         if not roles:
@@ -396,7 +404,7 @@ class MapFamily:
             # the previous foot point competes with the fresh projection, both refined: a warm start
             # alone could keep following a local optimum that is no longer the nearest
             Pw = np.array(start, dtype=float)
-            kin.newton(Pw, rel)
+            kin.newton(Pw, rel, self.codim)
             cands.append(self._refine(Pw, target, rel, iters, max_step, refine, tangent_tol) if refine > 0 else Pw)
         if not cands:
             return P, False
@@ -431,12 +439,19 @@ class MapFamily:
         return P
 
     def _onto(self, P: np.ndarray, rel: np.ndarray, iters: int, max_step: float, bail: float) -> tuple[np.ndarray, bool]:
-        """Damped Gauss–Newton steps of the related joints onto the rank condition."""
+        """Damped Gauss–Newton steps of the related joints onto the rank condition.
+
+        Gives up (not converged) when the first step alone is longer than ``bail`` or when
+        σ_min/σ_max has not halved over the last 4 steps (stagnation: no zero nearby)."""
         kin = self._kin
+        hist: list[float] = []
         for it in range(iters):
-            s, smax, step, *_ = kin.newton(P, rel)
+            s, smax, step, *_ = kin.newton(P, rel, self.codim)
             if s <= FOOT_RATIO * 1e-2 * smax:
                 return P, True
+            hist.append(s / smax)
+            if len(hist) > 4 and hist[-1] > 0.5 * hist[-5]:
+                return P, False
             length = float(np.linalg.norm(step))
             if length == 0.0:
                 return P, False
@@ -445,7 +460,7 @@ class MapFamily:
             if length > max_step:
                 step *= max_step / length
             P[rel] += step
-        s, smax, *_ = kin.newton(P, rel)
+        s, smax, *_ = kin.newton(P, rel, self.codim)
         return P, bool(s <= FOOT_RATIO * smax)
 
     def distance(self, Q, radius: float = np.inf, warm: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
