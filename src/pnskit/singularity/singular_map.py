@@ -1,0 +1,783 @@
+"""The singular map of any serial arm: families with a membership test and a distance.
+
+A :class:`MapFamily` is what Table 1's rows are, for an arm nobody has
+derived by hand:
+
+* **pinned joints** P with their values v (one value set per joint; the
+  *branches* are the combinations that the search showed and that were
+  validated), and
+* the **remaining condition** on the *related* joints R: within the slice
+  q_P = v the family is the zero set of σ_min(J(q)) moved along R only, with
+  the *free* joints (neither pinned nor related) tangent to it.
+
+Membership of q (:meth:`MapFamily.contains`, tolerance ``tol`` in rad):
+
+1. wrapped |q_k − v_k| ≤ tol for every pinned k of some branch;
+2. with the pins snapped (q' = q, q'_P = v) the first-order distance to the
+   condition, the length of the Gauss–Newton step ‖D_R⁺ F‖ of :meth:`_Kin.newton` [rad]
+   (σ_min / ‖∂σ_min/∂q_R‖ for a square J), is ≤ tol (families without
+   related joints skip this: their pins alone were verified to make J singular);
+3. the tangent analysis at q' agrees with the family (so that a point of
+   another family that crosses the slice is not counted): the coverages
+   ‖P_T e_k‖² of the singular set's tangent space T at q' fit one of the joint
+   role patterns (free / pinned / related per joint) that the family's members
+   showed — free ⇒ ≥ 1 − τ, pinned ⇒ ≤ τ, related ⇒ strictly inside (0, 1)
+   (τ = :data:`ROLE_TOL`). Points where the tangent analysis is
+   degenerate (corank ≥ 2, or a local dimension other than the family's — the
+   intersections of families) pass on 1–2 alone.
+
+Distance (:meth:`MapFamily.distance`, eqs. 9–10 in the joint subspace P ∪ R):
+the pins are snapped (exact), then damped Gauss–Newton steps on the rank
+condition (:meth:`_Kin.newton`; q_R ← q_R − σ_min ∇_Rσ_min / ‖∇_Rσ_min‖² for a
+square J), at most ``max_step`` rad each, move the related joints onto
+σ_min = 0; then tangent corrections (a step along the family's tangent toward
+q, back onto the family, kept while the distance decreases) make q − q_foot
+normal to the family — the first-order condition of the nearest point. So
+d = ‖wrap(q_foot − q)‖ is the distance to a locally nearest point (an upper
+bound of the global one) and d_S = (q_foot − q)/d = −∇d. The foot point is
+always a singular configuration (σ_min/σ_max ≤ 1e-10 is checked), possibly of
+another family that crosses the slice; for avoidance that is what matters.
+σ_min and the derivative of the rank condition are analytic
+(:mod:`.rank_condition`), one SVD per step.
+
+A :class:`SingularMap` holds the families of one arm and frame, with the
+search's bookkeeping (members per family, coverage of a held-out part of the
+search), and saves to / loads from a plain, versioned JSON file.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from ..arm import Arm
+from .discover import angle_text
+from .manifolds import wrap_angle
+from .rank_condition import bilinear_dJ
+
+from scipy.linalg.lapack import dgesdd as _dgesdd
+
+__all__ = [
+    "MapFamily",
+    "SingularMap",
+    "MAP_FORMAT",
+    "MAP_VERSION",
+    "model_fingerprint",
+    "default_cache_dir",
+    "ROLE_TOL",
+]
+
+MAP_FORMAT = "pnskit-singular-map"
+MAP_VERSION = 1
+#: τ of the tangent test in :meth:`MapFamily.contains` (‖P_T e_k‖² thresholds).
+ROLE_TOL = 1e-4
+#: In a control loop (``warm``) a fresh projection competes with the followed foot point every this many
+#: calls. 1 (every call): with 8 the sphere followed a stale local optimum on xArm7 (min d 0.026 rad
+#: instead of 0.087 on a test task) for a saving of ~20 % per query.
+WARM_FRESH_EVERY = 1
+#: A projected point counts as singular when σ_min/σ_max ≤ this.
+FOOT_RATIO = 1e-10
+
+
+@dataclass(frozen=True)
+class PinBranch:
+    """One combination of pinned values: ``pinned`` = ((full joint index, value [rad]), …)."""
+
+    pinned: tuple[tuple[int, float], ...]
+
+
+def _svd(J: np.ndarray):
+    """Full SVD (U, S, Vᵀ) of a small matrix by LAPACK dgesdd (numpy's routine, without its wrapper)."""
+    U, S, Vt, info = _dgesdd(J, compute_uv=1, full_matrices=1)
+    if info != 0:
+        return np.linalg.svd(J)
+    return U, S, Vt
+
+
+def _row_space_projection(D: np.ndarray, x: np.ndarray, rtol: float = 1e-8) -> np.ndarray:
+    """Orthogonal projection of ``x`` onto the row space of a short D (Gram–Schmidt on its rows;
+    rows whose remainder is below ``rtol`` of the largest row norm count as dependent)."""
+    out = np.zeros_like(x)
+    basis: list[np.ndarray] = []
+    scale = max((float(np.sqrt(r @ r)) for r in D), default=0.0)
+    for r in D:
+        v = r.copy()
+        for e in basis:
+            v -= (e @ v) * e
+        n = float(np.sqrt(v @ v))
+        if n > rtol * scale and n > 0.0:
+            e = v / n
+            basis.append(e)
+            out += (e @ x) * e
+    return out
+
+
+#: Directions of D_R whose singular value is below this fraction of the largest are dropped in the
+#: Gauss–Newton step (rounding); beyond that the step keeps at most the family's codimension
+#: within its pinned slice (see :meth:`_Kin.newton`).
+STEP_RCOND = 1e-8
+
+
+def _min_norm_step(D: np.ndarray, F: np.ndarray, rank: int | None = None) -> np.ndarray:
+    """−D⁺F for a short, wide D (m × r, m = 1 or 2 in practice) truncated to its ``rank`` largest
+    singular directions (all by default); directions below :data:`STEP_RCOND` of the largest
+    singular value are dropped."""
+    if not D.size:
+        return np.zeros(D.shape[1])
+    if D.shape[0] == 1:
+        n2 = float(D[0] @ D[0])
+        return -D[0] * (F[0] / n2) if n2 > 0.0 else np.zeros(D.shape[1])
+    if D.shape[0] == 2:  # 2 × 2 Gram matrix: eigen-decomposition in closed form
+        a, b, c = float(D[0] @ D[0]), float(D[0] @ D[1]), float(D[1] @ D[1])
+        h, r = 0.5 * (a + c), math.hypot(0.5 * (a - c), b)
+        lam1, lam2 = h + r, h - r
+        if lam1 <= 0.0:
+            return np.zeros(D.shape[1])
+        # eigenvector of lam1: (b, lam1 − a) or (lam1 − c, b), the better conditioned one
+        e = (b, lam1 - a) if abs(lam1 - a) >= abs(lam1 - c) else (lam1 - c, b)
+        ne = math.hypot(*e)
+        e1 = (1.0, 0.0) if ne == 0.0 else (e[0] / ne, e[1] / ne)
+        e2 = (-e1[1], e1[0])
+        y0 = e1[0] * (e1[0] * F[0] + e1[1] * F[1]) / lam1
+        y1 = e1[1] * (e1[0] * F[0] + e1[1] * F[1]) / lam1
+        if (rank is None or rank >= 2) and lam2 > STEP_RCOND * STEP_RCOND * lam1:
+            p2 = (e2[0] * F[0] + e2[1] * F[1]) / lam2
+            y0, y1 = y0 + e2[0] * p2, y1 + e2[1] * p2
+        return -(D[0] * y0 + D[1] * y1)
+    lam, E = np.linalg.eigh(D @ D.T)
+    keep = lam > STEP_RCOND * STEP_RCOND * max(float(lam[-1]), 1e-300)
+    if rank is not None:
+        keep &= np.arange(len(lam)) >= len(lam) - rank
+    y = E[:, keep] @ ((E[:, keep].T @ F) / lam[keep])
+    return -(D.T @ y)
+
+
+class _Kin:
+    """Kinematics of the mapped (possibly reduced) arm, shared by the families of one map.
+
+    ``keep`` maps the mapped arm's joints into the full configuration the user
+    passes (locked joints are ignored there)."""
+
+    def __init__(self, arm: Arm, frame: str, keep: np.ndarray, nq_full: int) -> None:
+        self.arm = arm
+        self.frame = frame
+        self.fid = arm.frame_id(frame)
+        self.keep = np.asarray(keep, dtype=int)
+        self.nq_full = int(nq_full)
+        self.revolute = np.array(arm.joint_types) == "revolute"
+        self.n = arm.nq
+
+    def jac(self, qr: np.ndarray) -> np.ndarray:
+        return self.arm._jacobian_unchecked(qr, self.fid)
+
+    def newton(self, qr: np.ndarray, rel: np.ndarray, codim: int | None = None):
+        """Minimum-norm Gauss–Newton step on the rank condition, moving only joints ``rel``.
+
+        With J = U Σ Vᵀ, u = U[:, 5] and W = V[:, 5:] (the right vectors of σ_min and of the
+        null space of a wide J), F = Wᵀ Jᵀ u = (σ_min, 0, …) and D = ∂F/∂q has rows
+        D_jk = uᵀ (∂J/∂q_k) w_j, so the step is δq_R = −D_R⁺ F (singular values of D_R below
+        1e-8 of its largest dropped). Unlike the gradient of σ_min alone this stays right
+        when σ_min meets the structural zero singular values of a wide J (codimension > 1).
+        ``codim``: the family's codimension within its pinned slice; the step keeps at most that
+        many directions of D_R. (In a slice where a 7-joint arm's family is one equation the
+        second row of D_R is nearly dependent; solving it exactly forced steps of radians along
+        the wrong joint on Panda's q5 = ±π/2 family, singular values 0.22 and 3e-4, and the
+        projection stalled at d = 0.70 instead of 0.040.)
+
+        Returns (σ_min, σ_max, δq_R, U, S, Vᵀ, J)."""
+        J = self.jac(qr)
+        U, S, Vt = _svd(J)
+        k = min(J.shape) - 1
+        W = Vt[k:].T
+        D = bilinear_dJ(J, U[:, k], W, self.revolute)[:, rel]
+        F = np.zeros(W.shape[1])
+        F[0] = S[k]
+        step = _min_norm_step(D, F, codim)
+        self._last_D = D
+        return float(S[k]), float(S[0]), step, U, S, Vt, J
+
+    def coverage(self, qr: np.ndarray, U, S, Vt, J, rank_tol: float = 1e-6, sing_tol: float = 1e-7):
+        """Tangent analysis at a (near-)singular ``qr``: (corank, local dimension, ‖P_T e_k‖² (n,))."""
+        n = self.n
+        corank = int(np.sum(S / S[0] <= sing_tol))
+        c = max(corank, 1)
+        r = 6 - c
+        u = U[:, 6 - c :]
+        W = Vt[r:].T
+        D = np.vstack([bilinear_dJ(J, u[:, a], W, self.revolute) for a in range(c)])
+        s = np.linalg.svd(D, compute_uv=False)
+        scale = max(float(np.abs(D).max()), 1e-12)
+        rk = int(np.sum(s > rank_tol * max(scale, float(S[0]))))
+        _, _, Vd = np.linalg.svd(D)
+        T = Vd[rk:].T
+        return corank, n - rk, np.sum(T**2, axis=1)
+
+
+class MapFamily:
+    """One singular family of an arm (see the module docstring for the tests it carries).
+
+    Attributes:
+        name: ``F1``, ``F2``, … (by member count, deterministic).
+        joint_names: joint order of the configurations it accepts (the full arm's).
+        pinned: joint → tuple of values [rad] it takes on the family.
+        branches: :class:`PinBranch` per validated combination of pinned values.
+        related: joints tied by the remaining condition.
+        free: joints the family does not depend on (tangent everywhere).
+        dimension: dimension of the family in the mapped joints' space.
+        members: (M, nq) member configurations from the search (full joint order).
+        closed_form: a fitted closed form of the condition, when one was found
+            and validated on independent points, else ``None`` (the numerical
+            condition is the test either way).
+    """
+
+    #: :class:`~pnskit.avoidance.SingularityDistance` may pass ``radius=`` to :meth:`distance`.
+    accepts_radius = True
+
+    def __init__(
+        self,
+        name: str,
+        kin: _Kin,
+        joint_names: Sequence[str],
+        pinned: dict[str, tuple[float, ...]],
+        combos: Sequence[tuple[float, ...]],
+        related: Sequence[str],
+        dimension: int,
+        members: np.ndarray,
+        closed_form: str | None = None,
+        patterns: Sequence[Sequence[int]] = (),
+    ) -> None:
+        self.name = name
+        self._kin = kin
+        self.joint_names = tuple(joint_names)
+        self.nq = len(self.joint_names)
+        index = {j: i for i, j in enumerate(self.joint_names)}
+        mapped = [self.joint_names[i] for i in kin.keep]
+        rindex = {j: i for i, j in enumerate(mapped)}
+        self.pinned = {j: tuple(float(v) for v in vals) for j, vals in pinned.items()}
+        self.combos = [tuple(float(v) for v in c) for c in combos]
+        self.related = tuple(related)
+        self.free = tuple(j for j in mapped if j not in self.pinned and j not in self.related)
+        self.dimension = int(dimension)
+        self.members = np.asarray(members, dtype=float).reshape(-1, self.nq)
+        self.closed_form = closed_form
+        self.patterns = sorted({tuple(int(r) for r in p) for p in patterns})
+        self._patterns = np.array(self.patterns, dtype=int).reshape(-1, kin.n)
+        pj = list(self.pinned)
+        self._pin_full = np.array([index[j] for j in pj], dtype=int)
+        self._pin_red = np.array([rindex[j] for j in pj], dtype=int)
+        self._rel_red = np.array([rindex[j] for j in self.related], dtype=int)
+        self._free_red = np.array([rindex[j] for j in self.free], dtype=int)
+        self._combo_arr = np.array(self.combos, dtype=float).reshape(len(self.combos), len(pj))
+        self.branches = tuple(PinBranch(tuple((int(self._pin_full[c]), float(v)) for c, v in enumerate(vals)))
+                              for vals in self.combos)
+        self.subspace = tuple(j for j in self.joint_names if j in self.pinned or j in self.related)
+        self._warm: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        #: codimension of the family within its pinned slice (equations left for the related joints)
+        self.codim = max(1, kin.n - self.dimension - len(self.pinned))
+        self._warm_calls = 0
+
+    # ----------------------------------------------------------- text
+    @property
+    def count(self) -> int:
+        """Members found by the search."""
+        return len(self.members)
+
+    @property
+    def condition(self) -> str:
+        """The remaining condition, as text."""
+        if not self.related:
+            return "pins alone (verified singular)"
+        if self.closed_form:
+            return self.closed_form
+        return f"σ_min(J) = 0 over ({', '.join(self.related)})"
+
+    def pins_text(self) -> str:
+        return "; ".join(f"{j}∈{{{', '.join(angle_text(v) for v in vals)}}}" for j, vals in self.pinned.items()) or "-"
+
+    def describe(self) -> str:
+        return (f"{self.name}: dim {self.dimension}, pinned [{self.pins_text()}], condition [{self.condition}], "
+                f"free [{', '.join(self.free) or '-'}], {self.count} members, {len(self.combos)} branch(es)")
+
+    def __repr__(self) -> str:
+        return f"MapFamily({self.name}: pinned {self.pins_text()}, related {self.related}, {self.count} members)"
+
+    # ----------------------------------------------------------- numerics
+    def _pin_residuals(self, Q: np.ndarray) -> np.ndarray:
+        """(N, B) largest wrapped pinned residual per branch [rad] (0 for a family without pins)."""
+        if not len(self._pin_full):
+            return np.zeros((len(Q), max(len(self.combos), 1)))
+        r = np.abs(wrap_angle(Q[:, None, self._pin_full] - self._combo_arr[None, :, :]))
+        return r.max(axis=2)
+
+    def lower_bound(self, Q) -> np.ndarray:
+        """√Σ_P wrap(q_k − v_k)² to the nearest branch [rad], (N,): a lower bound of :meth:`distance`
+        (the projection never moves a pinned joint further than its residual; 0 without pins)."""
+        Q = np.atleast_2d(np.asarray(Q, float))
+        if not len(self._pin_full):
+            return np.zeros(len(Q))
+        r = wrap_angle(Q[:, None, self._pin_full] - self._combo_arr[None, :, :])
+        return np.sqrt(np.min(np.sum(r * r, axis=2), axis=1))
+
+    def _condition_one(self, qr: np.ndarray, roles: bool, tol: float) -> bool:
+        """Steps 2–3 of the membership test at a reduced configuration with the pins snapped."""
+        kin = self._kin
+        s, smax, step, U, S, Vt, J = kin.newton(qr, self._rel_red, self.codim)
+        if float(np.linalg.norm(step)) > tol and s > 1e-12 * smax:
+            return False
+        if not roles:
+            return True
+        corank, dim, cov = kin.coverage(qr, U, S, Vt, J)
+        if corank != 1 or dim != self.dimension:
+            return True  # an intersection or a degenerate point: the condition alone decides
+        return self._pattern_match(cov)
+
+    def _pattern_match(self, cov: np.ndarray) -> bool:
+        """Whether the tangent coverages ‖P_T e_k‖² fit one of the role patterns seen on the family:
+        free ⇒ ≥ 1 − ROLE_TOL, pinned ⇒ ≤ ROLE_TOL, related ⇒ strictly between 1e-9 and 1 − 1e-9."""
+        if not len(self._patterns):
+            return True
+        P = self._patterns
+        ok = np.where(P == 0, cov[None, :] >= 1.0 - ROLE_TOL,
+                      np.where(P == 1, cov[None, :] <= ROLE_TOL, (cov[None, :] > 1e-9) & (cov[None, :] < 1.0 - 1e-9)))
+        return bool(np.any(np.all(ok, axis=1)))
+
+    def contains(self, Q, tol: float = 1e-6, roles: bool = True):
+        """Membership test (module docstring): bool for one q (nq,), mask (N,) for Q (N, nq)."""
+        one = np.ndim(Q) == 1
+        Q = np.atleast_2d(np.asarray(Q, float))
+        R = self._pin_residuals(Q)
+        out = np.zeros(len(Q), bool)
+        for i in range(len(Q)):
+            ok_b = np.flatnonzero(R[i] <= tol)
+            if not ok_b.size:
+                continue
+            if not len(self._rel_red):
+                out[i] = True
+                continue
+            for b in ok_b[np.argsort(R[i, ok_b])]:
+                qr = self._snap(Q[i], int(b))
+                if self._condition_one(qr, roles, tol):
+                    out[i] = True
+                    break
+        return bool(out[0]) if one else out
+
+    def _snap(self, q: np.ndarray, b: int) -> np.ndarray:
+        qr = q[self._kin.keep].copy()
+        if len(self._pin_red):
+            v = self._combo_arr[b]
+            qr[self._pin_red] = qr[self._pin_red] - wrap_angle(qr[self._pin_red] - v)
+        return qr
+
+    def project(self, q: np.ndarray, b: int, iters: int = 40, max_step: float = 0.25,
+                bail: float = np.inf, refine: int = 8, start: np.ndarray | None = None,
+                tangent_tol: float = 1e-6, fresh: bool = True) -> tuple[np.ndarray, bool]:
+        """Foot point of full configuration ``q`` on branch ``b``: (reduced foot point, converged).
+
+        Gauss–Newton onto the condition, then up to ``refine`` tangent corrections (step along
+        the family's tangent toward q, back onto it; kept while the distance decreases) so that
+        q − foot is normal to the family. Stops early (not converged) when the first step's
+        length alone exceeds ``bail`` [rad]. ``start``: a (reduced) point already on the branch
+        near the answer (the previous foot point in a control loop), refined too; with ``fresh``
+        it competes with the refined Gauss–Newton foot point (the closer one is returned, so a warm
+        start never gives a farther answer than a cold one), without it only it is refined. The
+        corrections stop once the tangential part of the offset is below ``tangent_tol`` [rad]."""
+        kin = self._kin
+        P = self._snap(q, b)
+        if not len(self._rel_red):
+            return P, True
+        rel = self._rel_red
+        target = q[kin.keep]
+        cands = []
+        if start is None or fresh:
+            Pf, ok = self._onto(P, rel, iters, max_step, bail)
+            if ok:
+                cands.append(self._refine(Pf, target, rel, iters, max_step, refine, tangent_tol) if refine > 0 else Pf)
+        if start is not None:
+            # the previous foot point competes with the fresh projection, both refined: a warm start
+            # alone could keep following a local optimum that is no longer the nearest
+            Pw = np.array(start, dtype=float)
+            kin.newton(Pw, rel, self.codim)
+            cands.append(self._refine(Pw, target, rel, iters, max_step, refine, tangent_tol) if refine > 0 else Pw)
+        if not cands:
+            return P, False
+        dist = lambda X: float(np.linalg.norm(np.where(kin.revolute, wrap_angle(X - target), X - target)))  # noqa: E731
+        return min(cands, key=dist), True
+
+    def _refine(self, P: np.ndarray, target: np.ndarray, rel: np.ndarray, iters: int, max_step: float,
+                refine: int, tangent_tol: float) -> np.ndarray:
+        """Tangent corrections from a point P on the family (``_last_D`` computed at P): step along the
+        family's tangent toward ``target``, back onto it, kept while the distance decreases, until the
+        offset target − P is normal to the family (first-order optimality, so direction = −∇d)."""
+        kin = self._kin
+        rev = kin.revolute[rel]
+        for _ in range(refine):
+            D = kin._last_D  # the rank condition's derivative at P (left by the last Newton call at P)
+            o = target[rel] - P[rel]
+            o = np.where(rev, wrap_angle(o), o)
+            t = o - _row_space_projection(D, o)
+            nt = float(np.linalg.norm(t))
+            if nt <= tangent_tol:
+                break
+            P2 = P.copy()
+            P2[rel] += t if nt <= max_step else t * (max_step / nt)
+            P2, ok2 = self._onto(P2, rel, iters, max_step, np.inf)
+            if not ok2:
+                break
+            o2 = target[rel] - P2[rel]
+            o2 = np.where(rev, wrap_angle(o2), o2)
+            if float(o2 @ o2) >= float(o @ o):
+                break
+            P = P2
+        return P
+
+    def _onto(self, P: np.ndarray, rel: np.ndarray, iters: int, max_step: float, bail: float) -> tuple[np.ndarray, bool]:
+        """Damped Gauss–Newton steps of the related joints onto the rank condition.
+
+        Gives up (not converged) when the first step alone is longer than ``bail`` or when
+        σ_min/σ_max has not halved over the last 4 steps (stagnation: no zero nearby)."""
+        kin = self._kin
+        hist: list[float] = []
+        for it in range(iters):
+            s, smax, step, *_ = kin.newton(P, rel, self.codim)
+            if s <= FOOT_RATIO * 1e-2 * smax:
+                return P, True
+            hist.append(s / smax)
+            if len(hist) > 4 and hist[-1] > 0.5 * hist[-5]:
+                return P, False
+            length = float(np.linalg.norm(step))
+            if length == 0.0:
+                return P, False
+            if it == 0 and length > bail:
+                return P, False
+            if length > max_step:
+                step *= max_step / length
+            P[rel] += step
+        s, smax, *_ = kin.newton(P, rel, self.codim)
+        return P, bool(s <= FOOT_RATIO * smax)
+
+    def distance(self, Q, radius: float = np.inf, warm: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(d, offset, branch)`` per row of ``Q`` (N, nq): d [rad], offset = q_foot − q (wrapped,
+        zero outside P ∪ R), the nearest branch. Branches whose pinned residual alone is ≥ the best
+        distance so far (or ≥ ``radius``) are skipped; d = inf where no branch converged within reach.
+
+        ``warm``: for a control loop — a branch's previous foot point (when q moved less than
+        0.05 rad since) is refined as a second candidate; every :data:`WARM_FRESH_EVERY`-th call
+        (default: every call) the fresh one competes with it and the closer is kept, so the
+        answer is never farther than the cold one and can be closer (another local optimum).
+        The distance layer does not use it: measured, the cold answer (a function of q alone)
+        costs the same per control step (0.28 ms Panda, 0.70 ms xArm7 inside a zone)."""
+        Q = np.atleast_2d(np.asarray(Q, float))
+        N = len(Q)
+        kin = self._kin
+        d_out = np.full(N, np.inf)
+        off_out = np.zeros((N, self.nq))
+        b_out = np.zeros(N, dtype=int)
+        lb_all = self._branch_lower_bounds(Q)
+        rev = kin.revolute
+        for i in range(N):
+            order = np.argsort(lb_all[i], kind="stable")
+            best = np.inf
+            for b in order:
+                if lb_all[i, b] >= min(best, radius):
+                    break
+                start, fresh = None, True
+                if warm and N == 1:
+                    prev = self._warm.get(int(b))
+                    if prev is not None and float(np.max(np.abs(wrap_angle(Q[i] - prev[0])))) < 0.05:
+                        start = prev[1]
+                        self._warm_calls += 1
+                        fresh = self._warm_calls % WARM_FRESH_EVERY == 0
+                lim = min(best, radius)
+                P, ok = self.project(Q[i], int(b), bail=2.0 * lim if np.isfinite(lim) else np.inf, start=start,
+                                     fresh=fresh)
+                if not ok:
+                    continue
+                if warm and N == 1:
+                    self._warm[int(b)] = (Q[i].copy(), P.copy())
+                off = P - Q[i, kin.keep]
+                off = np.where(rev, wrap_angle(off), off)
+                d = float(np.linalg.norm(off))
+                if d < best:
+                    best = d
+                    d_out[i] = d
+                    off_out[i] = 0.0
+                    off_out[i, kin.keep] = off
+                    b_out[i] = int(b)
+        return d_out, off_out, b_out
+
+    def _branch_lower_bounds(self, Q: np.ndarray) -> np.ndarray:
+        if not len(self._pin_full):
+            return np.zeros((len(Q), max(len(self.combos), 1)))
+        r = wrap_angle(Q[:, None, self._pin_full] - self._combo_arr[None, :, :])
+        return np.sqrt(np.sum(r * r, axis=2))
+
+    # ----------------------------------------------------------- file
+    def to_dict(self) -> dict:
+        return {
+            "name": self.name,
+            "pinned": {j: list(v) for j, v in self.pinned.items()},
+            "branches": [list(c) for c in self.combos],
+            "related": list(self.related),
+            "free": list(self.free),
+            "dimension": self.dimension,
+            "condition": self.condition,
+            "closed_form": self.closed_form,
+            "role_patterns": [list(p) for p in self.patterns],
+            "members": self.members.tolist(),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict, kin: _Kin, joint_names: Sequence[str]) -> "MapFamily":
+        return cls(d["name"], kin, joint_names, {j: tuple(v) for j, v in d["pinned"].items()},
+                   [tuple(c) for c in d["branches"]], d["related"], d["dimension"],
+                   np.array(d["members"], dtype=float).reshape(-1, len(joint_names)), d.get("closed_form"),
+                   d.get("role_patterns", ()))
+
+
+def model_fingerprint(arm: Arm) -> str:
+    """SHA-256 (hex) of the arm's kinematics: joint kinds, placements, axes, frames (rounded to 1e-12)."""
+    h = hashlib.sha256()
+    m = arm.model
+    for i in range(1, m.njoints):
+        h.update(m.names[i].encode())
+        h.update(m.joints[i].shortname().encode())
+        h.update(np.round(m.jointPlacements[i].homogeneous, 12).tobytes())
+    for f in m.frames:
+        h.update(f.name.encode())
+        h.update(np.round(f.placement.homogeneous, 12).tobytes())
+    return h.hexdigest()
+
+
+def default_cache_dir() -> Path:
+    """``$PNSKIT_MAP_CACHE`` if set, else ``~/.cache/pnskit/maps``."""
+    env = os.environ.get("PNSKIT_MAP_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "pnskit" / "maps"
+
+
+class SingularMap:
+    """The singular families of one arm and task frame, with their tests and distances.
+
+    Built by :func:`~pnskit.singularity.mapper.map_arm`; read with :meth:`load`.
+
+    Attributes:
+        families: tuple of :class:`MapFamily`.
+        frame: the task frame whose Jacobian was mapped.
+        joint_names: joint order of q (the full arm's).
+        locked_joints: joints excluded from the map (held at ``lock_values``).
+        meta: the search's bookkeeping (starts, seed, rounds, held-out coverage, timings, notes).
+    """
+
+    def __init__(self, arm: Arm, mapped_arm: Arm, frame: str, families: Sequence[MapFamily],
+                 locked_joints: Sequence[str] = (), lock_values: Sequence[float] = (), meta: dict | None = None,
+                 robot: str | None = None) -> None:
+        self.arm = arm
+        self.mapped_arm = mapped_arm
+        self.frame = frame
+        self.families = tuple(families)
+        self.joint_names = tuple(arm.joint_names)
+        self.nq = len(self.joint_names)
+        self.locked_joints = tuple(locked_joints)
+        self.lock_values = tuple(float(v) for v in lock_values)
+        self.meta = dict(meta or {})
+        self.robot = robot
+        self.names = tuple(f.name for f in self.families)
+
+    # ----------------------------------------------------------- queries
+    def __len__(self) -> int:
+        return len(self.families)
+
+    def __iter__(self):
+        return iter(self.families)
+
+    def __getitem__(self, key):
+        if isinstance(key, str):
+            for f in self.families:
+                if f.name == key:
+                    return f
+            raise KeyError(f"no family {key!r}; families: {', '.join(self.names)}")
+        return self.families[key]
+
+    def _q(self, q) -> np.ndarray:
+        from ..validation import as_configuration
+
+        return as_configuration(q, self.nq, self.joint_names)
+
+    def classify(self, q, tol: float = 1e-6) -> list[str]:
+        """Names of the families that configuration ``q`` (nq,) lies on, ``[]`` if none."""
+        q = self._q(q)
+        return [f.name for f in self.families if f.contains(q, tol)]
+
+    def classify_many(self, Q, tol: float = 1e-6) -> dict[str, np.ndarray]:
+        """Batched :meth:`classify`: family name → bool mask over the rows of ``Q`` (N, nq)."""
+        from ..validation import as_matrix
+
+        Q = as_matrix(Q, self.nq, "Q")
+        return {f.name: f.contains(Q, tol) for f in self.families}
+
+    def on_map(self, Q, tol: float = 1e-6) -> np.ndarray:
+        """(N,) mask: the row lies on at least one family."""
+        masks = self.classify_many(Q, tol)
+        return np.any(np.stack(list(masks.values())), axis=0) if masks else np.zeros(len(Q), bool)
+
+    def distance(self, q) -> tuple[str, float, np.ndarray]:
+        """``(name, d, direction)`` of the nearest family: d [rad] (eq. 9 in its joints), direction
+        the unit joint-space vector toward the foot point (eq. 10; zero on a family)."""
+        q = self._q(q)
+        names, d, D = self.distance_batch(q[None, :])
+        return str(names[0]), float(d[0]), D[0]
+
+    def distance_batch(self, Q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Batched :meth:`distance`: names (N,) object, d (N,) [rad], directions (N, nq)."""
+        from ..validation import as_matrix
+
+        Q = as_matrix(Q, self.nq, "Q")
+        N = len(Q)
+        best = np.full(N, np.inf)
+        off = np.zeros((N, self.nq))
+        who = np.zeros(N, dtype=int)
+        for k, f in enumerate(self.families):
+            lb = f.lower_bound(Q)
+            cand = np.flatnonzero(lb < best)
+            if not cand.size:
+                continue
+            for i in cand:
+                d, o, _ = f.distance(Q[i : i + 1], radius=best[i])
+                if d[0] < best[i]:
+                    best[i], off[i], who[i] = d[0], o[0], k
+        safe = np.where(best > 1e-12, best, 1.0)
+        D = np.where((best > 1e-12)[:, None] & np.isfinite(best)[:, None], off / safe[:, None], 0.0)
+        return np.array(self.names, dtype=object)[who], best, D
+
+    # ----------------------------------------------------------- text
+    def rows(self, short: bool = True) -> list[tuple[str, ...]]:
+        """One row per family: (family, dim, pinned, condition, free, members, branches); with
+        ``short`` the joints are written q1…qn (see :meth:`legend`)."""
+        sub = self._short_names() if short else {}
+
+        def s(text: str) -> str:
+            for j in sorted(sub, key=len, reverse=True):
+                text = text.replace(j, sub[j])
+            return text
+
+        return [(f.name, f"{f.dimension}/{self.mapped_arm.nq}", s(f.pins_text()), s(f.condition),
+                 s(", ".join(f.free)) or "-", str(f.count), str(len(f.combos))) for f in self.families]
+
+    def _short_names(self) -> dict[str, str]:
+        return {j: f"q{i + 1}" for i, j in enumerate(self.joint_names)}
+
+    def legend(self) -> str:
+        """``q1 = name1, q2 = name2, …`` for the short names of :meth:`rows`."""
+        return ", ".join(f"{v} = {k}" + (" (locked)" if k in self.locked_joints else "")
+                         for k, v in self._short_names().items())
+
+    def summary(self) -> str:
+        """The map's confidence: held-out coverage, search size, notes."""
+        m = self.meta
+        lines = []
+        if "coverage" in m:
+            lines.append(f"coverage of the held-out search: {m['coverage']:.1%} of {m.get('held_out', 0)} singular "
+                         f"configurations; {m.get('starts', 0)} starts in {m.get('rounds', 1)} round(s), "
+                         f"{m.get('time_s', 0.0):.1f} s")
+        lines += [f"note: {n}" for n in m.get("notes", [])]
+        return "\n".join(lines)
+
+    def describe(self, short: bool = True) -> str:
+        """A compact table in the style of Table 1 (one row per family) and the map's confidence."""
+        head = ("family", "dim", "pinned", "condition", "free", "members", "branches")
+        rows = [head] + self.rows(short)
+        w = [max(len(r[c]) for r in rows) for c in range(len(head))]
+        lines = [f"Singular map of {self.arm.model.name}, frame {self.frame}"
+                 + (f", locked {', '.join(self.locked_joints)}" if self.locked_joints else "")]
+        for r in rows:
+            lines.append("  ".join(x.ljust(k) for x, k in zip(r, w)).rstrip())
+        if short:
+            lines.append(self.legend())
+        tail = self.summary()
+        return "\n".join(lines + ([tail] if tail else []))
+
+    def __repr__(self) -> str:
+        return f"SingularMap({self.arm.model.name!r}, frame={self.frame!r}, families={self.names})"
+
+    # ----------------------------------------------------------- file
+    def to_dict(self) -> dict:
+        return {
+            "format": MAP_FORMAT,
+            "version": MAP_VERSION,
+            "robot": self.robot,
+            "model": self.arm.model.name,
+            "fingerprint": model_fingerprint(self.arm),
+            "frame": self.frame,
+            "joint_names": list(self.joint_names),
+            "locked_joints": list(self.locked_joints),
+            "lock_values": list(self.lock_values),
+            "families": [f.to_dict() for f in self.families],
+            "meta": self.meta,
+        }
+
+    def save(self, path: str | Path) -> Path:
+        """Write the map as JSON (format :data:`MAP_FORMAT`, version :data:`MAP_VERSION`); returns the path."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(path.suffix + ".tmp")
+        tmp.write_text(json.dumps(self.to_dict(), indent=1, ensure_ascii=False))
+        tmp.replace(path)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path, arm: Arm | None = None) -> "SingularMap":
+        """Read a map written by :meth:`save`.
+
+        Args:
+            path: the JSON file.
+            arm: the arm it belongs to; default: rebuilt from the file's ``robot``
+                (a :func:`~pnskit.robots.load_robot` name or URDF path).
+
+        Raises:
+            ValueError: not a map file, an unknown version, or ``arm`` is not the arm it was made for.
+        """
+        path = Path(path)
+        data = json.loads(path.read_text())
+        if data.get("format") != MAP_FORMAT:
+            raise ValueError(f"{path} is not a {MAP_FORMAT} file (format={data.get('format')!r})")
+        if data.get("version") != MAP_VERSION:
+            raise ValueError(f"{path}: map version {data.get('version')!r} is not supported (this pnskit reads {MAP_VERSION})")
+        if arm is None:
+            if not data.get("robot"):
+                raise ValueError(f"{path} names no robot; pass arm=")
+            from ..robots import load_robot
+
+            arm = load_robot(data["robot"])
+        if model_fingerprint(arm) != data["fingerprint"]:
+            raise ValueError(f"{path} was made for another model ({data['model']!r}, fingerprint "
+                             f"{data['fingerprint'][:12]}), not {arm.model.name!r} ({model_fingerprint(arm)[:12]})")
+        mapped, keep = reduce_arm(arm, data["locked_joints"], data["lock_values"], data["frame"])
+        kin = _Kin(mapped, data["frame"], keep, arm.nq)
+        fams = [MapFamily.from_dict(f, kin, arm.joint_names) for f in data["families"]]
+        return cls(arm, mapped, data["frame"], fams, data["locked_joints"], data["lock_values"], data["meta"],
+                   data.get("robot"))
+
+
+def reduce_arm(arm: Arm, locked: Sequence[str], values: Sequence[float], frame: str) -> tuple[Arm, np.ndarray]:
+    """The arm with ``locked`` joints frozen at ``values`` and the indices of the kept joints."""
+    if not locked:
+        return arm, np.arange(arm.nq)
+    import pinocchio as pin
+
+    q0 = pin.neutral(arm.model)
+    ids = []
+    for j, v in zip(locked, values):
+        k = arm.joint_index(j)
+        q0[k] = v
+        ids.append(arm.model.getJointId(j))
+    model = pin.buildReducedModel(arm.model, ids, q0)
+    mapped = Arm.from_model(model, source=arm.source, end_frame=frame)
+    keep = np.array([arm.joint_index(j) for j in mapped.joint_names], dtype=int)
+    return mapped, keep
