@@ -173,3 +173,16 @@ def test_every_step_meets_the_envelope_exactly(state):
     q_next = q + DT * r.qdot
     assert np.all(q_next >= ARM.lower - 1e-12) and np.all(q_next <= ARM.upper + 1e-12)
     assert 0.0 <= r.task_scale <= 1.0
+
+
+def test_rows_with_bad_sides_are_a_clear_error():
+    from pnskit.pns import ConstraintRows
+
+    class BadSides:
+        name = "bad_sides"
+
+        def rows(self, q, qdot):
+            return ConstraintRows(A=np.eye(8)[:1], b=np.zeros(1), urgency=np.ones(1), sides=np.array([2.0]))
+
+    with pytest.raises(ValueError, match="sides"):
+        PNS(ARM).step(ARM.neutral(), np.zeros(6), constraints=[BadSides()])

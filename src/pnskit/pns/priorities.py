@@ -3,33 +3,26 @@
 PNS parameterises the joint velocity as ``q̇ = q̇_p + N t`` (eq. 13's handled
 particular solution plus the null space). When that solution leaves the
 envelope box ``lo ≤ q̇ ≤ hi`` (:mod:`.envelope`) or violates an inequality row
-(``A_in q̇ ≥ b_in``, e.g. the conditioning guard), the task gives way in two
-stages, the safety rows only after it:
+(``A_in q̇ ≥ b_in``: the conditioning guard, and the safety rows as bounds on
+their safe side), the task gives way in two stages, the safety rows only after it:
 
 1. **Time-scaling.** The commanded twist is scaled uniformly, ``ẋ → s ẋ`` with
    ``s ∈ [0, 1]`` (direction kept), i.e. ``q̇ = s q̇_p + N t``: the largest ``s``
    for which some ``t`` meets the box, the equality rows ``A q̇ = b`` and the
-   inequality rows. Stage 1 tries ``s = 1`` (the null space alone may fix it);
-   stage 2 solves the QP in ``y = (s, t)``
-
-       min ½ W (1 − s)² + ½ ‖B q̇(y) − z_r‖²   s.t. box, rows, 0 ≤ s ≤ 1,
-
-   with ``W`` six orders above the criterion's curvature, so ``s`` is maximal to
-   about 1e-6 and the criterion (6) decides only among the maximal ``s``.
-   A result that misses a bound by more than the tolerance is re-solved as the
-   exact linear programme ``max s`` (scipy's HiGHS).
+   inequality rows, by the exact linear programme ``max s`` in ``y = (s, t)``
+   (:mod:`.small_lp`; scipy's HiGHS where the box has unbounded entries). At
+   ``s < 1`` the feasible ``t`` is generically one point and is taken as it is;
+   at ``s = 1`` ProxQP picks ``t`` by criterion (6) among the feasible ones.
 2. **Least squares.** If no ``s ≥ 0`` is feasible (the null space through
    ``q̇ = 0`` misses the box, e.g. an acceleration limit forbids stopping at
-   once, or the rows contradict the box), the task and the rows are solved in
-   least squares over the whole joint space *within the box*:
-
-       min ½ W_r (‖A q̇ − b‖² + ‖w‖²) + ½ ‖Σ_mod V_pᵀ q̇ − U_pᵀ ẋ‖² + ½ δ ‖B q̇ − z_r‖²
-       s.t. lo ≤ q̇ ≤ hi,  A_in q̇ + w ≥ b_in,  w ≥ 0,
-
-   (the middle term is the handled task of eq. 13, whose minimisers are
-   exactly ``q̇_p + N t``), with ``W_r = 1e6`` (rows before the task) and
-   ``δ = 1e-9``. The reported scale is then the one the result realises along
-   the task, ``clip(cᵀ M q̇ / ‖c‖², 0, 1)`` with ``M q̇ = c`` the handled task.
+   once, or the rows contradict the box), the whole joint space within the box:
+   first with the rows hard and ``½ ‖Σ_mod V_pᵀ q̇ − U_pᵀ ẋ‖² + ½ δ ‖B q̇ − z_r‖²``
+   (the handled task of eq. 13, whose minimisers are exactly ``q̇_p + N t``;
+   ``δ = 1e-9``); where the rows cannot all hold in the box, lexicographically —
+   (a) as close to the rows as the box allows, (b) the rows held at that level
+   and the task in least squares in the freedom left. The reported scale is the
+   one the result realises along the task, ``clip(cᵀ M q̇ / ‖c‖², 0, 1)`` with
+   ``M q̇ = c`` the handled task.
 
 The box is never given up: every returned q̇ is clipped into it at the end
 (the QPs meet it to ~1e-12 already), so the envelope holds exactly.
@@ -48,8 +41,6 @@ from .small_lp import solve_small_lp
 __all__ = ["PrioritySolution", "solve_within_envelope"]
 
 _BIG = 1e20
-#: Weight of the rows over the task in the least-squares stage.
-ROW_WEIGHT = 1e6
 #: Weight of the criterion (6) in the least-squares stage (regularisation only).
 CRITERION_WEIGHT = 1e-9
 
@@ -62,8 +53,8 @@ class PrioritySolution:
         qdot: (m,) joint velocity inside the box.
         task_scale: ``s`` of the time-scaled task (1: full task; in least squares the
             scale the result realises along the task).
-        status: ``"null_space"`` (s = 1, fixed in the null space), ``"scaled"``,
-            ``"least_squares"``, with ``"+lp"`` when the exact LP was needed.
+        status: ``"null_space"`` (s = 1, fixed in the null space; ``"null_space+lp"``
+            when ProxQP missed and the LP's point is used), ``"scaled"``, ``"least_squares"``.
         iterations: ProxQP iterations spent.
         t: (k,) null-space coordinates (``None`` in least squares).
     """

@@ -134,8 +134,8 @@ class StepResult:
         qp_iterations: ProxQP iterations.
         infeasible: rows (or the task) had to give way: hard rows over the budget,
             or the envelope forced the least-squares stage.
-        box_violation: largest excess of q̇ over the envelope box (0 unless the
-            state was inconsistent and the box had to be repaired).
+        box_violation: 0 — the returned q̇ is clipped into the envelope box (kept
+            for compatibility; an inconsistent state shows in ``envelope``'s ``+repaired``).
         scaled, saturated: the huge-input path was taken / the result was saturated.
         jacobian, xdot: the inputs of the step (for :attr:`task_error`).
         task_scale: s ∈ [0, 1] of the time-scaled task (1: the full ẋ; in least squares the
@@ -320,6 +320,8 @@ class PNS:
         self._eye_k = np.eye(self.k)
         self._zero_t = np.zeros(self.k)
         self._zero_t.flags.writeable = False
+        #: The box without bounds: inequality rows (the guard) but no envelope.
+        self._no_box = EnvelopeBox(np.full(m, -np.inf), np.full(m, np.inf))
 
     @classmethod
     def paper(cls, arm: Arm, **kwargs) -> "PNS":
@@ -510,9 +512,7 @@ class PNS:
                 if rows is not None and len(rows):
                     rows = _check_rows(rows, self._m, c)
                     (ineq if rows.inequality else gathered).append(rows)
-                    if rows.sides is not None and not rows.inequality:
-                        for j, lab in enumerate(rows.labels):
-                            bounds_of[lab] = (rows.A[j], float(rows.b[j]), float(rows.sides[j]))
+                    _record_sides(rows, bounds_of)
             if gathered:
                 A_t, b_t, active, dropped, reasons, forced, enforced = self._select(gathered, N, qp_)
             if A_t is not None:
@@ -530,9 +530,7 @@ class PNS:
                         break
                     gathered = gathered + extra
                     for r_ in extra:
-                        if r_.sides is not None:
-                            for j, lab in enumerate(r_.labels):
-                                bounds_of[lab] = (r_.A[j], float(r_.b[j]), float(r_.sides[j]))
+                        _record_sides(r_, bounds_of)
                     A_t, b_t, active, dropped, reasons, forced, enforced = self._select(gathered, N, qp_)
                     if A_t is None:
                         break
@@ -562,7 +560,7 @@ class PNS:
             if ineq:
                 A_in = ineq[0].A if len(ineq) == 1 else np.vstack([r.A for r in ineq])
                 b_in = ineq[0].b if len(ineq) == 1 else np.concatenate([r.b for r in ineq])
-            check = box if box is not None else _UNBOUNDED.get(self._m) or _unbounded(self._m)
+            check = box if box is not None else self._no_box
             tol = 1e-12 * (1.0 + float(np.abs(qdot).max()))
             inside = check.contains(qdot, tol) and (A_in is None or bool(np.all(A_in.dot(qdot) >= b_in - tol)))
             if inside:
@@ -681,14 +679,12 @@ class PNS:
         return A_t, b_t, tuple(active), tuple(dropped), tuple(reasons), forced, enforced
 
 
-_UNBOUNDED: dict[int, EnvelopeBox] = {}
-
-
-def _unbounded(m: int) -> EnvelopeBox:
-    """The box without bounds (inequality rows but no envelope)."""
-    box = EnvelopeBox(np.full(m, -np.inf), np.full(m, np.inf))
-    _UNBOUNDED[m] = box
-    return box
+def _record_sides(rows: ConstraintRows, bounds_of: dict) -> None:
+    """``label → (a, b, safe side)`` of the equality rows that declare a safe side."""
+    if rows.sides is None or rows.inequality:
+        return
+    for j, lab in enumerate(rows.labels):
+        bounds_of[lab] = (rows.A[j], float(rows.b[j]), float(rows.sides[j]))
 
 
 def _new_rows(cons, q, qdot, seen: set, m: int) -> list[ConstraintRows]:
@@ -744,14 +740,12 @@ def _check_rows(rows: ConstraintRows, m: int, c) -> ConstraintRows:
         if labels:
             raise ValueError(f"constraint {name!r} returned {len(labels)} labels for {k} rows")
         labels = tuple(f"{name}[{i}]" for i in range(k))
-    if A is rows.A and b is rows.b and urg is rows.urgency and labels is rows.labels:
-        return rows
     sides = getattr(rows, "sides", None)
     if sides is not None:
         sides = np.asarray(sides, dtype=float)
         if sides.shape != (k,) or not np.isin(sides, (-1.0, 0.0, 1.0)).all():
             raise ValueError(f"constraint {name!r} returned sides {sides!r}; expected (k,) entries in {{-1, 0, 1}}")
-    if A is rows.A and b is rows.b and urg is rows.urgency and labels is rows.labels:
+    if A is rows.A and b is rows.b and urg is rows.urgency and labels is rows.labels and sides is rows.sides:
         return rows
     return ConstraintRows(A, b, urg, tuple(labels), bool(getattr(rows, "hard", False)),
                           bool(getattr(rows, "inequality", False)), sides)
