@@ -15,7 +15,7 @@ from pnskit.avoidance import (
     sigma_min_gradient,
     singularity_avoidance,
 )
-from pnskit.pns import PNS
+from pnskit import PNS
 
 PANDA_FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
 #: A Panda configuration close to a singularity (σ_min ≈ 6e-4) where the one-dimensional

@@ -19,7 +19,7 @@ from pnskit.avoidance import (
     straight_line_through_L2,
     virtual_joint_limits,
 )
-from pnskit.pns import PNS
+from pnskit import PNS
 from pnskit.singularity import PUBLISHED
 
 DT = 1e-3

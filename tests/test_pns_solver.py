@@ -331,9 +331,9 @@ def test_avoid_singularities_appends_the_avoidance_layer(monkeypatch):
         calls["kw"] = kw
         return (lambda q: np.full(arm.nq, 0.1),), (RandomRows(np.eye(1, arm.nq), 0.05),)
 
-    mod = types.ModuleType("pnskit.avoidance")
-    mod.singularity_avoidance = fake
-    monkeypatch.setitem(sys.modules, "pnskit.avoidance", mod)
+    import pnskit.avoidance.defaults as defaults
+
+    monkeypatch.setattr(defaults, "singularity_avoidance", fake)
     solver = PNS(ARM, avoid_singularities=True, avoidance_options={"d_safe": 0.2})
     assert calls["kw"] == {"d_safe": 0.2}
     assert len(solver.preferences) == 1 and len(solver.constraints) == 1
@@ -341,10 +341,14 @@ def test_avoid_singularities_appends_the_avoidance_layer(monkeypatch):
     assert r.active_constraints == ("r0",) and abs(r.qdot[0] - 0.05) < 1e-8
 
 
-def test_avoid_singularities_without_the_layer_is_a_clear_error(monkeypatch):
-    monkeypatch.setitem(sys.modules, "pnskit.avoidance", None)
-    with pytest.raises(ImportError, match="singularity_avoidance"):
-        PNS(ARM, avoid_singularities=True)
+def test_the_solver_core_has_no_avoidance_layer():
+    """``pnskit.pns.PNS`` (the core) knows nothing of maps: the option lives one layer up."""
+    import pnskit.pns
+
+    with pytest.raises(TypeError, match="avoid_singularities"):
+        pnskit.pns.PNS(ARM, avoid_singularities=True)
+    with pytest.raises(ValueError, match="avoidance_options"):
+        PNS(ARM, avoidance_options={"d_safe": 0.2})
 
 
 # ---------------------------------------------------------------- baselines

@@ -8,6 +8,7 @@ constraints → singularity-distance layer → planner → viewer.
 from .arm import Arm, Decomposition, default_urdf_path, load_arm
 from .robots import load_robot
 from .avoidance import (  # singularity-distance layer (paper, section 4, eqs. 9–11)
+    PNS,  # the solver core of pnskit.pns with avoid_singularities=
     ConditioningGuard,
     ManipulabilityGradient,
     RepulsiveForce,
@@ -18,7 +19,6 @@ from .avoidance import (  # singularity-distance layer (paper, section 4, eqs. 9
 )
 from .errors import ModelError, PnskitError, UnknownFrameError, URDFError
 from .pns import (  # PNS solver (paper, section 4)
-    PNS,
     ConfigurationControl,
     DampedLeastSquares,
     Envelope,

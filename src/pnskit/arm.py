@@ -214,9 +214,16 @@ class Arm:
         q = self.check_q(q)
         return pin.computeFrameJacobian(self.model, self.data, q, fid, self._ref)
 
-    def _jacobian_unchecked(self, q: np.ndarray, fid: int) -> np.ndarray:
-        """Hot-path Jacobian: ``q`` must already be validated, ``fid`` a frame index."""
-        return pin.computeFrameJacobian(self.model, self.data, q, fid, self._ref)
+    def frame_jacobian(self, q: np.ndarray, frame_id: int) -> np.ndarray:
+        """Hot-path Jacobian of eq. (1), ``(6, nq)``, world-aligned, linear rows first.
+
+        No validation: ``q`` must be a finite float64 ``(nq,)`` array (e.g. from
+        :meth:`check_q`) and ``frame_id`` an index from :meth:`frame_id`. Also leaves
+        the frame's placement in ``data.oMf[frame_id]`` (see :class:`pnskit.state.ArmState`).
+        """
+        return pin.computeFrameJacobian(self.model, self.data, q, frame_id, self._ref)
+
+    _jacobian_unchecked = frame_jacobian
 
     def singular_values(self, q, frame: str | None = None) -> np.ndarray:
         """Singular values of the ``(6, nq)`` Jacobian, descending, shape ``(min(6, nq),)``."""

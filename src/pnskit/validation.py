@@ -6,11 +6,14 @@ here with a message naming the argument and the offending entries.
 
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import numpy as np
 
-__all__ = ["as_vector", "as_configuration", "as_matrix"]
+__all__ = ["as_vector", "as_configuration", "as_matrix", "fast_norm", "is_clean_vector"]
+
+_F64 = np.dtype(np.float64)
 
 
 def as_vector(value, size: int, name: str, labels: Sequence[str] | None = None) -> np.ndarray:
@@ -49,3 +52,21 @@ def as_matrix(value, ncols: int, name: str) -> np.ndarray:
             f"{name} has non-finite entries (NaN or infinite) in {rows.size} row(s), first rows: {rows[:8].tolist()}"
         )
     return arr
+
+
+def fast_norm(a: np.ndarray) -> float:
+    """Euclidean norm by ``math.hypot`` (C, scaled: no overflow for finite entries, no numpy
+    warnings); ``inf`` if an entry is infinite or the norm exceeds the float range, ``nan`` for
+    NaN. About 10× cheaper than a numpy reduction on the 6–8 entry vectors of a control step."""
+    try:
+        return math.hypot(*a.tolist())
+    except OverflowError:
+        return math.inf
+
+
+def is_clean_vector(a: object, shape: tuple[int, ...], bound: float = math.inf) -> bool:
+    """The hot-path check: ``a`` is a float64 ndarray of ``shape``, finite, with ‖a‖ < ``bound``.
+
+    False means "take the careful path" (:func:`as_vector`), not necessarily "invalid"."""
+    return (type(a) is np.ndarray and a.dtype is _F64 and a.shape == shape
+            and fast_norm(a) < bound)

@@ -12,6 +12,7 @@
   and σ_min; :class:`ManipulabilityGradient` for arms without a map.
 * :mod:`.defaults` — :func:`singularity_avoidance`, used by
   ``PNS(arm, avoid_singularities=True)``.
+* :mod:`.solver` — :class:`PNS`: the core solver with ``avoid_singularities=`` (``pnskit.PNS``).
 * :mod:`.scenarios` — :func:`straight_line_through_L2` (Fig. 7).
 """
 
@@ -28,10 +29,12 @@ from .manipulability import (
 )
 from .profiles import radial_scaling, repulsion
 from .scenarios import straight_line_through_L2
+from .solver import PNS
 from .sphere import SafetySphere
 from .virtual_limits import VirtualLimits, pinned_values, virtual_joint_limits
 
 __all__ = [
+    "PNS",
     "DEFAULT_D_CIRC",
     "DEFAULT_D_SAFE",
     "DEFAULT_GAIN",

@@ -41,10 +41,10 @@ import numpy as np
 import scipy.linalg.lapack as _lapack
 
 from ..arm import Arm
-from ..validation import as_vector
-from .constraint import Constraint
+from ..validation import as_vector, fast_norm, is_clean_vector
+from .constraint import Constraint, as_constraint, check_rows
 from .handling import _SVDWorkspace
-from .solver import Preference, StepResult, _check_rows, _finite
+from .solver import Preference, StepResult
 
 __all__ = ["PseudoInverse", "DampedLeastSquares", "GradientProjection"]
 
@@ -78,7 +78,7 @@ class _Baseline:
         for pref in self.preferences:
             pv = _checked(np.asarray(pref(q), dtype=float), self._m, "preference output")
             h = pv if h is None else h + pv
-        J = self.arm._jacobian_unchecked(q, self._fid)
+        J = self.arm.frame_jacobian(q, self._fid)
         # SVD of Jᵀ (no copy of the C-ordered J): LAPACK's u is V, its vt is Uᵀ.
         v, s, ut, info = _lapack.dgesvd(J.T, compute_uv=1, full_matrices=1, lwork=self._lwork)
         if info != 0:  # pragma: no cover
@@ -86,7 +86,7 @@ class _Baseline:
             v, ut = vt_.T, u_.T
         p = self.p
         N = v[:, p:]
-        if s.item(p - 1) > 0.0 and _finite(xdot):
+        if s.item(p - 1) > 0.0 and math.isfinite(fast_norm(xdot)):
             qp_ = v[:, :p].dot(ut[:p].dot(xdot) * self._inverse_gains(s))
         else:  # exact zero singular value: the raw pseudo-inverse is not finite (reported as is)
             with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
@@ -98,19 +98,21 @@ class _Baseline:
             t = np.zeros(N.shape[1])
             qdot = qp_
         dropped: list[str] = []
-        for c in constraints:
+        for c in map(as_constraint, constraints):
             rows = c.rows(q, qdot)
             if rows is not None and len(rows):
-                dropped.extend(_check_rows(rows, self._m, c).labels)
+                dropped.extend(check_rows(rows, self._m, c).labels)
         return StepResult(
-            qdot, qp_, qdot, N, t, s, s, np.zeros(p, dtype=bool), 0.0, (), tuple(dropped),
-            tuple("unsupported" for _ in dropped), self.name, 0, False, 0.0, False, False, J, xdot,
+            qdot=qdot, qdot_particular=qp_, qdot_unconstrained=qdot, null_space_basis=N, t=t,
+            singular_values=s, singular_values_modified=s, modified=np.zeros(p, dtype=bool),
+            sigma_crit=0.0, jacobian=J, xdot=xdot, dropped_constraints=tuple(dropped),
+            drop_reasons=tuple("unsupported" for _ in dropped), qp_status=self.name,
         )
 
 
 def _checked(value, size: int, name: str) -> np.ndarray:
     """Fast path for finite float arrays of the right shape; :func:`as_vector` otherwise."""
-    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,) and _finite(value):
+    if is_clean_vector(value, (size,)):
         return value
     return as_vector(value, size, name)
 

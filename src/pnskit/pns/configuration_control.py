@@ -25,11 +25,12 @@ import numpy as np
 
 from ..arm import Arm
 from ..validation import as_vector
+from .objective import Objective
 
 __all__ = ["ConfigurationControl"]
 
 
-class ConfigurationControl:
+class ConfigurationControl(Objective):
     """Saturated P-controllers towards a preferred configuration (Fig. 10); a PNS *preference*.
 
     Args:

@@ -49,7 +49,7 @@ from typing import Sequence
 import numpy as np
 
 from ..arm import Arm
-from .constraint import ConstraintRows
+from .constraint import Constraint, ConstraintRows
 
 __all__ = ["JointLimits", "quadratic_scaling"]
 
@@ -60,7 +60,7 @@ def quadratic_scaling(x) -> np.ndarray:
     return x * (2.0 - x)
 
 
-class JointLimits:
+class JointLimits(Constraint):
     """Constraint (protocol :class:`~pnskit.pns.constraint.Constraint`) for the safety zones of eq. (8).
 
     Args:
@@ -77,6 +77,8 @@ class JointLimits:
     """
 
     name = "joint_limits"
+    #: A physical limit: its rows hold even over the row budget (the task gives way).
+    hard = True
     #: Ask the solver to re-test (8) on the constrained q̇ (rows of other joints can
     #: push this joint into its zone).
     recheck = True

@@ -60,50 +60,33 @@ flags).
 from __future__ import annotations
 
 import math
-from typing import Callable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Callable
 
 import numpy as np
 import scipy.linalg.lapack as _lapack
 
 from ..arm import Arm
-from ..validation import as_configuration, as_vector
-from .constraint import Constraint, ConstraintRows
+from ..state import ArmState
+from ..validation import as_configuration, as_vector, fast_norm, is_clean_vector
+from .constraint import Constraint, ConstraintRows, as_constraint, check_rows
 from .envelope import Envelope, EnvelopeBox
 from .handling import SIGMA_FLOOR, _SVDWorkspace
+from .objective import Objective, as_objective
 from .priorities import solve_within_envelope
 from .qp import NullSpaceQP, solve_unconstrained
 
-__all__ = ["PNS", "StepResult"]
+__all__ = ["PNS", "StepResult", "Problem", "HandledStage", "RowSelection"]
 
+#: A joint-velocity preference: an :class:`~.objective.Objective` or a plain callable ``pref(q)``.
 Preference = Callable[[np.ndarray], np.ndarray]
 
 _NO_LABELS: tuple[str, ...] = ()
 _FMAX = np.finfo(float).max
-_F64 = np.dtype(np.float64)
 _XSHAPE = (6,)
 #: Inputs with all |entries| below this take the direct path (no overflow possible there).
 _MODERATE = 1e100
-
-
-def _norm(a: np.ndarray) -> float:
-    """Euclidean norm by ``math.hypot`` (C, scaled: no overflow for finite entries, no numpy
-    warnings); ``inf`` if an entry is infinite or the norm exceeds the float range, ``nan`` for NaN.
-    About 10× cheaper than a numpy reduction on the 6–8 entry vectors of a step."""
-    try:
-        return math.hypot(*a.tolist())
-    except OverflowError:
-        return math.inf
-
-
-def _finite(a: np.ndarray) -> bool:
-    """All entries finite (a huge but finite vector whose norm overflows counts as not finite
-    here; callers then take the careful path)."""
-    return math.isfinite(_norm(a))
-
-
-def _moderate(a: np.ndarray) -> bool:
-    """All entries finite with ``‖a‖ < _MODERATE`` (False for NaN)."""
-    return _norm(a) < _MODERATE
 
 
 def _frozen_false(n: int) -> np.ndarray:
@@ -112,6 +95,87 @@ def _frozen_false(n: int) -> np.ndarray:
     return a
 
 
+# ------------------------------------------------------------------ results of the stages
+@dataclass(slots=True)
+class HandledStage:
+    """Stage 2: the SVD of J with detection and handling (eqs. 12–13).
+
+    Attributes:
+        ut: Uᵀ (p × 6); v: V (m × m, its last k columns span the null space).
+        sigma: (p,) singular values of J, descending; sigma_modified: after eq. (13).
+        modified: (p,) bool, ``σ_a < 2σ_crit``; sigma_crit: ``max(ε σ_max, SIGMA_FLOOR)``.
+    """
+
+    ut: np.ndarray
+    v: np.ndarray
+    sigma: np.ndarray
+    sigma_modified: np.ndarray
+    modified: np.ndarray
+    sigma_crit: float
+
+
+@dataclass(slots=True)
+class RowSelection:
+    """Stage 5: the rows of eq. (7) chosen by urgency within the budget ``k``.
+
+    Attributes:
+        A_t, b_t: the kept rows on t, ``(A N) t = b − A q̇_p`` (``None``: none kept).
+        active, dropped, reasons: labels of the kept and dropped rows, one reason per drop.
+        forced: ``(joint, velocity)`` of dropped hard rows ``q̇_i = b`` (enforced by override).
+        A, b: the kept rows on q̇; exact: ``(joint, velocity)`` of kept hard rows, set exactly.
+    """
+
+    A_t: np.ndarray | None = None
+    b_t: np.ndarray | None = None
+    active: tuple[str, ...] = _NO_LABELS
+    dropped: tuple[str, ...] = _NO_LABELS
+    reasons: tuple[str, ...] = _NO_LABELS
+    forced: tuple[tuple[int, float], ...] = ()
+    A: np.ndarray | None = None
+    b: np.ndarray | None = None
+    exact: tuple[tuple[int, float], ...] = ()
+
+
+@dataclass(slots=True)
+class Problem:
+    """A PNS step built up to its unconstrained optimum (:meth:`PNS.build_problem`).
+
+    The stages, in order: state (q, J, placement) → handled SVD (eqs. 12–13) →
+    particular solution and null-space basis → criterion (6) and its unconstrained
+    optimum. :meth:`PNS.solve` adds row selection (eq. 7), the QP and the envelope.
+
+    Attributes:
+        state: the :class:`~pnskit.state.ArmState` every term of the step reads.
+        command: (6,) the commanded twist as given [m/s, rad/s].
+        xdot, z_r: the twist and the motion preference of criterion (6) the stages use
+            (``command/scale`` and ``z_r/scale``; ``z_r`` ``None``: minimum norm).
+        constraints: the step's constraints (solver's and the step's own).
+        box: the envelope box (``None``: no envelope).
+        scale: the inputs were divided by this (huge-input path; 1 normally).
+        handled: stage 2. qdot_particular: ``q̇_p = V_p Σ_mod⁻¹ Uᵀ ẋ``; ux: ``Uᵀẋ``.
+        null_space_basis: ``N = V[:, p:]`` (m × k).
+        hessian, gradient: criterion (6) on t, ``½tᵀHt + gᵀt`` (``None``: H = I, g unset).
+        t, qdot_unconstrained: the unconstrained optimum ``t*`` and ``q̇_p + N t*``.
+    """
+
+    state: ArmState
+    command: np.ndarray
+    xdot: np.ndarray
+    z_r: np.ndarray | None
+    constraints: tuple[Constraint, ...]
+    box: EnvelopeBox | None
+    handled: HandledStage
+    ux: np.ndarray
+    qdot_particular: np.ndarray
+    null_space_basis: np.ndarray
+    hessian: np.ndarray | None
+    gradient: np.ndarray | None
+    t: np.ndarray
+    qdot_unconstrained: np.ndarray
+    scale: float = 1.0
+
+
+@dataclass(slots=True, kw_only=True)
 class StepResult:
     """Everything one PNS step computed.
 
@@ -138,6 +202,7 @@ class StepResult:
             for compatibility; an inconsistent state shows in ``envelope``'s ``+repaired``).
         scaled, saturated: the huge-input path was taken / the result was saturated.
         jacobian, xdot: the inputs of the step (for :attr:`task_error`).
+        rows: ``(A, b)`` of the equality rows enforced, or ``None``.
         task_scale: s ∈ [0, 1] of the time-scaled task (1: the full ẋ; in least squares the
             scale the result realises along ẋ).
         envelope: ``""`` (no envelope), ``"inside"`` (the PNS solution already met it),
@@ -145,50 +210,37 @@ class StepResult:
             ``"scaled"``, ``"least_squares"``); ``"+repaired"`` when the state was
             outside the envelope already.
         bounds: ``(lo, hi)`` of the envelope box, or ``None``.
+        state: the step's :class:`~pnskit.state.ArmState` (q, J, the task frame's placement).
 
     Fields may share memory (e.g. ``qdot is qdot_particular`` for the plain
     minimum-norm step): copy an array before modifying it in place.
     """
 
-    __slots__ = (
-        "qdot", "qdot_particular", "qdot_unconstrained", "null_space_basis", "t",
-        "singular_values", "singular_values_modified", "modified", "sigma_crit",
-        "active_constraints", "dropped_constraints", "drop_reasons", "qp_status",
-        "qp_iterations", "infeasible", "box_violation", "scaled", "saturated",
-        "jacobian", "xdot", "rows", "task_scale", "envelope", "bounds",
-    )
-
-    def __init__(
-        self, qdot, qdot_particular, qdot_unconstrained, null_space_basis, t,
-        singular_values, singular_values_modified, modified, sigma_crit,
-        active_constraints, dropped_constraints, drop_reasons, qp_status,
-        qp_iterations, infeasible, box_violation, scaled, saturated, jacobian, xdot,
-        rows=None, task_scale: float = 1.0, envelope: str = "", bounds=None,
-    ) -> None:
-        self.rows = rows
-        self.task_scale = task_scale
-        self.envelope = envelope
-        self.bounds = bounds
-        self.qdot = qdot
-        self.qdot_particular = qdot_particular
-        self.qdot_unconstrained = qdot_unconstrained
-        self.null_space_basis = null_space_basis
-        self.t = t
-        self.singular_values = singular_values
-        self.singular_values_modified = singular_values_modified
-        self.modified = modified
-        self.sigma_crit = sigma_crit
-        self.active_constraints = active_constraints
-        self.dropped_constraints = dropped_constraints
-        self.drop_reasons = drop_reasons
-        self.qp_status = qp_status
-        self.qp_iterations = qp_iterations
-        self.infeasible = infeasible
-        self.box_violation = box_violation
-        self.scaled = scaled
-        self.saturated = saturated
-        self.jacobian = jacobian
-        self.xdot = xdot
+    qdot: np.ndarray
+    qdot_particular: np.ndarray
+    qdot_unconstrained: np.ndarray
+    null_space_basis: np.ndarray
+    t: np.ndarray
+    singular_values: np.ndarray
+    singular_values_modified: np.ndarray
+    modified: np.ndarray
+    sigma_crit: float
+    jacobian: np.ndarray
+    xdot: np.ndarray
+    active_constraints: tuple[str, ...] = _NO_LABELS
+    dropped_constraints: tuple[str, ...] = _NO_LABELS
+    drop_reasons: tuple[str, ...] = _NO_LABELS
+    qp_status: str = "closed_form"
+    qp_iterations: int = 0
+    infeasible: bool = False
+    box_violation: float = 0.0
+    scaled: bool = False
+    saturated: bool = False
+    rows: tuple[np.ndarray, np.ndarray] | None = None
+    task_scale: float = 1.0
+    envelope: str = ""
+    bounds: tuple[np.ndarray, np.ndarray] | None = None
+    state: ArmState | None = field(default=None, repr=False)
 
     @property
     def task_error(self) -> float:
@@ -216,24 +268,26 @@ class PNS:
         epsilon: ε of eq. (12), ``σ_crit = ε σ_max``.
         weights: diagonal of B (positive, (nq,)); default ones (B = I).
         frame: task frame whose twist is commanded (default ``arm.end_frame``).
-        constraints: :class:`~pnskit.pns.constraint.Constraint` objects evaluated every step.
-        preferences: callables ``pref(q) -> (nq,)`` joint-velocity preferences
-            [rad/s]; summed into ``v_pref``, and ``z_r = B v_pref`` (+ the
-            ``z_r`` passed to :meth:`step`).
+        constraints: :class:`~pnskit.pns.constraint.Constraint` objects evaluated every step
+            (objects with only a ``rows(q, q̇)`` method are wrapped).
+        preferences: :class:`~pnskit.pns.objective.Objective` objects or callables
+            ``pref(q) -> (nq,)`` joint-velocity preferences [rad/s]; summed into
+            ``v_pref``, and ``z_r = B v_pref`` (+ the ``z_r`` passed to :meth:`step`).
         velocity_limits, acceleration_limits, position_limits: the envelope
             (module doc). ``None`` (default): on for every step that gives ``dt``
             (a control loop), off for a bare kinematic query. ``True``: always
             (acceleration and position limits then require ``dt``). ``False``: off.
             An (nq,) array: these limits instead of the arm's [rad/s | rad/s²];
             ``position_limits`` takes a ``(lower, upper)`` pair.
-        avoid_singularities: add the preferences and constraints of
-            :func:`pnskit.avoidance.singularity_avoidance` (paper eqs. 9–11).
         max_rows: row budget (default and maximum ``k = m − p``).
         rank_tol: a row is dropped as dependent when the part of its ``A N``
             row orthogonal to the rows already kept is below ``rank_tol ·‖A_j‖``
             (bounds the amplification of near-dependent rows by ``1/rank_tol``).
         qp_eps: ProxQP absolute tolerance.
-        avoidance_options: keyword arguments for ``singularity_avoidance``.
+        qp: the QP of the row stage (default: a reused, warm-started dense ProxQP).
+
+    The singularity-distance layer (paper, eqs. 9–11) is composed on top of this class in
+    :class:`pnskit.avoidance.PNS` (``pnskit.PNS``), which adds ``avoid_singularities=``.
     """
 
     def __init__(
@@ -242,16 +296,15 @@ class PNS:
         epsilon: float = 1e-3,
         weights: Sequence[float] | None = None,
         frame: str | None = None,
-        constraints: Iterable[Constraint] = (),
-        preferences: Iterable[Preference] = (),
+        constraints: Iterable[Any] = (),
+        preferences: Iterable[Any] = (),
         velocity_limits: bool | Sequence[float] | None = None,
-        avoid_singularities: bool = False,
         max_rows: int | None = None,
         rank_tol: float = 1e-6,
         acceleration_limits: bool | Sequence[float] | None = None,
         position_limits: bool | tuple | None = None,
         qp_eps: float = 1e-12,
-        avoidance_options: dict | None = None,
+        qp: NullSpaceQP | None = None,
     ) -> None:
         self.arm = arm
         m = arm.nq
@@ -270,23 +323,8 @@ class PNS:
         self.weights = w
         self._w2 = w * w
         self._unit = bool(np.all(w == 1.0))
-        self.constraints: list[Constraint] = list(constraints)
-        self.preferences: list[Preference] = list(preferences)
-        for c in self.constraints:
-            _check_constraint(c)
-        if avoid_singularities:
-            try:
-                from ..avoidance import singularity_avoidance  # noqa: PLC0415 (optional layer)
-            except ImportError as exc:
-                raise ImportError(
-                    "avoid_singularities=True needs pnskit.avoidance.singularity_avoidance, "
-                    f"which could not be imported: {exc}"
-                ) from exc
-            prefs, cons = singularity_avoidance(arm, **(avoidance_options or {}))
-            self.preferences.extend(prefs)
-            for c in cons:
-                _check_constraint(c)
-            self.constraints.extend(cons)
+        self.constraints: list[Constraint] = [as_constraint(c) for c in constraints]
+        self.preferences: list[Objective] = [as_objective(p) for p in preferences]
         flags = {"velocity_limits": velocity_limits, "acceleration_limits": acceleration_limits,
                  "position_limits": position_limits}
         on = {k: (True if v is None else v) for k, v in flags.items()}
@@ -300,6 +338,7 @@ class PNS:
             if "velocity_limits" in self._explicit else None
         )
         self.velocity_limit = self.envelope.velocity
+        #: Task dimension: a 6-D twist of :attr:`frame`.
         self.n_task = 6
         self.p = min(self.n_task, m)
         self.k = m - self.p
@@ -309,7 +348,7 @@ class PNS:
             raise ValueError(f"max_rows must be in [0, {self.k}] (the redundancy m − p), got {max_rows}")
         self.max_rows = int(max_rows)
         self.rank_tol = float(rank_tol)
-        self.qp = NullSpaceQP(eps_abs=qp_eps)
+        self.qp = NullSpaceQP(eps_abs=qp_eps) if qp is None else qp
         # The envelope's QPs (:mod:`.priorities`) are met to 1e-10 and then clipped into the
         # box exactly; a tighter tolerance only costs iterations there.
         self.envelope_qp = NullSpaceQP(eps_abs=1e-10, max_iter=200, max_iter_in=200)
@@ -323,8 +362,13 @@ class PNS:
         #: The box without bounds: inequality rows (the guard) but no envelope.
         self._no_box = EnvelopeBox(np.full(m, -np.inf), np.full(m, np.inf))
 
+    def add(self, preferences: Iterable[Any] = (), constraints: Iterable[Any] = ()) -> None:
+        """Append objectives and constraints (as the constructor's arguments) to the solver."""
+        self.preferences.extend(as_objective(p) for p in preferences)
+        self.constraints.extend(as_constraint(c) for c in constraints)
+
     @classmethod
-    def paper(cls, arm: Arm, **kwargs) -> "PNS":
+    def paper(cls, arm: Arm, **kwargs: Any) -> PNS:
         """The paper's method as published (eqs. 6–8, 12–13): no speed, acceleration or
         position envelope, even in a control loop. Keyword arguments as for :class:`PNS`."""
         for key in ("velocity_limits", "acceleration_limits", "position_limits"):
@@ -332,24 +376,32 @@ class PNS:
         return cls(arm, **kwargs)
 
     # ------------------------------------------------------------------ API
-    def jacobian(self, q) -> np.ndarray:
+    def jacobian(self, q: Any) -> np.ndarray:
         """Task Jacobian at ``q`` (6 × m) of the solver's frame."""
-        return self.arm._jacobian_unchecked(self._check_q(q), self._fid)
+        return self.arm.frame_jacobian(self._check_q(q), self._fid)
+
+    def state(self, q: Any) -> ArmState:
+        """The validated :class:`~pnskit.state.ArmState` of ``q`` at the solver's frame."""
+        return ArmState(self.arm, self._check_q(q), self._fid)
 
     def step(
         self,
-        q,
-        xdot,
-        z_r=None,
-        constraints: Iterable[Constraint] = (),
+        q: Any,
+        xdot: Any,
+        z_r: Any = None,
+        constraints: Iterable[Any] = (),
         *,
-        qdot_prev=None,
+        qdot_prev: Any = None,
         dt: float | None = None,
     ) -> StepResult:
         """One PNS step: joint velocity for the twist ``xdot`` of the task frame at ``q``.
 
+        ``step(...)`` is ``solve(build_problem(...))``, with the huge-input path of the
+        module doc when the direct solve overflows.
+
         Args:
-            q: configuration (m,).
+            q: configuration (m,), or an :class:`~pnskit.state.ArmState` of this solver's arm
+                and frame (its J is reused).
             xdot: twist of the frame, ``[v (m/s); ω (rad/s)]`` in world-aligned axes, (6,).
             z_r: explicit motion preference of criterion (6), (m,), added to
                 ``B Σ pref(q)``; ``None`` with no preferences = weighted minimum norm.
@@ -364,54 +416,166 @@ class PNS:
                 ``qdot_prev``; a non-positive ``dt``; explicit acceleration or
                 position limits without ``dt``.
         """
-        # Validation fast path: right type/shape and a finite (math.hypot) norm, below
-        # 1e100 for xdot and z_r; anything else goes through the careful checks, which
-        # raise ValueError naming the argument or flag the input as huge (scaled path).
-        if not (type(q) is np.ndarray and q.dtype is _F64 and q.shape == self._qshape and _finite(q)):
-            q = as_configuration(q, self._m, self.arm.joint_names)
-        huge = False
-        if not (type(xdot) is np.ndarray and xdot.dtype is _F64 and xdot.shape == _XSHAPE and _moderate(xdot)):
-            xdot = as_vector(xdot, self.n_task, "xdot")
-            huge = not _moderate(xdot)
-        zr = z_r
-        if zr is not None:
-            if not (type(zr) is np.ndarray and zr.dtype is _F64 and zr.shape == self._qshape and _moderate(zr)):
-                zr = as_vector(zr, self._m, "z_r")
-                huge = huge or not _moderate(zr)
-        if self.preferences:
-            v = None
-            for pref in self.preferences:
-                pv = pref(q)
-                if not (type(pv) is np.ndarray and pv.dtype is _F64 and pv.shape == self._qshape and _finite(pv)):
-                    pv = np.asarray(pv, dtype=float)
-                    pv = as_vector(pv, self._m, f"preference {getattr(pref, 'name', pref)!r} output")
-                v = pv if v is None else v + pv
-            zb = v if self._unit else self.weights * v
-            zr = zb if zr is None else zr + zb
-        box = self._box(q, qdot_prev, dt)
-        cons = self.constraints
-        if constraints:
-            extra = list(constraints)
-            for c in extra:
-                _check_constraint(c)
-            cons = cons + extra
-        J = self.arm._jacobian_unchecked(q, self._fid)
-        if not huge:
-            res = self._solve(q, J, xdot, zr, cons, 1.0, box)
+        problem = self.build_problem(q, xdot, z_r, constraints, qdot_prev=qdot_prev, dt=dt)
+        if problem.scale == 1.0:
+            res = self.solve(problem)
             # Plain minimum-norm step: ‖q̇‖ = ‖q̇_p‖ ≤ ‖ẋ‖/σ_crit < 1e100/σ_crit is finite
             # whenever σ_crit > 1e-200, so the output check is only needed otherwise.
-            if (res.qdot is res.qdot_particular and res.sigma_crit > 1e-200) or _finite(res.qdot):
+            if (res.qdot is res.qdot_particular and res.sigma_crit > 1e-200) or math.isfinite(fast_norm(res.qdot)):
                 return res
-        return self._solve_scaled(q, J, xdot, zr, cons, box)
+            problem = self._rescaled(problem)
+        return self.solve(problem)
 
-    # ------------------------------------------------------------- internals
-    def _check_q(self, q) -> np.ndarray:
+    def build_problem(
+        self,
+        q: Any,
+        xdot: Any,
+        z_r: Any = None,
+        constraints: Iterable[Any] = (),
+        *,
+        qdot_prev: Any = None,
+        dt: float | None = None,
+    ) -> Problem:
+        """Stages 1–4 of a step (arguments as for :meth:`step`): validated inputs, the state,
+        the handled SVD (eqs. 12–13), ``q̇_p`` and ``N``, and the unconstrained optimum of
+        criterion (6); plus the envelope box. Inputs with entries beyond 1e100 are scaled
+        down (``Problem.scale``) so that eq. (13)'s ``Σ_mod⁻¹`` cannot overflow."""
+        state = self._state_of(q)
+        huge = False
+        if not is_clean_vector(xdot, _XSHAPE, _MODERATE):
+            xdot = as_vector(xdot, self.n_task, "xdot")
+            huge = not fast_norm(xdot) < _MODERATE
+        zr = z_r
+        if zr is not None and not is_clean_vector(zr, self._qshape, _MODERATE):
+            zr = as_vector(zr, self._m, "z_r")
+            huge = huge or not fast_norm(zr) < _MODERATE
+        if self.preferences:
+            zb = self._preference(state)
+            zr = zb if zr is None else zr + zb
+        box = self._box(state.q, qdot_prev, dt)
+        cons: tuple[Constraint, ...] = tuple(self.constraints)
+        if constraints:
+            cons = cons + tuple(as_constraint(c) for c in constraints)
+        if huge:
+            return self._problem(state, xdot, zr, cons, box, self._scale_of(xdot, zr))
+        return self._problem(state, xdot, zr, cons, box, 1.0)
+
+    def solve(self, problem: Problem) -> StepResult:
+        """Stages 5–7: row selection (eq. 7) → QP or closed form → envelope; the scaled
+        results are multiplied back (``Problem.scale``)."""
+        res = self._solve(problem)
+        c = problem.scale
+        if c == 1.0:
+            return res
+        with np.errstate(over="ignore", invalid="ignore"):
+            res.qdot = res.qdot * c
+            res.qdot_particular = res.qdot_particular * c
+            res.qdot_unconstrained = res.qdot_unconstrained * c
+            res.t = res.t * c
+        res.xdot = problem.command
+        res.scaled = True
+        if not np.isfinite(res.qdot).all():
+            res.qdot = np.nan_to_num(res.qdot, nan=0.0, posinf=_FMAX, neginf=-_FMAX)
+            res.saturated = True
+        box = problem.box
+        if box is not None:
+            res.qdot = box.clip(res.qdot)  # the product by c must not round out of the box
+            res.bounds = (box.lower, box.upper)
+        return res
+
+    # ------------------------------------------------------------- stages 1–4
+    def _state_of(self, q: Any) -> ArmState:
+        if isinstance(q, ArmState):
+            if q.arm is not self.arm or q.frame_id != self._fid:
+                raise ValueError("the ArmState belongs to another arm or task frame than this solver")
+            return q
+        if not is_clean_vector(q, self._qshape):
+            q = as_configuration(q, self._m, self.arm.joint_names)
+        return ArmState(self.arm, q, self._fid)
+
+    def _preference(self, state: ArmState) -> np.ndarray:
+        """``B Σ_j v_j(q)`` of the objectives (criterion 6)."""
+        v = None
+        for pref in self.preferences:
+            pv = pref.velocity(state)
+            if not is_clean_vector(pv, self._qshape):
+                pv = as_vector(np.asarray(pv, dtype=float), self._m, f"preference {pref.name!r} output")
+            v = pv if v is None else v + pv
+        assert v is not None
+        return v if self._unit else self.weights * v
+
+    @staticmethod
+    def _scale_of(xdot: np.ndarray, zr: np.ndarray | None) -> float:
+        c = float(np.max(np.abs(xdot)))
+        if zr is not None:
+            c = max(c, float(np.max(np.abs(zr))))
+        return max(c, 1.0)
+
+    def _rescaled(self, problem: Problem) -> Problem:
+        """The same problem on ``(ẋ, z_r)/c`` (module doc: exact for homogeneous rows)."""
+        return self._problem(problem.state, problem.command, problem.z_r, problem.constraints,
+                             problem.box, self._scale_of(problem.command, problem.z_r))
+
+    def _problem(self, state: ArmState, xdot: np.ndarray, zr: np.ndarray | None,
+                 cons: tuple[Constraint, ...], box: EnvelopeBox | None, scale: float) -> Problem:
+        command = xdot
+        if scale != 1.0:
+            xdot = xdot / scale
+            zr = None if zr is None else zr / scale
+        h = self._handled(state)
+        p = self.p
+        v = h.v
+        # q̇_p = V_p Σ_mod⁻¹ Uᵀ ẋ ; N = V[:, p:].
+        ux = h.ut.dot(xdot)
+        qp_ = v[:, :p].dot(ux / h.sigma_modified)
+        N = v[:, p:]
+        H, g, t, q_unc = self._unconstrained(qp_, N, zr)
+        return Problem(state, command, xdot, zr, cons, box, h, ux, qp_, N, H, g, t, q_unc, scale)
+
+    def _handled(self, state: ArmState) -> HandledStage:
+        """Stage 2, eqs. (12)–(13): SVD of J, ``σ_crit = ε σ_max``, σ_a < 2σ_crit propped up."""
+        J = state.jacobian
+        p = self.p
+        # SVD of Jᵀ (Fortran-ordered view of the C-ordered J: no copy): Jᵀ = V Σ Uᵀ,
+        # so LAPACK's "u" is V (m × m) and its "vt" is Uᵀ (6 × 6).
+        v, s, ut, info = _lapack.dgesvd(J.T, compute_uv=1, full_matrices=1, lwork=self._lwork)
+        if info != 0:  # pragma: no cover - finite J converges
+            ut_, s, vt_ = np.linalg.svd(J)
+            v, ut = vt_.T, ut_.T
+        if p != self.n_task:
+            ut = ut[:p]
+        state.set_singular_values(s)
+        sc = self.epsilon * s.item(0)
+        if sc < SIGMA_FLOOR:
+            sc = SIGMA_FLOOR
+        if s.item(p - 1) >= 2.0 * sc:
+            return HandledStage(ut, v, s, s, self._no_mod, sc)
+        mask = s < 2.0 * sc
+        return HandledStage(ut, v, s, np.where(mask, s * s / (4.0 * sc) + sc, s), mask, sc)
+
+    def _unconstrained(self, qp_: np.ndarray, N: np.ndarray, zr: np.ndarray | None):
+        """Stage 4: the unconstrained optimum of criterion (6) on t (closed form, no QP)."""
+        Nt = N.T
+        if self._unit:
+            if zr is None:
+                # Nᵀq̇_p = 0 exactly (orthogonal columns of V): t* = 0
+                return None, None, self._zero_t, qp_
+            # Nᵀq̇_p = 0, so g = Nᵀ(q̇_p − z_r) = −Nᵀz_r and t* = −g
+            t = Nt.dot(zr)
+            return None, -t, t, qp_ + t.dot(Nt)
+        Ntw2 = Nt * self._w2
+        H = Ntw2.dot(N)
+        g = Ntw2.dot(qp_) if zr is None else Ntw2.dot(qp_) - Nt.dot(self.weights * zr)
+        t = solve_unconstrained(H, g)
+        return H, g, t, qp_ + t.dot(Nt)
+
+    def _check_q(self, q: Any) -> np.ndarray:
         arr = np.asarray(q, dtype=float)
-        if arr.shape == self._qshape and _finite(arr):
+        if arr.shape == self._qshape and math.isfinite(fast_norm(arr)):
             return arr
         return as_configuration(q, self._m, self.arm.joint_names)
 
-    def _box(self, q: np.ndarray, qdot_prev, dt) -> EnvelopeBox | None:
+    def _box(self, q: np.ndarray, qdot_prev: Any, dt: float | None) -> EnvelopeBox | None:
         """The envelope box of this step (``None`` without an envelope)."""
         if dt is None:
             needs = self._explicit & {"acceleration_limits", "position_limits"}
@@ -428,198 +592,117 @@ class PNS:
             return None
         return self.envelope.box(q, qdot_prev, float(dt))
 
-    def _solve_scaled(self, q, J, xdot, zr, cons, box=None) -> StepResult:
-        """Huge inputs: solve on ``(ẋ, z_r)/c`` and multiply by ``c`` (module doc)."""
-        c = float(np.max(np.abs(xdot)))
-        if zr is not None:
-            c = max(c, float(np.max(np.abs(zr))))
-        c = max(c, 1.0)
-        sbox = None if box is None else EnvelopeBox(box.lower / c, box.upper / c, box.consistent)
-        res = self._solve(q, J, xdot / c, None if zr is None else zr / c, cons, c, sbox)
-        with np.errstate(over="ignore", invalid="ignore"):
-            for name in ("qdot", "qdot_particular", "qdot_unconstrained", "t"):
-                setattr(res, name, getattr(res, name) * c)
-            res.box_violation = res.box_violation * c
-        res.xdot = xdot
-        res.scaled = True
-        if not np.isfinite(res.qdot).all():
-            res.qdot = np.nan_to_num(res.qdot, nan=0.0, posinf=_FMAX, neginf=-_FMAX)
-            res.saturated = True
-        if box is not None:
-            res.qdot = box.clip(res.qdot)  # the product by c must not round out of the box
-            res.bounds = (box.lower, box.upper)
-        return res
-
-    def _solve(self, q, J, xdot, zr, cons, scale: float, box: EnvelopeBox | None = None) -> StepResult:
-        p = self.p
-        # SVD of Jᵀ (Fortran-ordered view of the C-ordered J: no copy): Jᵀ = V Σ Uᵀ,
-        # so LAPACK's "u" is V (m × m) and its "vt" is Uᵀ (6 × 6).
-        v, s, ut, info = _lapack.dgesvd(J.T, compute_uv=1, full_matrices=1, lwork=self._lwork)
-        if info != 0:  # pragma: no cover - finite J converges
-            ut_, s, vt_ = np.linalg.svd(J)
-            v, ut = vt_.T, ut_.T
-        # Eq. (12): σ_crit = ε σ_max; eq. (13) for σ_a < 2σ_crit.
-        sc = self.epsilon * s.item(0)
-        if sc < SIGMA_FLOOR:
-            sc = SIGMA_FLOOR
-        if s.item(p - 1) >= 2.0 * sc:
-            smod, mask = s, self._no_mod
-        else:
-            mask = s < 2.0 * sc
-            smod = np.where(mask, s * s / (4.0 * sc) + sc, s)
-        # q̇_p = V_p Σ_mod⁻¹ Uᵀ ẋ ; N = V[:, p:].
-        ux = ut.dot(xdot) if p == self.n_task else ut[:p].dot(xdot)
-        qp_ = v[:, :p].dot(ux / smod)
-        N = v[:, p:]
-        Nt = N.T
-        # Unconstrained optimum of criterion (6) in null-space coordinates.
-        H = None
-        if self._unit:
-            if zr is None:
-                g = None  # Nᵀq̇_p = 0 exactly (orthogonal columns of V): t* = 0
-                t = self._zero_t
-                q_unc = qp_
-            else:
-                # Nᵀq̇_p = 0 (orthogonal columns of V), so g = Nᵀ(q̇_p − z_r) = −Nᵀz_r
-                t = Nt.dot(zr)
-                g = -t
-                q_unc = qp_ + t.dot(Nt)
-        else:
-            w2 = self._w2
-            Ntw2 = Nt * w2
-            H = Ntw2.dot(Nt.T)
-            g = Ntw2.dot(qp_) if zr is None else Ntw2.dot(qp_) - Nt.dot(self.weights * zr)
-            t = solve_unconstrained(H, g)
-            q_unc = qp_ + t.dot(Nt)
+    # ------------------------------------------------------------- stages 5–7
+    def _solve(self, pr: Problem) -> StepResult:
+        h = pr.handled
+        qp_, N, t, q_unc = pr.qdot_particular, pr.null_space_basis, pr.t, pr.qdot_unconstrained
+        state, cons, box = pr.state, pr.constraints, pr.box
+        if box is not None and pr.scale != 1.0:
+            box = EnvelopeBox(box.lower / pr.scale, box.upper / pr.scale, box.consistent)
         qdot = q_unc
         status, iters, infeasible = "closed_form", 0, False
-        active = dropped = reasons = _NO_LABELS
-        forced = ()
-        enforced = None
-        box_violation = 0.0
-
+        sel = RowSelection()
         ineq: list[ConstraintRows] = []
-        bounds_of: dict[str, tuple[np.ndarray, float, float]] = {}  # label → (a, b, safe side)
+        sides: dict[str, tuple[np.ndarray, float, float]] = {}  # label → (a, b, safe side)
         if cons:
-            if g is None:
-                g = Nt.dot(qp_)
-            if H is None:
-                H = self._eye_k
-            A_t = b_t = None
-            gathered = []
-            for c in cons:
-                rows = c.rows(q, q_unc)
-                if rows is not None and len(rows):
-                    rows = _check_rows(rows, self._m, c)
-                    (ineq if rows.inequality else gathered).append(rows)
-                    _record_sides(rows, bounds_of)
+            H = self._eye_k if pr.hessian is None else pr.hessian
+            g = N.T.dot(qp_) if pr.gradient is None else pr.gradient
+            gathered = self._gather(cons, state, q_unc, ineq, sides)
             if gathered:
-                A_t, b_t, active, dropped, reasons, forced, enforced = self._select(gathered, N, qp_)
-            if A_t is not None:
-                sol = self.qp.solve(H, g, A_t, b_t)
-                t, status, iters = sol.t, sol.status, sol.iterations
-                qdot = qp_ + t.dot(Nt)
+                sel = self._select(gathered, N, qp_)
+            if sel.A_t is not None:
+                qsol = self.qp.solve(H, g, sel.A_t, sel.b_t)
+                t, status, iters = qsol.t, qsol.status, qsol.iterations
+                qdot = qp_ + t.dot(N.T)
                 # Beyond the paper's single pass: the rows redistribute motion in the null
                 # space and may push *another* joint into its zone, which (8) tested on q̇_unc
                 # could not see. Re-test on the constrained q̇ and add the new rows (≤ k passes;
-                # only constraints that ask for it with ``recheck = True``, e.g. joint limits).
-                recheck = [c for c in cons if getattr(c, "recheck", False)]
+                # only constraints that declare ``recheck``, e.g. joint limits).
+                recheck = [c for c in cons if c.recheck]
                 for _ in range(self.k if recheck else 0):
-                    extra = _new_rows(recheck, q, qdot, set(active) | set(dropped), self._m)
+                    extra = self._new_rows(recheck, state, qdot, set(sel.active) | set(sel.dropped), sides)
                     if not extra:
                         break
                     gathered = gathered + extra
-                    for r_ in extra:
-                        _record_sides(r_, bounds_of)
-                    A_t, b_t, active, dropped, reasons, forced, enforced = self._select(gathered, N, qp_)
-                    if A_t is None:
+                    sel = self._select(gathered, N, qp_)
+                    if sel.A_t is None:
                         break
-                    sol = self.qp.solve(H, g, A_t, b_t)
-                    t, status, iters = sol.t, sol.status, iters + sol.iterations
-                    qdot = qp_ + t.dot(Nt)
-            if forced:
+                    qsol = self.qp.solve(H, g, sel.A_t, sel.b_t)
+                    t, status, iters = qsol.t, qsol.status, iters + qsol.iterations
+                    qdot = qp_ + t.dot(N.T)
+            if sel.forced:
                 # Hard rows that did not fit (more joints at their limits than redundant
                 # DOF): the limit wins over the task; reported, never raised.
                 qdot = qdot.copy()
-                for i, bi in forced:
+                for i, bi in sel.forced:
                     qdot[i] = bi  # rows were formed on the same (scaled) problem
                 infeasible = True
                 status += "->hard_rows_enforced"
-            if enforced is not None and enforced[2]:
+            if sel.exact:
                 # Kept hard rows q̇_i = b hold to the QP tolerance (~1e-12); set them
                 # exactly so a joint at its limit does not creep out by rounding.
                 qdot = qdot.copy()
-                for i, bi in enforced[2]:
+                for i, bi in sel.exact:
                     qdot[i] = bi
-            if ineq:
-                labels_in = tuple(lab for r in ineq for lab in r.labels)
-                active = tuple(active) + labels_in
+        active = sel.active
+        if ineq:
+            active = tuple(active) + tuple(lab for r in ineq for lab in r.labels)
         task_scale, env_status, bounds = 1.0, "", None
         if box is not None or ineq:
-            A_in = b_in = None
-            if ineq:
-                A_in = ineq[0].A if len(ineq) == 1 else np.vstack([r.A for r in ineq])
-                b_in = ineq[0].b if len(ineq) == 1 else np.concatenate([r.b for r in ineq])
-            check = box if box is not None else self._no_box
-            tol = 1e-12 * (1.0 + float(np.abs(qdot).max()))
-            inside = check.contains(qdot, tol) and (A_in is None or bool(np.all(A_in.dot(qdot) >= b_in - tol)))
-            if inside:
-                env_status = "inside"
-            else:
-                # Safety rows become bounds on their safe side (a speed toward a limit or a
-                # singularity no larger than the target): q̇ = 0 with the task scaled to 0 then
-                # always meets them, and rows dropped for the budget are enforced as bounds too.
-                A_eq = b_eq = A_x = b_x = None
-                eq_rows, in_rows = [], []
-                if enforced is not None:
-                    for j in range(len(enforced[1])):
-                        lab = active[j] if j < len(active) else None
-                        side = bounds_of[lab][2] if lab in bounds_of else 0.0
-                        row = (enforced[0][j], float(enforced[1][j]))
-                        (in_rows if side else eq_rows).append((row, side))
-                for lab in dropped:
-                    if lab in bounds_of and bounds_of[lab][2]:
-                        a_, b_, side = bounds_of[lab]
-                        in_rows.append(((a_, b_), side))
-                if eq_rows:
-                    A_eq = np.array([r[0][0] for r in eq_rows])
-                    b_eq = np.array([r[0][1] for r in eq_rows])
-                if in_rows:
-                    # side +1: a q̇ ≤ b  ⇔  −a q̇ ≥ −b ;  side −1: a q̇ ≥ b
-                    A_b = np.array([-r[1] * r[0][0] for r in in_rows])
-                    b_b = np.array([-r[1] * r[0][1] for r in in_rows])
-                    A_in = A_b if A_in is None else np.vstack([A_in, A_b])
-                    b_in = b_b if b_in is None else np.concatenate([b_in, b_b])
-                if forced:
-                    A_x = np.zeros((len(forced), self._m))
-                    for r, (i, _) in enumerate(forced):
-                        A_x[r, i] = 1.0
-                    b_x = np.array([bi for _, bi in forced])
-                task_M = smod[:, None] * v[:, :p].T
-                psol = solve_within_envelope(
-                    qp_, N, self.weights, zr, check, task_M, ux, self.envelope_qp,
-                    A_eq=A_eq, b_eq=b_eq, A_in=A_in, b_in=b_in, A_extra=A_x, b_extra=b_x,
-                )
-                qdot, task_scale, env_status = psol.qdot, psol.task_scale, psol.status
-                iters += psol.iterations
-                if psol.t is not None and psol.t.shape == t.shape:
-                    t = psol.t
-                status += "->envelope:" + psol.status
-                if psol.status == "least_squares":
-                    infeasible = True
+            qdot, t, task_scale, env_status, env_iters, env_infeasible = self._envelope(
+                pr, box, qdot, t, sel, ineq, sides)
+            iters += env_iters
+            if env_status != "inside":
+                status += "->envelope:" + env_status
+            infeasible = infeasible or env_infeasible
             if box is not None:
                 qdot = box.clip(qdot)
                 bounds = (box.lower, box.upper)
                 if not box.consistent:
                     env_status += "+repaired"
         return StepResult(
-            qdot, qp_, q_unc, N, t, s, smod, mask, sc, active, dropped, reasons,
-            status, iters, infeasible, box_violation, False, False, J, xdot,
-            None if enforced is None else enforced[:2], task_scale, env_status, bounds,
+            qdot=qdot, qdot_particular=qp_, qdot_unconstrained=q_unc, null_space_basis=N, t=t,
+            singular_values=h.sigma, singular_values_modified=h.sigma_modified, modified=h.modified,
+            sigma_crit=h.sigma_crit, jacobian=state.jacobian, xdot=pr.xdot, active_constraints=active,
+            dropped_constraints=sel.dropped, drop_reasons=sel.reasons, qp_status=status,
+            qp_iterations=iters, infeasible=infeasible,
+            rows=None if sel.A is None or sel.b is None else (sel.A, sel.b),
+            task_scale=task_scale, envelope=env_status, bounds=bounds, state=state,
         )
 
-    def _select(self, gathered: list[ConstraintRows], N: np.ndarray, qp_: np.ndarray):
-        """Pick rows by urgency that add rank to ``A N``, within the budget; map them to t."""
+    def _gather(self, cons: tuple[Constraint, ...], state: ArmState, q_unc: np.ndarray,
+                ineq: list[ConstraintRows], sides: dict) -> list[ConstraintRows]:
+        """Evaluate every constraint on ``(state, q̇_unc)``: equality rows returned,
+        inequality rows appended to ``ineq``, safe sides recorded in ``sides``."""
+        gathered: list[ConstraintRows] = []
+        for c in cons:
+            rows = c.evaluate(state, q_unc)
+            if rows is not None and len(rows):
+                rows = check_rows(rows, self._m, c)
+                (ineq if rows.inequality else gathered).append(rows)
+                _record_sides(rows, sides)
+        return gathered
+
+    def _new_rows(self, cons: list[Constraint], state: ArmState, qdot: np.ndarray,
+                  seen: set, sides: dict) -> list[ConstraintRows]:
+        """Rows the constraints propose at ``(q, q̇)`` whose labels are not in ``seen``."""
+        out = []
+        for c in cons:
+            rows = c.evaluate(state, qdot)
+            if rows is None or not len(rows):
+                continue
+            rows = check_rows(rows, self._m, c)
+            keep = [i for i, lab in enumerate(rows.labels) if lab not in seen]
+            if keep:
+                r = ConstraintRows(rows.A[keep], rows.b[keep], rows.urgency[keep],
+                                   tuple(rows.labels[i] for i in keep), rows.hard, rows.inequality,
+                                   None if rows.sides is None else rows.sides[keep])
+                out.append(r)
+                _record_sides(r, sides)
+        return out
+
+    def _select(self, gathered: list[ConstraintRows], N: np.ndarray, qp_: np.ndarray) -> RowSelection:
+        """Eq. (7): pick rows by urgency that add rank to ``A N``, within the budget; map them to t."""
         if len(gathered) == 1:
             g0 = gathered[0]
             A, b, urg, labels = g0.A, g0.b, g0.urgency, g0.labels
@@ -662,90 +745,84 @@ class PNS:
             else:
                 kept.append(int(j))
                 basis.append([ri / nr for ri in r])
-        forced = ()
+        forced: tuple[tuple[int, float], ...] = ()
         if dropped and any(hard):
             forced = _forced_rows(A_rows, b, hard, labels, set(dropped))
         if not kept:
-            return None, None, _NO_LABELS, tuple(dropped), tuple(reasons), forced, None
+            return RowSelection(None, None, _NO_LABELS, tuple(dropped), tuple(reasons), forced)
         exact = _forced_rows(A_rows, b, hard, labels, {labels[j] for j in kept}) if any(hard) else ()
         if len(kept) == len(b) and kept == sorted(kept):
-            A_t, b_t = AN, b - A.dot(qp_)
-            enforced = (A, b, exact)
-        else:
-            A_t = AN[kept]
-            b_t = b[kept] - A[kept].dot(qp_)
-            enforced = (A[kept], b[kept], exact)
-        active = labels if len(kept) == len(b) and kept == sorted(kept) else tuple(labels[i] for i in kept)
-        return A_t, b_t, tuple(active), tuple(dropped), tuple(reasons), forced, enforced
+            return RowSelection(AN, b - A.dot(qp_), tuple(labels), tuple(dropped), tuple(reasons),
+                                forced, A, b, exact)
+        return RowSelection(AN[kept], b[kept] - A[kept].dot(qp_), tuple(labels[i] for i in kept),
+                            tuple(dropped), tuple(reasons), forced, A[kept], b[kept], exact)
+
+    def _envelope(self, pr: Problem, box: EnvelopeBox | None, qdot: np.ndarray, t: np.ndarray,
+                  sel: RowSelection, ineq: list[ConstraintRows], sides: dict):
+        """Stage 7: meet the envelope box (scaled with the problem) and the inequality rows
+        (:mod:`.priorities`). Returns ``(q̇, t, task_scale, status, iterations, infeasible)``."""
+        A_in = b_in = None
+        if ineq:
+            A_in = ineq[0].A if len(ineq) == 1 else np.vstack([r.A for r in ineq])
+            b_in = ineq[0].b if len(ineq) == 1 else np.concatenate([r.b for r in ineq])
+        check = box if box is not None else self._no_box
+        tol = 1e-12 * (1.0 + float(np.abs(qdot).max()))
+        if check.contains(qdot, tol) and (A_in is None or bool(np.all(A_in.dot(qdot) >= b_in - tol))):
+            return qdot, t, 1.0, "inside", 0, False
+        # Safety rows become bounds on their safe side (a speed toward a limit or a
+        # singularity no larger than the target): q̇ = 0 with the task scaled to 0 then
+        # always meets them, and rows dropped for the budget are enforced as bounds too.
+        A_eq = b_eq = A_x = b_x = None
+        eq_rows, in_rows = [], []
+        if sel.A is not None and sel.b is not None:
+            for j in range(len(sel.b)):
+                lab = sel.active[j] if j < len(sel.active) else None
+                side = sides[lab][2] if lab in sides else 0.0
+                row = (sel.A[j], float(sel.b[j]))
+                (in_rows if side else eq_rows).append((row, side))
+        for lab in sel.dropped:
+            if lab in sides and sides[lab][2]:
+                a_, b_, side = sides[lab]
+                in_rows.append(((a_, b_), side))
+        if eq_rows:
+            A_eq = np.array([r[0][0] for r in eq_rows])
+            b_eq = np.array([r[0][1] for r in eq_rows])
+        if in_rows:
+            # side +1: a q̇ ≤ b  ⇔  −a q̇ ≥ −b ;  side −1: a q̇ ≥ b
+            A_b = np.array([-r[1] * r[0][0] for r in in_rows])
+            b_b = np.array([-r[1] * r[0][1] for r in in_rows])
+            A_in = A_b if A_in is None else np.vstack([A_in, A_b])
+            b_in = b_b if b_in is None else np.concatenate([b_in, b_b])
+        if sel.forced:
+            A_x = np.zeros((len(sel.forced), self._m))
+            for r, (i, _) in enumerate(sel.forced):
+                A_x[r, i] = 1.0
+            b_x = np.array([bi for _, bi in sel.forced])
+        h = pr.handled
+        task_M = h.sigma_modified[:, None] * h.v[:, :self.p].T
+        psol = solve_within_envelope(
+            pr.qdot_particular, pr.null_space_basis, self.weights, pr.z_r, check, task_M, pr.ux,
+            self.envelope_qp, A_eq=A_eq, b_eq=b_eq, A_in=A_in, b_in=b_in, A_extra=A_x, b_extra=b_x,
+        )
+        if psol.t is not None and psol.t.shape == t.shape:
+            t = psol.t
+        return psol.qdot, t, psol.task_scale, psol.status, psol.iterations, psol.status == "least_squares"
 
 
-def _record_sides(rows: ConstraintRows, bounds_of: dict) -> None:
+def _record_sides(rows: ConstraintRows, sides: dict) -> None:
     """``label → (a, b, safe side)`` of the equality rows that declare a safe side."""
     if rows.sides is None or rows.inequality:
         return
     for j, lab in enumerate(rows.labels):
-        bounds_of[lab] = (rows.A[j], float(rows.b[j]), float(rows.sides[j]))
+        sides[lab] = (rows.A[j], float(rows.b[j]), float(rows.sides[j]))
 
 
-def _new_rows(cons, q, qdot, seen: set, m: int) -> list[ConstraintRows]:
-    """Rows the constraints propose at ``(q, q̇)`` whose labels are not in ``seen``."""
-    out = []
-    for c in cons:
-        rows = c.rows(q, qdot)
-        if rows is None or not len(rows):
-            continue
-        rows = _check_rows(rows, m, c)
-        keep = [i for i, lab in enumerate(rows.labels) if lab not in seen]
-        if keep:
-            out.append(ConstraintRows(rows.A[keep], rows.b[keep], rows.urgency[keep],
-                                      tuple(rows.labels[i] for i in keep), rows.hard, rows.inequality,
-                                      None if rows.sides is None else rows.sides[keep]))
-    return out
-
-
-def _forced_rows(A_rows, b, hard, labels, dropped: set) -> tuple[tuple[int, float], ...]:
-    """(joint index, velocity) of the dropped hard rows of the form ``q̇_i = b``."""
+def _forced_rows(A_rows, b, hard, labels, chosen: set) -> tuple[tuple[int, float], ...]:
+    """(joint index, velocity) of the hard rows among ``chosen`` of the form ``q̇_i = b``."""
     out = []
     for j, lab in enumerate(labels):
-        if hard[j] and lab in dropped:
+        if hard[j] and lab in chosen:
             nz = [i for i, a in enumerate(A_rows[j]) if a != 0.0]
             if len(nz) == 1:
                 out.append((nz[0], float(b[j]) / A_rows[j][nz[0]]))
     return tuple(out)
-
-
-def _check_constraint(c) -> None:
-    if not callable(getattr(c, "rows", None)):
-        raise ValueError(f"constraint {c!r} has no rows(q, qdot_unconstrained) method (Constraint protocol)")
-
-
-def _check_rows(rows: ConstraintRows, m: int, c) -> ConstraintRows:
-    """Shape and finiteness of a constraint's rows (ValueError naming the constraint)."""
-    A, b, urg = rows.A, rows.b, rows.urgency
-    if not (type(A) is np.ndarray and type(b) is np.ndarray and type(urg) is np.ndarray
-            and A.dtype == _F64 and b.dtype == _F64 and urg.dtype == _F64):
-        A, b, urg = (np.asarray(v, dtype=float) for v in (A, b, urg))
-    name = getattr(c, "name", type(c).__name__)
-    k = b.shape[0] if b.ndim == 1 else -1
-    if A.shape != (k, m) or urg.shape != (k,):
-        raise ValueError(
-            f"constraint {name!r} returned rows with A {A.shape}, b {b.shape}, urgency {urg.shape}; "
-            f"expected A (k, {m}), b (k,), urgency (k,)"
-        )
-    if not math.isfinite(_norm(A.ravel()) + _norm(b) + _norm(urg)):
-        if not (np.isfinite(A).all() and np.isfinite(b).all() and np.isfinite(urg).all()):
-            raise ValueError(f"constraint {name!r} returned non-finite rows")
-    labels = rows.labels
-    if len(labels) != k:
-        if labels:
-            raise ValueError(f"constraint {name!r} returned {len(labels)} labels for {k} rows")
-        labels = tuple(f"{name}[{i}]" for i in range(k))
-    sides = getattr(rows, "sides", None)
-    if sides is not None:
-        sides = np.asarray(sides, dtype=float)
-        if sides.shape != (k,) or not np.isin(sides, (-1.0, 0.0, 1.0)).all():
-            raise ValueError(f"constraint {name!r} returned sides {sides!r}; expected (k,) entries in {{-1, 0, 1}}")
-    if A is rows.A and b is rows.b and urg is rows.urgency and labels is rows.labels and sides is rows.sides:
-        return rows
-    return ConstraintRows(A, b, urg, tuple(labels), bool(getattr(rows, "hard", False)),
-                          bool(getattr(rows, "inequality", False)), sides)

@@ -1,0 +1,44 @@
+"""PNS with the singularity-distance layer composed on top: ``pnskit.PNS``.
+
+The solver core (:class:`pnskit.pns.PNS`) knows nothing of singular maps; this
+subclass, one layer up, adds the option users know,
+
+    PNS(arm, avoid_singularities=True, avoidance_options={...}),
+
+which appends the objectives and constraints of
+:func:`~pnskit.avoidance.defaults.singularity_avoidance` (paper, eqs. 9–11: the
+repulsive force of eq. 10 in criterion 6, the safety-sphere rows of eq. 11, and
+the conditioning guard) to the ones given. Everything else is the core's.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..arm import Arm
+from ..pns import solver as _core
+from . import defaults
+
+__all__ = ["PNS"]
+
+
+class PNS(_core.PNS):
+    """:class:`pnskit.pns.PNS` with the singularity-distance layer as an option.
+
+    Args:
+        arm, **kwargs: as for :class:`pnskit.pns.PNS`.
+        avoid_singularities: add the preferences and constraints of
+            :func:`pnskit.avoidance.singularity_avoidance` (paper eqs. 9–11).
+        avoidance_options: keyword arguments for ``singularity_avoidance``
+            (``d_safe``, ``d_circ``, ``gain``, ``mode``, ``dt``, …).
+    """
+
+    def __init__(self, arm: Arm, *args: Any, avoid_singularities: bool = False,
+                 avoidance_options: dict[str, Any] | None = None, **kwargs: Any) -> None:
+        super().__init__(arm, *args, **kwargs)
+        self.avoid_singularities = bool(avoid_singularities)
+        if avoid_singularities:
+            prefs, cons = defaults.singularity_avoidance(arm, **(avoidance_options or {}))
+            self.add(preferences=prefs, constraints=cons)
+        elif avoidance_options:
+            raise ValueError("avoidance_options are given but avoid_singularities is False")

@@ -1,0 +1,110 @@
+"""The per-step state of an arm: one configuration's kinematics, computed once.
+
+In the spirit of Pink's ``Configuration``: a PNS step evaluates the Jacobian of
+eq. (1), the task frame's placement, the SVD of eq. (12) and (in the
+avoidance layer) the distance to the singular map of eq. (9) once, and hands
+the same :class:`ArmState` to every term — objectives, constraints, the
+envelope, the planner's logging. Nothing is recomputed and nothing is cached
+across configurations behind the user's back: a new ``q`` is a new state.
+
+Layering: this is the model layer. Higher layers attach what they compute for
+this configuration to :attr:`ArmState.memo`, keyed by the object that computed
+it (e.g. a :class:`~pnskit.avoidance.SingularityDistance` stores its nearest
+point there), so a lower layer never needs to know about them.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+
+if TYPE_CHECKING:
+    from .arm import Arm
+
+__all__ = ["ArmState"]
+
+
+class ArmState:
+    """Kinematics of one configuration ``q`` at one task frame, computed on first use.
+
+    Args:
+        arm: the arm.
+        q: a validated configuration, float64 ``(m,)`` [rad, m]
+            (:meth:`ArmState.of` validates for you).
+        frame_id: the task frame (default: ``arm.end_frame``).
+        jacobian: the frame Jacobian at ``q`` if the caller already has it (6 × m).
+
+    Attributes:
+        arm, q, frame_id: as given (``q`` is not copied; do not modify it).
+        memo: per-configuration results of higher layers, keyed by their owner.
+    """
+
+    __slots__ = ("arm", "q", "frame_id", "memo", "_jacobian", "_translation", "_rotation", "_sigma")
+
+    def __init__(self, arm: Arm, q: np.ndarray, frame_id: int | None = None,
+                 jacobian: np.ndarray | None = None) -> None:
+        self.arm = arm
+        self.q = q
+        self.frame_id = arm.frame_id(arm.end_frame) if frame_id is None else frame_id
+        self.memo: dict[Any, Any] = {}
+        self._jacobian = jacobian
+        self._translation: np.ndarray | None = None
+        self._rotation: np.ndarray | None = None
+        self._sigma: np.ndarray | None = None
+
+    @classmethod
+    def of(cls, arm: Arm, q: Any, frame: str | None = None) -> ArmState:
+        """Validated state: ``q`` checked (shape, finite) and ``frame`` looked up by name."""
+        fid = arm.frame_id(arm.end_frame if frame is None else frame)
+        return cls(arm, arm.check_q(q), fid)
+
+    @property
+    def jacobian(self) -> np.ndarray:
+        """Task Jacobian ``J(q)`` of eq. (1), 6 × m, world-aligned, linear rows first."""
+        J = self._jacobian
+        if J is None:
+            J = self._jacobian = self.arm.frame_jacobian(self.q, self.frame_id)
+            oMf = self.arm.data.oMf[self.frame_id]  # the same pass placed the frame
+            self._translation = oMf.translation.copy()
+            self._rotation = oMf.rotation.copy()
+        return J
+
+    def _place(self) -> None:
+        if self._translation is None:
+            if self._jacobian is None:
+                self.jacobian  # noqa: B018 - one pass gives J and the placement
+            else:
+                arm = self.arm
+                pin.forwardKinematics(arm.model, arm.data, self.q)
+                oMf = pin.updateFramePlacement(arm.model, arm.data, self.frame_id)
+                self._translation, self._rotation = oMf.translation.copy(), oMf.rotation.copy()
+
+    @property
+    def translation(self) -> np.ndarray:
+        """World position of the task frame's origin [m], (3,)."""
+        self._place()
+        assert self._translation is not None
+        return self._translation
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """World orientation of the task frame, 3 × 3."""
+        self._place()
+        assert self._rotation is not None
+        return self._rotation
+
+    @property
+    def singular_values(self) -> np.ndarray:
+        """Singular values of J, descending, ``(min(6, m),)`` (eq. 12's σ)."""
+        if self._sigma is None:
+            self._sigma = np.linalg.svd(self.jacobian, compute_uv=False)
+        return self._sigma
+
+    def set_singular_values(self, sigma: np.ndarray) -> None:
+        """Record σ(J) computed elsewhere on this state's J (the solver's SVD), to share it."""
+        self._sigma = sigma
+
+    def __repr__(self) -> str:
+        return f"ArmState(q={np.array2string(self.q, precision=4)}, frame_id={self.frame_id})"
