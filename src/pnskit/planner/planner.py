@@ -29,10 +29,10 @@ import inspect
 from typing import Callable, Union
 
 import numpy as np
-import pinocchio as pin
 
 from ..arm import Arm
-from ..validation import as_vector
+from ..state import ArmState
+from ..validation import as_vector, is_clean_vector
 from .log import Log
 from .plant import Plant
 from .trajectory import Reference
@@ -62,6 +62,11 @@ def _takes_state(step) -> bool:
     except (TypeError, ValueError):
         return False
     return "dt" in params and "qdot_prev" in params
+
+
+def _takes_arm_state(solver) -> bool:
+    """Whether the solver's ``step`` takes an :class:`~pnskit.state.ArmState` for ``q`` (PNS does)."""
+    return callable(getattr(solver, "build_problem", None))
 
 
 class Planner:
@@ -150,10 +155,12 @@ class Planner:
         every = self.record_every
         n_rec = (n_max - 1) // every + 1
         nq = arm.nq
-        fid = arm.frame_id(arm.end_frame)
-        model, data = arm.model, arm.data
+        # E is the solver's task frame: the reference commands its twist.
+        fid = arm.frame_id(getattr(self.solver, "frame", None) or arm.end_frame)
         step = self.solver.step
         stateful = _takes_state(step)
+        shares_state = _takes_arm_state(self.solver)
+        q_shape = (nq,)
         plant = self.plant
 
         T = np.empty(n_rec)
@@ -193,14 +200,18 @@ class Planner:
         k = 0
         try:
             while True:
+                # One kinematics pass per tick: the state's J and E's placement serve the
+                # reference, the solver and the log.
+                if not is_clean_vector(q, q_shape):
+                    q = arm.check_q(q)  # a diverged plant stops here, naming the joints
+                st = ArmState(arm, q, fid)
                 if is_ref:
-                    pin.forwardKinematics(model, data, q)
-                    placement = pin.updateFramePlacement(model, data, fid)  # a copy: arm.data may be reused
-                    position = placement.translation
-                    xdot, p_d = twist.command_at(tau, position, placement.rotation)
+                    position = st.translation
+                    xdot, p_d = twist.command_at(tau, position, st.rotation)
                 else:
                     xdot = as_vector(twist(k * dt), 6, f"twist at t={k * dt:.4f} s")
-                res = step(q, xdot, qdot_prev=qdot_prev, dt=dt) if stateful else step(q, xdot)
+                q_in = st if shares_state else q
+                res = step(q_in, xdot, qdot_prev=qdot_prev, dt=dt) if stateful else step(q_in, xdot)
                 qdot = res.qdot
                 s = float(getattr(res, "task_scale", 1.0))
                 if k % every == 0:
@@ -217,7 +228,7 @@ class Planner:
                         POS[r] = position
                         POS_D[r] = p_d
                     else:
-                        POS[r] = arm.position(q)
+                        POS[r] = st.translation
                     if res.active_constraints:
                         ACT[r] = ",".join(res.active_constraints)
                     if res.dropped_constraints:
