@@ -287,9 +287,9 @@ def test_lipschitz_skip_never_misses_a_manifold():
     d = sd.all_distances(walk)[0]
     skipped = 0
     for k, q in enumerate(walk):
-        before = sd._cache_state
+        before = sd.evaluations
         idx, dw, _ = sd.within_arrays(q, 0.3)
-        skipped += sd._cache_state is before
+        skipped += sd.evaluations == before
         assert set(idx.tolist()) == set(np.flatnonzero(d[k] < 0.3).tolist())
         np.testing.assert_allclose(np.sort(dw), np.sort(d[k][d[k] < 0.3]), atol=1e-12)
     assert 0 < skipped < len(walk)  # the skip was exercised, and so was the full path

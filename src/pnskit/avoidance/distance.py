@@ -70,7 +70,8 @@ from typing import Sequence
 import numpy as np
 
 from ..singularity.manifolds import Manifold, wrap_angle
-from ..validation import as_configuration, as_matrix
+from ..state import ArmState
+from ..validation import as_configuration, as_matrix, is_clean_vector
 
 __all__ = ["SingularityDistance", "Nearest", "default_manifolds", "ON_SINGULARITY"]
 
@@ -130,7 +131,7 @@ class Nearest:
 
 def fast_configuration(q, nq: int, names) -> np.ndarray:
     """``as_configuration`` with a cheap path for a finite float array of the right shape (hot loop)."""
-    if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (nq,) and math.isfinite(float(np.add.reduce(q))):
+    if is_clean_vector(q, (nq,)):
         return q
     return as_configuration(q, nq, names)
 
@@ -188,12 +189,13 @@ class SingularityDistance:
                 raise ValueError(
                     f"manifold {m.name} is built for joints {tuple(mj)}, not {self.joint_names}"
                 )
-        self._cache_state: dict | None = None
         # Lipschitz skip: every distance (and every pinned-joint lower bound) is
         # 1-Lipschitz in q, so with D_ref = min over the map at q_ref, no
         # manifold is within r of q while ‖q − q_ref‖ < D_ref − r.
         self._ref_q: np.ndarray | None = None
         self._ref_d = 0.0
+        #: Full per-configuration evaluations so far (queries the bound skips do not count).
+        self.evaluations = 0
         self._empty_off = np.zeros((0, self.nq))
         self._empty_off.flags.writeable = False
         self._build_stack()
@@ -336,17 +338,20 @@ class SingularityDistance:
         """Lower bound of the distance to relation family ``mi`` (0 if unknown)."""
         return self._state(q)["lb"].get(mi, 0.0)
 
-    def _state(self, q: np.ndarray) -> dict:
+    def _state(self, q: np.ndarray, memo: dict | None = None) -> dict:
         """Per-configuration work shared by every query at the same ``q`` (one control step).
 
         Holds the wrapped residuals, the distance and nearest branch of every
-        stacked manifold, and the relation families evaluated so far.
+        stacked manifold, and the relation families evaluated so far. ``memo`` is the
+        step's :attr:`ArmState.memo <pnskit.state.ArmState.memo>`: force, sphere and
+        logging at one step then share one evaluation (stored under this object).
         """
-        key = q.tobytes()
-        st = self._cache_state
-        if st is not None and st["key"] == key:
-            return st
-        st = {"key": key, "slow": {}, "lb": {}}
+        if memo is not None:
+            st = memo.get(self)
+            if st is not None:
+                return st
+        st = {"slow": {}, "lb": {}}
+        self.evaluations += 1
         if self._fast or self._bounded:
             r = self._hC @ q - self._hv
             r = (r + np.pi) % (2 * np.pi) - np.pi
@@ -364,11 +369,27 @@ class SingularityDistance:
         for mi in self._slow:
             ref = min(ref, st["lb"].get(mi, 0.0))
         self._ref_q, self._ref_d = q.copy(), ref
-        self._cache_state = st
+        if memo is not None:
+            memo[self] = st
         return st
 
+    def query(self, state: ArmState | np.ndarray, radius: float = np.inf,
+              nearest_only: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The control loop's query: the manifolds with d < ``radius`` [rad] (eq. 9).
+
+        ``state`` is the step's :class:`~pnskit.state.ArmState` (its work is shared with the
+        other terms of the step through ``state.memo``) or a configuration (validated here).
+        Returns ``(index, d, offset)``: indices into :attr:`names`, distances [rad] and
+        offsets q_sing − q (shape ``(k, nq)``), unsorted; with ``nearest_only`` the result
+        contains at least the nearest manifold.
+        """
+        if isinstance(state, ArmState):
+            return self._query(state.q, float(radius), nearest_only, state.memo)
+        q = fast_configuration(state, self.nq, self.joint_names)
+        return self._query(q, float(radius), nearest_only)
+
     def _query(
-        self, q: np.ndarray, radius: float = np.inf, nearest_only: bool = False
+        self, q: np.ndarray, radius: float = np.inf, nearest_only: bool = False, memo: dict | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Hot path for one validated ``q``: the manifolds with d < radius.
 
@@ -383,7 +404,7 @@ class SingularityDistance:
             dq = q - self._ref_q
             if math.sqrt(float(dq @ dq)) < self._ref_d - radius:
                 return _EMPTY_INT, _EMPTY_F, self._empty_off  # nothing can be within radius
-        st = self._state(q)
+        st = self._state(q, memo)
         idx_parts, d_parts, off_parts = [], [], []
         best = np.inf
         if self._fast:
@@ -473,10 +494,11 @@ class SingularityDistance:
     def within(self, q, radius: float) -> list[Nearest]:
         """The manifolds closer than ``radius`` [rad] to ``q``, nearest first (hot path, pruned)."""
         q = as_configuration(q, self.nq, self.joint_names)
-        idx, d, off = self._query(q, float(radius))
+        memo: dict = {}
+        idx, d, off = self._query(q, float(radius), memo=memo)
         if not idx.size:
             return []
-        st = self._state(q)
+        st = self._state(q, memo)
         fast_pos = {mi: k for k, mi in enumerate(self._fast)}
         dirs = _unit(off, d)
         out = []

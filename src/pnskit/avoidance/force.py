@@ -31,13 +31,14 @@ import math
 
 import numpy as np
 
+from ..pns.objective import Objective
 from .distance import ON_SINGULARITY, SingularityDistance, fast_configuration
 from .profiles import check_radii, repulsion
 
 __all__ = ["RepulsiveForce"]
 
 
-class RepulsiveForce:
+class RepulsiveForce(Objective):
     """Joint-velocity preference ``q ↦ −Σ f(d) d_S`` (paper, section 4; eq. 10).
 
     Args:

@@ -36,7 +36,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..arm import Arm
-from ..pns.constraint import ConstraintRows
+from ..pns.constraint import Constraint, ConstraintRows
 from .manipulability import jacobian_derivatives
 
 __all__ = ["ConditioningGuard", "DEFAULT_RATIO_MIN"]
@@ -46,7 +46,7 @@ __all__ = ["ConditioningGuard", "DEFAULT_RATIO_MIN"]
 DEFAULT_RATIO_MIN = 5e-3
 
 
-class ConditioningGuard:
+class ConditioningGuard(Constraint):
     """Constraint keeping ``σ_min/σ_max ≥ ratio_min`` (module doc): one inequality row.
 
     Args:

@@ -44,6 +44,7 @@ import pinocchio as pin
 
 from ..arm import Arm
 from ..validation import as_configuration
+from ..pns.objective import Objective
 from .profiles import repulsion
 
 __all__ = [
@@ -144,7 +145,7 @@ def manipulability_gradient(arm: Arm, q, measure: str = "logdet", frame: str | N
     return log_det_gradient(J, dJ) if measure == "logdet" else sigma_min_gradient(J, dJ)
 
 
-class ManipulabilityGradient:
+class ManipulabilityGradient(Objective):
     """Joint-velocity preference up the manipulability gradient (any serial arm).
 
     Args:

@@ -70,7 +70,7 @@ import math
 
 import numpy as np
 
-from ..pns.constraint import ConstraintRows
+from ..pns.constraint import Constraint, ConstraintRows
 from ..validation import as_vector
 from .distance import ON_SINGULARITY, SingularityDistance, fast_configuration
 from .profiles import check_radii, radial_scaling
@@ -78,7 +78,7 @@ from .profiles import check_radii, radial_scaling
 __all__ = ["SafetySphere"]
 
 
-class SafetySphere:
+class SafetySphere(Constraint):
     """Constraint (protocol :class:`~pnskit.pns.constraint.Constraint`) of eq. (11).
 
     Args:
