@@ -253,7 +253,7 @@ def test_defaults_by_mode(arm):
 
 
 def test_pns_turns_the_layer_on(arm):
-    from pnskit.pns import PNS
+    from pnskit import PNS
 
     solver = PNS(arm, avoid_singularities=True)
     assert any(isinstance(p, RepulsiveForce) for p in solver.preferences)
