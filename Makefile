@@ -1,12 +1,13 @@
 # pnskit — two commands do everything on a fresh machine:
 #   make demo   build .venv if needed, then run the main job
-#   make test   build .venv if needed, then run the whole test suite
+#   make test   build .venv if needed, then lint and run the whole test suite
+#   make lint   ruff + mypy (configured in pyproject.toml)
 PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.pnskit-installed
 
-.PHONY: demo test venv bench browser clean
+.PHONY: demo test lint venv bench browser clean
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -27,7 +28,11 @@ browser:
 	      || echo "note: chromium could not be installed; the browser test will be skipped"; \
 	  else echo "note: no chromium and no apt-get as root; the browser test will be skipped"; fi; }
 
-test: $(STAMP) browser
+lint: $(STAMP)
+	$(VENV)/bin/ruff check src tests benchmarks
+	$(VENV)/bin/mypy src
+
+test: $(STAMP) browser lint
 	$(PY) -m pytest -n 2 -q --nbmake tests notebooks
 
 bench: $(STAMP)
