@@ -28,7 +28,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
-from .errors import ModelError, UnknownFrameError, URDFError
+from .errors import InputError, ModelError, UnknownFrameError, UnknownJointError, URDFError
 from .validation import as_configuration, as_vector
 
 __all__ = ["Arm", "Decomposition", "load_arm", "default_urdf_path"]
@@ -141,7 +141,7 @@ class Arm:
             acc = as_vector(acceleration_limit, self.nq, "acceleration_limit", self.joint_names)
             if np.any(acc <= 0):
                 bad = [self.joint_names[i] for i in np.flatnonzero(acc <= 0)]
-                raise ValueError(f"acceleration_limit must be positive; not for {bad}")
+                raise InputError(f"acceleration_limit must be positive; not for {bad}")
             self.acceleration_limit = acc
         self.joint_types: tuple[str, ...] = tuple(
             _joint_kind(model.joints[i]) for i in range(1, model.njoints)
@@ -186,11 +186,11 @@ class Arm:
         return rng.uniform(self.lower, self.upper, size=shape)
 
     def joint_index(self, name: str) -> int:
-        """Index of a joint in ``q`` by name."""
+        """Index of a joint in ``q`` by name; :class:`UnknownJointError` lists the valid ones."""
         try:
             return self.joint_names.index(name)
         except ValueError:
-            raise ValueError(f"unknown joint {name!r}; valid joints: {', '.join(self.joint_names)}") from None
+            raise UnknownJointError(name, self.joint_names) from None
 
     # ------------------------------------------------------------ kinematics
     def placement(self, q, frame: str | None = None) -> pin.SE3:
@@ -285,7 +285,7 @@ def load_arm(
         ids = []
         for name in locked_joints:
             if not model.existJointName(name):
-                raise ValueError(f"unknown joint {name!r} in locked_joints; valid: {', '.join(model.names[1:])}")
+                raise UnknownJointError(name, model.names[1:], "in locked_joints")
             ids.append(model.getJointId(name))
         model = pin.buildReducedModel(model, ids, pin.neutral(model))
     if acceleration_limit is None and not locked_joints and _is_bundled(path):

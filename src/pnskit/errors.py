@@ -1,32 +1,130 @@
-"""Exceptions raised by pnskit. All are ``ValueError`` subclasses so callers can
-catch bad input uniformly; each message names what is wrong."""
+"""Exceptions raised by pnskit: one family under :class:`PnskitError`.
+
+Every message names what is wrong (the argument, the file, the joint or frame)
+and, where there is a finite set of valid choices, lists them.
+
+The hierarchy (each class also derives from the built-in exception that callers
+caught before the family existed, so ``except ValueError`` keeps working)::
+
+    PnskitError                         (Exception)
+    ├── InputError                      (ValueError)   bad argument value
+    │   └── UnknownNameError            (KeyError)     a name the model does not have
+    │       ├── UnknownFrameError
+    │       └── UnknownJointError
+    ├── URDFError                       (ValueError)   URDF file cannot be used
+    │   └── URDFNotFoundError           (FileNotFoundError)
+    ├── ModelError                      (ValueError)   model outside what pnskit handles
+    ├── SolverError                     (RuntimeError) a numerical backend failed
+    └── SimulationError                 (RuntimeError) a simulated plant failed
+
+Catch :class:`PnskitError` for "anything pnskit refused or could not do".
+Mid-trajectory problems (infeasible rows, a singular pose) are *reported* in the
+step results, not raised; these classes are for calls that cannot go on.
+"""
 
 from __future__ import annotations
 
-from typing import Iterable
+from collections.abc import Iterable
 
-__all__ = ["PnskitError", "URDFError", "ModelError", "UnknownFrameError"]
+__all__ = [
+    "PnskitError",
+    "InputError",
+    "UnknownNameError",
+    "UnknownFrameError",
+    "UnknownJointError",
+    "URDFError",
+    "URDFNotFoundError",
+    "ModelError",
+    "SolverError",
+    "SimulationError",
+]
 
 
-class PnskitError(ValueError):
-    """Base class of pnskit's errors."""
+class PnskitError(Exception):
+    """Root of pnskit's exceptions: catch it for any error raised by pnskit itself."""
 
 
-class URDFError(PnskitError):
-    """A URDF file could not be parsed into a model (the message names the file)."""
+class InputError(PnskitError, ValueError):
+    """An argument has a bad value: non-finite entries (NaN/inf), a wrong shape or
+    length, a value out of its range, or an unknown option. The message names the
+    argument (and the offending entries or the valid choices).
+
+    A ``ValueError``, so ``except ValueError`` catches it as before.
+    """
 
 
-class ModelError(PnskitError):
-    """The model does not fit what pnskit handles (e.g. it is not a serial chain)."""
+class UnknownNameError(InputError, KeyError):
+    """A name (of a frame, a joint, a family, ...) that is not among the valid ones.
 
+    Both a ``ValueError`` (through :class:`InputError`) and a ``KeyError``, as a
+    lookup by name is either. Attributes: ``name`` (what was asked for), ``valid``
+    (the names that exist, in model order), ``kind`` (``"frame"``, ``"joint"``,
+    ``"block"``, ...; a subclass fixes it, else pass ``kind=``).
+    """
 
-class UnknownFrameError(PnskitError, KeyError):
-    """A frame name that the model does not have; the message lists the valid ones."""
+    kind = "name"
 
-    def __init__(self, frame: object, valid: Iterable[str]) -> None:
-        self.frame = frame
+    def __init__(self, name: object, valid: Iterable[str], context: str = "", *, kind: str | None = None) -> None:
+        self.name = name
         self.valid = tuple(valid)
-        super().__init__(f"unknown frame {frame!r}; valid frames: {', '.join(self.valid)}")
+        if kind is not None:
+            self.kind = kind
+        where = f" {context}" if context else ""
+        super().__init__(f"unknown {self.kind} {name!r}{where}; valid {self.kind}s: {', '.join(self.valid)}")
 
     def __str__(self) -> str:  # KeyError would quote the message
         return str(self.args[0])
+
+
+class UnknownFrameError(UnknownNameError):
+    """A frame name that the model does not have; the message lists the valid ones.
+
+    ``frame`` is the name asked for (an alias of ``name``).
+    """
+
+    kind = "frame"
+
+    @property
+    def frame(self) -> object:
+        """The frame name that was asked for."""
+        return self.name
+
+
+class UnknownJointError(UnknownNameError):
+    """A joint name that the model does not have; the message lists the valid ones.
+
+    ``joint`` is the name asked for (an alias of ``name``).
+    """
+
+    kind = "joint"
+
+    @property
+    def joint(self) -> object:
+        """The joint name that was asked for."""
+        return self.name
+
+
+class URDFError(PnskitError, ValueError):
+    """A URDF file cannot be used: not well-formed XML, not a ``<robot>``, links or
+    joints missing or inconsistent, no movable joint. The message names the file and
+    the problem."""
+
+
+class URDFNotFoundError(URDFError, FileNotFoundError):
+    """The URDF file does not exist (also a ``FileNotFoundError``); the message names the path."""
+
+
+class ModelError(PnskitError, ValueError):
+    """The model does not fit what pnskit handles (e.g. it is not a serial chain of
+    1-DOF joints, or lacks a frame an operation needs). The message says what to change."""
+
+
+class SolverError(PnskitError, RuntimeError):
+    """A numerical backend (a QP solver, LAPACK) failed in a way that cannot be
+    reported as a solution status, e.g. a QP backend that raised. The message names
+    the backend and its error."""
+
+
+class SimulationError(PnskitError, RuntimeError):
+    """A simulated plant could not go on (e.g. MuJoCo produced non-finite state, or
+    the plant is used before ``reset``)."""

@@ -24,6 +24,8 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
+from .errors import InputError
+
 __all__ = [
     "ManifoldTrace",
     "joint_limit_response",
@@ -57,12 +59,12 @@ def _finite_1d(x, name: str, n: int | None = None) -> np.ndarray:
     try:
         a = np.asarray(x, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a numeric 1-D array: {exc}") from None
+        raise InputError(f"{name} must be a numeric 1-D array: {exc}") from None
     if a.ndim != 1 or (n is not None and a.shape != (n,)):
         want = f"({n},)" if n is not None else "(N,)"
-        raise ValueError(f"{name} must have shape {want}, got {a.shape}")
+        raise InputError(f"{name} must have shape {want}, got {a.shape}")
     if not np.isfinite(a).all():
-        raise ValueError(f"{name} has non-finite entries (NaN or infinite) at {np.flatnonzero(~np.isfinite(a))[:8].tolist()}")
+        raise InputError(f"{name} has non-finite entries (NaN or infinite) at {np.flatnonzero(~np.isfinite(a))[:8].tolist()}")
     return a
 
 
@@ -87,9 +89,9 @@ def scaling_function(
         path: PNG to write.
     """
     if not (np.isfinite(zone) and zone > 0):
-        raise ValueError(f"zone must be a positive finite number, got {zone}")
+        raise InputError(f"zone must be a positive finite number, got {zone}")
     if not np.isfinite(limit):
-        raise ValueError(f"limit must be finite, got {limit}")
+        raise InputError(f"limit must be finite, got {limit}")
     if s is None:
         from .pns.joint_limits import quadratic_scaling
 
@@ -135,9 +137,9 @@ def joint_limit_response(t, q, qdot, qddot, zone: float, limit: float, *, joint:
     n = len(t)
     q, qdot, qddot = (_finite_1d(a, name, n) for a, name in ((q, "q"), (qdot, "qdot"), (qddot, "qddot")))
     if not (np.isfinite(zone) and zone > 0):
-        raise ValueError(f"zone must be a positive finite number, got {zone}")
+        raise InputError(f"zone must be a positive finite number, got {zone}")
     if not np.isfinite(limit):
-        raise ValueError(f"limit must be finite, got {limit}")
+        raise InputError(f"limit must be finite, got {limit}")
     upper = limit >= float(np.mean(q))
     z0, z1 = (limit - zone, limit) if upper else (limit, limit + zone)
     inside = (q > z0) if upper else (q < z1)
@@ -197,24 +199,24 @@ def singular_values_along(logs: Mapping[str, object], *, arm=None, frame: str | 
     from .validation import as_matrix
 
     if not logs:
-        raise ValueError("logs is empty")
+        raise InputError("logs is empty")
     series = {}
     for name, log in logs.items():
         t = _log_get(log, "t")
         if t is None:
-            raise ValueError(f"log {name!r} has no 't'")
+            raise InputError(f"log {name!r} has no 't'")
         t = _finite_1d(t, f"{name}.t")
         sv = _log_get(log, "singular_values")
         if sv is None:
             q = _log_get(log, "q")
             if q is None or arm is None:
-                raise ValueError(f"log {name!r} has no singular_values; give it q and pass arm=")
+                raise InputError(f"log {name!r} has no singular_values; give it q and pass arm=")
             Q = as_matrix(q, arm.nq, f"{name}.q")
             fid = arm.frame_id(frame or arm.end_frame)
             sv = np.array([np.linalg.svd(arm._jacobian_unchecked(qi, fid), compute_uv=False) for qi in Q])
         sv = np.asarray(sv, dtype=float)
         if sv.ndim != 2 or sv.shape[0] != len(t):
-            raise ValueError(f"{name}.singular_values must have shape ({len(t)}, k), got {sv.shape}")
+            raise InputError(f"{name}.singular_values must have shape ({len(t)}, k), got {sv.shape}")
         sv = as_matrix(sv, sv.shape[1], f"{name}.singular_values")
         series[name] = (t, np.sort(sv, axis=1)[:, ::-1])
     plt = _plt()
@@ -451,9 +453,9 @@ def sigma_map_values(arm, joint_x: str, joint_y: str, fixed_q, n: int = 121, x_r
     q0 = arm.check_q(fixed_q)
     ix, iy = arm.joint_index(joint_x), arm.joint_index(joint_y)
     if ix == iy:
-        raise ValueError("joint_x and joint_y must differ")
+        raise InputError("joint_x and joint_y must differ")
     if n < 2:
-        raise ValueError(f"n must be ≥ 2, got {n}")
+        raise InputError(f"n must be ≥ 2, got {n}")
     xs = np.linspace(*x_range, n)
     ys = np.linspace(*y_range, n)
     fid = arm.frame_id(frame or arm.end_frame)

@@ -17,6 +17,7 @@ from pathlib import Path
 import pinocchio as pin
 
 from .arm import Arm, load_arm
+from .errors import InputError
 
 __all__ = ["ROBOTS", "load_robot", "robot_end_frame"]
 
@@ -57,7 +58,7 @@ def load_robot(name: str, acceleration_limit=None) -> Arm:
         path = Path(name)
         if path.suffix.lower() == ".urdf":
             return load_arm(path, acceleration_limit=acceleration_limit)
-        raise ValueError(f"unknown robot {name!r}; known: {', '.join(ROBOTS)} (or a path to a .urdf file)")
+        raise InputError(f"unknown robot {name!r}; known: {', '.join(ROBOTS)} (or a path to a .urdf file)")
     erd_name, end, locked = ROBOTS[key]
     if erd_name is None:
         return load_arm(acceleration_limit=acceleration_limit)

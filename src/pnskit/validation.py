@@ -10,6 +10,8 @@ from typing import Sequence
 
 import numpy as np
 
+from .errors import InputError
+
 __all__ = ["as_vector", "as_configuration", "as_matrix"]
 
 
@@ -18,15 +20,15 @@ def as_vector(value, size: int, name: str, labels: Sequence[str] | None = None) 
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a numeric array of length {size}: {exc}") from None
+        raise InputError(f"{name} must be a numeric array of length {size}: {exc}") from None
     if arr.shape != (size,):
-        raise ValueError(f"{name} must have shape ({size},), got shape {arr.shape}")
+        raise InputError(f"{name} must have shape ({size},), got shape {arr.shape}")
     if not np.isfinite(arr).all():
         bad = np.flatnonzero(~np.isfinite(arr))
         where = ", ".join(
             f"{labels[i] if labels else i}={arr[i]}" for i in bad[:8]
         )
-        raise ValueError(f"{name} has non-finite entries (NaN or infinite): {where}")
+        raise InputError(f"{name} has non-finite entries (NaN or infinite): {where}")
     return arr
 
 
@@ -40,12 +42,12 @@ def as_matrix(value, ncols: int, name: str) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a numeric array of shape (N, {ncols}): {exc}") from None
+        raise InputError(f"{name} must be a numeric array of shape (N, {ncols}): {exc}") from None
     if arr.ndim != 2 or arr.shape[1] != ncols:
-        raise ValueError(f"{name} must have shape (N, {ncols}), got shape {arr.shape}")
+        raise InputError(f"{name} must have shape (N, {ncols}), got shape {arr.shape}")
     if not np.isfinite(arr).all():
         rows = np.flatnonzero(~np.isfinite(arr).all(axis=1))
-        raise ValueError(
+        raise InputError(
             f"{name} has non-finite entries (NaN or infinite) in {rows.size} row(s), first rows: {rows[:8].tolist()}"
         )
     return arr

@@ -41,6 +41,7 @@ import numpy as np
 import scipy.linalg.lapack as _lapack
 
 from ..arm import Arm
+from ..errors import InputError
 from ..validation import as_vector
 from .constraint import Constraint
 from .handling import _SVDWorkspace
@@ -62,7 +63,7 @@ class _Baseline:
         self.p = min(6, arm.nq)
         self.preferences = list(preferences)
         if not (math.isfinite(alpha)):
-            raise ValueError(f"alpha must be finite, got {alpha!r}")
+            raise InputError(f"alpha must be finite, got {alpha!r}")
         self.alpha = float(alpha)
         self._lwork = _SVDWorkspace.lwork(arm.nq, 6)
 
@@ -155,7 +156,7 @@ class DampedLeastSquares(_Baseline):
     ) -> None:
         super().__init__(arm, frame, preferences)
         if not (lambda_max > 0 and region > 0 and math.isfinite(lambda_max) and math.isfinite(region)):
-            raise ValueError("lambda_max and region must be positive and finite")
+            raise InputError("lambda_max and region must be positive and finite")
         self.lambda_max = float(lambda_max)
         self.region = float(region)
 

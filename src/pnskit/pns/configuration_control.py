@@ -24,6 +24,7 @@ from typing import Sequence
 import numpy as np
 
 from ..arm import Arm
+from ..errors import InputError
 from ..validation import as_vector
 
 __all__ = ["ConfigurationControl"]
@@ -61,13 +62,13 @@ class ConfigurationControl:
         )
         self.gain = as_vector(np.broadcast_to(np.asarray(gain, dtype=float), (nq,)), nq, "gain")
         if np.any(self.gain < 0):
-            raise ValueError("gain must be non-negative")
+            raise InputError("gain must be non-negative")
         vmax = 0.5 * arm.velocity_limit if max_velocity is None else np.broadcast_to(
             np.asarray(max_velocity, dtype=float), (nq,)
         )
         self.max_velocity = as_vector(vmax, nq, "max_velocity")
         if np.any(self.max_velocity < 0):
-            raise ValueError("max_velocity must be non-negative")
+            raise InputError("max_velocity must be non-negative")
         mask = np.ones(nq, dtype=bool)
         if joints is not None:
             mask[:] = False

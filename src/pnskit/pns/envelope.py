@@ -40,6 +40,7 @@ from typing import Sequence
 import numpy as np
 
 from ..arm import Arm
+from ..errors import InputError
 from ..validation import as_vector
 
 __all__ = ["Envelope", "EnvelopeBox"]
@@ -74,7 +75,7 @@ def _limit(value, default: np.ndarray, n: int, name: str, labels) -> np.ndarray 
     arr = np.array(default, dtype=float) if value is True else as_vector(value, n, name, labels)
     if value is not True and np.any(arr <= 0):
         bad = [labels[i] for i in np.flatnonzero(arr <= 0)]
-        raise ValueError(f"{name} must be positive; not for {bad}")
+        raise InputError(f"{name} must be positive; not for {bad}")
     arr = np.where(np.isfinite(arr) & (arr > 0), arr, np.inf)
     return arr
 
@@ -109,10 +110,10 @@ class Envelope:
             lo = np.array(lo, dtype=float)
             hi = np.array(hi, dtype=float)
             if lo.shape != (n,) or hi.shape != (n,) or np.any(np.isnan(lo)) or np.any(np.isnan(hi)):
-                raise ValueError(f"position limits must be two ({n},) arrays without NaN")
+                raise InputError(f"position limits must be two ({n},) arrays without NaN")
             if np.any(hi < lo):
                 bad = [labels[i] for i in np.flatnonzero(hi < lo)]
-                raise ValueError(f"upper position limit below the lower one for {bad}")
+                raise InputError(f"upper position limit below the lower one for {bad}")
             self.lower, self.upper = lo, hi
         unbounded = []
         for what, arr in (("speed", self.velocity), ("acceleration", self.acceleration)):

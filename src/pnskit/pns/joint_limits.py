@@ -49,6 +49,7 @@ from typing import Sequence
 import numpy as np
 
 from ..arm import Arm
+from ..errors import InputError
 from .constraint import ConstraintRows
 
 __all__ = ["JointLimits", "quadratic_scaling"]
@@ -92,20 +93,20 @@ class JointLimits:
     ) -> None:
         nq = arm.nq
         if dt is not None and not (np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+            raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
         self.dt = None if dt is None else float(dt)
         lo = np.array(arm.lower if lower is None else lower, dtype=float)
         hi = np.array(arm.upper if upper is None else upper, dtype=float)
         if lo.shape != (nq,) or hi.shape != (nq,):
-            raise ValueError(f"lower/upper must have shape ({nq},)")
+            raise InputError(f"lower/upper must have shape ({nq},)")
         if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
-            raise ValueError("joint limits must be finite")
+            raise InputError("joint limits must be finite")
         if np.any(hi <= lo):
             bad = [arm.joint_names[i] for i in np.flatnonzero(hi <= lo)]
-            raise ValueError(f"upper limit must exceed lower limit for joints {bad}")
+            raise InputError(f"upper limit must exceed lower limit for joints {bad}")
         w = np.broadcast_to(np.asarray(zone, dtype=float), (nq,)).copy()
         if not np.isfinite(w).all() or np.any(w <= 0):
-            raise ValueError(f"zone must be positive and finite, got {zone!r}")
+            raise InputError(f"zone must be positive and finite, got {zone!r}")
         w = np.minimum(w, 0.5 * (hi - lo))
         names = arm.joint_names if joints is None else tuple(joints)
         idx = np.array([arm.joint_index(j) for j in names], dtype=int)

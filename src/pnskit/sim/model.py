@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ModelError, URDFError
+from ..errors import InputError, ModelError, URDFError
 from ..validation import as_vector
 from .servo import ServoGains, effort_limits
 
@@ -67,12 +67,12 @@ def urdf_path(arm) -> Path:
         loaders = _example_robot_data().robots_loader
         loader = loaders.ROBOTS.get(name)
         if loader is None or not getattr(loader, "urdf_filename", None):
-            raise ValueError(f"example-robot-data has no URDF loader named {name!r}")
+            raise InputError(f"example-robot-data has no URDF loader named {name!r}")
         sub = str(Path(loader.path) / loader.urdf_subpath / loader.urdf_filename)
         return Path(loaders.getModelPath(sub)) / sub
     if source and Path(source).is_file():
         return Path(source)
-    raise ValueError(f"arm {getattr(arm, 'model', None) and arm.model.name!r} has no URDF file as its source "
+    raise InputError(f"arm {getattr(arm, 'model', None) and arm.model.name!r} has no URDF file as its source "
                      f"(source={source!r}); pass urdf=path/to/arm.urdf")
 
 
@@ -167,7 +167,7 @@ class SimModel:
     ) -> None:
         mujoco = _mujoco()
         if not (np.isfinite(timestep) and timestep > 0):
-            raise ValueError(f"timestep must be a positive number of seconds, got {timestep!r}")
+            raise InputError(f"timestep must be a positive number of seconds, got {timestep!r}")
         self.arm = arm
         names = tuple(arm.joint_names)
         self.joint_names = names
@@ -175,7 +175,7 @@ class SimModel:
         self.urdf = Path(urdf) if urdf is not None else urdf_path(arm)
         self.gains = gains if gains is not None else ServoGains.from_bandwidth(arm)
         if not isinstance(self.gains, ServoGains) or self.gains.nq != arm.nq:
-            raise ValueError(f"gains must be ServoGains for {arm.nq} joints, got {self.gains!r}")
+            raise InputError(f"gains must be ServoGains for {arm.nq} joints, got {self.gains!r}")
         self.effort_limit = effort_limits(arm, effort_limit)
         self.damping = (np.array(arm.model.damping, dtype=float) if damping is None
                         else as_vector(damping, arm.nq, "damping", names))
@@ -183,7 +183,7 @@ class SimModel:
                          else as_vector(armature, arm.nq, "armature", names))
         for label, v in (("damping", self.damping), ("armature", self.armature)):
             if (v < 0).any():
-                raise ValueError(f"{label} must be ≥ 0, got {v}")
+                raise InputError(f"{label} must be ≥ 0, got {v}")
         self.gravity = bool(gravity)
         self.gravity_compensation = bool(gravity_compensation)
         self.timestep = float(timestep)

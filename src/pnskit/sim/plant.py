@@ -20,15 +20,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import InputError, SimulationError
 from ..planner.plant import PlantState
 from ..validation import as_vector
 from .model import SimModel
 
 __all__ = ["MujocoPlant", "SimulationError"]
-
-
-class SimulationError(RuntimeError):
-    """The simulation diverged (non-finite or huge accelerations)."""
 
 
 class MujocoPlant:
@@ -52,7 +49,7 @@ class MujocoPlant:
 
     def __init__(self, arm, sim: SimModel | None = None, **kwargs) -> None:
         if sim is not None and (kwargs or sim.arm is not arm):
-            raise ValueError("pass either sim= (a SimModel of this arm) or SimModel keyword arguments, not both")
+            raise InputError("pass either sim= (a SimModel of this arm) or SimModel keyword arguments, not both")
         self.arm = arm
         self.sim = sim if sim is not None else SimModel(arm, **kwargs)
         self.model = self.sim.model
@@ -98,7 +95,7 @@ class MujocoPlant:
             SimulationError: the simulation diverged.
         """
         if not self._ready:
-            raise RuntimeError("call reset(q0) before step()")
+            raise SimulationError("call reset(q0) before step()")
         q_cmd = as_vector(q_cmd, self.nq, "q_cmd", self.arm.joint_names)
         qdot_cmd = as_vector(qdot_cmd, self.nq, "qdot_cmd", self.arm.joint_names)
         n = self.substeps(dt)
@@ -126,13 +123,13 @@ class MujocoPlant:
         try:
             dt = float(dt)
         except (TypeError, ValueError):
-            raise ValueError(f"dt must be a number of seconds, got {dt!r}") from None
+            raise InputError(f"dt must be a number of seconds, got {dt!r}") from None
         h = self.model.opt.timestep
         if not (np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+            raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
         n = int(round(dt / h))
         if n < 1 or abs(n * h - dt) > 1e-9:
-            raise ValueError(f"dt = {dt!r} s is not a whole multiple of the MuJoCo timestep {h!r} s "
+            raise InputError(f"dt = {dt!r} s is not a whole multiple of the MuJoCo timestep {h!r} s "
                              "(within 1e-9 s); choose the planner rate or SimModel(timestep=...) to match")
         return n
 

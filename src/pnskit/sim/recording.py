@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import InputError
 from ..planner.plant import PlantState
 from ..validation import as_matrix
 
@@ -67,7 +68,7 @@ class RecordingPlant:
 
     def _stack(self, name: str) -> np.ndarray:
         if not self._states:
-            raise ValueError("nothing recorded yet: run the plant (reset, then step)")
+            raise InputError("nothing recorded yet: run the plant (reset, then step)")
         return np.array([getattr(s, name) for s in self._states])
 
     @property
@@ -93,7 +94,7 @@ class RecordingPlant:
     @property
     def end_position(self) -> np.ndarray:
         if not self._end:
-            raise ValueError("nothing recorded yet: run the plant (reset, then step)")
+            raise InputError("nothing recorded yet: run the plant (reset, then step)")
         return np.array(self._end)
 
     def summary(self, plan_position=None, target_position=None) -> dict[str, float]:

@@ -43,6 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ..errors import InputError, ModelError
 from ..validation import as_vector
 
 __all__ = ["MODES", "ServoGains", "effort_limits"]
@@ -71,20 +72,20 @@ class ServoGains:
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
+            raise InputError(f"mode must be one of {MODES}, got {self.mode!r}")
         kp = np.asarray(self.kp, dtype=float)
         kv = np.asarray(self.kv, dtype=float)
         if kp.ndim != 1 or kv.shape != kp.shape:
-            raise ValueError(f"kp and kv must be vectors of one length, got shapes {kp.shape} and {kv.shape}")
+            raise InputError(f"kp and kv must be vectors of one length, got shapes {kp.shape} and {kv.shape}")
         for name, k in (("kp", kp), ("kv", kv)):
             if not np.isfinite(k).all() or (k < 0).any():
-                raise ValueError(f"{name} must be finite and ≥ 0, got {k}")
+                raise InputError(f"{name} must be finite and ≥ 0, got {k}")
         if self.mode == "velocity" and (kp != 0).any():
-            raise ValueError("a velocity servo has kp = 0")
+            raise InputError("a velocity servo has kp = 0")
         if not (kv > 0).all():
-            raise ValueError(f"kv must be > 0 for every joint (the servo needs damping), got {kv}")
+            raise InputError(f"kv must be > 0 for every joint (the servo needs damping), got {kv}")
         if self.mode == "position" and not (kp > 0).all():
-            raise ValueError(f"kp must be > 0 for every joint of a position servo, got {kp}")
+            raise InputError(f"kp must be > 0 for every joint of a position servo, got {kp}")
         object.__setattr__(self, "kp", kp)
         object.__setattr__(self, "kv", kv)
 
@@ -108,11 +109,11 @@ class ServoGains:
         and ``samples`` seeded uniform configurations within the joint limits.
         """
         if not (np.isfinite(bandwidth) and bandwidth > 0):
-            raise ValueError(f"bandwidth must be a positive number of Hz, got {bandwidth!r}")
+            raise InputError(f"bandwidth must be a positive number of Hz, got {bandwidth!r}")
         if not (np.isfinite(damping_ratio) and damping_ratio > 0):
-            raise ValueError(f"damping_ratio must be a positive number, got {damping_ratio!r}")
+            raise InputError(f"damping_ratio must be a positive number, got {damping_ratio!r}")
         if mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+            raise InputError(f"mode must be one of {MODES}, got {mode!r}")
         m_bar = max_inertia_diagonal(arm, samples=samples, seed=seed)
         w = 2.0 * np.pi * float(bandwidth)
         if mode == "position":
@@ -139,7 +140,7 @@ def max_inertia_diagonal(arm, samples: int = 64, seed: int = 0) -> np.ndarray:
     configurations within the limits (plus the model's armature, which CRBA includes).
     """
     if int(samples) != samples or samples < 0:
-        raise ValueError(f"samples must be an integer ≥ 0, got {samples!r}")
+        raise InputError(f"samples must be an integer ≥ 0, got {samples!r}")
     data = arm.model.createData()
     Q = np.vstack([arm.neutral()[None, :], arm.random_configuration(seed, n=int(samples))])
     diag = np.zeros(arm.nq)
@@ -147,7 +148,7 @@ def max_inertia_diagonal(arm, samples: int = 64, seed: int = 0) -> np.ndarray:
         diag = np.maximum(diag, np.diag(pin.crba(arm.model, data, q)))
     if not (diag > 0).all():
         bad = [arm.joint_names[i] for i in np.flatnonzero(diag <= 0)]
-        raise ValueError(f"joints {bad} drive no inertia (massless links?); give ServoGains explicitly")
+        raise ModelError(f"joints {bad} drive no inertia (massless links?); give ServoGains explicitly")
     return diag
 
 
@@ -169,6 +170,6 @@ def effort_limits(arm, effort_limit=None) -> np.ndarray:
         name = "effort_limit"
     bad = [arm.joint_names[i] for i in np.flatnonzero(~(np.isfinite(tau) & (tau > 0)))]
     if bad:
-        raise ValueError(f"{name} must be positive and finite for every joint; not for {', '.join(bad)} "
+        raise InputError(f"{name} must be positive and finite for every joint; not for {', '.join(bad)} "
                          f"(values {tau.tolist()}); pass effort_limit=[...]")
     return tau

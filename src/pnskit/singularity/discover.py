@@ -37,6 +37,7 @@ from typing import Sequence
 import numpy as np
 
 from ..arm import Arm
+from ..errors import InputError
 from .batch import _check, batch_jacobians
 from .manifolds import wrap_angle
 
@@ -462,7 +463,7 @@ def discover(
     _check(arm, np.zeros((1, arm.nq)), frame)
     if configurations is None:
         if starts < 1:
-            raise ValueError(f"starts must be ≥ 1, got {starts}")
+            raise InputError(f"starts must be ≥ 1, got {starts}")
         from .search import run_search, search_starts
 
         if robot is not None and (workers > 1 or scheduler is not None):

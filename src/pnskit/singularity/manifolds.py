@@ -31,6 +31,8 @@ from typing import Sequence
 
 import numpy as np
 
+from ..errors import InputError, UnknownJointError
+
 __all__ = ["Condition", "Branch", "Manifold", "wrap_angle", "ZERO_OR_PI", "PLUS_MINUS_HALF_PI"]
 
 ZERO_OR_PI = (0.0, math.pi)
@@ -143,11 +145,11 @@ class Manifold:
             for k, cond in enumerate(conditions):
                 for j, c in cond.coeffs:
                     if j not in index:
-                        raise ValueError(f"manifold {name}: unknown joint {j!r}")
+                        raise UnknownJointError(j, self.joint_names, f"in manifold {name}")
                     mat[k, index[j]] = c
             gram = mat @ mat.T
             if not np.allclose(gram, np.diag(np.diag(gram))):
-                raise ValueError(f"manifold {name}: conditions of a branch must be orthogonal")
+                raise InputError(f"manifold {name}: conditions of a branch must be orthogonal")
             branches.append(Branch(conditions, mat, np.array([c.value for c in conditions])))
         self.branches: tuple[Branch, ...] = tuple(branches)
         # All branches stacked, for one matrix product per call (branches of a

@@ -47,6 +47,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ..arm import Arm
+from ..errors import InputError, UnknownJointError
 from .discover import _circle_clusters, _circular_mean, analyse_members
 from .manifolds import wrap_angle
 from .singular_map import FOOT_RATIO, MapFamily, SingularMap, _Kin, default_cache_dir, model_fingerprint, reduce_arm
@@ -73,7 +74,7 @@ def task_joints(arm: Arm, frame: str, locked_joints: Sequence[str] | None = None
         locked = tuple(locked_joints)
         for j in locked:
             if j not in arm.joint_names:
-                raise ValueError(f"locked_joints: unknown joint {j!r}; joints: {', '.join(arm.joint_names)}")
+                raise UnknownJointError(j, arm.joint_names, "in locked_joints")
         return locked, [f"locked by request: {', '.join(locked)}"] if locked else []
     from .batch import batch_jacobians
 
@@ -476,11 +477,11 @@ def map_arm(
     frame = frame or arm.end_frame
     arm.frame_id(frame)
     if int(starts) < 5:
-        raise ValueError(f"starts must be ≥ 5 (every fifth start is held out), got {starts}")
+        raise InputError(f"starts must be ≥ 5 (every fifth start is held out), got {starts}")
     if not 0.0 < target_coverage <= 1.0:
-        raise ValueError(f"target_coverage must be in (0, 1], got {target_coverage}")
+        raise InputError(f"target_coverage must be in (0, 1], got {target_coverage}")
     if max_rounds < 1:
-        raise ValueError(f"max_rounds must be ≥ 1, got {max_rounds}")
+        raise InputError(f"max_rounds must be ≥ 1, got {max_rounds}")
     say: Callable[[str], None]
     if callable(progress):
         say = progress
@@ -500,7 +501,7 @@ def map_arm(
     kin = _Kin(mapped, frame, keep, arm.nq)
     spec = spec_plain = _robot_spec(arm, robot)
     if (scheduler is not None or workers > 1) and spec is None:
-        raise ValueError("a scheduler or workers > 1 need robot= (a load_robot name or URDF path) to rebuild the arm")
+        raise InputError("a scheduler or workers > 1 need robot= (a load_robot name or URDF path) to rebuild the arm")
     if spec is not None and locked:
         spec = f"{spec}#lock=" + ",".join(f"{j}:{v!r}" for j, v in zip(locked, lock_values))
     train, held = [], []

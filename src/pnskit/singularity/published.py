@@ -16,6 +16,7 @@ import math
 import numpy as np
 
 from ..arm import Arm
+from ..errors import ModelError
 from .manifolds import PLUS_MINUS_HALF_PI, ZERO_OR_PI, Condition, Manifold
 
 __all__ = ["published_manifolds", "arm_lengths"]
@@ -49,7 +50,7 @@ def published_manifolds(arm: Arm) -> tuple[Manifold, ...]:
     """Build L1–L4, A1–A6 of Table 1 for an arm with the RTR⁶ joint names."""
     missing = {"SH", "UA", "EL", "LA", "WT"} - set(arm.joint_names)
     if missing:
-        raise ValueError(f"Table 1 needs the RTR6 joints; this arm lacks {sorted(missing)}")
+        raise ModelError(f"Table 1 needs the RTR6 joints; this arm lacks {sorted(missing)}")
     d = arm_lengths(arm)
     alpha = math.atan(abs(d["d3"] / d["d4"]))  # Fig. 9: EL = ∓atan|d3/d4| for UA = ±π/2
     names, rng = arm.joint_names, _free_range(arm)

@@ -28,6 +28,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from ..arm import Arm
+from ..errors import InputError
 from .batch import _check, batch_jacobians
 from .manifolds import wrap_angle
 
@@ -215,9 +216,9 @@ def run_search(
     ``first … first + starts − 1``), so a search can be continued.
     """
     if starts < 1:
-        raise ValueError(f"starts must be ≥ 1, got {starts}")
+        raise InputError(f"starts must be ≥ 1, got {starts}")
     if workers < 1:
-        raise ValueError(f"workers must be ≥ 1, got {workers}")
+        raise InputError(f"workers must be ≥ 1, got {workers}")
     from ..robots import robot_end_frame
 
     frame = frame or robot_end_frame(robot.partition("#lock=")[0])
@@ -239,7 +240,8 @@ def run_search(
             progress(done, starts)
 
     if scheduler is not None:
-        from distributed import Client, as_completed as dask_completed
+        from distributed import Client
+        from distributed import as_completed as dask_completed
 
         client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
         try:

@@ -57,13 +57,13 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 import numpy as np
+from scipy.linalg.lapack import dgesdd as _dgesdd
 
 from ..arm import Arm
+from ..errors import InputError
 from .discover import angle_text
 from .manifolds import wrap_angle
 from .rank_condition import bilinear_dJ
-
-from scipy.linalg.lapack import dgesdd as _dgesdd
 
 __all__ = [
     "MapFamily",
@@ -746,17 +746,17 @@ class SingularMap:
         path = Path(path)
         data = json.loads(path.read_text())
         if data.get("format") != MAP_FORMAT:
-            raise ValueError(f"{path} is not a {MAP_FORMAT} file (format={data.get('format')!r})")
+            raise InputError(f"{path} is not a {MAP_FORMAT} file (format={data.get('format')!r})")
         if data.get("version") != MAP_VERSION:
-            raise ValueError(f"{path}: map version {data.get('version')!r} is not supported (this pnskit reads {MAP_VERSION})")
+            raise InputError(f"{path}: map version {data.get('version')!r} is not supported (this pnskit reads {MAP_VERSION})")
         if arm is None:
             if not data.get("robot"):
-                raise ValueError(f"{path} names no robot; pass arm=")
+                raise InputError(f"{path} names no robot; pass arm=")
             from ..robots import load_robot
 
             arm = load_robot(data["robot"])
         if model_fingerprint(arm) != data["fingerprint"]:
-            raise ValueError(f"{path} was made for another model ({data['model']!r}, fingerprint "
+            raise InputError(f"{path} was made for another model ({data['model']!r}, fingerprint "
                              f"{data['fingerprint'][:12]}), not {arm.model.name!r} ({model_fingerprint(arm)[:12]})")
         mapped, keep = reduce_arm(arm, data["locked_joints"], data["lock_values"], data["frame"])
         kin = _Kin(mapped, data["frame"], keep, arm.nq)

@@ -23,6 +23,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ..errors import InputError
 from ..validation import as_vector
 from .ellipsoid import ellipsoid_transform, translational_ellipsoid
 from .nearness import colour_hex, manifold_distance, nearness_colours
@@ -98,11 +99,11 @@ class ArmViewer:
 
         for name, value in (("ellipsoid_scale", ellipsoid_scale), ("distance_scale", distance_scale)):
             if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+                raise InputError(f"{name} must be a positive finite number, got {value!r}")
         self.arm = arm
         if visual_model is None:
             if not arm.source:
-                raise ValueError("this arm has no URDF source; pass visual_model=pinocchio.GeometryModel")
+                raise InputError("this arm has no URDF source; pass visual_model=pinocchio.GeometryModel")
             visual_model = pin.buildGeomFromUrdf(arm.model, arm.source, pin.GeometryType.VISUAL)
         self.visual_model = visual_model
         self.ellipsoid_scale = float(ellipsoid_scale)
@@ -226,13 +227,13 @@ class ArmViewer:
 
         P = as_matrix(points, 3, "points")
         if len(P) < 2:
-            raise ValueError("a path needs at least 2 points")
+            raise InputError("a path needs at least 2 points")
         if colours is None:
             rgb = np.array([(colour >> 16) & 255, (colour >> 8) & 255, colour & 255]) / 255.0
             colours = np.tile(rgb, (len(P), 1))
         C = as_matrix(colours, 3, "colours")
         if len(C) != len(P):
-            raise ValueError(f"colours must have one row per point ({len(P)}), got {len(C)}")
+            raise InputError(f"colours must have one row per point ({len(P)}), got {len(C)}")
         node = self.root[name]
         node["line"].set_object(mg.Line(mg.PointsGeometry(P.T.astype(np.float32)),
                                         mg.LineBasicMaterial(color=colour)))
@@ -283,14 +284,14 @@ class ArmViewer:
 
         traj = as_trajectory(t, q, nq=self.arm.nq, distance=distance, singular_values=singular_values)
         if max_frames < 1:
-            raise ValueError(f"max_frames must be ≥ 1, got {max_frames}")
+            raise InputError(f"max_frames must be ≥ 1, got {max_frames}")
         ghost_traj = None
         if ghost is not None:
             ghost_traj = (as_trajectory(*ghost, nq=self.arm.nq) if isinstance(ghost, tuple)
                           else as_trajectory(ghost, nq=self.arm.nq))
             ghost_colour = as_vector(ghost_colour, 4, "ghost_colour")
             if ((ghost_colour < 0) | (ghost_colour > 1)).any():
-                raise ValueError(f"ghost_colour must be RGBA in [0, 1], got {ghost_colour.tolist()}")
+                raise InputError(f"ghost_colour must be RGBA in [0, 1], got {ghost_colour.tolist()}")
         N = len(traj)
         idx = np.unique(np.linspace(0, N - 1, min(N, max_frames)).round().astype(int))
         dist = traj.distance if traj.distance is not None else self._default_distance(traj.q)
@@ -381,9 +382,9 @@ class ArmViewer:
 
         entries = singular_gallery() if entries is None else list(entries)
         if not entries:
-            raise ValueError("the gallery has no entries")
+            raise InputError("the gallery has no entries")
         if columns < 1:
-            raise ValueError(f"columns must be ≥ 1, got {columns}")
+            raise InputError(f"columns must be ≥ 1, got {columns}")
         for name in ("arm", "marker", "ellipsoid", "path", "ghost", "ghost_path"):
             self.show(name, False)
         gal = self.root["gallery"]

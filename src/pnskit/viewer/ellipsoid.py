@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import InputError
+
 __all__ = ["Ellipsoid", "translational_ellipsoid", "ellipsoid_transform"]
 
 
@@ -46,9 +48,9 @@ def translational_ellipsoid(jacobian: np.ndarray, centre: np.ndarray) -> Ellipso
     """
     J = np.asarray(jacobian, dtype=float)
     if J.ndim != 2 or J.shape[0] < 3:
-        raise ValueError(f"jacobian must have shape (6, nq) or (3, nq), got {J.shape}")
+        raise InputError(f"jacobian must have shape (6, nq) or (3, nq), got {J.shape}")
     if not np.isfinite(J).all():
-        raise ValueError("jacobian has non-finite entries (NaN or infinite)")
+        raise InputError("jacobian has non-finite entries (NaN or infinite)")
     Jv = J[:3]
     lam, U = np.linalg.eigh(Jv @ Jv.T)  # ascending
     lam, U = lam[::-1], U[:, ::-1]

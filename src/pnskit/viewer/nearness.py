@@ -18,6 +18,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ..errors import InputError
 from ..validation import as_matrix
 
 __all__ = ["default_manifolds", "manifold_distance", "sigma_ratio", "nearness_colours", "colour_hex"]
@@ -41,7 +42,7 @@ def manifold_distance(Q, manifolds: Sequence | None = None) -> tuple[np.ndarray,
 
     manifolds = default_manifolds() if manifolds is None else tuple(manifolds)
     if not manifolds:
-        raise ValueError("manifolds is empty")
+        raise InputError("manifolds is empty")
     nq = len(manifolds[0].joint_names)
     Q = as_matrix(np.atleast_2d(np.asarray(Q, dtype=float)), nq, "Q")
     names, d, _ = SingularityDistance(manifolds).nearest_batch(Q)
@@ -81,11 +82,11 @@ def nearness_colours(values, scale: float) -> np.ndarray:
     """
     v = np.asarray(values, dtype=float)
     if v.ndim != 1:
-        raise ValueError(f"nearness values must be a 1-D array, got shape {v.shape}")
+        raise InputError(f"nearness values must be a 1-D array, got shape {v.shape}")
     if not np.isfinite(v).all():
-        raise ValueError(f"nearness values have non-finite entries at {np.flatnonzero(~np.isfinite(v))[:8].tolist()}")
+        raise InputError(f"nearness values have non-finite entries at {np.flatnonzero(~np.isfinite(v))[:8].tolist()}")
     if not (np.isfinite(scale) and scale > 0):
-        raise ValueError(f"scale must be a positive finite number, got {scale}")
+        raise InputError(f"scale must be a positive finite number, got {scale}")
     x = np.clip(v / scale, 0.0, 1.0)[:, None]
     low = _RED + (_AMBER - _RED) * np.clip(2 * x, 0, 1)
     high = _AMBER + (_GREEN - _AMBER) * np.clip(2 * x - 1, 0, 1)

@@ -26,6 +26,8 @@ from pathlib import Path
 import umsgpack
 from meshcat.servers.tree import SceneTree, find_node, walk
 
+from ..errors import InputError
+
 __all__ = ["OfflineWindow", "scene_commands", "standalone_html", "meshcat_viewer_js", "html_from_static"]
 
 _MESHCAT_COMMANDS = {"set_object", "set_transform", "set_property", "set_animation", "delete"}
@@ -143,7 +145,7 @@ def standalone_html(commands: list[bytes], title: str = "pnskit", js: str | None
     """
     js = meshcat_viewer_js() if js is None else js
     if "</script" in js.lower():
-        raise ValueError("viewer JavaScript contains '</script' and cannot be inlined")
+        raise InputError("viewer JavaScript contains '</script' and cannot be inlined")
     encoded = ",\n".join(f'"{base64.b64encode(c).decode("ascii")}"' for c in commands)
     safe_title = title.replace("&", "&amp;").replace("<", "&lt;")
     title_js = json.dumps(title).replace("</", "<\\/")

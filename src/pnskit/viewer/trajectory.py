@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import InputError
 from ..validation import as_matrix
 
 __all__ = ["Trajectory", "as_trajectory"]
@@ -61,7 +62,7 @@ def as_trajectory(t, q=None, nq: int | None = None, distance=None, singular_valu
         log = t
         t, q = _get(log, "t"), _get(log, "q")
         if t is None or q is None:
-            raise ValueError("replay needs (t, q) arrays or an object with attributes t and q")
+            raise InputError("replay needs (t, q) arrays or an object with attributes t and q")
         if distance is None:
             distance = _get(log, "distance")
             # a log of an arm without an analytic map carries NaN distances: not an error, just absent
@@ -74,22 +75,22 @@ def as_trajectory(t, q=None, nq: int | None = None, distance=None, singular_valu
     q = as_matrix(q, nq, "q")
     t = np.asarray(t, dtype=float)
     if t.shape != (len(q),):
-        raise ValueError(f"t must have shape ({len(q)},) to match q, got {t.shape}")
+        raise InputError(f"t must have shape ({len(q)},) to match q, got {t.shape}")
     if not np.isfinite(t).all():
-        raise ValueError("t has non-finite entries (NaN or infinite)")
+        raise InputError("t has non-finite entries (NaN or infinite)")
     if len(t) == 0:
-        raise ValueError("the trajectory has no samples")
+        raise InputError("the trajectory has no samples")
     if np.any(np.diff(t) <= 0):
-        raise ValueError("t must be strictly increasing")
+        raise InputError("t must be strictly increasing")
     if distance is not None:
         distance = np.asarray(distance, dtype=float)
         if distance.shape != (len(q),):
-            raise ValueError(f"distance must have shape ({len(q)},), got {distance.shape}")
+            raise InputError(f"distance must have shape ({len(q)},), got {distance.shape}")
         if not np.isfinite(distance).all():
-            raise ValueError("distance has non-finite entries (NaN or infinite)")
+            raise InputError("distance has non-finite entries (NaN or infinite)")
     if singular_values is not None:
         sv = np.asarray(singular_values, dtype=float)
         if sv.ndim != 2 or sv.shape[0] != len(q):
-            raise ValueError(f"singular_values must have shape ({len(q)}, k), got {sv.shape}")
+            raise InputError(f"singular_values must have shape ({len(q)}, k), got {sv.shape}")
         singular_values = as_matrix(sv, sv.shape[1], "singular_values")
     return Trajectory(t, q, distance, singular_values)
