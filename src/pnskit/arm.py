@@ -19,19 +19,32 @@ Units: metres, radians, seconds. Joint vectors are in the model's joint order
 
 from __future__ import annotations
 
+import os
+import sys
+import tempfile
+import warnings
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
-from .errors import InputError, ModelError, UnknownFrameError, UnknownJointError, URDFError
+from .errors import (
+    InputError,
+    ModelError,
+    UnknownFrameError,
+    UnknownJointError,
+    URDFError,
+    URDFNotFoundError,
+    URDFWarning,
+)
 from .validation import as_configuration, as_vector
 
-__all__ = ["Arm", "Decomposition", "load_arm", "default_urdf_path"]
+__all__ = ["Arm", "Decomposition", "load_arm", "check_urdf", "default_urdf_path"]
 
 #: Joint names of the paper's RTR⁶ arm, in chain order (Fig. 1).
 RTR6_JOINTS = ("TR", "TL", "SH", "UA", "EL", "LA", "WT", "WP")
@@ -156,7 +169,7 @@ class Arm:
 
     # ------------------------------------------------------------------ build
     @classmethod
-    def from_model(cls, model: pin.Model, **kwargs) -> "Arm":
+    def from_model(cls, model: pin.Model, **kwargs) -> Arm:
         """Wrap an existing Pinocchio model (e.g. from example-robot-data)."""
         return cls(model, **kwargs)
 
@@ -267,18 +280,36 @@ def load_arm(
             the spec's column (:data:`RTR6_ACCELERATION_LIMIT`), for any other
             :data:`DEFAULT_ACCELERATION_FACTOR` × the URDF's velocity limits.
 
+    A broken file gives one :class:`URDFError` naming the file and the problem, and
+    nothing on stderr: urdfdom (the C++ parser under Pinocchio) writes its errors to
+    the process's stderr, which is captured while it parses; when it fails,
+    :func:`check_urdf` (yourdfpy) names the problem, else urdfdom's own words are
+    quoted in the message. A file that parses costs no yourdfpy import (0.6 s); what
+    urdfdom says about a file it still accepts (e.g. an ``<inertial>`` without mass)
+    becomes a :class:`URDFWarning`.
+
     Raises:
-        FileNotFoundError: the file does not exist (the message names it).
-        URDFError: the file is not a valid URDF (the message names it).
+        URDFNotFoundError: the file does not exist (a ``FileNotFoundError``; the message names it).
+        URDFError: the file is not a valid URDF (the message names it and the problem).
         ModelError: the model is not a serial chain of 1-DOF joints.
+        UnknownJointError: a name in ``locked_joints`` is not a joint of the model.
     """
     path = default_urdf_path() if urdf_path is None else Path(urdf_path)
     if not path.is_file():
-        raise FileNotFoundError(f"URDF file not found: {path}")
-    try:
-        model = pin.buildModelFromUrdf(str(path))
-    except Exception as exc:  # Pinocchio raises ValueError/RuntimeError from C++
-        raise URDFError(f"could not parse URDF {path}: {exc}") from exc
+        raise URDFNotFoundError(f"URDF file not found: {path}")
+    failure: Exception | None = None
+    with _captured_stderr() as urdfdom:
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except Exception as exc:  # Pinocchio raises ValueError/RuntimeError from C++
+            failure = exc
+    if failure is not None:
+        check_urdf(path)  # names the problem (URDFError) where yourdfpy sees it
+        detail = _urdfdom_messages(urdfdom.text) or str(failure)
+        raise URDFError(f"could not parse URDF {path}: {detail}") from failure
+    if urdfdom.text.strip():  # complaints about a file urdfdom still accepted
+        warnings.warn(f"URDF {path}: urdfdom reported (the model was built regardless): "
+                      f"{_urdfdom_messages(urdfdom.text)}", URDFWarning, stacklevel=2)
     if model.njoints <= 1:
         raise URDFError(f"URDF {path} defines no movable joint")
     if locked_joints:
@@ -292,6 +323,182 @@ def load_arm(
         acceleration_limit = RTR6_ACCELERATION_LIMIT
     return Arm(model, source=str(path), wrist_centre=wrist_centre, end_frame=end_frame,
                acceleration_limit=acceleration_limit)
+
+
+# ------------------------------------------------------------- URDF check
+#: Joint types of the URDF specification (urdfdom rejects any other).
+URDF_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
+
+
+def check_urdf(path: str | Path) -> None:
+    """Check that ``path`` holds a URDF that Pinocchio's parser (urdfdom) accepts.
+
+    Checks, in order, each failure raising :class:`URDFError` naming the file and the
+    problem: the file exists (:class:`URDFNotFoundError`); it is well-formed XML (with
+    the line and column of the first error); its root is a named ``<robot>``; link and
+    joint names are unique; every joint has a known type and a parent and child link
+    that exist; revolute and prismatic joints have a ``<limit>`` with ``effort`` and
+    ``velocity``; every number parses; the links form one tree (one root link, no link
+    with two parent joints, no cycle). Meshes are neither resolved nor loaded.
+
+    A valid URDF need not be a serial chain; that is :class:`Arm`'s check
+    (:class:`ModelError`), since ``load_arm(..., locked_joints=...)`` can make it one.
+    """
+    from lxml import etree  # yourdfpy's XML library, imported only here (load time)
+
+    path = Path(path)
+    if not path.is_file():
+        raise URDFNotFoundError(f"URDF file not found: {path}")
+    try:
+        root = etree.parse(str(path), parser=etree.XMLParser(remove_blank_text=True)).getroot()
+    except etree.XMLSyntaxError as exc:
+        raise URDFError(f"URDF {path} is not well-formed XML: {exc.msg}") from None
+    except OSError as exc:
+        raise URDFError(f"URDF {path} cannot be read: {exc}") from None
+    if root.tag != "robot":
+        raise URDFError(f"URDF {path}: the root element is <{root.tag}>, not <robot>")
+    if not root.get("name"):
+        raise URDFError(f"URDF {path}: the <robot> element has no name attribute")
+    robot = _parse_with_yourdfpy(path, root)
+    problems = _tree_problems(robot)
+    if problems:
+        raise URDFError(f"URDF {path} is not valid: " + "; ".join(problems))
+
+
+def _parse_with_yourdfpy(path: Path, root) -> object:
+    """yourdfpy's model of the already parsed XML (no scene graph, no meshes)."""
+    import io
+
+    import yourdfpy
+    from lxml import etree
+
+    try:
+        urdf = yourdfpy.URDF.load(
+            io.BytesIO(etree.tostring(root)),
+            build_scene_graph=False, load_meshes=False,
+            build_collision_scene_graph=False, load_collision_meshes=False,
+        )
+    except Exception as exc:  # yourdfpy reads untrusted text: any error is the file's
+        # yourdfpy converts every number as it reads: locate the element it stopped at.
+        where = _first_bad_number(root) or "yourdfpy cannot read it"
+        raise URDFError(f"URDF {path}: {where}: {type(exc).__name__}: {exc}") from None
+    return urdf.robot
+
+
+def _first_bad_number(root) -> str:
+    """``"<tag> of <joint|link> NAME"`` for the first numeric attribute that does not parse."""
+    numeric = {"xyz", "rpy", "lower", "upper", "effort", "velocity", "value", "damping",
+               "friction", "radius", "length", "size", "scale", "multiplier", "offset",
+               "ixx", "ixy", "ixz", "iyy", "iyz", "izz", "rising", "falling",
+               "soft_lower_limit", "soft_upper_limit", "k_position", "k_velocity"}
+    for owner in root:
+        if owner.tag not in ("joint", "link"):
+            continue
+        for element in owner.iter():
+            for key, text in element.attrib.items():
+                if key not in numeric:
+                    continue
+                try:
+                    [float(x) for x in text.split()]
+                except ValueError:
+                    return f"<{element.tag} {key}={text!r}> of {owner.tag} {owner.get('name')!r}"
+    return ""
+
+
+def _tree_problems(robot) -> list[str]:
+    """What urdfdom would reject in the links and joints of a yourdfpy ``Robot``."""
+    problems = _name_problems(robot)
+    links = {link.name for link in robot.links}
+    parent_of: dict[str, str] = {}  # link -> the joint whose child it is
+    for j in robot.joints:
+        problems += _joint_problems(j, links)
+        if j.child in links:
+            if j.child in parent_of:
+                problems.append(f"link {j.child!r} is the child of two joints ({parent_of[j.child]!r}, {j.name!r})")
+            else:
+                parent_of[j.child] = j.name
+    return problems or _topology_problems(robot, parent_of)
+
+
+def _name_problems(robot) -> list[str]:
+    problems = []
+    if not robot.links:
+        problems.append("no <link>")
+    for kind, names in (("link", [lk.name for lk in robot.links]), ("joint", [j.name for j in robot.joints])):
+        if any(not n for n in names):
+            problems.append(f"a <{kind}> has no name")
+        dup = sorted({n for n in names if n and names.count(n) > 1})
+        if dup:
+            problems.append(f"{kind} names used more than once: {', '.join(dup)}")
+    return problems
+
+
+def _joint_problems(j, links: set[str]) -> list[str]:
+    problems = []
+    if j.type not in URDF_JOINT_TYPES:
+        problems.append(f"joint {j.name!r} has type {j.type!r}, not one of {', '.join(URDF_JOINT_TYPES)}")
+    for role, link in (("parent", j.parent), ("child", j.child)):
+        if not link:
+            problems.append(f"joint {j.name!r} has no <{role} link=...>")
+        elif link not in links:
+            problems.append(f"joint {j.name!r}: {role} link {link!r} is not defined")
+    if j.type in ("revolute", "prismatic"):
+        if j.limit is None:
+            problems.append(f"{j.type} joint {j.name!r} has no <limit>")
+        else:
+            missing = [a for a in ("effort", "velocity") if getattr(j.limit, a) is None]
+            if missing:
+                problems.append(f"the <limit> of joint {j.name!r} lacks {' and '.join(missing)}")
+    return problems
+
+
+def _topology_problems(robot, parent_of: dict[str, str]) -> list[str]:
+    """One root link, and every link reaches it through its parents (no cycle)."""
+    links = [lk.name for lk in robot.links]
+    roots = [n for n in links if n not in parent_of]
+    if len(roots) != 1:
+        return [f"{len(roots)} root links ({', '.join(roots)}); a URDF is one tree with one root"
+                if roots else "no root link: the joints form a cycle"]
+    parent_link = {j.child: j.parent for j in robot.joints}
+    for link in links:
+        seen = {link}
+        while link in parent_link:
+            link = parent_link[link]
+            if link in seen:
+                return [f"the joints form a cycle through link {link!r}"]
+            seen.add(link)
+    return []
+
+
+class _Captured:
+    """What was written to file descriptor 2 inside :func:`_captured_stderr` (``text``)."""
+
+    text = ""
+
+
+@contextmanager
+def _captured_stderr() -> Iterator[_Captured]:
+    """Redirect the process's stderr (file descriptor 2, where C++ code writes) to a
+    temporary file for the block; the text is in the yielded object's ``text`` after it."""
+    captured = _Captured()
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield captured
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            captured.text = tmp.read().decode("utf-8", "replace")
+
+
+def _urdfdom_messages(text: str) -> str:
+    """urdfdom's error lines without their C++ source locations, joined by ``; ``."""
+    lines = [ln.strip() for ln in text.splitlines()]
+    keep = [ln.removeprefix("Error:").strip() for ln in lines if ln and not ln.startswith("at line ")]
+    return "; ".join(keep)
 
 
 # ----------------------------------------------------------------- helpers

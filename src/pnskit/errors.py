@@ -17,6 +17,8 @@ caught before the family existed, so ``except ValueError`` keeps working)::
     ├── SolverError                     (RuntimeError) a numerical backend failed
     └── SimulationError                 (RuntimeError) a simulated plant failed
 
+    URDFWarning                         (UserWarning)  urdfdom complained, model built
+
 Catch :class:`PnskitError` for "anything pnskit refused or could not do".
 Mid-trajectory problems (infeasible rows, a singular pose) are *reported* in the
 step results, not raised; these classes are for calls that cannot go on.
@@ -37,6 +39,7 @@ __all__ = [
     "ModelError",
     "SolverError",
     "SimulationError",
+    "URDFWarning",
 ]
 
 
@@ -128,3 +131,9 @@ class SolverError(PnskitError, RuntimeError):
 class SimulationError(PnskitError, RuntimeError):
     """A simulated plant could not go on (e.g. MuJoCo produced non-finite state, or
     the plant is used before ``reset``)."""
+
+
+class URDFWarning(UserWarning):
+    """urdfdom (Pinocchio's URDF parser) complained about elements of a file it still
+    turned into a model, e.g. an ``<inertial>`` without ``<mass>`` or a ``<box>``
+    without ``size``; the message names the file and quotes urdfdom."""
