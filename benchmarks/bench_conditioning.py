@@ -55,8 +55,8 @@ def main() -> None:
         r = np.array(ratios)
         raw[fam.name] = r.tolist()
         rows.append((fam.name, len(r), r.min(), np.percentile(r, 1), np.median(r)))
-        print(f"{fam.name:4s} n={len(r):3d}  min {r.min():.2e}  p1 {np.percentile(r, 1):.2e}  median {np.median(r):.2e}",
-              flush=True)
+        print(f"{fam.name:4s} n={len(r):3d}  min {r.min():.2e}  p1 {np.percentile(r, 1):.2e}  "
+              f"median {np.median(r):.2e}", flush=True)
     md = [f"Measured {date.today().isoformat()} on {platform.machine()}, {args.samples} rays per family, "
           f"d = d_circ = {args.d_circ} rad.", "",
           "| manifold | points | min σmin/σmax | 1st percentile | median |", "|---|---|---|---|---|"]

@@ -23,7 +23,8 @@ def main() -> None:
         "pin.computeFrameJacobian (raw)": lambda: pin.computeFrameJacobian(model, data, q, fid, ref),
         "Arm.jacobian(q, 'E')": lambda: arm.jacobian(q, "E"),
         "Arm._jacobian_unchecked (hot path)": lambda: arm._jacobian_unchecked(q, fid),
-        "np.linalg.svd(J) (values only, raw)": lambda: np.linalg.svd(pin.computeFrameJacobian(model, data, q, fid, ref), compute_uv=False),
+        "np.linalg.svd(J) (values only, raw)": lambda: np.linalg.svd(
+            pin.computeFrameJacobian(model, data, q, fid, ref), compute_uv=False),
         "Arm.singular_values(q)": lambda: arm.singular_values(q),
         "Arm.manipulability(q)": lambda: arm.manipulability(q),
     }
@@ -33,7 +34,8 @@ def main() -> None:
         t = median_time(fn, repeat=20000, warmup=2000, batch=50)
         raw = raw or t
         rows.append({"call": name, "median µs": f"{t * 1e6:.2f}", "× raw Jacobian": f"{t / raw:.2f}"})
-    md = write_results("bench_kinematics", rows, "Kinematics: median time per call", ["call", "median µs", "× raw Jacobian"])
+    md = write_results("bench_kinematics", rows, "Kinematics: median time per call",
+                       ["call", "median µs", "× raw Jacobian"])
     print(md)
 
 

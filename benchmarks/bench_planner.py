@@ -15,9 +15,9 @@ import numpy as np
 import pinocchio as pin
 
 import pnskit
+from _common import median_time, write_results
 from pnskit.planner import Planner
 from pnskit.planner.scenarios import make_solver, straight_line_through
-from _common import median_time, write_results
 
 
 def main() -> None:
@@ -54,11 +54,13 @@ def main() -> None:
 
     parts["full SVD of J (LAPACK dgesvd, as PNS calls it)"] = median_time(
         lambda: lapack.dgesvd(J.T, compute_uv=1, full_matrices=1))
-    parts["forward kinematics for the reference"] = median_time(lambda: pin.framesForwardKinematics(arm.model, arm.data, q))
+    parts["forward kinematics for the reference"] = median_time(
+        lambda: pin.framesForwardKinematics(arm.model, arm.data, q))
     parts["reference twist"] = median_time(lambda: ref.twist(0.5))
     M = arm.placement(q)
     ref.gain = 100.0
-    parts["closed-loop command (twist + K·pose error)"] = median_time(lambda: ref.command_at(0.5, M.translation, M.rotation))
+    parts["closed-loop command (twist + K·pose error)"] = median_time(
+        lambda: ref.command_at(0.5, M.translation, M.rotation))
     ref.gain = 0.0
     from pnskit.avoidance.distance import SingularityDistance
 
@@ -76,7 +78,7 @@ def main() -> None:
         solver = make_solver(method, arm, q0)
         for where, qq in (("at q0 (outside the zones)", q), ("inside L2's safety sphere", q_zone)):
             parts[f"{method}: solver.step {where}"] = median_time(
-                lambda: solver.step(qq + 1e-9 * rng.random(8), xdot), repeat=1000)
+                lambda solver=solver, qq=qq: solver.step(qq + 1e-9 * rng.random(8), xdot), repeat=1000)
     brk = [{"part": k, "median µs": f"{v * 1e6:.1f}"} for k, v in parts.items()]
     md = write_results("bench_planner", rows, "Planner: 10 s at 1 kHz", list(rows[0]))
     md2 = write_results("bench_planner_breakdown", brk, "Planner: per-step breakdown", ["part", "median µs"])

@@ -39,7 +39,15 @@ import numpy as np
 import proxsuite
 import scipy.linalg.lapack as lapack
 
-from pnskit import PNS, ConfigurationControl, DampedLeastSquares, GradientProjection, JointLimits, PseudoInverse, load_arm
+from pnskit import (
+    PNS,
+    ConfigurationControl,
+    DampedLeastSquares,
+    GradientProjection,
+    JointLimits,
+    PseudoInverse,
+    load_arm,
+)
 from pnskit.pns import ConstraintRows
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -82,7 +90,7 @@ def main(steps: int = 3000) -> dict:
             Q.append(q)
     X = [rng.normal(size=6) * 0.2 for _ in range(steps)]
     Z = [rng.normal(size=arm.nq) for _ in range(steps)]
-    cases = list(zip(Q, X))
+    cases = list(zip(Q, X, strict=True))
     A2 = rng.normal(size=(2, arm.nq))
     b2 = rng.normal(size=2) * 0.1
     cc = ConfigurationControl(arm, q_pref=0.5 * (arm.lower + arm.upper), gain=1.0)
@@ -99,7 +107,8 @@ def main(steps: int = 3000) -> dict:
     rows["PNS, 0 rows (B = I, min norm)"] = median_us(pns0.step, cases)
     rows["PNS, 1 active row"] = median_us(pns1.step, cases)
     rows["PNS, 2 active rows"] = median_us(pns2.step, cases)
-    rows["PNS, 0 rows, B ≠ I, z_r given"] = median_us(pns_w.step, [(q, x, z) for (q, x), z in zip(cases, Z)])
+    rows["PNS, 0 rows, B ≠ I, z_r given"] = median_us(
+        pns_w.step, [(q, x, z) for (q, x), z in zip(cases, Z, strict=True)])
     rows["PNS + ConfigurationControl + JointLimits (rows inactive)"] = median_us(
         pns_jl.step, [c for c in cases if not pns_jl.step(*c).active_constraints][: steps // 2]
     )
@@ -123,9 +132,8 @@ def main(steps: int = 3000) -> dict:
     pink_info: dict = {}
     try:
         import pink
-        from pink.tasks import FrameTask, PostureTask
-
         import pinocchio as pin
+        from pink.tasks import FrameTask, PostureTask
 
         model = arm.model
         data = model.createData()
@@ -147,7 +155,7 @@ def main(steps: int = 3000) -> dict:
             return pink.solve_ik(configuration, tasks, dt, solver="proxqp", limits=[])
 
         n_pink = max(500, steps // 3)
-        pink_cases = [(q, T) for (q, _), T in zip(cases[:n_pink], targets[:n_pink])]
+        pink_cases = [(q, T) for (q, _), T in zip(cases[:n_pink], targets[:n_pink], strict=True)]
         rows["Pink solve_ik (FrameTask E + PostureTask, proxqp)"] = median_us(pink_step, pink_cases)
         failures = 0
 
@@ -245,7 +253,8 @@ def write(out: dict) -> None:
     g = out["goal"]
     lines += ["", f"Goal: PNS ≤ 30 µs → {g['pns_0_rows_us']:.1f} µs ({'met' if g['met_30us'] else 'NOT met'}); "
               f"≥ 8× faster than Pink → {'met' if g['met_8x'] else 'NOT met'}. {out['steps']} steps, "
-              f"Python {out['machine']['python']}, numpy {out['machine']['numpy']}, proxsuite {out['machine']['proxsuite']}."]
+              f"Python {out['machine']['python']}, numpy {out['machine']['numpy']}, "
+              f"proxsuite {out['machine']['proxsuite']}."]
     text = "\n".join(lines) + "\n"
     (RESULTS / "bench_pns.md").write_text(text)
     print(text)

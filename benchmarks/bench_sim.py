@@ -29,16 +29,16 @@ from __future__ import annotations
 
 import inspect
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 from rich.progress import track
 
 import pnskit
+from _common import write_results
 from pnskit.planner import Planner, StraightLine
 from pnskit.planner.scenarios import SCENARIOS, TRACKING_GAIN, make_scenario, make_solver
-from _common import write_results
 
 RANDOM_METHODS = ("pinv", "dls", "pns")
 

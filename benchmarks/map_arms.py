@@ -33,7 +33,7 @@ def independent_singular_set(arm, n: int, seed: int) -> np.ndarray:
     while len(out) < n:
         last = {"u": None}
 
-        def r(q):
+        def r(q, last=last):
             J = arm._jacobian_unchecked(q, fid)
             U, S, _ = np.linalg.svd(J)
             u = U[:, -1] if last["u"] is None or U[:, -1] @ last["u"] >= 0 else -U[:, -1]
@@ -80,7 +80,8 @@ def main() -> None:
     (RESULTS / "map_arms.json").write_text(json.dumps({"meta": meta, "robots": rows}, indent=1, ensure_ascii=False))
     lines = [f"# map_arm on five arms\n\nMeasured {meta['date']}, {meta['cpus']} CPUs, Python {meta['python']}, "
              f"seed {args.seed}, default search.\n",
-             "| arm | frame | families (members) | held-out coverage | independent singular set | uniform random | time [s] |",
+             "| arm | frame | families (members) | held-out coverage | independent singular set "
+             "| uniform random | time [s] |",
              "|---|---|---|---|---|---|---|"]
     for name, r in rows.items():
         fams = "; ".join(f"{f['name']} {f['pinned']} ({f['members']})" for f in r["families"])

@@ -59,7 +59,7 @@ def main() -> None:
     names_pub = [[m.name for m in PUBLISHED if m.contains(q, 1e-6)] for q in S]
     names_comp = [[m.name for m in COMPLETE if m.contains(q, 1e-6)] for q in S]
     per_family = {m.name: int(sum(m.name in n for n in names_comp)) for m in COMPLETE}
-    only_new = int(sum(1 for a, b in zip(names_pub, names_comp) if b and not a))
+    only_new = int(sum(1 for a, b in zip(names_pub, names_comp, strict=True) if b and not a))
     fams = discover(arm, configurations=S)
     verify = {m.name: float(relative_min_singular_values(arm, m.sample(200, 7)).max()) for m in COMPLETE}
     out["rtr6"] = {
@@ -94,12 +94,14 @@ def main() -> None:
           "| family | members | worst σ_min/σ_max on 200 samples |", "|---|---|---|"]
     md += [f"| {k} | {per_family[k]} | {verify[k]:.1e} |" for k in per_family]
     for robot in ("rtr6", "ur5", "panda"):
-        md += ["", f"## Families found on {robot}", "", "| family | dim | pinned | related: relation | free | members |",
-               "|---|---|---|---|---|---|"]
+        md += ["", f"## Families found on {robot}", "",
+               "| family | dim | pinned | related: relation | free | members |", "|---|---|---|---|---|---|"]
         for f in out[robot]["families"]:
             pins = "; ".join(f"{j}∈{{{', '.join(v)}}}" for j, v in f["pinned"].items()) or "-"
-            rel = (", ".join(f["related"]) + ": " + (f["closed_form"] or "; ".join(f["relations"]))) if f["related"] else "-"
-            md.append(f"| {f['name']} | {f['dimension']} | {pins} | {rel} | {', '.join(f['free']) or '-'} | {f['members']} |")
+            relation = f["closed_form"] or "; ".join(f["relations"])
+            rel = (", ".join(f["related"]) + ": " + relation) if f["related"] else "-"
+            free = ", ".join(f["free"]) or "-"
+            md.append(f"| {f['name']} | {f['dimension']} | {pins} | {rel} | {free} | {f['members']} |")
     (RESULTS / "map_search.md").write_text("\n".join(md) + "\n")
     print("\n".join(md[:8]))
 

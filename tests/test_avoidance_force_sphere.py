@@ -2,17 +2,13 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
-import pnskit
 from pnskit.avoidance import (
     ConditioningGuard,
     RepulsiveForce,
     SafetySphere,
-    SingularityDistance,
     radial_scaling,
     repulsion,
     singularity_avoidance,

@@ -11,11 +11,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-import pnskit
 from pnskit.avoidance import (
     RepulsiveForce,
     SafetySphere,
-    SingularityDistance,
     straight_line_through_L2,
     virtual_joint_limits,
 )

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-import pnskit
 from pnskit.avoidance import SingularityDistance, pinned_values, virtual_joint_limits
 from pnskit.singularity import PUBLISHED
 

@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 
 import pnskit
-from pnskit.avoidance import DEFAULT_D_CIRC, DEFAULT_D_SAFE, singularity_avoidance
+from pnskit.avoidance import DEFAULT_D_SAFE, singularity_avoidance
 from pnskit.planner import JointPath
 
 DT = 2e-3

@@ -4,15 +4,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from pnskit.arm import Arm, load_arm
+from pnskit.arm import Arm
 from pnskit.errors import ModelError, UnknownFrameError
-from pnskit.robots import load_robot
 from pnskit.singularity import PUBLISHED, batch_jacobians, batch_positions, batch_singular_values, min_singular_values
 from pnskit.singularity.batch import gram_jacobi_eigenvalues
 from pnskit.singularity.complete import COMPLETE
-
-
-
 
 
 def _pin_reference(arm, Q, frame):

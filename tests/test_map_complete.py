@@ -5,10 +5,9 @@ import pytest
 import sympy as sp
 
 from pnskit.arm import load_arm
-from pnskit.singularity import PUBLISHED, classify, relative_min_singular_values
+from pnskit.singularity import PUBLISHED, classify, relative_min_singular_values, symbolic
 from pnskit.singularity.complete import COMPLETE, MISSING
 from pnskit.singularity.discover import analyse_members
-from pnskit.singularity import symbolic
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from pnskit.arm import load_arm
 from pnskit.robots import load_robot
 from pnskit.singularity import discover, relative_min_singular_values
 from pnskit.singularity.complete import COMPLETE, MISSING

@@ -10,8 +10,6 @@ import pnskit
 from pnskit.planner import Circle, JointPath, Log, Planner, PoseTarget, StraightLine, pose_error
 from pnskit.planner.scenarios import METHODS, SCENARIOS, make_scenario, make_solver
 
-
-
 Q0 = np.array([0.1, 0.3, 0.3, 0.4, 0.8, 0.2, 0.6, 0.1])
 
 

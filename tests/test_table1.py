@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import pnskit
 from pnskit.singularity import PUBLISHED, arm_lengths, classify, classify_many, relative_sigma_min, wrap_angle
 from pnskit.singularity.verify import SINGULAR_RATIO
 

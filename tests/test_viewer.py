@@ -11,6 +11,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import umsgpack
+from meshcat.servers.tree import find_node
 
 from pnskit import load_arm
 from pnskit.singularity import PUBLISHED, arm_lengths
@@ -25,7 +26,6 @@ from pnskit.viewer import (
 )
 from pnskit.viewer.ellipsoid import ellipsoid_transform
 from pnskit.viewer.scene import html_from_static, meshcat_viewer_js
-from meshcat.servers.tree import find_node, walk
 
 
 @pytest.fixture(scope="module")

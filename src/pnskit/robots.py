@@ -34,7 +34,7 @@ ROBOTS: dict[str, tuple[str | None, str, tuple[str, ...]]] = {
 
 def _example_robot_data():
     try:
-        import example_robot_data  # type: ignore[import-not-found]
+        import example_robot_data
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise ImportError(
             "UR5 and Panda need the example_robot_data loader module; with example-robot-data ≥ 5 "

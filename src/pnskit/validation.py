@@ -6,7 +6,7 @@ here with a message naming the argument and the offending entries.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

@@ -1,8 +1,10 @@
 """Command line: ``pnskit map``, ``pnskit run``, ``pnskit demo`` (typer)."""
 
+from . import (
+    demo_cmd,  # noqa: F401  (registers `pnskit demo`)
+    map_cmd,  # noqa: F401  (registers `pnskit map`)
+    run_cmd,  # noqa: F401  (registers `pnskit run`)
+)
 from .app import app
-from . import map_cmd  # noqa: F401  (registers `pnskit map`)
-from . import run_cmd  # noqa: F401  (registers `pnskit run`)
-from . import demo_cmd  # noqa: F401  (registers `pnskit demo`)
 
 __all__ = ["app"]

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import typer
 
-from .app import app, console as make_console
+from .app import app
+from .app import console as make_console
 
 DEMO_METHODS = ("pinv", "pns", "pns+force", "pns+sphere")
 
@@ -30,10 +31,9 @@ def demo_command(
     from .. import PNS, figures, load_arm
     from ..planner import Planner
     from ..planner.scenarios import make_scenario, make_solver
-    from .run_cmd import metrics_table
-
     from ..singularity import COMPLETE
     from .map_cmd import verify_table
+    from .run_cmd import metrics_table
 
     console = make_console()
     started = time.perf_counter()
@@ -46,7 +46,8 @@ def demo_command(
     console.print(f"[bold]pnskit demo[/bold] — {sc.description}")
     logs, rows, written = {}, [], []
     for method in DEMO_METHODS:
-        log = Planner(arm, make_solver(method, arm, sc.q0, rate=rate), rate=rate).run(sc.q0, sc.reference, progress=True)
+        planner = Planner(arm, make_solver(method, arm, sc.q0, rate=rate), rate=rate)
+        log = planner.run(sc.q0, sc.reference, progress=True)
         logs[method] = log
         rows.append((sc.name, method, log.summary(arm)))
         written.append(log.save(out / f"log_{method.replace('+', '_')}.npz"))
@@ -65,7 +66,8 @@ def demo_command(
         log = Planner(arm, solver, rate=rate).run(home, line, progress=True)
         home_rows.append(("home pose", method, log.summary(arm)))
         written.append(log.save(out / f"log_home_{method.replace('+', '_')}.npz"))
-    console.print(metrics_table(home_rows, "From the home pose (singular), E at 5 cm/s: the paper's method vs the envelope"))
+    console.print(metrics_table(
+        home_rows, "From the home pose (singular), E at 5 cm/s: the paper's method vs the envelope"))
 
     # 3. Scenario (a) executed on a dynamic arm (MuJoCo), beside its kinematic plan.
     try:
@@ -76,7 +78,8 @@ def demo_command(
         from .run_cmd import plan_and_sim_table
 
         cmp = compare(arm, lambda: make_solver("pns+sphere", arm, sc.q0, rate=rate), sc.q0, sc.reference, rate=rate)
-        console.print(plan_and_sim_table(cmp.rows(arm), "Scenario (a), pns+sphere: kinematic plan and MuJoCo execution"))
+        console.print(plan_and_sim_table(
+            cmp.rows(arm), "Scenario (a), pns+sphere: kinematic plan and MuJoCo execution"))
 
     figures.singular_values_along(logs, arm=arm, title=sc.description, path=out / "singular_values.png")
     written.append(out / "singular_values.png")

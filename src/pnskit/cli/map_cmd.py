@@ -24,7 +24,8 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from .app import app, console as make_console
+from .app import app
+from .app import console as make_console
 
 
 def verify_table(console: Console, manifolds, arm, samples: int, seed: int, frame: str, title: str) -> bool:
@@ -160,7 +161,8 @@ def map_command(
     title = f"Singularity map of {arm.model.name} ({'complete' if complete else 'Table 1'}), frame {frame_e}"
     if verify:
         all_ok = verify_table(console, manifolds, arm, samples, seed, frame_e, title)
-        console.print(f"threshold σ_min/σ_max ≤ 1e-9; {'all manifolds verified' if all_ok else 'SOME MANIFOLDS FAILED'}")
+        verdict = "all manifolds verified" if all_ok else "SOME MANIFOLDS FAILED"
+        console.print(f"threshold σ_min/σ_max ≤ 1e-9; {verdict}")
         if not all_ok:
             raise typer.Exit(code=1)
     elif not search:

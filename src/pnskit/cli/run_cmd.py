@@ -7,7 +7,8 @@ from pathlib import Path
 import typer
 from rich.table import Table
 
-from .app import app, console as make_console
+from .app import app
+from .app import console as make_console
 
 
 def metrics_table(rows: list[tuple[str, str, dict]], title: str) -> Table:
@@ -18,8 +19,10 @@ def metrics_table(rows: list[tuple[str, str, dict]], title: str) -> Table:
     for c in cols:
         table.add_column(c, justify="right" if c not in ("scenario", "method") else "left")
     for scenario, method, m in rows:
-        table.add_row(scenario, method, f"{m['max_qdot_over_limit']:.3f}", f"{m.get('max_qddot_over_limit', float('nan')):.3g}",
-                      str(m.get("envelope_violations", "")), f"{m['rms_task_error']:.2e}", f"{m['max_tracking_error']:.2e}",
+        table.add_row(scenario, method, f"{m['max_qdot_over_limit']:.3f}",
+                      f"{m.get('max_qddot_over_limit', float('nan')):.3g}",
+                      str(m.get("envelope_violations", "")), f"{m['rms_task_error']:.2e}",
+                      f"{m['max_tracking_error']:.2e}",
                       f"{m['min_sigma_ratio']:.2e}", f"{m['min_distance']:.2e}", f"{m['time_scaled']:.3f}",
                       f"{m['delay']:.3f}", str(m["limit_violations"]))
     return table
@@ -46,7 +49,7 @@ def run_command(
         solver = make_solver(method, arm, q_pref=sc.q0, rate=rate)
     except ValueError as exc:
         console.print(f"[red]error:[/red] {exc}")
-        raise typer.Exit(code=2)
+        raise typer.Exit(code=2) from exc
     if plant not in ("kinematic", "mujoco"):
         console.print(f"[red]error:[/red] unknown plant {plant!r}; valid: kinematic, mujoco")
         raise typer.Exit(code=2)
@@ -55,7 +58,7 @@ def run_command(
             from ..sim import compare
         except ImportError as exc:
             console.print(f"[red]error:[/red] {exc}")
-            raise typer.Exit(code=2)
+            raise typer.Exit(code=2) from exc
         cmp = compare(arm, lambda: make_solver(method, arm, q_pref=sc.q0, rate=rate), sc.q0, sc.reference, rate=rate)
         console.print(plan_and_sim_table(cmp.rows(arm), f"{sc.description} — {method}, kinematic plan and MuJoCo"))
         logs = {"plan": cmp.plan} if cmp.sim is None else {"plan": cmp.plan, "mujoco": cmp.sim}

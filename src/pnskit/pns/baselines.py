@@ -35,7 +35,7 @@ which the text here does not specify enough to reproduce.
 from __future__ import annotations
 
 import math
-from typing import Iterable
+from collections.abc import Iterable
 
 import numpy as np
 import scipy.linalg.lapack as _lapack
@@ -55,7 +55,8 @@ class _Baseline:
 
     name = "baseline"
 
-    def __init__(self, arm: Arm, frame: str | None = None, preferences: Iterable[Preference] = (), alpha: float = 1.0) -> None:
+    def __init__(self, arm: Arm, frame: str | None = None, preferences: Iterable[Preference] = (),
+                 alpha: float = 1.0) -> None:
         self.arm = arm
         self.frame = arm.end_frame if frame is None else frame  # the arm's end frame by default
         self._fid = arm.frame_id(self.frame)
@@ -126,7 +127,8 @@ class PseudoInverse(_Baseline):
 
     name = "pinv"
 
-    def __init__(self, arm: Arm, frame: str | None = None, rcond: float = 0.0, preferences: Iterable[Preference] = ()) -> None:
+    def __init__(self, arm: Arm, frame: str | None = None, rcond: float = 0.0,
+                 preferences: Iterable[Preference] = ()) -> None:
         super().__init__(arm, frame, preferences)
         self.rcond = float(rcond)
 

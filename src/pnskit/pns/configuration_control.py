@@ -19,7 +19,7 @@ Angles are not wrapped: the joint ranges are below 2π, as the paper's
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

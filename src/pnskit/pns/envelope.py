@@ -34,8 +34,8 @@ leave that joint unbounded in that respect; :attr:`Envelope.unbounded` names the
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -179,7 +179,8 @@ class Envelope:
             return -room_lo / dt, room_hi / dt
         with np.errstate(invalid="ignore", over="ignore"):
             # q̇ dt + q̇²/(2a) ≤ room  ⇔  q̇ ≤ a(√(dt² + 2 room/a) − dt)  (room ≥ 0)
-            hi = np.where(room_hi >= 0.0, a * (np.sqrt(dt * dt + 2.0 * np.maximum(room_hi, 0.0) / a) - dt), room_hi / dt)
+            hi = np.where(room_hi >= 0.0, a * (np.sqrt(dt * dt + 2.0 * np.maximum(room_hi, 0.0) / a) - dt),
+                          room_hi / dt)
             lo = np.where(room_lo >= 0.0, -a * (np.sqrt(dt * dt + 2.0 * np.maximum(room_lo, 0.0) / a) - dt),
                           -room_lo / dt)
         # Unbounded acceleration (a = inf) gives nan above: fall back to the one-step bound.
@@ -187,7 +188,8 @@ class Envelope:
         lo = np.where(np.isfinite(a), lo, -room_lo / dt)
         return lo, hi
 
-    def violation(self, q: np.ndarray, qdot: np.ndarray, qdot_prev: np.ndarray | None, dt: float | None) -> dict[str, float]:
+    def violation(self, q: np.ndarray, qdot: np.ndarray, qdot_prev: np.ndarray | None,
+                  dt: float | None) -> dict[str, float]:
         """Largest excess of ``q̇`` over each limit, relative to the limit (0 when inside).
 
         Keys ``"speed"``, ``"acceleration"`` (both as a fraction of the limit) and
@@ -199,7 +201,7 @@ class Envelope:
         if dt is not None and self.acceleration is not None:
             p = np.zeros(self.nq) if qdot_prev is None else qdot_prev
             out["acceleration"] = max(0.0, float(np.max(np.abs(qdot - p) / (self.acceleration * dt) - 1.0)))
-        if dt is not None and self.lower is not None:
+        if dt is not None and self.lower is not None and self.upper is not None:
             qn = q + qdot * dt
             out["position"] = max(0.0, float(np.max(qn - self.upper)), float(np.max(self.lower - qn)))
         return out

@@ -44,7 +44,7 @@ rows are exactly the paper's.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -127,6 +127,7 @@ class JointLimits:
                 self.lower.tolist(),
                 self.upper.tolist(),
                 self.zone.tolist(),
+                strict=True,
             )
         )
 

@@ -89,7 +89,7 @@ def solve_small_lp(
     d = c.shape[0]
     y0 = np.zeros(d)
     Z = np.eye(d)
-    if E is not None and len(f):
+    if E is not None and f is not None and len(f):
         U, sv, Vt = np.linalg.svd(E)
         rank = int(np.sum(sv > 1e-12 * max(sv[0], 1e-300)))
         y0 = Vt[:rank].T @ ((U[:, :rank].T @ f) / sv[:rank])

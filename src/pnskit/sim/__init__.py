@@ -36,4 +36,7 @@ from .plant import MujocoPlant, SimulationError  # noqa: E402
 from .recording import RecordingPlant  # noqa: E402
 from .servo import ServoGains, effort_limits  # noqa: E402
 
-__all__ = ["Comparison", "compare", "MujocoPlant", "RecordingPlant", "ServoGains", "SimModel", "SimulationError", "effort_limits", "mujoco_urdf", "urdf_path"]
+__all__ = [
+    "Comparison", "compare", "MujocoPlant", "RecordingPlant", "ServoGains", "SimModel", "SimulationError",
+    "effort_limits", "mujoco_urdf", "urdf_path",
+]

@@ -9,13 +9,17 @@ benchmark).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .plant import MujocoPlant, SimulationError
 from .recording import RecordingPlant
+
+if TYPE_CHECKING:
+    from ..planner.log import Log
 
 __all__ = ["Comparison", "compare"]
 
@@ -32,8 +36,8 @@ class Comparison:
         error: the :class:`SimulationError` message, or "".
     """
 
-    plan: object
-    sim: object | None
+    plan: Log
+    sim: Log | None
     recorder: RecordingPlant
     error: str = ""
 

@@ -233,7 +233,8 @@ class SimModel:
         if sorted(mj_names) != sorted(names):
             raise ModelError(f"MuJoCo's joints {mj_names} are not the arm's joints {list(names)}")
         jid = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in names])
-        if (m.jnt_type[jid] == mujoco.mjtJoint.mjJNT_FREE).any() or (m.jnt_type[jid] == mujoco.mjtJoint.mjJNT_BALL).any():
+        kinds = m.jnt_type[jid]
+        if (kinds == mujoco.mjtJoint.mjJNT_FREE).any() or (kinds == mujoco.mjtJoint.mjJNT_BALL).any():
             raise ModelError("pnskit.sim handles 1-DOF revolute/prismatic joints only")
         self.joint_ids = jid
         self.qpos_adr = m.jnt_qposadr[jid].copy()

@@ -102,7 +102,7 @@ class ServoGains:
         mode: str = "position",
         samples: int = 64,
         seed: int = 0,
-    ) -> "ServoGains":
+    ) -> ServoGains:
         """Gains from a bandwidth ``f`` [Hz] and damping ratio ``ζ`` (module docstring).
 
         ``M̄_ii`` is the largest ``M_ii(q)`` (Pinocchio's CRBA) over the neutral pose
@@ -128,7 +128,7 @@ class ServoGains:
             head += f", bandwidth {self.bandwidth:g} Hz"
         if np.isfinite(self.damping_ratio):
             head += f", ζ = {self.damping_ratio:g}"
-        rows = [f"  {n:>6}: kp = {p:10.4g}  kv = {v:10.4g}" for n, p, v in zip(names, self.kp, self.kv)]
+        rows = [f"  {n:>6}: kp = {p:10.4g}  kv = {v:10.4g}" for n, p, v in zip(names, self.kp, self.kv, strict=True)]
         return "\n".join([head + " (kp [N·m/rad | N/m], kv [N·m·s/rad | N·s/m])", *rows])
 
 

@@ -30,13 +30,13 @@ The lengths d3 = |OA|, d4 = |AB|, d5 = |BC| come from the model
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
 import numpy as np
 
 from ..arm import Arm, load_arm
-from .manifolds import ZERO_OR_PI, PLUS_MINUS_HALF_PI, Manifold, wrap_angle
+from .manifolds import PLUS_MINUS_HALF_PI, ZERO_OR_PI, wrap_angle
 from .published import arm_lengths, published_manifolds
 
 __all__ = ["Relation", "RelationFamily", "COMPLETE", "MISSING", "complete_manifolds", "wrist_families"]
@@ -301,15 +301,24 @@ def wrist_families(arm: Arm) -> tuple[RelationFamily, ...]:
     lo = np.where(np.array(arm.joint_types) == "prismatic", arm.lower, -math.pi)
     hi = np.where(np.array(arm.joint_types) == "prismatic", arm.upper, math.pi)
     src = "derived (complete.py / symbolic.py): rank of the 4×5 wrist-reduced Jacobian"
-    rows = [
-        ("W0", [("SH", ZERO_OR_PI)], "SH∈{0,±π}, WT∈{0,±π}, sin LA cos UA + sin UA cos EL cos LA = 0", "contains A2, A3, A5"),
-        ("W90", [("SH", PLUS_MINUS_HALF_PI)], "SH=±π/2, WT∈{0,±π}, d3(sin LA cos UA + sin UA cos EL cos LA) + d4 sin EL cos LA = 0", "contains A4, A6"),
-        ("WE0", [("EL", (0.0,))], "EL=0, WT∈{0,±π}, d3 d5 sin UA sin(UA+LA) = d4(d4+d5) sin SH cos SH sin LA", "contains A1 (EL=0 half), A5/A6 (EL=0)"),
-        ("WEπ", [("EL", (math.pi,))], "EL=±π, WT∈{0,±π}, d3 d5 sin UA sin(UA−LA) = d4(d4−d5) sin SH cos SH sin LA", "contains A1 (EL=π half), A5/A6 (EL=π)"),
+    rows: list[tuple[str, list[tuple[str, tuple[float, ...]]], str, str]] = [
+        ("W0", [("SH", ZERO_OR_PI)],
+         "SH∈{0,±π}, WT∈{0,±π}, sin LA cos UA + sin UA cos EL cos LA = 0",
+         "contains A2, A3, A5"),
+        ("W90", [("SH", PLUS_MINUS_HALF_PI)],
+         "SH=±π/2, WT∈{0,±π}, d3(sin LA cos UA + sin UA cos EL cos LA) + d4 sin EL cos LA = 0",
+         "contains A4, A6"),
+        ("WE0", [("EL", (0.0,))],
+         "EL=0, WT∈{0,±π}, d3 d5 sin UA sin(UA+LA) = d4(d4+d5) sin SH cos SH sin LA",
+         "contains A1 (EL=0 half), A5/A6 (EL=0)"),
+        ("WEπ", [("EL", (math.pi,))],
+         "EL=±π, WT∈{0,±π}, d3 d5 sin UA sin(UA−LA) = d4(d4−d5) sin SH cos SH sin LA",
+         "contains A1 (EL=π half), A5/A6 (EL=π)"),
     ]
     fams = []
     for name, pins, rule, note in rows:
-        fam = RelationFamily(name, "wrist (2-D)", pins + [("WT", ZERO_OR_PI)], rel[name], names, (lo, hi), rule, src, note)
+        fam = RelationFamily(name, "wrist (2-D)", pins + [("WT", ZERO_OR_PI)], rel[name], names, (lo, hi),
+                             rule, src, note)
         fam._revolute = np.array(arm.joint_types) == "revolute"
         fams.append(fam)
     return tuple(fams)

@@ -26,8 +26,8 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 
@@ -260,8 +260,8 @@ def _solve_branch(branch: Branch, q: np.ndarray) -> np.ndarray:
     """Move ``q`` onto ``branch`` by solving each condition for one of its joints."""
     q = q.copy()
     used: set[int] = set()
-    for row, value in zip(branch.matrix, branch.values):
-        candidates = [i for i in np.flatnonzero(row) if i not in used]
+    for row, value in zip(branch.matrix, branch.values, strict=True):
+        candidates = [int(i) for i in np.flatnonzero(row) if int(i) not in used]
         dep = candidates[-1]
         used.add(dep)
         rest = row @ q - row[dep] * q[dep]

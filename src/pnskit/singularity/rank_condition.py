@@ -75,7 +75,9 @@ def _skew(v: np.ndarray) -> np.ndarray:
     return np.array(((0.0, -v[2], v[1]), (v[2], 0.0, -v[0]), (-v[1], v[0], 0.0)))
 
 
-def sigma_min_and_gradient(J: np.ndarray, revolute: np.ndarray) -> tuple[float, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def sigma_min_and_gradient(
+    J: np.ndarray, revolute: np.ndarray
+) -> tuple[float, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """σ_min, σ_max, ∂σ_min/∂q (n,), and U, S, Vᵀ of the full SVD of ``J`` (6 × n, n ≥ 6)."""
     U, S, Vt = np.linalg.svd(J)
     k = min(J.shape) - 1

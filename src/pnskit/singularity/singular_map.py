@@ -51,10 +51,9 @@ import hashlib
 import json
 import math
 import os
-import time
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Sequence
 
 import numpy as np
 from scipy.linalg.lapack import dgesdd as _dgesdd
@@ -438,7 +437,8 @@ class MapFamily:
             P = P2
         return P
 
-    def _onto(self, P: np.ndarray, rel: np.ndarray, iters: int, max_step: float, bail: float) -> tuple[np.ndarray, bool]:
+    def _onto(self, P: np.ndarray, rel: np.ndarray, iters: int, max_step: float,
+              bail: float) -> tuple[np.ndarray, bool]:
         """Damped Gauss–Newton steps of the related joints onto the rank condition.
 
         Gives up (not converged) when the first step alone is longer than ``bail`` or when
@@ -535,7 +535,7 @@ class MapFamily:
         }
 
     @classmethod
-    def from_dict(cls, d: dict, kin: _Kin, joint_names: Sequence[str]) -> "MapFamily":
+    def from_dict(cls, d: dict, kin: _Kin, joint_names: Sequence[str]) -> MapFamily:
         return cls(d["name"], kin, joint_names, {j: tuple(v) for j, v in d["pinned"].items()},
                    [tuple(c) for c in d["branches"]], d["related"], d["dimension"],
                    np.array(d["members"], dtype=float).reshape(-1, len(joint_names)), d.get("closed_form"),
@@ -697,7 +697,7 @@ class SingularMap:
         lines = [f"Singular map of {self.arm.model.name}, frame {self.frame}"
                  + (f", locked {', '.join(self.locked_joints)}" if self.locked_joints else "")]
         for r in rows:
-            lines.append("  ".join(x.ljust(k) for x, k in zip(r, w)).rstrip())
+            lines.append("  ".join(x.ljust(k) for x, k in zip(r, w, strict=True)).rstrip())
         if short:
             lines.append(self.legend())
         tail = self.summary()
@@ -732,7 +732,7 @@ class SingularMap:
         return path
 
     @classmethod
-    def load(cls, path: str | Path, arm: Arm | None = None) -> "SingularMap":
+    def load(cls, path: str | Path, arm: Arm | None = None) -> SingularMap:
         """Read a map written by :meth:`save`.
 
         Args:
@@ -748,7 +748,8 @@ class SingularMap:
         if data.get("format") != MAP_FORMAT:
             raise InputError(f"{path} is not a {MAP_FORMAT} file (format={data.get('format')!r})")
         if data.get("version") != MAP_VERSION:
-            raise InputError(f"{path}: map version {data.get('version')!r} is not supported (this pnskit reads {MAP_VERSION})")
+            raise InputError(f"{path}: map version {data.get('version')!r} is not supported "
+                             f"(this pnskit reads {MAP_VERSION})")
         if arm is None:
             if not data.get("robot"):
                 raise InputError(f"{path} names no robot; pass arm=")
@@ -773,7 +774,7 @@ def reduce_arm(arm: Arm, locked: Sequence[str], values: Sequence[float], frame: 
 
     q0 = pin.neutral(arm.model)
     ids = []
-    for j, v in zip(locked, values):
+    for j, v in zip(locked, values, strict=True):
         k = arm.joint_index(j)
         q0[k] = v
         ids.append(arm.model.getJointId(j))

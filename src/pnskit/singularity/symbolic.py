@@ -22,7 +22,10 @@ from functools import lru_cache
 
 import sympy as sp
 
-__all__ = ["SYMBOLS", "CS", "wrist_minors", "factored_minors", "relation_expressions", "check_family", "check_not_singular"]
+__all__ = [
+    "SYMBOLS", "CS", "wrist_minors", "factored_minors", "relation_expressions", "check_family",
+    "check_not_singular",
+]
 
 SH, UA, EL, LA = sp.symbols("SH UA EL LA", real=True)
 d3, d4, d5 = sp.symbols("d3 d4 d5", positive=True)

@@ -18,15 +18,15 @@ The root node is translated by ``-centre`` so that meshcat's orbit camera
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
 from ..errors import InputError
 from ..validation import as_vector
 from .ellipsoid import ellipsoid_transform, translational_ellipsoid
-from .nearness import colour_hex, manifold_distance, nearness_colours
+from .nearness import manifold_distance, nearness_colours
 from .scene import OfflineWindow, html_from_static, standalone_html
 from .trajectory import Trajectory, as_trajectory
 
@@ -287,11 +287,15 @@ class ArmViewer:
             raise InputError(f"max_frames must be ≥ 1, got {max_frames}")
         ghost_traj = None
         if ghost is not None:
-            ghost_traj = (as_trajectory(*ghost, nq=self.arm.nq) if isinstance(ghost, tuple)
-                          else as_trajectory(ghost, nq=self.arm.nq))
-            ghost_colour = as_vector(ghost_colour, 4, "ghost_colour")
-            if ((ghost_colour < 0) | (ghost_colour > 1)).any():
-                raise InputError(f"ghost_colour must be RGBA in [0, 1], got {ghost_colour.tolist()}")
+            if isinstance(ghost, tuple):
+                if len(ghost) != 2:
+                    raise InputError(f"a ghost tuple must be (t, q), got {len(ghost)} items")
+                ghost_traj = as_trajectory(ghost[0], ghost[1], nq=self.arm.nq)
+            else:
+                ghost_traj = as_trajectory(ghost, nq=self.arm.nq)
+        rgba = as_vector(ghost_colour, 4, "ghost_colour")
+        if ((rgba < 0) | (rgba > 1)).any():
+            raise InputError(f"ghost_colour must be RGBA in [0, 1], got {rgba.tolist()}")
         N = len(traj)
         idx = np.unique(np.linspace(0, N - 1, min(N, max_frames)).round().astype(int))
         dist = traj.distance if traj.distance is not None else self._default_distance(traj.q)
@@ -323,7 +327,7 @@ class ArmViewer:
                         e.set_property("scale", "vector3", [float(x) for x in radii])
         finally:
             robot.viewer = real_viewer
-        self._replay_ghost(anim, ghost_traj, ghost_colour, max_frames, fps, path)
+        self._replay_ghost(anim, ghost_traj, rgba, max_frames, fps, path)
         self.display(traj.q[0], float(dist[0]))
         self.vis.set_animation(anim, play=play, repetitions=repetitions)
         return traj
@@ -472,7 +476,7 @@ class ArmViewer:
                 proc.kill()
         self.vis.window.server_proc = None
 
-    def __enter__(self) -> "ArmViewer":
+    def __enter__(self) -> ArmViewer:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -10,8 +10,8 @@ members drawn in the paper's Figs. 6–9 are used (L4's elbow angle is
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 

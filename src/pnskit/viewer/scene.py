@@ -129,7 +129,8 @@ def html_from_static(static_html: str, title: str = "pnskit") -> str:
             "could not find the scene commands in meshcat's static HTML (format of meshcat 0.3.2 expected); "
             "export from an offline viewer (ArmViewer(arm, serve=False)) instead"
         )
-    body, animations = [], []
+    body: list[bytes] = []
+    animations: list[bytes] = []
     for blob in blobs:
         (animations if umsgpack.unpackb(blob).get("type") == "set_animation" else body).append(blob)
     return standalone_html(body + animations, title=title)
