@@ -8,7 +8,7 @@ import itertools
 import numpy as np
 import pytest
 
-from pnskit.errors import InputError
+from pnskit.errors import InputError, SolverError
 from pnskit.pns.qp import NullSpaceQP, available_backends
 
 qpsolvers = pytest.importorskip("qpsolvers")
@@ -126,3 +126,11 @@ def test_unknown_backend_lists_the_installed_ones():
     assert available_backends() == ("proxsuite", *qpsolvers.available_solvers)
     with pytest.raises(InputError, match="backend_options"):
         NullSpaceQP(backend_options={"eps_abs": 1e-9})
+
+
+@pytest.mark.parametrize("backend", qpsolvers.available_solvers)
+def test_a_raising_backend_gives_solver_error(backend):
+    qp = NullSpaceQP(backend=backend, backend_options={"no_such_option": 1})
+    with pytest.raises(SolverError, match=f"QP backend '{backend}' failed") as info:
+        qp.solve(np.eye(2), np.ones(2), None, None, np.eye(2), -0.1 * np.ones(2), 0.1 * np.ones(2))
+    assert isinstance(info.value, RuntimeError) and info.value.__cause__ is not None
