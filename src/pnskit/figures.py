@@ -18,9 +18,9 @@ Every function writes a PNG when given ``path`` and returns the matplotlib
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -64,7 +64,8 @@ def _finite_1d(x, name: str, n: int | None = None) -> np.ndarray:
         want = f"({n},)" if n is not None else "(N,)"
         raise InputError(f"{name} must have shape {want}, got {a.shape}")
     if not np.isfinite(a).all():
-        raise InputError(f"{name} has non-finite entries (NaN or infinite) at {np.flatnonzero(~np.isfinite(a))[:8].tolist()}")
+        bad = np.flatnonzero(~np.isfinite(a))[:8].tolist()
+        raise InputError(f"{name} has non-finite entries (NaN or infinite) at {bad}")
     return a
 
 
@@ -223,7 +224,7 @@ def singular_values_along(logs: Mapping[str, object], *, arm=None, frame: str | 
     n = len(series)
     fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.4), sharey=True, squeeze=False)
     floor = 1e-6
-    for ax, (name, (t, sv)) in zip(axes[0], series.items()):
+    for ax, (name, (t, sv)) in zip(axes[0], series.items(), strict=True):
         for i in range(sv.shape[1]):
             ax.plot(t, np.maximum(sv[:, i], floor) if log_scale else sv[:, i], lw=1.5 if i == sv.shape[1] - 1 else 1,
                     color=f"C{i}", label=rf"$\sigma_{i + 1}$")
@@ -284,7 +285,6 @@ def manifold_traces(manifolds, joint_names: Sequence[str], joint_x: str, joint_y
     names = list(joint_names)
     ix, iy = names.index(joint_x), names.index(joint_y)
     q0 = np.asarray(fixed_q, dtype=float)
-    (x0, x1), (y0, y1) = x_range, y_range
     out: list[ManifoldTrace] = []
     two_pi = 2 * math.pi
     for m in manifolds:
@@ -296,7 +296,7 @@ def manifold_traces(manifolds, joint_names: Sequence[str], joint_x: str, joint_y
                 continue
             lines = []
             ok = True
-            for row, v in zip(b.matrix, b.values):
+            for row, v in zip(b.matrix, b.values, strict=True):
                 cx, cy = row[ix], row[iy]
                 rest = row @ q0 - cx * q0[ix] - cy * q0[iy]
                 rhs = v - rest
@@ -320,7 +320,8 @@ def manifold_traces(manifolds, joint_names: Sequence[str], joint_x: str, joint_y
                     out.append(ManifoldTrace(m.name, "point", pts, text))
             else:  # over-determined: keep intersection points that satisfy every condition
                 pts = [p for p in _intersections(lines[0], lines[1], x_range, y_range)
-                       if all(abs(((cx * p[0] + cy * p[1] - r) + math.pi) % two_pi - math.pi) < 1e-7 for cx, cy, r in lines[2:])]
+                       if all(abs(((cx * p[0] + cy * p[1] - r) + math.pi) % two_pi - math.pi) < 1e-7
+                              for cx, cy, r in lines[2:])]
                 if pts:
                     out.append(ManifoldTrace(m.name, "point", pts, text))
     return out
@@ -346,49 +347,65 @@ def _relation_trace(name, branch, names, ix, iy, q0, x_range, y_range, tol, n: i
         Q[:, ix], Q[:, iy] = X.ravel(), Y.ravel()
         return rel.f(Q).reshape(X.shape)
 
-    reps = {}
-    for i, (lo, hi) in ((ix, x_range), (iy, y_range)):
-        if i in slice_pins:
-            v = slice_pins[i]
-            ks = range(int(math.floor((lo - v) / two_pi)) - 1, int(math.ceil((hi - v) / two_pi)) + 2)
-            reps[i] = [v + two_pi * k for k in ks if lo - 1e-12 <= v + two_pi * k <= hi + 1e-12]
+    reps = {i: _pin_representatives(slice_pins[i], lo, hi)
+            for i, (lo, hi) in ((ix, x_range), (iy, y_range)) if i in slice_pins}
     if ix in reps and iy in reps:
         pts = [(x, y) for x in reps[ix] for y in reps[iy] if abs(f_at(np.array([x]), np.array([y]))[0]) < 1e-9]
         return ManifoldTrace(name, "point", pts, text) if pts else None
     if reps:
-        pts = []
-        pinned_i = ix if ix in reps else iy
-        free_range = y_range if pinned_i == ix else x_range
-        grid = np.linspace(*free_range, 4 * n)
-        for v in reps[pinned_i]:
-            fixed = np.full_like(grid, v)
-            X, Y = (fixed, grid) if pinned_i == ix else (grid, fixed)
-            F = f_at(X, Y)
-            for k in np.flatnonzero(np.sign(F[:-1]) * np.sign(F[1:]) <= 0):
-                a, b = grid[k], grid[k + 1]
-                fa = F[k]
-                for _ in range(60):  # bisection on the free coordinate
-                    mid = 0.5 * (a + b)
-                    fm = f_at(*((np.array([v]), np.array([mid])) if pinned_i == ix else (np.array([mid]), np.array([v]))))[0]
-                    if (fm > 0) == (fa > 0) and fm != 0:
-                        a, fa = mid, fm
-                    else:
-                        b = mid
-                root = 0.5 * (a + b)
-                p = (v, root) if pinned_i == ix else (root, v)
-                if not any(abs(p[0] - u) < 1e-7 and abs(p[1] - w) < 1e-7 for u, w in pts):
-                    pts.append((float(p[0]), float(p[1])))
+        on_x = ix in reps
+        pts = _roots_on_pinned_lines(f_at, reps[ix] if on_x else reps[iy], on_x,
+                                     y_range if on_x else x_range, 4 * n)
         return ManifoldTrace(name, "point", pts, text) if pts else None
+    return _relation_contours(name, text, f_at, rel, q, ix, iy, x_range, y_range, n)
+
+
+def _pin_representatives(v: float, lo: float, hi: float) -> list[float]:
+    """The values ``v + 2πk`` inside ``[lo, hi]``."""
+    two_pi = 2 * math.pi
+    ks = range(int(math.floor((lo - v) / two_pi)) - 1, int(math.ceil((hi - v) / two_pi)) + 2)
+    return [v + two_pi * k for k in ks if lo - 1e-12 <= v + two_pi * k <= hi + 1e-12]
+
+
+def _roots_on_pinned_lines(f_at, values, pinned_is_x: bool, free_range, m: int) -> list[tuple[float, float]]:
+    """Roots of ``f`` along each line where the pinned slice joint takes one of ``values``:
+    sign changes on an ``m``-point grid of the free coordinate, then bisection."""
+    def f_line(v, w):
+        X, Y = (np.array([v]), np.array([w])) if pinned_is_x else (np.array([w]), np.array([v]))
+        return f_at(X, Y)[0]
+
+    grid = np.linspace(free_range[0], free_range[1], m)
+    pts: list[tuple[float, float]] = []
+    for v in values:
+        fixed = np.full_like(grid, v)
+        F = f_at(fixed, grid) if pinned_is_x else f_at(grid, fixed)
+        for k in np.flatnonzero(np.sign(F[:-1]) * np.sign(F[1:]) <= 0):
+            a, b, fa = grid[k], grid[k + 1], F[k]
+            for _ in range(60):
+                mid = 0.5 * (a + b)
+                fm = f_line(v, mid)
+                if (fm > 0) == (fa > 0) and fm != 0:
+                    a, fa = mid, fm
+                else:
+                    b = mid
+            root = 0.5 * (a + b)
+            p = (float(v), float(root)) if pinned_is_x else (float(root), float(v))
+            if not any(abs(p[0] - u) < 1e-7 and abs(p[1] - w) < 1e-7 for u, w in pts):
+                pts.append(p)
+    return pts
+
+
+def _relation_contours(name, text, f_at, rel, q, ix, iy, x_range, y_range, n):
+    """Zero set of ``f`` over the slice: contourpy's lines, vertices Newton-refined onto f = 0."""
     import contourpy
 
-    xs, ys = np.linspace(*x_range, n), np.linspace(*y_range, n)
+    xs, ys = np.linspace(x_range[0], x_range[1], n), np.linspace(y_range[0], y_range[1], n)
     X, Y = np.meshgrid(xs, ys)
     F = f_at(X, Y)
     if np.all(np.abs(F) < 1e-12):
         return ManifoldTrace(name, "all", [], text)
-    lines = contourpy.contour_generator(xs, ys, F).lines(0.0)
     curves = []
-    for L in lines:
+    for L in contourpy.contour_generator(xs, ys, F).lines(0.0):
         P = np.array(L, dtype=float)
         for _ in range(8):  # Newton onto f = 0 within the slice: p ← p − f ∇f/‖∇f‖²
             Q = np.tile(q, (len(P), 1))
@@ -407,7 +424,8 @@ def _relation_trace(name, branch, names, ix, iy, q0, x_range, y_range, tol, n: i
 def _line_segments(cx, cy, rhs, x_range, y_range):
     (x0, x1), (y0, y1) = x_range, y_range
     segs = []
-    kmax = int(math.ceil((abs(cx) * max(abs(x0), abs(x1)) + abs(cy) * max(abs(y0), abs(y1)) + abs(rhs)) / (2 * math.pi))) + 1
+    reach = abs(cx) * max(abs(x0), abs(x1)) + abs(cy) * max(abs(y0), abs(y1)) + abs(rhs)
+    kmax = int(math.ceil(reach / (2 * math.pi))) + 1
     for k in range(-kmax, kmax + 1):
         r = rhs + 2 * math.pi * k
         if abs(cy) < 1e-15:
@@ -436,7 +454,7 @@ def _intersections(l1, l2, x_range, y_range):
     if abs(np.linalg.det(A)) < 1e-12:
         return []
     kmax = 3
-    pts = []
+    pts: list[tuple[float, float]] = []
     for k1 in range(-kmax, kmax + 1):
         for k2 in range(-kmax, kmax + 1):
             x, y = np.linalg.solve(A, [l1[2] + 2 * math.pi * k1, l2[2] + 2 * math.pi * k2])
@@ -456,8 +474,8 @@ def sigma_map_values(arm, joint_x: str, joint_y: str, fixed_q, n: int = 121, x_r
         raise InputError("joint_x and joint_y must differ")
     if n < 2:
         raise InputError(f"n must be ≥ 2, got {n}")
-    xs = np.linspace(*x_range, n)
-    ys = np.linspace(*y_range, n)
+    xs = np.linspace(x_range[0], x_range[1], n)
+    ys = np.linspace(y_range[0], y_range[1], n)
     fid = arm.frame_id(frame or arm.end_frame)
     R = np.empty((n, n))
     q = q0.copy()
@@ -519,8 +537,9 @@ def sigma_min_map(arm, joint_x: str, joint_y: str, fixed_q, manifolds=None, *, n
                     mec=colour, mew=2, label=label)
         else:
             ax.text(0.02, 0.02 + 0.05 * k, f"whole slice on {tr.manifold}", transform=ax.transAxes, color=colour)
-    fixed = ", ".join(f"{j}={v:.2g}" for j, v in zip(arm.joint_names, arm.check_q(fixed_q)) if j not in (joint_x, joint_y))
-    unit = {j: ("m" if k == "prismatic" else "rad") for j, k in zip(arm.joint_names, arm.joint_types)}
+    fixed = ", ".join(f"{j}={v:.2g}" for j, v in zip(arm.joint_names, arm.check_q(fixed_q), strict=True)
+                      if j not in (joint_x, joint_y))
+    unit = {j: ("m" if k == "prismatic" else "rad") for j, k in zip(arm.joint_names, arm.joint_types, strict=True)}
     ax.set_xlabel(f"{joint_x} [{unit[joint_x]}]")
     ax.set_ylabel(f"{joint_y} [{unit[joint_y]}]")
     ax.set_title(title or f"{joint_x}–{joint_y} slice ({fixed})", fontsize=9)

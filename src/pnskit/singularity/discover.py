@@ -31,8 +31,8 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 
@@ -116,7 +116,7 @@ class Family:
         syms = [sp.Symbol(j) for j in self.related]
         funcs = (lambda x: 1, sp.cos, sp.sin, lambda x: sp.cos(x) ** 2, lambda x: sp.sin(x) * sp.cos(x))
         expr = 0
-        for c, combo in zip(self.coefficients[:-1], combos):
+        for c, combo in zip(self.coefficients[:-1], combos, strict=True):
             if abs(c) < 1e-9:
                 continue
             term = sp.Float(round(float(c), digits), digits)
@@ -243,7 +243,7 @@ def _features_for(X: np.ndarray, basis: int) -> tuple[np.ndarray, list]:
 
 def _relation_text(coef: np.ndarray, combos, names: Sequence[str], tol: float = 1e-6) -> str:
     terms = []
-    for c, combo in zip(coef, combos):
+    for c, combo in zip(coef, combos, strict=True):
         if abs(c) < tol:
             continue
         factors = [f"{_FACTORS[t][0]}{names[j]}" for j, t in enumerate(combo) if t]
@@ -317,84 +317,98 @@ def group_families(arm: Arm, Q: np.ndarray, analysis: MemberAnalysis, gap: float
         keys.setdefault(tuple(analysis.roles[i]), []).append(i)
     raw: list[tuple] = []
     for roles, idx in keys.items():
-        idx = np.array(idx)
-        pinned = [k for k in range(len(names)) if roles[k] == 1]
-        related = [k for k in range(len(names)) if roles[k] == 2]
-        free = [k for k in range(len(names)) if roles[k] == 0]
-        # branch labels: combination of per-joint clusters of pinned values
-        labels = np.zeros((len(idx), len(pinned)), int)
-        centres: list[dict[int, float]] = []
-        for c, k in enumerate(pinned):
-            vals = Q[idx, k] if revolute[k] else Q[idx, k]
-            lab = _circle_clusters(vals, gap) if revolute[k] else np.round(vals / gap).astype(int)
-            labels[:, c] = lab
-            centres.append({int(l): _circular_mean(vals[lab == l]) if revolute[k] else float(np.mean(vals[lab == l]))
-                            for l in np.unique(lab)})
-        branch_ids: dict[tuple, list[int]] = {}
-        for r, lab in enumerate(labels):
-            branch_ids.setdefault(tuple(lab), []).append(r)
-        rel_names = [names[k] for k in related]
-        fitted: list[tuple[np.ndarray, str, float]] = []  # (coef, text, residual) found in this role group
-        pending: list[tuple] = []
-        for lab, rows in sorted(branch_ids.items()):
-            members = idx[rows]
-            values = tuple(centres[c][l] for c, l in enumerate(lab))
-            rel_text, rel_res, coef = [], 0.0, None
-            if related:
-                X = Q[members][:, related]
-                rel_text = _linear_relations(X, rel_names) if len(X) >= 3 else []
-                if not rel_text:
-                    coef, rel_text, rel_res = _match_or_fit(X, rel_names, fitted)
-                    if coef is None and not rel_text:
-                        pending.append((values, members))
-                        continue
-            dim = int(np.bincount(analysis.dimension[members]).argmax())
-            raw.append((tuple(pinned), tuple(related), tuple(free), values, members, rel_text, rel_res, coef, dim))
-        if pending:
-            # branches too small to fit alone: pool those whose pinned values agree mod π, fit once more
-            pools: dict[tuple, list] = {}
-            for values, members in pending:
-                pools.setdefault(tuple(int(round((v % np.pi) / gap)) for v in values), []).append((values, members))
-            for pool in pools.values():
-                members_all = np.concatenate([m for _, m in pool])
-                X = Q[members_all][:, related]
+        raw += _group_branches(Q, analysis, names, revolute, roles, np.array(idx), gap)
+    return _absorb_small(arm, _merge_branches(raw, names, Q, gap))
+
+
+def _group_branches(Q: np.ndarray, analysis: MemberAnalysis, names: Sequence[str], revolute: np.ndarray,
+                    roles: tuple, idx: np.ndarray, gap: float) -> list[tuple]:
+    """The branches of one role group (members ``idx`` sharing ``roles``): one per
+    combination of per-joint clusters of the pinned values, each with its relation.
+    Rows ``(pinned, related, free, values, members, rel_text, rel_res, coef, dim)``."""
+    pinned = [k for k in range(len(names)) if roles[k] == 1]
+    related = [k for k in range(len(names)) if roles[k] == 2]
+    free = [k for k in range(len(names)) if roles[k] == 0]
+    labels = np.zeros((len(idx), len(pinned)), int)
+    centres: list[dict[int, float]] = []
+    for c, k in enumerate(pinned):
+        vals = Q[idx, k]
+        lab = _circle_clusters(vals, gap) if revolute[k] else np.round(vals / gap).astype(int)
+        labels[:, c] = lab
+        centres.append({int(l): _circular_mean(vals[lab == l]) if revolute[k] else float(np.mean(vals[lab == l]))
+                        for l in np.unique(lab)})
+    branch_ids: dict[tuple, list[int]] = {}
+    for r, lab in enumerate(labels):
+        branch_ids.setdefault(tuple(lab), []).append(r)
+    rel_names = [names[k] for k in related]
+    fitted: list[tuple[np.ndarray, str, float]] = []  # (coef, text, residual) found in this role group
+    pending: list[tuple] = []
+    head = (tuple(pinned), tuple(related), tuple(free))
+    raw: list[tuple] = []
+    for lab, rows in sorted(branch_ids.items()):
+        members = idx[rows]
+        values = tuple(centres[c][l] for c, l in enumerate(lab))
+        rel_text: list[str] = []
+        rel_res, coef = 0.0, None
+        if related:
+            X = Q[members][:, related]
+            rel_text = _linear_relations(X, rel_names) if len(X) >= 3 else []
+            if not rel_text:
                 coef, rel_text, rel_res = _match_or_fit(X, rel_names, fitted)
-                if not rel_text:
-                    rel_text = [f"(too few members ({len(X)}) to fit a relation)"]
-                for values, members in pool:
-                    dim = int(np.bincount(analysis.dimension[members]).argmax())
-                    raw.append((tuple(pinned), tuple(related), tuple(free), values, members, rel_text, rel_res, coef, dim))
-    # merge branches with identical roles and identical relation text / coefficients
+                if coef is None and not rel_text:
+                    pending.append((values, members))
+                    continue
+        dim = int(np.bincount(analysis.dimension[members]).argmax())
+        raw.append((*head, values, members, rel_text, rel_res, coef, dim))
+    # branches too small to fit alone: pool those whose pinned values agree mod π, fit once more
+    pools: dict[tuple, list] = {}
+    for values, members in pending:
+        pools.setdefault(tuple(int(round((v % np.pi) / gap)) for v in values), []).append((values, members))
+    for pool in pools.values():
+        X = Q[np.concatenate([m for _, m in pool])][:, related]
+        coef, rel_text, rel_res = _match_or_fit(X, rel_names, fitted)
+        if not rel_text:
+            rel_text = [f"(too few members ({len(X)}) to fit a relation)"]
+        for values, members in pool:
+            dim = int(np.bincount(analysis.dimension[members]).argmax())
+            raw.append((*head, values, members, rel_text, rel_res, coef, dim))
+    return raw
+
+
+def _merge_branches(raw: list[tuple], names: Sequence[str], Q: np.ndarray, gap: float) -> list[Family]:
+    """Families from branch rows: rows with identical roles and identical relation text /
+    coefficients (and dimension) are branches of one family."""
     fams: list[Family] = []
     merged: dict[tuple, Family] = {}
     raw.sort(key=lambda r: (int(min(r[4])),))
     for pinned, related, free, values, members, rel_text, rel_res, coef, dim in raw:
         coef_key = None if coef is None else tuple(np.round(coef, 4))
         key = (pinned, related, free, tuple(rel_text) if coef is None else coef_key, dim)
+        residual = rel_res if np.isfinite(rel_res) else 0.0
         if key in merged:
             fam = merged[key]
             fam.branches.append(values)
             fam.members = np.vstack([fam.members, Q[members]])
-            for k, v in zip(fam.pinned, values):
-                if all(abs(float(wrap_angle(v - w))) > gap for w in fam.pinned[k]):
-                    fam.pinned[k] = tuple(sorted(fam.pinned[k] + (v,)))
-            fam.residual = max(fam.residual, rel_res if np.isfinite(rel_res) else 0.0)
+            for joint, v in zip(fam.pinned, values, strict=True):
+                if all(abs(float(wrap_angle(v - w))) > gap for w in fam.pinned[joint]):
+                    fam.pinned[joint] = tuple(sorted(fam.pinned[joint] + (v,)))
+            fam.residual = max(fam.residual, residual)
             continue
         fam = Family(
             name=f"F{len(fams) + 1}",
-            pinned={names[k]: (v,) for k, v in zip(pinned, values)},
+            pinned={names[k]: (v,) for k, v in zip(pinned, values, strict=True)},
             branches=[values],
             free=tuple(names[k] for k in free),
             related=tuple(names[k] for k in related),
             relations=list(rel_text),
             dimension=dim,
             members=Q[members],
-            residual=rel_res if np.isfinite(rel_res) else 0.0,
+            residual=residual,
             coefficients=coef,
         )
         merged[key] = fam
         fams.append(fam)
-    return _absorb_small(arm, fams)
+    return fams
 
 
 def _family_holds(arm: Arm, fam: Family, Q: np.ndarray, tol: float = 1e-6) -> np.ndarray:

@@ -42,7 +42,8 @@ import json
 import math
 import re
 import time
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -85,15 +86,16 @@ def task_joints(arm: Arm, frame: str, locked_joints: Sequence[str] | None = None
     Q = rng.uniform(lo, hi, size=(samples, arm.nq))
     J = batch_jacobians(arm, Q, frame)
     norms = np.linalg.norm(J, axis=1).max(axis=0)
-    locked, notes = [], []
+    auto: list[str] = []
+    notes: list[str] = []
     for k, j in enumerate(arm.joint_names):
         if norms[k] < 1e-12:
-            locked.append(j)
+            auto.append(j)
             notes.append(f"{j} does not move {frame}: locked")
         elif END_EFFECTOR_PATTERN.search(j):
-            locked.append(j)
+            auto.append(j)
             notes.append(f"{j} looks like an end-effector joint: locked (pass locked_joints=[] to keep it)")
-    return tuple(locked), notes
+    return tuple(auto), notes
 
 
 # ------------------------------------------------------------------ grouping
@@ -120,7 +122,7 @@ def _refine_pins(kin: _Kin, Qr: np.ndarray, pin: Sequence[int], pinned: dict, na
     """Pinned values that are not multiples of π/12, refined to the rank condition: at each member
     (other pins snapped) Newton steps on that joint alone drive σ_min to 0; circular mean per value."""
     out = dict(pinned)
-    for c, k in enumerate(pin):
+    for k in pin:
         j = names_r[k]
         new = []
         for v in pinned[j]:
@@ -131,7 +133,7 @@ def _refine_pins(kin: _Kin, Qr: np.ndarray, pin: Sequence[int], pinned: dict, na
             vals = []
             for q in sel:
                 P = q.copy()
-                for c2, k2 in enumerate(pin):
+                for k2 in pin:
                     if k2 != k:
                         vv = np.array(pinned[names_r[k2]])
                         P[k2] = vv[np.argmin(np.abs(wrap_angle(P[k2] - vv)))]
@@ -177,10 +179,10 @@ def _fit_closed_form(fam: MapFamily, rng: np.random.Generator) -> str | None:
     names = list(fam.joint_names)
     cols = [names.index(j) for j in fam.related]
     text, _, coef = _fit_relation(fam.members[:, cols], list(fam.related))
-    if coef is None:
+    if coef is None or text is None:
         return None
     # independent check: fresh points on the family (projected from random configurations)
-    pts = []
+    pts: list[np.ndarray] = []
     for i in range(40):
         q = np.zeros(fam.nq)
         q[fam._kin.keep] = rng.uniform(-np.pi, np.pi, fam._kin.n)
@@ -209,22 +211,49 @@ def build_families(kin: _Kin, joint_names: Sequence[str], Q: np.ndarray, min_mem
 
     Returns the families (named by member count) and counts for the notes."""
     arm = kin.arm
-    names_r = arm.joint_names
     Qr = Q[:, kin.keep]
     stats = {"members": len(Q), "corank_2": 0, "unassigned": 0, "dropped_branches": 0}
     if not len(Q):
         return [], stats
     A = analyse_members(arm, Qr, kin.frame)
-    c1 = np.flatnonzero(A.corank == 1)
     high = np.flatnonzero(A.corank != 1)
     stats["corank_2"] = int(len(high))
+    groups, patterns = _role_groups(A, Qr, np.flatnonzero(A.corank == 1), pin_spread)
+    ginfo, stray = _group_values(groups, patterns, Qr)
+    rng = np.random.default_rng([seed, 7919])
+    fams: list[MapFamily] = []
+    for m in _merge_symmetric(ginfo):
+        fam = _validated_family(kin, joint_names, Q, Qr, A, m, rng, validate_samples, stats)
+        if fam is not None:
+            fams.append(fam)
+    fams = _absorb_few(fams, min_members)
+    _merge_slices(fams, stats)
+    # intersections (corank ≥ 2, or a pinned value few members share) join every family whose test they pass
+    for i in list(high) + stray:
+        hosts = [f for f in fams if f.contains(Q[i], 1e-5, roles=False)]
+        for f in hosts:
+            f.members = np.vstack([f.members, Q[i]])
+        if not hosts:
+            stats["unassigned"] += 1
+    fams.sort(key=lambda f: (-f.count, tuple(f.pinned), f.related))
+    for k, f in enumerate(fams):
+        f.name = f"F{k + 1}"
+        if closed_forms:
+            f.closed_form = _fit_closed_form(f, rng)
+    return fams, stats
+
+
+def _role_groups(A, Qr: np.ndarray, c1: np.ndarray, pin_spread: float) -> tuple[dict[tuple, list[int]], dict]:
+    """Corank-1 members grouped by (pinned joints, related joints).
+
+    A joint is pinned only if its value is constant (to ``pin_spread`` rad) on every
+    cluster of the group; a nearly normal joint whose value drifts (a relation that
+    keeps it within a few mrad) is related. Also returns each group's role patterns."""
     groups0: dict[tuple, list[int]] = {}
     for i in c1:
         roles = A.roles[i]
         key = (tuple(np.flatnonzero(roles == 1)), tuple(np.flatnonzero(roles == 2)))
         groups0.setdefault(key, []).append(int(i))
-    # a joint is pinned only if its value is constant (to pin_spread rad) on every cluster of the group;
-    # a nearly normal joint whose value drifts (a relation that keeps it within a few mrad) is related
     groups: dict[tuple, list[int]] = {}
     patterns: dict[tuple, set] = {}
     for (pin, rel), idx in groups0.items():
@@ -240,11 +269,16 @@ def build_families(kin: _Kin, joint_names: Sequence[str], Q: np.ndarray, min_mem
         key = (tuple(k for k in pin if k not in demote), tuple(sorted(set(rel) | demote)))
         groups.setdefault(key, []).extend(idx)
         patterns.setdefault(key, set()).add(tuple(int(r) for r in A.roles[idx_a[0]]))
-    # per group: value sets of the pinned joints
+    return groups, patterns
+
+
+def _group_values(groups: dict[tuple, list[int]], patterns: dict, Qr: np.ndarray) -> tuple[list[dict], list[int]]:
+    """Per group the value sets of its pinned joints; members whose pinned value few others
+    share (points where families cross) are set aside as strays."""
     ginfo = []
-    stray: list[int] = []  # members whose pinned value few others share (points where families cross)
-    for (pin, rel), idx in sorted(groups.items(), key=lambda kv: (kv[0][0], kv[0][1])):
-        idx = np.array(idx)
+    stray: list[int] = []
+    for (pin, rel), members in sorted(groups.items(), key=lambda kv: (kv[0][0], kv[0][1])):
+        idx = np.array(members)
         keep = np.ones(len(idx), bool)
         for k in pin:
             lab = _circle_clusters(Qr[idx, k], 0.05)
@@ -256,7 +290,11 @@ def build_families(kin: _Kin, joint_names: Sequence[str], Q: np.ndarray, min_mem
             continue
         vals = [_values(Qr[idx, k]) for k in pin]
         ginfo.append({"pin": pin, "rel": set(rel), "idx": idx, "vals": vals, "pat": patterns[(pin, rel)]})
-    # union-find: same pinned joints, values related by symmetry
+    return ginfo, stray
+
+
+def _merge_symmetric(ginfo: list[dict]) -> list[dict]:
+    """Union of the groups with the same pinned joints whose values are related by symmetry."""
     parent = list(range(len(ginfo)))
 
     def find(a):
@@ -269,39 +307,45 @@ def build_families(kin: _Kin, joint_names: Sequence[str], Q: np.ndarray, min_mem
         ga, gb = ginfo[a], ginfo[b]
         if ga["pin"] != gb["pin"]:
             continue
-        if all(_related_by_symmetry(va, vb) for va, vb in zip(ga["vals"], gb["vals"])):
+        if all(_related_by_symmetry(va, vb) for va, vb in zip(ga["vals"], gb["vals"], strict=True)):
             parent[find(b)] = find(a)
     merged: dict[int, dict] = {}
     for g, info in enumerate(ginfo):
-        r = find(g)
-        m = merged.setdefault(r, {"pin": info["pin"], "rel": set(), "idx": [], "pat": set()})
+        m = merged.setdefault(find(g), {"pin": info["pin"], "rel": set(), "idx": [], "pat": set()})
         m["rel"] |= info["rel"]
         m["pat"] |= info["pat"]
         m["idx"].append(info["idx"])
-    rng = np.random.default_rng([seed, 7919])
-    fams: list[MapFamily] = []
-    for m in merged.values():
-        idx = np.concatenate(m["idx"])
-        pin = list(m["pin"])
-        rel = sorted(m["rel"] - set(pin))
-        pinned = {names_r[k]: tuple(_values(Qr[idx, k])) for k in pin}
-        pinned = _refine_pins(kin, Qr[idx], pin, pinned, names_r)
-        combos = list(itertools.product(*pinned.values())) if pinned else [()]
-        dim = int(np.bincount(A.dimension[idx]).argmax())
-        pats = m["pat"]
-        fam = MapFamily("?", kin, joint_names, pinned, combos, [names_r[k] for k in rel], dim, Q[idx], None, pats)
-        good = [b for b in range(len(combos)) if _validate(fam, b, rng, validate_samples)]
-        stats["dropped_branches"] += len(combos) - len(good)
-        if not good:
-            stats["unassigned"] += len(idx)
-            continue
-        if len(good) < len(combos):
-            fam = MapFamily("?", kin, joint_names, pinned, [combos[b] for b in good], fam.related, dim, Q[idx], None, pats)
-            # a pinned value used by no validated branch is dropped
-            keep_vals = {j: tuple(sorted({c[p] for c in fam.combos})) for p, j in enumerate(pinned)}
-            fam = MapFamily("?", kin, joint_names, keep_vals, fam.combos, fam.related, dim, Q[idx], None, pats)
-        fams.append(fam)
-    # few-member families join a larger family whose test their members pass
+    return list(merged.values())
+
+
+def _validated_family(kin: _Kin, joint_names: Sequence[str], Q: np.ndarray, Qr: np.ndarray, A, m: dict,
+                      rng: np.random.Generator, validate_samples: int, stats: dict) -> MapFamily | None:
+    """The family of a merged group with only its validated branches (None: no branch holds)."""
+    names_r = kin.arm.joint_names
+    idx = np.concatenate(m["idx"])
+    pin = list(m["pin"])
+    rel = sorted(m["rel"] - set(pin))
+    pinned = {names_r[k]: tuple(_values(Qr[idx, k])) for k in pin}
+    pinned = _refine_pins(kin, Qr[idx], pin, pinned, names_r)
+    combos = list(itertools.product(*pinned.values())) if pinned else [()]
+    dim = int(np.bincount(A.dimension[idx]).argmax())
+    pats = m["pat"]
+    fam = MapFamily("?", kin, joint_names, pinned, combos, [names_r[k] for k in rel], dim, Q[idx], None, pats)
+    good = [b for b in range(len(combos)) if _validate(fam, b, rng, validate_samples)]
+    stats["dropped_branches"] += len(combos) - len(good)
+    if not good:
+        stats["unassigned"] += len(idx)
+        return None
+    if len(good) < len(combos):
+        fam = MapFamily("?", kin, joint_names, pinned, [combos[b] for b in good], fam.related, dim, Q[idx], None, pats)
+        # a pinned value used by no validated branch is dropped
+        keep_vals = {j: tuple(sorted({c[p] for c in fam.combos})) for p, j in enumerate(pinned)}
+        fam = MapFamily("?", kin, joint_names, keep_vals, fam.combos, fam.related, dim, Q[idx], None, pats)
+    return fam
+
+
+def _absorb_few(fams: list[MapFamily], min_members: int) -> list[MapFamily]:
+    """Few-member families join a larger family whose test their members pass."""
     fams.sort(key=lambda f: -f.count)
     big = [f for f in fams if f.count >= min_members]
     small = [f for f in fams if f.count < min_members]
@@ -318,9 +362,13 @@ def build_families(kin: _Kin, joint_names: Sequence[str], Q: np.ndarray, min_mem
         if rest:
             f.members = np.array(rest)
             out_small.append(f)
-    fams = big + out_small
-    # a family pinned on a superset of another family's pins whose members all pass that family's
-    # test lies in its slice (a factor of the same reduced rank condition): one family, not two
+    return big + out_small
+
+
+def _merge_slices(fams: list[MapFamily], stats: dict) -> None:
+    """In place: a family pinned on a superset of another family's pins whose members all
+    pass that family's test lies in its slice (a factor of the same reduced rank
+    condition): one family, not two."""
     changed = True
     while changed:
         changed = False
@@ -336,19 +384,6 @@ def build_families(kin: _Kin, joint_names: Sequence[str], Q: np.ndarray, min_mem
                 stats["merged_slices"] = stats.get("merged_slices", 0) + 1
                 changed = True
                 break
-    # intersections (corank ≥ 2, or a pinned value few members share) join every family whose test they pass
-    for i in list(high) + stray:
-        hosts = [f for f in fams if f.contains(Q[i], 1e-5, roles=False)]
-        for f in hosts:
-            f.members = np.vstack([f.members, Q[i]])
-        if not hosts:
-            stats["unassigned"] += 1
-    fams.sort(key=lambda f: (-f.count, tuple(f.pinned), f.related))
-    for k, f in enumerate(fams):
-        f.name = f"F{k + 1}"
-        if closed_forms:
-            f.closed_form = _fit_closed_form(f, rng)
-    return fams, stats
 
 
 # ------------------------------------------------------------------ search
@@ -415,7 +450,7 @@ def _spec_from_source(arm: Arm) -> str | None:
     return None
 
 
-def _search(mapped: Arm, spec: str | None, ids: Sequence[int], seed: int, frame: str, scheduler, workers: int):
+def _search(mapped: Arm, spec: str | None, ids: np.ndarray, seed: int, frame: str, scheduler, workers: int):
     from .search import run_search, search_starts
 
     if spec is not None and (scheduler is not None or workers > 1):
@@ -472,23 +507,8 @@ def map_arm(
         >>> smap = map_arm(load_robot("xarm7"))        # ~15–20 s on 2 cores
         >>> print(smap.describe()); smap.save("xarm7-map.json")
     """
-    if not isinstance(arm, Arm):
-        raise TypeError(f"arm must be a pnskit Arm, got {type(arm).__name__}")
-    frame = frame or arm.end_frame
-    arm.frame_id(frame)
-    if int(starts) < 5:
-        raise InputError(f"starts must be ≥ 5 (every fifth start is held out), got {starts}")
-    if not 0.0 < target_coverage <= 1.0:
-        raise InputError(f"target_coverage must be in (0, 1], got {target_coverage}")
-    if max_rounds < 1:
-        raise InputError(f"max_rounds must be ≥ 1, got {max_rounds}")
-    say: Callable[[str], None]
-    if callable(progress):
-        say = progress
-    elif progress:
-        say = lambda s: print(s, flush=True)  # noqa: E731
-    else:
-        say = lambda s: None  # noqa: E731
+    frame = _check_map_arguments(arm, frame, starts, target_coverage, max_rounds)
+    say = _progress_sink(progress)
     t0 = time.perf_counter()
     locked, notes = task_joints(arm, frame, locked_joints)
     import pinocchio as pin
@@ -503,7 +523,7 @@ def map_arm(
     if (scheduler is not None or workers > 1) and spec is None:
         raise InputError("a scheduler or workers > 1 need robot= (a load_robot name or URDF path) to rebuild the arm")
     if spec is not None and locked:
-        spec = f"{spec}#lock=" + ",".join(f"{j}:{v!r}" for j, v in zip(locked, lock_values))
+        spec = f"{spec}#lock=" + ",".join(f"{j}:{v!r}" for j, v in zip(locked, lock_values, strict=True))
     train, held = [], []
     fams: list[MapFamily] = []
     stats: dict = {}
@@ -513,10 +533,7 @@ def map_arm(
         res = _search(mapped, spec, ids, seed, frame, scheduler, workers)
         total += len(ids)
         rounds += 1
-        Qf = np.zeros((len(res.start_ids), arm.nq))  # full configurations: locked joints at their values
-        Qf[:, keep] = res.configurations
-        for j, v in zip(locked, lock_values):
-            Qf[:, arm.joint_index(j)] = v
+        Qf = _full_configurations(arm, res.configurations, keep, locked, lock_values)
         sing = res.ratios <= MEMBER_RATIO
         hold = (res.start_ids % 5) == 4
         train.append(Qf[sing & ~hold])
@@ -533,10 +550,7 @@ def map_arm(
                 Qt = np.vstack(train)
                 fams, stats = build_families(kin, arm.joint_names, Qt, min_members=min_members, seed=seed,
                                              closed_forms=False)
-        on = np.zeros(len(Qh), bool)
-        for f in fams:
-            on |= f.contains(Qh, 1e-6)
-        coverage = float(on.mean()) if len(Qh) else 0.0
+        coverage = _coverage(fams, Qh)
         say(f"round {rnd + 1}: {total} starts, {len(Qt)} + {len(Qh)} held-out singular, "
             f"{len(fams)} families, held-out coverage {coverage:.1%} ({time.perf_counter() - t0:.1f} s)")
         if coverage >= target_coverage and all(f.count >= min_members for f in fams):
@@ -545,9 +559,9 @@ def map_arm(
         rng = np.random.default_rng([seed, 104729])
         for f in fams:
             f.closed_form = _fit_closed_form(f, rng)
-    few = [f.name for f in fams if f.count < min_members]
-    if few:
-        notes.append(f"few members (< {min_members}), to be confirmed: {', '.join(few)}")
+    few_names = [f.name for f in fams if f.count < min_members]
+    if few_names:
+        notes.append(f"few members (< {min_members}), to be confirmed: {', '.join(few_names)}")
     if stats.get("unassigned"):
         notes.append(f"{stats['unassigned']} singular configurations belong to no family")
     meta = {
@@ -559,10 +573,52 @@ def map_arm(
     return SingularMap(arm, mapped, frame, fams, locked, lock_values, meta, robot=spec_plain)
 
 
-def map_cache_path(arm: Arm, frame: str | None = None, cache_dir=None, **kwargs) -> "Path":
-    """Where :func:`map_for` keeps the map: ``<cache_dir>/<fingerprint[:16]>-<frame>-<locked>[-seedS][-startsN].json``."""
-    from pathlib import Path
+def _check_map_arguments(arm, frame: str | None, starts: int, target_coverage: float, max_rounds: int) -> str:
+    """The task frame (default ``arm.end_frame``) after checking :func:`map_arm`'s arguments."""
+    if not isinstance(arm, Arm):
+        raise TypeError(f"arm must be a pnskit Arm, got {type(arm).__name__}")
+    frame = frame or arm.end_frame
+    arm.frame_id(frame)
+    if int(starts) < 5:
+        raise InputError(f"starts must be ≥ 5 (every fifth start is held out), got {starts}")
+    if not 0.0 < target_coverage <= 1.0:
+        raise InputError(f"target_coverage must be in (0, 1], got {target_coverage}")
+    if max_rounds < 1:
+        raise InputError(f"max_rounds must be ≥ 1, got {max_rounds}")
+    return frame
 
+
+def _progress_sink(progress: bool | Callable[[str], None]) -> Callable[[str], None]:
+    """Where :func:`map_arm`'s progress lines go: the callable, stdout, or nowhere."""
+    if callable(progress):
+        return progress
+    if progress:
+        return lambda s: print(s, flush=True)
+    return lambda s: None
+
+
+def _full_configurations(arm: Arm, Qr: np.ndarray, keep, locked: Sequence[str], lock_values) -> np.ndarray:
+    """Configurations of the reduced arm as full ones, the locked joints at their values."""
+    Qf = np.zeros((len(Qr), arm.nq))
+    Qf[:, keep] = Qr
+    for j, v in zip(locked, lock_values, strict=True):
+        Qf[:, arm.joint_index(j)] = v
+    return Qf
+
+
+def _coverage(fams: Sequence[MapFamily], Qh: np.ndarray) -> float:
+    """Fraction of the held-out singular configurations ``Qh`` that some family contains."""
+    if not len(Qh):
+        return 0.0
+    on = np.zeros(len(Qh), bool)
+    for f in fams:
+        on |= f.contains(Qh, 1e-6)
+    return float(on.mean())
+
+
+def map_cache_path(arm: Arm, frame: str | None = None, cache_dir=None, **kwargs) -> Path:
+    """Where :func:`map_for` keeps the map:
+    ``<cache_dir>/<fingerprint[:16]>-<frame>-<locked>[-seedS][-startsN].json``."""
     frame = frame or arm.end_frame
     locked = kwargs.get("locked_joints")
     tag = "auto" if locked is None else ("none" if not locked else "+".join(locked))

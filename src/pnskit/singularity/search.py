@@ -20,9 +20,9 @@ that runs them; :func:`run_search` sorts by start index before returning.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -68,7 +68,7 @@ class SearchResult:
         return self.configurations[self.singular]
 
     @staticmethod
-    def merge(parts: Sequence["SearchResult"]) -> "SearchResult":
+    def merge(parts: Sequence[SearchResult]) -> SearchResult:
         """Concatenate chunk results and sort by start index (deterministic)."""
         ids = np.concatenate([p.start_ids for p in parts])
         order = np.argsort(ids, kind="stable")
@@ -139,7 +139,7 @@ def _solve_one(arm: Arm, q0: np.ndarray, idx: np.ndarray, fid: int, frame: str, 
 
 def search_starts(
     arm: Arm,
-    start_ids: Sequence[int],
+    start_ids: Sequence[int] | np.ndarray,
     seed: int = 0,
     frame: str = "E",
     joints: Sequence[str] | None = None,
