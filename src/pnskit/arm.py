@@ -479,10 +479,18 @@ class _Captured:
 @contextmanager
 def _captured_stderr() -> Iterator[_Captured]:
     """Redirect the process's stderr (file descriptor 2, where C++ code writes) to a
-    temporary file for the block; the text is in the yielded object's ``text`` after it."""
+    temporary file for the block; the text is in the yielded object's ``text`` after it.
+
+    The redirection is process-wide: what another thread writes to stderr during the
+    block (a Pinocchio parse: well under a millisecond) is captured too. Without a
+    file descriptor 2 (closed), nothing is redirected."""
     captured = _Captured()
     sys.stderr.flush()
-    saved = os.dup(2)
+    try:
+        saved = os.dup(2)
+    except OSError:
+        yield captured
+        return
     with tempfile.TemporaryFile(mode="w+b") as tmp:
         os.dup2(tmp.fileno(), 2)
         try:
