@@ -50,7 +50,7 @@ def load_robot(name: str, acceleration_limit=None) -> Arm:
     (:attr:`Arm.acceleration_limit`: the spec's for the bundled arm, else 2 /s × speed limit).
 
     Raises:
-        ValueError: unknown name (the message lists the known ones).
+        InputError: unknown name (the message lists the known ones).
         ImportError: example-robot-data's loader package is not installed.
     """
     key = str(name).lower()

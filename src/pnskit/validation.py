@@ -16,7 +16,8 @@ __all__ = ["as_vector", "as_configuration", "as_matrix"]
 
 
 def as_vector(value, size: int, name: str, labels: Sequence[str] | None = None) -> np.ndarray:
-    """Return ``value`` as a float array of shape ``(size,)`` or raise ``ValueError``."""
+    """Return ``value`` as a float array of shape ``(size,)`` or raise
+    :class:`~pnskit.errors.InputError` (a ``ValueError``)."""
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:

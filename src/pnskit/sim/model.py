@@ -57,7 +57,7 @@ def urdf_path(arm) -> Path:
     arms carry ``"example-robot-data:<name>"``, resolved through example-robot-data's loader.
 
     Raises:
-        ValueError: the arm has no URDF source (pass ``urdf=`` to :class:`SimModel`).
+        InputError: the arm has no URDF source (pass ``urdf=`` to :class:`SimModel`).
     """
     source = getattr(arm, "source", None)
     if source and str(source).startswith("example-robot-data:"):

@@ -90,7 +90,7 @@ class MujocoPlant:
 
         Raises:
             RuntimeError: :meth:`reset` was not called.
-            ValueError: wrong shapes or non-finite set-points (naming the argument), or
+            InputError: wrong shapes or non-finite set-points (naming the argument), or
                 ``dt`` not a positive multiple of the MuJoCo timestep (within 1e-9 s).
             SimulationError: the simulation diverged.
         """
@@ -119,7 +119,7 @@ class MujocoPlant:
         return self._state(saturated)
 
     def substeps(self, dt: float) -> int:
-        """Number of MuJoCo steps in a control period ``dt`` [s] (ValueError unless a whole number)."""
+        """Number of MuJoCo steps in a control period ``dt`` [s] (InputError unless a whole number)."""
         try:
             dt = float(dt)
         except (TypeError, ValueError):

@@ -159,7 +159,7 @@ def effort_limits(arm, effort_limit=None) -> np.ndarray:
     (``model.effortLimit``); ``effort_limit`` overrides them.
 
     Raises:
-        ValueError: a limit is not positive and finite (a URDF without
+        InputError: a limit is not positive and finite (a URDF without
             ``effort``), naming the joints.
     """
     if effort_limit is None:

@@ -496,8 +496,8 @@ def map_arm(
 
     Raises:
         TypeError: ``arm`` is not a pnskit Arm.
-        ValueError: unknown frame or locked joint, ``starts < 5``, or a scheduler/workers
-            without a way to rebuild the arm.
+        InputError: unknown frame or locked joint (UnknownFrameError, UnknownJointError),
+            ``starts < 5``, or a scheduler/workers without a way to rebuild the arm.
 
     Returns:
         the :class:`~pnskit.singularity.singular_map.SingularMap` (families named F1, F2, …

@@ -741,7 +741,7 @@ class SingularMap:
                 (a :func:`~pnskit.robots.load_robot` name or URDF path).
 
         Raises:
-            ValueError: not a map file, an unknown version, or ``arm`` is not the arm it was made for.
+            InputError: not a map file, an unknown version, or ``arm`` is not the arm it was made for.
         """
         path = Path(path)
         data = json.loads(path.read_text())

@@ -56,7 +56,7 @@ def as_trajectory(t, q=None, nq: int | None = None, distance=None, singular_valu
             without an analytic map) is dropped; an explicit one is checked.
 
     Raises:
-        ValueError: wrong shapes, NaN/inf, fewer than one sample, times not increasing.
+        InputError: wrong shapes, NaN/inf, fewer than one sample, times not increasing.
     """
     if q is None:
         log = t
