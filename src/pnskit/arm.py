@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import os
 import sys
-import tempfile
 import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -484,6 +483,8 @@ def _captured_stderr() -> Iterator[_Captured]:
     The redirection is process-wide: what another thread writes to stderr during the
     block (a Pinocchio parse: well under a millisecond) is captured too. Without a
     file descriptor 2 (closed), nothing is redirected."""
+    import tempfile  # only when a URDF is parsed (import time of pnskit.arm)
+
     captured = _Captured()
     sys.stderr.flush()
     try:
