@@ -67,9 +67,10 @@ class UnknownNameError(InputError, KeyError):
 
     kind = "name"
 
-    def __init__(self, name: object, valid: Iterable[str], context: str = "", *, kind: str | None = None) -> None:
+    def __init__(self, name: object, valid: Iterable[str], context: str = "", kind: str | None = None) -> None:
         self.name = name
         self.valid = tuple(valid)
+        self.context = context
         if kind is not None:
             self.kind = kind
         where = f" {context}" if context else ""
@@ -77,6 +78,9 @@ class UnknownNameError(InputError, KeyError):
 
     def __str__(self) -> str:  # KeyError would quote the message
         return str(self.args[0])
+
+    def __reduce__(self):  # rebuilt from its parts (e.g. raised in a Dask worker), not from the message
+        return (type(self), (self.name, self.valid, self.context, self.kind))
 
 
 class UnknownFrameError(UnknownNameError):
