@@ -17,6 +17,7 @@ from pathlib import Path
 import pinocchio as pin
 
 from .arm import Arm, load_arm
+from .errors import InputError
 
 __all__ = ["ROBOTS", "load_robot", "robot_end_frame"]
 
@@ -33,7 +34,7 @@ ROBOTS: dict[str, tuple[str | None, str, tuple[str, ...]]] = {
 
 def _example_robot_data():
     try:
-        import example_robot_data  # type: ignore[import-not-found]
+        import example_robot_data
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise ImportError(
             "UR5 and Panda need the example_robot_data loader module; with example-robot-data ≥ 5 "
@@ -49,7 +50,7 @@ def load_robot(name: str, acceleration_limit=None) -> Arm:
     (:attr:`Arm.acceleration_limit`: the spec's for the bundled arm, else 2 /s × speed limit).
 
     Raises:
-        ValueError: unknown name (the message lists the known ones).
+        InputError: unknown name (the message lists the known ones).
         ImportError: example-robot-data's loader package is not installed.
     """
     key = str(name).lower()
@@ -57,7 +58,7 @@ def load_robot(name: str, acceleration_limit=None) -> Arm:
         path = Path(name)
         if path.suffix.lower() == ".urdf":
             return load_arm(path, acceleration_limit=acceleration_limit)
-        raise ValueError(f"unknown robot {name!r}; known: {', '.join(ROBOTS)} (or a path to a .urdf file)")
+        raise InputError(f"unknown robot {name!r}; known: {', '.join(ROBOTS)} (or a path to a .urdf file)")
     erd_name, end, locked = ROBOTS[key]
     if erd_name is None:
         return load_arm(acceleration_limit=acceleration_limit)

@@ -7,9 +7,11 @@ here with a message naming the argument and the offending entries.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
+
+from .errors import InputError
 
 __all__ = ["as_vector", "as_configuration", "as_matrix", "fast_norm", "is_clean_vector"]
 
@@ -17,19 +19,20 @@ _F64 = np.dtype(np.float64)
 
 
 def as_vector(value, size: int, name: str, labels: Sequence[str] | None = None) -> np.ndarray:
-    """Return ``value`` as a float array of shape ``(size,)`` or raise ``ValueError``."""
+    """Return ``value`` as a float array of shape ``(size,)`` or raise
+    :class:`~pnskit.errors.InputError` (a ``ValueError``)."""
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a numeric array of length {size}: {exc}") from None
+        raise InputError(f"{name} must be a numeric array of length {size}: {exc}") from None
     if arr.shape != (size,):
-        raise ValueError(f"{name} must have shape ({size},), got shape {arr.shape}")
+        raise InputError(f"{name} must have shape ({size},), got shape {arr.shape}")
     if not np.isfinite(arr).all():
         bad = np.flatnonzero(~np.isfinite(arr))
         where = ", ".join(
             f"{labels[i] if labels else i}={arr[i]}" for i in bad[:8]
         )
-        raise ValueError(f"{name} has non-finite entries (NaN or infinite): {where}")
+        raise InputError(f"{name} has non-finite entries (NaN or infinite): {where}")
     return arr
 
 
@@ -43,12 +46,12 @@ def as_matrix(value, ncols: int, name: str) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a numeric array of shape (N, {ncols}): {exc}") from None
+        raise InputError(f"{name} must be a numeric array of shape (N, {ncols}): {exc}") from None
     if arr.ndim != 2 or arr.shape[1] != ncols:
-        raise ValueError(f"{name} must have shape (N, {ncols}), got shape {arr.shape}")
+        raise InputError(f"{name} must have shape (N, {ncols}), got shape {arr.shape}")
     if not np.isfinite(arr).all():
         rows = np.flatnonzero(~np.isfinite(arr).all(axis=1))
-        raise ValueError(
+        raise InputError(
             f"{name} has non-finite entries (NaN or infinite) in {rows.size} row(s), first rows: {rows[:8].tolist()}"
         )
     return arr

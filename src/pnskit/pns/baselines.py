@@ -35,12 +35,13 @@ which the text here does not specify enough to reproduce.
 from __future__ import annotations
 
 import math
-from typing import Iterable
+from collections.abc import Iterable
 
 import numpy as np
 import scipy.linalg.lapack as _lapack
 
 from ..arm import Arm
+from ..errors import InputError
 from ..validation import as_vector, fast_norm, is_clean_vector
 from .constraint import Constraint, as_constraint, check_rows
 from .handling import _SVDWorkspace
@@ -54,7 +55,8 @@ class _Baseline:
 
     name = "baseline"
 
-    def __init__(self, arm: Arm, frame: str | None = None, preferences: Iterable[Preference] = (), alpha: float = 1.0) -> None:
+    def __init__(self, arm: Arm, frame: str | None = None, preferences: Iterable[Preference] = (),
+                 alpha: float = 1.0) -> None:
         self.arm = arm
         self.frame = arm.end_frame if frame is None else frame  # the arm's end frame by default
         self._fid = arm.frame_id(self.frame)
@@ -62,7 +64,7 @@ class _Baseline:
         self.p = min(6, arm.nq)
         self.preferences = list(preferences)
         if not (math.isfinite(alpha)):
-            raise ValueError(f"alpha must be finite, got {alpha!r}")
+            raise InputError(f"alpha must be finite, got {alpha!r}")
         self.alpha = float(alpha)
         self._lwork = _SVDWorkspace.lwork(arm.nq, 6)
 
@@ -127,7 +129,8 @@ class PseudoInverse(_Baseline):
 
     name = "pinv"
 
-    def __init__(self, arm: Arm, frame: str | None = None, rcond: float = 0.0, preferences: Iterable[Preference] = ()) -> None:
+    def __init__(self, arm: Arm, frame: str | None = None, rcond: float = 0.0,
+                 preferences: Iterable[Preference] = ()) -> None:
         super().__init__(arm, frame, preferences)
         self.rcond = float(rcond)
 
@@ -157,7 +160,7 @@ class DampedLeastSquares(_Baseline):
     ) -> None:
         super().__init__(arm, frame, preferences)
         if not (lambda_max > 0 and region > 0 and math.isfinite(lambda_max) and math.isfinite(region)):
-            raise ValueError("lambda_max and region must be positive and finite")
+            raise InputError("lambda_max and region must be positive and finite")
         self.lambda_max = float(lambda_max)
         self.region = float(region)
 

@@ -26,10 +26,12 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
+
+from ..errors import InputError, UnknownJointError
 
 __all__ = ["Condition", "Branch", "Manifold", "wrap_angle", "ZERO_OR_PI", "PLUS_MINUS_HALF_PI"]
 
@@ -143,11 +145,11 @@ class Manifold:
             for k, cond in enumerate(conditions):
                 for j, c in cond.coeffs:
                     if j not in index:
-                        raise ValueError(f"manifold {name}: unknown joint {j!r}")
+                        raise UnknownJointError(j, self.joint_names, f"in manifold {name}")
                     mat[k, index[j]] = c
             gram = mat @ mat.T
             if not np.allclose(gram, np.diag(np.diag(gram))):
-                raise ValueError(f"manifold {name}: conditions of a branch must be orthogonal")
+                raise InputError(f"manifold {name}: conditions of a branch must be orthogonal")
             branches.append(Branch(conditions, mat, np.array([c.value for c in conditions])))
         self.branches: tuple[Branch, ...] = tuple(branches)
         # All branches stacked, for one matrix product per call (branches of a
@@ -258,8 +260,8 @@ def _solve_branch(branch: Branch, q: np.ndarray) -> np.ndarray:
     """Move ``q`` onto ``branch`` by solving each condition for one of its joints."""
     q = q.copy()
     used: set[int] = set()
-    for row, value in zip(branch.matrix, branch.values):
-        candidates = [i for i in np.flatnonzero(row) if i not in used]
+    for row, value in zip(branch.matrix, branch.values, strict=True):
+        candidates = [int(i) for i in np.flatnonzero(row) if int(i) not in used]
         dep = candidates[-1]
         used.add(dep)
         rest = row @ q - row[dep] * q[dep]

@@ -16,6 +16,7 @@ import math
 import numpy as np
 
 from ..arm import Arm
+from ..errors import ModelError
 from .manifolds import PLUS_MINUS_HALF_PI, ZERO_OR_PI, Condition, Manifold
 
 __all__ = ["published_manifolds", "arm_lengths"]
@@ -49,7 +50,7 @@ def published_manifolds(arm: Arm) -> tuple[Manifold, ...]:
     """Build L1–L4, A1–A6 of Table 1 for an arm with the RTR⁶ joint names."""
     missing = {"SH", "UA", "EL", "LA", "WT"} - set(arm.joint_names)
     if missing:
-        raise ValueError(f"Table 1 needs the RTR6 joints; this arm lacks {sorted(missing)}")
+        raise ModelError(f"Table 1 needs the RTR6 joints; this arm lacks {sorted(missing)}")
     d = arm_lengths(arm)
     alpha = math.atan(abs(d["d3"] / d["d4"]))  # Fig. 9: EL = ∓atan|d3/d4| for UA = ±π/2
     names, rng = arm.joint_names, _free_range(arm)
@@ -80,13 +81,19 @@ def published_manifolds(arm: Arm) -> tuple[Manifold, ...]:
           el_ua_pairs((pi / 2, -alpha), (pi / 2, -alpha + pi), (-pi / 2, alpha), (-pi / 2, alpha + pi))],
          f"SH=±π/2, UA=+π/2 & EL=-atan|d3/d4|+{{0,π}} or UA=-π/2 & EL=+atan|d3/d4|+{{0,π}} "
          f"(atan|d3/d4| = {math.degrees(alpha):.4f}°)", "Fig. 9"),
-        ("A1", "wrist", [_pin("UA", ZERO_OR_PI), _pin("EL", ZERO_OR_PI), _pin("LA", ZERO_OR_PI), _pin("WT", ZERO_OR_PI)],
+        ("A1", "wrist",
+         [_pin("UA", ZERO_OR_PI), _pin("EL", ZERO_OR_PI), _pin("LA", ZERO_OR_PI), _pin("WT", ZERO_OR_PI)],
          "UA∈{0,±π}, EL∈{0,±π}, LA∈{0,±π}, WT∈{0,±π}", ""),
-        ("A2", "wrist", [_pin("SH", ZERO_OR_PI), _pin("EL", PLUS_MINUS_HALF_PI), _pin("LA", ZERO_OR_PI), _pin("WT", ZERO_OR_PI)],
+        ("A2", "wrist",
+         [_pin("SH", ZERO_OR_PI), _pin("EL", PLUS_MINUS_HALF_PI), _pin("LA", ZERO_OR_PI), _pin("WT", ZERO_OR_PI)],
          "SH∈{0,±π}, EL=±π/2, LA∈{0,±π}, WT∈{0,±π}", ""),
-        ("A3", "wrist", [_pin("SH", ZERO_OR_PI), _pin("UA", PLUS_MINUS_HALF_PI), _pin("LA", PLUS_MINUS_HALF_PI), _pin("WT", ZERO_OR_PI)],
+        ("A3", "wrist",
+         [_pin("SH", ZERO_OR_PI), _pin("UA", PLUS_MINUS_HALF_PI), _pin("LA", PLUS_MINUS_HALF_PI),
+          _pin("WT", ZERO_OR_PI)],
          "SH∈{0,±π}, UA=±π/2, LA=±π/2, WT∈{0,±π}", ""),
-        ("A4", "wrist", [_pin("SH", PLUS_MINUS_HALF_PI), _pin("UA", PLUS_MINUS_HALF_PI), _pin("LA", PLUS_MINUS_HALF_PI), _pin("WT", ZERO_OR_PI)],
+        ("A4", "wrist",
+         [_pin("SH", PLUS_MINUS_HALF_PI), _pin("UA", PLUS_MINUS_HALF_PI), _pin("LA", PLUS_MINUS_HALF_PI),
+          _pin("WT", ZERO_OR_PI)],
          "SH=±π/2, UA=±π/2, LA=±π/2, WT∈{0,±π}", ""),
         ("A5", "wrist", [_pin("SH", ZERO_OR_PI), roll_relation(), _pin("WT", ZERO_OR_PI)],
          "SH∈{0,±π}, EL=0 & UA+LA∈{0,±π} or EL=±π & UA-LA∈{0,±π}, WT∈{0,±π}", ""),

@@ -20,14 +20,15 @@ that runs them; :func:`run_search` sorts by start index before returning.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
 
 import numpy as np
 from scipy.optimize import least_squares
 
 from ..arm import Arm
+from ..errors import InputError
 from .batch import _check, batch_jacobians
 from .manifolds import wrap_angle
 
@@ -67,7 +68,7 @@ class SearchResult:
         return self.configurations[self.singular]
 
     @staticmethod
-    def merge(parts: Sequence["SearchResult"]) -> "SearchResult":
+    def merge(parts: Sequence[SearchResult]) -> SearchResult:
         """Concatenate chunk results and sort by start index (deterministic)."""
         ids = np.concatenate([p.start_ids for p in parts])
         order = np.argsort(ids, kind="stable")
@@ -138,7 +139,7 @@ def _solve_one(arm: Arm, q0: np.ndarray, idx: np.ndarray, fid: int, frame: str, 
 
 def search_starts(
     arm: Arm,
-    start_ids: Sequence[int],
+    start_ids: Sequence[int] | np.ndarray,
     seed: int = 0,
     frame: str = "E",
     joints: Sequence[str] | None = None,
@@ -215,9 +216,9 @@ def run_search(
     ``first … first + starts − 1``), so a search can be continued.
     """
     if starts < 1:
-        raise ValueError(f"starts must be ≥ 1, got {starts}")
+        raise InputError(f"starts must be ≥ 1, got {starts}")
     if workers < 1:
-        raise ValueError(f"workers must be ≥ 1, got {workers}")
+        raise InputError(f"workers must be ≥ 1, got {workers}")
     from ..robots import robot_end_frame
 
     frame = frame or robot_end_frame(robot.partition("#lock=")[0])
@@ -239,7 +240,8 @@ def run_search(
             progress(done, starts)
 
     if scheduler is not None:
-        from distributed import Client, as_completed as dask_completed
+        from distributed import Client
+        from distributed import as_completed as dask_completed
 
         client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
         try:
