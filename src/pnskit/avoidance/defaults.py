@@ -37,11 +37,14 @@ from .manipulability import ManipulabilityGradient
 from .profiles import check_radii
 from .sphere import SafetySphere
 
-__all__ = ["singularity_avoidance", "DEFAULT_D_SAFE", "DEFAULT_D_CIRC", "DEFAULT_GAIN", "map_for_arm"]
+__all__ = ["singularity_avoidance", "DEFAULT_D_SAFE", "DEFAULT_D_CIRC", "DEFAULT_GAIN", "DEFAULT_BRAKING",
+           "map_for_arm"]
 
 DEFAULT_D_SAFE = 0.3
 DEFAULT_D_CIRC = 0.1
 DEFAULT_GAIN = 0.5
+#: κ of the braking-aware sphere on arms avoided with their SingularMap (``braking="auto"``).
+DEFAULT_BRAKING = 0.5
 
 _MAP_JOINTS = ("SH", "UA", "EL", "LA", "WT")
 
@@ -100,6 +103,7 @@ def singularity_avoidance(
     frame: str | None = None,
     ratio_min: float | None = DEFAULT_RATIO_MIN,
     dt: float | None = None,
+    braking: float | str | None = "auto",
 ) -> tuple[tuple, tuple]:
     """Preferences and constraints for singularity avoidance (paper, section 4, eqs. 9–11).
 
@@ -117,7 +121,13 @@ def singularity_avoidance(
         frame: task frame for the fallback and the guard (default ``arm.end_frame``).
         ratio_min: bound on σ_min/σ_max kept by the :class:`~.guard.ConditioningGuard`
             (on every arm, with or without a map); ``None`` leaves the guard out.
-        dt: control period [s] for the guard's discrete-time cap (optional).
+        dt: control period [s] for the guard's discrete-time cap and the sphere's discrete
+            braking bound (optional).
+        braking: κ of the braking-aware sphere (:class:`SafetySphere`, the share of the joint
+            acceleration limits granted to the radial stop), ``None`` for the paper's row (eq. 11),
+            or ``"auto"``: :data:`DEFAULT_BRAKING` on arms avoided with their
+            :class:`~pnskit.singularity.singular_map.SingularMap`, the paper's row with the
+            analytic maps of the RTR⁶ arm (its published scenarios).
 
     Returns:
         ``(preferences, constraints)``: tuples of callables ``pref(q) -> (nq,)``
@@ -133,6 +143,10 @@ def singularity_avoidance(
     guard: tuple = () if ratio_min is None else (ConditioningGuard(arm, frame=frame, ratio_min=ratio_min, dt=dt),)
     if manifolds is None:
         return (ManipulabilityGradient(arm, sigma_safe=sigma_safe, gain=gain, frame=frame),), guard
+    if braking == "auto":
+        from ..singularity.singular_map import SingularMap
+
+        braking = DEFAULT_BRAKING if isinstance(manifolds, SingularMap) else None
     sd = SingularityDistance(manifolds, joint_names=arm.joint_names)
     prefs: tuple = ()
     cons: tuple = ()
@@ -141,7 +155,8 @@ def singularity_avoidance(
     if mode in ("sphere", "both"):
         cons = (
             SafetySphere(
-                sd, d_safe=d_safe, d_circ=d_circ, k_out=k_out, urgency_offset=urgency_offset, smooth_speed=smooth_speed
+                sd, d_safe=d_safe, d_circ=d_circ, k_out=k_out, urgency_offset=urgency_offset, smooth_speed=smooth_speed,
+                braking=braking, acceleration=None if braking is None else arm.acceleration_limit, dt=dt,
             ),
         )
     return prefs, cons + guard

@@ -62,6 +62,39 @@ by depth alone.
 On a manifold (d ≤ ON_SINGULARITY) d_S is undefined and every direction
 leads away: no row is emitted for that manifold and its name is reported in
 :attr:`SafetySphere.on_singularity`.
+
+Braking-aware sphere (beyond the paper; ``braking=κ`` with the arm's joint
+``acceleration`` limits). In a control loop the envelope (speed, acceleration,
+position limits; :mod:`pnskit.pns.envelope`) outranks every safety row, so the
+paper's row fails where the radial approach is too fast to be stopped at the
+acceleration limits before d_circ: the arm passes d_circ with the row
+infeasible. The braking-aware row caps the radial speed by what can still be
+braked before d_circ,
+
+    d_Sᵀq̇ ≤ v_brake(d) = a (√(dt² + 2 (d − d_circ)/a) − dt)     (d ≥ d_circ),
+
+the discrete-time stopping bound of the envelope's position limits (with dt
+unknown, its limit √(2 a (d − d_circ))): a speed below it can be reduced to 0 by
+decelerations ≤ a before d − d_circ is used up, even with the step held for dt.
+Here a = κ · min_i a_i/|d_S,i| is the radial deceleration a pure radial q̈ = −a d_S
+reaches within the joint acceleration limits a_i, of which the fraction κ ∈ (0, 1]
+is granted to the sphere (the rest is left for the tangential motion and the
+turning of d_S). Inside d_circ, v_brake = −k_out (d_circ − d), the outward push.
+
+The row is then the *stricter* of the two:
+
+    d_Sᵀq̇ ≤ b = min(v_brake(d), b_paper(d, v_unc))    (b_paper only where (11) holds),
+
+and it is an *inequality* row (``ConstraintRows.inequality``): the radial speed
+toward the map is a one-sided bound, met in the solver's envelope stage before
+the task (which is time-scaled if it must give way), at no cost of the row
+budget. So one bound per family within d_safe holds at once (two close
+families no longer compete for one redundant DOF), and it is emitted whenever
+q is inside a sphere, whether q̇_unc approaches or not: the command the solver
+returns can approach where q̇_unc did not (a time-scaled step, the
+acceleration box). Where q̇_unc satisfies every bound the step is unchanged
+(the paper's solution). ``braking=None`` (the default of this class) is the
+paper's row.
 """
 
 from __future__ import annotations
@@ -88,6 +121,11 @@ class SafetySphere:
         k_out: outward gain inside d_circ [1/s]: radial speed k_out·(d_circ − d).
         urgency_offset: added to the depth 1 − x (see the module doc).
         smooth_speed: ε of the C¹ switch-off blend [rad/s]; 0 for the literal row.
+        braking: κ ∈ (0, 1] of the braking-aware row (module doc), or ``None`` for the
+            paper's row (eq. 11).
+        acceleration: (nq,) joint acceleration limits [rad/s², m/s²] (``arm.acceleration_limit``);
+            required with ``braking``. Non-finite entries are unbounded joints.
+        dt: control period [s] of the discrete braking bound (``None``: the continuous one).
     """
 
     name = "singularity_sphere"
@@ -100,6 +138,10 @@ class SafetySphere:
         k_out: float = 5.0,
         urgency_offset: float = -1.0,
         smooth_speed: float = 0.05,
+        braking: float | None = None,
+        acceleration=None,
+        dt: float | None = None,
+        slide_speed: float | None = 0.2,
     ) -> None:
         check_radii(d_safe, d_circ)
         if not (np.isfinite(k_out) and k_out >= 0):
@@ -114,6 +156,43 @@ class SafetySphere:
         self.urgency_offset = float(urgency_offset)
         self.smooth_speed = float(smooth_speed)
         self.on_singularity: tuple[str, ...] = ()
+        if braking is not None:
+            if not (isinstance(braking, (int, float, np.floating)) and 0.0 < float(braking) <= 1.0):
+                raise ValueError(f"braking must be a fraction in (0, 1] (or None), got {braking!r}")
+            if acceleration is None:
+                raise ValueError("braking needs the joint acceleration limits (acceleration=arm.acceleration_limit)")
+            acc = np.asarray(acceleration, dtype=float)
+            if acc.shape != (self.distance.nq,) or np.any(np.isnan(acc)) or np.any(acc <= 0):
+                raise ValueError(f"acceleration must be ({self.distance.nq},) positive limits, got {acceleration!r}")
+            if dt is not None and not (np.isfinite(dt) and dt > 0):
+                raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+            acc = np.where(np.isfinite(acc), acc, np.inf)
+            self._inv_acc = 1.0 / acc  # 0 for unbounded joints
+        if slide_speed is not None and not (np.isfinite(slide_speed) and slide_speed > 0):
+            raise ValueError(f"slide_speed must be a positive speed [rad/s] (or None), got {slide_speed!r}")
+        self.slide_speed = None if slide_speed is None else float(slide_speed)
+        self.braking = None if braking is None else float(braking)
+        self.acceleration = None if braking is None else acc
+        self.dt = None if dt is None else float(dt)
+
+    def radial_deceleration(self, dS: np.ndarray) -> float:
+        """a = κ · min_i a_i/|d_S,i| [rad/s²]: the share κ of the largest deceleration along the unit
+        d_S that the joint acceleration limits allow (inf where d_S only moves unbounded joints)."""
+        m = float(np.max(np.abs(dS) * self._inv_acc))
+        return math.inf if m == 0.0 else self.braking / m
+
+    def braking_speed(self, d: float, a: float) -> float:
+        """v_brake(d) [rad/s] of the module doc: the radial speed toward the map from which a
+        deceleration ≤ a stops before d_circ (discrete form with dt); −k_out (d_circ − d) inside d_circ."""
+        room = d - self.d_circ
+        if room <= 0.0:
+            return -self.k_out * (-room)
+        if not math.isfinite(a):
+            return math.inf
+        if self.dt is None:
+            return math.sqrt(2.0 * a * room)
+        dt = self.dt
+        return a * (math.sqrt(dt * dt + 2.0 * room / a) - dt)
 
     def scaling(self, d) -> np.ndarray:
         """s(d) of the radial row (1 at d_safe, 0 at d_circ)."""
@@ -164,6 +243,8 @@ class SafetySphere:
         if not idx.size:
             self.on_singularity = ()
             return None
+        if self.braking is not None:
+            return self._braking_rows(idx, d, off, qdot)
         # A handful of manifolds at most: the per-row logic runs on Python floats.
         radial = (off @ qdot).tolist()  # (q_sing − q)ᵀ q̇ = d · (d_Sᵀ q̇)
         on, hit, b, urg = [], [], [], []
@@ -200,6 +281,60 @@ class SafetySphere:
             sides=np.ones(len(hit)),  # safe: approach no faster than the target (d_Sᵀq̇ ≤ b)
         )
 
+    def _braking_rows(self, idx, d, off, qdot) -> ConstraintRows | None:
+        """The braking-aware rows (module doc): ``−d_Sᵀq̇ ≥ −b`` for every family within d_safe."""
+        sd = self.distance
+        radial = (off @ qdot).tolist()
+        on, hit, b = [], [], []
+        for k, (i, dk) in enumerate(zip(idx.tolist(), d.tolist())):
+            if dk <= ON_SINGULARITY:
+                on.append(sd.names[i])
+                continue
+            dS = off[k] / dk
+            bk = self.braking_speed(dk, self.radial_deceleration(dS))
+            v = radial[k] / dk
+            if v > 0.0 or dk < self.d_circ:  # (11) holds (or inside d_circ): the paper's target too
+                bk = min(bk, self._target_scalar(dk, v))
+            if math.isfinite(bk):
+                hit.append(k)
+                b.append(bk)
+        self.on_singularity = tuple(on)
+        if not hit:
+            return None
+        A = -(off[hit] / d[hit][:, None])  # −d_Sᵀq̇ ≥ −b ⇔ d_Sᵀq̇ ≤ b
+        b = -np.array(b)
+        labels = tuple(f"sphere:{sd.names[idx[k]]}" for k in hit)
+        if self.slide_speed is not None:
+            cap = self._speed_cap(float(d[hit].min()), np.any(off[hit] != 0.0, axis=0))
+            if cap is not None:
+                A = np.vstack([A, cap[0]])
+                b = np.concatenate([b, cap[1]])
+                labels = labels + cap[2]
+        return ConstraintRows(A=A, b=b, urgency=np.zeros(len(b)), labels=labels, inequality=True)
+
+    def speed_cap(self, d: float, n: int, a: float) -> float:
+        """V(d) [rad/s]: the cap on ‖q̇‖ over the n joints of the map at distance d (module doc)."""
+        room = d - self.d_circ
+        v = self.braking_speed(d, a) if room > 0.0 else 2.0 * math.sqrt(n) * self.k_out * (-room)
+        return max(self.slide_speed, v)
+
+    def _speed_cap(self, d: float, joints: np.ndarray):
+        """Rows ``|q̇_j| ≤ V(d)/√n`` for the n joints of the map (module doc), or None."""
+        sel = np.flatnonzero(joints)
+        n = len(sel)
+        if not n:
+            return None
+        a = self.braking * float(np.min(self.acceleration[sel]))
+        c = self.speed_cap(d, n, a) / math.sqrt(n)
+        if not math.isfinite(c):
+            return None
+        A = np.zeros((2 * n, self.distance.nq))
+        A[np.arange(n), sel] = -1.0
+        A[n + np.arange(n), sel] = 1.0
+        names = self.distance.joint_names
+        labels = tuple(f"sphere_speed:{names[j] if names else j}:{side}" for side in ("upper", "lower") for j in sel)
+        return A, np.full(2 * n, -c), labels
+
     #: Rows whose directions d_S meet at |cos| above this are one approach, not two:
     #: nested manifolds (A3 ⊂ W0) give nearly parallel d_S, and two such rows would
     #: amplify t by 1/sin(angle). Only the nearest of them (smallest d) is kept.
@@ -215,4 +350,5 @@ class SafetySphere:
         return np.array(sorted(kept), dtype=int)
 
     def __repr__(self) -> str:
-        return f"SafetySphere(d_safe={self.d_safe}, d_circ={self.d_circ}, manifolds={len(self.distance.names)})"
+        extra = "" if self.braking is None else f", braking={self.braking}"
+        return f"SafetySphere(d_safe={self.d_safe}, d_circ={self.d_circ}{extra}, manifolds={len(self.distance.names)})"
