@@ -260,3 +260,99 @@ def test_pns_turns_the_layer_on(arm):
     assert any(isinstance(c, SafetySphere) for c in solver.constraints)
     res = solver.step(_q_at(0.2), np.array([0, 0.1, 0, 0, 0, 0.0]))
     assert np.isfinite(res.qdot).all()
+
+
+# ------------------------------------------------------ braking-aware sphere
+def _stops_before(d0, v0, a, dt, d_circ):
+    """Independent 1-D check: hold v0 for one step, then decelerate by a·dt per step; the
+    smallest distance reached."""
+    d, v = d0, v0
+    while v > 0.0:
+        d -= v * dt
+        v -= a * dt
+    return d
+
+
+def test_braking_speed_is_the_largest_speed_that_still_stops_before_d_circ(arm, sd):
+    dt = 1e-3
+    sph = SafetySphere(sd, braking=0.5, acceleration=arm.acceleration_limit, dt=dt)
+    for d in (0.3, 0.2, 0.12, 0.1001):
+        for a in (0.5, 3.0, 20.0):
+            v = sph.braking_speed(d, a)
+            assert _stops_before(d, v, a, dt, 0.1) >= 0.1 - 1e-12
+            if d >= 0.12:  # and not much more (where the room is many steps long)
+                assert _stops_before(d, 1.1 * v, a, dt, 0.1) < 0.1
+    assert sph.braking_speed(0.05, 3.0) == pytest.approx(-5.0 * 0.05)  # inside d_circ: outward push
+    cont = SafetySphere(sd, braking=0.5, acceleration=arm.acceleration_limit)  # no dt: √(2 a (d − d_circ))
+    assert cont.braking_speed(0.2, 3.0) == pytest.approx(math.sqrt(2 * 3.0 * 0.1))
+    # the radial deceleration granted: κ · min_i a_i/|d_S,i|
+    u = np.zeros(8)
+    u[[3, 4]] = [0.6, -0.8]
+    assert sph.radial_deceleration(u) == pytest.approx(0.5 * min(arm.acceleration_limit[3] / 0.6,
+                                                                 arm.acceleration_limit[4] / 0.8))
+
+
+def test_braking_rows_are_the_stricter_bound_and_inequalities(arm, sd):
+    sph = SafetySphere(sd, braking=0.5, acceleration=arm.acceleration_limit, dt=1e-3, slide_speed=None)
+    paper = SafetySphere(sd)
+    toward = np.zeros(8)
+    away = np.zeros(8)
+    for d, speed in ((0.29, 0.2), (0.2, 0.2), (0.2, 3.0), (0.12, 1.0)):
+        toward[4], away[4] = -speed, speed
+        q = _q_at(d)
+        rows = sph.rows(q, toward)
+        assert rows.inequality and rows.labels == ("sphere:L2",)
+        dS = -rows.A[0]  # the row is −d_Sᵀq̇ ≥ −b
+        assert dS[4] == pytest.approx(-1.0)
+        a = 0.5 * arm.acceleration_limit[4]
+        brake = a * (math.sqrt(1e-6 + 2 * (d - 0.1) / a) - 1e-3)
+        b_paper = paper.rows(q, toward).b[0]  # the paper's target for this approach
+        assert -rows.b[0] == pytest.approx(min(brake, b_paper))
+        # moving away inside the sphere: still a bound (the command may differ from q̇_unc), the braking one
+        rows = sph.rows(q, away)
+        assert rows is not None and -rows.b[0] == pytest.approx(brake)
+        assert paper.rows(q, away) is None  # (11) is false: the paper has no row
+    assert sph.rows(_q_at(0.35), toward) is None  # outside the sphere: nothing
+    # the bound does not change a step that already meets it: q̇_unc satisfies it when moving away
+    rows = sph.rows(_q_at(0.2), away)
+    assert np.all(rows.A @ away >= rows.b)
+
+
+def test_braking_speed_cap_bounds_every_joint_of_the_map(arm, sd):
+    sph = SafetySphere(sd, braking=0.5, acceleration=arm.acceleration_limit, dt=1e-3, slide_speed=0.2)
+    toward = np.zeros(8)
+    toward[4] = -0.2
+    for d in (0.25, 0.15, 0.1001, 0.08):
+        q = _q_at(d)
+        rows = sph.rows(q, toward)
+        cap = [i for i, lab in enumerate(rows.labels) if lab.startswith("sphere_speed:")]
+        # joints of the families in reach (where their foot points differ from q)
+        off = np.zeros(8, bool)
+        for near in sd.within(q, 0.3):
+            off |= near.offset != 0.0
+        n = int(off.sum())
+        assert len(cap) == 2 * n
+        joints = {lab.split(":")[1] for lab in np.array(rows.labels)[cap]}
+        assert joints == {arm.joint_names[j] for j in np.flatnonzero(off)}
+        a = 0.5 * arm.acceleration_limit[off].min()
+        V = max(0.2, a * (math.sqrt(1e-6 + 2 * (d - 0.1) / a) - 1e-3)) if d > 0.1 else max(0.2, 2 * math.sqrt(n) * 5.0 * (0.1 - d))
+        # each cap row is ±q̇_j ≥ −V/√n
+        for i in cap:
+            assert np.count_nonzero(rows.A[i]) == 1 and abs(rows.A[i]).max() == 1.0
+            assert rows.b[i] == pytest.approx(-V / math.sqrt(n))
+
+
+def test_braking_parameters_are_validated_and_the_paper_row_is_the_default(arm, sd):
+    for kw in (dict(braking=0.5), dict(braking=0.0, acceleration=arm.acceleration_limit),
+               dict(braking=1.5, acceleration=arm.acceleration_limit),
+               dict(braking=0.5, acceleration=np.ones(3)),
+               dict(braking=0.5, acceleration=arm.acceleration_limit, dt=-1.0),
+               dict(braking=0.5, acceleration=arm.acceleration_limit, slide_speed=0.0)):
+        with pytest.raises(ValueError):
+            SafetySphere(sd, **kw)
+    # the bundled arm's analytic maps keep the paper's row (eq. 11) by default ("auto")
+    _, cons = singularity_avoidance(arm)
+    assert cons[0].braking is None
+    _, cons = singularity_avoidance(arm, braking=0.5, dt=1e-3)
+    assert cons[0].braking == 0.5 and cons[0].dt == 1e-3
+    np.testing.assert_array_equal(cons[0].acceleration, arm.acceleration_limit)

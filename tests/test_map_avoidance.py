@@ -1,92 +1,114 @@
-"""Avoidance on arms without an analytic map: PNS + the safety sphere on the arm's SingularMap.
+"""Avoidance on arms without an analytic map: PNS + force + braking-aware sphere on the arm's SingularMap.
 
-Tasks are seeded and built so that the pseudo-inverse walks into the map: E follows
-the motion of a straight joint-space path through a singular member q_s of a family
-(direction: toward the family, from the map's own distance), starting ≥ d_safe from
-every family. A task is kept only if the pseudo-inverse really gets within 0.01 rad
-of the map on it. On the kept tasks PNS with force and sphere (d_circ = 0.1 rad) must stay
-farther from the map than the pseudo-inverse (min d ≥ 5× and σ_min/σ_max ≥ 3× the
-pseudo-inverse's); the map's distance is measured cold every few steps.
+Tasks (seeded): a uniform configuration inside the joint limits (shrunk by the path's
+half-length) is moved onto its nearest point q_s of the map; E is commanded along the motion
+of the straight joint-space line through q_s along the map's normal there (q_s ∓ 0.4 rad
+along the direction of the distance), which starts ≥ d_safe from the map. A task is kept only
+if the pseudo-inverse really walks into the map on it (oracle d ≤ 0.01 rad).
 
-Not met, measured (seed-0 maps, these tasks): the issue's d ≥ 0.9 d_circ and σ_min/σ_max ≥ 1e-3.
-Panda: min d = 0.091 and 0.154 rad (σ_min/σ_max 2.8e-4, 3.8e-3; pseudo-inverse 6.7e-6, 4.1e-5);
-xArm7: 0.081 and 0.111 rad (σ 8.4e-4, 3.5e-3; pseudo-inverse 5.7e-5, 5.6e-5). The tasks depend on
-the map (their direction comes from it); over the map versions of this work the minima ranged
-0.039–0.154 rad (Panda) and 0.063–0.136 rad (xArm7). (1) Where the distance dips, two families are
-within d_safe, PNS keeps one sphere row (one redundant DOF) and its q̇ spikes (66 rad/s and
-~2.6e3 rad/s on earlier versions of these tasks) while the arm is near-singular; the map's distance agrees with the
-cold one and with an independent SLSQP nearest point there — the spikes are the solver's
-conditioning. (2) Near xArm7's wrist family σ_min/σ_max grows by only ~2e-3 per rad (0.135 rad from
-the map gave 4.2e-4), so 0.1 rad of distance cannot give 1e-3; Panda's elbow family is similar
-(3.6e-4 at 0.14 rad).
+Runs: ``pnskit.Planner`` (500 Hz) with ``PNS(arm, avoid_singularities=True)`` on the arm's
+map: the default envelope (speed, acceleration, position limits), the repulsive force, the
+braking-aware sphere and the conditioning guard. The oracle is independent of the solver's
+bookkeeping: the map's distance evaluated cold on every logged configuration, and numpy's SVD
+of pinocchio's Jacobian. Bar (issue 10): min d ≥ 0.9 d_circ and σ_min/σ_max ≥ 1e-3 along
+every run, on ≥ 4 tasks per arm.
+
+By construction these tasks lead the path through a singular configuration, and with one
+redundant DOF there is often no way around it: the arm then stops in front of the map (the
+task is time-scaled to s ≈ 0) instead of passing d_circ; the test asserts safety, not
+completion (``tests`` elsewhere cover tracking).
 """
 
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import pnskit
-from pnskit.avoidance import DEFAULT_D_CIRC, DEFAULT_D_SAFE, singularity_avoidance
-from pnskit.planner import JointPath
+from pnskit.avoidance import DEFAULT_D_CIRC, DEFAULT_D_SAFE
+from pnskit.planner import JointPath, Planner
 
-DT = 2e-3
-
-
-def _ratio(arm, q, fid):
-    s = np.linalg.svd(arm._jacobian_unchecked(q, fid), compute_uv=False)
-    return s[-1] / s[0]
+RATE = 500.0
+HALF_LENGTH = 0.4  # rad, q_s ∓ HALF_LENGTH along the normal
+MARGIN = 0.05  # rad from the joint limits along the whole path
 
 
-def _run(arm, m, solver, ref, q0, every=4):
-    fid = arm.frame_id(m.frame)
+def _ratios(arm, frame, Q):
+    """σ_min/σ_max of pinocchio's world-aligned frame Jacobian, by numpy's SVD (the oracle)."""
+    model, data = arm.model, arm.model.createData()
+    fid = model.getFrameId(frame)
+    out = np.empty(len(Q))
+    for i, q in enumerate(Q):
+        J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+        s = np.linalg.svd(J, compute_uv=False)
+        out[i] = s[-1] / s[0]
+    return out
+
+
+def _pinv_walks_in(arm, m, ref, q0, dt=2e-3) -> float:
+    """Min cold map distance of the pseudo-inverse along ``ref`` (bare steps, no envelope)."""
+    solver = pnskit.PseudoInverse(arm, frame=m.frame)
     q = q0.copy()
-    dmin, rmin = np.inf, np.inf
-    for k in range(int(round(ref.duration / DT)) + 1):
+    Q = []
+    for k in range(int(round(ref.duration / dt)) + 1):
         M = arm.placement(q, m.frame)
-        xd, _ = ref.command_at(k * DT, M.translation, M.rotation)
-        q = q + DT * solver.step(q, xd).qdot
-        rmin = min(rmin, _ratio(arm, q, fid))
-        if k % every == 0:
-            dmin = min(dmin, float(m.distance_batch(q[None])[1][0]))
-    return dmin, rmin
+        xd, _ = ref.command_at(k * dt, M.translation, M.rotation)
+        q = q + dt * solver.step(q, xd).qdot
+        Q.append(q.copy())
+    return float(m.distance_batch(np.array(Q)[::2])[1].min())
 
 
-def _tasks(arm, m, n, seed):
+def _make_tasks(arm, m, n, seed, tries=30):
+    """Up to ``n`` seeded tasks (module doc) with the pseudo-inverse's min distance."""
     rng = np.random.default_rng(seed)
+    lo, hi = arm.lower + HALF_LENGTH + MARGIN, arm.upper - HALF_LENGTH - MARGIN
     out = []
-    for _ in range(12 * n):
+    for _ in range(tries * n):
         if len(out) == n:
             break
-        f = m.families[int(rng.integers(len(m.families)))]
-        q_s = f.members[int(rng.integers(f.count))]
-        _, _, D = m.distance(q_s + 0.05 * rng.normal(size=arm.nq))
-        if not np.any(D):
+        q_r = rng.uniform(lo, hi)
+        _, d, D = m.distance(q_r)
+        if not (np.isfinite(d) and 0.02 < d < 1.0):
             continue
-        q0, q1 = q_s - 0.4 * D, q_s + 0.4 * D
+        q_s = q_r + d * D  # on the map; D is its normal there
+        q0, q1 = q_s - HALF_LENGTH * D, q_s + HALF_LENGTH * D
+        if np.any(np.minimum(q0, q1) < arm.lower + MARGIN) or np.any(np.maximum(q0, q1) > arm.upper - MARGIN):
+            continue
         if m.distance_batch(q0[None])[1][0] < DEFAULT_D_SAFE:
             continue
         ref = JointPath(duration=1.0, gain=50.0, arm=arm, q_start=q0, q_end=q1)
-        d_pinv, r_pinv = _run(arm, m, pnskit.PseudoInverse(arm, frame=m.frame), ref, q0, every=2)
-        if d_pinv <= 0.01:  # the pseudo-inverse walks into the map
-            out.append((ref, q0, d_pinv, r_pinv))
+        d_pinv = _pinv_walks_in(arm, m, ref, q0)
+        if d_pinv <= 0.01:
+            out.append((ref, q0, d_pinv))
     return out
+
+
+def run_task(arm, m, ref, q0):
+    """One Planner run with the default avoidance on the map; (log, oracle d, oracle σ ratio)."""
+    solver = pnskit.PNS(arm, avoid_singularities=True, avoidance_options={"manifolds": m})
+    log = Planner(arm, solver, rate=RATE, monitor=None).run(q0, ref)
+    d = m.distance_batch(log.q)[1]
+    return log, d, _ratios(arm, m.frame, log.q)
 
 
 @pytest.mark.parametrize("name", ["panda", "xarm7"])
 def test_safety_sphere_keeps_the_map_distance(name, singular_map):
     arm, m = singular_map(name)
-    tasks = _tasks(arm, m, 2, seed=1)
-    assert len(tasks) == 2
-    prefs, cons = singularity_avoidance(arm, manifolds=m)
+    tasks = _make_tasks(arm, m, 4, seed=1)
+    assert len(tasks) == 4
     results = []
-    for ref, q0, d_pinv, r_pinv in tasks:
-        solver = pnskit.PNS(arm, frame=m.frame, constraints=cons, preferences=prefs)
-        results.append((*_run(arm, m, solver, ref, q0), r_pinv))
-    print(name, [(round(d, 3), f"{r:.1e}", f"{rp:.1e}") for d, r, rp in results])
-    for (d, r, rp), (_, _, d_pinv, _) in zip(results, tasks):
-        assert d >= max(5 * d_pinv, 0.03) and r >= 3 * rp, (results, [t[2] for t in tasks])
-
+    for ref, q0, d_pinv in tasks:
+        log, d, r = run_task(arm, m, ref, q0)
+        s = log.summary(arm)
+        results.append((round(d_pinv, 4), round(float(d.min()), 4), float(r.min()), s["envelope_violations"]))
+    print(name, "(pinv d, pns d, pns σ ratio, envelope violations):", results)
+    for d_pinv, d_min, r_min, viol in results:
+        assert d_pinv <= 0.01  # the task does lead into the map
+        assert viol == 0  # the envelope outranks everything
+        assert d_min >= 0.9 * DEFAULT_D_CIRC, results
+        assert d_min < DEFAULT_D_SAFE, results  # the sphere was entered: the run was a real approach
+        assert r_min >= 1e-3, results
 
 
 def test_pns_avoid_singularities_uses_the_cached_map(singular_map, tmp_path, monkeypatch):
@@ -111,6 +133,7 @@ def test_pns_avoid_singularities_uses_the_cached_map(singular_map, tmp_path, mon
     spheres = [c for c in solver.constraints if isinstance(c, SafetySphere)]
     forces = [p for p in solver.preferences if isinstance(p, RepulsiveForce)]
     assert spheres and forces and spheres[0].distance.names == m.names
+    assert spheres[0].braking is not None  # a SingularMap gets the braking-aware sphere by default
     # no file yet for another frame: computed on first use, stored, then read back
     monkeypatch.undo()
     monkeypatch.setenv("PNSKIT_MAP_CACHE", str(tmp_path))

@@ -104,6 +104,7 @@ def singularity_avoidance(
     ratio_min: float | None = DEFAULT_RATIO_MIN,
     dt: float | None = None,
     braking: float | str | None = "auto",
+    slide_speed: float | None = 0.2,
 ) -> tuple[tuple, tuple]:
     """Preferences and constraints for singularity avoidance (paper, section 4, eqs. 9–11).
 
@@ -128,6 +129,7 @@ def singularity_avoidance(
             or ``"auto"``: :data:`DEFAULT_BRAKING` on arms avoided with their
             :class:`~pnskit.singularity.singular_map.SingularMap`, the paper's row with the
             analytic maps of the RTR⁶ arm (its published scenarios).
+        slide_speed: floor [rad/s] of the braking-aware sphere's joint-speed cap (``None``: no cap).
 
     Returns:
         ``(preferences, constraints)``: tuples of callables ``pref(q) -> (nq,)``
@@ -157,6 +159,7 @@ def singularity_avoidance(
             SafetySphere(
                 sd, d_safe=d_safe, d_circ=d_circ, k_out=k_out, urgency_offset=urgency_offset, smooth_speed=smooth_speed,
                 braking=braking, acceleration=None if braking is None else arm.acceleration_limit, dt=dt,
+                slide_speed=slide_speed,
             ),
         )
     return prefs, cons + guard

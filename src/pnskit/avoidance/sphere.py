@@ -95,6 +95,26 @@ returns can approach where q̇_unc did not (a time-scaled step, the
 acceleration box). Where q̇_unc satisfies every bound the step is unchanged
 (the paper's solution). ``braking=None`` (the default of this class) is the
 paper's row.
+
+Speed cap (with ``braking``; ``slide_speed=None`` leaves it out). The distance
+of a :class:`~pnskit.singularity.singular_map.SingularMap` is to a *locally*
+nearest point: where another part of the singular set becomes the nearest, d
+has a kink and d_S turns at once, so a fast tangential slide becomes a fast
+radial approach in one step that no radial row can have braked for (measured on
+xArm7: the radial speed jumped from −0.14 to +1.6 rad/s while the arm slid at
+d = d_circ with |q̇| ≈ 4 rad/s). The distance itself is 1-Lipschitz, ḋ ≥ −‖q̇_M‖
+over the n joints M of the map's families, so the sphere also caps every joint
+of M inside d_safe,
+
+    |q̇_j| ≤ V(d)/√n,    V(d) = max(slide_speed, v_brake(d; κ·min_j a_j)),
+
+which bounds the approach to *any* part of the map by what can be braked (above
+slide_speed). At d_circ the arm may still slide at ‖q̇_M‖ ≤ slide_speed
+(default 0.2 rad/s); an approach at that speed stops within
+slide_speed²/(2κ a_min) (6–9 mrad on Panda and xArm7 with κ = 0.5) — the price of not freezing
+at d_circ. Inside d_circ V ≥ 2√n·k_out (d_circ − d), room for the outward push.
+These are inequality rows too (``sphere_speed:<joint>:upper|lower``); the task is
+time-scaled when they bind: near the map the arm slows down.
 """
 
 from __future__ import annotations
@@ -126,6 +146,8 @@ class SafetySphere:
         acceleration: (nq,) joint acceleration limits [rad/s², m/s²] (``arm.acceleration_limit``);
             required with ``braking``. Non-finite entries are unbounded joints.
         dt: control period [s] of the discrete braking bound (``None``: the continuous one).
+        slide_speed: floor of the joint-speed cap V(d) [rad/s] (module doc), ``None``: no cap;
+            only with ``braking``.
     """
 
     name = "singularity_sphere"
