@@ -13,7 +13,7 @@ reviewable as plain Python here and stay small in git. Each is executed by
    limits (eq. 8, Figs. 12–13).
 3. ``03_avoidance.ipynb`` — the distance layer (eqs. 9–11) and scenario (a)/(d).
 4. ``04_other_robots.ipynb`` — singular families of UR5 and Panda; the maps of UR5, Panda
-   and xArm7 (``map_arm``) and avoidance with Panda's map.
+   and xArm7 (``map_arm``) and avoidance with the maps of Panda and xArm7.
 
 Cell ids are deterministic (``<notebook>-<index>``), so rebuilding an
 unchanged generator leaves the files unchanged. ``--check`` exits non-zero
@@ -1025,46 +1025,102 @@ display(table(["arm", "families", "members", "held-out coverage", "independent s
 assert all(float(r[4][:-1]) >= 97 and float(r[5][:-1]) <= 1 for r in rows)
 '''),
         _md(r"""
-        ### Avoidance with the map: Panda
+        ### Avoidance with the map: Panda and xArm7
 
         `PNS(arm, avoid_singularities=True)` uses the arm's map (computed on first use and cached on
         disk, or passed as `manifolds=`) for the repulsive force and the safety spheres, as it uses
-        the complete map on the RTR⁶ arm. A task that walks the pseudo-inverse into the map: E follows
-        the motion of a straight joint path through a singular member of a family, toward the family.
+        the complete map on the RTR⁶ arm, and adds the conditioning guard. A task that walks the
+        pseudo-inverse into the map: a uniform configuration inside the joint limits is moved onto
+        its nearest point q_s of the map, and E follows the motion of the straight joint path
+        q_s ∓ 0.4 rad along the map's normal there (the construction of `tests/test_map_avoidance.py`).
+
+        In a control loop the envelope (speed, acceleration, position limits) outranks the sphere.
+        The paper's row (eq. 11) slows the radial approach by a profile of d alone, so an approach
+        that is too fast to be braked at the acceleration limits passes d_circ. On these arms the
+        sphere is therefore **braking-aware** by default: the radial speed toward each family within
+        d_safe is bounded by the stricter of the paper's profile and the speed from which the arm can
+        still stop before d_circ, √(2a(d − d_circ)) with a the radial deceleration the joint
+        acceleration limits allow (half of it granted), as one inequality per family. On top of that
+        every joint of the map is capped at V(d)/√n, V(d) = max(0.2 rad/s, √(2a(d − d_circ))). The
+        map's distance is to a *locally* nearest point, and the cap guards the places where another part
+        of the singular set becomes the nearest one and a fast slide turns into a fast approach in one step.
+        Both runs below go through the `Planner` with the default envelope. The oracle is the map's
+        distance evaluated cold on every logged configuration, and numpy's SVD of pinocchio's Jacobian.
         """),
         _code('''
-from pnskit.avoidance import DEFAULT_D_CIRC, singularity_avoidance
-from pnskit.planner import JointPath
+import pinocchio as pin
+from pnskit.avoidance import DEFAULT_D_CIRC, DEFAULT_D_SAFE
+from pnskit.planner import JointPath, Planner
 
-m = maps["panda"]
-fid = panda.frame_id(m.frame)
-f = m.families[0]
-q_s = f.members[0]
-_, _, D = m.distance(q_s + 0.05 * np.random.default_rng(1).normal(size=panda.nq))
-ref = JointPath(duration=1.0, gain=50.0, arm=panda, q_start=q_s - 0.4 * D, q_end=q_s + 0.4 * D)
-prefs, cons = singularity_avoidance(panda, manifolds=m)
-solvers = {"pseudo-inverse": pnskit.PseudoInverse(panda, frame=m.frame),
-           "PNS + force + sphere": pnskit.PNS(panda, frame=m.frame, constraints=cons, preferences=prefs)}
-dt = 2e-3
-fig, ax = plt.subplots(figsize=(6, 3.2))
-rows = []
-for label, solver in solvers.items():
-    q = ref.q_start.copy(); ds, rs = [], []
-    for k in range(501):
-        M = panda.placement(q, m.frame)
-        xd, _ = ref.command_at(k * dt, M.translation, M.rotation)
-        q = q + dt * solver.step(q, xd).qdot
-        if k % 5 == 0:
-            ds.append(m.distance_batch(q[None])[1][0])
-            s = np.linalg.svd(panda._jacobian_unchecked(q, fid), compute_uv=False); rs.append(s[-1] / s[0])
-    ax.plot(np.arange(len(ds)) * 5 * dt, ds, label=label)
-    rows.append((label, min(ds), min(rs)))
-ax.axhline(DEFAULT_D_CIRC, ls="--", c="k", lw=0.8, label="d_circ")
-ax.set_xlabel("t [s]"); ax.set_ylabel("distance to the map [rad]"); ax.grid(alpha=0.3); ax.legend()
-show(fig)
-display(table(["method", "min d [rad]", "min σ_min/σ_max"], rows, fmt="{:.3g}"))
-assert rows[0][1] < 0.02 and rows[1][1] > rows[0][1]
+
+def approach_task(robot, m, seed, half=0.4, margin=0.05, dt=2e-3):
+    """The first seeded task on which the pseudo-inverse walks into the map (cold d ≤ 0.01 rad)."""
+    rng = np.random.default_rng(seed)
+    lo, hi = robot.lower + half + margin, robot.upper - half - margin
+    while True:
+        q_r = rng.uniform(lo, hi)
+        _, d, D = m.distance(q_r)
+        if not (np.isfinite(d) and 0.02 < d < 1.0):
+            continue
+        q_s = q_r + d * D                       # on the map; D is its normal there
+        q0, q1 = q_s - half * D, q_s + half * D
+        if np.any(np.minimum(q0, q1) < robot.lower + margin) or np.any(np.maximum(q0, q1) > robot.upper - margin):
+            continue
+        if m.distance_batch(q0[None])[1][0] < DEFAULT_D_SAFE:
+            continue
+        ref = JointPath(duration=1.0, gain=50.0, arm=robot, q_start=q0, q_end=q1)
+        pinv, q, Q = pnskit.PseudoInverse(robot, frame=m.frame), q0.copy(), []
+        for k in range(int(round(ref.duration / dt)) + 1):   # the pseudo-inverse: bare steps, no envelope
+            M = robot.placement(q, m.frame)
+            q = q + dt * pinv.step(q, ref.command_at(k * dt, M.translation, M.rotation)[0]).qdot
+            Q.append(q.copy())
+        if m.distance_batch(np.array(Q)[::2])[1].min() <= 0.01:
+            return ref, q0, np.array(Q)
+
+
+def oracle(robot, m, Q):
+    data, fid = robot.model.createData(), robot.model.getFrameId(m.frame)
+    r = [np.linalg.svd(pin.computeFrameJacobian(robot.model, data, q, fid, pin.LOCAL_WORLD_ALIGNED),
+                       compute_uv=False) for q in Q]
+    return m.distance_batch(Q)[1], np.array([s[-1] / s[0] for s in r])
 '''),
+        _code('''
+fig, axes = plt.subplots(1, 2, figsize=(10, 3.2), sharey=True)
+rows = []
+for ax, name, robot in zip(axes, ("panda", "xarm7"), (panda, xarm7)):
+    m = maps[name]
+    ref, q0, Q_pinv = approach_task(robot, m, seed=1)
+    runs = {"pseudo-inverse (no envelope)": Q_pinv}
+    for label, opts in (("PNS + paper's sphere row", {"manifolds": m, "braking": None}),
+                        ("PNS + braking-aware sphere (default)", {"manifolds": m})):
+        log = Planner(robot, pnskit.PNS(robot, avoid_singularities=True, avoidance_options=opts), rate=500.0,
+                      monitor=None).run(q0, ref)
+        runs[label] = log.q
+        runs[label + " τ"] = log.reference_time[-1]
+    for label in [k for k in runs if not k.endswith(" τ")]:
+        d, r = oracle(robot, m, runs[label])
+        t = np.arange(len(d)) * 2e-3
+        ax.plot(t, d, label=label)
+        rows.append((name, label, d.min(), r.min(), runs.get(label + " τ", 1.0)))
+    ax.axhline(DEFAULT_D_CIRC, ls="--", c="k", lw=0.8)
+    ax.axhline(0.9 * DEFAULT_D_CIRC, ls=":", c="r", lw=0.8)
+    ax.set_title(name); ax.set_xlabel("t [s]"); ax.grid(alpha=0.3)
+axes[0].set_ylabel("distance to the map [rad]"); axes[1].legend(fontsize=7)
+show(fig)
+display(table(["arm", "method", "min d [rad]", "min σ_min/σ_max", "τ reached [s] of 1.0"], rows, fmt="{:.3g}"))
+for name, label, d_min, r_min, _ in rows:
+    if label.startswith("pseudo"):
+        assert d_min <= 0.01
+    if "braking" in label:
+        assert d_min >= 0.9 * DEFAULT_D_CIRC and r_min >= 1e-3
+'''),
+        _md(r"""
+        The path of these tasks leads through a singular configuration, and with one redundant DOF
+        there is often no way around it: the braking-aware sphere then stops the arm in front of the
+        map (the task is time-scaled, s → 0, and the run ends with τ < 1 after the planner's
+        `max_delay`), where the paper's row, outranked by the envelope, lets it pass d_circ.
+        `tests/test_map_avoidance.py` asserts d ≥ 0.9 d_circ and σ_min/σ_max ≥ 10⁻³ on four tasks per arm.
+        """),
         _md(r"""
         ## The manipulability gradient (the option without a map)
 
