@@ -18,9 +18,16 @@ adds. The defaults come from the L2 scenario (:mod:`.scenarios`; Fig. 7):
   d ≥ d_circ; ``"force"`` spends no redundant DOF; ``"sphere"`` spends one DOF
   only while a sphere is entered *and* approached.
 
-An arm without the RTR⁶ joint names has no analytic map: every mode then
-gives the manipulability-gradient preference of :mod:`.manipulability`
-(Pinocchio's kinematic Hessian) and no constraint rows.
+An arm without the RTR⁶ joint names is avoided with its
+:class:`~pnskit.singularity.singular_map.SingularMap` (:func:`map_for_arm`, cached
+on disk). There the sphere is *braking-aware* by default (``braking="auto"`` →
+:data:`DEFAULT_BRAKING`; :class:`.SafetySphere`): in a control loop the envelope
+outranks the sphere, and the paper's row let fast approaches pass d_circ (measured
+on seeded Panda and xArm7 tasks through the Planner: min d 0.062–0.112 rad with
+the paper's row, ≥ 0.093 rad braking-aware). The RTR⁶ arm's analytic maps keep
+the paper's row (its published scenarios); ``braking=κ`` turns it on there too.
+An arm that cannot be mapped gets the manipulability-gradient preference of
+:mod:`.manipulability` (Pinocchio's kinematic Hessian) and no sphere rows.
 """
 
 from __future__ import annotations
