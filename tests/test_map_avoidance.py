@@ -13,10 +13,18 @@ bookkeeping: the map's distance evaluated cold on every logged configuration, an
 of pinocchio's Jacobian. Bar (issue 10): min d ≥ 0.9 d_circ and σ_min/σ_max ≥ 1e-3 along
 every run, on ≥ 4 tasks per arm.
 
+The test can fail: with the paper's sphere row (``avoidance_options={"braking": None}``) the same
+four tasks give min d = 0.083–0.094 / 0.100 / 0.079 / 0.112 rad on Panda and 0.070 / 0.104–0.131 /
+0.062 / 0.081 rad on xArm7 (ranges: two runs; the closed loop near the map is not bit-reproducible;
+the envelope outranks the row, so a fast approach passes d_circ); with the
+braking rows but without the joint-speed cap (``slide_speed=None``) xArm7 reaches 0.071 rad on
+two of five tasks of this seed. The seed was not chosen: seeds 2–7 (30 tasks per arm, measured
+outside the suite) give min d ≥ 0.100 rad (Panda) and ≥ 0.093 rad (xArm7), σ_min/σ_max ≥ 2.8e-3.
+
 By construction these tasks lead the path through a singular configuration, and with one
 redundant DOF there is often no way around it: the arm then stops in front of the map (the
-task is time-scaled to s ≈ 0) instead of passing d_circ; the test asserts safety, not
-completion (``tests`` elsewhere cover tracking).
+task is time-scaled to s ≈ 0) instead of passing d_circ. The test asserts safety, not
+completion (other tests cover tracking).
 """
 
 from __future__ import annotations
