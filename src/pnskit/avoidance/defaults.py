@@ -18,9 +18,16 @@ adds. The defaults come from the L2 scenario (:mod:`.scenarios`; Fig. 7):
   d ≥ d_circ; ``"force"`` spends no redundant DOF; ``"sphere"`` spends one DOF
   only while a sphere is entered *and* approached.
 
-An arm without the RTR⁶ joint names has no analytic map: every mode then
-gives the manipulability-gradient preference of :mod:`.manipulability`
-(Pinocchio's kinematic Hessian) and no constraint rows.
+An arm without the RTR⁶ joint names is avoided with its
+:class:`~pnskit.singularity.singular_map.SingularMap` (:func:`map_for_arm`, cached
+on disk). There the sphere is *braking-aware* by default (``braking="auto"`` →
+:data:`DEFAULT_BRAKING`; :class:`.SafetySphere`): in a control loop the envelope
+outranks the sphere, and the paper's row let fast approaches pass d_circ (measured
+on seeded Panda and xArm7 tasks through the Planner: min d 0.062–0.112 rad with
+the paper's row, ≥ 0.093 rad braking-aware). The RTR⁶ arm's analytic maps keep
+the paper's row (its published scenarios); ``braking=κ`` turns it on there too.
+An arm that cannot be mapped gets the manipulability-gradient preference of
+:mod:`.manipulability` (Pinocchio's kinematic Hessian) and no sphere rows.
 """
 
 from __future__ import annotations
@@ -37,11 +44,14 @@ from .manipulability import ManipulabilityGradient
 from .profiles import check_radii
 from .sphere import SafetySphere
 
-__all__ = ["singularity_avoidance", "DEFAULT_D_SAFE", "DEFAULT_D_CIRC", "DEFAULT_GAIN", "map_for_arm"]
+__all__ = ["singularity_avoidance", "DEFAULT_D_SAFE", "DEFAULT_D_CIRC", "DEFAULT_GAIN", "DEFAULT_BRAKING",
+           "map_for_arm"]
 
 DEFAULT_D_SAFE = 0.3
 DEFAULT_D_CIRC = 0.1
 DEFAULT_GAIN = 0.5
+#: κ of the braking-aware sphere on arms avoided with their SingularMap (``braking="auto"``).
+DEFAULT_BRAKING = 0.5
 
 _MAP_JOINTS = ("SH", "UA", "EL", "LA", "WT")
 
@@ -100,6 +110,8 @@ def singularity_avoidance(
     frame: str | None = None,
     ratio_min: float | None = DEFAULT_RATIO_MIN,
     dt: float | None = None,
+    braking: float | str | None = "auto",
+    slide_speed: float | None = 0.2,
 ) -> tuple[tuple, tuple]:
     """Preferences and constraints for singularity avoidance (paper, section 4, eqs. 9–11).
 
@@ -117,7 +129,14 @@ def singularity_avoidance(
         frame: task frame for the fallback and the guard (default ``arm.end_frame``).
         ratio_min: bound on σ_min/σ_max kept by the :class:`~.guard.ConditioningGuard`
             (on every arm, with or without a map); ``None`` leaves the guard out.
-        dt: control period [s] for the guard's discrete-time cap (optional).
+        dt: control period [s] for the guard's discrete-time cap and the sphere's discrete
+            braking bound (optional).
+        braking: κ of the braking-aware sphere (:class:`SafetySphere`, the share of the joint
+            acceleration limits granted to the radial stop), ``None`` for the paper's row (eq. 11),
+            or ``"auto"``: :data:`DEFAULT_BRAKING` on arms avoided with their
+            :class:`~pnskit.singularity.singular_map.SingularMap`, the paper's row with the
+            analytic maps of the RTR⁶ arm (its published scenarios).
+        slide_speed: floor [rad/s] of the braking-aware sphere's joint-speed cap (``None``: no cap).
 
     Returns:
         ``(preferences, constraints)``: tuples of callables ``pref(q) -> (nq,)``
@@ -133,6 +152,10 @@ def singularity_avoidance(
     guard: tuple = () if ratio_min is None else (ConditioningGuard(arm, frame=frame, ratio_min=ratio_min, dt=dt),)
     if manifolds is None:
         return (ManipulabilityGradient(arm, sigma_safe=sigma_safe, gain=gain, frame=frame),), guard
+    if braking == "auto":
+        from ..singularity.singular_map import SingularMap
+
+        braking = DEFAULT_BRAKING if isinstance(manifolds, SingularMap) else None
     sd = SingularityDistance(manifolds, joint_names=arm.joint_names)
     prefs: tuple = ()
     cons: tuple = ()
@@ -141,7 +164,9 @@ def singularity_avoidance(
     if mode in ("sphere", "both"):
         cons = (
             SafetySphere(
-                sd, d_safe=d_safe, d_circ=d_circ, k_out=k_out, urgency_offset=urgency_offset, smooth_speed=smooth_speed
+                sd, d_safe=d_safe, d_circ=d_circ, k_out=k_out, urgency_offset=urgency_offset, smooth_speed=smooth_speed,
+                braking=braking, acceleration=None if braking is None else arm.acceleration_limit, dt=dt,
+                slide_speed=slide_speed,
             ),
         )
     return prefs, cons + guard
