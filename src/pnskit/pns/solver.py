@@ -648,7 +648,7 @@ class PNS:
         if ineq:
             active = tuple(active) + tuple(lab for r in ineq for lab in r.labels)
         task_scale, env_status, bounds = 1.0, "", None
-        if box is not None or ineq:
+        if box is not None or ineq:  # (dropped safety rows only count inside a box)
             qdot, t, task_scale, env_status, env_iters, env_infeasible = self._envelope(
                 pr, box, qdot, t, sel, ineq, sides)
             iters += env_iters
@@ -767,7 +767,11 @@ class PNS:
             b_in = ineq[0].b if len(ineq) == 1 else np.concatenate([r.b for r in ineq])
         check = box if box is not None else self._no_box
         tol = 1e-12 * (1.0 + float(np.abs(qdot).max()))
-        if check.contains(qdot, tol) and (A_in is None or bool(np.all(A_in.dot(qdot) >= b_in - tol))):
+        # In a control loop (a box), safety rows dropped for the budget still count as bounds
+        # on their safe side: "inside" must meet them too, not only the box.
+        dropped_bounds = [sides[lab] for lab in sel.dropped if lab in sides and sides[lab][2]] if box is not None else []
+        if check.contains(qdot, tol) and (A_in is None or bool(np.all(A_in.dot(qdot) >= b_in - tol))) and all(
+                side * (float(a_.dot(qdot)) - b_) <= tol * (1.0 + abs(b_)) for a_, b_, side in dropped_bounds):
             return qdot, t, 1.0, "inside", 0, False
         # Safety rows become bounds on their safe side (a speed toward a limit or a
         # singularity no larger than the target): q̇ = 0 with the task scaled to 0 then
