@@ -17,16 +17,7 @@ Needs ``mujoco`` (``pip install "pnskit[sim]"``); ``import pnskit`` does not imp
 from __future__ import annotations
 
 
-def _require_mujoco():
-    """The ``mujoco`` module, or an ImportError naming the extra that installs it."""
-    try:
-        import mujoco
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError(
-            "pnskit.sim needs MuJoCo: pip install \"pnskit[sim]\" (or pip install \"mujoco>=3.2\")"
-        ) from exc
-    return mujoco
-
+from ._mujoco import require_mujoco as _require_mujoco
 
 _require_mujoco()
 

@@ -45,7 +45,7 @@ _MOVABLE = ("revolute", "continuous", "prismatic", "floating", "planar")
 
 
 def _mujoco():
-    from . import _require_mujoco
+    from ._mujoco import require_mujoco as _require_mujoco
 
     return _require_mujoco()
 

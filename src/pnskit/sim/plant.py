@@ -63,7 +63,7 @@ class MujocoPlant:
         self.time = 0.0
         self.saturated_time = np.zeros(self.nq)
         self._ready = False
-        from . import _require_mujoco
+        from ._mujoco import require_mujoco as _require_mujoco
 
         self._mj = _require_mujoco()
         self._warn_badqacc = int(self._mj.mjtWarning.mjWARN_BADQACC)

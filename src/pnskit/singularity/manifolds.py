@@ -273,3 +273,21 @@ def _angle_text(v: float) -> str:
         if abs(v - frac) < 1e-12:
             return txt
     return f"{v:.6g}"
+
+
+def angle_text(v: float, tol: float = 1e-6) -> str:
+    """An angle as a multiple of π/12 when it is one (``π/2``, ``-π``), else degrees."""
+    v = float(wrap_angle(v))
+    k = round(v / (math.pi / 12))
+    if abs(v - k * math.pi / 12) < tol:
+        if k == 0:
+            return "0"
+        from fractions import Fraction
+
+        f = Fraction(k, 12)
+        if f == -1:
+            return "±π"
+        num = "" if abs(f.numerator) == 1 else str(abs(f.numerator))
+        sign = "-" if f < 0 else ""
+        return f"{sign}{num}π" + ("" if f.denominator == 1 else f"/{f.denominator}")
+    return f"{math.degrees(v):.4f}°"

@@ -59,8 +59,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from ..arm import Arm
-from .discover import angle_text
-from .manifolds import wrap_angle
+from .manifolds import angle_text, wrap_angle
 from .rank_condition import bilinear_dJ
 
 from scipy.linalg.lapack import dgesdd as _dgesdd
