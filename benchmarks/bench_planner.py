@@ -16,7 +16,7 @@ import pinocchio as pin
 
 import pnskit
 from pnskit.planner import Planner
-from pnskit.planner.scenarios import make_solver, straight_line_through
+from pnskit.scenarios import make_solver, straight_line_through
 from _common import median_time, write_results
 
 

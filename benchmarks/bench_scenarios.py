@@ -15,7 +15,7 @@ from rich.progress import track
 
 import pnskit
 from pnskit.planner import Planner
-from pnskit.planner.scenarios import SCENARIOS, make_scenario, make_solver
+from pnskit.scenarios import SCENARIOS, make_scenario, make_solver
 from _common import write_results
 
 OUT = Path(__file__).resolve().parents[1] / "out" / "logs"

@@ -37,7 +37,7 @@ from rich.progress import track
 
 import pnskit
 from pnskit.planner import Planner, StraightLine
-from pnskit.planner.scenarios import SCENARIOS, TRACKING_GAIN, make_scenario, make_solver
+from pnskit.scenarios import SCENARIOS, TRACKING_GAIN, make_scenario, make_solver
 from _common import write_results
 
 RANDOM_METHODS = ("pinv", "dls", "pns")

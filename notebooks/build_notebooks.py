@@ -373,7 +373,7 @@ def nb02() -> list:
         _code(COMMON + '''
 from pnskit.pns import ConstraintRows, JointLimits, handled_svd, modify_singular_values, quadratic_scaling
 from pnskit.planner import Planner
-from pnskit.planner.scenarios import make_scenario, make_solver
+from pnskit.scenarios import make_scenario, make_solver
 
 arm = pnskit.load_arm()
 '''),
@@ -633,7 +633,7 @@ def nb03() -> list:
 from pnskit.avoidance import (RepulsiveForce, SafetySphere, SingularityDistance, radial_scaling, repulsion,
                               singularity_avoidance, virtual_joint_limits)
 from pnskit.planner import Planner
-from pnskit.planner.scenarios import make_scenario, make_solver
+from pnskit.scenarios import make_scenario, make_solver
 from pnskit.singularity import classify, relative_sigma_min
 
 arm = pnskit.load_arm()

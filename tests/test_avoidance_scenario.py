@@ -16,10 +16,10 @@ from pnskit.avoidance import (
     RepulsiveForce,
     SafetySphere,
     SingularityDistance,
-    straight_line_through_L2,
     virtual_joint_limits,
 )
 from pnskit.pns import PNS
+from pnskit.scenarios import straight_line_through_L2
 from pnskit.singularity import PUBLISHED
 
 DT = 1e-3

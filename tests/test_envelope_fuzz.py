@@ -124,7 +124,7 @@ def test_avoidance_with_the_envelope_keeps_d_and_the_ratio_on_random_approaches(
     avoidance, runs that start outside d_safe keep min d ≥ 0.9 d_circ and σ_min/σ_max ≥ r_min
     (to 1e-3), inside the envelope."""
     from pnskit.avoidance import DEFAULT_D_CIRC, DEFAULT_D_SAFE, DEFAULT_RATIO_MIN, SingularityDistance
-    from pnskit.planner.scenarios import straight_line_through
+    from pnskit.scenarios import straight_line_through
 
     sd = SingularityDistance()
     rng = np.random.default_rng(7)

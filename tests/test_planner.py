@@ -8,7 +8,7 @@ import pytest
 
 import pnskit
 from pnskit.planner import Circle, JointPath, Log, Planner, PoseTarget, StraightLine, pose_error
-from pnskit.planner.scenarios import METHODS, SCENARIOS, make_scenario, make_solver
+from pnskit.scenarios import METHODS, SCENARIOS, make_scenario, make_solver
 
 
 

@@ -40,7 +40,7 @@ def main() -> None:
         pass
     try:  # figures from real planner runs (the planner is optional for this script)
         from pnskit.planner import Planner
-        from pnskit.planner.scenarios import make_scenario, make_solver
+        from pnskit.scenarios import make_scenario, make_solver
 
         sc = make_scenario("joint_limit", arm)
         log = Planner(arm, make_solver("pns", arm, q_pref=sc.q0), rate=200).run(sc.q0, sc.reference)

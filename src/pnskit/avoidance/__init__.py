@@ -12,7 +12,9 @@
   and σ_min; :class:`ManipulabilityGradient` for arms without a map.
 * :mod:`.defaults` — :func:`singularity_avoidance`, used by
   ``PNS(arm, avoid_singularities=True)``.
-* :mod:`.scenarios` — :func:`straight_line_through_L2` (Fig. 7).
+
+The scenarios that use this layer (the L2 path of Fig. 7) are in :mod:`pnskit.scenarios`,
+above the planner: nothing here imports them.
 """
 
 from .defaults import DEFAULT_D_CIRC, DEFAULT_D_SAFE, DEFAULT_GAIN, map_for_arm, singularity_avoidance
@@ -27,7 +29,6 @@ from .manipulability import (
     sigma_min_gradient,
 )
 from .profiles import radial_scaling, repulsion
-from .scenarios import straight_line_through_L2
 from .sphere import SafetySphere
 from .virtual_limits import VirtualLimits, pinned_values, virtual_joint_limits
 
@@ -54,6 +55,5 @@ __all__ = [
     "repulsion",
     "sigma_min_gradient",
     "singularity_avoidance",
-    "straight_line_through_L2",
     "virtual_joint_limits",
 ]

@@ -29,7 +29,7 @@ def demo_command(
     """Scenario (a): pinv walks through L2; PNS with avoidance goes around it, tracking exactly."""
     from .. import PNS, figures, load_arm
     from ..planner import Planner
-    from ..planner.scenarios import make_scenario, make_solver
+    from ..scenarios import make_scenario, make_solver
     from .run_cmd import metrics_table
 
     from ..singularity import COMPLETE

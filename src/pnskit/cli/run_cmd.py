@@ -37,7 +37,7 @@ def run_command(
     """Run one scenario with one method; print its metrics and save the log."""
     from .. import load_arm
     from ..planner import Planner
-    from ..planner.scenarios import make_scenario, make_solver
+    from ..scenarios import make_scenario, make_solver
 
     console = make_console()
     arm = load_arm()
