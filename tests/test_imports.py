@@ -47,7 +47,7 @@ LAYER_OF = {
     "pns": "solver",
     "avoidance": "avoidance",
     "planner": "planner", "sim": "planner",
-    "scenarios": "scenarios",
+    "scenarios": "scenarios", "_lazy": "model",
     "viewer": "top", "figures": "top", "cli": "top", "__init__": "top", "__main__": "top",
 }
 
@@ -272,9 +272,12 @@ def test_the_checker_sees_function_level_relative_and_lazy_imports():
     # the root facade's lazy table
     assert ("pnskit", "pnskit.pns.solver") in pairs
     # a synthetic upward function-level import is caught
-    tree = ast.parse("def f():\n    from ..planner import Planner\n")
+    tree = ast.parse("def f():\n    from ..planner.planner import Planner\n")
     node = next(_imports(tree))
-    assert set(_targets("pnskit.pns.qp", node)) >= {"pnskit.planner", "pnskit.planner.planner"}
+    assert set(_targets("pnskit.pns.qp", node)) == {"pnskit.planner", "pnskit.planner.planner"}
+    # a name of a lazy package resolves to the module that defines it
+    tree = ast.parse("from ..avoidance import SafetySphere\n")
+    assert set(_targets("pnskit.pns.qp", next(_imports(tree)))) == {"pnskit.avoidance", "pnskit.avoidance.sphere"}
     # an `if TYPE_CHECKING:` body is skipped, its else branch is not
     tree = ast.parse("if TYPE_CHECKING:\n    import pnskit.cli\nelse:\n    import pnskit.figures\n")
     assert [a.name for n in _imports(tree) for a in n.names] == ["pnskit.figures"]
@@ -298,13 +301,13 @@ def _loaded(statement: str) -> set[str]:
 
 def test_import_pnskit_loads_no_submodule():
     mods = {m for m in _loaded("import pnskit") if m.startswith("pnskit")}
-    assert mods == {"pnskit"}
+    assert mods == {"pnskit", "pnskit._lazy"}
 
 
 def test_import_arm_loads_only_the_model():
     mods = _loaded("import pnskit.arm")
     ours = {m for m in mods if m.startswith("pnskit")}
-    assert ours <= {"pnskit", "pnskit.arm", "pnskit.errors", "pnskit.validation"}, sorted(ours)
+    assert ours <= {"pnskit", "pnskit._lazy", "pnskit.arm", "pnskit.errors", "pnskit.validation"}, sorted(ours)
     assert "scipy" not in mods and "scipy.linalg" not in mods
 
 
@@ -320,6 +323,14 @@ def test_importing_the_map_parses_no_urdf():
         "P = s.PUBLISHED\n"
         "print(len(calls), len(P), s.PUBLISHED is P, len(s.COMPLETE) > len(P))\n")
     assert out.split() == ["0", "1", "10", "True", "True"]
+
+
+def test_no_lazy_name_is_also_a_submodule():
+    """``pkg.name`` would become the submodule as soon as anything imports it (``discover``)."""
+    clashes = [f"{MODULES[pkg]}: _LAZY name {name!r} is also the module {pkg}.{name}"
+               for pkg in MODULES if is_package(pkg)
+               for name in lazy_table(pkg) if f"{pkg}.{name}" in MODULES]
+    assert not clashes, "\n".join(clashes)
 
 
 def test_lazy_facade_matches_its_table():

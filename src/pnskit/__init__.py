@@ -2,31 +2,72 @@
 
 Pipeline (one module per concept): model and kinematics (:mod:`pnskit.arm`) →
 singularity map and detection (:mod:`pnskit.singularity`) → PNS solver and
-constraints → singularity-distance layer → planner → viewer.
+constraints (:mod:`pnskit.pns`) → singularity-distance layer (:mod:`pnskit.avoidance`)
+→ planner (:mod:`pnskit.planner`) → scenarios, viewer, CLI.
+
+The names below are loaded on first use (PEP 562): ``import pnskit`` imports
+none of the submodules, ``import pnskit.arm`` only the model.
 """
 
-from .arm import Arm, Decomposition, default_urdf_path, load_arm
-from .robots import load_robot
-from .avoidance import (  # singularity-distance layer (paper, section 4, eqs. 9–11)
-    ConditioningGuard,
-    ManipulabilityGradient,
-    RepulsiveForce,
-    SafetySphere,
-    SingularityDistance,
-    singularity_avoidance,
-    virtual_joint_limits,
-)
-from .errors import ModelError, PnskitError, UnknownFrameError, URDFError
-from .pns import (  # PNS solver (paper, section 4)
-    PNS,
-    ConfigurationControl,
-    DampedLeastSquares,
-    Envelope,
-    GradientProjection,
-    JointLimits,
-    PseudoInverse,
-    StepResult,
-)
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from ._lazy import lazy_exports
+
+if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from _LAZY
+    from .arm import Arm, Decomposition, default_urdf_path, load_arm
+    from .avoidance import (
+        ConditioningGuard,
+        ManipulabilityGradient,
+        RepulsiveForce,
+        SafetySphere,
+        SingularityDistance,
+        singularity_avoidance,
+        virtual_joint_limits,
+    )
+    from .errors import ModelError, PnskitError, UnknownFrameError, URDFError
+    from .pns import (
+        PNS,
+        ConfigurationControl,
+        DampedLeastSquares,
+        Envelope,
+        GradientProjection,
+        JointLimits,
+        PseudoInverse,
+        StepResult,
+    )
+    from .robots import load_robot
+
+#: Public name → the module that defines it (relative to this package).
+_LAZY = {
+    "Arm": ".arm",
+    "Decomposition": ".arm",
+    "default_urdf_path": ".arm",
+    "load_arm": ".arm",
+    "load_robot": ".robots",
+    "ModelError": ".errors",
+    "PnskitError": ".errors",
+    "URDFError": ".errors",
+    "UnknownFrameError": ".errors",
+    # PNS solver (paper, section 4)
+    "PNS": ".pns.solver",
+    "StepResult": ".pns.solver",
+    "ConfigurationControl": ".pns.configuration_control",
+    "DampedLeastSquares": ".pns.baselines",
+    "GradientProjection": ".pns.baselines",
+    "PseudoInverse": ".pns.baselines",
+    "Envelope": ".pns.envelope",
+    "JointLimits": ".pns.joint_limits",
+    # singularity-distance layer (paper, section 4, eqs. 9–11)
+    "ConditioningGuard": ".avoidance.guard",
+    "ManipulabilityGradient": ".avoidance.manipulability",
+    "RepulsiveForce": ".avoidance.force",
+    "SafetySphere": ".avoidance.sphere",
+    "SingularityDistance": ".avoidance.distance",
+    "singularity_avoidance": ".avoidance.defaults",
+    "virtual_joint_limits": ".avoidance.virtual_limits",
+}
 
 __all__ = [
     "Arm",
@@ -56,3 +97,6 @@ __all__ = [
 ]
 
 __version__ = "0.1.0"
+
+
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY, __all__)

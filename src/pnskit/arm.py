@@ -20,16 +20,18 @@ Units: metres, radians, seconds. Joint vectors are in the model's joint order
 from __future__ import annotations
 
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import lapack
 
+from ._lazy import LazyModule
 from .errors import ModelError, UnknownFrameError, URDFError
 from .validation import as_configuration, as_vector
+
+lapack = LazyModule("scipy.linalg.lapack")  # scipy costs ~0.3 s to import: on first use only
+resources = LazyModule("importlib.resources")  # only default_urdf_path needs it
 
 __all__ = ["Arm", "Decomposition", "load_arm", "default_urdf_path"]
 

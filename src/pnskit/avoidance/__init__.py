@@ -15,22 +15,53 @@
 
 The scenarios that use this layer (the L2 path of Fig. 7) are in :mod:`pnskit.scenarios`,
 above the planner: nothing here imports them.
+
+Names are loaded on first use (PEP 562, table ``_LAZY``): importing one submodule
+does not import the others.
 """
 
-from .defaults import DEFAULT_D_CIRC, DEFAULT_D_SAFE, DEFAULT_GAIN, map_for_arm, singularity_avoidance
-from .distance import ON_SINGULARITY, Nearest, SingularityDistance, default_manifolds
-from .force import RepulsiveForce
-from .guard import DEFAULT_RATIO_MIN, ConditioningGuard
-from .manipulability import (
-    ManipulabilityGradient,
-    jacobian_derivatives,
-    log_det_gradient,
-    manipulability_gradient,
-    sigma_min_gradient,
-)
-from .profiles import radial_scaling, repulsion
-from .sphere import SafetySphere
-from .virtual_limits import VirtualLimits, pinned_values, virtual_joint_limits
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from .defaults import DEFAULT_D_CIRC, DEFAULT_D_SAFE, DEFAULT_GAIN, map_for_arm, singularity_avoidance
+    from .distance import ON_SINGULARITY, Nearest, SingularityDistance, default_manifolds
+    from .force import RepulsiveForce
+    from .guard import DEFAULT_RATIO_MIN, ConditioningGuard
+    from .manipulability import ManipulabilityGradient, jacobian_derivatives, log_det_gradient, manipulability_gradient, sigma_min_gradient
+    from .profiles import radial_scaling, repulsion
+    from .sphere import SafetySphere
+    from .virtual_limits import VirtualLimits, pinned_values, virtual_joint_limits
+
+#: Public name → the module that defines it (relative to this package).
+_LAZY = {
+    "DEFAULT_D_CIRC": ".defaults",
+    "DEFAULT_D_SAFE": ".defaults",
+    "DEFAULT_GAIN": ".defaults",
+    "map_for_arm": ".defaults",
+    "singularity_avoidance": ".defaults",
+    "ON_SINGULARITY": ".distance",
+    "Nearest": ".distance",
+    "SingularityDistance": ".distance",
+    "default_manifolds": ".distance",
+    "RepulsiveForce": ".force",
+    "DEFAULT_RATIO_MIN": ".guard",
+    "ConditioningGuard": ".guard",
+    "ManipulabilityGradient": ".manipulability",
+    "jacobian_derivatives": ".manipulability",
+    "log_det_gradient": ".manipulability",
+    "manipulability_gradient": ".manipulability",
+    "sigma_min_gradient": ".manipulability",
+    "radial_scaling": ".profiles",
+    "repulsion": ".profiles",
+    "SafetySphere": ".sphere",
+    "VirtualLimits": ".virtual_limits",
+    "pinned_values": ".virtual_limits",
+    "virtual_joint_limits": ".virtual_limits",
+}
 
 __all__ = [
     "DEFAULT_D_CIRC",
@@ -57,3 +88,6 @@ __all__ = [
     "singularity_avoidance",
     "virtual_joint_limits",
 ]
+
+
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY, __all__)

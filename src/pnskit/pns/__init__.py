@@ -10,16 +10,48 @@
 * :mod:`.priorities` — envelope > safety rows > time-scaled task, then least squares.
 * :mod:`.small_lp` — exact LPs in a few variables (the largest task scale).
 * :mod:`.baselines` — pseudo-inverse, damped least squares, gradient projection (eq. 5).
+
+Names are loaded on first use (PEP 562, table ``_LAZY``): importing one submodule
+does not import the others.
 """
 
-from .baselines import DampedLeastSquares, GradientProjection, PseudoInverse
-from .configuration_control import ConfigurationControl
-from .constraint import Constraint, ConstraintRows
-from .envelope import Envelope, EnvelopeBox
-from .handling import HandledSVD, critical_sigma, handled_svd, modify_singular_values
-from .joint_limits import JointLimits, quadratic_scaling
-from .qp import NullSpaceQP, QPSolution
-from .solver import PNS, StepResult
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from .baselines import DampedLeastSquares, GradientProjection, PseudoInverse
+    from .configuration_control import ConfigurationControl
+    from .constraint import Constraint, ConstraintRows
+    from .envelope import Envelope, EnvelopeBox
+    from .handling import HandledSVD, critical_sigma, handled_svd, modify_singular_values
+    from .joint_limits import JointLimits, quadratic_scaling
+    from .qp import NullSpaceQP, QPSolution
+    from .solver import PNS, StepResult
+
+#: Public name → the module that defines it (relative to this package).
+_LAZY = {
+    "DampedLeastSquares": ".baselines",
+    "GradientProjection": ".baselines",
+    "PseudoInverse": ".baselines",
+    "ConfigurationControl": ".configuration_control",
+    "Constraint": ".constraint",
+    "ConstraintRows": ".constraint",
+    "Envelope": ".envelope",
+    "EnvelopeBox": ".envelope",
+    "HandledSVD": ".handling",
+    "critical_sigma": ".handling",
+    "handled_svd": ".handling",
+    "modify_singular_values": ".handling",
+    "JointLimits": ".joint_limits",
+    "quadratic_scaling": ".joint_limits",
+    "NullSpaceQP": ".qp",
+    "QPSolution": ".qp",
+    "PNS": ".solver",
+    "StepResult": ".solver",
+}
 
 __all__ = [
     "PNS",
@@ -41,3 +73,6 @@ __all__ = [
     "DampedLeastSquares",
     "GradientProjection",
 ]
+
+
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY, __all__)

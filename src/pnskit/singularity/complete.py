@@ -30,6 +30,7 @@ The lengths d3 = |OA|, d4 = |AB|, d5 = |BC| come from the model
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
@@ -320,8 +321,22 @@ def complete_manifolds(arm: Arm) -> tuple:
     return tuple(published_manifolds(arm)) + wrist_families(arm)
 
 
-_ARM = load_arm()
-#: Families that Table 1 lacks (its A1–A6 are 1-D slices of them).
-MISSING: tuple[RelationFamily, ...] = wrist_families(_ARM)
-#: The complete map: PUBLISHED + MISSING.
-COMPLETE: tuple = tuple(published_manifolds(_ARM)) + MISSING
+#: Families that Table 1 lacks (its A1–A6 are 1-D slices of them); built on first access.
+MISSING: tuple[RelationFamily, ...]
+#: The complete map: PUBLISHED + MISSING; built on first access.
+COMPLETE: tuple
+
+_BUILD_LOCK = threading.Lock()
+
+
+def __getattr__(name: str):
+    """MISSING and COMPLETE, built from the bundled arm on first access (importing parses no URDF)."""
+    if name not in ("MISSING", "COMPLETE"):
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    with _BUILD_LOCK:
+        if "COMPLETE" not in globals():
+            arm = load_arm()
+            missing = wrist_families(arm)
+            globals()["MISSING"] = missing
+            globals()["COMPLETE"] = tuple(published_manifolds(arm)) + missing
+    return globals()[name]
