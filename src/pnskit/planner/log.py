@@ -1,13 +1,106 @@
-"""The record of a planner run: arrays over time, saved to and loaded from ``.npz``."""
+"""The record of a planner run: arrays over time, saved to and loaded from ``.npz``.
+
+Memory: a run keeps a fixed number of float64 values per recorded step and nothing
+else that grows with its duration (:class:`Recorder`); strings per step
+(the active rows, the nearest manifold) are :class:`Labels`, one small integer code
+per step into a table of the distinct values. ``qddot`` of a log that kept every
+step is not stored: it is exactly ``(qdot[k] − qdot[k−1]) · rate`` and is derived on
+access. ``record_every`` decimates; ``Planner.run(..., log_path=DIR)`` spools the
+arrays to disk in chunks (:data:`SPOOL_CHUNK_ROWS` steps each) and returns the log
+memory-mapped from there (:meth:`Log.load` reads it back).
+"""
 
 from __future__ import annotations
 
+import json
+import os
+import shutil
 from dataclasses import dataclass, field, fields
 from pathlib import Path
+from typing import Iterator, Sequence
 
 import numpy as np
 
-__all__ = ["Log"]
+__all__ = ["Labels", "Log", "Recorder", "SPOOL_CHUNK_ROWS"]
+
+#: Steps per chunk of a spooled log (the rows a spooling run keeps in memory).
+SPOOL_CHUNK_ROWS = 16384
+
+#: Rows of the monitor's batched distance evaluation at the end of a run (its temporary
+#: arrays take ~1.4 KB per row); a spool chunk is a whole number of these blocks.
+MONITOR_CHUNK_ROWS = 4096
+
+SPOOL_FORMAT = "pnskit-log-spool/1"
+LABEL_FIELDS = ("nearest_manifold", "active_constraints", "dropped_constraints")
+
+
+def _code_dtype(n: int) -> type:
+    return np.uint8 if n <= 1 << 8 else np.uint16 if n <= 1 << 16 else np.int32
+
+
+class Labels(Sequence[str]):
+    """One string per step, stored as a code per step into a table of the distinct strings.
+
+    Behaves as a read-only sequence of ``str`` (indexing, iteration, ``len``,
+    ``list``, ``np.asarray`` → an object array); ``labels == "L2"`` is a boolean array.
+    """
+
+    __slots__ = ("codes", "table")
+
+    def __init__(self, codes, table: Sequence[str]) -> None:
+        self.table: tuple[str, ...] = tuple(str(t) for t in table)
+        codes = np.asarray(codes)
+        if codes.ndim != 1 or (codes.size and (codes.min() < 0 or codes.max() >= len(self.table))):
+            raise ValueError("Labels: codes must be a 1-D array of indices into the table")
+        self.codes = codes.astype(_code_dtype(len(self.table)), copy=False)
+
+    @classmethod
+    def from_strings(cls, values) -> "Labels":
+        """Labels of any sequence of strings (a ``str`` array, an object array, a list)."""
+        if isinstance(values, Labels):
+            return values
+        arr = np.asarray(values, dtype=object).astype(str) if not isinstance(values, np.ndarray) or \
+            values.dtype.kind not in "US" else np.asarray(values)
+        table, codes = np.unique(arr.ravel(), return_inverse=True)
+        return cls(codes.reshape(-1), table.tolist())
+
+    def __len__(self) -> int:
+        return len(self.codes)
+
+    def __getitem__(self, index):  # type: ignore[override]
+        if isinstance(index, (int, np.integer)):
+            return self.table[self.codes[index]]
+        return Labels(self.codes[index], self.table)
+
+    def __iter__(self) -> Iterator[str]:
+        table = self.table
+        return (table[c] for c in self.codes.tolist())
+
+    def __array__(self, dtype=None, copy=None) -> np.ndarray:
+        out = np.array(self.table, dtype=object)[self.codes] if self.table else np.full(len(self), "", dtype=object)
+        return out if dtype is None else out.astype(dtype)
+
+    def __eq__(self, other):  # type: ignore[override]
+        if isinstance(other, str):
+            return self.codes == self.table.index(other) if other in self.table else np.zeros(len(self), bool)
+        return np.asarray(self) == np.asarray(other, dtype=object)
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def tolist(self) -> list[str]:
+        return list(self)
+
+    def astype(self, dtype) -> np.ndarray:
+        return np.asarray(self).astype(dtype)
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the codes plus the table's characters."""
+        return int(self.codes.nbytes) + sum(len(t.encode()) for t in self.table)
+
+    def __repr__(self) -> str:
+        head = ", ".join(repr(v) for v in list(self[:4]))
+        return f"Labels([{head}{', …' if len(self) > 4 else ''}], n={len(self)}, distinct={len(self.table)})"
 
 
 @dataclass
@@ -17,14 +110,17 @@ class Log:
     Attributes:
         t: (N,) time [s].
         q, qdot, qddot: (N, nq) joint positions [rad|m], velocities, accelerations
-            (``qddot[k] = (qdot[k] − qdot[k−1]) · rate``; ``qddot[0] = 0``).
+            (``qddot[k] = (qdot[k] − qdot[k−1]) · rate``, from rest: ``qdot[−1] = 0``);
+            ``qddot=None`` derives it so from ``qdot`` and ``rate`` on access (what a
+            run that keeps every step stores).
         singular_values: (N, 6) unmodified singular values of J at E.
         nearest_manifold: (N,) name of the nearest manifold of the map ("" without a map).
         distance: (N,) d of eq. (9) to it [rad] (NaN when the arm has no analytic map).
         task_error: (N,) ‖J q̇ − ẋ‖ reported by the solver.
         tracking_error: (N,) ‖p_d − p‖ of E against the reference [m] (NaN for bare twists).
         position: (N, 3) position of E [m].
-        active_constraints: (N,) comma-joined labels of the rows enforced at each step.
+        active_constraints: (N,) comma-joined labels of the rows enforced at each step
+            (string fields are :class:`Labels`; an array of str is accepted).
         dropped_constraints: (N,) labels of rows that did not fit in the m − n budget.
         xdot: (N, 6) commanded twist (before the task scale).
         method: the solver's name; joint_names: the joint order.
@@ -44,7 +140,7 @@ class Log:
     t: np.ndarray
     q: np.ndarray
     qdot: np.ndarray
-    qddot: np.ndarray
+    qddot: np.ndarray | None
     singular_values: np.ndarray
     nearest_manifold: np.ndarray
     distance: np.ndarray
@@ -70,8 +166,22 @@ class Log:
     REQUIRED = ("t", "q", "qdot", "qddot", "singular_values", "nearest_manifold", "distance", "task_error",
                 "tracking_error", "position", "active_constraints", "dropped_constraints", "xdot")
 
+    def __post_init__(self) -> None:
+        for name in LABEL_FIELDS:
+            setattr(self, name, Labels.from_strings(getattr(self, name)))
+
     def __len__(self) -> int:
         return len(self.t)
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes the log's arrays hold (a derived ``qddot`` counts nothing)."""
+        total = 0
+        for f in fields(self):
+            v = self.__dict__["_qddot"] if f.name == "qddot" else getattr(self, f.name)
+            if isinstance(v, (np.ndarray, Labels)):
+                total += int(v.nbytes)
+        return total
 
     @property
     def sigma_ratio(self) -> np.ndarray:
@@ -82,17 +192,27 @@ class Log:
         """Write the log to a compressed ``.npz`` file; returns the path."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        arrays = {f.name: getattr(self, f.name) for f in fields(self)}
+        arrays = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in LABEL_FIELDS}
+        for name in LABEL_FIELDS:  # the table and one code per step
+            labels = getattr(self, name)
+            arrays[name] = np.array(labels.table, dtype=str)
+            arrays[name + "__codes"] = labels.codes
         arrays["method"] = np.array(self.method)
         arrays["joint_names"] = np.array(self.joint_names)
-        arrays["format"] = np.array("pnskit-log/2")
+        arrays["format"] = np.array("pnskit-log/3")
         np.savez_compressed(path, **arrays)
         return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
 
     @classmethod
-    def load(cls, path: str | Path) -> "Log":
-        """Read a log written by :meth:`save`."""
+    def load(cls, path: str | Path, mmap: bool = False) -> "Log":
+        """Read a log written by :meth:`save` (``.npz``) or spooled by a run (a directory).
+
+        ``mmap``: for a spooled log, map its arrays read-only from disk instead of
+        reading them into memory.
+        """
         path = Path(path)
+        if path.is_dir():
+            return _load_spool(cls, path, mmap)
         if not path.is_file():
             raise FileNotFoundError(f"log file not found: {path}")
         try:
@@ -106,6 +226,9 @@ class Log:
             if missing:
                 raise ValueError(f"{path} is not a pnskit log: missing {sorted(missing)}")
             kw = {f.name: z[f.name] for f in fields(cls) if f.name in z.files}
+            for name in LABEL_FIELDS:
+                if name + "__codes" in z.files:
+                    kw[name] = Labels(z[name + "__codes"], z[name].tolist())
         for name in ("method",):
             if name in kw:
                 kw[name] = str(kw[name])
@@ -128,9 +251,10 @@ class Log:
         ``min_task_scale``) and the ``delay`` [s] by which the run ends after the
         reference's duration (``inf`` if it never completed).
         """
+        qddot = self.qddot
         out = {
             "max_qdot_over_limit": float("nan"),
-            "max_qddot": float(np.abs(self.qddot).max()),
+            "max_qddot": float(np.abs(qddot).max()),
             "rms_task_error": float(np.sqrt(np.mean(self.task_error**2))),
             "max_task_error": float(self.task_error.max()),
             "max_tracking_error": float(np.nanmax(self.tracking_error)) if np.isfinite(self.tracking_error).any() else float("nan"),
@@ -151,10 +275,265 @@ class Log:
             out["max_qdot_over_limit"] = float((np.abs(self.qdot) / arm.velocity_limit).max())
             tol = 1e-9
             out["limit_violations"] = int(((self.q < arm.lower - tol) | (self.q > arm.upper + tol)).any(axis=1).sum())
-            acc = np.abs(self.qddot) / arm.acceleration_limit
+            acc = np.abs(qddot) / arm.acceleration_limit
             out["max_qddot_over_limit"] = float(acc.max())
             speed = np.abs(self.qdot) / arm.velocity_limit
             over = (speed > 1.0 + tol).any(axis=1) | (acc > 1.0 + 1e-6).any(axis=1)
             over |= ((self.q < arm.lower - tol) | (self.q > arm.upper + tol)).any(axis=1)
             out["envelope_violations"] = int(over.sum())
         return out
+
+
+def _derived_qddot(qdot: np.ndarray, rate: float) -> np.ndarray:
+    """``(qdot[k] − qdot[k−1]) · rate`` with ``qdot[−1] = 0``: the planner's own expression, exactly."""
+    out = np.empty_like(qdot)
+    if len(qdot):
+        out[0] = (qdot[0] - 0.0) * rate
+        np.subtract(qdot[1:], qdot[:-1], out=out[1:])
+        out[1:] *= rate
+    return out
+
+
+def _get_qddot(self: Log) -> np.ndarray:
+    stored = self.__dict__["_qddot"]
+    return _derived_qddot(np.asarray(self.qdot), self.rate) if stored is None else stored
+
+
+def _set_qddot(self: Log, value) -> None:
+    self.__dict__["_qddot"] = value
+
+
+# A property over the dataclass field: ``Log(qddot=None)`` keeps no array and derives it.
+Log.qddot = property(_get_qddot, _set_qddot, doc="(N, nq) joint accelerations (derived when not stored).")  # type: ignore[assignment,method-assign]
+
+
+# ----------------------------------------------------------------------------- recording
+
+#: Float columns of a run: name → width (``"nq"``: the arm's joints).
+_COLUMNS: tuple[tuple[str, int | str], ...] = (
+    ("t", 1), ("reference_time", 1), ("q", "nq"), ("qdot", "nq"), ("singular_values", "sv"), ("xdot", 6),
+    ("task_error", 1), ("task_scale", 1), ("position", 3), ("tracking_error", 1),
+)
+_PLANT_COLUMNS: tuple[tuple[str, int | str], ...] = (("q_command", "nq"), ("qdot_measured", "nq"), ("effort", "nq"))
+
+
+class Recorder:
+    """Fills a :class:`Log` during a run; what it holds grows only with the rows it keeps.
+
+    In memory (``path=None``) the columns are preallocated for ``rows`` steps
+    (``np.empty``: pages the run never reaches are never touched) and the log is a view
+    of them. With ``path`` (a directory) it keeps ``chunk_rows`` steps, writes each full
+    chunk there, and :meth:`finish` assembles one ``.npy`` per column and returns the
+    log memory-mapped from them.
+
+    Args:
+        rows: most steps the run can record.
+        nq: joints; sv: singular values per step.
+        plant: also record the plant's columns (``q_command``, ``qdot_measured``,
+            ``effort``, ``saturated``).
+        store_qddot: keep q̈ per step (needed when steps are skipped); otherwise it is
+            derived from q̇ on access, exactly.
+    """
+
+    def __init__(self, rows: int, nq: int, sv: int, *, plant: bool = False, store_qddot: bool = False,
+                 path: str | Path | None = None, chunk_rows: int | None = None) -> None:
+        widths = {"nq": nq, "sv": sv}
+        cols = list(_COLUMNS) + ([("qddot", "nq")] if store_qddot else []) + (list(_PLANT_COLUMNS) if plant else [])
+        self.widths = {name: widths.get(w, w) if isinstance(w, str) else w for name, w in cols}
+        self.plant = plant
+        self.path = None if path is None else _prepare_spool(Path(path))
+        if self.path is None:
+            self.capacity = int(rows)
+        else:  # whole monitor blocks, so that the distances are evaluated exactly as in memory
+            block = MONITOR_CHUNK_ROWS
+            self.capacity = max(1, round(int(chunk_rows or SPOOL_CHUNK_ROWS) / block)) * block
+        n = self.capacity
+        self.columns = {name: np.empty((n,) if w == 1 else (n, w)) for name, w in self.widths.items()}
+        if plant:
+            self.columns["saturated"] = np.zeros((n, nq), dtype=bool)
+        self.codes = {name: np.zeros(n, dtype=np.int32) for name in ("active_constraints", "dropped_constraints")}
+        self.tables: dict[str, dict[tuple, int]] = {name: {(): 0} for name in self.codes}
+        self.rows = 0  # rows recorded in all
+        self._i = 0  # row in the current buffer
+        self._chunks = 0
+        c = self.columns
+        self._t, self._tau, self._q, self._qd = c["t"], c["reference_time"], c["q"], c["qdot"]
+        self._sv, self._xd, self._te, self._s = c["singular_values"], c["xdot"], c["task_error"], c["task_scale"]
+        self._pos, self._track = c["position"], c["tracking_error"]
+        self._qdd = c.get("qddot")
+        self._act, self._drop = self.codes["active_constraints"], self.codes["dropped_constraints"]
+        self._act_table, self._drop_table = self.tables["active_constraints"], self.tables["dropped_constraints"]
+
+    @property
+    def row_bytes(self) -> int:
+        """Bytes one recorded step takes in the buffers."""
+        return sum(a.itemsize * (a.shape[1] if a.ndim == 2 else 1) for a in (*self.columns.values(), *self.codes.values()))
+
+    def record(self, t: float, tau: float, q, qdot, qddot, singular_values, xdot, task_error: float,
+               task_scale: float, position, tracking_error: float, active: tuple, dropped: tuple) -> None:
+        """Keep one step (``qddot`` is ignored unless stored)."""
+        i = self._i
+        if i == self.capacity:
+            if self.path is None:
+                raise IndexError("Recorder is full: more steps than the rows it was made for")
+            self._flush()
+            i = 0
+        self._t[i] = t
+        self._tau[i] = tau
+        self._q[i] = q
+        self._qd[i] = qdot
+        if self._qdd is not None:
+            self._qdd[i] = qddot
+        self._sv[i] = singular_values
+        self._xd[i] = xdot
+        self._te[i] = task_error
+        self._s[i] = task_scale
+        self._pos[i] = position
+        self._track[i] = tracking_error
+        if active:
+            code = self._act_table.get(active)
+            if code is None:
+                code = self._act_table[active] = len(self._act_table)
+            self._act[i] = code
+        else:
+            self._act[i] = 0
+        if dropped:
+            code = self._drop_table.get(dropped)
+            if code is None:
+                code = self._drop_table[dropped] = len(self._drop_table)
+            self._drop[i] = code
+        else:
+            self._drop[i] = 0
+        self._i = i + 1
+        self.rows += 1
+
+    def record_plant(self, q_command, qdot_measured, effort, saturated) -> None:
+        """The plant's columns of the step recorded last."""
+        i = self._i - 1
+        c = self.columns
+        c["q_command"][i] = q_command
+        c["qdot_measured"][i] = qdot_measured
+        c["effort"][i] = effort
+        c["saturated"][i] = saturated
+
+    # ------------------------------------------------------------------ spooling
+    def _buffers(self) -> dict[str, np.ndarray]:
+        return {**self.columns, **{n + "__codes": c for n, c in self.codes.items()}}
+
+    def _flush(self) -> None:
+        assert self.path is not None
+        n = self._i
+        np.savez(self.path / f"chunk-{self._chunks:06d}.npz", **{k: v[:n] for k, v in self._buffers().items()})
+        self._chunks += 1
+        self._i = 0
+
+    def _assemble(self, monitor, near_table: dict[str, int]) -> None:
+        """The monitor over each chunk, then one ``.npy`` per column from the chunks, streamed
+        (one chunk in memory at a time)."""
+        assert self.path is not None
+        chunks = [self.path / f"chunk-{k:06d}.npz" for k in range(self._chunks)]
+        for k, chunk in enumerate(chunks):
+            with np.load(chunk) as z:
+                q = z["q"]
+            dist, codes = _monitor(monitor, q, near_table)
+            np.savez(self.path / f"monitor-{k:06d}.npz", distance=dist, nearest_manifold__codes=codes)
+        buffers = {**self._buffers(), "distance": np.zeros(0), "nearest_manifold__codes": np.zeros(0, np.int32)}
+        for name, buf in buffers.items():
+            shape = (self.rows,) + buf.shape[1:]
+            parts = [self.path / f"monitor-{k:06d}.npz" for k in range(len(chunks))] if name in (
+                "distance", "nearest_manifold__codes") else chunks
+            with open(self.path / f"{name}.npy", "wb") as fh:
+                np.lib.format.write_array_header_1_0(
+                    fh, {"descr": np.lib.format.dtype_to_descr(buf.dtype), "fortran_order": False, "shape": shape})
+                for part in parts:
+                    with np.load(part) as z:
+                        fh.write(np.ascontiguousarray(z[name]).tobytes())
+        for k, chunk in enumerate(chunks):
+            chunk.unlink()
+            (self.path / f"monitor-{k:06d}.npz").unlink()
+
+    # ------------------------------------------------------------------ the log
+    def finish(self, monitor=None, **meta) -> Log:
+        """The log of the run: the monitor's nearest manifold and distance (batched, in
+        chunks) added; ``meta`` are the Log's scalar fields (method, joint_names, ...)."""
+        label_tables = {name: [",".join(k) for k in sorted(t, key=t.__getitem__)] for name, t in self.tables.items()}
+        if self.path is not None:
+            if self._i:
+                self._flush()
+            near: dict[str, int] = {"": 0}
+            self._assemble(monitor, near)
+            label_tables["nearest_manifold"] = sorted(near, key=near.__getitem__)
+            info = {"format": SPOOL_FORMAT, "rows": self.rows, "labels": label_tables,
+                    "meta": {k: (list(v) if isinstance(v, tuple) else v) for k, v in meta.items()}}
+            (self.path / "meta.json").write_text(json.dumps(info, indent=1, allow_nan=True))
+            return Log.load(self.path, mmap=True)
+        n = self.rows
+        cols = self.columns
+        self.columns = {}
+        for name, a in cols.items():  # give back the rows never reached (in place: no copy)
+            if len(a) != n:
+                a.resize((n,) + a.shape[1:], refcheck=False)
+        self._t = self._tau = self._q = self._qd = self._sv = self._xd = self._te = self._s = None  # type: ignore[assignment]
+        self._pos = self._track = self._qdd = None  # type: ignore[assignment]
+        near = {"": 0}
+        dist, near_codes = _monitor(monitor, cols["q"], near)
+        labels = {name: Labels(self.codes[name][:n], label_tables[name]) for name in self.codes}
+        labels["nearest_manifold"] = Labels(near_codes, sorted(near, key=near.__getitem__))
+        self.codes = {}
+        return Log(qddot=cols.pop("qddot", None), distance=dist, **cols, **labels, **meta)
+
+
+def _monitor(monitor, Q, table: dict[str, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Distance and nearest manifold (codes into ``table``, which grows) of every row of ``Q``,
+    in blocks of :data:`MONITOR_CHUNK_ROWS` rows."""
+    n = len(Q)
+    dist = np.full(n, np.nan)
+    codes = np.zeros(n, dtype=np.int32)
+    if monitor is None or n == 0:
+        return dist, codes
+    for a in range(0, n, MONITOR_CHUNK_ROWS):
+        b = min(n, a + MONITOR_CHUNK_ROWS)
+        names, d, _ = monitor.nearest_batch(np.asarray(Q[a:b]))
+        dist[a:b] = d
+        for j, name in enumerate(names):
+            code = table.get(name)
+            if code is None:
+                code = table[name] = len(table)
+            codes[a + j] = code
+    return dist, codes
+
+
+def _prepare_spool(path: Path) -> Path:
+    """An empty directory for a spooled log (a previous spool there is replaced)."""
+    if path.exists():
+        if not path.is_dir():
+            raise ValueError(f"log_path {path} exists and is not a directory")
+        entries = list(path.iterdir())
+        if entries and not (path / "meta.json").is_file() and not all(e.name.startswith("chunk-") for e in entries):
+            raise ValueError(f"log_path {path} is a non-empty directory that is not a spooled pnskit log")
+        shutil.rmtree(path)
+    path.mkdir(parents=True)
+    return path
+
+
+def _load_spool(cls, path: Path, mmap: bool) -> Log:
+    meta_file = path / "meta.json"
+    if not meta_file.is_file():
+        raise ValueError(f"{path} is not a spooled pnskit log (no meta.json)")
+    info = json.loads(meta_file.read_text())
+    if info.get("format") != SPOOL_FORMAT:
+        raise ValueError(f"{path} is not a spooled pnskit log (format {info.get('format')!r})")
+    mode = "r" if mmap else None
+    kw: dict = {}
+    names = {f.name for f in fields(cls)}
+    for entry in sorted(os.listdir(path)):
+        stem, ext = os.path.splitext(entry)
+        if ext == ".npy" and stem in names:
+            kw[stem] = np.load(path / entry, mmap_mode=mode)
+    for name in LABEL_FIELDS:
+        kw[name] = Labels(np.load(path / f"{name}__codes.npy"), info["labels"][name])
+    kw.setdefault("qddot", None)
+    meta = dict(info["meta"])
+    if "joint_names" in meta:
+        meta["joint_names"] = tuple(meta["joint_names"])
+    return cls(**kw, **meta)

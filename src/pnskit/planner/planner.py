@@ -26,6 +26,7 @@ number of floats per step (``record_every`` decimates them for long runs).
 from __future__ import annotations
 
 import inspect
+import math
 from typing import Callable, Union
 
 import numpy as np
@@ -33,7 +34,7 @@ import pinocchio as pin
 
 from ..arm import Arm
 from ..validation import as_vector
-from .log import Log
+from .log import Log, Recorder
 from .plant import Plant
 from .trajectory import Reference
 
@@ -116,7 +117,8 @@ class Planner:
             raise ValueError(f"q0 is outside the joint limits: {bad}")
         return np.clip(q, arm.lower, arm.upper)
 
-    def run(self, q0, twist: TwistSource, duration: float | None = None, progress: bool = False) -> Log:
+    def run(self, q0, twist: TwistSource, duration: float | None = None, progress: bool = False,
+            log_path=None) -> Log:
         """Run from ``q0`` (at rest) until the reference is done (default: its duration).
 
         Args:
@@ -127,6 +129,9 @@ class Planner:
                 linear first (wall-clock time: a bare twist cannot wait).
             duration: seconds; required for a bare callable.
             progress: show a progress bar (rich).
+            log_path: a directory to spool the log to in chunks while running (the run then
+                keeps only one chunk in memory); the log returned is mapped from there, and
+                :meth:`Log.load` reads it back.
 
         Raises:
             ValueError: ``q0`` not finite, of the wrong shape, or outside the joint limits.
@@ -156,24 +161,9 @@ class Planner:
         stateful = _takes_state(step)
         plant = self.plant
 
-        T = np.empty(n_rec)
-        TAU = np.empty(n_rec)
-        Q = np.empty((n_rec, nq))
-        QD = np.empty((n_rec, nq))
-        QDD = np.empty((n_rec, nq))
-        SV = np.empty((n_rec, min(6, nq)))
-        XD = np.empty((n_rec, 6))
-        TE = np.empty(n_rec)
-        S = np.empty(n_rec)
-        POS = np.empty((n_rec, 3))
-        POS_D = np.full((n_rec, 3), np.nan)
-        ACT = np.full(n_rec, "", dtype=object)
-        DROP = np.full(n_rec, "", dtype=object)
+        rec = Recorder(n_rec, nq, min(6, nq), plant=plant is not None, store_qddot=every != 1, path=log_path)
+        record = rec.record
         if plant is not None:
-            QC = np.empty((n_rec, nq))
-            QDM = np.empty((n_rec, nq))
-            EFF = np.empty((n_rec, nq))
-            SAT = np.zeros((n_rec, nq), dtype=bool)
             state = plant.reset(q.copy())
             q = np.array(state.q, dtype=float)
         q_cmd = q.copy()
@@ -189,7 +179,6 @@ class Planner:
         qdot_prev = np.zeros(nq)
         tau = 0.0
         rate = self.rate
-        r = 0
         k = 0
         try:
             while True:
@@ -204,35 +193,21 @@ class Planner:
                 qdot = res.qdot
                 s = float(getattr(res, "task_scale", 1.0))
                 if k % every == 0:
-                    T[r] = k * dt
-                    TAU[r] = tau
-                    Q[r] = q
-                    QD[r] = qdot
-                    QDD[r] = (qdot - qdot_prev) * rate
-                    SV[r] = res.singular_values
-                    XD[r] = xdot
-                    TE[r] = float(np.linalg.norm(res.jacobian.dot(qdot) - s * xdot))
-                    S[r] = s
                     if is_ref:
-                        POS[r] = position
-                        POS_D[r] = p_d
+                        e = p_d - position
+                        track = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
                     else:
-                        POS[r] = arm.position(q)
-                    if res.active_constraints:
-                        ACT[r] = ",".join(res.active_constraints)
-                    if res.dropped_constraints:
-                        DROP[r] = ",".join(res.dropped_constraints)
-                    r += 1
+                        position, track = arm.position(q), math.nan
+                    record(k * dt, tau, q, qdot, (qdot - qdot_prev) * rate if every != 1 else None,
+                           res.singular_values, xdot, float(np.linalg.norm(res.jacobian.dot(qdot) - s * xdot)),
+                           s, position, track, res.active_constraints, res.dropped_constraints)
                 q_cmd = q_cmd + dt * qdot
                 if self.clip_to_limits:
                     np.clip(q_cmd, arm.lower, arm.upper, out=q_cmd)
                 if plant is not None:
                     state = plant.step(q_cmd, qdot, dt)
                     if (k % every) == 0:
-                        QC[r - 1] = q_cmd
-                        QDM[r - 1] = state.qdot
-                        EFF[r - 1] = state.effort
-                        SAT[r - 1] = state.saturated
+                        rec.record_plant(q_cmd, state.qdot, state.effort, state.saturated)
                     q = np.array(state.q, dtype=float)
                 else:
                     q = q_cmd
@@ -250,22 +225,7 @@ class Planner:
                 bar.stop()
         completed = (tau >= duration - 1e-9 * duration) if is_ref else True
 
-        sl = slice(0, r)
-        Q = Q[sl]
-        DIST = np.full(r, np.nan)
-        NEAR = np.full(r, "", dtype=object)
-        if self.monitor is not None:  # one batched evaluation over the run, not one per tick
-            names, DIST, _ = self.monitor.nearest_batch(Q)
-            NEAR = np.asarray(names, dtype=object)
-        extra = {}
-        if plant is not None:
-            extra = dict(q_command=QC[sl], qdot_measured=QDM[sl], effort=EFF[sl], saturated=SAT[sl])
-        return Log(
-            t=T[sl], q=Q, qdot=QD[sl], qddot=QDD[sl], singular_values=SV[sl],
-            nearest_manifold=NEAR.astype(str), distance=DIST, task_error=TE[sl],
-            tracking_error=np.linalg.norm(POS_D[sl] - POS[sl], axis=1),
-            position=POS[sl], active_constraints=ACT[sl].astype(str), dropped_constraints=DROP[sl].astype(str),
-            xdot=XD[sl], method=str(getattr(self.solver, "name", type(self.solver).__name__)),
-            joint_names=arm.joint_names, task_scale=S[sl], reference_time=TAU[sl],
-            duration=float(duration), completed=bool(completed), rate=rate / every, **extra,
-        )
+        # the monitor's distance: batched over the finished run (in chunks), not one per tick
+        return rec.finish(self.monitor, method=str(getattr(self.solver, "name", type(self.solver).__name__)),
+                          joint_names=arm.joint_names, duration=float(duration), completed=bool(completed),
+                          rate=rate / every)
