@@ -312,17 +312,22 @@ def test_import_arm_loads_only_the_model():
 
 
 def test_importing_the_map_parses_no_urdf():
-    """PUBLISHED and COMPLETE are built on first use, not at import."""
+    """Importing every package (PUBLISHED, COMPLETE, scenarios, viewer, CLI) builds no model;
+    PUBLISHED and COMPLETE are built on first access, once."""
     out = _run(
-        "import pnskit.arm as a\n"
+        "import pinocchio as pin\n"
         "calls = []\n"
-        "orig = a.load_arm\n"
-        "a.load_arm = lambda *x, **k: (calls.append(1), orig(*x, **k))[1]\n"
-        "import pnskit.singularity as s, pnskit.singularity.complete as c, pnskit.avoidance, pnskit.planner\n"
+        "for name in ('buildModelFromUrdf', 'buildModelFromXML', 'buildGeomFromUrdf'):\n"
+        "    f = getattr(pin, name)\n"
+        "    setattr(pin, name, lambda *a, _f=f, **k: (calls.append(1), _f(*a, **k))[1])\n"
+        "import pnskit, pnskit.singularity as s, pnskit.singularity.complete as c\n"
+        "import pnskit.avoidance, pnskit.pns, pnskit.planner, pnskit.scenarios, pnskit.figures\n"
+        "import pnskit.viewer, pnskit.cli\n"
+        "from pnskit import PNS, SafetySphere, SingularityDistance\n"
         "print(len(calls))\n"
         "P = s.PUBLISHED\n"
-        "print(len(calls), len(P), s.PUBLISHED is P, len(s.COMPLETE) > len(P))\n")
-    assert out.split() == ["0", "1", "10", "True", "True"]
+        "print(len(calls), len(P), s.PUBLISHED is P, len(s.COMPLETE) > len(P), c.COMPLETE is s.COMPLETE)\n")
+    assert out.split() == ["0", "1", "10", "True", "True", "True"]
 
 
 def test_no_lazy_name_is_also_a_submodule():
