@@ -129,7 +129,7 @@ def straight_line_through(
         sv = np.linalg.svd(arm._jacobian_unchecked(q, fid), compute_uv=False)
         return sv[-1] / sv[0] - 1e-5
 
-    meets_another_singularity.terminal = True
+    meets_another_singularity.terminal = True  # type: ignore[attr-defined]
     try:
         sol = solve_ivp(backwards, (0.0, duration / 2), qs, rtol=1e-10, atol=1e-12, events=meets_another_singularity)
     except _StepCollapse:

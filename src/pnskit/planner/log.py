@@ -17,7 +17,7 @@ import os
 import shutil
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Iterator, Sequence
+from typing import Any, Iterator, Literal, Sequence
 
 import numpy as np
 
@@ -251,7 +251,7 @@ class Log:
         ``min_task_scale``) and the ``delay`` [s] by which the run ends after the
         reference's duration (``inf`` if it never completed).
         """
-        qddot = self.qddot
+        qddot = np.asarray(self.qddot)
         out = {
             "max_qdot_over_limit": float("nan"),
             "max_qddot": float(np.abs(qddot).max()),
@@ -339,7 +339,7 @@ class Recorder:
                  path: str | Path | None = None, chunk_rows: int | None = None) -> None:
         widths = {"nq": nq, "sv": sv}
         cols = list(_COLUMNS) + ([("qddot", "nq")] if store_qddot else []) + (list(_PLANT_COLUMNS) if plant else [])
-        self.widths = {name: widths.get(w, w) if isinstance(w, str) else w for name, w in cols}
+        self.widths: dict[str, int] = {name: widths[w] if isinstance(w, str) else w for name, w in cols}
         self.plant = plant
         self.path = None if path is None else _prepare_spool(Path(path))
         if self.path is None:
@@ -348,10 +348,12 @@ class Recorder:
             block = MONITOR_CHUNK_ROWS
             self.capacity = max(1, round(int(chunk_rows or SPOOL_CHUNK_ROWS) / block)) * block
         n = self.capacity
-        self.columns = {name: np.empty((n,) if w == 1 else (n, w)) for name, w in self.widths.items()}
+        self.columns: dict[str, np.ndarray] = {
+            name: np.empty(n) if w == 1 else np.empty((n, w)) for name, w in self.widths.items()}
         if plant:
             self.columns["saturated"] = np.zeros((n, nq), dtype=bool)
-        self.codes = {name: np.zeros(n, dtype=np.int32) for name in ("active_constraints", "dropped_constraints")}
+        self.codes: dict[str, np.ndarray] = {
+            name: np.zeros(n, dtype=np.int32) for name in ("active_constraints", "dropped_constraints")}
         self.tables: dict[str, dict[tuple, int]] = {name: {(): 0} for name in self.codes}
         self.rows = 0  # rows recorded in all
         self._i = 0  # row in the current buffer
@@ -423,7 +425,8 @@ class Recorder:
     def _flush(self) -> None:
         assert self.path is not None
         n = self._i
-        np.savez(self.path / f"chunk-{self._chunks:06d}.npz", **{k: v[:n] for k, v in self._buffers().items()})
+        arrays = {k: v[:n] for k, v in self._buffers().items()}
+        np.savez(self.path / f"chunk-{self._chunks:06d}.npz", **arrays)  # type: ignore[arg-type]
         self._chunks += 1
         self._i = 0
 
@@ -439,7 +442,7 @@ class Recorder:
             np.savez(self.path / f"monitor-{k:06d}.npz", distance=dist, nearest_manifold__codes=codes)
         buffers = {**self._buffers(), "distance": np.zeros(0), "nearest_manifold__codes": np.zeros(0, np.int32)}
         for name, buf in buffers.items():
-            shape = (self.rows,) + buf.shape[1:]
+            shape = (self.rows, *buf.shape[1:])
             parts = [self.path / f"monitor-{k:06d}.npz" for k in range(len(chunks))] if name in (
                 "distance", "nearest_manifold__codes") else chunks
             with open(self.path / f"{name}.npy", "wb") as fh:
@@ -472,15 +475,17 @@ class Recorder:
         self.columns = {}
         for name, a in cols.items():  # give back the rows never reached (in place: no copy)
             if len(a) != n:
-                a.resize((n,) + a.shape[1:], refcheck=False)
+                a.resize((n, *a.shape[1:]), refcheck=False)
         self._t = self._tau = self._q = self._qd = self._sv = self._xd = self._te = self._s = None  # type: ignore[assignment]
         self._pos = self._track = self._qdd = None  # type: ignore[assignment]
         near = {"": 0}
         dist, near_codes = _monitor(monitor, cols["q"], near)
-        labels = {name: Labels(self.codes[name][:n], label_tables[name]) for name in self.codes}
-        labels["nearest_manifold"] = Labels(near_codes, sorted(near, key=near.__getitem__))
+        kw: dict[str, Any] = {name: Labels(self.codes[name][:n], label_tables[name]) for name in self.codes}
+        kw["nearest_manifold"] = Labels(near_codes, sorted(near, key=near.__getitem__))
         self.codes = {}
-        return Log(qddot=cols.pop("qddot", None), distance=dist, **cols, **labels, **meta)
+        kw["qddot"] = cols.pop("qddot", None)
+        kw.update(cols, distance=dist, **meta)
+        return Log(**kw)
 
 
 def _monitor(monitor, Q, table: dict[str, int]) -> tuple[np.ndarray, np.ndarray]:
@@ -523,7 +528,7 @@ def _load_spool(cls, path: Path, mmap: bool) -> Log:
     info = json.loads(meta_file.read_text())
     if info.get("format") != SPOOL_FORMAT:
         raise ValueError(f"{path} is not a spooled pnskit log (format {info.get('format')!r})")
-    mode = "r" if mmap else None
+    mode: Literal["r"] | None = "r" if mmap else None
     kw: dict = {}
     names = {f.name for f in fields(cls)}
     for entry in sorted(os.listdir(path)):
