@@ -94,17 +94,18 @@ def child(mode: str, duration: float, rate: float) -> dict:
     return out
 
 
-def main(duration: float = 300.0, rate: float = 1000.0) -> str:
+def main(duration: float = 300.0, rate: float = 1000.0, modes=MODES) -> str:
     sys.path.insert(0, str(HERE))
     from _common import write_results
 
     rows = []
     env = dict(os.environ)
-    for mode in MODES:
+    for mode in modes:
         proc = subprocess.run([sys.executable, __file__, "--child", mode, "--duration", str(duration),
                                "--rate", str(rate)], env=env, check=True, capture_output=True, text=True)
         row = json.loads(proc.stdout.strip().splitlines()[-1])
-        rows.append({k: (round(v, 1) if isinstance(v, float) else v) for k, v in row.items()})
+        rows.append({k: (float(f"{v:.3g}") if k == "max_tracking_error_mm" else round(v, 1)) if isinstance(v, float)
+                     else v for k, v in row.items()})
         print(rows[-1], flush=True)
     cols = ["mode", "duration_s", "recorded", "run_s", "rss_before_MB", "rss_after_MB", "growth_MB",
             "peak_growth_MB", "log_in_memory_MB", "bytes_per_recorded_step", "on_disk_MB", "completed",
@@ -122,8 +123,9 @@ if __name__ == "__main__":
     ap.add_argument("--duration", type=float, default=300.0)
     ap.add_argument("--rate", type=float, default=1000.0)
     ap.add_argument("--child", choices=MODES)
+    ap.add_argument("--modes", nargs="+", choices=MODES, default=list(MODES))
     a = ap.parse_args()
     if a.child:
         print(json.dumps(child(a.child, a.duration, a.rate)))
     else:
-        main(a.duration, a.rate)
+        main(a.duration, a.rate, a.modes)

@@ -54,6 +54,7 @@ def test_bytes_per_recorded_step_are_the_fields(arm, every):
     # every array holds exactly its rows: nothing of the preallocation is kept behind a view
     for f in fields(Log):
         v = log.__dict__["_qddot"] if f.name == "qddot" else getattr(log, f.name)
+        v = v.codes if isinstance(v, Labels) else v
         if isinstance(v, np.ndarray) and v.size:
             assert len(v) == n and (v.base is None or v.base.nbytes == v.nbytes), f.name
     # a derived q̈ is the planner's (q̇[k] − q̇[k−1])·rate from rest
@@ -84,8 +85,8 @@ def test_run_memory_grows_only_with_the_log(arm, tmp_path, small_blocks):
     extra = len(long) - len(short)
     assert extra == 2000
     per_step = (peak_long - peak_short) / extra
-    # the log itself, the recorder's int32 codes of two label fields while running
-    assert per_step <= 8 * row_floats(arm.nq, 6, qddot=False) + LABEL_BYTES + 8, per_step
+    # the log itself (its label codes are a byte each here)
+    assert per_step <= 8 * row_floats(arm.nq, 6, qddot=False) + LABEL_BYTES, per_step
     s_short, _, speak_short = _traced_run(arm, 1.0, tmp_path / "a")
     s_long, _, speak_long = _traced_run(arm, 3.0, tmp_path / "b")
     assert len(s_long) == len(long) and isinstance(s_long.q, np.memmap)
@@ -140,3 +141,19 @@ def test_labels_behave_as_a_sequence_of_str():
     assert [a for row in lab for a in row.split(",") if a] == ["a", "b", "L2", "L2"]
     with pytest.raises(ValueError, match="codes"):
         Labels([0, 3], ["x"])
+
+
+@pytest.mark.parametrize("spool", [False, True])
+def test_recorder_widens_codes_past_256_distinct_labels(tmp_path, small_blocks, spool):
+    from pnskit.planner.log import Recorder
+
+    n = 700
+    rec = Recorder(n, 2, 2, path=tmp_path / "s" if spool else None)
+    z2, z3, z6 = np.zeros(2), np.zeros(3), np.zeros(6)
+    for k in range(n):
+        rec.record(k * 1e-3, 0.0, z2 + k, z2, None, z2 + 1, z6, 0.0, 1.0, z3, 0.0, (f"row{k % 300}",), ())
+    log = rec.finish(None, method="m", joint_names=("a", "b"), rate=1000.0)
+    assert [a for a in log.active_constraints] == [f"row{k % 300}" for k in range(n)]
+    assert log.active_constraints.codes.dtype == np.uint16 and set(log.dropped_constraints) == {""}
+    assert list(log.nearest_manifold) == [""] * n and np.isnan(log.distance).all()
+    np.testing.assert_array_equal(log.q[:, 0], np.arange(n))

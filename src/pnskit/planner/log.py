@@ -27,8 +27,8 @@ __all__ = ["Labels", "Log", "Recorder", "SPOOL_CHUNK_ROWS"]
 SPOOL_CHUNK_ROWS = 16384
 
 #: Rows of the monitor's batched distance evaluation at the end of a run (its temporary
-#: arrays take ~1.4 KB per row); a spool chunk is a whole number of these blocks.
-MONITOR_CHUNK_ROWS = 4096
+#: arrays take ~1.4 KB per row: ~3 MB); a spool chunk is a whole number of these blocks.
+MONITOR_CHUNK_ROWS = 2048
 
 SPOOL_FORMAT = "pnskit-log-spool/1"
 LABEL_FIELDS = ("nearest_manifold", "active_constraints", "dropped_constraints")
@@ -353,7 +353,7 @@ class Recorder:
         if plant:
             self.columns["saturated"] = np.zeros((n, nq), dtype=bool)
         self.codes: dict[str, np.ndarray] = {
-            name: np.zeros(n, dtype=np.int32) for name in ("active_constraints", "dropped_constraints")}
+            name: np.zeros(n, dtype=np.uint8) for name in ("active_constraints", "dropped_constraints")}
         self.tables: dict[str, dict[tuple, int]] = {name: {(): 0} for name in self.codes}
         self.rows = 0  # rows recorded in all
         self._i = 0  # row in the current buffer
@@ -395,19 +395,29 @@ class Recorder:
         if active:
             code = self._act_table.get(active)
             if code is None:
-                code = self._act_table[active] = len(self._act_table)
+                code = self._new_code("active_constraints", active)
             self._act[i] = code
         else:
             self._act[i] = 0
         if dropped:
             code = self._drop_table.get(dropped)
             if code is None:
-                code = self._drop_table[dropped] = len(self._drop_table)
+                code = self._new_code("dropped_constraints", dropped)
             self._drop[i] = code
         else:
             self._drop[i] = 0
         self._i = i + 1
         self.rows += 1
+
+    def _new_code(self, name: str, labels: tuple) -> int:
+        """The next code of a string field; its codes widen (uint8 → uint16 → int32) when it needs more."""
+        table = self.tables[name]
+        code = table[labels] = len(table)
+        codes = self.codes[name]
+        if code > np.iinfo(codes.dtype).max:
+            codes = self.codes[name] = codes.astype(_code_dtype(code + 1))
+            self._act, self._drop = self.codes["active_constraints"], self.codes["dropped_constraints"]
+        return code
 
     def record_plant(self, q_command, qdot_measured, effort, saturated) -> None:
         """The plant's columns of the step recorded last."""
@@ -441,6 +451,9 @@ class Recorder:
             dist, codes = _monitor(monitor, q, near_table)
             np.savez(self.path / f"monitor-{k:06d}.npz", distance=dist, nearest_manifold__codes=codes)
         buffers = {**self._buffers(), "distance": np.zeros(0), "nearest_manifold__codes": np.zeros(0, np.int32)}
+        # codes of a field are written with the widest dtype its chunks used
+        for name in self.codes:
+            buffers[name + "__codes"] = np.zeros(0, _code_dtype(len(self.tables[name])))
         for name, buf in buffers.items():
             shape = (self.rows, *buf.shape[1:])
             parts = [self.path / f"monitor-{k:06d}.npz" for k in range(len(chunks))] if name in (
@@ -450,7 +463,7 @@ class Recorder:
                     fh, {"descr": np.lib.format.dtype_to_descr(buf.dtype), "fortran_order": False, "shape": shape})
                 for part in parts:
                     with np.load(part) as z:
-                        fh.write(np.ascontiguousarray(z[name]).tobytes())
+                        fh.write(np.ascontiguousarray(z[name], dtype=buf.dtype).tobytes())
         for k, chunk in enumerate(chunks):
             chunk.unlink()
             (self.path / f"monitor-{k:06d}.npz").unlink()
@@ -473,14 +486,14 @@ class Recorder:
         n = self.rows
         cols = self.columns
         self.columns = {}
-        for name, a in cols.items():  # give back the rows never reached (in place: no copy)
+        for a in (*cols.values(), *self.codes.values()):  # give back the rows never reached (in place)
             if len(a) != n:
                 a.resize((n, *a.shape[1:]), refcheck=False)
         self._t = self._tau = self._q = self._qd = self._sv = self._xd = self._te = self._s = None  # type: ignore[assignment]
         self._pos = self._track = self._qdd = None  # type: ignore[assignment]
         near = {"": 0}
         dist, near_codes = _monitor(monitor, cols["q"], near)
-        kw: dict[str, Any] = {name: Labels(self.codes[name][:n], label_tables[name]) for name in self.codes}
+        kw: dict[str, Any] = {name: Labels(self.codes[name], label_tables[name]) for name in self.codes}
         kw["nearest_manifold"] = Labels(near_codes, sorted(near, key=near.__getitem__))
         self.codes = {}
         kw["qddot"] = cols.pop("qddot", None)
@@ -493,7 +506,7 @@ def _monitor(monitor, Q, table: dict[str, int]) -> tuple[np.ndarray, np.ndarray]
     in blocks of :data:`MONITOR_CHUNK_ROWS` rows."""
     n = len(Q)
     dist = np.full(n, np.nan)
-    codes = np.zeros(n, dtype=np.int32)
+    codes = np.zeros(n, dtype=np.int32 if len(table) > 200 else np.uint8)  # a map has a few families
     if monitor is None or n == 0:
         return dist, codes
     for a in range(0, n, MONITOR_CHUNK_ROWS):
@@ -504,6 +517,8 @@ def _monitor(monitor, Q, table: dict[str, int]) -> tuple[np.ndarray, np.ndarray]
             code = table.get(name)
             if code is None:
                 code = table[name] = len(table)
+                if code > np.iinfo(codes.dtype).max:
+                    codes = codes.astype(np.int32)
             codes[a + j] = code
     return dist, codes
 
