@@ -517,7 +517,7 @@ def _monitor(monitor, Q, table: dict[str, int]) -> tuple[np.ndarray, np.ndarray]
             code = table.get(name)
             if code is None:
                 code = table[name] = len(table)
-                if code > np.iinfo(codes.dtype).max:
+                if code > 255 and codes.dtype == np.uint8:
                     codes = codes.astype(np.int32)
             codes[a + j] = code
     return dist, codes
