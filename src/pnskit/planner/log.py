@@ -321,8 +321,8 @@ class Recorder:
     """Fills a :class:`Log` during a run; what it holds grows only with the rows it keeps.
 
     In memory (``path=None``) the columns are preallocated for ``rows`` steps
-    (``np.empty``: pages the run never reaches are never touched) and the log is a view
-    of them. With ``path`` (a directory) it keeps ``chunk_rows`` steps, writes each full
+    (``np.empty``: pages the run never reaches are never touched), shrunk in place to the
+    rows recorded at the end and handed to the log without a copy. With ``path`` (a directory) it keeps ``chunk_rows`` steps, writes each full
     chunk there, and :meth:`finish` assembles one ``.npy`` per column and returns the
     log memory-mapped from them.
 
@@ -365,11 +365,6 @@ class Recorder:
         self._qdd = c.get("qddot")
         self._act, self._drop = self.codes["active_constraints"], self.codes["dropped_constraints"]
         self._act_table, self._drop_table = self.tables["active_constraints"], self.tables["dropped_constraints"]
-
-    @property
-    def row_bytes(self) -> int:
-        """Bytes one recorded step takes in the buffers."""
-        return sum(a.itemsize * (a.shape[1] if a.ndim == 2 else 1) for a in (*self.columns.values(), *self.codes.values()))
 
     def record(self, t: float, tau: float, q, qdot, qddot, singular_values, xdot, task_error: float,
                task_scale: float, position, tracking_error: float, active: tuple, dropped: tuple) -> None:
