@@ -338,15 +338,41 @@ def test_no_lazy_name_is_also_a_submodule():
     assert not clashes, "\n".join(clashes)
 
 
-def test_lazy_facade_matches_its_table():
+LAZY_PACKAGES = sorted(m for m in MODULES if is_package(m) and lazy_table(m))
+
+
+def _type_checking_names(mod: str) -> set[str]:
+    tree = ast.parse(MODULES[mod].read_text(encoding="utf-8"))
+    names: set[str] = set()
+    for node in tree.body:
+        if isinstance(node, ast.If) and _type_checking_test(node):
+            for sub in ast.walk(node):
+                if isinstance(sub, ast.ImportFrom):
+                    names |= {a.asname or a.name for a in sub.names}
+    return names
+
+
+@pytest.mark.parametrize("package", LAZY_PACKAGES)
+def test_lazy_packages_match_their_tables(package):
+    """Each lazy name resolves to its module's object; ``__all__`` and the TYPE_CHECKING imports
+    (what type checkers see) name the same things as the table."""
     import importlib
 
+    pkg = importlib.import_module(package)
+    table = lazy_table(package)
+    assert set(table) <= set(pkg.__all__)
+    assert set(pkg.__all__) - set(table) <= set(vars(pkg)) | {"PUBLISHED"}  # defined in the package itself
+    assert _type_checking_names(package) == set(table)
+    for name, where in table.items():
+        assert getattr(pkg, name) is getattr(importlib.import_module(where), name), name
+    with pytest.raises(AttributeError):
+        getattr(pkg, "no_such_name")
+    assert set(pkg.__all__) <= set(dir(pkg))
+
+
+def test_lazy_facade_matches_its_table():
     import pnskit
 
-    table = lazy_table("pnskit")
-    assert set(pnskit.__all__) == set(table)
-    for name, where in table.items():
-        assert getattr(pnskit, name) is getattr(importlib.import_module(where), name)
-    with pytest.raises(AttributeError):
-        pnskit.no_such_name  # noqa: B018
-    assert set(pnskit.__all__) <= set(dir(pnskit))
+    assert LAZY_PACKAGES == ["pnskit", "pnskit.avoidance", "pnskit.pns", "pnskit.singularity"]
+    assert set(pnskit.__all__) == set(lazy_table("pnskit"))
+    assert pnskit.pns.PNS is pnskit.PNS  # a subpackage is an attribute on first use, as it was when eager
