@@ -17,7 +17,7 @@ import pinocchio as pin
 import pnskit
 from _common import median_time, write_results
 from pnskit.planner import Planner
-from pnskit.planner.scenarios import make_solver, straight_line_through
+from pnskit.scenarios import make_solver, straight_line_through
 
 
 def main() -> None:

@@ -14,10 +14,11 @@ import pytest
 from pnskit.avoidance import (
     RepulsiveForce,
     SafetySphere,
-    straight_line_through_L2,
+    SingularityDistance,
     virtual_joint_limits,
 )
 from pnskit import PNS
+from pnskit.scenarios import straight_line_through_L2
 from pnskit.singularity import PUBLISHED
 
 DT = 1e-3

@@ -2,34 +2,105 @@
 
 Pipeline (one module per concept): model and kinematics (:mod:`pnskit.arm`) →
 singularity map and detection (:mod:`pnskit.singularity`) → PNS solver and
-constraints → singularity-distance layer → planner → viewer.
+constraints (:mod:`pnskit.pns`) → singularity-distance layer (:mod:`pnskit.avoidance`)
+→ planner (:mod:`pnskit.planner`) → scenarios, viewer, CLI.
+
+The names below are loaded on first use (PEP 562): ``import pnskit`` imports
+none of the submodules, ``import pnskit.arm`` only the model.
 """
 
-from .arm import Arm, Decomposition, default_urdf_path, load_arm
-from .robots import load_robot
-from .avoidance import (  # singularity-distance layer (paper, section 4, eqs. 9–11)
-    PNS,  # the solver core of pnskit.pns with avoid_singularities=
-    ConditioningGuard,
-    ManipulabilityGradient,
-    RepulsiveForce,
-    SafetySphere,
-    SingularityDistance,
-    singularity_avoidance,
-    virtual_joint_limits,
-)
-from .errors import ModelError, PnskitError, UnknownFrameError, URDFError
-from .pns import (  # PNS solver (paper, section 4)
-    ConfigurationControl,
-    DampedLeastSquares,
-    Envelope,
-    GradientProjection,
-    JointLimits,
-    PseudoInverse,
-    StepResult,
-)
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from ._lazy import lazy_exports
+
+if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from _LAZY
+    from .arm import Arm, Decomposition, default_urdf_path, load_arm
+    from .avoidance import (
+        ConditioningGuard,
+        ManipulabilityGradient,
+        RepulsiveForce,
+        SafetySphere,
+        SingularityDistance,
+        singularity_avoidance,
+        virtual_joint_limits,
+    )
+    from .avoidance import PNS
+    from .errors import (
+        InputError,
+        ModelError,
+        PnskitError,
+        SimulationError,
+        SolverError,
+        UnknownFrameError,
+        UnknownJointError,
+        UnknownNameError,
+        URDFError,
+        URDFNotFoundError,
+        URDFWarning,
+    )
+    from .pns import (
+        CallableObjective,
+        ConfigurationControl,
+        Constraint,
+        NullSpaceQP,
+        Objective,
+        DampedLeastSquares,
+        Envelope,
+        GradientProjection,
+        JointLimits,
+        PseudoInverse,
+        StepResult,
+    )
+    from .robots import load_robot
+    from .state import ArmState
+
+#: Public name → the module that defines it (relative to this package).
+_LAZY = {
+    "Arm": ".arm",
+    "Decomposition": ".arm",
+    "default_urdf_path": ".arm",
+    "load_arm": ".arm",
+    "load_robot": ".robots",
+    "ArmState": ".state",
+    "ModelError": ".errors",
+    "PnskitError": ".errors",
+    "InputError": ".errors",
+    "URDFError": ".errors",
+    "URDFNotFoundError": ".errors",
+    "URDFWarning": ".errors",
+    "UnknownNameError": ".errors",
+    "UnknownFrameError": ".errors",
+    "UnknownJointError": ".errors",
+    "SolverError": ".errors",
+    "SimulationError": ".errors",
+    # PNS solver (paper, section 4); pnskit.PNS carries the avoidance layer's option
+    "PNS": ".avoidance.solver",
+    "StepResult": ".pns.solver",
+    "Objective": ".pns.objective",
+    "CallableObjective": ".pns.objective",
+    "Constraint": ".pns.constraint",
+    "NullSpaceQP": ".pns.qp",
+    "ConfigurationControl": ".pns.configuration_control",
+    "DampedLeastSquares": ".pns.baselines",
+    "GradientProjection": ".pns.baselines",
+    "PseudoInverse": ".pns.baselines",
+    "Envelope": ".pns.envelope",
+    "JointLimits": ".pns.joint_limits",
+    # singularity-distance layer (paper, section 4, eqs. 9–11)
+    "ConditioningGuard": ".avoidance.guard",
+    "ManipulabilityGradient": ".avoidance.manipulability",
+    "RepulsiveForce": ".avoidance.force",
+    "SafetySphere": ".avoidance.sphere",
+    "SingularityDistance": ".avoidance.distance",
+    "singularity_avoidance": ".avoidance.defaults",
+    "virtual_joint_limits": ".avoidance.virtual_limits",
+}
 
 __all__ = [
     "Arm",
+    "ArmState",
     "load_robot",
     "ConditioningGuard",
     "Envelope",
@@ -41,6 +112,10 @@ __all__ = [
     "virtual_joint_limits",
     "PNS",
     "StepResult",
+    "Objective",
+    "CallableObjective",
+    "Constraint",
+    "NullSpaceQP",
     "ConfigurationControl",
     "JointLimits",
     "PseudoInverse",
@@ -49,10 +124,20 @@ __all__ = [
     "Decomposition",
     "ModelError",
     "PnskitError",
+    "InputError",
     "URDFError",
+    "URDFNotFoundError",
+    "URDFWarning",
+    "UnknownNameError",
     "UnknownFrameError",
+    "UnknownJointError",
+    "SolverError",
+    "SimulationError",
     "default_urdf_path",
     "load_arm",
 ]
 
 __version__ = "0.1.0"
+
+
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY, __all__)

@@ -25,13 +25,12 @@ import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import lapack
 
+from ._lazy import LazyModule
 from .errors import (
     InputError,
     ModelError,
@@ -42,6 +41,9 @@ from .errors import (
     URDFWarning,
 )
 from .validation import as_configuration, as_vector
+
+lapack = LazyModule("scipy.linalg.lapack")  # scipy costs ~0.3 s to import: on first use only
+resources = LazyModule("importlib.resources")  # only default_urdf_path needs it
 
 __all__ = ["Arm", "Decomposition", "load_arm", "check_urdf", "default_urdf_path"]
 

@@ -30,7 +30,7 @@ def demo_command(
     """Scenario (a): pinv walks through L2; PNS with avoidance goes around it, tracking exactly."""
     from .. import PNS, figures, load_arm
     from ..planner import Planner
-    from ..planner.scenarios import make_scenario, make_solver
+    from ..scenarios import make_scenario, make_solver
     from ..singularity import COMPLETE
     from .map_cmd import verify_table
     from .run_cmd import metrics_table

@@ -60,8 +60,7 @@ from scipy.linalg.lapack import dgesdd as _dgesdd
 
 from ..arm import Arm
 from ..errors import InputError
-from .discover import angle_text
-from .manifolds import wrap_angle
+from .manifolds import angle_text, wrap_angle
 from .rank_condition import bilinear_dJ
 
 __all__ = [

@@ -1,5 +1,8 @@
 """The scenarios of the issue tracker and the solver of each method, as code.
 
+This module sits above the planner and the avoidance layer (it builds references
+and solvers from both); nothing in the library below it imports it.
+
 Scenarios (``pnskit run SCENARIO --method METHOD``):
 
 * ``line_through_L2`` (a): a straight line of E whose pseudo-inverse solution
@@ -29,6 +32,24 @@ configuration control toward q0 (Fig. 10, gain 0.2 1/s). The PNS methods run
 inside the envelope (speed, acceleration, position limits) in the planner;
 ``paper`` and ``paper+sphere`` are ``pns`` and ``pns+sphere`` as the paper
 states them, without the envelope (:meth:`pnskit.PNS.paper`).
+
+The L2 path (:func:`straight_line_through_L2`, Fig. 7), a straight line of E whose
+pseudo-inverse solution runs through L2. Construction (no tuning by hand): pick a configuration ``q_sing`` on L2
+(SH = UA = EL = 0, Fig. 7: upper arm and forearm stretched upwards) with the
+wrist well away from its own singularity (WT = 1 rad), and a constant twist of
+E that lies in the range of J(q_sing) — a pure translation along world y at
+``speed`` (at L2 only the radial direction x of the wrist centre is lost, see
+the left singular vector u_min ≈ −e_x). Integrating the pseudo-inverse
+solution q̇ = J⁺ẋ *backwards* in time from q_sing for ``duration/2`` (scipy's
+RK45, rtol 1e-10) gives the start ``q0``. Run forwards from ``q0`` with the
+same twist, the pseudo-inverse therefore reaches L2 at ``t = duration/2``
+(with explicit Euler at dt = 1e-3 its distance to L2 drops below 1e-4 rad,
+σ_min/σ_max ≈ 2e-5) with bounded joint speeds — the task stays feasible
+everywhere, only the minimum-norm solution is led into the singularity. The
+start lies ≈ 0.35 rad from L2 (outside the default safety sphere of 0.3 rad).
+
+The line is exactly straight with constant orientation: E(t) = E(q0) +
+t·(0, speed, 0); the construction is :func:`straight_line_through`.
 """
 
 from __future__ import annotations
@@ -38,11 +59,12 @@ from typing import Callable
 
 import numpy as np
 
-from ..arm import Arm
-from ..validation import as_vector
-from .trajectory import Reference, StraightLine
+from .arm import Arm
+from .validation import as_vector
+from .planner.trajectory import Reference, StraightLine
 
-__all__ = ["Scenario", "SCENARIOS", "METHODS", "make_scenario", "make_solver", "straight_line_through"]
+__all__ = ["Scenario", "SCENARIOS", "METHODS", "TRACKING_GAIN", "L2_CROSSING", "make_scenario", "make_solver",
+           "straight_line_through", "straight_line_through_L2"]
 
 METHODS = ("pinv", "dls", "gp", "pns", "pns+force", "pns+sphere", "paper", "paper+sphere")
 
@@ -107,7 +129,7 @@ def straight_line_through(
         sv = np.linalg.svd(arm._jacobian_unchecked(q, fid), compute_uv=False)
         return sv[-1] / sv[0] - 1e-5
 
-    meets_another_singularity.terminal = True
+    meets_another_singularity.terminal = True  # type: ignore[attr-defined]
     try:
         sol = solve_ivp(backwards, (0.0, duration / 2), qs, rtol=1e-10, atol=1e-12, events=meets_another_singularity)
     except _StepCollapse:
@@ -127,9 +149,43 @@ def straight_line_through(
                             profile="constant")
 
 
-def _line_through_L2(arm: Arm) -> Scenario:
-    from ..avoidance.scenarios import L2_CROSSING, straight_line_through_L2
+#: The configuration on L2 the pseudo-inverse path runs through (joint order TR TL SH UA EL LA WT WP).
+L2_CROSSING = np.array([0.0, 0.3, 0.0, 0.0, 0.0, 0.4, 1.0, 0.2])
 
+
+def straight_line_through_L2(
+    arm: Arm, speed: float = 0.1, duration: float = 4.0, q_sing=None, frame: str = "E"
+):
+    """Straight line of E along +y whose pseudo-inverse solution passes L2 at t = duration/2.
+
+    Args:
+        arm: the RTR⁶ arm (joint names TR TL SH UA EL LA WT WP).
+        speed: speed of E along world y [m/s].
+        duration: length of the trajectory [s].
+        q_sing: the L2 configuration to pass (default :data:`L2_CROSSING`);
+            must have SH, UA, EL ∈ {0, π}.
+        frame: task frame (default ``"E"``).
+
+    Returns:
+        ``(q0, line, duration)``: start configuration (nq,), the reference
+        (a constant-speed :class:`~pnskit.planner.StraightLine`: ``line(t)`` is the
+        twist, ``line.pose(t)`` the desired placement), and the duration [s].
+    """
+    missing = {"SH", "UA", "EL"} - set(arm.joint_names)
+    if missing:
+        raise ValueError(f"straight_line_through_L2 needs the RTR6 joints; this arm lacks {sorted(missing)}")
+    if not (np.isfinite(speed) and speed > 0) or not (np.isfinite(duration) and duration > 0):
+        raise ValueError(f"speed and duration must be positive and finite, got {speed!r}, {duration!r}")
+    qs = L2_CROSSING.copy() if q_sing is None else as_vector(q_sing, arm.nq, "q_sing", arm.joint_names)
+    for j in ("SH", "UA", "EL"):
+        v = qs[arm.joint_index(j)]
+        if abs(np.sin(v)) > 1e-9:
+            raise ValueError(f"q_sing is not on L2: {j} = {v} ∉ {{0, ±π}}")
+    q0, line = straight_line_through(arm, qs, (0.0, 1.0, 0.0), speed=speed, duration=duration, frame=frame)
+    return q0, line, float(duration)
+
+
+def _line_through_L2(arm: Arm) -> Scenario:
     q0, ref, _ = straight_line_through_L2(arm, speed=0.1, duration=4.0)
     ref.gain = TRACKING_GAIN
     q_sing = L2_CROSSING.copy()
@@ -181,22 +237,23 @@ def make_solver(method: str, arm: Arm, q_pref=None, rate: float = 1000.0):
 
     ``rate`` [Hz] is the planner's: the joint-limit rows use its period (discrete-time safety).
     """
-    import pnskit
-    from ..pns import JointLimits
+    from .avoidance.defaults import singularity_avoidance
+    from .pns import PNS, ConfigurationControl, DampedLeastSquares, GradientProjection, JointLimits, PseudoInverse
 
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; valid: {', '.join(METHODS)}")
-    posture = () if q_pref is None else (pnskit.ConfigurationControl(arm, q_pref=q_pref, gain=0.2),)
+    posture = () if q_pref is None else (ConfigurationControl(arm, q_pref=q_pref, gain=0.2),)
     if method == "pinv":
-        return pnskit.PseudoInverse(arm)
+        return PseudoInverse(arm)
     if method == "dls":
-        return pnskit.DampedLeastSquares(arm)
+        return DampedLeastSquares(arm)
     if method == "gp":
-        return pnskit.GradientProjection(arm, preferences=posture)
+        return GradientProjection(arm, preferences=posture)
     limits = (JointLimits(arm, zone=0.1, dt=1.0 / rate),)
-    make = pnskit.PNS.paper if method.startswith("paper") else pnskit.PNS
+    make = PNS.paper if method.startswith("paper") else PNS
     if method in ("pns", "paper"):
         return make(arm, constraints=limits, preferences=posture)
     mode = "force" if method == "pns+force" else "sphere"
-    return make(arm, constraints=limits, preferences=posture, avoid_singularities=True,
-                avoidance_options={"mode": mode, "dt": 1.0 / rate})
+    # what PNS(arm, avoid_singularities=True, avoidance_options=…) adds, composed here (above both layers)
+    prefs, cons = singularity_avoidance(arm, mode=mode, dt=1.0 / rate)
+    return make(arm, constraints=limits + tuple(cons), preferences=posture + tuple(prefs))
