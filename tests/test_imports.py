@@ -42,7 +42,7 @@ LAYERS = ("model", "map", "solver", "avoidance", "planner", "scenarios", "top")
 
 #: First path component under src/pnskit (file stem or package) → layer.
 LAYER_OF = {
-    "arm": "model", "errors": "model", "validation": "model", "robots": "model", "kernel": "model",
+    "arm": "model", "errors": "model", "validation": "model", "robots": "model", "kernel": "model", "state": "model",
     "singularity": "map",
     "pns": "solver",
     "avoidance": "avoidance",
@@ -375,4 +375,5 @@ def test_lazy_facade_matches_its_table():
 
     assert LAZY_PACKAGES == ["pnskit", "pnskit.avoidance", "pnskit.pns", "pnskit.singularity"]
     assert set(pnskit.__all__) == set(lazy_table("pnskit"))
-    assert pnskit.pns.PNS is pnskit.PNS  # a subpackage is an attribute on first use, as it was when eager
+    assert pnskit.avoidance.PNS is pnskit.PNS  # a subpackage is an attribute on first use, as it was when eager
+    assert issubclass(pnskit.PNS, pnskit.pns.PNS)  # the core, with the avoidance layer's option
