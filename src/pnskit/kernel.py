@@ -1,0 +1,981 @@
+"""Compiled per-step numerics of PNS and the batched σ_min of the mapper (numba).
+
+The lowest layer of pnskit: it imports numpy, numba and :mod:`pnskit.errors`
+only (Pinocchio is touched solely by :meth:`ChainKernel.from_model`, which reads
+a model once). Every kernel is ``@njit(cache=True)``: compiled on its first
+call (or by :func:`warmup`) and cached on disk next to this file, so a fresh
+process loads the machine code instead of compiling it.
+
+**Inputs are assumed validated** (finite, float64, C-contiguous, the shapes
+stated). The kernels do not check for NaN/inf: a non-finite input gives
+non-finite or meaningless output, never an exception — validate first
+(:mod:`pnskit.validation`), as every public entry point of pnskit does.
+
+Contents
+--------
+* :func:`small_svd` — full SVD of a small dense matrix (rows and columns ≤ ~12),
+  ``J = U diag(s) Vᵀ``, by Householder QR with column pivoting of Jᵀ followed by
+  one-sided (Hestenes) Jacobi on Rᵀ (the preconditioned Jacobi SVD of
+  Drmač–Veselić). Full, orthonormal ``U`` and ``V`` also for rank-deficient J.
+* :func:`pns_core` — one PNS step given J: detection and handling (eqs. 12–13),
+  the particular solution, the null-space basis and the unconstrained optimum of
+  criterion (6) (eq. 5 with handled σ).
+* :class:`ChainKernel` — forward kinematics and the Jacobian of eq. (1) of a serial
+  chain of 1-DOF joints, and :meth:`ChainKernel.step_core` = Jacobian + :func:`pns_core`
+  in one compiled call.
+* :func:`min_singular_values_batch` — σ_min(J(q)) for many configurations.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from numba import njit, prange
+
+from .errors import ModelError
+
+__all__ = [
+    "SIGMA_FLOOR",
+    "ACCURATE_BELOW",
+    "small_svd",
+    "singular_values",
+    "handle_singular_values",
+    "pns_core",
+    "ChainKernel",
+    "min_singular_values_batch",
+    "singular_values_batch",
+    "warmup",
+]
+
+#: Floor of σ_crit so that a zero Jacobian (σ_max = 0) does not divide by zero.
+SIGMA_FLOOR = float(np.finfo(float).tiny)
+
+#: Batched σ_min: rows with λ_min(J Jᵀ) < ACCURATE_BELOW · tr(J Jᵀ) are recomputed by the SVD of
+#: J itself (the Gram matrix's rounding ε‖J‖² would give σ errors up to ~ε σ_max²/(2σ)).
+ACCURATE_BELOW = 1e-4
+
+_EPS = float(np.finfo(float).eps)
+_MAX_SWEEPS = 40
+
+
+# --------------------------------------------------------------------------- SVD
+@njit(cache=True)
+def _svd_wide(A, want_vectors, U, s, V):
+    """SVD of ``A`` (n × m, n ≤ m): writes ``U`` (n, n), ``s`` (n,) descending, ``V`` (m, m).
+
+    1. Householder QR with column pivoting of Aᵀ: ``Aᵀ P = Q [R; 0]``.
+    2. One-sided Jacobi on the columns of ``Y = Rᵀ`` (n × n): ``Y V_r = W`` with
+       mutually orthogonal columns ``w_j`` (relative test |w_iᵀw_k| ≤ n ε ‖w_i‖‖w_k‖);
+       ``s_j = ‖w_j‖``.
+    3. ``A = P Rᵀ Q₁ᵀ = (P W Σ⁻¹) Σ (Q₁ V_r)ᵀ``: ``U = P · (w_j / s_j)``, re-orthogonalised
+       and completed to an orthonormal basis where ``s_j = 0``; ``V = Q · diag(V_r, I)``
+       (exactly orthonormal: a product of reflectors and rotations; its last m − n columns
+       span the null space of A).
+    With ``want_vectors`` False only ``s`` is written.
+    """
+    n, m = A.shape
+    X = np.empty((m, n))  # Aᵀ, overwritten by the reflectors
+    for i in range(n):
+        for j in range(m):
+            X[j, i] = A[i, j]
+    piv = np.empty(n, np.int64)
+    for i in range(n):
+        piv[i] = i
+    tau = np.zeros(n)
+    Y = np.zeros((n, n))  # Rᵀ
+    for j in range(n):
+        # pivot: trailing column of largest norm
+        best = -1.0
+        bj = j
+        for c in range(j, n):
+            acc = 0.0
+            for r in range(j, m):
+                acc += X[r, c] * X[r, c]
+            if acc > best:
+                best = acc
+                bj = c
+        if bj != j:
+            for r in range(m):
+                tmp = X[r, j]
+                X[r, j] = X[r, bj]
+                X[r, bj] = tmp
+            ti = piv[j]
+            piv[j] = piv[bj]
+            piv[bj] = ti
+        # Householder reflector H = I − τ v vᵀ with v[j] = 1, H x = β e_j
+        xnorm = 0.0
+        for r in range(j + 1, m):
+            xnorm += X[r, j] * X[r, j]
+        alpha = X[j, j]
+        if xnorm == 0.0:
+            tau[j] = 0.0
+            beta = alpha
+        else:
+            beta = -math.copysign(math.sqrt(alpha * alpha + xnorm), alpha)
+            tau[j] = (beta - alpha) / beta
+            scale = 1.0 / (alpha - beta)
+            for r in range(j + 1, m):
+                X[r, j] *= scale
+            for c in range(j + 1, n):
+                d = X[j, c]
+                for r in range(j + 1, m):
+                    d += X[r, j] * X[r, c]
+                d *= tau[j]
+                X[j, c] -= d
+                for r in range(j + 1, m):
+                    X[r, c] -= d * X[r, j]
+        Y[j, j] = beta
+    for j in range(n):
+        for c in range(j + 1, n):
+            Y[c, j] = X[j, c]  # R's strict upper triangle (final, after all column swaps)
+    # one-sided Jacobi on the columns of Y
+    Vr = np.zeros((n, n))
+    if want_vectors:
+        for i in range(n):
+            Vr[i, i] = 1.0
+    nrm = np.empty(n)
+    tol = n * _EPS
+    for sweep in range(_MAX_SWEEPS):
+        for i in range(n):
+            acc = 0.0
+            for r in range(n):
+                acc += Y[r, i] * Y[r, i]
+            nrm[i] = acc
+        rotated = False
+        for i in range(n - 1):
+            for k in range(i + 1, n):
+                a = nrm[i]
+                b = nrm[k]
+                if a == 0.0 or b == 0.0:
+                    continue
+                g = 0.0
+                for r in range(n):
+                    g += Y[r, i] * Y[r, k]
+                if abs(g) <= tol * math.sqrt(a) * math.sqrt(b):
+                    continue
+                rotated = True
+                zeta = (b - a) / (2.0 * g)
+                if abs(zeta) > 1e150:
+                    t = 0.5 / zeta
+                else:
+                    t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                c = 1.0 / math.sqrt(1.0 + t * t)
+                sn = c * t
+                for r in range(n):
+                    yi = Y[r, i]
+                    yk = Y[r, k]
+                    Y[r, i] = c * yi - sn * yk
+                    Y[r, k] = sn * yi + c * yk
+                if want_vectors:
+                    for r in range(n):
+                        vi = Vr[r, i]
+                        vk = Vr[r, k]
+                        Vr[r, i] = c * vi - sn * vk
+                        Vr[r, k] = sn * vi + c * vk
+                nrm[i] = a - t * g
+                nrm[k] = b + t * g
+        if not rotated:
+            break
+    # singular values, sorted descending (selection sort, n ≤ ~12)
+    sv = np.empty(n)
+    for i in range(n):
+        acc = 0.0
+        for r in range(n):
+            acc += Y[r, i] * Y[r, i]
+        sv[i] = math.sqrt(acc)
+    order = np.empty(n, np.int64)
+    for i in range(n):
+        order[i] = i
+    for i in range(n):
+        bi = i
+        for k in range(i + 1, n):
+            if sv[order[k]] > sv[order[bi]]:
+                bi = k
+        tmp = order[i]
+        order[i] = order[bi]
+        order[bi] = tmp
+    for i in range(n):
+        s[i] = sv[order[i]]
+    if not want_vectors:
+        return
+    # U: normalised w_j, Gram–Schmidt twice against the previous columns, completed by
+    # the best standard basis vector where w_j carries no direction (s_j = 0).
+    Ut = np.empty((n, n))
+    u = np.empty(n)
+    for jj in range(n):
+        col = order[jj]
+        if sv[col] > 0.0:
+            inv = 1.0 / sv[col]
+            for r in range(n):
+                u[r] = Y[r, col] * inv
+        else:
+            for r in range(n):
+                u[r] = 0.0
+        for _rep in range(2):
+            for c in range(jj):
+                d = 0.0
+                for r in range(n):
+                    d += Ut[r, c] * u[r]
+                for r in range(n):
+                    u[r] -= d * Ut[r, c]
+        un = 0.0
+        for r in range(n):
+            un += u[r] * u[r]
+        un = math.sqrt(un)
+        if un < 0.5:
+            # completion: e_e with the largest residual against the columns so far
+            best = -1.0
+            be = 0
+            for e in range(n):
+                res = 1.0
+                for c in range(jj):
+                    res -= Ut[e, c] * Ut[e, c]
+                if res > best:
+                    best = res
+                    be = e
+            for r in range(n):
+                u[r] = 0.0
+            u[be] = 1.0
+            for _rep in range(2):
+                for c in range(jj):
+                    d = 0.0
+                    for r in range(n):
+                        d += Ut[r, c] * u[r]
+                    for r in range(n):
+                        u[r] -= d * Ut[r, c]
+            un = 0.0
+            for r in range(n):
+                un += u[r] * u[r]
+            un = math.sqrt(un)
+        inv = 1.0 / un
+        for r in range(n):
+            Ut[r, jj] = u[r] * inv
+    for i in range(n):
+        for c in range(n):
+            U[piv[i], c] = Ut[i, c]
+    # V = H_0 … H_{n−1} diag(V_r (sorted columns), I)
+    for r in range(m):
+        for c in range(m):
+            V[r, c] = 0.0
+    for r in range(n):
+        for c in range(n):
+            V[r, c] = Vr[r, order[c]]
+    for r in range(n, m):
+        V[r, r] = 1.0
+    for j in range(n - 1, -1, -1):
+        tj = tau[j]
+        if tj == 0.0:
+            continue
+        for c in range(m):
+            d = V[j, c]
+            for r in range(j + 1, m):
+                d += X[r, j] * V[r, c]
+            d *= tj
+            V[j, c] -= d
+            for r in range(j + 1, m):
+                V[r, c] -= d * X[r, j]
+
+
+@njit(cache=True)
+def _svd_into(J, U, s, V):
+    """Full SVD of J (n × m, any orientation) into preallocated U (n, n), s (min(n, m),), V (m, m)."""
+    n, m = J.shape
+    if n <= m:
+        _svd_wide(J, True, U, s, V)
+    else:
+        # Jᵀ = U' Σ V'ᵀ (m ≤ n)  ⇒  J = V' Σ U'ᵀ
+        _svd_wide(np.ascontiguousarray(J.T), True, V, s, U)
+
+
+@njit(cache=True)
+def small_svd(J):
+    """Full SVD ``J = U diag(s) Vᵀ`` of a small matrix (both dimensions ≤ ~12).
+
+    Args:
+        J: (n, m) float64, finite (not checked).
+
+    Returns:
+        ``(U, s, V)``: ``U`` (n, n) orthonormal; ``s`` (min(n, m),) descending, ≥ 0;
+        ``V`` (m, m) orthonormal — note **V, not Vᵀ**. For n ≤ m the first n columns of V
+        are the right singular vectors and the last m − n an orthonormal basis of the null
+        space of J; for n > m the last n − m columns of U span the left null space. Exactly
+        rank-deficient J (zero columns, repeated or zero σ, J = 0) still gives orthonormal
+        U and V (completed).
+
+    Accuracy: backward stable, σ to O(ε σ_max) absolute; singular subspaces to
+    O(ε σ_max / gap). Method: Householder QR with column pivoting of Jᵀ (or J), then
+    one-sided Jacobi on Rᵀ (module doc).
+    """
+    n, m = J.shape
+    U = np.empty((n, n))
+    s = np.empty(min(n, m))
+    V = np.empty((m, m))
+    _svd_into(J, U, s, V)
+    return U, s, V
+
+
+@njit(cache=True)
+def _singular_values_into(J, s):
+    n, m = J.shape
+    dummy_n = np.empty((0, 0))
+    if n <= m:
+        _svd_wide(J, False, dummy_n, s, dummy_n)
+    else:
+        _svd_wide(np.ascontiguousarray(J.T), False, dummy_n, s, dummy_n)
+
+
+@njit(cache=True)
+def singular_values(J):
+    """Singular values of a small matrix, descending, (min(n, m),) (no vectors; same method
+    and accuracy as :func:`small_svd`)."""
+    n, m = J.shape
+    s = np.empty(min(n, m))
+    _singular_values_into(J, s)
+    return s
+
+
+# ----------------------------------------------------------------- eqs. 12–13
+@njit(cache=True)
+def _handle_into(s, epsilon, sigma_floor, smod, mask):
+    """Eqs. (12)–(13) into ``smod``/``mask``; returns σ_crit."""
+    p = s.shape[0]
+    sc = epsilon * s[0] if p > 0 else 0.0
+    if sc < sigma_floor:
+        sc = sigma_floor
+    two = 2.0 * sc
+    q4 = 4.0 * sc
+    for a in range(p):
+        sa = s[a]
+        if sa < two:
+            mask[a] = True
+            smod[a] = sa * sa / q4 + sc
+        else:
+            mask[a] = False
+            smod[a] = sa
+    return sc
+
+
+@njit(cache=True)
+def handle_singular_values(s, epsilon, sigma_floor):
+    """Detection (eq. 12) and handling (eq. 13) of descending singular values ``s`` (p,).
+
+    ``σ_crit = max(ε σ_max, sigma_floor)``; ``mask[a] = σ_a < 2σ_crit``; there
+    ``σ_mod,a = σ_a²/(4σ_crit) + σ_crit`` (≥ σ_crit, value and slope continuous at 2σ_crit),
+    elsewhere ``σ_mod,a = σ_a``. Units of σ (those of J).
+
+    Returns:
+        ``(smod (p,), mask (p,) bool, sigma_crit)``.
+    """
+    p = s.shape[0]
+    smod = np.empty(p)
+    mask = np.empty(p, np.bool_)
+    sc = _handle_into(s, epsilon, sigma_floor, smod, mask)
+    return smod, mask, sc
+
+
+# ------------------------------------------------------------------- PNS core
+@njit(cache=True)
+def _cholesky_solve(H, rhs):
+    """Solve ``H x = rhs`` for SPD ``H`` (k × k) by Cholesky; least-squares-free fallback:
+    a non-positive pivot is replaced by the floor ``1e-300`` (H from NᵀB²N with B > 0 and
+    orthonormal N is SPD, so this does not happen on validated input)."""
+    k = H.shape[0]
+    L = np.zeros((k, k))
+    for j in range(k):
+        d = H[j, j]
+        for l in range(j):
+            d -= L[j, l] * L[j, l]
+        if d <= 0.0:
+            d = 1e-300
+        d = math.sqrt(d)
+        L[j, j] = d
+        for i in range(j + 1, k):
+            v = H[i, j]
+            for l in range(j):
+                v -= L[i, l] * L[j, l]
+            L[i, j] = v / d
+    x = np.empty(k)
+    for i in range(k):
+        v = rhs[i]
+        for l in range(i):
+            v -= L[i, l] * x[l]
+        x[i] = v / L[i, i]
+    for i in range(k - 1, -1, -1):
+        v = x[i]
+        for l in range(i + 1, k):
+            v -= L[l, i] * x[l]
+        x[i] = v / L[i, i]
+    return x
+
+
+@njit(cache=True)
+def pns_core(J, xdot, epsilon, sigma_floor, zr, weights, unit):
+    """One PNS step given the Jacobian (paper eqs. 5–6, 12–13; :mod:`pnskit.pns.solver`).
+
+    Args:
+        J: (n, m) task Jacobian (n = 6 task rows: [v (m/s); ω (rad/s)] per joint unit).
+        xdot: (n,) commanded twist ẋ.
+        epsilon: ε of eq. (12).
+        sigma_floor: lower bound of σ_crit (``SIGMA_FLOOR``).
+        zr: (m,) motion preference z_r of criterion (6), or an empty array for none.
+        weights: (m,) diagonal of B (> 0); read only when ``unit`` is False.
+        unit: True when B = I.
+
+    With ``J = U Σ Vᵀ`` (:func:`small_svd`), ``p = min(n, m)``, ``k = m − p``:
+
+    * ``σ_crit = max(ε σ_max, sigma_floor)`` (12), ``σ_mod`` and ``mask`` by (13);
+    * ``ux = U[:, :p]ᵀ ẋ``; ``q̇_p = V_p Σ_mod⁻¹ ux`` (the handled particular solution);
+    * ``N = V[:, p:]`` (orthonormal, ``J_mod N = 0``);
+    * criterion (6), ``min ½‖B q̇ − z_r‖²`` over ``q̇ = q̇_p + N t``, as
+      ``min ½ tᵀHt + gᵀt``: for B = I, ``H = I`` and ``t* = Nᵀ z_r`` with ``g = −t*``
+      (Nᵀq̇_p = 0 by orthogonality), or, without z_r, ``t* = 0`` and ``g = Nᵀq̇_p``;
+      otherwise ``H = NᵀB²N``, ``g = NᵀB²q̇_p − NᵀB z_r`` and ``t* = −H⁻¹g``, i.e.
+      ``(NᵀB²N) t* = NᵀB(z_r − B q̇_p)`` (Cholesky);
+    * ``q̇_unc = q̇_p + N t*``.
+
+    Returns:
+        ``(U, s, V, smod, mask, sc, ux, qdot_p, t, qdot_unc, H, g)`` — U (n, n), s (p,),
+        V (m, m) (**not** transposed; N = V[:, p:]), smod (p,), mask (p,) bool, sc float,
+        ux (p,), qdot_p (m,), t (k,), qdot_unc (m,), H (k, k), g (k,). Units: q̇ in rad/s
+        (m/s for prismatic joints), σ in the units of J.
+    """
+    n, m = J.shape
+    p = min(n, m)
+    k = m - p
+    U = np.empty((n, n))
+    s = np.empty(p)
+    V = np.empty((m, m))
+    _svd_into(J, U, s, V)
+    smod = np.empty(p)
+    mask = np.empty(p, np.bool_)
+    sc = _handle_into(s, epsilon, sigma_floor, smod, mask)
+    ux = np.empty(p)
+    for a in range(p):
+        acc = 0.0
+        for r in range(n):
+            acc += U[r, a] * xdot[r]
+        ux[a] = acc
+    qp = np.zeros(m)
+    for a in range(p):
+        f = ux[a] / smod[a]
+        for r in range(m):
+            qp[r] += V[r, a] * f
+    t = np.zeros(k)
+    g = np.zeros(k)
+    H = np.zeros((k, k))
+    has_zr = zr.shape[0] > 0
+    if unit:
+        for i in range(k):
+            H[i, i] = 1.0
+        if has_zr:
+            for i in range(k):
+                acc = 0.0
+                for r in range(m):
+                    acc += V[r, p + i] * zr[r]
+                t[i] = acc
+                g[i] = -acc
+        else:
+            for i in range(k):
+                acc = 0.0
+                for r in range(m):
+                    acc += V[r, p + i] * qp[r]
+                g[i] = acc
+    else:
+        for i in range(k):
+            acc = 0.0
+            for r in range(m):
+                w = weights[r]
+                acc += V[r, p + i] * (w * w * qp[r] - (w * zr[r] if has_zr else 0.0))
+            g[i] = acc
+            for j in range(i, k):
+                acc = 0.0
+                for r in range(m):
+                    w = weights[r]
+                    acc += V[r, p + i] * w * w * V[r, p + j]
+                H[i, j] = acc
+                H[j, i] = acc
+        if k > 0:
+            t = _cholesky_solve(H, -g)
+    qu = qp.copy()
+    for i in range(k):
+        ti = t[i]
+        for r in range(m):
+            qu[r] += V[r, p + i] * ti
+    return U, s, V, smod, mask, sc, ux, qp, t, qu, H, g
+
+
+# ------------------------------------------------------------------ kinematics
+# Chain layout (one row per joint up to the frame's parent joint), float64 (nj, 33):
+#   [0:3] t: joint placement translation in the parent joint frame
+#   [3:6] a_p = R_place a: the joint axis in the parent joint frame
+#   [6:15] P0, [15:24] P1, [24:33] P2 (row-major 3×3): R_place Rot(a, q) = P0 + cos q P1 + sin q P2
+#          (revolute; Rodrigues), or P0 = R_place (prismatic)
+# int64 (nj, 2): [kind (0 revolute, 1 prismatic), index of q]
+# frame float64 (12,): [0:3] translation, [3:12] rotation (row-major) of the frame in its joint.
+@njit(cache=True)
+def _fk_jac_into(q, chain, ichain, frame, J, pos, rot, want_jac):
+    """Forward kinematics (and the Jacobian of eq. (1)) of a serial chain.
+
+    ``R⁰_k = R_{k−1} R_place,k``, ``o_k = p_{k−1} + R_{k−1} t_k``, ``â_k = R_{k−1} a_p,k``;
+    revolute: ``R_k = R_{k−1} R_place Rot(a, q_k)``, ``p_k = o_k``; prismatic: ``R_k = R⁰_k``,
+    ``p_k = o_k + â_k q_k``. Frame: ``p_E = p_j + R_j t_E``, ``R_E = R_j R_f``. Columns in
+    world-aligned axes at p_E (LOCAL_WORLD_ALIGNED), linear rows first: revolute
+    ``[â × (p_E − o); â]``, prismatic ``[â; 0]``; columns of joints beyond the frame's
+    parent are zero. Writes ``J`` (6, m) [m/rad | m/m, rad/rad], ``pos`` (3,) [m], ``rot`` (3, 3).
+    """
+    nj = chain.shape[0]
+    R00 = 1.0; R01 = 0.0; R02 = 0.0
+    R10 = 0.0; R11 = 1.0; R12 = 0.0
+    R20 = 0.0; R21 = 0.0; R22 = 1.0
+    px = 0.0; py = 0.0; pz = 0.0
+    org = np.empty((nj, 3))
+    axw = np.empty((nj, 3))
+    if want_jac:
+        J[:, :] = 0.0
+    for k in range(nj):
+        c_ = chain[k]
+        tx = c_[0]; ty = c_[1]; tz = c_[2]
+        ox = px + R00 * tx + R01 * ty + R02 * tz
+        oy = py + R10 * tx + R11 * ty + R12 * tz
+        oz = pz + R20 * tx + R21 * ty + R22 * tz
+        ax_ = c_[3]; ay_ = c_[4]; az_ = c_[5]
+        ax = R00 * ax_ + R01 * ay_ + R02 * az_
+        ay = R10 * ax_ + R11 * ay_ + R12 * az_
+        az = R20 * ax_ + R21 * ay_ + R22 * az_
+        if want_jac:
+            org[k, 0] = ox; org[k, 1] = oy; org[k, 2] = oz
+            axw[k, 0] = ax; axw[k, 1] = ay; axw[k, 2] = az
+        qk = q[ichain[k, 1]]
+        if ichain[k, 0] == 0:
+            cq = math.cos(qk)
+            sq = math.sin(qk)
+            M00 = c_[6] + cq * c_[15] + sq * c_[24]
+            M01 = c_[7] + cq * c_[16] + sq * c_[25]
+            M02 = c_[8] + cq * c_[17] + sq * c_[26]
+            M10 = c_[9] + cq * c_[18] + sq * c_[27]
+            M11 = c_[10] + cq * c_[19] + sq * c_[28]
+            M12 = c_[11] + cq * c_[20] + sq * c_[29]
+            M20 = c_[12] + cq * c_[21] + sq * c_[30]
+            M21 = c_[13] + cq * c_[22] + sq * c_[31]
+            M22 = c_[14] + cq * c_[23] + sq * c_[32]
+            px = ox; py = oy; pz = oz
+        else:
+            M00 = c_[6]; M01 = c_[7]; M02 = c_[8]
+            M10 = c_[9]; M11 = c_[10]; M12 = c_[11]
+            M20 = c_[12]; M21 = c_[13]; M22 = c_[14]
+            px = ox + ax * qk; py = oy + ay * qk; pz = oz + az * qk
+        N00 = R00 * M00 + R01 * M10 + R02 * M20
+        N01 = R00 * M01 + R01 * M11 + R02 * M21
+        N02 = R00 * M02 + R01 * M12 + R02 * M22
+        N10 = R10 * M00 + R11 * M10 + R12 * M20
+        N11 = R10 * M01 + R11 * M11 + R12 * M21
+        N12 = R10 * M02 + R11 * M12 + R12 * M22
+        N20 = R20 * M00 + R21 * M10 + R22 * M20
+        N21 = R20 * M01 + R21 * M11 + R22 * M21
+        N22 = R20 * M02 + R21 * M12 + R22 * M22
+        R00 = N00; R01 = N01; R02 = N02
+        R10 = N10; R11 = N11; R12 = N12
+        R20 = N20; R21 = N21; R22 = N22
+    fx = frame[0]; fy = frame[1]; fz = frame[2]
+    ex = px + R00 * fx + R01 * fy + R02 * fz
+    ey = py + R10 * fx + R11 * fy + R12 * fz
+    ez = pz + R20 * fx + R21 * fy + R22 * fz
+    pos[0] = ex; pos[1] = ey; pos[2] = ez
+    for i in range(3):
+        r0 = R00 if i == 0 else (R10 if i == 1 else R20)
+        r1 = R01 if i == 0 else (R11 if i == 1 else R21)
+        r2 = R02 if i == 0 else (R12 if i == 1 else R22)
+        for j in range(3):
+            rot[i, j] = r0 * frame[3 + j] + r1 * frame[6 + j] + r2 * frame[9 + j]
+    if want_jac:
+        for k in range(nj):
+            col = ichain[k, 1]
+            ax = axw[k, 0]; ay = axw[k, 1]; az = axw[k, 2]
+            if ichain[k, 0] == 0:
+                rx = ex - org[k, 0]; ry = ey - org[k, 1]; rz = ez - org[k, 2]
+                J[0, col] = ay * rz - az * ry
+                J[1, col] = az * rx - ax * rz
+                J[2, col] = ax * ry - ay * rx
+                J[3, col] = ax
+                J[4, col] = ay
+                J[5, col] = az
+            else:
+                J[0, col] = ax
+                J[1, col] = ay
+                J[2, col] = az
+
+
+@njit(cache=True)
+def chain_jacobian(q, chain, ichain, frame, m):
+    """Jacobian (6, m) of eq. (1) at the frame (LOCAL_WORLD_ALIGNED, linear rows first)."""
+    J = np.empty((6, m))
+    pos = np.empty(3)
+    rot = np.empty((3, 3))
+    _fk_jac_into(q, chain, ichain, frame, J, pos, rot, True)
+    return J
+
+
+@njit(cache=True)
+def chain_kinematics(q, chain, ichain, frame, m):
+    """``(J (6, m), position (3,) [m], rotation (3, 3))`` of the frame in one pass."""
+    J = np.empty((6, m))
+    pos = np.empty(3)
+    rot = np.empty((3, 3))
+    _fk_jac_into(q, chain, ichain, frame, J, pos, rot, True)
+    return J, pos, rot
+
+
+@njit(cache=True)
+def chain_step_core(q, chain, ichain, frame, m, xdot, epsilon, sigma_floor, zr, weights, unit):
+    """Jacobian + :func:`pns_core` in one call: ``(J, U, s, V, smod, mask, sc, ux, qdot_p, t,
+    qdot_unc, H, g)``."""
+    J = np.empty((6, m))
+    pos = np.empty(3)
+    rot = np.empty((3, 3))
+    _fk_jac_into(q, chain, ichain, frame, J, pos, rot, True)
+    U, s, V, smod, mask, sc, ux, qp, t, qu, H, g = pns_core(J, xdot, epsilon, sigma_floor, zr, weights, unit)
+    return J, U, s, V, smod, mask, sc, ux, qp, t, qu, H, g
+
+
+@njit(cache=True, parallel=True)
+def chain_jacobians_batch(Q, chain, ichain, frame):
+    """Jacobians (N, 6, m) and positions (N, 3) for the rows of ``Q`` (N, m)."""
+    N, m = Q.shape
+    Js = np.empty((N, 6, m))
+    P = np.empty((N, 3))
+    for i in prange(N):
+        rot = np.empty((3, 3))
+        _fk_jac_into(Q[i], chain, ichain, frame, Js[i], P[i], rot, True)
+    return Js, P
+
+
+# ------------------------------------------------------------------ batched σ
+@njit(cache=True)
+def _gram_lambda_min(G, max_steps, rtol):
+    """λ_min of an SPD k×k matrix by Laguerre's method on det(G − xI) from x = 0.
+
+    With A = G − xI = LLᵀ and M = L⁻¹: g₁ = tr A⁻¹ = ‖M‖_F² = Σ 1/(λ_i − x),
+    h = ‖A⁻¹‖_F² = Σ 1/(λ_i − x)², step = k / (g₁ + √((k−1)(k h − g₁²))); monotone from
+    below and cubic for a simple λ_min. Returns ``(x, converged)``; a Cholesky failure
+    means x reached λ_min to rounding (converged).
+    """
+    k = G.shape[0]
+    L = np.empty((k, k))
+    M = np.zeros((k, k))
+    x = 0.0
+    for _ in range(max_steps):
+        ok = True
+        for j in range(k):
+            d = G[j, j] - x
+            for l in range(j):
+                d -= L[j, l] * L[j, l]
+            if not d > 0.0:
+                ok = False
+                break
+            d = math.sqrt(d)
+            L[j, j] = d
+            inv = 1.0 / d
+            for i in range(j + 1, k):
+                v = G[i, j]
+                for l in range(j):
+                    v -= L[i, l] * L[j, l]
+                L[i, j] = v * inv
+        if not ok:
+            return x, True
+        for i in range(k):
+            M[i, i] = 1.0 / L[i, i]
+            for j in range(i):
+                v = L[i, j] * M[j, j]
+                for l in range(j + 1, i):
+                    v += L[i, l] * M[l, j]
+                M[i, j] = -v * M[i, i]
+        g1 = 0.0
+        h = 0.0
+        for i in range(k):
+            for j in range(i, k):
+                v = 0.0
+                for l in range(j, k):
+                    v += M[l, i] * M[l, j]
+                if i == j:
+                    g1 += v
+                    h += v * v
+                else:
+                    h += 2.0 * v * v
+        disc = (k - 1) * (k * h - g1 * g1)
+        if disc < 0.0:
+            disc = 0.0
+        step = k / (g1 + math.sqrt(disc))
+        x += step
+        if step <= rtol * abs(x - step) or step <= 1e-300:
+            return x, True
+    return x, False
+
+
+@njit(cache=True)
+def _sigma_min_row(q, chain, ichain, frame, J, G, pos, rot, sv):
+    _fk_jac_into(q, chain, ichain, frame, J, pos, rot, True)
+    n, m = J.shape
+    p = min(n, m)
+    # Gram matrix of the short side
+    tr = 0.0
+    if n <= m:
+        for i in range(n):
+            for j in range(i, n):
+                acc = 0.0
+                for l in range(m):
+                    acc += J[i, l] * J[j, l]
+                G[i, j] = acc
+                G[j, i] = acc
+            tr += G[i, i]
+    else:
+        for i in range(m):
+            for j in range(i, m):
+                acc = 0.0
+                for l in range(n):
+                    acc += J[l, i] * J[l, j]
+                G[i, j] = acc
+                G[j, i] = acc
+            tr += G[i, i]
+    lam, ok = _gram_lambda_min(G, 12, 1e-14)
+    if ok and lam >= ACCURATE_BELOW * tr:
+        return math.sqrt(lam)
+    _singular_values_into(J, sv)
+    return sv[p - 1]
+
+
+@njit(cache=True, parallel=True)
+def _min_sv_parallel(Q, chain, ichain, frame, out):
+    N, m = Q.shape
+    p = min(6, m)
+    for i in prange(N):
+        J = np.empty((6, m))
+        G = np.empty((p, p))
+        pos = np.empty(3)
+        rot = np.empty((3, 3))
+        sv = np.empty(p)
+        out[i] = _sigma_min_row(Q[i], chain, ichain, frame, J, G, pos, rot, sv)
+
+
+@njit(cache=True)
+def _min_sv_serial(Q, chain, ichain, frame, out):
+    N, m = Q.shape
+    p = min(6, m)
+    J = np.empty((6, m))
+    G = np.empty((p, p))
+    pos = np.empty(3)
+    rot = np.empty((3, 3))
+    sv = np.empty(p)
+    for i in range(N):
+        out[i] = _sigma_min_row(Q[i], chain, ichain, frame, J, G, pos, rot, sv)
+
+
+@njit(cache=True, parallel=True)
+def _all_sv_parallel(Q, chain, ichain, frame, out):
+    N, m = Q.shape
+    for i in prange(N):
+        J = np.empty((6, m))
+        pos = np.empty(3)
+        rot = np.empty((3, 3))
+        _fk_jac_into(Q[i], chain, ichain, frame, J, pos, rot, True)
+        _singular_values_into(J, out[i])
+
+
+def min_singular_values_batch(Q, chain, ichain, frame, parallel: bool = True) -> np.ndarray:
+    """σ_min(J(q)) (6 × m Jacobian of eq. (1)) for each row of ``Q`` (N, m), float64 C-order.
+
+    Fast path per configuration: compiled Jacobian, Gram matrix G = J Jᵀ (Jᵀ J when
+    m < 6), λ_min(G) by Laguerre's method, σ_min = √λ_min. Rows where that cannot be accurate
+    — λ_min < :data:`ACCURATE_BELOW` · tr G (σ_min/σ_max ≲ 1e-2) or no convergence — are
+    recomputed by :func:`singular_values` of J itself, so σ_min has absolute error
+    O(ε σ_max) everywhere. ``parallel`` uses numba's threads (``numba.set_num_threads``).
+    """
+    out = np.empty(Q.shape[0])
+    if parallel:
+        _min_sv_parallel(Q, chain, ichain, frame, out)
+    else:
+        _min_sv_serial(Q, chain, ichain, frame, out)
+    return out
+
+
+def singular_values_batch(Q, chain, ichain, frame) -> np.ndarray:
+    """All min(6, m) singular values, descending, (N, min(6, m)), by :func:`singular_values`
+    of each compiled Jacobian (parallel over rows)."""
+    m = Q.shape[1]
+    out = np.empty((Q.shape[0], min(6, m)))
+    _all_sv_parallel(Q, chain, ichain, frame, out)
+    return out
+
+
+# ------------------------------------------------------------------ the chain
+class ChainKernel:
+    """A serial chain of 1-DOF joints read from a Pinocchio model, as flat arrays for the kernels.
+
+    Build with :meth:`from_model`. Attributes ``chain`` (nj, 33), ``ichain`` (nj, 2) and
+    ``frame`` (12,) hold the layout documented at :func:`_fk_jac_into`; ``m`` is ``model.nv``.
+    Methods take validated float64 arrays.
+    """
+
+    __slots__ = ("chain", "ichain", "frame", "m", "frame_id", "name")
+
+    def __init__(self, chain: np.ndarray, ichain: np.ndarray, frame: np.ndarray, m: int,
+                 frame_id: int = -1, name: str = "") -> None:
+        self.chain = np.ascontiguousarray(chain, dtype=np.float64)
+        self.ichain = np.ascontiguousarray(ichain, dtype=np.int64)
+        self.frame = np.ascontiguousarray(frame, dtype=np.float64)
+        self.m = int(m)
+        self.frame_id = int(frame_id)
+        self.name = name
+
+    @classmethod
+    def from_model(cls, model, frame_id: int, check: bool = True) -> "ChainKernel":
+        """Read joint placements, axes and kinds and the frame placement from ``model``.
+
+        Every joint must be a 1-DOF revolute or prismatic joint (any axis, ``nq = nv = 1``)
+        and joint k's parent must be joint k − 1. With ``check`` the result is compared with
+        Pinocchio's ``computeFrameJacobian`` (LOCAL_WORLD_ALIGNED) on random configurations.
+
+        Raises:
+            ModelError: the model is not such a chain, or the check disagrees (> 1e-9).
+        """
+        import pinocchio as pin  # noqa: PLC0415 (only needed to read a model)
+
+        if not (0 <= frame_id < len(model.frames)):
+            raise ModelError(f"frame index {frame_id} out of range (model has {len(model.frames)} frames)")
+        if model.nq != model.nv:
+            raise ModelError(f"model has nq={model.nq} ≠ nv={model.nv}; the kernel handles 1-DOF joints only")
+        for k in range(1, model.njoints):
+            jm = model.joints[k]
+            if jm.nq != 1 or jm.nv != 1:
+                raise ModelError(f"joint {model.names[k]!r} ({jm.shortname()}) is not a 1-DOF joint "
+                                 f"(nq={jm.nq}, nv={jm.nv}); the kernel handles revolute/prismatic joints only")
+            if model.parents[k] != k - 1:
+                raise ModelError(f"model is not a serial chain (joint {model.names[k]!r} hangs off "
+                                 f"{model.names[model.parents[k]]!r})")
+        data = model.createData()
+        q0 = pin.neutral(model)
+        pin.computeJointJacobians(model, data, q0)
+        f = model.frames[frame_id]
+        parent = int(f.parentJoint)
+        rows = []
+        irows = []
+        for k in range(1, parent + 1):
+            jm = model.joints[k]
+            S = np.array(pin.getJointJacobian(model, data, k, pin.LOCAL)[:, jm.idx_v])
+            lin, ang = S[:3], S[3:]
+            if np.linalg.norm(lin) < 1e-12 and abs(np.linalg.norm(ang) - 1.0) < 1e-9:
+                kind, a = 0, ang / np.linalg.norm(ang)
+            elif np.linalg.norm(ang) < 1e-12 and abs(np.linalg.norm(lin) - 1.0) < 1e-9:
+                kind, a = 1, lin / np.linalg.norm(lin)
+            else:
+                raise ModelError(f"joint {model.names[k]!r} ({jm.shortname()}) is neither revolute nor "
+                                 "prismatic (its motion subspace mixes translation and rotation)")
+            M = model.jointPlacements[k]
+            Rp = np.array(M.rotation)
+            row = np.zeros(33)
+            row[0:3] = M.translation
+            row[3:6] = Rp @ a
+            if kind == 0:
+                aa = np.outer(a, a)
+                sk = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+                row[6:15] = (Rp @ aa).ravel()
+                row[15:24] = (Rp - Rp @ aa).ravel()
+                row[24:33] = (Rp @ sk).ravel()
+            else:
+                row[6:15] = Rp.ravel()
+            rows.append(row)
+            irows.append((kind, jm.idx_q))
+        chain = np.array(rows) if rows else np.zeros((0, 33))
+        ichain = np.array(irows, dtype=np.int64) if irows else np.zeros((0, 2), np.int64)
+        frame = np.concatenate([np.array(f.placement.translation), np.array(f.placement.rotation).ravel()])
+        ck = cls(chain, ichain, frame, model.nv, frame_id, f.name)
+        if check:
+            ck._check(model, data)
+        return ck
+
+    def _check(self, model, data) -> None:
+        import pinocchio as pin  # noqa: PLC0415
+
+        rng = np.random.default_rng(12345)
+        for _ in range(3):
+            q = rng.uniform(-np.pi, np.pi, self.m)
+            Jp = pin.computeFrameJacobian(model, data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
+            pin.updateFramePlacements(model, data)
+            J, pos, rot = self.kinematics(q)
+            err = max(np.abs(J - Jp).max(), np.abs(pos - data.oMf[self.frame_id].translation).max(),
+                      np.abs(rot - data.oMf[self.frame_id].rotation).max())
+            if not err <= 1e-9:
+                raise ModelError(f"compiled kinematics disagree with Pinocchio by {err:.2e} on frame "
+                                 f"{self.name!r}: the model has a joint kind the kernel does not handle")
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """J(q), (6, m), LOCAL_WORLD_ALIGNED at the frame origin, linear rows first."""
+        return chain_jacobian(q, self.chain, self.ichain, self.frame, self.m)
+
+    def kinematics(self, q: np.ndarray):
+        """``(J (6, m), position (3,) [m], rotation (3, 3))`` of the frame."""
+        return chain_kinematics(q, self.chain, self.ichain, self.frame, self.m)
+
+    def step_core(self, q, xdot, epsilon, zr, weights, unit, sigma_floor=SIGMA_FLOOR):
+        """Jacobian + :func:`pns_core`: ``(J, U, s, V, smod, mask, sc, ux, qdot_p, t, qdot_unc, H, g)``."""
+        return chain_step_core(q, self.chain, self.ichain, self.frame, self.m, xdot, epsilon,
+                               sigma_floor, zr, weights, unit)
+
+    def jacobians(self, Q: np.ndarray):
+        """``(J (N, 6, m), positions (N, 3))`` for the rows of ``Q`` (N, m)."""
+        return chain_jacobians_batch(Q, self.chain, self.ichain, self.frame)
+
+    def min_singular_values(self, Q: np.ndarray, parallel: bool = True) -> np.ndarray:
+        """σ_min per row of ``Q`` (:func:`min_singular_values_batch`)."""
+        return min_singular_values_batch(Q, self.chain, self.ichain, self.frame, parallel)
+
+    def singular_values(self, Q: np.ndarray) -> np.ndarray:
+        """All singular values per row of ``Q`` (:func:`singular_values_batch`)."""
+        return singular_values_batch(Q, self.chain, self.ichain, self.frame)
+
+
+# ------------------------------------------------------------------- warm-up
+def _demo_chain():
+    """A 3-joint chain (revolute, prismatic, revolute) in the kernel layout, for :func:`warmup`."""
+    chain = np.zeros((3, 33))
+    for k in range(3):
+        chain[k, 2] = 0.1
+        chain[k, 5] = 1.0
+        if k == 1:
+            chain[k, 6:15] = np.eye(3).ravel()
+        else:
+            a = np.array([0.0, 0.0, 1.0])
+            aa = np.outer(a, a)
+            sk = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+            chain[k, 6:15] = aa.ravel()
+            chain[k, 15:24] = (np.eye(3) - aa).ravel()
+            chain[k, 24:33] = sk.ravel()
+    ichain = np.array([[0, 0], [1, 1], [0, 2]], dtype=np.int64)
+    frame = np.concatenate([[0.0, 0.0, 0.1], np.eye(3).ravel()])
+    return ChainKernel(chain, ichain, frame, 8)
+
+
+def warmup() -> float:
+    """Compile (or load from the on-disk cache) every kernel; returns the seconds it took."""
+    t0 = time.perf_counter()
+    J = np.arange(48, dtype=float).reshape(6, 8) / 48.0 + np.eye(6, 8)
+    small_svd(J)
+    small_svd(np.ascontiguousarray(J[:, :5]))
+    singular_values(J)
+    handle_singular_values(np.array([2.0, 1.0, 0.0]), 1e-3, SIGMA_FLOOR)
+    x = np.ones(6)
+    w = np.ones(8)
+    pns_core(J, x, 1e-3, SIGMA_FLOOR, np.empty(0), w, True)
+    pns_core(J, x, 1e-3, SIGMA_FLOOR, w, w, False)
+    ck = _demo_chain()
+    q = np.zeros(8)
+    ck.jacobian(q)
+    ck.kinematics(q)
+    ck.step_core(q, x, 1e-3, np.empty(0), w, True)
+    Q = np.zeros((4, 8))
+    ck.jacobians(Q)
+    ck.min_singular_values(Q, True)
+    ck.min_singular_values(Q, False)
+    ck.singular_values(Q)
+    return time.perf_counter() - t0
