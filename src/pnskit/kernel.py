@@ -41,9 +41,17 @@ __all__ = [
     "ACCURATE_BELOW",
     "small_svd",
     "singular_values",
+    "critical_sigma",
+    "modify_singular_values",
     "handle_singular_values",
     "pns_core",
     "ChainKernel",
+    "chain_jacobian",
+    "chain_kinematics",
+    "chain_step_core",
+    "chain_step_into",
+    "step_layout",
+    "jacobians_batch",
     "min_singular_values_batch",
     "singular_values_batch",
     "warmup",
@@ -136,7 +144,7 @@ def _svd_wide(A, want_vectors, U, s, V):
         for i in range(n):
             Vr[i, i] = 1.0
     nrm = np.empty(n)
-    tol = n * _EPS
+    tol2 = (n * _EPS) ** 2
     for sweep in range(_MAX_SWEEPS):
         for i in range(n):
             acc = 0.0
@@ -153,7 +161,7 @@ def _svd_wide(A, want_vectors, U, s, V):
                 g = 0.0
                 for r in range(n):
                     g += Y[r, i] * Y[r, k]
-                if abs(g) <= tol * math.sqrt(a) * math.sqrt(b):
+                if g * g <= tol2 * a * b:  # |g| ≤ tol √(ab), without the square roots
                     continue
                 rotated = True
                 zeta = (b - a) / (2.0 * g)
@@ -338,15 +346,19 @@ def singular_values(J):
 
 # ----------------------------------------------------------------- eqs. 12–13
 @njit(cache=True)
-def _handle_into(s, epsilon, sigma_floor, smod, mask):
-    """Eqs. (12)–(13) into ``smod``/``mask``; returns σ_crit."""
-    p = s.shape[0]
-    sc = epsilon * s[0] if p > 0 else 0.0
-    if sc < sigma_floor:
-        sc = sigma_floor
+def critical_sigma(s, epsilon, sigma_floor):
+    """Eq. (12): ``σ_crit = max(ε σ_max, sigma_floor)`` for descending ``s`` (σ_max = s[0];
+    ``sigma_floor`` for an empty ``s``). Units of σ."""
+    sc = epsilon * s[0] if s.shape[0] > 0 else 0.0
+    return sc if sc >= sigma_floor else sigma_floor
+
+
+@njit(cache=True)
+def _modify_into(s, sc, smod, mask):
+    """Eq. (13) into ``smod``/``mask``: σ_a < 2σ_crit → σ_a²/(4σ_crit) + σ_crit."""
     two = 2.0 * sc
     q4 = 4.0 * sc
-    for a in range(p):
+    for a in range(s.shape[0]):
         sa = s[a]
         if sa < two:
             mask[a] = True
@@ -354,20 +366,36 @@ def _handle_into(s, epsilon, sigma_floor, smod, mask):
         else:
             mask[a] = False
             smod[a] = sa
+
+
+@njit(cache=True)
+def modify_singular_values(s, sc):
+    """Eq. (13) for singular values ``s`` (p,) and ``σ_crit = sc``: ``(smod (p,), mask (p,) bool)``.
+
+    ``mask[a] = σ_a < 2σ_crit`` (the detection test of eq. 12); there
+    ``σ_mod,a = σ_a²/(4σ_crit) + σ_crit`` (≥ σ_crit; value 2σ_crit and slope 1 at
+    σ_a = 2σ_crit, so value and slope are continuous), elsewhere ``σ_mod,a = σ_a``.
+    """
+    p = s.shape[0]
+    smod = np.empty(p)
+    mask = np.empty(p, np.bool_)
+    _modify_into(s, sc, smod, mask)
+    return smod, mask
+
+
+@njit(cache=True)
+def _handle_into(s, epsilon, sigma_floor, smod, mask):
+    """Eqs. (12)–(13) into ``smod``/``mask``; returns σ_crit."""
+    sc = critical_sigma(s, epsilon, sigma_floor)
+    _modify_into(s, sc, smod, mask)
     return sc
 
 
 @njit(cache=True)
 def handle_singular_values(s, epsilon, sigma_floor):
-    """Detection (eq. 12) and handling (eq. 13) of descending singular values ``s`` (p,).
-
-    ``σ_crit = max(ε σ_max, sigma_floor)``; ``mask[a] = σ_a < 2σ_crit``; there
-    ``σ_mod,a = σ_a²/(4σ_crit) + σ_crit`` (≥ σ_crit, value and slope continuous at 2σ_crit),
-    elsewhere ``σ_mod,a = σ_a``. Units of σ (those of J).
-
-    Returns:
-        ``(smod (p,), mask (p,) bool, sigma_crit)``.
-    """
+    """Detection (eq. 12) and handling (eq. 13) of descending singular values ``s`` (p,):
+    ``(smod (p,), mask (p,) bool, sigma_crit)`` (:func:`critical_sigma`,
+    :func:`modify_singular_values`)."""
     p = s.shape[0]
     smod = np.empty(p)
     mask = np.empty(p, np.bool_)
@@ -377,17 +405,17 @@ def handle_singular_values(s, epsilon, sigma_floor):
 
 # ------------------------------------------------------------------- PNS core
 @njit(cache=True)
-def _cholesky_solve(H, rhs):
-    """Solve ``H x = rhs`` for SPD ``H`` (k × k) by Cholesky; least-squares-free fallback:
-    a non-positive pivot is replaced by the floor ``1e-300`` (H from NᵀB²N with B > 0 and
-    orthonormal N is SPD, so this does not happen on validated input)."""
+def _cholesky_solve(H, rhs, x):
+    """Solve ``H x = rhs`` for SPD ``H`` (k × k) by Cholesky into ``x``. H = NᵀB²N with B > 0
+    and orthonormal N is SPD; a non-positive pivot (not possible on validated input) is
+    replaced by 1e-300 rather than raising."""
     k = H.shape[0]
     L = np.zeros((k, k))
     for j in range(k):
         d = H[j, j]
         for l in range(j):
             d -= L[j, l] * L[j, l]
-        if d <= 0.0:
+        if not d > 0.0:
             d = 1e-300
         d = math.sqrt(d)
         L[j, j] = d
@@ -396,7 +424,6 @@ def _cholesky_solve(H, rhs):
             for l in range(j):
                 v -= L[i, l] * L[j, l]
             L[i, j] = v / d
-    x = np.empty(k)
     for i in range(k):
         v = rhs[i]
         for l in range(i):
@@ -407,7 +434,68 @@ def _cholesky_solve(H, rhs):
         for l in range(i + 1, k):
             v -= L[l, i] * x[l]
         x[i] = v / L[i, i]
-    return x
+
+
+@njit(cache=True)
+def _pns_into(J, xdot, epsilon, sigma_floor, zr, weights, unit, U, s, V, smod, mask, ux, qp, t, qu, H, g):
+    """:func:`pns_core` into preallocated arrays; returns σ_crit."""
+    n, m = J.shape
+    p = min(n, m)
+    k = m - p
+    _svd_into(J, U, s, V)
+    sc = _handle_into(s, epsilon, sigma_floor, smod, mask)
+    for a in range(p):
+        acc = 0.0
+        for r in range(n):
+            acc += U[r, a] * xdot[r]
+        ux[a] = acc
+    for r in range(m):
+        qp[r] = 0.0
+    for a in range(p):
+        f = ux[a] / smod[a]
+        for r in range(m):
+            qp[r] += V[r, a] * f
+    has_zr = zr.shape[0] > 0
+    for i in range(k):
+        t[i] = 0.0
+        for j in range(k):
+            H[i, j] = 0.0
+    if unit:
+        for i in range(k):
+            H[i, i] = 1.0
+            acc = 0.0
+            if has_zr:
+                for r in range(m):
+                    acc += V[r, p + i] * zr[r]
+                t[i] = acc  # t* = Nᵀ z_r
+                g[i] = -acc
+            else:
+                for r in range(m):
+                    acc += V[r, p + i] * qp[r]
+                g[i] = acc  # Nᵀ q̇_p (0 up to rounding); t* = 0
+    else:
+        for i in range(k):
+            acc = 0.0
+            for r in range(m):
+                w = weights[r]
+                acc += V[r, p + i] * (w * w * qp[r] - (w * zr[r] if has_zr else 0.0))
+            g[i] = acc  # NᵀB²q̇_p − NᵀB z_r
+            for j in range(i, k):
+                acc = 0.0
+                for r in range(m):
+                    w = weights[r]
+                    acc += V[r, p + i] * w * w * V[r, p + j]
+                H[i, j] = acc  # NᵀB²N
+                H[j, i] = acc
+        if k > 0:
+            _cholesky_solve(H, -g, t)  # t* = −H⁻¹ g
+    for r in range(m):
+        qu[r] = qp[r]
+    for i in range(k):
+        ti = t[i]
+        for r in range(m):
+            qu[r] += V[r, p + i] * ti
+    return sc
 
 
 @njit(cache=True)
@@ -418,28 +506,31 @@ def pns_core(J, xdot, epsilon, sigma_floor, zr, weights, unit):
         J: (n, m) task Jacobian (n = 6 task rows: [v (m/s); ω (rad/s)] per joint unit).
         xdot: (n,) commanded twist ẋ.
         epsilon: ε of eq. (12).
-        sigma_floor: lower bound of σ_crit (``SIGMA_FLOOR``).
+        sigma_floor: lower bound of σ_crit (:data:`SIGMA_FLOOR`).
         zr: (m,) motion preference z_r of criterion (6), or an empty array for none.
         weights: (m,) diagonal of B (> 0); read only when ``unit`` is False.
         unit: True when B = I.
 
     With ``J = U Σ Vᵀ`` (:func:`small_svd`), ``p = min(n, m)``, ``k = m − p``:
 
-    * ``σ_crit = max(ε σ_max, sigma_floor)`` (12), ``σ_mod`` and ``mask`` by (13);
+    * ``σ_crit = max(ε σ_max, sigma_floor)`` (eq. 12), ``σ_mod`` and ``mask`` by eq. (13);
     * ``ux = U[:, :p]ᵀ ẋ``; ``q̇_p = V_p Σ_mod⁻¹ ux`` (the handled particular solution);
     * ``N = V[:, p:]`` (orthonormal, ``J_mod N = 0``);
-    * criterion (6), ``min ½‖B q̇ − z_r‖²`` over ``q̇ = q̇_p + N t``, as
+    * criterion (6), ``min ½‖B q̇ − z_r‖²`` over ``q̇ = q̇_p + N t``, written as
       ``min ½ tᵀHt + gᵀt``: for B = I, ``H = I`` and ``t* = Nᵀ z_r`` with ``g = −t*``
-      (Nᵀq̇_p = 0 by orthogonality), or, without z_r, ``t* = 0`` and ``g = Nᵀq̇_p``;
+      (Nᵀq̇_p = 0 by orthogonality), or without z_r ``t* = 0`` and ``g = Nᵀq̇_p``;
       otherwise ``H = NᵀB²N``, ``g = NᵀB²q̇_p − NᵀB z_r`` and ``t* = −H⁻¹g``, i.e.
       ``(NᵀB²N) t* = NᵀB(z_r − B q̇_p)`` (Cholesky);
     * ``q̇_unc = q̇_p + N t*``.
 
     Returns:
-        ``(U, s, V, smod, mask, sc, ux, qdot_p, t, qdot_unc, H, g)`` — U (n, n), s (p,),
+        ``(U, s, V, smod, mask, sc, ux, qdot_p, t, qdot_unc, H, g)``: U (n, n), s (p,),
         V (m, m) (**not** transposed; N = V[:, p:]), smod (p,), mask (p,) bool, sc float,
         ux (p,), qdot_p (m,), t (k,), qdot_unc (m,), H (k, k), g (k,). Units: q̇ in rad/s
-        (m/s for prismatic joints), σ in the units of J.
+        (m/s for prismatic joints), σ in those of J.
+
+    Each returned array costs ~0.3–0.6 µs of boxing when called from Python; a hot loop
+    should use :func:`chain_step_into` (one preallocated buffer) instead.
     """
     n, m = J.shape
     p = min(n, m)
@@ -447,93 +538,50 @@ def pns_core(J, xdot, epsilon, sigma_floor, zr, weights, unit):
     U = np.empty((n, n))
     s = np.empty(p)
     V = np.empty((m, m))
-    _svd_into(J, U, s, V)
     smod = np.empty(p)
     mask = np.empty(p, np.bool_)
-    sc = _handle_into(s, epsilon, sigma_floor, smod, mask)
     ux = np.empty(p)
-    for a in range(p):
-        acc = 0.0
-        for r in range(n):
-            acc += U[r, a] * xdot[r]
-        ux[a] = acc
-    qp = np.zeros(m)
-    for a in range(p):
-        f = ux[a] / smod[a]
-        for r in range(m):
-            qp[r] += V[r, a] * f
-    t = np.zeros(k)
-    g = np.zeros(k)
-    H = np.zeros((k, k))
-    has_zr = zr.shape[0] > 0
-    if unit:
-        for i in range(k):
-            H[i, i] = 1.0
-        if has_zr:
-            for i in range(k):
-                acc = 0.0
-                for r in range(m):
-                    acc += V[r, p + i] * zr[r]
-                t[i] = acc
-                g[i] = -acc
-        else:
-            for i in range(k):
-                acc = 0.0
-                for r in range(m):
-                    acc += V[r, p + i] * qp[r]
-                g[i] = acc
-    else:
-        for i in range(k):
-            acc = 0.0
-            for r in range(m):
-                w = weights[r]
-                acc += V[r, p + i] * (w * w * qp[r] - (w * zr[r] if has_zr else 0.0))
-            g[i] = acc
-            for j in range(i, k):
-                acc = 0.0
-                for r in range(m):
-                    w = weights[r]
-                    acc += V[r, p + i] * w * w * V[r, p + j]
-                H[i, j] = acc
-                H[j, i] = acc
-        if k > 0:
-            t = _cholesky_solve(H, -g)
-    qu = qp.copy()
-    for i in range(k):
-        ti = t[i]
-        for r in range(m):
-            qu[r] += V[r, p + i] * ti
+    qp = np.empty(m)
+    t = np.empty(k)
+    qu = np.empty(m)
+    H = np.empty((k, k))
+    g = np.empty(k)
+    sc = _pns_into(J, xdot, epsilon, sigma_floor, zr, weights, unit, U, s, V, smod, mask, ux, qp, t, qu, H, g)
     return U, s, V, smod, mask, sc, ux, qp, t, qu, H, g
 
 
 # ------------------------------------------------------------------ kinematics
-# Chain layout (one row per joint up to the frame's parent joint), float64 (nj, 33):
-#   [0:3] t: joint placement translation in the parent joint frame
-#   [3:6] a_p = R_place a: the joint axis in the parent joint frame
-#   [6:15] P0, [15:24] P1, [24:33] P2 (row-major 3×3): R_place Rot(a, q) = P0 + cos q P1 + sin q P2
-#          (revolute; Rodrigues), or P0 = R_place (prismatic)
-# int64 (nj, 2): [kind (0 revolute, 1 prismatic), index of q]
-# frame float64 (12,): [0:3] translation, [3:12] rotation (row-major) of the frame in its joint.
-@njit(cache=True)
-def _fk_jac_into(q, chain, ichain, frame, J, pos, rot, want_jac):
-    """Forward kinematics (and the Jacobian of eq. (1)) of a serial chain.
+# Chain layout, one float64 array (nj + 1, 35) (nj: joints up to the frame's parent joint):
+#   row k < nj: [0:3] t, the joint placement's translation in the parent joint frame;
+#               [3:6] a_p = R_place a, the joint axis in the parent joint frame;
+#               [6:15] P0, [15:24] P1, [24:33] P2 (row-major 3×3) with
+#               R_place Rot(a, q) = P0 + cos q · P1 + sin q · P2 (revolute, Rodrigues),
+#               P0 = R_place (prismatic); [33] kind (0 revolute, 1 prismatic); [34] index in q.
+#   row nj:     [0:3] frame translation, [3:12] frame rotation (row-major) in its joint, [12] m.
+_ROW = 35
 
-    ``R⁰_k = R_{k−1} R_place,k``, ``o_k = p_{k−1} + R_{k−1} t_k``, ``â_k = R_{k−1} a_p,k``;
-    revolute: ``R_k = R_{k−1} R_place Rot(a, q_k)``, ``p_k = o_k``; prismatic: ``R_k = R⁰_k``,
+
+@njit(cache=True)
+def _fk_core(q, cq, sq, chain, J, pos, rot):
+    """Forward kinematics and the Jacobian of eq. (1) of a serial chain (``cq``, ``sq``:
+    cos and sin of q, used for revolute joints).
+
+    ``o_k = p_{k−1} + R_{k−1} t_k``, ``â_k = R_{k−1} a_p,k``; revolute:
+    ``R_k = R_{k−1} R_place Rot(a, q_k)``, ``p_k = o_k``; prismatic: ``R_k = R_{k−1} R_place``,
     ``p_k = o_k + â_k q_k``. Frame: ``p_E = p_j + R_j t_E``, ``R_E = R_j R_f``. Columns in
-    world-aligned axes at p_E (LOCAL_WORLD_ALIGNED), linear rows first: revolute
-    ``[â × (p_E − o); â]``, prismatic ``[â; 0]``; columns of joints beyond the frame's
-    parent are zero. Writes ``J`` (6, m) [m/rad | m/m, rad/rad], ``pos`` (3,) [m], ``rot`` (3, 3).
+    world-aligned axes at p_E (Pinocchio's LOCAL_WORLD_ALIGNED), linear rows first:
+    revolute ``[â × (p_E − o); â]``, prismatic ``[â; 0]``; columns of joints beyond the
+    frame's parent joint are zero. Writes ``J`` (6, m) [m/rad or m/m; rad/rad],
+    ``pos`` (3,) [m] and ``rot`` (3, 3).
     """
-    nj = chain.shape[0]
+    nj = chain.shape[0] - 1
     R00 = 1.0; R01 = 0.0; R02 = 0.0
     R10 = 0.0; R11 = 1.0; R12 = 0.0
     R20 = 0.0; R21 = 0.0; R22 = 1.0
     px = 0.0; py = 0.0; pz = 0.0
-    org = np.empty((nj, 3))
-    axw = np.empty((nj, 3))
-    if want_jac:
-        J[:, :] = 0.0
+    for r in range(J.shape[0]):
+        for c in range(J.shape[1]):
+            J[r, c] = 0.0
     for k in range(nj):
         c_ = chain[k]
         tx = c_[0]; ty = c_[1]; tz = c_[2]
@@ -544,24 +592,26 @@ def _fk_jac_into(q, chain, ichain, frame, J, pos, rot, want_jac):
         ax = R00 * ax_ + R01 * ay_ + R02 * az_
         ay = R10 * ax_ + R11 * ay_ + R12 * az_
         az = R20 * ax_ + R21 * ay_ + R22 * az_
-        if want_jac:
-            org[k, 0] = ox; org[k, 1] = oy; org[k, 2] = oz
-            axw[k, 0] = ax; axw[k, 1] = ay; axw[k, 2] = az
-        qk = q[ichain[k, 1]]
-        if ichain[k, 0] == 0:
-            cq = math.cos(qk)
-            sq = math.sin(qk)
-            M00 = c_[6] + cq * c_[15] + sq * c_[24]
-            M01 = c_[7] + cq * c_[16] + sq * c_[25]
-            M02 = c_[8] + cq * c_[17] + sq * c_[26]
-            M10 = c_[9] + cq * c_[18] + sq * c_[27]
-            M11 = c_[10] + cq * c_[19] + sq * c_[28]
-            M12 = c_[11] + cq * c_[20] + sq * c_[29]
-            M20 = c_[12] + cq * c_[21] + sq * c_[30]
-            M21 = c_[13] + cq * c_[22] + sq * c_[31]
-            M22 = c_[14] + cq * c_[23] + sq * c_[32]
+        col = int(c_[34])
+        # provisional Jacobian column: the origin o is stored in the linear rows and replaced by
+        # â × (p_E − o) once p_E is known
+        J[3, col] = ax; J[4, col] = ay; J[5, col] = az
+        if c_[33] == 0.0:
+            J[0, col] = ox; J[1, col] = oy; J[2, col] = oz
+            cc = cq[col]
+            ss = sq[col]
+            M00 = c_[6] + cc * c_[15] + ss * c_[24]
+            M01 = c_[7] + cc * c_[16] + ss * c_[25]
+            M02 = c_[8] + cc * c_[17] + ss * c_[26]
+            M10 = c_[9] + cc * c_[18] + ss * c_[27]
+            M11 = c_[10] + cc * c_[19] + ss * c_[28]
+            M12 = c_[11] + cc * c_[20] + ss * c_[29]
+            M20 = c_[12] + cc * c_[21] + ss * c_[30]
+            M21 = c_[13] + cc * c_[22] + ss * c_[31]
+            M22 = c_[14] + cc * c_[23] + ss * c_[32]
             px = ox; py = oy; pz = oz
         else:
+            qk = q[col]
             M00 = c_[6]; M01 = c_[7]; M02 = c_[8]
             M10 = c_[9]; M11 = c_[10]; M12 = c_[11]
             M20 = c_[12]; M21 = c_[13]; M22 = c_[14]
@@ -578,114 +628,179 @@ def _fk_jac_into(q, chain, ichain, frame, J, pos, rot, want_jac):
         R00 = N00; R01 = N01; R02 = N02
         R10 = N10; R11 = N11; R12 = N12
         R20 = N20; R21 = N21; R22 = N22
-    fx = frame[0]; fy = frame[1]; fz = frame[2]
+    f = chain[nj]
+    fx = f[0]; fy = f[1]; fz = f[2]
     ex = px + R00 * fx + R01 * fy + R02 * fz
     ey = py + R10 * fx + R11 * fy + R12 * fz
     ez = pz + R20 * fx + R21 * fy + R22 * fz
     pos[0] = ex; pos[1] = ey; pos[2] = ez
-    for i in range(3):
-        r0 = R00 if i == 0 else (R10 if i == 1 else R20)
-        r1 = R01 if i == 0 else (R11 if i == 1 else R21)
-        r2 = R02 if i == 0 else (R12 if i == 1 else R22)
-        for j in range(3):
-            rot[i, j] = r0 * frame[3 + j] + r1 * frame[6 + j] + r2 * frame[9 + j]
-    if want_jac:
-        for k in range(nj):
-            col = ichain[k, 1]
-            ax = axw[k, 0]; ay = axw[k, 1]; az = axw[k, 2]
-            if ichain[k, 0] == 0:
-                rx = ex - org[k, 0]; ry = ey - org[k, 1]; rz = ez - org[k, 2]
-                J[0, col] = ay * rz - az * ry
-                J[1, col] = az * rx - ax * rz
-                J[2, col] = ax * ry - ay * rx
-                J[3, col] = ax
-                J[4, col] = ay
-                J[5, col] = az
-            else:
-                J[0, col] = ax
-                J[1, col] = ay
-                J[2, col] = az
+    rot[0, 0] = R00 * f[3] + R01 * f[6] + R02 * f[9]
+    rot[0, 1] = R00 * f[4] + R01 * f[7] + R02 * f[10]
+    rot[0, 2] = R00 * f[5] + R01 * f[8] + R02 * f[11]
+    rot[1, 0] = R10 * f[3] + R11 * f[6] + R12 * f[9]
+    rot[1, 1] = R10 * f[4] + R11 * f[7] + R12 * f[10]
+    rot[1, 2] = R10 * f[5] + R11 * f[8] + R12 * f[11]
+    rot[2, 0] = R20 * f[3] + R21 * f[6] + R22 * f[9]
+    rot[2, 1] = R20 * f[4] + R21 * f[7] + R22 * f[10]
+    rot[2, 2] = R20 * f[5] + R21 * f[8] + R22 * f[11]
+    for k in range(nj):
+        c_ = chain[k]
+        col = int(c_[34])
+        ax = J[3, col]; ay = J[4, col]; az = J[5, col]
+        if c_[33] == 0.0:
+            rx = ex - J[0, col]; ry = ey - J[1, col]; rz = ez - J[2, col]
+            J[0, col] = ay * rz - az * ry
+            J[1, col] = az * rx - ax * rz
+            J[2, col] = ax * ry - ay * rx
+        else:
+            J[0, col] = ax; J[1, col] = ay; J[2, col] = az
+            J[3, col] = 0.0; J[4, col] = 0.0; J[5, col] = 0.0
 
 
 @njit(cache=True)
-def chain_jacobian(q, chain, ichain, frame, m):
-    """Jacobian (6, m) of eq. (1) at the frame (LOCAL_WORLD_ALIGNED, linear rows first)."""
+def _fk_into(q, chain, J, pos, rot):
+    m = q.shape[0]
+    cq = np.empty(m)
+    sq = np.empty(m)
+    for i in range(m):
+        cq[i] = math.cos(q[i])
+        sq[i] = math.sin(q[i])
+    _fk_core(q, cq, sq, chain, J, pos, rot)
+
+
+@njit(cache=True)
+def chain_jacobian(q, chain):
+    """Jacobian (6, m) of eq. (1) at the chain's frame (LOCAL_WORLD_ALIGNED, linear rows first)."""
+    m = q.shape[0]
     J = np.empty((6, m))
     pos = np.empty(3)
     rot = np.empty((3, 3))
-    _fk_jac_into(q, chain, ichain, frame, J, pos, rot, True)
+    _fk_into(q, chain, J, pos, rot)
     return J
 
 
 @njit(cache=True)
-def chain_kinematics(q, chain, ichain, frame, m):
-    """``(J (6, m), position (3,) [m], rotation (3, 3))`` of the frame in one pass."""
+def chain_kinematics(q, chain):
+    """``(J (6, m), position (3,) [m], rotation (3, 3))`` of the chain's frame, one pass."""
+    m = q.shape[0]
     J = np.empty((6, m))
     pos = np.empty(3)
     rot = np.empty((3, 3))
-    _fk_jac_into(q, chain, ichain, frame, J, pos, rot, True)
+    _fk_into(q, chain, J, pos, rot)
     return J, pos, rot
 
 
+def step_layout(m: int, n: int = 6) -> dict[str, tuple[int, tuple[int, ...]]]:
+    """Layout of the flat buffer of :func:`chain_step_into`: name → (offset, shape).
+
+    Entries (in order): ``J`` (n, m), ``pos`` (3,), ``rot`` (3, 3), ``U`` (n, n), ``s`` (p,),
+    ``V`` (m, m), ``smod`` (p,), ``mask`` (p,) as 0.0/1.0, ``sc`` (1,), ``ux`` (p,),
+    ``qdot_p`` (m,), ``t`` (k,), ``qdot_unc`` (m,), ``H`` (k, k), ``g`` (k,); ``size`` gives
+    the total length (``(size, ())``).
+    """
+    p = min(n, m)
+    k = m - p
+    shapes = [("J", (n, m)), ("pos", (3,)), ("rot", (3, 3)), ("U", (n, n)), ("s", (p,)), ("V", (m, m)),
+              ("smod", (p,)), ("mask", (p,)), ("sc", (1,)), ("ux", (p,)), ("qdot_p", (m,)), ("t", (k,)),
+              ("qdot_unc", (m,)), ("H", (k, k)), ("g", (k,))]
+    out: dict[str, tuple[int, tuple[int, ...]]] = {}
+    off = 0
+    for name, shape in shapes:
+        out[name] = (off, shape)
+        off += int(np.prod(shape))
+    out["size"] = (off, ())
+    return out
+
+
 @njit(cache=True)
-def chain_step_core(q, chain, ichain, frame, m, xdot, epsilon, sigma_floor, zr, weights, unit):
+def chain_step_into(q, chain, xdot, epsilon, sigma_floor, zr, weights, unit, out):
+    """Jacobian, frame placement and :func:`pns_core` in one compiled call, into ``out``.
+
+    ``out``: float64 (size,) laid out as :func:`step_layout` (n = 6). Returns σ_crit.
+    Nothing is allocated on the Python side but ``out`` (reuse it, or allocate one per step
+    if the views must outlive the step).
+    """
+    n = 6
+    m = q.shape[0]
+    p = min(n, m)
+    k = m - p
+    o = 0
+    J = out[o:o + n * m].reshape((n, m)); o += n * m
+    pos = out[o:o + 3]; o += 3
+    rot = out[o:o + 9].reshape((3, 3)); o += 9
+    U = out[o:o + n * n].reshape((n, n)); o += n * n
+    s = out[o:o + p]; o += p
+    V = out[o:o + m * m].reshape((m, m)); o += m * m
+    smod = out[o:o + p]; o += p
+    maskf = out[o:o + p]; o += p
+    sco = o; o += 1
+    ux = out[o:o + p]; o += p
+    qp = out[o:o + m]; o += m
+    t = out[o:o + k]; o += k
+    qu = out[o:o + m]; o += m
+    H = out[o:o + k * k].reshape((k, k)); o += k * k
+    g = out[o:o + k]; o += k
+    _fk_into(q, chain, J, pos, rot)
+    mask = np.empty(p, np.bool_)
+    sc = _pns_into(J, xdot, epsilon, sigma_floor, zr, weights, unit, U, s, V, smod, mask, ux, qp, t, qu, H, g)
+    for a in range(p):
+        maskf[a] = 1.0 if mask[a] else 0.0
+    out[sco] = sc
+    return sc
+
+
+@njit(cache=True)
+def chain_step_core(q, chain, xdot, epsilon, sigma_floor, zr, weights, unit):
     """Jacobian + :func:`pns_core` in one call: ``(J, U, s, V, smod, mask, sc, ux, qdot_p, t,
-    qdot_unc, H, g)``."""
+    qdot_unc, H, g)`` (conventions of :func:`pns_core`)."""
+    m = q.shape[0]
     J = np.empty((6, m))
     pos = np.empty(3)
     rot = np.empty((3, 3))
-    _fk_jac_into(q, chain, ichain, frame, J, pos, rot, True)
+    _fk_into(q, chain, J, pos, rot)
     U, s, V, smod, mask, sc, ux, qp, t, qu, H, g = pns_core(J, xdot, epsilon, sigma_floor, zr, weights, unit)
     return J, U, s, V, smod, mask, sc, ux, qp, t, qu, H, g
 
 
 @njit(cache=True, parallel=True)
-def chain_jacobians_batch(Q, chain, ichain, frame):
-    """Jacobians (N, 6, m) and positions (N, 3) for the rows of ``Q`` (N, m)."""
+def _jacobians_batch(Q, chain, Js, P):
     N, m = Q.shape
-    Js = np.empty((N, 6, m))
-    P = np.empty((N, 3))
+    C = np.cos(Q)
+    S = np.sin(Q)
     for i in prange(N):
         rot = np.empty((3, 3))
-        _fk_jac_into(Q[i], chain, ichain, frame, Js[i], P[i], rot, True)
-    return Js, P
+        _fk_core(Q[i], C[i], S[i], chain, Js[i], P[i], rot)
 
 
 # ------------------------------------------------------------------ batched σ
 @njit(cache=True)
-def _gram_lambda_min(G, max_steps, rtol):
-    """λ_min of an SPD k×k matrix by Laguerre's method on det(G − xI) from x = 0.
+def _gram_lambda_min(G, L, M, max_steps, rtol):
+    """λ_min of an SPD k×k matrix G by Laguerre's method on det(G − xI), from x = 0.
 
     With A = G − xI = LLᵀ and M = L⁻¹: g₁ = tr A⁻¹ = ‖M‖_F² = Σ 1/(λ_i − x),
-    h = ‖A⁻¹‖_F² = Σ 1/(λ_i − x)², step = k / (g₁ + √((k−1)(k h − g₁²))); monotone from
-    below and cubic for a simple λ_min. Returns ``(x, converged)``; a Cholesky failure
-    means x reached λ_min to rounding (converged).
+    h = ‖A⁻¹‖_F² = Σ 1/(λ_i − x)², step = k / (g₁ + √((k−1)(k h − g₁²))): monotone from
+    below, cubic for a simple λ_min. Returns ``(x, converged)``; a Cholesky failure means
+    x reached λ_min to rounding (converged). ``L``, ``M``: (k, k) workspaces.
     """
     k = G.shape[0]
-    L = np.empty((k, k))
-    M = np.zeros((k, k))
     x = 0.0
     for _ in range(max_steps):
-        ok = True
         for j in range(k):
             d = G[j, j] - x
             for l in range(j):
                 d -= L[j, l] * L[j, l]
             if not d > 0.0:
-                ok = False
-                break
+                return x, True
             d = math.sqrt(d)
-            L[j, j] = d
             inv = 1.0 / d
+            L[j, j] = d
+            M[j, j] = inv
             for i in range(j + 1, k):
                 v = G[i, j]
                 for l in range(j):
                     v -= L[i, l] * L[j, l]
                 L[i, j] = v * inv
-        if not ok:
-            return x, True
         for i in range(k):
-            M[i, i] = 1.0 / L[i, i]
             for j in range(i):
                 v = L[i, j] * M[j, j]
                 for l in range(j + 1, i):
@@ -707,18 +822,20 @@ def _gram_lambda_min(G, max_steps, rtol):
         if disc < 0.0:
             disc = 0.0
         step = k / (g1 + math.sqrt(disc))
+        x0 = x
         x += step
-        if step <= rtol * abs(x - step) or step <= 1e-300:
+        if step <= rtol * abs(x0) or step <= 1e-300:
             return x, True
     return x, False
 
 
 @njit(cache=True)
-def _sigma_min_row(q, chain, ichain, frame, J, G, pos, rot, sv):
-    _fk_jac_into(q, chain, ichain, frame, J, pos, rot, True)
+def _sigma_min_row(q, cq, sq, chain, J, G, L, M, pos, rot, sv):
+    """σ_min of J(q): Gram + Laguerre where accurate, else the SVD of J (see
+    :func:`min_singular_values_batch`)."""
+    _fk_core(q, cq, sq, chain, J, pos, rot)
     n, m = J.shape
     p = min(n, m)
-    # Gram matrix of the short side
     tr = 0.0
     if n <= m:
         for i in range(n):
@@ -738,108 +855,131 @@ def _sigma_min_row(q, chain, ichain, frame, J, G, pos, rot, sv):
                 G[i, j] = acc
                 G[j, i] = acc
             tr += G[i, i]
-    lam, ok = _gram_lambda_min(G, 12, 1e-14)
+    lam, ok = _gram_lambda_min(G, L, M, 12, 1e-14)
     if ok and lam >= ACCURATE_BELOW * tr:
         return math.sqrt(lam)
     _singular_values_into(J, sv)
     return sv[p - 1]
 
 
-@njit(cache=True, parallel=True)
-def _min_sv_parallel(Q, chain, ichain, frame, out):
-    N, m = Q.shape
-    p = min(6, m)
-    for i in prange(N):
-        J = np.empty((6, m))
-        G = np.empty((p, p))
-        pos = np.empty(3)
-        rot = np.empty((3, 3))
-        sv = np.empty(p)
-        out[i] = _sigma_min_row(Q[i], chain, ichain, frame, J, G, pos, rot, sv)
-
-
 @njit(cache=True)
-def _min_sv_serial(Q, chain, ichain, frame, out):
-    N, m = Q.shape
+def _min_sv_range(Q, C, S, chain, out, lo, hi):
+    m = Q.shape[1]
     p = min(6, m)
     J = np.empty((6, m))
     G = np.empty((p, p))
+    L = np.empty((p, p))
+    M = np.zeros((p, p))
     pos = np.empty(3)
     rot = np.empty((3, 3))
     sv = np.empty(p)
-    for i in range(N):
-        out[i] = _sigma_min_row(Q[i], chain, ichain, frame, J, G, pos, rot, sv)
+    for i in range(lo, hi):
+        out[i] = _sigma_min_row(Q[i], C[i], S[i], chain, J, G, L, M, pos, rot, sv)
+
+
+_BLOCK = 1024
 
 
 @njit(cache=True, parallel=True)
-def _all_sv_parallel(Q, chain, ichain, frame, out):
+def _min_sv_parallel(Q, chain, out):
+    N = Q.shape[0]
+    nb = (N + _BLOCK - 1) // _BLOCK
+    for b in prange(nb):
+        lo = b * _BLOCK
+        hi = min(N, lo + _BLOCK)
+        C = np.cos(Q[lo:hi])
+        S = np.sin(Q[lo:hi])
+        _min_sv_range(Q[lo:hi], C, S, chain, out[lo:hi], 0, hi - lo)
+
+
+@njit(cache=True)
+def _min_sv_serial(Q, chain, out):
+    N = Q.shape[0]
+    for lo in range(0, N, _BLOCK):
+        hi = min(N, lo + _BLOCK)
+        C = np.cos(Q[lo:hi])
+        S = np.sin(Q[lo:hi])
+        _min_sv_range(Q[lo:hi], C, S, chain, out[lo:hi], 0, hi - lo)
+
+
+@njit(cache=True, parallel=True)
+def _all_sv_parallel(Q, chain, out):
     N, m = Q.shape
     for i in prange(N):
         J = np.empty((6, m))
         pos = np.empty(3)
         rot = np.empty((3, 3))
-        _fk_jac_into(Q[i], chain, ichain, frame, J, pos, rot, True)
+        _fk_into(Q[i], chain, J, pos, rot)
         _singular_values_into(J, out[i])
 
 
-def min_singular_values_batch(Q, chain, ichain, frame, parallel: bool = True) -> np.ndarray:
-    """σ_min(J(q)) (6 × m Jacobian of eq. (1)) for each row of ``Q`` (N, m), float64 C-order.
+def min_singular_values_batch(Q: np.ndarray, chain: np.ndarray, parallel: bool = True) -> np.ndarray:
+    """σ_min(J(q)) (the 6 × m Jacobian of eq. (1)) for each row of ``Q`` (N, m), float64 C-order.
 
-    Fast path per configuration: compiled Jacobian, Gram matrix G = J Jᵀ (Jᵀ J when
-    m < 6), λ_min(G) by Laguerre's method, σ_min = √λ_min. Rows where that cannot be accurate
-    — λ_min < :data:`ACCURATE_BELOW` · tr G (σ_min/σ_max ≲ 1e-2) or no convergence — are
-    recomputed by :func:`singular_values` of J itself, so σ_min has absolute error
-    O(ε σ_max) everywhere. ``parallel`` uses numba's threads (``numba.set_num_threads``).
+    Per configuration: compiled Jacobian; Gram matrix G = J Jᵀ (Jᵀ J when m < 6); λ_min(G)
+    by Laguerre's method; σ_min = √λ_min. Rows where that cannot be accurate — λ_min <
+    :data:`ACCURATE_BELOW` · tr G (σ_min/σ_max ≲ 1e-2, where G's rounding ε‖J‖² would give
+    σ errors up to ~ε σ_max²/(2σ)) or no convergence — are recomputed by
+    :func:`singular_values` of J itself, so σ_min has absolute error O(ε σ_max) everywhere.
+    ``parallel``: numba threads (``numba.set_num_threads``); else one thread.
     """
     out = np.empty(Q.shape[0])
     if parallel:
-        _min_sv_parallel(Q, chain, ichain, frame, out)
+        _min_sv_parallel(Q, chain, out)
     else:
-        _min_sv_serial(Q, chain, ichain, frame, out)
+        _min_sv_serial(Q, chain, out)
     return out
 
 
-def singular_values_batch(Q, chain, ichain, frame) -> np.ndarray:
+def singular_values_batch(Q: np.ndarray, chain: np.ndarray) -> np.ndarray:
     """All min(6, m) singular values, descending, (N, min(6, m)), by :func:`singular_values`
     of each compiled Jacobian (parallel over rows)."""
     m = Q.shape[1]
     out = np.empty((Q.shape[0], min(6, m)))
-    _all_sv_parallel(Q, chain, ichain, frame, out)
+    _all_sv_parallel(Q, chain, out)
     return out
+
+
+def jacobians_batch(Q: np.ndarray, chain: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(J (N, 6, m), positions (N, 3))`` for the rows of ``Q`` (N, m) (parallel over rows)."""
+    N, m = Q.shape
+    Js = np.empty((N, 6, m))
+    P = np.empty((N, 3))
+    _jacobians_batch(Q, chain, Js, P)
+    return Js, P
 
 
 # ------------------------------------------------------------------ the chain
 class ChainKernel:
-    """A serial chain of 1-DOF joints read from a Pinocchio model, as flat arrays for the kernels.
+    """A serial chain of 1-DOF joints read from a Pinocchio model, as one flat array.
 
-    Build with :meth:`from_model`. Attributes ``chain`` (nj, 33), ``ichain`` (nj, 2) and
-    ``frame`` (12,) hold the layout documented at :func:`_fk_jac_into`; ``m`` is ``model.nv``.
-    Methods take validated float64 arrays.
+    Build with :meth:`from_model`. ``chain`` (nj + 1, 35) holds the layout documented
+    above :func:`_fk_core`; ``m`` is the number of joints (``model.nv``). Methods take
+    validated float64 C-contiguous arrays (not checked).
     """
 
-    __slots__ = ("chain", "ichain", "frame", "m", "frame_id", "name")
+    __slots__ = ("chain", "m", "frame_id", "name")
 
-    def __init__(self, chain: np.ndarray, ichain: np.ndarray, frame: np.ndarray, m: int,
-                 frame_id: int = -1, name: str = "") -> None:
+    def __init__(self, chain: np.ndarray, frame_id: int = -1, name: str = "") -> None:
         self.chain = np.ascontiguousarray(chain, dtype=np.float64)
-        self.ichain = np.ascontiguousarray(ichain, dtype=np.int64)
-        self.frame = np.ascontiguousarray(frame, dtype=np.float64)
-        self.m = int(m)
+        self.m = int(self.chain[-1, 12])
         self.frame_id = int(frame_id)
         self.name = name
 
     @classmethod
     def from_model(cls, model, frame_id: int, check: bool = True) -> "ChainKernel":
-        """Read joint placements, axes and kinds and the frame placement from ``model``.
+        """Read joint placements, axes and kinds and the frame placement from a ``pinocchio.Model``.
 
-        Every joint must be a 1-DOF revolute or prismatic joint (any axis, ``nq = nv = 1``)
-        and joint k's parent must be joint k − 1. With ``check`` the result is compared with
-        Pinocchio's ``computeFrameJacobian`` (LOCAL_WORLD_ALIGNED) on random configurations.
+        Every joint must be a 1-DOF revolute or prismatic joint (any axis: RX/RY/RZ,
+        RevoluteUnaligned, PX/PY/PZ, PrismaticUnaligned; ``nq = nv = 1``) and joint k's
+        parent must be joint k − 1. With ``check`` the result is compared with Pinocchio's
+        ``computeFrameJacobian`` (LOCAL_WORLD_ALIGNED) and frame placement on random
+        configurations.
 
         Raises:
             ModelError: the model is not such a chain, or the check disagrees (> 1e-9).
         """
-        import pinocchio as pin  # noqa: PLC0415 (only needed to read a model)
+        import pinocchio as pin  # noqa: PLC0415 (needed only to read a model)
 
         if not (0 <= frame_id < len(model.frames)):
             raise ModelError(f"frame index {frame_id} out of range (model has {len(model.frames)} frames)")
@@ -854,12 +994,10 @@ class ChainKernel:
                 raise ModelError(f"model is not a serial chain (joint {model.names[k]!r} hangs off "
                                  f"{model.names[model.parents[k]]!r})")
         data = model.createData()
-        q0 = pin.neutral(model)
-        pin.computeJointJacobians(model, data, q0)
+        pin.computeJointJacobians(model, data, pin.neutral(model))
         f = model.frames[frame_id]
         parent = int(f.parentJoint)
-        rows = []
-        irows = []
+        chain = np.zeros((parent + 1, _ROW))
         for k in range(1, parent + 1):
             jm = model.joints[k]
             S = np.array(pin.getJointJacobian(model, data, k, pin.LOCAL)[:, jm.idx_v])
@@ -873,7 +1011,7 @@ class ChainKernel:
                                  "prismatic (its motion subspace mixes translation and rotation)")
             M = model.jointPlacements[k]
             Rp = np.array(M.rotation)
-            row = np.zeros(33)
+            row = chain[k - 1]
             row[0:3] = M.translation
             row[3:6] = Rp @ a
             if kind == 0:
@@ -884,12 +1022,12 @@ class ChainKernel:
                 row[24:33] = (Rp @ sk).ravel()
             else:
                 row[6:15] = Rp.ravel()
-            rows.append(row)
-            irows.append((kind, jm.idx_q))
-        chain = np.array(rows) if rows else np.zeros((0, 33))
-        ichain = np.array(irows, dtype=np.int64) if irows else np.zeros((0, 2), np.int64)
-        frame = np.concatenate([np.array(f.placement.translation), np.array(f.placement.rotation).ravel()])
-        ck = cls(chain, ichain, frame, model.nv, frame_id, f.name)
+            row[33] = kind
+            row[34] = jm.idx_q
+        chain[parent, 0:3] = f.placement.translation
+        chain[parent, 3:12] = np.array(f.placement.rotation).ravel()
+        chain[parent, 12] = model.nv
+        ck = cls(chain, frame_id, f.name)
         if check:
             ck._check(model, data)
         return ck
@@ -903,57 +1041,62 @@ class ChainKernel:
             Jp = pin.computeFrameJacobian(model, data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
             pin.updateFramePlacements(model, data)
             J, pos, rot = self.kinematics(q)
-            err = max(np.abs(J - Jp).max(), np.abs(pos - data.oMf[self.frame_id].translation).max(),
-                      np.abs(rot - data.oMf[self.frame_id].rotation).max())
+            oMf = data.oMf[self.frame_id]
+            err = max(np.abs(J - Jp).max(), np.abs(pos - oMf.translation).max(), np.abs(rot - oMf.rotation).max())
             if not err <= 1e-9:
                 raise ModelError(f"compiled kinematics disagree with Pinocchio by {err:.2e} on frame "
                                  f"{self.name!r}: the model has a joint kind the kernel does not handle")
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """J(q), (6, m), LOCAL_WORLD_ALIGNED at the frame origin, linear rows first."""
-        return chain_jacobian(q, self.chain, self.ichain, self.frame, self.m)
+        return chain_jacobian(q, self.chain)
 
     def kinematics(self, q: np.ndarray):
         """``(J (6, m), position (3,) [m], rotation (3, 3))`` of the frame."""
-        return chain_kinematics(q, self.chain, self.ichain, self.frame, self.m)
+        return chain_kinematics(q, self.chain)
 
     def step_core(self, q, xdot, epsilon, zr, weights, unit, sigma_floor=SIGMA_FLOOR):
-        """Jacobian + :func:`pns_core`: ``(J, U, s, V, smod, mask, sc, ux, qdot_p, t, qdot_unc, H, g)``."""
-        return chain_step_core(q, self.chain, self.ichain, self.frame, self.m, xdot, epsilon,
-                               sigma_floor, zr, weights, unit)
+        """:func:`chain_step_core`: ``(J, U, s, V, smod, mask, sc, ux, qdot_p, t, qdot_unc, H, g)``."""
+        return chain_step_core(q, self.chain, xdot, epsilon, sigma_floor, zr, weights, unit)
+
+    def step_into(self, q, xdot, epsilon, zr, weights, unit, out, sigma_floor=SIGMA_FLOOR) -> float:
+        """:func:`chain_step_into` (buffer layout :func:`step_layout`); returns σ_crit."""
+        return chain_step_into(q, self.chain, xdot, epsilon, sigma_floor, zr, weights, unit, out)
 
     def jacobians(self, Q: np.ndarray):
         """``(J (N, 6, m), positions (N, 3))`` for the rows of ``Q`` (N, m)."""
-        return chain_jacobians_batch(Q, self.chain, self.ichain, self.frame)
+        return jacobians_batch(Q, self.chain)
 
     def min_singular_values(self, Q: np.ndarray, parallel: bool = True) -> np.ndarray:
         """σ_min per row of ``Q`` (:func:`min_singular_values_batch`)."""
-        return min_singular_values_batch(Q, self.chain, self.ichain, self.frame, parallel)
+        return min_singular_values_batch(Q, self.chain, parallel)
 
     def singular_values(self, Q: np.ndarray) -> np.ndarray:
         """All singular values per row of ``Q`` (:func:`singular_values_batch`)."""
-        return singular_values_batch(Q, self.chain, self.ichain, self.frame)
+        return singular_values_batch(Q, self.chain)
 
 
 # ------------------------------------------------------------------- warm-up
-def _demo_chain():
-    """A 3-joint chain (revolute, prismatic, revolute) in the kernel layout, for :func:`warmup`."""
-    chain = np.zeros((3, 33))
+def _demo_chain() -> ChainKernel:
+    """A 3-joint chain (revolute z, prismatic z, revolute z) of an 8-column Jacobian, for :func:`warmup`."""
+    chain = np.zeros((4, _ROW))
+    aa = np.diag([0.0, 0.0, 1.0])
+    sk = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
     for k in range(3):
         chain[k, 2] = 0.1
         chain[k, 5] = 1.0
+        chain[k, 33] = 1.0 if k == 1 else 0.0
+        chain[k, 34] = k
         if k == 1:
             chain[k, 6:15] = np.eye(3).ravel()
         else:
-            a = np.array([0.0, 0.0, 1.0])
-            aa = np.outer(a, a)
-            sk = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
             chain[k, 6:15] = aa.ravel()
             chain[k, 15:24] = (np.eye(3) - aa).ravel()
             chain[k, 24:33] = sk.ravel()
-    ichain = np.array([[0, 0], [1, 1], [0, 2]], dtype=np.int64)
-    frame = np.concatenate([[0.0, 0.0, 0.1], np.eye(3).ravel()])
-    return ChainKernel(chain, ichain, frame, 8)
+    chain[3, 2] = 0.1
+    chain[3, 3:12] = np.eye(3).ravel()
+    chain[3, 12] = 8
+    return ChainKernel(chain)
 
 
 def warmup() -> float:
@@ -964,15 +1107,18 @@ def warmup() -> float:
     small_svd(np.ascontiguousarray(J[:, :5]))
     singular_values(J)
     handle_singular_values(np.array([2.0, 1.0, 0.0]), 1e-3, SIGMA_FLOOR)
+    modify_singular_values(np.array([2.0, 1.0, 0.0]), 0.1)
     x = np.ones(6)
     w = np.ones(8)
-    pns_core(J, x, 1e-3, SIGMA_FLOOR, np.empty(0), w, True)
+    none = np.empty(0)
+    pns_core(J, x, 1e-3, SIGMA_FLOOR, none, w, True)
     pns_core(J, x, 1e-3, SIGMA_FLOOR, w, w, False)
     ck = _demo_chain()
     q = np.zeros(8)
     ck.jacobian(q)
     ck.kinematics(q)
-    ck.step_core(q, x, 1e-3, np.empty(0), w, True)
+    ck.step_core(q, x, 1e-3, none, w, True)
+    ck.step_into(q, x, 1e-3, none, w, True, np.empty(step_layout(8)["size"][0]))
     Q = np.zeros((4, 8))
     ck.jacobians(Q)
     ck.min_singular_values(Q, True)

@@ -47,6 +47,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg.lapack as _lapack
 
+from .. import kernel as _kernel
+
 __all__ = [
     "HandledSVD",
     "critical_sigma",
@@ -56,25 +58,27 @@ __all__ = [
 ]
 
 #: Floor for σ_crit so a zero Jacobian (σ_max = 0) does not divide by zero.
-SIGMA_FLOOR = np.finfo(float).tiny
+SIGMA_FLOOR = _kernel.SIGMA_FLOOR
 
 
 def critical_sigma(sigma: np.ndarray, epsilon: float) -> float:
-    """``σ_crit = ε · σ_max`` of eq. (12) (floored at the smallest normal float)."""
-    smax = float(sigma[0]) if sigma.size else 0.0
-    return max(epsilon * smax, SIGMA_FLOOR)
+    """``σ_crit = ε · σ_max`` of eq. (12) (floored at the smallest normal float).
+
+    Computed by :func:`pnskit.kernel.critical_sigma` (the one implementation)."""
+    s = np.ascontiguousarray(sigma, dtype=float).reshape(-1)
+    return float(_kernel.critical_sigma(s, float(epsilon), SIGMA_FLOOR))
 
 
 def modify_singular_values(sigma: np.ndarray, sigma_crit: float) -> tuple[np.ndarray, np.ndarray]:
     """Eq. (13): returns ``(σ_mod, modified)``.
 
     ``modified[a]`` is ``σ_a < 2 σ_crit`` (condition 12); there
-    ``σ_mod = σ²/(4σ_crit) + σ_crit``, elsewhere ``σ_mod = σ``.
+    ``σ_mod = σ²/(4σ_crit) + σ_crit``, elsewhere ``σ_mod = σ``. Computed by
+    :func:`pnskit.kernel.modify_singular_values` (the one implementation).
     """
-    sigma = np.asarray(sigma, dtype=float)
-    modified = sigma < 2.0 * sigma_crit
-    sigma_mod = np.where(modified, sigma * sigma / (4.0 * sigma_crit) + sigma_crit, sigma)
-    return sigma_mod, modified
+    arr = np.ascontiguousarray(sigma, dtype=float)
+    smod, mask = _kernel.modify_singular_values(arr.reshape(-1), float(sigma_crit))
+    return smod.reshape(arr.shape), mask.reshape(arr.shape)
 
 
 class _SVDWorkspace:
@@ -153,7 +157,12 @@ class HandledSVD:
 
 
 def handled_svd(J: np.ndarray, epsilon: float = 1e-3) -> HandledSVD:
-    """SVD of ``J`` with detection (eq. 12) and handling (eq. 13)."""
+    """SVD of ``J`` with detection (eq. 12) and handling (eq. 13).
+
+    The SVD is :func:`pnskit.kernel.small_svd` (compiled one-sided Jacobi: full,
+    orthonormal U and V also at exact singularities), eqs. (12)–(13) are
+    :func:`pnskit.kernel.handle_singular_values`.
+    """
     J = np.asarray(J, dtype=float)
     if J.ndim != 2:
         raise ValueError(f"J must be a 2-D matrix, got shape {J.shape}")
@@ -161,7 +170,6 @@ def handled_svd(J: np.ndarray, epsilon: float = 1e-3) -> HandledSVD:
         raise ValueError("J has non-finite entries (NaN or infinite)")
     if not (np.isfinite(epsilon) and epsilon > 0):
         raise ValueError(f"epsilon must be a positive finite number, got {epsilon!r}")
-    U, s, Vt = full_svd(J)
-    sc = critical_sigma(s, epsilon)
-    s_mod, mask = modify_singular_values(s, sc)
-    return HandledSVD(U, s, s_mod, mask, sc, Vt)
+    U, s, V = _kernel.small_svd(np.ascontiguousarray(J))
+    s_mod, mask, sc = _kernel.handle_singular_values(s, float(epsilon), SIGMA_FLOOR)
+    return HandledSVD(U, s, s_mod, mask, float(sc), np.ascontiguousarray(V.T))
