@@ -53,6 +53,7 @@ __all__ = [
     "step_layout",
     "jacobians_batch",
     "min_singular_values_batch",
+    "gram_lambda_min_batch",
     "singular_values_batch",
     "warmup",
 ]
@@ -1124,4 +1125,24 @@ def warmup() -> float:
     ck.min_singular_values(Q, True)
     ck.min_singular_values(Q, False)
     ck.singular_values(Q)
+    gram_lambda_min_batch(np.eye(6)[None])
     return time.perf_counter() - t0
+
+
+@njit(cache=True)
+def _gram_lambda_min_all(G, x, ok, max_steps, rtol):
+    N, k, _ = G.shape
+    L = np.empty((k, k))
+    M = np.zeros((k, k))
+    for i in range(N):
+        x[i], ok[i] = _gram_lambda_min(G[i], L, M, max_steps, rtol)
+
+
+def gram_lambda_min_batch(G: np.ndarray, max_steps: int = 12, rtol: float = 1e-14) -> tuple[np.ndarray, np.ndarray]:
+    """λ_min of each symmetric positive semi-definite ``G[i]`` (N, k, k) by Laguerre's method
+    (:func:`_gram_lambda_min`; only the lower triangle is read): ``(x (N,), converged (N,))``."""
+    N = G.shape[0]
+    x = np.empty(N)
+    ok = np.empty(N, np.bool_)
+    _gram_lambda_min_all(np.ascontiguousarray(G, dtype=np.float64), x, ok, max_steps, rtol)
+    return x, ok
