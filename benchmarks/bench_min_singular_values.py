@@ -1,8 +1,9 @@
 """Throughput of pnskit.singularity.min_singular_values vs a per-configuration Pinocchio loop.
 
 Measures configurations/s for
-* the batched path (vectorised FK + Jacobians, Gram-Jacobi eigenvalues, LAPACK SVD
-  fallback near singular configurations), in one process and in 2 processes;
+* the batched path (compiled kernel: Jacobian, Gram matrix and Laguerre's λ_min per
+  configuration, the compiled SVD of J near singular configurations) on one thread,
+  on 2 numba threads, and in 2 single-threaded processes;
 * the baseline: pinocchio.computeFrameJacobian + numpy.linalg.svd per configuration,
   in one process and in 2 processes;
 on uniform random configurations of the RTR⁶ arm, and (batched) on a near-singular
@@ -36,14 +37,22 @@ def _arm():
     return load_arm()
 
 
-def batched(Q: np.ndarray) -> float:
+def batched(Q: np.ndarray, threads: int = 1) -> float:
+    """Seconds for min_singular_values on Q, on ``threads`` numba threads (1: the serial kernel)."""
+    import numba
+
     from pnskit.singularity import min_singular_values
 
     arm = _arm()
-    min_singular_values(arm, Q[:100])  # warm-up (builds the chain cache)
+    numba.set_num_threads(max(threads, 1))
+    min_singular_values(arm, Q[:100], parallel=threads > 1)  # warm-up (builds the chain cache)
     t = time.perf_counter()
-    min_singular_values(arm, Q)
+    min_singular_values(arm, Q, parallel=threads > 1)
     return time.perf_counter() - t
+
+
+def batched_2threads(Q: np.ndarray) -> float:
+    return batched(Q, 2)
 
 
 def pin_loop(Q: np.ndarray) -> float:
@@ -93,6 +102,9 @@ def main() -> None:
     from pnskit.singularity.complete import COMPLETE
 
     arm = _arm()
+    from pnskit import kernel
+
+    kernel.warmup()
     rng = np.random.default_rng(0)
     Q = arm.random_configuration(rng, args.n)
     Ql = Q[: args.n_loop]
@@ -100,8 +112,9 @@ def main() -> None:
 
     best = lambda f, X: min(f(X) for _ in range(args.repeat))  # noqa: E731
     rows = {
-        "batched_1proc": args.n / best(batched, Q),
-        "batched_2proc": args.n / min(two_processes("batched", args.n) for _ in range(args.repeat)),
+        "batched_1thread": args.n / best(batched, Q),
+        "batched_2threads": args.n / best(batched_2threads, Q),
+        "batched_2proc_1thread_each": args.n / min(two_processes("batched", args.n) for _ in range(args.repeat)),
         "pinocchio_loop_1proc": args.n_loop / best(pin_loop, Ql),
         "pinocchio_loop_2proc": args.n_loop / min(two_processes("loop", args.n_loop) for _ in range(args.repeat)),
         "batched_1proc_near_singular": len(Qs) / best(batched, Qs),
@@ -112,21 +125,23 @@ def main() -> None:
     err = float(np.abs(min_singular_values(arm, check) - ref).max())
     result = {
         "configurations_per_second": rows,
-        "speedup_1proc": rows["batched_1proc"] / rows["pinocchio_loop_1proc"],
-        "scaling_2proc": rows["batched_2proc"] / rows["batched_1proc"],
+        "speedup_1thread": rows["batched_1thread"] / rows["pinocchio_loop_1proc"],
+        "scaling_2threads": rows["batched_2threads"] / rows["batched_1thread"],
+        "scaling_2proc": rows["batched_2proc_1thread_each"] / rows["batched_1thread"],
         "max_abs_error_vs_svd": err,
         "n_batched": args.n,
         "n_loop": args.n_loop,
         "n_near_singular": len(Qs),
         "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "load": os.getloadavg()},
-        "note": "best of --repeat runs; the machine may be shared, so numbers are noisy",
+        "note": "best of --repeat runs; the machine may be shared (load average above), so numbers are noisy",
     }
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / "bench_min_singular_values.json").write_text(json.dumps(result, indent=2))
     md = ["# min_singular_values throughput (RTR⁶ arm, frame E)", "", "| path | configurations/s |", "|---|---|"]
     md += [f"| {k} | {v:,.0f} |" for k, v in rows.items()]
-    md += ["", f"speed-up over the Pinocchio loop (1 process): {result['speedup_1proc']:.1f}×; "
-           f"2-process scaling of the batched path: {result['scaling_2proc']:.2f}×; "
+    md += ["", f"speed-up over the Pinocchio loop (1 thread): {result['speedup_1thread']:.1f}×; "
+           f"scaling of the batched path on 2 threads: {result['scaling_2threads']:.2f}×, "
+           f"in 2 processes: {result['scaling_2proc']:.2f}×; "
            f"max |σ_min − σ_min(SVD)| = {err:.1e} over {len(check)} configurations "
            f"(incl. {len(Qs)} singular ones); load average {os.getloadavg()[0]:.2f}."]
     (RESULTS / "bench_min_singular_values.md").write_text("\n".join(md) + "\n")

@@ -29,8 +29,11 @@ Contents
 from __future__ import annotations
 
 import math
+import os
+import threading
 import time
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -66,6 +69,18 @@ SIGMA_FLOOR = float(np.finfo(float).tiny)
 ACCURATE_BELOW = 1e-4
 
 _EPS = float(np.finfo(float).eps)
+
+# Threads of the batch kernels. GNU OpenMP, numba's usual layer on Linux without TBB, kills a
+# process that forks after using it (the mapper's process pools do); "forksafe" picks TBB or
+# numba's own workqueue instead. A user's NUMBA_THREADING_LAYER wins.
+if "NUMBA_THREADING_LAYER" not in os.environ:
+    numba.config.THREADING_LAYER = "forksafe"
+
+
+def _threads_ok(parallel: bool) -> bool:
+    """Parallel kernels only from the main thread: the workqueue layer must not be entered
+    by two threads at once (other threads run the serial kernels)."""
+    return parallel and threading.current_thread() is threading.main_thread()
 _MAX_SWEEPS = 40
 
 
@@ -764,12 +779,22 @@ def chain_step_core(q, chain, xdot, epsilon, sigma_floor, zr, weights, unit):
 
 
 @njit(cache=True, parallel=True)
-def _jacobians_batch(Q, chain, Js, P):
-    N, m = Q.shape
+def _jacobians_parallel(Q, chain, Js, P):
+    N = Q.shape[0]
     C = np.cos(Q)
     S = np.sin(Q)
     for i in prange(N):
         rot = np.empty((3, 3))
+        _fk_core(Q[i], C[i], S[i], chain, Js[i], P[i], rot)
+
+
+@njit(cache=True)
+def _jacobians_serial(Q, chain, Js, P):
+    N = Q.shape[0]
+    C = np.cos(Q)
+    S = np.sin(Q)
+    rot = np.empty((3, 3))
+    for i in range(N):
         _fk_core(Q[i], C[i], S[i], chain, Js[i], P[i], rot)
 
 
@@ -914,6 +939,17 @@ def _all_sv_parallel(Q, chain, out):
         _singular_values_into(J, out[i])
 
 
+@njit(cache=True)
+def _all_sv_serial(Q, chain, out):
+    N, m = Q.shape
+    J = np.empty((6, m))
+    pos = np.empty(3)
+    rot = np.empty((3, 3))
+    for i in range(N):
+        _fk_into(Q[i], chain, J, pos, rot)
+        _singular_values_into(J, out[i])
+
+
 def min_singular_values_batch(Q: np.ndarray, chain: np.ndarray, parallel: bool = True) -> np.ndarray:
     """σ_min(J(q)) (the 6 × m Jacobian of eq. (1)) for each row of ``Q`` (N, m), float64 C-order.
 
@@ -922,31 +958,33 @@ def min_singular_values_batch(Q: np.ndarray, chain: np.ndarray, parallel: bool =
     :data:`ACCURATE_BELOW` · tr G (σ_min/σ_max ≲ 1e-2, where G's rounding ε‖J‖² would give
     σ errors up to ~ε σ_max²/(2σ)) or no convergence — are recomputed by
     :func:`singular_values` of J itself, so σ_min has absolute error O(ε σ_max) everywhere.
-    ``parallel``: numba threads (``numba.set_num_threads``); else one thread.
+    ``parallel``: numba threads (``numba.set_num_threads``) when called from the main
+    thread; else (or from another thread) the calling thread only.
     """
     out = np.empty(Q.shape[0])
-    if parallel:
+    if _threads_ok(parallel):
         _min_sv_parallel(Q, chain, out)
     else:
         _min_sv_serial(Q, chain, out)
     return out
 
 
-def singular_values_batch(Q: np.ndarray, chain: np.ndarray) -> np.ndarray:
+def singular_values_batch(Q: np.ndarray, chain: np.ndarray, parallel: bool = True) -> np.ndarray:
     """All min(6, m) singular values, descending, (N, min(6, m)), by :func:`singular_values`
-    of each compiled Jacobian (parallel over rows)."""
+    of each compiled Jacobian (threads as for :func:`min_singular_values_batch`)."""
     m = Q.shape[1]
     out = np.empty((Q.shape[0], min(6, m)))
-    _all_sv_parallel(Q, chain, out)
+    (_all_sv_parallel if _threads_ok(parallel) else _all_sv_serial)(Q, chain, out)
     return out
 
 
-def jacobians_batch(Q: np.ndarray, chain: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(J (N, 6, m), positions (N, 3))`` for the rows of ``Q`` (N, m) (parallel over rows)."""
+def jacobians_batch(Q: np.ndarray, chain: np.ndarray, parallel: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """``(J (N, 6, m), positions (N, 3))`` for the rows of ``Q`` (N, m) (threads as for
+    :func:`min_singular_values_batch`)."""
     N, m = Q.shape
     Js = np.empty((N, 6, m))
     P = np.empty((N, 3))
-    _jacobians_batch(Q, chain, Js, P)
+    (_jacobians_parallel if _threads_ok(parallel) else _jacobians_serial)(Q, chain, Js, P)
     return Js, P
 
 
@@ -1121,10 +1159,10 @@ def warmup() -> float:
     ck.step_core(q, x, 1e-3, none, w, True)
     ck.step_into(q, x, 1e-3, none, w, True, np.empty(step_layout(8)["size"][0]))
     Q = np.zeros((4, 8))
-    ck.jacobians(Q)
-    ck.min_singular_values(Q, True)
-    ck.min_singular_values(Q, False)
-    ck.singular_values(Q)
+    for par in (True, False):
+        jacobians_batch(Q, ck.chain, par)
+        min_singular_values_batch(Q, ck.chain, par)
+        singular_values_batch(Q, ck.chain, par)
     gram_lambda_min_batch(np.eye(6)[None])
     return time.perf_counter() - t0
 
