@@ -800,59 +800,95 @@ def _jacobians_serial(Q, chain, Js, P):
 
 # ------------------------------------------------------------------ batched σ
 @njit(cache=True)
-def _gram_lambda_min(G, L, M, max_steps, rtol):
-    """λ_min of an SPD k×k matrix G by Laguerre's method on det(G − xI), from x = 0.
+def _gram_lambda_min(G, A, v, max_steps, rtol):
+    """λ_min of a symmetric positive semi-definite k×k matrix G (lower triangle read) by
+    Laguerre's method on its characteristic polynomial, from x = 0.
 
-    With A = G − xI = LLᵀ and M = L⁻¹: g₁ = tr A⁻¹ = ‖M‖_F² = Σ 1/(λ_i − x),
-    h = ‖A⁻¹‖_F² = Σ 1/(λ_i − x)², step = k / (g₁ + √((k−1)(k h − g₁²))): monotone from
-    below, cubic for a simple λ_min. Returns ``(x, converged)``; a Cholesky failure means
-    x reached λ_min to rounding (converged). ``L``, ``M``: (k, k) workspaces.
+    G/tr G is reduced to a tridiagonal T (diagonal d, off-diagonal e) by Householder
+    similarity transforms (backward stable: T's eigenvalues are G's to O(ε‖G‖)). Then
+    ``p(x) = det(T − xI) = ∏(λ_i − x)`` and its derivatives follow the three-term recurrence
+    ``p_i = (d_i − x) p_{i−1} − e_{i−1}² p_{i−2}``; with ``g₁ = −p′/p = Σ 1/(λ_i − x)`` and
+    ``h = g₁² − p″/p = Σ 1/(λ_i − x)²``, Laguerre's step ``x ← x + k/(g₁ + √((k−1)(k h − g₁²)))``
+    increases x monotonically to λ_min without passing it (all roots real), cubically for a
+    simple λ_min and exactly in one step for a k-fold one. Returns ``(λ_min, converged)``;
+    p(x) ≤ 0 (x reached λ_min to rounding) counts as converged. ``A`` (k, k), ``v`` (k,):
+    workspaces.
     """
     k = G.shape[0]
+    tr = 0.0
+    for i in range(k):
+        tr += G[i, i]
+    if not tr > 0.0:
+        return 0.0, True
+    inv_tr = 1.0 / tr
+    for i in range(k):
+        for j in range(i + 1):
+            A[i, j] = G[i, j] * inv_tr
+            A[j, i] = A[i, j]
+    # Householder tridiagonalisation, column j: zero A[j+2:, j]
+    for j in range(k - 2):
+        xn2 = 0.0
+        for r in range(j + 2, k):
+            xn2 += A[r, j] * A[r, j]
+        if xn2 == 0.0:
+            continue
+        x0 = A[j + 1, j]
+        alpha = -math.copysign(math.sqrt(x0 * x0 + xn2), x0)
+        v[j + 1] = x0 - alpha
+        for r in range(j + 2, k):
+            v[r] = A[r, j]
+        vv = v[j + 1] * v[j + 1] + xn2
+        tau = 2.0 / vv
+        # w = τ A v − (τ/2)(vᵀ τ A v) v on the trailing block; A ← A − v wᵀ − w vᵀ
+        # (the new off-diagonal entry is alpha; w is kept in row j of A, no longer needed)
+        pv = 0.0
+        for r in range(j + 1, k):
+            acc = 0.0
+            for c in range(j + 1, k):
+                acc += A[r, c] * v[c]
+            A[j, r] = tau * acc
+            pv += v[r] * A[j, r]
+        kk = 0.5 * tau * pv
+        for r in range(j + 1, k):
+            A[j, r] -= kk * v[r]
+        for r in range(j + 1, k):
+            for c in range(j + 1, r + 1):
+                A[r, c] -= v[r] * A[j, c] + A[j, r] * v[c]
+                A[c, r] = A[r, c]
+        A[j + 1, j] = alpha
+    # d_i = A[i, i], e_i = A[i + 1, i]
     x = 0.0
     for _ in range(max_steps):
-        for j in range(k):
-            d = G[j, j] - x
-            for l in range(j):
-                d -= L[j, l] * L[j, l]
-            if not d > 0.0:
-                return x, True
-            d = math.sqrt(d)
-            inv = 1.0 / d
-            L[j, j] = d
-            M[j, j] = inv
-            for i in range(j + 1, k):
-                v = G[i, j]
-                for l in range(j):
-                    v -= L[i, l] * L[j, l]
-                L[i, j] = v * inv
-        for i in range(k):
-            for j in range(i):
-                v = L[i, j] * M[j, j]
-                for l in range(j + 1, i):
-                    v += L[i, l] * M[l, j]
-                M[i, j] = -v * M[i, i]
-        g1 = 0.0
-        h = 0.0
-        for i in range(k):
-            for j in range(i, k):
-                v = 0.0
-                for l in range(j, k):
-                    v += M[l, i] * M[l, j]
-                if i == j:
-                    g1 += v
-                    h += v * v
-                else:
-                    h += 2.0 * v * v
+        p0 = 1.0
+        d0 = 0.0
+        s0 = 0.0
+        p1 = A[0, 0] - x
+        d1 = -1.0
+        s1 = 0.0
+        for i in range(1, k):
+            e2 = A[i, i - 1] * A[i, i - 1]
+            dx = A[i, i] - x
+            p2 = dx * p1 - e2 * p0
+            d2 = dx * d1 - p1 - e2 * d0
+            s2 = dx * s1 - 2.0 * d1 - e2 * s0
+            p0 = p1; d0 = d1; s0 = s1
+            p1 = p2; d1 = d2; s1 = s2
+        if not p1 > 0.0:
+            return x * tr, True
+        g1 = -d1 / p1
+        h = g1 * g1 - s1 / p1
         disc = (k - 1) * (k * h - g1 * g1)
         if disc < 0.0:
             disc = 0.0
-        step = k / (g1 + math.sqrt(disc))
-        x0 = x
+        den = g1 + math.sqrt(disc)
+        if not den > 0.0:
+            return x * tr, True
+        step = k / den
+        x0_ = x
         x += step
-        if step <= rtol * abs(x0) or step <= 1e-300:
-            return x, True
-    return x, False
+        if step <= rtol * x0_ or step <= 1e-300:
+            return x * tr, True
+    return x * tr, False
 
 
 @njit(cache=True)
@@ -895,7 +931,7 @@ def _min_sv_range(Q, C, S, chain, out, lo, hi):
     J = np.empty((6, m))
     G = np.empty((p, p))
     L = np.empty((p, p))
-    M = np.zeros((p, p))
+    M = np.zeros(p)
     pos = np.empty(3)
     rot = np.empty((3, 3))
     sv = np.empty(p)
@@ -954,7 +990,7 @@ def min_singular_values_batch(Q: np.ndarray, chain: np.ndarray, parallel: bool =
     """σ_min(J(q)) (the 6 × m Jacobian of eq. (1)) for each row of ``Q`` (N, m), float64 C-order.
 
     Per configuration: compiled Jacobian; Gram matrix G = J Jᵀ (Jᵀ J when m < 6); λ_min(G)
-    by Laguerre's method; σ_min = √λ_min. Rows where that cannot be accurate — λ_min <
+    by Laguerre's method (:func:`_gram_lambda_min`); σ_min = √λ_min. Rows where that cannot be accurate — λ_min <
     :data:`ACCURATE_BELOW` · tr G (σ_min/σ_max ≲ 1e-2, where G's rounding ε‖J‖² would give
     σ errors up to ~ε σ_max²/(2σ)) or no convergence — are recomputed by
     :func:`singular_values` of J itself, so σ_min has absolute error O(ε σ_max) everywhere.
@@ -1171,14 +1207,15 @@ def warmup() -> float:
 def _gram_lambda_min_all(G, x, ok, max_steps, rtol):
     N, k, _ = G.shape
     L = np.empty((k, k))
-    M = np.zeros((k, k))
+    M = np.zeros(k)
     for i in range(N):
         x[i], ok[i] = _gram_lambda_min(G[i], L, M, max_steps, rtol)
 
 
 def gram_lambda_min_batch(G: np.ndarray, max_steps: int = 12, rtol: float = 1e-14) -> tuple[np.ndarray, np.ndarray]:
-    """λ_min of each symmetric positive semi-definite ``G[i]`` (N, k, k) by Laguerre's method
-    (:func:`_gram_lambda_min`; only the lower triangle is read): ``(x (N,), converged (N,))``."""
+    """λ_min of each symmetric positive semi-definite ``G[i]`` (N, k, k) by Laguerre's method on
+    the characteristic polynomial of its tridiagonal form (:func:`_gram_lambda_min`; only the
+    lower triangle is read): ``(x (N,), converged (N,))``."""
     N = G.shape[0]
     x = np.empty(N)
     ok = np.empty(N, np.bool_)

@@ -29,7 +29,8 @@ Singular values.
 
 * :func:`min_singular_values`: per configuration the Gram matrix G = J Jᵀ (6 × 6)
   and λ_min(G) by Laguerre's iteration on det(G − xI) (:func:`gram_lambda_min`:
-  Cholesky of G − xI and ‖(G − xI)⁻¹‖ traces, monotone from x = 0, cubic),
+  Householder tridiagonalisation, then the characteristic polynomial and its
+  derivatives by the three-term recurrence; monotone from x = 0, cubic),
   σ_min = √λ_min. G's rounding (ε·σ_max² in λ) makes σ = √λ accurate to
   ~ε σ_max²/(2σ) only, i.e. ~1e-8 near a singularity, so every row with
   λ_min < 1e-4·tr G (σ_min/σ_max ≲ 1e-2) or an unconverged iteration is recomputed
@@ -236,14 +237,14 @@ def gram_lambda_min(G: np.ndarray, max_steps: int = 12, rtol: float = 1e-14) -> 
     Returns:
         (λ_min estimate (N,), converged mask (N,)).
 
-    With p(x) = det(G − xI) = ∏(λ_i − x), g₁ = −p′/p = Σ 1/(λ_i − x) = tr(A⁻¹) and
-    h = g₁² − p″/p = Σ 1/(λ_i − x)² = ‖A⁻¹‖²_F for A = G − xI = LLᵀ, A⁻¹ = L⁻ᵀL⁻¹.
-    Laguerre's step x ← x + k/(g₁ + √((k−1)(k h − g₁²))) for a polynomial with
-    real roots, started at x₀ = 0 ≤ λ_1, increases monotonically to λ_1 without
-    passing it (so A stays positive definite and L exists), cubically for a simple
-    λ_1 and exactly in one step for a k-fold one; rows that do not converge within
-    ``max_steps`` come back unconverged (a Cholesky failure from rounding counts as
-    converged: x is then λ_1 to rounding). The compiled iteration of
+    G/tr G is reduced to tridiagonal form by Householder similarity transforms; with
+    p(x) = det(T − xI) = ∏(λ_i − x) and its derivatives from the three-term recurrence,
+    g₁ = −p′/p = Σ 1/(λ_i − x) and h = g₁² − p″/p = Σ 1/(λ_i − x)². Laguerre's step
+    x ← x + k/(g₁ + √((k−1)(k h − g₁²))) for a polynomial with real roots, started at
+    x₀ = 0 ≤ λ_1, increases monotonically to λ_1 without passing it, cubically for a
+    simple λ_1 and exactly in one step for a k-fold one; rows that do not converge within
+    ``max_steps`` come back unconverged (p(x) ≤ 0 from rounding counts as converged: x is
+    then λ_1 to rounding). The compiled iteration of
     :func:`pnskit.kernel.gram_lambda_min_batch`, the one :func:`min_singular_values` uses.
     """
     return _kernel.gram_lambda_min_batch(np.ascontiguousarray(np.moveaxis(G, 2, 0)), max_steps, rtol)
