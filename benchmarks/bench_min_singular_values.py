@@ -55,6 +55,17 @@ def batched_2threads(Q: np.ndarray) -> float:
     return batched(Q, 2)
 
 
+def batched_cpu(Q: np.ndarray) -> float:
+    """CPU seconds of this process for the single-threaded call (what an idle core would take:
+    on a shared machine the wall clock also counts the time other processes hold the core)."""
+    from pnskit.singularity import min_singular_values
+
+    arm = _arm()
+    t = time.process_time()
+    min_singular_values(arm, Q, parallel=False)
+    return time.process_time() - t
+
+
 def pin_loop(Q: np.ndarray) -> float:
     import pinocchio as pin
 
@@ -113,6 +124,7 @@ def main() -> None:
     best = lambda f, X: min(f(X) for _ in range(args.repeat))  # noqa: E731
     rows = {
         "batched_1thread": args.n / best(batched, Q),
+        "batched_1thread_cpu_time": args.n / best(batched_cpu, Q),
         "batched_2threads": args.n / best(batched_2threads, Q),
         "batched_2proc_1thread_each": args.n / min(two_processes("batched", args.n) for _ in range(args.repeat)),
         "pinocchio_loop_1proc": args.n_loop / best(pin_loop, Ql),
