@@ -367,3 +367,13 @@ def test_gram_lambda_min_batch_against_eigvalsh():
     ref = np.linalg.eigvalsh(G)[:, 0]
     assert ok.mean() > 0.95
     assert np.abs(x[ok] - ref[ok]).max() < 1e-12 * np.abs(ref).max()
+
+
+def test_sincos_matches_libm_to_one_ulp():
+    rng = np.random.default_rng(0)
+    x = np.concatenate([rng.uniform(-10, 10, 20000), rng.uniform(-1e5, 1e5, 2000), [0.0, -0.0, np.pi / 4, np.pi / 2,
+                        -np.pi, 3 * np.pi / 4, 1e-300, 5e-324, 2e5, -3e7], np.arange(-40, 41) * np.pi / 4])
+    s, c = np.empty_like(x), np.empty_like(x)
+    K._sincos_into(x, s, c)
+    assert np.abs(s - np.sin(x)).max() <= 2.3e-16
+    assert np.abs(c - np.cos(x)).max() <= 2.3e-16

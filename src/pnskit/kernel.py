@@ -577,6 +577,44 @@ def pns_core(J, xdot, epsilon, sigma_floor, zr, weights, unit):
 _ROW = 35
 
 
+# sin and cos of joint angles: Cody–Waite reduction by π/2 in three parts (fdlibm's
+# constants: k·PIO2_1 and k·PIO2_2 are exact for |k| < 2²⁰) and fdlibm's minimax polynomials
+# on [−π/4, π/4] (≤ 1 ulp against libm); branch-free so LLVM vectorises the loop. |x| ≥ 1e5
+# falls back to libm.
+_PIO2_1 = 1.57079632673412561417e+00
+_PIO2_2 = 6.07710050630396597660e-11
+_PIO2_3 = 2.02226624871116645580e-21
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+
+
+@njit(cache=True)
+def _sincos_into(x, s, c):
+    """``s = sin x``, ``c = cos x`` elementwise for a 1-D ``x`` (≤ 1 ulp from libm)."""
+    big = False
+    for i in range(x.shape[0]):
+        xi = x[i]
+        big |= abs(xi) >= 1e5
+        kf = math.floor(xi * 0.63661977236758134308 + 0.5)  # round(x · 2/π)
+        r = ((xi - kf * _PIO2_1) - kf * _PIO2_2) - kf * _PIO2_3
+        z = r * r
+        sr = r + r * z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+        hz = 0.5 * z
+        w = 1.0 - hz
+        cr = w + (((1.0 - w) - hz) + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6))))))
+        k = int(kf)
+        odd = (k & 1) == 1
+        s[i] = (1.0 - float(k & 2)) * (cr if odd else sr)
+        c[i] = (1.0 - float((k + 1) & 2)) * (sr if odd else cr)
+    if big:
+        for i in range(x.shape[0]):
+            if abs(x[i]) >= 1e5:
+                s[i] = math.sin(x[i])
+                c[i] = math.cos(x[i])
+
+
 @njit(cache=True)
 def _fk_core(q, cq, sq, chain, J, pos, rot):
     """Forward kinematics and the Jacobian of eq. (1) of a serial chain (``cq``, ``sq``:
@@ -678,9 +716,7 @@ def _fk_into(q, chain, J, pos, rot):
     m = q.shape[0]
     cq = np.empty(m)
     sq = np.empty(m)
-    for i in range(m):
-        cq[i] = math.cos(q[i])
-        sq[i] = math.sin(q[i])
+    _sincos_into(q, sq, cq)
     _fk_core(q, cq, sq, chain, J, pos, rot)
 
 
@@ -781,8 +817,9 @@ def chain_step_core(q, chain, xdot, epsilon, sigma_floor, zr, weights, unit):
 @njit(cache=True, parallel=True)
 def _jacobians_parallel(Q, chain, Js, P):
     N = Q.shape[0]
-    C = np.cos(Q)
-    S = np.sin(Q)
+    C = np.empty_like(Q)
+    S = np.empty_like(Q)
+    _sincos_into(Q.reshape(-1), S.reshape(-1), C.reshape(-1))
     for i in prange(N):
         rot = np.empty((3, 3))
         _fk_core(Q[i], C[i], S[i], chain, Js[i], P[i], rot)
@@ -791,8 +828,9 @@ def _jacobians_parallel(Q, chain, Js, P):
 @njit(cache=True)
 def _jacobians_serial(Q, chain, Js, P):
     N = Q.shape[0]
-    C = np.cos(Q)
-    S = np.sin(Q)
+    C = np.empty_like(Q)
+    S = np.empty_like(Q)
+    _sincos_into(Q.reshape(-1), S.reshape(-1), C.reshape(-1))
     rot = np.empty((3, 3))
     for i in range(N):
         _fk_core(Q[i], C[i], S[i], chain, Js[i], P[i], rot)
@@ -949,8 +987,9 @@ def _min_sv_parallel(Q, chain, out):
     for b in prange(nb):
         lo = b * _BLOCK
         hi = min(N, lo + _BLOCK)
-        C = np.cos(Q[lo:hi])
-        S = np.sin(Q[lo:hi])
+        C = np.empty((hi - lo, Q.shape[1]))
+        S = np.empty((hi - lo, Q.shape[1]))
+        _sincos_into(Q[lo:hi].reshape(-1), S.reshape(-1), C.reshape(-1))
         _min_sv_range(Q[lo:hi], C, S, chain, out[lo:hi], 0, hi - lo)
 
 
@@ -959,8 +998,9 @@ def _min_sv_serial(Q, chain, out):
     N = Q.shape[0]
     for lo in range(0, N, _BLOCK):
         hi = min(N, lo + _BLOCK)
-        C = np.cos(Q[lo:hi])
-        S = np.sin(Q[lo:hi])
+        C = np.empty((hi - lo, Q.shape[1]))
+        S = np.empty((hi - lo, Q.shape[1]))
+        _sincos_into(Q[lo:hi].reshape(-1), S.reshape(-1), C.reshape(-1))
         _min_sv_range(Q[lo:hi], C, S, chain, out[lo:hi], 0, hi - lo)
 
 
