@@ -1,6 +1,8 @@
 """Per-call cost of the compiled kernel (pnskit.kernel) against LAPACK and Pinocchio.
 
-Median µs per call from Python (many repetitions in batches, the median over batches) of
+Median µs per call from Python (batches of calls; the median over batches of the wall
+clock and, separately, of this process's CPU time — on a shared machine the wall clock also
+counts the time other processes hold the core, the CPU time does not) of
 * the SVD of a 6×8 Jacobian of the RTR⁶ arm: kernel ``small_svd`` and ``singular_values``
   vs LAPACK ``dgesvd`` through scipy (as the solver calls it) and ``numpy.linalg.svd``;
 * ``pns_core`` (SVD + eqs. 12–13 + particular solution + null-space optimum);
@@ -21,12 +23,13 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import median_time, write_results  # noqa: E402
+from _common import write_results  # noqa: E402
 
 _CHILD = "import time; t=time.perf_counter(); import pnskit.kernel as K; w=K.warmup(); print(time.perf_counter()-t, w)"
 
@@ -99,15 +102,16 @@ def main() -> None:
     floor_jac(q, chain, 10)
     floor_step(q, chain, x, none, w, buf, 10)
 
-    def inner(fn):
-        import time
-
-        ts = []
-        for _ in range(7):
-            t0 = time.perf_counter()
-            fn()
-            ts.append((time.perf_counter() - t0) / n_in)
-        return float(np.median(ts))
+    def timed(fn, calls: int, rounds: int = 15) -> tuple[float, float]:
+        """(wall, CPU) seconds per call: medians over ``rounds`` batches of ``calls`` calls."""
+        walls, cpus = [], []
+        for _ in range(rounds):
+            t0, c0 = time.perf_counter(), time.process_time()
+            for _ in range(calls):
+                fn()
+            walls.append((time.perf_counter() - t0) / calls)
+            cpus.append((time.process_time() - c0) / calls)
+        return float(np.median(walls)), float(np.median(cpus))
 
     cases = [
         ("small_svd 6×8 (U, s, V)", "kernel", lambda: K.small_svd(J)),
@@ -115,39 +119,42 @@ def main() -> None:
         ("dgesvd 6×8 full (scipy.linalg.lapack)", "LAPACK", lambda: lapack.dgesvd(JT, compute_uv=1, full_matrices=1, lwork=lwork)),
         ("numpy.linalg.svd 6×8 full", "LAPACK", lambda: np.linalg.svd(J)),
         ("pns_core (tuple of 12)", "kernel", lambda: K.pns_core(J, x, 1e-3, floor, none, w, True)),
-        ("Jacobian (compiled)", "kernel", lambda: ck.jacobian(q)),
+        ("Jacobian, ChainKernel.jacobian", "kernel", lambda: ck.jacobian(q)),
         ("Jacobian, chain_jacobian direct", "kernel", lambda: K.chain_jacobian(q, chain)),
         ("computeFrameJacobian LWA", "Pinocchio", lambda: pin.computeFrameJacobian(model, data, q, fid, lwa)),
         ("step_core (Jacobian + pns_core, tuple of 13)", "kernel", lambda: ck.step_core(q, x, 1e-3, none, w, True)),
         ("step_into (Jacobian + pns_core, one buffer)", "kernel",
          lambda: K.chain_step_into(q, chain, x, 1e-3, floor, none, w, True, buf)),
+        ("SVD 6×8, looped inside compiled code", "kernel (no Python call)", lambda: floor_svd(J, n_in)),
+        ("Jacobian, looped inside compiled code", "kernel (no Python call)", lambda: floor_jac(q, chain, n_in)),
+        ("step_into, looped inside compiled code", "kernel (no Python call)",
+         lambda: floor_step(q, chain, x, none, w, buf, n_in)),
     ]
     rows = []
     for name, impl, fn in cases:
-        t = min(median_time(fn, repeat=args.repeat, warmup=500, batch=50) for _ in range(args.rounds))
-        rows.append({"case": name, "impl": impl, "median_us": round(t * 1e6, 2)})
-        print(f"{name:50s} {t * 1e6:8.2f} µs", flush=True)
-    for name, fn in [("SVD 6×8, inside compiled code", lambda: floor_svd(J, n_in)),
-                     ("Jacobian, inside compiled code", lambda: floor_jac(q, chain, n_in)),
-                     ("step_into, inside compiled code", lambda: floor_step(q, chain, x, none, w, buf, n_in))]:
-        t = min(inner(fn) for _ in range(args.rounds))
-        rows.append({"case": name, "impl": "kernel (no Python call)", "median_us": round(t * 1e6, 2)})
-        print(f"{name:50s} {t * 1e6:8.2f} µs", flush=True)
+        inner = "compiled code" in name
+        calls = 1 if inner else max(args.repeat // 15, 100)
+        best = min((timed(fn, calls) for _ in range(args.rounds)), key=lambda t: t[1])
+        wall, cpu = (best[0] / n_in, best[1] / n_in) if inner else best
+        rows.append({"case": name, "impl": impl, "wall_us": round(wall * 1e6, 2), "cpu_us": round(cpu * 1e6, 2)})
+        print(f"{name:50s} wall {wall * 1e6:8.2f} µs   CPU {cpu * 1e6:8.2f} µs", flush=True)
 
     with tempfile.TemporaryDirectory() as d:
         cold_total, cold = _fresh_process(d)
         warm = [_fresh_process(d) for _ in range(3)]
     warm_total = min(a for a, _ in warm)
     warm_only = min(b for _, b in warm)
-    rows.append({"case": "warmup() cold (empty cache, fresh process)", "impl": "numba", "median_us": round(cold * 1e6)})
-    rows.append({"case": "warmup() warm (cache loaded, fresh process)", "impl": "numba", "median_us": round(warm_only * 1e6)})
-    rows.append({"case": "import pnskit.kernel + warmup(), warm", "impl": "numba", "median_us": round(warm_total * 1e6)})
+    rows.append({"case": "warmup() cold: compile all (empty cache, fresh process) [s]", "impl": "numba",
+                 "wall_us": round(cold, 2)})
+    rows.append({"case": "warmup() warm: load the cache (fresh process) [s]", "impl": "numba", "wall_us": round(warm_only, 3)})
+    rows.append({"case": "import pnskit.kernel + warmup(), warm [s]", "impl": "numba", "wall_us": round(warm_total, 3)})
     print(f"warmup cold {cold:.2f} s (with import {cold_total:.2f} s); warm {warm_only:.3f} s (with import {warm_total:.3f} s)")
     md = write_results(
         "bench_kernel", rows, "Compiled kernel: median µs per call (RTR⁶ arm, 6×8 Jacobian)",
-        ["case", "impl", "median_us"],
+        ["case", "impl", "wall_us", "cpu_us"],
         extra={"repeat": args.repeat, "rounds": args.rounds, "load_average": os.getloadavg(),
-               "note": "smallest of --rounds medians; the machine is shared, so numbers are noisy"},
+               "note": "per case the round with the smallest CPU median; the machine is shared, so wall "
+                       "numbers are noisy; the warmup rows are in seconds"},
     )
     print(md)
 
