@@ -78,7 +78,7 @@ def main() -> None:
         s = np.empty(6)
         V = np.empty((8, 8))
         for _ in range(n):
-            K._svd_into(J, U, s, V)
+            K.svd_into(J, True, U, s, V)
         return s[0]
 
     @njit

@@ -43,11 +43,13 @@ __all__ = [
     "SIGMA_FLOOR",
     "ACCURATE_BELOW",
     "small_svd",
+    "svd_into",
     "singular_values",
     "critical_sigma",
     "modify_singular_values",
     "handle_singular_values",
     "pns_core",
+    "pns_into",
     "ChainKernel",
     "chain_jacobian",
     "chain_kinematics",
@@ -303,22 +305,25 @@ def _svd_wide(A, want_vectors, U, s, V):
 
 
 @njit(cache=True)
-def _svd_into(J, U, s, V):
-    """Full SVD of J (n × m, any orientation) into preallocated U (n, n), s (min(n, m),), V (m, m)."""
+def svd_into(J, want_vectors, U, s, V):
+    """Compiled entry of :func:`small_svd` / :func:`singular_values`: writes ``s`` (and, with
+    ``want_vectors``, ``U`` (n, n) and ``V`` (m, m)) for J (n × m, any orientation)."""
     n, m = J.shape
     if n <= m:
-        _svd_wide(J, True, U, s, V)
+        _svd_wide(J, want_vectors, U, s, V)
     else:
         # Jᵀ = U' Σ V'ᵀ (m ≤ n)  ⇒  J = V' Σ U'ᵀ
-        _svd_wide(np.ascontiguousarray(J.T), True, V, s, U)
+        _svd_wide(np.ascontiguousarray(J.T), want_vectors, V, s, U)
 
 
-@njit(cache=True)
-def small_svd(J):
+_NO_VECTORS = np.empty((0, 0))
+
+
+def small_svd(J: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Full SVD ``J = U diag(s) Vᵀ`` of a small matrix (both dimensions ≤ ~12).
 
     Args:
-        J: (n, m) float64, finite (not checked).
+        J: (n, m) float64, C-contiguous, finite (not checked).
 
     Returns:
         ``(U, s, V)``: ``U`` (n, n) orthonormal; ``s`` (min(n, m),) descending, ≥ 0;
@@ -330,33 +335,32 @@ def small_svd(J):
 
     Accuracy: backward stable, σ to O(ε σ_max) absolute; singular subspaces to
     O(ε σ_max / gap). Method: Householder QR with column pivoting of Jᵀ (or J), then
-    one-sided Jacobi on Rᵀ (module doc).
+    one-sided Jacobi on Rᵀ (:func:`_svd_wide`). From compiled code call :func:`svd_into`.
     """
     n, m = J.shape
     U = np.empty((n, n))
     s = np.empty(min(n, m))
     V = np.empty((m, m))
-    _svd_into(J, U, s, V)
+    svd_into(J, True, U, s, V)
     return U, s, V
 
 
 @njit(cache=True)
 def _singular_values_into(J, s):
     n, m = J.shape
-    dummy_n = np.empty((0, 0))
+    none = np.empty((0, 0))
     if n <= m:
-        _svd_wide(J, False, dummy_n, s, dummy_n)
+        _svd_wide(J, False, none, s, none)
     else:
-        _svd_wide(np.ascontiguousarray(J.T), False, dummy_n, s, dummy_n)
+        _svd_wide(np.ascontiguousarray(J.T), False, none, s, none)
 
 
-@njit(cache=True)
-def singular_values(J):
+def singular_values(J: np.ndarray) -> np.ndarray:
     """Singular values of a small matrix, descending, (min(n, m),) (no vectors; same method
     and accuracy as :func:`small_svd`)."""
     n, m = J.shape
     s = np.empty(min(n, m))
-    _singular_values_into(J, s)
+    svd_into(J, False, _NO_VECTORS, s, _NO_VECTORS)
     return s
 
 
@@ -453,12 +457,13 @@ def _cholesky_solve(H, rhs, x):
 
 
 @njit(cache=True)
-def _pns_into(J, xdot, epsilon, sigma_floor, zr, weights, unit, U, s, V, smod, mask, ux, qp, t, qu, H, g):
-    """:func:`pns_core` into preallocated arrays; returns σ_crit."""
+def pns_into(J, xdot, epsilon, sigma_floor, zr, weights, unit, U, s, V, smod, mask, ux, qp, t, qu, H, g):
+    """:func:`pns_core` into preallocated arrays (shapes as its returns; ``mask`` bool);
+    returns σ_crit. Callable from compiled code."""
     n, m = J.shape
     p = min(n, m)
     k = m - p
-    _svd_into(J, U, s, V)
+    svd_into(J, True, U, s, V)
     sc = _handle_into(s, epsilon, sigma_floor, smod, mask)
     for a in range(p):
         acc = 0.0
@@ -514,7 +519,6 @@ def _pns_into(J, xdot, epsilon, sigma_floor, zr, weights, unit, U, s, V, smod, m
     return sc
 
 
-@njit(cache=True)
 def pns_core(J, xdot, epsilon, sigma_floor, zr, weights, unit):
     """One PNS step given the Jacobian (paper eqs. 5–6, 12–13; :mod:`pnskit.pns.solver`).
 
@@ -545,8 +549,8 @@ def pns_core(J, xdot, epsilon, sigma_floor, zr, weights, unit):
         ux (p,), qdot_p (m,), t (k,), qdot_unc (m,), H (k, k), g (k,). Units: q̇ in rad/s
         (m/s for prismatic joints), σ in those of J.
 
-    Each returned array costs ~0.3–0.6 µs of boxing when called from Python; a hot loop
-    should use :func:`chain_step_into` (one preallocated buffer) instead.
+    A Python function (it allocates the outputs and calls the compiled :func:`pns_into`);
+    a hot loop should use :func:`chain_step_into` (one compiled call, one buffer) instead.
     """
     n, m = J.shape
     p = min(n, m)
@@ -562,7 +566,7 @@ def pns_core(J, xdot, epsilon, sigma_floor, zr, weights, unit):
     qu = np.empty(m)
     H = np.empty((k, k))
     g = np.empty(k)
-    sc = _pns_into(J, xdot, epsilon, sigma_floor, zr, weights, unit, U, s, V, smod, mask, ux, qp, t, qu, H, g)
+    sc = pns_into(J, xdot, epsilon, sigma_floor, zr, weights, unit, U, s, V, smod, mask, ux, qp, t, qu, H, g)
     return U, s, V, smod, mask, sc, ux, qp, t, qu, H, g
 
 
@@ -794,24 +798,19 @@ def chain_step_into(q, chain, xdot, epsilon, sigma_floor, zr, weights, unit, out
     g = out[o:o + k]; o += k
     _fk_into(q, chain, J, pos, rot)
     mask = np.empty(p, np.bool_)
-    sc = _pns_into(J, xdot, epsilon, sigma_floor, zr, weights, unit, U, s, V, smod, mask, ux, qp, t, qu, H, g)
+    sc = pns_into(J, xdot, epsilon, sigma_floor, zr, weights, unit, U, s, V, smod, mask, ux, qp, t, qu, H, g)
     for a in range(p):
         maskf[a] = 1.0 if mask[a] else 0.0
     out[sco] = sc
     return sc
 
 
-@njit(cache=True)
 def chain_step_core(q, chain, xdot, epsilon, sigma_floor, zr, weights, unit):
-    """Jacobian + :func:`pns_core` in one call: ``(J, U, s, V, smod, mask, sc, ux, qdot_p, t,
-    qdot_unc, H, g)`` (conventions of :func:`pns_core`)."""
-    m = q.shape[0]
-    J = np.empty((6, m))
-    pos = np.empty(3)
-    rot = np.empty((3, 3))
-    _fk_into(q, chain, J, pos, rot)
-    U, s, V, smod, mask, sc, ux, qp, t, qu, H, g = pns_core(J, xdot, epsilon, sigma_floor, zr, weights, unit)
-    return J, U, s, V, smod, mask, sc, ux, qp, t, qu, H, g
+    """Jacobian + :func:`pns_core`: ``(J, U, s, V, smod, mask, sc, ux, qdot_p, t, qdot_unc, H, g)``
+    (conventions of :func:`pns_core`). Two compiled calls and 13 boxed arrays: convenient; the
+    fast path is :func:`chain_step_into` (one compiled call, one buffer)."""
+    J = chain_jacobian(q, chain)
+    return (J,) + pns_core(J, xdot, epsilon, sigma_floor, zr, weights, unit)
 
 
 @njit(cache=True, parallel=True)
@@ -1004,17 +1003,6 @@ def _min_sv_serial(Q, chain, out):
         _min_sv_range(Q[lo:hi], C, S, chain, out[lo:hi], 0, hi - lo)
 
 
-@njit(cache=True, parallel=True)
-def _all_sv_parallel(Q, chain, out):
-    N, m = Q.shape
-    for i in prange(N):
-        J = np.empty((6, m))
-        pos = np.empty(3)
-        rot = np.empty((3, 3))
-        _fk_into(Q[i], chain, J, pos, rot)
-        _singular_values_into(J, out[i])
-
-
 @njit(cache=True)
 def _all_sv_serial(Q, chain, out):
     N, m = Q.shape
@@ -1047,10 +1035,11 @@ def min_singular_values_batch(Q: np.ndarray, chain: np.ndarray, parallel: bool =
 
 def singular_values_batch(Q: np.ndarray, chain: np.ndarray, parallel: bool = True) -> np.ndarray:
     """All min(6, m) singular values, descending, (N, min(6, m)), by :func:`singular_values`
-    of each compiled Jacobian (threads as for :func:`min_singular_values_batch`)."""
+    of each compiled Jacobian. One thread (``parallel`` is accepted and ignored: a threaded
+    twin would double this kernel's compile time for a path the mapper calls rarely)."""
     m = Q.shape[1]
     out = np.empty((Q.shape[0], min(6, m)))
-    (_all_sv_parallel if _threads_ok(parallel) else _all_sv_serial)(Q, chain, out)
+    _all_sv_serial(Q, chain, out)
     return out
 
 
