@@ -176,14 +176,16 @@ def _kkt(J, xdot, w, zr):
 @pytest.mark.parametrize("with_zr", [True, False])
 def test_pns_core_is_the_kkt_solution_on_regular_jacobians(arm, unit, with_zr):
     rng = np.random.default_rng(7 + 2 * unit + with_zr)
+    checked = 0
     for q in arm.random_configuration(rng, 60):
         J = arm.jacobian(q)
         xdot = rng.normal(size=6)
         w = np.ones(8) if unit else rng.uniform(0.3, 3.0, 8)
         zr = rng.normal(size=8) if with_zr else NONE
-        U, s, V, smod, mask, sc, ux, qp, t, qu, H, g = K.pns_core(J, xdot, 1e-3, FLOOR, zr, w, unit)
+        U, _s, V, _smod, mask, _sc, ux, qp, t, qu, H, g = K.pns_core(J, xdot, 1e-3, FLOOR, zr, w, unit)
         if mask.any():
             continue  # near a singularity: not the plain KKT problem
+        checked += 1
         ref = _kkt(J, xdot, w, zr if with_zr else np.zeros(8))
         assert np.abs(qu - ref).max() < 1e-10 * (1 + np.abs(ref).max())
         np.testing.assert_allclose(J @ qu, xdot, atol=1e-11)
@@ -196,6 +198,7 @@ def test_pns_core_is_the_kkt_solution_on_regular_jacobians(arm, unit, with_zr):
         np.testing.assert_allclose(H @ t, -g, atol=1e-11)
         if not unit:
             np.testing.assert_allclose(H, N.T @ np.diag(w * w) @ N, atol=1e-13)
+    assert checked >= 40  # most random configurations are regular
 
 
 def test_pns_core_handled_step_at_exact_singularities(arm):
@@ -207,7 +210,7 @@ def test_pns_core_handled_step_at_exact_singularities(arm):
             J = arm.jacobian(q)
             xdot = rng.normal(size=6)
             zr = rng.normal(size=8)
-            U, s, V, smod, mask, sc, ux, qp, t, qu, H, g = K.pns_core(J, xdot, 1e-3, FLOOR, zr, np.ones(8), True)
+            _U, _s, V, smod, mask, sc, _ux, qp, t, _qu, _H, _g = K.pns_core(J, xdot, 1e-3, FLOOR, zr, np.ones(8), True)
             Ur, sr, _ = np.linalg.svd(J)
             sc_ref = 1e-3 * sr[0]
             assert abs(sc - sc_ref) < 1e-13 * sr[0]
@@ -231,7 +234,8 @@ def test_pns_core_weighted_with_singular_jacobian_minimises_over_the_affine_set(
     for _ in range(20):
         w = rng.uniform(0.2, 5.0, 8)
         zr = rng.normal(size=8)
-        U, s, V, smod, mask, sc, ux, qp, t, qu, H, g = K.pns_core(J, rng.normal(size=6), 1e-3, FLOOR, zr, w, False)
+        res = K.pns_core(J, rng.normal(size=6), 1e-3, FLOOR, zr, w, False)
+        V, qp, t = res[2], res[7], res[8]
         N = V[:, 6:]
         t_ref = np.linalg.lstsq(w[:, None] * N, zr - w * qp, rcond=None)[0]
         np.testing.assert_allclose(t, t_ref, atol=1e-10)
@@ -343,7 +347,7 @@ def test_step_core_and_step_into_equal_jacobian_plus_pns_core(arm):
                 view = buf[off:off + int(np.prod(shape))].reshape(shape)
                 np.testing.assert_array_equal(view, np.asarray(val, dtype=float).reshape(shape))
             assert sc == res[6]
-            J_, pos, rot = ck.kinematics(q)
+            _J, pos, _rot = ck.kinematics(q)
             np.testing.assert_array_equal(buf[layout["pos"][0]:][:3], pos)
 
 
