@@ -69,6 +69,7 @@ def main() -> None:
     none = np.empty(0)
     floor = K.SIGMA_FLOOR
     buf = np.empty(K.step_layout(8)["size"][0])
+    sb = K.StepBuffer(8)
     model, data = arm.model, arm.data
     lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -125,6 +126,8 @@ def main() -> None:
         ("step_core (Jacobian + pns_core, tuple of 13)", "kernel", lambda: ck.step_core(q, x, 1e-3, none, w, True)),
         ("step_into (Jacobian + pns_core, one buffer)", "kernel",
          lambda: K.chain_step_into(q, chain, x, 1e-3, floor, none, w, True, buf)),
+        ("ChainKernel.step into a StepBuffer (named views)", "kernel",
+         lambda: ck.step(q, x, 1e-3, none, w, True, sb)),
         ("SVD 6×8, looped inside compiled code", "kernel (no Python call)", lambda: floor_svd(J, n_in)),
         ("Jacobian, looped inside compiled code", "kernel (no Python call)", lambda: floor_jac(q, chain, n_in)),
         ("step_into, looped inside compiled code", "kernel (no Python call)",

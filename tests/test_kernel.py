@@ -381,3 +381,19 @@ def test_sincos_matches_libm_to_one_ulp():
     K._sincos_into(x, s, c)
     assert np.abs(s - np.sin(x)).max() <= 2.3e-16
     assert np.abs(c - np.cos(x)).max() <= 2.3e-16
+
+
+def test_step_buffer_views_hold_the_step(arm):
+    ck = K.ChainKernel.from_model(arm.model, arm.frame_id("E"))
+    sb = K.StepBuffer(8)
+    rng = np.random.default_rng(9)
+    for q in arm.random_configuration(rng, 5):
+        xdot, zr = rng.normal(size=6), rng.normal(size=8)
+        sc = ck.step(q, xdot, 1e-3, zr, np.ones(8), True, sb)
+        J, U, s, V, smod, mask, sc_ref, ux, qp, t, qu, H, g = ck.step_core(q, xdot, 1e-3, zr, np.ones(8), True)
+        assert sc == sc_ref == sb.sc[0]
+        for view, ref in ((sb.J, J), (sb.U, U), (sb.s, s), (sb.V, V), (sb.N, V[:, 6:]), (sb.smod, smod),
+                          (sb.mask, mask.astype(float)), (sb.ux, ux), (sb.qdot_p, qp), (sb.t, t),
+                          (sb.qdot_unc, qu), (sb.H, H), (sb.g, g)):
+            np.testing.assert_array_equal(view, ref)
+        assert np.shares_memory(sb.N, sb.buf)

@@ -56,6 +56,7 @@ __all__ = [
     "chain_step_core",
     "chain_step_into",
     "step_layout",
+    "StepBuffer",
     "jacobians_batch",
     "min_singular_values_batch",
     "gram_lambda_min_batch",
@@ -768,6 +769,28 @@ def step_layout(m: int, n: int = 6) -> dict[str, tuple[int, tuple[int, ...]]]:
     return out
 
 
+class StepBuffer:
+    """A reusable :func:`chain_step_into` buffer with named views, made once per solver.
+
+    Attributes (views into ``buf``, overwritten by every step — copy what must outlive it):
+    ``J`` (n, m), ``pos`` (3,), ``rot`` (3, 3), ``U`` (n, n), ``s`` (p,), ``V`` (m, m),
+    ``N`` (m, k) = ``V[:, p:]``, ``smod`` (p,), ``mask`` (p,) 0.0/1.0, ``sc`` (1,), ``ux`` (p,),
+    ``qdot_p`` (m,), ``t`` (k,), ``qdot_unc`` (m,), ``H`` (k, k), ``g`` (k,).
+    """
+
+    __slots__ = ("H", "J", "N", "U", "V", "buf", "g", "m", "mask", "n", "pos", "qdot_p", "qdot_unc", "rot", "s",
+                 "sc", "smod", "t", "ux")
+
+    def __init__(self, m: int, n: int = 6) -> None:
+        layout = step_layout(m, n)
+        self.m, self.n = int(m), int(n)
+        self.buf = np.zeros(layout["size"][0])
+        for name, (off, shape) in layout.items():
+            if name != "size":
+                setattr(self, name, self.buf[off:off + int(np.prod(shape))].reshape(shape))
+        self.N = self.V[:, min(n, m):]
+
+
 @njit(cache=True)
 def chain_step_into(q, chain, xdot, epsilon, sigma_floor, zr, weights, unit, out):
     """Jacobian, frame placement and :func:`pns_core` in one compiled call, into ``out``.
@@ -1166,6 +1189,11 @@ class ChainKernel:
     def step_into(self, q, xdot, epsilon, zr, weights, unit, out, sigma_floor=SIGMA_FLOOR) -> float:
         """:func:`chain_step_into` (buffer layout :func:`step_layout`); returns σ_crit."""
         return chain_step_into(q, self.chain, xdot, epsilon, sigma_floor, zr, weights, unit, out)
+
+    def step(self, q, xdot, epsilon, zr, weights, unit, sb: StepBuffer, sigma_floor=SIGMA_FLOOR) -> float:
+        """:func:`chain_step_into` into a :class:`StepBuffer` (read the results from its views);
+        returns σ_crit."""
+        return chain_step_into(q, self.chain, xdot, epsilon, sigma_floor, zr, weights, unit, sb.buf)
 
     def jacobians(self, Q: np.ndarray):
         """``(J (N, 6, m), positions (N, 3))`` for the rows of ``Q`` (N, m)."""
