@@ -397,3 +397,22 @@ def test_step_buffer_views_hold_the_step(arm):
                           (sb.qdot_unc, qu), (sb.H, H), (sb.g, g)):
             np.testing.assert_array_equal(view, ref)
         assert np.shares_memory(sb.N, sb.buf)
+
+
+@pytest.mark.parametrize("m", [5, 6, 7])
+def test_pns_core_other_joint_counts_is_the_handled_pseudo_inverse(m):
+    """m < 6 (tall J: p = m, no null space), m = 6 (square), m = 7: q̇_p = V_p Σ_mod⁻¹ U_pᵀ ẋ."""
+    rng = np.random.default_rng(m)
+    for _ in range(30):
+        J = rng.normal(size=(6, m))
+        xdot = rng.normal(size=6)
+        U, s, V, smod, mask, sc, ux, qp, t, qu, H, g = K.pns_core(J, xdot, 1e-3, FLOOR, NONE, np.ones(m), True)
+        p = min(6, m)
+        assert s.shape == (p,) and t.shape == (m - p,) and H.shape == (m - p, m - p)
+        Ur, sr, Vtr = np.linalg.svd(J)
+        smod_ref = np.where(sr < 2e-3 * sr[0], sr**2 / (4e-3 * sr[0]) + 1e-3 * sr[0], sr)
+        ref = Vtr[:p].T @ ((Ur[:, :p].T @ xdot) / smod_ref)
+        np.testing.assert_allclose(qp, ref, atol=1e-12 * (1 + np.abs(ref).max()))
+        np.testing.assert_allclose(qu, qp, atol=1e-15)
+        if not mask.any():
+            np.testing.assert_allclose(qp, np.linalg.pinv(J) @ xdot, atol=1e-11)
