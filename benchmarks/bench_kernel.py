@@ -117,7 +117,8 @@ def main() -> None:
     cases = [
         ("small_svd 6×8 (U, s, V)", "kernel", lambda: K.small_svd(J)),
         ("singular_values 6×8", "kernel", lambda: K.singular_values(J)),
-        ("dgesvd 6×8 full (scipy.linalg.lapack)", "LAPACK", lambda: lapack.dgesvd(JT, compute_uv=1, full_matrices=1, lwork=lwork)),
+        ("dgesvd 6×8 full (scipy.linalg.lapack)", "LAPACK",
+         lambda: lapack.dgesvd(JT, compute_uv=1, full_matrices=1, lwork=lwork)),
         ("numpy.linalg.svd 6×8 full", "LAPACK", lambda: np.linalg.svd(J)),
         ("pns_core (tuple of 12)", "kernel", lambda: K.pns_core(J, x, 1e-3, floor, none, w, True)),
         ("Jacobian, ChainKernel.jacobian", "kernel", lambda: ck.jacobian(q)),
@@ -149,9 +150,11 @@ def main() -> None:
     warm_only = min(b for _, b in warm)
     rows.append({"case": "warmup() cold: compile all (empty cache, fresh process) [s]", "impl": "numba",
                  "wall_us": round(cold, 2)})
-    rows.append({"case": "warmup() warm: load the cache (fresh process) [s]", "impl": "numba", "wall_us": round(warm_only, 3)})
+    rows.append({"case": "warmup() warm: load the cache (fresh process) [s]", "impl": "numba",
+                 "wall_us": round(warm_only, 3)})
     rows.append({"case": "import pnskit.kernel + warmup(), warm [s]", "impl": "numba", "wall_us": round(warm_total, 3)})
-    print(f"warmup cold {cold:.2f} s (with import {cold_total:.2f} s); warm {warm_only:.3f} s (with import {warm_total:.3f} s)")
+    print(f"warmup cold {cold:.2f} s (with import {cold_total:.2f} s); "
+          f"warm {warm_only:.3f} s (with import {warm_total:.3f} s)")
     md = write_results(
         "bench_kernel", rows, "Compiled kernel: median µs per call (RTR⁶ arm, 6×8 Jacobian)",
         ["case", "impl", "wall_us", "cpu_us"],

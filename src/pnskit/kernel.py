@@ -434,26 +434,26 @@ def _cholesky_solve(H, rhs, x):
     L = np.zeros((k, k))
     for j in range(k):
         d = H[j, j]
-        for l in range(j):
-            d -= L[j, l] * L[j, l]
+        for c_ in range(j):
+            d -= L[j, c_] * L[j, c_]
         if not d > 0.0:
             d = 1e-300
         d = math.sqrt(d)
         L[j, j] = d
         for i in range(j + 1, k):
             v = H[i, j]
-            for l in range(j):
-                v -= L[i, l] * L[j, l]
+            for c_ in range(j):
+                v -= L[i, c_] * L[j, c_]
             L[i, j] = v / d
     for i in range(k):
         v = rhs[i]
-        for l in range(i):
-            v -= L[i, l] * x[l]
+        for c_ in range(i):
+            v -= L[i, c_] * x[c_]
         x[i] = v / L[i, i]
     for i in range(k - 1, -1, -1):
         v = x[i]
-        for l in range(i + 1, k):
-            v -= L[l, i] * x[l]
+        for c_ in range(i + 1, k):
+            v -= L[c_, i] * x[c_]
         x[i] = v / L[i, i]
 
 
@@ -634,29 +634,45 @@ def _fk_core(q, cq, sq, chain, J, pos, rot):
     ``pos`` (3,) [m] and ``rot`` (3, 3).
     """
     nj = chain.shape[0] - 1
-    R00 = 1.0; R01 = 0.0; R02 = 0.0
-    R10 = 0.0; R11 = 1.0; R12 = 0.0
-    R20 = 0.0; R21 = 0.0; R22 = 1.0
-    px = 0.0; py = 0.0; pz = 0.0
+    R00 = 1.0
+    R01 = 0.0
+    R02 = 0.0
+    R10 = 0.0
+    R11 = 1.0
+    R12 = 0.0
+    R20 = 0.0
+    R21 = 0.0
+    R22 = 1.0
+    px = 0.0
+    py = 0.0
+    pz = 0.0
     for r in range(J.shape[0]):
         for c in range(J.shape[1]):
             J[r, c] = 0.0
     for k in range(nj):
         c_ = chain[k]
-        tx = c_[0]; ty = c_[1]; tz = c_[2]
+        tx = c_[0]
+        ty = c_[1]
+        tz = c_[2]
         ox = px + R00 * tx + R01 * ty + R02 * tz
         oy = py + R10 * tx + R11 * ty + R12 * tz
         oz = pz + R20 * tx + R21 * ty + R22 * tz
-        ax_ = c_[3]; ay_ = c_[4]; az_ = c_[5]
+        ax_ = c_[3]
+        ay_ = c_[4]
+        az_ = c_[5]
         ax = R00 * ax_ + R01 * ay_ + R02 * az_
         ay = R10 * ax_ + R11 * ay_ + R12 * az_
         az = R20 * ax_ + R21 * ay_ + R22 * az_
         col = int(c_[34])
         # provisional Jacobian column: the origin o is stored in the linear rows and replaced by
         # â × (p_E − o) once p_E is known
-        J[3, col] = ax; J[4, col] = ay; J[5, col] = az
+        J[3, col] = ax
+        J[4, col] = ay
+        J[5, col] = az
         if c_[33] == 0.0:
-            J[0, col] = ox; J[1, col] = oy; J[2, col] = oz
+            J[0, col] = ox
+            J[1, col] = oy
+            J[2, col] = oz
             cc = cq[col]
             ss = sq[col]
             M00 = c_[6] + cc * c_[15] + ss * c_[24]
@@ -668,13 +684,23 @@ def _fk_core(q, cq, sq, chain, J, pos, rot):
             M20 = c_[12] + cc * c_[21] + ss * c_[30]
             M21 = c_[13] + cc * c_[22] + ss * c_[31]
             M22 = c_[14] + cc * c_[23] + ss * c_[32]
-            px = ox; py = oy; pz = oz
+            px = ox
+            py = oy
+            pz = oz
         else:
             qk = q[col]
-            M00 = c_[6]; M01 = c_[7]; M02 = c_[8]
-            M10 = c_[9]; M11 = c_[10]; M12 = c_[11]
-            M20 = c_[12]; M21 = c_[13]; M22 = c_[14]
-            px = ox + ax * qk; py = oy + ay * qk; pz = oz + az * qk
+            M00 = c_[6]
+            M01 = c_[7]
+            M02 = c_[8]
+            M10 = c_[9]
+            M11 = c_[10]
+            M12 = c_[11]
+            M20 = c_[12]
+            M21 = c_[13]
+            M22 = c_[14]
+            px = ox + ax * qk
+            py = oy + ay * qk
+            pz = oz + az * qk
         N00 = R00 * M00 + R01 * M10 + R02 * M20
         N01 = R00 * M01 + R01 * M11 + R02 * M21
         N02 = R00 * M02 + R01 * M12 + R02 * M22
@@ -684,15 +710,25 @@ def _fk_core(q, cq, sq, chain, J, pos, rot):
         N20 = R20 * M00 + R21 * M10 + R22 * M20
         N21 = R20 * M01 + R21 * M11 + R22 * M21
         N22 = R20 * M02 + R21 * M12 + R22 * M22
-        R00 = N00; R01 = N01; R02 = N02
-        R10 = N10; R11 = N11; R12 = N12
-        R20 = N20; R21 = N21; R22 = N22
+        R00 = N00
+        R01 = N01
+        R02 = N02
+        R10 = N10
+        R11 = N11
+        R12 = N12
+        R20 = N20
+        R21 = N21
+        R22 = N22
     f = chain[nj]
-    fx = f[0]; fy = f[1]; fz = f[2]
+    fx = f[0]
+    fy = f[1]
+    fz = f[2]
     ex = px + R00 * fx + R01 * fy + R02 * fz
     ey = py + R10 * fx + R11 * fy + R12 * fz
     ez = pz + R20 * fx + R21 * fy + R22 * fz
-    pos[0] = ex; pos[1] = ey; pos[2] = ez
+    pos[0] = ex
+    pos[1] = ey
+    pos[2] = ez
     rot[0, 0] = R00 * f[3] + R01 * f[6] + R02 * f[9]
     rot[0, 1] = R00 * f[4] + R01 * f[7] + R02 * f[10]
     rot[0, 2] = R00 * f[5] + R01 * f[8] + R02 * f[11]
@@ -705,15 +741,23 @@ def _fk_core(q, cq, sq, chain, J, pos, rot):
     for k in range(nj):
         c_ = chain[k]
         col = int(c_[34])
-        ax = J[3, col]; ay = J[4, col]; az = J[5, col]
+        ax = J[3, col]
+        ay = J[4, col]
+        az = J[5, col]
         if c_[33] == 0.0:
-            rx = ex - J[0, col]; ry = ey - J[1, col]; rz = ez - J[2, col]
+            rx = ex - J[0, col]
+            ry = ey - J[1, col]
+            rz = ez - J[2, col]
             J[0, col] = ay * rz - az * ry
             J[1, col] = az * rx - ax * rz
             J[2, col] = ax * ry - ay * rx
         else:
-            J[0, col] = ax; J[1, col] = ay; J[2, col] = az
-            J[3, col] = 0.0; J[4, col] = 0.0; J[5, col] = 0.0
+            J[0, col] = ax
+            J[1, col] = ay
+            J[2, col] = az
+            J[3, col] = 0.0
+            J[4, col] = 0.0
+            J[5, col] = 0.0
 
 
 @njit(cache=True)
@@ -804,21 +848,36 @@ def chain_step_into(q, chain, xdot, epsilon, sigma_floor, zr, weights, unit, out
     p = min(n, m)
     k = m - p
     o = 0
-    J = out[o:o + n * m].reshape((n, m)); o += n * m
-    pos = out[o:o + 3]; o += 3
-    rot = out[o:o + 9].reshape((3, 3)); o += 9
-    U = out[o:o + n * n].reshape((n, n)); o += n * n
-    s = out[o:o + p]; o += p
-    V = out[o:o + m * m].reshape((m, m)); o += m * m
-    smod = out[o:o + p]; o += p
-    maskf = out[o:o + p]; o += p
-    sco = o; o += 1
-    ux = out[o:o + p]; o += p
-    qp = out[o:o + m]; o += m
-    t = out[o:o + k]; o += k
-    qu = out[o:o + m]; o += m
-    H = out[o:o + k * k].reshape((k, k)); o += k * k
-    g = out[o:o + k]; o += k
+    J = out[o:o + n * m].reshape((n, m))
+    o += n * m
+    pos = out[o:o + 3]
+    o += 3
+    rot = out[o:o + 9].reshape((3, 3))
+    o += 9
+    U = out[o:o + n * n].reshape((n, n))
+    o += n * n
+    s = out[o:o + p]
+    o += p
+    V = out[o:o + m * m].reshape((m, m))
+    o += m * m
+    smod = out[o:o + p]
+    o += p
+    maskf = out[o:o + p]
+    o += p
+    sco = o
+    o += 1
+    ux = out[o:o + p]
+    o += p
+    qp = out[o:o + m]
+    o += m
+    t = out[o:o + k]
+    o += k
+    qu = out[o:o + m]
+    o += m
+    H = out[o:o + k * k].reshape((k, k))
+    o += k * k
+    g = out[o:o + k]
+    o += k
     _fk_into(q, chain, J, pos, rot)
     mask = np.empty(p, np.bool_)
     sc = pns_into(J, xdot, epsilon, sigma_floor, zr, weights, unit, U, s, V, smod, mask, ux, qp, t, qu, H, g)
@@ -931,8 +990,12 @@ def _gram_lambda_min(G, A, v, max_steps, rtol):
             p2 = dx * p1 - e2 * p0
             d2 = dx * d1 - p1 - e2 * d0
             s2 = dx * s1 - 2.0 * d1 - e2 * s0
-            p0 = p1; d0 = d1; s0 = s1
-            p1 = p2; d1 = d2; s1 = s2
+            p0 = p1
+            d0 = d1
+            s0 = s1
+            p1 = p2
+            d1 = d2
+            s1 = s2
         if not p1 > 0.0:
             return x * tr, True
         g1 = -d1 / p1
@@ -963,8 +1026,8 @@ def _sigma_min_row(q, cq, sq, chain, J, G, L, M, pos, rot, sv):
         for i in range(n):
             for j in range(i, n):
                 acc = 0.0
-                for l in range(m):
-                    acc += J[i, l] * J[j, l]
+                for c_ in range(m):
+                    acc += J[i, c_] * J[j, c_]
                 G[i, j] = acc
                 G[j, i] = acc
             tr += G[i, i]
@@ -972,8 +1035,8 @@ def _sigma_min_row(q, cq, sq, chain, J, G, L, M, pos, rot, sv):
         for i in range(m):
             for j in range(i, m):
                 acc = 0.0
-                for l in range(n):
-                    acc += J[l, i] * J[l, j]
+                for c_ in range(n):
+                    acc += J[c_, i] * J[c_, j]
                 G[i, j] = acc
                 G[j, i] = acc
             tr += G[i, i]
