@@ -77,7 +77,7 @@ _EPS = float(np.finfo(float).eps)
 # process that forks after using it (the mapper's process pools do); "forksafe" picks TBB or
 # numba's own workqueue instead. A user's NUMBA_THREADING_LAYER wins.
 if "NUMBA_THREADING_LAYER" not in os.environ:
-    numba.config.THREADING_LAYER = "forksafe"
+    numba.config.THREADING_LAYER = "forksafe"  # type: ignore[attr-defined]
 
 
 def _threads_ok(parallel: bool) -> bool:
@@ -832,7 +832,7 @@ class StepBuffer:
         for name, (off, shape) in layout.items():
             if name != "size":
                 setattr(self, name, self.buf[off:off + int(np.prod(shape))].reshape(shape))
-        self.N = self.V[:, min(n, m):]
+        self.N = self.buf[layout["V"][0]:][: m * m].reshape(m, m)[:, min(n, m):]
 
 
 @njit(cache=True)
