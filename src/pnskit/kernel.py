@@ -89,10 +89,219 @@ _MAX_SWEEPS = 40
 
 # --------------------------------------------------------------------------- SVD
 @njit(cache=True)
+def _pivot(X, j, piv):
+    """Swap the trailing column (from row j on) of largest norm into column j; record it in piv."""
+    m, n = X.shape
+    best = -1.0
+    bj = j
+    for c in range(j, n):
+        acc = 0.0
+        for r in range(j, m):
+            acc += X[r, c] * X[r, c]
+        if acc > best:
+            best = acc
+            bj = c
+    if bj != j:
+        for r in range(m):
+            tmp = X[r, j]
+            X[r, j] = X[r, bj]
+            X[r, bj] = tmp
+        ti = piv[j]
+        piv[j] = piv[bj]
+        piv[bj] = ti
+
+
+@njit(cache=True)
+def _reflect_column(X, j, tau):
+    """Householder reflector ``H = I − τ v vᵀ`` (v[j] = 1, v[j+1:] stored in X[j+1:, j]) with
+    ``H X[j:, j] = β e_j``, applied to the trailing columns; returns β (R's diagonal entry)."""
+    m, n = X.shape
+    xnorm = 0.0
+    for r in range(j + 1, m):
+        xnorm += X[r, j] * X[r, j]
+    alpha = X[j, j]
+    if xnorm == 0.0:
+        tau[j] = 0.0
+        return alpha
+    beta = -math.copysign(math.sqrt(alpha * alpha + xnorm), alpha)
+    tau[j] = (beta - alpha) / beta
+    scale = 1.0 / (alpha - beta)
+    for r in range(j + 1, m):
+        X[r, j] *= scale
+    for c in range(j + 1, n):
+        d = X[j, c]
+        for r in range(j + 1, m):
+            d += X[r, j] * X[r, c]
+        d *= tau[j]
+        X[j, c] -= d
+        for r in range(j + 1, m):
+            X[r, c] -= d * X[r, j]
+    return beta
+
+
+@njit(cache=True)
+def _qr_pivoted(A, X, piv, tau, Y):
+    """Householder QR with column pivoting of ``Aᵀ`` (A: n × m, n ≤ m): ``Aᵀ P = Q [R; 0]``.
+    ``X`` (m, n) receives the reflectors, ``piv`` the permutation (column j of Aᵀ P is column
+    ``piv[j]`` of Aᵀ), ``tau`` their factors and ``Y`` (n, n) = Rᵀ (lower triangular)."""
+    n, m = A.shape
+    for i in range(n):
+        piv[i] = i
+        for j in range(m):
+            X[j, i] = A[i, j]
+    for j in range(n):
+        _pivot(X, j, piv)
+        Y[j, j] = _reflect_column(X, j, tau)
+    for j in range(n):
+        for c in range(j + 1, n):
+            Y[c, j] = X[j, c]  # R's strict upper triangle (final, after all column swaps)
+        for c in range(j):
+            Y[c, j] = 0.0
+
+
+@njit(cache=True)
+def _rotate(Y, i, k, c, sn):
+    """Columns i, k of Y ← (c y_i − s y_k, s y_i + c y_k)."""
+    for r in range(Y.shape[0]):
+        yi = Y[r, i]
+        yk = Y[r, k]
+        Y[r, i] = c * yi - sn * yk
+        Y[r, k] = sn * yi + c * yk
+
+
+@njit(cache=True)
+def _jacobi_sweep(Y, Vr, want_vectors, nrm, tol2):
+    """One cyclic sweep of one-sided Jacobi on the columns of Y (rotations accumulated in Vr):
+    pair (i, k) is rotated unless |y_iᵀy_k| ≤ tol √(‖y_i‖²‖y_k‖²). Returns whether any was."""
+    nr, n = Y.shape
+    for i in range(n):
+        acc = 0.0
+        for r in range(nr):
+            acc += Y[r, i] * Y[r, i]
+        nrm[i] = acc
+    rotated = False
+    for i in range(n - 1):
+        for k in range(i + 1, n):
+            a = nrm[i]
+            b = nrm[k]
+            if a == 0.0 or b == 0.0:
+                continue
+            g = 0.0
+            for r in range(nr):
+                g += Y[r, i] * Y[r, k]
+            if g * g <= tol2 * a * b:  # |g| ≤ tol √(ab), without the square roots
+                continue
+            rotated = True
+            zeta = (b - a) / (2.0 * g)
+            if abs(zeta) > 1e150:
+                t = 0.5 / zeta
+            else:
+                t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+            c = 1.0 / math.sqrt(1.0 + t * t)
+            sn = c * t
+            for r in range(nr):
+                yi = Y[r, i]
+                yk = Y[r, k]
+                Y[r, i] = c * yi - sn * yk
+                Y[r, k] = sn * yi + c * yk
+            if want_vectors:
+                _rotate(Vr, i, k, c, sn)
+            nrm[i] = a - t * g
+            nrm[k] = b + t * g
+    return rotated
+
+
+@njit(cache=True)
+def _sorted_norms(Y, sv, order, s):
+    """Column norms of Y into sv, their descending order into order, the sorted values into s."""
+    n = Y.shape[1]
+    for i in range(n):
+        acc = 0.0
+        for r in range(Y.shape[0]):
+            acc += Y[r, i] * Y[r, i]
+        sv[i] = math.sqrt(acc)
+        order[i] = i
+    for i in range(n):  # selection sort, n ≤ ~12
+        bi = i
+        for k in range(i + 1, n):
+            if sv[order[k]] > sv[order[bi]]:
+                bi = k
+        tmp = order[i]
+        order[i] = order[bi]
+        order[bi] = tmp
+    for i in range(n):
+        s[i] = sv[order[i]]
+
+
+@njit(cache=True)
+def _orthogonalise(u, Q, ncols):
+    """u ← u minus its projection on the first ``ncols`` columns of Q (twice); returns ‖u‖."""
+    n = u.shape[0]
+    for _rep in range(2):
+        for c in range(ncols):
+            d = 0.0
+            for r in range(n):
+                d += Q[r, c] * u[r]
+            for r in range(n):
+                u[r] -= d * Q[r, c]
+    un = 0.0
+    for r in range(n):
+        un += u[r] * u[r]
+    return math.sqrt(un)
+
+
+@njit(cache=True)
+def _normalised_columns(Y, sv, order, Ut):
+    """Ut[:, j] = y_{order[j]} / s, Gram–Schmidt against the previous columns, completed by the
+    standard basis vector of largest residual where the column carries no direction (s = 0)."""
+    n = Y.shape[0]
+    u = np.empty(n)
+    for jj in range(n):
+        col = order[jj]
+        inv = 1.0 / sv[col] if sv[col] > 0.0 else 0.0
+        for r in range(n):
+            u[r] = Y[r, col] * inv
+        un = _orthogonalise(u, Ut, jj)
+        if un < 0.5:
+            best = -1.0
+            be = 0
+            for e in range(n):
+                res = 1.0
+                for c in range(jj):
+                    res -= Ut[e, c] * Ut[e, c]
+                if res > best:
+                    best = res
+                    be = e
+            u[:] = 0.0
+            u[be] = 1.0
+            un = _orthogonalise(u, Ut, jj)
+        for r in range(n):
+            Ut[r, jj] = u[r] / un
+
+
+@njit(cache=True)
+def _apply_reflectors(X, tau, V):
+    """V ← H_0 … H_{n−1} V for the reflectors stored in X (v[j] = 1, v[j+1:] = X[j+1:, j])."""
+    m, n = X.shape
+    for j in range(n - 1, -1, -1):
+        tj = tau[j]
+        if tj == 0.0:
+            continue
+        for c in range(V.shape[1]):
+            d = V[j, c]
+            for r in range(j + 1, m):
+                d += X[r, j] * V[r, c]
+            d *= tj
+            V[j, c] -= d
+            for r in range(j + 1, m):
+                V[r, c] -= d * X[r, j]
+
+
+@njit(cache=True)
 def _svd_wide(A, want_vectors, U, s, V):
     """SVD of ``A`` (n × m, n ≤ m): writes ``U`` (n, n), ``s`` (n,) descending, ``V`` (m, m).
 
-    1. Householder QR with column pivoting of Aᵀ: ``Aᵀ P = Q [R; 0]``.
+    1. Householder QR with column pivoting of Aᵀ: ``Aᵀ P = Q [R; 0]`` (:func:`_qr_pivoted`).
     2. One-sided Jacobi on the columns of ``Y = Rᵀ`` (n × n): ``Y V_r = W`` with
        mutually orthogonal columns ``w_j`` (relative test |w_iᵀw_k| ≤ n ε ‖w_i‖‖w_k‖);
        ``s_j = ‖w_j‖``.
@@ -103,206 +312,37 @@ def _svd_wide(A, want_vectors, U, s, V):
     With ``want_vectors`` False only ``s`` is written.
     """
     n, m = A.shape
-    X = np.empty((m, n))  # Aᵀ, overwritten by the reflectors
-    for i in range(n):
-        for j in range(m):
-            X[j, i] = A[i, j]
+    X = np.empty((m, n))
     piv = np.empty(n, np.int64)
-    for i in range(n):
-        piv[i] = i
     tau = np.zeros(n)
-    Y = np.zeros((n, n))  # Rᵀ
-    for j in range(n):
-        # pivot: trailing column of largest norm
-        best = -1.0
-        bj = j
-        for c in range(j, n):
-            acc = 0.0
-            for r in range(j, m):
-                acc += X[r, c] * X[r, c]
-            if acc > best:
-                best = acc
-                bj = c
-        if bj != j:
-            for r in range(m):
-                tmp = X[r, j]
-                X[r, j] = X[r, bj]
-                X[r, bj] = tmp
-            ti = piv[j]
-            piv[j] = piv[bj]
-            piv[bj] = ti
-        # Householder reflector H = I − τ v vᵀ with v[j] = 1, H x = β e_j
-        xnorm = 0.0
-        for r in range(j + 1, m):
-            xnorm += X[r, j] * X[r, j]
-        alpha = X[j, j]
-        if xnorm == 0.0:
-            tau[j] = 0.0
-            beta = alpha
-        else:
-            beta = -math.copysign(math.sqrt(alpha * alpha + xnorm), alpha)
-            tau[j] = (beta - alpha) / beta
-            scale = 1.0 / (alpha - beta)
-            for r in range(j + 1, m):
-                X[r, j] *= scale
-            for c in range(j + 1, n):
-                d = X[j, c]
-                for r in range(j + 1, m):
-                    d += X[r, j] * X[r, c]
-                d *= tau[j]
-                X[j, c] -= d
-                for r in range(j + 1, m):
-                    X[r, c] -= d * X[r, j]
-        Y[j, j] = beta
-    for j in range(n):
-        for c in range(j + 1, n):
-            Y[c, j] = X[j, c]  # R's strict upper triangle (final, after all column swaps)
-    # one-sided Jacobi on the columns of Y
+    Y = np.empty((n, n))
+    _qr_pivoted(A, X, piv, tau, Y)
     Vr = np.zeros((n, n))
     if want_vectors:
         for i in range(n):
             Vr[i, i] = 1.0
     nrm = np.empty(n)
     tol2 = (n * _EPS) ** 2
-    for sweep in range(_MAX_SWEEPS):
-        for i in range(n):
-            acc = 0.0
-            for r in range(n):
-                acc += Y[r, i] * Y[r, i]
-            nrm[i] = acc
-        rotated = False
-        for i in range(n - 1):
-            for k in range(i + 1, n):
-                a = nrm[i]
-                b = nrm[k]
-                if a == 0.0 or b == 0.0:
-                    continue
-                g = 0.0
-                for r in range(n):
-                    g += Y[r, i] * Y[r, k]
-                if g * g <= tol2 * a * b:  # |g| ≤ tol √(ab), without the square roots
-                    continue
-                rotated = True
-                zeta = (b - a) / (2.0 * g)
-                if abs(zeta) > 1e150:
-                    t = 0.5 / zeta
-                else:
-                    t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
-                c = 1.0 / math.sqrt(1.0 + t * t)
-                sn = c * t
-                for r in range(n):
-                    yi = Y[r, i]
-                    yk = Y[r, k]
-                    Y[r, i] = c * yi - sn * yk
-                    Y[r, k] = sn * yi + c * yk
-                if want_vectors:
-                    for r in range(n):
-                        vi = Vr[r, i]
-                        vk = Vr[r, k]
-                        Vr[r, i] = c * vi - sn * vk
-                        Vr[r, k] = sn * vi + c * vk
-                nrm[i] = a - t * g
-                nrm[k] = b + t * g
-        if not rotated:
+    for _sweep in range(_MAX_SWEEPS):
+        if not _jacobi_sweep(Y, Vr, want_vectors, nrm, tol2):
             break
-    # singular values, sorted descending (selection sort, n ≤ ~12)
     sv = np.empty(n)
-    for i in range(n):
-        acc = 0.0
-        for r in range(n):
-            acc += Y[r, i] * Y[r, i]
-        sv[i] = math.sqrt(acc)
     order = np.empty(n, np.int64)
-    for i in range(n):
-        order[i] = i
-    for i in range(n):
-        bi = i
-        for k in range(i + 1, n):
-            if sv[order[k]] > sv[order[bi]]:
-                bi = k
-        tmp = order[i]
-        order[i] = order[bi]
-        order[bi] = tmp
-    for i in range(n):
-        s[i] = sv[order[i]]
+    _sorted_norms(Y, sv, order, s)
     if not want_vectors:
         return
-    # U: normalised w_j, Gram–Schmidt twice against the previous columns, completed by
-    # the best standard basis vector where w_j carries no direction (s_j = 0).
     Ut = np.empty((n, n))
-    u = np.empty(n)
-    for jj in range(n):
-        col = order[jj]
-        if sv[col] > 0.0:
-            inv = 1.0 / sv[col]
-            for r in range(n):
-                u[r] = Y[r, col] * inv
-        else:
-            for r in range(n):
-                u[r] = 0.0
-        for _rep in range(2):
-            for c in range(jj):
-                d = 0.0
-                for r in range(n):
-                    d += Ut[r, c] * u[r]
-                for r in range(n):
-                    u[r] -= d * Ut[r, c]
-        un = 0.0
-        for r in range(n):
-            un += u[r] * u[r]
-        un = math.sqrt(un)
-        if un < 0.5:
-            # completion: e_e with the largest residual against the columns so far
-            best = -1.0
-            be = 0
-            for e in range(n):
-                res = 1.0
-                for c in range(jj):
-                    res -= Ut[e, c] * Ut[e, c]
-                if res > best:
-                    best = res
-                    be = e
-            for r in range(n):
-                u[r] = 0.0
-            u[be] = 1.0
-            for _rep in range(2):
-                for c in range(jj):
-                    d = 0.0
-                    for r in range(n):
-                        d += Ut[r, c] * u[r]
-                    for r in range(n):
-                        u[r] -= d * Ut[r, c]
-            un = 0.0
-            for r in range(n):
-                un += u[r] * u[r]
-            un = math.sqrt(un)
-        inv = 1.0 / un
-        for r in range(n):
-            Ut[r, jj] = u[r] * inv
+    _normalised_columns(Y, sv, order, Ut)
     for i in range(n):
         for c in range(n):
             U[piv[i], c] = Ut[i, c]
-    # V = H_0 … H_{n−1} diag(V_r (sorted columns), I)
-    for r in range(m):
-        for c in range(m):
-            V[r, c] = 0.0
+    V[:, :] = 0.0
     for r in range(n):
         for c in range(n):
             V[r, c] = Vr[r, order[c]]
     for r in range(n, m):
         V[r, r] = 1.0
-    for j in range(n - 1, -1, -1):
-        tj = tau[j]
-        if tj == 0.0:
-            continue
-        for c in range(m):
-            d = V[j, c]
-            for r in range(j + 1, m):
-                d += X[r, j] * V[r, c]
-            d *= tj
-            V[j, c] -= d
-            for r in range(j + 1, m):
-                V[r, c] -= d * X[r, j]
+    _apply_reflectors(X, tau, V)
 
 
 @njit(cache=True)
@@ -458,25 +498,11 @@ def _cholesky_solve(H, rhs, x):
 
 
 @njit(cache=True)
-def pns_into(J, xdot, epsilon, sigma_floor, zr, weights, unit, U, s, V, smod, mask, ux, qp, t, qu, H, g):
-    """:func:`pns_core` into preallocated arrays (shapes as its returns; ``mask`` bool);
-    returns σ_crit. Callable from compiled code."""
-    n, m = J.shape
-    p = min(n, m)
+def _null_space_optimum(V, p, qp, zr, weights, unit, t, H, g):
+    """Criterion (6) in null-space coordinates t (N = V[:, p:]): ``H``, ``g`` of
+    ``½ tᵀHt + gᵀt`` and its minimiser ``t`` (formulas in :func:`pns_core`)."""
+    m = V.shape[0]
     k = m - p
-    svd_into(J, True, U, s, V)
-    sc = _handle_into(s, epsilon, sigma_floor, smod, mask)
-    for a in range(p):
-        acc = 0.0
-        for r in range(n):
-            acc += U[r, a] * xdot[r]
-        ux[a] = acc
-    for r in range(m):
-        qp[r] = 0.0
-    for a in range(p):
-        f = ux[a] / smod[a]
-        for r in range(m):
-            qp[r] += V[r, a] * f
     has_zr = zr.shape[0] > 0
     for i in range(k):
         t[i] = 0.0
@@ -511,6 +537,29 @@ def pns_into(J, xdot, epsilon, sigma_floor, zr, weights, unit, U, s, V, smod, ma
                 H[j, i] = acc
         if k > 0:
             _cholesky_solve(H, -g, t)  # t* = −H⁻¹ g
+
+
+@njit(cache=True)
+def pns_into(J, xdot, epsilon, sigma_floor, zr, weights, unit, U, s, V, smod, mask, ux, qp, t, qu, H, g):
+    """:func:`pns_core` into preallocated arrays (shapes as its returns; ``mask`` bool);
+    returns σ_crit. Callable from compiled code."""
+    n, m = J.shape
+    p = min(n, m)
+    k = m - p
+    svd_into(J, True, U, s, V)
+    sc = _handle_into(s, epsilon, sigma_floor, smod, mask)
+    for a in range(p):
+        acc = 0.0
+        for r in range(n):
+            acc += U[r, a] * xdot[r]
+        ux[a] = acc
+    for r in range(m):
+        qp[r] = 0.0
+    for a in range(p):
+        f = ux[a] / smod[a]
+        for r in range(m):
+            qp[r] += V[r, a] * f
+    _null_space_optimum(V, p, qp, zr, weights, unit, t, H, g)
     for r in range(m):
         qu[r] = qp[r]
     for i in range(k):
@@ -919,32 +968,10 @@ def _jacobians_serial(Q, chain, Js, P):
 
 # ------------------------------------------------------------------ batched σ
 @njit(cache=True)
-def _gram_lambda_min(G, A, v, max_steps, rtol):
-    """λ_min of a symmetric positive semi-definite k×k matrix G (lower triangle read) by
-    Laguerre's method on its characteristic polynomial, from x = 0.
-
-    G/tr G is reduced to a tridiagonal T (diagonal d, off-diagonal e) by Householder
-    similarity transforms (backward stable: T's eigenvalues are G's to O(ε‖G‖)). Then
-    ``p(x) = det(T − xI) = ∏(λ_i − x)`` and its derivatives follow the three-term recurrence
-    ``p_i = (d_i − x) p_{i−1} − e_{i−1}² p_{i−2}``; with ``g₁ = −p′/p = Σ 1/(λ_i − x)`` and
-    ``h = g₁² − p″/p = Σ 1/(λ_i − x)²``, Laguerre's step ``x ← x + k/(g₁ + √((k−1)(k h − g₁²)))``
-    increases x monotonically to λ_min without passing it (all roots real), cubically for a
-    simple λ_min and exactly in one step for a k-fold one. Returns ``(λ_min, converged)``;
-    p(x) ≤ 0 (x reached λ_min to rounding) counts as converged. ``A`` (k, k), ``v`` (k,):
-    workspaces.
-    """
-    k = G.shape[0]
-    tr = 0.0
-    for i in range(k):
-        tr += G[i, i]
-    if not tr > 0.0:
-        return 0.0, True
-    inv_tr = 1.0 / tr
-    for i in range(k):
-        for j in range(i + 1):
-            A[i, j] = G[i, j] * inv_tr
-            A[j, i] = A[i, j]
-    # Householder tridiagonalisation, column j: zero A[j+2:, j]
+def _tridiagonalise(A, v):
+    """Symmetric A (k × k) → tridiagonal by Householder similarity transforms, in place:
+    diagonal ``A[i, i]``, off-diagonal ``A[i + 1, i]`` (the rest is workspace). ``v`` (k,)."""
+    k = A.shape[0]
     for j in range(k - 2):
         xn2 = 0.0
         for r in range(j + 2, k):
@@ -975,7 +1002,14 @@ def _gram_lambda_min(G, A, v, max_steps, rtol):
                 A[r, c] -= v[r] * A[j, c] + A[j, r] * v[c]
                 A[c, r] = A[r, c]
         A[j + 1, j] = alpha
-    # d_i = A[i, i], e_i = A[i + 1, i]
+
+
+@njit(cache=True)
+def _laguerre_tridiagonal(A, max_steps, rtol):
+    """Smallest root of p(x) = det(T − xI) for the tridiagonal T in A (diagonal A[i, i],
+    off-diagonal A[i + 1, i]) by Laguerre's method from x = 0 (see :func:`_gram_lambda_min`):
+    ``(x, converged)``."""
+    k = A.shape[0]
     x = 0.0
     for _ in range(max_steps):
         p0 = 1.0
@@ -997,7 +1031,7 @@ def _gram_lambda_min(G, A, v, max_steps, rtol):
             d1 = d2
             s1 = s2
         if not p1 > 0.0:
-            return x * tr, True
+            return x, True
         g1 = -d1 / p1
         h = g1 * g1 - s1 / p1
         disc = (k - 1) * (k * h - g1 * g1)
@@ -1005,13 +1039,44 @@ def _gram_lambda_min(G, A, v, max_steps, rtol):
             disc = 0.0
         den = g1 + math.sqrt(disc)
         if not den > 0.0:
-            return x * tr, True
+            return x, True
         step = k / den
         x0_ = x
         x += step
         if step <= rtol * x0_ or step <= 1e-300:
-            return x * tr, True
-    return x * tr, False
+            return x, True
+    return x, False
+
+
+@njit(cache=True)
+def _gram_lambda_min(G, A, v, max_steps, rtol):
+    """λ_min of a symmetric positive semi-definite k×k matrix G (lower triangle read) by
+    Laguerre's method on its characteristic polynomial, from x = 0.
+
+    G/tr G is reduced to a tridiagonal T (diagonal d, off-diagonal e) by Householder
+    similarity transforms (backward stable: T's eigenvalues are G's to O(ε‖G‖)). Then
+    ``p(x) = det(T − xI) = ∏(λ_i − x)`` and its derivatives follow the three-term recurrence
+    ``p_i = (d_i − x) p_{i−1} − e_{i−1}² p_{i−2}``; with ``g₁ = −p′/p = Σ 1/(λ_i − x)`` and
+    ``h = g₁² − p″/p = Σ 1/(λ_i − x)²``, Laguerre's step ``x ← x + k/(g₁ + √((k−1)(k h − g₁²)))``
+    increases x monotonically to λ_min without passing it (all roots real), cubically for a
+    simple λ_min and exactly in one step for a k-fold one. Returns ``(λ_min, converged)``;
+    p(x) ≤ 0 (x reached λ_min to rounding) counts as converged. ``A`` (k, k), ``v`` (k,):
+    workspaces.
+    """
+    k = G.shape[0]
+    tr = 0.0
+    for i in range(k):
+        tr += G[i, i]
+    if not tr > 0.0:
+        return 0.0, True
+    inv_tr = 1.0 / tr
+    for i in range(k):
+        for j in range(i + 1):
+            A[i, j] = G[i, j] * inv_tr
+            A[j, i] = A[i, j]
+    _tridiagonalise(A, v)
+    x, ok = _laguerre_tridiagonal(A, max_steps, rtol)
+    return x * tr, ok
 
 
 @njit(cache=True)
@@ -1157,7 +1222,7 @@ class ChainKernel:
         self.name = name
 
     @classmethod
-    def from_model(cls, model, frame_id: int, check: bool = True) -> "ChainKernel":
+    def from_model(cls, model, frame_id: int, check: bool = True) -> ChainKernel:
         """Read joint placements, axes and kinds and the frame placement from a ``pinocchio.Model``.
 
         Every joint must be a 1-DOF revolute or prismatic joint (any axis: RX/RY/RZ,
