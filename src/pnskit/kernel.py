@@ -21,9 +21,16 @@ Contents
   the particular solution, the null-space basis and the unconstrained optimum of
   criterion (6) (eq. 5 with handled σ).
 * :class:`ChainKernel` — forward kinematics and the Jacobian of eq. (1) of a serial
-  chain of 1-DOF joints, and :meth:`ChainKernel.step_core` = Jacobian + :func:`pns_core`
-  in one compiled call.
-* :func:`min_singular_values_batch` — σ_min(J(q)) for many configurations.
+  chain of 1-DOF joints; :func:`chain_step_into` (``ChainKernel.step_into`` /
+  ``ChainKernel.step`` with a :class:`StepBuffer`) = Jacobian + frame placement +
+  :func:`pns_core` in one compiled call, into one buffer — the fast path of a step (from
+  Python, returning arrays costs ~0.3–0.5 µs each; ``step_core`` does it for convenience).
+* :func:`min_singular_values_batch` — σ_min(J(q)) for many configurations (numba threads).
+
+Threads: the batch kernels run on numba's threads when called from the main thread
+(``numba.set_num_threads``); the threading layer is set to ``"forksafe"`` unless
+``NUMBA_THREADING_LAYER`` is set, because GNU OpenMP aborts a process that forks after
+using it (the mapper's process pools fork).
 """
 
 from __future__ import annotations
