@@ -57,6 +57,7 @@ __all__ = [
     "handle_singular_values",
     "pns_core",
     "pns_into",
+    "pns_buffer_into",
     "ChainKernel",
     "chain_jacobian",
     "chain_kinematics",
@@ -892,15 +893,11 @@ class StepBuffer:
 
 
 @njit(cache=True)
-def chain_step_into(q, chain, xdot, epsilon, sigma_floor, zr, weights, unit, out):
-    """Jacobian, frame placement and :func:`pns_core` in one compiled call, into ``out``.
-
-    ``out``: float64 (size,) laid out as :func:`step_layout` (n = 6). Returns σ_crit.
-    Nothing is allocated on the Python side but ``out`` (reuse it, or allocate one per step
-    if the views must outlive the step).
-    """
+def _pns_buffer(m, xdot, epsilon, sigma_floor, zr, weights, unit, out, chain, use_chain, q):
+    """The body of :func:`chain_step_into` and :func:`pns_buffer_into`: views of ``out``
+    (layout :func:`step_layout`, n = 6), the chain's kinematics into them if ``use_chain``
+    (else J is already in ``out``), then :func:`pns_into`. Returns σ_crit."""
     n = 6
-    m = q.shape[0]
     p = min(n, m)
     k = m - p
     o = 0
@@ -934,13 +931,37 @@ def chain_step_into(q, chain, xdot, epsilon, sigma_floor, zr, weights, unit, out
     o += k * k
     g = out[o:o + k]
     o += k
-    _fk_into(q, chain, J, pos, rot)
+    if use_chain:
+        _fk_into(q, chain, J, pos, rot)
     mask = np.empty(p, np.bool_)
     sc = pns_into(J, xdot, epsilon, sigma_floor, zr, weights, unit, U, s, V, smod, mask, ux, qp, t, qu, H, g)
     for a in range(p):
         maskf[a] = 1.0 if mask[a] else 0.0
     out[sco] = sc
     return sc
+
+
+@njit(cache=True)
+def chain_step_into(q, chain, xdot, epsilon, sigma_floor, zr, weights, unit, out):
+    """Jacobian, frame placement and :func:`pns_core` in one compiled call, into ``out``.
+
+    ``out``: float64 (size,) laid out as :func:`step_layout` (n = 6). Returns σ_crit.
+    Nothing is allocated on the Python side but ``out`` (reuse it, or allocate one per step
+    if the views must outlive the step).
+    """
+    return _pns_buffer(q.shape[0], xdot, epsilon, sigma_floor, zr, weights, unit, out, chain, True, q)
+
+
+@njit(cache=True)
+def pns_buffer_into(J, xdot, epsilon, sigma_floor, zr, weights, unit, out):
+    """:func:`pns_core` for a given Jacobian J (6 × m) into ``out`` (layout :func:`step_layout`;
+    J is copied into its slot, ``pos``/``rot`` are left as they are). Returns σ_crit."""
+    n, m = J.shape
+    for i in range(n):
+        for j in range(m):
+            out[i * m + j] = J[i, j]
+    empty_chain = np.zeros((1, 1))
+    return _pns_buffer(m, xdot, epsilon, sigma_floor, zr, weights, unit, out, empty_chain, False, xdot[:0])
 
 
 def chain_step_core(q, chain, xdot, epsilon, sigma_floor, zr, weights, unit):
@@ -1386,6 +1407,7 @@ def warmup() -> float:
     ck.kinematics(q)
     ck.step_core(q, x, 1e-3, none, w, True)
     ck.step_into(q, x, 1e-3, none, w, True, np.empty(step_layout(8)["size"][0]))
+    pns_buffer_into(ck.jacobian(q), x, 1e-3, SIGMA_FLOOR, none, w, True, np.empty(step_layout(8)["size"][0]))
     Q = np.zeros((4, 8))
     for par in (True, False):
         jacobians_batch(Q, ck.chain, par)

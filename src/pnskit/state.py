@@ -71,6 +71,16 @@ class ArmState:
             self._rotation = oMf.rotation.copy()
         return J
 
+    @property
+    def has_jacobian(self) -> bool:
+        """Whether J has been computed (or given) for this state."""
+        return self._jacobian is not None
+
+    def set_kinematics(self, jacobian: np.ndarray, translation: np.ndarray, rotation: np.ndarray) -> None:
+        """Record J and the frame placement computed elsewhere for this ``q`` (the solver's
+        compiled kinematics), so every term of the step shares them."""
+        self._jacobian, self._translation, self._rotation = jacobian, translation, rotation
+
     def _place(self) -> None:
         if self._translation is None:
             if self._jacobian is None:

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..errors import InputError
 from ..validation import fast_norm
 
 if TYPE_CHECKING:
@@ -49,8 +50,9 @@ class ConstraintRows:
             task, which the step then reports (``infeasible``, ``task_error``).
         inequality: the rows are ``A q̇ ≥ b`` instead of equalities (e.g. the
             conditioning guard).
-        sides: (k,) safe side of each equality row (see below), or ``None``. They cost no row budget: they are met in the
-            envelope stage (:mod:`.priorities`), before the task, after the envelope.
+        sides: (k,) safe side of each equality row (see below), or ``None``. They cost no row
+            budget: they are met in the envelope stage (:mod:`.priorities`), before the task,
+            after the envelope.
     """
 
     A: np.ndarray
@@ -149,23 +151,23 @@ def check_rows(rows: ConstraintRows, m: int, constraint: Constraint) -> Constrai
     name = constraint.name
     k = b.shape[0] if b.ndim == 1 else -1
     if A.shape != (k, m) or urg.shape != (k,):
-        raise ValueError(
+        raise InputError(
             f"constraint {name!r} returned rows with A {A.shape}, b {b.shape}, urgency {urg.shape}; "
             f"expected A (k, {m}), b (k,), urgency (k,)"
         )
     if not math.isfinite(fast_norm(A.ravel()) + fast_norm(b) + fast_norm(urg)):
         if not (np.isfinite(A).all() and np.isfinite(b).all() and np.isfinite(urg).all()):
-            raise ValueError(f"constraint {name!r} returned non-finite rows")
+            raise InputError(f"constraint {name!r} returned non-finite rows")
     labels = rows.labels
     if len(labels) != k:
         if labels:
-            raise ValueError(f"constraint {name!r} returned {len(labels)} labels for {k} rows")
+            raise InputError(f"constraint {name!r} returned {len(labels)} labels for {k} rows")
         labels = tuple(f"{name}[{i}]" for i in range(k))
     sides = rows.sides
     if sides is not None:
         sides = np.asarray(sides, dtype=float)
         if sides.shape != (k,) or not np.isin(sides, (-1.0, 0.0, 1.0)).all():
-            raise ValueError(f"constraint {name!r} returned sides {sides!r}; expected (k,) entries in {{-1, 0, 1}}")
+            raise InputError(f"constraint {name!r} returned sides {sides!r}; expected (k,) entries in {{-1, 0, 1}}")
     hard = bool(rows.hard) or constraint.hard
     if (A is rows.A and b is rows.b and urg is rows.urgency and labels is rows.labels
             and sides is rows.sides and hard == rows.hard):
