@@ -48,7 +48,8 @@ least squares. A bare ``step(q, ẋ)`` (no ``dt``) is a kinematic query: only
 limits asked for explicitly apply (``velocity_limits=True``).
 :meth:`PNS.paper` is the paper's method without any envelope.
 
-Bad input (NaN, inf, wrong shapes) raises ``ValueError`` naming the argument.
+Bad input (NaN, inf, wrong shapes) raises :class:`~pnskit.errors.InputError` (a ``ValueError``)
+naming the argument.
 Huge but finite ``ẋ``/``z_r`` may overflow in ``Σ_mod⁻¹``; the step is then
 re-solved on inputs scaled by ``1/c`` and the result multiplied by ``c``
 (exact: the problem is positively homogeneous in ``(ẋ, z_r, b, v_max)`` for
@@ -60,22 +61,22 @@ flags).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
-import scipy.linalg.lapack as _lapack
 
 from ..arm import Arm
+from ..errors import InputError, ModelError
+from ..kernel import SIGMA_FLOOR, ChainKernel, chain_step_into, pns_buffer_into, step_layout
 from ..state import ArmState
 from ..validation import as_configuration, as_vector, fast_norm, is_clean_vector
 from .constraint import Constraint, ConstraintRows, as_constraint, check_rows
 from .envelope import Envelope, EnvelopeBox
-from .handling import SIGMA_FLOOR, _SVDWorkspace
 from .objective import Objective, as_objective
 from .priorities import solve_within_envelope
-from .qp import NullSpaceQP, solve_unconstrained
+from .qp import NullSpaceQP
 
 __all__ = ["PNS", "StepResult", "Problem", "HandledStage", "RowSelection"]
 
@@ -114,7 +115,7 @@ class HandledStage:
     sigma_crit: float
 
 
-@dataclass(slots=True)
+@dataclass(slots=True, frozen=True)
 class RowSelection:
     """Stage 5: the rows of eq. (7) chosen by urgency within the budget ``k``.
 
@@ -302,14 +303,14 @@ class PNS:
         max_rows: int | None = None,
         rank_tol: float = 1e-6,
         acceleration_limits: bool | Sequence[float] | None = None,
-        position_limits: bool | tuple | None = None,
+        position_limits: bool | tuple[Sequence[float], Sequence[float]] | None = None,
         qp_eps: float = 1e-12,
         qp: NullSpaceQP | None = None,
     ) -> None:
         self.arm = arm
         m = arm.nq
         if not (isinstance(epsilon, (int, float)) and math.isfinite(epsilon) and 0 < epsilon < 0.5):
-            raise ValueError(f"epsilon must be a finite number in (0, 0.5), got {epsilon!r}")
+            raise InputError(f"epsilon must be a finite number in (0, 0.5), got {epsilon!r}")
         self.epsilon = float(epsilon)
         self.frame = arm.end_frame if frame is None else frame
         self._fid = arm.frame_id(self.frame)
@@ -319,7 +320,7 @@ class PNS:
             w = as_vector(weights, m, "weights", arm.joint_names)
             if np.any(w <= 0):
                 bad = [arm.joint_names[i] for i in np.flatnonzero(w <= 0)]
-                raise ValueError(f"weights must be positive (B = diag(weights) full rank); not for {bad}")
+                raise InputError(f"weights must be positive (B = diag(weights) full rank); not for {bad}")
         self.weights = w
         self._w2 = w * w
         self._unit = bool(np.all(w == 1.0))
@@ -327,14 +328,18 @@ class PNS:
         self.preferences: list[Objective] = [as_objective(p) for p in preferences]
         flags = {"velocity_limits": velocity_limits, "acceleration_limits": acceleration_limits,
                  "position_limits": position_limits}
-        on = {k: (True if v is None else v) for k, v in flags.items()}
-        #: The envelope of a step that gives ``dt`` (:mod:`.envelope`).
-        self.envelope = Envelope(arm, velocity=on["velocity_limits"], acceleration=on["acceleration_limits"],
-                                 position=on["position_limits"])
+        #: The envelope of a step that gives ``dt`` (:mod:`.envelope`; ``None`` means on).
+        self.envelope = Envelope(
+            arm,
+            velocity=True if velocity_limits is None else velocity_limits,
+            acceleration=True if acceleration_limits is None else acceleration_limits,
+            position=True if position_limits is None else position_limits,
+        )
         #: Limits asked for explicitly (``True`` or an array): they apply to bare steps too.
         self._explicit = {k for k, v in flags.items() if v is not None and v is not False}
         self._query_envelope = (
-            Envelope(arm, velocity=on["velocity_limits"], acceleration=False, position=False)
+            Envelope(arm, velocity=True if velocity_limits is None else velocity_limits,
+                     acceleration=False, position=False)
             if "velocity_limits" in self._explicit else None
         )
         self.velocity_limit = self.envelope.velocity
@@ -345,20 +350,25 @@ class PNS:
         if max_rows is None:
             max_rows = self.k
         if not (0 <= int(max_rows) <= self.k):
-            raise ValueError(f"max_rows must be in [0, {self.k}] (the redundancy m − p), got {max_rows}")
+            raise InputError(f"max_rows must be in [0, {self.k}] (the redundancy m − p), got {max_rows}")
         self.max_rows = int(max_rows)
         self.rank_tol = float(rank_tol)
         self.qp = NullSpaceQP(eps_abs=qp_eps) if qp is None else qp
         # The envelope's QPs (:mod:`.priorities`) are met to 1e-10 and then clipped into the
         # box exactly; a tighter tolerance only costs iterations there.
         self.envelope_qp = NullSpaceQP(eps_abs=1e-10, max_iter=200, max_iter_in=200)
-        self._lwork = _SVDWorkspace.lwork(m, self.n_task)
+        #: The arm's compiled chain kinematics (None: J from Pinocchio, e.g. a branched model).
+        self._chain = _compiled_chain(arm, self._fid)
+        layout = step_layout(m, self.n_task)
+        self._size = layout["size"][0]
+        self._slices = {k: slice(o, o + int(np.prod(shape))) for k, (o, shape) in layout.items() if k != "size"}
+        self._jshape = (self.n_task, m)
+        self._vshape = (m, m)
+        self._no_zr = np.empty(0)
         self._no_mod = _frozen_false(self.p)
         self._m = m
         self._qshape = (m,)
         self._eye_k = np.eye(self.k)
-        self._zero_t = np.zeros(self.k)
-        self._zero_t.flags.writeable = False
         #: The box without bounds: inequality rows (the guard) but no envelope.
         self._no_box = EnvelopeBox(np.full(m, -np.inf), np.full(m, np.inf))
 
@@ -487,7 +497,7 @@ class PNS:
     def _state_of(self, q: Any) -> ArmState:
         if isinstance(q, ArmState):
             if q.arm is not self.arm or q.frame_id != self._fid:
-                raise ValueError("the ArmState belongs to another arm or task frame than this solver")
+                raise InputError("the ArmState belongs to another arm or task frame than this solver")
             return q
         if not is_clean_vector(q, self._qshape):
             q = as_configuration(q, self._m, self.arm.joint_names)
@@ -518,56 +528,55 @@ class PNS:
 
     def _problem(self, state: ArmState, xdot: np.ndarray, zr: np.ndarray | None,
                  cons: tuple[Constraint, ...], box: EnvelopeBox | None, scale: float) -> Problem:
+        """Stages 2–4 in one compiled call (:mod:`pnskit.kernel`): the SVD of J with eqs.
+        (12)–(13), ``q̇_p = V_p Σ_mod⁻¹ Uᵀ ẋ``, ``N = V[:, p:]`` and the unconstrained
+        optimum of criterion (6) — and J itself (with the frame's placement) when the arm's
+        chain is compiled and the state has no J yet."""
         command = xdot
         if scale != 1.0:
             xdot = xdot / scale
             zr = None if zr is None else zr / scale
-        h = self._handled(state)
+        out = np.empty(self._size)
+        zr_arg = self._no_zr if zr is None else zr
+        if self._chain is not None and not state.has_jacobian:
+            sc = chain_step_into(state.q, self._chain, xdot, self.epsilon, SIGMA_FLOOR, zr_arg,
+                                 self.weights, self._unit, out)
+            lay = self._slices
+            state.set_kinematics(out[lay["J"]].reshape(self._jshape), out[lay["pos"]],
+                                 out[lay["rot"]].reshape(3, 3))
+        else:
+            sc = pns_buffer_into(state.jacobian, xdot, self.epsilon, SIGMA_FLOOR, zr_arg,
+                                 self.weights, self._unit, out)
+        return self._from_buffer(out, sc, state, command, xdot, zr, cons, box, scale)
+
+    def _from_buffer(self, out: np.ndarray, sc: float, state: ArmState, command: np.ndarray,
+                     xdot: np.ndarray, zr: np.ndarray | None, cons: tuple[Constraint, ...],
+                     box: EnvelopeBox | None, scale: float) -> Problem:
+        """Named views of the kernel's buffer: the results of stages 2–4."""
+        lay = self._slices
         p = self.p
-        v = h.v
-        # q̇_p = V_p Σ_mod⁻¹ Uᵀ ẋ ; N = V[:, p:].
-        ux = h.ut.dot(xdot)
-        qp_ = v[:, :p].dot(ux / h.sigma_modified)
+        s = out[lay["s"]]
+        v = out[lay["V"]].reshape(self._vshape)
+        ut = out[lay["U"]].reshape(6, 6)[:, :p].T
+        if s.item(p - 1) >= 2.0 * sc:
+            smod, mask = s, self._no_mod
+        else:
+            smod, mask = out[lay["smod"]], out[lay["mask"]] > 0.5
+        state.set_singular_values(s)
+        h = HandledStage(ut, v, s, smod, mask, sc)
         N = v[:, p:]
-        H, g, t, q_unc = self._unconstrained(qp_, N, zr)
-        return Problem(state, command, xdot, zr, cons, box, h, ux, qp_, N, H, g, t, q_unc, scale)
+        H: np.ndarray | None
+        if self._unit:
+            H = None
+            g = None if zr is None else out[lay["g"]]
+        else:
+            H, g = out[lay["H"]].reshape(self.k, self.k), out[lay["g"]]
+        return Problem(state, command, xdot, zr, cons, box, h, out[lay["ux"]], out[lay["qdot_p"]], N, H, g,
+                       out[lay["t"]], out[lay["qdot_unc"]], scale)
 
     def _handled(self, state: ArmState) -> HandledStage:
-        """Stage 2, eqs. (12)–(13): SVD of J, ``σ_crit = ε σ_max``, σ_a < 2σ_crit propped up."""
-        J = state.jacobian
-        p = self.p
-        # SVD of Jᵀ (Fortran-ordered view of the C-ordered J: no copy): Jᵀ = V Σ Uᵀ,
-        # so LAPACK's "u" is V (m × m) and its "vt" is Uᵀ (6 × 6).
-        v, s, ut, info = _lapack.dgesvd(J.T, compute_uv=1, full_matrices=1, lwork=self._lwork)
-        if info != 0:  # pragma: no cover - finite J converges
-            ut_, s, vt_ = np.linalg.svd(J)
-            v, ut = vt_.T, ut_.T
-        if p != self.n_task:
-            ut = ut[:p]
-        state.set_singular_values(s)
-        sc = self.epsilon * s.item(0)
-        if sc < SIGMA_FLOOR:
-            sc = SIGMA_FLOOR
-        if s.item(p - 1) >= 2.0 * sc:
-            return HandledStage(ut, v, s, s, self._no_mod, sc)
-        mask = s < 2.0 * sc
-        return HandledStage(ut, v, s, np.where(mask, s * s / (4.0 * sc) + sc, s), mask, sc)
-
-    def _unconstrained(self, qp_: np.ndarray, N: np.ndarray, zr: np.ndarray | None):
-        """Stage 4: the unconstrained optimum of criterion (6) on t (closed form, no QP)."""
-        Nt = N.T
-        if self._unit:
-            if zr is None:
-                # Nᵀq̇_p = 0 exactly (orthogonal columns of V): t* = 0
-                return None, None, self._zero_t, qp_
-            # Nᵀq̇_p = 0, so g = Nᵀ(q̇_p − z_r) = −Nᵀz_r and t* = −g
-            t = Nt.dot(zr)
-            return None, -t, t, qp_ + t.dot(Nt)
-        Ntw2 = Nt * self._w2
-        H = Ntw2.dot(N)
-        g = Ntw2.dot(qp_) if zr is None else Ntw2.dot(qp_) - Nt.dot(self.weights * zr)
-        t = solve_unconstrained(H, g)
-        return H, g, t, qp_ + t.dot(Nt)
+        """Stage 2 alone, eqs. (12)–(13): SVD of J, ``σ_crit = ε σ_max``, σ_a < 2σ_crit propped up."""
+        return self._problem(state, np.zeros(6), None, (), None, 1.0).handled
 
     def _check_q(self, q: Any) -> np.ndarray:
         arr = np.asarray(q, dtype=float)
@@ -580,12 +589,13 @@ class PNS:
         if dt is None:
             needs = self._explicit & {"acceleration_limits", "position_limits"}
             if needs:
-                raise ValueError(f"{' and '.join(sorted(needs))} need the control period: pass dt (and qdot_prev) to step")
+                raise InputError(f"{' and '.join(sorted(needs))} need the control period: "
+                                 "pass dt (and qdot_prev) to step")
             if qdot_prev is not None:
-                raise ValueError("qdot_prev is given without dt: the acceleration limit needs the period dt")
+                raise InputError("qdot_prev is given without dt: the acceleration limit needs the period dt")
             return None if self._query_envelope is None else self._query_envelope.box(q)
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a positive, finite number of seconds, got {dt!r}")
+            raise InputError(f"dt must be a positive, finite number of seconds, got {dt!r}")
         if qdot_prev is not None:
             qdot_prev = as_vector(qdot_prev, self._m, "qdot_prev", self.arm.joint_names)
         if self.envelope.empty:
@@ -595,55 +605,17 @@ class PNS:
     # ------------------------------------------------------------- stages 5–7
     def _solve(self, pr: Problem) -> StepResult:
         h = pr.handled
-        qp_, N, t, q_unc = pr.qdot_particular, pr.null_space_basis, pr.t, pr.qdot_unconstrained
-        state, cons, box = pr.state, pr.constraints, pr.box
+        t, q_unc = pr.t, pr.qdot_unconstrained
+        state, box = pr.state, pr.box
         if box is not None and pr.scale != 1.0:
             box = EnvelopeBox(box.lower / pr.scale, box.upper / pr.scale, box.consistent)
         qdot = q_unc
         status, iters, infeasible = "closed_form", 0, False
-        sel = RowSelection()
+        sel = _NO_ROWS
         ineq: list[ConstraintRows] = []
         sides: dict[str, tuple[np.ndarray, float, float]] = {}  # label → (a, b, safe side)
-        if cons:
-            H = self._eye_k if pr.hessian is None else pr.hessian
-            g = N.T.dot(qp_) if pr.gradient is None else pr.gradient
-            gathered = self._gather(cons, state, q_unc, ineq, sides)
-            if gathered:
-                sel = self._select(gathered, N, qp_)
-            if sel.A_t is not None:
-                qsol = self.qp.solve(H, g, sel.A_t, sel.b_t)
-                t, status, iters = qsol.t, qsol.status, qsol.iterations
-                qdot = qp_ + t.dot(N.T)
-                # Beyond the paper's single pass: the rows redistribute motion in the null
-                # space and may push *another* joint into its zone, which (8) tested on q̇_unc
-                # could not see. Re-test on the constrained q̇ and add the new rows (≤ k passes;
-                # only constraints that declare ``recheck``, e.g. joint limits).
-                recheck = [c for c in cons if c.recheck]
-                for _ in range(self.k if recheck else 0):
-                    extra = self._new_rows(recheck, state, qdot, set(sel.active) | set(sel.dropped), sides)
-                    if not extra:
-                        break
-                    gathered = gathered + extra
-                    sel = self._select(gathered, N, qp_)
-                    if sel.A_t is None:
-                        break
-                    qsol = self.qp.solve(H, g, sel.A_t, sel.b_t)
-                    t, status, iters = qsol.t, qsol.status, iters + qsol.iterations
-                    qdot = qp_ + t.dot(N.T)
-            if sel.forced:
-                # Hard rows that did not fit (more joints at their limits than redundant
-                # DOF): the limit wins over the task; reported, never raised.
-                qdot = qdot.copy()
-                for i, bi in sel.forced:
-                    qdot[i] = bi  # rows were formed on the same (scaled) problem
-                infeasible = True
-                status += "->hard_rows_enforced"
-            if sel.exact:
-                # Kept hard rows q̇_i = b hold to the QP tolerance (~1e-12); set them
-                # exactly so a joint at its limit does not creep out by rounding.
-                qdot = qdot.copy()
-                for i, bi in sel.exact:
-                    qdot[i] = bi
+        if pr.constraints:
+            qdot, t, sel, status, iters, infeasible = self._row_stage(pr, ineq, sides)
         active = sel.active
         if ineq:
             active = tuple(active) + tuple(lab for r in ineq for lab in r.labels)
@@ -661,7 +633,8 @@ class PNS:
                 if not box.consistent:
                     env_status += "+repaired"
         return StepResult(
-            qdot=qdot, qdot_particular=qp_, qdot_unconstrained=q_unc, null_space_basis=N, t=t,
+            qdot=qdot, qdot_particular=pr.qdot_particular, qdot_unconstrained=q_unc,
+            null_space_basis=pr.null_space_basis, t=t,
             singular_values=h.sigma, singular_values_modified=h.sigma_modified, modified=h.modified,
             sigma_crit=h.sigma_crit, jacobian=state.jacobian, xdot=pr.xdot, active_constraints=active,
             dropped_constraints=sel.dropped, drop_reasons=sel.reasons, qp_status=status,
@@ -669,6 +642,59 @@ class PNS:
             rows=None if sel.A is None or sel.b is None else (sel.A, sel.b),
             task_scale=task_scale, envelope=env_status, bounds=bounds, state=state,
         )
+
+    def _row_stage(self, pr: Problem, ineq: list[ConstraintRows], sides: dict
+                   ) -> tuple[np.ndarray, np.ndarray, RowSelection, str, int, bool]:
+        """Stages 5–6: the constraints' rows (eq. 7) chosen by urgency within the budget, the
+        QP on t, the re-test of ``recheck`` constraints, hard rows set exactly.
+
+        Inequality rows go to ``ineq`` and safe sides to ``sides`` (for the envelope stage).
+        Returns ``(q̇, t, selection, qp status, QP iterations, infeasible)``."""
+        qp_, N, t, q_unc = pr.qdot_particular, pr.null_space_basis, pr.t, pr.qdot_unconstrained
+        state, cons = pr.state, pr.constraints
+        qdot = q_unc
+        status, iters, infeasible = "closed_form", 0, False
+        sel = _NO_ROWS
+        H = self._eye_k if pr.hessian is None else pr.hessian
+        g = N.T.dot(qp_) if pr.gradient is None else pr.gradient
+        gathered = self._gather(cons, state, q_unc, ineq, sides)
+        if gathered:
+            sel = self._select(gathered, N, qp_)
+        if sel.A_t is not None:
+            qsol = self.qp.solve(H, g, sel.A_t, sel.b_t)
+            t, status, iters = qsol.t, qsol.status, qsol.iterations
+            qdot = qp_ + t.dot(N.T)
+            # Beyond the paper's single pass: the rows redistribute motion in the null
+            # space and may push *another* joint into its zone, which (8) tested on q̇_unc
+            # could not see. Re-test on the constrained q̇ and add the new rows (≤ k passes;
+            # only constraints that declare ``recheck``, e.g. joint limits).
+            recheck = [c for c in cons if c.recheck]
+            for _ in range(self.k if recheck else 0):
+                extra = self._new_rows(recheck, state, qdot, set(sel.active) | set(sel.dropped), sides)
+                if not extra:
+                    break
+                gathered = gathered + extra
+                sel = self._select(gathered, N, qp_)
+                if sel.A_t is None:
+                    break
+                qsol = self.qp.solve(H, g, sel.A_t, sel.b_t)
+                t, status, iters = qsol.t, qsol.status, iters + qsol.iterations
+                qdot = qp_ + t.dot(N.T)
+        if sel.forced:
+            # Hard rows that did not fit (more joints at their limits than redundant
+            # DOF): the limit wins over the task; reported, never raised.
+            qdot = qdot.copy()
+            for i, bi in sel.forced:
+                qdot[i] = bi  # rows were formed on the same (scaled) problem
+            infeasible = True
+            status += "->hard_rows_enforced"
+        if sel.exact:
+            # Kept hard rows q̇_i = b hold to the QP tolerance (~1e-12); set them
+            # exactly so a joint at its limit does not creep out by rounding.
+            qdot = qdot.copy()
+            for i, bi in sel.exact:
+                qdot[i] = bi
+        return qdot, t, sel, status, iters, infeasible
 
     def _gather(self, cons: tuple[Constraint, ...], state: ArmState, q_unc: np.ndarray,
                 ineq: list[ConstraintRows], sides: dict) -> list[ConstraintRows]:
@@ -736,8 +762,8 @@ class PNS:
                 reasons.append("budget")
                 continue
             for e in basis:
-                c = math.fsum(ri * ei for ri, ei in zip(r, e))
-                r = [ri - c * ei for ri, ei in zip(r, e)]
+                c = math.fsum(ri * ei for ri, ei in zip(r, e, strict=True))
+                r = [ri - c * ei for ri, ei in zip(r, e, strict=True)]
             nr = math.hypot(*r)
             if nr <= tol * scale:
                 dropped.append(labels[j])
@@ -769,15 +795,18 @@ class PNS:
         tol = 1e-12 * (1.0 + float(np.abs(qdot).max()))
         # In a control loop (a box), safety rows dropped for the budget still count as bounds
         # on their safe side: "inside" must meet them too, not only the box.
-        dropped_bounds = [sides[lab] for lab in sel.dropped if lab in sides and sides[lab][2]] if box is not None else []
-        if check.contains(qdot, tol) and (A_in is None or bool(np.all(A_in.dot(qdot) >= b_in - tol))) and all(
+        dropped_bounds = ([sides[lab] for lab in sel.dropped if lab in sides and sides[lab][2]]
+                          if box is not None else [])
+        rows_met = A_in is None or b_in is None or bool(np.all(A_in.dot(qdot) >= b_in - tol))
+        if check.contains(qdot, tol) and rows_met and all(
                 side * (float(a_.dot(qdot)) - b_) <= tol * (1.0 + abs(b_)) for a_, b_, side in dropped_bounds):
             return qdot, t, 1.0, "inside", 0, False
         # Safety rows become bounds on their safe side (a speed toward a limit or a
         # singularity no larger than the target): q̇ = 0 with the task scaled to 0 then
         # always meets them, and rows dropped for the budget are enforced as bounds too.
         A_eq = b_eq = A_x = b_x = None
-        eq_rows, in_rows = [], []
+        eq_rows: list[tuple[tuple[np.ndarray, float], float]] = []
+        in_rows: list[tuple[tuple[np.ndarray, float], float]] = []
         if sel.A is not None and sel.b is not None:
             for j in range(len(sel.b)):
                 lab = sel.active[j] if j < len(sel.active) else None
@@ -811,6 +840,19 @@ class PNS:
         if psol.t is not None and psol.t.shape == t.shape:
             t = psol.t
         return psol.qdot, t, psol.task_scale, psol.status, psol.iterations, psol.status == "least_squares"
+
+
+#: The selection of a step without equality rows.
+_NO_ROWS = RowSelection()
+
+
+def _compiled_chain(arm: Arm, frame_id: int) -> np.ndarray | None:
+    """The flat chain array of :class:`~pnskit.kernel.ChainKernel` for this arm and frame, or
+    ``None`` when the model is not a serial chain of 1-DOF joints (Pinocchio computes J then)."""
+    try:
+        return ChainKernel.from_model(arm.model, frame_id).chain
+    except ModelError:
+        return None
 
 
 def _record_sides(rows: ConstraintRows, sides: dict) -> None:
