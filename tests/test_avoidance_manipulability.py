@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import pnskit
+from pnskit import PNS
 from pnskit.avoidance import (
     ManipulabilityGradient,
     jacobian_derivatives,
@@ -15,7 +16,6 @@ from pnskit.avoidance import (
     sigma_min_gradient,
     singularity_avoidance,
 )
-from pnskit import PNS
 
 PANDA_FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
 #: A Panda configuration close to a singularity (σ_min ≈ 6e-4) where the one-dimensional

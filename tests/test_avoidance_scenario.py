@@ -11,13 +11,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from pnskit import PNS
 from pnskit.avoidance import (
     RepulsiveForce,
     SafetySphere,
-    SingularityDistance,
     virtual_joint_limits,
 )
-from pnskit import PNS
 from pnskit.scenarios import straight_line_through_L2
 from pnskit.singularity import PUBLISHED
 

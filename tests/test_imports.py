@@ -366,7 +366,7 @@ def test_lazy_packages_match_their_tables(package):
     for name, where in table.items():
         assert getattr(pkg, name) is getattr(importlib.import_module(where), name), name
     with pytest.raises(AttributeError):
-        getattr(pkg, "no_such_name")
+        getattr(pkg, "no_such_name")  # noqa: B009 - a lookup of a name the module lacks is what is tested
     assert set(pkg.__all__) <= set(dir(pkg))
 
 

@@ -18,6 +18,7 @@ from ._lazy import lazy_exports
 if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from _LAZY
     from .arm import Arm, Decomposition, default_urdf_path, load_arm
     from .avoidance import (
+        PNS,
         ConditioningGuard,
         ManipulabilityGradient,
         RepulsiveForce,
@@ -26,7 +27,6 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from
         singularity_avoidance,
         virtual_joint_limits,
     )
-    from .avoidance import PNS
     from .errors import (
         InputError,
         ModelError,
@@ -44,12 +44,12 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from
         CallableObjective,
         ConfigurationControl,
         Constraint,
-        NullSpaceQP,
-        Objective,
         DampedLeastSquares,
         Envelope,
         GradientProjection,
         JointLimits,
+        NullSpaceQP,
+        Objective,
         PseudoInverse,
         StepResult,
     )

@@ -54,14 +54,14 @@ t·(0, speed, 0); the construction is :func:`straight_line_through`.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
 from .arm import Arm
-from .validation import as_vector
 from .planner.trajectory import Reference, StraightLine
+from .validation import as_vector
 
 __all__ = ["Scenario", "SCENARIOS", "METHODS", "TRACKING_GAIN", "L2_CROSSING", "make_scenario", "make_solver",
            "straight_line_through", "straight_line_through_L2"]

@@ -32,7 +32,13 @@ if TYPE_CHECKING:
     from .distance import ON_SINGULARITY, Nearest, SingularityDistance, default_manifolds
     from .force import RepulsiveForce
     from .guard import DEFAULT_RATIO_MIN, ConditioningGuard
-    from .manipulability import ManipulabilityGradient, jacobian_derivatives, log_det_gradient, manipulability_gradient, sigma_min_gradient
+    from .manipulability import (
+        ManipulabilityGradient,
+        jacobian_derivatives,
+        log_det_gradient,
+        manipulability_gradient,
+        sigma_min_gradient,
+    )
     from .profiles import radial_scaling, repulsion
     from .solver import PNS
     from .sphere import SafetySphere

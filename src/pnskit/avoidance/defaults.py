@@ -32,7 +32,7 @@ An arm that cannot be mapped gets the manipulability-gradient preference of
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

@@ -64,8 +64,8 @@ is identical to calling ``Manifold.distance`` for every manifold (tested).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 

@@ -43,8 +43,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..arm import Arm
-from ..validation import as_configuration
 from ..pns.objective import Objective
+from ..validation import as_configuration
 from .profiles import repulsion
 
 __all__ = [

@@ -33,8 +33,8 @@ configuration space, so this suits confined tasks only.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 

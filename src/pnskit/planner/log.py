@@ -15,9 +15,10 @@ from __future__ import annotations
 import json
 import os
 import shutil
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, Iterator, Literal, Sequence
+from typing import Any, Literal
 
 import numpy as np
 
@@ -55,7 +56,7 @@ class Labels(Sequence[str]):
         self.codes = codes.astype(_code_dtype(len(self.table)), copy=False)
 
     @classmethod
-    def from_strings(cls, values) -> "Labels":
+    def from_strings(cls, values) -> Labels:
         """Labels of any sequence of strings (a ``str`` array, an object array, a list)."""
         if isinstance(values, Labels):
             return values
@@ -204,7 +205,7 @@ class Log:
         return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
 
     @classmethod
-    def load(cls, path: str | Path, mmap: bool = False) -> "Log":
+    def load(cls, path: str | Path, mmap: bool = False) -> Log:
         """Read a log written by :meth:`save` (``.npz``) or spooled by a run (a directory).
 
         ``mmap``: for a spooled log, map its arrays read-only from disk instead of

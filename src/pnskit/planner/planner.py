@@ -27,7 +27,8 @@ from __future__ import annotations
 
 import inspect
 import math
-from typing import Callable, Union
+from collections.abc import Callable
+from typing import Union
 
 import numpy as np
 

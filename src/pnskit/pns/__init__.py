@@ -29,8 +29,8 @@ if TYPE_CHECKING:
     from .envelope import Envelope, EnvelopeBox
     from .handling import HandledSVD, critical_sigma, handled_svd, modify_singular_values
     from .joint_limits import JointLimits, quadratic_scaling
-    from .qp import NullSpaceQP, QPSolution
     from .objective import CallableObjective, Objective
+    from .qp import NullSpaceQP, QPSolution
     from .solver import PNS, HandledStage, Problem, RowSelection, StepResult
 
 #: Public name → the module that defines it (relative to this package).

@@ -16,7 +16,6 @@ Needs ``mujoco`` (``pip install "pnskit[sim]"``); ``import pnskit`` does not imp
 
 from __future__ import annotations
 
-
 from ._mujoco import require_mujoco as _require_mujoco
 
 _require_mujoco()

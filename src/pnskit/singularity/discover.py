@@ -30,7 +30,6 @@ complete as the search that fed it.
 from __future__ import annotations
 
 import itertools
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
