@@ -75,7 +75,7 @@ def pink_steppers(arm, Q, X, dt: float = 1e-3):
     posture.set_target(0.5 * (arm.lower + arm.upper))
     tasks = [frame_task, posture]
     targets = []
-    for q, x in zip(Q, X):
+    for q, x in zip(Q, X, strict=True):
         pose = arm.placement(q)
         targets.append(pin.SE3(pin.exp3(x[3:] * dt) @ pose.rotation, pose.translation + x[:3] * dt))
     failures = {"n": 0}
@@ -93,7 +93,7 @@ def pink_steppers(arm, Q, X, dt: float = 1e-3):
         except pink.exceptions.NoSolutionFound:
             failures["n"] += 1
 
-    return free, limited, list(zip(Q, targets)), failures, pink.__version__
+    return free, limited, list(zip(Q, targets, strict=True)), failures, pink.__version__
 
 
 def stage_breakdown(arm, Q, X) -> dict[str, float]:
@@ -103,15 +103,17 @@ def stage_breakdown(arm, Q, X) -> dict[str, float]:
     states = [ArmState(arm, q, fid) for q in Q]
     for st in states:
         st.jacobian  # noqa: B018 - J computed outside the stages that reuse it
-    problems = [solver.build_problem(st, x) for st, x in zip(states, X)]
+    problems = [solver.build_problem(st, x) for st, x in zip(states, X, strict=True)]
     lw = int(lapack.dgesvd_lwork(8, 6, compute_uv=1, full_matrices=1)[0])
     out = {
-        "state + Jacobian (ArmState, Pinocchio)": median_us(lambda q: ArmState(arm, q, fid).jacobian, [(q,) for q in Q]),
+        "state + Jacobian (ArmState, Pinocchio)": median_us(
+            lambda q: ArmState(arm, q, fid).jacobian, [(q,) for q in Q]),
         "handled SVD, eqs. 12–13": median_us(solver._handled, [(st,) for st in states]),
-        "build_problem (stages 1–4)": median_us(solver.build_problem, list(zip(Q, X))),
+        "build_problem (stages 1–4)": median_us(solver.build_problem, list(zip(Q, X, strict=True))),
         "solve (stages 5–7, no rows)": median_us(solver.solve, [(p,) for p in problems]),
         "floor: computeFrameJacobian": median_us(
-            lambda q: pin.computeFrameJacobian(arm.model, arm.data, q, fid, pin.LOCAL_WORLD_ALIGNED), [(q,) for q in Q]),
+            lambda q: pin.computeFrameJacobian(arm.model, arm.data, q, fid, pin.LOCAL_WORLD_ALIGNED),
+            [(q,) for q in Q]),
         "floor: LAPACK dgesvd 6×8": median_us(
             lambda J: lapack.dgesvd(J.T, compute_uv=1, full_matrices=1, lwork=lw), [(st.jacobian,) for st in states]),
     }
@@ -147,9 +149,9 @@ def main(steps: int = 3000) -> None:
     bare = pnskit.pns.PNS.paper(arm)
     safe = pnskit.PNS(arm, avoid_singularities=True)
     dt = 1e-3
-    t_bare = median_us(bare.step, list(zip(Q, X)))
+    t_bare = median_us(bare.step, list(zip(Q, X, strict=True)))
     prev = [np.zeros(arm.nq)] * len(Q)
-    t_safe = median_us(lambda q, x, p: safe.step(q, x, qdot_prev=p, dt=dt), list(zip(Q, X, prev)))
+    t_safe = median_us(lambda q, x, p: safe.step(q, x, qdot_prev=p, dt=dt), list(zip(Q, X, prev, strict=True)))
     free, limited, pink_cases, failures, pink_version = pink_steppers(arm, Q, X, dt)
     n_pink = max(500, steps // 3)
     t_pink = median_us(free, pink_cases[:n_pink])
