@@ -69,6 +69,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import InputError
 from ..singularity.manifolds import Manifold, wrap_angle
 from ..state import ArmState
 from ..validation import as_configuration, as_matrix, is_clean_vector
@@ -94,7 +95,7 @@ def default_manifolds() -> tuple:
     try:
         from ..singularity.complete import COMPLETE  # written by the complete-map work
     except Exception:  # module missing or not importable yet: fall back to Table 1
-        COMPLETE = None
+        COMPLETE = ()
     if COMPLETE:
         return tuple(COMPLETE)
     from ..singularity import PUBLISHED
@@ -169,24 +170,24 @@ class SingularityDistance:
             manifolds = tuple(manifolds.families)
         manifolds = default_manifolds() if manifolds is None else tuple(manifolds)
         if not manifolds:
-            raise ValueError("manifolds must contain at least one manifold")
+            raise InputError("manifolds must contain at least one manifold")
         for m in manifolds:
             if not hasattr(m, "distance") or not hasattr(m, "name"):
-                raise ValueError(f"{m!r} is not a manifold: it needs .name and .distance(Q)")
+                raise InputError(f"{m!r} is not a manifold: it needs .name and .distance(Q)")
         self.manifolds: tuple = manifolds
         names = [m.name for m in manifolds]
         if len(set(names)) != len(names):
-            raise ValueError(f"manifold names must be unique, got {names}")
+            raise InputError(f"manifold names must be unique, got {names}")
         self.names: tuple[str, ...] = tuple(names)
         jn = joint_names or getattr(manifolds[0], "joint_names", None)
         if jn is None:
-            raise ValueError("joint_names is required when the manifolds do not carry them")
+            raise InputError("joint_names is required when the manifolds do not carry them")
         self.joint_names: tuple[str, ...] = tuple(jn)
         self.nq = len(self.joint_names)
         for m in manifolds:
             mj = getattr(m, "joint_names", None)
             if mj is not None and tuple(mj) != self.joint_names:
-                raise ValueError(
+                raise InputError(
                     f"manifold {m.name} is built for joints {tuple(mj)}, not {self.joint_names}"
                 )
         # Lipschitz skip: every distance (and every pinned-joint lower bound) is
@@ -209,34 +210,69 @@ class SingularityDistance:
         rows: list[np.ndarray] = []
         values: list[float] = []
         lookup: dict[tuple, int] = {}
-        incidence: list[list[int]] = []
-        branch_manifold, branch_local = [], []
         self._fast = [i for i, m in enumerate(self.manifolds) if isinstance(m, Manifold)]
         self._slow = [i for i, m in enumerate(self.manifolds) if not isinstance(m, Manifold)]
+        incidence, branch_manifold, branch_local = self._collect_fast(rows, values, lookup)
+        n_fast_rows = len(rows)
+        slow_incidence, slow_owner = self._collect_bounded(rows, values, lookup)
+        if not rows:
+            return
+        C_all = np.array(rows)
+        v_all = np.array(values)
+        norms2_all = np.einsum("ij,ij->i", C_all, C_all)
+        if incidence:
+            self._stack_fast(C_all, v_all, norms2_all, n_fast_rows, incidence, branch_manifold, branch_local)
+        self._stack_hot(C_all, v_all, norms2_all, n_fast_rows, incidence, slow_incidence, slow_owner)
+
+    @staticmethod
+    def _condition_row(rows: list[np.ndarray], values: list[float], lookup: dict[tuple, int], c, v) -> int:
+        """Index of the condition ``c·q ≡ v`` in ``rows``/``values``, appended when new."""
+        key = (tuple(np.round(c, 12)), round(float(wrap_angle(v)), 12))
+        if key not in lookup:
+            lookup[key] = len(rows)
+            rows.append(np.asarray(c, dtype=float))
+            values.append(float(v))
+        return lookup[key]
+
+    def _collect_fast(
+        self, rows: list[np.ndarray], values: list[float], lookup: dict[tuple, int]
+    ) -> tuple[list[list[int]], list[int], list[int]]:
+        """The conditions of every branch of the :class:`Manifold` members.
+
+        Returns ``(incidence, branch_manifold, branch_local)``: per branch, its condition
+        rows, the index of its manifold and its index within that manifold.
+        """
+        incidence: list[list[int]] = []
+        branch_manifold: list[int] = []
+        branch_local: list[int] = []
         for mi in self._fast:
             for bi, br in enumerate(self.manifolds[mi].branches):
-                members = []
-                for c, v in zip(br.matrix, br.values):
-                    key = (tuple(np.round(c, 12)), round(float(wrap_angle(v)), 12))
-                    if key not in lookup:
-                        lookup[key] = len(rows)
-                        rows.append(np.asarray(c, dtype=float))
-                        values.append(float(v))
-                    members.append(lookup[key])
-                incidence.append(members)
+                incidence.append(
+                    [self._condition_row(rows, values, lookup, c, v) for c, v in zip(br.matrix, br.values, strict=True)]
+                )
                 branch_manifold.append(mi)
                 branch_local.append(bi)
-        # Families with a nonlinear relation (complete map): their distance()
-        # iterates, so skip them when a cheap lower bound already exceeds the
-        # radius asked for. Their branches pin some joints exactly (RelationBranch.pinned:
-        # (index, value) pairs) and the projection never moves a pinned joint
-        # further than its wrapped residual, so √Σ wrap(q_i − v_i)² ≤ d.
-        n_fast_rows = len(rows)
-        slow_incidence: list[list[int]] = []  # per slow pin-branch: condition rows
+        return incidence, branch_manifold, branch_local
+
+    def _collect_bounded(
+        self, rows: list[np.ndarray], values: list[float], lookup: dict[tuple, int]
+    ) -> tuple[list[list[int]], list[int]]:
+        """The pinned-joint conditions of the relation families (sets :attr:`_bounded`).
+
+        Families with a nonlinear relation (complete map): their distance()
+        iterates, so skip them when a cheap lower bound already exceeds the
+        radius asked for. Their branches pin some joints exactly (RelationBranch.pinned:
+        (index, value) pairs) and the projection never moves a pinned joint
+        further than its wrapped residual, so √Σ wrap(q_i − v_i)² ≤ d.
+
+        Returns ``(slow_incidence, slow_owner)``: per pin-branch, its condition rows and
+        the index of its family.
+        """
+        slow_incidence: list[list[int]] = []
         slow_owner: list[int] = []
         self._bounded: list[int] = []
         for mi in self._slow:
-            branches = []
+            branches: list[tuple] = []
             for br in getattr(self.manifolds[mi], "branches", ()):
                 pinned = getattr(br, "pinned", None)
                 if not pinned or not isinstance(pinned, tuple):
@@ -251,63 +287,67 @@ class SingularityDistance:
                 for i, v in pinned:
                     c = np.zeros(self.nq)
                     c[int(i)] = 1.0
-                    key = (tuple(np.round(c, 12)), round(float(wrap_angle(v)), 12))
-                    if key not in lookup:
-                        lookup[key] = len(rows)
-                        rows.append(c)
-                        values.append(float(v))
-                    members.append(lookup[key])
+                    members.append(self._condition_row(rows, values, lookup, c, v))
                 slow_incidence.append(members)
                 slow_owner.append(mi)
+        return slow_incidence, slow_owner
+
+    def _stack_fast(
+        self, C_all: np.ndarray, v_all: np.ndarray, norms2_all: np.ndarray, n_fast_rows: int,
+        incidence: list[list[int]], branch_manifold: list[int], branch_local: list[int],
+    ) -> None:
+        """The batch path's arrays (:meth:`_all_fast`) of the :class:`Manifold` members."""
         nb = len(incidence)
-        if rows:
-            C_all = np.array(rows)
-            v_all = np.array(values)
-            norms2_all = np.einsum("ij,ij->i", C_all, C_all)
-        if incidence:
-            C = C_all[:n_fast_rows]
-            norms2 = norms2_all[:n_fast_rows]
-            self._C = C
-            self._v = v_all[:n_fast_rows]
-            self._inv_norm = 1.0 / np.sqrt(norms2)
-            self._Cn = C / norms2[:, None]  # c_k/‖c_k‖², for the offsets
-            self._branch_manifold = np.array(branch_manifold)
-            self._branch_local = np.array(branch_local)
-            self._S = np.zeros((nb, n_fast_rows))  # branch ← condition incidence
-            for b, members in enumerate(incidence):
-                self._S[b, members] = 1.0
-            # padded (M_f, max branches) index into the branch list; the pad
-            # points at an extra +inf entry so argmin per manifold is one call
-            width = max(int(np.sum(self._branch_manifold == mi)) for mi in self._fast)
-            pad = np.full((len(self._fast), width), nb, dtype=int)
-            for k, mi in enumerate(self._fast):
-                idx = np.flatnonzero(self._branch_manifold == mi)
-                pad[k, : len(idx)] = idx
-            self._pad = pad
-            self._mrange = np.arange(len(self._fast))[None, :]
-            self._fast_idx = np.array(self._fast, dtype=int)
-        # Hot path for one q (the control loop): fast branches and the pinned
-        # parts of the relation families in one stack — residuals of all
-        # distinct conditions, squared distances per branch through one
-        # incidence matrix weighted by 1/‖c‖², one padded argmin per member.
-        if rows:
-            nslow = len(slow_incidence)
-            S2 = np.zeros((nb + nslow, len(rows)))
-            for b, members in enumerate(incidence):
-                S2[b, members] = 1.0 / norms2_all[members]
-            for b, members in enumerate(slow_incidence):
-                S2[nb + b, members] = 1.0 / norms2_all[members]
-            members_of = [list(np.flatnonzero(self._branch_manifold == mi)) for mi in self._fast] if incidence else []
-            owner = np.array(slow_owner, dtype=int)
-            members_of += [list(nb + np.flatnonzero(owner == mi)) for mi in self._bounded]
-            width = max(len(m) for m in members_of)
-            hpad = np.full((len(members_of), width), nb + nslow, dtype=int)
-            for k, m in enumerate(members_of):
-                hpad[k, : len(m)] = m
-            self._hC, self._hv, self._hS2, self._hpad = C_all, v_all, S2, hpad
-            self._hrange = np.arange(len(members_of))
-            self._hbuf = np.full(nb + nslow + 1, np.inf)
-            self._n_fast_rows = n_fast_rows
+        C = C_all[:n_fast_rows]
+        norms2 = norms2_all[:n_fast_rows]
+        self._C = C
+        self._v = v_all[:n_fast_rows]
+        self._inv_norm = 1.0 / np.sqrt(norms2)
+        self._Cn = C / norms2[:, None]  # c_k/‖c_k‖², for the offsets
+        self._branch_manifold = np.array(branch_manifold)
+        self._branch_local = np.array(branch_local)
+        self._S = np.zeros((nb, n_fast_rows))  # branch ← condition incidence
+        for b, members in enumerate(incidence):
+            self._S[b, members] = 1.0
+        # padded (M_f, max branches) index into the branch list; the pad
+        # points at an extra +inf entry so argmin per manifold is one call
+        width = max(int(np.sum(self._branch_manifold == mi)) for mi in self._fast)
+        pad = np.full((len(self._fast), width), nb, dtype=int)
+        for k, mi in enumerate(self._fast):
+            idx = np.flatnonzero(self._branch_manifold == mi)
+            pad[k, : len(idx)] = idx
+        self._pad = pad
+        self._mrange = np.arange(len(self._fast))[None, :]
+        self._fast_idx = np.array(self._fast, dtype=int)
+
+    def _stack_hot(
+        self, C_all: np.ndarray, v_all: np.ndarray, norms2_all: np.ndarray, n_fast_rows: int,
+        incidence: list[list[int]], slow_incidence: list[list[int]], slow_owner: list[int],
+    ) -> None:
+        """The hot path's arrays for one q (:meth:`_state`, the control loop).
+
+        Fast branches and the pinned parts of the relation families in one stack —
+        residuals of all distinct conditions, squared distances per branch through one
+        incidence matrix weighted by 1/‖c‖², one padded argmin per member.
+        """
+        nb = len(incidence)
+        nslow = len(slow_incidence)
+        S2 = np.zeros((nb + nslow, len(C_all)))
+        for b, members in enumerate(incidence):
+            S2[b, members] = 1.0 / norms2_all[members]
+        for b, members in enumerate(slow_incidence):
+            S2[nb + b, members] = 1.0 / norms2_all[members]
+        members_of = [list(np.flatnonzero(self._branch_manifold == mi)) for mi in self._fast] if incidence else []
+        owner = np.array(slow_owner, dtype=int)
+        members_of += [list(nb + np.flatnonzero(owner == mi)) for mi in self._bounded]
+        width = max(len(m) for m in members_of)
+        hpad = np.full((len(members_of), width), nb + nslow, dtype=int)
+        for k, m in enumerate(members_of):
+            hpad[k, : len(m)] = m
+        self._hC, self._hv, self._hS2, self._hpad = C_all, v_all, S2, hpad
+        self._hrange = np.arange(len(members_of))
+        self._hbuf = np.full(nb + nslow + 1, np.inf)
+        self._n_fast_rows = n_fast_rows
 
     def _all_fast(self, Q: np.ndarray, chunk: int = 256):
         """Per fast manifold: d (N, M_f), offset (N, M_f, nq), local branch (N, M_f)."""
@@ -363,7 +403,7 @@ class SingularityDistance:
             st["r"] = r[: self._n_fast_rows]
             st["d"] = dm[:nf]
             st["b"] = self._hpad[self._hrange[:nf], j[:nf]]
-            st["lb"] = dict(zip(self._bounded, dm[nf:].tolist()))
+            st["lb"] = dict(zip(self._bounded, dm[nf:].tolist(), strict=True))
         # reference for the Lipschitz skip: a lower bound of every member's distance
         ref = float(st["d"].min()) if self._fast else np.inf
         for mi in self._slow:
@@ -458,7 +498,7 @@ class SingularityDistance:
     def _check_batch(self, Q) -> np.ndarray:
         arr = np.asarray(Q, dtype=float) if not isinstance(Q, np.ndarray) else Q
         if getattr(arr, "ndim", 0) == 1:
-            raise ValueError(f"Q must have shape (N, {self.nq}); pass a single q to per_manifold()/nearest()")
+            raise InputError(f"Q must have shape (N, {self.nq}); pass a single q to per_manifold()/nearest()")
         return as_matrix(Q, self.nq, "Q")
 
     def all_distances(self, Q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -502,7 +542,7 @@ class SingularityDistance:
         fast_pos = {mi: k for k, mi in enumerate(self._fast)}
         dirs = _unit(off, d)
         out = []
-        for i, dk, ok, dk_dir in zip(idx.tolist(), d.tolist(), off, dirs):
+        for i, dk, ok, dk_dir in zip(idx.tolist(), d.tolist(), off, dirs, strict=True):
             if i in fast_pos:
                 br = int(self._branch_local[st["b"][fast_pos[i]]])
             else:
