@@ -37,6 +37,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..arm import Arm
+from ..errors import InputError
 from .distance import SingularityDistance, default_manifolds
 from .force import RepulsiveForce
 from .guard import DEFAULT_RATIO_MIN, ConditioningGuard
@@ -89,7 +90,8 @@ def map_for_arm(arm: Arm, cache_dir=None):
         from ..arm import load_arm
 
         same = all(
-            abs(a - b) < 1e-9 for a, b in zip(arm_lengths(arm).values(), arm_lengths(load_arm()).values())
+            abs(a - b) < 1e-9
+            for a, b in zip(arm_lengths(arm).values(), arm_lengths(load_arm()).values(), strict=True)
         )
     except Exception:
         same = False
@@ -143,19 +145,24 @@ def singularity_avoidance(
         and of :class:`~pnskit.pns.constraint.Constraint` objects.
     """
     if mode not in ("force", "sphere", "both"):
-        raise ValueError(f"mode must be 'force', 'sphere' or 'both', got {mode!r}")
+        raise InputError(f"mode must be 'force', 'sphere' or 'both', got {mode!r}")
     check_radii(d_safe, d_circ)
     if not (np.isfinite(gain) and gain > 0):
-        raise ValueError(f"gain must be a positive finite speed [rad/s], got {gain!r}")
+        raise InputError(f"gain must be a positive finite speed [rad/s], got {gain!r}")
     if manifolds is None:
         manifolds = map_for_arm(arm)
     guard: tuple = () if ratio_min is None else (ConditioningGuard(arm, frame=frame, ratio_min=ratio_min, dt=dt),)
     if manifolds is None:
         return (ManipulabilityGradient(arm, sigma_safe=sigma_safe, gain=gain, frame=frame),), guard
+    kappa: float | None
     if braking == "auto":
         from ..singularity.singular_map import SingularMap
 
-        braking = DEFAULT_BRAKING if isinstance(manifolds, SingularMap) else None
+        kappa = DEFAULT_BRAKING if isinstance(manifolds, SingularMap) else None
+    elif isinstance(braking, str):
+        raise InputError(f"braking must be a fraction in (0, 1], None or 'auto', got {braking!r}")
+    else:
+        kappa = braking
     sd = SingularityDistance(manifolds, joint_names=arm.joint_names)
     prefs: tuple = ()
     cons: tuple = ()
@@ -165,7 +172,7 @@ def singularity_avoidance(
         cons = (
             SafetySphere(
                 sd, d_safe=d_safe, d_circ=d_circ, k_out=k_out, urgency_offset=urgency_offset, smooth_speed=smooth_speed,
-                braking=braking, acceleration=None if braking is None else arm.acceleration_limit, dt=dt,
+                braking=kappa, acceleration=None if kappa is None else arm.acceleration_limit, dt=dt,
                 slide_speed=slide_speed,
             ),
         )

@@ -123,6 +123,7 @@ import math
 
 import numpy as np
 
+from ..errors import InputError
 from ..pns.constraint import Constraint, ConstraintRows
 from ..validation import as_vector
 from .distance import ON_SINGULARITY, SingularityDistance, fast_configuration
@@ -167,11 +168,11 @@ class SafetySphere(Constraint):
     ) -> None:
         check_radii(d_safe, d_circ)
         if not (np.isfinite(k_out) and k_out >= 0):
-            raise ValueError(f"k_out must be a finite rate ≥ 0 [1/s], got {k_out!r}")
+            raise InputError(f"k_out must be a finite rate ≥ 0 [1/s], got {k_out!r}")
         if not np.isfinite(urgency_offset):
-            raise ValueError(f"urgency_offset must be finite, got {urgency_offset!r}")
+            raise InputError(f"urgency_offset must be finite, got {urgency_offset!r}")
         if not (np.isfinite(smooth_speed) and smooth_speed >= 0):
-            raise ValueError(f"smooth_speed must be a finite speed ≥ 0 [rad/s], got {smooth_speed!r}")
+            raise InputError(f"smooth_speed must be a finite speed ≥ 0 [rad/s], got {smooth_speed!r}")
         self.distance = distance if distance is not None else SingularityDistance()
         self.d_safe, self.d_circ = float(d_safe), float(d_circ)
         self.k_out = float(k_out)
@@ -180,18 +181,18 @@ class SafetySphere(Constraint):
         self.on_singularity: tuple[str, ...] = ()
         if braking is not None:
             if not (isinstance(braking, (int, float, np.floating)) and 0.0 < float(braking) <= 1.0):
-                raise ValueError(f"braking must be a fraction in (0, 1] (or None), got {braking!r}")
+                raise InputError(f"braking must be a fraction in (0, 1] (or None), got {braking!r}")
             if acceleration is None:
-                raise ValueError("braking needs the joint acceleration limits (acceleration=arm.acceleration_limit)")
+                raise InputError("braking needs the joint acceleration limits (acceleration=arm.acceleration_limit)")
             acc = np.asarray(acceleration, dtype=float)
             if acc.shape != (self.distance.nq,) or np.any(np.isnan(acc)) or np.any(acc <= 0):
-                raise ValueError(f"acceleration must be ({self.distance.nq},) positive limits, got {acceleration!r}")
+                raise InputError(f"acceleration must be ({self.distance.nq},) positive limits, got {acceleration!r}")
             if dt is not None and not (np.isfinite(dt) and dt > 0):
-                raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+                raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
             acc = np.where(np.isfinite(acc), acc, np.inf)
             self._inv_acc = 1.0 / acc  # 0 for unbounded joints
         if slide_speed is not None and not (np.isfinite(slide_speed) and slide_speed > 0):
-            raise ValueError(f"slide_speed must be a positive speed [rad/s] (or None), got {slide_speed!r}")
+            raise InputError(f"slide_speed must be a positive speed [rad/s] (or None), got {slide_speed!r}")
         self.slide_speed = None if slide_speed is None else float(slide_speed)
         self.braking = None if braking is None else float(braking)
         self.acceleration = None if braking is None else acc
@@ -200,8 +201,11 @@ class SafetySphere(Constraint):
     def radial_deceleration(self, dS: np.ndarray) -> float:
         """a = κ · min_i a_i/|d_S,i| [rad/s²]: the share κ of the largest deceleration along the unit
         d_S that the joint acceleration limits allow (inf where d_S only moves unbounded joints)."""
+        kappa = self.braking
+        if kappa is None:
+            raise InputError("radial_deceleration is defined for the braking-aware sphere only (braking=κ)")
         m = float(np.max(np.abs(dS) * self._inv_acc))
-        return math.inf if m == 0.0 else self.braking / m
+        return math.inf if m == 0.0 else kappa / m
 
     def braking_speed(self, d: float, a: float) -> float:
         """v_brake(d) [rad/s] of the module doc: the radial speed toward the map from which a
@@ -271,7 +275,7 @@ class SafetySphere(Constraint):
         radial = (off @ qdot).tolist()  # (q_sing − q)ᵀ q̇ = d · (d_Sᵀ q̇)
         on, hit, b, urg = [], [], [], []
         span = self.d_safe - self.d_circ
-        for k, (i, dk) in enumerate(zip(idx.tolist(), d.tolist())):
+        for k, (i, dk) in enumerate(zip(idx.tolist(), d.tolist(), strict=True)):
             if dk <= ON_SINGULARITY:
                 on.append(sd.names[i])
                 continue
@@ -308,7 +312,7 @@ class SafetySphere(Constraint):
         sd = self.distance
         radial = (off @ qdot).tolist()
         on, hit, b = [], [], []
-        for k, (i, dk) in enumerate(zip(idx.tolist(), d.tolist())):
+        for k, (i, dk) in enumerate(zip(idx.tolist(), d.tolist(), strict=True)):
             if dk <= ON_SINGULARITY:
                 on.append(sd.names[i])
                 continue
@@ -324,21 +328,21 @@ class SafetySphere(Constraint):
         if not hit:
             return None
         A = -(off[hit] / d[hit][:, None])  # −d_Sᵀq̇ ≥ −b ⇔ d_Sᵀq̇ ≤ b
-        b = -np.array(b)
+        rhs = -np.array(b)
         labels = tuple(f"sphere:{sd.names[idx[k]]}" for k in hit)
         if self.slide_speed is not None:
             cap = self._speed_cap(float(d[hit].min()), np.any(off[hit] != 0.0, axis=0))
             if cap is not None:
                 A = np.vstack([A, cap[0]])
-                b = np.concatenate([b, cap[1]])
+                rhs = np.concatenate([rhs, cap[1]])
                 labels = labels + cap[2]
-        return ConstraintRows(A=A, b=b, urgency=np.zeros(len(b)), labels=labels, inequality=True)
+        return ConstraintRows(A=A, b=rhs, urgency=np.zeros(len(rhs)), labels=labels, inequality=True)
 
     def speed_cap(self, d: float, n: int, a: float) -> float:
         """V(d) [rad/s]: the cap on ‖q̇‖ over the n joints of the map at distance d (module doc)."""
         room = d - self.d_circ
         v = self.braking_speed(d, a) if room > 0.0 else 2.0 * math.sqrt(n) * self.k_out * (-room)
-        return max(self.slide_speed, v)
+        return v if self.slide_speed is None else max(self.slide_speed, v)
 
     def _speed_cap(self, d: float, joints: np.ndarray):
         """Rows ``|q̇_j| ≤ V(d)/√n`` for the n joints of the map (module doc), or None."""
@@ -346,6 +350,8 @@ class SafetySphere(Constraint):
         n = len(sel)
         if not n:
             return None
+        if self.braking is None or self.acceleration is None:
+            raise InputError("the speed cap is defined for the braking-aware sphere only (braking=κ)")
         a = self.braking * float(np.min(self.acceleration[sel]))
         c = self.speed_cap(d, n, a) / math.sqrt(n)
         if not math.isfinite(c):
