@@ -31,6 +31,7 @@ import math
 
 import numpy as np
 
+from ..errors import InputError
 from ..pns.objective import Objective
 from .distance import ON_SINGULARITY, SingularityDistance, fast_configuration
 from .profiles import check_radii, repulsion
@@ -58,7 +59,7 @@ class RepulsiveForce(Objective):
     def __init__(self, distance: SingularityDistance | None = None, d_safe: float = 0.3, gain: float = 0.5) -> None:
         check_radii(d_safe)
         if not (np.isfinite(gain) and gain > 0):
-            raise ValueError(f"gain must be a positive finite speed [rad/s], got {gain!r}")
+            raise InputError(f"gain must be a positive finite speed [rad/s], got {gain!r}")
         self.distance = distance if distance is not None else SingularityDistance()
         self.d_safe = float(d_safe)
         self.gain = float(gain)
@@ -80,7 +81,7 @@ class RepulsiveForce(Objective):
         # −Σ f(d) d_S = −Σ (f(d)/d) · offset, with f of :meth:`magnitude`, on Python floats
         # (a handful of manifolds at most in the loop)
         coeff, on, active = [], [], []
-        for i, dk in zip(idx.tolist(), d.tolist()):
+        for i, dk in zip(idx.tolist(), d.tolist(), strict=True):
             if dk <= ON_SINGULARITY:
                 on.append(names[i])
                 coeff.append(0.0)

@@ -36,6 +36,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..arm import Arm
+from ..errors import InputError
 from ..pns.constraint import Constraint, ConstraintRows
 from .manipulability import jacobian_derivatives
 
@@ -66,13 +67,13 @@ class ConditioningGuard(Constraint):
                  zone: float = 3.0, rate: float = 5.0, dt: float | None = None,
                  max_escape_speed: float = 0.1) -> None:
         if not (np.isfinite(ratio_min) and 0 < ratio_min < 1):
-            raise ValueError(f"ratio_min must be in (0, 1), got {ratio_min!r}")
+            raise InputError(f"ratio_min must be in (0, 1), got {ratio_min!r}")
         if not (np.isfinite(zone) and zone > 1):
-            raise ValueError(f"zone must be a factor > 1, got {zone!r}")
+            raise InputError(f"zone must be a factor > 1, got {zone!r}")
         if not (np.isfinite(rate) and rate > 0):
-            raise ValueError(f"rate must be a positive rate [1/s], got {rate!r}")
+            raise InputError(f"rate must be a positive rate [1/s], got {rate!r}")
         if dt is not None and not (np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+            raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
         self.arm = arm
         self.frame = frame or arm.end_frame
         arm.frame_id(self.frame)  # unknown frame: a clear error now, not mid-run
@@ -80,7 +81,7 @@ class ConditioningGuard(Constraint):
         self.zone = float(zone)
         self.rate = float(rate) if dt is None else min(float(rate), 0.5 / float(dt))
         if not (np.isfinite(max_escape_speed) and max_escape_speed > 0):
-            raise ValueError(f"max_escape_speed must be a positive speed [rad/s], got {max_escape_speed!r}")
+            raise InputError(f"max_escape_speed must be a positive speed [rad/s], got {max_escape_speed!r}")
         self.max_escape_speed = float(max_escape_speed)
         self._labels = ("guard:sigma_ratio",)
 

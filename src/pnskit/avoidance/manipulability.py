@@ -38,11 +38,13 @@ where ‖∇ log det‖ grows like 1/σ_min.
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 import numpy as np
 import pinocchio as pin
 
 from ..arm import Arm
+from ..errors import InputError
 from ..pns.objective import Objective
 from ..validation import as_configuration
 from .profiles import repulsion
@@ -55,10 +57,10 @@ __all__ = [
     "ManipulabilityGradient",
 ]
 
-_LAYOUT: dict[int, str] = {}
+_LAYOUT: dict[int, Literal["C", "F"]] = {}
 
 
-def _hessian_layout(arm: Arm) -> str:
+def _hessian_layout(arm: Arm) -> Literal["C", "F"]:
     """'F' if the binding hands the tensor's column-major buffer as a C-ordered array, else 'C'."""
     key = id(arm.model)
     if key in _LAYOUT:
@@ -70,11 +72,12 @@ def _hessian_layout(arm: Arm) -> str:
     raw = np.array(pin.getJointKinematicHessian(m, d, m.njoints - 1, pin.WORLD))
     n = arm.nq
     upper = np.triu(np.ones((n, n), dtype=bool))  # k ≥ j: must be zero in WORLD
-    scores = {}
-    for order in ("C", "F"):
+    scores: dict[Literal["C", "F"], float] = {}
+    orders: tuple[Literal["C", "F"], ...] = ("C", "F")
+    for order in orders:
         H = raw.reshape(-1).reshape((6, n, n), order=order)
         scores[order] = float(np.abs(H[:, upper]).max())
-    layout = min(scores, key=scores.get)
+    layout = min(scores, key=scores.__getitem__)
     scale = float(np.abs(raw).max()) or 1.0
     if scores[layout] > 1e-12 * scale:  # neither reading has the spatial-Jacobian structure
         raise RuntimeError(f"cannot determine Pinocchio's kinematic-Hessian layout (scores {scores})")
@@ -115,12 +118,12 @@ def log_det_gradient(J: np.ndarray, dJ: np.ndarray) -> tuple[float, np.ndarray]:
     number of J.
 
     Raises:
-        ValueError: J is (numerically) rank deficient, σ_min ≤ 1e-12 σ_max:
+        InputError: J is (numerically) rank deficient, σ_min ≤ 1e-12 σ_max:
             log det(J Jᵀ) and its gradient are undefined there (use σ_min).
     """
     U, s, Vt = np.linalg.svd(J, full_matrices=False)
     if s[-1] <= 1e-12 * s[0]:
-        raise ValueError(
+        raise InputError(
             f"J is rank deficient (σ_min/σ_max = {s[-1] / s[0]:.3g}): log det(J Jᵀ) and its gradient "
             "are undefined (use measure='sigma_min')"
         )
@@ -140,7 +143,7 @@ def sigma_min_gradient(J: np.ndarray, dJ: np.ndarray) -> tuple[float, np.ndarray
 def manipulability_gradient(arm: Arm, q, measure: str = "logdet", frame: str | None = None) -> tuple[float, np.ndarray]:
     """Value and analytic gradient of ``"logdet"`` (log det JJᵀ) or ``"sigma_min"`` at q."""
     if measure not in ("logdet", "sigma_min"):
-        raise ValueError(f"measure must be 'logdet' or 'sigma_min', got {measure!r}")
+        raise InputError(f"measure must be 'logdet' or 'sigma_min', got {measure!r}")
     J, dJ = jacobian_derivatives(arm, q, frame)
     return log_det_gradient(J, dJ) if measure == "logdet" else sigma_min_gradient(J, dJ)
 
@@ -173,11 +176,11 @@ class ManipulabilityGradient(Objective):
         frame: str | None = None,
     ) -> None:
         if measure not in ("logdet", "sigma_min"):
-            raise ValueError(f"measure must be 'logdet' or 'sigma_min', got {measure!r}")
+            raise InputError(f"measure must be 'logdet' or 'sigma_min', got {measure!r}")
         if not (sigma_safe > 0) or math.isnan(sigma_safe):
-            raise ValueError(f"sigma_safe must be positive, got {sigma_safe!r}")
+            raise InputError(f"sigma_safe must be positive, got {sigma_safe!r}")
         if not (math.isfinite(gain) and gain > 0):
-            raise ValueError(f"gain must be a positive finite speed [rad/s], got {gain!r}")
+            raise InputError(f"gain must be a positive finite speed [rad/s], got {gain!r}")
         self.arm, self.measure, self.sigma_safe, self.gain = arm, measure, float(sigma_safe), float(gain)
         self.frame = frame or arm.end_frame
         arm.frame_id(self.frame)

@@ -31,20 +31,22 @@ import math
 
 import numpy as np
 
+from ..errors import InputError
+
 __all__ = ["repulsion", "radial_scaling", "check_radii"]
 
 
 def check_radii(d_safe: float, d_circ: float | None = None) -> None:
-    """Validate the radii: finite, 0 < d_circ < d_safe ≤ π (ValueError otherwise)."""
+    """Validate the radii: finite, 0 < d_circ < d_safe ≤ π (InputError otherwise)."""
     for name, v in (("d_safe", d_safe), ("d_circ", d_circ)):
         if v is None:
             continue
         if not isinstance(v, (int, float, np.floating)) or not math.isfinite(float(v)):
-            raise ValueError(f"{name} must be a finite number [rad], got {v!r}")
+            raise InputError(f"{name} must be a finite number [rad], got {v!r}")
     if not 0.0 < float(d_safe) <= math.pi:
-        raise ValueError(f"d_safe must lie in (0, π] rad, got {d_safe!r}")
+        raise InputError(f"d_safe must lie in (0, π] rad, got {d_safe!r}")
     if d_circ is not None and not 0.0 < float(d_circ) < float(d_safe):
-        raise ValueError(f"need 0 < d_circ < d_safe, got d_circ={d_circ!r}, d_safe={d_safe!r}")
+        raise InputError(f"need 0 < d_circ < d_safe, got d_circ={d_circ!r}, d_safe={d_safe!r}")
 
 
 def repulsion(d, d_safe: float, gain: float) -> np.ndarray:

@@ -16,6 +16,7 @@ from __future__ import annotations
 from typing import Any
 
 from ..arm import Arm
+from ..errors import InputError
 from ..pns import solver as _core
 from . import defaults
 
@@ -41,4 +42,4 @@ class PNS(_core.PNS):
             prefs, cons = defaults.singularity_avoidance(arm, **(avoidance_options or {}))
             self.add(preferences=prefs, constraints=cons)
         elif avoidance_options:
-            raise ValueError("avoidance_options are given but avoid_singularities is False")
+            raise InputError("avoidance_options are given but avoid_singularities is False")

@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..arm import Arm
+from ..errors import InputError, UnknownNameError
 from ..singularity.manifolds import Manifold
 from ..validation import as_configuration
 
@@ -131,16 +132,16 @@ def virtual_joint_limits(
         ``JointLimits(arm, lower=..., upper=...)``.
 
     Raises:
-        ValueError: bad q/margin, unknown manifold or joint, q on the manifold,
+        InputError: bad q/margin, unknown manifold or joint, q on the manifold,
             or no cut keeps q inside the limits with this margin.
     """
     q = as_configuration(q, arm.nq, arm.joint_names)
     if not (isinstance(margin, (int, float)) and math.isfinite(margin) and 0 < margin < math.pi / 2):
-        raise ValueError(f"margin must be a number in (0, π/2) rad, got {margin!r}")
+        raise InputError(f"margin must be a number in (0, π/2) rad, got {margin!r}")
     lo = np.array(arm.lower if lower is None else lower, dtype=float)
     hi = np.array(arm.upper if upper is None else upper, dtype=float)
     if lo.shape != (arm.nq,) or hi.shape != (arm.nq,) or not (np.isfinite(lo).all() and np.isfinite(hi).all()):
-        raise ValueError(f"lower/upper must be finite arrays of shape ({arm.nq},)")
+        raise InputError(f"lower/upper must be finite arrays of shape ({arm.nq},)")
     if catalogue is None:
         from ..singularity import PUBLISHED
 
@@ -150,14 +151,16 @@ def virtual_joint_limits(
     for item in manifolds:
         if isinstance(item, str):
             if item not in by_name:
-                raise ValueError(f"unknown manifold {item!r}; valid: {', '.join(by_name)}")
+                raise UnknownNameError(item, by_name, kind="manifold")
             m = by_name[item]
         else:
             m = item
         pinned = pinned_values(m)
         if joint is not None:
             if joint not in pinned:
-                raise ValueError(f"joint {joint!r} is not pinned in every branch of {m.name}; candidates: {sorted(pinned)}")
+                raise InputError(
+                    f"joint {joint!r} is not pinned in every branch of {m.name}; candidates: {sorted(pinned)}"
+                )
             pinned = {joint: pinned[joint]}
         best: tuple[float, str, float, float] | None = None
         for j, vals in pinned.items():
@@ -172,7 +175,7 @@ def virtual_joint_limits(
             if best is None or room > best[0]:
                 best = (room, j, a, b)
         if best is None:
-            raise ValueError(
+            raise InputError(
                 f"no single-joint cut excludes {m.name} around q with margin {margin} rad "
                 f"(candidates {sorted(pinned)}; q is on or within the margin of their singular values)"
             )

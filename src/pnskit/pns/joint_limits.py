@@ -89,8 +89,8 @@ class JointLimits(Constraint):
         arm: Arm,
         zone: float | Sequence[float] = 0.1,
         joints: Sequence[str] | None = None,
-        lower: Sequence[float] | None = None,
-        upper: Sequence[float] | None = None,
+        lower: Sequence[float] | np.ndarray | None = None,
+        upper: Sequence[float] | np.ndarray | None = None,
         dt: float | None = None,
     ) -> None:
         nq = arm.nq
