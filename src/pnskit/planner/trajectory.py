@@ -18,19 +18,27 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
+from ..errors import InputError
 from ..validation import as_vector
 
+if TYPE_CHECKING:
+    from ..arm import Arm
+
 __all__ = ["Reference", "StraightLine", "Circle", "PoseTarget", "JointPath", "ConstantTwist", "quintic", "pose_error"]
+
+#: A desired position of E [m]: a (3,) array, or three floats (the straight line's hot path).
+Point = np.ndarray | tuple[float, float, float]
 
 
 def quintic(t: float, duration: float) -> tuple[float, float]:
     """Quintic time scaling: (s, ṡ) at time t for a motion of ``duration`` seconds."""
     if duration <= 0:
-        raise ValueError(f"duration must be positive, got {duration}")
+        raise InputError(f"duration must be positive, got {duration}")
     tau = min(max(t / duration, 0.0), 1.0)
     s = tau**3 * (10 - 15 * tau + 6 * tau**2)
     ds = 30 * tau**2 * (1 - tau) ** 2 / duration
@@ -72,8 +80,11 @@ class Reference:
         """Feed-forward twist plus ``gain`` × pose error (closed-loop IK) [m/s, rad/s]."""
         return self.command_at(t, current.translation, current.rotation)[0]
 
-    def command_at(self, t: float, position: np.ndarray, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(ẋ_cmd, p_d)`` for E at ``position``/``rotation`` (the planner's hot path)."""
+    def command_at(self, t: float, position: np.ndarray, rotation: np.ndarray) -> tuple[np.ndarray, Point]:
+        """``(ẋ_cmd, p_d)`` for E at ``position``/``rotation`` (the planner's hot path).
+
+        ``p_d`` is the desired position (3,), an array or a tuple of floats (:data:`Point`).
+        """
         xdot = self.twist(t)
         p_d, R_d = self.target(t)
         if self.gain:
@@ -104,7 +115,7 @@ class StraightLine(Reference):
     def __post_init__(self) -> None:
         self.end = as_vector(self.end, 3, "end")
         if self.profile not in ("quintic", "constant"):
-            raise ValueError(f"profile must be 'quintic' or 'constant', got {self.profile!r}")
+            raise InputError(f"profile must be 'quintic' or 'constant', got {self.profile!r}")
         self._p0 = self.start.translation.copy()
         self._R0 = self.start.rotation.copy()
         self._delta = self.end - self._p0
@@ -124,7 +135,7 @@ class StraightLine(Reference):
         _, ds = self._s(t)
         return np.concatenate((ds * self._delta, self._zero3))
 
-    def command_at(self, t: float, position: np.ndarray, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def command_at(self, t: float, position: np.ndarray, rotation: np.ndarray) -> tuple[np.ndarray, Point]:
         # Scalar arithmetic on 3-vectors in plain Python: cheaper than NumPy calls at this size.
         s, ds = self._s(t)
         (x0, y0, z0), (dx, dy, dz) = self._p0_l, self._delta_l
@@ -189,12 +200,12 @@ class Circle(Reference):
         self.centre = as_vector(self.centre, 3, "centre")
         n = as_vector(self.normal, 3, "normal")
         if np.linalg.norm(n) == 0:
-            raise ValueError("normal must be a non-zero vector")
+            raise InputError("normal must be a non-zero vector")
         self.normal = n / np.linalg.norm(n)
         r = self.start.translation - self.centre
         r = r - self.normal * (self.normal @ r)
         if np.linalg.norm(r) < 1e-9:
-            raise ValueError("the start position lies on the circle's axis: radius is zero")
+            raise InputError("the start position lies on the circle's axis: radius is zero")
         self._r = r
         self._offset = self.start.translation - self.centre - r  # component along the normal
 
@@ -238,7 +249,7 @@ class PoseTarget(Reference):
     def twist(self, t: float) -> np.ndarray:
         return np.zeros(6)
 
-    def command_at(self, t: float, position: np.ndarray, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def command_at(self, t: float, position: np.ndarray, rotation: np.ndarray) -> tuple[np.ndarray, Point]:
         p_d, R_d = self.target(t)
         xdot = self.gain * np.concatenate((p_d - position, pin.log3(R_d @ rotation.T)))
         for sl, cap in ((slice(0, 3), self.max_linear), (slice(3, 6), self.max_angular)):
@@ -257,15 +268,16 @@ class JointPath(Reference):
     symmetric about it): ``pose(t) = FK(q(t))``, ``twist(t) = J(q(t)) q̇(t)``.
     """
 
-    arm: object = None
+    arm: Arm | None = None
     q_start: np.ndarray = field(default_factory=lambda: np.zeros(0))
     q_end: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self) -> None:
         if self.arm is None:
-            raise ValueError("JointPath needs the arm")
-        self.q_start = self.arm.check_q(self.q_start)
-        self.q_end = self.arm.check_q(self.q_end)
+            raise InputError("JointPath needs the arm")
+        self._arm: Arm = self.arm
+        self.q_start = self._arm.check_q(self.q_start)
+        self.q_end = self._arm.check_q(self.q_end)
         self._delta = self.q_end - self.q_start
 
     def joint_position(self, t: float) -> np.ndarray:
@@ -273,9 +285,9 @@ class JointPath(Reference):
         return self.q_start + s * self._delta
 
     def target(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        M = self.arm.placement(self.joint_position(t))
+        M = self._arm.placement(self.joint_position(t))
         return M.translation, M.rotation
 
     def twist(self, t: float) -> np.ndarray:
         _, ds = quintic(t, self.duration)
-        return self.arm.jacobian(self.joint_position(t)) @ (ds * self._delta)
+        return self._arm.jacobian(self.joint_position(t)) @ (ds * self._delta)
