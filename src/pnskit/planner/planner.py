@@ -28,11 +28,11 @@ from __future__ import annotations
 import inspect
 import math
 from collections.abc import Callable
-from typing import Union
 
 import numpy as np
 
 from ..arm import Arm
+from ..errors import InputError
 from ..state import ArmState
 from ..validation import as_vector, is_clean_vector
 from .log import Log, Recorder
@@ -41,7 +41,7 @@ from .trajectory import Reference
 
 __all__ = ["Planner"]
 
-TwistSource = Union[Reference, Callable[[float], np.ndarray]]
+TwistSource = Reference | Callable[[float], np.ndarray]
 
 #: Tolerance [rad | m] for "inside the joint limits" at the start of a run.
 START_TOLERANCE = 1e-9
@@ -93,15 +93,17 @@ class Planner:
     def __init__(self, arm: Arm, solver, rate: float = 1000.0, monitor="default", clip_to_limits: bool = False,
                  plant: Plant | None = None, max_delay: float | None = None, record_every: int = 1) -> None:
         if not np.isfinite(rate) or rate <= 0:
-            raise ValueError(f"rate must be a positive number of Hz, got {rate}")
+            raise InputError(f"rate must be a positive number of Hz, got {rate}")
         if not hasattr(solver, "step"):
             raise TypeError(f"solver must have a step(q, xdot) method, got {type(solver).__name__}")
         if plant is not None and not isinstance(plant, Plant):
-            raise TypeError(f"plant must have reset(q0) and step(q_cmd, qdot_cmd, dt) methods, got {type(plant).__name__}")
+            raise TypeError(
+                f"plant must have reset(q0) and step(q_cmd, qdot_cmd, dt) methods, got {type(plant).__name__}"
+            )
         if max_delay is not None and not (np.isfinite(max_delay) and max_delay >= 0):
-            raise ValueError(f"max_delay must be a number of seconds ≥ 0, got {max_delay!r}")
+            raise InputError(f"max_delay must be a number of seconds ≥ 0, got {max_delay!r}")
         if int(record_every) != record_every or record_every < 1:
-            raise ValueError(f"record_every must be a positive integer, got {record_every!r}")
+            raise InputError(f"record_every must be a positive integer, got {record_every!r}")
         self.arm = arm
         self.solver = solver
         self.rate = float(rate)
@@ -113,14 +115,14 @@ class Planner:
         self.record_every = int(record_every)
 
     def check_start(self, q0) -> np.ndarray:
-        """``q0`` validated and inside the joint limits (ValueError naming the joints otherwise)."""
+        """``q0`` validated and inside the joint limits (InputError naming the joints otherwise)."""
         arm = self.arm
         q = arm.check_q(q0).copy()
         out = (q < arm.lower - START_TOLERANCE) | (q > arm.upper + START_TOLERANCE)
         if out.any():
             bad = ", ".join(f"{arm.joint_names[i]}={q[i]:.6g} not in [{arm.lower[i]:.6g}, {arm.upper[i]:.6g}]"
                             for i in np.flatnonzero(out))
-            raise ValueError(f"q0 is outside the joint limits: {bad}")
+            raise InputError(f"q0 is outside the joint limits: {bad}")
         return np.clip(q, arm.lower, arm.upper)
 
     def run(self, q0, twist: TwistSource, duration: float | None = None, progress: bool = False,
@@ -140,104 +142,128 @@ class Planner:
                 :meth:`Log.load` reads it back.
 
         Raises:
-            ValueError: ``q0`` not finite, of the wrong shape, or outside the joint limits.
+            InputError: ``q0`` not finite, of the wrong shape, or outside the joint limits;
+                no usable duration.
         """
-        arm = self.arm
         q = self.check_start(q0)
+        duration = self._run_duration(twist, duration)
+        reference = twist if isinstance(twist, Reference) else None
+        n_nominal = int(round(duration * self.rate)) + 1
+        max_delay = 0.0
+        if reference is not None:
+            max_delay = max(float(duration), 1.0) if self.max_delay is None else self.max_delay
+        n_max = n_nominal + int(round(max_delay * self.rate))
+        n_rec = (n_max - 1) // self.record_every + 1
+        nq = self.arm.nq
+        rec = Recorder(n_rec, nq, min(6, nq), plant=self.plant is not None, store_qddot=self.record_every != 1,
+                       path=log_path)
+        if self.plant is not None:
+            q = np.array(self.plant.reset(q.copy()).q, dtype=float)
+        bar, task = self._progress_bar(n_nominal) if progress else (None, None)
+        try:
+            tau = self._loop(q, twist, reference, duration, n_nominal, n_max, rec, bar, task)
+        finally:
+            if bar is not None:
+                bar.stop()
+        completed = (tau >= duration - 1e-9 * duration) if reference is not None else True
+
+        # the monitor's distance: batched over the finished run (in chunks), not one per tick
+        return rec.finish(self.monitor, method=self._solver_name(), joint_names=self.arm.joint_names,
+                          duration=float(duration), completed=bool(completed), rate=self.rate / self.record_every)
+
+    def _solver_name(self) -> str:
+        return str(getattr(self.solver, "name", type(self.solver).__name__))
+
+    @staticmethod
+    def _run_duration(twist, duration: float | None) -> float:
+        """The run's duration [s]: ``duration``, else the reference's (InputError if neither is usable)."""
         if duration is None:
             duration = getattr(twist, "duration", None)
             if duration is None:
-                raise ValueError("duration is required when twist is a plain callable")
+                raise InputError("duration is required when twist is a plain callable")
         if not np.isfinite(duration) or duration <= 0:
-            raise ValueError(f"duration must be a positive number of seconds, got {duration}")
+            raise InputError(f"duration must be a positive number of seconds, got {duration}")
         if not callable(twist):  # a Reference is callable too
             raise TypeError("twist must be a Reference or a callable t -> 6-vector")
+        return duration
 
+    def _progress_bar(self, n_nominal: int):
+        """A started rich progress bar over the nominal steps and its task id."""
+        from rich.progress import Progress
+
+        bar = Progress(transient=True)
+        bar.start()
+        return bar, bar.add_task(f"planning ({self._solver_name()})", total=n_nominal)
+
+    def _loop(self, q: np.ndarray, twist: TwistSource, reference: Reference | None, duration: float,
+              n_nominal: int, n_max: int, rec: Recorder, bar, task) -> float:
+        """The control loop from ``q`` (module doc, steps 1–4), filling ``rec``; returns the final τ."""
+        arm = self.arm
         dt = self.dt
-        is_ref = isinstance(twist, Reference)
-        n_nominal = int(round(duration * self.rate)) + 1
-        max_delay = (max(float(duration), 1.0) if self.max_delay is None else self.max_delay) if is_ref else 0.0
-        n_max = n_nominal + int(round(max_delay * self.rate))
         every = self.record_every
-        n_rec = (n_max - 1) // every + 1
-        nq = arm.nq
         # E is the solver's task frame: the reference commands its twist.
         fid = arm.frame_id(getattr(self.solver, "frame", None) or arm.end_frame)
         step = self.solver.step
         stateful = _takes_state(step)
         shares_state = _takes_arm_state(self.solver)
-        q_shape = (nq,)
-        plant = self.plant
-
-        rec = Recorder(n_rec, nq, min(6, nq), plant=plant is not None, store_qddot=every != 1, path=log_path)
-        record = rec.record
-        if plant is not None:
-            state = plant.reset(q.copy())
-            q = np.array(state.q, dtype=float)
+        q_shape = (arm.nq,)
         q_cmd = q.copy()
-
-        bar = None
-        if progress:
-            from rich.progress import Progress
-
-            bar = Progress(transient=True)
-            bar.start()
-            task = bar.add_task(f"planning ({getattr(self.solver, 'name', type(self.solver).__name__)})",
-                                total=n_nominal)
-        qdot_prev = np.zeros(nq)
+        qdot_prev = np.zeros(arm.nq)
+        p_d = None
         tau = 0.0
-        rate = self.rate
         k = 0
-        try:
-            while True:
-                # One kinematics pass per tick: the state's J and E's placement serve the
-                # reference, the solver and the log.
-                if not is_clean_vector(q, q_shape):
-                    q = arm.check_q(q)  # a diverged plant stops here, naming the joints
-                st = ArmState(arm, q, fid)
-                if is_ref:
-                    position = st.translation
-                    xdot, p_d = twist.command_at(tau, position, st.rotation)
-                else:
-                    xdot = as_vector(twist(k * dt), 6, f"twist at t={k * dt:.4f} s")
-                q_in = st if shares_state else q
-                res = step(q_in, xdot, qdot_prev=qdot_prev, dt=dt) if stateful else step(q_in, xdot)
-                qdot = res.qdot
-                s = float(getattr(res, "task_scale", 1.0))
-                if k % every == 0:
-                    if is_ref:
-                        e = p_d - position
-                        track = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
-                    else:
-                        position, track = st.translation, math.nan
-                    record(k * dt, tau, q, qdot, (qdot - qdot_prev) * rate if every != 1 else None,
-                           res.singular_values, xdot, float(np.linalg.norm(res.jacobian.dot(qdot) - s * xdot)),
-                           s, position, track, res.active_constraints, res.dropped_constraints)
-                q_cmd = q_cmd + dt * qdot
-                if self.clip_to_limits:
-                    np.clip(q_cmd, arm.lower, arm.upper, out=q_cmd)
-                if plant is not None:
-                    state = plant.step(q_cmd, qdot, dt)
-                    if (k % every) == 0:
-                        rec.record_plant(q_cmd, state.qdot, state.effort, state.saturated)
-                    q = np.array(state.q, dtype=float)
-                else:
-                    q = q_cmd
-                qdot_prev = qdot
-                done = (tau >= duration - 1e-9 * duration) if is_ref else (k >= n_nominal - 1)
-                k += 1
-                if done or k >= n_max:
-                    break
-                if is_ref:
-                    tau += s * dt  # not clamped: the last sample may pass the end by < dt
-                if bar is not None and k % 200 == 0:
-                    bar.update(task, completed=min(k, n_nominal))
-        finally:
-            if bar is not None:
-                bar.stop()
-        completed = (tau >= duration - 1e-9 * duration) if is_ref else True
+        while True:
+            # One kinematics pass per tick: the state's J and E's placement serve the
+            # reference, the solver and the log.
+            if not is_clean_vector(q, q_shape):
+                q = arm.check_q(q)  # a diverged plant stops here, naming the joints
+            st = ArmState(arm, q, fid)
+            if reference is not None:
+                xdot, p_d = reference.command_at(tau, st.translation, st.rotation)
+            else:
+                xdot = as_vector(twist(k * dt), 6, f"twist at t={k * dt:.4f} s")
+            q_in = st if shares_state else q
+            res = step(q_in, xdot, qdot_prev=qdot_prev, dt=dt) if stateful else step(q_in, xdot)
+            qdot = res.qdot
+            s = float(getattr(res, "task_scale", 1.0))
+            keep = k % every == 0
+            if keep:
+                self._record(rec, k * dt, tau, q, qdot, qdot_prev, xdot, s, res, st.translation, p_d)
+            q_cmd = q_cmd + dt * qdot
+            q = self._actuate(q_cmd, qdot, rec if keep else None)
+            qdot_prev = qdot
+            done = (tau >= duration - 1e-9 * duration) if reference is not None else (k >= n_nominal - 1)
+            k += 1
+            if done or k >= n_max:
+                return tau
+            if reference is not None:
+                tau += s * dt  # not clamped: the last sample may pass the end by < dt
+            if bar is not None and k % 200 == 0:
+                bar.update(task, completed=min(k, n_nominal))
 
-        # the monitor's distance: batched over the finished run (in chunks), not one per tick
-        return rec.finish(self.monitor, method=str(getattr(self.solver, "name", type(self.solver).__name__)),
-                          joint_names=arm.joint_names, duration=float(duration), completed=bool(completed),
-                          rate=rate / every)
+    def _record(self, rec: Recorder, t: float, tau: float, q: np.ndarray, qdot: np.ndarray, qdot_prev: np.ndarray,
+                xdot: np.ndarray, s: float, res, position: np.ndarray, p_d) -> None:
+        """One kept sample of the log (step 5); ``p_d`` is the reference's desired position (None: a bare twist)."""
+        if p_d is not None:
+            e = p_d - position
+            track = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+        else:
+            track = math.nan
+        qddot = (qdot - qdot_prev) * self.rate if self.record_every != 1 else None
+        rec.record(t, tau, q, qdot, qddot, res.singular_values, xdot,
+                   float(np.linalg.norm(res.jacobian.dot(qdot) - s * xdot)), s, position, track,
+                   res.active_constraints, res.dropped_constraints)
+
+    def _actuate(self, q_cmd: np.ndarray, qdot: np.ndarray, rec: Recorder | None) -> np.ndarray:
+        """Send the set-point (step 4, clipped first with ``clip_to_limits``); the q measured next.
+
+        ``q_cmd`` is clipped in place. With a plant its state goes to ``rec`` (when the sample is kept).
+        """
+        if self.clip_to_limits:
+            np.clip(q_cmd, self.arm.lower, self.arm.upper, out=q_cmd)
+        if self.plant is None:
+            return q_cmd
+        state = self.plant.step(q_cmd, qdot, self.dt)
+        if rec is not None:
+            rec.record_plant(q_cmd, state.qdot, state.effort, state.saturated)
+        return np.array(state.q, dtype=float)
