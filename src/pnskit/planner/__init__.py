@@ -4,4 +4,5 @@ from .log import Log
 from .planner import Planner
 from .trajectory import Circle, ConstantTwist, JointPath, PoseTarget, Reference, StraightLine, pose_error, quintic
 
-__all__ = ["Circle", "ConstantTwist", "JointPath", "Log", "Planner", "PoseTarget", "Reference", "StraightLine", "pose_error", "quintic"]
+__all__ = ["Circle", "ConstantTwist", "JointPath", "Log", "Planner", "PoseTarget", "Reference", "StraightLine",
+           "pose_error", "quintic"]

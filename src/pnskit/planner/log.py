@@ -22,6 +22,8 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ..errors import InputError
+
 __all__ = ["Labels", "Log", "Recorder", "SPOOL_CHUNK_ROWS"]
 
 #: Steps per chunk of a spooled log (the rows a spooling run keeps in memory).
@@ -52,7 +54,7 @@ class Labels(Sequence[str]):
         self.table: tuple[str, ...] = tuple(str(t) for t in table)
         codes = np.asarray(codes)
         if codes.ndim != 1 or (codes.size and (codes.min() < 0 or codes.max() >= len(self.table))):
-            raise ValueError("Labels: codes must be a 1-D array of indices into the table")
+            raise InputError("Labels: codes must be a 1-D array of indices into the table")
         self.codes = codes.astype(_code_dtype(len(self.table)), copy=False)
 
     @classmethod
@@ -68,7 +70,7 @@ class Labels(Sequence[str]):
     def __len__(self) -> int:
         return len(self.codes)
 
-    def __getitem__(self, index):  # type: ignore[override]
+    def __getitem__(self, index):
         if isinstance(index, (int, np.integer)):
             return self.table[self.codes[index]]
         return Labels(self.codes[index], self.table)
@@ -81,7 +83,7 @@ class Labels(Sequence[str]):
         out = np.array(self.table, dtype=object)[self.codes] if self.table else np.full(len(self), "", dtype=object)
         return out if dtype is None else out.astype(dtype)
 
-    def __eq__(self, other):  # type: ignore[override]
+    def __eq__(self, other):
         if isinstance(other, str):
             return self.codes == self.table.index(other) if other in self.table else np.zeros(len(self), bool)
         return np.asarray(self) == np.asarray(other, dtype=object)
@@ -219,13 +221,13 @@ class Log:
         try:
             z = np.load(path, allow_pickle=False)
         except Exception as exc:  # not an .npz at all (text, pickle, truncated zip, ...)
-            raise ValueError(f"{path} is not a pnskit log (.npz written by Log.save): {exc}") from None
+            raise InputError(f"{path} is not a pnskit log (.npz written by Log.save): {exc}") from None
         if not hasattr(z, "files"):
-            raise ValueError(f"{path} is not a pnskit log: it holds a single array, not a Log.save archive")
+            raise InputError(f"{path} is not a pnskit log: it holds a single array, not a Log.save archive")
         with z:
             missing = set(cls.REQUIRED) - set(z.files)
             if missing:
-                raise ValueError(f"{path} is not a pnskit log: missing {sorted(missing)}")
+                raise InputError(f"{path} is not a pnskit log: missing {sorted(missing)}")
             kw = {f.name: z[f.name] for f in fields(cls) if f.name in z.files}
             for name in LABEL_FIELDS:
                 if name + "__codes" in z.files:
@@ -258,7 +260,9 @@ class Log:
             "max_qddot": float(np.abs(qddot).max()),
             "rms_task_error": float(np.sqrt(np.mean(self.task_error**2))),
             "max_task_error": float(self.task_error.max()),
-            "max_tracking_error": float(np.nanmax(self.tracking_error)) if np.isfinite(self.tracking_error).any() else float("nan"),
+            "max_tracking_error": (
+                float(np.nanmax(self.tracking_error)) if np.isfinite(self.tracking_error).any() else float("nan")
+            ),
             "min_sigma_ratio": float(self.sigma_ratio.min()),
             "min_distance": float(np.nanmin(self.distance)) if np.isfinite(self.distance).any() else float("nan"),
             "limit_violations": float("nan"),
@@ -305,7 +309,10 @@ def _set_qddot(self: Log, value) -> None:
 
 
 # A property over the dataclass field: ``Log(qddot=None)`` keeps no array and derives it.
-Log.qddot = property(_get_qddot, _set_qddot, doc="(N, nq) joint accelerations (derived when not stored).")  # type: ignore[assignment,method-assign]
+# (mypy sees the field's array type; the property stands in for it)
+Log.qddot = property(  # type: ignore[assignment]
+    _get_qddot, _set_qddot, doc="(N, nq) joint accelerations (derived when not stored)."
+)
 
 
 # ----------------------------------------------------------------------------- recording
@@ -323,9 +330,9 @@ class Recorder:
 
     In memory (``path=None``) the columns are preallocated for ``rows`` steps
     (``np.empty``: pages the run never reaches are never touched), shrunk in place to the
-    rows recorded at the end and handed to the log without a copy. With ``path`` (a directory) it keeps ``chunk_rows`` steps, writes each full
-    chunk there, and :meth:`finish` assembles one ``.npy`` per column and returns the
-    log memory-mapped from them.
+    rows recorded at the end and handed to the log without a copy. With ``path`` (a directory)
+    it keeps ``chunk_rows`` steps, writes each full chunk there, and :meth:`finish` assembles
+    one ``.npy`` per column and returns the log memory-mapped from them.
 
     Args:
         rows: most steps the run can record.
@@ -523,10 +530,10 @@ def _prepare_spool(path: Path) -> Path:
     """An empty directory for a spooled log (a previous spool there is replaced)."""
     if path.exists():
         if not path.is_dir():
-            raise ValueError(f"log_path {path} exists and is not a directory")
+            raise InputError(f"log_path {path} exists and is not a directory")
         entries = list(path.iterdir())
         if entries and not (path / "meta.json").is_file() and not all(e.name.startswith("chunk-") for e in entries):
-            raise ValueError(f"log_path {path} is a non-empty directory that is not a spooled pnskit log")
+            raise InputError(f"log_path {path} is a non-empty directory that is not a spooled pnskit log")
         shutil.rmtree(path)
     path.mkdir(parents=True)
     return path
@@ -535,10 +542,10 @@ def _prepare_spool(path: Path) -> Path:
 def _load_spool(cls, path: Path, mmap: bool) -> Log:
     meta_file = path / "meta.json"
     if not meta_file.is_file():
-        raise ValueError(f"{path} is not a spooled pnskit log (no meta.json)")
+        raise InputError(f"{path} is not a spooled pnskit log (no meta.json)")
     info = json.loads(meta_file.read_text())
     if info.get("format") != SPOOL_FORMAT:
-        raise ValueError(f"{path} is not a spooled pnskit log (format {info.get('format')!r})")
+        raise InputError(f"{path} is not a spooled pnskit log (format {info.get('format')!r})")
     mode: Literal["r"] | None = "r" if mmap else None
     kw: dict = {}
     names = {f.name for f in fields(cls)}

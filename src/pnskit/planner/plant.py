@@ -22,6 +22,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from ..errors import InputError
 from ..validation import as_vector
 
 __all__ = ["KinematicPlant", "Plant", "PlantState"]
@@ -72,7 +73,7 @@ class KinematicPlant:
 
     def __init__(self, nq: int) -> None:
         if int(nq) != nq or nq < 1:
-            raise ValueError(f"nq must be a positive integer, got {nq!r}")
+            raise InputError(f"nq must be a positive integer, got {nq!r}")
         self.nq = int(nq)
         self._zeros = np.zeros(self.nq)
         self._false = np.zeros(self.nq, dtype=bool)
@@ -93,5 +94,5 @@ class KinematicPlant:
         q_cmd = as_vector(q_cmd, self.nq, "q_cmd")
         qdot_cmd = as_vector(qdot_cmd, self.nq, "qdot_cmd")
         if not (np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+            raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
         return self._state(q_cmd, qdot_cmd)
