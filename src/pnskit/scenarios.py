@@ -60,6 +60,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .arm import Arm
+from .errors import InputError, ModelError, UnknownNameError
 from .planner.trajectory import Reference, StraightLine
 from .validation import as_vector
 
@@ -107,13 +108,13 @@ def straight_line_through(
     qs = arm.check_q(q_sing)
     u = as_vector(direction, 3, "direction")
     if np.linalg.norm(u) == 0:
-        raise ValueError("direction must be non-zero")
+        raise InputError("direction must be non-zero")
     xdot = np.concatenate([speed * u / np.linalg.norm(u), np.zeros(3)])
     fid = arm.frame_id(frame)
     U, s, _ = np.linalg.svd(arm.jacobian(qs, frame))
     lost = U[:, s < 1e-9 * s[0]] if s.size == 6 else U[:, s.size:]
     if lost.size and np.abs(lost.T @ xdot).max() > 1e-9 * np.linalg.norm(xdot):
-        raise ValueError("direction is not in the range of J(q_sing): no bounded solution passes q_sing")
+        raise InputError("direction is not in the range of J(q_sing): no bounded solution passes q_sing")
 
     evaluations = [0]
 
@@ -133,17 +134,17 @@ def straight_line_through(
     try:
         sol = solve_ivp(backwards, (0.0, duration / 2), qs, rtol=1e-10, atol=1e-12, events=meets_another_singularity)
     except _StepCollapse:
-        raise ValueError("the backward pseudo-inverse path from q_sing does not leave the singular set "
+        raise InputError("the backward pseudo-inverse path from q_sing does not leave the singular set "
                          "(20,000 evaluations); choose another direction") from None
     if sol.status == 1:
-        raise ValueError(f"the backward pseudo-inverse path from q_sing meets another singularity after "
+        raise InputError(f"the backward pseudo-inverse path from q_sing meets another singularity after "
                          f"{sol.t[-1]:.3g} s (σ_min/σ_max < 1e-5); choose a shorter duration or another direction")
     if not sol.success:  # the backward path met another singularity (the step size collapses)
-        raise ValueError(f"the backward pseudo-inverse path from q_sing meets another singularity "
+        raise InputError(f"the backward pseudo-inverse path from q_sing meets another singularity "
                          f"within {duration / 2:g} s ({sol.message}); choose a shorter duration or another direction")
     q0 = sol.y[:, -1].copy()
     if np.any(q0 < arm.lower) or np.any(q0 > arm.upper):
-        raise ValueError("the constructed start lies outside the joint limits; choose a shorter duration")
+        raise InputError("the constructed start lies outside the joint limits; choose a shorter duration")
     start = arm.placement(q0, frame)
     return q0, StraightLine(duration=duration, start=start, end=start.translation + duration * xdot[:3],
                             profile="constant")
@@ -173,14 +174,14 @@ def straight_line_through_L2(
     """
     missing = {"SH", "UA", "EL"} - set(arm.joint_names)
     if missing:
-        raise ValueError(f"straight_line_through_L2 needs the RTR6 joints; this arm lacks {sorted(missing)}")
+        raise ModelError(f"straight_line_through_L2 needs the RTR6 joints; this arm lacks {sorted(missing)}")
     if not (np.isfinite(speed) and speed > 0) or not (np.isfinite(duration) and duration > 0):
-        raise ValueError(f"speed and duration must be positive and finite, got {speed!r}, {duration!r}")
+        raise InputError(f"speed and duration must be positive and finite, got {speed!r}, {duration!r}")
     qs = L2_CROSSING.copy() if q_sing is None else as_vector(q_sing, arm.nq, "q_sing", arm.joint_names)
     for j in ("SH", "UA", "EL"):
         v = qs[arm.joint_index(j)]
         if abs(np.sin(v)) > 1e-9:
-            raise ValueError(f"q_sing is not on L2: {j} = {v} ∉ {{0, ±π}}")
+            raise InputError(f"q_sing is not on L2: {j} = {v} ∉ {{0, ±π}}")
     q0, line = straight_line_through(arm, qs, (0.0, 1.0, 0.0), speed=speed, duration=duration, frame=frame)
     return q0, line, float(duration)
 
@@ -228,7 +229,7 @@ SCENARIOS: dict[str, Callable[[Arm], Scenario]] = {
 def make_scenario(name: str, arm: Arm) -> Scenario:
     """Build a scenario by name (see :data:`SCENARIOS`)."""
     if name not in SCENARIOS:
-        raise ValueError(f"unknown scenario {name!r}; valid: {', '.join(SCENARIOS)}")
+        raise UnknownNameError(name, SCENARIOS, kind="scenario")
     return SCENARIOS[name](arm)
 
 
@@ -241,7 +242,7 @@ def make_solver(method: str, arm: Arm, q_pref=None, rate: float = 1000.0):
     from .pns import PNS, ConfigurationControl, DampedLeastSquares, GradientProjection, JointLimits, PseudoInverse
 
     if method not in METHODS:
-        raise ValueError(f"unknown method {method!r}; valid: {', '.join(METHODS)}")
+        raise UnknownNameError(method, METHODS, kind="method")
     posture = () if q_pref is None else (ConfigurationControl(arm, q_pref=q_pref, gain=0.2),)
     if method == "pinv":
         return PseudoInverse(arm)
