@@ -141,7 +141,7 @@ def solve_within_envelope(
     if A_in is not None:
         C_rows.append(A_in @ N)
         l_rows.append(b_in - A_in @ qp_)
-        u_rows.append(np.full(len(b_in), _BIG))
+        u_rows.append(np.full(len(A_in), _BIG))
     A_t = None if A_eq is None else A_eq @ N
     b_t = None if A_eq is None else b_eq - A_eq @ qp_
     sol = qp.solve(H, g, A_t, b_t, np.vstack(C_rows), _finite(np.concatenate(l_rows)),
@@ -254,13 +254,14 @@ def _least_squares(box, M, c, weights, zr, qp, A_eq, b_eq, A_in, b_in, A_extra, 
     A_eq2 = b_eq2 = None
     if rows_A:
         A_eq2, b_eq2 = A, A @ q1
-    A_in2 = b_in2 = None
+    C2: list[np.ndarray] = [np.eye(m)]
+    lo2, up2 = [box.lower], [box.upper]
     if n_in:
-        A_in2, b_in2 = A_in, np.minimum(b_in, A_in @ q1) - margin
-    sol2 = qp.solve(H0 / scale0, g0 / scale0, A_eq2, b_eq2,
-                    np.vstack([np.eye(m)] + ([A_in2] if n_in else [])),
-                    _finite(np.concatenate([box.lower] + ([b_in2] if n_in else []))),
-                    _finite(np.concatenate([box.upper] + ([np.full(n_in, _BIG)] if n_in else []))))
+        C2.append(A_in)
+        lo2.append(np.minimum(b_in, A_in @ q1) - margin)
+        up2.append(np.full(n_in, _BIG))
+    sol2 = qp.solve(H0 / scale0, g0 / scale0, A_eq2, b_eq2, np.vstack(C2), _finite(np.concatenate(lo2)),
+                    _finite(np.concatenate(up2)))
     it0 += sol2.iterations
     if not sol2.infeasible and np.isfinite(sol2.t).all() and box.contains(sol2.t, 1e3 * tol):
         return box.clip(sol2.t), it0
