@@ -37,7 +37,7 @@ from ..state import ArmState
 from ..validation import as_vector, is_clean_vector
 from .log import Log, Recorder
 from .plant import Plant
-from .trajectory import Reference
+from .trajectory import Point, Reference
 
 __all__ = ["Planner"]
 
@@ -155,13 +155,15 @@ class Planner:
         n_max = n_nominal + int(round(max_delay * self.rate))
         n_rec = (n_max - 1) // self.record_every + 1
         nq = self.arm.nq
+        # E is the solver's task frame: the reference commands its twist.
+        fid = self.arm.frame_id(getattr(self.solver, "frame", None) or self.arm.end_frame)
         rec = Recorder(n_rec, nq, min(6, nq), plant=self.plant is not None, store_qddot=self.record_every != 1,
                        path=log_path)
         if self.plant is not None:
             q = np.array(self.plant.reset(q.copy()).q, dtype=float)
         bar, task = self._progress_bar(n_nominal) if progress else (None, None)
         try:
-            tau = self._loop(q, twist, reference, duration, n_nominal, n_max, rec, bar, task)
+            tau = self._loop(q, fid, twist, reference, duration, n_nominal, n_max, rec, bar, task)
         finally:
             if bar is not None:
                 bar.stop()
@@ -172,6 +174,7 @@ class Planner:
                           duration=float(duration), completed=bool(completed), rate=self.rate / self.record_every)
 
     def _solver_name(self) -> str:
+        """The solver's name for the log and the progress bar (its class name if it has none)."""
         return str(getattr(self.solver, "name", type(self.solver).__name__))
 
     @staticmethod
@@ -195,21 +198,20 @@ class Planner:
         bar.start()
         return bar, bar.add_task(f"planning ({self._solver_name()})", total=n_nominal)
 
-    def _loop(self, q: np.ndarray, twist: TwistSource, reference: Reference | None, duration: float,
+    def _loop(self, q: np.ndarray, fid: int, twist: TwistSource, reference: Reference | None, duration: float,
               n_nominal: int, n_max: int, rec: Recorder, bar, task) -> float:
-        """The control loop from ``q`` (module doc, steps 1–4), filling ``rec``; returns the final τ."""
+        """The control loop from ``q`` (module doc, steps 1–4) with task frame ``fid``, filling ``rec``;
+        returns the final τ."""
         arm = self.arm
         dt = self.dt
         every = self.record_every
-        # E is the solver's task frame: the reference commands its twist.
-        fid = arm.frame_id(getattr(self.solver, "frame", None) or arm.end_frame)
         step = self.solver.step
         stateful = _takes_state(step)
         shares_state = _takes_arm_state(self.solver)
         q_shape = (arm.nq,)
         q_cmd = q.copy()
         qdot_prev = np.zeros(arm.nq)
-        p_d = None
+        p_d: Point | None = None
         tau = 0.0
         k = 0
         while True:
@@ -242,7 +244,7 @@ class Planner:
                 bar.update(task, completed=min(k, n_nominal))
 
     def _record(self, rec: Recorder, t: float, tau: float, q: np.ndarray, qdot: np.ndarray, qdot_prev: np.ndarray,
-                xdot: np.ndarray, s: float, res, position: np.ndarray, p_d) -> None:
+                xdot: np.ndarray, s: float, res, position: np.ndarray, p_d: Point | None) -> None:
         """One kept sample of the log (step 5); ``p_d`` is the reference's desired position (None: a bare twist)."""
         if p_d is not None:
             e = p_d - position
