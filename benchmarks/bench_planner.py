@@ -48,8 +48,8 @@ def main() -> None:
     fid = arm.frame_id("E")
     xdot = ref.twist(0.0)
     parts = {}
-    parts["Jacobian (pin.computeFrameJacobian)"] = median_time(lambda: arm._jacobian_unchecked(q, fid))
-    J = arm._jacobian_unchecked(q, fid)
+    parts["Jacobian (pin.computeFrameJacobian)"] = median_time(lambda: arm.frame_jacobian(q, fid))
+    J = arm.frame_jacobian(q, fid)
     from scipy.linalg import lapack
 
     parts["full SVD of J (LAPACK dgesvd, as PNS calls it)"] = median_time(

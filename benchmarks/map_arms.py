@@ -34,7 +34,7 @@ def independent_singular_set(arm, n: int, seed: int) -> np.ndarray:
         last = {"u": None}
 
         def r(q, last=last):
-            J = arm._jacobian_unchecked(q, fid)
+            J = arm.frame_jacobian(q, fid)
             U, S, _ = np.linalg.svd(J)
             u = U[:, -1] if last["u"] is None or U[:, -1] @ last["u"] >= 0 else -U[:, -1]
             last["u"] = u
@@ -42,7 +42,7 @@ def independent_singular_set(arm, n: int, seed: int) -> np.ndarray:
 
         x = least_squares(r, rng.uniform(-np.pi, np.pi, arm.nq), method="lm", xtol=1e-15, ftol=1e-15,
                           gtol=1e-15, max_nfev=400).x
-        s = np.linalg.svd(arm._jacobian_unchecked(x, fid), compute_uv=False)
+        s = np.linalg.svd(arm.frame_jacobian(x, fid), compute_uv=False)
         if s[-1] / s[0] <= 1e-11:
             out.append(x)
     return np.array(out)

@@ -1001,14 +1001,14 @@ def independent(robot, n, seed=12345):
         last = {"u": None}
 
         def r(q):
-            J = robot._jacobian_unchecked(q, fid)
+            J = robot.frame_jacobian(q, fid)
             U, S, _ = np.linalg.svd(J)
             u = U[:, -1] if last["u"] is None or U[:, -1] @ last["u"] >= 0 else -U[:, -1]
             last["u"] = u
             return J.T @ u / S[0]
 
         x = least_squares(r, rng.uniform(-np.pi, np.pi, robot.nq), method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15).x
-        s = np.linalg.svd(robot._jacobian_unchecked(x, fid), compute_uv=False)
+        s = np.linalg.svd(robot.frame_jacobian(x, fid), compute_uv=False)
         if s[-1] / s[0] <= 1e-11:
             out.append(x)
     return np.array(out)

@@ -35,7 +35,7 @@ _INDEP: dict[str, np.ndarray] = {}
 
 
 def _ratio(arm, q, fid):
-    s = np.linalg.svd(arm._jacobian_unchecked(q, fid), compute_uv=False)
+    s = np.linalg.svd(arm.frame_jacobian(q, fid), compute_uv=False)
     return s[-1] / s[0]
 
 
@@ -55,7 +55,7 @@ def independent_singular_set(arm, n, seed=12345):
         last = {"u": None}
 
         def residual(q):
-            J = arm._jacobian_unchecked(q, fid)
+            J = arm.frame_jacobian(q, fid)
             U, S, _ = np.linalg.svd(J)
             u = U[:, -1]
             if last["u"] is not None and u @ last["u"] < 0:
@@ -237,15 +237,15 @@ def test_rank_condition_derivative_matches_central_differences(name):
     rev = np.array(arm.joint_types) == "revolute"
     rng = np.random.default_rng(3)
     q = rng.uniform(-1.0, 1.0, arm.nq)
-    J = arm._jacobian_unchecked(q, fid)
+    J = arm.frame_jacobian(q, fid)
     u, W = rng.normal(size=6), rng.normal(size=(arm.nq, 3))
     h = 1e-6
-    dJ = [(arm._jacobian_unchecked(q + h * e, fid) - arm._jacobian_unchecked(q - h * e, fid)) / (2 * h)
+    dJ = [(arm.frame_jacobian(q + h * e, fid) - arm.frame_jacobian(q - h * e, fid)) / (2 * h)
           for e in np.eye(arm.nq)]
     ref = np.array([[u @ dJ[k] @ W[:, j] for k in range(arm.nq)] for j in range(3)])
     assert np.abs(bilinear_dJ(J, u, W, rev) - ref).max() < 1e-8
     s, _, g, *_ = sigma_min_and_gradient(J, rev)
-    sig = lambda x: np.linalg.svd(arm._jacobian_unchecked(x, fid), compute_uv=False)[-1]  # noqa: E731
+    sig = lambda x: np.linalg.svd(arm.frame_jacobian(x, fid), compute_uv=False)[-1]  # noqa: E731
     fd = np.array([(sig(q + h * e) - sig(q - h * e)) / (2 * h) for e in np.eye(arm.nq)])
     assert np.abs(g - fd).max() < 1e-7
 

@@ -237,7 +237,6 @@ class Arm:
         """
         return pin.computeFrameJacobian(self.model, self.data, q, frame_id, self._ref)
 
-    _jacobian_unchecked = frame_jacobian
 
     def singular_values(self, q, frame: str | None = None) -> np.ndarray:
         """Singular values of the ``(6, nq)`` Jacobian, descending, shape ``(min(6, nq),)``."""

@@ -214,7 +214,7 @@ def singular_values_along(logs: Mapping[str, object], *, arm=None, frame: str | 
                 raise InputError(f"log {name!r} has no singular_values; give it q and pass arm=")
             Q = as_matrix(q, arm.nq, f"{name}.q")
             fid = arm.frame_id(frame or arm.end_frame)
-            sv = np.array([np.linalg.svd(arm._jacobian_unchecked(qi, fid), compute_uv=False) for qi in Q])
+            sv = np.array([np.linalg.svd(arm.frame_jacobian(qi, fid), compute_uv=False) for qi in Q])
         sv = np.asarray(sv, dtype=float)
         if sv.ndim != 2 or sv.shape[0] != len(t):
             raise InputError(f"{name}.singular_values must have shape ({len(t)}, k), got {sv.shape}")
@@ -483,7 +483,7 @@ def sigma_map_values(arm, joint_x: str, joint_y: str, fixed_q, n: int = 121, x_r
         q[iy] = y
         for i, x in enumerate(xs):
             q[ix] = x
-            s = np.linalg.svd(arm._jacobian_unchecked(q, fid), compute_uv=False)
+            s = np.linalg.svd(arm.frame_jacobian(q, fid), compute_uv=False)
             R[j, i] = s[-1] / s[0]
     return xs, ys, R
 

@@ -122,12 +122,12 @@ def straight_line_through(
         evaluations[0] += 1
         if evaluations[0] > 20_000:  # the step size collapsed: a singular set is in the way
             raise _StepCollapse
-        return -(np.linalg.pinv(arm._jacobian_unchecked(q, fid), rcond=1e-10) @ xdot)
+        return -(np.linalg.pinv(arm.frame_jacobian(q, fid), rcond=1e-10) @ xdot)
 
     def meets_another_singularity(t, q):  # terminal event: J⁺ẋ would blow up beyond here
         if t < 1e-3:
             return 1.0
-        sv = np.linalg.svd(arm._jacobian_unchecked(q, fid), compute_uv=False)
+        sv = np.linalg.svd(arm.frame_jacobian(q, fid), compute_uv=False)
         return sv[-1] / sv[0] - 1e-5
 
     meets_another_singularity.terminal = True  # type: ignore[attr-defined]

@@ -33,6 +33,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..pns.objective import Objective
+from ..state import ArmState
 from .distance import ON_SINGULARITY, SingularityDistance, fast_configuration
 from .profiles import check_radii, repulsion
 
@@ -71,9 +72,17 @@ class RepulsiveForce(Objective):
         return repulsion(d, self.d_safe, self.gain)
 
     def __call__(self, q) -> np.ndarray:
+        """The force of eq. (10) at ``q`` [rad/s] (a preference of criterion 6)."""
         sd = self.distance
-        q = fast_configuration(q, sd.nq, sd.joint_names)
-        idx, d, off = sd._query(q, self.d_safe)
+        return self._force(*sd.query(fast_configuration(q, sd.nq, sd.joint_names), self.d_safe))
+
+    def velocity(self, state: ArmState) -> np.ndarray:
+        """The force at the step's state; its distance query is shared through ``state.memo``."""
+        return self._force(*self.distance.query(state, self.d_safe))
+
+    def _force(self, idx: np.ndarray, d: np.ndarray, off: np.ndarray) -> np.ndarray:
+        """−Σ f(d) d_S over the manifolds of a query within d_safe."""
+        sd = self.distance
         if not idx.size:
             self.last_active = self.on_singularity = ()
             return np.zeros(sd.nq)

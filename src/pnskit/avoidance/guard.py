@@ -38,6 +38,7 @@ import numpy as np
 from ..arm import Arm
 from ..errors import InputError
 from ..pns.constraint import Constraint, ConstraintRows
+from ..state import ArmState
 from .manipulability import jacobian_derivatives
 
 __all__ = ["ConditioningGuard", "DEFAULT_RATIO_MIN"]
@@ -76,7 +77,7 @@ class ConditioningGuard(Constraint):
             raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
         self.arm = arm
         self.frame = frame or arm.end_frame
-        arm.frame_id(self.frame)  # unknown frame: a clear error now, not mid-run
+        self._fid = arm.frame_id(self.frame)  # unknown frame: a clear error now, not mid-run
         self.ratio_min = float(ratio_min)
         self.zone = float(zone)
         self.rate = float(rate) if dt is None else min(float(rate), 0.5 / float(dt))
@@ -99,6 +100,16 @@ class ConditioningGuard(Constraint):
     def rows(self, q: np.ndarray, qdot_unconstrained: np.ndarray) -> ConstraintRows | None:
         """``∇r · q̇ ≥ −γ (r − r_min)`` while ``r < zone · r_min``, else ``None``."""
         s = np.linalg.svd(self.arm.jacobian(q, self.frame), compute_uv=False)
+        return self._rows(q, s)
+
+    def evaluate(self, state: ArmState, qdot_unconstrained: np.ndarray) -> ConstraintRows | None:
+        """:meth:`rows` at the step's state: σ(J) is the solver's own SVD when the frames agree
+        (the common case), so the guard costs nothing away from its zone."""
+        if state.frame_id == self._fid:
+            return self._rows(state.q, state.singular_values)
+        return self.rows(state.q, qdot_unconstrained)
+
+    def _rows(self, q: np.ndarray, s: np.ndarray) -> ConstraintRows | None:
         if s[-1] >= self.zone * self.ratio_min * s[0]:
             return None
         r, grad = self.ratio_gradient(q)

@@ -125,6 +125,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..pns.constraint import Constraint, ConstraintRows
+from ..state import ArmState
 from ..validation import as_vector
 from .distance import ON_SINGULARITY, SingularityDistance, fast_configuration
 from .profiles import check_radii, radial_scaling
@@ -265,7 +266,15 @@ class SafetySphere(Constraint):
             and math.isfinite(float(np.add.reduce(qdot)))
         ):
             qdot = as_vector(qdot_unconstrained, sd.nq, "qdot_unconstrained", sd.joint_names)
-        idx, d, off = sd._query(q, self.d_safe)
+        return self._rows(qdot, *sd.query(q, self.d_safe))
+
+    def evaluate(self, state: ArmState, qdot_unconstrained: np.ndarray) -> ConstraintRows | None:
+        """:meth:`rows` at the step's state; its distance query is shared through ``state.memo``."""
+        return self._rows(qdot_unconstrained, *self.distance.query(state, self.d_safe))
+
+    def _rows(self, qdot: np.ndarray, idx: np.ndarray, d: np.ndarray, off: np.ndarray) -> ConstraintRows | None:
+        """The rows of eq. (11) (or the braking rows) for a query within d_safe."""
+        sd = self.distance
         if not idx.size:
             self.on_singularity = ()
             return None

@@ -48,6 +48,7 @@ import numpy as np
 import scipy.linalg.lapack as _lapack
 
 from .. import kernel as _kernel
+from ..errors import InputError
 
 __all__ = [
     "HandledSVD",
@@ -165,11 +166,11 @@ def handled_svd(J: np.ndarray, epsilon: float = 1e-3) -> HandledSVD:
     """
     J = np.asarray(J, dtype=float)
     if J.ndim != 2:
-        raise ValueError(f"J must be a 2-D matrix, got shape {J.shape}")
+        raise InputError(f"J must be a 2-D matrix, got shape {J.shape}")
     if not np.isfinite(J).all():
-        raise ValueError("J has non-finite entries (NaN or infinite)")
+        raise InputError("J has non-finite entries (NaN or infinite)")
     if not (np.isfinite(epsilon) and epsilon > 0):
-        raise ValueError(f"epsilon must be a positive finite number, got {epsilon!r}")
+        raise InputError(f"epsilon must be a positive finite number, got {epsilon!r}")
     U, s, V = _kernel.small_svd(np.ascontiguousarray(J))
     s_mod, mask, sc = _kernel.handle_singular_values(s, float(epsilon), SIGMA_FLOOR)
     return HandledSVD(U, s, s_mod, mask, float(sc), np.ascontiguousarray(V.T))

@@ -105,7 +105,7 @@ def _start_configuration(arm: Arm, rng: np.random.Generator) -> np.ndarray:
 
 def _solve_one(arm: Arm, q0: np.ndarray, idx: np.ndarray, fid: int, frame: str, h: float = 1e-6) -> np.ndarray:
     m = len(idx)
-    U, _, _ = np.linalg.svd(arm._jacobian_unchecked(q0, fid))
+    U, _, _ = np.linalg.svd(arm.frame_jacobian(q0, fid))
     x0 = np.concatenate([q0[idx], U[:, -1]])
 
     def full(x):
@@ -114,7 +114,7 @@ def _solve_one(arm: Arm, q0: np.ndarray, idx: np.ndarray, fid: int, frame: str, 
         return q
 
     def residual(x):
-        J = arm._jacobian_unchecked(full(x), fid)
+        J = arm.frame_jacobian(full(x), fid)
         u = x[m:]
         return np.concatenate([J.T @ u, [u @ u - 1.0]])
 
@@ -158,7 +158,7 @@ def search_starts(
         rng = np.random.default_rng([seed, int(i)])
         q0 = _start_configuration(arm, rng)
         q = _solve_one(arm, q0, idx, fid, frame)
-        s = np.linalg.svd(arm._jacobian_unchecked(q, fid), compute_uv=False)
+        s = np.linalg.svd(arm.frame_jacobian(q, fid), compute_uv=False)
         Qout[r] = np.where(revolute, wrap_angle(q), q)
         ratios[r] = s[-1] / s[0] if s[0] > 0 else 0.0
     return SearchResult(ids, Qout, ratios, joints, frame, keep_ratio)

@@ -174,7 +174,7 @@ class _Kin:
         self.n = arm.nq
 
     def jac(self, qr: np.ndarray) -> np.ndarray:
-        return self.arm._jacobian_unchecked(qr, self.fid)
+        return self.arm.frame_jacobian(qr, self.fid)
 
     def newton(self, qr: np.ndarray, rel: np.ndarray, codim: int | None = None):
         """Minimum-norm Gauss–Newton step on the rank condition, moving only joints ``rel``.

@@ -191,7 +191,7 @@ class ArmViewer:
 
     def _markers_at(self, q: np.ndarray, distance: float | None):
         fid = self.arm.frame_id(self.arm.end_frame)
-        J = self.arm._jacobian_unchecked(q, fid)
+        J = self.arm.frame_jacobian(q, fid)
         p = self.arm.position(q)
         ell = translational_ellipsoid(J, p)
         if distance is None:

@@ -63,7 +63,7 @@ def sigma_ratio(arm, Q, frame: str | None = None) -> np.ndarray:
     fid = arm.frame_id(frame or arm.end_frame)
     out = np.empty(len(Q))
     for i, q in enumerate(Q):
-        s = np.linalg.svd(arm._jacobian_unchecked(q, fid), compute_uv=False)
+        s = np.linalg.svd(arm.frame_jacobian(q, fid), compute_uv=False)
         out[i] = s[-1] / s[0] if s[0] > 0 else 0.0
     return out
 
