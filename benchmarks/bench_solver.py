@@ -117,14 +117,15 @@ def stage_breakdown(arm, Q, X) -> dict[str, float]:
         "floor: LAPACK dgesvd 6×8": median_us(
             lambda J: lapack.dgesvd(J.T, compute_uv=1, full_matrices=1, lwork=lw), [(st.jacobian,) for st in states]),
     }
-    try:
-        from pnskit import kernel
+    from pnskit import kernel
 
-        chain = kernel.ChainKernel.from_arm(arm, fid) if hasattr(kernel.ChainKernel, "from_arm") else None
-        if chain is not None:
-            out["floor: compiled Jacobian + SVD"] = median_us(chain.jacobian_svd, [(q,) for q in Q])
-    except Exception:  # the kernel is optional for this table
-        pass
+    chain = kernel.ChainKernel.from_model(arm.model, fid)
+    out["floor: compiled Jacobian + SVD (two calls)"] = median_us(
+        lambda q: kernel.small_svd(chain.jacobian(q)), [(q,) for q in Q])
+    buf = np.empty(kernel.step_layout(arm.nq)["size"][0])
+    out["kernel: stages 1–4 in one call (chain_step_into)"] = median_us(
+        lambda q, x: kernel.chain_step_into(q, chain.chain, x, 1e-3, kernel.SIGMA_FLOOR, np.empty(0),
+                                            np.ones(arm.nq), True, buf), list(zip(Q, X, strict=True)))
     return out
 
 
@@ -150,7 +151,8 @@ def main(steps: int = 3000) -> None:
     safe = pnskit.PNS(arm, avoid_singularities=True)
     dt = 1e-3
     t_bare = median_us(bare.step, list(zip(Q, X, strict=True)))
-    prev = [np.zeros(arm.nq)] * len(Q)
+    # mid-trajectory: the previous command is the paper's solution of the same request
+    prev = [bare.step(q, x).qdot for q, x in zip(Q, X, strict=True)]
     t_safe = median_us(lambda q, x, p: safe.step(q, x, qdot_prev=p, dt=dt), list(zip(Q, X, prev, strict=True)))
     free, limited, pink_cases, failures, pink_version = pink_steppers(arm, Q, X, dt)
     n_pink = max(500, steps // 3)
@@ -159,7 +161,7 @@ def main(steps: int = 3000) -> None:
     stages = stage_breakdown(arm, Q, X)
     runs = planner_runs(arm)
     floor = stages["floor: computeFrameJacobian"] + stages["floor: LAPACK dgesvd 6×8"]
-    floor = min(floor, stages.get("floor: compiled Jacobian + SVD", floor))
+    floor = min(floor, stages["floor: compiled Jacobian + SVD (two calls)"])
     ratio_run = runs["PNS + avoidance + envelope"] / runs["pseudo-inverse"]
     rows = [
         {"comparison": "bare PNS vs Pink (no limits)", "pnskit [µs]": f"{t_bare:.1f}", "other [µs]": f"{t_pink:.1f}",
