@@ -97,9 +97,13 @@ def test_envelope_holds_on_random_tasks(chunk):
         twist, duration = _task(rng, q0, i)
         log = Planner(ARM, _solver(rng, i, q0), monitor=None, max_delay=0.0).run(q0, twist, duration=duration)
         _check(log)
-        exact += int(np.sum(log.task_error <= 1e-6))
-        total += len(log)
-    assert exact / total > 0.5  # the path is kept (at the reported scale) on most steps
+        if i % 4 in (0, 3):  # regular starts; on the singular ones (kinds 1, 2) eq. 13 trades accuracy by design
+            exact += int(np.sum(log.task_error <= 1e-6))
+            total += len(log)
+    # The path is kept (at the reported scale) on almost every step from a regular start. (This was
+    # "> 0.5 of all steps", which only restated that half the starts are singular: 0.50 with LAPACK's
+    # SVD, 0.496 with the compiled one, whose null-space basis at σ = 0 is another valid choice.)
+    assert exact / total > 0.9
 
 
 def test_a_start_outside_the_limits_is_a_clear_error():

@@ -12,6 +12,11 @@ RESULTS = ROOT / "benchmarks" / "results"
 START, END = "<!-- BENCH:START", "<!-- BENCH:END -->"
 
 SECTIONS = [
+    ("bench_solver", "**The solver stack against Pink and the compiled floor** (`bench_solver.py`; same arm, same "
+                     "requests, one run; the issue's goals in the last columns):"),
+    ("bench_solver_stages", ""),
+    ("bench_memory", "**Memory of a 300 s run at 1 kHz** (`bench_memory.py`; PNS with avoidance and the envelope):"),
+    ("bench_kernel", "**The compiled kernel** (`bench_kernel.py`), median per call:"),
     ("bench_kinematics", "**Kinematics** (`bench_kinematics.py`), median per call:"),
     ("bench_pns", "**PNS step vs the baselines and Pink** (`bench_pns.py`), median per step, same URDF, same run:"),
     ("bench_min_singular_values", "**Batched σ_min** (`bench_min_singular_values.py`):"),

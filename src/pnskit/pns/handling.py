@@ -47,8 +47,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg.lapack as _lapack
 
-from .. import kernel as _kernel
 from ..errors import InputError
+from ..kernel import SIGMA_FLOOR, handle_singular_values, small_svd  # SIGMA_FLOOR: σ_crit's floor, re-exported
+from ..kernel import critical_sigma as _critical_sigma
+from ..kernel import modify_singular_values as _modify_singular_values
 
 __all__ = [
     "HandledSVD",
@@ -58,16 +60,12 @@ __all__ = [
     "full_svd",
 ]
 
-#: Floor for σ_crit so a zero Jacobian (σ_max = 0) does not divide by zero.
-SIGMA_FLOOR = _kernel.SIGMA_FLOOR
-
-
 def critical_sigma(sigma: np.ndarray, epsilon: float) -> float:
     """``σ_crit = ε · σ_max`` of eq. (12) (floored at the smallest normal float).
 
     Computed by :func:`pnskit.kernel.critical_sigma` (the one implementation)."""
     s = np.ascontiguousarray(sigma, dtype=float).reshape(-1)
-    return float(_kernel.critical_sigma(s, float(epsilon), SIGMA_FLOOR))
+    return float(_critical_sigma(s, float(epsilon), SIGMA_FLOOR))
 
 
 def modify_singular_values(sigma: np.ndarray, sigma_crit: float) -> tuple[np.ndarray, np.ndarray]:
@@ -78,7 +76,7 @@ def modify_singular_values(sigma: np.ndarray, sigma_crit: float) -> tuple[np.nda
     :func:`pnskit.kernel.modify_singular_values` (the one implementation).
     """
     arr = np.ascontiguousarray(sigma, dtype=float)
-    smod, mask = _kernel.modify_singular_values(arr.reshape(-1), float(sigma_crit))
+    smod, mask = _modify_singular_values(arr.reshape(-1), float(sigma_crit))
     return smod.reshape(arr.shape), mask.reshape(arr.shape)
 
 
@@ -171,6 +169,6 @@ def handled_svd(J: np.ndarray, epsilon: float = 1e-3) -> HandledSVD:
         raise InputError("J has non-finite entries (NaN or infinite)")
     if not (np.isfinite(epsilon) and epsilon > 0):
         raise InputError(f"epsilon must be a positive finite number, got {epsilon!r}")
-    U, s, V = _kernel.small_svd(np.ascontiguousarray(J))
-    s_mod, mask, sc = _kernel.handle_singular_values(s, float(epsilon), SIGMA_FLOOR)
+    U, s, V = small_svd(np.ascontiguousarray(J))
+    s_mod, mask, sc = handle_singular_values(s, float(epsilon), SIGMA_FLOOR)
     return HandledSVD(U, s, s_mod, mask, float(sc), np.ascontiguousarray(V.T))

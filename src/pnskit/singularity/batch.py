@@ -48,8 +48,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import kernel as _kernel
 from ..arm import Arm
+from ..kernel import ACCURATE_BELOW, ChainKernel, gram_lambda_min_batch
 from ..validation import as_matrix
 
 __all__ = [
@@ -79,15 +79,15 @@ class ChainKinematics:
     def __init__(self, arm: Arm) -> None:
         self.arm = arm
         self.n = arm.nq
-        self._kernels: dict[int, _kernel.ChainKernel] = {}
+        self._kernels: dict[int, ChainKernel] = {}
         self.kernel(arm.end_frame)  # checks the model once
 
-    def kernel(self, frame: str) -> _kernel.ChainKernel:
+    def kernel(self, frame: str) -> ChainKernel:
         """The chain kernel of ``frame`` (built and checked on first use)."""
         fid = self.arm.frame_id(frame)
         ck = self._kernels.get(fid)
         if ck is None:
-            ck = _kernel.ChainKernel.from_model(self.arm.model, fid)
+            ck = ChainKernel.from_model(self.arm.model, fid)
             self._kernels[fid] = ck
         return ck
 
@@ -208,7 +208,7 @@ def gram_jacobi_eigenvalues(
 
 
 #: Rows whose λ_min(J Jᵀ) < this × tr(J Jᵀ) are redone by the SVD of J (:data:`pnskit.kernel.ACCURATE_BELOW`).
-ACCURATE_BELOW = _kernel.ACCURATE_BELOW
+ACCURATE_BELOW = ACCURATE_BELOW
 
 
 def batch_singular_values(arm: Arm, Q, frame: str = "E", chunk: int = CHUNK) -> np.ndarray:
@@ -247,7 +247,7 @@ def gram_lambda_min(G: np.ndarray, max_steps: int = 12, rtol: float = 1e-14) -> 
     then λ_1 to rounding). The compiled iteration of
     :func:`pnskit.kernel.gram_lambda_min_batch`, the one :func:`min_singular_values` uses.
     """
-    return _kernel.gram_lambda_min_batch(np.ascontiguousarray(np.moveaxis(G, 2, 0)), max_steps, rtol)
+    return gram_lambda_min_batch(np.ascontiguousarray(np.moveaxis(G, 2, 0)), max_steps, rtol)
 
 
 def min_singular_values(arm: Arm, Q, frame: str = "E", chunk: int = CHUNK, parallel: bool = True) -> np.ndarray:
