@@ -22,7 +22,7 @@ def main() -> None:
     cases = {
         "pin.computeFrameJacobian (raw)": lambda: pin.computeFrameJacobian(model, data, q, fid, ref),
         "Arm.jacobian(q, 'E')": lambda: arm.jacobian(q, "E"),
-        "Arm._jacobian_unchecked (hot path)": lambda: arm.frame_jacobian(q, fid),
+        "Arm.frame_jacobian (hot path)": lambda: arm.frame_jacobian(q, fid),
         "np.linalg.svd(J) (values only, raw)": lambda: np.linalg.svd(
             pin.computeFrameJacobian(model, data, q, fid, ref), compute_uv=False),
         "Arm.singular_values(q)": lambda: arm.singular_values(q),

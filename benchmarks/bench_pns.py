@@ -180,7 +180,7 @@ def main(steps: int = 3000) -> dict:
     fid = arm.frame_id("E")
     Js = [arm.frame_jacobian(q, fid) for q in Q]
     lw = int(lapack.dgesvd_lwork(6, arm.nq, compute_uv=1, full_matrices=1)[0])
-    t_jac = median_us(arm._jacobian_unchecked, [(q, fid) for q in Q])
+    t_jac = median_us(arm.frame_jacobian, [(q, fid) for q in Q])
     t_svd = median_us(lambda J: lapack.dgesvd(J, compute_uv=1, full_matrices=1, lwork=lw), [(J,) for J in Js])
     qp_times = {}
     for k in (1, 2):
