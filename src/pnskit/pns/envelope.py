@@ -41,6 +41,7 @@ import numpy as np
 
 from ..arm import Arm
 from ..errors import InputError
+from ..kernel import envelope_box_into
 from ..validation import as_vector
 
 __all__ = ["Envelope", "EnvelopeBox"]
@@ -121,6 +122,13 @@ class Envelope:
                 unbounded += [f"{labels[i]} ({what})" for i in np.flatnonzero(~np.isfinite(arr))]
         #: Joints (and the limit) the arm does not state: unbounded in that respect.
         self.unbounded: tuple[str, ...] = tuple(unbounded)
+        # Arguments of the compiled box (kernel.envelope_box_into): placeholders for absent limits.
+        ones = np.ones(n)
+        self._v = ones if self.velocity is None else np.ascontiguousarray(self.velocity)
+        self._a = ones if self.acceleration is None else np.ascontiguousarray(self.acceleration)
+        self._lower = -ones if self.lower is None else np.ascontiguousarray(self.lower)
+        self._upper = ones if self.upper is None else np.ascontiguousarray(self.upper)
+        self._no_prev = np.empty(0)
 
     @property
     def needs_time_step(self) -> bool:
@@ -139,54 +147,21 @@ class Envelope:
         (the solver's huge-input path solves a problem scaled by ``1/scale``).
         """
         n = self.nq
-        lo = np.full(n, -np.inf)
-        hi = np.full(n, np.inf)
-        if self.velocity is not None:
-            lo = -self.velocity
-            hi = self.velocity.copy()
-        consistent = True
-        if dt is not None:
-            a = self.acceleration
-            if self.lower is not None:
-                pos_lo, pos_hi = self._position_bounds(q, dt, a)
-                if not (np.all(pos_lo <= 0.0) and np.all(pos_hi >= 0.0)):
-                    consistent = False  # q outside its range: only motion back inside is admitted
-                    pos_lo = np.minimum(pos_lo, 0.0)
-                    pos_hi = np.maximum(pos_hi, 0.0)
-                lo = np.maximum(lo, pos_lo)
-                hi = np.minimum(hi, pos_hi)
-            if a is not None:
-                p = np.zeros(n) if qdot_prev is None else qdot_prev
-                acc_lo, acc_hi = p - a * dt, p + a * dt
-                bad = (acc_hi < lo) | (acc_lo > hi)
-                if bad.any():
-                    # Acceleration gives way to speed and position: nearest admissible value.
-                    consistent = False
-                    near = np.where(acc_hi < lo, lo, hi)
-                    lo = np.where(bad, near, np.maximum(lo, acc_lo))
-                    hi = np.where(bad, near, np.minimum(hi, acc_hi))
-                else:
-                    lo = np.maximum(lo, acc_lo)
-                    hi = np.minimum(hi, acc_hi)
+        if dt is None:
+            if self.velocity is None:
+                lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
+            else:
+                lo, hi = -self.velocity, self.velocity.copy()
+            consistent = True
+        else:
+            lo, hi = np.empty(n), np.empty(n)
+            consistent = envelope_box_into(
+                q, self._no_prev if qdot_prev is None else qdot_prev, float(dt),
+                self._v, self._a, self._lower, self._upper,
+                self.velocity is not None, self.acceleration is not None, self.lower is not None, lo, hi)
         if scale != 1.0:
             lo, hi = lo / scale, hi / scale
         return EnvelopeBox(lo, hi, consistent)
-
-    def _position_bounds(self, q: np.ndarray, dt: float, a: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        room_hi = self.upper - q  # [rad | m] to the upper limit (negative: beyond it)
-        room_lo = q - self.lower
-        if a is None:
-            return -room_lo / dt, room_hi / dt
-        with np.errstate(invalid="ignore", over="ignore"):
-            # q̇ dt + q̇²/(2a) ≤ room  ⇔  q̇ ≤ a(√(dt² + 2 room/a) − dt)  (room ≥ 0)
-            hi = np.where(room_hi >= 0.0, a * (np.sqrt(dt * dt + 2.0 * np.maximum(room_hi, 0.0) / a) - dt),
-                          room_hi / dt)
-            lo = np.where(room_lo >= 0.0, -a * (np.sqrt(dt * dt + 2.0 * np.maximum(room_lo, 0.0) / a) - dt),
-                          -room_lo / dt)
-        # Unbounded acceleration (a = inf) gives nan above: fall back to the one-step bound.
-        hi = np.where(np.isfinite(a), hi, room_hi / dt)
-        lo = np.where(np.isfinite(a), lo, -room_lo / dt)
-        return lo, hi
 
     def violation(self, q: np.ndarray, qdot: np.ndarray, qdot_prev: np.ndarray | None,
                   dt: float | None) -> dict[str, float]:
