@@ -60,6 +60,7 @@ __all__ = [
     "pns_buffer_into",
     "lp_best_vertex",
     "envelope_box_into",
+    "stacked_distances",
     "ChainKernel",
     "chain_jacobian",
     "chain_kinematics",
@@ -1412,6 +1413,8 @@ def warmup() -> float:
     pns_buffer_into(ck.jacobian(q), x, 1e-3, SIGMA_FLOOR, none, w, True, np.empty(step_layout(8)["size"][0]))
     lp_best_vertex(np.vstack([np.eye(3), -np.eye(3)]), np.ones(6), np.ones(3), np.zeros(6), 1e-9, np.empty(3))
     e8 = np.ones(8)
+    stacked_distances(np.zeros(8), np.ones((2, 8)), np.zeros(2), np.ones((1, 2)), np.zeros((1, 1), np.int64),
+                      np.empty(2), np.empty(1), np.empty(1, np.int64))
     envelope_box_into(np.zeros(8), np.empty(0), 1e-3, e8, e8, -e8, e8, True, True, True, np.empty(8), np.empty(8))
     Q = np.zeros((4, 8))
     for par in (True, False):
@@ -1654,3 +1657,48 @@ def envelope_box_into(q, qdot_prev, dt, velocity, acceleration, lower, upper, us
         lo[i] = lo_i
         hi[i] = hi_i
     return consistent
+
+
+# ------------------------------------------------------------------ distance to a stacked map
+@njit(cache=True)
+def stacked_distances(q, C, v, S2, pad, r, dm, b):
+    """Distances of eq. (9) from ``q`` to every member of a stacked map, in one pass.
+
+    The map's branches are conjunctions of linear conditions ``c_kᵀq ≡ v_k`` (mod 2π) on the
+    joint angles (:mod:`pnskit.avoidance.distance`). With the wrapped residuals
+    ``r_k = ((c_kᵀq − v_k + π) mod 2π) − π`` (into ``r``), the squared distance to branch β is
+    ``Σ_k S2[β, k] r_k²`` (S2 holds 1/‖c_k‖² on the branch's conditions), and a member's
+    distance is the smallest over its branches, whose indices are the row of ``pad`` (padded
+    with an index past the last branch, which counts as +∞). Writes d [rad] to ``dm`` and
+    the nearest branch to ``b``.
+    """
+    nr = C.shape[0]
+    nq = q.shape[0]
+    two_pi = 2.0 * math.pi
+    for k in range(nr):
+        acc = -v[k]
+        for j in range(nq):
+            acc += C[k, j] * q[j]
+        x = acc + math.pi
+        x = x - two_pi * math.floor(x / two_pi)
+        r[k] = x - math.pi
+    nbr = S2.shape[0]
+    d2 = np.empty(nbr + 1)
+    for beta in range(nbr):
+        acc = 0.0
+        for k in range(nr):
+            w = S2[beta, k]
+            if w != 0.0:
+                acc += w * r[k] * r[k]
+        d2[beta] = acc
+    d2[nbr] = np.inf
+    for f in range(pad.shape[0]):
+        best = np.inf
+        arg = pad[f, 0]
+        for w in range(pad.shape[1]):
+            idx = pad[f, w]
+            if d2[idx] < best:
+                best = d2[idx]
+                arg = idx
+        dm[f] = math.sqrt(best)
+        b[f] = arg

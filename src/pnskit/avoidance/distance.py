@@ -70,6 +70,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..kernel import stacked_distances
 from ..singularity.manifolds import Manifold, wrap_angle
 from ..state import ArmState
 from ..validation import as_configuration, as_matrix, is_clean_vector
@@ -344,9 +345,10 @@ class SingularityDistance:
         hpad = np.full((len(members_of), width), nb + nslow, dtype=int)
         for k, m in enumerate(members_of):
             hpad[k, : len(m)] = m
-        self._hC, self._hv, self._hS2, self._hpad = C_all, v_all, S2, hpad
-        self._hrange = np.arange(len(members_of))
-        self._hbuf = np.full(nb + nslow + 1, np.inf)
+        self._hC = np.ascontiguousarray(C_all, dtype=float)
+        self._hv = np.ascontiguousarray(v_all, dtype=float)
+        self._hS2 = np.ascontiguousarray(S2)
+        self._hpad = np.ascontiguousarray(hpad, dtype=np.int64)
         self._n_fast_rows = n_fast_rows
 
     def _all_fast(self, Q: np.ndarray, chunk: int = 256):
@@ -393,16 +395,15 @@ class SingularityDistance:
         st = {"slow": {}, "lb": {}}
         self.evaluations += 1
         if self._fast or self._bounded:
-            r = self._hC @ q - self._hv
-            r = (r + np.pi) % (2 * np.pi) - np.pi
-            self._hbuf[:-1] = self._hS2 @ (r * r)
-            seg = self._hbuf[self._hpad]  # (M_f + M_bounded, width)
-            j = seg.argmin(axis=1)
-            dm = np.sqrt(seg[self._hrange, j])
+            # residuals, per-branch distances and each member's nearest branch: one compiled pass
+            r = np.empty(self._hC.shape[0])
+            dm = np.empty(self._hpad.shape[0])
+            bm = np.empty(self._hpad.shape[0], dtype=np.int64)
+            stacked_distances(q, self._hC, self._hv, self._hS2, self._hpad, r, dm, bm)
             nf = len(self._fast)
             st["r"] = r[: self._n_fast_rows]
             st["d"] = dm[:nf]
-            st["b"] = self._hpad[self._hrange[:nf], j[:nf]]
+            st["b"] = bm[:nf]
             st["lb"] = dict(zip(self._bounded, dm[nf:].tolist(), strict=True))
         # reference for the Lipschitz skip: a lower bound of every member's distance
         ref = float(st["d"].min()) if self._fast else np.inf
