@@ -53,3 +53,22 @@ def write_results(name: str, rows: list[dict], title: str, columns: list[str], e
     md = "\n".join(lines) + "\n"
     (RESULTS / f"{name}.md").write_text(md)
     return md
+
+
+def median_us(fn: Callable[..., object], args_list: list, repeat: int = 1, warmup: int = 50) -> float:
+    """Median wall time per call [µs] of ``fn(*args)`` over ``args_list``, each call timed on its own
+    with ``perf_counter_ns`` (after ``warmup`` calls)."""
+    import numpy as np
+
+    for a in args_list[:warmup]:
+        fn(*a)
+    times = np.empty(len(args_list) * repeat)
+    i = 0
+    clock = time.perf_counter_ns
+    for _ in range(repeat):
+        for a in args_list:
+            t0 = clock()
+            fn(*a)
+            times[i] = clock() - t0
+            i += 1
+    return float(np.median(times) / 1e3)

@@ -39,6 +39,7 @@ import numpy as np
 import proxsuite
 import scipy.linalg.lapack as lapack
 
+from _common import median_us
 from pnskit import (
     PNS,
     ConfigurationControl,
@@ -62,22 +63,6 @@ class FixedRows:
 
     def rows(self, q, qdot_unconstrained):
         return self._rows
-
-
-def median_us(fn, args_list, repeat: int = 1) -> float:
-    """Median wall time per call [µs] of ``fn(*args)`` over ``args_list`` (after a warm-up)."""
-    for a in args_list[:50]:
-        fn(*a)
-    times = np.empty(len(args_list) * repeat)
-    i = 0
-    clock = time.perf_counter_ns
-    for _ in range(repeat):
-        for a in args_list:
-            t0 = clock()
-            fn(*a)
-            times[i] = clock() - t0
-            i += 1
-    return float(np.median(times) / 1e3)
 
 
 def main(steps: int = 3000) -> dict:

@@ -31,6 +31,7 @@ import pinocchio as pin
 import scipy.linalg.lapack as lapack
 
 import pnskit
+from _common import median_us as _median_us
 from _common import write_results
 from pnskit.planner import Planner
 from pnskit.scenarios import straight_line_through
@@ -38,19 +39,8 @@ from pnskit.state import ArmState
 
 
 def median_us(fn, args_list, repeat: int = 1) -> float:
-    """Median wall time per call [µs] of ``fn(*args)`` over ``args_list`` (after a warm-up)."""
-    for a in args_list[:100]:
-        fn(*a)
-    times = np.empty(len(args_list) * repeat)
-    i = 0
-    clock = time.perf_counter_ns
-    for _ in range(repeat):
-        for a in args_list:
-            t0 = clock()
-            fn(*a)
-            times[i] = clock() - t0
-            i += 1
-    return float(np.median(times) / 1e3)
+    """:func:`_common.median_us` after 100 warm-up calls."""
+    return _median_us(fn, args_list, repeat, warmup=100)
 
 
 def requests(arm, n: int, seed: int = 0):
@@ -108,7 +98,6 @@ def stage_breakdown(arm, Q, X) -> dict[str, float]:
     out = {
         "state + Jacobian (ArmState, Pinocchio)": median_us(
             lambda q: ArmState(arm, q, fid).jacobian, [(q,) for q in Q]),
-        "handled SVD, eqs. 12–13": median_us(solver._handled, [(st,) for st in states]),
         "build_problem (stages 1–4)": median_us(solver.build_problem, list(zip(Q, X, strict=True))),
         "solve (stages 5–7, no rows)": median_us(solver.solve, [(p,) for p in problems]),
         "floor: computeFrameJacobian": median_us(

@@ -1161,28 +1161,29 @@ def _min_sv_range(Q, C, S, chain, out, lo, hi):
 _BLOCK = 1024
 
 
+@njit(cache=True)
+def _min_sv_block(Q, chain, out, lo, hi):
+    """σ_min of rows lo…hi of Q: the block's sines and cosines at once, then row by row."""
+    C = np.empty((hi - lo, Q.shape[1]))
+    S = np.empty((hi - lo, Q.shape[1]))
+    _sincos_into(Q[lo:hi].reshape(-1), S.reshape(-1), C.reshape(-1))
+    _min_sv_range(Q[lo:hi], C, S, chain, out[lo:hi], 0, hi - lo)
+
+
 @njit(cache=True, parallel=True)
 def _min_sv_parallel(Q, chain, out):
     N = Q.shape[0]
     nb = (N + _BLOCK - 1) // _BLOCK
     for b in prange(nb):
         lo = b * _BLOCK
-        hi = min(N, lo + _BLOCK)
-        C = np.empty((hi - lo, Q.shape[1]))
-        S = np.empty((hi - lo, Q.shape[1]))
-        _sincos_into(Q[lo:hi].reshape(-1), S.reshape(-1), C.reshape(-1))
-        _min_sv_range(Q[lo:hi], C, S, chain, out[lo:hi], 0, hi - lo)
+        _min_sv_block(Q, chain, out, lo, min(N, lo + _BLOCK))
 
 
 @njit(cache=True)
 def _min_sv_serial(Q, chain, out):
     N = Q.shape[0]
     for lo in range(0, N, _BLOCK):
-        hi = min(N, lo + _BLOCK)
-        C = np.empty((hi - lo, Q.shape[1]))
-        S = np.empty((hi - lo, Q.shape[1]))
-        _sincos_into(Q[lo:hi].reshape(-1), S.reshape(-1), C.reshape(-1))
-        _min_sv_range(Q[lo:hi], C, S, chain, out[lo:hi], 0, hi - lo)
+        _min_sv_block(Q, chain, out, lo, min(N, lo + _BLOCK))
 
 
 @njit(cache=True)

@@ -126,7 +126,7 @@ import numpy as np
 from ..errors import InputError
 from ..pns.constraint import Constraint, ConstraintRows
 from ..state import ArmState
-from ..validation import as_vector
+from ..validation import as_vector, is_clean_vector
 from .distance import ON_SINGULARITY, SingularityDistance, fast_configuration
 from .profiles import check_radii, radial_scaling
 
@@ -259,12 +259,7 @@ class SafetySphere(Constraint):
         sd = self.distance
         q = fast_configuration(q, sd.nq, sd.joint_names)
         qdot = qdot_unconstrained
-        if not (
-            type(qdot) is np.ndarray
-            and qdot.dtype == np.float64
-            and qdot.shape == (sd.nq,)
-            and math.isfinite(float(np.add.reduce(qdot)))
-        ):
+        if not is_clean_vector(qdot, (sd.nq,)):
             qdot = as_vector(qdot_unconstrained, sd.nq, "qdot_unconstrained", sd.joint_names)
         return self._rows(qdot, *sd.query(q, self.d_safe))
 

@@ -499,9 +499,7 @@ class PNS:
             if q.arm is not self.arm or q.frame_id != self._fid:
                 raise InputError("the ArmState belongs to another arm or task frame than this solver")
             return q
-        if not is_clean_vector(q, self._qshape):
-            q = as_configuration(q, self._m, self.arm.joint_names)
-        return ArmState(self.arm, q, self._fid)
+        return ArmState(self.arm, self._check_q(q), self._fid)
 
     def _preference(self, state: ArmState) -> np.ndarray:
         """``B Σ_j v_j(q)`` of the objectives (criterion 6)."""
@@ -557,7 +555,7 @@ class PNS:
         p = self.p
         s = out[lay["s"]]
         v = out[lay["V"]].reshape(self._vshape)
-        ut = out[lay["U"]].reshape(6, 6)[:, :p].T
+        ut = out[lay["U"]].reshape(self.n_task, self.n_task)[:, :p].T
         if s.item(p - 1) >= 2.0 * sc:
             smod, mask = s, self._no_mod
         else:
@@ -574,14 +572,9 @@ class PNS:
         return Problem(state, command, xdot, zr, cons, box, h, out[lay["ux"]], out[lay["qdot_p"]], N, H, g,
                        out[lay["t"]], out[lay["qdot_unc"]], scale)
 
-    def _handled(self, state: ArmState) -> HandledStage:
-        """Stage 2 alone, eqs. (12)–(13): SVD of J, ``σ_crit = ε σ_max``, σ_a < 2σ_crit propped up."""
-        return self._problem(state, np.zeros(6), None, (), None, 1.0).handled
-
     def _check_q(self, q: Any) -> np.ndarray:
-        arr = np.asarray(q, dtype=float)
-        if arr.shape == self._qshape and math.isfinite(fast_norm(arr)):
-            return arr
+        if is_clean_vector(q, self._qshape):
+            return q
         return as_configuration(q, self._m, self.arm.joint_names)
 
     def _box(self, q: np.ndarray, qdot_prev: Any, dt: float | None) -> EnvelopeBox | None:
@@ -597,7 +590,8 @@ class PNS:
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
             raise InputError(f"dt must be a positive, finite number of seconds, got {dt!r}")
         if qdot_prev is not None:
-            qdot_prev = as_vector(qdot_prev, self._m, "qdot_prev", self.arm.joint_names)
+            if not is_clean_vector(qdot_prev, self._qshape):
+                qdot_prev = as_vector(qdot_prev, self._m, "qdot_prev", self.arm.joint_names)
         if self.envelope.empty:
             return None
         return self.envelope.box(q, qdot_prev, float(dt))
