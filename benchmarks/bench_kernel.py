@@ -54,6 +54,7 @@ def main() -> None:
 
     import pnskit
     from pnskit import kernel as K
+    from pnskit.kernel.chain import fk_into
 
     K.warmup()
     arm = pnskit.load_arm()
@@ -88,7 +89,7 @@ def main() -> None:
         pos = np.empty(3)
         rot = np.empty((3, 3))
         for _ in range(n):
-            K._fk_into(q, chain, J, pos, rot)
+            fk_into(q, chain, J, pos, rot)
         return J[0, 0]
 
     @njit

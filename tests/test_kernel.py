@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 import pnskit
 from pnskit import kernel as K
 from pnskit.errors import ModelError
+from pnskit.kernel.chain import sincos_into
 from pnskit.singularity import PUBLISHED
 from pnskit.singularity.complete import COMPLETE
 
@@ -378,7 +379,7 @@ def test_sincos_matches_libm_to_one_ulp():
     x = np.concatenate([rng.uniform(-10, 10, 20000), rng.uniform(-1e5, 1e5, 2000), [0.0, -0.0, np.pi / 4, np.pi / 2,
                         -np.pi, 3 * np.pi / 4, 1e-300, 5e-324, 2e5, -3e7], np.arange(-40, 41) * np.pi / 4])
     s, c = np.empty_like(x), np.empty_like(x)
-    K._sincos_into(x, s, c)
+    sincos_into(x, s, c)
     assert np.abs(s - np.sin(x)).max() <= 2.3e-16
     assert np.abs(c - np.cos(x)).max() <= 2.3e-16
 

@@ -1,0 +1,88 @@
+"""Compiled per-step numerics of PNS and the batched σ_min of the mapper (numba).
+
+The lowest layer of pnskit: it imports numpy, numba and :mod:`pnskit.errors`
+only (Pinocchio is touched solely by :meth:`ChainKernel.from_model`, which reads
+a model once). Every kernel is ``@njit(cache=True)``: compiled on its first
+call (or by :func:`warmup`) and cached on disk next to these files, so a fresh
+process loads the machine code instead of compiling it.
+
+**Inputs are assumed validated** (finite, float64, C-contiguous, the shapes
+stated). The kernels do not check for NaN/inf: a non-finite input gives
+non-finite or meaningless output, never an exception — validate first
+(:mod:`pnskit.validation`), as every public entry point of pnskit does.
+
+Contents
+--------
+* :func:`small_svd` — full SVD of a small dense matrix (rows and columns ≤ ~12),
+  ``J = U diag(s) Vᵀ``, by Householder QR with column pivoting of Jᵀ followed by
+  one-sided (Hestenes) Jacobi on Rᵀ (the preconditioned Jacobi SVD of
+  Drmač–Veselić). Full, orthonormal ``U`` and ``V`` also for rank-deficient J.
+* :func:`pns_core` — one PNS step given J: detection and handling (eqs. 12–13),
+  the particular solution, the null-space basis and the unconstrained optimum of
+  criterion (6) (eq. 5 with handled σ).
+* :class:`ChainKernel` — forward kinematics and the Jacobian of eq. (1) of a serial
+  chain of 1-DOF joints; :func:`chain_step_into` (``ChainKernel.step_into`` /
+  ``ChainKernel.step`` with a :class:`StepBuffer`) = Jacobian + frame placement +
+  :func:`pns_core` in one compiled call, into one buffer — the fast path of a step (from
+  Python, returning arrays costs ~0.3–0.5 µs each; ``step_core`` does it for convenience).
+* :func:`min_singular_values_batch` — σ_min(J(q)) for many configurations (numba threads).
+
+Threads: the batch kernels run on numba's threads when called from the main thread
+(``numba.set_num_threads``); the threading layer is set to ``"forksafe"`` unless
+``NUMBA_THREADING_LAYER`` is set, because GNU OpenMP aborts a process that forks after
+using it (the mapper's process pools fork).
+
+Modules (one concern each; this package re-exports their public entries)
+-------------------------------------------------------------------------
+* :mod:`.linalg` — the small SVD (:func:`small_svd`, :func:`svd_into`, :func:`singular_values`).
+* :mod:`.pns_core` — eqs. 12–13 and the PNS core (:func:`pns_core`, :func:`pns_into`).
+* :mod:`.chain` — chain kinematics (:func:`chain_jacobian`, :func:`chain_kinematics`).
+* :mod:`.step` — J + PNS core into one buffer (:func:`chain_step_into`, :class:`StepBuffer`).
+* :mod:`.batch` — batched Jacobians and σ (:func:`min_singular_values_batch`).
+* :mod:`.chain_kernel` — :class:`ChainKernel`, a Pinocchio chain read once.
+* :mod:`.lp` — small LPs by vertex enumeration (:func:`lp_best_vertex`).
+* :mod:`.envelope` — the envelope box (:func:`envelope_box_into`).
+* :mod:`.distance` — distances to a stacked map (:func:`stacked_distances`).
+* :mod:`.warmup` — compile or load every kernel (:func:`warmup`).
+"""
+
+from ._common import ACCURATE_BELOW, SIGMA_FLOOR
+from .batch import gram_lambda_min_batch, jacobians_batch, min_singular_values_batch, singular_values_batch
+from .chain import chain_jacobian, chain_kinematics
+from .chain_kernel import ChainKernel
+from .distance import stacked_distances
+from .envelope import envelope_box_into
+from .linalg import singular_values, small_svd, svd_into
+from .lp import lp_best_vertex
+from .pns_core import critical_sigma, handle_singular_values, modify_singular_values, pns_core, pns_into
+from .step import StepBuffer, chain_step_core, chain_step_into, pns_buffer_into, step_layout
+from .warmup import warmup
+
+__all__ = [
+    "SIGMA_FLOOR",
+    "ACCURATE_BELOW",
+    "small_svd",
+    "svd_into",
+    "singular_values",
+    "critical_sigma",
+    "modify_singular_values",
+    "handle_singular_values",
+    "pns_core",
+    "pns_into",
+    "pns_buffer_into",
+    "lp_best_vertex",
+    "envelope_box_into",
+    "stacked_distances",
+    "ChainKernel",
+    "chain_jacobian",
+    "chain_kinematics",
+    "chain_step_core",
+    "chain_step_into",
+    "step_layout",
+    "StepBuffer",
+    "jacobians_batch",
+    "min_singular_values_batch",
+    "gram_lambda_min_batch",
+    "singular_values_batch",
+    "warmup",
+]

@@ -1,0 +1,332 @@
+"""Small dense SVD (Householder QR with column pivoting, then one-sided Jacobi): ``J = U diag(s) Vᵀ``."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ._common import EPS
+
+_MAX_SWEEPS = 40
+
+
+# --------------------------------------------------------------------------- SVD
+@njit(cache=True)
+def _pivot(X, j, piv):
+    """Swap the trailing column (from row j on) of largest norm into column j; record it in piv."""
+    m, n = X.shape
+    best = -1.0
+    bj = j
+    for c in range(j, n):
+        acc = 0.0
+        for r in range(j, m):
+            acc += X[r, c] * X[r, c]
+        if acc > best:
+            best = acc
+            bj = c
+    if bj != j:
+        for r in range(m):
+            tmp = X[r, j]
+            X[r, j] = X[r, bj]
+            X[r, bj] = tmp
+        ti = piv[j]
+        piv[j] = piv[bj]
+        piv[bj] = ti
+
+
+@njit(cache=True)
+def _reflect_column(X, j, tau):
+    """Householder reflector ``H = I − τ v vᵀ`` (v[j] = 1, v[j+1:] stored in X[j+1:, j]) with
+    ``H X[j:, j] = β e_j``, applied to the trailing columns; returns β (R's diagonal entry)."""
+    m, n = X.shape
+    xnorm = 0.0
+    for r in range(j + 1, m):
+        xnorm += X[r, j] * X[r, j]
+    alpha = X[j, j]
+    if xnorm == 0.0:
+        tau[j] = 0.0
+        return alpha
+    beta = -math.copysign(math.sqrt(alpha * alpha + xnorm), alpha)
+    tau[j] = (beta - alpha) / beta
+    scale = 1.0 / (alpha - beta)
+    for r in range(j + 1, m):
+        X[r, j] *= scale
+    for c in range(j + 1, n):
+        d = X[j, c]
+        for r in range(j + 1, m):
+            d += X[r, j] * X[r, c]
+        d *= tau[j]
+        X[j, c] -= d
+        for r in range(j + 1, m):
+            X[r, c] -= d * X[r, j]
+    return beta
+
+
+@njit(cache=True)
+def _qr_pivoted(A, X, piv, tau, Y):
+    """Householder QR with column pivoting of ``Aᵀ`` (A: n × m, n ≤ m): ``Aᵀ P = Q [R; 0]``.
+    ``X`` (m, n) receives the reflectors, ``piv`` the permutation (column j of Aᵀ P is column
+    ``piv[j]`` of Aᵀ), ``tau`` their factors and ``Y`` (n, n) = Rᵀ (lower triangular)."""
+    n, m = A.shape
+    for i in range(n):
+        piv[i] = i
+        for j in range(m):
+            X[j, i] = A[i, j]
+    for j in range(n):
+        _pivot(X, j, piv)
+        Y[j, j] = _reflect_column(X, j, tau)
+    for j in range(n):
+        for c in range(j + 1, n):
+            Y[c, j] = X[j, c]  # R's strict upper triangle (final, after all column swaps)
+        for c in range(j):
+            Y[c, j] = 0.0
+
+
+@njit(cache=True)
+def _rotate(Y, i, k, c, sn):
+    """Columns i, k of Y ← (c y_i − s y_k, s y_i + c y_k)."""
+    for r in range(Y.shape[0]):
+        yi = Y[r, i]
+        yk = Y[r, k]
+        Y[r, i] = c * yi - sn * yk
+        Y[r, k] = sn * yi + c * yk
+
+
+@njit(cache=True)
+def _jacobi_sweep(Y, Vr, want_vectors, nrm, tol2):
+    """One cyclic sweep of one-sided Jacobi on the columns of Y (rotations accumulated in Vr):
+    pair (i, k) is rotated unless |y_iᵀy_k| ≤ tol √(‖y_i‖²‖y_k‖²). Returns whether any was."""
+    nr, n = Y.shape
+    for i in range(n):
+        acc = 0.0
+        for r in range(nr):
+            acc += Y[r, i] * Y[r, i]
+        nrm[i] = acc
+    rotated = False
+    for i in range(n - 1):
+        for k in range(i + 1, n):
+            a = nrm[i]
+            b = nrm[k]
+            if a == 0.0 or b == 0.0:
+                continue
+            g = 0.0
+            for r in range(nr):
+                g += Y[r, i] * Y[r, k]
+            if g * g <= tol2 * a * b:  # |g| ≤ tol √(ab), without the square roots
+                continue
+            rotated = True
+            zeta = (b - a) / (2.0 * g)
+            if abs(zeta) > 1e150:
+                t = 0.5 / zeta
+            else:
+                t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+            c = 1.0 / math.sqrt(1.0 + t * t)
+            sn = c * t
+            for r in range(nr):
+                yi = Y[r, i]
+                yk = Y[r, k]
+                Y[r, i] = c * yi - sn * yk
+                Y[r, k] = sn * yi + c * yk
+            if want_vectors:
+                _rotate(Vr, i, k, c, sn)
+            nrm[i] = a - t * g
+            nrm[k] = b + t * g
+    return rotated
+
+
+@njit(cache=True)
+def _sorted_norms(Y, sv, order, s):
+    """Column norms of Y into sv, their descending order into order, the sorted values into s."""
+    n = Y.shape[1]
+    for i in range(n):
+        acc = 0.0
+        for r in range(Y.shape[0]):
+            acc += Y[r, i] * Y[r, i]
+        sv[i] = math.sqrt(acc)
+        order[i] = i
+    for i in range(n):  # selection sort, n ≤ ~12
+        bi = i
+        for k in range(i + 1, n):
+            if sv[order[k]] > sv[order[bi]]:
+                bi = k
+        tmp = order[i]
+        order[i] = order[bi]
+        order[bi] = tmp
+    for i in range(n):
+        s[i] = sv[order[i]]
+
+
+@njit(cache=True)
+def _orthogonalise(u, Q, ncols):
+    """u ← u minus its projection on the first ``ncols`` columns of Q (twice); returns ‖u‖."""
+    n = u.shape[0]
+    for _rep in range(2):
+        for c in range(ncols):
+            d = 0.0
+            for r in range(n):
+                d += Q[r, c] * u[r]
+            for r in range(n):
+                u[r] -= d * Q[r, c]
+    un = 0.0
+    for r in range(n):
+        un += u[r] * u[r]
+    return math.sqrt(un)
+
+
+@njit(cache=True)
+def _normalised_columns(Y, sv, order, Ut):
+    """Ut[:, j] = y_{order[j]} / s, Gram–Schmidt against the previous columns, completed by the
+    standard basis vector of largest residual where the column carries no direction (s = 0)."""
+    n = Y.shape[0]
+    u = np.empty(n)
+    for jj in range(n):
+        col = order[jj]
+        inv = 1.0 / sv[col] if sv[col] > 0.0 else 0.0
+        for r in range(n):
+            u[r] = Y[r, col] * inv
+        un = _orthogonalise(u, Ut, jj)
+        if un < 0.5:
+            best = -1.0
+            be = 0
+            for e in range(n):
+                res = 1.0
+                for c in range(jj):
+                    res -= Ut[e, c] * Ut[e, c]
+                if res > best:
+                    best = res
+                    be = e
+            u[:] = 0.0
+            u[be] = 1.0
+            un = _orthogonalise(u, Ut, jj)
+        for r in range(n):
+            Ut[r, jj] = u[r] / un
+
+
+@njit(cache=True)
+def _apply_reflectors(X, tau, V):
+    """V ← H_0 … H_{n−1} V for the reflectors stored in X (v[j] = 1, v[j+1:] = X[j+1:, j])."""
+    m, n = X.shape
+    for j in range(n - 1, -1, -1):
+        tj = tau[j]
+        if tj == 0.0:
+            continue
+        for c in range(V.shape[1]):
+            d = V[j, c]
+            for r in range(j + 1, m):
+                d += X[r, j] * V[r, c]
+            d *= tj
+            V[j, c] -= d
+            for r in range(j + 1, m):
+                V[r, c] -= d * X[r, j]
+
+
+@njit(cache=True)
+def _svd_wide(A, want_vectors, U, s, V):
+    """SVD of ``A`` (n × m, n ≤ m): writes ``U`` (n, n), ``s`` (n,) descending, ``V`` (m, m).
+
+    1. Householder QR with column pivoting of Aᵀ: ``Aᵀ P = Q [R; 0]`` (:func:`_qr_pivoted`).
+    2. One-sided Jacobi on the columns of ``Y = Rᵀ`` (n × n): ``Y V_r = W`` with
+       mutually orthogonal columns ``w_j`` (relative test |w_iᵀw_k| ≤ n ε ‖w_i‖‖w_k‖);
+       ``s_j = ‖w_j‖``.
+    3. ``A = P Rᵀ Q₁ᵀ = (P W Σ⁻¹) Σ (Q₁ V_r)ᵀ``: ``U = P · (w_j / s_j)``, re-orthogonalised
+       and completed to an orthonormal basis where ``s_j = 0``; ``V = Q · diag(V_r, I)``
+       (exactly orthonormal: a product of reflectors and rotations; its last m − n columns
+       span the null space of A).
+    With ``want_vectors`` False only ``s`` is written.
+    """
+    n, m = A.shape
+    X = np.empty((m, n))
+    piv = np.empty(n, np.int64)
+    tau = np.zeros(n)
+    Y = np.empty((n, n))
+    _qr_pivoted(A, X, piv, tau, Y)
+    Vr = np.zeros((n, n))
+    if want_vectors:
+        for i in range(n):
+            Vr[i, i] = 1.0
+    nrm = np.empty(n)
+    tol2 = (n * EPS) ** 2
+    for _sweep in range(_MAX_SWEEPS):
+        if not _jacobi_sweep(Y, Vr, want_vectors, nrm, tol2):
+            break
+    sv = np.empty(n)
+    order = np.empty(n, np.int64)
+    _sorted_norms(Y, sv, order, s)
+    if not want_vectors:
+        return
+    Ut = np.empty((n, n))
+    _normalised_columns(Y, sv, order, Ut)
+    for i in range(n):
+        for c in range(n):
+            U[piv[i], c] = Ut[i, c]
+    V[:, :] = 0.0
+    for r in range(n):
+        for c in range(n):
+            V[r, c] = Vr[r, order[c]]
+    for r in range(n, m):
+        V[r, r] = 1.0
+    _apply_reflectors(X, tau, V)
+
+
+@njit(cache=True)
+def svd_into(J, want_vectors, U, s, V):
+    """Compiled entry of :func:`small_svd` / :func:`singular_values`: writes ``s`` (and, with
+    ``want_vectors``, ``U`` (n, n) and ``V`` (m, m)) for J (n × m, any orientation)."""
+    n, m = J.shape
+    if n <= m:
+        _svd_wide(J, want_vectors, U, s, V)
+    else:
+        # Jᵀ = U' Σ V'ᵀ (m ≤ n)  ⇒  J = V' Σ U'ᵀ
+        _svd_wide(np.ascontiguousarray(J.T), want_vectors, V, s, U)
+
+
+_NO_VECTORS = np.empty((0, 0))
+
+
+def small_svd(J: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Full SVD ``J = U diag(s) Vᵀ`` of a small matrix (both dimensions ≤ ~12).
+
+    Args:
+        J: (n, m) float64, C-contiguous, finite (not checked).
+
+    Returns:
+        ``(U, s, V)``: ``U`` (n, n) orthonormal; ``s`` (min(n, m),) descending, ≥ 0;
+        ``V`` (m, m) orthonormal — note **V, not Vᵀ**. For n ≤ m the first n columns of V
+        are the right singular vectors and the last m − n an orthonormal basis of the null
+        space of J; for n > m the last n − m columns of U span the left null space. Exactly
+        rank-deficient J (zero columns, repeated or zero σ, J = 0) still gives orthonormal
+        U and V (completed).
+
+    Accuracy: backward stable, σ to O(ε σ_max) absolute; singular subspaces to
+    O(ε σ_max / gap). Method: Householder QR with column pivoting of Jᵀ (or J), then
+    one-sided Jacobi on Rᵀ (:func:`_svd_wide`). From compiled code call :func:`svd_into`.
+    """
+    n, m = J.shape
+    U = np.empty((n, n))
+    s = np.empty(min(n, m))
+    V = np.empty((m, m))
+    svd_into(J, True, U, s, V)
+    return U, s, V
+
+
+@njit(cache=True)
+def singular_values_into(J, s):
+    n, m = J.shape
+    none = np.empty((0, 0))
+    if n <= m:
+        _svd_wide(J, False, none, s, none)
+    else:
+        _svd_wide(np.ascontiguousarray(J.T), False, none, s, none)
+
+
+def singular_values(J: np.ndarray) -> np.ndarray:
+    """Singular values of a small matrix, descending, (min(n, m),) (no vectors; same method
+    and accuracy as :func:`small_svd`)."""
+    n, m = J.shape
+    s = np.empty(min(n, m))
+    svd_into(J, False, _NO_VECTORS, s, _NO_VECTORS)
+    return s
+
+

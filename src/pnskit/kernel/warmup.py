@@ -1,0 +1,77 @@
+"""Compile (or load from the on-disk cache) every kernel once: :func:`warmup`."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ._common import SIGMA_FLOOR
+from .batch import gram_lambda_min_batch, jacobians_batch, min_singular_values_batch, singular_values_batch
+from .chain import ROW
+from .chain_kernel import ChainKernel
+from .distance import stacked_distances
+from .envelope import envelope_box_into
+from .linalg import singular_values, small_svd
+from .lp import lp_best_vertex
+from .pns_core import handle_singular_values, modify_singular_values, pns_core
+from .step import pns_buffer_into, step_layout
+
+
+def _demo_chain() -> ChainKernel:
+    """A 3-joint chain (revolute z, prismatic z, revolute z) of an 8-column Jacobian, for :func:`warmup`."""
+    chain = np.zeros((4, ROW))
+    aa = np.diag([0.0, 0.0, 1.0])
+    sk = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    for k in range(3):
+        chain[k, 2] = 0.1
+        chain[k, 5] = 1.0
+        chain[k, 33] = 1.0 if k == 1 else 0.0
+        chain[k, 34] = k
+        if k == 1:
+            chain[k, 6:15] = np.eye(3).ravel()
+        else:
+            chain[k, 6:15] = aa.ravel()
+            chain[k, 15:24] = (np.eye(3) - aa).ravel()
+            chain[k, 24:33] = sk.ravel()
+    chain[3, 2] = 0.1
+    chain[3, 3:12] = np.eye(3).ravel()
+    chain[3, 12] = 8
+    return ChainKernel(chain)
+
+
+def warmup() -> float:
+    """Compile (or load from the on-disk cache) every kernel; returns the seconds it took."""
+    t0 = time.perf_counter()
+    J = np.arange(48, dtype=float).reshape(6, 8) / 48.0 + np.eye(6, 8)
+    small_svd(J)
+    small_svd(np.ascontiguousarray(J[:, :5]))
+    singular_values(J)
+    handle_singular_values(np.array([2.0, 1.0, 0.0]), 1e-3, SIGMA_FLOOR)
+    modify_singular_values(np.array([2.0, 1.0, 0.0]), 0.1)
+    x = np.ones(6)
+    w = np.ones(8)
+    none = np.empty(0)
+    pns_core(J, x, 1e-3, SIGMA_FLOOR, none, w, True)
+    pns_core(J, x, 1e-3, SIGMA_FLOOR, w, w, False)
+    ck = _demo_chain()
+    q = np.zeros(8)
+    ck.jacobian(q)
+    ck.kinematics(q)
+    ck.step_core(q, x, 1e-3, none, w, True)
+    ck.step_into(q, x, 1e-3, none, w, True, np.empty(step_layout(8)["size"][0]))
+    pns_buffer_into(ck.jacobian(q), x, 1e-3, SIGMA_FLOOR, none, w, True, np.empty(step_layout(8)["size"][0]))
+    lp_best_vertex(np.vstack([np.eye(3), -np.eye(3)]), np.ones(6), np.ones(3), np.zeros(6), 1e-9, np.empty(3))
+    e8 = np.ones(8)
+    stacked_distances(np.zeros(8), np.ones((2, 8)), np.zeros(2), np.ones((1, 2)), np.zeros((1, 1), np.int64),
+                      np.empty(2), np.empty(1), np.empty(1, np.int64))
+    envelope_box_into(np.zeros(8), np.empty(0), 1e-3, e8, e8, -e8, e8, True, True, True, np.empty(8), np.empty(8))
+    Q = np.zeros((4, 8))
+    for par in (True, False):
+        jacobians_batch(Q, ck.chain, par)
+        min_singular_values_batch(Q, ck.chain, par)
+        singular_values_batch(Q, ck.chain, par)
+    gram_lambda_min_batch(np.eye(6)[None])
+    return time.perf_counter() - t0
+
+
