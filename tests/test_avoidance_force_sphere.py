@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from pnskit import load_arm
 from pnskit.avoidance import (
     ConditioningGuard,
     RepulsiveForce,
@@ -68,10 +69,11 @@ def test_force_pushes_away_a_step_along_it_increases_d(sd):
     checked = 0
     for m in PUBLISHED:
         for q in m.sample(5, rng) + rng.normal(0, 0.08, (5, 8)):
-            v = force(q)
-            if len(force.last_active) != 1:
+            v, active, _ = force.explain(q)
+            np.testing.assert_array_equal(v, force(q))
+            if len(active) != 1:
                 continue  # overlapping zones: checked below for the sum
-            name = force.last_active[0]
+            name = active[0]
             d0 = _d(sd, q, name)
             h = 1e-4
             assert _d(sd, q + h * v, name) > d0
@@ -86,10 +88,10 @@ def test_force_pushes_away_a_step_along_it_increases_d(sd):
 def test_force_sum_increases_every_active_distance_to_first_order(sd):
     force = RepulsiveForce(sd, d_safe=0.3, gain=0.5)
     q = OVERLAP.copy()
-    v = force(q)
-    assert {"L2", "A1", "A5"} <= set(force.last_active)
+    v, active, _ = force.explain(q)
+    assert {"L2", "A1", "A5"} <= set(active)
     assert np.linalg.norm(v) <= 0.5 + 1e-12
-    for name in force.last_active:
+    for name in active:
         e = 1e-6 / np.linalg.norm(v)
         dd = (_d(sd, q + e * v, name) - _d(sd, q - e * v, name)) / (2 * e)
         assert dd > 0, name
@@ -99,17 +101,24 @@ def test_force_vanishes_outside_and_is_zero_not_nan_on_the_manifold(sd):
     force = RepulsiveForce(sd, d_safe=0.3, gain=0.5)
     far = np.array([0.3, 0.3, 0.8, 0.7, 0.9, 0.6, 1.0, 0.0])
     assert min(n.distance for n in sd.per_manifold(far)) > 0.3
-    assert np.all(force(far) == 0) and force.last_active == ()
-    v = force(L2_POINT)
-    assert np.isfinite(v).all() and "L2" in force.on_singularity
+    v, active, _ = force.explain(far)
+    assert np.all(v == 0) and active == ()
+    v, _, on = force.explain(L2_POINT)
+    assert np.isfinite(v).all() and "L2" in on
+    # in a step the same goes to the step's diagnostics, not to the object
+    from pnskit.state import ArmState
+
+    st = ArmState.of(load_arm(), L2_POINT)
+    force.velocity(st)
+    assert "L2" in st.diagnostics["singularity_force.on"]
 
 
 def test_force_is_c1_across_the_zone_boundary(sd):
     """|v| = f(d) ≈ k (ε/d_safe)² at d = d_safe − ε: value and slope vanish at the boundary."""
     force = RepulsiveForce(sd, d_safe=0.3, gain=0.5)
     for eps in (1e-2, 1e-3, 1e-4):
-        v = force(_q_at(0.3 - eps))
-        assert force.last_active == ("L2",)
+        v, active, _ = force.explain(_q_at(0.3 - eps))
+        assert active == ("L2",)
         assert np.linalg.norm(v) / eps**2 == pytest.approx(0.5 / 0.3**2, rel=1e-8)
     assert np.all(force(_q_at(0.3 + 1e-9)) == 0)
 
@@ -149,12 +158,13 @@ def test_sphere_row_scales_the_radial_approach(sd):
         assert dS[4] == pytest.approx(-1.0)  # d_S points to EL = 0
         v_unc = dS @ toward
         assert v_unc == pytest.approx(0.2)
-        # the literal row of eq. (11) once v ≥ smooth_speed
-        assert rows.b[0] == pytest.approx(float(radial_scaling(d, 0.3, 0.1)) * v_unc, abs=1e-15)
+        # the literal row of eq. (11) once v ≥ smooth_speed: d_Sᵀq̇ ≤ s(d)·v (an equality in eq. 7)
+        assert rows.upper[0] == pytest.approx(float(radial_scaling(d, 0.3, 0.1)) * v_unc, abs=1e-15)
+        assert rows.lower[0] == -np.inf
         assert -1.0 <= rows.urgency[0] <= 0.0  # below every joint-limit row (default offset −1)
     # continuity at the sphere boundary: the row equals the unconstrained radial speed
     rows = sph.rows(_q_at(0.3 - 1e-9), toward)
-    assert rows.b[0] == pytest.approx(rows.A[0] @ toward, rel=1e-6)
+    assert rows.upper[0] == pytest.approx(rows.A[0] @ toward, rel=1e-6)
 
 
 def test_sphere_target_is_c1_in_the_radial_speed(sd):
@@ -182,13 +192,18 @@ def test_sphere_inside_d_circ_demands_outward_motion(sd):
     still = np.zeros(8)
     rows = sph.rows(_q_at(0.04), still)
     assert rows is not None
-    assert rows.b[0] == pytest.approx(-2.0 * (0.1 - 0.04))  # d_Sᵀq̇ < 0: moving away
+    assert rows.upper[0] == pytest.approx(-2.0 * (0.1 - 0.04))  # d_Sᵀq̇ < 0: moving away
     fast_away = np.zeros(8)
     fast_away[4] = 1.0
     rows = sph.rows(_q_at(0.04), fast_away)  # kept inside d_circ, a little more outward
-    assert rows.b[0] == pytest.approx(rows.A[0] @ fast_away - 2.0 * 0.06)
-    # exactly on the manifold: no row (any direction leads away), reported
-    assert sph.rows(L2_POINT, still) is None and "L2" in sph.on_singularity
+    assert rows.upper[0] == pytest.approx(rows.A[0] @ fast_away - 2.0 * 0.06)
+    # exactly on the manifold: no row (any direction leads away), reported in the step's diagnostics
+    from pnskit.avoidance.sphere import ON_KEY
+    from pnskit.state import ArmState
+
+    assert sph.rows(L2_POINT, still) is None
+    st = ArmState.of(load_arm(), L2_POINT)
+    assert sph.evaluate(st, still) is None and "L2" in st.diagnostics[ON_KEY]
 
 
 def test_sphere_urgency_offset_orders_against_joint_limits(arm, sd):
@@ -273,16 +288,15 @@ def _stops_before(d0, v0, a, dt, d_circ):
 
 def test_braking_speed_is_the_largest_speed_that_still_stops_before_d_circ(arm, sd):
     dt = 1e-3
-    sph = SafetySphere(sd, braking=0.5, acceleration=arm.acceleration_limit, dt=dt)
+    sph = SafetySphere(sd, braking=0.5, acceleration=arm.acceleration_limit)
     for d in (0.3, 0.2, 0.12, 0.1001):
         for a in (0.5, 3.0, 20.0):
-            v = sph.braking_speed(d, a)
+            v = sph.braking_speed(d, a, dt)
             assert _stops_before(d, v, a, dt, 0.1) >= 0.1 - 1e-12
             if d >= 0.12:  # and not much more (where the room is many steps long)
                 assert _stops_before(d, 1.1 * v, a, dt, 0.1) < 0.1
-    assert sph.braking_speed(0.05, 3.0) == pytest.approx(-5.0 * 0.05)  # inside d_circ: outward push
-    cont = SafetySphere(sd, braking=0.5, acceleration=arm.acceleration_limit)  # no dt: √(2 a (d − d_circ))
-    assert cont.braking_speed(0.2, 3.0) == pytest.approx(math.sqrt(2 * 3.0 * 0.1))
+    assert sph.braking_speed(0.05, 3.0, dt) == pytest.approx(-5.0 * 0.05)  # inside d_circ: outward push
+    assert sph.braking_speed(0.2, 3.0) == pytest.approx(math.sqrt(2 * 3.0 * 0.1))  # no dt: √(2 a (d − d_circ))
     # the radial deceleration granted: κ · min_i a_i/|d_S,i|
     u = np.zeros(8)
     u[[3, 4]] = [0.6, -0.8]
@@ -291,66 +305,82 @@ def test_braking_speed_is_the_largest_speed_that_still_stops_before_d_circ(arm, 
 
 
 def test_braking_rows_are_the_stricter_bound_and_inequalities(arm, sd):
-    sph = SafetySphere(sd, braking=0.5, acceleration=arm.acceleration_limit, dt=1e-3, slide_speed=None)
+    dt = 1e-3
+    sph = SafetySphere(sd, braking=0.5, acceleration=arm.acceleration_limit, speed_cap=False)
     paper = SafetySphere(sd)
     toward = np.zeros(8)
     away = np.zeros(8)
     for d, speed in ((0.29, 0.2), (0.2, 0.2), (0.2, 3.0), (0.12, 1.0)):
         toward[4], away[4] = -speed, speed
         q = _q_at(d)
-        rows = sph.rows(q, toward)
-        assert rows.inequality and rows.labels == ("sphere:L2",)
-        dS = -rows.A[0]  # the row is −d_Sᵀq̇ ≥ −b
-        assert dS[4] == pytest.approx(-1.0)
+        rows = sph.rows(q, toward, dt)
+        assert rows.urgency is None and rows.labels == ("sphere:L2",)  # an inequality in every mode
+        assert rows.A[0, 4] == pytest.approx(-1.0) and rows.lower[0] == -np.inf  # d_Sᵀq̇ ≤ b
         a = 0.5 * arm.acceleration_limit[4]
-        brake = a * (math.sqrt(1e-6 + 2 * (d - 0.1) / a) - 1e-3)
-        b_paper = paper.rows(q, toward).b[0]  # the paper's target for this approach
-        assert -rows.b[0] == pytest.approx(min(brake, b_paper))
+        brake = a * (math.sqrt(dt * dt + 2 * (d - 0.1) / a) - dt)
+        b_paper = paper.rows(q, toward).upper[0]  # the paper's target for this approach
+        assert rows.upper[0] == pytest.approx(min(brake, b_paper))
         # moving away inside the sphere: still a bound (the command may differ from q̇_unc), the braking one
-        rows = sph.rows(q, away)
-        assert rows is not None and -rows.b[0] == pytest.approx(brake)
+        rows = sph.rows(q, away, dt)
+        assert rows is not None and rows.upper[0] == pytest.approx(brake)
         assert paper.rows(q, away) is None  # (11) is false: the paper has no row
-    assert sph.rows(_q_at(0.35), toward) is None  # outside the sphere: nothing
+    assert sph.rows(_q_at(0.35), toward, dt) is None  # outside the sphere: nothing
     # the bound does not change a step that already meets it: q̇_unc satisfies it when moving away
-    rows = sph.rows(_q_at(0.2), away)
-    assert np.all(rows.A @ away >= rows.b)
+    rows = sph.rows(_q_at(0.2), away, dt)
+    assert np.all(rows.A @ away <= rows.upper)
 
 
-def test_braking_speed_cap_bounds_every_joint_of_the_map(arm, sd):
-    sph = SafetySphere(sd, braking=0.5, acceleration=arm.acceleration_limit, dt=1e-3, slide_speed=0.2)
+def _one_step_reach(sph, d0, dt, n):
+    """Independent discrete check of the cap (module doc of the sphere): the worst case moves the
+    distance by √n·c(d) per step straight at the map, every joint at the cap; the smallest
+    distance reached from d0 (10⁵ steps)."""
+    d = d0
+    for _ in range(100000):
+        c = sph.joint_cap(d, dt)
+        if not math.isfinite(c):
+            return d  # at or inside the floor: the invariant is broken
+        d -= math.sqrt(n) * c * dt
+    return d
+
+
+def test_speed_cap_bounds_every_joint_of_the_map_and_keeps_the_floor(arm, sd):
+    dt = 1e-3
+    sph = SafetySphere(sd, braking=0.5, acceleration=arm.acceleration_limit)
+    M = [arm.joint_index(j) for j in ("SH", "UA", "EL", "LA", "WT")]  # the joints of Table 1's rules
+    n = len(M)
+    a_c = math.sqrt(n) * arm.acceleration_limit[M].min()
+    assert sph.cap_deceleration() == pytest.approx(a_c)
     toward = np.zeros(8)
     toward[4] = -0.2
-    for d in (0.25, 0.15, 0.1001, 0.08):
-        q = _q_at(d)
-        rows = sph.rows(q, toward)
-        cap = [i for i, lab in enumerate(rows.labels) if lab.startswith("sphere_speed:")]
-        # joints of the families in reach (where their foot points differ from q)
-        off = np.zeros(8, bool)
-        for near in sd.within(q, 0.3):
-            off |= near.offset != 0.0
-        n = int(off.sum())
-        assert len(cap) == 2 * n
-        joints = {lab.split(":")[1] for lab in np.array(rows.labels)[cap]}
-        assert joints == {arm.joint_names[j] for j in np.flatnonzero(off)}
-        a = 0.5 * arm.acceleration_limit[off].min()
-        V = max(0.2, a * (math.sqrt(1e-6 + 2 * (d - 0.1) / a) - 1e-3)) if d > 0.1 else max(0.2, 2 * math.sqrt(n) * 5.0 * (0.1 - d))
-        # each cap row is ±q̇_j ≥ −V/√n
-        for i in cap:
-            assert np.count_nonzero(rows.A[i]) == 1 and abs(rows.A[i]).max() == 1.0
-            assert rows.b[i] == pytest.approx(-V / math.sqrt(n))
+    for d in (0.6, 0.25, 0.15, 0.1001, 0.095):
+        rows = sph.rows(_q_at(d), toward, dt, velocity_limit=arm.velocity_limit)
+        cap = [i for i, lab in enumerate(rows.labels) if lab.startswith("sphere_cap:")]
+        assert {rows.labels[i].split(":")[1] for i in cap} == {arm.joint_names[j] for j in M}
+        c = a_c * (math.sqrt(dt * dt + 2 * (d - 0.09) / a_c) - dt) / math.sqrt(n)
+        for i in cap:  # −c ≤ q̇_j ≤ c on one joint: a box tightening
+            assert np.count_nonzero(rows.A[i]) == 1 and rows.A[i].max() == 1.0
+            assert rows.upper[i] == pytest.approx(c) and rows.lower[i] == pytest.approx(-c)
+    # beyond the radius where the cap could bind (c·√n ≥ ‖v_M‖), no cap rows
+    far = sph.cap_radius(arm.velocity_limit, dt)
+    assert far > 0.3
+    rows = sph.rows(_q_at(far + 0.01), toward, dt, velocity_limit=arm.velocity_limit)
+    assert rows is None
+    # the invariant, checked by an independent discrete simulation from the cap at every distance
+    for d0 in (0.8, 0.3, 0.15, 0.1):
+        assert _one_step_reach(sph, d0, dt, n) > 0.09
+    assert sph.joint_cap(0.09, dt) == math.inf  # inside the floor (a start on the map): no cap
 
 
-def test_braking_parameters_are_validated_and_the_paper_row_is_the_default(arm, sd):
+def test_braking_parameters_are_validated_and_braking_is_the_default(arm, sd):
     for kw in (dict(braking=0.5), dict(braking=0.0, acceleration=arm.acceleration_limit),
                dict(braking=1.5, acceleration=arm.acceleration_limit),
                dict(braking=0.5, acceleration=np.ones(3)),
-               dict(braking=0.5, acceleration=arm.acceleration_limit, dt=-1.0),
-               dict(braking=0.5, acceleration=arm.acceleration_limit, slide_speed=0.0)):
+               dict(braking=0.5, acceleration=arm.acceleration_limit, floor=1.0)):
         with pytest.raises(ValueError):
             SafetySphere(sd, **kw)
-    # the bundled arm's analytic maps keep the paper's row (eq. 11) by default ("auto")
+    # on every arm (the bundled one included) the braking-aware sphere with its cap is the default
     _, cons = singularity_avoidance(arm)
-    assert cons[0].braking is None
-    _, cons = singularity_avoidance(arm, braking=0.5, dt=1e-3)
-    assert cons[0].braking == 0.5 and cons[0].dt == 1e-3
+    assert cons[0].braking == 0.5 and cons[0].speed_cap
     np.testing.assert_array_equal(cons[0].acceleration, arm.acceleration_limit)
+    _, cons = singularity_avoidance(arm, braking=None)  # the paper's row (eq. 11)
+    assert cons[0].braking is None and not cons[0].speed_cap

@@ -16,6 +16,7 @@ from pnskit.avoidance import (
     sigma_min_gradient,
     singularity_avoidance,
 )
+from pnskit.state import ArmState
 
 PANDA_FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
 #: A Panda configuration close to a singularity (σ_min ≈ 6e-4) where the one-dimensional
@@ -94,7 +95,11 @@ def test_preference_raises_sigma_min_on_rtr6_near_L2(arm):
     q = np.array([0.2, 0.3, 0.05, 0.04, 0.03, 0.4, 1.0, 0.2])
     s0 = arm.singular_values(q)[-1]
     v = pref(q)
-    assert np.linalg.norm(v) == pytest.approx(0.5 * (1 - pref.last_sigma_min / 0.2) ** 2, rel=1e-12)
+    st = ArmState.of(arm, q)
+    np.testing.assert_array_equal(pref.velocity(st), v)
+    smin = st.diagnostics["manipulability_gradient.sigma_min"]  # reported per step, not kept on the object
+    assert smin == pytest.approx(s0, rel=1e-12)
+    assert np.linalg.norm(v) == pytest.approx(0.5 * (1 - smin / 0.2) ** 2, rel=1e-12)
     h = 1e-4 / np.linalg.norm(v)
     assert arm.singular_values(q + h * v)[-1] > s0
     # outside the activation band: zero

@@ -1,7 +1,8 @@
-"""The envelope (speed, acceleration, position limits), the exact small LP and the priorities.
+"""The envelope (speed, acceleration, position limits) and the conditioning guard.
 
-Independent evidence: HiGHS for the LP, central differences for the guard's gradient, the
-limits themselves (never the solver's own bookkeeping) for the envelope.
+Independent evidence: central differences for the guard's gradient, the limits themselves (never
+the solver's own bookkeeping) for the envelope. The step QP has its own oracle tests
+(``test_step_qp.py``).
 """
 
 from __future__ import annotations
@@ -12,10 +13,8 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from scipy.optimize import linprog
 
 from pnskit import PNS, ConditioningGuard, ConfigurationControl, Envelope, JointLimits, load_arm
-from pnskit.pns.small_lp import solve_small_lp
 from pnskit.singularity import COMPLETE
 
 ARM = load_arm()
@@ -63,34 +62,6 @@ def test_acceleration_limits_from_the_spec_and_defaults():
         load_arm(acceleration_limit=[0.0] * 8)
 
 
-# ------------------------------------------------------------------ the LP
-def test_small_lp_matches_highs():
-    rng = np.random.default_rng(3)
-    checked = 0
-    for _ in range(300):
-        d = rng.integers(1, 5)
-        n = rng.integers(d + 1, 16)
-        G = rng.normal(size=(n, d))
-        h = rng.uniform(0.1, 2.0, n)
-        G = np.vstack([G, np.eye(d), -np.eye(d)])  # bounded
-        h = np.concatenate([h, np.full(2 * d, 3.0)])
-        c = rng.normal(size=d)
-        E = f = None
-        if d > 1 and rng.random() < 0.3:
-            E = rng.normal(size=(1, d))
-            f = np.array([rng.normal() * 0.1])
-        y = solve_small_lp(c, G, h, E, f)
-        ref = linprog(-c, A_ub=G, b_ub=h, A_eq=E, b_eq=f, bounds=[(None, None)] * d, method="highs")
-        if ref.status == 2:
-            assert y is None
-            continue
-        assert ref.status == 0 and y is not None
-        assert c @ y == pytest.approx(-ref.fun, abs=1e-8)
-        assert np.all(G @ y <= h + 1e-8)
-        checked += 1
-    assert checked > 200
-
-
 # ------------------------------------------------------------------ the guard
 def test_guard_gradient_matches_central_differences():
     guard = ConditioningGuard(ARM)
@@ -114,7 +85,7 @@ def test_guard_keeps_the_ratio_on_an_approach():
 
     q0, line, duration = straight_line_through_L2(ARM)
     line.gain = 100.0
-    guard = ConditioningGuard(ARM, ratio_min=0.02, dt=DT)
+    guard = ConditioningGuard(ARM, ratio_min=0.02)
     plain = Planner(ARM, PNS(ARM), monitor=None).run(q0, line, duration=duration)
     guarded = Planner(ARM, PNS(ARM, constraints=[guard]), monitor=None).run(q0, line, duration=duration)
     assert plain.sigma_ratio.min() < 0.01
@@ -125,7 +96,7 @@ def test_guard_keeps_the_ratio_on_an_approach():
 OPTIONS = (
     {},
     {"avoid_singularities": True},
-    {"constraints": [JointLimits(ARM, zone=0.2, dt=DT)]},
+    {"constraints": [JointLimits(ARM, zone=0.2)]},
     {"constraints": [JointLimits(ARM, zone=0.2)], "avoid_singularities": True},
     {"preferences": [ConfigurationControl(ARM, q_pref=ARM.neutral(), gain=2.0)],
      "weights": np.linspace(0.3, 3.0, 8)},

@@ -274,10 +274,10 @@ def test_the_checker_sees_function_level_relative_and_lazy_imports():
     # a synthetic upward function-level import is caught
     tree = ast.parse("def f():\n    from ..planner.planner import Planner\n")
     node = next(_imports(tree))
-    assert set(_targets("pnskit.pns.qp", node)) == {"pnskit.planner", "pnskit.planner.planner"}
+    assert set(_targets("pnskit.pns.step_qp", node)) == {"pnskit.planner", "pnskit.planner.planner"}
     # a name of a lazy package resolves to the module that defines it
     tree = ast.parse("from ..avoidance import SafetySphere\n")
-    assert set(_targets("pnskit.pns.qp", next(_imports(tree)))) == {"pnskit.avoidance", "pnskit.avoidance.sphere"}
+    assert set(_targets("pnskit.pns.step_qp", next(_imports(tree)))) == {"pnskit.avoidance", "pnskit.avoidance.sphere"}
     # an `if TYPE_CHECKING:` body is skipped, its else branch is not
     tree = ast.parse("if TYPE_CHECKING:\n    import pnskit.cli\nelse:\n    import pnskit.figures\n")
     assert [a.name for n in _imports(tree) for a in n.names] == ["pnskit.figures"]

@@ -46,7 +46,7 @@ def test_pns_never_exceeds_joint_limits(q0, lin, ang, speed, spin):
     xdot = np.concatenate([speed * lin / np.linalg.norm(lin), spin * ang / np.linalg.norm(ang)])
     # The rows alone (the paper's method, no envelope: its position bound would hold the limits by
     # itself); the default solver's envelope is fuzzed in test_envelope_fuzz.py.
-    solver = pnskit.PNS.paper(ARM, constraints=(pnskit.JointLimits(ARM, zone=ZONE, dt=1e-3),))  # fresh: no warm start
+    solver = pnskit.PNS.paper(ARM, constraints=(pnskit.JointLimits(ARM, zone=ZONE),))  # fresh: no warm start
     log = Planner(ARM, solver, rate=1000.0, monitor=None).run(q0, lambda t: xdot, 0.25)
     assert np.isfinite(log.qdot).all()
     below = log.q < ARM.lower - 1e-10

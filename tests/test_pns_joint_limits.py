@@ -52,7 +52,10 @@ def test_condition_8_truth_table(q_tl, v, active):
         assert lo[0] or hi[0]
         assert rows.A.shape == (1, ARM.nq) and rows.A[0, TL] == 1.0 and rows.A.sum() == 1.0
         x = (q_tl - 0.0) / 0.1 if v < 0 else (0.6 - q_tl) / 0.1
-        assert rows.b[0] == pytest.approx(x * (2 - x) * v)
+        bound = rows.lower[0] if v < 0 else rows.upper[0]  # q̇ no faster toward the limit than s·q̇_unc
+        assert bound == pytest.approx(x * (2 - x) * v)
+        assert (rows.upper[0] if v < 0 else rows.lower[0]) == (np.inf if v < 0 else -np.inf)
+        assert rows.level == "hard"
         assert rows.urgency[0] == pytest.approx(1 - x)
         assert rows.labels == (f"limit:TL:{'lower' if v < 0 else 'upper'}",)
 

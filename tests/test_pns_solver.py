@@ -129,7 +129,7 @@ def test_feasible_constraint_rows_met_and_budget_reported():
         # the task is untouched by the rows (J N = 0)
         if not r.modified.any():
             assert r.task_error < 1e-9
-        assert r.qp_status.startswith("proxqp")
+        assert r.qp_status == "kkt"  # eq. (7) in closed form: no iterative solver
 
 
 def test_single_row_is_optimal_under_the_row():
@@ -257,15 +257,25 @@ def test_envelope_needs_a_period_and_checks_its_inputs():
     assert r.envelope == "" and r.task_scale == 1.0 and np.abs(r.qdot).max() > ARM.velocity_limit.max()
 
 
-def test_qp_solver_objects_are_reused_across_steps():
+def test_a_step_depends_only_on_its_arguments():
+    """No warm start and no per-step state on the solver: the same step gives the same bits after
+    other steps ran, in the paper's step and in a control step with binding rows."""
     rng = np.random.default_rng(12)
-    solver = PNS(ARM)
+    solver = PNS(ARM, constraints=[JointLimits(ARM, zone=0.3)], avoid_singularities=True)
     A = rng.normal(size=(1, ARM.nq))
-    solver.step(ARM.random_configuration(rng), rng.normal(size=6), constraints=[RandomRows(A, 0.1)])
-    first = dict(solver.qp._solvers)
-    for _ in range(5):
-        solver.step(ARM.random_configuration(rng), rng.normal(size=6), constraints=[RandomRows(A, 0.1)])
-    assert solver.qp._solvers == first and len(first) == 1
+    q = ARM.random_configuration(rng)
+    xdot, qd = rng.normal(size=6) * 0.3, rng.normal(size=ARM.nq) * 0.3
+    before = vars(solver).keys() | set()
+    first = [solver.step(q, xdot, constraints=[RandomRows(A, 0.1)]), solver.step(q, xdot, qdot_prev=qd, dt=1e-3)]
+    for _ in range(20):
+        q2 = ARM.random_configuration(rng)
+        solver.step(q2, rng.normal(size=6), constraints=[RandomRows(A, 0.1)])
+        solver.step(q2, rng.normal(size=6), qdot_prev=rng.normal(size=ARM.nq), dt=1e-3)
+    again = [solver.step(q, xdot, constraints=[RandomRows(A, 0.1)]), solver.step(q, xdot, qdot_prev=qd, dt=1e-3)]
+    for a, b in zip(first, again):
+        assert a.qdot.tobytes() == b.qdot.tobytes() and a.active_constraints == b.active_constraints
+    assert first[1].qp_status != "closed_form" or first[1].envelope == "inside"
+    assert vars(solver).keys() == before  # nothing was added to the solver by stepping
 
 
 @pytest.mark.parametrize(
@@ -425,14 +435,15 @@ def test_results_of_earlier_steps_are_not_overwritten_by_later_ones():
 
 @pytest.mark.parametrize("name", ["panda", "ur5"])
 def test_other_arms_kkt_and_budget(name):
-    """m = 7 (one redundant DOF) and m = 6 (none): same contract, budget m − 6."""
+    """m = 7 (one redundant DOF) and m = 6 (none): the paper's step keeps eq. (7)'s budget m − 6 and
+    matches the KKT solution; a control step holds every row and gives the task way instead."""
     robots = pytest.importorskip("pnskit.robots")
     arm = robots.load_robot(name)
     w = np.linspace(0.5, 2.0, arm.nq)
-    solver = PNS(arm, frame=arm.end_frame, weights=w, velocity_limits=True)
+    solver = PNS(arm, frame=arm.end_frame, weights=w)
     assert solver.k == arm.nq - 6
     rng = np.random.default_rng(19)
-    checked = 0
+    checked = held = 0
     for _ in range(60):
         q = arm.random_configuration(rng)
         J = arm.jacobian(q, arm.end_frame)
@@ -440,15 +451,20 @@ def test_other_arms_kkt_and_budget(name):
         rows = RandomRows(rng.normal(size=(2, arm.nq)), np.zeros(2))
         r = solver.step(q, xdot, z_r, constraints=[rows])
         assert np.isfinite(r.qdot).all()
-        assert len(r.active_constraints) == solver.k
+        assert len(r.active_constraints) == solver.k and r.qp_status in ("kkt", "closed_form")
+        # a control step (the envelope on): both rows hold, the task is scaled or left (reported)
+        c = solver.step(q, xdot, z_r, constraints=[rows], dt=1e-3)
+        assert np.abs(rows.A @ c.qdot).max() < 1e-9 * (1 + np.abs(c.qdot).max())
+        if solver.k < 2:
+            assert c.task_scale < 1.0 or c.relaxation == 1
+        held += 1
         if r.modified.any() or r.infeasible or np.linalg.svd(J, compute_uv=False)[-1] < 0.02:
             continue
         Jr = np.vstack([J, rows.A[: solver.k]])
         ref = kkt(Jr, np.diag(w), z_r, np.concatenate([xdot, np.zeros(solver.k)]))
-        if np.all(np.abs(ref) <= arm.velocity_limit):
-            np.testing.assert_allclose(r.qdot, ref, atol=1e-7)
-            checked += 1
-    assert checked > 10
+        np.testing.assert_allclose(r.qdot, ref, atol=1e-7)
+        checked += 1
+    assert checked > 10 and held == 60
 
 
 def test_velocity_is_continuous_through_the_handling_threshold():

@@ -48,9 +48,9 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from
         Envelope,
         GradientProjection,
         JointLimits,
-        NullSpaceQP,
         Objective,
         PseudoInverse,
+        Rows,
         StepResult,
     )
     from .robots import load_robot
@@ -81,7 +81,7 @@ _LAZY = {
     "Objective": ".pns.objective",
     "CallableObjective": ".pns.objective",
     "Constraint": ".pns.constraint",
-    "NullSpaceQP": ".pns.qp",
+    "Rows": ".pns.constraint",
     "ConfigurationControl": ".pns.configuration_control",
     "DampedLeastSquares": ".pns.baselines",
     "GradientProjection": ".pns.baselines",
@@ -115,7 +115,7 @@ __all__ = [
     "Objective",
     "CallableObjective",
     "Constraint",
-    "NullSpaceQP",
+    "Rows",
     "ConfigurationControl",
     "JointLimits",
     "PseudoInverse",

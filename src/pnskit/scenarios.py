@@ -233,12 +233,14 @@ def make_scenario(name: str, arm: Arm) -> Scenario:
     return SCENARIOS[name](arm)
 
 
-def make_solver(method: str, arm: Arm, q_pref=None, rate: float = 1000.0):
+def make_solver(method: str, arm: Arm, q_pref=None):
     """The solver of a method (see :data:`METHODS`), with the shared posture preference toward ``q_pref``.
 
-    ``rate`` [Hz] is the planner's: the joint-limit rows use its period (discrete-time safety).
+    The ``paper…`` methods are the paper's (no envelope; the sphere row of eq. 11); the others run
+    inside the envelope with the braking-aware sphere. The control period reaches the terms
+    through each step (``state.dt``).
     """
-    from .avoidance.defaults import singularity_avoidance
+    from .avoidance.defaults import DEFAULT_BRAKING, singularity_avoidance
     from .pns import PNS, ConfigurationControl, DampedLeastSquares, GradientProjection, JointLimits, PseudoInverse
 
     if method not in METHODS:
@@ -250,11 +252,12 @@ def make_solver(method: str, arm: Arm, q_pref=None, rate: float = 1000.0):
         return DampedLeastSquares(arm)
     if method == "gp":
         return GradientProjection(arm, preferences=posture)
-    limits = (JointLimits(arm, zone=0.1, dt=1.0 / rate),)
-    make = PNS.paper if method.startswith("paper") else PNS
+    limits = (JointLimits(arm, zone=0.1),)
+    paper = method.startswith("paper")
+    make = PNS.paper if paper else PNS
     if method in ("pns", "paper"):
         return make(arm, constraints=limits, preferences=posture)
     mode = "force" if method == "pns+force" else "sphere"
     # what PNS(arm, avoid_singularities=True, avoidance_options=…) adds, composed here (above both layers)
-    prefs, cons = singularity_avoidance(arm, mode=mode, dt=1.0 / rate)
+    prefs, cons = singularity_avoidance(arm, mode=mode, braking=None if paper else DEFAULT_BRAKING)
     return make(arm, constraints=limits + tuple(cons), preferences=posture + tuple(prefs))

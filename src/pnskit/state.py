@@ -7,6 +7,12 @@ the same :class:`ArmState` to every term — objectives, constraints, the
 envelope, the planner's logging. Nothing is recomputed and nothing is cached
 across configurations behind the user's back: a new ``q`` is a new state.
 
+The state also carries what the step knows of time: the control period ``dt`` [s] and the
+previous command ``qdot_prev`` (``None`` for a kinematic query), set once per step by the
+solver, so every term reads the same period (nothing is configured per term). Terms report
+per-step findings in :attr:`ArmState.diagnostics` (e.g. the manifolds q lies on); the step's
+result carries them — nothing per step is stored on long-lived objects.
+
 Layering: this is the model layer. Higher layers attach what they compute for
 this configuration to :attr:`ArmState.memo`, keyed by the object that computed
 it (e.g. a :class:`~pnskit.avoidance.SingularityDistance` stores its nearest
@@ -39,9 +45,13 @@ class ArmState:
     Attributes:
         arm, q, frame_id: as given (``q`` is not copied; do not modify it).
         memo: per-configuration results of higher layers, keyed by their owner.
+        dt: the control period of the step [s], or ``None`` (a kinematic query).
+        qdot_prev: the previous command [rad/s, m/s], or ``None`` (at rest / a query).
+        diagnostics: per-step findings of the terms, ``{name: value}`` (reported in the result).
     """
 
-    __slots__ = ("arm", "q", "frame_id", "memo", "_jacobian", "_translation", "_rotation", "_sigma")
+    __slots__ = ("arm", "q", "frame_id", "memo", "dt", "qdot_prev", "diagnostics", "_jacobian", "_translation",
+                 "_rotation", "_sigma")
 
     def __init__(self, arm: Arm, q: np.ndarray, frame_id: int | None = None,
                  jacobian: np.ndarray | None = None) -> None:
@@ -49,6 +59,9 @@ class ArmState:
         self.q = q
         self.frame_id = arm.frame_id(arm.end_frame) if frame_id is None else frame_id
         self.memo: dict[Any, Any] = {}
+        self.dt: float | None = None
+        self.qdot_prev: np.ndarray | None = None
+        self.diagnostics: dict[str, Any] = {}
         self._jacobian = jacobian
         self._translation: np.ndarray | None = None
         self._rotation: np.ndarray | None = None

@@ -20,14 +20,16 @@ adds. The defaults come from the L2 scenario (:mod:`.scenarios`; Fig. 7):
 
 An arm without the RTR⁶ joint names is avoided with its
 :class:`~pnskit.singularity.singular_map.SingularMap` (:func:`map_for_arm`, cached
-on disk). There the sphere is *braking-aware* by default (``braking="auto"`` →
+on disk). On every arm the sphere is *braking-aware* by default (``braking`` =
 :data:`DEFAULT_BRAKING`; :class:`.SafetySphere`): in a control loop the envelope
-outranks the sphere, and the paper's row let fast approaches pass d_circ (measured
-on seeded Panda and xArm7 tasks through the Planner: min d 0.062–0.112 rad with
-the paper's row, ≥ 0.093 rad braking-aware). The RTR⁶ arm's analytic maps keep
-the paper's row (its published scenarios); ``braking=κ`` turns it on there too.
-An arm that cannot be mapped gets the manipulability-gradient preference of
-:mod:`.manipulability` (Pinocchio's kinematic Hessian) and no sphere rows.
+outranks the sphere, and the paper's row lets fast approaches pass d_circ (measured
+on seeded Panda and xArm7 tasks through the Planner: min d 0.062–0.112 rad with the
+paper's row; on the bundled arm 0.059 rad); its speed cap makes d ≥ 0.9 d_circ
+invariant under the acceleration limits. ``braking=None`` gives the paper's row
+(eq. 11) alone. An arm that cannot be mapped gets the manipulability-gradient
+preference of :mod:`.manipulability` (Pinocchio's kinematic Hessian) and no sphere rows.
+The control period reaches every term through the step (``state.dt``), never through
+these options.
 """
 
 from __future__ import annotations
@@ -51,7 +53,7 @@ __all__ = ["singularity_avoidance", "DEFAULT_D_SAFE", "DEFAULT_D_CIRC", "DEFAULT
 DEFAULT_D_SAFE = 0.3
 DEFAULT_D_CIRC = 0.1
 DEFAULT_GAIN = 0.5
-#: κ of the braking-aware sphere on arms avoided with their SingularMap (``braking="auto"``).
+#: κ of the braking-aware sphere and of the conditioning guard's braking bound (every arm).
 DEFAULT_BRAKING = 0.5
 
 _MAP_JOINTS = ("SH", "UA", "EL", "LA", "WT")
@@ -111,9 +113,9 @@ def singularity_avoidance(
     sigma_safe: float = 0.05,
     frame: str | None = None,
     ratio_min: float | None = DEFAULT_RATIO_MIN,
-    dt: float | None = None,
-    braking: float | str | None = "auto",
-    slide_speed: float | None = 0.2,
+    braking: float | None = DEFAULT_BRAKING,
+    speed_cap: bool = True,
+    floor: float = 0.9,
 ) -> tuple[tuple, tuple]:
     """Preferences and constraints for singularity avoidance (paper, section 4, eqs. 9–11).
 
@@ -131,14 +133,11 @@ def singularity_avoidance(
         frame: task frame for the fallback and the guard (default ``arm.end_frame``).
         ratio_min: bound on σ_min/σ_max kept by the :class:`~.guard.ConditioningGuard`
             (on every arm, with or without a map); ``None`` leaves the guard out.
-        dt: control period [s] for the guard's discrete-time cap and the sphere's discrete
-            braking bound (optional).
-        braking: κ of the braking-aware sphere (:class:`SafetySphere`, the share of the joint
-            acceleration limits granted to the radial stop), ``None`` for the paper's row (eq. 11),
-            or ``"auto"``: :data:`DEFAULT_BRAKING` on arms avoided with their
-            :class:`~pnskit.singularity.singular_map.SingularMap`, the paper's row with the
-            analytic maps of the RTR⁶ arm (its published scenarios).
-        slide_speed: floor [rad/s] of the braking-aware sphere's joint-speed cap (``None``: no cap).
+        braking: κ of the braking-aware sphere and guard (:class:`SafetySphere`, the share of the
+            joint acceleration limits granted to the radial stop), ``None`` for the paper's row
+            (eq. 11) and the guard's first-order barrier.
+        speed_cap: with ``braking``, the sphere's speed cap (the invariant d ≥ floor·d_circ).
+        floor: the fraction of d_circ the speed cap keeps.
 
     Returns:
         ``(preferences, constraints)``: tuples of callables ``pref(q) -> (nq,)``
@@ -151,18 +150,12 @@ def singularity_avoidance(
         raise InputError(f"gain must be a positive finite speed [rad/s], got {gain!r}")
     if manifolds is None:
         manifolds = map_for_arm(arm)
-    guard: tuple = () if ratio_min is None else (ConditioningGuard(arm, frame=frame, ratio_min=ratio_min, dt=dt),)
+    if braking is not None and (isinstance(braking, str) or not 0.0 < float(braking) <= 1.0):
+        raise InputError(f"braking must be a fraction in (0, 1] or None, got {braking!r}")
+    guard: tuple = () if ratio_min is None else (
+        ConditioningGuard(arm, frame=frame, ratio_min=ratio_min, braking=braking),)
     if manifolds is None:
         return (ManipulabilityGradient(arm, sigma_safe=sigma_safe, gain=gain, frame=frame),), guard
-    kappa: float | None
-    if braking == "auto":
-        from ..singularity.singular_map import SingularMap
-
-        kappa = DEFAULT_BRAKING if isinstance(manifolds, SingularMap) else None
-    elif isinstance(braking, str):
-        raise InputError(f"braking must be a fraction in (0, 1], None or 'auto', got {braking!r}")
-    else:
-        kappa = braking
     sd = SingularityDistance(manifolds, joint_names=arm.joint_names)
     prefs: tuple = ()
     cons: tuple = ()
@@ -172,8 +165,8 @@ def singularity_avoidance(
         cons = (
             SafetySphere(
                 sd, d_safe=d_safe, d_circ=d_circ, k_out=k_out, urgency_offset=urgency_offset, smooth_speed=smooth_speed,
-                braking=kappa, acceleration=None if kappa is None else arm.acceleration_limit, dt=dt,
-                slide_speed=slide_speed,
+                braking=braking, acceleration=None if braking is None else arm.acceleration_limit,
+                speed_cap=speed_cap, floor=floor,
             ),
         )
     return prefs, cons + guard

@@ -21,7 +21,7 @@ Continuity: within one manifold the nearest branch is unique closer than
 half the distance between its branches (≥ π/(2√2) ≈ 1.11 rad for Table 1),
 so with d_safe below that, every term is smooth in q except at d = 0, where
 d_S is undefined: there the term is left out (reported in
-:attr:`RepulsiveForce.on_singularity`) — f is bounded, so this is a finite
+the step's diagnostics ``"singularity_force.on"``) — f is bounded, so this is a finite
 gap at a single point, not a blow-up.
 """
 
@@ -50,9 +50,9 @@ class RepulsiveForce(Objective):
         gain: k of f(d) = k (1 − d/d_safe)², the largest preferred speed [rad/s];
             also the cap on the norm of the summed preference.
 
-    Calling the object returns the ``(nq,)`` preference [rad/s]. After a call,
-    :attr:`last_active` holds the names of the manifolds that contributed and
-    :attr:`on_singularity` those on which q lies (d_S undefined, no term).
+    Calling the object returns the ``(nq,)`` preference [rad/s]. In a step, the names of the
+    manifolds that contributed and of those on which q lies (d_S undefined, no term) go to the
+    step's diagnostics (``"singularity_force.active"``, ``"singularity_force.on"``).
     """
 
     name = "singularity_force"
@@ -64,8 +64,6 @@ class RepulsiveForce(Objective):
         self.distance = distance if distance is not None else SingularityDistance()
         self.d_safe = float(d_safe)
         self.gain = float(gain)
-        self.last_active: tuple[str, ...] = ()
-        self.on_singularity: tuple[str, ...] = ()
 
     def magnitude(self, d) -> np.ndarray:
         """f(d) [rad/s]."""
@@ -74,18 +72,29 @@ class RepulsiveForce(Objective):
     def __call__(self, q) -> np.ndarray:
         """The force of eq. (10) at ``q`` [rad/s] (a preference of criterion 6)."""
         sd = self.distance
+        return self._force(*sd.query(fast_configuration(q, sd.nq, sd.joint_names), self.d_safe))[0]
+
+    def explain(self, q) -> tuple[np.ndarray, tuple[str, ...], tuple[str, ...]]:
+        """``(force, contributing manifolds, manifolds q lies on)`` at ``q`` (what a step reports)."""
+        sd = self.distance
         return self._force(*sd.query(fast_configuration(q, sd.nq, sd.joint_names), self.d_safe))
 
     def velocity(self, state: ArmState) -> np.ndarray:
         """The force at the step's state; its distance query is shared through ``state.memo``."""
-        return self._force(*self.distance.query(state, self.d_safe))
+        v, active, on = self._force(*self.distance.query(state, self.d_safe))
+        if active:
+            state.diagnostics["singularity_force.active"] = active
+        if on:
+            state.diagnostics["singularity_force.on"] = on
+        return v
 
-    def _force(self, idx: np.ndarray, d: np.ndarray, off: np.ndarray) -> np.ndarray:
-        """−Σ f(d) d_S over the manifolds of a query within d_safe."""
+    def _force(self, idx: np.ndarray, d: np.ndarray, off: np.ndarray
+               ) -> tuple[np.ndarray, tuple[str, ...], tuple[str, ...]]:
+        """−Σ f(d) d_S over the manifolds of a query within d_safe; the contributing manifolds and
+        those q lies on."""
         sd = self.distance
         if not idx.size:
-            self.last_active = self.on_singularity = ()
-            return np.zeros(sd.nq)
+            return np.zeros(sd.nq), (), ()
         names = sd.names
         # −Σ f(d) d_S = −Σ (f(d)/d) · offset, with f of :meth:`magnitude`, on Python floats
         # (a handful of manifolds at most in the loop)
@@ -99,14 +108,13 @@ class RepulsiveForce(Objective):
             x = 1.0 - dk / self.d_safe
             x = 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)
             coeff.append(-self.gain * x * x / dk)
-        self.on_singularity, self.last_active = tuple(on), tuple(active)
         if not active:
-            return np.zeros(sd.nq)
+            return np.zeros(sd.nq), (), tuple(on)
         v = np.asarray(coeff) @ off
         n = math.hypot(*v.tolist())
         if n > self.gain:
             v *= self.gain / n
-        return v
+        return v, tuple(active), tuple(on)
 
     def __repr__(self) -> str:
         return f"RepulsiveForce(d_safe={self.d_safe}, gain={self.gain}, manifolds={len(self.distance.names)})"

@@ -1,34 +1,37 @@
-"""Conditioning guard: a lower bound on σ_min/σ_max as one inequality row (beyond the paper).
+"""Conditioning guard: a lower bound on σ_min/σ_max as one braking-aware inequality row (beyond the paper).
 
-A joint-space distance to the map (eq. 9) does not bound the conditioning of
-J: at d = d_circ = 0.1 rad from the manifolds of the RTR⁶ arm, σ_min/σ_max
-goes down to about 10⁻³ = ε of eq. (12) (median 9·10⁻³; measured per manifold in
-``benchmarks/bench_conditioning.py``), so keeping d ≥ d_circ still allows joint
-speeds of ‖ẋ‖/σ_crit. The guard bounds the ratio itself,
+A joint-space distance to the map (eq. 9) does not bound the conditioning of J: at
+d = d_circ = 0.1 rad from the manifolds of the RTR⁶ arm, σ_min/σ_max goes down to about
+10⁻³ = ε of eq. (12) (median 9·10⁻³; per manifold in ``benchmarks/bench_conditioning.py``), so
+keeping d ≥ d_circ still allows joint speeds of ‖ẋ‖/σ_crit. The guard bounds the ratio itself,
 
     r(q) = σ_min(J(q)) / σ_max(J(q)) ≥ r_min,
 
-with a first-order barrier on its rate of change (a discrete-time control
-barrier function): inside the zone r < r_zone it adds the inequality row
+on every arm, with or without a map. Inside the zone r < zone·r_min it adds one inequality row
+on the unit gradient ĝ = ∇r/‖∇r‖ (the speed along it in rad/s), with the first-order distance
+to the level set, h = (r − r_min)/‖∇r‖ [rad]:
 
-    ∇r(q) · q̇ ≥ −γ (r − r_min),        γ = min(rate, 1/(2 dt)),
+    ĝ · q̇ ≥ −min( γ h,  v_brake(h; a_g) ),    v_brake(h; a) = a (√(dt² + 2h/a) − dt),
 
-so r decays at most exponentially towards r_min and never crosses it to first
-order; from below r_min (a start on a manifold) the row *demands* r to rise at
-rate γ (r_min − r), with the speed along ∇r/‖∇r‖ capped (``max_escape_speed``,
-0.1 rad/s): an escape at a bounded rate. The gradient is analytic,
+* ``γ h`` — a discrete-time control barrier (γ = min(rate, 1/(2 dt))): r decays at most
+  exponentially towards r_min;
+* ``v_brake`` — the stopping bound of the envelope's position limits (:mod:`pnskit.pns.envelope`)
+  along ĝ, with ``a_g = κ · min_i a_i/|ĝ_i|`` the share κ of the deceleration along ĝ that the
+  joint acceleration limits allow: from an approach speed below it the arm can still stop before
+  r_min at its acceleration limits, with the command held for dt (second order in the step; the
+  first-order barrier alone asks for decelerations the envelope may refuse).
+
+From below r_min (a start on a manifold) the row *demands* r to rise at rate γ (r_min − r), with
+the speed along ĝ capped (``max_escape_speed``, 0.1 rad/s): an escape at a bounded rate. The row
+is a safety row of the step QP (:mod:`pnskit.pns.step_qp`): the task is time-scaled, then left,
+before it is relaxed. The gradient is analytic,
 
     ∂r/∂q_k = (u_minᵀ ∂_kJ v_min · σ_max − σ_min · u_maxᵀ ∂_kJ v_max) / σ_max²,
 
-with ∂_kJ from Pinocchio's kinematic Hessian (:func:`.manipulability.jacobian_derivatives`;
-the tests compare it with central differences). The row is an inequality: it
-costs no row budget while it is slack, and the solver meets it in the
-envelope stage, before the task (which is time-scaled if it must give way).
-
-Where r_min is a double singular value (σ_min of multiplicity 2) the gradient of
-σ_min is not unique; the row then uses the singular pair LAPACK returns and the
-solver re-evaluates every step. Where ‖∇r‖ vanishes (r has a stationary point)
-no row is emitted.
+with ∂_kJ from Pinocchio's kinematic Hessian (:func:`.manipulability.jacobian_derivatives`; the
+tests compare it with central differences). Where σ_min is a double singular value the gradient
+is not unique; the row uses the pair the SVD returns and is re-evaluated every step. Where ‖∇r‖
+vanishes (a stationary point of r) no row is emitted.
 """
 
 from __future__ import annotations
@@ -37,9 +40,10 @@ import numpy as np
 
 from ..arm import Arm
 from ..errors import InputError
-from ..pns.constraint import Constraint, ConstraintRows
+from ..pns.constraint import SAFETY, Constraint, Rows
 from ..state import ArmState
 from .manipulability import jacobian_derivatives
+from .profiles import braking_speed
 
 __all__ = ["ConditioningGuard", "DEFAULT_RATIO_MIN"]
 
@@ -59,28 +63,33 @@ class ConditioningGuard(Constraint):
         rate: γ of the barrier [1/s].
         max_escape_speed: cap [rad/s] on the speed along ∇r/‖∇r‖ the row demands below
             r_min (at an exact singularity ‖∇r‖ can be tiny and γ(r_min − r)/‖∇r‖ huge).
-        dt: control period [s] (caps γ at 1/(2 dt) so one step cannot overshoot).
+        braking: κ of the braking bound (module doc), ``None`` for the first-order barrier alone.
+
+    The control period comes from the step (``state.dt``): γ is capped at 1/(2 dt) there.
     """
 
     name = "conditioning_guard"
 
     def __init__(self, arm: Arm, frame: str | None = None, ratio_min: float = DEFAULT_RATIO_MIN,
-                 zone: float = 3.0, rate: float = 5.0, dt: float | None = None,
-                 max_escape_speed: float = 0.1) -> None:
+                 zone: float = 3.0, rate: float = 5.0, max_escape_speed: float = 0.1,
+                 braking: float | None = 0.5) -> None:
         if not (np.isfinite(ratio_min) and 0 < ratio_min < 1):
             raise InputError(f"ratio_min must be in (0, 1), got {ratio_min!r}")
         if not (np.isfinite(zone) and zone > 1):
             raise InputError(f"zone must be a factor > 1, got {zone!r}")
         if not (np.isfinite(rate) and rate > 0):
             raise InputError(f"rate must be a positive rate [1/s], got {rate!r}")
-        if dt is not None and not (np.isfinite(dt) and dt > 0):
-            raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
+        if braking is not None and not (isinstance(braking, (int, float)) and 0.0 < float(braking) <= 1.0):
+            raise InputError(f"braking must be a fraction in (0, 1] (or None), got {braking!r}")
         self.arm = arm
         self.frame = frame or arm.end_frame
         self._fid = arm.frame_id(self.frame)  # unknown frame: a clear error now, not mid-run
         self.ratio_min = float(ratio_min)
         self.zone = float(zone)
-        self.rate = float(rate) if dt is None else min(float(rate), 0.5 / float(dt))
+        self.rate = float(rate)
+        self.braking = None if braking is None else float(braking)
+        acc = np.asarray(arm.acceleration_limit, dtype=float)
+        self._inv_acc = np.where(np.isfinite(acc) & (acc > 0), 1.0 / np.where(acc > 0, acc, 1.0), 0.0)
         if not (np.isfinite(max_escape_speed) and max_escape_speed > 0):
             raise InputError(f"max_escape_speed must be a positive speed [rad/s], got {max_escape_speed!r}")
         self.max_escape_speed = float(max_escape_speed)
@@ -97,33 +106,42 @@ class ConditioningGuard(Constraint):
         r = float(s[p]) / smax
         return r, (g_min * smax - float(s[p]) * g_max) / (smax * smax)
 
-    def rows(self, q: np.ndarray, qdot_unconstrained: np.ndarray) -> ConstraintRows | None:
-        """``∇r · q̇ ≥ −γ (r − r_min)`` while ``r < zone · r_min``, else ``None``."""
+    def rows(self, q: np.ndarray, qdot_unconstrained: np.ndarray, dt: float | None = None) -> Rows | None:
+        """The row of the module doc while ``r < zone · r_min``, else ``None`` (``dt`` [s]: the
+        control period; ``None``: the continuous bounds)."""
         s = np.linalg.svd(self.arm.jacobian(q, self.frame), compute_uv=False)
-        return self._rows(q, s)
+        return self._rows(q, s, dt)
 
-    def evaluate(self, state: ArmState, qdot_unconstrained: np.ndarray) -> ConstraintRows | None:
+    def evaluate(self, state: ArmState, qdot_unconstrained: np.ndarray) -> Rows | None:
         """:meth:`rows` at the step's state: σ(J) is the solver's own SVD when the frames agree
         (the common case), so the guard costs nothing away from its zone."""
         if state.frame_id == self._fid:
-            return self._rows(state.q, state.singular_values)
-        return self.rows(state.q, qdot_unconstrained)
+            return self._rows(state.q, state.singular_values, state.dt)
+        return self.rows(state.q, qdot_unconstrained, state.dt)
 
-    def _rows(self, q: np.ndarray, s: np.ndarray) -> ConstraintRows | None:
+    def bound(self, r: float, grad: np.ndarray, dt: float | None) -> float:
+        """The row's bound on ĝ·q̇ [rad/s] at ratio r with gradient ∇r (module doc)."""
+        norm = float(np.linalg.norm(grad))
+        room = (r - self.ratio_min) / norm
+        rate = self.rate if dt is None else min(self.rate, 0.5 / dt)
+        if room <= 0.0:
+            return min(-rate * room, self.max_escape_speed)
+        allowed = rate * room
+        if self.braking is not None:
+            m = float(np.max(np.abs(grad / norm) * self._inv_acc))
+            if m > 0.0:
+                allowed = min(allowed, braking_speed(room, self.braking / m, dt))
+        return -allowed
+
+    def _rows(self, q: np.ndarray, s: np.ndarray, dt: float | None) -> Rows | None:
         if s[-1] >= self.zone * self.ratio_min * s[0]:
             return None
         r, grad = self.ratio_gradient(q)
         norm = float(np.linalg.norm(grad))
         if not np.isfinite(norm) or norm < 1e-12:
             return None
-        depth = 1.0 - (r - self.ratio_min) / ((self.zone - 1.0) * self.ratio_min)
-        return ConstraintRows(
-            A=(grad / norm)[None, :],
-            b=np.array([min(-self.rate * (r - self.ratio_min) / norm, self.max_escape_speed)]),
-            urgency=np.array([depth]),
-            labels=self._labels,
-            inequality=True,
-        )
+        return Rows.at_least((grad / norm)[None, :], np.array([self.bound(r, grad, dt)]), self._labels, SAFETY)
 
     def __repr__(self) -> str:
-        return f"ConditioningGuard(ratio_min={self.ratio_min}, zone={self.zone}, rate={self.rate})"
+        return (f"ConditioningGuard(ratio_min={self.ratio_min}, zone={self.zone}, rate={self.rate}, "
+                f"braking={self.braking})")

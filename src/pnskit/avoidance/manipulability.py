@@ -46,6 +46,7 @@ import pinocchio as pin
 from ..arm import Arm
 from ..errors import InputError
 from ..pns.objective import Objective
+from ..state import ArmState
 from ..validation import as_configuration
 from .profiles import repulsion
 
@@ -159,10 +160,10 @@ class ManipulabilityGradient(Objective):
         gain: largest preferred speed [rad/s].
         frame: task frame (default ``arm.end_frame``).
 
-    After a call :attr:`last_sigma_min` holds σ_min(J). Exactly at a rank loss
-    the log-det direction is undefined: the σ_min direction is used instead;
-    if that gradient vanishes too the preference is zero (reported by
-    :attr:`degenerate`).
+    Exactly at a rank loss the log-det direction is undefined: the σ_min direction is used
+    instead; if that gradient vanishes too the preference is zero. In a step, σ_min(J) and that
+    case go to the step's diagnostics (``"manipulability_gradient.sigma_min"``,
+    ``"manipulability_gradient.degenerate"``).
     """
 
     name = "manipulability_gradient"
@@ -184,17 +185,25 @@ class ManipulabilityGradient(Objective):
         self.arm, self.measure, self.sigma_safe, self.gain = arm, measure, float(sigma_safe), float(gain)
         self.frame = frame or arm.end_frame
         arm.frame_id(self.frame)
-        self.last_sigma_min = float("nan")
-        self.degenerate = False
 
     def __call__(self, q) -> np.ndarray:
+        return self._preference(q)[0]
+
+    def velocity(self, state: ArmState) -> np.ndarray:
+        """The preference at the step's state, with σ_min(J) in the step's diagnostics."""
+        v, smin, degenerate = self._preference(state.q)
+        state.diagnostics["manipulability_gradient.sigma_min"] = smin
+        if degenerate:
+            state.diagnostics["manipulability_gradient.degenerate"] = True
+        return v
+
+    def _preference(self, q) -> tuple[np.ndarray, float, bool]:
+        """``(preference, σ_min(J), degenerate)`` at q (class doc)."""
         J, dJ = jacobian_derivatives(self.arm, q, self.frame)
         s = np.linalg.svd(J, compute_uv=False)
         smin = float(s[-1])
-        self.last_sigma_min = smin
-        self.degenerate = False
         if smin >= self.sigma_safe:
-            return np.zeros(self.arm.nq)
+            return np.zeros(self.arm.nq), smin, False
         mag = self.gain if math.isinf(self.sigma_safe) else float(repulsion(smin, self.sigma_safe, self.gain))
         g = None
         if self.measure == "logdet" and smin > 1e-12 * s[0]:
@@ -203,9 +212,8 @@ class ManipulabilityGradient(Objective):
             g = sigma_min_gradient(J, dJ)[1]
         n = float(np.linalg.norm(g))
         if not math.isfinite(n) or n <= 1e-300:
-            self.degenerate = True
-            return np.zeros(self.arm.nq)
-        return mag * g / n
+            return np.zeros(self.arm.nq), smin, True
+        return mag * g / n, smin, False
 
     def __repr__(self) -> str:
         return f"ManipulabilityGradient(measure={self.measure!r}, sigma_safe={self.sigma_safe}, gain={self.gain})"

@@ -1,4 +1,4 @@
-"""Scalar profiles of the distance layer: the repulsion f(d) and the radial scaling s(d).
+"""Scalar profiles of the distance layer: the repulsion f(d), the radial scaling s(d), the braking speed.
 
 Both are functions of the distance d [rad] of eq. (9).
 
@@ -33,7 +33,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["repulsion", "radial_scaling", "check_radii"]
+__all__ = ["repulsion", "radial_scaling", "check_radii", "braking_speed"]
 
 
 def check_radii(d_safe: float, d_circ: float | None = None) -> None:
@@ -59,3 +59,18 @@ def radial_scaling(d, d_safe: float, d_circ: float) -> np.ndarray:
     """s(d) = x(2 − x), x = (d − d_circ)/(d_safe − d_circ) ∈ [0, 1]: 1 at d_safe (zero slope), 0 at d_circ."""
     x = np.clip((np.asarray(d, dtype=float) - d_circ) / (d_safe - d_circ), 0.0, 1.0)
     return x * (2.0 - x)
+
+
+def braking_speed(room: float, a: float, dt: float | None) -> float:
+    """``v_brake(h; a) = a (√(dt² + 2h/a) − dt)`` [rad/s]: the speed from which decelerations ≤ a
+    stop within ``room`` = h ≥ 0 [rad] with each command held for ``dt`` (``√(2ah)`` without dt).
+
+    Evaluated as ``2h / (√(dt² + 2h/a) + dt)`` (no cancellation for small h), so that one step at
+    that speed never uses up the room, ``v_brake(h)·dt < h``, in floating point too."""
+    if room <= 0.0:
+        return 0.0
+    if not math.isfinite(a):
+        return math.inf
+    if dt is None:
+        return math.sqrt(2.0 * a * room)
+    return 2.0 * room / (math.sqrt(dt * dt + 2.0 * room / a) + dt)

@@ -1,120 +1,70 @@
-"""Radial safety-sphere constraint around the singular manifolds (paper, eq. 11).
+"""Radial safety-sphere constraint around the singular manifolds (paper, eq. 11), braking-aware.
 
-A (hyper)sphere of radius d_safe is drawn around the nearest singular point
-in the subspace S of each manifold. Condition (11),
+A (hyper)sphere of radius d_safe is drawn around the nearest singular point in the subspace S
+of each manifold. Condition (11),
 
-    (d < d_safe) ∧ (d_Sᵀ q̇_S > 0),
+    (d < d_safe) ∧ (d_Sᵀ q̇ > 0),
 
-is tested on the *unconstrained* PNS solution q̇_unc (as condition 8 is for
-the joint limits). When it holds, the radial approach speed is scaled down
-by one equality row on the linear combination of joint velocities weighted
-by d_S (it costs one of the redundant DOF, not |S| of them):
+is tested on the *unconstrained* PNS solution q̇_unc (as condition 8 is for the joint limits).
 
-    d_Sᵀ q̇ = s(d) · d_Sᵀ q̇_unc,     s(d) = x(2 − x),  x = (d − d_circ)/(d_safe − d_circ),
+**The paper's row** (``braking=None``). When (11) holds, the radial approach speed is scaled
+down on the linear combination of joint velocities weighted by d_S (one of the redundant DOF,
+not |S| of them):
 
-(:func:`~.profiles.radial_scaling`): s = 1 with zero slope at d_safe (the row
-switches on without a jump of q̇ or q̈), s = 0 at d_circ, so the radial speed
-dies out exponentially and the arm stops radially *before* the
-"circumvention distance" 0 < d_circ < d_safe. The tangential motion is free:
-the arm slides around the singularity.
+    d_Sᵀ q̇ ≤ b(d, v),   b = v − (1 − s(d))·h(v) − k_out·max(0, d_circ − d),   v = d_Sᵀq̇_unc,
 
-Switching off without a jump of q̈ (beyond the paper). The row also switches
-off when the unconstrained radial speed v = d_Sᵀq̇_unc drops through 0 inside
-the sphere. With the literal row (target s·v for v > 0, no row for v ≤ 0) the
-target has a kink at v = 0 (slope s on one side, 1 on the other), so q̈ jumps
-by (1 − s)·v̇ there. The target
-used here is
+with s(d) = x(2 − x), x = (d − d_circ)/(d_safe − d_circ) (:func:`~.profiles.radial_scaling`):
+s = 1 with zero slope at d_safe, s = 0 at d_circ, so the radial speed dies out before the
+"circumvention distance". ``h(v)`` is a C¹ ramp (``smooth_speed`` ε: h = 0 for v ≤ 0, h = v for
+v ≥ ε), so the row also switches *off* without a jump of q̈ (the literal row, ε = 0, has a kink at
+v = 0); the price is a creep of at most (4/27)·ε/k_out inside d_circ. Inside d_circ the
+``−k_out (d_circ − d)`` term pushes outward. In the paper's step (no envelope) the row is eq. (7):
+an equality at b, taken by urgency ``1 − x + urgency_offset`` (the default −1 puts every sphere
+row below every joint-limit row) within the redundancy budget; in a control step it is the bound
+``d_Sᵀq̇ ≤ b``. On a manifold (d ≤ ON_SINGULARITY) d_S is undefined: no row, and the manifold's
+name is reported in the step's diagnostics (``"singularity_sphere.on"``).
 
-    b(d, v) = v − (1 − s(d))·h(v) − k_out·max(0, d_circ − d),
-    h(v) = v·y(2 − y),  y = clip(v/ε, 0, 1)   (h = 0 for v ≤ 0, h = v for v ≥ ε),
+**The braking-aware sphere** (``braking=κ``, the default of
+:func:`~.defaults.singularity_avoidance` on every arm; beyond the paper). In a control loop the
+envelope (speed, acceleration and position limits; :mod:`pnskit.pns.envelope`) outranks every
+safety row, so a profile of d alone fails where the approach is too fast to be stopped at the
+acceleration limits before d_circ. Two kinds of rows make the map distance *invariant* the way
+the envelope makes the joint range invariant:
 
-i.e. exactly s·v once v ≥ ε (``smooth_speed``, default 0.05 rad/s) and a C¹
-blend below it: b = v and ∂b/∂v = 1 at v = 0, so the row leaves as smoothly
-as it enters. ``smooth_speed=0`` restores the literal row. The price is a
-creep: at d_circ (s = 0) a slow approach 0 < v < ε keeps
-b = v(1 − y)² ≤ (4/27)ε > 0, so the radial stop holds up to
-d ≥ d_circ − (4/27)·ε/k_out (1.5e-3 rad with the defaults ε = 0.05 rad/s,
-k_out = 5 /s) instead of exactly. In the L2 scenario the blend spreads the
-switch-off over ~15 steps: the largest change of q̈ in one step is 0.04 rad/s²
-(0.5 rad/s² with the literal row).
+1. **Radial braking rows** (one per family within d_safe, inequalities of the step QP):
 
-Inside d_circ (the start is there, discretisation, or the creep) the
-``−k_out (d_circ − d)`` term [rad/s] pushes outward; it vanishes at d_circ
-(continuous), and the row is kept there for any v.
+       d_Sᵀq̇ ≤ min(v_brake(d − d_circ; a_r), b(d, v)),
+       v_brake(h; a) = a (√(dt² + 2h/a) − dt),    a_r = κ · min_i a_i/|d_S,i|,
 
-Several manifolds: one row per manifold whose sphere is entered and
-approached, labelled ``"sphere:<name>"``. A single row on the *nearest*
-manifold would jump when the nearest manifold switches (d_S of the new one
-points elsewhere); with one row per entered sphere each row switches on at its
-own sphere boundary, where s = 1 makes it coincide with the unconstrained
-solution, so the switching stays continuous. Rows of overlapping manifolds
-that are (nearly) parallel are dropped by the solver as dependent.
+   the discrete stopping bound of the envelope's position limits (:mod:`pnskit.pns.envelope`):
+   from a radial speed below it, decelerations ≤ a_r stop the approach before d_circ, with the
+   command held for dt. Inside d_circ the bound is the outward push ``−k_out (d_circ − d)``.
+   They let the arm slide around the map at speed.
 
-Priority (the row budget is the m − n redundant DOF, shared with the
-joint-limit rows): urgency = depth into the zone, 1 − x ∈ [0, 1], plus
-``urgency_offset``. The default offset −1 puts every sphere row below every
-joint-limit row (whose urgency 1 − x lies in [0, 1], :mod:`pnskit.pns.joint_limits`):
-joint limits are physical and hard, a singularity is survivable with PNS's
-σ-handling (eqs. 12–13) at the price of task accuracy. Among spheres, the
-deeper one wins. ``urgency_offset=0`` makes spheres and joint limits compete
-by depth alone.
+2. **The speed cap** (box tightenings, no QP row): every joint j of the map's joints M (the union
+   of the families' subspaces, n of them) is capped inside the zone,
 
-On a manifold (d ≤ ON_SINGULARITY) d_S is undefined and every direction
-leads away: no row is emitted for that manifold and its name is reported in
-:attr:`SafetySphere.on_singularity`.
+       |q̇_j| ≤ c(d) = v_brake(d − f·d_circ; a_c) / √n,    a_c = √n · min_{j∈M} a_j,
 
-Braking-aware sphere (beyond the paper; ``braking=κ`` with the arm's joint
-``acceleration`` limits). In a control loop the envelope (speed, acceleration,
-position limits; :mod:`pnskit.pns.envelope`) outranks every safety row, so the
-paper's row fails where the radial approach is too fast to be stopped at the
-acceleration limits before d_circ: the arm passes d_circ with the row
-infeasible. The braking-aware row caps the radial speed by what can still be
-braked before d_circ,
+   with d the distance to the nearest family and f = ``floor`` (0.9). The argument is the
+   envelope's: the distance to a set is 1-Lipschitz, ``|ḋ| ≤ ‖q̇_M‖ ≤ √n c(d)``, so one step
+   moves d by at most ``v_brake(h) dt ≤ h``; and along a step ``c`` falls by at most
+   ``a_c dt/√n ≤ a_j dt``, which the acceleration box grants every joint — so from a state that
+   met the cap the next cap is always reachable (braking toward 0 is in the box) and d never
+   reaches f·d_circ: second order in the step, with no speed floor. The cap binds only where it
+   is below the joints' own limits: it is emitted within ``d < f·d_circ + ‖v_M‖²/(2 a_c) +
+   ‖v_M‖ dt`` (0.9 rad on the bundled arm). Unlike the radial rows it does not depend on d_S, so
+   it also holds where the nearest point of the map jumps (another part of the singular set
+   becomes the nearest; measured on xArm7, a tangential slide at 4 rad/s became a 1.6 rad/s
+   radial approach in one step). Inside f·d_circ — only a start on the map is there, by the
+   invariant — there is no cap: the outward push of the radial rows and the conditioning guard
+   drive the escape, and once past f·d_circ the cap ``v_brake(h)`` lets the room h at least
+   double every step (``v_brake(h)·dt ≈ h`` for small h), so the escape does not stall.
 
-    d_Sᵀq̇ ≤ v_brake(d) = a (√(dt² + 2 (d − d_circ)/a) − dt)     (d ≥ d_circ),
-
-the discrete-time stopping bound of the envelope's position limits (with dt
-unknown, its limit √(2 a (d − d_circ))): a speed below it can be reduced to 0 by
-decelerations ≤ a before d − d_circ is used up, even with the step held for dt.
-Here a = κ · min_i a_i/|d_S,i| is the radial deceleration a pure radial q̈ = −a d_S
-reaches within the joint acceleration limits a_i, of which the fraction κ ∈ (0, 1]
-is granted to the sphere (the rest is left for the tangential motion and the
-turning of d_S). Inside d_circ, v_brake = −k_out (d_circ − d), the outward push.
-
-The row is then the *stricter* of the two:
-
-    d_Sᵀq̇ ≤ b = min(v_brake(d), b_paper(d, v_unc))    (b_paper only where (11) holds),
-
-and it is an *inequality* row (``ConstraintRows.inequality``): the radial speed
-toward the map is a one-sided bound, met in the solver's envelope stage before
-the task (which is time-scaled if it must give way), at no cost of the row
-budget. So one bound per family within d_safe holds at once (two close
-families no longer compete for one redundant DOF), and it is emitted whenever
-q is inside a sphere, whether q̇_unc approaches or not: the command the solver
-returns can approach where q̇_unc did not (a time-scaled step, the
-acceleration box). Where q̇_unc satisfies every bound the step is unchanged
-(the paper's solution). ``braking=None`` (the default of this class) is the
-paper's row.
-
-Speed cap (with ``braking``; ``slide_speed=None`` leaves it out). The distance
-of a :class:`~pnskit.singularity.singular_map.SingularMap` is to a *locally*
-nearest point: where another part of the singular set becomes the nearest, d
-has a kink and d_S turns at once, so a fast tangential slide becomes a fast
-radial approach in one step that no radial row can have braked for (measured on
-xArm7: the radial speed jumped from −0.14 to +1.6 rad/s while the arm slid at
-d = d_circ with |q̇| ≈ 4 rad/s). The distance itself is 1-Lipschitz, ḋ ≥ −‖q̇_M‖
-over the n joints M of the map's families, so the sphere also caps every joint
-of M inside d_safe,
-
-    |q̇_j| ≤ V(d)/√n,    V(d) = max(slide_speed, v_brake(d; κ·min_j a_j)),
-
-which bounds the approach to *any* part of the map by what can be braked (above
-slide_speed). At d_circ the arm may still slide at ‖q̇_M‖ ≤ slide_speed
-(default 0.2 rad/s); an approach at that speed stops within
-slide_speed²/(2κ a_min) (6–9 mrad on Panda and xArm7 with κ = 0.5) — the price of not freezing
-at d_circ. Inside d_circ V ≥ 2√n·k_out (d_circ − d), room for the outward push.
-These are inequality rows too (``sphere_speed:<joint>:upper|lower``); the task is
-time-scaled when they bind: near the map the arm slows down.
+Caveat: the invariance argument holds for a true distance. The nonlinear families (the wrist
+families of the complete map, a :class:`~pnskit.singularity.singular_map.SingularMap`'s rank
+condition) report the distance to a Gauss–Newton foot point, an upper bound of the true one
+(:mod:`.distance`): the guarantee is then on the reported distance.
 """
 
 from __future__ import annotations
@@ -124,32 +74,34 @@ import math
 import numpy as np
 
 from ..errors import InputError
-from ..pns.constraint import Constraint, ConstraintRows
+from ..pns.constraint import SAFETY, Constraint, Rows
 from ..state import ArmState
 from ..validation import as_vector, is_clean_vector
 from .distance import ON_SINGULARITY, SingularityDistance, fast_configuration
-from .profiles import check_radii, radial_scaling
+from .profiles import braking_speed, check_radii, radial_scaling
 
 __all__ = ["SafetySphere"]
 
+#: The key of the step's diagnostics with the manifolds q lies on (d_S undefined there).
+ON_KEY = "singularity_sphere.on"
+
 
 class SafetySphere(Constraint):
-    """Constraint (protocol :class:`~pnskit.pns.constraint.Constraint`) of eq. (11).
+    """Constraint (protocol :class:`~pnskit.pns.constraint.Constraint`) of eq. (11) (module doc).
 
     Args:
         distance: the map's :class:`~.distance.SingularityDistance`.
         d_safe: sphere radius [rad].
         d_circ: circumvention distance [rad], 0 < d_circ < d_safe.
         k_out: outward gain inside d_circ [1/s]: radial speed k_out·(d_circ − d).
-        urgency_offset: added to the depth 1 − x (see the module doc).
+        urgency_offset: added to the depth 1 − x of the paper's rows (eq. 7's budget).
         smooth_speed: ε of the C¹ switch-off blend [rad/s]; 0 for the literal row.
-        braking: κ ∈ (0, 1] of the braking-aware row (module doc), or ``None`` for the
-            paper's row (eq. 11).
+        braking: κ ∈ (0, 1] of the radial braking rows (module doc), or ``None`` for the paper's
+            row (eq. 11) alone.
         acceleration: (nq,) joint acceleration limits [rad/s², m/s²] (``arm.acceleration_limit``);
             required with ``braking``. Non-finite entries are unbounded joints.
-        dt: control period [s] of the discrete braking bound (``None``: the continuous one).
-        slide_speed: floor of the joint-speed cap V(d) [rad/s] (module doc), ``None``: no cap;
-            only with ``braking``.
+        speed_cap: with ``braking``, the speed cap of the module doc (the invariant).
+        floor: f ∈ (0, 1): the cap keeps d ≥ f·d_circ.
     """
 
     name = "singularity_sphere"
@@ -164,8 +116,8 @@ class SafetySphere(Constraint):
         smooth_speed: float = 0.05,
         braking: float | None = None,
         acceleration=None,
-        dt: float | None = None,
-        slide_speed: float | None = 0.2,
+        speed_cap: bool = True,
+        floor: float = 0.9,
     ) -> None:
         check_radii(d_safe, d_circ)
         if not (np.isfinite(k_out) and k_out >= 0):
@@ -174,12 +126,17 @@ class SafetySphere(Constraint):
             raise InputError(f"urgency_offset must be finite, got {urgency_offset!r}")
         if not (np.isfinite(smooth_speed) and smooth_speed >= 0):
             raise InputError(f"smooth_speed must be a finite speed ≥ 0 [rad/s], got {smooth_speed!r}")
+        if not (isinstance(floor, (int, float)) and 0.0 < float(floor) < 1.0):
+            raise InputError(f"floor must be a fraction of d_circ in (0, 1), got {floor!r}")
         self.distance = distance if distance is not None else SingularityDistance()
         self.d_safe, self.d_circ = float(d_safe), float(d_circ)
         self.k_out = float(k_out)
         self.urgency_offset = float(urgency_offset)
         self.smooth_speed = float(smooth_speed)
-        self.on_singularity: tuple[str, ...] = ()
+        self.floor = float(floor)
+        self.braking: float | None = None
+        self.acceleration: np.ndarray | None = None
+        self.speed_cap = False
         if braking is not None:
             if not (isinstance(braking, (int, float, np.floating)) and 0.0 < float(braking) <= 1.0):
                 raise InputError(f"braking must be a fraction in (0, 1] (or None), got {braking!r}")
@@ -188,38 +145,62 @@ class SafetySphere(Constraint):
             acc = np.asarray(acceleration, dtype=float)
             if acc.shape != (self.distance.nq,) or np.any(np.isnan(acc)) or np.any(acc <= 0):
                 raise InputError(f"acceleration must be ({self.distance.nq},) positive limits, got {acceleration!r}")
-            if dt is not None and not (np.isfinite(dt) and dt > 0):
-                raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
-            acc = np.where(np.isfinite(acc), acc, np.inf)
-            self._inv_acc = 1.0 / acc  # 0 for unbounded joints
-        if slide_speed is not None and not (np.isfinite(slide_speed) and slide_speed > 0):
-            raise InputError(f"slide_speed must be a positive speed [rad/s] (or None), got {slide_speed!r}")
-        self.slide_speed = None if slide_speed is None else float(slide_speed)
-        self.braking = None if braking is None else float(braking)
-        self.acceleration = None if braking is None else acc
-        self.dt = None if dt is None else float(dt)
+            self.braking = float(braking)
+            self.acceleration = np.where(np.isfinite(acc), acc, np.inf)
+            self._inv_acc = 1.0 / self.acceleration  # 0 for unbounded joints
+            self.speed_cap = bool(speed_cap)
+        self._map_joints = self._union_of_subspaces()
 
+    def _union_of_subspaces(self) -> np.ndarray:
+        """Indices of the joints the map's distance depends on (M of the module doc)."""
+        names = self.distance.joint_names
+        involved: set[str] = set()
+        for m in self.distance.manifolds:
+            involved |= set(getattr(m, "subspace", names))
+        return np.array([i for i, j in enumerate(names) if j in involved], dtype=int)
+
+    # ------------------------------------------------------------------ profiles
     def radial_deceleration(self, dS: np.ndarray) -> float:
-        """a = κ · min_i a_i/|d_S,i| [rad/s²]: the share κ of the largest deceleration along the unit
+        """a_r = κ · min_i a_i/|d_S,i| [rad/s²]: the share κ of the largest deceleration along the unit
         d_S that the joint acceleration limits allow (inf where d_S only moves unbounded joints)."""
-        kappa = self.braking
-        if kappa is None:
+        if self.braking is None:
             raise InputError("radial_deceleration is defined for the braking-aware sphere only (braking=κ)")
         m = float(np.max(np.abs(dS) * self._inv_acc))
-        return math.inf if m == 0.0 else kappa / m
+        return math.inf if m == 0.0 else self.braking / m
 
-    def braking_speed(self, d: float, a: float) -> float:
-        """v_brake(d) [rad/s] of the module doc: the radial speed toward the map from which a
-        deceleration ≤ a stops before d_circ (discrete form with dt); −k_out (d_circ − d) inside d_circ."""
+    def braking_speed(self, d: float, a: float, dt: float | None = None) -> float:
+        """The radial bound v_brake(d − d_circ; a) [rad/s]; −k_out (d_circ − d) inside d_circ."""
         room = d - self.d_circ
         if room <= 0.0:
             return -self.k_out * (-room)
-        if not math.isfinite(a):
+        return braking_speed(room, a, dt)
+
+    def cap_deceleration(self) -> float:
+        """a_c = √n · min_{j∈M} a_j [rad/s²] of the speed cap (module doc)."""
+        if self.acceleration is None:
+            raise InputError("the speed cap is defined for the braking-aware sphere only (braking=κ)")
+        M = self._map_joints
+        return math.sqrt(len(M)) * float(np.min(self.acceleration[M])) if len(M) else math.inf
+
+    def joint_cap(self, d: float, dt: float | None = None) -> float:
+        """c(d) [rad/s]: the cap on every joint of the map at distance d (module doc); ``inf`` at or
+        inside f·d_circ, where only a start on the map can be (the escape rows rule there)."""
+        room = d - self.floor * self.d_circ
+        if room <= 0.0:
             return math.inf
-        if self.dt is None:
-            return math.sqrt(2.0 * a * room)
-        dt = self.dt
-        return a * (math.sqrt(dt * dt + 2.0 * room / a) - dt)
+        n = max(len(self._map_joints), 1)
+        return braking_speed(room, self.cap_deceleration(), dt) / math.sqrt(n)
+
+    def cap_radius(self, velocity_limit: np.ndarray | None, dt: float | None) -> float:
+        """Distance below which the cap can bind [rad]: where c(d)·√n falls below ‖v_M‖."""
+        if not self.speed_cap:
+            return 0.0
+        if velocity_limit is None:
+            return math.inf
+        v = np.asarray(velocity_limit, dtype=float)[self._map_joints]
+        vm = float(np.sqrt(np.sum(np.where(np.isfinite(v), v, 1e3) ** 2)))
+        a = self.cap_deceleration()
+        return self.floor * self.d_circ + vm * vm / (2.0 * a) + vm * (dt or 0.0)
 
     def scaling(self, d) -> np.ndarray:
         """s(d) of the radial row (1 at d_safe, 0 at d_circ)."""
@@ -233,8 +214,7 @@ class SafetySphere(Constraint):
         return np.maximum(v, 0.0) * y * (2.0 - y)
 
     def target(self, d, v_unc) -> np.ndarray:
-        """Radial velocity d_Sᵀq̇ the row imposes [rad/s] (module doc):
-        ``v − (1 − s(d))·h(v) − k_out·max(0, d_circ − d)``; = s(d)·v for v ≥ smooth_speed, d ≥ d_circ."""
+        """The paper's bound b(d, v) on d_Sᵀq̇ [rad/s] (module doc); = s(d)·v for v ≥ smooth_speed, d ≥ d_circ."""
         d = np.asarray(d, dtype=float)
         v = np.asarray(v_unc, dtype=float)
         return v - (1.0 - self.scaling(d)) * self._h(v) - self.k_out * np.maximum(0.0, self.d_circ - d)
@@ -254,45 +234,66 @@ class SafetySphere(Constraint):
         push = self.d_circ - d
         return v - (1.0 - s) * h - (self.k_out * push if push > 0.0 else 0.0)
 
-    def rows(self, q: np.ndarray, qdot_unconstrained: np.ndarray) -> ConstraintRows | None:
-        """One row ``d_Sᵀ q̇ = target`` per manifold where (11) holds (or d < d_circ), else ``None``."""
+    # ------------------------------------------------------------------ rows
+    def rows(self, q: np.ndarray, qdot_unconstrained: np.ndarray, dt: float | None = None,
+             velocity_limit: np.ndarray | None = None) -> Rows | None:
+        """The rows at ``q`` for the unconstrained solution (module doc), or ``None``; ``dt`` [s] is
+        the control period of the braking bounds (``None``: their continuous form)."""
         sd = self.distance
         q = fast_configuration(q, sd.nq, sd.joint_names)
         qdot = qdot_unconstrained
         if not is_clean_vector(qdot, (sd.nq,)):
             qdot = as_vector(qdot_unconstrained, sd.nq, "qdot_unconstrained", sd.joint_names)
-        return self._rows(qdot, *sd.query(q, self.d_safe))
+        radius = max(self.d_safe, self.cap_radius(velocity_limit, dt))
+        rows, _ = self._rows(qdot, dt, *sd.query(q, radius))
+        return rows
 
-    def evaluate(self, state: ArmState, qdot_unconstrained: np.ndarray) -> ConstraintRows | None:
-        """:meth:`rows` at the step's state; its distance query is shared through ``state.memo``."""
-        return self._rows(qdot_unconstrained, *self.distance.query(state, self.d_safe))
+    def evaluate(self, state: ArmState, qdot_unconstrained: np.ndarray) -> Rows | None:
+        """:meth:`rows` at the step's state (its ``dt``); the distance query is shared through
+        ``state.memo``, the manifolds q lies on go to ``state.diagnostics``."""
+        radius = max(self.d_safe, self.cap_radius(state.arm.velocity_limit, state.dt))
+        rows, on = self._rows(qdot_unconstrained, state.dt, *self.distance.query(state, radius))
+        if on:
+            state.diagnostics[ON_KEY] = on
+        return rows
 
-    def _rows(self, qdot: np.ndarray, idx: np.ndarray, d: np.ndarray, off: np.ndarray) -> ConstraintRows | None:
-        """The rows of eq. (11) (or the braking rows) for a query within d_safe."""
-        sd = self.distance
+    def _rows(self, qdot: np.ndarray, dt: float | None, idx: np.ndarray, d: np.ndarray, off: np.ndarray
+              ) -> tuple[Rows | None, tuple[str, ...]]:
+        """The rows of a query within the zone, and the manifolds q lies on."""
         if not idx.size:
-            self.on_singularity = ()
-            return None
-        if self.braking is not None:
-            return self._braking_rows(idx, d, off, qdot)
-        # A handful of manifolds at most: the per-row logic runs on Python floats.
+            return None, ()
+        names = self.distance.names
+        on = tuple(names[i] for i, dk in zip(idx.tolist(), d.tolist(), strict=True) if dk <= ON_SINGULARITY)
+        if self.braking is None:
+            return self._paper_rows(qdot, idx, d, off), on
+        radial = self._braking_rows(qdot, dt, idx, d, off)
+        cap = self._cap_rows(float(d.min()), dt) if self.speed_cap else None
+        parts = [r for r in (radial, cap) if r is not None]
+        if not parts:
+            return None, on
+        if len(parts) == 1:
+            return parts[0], on
+        a, b = parts
+        return Rows(np.vstack([a.A, b.A]), np.concatenate([a.lower, b.lower]), np.concatenate([a.upper, b.upper]),
+                    a.labels + b.labels, SAFETY), on
+
+    def _paper_rows(self, qdot: np.ndarray, idx: np.ndarray, d: np.ndarray, off: np.ndarray) -> Rows | None:
+        """The rows of eq. (11) where it holds (or d < d_circ), with the paper's urgency."""
+        names = self.distance.names
         radial = (off @ qdot).tolist()  # (q_sing − q)ᵀ q̇ = d · (d_Sᵀ q̇)
-        on, hit, b, urg = [], [], [], []
+        hit, b, urg = [], [], []
         span = self.d_safe - self.d_circ
-        for k, (i, dk) in enumerate(zip(idx.tolist(), d.tolist(), strict=True)):
-            if dk <= ON_SINGULARITY:
-                on.append(sd.names[i])
+        for k, dk in enumerate(d.tolist()):
+            if dk <= ON_SINGULARITY or dk >= self.d_safe:
                 continue
             v = radial[k] / dk  # radial speed toward the singularity
-            # (11): inside the sphere and approaching; inside d_circ: always (outward push)
-            if not (v > 0.0 or dk < self.d_circ):
+            if not (v > 0.0 or dk < self.d_circ):  # (11), or inside d_circ: always (outward push)
                 continue
             x = (dk - self.d_circ) / span
             x = 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)
             hit.append(k)
             b.append(self._target_scalar(dk, v))
             urg.append((1.0 - x) + self.urgency_offset)
-        self.on_singularity = tuple(on)
         if not hit:
             return None
         A = off[hit] / d[hit][:, None]  # rows d_S
@@ -303,73 +304,43 @@ class SafetySphere(Constraint):
                 hit = [hit[k] for k in keep]
                 b = [b[k] for k in keep]
                 urg = [urg[k] for k in keep]
-        return ConstraintRows(
-            A=A,
-            b=np.array(b),
-            urgency=np.array(urg),
-            labels=tuple(f"sphere:{sd.names[idx[k]]}" for k in hit),
-            sides=np.ones(len(hit)),  # safe: approach no faster than the target (d_Sᵀq̇ ≤ b)
-        )
+        return Rows.at_most(A, np.array(b), tuple(f"sphere:{names[idx[k]]}" for k in hit), SAFETY, np.array(urg))
 
-    def _braking_rows(self, idx, d, off, qdot) -> ConstraintRows | None:
-        """The braking-aware rows (module doc): ``−d_Sᵀq̇ ≥ −b`` for every family within d_safe."""
-        sd = self.distance
+    def _braking_rows(self, qdot: np.ndarray, dt: float | None, idx, d, off) -> Rows | None:
+        """``d_Sᵀq̇ ≤ min(v_brake, b_paper)`` for every family within d_safe (module doc)."""
+        names = self.distance.names
         radial = (off @ qdot).tolist()
-        on, hit, b = [], [], []
-        for k, (i, dk) in enumerate(zip(idx.tolist(), d.tolist(), strict=True)):
-            if dk <= ON_SINGULARITY:
-                on.append(sd.names[i])
+        hit, b = [], []
+        for k, dk in enumerate(d.tolist()):
+            if dk <= ON_SINGULARITY or dk >= self.d_safe:
                 continue
             dS = off[k] / dk
-            bk = self.braking_speed(dk, self.radial_deceleration(dS))
+            bk = self.braking_speed(dk, self.radial_deceleration(dS), dt)
             v = radial[k] / dk
-            if v > 0.0 or dk < self.d_circ:  # (11) holds (or inside d_circ): the paper's target too
+            if v > 0.0 or dk < self.d_circ:  # (11) holds (or inside d_circ): the paper's bound too
                 bk = min(bk, self._target_scalar(dk, v))
             if math.isfinite(bk):
                 hit.append(k)
                 b.append(bk)
-        self.on_singularity = tuple(on)
         if not hit:
             return None
-        A = -(off[hit] / d[hit][:, None])  # −d_Sᵀq̇ ≥ −b ⇔ d_Sᵀq̇ ≤ b
-        rhs = -np.array(b)
-        labels = tuple(f"sphere:{sd.names[idx[k]]}" for k in hit)
-        if self.slide_speed is not None:
-            cap = self._speed_cap(float(d[hit].min()), np.any(off[hit] != 0.0, axis=0))
-            if cap is not None:
-                A = np.vstack([A, cap[0]])
-                rhs = np.concatenate([rhs, cap[1]])
-                labels = labels + cap[2]
-        return ConstraintRows(A=A, b=rhs, urgency=np.zeros(len(rhs)), labels=labels, inequality=True)
+        A = off[hit] / d[hit][:, None]
+        return Rows.at_most(A, np.array(b), tuple(f"sphere:{names[idx[k]]}" for k in hit), SAFETY)
 
-    def speed_cap(self, d: float, n: int, a: float) -> float:
-        """V(d) [rad/s]: the cap on ‖q̇‖ over the n joints of the map at distance d (module doc)."""
-        room = d - self.d_circ
-        v = self.braking_speed(d, a) if room > 0.0 else 2.0 * math.sqrt(n) * self.k_out * (-room)
-        return v if self.slide_speed is None else max(self.slide_speed, v)
-
-    def _speed_cap(self, d: float, joints: np.ndarray):
-        """Rows ``|q̇_j| ≤ V(d)/√n`` for the n joints of the map (module doc), or None."""
-        sel = np.flatnonzero(joints)
-        n = len(sel)
-        if not n:
+    def _cap_rows(self, d: float, dt: float | None) -> Rows | None:
+        """``−c(d) ≤ q̇_j ≤ c(d)`` for the joints of the map (box tightenings; module doc)."""
+        c = self.joint_cap(d, dt)
+        M = self._map_joints
+        if not (len(M) and math.isfinite(c)):
             return None
-        if self.braking is None or self.acceleration is None:
-            raise InputError("the speed cap is defined for the braking-aware sphere only (braking=κ)")
-        a = self.braking * float(np.min(self.acceleration[sel]))
-        c = self.speed_cap(d, n, a) / math.sqrt(n)
-        if not math.isfinite(c):
-            return None
-        A = np.zeros((2 * n, self.distance.nq))
-        A[np.arange(n), sel] = -1.0
-        A[n + np.arange(n), sel] = 1.0
+        A = np.zeros((len(M), self.distance.nq))
+        A[np.arange(len(M)), M] = 1.0
         names = self.distance.joint_names
-        labels = tuple(f"sphere_speed:{names[j] if names else j}:{side}" for side in ("upper", "lower") for j in sel)
-        return A, np.full(2 * n, -c), labels
+        return Rows(A, np.full(len(M), -c), np.full(len(M), c), tuple(f"sphere_cap:{names[j]}" for j in M), SAFETY)
 
     #: Rows whose directions d_S meet at |cos| above this are one approach, not two:
     #: nested manifolds (A3 ⊂ W0) give nearly parallel d_S, and two such rows would
-    #: amplify t by 1/sin(angle). Only the nearest of them (smallest d) is kept.
+    #: amplify t by 1/sin(angle). Only the nearest of them (smallest d) is kept (paper's rows).
     PARALLEL_COS = 0.9
 
     def _independent(self, hit: np.ndarray, d: np.ndarray, dS: np.ndarray) -> np.ndarray:
@@ -382,5 +353,5 @@ class SafetySphere(Constraint):
         return np.array(sorted(kept), dtype=int)
 
     def __repr__(self) -> str:
-        extra = "" if self.braking is None else f", braking={self.braking}"
+        extra = "" if self.braking is None else f", braking={self.braking}, speed_cap={self.speed_cap}"
         return f"SafetySphere(d_safe={self.d_safe}, d_circ={self.d_circ}{extra}, manifolds={len(self.distance.names)})"

@@ -46,7 +46,7 @@ def demo_command(
     console.print(f"[bold]pnskit demo[/bold] — {sc.description}")
     logs, rows, written = {}, [], []
     for method in DEMO_METHODS:
-        planner = Planner(arm, make_solver(method, arm, sc.q0, rate=rate), rate=rate)
+        planner = Planner(arm, make_solver(method, arm, sc.q0), rate=rate)
         log = planner.run(sc.q0, sc.reference, progress=True)
         logs[method] = log
         rows.append((sc.name, method, log.summary(arm)))
@@ -77,7 +77,7 @@ def demo_command(
     else:
         from .run_cmd import plan_and_sim_table
 
-        cmp = compare(arm, lambda: make_solver("pns+sphere", arm, sc.q0, rate=rate), sc.q0, sc.reference, rate=rate)
+        cmp = compare(arm, lambda: make_solver("pns+sphere", arm, sc.q0), sc.q0, sc.reference, rate=rate)
         console.print(plan_and_sim_table(
             cmp.rows(arm), "Scenario (a), pns+sphere: kinematic plan and MuJoCo execution"))
 

@@ -46,7 +46,7 @@ def run_command(
     arm = load_arm()
     try:
         sc = make_scenario(scenario, arm)
-        solver = make_solver(method, arm, q_pref=sc.q0, rate=rate)
+        solver = make_solver(method, arm, q_pref=sc.q0)
     except ValueError as exc:
         console.print(f"[red]error:[/red] {exc}")
         raise typer.Exit(code=2) from exc
@@ -59,7 +59,7 @@ def run_command(
         except ImportError as exc:
             console.print(f"[red]error:[/red] {exc}")
             raise typer.Exit(code=2) from exc
-        cmp = compare(arm, lambda: make_solver(method, arm, q_pref=sc.q0, rate=rate), sc.q0, sc.reference, rate=rate)
+        cmp = compare(arm, lambda: make_solver(method, arm, q_pref=sc.q0), sc.q0, sc.reference, rate=rate)
         console.print(plan_and_sim_table(cmp.rows(arm), f"{sc.description} — {method}, kinematic plan and MuJoCo"))
         logs = {"plan": cmp.plan} if cmp.sim is None else {"plan": cmp.plan, "mujoco": cmp.sim}
         for kind, lg in logs.items():

@@ -40,7 +40,8 @@ Modules (one concern each; this package re-exports their public entries)
 * :mod:`.step` — J + PNS core into one buffer (:func:`chain_step_into`, :class:`StepBuffer`).
 * :mod:`.batch` — batched Jacobians and σ (:func:`min_singular_values_batch`).
 * :mod:`.chain_kernel` — :class:`ChainKernel`, a Pinocchio chain read once.
-* :mod:`.lp` — small LPs by vertex enumeration (:func:`lp_best_vertex`).
+* :mod:`.qp` — a dense strictly convex QP by the dual active-set method (:func:`active_set_qp`).
+* :mod:`.step_qp` — the control step's QP assembled and solved in one call (:func:`solve_step_qp`).
 * :mod:`.envelope` — the envelope box (:func:`envelope_box_into`).
 * :mod:`.distance` — distances to a stacked map (:func:`stacked_distances`).
 * :mod:`.warmup` — compile or load every kernel (:func:`warmup`).
@@ -53,9 +54,10 @@ from .chain_kernel import ChainKernel
 from .distance import stacked_distances
 from .envelope import envelope_box_into
 from .linalg import singular_values, small_svd, svd_into
-from .lp import lp_best_vertex
 from .pns_core import critical_sigma, handle_singular_values, modify_singular_values, pns_core, pns_into
+from .qp import active_set_qp
 from .step import StepBuffer, chain_step_core, chain_step_into, pns_buffer_into, step_layout
+from .step_qp import solve_step_qp
 from .warmup import warmup
 
 __all__ = [
@@ -70,7 +72,8 @@ __all__ = [
     "pns_core",
     "pns_into",
     "pns_buffer_into",
-    "lp_best_vertex",
+    "active_set_qp",
+    "solve_step_qp",
     "envelope_box_into",
     "stacked_distances",
     "ChainKernel",

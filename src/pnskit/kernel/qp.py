@@ -212,19 +212,31 @@ def _dot_row(C, i, x):
 
 
 @njit(cache=True)
-def _add_equalities(C, b, meq, J, R, x, u, active, d, z, r, r_norm):
-    """Phase 1: the equality rows, one full step each. Returns ``(iq, r_norm, ok)``."""
+def _add_equalities(C, b, meq, J, R, x, u, active, is_active, d, z, r, r_norm):
+    """Phase 1: the equality rows, one full step each. A row numerically dependent on the ones
+    already active is skipped when it holds (``0 = 0``: e.g. a task row in a lost direction) and
+    makes the problem infeasible otherwise. Returns ``(iq, r_norm, ok)``."""
     n = J.shape[0]
     iq = 0
     for i in range(meq):
         normal = C[i]
         _step_directions(J, R, normal, iq, d, z, r)
         zn = 0.0
+        zz = 0.0
         for k in range(n):
             zn += z[k] * normal[k]
-        t2 = 0.0
-        if abs(zn) > _EPS * _EPS:
-            t2 = (b[i] - _dot_row(C, i, x)) / zn
+            zz += z[k] * z[k]
+        residual = b[i] - _dot_row(C, i, x)
+        scale = 0.0
+        for k in range(n):
+            scale += normal[k] * normal[k]
+        scale = math.sqrt(scale)
+        if zz <= _EPS * _EPS * max(1.0, r_norm) or abs(zn) <= 1e-13 * scale * math.sqrt(zz):
+            # the normal lies in the span of the active ones: consistent or contradictory
+            if abs(residual) <= 1e-9 * (scale * (1.0 + _max_abs(x)) + abs(b[i])):
+                continue
+            return iq, r_norm, False
+        t2 = residual / zn
         for k in range(n):
             x[k] += t2 * z[k]
         u[iq] = t2
@@ -234,8 +246,17 @@ def _add_equalities(C, b, meq, J, R, x, u, active, d, z, r, r_norm):
         ok, r_norm = _add_constraint(R, J, d, iq, r_norm)
         if not ok:
             return iq, r_norm, False
+        is_active[i] = True
         iq += 1
     return iq, r_norm, True
+
+
+@njit(cache=True)
+def _max_abs(x):
+    out = 0.0
+    for k in range(x.shape[0]):
+        out = max(out, abs(x[k]))
+    return out
 
 
 @njit(cache=True)
@@ -368,10 +389,10 @@ def active_set_qp(H, g, C, b, meq, max_iter, x, lam):
     excluded = np.zeros(q, np.bool_)
     s = np.zeros(q)
     tol = _row_tolerances(C, b)
-    iq, r_norm, ok = _add_equalities(C, b, meq, J, R, x, u, active, d, z, r, 1.0)
+    iq, r_norm, ok = _add_equalities(C, b, meq, J, R, x, u, active, is_active, d, z, r, 1.0)
     if not ok:
         return QP_INFEASIBLE, 0
-    is_active[:meq] = True
+    excluded[:meq] = True  # equalities are never candidates of the inequality loop
     it = 0
     status = QP_OPTIMAL
     ip = _most_violated(C, b, x, meq, is_active, excluded, s, tol)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -13,9 +14,9 @@ from .chain_kernel import ChainKernel
 from .distance import stacked_distances
 from .envelope import envelope_box_into
 from .linalg import singular_values, small_svd
-from .lp import lp_best_vertex
 from .pns_core import handle_singular_values, modify_singular_values, pns_core
 from .step import pns_buffer_into, step_layout
+from .step_qp import INFO_SIZE, solve_step_qp
 
 
 def _demo_chain() -> ChainKernel:
@@ -61,7 +62,9 @@ def warmup() -> float:
     ck.step_core(q, x, 1e-3, none, w, True)
     ck.step_into(q, x, 1e-3, none, w, True, np.empty(step_layout(8)["size"][0]))
     pns_buffer_into(ck.jacobian(q), x, 1e-3, SIGMA_FLOOR, none, w, True, np.empty(step_layout(8)["size"][0]))
-    lp_best_vertex(np.vstack([np.eye(3), -np.eye(3)]), np.ones(6), np.ones(3), np.zeros(6), 1e-9, np.empty(3))
+    rows = np.ones((1, 8)) / math.sqrt(8.0)
+    solve_step_qp(np.eye(8), -w, -w, -w, w, rows, np.full(1, -0.1), np.full(1, np.inf), np.array([1, 0]), np.ones(1),
+                  100, np.empty(8), np.empty(INFO_SIZE), np.empty(1))
     e8 = np.ones(8)
     stacked_distances(np.zeros(8), np.ones((2, 8)), np.zeros(2), np.ones((1, 2)), np.zeros((1, 1), np.int64),
                       np.empty(2), np.empty(1), np.empty(1, np.int64))

@@ -1,15 +1,13 @@
 """PNS — Parameterization through Null Space (paper, section 4).
 
 * :mod:`.handling` — SVD, detection (eq. 12) and handling (eq. 13) of singular values.
-* :mod:`.qp` — the null-space QP (eqs. 6–7) on proxsuite dense.
 * :mod:`.solver` — :class:`PNS` (``build_problem`` → ``solve``) and :class:`StepResult` (Figs. 11, 14).
 * :mod:`.objective` — the base class of joint-space objectives of criterion (6).
 * :mod:`.configuration_control` — saturated P-controllers (Fig. 10).
 * :mod:`.joint_limits` — safety zones, condition (8), scaling of Fig. 12.
-* :mod:`.constraint` — the protocol for equality (and inequality) rows on q̇.
+* :mod:`.constraint` — the row model (``lower ≤ A q̇ ≤ upper`` at a priority level) and the protocol.
 * :mod:`.envelope` — speed, acceleration and position limits as a box on q̇ per step.
-* :mod:`.priorities` — envelope > safety rows > time-scaled task, then least squares.
-* :mod:`.small_lp` — exact LPs in a few variables (the largest task scale).
+* :mod:`.step_qp` — a control step as one small QP: envelope > hard > safety > time-scaled task > (6).
 * :mod:`.baselines` — pseudo-inverse, damped least squares, gradient projection (eq. 5).
 
 Names are loaded on first use (PEP 562, table ``_LAZY``): importing one submodule
@@ -25,13 +23,13 @@ from .._lazy import lazy_exports
 if TYPE_CHECKING:
     from .baselines import DampedLeastSquares, GradientProjection, PseudoInverse
     from .configuration_control import ConfigurationControl
-    from .constraint import Constraint, ConstraintAdapter, ConstraintRows
+    from .constraint import HARD, SAFETY, Constraint, ConstraintAdapter, ConstraintRows, Rows
     from .envelope import Envelope, EnvelopeBox
     from .handling import HandledSVD, critical_sigma, handled_svd, modify_singular_values
     from .joint_limits import JointLimits, quadratic_scaling
     from .objective import CallableObjective, Objective
-    from .qp import NullSpaceQP, QPSolution
     from .solver import PNS, HandledStage, Problem, RowSelection, StepResult
+    from .step_qp import StepQP, StepSolution
 
 #: Public name → the module that defines it (relative to this package).
 _LAZY = {
@@ -41,6 +39,9 @@ _LAZY = {
     "ConfigurationControl": ".configuration_control",
     "Constraint": ".constraint",
     "ConstraintRows": ".constraint",
+    "Rows": ".constraint",
+    "HARD": ".constraint",
+    "SAFETY": ".constraint",
     "ConstraintAdapter": ".constraint",
     "Objective": ".objective",
     "CallableObjective": ".objective",
@@ -52,8 +53,8 @@ _LAZY = {
     "modify_singular_values": ".handling",
     "JointLimits": ".joint_limits",
     "quadratic_scaling": ".joint_limits",
-    "NullSpaceQP": ".qp",
-    "QPSolution": ".qp",
+    "StepQP": ".step_qp",
+    "StepSolution": ".step_qp",
     "PNS": ".solver",
     "StepResult": ".solver",
     "Problem": ".solver",
@@ -67,6 +68,9 @@ __all__ = [
     "ConfigurationControl",
     "Constraint",
     "ConstraintRows",
+    "Rows",
+    "HARD",
+    "SAFETY",
     "ConstraintAdapter",
     "Objective",
     "CallableObjective",
@@ -81,8 +85,8 @@ __all__ = [
     "handled_svd",
     "critical_sigma",
     "modify_singular_values",
-    "NullSpaceQP",
-    "QPSolution",
+    "StepQP",
+    "StepSolution",
     "PseudoInverse",
     "DampedLeastSquares",
     "GradientProjection",

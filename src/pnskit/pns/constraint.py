@@ -1,20 +1,31 @@
-"""The constraint protocol shared by the PNS solver and everything that adds rows.
+"""The constraint protocol: the rows a term adds on the joint velocity at one step.
 
-A constraint looks at the current configuration and the *unconstrained*
-joint velocity (condition 8 and condition 11 are both tested on it) and may
-return equality rows on the joint velocity,
+One row model for every constraint of pnskit. A constraint looks at the step's state (q, J,
+the control period ``dt``, the previous command) and at the *unconstrained* PNS solution
+q̇_unc (condition 8 and condition 11 are both tested on it), and returns :class:`Rows`,
 
-    A q̇ = b,    A: (k, nq), b: (k,),
+    lower ≤ A q̇ ≤ upper,        A: (k, m),   lower, upper: (k,)  (±inf: no bound),
 
-which the PNS solver turns into rows on the null-space coordinates t of
-eq. (7): with q̇ = q̇_p + N t, ``(A N) t = b − A q̇_p``.
+at one priority level. The levels, highest first:
 
-Each row carries an ``urgency`` (larger = more urgent). Only ``m − n``
-(the number of redundant DOF; 2 for the RTR⁶ arm with a 6-D task) rows fit;
-the solver keeps the most urgent ones and reports the others as dropped.
-Joint-limit rows and singularity safety-sphere rows share this budget.
-Dropped *hard* rows (joint limits) are still enforced by overriding the joint
-velocity: a physical limit outranks the task when both cannot hold.
+1. the **envelope** (speed, acceleration, position limits; :mod:`.envelope`) — not a row: the box;
+2. ``"hard"`` rows (joint-limit deceleration, eq. 8) — relaxed only after the safety rows;
+3. ``"safety"`` rows (singularity spheres and braking rows, eq. 11; the conditioning guard;
+   collision avoidance) — relaxed (with slack) only when they contradict the box;
+4. the task (the twist of E, time-scaled before it is left) and then criterion (6).
+
+In a control step (:mod:`.step_qp`) a row on a single joint is a *box tightening* (it costs
+nothing in the QP); every other row is an inequality of the step's QP.
+
+The paper's method (:meth:`~pnskit.pns.solver.PNS.paper`, or any step without an envelope)
+keeps eq. (7) literally: rows that carry an ``urgency`` are the paper's *equality* rows — where
+q̇_unc violates a bound, the row holds that bound as ``A_j q̇ = bound`` in the null space — taken
+by decreasing urgency within the budget of ``m − n`` redundant DOF; rows without urgency stay
+inequalities. Dropped *hard* rows of the form ``q̇_i = b`` are still enforced by overriding the
+joint velocity: a physical limit outranks the task when both cannot hold.
+
+:class:`ConstraintRows` is the earlier form of a row set (``A q̇ = b`` with ``sides`` and
+``inequality`` flags); constraints may still return it and it is converted to :class:`Rows`.
 """
 
 from __future__ import annotations
@@ -31,28 +42,82 @@ from ..validation import fast_norm
 if TYPE_CHECKING:
     from ..state import ArmState
 
-__all__ = ["ConstraintRows", "Constraint", "ConstraintAdapter", "as_constraint", "check_rows"]
+__all__ = ["HARD", "SAFETY", "Rows", "ConstraintRows", "Constraint", "ConstraintAdapter", "as_constraint",
+           "check_rows"]
+
+#: Priority level of rows that hold before the safety rows (joint-limit deceleration).
+HARD = "hard"
+#: Priority level of the safety rows (singular map, conditioning, collisions).
+SAFETY = "safety"
+_LEVELS = (HARD, SAFETY)
+
+_F64 = np.dtype(np.float64)
+_INF = math.inf
+
+
+@dataclass(slots=True)
+class Rows:
+    """Rows ``lower ≤ A q̇ ≤ upper`` of one constraint for one step (module doc).
+
+    Attributes:
+        A: (k, m) coefficients on q̇.
+        lower, upper: (k,) bounds [rad/s or m/s per unit of A]; ``−inf``/``+inf`` for none,
+            ``lower == upper`` for an equality.
+        labels: (k,) names for reports, e.g. ``"limit:EL:upper"``.
+        level: ``"hard"`` or ``"safety"`` (the priority of all k rows).
+        urgency: (k,) for the paper's eq. (7) only (module doc): the rows are the paper's
+            equality rows, taken by decreasing urgency within the redundancy budget; ``None``
+            for rows that are inequalities in every mode.
+    """
+
+    A: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    labels: tuple[str, ...] = ()
+    level: str = SAFETY
+    urgency: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return int(self.lower.shape[0])
+
+    @property
+    def hard(self) -> bool:
+        return self.level == HARD
+
+    @classmethod
+    def at_most(cls, A, b, labels: tuple[str, ...] = (), level: str = SAFETY, urgency=None) -> Rows:
+        """``A q̇ ≤ b``."""
+        b = np.asarray(b, dtype=float)
+        return cls(np.asarray(A, dtype=float), np.full(b.shape, -_INF), b, tuple(labels), level,
+                   None if urgency is None else np.asarray(urgency, dtype=float))
+
+    @classmethod
+    def at_least(cls, A, b, labels: tuple[str, ...] = (), level: str = SAFETY, urgency=None) -> Rows:
+        """``A q̇ ≥ b``."""
+        b = np.asarray(b, dtype=float)
+        return cls(np.asarray(A, dtype=float), b, np.full(b.shape, _INF), tuple(labels), level,
+                   None if urgency is None else np.asarray(urgency, dtype=float))
+
+    @classmethod
+    def equal(cls, A, b, labels: tuple[str, ...] = (), level: str = SAFETY, urgency=None) -> Rows:
+        """``A q̇ = b``."""
+        b = np.asarray(b, dtype=float)
+        return cls(np.asarray(A, dtype=float), b, b.copy(), tuple(labels), level,
+                   None if urgency is None else np.asarray(urgency, dtype=float))
+
+    def targets(self, qdot: np.ndarray) -> np.ndarray:
+        """The bound each row's ``A_j q̇`` is held at as an equality (eq. 7): the nearest point of
+        ``[lower_j, upper_j]`` to ``A_j q̇`` (``A_j q̇`` itself when it is inside)."""
+        return np.minimum(np.maximum(self.A @ qdot, self.lower), self.upper)
 
 
 @dataclass
 class ConstraintRows:
-    """Equality rows ``A q̇ = b`` proposed by one constraint for one step.
+    """The earlier form of a row set, converted to :class:`Rows` by :func:`check_rows`.
 
-    Attributes:
-        A: (k, nq) coefficients on q̇.
-        b: (k,) right-hand side [rad/s or m/s].
-        urgency: (k,) ordering key when rows compete for the redundant DOF
-            (e.g. depth into the safety zone, 0…1).
-        labels: (k,) names for reports, e.g. ``"limit:EL:upper"``.
-        hard: rows that must hold even when they do not fit the budget (joint
-            limits). A hard row of the form ``q̇_i = b`` that is dropped is still
-            enforced, by overriding ``q̇_i`` after the QP — at the cost of the
-            task, which the step then reports (``infeasible``, ``task_error``).
-        inequality: the rows are ``A q̇ ≥ b`` instead of equalities (e.g. the
-            conditioning guard).
-        sides: (k,) safe side of each equality row (see below), or ``None``. They cost no row
-            budget: they are met in the envelope stage (:mod:`.priorities`), before the task,
-            after the envelope.
+    ``A q̇ = b`` with ``urgency`` (k,); ``sides[j] = +1`` makes row j ``A_j q̇ ≤ b_j`` in a control
+    step (``−1``: ``≥``, ``0``/``None``: an equality); ``inequality=True`` makes every row
+    ``A q̇ ≥ b`` in every mode (no urgency then); ``hard=True`` is level ``"hard"``.
     """
 
     A: np.ndarray
@@ -63,42 +128,49 @@ class ConstraintRows:
     inequality: bool = False
     sides: np.ndarray | None = None
 
-    #: ``sides[j]`` says which side of an equality row is the *safe* one, for the envelope
-    #: stage (:mod:`.priorities`), where the row becomes a bound: ``+1`` — ``A_j q̇ ≤ b_j``
-    #: suffices (a speed *toward* a limit or a singularity), ``−1`` — ``A_j q̇ ≥ b_j``,
-    #: ``0`` (or ``sides=None``) — a true equality.
-
     def __len__(self) -> int:
-        return int(self.b.shape[0])
+        return int(np.asarray(self.b).shape[0])
+
+    def to_rows(self) -> Rows:
+        A = np.asarray(self.A, dtype=float)
+        b = np.asarray(self.b, dtype=float)
+        level = HARD if self.hard else SAFETY
+        if self.inequality:
+            return Rows(A, b, np.full(b.shape, _INF), tuple(self.labels), level, None)
+        side = np.zeros(b.shape) if self.sides is None else np.asarray(self.sides, dtype=float)
+        if side.shape != b.shape or not np.isin(side, (-1.0, 0.0, 1.0)).all():
+            raise InputError(f"sides {self.sides!r}: expected ({b.shape[0]},) entries in {{-1, 0, 1}}")
+        lower = np.where(side > 0, -_INF, b)
+        upper = np.where(side < 0, _INF, b)
+        return Rows(A, lower, upper, tuple(self.labels), level, np.asarray(self.urgency, dtype=float))
 
 
 class Constraint:
-    """Base class of everything that may add rows on q̇ at a step (a *limit* in Pink's terms).
+    """Base class of everything that adds rows on q̇ at a step (a *limit* in Pink's terms).
 
     Declared properties (class attributes, read by the solver once):
 
     * ``name``: label prefix for reports.
-    * ``hard``: rows that must hold even over the row budget (joint limits); the
-      solver treats every row of a hard constraint as hard.
-    * ``recheck``: the solver evaluates the constraint again on the constrained q̇
-      after the first solve and adds the rows that appear (joint limits use it:
-      other rows can push a joint into its zone).
+    * ``hard``: the rows are level ``"hard"`` (joint limits) unless the rows say otherwise.
+    * ``recheck``: in the paper's eq. (7), the solver evaluates the constraint again on the
+      constrained q̇ and adds the rows that appear (joint limits: other rows can push a joint
+      into its zone). A control step needs no recheck: its rows are inequalities.
 
-    Subclasses implement :meth:`rows` — ``(q, q̇_unconstrained) -> ConstraintRows | None``,
-    the user-facing query — and may override :meth:`evaluate`, which the solver calls with
-    the step's :class:`~pnskit.state.ArmState` so that J, its SVD and the distance to the
-    map are computed once per step and shared.
+    Subclasses implement :meth:`rows` — ``(q, q̇_unconstrained) -> Rows | None``, the user-facing
+    query — and may override :meth:`evaluate`, which the solver calls with the step's
+    :class:`~pnskit.state.ArmState` (J, its SVD, ``dt``, the previous command and the distance
+    to the map computed once per step and shared).
     """
 
     name: str = "constraint"
     hard: bool = False
     recheck: bool = False
 
-    def rows(self, q: np.ndarray, qdot_unconstrained: np.ndarray) -> ConstraintRows | None:
+    def rows(self, q: np.ndarray, qdot_unconstrained: np.ndarray) -> Rows | ConstraintRows | None:
         """Rows to enforce at configuration ``q`` given the unconstrained solution, or ``None``."""
         raise NotImplementedError
 
-    def evaluate(self, state: ArmState, qdot_unconstrained: np.ndarray) -> ConstraintRows | None:
+    def evaluate(self, state: ArmState, qdot_unconstrained: np.ndarray) -> Rows | ConstraintRows | None:
         """Rows at the step's state (default: :meth:`rows` on ``state.q``)."""
         return self.rows(state.q, qdot_unconstrained)
 
@@ -122,8 +194,8 @@ class ConstraintAdapter(Constraint):
         self.hard = bool(getattr(wrapped, "hard", False))
         self.recheck = bool(getattr(wrapped, "recheck", False))
 
-    def rows(self, q: np.ndarray, qdot_unconstrained: np.ndarray) -> ConstraintRows | None:
-        out: ConstraintRows | None = self._rows(q, qdot_unconstrained)
+    def rows(self, q: np.ndarray, qdot_unconstrained: np.ndarray) -> Rows | ConstraintRows | None:
+        out: Rows | ConstraintRows | None = self._rows(q, qdot_unconstrained)
         return out
 
     def __repr__(self) -> str:
@@ -135,41 +207,50 @@ def as_constraint(c: object) -> Constraint:
     return c if isinstance(c, Constraint) else ConstraintAdapter(c)
 
 
-_F64 = np.dtype(np.float64)
+def _float_arrays(*arrays) -> tuple[np.ndarray, ...]:
+    if all(type(a) is np.ndarray and a.dtype == _F64 for a in arrays):
+        return arrays
+    return tuple(np.asarray(a, dtype=float) for a in arrays)
 
 
-def check_rows(rows: ConstraintRows, m: int, constraint: Constraint) -> ConstraintRows:
-    """Shape and finiteness of a constraint's rows (ValueError naming the constraint).
+def check_rows(rows: Rows | ConstraintRows, m: int, constraint: Constraint) -> Rows:
+    """The rows of ``constraint`` validated (shapes, no NaN, ``lower ≤ upper``, level) as :class:`Rows`.
 
-    Returns the rows with float64 arrays, one label per row (``name[i]`` if none were
-    given) and ``hard`` set when the constraint declares it.
+    One label per row (``name[i]`` if none were given); level ``"hard"`` when the constraint
+    declares ``hard``. Raises :class:`~pnskit.errors.InputError` naming the constraint.
     """
-    A, b, urg = rows.A, rows.b, rows.urgency
-    if not (type(A) is np.ndarray and type(b) is np.ndarray and type(urg) is np.ndarray
-            and A.dtype == _F64 and b.dtype == _F64 and urg.dtype == _F64):
-        A, b, urg = (np.asarray(v, dtype=float) for v in (A, b, urg))
     name = constraint.name
-    k = b.shape[0] if b.ndim == 1 else -1
-    if A.shape != (k, m) or urg.shape != (k,):
-        raise InputError(
-            f"constraint {name!r} returned rows with A {A.shape}, b {b.shape}, urgency {urg.shape}; "
-            f"expected A (k, {m}), b (k,), urgency (k,)"
-        )
-    if not math.isfinite(fast_norm(A.ravel()) + fast_norm(b) + fast_norm(urg)):
-        if not (np.isfinite(A).all() and np.isfinite(b).all() and np.isfinite(urg).all()):
-            raise InputError(f"constraint {name!r} returned non-finite rows")
+    if isinstance(rows, ConstraintRows):
+        try:
+            rows = rows.to_rows()
+        except InputError as exc:
+            raise InputError(f"constraint {name!r} returned {exc}") from None
+    elif not isinstance(rows, Rows):
+        raise InputError(f"constraint {name!r} returned {type(rows).__name__}; expected pnskit.pns.Rows or None")
+    A, lo, hi = _float_arrays(rows.A, rows.lower, rows.upper)
+    k = lo.shape[0] if lo.ndim == 1 else -1
+    if A.shape != (k, m) or hi.shape != (k,):
+        raise InputError(f"constraint {name!r} returned rows with A {A.shape}, lower {lo.shape}, upper {hi.shape}; "
+                         f"expected A (k, {m}), lower (k,), upper (k,)")
+    urg = rows.urgency
+    if urg is not None:
+        urg = np.asarray(urg, dtype=float)
+        if urg.shape != (k,):
+            raise InputError(f"constraint {name!r} returned urgency {urg.shape}; expected ({k},)")
+    if not math.isfinite(fast_norm(A.ravel()) + (0.0 if urg is None else fast_norm(urg))):
+        raise InputError(f"constraint {name!r} returned non-finite rows (A or urgency)")
+    if np.isnan(lo).any() or np.isnan(hi).any() or np.any(lo > hi) or np.any(lo == _INF) or np.any(hi == -_INF):
+        raise InputError(f"constraint {name!r} returned bounds that are NaN, empty (lower > upper) or infinite "
+                         f"on the wrong side: lower {lo!r}, upper {hi!r}")
+    level = HARD if (constraint.hard or rows.level == HARD) else rows.level
+    if level not in _LEVELS:
+        raise InputError(f"constraint {name!r} returned level {rows.level!r}; expected one of {_LEVELS}")
     labels = rows.labels
     if len(labels) != k:
         if labels:
             raise InputError(f"constraint {name!r} returned {len(labels)} labels for {k} rows")
         labels = tuple(f"{name}[{i}]" for i in range(k))
-    sides = rows.sides
-    if sides is not None:
-        sides = np.asarray(sides, dtype=float)
-        if sides.shape != (k,) or not np.isin(sides, (-1.0, 0.0, 1.0)).all():
-            raise InputError(f"constraint {name!r} returned sides {sides!r}; expected (k,) entries in {{-1, 0, 1}}")
-    hard = bool(rows.hard) or constraint.hard
-    if (A is rows.A and b is rows.b and urg is rows.urgency and labels is rows.labels
-            and sides is rows.sides and hard == rows.hard):
+    if A is rows.A and lo is rows.lower and hi is rows.upper and labels is rows.labels and level == rows.level \
+            and urg is rows.urgency:
         return rows
-    return ConstraintRows(A, b, urg, tuple(labels), hard, bool(rows.inequality), sides)
+    return Rows(A, lo, hi, tuple(labels), level, urg)

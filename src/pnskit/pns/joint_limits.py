@@ -27,19 +27,21 @@ two natural quadratics that gives the continuous acceleration the paper claims
 (``s = x²`` would jump q̈ at the zone entry).
 
 Urgency (for the ``m − n`` row budget): the depth into the zone, ``1 − x``.
-The rows are *hard* (:class:`~.constraint.ConstraintRows`): when more joints
-need a row than there are redundant DOF, the solver still enforces the
-dropped ones by overriding their velocity, giving up task accuracy (reported).
+The rows are level ``"hard"`` (:class:`~.constraint.Rows`): in the paper's step, when
+more joints need a row than there are redundant DOF, the solver still enforces the
+dropped ones by overriding their velocity, giving up task accuracy (reported); in a
+control step each row is a bound on its joint (``q̇_i ≤ s_i q̇_i,unc`` toward the upper
+limit, ``≥`` toward the lower), a tightening of the envelope box.
 
 Discrete time (beyond the paper). Condition (8) and the scaling are stated in
 continuous time. A controller integrating ``q ← q + q̇ dt`` can still step over
 the limit when ``|q̇_unc|`` is large (near a singularity, ``‖q̇‖`` may reach
-``‖ẋ‖/σ_crit``). With ``dt`` given, (8) is also tested on the predicted
-position ``q + dt q̇_unc`` (a joint about to enter the zone in this step gets
-its row now), and the row's velocity is capped at half the remaining distance
-per step, ``|q̇_i| ≤ ½ (distance to the limit)/dt``. Below that speed (about
-``w/(4 dt)``, 25 rad/s for w = 0.1 rad at 1 kHz) the cap is inactive and the
-rows are exactly the paper's.
+``‖ẋ‖/σ_crit``). In a step that knows its period (``state.dt``, set by the solver),
+(8) is also tested on the predicted position ``q + dt q̇_unc`` (a joint about to
+enter the zone in this step gets its row now), and the row's velocity is capped at
+half the remaining distance per step, ``|q̇_i| ≤ ½ (distance to the limit)/dt``.
+Below that speed (about ``w/(4 dt)``, 25 rad/s for w = 0.1 rad at 1 kHz) the cap is
+inactive and the rows are exactly the paper's.
 """
 
 from __future__ import annotations
@@ -50,7 +52,8 @@ import numpy as np
 
 from ..arm import Arm
 from ..errors import InputError
-from .constraint import Constraint, ConstraintRows
+from ..state import ArmState
+from .constraint import HARD, Constraint, Rows
 
 __all__ = ["JointLimits", "quadratic_scaling"]
 
@@ -71,8 +74,8 @@ class JointLimits(Constraint):
         joints: names of the guarded joints (default: all).
         lower, upper: override the limits (e.g. *virtual* limits that keep a
             singularity-free region, paper section 4).
-        dt: control period [s] of the loop that integrates q̇ (optional; see
-            the module doc): makes the rows safe in discrete time.
+
+    The control period comes from the step (``state.dt``, module doc).
 
     The rows are labelled ``"limit:<joint>:lower"`` / ``"limit:<joint>:upper"``.
     """
@@ -91,12 +94,8 @@ class JointLimits(Constraint):
         joints: Sequence[str] | None = None,
         lower: Sequence[float] | np.ndarray | None = None,
         upper: Sequence[float] | np.ndarray | None = None,
-        dt: float | None = None,
     ) -> None:
         nq = arm.nq
-        if dt is not None and not (np.isfinite(dt) and dt > 0):
-            raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
-        self.dt = None if dt is None else float(dt)
         lo = np.array(arm.lower if lower is None else lower, dtype=float)
         hi = np.array(arm.upper if upper is None else upper, dtype=float)
         if lo.shape != (nq,) or hi.shape != (nq,):
@@ -148,13 +147,17 @@ class JointLimits(Constraint):
         vi = qdot[self.indices]
         return (vi < 0) & (qi < self.zone_lower), (vi > 0) & (qi > self.zone_upper)
 
-    def rows(self, q: np.ndarray, qdot_unconstrained: np.ndarray) -> ConstraintRows | None:
-        """Rows ``q̇_i = s_i(q_i) q̇_i,unc`` for the joints where (8) holds, else ``None``.
+    def evaluate(self, state: ArmState, qdot_unconstrained: np.ndarray) -> Rows | None:
+        """:meth:`rows` at the step's state and period."""
+        return self.rows(state.q, qdot_unconstrained, state.dt)
+
+    def rows(self, q: np.ndarray, qdot_unconstrained: np.ndarray, dt: float | None = None) -> Rows | None:
+        """Rows ``q̇_i = s_i(q_i) q̇_i,unc`` for the joints where (8) holds, else ``None``: as the paper's
+        equalities (with urgency) and, in a control step, the bound on the safe side.
 
         Evaluated in plain Python over the few joints (cheaper than numpy on 8
-        entries; this runs every step).
+        entries; this runs every step). ``dt`` [s]: the control period (module doc).
         """
-        dt = self.dt
         ql = q.tolist()
         vl = qdot_unconstrained.tolist()
         hits = []
@@ -180,14 +183,14 @@ class JointLimits(Constraint):
             hits.append((i, v, 1.0 - x, lab, side))
         if not hits:
             return None
-        A = np.zeros((len(hits), self._nq))
-        for r, h in enumerate(hits):
-            A[r, h[0]] = 1.0
-        return ConstraintRows(
-            A=A,
-            b=np.array([h[1] for h in hits]),
-            urgency=np.array([h[2] for h in hits]),
-            labels=tuple(h[3] for h in hits),
-            hard=True,
-            sides=np.array([h[4] for h in hits]),
-        )
+        k = len(hits)
+        A = np.zeros((k, self._nq))
+        lower = np.full(k, -np.inf)
+        upper = np.full(k, np.inf)
+        for r, (i, v, _, _, side) in enumerate(hits):
+            A[r, i] = 1.0
+            if side > 0:
+                upper[r] = v  # toward the upper limit: no faster than s·q̇_unc
+            else:
+                lower[r] = v
+        return Rows(A, lower, upper, tuple(h[3] for h in hits), HARD, np.array([h[2] for h in hits]))

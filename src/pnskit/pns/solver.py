@@ -1,61 +1,52 @@
 """The PNS solver: Parameterization through Null Space (paper, section 4, Figs. 11 and 14).
 
-One :meth:`PNS.step` solves the inverse differential kinematics of a redundant
-arm for a commanded twist ``ẋ`` of the task frame:
+One :meth:`PNS.step` solves the inverse differential kinematics of a redundant arm for a
+commanded twist ``ẋ`` of the task frame. Stages 1–4 are the paper's closed form, one compiled
+call (:mod:`pnskit.kernel`):
 
-1. ``J = J(q)`` (6 × m, linear rows first, world-aligned; eq. 1) and its full
-   SVD ``J = U Σ Vᵀ``.
-2. Detection and handling (eqs. 12–13, :mod:`.handling`): ``σ_crit = ε σ_max``;
-   each ``σ_a < 2σ_crit`` → ``σ_a²/(4σ_crit) + σ_crit``.
-3. Particular solution ``q̇_p = V_p Σ_mod⁻¹ Uᵀ ẋ`` and the orthonormal
-   null-space basis ``N = V[:, p:]`` (``k = m − p`` columns; 2 for the RTR⁶ arm).
-4. Criterion (6): ``min ½‖B q̇ − z_r‖²`` over ``q̇ = q̇_p + N t`` with
-   ``B = diag(weights)`` and ``z_r = B Σ_j pref_j(q) + z_r,explicit``
-   (preferences such as :class:`.ConfigurationControl`, Fig. 10). Its
-   unconstrained optimum ``t*`` solves ``(NᵀB²N) t = NᵀB(z_r − B q̇_p)`` in
-   closed form (an explicit k×k SPD solve, or ``t = Nᵀ(z_r − q̇_p)`` for B = I) —
-   no QP solver is called for it. ``q̇_unc = q̇_p + N t*``.
-5. Constraints (:mod:`.constraint`) are evaluated on ``(q, q̇_unc)``; they
-   propose rows ``A q̇ = b``, i.e. ``(A N) t = b − A q̇_p`` (eq. 7). Rows are
-   taken by decreasing urgency while they add rank to ``A N`` and while the
-   budget ``k`` lasts; the others are reported in
-   :attr:`StepResult.dropped_constraints` (never an exception mid-trajectory).
-6. With rows (or with active velocity boxes) the QP is solved by proxsuite's
-   dense ProxQP (:mod:`.qp`), one reused, warm-started solver per problem shape.
+1. ``J = J(q)`` (6 × m, linear rows first, world-aligned; eq. 1) and its full SVD ``J = U Σ Vᵀ``.
+2. Detection and handling (eqs. 12–13, :mod:`.handling`): ``σ_crit = ε σ_max``; each
+   ``σ_a < 2σ_crit`` → ``σ_a²/(4σ_crit) + σ_crit``.
+3. Particular solution ``q̇_p = V_p Σ_mod⁻¹ Uᵀ ẋ`` and the orthonormal null-space basis
+   ``N = V[:, p:]`` (``k = m − p`` columns; 2 for the RTR⁶ arm).
+4. Criterion (6): ``min ½‖B q̇ − z_r‖²`` over ``q̇ = q̇_p + N t`` with ``B = diag(weights)`` and
+   ``z_r = B Σ_j pref_j(q) + z_r,explicit`` (preferences such as :class:`.ConfigurationControl`,
+   Fig. 10), solved in closed form: ``q̇_unc = q̇_p + N t*``.
 
-What the criterion means. When J is regular, ``{q̇_p + N t}`` is exactly the
-solution set of ``J q̇ = ẋ``, so step 4 returns the KKT solution of
-``min ½‖Bq̇ − z_r‖² s.t. J q̇ = ẋ`` for any diagonal B > 0 (tested against a
-direct KKT solve). Near a singularity the handled ``q̇_p`` is no longer an exact
-solution: the affine set is the null-space of the *modified* J through the
-damped particular solution, and the criterion is minimised over that set. As
-``J N = 0`` the task residual ``‖J q̇ − ẋ‖ = ‖U(ΣΣ_mod⁻¹ − I)Uᵀẋ‖`` is the same
-for every t — B, z_r, constraints and boxes never cost task accuracy; only the
-σ-handling does. For B ≠ I the particular part is the Euclidean (not the
-B-weighted) damped solution; the weighted optimum is then recovered exactly
-within the null space, which is what makes the result coincide with the
-weighted KKT solution when J is regular.
+Then the constraints (:mod:`.constraint`) are evaluated once on ``(state, q̇_unc)`` and the step
+ends in one of two ways:
 
-The envelope (beyond the paper, :mod:`.envelope`, :mod:`.priorities`). A step
-that knows its control period — ``step(q, ẋ, qdot_prev=…, dt=…)``, as the
-:class:`~pnskit.planner.Planner` calls it — returns a q̇ inside the physical
-envelope: ``|q̇_i| ≤ v_i``, ``|q̇_i − q̇_i,prev| ≤ a_i dt`` and
-``lower ≤ q + q̇ dt ≤ upper`` (with the braking distance kept, so the box is
-never empty along a run). Priorities: envelope > safety rows (joint limits,
-safety spheres, the conditioning guard) > the task, which gives way first by a
-uniform time-scaling ``ẋ → s ẋ`` (:attr:`StepResult.task_scale`), only then in
-least squares. A bare ``step(q, ẋ)`` (no ``dt``) is a kinematic query: only
-limits asked for explicitly apply (``velocity_limits=True``).
-:meth:`PNS.paper` is the paper's method without any envelope.
+* **The paper's step** (no envelope: :meth:`PNS.paper`, or a bare kinematic query
+  ``step(q, ẋ)``): eq. (7) as published — where q̇_unc violates a row that carries an urgency
+  (joint limits, eq. 8; the paper's sphere, eq. 11), the row is held as an equality
+  ``(A N) t = b − A q̇_p`` in the null space, rows taken by decreasing urgency while they add
+  rank and the budget ``k`` lasts (the others reported in :attr:`StepResult.dropped_constraints`),
+  the equality-constrained criterion solved in closed form (KKT); rows that declare ``recheck``
+  are re-tested on the constrained q̇; dropped hard rows ``q̇_i = b`` are enforced by override.
+  Inequality rows beyond the paper (the conditioning guard) are met, if q̇ violates them, by
+  the step QP below without a box.
+* **A control step** (``step(q, ẋ, qdot_prev=…, dt=…)`` with the envelope on, as the
+  :class:`~pnskit.planner.Planner` calls it): one small QP (:mod:`.step_qp`) — the envelope box
+  (:mod:`.envelope`), tightened by the single-joint rows; the hard and safety rows as
+  inequalities; the task time-scaled before it is left; criterion (6) about q̇_unc — or no QP at
+  all when q̇_unc already meets everything (``qp_status="closed_form"``). The returned q̇ is
+  inside the envelope box exactly.
+
+What the criterion means. When J is regular, ``{q̇_p + N t}`` is exactly the solution set of
+``J q̇ = ẋ``, so step 4 returns the KKT solution of ``min ½‖Bq̇ − z_r‖² s.t. J q̇ = ẋ`` for any
+diagonal B > 0 (tested against a direct KKT solve). Near a singularity the handled ``q̇_p`` is no
+longer an exact solution: the affine set is the null-space of the *modified* J through the damped
+particular solution, and the criterion is minimised over that set; as ``J N = 0`` the task
+residual ``‖J q̇ − ẋ‖ = ‖U(ΣΣ_mod⁻¹ − I)Uᵀẋ‖`` is the same for every t.
 
 Bad input (NaN, inf, wrong shapes) raises :class:`~pnskit.errors.InputError` (a ``ValueError``)
-naming the argument.
-Huge but finite ``ẋ``/``z_r`` may overflow in ``Σ_mod⁻¹``; the step is then
-re-solved on inputs scaled by ``1/c`` and the result multiplied by ``c``
-(exact: the problem is positively homogeneous in ``(ẋ, z_r, b, v_max)`` for
-rows that are homogeneous in q̇, such as the joint-limit rows), and finally
-saturated at ±``float max`` if it still overflows (``scaled`` / ``saturated``
-flags).
+naming the argument. Huge but finite ``ẋ``/``z_r`` may overflow in ``Σ_mod⁻¹``; the step is then
+re-solved on inputs scaled by ``1/c`` and the result multiplied by ``c`` (exact for rows that are
+homogeneous in q̇, such as the joint-limit rows), and finally saturated at ±``float max`` if it
+still overflows (``scaled`` / ``saturated`` flags).
+
+Nothing of a step is kept on the solver or its terms: a step's result depends only on its
+arguments (no warm start, no cache), so identical runs give identical logs.
 """
 
 from __future__ import annotations
@@ -72,11 +63,10 @@ from ..errors import InputError, ModelError
 from ..kernel import SIGMA_FLOOR, ChainKernel, chain_step_into, pns_buffer_into, step_layout
 from ..state import ArmState
 from ..validation import as_configuration, as_vector, fast_norm, is_clean_vector
-from .constraint import Constraint, ConstraintRows, as_constraint, check_rows
+from .constraint import HARD, Constraint, Rows, as_constraint, check_rows
 from .envelope import Envelope, EnvelopeBox
 from .objective import Objective, as_objective
-from .priorities import solve_within_envelope
-from .qp import NullSpaceQP
+from .step_qp import DEFAULT_BACKEND, StepQP, StepSolution
 
 __all__ = ["PNS", "StepResult", "Problem", "HandledStage", "RowSelection"]
 
@@ -88,6 +78,10 @@ _FMAX = np.finfo(float).max
 _XSHAPE = (6,)
 #: Inputs with all |entries| below this take the direct path (no overflow possible there).
 _MODERATE = 1e100
+#: A control step whose task was relaxed and whose E twist leaves the commanded direction by more
+#: than this share of ‖ẋ‖ (plus an absolute 1e-9) reports ``envelope="least_squares"`` (the path
+#: was not kept).
+PATH_TOLERANCE = 1e-4
 
 
 def _frozen_false(n: int) -> np.ndarray:
@@ -117,7 +111,7 @@ class HandledStage:
 
 @dataclass(slots=True, frozen=True)
 class RowSelection:
-    """Stage 5: the rows of eq. (7) chosen by urgency within the budget ``k``.
+    """The paper's eq. (7): the equality rows chosen by urgency within the budget ``k``.
 
     Attributes:
         A_t, b_t: the kept rows on t, ``(A N) t = b − A q̇_p`` (``None``: none kept).
@@ -141,9 +135,9 @@ class RowSelection:
 class Problem:
     """A PNS step built up to its unconstrained optimum (:meth:`PNS.build_problem`).
 
-    The stages, in order: state (q, J, placement) → handled SVD (eqs. 12–13) →
-    particular solution and null-space basis → criterion (6) and its unconstrained
-    optimum. :meth:`PNS.solve` adds row selection (eq. 7), the QP and the envelope.
+    The stages, in order: state (q, J, placement, dt) → handled SVD (eqs. 12–13) → particular
+    solution and null-space basis → criterion (6) and its unconstrained optimum.
+    :meth:`PNS.solve` adds the constraints and ends the step (module doc).
 
     Attributes:
         state: the :class:`~pnskit.state.ArmState` every term of the step reads.
@@ -185,32 +179,39 @@ class StepResult:
         qdot_particular: (m,) ``q̇_p = J⁺_mod ẋ``.
         qdot_unconstrained: (m,) ``q̇_p + N t*`` before constraint rows and boxes.
         null_space_basis: (m, k) ``N``.
-        t: (k,) null-space coordinates of the returned ``qdot``.
+        t: (k,) null-space coordinates of the returned ``qdot`` (``Nᵀ q̇``).
         singular_values: (p,) singular values of J (unmodified), descending.
         singular_values_modified: (p,) after eq. (13).
         modified: (p,) bool mask, ``σ_a < 2σ_crit`` (eq. 12).
         sigma_crit: ``ε σ_max``.
-        active_constraints: labels of the rows enforced.
-        dropped_constraints: labels of the rows not enforced (budget or rank).
-        drop_reasons: one reason per dropped label: ``"budget"``,
-            ``"dependent"`` (adds no rank to A N) or ``"no_null_space_effect"``.
-        qp_status: ``"closed_form"`` (no QP needed), ``"proxqp"`` or
-            ``"proxqp:<status>…"``.
-        qp_iterations: ProxQP iterations.
-        infeasible: rows (or the task) had to give way: hard rows over the budget,
-            or the envelope forced the least-squares stage.
-        box_violation: 0 — the returned q̇ is clipped into the envelope box (kept
-            for compatibility; an inconsistent state shows in ``envelope``'s ``+repaired``).
+        active_constraints: labels of the rows enforced (that bind).
+        dropped_constraints: labels of the rows not enforced: over the paper's budget or
+            dependent (eq. 7), relaxed (a control step whose rows contradict the box) or
+            yielded (a single-joint row clamped by a higher level).
+        drop_reasons: one reason per dropped label: ``"budget"``, ``"dependent"``,
+            ``"no_null_space_effect"``, ``"relaxed"`` or ``"yielded"``.
+        qp_status: ``"closed_form"`` (no QP), or the solver: ``"kkt"`` (the paper's equality
+            rows), ``"active_set"``, ``"proxqp"``, ``"daqp"`` (the step QP), with a suffix when it
+            did not reach the optimum (``":infeasible"``, ``":iteration_cap"``).
+        qp_iterations: the step QP's iterations.
+        infeasible: the rows or the task had to give way: hard rows over the paper's budget, rows
+            relaxed, or E left the commanded path.
+        box_violation: 0 — the returned q̇ is clipped into the envelope box (kept for
+            compatibility; an inconsistent state shows in ``envelope``'s ``+repaired``).
         scaled, saturated: the huge-input path was taken / the result was saturated.
         jacobian, xdot: the inputs of the step (for :attr:`task_error`).
-        rows: ``(A, b)`` of the equality rows enforced, or ``None``.
-        task_scale: s ∈ [0, 1] of the time-scaled task (1: the full ẋ; in least squares the
-            scale the result realises along ẋ).
-        envelope: ``""`` (no envelope), ``"inside"`` (the PNS solution already met it),
-            or the stage of :mod:`.priorities` that met it (``"null_space"``,
-            ``"scaled"``, ``"least_squares"``); ``"+repaired"`` when the state was
-            outside the envelope already.
-        bounds: ``(lo, hi)`` of the envelope box, or ``None``.
+        rows: ``(A, b)`` of the paper's equality rows enforced, or ``None``.
+        task_scale: s ∈ [0, 1] of the time-scaled task (the share of ẋ that E follows along ẋ).
+        path_error: ``‖(I − x̂x̂ᵀ) J q̇‖``, E's twist off the commanded direction [m/s, rad/s mixed].
+        relaxation: 0 — every row held; 1 — the task relaxed (E left the path); 2 — the safety rows
+            relaxed too; 3 — the hard rows too (:data:`~.step_qp.RELAXATIONS`).
+        envelope: ``""`` (no envelope), ``"inside"`` (the closed form met it), ``"null_space"``
+            (the QP kept the full task), ``"scaled"`` (time-scaled, on the path) or
+            ``"least_squares"`` (E left the path); ``"+relaxed"`` (safety or hard rows relaxed),
+            ``"+repaired"`` (the state was outside the envelope already) appended.
+        bounds: ``(lo, hi)`` of the box the command lies in (the envelope tightened by the
+            single-joint rows), or ``None``.
+        diagnostics: per-step findings of the terms (``{name: value}``, e.g. the manifolds q lies on).
         state: the step's :class:`~pnskit.state.ArmState` (q, J, the task frame's placement).
 
     Fields may share memory (e.g. ``qdot is qdot_particular`` for the plain
@@ -239,8 +240,11 @@ class StepResult:
     saturated: bool = False
     rows: tuple[np.ndarray, np.ndarray] | None = None
     task_scale: float = 1.0
+    path_error: float = 0.0
+    relaxation: int = 0
     envelope: str = ""
     bounds: tuple[np.ndarray, np.ndarray] | None = None
+    diagnostics: dict[str, Any] = field(default_factory=dict)
     state: ArmState | None = field(default=None, repr=False)
 
     @property
@@ -257,7 +261,7 @@ class StepResult:
         return (
             f"StepResult(max|qdot|={float(np.abs(self.qdot).max()):.4g}, sigma_min={self.singular_values[-1]:.3g}, "
             f"modified={int(self.modified.sum())}, active={list(self.active_constraints)}, "
-            f"dropped={list(self.dropped_constraints)}, qp={self.qp_status!r})"
+            f"dropped={list(self.dropped_constraints)}, qp={self.qp_status!r}, s={self.task_scale:.3g})"
         )
 
 
@@ -280,12 +284,12 @@ class PNS:
             (acceleration and position limits then require ``dt``). ``False``: off.
             An (nq,) array: these limits instead of the arm's [rad/s | rad/s²];
             ``position_limits`` takes a ``(lower, upper)`` pair.
-        max_rows: row budget (default and maximum ``k = m − p``).
-        rank_tol: a row is dropped as dependent when the part of its ``A N``
-            row orthogonal to the rows already kept is below ``rank_tol ·‖A_j‖``
-            (bounds the amplification of near-dependent rows by ``1/rank_tol``).
-        qp_eps: ProxQP absolute tolerance.
-        qp: the QP of the row stage (default: a reused, warm-started dense ProxQP).
+        max_rows: the paper's row budget (default and maximum ``k = m − p``).
+        rank_tol: a paper row is dropped as dependent when the part of its ``A N`` row
+            orthogonal to the rows already kept is below ``rank_tol ·‖A_j‖``.
+        qp: the solver of the step QP (:data:`~.step_qp.BACKENDS`: ``"active_set"`` (default),
+            ``"proxqp"``, ``"daqp"``).
+        qp_max_iter: the step QP's iteration cap (default: :class:`~.step_qp.StepQP`'s).
 
     The singularity-distance layer (paper, eqs. 9–11) is composed on top of this class in
     :class:`pnskit.avoidance.PNS` (``pnskit.PNS``), which adds ``avoid_singularities=``.
@@ -304,8 +308,8 @@ class PNS:
         rank_tol: float = 1e-6,
         acceleration_limits: bool | Sequence[float] | None = None,
         position_limits: bool | tuple[Sequence[float], Sequence[float]] | None = None,
-        qp_eps: float = 1e-12,
-        qp: NullSpaceQP | None = None,
+        qp: str = DEFAULT_BACKEND,
+        qp_max_iter: int | None = None,
     ) -> None:
         self.arm = arm
         m = arm.nq
@@ -353,10 +357,8 @@ class PNS:
             raise InputError(f"max_rows must be in [0, {self.k}] (the redundancy m − p), got {max_rows}")
         self.max_rows = int(max_rows)
         self.rank_tol = float(rank_tol)
-        self.qp = NullSpaceQP(eps_abs=qp_eps) if qp is None else qp
-        # The envelope's QPs (:mod:`.priorities`) are met to 1e-10 and then clipped into the
-        # box exactly; a tighter tolerance only costs iterations there.
-        self.envelope_qp = NullSpaceQP(eps_abs=1e-10, max_iter=200, max_iter_in=200)
+        #: The step QP of a control step (:mod:`.step_qp`).
+        self.step_qp = StepQP(w, backend=qp, max_iter=qp_max_iter)
         #: The arm's compiled chain kinematics (None: J from Pinocchio, e.g. a branched model).
         self._chain = _compiled_chain(arm, self._fid)
         layout = step_layout(m, self.n_task)
@@ -369,8 +371,7 @@ class PNS:
         self._m = m
         self._qshape = (m,)
         self._eye_k = np.eye(self.k)
-        #: The box without bounds: inequality rows (the guard) but no envelope.
-        self._no_box = EnvelopeBox(np.full(m, -np.inf), np.full(m, np.inf))
+        self._inf_box = (np.full(m, -np.inf), np.full(m, np.inf))
 
     def add(self, preferences: Iterable[Any] = (), constraints: Iterable[Any] = ()) -> None:
         """Append objectives and constraints (as the constructor's arguments) to the solver."""
@@ -462,7 +463,7 @@ class PNS:
         if self.preferences:
             zb = self._preference(state)
             zr = zb if zr is None else zr + zb
-        box = self._box(state.q, qdot_prev, dt)
+        box = self._box(state, qdot_prev, dt)
         cons: tuple[Constraint, ...] = tuple(self.constraints)
         if constraints:
             cons = cons + tuple(as_constraint(c) for c in constraints)
@@ -577,8 +578,10 @@ class PNS:
             return q
         return as_configuration(q, self._m, self.arm.joint_names)
 
-    def _box(self, q: np.ndarray, qdot_prev: Any, dt: float | None) -> EnvelopeBox | None:
-        """The envelope box of this step (``None`` without an envelope)."""
+    def _box(self, state: ArmState, qdot_prev: Any, dt: float | None) -> EnvelopeBox | None:
+        """The envelope box of this step (``None`` without an envelope); records ``dt`` and the
+        previous command on the state, the one place every term of the step reads them."""
+        q = state.q
         if dt is None:
             needs = self._explicit & {"acceleration_limits", "position_limits"}
             if needs:
@@ -592,147 +595,143 @@ class PNS:
         if qdot_prev is not None:
             if not is_clean_vector(qdot_prev, self._qshape):
                 qdot_prev = as_vector(qdot_prev, self._m, "qdot_prev", self.arm.joint_names)
+        state.dt = float(dt)
+        state.qdot_prev = qdot_prev
         if self.envelope.empty:
             return None
         return self.envelope.box(q, qdot_prev, float(dt))
 
     # ------------------------------------------------------------- stages 5–7
     def _solve(self, pr: Problem) -> StepResult:
+        rows = self._evaluate(pr.constraints, pr.state, pr.qdot_unconstrained)
+        if pr.box is None:
+            return self._paper_step(pr, rows)
+        return self._control_step(pr, rows)
+
+    def _evaluate(self, cons: Sequence[Constraint], state: ArmState, qdot: np.ndarray) -> list[Rows]:
+        """Every constraint's rows at ``(state, q̇)``, validated (empty ones left out)."""
+        out: list[Rows] = []
+        for c in cons:
+            r = c.evaluate(state, qdot)
+            if r is not None and len(r):
+                out.append(check_rows(r, self._m, c))
+        return out
+
+    def _result(self, pr: Problem, qdot: np.ndarray, t: np.ndarray, **fields: Any) -> StepResult:
         h = pr.handled
-        t, q_unc = pr.t, pr.qdot_unconstrained
-        state, box = pr.state, pr.box
-        if box is not None and pr.scale != 1.0:
-            box = EnvelopeBox(box.lower / pr.scale, box.upper / pr.scale, box.consistent)
-        qdot = q_unc
-        status, iters, infeasible = "closed_form", 0, False
-        sel = _NO_ROWS
-        ineq: list[ConstraintRows] = []
-        sides: dict[str, tuple[np.ndarray, float, float]] = {}  # label → (a, b, safe side)
-        if pr.constraints:
-            qdot, t, sel, status, iters, infeasible = self._row_stage(pr, ineq, sides)
-        active = sel.active
-        if ineq:
-            active = tuple(active) + tuple(lab for r in ineq for lab in r.labels)
-        task_scale, env_status, bounds = 1.0, "", None
-        if box is not None or ineq:  # (dropped safety rows only count inside a box)
-            qdot, t, task_scale, env_status, env_iters, env_infeasible = self._envelope(
-                pr, box, qdot, t, sel, ineq, sides)
-            iters += env_iters
-            if env_status != "inside":
-                status += "->envelope:" + env_status
-            infeasible = infeasible or env_infeasible
-            if box is not None:
-                qdot = box.clip(qdot)
-                bounds = (box.lower, box.upper)
-                if not box.consistent:
-                    env_status += "+repaired"
         return StepResult(
-            qdot=qdot, qdot_particular=pr.qdot_particular, qdot_unconstrained=q_unc,
-            null_space_basis=pr.null_space_basis, t=t,
-            singular_values=h.sigma, singular_values_modified=h.sigma_modified, modified=h.modified,
-            sigma_crit=h.sigma_crit, jacobian=state.jacobian, xdot=pr.xdot, active_constraints=active,
-            dropped_constraints=sel.dropped, drop_reasons=sel.reasons, qp_status=status,
-            qp_iterations=iters, infeasible=infeasible,
-            rows=None if sel.A is None or sel.b is None else (sel.A, sel.b),
-            task_scale=task_scale, envelope=env_status, bounds=bounds, state=state,
-        )
+            qdot=qdot, qdot_particular=pr.qdot_particular, qdot_unconstrained=pr.qdot_unconstrained,
+            null_space_basis=pr.null_space_basis, t=t, singular_values=h.sigma,
+            singular_values_modified=h.sigma_modified, modified=h.modified, sigma_crit=h.sigma_crit,
+            jacobian=pr.state.jacobian, xdot=pr.xdot, diagnostics=pr.state.diagnostics, state=pr.state, **fields)
 
-    def _row_stage(self, pr: Problem, ineq: list[ConstraintRows], sides: dict
-                   ) -> tuple[np.ndarray, np.ndarray, RowSelection, str, int, bool]:
-        """Stages 5–6: the constraints' rows (eq. 7) chosen by urgency within the budget, the
-        QP on t, the re-test of ``recheck`` constraints, hard rows set exactly.
+    # ------------------------------------------------------------- a control step
+    def _control_step(self, pr: Problem, rows: list[Rows]) -> StepResult:
+        """One step QP (:mod:`.step_qp`): the envelope box, the rows, the time-scaled task."""
+        box = pr.box
+        assert box is not None
+        lo, hi = (box.lower, box.upper) if pr.scale == 1.0 else (box.lower / pr.scale, box.upper / pr.scale)
+        h = pr.handled
+        sol = self.step_qp.solve(pr.state.jacobian, pr.xdot, pr.qdot_unconstrained, pr.z_r, float(h.sigma[0]), lo, hi,
+                                 rows, exact=not bool(h.modified.any()))
+        envelope = _envelope_status(sol, pr.xdot)
+        if sol.relaxation >= 2:
+            envelope += "+relaxed"
+        if not box.consistent:
+            envelope += "+repaired"
+        dropped = sol.relaxed + sol.yielded
+        reasons = ("relaxed",) * len(sol.relaxed) + ("yielded",) * len(sol.yielded)
+        qdot = sol.qdot
+        return self._result(
+            pr, qdot, pr.null_space_basis.T @ qdot, active_constraints=sol.active, dropped_constraints=dropped,
+            drop_reasons=reasons, qp_status=sol.status, qp_iterations=sol.iterations,
+            infeasible=bool(sol.relaxation), task_scale=sol.task_scale,
+            path_error=sol.path_error, relaxation=sol.relaxation, envelope=envelope, bounds=(sol.lower, sol.upper))
 
-        Inequality rows go to ``ineq`` and safe sides to ``sides`` (for the envelope stage).
-        Returns ``(q̇, t, selection, qp status, QP iterations, infeasible)``."""
-        qp_, N, t, q_unc = pr.qdot_particular, pr.null_space_basis, pr.t, pr.qdot_unconstrained
-        state, cons = pr.state, pr.constraints
-        qdot = q_unc
-        status, iters, infeasible = "closed_form", 0, False
-        sel = _NO_ROWS
-        H = self._eye_k if pr.hessian is None else pr.hessian
-        g = N.T.dot(qp_) if pr.gradient is None else pr.gradient
-        gathered = self._gather(cons, state, q_unc, ineq, sides)
-        if gathered:
-            sel = self._select(gathered, N, qp_)
+    # ------------------------------------------------------------- the paper's step
+    def _paper_step(self, pr: Problem, rows: list[Rows]) -> StepResult:
+        """Eq. (7) as published for the rows with an urgency; the other rows (inequalities beyond
+        the paper) by the step QP without a box, if the paper's q̇ violates them."""
+        paper = [r for r in rows if r.urgency is not None]
+        ineq = [r for r in rows if r.urgency is None]
+        qdot, t, sel, status, infeasible = self._equality_rows(pr, paper)
+        fields: dict[str, Any] = {}
+        active = sel.active
+        if ineq and not _rows_met(ineq, qdot):
+            held = [] if sel.A is None or sel.b is None else [Rows.equal(sel.A, sel.b, sel.active, HARD)]
+            sol = self.step_qp.solve(pr.state.jacobian, pr.xdot, qdot, pr.z_r, float(pr.handled.sigma[0]),
+                                     *self._inf_box, ineq + held, exact=False)
+            qdot, t = sol.qdot, pr.null_space_basis.T @ sol.qdot
+            status += "->" + sol.status
+            active = tuple(dict.fromkeys(active + sol.active))
+            infeasible = infeasible or bool(sol.relaxation)
+            fields = {"task_scale": sol.task_scale, "path_error": sol.path_error, "relaxation": sol.relaxation,
+                      "qp_iterations": sol.iterations}
+        return self._result(pr, qdot, t, active_constraints=active, dropped_constraints=sel.dropped,
+                            drop_reasons=sel.reasons, qp_status=status, infeasible=infeasible,
+                            rows=None if sel.A is None or sel.b is None else (sel.A, sel.b), **fields)
+
+    def _equality_rows(self, pr: Problem, paper: list[Rows]
+                       ) -> tuple[np.ndarray, np.ndarray, RowSelection, str, bool]:
+        """Eq. (7): the paper's rows violated by q̇_unc held as equalities in the null space, chosen
+        by urgency within the budget, the criterion solved in closed form (KKT); ``recheck``
+        constraints re-tested on the constrained q̇; hard rows set exactly or by override.
+        Returns ``(q̇, t, selection, status, infeasible)``."""
+        qp_, N, t, qdot = pr.qdot_particular, pr.null_space_basis, pr.t, pr.qdot_unconstrained
+        status, infeasible, sel = "closed_form", False, _NO_ROWS
+        cands = _candidates(paper, qdot, set())
+        if cands is not None:
+            sel = self._select(cands, N, qp_)
         if sel.A_t is not None:
-            qsol = self.qp.solve(H, g, sel.A_t, sel.b_t)
-            t, status, iters = qsol.t, qsol.status, qsol.iterations
+            t = self._kkt(pr, sel)
             qdot = qp_ + t.dot(N.T)
-            # Beyond the paper's single pass: the rows redistribute motion in the null
-            # space and may push *another* joint into its zone, which (8) tested on q̇_unc
-            # could not see. Re-test on the constrained q̇ and add the new rows (≤ k passes;
-            # only constraints that declare ``recheck``, e.g. joint limits).
-            recheck = [c for c in cons if c.recheck]
+            status = "kkt"
+            # Beyond the paper's single pass: the rows redistribute motion in the null space and
+            # may push *another* joint into its zone, which (8) tested on q̇_unc could not see.
+            recheck = [c for c in pr.constraints if c.recheck]
             for _ in range(self.k if recheck else 0):
-                extra = self._new_rows(recheck, state, qdot, set(sel.active) | set(sel.dropped), sides)
-                if not extra:
+                extra = _candidates(self._evaluate(recheck, pr.state, qdot), qdot, set(sel.active) | set(sel.dropped))
+                if extra is None:
                     break
-                gathered = gathered + extra
-                sel = self._select(gathered, N, qp_)
+                assert cands is not None
+                cands = cands.extend(extra)
+                sel = self._select(cands, N, qp_)
                 if sel.A_t is None:
                     break
-                qsol = self.qp.solve(H, g, sel.A_t, sel.b_t)
-                t, status, iters = qsol.t, qsol.status, iters + qsol.iterations
+                t = self._kkt(pr, sel)
                 qdot = qp_ + t.dot(N.T)
         if sel.forced:
-            # Hard rows that did not fit (more joints at their limits than redundant
-            # DOF): the limit wins over the task; reported, never raised.
+            # Hard rows that did not fit (more joints at their limits than redundant DOF): the
+            # limit wins over the task; reported, never raised.
             qdot = qdot.copy()
             for i, bi in sel.forced:
-                qdot[i] = bi  # rows were formed on the same (scaled) problem
+                qdot[i] = bi
             infeasible = True
             status += "->hard_rows_enforced"
         if sel.exact:
-            # Kept hard rows q̇_i = b hold to the QP tolerance (~1e-12); set them
-            # exactly so a joint at its limit does not creep out by rounding.
+            # Kept hard rows q̇_i = b hold to rounding; set them exactly so a joint at its limit
+            # does not creep out.
             qdot = qdot.copy()
             for i, bi in sel.exact:
                 qdot[i] = bi
-        return qdot, t, sel, status, iters, infeasible
+        return qdot, t, sel, status, infeasible
 
-    def _gather(self, cons: tuple[Constraint, ...], state: ArmState, q_unc: np.ndarray,
-                ineq: list[ConstraintRows], sides: dict) -> list[ConstraintRows]:
-        """Evaluate every constraint on ``(state, q̇_unc)``: equality rows returned,
-        inequality rows appended to ``ineq``, safe sides recorded in ``sides``."""
-        gathered: list[ConstraintRows] = []
-        for c in cons:
-            rows = c.evaluate(state, q_unc)
-            if rows is not None and len(rows):
-                rows = check_rows(rows, self._m, c)
-                (ineq if rows.inequality else gathered).append(rows)
-                _record_sides(rows, sides)
-        return gathered
+    def _kkt(self, pr: Problem, sel: RowSelection) -> np.ndarray:
+        """``argmin ½tᵀHt + gᵀt`` s.t. ``A_t t = b_t`` (independent rows, at most k): the KKT system."""
+        assert sel.A_t is not None and sel.b_t is not None
+        H = self._eye_k if pr.hessian is None else pr.hessian
+        g = pr.null_space_basis.T.dot(pr.qdot_particular) if pr.gradient is None else pr.gradient
+        k, r = self.k, len(sel.b_t)
+        K = np.zeros((k + r, k + r))
+        K[:k, :k] = H
+        K[:k, k:] = sel.A_t.T
+        K[k:, :k] = sel.A_t
+        sol = np.linalg.solve(K, np.concatenate([-g, sel.b_t]))
+        return sol[:k]
 
-    def _new_rows(self, cons: list[Constraint], state: ArmState, qdot: np.ndarray,
-                  seen: set, sides: dict) -> list[ConstraintRows]:
-        """Rows the constraints propose at ``(q, q̇)`` whose labels are not in ``seen``."""
-        out = []
-        for c in cons:
-            rows = c.evaluate(state, qdot)
-            if rows is None or not len(rows):
-                continue
-            rows = check_rows(rows, self._m, c)
-            keep = [i for i, lab in enumerate(rows.labels) if lab not in seen]
-            if keep:
-                r = ConstraintRows(rows.A[keep], rows.b[keep], rows.urgency[keep],
-                                   tuple(rows.labels[i] for i in keep), rows.hard, rows.inequality,
-                                   None if rows.sides is None else rows.sides[keep])
-                out.append(r)
-                _record_sides(r, sides)
-        return out
-
-    def _select(self, gathered: list[ConstraintRows], N: np.ndarray, qp_: np.ndarray) -> RowSelection:
+    def _select(self, c: _Candidates, N: np.ndarray, qp_: np.ndarray) -> RowSelection:
         """Eq. (7): pick rows by urgency that add rank to ``A N``, within the budget; map them to t."""
-        if len(gathered) == 1:
-            g0 = gathered[0]
-            A, b, urg, labels = g0.A, g0.b, g0.urgency, g0.labels
-            hard = (g0.hard,) * len(labels)
-        else:
-            A = np.vstack([g.A for g in gathered])
-            b = np.concatenate([g.b for g in gathered])
-            urg = np.concatenate([g.urgency for g in gathered])
-            labels = tuple(lab for g in gathered for lab in g.labels)
-            hard = tuple(g.hard for g in gathered for _ in g.labels)
+        A, b, urg, labels, hard = c.A, c.b, c.urgency, c.labels, c.hard
         AN = A.dot(N)
         nrows = len(b)
         order = (0,) if nrows == 1 else np.argsort(-urg, kind="stable").tolist()
@@ -756,8 +755,8 @@ class PNS:
                 reasons.append("budget")
                 continue
             for e in basis:
-                c = math.fsum(ri * ei for ri, ei in zip(r, e, strict=True))
-                r = [ri - c * ei for ri, ei in zip(r, e, strict=True)]
+                cj = math.fsum(ri * ei for ri, ei in zip(r, e, strict=True))
+                r = [ri - cj * ei for ri, ei in zip(r, e, strict=True)]
             nr = math.hypot(*r)
             if nr <= tol * scale:
                 dropped.append(labels[j])
@@ -771,73 +770,69 @@ class PNS:
         if not kept:
             return RowSelection(None, None, _NO_LABELS, tuple(dropped), tuple(reasons), forced)
         exact = _forced_rows(A_rows, b, hard, labels, {labels[j] for j in kept}) if any(hard) else ()
-        if len(kept) == len(b) and kept == sorted(kept):
-            return RowSelection(AN, b - A.dot(qp_), tuple(labels), tuple(dropped), tuple(reasons),
-                                forced, A, b, exact)
         return RowSelection(AN[kept], b[kept] - A[kept].dot(qp_), tuple(labels[i] for i in kept),
                             tuple(dropped), tuple(reasons), forced, A[kept], b[kept], exact)
-
-    def _envelope(self, pr: Problem, box: EnvelopeBox | None, qdot: np.ndarray, t: np.ndarray,
-                  sel: RowSelection, ineq: list[ConstraintRows], sides: dict):
-        """Stage 7: meet the envelope box (scaled with the problem) and the inequality rows
-        (:mod:`.priorities`). Returns ``(q̇, t, task_scale, status, iterations, infeasible)``."""
-        A_in = b_in = None
-        if ineq:
-            A_in = ineq[0].A if len(ineq) == 1 else np.vstack([r.A for r in ineq])
-            b_in = ineq[0].b if len(ineq) == 1 else np.concatenate([r.b for r in ineq])
-        check = box if box is not None else self._no_box
-        tol = 1e-12 * (1.0 + float(np.abs(qdot).max()))
-        # In a control loop (a box), safety rows dropped for the budget still count as bounds
-        # on their safe side: "inside" must meet them too, not only the box.
-        dropped_bounds = ([sides[lab] for lab in sel.dropped if lab in sides and sides[lab][2]]
-                          if box is not None else [])
-        rows_met = A_in is None or b_in is None or bool(np.all(A_in.dot(qdot) >= b_in - tol))
-        if check.contains(qdot, tol) and rows_met and all(
-                side * (float(a_.dot(qdot)) - b_) <= tol * (1.0 + abs(b_)) for a_, b_, side in dropped_bounds):
-            return qdot, t, 1.0, "inside", 0, False
-        # Safety rows become bounds on their safe side (a speed toward a limit or a
-        # singularity no larger than the target): q̇ = 0 with the task scaled to 0 then
-        # always meets them, and rows dropped for the budget are enforced as bounds too.
-        A_eq = b_eq = A_x = b_x = None
-        eq_rows: list[tuple[tuple[np.ndarray, float], float]] = []
-        in_rows: list[tuple[tuple[np.ndarray, float], float]] = []
-        if sel.A is not None and sel.b is not None:
-            for j in range(len(sel.b)):
-                lab = sel.active[j] if j < len(sel.active) else None
-                side = sides[lab][2] if lab in sides else 0.0
-                row = (sel.A[j], float(sel.b[j]))
-                (in_rows if side else eq_rows).append((row, side))
-        for lab in sel.dropped:
-            if lab in sides and sides[lab][2]:
-                a_, b_, side = sides[lab]
-                in_rows.append(((a_, b_), side))
-        if eq_rows:
-            A_eq = np.array([r[0][0] for r in eq_rows])
-            b_eq = np.array([r[0][1] for r in eq_rows])
-        if in_rows:
-            # side +1: a q̇ ≤ b  ⇔  −a q̇ ≥ −b ;  side −1: a q̇ ≥ b
-            A_b = np.array([-r[1] * r[0][0] for r in in_rows])
-            b_b = np.array([-r[1] * r[0][1] for r in in_rows])
-            A_in = A_b if A_in is None else np.vstack([A_in, A_b])
-            b_in = b_b if b_in is None else np.concatenate([b_in, b_b])
-        if sel.forced:
-            A_x = np.zeros((len(sel.forced), self._m))
-            for r, (i, _) in enumerate(sel.forced):
-                A_x[r, i] = 1.0
-            b_x = np.array([bi for _, bi in sel.forced])
-        h = pr.handled
-        task_M = h.sigma_modified[:, None] * h.v[:, :self.p].T
-        psol = solve_within_envelope(
-            pr.qdot_particular, pr.null_space_basis, self.weights, pr.z_r, check, task_M, pr.ux,
-            self.envelope_qp, A_eq=A_eq, b_eq=b_eq, A_in=A_in, b_in=b_in, A_extra=A_x, b_extra=b_x,
-        )
-        if psol.t is not None and psol.t.shape == t.shape:
-            t = psol.t
-        return psol.qdot, t, psol.task_scale, psol.status, psol.iterations, psol.status == "least_squares"
 
 
 #: The selection of a step without equality rows.
 _NO_ROWS = RowSelection()
+
+
+@dataclass(slots=True, frozen=True)
+class _Candidates:
+    """The paper's equality rows of one step (eq. 7): ``A q̇ = b`` with urgency and hardness."""
+
+    A: np.ndarray
+    b: np.ndarray
+    urgency: np.ndarray
+    labels: tuple[str, ...]
+    hard: tuple[bool, ...]
+
+    def extend(self, other: _Candidates) -> _Candidates:
+        return _Candidates(np.vstack([self.A, other.A]), np.concatenate([self.b, other.b]),
+                           np.concatenate([self.urgency, other.urgency]), self.labels + other.labels,
+                           self.hard + other.hard)
+
+
+def _candidates(rows: Sequence[Rows], qdot: np.ndarray, seen: set) -> _Candidates | None:
+    """The rows (with an urgency) that ``q̇`` violates, or that are equalities, held at the violated
+    bound (:meth:`Rows.targets`); labels in ``seen`` are left out."""
+    A, b, urg, labels, hard = [], [], [], [], []
+    for r in rows:
+        if r.urgency is None:
+            continue
+        target = r.targets(qdot)
+        value = r.A @ qdot
+        for j, lab in enumerate(r.labels):
+            if lab in seen or (target[j] == value[j] and r.lower[j] != r.upper[j]):
+                continue
+            A.append(r.A[j])
+            b.append(target[j])
+            urg.append(r.urgency[j])
+            labels.append(lab)
+            hard.append(r.hard)
+    if not A:
+        return None
+    return _Candidates(np.array(A), np.array(b), np.array(urg), tuple(labels), tuple(hard))
+
+
+def _rows_met(rows: Sequence[Rows], qdot: np.ndarray) -> bool:
+    """Whether ``q̇`` meets every row (to rounding)."""
+    tol = 1e-12 * (1.0 + float(np.abs(qdot).max()))
+    for r in rows:
+        v = r.A @ qdot
+        if np.any(v < r.lower - tol) or np.any(v > r.upper + tol):
+            return False
+    return True
+
+
+def _envelope_status(sol: StepSolution, xdot: np.ndarray) -> str:
+    """``"inside"``, ``"null_space"``, ``"scaled"`` or ``"least_squares"`` (StepResult.envelope)."""
+    if sol.status == "closed_form":
+        return "inside"
+    if sol.relaxation >= 1 and sol.path_error > PATH_TOLERANCE * float(np.linalg.norm(xdot)) + 1e-9:
+        return "least_squares"
+    return "scaled" if sol.task_scale < 1.0 - 1e-9 else "null_space"
 
 
 def _compiled_chain(arm: Arm, frame_id: int) -> np.ndarray | None:
@@ -847,14 +842,6 @@ def _compiled_chain(arm: Arm, frame_id: int) -> np.ndarray | None:
         return ChainKernel.from_model(arm.model, frame_id).chain
     except ModelError:
         return None
-
-
-def _record_sides(rows: ConstraintRows, sides: dict) -> None:
-    """``label → (a, b, safe side)`` of the equality rows that declare a safe side."""
-    if rows.sides is None or rows.inequality:
-        return
-    for j, lab in enumerate(rows.labels):
-        sides[lab] = (rows.A[j], float(rows.b[j]), float(rows.sides[j]))
 
 
 def _forced_rows(A_rows, b, hard, labels, chosen: set) -> tuple[tuple[int, float], ...]:

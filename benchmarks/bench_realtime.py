@@ -1,0 +1,182 @@
+"""Real-time cost of a control step near the singular map: percentiles per step, against Pink.
+
+Tasks (seeded, :func:`pnskit.planner.tasks.approach_tasks`): E follows the motion of a straight
+joint line through a singular point of the arm's map, starting ≥ d_safe = 0.3 rad away — the
+steps where the singularity layer works hardest. Per arm, the same tasks run through
+
+* ``pnskit``: ``pnskit.Planner`` at 1 kHz with ``pnskit.PNS(arm, avoid_singularities=True)``
+  (the default envelope, the braking-aware sphere with its speed cap, the conditioning guard);
+* ``pink``: Pink's ``solve_ik`` on the same URDF with its configuration, velocity and
+  acceleration limits (ProxQP), tracking the same reference pose at the clock's time;
+* ``mink``: when it is installed (it is not a dependency of pnskit; skipped otherwise).
+
+A step's cost is the wall time from one control tick to the next (reference, kinematics, the
+solver, logging/integration: the whole loop body), measured with ``perf_counter_ns``; the first
+50 ticks of every run are left out (imports, first calls). Reported per arm and method: p50,
+p90, p99 and max [µs] over all ticks of all tasks, and the pnskit/Pink ratios the issue asks for
+(p99 ≤ Pink's median, max ≤ 5× Pink's median). Also: the smallest distance to the map and
+σ_min/σ_max along the pnskit runs (numpy's SVD of Pinocchio's J), as a check that the runs were
+the hard ones. Results: ``results/bench_realtime.{json,md}``.
+
+Usage: ``.venv/bin/python benchmarks/bench_realtime.py [--tasks 4] [--arms rtr6,panda,xarm7]``.
+Run it on a quiet machine: the percentiles are wall-clock.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+
+from _common import write_results
+
+WARMUP_TICKS = 50
+
+
+class TickClock:
+    """A solver proxy that records the wall time of every tick (from one step call to the next)."""
+
+    def __init__(self, solver) -> None:
+        self.solver = solver
+        self.frame = solver.frame
+        self.name = getattr(solver, "name", type(solver).__name__)
+        self.stamps: list[int] = []
+
+    def build_problem(self, *a, **k):  # the planner shares its ArmState with solvers that have this
+        return self.solver.build_problem(*a, **k)
+
+    def step(self, q, xdot, qdot_prev=None, dt=None):
+        self.stamps.append(time.perf_counter_ns())
+        return self.solver.step(q, xdot, qdot_prev=qdot_prev, dt=dt)
+
+    def ticks_us(self) -> np.ndarray:
+        return np.diff(np.array(self.stamps, dtype=np.int64))[WARMUP_TICKS:] / 1e3
+
+
+def load(name: str):
+    import pnskit
+
+    return pnskit.load_arm() if name == "rtr6" else pnskit.load_robot(name)
+
+
+def run_pnskit(arm, task, rate: float):
+    import pnskit
+    from pnskit.planner import Planner
+
+    clock = TickClock(pnskit.PNS(arm, avoid_singularities=True))
+    log = Planner(arm, clock, rate=rate, monitor=None).run(task.q_start, task.reference(arm))
+    return clock.ticks_us(), log
+
+
+def run_pink(arm, task, rate: float) -> np.ndarray:
+    import pink
+    from pink.limits import AccelerationLimit, ConfigurationLimit, VelocityLimit
+    from pink.tasks import FrameTask
+
+    model = arm.model
+    conf = pink.Configuration(model, model.createData(), task.q_start.copy())
+    ftask = FrameTask(arm.end_frame, position_cost=1.0, orientation_cost=1.0)
+    acc = AccelerationLimit(model, arm.acceleration_limit)
+    limits = [ConfigurationLimit(model), VelocityLimit(model), acc]
+    ref = task.reference(arm)
+    dt = 1.0 / rate
+    n = int(round(ref.duration * rate)) + 1
+    stamps = np.empty(n + 1, dtype=np.int64)
+    vprev = np.zeros(arm.nq)
+    for k in range(n):
+        stamps[k] = time.perf_counter_ns()
+        ftask.set_target(ref.pose(min((k + 1) * dt, ref.duration)))
+        acc.set_last_integration(vprev, dt)
+        try:
+            vel = pink.solve_ik(conf, [ftask], dt, solver="proxqp", limits=limits)
+        except Exception:  # NoSolutionFound: hold still (counted by bench_envelope, not here)
+            vel = np.zeros(arm.nq)
+        conf.integrate_inplace(vel, dt)
+        vprev = vel
+    stamps[n] = time.perf_counter_ns()
+    return np.diff(stamps)[WARMUP_TICKS:] / 1e3
+
+
+def run_mink(arm, task, rate: float) -> np.ndarray | None:
+    try:
+        import mink  # noqa: F401
+    except ImportError:
+        return None
+    return None  # mink needs an MJCF model of the arm; not wired here (reported as not run)
+
+
+def percentiles(t: np.ndarray) -> dict:
+    return {"p50": float(np.percentile(t, 50)), "p90": float(np.percentile(t, 90)),
+            "p99": float(np.percentile(t, 99)), "max": float(t.max()), "ticks": int(t.size)}
+
+
+def conditioning(arm, log) -> tuple[float, float]:
+    import pinocchio as pin
+
+    from pnskit.avoidance.defaults import map_for_arm
+    from pnskit.avoidance.distance import SingularityDistance
+
+    fid = arm.frame_id(arm.end_frame)
+    data = arm.model.createData()
+    r = np.inf
+    for q in log.q[::5]:
+        s = np.linalg.svd(pin.computeFrameJacobian(arm.model, data, q, fid, pin.LOCAL_WORLD_ALIGNED), compute_uv=False)
+        r = min(r, float(s[-1] / s[0]))
+    sd = SingularityDistance(map_for_arm(arm), joint_names=arm.joint_names)
+    d = float(np.min(sd.nearest_batch(log.q[::5])[1]))
+    return d, r
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--tasks", type=int, default=4)
+    ap.add_argument("--arms", default="rtr6,panda,xarm7")
+    ap.add_argument("--rate", type=float, default=1000.0)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    from pnskit.avoidance.defaults import map_for_arm
+    from pnskit.avoidance.distance import SingularityDistance
+    from pnskit.kernel import warmup
+    from pnskit.planner.tasks import approach_tasks
+
+    warmup()
+    rows = []
+    for name in args.arms.split(","):
+        arm = load(name)
+        sd = SingularityDistance(map_for_arm(arm), joint_names=arm.joint_names)
+        tasks = approach_tasks(arm, sd, args.tasks, seed=args.seed)
+        ours, theirs, dmin, rmin = [], [], np.inf, np.inf
+        for i, task in enumerate(tasks):
+            t, log = run_pnskit(arm, task, args.rate)
+            ours.append(t)
+            theirs.append(run_pink(arm, task, args.rate))
+            d, r = conditioning(arm, log)
+            dmin, rmin = min(dmin, d), min(rmin, r)
+            print(f"{name} task {i}: pnskit p99 {np.percentile(t, 99):.0f} µs, pink p50 "
+                  f"{np.percentile(theirs[-1], 50):.0f} µs; min d {d:.3f} rad, min σ ratio {r:.1e}", flush=True)
+        p, k = percentiles(np.concatenate(ours)), percentiles(np.concatenate(theirs))
+        mink = run_mink(arm, tasks[0], args.rate)
+        for method, st in (("pnskit PNS + avoidance", p), ("Pink (limits: q, v, a)", k)):
+            rows.append({"arm": name, "method": method, **{c: f"{st[c]:.0f}" for c in ("p50", "p90", "p99", "max")},
+                         "ticks": st["ticks"]})
+        rows[-2]["p99 / Pink p50"] = f"{p['p99'] / k['p50']:.2f}"
+        rows[-2]["max / Pink p50"] = f"{p['max'] / k['p50']:.2f}"
+        rows[-2]["min d [rad]"] = f"{dmin:.3f}"
+        rows[-2]["min σ ratio"] = f"{rmin:.1e}"
+        if mink is None:
+            rows.append({"arm": name, "method": "mink", "p50": "not run (needs an MJCF model; not installed)"})
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                            cwd=Path(__file__).parent).stdout.strip()
+    md = write_results("bench_realtime", rows,
+                       f"Cost of a control step near the map [µs per tick], {args.tasks} approach tasks per arm at "
+                       f"{args.rate:g} Hz (goal: p99 ≤ Pink's p50, max ≤ 5× Pink's p50)",
+                       ["arm", "method", "p50", "p90", "p99", "max", "ticks", "p99 / Pink p50", "max / Pink p50",
+                        "min d [rad]", "min σ ratio"], extra={"commit": commit, "args": vars(args)})
+    print(md)
+
+
+if __name__ == "__main__":
+    main()
