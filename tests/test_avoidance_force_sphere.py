@@ -348,7 +348,7 @@ def test_speed_cap_bounds_every_joint_of_the_map_and_keeps_the_floor(arm, sd):
     sph = SafetySphere(sd, braking=0.5, acceleration=arm.acceleration_limit)
     M = [arm.joint_index(j) for j in ("SH", "UA", "EL", "LA", "WT")]  # the joints of Table 1's rules
     n = len(M)
-    a_c = math.sqrt(n) * arm.acceleration_limit[M].min()
+    a_c = 0.5 * math.sqrt(n) * arm.acceleration_limit[M].min()
     assert sph.cap_deceleration() == pytest.approx(a_c)
     toward = np.zeros(8)
     toward[4] = -0.2

@@ -21,8 +21,9 @@ to the level set, h = (r − r_min)/‖∇r‖ [rad]:
   r_min at its acceleration limits, with the command held for dt (second order in the step; the
   first-order barrier alone asks for decelerations the envelope may refuse).
 
-From below r_min (a start on a manifold) the row *demands* r to rise at rate γ (r_min − r), with
-the speed along ĝ capped (``max_escape_speed``, 0.1 rad/s): an escape at a bounded rate. The row
+From below r_min (a start on a manifold) the safety row is ``ĝ · q̇ ≥ 0`` — no lower — and a
+*soft* row (below the task: the null space leaves the map while the task waits) asks r to rise
+at rate γ (r_min − r), with the speed along ĝ capped (``max_escape_speed``, 0.1 rad/s). The row
 is a safety row of the step QP (:mod:`pnskit.pns.step_qp`): the task is time-scaled, then left,
 before it is relaxed. The gradient is analytic,
 
@@ -40,7 +41,7 @@ import numpy as np
 
 from ..arm import Arm
 from ..errors import InputError
-from ..pns.constraint import SAFETY, Constraint, Rows
+from ..pns.constraint import SAFETY, SOFT, Constraint, Rows
 from ..state import ArmState
 from .manipulability import jacobian_derivatives
 from .profiles import braking_speed
@@ -106,13 +107,13 @@ class ConditioningGuard(Constraint):
         r = float(s[p]) / smax
         return r, (g_min * smax - float(s[p]) * g_max) / (smax * smax)
 
-    def rows(self, q: np.ndarray, qdot_unconstrained: np.ndarray, dt: float | None = None) -> Rows | None:
+    def rows(self, q: np.ndarray, qdot_unconstrained: np.ndarray, dt: float | None = None) -> Rows | list[Rows] | None:
         """The row of the module doc while ``r < zone · r_min``, else ``None`` (``dt`` [s]: the
         control period; ``None``: the continuous bounds)."""
         s = np.linalg.svd(self.arm.jacobian(q, self.frame), compute_uv=False)
         return self._rows(q, s, dt)
 
-    def evaluate(self, state: ArmState, qdot_unconstrained: np.ndarray) -> Rows | None:
+    def evaluate(self, state: ArmState, qdot_unconstrained: np.ndarray) -> Rows | list[Rows] | None:
         """:meth:`rows` at the step's state: σ(J) is the solver's own SVD when the frames agree
         (the common case), so the guard costs nothing away from its zone."""
         if state.frame_id == self._fid:
@@ -120,7 +121,8 @@ class ConditioningGuard(Constraint):
         return self.rows(state.q, qdot_unconstrained, state.dt)
 
     def bound(self, r: float, grad: np.ndarray, dt: float | None) -> float:
-        """The row's bound on ĝ·q̇ [rad/s] at ratio r with gradient ∇r (module doc)."""
+        """The bound on ĝ·q̇ [rad/s] at ratio r with gradient ∇r (module doc): the safety row's above
+        r_min, the soft escape row's below it."""
         norm = float(np.linalg.norm(grad))
         room = (r - self.ratio_min) / norm
         rate = self.rate if dt is None else min(self.rate, 0.5 / dt)
@@ -133,14 +135,19 @@ class ConditioningGuard(Constraint):
                 allowed = min(allowed, braking_speed(room, self.braking / m, dt))
         return -allowed
 
-    def _rows(self, q: np.ndarray, s: np.ndarray, dt: float | None) -> Rows | None:
+    def _rows(self, q: np.ndarray, s: np.ndarray, dt: float | None) -> Rows | list[Rows] | None:
         if s[-1] >= self.zone * self.ratio_min * s[0]:
             return None
         r, grad = self.ratio_gradient(q)
         norm = float(np.linalg.norm(grad))
         if not np.isfinite(norm) or norm < 1e-12:
             return None
-        return Rows.at_least((grad / norm)[None, :], np.array([self.bound(r, grad, dt)]), self._labels, SAFETY)
+        A = (grad / norm)[None, :]
+        b = self.bound(r, grad, dt)
+        if r >= self.ratio_min:
+            return Rows.at_least(A, np.array([b]), self._labels, SAFETY)
+        return [Rows.at_least(A, np.zeros(1), self._labels, SAFETY),
+                Rows.at_least(A, np.array([b]), ("guard:escape",), SOFT)]
 
     def __repr__(self) -> str:
         return (f"ConditioningGuard(ratio_min={self.ratio_min}, zone={self.zone}, rate={self.rate}, "

@@ -38,18 +38,21 @@ the envelope makes the joint range invariant:
 
    the discrete stopping bound of the envelope's position limits (:mod:`pnskit.pns.envelope`):
    from a radial speed below it, decelerations ≤ a_r stop the approach before d_circ, with the
-   command held for dt. Inside d_circ the bound is the outward push ``−k_out (d_circ − d)``.
-   They let the arm slide around the map at speed.
+   command held for dt. They let the arm slide around the map at speed. Inside d_circ (a start
+   there) the safety row is ``d_Sᵀq̇ ≤ 0`` — no deeper — and the outward push
+   ``d_Sᵀq̇ ≤ −k_out (d_circ − d)`` is a *soft* row, below the task: the null space leaves the map
+   while the task waits, and E is not pushed off its path to do it.
 
 2. **The speed cap** (box tightenings, no QP row): every joint j of the map's joints M (the union
    of the families' subspaces, n of them) is capped inside the zone,
 
-       |q̇_j| ≤ c(d) = v_brake(d − f·d_circ; a_c) / √n,    a_c = √n · min_{j∈M} a_j,
+       |q̇_j| ≤ c(d) = v_brake(d − f·d_circ; a_c) / √n,    a_c = κ √n · min_{j∈M} a_j,
 
    with d the distance to the nearest family and f = ``floor`` (0.9). The argument is the
    envelope's: the distance to a set is 1-Lipschitz, ``|ḋ| ≤ ‖q̇_M‖ ≤ √n c(d)``, so one step
    moves d by at most ``v_brake(h) dt ≤ h``; and along a step ``c`` falls by at most
-   ``a_c dt/√n ≤ a_j dt``, which the acceleration box grants every joint — so from a state that
+   ``a_c dt/√n = κ min a_j dt``, a share κ of what the acceleration box grants every joint (the
+   rest is left for keeping the path while braking) — so from a state that
    met the cap the next cap is always reachable (braking toward 0 is in the box) and d never
    reaches f·d_circ: second order in the step, with no speed floor. The cap binds only where it
    is below the joints' own limits: it is emitted within ``d < f·d_circ + ‖v_M‖²/(2 a_c) +
@@ -74,7 +77,7 @@ import math
 import numpy as np
 
 from ..errors import InputError
-from ..pns.constraint import SAFETY, Constraint, Rows
+from ..pns.constraint import SAFETY, SOFT, Constraint, Rows
 from ..state import ArmState
 from ..validation import as_vector, is_clean_vector
 from .distance import ON_SINGULARITY, SingularityDistance, fast_configuration
@@ -176,11 +179,11 @@ class SafetySphere(Constraint):
         return braking_speed(room, a, dt)
 
     def cap_deceleration(self) -> float:
-        """a_c = √n · min_{j∈M} a_j [rad/s²] of the speed cap (module doc)."""
-        if self.acceleration is None:
+        """a_c = κ √n · min_{j∈M} a_j [rad/s²] of the speed cap (module doc)."""
+        if self.acceleration is None or self.braking is None:
             raise InputError("the speed cap is defined for the braking-aware sphere only (braking=κ)")
         M = self._map_joints
-        return math.sqrt(len(M)) * float(np.min(self.acceleration[M])) if len(M) else math.inf
+        return self.braking * math.sqrt(len(M)) * float(np.min(self.acceleration[M])) if len(M) else math.inf
 
     def joint_cap(self, d: float, dt: float | None = None) -> float:
         """c(d) [rad/s]: the cap on every joint of the map at distance d (module doc); ``inf`` at or
@@ -236,7 +239,7 @@ class SafetySphere(Constraint):
 
     # ------------------------------------------------------------------ rows
     def rows(self, q: np.ndarray, qdot_unconstrained: np.ndarray, dt: float | None = None,
-             velocity_limit: np.ndarray | None = None) -> Rows | None:
+             velocity_limit: np.ndarray | None = None) -> Rows | list[Rows] | None:
         """The rows at ``q`` for the unconstrained solution (module doc), or ``None``; ``dt`` [s] is
         the control period of the braking bounds (``None``: their continuous form)."""
         sd = self.distance
@@ -248,7 +251,7 @@ class SafetySphere(Constraint):
         rows, _ = self._rows(qdot, dt, *sd.query(q, radius))
         return rows
 
-    def evaluate(self, state: ArmState, qdot_unconstrained: np.ndarray) -> Rows | None:
+    def evaluate(self, state: ArmState, qdot_unconstrained: np.ndarray) -> Rows | list[Rows] | None:
         """:meth:`rows` at the step's state (its ``dt``); the distance query is shared through
         ``state.memo``, the manifolds q lies on go to ``state.diagnostics``."""
         radius = max(self.d_safe, self.cap_radius(state.arm.velocity_limit, state.dt))
@@ -258,7 +261,7 @@ class SafetySphere(Constraint):
         return rows
 
     def _rows(self, qdot: np.ndarray, dt: float | None, idx: np.ndarray, d: np.ndarray, off: np.ndarray
-              ) -> tuple[Rows | None, tuple[str, ...]]:
+              ) -> tuple[Rows | list[Rows] | None, tuple[str, ...]]:
         """The rows of a query within the zone, and the manifolds q lies on."""
         if not idx.size:
             return None, ()
@@ -266,16 +269,11 @@ class SafetySphere(Constraint):
         on = tuple(names[i] for i, dk in zip(idx.tolist(), d.tolist(), strict=True) if dk <= ON_SINGULARITY)
         if self.braking is None:
             return self._paper_rows(qdot, idx, d, off), on
-        radial = self._braking_rows(qdot, dt, idx, d, off)
+        parts = self._braking_rows(qdot, dt, idx, d, off)
         cap = self._cap_rows(float(d.min()), dt) if self.speed_cap else None
-        parts = [r for r in (radial, cap) if r is not None]
-        if not parts:
-            return None, on
-        if len(parts) == 1:
-            return parts[0], on
-        a, b = parts
-        return Rows(np.vstack([a.A, b.A]), np.concatenate([a.lower, b.lower]), np.concatenate([a.upper, b.upper]),
-                    a.labels + b.labels, SAFETY), on
+        if cap is not None:
+            parts.append(cap)
+        return (parts or None), on
 
     def _paper_rows(self, qdot: np.ndarray, idx: np.ndarray, d: np.ndarray, off: np.ndarray) -> Rows | None:
         """The rows of eq. (11) where it holds (or d < d_circ), with the paper's urgency."""
@@ -306,26 +304,36 @@ class SafetySphere(Constraint):
                 urg = [urg[k] for k in keep]
         return Rows.at_most(A, np.array(b), tuple(f"sphere:{names[idx[k]]}" for k in hit), SAFETY, np.array(urg))
 
-    def _braking_rows(self, qdot: np.ndarray, dt: float | None, idx, d, off) -> Rows | None:
-        """``d_Sᵀq̇ ≤ min(v_brake, b_paper)`` for every family within d_safe (module doc)."""
+    def _braking_rows(self, qdot: np.ndarray, dt: float | None, idx, d, off) -> list[Rows]:
+        """``d_Sᵀq̇ ≤ min(v_brake, b_paper)`` for every family within d_safe; inside d_circ ``≤ 0`` and
+        the soft outward push (module doc)."""
         names = self.distance.names
         radial = (off @ qdot).tolist()
-        hit, b = [], []
+        hit, b, soft, b_soft = [], [], [], []
         for k, dk in enumerate(d.tolist()):
             if dk <= ON_SINGULARITY or dk >= self.d_safe:
                 continue
-            dS = off[k] / dk
-            bk = self.braking_speed(dk, self.radial_deceleration(dS), dt)
+            if dk < self.d_circ:
+                hit.append(k)
+                b.append(0.0)
+                soft.append(k)
+                b_soft.append(-self.k_out * (self.d_circ - dk))
+                continue
+            bk = self.braking_speed(dk, self.radial_deceleration(off[k] / dk), dt)
             v = radial[k] / dk
-            if v > 0.0 or dk < self.d_circ:  # (11) holds (or inside d_circ): the paper's bound too
+            if v > 0.0:  # (11) holds: the paper's bound too
                 bk = min(bk, self._target_scalar(dk, v))
             if math.isfinite(bk):
                 hit.append(k)
                 b.append(bk)
-        if not hit:
-            return None
-        A = off[hit] / d[hit][:, None]
-        return Rows.at_most(A, np.array(b), tuple(f"sphere:{names[idx[k]]}" for k in hit), SAFETY)
+        out = []
+        if hit:
+            out.append(Rows.at_most(off[hit] / d[hit][:, None], np.array(b),
+                                    tuple(f"sphere:{names[idx[k]]}" for k in hit), SAFETY))
+        if soft:
+            out.append(Rows.at_most(off[soft] / d[soft][:, None], np.array(b_soft),
+                                    tuple(f"sphere_escape:{names[idx[k]]}" for k in soft), SOFT))
+        return out
 
     def _cap_rows(self, d: float, dt: float | None) -> Rows | None:
         """``−c(d) ≤ q̇_j ≤ c(d)`` for the joints of the map (box tightenings; module doc)."""

@@ -143,13 +143,13 @@ def _solve_stage(H, g, lo, hi, A, l, u, relax_from, w_slack, max_iter, y):
 
 
 @njit(cache=True)
-def solve_step_qp(H, g, g_relaxed, lo, hi, A, l, u, stages, w_slack, max_iter, qdot, info, row_active):
+def solve_step_qp(H, g, H_relaxed, g_relaxed, lo, hi, A, l, u, stages, w_slack, max_iter, qdot, info, row_active):
     """Solve the QP of the module doc, relaxing rows by priority until it is feasible.
 
     Args:
         H, g: (m, m) positive definite, (m,).
-        g_relaxed: (m,) the linear term of the stages after the first (the caller's objective may
-            weigh its terms differently once rows are relaxed).
+        H_relaxed, g_relaxed: the objective of the stages after the first (the caller's objective
+            may weigh its terms differently once rows are relaxed).
         lo, hi: (m,) the box, ``lo ≤ hi`` (never relaxed).
         A, l, u: (r, m), (r,), (r,) rows ``l ≤ A q̇ ≤ u``, highest priority first.
         stages: the ``relax_from`` of each stage, decreasing, starting with r (nothing relaxed)
@@ -171,8 +171,8 @@ def solve_step_qp(H, g, g_relaxed, lo, hi, A, l, u, stages, w_slack, max_iter, q
     stage = 0
     for p in range(stages.shape[0]):
         ys = y[: m + (r - stages[p])]
-        status, it, lam, owner = _solve_stage(H, g if p == 0 else g_relaxed, lo, hi, A, l, u, stages[p], w_slack,
-                                              max_iter, ys)
+        Hp, gp = (H, g) if p == 0 else (H_relaxed, g_relaxed)
+        status, it, lam, owner = _solve_stage(Hp, gp, lo, hi, A, l, u, stages[p], w_slack, max_iter, ys)
         total += it
         stage = p
         if status != QP_INFEASIBLE:

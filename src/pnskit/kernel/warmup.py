@@ -63,8 +63,8 @@ def warmup() -> float:
     ck.step_into(q, x, 1e-3, none, w, True, np.empty(step_layout(8)["size"][0]))
     pns_buffer_into(ck.jacobian(q), x, 1e-3, SIGMA_FLOOR, none, w, True, np.empty(step_layout(8)["size"][0]))
     rows = np.ones((1, 8)) / math.sqrt(8.0)
-    solve_step_qp(np.eye(8), -w, -w, -w, w, rows, np.full(1, -0.1), np.full(1, np.inf), np.array([1, 0]), np.ones(1),
-                  100, np.empty(8), np.empty(INFO_SIZE), np.empty(1))
+    solve_step_qp(np.eye(8), -w, np.eye(8), -w, -w, w, rows, np.full(1, -0.1), np.full(1, np.inf),
+                  np.array([1, 0]), np.ones(1), 100, np.empty(8), np.empty(INFO_SIZE), np.empty(1))
     e8 = np.ones(8)
     stacked_distances(np.zeros(8), np.ones((2, 8)), np.zeros(2), np.ones((1, 2)), np.zeros((1, 1), np.int64),
                       np.empty(2), np.empty(1), np.empty(1, np.int64))

@@ -66,6 +66,14 @@ def _takes_state(step) -> bool:
     return "dt" in params and "qdot_prev" in params
 
 
+def _takes_preference(step) -> bool:
+    """Whether ``step`` accepts a joint velocity to track, ``qdot_ref`` (PNS does)."""
+    try:
+        return "qdot_ref" in inspect.signature(step).parameters
+    except (TypeError, ValueError):
+        return False
+
+
 def _takes_arm_state(solver) -> bool:
     """Whether the solver's ``step`` takes an :class:`~pnskit.state.ArmState` for ``q`` (PNS does)."""
     return callable(getattr(solver, "build_problem", None))
@@ -208,6 +216,7 @@ class Planner:
         step = self.solver.step
         stateful = _takes_state(step)
         shares_state = _takes_arm_state(self.solver)
+        guided = reference is not None and _takes_preference(step)
         q_shape = (arm.nq,)
         q_cmd = q.copy()
         qdot_prev = np.zeros(arm.nq)
@@ -225,7 +234,10 @@ class Planner:
             else:
                 xdot = as_vector(twist(k * dt), 6, f"twist at t={k * dt:.4f} s")
             q_in = st if shares_state else q
-            res = step(q_in, xdot, qdot_prev=qdot_prev, dt=dt) if stateful else step(q_in, xdot)
+            if stateful:
+                res = self._step(step, q_in, q, xdot, qdot_prev, reference if guided else None, tau)
+            else:
+                res = step(q_in, xdot)
             qdot = res.qdot
             s = float(getattr(res, "task_scale", 1.0))
             keep = k % every == 0
@@ -242,6 +254,20 @@ class Planner:
                 tau += s * dt  # not clamped: the last sample may pass the end by < dt
             if bar is not None and k % 200 == 0:
                 bar.update(task, completed=min(k, n_nominal))
+
+    def _step(self, step, q_in, q: np.ndarray, xdot: np.ndarray, qdot_prev: np.ndarray, reference: Reference | None,
+              tau: float):
+        """A control step; with a reference that knows its joint path, that path to track (scaled with
+        the task) and its preview of the path speed (module doc, step 2)."""
+        if reference is None:
+            return step(q_in, xdot, qdot_prev=qdot_prev, dt=self.dt)
+        arm = self.arm
+        s_max = reference.preview_scale(tau, arm.velocity_limit, arm.acceleration_limit)
+        joint = reference.joint_preference(tau, q)
+        if joint is None:
+            return step(q_in, xdot, qdot_prev=qdot_prev, dt=self.dt, scale_max=s_max)
+        return step(q_in, xdot, qdot_prev=qdot_prev, dt=self.dt, qdot_ref=joint[0], qdot_correction=joint[1],
+                    scale_max=s_max)
 
     def _record(self, rec: Recorder, t: float, tau: float, q: np.ndarray, qdot: np.ndarray, qdot_prev: np.ndarray,
                 xdot: np.ndarray, s: float, res, position: np.ndarray, p_d: Point | None) -> None:

@@ -91,6 +91,20 @@ class Reference:
             xdot = xdot + self.gain * np.concatenate((p_d - position, pin.log3(R_d @ rotation.T)))
         return xdot, p_d
 
+    def joint_preference(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """The joint path the controller should track at the reference's time t, or ``None`` (a
+        task-space reference knows none). References that do (a joint path, a planned trajectory)
+        return ``(q̇_ref(t), K (q_ref(t) − q))`` [rad/s]: the feed-forward at full speed (the
+        controller scales it with the task) and a feedback toward the path."""
+        return None
+
+    def preview_scale(self, t: float, velocity_limit: np.ndarray, acceleration_limit: np.ndarray) -> float:
+        """The largest path speed s ∈ [0, 1] (reference seconds per second) at reference time t from
+        which the path ahead can still be followed within the joint limits: a preview for the
+        planner, so that E slows down before the limits would force it off the path. ``1.0`` (no
+        preview) for references that know no joint path."""
+        return 1.0
+
     def __call__(self, t: float) -> np.ndarray:
         return self.twist(t)
 
@@ -283,6 +297,52 @@ class JointPath(Reference):
     def joint_position(self, t: float) -> np.ndarray:
         s, _ = quintic(t, self.duration)
         return self.q_start + s * self._delta
+
+    #: Reference seconds the preview looks ahead, and its samples.
+    PREVIEW_HORIZON = 1.0
+    PREVIEW_SAMPLES = 24
+    #: Share of the joint acceleration limits the preview grants to slowing the path down.
+    PREVIEW_BRAKING = 0.5
+
+    def preview_scale(self, t: float, velocity_limit: np.ndarray, acceleration_limit: np.ndarray) -> float:
+        """The path speed s from which the joint path ahead stays within the speed and acceleration
+        limits while slowing down at a share of the acceleration limits (the path's time-optimal
+        scaling, computed ahead over :data:`PREVIEW_HORIZON`).
+
+        Along the straight joint path q(τ) = q_a + u(τ) Δ the joint velocity at path speed s is
+        ``s u̇(τ) Δ`` and its acceleration (at constant s) ``s² ü(τ) Δ``: the speed limits allow
+        ``s ≤ c_v / u̇(τ)`` with ``c_v = min_i v_i/|Δ_i|``, the acceleration limits (the share
+        1 − κ left by the slowing down) ``s ≤ √((1 − κ) c_a/|ü(τ)|)`` with ``c_a = min_i a_i/|Δ_i|``.
+        Slowing the path (ṡ = −a_s, ``a_s = κ c_a / max u̇``) from s to s' takes the reference
+        distance ``(s² − s'²)/(2 a_s)``. Hence, over the samples τ' ahead,
+        ``s ≤ min √(s_bound(τ')² + 2 a_s (τ' − τ))``."""
+        moving = np.abs(self._delta) > 0.0
+        if not moving.any():
+            return 1.0
+        c_v = float(np.min(velocity_limit[moving] / np.abs(self._delta[moving])))
+        c_a = float(np.min(acceleration_limit[moving] / np.abs(self._delta[moving])))
+        T = self.duration
+        ahead = np.linspace(t, min(t + self.PREVIEW_HORIZON, T), self.PREVIEW_SAMPLES)
+        x = np.clip(ahead / T, 0.0, 1.0)
+        du = 30.0 * x * x * (1.0 - x) ** 2 / T  # quintic u̇(τ), ü(τ)
+        ddu = np.abs(60.0 * x * (1.0 - x) * (1.0 - 2.0 * x)) / (T * T)
+        peak = float(du.max())
+        if peak <= 0.0:
+            return 1.0
+        kappa = self.PREVIEW_BRAKING
+        a_s = kappa * c_a / peak
+        with np.errstate(divide="ignore"):
+            s_v = np.where(du > 0.0, c_v / du, np.inf)
+            s_a = np.where(ddu > 0.0, np.sqrt((1.0 - kappa) * c_a / ddu), np.inf)
+        s_b = np.minimum(s_v, s_a)
+        bound = float(np.min(np.sqrt(s_b * s_b + 2.0 * a_s * (ahead - t))))
+        return min(1.0, bound)
+
+    def joint_preference(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(q̇(t), K (q(t) − q))`` [rad/s] with K the reference's gain: the joint path for the
+        controller to track (E's task follows from it, and the path is feasible along it)."""
+        s, ds = quintic(t, self.duration)
+        return ds * self._delta, self.gain * (self.q_start + s * self._delta - q)
 
     def target(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         M = self._arm.placement(self.joint_position(t))

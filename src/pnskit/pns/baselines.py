@@ -43,7 +43,7 @@ import scipy.linalg.lapack as _lapack
 from ..arm import Arm
 from ..errors import InputError
 from ..validation import as_vector, fast_norm, is_clean_vector
-from .constraint import Constraint, as_constraint, check_rows
+from .constraint import Constraint, as_constraint, rows_of
 from .handling import _SVDWorkspace
 from .solver import Preference, StepResult
 
@@ -101,9 +101,8 @@ class _Baseline:
             qdot = qp_
         dropped: list[str] = []
         for c in map(as_constraint, constraints):
-            rows = c.rows(q, qdot)
-            if rows is not None and len(rows):
-                dropped.extend(check_rows(rows, self._m, c).labels)
+            for rows in rows_of(c.rows(q, qdot), self._m, c):
+                dropped.extend(rows.labels)
         return StepResult(
             qdot=qdot, qdot_particular=qp_, qdot_unconstrained=qdot, null_space_basis=N, t=t,
             singular_values=s, singular_values_modified=s, modified=np.zeros(p, dtype=bool),

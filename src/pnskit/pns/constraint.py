@@ -12,7 +12,10 @@ at one priority level. The levels, highest first:
 2. ``"hard"`` rows (joint-limit deceleration, eq. 8) — relaxed only after the safety rows;
 3. ``"safety"`` rows (singularity spheres and braking rows, eq. 11; the conditioning guard;
    collision avoidance) — relaxed (with slack) only when they contradict the box;
-4. the task (the twist of E, time-scaled before it is left) and then criterion (6).
+4. the task (the twist of E, time-scaled before it is left);
+5. ``"soft"`` rows — held where the task leaves room, e.g. the *escape* from inside a safety zone
+   (a start on the map): the null space leaves the map while the task waits, E is not pushed off
+   the path; and then criterion (6).
 
 In a control step (:mod:`.step_qp`) a row on a single joint is a *box tightening* (it costs
 nothing in the QP); every other row is an inequality of the step's QP.
@@ -31,8 +34,9 @@ joint velocity: a physical limit outranks the task when both cannot hold.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Union
 
 import numpy as np
 
@@ -42,14 +46,16 @@ from ..validation import fast_norm
 if TYPE_CHECKING:
     from ..state import ArmState
 
-__all__ = ["HARD", "SAFETY", "Rows", "ConstraintRows", "Constraint", "ConstraintAdapter", "as_constraint",
-           "check_rows"]
+__all__ = ["HARD", "SAFETY", "SOFT", "Rows", "RowsLike", "ConstraintRows", "Constraint", "ConstraintAdapter",
+           "as_constraint", "check_rows", "rows_of"]
 
 #: Priority level of rows that hold before the safety rows (joint-limit deceleration).
 HARD = "hard"
 #: Priority level of the safety rows (singular map, conditioning, collisions).
 SAFETY = "safety"
-_LEVELS = (HARD, SAFETY)
+#: Priority level of rows below the task (held where the task leaves room: escapes from a zone).
+SOFT = "soft"
+_LEVELS = (HARD, SAFETY, SOFT)
 
 _F64 = np.dtype(np.float64)
 _INF = math.inf
@@ -64,7 +70,7 @@ class Rows:
         lower, upper: (k,) bounds [rad/s or m/s per unit of A]; ``−inf``/``+inf`` for none,
             ``lower == upper`` for an equality.
         labels: (k,) names for reports, e.g. ``"limit:EL:upper"``.
-        level: ``"hard"`` or ``"safety"`` (the priority of all k rows).
+        level: ``"hard"``, ``"safety"`` or ``"soft"`` (the priority of all k rows; module doc).
         urgency: (k,) for the paper's eq. (7) only (module doc): the rows are the paper's
             equality rows, taken by decreasing urgency within the redundancy budget; ``None``
             for rows that are inequalities in every mode.
@@ -145,6 +151,10 @@ class ConstraintRows:
         return Rows(A, lower, upper, tuple(self.labels), level, np.asarray(self.urgency, dtype=float))
 
 
+#: What a constraint returns for one step: rows, rows of several levels, the earlier form, or none.
+RowsLike = Union["Rows", "ConstraintRows", Sequence["Rows"], None]
+
+
 class Constraint:
     """Base class of everything that adds rows on q̇ at a step (a *limit* in Pink's terms).
 
@@ -156,21 +166,21 @@ class Constraint:
       constrained q̇ and adds the rows that appear (joint limits: other rows can push a joint
       into its zone). A control step needs no recheck: its rows are inequalities.
 
-    Subclasses implement :meth:`rows` — ``(q, q̇_unconstrained) -> Rows | None``, the user-facing
-    query — and may override :meth:`evaluate`, which the solver calls with the step's
-    :class:`~pnskit.state.ArmState` (J, its SVD, ``dt``, the previous command and the distance
-    to the map computed once per step and shared).
+    Subclasses implement :meth:`rows` — ``(q, q̇_unconstrained) -> Rows | None`` (or a sequence of
+    :class:`Rows`, one per level), the user-facing query — and may override :meth:`evaluate`,
+    which the solver calls with the step's :class:`~pnskit.state.ArmState` (J, its SVD, ``dt``,
+    the previous command and the distance to the map computed once per step and shared).
     """
 
     name: str = "constraint"
     hard: bool = False
     recheck: bool = False
 
-    def rows(self, q: np.ndarray, qdot_unconstrained: np.ndarray) -> Rows | ConstraintRows | None:
+    def rows(self, q: np.ndarray, qdot_unconstrained: np.ndarray) -> RowsLike:
         """Rows to enforce at configuration ``q`` given the unconstrained solution, or ``None``."""
         raise NotImplementedError
 
-    def evaluate(self, state: ArmState, qdot_unconstrained: np.ndarray) -> Rows | ConstraintRows | None:
+    def evaluate(self, state: ArmState, qdot_unconstrained: np.ndarray) -> RowsLike:
         """Rows at the step's state (default: :meth:`rows` on ``state.q``)."""
         return self.rows(state.q, qdot_unconstrained)
 
@@ -194,8 +204,8 @@ class ConstraintAdapter(Constraint):
         self.hard = bool(getattr(wrapped, "hard", False))
         self.recheck = bool(getattr(wrapped, "recheck", False))
 
-    def rows(self, q: np.ndarray, qdot_unconstrained: np.ndarray) -> Rows | ConstraintRows | None:
-        out: Rows | ConstraintRows | None = self._rows(q, qdot_unconstrained)
+    def rows(self, q: np.ndarray, qdot_unconstrained: np.ndarray) -> RowsLike:
+        out: RowsLike = self._rows(q, qdot_unconstrained)
         return out
 
     def __repr__(self) -> str:
@@ -254,3 +264,12 @@ def check_rows(rows: Rows | ConstraintRows, m: int, constraint: Constraint) -> R
             and urg is rows.urgency:
         return rows
     return Rows(A, lo, hi, tuple(labels), level, urg)
+
+
+def rows_of(result: RowsLike, m: int, constraint: Constraint) -> list[Rows]:
+    """What ``constraint`` returned for a step, as a list of validated :class:`Rows` (empty ones
+    left out): a single row set, a sequence of them (one per level), or ``None``."""
+    if result is None:
+        return []
+    parts = result if isinstance(result, (list, tuple)) else (result,)
+    return [check_rows(r, m, constraint) for r in parts if len(r)]

@@ -63,10 +63,10 @@ from ..errors import InputError, ModelError
 from ..kernel import SIGMA_FLOOR, ChainKernel, chain_step_into, pns_buffer_into, step_layout
 from ..state import ArmState
 from ..validation import as_configuration, as_vector, fast_norm, is_clean_vector
-from .constraint import HARD, Constraint, Rows, as_constraint, check_rows
+from .constraint import HARD, Constraint, Rows, as_constraint, rows_of
 from .envelope import Envelope, EnvelopeBox
 from .objective import Objective, as_objective
-from .step_qp import DEFAULT_BACKEND, StepQP, StepSolution
+from .step_qp import DEFAULT_BACKEND, StepQP, StepSolution, Tracking
 
 __all__ = ["PNS", "StepResult", "Problem", "HandledStage", "RowSelection"]
 
@@ -78,6 +78,10 @@ _FMAX = np.finfo(float).max
 _XSHAPE = (6,)
 #: Inputs with all |entries| below this take the direct path (no overflow possible there).
 _MODERATE = 1e100
+#: Weight of a tracked joint velocity (``step(..., qdot_ref=…)``), × the mean of B²: far above the
+#: task's speed term (``step_qp.WEIGHT_SPEED``), so a reference's joint path is followed (time-scaled)
+#: rather than left for a faster null-space motion.
+TRACK_WEIGHT = 1e12
 #: A control step whose task was relaxed and whose E twist leaves the commanded direction by more
 #: than this share of ‖ẋ‖ (plus an absolute 1e-9) reports ``envelope="least_squares"`` (the path
 #: was not kept).
@@ -151,6 +155,8 @@ class Problem:
         null_space_basis: ``N = V[:, p:]`` (m × k).
         hessian, gradient: criterion (6) on t, ``½tᵀHt + gᵀt`` (``None``: H = I, g unset).
         t, qdot_unconstrained: the unconstrained optimum ``t*`` and ``q̇_p + N t*``.
+        tracking: the joint path the step tracks (``qdot_ref`` of :meth:`PNS.step`), or ``None``.
+        scale_max: the largest task scale the step may take (``scale_max`` of :meth:`PNS.step`).
     """
 
     state: ArmState
@@ -168,6 +174,8 @@ class Problem:
     t: np.ndarray
     qdot_unconstrained: np.ndarray
     scale: float = 1.0
+    tracking: Tracking | None = None
+    scale_max: float = 1.0
 
 
 @dataclass(slots=True, kw_only=True)
@@ -194,8 +202,8 @@ class StepResult:
             rows), ``"active_set"``, ``"proxqp"``, ``"daqp"`` (the step QP), with a suffix when it
             did not reach the optimum (``":infeasible"``, ``":iteration_cap"``).
         qp_iterations: the step QP's iterations.
-        infeasible: the rows or the task had to give way: hard rows over the paper's budget, rows
-            relaxed, or E left the commanded path.
+        infeasible: the rows or the task had to give way: hard rows over the paper's budget, the
+            task or rows above it relaxed (E left the commanded path).
         box_violation: 0 — the returned q̇ is clipped into the envelope box (kept for
             compatibility; an inconsistent state shows in ``envelope``'s ``+repaired``).
         scaled, saturated: the huge-input path was taken / the result was saturated.
@@ -203,8 +211,8 @@ class StepResult:
         rows: ``(A, b)`` of the paper's equality rows enforced, or ``None``.
         task_scale: s ∈ [0, 1] of the time-scaled task (the share of ẋ that E follows along ẋ).
         path_error: ``‖(I − x̂x̂ᵀ) J q̇‖``, E's twist off the commanded direction [m/s, rad/s mixed].
-        relaxation: 0 — every row held; 1 — the task relaxed (E left the path); 2 — the safety rows
-            relaxed too; 3 — the hard rows too (:data:`~.step_qp.RELAXATIONS`).
+        relaxation: 0 — every row held; 1 — the soft rows relaxed; 2 — the task too (E left the
+            path); 3 — the safety rows too; 4 — the hard rows too (:data:`~.step_qp.RELAXATIONS`).
         envelope: ``""`` (no envelope), ``"inside"`` (the closed form met it), ``"null_space"``
             (the QP kept the full task), ``"scaled"`` (time-scaled, on the path) or
             ``"least_squares"`` (E left the path); ``"+relaxed"`` (safety or hard rows relaxed),
@@ -404,6 +412,9 @@ class PNS:
         *,
         qdot_prev: Any = None,
         dt: float | None = None,
+        qdot_ref: Any = None,
+        qdot_correction: Any = None,
+        scale_max: float = 1.0,
     ) -> StepResult:
         """One PNS step: joint velocity for the twist ``xdot`` of the task frame at ``q``.
 
@@ -421,13 +432,25 @@ class PNS:
                 [rad/s, m/s], for the acceleration limit; ``None`` = at rest.
             dt: the control period [s] the returned q̇ is held for. Given, the
                 envelope applies (module doc); omitted, the step is a kinematic query.
+            qdot_ref, qdot_correction: a joint path to track in this step [rad/s, m/s], (m,) each:
+                its velocity at full speed and a feedback toward it (the planner passes
+                :meth:`~pnskit.planner.trajectory.Reference.joint_preference` of a reference that
+                knows a joint path). With priority over the task's speed and over criterion (6)'s
+                preferences, the step follows ``s·q̇_ref + q̇_correction`` at the task's scale s:
+                criterion (6) becomes ``½‖Bq̇ − z_r‖² + ½ W b̄² ‖q̇ − s q̇_ref − q̇_correction‖²``
+                (W = :data:`TRACK_WEIGHT`; the closed form takes it at s = 1).
+            scale_max: the largest task scale s ∈ [0, 1] this step may take: the planner's preview
+                of the path ahead (:meth:`~pnskit.planner.trajectory.Reference.preview_scale`), so
+                that E slows down before the limits would force it off the path. Below 1 the step
+                is a QP (the closed form is s = 1).
 
         Raises:
             ValueError: non-finite or wrongly shaped ``q``, ``xdot``, ``z_r``,
                 ``qdot_prev``; a non-positive ``dt``; explicit acceleration or
                 position limits without ``dt``.
         """
-        problem = self.build_problem(q, xdot, z_r, constraints, qdot_prev=qdot_prev, dt=dt)
+        problem = self.build_problem(q, xdot, z_r, constraints, qdot_prev=qdot_prev, dt=dt, qdot_ref=qdot_ref,
+                                     qdot_correction=qdot_correction, scale_max=scale_max)
         if problem.scale == 1.0:
             res = self.solve(problem)
             # Plain minimum-norm step: ‖q̇‖ = ‖q̇_p‖ ≤ ‖ẋ‖/σ_crit < 1e100/σ_crit is finite
@@ -446,6 +469,9 @@ class PNS:
         *,
         qdot_prev: Any = None,
         dt: float | None = None,
+        qdot_ref: Any = None,
+        qdot_correction: Any = None,
+        scale_max: float = 1.0,
     ) -> Problem:
         """Stages 1–4 of a step (arguments as for :meth:`step`): validated inputs, the state,
         the handled SVD (eqs. 12–13), ``q̇_p`` and ``N``, and the unconstrained optimum of
@@ -463,13 +489,16 @@ class PNS:
         if self.preferences:
             zb = self._preference(state)
             zr = zb if zr is None else zr + zb
+        tracking = None if qdot_ref is None else self._tracking(qdot_ref, qdot_correction)
+        if not (isinstance(scale_max, (int, float)) and 0.0 <= scale_max <= 1.0):
+            raise InputError(f"scale_max must be a number in [0, 1], got {scale_max!r}")
         box = self._box(state, qdot_prev, dt)
         cons: tuple[Constraint, ...] = tuple(self.constraints)
         if constraints:
             cons = cons + tuple(as_constraint(c) for c in constraints)
-        if huge:
-            return self._problem(state, xdot, zr, cons, box, self._scale_of(xdot, zr))
-        return self._problem(state, xdot, zr, cons, box, 1.0)
+        pr = self._problem(state, xdot, zr, cons, box, self._scale_of(xdot, zr) if huge else 1.0, tracking)
+        pr.scale_max = float(scale_max)
+        return pr
 
     def solve(self, problem: Problem) -> StepResult:
         """Stages 5–7: row selection (eq. 7) → QP or closed form → envelope; the scaled
@@ -502,6 +531,15 @@ class PNS:
             return q
         return ArmState(self.arm, self._check_q(q), self._fid)
 
+    def _tracking(self, qdot_ref: Any, qdot_correction: Any) -> Tracking:
+        """The tracking term of :meth:`step` (``qdot_ref``, ``qdot_correction``), validated."""
+        names = self.arm.joint_names
+        r = qdot_ref if is_clean_vector(qdot_ref, self._qshape) else as_vector(qdot_ref, self._m, "qdot_ref", names)
+        c = np.zeros(self._m) if qdot_correction is None else qdot_correction
+        if not is_clean_vector(c, self._qshape):
+            c = as_vector(c, self._m, "qdot_correction", names)
+        return Tracking(TRACK_WEIGHT * float(self._w2.mean()), r, c)
+
     def _preference(self, state: ArmState) -> np.ndarray:
         """``B Σ_j v_j(q)`` of the objectives (criterion 6)."""
         v = None
@@ -522,11 +560,14 @@ class PNS:
 
     def _rescaled(self, problem: Problem) -> Problem:
         """The same problem on ``(ẋ, z_r)/c`` (module doc: exact for homogeneous rows)."""
-        return self._problem(problem.state, problem.command, problem.z_r, problem.constraints,
-                             problem.box, self._scale_of(problem.command, problem.z_r))
+        pr = self._problem(problem.state, problem.command, problem.z_r, problem.constraints,
+                           problem.box, self._scale_of(problem.command, problem.z_r), problem.tracking)
+        pr.scale_max = problem.scale_max
+        return pr
 
     def _problem(self, state: ArmState, xdot: np.ndarray, zr: np.ndarray | None,
-                 cons: tuple[Constraint, ...], box: EnvelopeBox | None, scale: float) -> Problem:
+                 cons: tuple[Constraint, ...], box: EnvelopeBox | None, scale: float,
+                 tracking: Tracking | None = None) -> Problem:
         """Stages 2–4 in one compiled call (:mod:`pnskit.kernel`): the SVD of J with eqs.
         (12)–(13), ``q̇_p = V_p Σ_mod⁻¹ Uᵀ ẋ``, ``N = V[:, p:]`` and the unconstrained
         optimum of criterion (6) — and J itself (with the frame's placement) when the arm's
@@ -537,20 +578,28 @@ class PNS:
             zr = None if zr is None else zr / scale
         out = np.empty(self._size)
         zr_arg = self._no_zr if zr is None else zr
+        w, unit = self.weights, self._unit
+        if tracking is not None:  # the closed form at s = 1: B'² = B² + W, B'z' = B z_r + W (q̇_ref + c)
+            if scale != 1.0:
+                tracking = Tracking(tracking.weight, tracking.velocity / scale, tracking.correction / scale)
+            w = np.sqrt(self._w2 + tracking.weight)
+            bz = tracking.weight * (tracking.velocity + tracking.correction)
+            zr_arg = (bz if zr is None else self.weights * zr + bz) / w
+            unit = False
         if self._chain is not None and not state.has_jacobian:
-            sc = chain_step_into(state.q, self._chain, xdot, self.epsilon, SIGMA_FLOOR, zr_arg,
-                                 self.weights, self._unit, out)
+            sc = chain_step_into(state.q, self._chain, xdot, self.epsilon, SIGMA_FLOOR, zr_arg, w, unit, out)
             lay = self._slices
             state.set_kinematics(out[lay["J"]].reshape(self._jshape), out[lay["pos"]],
                                  out[lay["rot"]].reshape(3, 3))
         else:
-            sc = pns_buffer_into(state.jacobian, xdot, self.epsilon, SIGMA_FLOOR, zr_arg,
-                                 self.weights, self._unit, out)
-        return self._from_buffer(out, sc, state, command, xdot, zr, cons, box, scale)
+            sc = pns_buffer_into(state.jacobian, xdot, self.epsilon, SIGMA_FLOOR, zr_arg, w, unit, out)
+        pr = self._from_buffer(out, sc, state, command, xdot, zr, cons, box, scale, unit)
+        pr.tracking = tracking
+        return pr
 
     def _from_buffer(self, out: np.ndarray, sc: float, state: ArmState, command: np.ndarray,
                      xdot: np.ndarray, zr: np.ndarray | None, cons: tuple[Constraint, ...],
-                     box: EnvelopeBox | None, scale: float) -> Problem:
+                     box: EnvelopeBox | None, scale: float, unit: bool) -> Problem:
         """Named views of the kernel's buffer: the results of stages 2–4."""
         lay = self._slices
         p = self.p
@@ -565,7 +614,7 @@ class PNS:
         h = HandledStage(ut, v, s, smod, mask, sc)
         N = v[:, p:]
         H: np.ndarray | None
-        if self._unit:
+        if unit:
             H = None
             g = None if zr is None else out[lay["g"]]
         else:
@@ -612,9 +661,7 @@ class PNS:
         """Every constraint's rows at ``(state, q̇)``, validated (empty ones left out)."""
         out: list[Rows] = []
         for c in cons:
-            r = c.evaluate(state, qdot)
-            if r is not None and len(r):
-                out.append(check_rows(r, self._m, c))
+            out.extend(rows_of(c.evaluate(state, qdot), self._m, c))
         return out
 
     def _result(self, pr: Problem, qdot: np.ndarray, t: np.ndarray, **fields: Any) -> StepResult:
@@ -633,9 +680,10 @@ class PNS:
         lo, hi = (box.lower, box.upper) if pr.scale == 1.0 else (box.lower / pr.scale, box.upper / pr.scale)
         h = pr.handled
         sol = self.step_qp.solve(pr.state.jacobian, pr.xdot, pr.qdot_unconstrained, pr.z_r, float(h.sigma[0]), lo, hi,
-                                 rows, exact=not bool(h.modified.any()))
+                                 rows, exact=not bool(h.modified.any()), tracking=pr.tracking,
+                                 scale_max=pr.scale_max)
         envelope = _envelope_status(sol, pr.xdot)
-        if sol.relaxation >= 2:
+        if sol.relaxation >= 3:
             envelope += "+relaxed"
         if not box.consistent:
             envelope += "+repaired"
@@ -645,7 +693,7 @@ class PNS:
         return self._result(
             pr, qdot, pr.null_space_basis.T @ qdot, active_constraints=sol.active, dropped_constraints=dropped,
             drop_reasons=reasons, qp_status=sol.status, qp_iterations=sol.iterations,
-            infeasible=bool(sol.relaxation), task_scale=sol.task_scale,
+            infeasible=sol.relaxation >= 2, task_scale=sol.task_scale,
             path_error=sol.path_error, relaxation=sol.relaxation, envelope=envelope, bounds=(sol.lower, sol.upper))
 
     # ------------------------------------------------------------- the paper's step
@@ -660,11 +708,12 @@ class PNS:
         if ineq and not _rows_met(ineq, qdot):
             held = [] if sel.A is None or sel.b is None else [Rows.equal(sel.A, sel.b, sel.active, HARD)]
             sol = self.step_qp.solve(pr.state.jacobian, pr.xdot, qdot, pr.z_r, float(pr.handled.sigma[0]),
-                                     *self._inf_box, ineq + held, exact=False)
+                                     *self._inf_box, ineq + held, exact=False, tracking=pr.tracking,
+                                     scale_max=pr.scale_max)
             qdot, t = sol.qdot, pr.null_space_basis.T @ sol.qdot
             status += "->" + sol.status
             active = tuple(dict.fromkeys(active + sol.active))
-            infeasible = infeasible or bool(sol.relaxation)
+            infeasible = infeasible or sol.relaxation >= 2
             fields = {"task_scale": sol.task_scale, "path_error": sol.path_error, "relaxation": sol.relaxation,
                       "qp_iterations": sol.iterations}
         return self._result(pr, qdot, t, active_constraints=active, dropped_constraints=sel.dropped,
@@ -830,7 +879,7 @@ def _envelope_status(sol: StepSolution, xdot: np.ndarray) -> str:
     """``"inside"``, ``"null_space"``, ``"scaled"`` or ``"least_squares"`` (StepResult.envelope)."""
     if sol.status == "closed_form":
         return "inside"
-    if sol.relaxation >= 1 and sol.path_error > PATH_TOLERANCE * float(np.linalg.norm(xdot)) + 1e-9:
+    if sol.relaxation >= 2 and sol.path_error > PATH_TOLERANCE * float(np.linalg.norm(xdot)) + 1e-9:
         return "least_squares"
     return "scaled" if sol.task_scale < 1.0 - 1e-9 else "null_space"
 

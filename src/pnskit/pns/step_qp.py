@@ -33,8 +33,8 @@ among the solutions at that scale. All of H is diagonal (B², W_s): the problem 
 Priorities and relaxation. Everything above is held exactly when it can be. When the rows
 contradict each other within the box (the dual active-set method proves infeasibility), the
 lowest level is relaxed first, each of its rows with a slack variable (:mod:`pnskit.kernel.step_qp`):
-first the task rows (E leaves the path in least squares, weight ``10¹⁰ b̄²/σ_max²`` per (m/s)²,
-far above the speed term), then the safety rows
+first the task rows (E leaves the path in least squares, weight ``w_path = 10¹⁰ b̄²/σ_max²`` per
+(m/s)², and the speed weight drops to ``w_path ‖ẋ‖²/10⁶``: the path outranks speed), then the safety rows
 (weight 10¹⁴ b̄² per (rad/s)², unit-norm rows), then the hard rows (10¹⁸ b̄²). The box is never
 relaxed. A row on one joint never enters the QP: it tightens the box, hard rows first, each
 clamped into what the levels above it leave (the envelope outranks a hard row, a hard row a
@@ -59,33 +59,50 @@ import numpy as np
 from ..errors import InputError
 from ..kernel.qp import QP_INFEASIBLE, QP_ITERATION_CAP, QP_NOT_CONVEX, QP_OPTIMAL
 from ..kernel.step_qp import INFO_SIZE, relaxed_objective, solve_step_qp, step_constraints
-from .constraint import HARD, SAFETY, Rows
+from .constraint import HARD, SAFETY, SOFT, Rows
 
 __all__ = ["StepQP", "StepSolution", "BACKENDS", "DEFAULT_BACKEND", "WEIGHT_SPEED", "WEIGHT_PATH",
-           "WEIGHT_SAFETY", "WEIGHT_HARD", "RELAXATIONS", "tighten_box"]
+           "WEIGHT_SAFETY", "WEIGHT_HARD", "WEIGHT_SOFT", "RELAXATIONS", "tighten_box"]
 
 #: Weight W_s of the speed term ½W_s(1 − s)² (× b̄²(1 + ‖q̇_unc‖² + ‖box‖²); module doc).
 WEIGHT_SPEED = 1e8
-#: Slack weight of the task rows J q̇ − s ẋ = 0 when the path must be left (× b̄²/σ_max², per (m/s)²).
-WEIGHT_PATH = 1e10
+#: Slack weight of the task rows J q̇ − s ẋ = 0 when the path must be left
+#: (× b̄²(1 + reach)/σ_max², per (m/s)²).
+WEIGHT_PATH = 1e12
+#: Slack weight of a relaxed soft row (× b̄²(1 + reach), per (rad/s)²): below the path, above the speed.
+WEIGHT_SOFT = 1e10
+#: With the task relaxed: how much more a path error costs than the same speed shortfall.
+PATH_OVER_SPEED = 1e6
+#: Floor of ‖ẋ‖ [m/s] in the relaxed speed weight (a vanishing twist has no speed to keep).
+SPEED_FLOOR = 1e-4
 #: E slower than commanded by less than this [m/s] counts as the full task (s = 1).
 SCALE_ATOL = 1e-7
-#: Slack weight of a relaxed safety row (× b̄², unit-norm rows, per (rad/s)²).
-WEIGHT_SAFETY = 1e14
-#: Slack weight of a relaxed hard row (× b̄²).
-WEIGHT_HARD = 1e18
+#: Slack weight of a relaxed safety row (× b̄²(1 + reach), unit-norm rows, per (rad/s)²).
+WEIGHT_SAFETY = 1e16
+#: Slack weight of a relaxed hard row (× b̄²(1 + reach)).
+WEIGHT_HARD = 1e20
 #: Solvers of the step QP.
 BACKENDS = ("active_set", "proxqp", "daqp")
 #: The default solver (see the module doc and the README's real-time table).
 DEFAULT_BACKEND = "active_set"
-#: What :attr:`StepSolution.relaxation` means: nothing relaxed, the task (E left the path),
-#: the safety rows too, every row.
-RELAXATIONS = ("none", "task", "safety", "hard")
+#: What :attr:`StepSolution.relaxation` means: nothing relaxed, the soft rows, the task too (E left
+#: the path), the safety rows too, every row.
+RELAXATIONS = ("none", "soft", "task", "safety", "hard")
 
 _STATUS = {QP_OPTIMAL: "", QP_INFEASIBLE: ":infeasible", QP_ITERATION_CAP: ":iteration_cap",
            QP_NOT_CONVEX: ":not_convex"}
 _INF = math.inf
 _NO_LABELS: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class Tracking:
+    """A joint path a step tracks: the term ``½ weight ‖q̇ − s·velocity − correction‖²`` of criterion
+    (6) (``weight`` [(rad/s)⁻²]; ``velocity`` at full speed and ``correction`` [rad/s], (m,))."""
+
+    weight: float
+    velocity: np.ndarray
+    correction: np.ndarray
 
 
 @dataclass(slots=True)
@@ -99,12 +116,12 @@ class StepSolution:
         status: ``"closed_form"`` (no solve), else the backend's name, with ``":infeasible"``,
             ``":iteration_cap"`` or ``":not_convex"`` appended when it did not reach the optimum.
         iterations: the solver's iterations (active-set changes for the active-set methods).
-        relaxation: index into :data:`RELAXATIONS` — 0: every row held; 1: the task relaxed (E left
-            the path); 2: the safety rows too; 3: the hard rows too.
+        relaxation: index into :data:`RELAXATIONS` — 0: every row held; 1: the soft rows relaxed;
+            2: the task too (E left the path); 3: the safety rows too; 4: the hard rows too.
         slack: the largest row violation the relaxation allowed [row units].
         active: labels of the rows that bind (general rows with a positive multiplier, and
             single-joint rows whose bound the command sits on).
-        relaxed: labels of the (hard and safety) rows the command does not meet.
+        relaxed: labels of the rows the command does not meet (after a relaxation).
         yielded: labels of single-joint rows clamped by a higher level (envelope or hard rows).
         lower, upper: (m,) the box after the single-joint rows.
     """
@@ -141,18 +158,20 @@ class _Split:
     upper: np.ndarray
     labels: tuple[str, ...]
     n_hard: int
+    n_safety: int
 
 
 def _split(rows: Sequence[Rows], m: int) -> _Split:
-    """Single-joint rows → per-level bounds (hard first); general rows normalised, hard first."""
+    """Single-joint hard and safety rows → per-level bounds (hard first); the other rows normalised,
+    hard, safety, then soft (a soft row ranks below the task: never a box tightening)."""
     per_level: dict[str, tuple[np.ndarray, np.ndarray, list]] = {}
-    general: dict[str, list[tuple[np.ndarray, float, float, str]]] = {HARD: [], SAFETY: []}
+    general: dict[str, list[tuple[np.ndarray, float, float, str]]] = {HARD: [], SAFETY: [], SOFT: []}
     for r in rows:
         nz = r.A != 0.0
         count = nz.sum(axis=1)
         for j in range(len(r)):
             lo_j, hi_j, lab = float(r.lower[j]), float(r.upper[j]), r.labels[j]
-            if count[j] == 1:
+            if count[j] == 1 and r.level != SOFT:
                 i = int(np.flatnonzero(nz[j])[0])
                 a = float(r.A[j, i])
                 b_lo, b_hi = (lo_j / a, hi_j / a) if a > 0 else (hi_j / a, lo_j / a)
@@ -160,7 +179,7 @@ def _split(rows: Sequence[Rows], m: int) -> _Split:
                 t_lo[i] = max(t_lo[i], b_lo)
                 t_hi[i] = min(t_hi[i], b_hi)
                 tags.append((i, lab, b_lo, b_hi))
-            elif count[j] > 1:
+            elif count[j] >= 1:
                 norm = float(np.linalg.norm(r.A[j]))
                 general[r.level].append((r.A[j] / norm, lo_j / norm, hi_j / norm, lab))
             # a row of zeros constrains nothing
@@ -169,14 +188,14 @@ def _split(rows: Sequence[Rows], m: int) -> _Split:
         bad = t_lo > t_hi
         if bad.any():
             t_lo[bad] = t_hi[bad] = 0.5 * (t_lo[bad] + t_hi[bad])
-    ordered = general[HARD] + general[SAFETY]
+    ordered = general[HARD] + general[SAFETY] + general[SOFT]
     if ordered:
         A = np.array([g[0] for g in ordered])
         lower = np.array([g[1] for g in ordered])
         upper = np.array([g[2] for g in ordered])
     else:
         A, lower, upper = np.zeros((0, m)), np.zeros(0), np.zeros(0)
-    return _Split(bounds, A, lower, upper, tuple(g[3] for g in ordered), len(general[HARD]))
+    return _Split(bounds, A, lower, upper, tuple(g[3] for g in ordered), len(general[HARD]), len(general[SAFETY]))
 
 
 class StepQP:
@@ -206,7 +225,7 @@ class StepQP:
     # ------------------------------------------------------------------ the step
     def solve(self, jacobian: np.ndarray, xdot: np.ndarray, qdot_unc: np.ndarray, z_r: np.ndarray | None,
               sigma_max: float, lower: np.ndarray, upper: np.ndarray, rows: Sequence[Rows],
-              exact: bool) -> StepSolution:
+              exact: bool, tracking: Tracking | None = None, scale_max: float = 1.0) -> StepSolution:
         """The command of one control step (module doc).
 
         Args:
@@ -215,10 +234,12 @@ class StepQP:
             sigma_max: σ_max of J. lower, upper: (m,) the envelope box (non-empty).
             rows: the step's rows (:class:`~.constraint.Rows`, validated).
             exact: ``J q̇_unc = ẋ`` (no singular value was modified by eq. 13).
+            tracking: a joint path to follow at the task's scale (:class:`Tracking`), or ``None``.
+            scale_max: the largest task scale s the step may take (≤ 1; a preview of the path ahead).
         """
         split = _split(rows, self.m)
         lo, hi, yielded = self._tighten(lower, upper, split)
-        if exact and self._meets(qdot_unc, lo, hi, split):
+        if exact and scale_max >= 1.0 and self._meets(qdot_unc, lo, hi, split):
             active = self._bound_labels(qdot_unc, split, lo, hi)
             return StepSolution(np.minimum(np.maximum(qdot_unc, lo), hi), 1.0, 0.0, "closed_form", 0, 0, 0.0,
                                 active, _NO_LABELS, yielded, lo, hi)
@@ -228,38 +249,64 @@ class StepQP:
         # variables y = (q̇, s): ½‖Bq̇ − z_r‖² + ½ W_s (1 − s)², task rows J q̇ − s ẋ = 0, 0 ≤ s ≤ 1
         reach = float(qdot_unc @ qdot_unc) + _finite_norm2(lower, upper)
         w_speed = WEIGHT_SPEED * b2 * (1.0 + reach)
-        H = self._H_y
+        w_path = WEIGHT_PATH * b2 * (1.0 + reach) / (sig * sig)
+        nx = float(np.linalg.norm(xdot))
+        H = self._H_y.copy()
         H[m, m] = w_speed
         g = np.zeros(m + 1)
         if z_r is not None:
             g[:m] = -self._w * z_r
         g[m] = -w_speed
-        n_rows = len(split.lower)
-        A = np.zeros((n_rows + 6, m + 1))
-        A[:n_rows, :m] = split.A
-        A[n_rows:, :m] = jacobian
-        A[n_rows:, m] = -xdot
-        lo_rows = np.concatenate([split.lower, np.zeros(6)])
-        up_rows = np.concatenate([split.upper, np.zeros(6)])
-        w_slack = np.concatenate([np.full(split.n_hard, WEIGHT_HARD * b2),
-                                  np.full(n_rows - split.n_hard, WEIGHT_SAFETY * b2),
-                                  np.full(6, WEIGHT_PATH * b2 / (sig * sig))])
+        if tracking is not None:  # ½W‖q̇ − s v − c‖²: couples q̇ and s
+            W, v, c = tracking.weight, tracking.velocity, tracking.correction
+            H[np.arange(m), np.arange(m)] += W
+            H[:m, m] = H[m, :m] = -W * v
+            H[m, m] += W * float(v @ v)
+            g[:m] -= W * c
+            g[m] += W * float(v @ c)
+        # with the task relaxed, the path outranks speed: a path error of δ m/s costs as much as
+        # slowing E by δ/(PATH_OVER_SPEED·‖ẋ‖)
+        w_speed_relaxed = w_path * max(nx, SPEED_FLOOR) ** 2 / PATH_OVER_SPEED
+        H_relaxed, g_relaxed = H.copy(), g.copy()
+        H_relaxed[m, m] += w_speed_relaxed - w_speed
+        g_relaxed[m] += w_speed - w_speed_relaxed
+        n_hs = split.n_hard + split.n_safety  # rows above the task; the soft ones come after it
+        n_soft = len(split.lower) - n_hs
+        A = np.zeros((n_hs + 6 + n_soft, m + 1))
+        A[:n_hs, :m] = split.A[:n_hs]
+        A[n_hs:n_hs + 6, :m] = jacobian
+        A[n_hs:n_hs + 6, m] = -xdot
+        A[n_hs + 6:, :m] = split.A[n_hs:]
+        zeros6 = np.zeros(6)
+        lo_rows = np.concatenate([split.lower[:n_hs], zeros6, split.lower[n_hs:]])
+        up_rows = np.concatenate([split.upper[:n_hs], zeros6, split.upper[n_hs:]])
+        scale = b2 * (1.0 + reach)
+        w_slack = np.concatenate([np.full(split.n_hard, WEIGHT_HARD * scale),
+                                  np.full(split.n_safety, WEIGHT_SAFETY * scale),
+                                  np.full(6, w_path), np.full(n_soft, WEIGHT_SOFT * scale)])
         r = len(lo_rows)
-        stages = np.array(sorted({r, n_rows, split.n_hard, 0}, reverse=True), dtype=np.int64)
+        stages = np.array(sorted({r, n_hs + 6, split.n_hard, 0}, reverse=True), dtype=np.int64)
         max_iter = self.max_iter or 4 * (m + 1 + 2 * r)
         lo_y = np.append(lo, 0.0)
-        hi_y = np.append(hi, 0.0 if float(xdot @ xdot) == 0.0 else 1.0)
+        hi_y = np.append(hi, 0.0 if float(xdot @ xdot) == 0.0 else min(max(scale_max, 0.0), 1.0))
         solver = self._active_set if self.backend == "active_set" else self._library
-        y, status, iters, relax_from, slack, row_on = solver(H, g, lo_y, hi_y, A, lo_rows, up_rows, stages,
-                                                             w_slack, max_iter)
+        y, status, iters, relax_from, slack, row_on = solver(H, g, H_relaxed, g_relaxed, lo_y, hi_y, A, lo_rows,
+                                                             up_rows, stages, w_slack, max_iter)
         qdot = y[:m]
         qdot = np.minimum(np.maximum(qdot, lo), hi)
         s, path = _scale_and_path(jacobian, xdot, qdot)
-        relaxation = 0 if relax_from >= r else (1 if relax_from >= n_rows else (2 if relax_from >= split.n_hard else 3))
+        if relax_from >= r:
+            relaxation = 0
+        elif relax_from >= n_hs + 6:
+            relaxation = 1
+        elif relax_from >= n_hs:
+            relaxation = 2
+        else:
+            relaxation = 3 if relax_from >= split.n_hard else 4
         labels = split.labels
-        active = tuple(lab for lab, on in zip(labels, row_on[:n_rows], strict=True) if on) + \
-            self._bound_labels(qdot, split, lo, hi)
-        relaxed = self._relaxed(qdot, split) if relaxation >= 2 else _NO_LABELS
+        on = np.concatenate([row_on[:n_hs], row_on[n_hs + 6:]])
+        active = tuple(lab for lab, a in zip(labels, on, strict=True) if a) + self._bound_labels(qdot, split, lo, hi)
+        relaxed = self._relaxed(qdot, split) if relaxation in (1, 3, 4) else _NO_LABELS
         return StepSolution(qdot, s, path, status, iters, relaxation, slack, active, relaxed, yielded, lo, hi)
 
     # ------------------------------------------------------------------ pieces
@@ -309,21 +356,21 @@ class StepQP:
         return tuple(out)
 
     @staticmethod
-    def _active_set(H, g, lo, hi, A, l, u, stages, w_slack, max_iter):
+    def _active_set(H, g, H_relaxed, g_relaxed, lo, hi, A, l, u, stages, w_slack, max_iter):
         y = np.empty(H.shape[0])
         info = np.empty(INFO_SIZE)
         row_on = np.empty(len(l))
-        solve_step_qp(H, g, g, lo, hi, A, l, u, stages, w_slack, max_iter, y, info, row_on)
+        solve_step_qp(H, g, H_relaxed, g_relaxed, lo, hi, A, l, u, stages, w_slack, max_iter, y, info, row_on)
         status = "active_set" + _STATUS[int(info[0])]
         return y, status, int(info[1]), int(stages[int(info[2])]), float(info[3]), row_on > 0.5
 
-    def _library(self, H, g, lo, hi, A, l, u, stages, w_slack, max_iter):
+    def _library(self, H, g, H_relaxed, g_relaxed, lo, hi, A, l, u, stages, w_slack, max_iter):
         """ProxQP or DAQP on the same problem, relaxed by priority in the same stages."""
         m, r = H.shape[0], len(l)
         iters = 0
         for p, relax_from in enumerate(stages.tolist()):
             n_slack = r - relax_from
-            Hy, gy = (H, g) if n_slack == 0 else relaxed_objective(H, g, w_slack, relax_from)
+            Hy, gy = (H, g) if n_slack == 0 else relaxed_objective(H_relaxed, g_relaxed, w_slack, relax_from)
             C, b, meq, owner = step_constraints(lo, hi, A, l, u, relax_from, m + n_slack, m)
             y, lam, ok, it, code = self._solve_library(Hy, gy, C, b, meq, max_iter)
             iters += it
