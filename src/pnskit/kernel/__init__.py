@@ -43,6 +43,10 @@ Modules (one concern each; this package re-exports their public entries)
 * :mod:`.lp` — small LPs by vertex enumeration (:func:`lp_best_vertex`).
 * :mod:`.envelope` — the envelope box (:func:`envelope_box_into`).
 * :mod:`.distance` — distances to a stacked map (:func:`stacked_distances`).
+* :mod:`.relations` — distances to the RTR⁶ wrist relations W0, W90, WE0, WEπ (:func:`relation_distance_into`).
+* :mod:`.rank_projection` — distances to a mapped family, σ_min(J) = 0 (:func:`rank_distance_into`).
+* :mod:`.jacobian_derivative` — ∂J/∂q_k of a chain from J (:func:`jacobian_derivative_into`).
+* :mod:`.conditioning` — σ_min/σ_max of a chain's J and its gradient (:func:`sigma_ratio_gradient_into`).
 * :mod:`.warmup` — compile or load every kernel (:func:`warmup`).
 """
 
@@ -50,11 +54,15 @@ from ._common import ACCURATE_BELOW, SIGMA_FLOOR
 from .batch import gram_lambda_min_batch, jacobians_batch, min_singular_values_batch, singular_values_batch
 from .chain import chain_jacobian, chain_kinematics
 from .chain_kernel import ChainKernel
+from .conditioning import sigma_ratio_gradient_into
 from .distance import stacked_distances
 from .envelope import envelope_box_into
+from .jacobian_derivative import jacobian_derivative_into
 from .linalg import singular_values, small_svd, svd_into
 from .lp import lp_best_vertex
 from .pns_core import critical_sigma, handle_singular_values, modify_singular_values, pns_core, pns_into
+from .rank_projection import rank_distance_into
+from .relations import relation_distance_into
 from .step import StepBuffer, chain_step_core, chain_step_into, pns_buffer_into, step_layout
 from .warmup import warmup
 
@@ -73,6 +81,10 @@ __all__ = [
     "lp_best_vertex",
     "envelope_box_into",
     "stacked_distances",
+    "relation_distance_into",
+    "rank_distance_into",
+    "jacobian_derivative_into",
+    "sigma_ratio_gradient_into",
     "ChainKernel",
     "chain_jacobian",
     "chain_kinematics",

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..arm import Arm, load_arm
+from ..kernel import relation_distance_into
 from .manifolds import PLUS_MINUS_HALF_PI, ZERO_OR_PI, wrap_angle
 from .published import arm_lengths, published_manifolds
 
@@ -48,13 +49,67 @@ class Relation:
     """A smooth relation f(q) = 0 over some joints, with its gradient.
 
     ``f(Q) -> (N,)`` and ``grad(Q) -> (N, nq)`` take full configurations
-    (N, nq); ``text`` is the closed form.
+    (N, nq); ``text`` is the closed form. ``code`` ≥ 0 names the compiled closed form of
+    :mod:`pnskit.kernel.relations` (0 W0, 1 W90, 2 WE0, 3 WEπ) with ``lengths`` (d3, d4, d5)
+    [m] and ``angles`` the indices of SH, UA, EL, LA in q: the distance then runs compiled
+    (−1: a relation given by its callables alone, projected by NumPy Gauss–Newton).
     """
 
     text: str
     joints: tuple[str, ...]
     f: Callable[[np.ndarray], np.ndarray]
     grad: Callable[[np.ndarray], np.ndarray]
+    code: int = -1
+    lengths: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    angles: tuple[int, int, int, int] = (-1, -1, -1, -1)
+
+
+#: Gauss–Newton steps per projection at most.
+GN_ITERS = 100
+#: Tangent corrections per distance at most (each a Gauss–Newton projection, ~10 sines).
+REFINE = 16
+
+
+@dataclass(frozen=True)
+class _Spec:
+    """The arrays of :func:`~pnskit.kernel.relation_distance_into` for one family (or branch)."""
+
+    code: int
+    lengths: np.ndarray
+    angles: np.ndarray
+    free: np.ndarray
+    pin_idx: np.ndarray
+    pin_val: np.ndarray
+
+
+def _kernel_spec(relation: Relation, pins: Sequence[tuple[tuple[int, float], ...]], nq: int) -> _Spec | None:
+    """The compiled form of a relation and its branches' pins, or None when there is none (no
+    ``code``, or a pinned joint that the relation involves: the branches' foot points would then
+    differ, which the kernel does not handle)."""
+    if relation.code < 0 or min(relation.angles) < 0 or max(relation.angles) >= nq:
+        return None
+    pin_idx = [i for i, _ in pins[0]]
+    if any([i for i, _ in p] != pin_idx for p in pins):
+        return None
+    joints = set(relation.joint_idx)  # type: ignore[attr-defined]
+    if joints & set(pin_idx):
+        return None
+    free = np.array([a in joints for a in relation.angles], dtype=bool)
+    return _Spec(int(relation.code), np.array(relation.lengths, dtype=float), np.array(relation.angles, np.int64),
+                 free, np.array(pin_idx, np.int64), np.array([[v for _, v in p] for p in pins], dtype=float))
+
+
+def _run_kernel(spec: _Spec, Q: np.ndarray, revolute: np.ndarray, iters: int, max_step: float,
+                refine: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(d, offset, branch) of the compiled relation distance for validated ``Q`` (N, nq)."""
+    N, nq = Q.shape
+    d = np.empty(N)
+    off = np.empty((N, nq))
+    b = np.empty(N, dtype=np.int64)
+    rev = np.ascontiguousarray(revolute if len(revolute) == nq else np.zeros(nq, bool))
+    relation_distance_into(Q, spec.code, spec.lengths, spec.angles, spec.free, spec.pin_idx, spec.pin_val, rev,
+                           iters, max_step, refine, d, off, b)
+    return d, off, b
 
 
 @dataclass(frozen=True)
@@ -70,30 +125,39 @@ class RelationBranch:
         pins = ", ".join(f"{names[i]}={_angle_text(v)}" for i, v in self.pinned)
         return f"{pins}, {self.relation.text}"
 
-    def project(self, Q: np.ndarray, iters: int = 100, max_step: float = 0.25) -> tuple[np.ndarray, np.ndarray]:
-        """Foot point on the branch: pinned joints set, then Gauss–Newton steps
-        ``q ← q − f ∇f/‖∇f‖²`` on the relation's joints (the minimum-norm
-        correction to first order). Returns (points, converged mask)."""
+    def project(self, Q: np.ndarray, iters: int = GN_ITERS, max_step: float = 0.25) -> tuple[np.ndarray, np.ndarray]:
+        """Foot point on the branch: pinned joints set, then damped Gauss–Newton steps
+        ``q ← q − f ∇f/‖∇f‖²`` on the relation's joints (the minimum-norm correction to first
+        order, at most ``max_step`` rad and ``iters`` steps; :mod:`pnskit.kernel.relations`).
+        Returns (points, converged mask); no tangent correction (see :meth:`RelationFamily.distance`)."""
+        Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, float)))
+        spec = _kernel_spec(self.relation, (self.pinned,), Q.shape[1])
+        if spec is None:
+            return self._project_numpy(Q, iters, max_step)
+        d, off, _ = _run_kernel(spec, Q, np.zeros(Q.shape[1], bool), iters, max_step, 0)
+        return Q + off, np.isfinite(d)
+
+    def _project_numpy(self, Q: np.ndarray, iters: int, max_step: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`project` for a relation without a compiled closed form (same rules, vectorised)."""
         P = Q.copy()
         for i, v in self.pinned:
             P[:, i] = Q[:, i] - wrap_angle(Q[:, i] - v)
         mask = np.zeros(Q.shape[1], bool)
-        for j in self.relation.joint_idx:  # type: ignore[attr-defined]
-            mask[j] = True
+        mask[list(self.relation.joint_idx)] = True  # type: ignore[attr-defined]
         for i, _ in self.pinned:
             mask[i] = False
         for _ in range(iters):
             f = self.relation.f(P)
             gr = self.relation.grad(P) * mask
             n2 = np.einsum("ij,ij->i", gr, gr)
+            if np.all(np.abs(f) <= 1e-15 * np.sqrt(n2)):  # first-order distance below what q resolves
+                break
             step = np.where(n2 > 1e-300, f / np.maximum(n2, 1e-300), 0.0)
-            # damped: at most max_step rad per iteration, so the foot point stays near q
             length = np.abs(step) * np.sqrt(n2)
             step *= np.minimum(1.0, max_step / np.maximum(length, 1e-300))
             P -= step[:, None] * gr
-            if np.all(np.abs(f) < 1e-15):
-                break
-        ok = np.abs(self.relation.f(P)) < 1e-12
+        n = np.sqrt(np.einsum("ij,ij->i", self.relation.grad(P) * mask, self.relation.grad(P) * mask))
+        ok = np.abs(self.relation.f(P)) <= np.maximum(1e-12 * n, 1e-300)
         return P, ok
 
     def residual(self, Q: np.ndarray) -> np.ndarray:
@@ -119,12 +183,14 @@ class RelationFamily:
     """A singular family with a nonlinear relation: same interface as :class:`Manifold`.
 
     Branches are the sign variants of the pinned joints; each carries the
-    relation. ``distance`` projects onto every branch (:meth:`RelationBranch.project`)
-    and keeps the nearest: the offset leads to a point *on* the family, so ``d``
-    is an upper bound of the true distance in S that agrees with it to second
-    order as d → 0 (exact for the pinned part). The steps are damped (≤ 0.25 rad
-    each) and the offset is wrapped to (−π, π] per joint, which keeps the point on
-    the family because the relations are 2π-periodic.
+    relation. No relation involves its family's pinned joints, so ``distance`` projects
+    once (:mod:`pnskit.kernel.relations`: pins snapped, Gauss–Newton onto the relation,
+    tangent corrections until the offset is normal to the family) and keeps the branch of
+    the smallest pinned residual: the offset leads to the locally nearest point *on* the
+    family, so ``d`` is an upper bound of the true distance in S (exact for the pinned part,
+    equal to it wherever that local optimum is the global one). The steps are damped
+    (≤ 0.25 rad each) and the offset is wrapped to [−π, π) per joint, which keeps the point
+    on the family because the relations are 2π-periodic.
     """
 
     def __init__(
@@ -154,6 +220,7 @@ class RelationFamily:
         self.subspace: tuple[str, ...] = tuple(j for j in self.joint_names if j in involved)
         self.subspace_indices = np.array([index[j] for j in self.subspace], dtype=int)
         self._pinned = {j: tuple(sorted(round(float(wrap_angle(v)), 12) for v in vals)) for j, vals in pinned_choices}
+        self._spec = _kernel_spec(relation, tuple(b.pinned for b in self.branches), len(self.joint_names))
 
     @property
     def pinned(self) -> dict[str, tuple[float, ...]]:
@@ -184,8 +251,22 @@ class RelationFamily:
         return bool(res[0]) if np.ndim(Q) == 1 else res
 
     def distance(self, Q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(d, offset, branch)`` as :meth:`Manifold.distance`; offset = q_sing − q (zero outside S)."""
-        Q = np.atleast_2d(np.asarray(Q, float))
+        """``(d, offset, branch)`` as :meth:`Manifold.distance`; offset = q_sing − q (zero outside S).
+
+        Compiled (:func:`pnskit.kernel.relation_distance_into`): the pins snapped, the relation's
+        joints moved onto it by damped Gauss–Newton, then tangent corrections until the offset
+        is normal to the family, so d is the distance to a locally nearest point of the family
+        (eqs. 9–10; an upper bound of the global distance, exact for the pinned part). Every
+        loop has a fixed cap."""
+        Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, float)))
+        if self._spec is None:
+            return self._distance_numpy(Q)
+        d, off, b = _run_kernel(self._spec, Q, self._revolute, GN_ITERS, 0.25, REFINE)
+        return d, off, b.astype(int)
+
+    def _distance_numpy(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`distance` for a relation without a compiled closed form: the nearest branch's
+        Gauss–Newton foot point (no tangent correction)."""
         N = len(Q)
         best_d = np.full(N, np.inf)
         best_off = np.zeros_like(Q)
@@ -277,19 +358,21 @@ def _relations(names: Sequence[str], d3: float, d4: float, d5: float) -> dict[st
 
     fe0, de0 = make_el(1.0, d4 * (d4 + d5))
     fep, dep = make_el(-1.0, d4 * (d4 - d5))
+    lengths = (float(d3), float(d4), float(d5))
+    angles = (SH, UA, EL, LA)
     return {
-        "W0": Relation("sin LA cos UA + sin UA cos EL cos LA = 0", ("UA", "EL", "LA"), f_w0, d_w0),
+        "W0": Relation("sin LA cos UA + sin UA cos EL cos LA = 0", ("UA", "EL", "LA"), f_w0, d_w0, 0, lengths, angles),
         "W90": Relation(
             f"d3(sin LA cos UA + sin UA cos EL cos LA) + d4 sin EL cos LA = 0  (d3={d3:g}, d4={d4:g})",
-            ("UA", "EL", "LA"), f_w90, d_w90,
+            ("UA", "EL", "LA"), f_w90, d_w90, 1, lengths, angles,
         ),
         "WE0": Relation(
             f"d3 d5 sin UA sin(UA+LA) = d4(d4+d5) sin SH cos SH sin LA  (d3={d3:g}, d4={d4:g}, d5={d5:g})",
-            ("SH", "UA", "LA"), fe0, de0,
+            ("SH", "UA", "LA"), fe0, de0, 2, lengths, angles,
         ),
         "WEπ": Relation(
             f"d3 d5 sin UA sin(UA-LA) = d4(d4-d5) sin SH cos SH sin LA  (d3={d3:g}, d4={d4:g}, d5={d5:g})",
-            ("SH", "UA", "LA"), fep, dep,
+            ("SH", "UA", "LA"), fep, dep, 3, lengths, angles,
         ),
     }
 

@@ -26,19 +26,21 @@ Membership of q (:meth:`MapFamily.contains`, tolerance ``tol`` in rad):
    degenerate (corank ≥ 2, or a local dimension other than the family's — the
    intersections of families) pass on 1–2 alone.
 
-Distance (:meth:`MapFamily.distance`, eqs. 9–10 in the joint subspace P ∪ R):
-the pins are snapped (exact), then damped Gauss–Newton steps on the rank
-condition (:meth:`_Kin.newton`; q_R ← q_R − σ_min ∇_Rσ_min / ‖∇_Rσ_min‖² for a
-square J), at most ``max_step`` rad each, move the related joints onto
-σ_min = 0; then tangent corrections (a step along the family's tangent toward
-q, back onto the family, kept while the distance decreases) make q − q_foot
-normal to the family — the first-order condition of the nearest point. So
-d = ‖wrap(q_foot − q)‖ is the distance to a locally nearest point (an upper
-bound of the global one) and d_S = (q_foot − q)/d = −∇d. The foot point is
-always a singular configuration (σ_min/σ_max ≤ 1e-10 is checked), possibly of
-another family that crosses the slice; for avoidance that is what matters.
-σ_min and the derivative of the rank condition are analytic
-(:mod:`.rank_condition`), one SVD per step.
+Distance (:meth:`MapFamily.distance`, eqs. 9–10 in the joint subspace P ∪ R), one compiled
+call per family (:func:`pnskit.kernel.rank_distance_into`, on the mapped chain's compiled
+kinematics and SVD): the pins are snapped (exact), then damped Gauss–Newton steps on the rank
+condition (the minimum-norm steps of :meth:`_Kin.newton`, q_R ← q_R − σ_min ∇_Rσ_min /
+‖∇_Rσ_min‖² for a square J, truncated to the family's codimension), at most ``max_step`` rad
+each, move the related joints onto σ_min = 0; then tangent corrections (Gauss–Newton steps of
+the nearest-point problem toward the nearest point of the family's linearisation; the nearest
+iterate on the family is kept) make q − q_foot normal to the family — the first-order
+condition of the nearest point. So d = ‖wrap(q_foot − q)‖ is the distance to a locally
+nearest point (an upper bound of the global one) and d_S = (q_foot − q)/d = −∇d. The foot
+point is always a singular configuration (σ_min/σ_max ≤ 1e-10 is checked, ≤ 1e-12 in
+practice), possibly of another family that crosses the slice; for avoidance that is what
+matters. Every loop has a fixed cap, and the answer is a function of q alone: no state is
+carried from one call to the next. σ_min and the derivative of the rank condition are
+analytic (:mod:`.rank_condition`, :mod:`pnskit.kernel.jacobian_derivative`), one SVD per step.
 
 A :class:`SingularMap` holds the families of one arm and frame, with the
 search's bookkeeping (members per family, coverage of a held-out part of the
@@ -60,6 +62,7 @@ from scipy.linalg.lapack import dgesdd as _dgesdd
 
 from ..arm import Arm
 from ..errors import InputError
+from ..kernel import rank_distance_into
 from .manifolds import angle_text, wrap_angle
 from .rank_condition import bilinear_dJ
 
@@ -77,12 +80,14 @@ MAP_FORMAT = "pnskit-singular-map"
 MAP_VERSION = 1
 #: τ of the tangent test in :meth:`MapFamily.contains` (‖P_T e_k‖² thresholds).
 ROLE_TOL = 1e-4
-#: In a control loop (``warm``) a fresh projection competes with the followed foot point every this many
-#: calls. 1 (every call): with 8 the sphere followed a stale local optimum on xArm7 (min d 0.026 rad
-#: instead of 0.087 on a test task) for a saving of ~20 % per query.
-WARM_FRESH_EVERY = 1
 #: A projected point counts as singular when σ_min/σ_max ≤ this.
 FOOT_RATIO = 1e-10
+#: Gauss–Newton steps per projection at most (the mapper's validation asks for more).
+PROJECT_ITERS = 40
+#: Tangent corrections per projection at most (one SVD each; the nearest-point refinement).
+REFINE = 12
+#: Tangent corrections stop once the tangential part of the offset is below this [rad].
+TANGENT_TOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -98,24 +103,6 @@ def _svd(J: np.ndarray):
     if info != 0:
         return np.linalg.svd(J)
     return U, S, Vt
-
-
-def _row_space_projection(D: np.ndarray, x: np.ndarray, rtol: float = 1e-8) -> np.ndarray:
-    """Orthogonal projection of ``x`` onto the row space of a short D (Gram–Schmidt on its rows;
-    rows whose remainder is below ``rtol`` of the largest row norm count as dependent)."""
-    out = np.zeros_like(x)
-    basis: list[np.ndarray] = []
-    scale = max((float(np.sqrt(r @ r)) for r in D), default=0.0)
-    for r in D:
-        v = r.copy()
-        for e in basis:
-            v -= (e @ v) * e
-        n = float(np.sqrt(v @ v))
-        if n > rtol * scale and n > 0.0:
-            e = v / n
-            basis.append(e)
-            out += (e @ x) * e
-    return out
 
 
 #: Directions of D_R whose singular value is below this fraction of the largest are dropped in the
@@ -172,6 +159,17 @@ class _Kin:
         self.nq_full = int(nq_full)
         self.revolute = np.array(arm.joint_types) == "revolute"
         self.n = arm.nq
+        self._chain: np.ndarray | None = None
+
+    @property
+    def chain(self) -> np.ndarray:
+        """The mapped arm's flat compiled chain (:class:`~pnskit.kernel.ChainKernel`), built and
+        checked against Pinocchio on first use (a mapped arm is a serial chain: the search needs it)."""
+        if self._chain is None:
+            from .batch import chain_kinematics
+
+            self._chain = chain_kinematics(self.arm).kernel(self.frame).chain
+        return self._chain
 
     def jac(self, qr: np.ndarray) -> np.ndarray:
         return self.arm.frame_jacobian(qr, self.fid)
@@ -277,10 +275,13 @@ class MapFamily:
         self.branches = tuple(PinBranch(tuple((int(self._pin_full[c]), float(v)) for c, v in enumerate(vals)))
                               for vals in self.combos)
         self.subspace = tuple(j for j in self.joint_names if j in self.pinned or j in self.related)
-        self._warm: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         #: codimension of the family within its pinned slice (equations left for the related joints)
         self.codim = max(1, kin.n - self.dimension - len(self.pinned))
-        self._warm_calls = 0
+        # the compiled projection's arrays (one branch without pins when there are none)
+        self._keep64 = np.ascontiguousarray(kin.keep, dtype=np.int64)
+        self._pin64 = np.ascontiguousarray(self._pin_red, dtype=np.int64)
+        self._rel64 = np.ascontiguousarray(self._rel_red, dtype=np.int64)
+        self._combo_k = np.ascontiguousarray(self._combo_arr if len(self._combo_arr) else np.zeros((1, len(pj))))
 
     # ----------------------------------------------------------- text
     @property
@@ -374,149 +375,47 @@ class MapFamily:
             qr[self._pin_red] = qr[self._pin_red] - wrap_angle(qr[self._pin_red] - v)
         return qr
 
-    def project(self, q: np.ndarray, b: int, iters: int = 40, max_step: float = 0.25,
-                bail: float = np.inf, refine: int = 8, start: np.ndarray | None = None,
-                tangent_tol: float = 1e-6, fresh: bool = True) -> tuple[np.ndarray, bool]:
-        """Foot point of full configuration ``q`` on branch ``b``: (reduced foot point, converged).
+    def project(self, q: np.ndarray, b: int, iters: int = PROJECT_ITERS, max_step: float = 0.25, bail: float = np.inf,
+                refine: int = REFINE, tangent_tol: float = TANGENT_TOL) -> tuple[np.ndarray, bool]:
+        """Foot point of full configuration ``q`` (nq,) on branch ``b``: (foot point in the mapped
+        joints (n,), converged).
 
-        Gauss–Newton onto the condition, then up to ``refine`` tangent corrections (step along
-        the family's tangent toward q, back onto it; kept while the distance decreases) so that
-        q − foot is normal to the family. Stops early (not converged) when the first step's
-        length alone exceeds ``bail`` [rad]. ``start``: a (reduced) point already on the branch
-        near the answer (the previous foot point in a control loop), refined too; with ``fresh``
-        it competes with the refined Gauss–Newton foot point (the closer one is returned, so a warm
-        start never gives a farther answer than a cold one), without it only it is refined. The
-        corrections stop once the tangential part of the offset is below ``tangent_tol`` [rad]."""
+        Gauss–Newton onto the condition (at most ``iters`` steps of at most ``max_step`` rad), then
+        at most ``refine`` tangent corrections so that q − foot is normal to the family (they stop
+        once its tangential part is below ``tangent_tol`` [rad]); not converged when the first
+        step's length alone exceeds ``bail`` [rad] (module docstring;
+        :func:`pnskit.kernel.rank_distance_into`)."""
+        q = np.ascontiguousarray(q, dtype=float).reshape(1, self.nq)
+        radius = np.array([0.5 * bail])
+        foot = np.empty((1, self._kin.n))
+        d = self._run(q, radius, iters, max_step, refine, tangent_tol, int(b), foot)[0]
+        return foot[0], bool(np.isfinite(d[0]))
+
+    def _run(self, Q: np.ndarray, radius: np.ndarray, iters: int, max_step: float, refine: int, tangent_tol: float,
+             only: int, foot: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One call of the compiled projection for validated ``Q`` (N, nq): (d, offset, branch)."""
         kin = self._kin
-        P = self._snap(q, b)
-        if not len(self._rel_red):
-            return P, True
-        rel = self._rel_red
-        target = q[kin.keep]
-        cands = []
-        if start is None or fresh:
-            Pf, ok = self._onto(P, rel, iters, max_step, bail)
-            if ok:
-                cands.append(self._refine(Pf, target, rel, iters, max_step, refine, tangent_tol) if refine > 0 else Pf)
-        if start is not None:
-            # the previous foot point competes with the fresh projection, both refined: a warm start
-            # alone could keep following a local optimum that is no longer the nearest
-            Pw = np.array(start, dtype=float)
-            kin.newton(Pw, rel, self.codim)
-            cands.append(self._refine(Pw, target, rel, iters, max_step, refine, tangent_tol) if refine > 0 else Pw)
-        if not cands:
-            return P, False
-        dist = lambda X: float(np.linalg.norm(np.where(kin.revolute, wrap_angle(X - target), X - target)))  # noqa: E731
-        return min(cands, key=dist), True
-
-    def _refine(self, P: np.ndarray, target: np.ndarray, rel: np.ndarray, iters: int, max_step: float,
-                refine: int, tangent_tol: float) -> np.ndarray:
-        """Tangent corrections from a point P on the family (``_last_D`` computed at P): step along the
-        family's tangent toward ``target``, back onto it, kept while the distance decreases, until the
-        offset target − P is normal to the family (first-order optimality, so direction = −∇d)."""
-        kin = self._kin
-        rev = kin.revolute[rel]
-        for _ in range(refine):
-            D = kin._last_D  # the rank condition's derivative at P (left by the last Newton call at P)
-            o = target[rel] - P[rel]
-            o = np.where(rev, wrap_angle(o), o)
-            t = o - _row_space_projection(D, o)
-            nt = float(np.linalg.norm(t))
-            if nt <= tangent_tol:
-                break
-            P2 = P.copy()
-            P2[rel] += t if nt <= max_step else t * (max_step / nt)
-            P2, ok2 = self._onto(P2, rel, iters, max_step, np.inf)
-            if not ok2:
-                break
-            o2 = target[rel] - P2[rel]
-            o2 = np.where(rev, wrap_angle(o2), o2)
-            if float(o2 @ o2) >= float(o @ o):
-                break
-            P = P2
-        return P
-
-    def _onto(self, P: np.ndarray, rel: np.ndarray, iters: int, max_step: float,
-              bail: float) -> tuple[np.ndarray, bool]:
-        """Damped Gauss–Newton steps of the related joints onto the rank condition.
-
-        Gives up (not converged) when the first step alone is longer than ``bail`` or when
-        σ_min/σ_max has not halved over the last 4 steps (stagnation: no zero nearby)."""
-        kin = self._kin
-        hist: list[float] = []
-        for it in range(iters):
-            s, smax, step, *_ = kin.newton(P, rel, self.codim)
-            if s <= FOOT_RATIO * 1e-2 * smax:
-                return P, True
-            hist.append(s / smax)
-            if len(hist) > 4 and hist[-1] > 0.5 * hist[-5]:
-                return P, False
-            length = float(np.linalg.norm(step))
-            if length == 0.0:
-                return P, False
-            if it == 0 and length > bail:
-                return P, False
-            if length > max_step:
-                step *= max_step / length
-            P[rel] += step
-        s, smax, *_ = kin.newton(P, rel, self.codim)
-        return P, bool(s <= FOOT_RATIO * smax)
-
-    def distance(self, Q, radius: float = np.inf, warm: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(d, offset, branch)`` per row of ``Q`` (N, nq): d [rad], offset = q_foot − q (wrapped,
-        zero outside P ∪ R), the nearest branch. Branches whose pinned residual alone is ≥ the best
-        distance so far (or ≥ ``radius``) are skipped; d = inf where no branch converged within reach.
-
-        ``warm``: for a control loop — a branch's previous foot point (when q moved less than
-        0.05 rad since) is refined as a second candidate; every :data:`WARM_FRESH_EVERY`-th call
-        (default: every call) the fresh one competes with it and the closer is kept, so the
-        answer is never farther than the cold one and can be closer (another local optimum).
-        The distance layer does not use it: measured, the cold answer (a function of q alone)
-        costs the same per control step (0.28 ms Panda, 0.70 ms xArm7 inside a zone)."""
-        Q = np.atleast_2d(np.asarray(Q, float))
         N = len(Q)
-        kin = self._kin
-        d_out = np.full(N, np.inf)
-        off_out = np.zeros((N, self.nq))
-        b_out = np.zeros(N, dtype=int)
-        lb_all = self._branch_lower_bounds(Q)
-        rev = kin.revolute
-        for i in range(N):
-            order = np.argsort(lb_all[i], kind="stable")
-            best = np.inf
-            for b in order:
-                if lb_all[i, b] >= min(best, radius):
-                    break
-                start, fresh = None, True
-                if warm and N == 1:
-                    prev = self._warm.get(int(b))
-                    if prev is not None and float(np.max(np.abs(wrap_angle(Q[i] - prev[0])))) < 0.05:
-                        start = prev[1]
-                        self._warm_calls += 1
-                        fresh = self._warm_calls % WARM_FRESH_EVERY == 0
-                lim = min(best, radius)
-                P, ok = self.project(Q[i], int(b), bail=2.0 * lim if np.isfinite(lim) else np.inf, start=start,
-                                     fresh=fresh)
-                if not ok:
-                    continue
-                if warm and N == 1:
-                    self._warm[int(b)] = (Q[i].copy(), P.copy())
-                off = P - Q[i, kin.keep]
-                off = np.where(rev, wrap_angle(off), off)
-                d = float(np.linalg.norm(off))
-                if d < best:
-                    best = d
-                    d_out[i] = d
-                    off_out[i] = 0.0
-                    off_out[i, kin.keep] = off
-                    b_out[i] = int(b)
-        return d_out, off_out, b_out
+        d = np.empty(N)
+        off = np.empty((N, self.nq))
+        br = np.empty(N, dtype=np.int64)
+        if foot is None:
+            foot = np.empty((N, kin.n))
+        rank_distance_into(Q, radius, kin.chain, self._keep64, kin.revolute, self._pin64, self._combo_k, self._rel64,
+                           self.codim, iters, max_step, refine, tangent_tol, only, d, off, br, foot)
+        return d, off, br
 
-    def _branch_lower_bounds(self, Q: np.ndarray) -> np.ndarray:
-        if not len(self._pin_full):
-            return np.zeros((len(Q), max(len(self.combos), 1)))
-        r = wrap_angle(Q[:, None, self._pin_full] - self._combo_arr[None, :, :])
-        return np.sqrt(np.sum(r * r, axis=2))
+    def distance(self, Q, radius=np.inf) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(d, offset, branch)`` per row of ``Q`` (N, nq): d [rad], offset = q_foot − q (wrapped,
+        zero outside P ∪ R), the nearest branch. ``radius`` [rad] (a number or one per row):
+        branches whose pinned residual alone is ≥ the best distance so far (or ≥ ``radius``) are
+        skipped, and a branch whose first Gauss–Newton step is longer than twice that gives up;
+        d = inf where no branch converged within reach. A function of each row alone (module
+        docstring)."""
+        Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, float)))
+        radius = np.ascontiguousarray(np.broadcast_to(np.asarray(radius, dtype=float), (len(Q),)))
+        d, off, br = self._run(Q, radius, PROJECT_ITERS, 0.25, REFINE, TANGENT_TOL, -1)
+        return d, off, br.astype(int)
 
     # ----------------------------------------------------------- file
     def to_dict(self) -> dict:
@@ -643,14 +542,14 @@ class SingularMap:
         off = np.zeros((N, self.nq))
         who = np.zeros(N, dtype=int)
         for k, f in enumerate(self.families):
-            lb = f.lower_bound(Q)
-            cand = np.flatnonzero(lb < best)
+            cand = np.flatnonzero(f.lower_bound(Q) < best)
             if not cand.size:
                 continue
-            for i in cand:
-                d, o, _ = f.distance(Q[i : i + 1], radius=best[i])
-                if d[0] < best[i]:
-                    best[i], off[i], who[i] = d[0], o[0], k
+            # one compiled call for the family; each row searches within its nearest distance so far
+            d, o, _ = f.distance(Q[cand], radius=best[cand])
+            better = d < best[cand]
+            sel = cand[better]
+            best[sel], off[sel], who[sel] = d[better], o[better], k
         safe = np.where(best > 1e-12, best, 1.0)
         D = np.where((best > 1e-12)[:, None] & np.isfinite(best)[:, None], off / safe[:, None], 0.0)
         return np.array(self.names, dtype=object)[who], best, D

@@ -1,0 +1,416 @@
+"""Distance to a numerically mapped singular family (eqs. 9–10): projection onto σ_min(J) = 0, compiled.
+
+A family of a :class:`~pnskit.singularity.singular_map.SingularMap` pins some joints P to values
+v (one value set per branch) and ties its *related* joints R by the rank condition
+σ_min(J(q)) = 0 (J of the mapped, possibly reduced, chain; flat layout of :mod:`.chain`). The
+foot point of a configuration q on a branch (:func:`rank_distance_into`):
+
+1. **snap** the pins, q_P ← v (wrapped residuals: exact, eq. 9 per pinned joint);
+2. **Gauss–Newton onto the rank condition**, moving R only. With J = U Σ Vᵀ (:func:`.linalg.svd_into`),
+   k = min(6, n) − 1, u = U[:, k] and W = V[:, k:] (the right vectors of σ_min and of the
+   null space of a wide J), F = WᵀJᵀu = (σ_min, 0, …) and D = ∂F/∂q_R has rows
+   D_jr = uᵀ(∂J/∂q_r)w_j (:func:`.jacobian_derivative.bilinear_dj_into`). The step is the
+   minimum-norm δq_R = −D⁺F truncated to the ``codim`` largest singular directions of D
+   (the family's codimension within its pinned slice) and to those above 10⁻⁸ of the largest;
+   at most ``max_step`` rad, at most ``iters`` steps. Success once σ_min ≤ 10⁻¹² σ_max (or
+   ≤ 10⁻¹⁰ σ_max after the last step); failure when the first step alone is longer than
+   ``bail`` [rad] (no foot point within reach), when σ_min/σ_max has not halved over 4 steps
+   (stagnation: no zero nearby) or when D vanishes;
+3. **tangent corrections** (≤ ``refine``): with o = wrap(q_R − foot_R), the step along the
+   family's tangent t = o − N Nᵀo (N: the same ``codim`` normal directions of D as the step),
+   ≤ ``max_step``, then step 2 back onto the family; kept while the distance decreases, until
+   ‖t‖ ≤ ``tangent_tol`` [rad]. At the result the offset is normal to the family, the
+   first-order condition of a nearest point: d = ‖wrap(q_foot − q)‖ is the distance to a
+   locally nearest point (an upper bound of the global one) and d_S of eq. (10) is −∇d.
+
+These are the rules of the NumPy implementation (``_Kin.newton``, ``_min_norm_step``,
+``MapFamily._onto``/``_refine``) with one deliberate change: the tangent plane of step 3 removes
+only the ``codim`` normal directions that the step uses (NumPy removed every row of D, so where
+the second row of a 7-joint arm's D is nearly but not exactly dependent it also froze a
+tangent direction of the family and stopped short of the nearest point).
+
+Cost is bounded: per branch at most iters · (refine + 1) + refine + 1 evaluations of
+J + SVD (in practice 3–12). Branches are visited by increasing pinned residual (a lower bound
+of their distance) and skipped once it reaches the nearest distance found so far or the
+row's ``radius``; the first step's bail at 2 · min(best, radius) ends hopeless branches after
+one SVD.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .chain import fk_into
+from .jacobian_derivative import bilinear_dj_into
+from .linalg import svd_into
+from .relations import wrap
+
+#: Directions of D whose singular value is below this fraction of the largest are dropped (rounding).
+STEP_RCOND = 1e-8
+#: Gauss–Newton succeeds once σ_min ≤ this · σ_max ...
+RATIO_STOP = 1e-12
+#: ... and a foot point counts as singular when σ_min ≤ this · σ_max (``FOOT_RATIO``).
+RATIO_OK = 1e-10
+
+
+@njit(cache=True)
+def _newton(P, chain, rev, rel, codim, ws):
+    """One evaluation of the rank condition at the mapped configuration ``P`` (module docstring,
+    step 2): writes the truncated minimum-norm step into ``step`` (R,) and leaves the SVD of D
+    in Ud, sd, Vd (for the tangent plane); returns (σ_min, σ_max, number of kept directions).
+    Counts itself in ``count[0]``."""
+    J, pos, rot, U, s, V, ucol, wcol, G, D, Ud, sd, Vd, step, count = ws
+    count[0] += 1
+    n = P.shape[0]
+    fk_into(P, chain, J, pos, rot)
+    svd_into(J, True, U, s, V)
+    k = min(6, n) - 1
+    m = n - k
+    nr = rel.shape[0]
+    for i in range(6):
+        ucol[i] = U[i, k]
+    for j in range(m):
+        for i in range(n):
+            wcol[i] = V[i, k + j]
+        bilinear_dj_into(J, ucol, wcol, rev, G)
+        for r in range(nr):
+            D[j, r] = G[rel[r]]
+    smin = s[k]
+    kept = _normal_directions(D, m, codim, Ud, sd, Vd)
+    for r in range(nr):
+        step[r] = 0.0
+    for i in range(kept):
+        # −D⁺F along the kept directions: F = (σ_min, 0, …), so only Ud[0, i] enters
+        c = Ud[0, i] * smin / sd[i]
+        for r in range(nr):
+            step[r] -= Vd[r, i] * c
+    return smin, s[0], kept
+
+
+@njit(cache=True)
+def _normal_directions(D, m, codim, Ud, sd, Vd):
+    """The SVD D = Ud diag(sd) Vdᵀ of the m × R derivative, truncated: returns how many leading
+    directions the step keeps (≤ ``codim``, singular values > STEP_RCOND of the largest).
+
+    m = 1 (6-joint arms) and m = 2 (7-joint arms) in closed form, the 2 × 2 Gram matrix as the
+    NumPy ``_min_norm_step`` did; larger m by :func:`.linalg.svd_into`."""
+    nr = D.shape[1]
+    if m == 1:
+        n2 = 0.0
+        for r in range(nr):
+            n2 += D[0, r] * D[0, r]
+        if not n2 > 0.0:
+            return 0
+        sd[0] = math.sqrt(n2)
+        Ud[0, 0] = 1.0
+        for r in range(nr):
+            Vd[r, 0] = D[0, r] / sd[0]
+        return 1
+    if m == 2:
+        a = 0.0
+        b = 0.0
+        c = 0.0
+        for r in range(nr):
+            a += D[0, r] * D[0, r]
+            b += D[0, r] * D[1, r]
+            c += D[1, r] * D[1, r]
+        h = 0.5 * (a + c)
+        rad = math.hypot(0.5 * (a - c), b)
+        lam1 = h + rad
+        lam2 = h - rad
+        if not lam1 > 0.0:
+            return 0
+        # eigenvector of lam1: (b, lam1 − a) or (lam1 − c, b), the better conditioned one
+        if abs(lam1 - a) >= abs(lam1 - c):
+            e0 = b
+            e1 = lam1 - a
+        else:
+            e0 = lam1 - c
+            e1 = b
+        ne = math.hypot(e0, e1)
+        if ne == 0.0:
+            e0 = 1.0
+            e1 = 0.0
+        else:
+            e0 /= ne
+            e1 /= ne
+        Ud[0, 0] = e0
+        Ud[1, 0] = e1
+        Ud[0, 1] = -e1
+        Ud[1, 1] = e0
+        kept = 2 if codim >= 2 and nr >= 2 and lam2 > STEP_RCOND * STEP_RCOND * lam1 else 1
+        for i in range(kept):
+            lam = lam1 if i == 0 else lam2
+            sd[i] = math.sqrt(lam)
+            for r in range(nr):
+                Vd[r, i] = (Ud[0, i] * D[0, r] + Ud[1, i] * D[1, r]) / sd[i]
+        return kept
+    svd_into(D, True, Ud, sd, Vd)
+    kept = 0
+    if sd[0] > 0.0:
+        for i in range(min(codim, m, nr)):
+            if i > 0 and not sd[i] > STEP_RCOND * sd[0]:
+                break
+            kept += 1
+    return kept
+
+
+@njit(cache=True)
+def _length(x):
+    """‖x‖₂."""
+    acc = 0.0
+    for i in range(x.shape[0]):
+        acc += x[i] * x[i]
+    return math.sqrt(acc)
+
+
+@njit(cache=True)
+def _onto(P, chain, rev, rel, codim, iters, max_step, bail, ws, hist):
+    """Damped Gauss–Newton of ``P[rel]`` onto the rank condition (module docstring, step 2), in
+    place; returns (converged, kept directions). ``ws`` holds the scratch of :func:`_newton`,
+    evaluated at the returned P."""
+    step = ws[13]
+    nr = rel.shape[0]
+    for it in range(iters):
+        smin, smax, kept = _newton(P, chain, rev, rel, codim, ws)
+        if smin <= RATIO_STOP * smax:
+            return True, kept
+        hist[it] = smin / smax
+        if it >= 4 and hist[it] > 0.5 * hist[it - 4]:
+            return False, kept  # stagnation: no zero of σ_min nearby
+        length = _length(step)
+        if length == 0.0 or (it == 0 and length > bail):
+            return False, kept
+        a = 1.0 if length <= max_step else max_step / length
+        for r in range(nr):
+            P[rel[r]] += a * step[r]
+    smin, smax, kept = _newton(P, chain, rev, rel, codim, ws)
+    return smin <= RATIO_OK * smax, kept
+
+
+@njit(cache=True)
+def _offset2(target, P, rel, rev, o):
+    """o = wrap(target_R − P_R) (wrapped on revolute joints); returns ‖o‖²."""
+    acc = 0.0
+    for r in range(rel.shape[0]):
+        j = rel[r]
+        e = target[j] - P[j]
+        o[r] = wrap(e) if rev[j] else e
+        acc += o[r] * o[r]
+    return acc
+
+
+@njit(cache=True)
+def _tangent(o, Vd, kept, t):
+    """t = o − N Nᵀo with N the first ``kept`` columns of Vd (orthonormal); returns ‖t‖."""
+    nr = o.shape[0]
+    for r in range(nr):
+        t[r] = o[r]
+    for i in range(kept):
+        c = 0.0
+        for r in range(nr):
+            c += Vd[r, i] * o[r]
+        for r in range(nr):
+            t[r] -= c * Vd[r, i]
+    return _length(t)
+
+
+@njit(cache=True)
+def _refine(P, target, chain, rev, rel, codim, iters, max_step, refine, tangent_tol, kept, ws, hist):
+    """Tangent corrections of the foot point ``P`` toward ``target`` (module docstring, step 3), in
+    place; ``ws`` must hold the rank condition at P (``kept`` normal directions).
+
+    Each correction is one Gauss–Newton step of the nearest-point problem, toward the point of
+    the family's linearisation at the iterate X nearest to the target: δ = c t + δ_normal,
+    with t the tangential part of the offset and δ_normal the minimum-norm step onto
+    σ_min = 0 (one SVD a correction). Plain (c = 1) this converges linearly with the ratio
+    ρ ≈ −κd/(1 + κd) (κ the family's curvature along t, d the distance: alternating on its
+    convex side, monotone on its concave side); c = 1/(1 − ρ), ρ = t_k·t_{k−1}/‖t_{k−1}‖² (Aitken's
+    extrapolation, c kept in [1/4, 2]) removes that ratio to first order. The result is the
+    nearest-to-target iterate that lies on the family (σ_min ≤ RATIO_STOP σ_max; the last
+    iterate is first brought back onto it by step 2), P itself if none is nearer."""
+    Vd = ws[12]
+    step = ws[13]
+    nr = rel.shape[0]
+    o = np.empty(nr)
+    t = np.empty(nr)
+    tp = np.zeros(nr)
+    X = P.copy()
+    best = _offset2(target, P, rel, rev, o)
+    on = True  # the rank condition at X holds to RATIO_STOP (X = P, from the Gauss–Newton phase)
+    moved = False
+    for it in range(refine):
+        _offset2(target, X, rel, rev, o)
+        nt = _tangent(o, Vd, kept, t)
+        if nt <= tangent_tol and on:
+            break
+        c = 1.0
+        if it > 0:
+            tt = 0.0
+            pp = 0.0
+            for r in range(nr):
+                tt += t[r] * tp[r]
+                pp += tp[r] * tp[r]
+            rho = tt / pp if pp > 0.0 else 0.0
+            c = min(2.0, max(0.25, 1.0 / (1.0 - rho))) if rho < 0.9 else 2.0
+        length = 0.0
+        for r in range(nr):
+            tp[r] = t[r]
+            t[r] = c * t[r] + step[r]
+            length += t[r] * t[r]
+        length = math.sqrt(length)
+        a = 1.0 if length <= max_step else max_step / length
+        for r in range(nr):
+            X[rel[r]] += a * t[r]
+        smin, smax, kept = _newton(X, chain, rev, rel, codim, ws)
+        on = smin <= RATIO_STOP * smax
+        moved = True
+        if on:
+            oo = _offset2(target, X, rel, rev, o)
+            if oo < best:
+                best = oo
+                P[:] = X
+    if moved and not on:  # the last iterate: back onto the family, then compared too
+        ok, _ = _onto(X, chain, rev, rel, codim, iters, max_step, np.inf, ws, hist)
+        if ok and _offset2(target, X, rel, rev, o) < best:
+            P[:] = X
+
+
+@njit(cache=True)
+def _workspace(n, nr):
+    """Scratch of :func:`_newton` for n mapped and nr related joints (see its arguments)."""
+    m = n - (min(6, n) - 1)
+    return (np.empty((6, n)), np.empty(3), np.empty((3, 3)), np.empty((6, 6)), np.empty(min(6, n)),
+            np.empty((n, n)), np.empty(6), np.empty(n), np.empty(n), np.zeros((max(m, 1), max(nr, 1))),
+            np.zeros((max(m, 1), max(m, 1))), np.zeros(max(min(m, nr), 1)), np.zeros((max(nr, 1), max(nr, 1))),
+            np.zeros(max(nr, 1)), np.zeros(1, np.int64))
+
+
+@njit(cache=True)
+def _project(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, bail, refine, tangent_tol,
+             P, ws, hist):
+    """Foot point of full configuration ``q`` on branch ``b`` into ``P`` (mapped joints); returns
+    whether it converged (module docstring, steps 1–3)."""
+    n = keep.shape[0]
+    for i in range(n):
+        P[i] = q[keep[i]]
+    for j in range(pin_red.shape[0]):
+        i = pin_red[j]
+        P[i] -= wrap(P[i] - combos[b, j])
+    if rel.shape[0] == 0:
+        return True  # the pins alone were verified singular
+    ok, kept = _onto(P, chain, rev, rel, codim, iters, max_step, bail, ws, hist)
+    if ok and refine > 0:
+        target = np.empty(n)
+        for i in range(n):
+            target[i] = q[keep[i]]
+        _refine(P, target, chain, rev, rel, codim, iters, max_step, refine, tangent_tol, kept, ws, hist)
+    return ok
+
+
+@njit(cache=True)
+def _branch_order(q, keep, pin_red, combos, lb, order):
+    """Pinned lower bound √Σ wrap(q_P − v)² per branch into ``lb``, branch indices by increasing
+    bound (stable) into ``order``."""
+    nb = combos.shape[0]
+    for b in range(nb):
+        acc = 0.0
+        for j in range(pin_red.shape[0]):
+            e = wrap(q[keep[pin_red[j]]] - combos[b, j])
+            acc += e * e
+        lb[b] = math.sqrt(acc)
+        order[b] = b
+    for i in range(1, nb):  # insertion sort: stable, nb ≤ a few
+        v = order[i]
+        j = i - 1
+        while j >= 0 and lb[order[j]] > lb[v]:
+            order[j + 1] = order[j]
+            j -= 1
+        order[j + 1] = v
+
+
+@njit(cache=True)
+def _foot_distance(q, P, keep, rev, off_row):
+    """off_row[keep] = wrap(P − q[keep]) (zero elsewhere); returns its norm [rad]."""
+    for i in range(off_row.shape[0]):
+        off_row[i] = 0.0
+    acc = 0.0
+    for i in range(keep.shape[0]):
+        e = P[i] - q[keep[i]]
+        if rev[i]:
+            e = wrap(e)
+        off_row[keep[i]] = e
+        acc += e * e
+    return math.sqrt(acc)
+
+
+@njit(cache=True)
+def rank_distance_into(Q, radius, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine,
+                       tangent_tol, only, d, off, branch, foot):
+    """Distance of eq. (9) from each row of ``Q`` (N, nq) to one mapped family (module docstring).
+
+    Args:
+        radius: (N,) per-row search radius [rad]: branches whose pinned residual reaches
+            min(nearest so far, radius) are skipped, and a branch bails out when its first
+            Gauss–Newton step exceeds twice that (d = inf when nothing is within reach).
+        chain: flat chain of the mapped arm; ``keep`` (n,) int64: the mapped joints' indices
+            in q; ``rev`` (n,) bool: which mapped joints are revolute.
+        pin_red: (P,) int64 pinned joints (mapped indices); ``combos`` (B, P) their values per
+            branch [rad] (B ≥ 1; P may be 0).
+        rel: (R,) int64 related joints (mapped indices); ``codim``: the family's codimension
+            within its pinned slice.
+        iters, max_step, refine, tangent_tol: Gauss–Newton steps per projection, their cap
+            [rad], tangent corrections, their stopping tolerance [rad].
+        only: −1 for the nearest branch; b ≥ 0 projects onto branch b alone (no radius, no
+            bail; the mapper's projection).
+
+    Writes d (N,) [rad], ``off`` (N, nq) = q_foot − q (wrapped on revolute joints, zero outside
+    the mapped joints), ``branch`` (N,) and ``foot`` (N, n), the foot point in mapped joints
+    (with ``only`` ≥ 0 also when it did not converge; d is then inf). Returns the number of
+    J + SVD evaluations it made (bounded: module docstring).
+    """
+    N = Q.shape[0]
+    n = keep.shape[0]
+    nb = combos.shape[0]
+    ws = _workspace(n, rel.shape[0])
+    hist = np.empty(max(iters, 1))
+    lb = np.empty(nb)
+    order = np.empty(nb, np.int64)
+    P = np.empty(n)
+    row = np.empty(off.shape[1])
+    for i in range(N):
+        q = Q[i]
+        d[i] = np.inf
+        branch[i] = 0
+        for c in range(off.shape[1]):
+            off[i, c] = 0.0
+        if only >= 0:
+            ok = _project(q, only, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, np.inf, refine,
+                          tangent_tol, P, ws, hist)
+            foot[i] = P
+            branch[i] = only
+            if ok:
+                d[i] = _foot_distance(q, P, keep, rev, off[i])
+            continue
+        _branch_order(q, keep, pin_red, combos, lb, order)
+        best = np.inf
+        for bi in range(nb):
+            b = order[bi]
+            lim = min(best, radius[i])
+            if lb[b] >= lim:
+                break
+            bail = 2.0 * lim if math.isfinite(lim) else np.inf
+            if not _project(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, bail, refine,
+                            tangent_tol, P, ws, hist):
+                continue
+            dist = _foot_distance(q, P, keep, rev, row)
+            if dist < best:
+                best = dist
+                d[i] = dist
+                off[i] = row
+                branch[i] = b
+                foot[i] = P
+    return ws[14][0]
