@@ -9,7 +9,8 @@
 * :mod:`.guard` — :class:`ConditioningGuard`, one inequality row keeping σ_min/σ_max ≥ r_min.
 * :mod:`.virtual_limits` — :func:`virtual_joint_limits` (the paper's first option).
 * :mod:`.manipulability` — analytic ∂J/∂q and the gradients of log det(JJᵀ)
-  and σ_min; :class:`ManipulabilityGradient` for arms without a map.
+  and σ_min; :func:`sigma_ratio_gradient` (σ_min/σ_max and its gradient, compiled);
+  :class:`ManipulabilityGradient` for arms without a map.
 * :mod:`.defaults` — :func:`singularity_avoidance`, used by
   ``PNS(arm, avoid_singularities=True)``.
 * :mod:`.solver` — :class:`PNS`: the solver core with ``avoid_singularities=`` (``pnskit.PNS``).
@@ -38,6 +39,7 @@ if TYPE_CHECKING:
         log_det_gradient,
         manipulability_gradient,
         sigma_min_gradient,
+        sigma_ratio_gradient,
     )
     from .profiles import radial_scaling, repulsion
     from .solver import PNS
@@ -63,6 +65,7 @@ _LAZY = {
     "log_det_gradient": ".manipulability",
     "manipulability_gradient": ".manipulability",
     "sigma_min_gradient": ".manipulability",
+    "sigma_ratio_gradient": ".manipulability",
     "radial_scaling": ".profiles",
     "repulsion": ".profiles",
     "SafetySphere": ".sphere",
@@ -95,6 +98,7 @@ __all__ = [
     "radial_scaling",
     "repulsion",
     "sigma_min_gradient",
+    "sigma_ratio_gradient",
     "singularity_avoidance",
     "virtual_joint_limits",
 ]

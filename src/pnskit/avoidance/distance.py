@@ -33,8 +33,8 @@ plane is |wrap(UA ± LA − v)|/√2, exactly the formula above with ‖c‖ = �
 A :class:`~pnskit.singularity.singular_map.SingularMap` of any arm (from
 :func:`~pnskit.singularity.mapper.map_arm`) is accepted as the map: its
 families are evaluated like the relation families below (pinned-joint lower
-bound first, then their Gauss–Newton foot point), and since they accept a
-``radius`` they stop early when the first step alone leaves it.
+bound first, then their compiled foot point, :func:`pnskit.kernel.rank_distance_into`),
+and since they accept a ``radius`` they stop early when the first step alone leaves it.
 
 Families whose relation among joints is *nonlinear* (W0, W90, WE0, WEπ of
 the complete map, :mod:`pnskit.singularity.complete`) do not shrink to points
@@ -44,16 +44,21 @@ of d but a very loose one (it ignores the relation entirely and would flag
 large regular regions), so it is used here only as a *pruning bound*: a
 family is evaluated only if √Σ wrap(q_pinned − v)² is below the radius asked
 for (or below the nearest distance found so far). The distance itself is the
-family's own ``distance()``: a Gauss–Newton foot point *on* the family, i.e.
-an upper bound of the true distance that agrees with it to second order.
-Measured against SLSQP on the same branch (15 noisy samples per family): the
-overestimate is ≤ 0.5 % for d ≤ 0.18 rad (W0, W90, WE0) and ≤ 8.5 % for WEπ; at
-d ≈ 0.2–0.6 rad up to 1.2 % (W90), 3 % (WE0), 17 % (WEπ). Consequence: near a
-relation family the sphere of eq. (11) keeps the *reported* d ≥ d_circ; the
-true distance may be a few per cent smaller. Each such evaluation costs
-≈ 2–6 ms (Gauss–Newton projection per branch), which is why the pruning
-matters: in the L2 scenario the W families are never evaluated in the loop
-(WT stays ≥ 0.75 rad from its singular values).
+family's own ``distance()`` (compiled, :func:`pnskit.kernel.relation_distance_into`):
+pins snapped, Gauss–Newton onto the relation, then tangent corrections until the
+offset is normal to the family — the distance to a locally nearest point *on* the
+family, an upper bound of the true distance. Measured against SLSQP on the same
+branch (the best of 8 starts, 15 noisy samples per family and range): equal to
+≤ 3e-12 relative for d ≤ 0.18 rad on every family and for d ≈ 0.2–0.6 rad on W0,
+W90, WE0; on WEπ at d ≈ 0.2–0.6 rad up to 0.26 % above (another local optimum).
+(The Gauss–Newton foot point alone, used until the distance was compiled, was up
+to 0.5 % / 8.5 % (WEπ) above at d ≤ 0.18 rad and up to 17 % at 0.2–0.6 rad.) One
+evaluation costs a few µs (≈ 5–80 evaluations of the closed form, every loop capped),
+and the pruning keeps most of them out of the loop: in the L2 scenario the W
+families are never evaluated (WT stays ≥ 0.75 rad from its singular values).
+Every answer is a function of q alone: nothing is carried from one query to the
+next but the Lipschitz skip's reference, which only skips queries whose full
+evaluation provably returns nothing.
 
 This module stacks the conditions of all branches of all manifolds into one
 matrix, so the nearest point over the whole map costs one matrix–vector
@@ -81,6 +86,10 @@ _EMPTY_INT = np.zeros(0, dtype=int)
 _EMPTY_INT.flags.writeable = False
 _EMPTY_F = np.zeros(0)
 _EMPTY_F.flags.writeable = False
+
+#: Safety margin [rad] of the Lipschitz skip of :meth:`SingularityDistance.query` (rounding of the
+#: distances is ~1e-15 rad): within it the map is evaluated in full.
+LIPSCHITZ_MARGIN = 1e-9
 
 #: Below this distance [rad] a configuration counts as lying *on* a manifold:
 #: d_S is undefined there and reported as the zero vector.
@@ -193,13 +202,17 @@ class SingularityDistance:
                 )
         # Lipschitz skip: every distance (and every pinned-joint lower bound) is
         # 1-Lipschitz in q, so with D_ref = min over the map at q_ref, no
-        # manifold is within r of q while ‖q − q_ref‖ < D_ref − r.
+        # manifold is within r of q while ‖q − q_ref‖ < D_ref − r (minus a margin far
+        # above rounding, so that the skip never changes an answer: a query's result does not
+        # depend on which query came before it).
         self._ref_q: np.ndarray | None = None
         self._ref_d = 0.0
         #: Full per-configuration evaluations so far (queries the bound skips do not count).
         self.evaluations = 0
         self._empty_off = np.zeros((0, self.nq))
         self._empty_off.flags.writeable = False
+        #: per member, its compiled single-configuration distance (``distance_into``) or None
+        self._hot = [getattr(m, "distance_into", None) for m in manifolds]
         self._build_stack()
 
     # ------------------------------------------------------------ fast path
@@ -443,7 +456,7 @@ class SingularityDistance:
         """
         if not nearest_only and self._ref_q is not None and self._ref_d - radius > 0.0:
             dq = q - self._ref_q
-            if math.sqrt(float(dq @ dq)) < self._ref_d - radius:
+            if math.sqrt(float(dq @ dq)) < self._ref_d - radius - LIPSCHITZ_MARGIN:
                 return _EMPTY_INT, _EMPTY_F, self._empty_off  # nothing can be within radius
         st = self._state(q, memo)
         idx_parts, d_parts, off_parts = [], [], []
@@ -465,13 +478,7 @@ class SingularityDistance:
             if cached is None or (len(cached) > 3 and math.isinf(cached[0]) and cached[3] < limit):
                 if lbs.get(mi, 0.0) >= limit:
                     continue
-                m = self.manifolds[mi]
-                if getattr(m, "accepts_radius", False):
-                    dmi, omi, bmi = m.distance(q[None, :], radius=limit)
-                    slow[mi] = (float(dmi[0]), np.asarray(omi[0], dtype=float), int(bmi[0]), limit)
-                else:
-                    dmi, omi, bmi = m.distance(q[None, :])
-                    slow[mi] = (float(dmi[0]), np.asarray(omi[0], dtype=float), int(bmi[0]))
+                slow[mi] = self._evaluate(mi, q, limit)
             dmi, omi = slow[mi][0], slow[mi][1]
             if nearest_only:
                 best = min(best, dmi)
@@ -484,6 +491,23 @@ class SingularityDistance:
         if idx_parts:
             return np.concatenate(idx_parts), np.concatenate(d_parts), np.concatenate(off_parts)
         return _EMPTY_INT, _EMPTY_F, self._empty_off
+
+    def _evaluate(self, mi: int, q: np.ndarray, limit: float) -> tuple:
+        """Distance of one configuration to slow member ``mi``: (d, offset, branch[, limit]) — the
+        limit is kept for members that stop early beyond it (``accepts_radius``). Members with a
+        compiled single-configuration entry (``distance_into``) are called through it."""
+        m = self.manifolds[mi]
+        hot = self._hot[mi]
+        radius_aware = getattr(m, "accepts_radius", False)
+        if hot is not None:
+            off = np.empty(self.nq)
+            d, b = hot(q, limit, off)
+            return (d, off, b, limit) if radius_aware else (d, off, b)
+        if radius_aware:
+            dmi, omi, bmi = m.distance(q[None, :], radius=limit)
+            return float(dmi[0]), np.asarray(omi[0], dtype=float), int(bmi[0]), limit
+        dmi, omi, bmi = m.distance(q[None, :])
+        return float(dmi[0]), np.asarray(omi[0], dtype=float), int(bmi[0])
 
     def within_arrays(self, q, radius: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Array form of :meth:`within` for the control loop.

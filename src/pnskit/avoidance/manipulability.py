@@ -44,12 +44,14 @@ import numpy as np
 import pinocchio as pin
 
 from ..arm import Arm
-from ..errors import InputError
+from ..errors import InputError, ModelError
+from ..kernel import ChainKernel, sigma_ratio_gradient_into
 from ..pns.objective import Objective
 from ..validation import as_configuration
 from .profiles import repulsion
 
 __all__ = [
+    "sigma_ratio_gradient",
     "jacobian_derivatives",
     "log_det_gradient",
     "sigma_min_gradient",
@@ -108,6 +110,55 @@ def jacobian_derivatives(arm: Arm, q, frame: str | None = None) -> tuple[np.ndar
     raw = np.array(pin.getFrameKinematicHessian(m, d, fid, pin.LOCAL_WORLD_ALIGNED))
     H = raw.reshape(-1).reshape((6, arm.nq, arm.nq), order=layout)  # H[:, j, k] = ∂J_j/∂q_k
     return np.array(J), np.ascontiguousarray(H.transpose(2, 0, 1))
+
+
+def sigma_ratio_gradient(arm_or_chain: Arm | ChainKernel, q, frame: str | None = None) -> tuple[float, np.ndarray]:
+    """``(r, ∇r)``: r = σ_min(J)/σ_max(J) at ``q`` and its gradient [1/rad], one compiled call.
+
+    ∂r/∂q_k = (u_minᵀ ∂_kJ v_min · σ_max − σ_min · u_maxᵀ ∂_kJ v_max) / σ_max² (the
+    conditioning guard's formula, :mod:`.guard`), with ∂_kJ from J itself
+    (:func:`pnskit.kernel.sigma_ratio_gradient_into`: chain kinematics, the compiled SVD
+    and the geometric Jacobian derivative; no Pinocchio call, no allocation beyond ∇r).
+
+    Args:
+        arm_or_chain: an :class:`~pnskit.arm.Arm` (its compiled chain for ``frame`` is built
+            and checked once, then cached on the arm) or a :class:`~pnskit.kernel.ChainKernel`
+            (``frame`` is then ignored; ``q`` is not validated — the control loop's fast path).
+        q: configuration (nq,) [rad, m].
+        frame: task frame of the Arm (default ``arm.end_frame``).
+
+    Returns:
+        r (dimensionless, J in its mixed m/rad units) and ∇r (nq,). An arm that is not a serial
+        chain of 1-DOF joints falls back to Pinocchio's kinematic Hessian
+        (:func:`jacobian_derivatives`) and numpy's SVD, with the same result.
+    """
+    if isinstance(arm_or_chain, ChainKernel):
+        grad = np.empty(arm_or_chain.m)
+        return float(sigma_ratio_gradient_into(q, arm_or_chain.chain, grad)), grad
+    arm = arm_or_chain
+    q = as_configuration(q, arm.nq, arm.joint_names)
+    frame = frame or arm.end_frame
+    from ..singularity.batch import chain_kinematics
+
+    try:
+        chain = chain_kinematics(arm).kernel(frame).chain
+    except ModelError:
+        return _sigma_ratio_gradient_pinocchio(arm, q, frame)
+    grad = np.empty(arm.nq)
+    return float(sigma_ratio_gradient_into(np.ascontiguousarray(q, dtype=float), chain, grad)), grad
+
+
+def _sigma_ratio_gradient_pinocchio(arm: Arm, q: np.ndarray, frame: str) -> tuple[float, np.ndarray]:
+    """:func:`sigma_ratio_gradient` from Pinocchio's kinematic Hessian and numpy's SVD."""
+    J, dJ = jacobian_derivatives(arm, q, frame)
+    U, s, Vt = np.linalg.svd(J)
+    p = min(J.shape) - 1
+    g_min = np.einsum("i,kij,j->k", U[:, p], dJ, Vt[p])
+    g_max = np.einsum("i,kij,j->k", U[:, 0], dJ, Vt[0])
+    smax = float(s[0])
+    if not smax > 0.0:
+        return 0.0, np.zeros(arm.nq)
+    return float(s[p]) / smax, (g_min * smax - float(s[p]) * g_max) / (smax * smax)
 
 
 def log_det_gradient(J: np.ndarray, dJ: np.ndarray) -> tuple[float, np.ndarray]:

@@ -22,13 +22,15 @@ The free foot point (:func:`relation_distance_into`):
    step |f|/‖∇f‖ is below 10⁻¹⁵ rad; converged when |f| ≤ 10⁻¹² Σ|terms| or |f|/‖∇f‖ ≤ 10⁻¹² rad;
 2. up to ``refine`` tangent corrections: with o = wrap(x − p) the offset from the foot point to
    the query, the step t = o − (o·∇f/‖∇f‖²)∇f along the relation's tangent plane toward x
-   (≤ ``max_step``), then step 1 back onto f = 0; kept while the distance decreases, until
-   ‖t‖ ≤ 10⁻¹⁰ rad. At the result x − p is normal to the family (first-order condition of a
-   nearest point), so d = ‖wrap(q_foot − q)‖ is the distance to a locally nearest point of the
-   family and the direction of eq. (10) is −∇d.
+   (scaled by Aitken's extrapolation of the corrections' linear convergence, ≤ ``max_step``),
+   then step 1 back onto f = 0 (≤ 10 steps); kept if the distance decreases (else halved, at
+   most 3 times, then the corrections stop), until ‖t‖ ≤ 10⁻¹⁰ rad. At the result x − p is
+   normal to the family (first-order condition of a nearest point), so d = ‖wrap(q_foot − q)‖
+   of eq. (9) is the distance to a locally nearest point of the family and the direction of
+   eq. (10) is −∇d.
 
-Every loop has a fixed cap: at most iters · (refine + 1) + refine evaluations of f (each a few
-sines) per row, whatever the input.
+Every loop has a fixed cap: at most iters + 1 + 44 · refine evaluations of f (each a few sines)
+per row, whatever the input; in practice 5–80.
 """
 
 from __future__ import annotations
@@ -44,6 +46,10 @@ STOP_REL = 1e-13
 OK_REL = 1e-12
 #: Tangent corrections stop when the tangential part of the offset is below this [rad].
 TANGENT_TOL = 1e-10
+#: A tangent correction that brings the foot point no nearer is halved at most this many times.
+HALVINGS = 3
+#: Gauss–Newton steps back onto f = 0 after a tangent correction (≤ 0.25 rad away: 2–4 suffice).
+REPROJECT_ITERS = 10
 #: Gauss–Newton also stops once its step |f|/‖∇f‖ is below this [rad] (rounding of angles ~1).
 MIN_STEP = 1e-15
 #: ... and a foot point also counts as converged when |f|/‖∇f‖ ≤ this [rad].
@@ -110,11 +116,12 @@ def _free_norm(g, free):
 
 
 @njit(cache=True)
-def _onto(code, d3, d4, d5, p, free, iters, max_step, g):
+def _onto(code, d3, d4, d5, p, free, iters, max_step, g, count):
     """Damped Gauss–Newton of the free entries of p (4,) onto f = 0 (module docstring, step 1);
     returns whether it converged. ``g`` (4,) is scratch and holds ∇f (free entries) at the
     returned p."""
     for _ in range(iters):
+        count[0] += 1
         f, sc = _relation(code, d3, d4, d5, p, g)
         ng = _free_norm(g, free)
         # at f's rounding level, or the first-order distance |f|/‖∇f‖ below what q can resolve
@@ -128,6 +135,7 @@ def _onto(code, d3, d4, d5, p, free, iters, max_step, g):
             h *= max_step / length
         for i in range(4):
             p[i] -= h * g[i]
+    count[0] += 1
     f, sc = _relation(code, d3, d4, d5, p, g)
     ng = _free_norm(g, free)
     return abs(f) <= OK_REL * sc or abs(f) <= OK_DIST * ng
@@ -159,27 +167,49 @@ def _tangent_step(x, p, g, free, t):
 
 
 @njit(cache=True)
-def _refine(code, d3, d4, d5, x, p, free, iters, max_step, refine, g):
+def _refine(code, d3, d4, d5, x, p, free, iters, max_step, refine, g, count):
     """Tangent corrections of the foot point p (on f = 0, ∇f in g) toward x (module docstring,
-    step 2), in place."""
+    step 2), in place.
+
+    Plain, the corrections converge linearly with the ratio ρ ≈ −κd/(1 + κd) (κ the relation's
+    curvature along t, d the distance: alternating on its convex side, monotone and slow near a
+    focal point on its concave side); the step c·t with c = 1/(1 − ρ), ρ = t_k·t_{k−1}/‖t_{k−1}‖²
+    (Aitken's extrapolation, c in [1/4, 4]) removes that ratio to first order. A correction that
+    does not bring the foot point nearer is halved (at most :data:`HALVINGS` times)."""
     t = np.empty(4)
+    tp = np.zeros(4)
     p2 = np.empty(4)
     g2 = np.empty(4)
-    for _ in range(refine):
+    for it in range(refine):
         nt, oo = _tangent_step(x, p, g, free, t)
         if nt <= TANGENT_TOL:
             return
-        a = 1.0 if nt <= max_step else max_step / nt
-        for i in range(4):
-            p2[i] = p[i] + a * t[i]
-        if not _onto(code, d3, d4, d5, p2, free, iters, max_step, g2):
-            return
-        oo2 = 0.0
-        for i in range(4):
-            if free[i]:
-                o = wrap(x[i] - p2[i])
-                oo2 += o * o
-        if oo2 >= oo:
+        c = 1.0
+        if it > 0:
+            tt = 0.0
+            pp = 0.0
+            for i in range(4):
+                tt += t[i] * tp[i]
+                pp += tp[i] * tp[i]
+            rho = tt / pp if pp > 0.0 else 0.0
+            c = min(4.0, max(0.25, 1.0 / (1.0 - rho))) if rho < 0.75 else 4.0
+        tp[:] = t
+        a = c if c * nt <= max_step else max_step / nt
+        accepted = False
+        for _h in range(HALVINGS + 1):
+            for i in range(4):
+                p2[i] = p[i] + a * t[i]
+            if _onto(code, d3, d4, d5, p2, free, REPROJECT_ITERS, max_step, g2, count):
+                oo2 = 0.0
+                for i in range(4):
+                    if free[i]:
+                        o = wrap(x[i] - p2[i])
+                        oo2 += o * o
+                if oo2 < oo:
+                    accepted = True
+                    break
+            a *= 0.5
+        if not accepted:
             return
         p[:] = p2
         g[:] = g2
@@ -201,7 +231,8 @@ def relation_distance_into(Q, code, lengths, ang, free, pin_idx, pin_val, revolu
 
     Writes d (N,) [rad] (inf where the projection did not converge), ``off`` (N, nq) =
     q_foot − q (wrapped on revolute joints; zero outside the family's joints) and ``branch``
-    (N,) the nearest branch.
+    (N,) the nearest branch. Returns the number of evaluations of f it made (bounded: module
+    docstring).
     """
     N, nq = Q.shape
     nb, npin = pin_val.shape
@@ -211,6 +242,7 @@ def relation_distance_into(Q, code, lengths, ang, free, pin_idx, pin_val, revolu
     x = np.empty(4)
     p = np.empty(4)
     g = np.empty(4)
+    count = np.zeros(1, np.int64)
     for r in range(N):
         q = Q[r]
         best = np.inf
@@ -231,12 +263,12 @@ def relation_distance_into(Q, code, lengths, ang, free, pin_idx, pin_val, revolu
         for i in range(4):
             x[i] = q[ang[i]] + off[r, ang[i]]  # pinned angles snapped (the relations do not use them)
             p[i] = x[i]
-        ok = _onto(code, d3, d4, d5, p, free, iters, max_step, g)
+        ok = _onto(code, d3, d4, d5, p, free, iters, max_step, g, count)
         if not ok:
             d[r] = np.inf
             continue
         if refine > 0:
-            _refine(code, d3, d4, d5, x, p, free, iters, max_step, refine, g)
+            _refine(code, d3, d4, d5, x, p, free, iters, max_step, refine, g, count)
         for i in range(4):
             if free[i]:
                 e = p[i] - x[i]
@@ -245,3 +277,4 @@ def relation_distance_into(Q, code, lengths, ang, free, pin_idx, pin_val, revolu
         for i in range(nq):
             acc += off[r, i] * off[r, i]
         d[r] = math.sqrt(acc)
+    return count[0]

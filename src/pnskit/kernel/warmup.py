@@ -10,11 +10,15 @@ from ._common import SIGMA_FLOOR
 from .batch import gram_lambda_min_batch, jacobians_batch, min_singular_values_batch, singular_values_batch
 from .chain import ROW
 from .chain_kernel import ChainKernel
+from .conditioning import sigma_ratio_gradient_into
 from .distance import stacked_distances
 from .envelope import envelope_box_into
+from .jacobian_derivative import jacobian_derivative_into
 from .linalg import singular_values, small_svd
 from .lp import lp_best_vertex
 from .pns_core import handle_singular_values, modify_singular_values, pns_core
+from .rank_projection import rank_distance_into
+from .relations import relation_distance_into
 from .step import pns_buffer_into, step_layout
 
 
@@ -72,6 +76,26 @@ def warmup() -> float:
         min_singular_values_batch(Q, ck.chain, par)
         singular_values_batch(Q, ck.chain, par)
     gram_lambda_min_batch(np.eye(6)[None])
+    _warm_distances(ck)
     return time.perf_counter() - t0
+
+
+def _warm_distances(ck: ChainKernel) -> None:
+    """The nonlinear families' distances and the conditioning gradient, with the argument types
+    the distance layer and the guard pass."""
+    q = np.linspace(0.1, 0.8, 8)
+    Q = q[None, :].copy()
+    i64 = np.int64
+    d, b = np.empty(1), np.empty(1, i64)
+    off = np.empty((1, 8))
+    relation_distance_into(Q, 0, np.array([0.3, 0.4, 0.25]), np.array([2, 3, 4, 5], i64),
+                           np.array([False, True, True, True]), np.array([2, 6], i64), np.zeros((1, 2)),
+                           np.ones(8, np.bool_), 100, 0.25, 32, d, off, b)
+    rank_distance_into(Q, np.full(1, 0.3), ck.chain, np.arange(8, dtype=i64), np.ones(8, np.bool_),
+                       np.array([0], i64), np.zeros((1, 1)), np.array([2, 3], i64), 1, 40, 0.25, 12, 1e-6, -1,
+                       d, off, b, np.empty((1, 8)))
+    J = np.empty((6, 8))
+    jacobian_derivative_into(q, ck.chain, J, np.empty((8, 6, 8)))
+    sigma_ratio_gradient_into(q, ck.chain, np.empty(8))
 
 

@@ -66,8 +66,8 @@ class Relation:
 
 #: Gauss–Newton steps per projection at most.
 GN_ITERS = 100
-#: Tangent corrections per distance at most (each a Gauss–Newton projection, ~10 sines).
-REFINE = 16
+#: Tangent corrections per distance at most (each a short Gauss–Newton projection, ~10 sines a step).
+REFINE = 32
 
 
 @dataclass(frozen=True)
@@ -106,8 +106,7 @@ def _run_kernel(spec: _Spec, Q: np.ndarray, revolute: np.ndarray, iters: int, ma
     d = np.empty(N)
     off = np.empty((N, nq))
     b = np.empty(N, dtype=np.int64)
-    rev = np.ascontiguousarray(revolute if len(revolute) == nq else np.zeros(nq, bool))
-    relation_distance_into(Q, spec.code, spec.lengths, spec.angles, spec.free, spec.pin_idx, spec.pin_val, rev,
+    relation_distance_into(Q, spec.code, spec.lengths, spec.angles, spec.free, spec.pin_idx, spec.pin_val, revolute,
                            iters, max_step, refine, d, off, b)
     return d, off, b
 
@@ -193,6 +192,9 @@ class RelationFamily:
     on the family because the relations are 2π-periodic.
     """
 
+    #: :meth:`distance` has no early exit, so :class:`~pnskit.avoidance.SingularityDistance` passes no radius.
+    accepts_radius = False
+
     def __init__(
         self,
         name: str,
@@ -261,8 +263,24 @@ class RelationFamily:
         Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, float)))
         if self._spec is None:
             return self._distance_numpy(Q)
-        d, off, b = _run_kernel(self._spec, Q, self._revolute, GN_ITERS, 0.25, REFINE)
+        d, off, b = _run_kernel(self._spec, Q, self._revolute_k, GN_ITERS, 0.25, REFINE)
         return d, off, b.astype(int)
+
+    def distance_into(self, q: np.ndarray, radius: float, off: np.ndarray) -> tuple[float, int]:
+        """The control loop's :meth:`distance` of one validated configuration ``q`` (nq,), float64
+        and C-contiguous: writes the offset into ``off`` (nq,), returns (d, branch). ``radius`` is
+        not needed (the projection is cheap and has no early exit); the families of a
+        :class:`~pnskit.singularity.singular_map.SingularMap` use theirs."""
+        if self._spec is None:
+            d, o, b = self._distance_numpy(q[None, :])
+            off[:] = o[0]
+            return float(d[0]), int(b[0])
+        sp = self._spec
+        d = np.empty(1)
+        b = np.empty(1, dtype=np.int64)
+        relation_distance_into(q.reshape(1, -1), sp.code, sp.lengths, sp.angles, sp.free, sp.pin_idx, sp.pin_val,
+                               self._revolute_k, GN_ITERS, 0.25, REFINE, d, off.reshape(1, -1), b)
+        return float(d[0]), int(b[0])
 
     def _distance_numpy(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`distance` for a relation without a compiled closed form: the nearest branch's
@@ -302,8 +320,14 @@ class RelationFamily:
                     filled += 1
         return out
 
-    #: Which joints are revolute (angles wrapped in samples); set by the builder.
+    #: Which joints are revolute (angles wrapped in samples and offsets); set by the builder.
     _revolute: np.ndarray = np.zeros(0, bool)
+
+    @property
+    def _revolute_k(self) -> np.ndarray:
+        """:attr:`_revolute` as the kernel takes it: (nq,) bool, all False when not set."""
+        rev = self._revolute
+        return rev if len(rev) == len(self.joint_names) else np.zeros(len(self.joint_names), bool)
 
 
 def _relations(names: Sequence[str], d3: float, d4: float, d5: float) -> dict[str, Relation]:

@@ -405,6 +405,17 @@ class MapFamily:
                            self.codim, iters, max_step, refine, tangent_tol, only, d, off, br, foot)
         return d, off, br
 
+    def distance_into(self, q: np.ndarray, radius: float, off: np.ndarray) -> tuple[float, int]:
+        """The control loop's :meth:`distance` of one validated configuration ``q`` (nq,), float64
+        and C-contiguous: writes the offset into ``off`` (nq,), returns (d, branch)."""
+        kin = self._kin
+        d = np.empty(1)
+        br = np.empty(1, dtype=np.int64)
+        rank_distance_into(q.reshape(1, -1), np.full(1, radius), kin.chain, self._keep64, kin.revolute, self._pin64,
+                           self._combo_k, self._rel64, self.codim, PROJECT_ITERS, 0.25, REFINE, TANGENT_TOL, -1, d,
+                           off.reshape(1, -1), br, np.empty((1, kin.n)))
+        return float(d[0]), int(br[0])
+
     def distance(self, Q, radius=np.inf) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(d, offset, branch)`` per row of ``Q`` (N, nq): d [rad], offset = q_foot − q (wrapped,
         zero outside P ∪ R), the nearest branch. ``radius`` [rad] (a number or one per row):
