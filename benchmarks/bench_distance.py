@@ -120,7 +120,8 @@ def _worker(args) -> None:
 
 
 def _baseline_tree(rev: str) -> Path | None:
-    """``src/`` of ``rev``, extracted once (its numba cache then persists next to it)."""
+    """``src/`` (and the bundled ``robot/``) of ``rev``, extracted once (its numba cache then persists
+    next to it)."""
     try:
         full = subprocess.run(["git", "rev-parse", rev], cwd=ROOT, capture_output=True, text=True,
                               check=True).stdout.strip()
@@ -130,7 +131,7 @@ def _baseline_tree(rev: str) -> Path | None:
     if not (dest / "src" / "pnskit").is_dir():
         dest.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile() as tmp:
-            subprocess.run(["git", "archive", full, "src"], cwd=ROOT, stdout=tmp, check=True)
+            subprocess.run(["git", "archive", full, "src", "robot"], cwd=ROOT, stdout=tmp, check=True)
             tmp.seek(0)
             with tarfile.open(fileobj=tmp) as tar:
                 tar.extractall(dest, filter="data")

@@ -373,3 +373,25 @@ def test_sigma_ratio_gradient_matches_differences_and_the_guard(name):
         assert np.abs(g - fd).max() < 1e-7
         out = np.empty(arm.nq)
         assert sigma_ratio_gradient_into(q, ck.chain, out) == r and np.array_equal(out, g)  # deterministic
+
+
+@pytest.mark.parametrize("which", ["complete", "panda"])
+def test_compiled_query_equals_the_full_evaluation(which, singular_map):
+    """``query`` (one compiled pass over the stacked members and the wrist relations, then the
+    map's families) returns exactly the members that ``all_distances`` (every member, in full)
+    puts within the radius, with the same distances; ``sd(q)`` the nearest of them."""
+    maps = tuple(COMPLETE) if which == "complete" else singular_map("panda")[1]
+    fams = [m for m in (maps if which == "complete" else maps.families) if not hasattr(m, "matrix")]
+    rng = np.random.default_rng(12)
+    Q = np.vstack([_near(f, 6, rng, 0.35) for f in fams])
+    sd = SingularityDistance(maps)
+    D, off, _ = sd.all_distances(Q)
+    for q, dq, oq in zip(Q, D, off):
+        idx, d, o = SingularityDistance(maps).query(q, 0.3)
+        want = np.flatnonzero(dq < 0.3)
+        assert sorted(idx.tolist()) == want.tolist()
+        order = np.argsort(idx)
+        assert np.allclose(d[order], dq[want], rtol=0, atol=1e-12)
+        assert np.allclose(o[order], oq[want], rtol=0, atol=1e-12)
+        name, dn, _ = sd(q)
+        assert dn == pytest.approx(dq.min(), abs=1e-12) and name == sd.names[int(np.argmin(dq))]

@@ -75,7 +75,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from ..kernel import stacked_distances
+from ..kernel import map_query_into, stacked_distances
+from ..singularity.complete import GN_ITERS as RELATION_ITERS
+from ..singularity.complete import REFINE as RELATION_REFINE
 from ..singularity.manifolds import Manifold, wrap_angle
 from ..state import ArmState
 from ..validation import as_configuration, as_matrix, is_clean_vector
@@ -229,6 +231,11 @@ class SingularityDistance:
         incidence, branch_manifold, branch_local = self._collect_fast(rows, values, lookup)
         n_fast_rows = len(rows)
         slow_incidence, slow_owner = self._collect_bounded(rows, values, lookup)
+        #: stack row of each bounded relation family's pinned lower bound
+        self._lb_row = {mi: len(self._fast) + k for k, mi in enumerate(self._bounded)}
+        self._all_bounded = len(self._bounded) == len(self._slow)
+        self._has_stack = bool(rows)
+        self._build_relation_tables()
         if not rows:
             return
         C_all = np.array(rows)
@@ -237,6 +244,39 @@ class SingularityDistance:
         if incidence:
             self._stack_fast(C_all, v_all, norms2_all, n_fast_rows, incidence, branch_manifold, branch_local)
         self._stack_hot(C_all, v_all, norms2_all, n_fast_rows, incidence, slow_incidence, slow_owner)
+
+    def _build_relation_tables(self) -> None:
+        """The wrist-relation families that the compiled query projects itself (their compiled
+        closed form and a pinned lower bound in the stack; layout of
+        :mod:`pnskit.kernel.map_query`), and the slow members left to Python (``_py_slow``)."""
+        from ..kernel.map_query import RF_PINS, RI_ANG, RI_CODE, RI_FREE, RI_LB_ROW, RI_MEMBER, RI_NB, RI_NPIN, RI_PINS
+
+        fams = []
+        rev = None
+        for mi in self._slow:
+            m = self.manifolds[mi]
+            spec = getattr(m, "_spec", None)
+            r = getattr(m, "_revolute_k", None)
+            if spec is None or mi not in self._lb_row or r is None or (rev is not None and not np.array_equal(r, rev)):
+                continue
+            rev = np.asarray(r, dtype=bool)
+            fams.append((mi, spec))
+        in_kernel = {mi for mi, _ in fams}
+        self._py_slow = [mi for mi in self._slow if mi not in in_kernel]
+        P = max((len(sp.pin_idx) for _, sp in fams), default=0)
+        B = max((len(sp.pin_val) for _, sp in fams), default=0)
+        self._rel_int = np.zeros((len(fams), RI_PINS + P), dtype=np.int64)
+        self._rel_float = np.zeros((len(fams), RF_PINS + B * P))
+        for f, (mi, sp) in enumerate(fams):
+            row = self._rel_int[f]
+            row[RI_MEMBER], row[RI_LB_ROW], row[RI_CODE] = mi, self._lb_row[mi], sp.code
+            row[RI_ANG : RI_ANG + 4] = sp.angles
+            row[RI_FREE : RI_FREE + 4] = sp.free
+            row[RI_NB], row[RI_NPIN] = sp.pin_val.shape
+            row[RI_PINS : RI_PINS + len(sp.pin_idx)] = sp.pin_idx
+            self._rel_float[f, :RF_PINS] = sp.lengths
+            self._rel_float[f, RF_PINS : RF_PINS + sp.pin_val.size] = sp.pin_val.ravel()
+        self._rel_rev = np.ascontiguousarray(rev if rev is not None else np.zeros(self.nq, bool))
 
     @staticmethod
     def _condition_row(rows: list[np.ndarray], values: list[float], lookup: dict[tuple, int], c, v) -> int:
@@ -363,6 +403,7 @@ class SingularityDistance:
         self._hS2 = np.ascontiguousarray(S2)
         self._hpad = np.ascontiguousarray(hpad, dtype=np.int64)
         self._n_fast_rows = n_fast_rows
+        self._row_member = np.array(list(self._fast) + list(self._bounded), dtype=np.int64)
 
     def _all_fast(self, Q: np.ndarray, chunk: int = 256):
         """Per fast manifold: d (N, M_f), offset (N, M_f, nq), local branch (N, M_f)."""
@@ -389,43 +430,21 @@ class SingularityDistance:
             best[a : a + n] = b
         return d_out, off, self._branch_local[best]
 
+    def _lower_bounds(self, q: np.ndarray) -> np.ndarray:
+        """The stacked distances at ``q``: the exact distance of every :class:`Manifold` member
+        and the pinned-joint lower bound of every bounded relation family (rows of the stack)."""
+        if not self._has_stack:
+            return np.zeros(0)
+        r = np.empty(self._hC.shape[0])
+        dm = np.empty(self._hpad.shape[0])
+        bm = np.empty(self._hpad.shape[0], dtype=np.int64)
+        stacked_distances(q, self._hC, self._hv, self._hS2, self._hpad, r, dm, bm)
+        return dm
+
     def _slow_lower_bound(self, mi: int, q: np.ndarray) -> float:
         """Lower bound of the distance to relation family ``mi`` (0 if unknown)."""
-        return self._state(q)["lb"].get(mi, 0.0)
-
-    def _state(self, q: np.ndarray, memo: dict | None = None) -> dict:
-        """Per-configuration work shared by every query at the same ``q`` (one control step).
-
-        Holds the wrapped residuals, the distance and nearest branch of every
-        stacked manifold, and the relation families evaluated so far. ``memo`` is the
-        step's :attr:`ArmState.memo <pnskit.state.ArmState.memo>`: force, sphere and
-        logging at one step then share one evaluation (stored under this object).
-        """
-        if memo is not None:
-            st = memo.get(self)
-            if st is not None:
-                return st
-        st = {"slow": {}, "lb": {}}
-        self.evaluations += 1
-        if self._fast or self._bounded:
-            # residuals, per-branch distances and each member's nearest branch: one compiled pass
-            r = np.empty(self._hC.shape[0])
-            dm = np.empty(self._hpad.shape[0])
-            bm = np.empty(self._hpad.shape[0], dtype=np.int64)
-            stacked_distances(q, self._hC, self._hv, self._hS2, self._hpad, r, dm, bm)
-            nf = len(self._fast)
-            st["r"] = r[: self._n_fast_rows]
-            st["d"] = dm[:nf]
-            st["b"] = bm[:nf]
-            st["lb"] = dict(zip(self._bounded, dm[nf:].tolist(), strict=True))
-        # reference for the Lipschitz skip: a lower bound of every member's distance
-        ref = float(st["d"].min()) if self._fast else np.inf
-        for mi in self._slow:
-            ref = min(ref, st["lb"].get(mi, 0.0))
-        self._ref_q, self._ref_d = q.copy(), ref
-        if memo is not None:
-            memo[self] = st
-        return st
+        row = self._lb_row.get(mi)
+        return 0.0 if row is None else float(self._lower_bounds(q)[row])
 
     def query(self, state: ArmState | np.ndarray, radius: float = np.inf,
               nearest_only: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -451,46 +470,59 @@ class SingularityDistance:
         [rad] and offsets q_sing − q (shape ``(k, nq)``), unsorted. With
         ``nearest_only`` relation families that cannot beat the nearest one
         found so far are skipped (the result then still contains the nearest).
-        Queries at the same ``q`` (force, sphere and logging at one step)
-        share the per-configuration work (:meth:`_state`).
+        Queries at the same ``q`` and radius (force, sphere and logging at one step)
+        share one evaluation through ``memo``.
         """
+        return self._query_full(q, radius, nearest_only, memo)[:3]
+
+    def _query_full(self, q: np.ndarray, radius: float, nearest_only: bool, memo: dict | None = None) -> tuple:
+        """:meth:`_query` and the branch of every member returned (the stacked branch index for
+        :class:`Manifold` members, the family's own for the others).
+
+        One compiled pass (:func:`pnskit.kernel.map_query_into`) covers the stacked members and
+        the wrist-relation families; the other families (a SingularMap's, generic ones) follow,
+        each only where its pinned lower bound from that pass is below the limit."""
         if not nearest_only and self._ref_q is not None and self._ref_d - radius > 0.0:
             dq = q - self._ref_q
             if math.sqrt(float(dq @ dq)) < self._ref_d - radius - LIPSCHITZ_MARGIN:
-                return _EMPTY_INT, _EMPTY_F, self._empty_off  # nothing can be within radius
-        st = self._state(q, memo)
-        idx_parts, d_parts, off_parts = [], [], []
-        best = np.inf
-        if self._fast:
-            dm = st["d"]
-            keep = np.flatnonzero(dm < radius)
-            if keep.size:
-                idx_parts.append(self._fast_idx[keep])
-                d_parts.append(dm[keep])
-                off_parts.append(-((self._S[st["b"][keep]] * st["r"]) @ self._Cn))
-            if nearest_only:
-                best = float(dm.min())
-        slow, lbs = st["slow"], st["lb"]
-        for mi in self._slow:
+                return _EMPTY_INT, _EMPTY_F, self._empty_off, _EMPTY_INT  # nothing can be within radius
+        key = (self, radius, nearest_only)
+        if memo is not None:
+            hit = memo.get(key)
+            if hit is not None:
+                return hit
+        self.evaluations += 1
+        M = len(self.manifolds)
+        idx = np.empty(M, dtype=np.int64)
+        d = np.empty(M)
+        off = np.empty((M, self.nq))
+        br = np.empty(M, dtype=np.int64)
+        k, best = 0, np.inf
+        if self._has_stack:
+            dm = np.empty(self._hpad.shape[0])
+            k, best = map_query_into(q, radius, nearest_only, self._hC, self._hv, self._hS2, self._hpad,
+                                     self._row_member, len(self._fast), self._rel_int, self._rel_float, self._rel_rev,
+                                     RELATION_ITERS, 0.25, RELATION_REFINE, dm, idx, d, off, br)
+        else:
+            dm = _EMPTY_F
+        for mi in self._py_slow:
             limit = min(radius, best) if nearest_only else radius
-            cached = slow.get(mi)
-            # a family that stopped early at a smaller radius (d = inf beyond it) is asked again
-            if cached is None or (len(cached) > 3 and math.isinf(cached[0]) and cached[3] < limit):
-                if lbs.get(mi, 0.0) >= limit:
-                    continue
-                slow[mi] = self._evaluate(mi, q, limit)
-            dmi, omi = slow[mi][0], slow[mi][1]
+            row = self._lb_row.get(mi)
+            if row is not None and not dm[row] < limit:
+                continue
+            dmi, omi, bmi = self._evaluate(mi, q, limit)[:3]
             if nearest_only:
                 best = min(best, dmi)
             if dmi < radius:
-                idx_parts.append(np.array([mi]))
-                d_parts.append(np.array([dmi]))
-                off_parts.append(omi[None, :])
-        if len(idx_parts) == 1:  # the common case: only stacked manifolds in range
-            return idx_parts[0], d_parts[0], off_parts[0]
-        if idx_parts:
-            return np.concatenate(idx_parts), np.concatenate(d_parts), np.concatenate(off_parts)
-        return _EMPTY_INT, _EMPTY_F, self._empty_off
+                idx[k], d[k], off[k], br[k] = mi, dmi, omi, bmi
+                k += 1
+        # reference for the Lipschitz skip: a lower bound of every member's distance
+        self._ref_q = q.copy()
+        self._ref_d = (float(dm.min()) if len(dm) else np.inf) if self._all_bounded else 0.0
+        out = (idx[:k], d[:k], off[:k], br[:k]) if k else (_EMPTY_INT, _EMPTY_F, self._empty_off, _EMPTY_INT)
+        if memo is not None:
+            memo[key] = out
+        return out
 
     def _evaluate(self, mi: int, q: np.ndarray, limit: float) -> tuple:
         """Distance of one configuration to slow member ``mi``: (d, offset, branch[, limit]) — the
@@ -559,20 +591,15 @@ class SingularityDistance:
     def within(self, q, radius: float) -> list[Nearest]:
         """The manifolds closer than ``radius`` [rad] to ``q``, nearest first (hot path, pruned)."""
         q = as_configuration(q, self.nq, self.joint_names)
-        memo: dict = {}
-        idx, d, off = self._query(q, float(radius), memo=memo)
+        idx, d, off, br = self._query_full(q, float(radius), False)
         if not idx.size:
             return []
-        st = self._state(q, memo)
-        fast_pos = {mi: k for k, mi in enumerate(self._fast)}
+        fast = set(self._fast)
         dirs = _unit(off, d)
         out = []
-        for i, dk, ok, dk_dir in zip(idx.tolist(), d.tolist(), off, dirs, strict=True):
-            if i in fast_pos:
-                br = int(self._branch_local[st["b"][fast_pos[i]]])
-            else:
-                br = st["slow"][i][2]
-            out.append(Nearest(self.names[i], dk, dk_dir, ok, br))
+        for i, dk, ok, dk_dir, b in zip(idx.tolist(), d.tolist(), off, dirs, br.tolist(), strict=True):
+            local = int(self._branch_local[b]) if i in fast else int(b)
+            out.append(Nearest(self.names[i], dk, dk_dir, ok, local))
         return sorted(out, key=lambda n: n.distance)
 
     def nearest(self, q) -> Nearest:

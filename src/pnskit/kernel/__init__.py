@@ -43,6 +43,7 @@ Modules (one concern each; this package re-exports their public entries)
 * :mod:`.lp` — small LPs by vertex enumeration (:func:`lp_best_vertex`).
 * :mod:`.envelope` — the envelope box (:func:`envelope_box_into`).
 * :mod:`.distance` — distances to a stacked map (:func:`stacked_distances`).
+* :mod:`.map_query` — the control loop's query of a whole map, stacked and wrist members (:func:`map_query_into`).
 * :mod:`.relations` — distances to the RTR⁶ wrist relations W0, W90, WE0, WEπ (:func:`relation_distance_into`).
 * :mod:`.rank_projection` — distances to a mapped family, σ_min(J) = 0 (:func:`rank_distance_into`).
 * :mod:`.jacobian_derivative` — ∂J/∂q_k of a chain from J (:func:`jacobian_derivative_into`).
@@ -60,6 +61,7 @@ from .envelope import envelope_box_into
 from .jacobian_derivative import jacobian_derivative_into
 from .linalg import singular_values, small_svd, svd_into
 from .lp import lp_best_vertex
+from .map_query import map_query_into
 from .pns_core import critical_sigma, handle_singular_values, modify_singular_values, pns_core, pns_into
 from .rank_projection import rank_distance_into
 from .relations import relation_distance_into
@@ -82,6 +84,7 @@ __all__ = [
     "envelope_box_into",
     "stacked_distances",
     "relation_distance_into",
+    "map_query_into",
     "rank_distance_into",
     "jacobian_derivative_into",
     "sigma_ratio_gradient_into",

@@ -216,6 +216,48 @@ def _refine(code, d3, d4, d5, x, p, free, iters, max_step, refine, g, count):
 
 
 @njit(cache=True)
+def relation_row(q, code, d3, d4, d5, ang, free, pin_idx, pin_val, nb, revolute, iters, max_step, refine, off,
+                 count):
+    """Distance of one configuration ``q`` (nq,) to a wrist family: writes ``off`` (nq,), returns
+    (d, branch) (arguments as :func:`relation_distance_into`; ``nb`` branches of ``pin_val`` are
+    read; f evaluations are counted in ``count[0]``)."""
+    nq = q.shape[0]
+    npin = pin_idx.shape[0]
+    best = np.inf
+    bb = 0
+    for b in range(nb):
+        acc = 0.0
+        for j in range(npin):
+            e = wrap(q[pin_idx[j]] - pin_val[b, j])
+            acc += e * e
+        if acc < best:
+            best = acc
+            bb = b
+    for i in range(nq):
+        off[i] = 0.0
+    for j in range(npin):
+        off[pin_idx[j]] = -wrap(q[pin_idx[j]] - pin_val[bb, j])
+    x = np.empty(4)
+    p = np.empty(4)
+    g = np.empty(4)
+    for i in range(4):
+        x[i] = q[ang[i]] + off[ang[i]]  # pinned angles snapped (the relations do not use them)
+        p[i] = x[i]
+    if not _onto(code, d3, d4, d5, p, free, iters, max_step, g, count):
+        return np.inf, bb
+    if refine > 0:
+        _refine(code, d3, d4, d5, x, p, free, iters, max_step, refine, g, count)
+    for i in range(4):
+        if free[i]:
+            e = p[i] - x[i]
+            off[ang[i]] = wrap(e) if revolute[ang[i]] else e
+    acc = 0.0
+    for i in range(nq):
+        acc += off[i] * off[i]
+    return math.sqrt(acc), bb
+
+
+@njit(cache=True)
 def relation_distance_into(Q, code, lengths, ang, free, pin_idx, pin_val, revolute, iters, max_step, refine,
                            d, off, branch):
     """Distance of eq. (9) from each row of ``Q`` (N, nq) to a wrist family (module docstring).
@@ -231,50 +273,11 @@ def relation_distance_into(Q, code, lengths, ang, free, pin_idx, pin_val, revolu
 
     Writes d (N,) [rad] (inf where the projection did not converge), ``off`` (N, nq) =
     q_foot − q (wrapped on revolute joints; zero outside the family's joints) and ``branch``
-    (N,) the nearest branch. Returns the number of evaluations of f it made (bounded: module
-    docstring).
+    (N,) the nearest branch (the smallest pinned residual). Returns the number of evaluations
+    of f it made (bounded: module docstring).
     """
-    N, nq = Q.shape
-    nb, npin = pin_val.shape
-    d3 = lengths[0]
-    d4 = lengths[1]
-    d5 = lengths[2]
-    x = np.empty(4)
-    p = np.empty(4)
-    g = np.empty(4)
     count = np.zeros(1, np.int64)
-    for r in range(N):
-        q = Q[r]
-        best = np.inf
-        bb = 0
-        for b in range(nb):
-            acc = 0.0
-            for j in range(npin):
-                e = wrap(q[pin_idx[j]] - pin_val[b, j])
-                acc += e * e
-            if acc < best:
-                best = acc
-                bb = b
-        branch[r] = bb
-        for i in range(nq):
-            off[r, i] = 0.0
-        for j in range(npin):
-            off[r, pin_idx[j]] = -wrap(q[pin_idx[j]] - pin_val[bb, j])
-        for i in range(4):
-            x[i] = q[ang[i]] + off[r, ang[i]]  # pinned angles snapped (the relations do not use them)
-            p[i] = x[i]
-        ok = _onto(code, d3, d4, d5, p, free, iters, max_step, g, count)
-        if not ok:
-            d[r] = np.inf
-            continue
-        if refine > 0:
-            _refine(code, d3, d4, d5, x, p, free, iters, max_step, refine, g, count)
-        for i in range(4):
-            if free[i]:
-                e = p[i] - x[i]
-                off[r, ang[i]] = wrap(e) if revolute[ang[i]] else e
-        acc = 0.0
-        for i in range(nq):
-            acc += off[r, i] * off[r, i]
-        d[r] = math.sqrt(acc)
+    for r in range(Q.shape[0]):
+        d[r], branch[r] = relation_row(Q[r], code, lengths[0], lengths[1], lengths[2], ang, free, pin_idx, pin_val,
+                                       pin_val.shape[0], revolute, iters, max_step, refine, off[r], count)
     return count[0]

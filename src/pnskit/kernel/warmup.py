@@ -16,6 +16,7 @@ from .envelope import envelope_box_into
 from .jacobian_derivative import jacobian_derivative_into
 from .linalg import singular_values, small_svd
 from .lp import lp_best_vertex
+from .map_query import map_query_into
 from .pns_core import handle_singular_values, modify_singular_values, pns_core
 from .rank_projection import rank_distance_into
 from .relations import relation_distance_into
@@ -94,6 +95,12 @@ def _warm_distances(ck: ChainKernel) -> None:
     rank_distance_into(Q, np.full(1, 0.3), ck.chain, np.arange(8, dtype=i64), np.ones(8, np.bool_),
                        np.array([0], i64), np.zeros((1, 1)), np.array([2, 3], i64), 1, 40, 0.25, 12, 1e-6, -1,
                        d, off, b, np.empty((1, 8)))
+    rel_int = np.array([[1, 1, 0, 2, 3, 4, 5, 0, 1, 1, 1, 1, 2, 2, 6]], i64)
+    out = (np.empty(2, i64), np.empty(2), np.empty((2, 8)), np.empty(2, i64))
+    for nearest in (False, True):
+        map_query_into(q, 0.3, nearest, np.eye(8)[:2].copy(), np.zeros(2), np.ones((2, 2)),
+                       np.zeros((2, 1), i64), np.array([0, 1], i64), 1, rel_int, np.array([[0.3, 0.4, 0.25, 0.0, 0.0]]),
+                       np.ones(8, np.bool_), 100, 0.25, 32, np.empty(2), *out)
     J = np.empty((6, 8))
     jacobian_derivative_into(q, ck.chain, J, np.empty((8, 6, 8)))
     sigma_ratio_gradient_into(q, ck.chain, np.empty(8))
