@@ -159,18 +159,19 @@ def _stats(ns) -> dict:
             "max": round(float(a.max()), 1)}
 
 
-def _agreement(new: list[dict], old: list[dict]) -> tuple[float, float, int]:
-    """(fraction of queries with the same members within d_safe, max |Δd| over members in both
-    [rad], queries where a member is within d_safe in one answer only)."""
-    same, worst, differ = 0, 0.0, 0
+def _agreement(new: list[dict], old: list[dict]) -> tuple[float, float, float, int]:
+    """(fraction of queries with the same members within d_safe, the largest d_new − d_old and
+    d_old − d_new over members in both [rad], queries whose members differ)."""
+    same, farther, nearer, differ = 0, 0.0, 0.0, 0
     for a, b in zip(new, old, strict=True):
         a = {int(k): v for k, v in a.items()}
         b = {int(k): v for k, v in b.items()}
         same += a.keys() == b.keys()
         differ += a.keys() != b.keys()
         for k in a.keys() & b.keys():
-            worst = max(worst, abs(a[k] - b[k]))
-    return same / max(len(new), 1), worst, differ
+            farther = max(farther, a[k] - b[k])
+            nearer = max(nearer, b[k] - a[k])
+    return same / max(len(new), 1), farther, nearer, differ
 
 
 def _ratio_rows(name: str, Q: np.ndarray) -> list[dict]:
@@ -207,6 +208,23 @@ def _ratio_rows(name: str, Q: np.ndarray) -> list[dict]:
     return rows
 
 
+def _calibration() -> dict:
+    """The machine's speed right now: ``small_svd`` of a 6 × 8 matrix from Python, the same
+    case as ``bench_kernel.py`` (5.1 µs median on the Xeon of the README tables)."""
+    from pnskit.kernel import small_svd
+
+    J = np.arange(48, dtype=float).reshape(6, 8) / 48.0 + np.eye(6, 8)
+    for _ in range(200):
+        small_svd(J)
+    wall = np.empty(3000)
+    for i in range(len(wall)):
+        t0 = time.perf_counter_ns()
+        small_svd(J)
+        wall[i] = time.perf_counter_ns() - t0
+    return {"arm": "-", "what": "calibration", "impl": "kernel.small_svd 6×8 (bench_kernel: 5.1 µs on the Xeon)",
+            "calls": len(wall), **{f"wall {k}": v for k, v in _stats(wall).items()}}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--lines", type=int, default=3, help="lines per family")
@@ -231,15 +249,16 @@ def main() -> None:
         row |= {f"cpu {k}": v for k, v in _stats(new["cpu"]).items()}
         if old is not None:
             o = old[name]
-            frac, worst, differ = _agreement(new["answers"], o["answers"])
-            row["agreement"] = f"{frac:.2%} same members, max |Δd| {worst:.1e} rad"
+            frac, farther, nearer, differ = _agreement(new["answers"], o["answers"])
+            row["agreement"] = (f"{frac:.2%} same members; d_new − d_old ≤ {farther:.1e}, "
+                                f"d_old − d_new ≤ {nearer:.1e} rad")
             orow = {"arm": name, "what": "query(q, 0.3)", "impl": f"old ({args.baseline})", "calls": len(seqs[name])}
             orow |= {f"wall {k}": v for k, v in _stats(o["wall"]).items()}
             orow |= {f"cpu {k}": v for k, v in _stats(o["cpu"]).items()}
             rows.append(orow)
         rows.append(row)
         print(rows[-1], flush=True)
-    ratio = [r for name in ARMS for r in _ratio_rows(name, seqs[name])]
+    ratio = [r for name in ARMS for r in _ratio_rows(name, seqs[name])] + [_calibration()]
     for r in ratio:
         print(r)
     try:

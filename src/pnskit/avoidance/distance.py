@@ -64,6 +64,10 @@ This module stacks the conditions of all branches of all manifolds into one
 matrix, so the nearest point over the whole map costs one matrix–vector
 product per configuration (the 1 kHz loop calls it every step). The result
 is identical to calling ``Manifold.distance`` for every manifold (tested).
+The control loop's :meth:`SingularityDistance.query` is one compiled pass
+(:func:`pnskit.kernel.map_query_into`) over the stack and the wrist-relation
+families; a SingularMap's families follow, one compiled projection each, only
+where their pinned lower bound from that pass is within the radius.
 """
 
 from __future__ import annotations

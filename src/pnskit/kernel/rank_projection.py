@@ -16,24 +16,31 @@ foot point of a configuration q on a branch (:func:`rank_distance_into`):
    ≤ 10⁻¹⁰ σ_max after the last step); failure when the first step alone is longer than
    ``bail`` [rad] (no foot point within reach), when σ_min/σ_max has not halved over 4 steps
    (stagnation: no zero nearby) or when D vanishes;
-3. **tangent corrections** (≤ ``refine``): with o = wrap(q_R − foot_R), the step along the
-   family's tangent t = o − N Nᵀo (N: the same ``codim`` normal directions of D as the step),
-   ≤ ``max_step``, then step 2 back onto the family; kept while the distance decreases, until
-   ‖t‖ ≤ ``tangent_tol`` [rad]. At the result the offset is normal to the family, the
-   first-order condition of a nearest point: d = ‖wrap(q_foot − q)‖ is the distance to a
-   locally nearest point (an upper bound of the global one) and d_S of eq. (10) is −∇d.
+3. **tangent corrections** (≤ ``refine``, one J + SVD each): with o = wrap(q_R − X_R) the
+   offset from the iterate X, its tangential part t = o − N Nᵀo (N: the same ``codim`` normal
+   directions of D as the step) plus the normal step of 2 — a Gauss–Newton step of the
+   nearest-point problem, toward the nearest point of the family's linearisation at X
+   (Aitken-damped where the iterates alternate; :func:`_refine`), ≤ ``max_step``; until
+   ‖t‖ ≤ ``tangent_tol`` [rad] on the family. The nearest iterate that lies on the family
+   (σ_min ≤ 10⁻¹² σ_max; the last one is brought back onto it by step 2) is the foot point.
+   There the offset is normal to the family, the first-order condition of a nearest point:
+   d = ‖wrap(q_foot − q)‖ is the distance to a locally nearest point (an upper bound of the
+   global one) and d_S of eq. (10) is −∇d.
 
-These are the rules of the NumPy implementation (``_Kin.newton``, ``_min_norm_step``,
-``MapFamily._onto``/``_refine``) with one deliberate change: the tangent plane of step 3 removes
-only the ``codim`` normal directions that the step uses (NumPy removed every row of D, so where
-the second row of a 7-joint arm's D is nearly but not exactly dependent it also froze a
-tangent direction of the family and stopped short of the nearest point).
+Steps 1–2 are the rules of the NumPy implementation (``_Kin.newton``, ``_min_norm_step``,
+``MapFamily._onto``); step 3 replaces its corrections (a tangent step, then step 2 to
+convergence, ~3 SVDs each, kept while the distance decreased) by the one-SVD steps above, and
+its tangent plane removes only the ``codim`` normal directions that the step uses (NumPy removed
+every row of D, so where the second row of a 7-joint arm's D is nearly but not exactly
+dependent it also froze a tangent direction of the family). Measured against the NumPy
+implementation: never farther by more than 3.3e-9 rad, nearer where its corrections stopped
+early (up to 0.013 rad on xArm7).
 
-Cost is bounded: per branch at most iters · (refine + 1) + refine + 1 evaluations of
-J + SVD (in practice 3–12). Branches are visited by increasing pinned residual (a lower bound
-of their distance) and skipped once it reaches the nearest distance found so far or the
-row's ``radius``; the first step's bail at 2 · min(best, radius) ends hopeless branches after
-one SVD.
+Cost is bounded: per branch at most 2 (iters + 1) + refine evaluations of J + SVD (in
+practice 3–12, ≤ 25 per query along the benchmark's lines). Branches are visited by
+increasing pinned residual (a lower bound of their distance) and skipped once it reaches the
+nearest distance found so far or the row's ``radius``; the first step's bail at
+2 · min(best, radius) ends hopeless branches after one SVD.
 """
 
 from __future__ import annotations
@@ -227,11 +234,13 @@ def _refine(P, target, chain, rev, rel, codim, iters, max_step, refine, tangent_
     the family's linearisation at the iterate X nearest to the target: δ = c t + δ_normal,
     with t the tangential part of the offset and δ_normal the minimum-norm step onto
     σ_min = 0 (one SVD a correction). Plain (c = 1) this converges linearly with the ratio
-    ρ ≈ −κd/(1 + κd) (κ the family's curvature along t, d the distance: alternating on its
-    convex side, monotone on its concave side); c = 1/(1 − ρ), ρ = t_k·t_{k−1}/‖t_{k−1}‖² (Aitken's
-    extrapolation, c kept in [1/4, 2]) removes that ratio to first order. The result is the
-    nearest-to-target iterate that lies on the family (σ_min ≤ RATIO_STOP σ_max; the last
-    iterate is first brought back onto it by step 2), P itself if none is nearer."""
+    ρ ≈ −κd/(1 + κd) on the family's convex side (κ its curvature along t, d the distance):
+    alternating, slowly where κd → 1; c = 1/(1 − ρ) there, ρ = t_k·t_{k−1}/‖t_{k−1}‖² < 0
+    (Aitken's extrapolation, c ≥ 1/4), removes that ratio to first order. Monotone sequences
+    (ρ ≥ 0) keep c = 1: extrapolating them overshot in the 3-D tangent spaces of 7-joint arms.
+    The result is the nearest-to-target iterate that lies on the family (σ_min ≤ RATIO_STOP
+    σ_max; the last iterate is first brought back onto it by step 2), P itself if none is
+    nearer."""
     Vd = ws[12]
     step = ws[13]
     nr = rel.shape[0]
@@ -255,7 +264,7 @@ def _refine(P, target, chain, rev, rel, codim, iters, max_step, refine, tangent_
                 tt += t[r] * tp[r]
                 pp += tp[r] * tp[r]
             rho = tt / pp if pp > 0.0 else 0.0
-            c = min(2.0, max(0.25, 1.0 / (1.0 - rho))) if rho < 0.9 else 2.0
+            c = max(0.25, 1.0 / (1.0 - rho)) if rho < 0.0 else 1.0
         length = 0.0
         for r in range(nr):
             tp[r] = t[r]
