@@ -15,7 +15,8 @@ foot point of a configuration q on a branch (:func:`rank_distance_into`):
    at most ``max_step`` rad, at most ``iters`` steps. Success once σ_min ≤ 10⁻¹² σ_max (or
    ≤ 10⁻¹⁰ σ_max after the last step); failure when the first step alone is longer than
    ``bail`` [rad] (no foot point within reach), when σ_min/σ_max has not halved over 4 steps
-   (stagnation: no zero nearby) or when D vanishes;
+   (stagnation: no zero nearby) or when D vanishes; a step below 10⁻¹⁰ rad ends it too
+   (success iff σ_min ≤ 10⁻¹⁰ σ_max there);
 3. **tangent corrections** (≤ ``refine``, one J + SVD each): with o = wrap(q_R − X_R) the
    offset from the iterate X, its tangential part t = o − N Nᵀo (N: the same ``codim`` normal
    directions of D as the step) plus the normal step of 2 — a Gauss–Newton step of the
@@ -61,6 +62,9 @@ STEP_RCOND = 1e-8
 RATIO_STOP = 1e-12
 #: ... and a foot point counts as singular when σ_min ≤ this · σ_max (``FOOT_RATIO``).
 RATIO_OK = 1e-10
+#: A Gauss–Newton step shorter than this [rad] ends the iteration (converged, or stuck at a
+#: non-zero stationary point of σ_min, which the old stagnation test caught 1–3 steps later).
+STATIONARY_STEP = 1e-10
 
 
 @njit(cache=True)
@@ -191,6 +195,10 @@ def _onto(P, chain, rev, rel, codim, iters, max_step, bail, ws, hist):
         length = _length(step)
         if length == 0.0 or (it == 0 and length > bail):
             return False, kept
+        if length < STATIONARY_STEP:
+            # the step has converged but σ_min has not: on the family iff σ_min is already at the
+            # rounding level of a foot point (else a stationary point of σ_min, no zero nearby)
+            return smin <= RATIO_OK * smax, kept
         a = 1.0 if length <= max_step else max_step / length
         for r in range(nr):
             P[rel[r]] += a * step[r]
