@@ -33,8 +33,8 @@ plane is |wrap(UA ± LA − v)|/√2, exactly the formula above with ‖c‖ = �
 A :class:`~pnskit.singularity.singular_map.SingularMap` of any arm (from
 :func:`~pnskit.singularity.mapper.map_arm`) is accepted as the map: its
 families are evaluated like the relation families below (pinned-joint lower
-bound first, then their Gauss–Newton foot point), and since they accept a
-``radius`` they stop early when the first step alone leaves it.
+bound first, then their compiled foot point, :func:`pnskit.kernel.rank_distance_into`),
+and since they accept a ``radius`` they stop early when the first step alone leaves it.
 
 Families whose relation among joints is *nonlinear* (W0, W90, WE0, WEπ of
 the complete map, :mod:`pnskit.singularity.complete`) do not shrink to points
@@ -44,21 +44,30 @@ of d but a very loose one (it ignores the relation entirely and would flag
 large regular regions), so it is used here only as a *pruning bound*: a
 family is evaluated only if √Σ wrap(q_pinned − v)² is below the radius asked
 for (or below the nearest distance found so far). The distance itself is the
-family's own ``distance()``: a Gauss–Newton foot point *on* the family, i.e.
-an upper bound of the true distance that agrees with it to second order.
-Measured against SLSQP on the same branch (15 noisy samples per family): the
-overestimate is ≤ 0.5 % for d ≤ 0.18 rad (W0, W90, WE0) and ≤ 8.5 % for WEπ; at
-d ≈ 0.2–0.6 rad up to 1.2 % (W90), 3 % (WE0), 17 % (WEπ). Consequence: near a
-relation family the sphere of eq. (11) keeps the *reported* d ≥ d_circ; the
-true distance may be a few per cent smaller. Each such evaluation costs
-≈ 2–6 ms (Gauss–Newton projection per branch), which is why the pruning
-matters: in the L2 scenario the W families are never evaluated in the loop
-(WT stays ≥ 0.75 rad from its singular values).
+family's own ``distance()`` (compiled, :func:`pnskit.kernel.relation_distance_into`):
+pins snapped, Gauss–Newton onto the relation, then tangent corrections until the
+offset is normal to the family — the distance to a locally nearest point *on* the
+family, an upper bound of the true distance. Measured against SLSQP on the same
+branch (the best of 8 starts, 15 noisy samples per family and range): equal to
+≤ 3e-12 relative for d ≤ 0.18 rad on every family and for d ≈ 0.2–0.6 rad on W0,
+W90, WE0; on WEπ at d ≈ 0.2–0.6 rad up to 0.26 % above (another local optimum).
+(The Gauss–Newton foot point alone, used until the distance was compiled, was up
+to 0.5 % / 8.5 % (WEπ) above at d ≤ 0.18 rad and up to 17 % at 0.2–0.6 rad.) One
+evaluation costs a few µs (≈ 5–80 evaluations of the closed form, every loop capped),
+and the pruning keeps most of them out of the loop: in the L2 scenario the W
+families are never evaluated (WT stays ≥ 0.75 rad from its singular values).
+Every answer is a function of q alone: nothing is carried from one query to the
+next but the Lipschitz skip's reference, which only skips queries whose full
+evaluation provably returns nothing.
 
 This module stacks the conditions of all branches of all manifolds into one
 matrix, so the nearest point over the whole map costs one matrix–vector
 product per configuration (the 1 kHz loop calls it every step). The result
 is identical to calling ``Manifold.distance`` for every manifold (tested).
+The control loop's :meth:`SingularityDistance.query` is one compiled pass
+(:func:`pnskit.kernel.map_query_into`) over the stack and the wrist-relation
+families; a SingularMap's families follow, one compiled projection each, only
+where their pinned lower bound from that pass is within the radius.
 """
 
 from __future__ import annotations
@@ -70,7 +79,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from ..kernel import stacked_distances
+from ..kernel import map_query_into, stacked_distances
+from ..singularity.complete import GN_ITERS as RELATION_ITERS
+from ..singularity.complete import REFINE as RELATION_REFINE
 from ..singularity.manifolds import Manifold, wrap_angle
 from ..state import ArmState
 from ..validation import as_configuration, as_matrix, is_clean_vector
@@ -81,6 +92,10 @@ _EMPTY_INT = np.zeros(0, dtype=int)
 _EMPTY_INT.flags.writeable = False
 _EMPTY_F = np.zeros(0)
 _EMPTY_F.flags.writeable = False
+
+#: Safety margin [rad] of the Lipschitz skip of :meth:`SingularityDistance.query` (rounding of the
+#: distances is ~1e-15 rad): within it the map is evaluated in full.
+LIPSCHITZ_MARGIN = 1e-9
 
 #: Below this distance [rad] a configuration counts as lying *on* a manifold:
 #: d_S is undefined there and reported as the zero vector.
@@ -193,13 +208,17 @@ class SingularityDistance:
                 )
         # Lipschitz skip: every distance (and every pinned-joint lower bound) is
         # 1-Lipschitz in q, so with D_ref = min over the map at q_ref, no
-        # manifold is within r of q while ‖q − q_ref‖ < D_ref − r.
+        # manifold is within r of q while ‖q − q_ref‖ < D_ref − r (minus a margin far
+        # above rounding, so that the skip never changes an answer: a query's result does not
+        # depend on which query came before it).
         self._ref_q: np.ndarray | None = None
         self._ref_d = 0.0
         #: Full per-configuration evaluations so far (queries the bound skips do not count).
         self.evaluations = 0
         self._empty_off = np.zeros((0, self.nq))
         self._empty_off.flags.writeable = False
+        #: per member, its compiled single-configuration distance (``distance_into``) or None
+        self._hot = [getattr(m, "distance_into", None) for m in manifolds]
         self._build_stack()
 
     # ------------------------------------------------------------ fast path
@@ -216,6 +235,11 @@ class SingularityDistance:
         incidence, branch_manifold, branch_local = self._collect_fast(rows, values, lookup)
         n_fast_rows = len(rows)
         slow_incidence, slow_owner = self._collect_bounded(rows, values, lookup)
+        #: stack row of each bounded relation family's pinned lower bound
+        self._lb_row = {mi: len(self._fast) + k for k, mi in enumerate(self._bounded)}
+        self._all_bounded = len(self._bounded) == len(self._slow)
+        self._has_stack = bool(rows)
+        self._build_relation_tables()
         if not rows:
             return
         C_all = np.array(rows)
@@ -224,6 +248,39 @@ class SingularityDistance:
         if incidence:
             self._stack_fast(C_all, v_all, norms2_all, n_fast_rows, incidence, branch_manifold, branch_local)
         self._stack_hot(C_all, v_all, norms2_all, n_fast_rows, incidence, slow_incidence, slow_owner)
+
+    def _build_relation_tables(self) -> None:
+        """The wrist-relation families that the compiled query projects itself (their compiled
+        closed form and a pinned lower bound in the stack; layout of
+        :mod:`pnskit.kernel.map_query`), and the slow members left to Python (``_py_slow``)."""
+        from ..kernel.map_query import RF_PINS, RI_ANG, RI_CODE, RI_FREE, RI_LB_ROW, RI_MEMBER, RI_NB, RI_NPIN, RI_PINS
+
+        fams = []
+        rev = None
+        for mi in self._slow:
+            m = self.manifolds[mi]
+            spec = getattr(m, "_spec", None)
+            r = getattr(m, "_revolute_k", None)
+            if spec is None or mi not in self._lb_row or r is None or (rev is not None and not np.array_equal(r, rev)):
+                continue
+            rev = np.asarray(r, dtype=bool)
+            fams.append((mi, spec))
+        in_kernel = {mi for mi, _ in fams}
+        self._py_slow = [mi for mi in self._slow if mi not in in_kernel]
+        P = max((len(sp.pin_idx) for _, sp in fams), default=0)
+        B = max((len(sp.pin_val) for _, sp in fams), default=0)
+        self._rel_int = np.zeros((len(fams), RI_PINS + P), dtype=np.int64)
+        self._rel_float = np.zeros((len(fams), RF_PINS + B * P))
+        for f, (mi, sp) in enumerate(fams):
+            row = self._rel_int[f]
+            row[RI_MEMBER], row[RI_LB_ROW], row[RI_CODE] = mi, self._lb_row[mi], sp.code
+            row[RI_ANG : RI_ANG + 4] = sp.angles
+            row[RI_FREE : RI_FREE + 4] = sp.free
+            row[RI_NB], row[RI_NPIN] = sp.pin_val.shape
+            row[RI_PINS : RI_PINS + len(sp.pin_idx)] = sp.pin_idx
+            self._rel_float[f, :RF_PINS] = sp.lengths
+            self._rel_float[f, RF_PINS : RF_PINS + sp.pin_val.size] = sp.pin_val.ravel()
+        self._rel_rev = np.ascontiguousarray(rev if rev is not None else np.zeros(self.nq, bool))
 
     @staticmethod
     def _condition_row(rows: list[np.ndarray], values: list[float], lookup: dict[tuple, int], c, v) -> int:
@@ -350,6 +407,7 @@ class SingularityDistance:
         self._hS2 = np.ascontiguousarray(S2)
         self._hpad = np.ascontiguousarray(hpad, dtype=np.int64)
         self._n_fast_rows = n_fast_rows
+        self._row_member = np.array(list(self._fast) + list(self._bounded), dtype=np.int64)
 
     def _all_fast(self, Q: np.ndarray, chunk: int = 256):
         """Per fast manifold: d (N, M_f), offset (N, M_f, nq), local branch (N, M_f)."""
@@ -376,43 +434,21 @@ class SingularityDistance:
             best[a : a + n] = b
         return d_out, off, self._branch_local[best]
 
+    def _lower_bounds(self, q: np.ndarray) -> np.ndarray:
+        """The stacked distances at ``q``: the exact distance of every :class:`Manifold` member
+        and the pinned-joint lower bound of every bounded relation family (rows of the stack)."""
+        if not self._has_stack:
+            return np.zeros(0)
+        r = np.empty(self._hC.shape[0])
+        dm = np.empty(self._hpad.shape[0])
+        bm = np.empty(self._hpad.shape[0], dtype=np.int64)
+        stacked_distances(q, self._hC, self._hv, self._hS2, self._hpad, r, dm, bm)
+        return dm
+
     def _slow_lower_bound(self, mi: int, q: np.ndarray) -> float:
         """Lower bound of the distance to relation family ``mi`` (0 if unknown)."""
-        return self._state(q)["lb"].get(mi, 0.0)
-
-    def _state(self, q: np.ndarray, memo: dict | None = None) -> dict:
-        """Per-configuration work shared by every query at the same ``q`` (one control step).
-
-        Holds the wrapped residuals, the distance and nearest branch of every
-        stacked manifold, and the relation families evaluated so far. ``memo`` is the
-        step's :attr:`ArmState.memo <pnskit.state.ArmState.memo>`: force, sphere and
-        logging at one step then share one evaluation (stored under this object).
-        """
-        if memo is not None:
-            st = memo.get(self)
-            if st is not None:
-                return st
-        st = {"slow": {}, "lb": {}}
-        self.evaluations += 1
-        if self._fast or self._bounded:
-            # residuals, per-branch distances and each member's nearest branch: one compiled pass
-            r = np.empty(self._hC.shape[0])
-            dm = np.empty(self._hpad.shape[0])
-            bm = np.empty(self._hpad.shape[0], dtype=np.int64)
-            stacked_distances(q, self._hC, self._hv, self._hS2, self._hpad, r, dm, bm)
-            nf = len(self._fast)
-            st["r"] = r[: self._n_fast_rows]
-            st["d"] = dm[:nf]
-            st["b"] = bm[:nf]
-            st["lb"] = dict(zip(self._bounded, dm[nf:].tolist(), strict=True))
-        # reference for the Lipschitz skip: a lower bound of every member's distance
-        ref = float(st["d"].min()) if self._fast else np.inf
-        for mi in self._slow:
-            ref = min(ref, st["lb"].get(mi, 0.0))
-        self._ref_q, self._ref_d = q.copy(), ref
-        if memo is not None:
-            memo[self] = st
-        return st
+        row = self._lb_row.get(mi)
+        return 0.0 if row is None else float(self._lower_bounds(q)[row])
 
     def query(self, state: ArmState | np.ndarray, radius: float = np.inf,
               nearest_only: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -438,52 +474,76 @@ class SingularityDistance:
         [rad] and offsets q_sing − q (shape ``(k, nq)``), unsorted. With
         ``nearest_only`` relation families that cannot beat the nearest one
         found so far are skipped (the result then still contains the nearest).
-        Queries at the same ``q`` (force, sphere and logging at one step)
-        share the per-configuration work (:meth:`_state`).
+        Queries at the same ``q`` and radius (force, sphere and logging at one step)
+        share one evaluation through ``memo``.
         """
+        return self._query_full(q, radius, nearest_only, memo)[:3]
+
+    def _query_full(self, q: np.ndarray, radius: float, nearest_only: bool, memo: dict | None = None) -> tuple:
+        """:meth:`_query` and the branch of every member returned (the stacked branch index for
+        :class:`Manifold` members, the family's own for the others).
+
+        One compiled pass (:func:`pnskit.kernel.map_query_into`) covers the stacked members and
+        the wrist-relation families; the other families (a SingularMap's, generic ones) follow,
+        each only where its pinned lower bound from that pass is below the limit."""
         if not nearest_only and self._ref_q is not None and self._ref_d - radius > 0.0:
             dq = q - self._ref_q
-            if math.sqrt(float(dq @ dq)) < self._ref_d - radius:
-                return _EMPTY_INT, _EMPTY_F, self._empty_off  # nothing can be within radius
-        st = self._state(q, memo)
-        idx_parts, d_parts, off_parts = [], [], []
-        best = np.inf
-        if self._fast:
-            dm = st["d"]
-            keep = np.flatnonzero(dm < radius)
-            if keep.size:
-                idx_parts.append(self._fast_idx[keep])
-                d_parts.append(dm[keep])
-                off_parts.append(-((self._S[st["b"][keep]] * st["r"]) @ self._Cn))
-            if nearest_only:
-                best = float(dm.min())
-        slow, lbs = st["slow"], st["lb"]
-        for mi in self._slow:
+            if math.sqrt(float(dq @ dq)) < self._ref_d - radius - LIPSCHITZ_MARGIN:
+                return _EMPTY_INT, _EMPTY_F, self._empty_off, _EMPTY_INT  # nothing can be within radius
+        key = (self, radius, nearest_only)
+        if memo is not None:
+            hit = memo.get(key)
+            if hit is not None:
+                return hit
+        self.evaluations += 1
+        M = len(self.manifolds)
+        idx = np.empty(M, dtype=np.int64)
+        d = np.empty(M)
+        off = np.empty((M, self.nq))
+        br = np.empty(M, dtype=np.int64)
+        k, best = 0, np.inf
+        if self._has_stack:
+            dm = np.empty(self._hpad.shape[0])
+            k, best = map_query_into(q, radius, nearest_only, self._hC, self._hv, self._hS2, self._hpad,
+                                     self._row_member, len(self._fast), self._rel_int, self._rel_float, self._rel_rev,
+                                     RELATION_ITERS, 0.25, RELATION_REFINE, dm, idx, d, off, br)
+        else:
+            dm = _EMPTY_F
+        for mi in self._py_slow:
             limit = min(radius, best) if nearest_only else radius
-            cached = slow.get(mi)
-            # a family that stopped early at a smaller radius (d = inf beyond it) is asked again
-            if cached is None or (len(cached) > 3 and math.isinf(cached[0]) and cached[3] < limit):
-                if lbs.get(mi, 0.0) >= limit:
-                    continue
-                m = self.manifolds[mi]
-                if getattr(m, "accepts_radius", False):
-                    dmi, omi, bmi = m.distance(q[None, :], radius=limit)
-                    slow[mi] = (float(dmi[0]), np.asarray(omi[0], dtype=float), int(bmi[0]), limit)
-                else:
-                    dmi, omi, bmi = m.distance(q[None, :])
-                    slow[mi] = (float(dmi[0]), np.asarray(omi[0], dtype=float), int(bmi[0]))
-            dmi, omi = slow[mi][0], slow[mi][1]
+            row = self._lb_row.get(mi)
+            if row is not None and not dm[row] < limit:
+                continue
+            dmi, omi, bmi = self._evaluate(mi, q, limit)[:3]
             if nearest_only:
                 best = min(best, dmi)
             if dmi < radius:
-                idx_parts.append(np.array([mi]))
-                d_parts.append(np.array([dmi]))
-                off_parts.append(omi[None, :])
-        if len(idx_parts) == 1:  # the common case: only stacked manifolds in range
-            return idx_parts[0], d_parts[0], off_parts[0]
-        if idx_parts:
-            return np.concatenate(idx_parts), np.concatenate(d_parts), np.concatenate(off_parts)
-        return _EMPTY_INT, _EMPTY_F, self._empty_off
+                idx[k], d[k], off[k], br[k] = mi, dmi, omi, bmi
+                k += 1
+        # reference for the Lipschitz skip: a lower bound of every member's distance
+        self._ref_q = q.copy()
+        self._ref_d = (float(dm.min()) if len(dm) else np.inf) if self._all_bounded else 0.0
+        out = (idx[:k], d[:k], off[:k], br[:k]) if k else (_EMPTY_INT, _EMPTY_F, self._empty_off, _EMPTY_INT)
+        if memo is not None:
+            memo[key] = out
+        return out
+
+    def _evaluate(self, mi: int, q: np.ndarray, limit: float) -> tuple:
+        """Distance of one configuration to slow member ``mi``: (d, offset, branch[, limit]) — the
+        limit is kept for members that stop early beyond it (``accepts_radius``). Members with a
+        compiled single-configuration entry (``distance_into``) are called through it."""
+        m = self.manifolds[mi]
+        hot = self._hot[mi]
+        radius_aware = getattr(m, "accepts_radius", False)
+        if hot is not None:
+            off = np.empty(self.nq)
+            d, b = hot(q, limit, off)
+            return (d, off, b, limit) if radius_aware else (d, off, b)
+        if radius_aware:
+            dmi, omi, bmi = m.distance(q[None, :], radius=limit)
+            return float(dmi[0]), np.asarray(omi[0], dtype=float), int(bmi[0]), limit
+        dmi, omi, bmi = m.distance(q[None, :])
+        return float(dmi[0]), np.asarray(omi[0], dtype=float), int(bmi[0])
 
     def within_arrays(self, q, radius: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Array form of :meth:`within` for the control loop.
@@ -535,20 +595,15 @@ class SingularityDistance:
     def within(self, q, radius: float) -> list[Nearest]:
         """The manifolds closer than ``radius`` [rad] to ``q``, nearest first (hot path, pruned)."""
         q = as_configuration(q, self.nq, self.joint_names)
-        memo: dict = {}
-        idx, d, off = self._query(q, float(radius), memo=memo)
+        idx, d, off, br = self._query_full(q, float(radius), False)
         if not idx.size:
             return []
-        st = self._state(q, memo)
-        fast_pos = {mi: k for k, mi in enumerate(self._fast)}
+        fast = set(self._fast)
         dirs = _unit(off, d)
         out = []
-        for i, dk, ok, dk_dir in zip(idx.tolist(), d.tolist(), off, dirs, strict=True):
-            if i in fast_pos:
-                br = int(self._branch_local[st["b"][fast_pos[i]]])
-            else:
-                br = st["slow"][i][2]
-            out.append(Nearest(self.names[i], dk, dk_dir, ok, br))
+        for i, dk, ok, dk_dir, b in zip(idx.tolist(), d.tolist(), off, dirs, br.tolist(), strict=True):
+            local = int(self._branch_local[b]) if i in fast else int(b)
+            out.append(Nearest(self.names[i], dk, dk_dir, ok, local))
         return sorted(out, key=lambda n: n.distance)
 
     def nearest(self, q) -> Nearest:

@@ -44,6 +44,11 @@ Modules (one concern each; this package re-exports their public entries)
 * :mod:`.step_qp` — the control step's QP assembled and solved in one call (:func:`solve_step_qp`).
 * :mod:`.envelope` — the envelope box (:func:`envelope_box_into`).
 * :mod:`.distance` — distances to a stacked map (:func:`stacked_distances`).
+* :mod:`.map_query` — the control loop's query of a whole map, stacked and wrist members (:func:`map_query_into`).
+* :mod:`.relations` — distances to the RTR⁶ wrist relations W0, W90, WE0, WEπ (:func:`relation_distance_into`).
+* :mod:`.rank_projection` — distances to a mapped family, σ_min(J) = 0 (:func:`rank_distance_into`).
+* :mod:`.jacobian_derivative` — ∂J/∂q_k of a chain from J (:func:`jacobian_derivative_into`).
+* :mod:`.conditioning` — σ_min/σ_max of a chain's J and its gradient (:func:`sigma_ratio_gradient_into`).
 * :mod:`.warmup` — compile or load every kernel (:func:`warmup`).
 """
 
@@ -51,11 +56,16 @@ from ._common import ACCURATE_BELOW, SIGMA_FLOOR
 from .batch import gram_lambda_min_batch, jacobians_batch, min_singular_values_batch, singular_values_batch
 from .chain import chain_jacobian, chain_kinematics
 from .chain_kernel import ChainKernel
+from .conditioning import sigma_ratio_gradient_into
 from .distance import stacked_distances
 from .envelope import envelope_box_into
+from .jacobian_derivative import jacobian_derivative_into
 from .linalg import singular_values, small_svd, svd_into
+from .map_query import map_query_into
 from .pns_core import critical_sigma, handle_singular_values, modify_singular_values, pns_core, pns_into
 from .qp import active_set_qp
+from .rank_projection import rank_distance_into
+from .relations import relation_distance_into
 from .step import StepBuffer, chain_step_core, chain_step_into, pns_buffer_into, step_layout
 from .step_qp import solve_step_qp
 from .warmup import warmup
@@ -76,6 +86,11 @@ __all__ = [
     "solve_step_qp",
     "envelope_box_into",
     "stacked_distances",
+    "relation_distance_into",
+    "map_query_into",
+    "rank_distance_into",
+    "jacobian_derivative_into",
+    "sigma_ratio_gradient_into",
     "ChainKernel",
     "chain_jacobian",
     "chain_kinematics",
