@@ -304,6 +304,13 @@ def test_braking_speed_is_the_largest_speed_that_still_stops_before_d_circ(arm, 
                                                                  arm.acceleration_limit[4] / 0.8))
 
 
+def _level(rows, level="safety"):
+    """The one row set of a level among a constraint's rows (a list of them, or one)."""
+    parts = [r for r in (rows if isinstance(rows, list) else [rows]) if r.level == level]
+    assert len(parts) == 1
+    return parts[0]
+
+
 def test_braking_rows_are_the_stricter_bound_and_inequalities(arm, sd):
     dt = 1e-3
     sph = SafetySphere(sd, braking=0.5, acceleration=arm.acceleration_limit, speed_cap=False)
@@ -313,7 +320,7 @@ def test_braking_rows_are_the_stricter_bound_and_inequalities(arm, sd):
     for d, speed in ((0.29, 0.2), (0.2, 0.2), (0.2, 3.0), (0.12, 1.0)):
         toward[4], away[4] = -speed, speed
         q = _q_at(d)
-        rows = sph.rows(q, toward, dt)
+        rows = _level(sph.rows(q, toward, dt))
         assert rows.urgency is None and rows.labels == ("sphere:L2",)  # an inequality in every mode
         assert rows.A[0, 4] == pytest.approx(-1.0) and rows.lower[0] == -np.inf  # d_Sᵀq̇ ≤ b
         a = 0.5 * arm.acceleration_limit[4]
@@ -321,13 +328,18 @@ def test_braking_rows_are_the_stricter_bound_and_inequalities(arm, sd):
         b_paper = paper.rows(q, toward).upper[0]  # the paper's target for this approach
         assert rows.upper[0] == pytest.approx(min(brake, b_paper))
         # moving away inside the sphere: still a bound (the command may differ from q̇_unc), the braking one
-        rows = sph.rows(q, away, dt)
-        assert rows is not None and rows.upper[0] == pytest.approx(brake)
+        rows = _level(sph.rows(q, away, dt))
+        assert rows.upper[0] == pytest.approx(brake)
         assert paper.rows(q, away) is None  # (11) is false: the paper has no row
     assert sph.rows(_q_at(0.35), toward, dt) is None  # outside the sphere: nothing
     # the bound does not change a step that already meets it: q̇_unc satisfies it when moving away
-    rows = sph.rows(_q_at(0.2), away, dt)
+    rows = _level(sph.rows(_q_at(0.2), away, dt))
     assert np.all(rows.A @ away <= rows.upper)
+    # inside d_circ: no deeper (safety), and the outward push as a soft row below the task
+    inside = sph.rows(_q_at(0.05), np.zeros(8), dt)
+    assert _level(inside).upper[0] == 0.0
+    push = _level(inside, "soft")
+    assert push.labels == ("sphere_escape:L2",) and push.upper[0] == pytest.approx(-5.0 * (0.1 - 0.05))
 
 
 def _one_step_reach(sph, d0, dt, n):
@@ -353,18 +365,18 @@ def test_speed_cap_bounds_every_joint_of_the_map_and_keeps_the_floor(arm, sd):
     toward = np.zeros(8)
     toward[4] = -0.2
     for d in (0.6, 0.25, 0.15, 0.1001, 0.095):
-        rows = sph.rows(_q_at(d), toward, dt, velocity_limit=arm.velocity_limit)
+        rows = _level([r for r in sph.rows(_q_at(d), toward, dt, velocity_limit=arm.velocity_limit)
+                       if r.labels[0].startswith("sphere_cap:")])
         cap = [i for i, lab in enumerate(rows.labels) if lab.startswith("sphere_cap:")]
         assert {rows.labels[i].split(":")[1] for i in cap} == {arm.joint_names[j] for j in M}
         c = a_c * (math.sqrt(dt * dt + 2 * (d - 0.09) / a_c) - dt) / math.sqrt(n)
         for i in cap:  # −c ≤ q̇_j ≤ c on one joint: a box tightening
             assert np.count_nonzero(rows.A[i]) == 1 and rows.A[i].max() == 1.0
             assert rows.upper[i] == pytest.approx(c) and rows.lower[i] == pytest.approx(-c)
-    # beyond the radius where the cap could bind (c·√n ≥ ‖v_M‖), no cap rows
+    # beyond the radius where the cap could bind, c·√n ≥ ‖v_M‖: it never binds there
     far = sph.cap_radius(arm.velocity_limit, dt)
     assert far > 0.3
-    rows = sph.rows(_q_at(far + 0.01), toward, dt, velocity_limit=arm.velocity_limit)
-    assert rows is None
+    assert sph.joint_cap(far, dt) * math.sqrt(n) >= np.linalg.norm(arm.velocity_limit[M]) * (1 - 1e-3)
     # the invariant, checked by an independent discrete simulation from the cap at every distance
     for d0 in (0.8, 0.3, 0.15, 0.1):
         assert _one_step_reach(sph, d0, dt, n) > 0.09

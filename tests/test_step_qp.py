@@ -15,7 +15,7 @@ from scipy.optimize import linprog
 
 from pnskit import PNS, JointLimits, load_arm
 from pnskit.kernel.qp import QP_INFEASIBLE, QP_ITERATION_CAP, QP_OPTIMAL, active_set_qp
-from pnskit.pns.step_qp import StepQP, _split, tighten_box
+from pnskit.pns.step_qp import StepQP, stack_rows, tighten_box
 
 ARM = load_arm()
 
@@ -135,10 +135,14 @@ def _control_problems(n, seed):
     return out
 
 
-def _held_task_feasible(J, xdot, lo, hi, split) -> bool:
-    """HiGHS: is there (q̇, s) in the box with 0 ≤ s ≤ 1, the rows and J q̇ = s ẋ?"""
+def _held_task_feasible(J, xdot, lo, hi, rows) -> bool:
+    """HiGHS: is there (q̇, s) in the (tightened) box with 0 ≤ s ≤ 1, the hard and safety rows on
+    several joints (single-joint ones are the box's tightenings) and J q̇ = s ẋ?"""
+    A, lower, upper, level, _ = stack_rows(rows, 8)
     A_ub, b_ub = [], []
-    for a, l_, u_ in zip(split.A, split.lower, split.upper):
+    for a, l_, u_, lev in zip(A, lower, upper, level):
+        if lev == 2 or np.count_nonzero(a) < 2:
+            continue
         if np.isfinite(u_):
             A_ub.append(np.r_[a, 0.0])
             b_ub.append(u_)
@@ -164,7 +168,7 @@ def test_step_qp_keeps_the_task_exactly_when_highs_finds_it_feasible_and_daqp_ag
         assert a.status in ("closed_form", "active_set") and b.status in ("closed_form", "daqp")
         if a.status == "closed_form":
             continue
-        feasible = _held_task_feasible(pr.state.jacobian, pr.xdot, a.lower, a.upper, _split(rows, 8))
+        feasible = _held_task_feasible(pr.state.jacobian, pr.xdot, a.lower, a.upper, rows)
         assert (a.relaxation == 0) == feasible
         if a.relaxation == b.relaxation:
             np.testing.assert_allclose(a.qdot, b.qdot, atol=1e-6 * (1 + np.abs(a.qdot).max()))

@@ -50,37 +50,46 @@ README reports which meets the real-time bound and why.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import InputError
+from ..kernel.control_step import (
+    FLAG_ACTIVE,
+    FLAG_RELAXED,
+    FLAG_YIELDED,
+    STEP_INFO_SIZE,
+    assemble_step,
+    control_step_into,
+    prepare_step,
+    report_step_into,
+)
 from ..kernel.qp import QP_INFEASIBLE, QP_ITERATION_CAP, QP_NOT_CONVEX, QP_OPTIMAL
-from ..kernel.step_qp import INFO_SIZE, relaxed_objective, solve_step_qp, step_constraints
+from ..kernel.step_qp import relaxed_objective, step_constraints
 from .constraint import HARD, SAFETY, SOFT, Rows
 
-__all__ = ["StepQP", "StepSolution", "BACKENDS", "DEFAULT_BACKEND", "WEIGHT_SPEED", "WEIGHT_PATH",
-           "WEIGHT_SAFETY", "WEIGHT_HARD", "WEIGHT_SOFT", "RELAXATIONS", "tighten_box"]
+__all__ = ["StepQP", "StepSolution", "Tracking", "BACKENDS", "DEFAULT_BACKEND", "WEIGHT_SPEED", "WEIGHT_PATH",
+           "WEIGHT_SAFETY", "WEIGHT_HARD", "WEIGHT_SOFT", "RELAXATIONS", "tighten_box", "stack_rows"]
 
-#: Weight W_s of the speed term ½W_s(1 − s)² (× b̄²(1 + ‖q̇_unc‖² + ‖box‖²); module doc).
+#: Weight W_s of the speed term ½W_s(1 − s)² (× b̄²(1 + reach), reach = ‖q̇_unc‖² + ‖box‖²; module doc).
 WEIGHT_SPEED = 1e8
 #: Slack weight of the task rows J q̇ − s ẋ = 0 when the path must be left
 #: (× b̄²(1 + reach)/σ_max², per (m/s)²).
 WEIGHT_PATH = 1e12
 #: Slack weight of a relaxed soft row (× b̄²(1 + reach), per (rad/s)²): below the path, above the speed.
 WEIGHT_SOFT = 1e10
+#: Slack weight of a relaxed safety row (× b̄²(1 + reach), unit-norm rows, per (rad/s)²).
+WEIGHT_SAFETY = 1e16
+#: Slack weight of a relaxed hard row (× b̄²(1 + reach)).
+WEIGHT_HARD = 1e20
 #: With the task relaxed: how much more a path error costs than the same speed shortfall.
 PATH_OVER_SPEED = 1e6
 #: Floor of ‖ẋ‖ [m/s] in the relaxed speed weight (a vanishing twist has no speed to keep).
 SPEED_FLOOR = 1e-4
 #: E slower than commanded by less than this [m/s] counts as the full task (s = 1).
 SCALE_ATOL = 1e-7
-#: Slack weight of a relaxed safety row (× b̄²(1 + reach), unit-norm rows, per (rad/s)²).
-WEIGHT_SAFETY = 1e16
-#: Slack weight of a relaxed hard row (× b̄²(1 + reach)).
-WEIGHT_HARD = 1e20
 #: Solvers of the step QP.
 BACKENDS = ("active_set", "proxqp", "daqp")
 #: The default solver (see the module doc and the README's real-time table).
@@ -89,10 +98,11 @@ DEFAULT_BACKEND = "active_set"
 #: the path), the safety rows too, every row.
 RELAXATIONS = ("none", "soft", "task", "safety", "hard")
 
+_LEVEL_CODE = {HARD: 0, SAFETY: 1, SOFT: 2}
 _STATUS = {QP_OPTIMAL: "", QP_INFEASIBLE: ":infeasible", QP_ITERATION_CAP: ":iteration_cap",
            QP_NOT_CONVEX: ":not_convex"}
-_INF = math.inf
 _NO_LABELS: tuple[str, ...] = ()
+_EMPTY = np.zeros(0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -142,60 +152,25 @@ class StepSolution:
 
 def tighten_box(lo: np.ndarray, hi: np.ndarray, t_lo: np.ndarray, t_hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``[lo, hi] ∩ [t_lo, t_hi]`` per joint, the nearest point of ``[lo, hi]`` where they do not meet
-    (the outer box outranks the tightening). Never empty when ``lo ≤ hi``."""
+    (the outer box outranks the tightening; the rule the compiled step applies). Never empty when
+    ``lo ≤ hi``."""
     new_lo = np.minimum(np.maximum(lo, t_lo), hi)
     new_hi = np.maximum(np.minimum(hi, t_hi), new_lo)
     return new_lo, new_hi
 
 
-@dataclass(slots=True)
-class _Split:
-    """Rows split for a control step: single-joint bounds per level, the rest as unit-norm rows."""
-
-    bounds: list[tuple[str, np.ndarray, np.ndarray, list[tuple[int, str, float, float]]]]
-    A: np.ndarray
-    lower: np.ndarray
-    upper: np.ndarray
-    labels: tuple[str, ...]
-    n_hard: int
-    n_safety: int
-
-
-def _split(rows: Sequence[Rows], m: int) -> _Split:
-    """Single-joint hard and safety rows → per-level bounds (hard first); the other rows normalised,
-    hard, safety, then soft (a soft row ranks below the task: never a box tightening)."""
-    per_level: dict[str, tuple[np.ndarray, np.ndarray, list]] = {}
-    general: dict[str, list[tuple[np.ndarray, float, float, str]]] = {HARD: [], SAFETY: [], SOFT: []}
-    for r in rows:
-        nz = r.A != 0.0
-        count = nz.sum(axis=1)
-        for j in range(len(r)):
-            lo_j, hi_j, lab = float(r.lower[j]), float(r.upper[j]), r.labels[j]
-            if count[j] == 1 and r.level != SOFT:
-                i = int(np.flatnonzero(nz[j])[0])
-                a = float(r.A[j, i])
-                b_lo, b_hi = (lo_j / a, hi_j / a) if a > 0 else (hi_j / a, lo_j / a)
-                t_lo, t_hi, tags = per_level.setdefault(r.level, (np.full(m, -_INF), np.full(m, _INF), []))
-                t_lo[i] = max(t_lo[i], b_lo)
-                t_hi[i] = min(t_hi[i], b_hi)
-                tags.append((i, lab, b_lo, b_hi))
-            elif count[j] >= 1:
-                norm = float(np.linalg.norm(r.A[j]))
-                general[r.level].append((r.A[j] / norm, lo_j / norm, hi_j / norm, lab))
-            # a row of zeros constrains nothing
-    bounds = [(lev, *per_level[lev]) for lev in (HARD, SAFETY) if lev in per_level]
-    for _, t_lo, t_hi, _ in bounds:  # two rows of one level on one joint that do not meet: the middle
-        bad = t_lo > t_hi
-        if bad.any():
-            t_lo[bad] = t_hi[bad] = 0.5 * (t_lo[bad] + t_hi[bad])
-    ordered = general[HARD] + general[SAFETY] + general[SOFT]
-    if ordered:
-        A = np.array([g[0] for g in ordered])
-        lower = np.array([g[1] for g in ordered])
-        upper = np.array([g[2] for g in ordered])
-    else:
-        A, lower, upper = np.zeros((0, m)), np.zeros(0), np.zeros(0)
-    return _Split(bounds, A, lower, upper, tuple(g[3] for g in ordered), len(general[HARD]), len(general[SAFETY]))
+def stack_rows(rows: Sequence[Rows], m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, tuple[str, ...]]:
+    """The step's rows as arrays: ``(A (r, m), lower, upper, level codes (0 hard, 1 safety, 2 soft), labels)``."""
+    if not rows:
+        return np.zeros((0, m)), _EMPTY, _EMPTY, np.zeros(0, np.int64), _NO_LABELS
+    if len(rows) == 1:
+        r = rows[0]
+        return (np.ascontiguousarray(r.A), r.lower, r.upper, np.full(len(r), _LEVEL_CODE[r.level], np.int64),
+                r.labels)
+    return (np.ascontiguousarray(np.vstack([r.A for r in rows])), np.concatenate([r.lower for r in rows]),
+            np.concatenate([r.upper for r in rows]),
+            np.concatenate([np.full(len(r), _LEVEL_CODE[r.level], np.int64) for r in rows]),
+            tuple(lab for r in rows for lab in r.labels))
 
 
 class StepQP:
@@ -204,7 +179,7 @@ class StepQP:
     Args:
         weights: (m,) diagonal of B (criterion 6).
         backend: one of :data:`BACKENDS`.
-        max_iter: iteration cap of the solver per solve (default: 4·(m + 2·rows), a guard for the
+        max_iter: iteration cap of the solver per solve (default: 4·(m + 1 + 2·rows), a guard for the
             active-set methods; ProxQP's iteration budget).
     """
 
@@ -213,16 +188,13 @@ class StepQP:
             raise InputError(f"unknown step QP backend {backend!r}; valid: {', '.join(BACKENDS)}")
         if max_iter is not None and not (isinstance(max_iter, int) and max_iter > 0):
             raise InputError(f"max_iter must be a positive integer, got {max_iter!r}")
-        w = np.asarray(weights, dtype=float)
-        self._w = w.copy()
-        self.w2 = np.ascontiguousarray(w * w)
-        self.m = int(w.shape[0])
+        self._w = np.ascontiguousarray(np.asarray(weights, dtype=float))
+        self.m = int(self._w.shape[0])
         self.backend = backend
         self.max_iter = max_iter
-        self._mean_w2 = float(self.w2.mean())
-        self._H_y = np.diag(np.append(self.w2, 1.0))  # on y = (q̇, s); the s entry is set per step
+        self._consts = np.array([WEIGHT_SPEED, WEIGHT_PATH, WEIGHT_SOFT, WEIGHT_SAFETY, WEIGHT_HARD, PATH_OVER_SPEED,
+                                 SPEED_FLOOR, SCALE_ATOL, float(max_iter or 0)])
 
-    # ------------------------------------------------------------------ the step
     def solve(self, jacobian: np.ndarray, xdot: np.ndarray, qdot_unc: np.ndarray, z_r: np.ndarray | None,
               sigma_max: float, lower: np.ndarray, upper: np.ndarray, rows: Sequence[Rows],
               exact: bool, tracking: Tracking | None = None, scale_max: float = 1.0) -> StepSolution:
@@ -237,151 +209,62 @@ class StepQP:
             tracking: a joint path to follow at the task's scale (:class:`Tracking`), or ``None``.
             scale_max: the largest task scale s the step may take (≤ 1; a preview of the path ahead).
         """
-        split = _split(rows, self.m)
-        lo, hi, yielded = self._tighten(lower, upper, split)
-        if exact and scale_max >= 1.0 and self._meets(qdot_unc, lo, hi, split):
-            active = self._bound_labels(qdot_unc, split, lo, hi)
-            return StepSolution(np.minimum(np.maximum(qdot_unc, lo), hi), 1.0, 0.0, "closed_form", 0, 0, 0.0,
-                                active, _NO_LABELS, yielded, lo, hi)
         m = self.m
-        sig = max(float(sigma_max), 1e-12)
-        b2 = self._mean_w2
-        # variables y = (q̇, s): ½‖Bq̇ − z_r‖² + ½ W_s (1 − s)², task rows J q̇ − s ẋ = 0, 0 ≤ s ≤ 1
-        reach = float(qdot_unc @ qdot_unc) + _finite_norm2(lower, upper)
-        w_speed = WEIGHT_SPEED * b2 * (1.0 + reach)
-        w_path = WEIGHT_PATH * b2 * (1.0 + reach) / (sig * sig)
-        nx = float(np.linalg.norm(xdot))
-        H = self._H_y.copy()
-        H[m, m] = w_speed
-        g = np.zeros(m + 1)
-        if z_r is not None:
-            g[:m] = -self._w * z_r
-        g[m] = -w_speed
-        if tracking is not None:  # ½W‖q̇ − s v − c‖²: couples q̇ and s
-            W, v, c = tracking.weight, tracking.velocity, tracking.correction
-            H[np.arange(m), np.arange(m)] += W
-            H[:m, m] = H[m, :m] = -W * v
-            H[m, m] += W * float(v @ v)
-            g[:m] -= W * c
-            g[m] += W * float(v @ c)
-        # with the task relaxed, the path outranks speed: a path error of δ m/s costs as much as
-        # slowing E by δ/(PATH_OVER_SPEED·‖ẋ‖)
-        w_speed_relaxed = w_path * max(nx, SPEED_FLOOR) ** 2 / PATH_OVER_SPEED
-        H_relaxed, g_relaxed = H.copy(), g.copy()
-        H_relaxed[m, m] += w_speed_relaxed - w_speed
-        g_relaxed[m] += w_speed - w_speed_relaxed
-        n_hs = split.n_hard + split.n_safety  # rows above the task; the soft ones come after it
-        n_soft = len(split.lower) - n_hs
-        A = np.zeros((n_hs + 6 + n_soft, m + 1))
-        A[:n_hs, :m] = split.A[:n_hs]
-        A[n_hs:n_hs + 6, :m] = jacobian
-        A[n_hs:n_hs + 6, m] = -xdot
-        A[n_hs + 6:, :m] = split.A[n_hs:]
-        zeros6 = np.zeros(6)
-        lo_rows = np.concatenate([split.lower[:n_hs], zeros6, split.lower[n_hs:]])
-        up_rows = np.concatenate([split.upper[:n_hs], zeros6, split.upper[n_hs:]])
-        scale = b2 * (1.0 + reach)
-        w_slack = np.concatenate([np.full(split.n_hard, WEIGHT_HARD * scale),
-                                  np.full(split.n_safety, WEIGHT_SAFETY * scale),
-                                  np.full(6, w_path), np.full(n_soft, WEIGHT_SOFT * scale)])
-        r = len(lo_rows)
-        stages = np.array(sorted({r, n_hs + 6, split.n_hard, 0}, reverse=True), dtype=np.int64)
-        max_iter = self.max_iter or 4 * (m + 1 + 2 * r)
-        lo_y = np.append(lo, 0.0)
-        hi_y = np.append(hi, 0.0 if float(xdot @ xdot) == 0.0 else min(max(scale_max, 0.0), 1.0))
-        solver = self._active_set if self.backend == "active_set" else self._library
-        y, status, iters, relax_from, slack, row_on = solver(H, g, H_relaxed, g_relaxed, lo_y, hi_y, A, lo_rows,
-                                                             up_rows, stages, w_slack, max_iter)
-        qdot = y[:m]
-        qdot = np.minimum(np.maximum(qdot, lo), hi)
-        s, path = _scale_and_path(jacobian, xdot, qdot)
-        if relax_from >= r:
-            relaxation = 0
-        elif relax_from >= n_hs + 6:
-            relaxation = 1
-        elif relax_from >= n_hs:
-            relaxation = 2
+        A, lo_r, hi_r, level, labels = stack_rows(rows, m)
+        zr = _EMPTY if z_r is None else z_r
+        tw, tv, tc = (0.0, _EMPTY, _EMPTY) if tracking is None else (tracking.weight, tracking.velocity,
+                                                                     tracking.correction)
+        qdot = np.empty(m)
+        info = np.empty(STEP_INFO_SIZE)
+        flags = np.empty(len(lo_r), np.int64)
+        lo, hi = np.empty(m), np.empty(m)
+        args = (jacobian, xdot, qdot_unc, zr, z_r is not None, self._w, float(sigma_max),
+                np.ascontiguousarray(lower), np.ascontiguousarray(upper), A, lo_r, hi_r, level, bool(exact),
+                float(scale_max), tw, tv, tc, self._consts)
+        if self.backend == "active_set":
+            control_step_into(*args, qdot, info, flags, lo, hi)
+            status = "closed_form" if info[0] < 0 else "active_set" + _STATUS[int(info[0])]
         else:
-            relaxation = 3 if relax_from >= split.n_hard else 4
-        labels = split.labels
-        on = np.concatenate([row_on[:n_hs], row_on[n_hs + 6:]])
-        active = tuple(lab for lab, a in zip(labels, on, strict=True) if a) + self._bound_labels(qdot, split, lo, hi)
-        relaxed = self._relaxed(qdot, split) if relaxation in (1, 3, 4) else _NO_LABELS
-        return StepSolution(qdot, s, path, status, iters, relaxation, slack, active, relaxed, yielded, lo, hi)
+            status = self._library(args, qdot, info, flags, lo, hi)
+        return StepSolution(qdot, float(info[4]), float(info[5]), status, int(info[1]), int(info[2]), float(info[3]),
+                            _labelled(labels, flags, FLAG_ACTIVE), _labelled(labels, flags, FLAG_RELAXED),
+                            _labelled(labels, flags, FLAG_YIELDED), lo, hi)
 
-    # ------------------------------------------------------------------ pieces
-    @staticmethod
-    def _tighten(lower: np.ndarray, upper: np.ndarray, split: _Split):
-        """The envelope box tightened by the single-joint rows, level by level (module doc)."""
-        lo, hi = lower, upper
-        yielded: list[str] = []
-        for _, t_lo, t_hi, tags in split.bounds:
-            new_lo, new_hi = tighten_box(lo, hi, t_lo, t_hi)
-            for i, lab, b_lo, b_hi in tags:
-                if new_lo[i] > b_hi + 1e-12 * (1.0 + abs(b_hi)) or new_hi[i] < b_lo - 1e-12 * (1.0 + abs(b_lo)):
-                    yielded.append(lab)
-            lo, hi = new_lo, new_hi
-        return lo, hi, tuple(yielded)
-
-    @staticmethod
-    def _meets(qdot: np.ndarray, lo: np.ndarray, hi: np.ndarray, split: _Split) -> bool:
-        """Whether the closed form meets the tightened box and the general rows (to rounding)."""
-        tol = 1e-12 * (1.0 + float(np.abs(qdot).max()))
-        if np.any(qdot < lo - tol) or np.any(qdot > hi + tol):
-            return False
-        if not len(split.lower):
-            return True
-        v = split.A @ qdot
-        return bool(np.all(v >= split.lower - tol) and np.all(v <= split.upper + tol))
-
-    @staticmethod
-    def _relaxed(qdot: np.ndarray, split: _Split) -> tuple[str, ...]:
-        if not len(split.lower):
-            return _NO_LABELS
-        v = split.A @ qdot
-        tol = 1e-9 * (1.0 + float(np.abs(qdot).max()))
-        return tuple(lab for lab, vj, l_, u_ in zip(split.labels, v, split.lower, split.upper, strict=True)
-                     if vj < l_ - tol or vj > u_ + tol)
-
-    @staticmethod
-    def _bound_labels(qdot: np.ndarray, split: _Split, lo: np.ndarray, hi: np.ndarray) -> tuple[str, ...]:
-        """Single-joint rows whose bound the command sits on (they bind)."""
-        out = []
-        for _, _, _, tags in split.bounds:
-            for i, lab, b_lo, b_hi in tags:
-                tol = 1e-9 * (1.0 + abs(qdot[i]))
-                if (abs(qdot[i] - b_hi) <= tol and b_hi <= hi[i] + tol) or (abs(qdot[i] - b_lo) <= tol
-                                                                            and b_lo >= lo[i] - tol):
-                    out.append(lab)
-        return tuple(out)
-
-    @staticmethod
-    def _active_set(H, g, H_relaxed, g_relaxed, lo, hi, A, l, u, stages, w_slack, max_iter):
-        y = np.empty(H.shape[0])
-        info = np.empty(INFO_SIZE)
-        row_on = np.empty(len(l))
-        solve_step_qp(H, g, H_relaxed, g_relaxed, lo, hi, A, l, u, stages, w_slack, max_iter, y, info, row_on)
-        status = "active_set" + _STATUS[int(info[0])]
-        return y, status, int(info[1]), int(stages[int(info[2])]), float(info[3]), row_on > 0.5
-
-    def _library(self, H, g, H_relaxed, g_relaxed, lo, hi, A, l, u, stages, w_slack, max_iter):
-        """ProxQP or DAQP on the same problem, relaxed by priority in the same stages."""
-        m, r = H.shape[0], len(l)
+    def _library(self, args: tuple, qdot, info, flags, lo_out, hi_out) -> str:
+        """ProxQP or DAQP on the problem the compiled step builds, relaxed in the same stages."""
+        (J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, A, lo_r, hi_r, level, exact, scale_max,
+         tw, tv, tc, consts) = args
+        closed, lo, hi, joint, order, counts, fl = prepare_step(A, lo_r, hi_r, level, lo_env, hi_env, qdot_unc, exact,
+                                                                scale_max)
+        lo_out[:], hi_out[:] = lo, hi
+        if closed:
+            report_step_into(J, xdot, qdot_unc, lo, hi, A, lo_r, hi_r, level, joint, order, counts, _EMPTY, 0, -1.0,
+                             0.0, 0.0, consts, qdot, info, fl)
+            flags[:] = fl
+            return "closed_form"
+        H, g, H_rel, g_rel, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack = assemble_step(
+            J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, lo, hi, A, lo_r, hi_r, order, counts,
+            scale_max, tw, tv, tc, consts)
+        n, r = H.shape[0], len(l_y)
+        max_iter = self.max_iter or 4 * (n + 2 * r)
         iters = 0
         for p, relax_from in enumerate(stages.tolist()):
             n_slack = r - relax_from
-            Hy, gy = (H, g) if n_slack == 0 else relaxed_objective(H_relaxed, g_relaxed, w_slack, relax_from)
-            C, b, meq, owner = step_constraints(lo, hi, A, l, u, relax_from, m + n_slack, m)
+            Hy, gy = (H, g) if n_slack == 0 else relaxed_objective(H_rel, g_rel, w_slack, relax_from)
+            C, b, meq, owner = step_constraints(lo_y, hi_y, A_y, l_y, u_y, relax_from, n + n_slack, n)
             y, lam, ok, it, code = self._solve_library(Hy, gy, C, b, meq, max_iter)
             iters += it
             if ok or p == len(stages) - 1:
-                row_on = np.zeros(r, dtype=bool)
+                row_on = np.zeros(r)
                 tol = 1e-12 * (1.0 + float(np.abs(lam).max(initial=0.0)))
                 for i, j in enumerate(owner):
                     if j >= 0 and (i < meq or lam[i] > tol):
-                        row_on[j] = True
-                slack = float(y[m:].max()) if n_slack else 0.0
-                return y[:m], self.backend + ("" if ok else code), iters, relax_from, slack, row_on
+                        row_on[j] = 1.0
+                slack = float(y[n:].max()) if n_slack else 0.0
+                report_step_into(J, xdot, y, lo, hi, A, lo_r, hi_r, level, joint, order, counts, row_on, relax_from,
+                                 0.0 if ok else 1.0, float(iters), slack, consts, qdot, info, fl)
+                flags[:] = fl
+                return self.backend + ("" if ok else code)
         raise AssertionError("unreachable")  # pragma: no cover
 
     def _solve_library(self, H, g, C, b, meq, max_iter):
@@ -412,23 +295,7 @@ class StepQP:
             "" if ok else (":infeasible" if flag == -1 else ":iteration_cap")
 
 
-def _finite_norm2(lower: np.ndarray, upper: np.ndarray) -> float:
-    """‖max(|lower|, |upper|)‖² over the finite entries (the box's reach) [(rad/s)²]."""
-    a = np.maximum(np.abs(lower), np.abs(upper))
-    a = a[np.isfinite(a)]
-    return float(a @ a)
-
-
-def _scale_and_path(J: np.ndarray, xdot: np.ndarray, qdot: np.ndarray) -> tuple[float, float]:
-    """``(clip(x̂ᵀJq̇/‖ẋ‖, 0, 1), ‖(I − x̂x̂ᵀ)Jq̇‖)`` (s = 1, ‖Jq̇‖ for ẋ = 0). A shortfall of E's
-    speed below :data:`SCALE_ATOL` (rounding, or a vanishing twist) counts as s = 1: the planner's
-    reference clock is not slowed for it."""
-    v = J @ qdot
-    nx2 = float(xdot @ xdot)
-    if nx2 == 0.0:
-        return 1.0, float(np.linalg.norm(v))
-    s = float(xdot @ v) / nx2
-    path = float(np.linalg.norm(v - s * xdot))
-    if (1.0 - s) * math.sqrt(nx2) <= SCALE_ATOL:
-        return 1.0, path
-    return min(max(s, 0.0), 1.0), path
+def _labelled(labels: tuple[str, ...], flags: np.ndarray, bit: int) -> tuple[str, ...]:
+    if not labels or not np.any(flags & bit):
+        return _NO_LABELS
+    return tuple(lab for lab, f in zip(labels, flags.tolist(), strict=True) if f & bit)
