@@ -16,6 +16,10 @@
       <geometry><cylinder radius="0.12" length="0.05"/></geometry>
       <material name="grey"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0.025" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.13" length="0.07"/></geometry>
+    </collision>
   </link>
   <link name="tower_base">
     <inertial>
@@ -28,6 +32,10 @@
       <geometry><cylinder radius="0.06" length="0.8"/></geometry>
       <material name="grey"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0.4" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.07" length="0.82"/></geometry>
+    </collision>
   </link>
   <joint name="TR" type="revolute">
     <parent link="base_link"/>
@@ -47,6 +55,10 @@
       <geometry><cylinder radius="0.05" length="0.62"/></geometry>
       <material name="blue"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0.51" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.06" length="0.64"/></geometry>
+    </collision>
   </link>
   <joint name="TL" type="prismatic">
     <parent link="tower_base"/>
@@ -66,6 +78,10 @@
       <geometry><cylinder radius="0.045" length="0.3"/></geometry>
       <material name="blue"/>
     </visual>
+    <collision>
+      <origin xyz="0.15 0 0" rpy="0 1.570796327 0"/>
+      <geometry><cylinder radius="0.055" length="0.32"/></geometry>
+    </collision>
   </link>
   <joint name="SH" type="revolute">
     <parent link="tower"/>
@@ -85,6 +101,10 @@
       <geometry><cylinder radius="0.04" length="0.4"/></geometry>
       <material name="orange"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0.2" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.05" length="0.42"/></geometry>
+    </collision>
   </link>
   <joint name="UA" type="revolute">
     <parent link="shoulder"/>
@@ -104,6 +124,10 @@
       <geometry><cylinder radius="0.05" length="0.1"/></geometry>
       <material name="blue"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0" rpy="0 1.570796327 0"/>
+      <geometry><cylinder radius="0.06" length="0.12"/></geometry>
+    </collision>
   </link>
   <joint name="EL" type="revolute">
     <parent link="upper_arm"/>
@@ -123,6 +147,10 @@
       <geometry><cylinder radius="0.035" length="0.25"/></geometry>
       <material name="orange"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0.125" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.045" length="0.27"/></geometry>
+    </collision>
   </link>
   <joint name="LA" type="revolute">
     <parent link="elbow"/>
@@ -142,6 +170,10 @@
       <geometry><cylinder radius="0.04" length="0.08"/></geometry>
       <material name="blue"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0" rpy="0 1.570796327 0"/>
+      <geometry><cylinder radius="0.05" length="0.1"/></geometry>
+    </collision>
   </link>
   <joint name="WT" type="revolute">
     <parent link="lower_arm"/>
@@ -161,6 +193,10 @@
       <geometry><cylinder radius="0.025" length="0.12"/></geometry>
       <material name="grey"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0.06" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.035" length="0.14"/></geometry>
+    </collision>
   </link>
   <joint name="WP" type="revolute">
     <parent link="wrist"/>
@@ -199,6 +235,10 @@
       <geometry><box size="0.05 0.05 0.03"/></geometry>
       <material name="orange"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 -0.015" rpy="0 0 0"/>
+      <geometry><box size="0.07 0.07 0.05"/></geometry>
+    </collision>
   </link>
   <joint name="E_fixed" type="fixed">
     <parent link="flange"/>

@@ -3,11 +3,12 @@
 Layers, lowest first (a module may import its own layer or a lower one, never a
 higher one — not even inside a function):
 
-    model       arm, errors, validation, robots, kernel
+    model       arm, errors, validation, robots, kernel, collision
     map         singularity/
     solver      pns/
     avoidance   avoidance/
     planner     planner/, sim/ (a plant)
+    plan        plan/ (global planning: OMPL, TOPP-RA)
     scenarios   scenarios
     top         viewer/, figures, cli/, and the package facade ``pnskit/__init__.py``
 
@@ -38,15 +39,17 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "src"
 ROOT = SRC / "pnskit"
 
-LAYERS = ("model", "map", "solver", "avoidance", "planner", "scenarios", "top")
+LAYERS = ("model", "map", "solver", "avoidance", "planner", "plan", "scenarios", "top")
 
 #: First path component under src/pnskit (file stem or package) → layer.
 LAYER_OF = {
     "arm": "model", "errors": "model", "validation": "model", "robots": "model", "kernel": "model", "state": "model",
+    "collision": "model",
     "singularity": "map",
     "pns": "solver",
     "avoidance": "avoidance",
     "planner": "planner", "sim": "planner",
+    "plan": "plan",
     "scenarios": "scenarios", "_lazy": "model",
     "viewer": "top", "figures": "top", "cli": "top", "__init__": "top", "__main__": "top",
 }

@@ -7,6 +7,7 @@
   joint-velocity preference for the PNS criterion (eq. 6).
 * :mod:`.sphere` — :class:`SafetySphere`, the radial safety-sphere rows of eq. (11).
 * :mod:`.guard` — :class:`ConditioningGuard`, one inequality row keeping σ_min/σ_max ≥ r_min.
+* :mod:`.collision` — :class:`CollisionAvoidance`, inequality rows keeping links and obstacles apart.
 * :mod:`.virtual_limits` — :func:`virtual_joint_limits` (the paper's first option).
 * :mod:`.manipulability` — analytic ∂J/∂q and the gradients of log det(JJᵀ)
   and σ_min; :class:`ManipulabilityGradient` for arms without a map.
@@ -28,6 +29,7 @@ from typing import TYPE_CHECKING
 from .._lazy import lazy_exports
 
 if TYPE_CHECKING:
+    from .collision import CollisionAvoidance
     from .defaults import DEFAULT_D_CIRC, DEFAULT_D_SAFE, DEFAULT_GAIN, map_for_arm, singularity_avoidance
     from .distance import ON_SINGULARITY, Nearest, SingularityDistance, default_manifolds
     from .force import RepulsiveForce
@@ -46,6 +48,7 @@ if TYPE_CHECKING:
 
 #: Public name → the module that defines it (relative to this package).
 _LAZY = {
+    "CollisionAvoidance": ".collision",
     "DEFAULT_D_CIRC": ".defaults",
     "DEFAULT_D_SAFE": ".defaults",
     "DEFAULT_GAIN": ".defaults",
@@ -74,6 +77,7 @@ _LAZY = {
 
 __all__ = [
     "PNS",
+    "CollisionAvoidance",
     "DEFAULT_D_CIRC",
     "DEFAULT_D_SAFE",
     "DEFAULT_GAIN",
