@@ -12,7 +12,7 @@ STAMP  := $(VENV)/.pnskit-installed
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e ".[dev]"
+	$(PY) -m pip install --quiet -e ".[dev,plan]"
 	@echo "compiling the numeric kernel once (cached on disk; ~30 s)"
 	$(PY) -c "import pnskit.kernel as k; print(f'kernel ready in {k.warmup():.1f} s')"
 	@touch $(STAMP)

@@ -66,6 +66,14 @@ def _takes_state(step) -> bool:
     return "dt" in params and "qdot_prev" in params
 
 
+def _takes_preference(step) -> bool:
+    """Whether ``step`` accepts ``z_r``, the null-space preference of criterion (6) (PNS does)."""
+    try:
+        return "z_r" in inspect.signature(step).parameters
+    except (TypeError, ValueError):
+        return False
+
+
 def _takes_arm_state(solver) -> bool:
     """Whether the solver's ``step`` takes an :class:`~pnskit.state.ArmState` for ``q`` (PNS does)."""
     return callable(getattr(solver, "build_problem", None))
@@ -208,6 +216,10 @@ class Planner:
         step = self.solver.step
         stateful = _takes_state(step)
         shares_state = _takes_arm_state(self.solver)
+        # A reference with a joint plan (pnskit.plan.Trajectory) gives the null-space preference z_r(τ, q).
+        preference = getattr(reference, "joint_preference", None)
+        if preference is not None and not _takes_preference(step):
+            preference = None
         q_shape = (arm.nq,)
         q_cmd = q.copy()
         qdot_prev = np.zeros(arm.nq)
@@ -225,7 +237,11 @@ class Planner:
             else:
                 xdot = as_vector(twist(k * dt), 6, f"twist at t={k * dt:.4f} s")
             q_in = st if shares_state else q
-            res = step(q_in, xdot, qdot_prev=qdot_prev, dt=dt) if stateful else step(q_in, xdot)
+            if preference is not None:
+                zr = preference(tau, q)
+                res = step(q_in, xdot, z_r=zr, qdot_prev=qdot_prev, dt=dt) if stateful else step(q_in, xdot, z_r=zr)
+            else:
+                res = step(q_in, xdot, qdot_prev=qdot_prev, dt=dt) if stateful else step(q_in, xdot)
             qdot = res.qdot
             s = float(getattr(res, "task_scale", 1.0))
             keep = k % every == 0

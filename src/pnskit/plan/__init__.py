@@ -1,0 +1,38 @@
+"""Global planning on the singular map (paper, section 4): joint-space and Cartesian, time-optimal.
+
+*"If a global planning approach is taken, singularity manifolds are present as virtual obstacles
+constraining the configuration space and a suitable planner can guide the robot around them."*
+
+* :func:`plan_motion` — joint space, OMPL (RRTConnect by default) around obstacles and the map,
+  simplified, then TOPP-RA under the speed and acceleration limits (:mod:`.motion`).
+* :func:`plan_path` — a Cartesian path of E with look-ahead over the redundancy (dynamic
+  programming over self-motion samples at stations along the path, then local refinement),
+  then TOPP-RA along the path parameter (:mod:`.cartesian`).
+* :class:`Trajectory` — their result: samples at the control rate, ``fraction``, ``reason``;
+  a :class:`~pnskit.planner.trajectory.Reference` the :class:`~pnskit.planner.Planner` tracks
+  with PNS, which ``MujocoPlant`` executes (:mod:`.trajectory`).
+* :class:`ValidityChecker` — joint limits, collisions (:mod:`pnskit.collision`), the map (:mod:`.validity`).
+
+Needs the optional extra ``pnskit[plan]`` (``ompl``, ``toppra``); importing this package without
+it raises an ``ImportError`` naming the extra.
+"""
+
+from __future__ import annotations
+
+from ._extras import require_plan_extra
+
+require_plan_extra()
+
+from ..collision import CollisionModel, Obstacle  # noqa: E402
+from .motion import PLANNERS, plan_motion  # noqa: E402
+from .timing import TimingError, time_optimal  # noqa: E402
+from .trajectory import Trajectory  # noqa: E402
+from .validity import MOTION_RESOLUTION, RATIO_MARGIN, ValidityChecker  # noqa: E402
+
+__all__ = ["CollisionModel", "MOTION_RESOLUTION", "Obstacle", "PLANNERS", "RATIO_MARGIN", "TimingError",
+           "Trajectory", "ValidityChecker", "plan_motion", "time_optimal"]
+
+from .cartesian import PathOptions, plan_path  # noqa: E402
+from .path import CartesianPath  # noqa: E402
+
+__all__ += ["CartesianPath", "PathOptions", "plan_path"]

@@ -1,0 +1,578 @@
+"""Cartesian planning with look-ahead over the redundancy: E on the path, the arm off the map.
+
+:func:`plan_path` keeps E on a :class:`~pnskit.plan.path.CartesianPath` (position ≤ 0.1 mm,
+orientation ≤ 1 mrad at every control sample) and chooses the redundancy over the *whole*
+path (Descartes-style), so that the arm stays conditioned (σ_min/σ_max ≥ r_min),
+collision-free and inside the joint limits where a local method walks into the map:
+
+1. **Stations** τ₀ = 0 < τ₁ < … < τ_M along the path, E moving ≤ ``step_length`` and turning
+   ≤ ``step_angle`` between two (:meth:`CartesianPath.stations`).
+2. **Layers of self-motion samples** (a beam, dynamic programming). Layer 0 is ``q0`` (or, with
+   ``q0=None``, IK solutions from random starts). Each node of layer k has children at τ_{k+1}:
+   IK from the node toward the next pose with the null-space pull toward the node displaced by
+   ``offset`` [rad] along each of the unit directions of its Jacobian's null space (8 for two
+   redundant DOF; 2 for one; none without redundancy) and by nothing. A child is kept if IK
+   converged, it is inside the limits, σ_min/σ_max ≥ RATIO_MARGIN · r_min, the joint step is
+   ≤ ``max_joint_step``, it is collision-free, and so is the IK point halfway between parent
+   and child on the path (which must also lie near the chord: no branch switch). Its cost is the
+   parent's plus the edge's time at full speed, ``max_i |Δq_i|/v_i``, weighted up by
+   ``1 + log₁₀(r_comf/r)`` where the ratio r is below r_comf = 0.05 (a preference for
+   conditioned paths). Children closer than ``merge`` [rad] (∞-norm) are merged (the cheaper
+   stays); the layer keeps ``beam`` nodes: the cheapest third, then farthest-point samples of
+   the rest (coverage of the self-motion manifold: this is what lets the search look ahead —
+   a branch that runs into the map later is dropped there, others continue).
+3. **Back-tracking** from the cheapest node of the last layer gives the station configurations.
+4. **Local refinement**: sweeps that move each interior station toward the mean of its
+   neighbours on its self-motion manifold (IK with that pull), kept where still valid
+   (smaller, smoother joint motion).
+5. **Fine samples**: IK at sub-stations, ≤ ``resolution`` [rad] apart in q, seeded on the
+   chord; all checked (limits, conditioning with the margin, collision, continuity). A cubic
+   spline q(τ) through them is checked for the pose error at the midpoints and refined there.
+6. **Timing**: TOPP-RA along τ (:func:`~pnskit.plan.timing.time_optimal`); every control
+   sample is verified: pose error, σ ratio ≥ r_min, collisions (at ≤ resolution/4 spacing).
+
+If no node survives at station k+1, the plan stops at τ_k: ``fraction = τ_k / duration`` and
+``reason`` is the furthest stage the children of that station reached: ``"collision"``
+(conditioned, inside the limits, colliding), ``"unavoidable singularity"`` (on the path but
+all below the floor — e.g. the workspace boundary, where the L families lie), ``"joint
+limit"``, or ``"unreachable pose"`` (IK did not converge from any node). The ``message``
+adds whether random-restart IK finds valid configurations there at all (then the pose is
+reachable but not from the planned ones).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..arm import Arm
+from ..avoidance.guard import DEFAULT_RATIO_MIN
+from ..collision import Obstacle
+from ..errors import InputError
+from .ik import BatchIK, rotation_log
+from .path import CartesianPath
+from .timing import Timed, TimingError, time_optimal
+from .trajectory import Trajectory
+from .validity import COLLISION, LIMIT, MOTION_RESOLUTION, RATIO_MARGIN, SINGULARITY, ValidityChecker
+
+__all__ = ["plan_path", "UNREACHABLE", "SINGULAR", "COLLIDES", "JOINT_LIMIT", "PathOptions"]
+
+UNREACHABLE, SINGULAR, COLLIDES, JOINT_LIMIT = "unreachable pose", "unavoidable singularity", "collision", "joint limit"
+#: σ ratio above which the cost has no conditioning penalty (module doc, step 2).
+RATIO_COMFORT = 0.05
+#: IK convergence for stations and fine samples [m, rad] (far below the path tolerances).
+IK_TOL = 1e-10
+
+
+@dataclass(frozen=True)
+class PathOptions:
+    """Tuning of :func:`plan_path` (module doc); the defaults are the tested ones."""
+
+    step_length: float = 0.01
+    step_angle: float = 0.05
+    beam: int = 24
+    offset: float = 0.06
+    merge: float = 2e-3
+    max_joint_step: float = 0.5
+    smoothing_sweeps: int = 10
+    resolution: float = MOTION_RESOLUTION
+    position_tolerance: float = 1e-4
+    orientation_tolerance: float = 1e-3
+    restarts: int = 48
+
+    def check(self) -> None:
+        for name in ("step_length", "step_angle", "offset", "merge", "max_joint_step", "resolution",
+                     "position_tolerance", "orientation_tolerance"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise InputError(f"{name} must be a positive number, got {v!r}")
+        for name in ("beam", "restarts"):
+            v = getattr(self, name)
+            if int(v) != v or v < 1:
+                raise InputError(f"{name} must be a positive integer, got {v!r}")
+        if int(self.smoothing_sweeps) != self.smoothing_sweeps or self.smoothing_sweeps < 0:
+            raise InputError(f"smoothing_sweeps must be an integer ≥ 0, got {self.smoothing_sweeps!r}")
+
+
+@dataclass
+class _Layer:
+    Q: np.ndarray  # (B, n) configurations
+    cost: np.ndarray  # (B,)
+    parent: np.ndarray  # (B,) index into the previous layer
+
+
+class _Failure:
+    """What the children of a failed station reached (module doc, last paragraph)."""
+
+    def __init__(self) -> None:
+        self.counts = {UNREACHABLE: 0, JOINT_LIMIT: 0, SINGULAR: 0, COLLIDES: 0}
+
+    def add(self, reason: str, k: int = 1) -> None:
+        self.counts[reason] += k
+
+    @property
+    def reason(self) -> str:
+        for r in (COLLIDES, SINGULAR, JOINT_LIMIT):
+            if self.counts[r]:
+                return r
+        return UNREACHABLE
+
+
+class _Search:
+    """Steps 2–5 of the module doc for one request."""
+
+    def __init__(self, arm: Arm, path: CartesianPath, checker: ValidityChecker, opts: PathOptions,
+                 rng: np.random.Generator) -> None:
+        self.arm, self.path, self.checker, self.opts, self.rng = arm, path, checker, opts, rng
+        self.ik = BatchIK(arm, checker.frame)
+        self.v = np.where(np.isfinite(arm.velocity_limit) & (arm.velocity_limit > 0), arm.velocity_limit, 1.0)
+        self.floor = RATIO_MARGIN * checker.ratio_min
+        self.r = arm.nq - 6
+
+    # --------------------------------------------------------------- helpers
+    def _directions(self) -> np.ndarray:
+        """Unit directions in the null-space coordinates (step 2), the zero offset first."""
+        r = self.r
+        if r <= 0:
+            return np.zeros((1, 0))
+        if r == 1:
+            return np.array([[0.0], [1.0], [-1.0]])
+        if r == 2:
+            a = np.arange(8) * np.pi / 4
+            return np.vstack([[0.0, 0.0], np.column_stack([np.cos(a), np.sin(a)])])
+        eye = np.eye(r)
+        return np.vstack([np.zeros(r), eye, -eye])
+
+    def _valid_rows(self, Q: np.ndarray, J: np.ndarray, floor: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(inside limits, conditioned, ratio) per row, from the IK's final Jacobians."""
+        inside = ((Q >= self.checker.lower) & (Q <= self.checker.upper)).all(axis=1)
+        s = np.linalg.svd(J, compute_uv=False)
+        ratio = s[:, -1] / np.maximum(s[:, 0], 1e-300)
+        ok = ratio >= floor if self.checker.singular == "ratio" else self.checker.conditioned(Q, RATIO_MARGIN)
+        return np.asarray(inside), np.asarray(ok), ratio
+
+    def _collides(self, q: np.ndarray) -> bool:
+        cm = self.checker.collision
+        return cm is not None and cm.in_collision(np.ascontiguousarray(q), self.checker.clearance)
+
+    def _edge_cost(self, dq: np.ndarray, ratio: np.ndarray) -> np.ndarray:
+        t = (np.abs(dq) / self.v).max(axis=1)
+        return t * (1.0 + np.log10(np.maximum(RATIO_COMFORT / np.maximum(ratio, 1e-300), 1.0)))
+
+    # ------------------------------------------------------------- layers
+    def first_layer(self, q0: np.ndarray | None, P0: np.ndarray, R0: np.ndarray) -> tuple[_Layer | None, _Failure]:
+        """Layer 0: ``q0``, or valid IK solutions from random starts (step 2)."""
+        fail = _Failure()
+        if q0 is not None:
+            return _Layer(q0[None, :].copy(), np.zeros(1), np.full(1, -1)), fail
+        seeds = self.arm.random_configuration(self.rng, self.opts.restarts)
+        res = self.ik.solve(seeds, P0, R0, iterations=60, tol=IK_TOL)
+        keep = self._accept(res.q, res.J, res.converged, fail)
+        if not keep.size:
+            return None, fail
+        Q = _merged(res.q[keep], np.zeros(keep.size), self.opts.merge)[0]
+        return _Layer(Q, np.zeros(len(Q)), np.full(len(Q), -1)), fail
+
+    def _accept(self, Q: np.ndarray, J: np.ndarray, converged: np.ndarray, fail: _Failure) -> np.ndarray:
+        """Indices of rows that converged, are inside the limits, conditioned and collision-free."""
+        inside, cond, _ = self._valid_rows(Q, J, self.floor)
+        fail.add(UNREACHABLE, int((~converged).sum()))
+        fail.add(JOINT_LIMIT, int((converged & ~inside).sum()))
+        fail.add(SINGULAR, int((converged & inside & ~cond).sum()))
+        out = []
+        for i in np.flatnonzero(converged & inside & cond):
+            if self._collides(Q[i]):
+                fail.add(COLLIDES)
+            else:
+                out.append(i)
+        return np.array(out, dtype=int)
+
+    def expand(self, layer: _Layer, tau0: float, tau1: float, pose1, pose_mid) -> tuple[_Layer | None, _Failure]:
+        """Layer k+1 from layer k (step 2)."""
+        o = self.opts
+        fail = _Failure()
+        B, n = layer.Q.shape
+        D = self._directions()
+        J0 = self.ik.kinematics(layer.Q)[0]
+        if self.r > 0:
+            N = self.ik.null_space(J0)  # (B, n, r)
+            offsets = np.einsum("bnr,dr->bdn", N, D) * o.offset  # (B, d, n)
+        else:
+            offsets = np.zeros((B, 1, n))
+        parent = np.repeat(np.arange(B), offsets.shape[1])
+        seeds = np.repeat(layer.Q, offsets.shape[1], axis=0)
+        pref = seeds + offsets.reshape(-1, n)
+        res = self.ik.solve(seeds, pose1[0], pose1[1], q_pref=pref, iterations=12, tol=IK_TOL)
+        dq = res.q - seeds
+        inside, cond, ratio = self._valid_rows(res.q, res.J, self.floor)
+        small = np.abs(dq).max(axis=1) <= o.max_joint_step
+        conv = res.converged & small
+        fail.add(UNREACHABLE, int((~conv).sum()))
+        fail.add(JOINT_LIMIT, int((conv & ~inside).sum()))
+        fail.add(SINGULAR, int((conv & inside & ~cond).sum()))
+        ok = np.flatnonzero(conv & inside & cond)
+        if not ok.size:
+            return None, fail
+        cost = layer.cost[parent[ok]] + self._edge_cost(dq[ok], ratio[ok])
+        Q, cost, keep = _merged(res.q[ok], cost, o.merge)
+        par = parent[ok][keep]
+        order = self._selection_order(Q, cost)
+        chosen: list[int] = []
+        pos, chunk = 0, max(2 * o.beam, 16)
+        while len(chosen) < o.beam and pos < len(order):
+            cand = np.array(order[pos:pos + chunk])
+            pos += chunk
+            mids, ok_mid = self._midpoints(layer.Q[par[cand]], Q[cand], pose_mid, fail)
+            for j, i in enumerate(cand):
+                if len(chosen) >= o.beam:
+                    break
+                if not ok_mid[j]:
+                    continue
+                if self._collides(Q[i]) or self._collides(mids[j]):
+                    fail.add(COLLIDES)
+                    continue
+                chosen.append(int(i))
+        if not chosen:
+            return None, fail
+        idx = np.array(chosen)
+        return _Layer(Q[idx], cost[idx], par[idx]), fail
+
+    def _selection_order(self, Q: np.ndarray, cost: np.ndarray) -> list[int]:
+        """Candidates in the order they are offered to the beam: the cheapest third, then
+        farthest-point order of the rest (step 2), then everything else by cost."""
+        by_cost = list(np.argsort(cost, kind="stable"))
+        n_cheap = max(1, self.opts.beam // 3)
+        head = by_cost[:n_cheap]
+        rest = by_cost[n_cheap:]
+        if not rest:
+            return head
+        W = Q / self.v
+        dmin = np.min(np.linalg.norm(W[rest][:, None, :] - W[head][None, :, :], axis=2), axis=1)
+        picked = []
+        remaining = np.ones(len(rest), dtype=bool)
+        for _ in range(min(len(rest), 2 * self.opts.beam)):
+            j = int(np.argmax(np.where(remaining, dmin, -1.0)))
+            if not remaining[j]:
+                break
+            picked.append(rest[j])
+            remaining[j] = False
+            dmin = np.minimum(dmin, np.linalg.norm(W[rest] - W[rest[j]], axis=1))
+        tail = [rest[j] for j in np.flatnonzero(remaining)]
+        return head + picked + tail
+
+    def _midpoints(self, QA: np.ndarray, QB: np.ndarray, pose_mid, fail: _Failure) -> tuple[np.ndarray, np.ndarray]:
+        """IK points halfway along the path between parents ``QA`` and children ``QB`` and whether each is
+        inside the limits, conditioned and near the chord (no branch switch); collisions are the caller's."""
+        mid = 0.5 * (QA + QB)
+        res = self.ik.solve(mid, pose_mid[0], pose_mid[1], q_pref=mid, iterations=12, tol=IK_TOL)
+        near = np.abs(res.q - mid).max(axis=1) <= 0.5 * np.abs(QB - QA).max(axis=1) + 1e-3
+        conv = res.converged & near
+        inside, cond, _ = self._valid_rows(res.q, res.J, self.floor)
+        fail.add(UNREACHABLE, int((~conv).sum()))
+        fail.add(JOINT_LIMIT, int((conv & ~inside).sum()))
+        fail.add(SINGULAR, int((conv & inside & ~cond).sum()))
+        return res.q, conv & inside & cond
+
+    # ------------------------------------------------------------ refinement
+    def smooth(self, Q: np.ndarray, poses: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        """Step 4: pull interior stations toward their neighbours' mean on their self-motion manifolds."""
+        Q = Q.copy()
+        M = len(Q)
+        if M < 3 or self.r <= 0:
+            return Q
+        P, R = poses
+        for _ in range(self.opts.smoothing_sweeps):
+            target = Q.copy()
+            target[1:-1] = 0.5 * (Q[:-2] + Q[2:])
+            target[-1] = Q[-2] + (Q[-1] - Q[-2])  # the free end: no pull beyond its own step
+            idx = np.arange(1, M)
+            res = self.ik.solve(Q[idx], P[idx], R[idx], q_pref=target[idx], iterations=6, tol=IK_TOL)
+            inside, cond, _ = self._valid_rows(res.q, res.J, self.floor)
+            step = np.abs(res.q - Q[idx]).max(axis=1) <= self.opts.offset
+            for j, i in enumerate(idx):
+                if res.converged[j] and inside[j] and cond[j] and step[j] and not self._collides(res.q[j]):
+                    Q[i] = res.q[j]
+        return Q
+
+    def fine(self, taus: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, str]:
+        """Step 5: fine samples between the stations. Returns ``(tau, Q_fine, k_fail, reason)``:
+        ``k_fail`` the first station interval that failed (−1: none)."""
+        res_q = self.opts.resolution
+        T, S = [taus[:1]], [Q[:1]]
+        for k in range(len(taus) - 1):
+            m = max(2, int(math.ceil(np.linalg.norm(Q[k + 1] - Q[k]) / res_q)))
+            x = np.linspace(0.0, 1.0, m + 1)[1:-1]
+            tau_k = taus[k] + x * (taus[k + 1] - taus[k])
+            seed = Q[k] + x[:, None] * (Q[k + 1] - Q[k])
+            P, R = self.path.poses(tau_k)
+            res = self.ik.solve(seed, P, R, q_pref=seed, iterations=12, tol=IK_TOL)
+            sub = np.vstack([Q[k:k + 1], res.q, Q[k + 1:k + 2]])
+            steps = np.linalg.norm(np.diff(sub, axis=0), axis=1)
+            expected = np.linalg.norm(Q[k + 1] - Q[k]) / m
+            if not res.converged.all() or steps.max() > 3.0 * expected + 1e-6:
+                return np.concatenate(T), np.vstack(S), k, UNREACHABLE
+            inside, cond, _ = self._valid_rows(res.q, res.J, self.floor)
+            if not inside.all():
+                return np.concatenate(T), np.vstack(S), k, JOINT_LIMIT
+            if not cond.all():
+                return np.concatenate(T), np.vstack(S), k, SINGULAR
+            if any(self._collides(q) for q in res.q):
+                return np.concatenate(T), np.vstack(S), k, COLLIDES
+            T += [tau_k, taus[k + 1:k + 2]]
+            S += [res.q, Q[k + 1:k + 2]]
+        return np.concatenate(T), np.vstack(S), -1, ""
+
+    def pose_errors(self, Q: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Position [m] and orientation [rad] error of E at ``Q`` against the path at ``tau``."""
+        _, P, R = self.ik.kinematics(np.ascontiguousarray(Q))
+        Pd, Rd = self.path.poses(tau)
+        ep = np.linalg.norm(Pd - P, axis=1)
+        er = np.linalg.norm(rotation_log(Rd @ np.transpose(R, (0, 2, 1))), axis=1)
+        return ep, er
+
+    def densify(self, tau: np.ndarray, Q: np.ndarray, rounds: int = 4) -> tuple[np.ndarray, np.ndarray]:
+        """Step 5: add IK samples where the spline's midpoints leave the path by > ¼ of the tolerances."""
+        from scipy.interpolate import CubicSpline
+
+        o = self.opts
+        for _ in range(rounds):
+            if len(tau) < 3:
+                break
+            mid = 0.5 * (tau[:-1] + tau[1:])
+            Qm = CubicSpline(tau, Q, bc_type="not-a-knot")(mid)
+            ep, er = self.pose_errors(Qm, mid)
+            bad = np.flatnonzero((ep > 0.25 * o.position_tolerance) | (er > 0.25 * o.orientation_tolerance))
+            if not bad.size:
+                break
+            P, R = self.path.poses(mid[bad])
+            res = self.ik.solve(Qm[bad], P, R, q_pref=Qm[bad], iterations=12, tol=IK_TOL)
+            good = bad[res.converged]
+            if not good.size:
+                break
+            tau = np.concatenate([tau, mid[good]])
+            Q = np.vstack([Q, res.q[res.converged]])
+            order = np.argsort(tau, kind="stable")
+            tau, Q = tau[order], Q[order]
+        return tau, Q
+
+    def global_check(self, tau: float) -> str:
+        """Random-restart IK at the path pose ``tau``: whether valid configurations exist there at all."""
+        P, R = self.path.poses(np.array([tau]))
+        seeds = self.arm.random_configuration(self.rng, self.opts.restarts)
+        res = self.ik.solve(seeds, P[0], R[0], iterations=60, tol=IK_TOL)
+        fail = _Failure()
+        found = self._accept(res.q, res.J, res.converged, fail)
+        if found.size:
+            return (f"random-restart IK finds {found.size} valid configurations at τ = {tau:.4g}, "
+                    "but none continues the planned ones")
+        return f"random-restart IK ({self.opts.restarts} starts) finds no valid configuration at τ = {tau:.4g} either"
+
+
+def _merged(Q: np.ndarray, cost: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows of ``Q`` merged on a grid of cell ``tol`` (the cheapest per cell); returns (Q, cost, kept indices)."""
+    order = np.argsort(cost, kind="stable")
+    seen: set[tuple[int, ...]] = set()
+    keep = []
+    for i in order:
+        key = tuple(np.floor(Q[i] / tol).astype(np.int64).tolist())
+        if key not in seen:
+            seen.add(key)
+            keep.append(i)
+    idx = np.array(keep, dtype=int)
+    return Q[idx], cost[idx], idx
+
+
+def _check_start(arm: Arm, q0, path: CartesianPath, checker: ValidityChecker, opts: PathOptions):
+    """``q0`` validated: inside the limits and with E on the path's start (InputError otherwise)."""
+    if q0 is None:
+        return None
+    q = arm.check_q(q0).copy()
+    out = (q < arm.lower - 1e-9) | (q > arm.upper + 1e-9)
+    if out.any():
+        bad = ", ".join(f"{arm.joint_names[i]}={q[i]:.4g}" for i in np.flatnonzero(out))
+        raise InputError(f"q0 is outside the joint limits: {bad}")
+    q = np.clip(q, arm.lower, arm.upper)
+    M = arm.placement(q, checker.frame)
+    P, R = path.poses(np.array([0.0]))
+    ep = float(np.linalg.norm(P[0] - M.translation))
+    er = float(np.linalg.norm(pin.log3(R[0] @ M.rotation.T)))
+    if ep > opts.position_tolerance or er > opts.orientation_tolerance:
+        raise InputError(f"q0 puts {checker.frame} {ep * 1e3:.3f} mm and {er * 1e3:.3f} mrad from the path's start "
+                         f"(tolerances {opts.position_tolerance * 1e3:g} mm, "
+                         f"{opts.orientation_tolerance * 1e3:g} mrad)")
+    return q
+
+
+def plan_path(arm: Arm, q0, path, obstacles: Iterable[Obstacle] = (), *, ratio_min: float = DEFAULT_RATIO_MIN,
+              clearance: float = 0.005, seed: int = 0, rate: float = 1000.0, velocity_scale: float = 1.0,
+              acceleration_scale: float = 1.0, options: PathOptions | None = None,
+              validity: ValidityChecker | None = None, progress: bool = False) -> Trajectory:
+    """E along ``path`` with the redundancy planned over the whole path (module doc).
+
+    Args:
+        arm: the arm (a serial chain; 6 task dimensions, so ``arm.nq − 6`` redundant DOF).
+        q0: the start configuration (E at the path's start within the tolerances), or ``None``
+            to let the planner choose it too.
+        path: a pnskit Reference or a list of poses (:class:`~pnskit.plan.path.CartesianPath`).
+        obstacles: :class:`~pnskit.collision.Obstacle` objects in world coordinates.
+        ratio_min, clearance: the validity criteria (σ_min/σ_max floor; [m] distance of every pair).
+        seed: for the random restarts (``q0=None`` and the failure diagnosis).
+        rate: control rate [Hz] of the samples.
+        velocity_scale, acceleration_scale: fractions (0, 1] of the arm's limits.
+        options: :class:`PathOptions` (stations, beam, tolerances).
+        validity: a prebuilt :class:`ValidityChecker` (its obstacles and criteria then apply).
+        progress: show a progress bar over the stations (rich).
+
+    Returns:
+        A :class:`~pnskit.plan.Trajectory`; ``fraction`` < 1 with ``reason`` where it stops short.
+    """
+    started = time.perf_counter()
+    opts = options or PathOptions()
+    opts.check()
+    for name, value in (("velocity_scale", velocity_scale), ("acceleration_scale", acceleration_scale)):
+        if not (math.isfinite(value) and 0 < value <= 1):
+            raise InputError(f"{name} must be in (0, 1], got {value!r}")
+    if not (math.isfinite(rate) and rate > 0):
+        raise InputError(f"rate must be a positive number of Hz, got {rate!r}")
+    if arm.nq < 6:
+        raise InputError(f"plan_path needs an arm with ≥ 6 joints for a 6-D pose path; this one has {arm.nq}")
+    checker = validity if validity is not None else ValidityChecker(arm, obstacles, ratio_min=ratio_min,
+                                                                   clearance=clearance)
+    start_pose = None if q0 is None else arm.placement(arm.check_q(q0), checker.frame)
+    cpath = CartesianPath(path, start=start_pose)
+    q_start = _check_start(arm, q0, cpath, checker, opts)
+    search = _Search(arm, cpath, checker, opts, np.random.default_rng(seed))
+    info: dict = {"seed": int(seed), "ratio_min": checker.ratio_min, "clearance": checker.clearance,
+                  "path_duration": cpath.duration, "options": opts.__dict__.copy()}
+    if q_start is not None:
+        why = checker.describe(q_start)
+        if why:
+            reason = SINGULAR if "singular" in why else (COLLIDES if "collision" in why else JOINT_LIMIT)
+            return _result(arm, search, np.array([0.0]), q_start[None, :], 0.0, reason,
+                           f"the start is {why}", info, started, rate, velocity_scale, acceleration_scale)
+    taus = cpath.stations(opts.step_length, opts.step_angle)
+    info["stations"] = taus.tolist()
+    chain, k_reached, fail = _beam_search(search, taus, q_start, progress)
+    if chain is None:
+        P0 = cpath.poses(np.array([0.0]))
+        q_any = q_start if q_start is not None else arm.neutral()
+        return _result(arm, search, np.array([0.0]), q_any[None, :], 0.0, fail.reason,
+                       f"no valid configuration at the path's start; {search.global_check(0.0)}"
+                       if q_start is None else "", info, started, rate, velocity_scale, acceleration_scale,
+                       poses=P0)
+    return _finish_path(arm, search, taus, chain, k_reached, fail, info, started, rate, velocity_scale,
+                        acceleration_scale)
+
+
+def _beam_search(search: _Search, taus: np.ndarray, q_start: np.ndarray | None, progress: bool):
+    """Steps 2–3: the station configurations (K, n) up to the last station reached, its index, the failure."""
+    P, R = search.path.poses(taus)
+    mids = 0.5 * (taus[:-1] + taus[1:])
+    Pm, Rm = search.path.poses(mids)
+    layer, fail = search.first_layer(q_start, P[0], R[0])
+    if layer is None:
+        return None, -1, fail
+    layers = [layer]
+    bar = task = None
+    if progress:
+        from rich.progress import Progress
+
+        bar = Progress(transient=True)
+        bar.start()
+        task = bar.add_task("planning the path (stations)", total=len(taus) - 1)
+    try:
+        for k in range(len(taus) - 1):
+            nxt, fail = search.expand(layers[-1], taus[k], taus[k + 1], (P[k + 1], R[k + 1]), (Pm[k], Rm[k]))
+            if nxt is None:
+                break
+            layers.append(nxt)
+            if bar is not None and task is not None:
+                bar.update(task, completed=k + 1)
+    finally:
+        if bar is not None:
+            bar.stop()
+    last = layers[-1]
+    i = int(np.argmin(last.cost))
+    chain = []
+    for lay in reversed(layers):
+        chain.append(lay.Q[i])
+        i = int(lay.parent[i])
+    return np.array(chain[::-1]), len(layers) - 1, fail
+
+
+def _finish_path(arm: Arm, search: _Search, taus: np.ndarray, chain: np.ndarray, k_reached: int, fail: _Failure,
+                 info: dict, started: float, rate: float, vs: float, as_: float) -> Trajectory:
+    """Steps 4–6 on the chain of stations 0..k_reached; the reason if the search stopped short."""
+    reached = taus[:k_reached + 1]
+    reason, message = "", ""
+    if k_reached < len(taus) - 1:
+        reason = fail.reason
+        message = (f"no valid continuation at station {k_reached + 1} of {len(taus) - 1} "
+                   f"(τ = {taus[k_reached + 1]:.4g}): {_counts(fail)}; {search.global_check(taus[k_reached + 1])}")
+    poses = search.path.poses(reached)
+    smoothed = search.smooth(chain, poses)
+    info["search_time"] = time.perf_counter() - started
+    tau_f, Q_f, k_fail, why = search.fine(reached, smoothed)
+    if k_fail >= 0:  # the smoothing made an interval invalid: the raw chain, which the search checked
+        info["smoothing"] = "reverted"
+        tau_f, Q_f, k_fail, why = search.fine(reached, chain)
+    if k_fail >= 0:
+        reason = why
+        message = (f"the fine samples between stations {k_fail} and {k_fail + 1} (τ = {reached[k_fail]:.4g}…"
+                   f"{reached[k_fail + 1]:.4g}) are not valid ({why})")
+        keep = tau_f <= reached[k_fail] + 1e-12
+        tau_f, Q_f = tau_f[keep], Q_f[keep]
+    tau_f, Q_f = search.densify(tau_f, Q_f)
+    fraction = float(tau_f[-1] / search.path.duration)
+    return _result(arm, search, tau_f, Q_f, min(1.0, fraction) if not reason else fraction, reason, message, info,
+                   started, rate, vs, as_)
+
+
+def _counts(fail: _Failure) -> str:
+    return ", ".join(f"{v} {k}" for k, v in fail.counts.items() if v) or "no candidates"
+
+
+def _result(arm: Arm, search: _Search, tau: np.ndarray, Q: np.ndarray, fraction: float, reason: str, message: str,
+            info: dict, started: float, rate: float, vs: float, as_: float, poses=None) -> Trajectory:
+    """Step 6 and the :class:`Trajectory`."""
+    dt = 1.0 / rate
+    timed = _time(arm, tau, Q, dt, vs, as_)
+    if timed is None:
+        timed = _at_rest(tau[:1], Q[:1])
+        fraction, reason = 0.0, reason or "timing"
+        message = message or "TOPP-RA found no timing of the planned path"
+    P, R = search.path.poses(timed.s) if poses is None else (np.repeat(poses[0], len(timed.t), axis=0),
+                                                             np.repeat(poses[1], len(timed.t), axis=0))
+    ep, er = search.pose_errors(timed.q, timed.s)
+    ratio = search.checker.ratio(timed.q)
+    info.update({"duration": timed.duration, "fine_samples": len(tau), "timing_factor": timed.factor,
+                 "speed_ratio": timed.ratios[0], "acceleration_ratio": timed.ratios[1],
+                 "max_position_error": float(ep.max()), "max_orientation_error": float(er.max()),
+                 "min_ratio": float(ratio.min()), "planning_time": time.perf_counter() - started, "dt": dt})
+    traj = Trajectory(timed.t, timed.q, timed.qdot, timed.qddot, timed.s, P, R, fraction=fraction, reason=reason,
+                      message=message, joint_names=arm.joint_names, frame=search.checker.frame,
+                      obstacles=search.checker.obstacles, info=info)
+    return traj.bind(arm)
+
+
+def _time(arm: Arm, tau: np.ndarray, Q: np.ndarray, dt: float, vs: float, as_: float) -> Timed | None:
+    if len(tau) < 2 or np.abs(Q[-1] - Q[0]).max() < 1e-12 and np.abs(np.diff(Q, axis=0)).max() < 1e-12:
+        return _at_rest(tau[:1], Q[:1])
+    try:
+        return time_optimal(tau, Q, arm.velocity_limit * vs, arm.acceleration_limit * as_, dt, arm.lower, arm.upper)
+    except TimingError:
+        return None
+
+
+def _at_rest(tau: np.ndarray, Q: np.ndarray) -> Timed:
+    z = np.zeros_like(Q[:1])
+    return Timed(np.zeros(1), tau[:1].copy(), Q[:1].copy(), z, z.copy(), 0.0, 1.0, (0.0, 0.0))
+
+
+# the labels the validity checker uses, for callers that map them onto plan_path's reasons
+VALIDITY_TO_REASON = {LIMIT: JOINT_LIMIT, SINGULARITY: SINGULAR, COLLISION: COLLIDES}

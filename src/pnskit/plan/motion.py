@@ -1,0 +1,280 @@
+"""Joint-space motion planning around obstacles and the singular map (OMPL), then TOPP-RA.
+
+:func:`plan_motion` — the paper's global option (section 4: the singular manifolds as virtual
+obstacles of the configuration space):
+
+1. **Validity** of a configuration: :class:`~pnskit.plan.validity.ValidityChecker` — joint
+   limits, no collision closer than ``clearance``, and σ_min/σ_max ≥ r_min (or the map
+   distance; see that module for the choice). Motions are checked by OMPL's discrete motion
+   validator at ``resolution`` [rad] (Euclidean in q) with the stricter floor
+   :data:`~pnskit.plan.validity.RATIO_MARGIN` · r_min.
+2. **Search**: an OMPL sampling planner (``planner=``, RRTConnect by default) in the box of the
+   joint limits, seeded (``ompl.util.RNG.setSeed``) so equal inputs give equal paths.
+3. **Simplification**: OMPL's ``PathSimplifier.simplifyMax`` (vertex reduction and shortcuts,
+   iteration-bounded, hence deterministic).
+4. **Geometric path**: a cubic spline through the waypoints (chord-length parameter s). Where it
+   leaves the valid set between the waypoints (checked at ``resolution/2``), the polyline is
+   subdivided there and the spline rebuilt; if that does not settle in
+   :data:`MAX_REFINEMENTS` rounds, the polyline itself is used with a stop at every waypoint.
+5. **Timing**: :func:`~pnskit.plan.timing.time_optimal` — TOPP-RA under the speed and
+   acceleration limits, verified by finite differences at the control period.
+
+Planning failures are *reported* (``fraction = 0`` and ``reason``): an invalid start or goal
+(``"start in collision"``, ``"goal on the singular map"``, …) or no path within
+``time_limit`` (``"no path found"``); malformed input raises :class:`~pnskit.errors.InputError`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterable
+
+import numpy as np
+
+from ..arm import Arm
+from ..avoidance.defaults import DEFAULT_D_CIRC
+from ..avoidance.guard import DEFAULT_RATIO_MIN
+from ..collision import Obstacle
+from ..errors import InputError
+from .timing import Timed, TimingError, time_optimal
+from .trajectory import Trajectory
+from .validity import MOTION_RESOLUTION, RATIO_MARGIN, ValidityChecker
+
+__all__ = ["plan_motion", "PLANNERS", "MAX_REFINEMENTS", "joint_path_trajectory"]
+
+#: OMPL geometric planners by name (``planner=``).
+PLANNERS = ("RRTConnect", "RRT", "RRTstar", "PRM", "PRMstar", "KPIECE1", "BKPIECE1", "LBKPIECE1", "BITstar",
+            "InformedRRTstar", "FMT", "BFMT", "AORRTC")
+#: Rounds of polyline subdivision before falling back to stopping at the waypoints (module doc, step 4).
+MAX_REFINEMENTS = 6
+
+
+def _check_inputs(arm: Arm, q_start, q_goal, planner: str, time_limit: float, seed: int, rate: float):
+    qs, qg = arm.check_q(q_start).copy(), arm.check_q(q_goal).copy()
+    for name, q in (("q_start", qs), ("q_goal", qg)):
+        out = (q < arm.lower - 1e-9) | (q > arm.upper + 1e-9)
+        if out.any():
+            bad = ", ".join(f"{arm.joint_names[i]}={q[i]:.4g} not in [{arm.lower[i]:.4g}, {arm.upper[i]:.4g}]"
+                            for i in np.flatnonzero(out))
+            raise InputError(f"{name} is outside the joint limits: {bad}")
+    if planner not in PLANNERS:
+        raise InputError(f"unknown planner {planner!r}; valid: {', '.join(PLANNERS)}")
+    if not (math.isfinite(time_limit) and time_limit > 0):
+        raise InputError(f"time_limit must be a positive number of seconds, got {time_limit!r}")
+    if not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"seed must be an integer ≥ 0, got {seed!r}")
+    if not (math.isfinite(rate) and rate > 0):
+        raise InputError(f"rate must be a positive number of Hz, got {rate!r}")
+    return np.clip(qs, arm.lower, arm.upper), np.clip(qg, arm.lower, arm.upper)
+
+
+def plan_motion(arm: Arm, q_start, q_goal, obstacles: Iterable[Obstacle] = (), *, planner: str = "RRTConnect",
+                seed: int = 0, time_limit: float = 10.0, ratio_min: float = DEFAULT_RATIO_MIN,
+                singular: str = "ratio", d_circ: float = DEFAULT_D_CIRC, clearance: float = 0.005,
+                resolution: float = MOTION_RESOLUTION, rate: float = 1000.0, velocity_scale: float = 1.0,
+                acceleration_scale: float = 1.0, validity: ValidityChecker | None = None) -> Trajectory:
+    """A collision-free, conditioned, time-optimal joint trajectory from ``q_start`` to ``q_goal`` (module doc).
+
+    Args:
+        arm: the arm.
+        q_start, q_goal: (n,) configurations inside the joint limits.
+        obstacles: :class:`~pnskit.collision.Obstacle` objects in world coordinates.
+        planner: an OMPL planner of :data:`PLANNERS`.
+        seed: OMPL's random seed (OMPL is given ``seed + 1``: it refuses 0).
+        time_limit: [s] for the search.
+        ratio_min, singular, d_circ, clearance: the validity criteria (:class:`ValidityChecker`).
+        resolution: [rad] motion-check step.
+        rate: control rate [Hz]: the trajectory's sample rate.
+        velocity_scale, acceleration_scale: fractions (0, 1] of the arm's limits to plan with.
+        validity: a prebuilt :class:`ValidityChecker` (then ``obstacles`` and the criteria are its).
+
+    Returns:
+        A :class:`~pnskit.plan.Trajectory` (``fraction`` 1, or 0 with ``reason`` and ``message``).
+    """
+    started = time.perf_counter()
+    qs, qg = _check_inputs(arm, q_start, q_goal, planner, time_limit, seed, rate)
+    for name, value in (("velocity_scale", velocity_scale), ("acceleration_scale", acceleration_scale)):
+        if not (math.isfinite(value) and 0 < value <= 1):
+            raise InputError(f"{name} must be in (0, 1], got {value!r}")
+    if not (math.isfinite(resolution) and resolution > 0):
+        raise InputError(f"resolution must be a positive step [rad], got {resolution!r}")
+    checker = validity if validity is not None else ValidityChecker(
+        arm, obstacles, ratio_min=ratio_min, singular=singular, d_circ=d_circ, clearance=clearance)
+    dt = 1.0 / rate
+    info: dict = {"planner": planner, "seed": int(seed), "resolution": resolution, "singular": checker.singular,
+                  "ratio_min": checker.ratio_min, "clearance": checker.clearance}
+    for which, q in (("start", qs), ("goal", qg)):
+        why = checker.describe(q)
+        if why:
+            kind = why.split(":")[0]
+            return _failure(arm, qs, checker, f"{which} {kind}", f"the {which} is {why}", info, started)
+    if np.array_equal(qs, qg):
+        return _finish(arm, checker, joint_path_trajectory(qs[None, :]), 1.0, "", "", info, started, dt,
+                       np.array([qs]))
+    waypoints = _search(arm, qs, qg, checker, planner, seed, time_limit, resolution, info)
+    if waypoints is None:
+        return _failure(arm, qs, checker, "no path found",
+                        f"{planner} found no valid path in {time_limit:g} s", info, started)
+    v = arm.velocity_limit * velocity_scale
+    a = arm.acceleration_limit * acceleration_scale
+    timed = _timed_path(waypoints, checker, resolution, v, a, dt, arm, info)
+    return _finish(arm, checker, timed, 1.0, "", "", info, started, dt, waypoints)
+
+
+def _search(arm: Arm, qs: np.ndarray, qg: np.ndarray, checker: ValidityChecker, planner: str, seed: int,
+            time_limit: float, resolution: float, info: dict) -> np.ndarray | None:
+    """OMPL: the simplified waypoints (K, n) from qs to qg, or None (module doc, steps 2–3).
+
+    Every OMPL object lives in this frame only and the validity callback holds none of them (no
+    reference cycle), so nothing of OMPL outlives the call (nanobind would report it as leaked at exit)."""
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    n = arm.nq
+    level = ou.getLogLevel()
+    ou.setLogLevel(ou.LOG_NONE)  # OMPL's own messages (and its "seed after RNG use" error) stay quiet
+    try:
+        ou.RNG.setSeed(int(seed) + 1)
+        space = ob.RealVectorStateSpace()
+        for i in range(n):
+            space.addDimension(float(arm.lower[i]), float(arm.upper[i]))
+        ss = og.SimpleSetup(space)
+        ends = (qs.tolist(), qg.tolist())
+        is_valid = checker.is_valid
+
+        def valid(state) -> bool:
+            q = state[0:n]
+            # the start and the goal are checked against r_min itself (a start at 1.1 r_min is fine)
+            return is_valid(np.array(q), floor=1.0 if q in ends else RATIO_MARGIN)
+
+        ss.setStateValidityChecker(valid)
+        space.setup()
+        si = ss.getSpaceInformation()
+        si.setStateValidityCheckingResolution(resolution / space.getMaximumExtent())
+        start, goal = space.allocState(), space.allocState()
+        start[0:n] = ends[0]
+        goal[0:n] = ends[1]
+        ss.setStartAndGoalStates(start, goal)
+        ss.setPlanner(getattr(og, planner)(si))
+        t0 = time.perf_counter()
+        ss.solve(float(time_limit))
+        info["search_time"] = time.perf_counter() - t0
+        if not ss.haveExactSolutionPath():
+            return None
+        path = ss.getSolutionPath()
+        info["raw_waypoints"] = int(path.getStateCount())
+        og.PathSimplifier(si).simplifyMax(path)
+        W = np.array([path.getState(k)[0:n] for k in range(path.getStateCount())], dtype=float)
+        info["waypoints"] = len(W)
+        return W
+    finally:
+        ou.setLogLevel(level)
+
+
+def _spline_samples(s: np.ndarray, W: np.ndarray, step: float) -> np.ndarray:
+    """The not-a-knot cubic spline through (s, W) (the one TOPP-RA times) at spacing ≤ step."""
+    from scipy.interpolate import CubicSpline
+
+    m = max(2, int(math.ceil((s[-1] - s[0]) / step)) + 1)
+    return CubicSpline(s, W, bc_type="not-a-knot")(np.linspace(s[0], s[-1], m))
+
+
+def _chord(W: np.ndarray) -> np.ndarray:
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(W, axis=0), axis=1))])
+
+
+def _timed_path(W: np.ndarray, checker: ValidityChecker, resolution: float, v: np.ndarray, a: np.ndarray,
+                dt: float, arm: Arm, info: dict) -> Timed:
+    """Steps 4–5 of the module doc: a valid spline (or the polyline with stops), timed."""
+    P = _dedupe(W)
+    for round_ in range(MAX_REFINEMENTS + 1):
+        s = _chord(P)
+        if len(P) == 2:
+            break  # a straight segment: its spline is the segment itself
+        S = _spline_samples(s, P, resolution / 2)
+        bad = [i for i, r in enumerate(checker.reasons(S, floor=1.0)) if r is not None]
+        if not bad:
+            info["spline_refinements"] = round_
+            break
+        P = _subdivide(P, s, np.linspace(s[0], s[-1], len(S))[bad])
+    else:
+        info["spline_refinements"] = "fallback: stop at each waypoint"
+        return _stop_at_waypoints(_dedupe(W), v, a, dt, arm)
+    try:
+        return time_optimal(_chord(P), P, v, a, dt, arm.lower, arm.upper)
+    except TimingError:
+        info["spline_refinements"] = "fallback: stop at each waypoint (timing failed)"
+        return _stop_at_waypoints(_dedupe(W), v, a, dt, arm)
+
+
+def _dedupe(W: np.ndarray) -> np.ndarray:
+    keep = [0] + [i for i in range(1, len(W)) if np.linalg.norm(W[i] - W[i - 1]) > 1e-12]
+    return W[keep] if len(keep) >= 2 else np.vstack([W[0], W[-1]])
+
+
+def _subdivide(P: np.ndarray, s: np.ndarray, s_bad: np.ndarray) -> np.ndarray:
+    """Insert the midpoints of the polyline segments that hold (or neighbour) an invalid spline sample."""
+    seg: set[int] = set()
+    for x in s_bad:
+        i = int(np.clip(np.searchsorted(s, x) - 1, 0, len(P) - 2))
+        seg.update(j for j in (i - 1, i, i + 1) if 0 <= j < len(P) - 1)
+    out = [P[0]]
+    for i in range(len(P) - 1):
+        if i in seg:
+            out.append(0.5 * (P[i] + P[i + 1]))
+        out.append(P[i + 1])
+    return np.array(out)
+
+
+def _stop_at_waypoints(W: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float, arm: Arm) -> Timed:
+    """Each straight segment timed on its own from rest to rest, concatenated (exactly the polyline)."""
+    parts = [time_optimal(np.array([0.0, 1.0]), W[i:i + 2], v, a, dt, arm.lower, arm.upper)
+             for i in range(len(W) - 1)]
+    t, s, q, qd, qdd = [], [], [], [], []
+    offset_t, offset_s = 0.0, 0.0
+    for k, p in enumerate(parts):
+        sl = slice(0 if k == 0 else 1, None)  # the rest sample joining two segments once
+        t.append(p.t[sl] + offset_t)
+        s.append(p.s[sl] + offset_s)
+        q.append(p.q[sl])
+        qd.append(p.qdot[sl])
+        qdd.append(p.qddot[sl])
+        offset_t += p.t[-1]
+        offset_s += 1.0
+    T = np.concatenate(t)
+    return Timed(T, np.concatenate(s), np.vstack(q), np.vstack(qd), np.vstack(qdd), float(T[-1]),
+                 min(p.factor for p in parts), (max(p.ratios[0] for p in parts), max(p.ratios[1] for p in parts)))
+
+
+def joint_path_trajectory(Q: np.ndarray) -> Timed:
+    """A single-sample (at rest) :class:`Timed` at ``Q[0]`` (start equals goal)."""
+    z = np.zeros_like(Q[:1])
+    return Timed(np.zeros(1), np.zeros(1), Q[:1].copy(), z, z.copy(), 0.0, 1.0, (0.0, 0.0))
+
+
+def _poses(arm: Arm, Q: np.ndarray, frame: str) -> tuple[np.ndarray, np.ndarray]:
+    from .ik import BatchIK
+
+    _, P, R = BatchIK(arm, frame).kinematics(np.ascontiguousarray(Q))
+    return P, R
+
+
+def _finish(arm: Arm, checker: ValidityChecker, timed: Timed, fraction: float, reason: str, message: str,
+            info: dict, started: float, dt: float, waypoints: np.ndarray) -> Trajectory:
+    P, R = _poses(arm, timed.q, checker.frame)
+    ratio = checker.ratio(timed.q)
+    info.update({"duration": timed.duration, "timing_factor": timed.factor, "speed_ratio": timed.ratios[0],
+                 "acceleration_ratio": timed.ratios[1], "min_ratio": float(ratio.min()),
+                 "waypoint_q": waypoints.tolist(), "planning_time": time.perf_counter() - started, "dt": dt})
+    traj = Trajectory(timed.t, timed.q, timed.qdot, timed.qddot, timed.s, P, R, fraction=fraction, reason=reason,
+                      message=message, joint_names=arm.joint_names, frame=checker.frame,
+                      obstacles=checker.obstacles, info=info)
+    return traj.bind(arm)
+
+
+def _failure(arm: Arm, q: np.ndarray, checker: ValidityChecker, reason: str, message: str, info: dict,
+             started: float) -> Trajectory:
+    timed = joint_path_trajectory(q[None, :])
+    return _finish(arm, checker, timed, 0.0, reason, message, info, started, 0.0, q[None, :])

@@ -1,0 +1,157 @@
+"""Time-optimal parametrisation of a geometric joint path under the speed and acceleration limits.
+
+A path ``q(s)``, ``s ∈ [s₀, s₁]``, is a cubic spline through given samples (TOPP-RA's
+``SplineInterpolator``). TOPP-RA (Pham & Pham 2018, the ``toppra`` package) finds the
+fastest ``s(t)`` from rest to rest with, at its grid points,
+
+    |q'(s) ṡ| ≤ f · v,     |q'(s) s̈ + q''(s) ṡ²| ≤ f · a,
+
+with ``s̈`` constant between grid points (``ParametrizeConstAccel``: ṡ² is linear in s there,
+Δt = 2 Δs / (ṡᵢ + ṡᵢ₊₁)). The constraints hold at the grid points only, so the joint
+acceleration between them, and the sampled trajectory at the control period ``dt``, can
+exceed the limits slightly. :func:`time_optimal` therefore samples the result at ``dt`` and
+*verifies* the envelope by finite differences of the sampled positions (the arm at rest before
+the first and after the last sample),
+
+    |Δq/dt| ≤ v,   |Δ²q/dt²| ≤ a,   lower ≤ q ≤ upper,
+
+starting from the safety factor ``f = 0.97`` and re-timing with a smaller one while a check
+fails (each retry: ``f ← f · min(0.95, 0.99 / worst ratio)``), at most ``attempts`` times.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["Timed", "time_optimal", "envelope_ratios", "TimingError", "DEFAULT_SAFETY"]
+
+#: First safety factor f on the limits (module doc).
+DEFAULT_SAFETY = 0.97
+
+
+class TimingError(RuntimeError):
+    """TOPP-RA found no parametrisation, or none passed the envelope within the attempts."""
+
+
+@dataclass(frozen=True)
+class Timed:
+    """A path sampled in time at the control period.
+
+    Attributes:
+        t: (N,) times k·dt [s]; q, qdot, qddot: (N, n) positions and their analytic derivatives
+            (q̇ = q' ṡ, q̈ = q' s̈ + q'' ṡ²) [rad, rad/s, rad/s²]; s: (N,) path parameter.
+        duration: the parametrisation's end time [s] (≤ t[-1] < duration + dt).
+        factor: the safety factor f that passed the envelope.
+        ratios: worst ``|Δq/dt|/v``, ``|Δ²q/dt²|/a`` over the samples.
+    """
+
+    t: np.ndarray
+    s: np.ndarray
+    q: np.ndarray
+    qdot: np.ndarray
+    qddot: np.ndarray
+    duration: float
+    factor: float
+    ratios: tuple[float, float]
+
+
+def envelope_ratios(q: np.ndarray, dt: float, velocity: np.ndarray, acceleration: np.ndarray) -> tuple[float, float]:
+    """Worst ``|Δq/dt|/v`` and ``|Δ²q/dt²|/a`` of sampled positions ``q`` (N, n), at rest before and after."""
+    padded = np.vstack([q[:1], q, q[-1:]])
+    v = np.abs(np.diff(padded, axis=0)) / dt
+    a = np.abs(np.diff(padded, 2, axis=0)) / (dt * dt)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rv = np.where(np.isfinite(velocity), v / velocity, 0.0)
+        ra = np.where(np.isfinite(acceleration), a / acceleration, 0.0)
+    return float(rv.max(initial=0.0)), float(ra.max(initial=0.0))
+
+
+def _sample(path, gridpoints: np.ndarray, sd: np.ndarray, dt: float):
+    """Samples at k·dt of the const-acceleration parametrisation (module doc), vectorised."""
+    ds = np.diff(gridpoints)
+    vsum = sd[:-1] + sd[1:]
+    if np.any(vsum <= 0):
+        raise TimingError("TOPP-RA returned a zero path speed inside the path")
+    ts = np.concatenate([[0.0], np.cumsum(2.0 * ds / vsum)])
+    us = (sd[1:] ** 2 - sd[:-1] ** 2) / (2.0 * ds)
+    T = float(ts[-1])
+    n = int(math.ceil(T / dt - 1e-9))
+    t = np.arange(n + 1) * dt
+    tc = np.minimum(t, T)
+    i = np.clip(np.searchsorted(ts, tc, side="right") - 1, 0, len(us) - 1)
+    tau = tc - ts[i]
+    s = np.minimum(gridpoints[i] + sd[i] * tau + 0.5 * us[i] * tau * tau, gridpoints[-1])
+    sdot = np.maximum(sd[i] + us[i] * tau, 0.0)
+    sddot = np.where(t <= T, us[i], 0.0)
+    sdot = np.where(t <= T, sdot, 0.0)
+    q = path(s)
+    d1 = path(s, 1)
+    qdot = d1 * sdot[:, None]
+    qddot = path(s, 2) * (sdot * sdot)[:, None] + d1 * sddot[:, None]
+    return t, s, q, qdot, qddot, T
+
+
+def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray, dt: float,
+                 lower: np.ndarray | None = None, upper: np.ndarray | None = None, *,
+                 safety: float = DEFAULT_SAFETY, attempts: int = 8, grid_step: float | None = None,
+                 bc_type: str = "not-a-knot") -> Timed:
+    """Fastest rest-to-rest timing of the spline through ``(s, Q)`` (module doc).
+
+    Args:
+        s: (K,) strictly increasing path parameter; Q: (K, n) joint samples.
+        velocity, acceleration: (n,) limits v, a (> 0; ``inf`` for none).
+        dt: control period [s] at which the result is sampled and verified.
+        lower, upper: (n,) joint limits the samples must respect (optional).
+        safety: first factor f; attempts: re-timings allowed.
+        grid_step: TOPP-RA grid spacing in s (default: (s₁ − s₀)/max(200, 2K)).
+
+    Raises:
+        TimingError: TOPP-RA failed, or no factor passed the envelope (the message has the ratios).
+    """
+    import toppra as ta
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+
+    s = np.asarray(s, dtype=float)
+    Q = np.asarray(Q, dtype=float)
+    if len(s) < 2 or np.any(np.diff(s) <= 0):
+        raise InputError("the path parameter must have ≥ 2 strictly increasing samples")
+    if not (math.isfinite(dt) and dt > 0):
+        raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
+    path = ta.SplineInterpolator(s, Q, bc_type=bc_type)
+    span = s[-1] - s[0]
+    n_grid = int(max(200, 2 * len(s))) if grid_step is None else int(math.ceil(span / grid_step))
+    gridpoints = np.linspace(s[0], s[-1], n_grid + 1)
+    v = np.asarray(velocity, dtype=float)
+    a = np.asarray(acceleration, dtype=float)
+    big = 1e6  # toppra needs finite bounds; "no limit" becomes a bound never reached
+    factor = float(safety)
+    last = (math.inf, math.inf)
+    for _ in range(max(1, attempts)):
+        vl = np.where(np.isfinite(v), v * factor, big)
+        al = np.where(np.isfinite(a), a * factor, big)
+        cons = [constraint.JointVelocityConstraint(np.column_stack([-vl, vl])),
+                constraint.JointAccelerationConstraint(
+                    np.column_stack([-al, al]), discretization_scheme=constraint.DiscretizationType.Interpolation)]
+        inst = algo.TOPPRA(cons, path, gridpoints=gridpoints, parametrizer="ParametrizeConstAccel")
+        _, sd, _, _ = inst.compute_parameterization(0.0, 0.0, return_data=True)
+        if sd is None or not np.isfinite(sd).all():
+            raise TimingError("TOPP-RA found no feasible parametrisation of the path")
+        t, ss, q, qdot, qddot, T = _sample(path, gridpoints, np.maximum(sd, 0.0), dt)
+        ratios = envelope_ratios(q, dt, v, a)
+        inside = True
+        if lower is not None and upper is not None:
+            inside = bool(((q >= lower - 1e-9) & (q <= upper + 1e-9)).all())
+        if ratios[0] <= 1.0 and ratios[1] <= 1.0 and inside:
+            return Timed(t, ss, q, qdot, qddot, T, factor, ratios)
+        if not inside:
+            raise TimingError("the timed path leaves the joint limits (the geometric path does)")
+        last = ratios
+        factor *= min(0.95, 0.99 / max(ratios))
+    raise TimingError(f"no timing passed the envelope after {attempts} attempts "
+                      f"(worst |q̇|/v = {last[0]:.4f}, |q̈|/a = {last[1]:.4f})")

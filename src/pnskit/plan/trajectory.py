@@ -1,0 +1,269 @@
+"""A planned joint trajectory: samples at the control rate, usable as a planner reference.
+
+:class:`Trajectory` holds what :func:`~pnskit.plan.plan_motion` and
+:func:`~pnskit.plan.plan_path` return — ``t``, ``q``, ``q̇``, ``q̈`` sampled at the
+control period, the path parameter ``tau`` of each sample, the planned ``fraction`` of the
+request and, below 1, the ``reason`` — and is a :class:`~pnskit.planner.trajectory.Reference`:
+
+* ``target(t)`` / ``twist(t)``: the planned placement of E (for :func:`plan_path` the
+  *requested* path's pose at ``tau(t)``) and its feed-forward twist ``J(q(t)) q̇(t)``, so the
+  :class:`~pnskit.planner.Planner` tracks it with task feedback (``gain`` [1/s]);
+* ``joint_preference(t, q) = q̇_d(t) + k_q (q_d(t) − q)``: the joint feed-forward with a
+  joint feedback (``joint_gain`` [1/s]), which the Planner passes to PNS as the null-space
+  preference ``z_r`` of criterion (6) (B = I: a preferred joint velocity), so the redundancy
+  follows the plan while the task follows the path.
+
+Between samples, q is the cubic Hermite interpolant of (q, q̇) (exact at the samples);
+positions of E are linear, rotations geodesic between samples.
+"""
+
+from __future__ import annotations
+
+import bisect
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from ..arm import Arm
+from ..collision import Obstacle
+from ..errors import InputError
+from ..planner.trajectory import Reference
+
+__all__ = ["Trajectory", "DEFAULT_TASK_GAIN", "DEFAULT_JOINT_GAIN"]
+
+#: Task feedback K of :meth:`Reference.command_at` when tracking a trajectory [1/s].
+DEFAULT_TASK_GAIN = 20.0
+#: Joint feedback k_q of :meth:`Trajectory.joint_preference` [1/s].
+DEFAULT_JOINT_GAIN = 10.0
+
+_FORMAT = "pnskit-trajectory-1"
+
+
+class Trajectory(Reference):
+    """A planned trajectory (module doc).
+
+    Args:
+        t: (N,) sample times [s], from 0, strictly increasing (the control period apart).
+        q, qdot, qddot: (N, n) positions [rad | m], velocities, accelerations.
+        tau: (N,) path parameter of each sample (for :func:`plan_path` the path's own time).
+        target_position, target_rotation: (N, 3), (N, 3, 3) the placement of E to track.
+        fraction: planned share of the request (1: all of it).
+        reason: why it stops short (``""`` when ``fraction == 1``): for :func:`plan_path`
+            ``"unreachable pose"``, ``"unavoidable singularity"``, ``"collision"`` or
+            ``"joint limit"``; ``message`` says more.
+        joint_names, frame: the arm's joints and the task frame.
+        obstacles: the obstacles it was planned around.
+        info: planner statistics (planning time, planner, seed, …; JSON-serialisable).
+        gain, joint_gain: task and joint feedback [1/s] when tracked.
+    """
+
+    __eq__ = object.__eq__
+    __hash__ = object.__hash__
+
+    def __init__(self, t, q, qdot, qddot, tau, target_position, target_rotation, *, fraction: float = 1.0,
+                 reason: str = "", message: str = "", joint_names: tuple[str, ...] = (), frame: str = "E",
+                 obstacles: tuple[Obstacle, ...] = (), info: dict | None = None,
+                 gain: float = DEFAULT_TASK_GAIN, joint_gain: float = DEFAULT_JOINT_GAIN) -> None:
+        self.t = np.ascontiguousarray(t, dtype=float)
+        N = len(self.t)
+        self.q = _rows(q, N, "q")
+        n = self.q.shape[1]
+        self.qdot = _rows(qdot, N, "qdot", n)
+        self.qddot = _rows(qddot, N, "qddot", n)
+        self.tau = np.ascontiguousarray(tau, dtype=float)
+        self.target_position = _rows(target_position, N, "target_position", 3)
+        self.target_rotation = np.ascontiguousarray(target_rotation, dtype=float)
+        if N < 1 or self.tau.shape != (N,) or self.target_rotation.shape != (N, 3, 3):
+            raise InputError(f"a trajectory needs N ≥ 1 samples with tau (N,) and target_rotation (N, 3, 3); "
+                             f"got t {self.t.shape}, tau {self.tau.shape}, rotation {self.target_rotation.shape}")
+        if N > 1 and np.any(np.diff(self.t) <= 0):
+            raise InputError("t must be strictly increasing")
+        if not (0.0 <= fraction <= 1.0):
+            raise InputError(f"fraction must be in [0, 1], got {fraction!r}")
+        super().__init__(duration=float(self.t[-1] - self.t[0]) if N > 1 else 0.0, gain=float(gain))
+        self.fraction = float(fraction)
+        self.reason = str(reason)
+        self.message = str(message)
+        self.joint_names = tuple(joint_names)
+        self.frame = frame
+        self.obstacles = tuple(obstacles)
+        self.info = dict(info or {})
+        self.joint_gain = float(joint_gain)
+        self._t_list = self.t.tolist()
+        self._twists: np.ndarray | None = None
+
+    # ----------------------------------------------------------------- basics
+    @property
+    def success(self) -> bool:
+        """Whether the whole request was planned (``fraction == 1``)."""
+        return self.fraction >= 1.0
+
+    @property
+    def dt(self) -> float:
+        """The sample period [s] (0 for a single sample)."""
+        return float(self.t[1] - self.t[0]) if len(self.t) > 1 else 0.0
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def __repr__(self) -> str:
+        tail = "" if self.success else f", reason={self.reason!r}"
+        return (f"Trajectory({len(self)} samples, duration={self.duration:.3f} s, "
+                f"fraction={self.fraction:.3f}{tail})")
+
+    # -------------------------------------------------------- interpolation
+    def _locate(self, t: float) -> tuple[int, float, float]:
+        """``(i, h, x)``: interval [t_i, t_i+1] holding t (clamped), its length and t's position in it."""
+        if len(self._t_list) == 1 or t <= self._t_list[0]:
+            return 0, 1.0, 0.0
+        if t >= self._t_list[-1]:
+            return len(self._t_list) - 2, 1.0, 1.0
+        i = bisect.bisect_right(self._t_list, t) - 1
+        h = self._t_list[i + 1] - self._t_list[i]
+        return i, h, (t - self._t_list[i]) / h
+
+    def joint_position(self, t: float) -> np.ndarray:
+        """q(t): cubic Hermite of (q, q̇) between samples; the end samples outside [0, duration]."""
+        if len(self.t) == 1:
+            return self.q[0].copy()
+        i, h, x = self._locate(t)
+        x2, x3 = x * x, x * x * x
+        return ((2 * x3 - 3 * x2 + 1) * self.q[i] + (x3 - 2 * x2 + x) * h * self.qdot[i]
+                + (-2 * x3 + 3 * x2) * self.q[i + 1] + (x3 - x2) * h * self.qdot[i + 1])
+
+    def joint_velocity(self, t: float) -> np.ndarray:
+        """q̇(t) of the same interpolant (zero outside [0, duration])."""
+        if len(self.t) == 1 or t < self._t_list[0] or t > self._t_list[-1]:
+            return np.zeros(self.q.shape[1])
+        i, h, x = self._locate(t)
+        x2 = x * x
+        return ((6 * x2 - 6 * x) / h * self.q[i] + (3 * x2 - 4 * x + 1) * self.qdot[i]
+                + (-6 * x2 + 6 * x) / h * self.q[i + 1] + (3 * x2 - 2 * x) * self.qdot[i + 1])
+
+    def joint_preference(self, t: float, q: np.ndarray) -> np.ndarray:
+        """``q̇_d(t) + k_q (q_d(t) − q)`` [rad/s]: the null-space preference z_r of PNS (module doc)."""
+        return self.joint_velocity(t) + self.joint_gain * (self.joint_position(t) - q)
+
+    def tau_at(self, t: float) -> float:
+        """The path parameter at time t (linear between samples)."""
+        i, _, x = self._locate(t)
+        if len(self.t) == 1:
+            return float(self.tau[0])
+        return float((1 - x) * self.tau[i] + x * self.tau[i + 1])
+
+    # ------------------------------------------------------ Reference protocol
+    def target(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Placement of E to track at time t: position linear, rotation geodesic between samples."""
+        i, _, x = self._locate(t)
+        if len(self.t) == 1 or x <= 0.0:
+            return self.target_position[i].copy(), self.target_rotation[i].copy()
+        if x >= 1.0:
+            return self.target_position[i + 1].copy(), self.target_rotation[i + 1].copy()
+        p = (1 - x) * self.target_position[i] + x * self.target_position[i + 1]
+        R0 = self.target_rotation[i]
+        R = R0 @ pin.exp3(x * pin.log3(R0.T @ self.target_rotation[i + 1]))
+        return p, R
+
+    def twist(self, t: float) -> np.ndarray:
+        """Feed-forward twist of E, ``J(q) q̇`` at the samples, linear between them (zero outside)."""
+        if self._twists is None:
+            raise InputError("this trajectory has no twists yet: call bind(arm) first (plan_* results are bound)")
+        if len(self.t) == 1 or t < self._t_list[0] or t > self._t_list[-1]:
+            return np.zeros(6)
+        i, _, x = self._locate(t)
+        return (1 - x) * self._twists[i] + x * self._twists[i + 1]
+
+    def bind(self, arm: Arm) -> Trajectory:
+        """Compute the feed-forward twists ``J(q_k) q̇_k`` of the samples for ``arm`` (returns self)."""
+        if self.joint_names and tuple(arm.joint_names) != self.joint_names:
+            raise InputError(f"the trajectory is for joints {self.joint_names}, the arm has {arm.joint_names}")
+        fid = arm.frame_id(self.frame)
+        tw = np.empty((len(self.t), 6))
+        for k in range(len(self.t)):
+            tw[k] = arm.frame_jacobian(np.ascontiguousarray(self.q[k]), fid) @ self.qdot[k]
+        self._twists = tw
+        return self
+
+    # -------------------------------------------------------------- storage
+    def save(self, path) -> Path:
+        """Write an ``.npz`` (arrays plus a JSON header with fraction, reason, obstacles, info)."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_suffix(".npz")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        meta = {"format": _FORMAT, "fraction": self.fraction, "reason": self.reason, "message": self.message,
+                "joint_names": list(self.joint_names), "frame": self.frame, "gain": self.gain,
+                "joint_gain": self.joint_gain, "obstacles": [o.to_dict() for o in self.obstacles],
+                "info": self.info}
+        np.savez_compressed(path, t=self.t, q=self.q, qdot=self.qdot, qddot=self.qddot, tau=self.tau,
+                            target_position=self.target_position, target_rotation=self.target_rotation,
+                            meta=np.array(json.dumps(meta, default=_jsonable)))
+        return path
+
+    @classmethod
+    def load(cls, path, arm: Arm | None = None) -> Trajectory:
+        """Read a file written by :meth:`save` (bound to ``arm`` when given)."""
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(f"trajectory file not found: {path}")
+        try:
+            with np.load(path, allow_pickle=False) as f:
+                arrays = {k: f[k] for k in f.files}
+        except (OSError, ValueError) as exc:
+            raise InputError(f"cannot read trajectory {path}: {exc}") from None
+        try:
+            meta = json.loads(str(arrays.pop("meta")))
+        except (KeyError, ValueError) as exc:
+            raise InputError(f"{path} is not a pnskit trajectory (no header)") from exc
+        if meta.get("format") != _FORMAT:
+            raise InputError(f"{path} is not a pnskit trajectory (format {meta.get('format')!r})")
+        traj = cls(arrays["t"], arrays["q"], arrays["qdot"], arrays["qddot"], arrays["tau"],
+                   arrays["target_position"], arrays["target_rotation"], fraction=meta["fraction"],
+                   reason=meta["reason"], message=meta.get("message", ""),
+                   joint_names=tuple(meta["joint_names"]), frame=meta["frame"],
+                   obstacles=tuple(Obstacle.from_dict(o) for o in meta["obstacles"]), info=meta.get("info", {}),
+                   gain=meta.get("gain", DEFAULT_TASK_GAIN), joint_gain=meta.get("joint_gain", DEFAULT_JOINT_GAIN))
+        return traj.bind(arm) if arm is not None else traj
+
+    # ----------------------------------------------------------- execution
+    def execute(self, plant) -> dict[str, np.ndarray]:
+        """Send the samples as set-points ``(q_k, q̇_k)`` to a plant (e.g. ``pnskit.sim.MujocoPlant``).
+
+        Returns the measured ``t``, ``q``, ``qdot``, ``effort`` (N, n) and ``saturated`` per sample,
+        and ``error``: the largest |q_measured − q_planned| per sample [rad | m]."""
+        if len(self.t) < 2:
+            raise InputError("a trajectory with one sample has nothing to execute")
+        dt = self.dt
+        n = self.q.shape[1]
+        out = {k: np.empty((len(self.t), n)) for k in ("q", "qdot", "effort")}
+        saturated = np.zeros((len(self.t), n), dtype=bool)
+        state = plant.reset(self.q[0].copy())
+        for k in range(len(self.t)):
+            if k:
+                state = plant.step(self.q[k].copy(), self.qdot[k].copy(), dt)
+            out["q"][k], out["qdot"][k], out["effort"][k] = state.q, state.qdot, state.effort
+            saturated[k] = state.saturated
+        err = np.abs(out["q"] - self.q).max(axis=1)
+        return {"t": self.t.copy(), **out, "saturated": saturated, "error": err}
+
+
+def _rows(a, N: int, name: str, n: int | None = None) -> np.ndarray:
+    arr = np.ascontiguousarray(a, dtype=float)
+    if arr.ndim != 2 or arr.shape[0] != N or (n is not None and arr.shape[1] != n):
+        raise InputError(f"{name} must have shape ({N}, {n if n is not None else 'n'}), got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise InputError(f"{name} has non-finite entries")
+    return arr
+
+
+def _jsonable(x):
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return str(x)
+    raise TypeError(f"not JSON-serialisable: {type(x).__name__}")

@@ -1,0 +1,193 @@
+"""What a planned configuration must satisfy: joint limits, no collision, away from the map.
+
+The paper's global option (section 4): *"singularity manifolds are present as virtual
+obstacles constraining the configuration space"*. A configuration is valid when
+
+1. it is inside the joint limits;
+2. no checked pair of :class:`~pnskit.collision.CollisionModel` (self-collision and the
+   obstacles) is closer than ``clearance`` [m];
+3. it is away from the singular map. The default criterion is the conditioning of the task
+   Jacobian, ``r(q) = σ_min(J)/σ_max(J) ≥ r_min`` (5·10⁻³, the conditioning guard's bound):
+
+   * it is defined on *any* arm, mapped or not (σ is computed, the map need not exist);
+   * it bounds what a singularity costs: joint speeds ‖q̇‖ ≤ ‖ẋ‖/σ_min, whereas the joint-space
+     distance d ≥ d_circ = 0.1 rad to the RTR⁶ map still allows σ_min/σ_max down to ≈ 10⁻³
+     (``benchmarks/bench_conditioning.py``);
+   * it is cheap (compiled Jacobian and SVD: µs), where the distance to the nonlinear wrist
+     families costs ms per evaluation (a Gauss–Newton foot point);
+
+   ``singular="map"`` uses the map distance d ≥ d_circ instead (eq. 9; the arm's map,
+   :func:`~pnskit.avoidance.map_for_arm`) and ``"both"`` requires both.
+
+Discrete checks along a motion (the planners' *resolution*, :data:`MOTION_RESOLUTION`, in the
+joint space's Euclidean norm) use a stricter floor, ``margin · r_min`` (:data:`RATIO_MARGIN`),
+so that the ratio cannot dip below ``r_min`` between two checks at the rates it changes on
+these arms; the planners verify the final trajectory at every control sample against
+``r_min`` itself.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+
+import numpy as np
+
+from ..arm import Arm
+from ..avoidance.defaults import DEFAULT_D_CIRC
+from ..avoidance.guard import DEFAULT_RATIO_MIN
+from ..collision import CollisionModel, Obstacle
+from ..errors import InputError
+from ..kernel import ChainKernel, singular_values, singular_values_batch
+
+__all__ = ["ValidityChecker", "MOTION_RESOLUTION", "RATIO_MARGIN", "LIMIT", "SINGULARITY", "COLLISION",
+           "SINGULAR_CRITERIA"]
+
+#: [rad | m] Distance between two checked configurations along a motion (Euclidean in q).
+MOTION_RESOLUTION = 0.01
+#: Factor on r_min for the discrete checks of the planners (module doc).
+RATIO_MARGIN = 1.2
+#: Why a configuration is invalid.
+LIMIT, SINGULARITY, COLLISION = "joint limit", "singularity", "collision"
+#: Accepted values of ``singular``.
+SINGULAR_CRITERIA = ("ratio", "map", "both", "none")
+
+
+class ValidityChecker:
+    """Validity of configurations (module doc).
+
+    Args:
+        arm: the arm.
+        obstacles: :class:`~pnskit.collision.Obstacle` objects (world coordinates).
+        collision: a prebuilt :class:`~pnskit.collision.CollisionModel` (then ``obstacles`` must be empty);
+            ``False``: no collision checking.
+        ratio_min: r_min on σ_min/σ_max.
+        singular: ``"ratio"`` (default), ``"map"``, ``"both"`` or ``"none"`` (module doc).
+        d_circ: [rad] the map distance bound of ``"map"``/``"both"``.
+        clearance: [m] minimum distance of every checked pair.
+        frame: task frame of J (default ``arm.end_frame``).
+        limit_tolerance: [rad | m] slack on the joint limits (rounding of interpolated paths).
+    """
+
+    def __init__(self, arm: Arm, obstacles: Iterable[Obstacle] = (), *, collision: CollisionModel | bool | None = None,
+                 ratio_min: float = DEFAULT_RATIO_MIN, singular: str = "ratio", d_circ: float = DEFAULT_D_CIRC,
+                 clearance: float = 0.0, frame: str | None = None, limit_tolerance: float = 1e-9) -> None:
+        if singular not in SINGULAR_CRITERIA:
+            raise InputError(f"singular must be one of {', '.join(SINGULAR_CRITERIA)}; got {singular!r}")
+        if not (math.isfinite(ratio_min) and 0 < ratio_min < 1):
+            raise InputError(f"ratio_min must be in (0, 1), got {ratio_min!r}")
+        if not (math.isfinite(d_circ) and d_circ > 0):
+            raise InputError(f"d_circ must be a positive distance [rad], got {d_circ!r}")
+        if not (math.isfinite(clearance) and clearance >= 0):
+            raise InputError(f"clearance must be a distance ≥ 0 [m], got {clearance!r}")
+        self.arm = arm
+        obstacles = tuple(obstacles)
+        if collision is None or collision is True:
+            self.collision: CollisionModel | None = CollisionModel(arm, obstacles)
+        elif collision is False:
+            if obstacles:
+                raise InputError("obstacles were given with collision=False")
+            self.collision = None
+        else:
+            if obstacles:
+                raise InputError("give either obstacles or a prebuilt collision model, not both")
+            self.collision = collision
+        self.ratio_min = float(ratio_min)
+        self.singular = singular
+        self.d_circ = float(d_circ)
+        self.clearance = float(clearance)
+        self.frame = frame or arm.end_frame
+        self.kernel = ChainKernel.from_model(arm.model, arm.frame_id(self.frame))
+        self.lower = arm.lower - limit_tolerance
+        self.upper = arm.upper + limit_tolerance
+        self._distance = self._map_distance() if singular in ("map", "both") else None
+
+    def _map_distance(self):
+        from ..avoidance.defaults import map_for_arm
+        from ..avoidance.distance import SingularityDistance
+
+        manifolds = map_for_arm(self.arm)
+        if manifolds is None:
+            raise InputError(f"arm {self.arm.model.name!r} has no singular map; use singular='ratio'")
+        return SingularityDistance(manifolds, joint_names=self.arm.joint_names)
+
+    @property
+    def obstacles(self) -> tuple[Obstacle, ...]:
+        return () if self.collision is None else self.collision.obstacles
+
+    # -------------------------------------------------------------- measures
+    def ratio(self, Q) -> np.ndarray:
+        """σ_min/σ_max of J at each row of ``Q`` (N, n) (compiled SVD), (N,)."""
+        Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, dtype=float)))
+        s = singular_values_batch(Q, self.kernel.chain)
+        return s[:, -1] / np.maximum(s[:, 0], 1e-300)
+
+    def map_distance(self, Q) -> np.ndarray:
+        """Distance to the nearest manifold of the map (eq. 9) [rad] per row of ``Q`` (``"map"``/``"both"``)."""
+        if self._distance is None:
+            raise InputError("the map distance is only available with singular='map' or 'both'")
+        Q = np.atleast_2d(np.asarray(Q, dtype=float))
+        return np.asarray(self._distance.nearest_batch(Q)[1], dtype=float)
+
+    # --------------------------------------------------------------- verdicts
+    def reasons(self, Q, floor: float = 1.0, clearance: float | None = None) -> list[str | None]:
+        """Per row of ``Q``: ``None`` (valid) or why not (``"joint limit"``, ``"singularity"``,
+        ``"collision"``, in that order of precedence). ``floor`` multiplies r_min (the planners'
+        discrete checks use :data:`RATIO_MARGIN`)."""
+        Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, dtype=float)))
+        out: list[str | None] = [None] * len(Q)
+        inside = ((Q >= self.lower) & (Q <= self.upper)).all(axis=1)
+        conditioned = self.conditioned(Q, floor)
+        c = self.clearance if clearance is None else clearance
+        for i in range(len(Q)):
+            if not inside[i]:
+                out[i] = LIMIT
+            elif not conditioned[i]:
+                out[i] = SINGULARITY
+            elif self.collision is not None and self.collision.in_collision(Q[i], c):
+                out[i] = COLLISION
+        return out
+
+    def conditioned(self, Q, floor: float = 1.0) -> np.ndarray:
+        """(N,) bool: the singular criterion holds at each row (``floor`` × the bounds)."""
+        Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, dtype=float)))
+        ok = np.ones(len(Q), dtype=bool)
+        if self.singular in ("ratio", "both"):
+            ok &= self.ratio(Q) >= floor * self.ratio_min
+        if self.singular in ("map", "both"):
+            ok &= self.map_distance(Q) >= floor * self.d_circ
+        return ok
+
+    def is_valid(self, q: np.ndarray, floor: float = RATIO_MARGIN) -> bool:
+        """One configuration (float64 C-contiguous (n,) array; the OMPL callback's hot path)."""
+        if not ((q >= self.lower).all() and (q <= self.upper).all()):
+            return False
+        if self.singular in ("ratio", "both"):
+            s = singular_values(self.kernel.jacobian(q))
+            if s[-1] < floor * self.ratio_min * s[0]:
+                return False
+        if self._distance is not None and self._distance(q)[1] < floor * self.d_circ:
+            return False
+        return self.collision is None or not self.collision.in_collision(q, self.clearance)
+
+    def describe(self, q: np.ndarray) -> str:
+        """Why ``q`` is invalid, in words (``""`` if valid), e.g. for a start or goal."""
+        q = self.arm.check_q(q)
+        reason = self.reasons(q[None, :], floor=1.0)[0]
+        if reason is None:
+            return ""
+        if reason == LIMIT:
+            bad = [f"{self.arm.joint_names[i]}={q[i]:.4g} not in [{self.arm.lower[i]:.4g}, {self.arm.upper[i]:.4g}]"
+                   for i in np.flatnonzero((q < self.lower) | (q > self.upper))]
+            return "outside the joint limits: " + ", ".join(bad)
+        if reason == SINGULARITY:
+            parts = []
+            if self.singular in ("ratio", "both"):
+                parts.append(f"σ_min/σ_max = {self.ratio(q)[0]:.2e} (floor {self.ratio_min:.1e})")
+            if self.singular in ("map", "both"):
+                parts.append(f"map distance {self.map_distance(q)[0]:.3f} rad (d_circ {self.d_circ})")
+            return "on the singular map: " + ", ".join(parts)
+        assert self.collision is not None
+        d, k = self.collision.min_distance(q)
+        a, b = self.collision.pairs[k]
+        return f"in collision: {a} and {b} at {d * 1e3:.1f} mm (clearance {self.clearance * 1e3:.1f} mm)"
