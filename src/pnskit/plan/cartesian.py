@@ -20,7 +20,9 @@ collision-free and inside the joint limits where a local method walks into the m
    conditioned paths). Children closer than ``merge`` [rad] (∞-norm) are merged (the cheaper
    stays); the layer keeps ``beam`` nodes: the cheapest third, then farthest-point samples of
    the rest (coverage of the self-motion manifold: this is what lets the search look ahead —
-   a branch that runs into the map later is dropped there, others continue).
+   a branch that runs into the map later is dropped there, others continue). Where no child
+   survives, the interval is halved (up to :data:`SUBDIVISIONS` times) before the search gives up:
+   near the boundary of the valid set the joints move much per unit of path.
 3. **Back-tracking** from the cheapest node of the last layer gives the station configurations.
 4. **Local refinement**: sweeps that move each interior station toward the mean of its
    neighbours on its self-motion manifold (IK with that pull), kept where still valid
@@ -67,6 +69,8 @@ UNREACHABLE, SINGULAR, COLLIDES, JOINT_LIMIT = "unreachable pose", "unavoidable 
 RATIO_COMFORT = 0.05
 #: IK convergence for stations and fine samples [m, rad] (far below the path tolerances).
 IK_TOL = 1e-10
+#: Halvings of a station interval tried where a layer has no valid child (:func:`_advance`).
+SUBDIVISIONS = 3
 
 
 @dataclass(frozen=True)
@@ -327,10 +331,11 @@ class _Search:
             S += [res.q, Q[k + 1:k + 2]]
         return np.concatenate(T), np.vstack(S), -1, ""
 
-    def pose_errors(self, Q: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Position [m] and orientation [rad] error of E at ``Q`` against the path at ``tau``."""
+    def pose_errors(self, Q: np.ndarray, tau: np.ndarray, poses=None) -> tuple[np.ndarray, np.ndarray]:
+        """Position [m] and orientation [rad] error of E at ``Q`` against the path at ``tau``
+        (``poses``: the path's poses there, if already known)."""
         _, P, R = self.ik.kinematics(np.ascontiguousarray(Q))
-        Pd, Rd = self.path.poses(tau)
+        Pd, Rd = self.path.poses(tau) if poses is None else poses
         ep = np.linalg.norm(Pd - P, axis=1)
         er = np.linalg.norm(rotation_log(Rd @ np.transpose(R, (0, 2, 1))), axis=1)
         return ep, er
@@ -457,7 +462,7 @@ def plan_path(arm: Arm, q0, path, obstacles: Iterable[Obstacle] = (), *, ratio_m
                            f"the start is {why}", info, started, rate, velocity_scale, acceleration_scale)
     taus = cpath.stations(opts.step_length, opts.step_angle)
     info["stations"] = taus.tolist()
-    chain, k_reached, fail = _beam_search(search, taus, q_start, progress)
+    chain, reached, fail = _beam_search(search, taus, q_start, progress)
     if chain is None:
         P0 = cpath.poses(np.array([0.0]))
         q_any = q_start if q_start is not None else arm.neutral()
@@ -465,19 +470,37 @@ def plan_path(arm: Arm, q0, path, obstacles: Iterable[Obstacle] = (), *, ratio_m
                        f"no valid configuration at the path's start; {search.global_check(0.0)}"
                        if q_start is None else "", info, started, rate, velocity_scale, acceleration_scale,
                        poses=P0)
-    return _finish_path(arm, search, taus, chain, k_reached, fail, info, started, rate, velocity_scale,
+    return _finish_path(arm, search, taus, reached, chain, fail, info, started, rate, velocity_scale,
                         acceleration_scale)
 
 
+def _advance(search: _Search, layer: _Layer, t0: float, t1: float, depth: int) -> tuple[list, _Failure]:
+    """Layers from τ = t0 to t1: one expansion, or — where it finds no valid child — two half steps,
+    recursively ``depth`` times (near the boundary of the valid set the joints move much per unit of
+    path). Returns the ``(τ, layer)`` reached (ending at t1 on success) and the last failure."""
+    P, R = search.path.poses(np.array([t1, 0.5 * (t0 + t1)]))
+    nxt, fail = search.expand(layer, t0, t1, (P[0], R[0]), (P[1], R[1]))
+    if nxt is not None:
+        return [(t1, nxt)], fail
+    if depth == 0:
+        return [], fail
+    th = 0.5 * (t0 + t1)
+    first, fail = _advance(search, layer, t0, th, depth - 1)
+    if not first or first[-1][0] < th:
+        return first, fail
+    second, fail = _advance(search, first[-1][1], th, t1, depth - 1)
+    return first + second, fail
+
+
 def _beam_search(search: _Search, taus: np.ndarray, q_start: np.ndarray | None, progress: bool):
-    """Steps 2–3: the station configurations (K, n) up to the last station reached, its index, the failure."""
-    P, R = search.path.poses(taus)
-    mids = 0.5 * (taus[:-1] + taus[1:])
-    Pm, Rm = search.path.poses(mids)
-    layer, fail = search.first_layer(q_start, P[0], R[0])
+    """Steps 2–3: ``(chain (K, n), τ of its stations (K,), failure)``: the station configurations up to
+    the last station reached (including the half steps :func:`_advance` inserted); chain None if
+    not even the start has a valid configuration."""
+    P0, R0 = search.path.poses(taus[:1])
+    layer, fail = search.first_layer(q_start, P0[0], R0[0])
     if layer is None:
-        return None, -1, fail
-    layers = [layer]
+        return None, taus[:1], fail
+    layers, reached = [layer], [float(taus[0])]
     bar = task = None
     if progress:
         from rich.progress import Progress
@@ -487,10 +510,11 @@ def _beam_search(search: _Search, taus: np.ndarray, q_start: np.ndarray | None, 
         task = bar.add_task("planning the path (stations)", total=len(taus) - 1)
     try:
         for k in range(len(taus) - 1):
-            nxt, fail = search.expand(layers[-1], taus[k], taus[k + 1], (P[k + 1], R[k + 1]), (Pm[k], Rm[k]))
-            if nxt is None:
+            steps, fail = _advance(search, layers[-1], float(taus[k]), float(taus[k + 1]), SUBDIVISIONS)
+            reached += [t for t, _ in steps]
+            layers += [lay for _, lay in steps]
+            if not steps or steps[-1][0] < taus[k + 1]:
                 break
-            layers.append(nxt)
             if bar is not None and task is not None:
                 bar.update(task, completed=k + 1)
     finally:
@@ -502,18 +526,18 @@ def _beam_search(search: _Search, taus: np.ndarray, q_start: np.ndarray | None, 
     for lay in reversed(layers):
         chain.append(lay.Q[i])
         i = int(lay.parent[i])
-    return np.array(chain[::-1]), len(layers) - 1, fail
+    return np.array(chain[::-1]), np.array(reached), fail
 
 
-def _finish_path(arm: Arm, search: _Search, taus: np.ndarray, chain: np.ndarray, k_reached: int, fail: _Failure,
-                 info: dict, started: float, rate: float, vs: float, as_: float) -> Trajectory:
-    """Steps 4–6 on the chain of stations 0..k_reached; the reason if the search stopped short."""
-    reached = taus[:k_reached + 1]
+def _finish_path(arm: Arm, search: _Search, taus: np.ndarray, reached: np.ndarray, chain: np.ndarray,
+                 fail: _Failure, info: dict, started: float, rate: float, vs: float, as_: float) -> Trajectory:
+    """Steps 4–6 on the chain of the stations reached; the reason if the search stopped short."""
     reason, message = "", ""
-    if k_reached < len(taus) - 1:
+    if reached[-1] < taus[-1]:
+        k = int(np.searchsorted(taus, reached[-1], side="right"))  # the nominal station not reached
         reason = fail.reason
-        message = (f"no valid continuation at station {k_reached + 1} of {len(taus) - 1} "
-                   f"(τ = {taus[k_reached + 1]:.4g}): {_counts(fail)}; {search.global_check(taus[k_reached + 1])}")
+        message = (f"no valid continuation toward station {k} of {len(taus) - 1} (τ = {taus[k]:.4g}, reached "
+                   f"τ = {reached[-1]:.4g}): {_counts(fail)}; {search.global_check(float(taus[k]))}")
     poses = search.path.poses(reached)
     smoothed = search.smooth(chain, poses)
     info["search_time"] = time.perf_counter() - started
@@ -541,14 +565,23 @@ def _result(arm: Arm, search: _Search, tau: np.ndarray, Q: np.ndarray, fraction:
             info: dict, started: float, rate: float, vs: float, as_: float, poses=None) -> Trajectory:
     """Step 6 and the :class:`Trajectory`."""
     dt = 1.0 / rate
-    timed = _time(arm, tau, Q, dt, vs, as_)
+    timed, tau, Q = _verified_timing(arm, search, tau, Q, dt, vs, as_, poses is None)
     if timed is None:
         timed = _at_rest(tau[:1], Q[:1])
         fraction, reason = 0.0, reason or "timing"
         message = message or "TOPP-RA found no timing of the planned path"
     P, R = search.path.poses(timed.s) if poses is None else (np.repeat(poses[0], len(timed.t), axis=0),
                                                              np.repeat(poses[1], len(timed.t), axis=0))
-    ep, er = search.pose_errors(timed.q, timed.s)
+    if timed is not None and poses is None and len(timed.t) > 1:
+        problem = _sample_problem(search, timed, (P, R))
+        if problem is not None:  # never seen in the tests; reported, not hidden
+            k, why = problem
+            keep = tau < timed.s[k] - 1e-9
+            keep[0] = True  # a plan that fails at its very first sample keeps the start, at rest
+            info["verification"] = f"{why} at t = {timed.t[k]:.4f} s: the path is cut before it"
+            return _result(arm, search, tau[keep], Q[keep], float(tau[keep][-1] / search.path.duration), why,
+                           info["verification"], info, started, rate, vs, as_)
+    ep, er = search.pose_errors(timed.q, timed.s, (P, R))
     ratio = search.checker.ratio(timed.q)
     info.update({"duration": timed.duration, "fine_samples": len(tau), "timing_factor": timed.factor,
                  "speed_ratio": timed.ratios[0], "acceleration_ratio": timed.ratios[1],
@@ -558,6 +591,57 @@ def _result(arm: Arm, search: _Search, tau: np.ndarray, Q: np.ndarray, fraction:
                       message=message, joint_names=arm.joint_names, frame=search.checker.frame,
                       obstacles=search.checker.obstacles, info=info)
     return traj.bind(arm)
+
+
+def _verified_timing(arm: Arm, search: _Search, tau: np.ndarray, Q: np.ndarray, dt: float, vs: float, as_: float,
+                     check_pose: bool, rounds: int = 3):
+    """TOPP-RA, then the pose error at every control sample; where it exceeds the tolerances, IK samples
+    are added at those path parameters and the path is timed again (``rounds`` times at most)."""
+    o = search.opts
+    timed = _time(arm, tau, Q, dt, vs, as_)
+    for _ in range(rounds):
+        if timed is None or len(timed.t) < 2 or not check_pose:
+            break
+        ep, er = search.pose_errors(timed.q, timed.s)
+        bad = np.flatnonzero((ep > o.position_tolerance) | (er > o.orientation_tolerance))
+        if not bad.size:
+            break
+        extra = np.unique(timed.s[bad])[:: max(1, bad.size // 64)]
+        extra = extra[np.min(np.abs(extra[:, None] - tau[None, :]), axis=1) > 1e-9]
+        if not extra.size:
+            break
+        P, R = search.path.poses(extra)
+        seed = np.array([np.interp(extra, tau, Q[:, j]) for j in range(Q.shape[1])]).T
+        res = search.ik.solve(seed, P, R, q_pref=seed, iterations=12, tol=IK_TOL)
+        tau = np.concatenate([tau, extra[res.converged]])
+        Q = np.vstack([Q, res.q[res.converged]])
+        order = np.argsort(tau, kind="stable")
+        tau, Q = tau[order], Q[order]
+        timed = _time(arm, tau, Q, dt, vs, as_)
+    return timed, tau, Q
+
+
+def _sample_problem(search: _Search, timed: Timed, poses) -> tuple[int, str] | None:
+    """The first control sample that leaves the path's tolerances, the conditioning floor or is in
+    collision (checked every ≤ resolution/4 of joint motion), as ``(index, reason)``; None if none."""
+    o, chk = search.opts, search.checker
+    ep, er = search.pose_errors(timed.q, timed.s, poses)
+    bad = np.flatnonzero((ep > o.position_tolerance) | (er > o.orientation_tolerance))
+    first: tuple[int, str] | None = (int(bad[0]), UNREACHABLE) if bad.size else None
+    low = np.flatnonzero(~chk.conditioned(timed.q))
+    if low.size and (first is None or low[0] < first[0]):
+        first = (int(low[0]), SINGULAR)
+    if chk.collision is not None:
+        travelled = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(timed.q, axis=0), axis=1))])
+        marks = np.unique(np.searchsorted(travelled, np.arange(0.0, travelled[-1], o.resolution / 4)))
+        marks = np.union1d(marks, [len(timed.q) - 1])
+        for k in marks:
+            if first is not None and k >= first[0]:
+                break
+            if chk.collision.in_collision(timed.q[k], 0.0):
+                first = (int(k), COLLIDES)
+                break
+    return first
 
 
 def _time(arm: Arm, tau: np.ndarray, Q: np.ndarray, dt: float, vs: float, as_: float) -> Timed | None:

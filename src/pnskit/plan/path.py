@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InputError
-from ..planner.trajectory import PoseTarget, Reference
+from ..planner.trajectory import ConstantTwist, PoseTarget, Reference, StraightLine
 from .ik import rotation_log
 
 __all__ = ["CartesianPath", "ROTATION_LENGTH"]
@@ -37,18 +37,38 @@ def _as_pose(item, i: int) -> tuple[np.ndarray, np.ndarray]:
     if isinstance(item, pin.SE3):
         p, R = np.array(item.translation), np.array(item.rotation)
     else:
-        arr = np.asarray(item, dtype=object) if isinstance(item, tuple) else np.asarray(item, dtype=float)
-        if isinstance(item, tuple) and len(item) == 2:
-            p, R = np.asarray(item[0], dtype=float), np.asarray(item[1], dtype=float)
-        elif arr.shape == (4, 4):
-            p, R = arr[:3, 3].astype(float), arr[:3, :3].astype(float)
-        else:
-            raise InputError(f"pose {i} must be a pinocchio.SE3, a 4 × 4 matrix or a (position, rotation) pair")
+        try:
+            if isinstance(item, tuple) and len(item) == 2:
+                p, R = np.asarray(item[0], dtype=float), np.asarray(item[1], dtype=float)
+            else:
+                arr = np.asarray(item, dtype=float)
+                if arr.shape != (4, 4):
+                    raise ValueError
+                p, R = arr[:3, 3].copy(), arr[:3, :3].copy()
+        except (TypeError, ValueError):
+            raise InputError(f"pose {i} must be a pinocchio.SE3, a 4 × 4 matrix or a (position, rotation) "
+                             "pair") from None
     if p.shape != (3,) or R.shape != (3, 3) or not (np.isfinite(p).all() and np.isfinite(R).all()):
         raise InputError(f"pose {i}: position must be (3,) and rotation (3, 3), finite")
     if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
         raise InputError(f"pose {i}: the rotation is not a rotation matrix (orthonormal, det +1)")
     return p, R
+
+
+def _closed_form(ref: Reference, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``target(τ)`` of a StraightLine or a ConstantTwist for many τ at once (their formulas, vectorised)."""
+    N = len(tau)
+    if isinstance(ref, StraightLine):
+        x = np.clip(tau / ref.duration, 0.0, 1.0)
+        if ref.profile != "constant":
+            x = x ** 3 * (10.0 - 15.0 * x + 6.0 * x * x)
+        p0 = ref.start.translation
+        return p0 + x[:, None] * (ref.end - p0), np.broadcast_to(ref.start.rotation, (N, 3, 3)).copy()
+    assert isinstance(ref, ConstantTwist)
+    tc = np.clip(tau, 0.0, ref.duration)
+    v, w = ref.twist_value[:3], ref.twist_value[3:]
+    R = np.array([pin.exp3(w * t) for t in tc]) @ ref.start.rotation
+    return ref.start.translation + tc[:, None] * v, R
 
 
 class CartesianPath:
@@ -70,7 +90,7 @@ class CartesianPath:
                 raise InputError(f"the reference's duration must be positive, got {path.duration!r}")
             self._reference = path
             self.duration = float(path.duration)
-        elif isinstance(path, Sequence) or isinstance(path, np.ndarray):
+        elif isinstance(path, (Sequence, np.ndarray)) and not isinstance(path, (str, bytes)):
             if len(path) < 2:
                 raise InputError(f"a pose list needs at least 2 poses, got {len(path)}")
             self._set_poses(list(path))
@@ -100,9 +120,12 @@ class CartesianPath:
         tau = np.clip(np.atleast_1d(np.asarray(tau, dtype=float)), 0.0, self.duration)
         N = len(tau)
         P, R = np.empty((N, 3)), np.empty((N, 3, 3))
-        if self._reference is not None:
+        ref = self._reference
+        if ref is not None:
+            if type(ref) is StraightLine or type(ref) is ConstantTwist:
+                return _closed_form(ref, tau)
             for i, t in enumerate(tau):
-                p, Ri = self._reference.target(float(t))
+                p, Ri = ref.target(float(t))
                 P[i], R[i] = p, Ri
             return P, R
         k = np.clip(np.searchsorted(self._knots, tau, side="right") - 1, 0, len(self._knots) - 2)

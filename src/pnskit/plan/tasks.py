@@ -37,7 +37,7 @@ from ..planner.trajectory import ConstantTwist, StraightLine
 from .ik import BatchIK, rotation_log
 from .validity import ValidityChecker
 
-__all__ = ["WalkingTask", "walking_tasks", "crossing_pairs", "outward_lines", "pseudo_inverse_walk",
+__all__ = ["WalkingTask", "walking_tasks", "witness_path", "crossing_pairs", "outward_lines", "pseudo_inverse_walk",
            "load_walking_tasks", "save_walking_tasks", "WALKING_TASKS_FILE"]
 
 #: The stored walking tasks of the bundled arm (``tools/make_planning_tasks.py``).
@@ -204,6 +204,13 @@ def _try_walk(arm, checker, guard, qs, twist, duration, dt, rng, ratio_min, walk
     if _on_line(arm, line, wit, dt) > 1e-4:
         return None
     return q0, walk_ratio, wit_ratio
+
+
+def witness_path(arm: Arm, task: WalkingTask) -> np.ndarray:
+    """The task's conditioned witness path (module doc), recomputed: q at every step of 1/WALK_RATE."""
+    push = _witness_push(arm, ConditioningGuard(arm))
+    return _resolved_rate(arm, task.reference(arm), np.asarray(task.q0, float), 0.0, task.duration,
+                          1.0 / WALK_RATE, WALK_GAIN, push=push)
 
 
 def save_walking_tasks(tasks: list[WalkingTask], path: Path = WALKING_TASKS_FILE, note: str = "") -> Path:

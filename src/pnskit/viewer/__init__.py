@@ -9,12 +9,14 @@ does not.
 * :func:`singular_gallery` — one configuration per manifold (Figs. 6–9 …).
 * :func:`manifold_distance`, :func:`sigma_ratio` — nearness per sample.
 * :func:`translational_ellipsoid` — the manipulability ellipsoid at E.
+* :func:`show_plan`, :func:`draw_obstacles` — a planned trajectory with its obstacles.
 """
 
 from .arm_viewer import ArmViewer
 from .ellipsoid import Ellipsoid, ellipsoid_transform, translational_ellipsoid
 from .gallery import GalleryEntry, singular_gallery
 from .nearness import default_manifolds, manifold_distance, nearness_colours, sigma_ratio
+from .planning import draw_obstacles, show_plan
 from .scene import OfflineWindow, standalone_html
 from .screenshot import find_chromium, screenshot
 from .trajectory import Trajectory, as_trajectory
@@ -27,11 +29,13 @@ __all__ = [
     "Trajectory",
     "as_trajectory",
     "default_manifolds",
+    "draw_obstacles",
     "ellipsoid_transform",
     "find_chromium",
     "manifold_distance",
     "nearness_colours",
     "screenshot",
+    "show_plan",
     "sigma_ratio",
     "singular_gallery",
     "standalone_html",

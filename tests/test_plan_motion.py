@@ -1,0 +1,112 @@
+"""plan_motion: joint-space planning around the singular map and obstacles, timed by TOPP-RA.
+
+Oracles (tests/plan_oracles.py, none of them pnskit.plan): numpy's SVD of Pinocchio's Jacobian at
+every control sample and every midpoint, finite differences of the sampled positions for the
+envelope, coal (a geometry model built here from the URDF/SRDF) at every sample and midpoint —
+finer than the planner's 0.01 rad motion checks (a sample is ≤ v·dt ≈ 2 mrad from the next).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("ompl")
+pytest.importorskip("toppra")
+
+from plan_oracles import Collisions, envelope, sigma_ratios, with_midpoints  # noqa: E402
+from pnskit import InputError  # noqa: E402
+from pnskit.plan import Obstacle, plan_motion  # noqa: E402
+from pnskit.plan.tasks import crossing_pairs  # noqa: E402
+
+RATIO_MIN = 5e-3
+
+
+@pytest.fixture(scope="module")
+def pairs(arm):
+    return crossing_pairs(arm, 10, seed=17)
+
+
+def _check_trajectory(arm, traj, q_start, q_goal, obstacles=()):
+    assert traj.success, (traj.reason, traj.message)
+    assert np.allclose(traj.q[0], q_start, atol=1e-9) and np.allclose(traj.q[-1], q_goal, atol=1e-9)
+    assert np.allclose(traj.qdot[[0, -1]], 0.0, atol=1e-9)
+    rv, ra, inside = envelope(arm, traj.t, traj.q)
+    assert rv <= 1.0 + 1e-9 and ra <= 1.0 + 1e-9 and inside, (rv, ra, inside)
+    r = sigma_ratios(arm, with_midpoints(traj.q))
+    assert r.min() >= RATIO_MIN, r.min()
+    hit = Collisions(arm, obstacles).first_hit(with_midpoints(traj.q))
+    assert hit == -1, f"sample {hit} collides"
+    return r.min()
+
+
+def test_plan_motion_goes_around_the_map(arm, pairs):
+    """Seeded start/goal pairs whose straight joint line passes through a manifold of Table 1:
+    planned on ≥ 95 %, conditioned all along."""
+    assert len(pairs) == 10
+    done = 0
+    for i, (qa, qb) in enumerate(pairs):
+        line = qa + np.linspace(0.0, 1.0, 801)[:, None] * (qb - qa)
+        assert sigma_ratios(arm, line).min() < RATIO_MIN  # the direct motion does cross the map
+        traj = plan_motion(arm, qa, qb, seed=i)
+        if traj.success:
+            _check_trajectory(arm, traj, qa, qb)
+            done += 1
+    assert done >= math.ceil(0.95 * len(pairs)), f"{done}/{len(pairs)}"
+
+
+def test_plan_motion_goes_around_an_obstacle(arm, pairs):
+    qa, qb = pairs[0]
+    line = qa + np.linspace(0.0, 1.0, 201)[:, None] * (qb - qa)
+    # a sphere where E passes halfway along the direct motion
+    ball = Obstacle.sphere(0.06, arm.position(line[100]), name="ball")
+    assert Collisions(arm, [ball]).first_hit(line) >= 0
+    traj = plan_motion(arm, qa, qb, [ball], seed=3)
+    _check_trajectory(arm, traj, qa, qb, [ball])
+    assert traj.obstacles == (ball,)
+
+
+def test_plan_motion_is_reproducible_and_the_planner_selectable(arm, pairs):
+    qa, qb = pairs[1]
+    a = plan_motion(arm, qa, qb, seed=5)
+    b = plan_motion(arm, qa, qb, seed=5)
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.t, b.t)
+    other = plan_motion(arm, qa, qb, seed=5, planner="KPIECE1")
+    _check_trajectory(arm, other, qa, qb)
+    assert other.info["planner"] == "KPIECE1"
+
+
+def test_degenerate_requests_are_reported(arm, pairs):
+    qa, qb = pairs[2]
+    folded = None
+    rng = np.random.default_rng(0)
+    col = Collisions(arm)
+    for q in arm.random_configuration(rng, 500):
+        if col.first_hit(q[None]) == 0:
+            folded = q
+            break
+    assert folded is not None
+    bad_start = plan_motion(arm, folded, qb)
+    assert bad_start.fraction == 0.0 and bad_start.reason == "start in collision", bad_start.reason
+    assert "in collision" in bad_start.message
+    singular = qa.copy()
+    singular[arm.joint_index("SH")] = 0.0
+    singular[arm.joint_index("UA")] = 0.0
+    singular[arm.joint_index("EL")] = 0.0  # L2 of Table 1
+    if col.first_hit(singular[None]) == -1:
+        on_map = plan_motion(arm, qa, singular)
+        assert on_map.fraction == 0.0 and on_map.reason == "goal on the singular map"
+    nowhere = plan_motion(arm, qa, qb, time_limit=1e-7)
+    assert nowhere.fraction == 0.0 and nowhere.reason == "no path found"
+    same = plan_motion(arm, qa, qa)
+    assert same.success and len(same) == 1
+    outside = qa.copy()
+    outside[0] = 4.0
+    with pytest.raises(InputError, match="outside the joint limits"):
+        plan_motion(arm, outside, qb)
+    with pytest.raises(InputError, match="unknown planner"):
+        plan_motion(arm, qa, qb, planner="Dijkstra")
+    with pytest.raises(InputError, match="non-finite"):
+        plan_motion(arm, qa * np.nan, qb)
