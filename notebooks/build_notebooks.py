@@ -14,6 +14,9 @@ reviewable as plain Python here and stay small in git. Each is executed by
 3. ``03_avoidance.ipynb`` — the distance layer (eqs. 9–11) and scenario (a)/(d).
 4. ``04_other_robots.ipynb`` — singular families of UR5 and Panda; the maps of UR5, Panda
    and xArm7 (``map_arm``) and avoidance with the maps of Panda and xArm7.
+5. ``05_planning_on_the_map.ipynb`` — global planning (``pnskit.plan``): a Cartesian path the
+   local planner cannot keep, planned around the map and around an obstacle, tracked with PNS,
+   executed in MuJoCo and shown in meshcat; a joint-space motion around the map.
 
 Cell ids are deterministic (``<notebook>-<index>``), so rebuilding an
 unchanged generator leaves the files unchanged. ``--check`` exits non-zero
@@ -1154,12 +1157,139 @@ assert rows[1][2] > 1.5 * rows[1][1] and rows[1][3] < 1e-5
 '''),
     ]
 
+# ===================================================================== 05
+def nb05() -> list:
+    return [
+        _md(r"""
+        # 5 · Planning on the map
+
+        Section 4 of the paper names two uses of the singularity map. Notebook 3 showed the local
+        one (virtual forces, safety spheres). This is the other: *"if a global planning approach is
+        taken, singularity manifolds are present as virtual obstacles constraining the configuration
+        space and a suitable planner can guide the robot around them."*
+
+        `pnskit.plan` (extra `pnskit[plan]`: OMPL and TOPP-RA) plans
+
+        * `plan_path(arm, q0, path)` — E along a Cartesian path, the redundancy chosen over the whole
+          path (dynamic programming over self-motion samples at stations), conditioned
+          (σ_min/σ_max ≥ 5·10⁻³), collision-free, inside the limits, then time-optimal (TOPP-RA);
+        * `plan_motion(arm, q_start, q_goal, obstacles)` — a joint-space motion (OMPL RRTConnect)
+          around obstacles and the map, then TOPP-RA.
+        """),
+        _code(COMMON + '''
+from pnskit.planner import Planner
+from pnskit.plan import Obstacle, plan_motion, plan_path
+from pnskit.plan.tasks import crossing_pairs, load_walking_tasks, pseudo_inverse_walk
+from pnskit.viewer import ArmViewer, sigma_ratio, show_plan
+
+arm = pnskit.load_arm()
+'''),
+        _md(r"""
+        ## A path the local planner cannot keep
+
+        A stored *walking task*: E moves along a straight line at constant twist for 3 s. The
+        pseudo-inverse (resolved rate, feedback 50/s) walks into the map on it; PNS with the
+        singularity avoidance, which sees only the present, is pushed off the path.
+        """),
+        _code('''
+task = load_walking_tasks()[2]
+line = task.reference(arm)
+walk = pseudo_inverse_walk(arm, line, task.q0)
+print(f"pseudo-inverse: min σ_min/σ_max = {sigma_ratio(arm, walk[::5]).min():.1e} (near {task.manifold})")
+
+line.gain = 50.0
+local = Planner(arm, pnskit.PNS(arm, avoid_singularities=True), monitor=None).run(task.q0, line)
+s = local.summary(arm)
+print(f"PNS + avoidance: max tracking error {1e3 * s['max_tracking_error']:.2f} mm, "
+      f"min σ ratio {s['min_sigma_ratio']:.1e}, late by {s['delay']:.2f} s")
+'''),
+        _md(r"""
+        ## Planned with look-ahead
+
+        `plan_path` returns a `Trajectory` sampled at 1 kHz, with the planned `fraction` of the path
+        (1 here) and, below 1, the `reason`. Every sample is checked: E on the path (≤ 0.1 mm,
+        ≤ 1 mrad), σ ratio ≥ 5·10⁻³, no collision, speed and acceleration limits by finite differences.
+        """),
+        _code('''
+t0 = time.perf_counter()
+plan = plan_path(arm, task.q0, line)
+print(plan, f"planned in {time.perf_counter() - t0:.2f} s")
+i = plan.info
+table(["fraction", "duration [s]", "min σ ratio", "max E error [mm]", "max θ error [mrad]", "max |q̇|/v", "max |q̈|/a"],
+      [(plan.fraction, plan.duration, i["min_ratio"], 1e3 * i["max_position_error"],
+        1e3 * i["max_orientation_error"], i["speed_ratio"], i["acceleration_ratio"])])
+'''),
+        _md(r"""
+        ## … and around an obstacle
+
+        A ball where the planned elbow passes (clear of E's path). The plan changes the redundancy
+        to pass it, still on the path and off the map.
+        """),
+        _code('''
+elbow = np.array([arm.position(q, "B") for q in plan.q])
+ball = Obstacle.sphere(0.03, elbow[int(np.argmax(np.linalg.norm(elbow - elbow[0], axis=1)))], name="ball")
+around = plan_path(arm, task.q0, line, [ball])
+print(around, around.reason or "")
+print(f"min σ ratio {around.info['min_ratio']:.3f}, max E error {1e3 * around.info['max_position_error']:.4f} mm")
+'''),
+        _md(r"""
+        ## Tracking the plan with PNS, executing it in MuJoCo
+
+        A `Trajectory` is a `Reference`: the `Planner` tracks E with task feedback, and passes the
+        plan's joint velocity (plus a joint feedback) to PNS as the null-space preference z_r of
+        criterion (6), so the redundancy follows the plan. `execute(plant)` sends the samples to a
+        plant as set-points.
+        """),
+        _code('''
+tracked = Planner(arm, pnskit.PNS(arm), monitor=None).run(task.q0, around)
+s = tracked.summary(arm)
+print(f"PNS tracking the plan: max tracking error {1e3 * s['max_tracking_error']:.4f} mm, "
+      f"min σ ratio {s['min_sigma_ratio']:.3f}, envelope violations {s['envelope_violations']}")
+try:
+    from pnskit.sim import MujocoPlant
+except ImportError as exc:
+    print("MuJoCo not installed:", exc)
+else:
+    run = around.execute(MujocoPlant(arm))
+    print(f"MuJoCo: max |q - q_plan| = {run['error'].max():.1e} rad")
+'''),
+        _code('''
+fig, ax = plt.subplots(figsize=(7, 3))
+ax.semilogy(np.arange(len(walk)) / 500.0, sigma_ratio(arm, walk), label="pseudo-inverse on the line")
+ax.semilogy(around.t, sigma_ratio(arm, around.q), label="plan_path (around the ball)")
+ax.axhline(5e-3, color="k", ls=":", lw=0.8)
+ax.set_xlabel("t [s]"); ax.set_ylabel("σ_min/σ_max"); ax.legend(); ax.grid(True, alpha=0.3)
+show(fig)
+'''),
+        _code('''
+viewer = ArmViewer(arm, serve=False)
+show_plan(viewer, around)
+html = viewer.export_html(OUT / "plan_around_the_ball.html", title="pnskit: plan_path around a ball")
+IFrame(str(html), width=900, height=500)
+'''),
+        _md(r"""
+        ## A joint-space motion around the map
+
+        The straight joint line between these two configurations passes through a manifold of
+        Table 1; `plan_motion` goes around it (σ_min/σ_max ≥ 5·10⁻³ all along), time-optimally.
+        """),
+        _code('''
+qa, qb = crossing_pairs(arm, 1, seed=17)[0]
+direct = qa + np.linspace(0, 1, 400)[:, None] * (qb - qa)
+motion = plan_motion(arm, qa, qb, seed=0)
+print(f"straight line: min σ ratio {sigma_ratio(arm, direct).min():.1e}; "
+      f"planned: {motion}, min σ ratio {motion.info['min_ratio']:.3f}, "
+      f"{motion.info['waypoints']} waypoints, planned in {motion.info['planning_time']:.2f} s")
+'''),
+    ]
+
 
 NOTEBOOKS = {
     "01_arm_and_singularity_map.ipynb": nb01,
     "02_pns_detection_handling.ipynb": nb02,
     "03_avoidance.ipynb": nb03,
     "04_other_robots.ipynb": nb04,
+    "05_planning_on_the_map.ipynb": nb05,
 }
 
 

@@ -5,7 +5,9 @@ against the SVD of J, then runs the straight line of E whose pseudo-inverse solu
 with the pseudo-inverse, plain PNS, and PNS with the distance layer (repulsive
 force; radial safety sphere), prints the comparison table, and writes the
 figures and standalone HTML replays (paths printed). ``--serve`` shows the
-PNS + sphere replay on a live meshcat server on 127.0.0.1 instead.
+PNS + sphere replay on a live meshcat server on 127.0.0.1 instead. Last, with the extra
+``pnskit[plan]``, one planned Cartesian path: a line of E along which the local planner is
+pushed off the path, planned with look-ahead by :func:`pnskit.plan.plan_path`.
 """
 
 from __future__ import annotations
@@ -81,6 +83,8 @@ def demo_command(
         console.print(plan_and_sim_table(
             cmp.rows(arm), "Scenario (a), pns+sphere: kinematic plan and MuJoCo execution"))
 
+    written += _planned_path(console, arm, out, rate)
+
     figures.singular_values_along(logs, arm=arm, title=sc.description, path=out / "singular_values.png")
     written.append(out / "singular_values.png")
     written.append(_distance_figure(logs, out / "distance.png"))
@@ -103,6 +107,36 @@ def demo_command(
     for path in written:
         console.print(f"  {path}")
     console.print(f"demo finished in {time.perf_counter() - started:.1f} s")
+
+
+def _planned_path(console, arm, out: Path, rate: float) -> list[Path]:
+    """Section 4: a stored walking task, local PNS with avoidance against plan_path (extra [plan])."""
+    try:
+        from ..plan import plan_path
+        from ..plan.tasks import load_walking_tasks
+    except ImportError as exc:
+        console.print(f"[yellow]skipped the planned path:[/yellow] {exc}")
+        return []
+    from .. import PNS
+    from ..planner import Planner
+    from ..viewer import ArmViewer, show_plan
+    from .run_cmd import metrics_table
+
+    task = load_walking_tasks()[2]
+    line = task.reference(arm)
+    plan = plan_path(arm, task.q0, line, rate=rate)
+    line.gain = 50.0
+    rows = [("line of E", "pns+avoidance (local)",
+             Planner(arm, PNS(arm, avoid_singularities=True), rate=rate).run(task.q0, line).summary(arm)),
+            ("line of E", "plan_path, tracked by PNS",
+             Planner(arm, PNS(arm), rate=rate).run(task.q0, plan).summary(arm))]
+    console.print(metrics_table(rows, f"Planning on the map: a 3 s line of E that walks the pseudo-inverse into "
+                                      f"{task.manifold} (plan_path: fraction {plan.fraction:.2f}, planned in "
+                                      f"{plan.info['planning_time']:.2f} s)"))
+    viewer = ArmViewer(arm, serve=False)
+    show_plan(viewer, plan)
+    return [plan.save(out / "planned_path.npz"),
+            viewer.export_html(out / "replay_planned_path.html", title="pnskit — plan_path on the map")]
 
 
 def _distance_figure(logs, path: Path) -> Path:
