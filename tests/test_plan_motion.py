@@ -18,7 +18,7 @@ pytest.importorskip("toppra")
 
 from plan_oracles import Collisions, envelope, sigma_ratios, with_midpoints  # noqa: E402
 from pnskit import InputError  # noqa: E402
-from pnskit.plan import Obstacle, plan_motion  # noqa: E402
+from pnskit.plan import Obstacle, ValidityChecker, plan_motion  # noqa: E402
 from pnskit.plan.tasks import crossing_pairs  # noqa: E402
 
 RATIO_MIN = 5e-3
@@ -98,6 +98,8 @@ def test_degenerate_requests_are_reported(arm, pairs):
     if col.first_hit(singular[None]) == -1:
         on_map = plan_motion(arm, qa, singular)
         assert on_map.fraction == 0.0 and on_map.reason == "goal on the singular map"
+    # the map distance as the criterion names it (d = 0 on L2)
+    assert "map distance 0.000 rad" in ValidityChecker(arm, singular="map").describe(singular)
     nowhere = plan_motion(arm, qa, qb, time_limit=1e-7)
     assert nowhere.fraction == 0.0 and nowhere.reason == "no path found"
     same = plan_motion(arm, qa, qa)

@@ -31,6 +31,12 @@ SECTIONS = [
                        "a violation is any step over a speed, acceleration or position limit):"),
     ("bench_conditioning", "**σ_min/σ_max at d = d_circ, per manifold** (`bench_conditioning.py`):"),
     ("bench_sim", "**Plans executed in MuJoCo** (`bench_sim.py`; torque-limited servos, gravity on):"),
+    ("bench_planning", "**Planning on the map** (`bench_planning.py`; the 30 stored walking tasks: 3 s lines of E "
+                       "along which the pseudo-inverse walks into the map; success = E within 1 mm of the line at "
+                       "every sample, σ_min/σ_max ≥ 5·10⁻³ all along, no collision, the whole line; time = planning "
+                       "time for plan_path, compute time of the 3 s run for the local methods; goal for plan_path: "
+                       "median ≤ 2 s, max ≤ 20 s):"),
+    ("bench_planning_motion", ""),
 ]
 
 

@@ -76,14 +76,14 @@ def _request(kind: str, arm, task: int, pair: int, q0: str | None, line: str | N
             end = M.translation + parse_vector(line, "--line", 3)
             ref = StraightLine(duration=duration, start=M, end=end, profile="constant")
             return f"E along a line by {line} m in {duration:g} s", ref, q, (
-                lambda obs: plan_path(arm, q, ref, obs, seed=seed))
+                lambda obs: plan_path(arm, q, ref, obs, seed=seed, progress=True))
         tasks = load_walking_tasks()
         if not 0 <= task < len(tasks):
             raise InputError(f"--task must be in 0…{len(tasks) - 1}, got {task}")
         wt = tasks[task]
         ref = wt.reference(arm)
         return (f"walking task {task} (the pseudo-inverse reaches σ ratio {wt.walk_min_ratio:.1e} near "
-                f"{wt.manifold})", ref, wt.q0, lambda obs: plan_path(arm, wt.q0, ref, obs, seed=seed))
+                f"{wt.manifold})", ref, wt.q0, lambda obs: plan_path(arm, wt.q0, ref, obs, seed=seed, progress=True))
     if (start is None) != (goal is None):
         raise InputError("--start and --goal go together")
     if start is not None and goal is not None:

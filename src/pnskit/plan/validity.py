@@ -17,7 +17,9 @@ obstacles constraining the configuration space"*. A configuration is valid when
      families costs ms per evaluation (a Gauss–Newton foot point);
 
    ``singular="map"`` uses the map distance d ≥ d_circ instead (eq. 9; the arm's map,
-   :func:`~pnskit.avoidance.map_for_arm`) and ``"both"`` requires both.
+   :func:`~pnskit.avoidance.map_for_arm`) and ``"both"`` requires both. On the RTR⁶ arm's complete
+   map a check then costs ≈ 6 ms instead of ≈ 30 µs (measured: a ``plan_motion`` of 20 s instead
+   of < 1 s), so it is an option, not the default.
 
 Discrete checks along a motion (the planners' *resolution*, :data:`MOTION_RESOLUTION`, in the
 joint space's Euclidean norm) use a stricter floor, ``margin · r_min`` (:data:`RATIO_MARGIN`),
