@@ -35,6 +35,7 @@ import time
 
 import numpy as np
 import pinocchio as pin
+
 from _common import write_results
 
 RATIO_MIN, PATH_TOL = 5e-3, 1e-3
@@ -133,8 +134,8 @@ def summarise(method: str, rows: list[dict]) -> dict:
         "method": method,
         "success": f"{sum(r['ok'] for r in rows)}/{len(rows)}",
         "time median / max [s]": f"{statistics.median(times):.2f} / {max(times):.2f}",
-        "max path error median / worst [mm]": f"{1e3 * statistics.median(r['error'] for r in rows):.3f} / "
-                                              f"{1e3 * max(r['error'] for r in rows):.1f}",
+        "max path error median / worst [mm]": f"{1e3 * statistics.median(r['error'] for r in rows):.3g} / "
+                                              f"{1e3 * max(r['error'] for r in rows):.3g}",
         "duration median [s]": f"{statistics.median(r['duration'] for r in rows):.2f}",
         "min σmin/σmax median / worst": f"{statistics.median(r['ratio'] for r in rows):.1e} / "
                                         f"{min(r['ratio'] for r in rows):.1e}",

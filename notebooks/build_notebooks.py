@@ -1188,20 +1188,17 @@ arm = pnskit.load_arm()
         ## A path the local planner cannot keep
 
         A stored *walking task*: E moves along a straight line at constant twist for 3 s. The
-        pseudo-inverse (resolved rate, feedback 50/s) walks into the map on it; PNS with the
-        singularity avoidance, which sees only the present, is pushed off the path.
+        pseudo-inverse (resolved rate, feedback 50/s) walks into the map on it. PNS with the
+        singularity avoidance, which sees only the present, is pushed off some of these lines by more
+        than a millimetre (the table of `benchmarks/bench_planning.py` in the README; `make demo` runs
+        this one); near the wrist families its 3 s run also costs several seconds of computation, so
+        it is not repeated here.
         """),
         _code('''
 task = load_walking_tasks()[2]
 line = task.reference(arm)
 walk = pseudo_inverse_walk(arm, line, task.q0)
 print(f"pseudo-inverse: min σ_min/σ_max = {sigma_ratio(arm, walk[::5]).min():.1e} (near {task.manifold})")
-
-line.gain = 50.0
-local = Planner(arm, pnskit.PNS(arm, avoid_singularities=True), monitor=None).run(task.q0, line)
-s = local.summary(arm)
-print(f"PNS + avoidance: max tracking error {1e3 * s['max_tracking_error']:.2f} mm, "
-      f"min σ ratio {s['min_sigma_ratio']:.1e}, late by {s['delay']:.2f} s")
 '''),
         _md(r"""
         ## Planned with look-ahead

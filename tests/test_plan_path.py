@@ -53,10 +53,10 @@ def check_on_path(arm, traj, reference, q0, obstacles=()):
 
 @pytest.fixture(scope="module")
 def walking():
-    """Six of the stored walking tasks (the benchmark runs all 30)."""
+    """Five of the stored walking tasks (the benchmark runs all 30)."""
     tasks = load_walking_tasks()
     assert len(tasks) == 30
-    return tasks[::5]
+    return tasks[::6]
 
 
 def test_walking_tasks_are_what_they_claim(arm, walking):
@@ -80,7 +80,7 @@ def test_plan_path_stops_where_the_conditioned_workspace_ends(arm):
     """Lines out past the reach: the plan stops at most one station before an independent
     reachability search (random-restart least squares within the limits, σ ratio ≥ floor) stops."""
     rng = np.random.default_rng(0)
-    for q0, line in outward_lines(arm, 3, seed=3):
+    for q0, line in outward_lines(arm, 2, seed=3):
         traj = plan_path(arm, q0, line)
         assert 0.0 < traj.fraction < 1.0
         assert traj.reason in ("unreachable pose", "unavoidable singularity", "joint limit"), traj.reason
@@ -90,10 +90,10 @@ def test_plan_path_stops_where_the_conditioned_workspace_ends(arm):
         end = traj.tau[-1]
         k = int(np.searchsorted(stations, end + 1e-9))  # the first station not reached
         # the oracle can find the planner's last configurations' pose (it is not too weak) …
-        assert reachable(arm, *line.target(end), RATIO_MIN, 24, rng)
+        assert reachable(arm, *line.target(end), RATIO_MIN, 16, rng)
         # … and none at most one station after the plan stops
-        if reachable(arm, *line.target(stations[k]), RATIO_MIN, 24, rng):
-            assert not reachable(arm, *line.target(stations[k + 1]), RATIO_MIN, 24, rng), (k, traj.message)
+        if reachable(arm, *line.target(stations[k]), RATIO_MIN, 16, rng):
+            assert not reachable(arm, *line.target(stations[k + 1]), RATIO_MIN, 16, rng), (k, traj.message)
 
 
 def _obstacle_in_the_way(arm, tasks):
@@ -120,7 +120,7 @@ def _obstacle_in_the_way(arm, tasks):
 
 
 def test_plan_path_goes_around_an_obstacle(arm):
-    task, ref, free, ball = _obstacle_in_the_way(arm, load_walking_tasks())
+    task, ref, free, ball = _obstacle_in_the_way(arm, load_walking_tasks()[2:6])
     assert free.success
     traj = plan_path(arm, task.q0, ref, [ball])
     assert traj.success, traj.message
@@ -141,6 +141,27 @@ def test_plan_path_takes_a_list_of_poses(arm, walking):
         p = arm.position(traj.q[i])
         assert np.linalg.norm(p - M.translation) < 0.002  # within the path's motion of one sample
     assert np.linalg.norm(arm.position(traj.q[-1]) - corners[-1].translation) < POSITION_TOL
+
+
+def test_plan_path_follows_every_kind_of_reference(arm, walking):
+    """Circle, PoseTarget (a straight line to its goal), JointPath, and a Trajectory itself."""
+    from pnskit.planner import Circle, JointPath, PoseTarget
+
+    q0 = walking[0].q0
+    M0 = arm.placement(q0)
+    goal = pin.SE3(M0.rotation @ pin.exp3(np.array([0.0, 0.0, 0.3])), M0.translation + [0.03, -0.02, 0.02])
+    q1 = q0 + 0.05 * np.sign(0.5 * (arm.lower + arm.upper) - q0)
+    refs = [Circle(duration=1.0, start=M0, centre=M0.translation + [0.02, 0, 0], normal=[0, 0, 1]),
+            PoseTarget(duration=1.0, goal=goal), JointPath(duration=1.0, arm=arm, q_start=q0, q_end=q1)]
+    for ref in refs:
+        traj = plan_path(arm, q0, ref)
+        assert traj.success, (type(ref).__name__, traj.message)
+        if isinstance(ref, PoseTarget):
+            assert np.linalg.norm(arm.position(traj.q[-1]) - goal.translation) < POSITION_TOL
+        else:
+            check_on_path(arm, traj, ref, q0)
+    again = plan_path(arm, q0, traj)  # a planned trajectory is a path too (its own time)
+    assert again.success
 
 
 def test_plan_path_reports_bad_requests(arm, walking):

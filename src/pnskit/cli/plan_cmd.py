@@ -61,7 +61,7 @@ def parse_obstacle(text: str, index: int):
 
 def _request(kind: str, arm, task: int, pair: int, q0: str | None, line: str | None, duration: float,
              start: str | None, goal: str | None, seed: int):
-    """The planning request: (description, callable planning it with given obstacles)."""
+    """The planning request: ``(description, obstacles -> Trajectory)``."""
     from ..errors import InputError
     from ..plan import plan_motion, plan_path
     from ..plan.tasks import crossing_pairs, load_walking_tasks
@@ -74,16 +74,16 @@ def _request(kind: str, arm, task: int, pair: int, q0: str | None, line: str | N
             q = arm.check_q(parse_vector(q0, "--q0", arm.nq))
             M = arm.placement(q)
             end = M.translation + parse_vector(line, "--line", 3)
-            ref = StraightLine(duration=duration, start=M, end=end, profile="constant")
-            return f"E along a line by {line} m in {duration:g} s", ref, q, (
-                lambda obs: plan_path(arm, q, ref, obs, seed=seed, progress=True))
+            straight = StraightLine(duration=duration, start=M, end=end, profile="constant")
+            return f"E along a line by {line} m in {duration:g} s", (
+                lambda obs: plan_path(arm, q, straight, obs, seed=seed, progress=True))
         tasks = load_walking_tasks()
         if not 0 <= task < len(tasks):
             raise InputError(f"--task must be in 0…{len(tasks) - 1}, got {task}")
         wt = tasks[task]
-        ref = wt.reference(arm)
+        twist = wt.reference(arm)
         return (f"walking task {task} (the pseudo-inverse reaches σ ratio {wt.walk_min_ratio:.1e} near "
-                f"{wt.manifold})", ref, wt.q0, lambda obs: plan_path(arm, wt.q0, ref, obs, seed=seed, progress=True))
+                f"{wt.manifold})", lambda obs: plan_path(arm, wt.q0, twist, obs, seed=seed, progress=True))
     if (start is None) != (goal is None):
         raise InputError("--start and --goal go together")
     if start is not None and goal is not None:
@@ -94,7 +94,7 @@ def _request(kind: str, arm, task: int, pair: int, q0: str | None, line: str | N
             raise InputError(f"--pair must be in 0…19, got {pair}")
         qa, qb = crossing_pairs(arm, pair + 1, seed=17)[pair]
         text = f"crossing pair {pair} (its straight joint line passes through the map)"
-    return text, None, qa, lambda obs: plan_motion(arm, qa, qb, obs, seed=seed)
+    return text, lambda obs: plan_motion(arm, qa, qb, obs, seed=seed)
 
 
 @app.command("plan")
@@ -124,7 +124,7 @@ def plan_command(
 
         arm = load_arm()
         obstacles = [parse_obstacle(text, i) for i, text in enumerate(obstacle)]
-        text, ref, q_start, run = _request(kind, arm, task, pair, q0, line, duration, start, goal, seed)
+        text, run = _request(kind, arm, task, pair, q0, line, duration, start, goal, seed)
         traj = run(obstacles)
     except (PnskitError, ValueError, ImportError) as exc:
         typer.echo(f"error: {' '.join(str(exc).split())}", err=True)

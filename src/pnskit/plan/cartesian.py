@@ -60,7 +60,7 @@ from .ik import BatchIK, rotation_log
 from .path import CartesianPath
 from .timing import Timed, TimingError, time_optimal
 from .trajectory import Trajectory
-from .validity import COLLISION, LIMIT, MOTION_RESOLUTION, RATIO_MARGIN, SINGULARITY, ValidityChecker
+from .validity import MOTION_RESOLUTION, RATIO_MARGIN, ValidityChecker
 
 __all__ = ["plan_path", "UNREACHABLE", "SINGULAR", "COLLIDES", "JOINT_LIMIT", "PathOptions"]
 
@@ -293,8 +293,7 @@ class _Search:
         for _ in range(self.opts.smoothing_sweeps):
             target = Q.copy()
             target[1:-1] = 0.5 * (Q[:-2] + Q[2:])
-            target[-1] = Q[-2] + (Q[-1] - Q[-2])  # the free end: no pull beyond its own step
-            idx = np.arange(1, M)
+            idx = np.arange(1, M - 1)  # the start is given; the free end keeps the search's choice
             res = self.ik.solve(Q[idx], P[idx], R[idx], q_pref=target[idx], iterations=6, tol=IK_TOL)
             inside, cond, _ = self._valid_rows(res.q, res.J, self.floor)
             step = np.abs(res.q - Q[idx]).max(axis=1) <= self.opts.offset
@@ -657,6 +656,3 @@ def _at_rest(tau: np.ndarray, Q: np.ndarray) -> Timed:
     z = np.zeros_like(Q[:1])
     return Timed(np.zeros(1), tau[:1].copy(), Q[:1].copy(), z, z.copy(), 0.0, 1.0, (0.0, 0.0))
 
-
-# the labels the validity checker uses, for callers that map them onto plan_path's reasons
-VALIDITY_TO_REASON = {LIMIT: JOINT_LIMIT, SINGULARITY: SINGULAR, COLLISION: COLLIDES}

@@ -127,6 +127,9 @@ class CartesianPath:
             for i, t in enumerate(tau):
                 p, Ri = ref.target(float(t))
                 P[i], R[i] = p, Ri
+            bad = ~(np.isfinite(P).all(axis=1) & np.isfinite(R).all(axis=(1, 2)))
+            if bad.any():
+                raise InputError(f"the path's target is not finite at τ = {tau[np.flatnonzero(bad)[0]]:.6g}")
             return P, R
         k = np.clip(np.searchsorted(self._knots, tau, side="right") - 1, 0, len(self._knots) - 2)
         x = (tau - self._knots[k]) / (self._knots[k + 1] - self._knots[k])
