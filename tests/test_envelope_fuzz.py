@@ -70,7 +70,7 @@ def _solver(rng, i, q0):
     if kind == 1:
         return PNS(ARM, avoid_singularities=True)
     if kind == 2:
-        return PNS(ARM, constraints=[JointLimits(ARM, zone=0.1, dt=1e-3)], avoid_singularities=True)
+        return PNS(ARM, constraints=[JointLimits(ARM, zone=0.1)], avoid_singularities=True)
     if kind == 3:
         return PNS(ARM, preferences=[ConfigurationControl(ARM, q_pref=ARM.neutral(), gain=0.5)],
                    constraints=[JointLimits(ARM, zone=0.2)], weights=rng.uniform(0.3, 3.0, 8))
@@ -160,7 +160,7 @@ def test_avoidance_with_the_envelope_keeps_d_and_the_ratio_on_random_approaches(
         # d_circ near the relation families: 0.082 rad measured on W90).
         plain = Planner(ARM, PNS.paper(ARM), monitor=sd, rate=250.0).run(q0, line)
         approached += int(plain.distance.min() < DEFAULT_D_CIRC)
-        log = Planner(ARM, PNS(ARM, avoid_singularities=True, avoidance_options={"dt": 1e-3}), monitor=sd,
+        log = Planner(ARM, PNS(ARM, avoid_singularities=True), monitor=sd,
                       max_delay=2.0).run(q0, line)
         _check(log)
         assert log.distance.min() >= 0.9 * DEFAULT_D_CIRC, fam.name

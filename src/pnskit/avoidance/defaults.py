@@ -159,14 +159,15 @@ def singularity_avoidance(
     sd = SingularityDistance(manifolds, joint_names=arm.joint_names)
     prefs: tuple = ()
     cons: tuple = ()
-    if mode in ("force", "both"):
-        prefs = (RepulsiveForce(sd, d_safe=d_safe, gain=gain),)
+    sphere = SafetySphere(
+        sd, d_safe=d_safe, d_circ=d_circ, k_out=k_out, urgency_offset=urgency_offset, smooth_speed=smooth_speed,
+        braking=braking, acceleration=None if braking is None else arm.acceleration_limit,
+        speed_cap=speed_cap, floor=floor,
+    )
     if mode in ("sphere", "both"):
-        cons = (
-            SafetySphere(
-                sd, d_safe=d_safe, d_circ=d_circ, k_out=k_out, urgency_offset=urgency_offset, smooth_speed=smooth_speed,
-                braking=braking, acceleration=None if braking is None else arm.acceleration_limit,
-                speed_cap=speed_cap, floor=floor,
-            ),
-        )
+        cons = (sphere,)
+    if mode in ("force", "both"):
+        # the sphere's radius (its speed cap's zone), so that force and sphere share one query per step
+        radius = sphere.query_radius(arm.velocity_limit) if mode == "both" else d_safe
+        prefs = (RepulsiveForce(sd, d_safe=d_safe, gain=gain, query_radius=radius),)
     return prefs, cons + guard

@@ -57,13 +57,17 @@ class RepulsiveForce(Objective):
 
     name = "singularity_force"
 
-    def __init__(self, distance: SingularityDistance | None = None, d_safe: float = 0.3, gain: float = 0.5) -> None:
+    def __init__(self, distance: SingularityDistance | None = None, d_safe: float = 0.3, gain: float = 0.5,
+                 query_radius: float | None = None) -> None:
         check_radii(d_safe)
         if not (np.isfinite(gain) and gain > 0):
             raise InputError(f"gain must be a positive finite speed [rad/s], got {gain!r}")
         self.distance = distance if distance is not None else SingularityDistance()
         self.d_safe = float(d_safe)
         self.gain = float(gain)
+        #: The radius the distance is queried with (≥ d_safe): the same as the sphere's, so that
+        #: both read one evaluation per step (the force uses the families within d_safe).
+        self.query_radius = self.d_safe if query_radius is None else max(float(query_radius), self.d_safe)
 
     def magnitude(self, d) -> np.ndarray:
         """f(d) [rad/s]."""
@@ -81,7 +85,7 @@ class RepulsiveForce(Objective):
 
     def velocity(self, state: ArmState) -> np.ndarray:
         """The force at the step's state; its distance query is shared through ``state.memo``."""
-        v, active, on = self._force(*self.distance.query(state, self.d_safe))
+        v, active, on = self._force(*self.distance.query(state, self.query_radius))
         if active:
             state.diagnostics["singularity_force.active"] = active
         if on:
@@ -93,6 +97,9 @@ class RepulsiveForce(Objective):
         """−Σ f(d) d_S over the manifolds of a query within d_safe; the contributing manifolds and
         those q lies on."""
         sd = self.distance
+        if idx.size and self.query_radius > self.d_safe:
+            keep = d < self.d_safe
+            idx, d, off = idx[keep], d[keep], off[keep]
         if not idx.size:
             return np.zeros(sd.nq), (), ()
         names = sd.names

@@ -40,7 +40,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..arm import Arm
-from ..errors import InputError
+from ..errors import InputError, ModelError
+from ..kernel import ChainKernel, sigma_ratio_gradient_into
 from ..pns.constraint import SAFETY, SOFT, Constraint, Rows
 from ..state import ArmState
 from .manipulability import jacobian_derivatives
@@ -95,9 +96,18 @@ class ConditioningGuard(Constraint):
             raise InputError(f"max_escape_speed must be a positive speed [rad/s], got {max_escape_speed!r}")
         self.max_escape_speed = float(max_escape_speed)
         self._labels = ("guard:sigma_ratio",)
+        try:
+            self._chain: np.ndarray | None = ChainKernel.from_model(arm.model, self._fid).chain
+        except ModelError:  # not a serial chain of 1-DOF joints
+            self._chain = None
 
     def ratio_gradient(self, q: np.ndarray) -> tuple[float, np.ndarray]:
-        """``(r, ∇r)`` at ``q`` (module doc)."""
+        """``(r, ∇r)`` at ``q`` (module doc): one compiled call for a serial chain
+        (:func:`pnskit.kernel.sigma_ratio_gradient_into`), Pinocchio's kinematic Hessian otherwise."""
+        if self._chain is not None:
+            grad = np.empty(self.arm.nq)
+            r = sigma_ratio_gradient_into(np.ascontiguousarray(q, dtype=float), self._chain, grad)
+            return float(r), grad
         J, dJ = jacobian_derivatives(self.arm, q, self.frame)
         U, s, Vt = np.linalg.svd(J)
         p = min(J.shape) - 1

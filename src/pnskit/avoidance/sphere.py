@@ -153,6 +153,15 @@ class SafetySphere(Constraint):
             self._inv_acc = 1.0 / self.acceleration  # 0 for unbounded joints
             self.speed_cap = bool(speed_cap)
         self._map_joints = self._union_of_subspaces()
+        # constants of the speed cap, computed once (the control loop reads them every step)
+        M = self._map_joints
+        self._cap_A = np.zeros((len(M), self.distance.nq))
+        self._cap_A[np.arange(len(M)), M] = 1.0
+        self._cap_A.flags.writeable = False
+        names = self.distance.joint_names
+        self._cap_labels = tuple(f"sphere_cap:{names[j]}" for j in M)
+        self._cap_a = self.cap_deceleration() if self.speed_cap else math.inf
+        self._radius: dict[tuple[bytes, float | None], float] = {}  # cap_radius per (limits, dt): pure
 
     def _union_of_subspaces(self) -> np.ndarray:
         """Indices of the joints the map's distance depends on (M of the module doc)."""
@@ -192,7 +201,7 @@ class SafetySphere(Constraint):
         if room <= 0.0:
             return math.inf
         n = max(len(self._map_joints), 1)
-        return braking_speed(room, self.cap_deceleration(), dt) / math.sqrt(n)
+        return braking_speed(room, self._cap_a, dt) / math.sqrt(n)
 
     def cap_radius(self, velocity_limit: np.ndarray | None, dt: float | None) -> float:
         """Distance below which the cap can bind [rad]: where c(d)·√n falls below ‖v_M‖."""
@@ -200,10 +209,26 @@ class SafetySphere(Constraint):
             return 0.0
         if velocity_limit is None:
             return math.inf
-        v = np.asarray(velocity_limit, dtype=float)[self._map_joints]
+        key = (np.asarray(velocity_limit, dtype=float).tobytes(), dt)
+        radius = self._radius.get(key)
+        if radius is None:
+            radius = self._radius[key] = self._cap_radius(np.asarray(velocity_limit, dtype=float), dt)
+        return radius
+
+    def _cap_radius(self, velocity_limit: np.ndarray, dt: float | None) -> float:
+        v = velocity_limit[self._map_joints]
         vm = float(np.sqrt(np.sum(np.where(np.isfinite(v), v, 1e3) ** 2)))
         a = self.cap_deceleration()
         return self.floor * self.d_circ + vm * vm / (2.0 * a) + vm * (dt or 0.0)
+
+    #: The shortest control period [s] the query radius is sized for: every period up to it queries
+    #: the same radius, which the repulsive force shares (one evaluation per step).
+    QUERY_DT = 0.01
+
+    def query_radius(self, velocity_limit: np.ndarray | None, dt: float | None = None) -> float:
+        """The radius the distance is queried with [rad]: d_safe, or the speed cap's zone (sized for
+        periods up to :data:`QUERY_DT`, or ``dt`` if longer)."""
+        return max(self.d_safe, self.cap_radius(velocity_limit, max(dt or 0.0, self.QUERY_DT)))
 
     def scaling(self, d) -> np.ndarray:
         """s(d) of the radial row (1 at d_safe, 0 at d_circ)."""
@@ -247,14 +272,13 @@ class SafetySphere(Constraint):
         qdot = qdot_unconstrained
         if not is_clean_vector(qdot, (sd.nq,)):
             qdot = as_vector(qdot_unconstrained, sd.nq, "qdot_unconstrained", sd.joint_names)
-        radius = max(self.d_safe, self.cap_radius(velocity_limit, dt))
-        rows, _ = self._rows(qdot, dt, *sd.query(q, radius))
+        rows, _ = self._rows(qdot, dt, *sd.query(q, self.query_radius(velocity_limit, dt)))
         return rows
 
     def evaluate(self, state: ArmState, qdot_unconstrained: np.ndarray) -> Rows | list[Rows] | None:
         """:meth:`rows` at the step's state (its ``dt``); the distance query is shared through
         ``state.memo``, the manifolds q lies on go to ``state.diagnostics``."""
-        radius = max(self.d_safe, self.cap_radius(state.arm.velocity_limit, state.dt))
+        radius = self.query_radius(state.arm.velocity_limit, state.dt)
         rows, on = self._rows(qdot_unconstrained, state.dt, *self.distance.query(state, radius))
         if on:
             state.diagnostics[ON_KEY] = on
@@ -338,13 +362,10 @@ class SafetySphere(Constraint):
     def _cap_rows(self, d: float, dt: float | None) -> Rows | None:
         """``−c(d) ≤ q̇_j ≤ c(d)`` for the joints of the map (box tightenings; module doc)."""
         c = self.joint_cap(d, dt)
-        M = self._map_joints
-        if not (len(M) and math.isfinite(c)):
+        n = len(self._map_joints)
+        if not (n and math.isfinite(c)):
             return None
-        A = np.zeros((len(M), self.distance.nq))
-        A[np.arange(len(M)), M] = 1.0
-        names = self.distance.joint_names
-        return Rows(A, np.full(len(M), -c), np.full(len(M), c), tuple(f"sphere_cap:{names[j]}" for j in M), SAFETY)
+        return Rows(self._cap_A, np.full(n, -c), np.full(n, c), self._cap_labels, SAFETY)
 
     #: Rows whose directions d_S meet at |cos| above this are one approach, not two:
     #: nested manifolds (A3 ⊂ W0) give nearly parallel d_S, and two such rows would

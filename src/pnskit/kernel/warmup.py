@@ -12,6 +12,7 @@ from .batch import gram_lambda_min_batch, jacobians_batch, min_singular_values_b
 from .chain import ROW
 from .chain_kernel import ChainKernel
 from .conditioning import sigma_ratio_gradient_into
+from .control_step import STEP_INFO_SIZE, assemble_step, control_step_into, prepare_step, report_step_into
 from .distance import stacked_distances
 from .envelope import envelope_box_into
 from .jacobian_derivative import jacobian_derivative_into
@@ -46,6 +47,27 @@ def _demo_chain() -> ChainKernel:
     return ChainKernel(chain)
 
 
+def _warm_control_step(J: np.ndarray, x: np.ndarray, w: np.ndarray) -> None:
+    """Both ends of :func:`control_step_into` (the closed form and the QP), and its library path."""
+    consts = np.array([1e8, 1e12, 1e10, 1e16, 1e20, 1e6, 1e-4, 1e-7, 0.0])
+    A = np.vstack([np.eye(8)[:1], np.ones((1, 8)) / math.sqrt(8.0)])
+    lo_r, hi_r, level = np.array([-0.1, -0.1]), np.array([0.1, np.inf]), np.array([0, 1], np.int64)
+    none = np.empty(0)
+    for lim in (10.0, 1e-3):
+        box = np.full(8, lim)
+        qd, info, flags, lo, hi = np.empty(8), np.empty(STEP_INFO_SIZE), np.empty(2, np.int64), np.empty(8), np.empty(8)
+        control_step_into(J, x, np.zeros(8), none, False, w, 1.0, -box, box, A, lo_r, hi_r, level, True, 1.0, 0.0,
+                          none, none, consts, qd, info, flags, lo, hi)
+        control_step_into(J, x, np.zeros(8), w, True, w, 1.0, -box, box, A, lo_r, hi_r, level, False, 0.5, 1.0,
+                          w, w, consts, qd, info, flags, lo, hi)
+    closed, lo, hi, joint, order, counts, flags = prepare_step(A, lo_r, hi_r, level, -box, box, np.zeros(8), True,
+                                                               1.0)
+    assemble_step(J, x, np.zeros(8), none, False, w, 1.0, -box, box, lo, hi, A, lo_r, hi_r, order, counts, 1.0, 0.0,
+                  none, none, consts)
+    report_step_into(J, x, np.zeros(9), lo, hi, A, lo_r, hi_r, level, joint, order, counts, np.zeros(8), 8, 0.0, 0.0,
+                     0.0, consts, qd, info, flags)
+
+
 def warmup() -> float:
     """Compile (or load from the on-disk cache) every kernel; returns the seconds it took."""
     t0 = time.perf_counter()
@@ -70,6 +92,7 @@ def warmup() -> float:
     rows = np.ones((1, 8)) / math.sqrt(8.0)
     solve_step_qp(np.eye(8), -w, np.eye(8), -w, -w, w, rows, np.full(1, -0.1), np.full(1, np.inf),
                   np.array([1, 0]), np.ones(1), 100, np.empty(8), np.empty(INFO_SIZE), np.empty(1))
+    _warm_control_step(J, x, w)
     e8 = np.ones(8)
     stacked_distances(np.zeros(8), np.ones((2, 8)), np.zeros(2), np.ones((1, 2)), np.zeros((1, 1), np.int64),
                       np.empty(2), np.empty(1), np.empty(1, np.int64))

@@ -17,13 +17,15 @@ ends at rest sees continuous joint accelerations.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
-from ..errors import InputError
+from ..errors import InputError, ModelError
+from ..kernel import ChainKernel
 from ..validation import as_vector
 
 if TYPE_CHECKING:
@@ -293,14 +295,25 @@ class JointPath(Reference):
         self.q_start = self._arm.check_q(self.q_start)
         self.q_end = self._arm.check_q(self.q_end)
         self._delta = self.q_end - self.q_start
+        self._preview: dict[tuple[bytes, bytes], np.ndarray] = {}  # a pure function of τ and the limits
+        fid = self._arm.frame_id(self._arm.end_frame)
+        try:
+            ck = ChainKernel.from_model(self._arm.model, fid)
+            self._kinematics: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]] = ck.kinematics
+        except ModelError:  # not a serial chain: Pinocchio
+            self._kinematics = self._pinocchio_kinematics
+
+    def _pinocchio_kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        M = self._arm.placement(q)
+        return self._arm.jacobian(q), M.translation, M.rotation
 
     def joint_position(self, t: float) -> np.ndarray:
         s, _ = quintic(t, self.duration)
         return self.q_start + s * self._delta
 
-    #: Reference seconds the preview looks ahead, and its samples.
+    #: Reference seconds the preview looks ahead, and its grid over the duration.
     PREVIEW_HORIZON = 1.0
-    PREVIEW_SAMPLES = 24
+    PREVIEW_SAMPLES = 400
     #: Share of the joint acceleration limits the preview grants to slowing the path down.
     PREVIEW_BRAKING = 0.5
 
@@ -314,29 +327,44 @@ class JointPath(Reference):
         ``s ≤ c_v / u̇(τ)`` with ``c_v = min_i v_i/|Δ_i|``, the acceleration limits (the share
         1 − κ left by the slowing down) ``s ≤ √((1 − κ) c_a/|ü(τ)|)`` with ``c_a = min_i a_i/|Δ_i|``.
         Slowing the path (ṡ = −a_s, ``a_s = κ c_a / max u̇``) from s to s' takes the reference
-        distance ``(s² − s'²)/(2 a_s)``. Hence, over the samples τ' ahead,
-        ``s ≤ min √(s_bound(τ')² + 2 a_s (τ' − τ))``."""
+        distance ``(s² − s'²)/(2 a_s)``. Hence, over τ' ahead, ``s ≤ min √(s_bound(τ')² + 2 a_s
+        (τ' − τ))``. The bound depends on τ and the limits only: it is tabulated once per set of
+        limits (:data:`PREVIEW_SAMPLES` intervals over the duration) and read at τ as the smaller
+        of its two neighbours on the grid."""
+        key = (velocity_limit.tobytes(), acceleration_limit.tobytes())
+        table = self._preview.get(key)
+        if table is None:
+            table = self._preview[key] = self._preview_table(velocity_limit, acceleration_limit)
+        n = len(table) - 1
+        x = min(max(t / self.duration, 0.0), 1.0) * n
+        k = min(int(x), n - 1)
+        return float(min(table[k], table[k + 1]))
+
+    def _preview_table(self, velocity_limit: np.ndarray, acceleration_limit: np.ndarray) -> np.ndarray:
+        """:meth:`preview_scale` on the grid τ_k = k·T/n."""
+        n = self.PREVIEW_SAMPLES
         moving = np.abs(self._delta) > 0.0
         if not moving.any():
-            return 1.0
+            return np.ones(n + 1)
         c_v = float(np.min(velocity_limit[moving] / np.abs(self._delta[moving])))
         c_a = float(np.min(acceleration_limit[moving] / np.abs(self._delta[moving])))
         T = self.duration
-        ahead = np.linspace(t, min(t + self.PREVIEW_HORIZON, T), self.PREVIEW_SAMPLES)
-        x = np.clip(ahead / T, 0.0, 1.0)
+        tau = np.linspace(0.0, T, n + 1)
+        x = tau / T
         du = 30.0 * x * x * (1.0 - x) ** 2 / T  # quintic u̇(τ), ü(τ)
         ddu = np.abs(60.0 * x * (1.0 - x) * (1.0 - 2.0 * x)) / (T * T)
-        peak = float(du.max())
-        if peak <= 0.0:
-            return 1.0
         kappa = self.PREVIEW_BRAKING
-        a_s = kappa * c_a / peak
+        a_s = kappa * c_a / float(du.max())
         with np.errstate(divide="ignore"):
-            s_v = np.where(du > 0.0, c_v / du, np.inf)
-            s_a = np.where(ddu > 0.0, np.sqrt((1.0 - kappa) * c_a / ddu), np.inf)
-        s_b = np.minimum(s_v, s_a)
-        bound = float(np.min(np.sqrt(s_b * s_b + 2.0 * a_s * (ahead - t))))
-        return min(1.0, bound)
+            s_v = np.where(du > 0.0, c_v / np.where(du > 0.0, du, 1.0), np.inf)
+            s_a = np.where(ddu > 0.0, np.sqrt((1.0 - kappa) * c_a / np.where(ddu > 0.0, ddu, 1.0)), np.inf)
+        s_b2 = np.minimum(s_v, s_a) ** 2
+        span = int(np.ceil(self.PREVIEW_HORIZON / T * n))
+        out = np.empty(n + 1)
+        for k in range(n + 1):
+            ahead = slice(k, min(k + span, n) + 1)
+            out[k] = np.sqrt(np.min(s_b2[ahead] + 2.0 * a_s * (tau[ahead] - tau[k])))
+        return np.minimum(out, 1.0)
 
     def joint_preference(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(q̇(t), K (q(t) − q))`` [rad/s] with K the reference's gain: the joint path for the
@@ -345,9 +373,19 @@ class JointPath(Reference):
         return ds * self._delta, self.gain * (self.q_start + s * self._delta - q)
 
     def target(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        M = self._arm.placement(self.joint_position(t))
-        return M.translation, M.rotation
+        _, p, R = self._kinematics(self.joint_position(t))
+        return p, R
 
     def twist(self, t: float) -> np.ndarray:
         _, ds = quintic(t, self.duration)
-        return self._arm.jacobian(self.joint_position(t)) @ (ds * self._delta)
+        J = self._kinematics(self.joint_position(t))[0]
+        return J @ (ds * self._delta)
+
+    def command_at(self, t: float, position: np.ndarray, rotation: np.ndarray) -> tuple[np.ndarray, Point]:
+        s, ds = quintic(t, self.duration)
+        J, p_d, R_d = self._kinematics(self.q_start + s * self._delta)
+        xdot = J @ (ds * self._delta)
+        if self.gain:
+            xdot = xdot + self.gain * np.concatenate((p_d - position, pin.log3(R_d @ rotation.T)))
+        return xdot, p_d
+

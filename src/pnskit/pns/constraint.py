@@ -249,7 +249,8 @@ def check_rows(rows: Rows | ConstraintRows, m: int, constraint: Constraint) -> R
             raise InputError(f"constraint {name!r} returned urgency {urg.shape}; expected ({k},)")
     if not math.isfinite(fast_norm(A.ravel()) + (0.0 if urg is None else fast_norm(urg))):
         raise InputError(f"constraint {name!r} returned non-finite rows (A or urgency)")
-    if np.isnan(lo).any() or np.isnan(hi).any() or np.any(lo > hi) or np.any(lo == _INF) or np.any(hi == -_INF):
+    # one pass: False for NaN, lower > upper, lower = +inf or upper = −inf
+    if not bool(np.all((lo <= hi) & (lo < _INF) & (hi > -_INF))):
         raise InputError(f"constraint {name!r} returned bounds that are NaN, empty (lower > upper) or infinite "
                          f"on the wrong side: lower {lo!r}, upper {hi!r}")
     level = HARD if (constraint.hard or rows.level == HARD) else rows.level

@@ -226,9 +226,9 @@ class StepQP:
             status = "closed_form" if info[0] < 0 else "active_set" + _STATUS[int(info[0])]
         else:
             status = self._library(args, qdot, info, flags, lo, hi)
+        active, relaxed, yielded = _labelled(labels, flags)
         return StepSolution(qdot, float(info[4]), float(info[5]), status, int(info[1]), int(info[2]), float(info[3]),
-                            _labelled(labels, flags, FLAG_ACTIVE), _labelled(labels, flags, FLAG_RELAXED),
-                            _labelled(labels, flags, FLAG_YIELDED), lo, hi)
+                            active, relaxed, yielded, lo, hi)
 
     def _library(self, args: tuple, qdot, info, flags, lo_out, hi_out) -> str:
         """ProxQP or DAQP on the problem the compiled step builds, relaxed in the same stages."""
@@ -295,7 +295,18 @@ class StepQP:
             "" if ok else (":infeasible" if flag == -1 else ":iteration_cap")
 
 
-def _labelled(labels: tuple[str, ...], flags: np.ndarray, bit: int) -> tuple[str, ...]:
-    if not labels or not np.any(flags & bit):
-        return _NO_LABELS
-    return tuple(lab for lab, f in zip(labels, flags.tolist(), strict=True) if f & bit)
+def _labelled(labels: tuple[str, ...], flags: np.ndarray) -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:
+    """The labels of the rows that bind, are not met and yielded (from the compiled step's flags)."""
+    if not labels:
+        return _NO_LABELS, _NO_LABELS, _NO_LABELS
+    active: list[str] = []
+    relaxed: list[str] = []
+    yielded: list[str] = []
+    for lab, f in zip(labels, flags.tolist(), strict=True):
+        if f & FLAG_ACTIVE:
+            active.append(lab)
+        if f & FLAG_RELAXED:
+            relaxed.append(lab)
+        if f & FLAG_YIELDED:
+            yielded.append(lab)
+    return tuple(active), tuple(relaxed), tuple(yielded)
