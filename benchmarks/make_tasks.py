@@ -29,6 +29,7 @@ def main() -> None:
     ap.add_argument("--feasible", type=int, default=30)
     ap.add_argument("--approach", type=int, default=20)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--max-tries", type=int, default=60000, help="feasible-path candidates to screen at most")
     args = ap.parse_args()
     arm = pnskit.load_arm() if args.arm == "rtr6" else pnskit.load_robot(args.arm)
     sd = SingularityDistance(map_for_arm(arm), joint_names=arm.joint_names)
@@ -39,7 +40,7 @@ def main() -> None:
         if tries % 200 == 0:
             print(f"  {args.arm}: {tries} candidates, {found} feasible paths ({time.time() - t0:.0f} s)", flush=True)
 
-    feasible = feasible_paths(arm, sd, args.feasible, seed=args.seed, progress=show)
+    feasible = feasible_paths(arm, sd, args.feasible, seed=args.seed, max_tries=args.max_tries, progress=show)
     OUT.mkdir(parents=True, exist_ok=True)
     path = OUT / f"tasks_{args.arm}.json"
     path.write_text(json.dumps({"arm": args.arm, "seed": args.seed,

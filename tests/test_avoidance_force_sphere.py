@@ -335,23 +335,31 @@ def test_braking_rows_are_the_stricter_bound_and_inequalities(arm, sd):
     # the bound does not change a step that already meets it: q̇_unc satisfies it when moving away
     rows = _level(sph.rows(_q_at(0.2), away, dt))
     assert np.all(rows.A @ away <= rows.upper)
-    # inside d_circ: no deeper (safety), and the outward push as a soft row below the task
-    inside = sph.rows(_q_at(0.05), np.zeros(8), dt)
-    assert _level(inside).upper[0] == 0.0
-    push = _level(inside, "soft")
-    assert push.labels == ("sphere_escape:L2",) and push.upper[0] == pytest.approx(-5.0 * (0.1 - 0.05))
+    # inside d_circ: the outward push as a soft row below the task; from f·d_circ on also no
+    # deeper (safety, a ratchet); below f·d_circ (a start near the map) the push alone
+    for d in (0.095, 0.05):
+        inside = sph.rows(_q_at(d), np.zeros(8), dt)
+        push = _level(inside, "soft")
+        assert push.labels == ("sphere_escape:L2",) and push.upper[0] == pytest.approx(-5.0 * (0.1 - d))
+        safety = [r for r in inside if r.level == "safety"]
+        if d >= 0.09:
+            assert len(safety) == 1 and safety[0].upper[0] == 0.0 and safety[0].A[0, 4] == pytest.approx(-1.0)
+        else:
+            assert safety == []
 
 
-def _one_step_reach(sph, d0, dt, n):
-    """Independent discrete check of the cap (module doc of the sphere): the worst case moves the
-    distance by √n·c(d) per step straight at the map, every joint at the cap; the smallest
-    distance reached from d0 (10⁵ steps)."""
+def _one_step_reach(sph, d0, dt, n, a_r):
+    """Independent discrete check of the cap with the radial rows (module doc of the sphere): the
+    worst case moves the distance by min(√n·c(d), radial bound) per step straight at the map, every
+    joint at the cap; the radial bound is the braking speed at a_r above d_circ, 0 (no deeper)
+    from f·d_circ to d_circ. The smallest distance reached from d0 (2·10⁴ steps)."""
     d = d0
-    for _ in range(100000):
+    for _ in range(20000):
         c = sph.joint_cap(d, dt)
         if not math.isfinite(c):
             return d  # at or inside the floor: the invariant is broken
-        d -= math.sqrt(n) * c * dt
+        radial = a_r * (math.sqrt(dt * dt + 2 * (d - 0.1) / a_r) - dt) if d > 0.1 else 0.0
+        d -= min(math.sqrt(n) * c, radial) * dt
     return d
 
 
@@ -360,7 +368,7 @@ def test_speed_cap_bounds_every_joint_of_the_map_and_keeps_the_floor(arm, sd):
     sph = SafetySphere(sd, braking=0.5, acceleration=arm.acceleration_limit)
     M = [arm.joint_index(j) for j in ("SH", "UA", "EL", "LA", "WT")]  # the joints of Table 1's rules
     n = len(M)
-    a_c = 0.5 * math.sqrt(n) * arm.acceleration_limit[M].min()
+    a_c = 0.25 * math.sqrt(n) * arm.acceleration_limit[M].min()
     assert sph.cap_deceleration() == pytest.approx(a_c)
     toward = np.zeros(8)
     toward[4] = -0.2
@@ -369,7 +377,9 @@ def test_speed_cap_bounds_every_joint_of_the_map_and_keeps_the_floor(arm, sd):
                        if r.labels[0].startswith("sphere_cap:")])
         cap = [i for i, lab in enumerate(rows.labels) if lab.startswith("sphere_cap:")]
         assert {rows.labels[i].split(":")[1] for i in cap} == {arm.joint_names[j] for j in M}
-        c = a_c * (math.sqrt(dt * dt + 2 * (d - 0.09) / a_c) - dt) / math.sqrt(n)
+        d_f = 0.09 + 0.2**2 / (2 * a_c) + 0.2 * dt  # the braking target: the escape speed's creep beyond 0.9 d_circ
+        brake = a_c * (math.sqrt(dt * dt + 2 * (d - d_f) / a_c) - dt) if d > d_f else 0.0
+        c = max(0.2, brake) / math.sqrt(n)
         for i in cap:  # −c ≤ q̇_j ≤ c on one joint: a box tightening
             assert np.count_nonzero(rows.A[i]) == 1 and rows.A[i].max() == 1.0
             assert rows.upper[i] == pytest.approx(c) and rows.lower[i] == pytest.approx(-c)
@@ -378,9 +388,14 @@ def test_speed_cap_bounds_every_joint_of_the_map_and_keeps_the_floor(arm, sd):
     assert far > 0.3
     assert sph.joint_cap(far, dt) * math.sqrt(n) >= np.linalg.norm(arm.velocity_limit[M]) * (1 - 1e-3)
     # the invariant, checked by an independent discrete simulation from the cap at every distance
+    a_r = 0.5 * arm.acceleration_limit[M].min()  # the smallest κ·min a_i/|d_S,i| (|d_S,i| ≤ 1)
     for d0 in (0.8, 0.3, 0.15, 0.1):
-        assert _one_step_reach(sph, d0, dt, n) > 0.09
-    assert sph.joint_cap(0.09, dt) == math.inf  # inside the floor (a start on the map): no cap
+        assert _one_step_reach(sph, d0, dt, n, a_r) > 0.09
+    # the cap alone brings any approach down to the escape speed at d_f (where d_S may jump)
+    d_f = 0.09 + 0.2**2 / (2 * a_c) + 0.2 * dt
+    assert sph.joint_cap(d_f, dt) * math.sqrt(n) == pytest.approx(0.2)
+    # inside the floor (a start on the map): the escape speed, so that the null space can leave it
+    assert sph.joint_cap(0.05, dt) * math.sqrt(n) == pytest.approx(0.2)
 
 
 def test_braking_parameters_are_validated_and_braking_is_the_default(arm, sd):

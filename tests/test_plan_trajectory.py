@@ -58,7 +58,11 @@ def test_the_trajectory_is_a_consistent_reference(arm, planned):
     h = 1e-7
     fd = (traj.joint_position(t + h) - traj.joint_position(t - h)) / (2 * h)
     assert np.allclose(fd, traj.joint_velocity(t), atol=1e-5)
-    assert np.allclose(traj.joint_preference(t, traj.joint_position(t)), traj.joint_velocity(t))
+    # on the joint path: the path's velocity, and no correction back to it
+    velocity, correction = traj.joint_preference(t, traj.joint_position(t))
+    assert np.allclose(velocity, traj.joint_velocity(t)) and np.allclose(correction, 0.0)
+    off = traj.joint_position(t) + 0.01
+    assert np.all(traj.joint_preference(t, off)[1] < 0.0)  # off the path: the correction points back
 
 
 def test_the_planner_tracks_it_with_pns_and_the_joint_preference(arm, planned):

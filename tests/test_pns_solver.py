@@ -16,6 +16,7 @@ from pnskit import (
     load_arm,
 )
 from pnskit.pns import ConstraintRows
+from pnskit.pns.step_qp import TASK_TOLERANCE
 from pnskit.singularity import PUBLISHED
 
 ARM = load_arm()
@@ -226,16 +227,17 @@ def test_velocity_limits_hold_and_the_task_is_time_scaled_not_bent():
         xdot = rng.normal(size=6) * rng.uniform(0.05, 2.0)
         r = solver.step(q, xdot)
         assert np.all(np.abs(r.qdot) <= lim * (1 + 1e-12))
-        N, qp = r.null_space_basis, r.qdot_particular
-        # independent oracle: the largest s with some t inside the boxes (HiGHS)
-        X = np.column_stack([qp, N])
-        lp = linprog(np.r_[-1.0, 0.0, 0.0], A_ub=np.vstack([X, -X]), b_ub=np.concatenate([lim, lim]),
-                     bounds=[(0, 1), (None, None), (None, None)])
+        J = ARM.jacobian(q)
+        # independent oracle: the largest s with some q̇ in the box and |J q̇ − s ẋ| ≤ the task
+        # tolerance per row (the step QP's task rows), by HiGHS on (q̇, s)
+        task = np.hstack([J, -xdot[:, None]])
+        lp = linprog(np.r_[np.zeros(8), -1.0], A_ub=np.vstack([task, -task]), b_ub=np.full(12, TASK_TOLERANCE),
+                     bounds=[(-v, v) for v in lim] + [(0.0, 1.0)], method="highs")
         assert lp.status == 0
-        assert r.task_scale == pytest.approx(lp.x[0], abs=1e-7)
+        assert r.task_scale == pytest.approx(lp.x[-1], abs=1e-7)
         if r.modified.any():
             continue
-        assert np.linalg.norm(ARM.jacobian(q) @ r.qdot - r.task_scale * xdot) < 1e-8 * (1 + np.linalg.norm(xdot))
+        assert np.linalg.norm(J @ r.qdot - r.task_scale * xdot) < 1e-6  # √6 × the per-row band
         if r.task_scale == 1.0:
             seen_full += 1
         else:

@@ -15,7 +15,7 @@ from scipy.optimize import linprog
 
 from pnskit import PNS, JointLimits, load_arm
 from pnskit.kernel.qp import QP_INFEASIBLE, QP_ITERATION_CAP, QP_OPTIMAL, active_set_qp
-from pnskit.pns.step_qp import StepQP, stack_rows, tighten_box
+from pnskit.pns.step_qp import TASK_TOLERANCE, StepQP, stack_rows, tighten_box
 
 ARM = load_arm()
 
@@ -137,7 +137,8 @@ def _control_problems(n, seed):
 
 def _held_task_feasible(J, xdot, lo, hi, rows) -> bool:
     """HiGHS: is there (q̇, s) in the (tightened) box with 0 ≤ s ≤ 1, the hard and safety rows on
-    several joints (single-joint ones are the box's tightenings) and J q̇ = s ẋ?"""
+    several joints (single-joint ones are the box's tightenings) and |J q̇ − s ẋ| ≤ TASK_TOLERANCE
+    per row (the task rows as the module doc poses them)?"""
     A, lower, upper, level, _ = stack_rows(rows, 8)
     A_ub, b_ub = [], []
     for a, l_, u_, lev in zip(A, lower, upper, level):
@@ -149,8 +150,10 @@ def _held_task_feasible(J, xdot, lo, hi, rows) -> bool:
         if np.isfinite(l_):
             A_ub.append(-np.r_[a, 0.0])
             b_ub.append(-l_)
-    res = linprog(np.zeros(9), A_ub=np.array(A_ub) if A_ub else None, b_ub=b_ub or None,
-                  A_eq=np.hstack([J, -xdot[:, None]]), b_eq=np.zeros(6),
+    task = np.hstack([J, -xdot[:, None]])
+    A_ub += list(task) + list(-task)
+    b_ub += [TASK_TOLERANCE] * 12
+    res = linprog(np.zeros(9), A_ub=np.array(A_ub), b_ub=b_ub,
                   bounds=[(lo[k], hi[k]) for k in range(8)] + [(0.0, 1.0)], method="highs")
     return res.status == 0
 
@@ -158,25 +161,32 @@ def _held_task_feasible(J, xdot, lo, hi, rows) -> bool:
 def test_step_qp_keeps_the_task_exactly_when_highs_finds_it_feasible_and_daqp_agrees_where_it_solves():
     """The held task (phase 0) is used exactly when an independent LP (HiGHS) says it is feasible;
     DAQP (a dual active-set method in C) on the same problems gives the same command wherever it
-    also holds the task (it reports some feasible problems infeasible: counted, not hidden)."""
+    also holds the task (it reports some feasible problems infeasible, and runs into its iteration
+    cap on others: counted, not hidden)."""
     ours, theirs = StepQP(np.ones(8)), StepQP(np.ones(8), backend="daqp")
-    agree = daqp_false_infeasible = 0
+    agree = daqp_false_infeasible = daqp_capped = 0
     for pr, rows in _control_problems(60, seed=3):
         args = (pr.state.jacobian, pr.xdot, pr.qdot_unconstrained, pr.z_r, float(pr.handled.sigma[0]),
                 pr.box.lower, pr.box.upper, rows, not pr.handled.modified.any())
         a, b = ours.solve(*args), theirs.solve(*args)
-        assert a.status in ("closed_form", "active_set") and b.status in ("closed_form", "daqp")
+        assert a.status in ("closed_form", "active_set")
+        assert b.status in ("closed_form", "daqp", "daqp:iteration_cap")
         if a.status == "closed_form":
+            continue
+        if b.status == "daqp:iteration_cap":
+            daqp_capped += 1
             continue
         feasible = _held_task_feasible(pr.state.jacobian, pr.xdot, a.lower, a.upper, rows)
         assert (a.relaxation == 0) == feasible
         if a.relaxation == b.relaxation:
-            np.testing.assert_allclose(a.qdot, b.qdot, atol=1e-6 * (1 + np.abs(a.qdot).max()))
+            # DAQP's primal tolerance (10⁻⁶ per row) is wider than the task band (4·10⁻⁷): within
+            # it the command may move by ~tolerance/σ_min
+            np.testing.assert_allclose(a.qdot, b.qdot, atol=2e-5 * (1 + np.abs(a.qdot).max()))
             agree += 1
         else:
             assert feasible and b.relaxation > a.relaxation
             daqp_false_infeasible += 1
-    assert agree >= 30, (agree, daqp_false_infeasible)
+    assert agree >= 30, (agree, daqp_false_infeasible, daqp_capped)
 
 
 def test_proxqp_reports_its_budget_and_the_command_stays_in_the_box():

@@ -168,6 +168,6 @@ def singularity_avoidance(
         cons = (sphere,)
     if mode in ("force", "both"):
         # the sphere's radius (its speed cap's zone), so that force and sphere share one query per step
-        radius = sphere.query_radius(arm.velocity_limit) if mode == "both" else d_safe
-        prefs = (RepulsiveForce(sd, d_safe=d_safe, gain=gain, query_radius=radius),)
+        prefs = (RepulsiveForce(sd, d_safe=d_safe, gain=gain,
+                                query_radius=sphere.state_radius if mode == "both" else None),)
     return prefs, cons + guard

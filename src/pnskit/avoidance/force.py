@@ -28,6 +28,7 @@ gap at a single point, not a blow-up.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -58,16 +59,16 @@ class RepulsiveForce(Objective):
     name = "singularity_force"
 
     def __init__(self, distance: SingularityDistance | None = None, d_safe: float = 0.3, gain: float = 0.5,
-                 query_radius: float | None = None) -> None:
+                 query_radius: Callable[[ArmState], float] | None = None) -> None:
         check_radii(d_safe)
         if not (np.isfinite(gain) and gain > 0):
             raise InputError(f"gain must be a positive finite speed [rad/s], got {gain!r}")
         self.distance = distance if distance is not None else SingularityDistance()
         self.d_safe = float(d_safe)
         self.gain = float(gain)
-        #: The radius the distance is queried with (≥ d_safe): the same as the sphere's, so that
-        #: both read one evaluation per step (the force uses the families within d_safe).
-        self.query_radius = self.d_safe if query_radius is None else max(float(query_radius), self.d_safe)
+        #: ``state -> radius`` of the distance query (≥ d_safe): the sphere's, so that both read one
+        #: evaluation per step (the force uses the families within d_safe); ``None``: d_safe.
+        self.query_radius = query_radius
 
     def magnitude(self, d) -> np.ndarray:
         """f(d) [rad/s]."""
@@ -85,7 +86,8 @@ class RepulsiveForce(Objective):
 
     def velocity(self, state: ArmState) -> np.ndarray:
         """The force at the step's state; its distance query is shared through ``state.memo``."""
-        v, active, on = self._force(*self.distance.query(state, self.query_radius))
+        radius = self.d_safe if self.query_radius is None else max(self.d_safe, self.query_radius(state))
+        v, active, on = self._force(*self.distance.query(state, radius))
         if active:
             state.diagnostics["singularity_force.active"] = active
         if on:
@@ -97,7 +99,7 @@ class RepulsiveForce(Objective):
         """−Σ f(d) d_S over the manifolds of a query within d_safe; the contributing manifolds and
         those q lies on."""
         sd = self.distance
-        if idx.size and self.query_radius > self.d_safe:
+        if idx.size and self.query_radius is not None:
             keep = d < self.d_safe
             idx, d, off = idx[keep], d[keep], off[keep]
         if not idx.size:

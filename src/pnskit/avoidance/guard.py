@@ -21,9 +21,9 @@ to the level set, h = (r − r_min)/‖∇r‖ [rad]:
   r_min at its acceleration limits, with the command held for dt (second order in the step; the
   first-order barrier alone asks for decelerations the envelope may refuse).
 
-From below r_min (a start on a manifold) the safety row is ``ĝ · q̇ ≥ 0`` — no lower — and a
-*soft* row (below the task: the null space leaves the map while the task waits) asks r to rise
-at rate γ (r_min − r), with the speed along ĝ capped (``max_escape_speed``, 0.1 rad/s). The row
+From below r_min (a start on a manifold) the row is *soft* (below the task: the null space leaves
+the map while the task waits, E is not pushed off its path to do it) and asks r to rise at rate
+γ (r_min − r), with the speed along ĝ capped (``max_escape_speed``, 0.1 rad/s). The row
 is a safety row of the step QP (:mod:`pnskit.pns.step_qp`): the task is time-scaled, then left,
 before it is relaxed. The gradient is analytic,
 
@@ -156,8 +156,7 @@ class ConditioningGuard(Constraint):
         b = self.bound(r, grad, dt)
         if r >= self.ratio_min:
             return Rows.at_least(A, np.array([b]), self._labels, SAFETY)
-        return [Rows.at_least(A, np.zeros(1), self._labels, SAFETY),
-                Rows.at_least(A, np.array([b]), ("guard:escape",), SOFT)]
+        return Rows.at_least(A, np.array([b]), ("guard:escape",), SOFT)
 
     def __repr__(self) -> str:
         return (f"ConditioningGuard(ratio_min={self.ratio_min}, zone={self.zone}, rate={self.rate}, "

@@ -39,30 +39,34 @@ the envelope makes the joint range invariant:
    the discrete stopping bound of the envelope's position limits (:mod:`pnskit.pns.envelope`):
    from a radial speed below it, decelerations ≤ a_r stop the approach before d_circ, with the
    command held for dt. They let the arm slide around the map at speed. Inside d_circ (a start
-   there) the safety row is ``d_Sᵀq̇ ≤ 0`` — no deeper — and the outward push
-   ``d_Sᵀq̇ ≤ −k_out (d_circ − d)`` is a *soft* row, below the task: the null space leaves the map
-   while the task waits, and E is not pushed off its path to do it.
+   there, e.g. the singular home pose) the outward push ``d_Sᵀq̇ ≤ −k_out (d_circ − d)`` is a
+   *soft* row, below the task: the null space leaves the map while the task waits, and E is not
+   pushed off its path to do it (near d = 0 the direction d_S is not even defined). From
+   d ≥ f·d_circ on, ``d_Sᵀq̇ ≤ 0`` (no deeper) is a safety row: a ratchet, so that what slipped
+   inside d_circ (a step's rounding, the nearest family changing) or what the push brought out
+   past f·d_circ does not go back in.
 
 2. **The speed cap** (box tightenings, no QP row): every joint j of the map's joints M (the union
-   of the families' subspaces, n of them) is capped inside the zone,
+   of the families' subspaces, n of them) is capped,
 
-       |q̇_j| ≤ c(d) = v_brake(d − f·d_circ; a_c) / √n,    a_c = κ √n · min_{j∈M} a_j,
+       |q̇_j| ≤ c(d) = max(v_esc, v_brake(d − d_f; a_c)) / √n,    a_c = κ_c √n · min_{j∈M} a_j,
 
-   with d the distance to the nearest family and f = ``floor`` (0.9). The argument is the
-   envelope's: the distance to a set is 1-Lipschitz, ``|ḋ| ≤ ‖q̇_M‖ ≤ √n c(d)``, so one step
-   moves d by at most ``v_brake(h) dt ≤ h``; and along a step ``c`` falls by at most
-   ``a_c dt/√n = κ min a_j dt``, a share κ of what the acceleration box grants every joint (the
-   rest is left for keeping the path while braking) — so from a state that
-   met the cap the next cap is always reachable (braking toward 0 is in the box) and d never
-   reaches f·d_circ: second order in the step, with no speed floor. The cap binds only where it
-   is below the joints' own limits: it is emitted within ``d < f·d_circ + ‖v_M‖²/(2 a_c) +
-   ‖v_M‖ dt`` (0.9 rad on the bundled arm). Unlike the radial rows it does not depend on d_S, so
-   it also holds where the nearest point of the map jumps (another part of the singular set
-   becomes the nearest; measured on xArm7, a tangential slide at 4 rad/s became a 1.6 rad/s
-   radial approach in one step). Inside f·d_circ — only a start on the map is there, by the
-   invariant — there is no cap: the outward push of the radial rows and the conditioning guard
-   drive the escape, and once past f·d_circ the cap ``v_brake(h)`` lets the room h at least
-   double every step (``v_brake(h)·dt ≈ h`` for small h), so the escape does not stall.
+   with d the distance to the nearest family, ``v_esc`` (``escape_speed``, 0.2 rad/s) the speed
+   at which the null space may always move (so that a start on the map can leave it) and the
+   braking target ``d_f = f·d_circ + v_esc²/(2 a_c) + v_esc·dt`` (f = ``floor``, 0.9). The
+   argument is the envelope's: the distance to a set is 1-Lipschitz, ``|ḋ| ≤ ‖q̇_M‖ ≤ √n c(d)``.
+   Above d_f, one step moves d by at most ``v_brake(h) dt ≤ h`` (h = d − d_f) and ``c`` falls by
+   at most ``a_c dt/√n = κ_c min a_j dt``, a share κ_c of what the acceleration box grants every
+   joint (the rest is left for the radial rows and for keeping the path while braking), so from
+   a state that met the cap the next cap is reachable (braking toward 0 is in the box); the
+   approach arrives at d_f at no more than v_esc and, braking at a_c, stops within
+   ``v_esc²/(2 a_c) + v_esc dt`` of it: d ≥ f·d_circ, second order in the step — the escape
+   speed's creep is accounted in d_f, none lets an approach through f·d_circ. The cap binds only
+   where it is below the joints' own limits: it is emitted within ``d < d_f + ‖v_M‖²/(2 a_c) +
+   ‖v_M‖ dt``. Unlike the radial rows it does not depend on d_S, so it also holds where the
+   nearest point of the map jumps (another part of the singular set becomes the nearest;
+   measured on xArm7, a tangential slide at 4 rad/s became a 1.6 rad/s radial approach in one
+   step).
 
 Caveat: the invariance argument holds for a true distance. The nonlinear families (the wrist
 families of the complete map, a :class:`~pnskit.singularity.singular_map.SingularMap`'s rank
@@ -85,6 +89,9 @@ from .profiles import braking_speed, check_radii, radial_scaling
 
 __all__ = ["SafetySphere"]
 
+#: The cap brakes at κ_c = CAP_SHARE·κ of the joints' acceleration limits: with the radial rows'
+#: κ it leaves a share of the acceleration for keeping the path while both brake near d_circ.
+CAP_SHARE = 0.5
 #: The key of the step's diagnostics with the manifolds q lies on (d_S undefined there).
 ON_KEY = "singularity_sphere.on"
 
@@ -105,6 +112,7 @@ class SafetySphere(Constraint):
             required with ``braking``. Non-finite entries are unbounded joints.
         speed_cap: with ``braking``, the speed cap of the module doc (the invariant).
         floor: f ∈ (0, 1): the cap keeps d ≥ f·d_circ.
+        escape_speed: v_esc [rad/s], the speed over the map's joints the cap always allows.
     """
 
     name = "singularity_sphere"
@@ -121,6 +129,7 @@ class SafetySphere(Constraint):
         acceleration=None,
         speed_cap: bool = True,
         floor: float = 0.9,
+        escape_speed: float = 0.2,
     ) -> None:
         check_radii(d_safe, d_circ)
         if not (np.isfinite(k_out) and k_out >= 0):
@@ -137,6 +146,9 @@ class SafetySphere(Constraint):
         self.urgency_offset = float(urgency_offset)
         self.smooth_speed = float(smooth_speed)
         self.floor = float(floor)
+        if not (isinstance(escape_speed, (int, float)) and math.isfinite(escape_speed) and escape_speed > 0):
+            raise InputError(f"escape_speed must be a positive speed [rad/s], got {escape_speed!r}")
+        self.escape_speed = float(escape_speed)
         self.braking: float | None = None
         self.acceleration: np.ndarray | None = None
         self.speed_cap = False
@@ -188,20 +200,24 @@ class SafetySphere(Constraint):
         return braking_speed(room, a, dt)
 
     def cap_deceleration(self) -> float:
-        """a_c = κ √n · min_{j∈M} a_j [rad/s²] of the speed cap (module doc)."""
+        """a_c = κ_c √n · min_{j∈M} a_j [rad/s²] of the speed cap, κ_c = CAP_SHARE·κ (module doc)."""
         if self.acceleration is None or self.braking is None:
             raise InputError("the speed cap is defined for the braking-aware sphere only (braking=κ)")
         M = self._map_joints
-        return self.braking * math.sqrt(len(M)) * float(np.min(self.acceleration[M])) if len(M) else math.inf
+        if not len(M):
+            return math.inf
+        return CAP_SHARE * self.braking * math.sqrt(len(M)) * float(np.min(self.acceleration[M]))
+
+    def cap_target(self, dt: float | None = None) -> float:
+        """d_f [rad]: where the cap has braked the approach down to the escape speed (module doc)."""
+        v = self.escape_speed
+        return self.floor * self.d_circ + v * v / (2.0 * self._cap_a) + v * (dt or 0.0)
 
     def joint_cap(self, d: float, dt: float | None = None) -> float:
-        """c(d) [rad/s]: the cap on every joint of the map at distance d (module doc); ``inf`` at or
-        inside f·d_circ, where only a start on the map can be (the escape rows rule there)."""
-        room = d - self.floor * self.d_circ
-        if room <= 0.0:
-            return math.inf
+        """c(d) [rad/s]: the cap on every joint of the map at distance d (module doc)."""
         n = max(len(self._map_joints), 1)
-        return braking_speed(room, self._cap_a, dt) / math.sqrt(n)
+        brake = braking_speed(d - self.cap_target(dt), self._cap_a, dt)
+        return max(self.escape_speed, brake) / math.sqrt(n)
 
     def cap_radius(self, velocity_limit: np.ndarray | None, dt: float | None) -> float:
         """Distance below which the cap can bind [rad]: where c(d)·√n falls below ‖v_M‖."""
@@ -219,16 +235,29 @@ class SafetySphere(Constraint):
         v = velocity_limit[self._map_joints]
         vm = float(np.sqrt(np.sum(np.where(np.isfinite(v), v, 1e3) ** 2)))
         a = self.cap_deceleration()
-        return self.floor * self.d_circ + vm * vm / (2.0 * a) + vm * (dt or 0.0)
-
-    #: The shortest control period [s] the query radius is sized for: every period up to it queries
-    #: the same radius, which the repulsive force shares (one evaluation per step).
-    QUERY_DT = 0.01
+        return self.cap_target(dt) + vm * vm / (2.0 * a) + vm * (dt or 0.0)
 
     def query_radius(self, velocity_limit: np.ndarray | None, dt: float | None = None) -> float:
-        """The radius the distance is queried with [rad]: d_safe, or the speed cap's zone (sized for
-        periods up to :data:`QUERY_DT`, or ``dt`` if longer)."""
-        return max(self.d_safe, self.cap_radius(velocity_limit, max(dt or 0.0, self.QUERY_DT)))
+        """The radius the distance is queried with for any state [rad]: d_safe, or the speed cap's
+        whole zone."""
+        return max(self.d_safe, self.cap_radius(velocity_limit, dt))
+
+    def state_radius(self, state: ArmState) -> float:
+        """The radius this step's query needs [rad]: d_safe, or where the cap could bind for the
+        fastest the map's joints can move in this step (``|q̇_prev| + a dt``, within their speed
+        limits): ``d_f + v²/(2 a_c) + v dt``. A function of the state alone, so the force and the
+        sphere ask the same radius and share one evaluation."""
+        arm = state.arm
+        vmax = self.cap_radius(arm.velocity_limit, state.dt)
+        if not self.speed_cap or state.dt is None or self.acceleration is None:
+            return max(self.d_safe, vmax if self.speed_cap else 0.0)
+        M = self._map_joints
+        reach = self.acceleration[M] * state.dt
+        if state.qdot_prev is not None:
+            reach = reach + np.abs(state.qdot_prev[M])
+        v = float(np.sqrt(np.sum(np.minimum(reach, arm.velocity_limit[M]) ** 2)))
+        need = self.cap_target(state.dt) + v * v / (2.0 * self._cap_a) + v * state.dt
+        return max(self.d_safe, min(need, vmax))
 
     def scaling(self, d) -> np.ndarray:
         """s(d) of the radial row (1 at d_safe, 0 at d_circ)."""
@@ -278,8 +307,7 @@ class SafetySphere(Constraint):
     def evaluate(self, state: ArmState, qdot_unconstrained: np.ndarray) -> Rows | list[Rows] | None:
         """:meth:`rows` at the step's state (its ``dt``); the distance query is shared through
         ``state.memo``, the manifolds q lies on go to ``state.diagnostics``."""
-        radius = self.query_radius(state.arm.velocity_limit, state.dt)
-        rows, on = self._rows(qdot_unconstrained, state.dt, *self.distance.query(state, radius))
+        rows, on = self._rows(qdot_unconstrained, state.dt, *self.distance.query(state, self.state_radius(state)))
         if on:
             state.diagnostics[ON_KEY] = on
         return rows
@@ -329,19 +357,20 @@ class SafetySphere(Constraint):
         return Rows.at_most(A, np.array(b), tuple(f"sphere:{names[idx[k]]}" for k in hit), SAFETY, np.array(urg))
 
     def _braking_rows(self, qdot: np.ndarray, dt: float | None, idx, d, off) -> list[Rows]:
-        """``d_Sᵀq̇ ≤ min(v_brake, b_paper)`` for every family within d_safe; inside d_circ ``≤ 0`` and
-        the soft outward push (module doc)."""
+        """``d_Sᵀq̇ ≤ min(v_brake, b_paper)`` for every family within d_safe; inside d_circ the soft
+        outward push, and ``d_Sᵀq̇ ≤ 0`` from f·d_circ on (module doc)."""
         names = self.distance.names
         radial = (off @ qdot).tolist()
         hit, b, soft, b_soft = [], [], [], []
         for k, dk in enumerate(d.tolist()):
             if dk <= ON_SINGULARITY or dk >= self.d_safe:
                 continue
-            if dk < self.d_circ:
-                hit.append(k)
-                b.append(0.0)
+            if dk < self.d_circ:  # inside: the escape is soft; no deeper from f·d_circ on (module doc)
                 soft.append(k)
                 b_soft.append(-self.k_out * (self.d_circ - dk))
+                if dk >= self.floor * self.d_circ:
+                    hit.append(k)
+                    b.append(0.0)
                 continue
             bk = self.braking_speed(dk, self.radial_deceleration(off[k] / dk), dt)
             v = radial[k] / dk

@@ -8,7 +8,8 @@ Given the envelope box, the constraint rows (``lo ≤ A q̇ ≤ hi`` with a leve
 2. returns the closed form when it meets the box and the other rows and no singular value was
    modified (and the path speed may be 1);
 3. else assembles the step QP in ``y = (q̇, s)`` — criterion (6) (with a tracked joint path, if
-   any), the speed term, the rows hard, safety, the task ``J q̇ − s ẋ = 0``, soft — and solves it
+   any), the speed term, the rows hard, safety, the task ``|J q̇ − s ẋ| ≤ tol`` (per row), soft —
+   and solves it
    by the dual active-set method, relaxing the lowest levels first (:mod:`.step_qp`);
 4. reports the command, the scale, the path error, the relaxation and, per row, whether it binds,
    is not met or yielded.
@@ -36,7 +37,8 @@ FLAG_ACTIVE = 1
 FLAG_RELAXED = 2
 FLAG_YIELDED = 4
 #: Layout of ``consts``: the weights of the step QP and its cap.
-CONSTS = ("speed", "path", "soft", "safety", "hard", "path_over_speed", "speed_floor", "scale_atol", "max_iter")
+CONSTS = ("speed", "path", "soft", "safety", "hard", "path_over_speed", "speed_floor", "scale_atol", "max_iter",
+          "task_tol")
 
 _HARD, _SAFETY, _SOFT = 0, 1, 2
 _INF = math.inf
@@ -214,6 +216,8 @@ def assemble_step(J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, l
         for k in range(m):
             A_y[n_hs + i, k] = J[i, k]
         A_y[n_hs + i, m] = -xdot[i]
+        l_y[n_hs + i] = -consts[9]  # |J q̇ − s ẋ| ≤ tol per row: room along a direction J has (nearly) lost
+        u_y[n_hs + i] = consts[9]
         w_slack[n_hs + i] = w_path
     lo_y = np.empty(m + 1)
     hi_y = np.empty(m + 1)
@@ -255,6 +259,24 @@ def _scale_and_path(J, xdot, qdot, atol):
     if (1.0 - s) * math.sqrt(nx2) <= atol:
         return 1.0, path
     return min(max(s, 0.0), 1.0), path
+
+
+@njit(cache=True)
+def _path_at_scale(J, xdot, qdot, s, atol):
+    """``(s, ‖J q̇ − s ẋ‖)`` at a given scale s (rounded to 1 where (1 − s)‖ẋ‖ ≤ atol)."""
+    n, m = J.shape
+    nx2 = 0.0
+    for i in range(n):
+        nx2 += xdot[i] * xdot[i]
+    if (1.0 - s) * math.sqrt(nx2) <= atol:
+        s = 1.0
+    path = 0.0
+    for i in range(n):
+        e = -s * xdot[i]
+        for k in range(m):
+            e += J[i, k] * qdot[k]
+        path += e * e
+    return s, math.sqrt(path)
 
 
 @njit(cache=True)
@@ -327,7 +349,12 @@ def report_step_into(J, xdot, y, lo, hi, A, lo_r, hi_r, level, joint, order, cou
         relaxation = 2
     else:
         relaxation = 3 if relax_from >= counts[_HARD] else 4
-    s, path = (1.0, 0.0) if status < 0 else _scale_and_path(J, xdot, qdot, consts[7])
+    if status < 0:
+        s, path = 1.0, 0.0
+    elif relaxation < 2:  # the task rows held: s is the QP's own scale (J q̇ ≈ s ẋ within the tolerance)
+        s, path = _path_at_scale(J, xdot, qdot, min(max(y[m], 0.0), 1.0), consts[7])
+    else:
+        s, path = _scale_and_path(J, xdot, qdot, consts[7])
     info[0] = status
     info[1] = iterations
     info[2] = relaxation

@@ -49,7 +49,7 @@ def _demo_chain() -> ChainKernel:
 
 def _warm_control_step(J: np.ndarray, x: np.ndarray, w: np.ndarray) -> None:
     """Both ends of :func:`control_step_into` (the closed form and the QP), and its library path."""
-    consts = np.array([1e8, 1e12, 1e10, 1e16, 1e20, 1e6, 1e-4, 1e-7, 0.0])
+    consts = np.array([1e8, 1e12, 1e10, 1e16, 1e20, 1e6, 1e-4, 1e-7, 0.0, 1e-6])
     A = np.vstack([np.eye(8)[:1], np.ones((1, 8)) / math.sqrt(8.0)])
     lo_r, hi_r, level = np.array([-0.1, -0.1]), np.array([0.1, np.inf]), np.array([0, 1], np.int64)
     none = np.empty(0)
@@ -68,9 +68,23 @@ def _warm_control_step(J: np.ndarray, x: np.ndarray, w: np.ndarray) -> None:
                      0.0, consts, qd, info, flags)
 
 
+_WARM = False
+
+
 def warmup() -> float:
-    """Compile (or load from the on-disk cache) every kernel; returns the seconds it took."""
+    """Compile (or load from the on-disk cache) every kernel once per process, so that no control
+    step loads or compiles code (a first call of a cached kernel costs 20–70 ms); returns the
+    seconds it took (0 once done)."""
+    global _WARM
+    if _WARM:
+        return 0.0
     t0 = time.perf_counter()
+    _warm_all()
+    _WARM = True
+    return time.perf_counter() - t0
+
+
+def _warm_all() -> None:
     J = np.arange(48, dtype=float).reshape(6, 8) / 48.0 + np.eye(6, 8)
     small_svd(J)
     small_svd(np.ascontiguousarray(J[:, :5]))
@@ -104,7 +118,6 @@ def warmup() -> float:
         singular_values_batch(Q, ck.chain, par)
     gram_lambda_min_batch(np.eye(6)[None])
     _warm_distances(ck)
-    return time.perf_counter() - t0
 
 
 def _warm_distances(ck: ChainKernel) -> None:

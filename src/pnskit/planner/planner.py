@@ -33,6 +33,7 @@ import numpy as np
 
 from ..arm import Arm
 from ..errors import InputError
+from ..kernel import warmup
 from ..state import ArmState
 from ..validation import as_vector, is_clean_vector
 from .log import Log, Recorder
@@ -155,6 +156,7 @@ class Planner:
         """
         q = self.check_start(q0)
         duration = self._run_duration(twist, duration)
+        warmup()  # every kernel loaded before the first tick, not during the run
         reference = twist if isinstance(twist, Reference) else None
         n_nominal = int(round(duration * self.rate)) + 1
         max_delay = 0.0

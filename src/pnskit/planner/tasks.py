@@ -31,7 +31,7 @@ from ..errors import InputError, ModelError
 from ..kernel import ChainKernel, small_svd
 from .trajectory import JointPath
 
-__all__ = ["Task", "approach_tasks", "feasible_paths", "sigma_ratio", "pinv_min_ratio"]
+__all__ = ["Task", "approach_tasks", "feasible_paths", "paced_duration", "sigma_ratio", "pinv_min_ratio"]
 
 
 @dataclass(frozen=True)
@@ -121,18 +121,32 @@ def _kinematics(arm: Arm, frame: str | None) -> Callable[[np.ndarray], tuple[np.
     return ck.kinematics
 
 
+def paced_duration(arm: Arm, q0: np.ndarray, q1: np.ndarray, share: float = 0.8, minimum: float = 1.0) -> float:
+    """The duration [s] (a multiple of 0.5 s, ≥ ``minimum``) at which the straight joint path's
+    quintic timing (:class:`~.trajectory.JointPath`: peak speed 1.875 L/T, peak acceleration
+    5.774 L/T², L the joint's travel) stays within ``share`` of every joint's speed and acceleration
+    limit: the task itself is executable; what a controller adds near the map is its own."""
+    if not 0.0 < share <= 1.0:
+        raise InputError(f"share must be in (0, 1], got {share!r}")
+    travel = np.abs(np.asarray(q1, dtype=float) - np.asarray(q0, dtype=float))
+    t_speed = float(np.max(1.875 * travel / (share * arm.velocity_limit)))
+    t_accel = float(np.sqrt(np.max(10.0 / np.sqrt(3.0) * travel / (share * arm.acceleration_limit))))
+    return max(float(minimum), float(np.ceil(2.0 * max(t_speed, t_accel)) / 2.0))
+
+
 def _inside(arm: Arm, qs: Sequence[np.ndarray], margin: float) -> bool:
     return all(bool(np.all(q >= arm.lower + margin) and np.all(q <= arm.upper - margin)) for q in qs)
 
 
 def approach_tasks(arm: Arm, distance: Callable, n: int, seed: int, half_length: float = 0.4,
-                   d_start: float = 0.3, duration: float = 1.0, gain: float = 50.0, margin: float = 0.02,
+                   d_start: float = 0.3, duration: float | None = None, gain: float = 50.0, margin: float = 0.02,
                    max_tries: int = 2000) -> list[Task]:
     """``n`` tasks through the map (module doc): a uniform configuration moved onto its nearest
     singular point q_s; the joint line q_s ∓ ``half_length`` along the map's normal there, starting
     ≥ ``d_start`` from the map and ``margin`` inside the joint limits.
 
-    ``distance``: ``q -> (name, d, d_S)`` (a :class:`~pnskit.avoidance.SingularityDistance`)."""
+    ``distance``: ``q -> (name, d, d_S)`` (a :class:`~pnskit.avoidance.SingularityDistance`);
+    ``duration`` ``None``: :func:`paced_duration` of each line."""
     if n < 1:
         raise InputError(f"n must be a positive number of tasks, got {n!r}")
     rng = np.random.default_rng(seed)
@@ -150,19 +164,21 @@ def approach_tasks(arm: Arm, distance: Callable, n: int, seed: int, half_length:
         q0, q1 = q_s - half_length * dS, q_s + half_length * dS
         if not _inside(arm, (q0, q1), margin) or distance(q0)[1] < d_start:
             continue
-        out.append(Task("approach", q0, q1, duration, gain, name, {"start_distance": float(distance(q0)[1])}))
+        T = paced_duration(arm, q0, q1) if duration is None else duration
+        out.append(Task("approach", q0, q1, T, gain, name, {"start_distance": float(distance(q0)[1])}))
     return out
 
 
 def feasible_paths(arm: Arm, distance: Callable, n: int, seed: int, ratio_min: float = 5e-3,
-                   pinv_below: float = 1e-3, duration: float = 1.0, gain: float = 20.0, margin: float = 0.02,
+                   pinv_below: float = 1e-3, duration: float | None = None, gain: float = 20.0, margin: float = 0.02,
                    max_tries: int = 20000, frame: str | None = None, progress: Callable[[int, int], None] | None = None
                    ) -> list[Task]:
     """``n`` conditioned joint paths whose E motion drives the pseudo-inverse below ``pinv_below``
     (module doc). Candidates: a start 0.05–0.3 rad from the map (``distance``: ``q -> (name, d, d_S)``),
     a random direction, length 0.4–1.2 rad; kept when σ_min/σ_max ≥ ``ratio_min`` along the joint
     path (1 mrad samples) and the pseudo-inverse at 2 ms reaches < ``pinv_below`` (screened at 4 ms
-    first). ``progress(tries, found)`` is called after each candidate."""
+    first); ``duration`` ``None``: :func:`paced_duration` of each path. ``progress(tries, found)`` is
+    called after each candidate."""
     if n < 1:
         raise InputError(f"n must be a positive number of tasks, got {n!r}")
     rng = np.random.default_rng(seed)
@@ -184,12 +200,13 @@ def feasible_paths(arm: Arm, distance: Callable, n: int, seed: int, ratio_min: f
             continue
         if _path_min_ratio(arm, qa, qb, 0.02, frame) < ratio_min:
             continue
-        ref = JointPath(duration=duration, gain=gain, arm=arm, q_start=qa, q_end=qb)
+        T = paced_duration(arm, qa, qb) if duration is None else duration
+        ref = JointPath(duration=T, gain=gain, arm=arm, q_start=qa, q_end=qb)
         if pinv_min_ratio(arm, ref, qa, dt=4e-3, every=2, frame=frame) >= 3 * pinv_below:
             continue
         path_min = _path_min_ratio(arm, qa, qb, 1e-3, frame)
         pinv = pinv_min_ratio(arm, ref, qa, dt=2e-3, frame=frame)
         if path_min >= ratio_min and pinv < pinv_below:
-            out.append(Task("feasible", qa, qb, duration, gain, name,
+            out.append(Task("feasible", qa, qb, T, gain, name,
                             {"path_min_ratio": path_min, "pinv_min_ratio": pinv, "tries": tries}))
     return out

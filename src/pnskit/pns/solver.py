@@ -81,7 +81,7 @@ _MODERATE = 1e100
 #: Weight of a tracked joint velocity (``step(..., qdot_ref=…)``), × the mean of B²: far above the
 #: task's speed term (``step_qp.WEIGHT_SPEED``), so a reference's joint path is followed (time-scaled)
 #: rather than left for a faster null-space motion.
-TRACK_WEIGHT = 1e12
+TRACK_WEIGHT = 1e4
 #: A control step whose task was relaxed and whose E twist leaves the commanded direction by more
 #: than this share of ‖ẋ‖ (plus an absolute 1e-9) reports ``envelope="least_squares"`` (the path
 #: was not kept).

@@ -11,7 +11,7 @@ time-scale s (m + 1 variables):
     min  ½ ‖B q̇ − z_r‖² + ½ W_s (1 − s)²            criterion (6); E as fast as commanded
     s.t. lo ≤ q̇ ≤ hi,  0 ≤ s ≤ 1                    the envelope box, tightened by the single-joint rows
          lower ≤ A q̇ ≤ upper                        the hard rows, then the safety rows (:mod:`.constraint`)
-         J q̇ − s ẋ = 0                              the task: E moves along ẋ at the scale s
+         |J q̇ − s ẋ| ≤ 4·10⁻⁷                       the task: E moves along ẋ at the scale s (per row)
 
 (for ẋ = 0 the task is ``J q̇ = 0``, E held still). The task uses the true J, not the handled one of
 eq. (13): near a singularity the arm slows down along the path instead of drifting off it ("the
@@ -88,6 +88,11 @@ WEIGHT_HARD = 1e20
 PATH_OVER_SPEED = 1e6
 #: Floor of ‖ẋ‖ [m/s] in the relaxed speed weight (a vanishing twist has no speed to keep).
 SPEED_FLOOR = 1e-4
+#: The task rows hold ``|J q̇ − s ẋ| ≤ TASK_TOLERANCE`` per row [m/s, rad/s]: E's velocity off the
+#: commanded one by at most ‖·‖ ≤ √6·4·10⁻⁷ < 10⁻⁶ (under 1 µm of path per second). Exactly 0
+#: would also forbid motion along a direction J has nearly lost (σ ≈ 0), which moves E by σ·q̇
+#: only — the escape from a singular configuration runs along it.
+TASK_TOLERANCE = 4e-7
 #: E slower than commanded by less than this [m/s] counts as the full task (s = 1).
 SCALE_ATOL = 1e-7
 #: Solvers of the step QP.
@@ -121,8 +126,10 @@ class StepSolution:
 
     Attributes:
         qdot: (m,) the command, inside the (tightened) box exactly.
-        task_scale: s ∈ [0, 1], the share of the commanded twist E follows along its direction.
-        path_error: ‖(I − x̂x̂ᵀ) J q̇‖, E's twist off the commanded direction [m/s, rad/s mixed].
+        task_scale: s ∈ [0, 1], the share of the commanded twist E follows along its direction: the
+            QP's own s where the task rows held (relaxation < 2), else the projection ẋᵀJq̇/‖ẋ‖².
+        path_error: ‖J q̇ − s ẋ‖, E's twist off the scaled command [m/s, rad/s mixed]; at most the
+            task tolerance (:data:`TASK_TOLERANCE` per row, < 10⁻⁶ in norm) where the task held.
         status: ``"closed_form"`` (no solve), else the backend's name, with ``":infeasible"``,
             ``":iteration_cap"`` or ``":not_convex"`` appended when it did not reach the optimum.
         iterations: the solver's iterations (active-set changes for the active-set methods).
@@ -163,10 +170,10 @@ def stack_rows(rows: Sequence[Rows], m: int) -> tuple[np.ndarray, np.ndarray, np
     """The step's rows as arrays: ``(A (r, m), lower, upper, level codes (0 hard, 1 safety, 2 soft), labels)``."""
     if not rows:
         return np.zeros((0, m)), _EMPTY, _EMPTY, np.zeros(0, np.int64), _NO_LABELS
-    if len(rows) == 1:
+    if len(rows) == 1:  # copies: the kernels take writable arrays only (one compiled signature)
         r = rows[0]
-        return (np.ascontiguousarray(r.A), r.lower, r.upper, np.full(len(r), _LEVEL_CODE[r.level], np.int64),
-                r.labels)
+        return (np.array(r.A, order="C"), np.array(r.lower), np.array(r.upper),
+                np.full(len(r), _LEVEL_CODE[r.level], np.int64), r.labels)
     return (np.ascontiguousarray(np.vstack([r.A for r in rows])), np.concatenate([r.lower for r in rows]),
             np.concatenate([r.upper for r in rows]),
             np.concatenate([np.full(len(r), _LEVEL_CODE[r.level], np.int64) for r in rows]),
@@ -193,7 +200,7 @@ class StepQP:
         self.backend = backend
         self.max_iter = max_iter
         self._consts = np.array([WEIGHT_SPEED, WEIGHT_PATH, WEIGHT_SOFT, WEIGHT_SAFETY, WEIGHT_HARD, PATH_OVER_SPEED,
-                                 SPEED_FLOOR, SCALE_ATOL, float(max_iter or 0)])
+                                 SPEED_FLOOR, SCALE_ATOL, float(max_iter or 0), TASK_TOLERANCE])
 
     def solve(self, jacobian: np.ndarray, xdot: np.ndarray, qdot_unc: np.ndarray, z_r: np.ndarray | None,
               sigma_max: float, lower: np.ndarray, upper: np.ndarray, rows: Sequence[Rows],
