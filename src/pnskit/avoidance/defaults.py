@@ -32,7 +32,9 @@ An arm that cannot be mapped gets the manipulability-gradient preference of
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import inspect
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -45,7 +47,8 @@ from .manipulability import ManipulabilityGradient
 from .profiles import check_radii
 from .sphere import SafetySphere
 
-__all__ = ["singularity_avoidance", "DEFAULT_D_SAFE", "DEFAULT_D_CIRC", "DEFAULT_GAIN", "DEFAULT_BRAKING",
+__all__ = ["singularity_avoidance", "avoidance_option_names", "check_avoidance_options",
+           "DEFAULT_D_SAFE", "DEFAULT_D_CIRC", "DEFAULT_GAIN", "DEFAULT_BRAKING",
            "map_for_arm"]
 
 DEFAULT_D_SAFE = 0.3
@@ -177,3 +180,30 @@ def singularity_avoidance(
             ),
         )
     return prefs, cons + guard
+
+
+def avoidance_option_names() -> tuple[str, ...]:
+    """The keyword arguments :func:`singularity_avoidance` takes besides ``arm``, in signature order:
+    the valid keys of ``PNS(..., avoidance_options={...})``."""
+    return tuple(name for name in inspect.signature(singularity_avoidance).parameters if name != "arm")
+
+
+def check_avoidance_options(options: Mapping[str, Any] | None) -> dict[str, Any]:
+    """``options`` as a dict of keyword arguments for :func:`singularity_avoidance`.
+
+    Raises:
+        InputError: ``options`` is not a mapping, or has a key that
+            :func:`singularity_avoidance` does not take; the message names the
+            unknown keys and lists the valid ones.
+    """
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise InputError(f"avoidance_options must be a dict of options, got {type(options).__name__}; "
+                         f"valid keys: {', '.join(avoidance_option_names())}")
+    valid = avoidance_option_names()
+    unknown = [str(k) for k in options if k not in valid]
+    if unknown:
+        raise InputError(f"unknown avoidance option{'s' if len(unknown) > 1 else ''} "
+                         f"{', '.join(repr(k) for k in unknown)}; valid keys: {', '.join(valid)}")
+    return dict(options)

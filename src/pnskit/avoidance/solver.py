@@ -32,6 +32,11 @@ class PNS(_core.PNS):
             :func:`pnskit.avoidance.singularity_avoidance` (paper eqs. 9–11).
         avoidance_options: keyword arguments for ``singularity_avoidance``
             (``d_safe``, ``d_circ``, ``gain``, ``mode``, ``dt``, …).
+
+    Raises:
+        InputError: ``avoidance_options`` has a key ``singularity_avoidance`` does not
+            take (the message lists the valid ones), or is given without
+            ``avoid_singularities``.
     """
 
     def __init__(self, arm: Arm, *args: Any, avoid_singularities: bool = False,
@@ -39,7 +44,8 @@ class PNS(_core.PNS):
         super().__init__(arm, *args, **kwargs)
         self.avoid_singularities = bool(avoid_singularities)
         if avoid_singularities:
-            prefs, cons = defaults.singularity_avoidance(arm, **(avoidance_options or {}))
+            options = defaults.check_avoidance_options(avoidance_options)
+            prefs, cons = defaults.singularity_avoidance(arm, **options)
             self.add(preferences=prefs, constraints=cons)
         elif avoidance_options:
             raise InputError("avoidance_options are given but avoid_singularities is False")

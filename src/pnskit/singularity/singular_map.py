@@ -740,10 +740,13 @@ class SingularMap:
                 (a :func:`~pnskit.robots.load_robot` name or URDF path).
 
         Raises:
-            InputError: not a map file, an unknown version, or ``arm`` is not the arm it was made for.
+            InputError: the file is missing or unreadable, is not JSON, is not a map file
+                (a JSON object with ``"format": "pnskit-singular-map"``), has an unknown
+                version or lacks a field, or ``arm`` is not the arm it was made for. The
+                message names the file and what was expected.
         """
         path = Path(path)
-        data = json.loads(path.read_text())
+        data = _read_map_json(path)
         if data.get("format") != MAP_FORMAT:
             raise InputError(f"{path} is not a {MAP_FORMAT} file (format={data.get('format')!r})")
         if data.get("version") != MAP_VERSION:
@@ -755,6 +758,10 @@ class SingularMap:
             from ..robots import load_robot
 
             arm = load_robot(data["robot"])
+        missing = [k for k in _MAP_FIELDS if k not in data]
+        if missing:
+            raise InputError(f"{path}: map file lacks the field(s) {', '.join(missing)} "
+                             f"(a {MAP_FORMAT} file of version {MAP_VERSION} has {', '.join(_MAP_FIELDS)})")
         if model_fingerprint(arm) != data["fingerprint"]:
             raise InputError(f"{path} was made for another model ({data['model']!r}, fingerprint "
                              f"{data['fingerprint'][:12]}), not {arm.model.name!r} ({model_fingerprint(arm)[:12]})")
@@ -763,6 +770,29 @@ class SingularMap:
         fams = [MapFamily.from_dict(f, kin, arm.joint_names) for f in data["families"]]
         return cls(arm, mapped, data["frame"], fams, data["locked_joints"], data["lock_values"], data["meta"],
                    data.get("robot"))
+
+
+#: The fields :meth:`SingularMap.load` reads besides ``format``, ``version`` and ``robot``.
+_MAP_FIELDS = ("fingerprint", "model", "frame", "locked_joints", "lock_values", "families", "meta")
+
+
+def _read_map_json(path: Path) -> dict:
+    """The JSON object in ``path``; :class:`InputError` naming the file if it cannot be one."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such map file (expected a JSON file written by SingularMap.save)") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: cannot read the map file ({exc})") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{path} is not JSON (line {exc.lineno}, column {exc.colno}: {exc.msg}); expected "
+                         f"a {MAP_FORMAT} file written by SingularMap.save") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{path} holds a JSON {type(data).__name__}, expected an object "
+                         f"(a {MAP_FORMAT} file written by SingularMap.save)")
+    return data
 
 
 def reduce_arm(arm: Arm, locked: Sequence[str], values: Sequence[float], frame: str) -> tuple[Arm, np.ndarray]:
