@@ -32,4 +32,4 @@ def test_map_urdf_path_and_locked_joints(tmp_path):
     m = SingularMap.load(out)
     assert m.locked_joints == ("wrist_3_joint",)
     res = runner.invoke(app, ["map", "--robot", urdf, "--starts", "40", "--locked", "nope"])
-    assert res.exit_code != 0 and "unknown joint 'nope'" in str(res.exception)
+    assert res.exit_code == 2 and "unknown joint 'nope'" in res.output

@@ -38,5 +38,5 @@ def test_map_search_reports_fractions(tmp_path):
 
 def test_map_search_unknown_robot_is_an_error():
     res = runner.invoke(app, ["map", "--search", "--robot", "kuka", "--starts", "1"])
-    assert res.exit_code != 0
-    assert "unknown robot" in str(res.exception)
+    assert res.exit_code == 2
+    assert "map: error: unknown robot 'kuka'" in res.output

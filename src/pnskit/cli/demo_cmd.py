@@ -15,13 +15,14 @@ from pathlib import Path
 
 import typer
 
-from .app import app
+from .app import command, show_progress
 from .app import console as make_console
+from .options import check_rate
 
 DEMO_METHODS = ("pinv", "pns", "pns+force", "pns+sphere")
 
 
-@app.command("demo")
+@command("demo")
 def demo_command(
     out: Path = typer.Option(Path("out/demo"), help="Folder for logs, figures and HTML replays."),
     serve: bool = typer.Option(False, "--serve", help="Start a live meshcat server on 127.0.0.1 and keep it open."),
@@ -33,9 +34,11 @@ def demo_command(
     from ..scenarios import make_scenario, make_solver
     from ..singularity import COMPLETE
     from .map_cmd import verify_table
-    from .run_cmd import metrics_table
+    from .tables import metrics_table, plan_and_sim_table
 
+    check_rate(rate)
     console = make_console()
+    progress = show_progress(console)
     started = time.perf_counter()
     arm = load_arm()
     out.mkdir(parents=True, exist_ok=True)
@@ -47,11 +50,13 @@ def demo_command(
     logs, rows, written = {}, [], []
     for method in DEMO_METHODS:
         planner = Planner(arm, make_solver(method, arm, sc.q0, rate=rate), rate=rate)
-        log = planner.run(sc.q0, sc.reference, progress=True)
+        log = planner.run(sc.q0, sc.reference, progress=progress)
         logs[method] = log
         rows.append((sc.name, method, log.summary(arm)))
         written.append(log.save(out / f"log_{method.replace('+', '_')}.npz"))
-    console.print(metrics_table(rows, "Scenario (a): straight line of E through L2"))
+    tbl, text = metrics_table(rows, f"Scenario (a), {sc.name}: straight line of E through L2", console.width)
+    console.print(tbl)
+    console.print(text)
 
     # 2. From the home pose (on L2, A1, A5, W0, WE0 at once): the paper's method against the envelope.
     home = arm.neutral()
@@ -63,11 +68,14 @@ def demo_command(
     home_rows = []
     for method, solver in (("paper+avoidance", PNS.paper(arm, avoid_singularities=True)),
                            ("pns+avoidance", PNS(arm, avoid_singularities=True))):
-        log = Planner(arm, solver, rate=rate).run(home, line, progress=True)
+        log = Planner(arm, solver, rate=rate).run(home, line, progress=progress)
         home_rows.append(("home pose", method, log.summary(arm)))
         written.append(log.save(out / f"log_home_{method.replace('+', '_')}.npz"))
-    console.print(metrics_table(
-        home_rows, "From the home pose (singular), E at 5 cm/s: the paper's method vs the envelope"))
+    tbl, _ = metrics_table(home_rows, "From the home pose (singular), E at 5 cm/s: the paper's method vs the envelope",
+                            console.width)
+    console.print(tbl)
+    console.print("  (columns as above; the paper's method is not bound by the envelope: its q̇ and q̈ are not "
+                  "limited, so its samples over a limit are the point of the comparison)")
 
     # 3. Scenario (a) executed on a dynamic arm (MuJoCo), beside its kinematic plan.
     try:
@@ -75,11 +83,11 @@ def demo_command(
     except ImportError as exc:
         console.print(f"[yellow]skipped the MuJoCo rows:[/yellow] {exc}")
     else:
-        from .run_cmd import plan_and_sim_table
-
         cmp = compare(arm, lambda: make_solver("pns+sphere", arm, sc.q0, rate=rate), sc.q0, sc.reference, rate=rate)
-        console.print(plan_and_sim_table(
-            cmp.rows(arm), "Scenario (a), pns+sphere: kinematic plan and MuJoCo execution"))
+        tbl, text = plan_and_sim_table(cmp, arm, "Scenario (a), pns+sphere: kinematic plan and MuJoCo execution",
+                                         console.width)
+        console.print(tbl)
+        console.print(text)
 
     figures.singular_values_along(logs, arm=arm, title=sc.description, path=out / "singular_values.png")
     written.append(out / "singular_values.png")

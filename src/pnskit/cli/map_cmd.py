@@ -24,18 +24,25 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from .app import app
+from .app import command, fail, given, refuse_unless, show_progress
 from .app import console as make_console
+from .options import check_frame, load_robot_option
+
+#: Options of each mode of ``pnskit map`` (parameter names); any other option given is refused.
+LIST_OPTIONS = ("robot", "complete")
+VERIFY_OPTIONS = ("verify", "complete", "robot", "samples", "seed", "frame")
+SEARCH_OPTIONS = ("search", "robot", "starts", "seed", "workers", "scheduler", "chunk", "json_out", "frame")
+MAP_OPTIONS = ("robot", "starts", "seed", "scheduler", "frame", "locked", "out", "workers")
 
 
 def verify_table(console: Console, manifolds, arm, samples: int, seed: int, frame: str, title: str) -> bool:
     from ..singularity import verify_manifold
 
     table = Table(title=title)
-    for col in ("manifold", "pinned joints / relations", "branches", "samples", "worst σ_min/σ_max", "verdict"):
-        table.add_column(col)
+    for col in ("manifold", "pinned joints / relations", "branches", "samples", "worst σ_min/σ_max [–]", "verdict"):
+        table.add_column(col, overflow="fold")
     all_ok = True
-    with Progress(console=console, transient=True) as progress:
+    with Progress(console=console, transient=True, disable=not show_progress(console)) as progress:
         task = progress.add_task("verifying manifolds", total=len(manifolds))
         for m in manifolds:
             check = verify_manifold(arm, m, samples=samples, rng=seed, frame=frame)
@@ -52,16 +59,16 @@ def _search(console: Console, robot: str, starts: int, seed: int, workers: int, 
             frame: str | None, chunk: int, json_path: Path | None) -> None:
     import numpy as np
 
-    from ..robots import load_robot, robot_end_frame
+    from ..robots import robot_end_frame
     from ..singularity import discover
     from ..singularity.discover import angle_text
     from ..singularity.search import run_search
 
-    frame = frame or robot_end_frame(robot)
-    arm = load_robot(robot)
+    arm = load_robot_option(robot)
+    frame = check_frame(arm, frame or robot_end_frame(robot))
     where = f"Dask scheduler {scheduler}" if scheduler else (f"{workers} local process(es)")
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  console=console) as progress:
+                  console=console, disable=not show_progress(console)) as progress:
         task = progress.add_task(f"searching {robot} on {where}", total=starts)
         res = run_search(robot, starts, seed, frame, workers=workers, scheduler=scheduler, chunk=chunk,
                          progress=lambda done, total: progress.update(task, completed=done))
@@ -98,10 +105,11 @@ def _search(console: Console, robot: str, starts: int, seed: int, workers: int, 
 
 def _map_arm(console: Console, robot: str, starts: int | None, seed: int, scheduler: str | None, frame: str | None,
              locked: str | None, out: Path | None, workers: int) -> None:
-    from ..robots import load_robot
     from ..singularity.mapper import DEFAULT_STARTS, map_arm
 
-    arm = load_robot(robot)
+    arm = load_robot_option(robot)
+    if frame is not None:
+        check_frame(arm, frame)
     locked_joints = None if locked is None else [j.strip() for j in locked.split(",") if j.strip()]
     m = map_arm(arm, frame=frame, starts=starts or DEFAULT_STARTS, seed=seed, scheduler=scheduler,
                 progress=lambda line: console.print(line), locked_joints=locked_joints, robot=robot,
@@ -121,30 +129,53 @@ def _map_arm(console: Console, robot: str, starts: int | None, seed: int, schedu
     console.print(f"wrote {path}")
 
 
-@app.command("map")
+@command("map")
 def map_command(
-    verify: bool = typer.Option(False, "--verify", help="Sample every manifold and check σ_min/σ_max."),
-    complete: bool = typer.Option(False, "--complete", help="With --verify: also the families Table 1 lacks."),
+    ctx: typer.Context,
+    verify: bool = typer.Option(False, "--verify", help="Sample every manifold of the bundled RTR⁶ arm's analytic "
+                                "map and check σ_min/σ_max against the SVD of J."),
+    complete: bool = typer.Option(False, "--complete", help="RTR⁶ only: also the families Table 1 lacks "
+                                  "(with --verify or alone)."),
     search: bool = typer.Option(False, "--search", help="Random-start search + family discovery."),
     robot: str = typer.Option("rtr6", help="Robot: rtr6, ur5, ur10, panda, xarm7, z1, or a URDF path. "
-                              "Any robot but rtr6 without --search/--verify: map it (map_arm)."),
+                              "Any robot but rtr6 without --search: map it (map_arm)."),
     starts: int = typer.Option(None, "--starts", min=1, help="Random starts (--search: 2000; map: per round, 400)."),
     locked: str = typer.Option(None, "--locked", help="Map: joints to lock, comma-separated (default: automatic)."),
-    out: Path = typer.Option(None, "--out", help="Map: the JSON map file to write."),
+    out: Path = typer.Option(None, "--out", help="Map: the JSON map file to write "
+                             "(default: <robot>-singular-map.json)."),
     workers: int = typer.Option(2, "--workers", min=1, help="Local worker processes (1 = in-process)."),
-    scheduler: str = typer.Option(None, "--scheduler", help="Dask scheduler address (tcp://host:port)."),
-    chunk: int = typer.Option(50, "--chunk", min=1, help="Starts per task."),
-    json_out: Path = typer.Option(None, "--json", help="Write the search summary to this JSON file."),
-    samples: int = typer.Option(200, help="Samples per manifold (every sign variant in turn)."),
+    scheduler: str = typer.Option(None, "--scheduler", help="Dask scheduler address (tcp://host:port), "
+                                  "instead of --workers."),
+    chunk: int = typer.Option(50, "--chunk", min=1, help="--search: starts per task."),
+    json_out: Path = typer.Option(None, "--json", help="--search: write the search summary to this JSON file."),
+    samples: int = typer.Option(200, min=1, help="--verify: samples per manifold (every sign variant in turn)."),
     seed: int = typer.Option(0, help="Random seed (samples and search starts)."),
     frame: str = typer.Option(None, help="Frame whose Jacobian is checked (default: the robot's end frame)."),
 ) -> None:
-    """Show the a-priori singularity map (Table 1); --verify checks it, --search maps numerically."""
+    """Show the a-priori singularity map (Table 1); --verify checks it, --search maps numerically,
+    --robot NAME maps any arm."""
     from .. import load_arm
     from ..singularity import PUBLISHED
 
+    rtr6 = robot.lower() == "rtr6"
+    if (verify or complete) and not rtr6:
+        flag = "--verify" if verify else "--complete"
+        fail(f"{flag} checks the analytic maps of the bundled RTR⁶ arm (Table 1 and the families it lacks) and "
+             f"does not apply to --robot {robot}; to map {robot} numerically: pnskit map --robot {robot}")
+    if given(ctx, "workers") and given(ctx, "scheduler"):
+        fail("--workers and --scheduler do not apply together: local worker processes, or a Dask cluster")
+    if search:
+        refuse_unless(ctx, SEARCH_OPTIONS + (VERIFY_OPTIONS if verify else ()),
+                      "--search" + (" --verify" if verify else ""))
+    elif verify:
+        refuse_unless(ctx, VERIFY_OPTIONS, "--verify (the analytic map of rtr6)")
+    elif not rtr6:
+        refuse_unless(ctx, MAP_OPTIONS, f"mapping --robot {robot}")
+    else:
+        refuse_unless(ctx, LIST_OPTIONS, "the listing of Table 1 (add --verify, --search or --robot NAME)")
+
     console = make_console()
-    if not search and not verify and robot.lower() != "rtr6":
+    if not search and not verify and not rtr6:
         _map_arm(console, robot, starts, seed, scheduler, frame, locked, out, workers)
         return
     if search:
@@ -152,7 +183,7 @@ def map_command(
         if not verify:
             return
     arm = load_arm()
-    frame_e = frame or "E"
+    frame_e = check_frame(arm, frame or "E")
     manifolds = PUBLISHED
     if complete:
         from ..singularity.complete import COMPLETE
@@ -165,10 +196,10 @@ def map_command(
         console.print(f"threshold σ_min/σ_max ≤ 1e-9; {verdict}")
         if not all_ok:
             raise typer.Exit(code=1)
-    elif not search:
+    else:
         table = Table(title=title)
         for col in ("manifold", "pinned joints / relations", "branches", "source"):
-            table.add_column(col)
+            table.add_column(col, overflow="fold")
         for m in manifolds:
             table.add_row(m.name, m.rule, str(len(m.branches)), m.source)
         console.print(table)
