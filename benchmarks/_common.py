@@ -6,6 +6,7 @@ import json
 import os
 import platform
 import statistics
+import subprocess
 import time
 from collections.abc import Callable
 from datetime import datetime, timezone
@@ -27,6 +28,29 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}"
 
 
+def commit() -> str:
+    """The checkout's commit (short hash, ``+dirty`` when the work tree has changes), or ``"unknown"``."""
+    root = Path(__file__).resolve().parents[1]
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short=10", "HEAD"], cwd=root, capture_output=True, text=True,
+                              check=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+                               capture_output=True, text=True, check=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return head + ("+dirty" if dirty else "")
+
+
+def run_metadata(**extra) -> dict:
+    """What every result file records about its run: ``measured`` (UTC), ``machine``, ``commit``, ``load_average``."""
+    try:
+        load = [round(x, 2) for x in os.getloadavg()]
+    except OSError:
+        load = []
+    return {"measured": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"), "machine": machine(),
+            "commit": commit(), "load_average": load, **extra}
+
+
 def median_time(fn: Callable[[], object], repeat: int = 2000, warmup: int = 200, batch: int = 10) -> float:
     """Median seconds per call of ``fn`` over ``repeat`` calls, timed in batches of ``batch``."""
     for _ in range(warmup):
@@ -43,10 +67,10 @@ def median_time(fn: Callable[[], object], repeat: int = 2000, warmup: int = 200,
 def write_results(name: str, rows: list[dict], title: str, columns: list[str], extra: dict | None = None) -> str:
     """Write ``results/<name>.json`` and ``results/<name>.md``; return the markdown table."""
     RESULTS.mkdir(parents=True, exist_ok=True)
-    stamp = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    meta = {"measured": stamp, "machine": machine(), **(extra or {})}
+    meta = run_metadata(**(extra or {}))
+    stamp = meta["measured"]
     (RESULTS / f"{name}.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
-    lines = [f"### {title}", "", f"Measured {stamp} on {meta['machine']}.", "",
+    lines = [f"### {title}", "", f"Measured {stamp} on {meta['machine']}, commit {meta['commit']}.", "",
              "| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     for r in rows:
         lines.append("| " + " | ".join(str(r.get(c, "")) for c in columns) + " |")

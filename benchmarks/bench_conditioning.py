@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
-from datetime import date
 from pathlib import Path
 
 import numpy as np
+
+from _common import run_metadata
 
 RESULTS = Path(__file__).parent / "results"
 
@@ -57,15 +57,16 @@ def main() -> None:
         rows.append((fam.name, len(r), r.min(), np.percentile(r, 1), np.median(r)))
         print(f"{fam.name:4s} n={len(r):3d}  min {r.min():.2e}  p1 {np.percentile(r, 1):.2e}  "
               f"median {np.median(r):.2e}", flush=True)
-    md = [f"Measured {date.today().isoformat()} on {platform.machine()}, {args.samples} rays per family, "
-          f"d = d_circ = {args.d_circ} rad.", "",
+    meta = run_metadata(samples=args.samples, d_circ=args.d_circ)
+    md = [f"Measured {meta['measured']} on {meta['machine']}, commit {meta['commit']}; {args.samples} rays per "
+          f"family, d = d_circ = {args.d_circ} rad.", "",
           "| manifold | points | min σmin/σmax | 1st percentile | median |", "|---|---|---|---|---|"]
     md += [f"| {n} | {k} | {a:.2e} | {b:.2e} | {c:.2e} |" for n, k, a, b, c in rows]
     all_r = np.concatenate([np.array(v) for v in raw.values()])
     md += ["", f"Over all families: min {all_r.min():.2e}, median {np.median(all_r):.2e}."]
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / "bench_conditioning.md").write_text("\n".join(md) + "\n")
-    (RESULTS / "bench_conditioning.json").write_text(json.dumps(raw))
+    (RESULTS / "bench_conditioning.json").write_text(json.dumps({"meta": meta, "ratios": raw}))
     print("\n".join(md))
 
 

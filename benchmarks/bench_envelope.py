@@ -33,6 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
+from _common import run_metadata
+
 RESULTS = Path(__file__).parent / "results"
 METHODS = ("pinv", "dls", "pns", "pns+avoid", "pink", "pink+acc")
 
@@ -207,7 +209,9 @@ def main() -> None:
     print(text)
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / "bench_envelope.md").write_text(text + "\n")
-    (RESULTS / "bench_envelope.json").write_text(json.dumps({"args": vars(args), "results": results}, indent=1))
+    meta = run_metadata(seconds=round(time.perf_counter() - started))
+    (RESULTS / "bench_envelope.json").write_text(json.dumps({"meta": meta, "args": vars(args), "results": results},
+                                                            indent=1))
 
 
 if __name__ == "__main__":

@@ -27,6 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
+from _common import run_metadata
+
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
@@ -146,6 +148,7 @@ def main() -> None:
         "n_near_singular": len(Qs),
         "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "load": os.getloadavg()},
         "note": "best of --repeat runs; the machine may be shared (load average above), so numbers are noisy",
+        "meta": run_metadata(),
     }
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / "bench_min_singular_values.json").write_text(json.dumps(result, indent=2))

@@ -39,7 +39,7 @@ import numpy as np
 import proxsuite
 import scipy.linalg.lapack as lapack
 
-from _common import median_us
+from _common import median_us, run_metadata
 from pnskit import (
     PNS,
     ConfigurationControl,
@@ -52,6 +52,8 @@ from pnskit import (
 from pnskit.pns import ConstraintRows
 
 RESULTS = Path(__file__).resolve().parent / "results"
+#: The standing speed goal against Pink without limits (the same as bench_solver.py's).
+GOAL_SPEEDUP_VS_PINK = 10.0
 
 
 class FixedRows:
@@ -215,10 +217,11 @@ def main(steps: int = 3000) -> dict:
         "median_us_per_step": rows,
         "breakdown_us": breakdown,
         "speedup_vs_pink": {k: pink_us / v for k, v in rows.items() if pink_us and not k.startswith("Pink")},
-        "goal": {"pns_step_us_max": 30.0, "speedup_vs_pink_min": 8.0,
+        "goal": {"pns_step_us_max": 30.0, "speedup_vs_pink_min": GOAL_SPEEDUP_VS_PINK,
                  "pns_0_rows_us": pns_us, "met_30us": pns_us <= 30.0,
-                 "met_8x": bool(pink_us and pink_us / pns_us >= 8.0)},
+                 "met_speedup": bool(pink_us and pink_us / pns_us >= GOAL_SPEEDUP_VS_PINK)},
         "steps": steps,
+        "meta": run_metadata(),
         "machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine(),
                     "numpy": np.__version__, "proxsuite": proxsuite.__version__, **pink_info},
     }
@@ -237,7 +240,8 @@ def write(out: dict) -> None:
     lines += [f"| {k} | {v:.1f} |" for k, v in out["breakdown_us"].items()]
     g = out["goal"]
     lines += ["", f"Goal: PNS ≤ 30 µs → {g['pns_0_rows_us']:.1f} µs ({'met' if g['met_30us'] else 'NOT met'}); "
-              f"≥ 8× faster than Pink → {'met' if g['met_8x'] else 'NOT met'}. {out['steps']} steps, "
+              f"≥ {g['speedup_vs_pink_min']:g}× faster than Pink → {'met' if g['met_speedup'] else 'NOT met'}. "
+              f"{out['steps']} steps, "
               f"Python {out['machine']['python']}, numpy {out['machine']['numpy']}, "
               f"proxsuite {out['machine']['proxsuite']}."]
     text = "\n".join(lines) + "\n"

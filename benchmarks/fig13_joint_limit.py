@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from _common import run_metadata
 from pnskit import PNS, JointLimits, figures, load_arm
 from pnskit.planner import Planner
 
@@ -42,6 +43,7 @@ def main() -> dict:
     figures.joint_limit_response(t, q, qd, qdd, ZONE, lower, joint="TL", unit="m",
                                  path=RESULTS / "fig13_joint_limit.png")
     summary = {
+        "meta": run_metadata(),
         "joint": "TL",
         "dt_s": 1.0 / RATE,
         "min_q_m": float(q.min()),

@@ -21,6 +21,8 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
+from _common import run_metadata
+
 RESULTS = Path(__file__).resolve().parent / "results"
 ROBOTS = ("ur5", "ur10", "panda", "xarm7", "z1")
 
@@ -74,8 +76,8 @@ def main() -> None:
             "uniform": float(m.on_map(U).mean()), "uniform_n": len(U), "notes": m.meta["notes"],
         }
         print(name, f"{elapsed:.1f} s", len(m.families), "families", flush=True)
-    meta = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "cpus": os.cpu_count(),
-            "python": platform.python_version(), "seed": args.seed}
+    meta = run_metadata(date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), cpus=os.cpu_count(),
+                        python=platform.python_version(), seed=args.seed)
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / "map_arms.json").write_text(json.dumps({"meta": meta, "robots": rows}, indent=1, ensure_ascii=False))
     lines = [f"# map_arm on five arms\n\nMeasured {meta['date']}, {meta['cpus']} CPUs, Python {meta['python']}, "

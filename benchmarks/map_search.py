@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from _common import run_metadata
+
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
@@ -85,6 +87,7 @@ def main() -> None:
         for f in fams:
             print(robot, f.describe())
     RESULTS.mkdir(exist_ok=True)
+    out["meta"] = run_metadata(seed=args.seed, workers=args.workers)
     (RESULTS / "map_search.json").write_text(json.dumps(out, indent=2, ensure_ascii=False))
     md = [f"# Numerical singularity map (seed {args.seed}, {args.workers} workers)", "",
           f"RTR⁶: {args.starts} starts, {len(S)} converged to σ_min/σ_max ≤ 1e-8 in {elapsed:.0f} s.",
