@@ -28,14 +28,19 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}"
 
 
+#: What a benchmark measures: a change here (not in the docs, not in the result files) makes a run "+dirty".
+MEASURED_PATHS = ("src", "robot", "benchmarks", ":(exclude)benchmarks/results", "pyproject.toml")
+
+
 def commit() -> str:
-    """The checkout's commit (short hash, ``+dirty`` when the work tree has changes), or ``"unknown"``."""
+    """The checkout's commit (short hash; ``+dirty`` when the measured code, :data:`MEASURED_PATHS`,
+    differs from it), or ``"unknown"``."""
     root = Path(__file__).resolve().parents[1]
     try:
         head = subprocess.run(["git", "rev-parse", "--short=10", "HEAD"], cwd=root, capture_output=True, text=True,
                               check=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
-                               capture_output=True, text=True, check=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", *MEASURED_PATHS],
+                               cwd=root, capture_output=True, text=True, check=True, timeout=10).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     return head + ("+dirty" if dirty else "")
