@@ -2,12 +2,13 @@
 #   make demo   build .venv if needed, then run the main job
 #   make test   build .venv if needed, then lint and run the whole test suite
 #   make lint   ruff + mypy (configured in pyproject.toml)
+#   make docs   the documentation site (Sphinx, warnings as errors, notebooks executed) → build/docs/html
 PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.pnskit-installed
 
-.PHONY: demo test lint venv bench browser clean
+.PHONY: demo test lint venv bench browser clean docs
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -18,6 +19,17 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 venv: $(STAMP)
+
+# The docs' dependencies (extra "docs"), on top of the environment.
+DOCS_STAMP := $(VENV)/.pnskit-docs-installed
+$(DOCS_STAMP): pyproject.toml $(STAMP)
+	$(PY) -m pip install --quiet -e ".[docs]"
+	@touch $(DOCS_STAMP)
+
+# -E: every page read anew, so the notebooks are executed on every build (once per make test).
+docs: $(DOCS_STAMP)
+	$(VENV)/bin/sphinx-build -E -W --keep-going -q -j auto -b html docs build/docs/html
+	@echo "docs: build/docs/html/index.html"
 
 demo: $(STAMP)
 	$(VENV)/bin/pnskit demo
@@ -34,12 +46,13 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks
 	$(VENV)/bin/mypy src
 
-test: $(STAMP) browser lint
-	$(PY) -m pytest -n 2 -q --nbmake tests notebooks
+# The notebooks run once, in the docs build (an error in a cell fails it); the suite then checks the built site.
+test: $(STAMP) browser lint docs
+	PNSKIT_REQUIRE_DOCS=1 $(PY) -m pytest -n 2 -q tests
 
 bench: $(STAMP)
-	@for f in benchmarks/bench_*.py benchmarks/map_search.py benchmarks/fig13_joint_limit.py; do echo "== $$f"; (cd benchmarks && ../$(PY) $$(basename $$f)) || exit 1; done
-	$(PY) tools/update_readme_benchmarks.py
+	@for f in benchmarks/bench_*.py benchmarks/map_search.py benchmarks/map_arms.py benchmarks/fig13_joint_limit.py; do echo "== $$f"; (cd benchmarks && ../$(PY) $$(basename $$f)) || exit 1; done
+	$(PY) tools/bench_report.py
 
 clean:
-	rm -rf $(VENV) build src/*.egg-info .pytest_cache
+	rm -rf $(VENV) build src/*.egg-info .pytest_cache docs/api/generated docs/_generated

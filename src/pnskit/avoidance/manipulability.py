@@ -6,8 +6,7 @@ J(q) (6 × m, linear rows first, world-aligned axes at the frame origin,
 Pinocchio's LOCAL_WORLD_ALIGNED, eq. 1):
 
 * ``log det(J Jᵀ)`` = 2 log S with Yoshikawa's S of eq. (3); smooth wherever J
-  has full row rank, and
-      ∂/∂q_k log det(J Jᵀ) = 2 tr((J Jᵀ)⁻¹ J (∂J/∂q_k)ᵀ);
+  has full row rank, and ∂/∂q_k log det(J Jᵀ) = 2 tr((J Jᵀ)⁻¹ J (∂J/∂q_k)ᵀ);
 * ``σ_min(J)``, for a simple smallest singular value with singular vectors
   (u, v):  ∂σ_min/∂q_k = uᵀ (∂J/∂q_k) v.
 

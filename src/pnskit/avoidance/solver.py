@@ -27,7 +27,7 @@ class PNS(_core.PNS):
     """:class:`pnskit.pns.PNS` with the singularity-distance layer as an option.
 
     Args:
-        arm, **kwargs: as for :class:`pnskit.pns.PNS`.
+        arm, kwargs: as for :class:`pnskit.pns.PNS`.
         avoid_singularities: add the preferences and constraints of
             :func:`pnskit.avoidance.singularity_avoidance` (paper eqs. 9–11).
         avoidance_options: keyword arguments for ``singularity_avoidance``

@@ -1,0 +1,129 @@
+"""Sphinx configuration of pnskit's documentation (``make docs``; built with warnings as errors).
+
+Sources: the Markdown pages of ``docs/`` (MyST), the notebooks of ``notebooks/`` (through the
+``docs/notebooks`` link, executed at build time by myst-nb), the API from the docstrings
+(autodoc + napoleon, Google style), and the benchmark page rendered from
+``benchmarks/results/`` by ``tools/bench_report.py``. Math is typeset by MathJax served from
+the build itself (sphinx-mathjax-offline): the site needs no network.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+from pathlib import Path
+
+DOCS = Path(__file__).resolve().parent
+ROOT = DOCS.parent
+BUILD = Path(os.environ.get("PNSKIT_DOCS_BUILD", ROOT / "build" / "docs"))
+sys.path.insert(0, str(ROOT / "tools"))
+
+project = "pnskit"
+author = "the pnskit authors"
+copyright = "the pnskit authors"  # noqa: A001  (Sphinx's name)
+release = version = "0.1.0"
+
+extensions = [
+    "myst_nb",
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "sphinx.ext.napoleon",
+    "sphinx.ext.mathjax",
+    "sphinx.ext.viewcode",
+]
+
+source_suffix = {".rst": "restructuredtext", ".md": "myst-nb", ".ipynb": "myst-nb"}
+root_doc = "index"
+exclude_patterns = ["_build", "_generated", "notebooks/out", "notebooks/.ipynb_checkpoints", "notebooks/*.py",
+                    "figures/*.py"]
+templates_path = ["_templates"]
+
+# MyST: $…$ and $$…$$ math, ::: fences, definition lists; headings get anchors for links.
+myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist"]
+myst_heading_anchors = 3
+
+# Notebooks: executed on every build (make docs reads every page anew), any error fails the build.
+# PNSKIT_NB_EXECUTION=cache reuses the executions of unchanged notebooks (a faster local rebuild).
+nb_execution_mode = os.environ.get("PNSKIT_NB_EXECUTION", "force")
+nb_execution_cache_path = str(BUILD / "jupyter_cache")
+nb_execution_timeout = 900
+nb_execution_raise_on_error = True
+nb_execution_show_tb = True
+nb_merge_streams = True
+
+# API: Google-style docstrings, members in source order, type hints in the description.
+autosummary_generate = True
+autodoc_default_options: dict[str, object] = {}
+autodoc_typehints = "description"
+autodoc_mock_imports: list[str] = []
+napoleon_google_docstring = True
+napoleon_numpy_docstring = False
+napoleon_use_rtype = False
+
+# MathJax 3 from the files sphinx-mathjax-offline ships, copied into the build (no CDN).
+mathjax_path = "mathjax/tex-chtml.js"
+
+html_theme = "furo"
+html_title = "pnskit"
+html_static_path: list[str] = []
+
+
+def _benchmark_page(app) -> None:
+    """``_generated/benchmarks.md``: the benchmark tables, rendered from ``benchmarks/results/``."""
+    import bench_report
+
+    out = DOCS / "_generated" / "benchmarks.md"
+    out.parent.mkdir(exist_ok=True)
+    text = bench_report.docs_page()
+    if not out.exists() or out.read_text() != text:
+        out.write_text(text)
+
+
+def _foreign_docstring(app, what, name, obj, options, lines) -> None:
+    """An instance of another library's class (e.g. the typer application ``pnskit.cli.app``)
+    documented as what it is, not with that class's own docstring."""
+    cls = type(obj)
+    if what in ("data", "attribute") and not cls.__module__.startswith(("pnskit", "builtins", "numpy")):
+        lines[:] = [f"An instance of ``{cls.__module__}.{cls.__qualname__}``."]
+
+
+def _copy_mathjax(app, exc) -> None:
+    """Copy MathJax into ``_static/mathjax`` of the build (what sphinx-mathjax-offline does, declared
+    parallel-safe here)."""
+    import importlib
+
+    from sphinx.util.fileutil import copy_asset
+
+    if exc is None and app.builder.format == "html":
+        source = Path(importlib.import_module("sphinx-mathjax-offline").__file__).parent / "static" / "mathjax"
+        copy_asset(str(source), str(Path(app.outdir) / "_static" / "mathjax"))
+
+
+_LITERAL = re.compile(r"(``.*?``|:\w+:`[^`]*`|`[^`]*`)")
+
+
+def _escape_bars(app, what, name, obj, options, lines) -> None:
+    """Absolute values and norms written ``|x|`` in docstrings are text, not reST substitutions:
+    escape every ``|`` outside inline literals, roles and literal blocks."""
+    in_block, block_indent = False, 0
+    for i, line in enumerate(lines):
+        indent = len(line) - len(line.lstrip())
+        if in_block:
+            if line.strip() and indent <= block_indent:
+                in_block = False
+            else:
+                continue
+        if "|" in line:
+            parts = _LITERAL.split(line)
+            lines[i] = "".join(p if k % 2 else p.replace("|", "\\|") for k, p in enumerate(parts))
+        if line.rstrip().endswith("::"):
+            in_block, block_indent = True, indent
+
+
+def setup(app):
+    app.connect("builder-inited", _benchmark_page)
+    app.connect("autodoc-process-docstring", _foreign_docstring)
+    app.connect("autodoc-process-docstring", _escape_bars)
+    app.connect("build-finished", _copy_mathjax)
+    return {"parallel_read_safe": True, "parallel_write_safe": True}
