@@ -1,10 +1,12 @@
 """Build the tutorial notebooks of ``notebooks/`` from code: ``.venv/bin/python notebooks/build_notebooks.py``.
 
 The notebooks are generated (unexecuted, no outputs) so that they are
-reviewable as plain Python here and stay small in git. Each is executed by
-``make test`` through nbmake::
+reviewable as plain Python here and stay small in git. They are executed when
+the documentation is built (``make docs``, part of ``make test``: myst-nb runs
+every cell, an error fails the build, and the site shows the outputs and
+figures); one alone runs with::
 
-    .venv/bin/pytest --nbmake notebooks/ -p no:xdist
+    .venv/bin/pytest --nbmake notebooks/04_other_robots.ipynb -p no:xdist
 
 1. ``01_arm_and_singularity_map.ipynb`` — the arm, eqs. (1)–(3), Table 1, the
    decomposition of section 3, the complete map, σ_min maps.
@@ -979,8 +981,10 @@ xarm7 = load_robot("xarm7")
 maps = {}
 for name, robot, starts in (("ur5", ur5, 150), ("panda", panda, 300), ("xarm7", xarm7, 300)):
     t0 = time.perf_counter()
-    maps[name] = map_arm(robot, starts=starts, max_rounds=1, seed=0, progress=False)
-    print(maps[name].describe(), f"\\n(map_arm: {time.perf_counter() - t0:.1f} s)\\n")
+    print(f"mapping {name} ({starts} starts) …", flush=True)   # progress: one line per search round
+    maps[name] = map_arm(robot, starts=starts, max_rounds=1, seed=0,
+                         progress=lambda line: print(f"  {name}: {line}", flush=True))
+    print(maps[name].describe(), f"\\n(map_arm: {time.perf_counter() - t0:.1f} s)\\n", flush=True)
 '''),
         _md(r"""
         ### Checked against evidence the mapper never saw
@@ -1089,14 +1093,18 @@ fig, axes = plt.subplots(1, 2, figsize=(10, 3.2), sharey=True)
 rows = []
 for ax, name, robot in zip(axes, ("panda", "xarm7"), (panda, xarm7)):
     m = maps[name]
+    t0 = time.perf_counter()
     ref, q0, Q_pinv = approach_task(robot, m, seed=1)
+    print(f"{name}: task found, pseudo-inverse run ({time.perf_counter() - t0:.1f} s)", flush=True)
     runs = {"pseudo-inverse (no envelope)": Q_pinv}
     for label, opts in (("PNS + paper's sphere row", {"manifolds": m, "braking": None}),
                         ("PNS + braking-aware sphere (default)", {"manifolds": m})):
+        t0 = time.perf_counter()
         log = Planner(robot, pnskit.PNS(robot, avoid_singularities=True, avoidance_options=opts), rate=500.0,
                       monitor=None).run(q0, ref)
         runs[label] = log.q
         runs[label + " τ"] = log.reference_time[-1]
+        print(f"{name}: {label}: {len(log.t)} steps in {time.perf_counter() - t0:.1f} s", flush=True)
     for label in [k for k in runs if not k.endswith(" τ")]:
         d, r = oracle(robot, m, runs[label])
         t = np.arange(len(d)) * 2e-3
