@@ -151,7 +151,8 @@ def table(name: str) -> str:
     if name == "fig13_joint_limit":
         return _fig13_table()
     lines = (RESULTS / f"{name}.md").read_text().strip().splitlines()
-    keep = [_escape_pipes(ln) for ln in lines if not ln.startswith("#") and not _MEASURED.match(ln.strip())]
+    keep = [f"**{ln.lstrip('#').strip()}**" if ln.startswith("## ") else _escape_pipes(ln)
+            for ln in lines if not (ln.startswith("#") and not ln.startswith("## ")) and not _MEASURED.match(ln.strip())]
     while keep and not keep[0].strip():
         keep.pop(0)
     return "\n".join(keep).strip()
@@ -184,7 +185,7 @@ def _fig13_table() -> str:
         ("largest step-to-step change of q̈", f"{d['max_step_change_qddot_m_s2']:.2g} m/s² (dt = {d['dt_s']:g} s)"),
         ("max task error ‖J q̇ − ẋ‖", f"{d['max_task_error']:.1e} (m/s, rad/s)"),
     ]
-    return "\n".join(["| quantity | value |", "|---|---|", *(f"| {a} | {b} |" for a, b in rows)])
+    return "\n".join(["| quantity | value |", "|---|---|", *(_escape_pipes(f"| {a} | {b} |") for a, b in rows)])
 
 
 def render(name: str, titled: bool = True) -> str:
