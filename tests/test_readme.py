@@ -57,3 +57,19 @@ def test_readme_links_the_spec_the_docs_and_every_docs_page():
     for page in pages:
         assert f"]({page})" in text, f"README does not link {page}"
     assert "make docs" in text and ".venv/bin/pnskit" in text and "source .venv/bin/activate" in text
+
+
+def test_every_result_file_has_a_table():
+    """A benchmark that writes ``benchmarks/results/<name>.json`` needs a section in
+    ``tools/bench_report.py`` (title, what it measures) and a ``BENCH:<name>`` block in the README."""
+    report = _bench_report()
+    text = README.read_text()
+    in_readme = {m["name"] for m in report.BLOCK.finditer(text)}
+    written_by_tests = {"random_sigma_ratio"}  # tests/test_table1.py's distribution, not a benchmark
+    for path in sorted((ROOT / "benchmarks" / "results").glob("*.json")):
+        name = path.stem
+        if name in written_by_tests:
+            continue
+        assert name in report.SECTIONS, f"{path.name}: add a Section to tools/bench_report.py"
+        assert name in in_readme, f"{path.name}: add <!-- BENCH:{name} --><!-- /BENCH:{name} --> to README.md"
+        report.stamp(name)  # dated (raises otherwise)
