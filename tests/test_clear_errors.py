@@ -68,3 +68,17 @@ def test_avoidance_options_must_be_a_mapping(arm):
 def test_valid_avoidance_options_still_work(arm):
     solver = pnskit.PNS(arm, avoid_singularities=True, avoidance_options={"d_safe": 0.25, "d_circ": 0.05})
     assert solver.avoid_singularities
+
+
+def test_a_wrapper_taking_any_keyword_is_not_second_guessed(arm, monkeypatch):
+    import pnskit.avoidance.defaults as defaults
+
+    seen = {}
+
+    def wrapper(arm, **kw):
+        seen.update(kw)
+        return (), ()
+
+    monkeypatch.setattr(defaults, "singularity_avoidance", wrapper)
+    pnskit.PNS(arm, avoid_singularities=True, avoidance_options={"anything": 1})
+    assert seen == {"anything": 1}

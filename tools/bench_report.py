@@ -151,8 +151,9 @@ def table(name: str) -> str:
     if name == "fig13_joint_limit":
         return _fig13_table()
     lines = (RESULTS / f"{name}.md").read_text().strip().splitlines()
+    dropped = [ln for ln in lines if (ln.startswith("#") and not ln.startswith("## ")) or _MEASURED.match(ln.strip())]
     keep = [f"**{ln.lstrip('#').strip()}**" if ln.startswith("## ") else _escape_pipes(ln)
-            for ln in lines if not (ln.startswith("#") and not ln.startswith("## ")) and not _MEASURED.match(ln.strip())]
+            for ln in lines if ln not in dropped]
     while keep and not keep[0].strip():
         keep.pop(0)
     return "\n".join(keep).strip()

@@ -201,6 +201,9 @@ def check_avoidance_options(options: Mapping[str, Any] | None) -> dict[str, Any]
     if not isinstance(options, Mapping):
         raise InputError(f"avoidance_options must be a dict of options, got {type(options).__name__}; "
                          f"valid keys: {', '.join(avoidance_option_names())}")
+    params = inspect.signature(singularity_avoidance).parameters.values()
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):  # a wrapper that takes any keyword
+        return dict(options)
     valid = avoidance_option_names()
     unknown = [str(k) for k in options if k not in valid]
     if unknown:

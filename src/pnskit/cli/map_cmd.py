@@ -11,7 +11,7 @@
 * ``pnskit map --robot NAME|path.urdf [--frame F] [--starts N] [--seed S]
   [--locked j1,j2] [--scheduler tcp://…] [--out map.json]``: the arm's
   singular map (:func:`pnskit.singularity.map_arm`) as a compact table, written
-  to a JSON map file (default ``<robot>-singular-map.json``).
+  to a JSON map file (default ``out/<robot>-singular-map.json``).
 """
 
 from __future__ import annotations
@@ -67,6 +67,7 @@ def _search(console: Console, robot: str, starts: int, seed: int, workers: int, 
     arm = load_robot_option(robot)
     frame = check_frame(arm, frame or robot_end_frame(robot))
     where = f"Dask scheduler {scheduler}" if scheduler else (f"{workers} local process(es)")
+    console.print(f"searching {robot} for singular configurations: {starts} starts on {where}")
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   console=console, disable=not show_progress(console)) as progress:
         task = progress.add_task(f"searching {robot} on {where}", total=starts)
@@ -125,7 +126,7 @@ def _map_arm(console: Console, robot: str, starts: int | None, seed: int, schedu
     console.print(m.legend())
     console.print(m.summary())
     stem = Path(robot).stem if robot.lower().endswith(".urdf") else robot
-    path = m.save(out or Path(f"{stem}-singular-map.json"))
+    path = m.save(out or Path("out") / f"{stem}-singular-map.json")
     console.print(f"wrote {path}")
 
 
@@ -142,7 +143,7 @@ def map_command(
     starts: int = typer.Option(None, "--starts", min=1, help="Random starts (--search: 2000; map: per round, 400)."),
     locked: str = typer.Option(None, "--locked", help="Map: joints to lock, comma-separated (default: automatic)."),
     out: Path = typer.Option(None, "--out", help="Map: the JSON map file to write "
-                             "(default: <robot>-singular-map.json)."),
+                             "(default: out/<robot>-singular-map.json)."),
     workers: int = typer.Option(2, "--workers", min=1, help="Local worker processes (1 = in-process)."),
     scheduler: str = typer.Option(None, "--scheduler", help="Dask scheduler address (tcp://host:port), "
                                   "instead of --workers."),
