@@ -101,9 +101,70 @@ def _copy_mathjax(app, exc) -> None:
 
 
 _LITERAL = re.compile(r"(``.*?``|:\w+:`[^`]*`|`[^`]*`)")
+_LIST_ITEM = re.compile(r"^(\s*)([*+-]|\d+[.)]|#[.)])\s+")
+_RELATIVE_REF = re.compile(r"(:(?:py:)?(?:mod|func|class|meth|attr|data|obj|exc):`)(~?)\.([\w.]+)`")
 
 
-def _escape_bars(app, what, name, obj, options, lines) -> None:
+def _content_indent(line: str) -> int:
+    """Where the text of ``line`` starts: after a list marker for a list item."""
+    m = _LIST_ITEM.match(line)
+    return m.end() if m else len(line) - len(line.lstrip())
+
+
+def _literal_formulas(lines: list[str]) -> None:
+    """An indented block after a blank line that follows a paragraph is a formula laid out in
+    unicode (``v = …`` aligned by hand): make it a literal block, as the author sees it, instead
+    of a reST block quote (whose indentation rules it rarely meets)."""
+    i = 1
+    while i < len(lines) - 1:
+        prev = next((k for k in range(i - 1, -1, -1) if lines[k].strip()), None)
+        if lines[i].strip() == "" and prev is not None and lines[i + 1].strip():
+            head = lines[prev]
+            base = _content_indent(head)
+            block = len(lines[i + 1]) - len(lines[i + 1].lstrip())
+            plain = not (head.rstrip().endswith("::") or head.lstrip().startswith(("..", ">>>", ":"))
+                         or lines[i + 1].lstrip().startswith((">>>", "..", "*", "-", "+")))
+            if plain and block > base and prev == i - 1:
+                lines[i:i + 1] = ["", " " * base + "::", ""]
+                i += 3
+                continue
+        i += 1
+
+
+def _absolute_refs(lines: list[str], module: str) -> None:
+    """``:mod:`.qp``` means the sibling module, as in a relative import: resolve it against the
+    docstring's own module, then its package (Sphinx would search every module for the suffix)."""
+    import importlib
+
+    def exists(path: str) -> bool:
+        parts = path.split(".")
+        for k in range(len(parts), 0, -1):
+            try:
+                obj = importlib.import_module(".".join(parts[:k]))
+            except ImportError:
+                continue
+            try:
+                for attr in parts[k:]:
+                    obj = getattr(obj, attr)
+            except AttributeError:
+                return False
+            return True
+        return False
+
+    package = module.rsplit(".", 1)[0]
+
+    def absolute(m: re.Match) -> str:
+        for base in (module, package):
+            if exists(f"{base}.{m[3]}"):
+                return f"{m[1]}{m[2]}{base}.{m[3]}`"
+        return m[0]
+
+    for i, line in enumerate(lines):
+        if ":`" in line:
+            lines[i] = _RELATIVE_REF.sub(absolute, line)
+
+
+def _escape_bars(lines: list[str]) -> None:
     """Absolute values and norms written ``|x|`` in docstrings are text, not reST substitutions:
     escape every ``|`` outside inline literals, roles and literal blocks."""
     in_block, block_indent = False, 0
@@ -121,9 +182,18 @@ def _escape_bars(app, what, name, obj, options, lines) -> None:
             in_block, block_indent = True, indent
 
 
+def _plain_docstring(app, what, name, obj, options, lines) -> None:
+    """Docstrings are written as plain text with unicode math: before napoleon reads them, hand-laid
+    formulas become literal blocks, ``|x|`` stays text, relative references resolve like imports."""
+    module = name if what == "module" else getattr(obj, "__module__", None) or name.rsplit(".", 1)[0]
+    _literal_formulas(lines)
+    _escape_bars(lines)
+    _absolute_refs(lines, module)
+
+
 def setup(app):
     app.connect("builder-inited", _benchmark_page)
     app.connect("autodoc-process-docstring", _foreign_docstring)
-    app.connect("autodoc-process-docstring", _escape_bars)
+    app.connect("autodoc-process-docstring", _plain_docstring, priority=400)  # before napoleon (500)
     app.connect("build-finished", _copy_mathjax)
     return {"parallel_read_safe": True, "parallel_write_safe": True}
