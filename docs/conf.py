@@ -191,9 +191,23 @@ def _plain_docstring(app, what, name, obj, options, lines) -> None:
     _absolute_refs(lines, module)
 
 
+def _copy_notebook_exports(app, exc) -> None:
+    """The standalone HTML replays the notebooks write to ``out/`` and show in an iframe
+    (``IFrame("out/….html")``): copied beside the notebook pages so that the frames load."""
+    import shutil
+
+    exports = DOCS / "notebooks" / "out"
+    if exc is None and app.builder.format == "html" and exports.is_dir():
+        target = Path(app.outdir) / "notebooks" / "out"
+        target.mkdir(parents=True, exist_ok=True)
+        for page in exports.glob("*.html"):
+            shutil.copy2(page, target / page.name)
+
+
 def setup(app):
     app.connect("builder-inited", _benchmark_page)
     app.connect("autodoc-process-docstring", _foreign_docstring)
     app.connect("autodoc-process-docstring", _plain_docstring, priority=400)  # before napoleon (500)
     app.connect("build-finished", _copy_mathjax)
+    app.connect("build-finished", _copy_notebook_exports)
     return {"parallel_read_safe": True, "parallel_write_safe": True}

@@ -146,3 +146,12 @@ def test_notebook_page_shows_executed_outputs():
     text = (HTML / NOTEBOOK_PAGE).read_text()
     assert text.count('class="cell_output') >= 5
     assert re.search(r'<img[^>]+src="\.\./_images/[0-9a-f]+\.png"', text)
+
+
+@pytest.mark.parametrize("page", sorted(p.name for p in (HTML / "notebooks").glob("*.html")) if HTML.is_dir() else [])
+def test_notebook_frames_point_at_files_of_the_site(page):
+    """The replays a notebook shows in an iframe (standalone meshcat HTML) are part of the site."""
+    text = (HTML / "notebooks" / page).read_text()
+    for src in re.findall(r'<iframe[^>]*?src="([^"]+)"', text, re.S):
+        assert "://" not in src, src
+        assert (HTML / "notebooks" / src).is_file(), f"{page}: iframe {src} is not in the build"
