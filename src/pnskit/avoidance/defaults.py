@@ -34,7 +34,9 @@ these options.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import inspect
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -47,7 +49,8 @@ from .manipulability import ManipulabilityGradient
 from .profiles import check_radii
 from .sphere import SafetySphere
 
-__all__ = ["singularity_avoidance", "DEFAULT_D_SAFE", "DEFAULT_D_CIRC", "DEFAULT_GAIN", "DEFAULT_BRAKING",
+__all__ = ["singularity_avoidance", "avoidance_option_names", "check_avoidance_options",
+           "DEFAULT_D_SAFE", "DEFAULT_D_CIRC", "DEFAULT_GAIN", "DEFAULT_BRAKING",
            "map_for_arm"]
 
 DEFAULT_D_SAFE = 0.3
@@ -171,3 +174,33 @@ def singularity_avoidance(
         prefs = (RepulsiveForce(sd, d_safe=d_safe, gain=gain,
                                 query_radius=sphere.state_radius if mode == "both" else None),)
     return prefs, cons + guard
+
+
+def avoidance_option_names() -> tuple[str, ...]:
+    """The keyword arguments :func:`singularity_avoidance` takes besides ``arm``, in signature order:
+    the valid keys of ``PNS(..., avoidance_options={...})``."""
+    return tuple(name for name in inspect.signature(singularity_avoidance).parameters if name != "arm")
+
+
+def check_avoidance_options(options: Mapping[str, Any] | None) -> dict[str, Any]:
+    """``options`` as a dict of keyword arguments for :func:`singularity_avoidance`.
+
+    Raises:
+        InputError: ``options`` is not a mapping, or has a key that
+            :func:`singularity_avoidance` does not take; the message names the
+            unknown keys and lists the valid ones.
+    """
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise InputError(f"avoidance_options must be a dict of options, got {type(options).__name__}; "
+                         f"valid keys: {', '.join(avoidance_option_names())}")
+    params = inspect.signature(singularity_avoidance).parameters.values()
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):  # a wrapper that takes any keyword
+        return dict(options)
+    valid = avoidance_option_names()
+    unknown = [str(k) for k in options if k not in valid]
+    if unknown:
+        raise InputError(f"unknown avoidance option{'s' if len(unknown) > 1 else ''} "
+                         f"{', '.join(repr(k) for k in unknown)}; valid keys: {', '.join(valid)}")
+    return dict(options)
