@@ -56,7 +56,7 @@ def test_unknown_avoidance_option_lists_the_valid_keys(arm):
     msg = str(info.value)
     assert msg.startswith("unknown avoidance option 'dsafe'; valid keys: mode, d_safe, d_circ")
     assert "singularity_avoidance()" not in msg  # not the internal function's TypeError
-    for key in ("braking", "ratio_min", "dt"):
+    for key in ("braking", "ratio_min", "floor"):
         assert key in avoidance_option_names() and key in msg
 
 

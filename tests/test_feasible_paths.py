@@ -1,0 +1,93 @@
+"""Feasible paths: E motions that a conditioned joint path realises, on which the pseudo-inverse fails.
+
+The tasks (``tests/data/tasks_rtr6.json``, written by ``benchmarks/make_tasks.py`` with a seeded
+search, :func:`pnskit.planner.tasks.feasible_paths`): E follows the motion of a straight joint
+path q_a → q_b (a :class:`~pnskit.planner.JointPath`, timed within 0.8 of the arm's limits). The
+file is data, not an answer: every task's qualifying property is checked again here with oracles
+of its own —
+
+* the joint path is conditioned: σ_min/σ_max ≥ 5·10⁻³ at samples 5 mrad apart, from numpy's SVD of
+  Pinocchio's Jacobian (so a controller that keeps the path *can* keep the arm conditioned);
+* the pseudo-inverse walks into the map on it: ``pnskit.PseudoInverse`` through the Planner at
+  500 Hz reaches σ_min/σ_max < 10⁻³.
+
+Asserted for the default controllers (``PNS(arm)`` and ``PNS(arm, avoid_singularities=True)``,
+1 kHz, every step of the log): E within 1 mm of the reference, σ_min/σ_max ≥ 10⁻³ (numpy's SVD of
+Pinocchio's J at the logged q), the envelope (speed, acceleration from consecutive commands,
+position), and the reference finished (late is allowed: the task is time-scaled, not bent).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import pnskit
+from pnskit.planner import Planner
+from pnskit.planner.tasks import Task
+
+ARM = pnskit.load_arm()
+TASKS = [Task.from_dict(d) for d in json.loads(
+    (Path(__file__).parent / "data" / "tasks_rtr6.json").read_text())["feasible"]]
+CHUNKS = 4
+
+
+def _ratios(Q: np.ndarray) -> np.ndarray:
+    """σ_min/σ_max of Pinocchio's world-aligned Jacobian of E at each row of Q (numpy's SVD)."""
+    model, data = ARM.model, ARM.model.createData()
+    fid = model.getFrameId(ARM.end_frame)
+    out = np.empty(len(Q))
+    for i, q in enumerate(Q):
+        s = np.linalg.svd(pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED), compute_uv=False)
+        out[i] = s[-1] / s[0]
+    return out
+
+
+def _envelope(log, dt: float = 1e-3) -> None:
+    v, a = ARM.velocity_limit, ARM.acceleration_limit
+    assert np.isfinite(log.q).all() and np.isfinite(log.qdot).all()
+    assert np.all(np.abs(log.qdot) <= v * (1 + 1e-12) + 1e-15)
+    qdd = np.diff(np.vstack([np.zeros(ARM.nq), log.qdot]), axis=0) / dt  # from rest
+    assert np.all(np.abs(qdd) <= a * (1 + 1e-9) + 1e-9)
+    q_next = log.q + dt * log.qdot
+    assert np.all(q_next >= ARM.lower - 1e-12) and np.all(q_next <= ARM.upper + 1e-12)
+
+
+def test_there_are_enough_tasks():
+    assert len(TASKS) >= 20
+
+
+@pytest.mark.parametrize("chunk", range(CHUNKS))
+def test_every_task_qualifies_by_its_own_oracle(chunk):
+    for task in TASKS[chunk::CHUNKS]:
+        n = int(np.ceil(np.max(np.abs(task.q_end - task.q_start)) / 5e-3)) + 1
+        Q = task.q_start + np.linspace(0.0, 1.0, n)[:, None] * (task.q_end - task.q_start)
+        assert _ratios(Q).min() >= 5e-3
+        pinv = Planner(ARM, pnskit.PseudoInverse(ARM), rate=500.0, monitor=None).run(task.q_start,
+                                                                                     task.reference(ARM))
+        assert _ratios(pinv.q).min() < 1e-3
+
+
+@pytest.mark.parametrize("avoid", [False, True], ids=["pns", "pns+avoidance"])
+@pytest.mark.parametrize("chunk", range(CHUNKS))
+def test_the_default_controllers_keep_every_feasible_path(chunk, avoid):
+    worst = []
+    for task in TASKS[chunk::CHUNKS]:
+        solver = pnskit.PNS(ARM, avoid_singularities=avoid)
+        log = Planner(ARM, solver, rate=1000.0, monitor=None, max_delay=3.0 * task.duration).run(
+            task.q_start, task.reference(ARM))
+        _envelope(log)
+        # the logged E is Pinocchio's FK of the logged q (the error below is measured on it)
+        fk = np.array([ARM.placement(q).translation for q in log.q[::50]])
+        np.testing.assert_allclose(fk, log.position[::50], atol=1e-9)
+        track = float(np.nanmax(log.tracking_error))
+        ratio = float(_ratios(log.q).min())
+        worst.append((round(track * 1e3, 3), round(ratio, 4), round(float(log.t[-1] - task.duration), 2)))
+        assert track <= 1e-3, worst  # E within 1 mm of the reference at every step
+        assert ratio >= 1e-3, worst
+        assert log.completed, worst  # late, not stopped
+    print("(max path error [mm], min σ ratio, delay [s]):", worst)
