@@ -611,9 +611,13 @@ class SingularityDistance:
         return self.per_manifold(q)[0]
 
     def __call__(self, q) -> tuple[str, float, np.ndarray]:
-        """``(name, d, d_S)`` of the nearest manifold (eqs. 9–10); d_S = 0 on a manifold."""
+        """``(name, d, d_S)`` of the nearest manifold (eqs. 9–10); d_S = 0 on a manifold. Where no
+        family's distance is finite at q (a foot-point search that found no point of any family
+        of a numerical map): ``("", inf, 0)``."""
         q = as_configuration(q, self.nq, self.joint_names)
         idx, d, off = self._query(q, nearest_only=True)
+        if not len(d):
+            return "", math.inf, np.zeros(self.nq)
         k = int(np.argmin(d))
         return self.names[idx[k]], float(d[k]), _unit(off[k : k + 1], d[k : k + 1])[0]
 
