@@ -5,15 +5,21 @@ every COMPLETE family and Table 1 branch, the home pose, starts inside joint-lim
 constant twists up to 0.1 m/s and 0.5 rad/s, lines, circles and pose targets (closed loop);
 solvers with and without avoidance, joint limits, configuration control, weights. Every step
 of every run: |q̇| ≤ v, |q̈| ≤ a (consecutive logged q̇, the first from rest), q in the limits,
-all finite. The oracle is independent of the solver: the log and the arm's limits only.
+all finite. The oracle is independent of the solver: the log and the arm's limits only. With the
+avoidance layer also the safety floors: σ_min/σ_max ≥ 1e-3 on every step of a run that starts
+above the guard's bound and d ≥ 0.9 d_circ on every step of a run that starts outside d_safe
+(numpy's SVD of Pinocchio's J, the map's distance evaluated cold) — here and on Panda and xArm7.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
+import pnskit
 from pnskit import PNS, ConfigurationControl, JointLimits, load_arm
+from pnskit.avoidance import DEFAULT_D_CIRC, DEFAULT_D_SAFE, DEFAULT_RATIO_MIN, SingularityDistance
 from pnskit.planner import Circle, Planner, PoseTarget, StraightLine
 from pnskit.singularity import COMPLETE, PUBLISHED
 
@@ -78,14 +84,45 @@ def _solver(rng, i, q0):
                preferences=[ConfigurationControl(ARM, q_pref=q0, gain=1.0)])
 
 
-def _check(log, dt=1e-3):
-    v, a = ARM.velocity_limit, ARM.acceleration_limit
+def _check_arm(arm, log, dt=1e-3):
+    v, a = arm.velocity_limit, arm.acceleration_limit
     assert np.isfinite(log.q).all() and np.isfinite(log.qdot).all()
     assert np.all(np.abs(log.qdot) <= v * (1 + 1e-12) + 1e-15)
-    qdd = np.diff(np.vstack([np.zeros(8), log.qdot]), axis=0) / dt  # from rest, consecutive q̇
+    qdd = np.diff(np.vstack([np.zeros(arm.nq), log.qdot]), axis=0) / dt  # from rest, consecutive q̇
     assert np.all(np.abs(qdd) <= a * (1 + 1e-9) + 1e-9)
     q_next = log.q + dt * log.qdot
-    assert np.all(q_next >= ARM.lower - 1e-12) and np.all(q_next <= ARM.upper + 1e-12)
+    assert np.all(q_next >= arm.lower - 1e-12) and np.all(q_next <= arm.upper + 1e-12)
+
+
+def _check(log, dt=1e-3):
+    _check_arm(ARM, log, dt)
+
+
+def _ratios(arm, Q):
+    """σ_min/σ_max of Pinocchio's world-aligned Jacobian of the end frame (numpy's SVD)."""
+    model, data = arm.model, arm.model.createData()
+    fid = model.getFrameId(arm.end_frame)
+    out = np.empty(len(Q))
+    for i, q in enumerate(Q):
+        s = np.linalg.svd(pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED), compute_uv=False)
+        out[i] = s[-1] / s[0]
+    return out
+
+
+def _check_safety(arm, log, distance, avoid: bool, counts: dict) -> None:
+    """With the avoidance layer: σ_min/σ_max ≥ 1e-3 on every step of a run that starts above the
+    guard's bound, d ≥ 0.9 d_circ on every step of a run that starts outside d_safe (oracles: numpy's
+    SVD, the map's distance evaluated cold on the logged q)."""
+    if not avoid:
+        return
+    r = _ratios(arm, log.q)
+    if r[0] >= DEFAULT_RATIO_MIN:
+        assert r.min() >= 1e-3, r.min()
+        counts["ratio"] += 1
+    d = distance(log.q)
+    if d[0] > DEFAULT_D_SAFE:
+        assert d.min() >= 0.9 * DEFAULT_D_CIRC, d.min()
+        counts["distance"] += 1
 
 
 @pytest.mark.parametrize("chunk", range(4))
@@ -93,10 +130,14 @@ def test_envelope_holds_on_random_tasks(chunk):
     rng = np.random.default_rng(1000 + chunk)
     n = RUNS // 4
     exact = total = 0
+    sd = SingularityDistance()
+    counts = {"ratio": 0, "distance": 0}
     for i, q0 in enumerate(_starts(rng, n)):
         twist, duration = _task(rng, q0, i)
-        log = Planner(ARM, _solver(rng, i, q0), monitor=None, max_delay=0.0).run(q0, twist, duration=duration)
+        solver = _solver(rng, i, q0)
+        log = Planner(ARM, solver, monitor=None, max_delay=0.0).run(q0, twist, duration=duration)
         _check(log)
+        _check_safety(ARM, log, lambda Q: sd.nearest_batch(Q)[1], i % 5 in (1, 2, 4), counts)
         if i % 4 in (0, 3):  # regular starts; on the singular ones (kinds 1, 2) eq. 13 trades accuracy by design
             exact += int(np.sum(log.task_error <= 1e-6))
             total += len(log)
@@ -104,6 +145,30 @@ def test_envelope_holds_on_random_tasks(chunk):
     # "> 0.5 of all steps", which only restated that half the starts are singular: 0.50 with LAPACK's
     # SVD, 0.496 with the compiled one, whose null-space basis at σ = 0 is another valid choice.)
     assert exact / total > 0.9
+    assert counts["ratio"] >= 25 and counts["distance"] >= 10, counts  # the safety checks did run
+
+
+@pytest.mark.parametrize("name", ["panda", "xarm7"])
+def test_envelope_and_safety_hold_on_random_tasks_of_other_arms(name, singular_map):
+    """The same fuzz on Panda and xArm7 with their maps (the default avoidance layer): starts
+    uniform in the limits and just off the map, constant twists up to 0.1 m/s and 0.5 rad/s, 0.2 s
+    at 1 kHz; the envelope on every step, and the safety floors of :func:`_check_safety`."""
+    arm, m = singular_map(name)
+    rng = np.random.default_rng(5)
+    counts = {"ratio": 0, "distance": 0}
+    for i in range(60):
+        q0 = arm.random_configuration(rng)
+        if i % 3 == 0:  # near the map: a member moved out along its normal
+            _, d, dS = m.distance(q0)
+            if np.isfinite(d):
+                q0 = np.clip(q0 + (d - rng.uniform(0.05, 0.5)) * dS, arm.lower, arm.upper)
+        v, w = rng.normal(size=3), rng.normal(size=3)
+        xd = np.r_[v * rng.uniform(0.0, 0.1) / np.linalg.norm(v), w * rng.uniform(0.0, 0.5) / np.linalg.norm(w)]
+        solver = pnskit.PNS(arm, avoid_singularities=True, avoidance_options={"manifolds": m})
+        log = Planner(arm, solver, monitor=None).run(q0, lambda t, xd=xd: xd, duration=0.2)
+        _check_arm(arm, log)
+        _check_safety(arm, log, lambda Q: m.distance_batch(Q)[1], True, counts)
+    assert counts["ratio"] >= 30 and counts["distance"] >= 5, counts
 
 
 def test_a_start_outside_the_limits_is_a_clear_error():
