@@ -48,9 +48,11 @@ class TickClock:
     def build_problem(self, *a, **k):  # the planner shares its ArmState with solvers that have this
         return self.solver.build_problem(*a, **k)
 
-    def step(self, q, xdot, qdot_prev=None, dt=None):
+    def step(self, q, xdot, qdot_prev=None, dt=None, qdot_ref=None, qdot_correction=None, scale_max=1.0):
+        # the Planner passes the reference's joint path and preview to a step that takes them
         self.stamps.append(time.perf_counter_ns())
-        return self.solver.step(q, xdot, qdot_prev=qdot_prev, dt=dt)
+        return self.solver.step(q, xdot, qdot_prev=qdot_prev, dt=dt, qdot_ref=qdot_ref,
+                                qdot_correction=qdot_correction, scale_max=scale_max)
 
     def ticks_us(self) -> np.ndarray:
         return np.diff(np.array(self.stamps, dtype=np.int64))[WARMUP_TICKS:] / 1e3

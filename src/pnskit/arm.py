@@ -44,6 +44,7 @@ from .validation import as_configuration, as_vector
 
 lapack = LazyModule("scipy.linalg.lapack")  # scipy costs ~0.3 s to import: on first use only
 resources = LazyModule("importlib.resources")  # only default_urdf_path needs it
+kernel = LazyModule("pnskit.kernel")  # numba: on the first compiled kinematics only (import pnskit.arm stays light)
 
 __all__ = ["Arm", "Decomposition", "load_arm", "check_urdf", "default_urdf_path"]
 
@@ -167,6 +168,7 @@ class Arm:
         self.end_frame = end_frame or ("E" if "E" in self._frame_ids else model.frames[-1].name)
         self.wrist_centre = wrist_centre or ("C" if "C" in self._frame_ids else None)
         self._ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        self._chains: dict[int, object] = {}  # frame id -> its compiled chain (or None: not a chain)
 
     # ------------------------------------------------------------------ build
     @classmethod
@@ -236,6 +238,24 @@ class Arm:
         the frame's placement in ``data.oMf[frame_id]`` (see :class:`pnskit.state.ArmState`).
         """
         return pin.computeFrameJacobian(self.model, self.data, q, frame_id, self._ref)
+
+    def frame_kinematics(self, q: np.ndarray, frame_id: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Hot-path ``(J (6, nq), position (3,), rotation (3, 3))`` of a frame, world-aligned: one
+        compiled call when the arm is a serial chain of 1-DOF joints
+        (:class:`pnskit.kernel.ChainKernel`, equal to Pinocchio's to rounding), Pinocchio otherwise.
+        No validation (as :meth:`frame_jacobian`)."""
+        chain = self._chains.get(frame_id, False)
+        if chain is False:
+            try:
+                chain = kernel.ChainKernel.from_model(self.model, frame_id)
+            except ModelError:
+                chain = None
+            self._chains[frame_id] = chain
+        if chain is not None:
+            return chain.kinematics(q)  # type: ignore[attr-defined]
+        J = pin.computeFrameJacobian(self.model, self.data, q, frame_id, self._ref)
+        oMf = self.data.oMf[frame_id]
+        return J, oMf.translation.copy(), oMf.rotation.copy()
 
 
     def singular_values(self, q, frame: str | None = None) -> np.ndarray:

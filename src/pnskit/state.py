@@ -77,11 +77,9 @@ class ArmState:
     def jacobian(self) -> np.ndarray:
         """Task Jacobian ``J(q)`` of eq. (1), 6 × m, world-aligned, linear rows first."""
         J = self._jacobian
-        if J is None:
-            J = self._jacobian = self.arm.frame_jacobian(self.q, self.frame_id)
-            oMf = self.arm.data.oMf[self.frame_id]  # the same pass placed the frame
-            self._translation = oMf.translation.copy()
-            self._rotation = oMf.rotation.copy()
+        if J is None:  # one pass gives J and the frame's placement (compiled for a serial chain)
+            J, self._translation, self._rotation = self.arm.frame_kinematics(self.q, self.frame_id)
+            self._jacobian = J
         return J
 
     @property

@@ -47,6 +47,7 @@ class CollisionAvoidance(Constraint):
     """
 
     name = "collision"
+    trusted = True  # rows built here, well formed by construction
 
     def __init__(self, collision: CollisionModel, d_min: float = DEFAULT_D_MIN, d_detect: float = DEFAULT_D_DETECT,
                  rate: float = 10.0, max_escape_speed: float = 0.05) -> None:

@@ -99,27 +99,26 @@ class RepulsiveForce(Objective):
         """−Σ f(d) d_S over the manifolds of a query within d_safe; the contributing manifolds and
         those q lies on."""
         sd = self.distance
-        if idx.size and self.query_radius is not None:
-            keep = d < self.d_safe
-            idx, d, off = idx[keep], d[keep], off[keep]
         if not idx.size:
             return np.zeros(sd.nq), (), ()
         names = sd.names
+        d_safe = self.d_safe
         # −Σ f(d) d_S = −Σ (f(d)/d) · offset, with f of :meth:`magnitude`, on Python floats
-        # (a handful of manifolds at most in the loop)
+        # (a handful of manifolds at most in the loop; the query may reach beyond d_safe)
         coeff, on, active = [], [], []
         for i, dk in zip(idx.tolist(), d.tolist(), strict=True):
-            if dk <= ON_SINGULARITY:
+            if dk >= d_safe:
+                coeff.append(0.0)
+            elif dk <= ON_SINGULARITY:
                 on.append(names[i])
                 coeff.append(0.0)
-                continue
-            active.append(names[i])
-            x = 1.0 - dk / self.d_safe
-            x = 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)
-            coeff.append(-self.gain * x * x / dk)
+            else:
+                active.append(names[i])
+                x = 1.0 - dk / d_safe
+                coeff.append(-self.gain * x * x / dk)
         if not active:
             return np.zeros(sd.nq), (), tuple(on)
-        v = np.asarray(coeff) @ off
+        v = np.array(coeff) @ off
         n = math.hypot(*v.tolist())
         if n > self.gain:
             v *= self.gain / n

@@ -37,6 +37,8 @@ vanishes (a stationary point of r) no row is emitted.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..arm import Arm
@@ -44,6 +46,7 @@ from ..errors import InputError, ModelError
 from ..kernel import ChainKernel, sigma_ratio_gradient_into
 from ..pns.constraint import SAFETY, SOFT, Constraint, Rows
 from ..state import ArmState
+from ..validation import fast_norm
 from .manipulability import jacobian_derivatives
 from .profiles import braking_speed
 
@@ -71,6 +74,7 @@ class ConditioningGuard(Constraint):
     """
 
     name = "conditioning_guard"
+    trusted = True  # rows built here, well formed by construction
 
     def __init__(self, arm: Arm, frame: str | None = None, ratio_min: float = DEFAULT_RATIO_MIN,
                  zone: float = 3.0, rate: float = 5.0, max_escape_speed: float = 0.1,
@@ -130,10 +134,11 @@ class ConditioningGuard(Constraint):
             return self._rows(state.q, state.singular_values, state.dt)
         return self.rows(state.q, qdot_unconstrained, state.dt)
 
-    def bound(self, r: float, grad: np.ndarray, dt: float | None) -> float:
+    def bound(self, r: float, grad: np.ndarray, dt: float | None, norm: float | None = None) -> float:
         """The bound on ĝ·q̇ [rad/s] at ratio r with gradient ∇r (module doc): the safety row's above
-        r_min, the soft escape row's below it."""
-        norm = float(np.linalg.norm(grad))
+        r_min, the soft escape row's below it (``norm``: ‖∇r‖ if known)."""
+        if norm is None:
+            norm = fast_norm(grad)
         room = (r - self.ratio_min) / norm
         rate = self.rate if dt is None else min(self.rate, 0.5 / dt)
         if room <= 0.0:
@@ -149,14 +154,15 @@ class ConditioningGuard(Constraint):
         if s[-1] >= self.zone * self.ratio_min * s[0]:
             return None
         r, grad = self.ratio_gradient(q)
-        norm = float(np.linalg.norm(grad))
-        if not np.isfinite(norm) or norm < 1e-12:
+        norm = fast_norm(grad)
+        if not math.isfinite(norm) or norm < 1e-12:
             return None
-        A = (grad / norm)[None, :]
-        b = self.bound(r, grad, dt)
+        A = (grad / norm).reshape(1, -1)
+        b = np.array([self.bound(r, grad, dt, norm)])
+        up = np.full(1, math.inf)
         if r >= self.ratio_min:
-            return Rows.at_least(A, np.array([b]), self._labels, SAFETY)
-        return Rows.at_least(A, np.array([b]), ("guard:escape",), SOFT)
+            return Rows(A, b, up, self._labels, SAFETY)
+        return Rows(A, b, up, ("guard:escape",), SOFT)
 
     def __repr__(self) -> str:
         return (f"ConditioningGuard(ratio_min={self.ratio_min}, zone={self.zone}, rate={self.rate}, "

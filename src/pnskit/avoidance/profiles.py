@@ -32,6 +32,7 @@ import math
 import numpy as np
 
 from ..errors import InputError
+from ..kernel.sphere_rows import braking_speed as _braking_speed
 
 __all__ = ["repulsion", "radial_scaling", "check_radii", "braking_speed"]
 
@@ -66,11 +67,6 @@ def braking_speed(room: float, a: float, dt: float | None) -> float:
     stop within ``room`` = h ≥ 0 [rad] with each command held for ``dt`` (``√(2ah)`` without dt).
 
     Evaluated as ``2h / (√(dt² + 2h/a) + dt)`` (no cancellation for small h), so that one step at
-    that speed never uses up the room, ``v_brake(h)·dt < h``, in floating point too."""
-    if room <= 0.0:
-        return 0.0
-    if not math.isfinite(a):
-        return math.inf
-    if dt is None:
-        return math.sqrt(2.0 * a * room)
-    return 2.0 * room / (math.sqrt(dt * dt + 2.0 * room / a) + dt)
+    that speed never uses up the room, ``v_brake(h)·dt < h``, in floating point too (the compiled
+    :func:`pnskit.kernel.sphere_rows.braking_speed`, which the control step's rows use)."""
+    return float(_braking_speed(float(room), float(a), -1.0 if dt is None else float(dt)))

@@ -81,6 +81,7 @@ import math
 import numpy as np
 
 from ..errors import InputError
+from ..kernel.sphere_rows import ROW_SAFETY, ROW_SOFT, sphere_rows_into
 from ..pns.constraint import SAFETY, SOFT, Constraint, Rows
 from ..state import ArmState
 from ..validation import as_vector, is_clean_vector
@@ -116,6 +117,7 @@ class SafetySphere(Constraint):
     """
 
     name = "singularity_sphere"
+    trusted = True  # rows built here, well formed by construction
 
     def __init__(
         self,
@@ -173,6 +175,11 @@ class SafetySphere(Constraint):
         names = self.distance.joint_names
         self._cap_labels = tuple(f"sphere_cap:{names[j]}" for j in M)
         self._cap_a = self.cap_deceleration() if self.speed_cap else math.inf
+        self._map_joints_list = [int(j) for j in M]
+        self._map_acc_list = [float(self.acceleration[j]) for j in M] if self.acceleration is not None else []
+        self._radius_key = (id(self), "state_radius")
+        self._row_labels = tuple(f"sphere:{n}" for n in self.distance.names)
+        self._escape_labels = tuple(f"sphere_escape:{n}" for n in self.distance.names)
         self._radius: dict[tuple[bytes, float | None], float] = {}  # cap_radius per (limits, dt): pure
 
     def _union_of_subspaces(self) -> np.ndarray:
@@ -247,16 +254,26 @@ class SafetySphere(Constraint):
         fastest the map's joints can move in this step (``|q̇_prev| + a dt``, within their speed
         limits): ``d_f + v²/(2 a_c) + v dt``. A function of the state alone, so the force and the
         sphere ask the same radius and share one evaluation."""
-        arm = state.arm
-        vmax = self.cap_radius(arm.velocity_limit, state.dt)
-        if not self.speed_cap or state.dt is None or self.acceleration is None:
+        memo = state.memo
+        radius = memo.get(self._radius_key)
+        if radius is None:
+            radius = memo[self._radius_key] = self._state_radius(state)
+        return radius
+
+    def _state_radius(self, state: ArmState) -> float:
+        arm, dt = state.arm, state.dt
+        vmax = self.cap_radius(arm.velocity_limit, dt)
+        if not self.speed_cap or dt is None or self.acceleration is None:
             return max(self.d_safe, vmax if self.speed_cap else 0.0)
-        M = self._map_joints
-        reach = self.acceleration[M] * state.dt
-        if state.qdot_prev is not None:
-            reach = reach + np.abs(state.qdot_prev[M])
-        v = float(np.sqrt(np.sum(np.minimum(reach, arm.velocity_limit[M]) ** 2)))
-        need = self.cap_target(state.dt) + v * v / (2.0 * self._cap_a) + v * state.dt
+        v_lim = arm.velocity_limit
+        prev = state.qdot_prev
+        v2 = 0.0
+        for j, a in zip(self._map_joints_list, self._map_acc_list, strict=True):  # a few joints: plain floats
+            reach = a * dt + (abs(float(prev[j])) if prev is not None else 0.0)
+            lim = float(v_lim[j])
+            v2 += (reach if reach < lim else lim) ** 2
+        v = math.sqrt(v2)
+        need = self.cap_target(dt) + v2 / (2.0 * self._cap_a) + v * dt
         return max(self.d_safe, min(need, vmax))
 
     def scaling(self, d) -> np.ndarray:
@@ -358,34 +375,24 @@ class SafetySphere(Constraint):
 
     def _braking_rows(self, qdot: np.ndarray, dt: float | None, idx, d, off) -> list[Rows]:
         """``d_Sᵀq̇ ≤ min(v_brake, b_paper)`` for every family within d_safe; inside d_circ the soft
-        outward push, and ``d_Sᵀq̇ ≤ 0`` from f·d_circ on (module doc)."""
-        names = self.distance.names
-        radial = (off @ qdot).tolist()
-        hit, b, soft, b_soft = [], [], [], []
-        for k, dk in enumerate(d.tolist()):
-            if dk <= ON_SINGULARITY or dk >= self.d_safe:
-                continue
-            if dk < self.d_circ:  # inside: the escape is soft; no deeper from f·d_circ on (module doc)
-                soft.append(k)
-                b_soft.append(-self.k_out * (self.d_circ - dk))
-                if dk >= self.floor * self.d_circ:
-                    hit.append(k)
-                    b.append(0.0)
-                continue
-            bk = self.braking_speed(dk, self.radial_deceleration(off[k] / dk), dt)
-            v = radial[k] / dk
-            if v > 0.0:  # (11) holds: the paper's bound too
-                bk = min(bk, self._target_scalar(dk, v))
-            if math.isfinite(bk):
-                hit.append(k)
-                b.append(bk)
+        outward push, and ``d_Sᵀq̇ ≤ 0`` from f·d_circ on (module doc; one compiled pass,
+        :func:`pnskit.kernel.sphere_rows.sphere_rows_into`)."""
+        k, n = off.shape
+        A, b = np.empty((2 * k, n)), np.empty(2 * k)
+        kind, family = np.empty(2 * k, np.int64), np.empty(2 * k, np.int64)
+        r = sphere_rows_into(d, off, qdot, self._inv_acc, ON_SINGULARITY, self.d_safe, self.d_circ, self.floor,
+                             self.k_out, self.braking, self.smooth_speed, -1.0 if dt is None else float(dt),
+                             A, b, kind, family)
+        if r == 0:
+            return []
         out = []
-        if hit:
-            out.append(Rows.at_most(off[hit] / d[hit][:, None], np.array(b),
-                                    tuple(f"sphere:{names[idx[k]]}" for k in hit), SAFETY))
-        if soft:
-            out.append(Rows.at_most(off[soft] / d[soft][:, None], np.array(b_soft),
-                                    tuple(f"sphere_escape:{names[idx[k]]}" for k in soft), SOFT))
+        fam = idx[family[:r]].tolist()
+        kinds = kind[:r].tolist()
+        for code, level, names in ((ROW_SAFETY, SAFETY, self._row_labels), (ROW_SOFT, SOFT, self._escape_labels)):
+            rows = [i for i in range(r) if kinds[i] == code]
+            if rows:
+                out.append(Rows(A[rows], np.full(len(rows), -math.inf), b[rows], tuple(names[fam[i]] for i in rows),
+                                level))
         return out
 
     def _cap_rows(self, d: float, dt: float | None) -> Rows | None:

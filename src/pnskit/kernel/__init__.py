@@ -47,6 +47,7 @@ Modules (one concern each; this package re-exports their public entries)
 * :mod:`.map_query` — the control loop's query of a whole map, stacked and wrist members (:func:`map_query_into`).
 * :mod:`.relations` — distances to the RTR⁶ wrist relations W0, W90, WE0, WEπ (:func:`relation_distance_into`).
 * :mod:`.rank_projection` — distances to a mapped family, σ_min(J) = 0 (:func:`rank_distance_into`).
+* :mod:`.sphere_rows` — the braking-aware safety sphere's radial rows of a step (:func:`sphere_rows_into`).
 * :mod:`.jacobian_derivative` — ∂J/∂q_k of a chain from J (:func:`jacobian_derivative_into`).
 * :mod:`.conditioning` — σ_min/σ_max of a chain's J and its gradient (:func:`sigma_ratio_gradient_into`).
 * :mod:`.warmup` — compile or load every kernel (:func:`warmup`).
@@ -66,6 +67,7 @@ from .pns_core import critical_sigma, handle_singular_values, modify_singular_va
 from .qp import active_set_qp
 from .rank_projection import rank_distance_into
 from .relations import relation_distance_into
+from .sphere_rows import sphere_rows_into
 from .step import StepBuffer, chain_step_core, chain_step_into, pns_buffer_into, step_layout
 from .step_qp import solve_step_qp
 from .warmup import warmup
@@ -102,5 +104,6 @@ __all__ = [
     "min_singular_values_batch",
     "gram_lambda_min_batch",
     "singular_values_batch",
+    "sphere_rows_into",
     "warmup",
 ]

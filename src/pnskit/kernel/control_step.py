@@ -364,13 +364,39 @@ def report_step_into(J, xdot, y, lo, hi, A, lo_r, hi_r, level, joint, order, cou
     _row_flags(qdot, lo, hi, A, lo_r, hi_r, joint, level, order, counts, row_on, relaxation, n_task, flags)
 
 
+#: ``info[0]`` of :func:`control_step_into` when a row is not sound (``info[1]``: its index).
+STATUS_UNSOUND = -2.0
+
+
+@njit(cache=True)
+def unsound_row(A, lo_r, hi_r):
+    """The index of the first row with a non-finite coefficient or bounds that are NaN, empty
+    (lower > upper) or infinite on the wrong side; −1 if every row is sound."""
+    r, m = A.shape
+    for j in range(r):
+        lo, hi = lo_r[j], hi_r[j]
+        if not (lo <= hi and lo < np.inf and hi > -np.inf):
+            return j
+        for k in range(m):
+            if not math.isfinite(A[j, k]):
+                return j
+    return -1
+
+
 @njit(cache=True)
 def control_step_into(J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, A, lo_r, hi_r, level, exact,
                       scale_max, track_w, track_v, track_c, consts, qdot, info, flags_out, lo_out, hi_out):
     """The whole control step of the module doc (the compiled active-set method). Outputs: ``qdot``
     (m,), ``info`` (:data:`STEP_INFO_SIZE`,), ``flags_out`` (r,) per row (:data:`FLAG_ACTIVE`,
-    :data:`FLAG_RELAXED`, :data:`FLAG_YIELDED`), the tightened box ``lo_out``, ``hi_out`` (m,)."""
+    :data:`FLAG_RELAXED`, :data:`FLAG_YIELDED`), the tightened box ``lo_out``, ``hi_out`` (m,).
+    A row that is not sound (:func:`unsound_row`) stops the step: ``info[0]`` = :data:`STATUS_UNSOUND`,
+    ``info[1]`` its index."""
     m = J.shape[1]
+    bad = unsound_row(A, lo_r, hi_r)
+    if bad >= 0:
+        info[0] = STATUS_UNSOUND
+        info[1] = bad
+        return
     closed, lo, hi, joint, order, counts, flags = prepare_step(A, lo_r, hi_r, level, lo_env, hi_env, qdot_unc, exact,
                                                                scale_max)
     lo_out[:] = lo

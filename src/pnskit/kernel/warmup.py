@@ -12,7 +12,7 @@ from .batch import gram_lambda_min_batch, jacobians_batch, min_singular_values_b
 from .chain import ROW
 from .chain_kernel import ChainKernel
 from .conditioning import sigma_ratio_gradient_into
-from .control_step import STEP_INFO_SIZE, assemble_step, control_step_into, prepare_step, report_step_into
+from .control_step import STEP_INFO_SIZE, assemble_step, control_step_into, prepare_step, report_step_into, unsound_row
 from .distance import stacked_distances
 from .envelope import envelope_box_into
 from .jacobian_derivative import jacobian_derivative_into
@@ -21,6 +21,7 @@ from .map_query import map_query_into
 from .pns_core import handle_singular_values, modify_singular_values, pns_core
 from .rank_projection import rank_distance_into
 from .relations import relation_distance_into
+from .sphere_rows import braking_speed, sphere_rows_into
 from .step import pns_buffer_into, step_layout
 from .step_qp import INFO_SIZE, solve_step_qp
 
@@ -60,6 +61,7 @@ def _warm_control_step(J: np.ndarray, x: np.ndarray, w: np.ndarray) -> None:
                           none, none, consts, qd, info, flags, lo, hi)
         control_step_into(J, x, np.zeros(8), w, True, w, 1.0, -box, box, A, lo_r, hi_r, level, False, 0.5, 1.0,
                           w, w, consts, qd, info, flags, lo, hi)
+    unsound_row(A, lo_r, hi_r)
     closed, lo, hi, joint, order, counts, flags = prepare_step(A, lo_r, hi_r, level, -box, box, np.zeros(8), True,
                                                                1.0)
     assemble_step(J, x, np.zeros(8), none, False, w, 1.0, -box, box, lo, hi, A, lo_r, hi_r, order, counts, 1.0, 0.0,
@@ -108,6 +110,9 @@ def _warm_all() -> None:
                   np.array([1, 0]), np.ones(1), 100, np.empty(8), np.empty(INFO_SIZE), np.empty(1))
     _warm_control_step(J, x, w)
     e8 = np.ones(8)
+    braking_speed(0.1, 1.0, 1e-3)
+    sphere_rows_into(np.array([0.05, 0.095, 0.2]), np.ones((3, 8)) * 0.05, np.ones(8), e8, 1e-12, 0.3, 0.1, 0.9, 5.0,
+                     0.5, 0.05, 1e-3, np.empty((6, 8)), np.empty(6), np.empty(6, np.int64), np.empty(6, np.int64))
     stacked_distances(np.zeros(8), np.ones((2, 8)), np.zeros(2), np.ones((1, 2)), np.zeros((1, 1), np.int64),
                       np.empty(2), np.empty(1), np.empty(1, np.int64))
     envelope_box_into(np.zeros(8), np.empty(0), 1e-3, e8, e8, -e8, e8, True, True, True, np.empty(8), np.empty(8))

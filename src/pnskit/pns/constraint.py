@@ -47,7 +47,7 @@ if TYPE_CHECKING:
     from ..state import ArmState
 
 __all__ = ["HARD", "SAFETY", "SOFT", "Rows", "RowsLike", "ConstraintRows", "Constraint", "ConstraintAdapter",
-           "as_constraint", "check_rows", "rows_of"]
+           "as_constraint", "check_rows", "check_stacked", "rows_of"]
 
 #: Priority level of rows that hold before the safety rows (joint-limit deceleration).
 HARD = "hard"
@@ -165,6 +165,10 @@ class Constraint:
     * ``recheck``: in the paper's eq. (7), the solver evaluates the constraint again on the
       constrained q̇ and adds the rows that appear (joint limits: other rows can push a joint
       into its zone). A control step needs no recheck: its rows are inequalities.
+    * ``trusted``: the rows are well formed by construction (float arrays of matching shapes, one
+      label per row, the level set): the solver skips :func:`check_rows` for them and checks the
+      step's stacked rows once for NaN and empty bounds instead. pnskit's own constraints are;
+      user constraints are not (their rows are validated and errors name them).
 
     Subclasses implement :meth:`rows` — ``(q, q̇_unconstrained) -> Rows | None`` (or a sequence of
     :class:`Rows`, one per level), the user-facing query — and may override :meth:`evaluate`,
@@ -175,6 +179,7 @@ class Constraint:
     name: str = "constraint"
     hard: bool = False
     recheck: bool = False
+    trusted: bool = False
 
     def rows(self, q: np.ndarray, qdot_unconstrained: np.ndarray) -> RowsLike:
         """Rows to enforce at configuration ``q`` given the unconstrained solution, or ``None``."""
@@ -267,10 +272,24 @@ def check_rows(rows: Rows | ConstraintRows, m: int, constraint: Constraint) -> R
     return Rows(A, lo, hi, tuple(labels), level, urg)
 
 
+def check_stacked(A: np.ndarray, lower: np.ndarray, upper: np.ndarray, labels: Sequence[str]) -> None:
+    """One pass over a step's stacked rows (the trusted constraints' too): finite A, bounds not NaN,
+    not empty, not infinite on the wrong side. Raises :class:`~pnskit.errors.InputError` naming
+    the first bad row's label."""
+    if math.isfinite(fast_norm(A.ravel())) and bool(np.all((lower <= upper) & (lower < _INF) & (upper > -_INF))):
+        return
+    bad = ~(np.isfinite(A).all(axis=1) & (lower <= upper) & (lower < _INF) & (upper > -_INF))
+    k = int(np.argmax(bad))
+    raise InputError(f"row {labels[k]!r} of this step is not sound (non-finite coefficients, or bounds that are "
+                     f"NaN, empty or infinite on the wrong side): lower {lower[k]!r}, upper {upper[k]!r}")
+
+
 def rows_of(result: RowsLike, m: int, constraint: Constraint) -> list[Rows]:
     """What ``constraint`` returned for a step, as a list of validated :class:`Rows` (empty ones
     left out): a single row set, a sequence of them (one per level), or ``None``."""
     if result is None:
         return []
     parts = result if isinstance(result, (list, tuple)) else (result,)
+    if constraint.trusted:
+        return [r for r in parts if len(r)]
     return [check_rows(r, m, constraint) for r in parts if len(r)]

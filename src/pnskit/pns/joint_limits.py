@@ -86,6 +86,7 @@ class JointLimits(Constraint):
     #: Ask the solver to re-test (8) on the constrained q̇ (rows of other joints can
     #: push this joint into its zone).
     recheck = True
+    trusted = True  # rows built here, well formed by construction
 
     def __init__(
         self,

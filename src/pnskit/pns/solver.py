@@ -63,7 +63,7 @@ from ..errors import InputError, ModelError
 from ..kernel import SIGMA_FLOOR, ChainKernel, chain_step_into, pns_buffer_into, step_layout
 from ..state import ArmState
 from ..validation import as_configuration, as_vector, fast_norm, is_clean_vector
-from .constraint import HARD, Constraint, Rows, as_constraint, rows_of
+from .constraint import HARD, Constraint, Rows, as_constraint, check_stacked, rows_of
 from .envelope import Envelope, EnvelopeBox
 from .objective import Objective, as_objective
 from .step_qp import DEFAULT_BACKEND, StepQP, StepSolution, Tracking
@@ -335,6 +335,7 @@ class PNS:
                 raise InputError(f"weights must be positive (B = diag(weights) full rank); not for {bad}")
         self.weights = w
         self._w2 = w * w
+        self._track_weight = TRACK_WEIGHT * float(self._w2.mean())  # the tracking term's weight (per step: a constant)
         self._unit = bool(np.all(w == 1.0))
         self.constraints: list[Constraint] = [as_constraint(c) for c in constraints]
         self.preferences: list[Objective] = [as_objective(p) for p in preferences]
@@ -486,13 +487,13 @@ class PNS:
         if zr is not None and not is_clean_vector(zr, self._qshape, _MODERATE):
             zr = as_vector(zr, self._m, "z_r")
             huge = huge or not fast_norm(zr) < _MODERATE
+        if not (isinstance(scale_max, (int, float)) and 0.0 <= scale_max <= 1.0):
+            raise InputError(f"scale_max must be a number in [0, 1], got {scale_max!r}")
+        box = self._box(state, qdot_prev, dt)  # first: it records dt and q̇_prev, which the terms read
         if self.preferences:
             zb = self._preference(state)
             zr = zb if zr is None else zr + zb
         tracking = None if qdot_ref is None else self._tracking(qdot_ref, qdot_correction)
-        if not (isinstance(scale_max, (int, float)) and 0.0 <= scale_max <= 1.0):
-            raise InputError(f"scale_max must be a number in [0, 1], got {scale_max!r}")
-        box = self._box(state, qdot_prev, dt)
         cons: tuple[Constraint, ...] = tuple(self.constraints)
         if constraints:
             cons = cons + tuple(as_constraint(c) for c in constraints)
@@ -538,7 +539,7 @@ class PNS:
         c = np.zeros(self._m) if qdot_correction is None else qdot_correction
         if not is_clean_vector(c, self._qshape):
             c = as_vector(c, self._m, "qdot_correction", names)
-        return Tracking(TRACK_WEIGHT * float(self._w2.mean()), r, c)
+        return Tracking(self._track_weight, r, c)
 
     def _preference(self, state: ArmState) -> np.ndarray:
         """``B Σ_j v_j(q)`` of the objectives (criterion 6)."""
@@ -700,6 +701,8 @@ class PNS:
     def _paper_step(self, pr: Problem, rows: list[Rows]) -> StepResult:
         """Eq. (7) as published for the rows with an urgency; the other rows (inequalities beyond
         the paper) by the step QP without a box, if the paper's q̇ violates them."""
+        for r in rows:  # the trusted constraints' rows, checked here too (the QP path checks them stacked)
+            check_stacked(r.A, r.lower, r.upper, r.labels)
         paper = [r for r in rows if r.urgency is not None]
         ineq = [r for r in rows if r.urgency is None]
         qdot, t, sel, status, infeasible = self._equality_rows(pr, paper)

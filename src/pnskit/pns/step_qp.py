@@ -60,11 +60,13 @@ from ..kernel.control_step import (
     FLAG_ACTIVE,
     FLAG_RELAXED,
     FLAG_YIELDED,
+    STATUS_UNSOUND,
     STEP_INFO_SIZE,
     assemble_step,
     control_step_into,
     prepare_step,
     report_step_into,
+    unsound_row,
 )
 from ..kernel.qp import QP_INFEASIBLE, QP_ITERATION_CAP, QP_NOT_CONVEX, QP_OPTIMAL
 from ..kernel.step_qp import relaxed_objective, step_constraints
@@ -166,18 +168,29 @@ def tighten_box(lo: np.ndarray, hi: np.ndarray, t_lo: np.ndarray, t_hi: np.ndarr
     return new_lo, new_hi
 
 
+def _unsound(labels: Sequence[str], lower: np.ndarray, upper: np.ndarray, k: int) -> None:
+    raise InputError(f"row {labels[k]!r} of this step is not sound (non-finite coefficients, or bounds that are "
+                     f"NaN, empty or infinite on the wrong side): lower {lower[k]!r}, upper {upper[k]!r}")
+
+
 def stack_rows(rows: Sequence[Rows], m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, tuple[str, ...]]:
-    """The step's rows as arrays: ``(A (r, m), lower, upper, level codes (0 hard, 1 safety, 2 soft), labels)``."""
-    if not rows:
-        return np.zeros((0, m)), _EMPTY, _EMPTY, np.zeros(0, np.int64), _NO_LABELS
-    if len(rows) == 1:  # copies: the kernels take writable arrays only (one compiled signature)
-        r = rows[0]
-        return (np.array(r.A, order="C"), np.array(r.lower), np.array(r.upper),
-                np.full(len(r), _LEVEL_CODE[r.level], np.int64), r.labels)
-    return (np.ascontiguousarray(np.vstack([r.A for r in rows])), np.concatenate([r.lower for r in rows]),
-            np.concatenate([r.upper for r in rows]),
-            np.concatenate([np.full(len(r), _LEVEL_CODE[r.level], np.int64) for r in rows]),
-            tuple(lab for r in rows for lab in r.labels))
+    """The step's rows as arrays: ``(A (r, m), lower, upper, level codes (0 hard, 1 safety, 2 soft), labels)``
+    (fresh, writable arrays: the kernels take one signature)."""
+    r = 0
+    for part in rows:
+        r += len(part)
+    A, lo, hi, level = np.empty((r, m)), np.empty(r), np.empty(r), np.empty(r, np.int64)
+    labels: tuple[str, ...] = ()
+    i = 0
+    for part in rows:
+        j = i + len(part)
+        A[i:j] = part.A
+        lo[i:j] = part.lower
+        hi[i:j] = part.upper
+        level[i:j] = _LEVEL_CODE[part.level]
+        labels += part.labels
+        i = j
+    return A, lo, hi, level, labels
 
 
 class StepQP:
@@ -230,8 +243,13 @@ class StepQP:
                 float(scale_max), tw, tv, tc, self._consts)
         if self.backend == "active_set":
             control_step_into(*args, qdot, info, flags, lo, hi)
+            if info[0] == STATUS_UNSOUND:
+                _unsound(labels, lo_r, hi_r, int(info[1]))
             status = "closed_form" if info[0] < 0 else "active_set" + _STATUS[int(info[0])]
         else:
+            bad = unsound_row(A, lo_r, hi_r)
+            if bad >= 0:
+                _unsound(labels, lo_r, hi_r, bad)
             status = self._library(args, qdot, info, flags, lo, hi)
         active, relaxed, yielded = _labelled(labels, flags)
         return StepSolution(qdot, float(info[4]), float(info[5]), status, int(info[1]), int(info[2]), float(info[3]),

@@ -1,0 +1,99 @@
+"""The braking-aware safety sphere's radial rows for one step (:mod:`pnskit.avoidance.sphere`).
+
+One compiled pass over the families a distance query returned: per family within d_safe, the
+bound on its radial speed d_Sᵀq̇ [rad/s] — the stricter of the braking bound and the paper's
+profile (eq. 11) outside d_circ; inside it the soft outward push, and no deeper (a safety row)
+from f·d_circ on. The sphere's module doc states the rows and the invariance argument.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+#: ``kind`` of a row of :func:`sphere_rows_into`.
+ROW_SAFETY = 0
+ROW_SOFT = 1
+
+
+@njit(cache=True)
+def braking_speed(room, a, dt):
+    """``v_brake(h; a) = a (√(dt² + 2h/a) − dt)`` [rad/s] for room h ≥ 0 [rad] and deceleration a
+    [rad/s²], the command held for dt [s] (dt < 0: the continuous ``√(2ah)``); evaluated as
+    ``2h / (√(dt² + 2h/a) + dt)``, so that ``v_brake(h)·dt < h`` in floating point too."""
+    if room <= 0.0:
+        return 0.0
+    if not math.isfinite(a):
+        return math.inf
+    if dt < 0.0:
+        return math.sqrt(2.0 * a * room)
+    return 2.0 * room / (math.sqrt(dt * dt + 2.0 * room / a) + dt)
+
+
+@njit(cache=True)
+def _paper_bound(d, v, d_safe, d_circ, smooth):
+    """b(d, v) of eq. (11) for d ≥ d_circ and an approach v > 0 (the sphere's ``target``)."""
+    x = (d - d_circ) / (d_safe - d_circ)
+    x = 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)
+    s = x * (2.0 - x)
+    if smooth == 0.0 or v >= smooth:
+        h = v
+    else:
+        y = v / smooth
+        h = v * y * (2.0 - y)
+    return v - (1.0 - s) * h
+
+
+@njit(cache=True)
+def sphere_rows_into(d, off, qdot, inv_acc, on_map, d_safe, d_circ, floor, k_out, kappa, smooth, dt, A_out, b_out,
+                     kind_out, family_out):
+    """The radial rows for the families ``d`` (k,) [rad] with offsets ``off`` (k, n) = q_sing − q,
+    at the unconstrained command ``qdot`` (n,); ``inv_acc`` (n,) = 1/a (0 for unbounded joints);
+    families with d ≤ ``on_map`` (q on them: d_S undefined) have no row.
+
+    Writes rows ``d_Sᵀq̇ ≤ b`` (A_out[r] = d_S, b_out[r] = b, kind_out[r] = :data:`ROW_SAFETY` or
+    :data:`ROW_SOFT`, family_out[r] the family's index into ``d``); returns the number of rows.
+    The outputs need room for 2k rows."""
+    k, n = off.shape
+    r = 0
+    for i in range(k):
+        di = d[i]
+        if not (di > on_map and di < d_safe):  # on the map (no direction) or outside the zone
+            continue
+        if di < d_circ:
+            for j in range(n):
+                A_out[r, j] = off[i, j] / di
+            b_out[r] = -k_out * (d_circ - di)
+            kind_out[r] = ROW_SOFT
+            family_out[r] = i
+            r += 1
+            if di >= floor * d_circ:  # the ratchet: no deeper
+                for j in range(n):
+                    A_out[r, j] = off[i, j] / di
+                b_out[r] = 0.0
+                kind_out[r] = ROW_SAFETY
+                family_out[r] = i
+                r += 1
+            continue
+        reach = 0.0
+        radial = 0.0
+        for j in range(n):
+            x = abs(off[i, j]) * inv_acc[j]
+            if x > reach:
+                reach = x
+            radial += off[i, j] * qdot[j]
+        a_r = math.inf if reach == 0.0 else kappa * di / reach  # κ / max_j |d_S,j|/a_j
+        b = braking_speed(di - d_circ, a_r, dt)
+        v = radial / di
+        if v > 0.0:
+            b = min(b, _paper_bound(di, v, d_safe, d_circ, smooth))
+        if not math.isfinite(b):
+            continue
+        for j in range(n):
+            A_out[r, j] = off[i, j] / di
+        b_out[r] = b
+        kind_out[r] = ROW_SAFETY
+        family_out[r] = i
+        r += 1
+    return r
