@@ -169,30 +169,14 @@ def main(steps: int = 3000) -> dict:
     lw = int(lapack.dgesvd_lwork(6, arm.nq, compute_uv=1, full_matrices=1)[0])
     t_jac = median_us(arm.frame_jacobian, [(q, fid) for q in Q])
     t_svd = median_us(lambda J: lapack.dgesvd(J, compute_uv=1, full_matrices=1, lwork=lw), [(J,) for J in Js])
-    qp_times = {}
-    for k in (1, 2):
-        qp = proxsuite.proxqp.dense.QP(2, k, 0)
-        qp.settings.eps_abs = 1e-12
-        qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-        H = np.eye(2)
-        qp.init(H, np.zeros(2), np.eye(k, 2), np.zeros(k), None, None, None)
-        problems = [(H, rng.normal(size=2), rng.normal(size=(k, 2)), rng.normal(size=k)) for _ in range(steps)]
-
-        def solve(H, g, A, b, qp=qp):
-            qp.update(H, g, A, b, None, None, None)
-            qp.solve()
-
-        qp_times[k] = median_us(solve, problems)
     breakdown = {
         "jacobian (pinocchio computeFrameJacobian)": t_jac,
         "SVD (LAPACK dgesvd, 6x8 full)": t_svd,
-        "QP, 1 row (ProxQP update+solve)": qp_times[1],
-        "QP, 2 rows (ProxQP update+solve)": qp_times[2],
     }
-    # The QP share inside real steps (random, unrelated consecutive problems): time the
-    # solver's own NullSpaceQP.solve calls during a run of PNS with 1 row.
+    # The QP share inside real steps: time the solver's own step QP (pnskit.pns.step_qp) during a
+    # run of PNS with 1 row (the paper's step: its inequality rows go to the step QP when violated).
     inner: list[int] = []
-    raw_solve = pns1.qp.solve
+    raw_solve = pns1.step_qp.solve
 
     def timed_solve(*a, **kw):
         t0 = time.perf_counter_ns()
@@ -200,12 +184,13 @@ def main(steps: int = 3000) -> dict:
         inner.append(time.perf_counter_ns() - t0)
         return out
 
-    pns1.qp.solve = timed_solve
+    pns1.step_qp.solve = timed_solve
     for c in cases[:1000]:
         pns1.step(*c)
-    pns1.qp.solve = raw_solve
-    t_qp_in_step = float(np.median(inner) / 1e3)
-    breakdown["QP, 1 row, inside PNS steps (NullSpaceQP.solve)"] = t_qp_in_step
+    pns1.step_qp.solve = raw_solve
+    t_qp_in_step = float(np.median(inner) / 1e3) if inner else 0.0  # equality rows: eq. (7)'s closed form
+    if inner:
+        breakdown["step QP, inside PNS steps with 1 row (StepQP.solve)"] = t_qp_in_step
     breakdown["glue, 0 rows (= total − jacobian − SVD)"] = rows["PNS, 0 rows (B = I, min norm)"] - t_jac - t_svd
     breakdown["glue, 1 row (= total − jacobian − SVD − QP inside steps)"] = (
         rows["PNS, 1 active row"] - t_jac - t_svd - t_qp_in_step

@@ -77,8 +77,10 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
     Section("map_search", "map_search.py", "The numerical map against Table 1 and the complete map",
             "random-start search onto rank J < 6, every member checked by the SVD"),
     Section("bench_realtime", "bench_realtime.py", "Cost of a control step near the map, against Pink",
-            "seeded approach tasks through the map, 1 kHz through the Planner, thread CPU time per tick; the goal: "
+            "seeded approach tasks through the map, 1 kHz through the Planner, wall time per tick; the goal: "
             "p99 ≤ Pink's p50 and max ≤ 5× Pink's p50 on the same arm"),
+    Section("bench_step_qp", "bench_step_qp.py", "The step QP's three solvers on the same problems",
+            "every QP step of seeded approach runs near the map; thread-CPU time per solve, what each returned"),
     Section("bench_distance", "bench_distance.py", "Distance to the map and the conditioning gradient",
             "the control loop's query against the previous implementation, µs per call"),
     Section("bench_planning", "bench_planning.py", "Planning a line of E on the map",

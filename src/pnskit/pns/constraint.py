@@ -143,12 +143,15 @@ class ConstraintRows:
         level = HARD if self.hard else SAFETY
         if self.inequality:
             return Rows(A, b, np.full(b.shape, _INF), tuple(self.labels), level, None)
-        side = np.zeros(b.shape) if self.sides is None else np.asarray(self.sides, dtype=float)
+        urgency = np.asarray(self.urgency, dtype=float)
+        if self.sides is None:  # equalities
+            return Rows(A, b, b, tuple(self.labels), level, urgency)
+        side = np.asarray(self.sides, dtype=float)
         if side.shape != b.shape or not np.isin(side, (-1.0, 0.0, 1.0)).all():
             raise InputError(f"sides {self.sides!r}: expected ({b.shape[0]},) entries in {{-1, 0, 1}}")
         lower = np.where(side > 0, -_INF, b)
         upper = np.where(side < 0, _INF, b)
-        return Rows(A, lower, upper, tuple(self.labels), level, np.asarray(self.urgency, dtype=float))
+        return Rows(A, lower, upper, tuple(self.labels), level, urgency)
 
 
 #: What a constraint returns for one step: rows, rows of several levels, the earlier form, or none.

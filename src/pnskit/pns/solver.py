@@ -653,16 +653,22 @@ class PNS:
 
     # ------------------------------------------------------------- stages 5–7
     def _solve(self, pr: Problem) -> StepResult:
-        rows = self._evaluate(pr.constraints, pr.state, pr.qdot_unconstrained)
         if pr.box is None:
-            return self._paper_step(pr, rows)
-        return self._control_step(pr, rows)
+            return self._paper_step(pr, self._evaluate(pr.constraints, pr.state, pr.qdot_unconstrained, True))
+        return self._control_step(pr, self._evaluate(pr.constraints, pr.state, pr.qdot_unconstrained))
 
-    def _evaluate(self, cons: Sequence[Constraint], state: ArmState, qdot: np.ndarray) -> list[Rows]:
-        """Every constraint's rows at ``(state, q̇)``, validated (empty ones left out)."""
+    def _evaluate(self, cons: Sequence[Constraint], state: ArmState, qdot: np.ndarray,
+                  check_trusted: bool = False) -> list[Rows]:
+        """Every constraint's rows at ``(state, q̇)``, validated (empty ones left out). The trusted
+        constraints' rows are checked for soundness here only with ``check_trusted`` (the paper's
+        step); the control step checks them stacked, in its compiled pass."""
         out: list[Rows] = []
         for c in cons:
-            out.extend(rows_of(c.evaluate(state, qdot), self._m, c))
+            parts = rows_of(c.evaluate(state, qdot), self._m, c)
+            if check_trusted and c.trusted:
+                for r in parts:
+                    check_stacked(r.A, r.lower, r.upper, r.labels)
+            out.extend(parts)
         return out
 
     def _result(self, pr: Problem, qdot: np.ndarray, t: np.ndarray, **fields: Any) -> StepResult:
@@ -701,8 +707,6 @@ class PNS:
     def _paper_step(self, pr: Problem, rows: list[Rows]) -> StepResult:
         """Eq. (7) as published for the rows with an urgency; the other rows (inequalities beyond
         the paper) by the step QP without a box, if the paper's q̇ violates them."""
-        for r in rows:  # the trusted constraints' rows, checked here too (the QP path checks them stacked)
-            check_stacked(r.A, r.lower, r.upper, r.labels)
         paper = [r for r in rows if r.urgency is not None]
         ineq = [r for r in rows if r.urgency is None]
         qdot, t, sel, status, infeasible = self._equality_rows(pr, paper)
