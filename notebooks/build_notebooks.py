@@ -576,9 +576,9 @@ q_in = arm.random_configuration(4); q_in[i_tl] = arm.lower[i_tl] + 0.03    # TL 
 v_unc = np.zeros(arm.nq); v_unc[i_tl] = -0.1                                 # ... and moving down
 rows = jl.rows(q_in, v_unc)
 print(f"TL range [{arm.lower[i_tl]:.3f}, {arm.upper[i_tl]:.3f}] m, zone starts at {jl.zone_lower[i_tl]:.3f} m")
-print("rows:", rows.labels, " A·q̇ = b with b =", rows.b, " urgency =", rows.urgency)
+print("rows:", rows.labels, " A·q̇ ≥", rows.lower, "(no faster toward the limit)  urgency =", rows.urgency)
 print("moving up instead →", jl.rows(q_in, -v_unc))
-assert abs(rows.b[0] - quadratic_scaling(0.3) * -0.1) < 1e-15
+assert abs(rows.lower[0] - quadratic_scaling(0.3) * -0.1) < 1e-15 and rows.upper[0] == np.inf
 '''),
         _md(r"""
         ### Fig. 13 from a planner run
@@ -706,12 +706,12 @@ q_in[[arm.joint_index(j) for j in ("SH", "UA", "EL")]] = 0.2 / math.sqrt(3)
 force = RepulsiveForce(sd, d_safe=0.3, gain=0.5)
 sphere = SafetySphere(sd, d_safe=0.3, d_circ=0.1)
 name, d_in, dS_in = sd(q_in)
-v = force(q_in)
+v, active, _ = force.explain(q_in)
 rate = (sd(q_in + 1e-6 * v)[1] - sd(q_in - 1e-6 * v)[1]) / 2e-6
-print(f"{name}: d = {d_in:.3f}; force preference {np.array2string(v, precision=3)} (active on {force.last_active})")
+print(f"{name}: d = {d_in:.3f}; force preference {np.array2string(v, precision=3)} (active on {active})")
 print(f"dd/dt along it = {rate:.4f} rad/s, f(d) = {force.magnitude(d_in):.4f} rad/s")
 approach = sphere.rows(q_in, 0.2 * dS_in)
-print("approaching: rows", approach.labels, "A =", np.array2string(approach.A[0], precision=3), "b =", approach.b)
+print("approaching: rows", approach.labels, "A =", np.array2string(approach.A[0], precision=3), "A·q̇ ≤", approach.upper)
 print("leaving:    ", sphere.rows(q_in, -0.2 * dS_in))
 assert abs(rate - force.magnitude(d_in)) < 1e-6 and sphere.rows(q_in, -0.2 * dS_in) is None
 prefs, cons = singularity_avoidance(arm, mode="both")

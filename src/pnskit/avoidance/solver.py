@@ -49,3 +49,16 @@ class PNS(_core.PNS):
             self.add(preferences=prefs, constraints=cons)
         elif avoidance_options:
             raise InputError("avoidance_options are given but avoid_singularities is False")
+
+    @classmethod
+    def paper(cls, arm: Arm, **kwargs: Any) -> PNS:
+        """The paper's method as published (eqs. 6–8, 12–13, no envelope); with
+        ``avoid_singularities=True`` its own avoidance layer too: the repulsive force (eq. 10) and
+        the safety-sphere row of eq. (11) — not the braking rows, the speed cap or the
+        conditioning guard, which are pnskit's (``avoidance_options`` may ask for them)."""
+        if kwargs.get("avoid_singularities"):
+            options = dict(kwargs.get("avoidance_options") or {})
+            options.setdefault("braking", None)
+            options.setdefault("ratio_min", None)
+            kwargs["avoidance_options"] = options
+        return super().paper(arm, **kwargs)
