@@ -92,9 +92,9 @@ def run_pnskit(method: str, q0, twist, duration: float, rate: float) -> dict:
     elif method == "dls":
         solver = pnskit.DampedLeastSquares(arm)
     elif method == "pns":
-        solver = PNS(arm, constraints=[JointLimits(arm, zone=0.1, dt=dt)])
+        solver = PNS(arm, constraints=[JointLimits(arm, zone=0.1)])
     else:
-        solver = PNS(arm, constraints=[JointLimits(arm, zone=0.1, dt=dt)], avoid_singularities=True,
+        solver = PNS(arm, constraints=[JointLimits(arm, zone=0.1)], avoid_singularities=True,
                      avoidance_options={"dt": dt})
     t0 = time.perf_counter()
     log = Planner(arm, solver, rate=rate, monitor=None).run(q0, ref)

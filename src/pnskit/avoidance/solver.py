@@ -13,7 +13,7 @@ the conditioning guard) to the ones given. Everything else is the core's.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, TypeVar
 
 from ..arm import Arm
 from ..errors import InputError
@@ -22,6 +22,8 @@ from . import defaults
 
 __all__ = ["PNS"]
 
+
+_Solver = TypeVar("_Solver", bound="PNS")
 
 class PNS(_core.PNS):
     """:class:`pnskit.pns.PNS` with the singularity-distance layer as an option.
@@ -51,7 +53,7 @@ class PNS(_core.PNS):
             raise InputError("avoidance_options are given but avoid_singularities is False")
 
     @classmethod
-    def paper(cls, arm: Arm, **kwargs: Any) -> PNS:
+    def paper(cls: type[_Solver], arm: Arm, **kwargs: Any) -> _Solver:
         """The paper's method as published (eqs. 6–8, 12–13, no envelope); with
         ``avoid_singularities=True`` its own avoidance layer too: the repulsive force (eq. 10) and
         the safety-sphere row of eq. (11) — not the braking rows, the speed cap or the

@@ -54,7 +54,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -273,6 +273,8 @@ class StepResult:
         )
 
 
+_Solver = TypeVar("_Solver", bound="PNS")
+
 class PNS:
     """Inverse differential kinematics by Parameterization through Null Space.
 
@@ -388,7 +390,7 @@ class PNS:
         self.constraints.extend(as_constraint(c) for c in constraints)
 
     @classmethod
-    def paper(cls, arm: Arm, **kwargs: Any) -> PNS:
+    def paper(cls: type[_Solver], arm: Arm, **kwargs: Any) -> _Solver:
         """The paper's method as published (eqs. 6–8, 12–13): no speed, acceleration or
         position envelope, even in a control loop. Keyword arguments as for :class:`PNS`."""
         for key in ("velocity_limits", "acceleration_limits", "position_limits"):
