@@ -14,10 +14,10 @@ above the guard's bound and d ≥ 0.9 d_circ on every step of a run that starts 
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 import pnskit
+from oracles import sigma_ratios
 from pnskit import PNS, ConfigurationControl, JointLimits, load_arm
 from pnskit.avoidance import DEFAULT_D_CIRC, DEFAULT_D_SAFE, DEFAULT_RATIO_MIN, SingularityDistance
 from pnskit.planner import Circle, Planner, PoseTarget, StraightLine
@@ -98,24 +98,13 @@ def _check(log, dt=1e-3):
     _check_arm(ARM, log, dt)
 
 
-def _ratios(arm, Q):
-    """σ_min/σ_max of Pinocchio's world-aligned Jacobian of the end frame (numpy's SVD)."""
-    model, data = arm.model, arm.model.createData()
-    fid = model.getFrameId(arm.end_frame)
-    out = np.empty(len(Q))
-    for i, q in enumerate(Q):
-        s = np.linalg.svd(pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED), compute_uv=False)
-        out[i] = s[-1] / s[0]
-    return out
-
-
 def _check_safety(arm, log, distance, avoid: bool, counts: dict) -> None:
     """With the avoidance layer: σ_min/σ_max ≥ 1e-3 on every step of a run that starts above the
     guard's bound, d ≥ 0.9 d_circ on every step of a run that starts outside d_safe (oracles: numpy's
     SVD, the map's distance evaluated cold on the logged q)."""
     if not avoid:
         return
-    r = _ratios(arm, log.q)
+    r = sigma_ratios(arm, log.q, arm.end_frame)
     if r[0] >= DEFAULT_RATIO_MIN:
         assert r.min() >= 1e-3, r.min()
         counts["ratio"] += 1

@@ -23,10 +23,10 @@ import json
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 import pnskit
+from oracles import sigma_ratios
 from pnskit.planner import Planner
 from pnskit.planner.tasks import Task
 
@@ -34,17 +34,6 @@ ARM = pnskit.load_arm()
 TASKS = [Task.from_dict(d) for d in json.loads(
     (Path(__file__).parent / "data" / "tasks_rtr6.json").read_text())["feasible"]]
 CHUNKS = 4
-
-
-def _ratios(Q: np.ndarray) -> np.ndarray:
-    """σ_min/σ_max of Pinocchio's world-aligned Jacobian of E at each row of Q (numpy's SVD)."""
-    model, data = ARM.model, ARM.model.createData()
-    fid = model.getFrameId(ARM.end_frame)
-    out = np.empty(len(Q))
-    for i, q in enumerate(Q):
-        s = np.linalg.svd(pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED), compute_uv=False)
-        out[i] = s[-1] / s[0]
-    return out
 
 
 def _envelope(log, dt: float = 1e-3) -> None:
@@ -66,10 +55,10 @@ def test_every_task_qualifies_by_its_own_oracle(chunk):
     for task in TASKS[chunk::CHUNKS]:
         n = int(np.ceil(np.max(np.abs(task.q_end - task.q_start)) / 5e-3)) + 1
         Q = task.q_start + np.linspace(0.0, 1.0, n)[:, None] * (task.q_end - task.q_start)
-        assert _ratios(Q).min() >= 5e-3
+        assert sigma_ratios(ARM, Q, ARM.end_frame).min() >= 5e-3
         pinv = Planner(ARM, pnskit.PseudoInverse(ARM), rate=500.0, monitor=None).run(task.q_start,
                                                                                      task.reference(ARM))
-        assert _ratios(pinv.q).min() < 1e-3
+        assert sigma_ratios(ARM, pinv.q, ARM.end_frame).min() < 1e-3
 
 
 @pytest.mark.parametrize("avoid", [False, True], ids=["pns", "pns+avoidance"])
@@ -85,7 +74,7 @@ def test_the_default_controllers_keep_every_feasible_path(chunk, avoid):
         fk = np.array([ARM.placement(q).translation for q in log.q[::50]])
         np.testing.assert_allclose(fk, log.position[::50], atol=1e-9)
         track = float(np.nanmax(log.tracking_error))
-        ratio = float(_ratios(log.q).min())
+        ratio = float(sigma_ratios(ARM, log.q, ARM.end_frame).min())
         worst.append((round(track * 1e3, 3), round(ratio, 4), round(float(log.t[-1] - task.duration), 2)))
         assert track <= 1e-3, worst  # E within 1 mm of the reference at every step
         assert ratio >= 1e-3, worst

@@ -1,6 +1,6 @@
 """plan_motion: joint-space planning around the singular map and obstacles, timed by TOPP-RA.
 
-Oracles (tests/plan_oracles.py, none of them pnskit.plan): numpy's SVD of Pinocchio's Jacobian at
+Oracles (tests/oracles.py, none of them pnskit.plan): numpy's SVD of Pinocchio's Jacobian at
 every control sample and every midpoint, finite differences of the sampled positions for the
 envelope, coal (a geometry model built here from the URDF/SRDF) at every sample and midpoint —
 finer than the planner's 0.01 rad motion checks (a sample is ≤ v·dt ≈ 2 mrad from the next).
@@ -16,7 +16,7 @@ import pytest
 pytest.importorskip("ompl")
 pytest.importorskip("toppra")
 
-from plan_oracles import Collisions, envelope, sigma_ratios, with_midpoints  # noqa: E402
+from oracles import Collisions, envelope, sigma_ratios, with_midpoints  # noqa: E402
 from pnskit import InputError  # noqa: E402
 from pnskit.plan import Obstacle, ValidityChecker, plan_motion  # noqa: E402
 from pnskit.plan.tasks import crossing_pairs  # noqa: E402

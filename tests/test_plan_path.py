@@ -1,6 +1,6 @@
 """plan_path: Cartesian planning with look-ahead over the redundancy.
 
-Oracles (tests/plan_oracles.py): Pinocchio's FK of every control sample against the requested
+Oracles (tests/oracles.py): Pinocchio's FK of every control sample against the requested
 path at the sample's path time, numpy's SVD at every sample and midpoint, finite differences for
 the envelope, coal for collisions, a numpy pseudo-inverse for the premise of the walking tasks and
 scipy's random-restart least squares for reachability.
@@ -14,7 +14,7 @@ import pytest
 
 pytest.importorskip("toppra")
 
-from plan_oracles import (  # noqa: E402
+from oracles import (  # noqa: E402
     Collisions,
     envelope,
     pose_errors,

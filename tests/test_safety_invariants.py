@@ -23,10 +23,10 @@ alone) go below 0.9 d_circ on most runs: the approaches are real.
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 import pnskit
+from oracles import sigma_ratios
 from pnskit.avoidance import DEFAULT_D_CIRC, DEFAULT_D_SAFE, SingularityDistance
 
 ARMS = ["rtr6", "ur5", "panda", "xarm7"]
@@ -88,16 +88,6 @@ def _drive(arm, solver, sd, q0, bang_bang: bool):
     return np.array(Q), np.array(Qd)
 
 
-def _ratios(arm, Q):
-    model, data = arm.model, arm.model.createData()
-    fid = model.getFrameId(arm.end_frame)
-    out = np.empty(len(Q))
-    for i, q in enumerate(Q):
-        s = np.linalg.svd(pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED), compute_uv=False)
-        out[i] = s[-1] / s[0]
-    return out
-
-
 def _envelope(arm, Q, Qd):
     dt = 1.0 / RATE
     assert np.isfinite(Q).all() and np.isfinite(Qd).all()
@@ -120,7 +110,7 @@ def test_commands_aimed_at_the_map_do_not_pass_d_circ(name, singular_map):
             solver = pnskit.PNS(arm, avoid_singularities=True, avoidance_options=options)
             Q, Qd = _drive(arm, solver, sd, q0, bang_bang)
             _envelope(arm, Q, Qd)
-            d, r = batch(Q), _ratios(arm, Q)
+            d, r = batch(Q), sigma_ratios(arm, Q, arm.end_frame)
             results.append((bang_bang, round(float(d.min()), 4), float(r.min())))
             assert d.min() >= 0.9 * DEFAULT_D_CIRC, results
             assert r.min() >= 1e-3, results

@@ -1,4 +1,4 @@
-"""Independent checks of planned trajectories, used by the test_plan_* modules.
+"""Independent checks used by several test modules (planned trajectories, σ along logged runs).
 
 None of them calls pnskit.plan: forward kinematics and Jacobians from Pinocchio directly, σ by
 numpy's SVD, the envelope by finite differences of the sampled positions, collisions by a
