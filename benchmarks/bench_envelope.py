@@ -94,8 +94,7 @@ def run_pnskit(method: str, q0, twist, duration: float, rate: float) -> dict:
     elif method == "pns":
         solver = PNS(arm, constraints=[JointLimits(arm, zone=0.1)])
     else:
-        solver = PNS(arm, constraints=[JointLimits(arm, zone=0.1)], avoid_singularities=True,
-                     avoidance_options={"dt": dt})
+        solver = PNS(arm, constraints=[JointLimits(arm, zone=0.1)], avoid_singularities=True)
     t0 = time.perf_counter()
     log = Planner(arm, solver, rate=rate, monitor=None).run(q0, ref)
     us = (time.perf_counter() - t0) / len(log) * 1e6

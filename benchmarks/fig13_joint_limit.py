@@ -35,7 +35,7 @@ def main() -> dict:
     RESULTS.mkdir(parents=True, exist_ok=True)
     arm = load_arm()
     j = arm.joint_index("TL")
-    solver = PNS(arm, constraints=[JointLimits(arm, zone=ZONE, dt=1.0 / RATE)])
+    solver = PNS(arm, constraints=[JointLimits(arm, zone=ZONE)])
     log = Planner(arm, solver, rate=RATE, monitor=None).run(Q0, lambda t: XDOT, 10.0)
     t, q, qd, qdd = log.t, log.q[:, j], log.qdot[:, j], log.qddot[:, j]
     lower = float(arm.lower[j])
