@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e ".[dev,plan]"
-	@echo "compiling the numeric kernel once (cached on disk; ~30 s)"
+	@echo "compiling the numeric kernel once (cached on disk; ~90 s on 2 cores)"
 	$(PY) -c "import pnskit.kernel as k; print(f'kernel ready in {k.warmup():.1f} s')"
 	@touch $(STAMP)
 
