@@ -226,3 +226,58 @@ def test_other_urdf_any_frame():
     q = arm.random_configuration(0)
     for frame in ("tool0", "wrist_3_link", arm.end_frame):
         assert arm.jacobian(q, frame).shape == (6, 6)
+
+
+CONTINUOUS_URDF = """<robot name="wheel_arm"><link name="base"/><link name="l1"/><link name="l2"/><link name="tip"/>
+<joint name="j1" type="continuous"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+<origin xyz="0 0 0.3"/><limit velocity="2.0" effort="5"/></joint>
+<joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><axis xyz="0 1 0"/>
+<origin xyz="0.1 0 0.2"/><limit lower="-2" upper="2" velocity="1.5" effort="5"/></joint>
+<joint name="j3" type="continuous"><parent link="l2"/><child link="tip"/><axis xyz="1 0 0"/>
+<origin xyz="0.25 0.05 0"/></joint></robot>"""
+
+
+def test_continuous_joints_load_as_revolute_on_a_full_turn(tmp_path):
+    """A continuous joint (Pinocchio: (cos θ, sin θ), nq = 2) is an angle on ±continuous_range; the
+    placement of every link equals Pinocchio's on the unmodified model at (cos θ, sin θ)."""
+    path = tmp_path / "wheel_arm.urdf"
+    path.write_text(CONTINUOUS_URDF)
+    arm = pnskit.load_arm(path)
+    assert arm.nq == 3 and arm.joint_types == ("revolute",) * 3
+    np.testing.assert_allclose(arm.lower, [-2 * math.pi, -2, -2 * math.pi])
+    np.testing.assert_allclose(arm.upper, [2 * math.pi, 2, 2 * math.pi])
+    np.testing.assert_allclose(arm.velocity_limit[:2], [2.0, 1.5])  # the URDF's speeds are kept
+    assert np.isinf(arm.acceleration_limit[2])  # j3 states no speed: no limit derived from it
+    original = pin.buildModelFromUrdf(str(path))
+    assert original.nq == 5  # the oracle really is the unbounded (cos, sin) model
+    data = original.createData()
+    tip = original.getFrameId("tip")
+    for q in np.random.default_rng(3).uniform(-6.0, 6.0, (20, 3)):
+        q[1] = np.clip(q[1], -2.0, 2.0)
+        q_rub = np.array([math.cos(q[0]), math.sin(q[0]), q[1], math.cos(q[2]), math.sin(q[2])])
+        pin.framesForwardKinematics(original, data, q_rub)
+        np.testing.assert_allclose(arm.placement(q, "tip").homogeneous, data.oMf[tip].homogeneous, atol=1e-12)
+    narrow = pnskit.load_arm(path, continuous_range=math.pi)
+    np.testing.assert_allclose(narrow.upper, [math.pi, 2, math.pi])
+    for bad in (0.0, -1.0, math.nan, math.inf):
+        with pytest.raises(pnskit.InputError, match="continuous_range"):
+            pnskit.load_arm(path, continuous_range=bad)
+    with pytest.raises(pnskit.ModelError, match="continuous joint"):
+        pnskit.Arm(original)
+
+
+def test_kinova_with_continuous_joints_loads_and_runs_inside_the_envelope():
+    """example-robot-data's Kinova (three continuous joints): loads, and a PNS run stays in its envelope."""
+    erd = pytest.importorskip("example_robot_data")
+    path = Path(erd.getModelPath("kinova_description/robots/kinova.urdf")) / "kinova_description/robots/kinova.urdf"
+    arm = pnskit.load_arm(path)
+    assert arm.nq == 6 and arm.joint_types == ("revolute",) * 6
+    from pnskit.planner import ConstantTwist, Planner
+
+    q0 = 0.5 * (arm.lower + arm.upper)
+    ref = ConstantTwist(duration=0.3, start=arm.placement(q0), twist_value=[0.05, 0, 0, 0, 0, 0.2])
+    log = Planner(arm, pnskit.PNS(arm), rate=500.0, monitor=None).run(q0, ref)
+    assert np.isfinite(log.q).all()
+    assert np.all(np.abs(log.qdot) <= arm.velocity_limit * (1 + 1e-9))
+    qdd = np.diff(np.vstack([np.zeros(arm.nq), log.qdot]), axis=0) * 500.0
+    assert np.all(np.abs(qdd) <= arm.acceleration_limit * (1 + 1e-6))

@@ -19,6 +19,7 @@ Units: metres, radians, seconds. Joint vectors are in the model's joint order
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import warnings
@@ -286,6 +287,10 @@ class Arm:
         )
 
 
+#: Range [rad] given to a URDF ``continuous`` joint by :func:`load_arm` (± a full turn).
+CONTINUOUS_RANGE = 2.0 * math.pi
+
+
 def load_arm(
     urdf_path: str | Path | None = None,
     *,
@@ -293,6 +298,7 @@ def load_arm(
     wrist_centre: str | None = None,
     end_frame: str | None = None,
     acceleration_limit: Sequence[float] | None = None,
+    continuous_range: float = CONTINUOUS_RANGE,
 ) -> Arm:
     """Load a serial arm from a URDF file (default: the bundled RTR⁶ arm).
 
@@ -306,6 +312,11 @@ def load_arm(
         acceleration_limit: (nq,) [rad/s², m/s²]. Default: for the bundled arm
             the spec's column (:data:`RTR6_ACCELERATION_LIMIT`), for any other
             :data:`DEFAULT_ACCELERATION_FACTOR` × the URDF's velocity limits.
+        continuous_range: [rad] the range ``[−r, r]`` given to ``continuous`` joints. Pinocchio
+            models an unbounded joint by (cos θ, sin θ) (nq = 2, nv = 1); pnskit's joint
+            coordinates are angles, so such a joint is loaded as a revolute joint with this range
+            (default 2π: a full turn either way from zero). Its speed and effort limits are the
+            URDF's; the range is a software limit that the envelope then keeps.
 
     A broken file gives one :class:`URDFError` naming the file and the problem, and
     nothing on stderr: urdfdom (the C++ parser under Pinocchio) writes its errors to
@@ -334,6 +345,11 @@ def load_arm(
         check_urdf(path)  # names the problem (URDFError) where yourdfpy sees it
         detail = _urdfdom_messages(urdfdom.text) or str(failure)
         raise URDFError(f"could not parse URDF {path}: {detail}") from failure
+    if _has_continuous(model):
+        if not (math.isfinite(continuous_range) and continuous_range > 0):
+            raise InputError(f"continuous_range must be a positive number of radians, got {continuous_range!r}")
+        with _captured_stderr():
+            model = pin.buildModelFromXML(_continuous_as_revolute(path, float(continuous_range)))
     if urdfdom.text.strip():  # complaints about a file urdfdom still accepted
         warnings.warn(f"URDF {path}: urdfdom reported (the model was built regardless): "
                       f"{_urdfdom_messages(urdfdom.text)}", URDFWarning, stacklevel=2)
@@ -350,6 +366,30 @@ def load_arm(
         acceleration_limit = RTR6_ACCELERATION_LIMIT
     return Arm(model, source=str(path), wrist_centre=wrist_centre, end_frame=end_frame,
                acceleration_limit=acceleration_limit)
+
+
+def _has_continuous(model: pin.Model) -> bool:
+    """Whether a joint of ``model`` is an unbounded revolute one ((cos θ, sin θ): nq = 2, nv = 1)."""
+    return any(model.joints[i].nq == 2 and model.joints[i].nv == 1 for i in range(1, model.njoints))
+
+
+def _continuous_as_revolute(path: Path, half_range: float) -> str:
+    """The URDF's XML with every ``continuous`` joint made ``revolute`` on ``[−half_range, half_range]``
+    (its ``<limit>`` speed and effort kept; a joint without ``<limit>`` gets one with effort and
+    velocity 0, i.e. not stated, as urdfdom reads a continuous joint without one)."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(path).getroot()
+    for joint in root.iter("joint"):
+        if joint.get("type") != "continuous":
+            continue
+        joint.set("type", "revolute")
+        limit = joint.find("limit")
+        if limit is None:
+            limit = ET.SubElement(joint, "limit", {"effort": "0", "velocity": "0"})
+        limit.set("lower", repr(-half_range))
+        limit.set("upper", repr(half_range))
+    return ET.tostring(root, encoding="unicode")
 
 
 # ------------------------------------------------------------- URDF check
@@ -577,6 +617,8 @@ def _check_serial(model: pin.Model, source: str | None) -> None:
             raise ModelError(
                 f"joint {model.names[i]!r}{where} has nq={joint.nq}, nv={joint.nv}; "
                 "pnskit handles serial chains of 1-DOF revolute/prismatic joints"
+                + (" (a continuous joint: load_arm(urdf) loads it as revolute on ±continuous_range)"
+                   if joint.nq == 2 and joint.nv == 1 else "")
             )
         if model.parents[i] != i - 1:
             children = [model.names[j] for j in range(1, model.njoints) if model.parents[j] == model.parents[i]]
