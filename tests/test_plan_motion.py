@@ -110,5 +110,7 @@ def test_degenerate_requests_are_reported(arm, pairs):
         plan_motion(arm, outside, qb)
     with pytest.raises(InputError, match="unknown planner"):
         plan_motion(arm, qa, qb, planner="Dijkstra")
-    with pytest.raises(InputError, match="non-finite"):
+    with pytest.raises(InputError, match="q_start has non-finite"):
         plan_motion(arm, qa * np.nan, qb)
+    with pytest.raises(InputError, match=r"q_goal must have shape"):
+        plan_motion(arm, qa, qb[:-1])

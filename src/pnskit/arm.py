@@ -188,9 +188,10 @@ class Arm:
         except (KeyError, TypeError):
             raise UnknownFrameError(frame, self.frame_names) from None
 
-    def check_q(self, q) -> np.ndarray:
-        """Validate a configuration: shape ``(nq,)``, finite; returns a float array."""
-        return as_configuration(q, self.nq, self.joint_names)
+    def check_q(self, q, name: str = "q") -> np.ndarray:
+        """Validate a configuration: shape ``(nq,)``, finite; returns a float array. Errors call it
+        ``name`` (e.g. ``"q_goal"``)."""
+        return as_configuration(q, self.nq, self.joint_names, name)
 
     def neutral(self) -> np.ndarray:
         """The zero pose (all joints at 0; TL at its lower limit clipped into range)."""

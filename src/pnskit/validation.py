@@ -36,9 +36,9 @@ def as_vector(value, size: int, name: str, labels: Sequence[str] | None = None) 
     return arr
 
 
-def as_configuration(q, nq: int, joint_names: Sequence[str] | None = None) -> np.ndarray:
-    """Validate a joint configuration ``q`` of length ``nq``."""
-    return as_vector(q, nq, "q", joint_names)
+def as_configuration(q, nq: int, joint_names: Sequence[str] | None = None, name: str = "q") -> np.ndarray:
+    """Validate a joint configuration ``q`` of length ``nq`` (``name`` is how errors call it)."""
+    return as_vector(q, nq, name, joint_names)
 
 
 def as_matrix(value, ncols: int, name: str) -> np.ndarray:

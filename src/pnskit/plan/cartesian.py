@@ -395,7 +395,7 @@ def _check_start(arm: Arm, q0, path: CartesianPath, checker: ValidityChecker, op
     """``q0`` validated: inside the limits and with E on the path's start (InputError otherwise)."""
     if q0 is None:
         return None
-    q = arm.check_q(q0).copy()
+    q = arm.check_q(q0, "q0").copy()
     out = (q < arm.lower - 1e-9) | (q > arm.upper + 1e-9)
     if out.any():
         bad = ", ".join(f"{arm.joint_names[i]}={q[i]:.4g}" for i in np.flatnonzero(out))
@@ -447,7 +447,7 @@ def plan_path(arm: Arm, q0, path, obstacles: Iterable[Obstacle] = (), *, ratio_m
         raise InputError(f"plan_path needs an arm with ≥ 6 joints for a 6-D pose path; this one has {arm.nq}")
     checker = validity if validity is not None else ValidityChecker(arm, obstacles, ratio_min=ratio_min,
                                                                    clearance=clearance)
-    start_pose = None if q0 is None else arm.placement(arm.check_q(q0), checker.frame)
+    start_pose = None if q0 is None else arm.placement(arm.check_q(q0, "q0"), checker.frame)
     cpath = CartesianPath(path, start=start_pose)
     q_start = _check_start(arm, q0, cpath, checker, opts)
     search = _Search(arm, cpath, checker, opts, np.random.default_rng(seed))

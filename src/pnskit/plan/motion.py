@@ -51,7 +51,7 @@ MAX_REFINEMENTS = 6
 
 
 def _check_inputs(arm: Arm, q_start, q_goal, planner: str, time_limit: float, seed: int, rate: float):
-    qs, qg = arm.check_q(q_start).copy(), arm.check_q(q_goal).copy()
+    qs, qg = arm.check_q(q_start, "q_start").copy(), arm.check_q(q_goal, "q_goal").copy()
     for name, q in (("q_start", qs), ("q_goal", qg)):
         out = (q < arm.lower - 1e-9) | (q > arm.upper + 1e-9)
         if out.any():

@@ -126,7 +126,7 @@ class Planner:
     def check_start(self, q0) -> np.ndarray:
         """``q0`` validated and inside the joint limits (InputError naming the joints otherwise)."""
         arm = self.arm
-        q = arm.check_q(q0).copy()
+        q = arm.check_q(q0, "q0").copy()
         out = (q < arm.lower - START_TOLERANCE) | (q > arm.upper + START_TOLERANCE)
         if out.any():
             bad = ", ".join(f"{arm.joint_names[i]}={q[i]:.6g} not in [{arm.lower[i]:.6g}, {arm.upper[i]:.6g}]"
