@@ -114,3 +114,52 @@ def test_degenerate_requests_are_reported(arm, pairs):
         plan_motion(arm, qa * np.nan, qb)
     with pytest.raises(InputError, match=r"q_goal must have shape"):
         plan_motion(arm, qa, qb[:-1])
+
+
+def _pinocchio_det(arm, q) -> float:
+    model, data = arm.model, arm.model.createData()
+    import pinocchio as pin
+
+    return float(np.linalg.det(pin.computeFrameJacobian(model, data, q, model.getFrameId(arm.end_frame),
+                                                        pin.LOCAL_WORLD_ALIGNED)))
+
+
+def test_start_and_goal_that_no_conditioned_path_joins_are_reported_before_any_search():
+    """UR5 (6 DOF): its elbow and wrist families are walls of the joint space. Pairs on opposite
+    sides are refused at once, by det J's sign (Pinocchio's J, numpy's det as the oracle) or, with
+    the map, by the wall; and on a straight line and on random detours between them σ really
+    reaches 0 (the oracle: numpy's SVD along the paths). A pair on one side still plans."""
+    pytest.importorskip("example_robot_data")
+    import pnskit
+
+    arm = pnskit.load_robot("ur5")
+    rng = np.random.default_rng(5)
+    elbow, wrist = arm.joint_names.index("elbow_joint"), arm.joint_names.index("wrist_2_joint")
+    found = {"det": None, "wall": None}
+    valid = ValidityChecker(arm, singular="both", clearance=0.005)  # both ends valid as plan_motion checks them
+    while any(v is None for v in found.values()):
+        qs = rng.uniform(-2.5, 2.5, arm.nq)
+        qs[elbow], qs[wrist] = rng.uniform(0.5, 2.5), rng.uniform(0.5, 2.5)
+        qg = rng.uniform(-2.5, 2.5, arm.nq)
+        qg[elbow], qg[wrist] = -rng.uniform(0.5, 2.5), -rng.uniform(0.5, 2.5)  # both walls crossed
+        if valid.describe(qs) or valid.describe(qg):
+            continue
+        key = "det" if _pinocchio_det(arm, qs) * _pinocchio_det(arm, qg) < 0 else "wall"
+        found[key] = found[key] or (qs, qg)
+    for key, (qs, qg) in found.items():
+        # the oracle's side of it: every tried path between them meets σ ≈ 0
+        for _ in range(5):
+            detour = rng.uniform(-1.0, 1.0, arm.nq)
+            s = np.linspace(0.0, 1.0, 4001)[:, None]
+            Q = qs + s * (qg - qs) + np.sin(np.pi * s) * detour
+            assert sigma_ratios(arm, Q, arm.end_frame).min() < 1e-2
+        singular = "ratio" if key == "det" else "map"
+        traj = plan_motion(arm, qs, qg, singular=singular, time_limit=30.0)
+        assert traj.fraction == 0.0 and traj.reason == "separated by the singular map", (key, traj.reason)
+        assert ("det J" in traj.message) == (key == "det"), traj.message
+        if key == "wall":
+            assert "elbow_joint" in traj.message or "wrist_2_joint" in traj.message
+            assert traj.info["planning_time"] < 5.0  # refused by the test, not by the search's time limit
+    qs, qg = found["det"][0], found["det"][0].copy()
+    qg[0] += 0.5  # the base joint alone: the same side of every wall
+    assert plan_motion(arm, qs, qg).success

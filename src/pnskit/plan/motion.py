@@ -20,7 +20,9 @@ obstacles of the configuration space):
    acceleration limits, verified by finite differences at the control period.
 
 Planning failures are *reported* (``fraction = 0`` and ``reason``): an invalid start or goal
-(``"start in collision"``, ``"goal on the singular map"``, …) or no path within
+(``"start in collision"``, ``"goal on the singular map"``, …), start and goal on opposite sides
+of a singular set that every joint path must cross (``"separated by the singular map"``, proved
+before any search: :meth:`~pnskit.plan.validity.ValidityChecker.separation`) or no path within
 ``time_limit`` (``"no path found"``); malformed input raises :class:`~pnskit.errors.InputError`.
 """
 
@@ -109,6 +111,9 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Iterable[Obstacle] = (), *
         if why:
             kind = why.split(":")[0]
             return _failure(arm, qs, checker, f"{which} {kind}", f"the {which} is {why}", info, started)
+    apart = checker.separation(qs, qg)
+    if apart:
+        return _failure(arm, qs, checker, "separated by the singular map", apart, info, started)
     if np.array_equal(qs, qg):
         return _finish(arm, checker, joint_path_trajectory(qs[None, :]), 1.0, "", "", info, started, dt,
                        np.array([qs]))

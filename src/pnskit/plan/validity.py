@@ -41,9 +41,11 @@ from ..avoidance.guard import DEFAULT_RATIO_MIN
 from ..collision import CollisionModel, Obstacle
 from ..errors import InputError
 from ..kernel import ChainKernel, singular_values, singular_values_batch
+from ..singularity.manifolds import Manifold
+from ..singularity.singular_map import MapFamily
 
-__all__ = ["ValidityChecker", "MOTION_RESOLUTION", "RATIO_MARGIN", "LIMIT", "SINGULARITY", "COLLISION",
-           "SINGULAR_CRITERIA"]
+__all__ = ["ValidityChecker", "walls", "WALL_RATIO", "MOTION_RESOLUTION", "RATIO_MARGIN", "LIMIT", "SINGULARITY",
+           "COLLISION", "SINGULAR_CRITERIA"]
 
 #: [rad | m] Distance between two checked configurations along a motion (Euclidean in q).
 MOTION_RESOLUTION = 0.01
@@ -53,6 +55,37 @@ RATIO_MARGIN = 1.2
 LIMIT, SINGULARITY, COLLISION = "joint limit", "singularity", "collision"
 #: Accepted values of ``singular``.
 SINGULAR_CRITERIA = ("ratio", "map", "both", "none")
+#: σ_min/σ_max below which a wall's crossing point on the start–goal line counts as singular (the
+#: numerical confirmation of a wall, :meth:`ValidityChecker.separation`).
+WALL_RATIO = 1e-6
+
+
+def walls(manifolds, arm: Arm) -> list[tuple[str, np.ndarray, float, bool]]:
+    """The families of a map that are whole hyperplane sets ``{q : c·q ≡ v}`` ("walls").
+
+    A wall splits the joint space: along any continuous joint path ``g(q) = c·q − v`` is
+    continuous, so a path that avoids ``g ∈ 2πℤ`` (periodic: every joint in ``c`` revolute) or
+    ``g = 0`` keeps ``⌊g/2π⌋`` (or the sign of g) — the intermediate value theorem. Walls are the
+    :class:`~pnskit.singularity.Manifold` rows whose every branch is one condition
+    (``Σ c_j q_j ≡ v (mod 2π)``) and the :class:`~pnskit.singularity.MapFamily` families pinned on one
+    joint with no related joint ("pins alone"). Returns ``(name, c, v, periodic)`` per hyperplane.
+    """
+    revolute = np.array([t == "revolute" for t in arm.joint_types])
+    index = {j: i for i, j in enumerate(arm.joint_names)}
+    out: list[tuple[str, np.ndarray, float, bool]] = []
+    for m in manifolds:
+        if isinstance(m, Manifold) and all(len(b.conditions) == 1 for b in m.branches):
+            for b in m.branches:
+                c = np.zeros(arm.nq)
+                for j, coeff in b.conditions[0].coeffs:
+                    c[index[j]] = coeff
+                out.append((m.name, c, float(b.values[0]), bool(revolute[c != 0].all())))
+        elif isinstance(m, MapFamily) and len(m.pinned) == 1 and not m.related:
+            (joint, values), = m.pinned.items()
+            c = np.zeros(arm.nq)
+            c[index[joint]] = 1.0
+            out.extend((m.name, c, float(v), bool(revolute[index[joint]])) for v in values)
+    return out
 
 
 class ValidityChecker:
@@ -171,6 +204,42 @@ class ValidityChecker:
         if self._distance is not None and self._distance(q)[1] < floor * self.d_circ:
             return False
         return self.collision is None or not self.collision.in_collision(q, self.clearance)
+
+    def separation(self, q_start: np.ndarray, q_goal: np.ndarray) -> str:
+        """Why no conditioned joint path from ``q_start`` to ``q_goal`` can exist, in words
+        (``""`` when none of these tests proves it; both ends valid):
+
+        * a square Jacobian (n = 6) whose determinant has opposite signs at the two ends: every
+          path meets det J = 0 on the way (intermediate value theorem);
+        * with the map loaded (``singular="map"`` or ``"both"``), a wall of the map (:func:`walls`)
+          between them, confirmed singular (σ ratio < :data:`WALL_RATIO`) where the straight
+          line meets it.
+        """
+        qs, qg = self.arm.check_q(q_start, "q_start"), self.arm.check_q(q_goal, "q_goal")
+        if self.arm.nq == 6:
+            ds, dg = (float(np.linalg.det(self.kernel.jacobian(q))) for q in (qs, qg))
+            if ds * dg < 0.0:
+                return (f"det J changes sign between the start ({ds:+.3g}) and the goal ({dg:+.3g}): "
+                        "every joint path between them crosses det J = 0")
+        if self._distance is None:
+            return ""
+        for name, c, v, periodic in walls(self._distance.manifolds, self.arm):
+            gs, gg = float(c @ qs) - v, float(c @ qg) - v
+            if periodic:
+                ks, kg = math.floor(gs / (2 * math.pi)), math.floor(gg / (2 * math.pi))
+                if ks == kg:
+                    continue
+                g_cross = 2 * math.pi * (min(ks, kg) + 1)
+            elif gs * gg < 0.0:
+                g_cross = 0.0
+            else:
+                continue
+            q_cross = qs + (g_cross - gs) / (gg - gs) * (qg - qs)
+            if self.ratio(q_cross)[0] < WALL_RATIO:
+                return (f"the start and the goal lie on opposite sides of family {name} "
+                        f"({' + '.join(f'{c[i]:g}·{self.arm.joint_names[i]}' for i in np.flatnonzero(c))} ≡ "
+                        f"{v:.4g}{' (mod 2π)' if periodic else ''}, singular everywhere): every joint path crosses it")
+        return ""
 
     def describe(self, q: np.ndarray) -> str:
         """Why ``q`` is invalid, in words (``""`` if valid), e.g. for a start or goal."""
