@@ -8,7 +8,10 @@ steps where the singularity layer works hardest. Per arm, the same tasks run thr
   (the default envelope, the braking-aware sphere with its speed cap, the conditioning guard);
 * ``pink``: Pink's ``solve_ik`` on the same URDF with its configuration, velocity and
   acceleration limits (ProxQP), tracking the same reference pose at the clock's time;
-* ``mink``: when it is installed (it is not a dependency of pnskit; skipped otherwise).
+* ``mink``: its ``solve_ik`` (DAQP) with its configuration and velocity limits (it has no
+  acceleration limit) on the arm's MuJoCo model (pnskit.sim's URDF import, a site at the end
+  frame), tracking the same reference pose; skipped when mink is not installed (``make test``
+  installs it with the dev extra).
 
 A step's cost is the wall time from one control tick to the next (reference, kinematics, the
 solver, logging/integration: the whole loop body), measured with ``perf_counter_ns``; the first
@@ -102,12 +105,50 @@ def run_pink(arm, task, rate: float) -> np.ndarray:
     return np.diff(stamps)[WARMUP_TICKS:] / 1e3
 
 
+def mink_model(arm):
+    """The arm's MuJoCo model (pnskit.sim's URDF import, no gravity) with a site at the end frame."""
+    import mujoco
+
+    from pnskit.sim import SimModel
+
+    sim = SimModel(arm, gravity=False, gravity_compensation=False)
+    body, M = sim._frame(None)
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(M.rotation).ravel())
+    sim.spec.body(sim.model.body(body).name).add_site(name="pnskit_end", pos=M.translation.copy(), quat=quat)
+    return sim.spec.compile(), sim.qpos_adr
+
+
 def run_mink(arm, task, rate: float) -> np.ndarray | None:
+    """mink's ``solve_ik`` (DAQP, the solver its examples use) with its configuration and velocity
+    limits (mink has no acceleration limit), tracking the same reference pose at the clock's time."""
     try:
-        import mink  # noqa: F401
+        import mink
     except ImportError:
         return None
-    return None  # mink needs an MJCF model of the arm; not wired here (reported as not run)
+    model, adr = mink_model(arm)
+    conf = mink.Configuration(model)
+    q0 = conf.q.copy()
+    q0[adr] = task.q_start
+    conf.update(q0)
+    ftask = mink.FrameTask("pnskit_end", "site", position_cost=1.0, orientation_cost=1.0)
+    limits = [mink.ConfigurationLimit(model),
+              mink.VelocityLimit(model, dict(zip(arm.joint_names, arm.velocity_limit, strict=True)))]
+    ref = task.reference(arm)
+    dt = 1.0 / rate
+    n = int(round(ref.duration * rate)) + 1
+    stamps = np.empty(n + 1, dtype=np.int64)
+    for k in range(n):
+        stamps[k] = time.perf_counter_ns()
+        M = ref.pose(min((k + 1) * dt, ref.duration))
+        ftask.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(M.rotation), M.translation))
+        try:
+            vel = mink.solve_ik(conf, [ftask], dt, solver="daqp", limits=limits)
+        except Exception:  # no solution: hold still
+            vel = np.zeros(model.nv)
+        conf.integrate_inplace(vel, dt)
+    stamps[n] = time.perf_counter_ns()
+    return np.diff(stamps)[WARMUP_TICKS:] / 1e3
 
 
 def percentiles(t: np.ndarray) -> dict:
@@ -150,33 +191,42 @@ def main() -> None:
         arm = load(name)
         sd = SingularityDistance(map_for_arm(arm), joint_names=arm.joint_names)
         tasks = approach_tasks(arm, sd, args.tasks, seed=args.seed)
-        ours, theirs, dmin, rmin = [], [], np.inf, np.inf
+        ours, theirs, minks, dmin, rmin = [], [], [], np.inf, np.inf
         for i, task in enumerate(tasks):
             t, log = run_pnskit(arm, task, args.rate)
             ours.append(t)
             theirs.append(run_pink(arm, task, args.rate))
+            m = run_mink(arm, task, args.rate)
+            if m is not None:
+                minks.append(m)
             d, r = conditioning(arm, log)
             dmin, rmin = min(dmin, d), min(rmin, r)
+            peer = "" if m is None else f", mink p50 {np.percentile(m, 50):.0f} µs"
             print(f"{name} task {i}: pnskit p99 {np.percentile(t, 99):.0f} µs, pink p50 "
-                  f"{np.percentile(theirs[-1], 50):.0f} µs; min d {d:.3f} rad, min σ ratio {r:.1e}", flush=True)
+                  f"{np.percentile(theirs[-1], 50):.0f} µs{peer}; min d {d:.3f} rad, min σ ratio {r:.1e}", flush=True)
         p, k = percentiles(np.concatenate(ours)), percentiles(np.concatenate(theirs))
-        mink = run_mink(arm, tasks[0], args.rate)
-        for method, st in (("pnskit PNS + avoidance", p), ("Pink (limits: q, v, a)", k)):
+        peers = [("Pink (limits: q, v, a)", k)]
+        if minks:
+            peers.append(("mink (limits: q, v)", percentiles(np.concatenate(minks))))
+        for method, st in (("pnskit PNS + avoidance", p), *peers):
             rows.append({"arm": name, "method": method, **{c: f"{st[c]:.0f}" for c in ("p50", "p90", "p99", "max")},
                          "ticks": st["ticks"]})
-        rows[-2]["p99 / Pink p50"] = f"{p['p99'] / k['p50']:.2f}"
-        rows[-2]["max / Pink p50"] = f"{p['max'] / k['p50']:.2f}"
-        rows[-2]["min d [rad]"] = f"{dmin:.3f}"
-        rows[-2]["min σ ratio"] = f"{rmin:.1e}"
-        if mink is None:
-            rows.append({"arm": name, "method": "mink", "p50": "not run (needs an MJCF model; not installed)"})
+        ours_row = rows[-1 - len(peers)]
+        ours_row["p99 / Pink p50"] = f"{p['p99'] / k['p50']:.2f}"
+        ours_row["max / Pink p50"] = f"{p['max'] / k['p50']:.2f}"
+        if minks:
+            ours_row["p99 / mink p50"] = f"{p['p99'] / peers[1][1]['p50']:.2f}"
+        ours_row["min d [rad]"] = f"{dmin:.3f}"
+        ours_row["min σ ratio"] = f"{rmin:.1e}"
+        if not minks:
+            rows.append({"arm": name, "method": "mink", "p50": "not run (not installed)"})
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
                             cwd=Path(__file__).parent).stdout.strip()
     md = write_results("bench_realtime", rows,
                        f"Cost of a control step near the map [µs per tick], {args.tasks} approach tasks per arm at "
                        f"{args.rate:g} Hz (goal: p99 ≤ Pink's p50, max ≤ 5× Pink's p50)",
                        ["arm", "method", "p50", "p90", "p99", "max", "ticks", "p99 / Pink p50", "max / Pink p50",
-                        "min d [rad]", "min σ ratio"], extra={"commit": commit, "args": vars(args)})
+                        "p99 / mink p50", "min d [rad]", "min σ ratio"], extra={"commit": commit, "args": vars(args)})
     print(md)
 
 

@@ -158,6 +158,8 @@ class Planner:
         duration = self._run_duration(twist, duration)
         warmup()  # every kernel loaded before the first tick, not during the run
         reference = twist if isinstance(twist, Reference) else None
+        if reference is not None:  # its preview is tabulated now, not in a tick (JointPath: ~3 ms)
+            reference.preview_scale(0.0, self.arm.velocity_limit, self.arm.acceleration_limit)
         n_nominal = int(round(duration * self.rate)) + 1
         max_delay = 0.0
         if reference is not None:
