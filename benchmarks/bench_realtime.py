@@ -173,12 +173,21 @@ def conditioning(arm, log) -> tuple[float, float]:
     return d, r
 
 
+def _summary(runs: list[dict]) -> dict:
+    """Each statistic's median over the repeats, and its range (the machine is a shared VM)."""
+    out = {c: float(np.median([r[c] for r in runs])) for c in ("p50", "p90", "p99", "max")}
+    out["range"] = {c: (min(r[c] for r in runs), max(r[c] for r in runs)) for c in ("p50", "p99", "max")}
+    out["ticks"] = int(sum(r["ticks"] for r in runs))
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tasks", type=int, default=4)
     ap.add_argument("--arms", default="rtr6,panda,xarm7")
     ap.add_argument("--rate", type=float, default=1000.0)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeats", type=int, default=3, help="whole passes over the tasks (medians reported)")
     args = ap.parse_args()
     from pnskit.avoidance.defaults import map_for_arm
     from pnskit.avoidance.distance import SingularityDistance
@@ -187,46 +196,61 @@ def main() -> None:
 
     warmup()
     rows = []
+    all_passes: dict[str, dict] = {}
     for name in args.arms.split(","):
         arm = load(name)
         sd = SingularityDistance(map_for_arm(arm), joint_names=arm.joint_names)
         tasks = approach_tasks(arm, sd, args.tasks, seed=args.seed)
-        ours, theirs, minks, dmin, rmin = [], [], [], np.inf, np.inf
-        for i, task in enumerate(tasks):
-            t, log = run_pnskit(arm, task, args.rate)
-            ours.append(t)
-            theirs.append(run_pink(arm, task, args.rate))
-            m = run_mink(arm, task, args.rate)
-            if m is not None:
-                minks.append(m)
-            d, r = conditioning(arm, log)
-            dmin, rmin = min(dmin, d), min(rmin, r)
-            peer = "" if m is None else f", mink p50 {np.percentile(m, 50):.0f} µs"
-            print(f"{name} task {i}: pnskit p99 {np.percentile(t, 99):.0f} µs, pink p50 "
-                  f"{np.percentile(theirs[-1], 50):.0f} µs{peer}; min d {d:.3f} rad, min σ ratio {r:.1e}", flush=True)
-        p, k = percentiles(np.concatenate(ours)), percentiles(np.concatenate(theirs))
+        passes: dict[str, list[dict]] = {"pnskit": [], "pink": [], "mink": []}
+        dmin, rmin = np.inf, np.inf
+        for rep in range(args.repeats):
+            ours, theirs, minks = [], [], []
+            for i, task in enumerate(tasks):
+                t, log = run_pnskit(arm, task, args.rate)
+                ours.append(t)
+                theirs.append(run_pink(arm, task, args.rate))
+                m = run_mink(arm, task, args.rate)
+                if m is not None:
+                    minks.append(m)
+                if rep == 0:  # the runs are bit-identical across repeats (tests/test_reproducible.py)
+                    d, r = conditioning(arm, log)
+                    dmin, rmin = min(dmin, d), min(rmin, r)
+                peer = "" if m is None else f", mink p50 {np.percentile(m, 50):.0f} µs"
+                print(f"{name} pass {rep} task {i}: pnskit p99 {np.percentile(t, 99):.0f} µs, pink p50 "
+                      f"{np.percentile(theirs[-1], 50):.0f} µs{peer}", flush=True)
+            passes["pnskit"].append(percentiles(np.concatenate(ours)))
+            passes["pink"].append(percentiles(np.concatenate(theirs)))
+            if minks:
+                passes["mink"].append(percentiles(np.concatenate(minks)))
+        p, k = _summary(passes["pnskit"]), _summary(passes["pink"])
         peers = [("Pink (limits: q, v, a)", k)]
-        if minks:
-            peers.append(("mink (limits: q, v)", percentiles(np.concatenate(minks))))
+        if passes["mink"]:
+            peers.append(("mink (limits: q, v)", _summary(passes["mink"])))
         for method, st in (("pnskit PNS + avoidance", p), *peers):
-            rows.append({"arm": name, "method": method, **{c: f"{st[c]:.0f}" for c in ("p50", "p90", "p99", "max")},
+            lo, hi = st["range"]["p99"]
+            mlo, mhi = st["range"]["max"]
+            rows.append({"arm": name, "method": method, "p50": f"{st['p50']:.0f}", "p90": f"{st['p90']:.0f}",
+                         "p99": f"{st['p99']:.0f} ({lo:.0f}–{hi:.0f})", "max": f"{st['max']:.0f} ({mlo:.0f}–{mhi:.0f})",
                          "ticks": st["ticks"]})
+        all_passes[name] = passes
         ours_row = rows[-1 - len(peers)]
         ours_row["p99 / Pink p50"] = f"{p['p99'] / k['p50']:.2f}"
         ours_row["max / Pink p50"] = f"{p['max'] / k['p50']:.2f}"
-        if minks:
+        if passes["mink"]:
             ours_row["p99 / mink p50"] = f"{p['p99'] / peers[1][1]['p50']:.2f}"
         ours_row["min d [rad]"] = f"{dmin:.3f}"
         ours_row["min σ ratio"] = f"{rmin:.1e}"
-        if not minks:
+        if not passes["mink"]:
             rows.append({"arm": name, "method": "mink", "p50": "not run (not installed)"})
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
                             cwd=Path(__file__).parent).stdout.strip()
     md = write_results("bench_realtime", rows,
                        f"Cost of a control step near the map [µs per tick], {args.tasks} approach tasks per arm at "
-                       f"{args.rate:g} Hz (goal: p99 ≤ Pink's p50, max ≤ 5× Pink's p50)",
+                       f"{args.rate:g} Hz, the median of {args.repeats} passes (their range in brackets; goal: "
+                       f"p99 ≤ Pink's p50, max ≤ 5× Pink's p50)",
                        ["arm", "method", "p50", "p90", "p99", "max", "ticks", "p99 / Pink p50", "max / Pink p50",
-                        "p99 / mink p50", "min d [rad]", "min σ ratio"], extra={"commit": commit, "args": vars(args)})
+                        "p99 / mink p50", "min d [rad]", "min σ ratio"],
+                       extra={"commit": commit, "args": vars(args), "passes": all_passes})
     print(md)
 
 

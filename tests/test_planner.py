@@ -160,3 +160,51 @@ def test_avoidance_goes_around_where_pinv_goes_through(arm, scenario):
     assert log.summary(arm)["envelope_violations"] == 0
     assert any(a.startswith("sphere:") for a in log.active_constraints)
     assert (np.abs(log.qdot) <= arm.velocity_limit).all()
+
+
+class _GcProbe:
+    """A PNS proxy that records whether the cyclic collector runs during its steps (and may fail)."""
+
+    def __init__(self, solver, fail_at: int | None = None) -> None:
+        self.solver, self.frame, self.fail_at = solver, solver.frame, fail_at
+        self.enabled: list[bool] = []
+
+    def step(self, q, xdot, qdot_prev=None, dt=None):
+        import gc
+
+        self.enabled.append(gc.isenabled())
+        if self.fail_at is not None and len(self.enabled) > self.fail_at:
+            raise RuntimeError("a failing tick")
+        return self.solver.step(q, xdot, qdot_prev=qdot_prev, dt=dt)
+
+
+def test_the_loop_pauses_the_cyclic_collector_and_creates_no_cycles(arm):
+    """pause_gc: off during the ticks, restored after (also when a tick raises, and left off when it
+    was off); and nothing the loop drops needs the collector: a 2 s run with it paused leaves no
+    unreachable objects for gc.collect() to find (the oracle for "no reference cycles")."""
+    import gc
+
+    q0 = arm.neutral() + 0.3
+    ref = StraightLine(start=arm.placement(q0), end=arm.placement(q0).translation + [0.05, 0.0, 0.0],
+                       duration=2.0)
+    solver = pnskit.PNS(arm, avoid_singularities=True)
+    Planner(arm, solver, monitor=None).run(q0, ref)  # a first run: whatever is built once is built
+    assert gc.isenabled()
+    gc.collect()
+    probe = _GcProbe(solver)
+    Planner(arm, probe, monitor=None).run(q0, ref)
+    assert gc.isenabled() and len(probe.enabled) > 1000 and not any(probe.enabled)
+    gc.disable()
+    try:
+        log = Planner(arm, solver, monitor=None).run(q0, ref)
+        assert not gc.isenabled()  # left as it was
+        assert gc.collect() == 0, "the loop left reference cycles behind"
+    finally:
+        gc.enable()
+    assert log.completed
+    probe = _GcProbe(solver)
+    Planner(arm, probe, monitor=None, pause_gc=False).run(q0, ref)
+    assert all(probe.enabled)
+    with pytest.raises(RuntimeError, match="failing tick"):
+        Planner(arm, _GcProbe(solver, fail_at=10), monitor=None).run(q0, ref)
+    assert gc.isenabled()

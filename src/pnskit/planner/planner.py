@@ -21,10 +21,18 @@ At each tick (rate f, dt = 1/f):
 
 The loop keeps no per-step Jacobian: its memory is the log's arrays, a fixed
 number of floats per step (``record_every`` decimates them for long runs).
+
+Real time: Python's cyclic garbage collector is paused while the loop runs (``pause_gc``, on by
+default) and restored after it. A collection of the older generations costs ~1 ms in a process
+holding many objects, which is a tick's whole budget at 1 kHz (measured: the only ticks above
+1 ms in ``benchmarks/bench_realtime.py``); reference counting still frees everything a tick drops,
+and the loop creates no reference cycles (``benchmarks/bench_memory.py``: the same growth per
+recorded step with and without the collector).
 """
 
 from __future__ import annotations
 
+import gc
 import inspect
 import math
 from collections.abc import Callable
@@ -97,10 +105,12 @@ class Planner:
         max_delay: how long [s] a reference may run late before the run stops
             (default: the reference's duration, at least 1 s).
         record_every: keep every n-th sample in the log (1: all).
+        pause_gc: pause Python's cyclic garbage collector while the loop runs (module doc).
     """
 
     def __init__(self, arm: Arm, solver, rate: float = 1000.0, monitor="default", clip_to_limits: bool = False,
-                 plant: Plant | None = None, max_delay: float | None = None, record_every: int = 1) -> None:
+                 plant: Plant | None = None, max_delay: float | None = None, record_every: int = 1,
+                 pause_gc: bool = True) -> None:
         if not np.isfinite(rate) or rate <= 0:
             raise InputError(f"rate must be a positive number of Hz, got {rate}")
         if not hasattr(solver, "step"):
@@ -122,6 +132,7 @@ class Planner:
         self.plant = plant
         self.max_delay = max_delay
         self.record_every = int(record_every)
+        self.pause_gc = bool(pause_gc)
 
     def check_start(self, q0) -> np.ndarray:
         """``q0`` validated and inside the joint limits (InputError naming the joints otherwise)."""
@@ -174,9 +185,14 @@ class Planner:
         if self.plant is not None:
             q = np.array(self.plant.reset(q.copy()).q, dtype=float)
         bar, task = self._progress_bar(n_nominal) if progress else (None, None)
+        collecting = gc.isenabled()
+        if self.pause_gc:
+            gc.disable()
         try:
             tau = self._loop(q, fid, twist, reference, duration, n_nominal, n_max, rec, bar, task)
         finally:
+            if collecting:
+                gc.enable()
             if bar is not None:
                 bar.stop()
         completed = (tau >= duration - 1e-9 * duration) if reference is not None else True
