@@ -14,7 +14,10 @@ $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e ".[dev,plan]"
-	@echo "compiling the numeric kernel once (cached on disk; ~90 s on 2 cores)"
+	@echo "compiling the numeric kernel once, its two halves side by side (cached on disk; ~60 s on 2 cores)"
+	$(PY) -c "from pnskit.kernel.warmup import warm_part; warm_part(1)" & map=$$!; \
+	  $(PY) -c "from pnskit.kernel.warmup import warm_part; warm_part(0)"; step=$$?; \
+	  wait $$map && test $$step = 0
 	$(PY) -c "import pnskit.kernel as k; print(f'kernel ready in {k.warmup():.1f} s')"
 	@touch $(STAMP)
 

@@ -86,7 +86,23 @@ def warmup() -> float:
     return time.perf_counter() - t0
 
 
+def warm_part(part: int) -> float:
+    """Compile one of the two halves of :func:`warmup` (0: the step — SVD, eqs. 12–13, chain, step QP;
+    1: the map — batches, distances, envelope), so that two processes can fill the on-disk cache
+    side by side (``make`` does, on a fresh machine); returns the seconds it took."""
+    if part not in (0, 1):
+        raise ValueError(f"part must be 0 or 1, got {part!r}")
+    t0 = time.perf_counter()
+    (_warm_step if part == 0 else _warm_map)()
+    return time.perf_counter() - t0
+
+
 def _warm_all() -> None:
+    _warm_step()
+    _warm_map()
+
+
+def _warm_step() -> None:
     J = np.arange(48, dtype=float).reshape(6, 8) / 48.0 + np.eye(6, 8)
     small_svd(J)
     small_svd(np.ascontiguousarray(J[:, :5]))
@@ -109,6 +125,10 @@ def _warm_all() -> None:
     solve_step_qp(np.eye(8), -w, np.eye(8), -w, -w, w, rows, np.full(1, -0.1), np.full(1, np.inf),
                   np.array([1, 0]), np.ones(1), 100, np.empty(8), np.empty(INFO_SIZE), np.empty(1))
     _warm_control_step(J, x, w)
+
+
+def _warm_map() -> None:
+    ck = _demo_chain()
     e8 = np.ones(8)
     braking_speed(0.1, 1.0, 1e-3)
     sphere_rows_into(np.array([0.05, 0.095, 0.2]), np.ones((3, 8)) * 0.05, np.ones(8), e8, 1e-12, 0.3, 0.1, 0.9, 5.0,
