@@ -10,10 +10,12 @@ STAMP  := $(VENV)/.pnskit-installed
 
 .PHONY: demo test lint venv bench browser clean docs
 
+# --no-compile: bytecode is written on first import for what is imported, not for every installed file
+# (40 s less on 2 cores).
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e ".[dev,plan]"
+	$(PY) -m pip install --quiet --no-compile -e ".[dev,plan]"
 	@echo "compiling the numeric kernel once, its two halves side by side (cached on disk; ~60 s on 2 cores)"
 	$(PY) -c "from pnskit.kernel.warmup import warm_part; warm_part(1)" & map=$$!; \
 	  $(PY) -c "from pnskit.kernel.warmup import warm_part; warm_part(0)"; step=$$?; \
@@ -26,7 +28,7 @@ venv: $(STAMP)
 # The docs' dependencies (extra "docs"), on top of the environment.
 DOCS_STAMP := $(VENV)/.pnskit-docs-installed
 $(DOCS_STAMP): pyproject.toml $(STAMP)
-	$(PY) -m pip install --quiet -e ".[docs]"
+	$(PY) -m pip install --quiet --no-compile -e ".[docs]"
 	@touch $(DOCS_STAMP)
 
 # -E: every page read anew, so the notebooks are executed on every build (once per make test).
@@ -51,7 +53,7 @@ lint: $(STAMP)
 
 # The notebooks run once, in the docs build (an error in a cell fails it); the suite then checks the built site.
 test: $(STAMP) browser lint docs
-	PNSKIT_REQUIRE_DOCS=1 $(PY) -m pytest -n 2 -q tests
+	PNSKIT_REQUIRE_DOCS=1 $(PY) -m pytest -n 2 --dist worksteal -q tests
 
 bench: $(STAMP)
 	@for f in benchmarks/bench_*.py benchmarks/map_search.py benchmarks/map_arms.py benchmarks/fig13_joint_limit.py; do echo "== $$f"; (cd benchmarks && ../$(PY) $$(basename $$f)) || exit 1; done
