@@ -52,7 +52,9 @@ lint: $(STAMP)
 	$(VENV)/bin/mypy src
 
 # The notebooks run once, in the docs build (an error in a cell fails it); the suite then checks the built site.
-test: $(STAMP) browser lint docs
+# lint and docs side by side (the docs' notebooks run one at a time and leave a core to mypy).
+test: $(STAMP) browser
+	$(MAKE) --no-print-directory -j2 --output-sync=target lint docs
 	PNSKIT_REQUIRE_DOCS=1 $(PY) -m pytest -n 2 --dist worksteal -q tests
 
 bench: $(STAMP)
