@@ -124,19 +124,17 @@ def _pinocchio_det(arm, q) -> float:
                                                         pin.LOCAL_WORLD_ALIGNED)))
 
 
-def test_start_and_goal_that_no_conditioned_path_joins_are_reported_before_any_search():
+def test_start_and_goal_that_no_conditioned_path_joins_are_reported_before_any_search(singular_map):
     """UR5 (6 DOF): its elbow and wrist families are walls of the joint space. Pairs on opposite
     sides are refused at once, by det J's sign (Pinocchio's J, numpy's det as the oracle) or, with
     the map, by the wall; and on a straight line and on random detours between them σ really
     reaches 0 (the oracle: numpy's SVD along the paths). A pair on one side still plans."""
     pytest.importorskip("example_robot_data")
-    import pnskit
-
-    arm = pnskit.load_robot("ur5")
+    arm, ur5_map = singular_map("ur5")  # the session's map of UR5 (shared with the map tests)
     rng = np.random.default_rng(5)
     elbow, wrist = arm.joint_names.index("elbow_joint"), arm.joint_names.index("wrist_2_joint")
     found = {"det": None, "wall": None}
-    valid = ValidityChecker(arm, singular="both", clearance=0.005)  # both ends valid as plan_motion checks them
+    valid = ValidityChecker(arm, singular="both", clearance=0.005, manifolds=ur5_map)  # as plan_motion checks
     while any(v is None for v in found.values()):
         qs = rng.uniform(-2.5, 2.5, arm.nq)
         qs[elbow], qs[wrist] = rng.uniform(0.5, 2.5), rng.uniform(0.5, 2.5)
@@ -150,11 +148,12 @@ def test_start_and_goal_that_no_conditioned_path_joins_are_reported_before_any_s
         # the oracle's side of it: every tried path between them meets σ ≈ 0
         for _ in range(5):
             detour = rng.uniform(-1.0, 1.0, arm.nq)
-            s = np.linspace(0.0, 1.0, 4001)[:, None]
+            s = np.linspace(0.0, 1.0, 2001)[:, None]
             Q = qs + s * (qg - qs) + np.sin(np.pi * s) * detour
             assert sigma_ratios(arm, Q, arm.end_frame).min() < 1e-2
-        singular = "ratio" if key == "det" else "map"
-        traj = plan_motion(arm, qs, qg, singular=singular, time_limit=30.0)
+        checker = (ValidityChecker(arm, clearance=0.005) if key == "det" else
+                   ValidityChecker(arm, singular="map", clearance=0.005, manifolds=ur5_map))
+        traj = plan_motion(arm, qs, qg, validity=checker, time_limit=30.0)
         assert traj.fraction == 0.0 and traj.reason == "separated by the singular map", (key, traj.reason)
         assert ("det J" in traj.message) == (key == "det"), traj.message
         if key == "wall":

@@ -102,11 +102,14 @@ class ValidityChecker:
         clearance: [m] minimum distance of every checked pair.
         frame: task frame of J (default ``arm.end_frame``).
         limit_tolerance: [rad | m] slack on the joint limits (rounding of interpolated paths).
+        manifolds: the map of ``"map"``/``"both"`` (a :class:`~pnskit.singularity.SingularMap` or
+            manifolds); default the arm's own (:func:`~pnskit.avoidance.map_for_arm`).
     """
 
     def __init__(self, arm: Arm, obstacles: Iterable[Obstacle] = (), *, collision: CollisionModel | bool | None = None,
                  ratio_min: float = DEFAULT_RATIO_MIN, singular: str = "ratio", d_circ: float = DEFAULT_D_CIRC,
-                 clearance: float = 0.0, frame: str | None = None, limit_tolerance: float = 1e-9) -> None:
+                 clearance: float = 0.0, frame: str | None = None, limit_tolerance: float = 1e-9,
+                 manifolds=None) -> None:
         if singular not in SINGULAR_CRITERIA:
             raise InputError(f"singular must be one of {', '.join(SINGULAR_CRITERIA)}; got {singular!r}")
         if not (math.isfinite(ratio_min) and 0 < ratio_min < 1):
@@ -135,13 +138,14 @@ class ValidityChecker:
         self.kernel = ChainKernel.from_model(arm.model, arm.frame_id(self.frame))
         self.lower = arm.lower - limit_tolerance
         self.upper = arm.upper + limit_tolerance
-        self._distance = self._map_distance() if singular in ("map", "both") else None
+        self._distance = self._map_distance(manifolds) if singular in ("map", "both") else None
 
-    def _map_distance(self):
+    def _map_distance(self, manifolds=None):
         from ..avoidance.defaults import map_for_arm
         from ..avoidance.distance import SingularityDistance
 
-        manifolds = map_for_arm(self.arm)
+        if manifolds is None:
+            manifolds = map_for_arm(self.arm)
         if manifolds is None:
             raise InputError(f"arm {self.arm.model.name!r} has no singular map; use singular='ratio'")
         return SingularityDistance(manifolds, joint_names=self.arm.joint_names)
