@@ -14,6 +14,17 @@ os.environ.setdefault("PNSKIT_MAP_CACHE", tempfile.mkdtemp(prefix="pnskit-maps-"
 
 
 @pytest.fixture(scope="session")
+def chromium():
+    """The Chromium executable of the browser tests (skipped where there is none)."""
+    from pnskit.viewer import find_chromium
+
+    exe = find_chromium()
+    if exe is None:
+        pytest.skip("Chromium is not installed (apt-get install -y chromium, or `make browser`); browser test skipped")
+    return exe
+
+
+@pytest.fixture(scope="session")
 def arm():
     """The bundled RTR⁶ arm (built once per test session)."""
     return pnskit.load_arm()

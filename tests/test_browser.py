@@ -15,19 +15,11 @@ import numpy as np
 import pytest
 
 from pnskit import load_arm
-from pnskit.viewer import ArmViewer, find_chromium, screenshot
+from pnskit.viewer import ArmViewer, screenshot
 
 pytestmark = pytest.mark.browser
 
 W, H = 800, 600
-
-
-@pytest.fixture(scope="module")
-def chromium():
-    exe = find_chromium()
-    if exe is None:
-        pytest.skip("Chromium is not installed (apt-get install -y chromium, or `make browser`); browser test skipped")
-    return exe
 
 
 @pytest.fixture(scope="module")

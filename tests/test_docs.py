@@ -26,8 +26,6 @@ from pathlib import Path
 
 import pytest
 
-from pnskit.viewer import find_chromium
-
 pytestmark = pytest.mark.browser
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -94,14 +92,6 @@ def site():
     yield f"http://127.0.0.1:{server.server_address[1]}"
     server.shutdown()
     server.server_close()
-
-
-@pytest.fixture(scope="module")
-def chromium():
-    exe = find_chromium()
-    if exe is None:
-        pytest.skip("Chromium is not installed (apt-get install -y chromium, or `make browser`); browser test skipped")
-    return exe
 
 
 def _inspect(chromium: str, site: str, page: str) -> dict:

@@ -57,6 +57,12 @@ def _single_joint(A, j):
 
 
 @njit(cache=True)
+def _joint_bounds(a, lo, hi):
+    """The bounds on q̇_i of a single-joint row ``lo ≤ a q̇_i ≤ hi`` (a ≠ 0)."""
+    return (lo / a, hi / a) if a > 0.0 else (hi / a, lo / a)
+
+
+@njit(cache=True)
 def _tighten(lo, hi, A, lo_r, hi_r, level, joint, which, flags):
     """Box ∩ the single-joint rows of level ``which`` (clamped into the box: the box outranks)."""
     m = lo.shape[0]
@@ -66,8 +72,7 @@ def _tighten(lo, hi, A, lo_r, hi_r, level, joint, which, flags):
         i = joint[j]
         if i < 0 or level[j] != which:
             continue
-        a = A[j, i]
-        b_lo, b_hi = (lo_r[j] / a, hi_r[j] / a) if a > 0.0 else (hi_r[j] / a, lo_r[j] / a)
+        b_lo, b_hi = _joint_bounds(A[j, i], lo_r[j], hi_r[j])
         t_lo[i] = max(t_lo[i], b_lo)
         t_hi[i] = min(t_hi[i], b_hi)
     for i in range(m):
@@ -80,8 +85,7 @@ def _tighten(lo, hi, A, lo_r, hi_r, level, joint, which, flags):
         i = joint[j]
         if i < 0 or level[j] != which:
             continue
-        a = A[j, i]
-        b_lo, b_hi = (lo_r[j] / a, hi_r[j] / a) if a > 0.0 else (hi_r[j] / a, lo_r[j] / a)
+        b_lo, b_hi = _joint_bounds(A[j, i], lo_r[j], hi_r[j])
         if lo[i] > b_hi + 1e-12 * (1.0 + abs(b_hi)) or hi[i] < b_lo - 1e-12 * (1.0 + abs(b_lo)):
             flags[j] |= FLAG_YIELDED
 
@@ -305,8 +309,7 @@ def _row_flags(qdot, lo, hi, A, lo_r, hi_r, joint, level, order, counts, row_on,
         i = joint[j]
         if i < 0 or level[j] == _SOFT:
             continue
-        a = A[j, i]
-        b_lo, b_hi = (lo_r[j] / a, hi_r[j] / a) if a > 0.0 else (hi_r[j] / a, lo_r[j] / a)
+        b_lo, b_hi = _joint_bounds(A[j, i], lo_r[j], hi_r[j])
         tol = 1e-9 * (1.0 + abs(qdot[i]))
         if (abs(qdot[i] - b_hi) <= tol and b_hi <= hi[i] + tol) or (abs(qdot[i] - b_lo) <= tol and b_lo >= lo[i] - tol):
             flags[j] |= FLAG_ACTIVE
