@@ -205,6 +205,6 @@ def test_the_loop_pauses_the_cyclic_collector_and_creates_no_cycles(arm):
     probe = _GcProbe(solver)
     Planner(arm, probe, monitor=None, pause_gc=False).run(q0, ref)
     assert all(probe.enabled)
-    with pytest.raises(RuntimeError, match="failing tick"):
-        Planner(arm, _GcProbe(solver, fail_at=10), monitor=None).run(q0, ref)
+    with pytest.raises(RuntimeError, match="failing tick"):  # a step fault: stopped, the log kept, raised on request
+        Planner(arm, _GcProbe(solver, fail_at=10), monitor=None).run(q0, ref).raise_for_fault()
     assert gc.isenabled()

@@ -8,6 +8,9 @@ step is not stored: it is exactly ``(qdot[k] − qdot[k−1]) · rate`` and is d
 access. ``record_every`` decimates; ``Planner.run(..., log_path=DIR)`` spools the
 arrays to disk in chunks (:data:`SPOOL_CHUNK_ROWS` steps each) and returns the log
 memory-mapped from there (:meth:`Log.load` reads it back).
+
+A run cut short by a fault keeps every tick before it, with ``outcome``, ``fault``
+(:mod:`pnskit.planner.outcome`) and the stop that was commanded after it (``stop_*``).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from typing import Any, Literal
 import numpy as np
 
 from ..errors import InputError
+from .outcome import RunFault, RunOutcome
 
 __all__ = ["Labels", "Log", "Recorder", "SPOOL_CHUNK_ROWS"]
 
@@ -35,6 +39,8 @@ MONITOR_CHUNK_ROWS = 2048
 
 SPOOL_FORMAT = "pnskit-log-spool/1"
 LABEL_FIELDS = ("nearest_manifold", "active_constraints", "dropped_constraints")
+#: Fields saved as text (the outcome's value, the fault as JSON), not as arrays.
+_META_FIELDS = ("outcome", "fault")
 
 
 def _code_dtype(n: int) -> type:
@@ -131,6 +137,15 @@ class Log:
         reference_time: (N,) τ, the reference's own time [s]; it advances by s·dt,
             so ``t − τ`` is how late the run is.
         duration: the reference's duration [s]; completed: whether τ reached it.
+        outcome: how the run ended (:class:`~pnskit.planner.outcome.RunOutcome`; ``completed`` is
+            ``outcome is COMPLETED``).
+        fault: what cut the run short (:class:`~pnskit.planner.outcome.RunFault`), ``None`` if
+            nothing did; the rows are the ticks before ``fault.tick``.
+        stop_t, stop_q_command, stop_qdot_command: (n,), (n, nq), (n, nq) after a fault: the
+            braking ramp commanded (:mod:`pnskit.planner.stop`): each stop tick's time [s], set-point
+            and velocity, continuing the last command the plant accepted (empty without a fault or
+            when the arm was at rest). stop_q_measured: (n, nq) what a plant measured meanwhile (not
+            fed back; empty without a plant).
         rate: samples per second of the log [Hz].
         q_command, qdot_measured, effort, saturated: (N, nq) with a plant: the
             set-point sent, the measured velocity, the actuator forces [N·m | N] and
@@ -164,6 +179,12 @@ class Log:
     qdot_measured: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     effort: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     saturated: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))
+    outcome: RunOutcome | None = None
+    fault: RunFault | None = None
+    stop_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    stop_q_command: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    stop_qdot_command: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    stop_q_measured: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     #: Fields every log file has; the later ones default when an older file lacks them.
     REQUIRED = ("t", "q", "qdot", "qddot", "singular_values", "nearest_manifold", "distance", "task_error",
@@ -172,6 +193,18 @@ class Log:
     def __post_init__(self) -> None:
         for name in LABEL_FIELDS:
             setattr(self, name, Labels.from_strings(getattr(self, name)))
+        if isinstance(self.fault, dict):
+            self.fault = RunFault.from_dict(self.fault)
+        if self.outcome is None:  # a log of before the outcome existed
+            self.outcome = RunOutcome.COMPLETED if self.completed else RunOutcome.LATE
+        else:
+            self.outcome = RunOutcome(self.outcome)
+
+    def raise_for_fault(self) -> None:
+        """Raise :class:`~pnskit.planner.outcome.RunFaultError` (with this log attached, chained to
+        the original exception) if a fault cut the run short; nothing otherwise."""
+        if self.fault is not None:
+            self.fault.raise_error(self)
 
     def __len__(self) -> int:
         return len(self.t)
@@ -195,7 +228,9 @@ class Log:
         """Write the log to a compressed ``.npz`` file; returns the path."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        arrays = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in LABEL_FIELDS}
+        arrays = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in LABEL_FIELDS + _META_FIELDS}
+        arrays["outcome"] = np.array(self.outcome.value if self.outcome is not None else "")
+        arrays["fault"] = np.array("" if self.fault is None else json.dumps(self.fault.to_dict(), allow_nan=True))
         for name in LABEL_FIELDS:  # the table and one code per step
             labels = getattr(self, name)
             arrays[name] = np.array(labels.table, dtype=str)
@@ -232,16 +267,7 @@ class Log:
             for name in LABEL_FIELDS:
                 if name + "__codes" in z.files:
                     kw[name] = Labels(z[name + "__codes"], z[name].tolist())
-        for name in ("method",):
-            if name in kw:
-                kw[name] = str(kw[name])
-        for name in ("duration", "rate"):
-            if name in kw:
-                kw[name] = float(kw[name])
-        if "completed" in kw:
-            kw["completed"] = bool(kw["completed"])
-        kw["joint_names"] = tuple(str(j) for j in kw.get("joint_names", ()))
-        return cls(**kw)
+        return cls(**_scalars_of_npz(kw))
 
     def summary(self, arm=None) -> dict[str, float]:
         """The comparison metrics of the scenario tables.
@@ -287,6 +313,25 @@ class Log:
             over |= ((self.q < arm.lower - tol) | (self.q > arm.upper + tol)).any(axis=1)
             out["envelope_violations"] = int(over.sum())
         return out
+
+
+def _scalars_of_npz(kw: dict[str, Any]) -> dict[str, Any]:
+    """The scalar fields of a log read from an ``.npz`` (0-d arrays there) as Python values."""
+    for name in ("method",):
+        if name in kw:
+            kw[name] = str(kw[name])
+    for name in ("duration", "rate"):
+        if name in kw:
+            kw[name] = float(kw[name])
+    if "completed" in kw:
+        kw["completed"] = bool(kw["completed"])
+    for name in _META_FIELDS:
+        if name in kw:
+            kw[name] = str(kw[name]) or None
+    if kw.get("fault"):
+        kw["fault"] = RunFault.from_dict(json.loads(kw["fault"]))
+    kw["joint_names"] = tuple(str(j) for j in kw.get("joint_names", ()))
+    return kw
 
 
 def _derived_qddot(qdot: np.ndarray, rate: float) -> np.ndarray:
@@ -422,6 +467,13 @@ class Recorder:
             self._act, self._drop = self.codes["active_constraints"], self.codes["dropped_constraints"]
         return code
 
+    def rollback(self) -> None:
+        """Drop the step recorded last (its command never reached the plant). A row is never
+        flushed before the next one is recorded, so the last one is always in the buffer."""
+        if self._i:
+            self._i -= 1
+            self.rows -= 1
+
     def record_plant(self, q_command, qdot_measured, effort, saturated) -> None:
         """The plant's columns of the step recorded last."""
         i = self._i - 1
@@ -472,9 +524,11 @@ class Recorder:
             (self.path / f"monitor-{k:06d}.npz").unlink()
 
     # ------------------------------------------------------------------ the log
-    def finish(self, monitor=None, **meta) -> Log:
+    def finish(self, monitor=None, stop: dict[str, np.ndarray] | None = None, **meta) -> Log:
         """The log of the run: the monitor's nearest manifold and distance (batched, in
-        chunks) added; ``meta`` are the Log's scalar fields (method, joint_names, ...)."""
+        chunks) added; ``stop``: the stop's arrays after a fault (``stop_t``, ...); ``meta`` are
+        the Log's scalar fields (method, joint_names, outcome, fault, ...)."""
+        stop = stop or {}
         label_tables = {name: [",".join(k) for k in sorted(t, key=t.__getitem__)] for name, t in self.tables.items()}
         if self.path is not None:
             if self._i:
@@ -482,9 +536,14 @@ class Recorder:
             near: dict[str, int] = {"": 0}
             self._assemble(monitor, near)
             label_tables["nearest_manifold"] = sorted(near, key=near.__getitem__)
+            for name, arr in stop.items():
+                np.save(self.path / f"{name}.npy", arr)
             info = {"format": SPOOL_FORMAT, "rows": self.rows, "labels": label_tables,
-                    "meta": {k: (list(v) if isinstance(v, tuple) else v) for k, v in meta.items()}}
-            (self.path / "meta.json").write_text(json.dumps(info, indent=1, allow_nan=True))
+                    "meta": {k: _jsonable(v) for k, v in meta.items()}}
+            # written whole, then renamed: a reader never sees a half-written meta.json
+            tmp = self.path / "meta.json.tmp"
+            tmp.write_text(json.dumps(info, indent=1, allow_nan=True))
+            tmp.replace(self.path / "meta.json")
             return Log.load(self.path, mmap=True)
         n = self.rows
         cols = self.columns
@@ -500,8 +559,19 @@ class Recorder:
         kw["nearest_manifold"] = Labels(near_codes, sorted(near, key=near.__getitem__))
         self.codes = {}
         kw["qddot"] = cols.pop("qddot", None)
-        kw.update(cols, distance=dist, **meta)
+        kw.update(cols, distance=dist, **stop, **meta)
         return Log(**kw)
+
+
+def _jsonable(v):
+    """A scalar field of the log as JSON (tuples as lists, the outcome by value, the fault as a dict)."""
+    if isinstance(v, tuple):
+        return list(v)
+    if isinstance(v, RunOutcome):
+        return v.value
+    if isinstance(v, RunFault):
+        return v.to_dict()
+    return v
 
 
 def _monitor(monitor, Q, table: dict[str, int]) -> tuple[np.ndarray, np.ndarray]:

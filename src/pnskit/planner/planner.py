@@ -22,6 +22,20 @@ At each tick (rate f, dt = 1/f):
 The loop keeps no per-step Jacobian: its memory is the log's arrays, a fixed
 number of floats per step (``record_every`` decimates them for long runs).
 
+Faults (:mod:`pnskit.planner.outcome`): when the plant, the reference or the step raises or
+returns something unusable (a non-finite or mis-shaped q, twist or q̇), when the plant's
+measurement freezes while the set-points move (:class:`~pnskit.planner.outcome.FrozenMeasurement`),
+or on Ctrl-C, the loop stops at that tick and commands a braking ramp inside the envelope from the
+last command the plant accepted (:mod:`pnskit.planner.stop`), open loop, while the plant takes
+commands. The log of every tick before the fault is returned with ``outcome``, ``fault`` (the kind,
+tick, time, source, message, the original exception) and the stop's commands; on Ctrl-C
+:class:`~pnskit.planner.outcome.RunInterrupted` (a ``KeyboardInterrupt``) is raised after the stop
+with the log attached. A plant step that raises counts as not executed. A fault at the very first
+tick, before any command, raises the original exception instead (the run did not start). In the main thread, under
+Python's default SIGINT handler, the loop catches Ctrl-C itself and stops at the next tick boundary
+(a second Ctrl-C ends the ramp early); elsewhere a ``KeyboardInterrupt`` raised in the plant, the
+reference or the step is handled the same way.
+
 Real time: Python's cyclic garbage collector is paused while the loop runs (``pause_gc``, on by
 default) and restored after it. A collection of the older generations costs ~1 ms in a process
 holding many objects, which is a tick's whole budget at 1 kHz (measured: the only ticks above
@@ -35,6 +49,8 @@ from __future__ import annotations
 import gc
 import inspect
 import math
+import signal
+import threading
 from collections.abc import Callable
 
 import numpy as np
@@ -45,7 +61,9 @@ from ..kernel import warmup
 from ..state import ArmState
 from ..validation import as_vector, is_clean_vector
 from .log import Log, Recorder
+from .outcome import FrozenMeasurement, RunFault, RunInterrupted, RunOutcome, StopStatus
 from .plant import Plant
+from .stop import braking_ramp
 from .trajectory import Point, Reference
 
 __all__ = ["Planner"]
@@ -54,6 +72,9 @@ TwistSource = Reference | Callable[[float], np.ndarray]
 
 #: Tolerance [rad | m] for "inside the joint limits" at the start of a run.
 START_TOLERANCE = 1e-9
+
+#: The default watch on a plant's measurement: 10 ticks unchanged while the set-points move.
+DEFAULT_FROZEN = FrozenMeasurement()
 
 
 def _default_monitor(arm: Arm):
@@ -88,6 +109,99 @@ def _takes_arm_state(solver) -> bool:
     return callable(getattr(solver, "build_problem", None))
 
 
+class _Sigint:
+    """Ctrl-C as a flag the loop reads at each tick boundary, instead of an exception anywhere.
+
+    Installed only in the main thread over Python's default handler (a program's own handler is
+    left alone). A second Ctrl-C raises ``KeyboardInterrupt`` where it lands (the ramp ends early).
+    """
+
+    __slots__ = ("raised", "_previous")
+
+    def __init__(self) -> None:
+        self.raised = False
+        self._previous: object = None
+
+    def install(self) -> _Sigint | None:
+        if threading.current_thread() is not threading.main_thread():
+            return None
+        if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+            return None
+        self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def _handle(self, signum, frame) -> None:
+        if self.raised:
+            raise KeyboardInterrupt
+        self.raised = True
+
+    def restore(self) -> None:
+        signal.signal(signal.SIGINT, self._previous)  # type: ignore[arg-type]
+
+
+class _Cut:
+    """Where the loop stopped on a fault: the fault's parts and the last command the plant accepted."""
+
+    __slots__ = ("outcome", "tick", "tau", "source", "message", "exception", "q_cmd", "qdot")
+
+    def __init__(self, outcome: RunOutcome, tick: int, tau: float, source: str, message: str,
+                 exception: BaseException | None, q_cmd: np.ndarray, qdot: np.ndarray) -> None:
+        self.outcome, self.tick, self.tau, self.source = outcome, tick, tau, source
+        self.message, self.exception, self.q_cmd, self.qdot = message, exception, q_cmd, qdot
+
+
+class _FreezeWatch:
+    """Counts frozen ticks in a row (:class:`~pnskit.planner.outcome.FrozenMeasurement`)."""
+
+    __slots__ = ("options", "count")
+
+    def __init__(self, options: FrozenMeasurement) -> None:
+        self.options = options
+        self.count = 0
+
+    def frozen(self, q: np.ndarray, q_before: np.ndarray, q_cmd: np.ndarray, q_cmd_before: np.ndarray) -> bool:
+        """Whether, with this tick's measurement ``q`` after set-point ``q_cmd``, the measurement has
+        been frozen for ``ticks`` ticks in a row."""
+        o = self.options
+        if float(np.abs(q - q_before).max()) <= o.tolerance and float(np.abs(q_cmd - q_cmd_before).max()) > o.motion:
+            self.count += 1
+            return self.count >= o.ticks
+        self.count = 0
+        return False
+
+
+def _check_measured(arm: Arm, q) -> None:
+    """Raise InputError naming the joints (or the shape) of a measured q that is not a finite float vector."""
+    arm.check_q(q)
+    raise InputError(f"q must be a float64 array of shape ({arm.nq},), got {np.asarray(q).dtype} {np.shape(q)}")
+
+
+def _twist_of(reference: Reference | None, twist: TwistSource, tau: float, t: float,
+              st: ArmState) -> tuple[np.ndarray, Point | None]:
+    """The commanded twist of E and the desired position (step 1), checked finite (InputError)."""
+    if reference is None:
+        return as_vector(twist(t), 6, f"twist at t={t:.4f} s"), None
+    xdot, p_d = reference.command_at(tau, st.translation, st.rotation)
+    if not is_clean_vector(xdot, (6,)):
+        xdot = as_vector(xdot, 6, f"its twist at τ = {tau:.4f} s")
+    return xdot, p_d
+
+
+def _command_of(res, arm: Arm) -> tuple[np.ndarray, float]:
+    """A step result's ``(q̇, s)``, checked: a finite (nq,) q̇ and a finite task scale (InputError)."""
+    qdot = res.qdot
+    if not is_clean_vector(qdot, (arm.nq,)):
+        qdot = as_vector(qdot, arm.nq, "its qdot", arm.joint_names)
+    s = float(getattr(res, "task_scale", 1.0))
+    if not math.isfinite(s):
+        raise InputError(f"its task_scale is {s}")
+    return qdot, s
+
+
+def _describe(exc: BaseException) -> str:
+    return f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+
+
 class Planner:
     """Run a solver along a task-space reference at a fixed rate.
 
@@ -106,11 +220,13 @@ class Planner:
             (default: the reference's duration, at least 1 s).
         record_every: keep every n-th sample in the log (1: all).
         pause_gc: pause Python's cyclic garbage collector while the loop runs (module doc).
+        frozen: when a plant's measurement counts as frozen, a plant fault
+            (:class:`~pnskit.planner.outcome.FrozenMeasurement`; ``None``: not watched).
     """
 
     def __init__(self, arm: Arm, solver, rate: float = 1000.0, monitor="default", clip_to_limits: bool = False,
                  plant: Plant | None = None, max_delay: float | None = None, record_every: int = 1,
-                 pause_gc: bool = True) -> None:
+                 pause_gc: bool = True, frozen: FrozenMeasurement | None = DEFAULT_FROZEN) -> None:
         if not np.isfinite(rate) or rate <= 0:
             raise InputError(f"rate must be a positive number of Hz, got {rate}")
         if not hasattr(solver, "step"):
@@ -123,6 +239,8 @@ class Planner:
             raise InputError(f"max_delay must be a number of seconds ≥ 0, got {max_delay!r}")
         if int(record_every) != record_every or record_every < 1:
             raise InputError(f"record_every must be a positive integer, got {record_every!r}")
+        if frozen is not None and not isinstance(frozen, FrozenMeasurement):
+            raise TypeError(f"frozen must be a FrozenMeasurement or None, got {type(frozen).__name__}")
         self.arm = arm
         self.solver = solver
         self.rate = float(rate)
@@ -133,6 +251,7 @@ class Planner:
         self.max_delay = max_delay
         self.record_every = int(record_every)
         self.pause_gc = bool(pause_gc)
+        self.frozen = frozen
 
     def check_start(self, q0) -> np.ndarray:
         """``q0`` validated and inside the joint limits (InputError naming the joints otherwise)."""
@@ -159,11 +278,24 @@ class Planner:
             progress: show a progress bar (rich).
             log_path: a directory to spool the log to in chunks while running (the run then
                 keeps only one chunk in memory); the log returned is mapped from there, and
-                :meth:`Log.load` reads it back.
+                :meth:`Log.load` reads it back (also after a fault or an interrupt).
+
+        Returns:
+            The log. ``log.outcome`` says how the run ended
+            (:class:`~pnskit.planner.outcome.RunOutcome`): ``COMPLETED``, ``LATE`` (the reference
+            had not ended ``max_delay`` after its duration), or a fault of the plant, the
+            reference or the step — then ``log.completed`` is false, ``log.fault`` says what,
+            when and how the stop went, the rows are the ticks before the fault and ``log.stop_*``
+            the braking ramp commanded after it (``log.raise_for_fault()`` raises it instead).
 
         Raises:
             InputError: ``q0`` not finite, of the wrong shape, or outside the joint limits;
-                no usable duration.
+                no usable duration; a plant whose ``reset`` gives an unusable q.
+            Exception: what the plant, the reference or the step raised at the first tick (before
+                any command: the run did not start, there is nothing to stop or keep), as it was;
+                ``InputError`` for a non-finite or mis-shaped twist or q̇ there.
+            RunInterrupted: Ctrl-C (a ``KeyboardInterrupt``), raised after the arm was stopped,
+                with the log in its ``log`` attribute.
         """
         q = self.check_start(q0)
         duration = self._run_duration(twist, duration)
@@ -180,26 +312,92 @@ class Planner:
         nq = self.arm.nq
         # E is the solver's task frame: the reference commands its twist.
         fid = self.arm.frame_id(getattr(self.solver, "frame", None) or self.arm.end_frame)
+        if self.plant is not None:
+            q = self._reset_plant(q)
         rec = Recorder(n_rec, nq, min(6, nq), plant=self.plant is not None, store_qddot=self.record_every != 1,
                        path=log_path)
-        if self.plant is not None:
-            q = np.array(self.plant.reset(q.copy()).q, dtype=float)
         bar, task = self._progress_bar(n_nominal) if progress else (None, None)
         collecting = gc.isenabled()
         if self.pause_gc:
             gc.disable()
+        sigint = _Sigint().install()
+        self._last: tuple[int, np.ndarray, np.ndarray] | None
+        fault = None
+        stop: dict[str, np.ndarray] = {}
         try:
-            tau = self._loop(q, fid, twist, reference, duration, n_nominal, n_max, rec, bar, task)
+            self._last = (0, q.copy(), np.zeros(nq))
+            try:
+                tau, cut = self._loop(q, fid, twist, reference, duration, n_nominal, n_max, rec, bar, task, sigint)
+            except KeyboardInterrupt as exc:  # landed in the loop's own bookkeeping (no handler of ours)
+                k, q_cmd, qdot = self._last
+                tau, cut = math.nan, _Cut(RunOutcome.INTERRUPTED, k + 1, math.nan, "KeyboardInterrupt",
+                                          f"interrupted at t = {(k + 1) * self.dt:.4f} s (tick {k + 1})", exc,
+                                          q_cmd, qdot)
+            if cut is not None and cut.tick == 0 and cut.exception is not None and \
+                    cut.outcome is not RunOutcome.INTERRUPTED:
+                raise cut.exception  # nothing was commanded yet: the run did not start
+            if cut is not None:
+                fault, stop = self._stop(cut, reference is not None)
         finally:
+            if sigint is not None:
+                sigint.restore()
             if collecting:
                 gc.enable()
             if bar is not None:
                 bar.stop()
-        completed = (tau >= duration - 1e-9 * duration) if reference is not None else True
+            self._last = None  # what the run held goes with it
+        if fault is None:
+            completed = (tau >= duration - 1e-9 * duration) if reference is not None else True
+            outcome = RunOutcome.COMPLETED if completed else RunOutcome.LATE
+        else:
+            completed, outcome = False, fault.outcome
 
         # the monitor's distance: batched over the finished run (in chunks), not one per tick
-        return rec.finish(self.monitor, method=self._solver_name(), joint_names=self.arm.joint_names,
-                          duration=float(duration), completed=bool(completed), rate=self.rate / self.record_every)
+        log = rec.finish(self.monitor, stop=stop, method=self._solver_name(), joint_names=self.arm.joint_names,
+                         duration=float(duration), completed=bool(completed), rate=self.rate / self.record_every,
+                         outcome=outcome, fault=fault)
+        if fault is not None and fault.outcome is RunOutcome.INTERRUPTED:
+            raise RunInterrupted(fault, log) from fault.exception
+        return log
+
+    def _reset_plant(self, q: np.ndarray) -> np.ndarray:
+        """The plant placed at ``q``; the q it measures (InputError naming the plant if unusable)."""
+        state = self.plant.reset(q.copy())  # type: ignore[union-attr]
+        try:
+            return self.arm.check_q(np.array(state.q, dtype=float))
+        except (InputError, TypeError, ValueError) as exc:
+            raise InputError(f"the plant ({type(self.plant).__name__}) reset to an unusable q: {exc}") from exc
+
+    def _stop(self, cut: _Cut, has_reference: bool) -> tuple[RunFault, dict[str, np.ndarray]]:
+        """Command the braking ramp from the last accepted command (module doc); the fault record
+        and the stop's arrays for the log."""
+        arm, dt, plant = self.arm, self.dt, self.plant
+        Q, V = braking_ramp(cut.q_cmd, cut.qdot, dt, arm.acceleration_limit, arm.lower, arm.upper)
+        if self.clip_to_limits:
+            np.clip(Q, arm.lower, arm.upper, out=Q)
+        status = StopStatus.STOPPED if len(Q) else StopStatus.AT_REST
+        measured = []
+        sent = len(Q)
+        if plant is not None:
+            for j in range(len(Q)):
+                try:
+                    measured.append(np.array(plant.step(Q[j], V[j], dt).q, dtype=float))
+                except KeyboardInterrupt:  # a second Ctrl-C: the ramp ends here
+                    status, sent = StopStatus.INTERRUPTED, j
+                    break
+                except Exception:
+                    status, sent = StopStatus.PLANT_UNRESPONSIVE, j
+                    break
+        stop = {"stop_t": (cut.tick + np.arange(sent)) * dt, "stop_q_command": Q[:sent].copy(),
+                "stop_qdot_command": V[:sent].copy()}
+        if plant is not None:
+            stop["stop_q_measured"] = np.array(measured).reshape(sent, arm.nq)
+        exc = cut.exception
+        fault = RunFault(outcome=cut.outcome, tick=cut.tick, time=cut.tick * dt,
+                         reference_time=cut.tau if has_reference else math.nan, source=cut.source,
+                         message=cut.message, exception_type="" if exc is None else type(exc).__name__,
+                         stop=status, stop_duration=sent * dt, exception=exc)
+        return fault, stop
 
     def _solver_name(self) -> str:
         """The solver's name for the log and the progress bar (its class name if it has none)."""
@@ -227,9 +425,10 @@ class Planner:
         return bar, bar.add_task(f"planning ({self._solver_name()})", total=n_nominal)
 
     def _loop(self, q: np.ndarray, fid: int, twist: TwistSource, reference: Reference | None, duration: float,
-              n_nominal: int, n_max: int, rec: Recorder, bar, task) -> float:
+              n_nominal: int, n_max: int, rec: Recorder, bar, task,
+              sigint: _Sigint | None) -> tuple[float, _Cut | None]:
         """The control loop from ``q`` (module doc, steps 1–4) with task frame ``fid``, filling ``rec``;
-        returns the final τ."""
+        returns the final τ and, when a fault cut it short, where (``None`` otherwise)."""
         arm = self.arm
         dt = self.dt
         every = self.record_every
@@ -237,6 +436,12 @@ class Planner:
         stateful = _takes_state(step)
         shares_state = _takes_arm_state(self.solver)
         guided = reference is not None and _takes_preference(step)
+        plant = self.plant
+        # what an exception in each part of a tick is: (outcome, part)
+        in_kinematics, in_reference, in_step = ((RunOutcome.STEP_FAULT, "kinematics"),
+                                                (RunOutcome.REFERENCE_FAULT, type(twist).__name__),
+                                                (RunOutcome.STEP_FAULT, ""))
+        watch = _FreezeWatch(self.frozen) if plant is not None and self.frozen is not None else None
         q_shape = (arm.nq,)
         q_cmd = q.copy()
         qdot_prev = np.zeros(arm.nq)
@@ -244,36 +449,122 @@ class Planner:
         tau = 0.0
         k = 0
         while True:
-            # One kinematics pass per tick: the state's J and E's placement serve the
-            # reference, the solver and the log.
-            if not is_clean_vector(q, q_shape):
-                q = arm.check_q(q)  # a diverged plant stops here, naming the joints
-            st = ArmState(arm, q, fid)
-            if reference is not None:
-                xdot, p_d = reference.command_at(tau, st.translation, st.rotation)
-            else:
-                xdot = as_vector(twist(k * dt), 6, f"twist at t={k * dt:.4f} s")
-            q_in = st if shares_state else q
-            if stateful:
-                res = self._step(step, q_in, q, xdot, qdot_prev, reference if guided else None, tau)
-            else:
-                res = step(q_in, xdot)
-            qdot = res.qdot
-            s = float(getattr(res, "task_scale", 1.0))
+            if sigint is not None and sigint.raised:
+                return tau, _Cut(RunOutcome.INTERRUPTED, k, tau, "SIGINT",
+                                 f"interrupted (Ctrl-C) at t = {k * dt:.4f} s (tick {k})", None, q_cmd, qdot_prev)
+            part = in_kinematics
+            try:
+                if not is_clean_vector(q, q_shape):  # a plant's q is checked on arrival: an overflow of q + q̇ dt
+                    _check_measured(arm, q)
+                # One kinematics pass per tick: the state's J and E's placement serve the
+                # reference, the solver and the log.
+                st = ArmState(arm, q, fid)
+                part = in_reference
+                xdot, p_d = _twist_of(reference, twist, tau, k * dt, st)
+                part = in_step
+                q_in = st if shares_state else q
+                if stateful:
+                    res = self._step(step, q_in, q, xdot, qdot_prev, reference if guided else None, tau)
+                else:
+                    res = step(q_in, xdot)
+                qdot, s = _command_of(res, arm)
+            except KeyboardInterrupt as exc:
+                return tau, self._fault(RunOutcome.INTERRUPTED, k, tau, exc, q_cmd, qdot_prev, part[1] or "step")
+            except Exception as exc:
+                return tau, self._fault(part[0], k, tau, exc, q_cmd, qdot_prev, part[1])
             keep = k % every == 0
             if keep:
                 self._record(rec, k * dt, tau, q, qdot, qdot_prev, xdot, s, res, st.translation, p_d)
-            q_cmd = q_cmd + dt * qdot
-            q = self._actuate(q_cmd, qdot, rec if keep else None)
+            q_next = q_cmd + dt * qdot
+            if self.clip_to_limits:
+                np.clip(q_next, arm.lower, arm.upper, out=q_next)
+            if plant is None:
+                q_cmd = q = q_next
+            else:
+                q_measured, cut = self._actuate(q_next, qdot, q_cmd, qdot_prev, rec, keep, k, tau,
+                                                tau + s * dt if reference is not None else tau, q, watch)
+                if cut is not None:
+                    return cut.tau, cut
+                q_cmd, q = q_next, q_measured
             qdot_prev = qdot
+            self._last = (k, q_cmd, qdot_prev)
             done = (tau >= duration - 1e-9 * duration) if reference is not None else (k >= n_nominal - 1)
             k += 1
             if done or k >= n_max:
-                return tau
+                return tau, None
             if reference is not None:
                 tau += s * dt  # not clamped: the last sample may pass the end by < dt
             if bar is not None and k % 200 == 0:
                 bar.update(task, completed=min(k, n_nominal))
+
+    def _actuate(self, q_next: np.ndarray, qdot: np.ndarray, q_cmd: np.ndarray, qdot_prev: np.ndarray,
+                 rec: Recorder, keep: bool, k: int, tau: float, tau_next: float, q: np.ndarray,
+                 watch: _FreezeWatch | None) -> tuple[np.ndarray, _Cut | None]:
+        """Send tick ``k``'s set-point ``q_next`` to the plant (step 4); the q measured next, or the cut.
+
+        A step that raises was not executed: its row goes and the stop continues the last command
+        (``q_cmd``, ``qdot_prev``). An unusable (or, by ``watch``, frozen: ``q`` was measured before)
+        measurement serves the next tick, so it is that tick's fault (at ``tau_next``), after a command
+        the plant did execute. With ``keep`` the plant's state goes to ``rec``.
+        """
+        assert self.plant is not None
+        try:
+            state = self.plant.step(q_next, qdot, self.dt)
+        except KeyboardInterrupt as exc:
+            if keep:
+                rec.rollback()
+            return q_cmd, self._fault(RunOutcome.INTERRUPTED, k, tau, exc, q_cmd, qdot_prev, "plant")
+        except Exception as exc:
+            if keep:
+                rec.rollback()
+            return q_cmd, self._fault(RunOutcome.PLANT_FAULT, k, tau, exc, q_cmd, qdot_prev, "plant")
+        recorded = not keep
+        try:
+            q_measured = np.array(state.q, dtype=float)
+            if keep:
+                rec.record_plant(q_next, state.qdot, state.effort, state.saturated)
+                recorded = True
+            if not is_clean_vector(q_measured, (self.arm.nq,)):
+                _check_measured(self.arm, q_measured)
+        except Exception as exc:
+            if not recorded:
+                nan = np.full(self.arm.nq, math.nan)
+                rec.record_plant(q_next, nan, nan, np.zeros(self.arm.nq, dtype=bool))
+            return q_cmd, self._fault(RunOutcome.PLANT_FAULT, k + 1, tau_next, exc, q_next, qdot, "measurement")
+        if watch is not None and watch.frozen(q_measured, q, q_next, q_cmd):
+            return q_cmd, self._frozen(k + 1, tau_next, q_next, qdot)
+        return q_measured, None
+
+    def _fault(self, outcome: RunOutcome, k: int, tau: float, exc: BaseException, q_cmd: np.ndarray,
+               qdot: np.ndarray, part: str = "") -> _Cut:
+        """The cut for an exception of the plant, the reference or the step at tick ``k`` (its message
+        names the source and the time); ``q_cmd``, ``qdot``: the last command the plant accepted."""
+        t = k * self.dt
+        when = f"at t = {t:.4f} s (tick {k})"
+        if outcome is RunOutcome.INTERRUPTED:
+            source = f"KeyboardInterrupt in the {part}"
+            message = f"interrupted (KeyboardInterrupt in the {part}) {when}"
+        elif outcome is RunOutcome.PLANT_FAULT:
+            source = f"plant {type(self.plant).__name__}"
+            what = "raised in step" if part == "plant" else "reported an unusable measurement"
+            message = f"the plant ({type(self.plant).__name__}) {what} {when}: {_describe(exc)}"
+        elif outcome is RunOutcome.REFERENCE_FAULT:
+            source = f"reference {part}"
+            message = f"the reference ({part}) failed {when}: {_describe(exc)}"
+        else:
+            source = f"step {self._solver_name()}"
+            where = f" ({part})" if part else ""
+            message = f"the step of {self._solver_name()}{where} failed {when}: {_describe(exc)}"
+        return _Cut(outcome, k, tau, source, message, exc, q_cmd, qdot)
+
+    def _frozen(self, k: int, tau: float, q_cmd: np.ndarray, qdot: np.ndarray) -> _Cut:
+        """The cut for a frozen measurement detected at tick ``k`` (:class:`FrozenMeasurement`)."""
+        f = self.frozen
+        assert f is not None
+        name = type(self.plant).__name__
+        message = (f"the plant ({name}) measured a frozen q: unchanged (within {f.tolerance:g}) for {f.ticks} ticks "
+                   f"while the set-points moved, up to t = {k * self.dt:.4f} s (tick {k})")
+        return _Cut(RunOutcome.PLANT_FAULT, k, tau, f"plant {name}", message, None, q_cmd, qdot)
 
     def _step(self, step, q_in, q: np.ndarray, xdot: np.ndarray, qdot_prev: np.ndarray, reference: Reference | None,
               tau: float):
@@ -301,17 +592,3 @@ class Planner:
         rec.record(t, tau, q, qdot, qddot, res.singular_values, xdot,
                    float(np.linalg.norm(res.jacobian.dot(qdot) - s * xdot)), s, position, track,
                    res.active_constraints, res.dropped_constraints)
-
-    def _actuate(self, q_cmd: np.ndarray, qdot: np.ndarray, rec: Recorder | None) -> np.ndarray:
-        """Send the set-point (step 4, clipped first with ``clip_to_limits``); the q measured next.
-
-        ``q_cmd`` is clipped in place. With a plant its state goes to ``rec`` (when the sample is kept).
-        """
-        if self.clip_to_limits:
-            np.clip(q_cmd, self.arm.lower, self.arm.upper, out=q_cmd)
-        if self.plant is None:
-            return q_cmd
-        state = self.plant.step(q_cmd, qdot, self.dt)
-        if rec is not None:
-            rec.record_plant(q_cmd, state.qdot, state.effort, state.saturated)
-        return np.array(state.q, dtype=float)

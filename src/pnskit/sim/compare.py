@@ -110,9 +110,13 @@ def compare(arm, make_solver: Callable[[], object], q0, reference, *, rate: floa
         raise TypeError("make_solver must be a callable returning a fresh solver, e.g. lambda: pnskit.PNS(arm)")
     plan = Planner(arm, make_solver(), rate=rate).run(q0, reference)
     recorder = RecordingPlant(plant if plant is not None else MujocoPlant(arm, **plant_kwargs))
+    sim: Log | None
     try:
         sim = Planner(arm, make_solver(), rate=rate, plant=recorder).run(q0, reference)
         error = ""
+        fault = sim.fault
+        if fault is not None and isinstance(fault.exception, SimulationError):  # stopped, log kept
+            sim, error = None, str(fault.exception)
     except SimulationError as exc:
         sim, error = None, str(exc)
     return Comparison(plan=plan, sim=sim, recorder=recorder, error=error)

@@ -1,0 +1,311 @@
+"""A fault mid-run: the planner stops inside the envelope and keeps the log up to the fault.
+
+Faults are injected at seeded ticks by a plant (it raises, reports NaN, freezes its measurement,
+raises KeyboardInterrupt or sends SIGINT), a reference and a solver that fail. The evidence is
+independent of the planner: the plant records every set-point it accepted, the envelope is checked
+on those by finite differences (``oracles.envelope``), and the rows before the fault are compared
+with those of the same run without a fault.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+
+import numpy as np
+import pytest
+
+import pnskit
+from oracles import envelope
+from pnskit.planner import Log, Planner, StraightLine
+from pnskit.planner.outcome import FrozenMeasurement, RunFaultError, RunInterrupted, RunOutcome, StopStatus
+from pnskit.planner.plant import KinematicPlant
+from pnskit.planner.stop import braking_ramp
+
+Q0 = np.array([0.1, 0.3, 0.3, 0.4, 0.8, 0.2, 0.6, 0.1])
+RATE = 1000.0
+DT = 1.0 / RATE
+RNG = np.random.default_rng(2126)
+#: Seeded fault ticks, in the line's fast middle (it runs 0.8 s at full speed from 0.1 s).
+TICKS = {name: int(RNG.integers(250, 650)) for name in ("raise", "nan", "frozen", "reference", "step", "kbd")}
+
+
+class FaultyPlant(KinematicPlant):
+    """The ideal plant with a fault injected at step call ``at`` (the planner's tick of the command).
+
+    kind: "raise" (RuntimeError("encoder lost") once), "dead" (raises from ``at`` on), "nan" (joint
+    UA measured NaN from ``at`` on), "frozen" (the measurement of ``at − 1`` from ``at`` on),
+    "kbd" (KeyboardInterrupt once), "sigint" (SIGINT to this process once, the step completes).
+    ``accepted``: every (q_cmd, qdot_cmd) it executed.
+    """
+
+    def __init__(self, nq: int, kind: str, at: int) -> None:
+        super().__init__(nq)
+        self.kind, self.at, self.calls = kind, at, 0
+        self.accepted: list[tuple[np.ndarray, np.ndarray]] = []
+        self._held = None
+
+    def step(self, q_cmd, qdot_cmd, dt):
+        j = self.calls
+        self.calls += 1
+        if (j == self.at and self.kind == "raise") or (j >= self.at and self.kind == "dead"):
+            raise RuntimeError("encoder lost")
+        if j == self.at and self.kind == "kbd":
+            raise KeyboardInterrupt
+        state = super().step(q_cmd, qdot_cmd, dt)
+        self.accepted.append((state.q.copy(), state.qdot.copy()))
+        if j == self.at and self.kind == "sigint":
+            signal.raise_signal(signal.SIGINT)
+        if j >= self.at and self.kind == "nan":
+            q = state.q.copy()
+            q[3] = math.nan
+            return type(state)(q=q, qdot=state.qdot, effort=state.effort, saturated=state.saturated)
+        if self.kind == "frozen":
+            if j == self.at - 1:
+                self._held = state.q.copy()
+            if j >= self.at:
+                return type(state)(q=self._held.copy(), qdot=state.qdot, effort=state.effort,
+                                   saturated=state.saturated)
+        return state
+
+
+class FailingReference(StraightLine):
+    """A straight line whose ``command_at`` raises at its ``at``-th call (one call per tick)."""
+
+    def __init__(self, *args, at: int, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.at, self.calls = at, 0
+
+    def command_at(self, t, position, rotation):
+        self.calls += 1
+        if self.calls - 1 == self.at:
+            raise ZeroDivisionError("bad knot")
+        return super().command_at(t, position, rotation)
+
+
+class FailingSolver:
+    """PNS whose step returns a NaN q̇ at call ``at``."""
+
+    def __init__(self, arm, at: int) -> None:
+        self.pns, self.at, self.calls = pnskit.PNS(arm), at, 0
+        self.name = "FailingSolver"
+
+    def step(self, q, xdot, qdot_prev=None, dt=None, qdot_ref=None, **kw):  # the planner passes what PNS takes
+        if qdot_ref is not None:
+            kw["qdot_ref"] = qdot_ref
+        res = self.pns.step(q, xdot, qdot_prev=qdot_prev, dt=dt, **kw)
+        self.calls += 1
+        if self.calls - 1 == self.at:
+            bad = res.qdot.copy()
+            bad[2] = math.nan
+            return type("R", (), {"qdot": bad, "task_scale": res.task_scale})()
+        return res
+
+    def build_problem(self, *a, **kw):  # marks it as taking an ArmState, as PNS does
+        return self.pns.build_problem(*a, **kw)
+
+
+def line(arm, cls=StraightLine, **kw):
+    """1 s along a 0.16 m line at full speed between quintic ramps (E at 0.2 m/s)."""
+    return cls(duration=1.0, start=arm.placement(Q0), end=arm.position(Q0) + [0.0, 0.16, 0.0], gain=50.0, **kw)
+
+
+@pytest.fixture(scope="module")
+def clean(arm):
+    """The run without a fault (its rows are what a faulted run must keep)."""
+    return Planner(arm, pnskit.PNS(arm), plant=KinematicPlant(arm.nq)).run(Q0, line(arm))
+
+
+def commanded(plant: FaultyPlant) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The plant's record: times, set-points (q0 first) and velocities it executed."""
+    Q = np.vstack([Q0] + [q for q, _ in plant.accepted])
+    V = np.vstack([np.zeros(len(Q0))] + [v for _, v in plant.accepted])
+    return np.arange(len(Q)) * DT, Q, V
+
+
+def assert_stopped_in_envelope(arm, log: Log, plant: FaultyPlant) -> None:
+    """The set-points the plant executed (before the fault and the stop) keep the speed, acceleration
+    and position limits, brake at an acceleration limit, and end at rest; the log's stop is what it got."""
+    t, Q, V = commanded(plant)
+    speed, acc, inside = envelope(arm, t, Q)
+    assert speed <= 1.0 + 1e-9 and acc <= 1.0 + 1e-6 and inside, (speed, acc, inside)
+    n = len(log.stop_t)
+    assert n > 5 and log.fault.stop is StopStatus.STOPPED
+    np.testing.assert_array_equal(Q[-n:], log.stop_q_command)
+    np.testing.assert_array_equal(V[-n:], log.stop_qdot_command)
+    assert not V[-1].any()  # at rest
+    # the braking is at the limit: the joint that needs longest decelerates at its a_i
+    brake = np.abs(np.diff(V[-n - 1:], axis=0)) / (arm.acceleration_limit * DT)
+    assert 0.9 < brake.max() <= 1.0 + 1e-9
+    # on the path: the stop's velocities are parallel to the last command before it
+    v0 = V[-n - 1]
+    for v in log.stop_qdot_command[:-1]:
+        np.testing.assert_allclose(v / np.linalg.norm(v), v0 / np.linalg.norm(v0), atol=1e-12)
+    np.testing.assert_allclose(log.stop_t, log.fault.time + DT * np.arange(n), rtol=0, atol=1e-12)
+
+
+def assert_rows_kept(log: Log, clean: Log, n: int) -> None:
+    """The log holds exactly the first ``n`` ticks of the run without a fault, bit for bit."""
+    assert len(log) == n == log.fault.tick
+    for name in ("t", "q", "qdot", "reference_time", "task_scale", "singular_values", "q_command"):
+        np.testing.assert_array_equal(getattr(log, name), getattr(clean, name)[:n], err_msg=name)
+    assert not log.completed and log.outcome.is_fault
+    assert log.fault.time == pytest.approx(n * DT, abs=1e-12)
+
+
+def test_a_plant_that_raises_keeps_the_log_and_stops_in_the_envelope(arm, clean):
+    at = TICKS["raise"]
+    plant = FaultyPlant(arm.nq, "raise", at)
+    log = Planner(arm, pnskit.PNS(arm), plant=plant).run(Q0, line(arm))
+    assert log.outcome is RunOutcome.PLANT_FAULT
+    assert_rows_kept(log, clean, at)  # the refused command's tick is not in the log
+    f = log.fault
+    assert isinstance(f.exception, RuntimeError) and f.exception_type == "RuntimeError"
+    assert "encoder lost" in f.message and "FaultyPlant" in f.message and f"tick {at}" in f.message
+    assert f"t = {at * DT:.4f} s" in f.message and f.source == "plant FaultyPlant"
+    assert f.reference_time == pytest.approx(clean.reference_time[at], abs=1e-12)
+    assert_stopped_in_envelope(arm, log, plant)
+    # the stop continues the last accepted command: the plant got ticks 0 … at−1, then the ramp
+    assert len(plant.accepted) == at + len(log.stop_t)
+    np.testing.assert_array_equal(log.stop_q_measured, log.stop_q_command)
+    # and on request, it raises, chained to the plant's exception
+    with pytest.raises(RunFaultError, match="encoder lost") as info:
+        log.raise_for_fault()
+    assert info.value.__cause__ is f.exception and info.value.log is log
+
+
+def test_nan_from_the_plant_names_the_plant_the_joint_and_the_time(arm, clean):
+    at = TICKS["nan"]
+    plant = FaultyPlant(arm.nq, "nan", at)
+    log = Planner(arm, pnskit.PNS(arm), plant=plant).run(Q0, line(arm))
+    assert log.outcome is RunOutcome.PLANT_FAULT
+    assert_rows_kept(log, clean, at + 1)  # command `at` was executed; its measurement serves tick at+1
+    msg = log.fault.message
+    assert "FaultyPlant" in msg and "UA=nan" in msg and f"t = {(at + 1) * DT:.4f} s" in msg, msg
+    assert log.fault.exception_type == "InputError"
+    assert_stopped_in_envelope(arm, log, plant)
+
+
+def test_a_frozen_measurement_is_a_plant_fault_after_the_stated_ticks(arm, clean):
+    at = TICKS["frozen"]
+    plant = FaultyPlant(arm.nq, "frozen", at)
+    watch = FrozenMeasurement(ticks=7)
+    log = Planner(arm, pnskit.PNS(arm), plant=plant, frozen=watch).run(Q0, line(arm))
+    assert log.outcome is RunOutcome.PLANT_FAULT and "frozen" in log.fault.message
+    # measurements of ticks at … at+6 equal the one before: the 7th frozen tick ends the run
+    assert log.fault.tick == at + watch.ticks
+    assert len(log) == at + watch.ticks
+    n = at + 1  # the rows before the first frozen measurement is used are the clean run's
+    for name in ("q", "qdot", "q_command"):
+        np.testing.assert_array_equal(log.__dict__[name][:n], getattr(clean, name)[:n], err_msg=name)
+    assert_stopped_in_envelope(arm, log, plant)
+    # the watch off, the same plant runs to the end (on a frozen q: the solver does not know)
+    plant = FaultyPlant(arm.nq, "frozen", at)
+    assert Planner(arm, pnskit.PNS(arm), plant=plant, frozen=None).run(Q0, line(arm)).outcome in (
+        RunOutcome.COMPLETED, RunOutcome.LATE)
+
+
+def test_a_plant_at_rest_is_not_frozen(arm):
+    """Set-points that do not move (a twist of zero) with a measurement that does not either."""
+    log = Planner(arm, pnskit.PNS(arm), plant=KinematicPlant(arm.nq), frozen=FrozenMeasurement(ticks=1)).run(
+        Q0, lambda t: np.zeros(6), duration=0.05)
+    assert log.outcome is RunOutcome.COMPLETED and log.completed and log.fault is None
+
+
+def test_a_reference_that_raises_and_a_step_that_gives_nan(arm, clean):
+    at = TICKS["reference"]
+    plant = FaultyPlant(arm.nq, "none", -1)
+    log = Planner(arm, pnskit.PNS(arm), plant=plant).run(Q0, line(arm, FailingReference, at=at))
+    assert log.outcome is RunOutcome.REFERENCE_FAULT
+    assert_rows_kept(log, clean, at)
+    assert "FailingReference" in log.fault.message and "bad knot" in log.fault.message
+    assert isinstance(log.fault.exception, ZeroDivisionError)
+    assert_stopped_in_envelope(arm, log, plant)
+
+    at = TICKS["step"]
+    plant = FaultyPlant(arm.nq, "none", -1)
+    log = Planner(arm, FailingSolver(arm, at), plant=plant).run(Q0, line(arm))
+    assert log.outcome is RunOutcome.STEP_FAULT
+    assert_rows_kept(log, clean, at)
+    assert "FailingSolver" in log.fault.message and "SH=nan" in log.fault.message
+    assert_stopped_in_envelope(arm, log, plant)
+
+
+def test_a_kinematic_run_stops_too(arm):
+    """Without a plant the stop is the ideal arm's: the log's q and the stop's set-points."""
+    at = TICKS["reference"]
+    log = Planner(arm, pnskit.PNS(arm)).run(Q0, line(arm, FailingReference, at=at))
+    assert log.outcome is RunOutcome.REFERENCE_FAULT and len(log) == at
+    Q = np.vstack([log.q, log.q[-1] + DT * log.qdot[-1], log.stop_q_command])
+    speed, acc, inside = envelope(arm, np.arange(len(Q)) * DT, Q)
+    assert speed <= 1.0 + 1e-9 and acc <= 1.0 + 1e-6 and inside
+    assert not log.stop_qdot_command[-1].any() and log.stop_q_measured.size == 0
+
+
+def test_a_dead_plant_ends_the_stop_at_once(arm):
+    at = TICKS["raise"]
+    plant = FaultyPlant(arm.nq, "dead", at)
+    log = Planner(arm, pnskit.PNS(arm), plant=plant).run(Q0, line(arm))
+    assert log.outcome is RunOutcome.PLANT_FAULT and len(log) == at
+    assert log.fault.stop is StopStatus.PLANT_UNRESPONSIVE and len(log.stop_t) == 0
+
+
+@pytest.mark.parametrize("kind", ["kbd", "sigint"])
+def test_keyboard_interrupt_stops_then_raises_with_the_log(arm, clean, kind):
+    at = TICKS["kbd"]
+    plant = FaultyPlant(arm.nq, kind, at)
+    with pytest.raises(KeyboardInterrupt) as info:
+        Planner(arm, pnskit.PNS(arm), plant=plant).run(Q0, line(arm))
+    exc = info.value
+    assert isinstance(exc, RunInterrupted) and exc.log.fault is exc.fault
+    log = exc.log
+    assert log.outcome is RunOutcome.INTERRUPTED
+    # a KeyboardInterrupt in the plant's step: not executed; SIGINT: seen at the next tick boundary
+    assert_rows_kept(log, clean, at if kind == "kbd" else at + 1)
+    assert exc.fault.source == ("KeyboardInterrupt in the plant" if kind == "kbd" else "SIGINT")
+    assert_stopped_in_envelope(arm, log, plant)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the handler is given back
+
+
+def test_a_spooled_log_reads_back_after_a_fault(arm, tmp_path):
+    at = TICKS["nan"]
+    plant = FaultyPlant(arm.nq, "nan", at)
+    log = Planner(arm, pnskit.PNS(arm), plant=plant).run(Q0, line(arm), log_path=tmp_path / "spool")
+    assert log.outcome is RunOutcome.PLANT_FAULT and isinstance(log.q, np.memmap)
+    assert not [p.name for p in (tmp_path / "spool").iterdir() if p.name.startswith(("chunk", "meta.json."))]
+    for back in (Log.load(tmp_path / "spool"), Log.load(log.save(tmp_path / "copy.npz"))):
+        assert back.outcome is RunOutcome.PLANT_FAULT and back.fault == log.fault and not back.completed
+        assert back.fault.exception is None and back.fault.exception_type == "InputError"
+        for name in ("t", "q", "qdot", "q_command", "stop_t", "stop_q_command", "stop_qdot_command",
+                     "stop_q_measured"):
+            np.testing.assert_array_equal(np.asarray(getattr(back, name)), np.asarray(getattr(log, name)),
+                                          err_msg=name)
+    # interrupted, the spool is complete as well
+    plant = FaultyPlant(arm.nq, "kbd", at)
+    with pytest.raises(RunInterrupted):
+        Planner(arm, pnskit.PNS(arm), plant=plant).run(Q0, line(arm), log_path=tmp_path / "kbd")
+    back = Log.load(tmp_path / "kbd")
+    assert back.outcome is RunOutcome.INTERRUPTED and len(back) == at and len(back.stop_t) > 5
+
+
+def test_braking_ramp_brakes_a_joint_near_its_limit_alone():
+    """Independent check of the ramp: per-tick velocity change ≤ a Δt, speeds never rise, within the
+    limits, at rest at the end; the joint whose proportional ramp would cross its limit brakes alone."""
+    a = np.array([2.0, 4.0, 8.0])
+    v0 = np.array([1.0, -1.0, 0.5])
+    lower, upper = -np.ones(3), np.ones(3)
+    room = 0.5 ** 2 / (2 * 8.0) + 1e-4  # joint 2: just its own braking distance to the limit
+    q0 = np.array([0.0, 0.0, 1.0 - room])
+    Q, V = braking_ramp(q0, v0, DT, a, lower, upper)
+    assert len(Q) == math.ceil(1.0 / (2.0 * DT))  # joint 0 takes longest: |v0|/a = 0.5 s
+    dV = np.abs(np.diff(np.vstack([v0, V]), axis=0))
+    assert (dV <= a * DT * (1 + 1e-9)).all() and (np.abs(V) <= np.abs(v0) + 1e-15).all()
+    assert (Q <= upper).all() and (Q >= lower).all() and not V[-1].any()
+    np.testing.assert_allclose(np.diff(np.vstack([q0, Q]), axis=0) / DT, V, atol=1e-12)
+    # joints 0 and 1 stay proportional; joint 2 stopped in its own ⌈0.5/(8Δt)⌉ ticks
+    np.testing.assert_allclose(V[:, 1], -V[:, 0], atol=1e-15)
+    assert np.flatnonzero(V[:, 2]).max() + 1 < math.ceil(0.5 / (8.0 * DT))
+    # proportionally it would have crossed the limit
+    n = len(Q)
+    assert q0[2] + DT * v0[2] * (n - 1) / 2 > upper[2]
+    assert braking_ramp(q0, np.zeros(3), DT, a, lower, upper)[0].shape == (0, 3)
