@@ -309,3 +309,30 @@ def test_braking_ramp_brakes_a_joint_near_its_limit_alone():
     n = len(Q)
     assert q0[2] + DT * v0[2] * (n - 1) / 2 > upper[2]
     assert braking_ramp(q0, np.zeros(3), DT, a, lower, upper)[0].shape == (0, 3)
+
+
+def test_an_interrupt_between_the_calls_stops_after_the_last_command_executed(arm, clean, monkeypatch):
+    """A KeyboardInterrupt in the loop's own bookkeeping (no SIGINT handler of the planner's: here
+    in the recorder, after the plant executed the tick's command) still stops from that command."""
+    import pnskit.planner.log as log_module
+
+    at = TICKS["kbd"]
+    calls = []
+    original = log_module.Recorder.record_plant
+
+    def record_plant(self, *args):
+        calls.append(1)
+        if len(calls) - 1 == at:
+            raise KeyboardInterrupt
+        original(self, *args)
+
+    monkeypatch.setattr(log_module.Recorder, "record_plant", record_plant)
+    plant = FaultyPlant(arm.nq, "none", -1)
+    with pytest.raises(RunInterrupted) as info:
+        Planner(arm, pnskit.PNS(arm), plant=plant).run(Q0, line(arm))
+    log = info.value.log
+    assert log.fault.source == "KeyboardInterrupt" and log.fault.tick == at + 1 and len(log) == at + 1
+    np.testing.assert_array_equal(log.q, clean.q[:at + 1])
+    np.testing.assert_array_equal(log.q_command, clean.q_command[:at + 1])  # the row cut short: completed
+    assert np.isnan(log.qdot_measured[-1]).all() and np.isfinite(log.qdot_measured[:-1]).all()
+    assert_stopped_in_envelope(arm, log, plant)

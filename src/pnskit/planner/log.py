@@ -409,6 +409,7 @@ class Recorder:
             name: np.zeros(n, dtype=np.uint8) for name in ("active_constraints", "dropped_constraints")}
         self.tables: dict[str, dict[tuple, int]] = {name: {(): 0} for name in self.codes}
         self.rows = 0  # rows recorded in all
+        self.plant_rows = 0  # rows whose plant columns are written
         self._i = 0  # row in the current buffer
         self._chunks = 0
         c = self.columns
@@ -473,6 +474,14 @@ class Recorder:
         if self._i:
             self._i -= 1
             self.rows -= 1
+            self.plant_rows = min(self.plant_rows, self.rows)
+
+    def complete_plant_row(self, q_command) -> None:
+        """The plant's columns of the last row, if they were never (or only partly) written: the
+        set-point ``q_command`` and NaN for what the plant measured (it never said)."""
+        if self.plant and self.rows and self.plant_rows < self.rows:
+            nan = np.full(self.widths["q_command"], np.nan)
+            self.record_plant(q_command, nan, nan, np.zeros(len(nan), dtype=bool))
 
     def record_plant(self, q_command, qdot_measured, effort, saturated) -> None:
         """The plant's columns of the step recorded last."""
@@ -482,6 +491,7 @@ class Recorder:
         c["qdot_measured"][i] = qdot_measured
         c["effort"][i] = effort
         c["saturated"][i] = saturated
+        self.plant_rows = self.rows
 
     # ------------------------------------------------------------------ spooling
     def _buffers(self) -> dict[str, np.ndarray]:

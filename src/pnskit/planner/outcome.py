@@ -99,7 +99,8 @@ class RunFault:
         tick: the first control tick that could not run as planned; the log holds the ticks
             before it (``len(log) == tick`` when every tick is kept).
         time: that tick's time, ``tick / rate`` [s] (the planner's clock, from the start).
-        reference_time: τ of the reference at the fault [s] (NaN for a bare twist).
+        reference_time: τ of the reference at the fault [s] (NaN for a bare twist, or for an
+            interrupt that landed between the loop's calls).
         source: what failed, e.g. ``"plant KinematicPlant"``, ``"reference StraightLine"``,
             ``"step PNS"``, ``"SIGINT"``.
         message: one line naming the source, the time and the error.

@@ -325,14 +325,11 @@ class Planner:
         fault = None
         stop: dict[str, np.ndarray] = {}
         try:
-            self._last = (0, q.copy(), np.zeros(nq))
+            self._last = (-1, q.copy(), np.zeros(nq))  # (tick, set-point, q̇) of the last command executed
             try:
                 tau, cut = self._loop(q, fid, twist, reference, duration, n_nominal, n_max, rec, bar, task, sigint)
             except KeyboardInterrupt as exc:  # landed in the loop's own bookkeeping (no handler of ours)
-                k, q_cmd, qdot = self._last
-                tau, cut = math.nan, _Cut(RunOutcome.INTERRUPTED, k + 1, math.nan, "KeyboardInterrupt",
-                                          f"interrupted at t = {(k + 1) * self.dt:.4f} s (tick {k + 1})", exc,
-                                          q_cmd, qdot)
+                tau, cut = math.nan, self._interrupted_between(exc, rec)
             if cut is not None and cut.tick == 0 and cut.exception is not None and \
                     cut.outcome is not RunOutcome.INTERRUPTED:
                 raise cut.exception  # nothing was commanded yet: the run did not start
@@ -359,6 +356,19 @@ class Planner:
         if fault is not None and fault.outcome is RunOutcome.INTERRUPTED:
             raise RunInterrupted(fault, log) from fault.exception
         return log
+
+    def _interrupted_between(self, exc: KeyboardInterrupt, rec: Recorder) -> _Cut:
+        """The cut for a KeyboardInterrupt outside the plant, the reference and the step: after the
+        last command executed (``self._last``); a row recorded for a command never sent goes."""
+        assert self._last is not None
+        k, q_cmd, qdot = self._last
+        if rec.rows > k // self.record_every + 1:
+            rec.rollback()
+        elif k % self.record_every == 0:
+            rec.complete_plant_row(q_cmd)
+        return _Cut(RunOutcome.INTERRUPTED, k + 1, math.nan, "KeyboardInterrupt",
+                    f"interrupted (KeyboardInterrupt) at t = {(k + 1) * self.dt:.4f} s (tick {k + 1})", exc,
+                    q_cmd, qdot)
 
     def _reset_plant(self, q: np.ndarray) -> np.ndarray:
         """The plant placed at ``q``; the q it measures (InputError naming the plant if unusable)."""
@@ -480,6 +490,7 @@ class Planner:
                 np.clip(q_next, arm.lower, arm.upper, out=q_next)
             if plant is None:
                 q_cmd = q = q_next
+                self._last = (k, q_cmd, qdot)
             else:
                 q_measured, cut = self._actuate(q_next, qdot, q_cmd, qdot_prev, rec, keep, k, tau,
                                                 tau + s * dt if reference is not None else tau, q, watch)
@@ -487,7 +498,6 @@ class Planner:
                     return cut.tau, cut
                 q_cmd, q = q_next, q_measured
             qdot_prev = qdot
-            self._last = (k, q_cmd, qdot_prev)
             done = (tau >= duration - 1e-9 * duration) if reference is not None else (k >= n_nominal - 1)
             k += 1
             if done or k >= n_max:
@@ -510,6 +520,7 @@ class Planner:
         assert self.plant is not None
         try:
             state = self.plant.step(q_next, qdot, self.dt)
+            self._last = (k, q_next, qdot)  # executed (no call between: a signal cannot land in between)
         except KeyboardInterrupt as exc:
             if keep:
                 rec.rollback()
@@ -518,18 +529,15 @@ class Planner:
             if keep:
                 rec.rollback()
             return q_cmd, self._fault(RunOutcome.PLANT_FAULT, k, tau, exc, q_cmd, qdot_prev, "plant")
-        recorded = not keep
         try:
             q_measured = np.array(state.q, dtype=float)
             if keep:
                 rec.record_plant(q_next, state.qdot, state.effort, state.saturated)
-                recorded = True
             if not is_clean_vector(q_measured, (self.arm.nq,)):
                 _check_measured(self.arm, q_measured)
         except Exception as exc:
-            if not recorded:
-                nan = np.full(self.arm.nq, math.nan)
-                rec.record_plant(q_next, nan, nan, np.zeros(self.arm.nq, dtype=bool))
+            if keep:  # a state it could not record: the set-point, and NaN for what it measured
+                rec.complete_plant_row(q_next)
             return q_cmd, self._fault(RunOutcome.PLANT_FAULT, k + 1, tau_next, exc, q_next, qdot, "measurement")
         if watch is not None and watch.frozen(q_measured, q, q_next, q_cmd):
             return q_cmd, self._frozen(k + 1, tau_next, q_next, qdot)
