@@ -54,8 +54,8 @@ class FaultyPlant(KinematicPlant):
             raise KeyboardInterrupt
         state = super().step(q_cmd, qdot_cmd, dt)
         self.accepted.append((state.q.copy(), state.qdot.copy()))
-        if j == self.at and self.kind == "sigint":
-            signal.raise_signal(signal.SIGINT)
+        if (j == self.at and self.kind == "sigint") or (self.kind == "sigint2" and j in (self.at, self.at + 5)):
+            signal.raise_signal(signal.SIGINT)  # the second one: the planner's handler raises here
         if j >= self.at and self.kind == "nan":
             q = state.q.copy()
             q[3] = math.nan
@@ -336,3 +336,46 @@ def test_an_interrupt_between_the_calls_stops_after_the_last_command_executed(ar
     np.testing.assert_array_equal(log.q_command, clean.q_command[:at + 1])  # the row cut short: completed
     assert np.isnan(log.qdot_measured[-1]).all() and np.isfinite(log.qdot_measured[:-1]).all()
     assert_stopped_in_envelope(arm, log, plant)
+
+
+def test_a_second_ctrl_c_ends_the_stop_early(arm):
+    at = TICKS["kbd"]
+    plant = FaultyPlant(arm.nq, "sigint2", at)
+    with pytest.raises(RunInterrupted) as info:
+        Planner(arm, pnskit.PNS(arm), plant=plant).run(Q0, line(arm))
+    log = info.value.log
+    assert log.fault.stop is StopStatus.INTERRUPTED and len(log) == at + 1
+    # ticks at+1 … at+4 of the ramp were executed; the 5th raised in the plant's step, after executing it
+    assert len(log.stop_t) == 4 and len(plant.accepted) == at + 1 + 5
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_decimated_log_keeps_the_rows_before_the_fault(arm, clean):
+    at = TICKS["nan"]
+    log = Planner(arm, pnskit.PNS(arm), plant=FaultyPlant(arm.nq, "nan", at), record_every=3).run(Q0, line(arm))
+    assert log.fault.tick == at + 1 and len(log) == at // 3 + 1
+    np.testing.assert_array_equal(log.q, clean.q[:at + 1:3])
+
+
+def test_mujoco_follows_the_stop(arm):
+    """On the dynamic arm the ramp is executed by the servos: the measured q follows the set-points
+    and the arm comes to rest (measured q̇ ≈ 0 at the end of the ramp)."""
+    pytest.importorskip("mujoco", reason="pnskit.sim needs the optional extra pnskit[sim]")
+    from pnskit.sim import MujocoPlant
+
+    class LosesEncoders(MujocoPlant):
+        calls = 0
+
+        def step(self, q_cmd, qdot_cmd, dt):
+            self.calls += 1
+            if self.calls == 301:
+                raise RuntimeError("encoder lost")
+            return super().step(q_cmd, qdot_cmd, dt)
+
+    plant = LosesEncoders(arm)
+    log = Planner(arm, pnskit.PNS(arm), plant=plant).run(Q0, line(arm))
+    assert log.outcome is RunOutcome.PLANT_FAULT and len(log) == 300 and log.fault.stop is StopStatus.STOPPED
+    assert len(log.stop_t) > 5
+    gap = np.abs(log.stop_q_measured - log.stop_q_command).max()
+    assert gap < 1e-3, gap
+    assert np.abs(plant.data.qvel).max() < 5e-3, plant.data.qvel  # at rest (from 0.28 rad/s), within the servo lag
