@@ -198,6 +198,15 @@ def _command_of(res, arm: Arm) -> tuple[np.ndarray, float]:
     return qdot, s
 
 
+def _measured_row(state, nq: int) -> np.ndarray:
+    """A plant state's q as a (nq,) row for the stop's record (NaN where it is not one: the
+    measurement during the stop is recorded, not trusted)."""
+    try:
+        return np.array(state.q, dtype=float).reshape(nq)
+    except Exception:
+        return np.full(nq, math.nan)
+
+
 def _describe(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
 
@@ -391,13 +400,14 @@ class Planner:
         if plant is not None:
             for j in range(len(Q)):
                 try:
-                    measured.append(np.array(plant.step(Q[j], V[j], dt).q, dtype=float))
+                    state = plant.step(Q[j], V[j], dt)
                 except KeyboardInterrupt:  # a second Ctrl-C: the ramp ends here
                     status, sent = StopStatus.INTERRUPTED, j
                     break
                 except Exception:
                     status, sent = StopStatus.PLANT_UNRESPONSIVE, j
                     break
+                measured.append(_measured_row(state, arm.nq))
         stop = {"stop_t": (cut.tick + np.arange(sent)) * dt, "stop_q_command": Q[:sent].copy(),
                 "stop_qdot_command": V[:sent].copy()}
         if plant is not None:
