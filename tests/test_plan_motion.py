@@ -18,7 +18,7 @@ pytest.importorskip("toppra")
 
 from oracles import Collisions, envelope, sigma_ratios, with_midpoints  # noqa: E402
 from pnskit import InputError  # noqa: E402
-from pnskit.plan import Obstacle, ValidityChecker, plan_motion  # noqa: E402
+from pnskit.plan import Obstacle, PlanStatus, ValidityChecker, plan_motion  # noqa: E402
 from pnskit.plan.tasks import crossing_pairs  # noqa: E402
 
 RATIO_MIN = 5e-3
@@ -89,21 +89,23 @@ def test_degenerate_requests_are_reported(arm, pairs):
             break
     assert folded is not None
     bad_start = plan_motion(arm, folded, qb)
-    assert bad_start.fraction == 0.0 and bad_start.reason == "start in collision", bad_start.reason
+    assert bad_start.fraction == 0.0 and bad_start.status is PlanStatus.START_INVALID, bad_start.status
+    assert bad_start.reason == "start in collision"
     assert "in collision" in bad_start.message
     singular = qa.copy()
     singular[arm.joint_index("SH")] = 0.0
     singular[arm.joint_index("UA")] = 0.0
     singular[arm.joint_index("EL")] = 0.0  # L2 of Table 1
     if col.first_hit(singular[None]) == -1:
-        on_map = plan_motion(arm, qa, singular)
-        assert on_map.fraction == 0.0 and on_map.reason == "goal on the singular map"
+        on_map = plan_motion(arm, qa, singular, escape_radius=0.0)  # no escape allowed
+        assert on_map.fraction == 0.0 and on_map.status is PlanStatus.GOAL_INVALID
+        assert on_map.reason == "goal on the singular map"
     # the map distance as the criterion names it (d = 0 on L2)
     assert "map distance 0.000 rad" in ValidityChecker(arm, singular="map").describe(singular)
     nowhere = plan_motion(arm, qa, qb, time_limit=1e-7)
-    assert nowhere.fraction == 0.0 and nowhere.reason == "no path found"
+    assert nowhere.fraction == 0.0 and nowhere.status is PlanStatus.NO_PATH_IN_TIME
     same = plan_motion(arm, qa, qa)
-    assert same.success and len(same) == 1
+    assert same.success and len(same) == 1 and same.status is PlanStatus.PLANNED
     outside = qa.copy()
     outside[0] = 4.0
     with pytest.raises(InputError, match="outside the joint limits"):
@@ -154,7 +156,7 @@ def test_start_and_goal_that_no_conditioned_path_joins_are_reported_before_any_s
         checker = (ValidityChecker(arm, clearance=0.005) if key == "det" else
                    ValidityChecker(arm, singular="map", clearance=0.005, manifolds=ur5_map))
         traj = plan_motion(arm, qs, qg, validity=checker, time_limit=30.0)
-        assert traj.fraction == 0.0 and traj.reason == "separated by the singular map", (key, traj.reason)
+        assert traj.fraction == 0.0 and traj.status is PlanStatus.SEPARATED_BY_MAP, (key, traj.status)
         assert ("det J" in traj.message) == (key == "det"), traj.message
         if key == "wall":
             assert "elbow_joint" in traj.message or "wrist_2_joint" in traj.message

@@ -24,7 +24,7 @@ from oracles import (  # noqa: E402
     with_midpoints,
 )
 from pnskit import InputError  # noqa: E402
-from pnskit.plan import Obstacle, plan_path  # noqa: E402
+from pnskit.plan import Obstacle, PlanStatus, plan_path  # noqa: E402
 from pnskit.plan.tasks import load_walking_tasks, outward_lines  # noqa: E402
 from pnskit.planner import StraightLine  # noqa: E402
 
@@ -83,7 +83,8 @@ def test_plan_path_stops_where_the_conditioned_workspace_ends(arm):
     for q0, line in outward_lines(arm, 2, seed=3):
         traj = plan_path(arm, q0, line)
         assert 0.0 < traj.fraction < 1.0
-        assert traj.reason in ("unreachable pose", "unavoidable singularity", "joint limit"), traj.reason
+        assert traj.status in (PlanStatus.UNREACHABLE, PlanStatus.UNAVOIDABLE_SINGULARITY,
+                               PlanStatus.JOINT_LIMIT), traj.status
         assert traj.message
         check_on_path(arm, traj, line, q0)
         stations = np.array(traj.info["stations"])
@@ -179,5 +180,17 @@ def test_plan_path_reports_bad_requests(arm, walking):
     singular[arm.joint_index("EL")] = 0.0  # L2
     M = arm.placement(singular)
     on_map = plan_path(arm, singular, StraightLine(duration=1.0, start=M, end=M.translation + [0.05, 0, 0]))
-    assert on_map.fraction == 0.0 and on_map.reason == "unavoidable singularity"
-    assert "singular map" in on_map.message
+    assert on_map.fraction == 0.0 and on_map.status is PlanStatus.START_INVALID
+    assert on_map.reason == "unavoidable singularity" and "singular map" in on_map.message
+    # a pose 10 m away: refused by the reach bound before any search (Pinocchio's FK of random
+    # configurations as the oracle that the bound holds)
+    from pnskit.plan.cartesian import reach_bound
+
+    origin, reach = reach_bound(arm, arm.end_frame)
+    rng = np.random.default_rng(3)
+    fk = np.array([arm.placement(q).translation for q in arm.random_configuration(rng, 300)])
+    assert np.linalg.norm(fk - origin, axis=1).max() <= reach
+    M0 = arm.placement(task.q0)
+    far = plan_path(arm, task.q0, [M0, pin.SE3(M0.rotation, M0.translation + [10.0, 0.0, 0.0])])
+    assert far.fraction == 0.0 and far.status is PlanStatus.UNREACHABLE and far.reason == "unreachable pose"
+    assert "beyond the arm's reach" in far.message and "stations" not in far.info

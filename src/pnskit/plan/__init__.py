@@ -8,9 +8,12 @@ constraining the configuration space and a suitable planner can guide the robot 
 * :func:`plan_path` — a Cartesian path of E with look-ahead over the redundancy (dynamic
   programming over self-motion samples at stations along the path, then local refinement),
   then TOPP-RA along the path parameter (:mod:`.cartesian`).
-* :class:`Trajectory` — their result: samples at the control rate, ``fraction``, ``reason``;
+* :class:`Trajectory` — their result: samples at the control rate, ``fraction``, ``status`` (a
+  :class:`PlanStatus`), ``reason`` and ``message`` in words;
   a :class:`~pnskit.planner.trajectory.Reference` the :class:`~pnskit.planner.Planner` tracks
   with PNS, which ``MujocoPlant`` executes (:mod:`.trajectory`).
+* Starts and goals on the map or inside the clearance margin are left (reached) along a short
+  straight escape of ≤ ``escape_radius`` on which σ_min/σ_max rises (falls) monotonically (:mod:`.escape`).
 * :class:`ValidityChecker` — joint limits, collisions (:mod:`pnskit.collision`), the map (:mod:`.validity`).
 
 Needs the optional extra ``pnskit[plan]`` (``ompl``, ``toppra``); importing this package without
@@ -24,13 +27,14 @@ from ._extras import require_plan_extra
 require_plan_extra()
 
 from ..collision import CollisionModel, Obstacle  # noqa: E402
+from .escape import DEFAULT_ESCAPE_RADIUS, Escape  # noqa: E402
 from .motion import PLANNERS, plan_motion  # noqa: E402
 from .timing import TimingError, time_optimal  # noqa: E402
-from .trajectory import Trajectory  # noqa: E402
+from .trajectory import PlanStatus, Trajectory  # noqa: E402
 from .validity import MOTION_RESOLUTION, RATIO_MARGIN, ValidityChecker  # noqa: E402
 
-__all__ = ["CollisionModel", "MOTION_RESOLUTION", "Obstacle", "PLANNERS", "RATIO_MARGIN", "TimingError",
-           "Trajectory", "ValidityChecker", "plan_motion", "time_optimal"]
+__all__ = ["CollisionModel", "DEFAULT_ESCAPE_RADIUS", "Escape", "MOTION_RESOLUTION", "Obstacle", "PLANNERS",
+           "PlanStatus", "RATIO_MARGIN", "TimingError", "Trajectory", "ValidityChecker", "plan_motion", "time_optimal"]
 
 from .cartesian import PathOptions, plan_path  # noqa: E402
 from .path import CartesianPath  # noqa: E402

@@ -30,11 +30,18 @@ collision-free and inside the joint limits where a local method walks into the m
 5. **Fine samples**: IK at sub-stations, ≤ ``resolution`` [rad] apart in q, seeded on the
    chord; all checked (limits, conditioning with the margin, collision, continuity). A cubic
    spline q(τ) through them is checked for the pose error at the midpoints and refined there.
-6. **Timing**: TOPP-RA along τ (:func:`~pnskit.plan.timing.time_optimal`); every control
+6. **Timing**: TOPP-RA along τ (:func:`~pnskit.plan.timing.time_path`: retried on a finer grid, then
+   the conservative trapezoid of the same spline — a found path is not discarded); every control
    sample is verified: pose error, σ ratio ≥ r_min, collisions (at ≤ resolution/4 spacing).
 
+Before the search, a path with a pose farther from the chain's base than the arm's reach
+(:func:`reach_bound`: the sum of its link lengths) is refused at once: ``fraction = 0``,
+status :attr:`~pnskit.plan.PlanStatus.UNREACHABLE` (``"unreachable pose"``); the message
+says where it leaves the reach (plan the part before it on its own).
+
 If no node survives at station k+1, the plan stops at τ_k: ``fraction = τ_k / duration`` and
-``reason`` is the furthest stage the children of that station reached: ``"collision"``
+``status`` (:class:`~pnskit.plan.PlanStatus`; ``reason`` in words) is the furthest stage the
+children of that station reached: ``"collision"``
 (conditioned, inside the limits, colliding), ``"unavoidable singularity"`` (on the path but
 all below the floor — e.g. the workspace boundary, where the L families lie), ``"joint
 limit"``, or ``"unreachable pose"`` (IK did not converge from any node). The ``message``
@@ -58,13 +65,18 @@ from ..collision import Obstacle
 from ..errors import InputError
 from .ik import BatchIK, rotation_log
 from .path import CartesianPath
-from .timing import Timed, TimingError, time_optimal
-from .trajectory import Trajectory
-from .validity import MOTION_RESOLUTION, RATIO_MARGIN, ValidityChecker
+from .timing import Timed, TimingError, time_path
+from .trajectory import PlanStatus, Trajectory
+from .validity import COLLISION, LIMIT, MOTION_RESOLUTION, RATIO_MARGIN, SINGULARITY, ValidityChecker
 
-__all__ = ["plan_path", "UNREACHABLE", "SINGULAR", "COLLIDES", "JOINT_LIMIT", "PathOptions"]
+__all__ = ["plan_path", "UNREACHABLE", "SINGULAR", "COLLIDES", "JOINT_LIMIT", "PathOptions", "reach_bound"]
 
 UNREACHABLE, SINGULAR, COLLIDES, JOINT_LIMIT = "unreachable pose", "unavoidable singularity", "collision", "joint limit"
+#: The status of each reason of a plan that stops short.
+_STATUS = {UNREACHABLE: PlanStatus.UNREACHABLE, SINGULAR: PlanStatus.UNAVOIDABLE_SINGULARITY,
+           COLLIDES: PlanStatus.COLLISION, JOINT_LIMIT: PlanStatus.JOINT_LIMIT, "timing": PlanStatus.TIMING}
+#: The reason for a start that the validity check refuses, by the check's verdict.
+_START_REASON = {SINGULARITY: SINGULAR, COLLISION: COLLIDES, LIMIT: JOINT_LIMIT}
 #: σ ratio above which the cost has no conditioning penalty (module doc, step 2).
 RATIO_COMFORT = 0.05
 #: IK convergence for stations and fine samples [m, rad] (far below the path tolerances).
@@ -412,6 +424,28 @@ def _check_start(arm: Arm, q0, path: CartesianPath, checker: ValidityChecker, op
     return q
 
 
+def reach_bound(arm: Arm, frame: str) -> tuple[np.ndarray, float]:
+    """``(o, R)``: the origin o of the chain's first joint (world, [m]) and a radius R [m] that no
+    placement of ``frame`` leaves, ‖p_frame(q) − o‖ ≤ R for every q inside the limits.
+
+    Each joint's origin is its parent's plus its placement offset ``t_i`` (rotated) plus, for a
+    prismatic joint, ``q_i`` along its axis, so by the triangle inequality
+    ``R = Σ_{i>1} ‖t_i‖ + Σ_prismatic max(|lower_i|, |upper_i|) + ‖t_frame‖`` over the joints
+    supporting the frame (a revolute joint moves no origin)."""
+    model = arm.model
+    fr = model.frames[arm.frame_id(frame)]
+    support = [j for j in model.supports[fr.parentJoint] if j > 0]
+    origin = np.array(model.jointPlacements[support[0]].translation) if support else np.zeros(3)
+    R = float(np.linalg.norm(fr.placement.translation))
+    for j in support:
+        if j != support[0]:
+            R += float(np.linalg.norm(model.jointPlacements[j].translation))
+        idx = model.joints[j].idx_q
+        if model.joints[j].shortname().startswith(("JointModelP", "JointModelPrismatic")):
+            R += float(max(abs(model.lowerPositionLimit[idx]), abs(model.upperPositionLimit[idx])))
+    return origin, R
+
+
 def plan_path(arm: Arm, q0, path, obstacles: Iterable[Obstacle] = (), *, ratio_min: float = DEFAULT_RATIO_MIN,
               clearance: float = 0.005, seed: int = 0, rate: float = 1000.0, velocity_scale: float = 1.0,
               acceleration_scale: float = 1.0, options: PathOptions | None = None,
@@ -456,10 +490,16 @@ def plan_path(arm: Arm, q0, path, obstacles: Iterable[Obstacle] = (), *, ratio_m
     if q_start is not None:
         why = checker.describe(q_start)
         if why:
-            reason = SINGULAR if "singular" in why else (COLLIDES if "collision" in why else JOINT_LIMIT)
+            reason = _START_REASON[checker.reasons(q_start[None, :], floor=1.0)[0] or LIMIT]
             return _result(arm, search, np.array([0.0]), q_start[None, :], 0.0, reason,
-                           f"the start is {why}", info, started, rate, velocity_scale, acceleration_scale)
+                           f"the start is {why}", info, started, rate, velocity_scale, acceleration_scale,
+                           status=PlanStatus.START_INVALID)
     taus = cpath.stations(opts.step_length, opts.step_angle)
+    beyond = _beyond_reach(arm, checker.frame, cpath, taus)
+    if beyond is not None:  # refused before any search: no plan can follow the whole path
+        q_any = q_start if q_start is not None else arm.neutral()
+        return _result(arm, search, np.array([0.0]), q_any[None, :], 0.0, UNREACHABLE, beyond[1], info,
+                       started, rate, velocity_scale, acceleration_scale, poses=cpath.poses(np.array([0.0])))
     info["stations"] = taus.tolist()
     chain, reached, fail = _beam_search(search, taus, q_start, progress)
     if chain is None:
@@ -471,6 +511,20 @@ def plan_path(arm: Arm, q0, path, obstacles: Iterable[Obstacle] = (), *, ratio_m
                        poses=P0)
     return _finish_path(arm, search, taus, reached, chain, fail, info, started, rate, velocity_scale,
                         acceleration_scale)
+
+
+def _beyond_reach(arm: Arm, frame: str, cpath: CartesianPath, taus: np.ndarray) -> tuple[float, str] | None:
+    """``(τ, message)`` of the first path pose (at the stations and 4000 points between) beyond
+    :func:`reach_bound`; None if the whole path is within it."""
+    origin, R = reach_bound(arm, frame)
+    tau = np.union1d(taus, np.linspace(0.0, cpath.duration, 4001))
+    d = np.linalg.norm(cpath.poses(tau)[0] - origin, axis=1)
+    out = np.flatnonzero(d > R)
+    if not out.size:
+        return None
+    k = int(out[0])
+    return float(tau[k]), (f"the path's pose at τ = {tau[k]:.4g} is {d[k]:.3f} m from the chain's base, beyond the "
+                           f"arm's reach ({R:.3f} m, the sum of its link lengths): unreachable from there on")
 
 
 def _advance(search: _Search, layer: _Layer, t0: float, t1: float, depth: int) -> tuple[list, _Failure]:
@@ -561,8 +615,9 @@ def _counts(fail: _Failure) -> str:
 
 
 def _result(arm: Arm, search: _Search, tau: np.ndarray, Q: np.ndarray, fraction: float, reason: str, message: str,
-            info: dict, started: float, rate: float, vs: float, as_: float, poses=None) -> Trajectory:
-    """Step 6 and the :class:`Trajectory`."""
+            info: dict, started: float, rate: float, vs: float, as_: float, poses=None,
+            status: PlanStatus | None = None) -> Trajectory:
+    """Step 6 and the :class:`Trajectory` (``status``: by default from ``reason``)."""
     dt = 1.0 / rate
     timed, tau, Q = _verified_timing(arm, search, tau, Q, dt, vs, as_, poses is None)
     if timed is None:
@@ -579,15 +634,17 @@ def _result(arm: Arm, search: _Search, tau: np.ndarray, Q: np.ndarray, fraction:
             keep[0] = True  # a plan that fails at its very first sample keeps the start, at rest
             info["verification"] = f"{why} at t = {timed.t[k]:.4f} s: the path is cut before it"
             return _result(arm, search, tau[keep], Q[keep], float(tau[keep][-1] / search.path.duration), why,
-                           info["verification"], info, started, rate, vs, as_)
+                           info["verification"], info, started, rate, vs, as_, status=status)
     ep, er = search.pose_errors(timed.q, timed.s, (P, R))
     ratio = search.checker.ratio(timed.q)
     info.update({"duration": timed.duration, "fine_samples": len(tau), "timing_factor": timed.factor,
                  "speed_ratio": timed.ratios[0], "acceleration_ratio": timed.ratios[1],
                  "max_position_error": float(ep.max()), "max_orientation_error": float(er.max()),
                  "min_ratio": float(ratio.min()), "planning_time": time.perf_counter() - started, "dt": dt})
-    traj = Trajectory(timed.t, timed.q, timed.qdot, timed.qddot, timed.s, P, R, fraction=fraction, reason=reason,
-                      message=message, joint_names=arm.joint_names, frame=search.checker.frame,
+    if status is None or reason == "timing":
+        status = _STATUS[reason] if reason else PlanStatus.PLANNED
+    traj = Trajectory(timed.t, timed.q, timed.qdot, timed.qddot, timed.s, P, R, fraction=fraction, status=status,
+                      reason=reason, message=message, joint_names=arm.joint_names, frame=search.checker.frame,
                       obstacles=search.checker.obstacles, info=info)
     return traj.bind(arm)
 
@@ -647,8 +704,8 @@ def _time(arm: Arm, tau: np.ndarray, Q: np.ndarray, dt: float, vs: float, as_: f
     if len(tau) < 2 or np.abs(Q[-1] - Q[0]).max() < 1e-12 and np.abs(np.diff(Q, axis=0)).max() < 1e-12:
         return _at_rest(tau[:1], Q[:1])
     try:
-        return time_optimal(tau, Q, arm.velocity_limit * vs, arm.acceleration_limit * as_, dt, arm.lower, arm.upper)
-    except TimingError:
+        return time_path(tau, Q, arm.velocity_limit * vs, arm.acceleration_limit * as_, dt, arm.lower, arm.upper)
+    except TimingError:  # only a path outside the joint limits has no timing at all
         return None
 
 

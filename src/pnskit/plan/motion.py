@@ -39,9 +39,10 @@ from ..avoidance.defaults import DEFAULT_D_CIRC
 from ..avoidance.guard import DEFAULT_RATIO_MIN
 from ..collision import Obstacle
 from ..errors import InputError
-from .timing import Timed, TimingError, time_optimal
-from .trajectory import Trajectory
-from .validity import MOTION_RESOLUTION, RATIO_MARGIN, ValidityChecker
+from .escape import DEFAULT_ESCAPE_RADIUS, escapes
+from .timing import Timed, TimingError, time_optimal, time_path
+from .trajectory import PlanStatus, Trajectory
+from .validity import COLLISION, LIMIT, MOTION_RESOLUTION, RATIO_MARGIN, SINGULARITY, ValidityChecker
 
 __all__ = ["plan_motion", "PLANNERS", "MAX_REFINEMENTS", "joint_path_trajectory"]
 
@@ -50,6 +51,8 @@ PLANNERS = ("RRTConnect", "RRT", "RRTstar", "PRM", "PRMstar", "KPIECE1", "BKPIEC
             "InformedRRTstar", "FMT", "BFMT", "AORRTC")
 #: Rounds of polyline subdivision before falling back to stopping at the waypoints (module doc, step 4).
 MAX_REFINEMENTS = 6
+#: An invalid endpoint's kind in a reason's words ("start on the singular map").
+_KIND = {SINGULARITY: "on the singular map", COLLISION: "in collision", LIMIT: "outside the joint limits"}
 
 
 def _check_inputs(arm: Arm, q_start, q_goal, planner: str, time_limit: float, seed: int, rate: float):
@@ -75,7 +78,8 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Iterable[Obstacle] = (), *
                 seed: int = 0, time_limit: float = 10.0, ratio_min: float = DEFAULT_RATIO_MIN,
                 singular: str = "ratio", d_circ: float = DEFAULT_D_CIRC, clearance: float = 0.005,
                 resolution: float = MOTION_RESOLUTION, rate: float = 1000.0, velocity_scale: float = 1.0,
-                acceleration_scale: float = 1.0, validity: ValidityChecker | None = None) -> Trajectory:
+                acceleration_scale: float = 1.0, validity: ValidityChecker | None = None,
+                escape_radius: float = DEFAULT_ESCAPE_RADIUS) -> Trajectory:
     """A collision-free, conditioned, time-optimal joint trajectory from ``q_start`` to ``q_goal`` (module doc).
 
     Args:
@@ -90,9 +94,12 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Iterable[Obstacle] = (), *
         rate: control rate [Hz]: the trajectory's sample rate.
         velocity_scale, acceleration_scale: fractions (0, 1] of the arm's limits to plan with.
         validity: a prebuilt :class:`ValidityChecker` (then ``obstacles`` and the criteria are its).
+        escape_radius: [rad | m] longest straight escape from a start (to a goal) on the map or inside
+            the clearance margin (:mod:`.escape`): along it σ_min/σ_max rises (falls) monotonically.
 
     Returns:
-        A :class:`~pnskit.plan.Trajectory` (``fraction`` 1, or 0 with ``reason`` and ``message``).
+        A :class:`~pnskit.plan.Trajectory` (``fraction`` 1, or 0; its ``status`` a
+        :class:`~pnskit.plan.PlanStatus`, ``reason`` and ``message`` in words).
     """
     started = time.perf_counter()
     qs, qg = _check_inputs(arm, q_start, q_goal, planner, time_limit, seed, rate)
@@ -101,30 +108,83 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Iterable[Obstacle] = (), *
             raise InputError(f"{name} must be in (0, 1], got {value!r}")
     if not (math.isfinite(resolution) and resolution > 0):
         raise InputError(f"resolution must be a positive step [rad], got {resolution!r}")
+    if not (math.isfinite(escape_radius) and escape_radius >= 0):
+        raise InputError(f"escape_radius must be a distance ≥ 0 [rad], got {escape_radius!r}")
     checker = validity if validity is not None else ValidityChecker(
         arm, obstacles, ratio_min=ratio_min, singular=singular, d_circ=d_circ, clearance=clearance)
     dt = 1.0 / rate
     info: dict = {"planner": planner, "seed": int(seed), "resolution": resolution, "singular": checker.singular,
                   "ratio_min": checker.ratio_min, "clearance": checker.clearance}
+    info["escape_radius"] = escape_radius
+    ends: list = []
     for which, q in (("start", qs), ("goal", qg)):
-        why = checker.describe(q)
-        if why:
-            kind = why.split(":")[0]
-            return _failure(arm, qs, checker, f"{which} {kind}", f"the {which} is {why}", info, started)
-    apart = checker.separation(qs, qg)
-    if apart:
-        return _failure(arm, qs, checker, "separated by the singular map", apart, info, started)
+        found, status, reason, message = _escapes(checker, q, which, escape_radius, seed)
+        if status is not None:
+            return _failure(arm, qs, checker, status, reason, message, info, started)
+        ends.append(found)
     if np.array_equal(qs, qg):
         return _finish(arm, checker, joint_path_trajectory(qs[None, :]), 1.0, "", "", info, started, dt,
                        np.array([qs]))
-    waypoints = _search(arm, qs, qg, checker, planner, seed, time_limit, resolution, info)
+    chosen, apart = _unseparated(checker, qs, qg, ends[0], ends[1])
+    if chosen is None:
+        return _failure(arm, qs, checker, PlanStatus.SEPARATED_BY_MAP, "separated by the singular map", apart, info,
+                        started)
+    esc_s, esc_g = chosen
+    qs_e = qs if esc_s is None else esc_s.end
+    qg_e = qg if esc_g is None else esc_g.end
+    for which, esc in (("start", esc_s), ("goal", esc_g)):
+        if esc is not None:
+            info[f"{which}_escape"] = {"length": esc.length, "ratio": [float(esc.ratio[0]), float(esc.ratio[-1])],
+                                       "q": esc.end.tolist()}
+    waypoints = _search(arm, qs_e, qg_e, checker, planner, seed, time_limit, resolution, info)
     if waypoints is None:
-        return _failure(arm, qs, checker, "no path found",
+        return _failure(arm, qs, checker, PlanStatus.NO_PATH_IN_TIME, "no path found",
                         f"{planner} found no valid path in {time_limit:g} s", info, started)
     v = arm.velocity_limit * velocity_scale
     a = arm.acceleration_limit * acceleration_scale
     timed = _timed_path(waypoints, checker, resolution, v, a, dt, arm, info)
+    if esc_s is not None or esc_g is not None:  # the escapes, each timed rest to rest (a straight segment)
+        parts = [] if esc_s is None else [_segment(qs, qs_e, v, a, dt, arm)]
+        parts.append(timed)
+        if esc_g is not None:
+            parts.append(_segment(qg_e, qg, v, a, dt, arm))
+        timed = _concatenated(parts)
+        waypoints = np.vstack([qs[None, :]] * (esc_s is not None) + [waypoints] + [qg[None, :]] * (esc_g is not None))
     return _finish(arm, checker, timed, 1.0, "", "", info, started, dt, waypoints)
+
+
+def _escapes(checker: ValidityChecker, q: np.ndarray, which: str, radius: float, seed: int):
+    """``(escapes, status, reason, message)`` of an endpoint: ``[None]`` (valid: nothing to escape) or its
+    escape segments (:mod:`.escape`); a status where it is in contact or has no escape."""
+    why = checker.describe(q)
+    if not why:
+        return [None], None, "", ""
+    status = PlanStatus.START_INVALID if which == "start" else PlanStatus.GOAL_INVALID
+    reason = f"{which} {_KIND[checker.reasons(q[None, :], floor=1.0)[0] or LIMIT]}"
+    if checker.collision is not None and checker.collision.in_collision(q, 0.0):
+        return [], status, reason, f"the {which} is {why} (in contact)"
+    found = escapes(checker, q, radius, seed=seed)
+    if not found:
+        return [], status, reason, (f"the {which} is {why}, and no straight escape of ≤ {radius:g} rad leaves it "
+                                    "monotonically (escape_radius)")
+    return found, None, "", ""
+
+
+def _unseparated(checker: ValidityChecker, qs: np.ndarray, qg: np.ndarray, starts: list, goals: list):
+    """The first (start escape, goal escape) pair — shortest first — whose ends no singular set separates
+    (:meth:`ValidityChecker.separation` on the escaped ends), and the first proof found otherwise."""
+    first = ""
+    for es in starts:
+        for eg in goals:
+            apart = checker.separation(qs if es is None else es.end, qg if eg is None else eg.end)
+            if not apart:
+                return (es, eg), ""
+            first = first or apart
+    return None, first
+
+
+def _segment(q0: np.ndarray, q1: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float, arm: Arm) -> Timed:
+    return time_path(np.array([0.0, 1.0]), np.vstack([q0, q1]), v, a, dt, arm.lower, arm.upper)
 
 
 def _search(arm: Arm, qs: np.ndarray, qg: np.ndarray, checker: ValidityChecker, planner: str, seed: int,
@@ -235,19 +295,22 @@ def _subdivide(P: np.ndarray, s: np.ndarray, s_bad: np.ndarray) -> np.ndarray:
 
 def _stop_at_waypoints(W: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float, arm: Arm) -> Timed:
     """Each straight segment timed on its own from rest to rest, concatenated (exactly the polyline)."""
-    parts = [time_optimal(np.array([0.0, 1.0]), W[i:i + 2], v, a, dt, arm.lower, arm.upper)
-             for i in range(len(W) - 1)]
+    return _concatenated([_segment(W[i], W[i + 1], v, a, dt, arm) for i in range(len(W) - 1)])
+
+
+def _concatenated(parts: list[Timed]) -> Timed:
+    """Rest-to-rest timings one after the other (the rest sample joining two once; s offset by each span)."""
     t, s, q, qd, qdd = [], [], [], [], []
     offset_t, offset_s = 0.0, 0.0
     for k, p in enumerate(parts):
-        sl = slice(0 if k == 0 else 1, None)  # the rest sample joining two segments once
+        sl = slice(0 if k == 0 else 1, None)
         t.append(p.t[sl] + offset_t)
-        s.append(p.s[sl] + offset_s)
+        s.append(p.s[sl] - p.s[0] + offset_s)
         q.append(p.q[sl])
         qd.append(p.qdot[sl])
         qdd.append(p.qddot[sl])
         offset_t += p.t[-1]
-        offset_s += 1.0
+        offset_s += p.s[-1] - p.s[0]
     T = np.concatenate(t)
     return Timed(T, np.concatenate(s), np.vstack(q), np.vstack(qd), np.vstack(qdd), float(T[-1]),
                  min(p.factor for p in parts), (max(p.ratios[0] for p in parts), max(p.ratios[1] for p in parts)))
@@ -267,19 +330,21 @@ def _poses(arm: Arm, Q: np.ndarray, frame: str) -> tuple[np.ndarray, np.ndarray]
 
 
 def _finish(arm: Arm, checker: ValidityChecker, timed: Timed, fraction: float, reason: str, message: str,
-            info: dict, started: float, dt: float, waypoints: np.ndarray) -> Trajectory:
+            info: dict, started: float, dt: float, waypoints: np.ndarray,
+            status: PlanStatus = PlanStatus.PLANNED) -> Trajectory:
     P, R = _poses(arm, timed.q, checker.frame)
     ratio = checker.ratio(timed.q)
     info.update({"duration": timed.duration, "timing_factor": timed.factor, "speed_ratio": timed.ratios[0],
                  "acceleration_ratio": timed.ratios[1], "min_ratio": float(ratio.min()),
                  "waypoint_q": waypoints.tolist(), "planning_time": time.perf_counter() - started, "dt": dt})
-    traj = Trajectory(timed.t, timed.q, timed.qdot, timed.qddot, timed.s, P, R, fraction=fraction, reason=reason,
+    traj = Trajectory(timed.t, timed.q, timed.qdot, timed.qddot, timed.s, P, R, fraction=fraction, status=status,
+                      reason=reason,
                       message=message, joint_names=arm.joint_names, frame=checker.frame,
                       obstacles=checker.obstacles, info=info)
     return traj.bind(arm)
 
 
-def _failure(arm: Arm, q: np.ndarray, checker: ValidityChecker, reason: str, message: str, info: dict,
-             started: float) -> Trajectory:
+def _failure(arm: Arm, q: np.ndarray, checker: ValidityChecker, status: PlanStatus, reason: str, message: str,
+             info: dict, started: float) -> Trajectory:
     timed = joint_path_trajectory(q[None, :])
-    return _finish(arm, checker, timed, 0.0, reason, message, info, started, 0.0, q[None, :])
+    return _finish(arm, checker, timed, 0.0, reason, message, info, started, 0.0, q[None, :], status)

@@ -17,6 +17,18 @@ the first and after the last sample),
 
 starting from the safety factor ``f = 0.97`` and re-timing with a smaller one while a check
 fails (each retry: ``f ← f · min(0.95, 0.99 / worst ratio)``), at most ``attempts`` times.
+
+:func:`time_path` never discards a path for its timing: where TOPP-RA fails it is retried on a
+grid four times as fine, then the *same* spline is timed by :func:`conservative` — one
+trapezoidal profile of s (rest to rest, all joints together) with
+
+    ṡ ≤ V = minᵢ min(vᵢ / m₁ᵢ, √(aᵢ / (2 m₂ᵢ))),   |s̈| ≤ A = minᵢ aᵢ / (2 m₁ᵢ),
+
+m₁ᵢ = max |qᵢ'(s)|, m₂ᵢ = max |qᵢ''(s)| over the path (q'' of a cubic spline is piecewise
+linear: its maximum is at the knots; q' is sampled at 16 points per knot interval and the
+knots, plus 2 %), so that |q̇ᵢ| ≤ m₁ᵢ V ≤ vᵢ and |q̈ᵢ| ≤ m₁ᵢ A + m₂ᵢ V² ≤ aᵢ; verified by the
+same finite differences (V, A × 0.9 while a check fails). Slower than time-optimal, never
+infeasible for a path inside the limits.
 """
 
 from __future__ import annotations
@@ -28,7 +40,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["Timed", "time_optimal", "envelope_ratios", "TimingError", "DEFAULT_SAFETY"]
+__all__ = ["Timed", "time_optimal", "conservative", "time_path", "envelope_ratios", "TimingError", "DEFAULT_SAFETY"]
 
 #: First safety factor f on the limits (module doc).
 DEFAULT_SAFETY = 0.97
@@ -58,6 +70,7 @@ class Timed:
     duration: float
     factor: float
     ratios: tuple[float, float]
+    method: str = "toppra"
 
 
 def envelope_ratios(q: np.ndarray, dt: float, velocity: np.ndarray, acceleration: np.ndarray) -> tuple[float, float]:
@@ -155,3 +168,79 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
         factor *= min(0.95, 0.99 / max(ratios))
     raise TimingError(f"no timing passed the envelope after {attempts} attempts "
                       f"(worst |q̇|/v = {last[0]:.4f}, |q̈|/a = {last[1]:.4f})")
+
+
+def conservative(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray, dt: float,
+                 lower: np.ndarray | None = None, upper: np.ndarray | None = None, *,
+                 bc_type: str = "not-a-knot", attempts: int = 8) -> Timed:
+    """The spline through ``(s, Q)`` timed by one trapezoidal profile of s (module doc); same arguments
+    as :func:`time_optimal`. Raises :class:`TimingError` only if the path leaves the joint limits."""
+    from scipy.interpolate import CubicSpline
+
+    s = np.asarray(s, dtype=float)
+    Q = np.asarray(Q, dtype=float)
+    if len(s) < 2 or np.any(np.diff(s) <= 0):
+        raise InputError("the path parameter must have ≥ 2 strictly increasing samples")
+    path = CubicSpline(s, Q, bc_type=bc_type)
+    x = np.union1d(s, np.linspace(s[0], s[-1], 16 * (len(s) - 1) + 1))
+    m1 = 1.02 * np.abs(path(x, 1)).max(axis=0)
+    m2 = 1.02 * np.abs(path(s, 2)).max(axis=0)
+    v = np.asarray(velocity, dtype=float)
+    a = np.asarray(acceleration, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        V = float(np.min(np.where(m1 > 0, v / m1, np.inf)))
+        V = min(V, float(np.min(np.where(m2 > 0, np.sqrt(a / (2.0 * m2)), np.inf))))
+        A = float(np.min(np.where(m1 > 0, a / (2.0 * m1), np.inf)))
+    if not (math.isfinite(V) and math.isfinite(A) and V > 0 and A > 0):
+        raise TimingError("the path has no extent or the limits are not finite and positive")
+    L = float(s[-1] - s[0])
+    for _ in range(max(1, attempts)):
+        t, ss, sd, sdd, T = _trapezoid(L, V, A, dt)
+        ss = s[0] + ss
+        q = path(ss)
+        d1 = path(ss, 1)
+        qdot = d1 * sd[:, None]
+        qddot = path(ss, 2) * (sd * sd)[:, None] + d1 * sdd[:, None]
+        if lower is not None and upper is not None and not ((q >= lower - 1e-9) & (q <= upper + 1e-9)).all():
+            raise TimingError("the timed path leaves the joint limits (the geometric path does)")
+        ratios = envelope_ratios(q, dt, v, a)
+        if ratios[0] <= 1.0 and ratios[1] <= 1.0:
+            return Timed(t, ss, q, qdot, qddot, T, 1.0, ratios, method="conservative")
+        V, A = 0.9 * V, 0.9 * A
+    raise TimingError(f"no conservative timing passed the envelope after {attempts} attempts")
+
+
+def _trapezoid(L: float, V: float, A: float, dt: float):
+    """Rest-to-rest s(t) over [0, L] with ṡ ≤ V, |s̈| ≤ A, sampled at k·dt (held at L after T)."""
+    ta = V / A
+    if A * ta * ta >= L:  # no cruise: a triangle
+        ta = math.sqrt(L / A)
+        V = A * ta
+        tc = 0.0
+    else:
+        tc = (L - A * ta * ta) / V
+    T = 2 * ta + tc
+    n = int(math.ceil(T / dt - 1e-9))
+    t = np.arange(n + 1) * dt
+    tt = np.minimum(t, T)
+    up, cruise = tt < ta, (tt >= ta) & (tt < ta + tc)
+    td = np.maximum(T - tt, 0.0)
+    ss = np.where(up, 0.5 * A * tt * tt, np.where(cruise, 0.5 * A * ta * ta + V * (tt - ta), L - 0.5 * A * td * td))
+    sd = np.where(up, A * tt, np.where(cruise, V, A * td))
+    sdd = np.where(up, A, np.where(cruise, 0.0, -A))
+    sdd = np.where(t <= T, sdd, 0.0)
+    return t, np.minimum(ss, L), sd, sdd, T
+
+
+def time_path(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray, dt: float,
+                  lower: np.ndarray | None = None, upper: np.ndarray | None = None) -> Timed:
+    """:func:`time_optimal`, retried on a grid four times as fine, then :func:`conservative` (module doc);
+    ``Timed.method`` says which. Raises :class:`TimingError` only if the path leaves the joint limits."""
+    grid = (float(s[-1]) - float(s[0])) / (4 * max(200, 2 * len(s)))
+    for step in (None, grid):
+        try:
+            out = time_optimal(s, Q, velocity, acceleration, dt, lower, upper, grid_step=step)
+            return out if step is None else Timed(**{**out.__dict__, "method": "toppra (fine grid)"})
+        except TimingError:
+            continue
+    return conservative(s, Q, velocity, acceleration, dt, lower, upper)

@@ -3,7 +3,8 @@
 :class:`Trajectory` holds what :func:`~pnskit.plan.plan_motion` and
 :func:`~pnskit.plan.plan_path` return — ``t``, ``q``, ``q̇``, ``q̈`` sampled at the
 control period, the path parameter ``tau`` of each sample, the planned ``fraction`` of the
-request and, below 1, the ``reason`` — and is a :class:`~pnskit.planner.trajectory.Reference`:
+request and its :class:`PlanStatus` (below 1, also the ``reason`` in words) — and is a
+:class:`~pnskit.planner.trajectory.Reference`:
 
 * ``target(t)`` / ``twist(t)``: the planned placement of E (for :func:`plan_path` the
   *requested* path's pose at ``tau(t)``) and its feed-forward twist ``J(q(t)) q̇(t)``, so the
@@ -21,6 +22,7 @@ positions of E are linear, rotations geodesic between samples.
 from __future__ import annotations
 
 import bisect
+import enum
 import json
 import math
 from pathlib import Path
@@ -33,7 +35,7 @@ from ..collision import Obstacle
 from ..errors import InputError
 from ..planner.trajectory import Reference
 
-__all__ = ["Trajectory", "DEFAULT_TASK_GAIN", "DEFAULT_JOINT_GAIN"]
+__all__ = ["Trajectory", "PlanStatus", "DEFAULT_TASK_GAIN", "DEFAULT_JOINT_GAIN"]
 
 #: Task feedback K of :meth:`Reference.command_at` when tracking a trajectory [1/s].
 DEFAULT_TASK_GAIN = 20.0
@@ -41,6 +43,54 @@ DEFAULT_TASK_GAIN = 20.0
 DEFAULT_JOINT_GAIN = 10.0
 
 _FORMAT = "pnskit-trajectory-1"
+
+
+class PlanStatus(str, enum.Enum):
+    """The outcome of :func:`~pnskit.plan.plan_motion` and :func:`~pnskit.plan.plan_path`
+    (:attr:`Trajectory.status`; :attr:`Trajectory.reason` and ``message`` say it in words).
+
+    A ``str`` enum: ``traj.status == PlanStatus.PLANNED``; its value is the stored spelling.
+    """
+
+    #: The whole request was planned (``fraction == 1``).
+    PLANNED = "planned"
+    #: The start is in collision, or on the map / in the clearance margin with no escape within
+    #: ``escape_radius`` (``plan_motion``; ``plan_path``'s ``q0``).
+    START_INVALID = "start invalid"
+    #: The same for the goal (``plan_motion``).
+    GOAL_INVALID = "goal invalid"
+    #: Start and goal on opposite sides of a singular set every joint path crosses (``plan_motion``).
+    SEPARATED_BY_MAP = "separated by the singular map"
+    #: The search found no path within ``time_limit`` (``plan_motion``).
+    NO_PATH_IN_TIME = "no path found"
+    #: A pose of the path is out of the arm's reach, or IK converged from no planned configuration
+    #: (``plan_path``).
+    UNREACHABLE = "unreachable pose"
+    #: Every configuration on the path there is below the conditioning floor (``plan_path``).
+    UNAVOIDABLE_SINGULARITY = "unavoidable singularity"
+    #: Every conditioned configuration on the path there collides (``plan_path``).
+    COLLISION = "collision"
+    #: Every candidate there is outside the joint limits (``plan_path``).
+    JOINT_LIMIT = "joint limit"
+    #: A path was found but no timing of it holds the limits.
+    TIMING = "timing"
+
+    def __str__(self) -> str:
+        return self.value
+
+
+def _status_of(fraction: float, reason: str) -> PlanStatus:
+    """The status a trajectory without one (a file of an older pnskit) has: from its reason."""
+    if fraction >= 1.0:
+        return PlanStatus.PLANNED
+    for status in PlanStatus:
+        if reason == status.value:
+            return status
+    if reason.startswith("start"):
+        return PlanStatus.START_INVALID
+    if reason.startswith("goal"):
+        return PlanStatus.GOAL_INVALID
+    raise InputError(f"no plan status for the reason {reason!r}")
 
 
 class Trajectory(Reference):
@@ -52,9 +102,10 @@ class Trajectory(Reference):
         tau: (N,) path parameter of each sample (for :func:`plan_path` the path's own time).
         target_position, target_rotation: (N, 3), (N, 3, 3) the placement of E to track.
         fraction: planned share of the request (1: all of it).
-        reason: why it stops short (``""`` when ``fraction == 1``): for :func:`plan_path`
-            ``"unreachable pose"``, ``"unavoidable singularity"``, ``"collision"`` or
-            ``"joint limit"``; ``message`` says more.
+        status: the :class:`PlanStatus` (default: :attr:`PlanStatus.PLANNED` at ``fraction == 1``,
+            else the one whose value is ``reason``).
+        reason: why it stops short, in words (``""`` when ``fraction == 1``), e.g. ``"start in
+            collision"`` or ``"unreachable pose"``; ``message`` says more. Test :attr:`status`, not this.
         joint_names, frame: the arm's joints and the task frame.
         obstacles: the obstacles it was planned around.
         info: planner statistics (planning time, planner, seed, …; JSON-serialisable).
@@ -65,7 +116,8 @@ class Trajectory(Reference):
     __hash__ = object.__hash__
 
     def __init__(self, t, q, qdot, qddot, tau, target_position, target_rotation, *, fraction: float = 1.0,
-                 reason: str = "", message: str = "", joint_names: tuple[str, ...] = (), frame: str = "E",
+                 status: PlanStatus | str | None = None, reason: str = "", message: str = "",
+                 joint_names: tuple[str, ...] = (), frame: str = "E",
                  obstacles: tuple[Obstacle, ...] = (), info: dict | None = None,
                  gain: float = DEFAULT_TASK_GAIN, joint_gain: float = DEFAULT_JOINT_GAIN) -> None:
         self.t = np.ascontiguousarray(t, dtype=float)
@@ -88,6 +140,12 @@ class Trajectory(Reference):
         self.fraction = float(fraction)
         self.reason = str(reason)
         self.message = str(message)
+        try:
+            self.status = _status_of(self.fraction, self.reason) if status is None else PlanStatus(status)
+        except ValueError:
+            raise InputError(f"status must be a PlanStatus, got {status!r}") from None
+        if self.status is PlanStatus.PLANNED and self.fraction < 1.0:
+            raise InputError(f"status {self.status.value!r} does not fit fraction {self.fraction:g}")
         self.joint_names = tuple(joint_names)
         self.frame = frame
         self.obstacles = tuple(obstacles)
@@ -111,7 +169,7 @@ class Trajectory(Reference):
         return len(self.t)
 
     def __repr__(self) -> str:
-        tail = "" if self.success else f", reason={self.reason!r}"
+        tail = "" if self.success else f", status={self.status.name}, reason={self.reason!r}"
         return (f"Trajectory({len(self)} samples, duration={self.duration:.3f} s, "
                 f"fraction={self.fraction:.3f}{tail})")
 
@@ -193,12 +251,13 @@ class Trajectory(Reference):
 
     # -------------------------------------------------------------- storage
     def save(self, path) -> Path:
-        """Write an ``.npz`` (arrays plus a JSON header with fraction, reason, obstacles, info)."""
+        """Write an ``.npz`` (arrays plus a JSON header with fraction, status, reason, obstacles, info)."""
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_suffix(".npz")
         path.parent.mkdir(parents=True, exist_ok=True)
-        meta = {"format": _FORMAT, "fraction": self.fraction, "reason": self.reason, "message": self.message,
+        meta = {"format": _FORMAT, "fraction": self.fraction, "status": self.status.value, "reason": self.reason,
+                "message": self.message,
                 "joint_names": list(self.joint_names), "frame": self.frame, "gain": self.gain,
                 "joint_gain": self.joint_gain, "obstacles": [o.to_dict() for o in self.obstacles],
                 "info": self.info}
@@ -226,7 +285,7 @@ class Trajectory(Reference):
             raise InputError(f"{path} is not a pnskit trajectory (format {meta.get('format')!r})")
         traj = cls(arrays["t"], arrays["q"], arrays["qdot"], arrays["qddot"], arrays["tau"],
                    arrays["target_position"], arrays["target_rotation"], fraction=meta["fraction"],
-                   reason=meta["reason"], message=meta.get("message", ""),
+                   status=meta.get("status"), reason=meta["reason"], message=meta.get("message", ""),
                    joint_names=tuple(meta["joint_names"]), frame=meta["frame"],
                    obstacles=tuple(Obstacle.from_dict(o) for o in meta["obstacles"]), info=meta.get("info", {}),
                    gain=meta.get("gain", DEFAULT_TASK_GAIN), joint_gain=meta.get("joint_gain", DEFAULT_JOINT_GAIN))

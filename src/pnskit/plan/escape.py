@@ -1,0 +1,174 @@
+"""Leaving a start on the singular map, or inside the clearance margin, along a monotone segment.
+
+Robots are parked in singular poses (the bundled arm's home pose lies on five families of
+Table 1; UR5's elbow-straight pose on its elbow family) and sometimes closer to something than
+the planners' ``clearance``. Such an endpoint q₀ — inside the joint limits and not in contact —
+is not valid for the search (:class:`~pnskit.plan.validity.ValidityChecker`), so the planners
+leave it first along a straight **escape segment**
+
+    q(λ) = q₀ + λ d,   0 ≤ λ ≤ λ* ≤ ``radius``  (‖d‖ = 1, Euclidean in q [rad | m]),
+
+chosen so that, at fine samples λ_k = k·:data:`ESCAPE_STEP` (and λ*):
+
+* where q₀ is below the conditioning floor, r(λ) = σ_min/σ_max of J(q(λ)) never decreases
+  (r(λ_{k+1}) ≥ r(λ_k)); otherwise r ≥ r_min all along;
+* where q₀ is inside the margin, the smallest pair distance d(λ) never decreases; otherwise
+  d ≥ ``clearance`` all along;
+* every sample is inside the joint limits;
+* the end q(λ*) is valid with room: the singular criterion at :data:`ESCAPE_FLOOR` × its floor
+  (so that the search, which checks motions at ``RATIO_MARGIN`` × r_min, can leave it) and
+  d ≥ clearance + :data:`ESCAPE_ROOM`.
+
+The directions tried: ±∇r (:func:`~pnskit.avoidance.sigma_ratio_gradient`; ∇r is not
+defined where σ_min is a multiple singular value, so others follow), ±∇d of the closest pair
+(:meth:`~pnskit.collision.CollisionModel.distance_gradients`), ± each joint axis and
+:data:`RANDOM_DIRECTIONS` seeded random unit vectors. :func:`escapes` returns the valid segments,
+shortest first; the planners time a segment rest to rest (a straight line, so r and d are
+monotone in time as in λ) and put it before the planned motion (reversed after it, at a goal),
+and test "separated by the singular map" on the escaped ends.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..avoidance.manipulability import sigma_ratio_gradient
+from .validity import ValidityChecker
+
+__all__ = ["Escape", "escapes", "needs_escape", "DEFAULT_ESCAPE_RADIUS", "ESCAPE_STEP", "ESCAPE_FLOOR",
+           "ESCAPE_ROOM", "RANDOM_DIRECTIONS"]
+
+#: [rad | m] Longest escape segment by default (``escape_radius`` of the planners).
+DEFAULT_ESCAPE_RADIUS = 0.3
+#: [rad | m] Spacing of the samples at which an escape is verified.
+ESCAPE_STEP = 1e-3
+#: Factor on the singular criterion's floor that the escaped end must reach.
+ESCAPE_FLOOR = 1.5
+#: [m] Distance beyond ``clearance`` that the escaped end of a start in the margin must reach.
+ESCAPE_ROOM = 1e-3
+#: Seeded random directions tried besides the gradients and the joint axes.
+RANDOM_DIRECTIONS = 24
+
+
+@dataclass(frozen=True)
+class Escape:
+    """A verified escape segment (module doc).
+
+    Attributes:
+        q: (m, n) its fine samples, from the endpoint (row 0) to the escaped configuration (row −1).
+        direction: (n,) the unit direction d.
+        length: λ* [rad | m].
+        ratio: (m,) σ_min/σ_max at the samples.
+        distance: (m,) smallest pair distance [m] at the samples (capped at clearance + 2·ESCAPE_ROOM)
+            where the start was inside the margin (empty otherwise: there every sample was checked
+            d ≥ clearance by coal's collision query).
+    """
+
+    q: np.ndarray
+    direction: np.ndarray
+    length: float
+    ratio: np.ndarray
+    distance: np.ndarray
+
+    @property
+    def end(self) -> np.ndarray:
+        return self.q[-1]
+
+
+def needs_escape(checker: ValidityChecker, q: np.ndarray) -> tuple[bool, bool]:
+    """``(below the singular floor, inside the clearance margin)`` at ``q``."""
+    singular = not bool(checker.conditioned(q[None, :], 1.0)[0])
+    margin = checker.collision is not None and checker.clearance > 0 and checker.collision.in_collision(
+        np.ascontiguousarray(q, dtype=float), checker.clearance)
+    return singular, bool(margin)
+
+
+def _directions(checker: ValidityChecker, q: np.ndarray, seed: int) -> np.ndarray:
+    n = len(q)
+    cands = []
+    _, g = sigma_ratio_gradient(checker.kernel, np.ascontiguousarray(q, dtype=float))
+    cands += [g, -g]
+    if checker.collision is not None:
+        _, d, G = checker.collision.distance_gradients(q, below=checker.clearance + ESCAPE_ROOM)
+        if len(d):
+            k = int(np.argmin(d))
+            cands += [G[k], -G[k]]
+    eye = np.eye(n)
+    cands += list(eye) + list(-eye)
+    cands += list(np.random.default_rng(seed).standard_normal((RANDOM_DIRECTIONS, n)))
+    out: list[np.ndarray] = []
+    for c in cands:
+        norm = float(np.linalg.norm(c))
+        if math.isfinite(norm) and norm > 1e-9:
+            u = c / norm
+            if all(float(u @ v) < 1.0 - 1e-9 for v in out):
+                out.append(u)
+    return np.array(out)
+
+
+def escapes(checker: ValidityChecker, q0: np.ndarray, radius: float = DEFAULT_ESCAPE_RADIUS, *, seed: int = 0,
+            limit: int = 8) -> list[Escape]:
+    """Up to ``limit`` verified escape segments from ``q0`` (module doc), shortest first; ``[]`` if none.
+
+    ``q0`` must be inside the limits and not in contact (the caller checks); for a valid ``q0``
+    there is nothing to escape and this returns ``[]`` too."""
+    q0 = np.ascontiguousarray(q0, dtype=float)
+    singular, margin = needs_escape(checker, q0)
+    if not (singular or margin):
+        return []
+    D = _directions(checker, q0, seed)
+    lam = np.arange(0.0, radius + 1e-12, ESCAPE_STEP)
+    m = len(lam)
+    Q = q0[None, None, :] + lam[None, :, None] * D[:, None, :]  # (k, m, n)
+    flat = Q.reshape(-1, len(q0))
+    inside = ((flat >= checker.lower) & (flat <= checker.upper)).all(axis=1).reshape(len(D), m)
+    r = checker.ratio(flat).reshape(len(D), m)
+    if singular:
+        ok_r = np.concatenate([np.ones((len(D), 1), dtype=bool), np.diff(r, axis=1) >= 0.0], axis=1)
+    else:
+        ok_r = r >= checker.ratio_min
+    prefix = np.cumprod(inside & ok_r, axis=1).astype(bool)  # every sample up to k is fine
+    target = checker.conditioned(flat, ESCAPE_FLOOR if singular else 1.0).reshape(len(D), m)
+    found: list[tuple[int, int]] = []
+    for i in range(len(D)):
+        hits = np.flatnonzero(prefix[i] & target[i])
+        if hits.size:
+            found.append((int(hits[0]), i))
+    found.sort()
+    out: list[Escape] = []
+    for k, i in found:
+        if len(out) >= limit:
+            break
+        last = int(np.flatnonzero(prefix[i])[-1])
+        end, dist = _distance_end(checker, Q[i, :last + 1], k, margin)
+        if end >= 0:
+            out.append(Escape(Q[i, :end + 1].copy(), D[i].copy(), float(lam[end]), r[i, :end + 1].copy(), dist))
+    out.sort(key=lambda e: e.length)
+    return out
+
+
+def _distance_end(checker: ValidityChecker, samples: np.ndarray, k: int, margin: bool) -> tuple[int, np.ndarray]:
+    """The first index ≥ ``k`` (where the singular criterion is met) at which the distance condition of
+    the module doc is met, with the distances up to it; ``(−1, …)`` where it fails before."""
+    cm = checker.collision
+    if cm is None:
+        return k, np.zeros(0)
+    c = checker.clearance
+    if not margin:  # d ≥ clearance all along: coal's collision query with that margin (cheaper)
+        for q in samples[:k + 1]:
+            if cm.in_collision(q, c):
+                return -1, np.zeros(0)
+        return k, np.zeros(0)
+    dist: list[float] = []
+    below = c + 2 * ESCAPE_ROOM  # pairs farther than this cannot be the closest one that matters
+    for j, q in enumerate(samples):
+        d = min((w.distance for w in cm.witnesses(q, below)), default=below)
+        if dist and d < dist[-1]:
+            return -1, np.array(dist)
+        dist.append(d)
+        if j >= k and d >= c + ESCAPE_ROOM:
+            return j, np.array(dist)
+    return -1, np.array(dist)

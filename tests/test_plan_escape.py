@@ -1,0 +1,110 @@
+"""Starts and goals on the singular map: left (reached) along a short straight escape on which
+σ_min/σ_max rises (falls) monotonically, the floor held everywhere else.
+
+Oracles (tests/oracles.py, not pnskit.plan): numpy's SVD of Pinocchio's Jacobian at every
+control sample (monotone along the escape, ≥ r_min after it), finite differences for the
+envelope, coal at every sample and midpoint.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("ompl")
+pytest.importorskip("toppra")
+
+from oracles import Collisions, envelope, sigma_ratios, with_midpoints  # noqa: E402
+from pnskit.plan import DEFAULT_ESCAPE_RADIUS, PlanStatus, ValidityChecker, plan_motion  # noqa: E402
+from pnskit.plan.escape import escapes  # noqa: E402
+from pnskit.plan.tasks import crossing_pairs  # noqa: E402
+from pnskit.singularity import PUBLISHED  # noqa: E402
+
+RATIO_MIN = 5e-3
+HOME = np.array([0.0, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+
+
+def _escape_end(traj, q_end: np.ndarray, from_start: bool) -> int:
+    """Index of the sample where the escape segment meets the planned motion (at rest there)."""
+    hit = np.flatnonzero(np.abs(traj.q - q_end).max(axis=1) < 1e-9)
+    assert hit.size, "the escaped configuration is not on the trajectory"
+    return int(hit[0] if from_start else hit[-1])
+
+
+def _check(arm, traj, q_start, q_goal, frame="E", collisions=None):
+    assert traj.status is PlanStatus.PLANNED, (traj.status, traj.message)
+    assert np.allclose(traj.q[0], q_start, atol=1e-12) and np.allclose(traj.q[-1], q_goal, atol=1e-12)
+    rv, ra, inside = envelope(arm, traj.t, traj.q)
+    assert rv <= 1.0 + 1e-9 and ra <= 1.0 + 1e-9 and inside, (rv, ra, inside)
+    r = sigma_ratios(arm, traj.q, frame)
+    lo, hi = 0, len(traj.q)
+    if "start_escape" in traj.info:
+        esc = traj.info["start_escape"]
+        assert esc["length"] <= DEFAULT_ESCAPE_RADIUS
+        lo = _escape_end(traj, np.array(esc["q"]), True)
+        assert np.all(np.diff(r[:lo + 1]) >= -1e-12), "σ ratio falls along the start's escape"
+        assert np.linalg.norm(traj.q[lo] - q_start) <= DEFAULT_ESCAPE_RADIUS + 1e-9
+    if "goal_escape" in traj.info:
+        esc = traj.info["goal_escape"]
+        hi = _escape_end(traj, np.array(esc["q"]), False)
+        assert np.all(np.diff(r[hi:]) <= 1e-12), "σ ratio rises along the goal's escape"
+        assert np.linalg.norm(traj.q[hi] - q_goal) <= DEFAULT_ESCAPE_RADIUS + 1e-9
+        hi += 1
+    assert r[lo:hi].min() >= RATIO_MIN, r[lo:hi].min()  # the floor everywhere else
+    if collisions is not None:
+        assert collisions.first_hit(with_midpoints(traj.q)) == -1
+    return r
+
+
+def test_the_home_pose_is_left_and_reached(arm):
+    """The bundled arm's home pose (five families of Table 1 meet there, σ_min = 0) as start and as goal."""
+    assert sigma_ratios(arm, HOME[None])[0] < 1e-12
+    qa, qb = crossing_pairs(arm, 2, seed=17)[1]
+    col = Collisions(arm)
+    out = plan_motion(arm, HOME, qa, seed=1, time_limit=5.0)
+    r = _check(arm, out, HOME, qa, collisions=col)
+    assert r[0] < 1e-12 and "start_escape" in out.info
+    back = plan_motion(arm, qb, HOME, seed=1, time_limit=5.0)
+    r = _check(arm, back, qb, HOME, collisions=col)
+    assert r[-1] < 1e-12 and "goal_escape" in back.info
+
+
+def test_every_table1_family_has_a_monotone_escape(arm):
+    """Seeded members of each of the ten families (inside the limits, not in contact): an escape of
+    ≤ escape_radius exists, σ rises along it at finer samples than the planner's (numpy SVD at the
+    samples and midpoints) and coal finds no pair closer than the clearance on it."""
+    checker = ValidityChecker(arm, clearance=0.005)
+    col = Collisions(arm)
+    index = [arm.joint_names.index(j) for j in PUBLISHED[0].joint_names]
+    for m in PUBLISHED:
+        members = np.zeros((40, arm.nq))
+        members[:, index] = m.sample(40, rng=11)
+        members[:, arm.joint_index("TL")] = 0.3
+        ok = [q for q in members if ((q >= arm.lower) & (q <= arm.upper)).all() and col.first_hit(q[None]) == -1]
+        assert ok, m.name
+        for q in ok[:1]:
+            assert sigma_ratios(arm, q[None])[0] < 1e-9, m.name  # on the family indeed
+            found = escapes(checker, q)
+            assert found, m.name
+            e = found[0]
+            assert e.length <= DEFAULT_ESCAPE_RADIUS and np.allclose(e.q[0], q)
+            fine = np.vstack([e.q, 0.5 * (e.q[1:] + e.q[:-1])])
+            fine = fine[np.argsort(np.linalg.norm(fine - q, axis=1))]
+            assert np.all(np.diff(sigma_ratios(arm, fine)) >= -1e-12), m.name
+            assert sigma_ratios(arm, e.q[-1:])[0] >= RATIO_MIN
+            assert col.first_hit(fine) == -1
+
+
+def test_ur5_elbow_straight_start_plans():
+    """UR5 (example-robot-data) from its elbow-straight pose (elbow_joint = 0: σ_min = 0)."""
+    pytest.importorskip("example_robot_data")
+    import pnskit
+
+    ur5 = pnskit.load_robot("ur5")
+    q0 = np.array([0.0, -1.57, 0.0, -1.57, 1.57, 0.0])
+    q1 = np.array([0.8, -1.2, 1.2, -1.4, 1.2, 0.3])
+    assert sigma_ratios(ur5, q0[None], ur5.end_frame)[0] < 1e-12
+    traj = plan_motion(ur5, q0, q1, seed=0, time_limit=5.0)
+    _check(ur5, traj, q0, q1, ur5.end_frame)
+    assert "start_escape" in traj.info
+    assert plan_motion(ur5, q0, q1, escape_radius=0.0).status is PlanStatus.START_INVALID
