@@ -640,7 +640,8 @@ def _result(arm: Arm, search: _Search, tau: np.ndarray, Q: np.ndarray, fraction:
     info.update({"duration": timed.duration, "fine_samples": len(tau), "timing_factor": timed.factor,
                  "speed_ratio": timed.ratios[0], "acceleration_ratio": timed.ratios[1],
                  "max_position_error": float(ep.max()), "max_orientation_error": float(er.max()),
-                 "min_ratio": float(ratio.min()), "planning_time": time.perf_counter() - started, "dt": dt})
+                 "min_ratio": float(ratio.min()), "planning_time": time.perf_counter() - started, "dt": dt,
+                 "timing_method": timed.method})
     if status is None or reason == "timing":
         status = _STATUS[reason] if reason else PlanStatus.PLANNED
     traj = Trajectory(timed.t, timed.q, timed.qdot, timed.qddot, timed.s, P, R, fraction=fraction, status=status,

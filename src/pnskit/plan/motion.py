@@ -334,7 +334,8 @@ def _finish(arm: Arm, checker: ValidityChecker, timed: Timed, fraction: float, r
             status: PlanStatus = PlanStatus.PLANNED) -> Trajectory:
     P, R = _poses(arm, timed.q, checker.frame)
     ratio = checker.ratio(timed.q)
-    info.update({"duration": timed.duration, "timing_factor": timed.factor, "speed_ratio": timed.ratios[0],
+    info.update({"duration": timed.duration, "timing_factor": timed.factor, "timing_method": timed.method,
+                 "speed_ratio": timed.ratios[0],
                  "acceleration_ratio": timed.ratios[1], "min_ratio": float(ratio.min()),
                  "waypoint_q": waypoints.tolist(), "planning_time": time.perf_counter() - started, "dt": dt})
     traj = Trajectory(timed.t, timed.q, timed.qdot, timed.qddot, timed.s, P, R, fraction=fraction, status=status,
