@@ -172,6 +172,10 @@ class _Search:
         ok = ratio >= floor if self.checker.singular == "ratio" else self.checker.conditioned(Q, RATIO_MARGIN)
         return np.asarray(inside), np.asarray(ok), ratio
 
+    def inside(self, Q: np.ndarray) -> np.ndarray:
+        """(N,) bool: each row inside the joint limits (the checker's tolerance)."""
+        return ((Q >= self.checker.lower) & (Q <= self.checker.upper)).all(axis=1)
+
     def _collides(self, q: np.ndarray) -> bool:
         cm = self.checker.collision
         return cm is not None and cm.in_collision(np.ascontiguousarray(q), self.checker.clearance)
@@ -367,11 +371,12 @@ class _Search:
                 break
             P, R = self.path.poses(mid[bad])
             res = self.ik.solve(Qm[bad], P, R, q_pref=Qm[bad], iterations=12, tol=IK_TOL)
-            good = bad[res.converged]
+            ok = res.converged & self.inside(res.q)  # an IK point past a joint limit is no sample of the path
+            good = bad[ok]
             if not good.size:
                 break
             tau = np.concatenate([tau, mid[good]])
-            Q = np.vstack([Q, res.q[res.converged]])
+            Q = np.vstack([Q, res.q[ok]])
             order = np.argsort(tau, kind="stable")
             tau, Q = tau[order], Q[order]
         return tau, Q
@@ -670,8 +675,9 @@ def _verified_timing(arm: Arm, search: _Search, tau: np.ndarray, Q: np.ndarray, 
         P, R = search.path.poses(extra)
         seed = np.array([np.interp(extra, tau, Q[:, j]) for j in range(Q.shape[1])]).T
         res = search.ik.solve(seed, P, R, q_pref=seed, iterations=12, tol=IK_TOL)
-        tau = np.concatenate([tau, extra[res.converged]])
-        Q = np.vstack([Q, res.q[res.converged]])
+        ok = res.converged & search.inside(res.q)
+        tau = np.concatenate([tau, extra[ok]])
+        Q = np.vstack([Q, res.q[ok]])
         order = np.argsort(tau, kind="stable")
         tau, Q = tau[order], Q[order]
         timed = _time(arm, tau, Q, dt, vs, as_)

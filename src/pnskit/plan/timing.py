@@ -19,7 +19,9 @@ starting from the safety factor ``f = 0.97`` and re-timing with a smaller one wh
 fails (each retry: ``f ← f · min(0.95, 0.99 / worst ratio)``), at most ``attempts`` times.
 
 :func:`time_path` never discards a path for its timing: where TOPP-RA fails it is retried on a
-grid four times as fine, then the *same* spline is timed by :func:`conservative` — one
+grid four times as fine, then the *same* spline is timed by :func:`conservative` (where that
+spline overshoots a joint limit between samples on it, the shape-preserving PCHIP interpolant of
+the samples instead, which stays between consecutive samples) — one
 trapezoidal profile of s (rest to rest, all joints together) with
 
     ṡ ≤ V = minᵢ min(vᵢ / m₁ᵢ, √(aᵢ / (2 m₂ᵢ))),   |s̈| ≤ A = minᵢ aᵢ / (2 m₁ᵢ),
@@ -172,19 +174,24 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
 
 def conservative(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray, dt: float,
                  lower: np.ndarray | None = None, upper: np.ndarray | None = None, *,
-                 bc_type: str = "not-a-knot", attempts: int = 8) -> Timed:
+                 bc_type: str = "not-a-knot", attempts: int = 8, shape_preserving: bool = False) -> Timed:
     """The spline through ``(s, Q)`` timed by one trapezoidal profile of s (module doc); same arguments
-    as :func:`time_optimal`. Raises :class:`TimingError` only if the path leaves the joint limits."""
-    from scipy.interpolate import CubicSpline
+    as :func:`time_optimal`. ``shape_preserving``: the piecewise-cubic Hermite interpolant (PCHIP)
+    instead, which stays between consecutive samples (so inside the limits where they are), C¹ with
+    q'' piecewise linear (its one-sided values at the knots bound it). Raises :class:`TimingError`
+    only if the interpolant leaves the joint limits."""
+    from scipy.interpolate import CubicSpline, PchipInterpolator
 
     s = np.asarray(s, dtype=float)
     Q = np.asarray(Q, dtype=float)
     if len(s) < 2 or np.any(np.diff(s) <= 0):
         raise InputError("the path parameter must have ≥ 2 strictly increasing samples")
-    path = CubicSpline(s, Q, bc_type=bc_type)
+    path = PchipInterpolator(s, Q, axis=0) if shape_preserving else CubicSpline(s, Q, bc_type=bc_type)
     x = np.union1d(s, np.linspace(s[0], s[-1], 16 * (len(s) - 1) + 1))
     m1 = 1.02 * np.abs(path(x, 1)).max(axis=0)
-    m2 = 1.02 * np.abs(path(s, 2)).max(axis=0)
+    h = 1e-9 * np.diff(s).min()  # both sides of each knot (PCHIP's q'' jumps there)
+    knots = np.clip(np.concatenate([s + h, s - h]), s[0], s[-1])
+    m2 = 1.02 * np.abs(path(np.union1d(x, knots), 2)).max(axis=0)
     v = np.asarray(velocity, dtype=float)
     a = np.asarray(acceleration, dtype=float)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -205,7 +212,8 @@ def conservative(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
             raise TimingError("the timed path leaves the joint limits (the geometric path does)")
         ratios = envelope_ratios(q, dt, v, a)
         if ratios[0] <= 1.0 and ratios[1] <= 1.0:
-            return Timed(t, ss, q, qdot, qddot, T, 1.0, ratios, method="conservative")
+            return Timed(t, ss, q, qdot, qddot, T, 1.0, ratios,
+                         method="conservative (pchip)" if shape_preserving else "conservative")
         V, A = 0.9 * V, 0.9 * A
     raise TimingError(f"no conservative timing passed the envelope after {attempts} attempts")
 
@@ -234,8 +242,9 @@ def _trapezoid(L: float, V: float, A: float, dt: float):
 
 def time_path(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray, dt: float,
                   lower: np.ndarray | None = None, upper: np.ndarray | None = None) -> Timed:
-    """:func:`time_optimal`, retried on a grid four times as fine, then :func:`conservative` (module doc);
-    ``Timed.method`` says which. Raises :class:`TimingError` only if the path leaves the joint limits."""
+    """:func:`time_optimal`, retried on a grid four times as fine, then :func:`conservative` of the same
+    spline, then of the shape-preserving interpolant (module doc); ``Timed.method`` says which. Raises
+    :class:`TimingError` only if even that leaves the joint limits (samples outside them)."""
     grid = (float(s[-1]) - float(s[0])) / (4 * max(200, 2 * len(s)))
     for step in (None, grid):
         try:
@@ -243,4 +252,7 @@ def time_path(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleration: 
             return out if step is None else Timed(**{**out.__dict__, "method": "toppra (fine grid)"})
         except TimingError:
             continue
-    return conservative(s, Q, velocity, acceleration, dt, lower, upper)
+    try:
+        return conservative(s, Q, velocity, acceleration, dt, lower, upper)
+    except TimingError:  # the spline overshoots a limit between samples that touch it
+        return conservative(s, Q, velocity, acceleration, dt, lower, upper, shape_preserving=True)
