@@ -83,6 +83,11 @@ class Collisions:
                 gm.removeCollisionPair(cp)
         self.gm, self.gd = gm, gm.createData()
 
+    def min_distance(self, q) -> float:
+        """The smallest distance [m] over the checked pairs at q (coal's distance query)."""
+        pin.computeDistances(self.model, self.data, self.gm, self.gd, q)
+        return float(min(r.min_distance for r in self.gd.distanceResults))
+
     def first_hit(self, Q) -> int:
         """Index of the first row of Q in collision (−1: none)."""
         for i, q in enumerate(Q):

@@ -15,7 +15,7 @@ pytest.importorskip("ompl")
 pytest.importorskip("toppra")
 
 from oracles import Collisions, envelope, sigma_ratios, with_midpoints  # noqa: E402
-from pnskit.plan import DEFAULT_ESCAPE_RADIUS, PlanStatus, ValidityChecker, plan_motion  # noqa: E402
+from pnskit.plan import DEFAULT_ESCAPE_RADIUS, Obstacle, PlanStatus, ValidityChecker, plan_motion  # noqa: E402
 from pnskit.plan.escape import escapes  # noqa: E402
 from pnskit.plan.tasks import crossing_pairs  # noqa: E402
 from pnskit.singularity import PUBLISHED  # noqa: E402
@@ -37,19 +37,22 @@ def _check(arm, traj, q_start, q_goal, frame="E", collisions=None):
     rv, ra, inside = envelope(arm, traj.t, traj.q)
     assert rv <= 1.0 + 1e-9 and ra <= 1.0 + 1e-9 and inside, (rv, ra, inside)
     r = sigma_ratios(arm, traj.q, frame)
-    lo, hi = 0, len(traj.q)
+    lo, hi = 0, len(traj.q)  # the samples that must hold the floor: [lo, hi)
     if "start_escape" in traj.info:
         esc = traj.info["start_escape"]
+        end = _escape_end(traj, np.array(esc["q"]), True)
         assert esc["length"] <= DEFAULT_ESCAPE_RADIUS
-        lo = _escape_end(traj, np.array(esc["q"]), True)
-        assert np.all(np.diff(r[:lo + 1]) >= -1e-12), "σ ratio falls along the start's escape"
-        assert np.linalg.norm(traj.q[lo] - q_start) <= DEFAULT_ESCAPE_RADIUS + 1e-9
+        assert np.linalg.norm(traj.q[end] - q_start) <= DEFAULT_ESCAPE_RADIUS + 1e-9
+        if r[0] < RATIO_MIN:  # a singular start: σ rises all along its escape (else the floor holds on it)
+            assert np.all(np.diff(r[:end + 1]) >= -1e-12), "σ ratio falls along the start's escape"
+            lo = end
     if "goal_escape" in traj.info:
         esc = traj.info["goal_escape"]
-        hi = _escape_end(traj, np.array(esc["q"]), False)
-        assert np.all(np.diff(r[hi:]) <= 1e-12), "σ ratio rises along the goal's escape"
-        assert np.linalg.norm(traj.q[hi] - q_goal) <= DEFAULT_ESCAPE_RADIUS + 1e-9
-        hi += 1
+        end = _escape_end(traj, np.array(esc["q"]), False)
+        assert np.linalg.norm(traj.q[end] - q_goal) <= DEFAULT_ESCAPE_RADIUS + 1e-9
+        if r[-1] < RATIO_MIN:
+            assert np.all(np.diff(r[end:]) <= 1e-12), "σ ratio rises along the goal's escape"
+            hi = end + 1
     assert r[lo:hi].min() >= RATIO_MIN, r[lo:hi].min()  # the floor everywhere else
     if collisions is not None:
         assert collisions.first_hit(with_midpoints(traj.q)) == -1
@@ -108,3 +111,21 @@ def test_ur5_elbow_straight_start_plans():
     _check(ur5, traj, q0, q1, ur5.end_frame)
     assert "start_escape" in traj.info
     assert plan_motion(ur5, q0, q1, escape_radius=0.0).status is PlanStatus.START_INVALID
+
+
+def test_a_start_inside_the_clearance_margin_is_left_with_the_distance_rising(arm):
+    """A sphere 2 mm from the arm at a conditioned start (5 mm clearance): the trajectory leaves it
+    along an escape on which coal's smallest distance (the oracle's model) never decreases."""
+    qa, qb = crossing_pairs(arm, 3, seed=17)[2]
+    centre = arm.position(qa) + np.array([0.0, 0.0, 0.12])
+    probe = Collisions(arm, [Obstacle.sphere(0.05, centre)])
+    d0 = probe.min_distance(qa)
+    ball = Obstacle.sphere(0.05 + d0 - 0.002, centre, name="ball")  # a sphere's distance is linear in its radius
+    col = Collisions(arm, [ball])
+    assert 0.0015 < col.min_distance(qa) < 0.0025
+    traj = plan_motion(arm, qa, qb, [ball], seed=2, time_limit=5.0)
+    _check(arm, traj, qa, qb, collisions=col)
+    assert "start_escape" in traj.info
+    end = _escape_end(traj, np.array(traj.info["start_escape"]["q"]), True)
+    d = np.array([col.min_distance(q) for q in traj.q[:end + 1:5]] + [col.min_distance(traj.q[end])])
+    assert np.all(np.diff(d) >= -1e-9) and d[-1] >= 0.005, d
