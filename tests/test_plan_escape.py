@@ -14,8 +14,8 @@ import pytest
 pytest.importorskip("ompl")
 pytest.importorskip("toppra")
 
-from oracles import Collisions, envelope, sigma_ratios, with_midpoints  # noqa: E402
-from pnskit.plan import DEFAULT_ESCAPE_RADIUS, Obstacle, PlanStatus, ValidityChecker, plan_motion  # noqa: E402
+from oracles import Collisions, envelope, pose_errors, sigma_ratios, with_midpoints  # noqa: E402
+from pnskit.plan import DEFAULT_ESCAPE_RADIUS, Obstacle, PlanStatus, ValidityChecker, plan_motion, plan_path  # noqa: E402
 from pnskit.plan.escape import escapes  # noqa: E402
 from pnskit.plan.tasks import crossing_pairs  # noqa: E402
 from pnskit.singularity import PUBLISHED  # noqa: E402
@@ -129,3 +129,27 @@ def test_a_start_inside_the_clearance_margin_is_left_with_the_distance_rising(ar
     end = _escape_end(traj, np.array(traj.info["start_escape"]["q"]), True)
     d = np.array([col.min_distance(q) for q in traj.q[:end + 1:5]] + [col.min_distance(traj.q[end])])
     assert np.all(np.diff(d) >= -1e-9) and d[-1] >= 0.005, d
+
+
+def test_plan_path_leaves_the_home_pose_by_a_self_motion(arm):
+    """plan_path from the home pose: E stays at the path's start (Pinocchio FK) while the arm leaves
+    the map (σ rising monotonically, numpy SVD), then follows the line with the floor held."""
+    from pnskit.planner import StraightLine
+
+    M = arm.placement(HOME)
+    line = StraightLine(duration=1.0, start=M, end=M.translation + [0.0, 0.05, -0.05])
+    traj = plan_path(arm, HOME, line)
+    assert traj.status is PlanStatus.PLANNED, (traj.status, traj.message)
+    esc = traj.info["start_escape"]
+    assert esc["length"] <= DEFAULT_ESCAPE_RADIUS
+    end = _escape_end(traj, np.array(esc["q"]), True)
+    assert np.all(traj.tau[:end + 1] == 0.0)
+    P, R = zip(*(line.target(float(t)) for t in traj.tau), strict=True)
+    ep, er = pose_errors(arm, traj.q, np.array(P), np.array(R))
+    assert ep.max() <= 1e-4 and er.max() <= 1e-3, (ep.max(), er.max())
+    r = sigma_ratios(arm, traj.q)
+    assert r[0] < 1e-12 and np.all(np.diff(r[:end + 1]) >= -1e-12)
+    assert r[end:].min() >= RATIO_MIN
+    rv, ra, inside = envelope(arm, traj.t, traj.q)
+    assert rv <= 1.0 + 1e-9 and ra <= 1.0 + 1e-9 and inside
+    assert Collisions(arm).first_hit(with_midpoints(traj.q)) == -1

@@ -179,7 +179,8 @@ def test_plan_path_reports_bad_requests(arm, walking):
     singular[arm.joint_index("UA")] = 0.0
     singular[arm.joint_index("EL")] = 0.0  # L2
     M = arm.placement(singular)
-    on_map = plan_path(arm, singular, StraightLine(duration=1.0, start=M, end=M.translation + [0.05, 0, 0]))
+    on_map = plan_path(arm, singular, StraightLine(duration=1.0, start=M, end=M.translation + [0.05, 0, 0]),
+                       escape_radius=0.0)  # no self-motion escape allowed
     assert on_map.fraction == 0.0 and on_map.status is PlanStatus.START_INVALID
     assert on_map.reason == "unavoidable singularity" and "singular map" in on_map.message
     # a pose 10 m away: refused by the reach bound before any search (Pinocchio's FK of random

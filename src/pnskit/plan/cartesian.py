@@ -63,6 +63,7 @@ from ..arm import Arm
 from ..avoidance.guard import DEFAULT_RATIO_MIN
 from ..collision import Obstacle
 from ..errors import InputError
+from .escape import DEFAULT_ESCAPE_RADIUS, Escape, self_motion_escapes
 from .ik import BatchIK, rotation_log
 from .path import CartesianPath
 from .timing import Timed, TimingError, time_path
@@ -454,7 +455,8 @@ def reach_bound(arm: Arm, frame: str) -> tuple[np.ndarray, float]:
 def plan_path(arm: Arm, q0, path, obstacles: Iterable[Obstacle] = (), *, ratio_min: float = DEFAULT_RATIO_MIN,
               clearance: float = 0.005, seed: int = 0, rate: float = 1000.0, velocity_scale: float = 1.0,
               acceleration_scale: float = 1.0, options: PathOptions | None = None,
-              validity: ValidityChecker | None = None, progress: bool = False) -> Trajectory:
+              validity: ValidityChecker | None = None, progress: bool = False,
+              escape_radius: float = DEFAULT_ESCAPE_RADIUS) -> Trajectory:
     """E along ``path`` with the redundancy planned over the whole path (module doc).
 
     Args:
@@ -470,6 +472,9 @@ def plan_path(arm: Arm, q0, path, obstacles: Iterable[Obstacle] = (), *, ratio_m
         options: :class:`PathOptions` (stations, beam, tolerances).
         validity: a prebuilt :class:`ValidityChecker` (its obstacles and criteria then apply).
         progress: show a progress bar over the stations (rich).
+        escape_radius: [rad | m] longest self-motion (E at the path's start pose) that leaves a ``q0``
+            on the map or inside the clearance margin, σ_min/σ_max rising monotonically along it
+            (:func:`~pnskit.plan.escape.self_motion_escapes`); 0: refuse such a ``q0``.
 
     Returns:
         A :class:`~pnskit.plan.Trajectory`; ``fraction`` < 1 with ``reason`` where it stops short.
@@ -492,8 +497,22 @@ def plan_path(arm: Arm, q0, path, obstacles: Iterable[Obstacle] = (), *, ratio_m
     search = _Search(arm, cpath, checker, opts, np.random.default_rng(seed))
     info: dict = {"seed": int(seed), "ratio_min": checker.ratio_min, "clearance": checker.clearance,
                   "path_duration": cpath.duration, "options": opts.__dict__.copy()}
+    if not (math.isfinite(escape_radius) and escape_radius >= 0):
+        raise InputError(f"escape_radius must be a distance ≥ 0 [rad], got {escape_radius!r}")
     if q_start is not None:
         why = checker.describe(q_start)
+        in_contact = checker.collision is not None and checker.collision.in_collision(q_start, 0.0)
+        if why and not in_contact and escape_radius > 0:
+            p_start, R_start = cpath.poses(np.array([0.0]))
+            for esc in self_motion_escapes(checker, search.ik, q_start, p_start[0], R_start[0], escape_radius,
+                                           seed=seed, tol=IK_TOL):
+                main = plan_path(arm, esc.end, path, ratio_min=ratio_min, clearance=clearance, seed=seed,
+                                 rate=rate, velocity_scale=velocity_scale, acceleration_scale=acceleration_scale,
+                                 options=opts, validity=checker, escape_radius=0.0)
+                out = _escaped(arm, search, esc, main, rate, velocity_scale, acceleration_scale, started)
+                if out is not None:
+                    return out
+            why += f"; no self-motion of ≤ {escape_radius:g} rad leaves it monotonically (escape_radius)"
         if why:
             reason = _START_REASON[checker.reasons(q_start[None, :], floor=1.0)[0] or LIMIT]
             return _result(arm, search, np.array([0.0]), q_start[None, :], 0.0, reason,
@@ -516,6 +535,45 @@ def plan_path(arm: Arm, q0, path, obstacles: Iterable[Obstacle] = (), *, ratio_m
                        poses=P0)
     return _finish_path(arm, search, taus, reached, chain, fail, info, started, rate, velocity_scale,
                         acceleration_scale)
+
+
+def _escaped(arm: Arm, search: _Search, esc: Escape, main: Trajectory, rate: float, vs: float, as_: float,
+             started: float) -> Trajectory | None:
+    """The self-motion ``esc`` (timed rest to rest, E at the start pose, τ = 0) followed by ``main``;
+    None if its control samples leave the pose tolerances or (from a singular start) σ does not
+    rise monotonically at them (then the next escape is tried)."""
+    dt = 1.0 / rate
+    chord = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(esc.q, axis=0), axis=1))])
+    try:
+        part = time_path(chord, esc.q, arm.velocity_limit * vs, arm.acceleration_limit * as_, dt, arm.lower,
+                         arm.upper)
+    except TimingError:
+        return None
+    part_q = part.q.copy()
+    part_q[-1] = esc.end  # the timed end is the escape's end (to rounding)
+    P0, R0 = search.path.poses(np.zeros(len(part_q)))
+    ep, er = search.pose_errors(part_q, np.zeros(len(part_q)), (P0, R0))
+    r = search.checker.ratio(part_q)
+    o = search.opts
+    if ep.max() > o.position_tolerance or er.max() > o.orientation_tolerance:
+        return None
+    if esc.ratio[0] < search.checker.ratio_min and np.any(np.diff(r) < 0.0):
+        return None
+    if not search.checker.conditioned(part_q[-1:], 1.0)[0] and esc.ratio[0] >= search.checker.ratio_min:
+        return None
+    T0 = part.t[-1]
+    info = dict(main.info)
+    info["start_escape"] = {"length": esc.length, "ratio": [float(esc.ratio[0]), float(esc.ratio[-1])],
+                            "q": esc.end.tolist(), "duration": float(T0)}
+    info["planning_time"] = time.perf_counter() - started
+    info["duration"] = float(T0 + main.duration)
+    traj = Trajectory(np.concatenate([part.t, main.t[1:] + T0]), np.vstack([part_q, main.q[1:]]),
+                      np.vstack([part.qdot, main.qdot[1:]]), np.vstack([part.qddot, main.qddot[1:]]),
+                      np.concatenate([np.zeros(len(part_q)), main.tau[1:]]), np.vstack([P0, main.target_position[1:]]),
+                      np.concatenate([R0, main.target_rotation[1:]]), fraction=main.fraction, status=main.status,
+                      reason=main.reason, message=main.message, joint_names=main.joint_names, frame=main.frame,
+                      obstacles=main.obstacles, info=info)
+    return traj.bind(arm)
 
 
 def _beyond_reach(arm: Arm, frame: str, cpath: CartesianPath, taus: np.ndarray) -> tuple[float, str] | None:

@@ -38,8 +38,8 @@ import numpy as np
 from ..avoidance.manipulability import sigma_ratio_gradient
 from .validity import ValidityChecker
 
-__all__ = ["Escape", "escapes", "needs_escape", "DEFAULT_ESCAPE_RADIUS", "ESCAPE_STEP", "ESCAPE_FLOOR",
-           "ESCAPE_ROOM", "RANDOM_DIRECTIONS"]
+__all__ = ["Escape", "escapes", "self_motion_escapes", "needs_escape", "DEFAULT_ESCAPE_RADIUS", "ESCAPE_STEP",
+           "ESCAPE_FLOOR", "ESCAPE_ROOM", "RANDOM_DIRECTIONS"]
 
 #: [rad | m] Longest escape segment by default (``escape_radius`` of the planners).
 DEFAULT_ESCAPE_RADIUS = 0.3
@@ -172,3 +172,75 @@ def _distance_end(checker: ValidityChecker, samples: np.ndarray, k: int, margin:
         if j >= k and d >= c + ESCAPE_ROOM:
             return j, np.array(dist)
     return -1, np.array(dist)
+
+
+def self_motion_escapes(checker: ValidityChecker, ik, q0: np.ndarray, position: np.ndarray, rotation: np.ndarray,
+                        radius: float = DEFAULT_ESCAPE_RADIUS, *, seed: int = 0, tol: float = 1e-10,
+                        limit: int = 4) -> list[Escape]:
+    """Escapes from ``q0`` that keep the task frame at its pose ``(position, rotation)`` (a self-motion;
+    for :func:`~pnskit.plan.plan_path`'s ``q0``): the same conditions as :func:`escapes` at samples
+    ≤ :data:`ESCAPE_STEP` apart on a curve, each sample IK (``ik``: a :class:`~pnskit.plan.ik.BatchIK`)
+    from the previous one moved by the step along the curve's tangent, the first tangents the null
+    space of J(q0) (its right singular vectors of zero singular value) ± and seeded combinations.
+    ``length`` is the curve's length (Σ of the steps) ≤ ``radius``. ``[]`` where E's pose admits none
+    (e.g. on the workspace boundary, where no self-motion leaves the positioning families)."""
+    q0 = np.ascontiguousarray(q0, dtype=float)
+    singular, margin = needs_escape(checker, q0)
+    if not (singular or margin):
+        return []
+    J0 = checker.kernel.jacobian(q0)
+    _, S, Vt = np.linalg.svd(J0)
+    rank = int((S > 1e-9 * max(S[0], 1e-300)).sum())
+    basis = Vt[rank:]
+    if not len(basis):
+        return []
+    rng = np.random.default_rng(seed)
+    D = np.vstack([basis, -basis, rng.standard_normal((8, len(basis))) @ basis])
+    D /= np.linalg.norm(D, axis=1, keepdims=True)
+    B = len(D)
+    cm, c = checker.collision, checker.clearance
+    paths = [[q0] for _ in range(B)]
+    ratios = [[float(checker.ratio(q0)[0])] for _ in range(B)]
+    dists: list[list[float]] = [[] for _ in range(B)]
+    if margin and cm is not None:
+        d0 = min((w.distance for w in cm.witnesses(q0, c + 2 * ESCAPE_ROOM)), default=c + 2 * ESCAPE_ROOM)
+        dists = [[d0] for _ in range(B)]
+    length = np.zeros(B)
+    alive = np.ones(B, dtype=bool)
+    Q = np.repeat(q0[None, :], B, axis=0)
+    out: list[Escape] = []
+    while alive.any() and len(out) < limit:
+        idx = np.flatnonzero(alive)
+        target = Q[idx] + ESCAPE_STEP * D[idx]
+        res = ik.solve(target, position, rotation, q_pref=target, iterations=12, tol=tol)
+        r = checker.ratio(res.q)
+        done = checker.conditioned(res.q, ESCAPE_FLOOR if singular else 1.0)
+        for j, b in enumerate(idx):
+            q = res.q[j]
+            step = float(np.linalg.norm(q - Q[b]))
+            ok = bool(res.converged[j]) and 0.2 * ESCAPE_STEP < step < 3 * ESCAPE_STEP
+            ok = ok and length[b] + step <= radius and bool(((q >= checker.lower) & (q <= checker.upper)).all())
+            ok = ok and (r[j] >= ratios[b][-1] if singular else r[j] >= checker.ratio_min)
+            if ok and cm is not None:
+                if margin:
+                    d = min((w.distance for w in cm.witnesses(q, c + 2 * ESCAPE_ROOM)), default=c + 2 * ESCAPE_ROOM)
+                    ok = d >= dists[b][-1]
+                    if ok:
+                        dists[b].append(d)
+                        done[j] = done[j] and d >= c + ESCAPE_ROOM
+                else:
+                    ok = not cm.in_collision(q, c)
+            if not ok:
+                alive[b] = False
+                continue
+            D[b] = (q - Q[b]) / step
+            Q[b] = q
+            length[b] += step
+            paths[b].append(q.copy())
+            ratios[b].append(float(r[j]))
+            if done[j]:
+                alive[b] = False
+                out.append(Escape(np.array(paths[b]), D[b].copy(), float(length[b]), np.array(ratios[b]),
+                                  np.array(dists[b])))
+    out.sort(key=lambda e: e.length)
+    return out
