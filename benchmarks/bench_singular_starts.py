@@ -10,7 +10,8 @@
    the motions within 1.5 × the bound.
 
 Wall-clock times on a shared machine are noisy. Writes ``results/bench_singular_starts.{json,md}``.
-Usage: ``python bench_singular_starts.py [--pairs N] [--goals N]``.
+Usage: ``python bench_singular_starts.py [--pairs N] [--goals N] [--seed S] [--skip-starts]``
+(the pairs: ``crossing_pairs(arm, N, seed=S)``, S = 101 as in ``bench_planning.py``).
 """
 
 from __future__ import annotations
@@ -34,6 +35,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--pairs", type=int, default=20)
     ap.add_argument("--goals", type=int, default=5)
+    ap.add_argument("--seed", type=int, default=101, help="of the crossing pairs (bench_planning.py's)")
+    ap.add_argument("--skip-starts", action="store_true", help="only the timing quality")
     args = ap.parse_args()
     import pnskit
     from pnskit.plan import PlanStatus, plan_motion
@@ -54,7 +57,7 @@ def main() -> None:
         if inside:
             starts.append((m.name, inside[0]))
     plan_motion(arm, goals[0], goals[1], time_limit=5.0)  # warm-up
-    for name, qs in starts:
+    for name, qs in ([] if args.skip_starts else starts):
         done, times, lengths = 0, [], []
         statuses: dict[str, int] = {}
         for k, qg in enumerate(goals):
@@ -71,7 +74,7 @@ def main() -> None:
                      "time [s] p50 / max": f"{np.median(times):.2f} / {max(times):.2f}"})
         print(rows[-1], flush=True)
     quality = []
-    for k, (qa, qb) in enumerate(crossing_pairs(arm, args.pairs, seed=17)):
+    for k, (qa, qb) in enumerate(crossing_pairs(arm, args.pairs, seed=args.seed)):
         traj = plan_motion(arm, qa, qb, seed=k)
         if traj.status is not PlanStatus.PLANNED:
             quality.append({"pair": k, "status": traj.status.name})
@@ -87,8 +90,10 @@ def main() -> None:
     summary = (f"{within}/{len(ratios)} planned motions within 1.5 × the rest-to-rest bound "
                f"(median {np.median(ratios):.2f}×, worst {max(ratios):.2f}×)" if ratios else "none planned")
     print(summary)
-    print(write_results("bench_singular_starts", rows, "plan_motion from singular starts to seeded goals",
-                        ["start", "planned", "statuses", "escape [rad] max", "time [s] p50 / max"]))
+    if rows:
+        print(write_results("bench_singular_starts", rows, "plan_motion from singular starts to seeded goals",
+                            ["start", "planned", "statuses", "escape [rad] max", "time [s] p50 / max"]))
+    quality.append({"pair": "all", "status": summary})
     print(write_results("bench_timing_quality", quality, f"plan_motion's durations against the rest-to-rest bound: "
                         f"{summary}", ["pair", "status", "duration [s]", "bound [s]", "ratio", "timing",
                                        "refinements"], extra={"summary": summary}))

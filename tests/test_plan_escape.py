@@ -111,6 +111,13 @@ def test_ur5_elbow_straight_start_plans():
     _check(ur5, traj, q0, q1, ur5.end_frame)
     assert "start_escape" in traj.info
     assert plan_motion(ur5, q0, q1, escape_radius=0.0).status is PlanStatus.START_INVALID
+    # q = 0 (elbow straight, the arm stretched out level): escapes exist, σ rising along each (numpy SVD)
+    zero = np.zeros(6)
+    found = escapes(ValidityChecker(ur5, clearance=0.005), zero)
+    assert found and sigma_ratios(ur5, zero[None], ur5.end_frame)[0] < 1e-12
+    for e in found:
+        assert np.all(np.diff(sigma_ratios(ur5, e.q, ur5.end_frame)) >= -1e-12)
+        assert sigma_ratios(ur5, e.q[-1:], ur5.end_frame)[0] >= RATIO_MIN
 
 
 def test_a_start_inside_the_clearance_margin_is_left_with_the_distance_rising(arm):
