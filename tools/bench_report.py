@@ -93,7 +93,8 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
             "the bundled arm's home pose and one seeded member of each Table 1 family to seeded goals (5 s search); "
             "the escape is the straight segment that leaves the map, σ_min/σ_max rising monotonically"),
     Section("bench_timing_quality", "bench_singular_starts.py", "Durations against the rest-to-rest bound",
-            "plan_motion on seeded pairs whose straight joint line crosses the map; bound = max over joints of the "
+            "plan_motion on seeded pairs whose straight joint line crosses the map (bench_planning.py's, seed 101); "
+            "bound = max over joints of the "
             "bang-bang time of that joint alone over its |Δq| (no motion between the two is faster)"),
     Section("map_arms", "map_arms.py", "map_arm on five arms",
             "default search, seed 0; an independent singular set (other seeds, scipy least squares) and uniform "
