@@ -46,7 +46,8 @@ def test_plan_motion_goes_around_the_map(arm, pairs):
     """Seeded start/goal pairs whose straight joint line passes through a manifold of Table 1:
     planned on ≥ 95 %, conditioned all along."""
     assert len(pairs) == 10
-    done = 0
+    done, slow = 0, []
+    v, a = arm.velocity_limit, arm.acceleration_limit
     for i, (qa, qb) in enumerate(pairs):
         line = qa + np.linspace(0.0, 1.0, 801)[:, None] * (qb - qa)
         assert sigma_ratios(arm, line).min() < RATIO_MIN  # the direct motion does cross the map
@@ -54,7 +55,13 @@ def test_plan_motion_goes_around_the_map(arm, pairs):
         if traj.success:
             _check_trajectory(arm, traj, qa, qb)
             done += 1
+            d = np.abs(qb - qa)  # no motion is faster than the slowest joint's bang-bang over its |Δq|
+            bound = np.where(d < v * v / a, 2.0 * np.sqrt(d / a), d / v + v / a).max()
+            assert traj.duration >= bound - 1e-3
+            slow.append(traj.duration / bound)
     assert done >= math.ceil(0.95 * len(pairs)), f"{done}/{len(pairs)}"
+    # the path is pulled taut toward the straight line before it is timed (plan.shorten)
+    assert np.median(slow) <= 1.5, np.round(slow, 2)
 
 
 def test_plan_motion_goes_around_an_obstacle(arm, pairs):

@@ -11,7 +11,9 @@ obstacles of the configuration space):
 2. **Search**: an OMPL sampling planner (``planner=``, RRTConnect by default) in the box of the
    joint limits, seeded (``ompl.util.RNG.setSeed``) so equal inputs give equal paths.
 3. **Simplification**: OMPL's ``PathSimplifier.simplifyMax`` (vertex reduction and shortcuts,
-   iteration-bounded, hence deterministic).
+   iteration-bounded, hence deterministic), then :func:`~pnskit.plan.shorten.shortened` pulls the
+   polyline taut toward the straight line (subdivide, Laplacian pull, reduce; every segment
+   checked as the motion validator does).
 4. **Geometric path**: a cubic spline through the waypoints (chord-length parameter s). Where it
    leaves the valid set between the waypoints (checked at ``resolution/2``), the polyline is
    subdivided there and the spline rebuilt; if that does not settle in
@@ -40,6 +42,7 @@ from ..avoidance.guard import DEFAULT_RATIO_MIN
 from ..collision import Obstacle
 from ..errors import InputError
 from .escape import DEFAULT_ESCAPE_RADIUS, escapes
+from .shorten import shortened
 from .timing import Timed, TimingError, time_optimal, time_path
 from .trajectory import PlanStatus, Trajectory
 from .validity import COLLISION, LIMIT, MOTION_RESOLUTION, RATIO_MARGIN, SINGULARITY, ValidityChecker
@@ -140,6 +143,9 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Iterable[Obstacle] = (), *
     if waypoints is None:
         return _failure(arm, qs, checker, PlanStatus.NO_PATH_IN_TIME, "no path found",
                         f"{planner} found no valid path in {time_limit:g} s", info, started)
+    t0 = time.perf_counter()
+    waypoints = shortened(waypoints, checker, resolution)  # step 3b: pulled taut toward the straight line
+    info["shorten_time"], info["waypoints"] = time.perf_counter() - t0, len(waypoints)
     v = arm.velocity_limit * velocity_scale
     a = arm.acceleration_limit * acceleration_scale
     timed = _timed_path(waypoints, checker, resolution, v, a, dt, arm, info)

@@ -1,0 +1,76 @@
+"""Shortening a found joint path toward the straight line (an elastic band between the search and the timing).
+
+OMPL's search returns a valid polyline that its simplifier has reduced to few vertices, but those
+vertices can lie far off the way (RRTConnect's samples are uniform in the joint box): on seeded
+pairs whose straight line crosses the map, a single via point often made the motion 2–5 × longer
+than the rest-to-rest bound of the straight line. :func:`shortened` pulls the path taut:
+
+1. **subdivide**: a midpoint into every segment (while there are fewer than ``max_points``
+   vertices);
+2. **pull**: each interior vertex moves toward the midpoint of its neighbours, by the first of
+   1, ½, ¼ of the way for which both adjacent segments stay valid (a Laplacian step: it shortens
+   the polyline and stops where the map or an obstacle holds it);
+3. **reduce**: a vertex whose neighbours see each other validly is removed;
+
+``rounds`` times. A segment is valid as OMPL's motion validator checks it: samples ≤
+``resolution`` apart (Euclidean in q) inside the limits, σ_min/σ_max ≥ RATIO_MARGIN · r_min and
+no pair closer than the clearance (:class:`~pnskit.plan.validity.ValidityChecker`). The ends never
+move, so every step keeps the path valid; the spline and timing checks that follow are unchanged.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .validity import RATIO_MARGIN, ValidityChecker
+
+__all__ = ["shortened", "segment_valid", "SHORTEN_ROUNDS", "SHORTEN_POINTS"]
+
+#: Rounds of subdivide–pull–reduce.
+SHORTEN_ROUNDS = 4
+#: Vertices beyond which no more midpoints are inserted.
+SHORTEN_POINTS = 17
+
+
+def segment_valid(checker: ValidityChecker, a: np.ndarray, b: np.ndarray, resolution: float) -> bool:
+    """The straight motion a → b at samples ≤ ``resolution`` apart (the ends are not re-checked)."""
+    m = max(2, int(math.ceil(float(np.linalg.norm(b - a)) / resolution)) + 1)
+    Q = a + np.linspace(0.0, 1.0, m)[1:-1, None] * (b - a)
+    if not len(Q):
+        return True
+    if not ((Q >= checker.lower) & (Q <= checker.upper)).all():
+        return False
+    if not checker.conditioned(Q, RATIO_MARGIN).all():
+        return False
+    cm = checker.collision
+    return cm is None or not any(cm.in_collision(q, checker.clearance) for q in Q)
+
+
+def shortened(W: np.ndarray, checker: ValidityChecker, resolution: float, rounds: int = SHORTEN_ROUNDS,
+              max_points: int = SHORTEN_POINTS) -> np.ndarray:
+    """The valid polyline ``W`` (K, n) pulled taut (module doc); the same ends."""
+    P = [np.array(w, dtype=float) for w in W]
+    for _ in range(rounds):
+        if len(P) < max_points:
+            out = [P[0]]
+            for i in range(1, len(P)):
+                out += [0.5 * (P[i - 1] + P[i]), P[i]]
+            P = out
+        for _sweep in range(3):
+            for k in range(1, len(P) - 1):
+                target = 0.5 * (P[k - 1] + P[k + 1])
+                for lam in (1.0, 0.5, 0.25):
+                    w = P[k] + lam * (target - P[k])
+                    if segment_valid(checker, P[k - 1], w, resolution) and segment_valid(checker, w, P[k + 1],
+                                                                                         resolution):
+                        P[k] = w
+                        break
+        k = 1
+        while k < len(P) - 1:
+            if segment_valid(checker, P[k - 1], P[k + 1], resolution):
+                del P[k]
+            else:
+                k += 1
+    return np.array(P)
