@@ -107,13 +107,29 @@ def test_ur5_elbow_straight_start_plans():
     q0 = np.array([0.0, -1.57, 0.0, -1.57, 1.57, 0.0])
     q1 = np.array([0.8, -1.2, 1.2, -1.4, 1.2, 0.3])
     assert sigma_ratios(ur5, q0[None], ur5.end_frame)[0] < 1e-12
-    traj = plan_motion(ur5, q0, q1, seed=0, time_limit=5.0)
-    _check(ur5, traj, q0, q1, ur5.end_frame)
-    assert "start_escape" in traj.info
-    assert plan_motion(ur5, q0, q1, escape_radius=0.0).status is PlanStatus.START_INVALID
+    checker = ValidityChecker(ur5, clearance=0.005)  # plan_motion's defaults, built once
+    assert plan_motion(ur5, q0, q1, escape_radius=0.0, validity=checker).status is PlanStatus.START_INVALID
+    # a goal with det J of the other sign: the separation proof applies to the escaped ends, so the
+    # planner takes an escape on the goal's side, not the shortest one (Pinocchio's det as the oracle)
+    import pinocchio as pin
+
+    data, fid = ur5.model.createData(), ur5.model.getFrameId(ur5.end_frame)
+
+    def det(q):
+        return float(np.linalg.det(pin.computeFrameJacobian(ur5.model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)))
+
+    found = escapes(checker, q0)
+    shortest = found[0]
+    first_other = next(e for e in found if det(e.end) * det(shortest.end) < 0)  # the first on det's other side
+    q2 = first_other.end + 0.3 * first_other.direction  # a goal beyond it, on its side
+    assert checker.describe(q2) == ""
+    assert det(shortest.end) * det(q2) < 0 < det(first_other.end) * det(q2)
+    traj = plan_motion(ur5, q0, q2, seed=0, time_limit=5.0, validity=checker)
+    _check(ur5, traj, q0, q2, ur5.end_frame)
+    assert det(np.array(traj.info["start_escape"]["q"])) * det(q2) > 0
     # q = 0 (elbow straight, the arm stretched out level): escapes exist, σ rising along each (numpy SVD)
     zero = np.zeros(6)
-    found = escapes(ValidityChecker(ur5, clearance=0.005), zero)
+    found = escapes(checker, zero)
     assert found and sigma_ratios(ur5, zero[None], ur5.end_frame)[0] < 1e-12
     for e in found:
         assert np.all(np.diff(sigma_ratios(ur5, e.q, ur5.end_frame)) >= -1e-12)
