@@ -27,6 +27,17 @@ Contents
   Python, returning arrays costs ~0.3–0.5 µs each; ``step_core`` does it for convenience).
 * :func:`min_singular_values_batch` — σ_min(J(q)) for many configurations (numba threads).
 
+The disk cache does not follow a call into another module: a kernel is recompiled when its own
+file changes, not when a kernel it calls does. An edit of one module must therefore also change
+every module whose kernels call into it (:mod:`.qp` → :mod:`.step_qp` → :mod:`.control_step`;
+:mod:`.pns_core` → :mod:`.step`), or a cached caller keeps the old code; or clear the cache
+(``*.nbi``/``*.nbc`` under ``__pycache__``).
+
+Division and the square root meet no zero or negative argument on the control path: each
+denominator is guarded where it could be zero (a documented floor, or a test that takes the
+limit's branch), so no ``ZeroDivisionError`` (numba's default ``error_model="python"``, kept so an
+unguarded division fails loudly instead of sending an inf or NaN on) and no inf/NaN leaves a kernel.
+
 Threads: the batch kernels run on numba's threads when called from the main thread
 (``numba.set_num_threads``); the threading layer is set to ``"forksafe"`` unless
 ``NUMBA_THREADING_LAYER`` is set, because GNU OpenMP aborts a process that forks after

@@ -42,6 +42,9 @@ CONSTS = ("speed", "path", "soft", "safety", "hard", "path_over_speed", "speed_f
 
 _HARD, _SAFETY, _SOFT = 0, 1, 2
 _INF = math.inf
+#: ‖ẋ‖² below which the path error is taken at s = 1 (‖ẋ‖ < 1e-150: no direction; s = ẋᵀv/‖ẋ‖²
+#: could overflow). Far below any twist a task commands.
+_TWIST2_FLOOR = 1e-300
 
 
 @njit(cache=True)
@@ -58,7 +61,8 @@ def _single_joint(A, j):
 
 @njit(cache=True)
 def _joint_bounds(a, lo, hi):
-    """The bounds on q̇_i of a single-joint row ``lo ≤ a q̇_i ≤ hi`` (a ≠ 0)."""
+    """The bounds on q̇_i of a single-joint row ``lo ≤ a q̇_i ≤ hi`` (a ≠ 0: :func:`_single_joint`
+    names a joint only for a non-zero coefficient)."""
     return (lo / a, hi / a) if a > 0.0 else (hi / a, lo / a)
 
 
@@ -107,6 +111,16 @@ def _general_order(level, joint):
 
 
 @njit(cache=True)
+def _row_norm(A, j):
+    """‖A_j‖, the scale a row is normalised by; 1 for a zero row (e.g. a guard's gradient that
+    vanishes): ``lo ≤ 0 ≤ hi`` then holds or fails as it stands, and nothing divides by 0."""
+    nrm = 0.0
+    for k in range(A.shape[1]):
+        nrm += A[j, k] * A[j, k]
+    return math.sqrt(nrm) if nrm > 0.0 else 1.0
+
+
+@njit(cache=True)
 def _meets(qdot, lo, hi, A, lo_r, hi_r, order):
     """Whether q̇ meets the box and the general rows (to rounding)."""
     scale = 0.0
@@ -118,12 +132,11 @@ def _meets(qdot, lo, hi, A, lo_r, hi_r, order):
             return False
     for j in order:
         v = 0.0
-        nrm = 0.0
         for k in range(qdot.shape[0]):
             v += A[j, k] * qdot[k]
-            nrm += A[j, k] * A[j, k]
-        v /= math.sqrt(nrm)
-        if v < lo_r[j] / math.sqrt(nrm) - tol or v > hi_r[j] / math.sqrt(nrm) + tol:
+        nrm = _row_norm(A, j)
+        v /= nrm
+        if v < lo_r[j] / nrm - tol or v > hi_r[j] / nrm + tol:
             return False
     return True
 
@@ -147,11 +160,11 @@ def _objective(w, zr, has_zr, qdot_unc, lo_env, hi_env, xdot, sigma_max, track_w
     b2 = 0.0
     for k in range(m):
         b2 += w[k] * w[k]
-    b2 /= m
+    b2 /= m  # m ≥ 1 joints
     reach = _reach(qdot_unc, lo_env, hi_env)
     scale = b2 * (1.0 + reach)
     w_speed = consts[0] * scale
-    sig = max(sigma_max, 1e-12)
+    sig = max(sigma_max, 1e-12)  # the floor: J = 0 (σ_max = 0) must not divide by zero
     w_path = consts[1] * scale / (sig * sig)
     nx = 0.0
     for i in range(xdot.shape[0]):
@@ -176,7 +189,7 @@ def _objective(w, zr, has_zr, qdot_unc, lo_env, hi_env, xdot, sigma_max, track_w
             vc += track_v[k] * track_c[k]
         H[m, m] += track_w * vv
         g[m] += track_w * vc
-    w_speed_relaxed = w_path * max(nx, consts[6]) ** 2 / consts[5]
+    w_speed_relaxed = w_path * max(nx, consts[6]) ** 2 / consts[5]  # PATH_OVER_SPEED, a positive constant
     H_rel = H.copy()
     g_rel = g.copy()
     H_rel[m, m] += w_speed_relaxed - w_speed
@@ -204,10 +217,7 @@ def assemble_step(J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, l
     for n in range(order.shape[0]):
         j = order[n]
         row = n if n < n_hs else n + n_task
-        nrm = 0.0
-        for k in range(m):
-            nrm += A[j, k] * A[j, k]
-        nrm = math.sqrt(nrm)
+        nrm = _row_norm(A, j)
         for k in range(m):
             A_y[row, k] = A[j, k] / nrm
         l_y[row] = lo_r[j] / nrm
@@ -252,7 +262,7 @@ def _scale_and_path(J, xdot, qdot, atol):
     for i in range(n):
         nx2 += xdot[i] * xdot[i]
         xv += xdot[i] * v[i]
-    if nx2 == 0.0:
+    if not nx2 > _TWIST2_FLOOR:  # no direction to scale (and xv/nx2 could overflow): as ẋ = 0
         return 1.0, math.sqrt(np.sum(v * v))
     s = xv / nx2
     path = 0.0

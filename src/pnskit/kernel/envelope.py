@@ -7,6 +7,9 @@ import math
 import numpy as np
 from numba import njit
 
+#: Floor of the period [s] the box divides by (the smallest positive normal float).
+_DT_FLOOR = float(np.finfo(float).tiny)
+
 
 @njit(cache=True)
 def envelope_box_into(q, qdot_prev, dt, velocity, acceleration, lower, upper, use_v, use_a, use_p, lo, hi):
@@ -26,6 +29,9 @@ def envelope_box_into(q, qdot_prev, dt, velocity, acceleration, lower, upper, us
     """
     n = q.shape[0]
     consistent = True
+    # dt > 0 is validated by every caller; the floor keeps the room/dt bounds ±inf or finite, never
+    # 0/0 (a room of 0 over dt = 0: no motion, bound 0)
+    dt = max(dt, _DT_FLOOR)
     for i in range(n):
         lo_i = -np.inf
         hi_i = np.inf
@@ -36,7 +42,7 @@ def envelope_box_into(q, qdot_prev, dt, velocity, acceleration, lower, upper, us
         if use_p:
             room_hi = upper[i] - q[i]
             room_lo = q[i] - lower[i]
-            if use_a and math.isfinite(a):
+            if use_a and math.isfinite(a) and a > 0.0:  # a ≤ 0 is no limit (the envelope stores those as inf)
                 ph = a * (math.sqrt(dt * dt + 2.0 * room_hi / a) - dt) if room_hi >= 0.0 else room_hi / dt
                 pl = -a * (math.sqrt(dt * dt + 2.0 * room_lo / a) - dt) if room_lo >= 0.0 else -room_lo / dt
             else:

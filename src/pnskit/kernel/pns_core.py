@@ -25,7 +25,7 @@ def _modify_into(s, sc, smod, mask):
     q4 = 4.0 * sc
     for a in range(s.shape[0]):
         sa = s[a]
-        if sa < two:
+        if sa < two:  # then sc > 0 (σ ≥ 0), so q4 > 0
             mask[a] = True
             smod[a] = sa * sa / q4 + sc
         else:
@@ -160,7 +160,9 @@ def pns_into(J, xdot, epsilon, sigma_floor, zr, weights, unit, U, s, V, smod, ma
     for r in range(m):
         qp[r] = 0.0
     for a in range(p):
-        f = ux[a] / smod[a]
+        # σ_mod ≥ σ_crit ≥ sigma_floor > 0 (eq. 13); only J = 0 with a zero floor gives σ_mod = 0, a
+        # direction J does not have: no component, as in the pseudo-inverse
+        f = ux[a] / smod[a] if smod[a] > 0.0 else 0.0
         for r in range(m):
             qp[r] += V[r, a] * f
     _null_space_optimum(V, p, qp, zr, weights, unit, t, H, g)

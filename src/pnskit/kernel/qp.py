@@ -94,7 +94,12 @@ def _init_unconstrained(L, g, J, x):
 
 @njit(cache=True)
 def _step_directions(J, R, normal, iq, d, z, r):
-    """``d = Jᵀ n``; primal direction ``z = J₂ d₂`` (columns ≥ iq); dual ``r = R⁻¹ d₁`` (first iq)."""
+    """``d = Jᵀ n``; primal direction ``z = J₂ d₂`` (columns ≥ iq); dual ``r = R⁻¹ d₁`` (first iq).
+
+    Returns False (r not written in full) when a diagonal entry of R is zero: by construction
+    unreachable (a column joins R only with |R_ii| > ε‖R‖, :func:`_add_constraint`, and the
+    rotations of :func:`_delete_constraint` keep the triangle non-singular), so this is a guard
+    against rounding, never a division by zero; the callers report the solve infeasible."""
     n = J.shape[0]
     for i in range(n):
         acc = 0.0
@@ -110,7 +115,10 @@ def _step_directions(J, R, normal, iq, d, z, r):
         acc = d[i]
         for k in range(i + 1, iq):
             acc -= R[i, k] * r[k]
+        if R[i, i] == 0.0:
+            return False
         r[i] = acc / R[i, i]
+    return True
 
 
 @njit(cache=True)
@@ -220,7 +228,8 @@ def _add_equalities(C, b, meq, J, R, x, u, active, is_active, d, z, r, r_norm):
     iq = 0
     for i in range(meq):
         normal = C[i]
-        _step_directions(J, R, normal, iq, d, z, r)
+        if not _step_directions(J, R, normal, iq, d, z, r):
+            return iq, r_norm, False
         zn = 0.0
         zz = 0.0
         for k in range(n):
@@ -231,12 +240,12 @@ def _add_equalities(C, b, meq, J, R, x, u, active, is_active, d, z, r, r_norm):
         for k in range(n):
             scale += normal[k] * normal[k]
         scale = math.sqrt(scale)
-        if zz <= _EPS * _EPS * max(1.0, r_norm) or abs(zn) <= 1e-13 * scale * math.sqrt(zz):
+        if _in_active_span(zn, zz, scale, r_norm):
             # the normal lies in the span of the active ones: consistent or contradictory
             if abs(residual) <= 1e-9 * (scale * (1.0 + _max_abs(x)) + abs(b[i])):
                 continue
             return iq, r_norm, False
-        t2 = residual / zn
+        t2 = residual / zn  # zn > 0: _in_active_span
         for k in range(n):
             x[k] += t2 * z[k]
         u[iq] = t2
@@ -249,6 +258,18 @@ def _add_equalities(C, b, meq, J, R, x, u, active, is_active, d, z, r, r_norm):
         is_active[i] = True
         iq += 1
     return iq, r_norm, True
+
+
+@njit(cache=True)
+def _in_active_span(zn, zz, scale, r_norm):
+    """Whether the normal n (‖n‖ = ``scale``) lies numerically in the span of the active normals,
+    so that no primal step along ``z = J₂J₂ᵀn`` reaches it: ``zz = ‖z‖²`` at rounding level, or
+    ``zn = nᵀz = ‖J₂ᵀn‖²`` (≥ 0 in exact arithmetic) not above ``1e-13 ‖n‖‖z‖`` (n and z
+    orthogonal to rounding: cos∠(n, z) ≤ 1e-13). The second test is needed: z can be rounding
+    noise above the first test's absolute level while nᵀz is 0 or negative — then ``−s/zn`` would
+    divide by zero or step backwards. Where both tests pass, ``zn > 0`` and the primal step
+    ``|s|‖z‖/zn < 1e13 |s|/‖n‖`` is finite."""
+    return zz <= _EPS * _EPS * max(1.0, r_norm) or not zn > 1e-13 * scale * math.sqrt(zz)
 
 
 @njit(cache=True)
@@ -307,17 +328,23 @@ def _enforce(C, b, meq, ip, J, R, x, u, active, is_active, excluded, s, d, z, r,
     blocking rows, until ``ip`` is active. Returns ``(status, iq, r_norm, it)``."""
     n = J.shape[0]
     normal = C[ip]
+    scale = 0.0
+    for k in range(n):
+        scale += normal[k] * normal[k]
+    scale = math.sqrt(scale)
     u[iq] = 0.0
     active[iq] = ip
     while True:
-        _step_directions(J, R, normal, iq, d, z, r)
+        if not _step_directions(J, R, normal, iq, d, z, r):
+            return QP_INFEASIBLE, iq, r_norm, it
         t1, drop = _dual_ratio(u, r, active, meq, iq)
         zn = 0.0
         zz = 0.0
         for k in range(n):
             zn += z[k] * normal[k]
             zz += z[k] * z[k]
-        t2 = -s[ip] / zn if zz > _EPS * _EPS * max(1.0, r_norm) else _INF
+        # no primal step where n is (numerically) in the active span: a dual step only (zn may be 0)
+        t2 = _INF if _in_active_span(zn, zz, scale, r_norm) else -s[ip] / zn
         t = min(t1, t2)
         if t >= _INF:
             return QP_INFEASIBLE, iq, r_norm, it

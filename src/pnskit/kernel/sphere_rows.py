@@ -22,7 +22,7 @@ def braking_speed(room, a, dt):
     """``v_brake(h; a) = a (√(dt² + 2h/a) − dt)`` [rad/s] for room h ≥ 0 [rad] and deceleration a
     [rad/s²], the command held for dt [s] (dt < 0: the continuous ``√(2ah)``); evaluated as
     ``2h / (√(dt² + 2h/a) + dt)``, so that ``v_brake(h)·dt < h`` in floating point too."""
-    if room <= 0.0:
+    if room <= 0.0 or not a > 0.0:  # no room, or no deceleration (a = 0, e.g. an underflowed κd/reach): stop
         return 0.0
     if not math.isfinite(a):
         return math.inf
@@ -34,7 +34,7 @@ def braking_speed(room, a, dt):
 @njit(cache=True)
 def _paper_bound(d, v, d_safe, d_circ, smooth):
     """b(d, v) of eq. (11) for d ≥ d_circ and an approach v > 0 (the sphere's ``target``)."""
-    x = (d - d_circ) / (d_safe - d_circ)
+    x = (d - d_circ) / (d_safe - d_circ)  # d_safe > d_circ (the sphere checks it; the caller has d_circ ≤ d < d_safe)
     x = 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)
     s = x * (2.0 - x)
     if smooth == 0.0 or v >= smooth:
@@ -59,7 +59,8 @@ def sphere_rows_into(d, off, qdot, inv_acc, on_map, d_safe, d_circ, floor, k_out
     r = 0
     for i in range(k):
         di = d[i]
-        if not (di > on_map and di < d_safe):  # on the map (no direction) or outside the zone
+        # on the map (no direction: d_S = off/d needs d > 0, also for on_map < 0) or outside the zone
+        if not (di > on_map and di > 0.0 and di < d_safe):
             continue
         if di < d_circ:
             for j in range(n):
@@ -83,7 +84,7 @@ def sphere_rows_into(d, off, qdot, inv_acc, on_map, d_safe, d_circ, floor, k_out
             if x > reach:
                 reach = x
             radial += off[i, j] * qdot[j]
-        a_r = math.inf if reach == 0.0 else kappa * di / reach  # κ / max_j |d_S,j|/a_j
+        a_r = math.inf if reach == 0.0 else kappa * di / reach  # κ / max_j |d_S,j|/a_j (a_r = 0: braking_speed 0)
         b = braking_speed(di - d_circ, a_r, dt)
         v = radial / di
         if v > 0.0:

@@ -1,4 +1,7 @@
-"""One PNS step's numerics in one compiled call: chain Jacobian + frame placement + PNS core into one buffer."""
+"""One PNS step's numerics in one compiled call: chain Jacobian + frame placement + PNS core into one buffer.
+
+(σ_mod > 0 before q̇_p divides by it: :func:`.pns_core.pns_into`.)
+"""
 
 from __future__ import annotations
 

@@ -11,6 +11,9 @@ variable σ_j ≥ 0 weighted ``½ w_j σ_j²``:
     l_j ≤ A_j q̇ + σ_j,    A_j q̇ − σ_j ≤ u_j        (an equality row: |A_j q̇ − b_j| ≤ σ_j).
 
 With the box non-empty the last stage (every row relaxed) is always feasible.
+
+No division here; those of :mod:`.qp` are guarded (a normal numerically in the active span takes
+a dual step, never ``−s/0``).
 """
 
 from __future__ import annotations
