@@ -11,7 +11,9 @@ constraining the configuration space and a suitable planner can guide the robot 
 * :class:`Trajectory` — their result: samples at the control rate, ``fraction``, ``reason``;
   a :class:`~pnskit.planner.trajectory.Reference` the :class:`~pnskit.planner.Planner` tracks
   with PNS, which ``MujocoPlant`` executes (:mod:`.trajectory`).
-* :class:`ValidityChecker` — joint limits, collisions (:mod:`pnskit.collision`), the map (:mod:`.validity`).
+* :class:`ValidityChecker` — joint limits, collisions (:mod:`pnskit.collision`), the map (:mod:`.validity`);
+  compiled for arms made of spheres (:mod:`.sphere_model`).
+* :func:`load_scene` — a MoveIt planning-scene file as obstacles (:mod:`.scene`).
 
 Needs the optional extra ``pnskit[plan]`` (``ompl``, ``toppra``); importing this package without
 it raises an ``ImportError`` naming the extra.
@@ -36,3 +38,7 @@ from .cartesian import PathOptions, plan_path  # noqa: E402
 from .path import CartesianPath  # noqa: E402
 
 __all__ += ["CartesianPath", "PathOptions", "plan_path"]
+
+from .scene import Scene, load_scene  # noqa: E402
+
+__all__ += ["Scene", "load_scene"]

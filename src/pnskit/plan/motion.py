@@ -39,6 +39,7 @@ from ..avoidance.defaults import DEFAULT_D_CIRC
 from ..avoidance.guard import DEFAULT_RATIO_MIN
 from ..collision import Obstacle
 from ..errors import InputError
+from .sphere_model import EDGE_PLANNERS, compiled_validity
 from .timing import Timed, TimingError, time_optimal
 from .trajectory import Trajectory
 from .validity import MOTION_RESOLUTION, RATIO_MARGIN, ValidityChecker
@@ -158,6 +159,10 @@ def _search(arm: Arm, qs: np.ndarray, qg: np.ndarray, checker: ValidityChecker, 
         space.setup()
         si = ss.getSpaceInformation()
         si.setStateValidityCheckingResolution(resolution / space.getMaximumExtent())
+        fast = compiled_validity(checker)  # spheres against primitives: the compiled checks
+        info["validity"] = "compiled spheres" if fast is not None else "coal"
+        if fast is not None:
+            fast.attach(si, (qs, qg), resolution, motion=planner in EDGE_PLANNERS)
         start, goal = space.allocState(), space.allocState()
         start[0:n] = ends[0]
         goal[0:n] = ends[1]
@@ -170,7 +175,9 @@ def _search(arm: Arm, qs: np.ndarray, qg: np.ndarray, checker: ValidityChecker, 
             return None
         path = ss.getSolutionPath()
         info["raw_waypoints"] = int(path.getStateCount())
+        t0 = time.perf_counter()
         og.PathSimplifier(si).simplifyMax(path)
+        info["simplify_time"] = time.perf_counter() - t0
         W = np.array([path.getState(k)[0:n] for k in range(path.getStateCount())], dtype=float)
         info["waypoints"] = len(W)
         return W

@@ -1,0 +1,284 @@
+"""Compiled collision checks of an arm made of spheres: obstacles (box, cylinder, sphere) and itself.
+
+The arm's collision bodies are spheres fixed to its joints (a spherized URDF, as MotionBenchMaker's
+and VAMP's models are); their world centres come from the forward kinematics of the chain
+(:func:`joint_frames_into`, the recursion of :func:`~pnskit.kernel.chain.fk_core`). Signed distances
+[m] (negative: penetration), exact for these shapes:
+
+* sphere (c, r) – sphere (p, a): ``‖c − p‖ − r − a``;
+* sphere – box (centre p, rotation R, half extents h): with ``l = Rᵀ(c − p)`` and
+  ``e = |l| − h``, ``‖max(e, 0)‖ + min(max_i e_i, 0) − r``;
+* sphere – cylinder (radius a, half length b, axis R e_z): with ``ρ = ‖(l_x, l_y)‖``,
+  ``e = (ρ − a, |l_z| − b)``, the same formula.
+
+A pair is *in collision* when its distance is below the clearance (coal's collision query with
+``security_margin = clearance``, :meth:`pnskit.collision.CollisionModel.in_collision`).
+:func:`state_valid` adds the joint limits and the floor on σ_min/σ_max of the chain's Jacobian;
+:func:`motion_valid` checks a straight joint segment at a resolution in one call, endpoint first,
+then by bisection (the coarse samples first: a colliding segment is found early).
+
+Layouts (float64 unless said): ``spheres`` (G, 5) ``[joint, cx, cy, cz, r]``, the centre in the
+frame of pinocchio joint ``joint`` (0: the world) — the arm's spheres, then the bounding spheres of
+the broad phase; ``obstacles`` (O, 16) ``[kind, p (3), R (9, row-major), a, b, c]`` with kind 0 box
+(a, b, c half extents), 1 cylinder (a radius, b half length), 2 sphere (a radius); ``pairs`` (P, 2)
+int64: ``(i, j)`` two spheres, or ``(i, G + k)`` sphere i and obstacle k; ``groups`` (see
+:func:`_collides`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .chain import fk_into
+from .linalg import singular_values_into
+
+#: ``kind`` codes of the obstacle layout.
+BOX, CYLINDER, SPHERE = 0, 1, 2
+
+
+@njit(cache=True)
+def joint_frames_into(q, chain, F):
+    """World placement of every joint frame of the chain: ``F[k] = [R (9, row-major), p (3)]`` of
+    pinocchio joint k (``F[0]``: the world, identity); ``F`` is (nj + 1, 12)."""
+    nj = chain.shape[0] - 1
+    for i in range(12):
+        F[0, i] = 0.0
+    F[0, 0] = 1.0
+    F[0, 4] = 1.0
+    F[0, 8] = 1.0
+    for k in range(nj):
+        c_ = chain[k]
+        P = F[k]
+        tx = c_[0]
+        ty = c_[1]
+        tz = c_[2]
+        ox = P[9] + P[0] * tx + P[1] * ty + P[2] * tz
+        oy = P[10] + P[3] * tx + P[4] * ty + P[5] * tz
+        oz = P[11] + P[6] * tx + P[7] * ty + P[8] * tz
+        col = int(c_[34])
+        M = np.empty(9)
+        if c_[33] == 0.0:
+            cc = math.cos(q[col])
+            ss = math.sin(q[col])
+            for i in range(9):
+                M[i] = c_[6 + i] + cc * c_[15 + i] + ss * c_[24 + i]
+            px = ox
+            py = oy
+            pz = oz
+        else:
+            for i in range(9):
+                M[i] = c_[6 + i]
+            ax = P[0] * c_[3] + P[1] * c_[4] + P[2] * c_[5]
+            ay = P[3] * c_[3] + P[4] * c_[4] + P[5] * c_[5]
+            az = P[6] * c_[3] + P[7] * c_[4] + P[8] * c_[5]
+            px = ox + ax * q[col]
+            py = oy + ay * q[col]
+            pz = oz + az * q[col]
+        N = F[k + 1]
+        for r in range(3):
+            for c in range(3):
+                N[3 * r + c] = P[3 * r] * M[c] + P[3 * r + 1] * M[3 + c] + P[3 * r + 2] * M[6 + c]
+        N[9] = px
+        N[10] = py
+        N[11] = pz
+
+
+@njit(cache=True)
+def sphere_centres_into(q, chain, spheres, F, C):
+    """World centres ``C`` (S, 3) [m] of the spheres at ``q`` (``F``: the joint-frame buffer)."""
+    joint_frames_into(q, chain, F)
+    for s in range(spheres.shape[0]):
+        P = F[int(spheres[s, 0])]
+        x = spheres[s, 1]
+        y = spheres[s, 2]
+        z = spheres[s, 3]
+        C[s, 0] = P[9] + P[0] * x + P[1] * y + P[2] * z
+        C[s, 1] = P[10] + P[3] * x + P[4] * y + P[5] * z
+        C[s, 2] = P[11] + P[6] * x + P[7] * y + P[8] * z
+
+
+@njit(cache=True)
+def sphere_obstacle_distance(cx, cy, cz, r, obstacles, k):
+    """Signed distance [m] from the sphere (c, r) to obstacle row ``k`` (module doc)."""
+    dx = cx - obstacles[k, 1]
+    dy = cy - obstacles[k, 2]
+    dz = cz - obstacles[k, 3]
+    kind = int(obstacles[k, 0])
+    if kind == SPHERE:
+        return math.sqrt(dx * dx + dy * dy + dz * dz) - r - obstacles[k, 13]
+    lx = obstacles[k, 4] * dx + obstacles[k, 7] * dy + obstacles[k, 10] * dz  # Rᵀ (c − p)
+    ly = obstacles[k, 5] * dx + obstacles[k, 8] * dy + obstacles[k, 11] * dz
+    lz = obstacles[k, 6] * dx + obstacles[k, 9] * dy + obstacles[k, 12] * dz
+    if kind == BOX:
+        ex = abs(lx) - obstacles[k, 13]
+        ey = abs(ly) - obstacles[k, 14]
+        ez = abs(lz) - obstacles[k, 15]
+        ox = max(ex, 0.0)
+        oy = max(ey, 0.0)
+        oz = max(ez, 0.0)
+        return math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(ex, max(ey, ez)), 0.0) - r
+    er = math.sqrt(lx * lx + ly * ly) - obstacles[k, 13]
+    ez = abs(lz) - obstacles[k, 14]
+    orr = max(er, 0.0)
+    oz = max(ez, 0.0)
+    return math.sqrt(orr * orr + oz * oz) + min(max(er, ez), 0.0) - r
+
+
+@njit(cache=True)
+def _pair_distance(C, geom, obstacles, i, j):
+    G = geom.shape[0]
+    if j >= G:
+        return sphere_obstacle_distance(C[i, 0], C[i, 1], C[i, 2], geom[i, 4], obstacles, j - G)
+    dx = C[i, 0] - C[j, 0]
+    dy = C[i, 1] - C[j, 1]
+    dz = C[i, 2] - C[j, 2]
+    return math.sqrt(dx * dx + dy * dy + dz * dz) - geom[i, 4] - geom[j, 4]
+
+
+@njit(cache=True)
+def pair_distances_into(C, geom, obstacles, pairs, out):
+    """Signed distance [m] of every pair at the centres ``C`` into ``out`` (P,) (``(i, j)``,
+    ``j ≥ len(geom)``: obstacle ``j − len(geom)``)."""
+    for k in range(pairs.shape[0]):
+        out[k] = _pair_distance(C, geom, obstacles, pairs[k, 0], pairs[k, 1])
+
+
+@njit(cache=True)
+def _collides(C, geom, obstacles, pairs, groups, clearance):
+    """Any pair closer than ``clearance``. Broad phase in two levels: group ``g`` = pairs
+    ``groups[g, 0] : groups[g, 1]``, all inside the bounding pair ``(groups[g, 2], groups[g, 3])``
+    (a sphere enclosing every sphere of a link, or the obstacle): a bound at ≥ clearance clears the
+    group; within a link–link group (pairs sorted by their first sphere), sphere i against the other
+    link's bound clears i's pairs. The obstacle groups come first (the likelier hits)."""
+    G = geom.shape[0]
+    for g in range(groups.shape[0]):
+        bi = groups[g, 2]
+        bj = groups[g, 3]
+        if _pair_distance(C, geom, obstacles, bi, bj) >= clearance:
+            continue
+        k = groups[g, 0]
+        end = groups[g, 1]
+        if bj >= G:
+            for kk in range(k, end):
+                if _pair_distance(C, geom, obstacles, pairs[kk, 0], pairs[kk, 1]) < clearance:
+                    return True
+            continue
+        while k < end:
+            i = pairs[k, 0]
+            e = k + 1
+            while e < end and pairs[e, 0] == i:
+                e += 1
+            if _pair_distance(C, geom, obstacles, i, bj) < clearance:
+                for kk in range(k, e):
+                    if _pair_distance(C, geom, obstacles, i, pairs[kk, 1]) < clearance:
+                        return True
+            k = e
+    return False
+
+
+@njit(cache=True)
+def _state_ok(q, lower, upper, chain, jchain, spheres, obstacles, pairs, groups, clearance, ratio_floor, F, C, J,
+              pos, rot, sv):
+    for i in range(q.shape[0]):
+        if not (lower[i] <= q[i] <= upper[i]):  # also False for NaN
+            return False
+    sphere_centres_into(q, chain, spheres, F, C)
+    if _collides(C, spheres, obstacles, pairs, groups, clearance):
+        return False
+    if ratio_floor > 0.0:
+        fk_into(q, jchain, J, pos, rot)
+        singular_values_into(J, sv)
+        if sv[sv.shape[0] - 1] < ratio_floor * sv[0]:
+            return False
+    return True
+
+
+@njit(cache=True)
+def state_valid(q, lower, upper, chain, jchain, spheres, obstacles, pairs, groups, clearance, ratio_floor):
+    """Inside ``[lower, upper]``, no pair closer than ``clearance`` [m] (sphere centres from the
+    joint frames of ``chain``), σ_min/σ_max ≥ ``ratio_floor`` (0: not checked) of the 6 × m
+    Jacobian (eq. 1) of ``jchain`` (the task frame's chain)."""
+    m = q.shape[0]
+    F = np.empty((chain.shape[0], 12))
+    C = np.empty((spheres.shape[0], 3))
+    J = np.empty((6, m))
+    sv = np.empty(min(6, m))
+    return _state_ok(q, lower, upper, chain, jchain, spheres, obstacles, pairs, groups, clearance, ratio_floor, F, C, J,
+                     np.empty(3), np.empty((3, 3)), sv)
+
+
+@njit(cache=True)
+def states_valid(Q, lower, upper, chain, jchain, spheres, obstacles, pairs, groups, clearance, ratio_floor, out):
+    """:func:`state_valid` per row of ``Q`` (N, m) into ``out`` (N,) bool."""
+    m = Q.shape[1]
+    F = np.empty((chain.shape[0], 12))
+    C = np.empty((spheres.shape[0], 3))
+    J = np.empty((6, m))
+    sv = np.empty(min(6, m))
+    pos = np.empty(3)
+    rot = np.empty((3, 3))
+    for n in range(Q.shape[0]):
+        out[n] = _state_ok(Q[n], lower, upper, chain, jchain, spheres, obstacles, pairs, groups, clearance,
+                           ratio_floor, F, C, J, pos, rot, sv)
+
+
+@njit(cache=True)
+def min_distances(Q, chain, spheres, obstacles, pairs, out):
+    """Smallest signed pair distance [m] per row of ``Q`` into ``out`` (N,) (``inf`` without pairs)."""
+    F = np.empty((chain.shape[0], 12))
+    C = np.empty((spheres.shape[0], 3))
+    d = np.empty(pairs.shape[0])
+    for n in range(Q.shape[0]):
+        sphere_centres_into(Q[n], chain, spheres, F, C)
+        pair_distances_into(C, spheres, obstacles, pairs, d)
+        best = np.inf
+        for k in range(d.shape[0]):
+            if d[k] < best:
+                best = d[k]
+        out[n] = best
+
+
+@njit(cache=True)
+def motion_valid(q0, q1, step, lower, upper, chain, jchain, spheres, obstacles, pairs, groups, clearance, ratio_floor,
+                 end_floor):
+    """The straight segment q0 → q1 (q0 assumed valid, as OMPL's motion validators do): its
+    ``n = ⌈‖q1 − q0‖ / step⌉`` samples ``q0 + (j/n)(q1 − q0)``, j = 1 … n, all valid
+    (:func:`state_valid`; the endpoint at ``end_floor``, the others at ``ratio_floor``). Order:
+    the endpoint, then j by bisection (odd multiples of the largest power of two first)."""
+    m = q0.shape[0]
+    dist = 0.0
+    for i in range(m):
+        dist += (q1[i] - q0[i]) ** 2
+    dist = math.sqrt(dist)
+    if not math.isfinite(dist) or not step > 0.0:
+        return False
+    n = max(1, int(math.ceil(dist / step)))
+    F = np.empty((chain.shape[0], 12))
+    C = np.empty((spheres.shape[0], 3))
+    J = np.empty((6, m))
+    sv = np.empty(min(6, m))
+    pos = np.empty(3)
+    rot = np.empty((3, 3))
+    q = np.empty(m)
+    if not _state_ok(q1, lower, upper, chain, jchain, spheres, obstacles, pairs, groups, clearance, end_floor, F, C,
+                     J, pos, rot, sv):
+        return False
+    stride = 1
+    while stride * 2 < n:
+        stride *= 2
+    while stride >= 1:
+        j = stride
+        while j < n:
+            if (j // stride) % 2 == 1:
+                t = j / n
+                for i in range(m):
+                    q[i] = q0[i] + t * (q1[i] - q0[i])
+                if not _state_ok(q, lower, upper, chain, jchain, spheres, obstacles, pairs, groups, clearance,
+                                 ratio_floor, F, C, J, pos, rot, sv):
+                    return False
+            j += stride
+        stride //= 2
+    return True

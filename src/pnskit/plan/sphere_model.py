@@ -1,0 +1,239 @@
+"""Validity at compiled speed for an arm made of spheres, and its OMPL hooks.
+
+When every collision body of the arm is a sphere (a spherized URDF: MotionBenchMaker's and VAMP's
+models) and every obstacle is a box, a cylinder or a sphere, the checks of a
+:class:`~pnskit.plan.validity.ValidityChecker` — joint limits, every pair of its
+:class:`~pnskit.collision.CollisionModel` (the same pairs: self-collision minus the SRDF's
+disabled pairs, and every moving body against every obstacle) at its clearance, σ_min/σ_max ≥
+floor · r_min — run in one compiled call (:mod:`pnskit.kernel.sphere_collision`), per state and
+per straight motion. :func:`compiled_validity` gives that or ``None`` (meshes, the map criterion:
+then the coal path is used). coal (through Pinocchio) remains the reference: the planners verify
+their final path with the :class:`ValidityChecker` itself.
+
+:meth:`CompiledValidity.attach` plugs both into OMPL: a state validity callback and a
+:class:`ompl.base.MotionValidator` whose ``checkMotion`` checks a whole edge in one call, at the
+motion resolution [rad] (Euclidean in q), the intermediate states at the floor
+``RATIO_MARGIN · r_min`` and the start and goal at r_min itself (as :func:`~pnskit.plan.plan_motion`
+does on the coal path).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..collision import CollisionModel
+from ..kernel import ChainKernel
+from ..kernel import sphere_collision as sc
+from .validity import RATIO_MARGIN, ValidityChecker
+
+__all__ = ["SphereModel", "CompiledValidity", "compiled_validity", "sphere_model", "EDGE_PLANNERS"]
+
+#: OMPL planners that check edges with ``checkMotion(s1, s2)`` only (the compiled motion validator's case).
+EDGE_PLANNERS = ("RRTConnect", "RRT", "RRTstar", "PRM", "PRMstar")
+
+
+class SphereModel:
+    """A :class:`~pnskit.collision.CollisionModel` whose arm bodies are all spheres, as flat arrays
+    (the layouts of :mod:`pnskit.kernel.sphere_collision`); build with :func:`sphere_model`.
+
+    Attributes:
+        spheres: (G, 5) ``[joint, centre in the joint frame (3) [m], radius [m]]``: the arm's S
+            spheres (the collision model's bodies, in its order), then one bounding sphere per link.
+        n_spheres: S.
+        obstacles: (O, 16) the obstacle rows.
+        pairs: (P, 2) the collision model's pairs in its order (``(i, G + k)``: sphere i, obstacle k).
+        grouped, groups: the same pairs grouped by link pair (obstacle groups first) and the groups
+            ``[start, end, bound_i, bound_j]`` of the broad phase.
+        chain: the flat chain up to the last joint carrying a sphere.
+    """
+
+    def __init__(self, collision: CollisionModel, spheres: np.ndarray, n_spheres: int, obstacles: np.ndarray,
+                 pairs: np.ndarray, grouped: np.ndarray, groups: np.ndarray, chain: np.ndarray) -> None:
+        self.collision = collision
+        self.spheres = spheres
+        self.n_spheres = n_spheres
+        self.obstacles = obstacles
+        self.pairs = pairs
+        self.grouped = grouped
+        self.groups = groups
+        self.chain = chain
+        self._F = np.empty((chain.shape[0], 12))
+        self._C = np.empty((len(spheres), 3))
+
+    def centres(self, q: np.ndarray) -> np.ndarray:
+        """World centres (S, 3) [m] of the arm's spheres at ``q``."""
+        C = np.empty((len(self.spheres), 3))
+        sc.sphere_centres_into(np.ascontiguousarray(q, dtype=float), self.chain, self.spheres, self._F, C)
+        return C[:self.n_spheres]
+
+    def distances(self, q: np.ndarray) -> np.ndarray:
+        """Signed distance [m] of every pair at ``q`` (the collision model's :attr:`pairs` order), (P,)."""
+        out = np.empty(len(self.pairs))
+        sc.sphere_centres_into(np.ascontiguousarray(q, dtype=float), self.chain, self.spheres, self._F, self._C)
+        sc.pair_distances_into(self._C, self.spheres, self.obstacles, self.pairs, out)
+        return out
+
+    def min_distances(self, Q: np.ndarray) -> np.ndarray:
+        """Smallest signed pair distance [m] per row of ``Q`` (N, n)."""
+        Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=float)
+        out = np.empty(len(Q))
+        sc.min_distances(Q, self.chain, self.spheres, self.obstacles, self.pairs, out)
+        return out
+
+
+def sphere_model(collision: CollisionModel) -> SphereModel | None:
+    """The :class:`SphereModel` of ``collision``, or ``None`` when an arm body is not a sphere or
+    an obstacle is a mesh (those stay with coal)."""
+    import coal
+
+    arm = collision.arm
+    gm = collision.geometry_model
+    rows = []
+    for g in list(gm.geometryObjects)[:collision.n_arm]:
+        if not isinstance(g.geometry, coal.Sphere):
+            return None
+        # pinocchio: oMg = oMi[parentJoint] · placement; a sphere's centre is the placement's origin
+        rows.append([float(g.parentJoint), *np.asarray(g.placement.translation, dtype=float), g.geometry.radius])
+    arm_spheres = np.array(rows, dtype=float).reshape(-1, 5)
+    S = len(arm_spheres)
+    links = sorted({int(j) for j in arm_spheres[:, 0]})
+    bound_of: dict[int, int] = {}
+    bounds: list[list[float]] = []
+    for j in links:  # the smallest sphere about the link's centroid enclosing its spheres
+        mine = arm_spheres[arm_spheres[:, 0] == j]
+        c = mine[:, 1:4].mean(axis=0)
+        r = float((np.linalg.norm(mine[:, 1:4] - c, axis=1) + mine[:, 4]).max()) * (1 + 1e-12) + 1e-12
+        bound_of[j] = S + len(bounds)
+        bounds.append([float(j), *c, r])
+    spheres = np.vstack([arm_spheres, np.array(bounds).reshape(-1, 5)])
+    G = len(spheres)
+    obstacles = np.zeros((len(collision.obstacles), 16))
+    for k, ob in enumerate(collision.obstacles):
+        row = obstacles[k]
+        row[1:4] = ob.placement.translation
+        row[4:13] = np.asarray(ob.placement.rotation).ravel()
+        if ob.kind == "box":
+            row[0], row[13:16] = sc.BOX, 0.5 * np.asarray(ob.size)
+        elif ob.kind == "cylinder":
+            row[0], row[13], row[14] = sc.CYLINDER, ob.size[0], 0.5 * ob.size[1]
+        elif ob.kind == "sphere":
+            row[0], row[13] = sc.SPHERE, ob.size[0]
+        else:
+            return None
+    # the collision model's geometry indices: the arm bodies (= the S spheres), then the obstacles
+    pairs = np.array(collision._pair_index, dtype=np.int64).reshape(-1, 2)
+    pairs[pairs[:, 1] >= S, 1] += G - S
+    joint = arm_spheres[:, 0].astype(int)
+    buckets: dict[tuple[int, int], list[int]] = {}
+    for k, (i, j) in enumerate(pairs):
+        other = int(j) if j >= G else bound_of[int(joint[j])]
+        buckets.setdefault((bound_of[int(joint[i])], other), []).append(k)
+    keys = sorted(buckets, key=lambda key: (key[1] < G, key))  # obstacle groups first
+    grouped = np.zeros((len(pairs), 2), dtype=np.int64)
+    groups = np.zeros((len(keys), 4), dtype=np.int64)
+    at = 0
+    for g, key in enumerate(keys):
+        ks = sorted(buckets[key], key=lambda k: (int(pairs[k, 0]), int(pairs[k, 1])))
+        grouped[at:at + len(ks)] = pairs[ks]
+        groups[g] = (at, at + len(ks), key[0], key[1])
+        at += len(ks)
+    last = int(joint.max()) if S else 0
+    frame = next(i for i, f in enumerate(arm.model.frames) if int(f.parentJoint) == max(last, 1))
+    chain = ChainKernel.from_model(arm.model, frame).chain
+    return SphereModel(collision, spheres, S, obstacles, pairs, grouped, groups, chain)
+
+
+class CompiledValidity:
+    """A :class:`ValidityChecker`'s criteria on its :class:`SphereModel` (module doc).
+
+    Build with :func:`compiled_validity`. ``floor`` multiplies r_min as in
+    :meth:`ValidityChecker.is_valid`."""
+
+    def __init__(self, checker: ValidityChecker, model: SphereModel) -> None:
+        self.checker = checker
+        self.model = model
+        self.lower = np.ascontiguousarray(checker.lower, dtype=float)
+        self.upper = np.ascontiguousarray(checker.upper, dtype=float)
+        self.jchain = checker.kernel.chain
+        self.clearance = float(checker.clearance)
+        self.r_min = float(checker.ratio_min) if checker.singular == "ratio" else 0.0
+
+    def _args(self, floor: float):
+        m = self.model
+        return (self.lower, self.upper, m.chain, self.jchain, m.spheres, m.obstacles, m.grouped, m.groups,
+                self.clearance, floor * self.r_min)
+
+    def is_valid(self, q: np.ndarray, floor: float = RATIO_MARGIN) -> bool:
+        """:meth:`ValidityChecker.is_valid` on the sphere model (``q``: float64 (n,))."""
+        return bool(sc.state_valid(q, *self._args(floor)))
+
+    def valid(self, Q: np.ndarray, floor: float = 1.0) -> np.ndarray:
+        """(N,) bool per row of ``Q``."""
+        Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=float)
+        out = np.empty(len(Q), dtype=np.bool_)
+        sc.states_valid(Q, *self._args(floor), out)  # type: ignore[call-arg]
+        return out
+
+    def motion_valid(self, q0: np.ndarray, q1: np.ndarray, resolution: float, floor: float = RATIO_MARGIN,
+                     end_floor: float | None = None) -> bool:
+        """The straight segment q0 → q1 at ``resolution`` [rad]
+        (:func:`~pnskit.kernel.sphere_collision.motion_valid`)."""
+        lo, up, ch, jc, sp, ob, pa, gr, cl, fl = self._args(floor)
+        ef = fl if end_floor is None else end_floor * self.r_min
+        return bool(sc.motion_valid(q0, q1, float(resolution), lo, up, ch, jc, sp, ob, pa, gr, cl, fl, ef))
+
+    def attach(self, space_information, ends: tuple[np.ndarray, np.ndarray], resolution: float,
+               motion: bool = True) -> None:
+        """Set OMPL's state validity checker and (``motion``) motion validator of ``space_information``
+        (module doc). Only for planners that ask ``checkMotion(s1, s2)`` (:data:`EDGE_PLANNERS`), not
+        the variant with a last valid state.
+
+        The callbacks hold arrays only (no OMPL object: no reference cycle through nanobind)."""
+        n = len(self.lower)
+        lo, up, ch, jc, sp, ob, pa, gr, cl, fl = self._args(RATIO_MARGIN)
+        f_end = self.r_min
+        qs, qg = (np.array(e, dtype=float) for e in ends)
+        res = float(resolution)
+        state_valid, motion_valid = sc.state_valid, sc.motion_valid
+
+        def floor_of(q: np.ndarray) -> float:
+            return f_end if (np.array_equal(q, qs) or np.array_equal(q, qg)) else fl
+
+        def valid(state) -> bool:
+            q = np.array(state[0:n])
+            return bool(state_valid(q, lo, up, ch, jc, sp, ob, pa, gr, cl, floor_of(q)))
+
+        def check(s1, s2) -> bool:
+            q1 = np.array(s2[0:n])
+            return bool(motion_valid(np.array(s1[0:n]), q1, res, lo, up, ch, jc, sp, ob, pa, gr, cl, fl,
+                                     floor_of(q1)))
+
+        space_information.setStateValidityChecker(valid)
+        if motion:
+            space_information.setMotionValidator(_motion_validator(space_information, check))
+
+
+def _motion_validator(si, check):
+    """An :class:`ompl.base.MotionValidator` whose ``checkMotion(s1, s2)`` is ``check``."""
+    from ompl import base as ob
+
+    class _EdgeValidator(ob.MotionValidator):
+        def __init__(self, si_) -> None:
+            super().__init__(si_)
+
+        def checkMotion(self, s1, s2) -> bool:  # noqa: N802 (OMPL's name)
+            return check(s1, s2)
+
+    return _EdgeValidator(si)
+
+
+def compiled_validity(checker: ValidityChecker) -> CompiledValidity | None:
+    """The compiled checks of ``checker`` (module doc), or ``None`` when they do not apply: no
+    collision model, a body that is not a sphere, a mesh obstacle, or the map criterion."""
+    if checker.collision is None or checker.singular not in ("ratio", "none"):
+        return None
+    if not hasattr(checker, "_compiled"):
+        model = sphere_model(checker.collision)
+        checker._compiled = None if model is None else CompiledValidity(checker, model)  # type: ignore[attr-defined]
+    compiled: CompiledValidity | None = checker._compiled  # type: ignore[attr-defined]
+    return compiled

@@ -1,0 +1,128 @@
+"""The compiled sphere checks (pnskit.kernel.sphere_collision) against coal, in MotionBenchMaker scenes.
+
+Oracle: coal through Pinocchio (:class:`pnskit.collision.CollisionModel`: its collision query and
+its distances), on the vendored Panda with VAMP's 59 spheres and the obstacles of each MBM scene.
+Configurations whose distance lies within ``TOL`` of the clearance are excluded (and counted):
+there the verdict rests on rounding, not on geometry.
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("ompl")
+
+from pnskit import load_arm  # noqa: E402
+from pnskit.collision import CollisionModel  # noqa: E402
+from pnskit.plan.scene import load_scene  # noqa: E402
+from pnskit.plan.sphere_model import compiled_validity, sphere_model  # noqa: E402
+from pnskit.plan.validity import RATIO_MARGIN, ValidityChecker  # noqa: E402
+
+DATA = Path(__file__).resolve().parents[1] / "benchmarks" / "data" / "mbm"
+#: [m] band about the clearance where a verdict is not compared.
+TOL = 1e-6
+#: Random configurations per scene (7 scenes: 10,500 in all).
+PER_SCENE = 1500
+
+
+@pytest.fixture(scope="module")
+def mbm():
+    arm = load_arm(DATA / "panda_spherized.urdf")
+    problems = json.load(gzip.open(DATA / "mbm_panda.json.gz", "rt"))["problems"]
+    first = {}
+    for p in problems:
+        first.setdefault(p["scene"], p)
+    return arm, list(first.values())
+
+
+def test_sphere_model_reads_the_urdf_and_the_srdf(mbm):
+    arm, problems = mbm
+    cm = CollisionModel(arm)
+    model = sphere_model(cm)
+    assert model is not None and model.n_spheres == 59 == cm.n_arm
+    assert len(model.pairs) == len(cm.pairs)  # the same self pairs: the SRDF's disabled ones dropped
+    # centres against Pinocchio's geometry placements
+    q = arm.random_configuration(np.random.default_rng(3))
+    placements = cm.body_placements(q)
+    assert np.abs(model.centres(q) - np.array([M.translation for M in placements[:59]])).max() < 1e-12
+
+
+def test_compiled_verdicts_agree_with_coal_on_10500_configurations(mbm):
+    arm, problems = mbm
+    rng = np.random.default_rng(20261223)
+    compared = excluded = collided = 0
+    for p in problems:
+        cm = CollisionModel(arm, load_scene(p).obstacles)
+        model = sphere_model(cm)
+        assert model is not None
+        Q = arm.random_configuration(rng, PER_SCENE)  # uniform in the limits
+        d = model.min_distances(Q)
+        for clearance in (0.0, 0.01):
+            near = np.abs(d - clearance) < TOL
+            fast = d < clearance
+            for i in np.flatnonzero(~near):
+                assert cm.in_collision(Q[i], clearance) == fast[i], (p["scene"], clearance, d[i])
+            compared += int((~near).sum())
+            excluded += int(near.sum())
+            collided += int(fast.sum())
+    assert compared >= 2 * 10_000
+    assert excluded <= compared // 1000  # the tolerance band holds (almost) nothing
+    assert 0.1 * compared < collided < 0.9 * compared  # both verdicts well represented
+
+
+def test_pair_distances_equal_coal_distances(mbm):
+    arm, problems = mbm
+    rng = np.random.default_rng(7)
+    worst = 0.0
+    for p in problems:
+        cm = CollisionModel(arm, load_scene(p).obstacles)
+        model = sphere_model(cm)
+        for q in arm.random_configuration(rng, 15):
+            d_coal = cm.distances(q)
+            d_fast = model.distances(q)
+            outside = d_coal > 0  # coal's penetration depth (EPA) is its own approximation
+            worst = max(worst, float(np.abs(d_coal - d_fast)[outside].max()))
+            assert ((d_fast <= 1e-9) | outside).all()
+    assert worst < 1e-7
+
+
+def test_state_and_motion_checks_equal_the_validity_checker(mbm):
+    """σ ratio floor and the joint limits too: the compiled state check against
+    ValidityChecker.reasons (coal + the SVD), the edge check against its samples one by one."""
+    arm, problems = mbm
+    rng = np.random.default_rng(11)
+    p = problems[3]
+    checker = ValidityChecker(arm, load_scene(p).obstacles, clearance=0.005, ratio_min=0.02)
+    fast = compiled_validity(checker)
+    assert fast is not None
+    Q = arm.random_configuration(rng, 400)
+    Q[:20] = 1.1 * arm.upper  # outside the limits
+    model = fast.model
+    far = np.abs(model.min_distances(Q) - checker.clearance) > TOL
+    ratio = checker.ratio(Q)
+    far &= np.abs(ratio - RATIO_MARGIN * checker.ratio_min) > 1e-9
+    ref = np.array([r is None for r in checker.reasons(Q, floor=RATIO_MARGIN)])
+    got = fast.valid(Q, floor=RATIO_MARGIN)
+    assert (ref[far] == got[far]).all() and far.sum() > 350
+    assert got[far].any() and not got[far].all()
+    assert all(fast.is_valid(Q[i]) == got[i] for i in range(0, 400, 7))
+    # edges: from valid states to random targets 0.3 rad away
+    starts = Q[got & far][:40]
+    res = 0.01
+    n_ok = 0
+    for q0 in starts:
+        step = rng.normal(size=arm.nq)
+        q1 = np.clip(q0 + 0.3 * step / np.linalg.norm(step), arm.lower, arm.upper)
+        n = int(np.ceil(np.linalg.norm(q1 - q0) / res))
+        S = q0 + np.linspace(0, 1, n + 1)[1:, None] * (q1 - q0)
+        if (np.abs(model.min_distances(S) - checker.clearance) < TOL).any():
+            continue
+        expected = all(r is None for r in checker.reasons(S, floor=RATIO_MARGIN))
+        assert fast.motion_valid(q0, q1, res) == expected
+        n_ok += expected
+    assert 0 < n_ok < len(starts)
