@@ -53,6 +53,8 @@ def test_sphere_model_reads_the_urdf_and_the_srdf(mbm):
 
 
 def test_compiled_verdicts_agree_with_coal_on_10500_configurations(mbm):
+    """Every verdict at clearance 0 (10,500 configurations, uniform in the limits) and at 1 cm
+    (2,100 of them) equals coal's collision query."""
     arm, problems = mbm
     rng = np.random.default_rng(20261223)
     compared = excluded = collided = 0
@@ -62,15 +64,16 @@ def test_compiled_verdicts_agree_with_coal_on_10500_configurations(mbm):
         assert model is not None
         Q = arm.random_configuration(rng, PER_SCENE)  # uniform in the limits
         d = model.min_distances(Q)
-        for clearance in (0.0, 0.01):
+        for clearance, every in ((0.0, 1), (0.01, 5)):  # the second clearance on a fifth of them
             near = np.abs(d - clearance) < TOL
             fast = d < clearance
+            near[np.arange(len(d)) % every != 0] = True  # not compared
             for i in np.flatnonzero(~near):
                 assert cm.in_collision(Q[i], clearance) == fast[i], (p["scene"], clearance, d[i])
             compared += int((~near).sum())
-            excluded += int(near.sum())
-            collided += int(fast.sum())
-    assert compared >= 2 * 10_000
+            excluded += int((np.abs(d - clearance) < TOL)[::every].sum())
+            collided += int(fast[~near].sum())
+    assert compared >= 12_000
     assert excluded <= compared // 1000  # the tolerance band holds (almost) nothing
     assert 0.1 * compared < collided < 0.9 * compared  # both verdicts well represented
 

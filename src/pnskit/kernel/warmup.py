@@ -21,6 +21,8 @@ from .map_query import map_query_into
 from .pns_core import handle_singular_values, modify_singular_values, pns_core
 from .rank_projection import rank_distance_into
 from .relations import relation_distance_into
+from .sphere_collision import min_distances, motion_valid, pair_distances_into, sphere_centres_into, states_valid
+from .sphere_collision import state_valid as sphere_state_valid
 from .sphere_rows import braking_speed, sphere_rows_into
 from .step import pns_buffer_into, step_layout
 from .step_qp import INFO_SIZE, solve_step_qp
@@ -143,6 +145,29 @@ def _warm_map() -> None:
         singular_values_batch(Q, ck.chain, par)
     gram_lambda_min_batch(np.eye(6)[None])
     _warm_distances(ck)
+    _warm_spheres(ck)
+
+
+def _warm_spheres(ck: ChainKernel) -> None:
+    """The compiled sphere checks (the planners' validity for spherized arms)."""
+    spheres = np.array([[1.0, 0.0, 0.0, 0.1, 0.05], [3.0, 0.0, 0.0, 0.1, 0.05], [3.0, 0.0, 0.0, 0.1, 0.1]])
+    obstacles = np.zeros((3, 16))
+    obstacles[:, 0] = (0.0, 1.0, 2.0)
+    obstacles[:, 1] = 1.0
+    obstacles[:, 4:13] = np.eye(3).ravel()
+    obstacles[:, 13:16] = 0.1
+    pairs = np.array([[0, 1], [0, 3], [1, 4], [1, 5]], np.int64)
+    groups = np.array([[0, 1, 2, 2], [1, 4, 2, 2]], np.int64)
+    q, q1 = np.zeros(8), np.full(8, 0.1)
+    lo, hi = np.full(8, -1.0), np.full(8, 1.0)
+    C = np.empty((3, 3))
+    sphere_centres_into(q, ck.chain, spheres, np.empty((len(ck.chain), 12)), C)
+    pair_distances_into(C, spheres, obstacles, pairs, np.empty(4))
+    min_distances(q[None], ck.chain, spheres, obstacles, pairs, np.empty(1))
+    sphere_state_valid(q, lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3)
+    states_valid(q[None], lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3,
+                 np.empty(1, np.bool_))
+    motion_valid(q, q1, 0.01, lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3, 1e-3)
 
 
 def _warm_distances(ck: ChainKernel) -> None:
