@@ -200,13 +200,25 @@ def _chord(W: np.ndarray) -> np.ndarray:
 def _timed_path(W: np.ndarray, checker: ValidityChecker, resolution: float, v: np.ndarray, a: np.ndarray,
                 dt: float, arm: Arm, info: dict) -> Timed:
     """Steps 4–5 of the module doc: a valid spline (or the polyline with stops), timed."""
+    t0 = time.perf_counter()
+    try:
+        return _checked_timed_path(W, checker, resolution, v, a, dt, arm, info)
+    finally:
+        info["timing_time"] = time.perf_counter() - t0 - info.get("verify_time", 0.0)
+
+
+def _checked_timed_path(W: np.ndarray, checker: ValidityChecker, resolution: float, v: np.ndarray, a: np.ndarray,
+                        dt: float, arm: Arm, info: dict) -> Timed:
     P = _dedupe(W)
     for round_ in range(MAX_REFINEMENTS + 1):
         s = _chord(P)
         if len(P) == 2:
             break  # a straight segment: its spline is the segment itself
         S = _spline_samples(s, P, resolution / 2)
+        t0 = time.perf_counter()
         bad = [i for i, r in enumerate(checker.reasons(S, floor=1.0)) if r is not None]
+        info["verify_time"] = info.get("verify_time", 0.0) + time.perf_counter() - t0
+        info["verified_samples"] = info.get("verified_samples", 0) + len(S)
         if not bad:
             info["spline_refinements"] = round_
             break

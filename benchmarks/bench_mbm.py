@@ -1,0 +1,243 @@
+"""MotionBenchMaker's Panda set: plan_motion against OMPL + coal assembled by hand, VAMP's published figures.
+
+The vendored problems (``benchmarks/data/mbm``: 7 scenes × 100, the Panda with VAMP's 59 spheres,
+its SRDF), each obstacle read by :func:`pnskit.plan.load_scene`. Per problem and method, one fresh
+call, wall time end to end:
+
+* ``plan_motion``: defaults (clearance 5 mm, σ_min/σ_max ≥ 5·10⁻³, RRTConnect, 10 s), the
+  :class:`~pnskit.plan.ValidityChecker` built inside the timed call (it builds the collision
+  model); returns a timed trajectory. Checked afterwards, outside the timing: every control sample
+  collision-free by coal (the collision model's query at clearance 0), inside the limits, speed and
+  acceleration within the limits by finite differences, σ ratio ≥ the floor.
+* ``OMPL + coal``: what a user assembles by hand — OMPL's RRTConnect in the joint box, a Python
+  validity callback on Pinocchio/coal (``pin.computeCollisions`` over the same spheres and pairs),
+  OMPL's discrete motion validator at the same 0.01 rad, ``simplifySolution``; no σ criterion,
+  no clearance, no timing (a geometric path). 10 s.
+* ``pyroboplan`` where it is installed (RRT-Connect + shortcutting), else reported as not installed.
+* VAMP: its authors' numbers (not measured here).
+
+Usage::
+
+    python bench_mbm.py            # all 700 (make bench)
+    python bench_mbm.py --quick    # the first 3 problems of each scene (21)
+    python bench_mbm.py --per-scene 10
+"""
+
+from __future__ import annotations
+
+import argparse
+import gzip
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from _common import RESULTS, run_metadata
+from pnskit import load_arm
+from pnskit.collision import CollisionModel
+from pnskit.plan import ValidityChecker, load_scene, plan_motion
+
+DATA = Path(__file__).resolve().parent / "data" / "mbm"
+TIME_LIMIT = 10.0
+RESOLUTION = 0.01
+VAMP = {"solved": "699/700", "median_ms": 0.099, "p95_ms": 0.442, "max_ms": 1.2,
+        "machine": "AMD Ryzen 9 7950X, one core (its authors' numbers, RRT-Connect + simplification)"}
+
+
+def problems(per_scene: int | None) -> list[dict]:
+    out, seen = [], {}
+    for p in json.load(gzip.open(DATA / "mbm_panda.json.gz", "rt"))["problems"]:
+        seen[p["scene"]] = seen.get(p["scene"], 0) + 1
+        if per_scene is None or seen[p["scene"]] <= per_scene:
+            out.append(p)
+    return out
+
+
+def path_length(Q: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(Q, axis=0), axis=1).sum()) if len(Q) > 1 else 0.0
+
+
+def run_plan_motion(arm, p: dict, obstacles) -> dict:
+    t0 = time.perf_counter()
+    checker = ValidityChecker(arm, obstacles, clearance=0.005)
+    traj = plan_motion(arm, p["q_start"], p["q_goal"], validity=checker, time_limit=TIME_LIMIT)
+    seconds = time.perf_counter() - t0
+    row = {"method": "plan_motion", "ok": bool(traj.success), "time": seconds, "reason": traj.reason}
+    info = traj.info
+    for k in ("search_time", "simplify_time", "timing_time", "verify_time"):
+        row[k] = float(info.get(k, 0.0))
+    row["build_time"] = seconds - float(info.get("planning_time", seconds))
+    if traj.success:
+        row.update(verify(arm, checker, traj))
+    return row
+
+
+def verify(arm, checker: ValidityChecker, traj) -> dict:
+    """The independent checks of a plan_motion trajectory (module doc)."""
+    cm = checker.collision
+    assert cm is not None
+    hits = sum(cm.in_collision(q, 0.0) for q in traj.q)
+    dt = np.diff(traj.t)
+    qd = np.diff(traj.q, axis=0) / dt[:, None]
+    qdd = np.diff(qd, axis=0) / dt[1:, None]
+    v = float((np.abs(qd) / arm.velocity_limit).max()) if len(qd) else 0.0
+    a = float((np.abs(qdd) / arm.acceleration_limit).max()) if len(qdd) else 0.0
+    inside = bool(((traj.q >= arm.lower - 1e-9) & (traj.q <= arm.upper + 1e-9)).all())
+    ratio = float(checker.ratio(traj.q).min())
+    return {"collisions": int(hits), "speed_ratio": v, "acc_ratio": a, "inside": inside, "min_ratio": ratio,
+            "length": path_length(traj.q), "duration": float(traj.t[-1]),
+            "within_limits": bool(inside and v <= 1 + 1e-6 and a <= 1 + 1e-3)}
+
+
+def run_ompl_coal(arm, p: dict, obstacles, seed: int = 0) -> dict:
+    """OMPL + Pinocchio/coal by hand (module doc)."""
+    import pinocchio as pin
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    t0 = time.perf_counter()
+    cm = CollisionModel(arm, obstacles)
+    model, data, gm, gd = cm.model, cm.data, cm.geometry_model, cm.geometry_data
+    n = arm.nq
+    ou.setLogLevel(ou.LOG_NONE)
+    ou.RNG.setSeed(seed + 1)
+    space = ob.RealVectorStateSpace()
+    for i in range(n):
+        space.addDimension(float(arm.lower[i]), float(arm.upper[i]))
+    ss = og.SimpleSetup(space)
+
+    def valid(state) -> bool:
+        return not pin.computeCollisions(model, data, gm, gd, np.array(state[0:n]), True)
+
+    ss.setStateValidityChecker(valid)
+    space.setup()
+    si = ss.getSpaceInformation()
+    si.setStateValidityCheckingResolution(RESOLUTION / space.getMaximumExtent())
+    start, goal = space.allocState(), space.allocState()
+    start[0:n] = list(p["q_start"])
+    goal[0:n] = list(p["q_goal"])
+    ss.setStartAndGoalStates(start, goal)
+    ss.setPlanner(og.RRTConnect(si))
+    ss.solve(TIME_LIMIT)
+    ok = bool(ss.haveExactSolutionPath())
+    W = None
+    if ok:
+        ss.simplifySolution()
+        path = ss.getSolutionPath()
+        W = np.array([path.getState(k)[0:n] for k in range(path.getStateCount())])
+    seconds = time.perf_counter() - t0
+    row = {"method": "OMPL + coal", "ok": ok, "time": seconds}
+    if W is not None:
+        row["length"] = path_length(W)
+        S = np.vstack([W[0]] + [W[k] + np.linspace(0, 1, max(2, int(np.ceil(np.linalg.norm(W[k + 1] - W[k]) /
+                                                                            RESOLUTION)) + 1))[1:, None]
+                                * (W[k + 1] - W[k]) for k in range(len(W) - 1)])
+        row["collisions"] = int(sum(cm.in_collision(q, 0.0) for q in S))
+        row["min_ratio"] = float(ValidityChecker(arm, collision=False).ratio(S).min())
+    del ss, si, space, start, goal
+    return row
+
+
+def pct(x: list[float], q: float) -> float:
+    return float(np.percentile(np.array(x), q)) if x else math.nan
+
+
+def summary(rows: list[dict], label: str) -> dict:
+    t = [r["time"] for r in rows]
+    ok = [r for r in rows if r["ok"]]
+    out = {"problems": len(rows), "solved": len(ok), "label": label,
+           "p50": pct(t, 50), "p90": pct(t, 90), "p95": pct(t, 95), "p99": pct(t, 99), "max": max(t) if t else math.nan}
+    if ok:
+        out["length"] = float(np.median([r["length"] for r in ok]))
+        out["collisions"] = int(sum(r.get("collisions", 0) for r in ok))
+        out["min_ratio"] = float(min(r.get("min_ratio", math.inf) for r in ok))
+        if "duration" in ok[0]:
+            out["duration"] = float(np.median([r["duration"] for r in ok]))
+            out["within_limits"] = int(sum(r["within_limits"] for r in ok))
+            for k in ("search_time", "simplify_time", "timing_time", "verify_time", "build_time"):
+                out[k] = float(np.median([r[k] for r in ok]))
+    return out
+
+
+def ms(x: float) -> str:
+    return "–" if not math.isfinite(x) else (f"{x * 1e3:.0f}" if x >= 0.1 else f"{x * 1e3:.1f}")
+
+
+def markdown(meta: dict, groups: dict, note: str) -> str:
+    lines = ["### MotionBenchMaker Panda set", "",
+             f"Measured {meta['measured']} on {meta['machine']}, commit {meta['commit']}.", "",
+             note, "",
+             "| scene | method | solved | time p50 / p90 / p99 / max [ms] | path length [rad] | duration [s] | "
+             "min σ ratio | coal collisions | timed within limits |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for scene, methods in groups.items():
+        for s in methods:
+            timed = f"{s['within_limits']}/{s['solved']}" if "within_limits" in s else "–"
+            duration = f"{s['duration']:.2f}" if "duration" in s else "–"
+            lines.append(f"| {scene} | {s['label']} | {s['solved']}/{s['problems']} | {ms(s['p50'])} / {ms(s['p90'])} "
+                         f"/ {ms(s['p99'])} / {ms(s['max'])} | {s.get('length', math.nan):.2f} | {duration} | "
+                         f"{s.get('min_ratio', math.nan):.1e} | {s.get('collisions', '–')} | {timed} |")
+    lines.append(f"| all | VAMP (its authors' numbers: {VAMP['machine']}) | {VAMP['solved']} | "
+                 f"{VAMP['median_ms']} / – / p95 {VAMP['p95_ms']} / {VAMP['max_ms']} | – | – | – | – | – |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="the first 3 problems of each scene (21)")
+    ap.add_argument("--per-scene", type=int, default=None, help="the first N problems of each scene")
+    ap.add_argument("--no-baseline", action="store_true", help="plan_motion only")
+    args = ap.parse_args()
+    per_scene = 3 if args.quick else args.per_scene
+    todo = problems(per_scene)
+    arm = load_arm(DATA / "panda_spherized.urdf")
+    # compile, import and load once before timing (OMPL, TOPP-RA, the kernels)
+    warm = todo[0]
+    run_plan_motion(arm, warm, load_scene(warm).obstacles)
+    rows = []
+    for k, p in enumerate(todo):
+        obstacles = load_scene(p).obstacles
+        r = run_plan_motion(arm, p, obstacles)
+        r.update(scene=p["scene"], index=p["index"])
+        rows.append(r)
+        line = f"[{k + 1}/{len(todo)}] {p['scene']} {p['index']}: plan_motion {r['ok']} {r['time']:.3f} s"
+        if not args.no_baseline:
+            b = run_ompl_coal(arm, p, obstacles, seed=0)
+            b.update(scene=p["scene"], index=p["index"])
+            rows.append(b)
+            line += f", OMPL + coal {b['ok']} {b['time']:.3f} s"
+        print(line, flush=True)
+    methods = ["plan_motion"] + ([] if args.no_baseline else ["OMPL + coal"])
+    scenes = sorted({r["scene"] for r in rows})
+    groups = {s.replace("_panda", ""): [summary([r for r in rows if r["scene"] == s and r["method"] == m], m)
+                                        for m in methods] for s in scenes}
+    groups["all"] = [summary([r for r in rows if r["method"] == m], m) for m in methods]
+    try:
+        import pyroboplan  # noqa: F401
+        pyro = "pyroboplan is installed but not yet wired in."
+    except ImportError:
+        pyro = "pyroboplan is not installed here (not run)."
+    subset = "all 700 problems" if per_scene is None else f"the first {per_scene} problems of each scene"
+    load = run_metadata()["load_average"]
+    note = (f"{subset}; one fresh call per problem, wall time end to end (plan_motion: building the checker, "
+            f"search, simplification, timing, verification); {TIME_LIMIT:g} s limit, seed 0. plan_motion: "
+            "clearance 5 mm, σ floor 5·10⁻³, timed trajectory; its samples checked afterwards by coal at clearance "
+            "0 and by finite differences. OMPL + coal: a geometric path, no σ criterion, no clearance, checked by "
+            f"coal at 0.01 rad. {pyro} The machine is shared (2 cores, load average "
+            f"{'/'.join(f'{x:.1f}' for x in load)} at the end): times are inflated and noisy.")
+    meta = run_metadata(subset=subset, vamp=VAMP)
+    all_pm = groups["all"][0]
+    meta["targets"] = {"solved_all": all_pm["solved"] == all_pm["problems"], "median_le_20ms": all_pm["p50"] <= 0.02,
+                       "p95_le_200ms": all_pm["p95"] <= 0.2}
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / "bench_mbm.json").write_text(json.dumps({"meta": meta, "summary": groups, "rows": rows}, indent=1))
+    md = markdown(meta, groups, note)
+    (RESULTS / "bench_mbm.md").write_text(md)
+    print(md)
+
+
+if __name__ == "__main__":
+    main()
