@@ -114,6 +114,8 @@ def test_state_and_motion_checks_equal_the_validity_checker(mbm):
     assert (ref[far] == got[far]).all() and far.sum() > 350
     assert got[far].any() and not got[far].all()
     assert all(fast.is_valid(Q[i]) == got[i] for i in range(0, 400, 7))
+    # the planners' verification (coal on the pairs near contact): the same reasons as the checker's
+    assert fast.reasons(Q, floor=RATIO_MARGIN) == checker.reasons(Q, floor=RATIO_MARGIN)
     # edges: from valid states to random targets 0.3 rad away
     starts = Q[got & far][:40]
     res = 0.01

@@ -59,18 +59,13 @@ def joint_frames_into(q, chain, F):
         oy = P[10] + P[3] * tx + P[4] * ty + P[5] * tz
         oz = P[11] + P[6] * tx + P[7] * ty + P[8] * tz
         col = int(c_[34])
-        M = np.empty(9)
-        if c_[33] == 0.0:
-            cc = math.cos(q[col])
-            ss = math.sin(q[col])
-            for i in range(9):
-                M[i] = c_[6 + i] + cc * c_[15 + i] + ss * c_[24 + i]
-            px = ox
-            py = oy
-            pz = oz
-        else:
-            for i in range(9):
-                M[i] = c_[6 + i]
+        revolute = c_[33] == 0.0
+        cc = math.cos(q[col]) if revolute else 1.0
+        ss = math.sin(q[col]) if revolute else 0.0
+        px = ox
+        py = oy
+        pz = oz
+        if not revolute:
             ax = P[0] * c_[3] + P[1] * c_[4] + P[2] * c_[5]
             ay = P[3] * c_[3] + P[4] * c_[4] + P[5] * c_[5]
             az = P[6] * c_[3] + P[7] * c_[4] + P[8] * c_[5]
@@ -80,7 +75,11 @@ def joint_frames_into(q, chain, F):
         N = F[k + 1]
         for r in range(3):
             for c in range(3):
-                N[3 * r + c] = P[3 * r] * M[c] + P[3 * r + 1] * M[3 + c] + P[3 * r + 2] * M[6 + c]
+                # M = P0 + cos q · P1 + sin q · P2 (revolute; P1 = P2 = 0 for a prismatic joint's rows)
+                m0 = c_[6 + c] + cc * c_[15 + c] + ss * c_[24 + c]
+                m1 = c_[9 + c] + cc * c_[18 + c] + ss * c_[27 + c]
+                m2 = c_[12 + c] + cc * c_[21 + c] + ss * c_[30 + c]
+                N[3 * r + c] = P[3 * r] * m0 + P[3 * r + 1] * m1 + P[3 * r + 2] * m2
         N[9] = px
         N[10] = py
         N[11] = pz
@@ -100,7 +99,7 @@ def sphere_centres_into(q, chain, spheres, F, C):
         C[s, 2] = P[11] + P[6] * x + P[7] * y + P[8] * z
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sphere_obstacle_distance(cx, cy, cz, r, obstacles, k):
     """Signed distance [m] from the sphere (c, r) to obstacle row ``k`` (module doc)."""
     dx = cx - obstacles[k, 1]
@@ -127,7 +126,7 @@ def sphere_obstacle_distance(cx, cy, cz, r, obstacles, k):
     return math.sqrt(orr * orr + oz * oz) + min(max(er, ez), 0.0) - r
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _pair_distance(C, geom, obstacles, i, j):
     G = geom.shape[0]
     if j >= G:
@@ -239,6 +238,17 @@ def min_distances(Q, chain, spheres, obstacles, pairs, out):
             if d[k] < best:
                 best = d[k]
         out[n] = best
+
+
+@njit(cache=True)
+def near_pairs(Q, chain, spheres, obstacles, pairs, threshold, out):
+    """``out[n, k]``: pair k closer than ``threshold`` [m] at row n of ``Q`` ((N, P) bool)."""
+    F = np.empty((chain.shape[0], 12))
+    C = np.empty((spheres.shape[0], 3))
+    for n in range(Q.shape[0]):
+        sphere_centres_into(Q[n], chain, spheres, F, C)
+        for k in range(pairs.shape[0]):
+            out[n, k] = _pair_distance(C, spheres, obstacles, pairs[k, 0], pairs[k, 1]) < threshold
 
 
 @njit(cache=True)

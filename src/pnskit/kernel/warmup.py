@@ -21,7 +21,14 @@ from .map_query import map_query_into
 from .pns_core import handle_singular_values, modify_singular_values, pns_core
 from .rank_projection import rank_distance_into
 from .relations import relation_distance_into
-from .sphere_collision import min_distances, motion_valid, pair_distances_into, sphere_centres_into, states_valid
+from .sphere_collision import (
+    min_distances,
+    motion_valid,
+    near_pairs,
+    pair_distances_into,
+    sphere_centres_into,
+    states_valid,
+)
 from .sphere_collision import state_valid as sphere_state_valid
 from .sphere_rows import braking_speed, sphere_rows_into
 from .step import pns_buffer_into, step_layout
@@ -164,6 +171,7 @@ def _warm_spheres(ck: ChainKernel) -> None:
     sphere_centres_into(q, ck.chain, spheres, np.empty((len(ck.chain), 12)), C)
     pair_distances_into(C, spheres, obstacles, pairs, np.empty(4))
     min_distances(q[None], ck.chain, spheres, obstacles, pairs, np.empty(1))
+    near_pairs(q[None], ck.chain, spheres, obstacles, pairs, 0.02, np.empty((1, 4), np.bool_))
     sphere_state_valid(q, lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3)
     states_valid(q[None], lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3,
                  np.empty(1, np.bool_))

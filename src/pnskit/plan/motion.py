@@ -216,7 +216,8 @@ def _checked_timed_path(W: np.ndarray, checker: ValidityChecker, resolution: flo
             break  # a straight segment: its spline is the segment itself
         S = _spline_samples(s, P, resolution / 2)
         t0 = time.perf_counter()
-        bad = [i for i, r in enumerate(checker.reasons(S, floor=1.0)) if r is not None]
+        fast = compiled_validity(checker)  # coal decides every pair near contact (sphere_model.NEAR)
+        bad = [i for i, r in enumerate((fast or checker).reasons(S, floor=1.0)) if r is not None]
         info["verify_time"] = info.get("verify_time", 0.0) + time.perf_counter() - t0
         info["verified_samples"] = info.get("verified_samples", 0) + len(S)
         if not bad:

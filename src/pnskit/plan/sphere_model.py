@@ -24,9 +24,13 @@ import numpy as np
 from ..collision import CollisionModel
 from ..kernel import ChainKernel
 from ..kernel import sphere_collision as sc
-from .validity import RATIO_MARGIN, ValidityChecker
+from .validity import COLLISION, LIMIT, RATIO_MARGIN, SINGULARITY, ValidityChecker
 
-__all__ = ["SphereModel", "CompiledValidity", "compiled_validity", "sphere_model", "EDGE_PLANNERS"]
+__all__ = ["SphereModel", "CompiledValidity", "compiled_validity", "sphere_model", "EDGE_PLANNERS", "NEAR"]
+
+#: [m] :meth:`CompiledValidity.reasons` asks coal about every pair whose compiled distance is below
+#: clearance + NEAR (``math.inf``: every pair, as :meth:`ValidityChecker.reasons`).
+NEAR = 0.02
 
 #: OMPL planners that check edges with ``checkMotion(s1, s2)`` only (the compiled motion validator's case).
 EDGE_PLANNERS = ("RRTConnect", "RRT", "RRTstar", "PRM", "PRMstar")
@@ -172,6 +176,36 @@ class CompiledValidity:
         Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=float)
         out = np.empty(len(Q), dtype=np.bool_)
         sc.states_valid(Q, *self._args(floor), out)  # type: ignore[call-arg]
+        return out
+
+    def reasons(self, Q: np.ndarray, floor: float = 1.0) -> list[str | None]:
+        """:meth:`ValidityChecker.reasons` with coal as the judge of every pair within :data:`NEAR`
+        of the clearance: the compiled distances (equal to coal's to 1e-7 m, tests) select the pairs,
+        coal's collision query decides each of them; a pair farther than that is cleared by its
+        compiled distance."""
+        import pinocchio as pin
+
+        Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=float)
+        checker, cm, m = self.checker, self.model.collision, self.model
+        out: list[str | None] = [None] * len(Q)
+        inside = ((Q >= checker.lower) & (Q <= checker.upper)).all(axis=1)
+        conditioned = checker.conditioned(Q, floor)
+        cm._set_margin(self.clearance)
+        gm, gd = cm.geometry_model, cm.geometry_data
+        close = np.empty((len(Q), len(m.pairs)), dtype=np.bool_)
+        sc.near_pairs(Q, m.chain, m.spheres, m.obstacles, m.pairs, self.clearance + NEAR, close)
+        for i in range(len(Q)):
+            if not inside[i]:
+                out[i] = LIMIT
+            elif not conditioned[i]:
+                out[i] = SINGULARITY
+            else:
+                near = np.flatnonzero(close[i])
+                if near.size:
+                    pin.forwardKinematics(cm.model, cm.data, Q[i])
+                    pin.updateGeometryPlacements(cm.model, cm.data, gm, gd)
+                    if any(pin.computeCollision(gm, gd, int(k)) for k in near):
+                        out[i] = COLLISION
         return out
 
     def motion_valid(self, q0: np.ndarray, q1: np.ndarray, resolution: float, floor: float = RATIO_MARGIN,
