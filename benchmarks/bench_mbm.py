@@ -43,7 +43,7 @@ DATA = Path(__file__).resolve().parent / "data" / "mbm"
 TIME_LIMIT = 10.0
 RESOLUTION = 0.01
 VAMP = {"solved": "699/700", "median_ms": 0.099, "p95_ms": 0.442, "max_ms": 1.2,
-        "machine": "AMD Ryzen 9 7950X, one core (its authors' numbers, RRT-Connect + simplification)"}
+        "machine": "AMD Ryzen 9 7950X, one core, RRT-Connect + simplification"}
 
 
 def problems(per_scene: int | None) -> list[dict]:
@@ -148,7 +148,8 @@ def pct(x: list[float], q: float) -> float:
 def summary(rows: list[dict], label: str) -> dict:
     t = [r["time"] for r in rows]
     ok = [r for r in rows if r["ok"]]
-    out = {"problems": len(rows), "solved": len(ok), "label": label,
+    refused = [r for r in rows if str(r.get("reason", "")).startswith(("start", "goal"))]
+    out = {"problems": len(rows), "solved": len(ok), "label": label, "refused": len(refused),
            "p50": pct(t, 50), "p90": pct(t, 90), "p95": pct(t, 95), "p99": pct(t, 99), "max": max(t) if t else math.nan}
     if ok:
         out["length"] = float(np.median([r["length"] for r in ok]))
@@ -177,7 +178,8 @@ def markdown(meta: dict, groups: dict, note: str) -> str:
         for s in methods:
             timed = f"{s['within_limits']}/{s['solved']}" if "within_limits" in s else "–"
             duration = f"{s['duration']:.2f}" if "duration" in s else "–"
-            lines.append(f"| {scene} | {s['label']} | {s['solved']}/{s['problems']} | {ms(s['p50'])} / {ms(s['p90'])} "
+            solved = f"{s['solved']}/{s['problems']}" + (f" ({s['refused']} refused)" if s["refused"] else "")
+            lines.append(f"| {scene} | {s['label']} | {solved} | {ms(s['p50'])} / {ms(s['p90'])} "
                          f"/ {ms(s['p99'])} / {ms(s['max'])} | {s.get('length', math.nan):.2f} | {duration} | "
                          f"{s.get('min_ratio', math.nan):.1e} | {s.get('collisions', '–')} | {timed} |")
     lines.append(f"| all | VAMP (its authors' numbers: {VAMP['machine']}) | {VAMP['solved']} | "
@@ -226,7 +228,8 @@ def main() -> None:
             f"search, simplification, timing, verification); {TIME_LIMIT:g} s limit, seed 0. plan_motion: "
             "clearance 5 mm, σ floor 5·10⁻³, timed trajectory; its samples checked afterwards by coal at clearance "
             "0 and by finite differences. OMPL + coal: a geometric path, no σ criterion, no clearance, checked by "
-            f"coal at 0.01 rad. {pyro} The machine is shared (2 cores, load average "
+            f"coal at 0.01 rad. \"refused\": plan_motion declined the start or goal (below the σ floor: "
+            f"singular starts and goals are not yet accepted). {pyro} The machine is shared (2 cores, load average "
             f"{'/'.join(f'{x:.1f}' for x in load)} at the end): times are inflated and noisy.")
     meta = run_metadata(subset=subset, vamp=VAMP)
     all_pm = groups["all"][0]

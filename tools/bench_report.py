@@ -89,6 +89,9 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
             "E within 1 mm at every sample, σ_min/σ_max ≥ 5·10⁻³, no collision, the whole line"),
     Section("bench_planning_motion", "bench_planning.py", "Joint-space motions around the map",
             "plan_motion between seeded pairs whose straight joint line crosses the map"),
+    Section("bench_mbm", "bench_mbm.py", "MotionBenchMaker's Panda set: plan_motion against OMPL + coal by hand",
+            "the vendored MotionBenchMaker problems (benchmarks/data/mbm, the Panda with VAMP's 59 spheres), one run; "
+            "wall time per problem end to end; the targets: every problem solved, median ≤ 20 ms, p95 ≤ 200 ms"),
     Section("map_arms", "map_arms.py", "map_arm on five arms",
             "default search, seed 0; an independent singular set (other seeds, scipy least squares) and uniform "
             "random configurations as oracles"),

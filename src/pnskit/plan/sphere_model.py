@@ -226,21 +226,20 @@ class CompiledValidity:
         n = len(self.lower)
         lo, up, ch, jc, sp, ob, pa, gr, cl, fl = self._args(RATIO_MARGIN)
         f_end = self.r_min
-        qs, qg = (np.array(e, dtype=float) for e in ends)
+        ends_ = [list(map(float, e)) for e in ends]
         res = float(resolution)
-        state_valid, motion_valid = sc.state_valid, sc.motion_valid
+        state_valid, motion_valid, asarray = sc.state_valid, sc.motion_valid, np.asarray
 
-        def floor_of(q: np.ndarray) -> float:
-            return f_end if (np.array_equal(q, qs) or np.array_equal(q, qg)) else fl
-
+        # the start and the goal are checked against r_min itself (list equality: cheaper than arrays)
         def valid(state) -> bool:
-            q = np.array(state[0:n])
-            return bool(state_valid(q, lo, up, ch, jc, sp, ob, pa, gr, cl, floor_of(q)))
+            x = state[0:n]
+            return bool(state_valid(asarray(x, dtype=float), lo, up, ch, jc, sp, ob, pa, gr, cl,
+                                    f_end if x in ends_ else fl))
 
         def check(s1, s2) -> bool:
-            q1 = np.array(s2[0:n])
-            return bool(motion_valid(np.array(s1[0:n]), q1, res, lo, up, ch, jc, sp, ob, pa, gr, cl, fl,
-                                     floor_of(q1)))
+            x = s2[0:n]
+            return bool(motion_valid(asarray(s1[0:n], dtype=float), asarray(x, dtype=float), res, lo, up, ch, jc,
+                                     sp, ob, pa, gr, cl, fl, f_end if x in ends_ else fl))
 
         space_information.setStateValidityChecker(valid)
         if motion:
