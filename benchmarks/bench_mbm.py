@@ -184,6 +184,17 @@ def markdown(meta: dict, groups: dict, note: str) -> str:
                          f"{s.get('min_ratio', math.nan):.1e} | {s.get('collisions', '–')} | {timed} |")
     lines.append(f"| all | VAMP (its authors' numbers: {VAMP['machine']}) | {VAMP['solved']} | "
                  f"{VAMP['median_ms']} / – / p95 {VAMP['p95_ms']} / {VAMP['max_ms']} | – | – | – | – | – |")
+    pm = groups["all"][0]
+    valid = pm["problems"] - pm["refused"]
+    lines += ["", f"Targets for plan_motion: every valid problem solved — {pm['solved']}/{valid} "
+              f"({'met' if pm['solved'] == valid else 'not met'}); median ≤ 20 ms — {ms(pm['p50'])} ms "
+              f"({'met' if pm['p50'] <= 0.02 else 'not met, ' + format(pm['p50'] / 0.02, '.0f') + '×'}); "
+              f"p95 ≤ 200 ms — {ms(pm['p95'])} ms ({'met' if pm['p95'] <= 0.2 else 'not met'}); "
+              f"every trajectory collision-free by coal and timed within the limits — "
+              f"{pm.get('collisions', 0)} collisions, {pm.get('within_limits', 0)}/{pm['solved']} within the limits. "
+              f"Median parts of plan_motion's solved problems [ms]: build {ms(pm.get('build_time', math.nan))}, "
+              f"search {ms(pm.get('search_time', math.nan))}, simplification {ms(pm.get('simplify_time', math.nan))}, "
+              f"timing {ms(pm.get('timing_time', math.nan))}, verification {ms(pm.get('verify_time', math.nan))}."]
     return "\n".join(lines) + "\n"
 
 

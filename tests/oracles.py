@@ -57,10 +57,10 @@ def envelope(arm, t, Q) -> tuple[float, float, bool]:
 class Collisions:
     """Coal through Pinocchio, built from the URDF's <collision> elements and the SRDF, plus obstacles."""
 
-    def __init__(self, arm, obstacles=()) -> None:
+    def __init__(self, arm, obstacles=(), urdf=None) -> None:
         import coal
 
-        urdf = ROOT / "robot" / "rtr6.urdf"
+        urdf = ROOT / "robot" / "rtr6.urdf" if urdf is None else urdf
         self.model = arm.model
         self.data = arm.model.createData()
         gm = pin.buildGeomFromUrdf(self.model, str(urdf), pin.GeometryType.COLLISION)

@@ -131,3 +131,26 @@ def test_state_and_motion_checks_equal_the_validity_checker(mbm):
         assert fast.motion_valid(q0, q1, res) == expected
         n_ok += expected
     assert 0 < n_ok < len(starts)
+
+
+def test_plan_motion_in_an_mbm_scene_uses_the_compiled_checks(mbm):
+    """One MBM problem end to end: the compiled path is taken, and the trajectory is checked by the
+    oracles (coal at every control sample, numpy's SVD at every sample and midpoint, finite differences)."""
+    pytest.importorskip("toppra")
+    from oracles import Collisions, envelope, sigma_ratios, with_midpoints
+    from pnskit.plan import plan_motion
+
+    arm, problems = mbm
+    p = next(p for p in problems if p["scene"] == "box_panda")
+    obstacles = load_scene(p).obstacles
+    traj = plan_motion(arm, p["q_start"], p["q_goal"], obstacles, seed=0)
+    assert traj.success, traj.message
+    assert traj.info["validity"] == "compiled spheres"
+    for key in ("search_time", "simplify_time", "timing_time"):
+        assert traj.info[key] >= 0.0
+    assert np.allclose(traj.q[[0, -1]], [p["q_start"], p["q_goal"]], atol=1e-9)
+    rv, ra, inside = envelope(arm, traj.t, traj.q)
+    assert rv <= 1 + 1e-9 and ra <= 1 + 1e-9 and inside
+    Q = with_midpoints(traj.q)
+    assert sigma_ratios(arm, Q, arm.end_frame).min() >= 5e-3
+    assert Collisions(arm, obstacles, urdf=DATA / "panda_spherized.urdf").first_hit(traj.q) == -1
