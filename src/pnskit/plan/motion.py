@@ -93,7 +93,10 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Iterable[Obstacle] = (), *
         validity: a prebuilt :class:`ValidityChecker` (then ``obstacles`` and the criteria are its).
 
     Returns:
-        A :class:`~pnskit.plan.Trajectory` (``fraction`` 1, or 0 with ``reason`` and ``message``).
+        A :class:`~pnskit.plan.Trajectory` (``fraction`` 1, or 0 with ``reason`` and ``message``);
+        ``info`` times the parts [s]: ``search_time``, ``simplify_time``, ``timing_time``,
+        ``verify_time`` (the spline's checks), and names the ``validity`` path (``"compiled spheres"``:
+        :mod:`~pnskit.plan.sphere_model`, or ``"coal"``).
     """
     started = time.perf_counter()
     qs, qg = _check_inputs(arm, q_start, q_goal, planner, time_limit, seed, rate)
