@@ -45,7 +45,14 @@ def test_sphere_model_reads_the_urdf_and_the_srdf(mbm):
     cm = CollisionModel(arm)
     model = sphere_model(cm)
     assert model is not None and model.n_spheres == 59 == cm.n_arm
-    assert len(model.pairs) == len(cm.pairs)  # the same self pairs: the SRDF's disabled ones dropped
+    assert len(model.pairs) == len(cm.pairs)
+    # the SRDF's disabled link pairs are not checked (the URDF has 59 spheres on 9 links)
+    from pnskit.collision import read_srdf_disabled
+
+    disabled = read_srdf_disabled(DATA / "panda_spherized.srdf")
+    link = [cm.model.frames[g.parentFrame].name for g in cm.geometry_model.geometryObjects[:59]]
+    checked = {frozenset((link[i], link[j])) for i, j in model.pairs}
+    assert len(disabled) > 20 and not checked & disabled and len(checked) >= 5
     # centres against Pinocchio's geometry placements
     q = arm.random_configuration(np.random.default_rng(3))
     placements = cm.body_placements(q)
