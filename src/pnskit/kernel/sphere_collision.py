@@ -13,7 +13,8 @@ and VAMP's models are); their world centres come from the forward kinematics of 
 
 A pair is *in collision* when its distance is below the clearance (coal's collision query with
 ``security_margin = clearance``, :meth:`pnskit.collision.CollisionModel.in_collision`).
-:func:`state_valid` adds the joint limits and the floor on σ_min/σ_max of the chain's Jacobian;
+:func:`state_valid` adds the joint limits and the floor on σ_min/σ_max of the chain's Jacobian
+(:func:`_well_conditioned`, a Cholesky test on J Jᵀ, decides most states; the SVD the rest);
 :func:`motion_valid` checks a straight joint segment at a resolution in one call, endpoint first,
 then by bisection (the coarse samples first: a colliding segment is found early).
 
@@ -178,6 +179,41 @@ def _collides(C, geom, obstacles, pairs, groups, clearance):
     return False
 
 
+@njit(cache=True, inline="always")
+def _well_conditioned(J, floor):
+    """A sufficient test of σ_min/σ_max ≥ floor for a wide J (6 × m, m ≥ 6): with G = J Jᵀ,
+    λ_max(G) ≤ tr G, so G − floor² tr(G) I positive definite (its Cholesky factorisation
+    succeeds) gives σ_min² = λ_min(G) > floor² tr G ≥ floor² σ_max². False: undecided (the SVD decides)."""
+    n = J.shape[0]
+    m = J.shape[1]
+    if m < n:
+        return False
+    G = np.empty((n, n))
+    tr = 0.0
+    for i in range(n):
+        for j in range(i + 1):
+            acc = 0.0
+            for k in range(m):
+                acc += J[i, k] * J[j, k]
+            G[i, j] = acc
+        tr += G[i, i]
+    shift = floor * floor * tr
+    for j in range(n):  # Cholesky in place (lower triangle) of G − shift·I
+        d = G[j, j] - shift
+        for k in range(j):
+            d -= G[j, k] * G[j, k]
+        if not d > 0.0:  # also False for NaN
+            return False
+        d = math.sqrt(d)
+        G[j, j] = d
+        for i in range(j + 1, n):
+            acc = G[i, j]
+            for k in range(j):
+                acc -= G[i, k] * G[j, k]
+            G[i, j] = acc / d
+    return True
+
+
 @njit(cache=True)
 def _state_ok(q, lower, upper, chain, jchain, spheres, obstacles, pairs, groups, clearance, ratio_floor, F, C, J,
               pos, rot, sv):
@@ -189,6 +225,8 @@ def _state_ok(q, lower, upper, chain, jchain, spheres, obstacles, pairs, groups,
         return False
     if ratio_floor > 0.0:
         fk_into(q, jchain, J, pos, rot)
+        if _well_conditioned(J, ratio_floor):
+            return True
         singular_values_into(J, sv)
         if sv[sv.shape[0] - 1] < ratio_floor * sv[0]:
             return False
