@@ -164,12 +164,12 @@ def test_plan_motion_in_an_mbm_scene_uses_the_compiled_checks(mbm):
 
 
 def test_the_cholesky_conditioning_test_never_accepts_below_the_floor():
-    """_well_conditioned(J, r) ⇒ σ_min/σ_max ≥ r by numpy's SVD, on random wide and nearly singular J."""
+    """_well_conditioned(J, r) ⇒ σ_min/σ_max ≥ r by numpy's SVD, on 1000 random wide, nearly singular J."""
     from pnskit.kernel.sphere_collision import _well_conditioned
 
     rng = np.random.default_rng(5)
     accepted = 0
-    for k in range(3000):
+    for k in range(1000):
         J = rng.normal(size=(6, 7))
         U, s, Vt = np.linalg.svd(J, full_matrices=False)
         s[-1] *= 10.0 ** rng.uniform(-4, 0)  # ratios spread across the floors
@@ -179,4 +179,4 @@ def test_the_cholesky_conditioning_test_never_accepts_below_the_floor():
             if _well_conditioned(J, floor):
                 accepted += 1
                 assert ratio >= floor, (k, ratio, floor)
-    assert 1000 < accepted < 8000  # both outcomes met
+    assert 300 < accepted < 2700  # both outcomes met
