@@ -164,8 +164,8 @@ def test_plan_motion_in_an_mbm_scene_uses_the_compiled_checks(mbm):
 
 
 def test_the_cholesky_conditioning_test_never_accepts_below_the_floor():
-    """_well_conditioned(J, r) ⇒ σ_min/σ_max ≥ r by numpy's SVD, on 1000 random wide, nearly singular J."""
-    from pnskit.kernel.sphere_collision import _well_conditioned
+    """well_conditioned(J, r) ⇒ σ_min/σ_max ≥ r by numpy's SVD, on 1000 random wide, nearly singular J."""
+    from pnskit.kernel.sphere_collision import well_conditioned
 
     rng = np.random.default_rng(5)
     accepted = 0
@@ -176,7 +176,7 @@ def test_the_cholesky_conditioning_test_never_accepts_below_the_floor():
         J = np.ascontiguousarray((U * s) @ Vt)
         ratio = s.min() / s.max()
         for floor in (5e-3, 6e-3, 0.05):
-            if _well_conditioned(J, floor):
+            if well_conditioned(J, floor):
                 accepted += 1
                 assert ratio >= floor, (k, ratio, floor)
     assert 300 < accepted < 2700  # both outcomes met

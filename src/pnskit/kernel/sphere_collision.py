@@ -215,6 +215,12 @@ def _well_conditioned(J, floor):
 
 
 @njit(cache=True)
+def well_conditioned(J, floor):
+    """:func:`_well_conditioned` callable from Python (tests, warmup)."""
+    return _well_conditioned(J, floor)
+
+
+@njit(cache=True)
 def _state_ok(q, lower, upper, chain, jchain, spheres, obstacles, pairs, groups, clearance, ratio_floor, F, C, J,
               pos, rot, sv):
     for i in range(q.shape[0]):

@@ -28,6 +28,7 @@ from .sphere_collision import (
     pair_distances_into,
     sphere_centres_into,
     states_valid,
+    well_conditioned,
 )
 from .sphere_collision import state_valid as sphere_state_valid
 from .sphere_rows import braking_speed, sphere_rows_into
@@ -175,6 +176,7 @@ def _warm_spheres(ck: ChainKernel) -> None:
     sphere_state_valid(q, lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3)
     states_valid(q[None], lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3,
                  np.empty(1, np.bool_))
+    well_conditioned(np.eye(6, 8), 1e-3)
     motion_valid(q, q1, 0.01, lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3, 1e-3)
 
 
