@@ -96,6 +96,9 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
             "plan_motion on seeded pairs whose straight joint line crosses the map (bench_planning.py's, seed 101); "
             "bound = max over joints of the "
             "bang-bang time of that joint alone over its |Δq| (no motion between the two is faster)"),
+    Section("bench_mbm", "bench_mbm.py", "MotionBenchMaker's Panda set: plan_motion against OMPL + coal by hand",
+            "the vendored MotionBenchMaker problems (benchmarks/data/mbm, the Panda with VAMP's 59 spheres), one run; "
+            "wall time per problem end to end; the targets: every problem solved, median ≤ 20 ms, p95 ≤ 200 ms"),
     Section("map_arms", "map_arms.py", "map_arm on five arms",
             "default search, seed 0; an independent singular set (other seeds, scipy least squares) and uniform "
             "random configurations as oracles"),

@@ -15,6 +15,9 @@ constraining the configuration space and a suitable planner can guide the robot 
 * Starts and goals on the map or inside the clearance margin are left (reached) along a short
   straight escape of ≤ ``escape_radius`` on which σ_min/σ_max rises (falls) monotonically (:mod:`.escape`).
 * :class:`ValidityChecker` — joint limits, collisions (:mod:`pnskit.collision`), the map (:mod:`.validity`).
+* :class:`ValidityChecker` — joint limits, collisions (:mod:`pnskit.collision`), the map (:mod:`.validity`);
+  compiled for arms made of spheres (:mod:`.sphere_model`).
+* :func:`load_scene` — a MoveIt planning-scene file as obstacles (:mod:`.scene`).
 
 Needs the optional extra ``pnskit[plan]`` (``ompl``, ``toppra``); importing this package without
 it raises an ``ImportError`` naming the extra.
@@ -40,3 +43,7 @@ from .cartesian import PathOptions, plan_path  # noqa: E402
 from .path import CartesianPath  # noqa: E402
 
 __all__ += ["CartesianPath", "PathOptions", "plan_path"]
+
+from .scene import Scene, load_scene  # noqa: E402
+
+__all__ += ["Scene", "load_scene"]

@@ -43,6 +43,7 @@ from ..collision import Obstacle
 from ..errors import InputError
 from .escape import DEFAULT_ESCAPE_RADIUS, escapes
 from .shorten import shortened
+from .sphere_model import EDGE_PLANNERS, compiled_validity
 from .timing import Timed, TimingError, time_optimal, time_path
 from .trajectory import PlanStatus, Trajectory
 from .validity import COLLISION, LIMIT, MOTION_RESOLUTION, RATIO_MARGIN, SINGULARITY, ValidityChecker
@@ -102,7 +103,10 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Iterable[Obstacle] = (), *
 
     Returns:
         A :class:`~pnskit.plan.Trajectory` (``fraction`` 1, or 0; its ``status`` a
-        :class:`~pnskit.plan.PlanStatus`, ``reason`` and ``message`` in words).
+        :class:`~pnskit.plan.PlanStatus`, ``reason`` and ``message`` in words);
+        ``info`` times the parts [s]: ``search_time``, ``simplify_time``, ``timing_time``,
+        ``verify_time`` (the spline's checks), and names the ``validity`` path (``"compiled spheres"``:
+        :mod:`~pnskit.plan.sphere_model`, or ``"coal"``).
     """
     started = time.perf_counter()
     qs, qg = _check_inputs(arm, q_start, q_goal, planner, time_limit, seed, rate)
@@ -224,6 +228,10 @@ def _search(arm: Arm, qs: np.ndarray, qg: np.ndarray, checker: ValidityChecker, 
         space.setup()
         si = ss.getSpaceInformation()
         si.setStateValidityCheckingResolution(resolution / space.getMaximumExtent())
+        fast = compiled_validity(checker)  # spheres against primitives: the compiled checks
+        info["validity"] = "compiled spheres" if fast is not None else "coal"
+        if fast is not None:
+            fast.attach(si, (qs, qg), resolution, motion=planner in EDGE_PLANNERS)
         start, goal = space.allocState(), space.allocState()
         start[0:n] = ends[0]
         goal[0:n] = ends[1]
@@ -236,7 +244,9 @@ def _search(arm: Arm, qs: np.ndarray, qg: np.ndarray, checker: ValidityChecker, 
             return None
         path = ss.getSolutionPath()
         info["raw_waypoints"] = int(path.getStateCount())
+        t0 = time.perf_counter()
         og.PathSimplifier(si).simplifyMax(path)
+        info["simplify_time"] = time.perf_counter() - t0
         W = np.array([path.getState(k)[0:n] for k in range(path.getStateCount())], dtype=float)
         info["waypoints"] = len(W)
         return W
@@ -259,13 +269,26 @@ def _chord(W: np.ndarray) -> np.ndarray:
 def _timed_path(W: np.ndarray, checker: ValidityChecker, resolution: float, v: np.ndarray, a: np.ndarray,
                 dt: float, arm: Arm, info: dict) -> Timed:
     """Steps 4–5 of the module doc: a valid spline (or the polyline with stops), timed."""
+    t0 = time.perf_counter()
+    try:
+        return _checked_timed_path(W, checker, resolution, v, a, dt, arm, info)
+    finally:
+        info["timing_time"] = time.perf_counter() - t0 - info.get("verify_time", 0.0)
+
+
+def _checked_timed_path(W: np.ndarray, checker: ValidityChecker, resolution: float, v: np.ndarray, a: np.ndarray,
+                        dt: float, arm: Arm, info: dict) -> Timed:
     P = _dedupe(W)
     for round_ in range(MAX_REFINEMENTS + 1):
         s = _chord(P)
         if len(P) == 2:
             break  # a straight segment: its spline is the segment itself
         S = _spline_samples(s, P, resolution / 2)
-        bad = [i for i, r in enumerate(checker.reasons(S, floor=1.0)) if r is not None]
+        t0 = time.perf_counter()
+        fast = compiled_validity(checker)  # coal decides every pair near contact (sphere_model.NEAR)
+        bad = [i for i, r in enumerate((fast or checker).reasons(S, floor=1.0)) if r is not None]
+        info["verify_time"] = info.get("verify_time", 0.0) + time.perf_counter() - t0
+        info["verified_samples"] = info.get("verified_samples", 0) + len(S)
         if not bad:
             info["spline_refinements"] = round_
             break
