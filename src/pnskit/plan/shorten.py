@@ -37,10 +37,10 @@ SHORTEN_POINTS = 17
 
 def segment_valid(checker: ValidityChecker, a: np.ndarray, b: np.ndarray, resolution: float) -> bool:
     """The straight motion a → b at samples ≤ ``resolution`` apart (the ends are not re-checked;
-    on an arm of spheres the compiled edge check, which checks b as well, at the same floor)."""
+    on an arm of spheres the compiled edge check, which also checks b, against r_min itself)."""
     fast = compiled_validity(checker)
     if fast is not None:
-        return fast.motion_valid(a, b, resolution, RATIO_MARGIN)
+        return fast.motion_valid(a, b, resolution, RATIO_MARGIN, end_floor=1.0)
     m = max(2, int(math.ceil(float(np.linalg.norm(b - a)) / resolution)) + 1)
     Q = a + np.linspace(0.0, 1.0, m)[1:-1, None] * (b - a)
     if not len(Q):
