@@ -51,6 +51,19 @@ frame.onload = () => {
       images: imgs.length, loaded: loaded.length,
       widths: loaded.map(i => i.naturalWidth),
       mathjax: (frame.contentWindow.MathJax && frame.contentWindow.MathJax.version) || null,
+      tables: Array.from(d.querySelectorAll(".cell_output table")).map(t => ({
+        header: Array.from(t.querySelectorAll("thead th")).map(c => c.textContent.trim()),
+        rows: Array.from(t.querySelectorAll("tbody tr")).map(r => Array.from(r.cells).map(c => c.textContent.trim())),
+        lines: Array.from(t.querySelectorAll("tbody tr")).map(r => Array.from(r.cells).map(c => {
+          const tops = new Set(), walk = d.createTreeWalker(c, NodeFilter.SHOW_TEXT);  // the cell's lines of text
+          for (let n = walk.nextNode(); n; n = walk.nextNode()) {
+            const range = d.createRange(); range.selectNodeContents(n);
+            for (const b of range.getClientRects()) if (b.width > 0) tops.add(Math.round(b.bottom));
+          }
+          return tops.size;
+        })),
+      })),
+      raw_tables: Array.from(d.querySelectorAll(".cell_output p")).filter(p => p.textContent.trim().startsWith("|")).length,
     };
     const settled = result.math > 0 && result.raw_tex === 0 && result.loaded === result.images;
     if (settled || ++tries > 150) document.getElementById("out").textContent = JSON.stringify(result);
@@ -122,6 +135,31 @@ def test_math_and_figures_render(chromium, site, page):
     assert min(found["widths"]) >= 100, found  # real figures, not broken-image icons
 
 
+# The table notebook 02 prints of σ, σ_mod and σ_crit along a line into L2 (notebooks/build_notebooks.py).
+SIGMA_TABLE = ["q", "σ", "σ_mod", "# critical", "σ_crit", "‖J⁺_mod‖₂", "1/σ_crit"]
+
+
+def _number(text: str) -> float:
+    return float(text.replace("−", "-"))
+
+
+def test_notebook_tables_render_as_tables(chromium, site):
+    """A Markdown table a notebook prints is an HTML table in the browser (not a paragraph of
+    ``| … |``), its numbers are whole: each cell one line high, ``1e-05`` not broken at its hyphen."""
+    found = _inspect(chromium, site, NOTEBOOK_PAGE)
+    assert found["raw_tables"] == 0, found
+    sigma = [t for t in found["tables"] if t["header"] == SIGMA_TABLE]
+    assert len(sigma) == 1, [t["header"] for t in found["tables"]]
+    rows = sigma[0]["rows"]
+    assert len(rows) >= 3 and all(len(r) == len(SIGMA_TABLE) for r in rows), rows
+    for r in rows:
+        critical, sigma_crit, inverse = int(r[3]), _number(r[4]), _number(r[6])
+        assert critical >= 0 and sigma_crit > 0
+        assert abs(inverse * sigma_crit - 1) < 0.01, r  # the column 1/σ_crit is 1/σ_crit (3 digits)
+    for lines in sigma[0]["lines"]:  # the scalar columns: no number wraps onto a second line
+        assert lines[3:] == [1] * (len(SIGMA_TABLE) - 3), sigma[0]["lines"]
+
+
 def test_the_site_needs_no_network():
     """Every script of the pages is served by the build itself (MathJax included)."""
     for page in ("index.html", NOTEBOOK_PAGE):
@@ -136,6 +174,17 @@ def test_notebook_page_shows_executed_outputs():
     text = (HTML / NOTEBOOK_PAGE).read_text()
     assert text.count('class="cell_output') >= 5
     assert re.search(r'<img[^>]+src="\.\./_images/[0-9a-f]+\.png"', text)
+
+
+@pytest.mark.parametrize("page", sorted(p.name for p in (HTML / "notebooks").glob("*.html")) if HTML.is_dir() else [])
+def test_notebook_markdown_tables_are_tables(page):
+    """No notebook output is a Markdown table left as text (myst-nb reads them as MyST, tables on)."""
+    text = (HTML / "notebooks" / page).read_text()
+    outputs = re.findall(r'<div class="cell_output.*?(?=<div class="cell |\Z)', text, re.S)
+    raw = [m for o in outputs for m in re.findall(r"<p>\s*\|[^<]*\|", o)]
+    assert not raw, f"{page}: {raw[:2]}"
+    if page.startswith("05_"):
+        assert re.search(r"<table[^>]*>.*?<th[^>]*>\s*(<p>)?\s*fraction", text, re.S), "the look-ahead table of notebook 05"
 
 
 @pytest.mark.parametrize("page", sorted(p.name for p in (HTML / "notebooks").glob("*.html")) if HTML.is_dir() else [])

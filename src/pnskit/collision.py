@@ -192,7 +192,7 @@ class PairDistance:
     """The distance of one collision pair at one configuration (module doc).
 
     Attributes:
-        pair: index of the pair in :attr:`CollisionModel.pairs`.
+        pair: index of the pair in ``CollisionModel.pairs``.
         distance: signed distance [m] (negative: penetration).
         p1, p2: witness points on body 1 and body 2, world [m].
         normal: unit normal from body 1 to body 2, world.

@@ -456,7 +456,7 @@ class SingularityDistance:
 
         ``state`` is the step's :class:`~pnskit.state.ArmState` (its work is shared with the
         other terms of the step through ``state.memo``) or a configuration (validated here).
-        Returns ``(index, d, offset)``: indices into :attr:`names`, distances [rad] and
+        Returns ``(index, d, offset)``: indices into ``names``, distances [rad] and
         offsets q_sing − q (shape ``(k, nq)``), unsorted; with ``nearest_only`` the result
         contains at least the nearest manifold.
         """
@@ -470,7 +470,7 @@ class SingularityDistance:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Hot path for one validated ``q``: the manifolds with d < radius.
 
-        Returns ``(index, d, offset)``: indices into :attr:`names`, distances
+        Returns ``(index, d, offset)``: indices into ``names``, distances
         [rad] and offsets q_sing − q (shape ``(k, nq)``), unsorted. With
         ``nearest_only`` relation families that cannot beat the nearest one
         found so far are skipped (the result then still contains the nearest).
@@ -549,7 +549,7 @@ class SingularityDistance:
         """Array form of :meth:`within` for the control loop.
 
         Returns ``(index, d, d_S)`` for the manifolds with d < ``radius``
-        (indices into :attr:`names`, unsorted; d_S rows zero on a manifold).
+        (indices into ``names``, unsorted; d_S rows zero on a manifold).
         """
         q = as_configuration(q, self.nq, self.joint_names)
         idx, d, off = self._query(q, float(radius))
@@ -570,7 +570,7 @@ class SingularityDistance:
 
         Returns:
             ``(d, offset, branch)`` of shapes ``(N, M)``, ``(N, M, nq)``,
-            ``(N, M)`` in the order of :attr:`names` (offset = q_sing − q).
+            ``(N, M)`` in the order of ``names`` (offset = q_sing − q).
         """
         Q = self._check_batch(Q)
         N, M = len(Q), len(self.manifolds)
@@ -622,7 +622,7 @@ class SingularityDistance:
         return self.names[idx[k]], float(d[k]), _unit(off[k : k + 1], d[k : k + 1])[0]
 
     def nearest_batch(self, Q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Batched :meth:`__call__`.
+        """Batched ``__call__``.
 
         Args:
             Q: configurations, shape ``(N, nq)``.

@@ -1,5 +1,5 @@
 """Checks of option values shared by the sub-commands: each refuses a bad value with one line
-naming what is wrong and what is valid (exit code 2, :func:`.app.fail`)."""
+naming what is wrong and what is valid (exit code 2, ``pnskit.cli.app.fail``)."""
 
 from __future__ import annotations
 

@@ -77,7 +77,7 @@ def legend(columns: Sequence[Column]) -> Text:
     return Text("\n".join(f"  {c.header}: {c.meaning}" for c in columns if c.meaning))
 
 
-#: Columns of :func:`metrics_table` after the name columns, with the :meth:`Log.summary` key of each.
+#: Columns of :func:`metrics_table` after the name columns, with the :meth:`pnskit.planner.Log.summary` key of each.
 METRIC_COLUMNS: tuple[tuple[Column, str, str], ...] = (
     (Column("max |q̇|/v [–]", "largest joint speed over its speed limit, over the run"),
      "max_qdot_over_limit", "{:.3f}"),

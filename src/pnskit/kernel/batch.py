@@ -52,7 +52,7 @@ def _tridiagonalise(A, v):
 @njit(cache=True)
 def _laguerre_tridiagonal(A, max_steps, rtol):
     """Smallest root of p(x) = det(T − xI) for the tridiagonal T in A (diagonal A[i, i],
-    off-diagonal A[i + 1, i]) by Laguerre's method from x = 0 (see :func:`_gram_lambda_min`):
+    off-diagonal A[i + 1, i]) by Laguerre's method from x = 0 (see ``_gram_lambda_min``):
     ``(x, converged)``."""
     k = A.shape[0]
     x = 0.0
@@ -215,7 +215,7 @@ def min_singular_values_batch(Q: np.ndarray, chain: np.ndarray, parallel: bool =
     """σ_min(J(q)) (the 6 × m Jacobian of eq. (1)) for each row of ``Q`` (N, m), float64 C-order.
 
     Per configuration: compiled Jacobian; Gram matrix G = J Jᵀ (Jᵀ J when m < 6); λ_min(G)
-    by Laguerre's method (:func:`_gram_lambda_min`); σ_min = √λ_min. Rows where that cannot be accurate — λ_min <
+    by Laguerre's method (``_gram_lambda_min``); σ_min = √λ_min. Rows where that cannot be accurate — λ_min <
     :data:`ACCURATE_BELOW` · tr G (σ_min/σ_max ≲ 1e-2, where G's rounding ε‖J‖² would give
     σ errors up to ~ε σ_max²/(2σ)) or no convergence — are recomputed by
     :func:`singular_values` of J itself, so σ_min has absolute error O(ε σ_max) everywhere.
@@ -261,7 +261,7 @@ def _gram_lambda_min_all(G, x, ok, max_steps, rtol):
 
 def gram_lambda_min_batch(G: np.ndarray, max_steps: int = 12, rtol: float = 1e-14) -> tuple[np.ndarray, np.ndarray]:
     """λ_min of each symmetric positive semi-definite ``G[i]`` (N, k, k) by Laguerre's method on
-    the characteristic polynomial of its tridiagonal form (:func:`_gram_lambda_min`; only the
+    the characteristic polynomial of its tridiagonal form (``_gram_lambda_min``; only the
     lower triangle is read): ``(x (N,), converged (N,))``."""
     N = G.shape[0]
     x = np.empty(N)

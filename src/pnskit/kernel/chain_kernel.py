@@ -15,7 +15,7 @@ class ChainKernel:
     """A serial chain of 1-DOF joints read from a Pinocchio model, as one flat array.
 
     Build with :meth:`from_model`. ``chain`` (nj + 1, 35) holds the layout documented
-    above :func:`fk_core`; ``m`` is the number of joints (``model.nv``). Methods take
+    above :func:`~pnskit.kernel.chain.fk_core`; ``m`` is the number of joints (``model.nv``). Methods take
     validated float64 C-contiguous arrays (not checked).
     """
 

@@ -392,7 +392,7 @@ def control_step_into(J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_en
     """The whole control step of the module doc (the compiled active-set method). Outputs: ``qdot``
     (m,), ``info`` (:data:`STEP_INFO_SIZE`,), ``flags_out`` (r,) per row (:data:`FLAG_ACTIVE`,
     :data:`FLAG_RELAXED`, :data:`FLAG_YIELDED`), the tightened box ``lo_out``, ``hi_out`` (m,).
-    A row that is not sound (:func:`unsound_row`) stops the step: ``info[0]`` = :data:`STATUS_UNSOUND`,
+    A row that is not sound (``unsound_row``) stops the step: ``info[0]`` = :data:`STATUS_UNSOUND`,
     ``info[1]`` its index."""
     m = J.shape[1]
     bad = unsound_row(A, lo_r, hi_r)

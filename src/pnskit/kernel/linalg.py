@@ -301,7 +301,7 @@ def small_svd(J: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
     Accuracy: backward stable, σ to O(ε σ_max) absolute; singular subspaces to
     O(ε σ_max / gap). Method: Householder QR with column pivoting of Jᵀ (or J), then
-    one-sided Jacobi on Rᵀ (:func:`_svd_wide`). From compiled code call :func:`svd_into`.
+    one-sided Jacobi on Rᵀ (``_svd_wide``). From compiled code call :func:`svd_into`.
     """
     n, m = J.shape
     U = np.empty((n, n))

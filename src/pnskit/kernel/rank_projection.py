@@ -21,7 +21,7 @@ foot point of a configuration q on a branch (:func:`rank_distance_into`):
    offset from the iterate X, its tangential part t = o − N Nᵀo (N: the same ``codim`` normal
    directions of D as the step) plus the normal step of 2 — a Gauss–Newton step of the
    nearest-point problem, toward the nearest point of the family's linearisation at X
-   (Aitken-damped where the iterates alternate; :func:`_refine`), ≤ ``max_step``; until
+   (Aitken-damped where the iterates alternate; ``_refine``), ≤ ``max_step``; until
    ‖t‖ ≤ ``tangent_tol`` [rad] on the family. The nearest iterate that lies on the family
    (σ_min ≤ 10⁻¹² σ_max; the last one is brought back onto it by step 2) is the foot point.
    There the offset is normal to the family, the first-order condition of a nearest point:

@@ -69,7 +69,7 @@ UNREACHABLE, SINGULAR, COLLIDES, JOINT_LIMIT = "unreachable pose", "unavoidable 
 RATIO_COMFORT = 0.05
 #: IK convergence for stations and fine samples [m, rad] (far below the path tolerances).
 IK_TOL = 1e-10
-#: Halvings of a station interval tried where a layer has no valid child (:func:`_advance`).
+#: Halvings of a station interval tried where a layer has no valid child (``_advance``).
 SUBDIVISIONS = 3
 
 

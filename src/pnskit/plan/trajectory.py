@@ -5,7 +5,7 @@
 control period, the path parameter ``tau`` of each sample, the planned ``fraction`` of the
 request and, below 1, the ``reason`` — and is a :class:`~pnskit.planner.trajectory.Reference`:
 
-* ``target(t)`` / ``twist(t)``: the planned placement of E (for :func:`plan_path` the
+* ``target(t)`` / ``twist(t)``: the planned placement of E (for :func:`~pnskit.plan.plan_path` the
   *requested* path's pose at ``tau(t)``) and its feed-forward twist ``J(q(t)) q̇(t)``, so the
   :class:`~pnskit.planner.Planner` tracks it with task feedback (``gain`` [1/s]);
 * ``joint_preference(t, q) = (q̇_d(t), k_q (q_d(t) − q))``: the joint feed-forward and a joint

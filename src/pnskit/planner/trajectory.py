@@ -60,7 +60,7 @@ class Reference:
     """Base class: a desired placement of E over time plus its feed-forward twist.
 
     Subclasses implement :meth:`target` (position and rotation, cheap) and
-    :meth:`twist`; :meth:`pose` and :meth:`command` derive from them.
+    ``twist``; :meth:`pose` and :meth:`command` derive from them.
     """
 
     duration: float
@@ -329,7 +329,7 @@ class JointPath(Reference):
         Slowing the path (ṡ = −a_s, ``a_s = κ c_a / max u̇``) from s to s' takes the reference
         distance ``(s² − s'²)/(2 a_s)``. Hence, over τ' ahead, ``s ≤ min √(s_bound(τ')² + 2 a_s
         (τ' − τ))``. The bound depends on τ and the limits only: it is tabulated once per set of
-        limits (:data:`PREVIEW_SAMPLES` intervals over the duration) and read at τ as the smaller
+        limits (``PREVIEW_SAMPLES`` intervals over the duration) and read at τ as the smaller
         of its two neighbours on the grid."""
         key = (velocity_limit.tobytes(), acceleration_limit.tobytes())
         table = self._preview.get(key)

@@ -29,7 +29,7 @@ by priority — position and speed first, acceleration gives way — and the box
 reports ``consistent=False`` (never an exception mid-trajectory).
 
 Limits that an arm does not state (non-finite or non-positive in its URDF)
-leave that joint unbounded in that respect; :attr:`Envelope.unbounded` names them.
+leave that joint unbounded in that respect; ``Envelope.unbounded`` names them.
 """
 
 from __future__ import annotations

@@ -29,7 +29,7 @@ __all__ = ["Objective", "CallableObjective", "as_objective"]
 class Objective:
     """Base class of a joint-space objective (a *task* of criterion 6, in Pink's terms).
 
-    Subclasses implement :meth:`__call__` — ``v_pref = f(q)`` (m,) [rad/s], the
+    Subclasses implement ``__call__`` — ``v_pref = f(q)`` (m,) [rad/s], the
     user-facing query — and may override :meth:`velocity`, which the solver calls
     with the step's :class:`~pnskit.state.ArmState` to share J and the distance query.
     """

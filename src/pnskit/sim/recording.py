@@ -2,8 +2,8 @@
 
 :class:`RecordingPlant` wraps any plant that also reports ``end_position()``
 (e.g. :class:`~pnskit.sim.MujocoPlant`) and keeps every state it returns:
-sample 0 is the state after :meth:`reset` (time 0), sample ``k`` the state
-after the ``k``-th :meth:`step` (time ``k·dt``), so sample ``k`` lines up with
+sample 0 is the state after ``reset`` (time 0), sample ``k`` the state
+after the ``k``-th ``step`` (time ``k·dt``), so sample ``k`` lines up with
 sample ``k`` of the planner's log. It depends on the plant protocol only.
 """
 

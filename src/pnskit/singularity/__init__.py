@@ -7,7 +7,7 @@
 * :func:`map_arm` — the singular map of any serial arm (:class:`SingularMap`:
   families with a membership test and a distance, saved as JSON).
 
-Every name is loaded on first use (PEP 562, table :data:`_LAZY`); ``PUBLISHED`` and
+Every name is loaded on first use (PEP 562, table ``_LAZY``); ``PUBLISHED`` and
 ``COMPLETE`` are built then too, so importing this package parses no URDF.
 """
 
@@ -123,7 +123,7 @@ _lazy_getattr, __dir__ = lazy_exports(__name__, _LAZY, __all__)
 
 
 def __getattr__(name: str) -> Any:
-    """Lazy exports: PUBLISHED (built here on first access) and the names of :data:`_LAZY`."""
+    """Lazy exports: PUBLISHED (built here on first access) and the names of ``_LAZY``."""
     if name == "PUBLISHED":
         return _published()
     return _lazy_getattr(name)

@@ -11,7 +11,7 @@ Pipeline (each step deterministic for a given seed):
    σ_min/σ_max ≤ :data:`MEMBER_RATIO` (1e-10) are kept. Every
    fifth start (index ≡ 4 mod 5) is *held out*: it never shapes a family and
    only measures the map's coverage.
-3. **Tangent analysis** (:func:`.discover.analyse_members`): per member the
+3. **Tangent analysis** (``discover.analyse_members``): per member the
    corank, local dimension and the role of each joint (pinned / related / free).
 4. **Grouping without fragments.** A joint that the tangent analysis calls pinned
    counts as pinned only if its value is constant (to ``pin_spread`` = 1e-6 rad)

@@ -14,7 +14,7 @@ Membership of q (:meth:`MapFamily.contains`, tolerance ``tol`` in rad):
 
 1. wrapped |q_k − v_k| ≤ tol for every pinned k of some branch;
 2. with the pins snapped (q' = q, q'_P = v) the first-order distance to the
-   condition, the length of the Gauss–Newton step ‖D_R⁺ F‖ of :meth:`_Kin.newton` [rad]
+   condition, the length of the Gauss–Newton step ‖D_R⁺ F‖ of ``_Kin.newton`` [rad]
    (σ_min / ‖∂σ_min/∂q_R‖ for a square J), is ≤ tol (families without
    related joints skip this: their pins alone were verified to make J singular);
 3. the tangent analysis at q' agrees with the family (so that a point of
@@ -29,7 +29,7 @@ Membership of q (:meth:`MapFamily.contains`, tolerance ``tol`` in rad):
 Distance (:meth:`MapFamily.distance`, eqs. 9–10 in the joint subspace P ∪ R), one compiled
 call per family (:func:`pnskit.kernel.rank_distance_into`, on the mapped chain's compiled
 kinematics and SVD): the pins are snapped (exact), then damped Gauss–Newton steps on the rank
-condition (the minimum-norm steps of :meth:`_Kin.newton`, q_R ← q_R − σ_min ∇_Rσ_min /
+condition (the minimum-norm steps of ``_Kin.newton``, q_R ← q_R − σ_min ∇_Rσ_min /
 ‖∇_Rσ_min‖² for a square J, truncated to the family's codimension), at most ``max_step`` rad
 each, move the related joints onto σ_min = 0; then tangent corrections (Gauss–Newton steps of
 the nearest-point problem toward the nearest point of the family's linearisation; the nearest
@@ -107,7 +107,7 @@ def _svd(J: np.ndarray):
 
 #: Directions of D_R whose singular value is below this fraction of the largest are dropped in the
 #: Gauss–Newton step (rounding); beyond that the step keeps at most the family's codimension
-#: within its pinned slice (see :meth:`_Kin.newton`).
+#: within its pinned slice (see ``_Kin.newton``).
 STEP_RCOND = 1e-8
 
 
@@ -224,7 +224,7 @@ class MapFamily:
         name: ``F1``, ``F2``, … (by member count, deterministic).
         joint_names: joint order of the configurations it accepts (the full arm's).
         pinned: joint → tuple of values [rad] it takes on the family.
-        branches: :class:`PinBranch` per validated combination of pinned values.
+        branches: ``PinBranch`` per validated combination of pinned values.
         related: joints tied by the remaining condition.
         free: joints the family does not depend on (tangent everywhere).
         dimension: dimension of the family in the mapped joints' space.

@@ -4,7 +4,7 @@ Table 1's manifolds are sets; a picture needs a member. For L1–L4 the
 members drawn in the paper's Figs. 6–9 are used (L4's elbow angle is
 ``−atan(d3/d4)``, derived from the model); for any other manifold a neutral
 "hint" pose is projected onto its nearest branch with
-:meth:`Manifold.distance` (``q + offset``), which is exact on the branch.
+:meth:`~pnskit.singularity.Manifold.distance` (``q + offset``), which is exact on the branch.
 """
 
 from __future__ import annotations
