@@ -19,7 +19,9 @@ position), and the reference finished (late is allowed: the task is time-scaled,
 
 from __future__ import annotations
 
+import dataclasses
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +30,9 @@ import pytest
 import pnskit
 from oracles import sigma_ratios
 from pnskit.planner import Planner
+from pnskit.planner.preview import PreviewOptions
 from pnskit.planner.tasks import Task
+from pnskit.planner.trajectory import Reference
 
 ARM = pnskit.load_arm()
 TASKS = [Task.from_dict(d) for d in json.loads(
@@ -80,3 +84,45 @@ def test_the_default_controllers_keep_every_feasible_path(chunk, avoid):
         assert ratio >= 1e-3, worst
         assert log.completed, worst  # late, not stopped
     print("(max path error [mm], min σ ratio, delay [s]):", worst)
+
+
+@dataclass
+class _Opaque(Reference):
+    """A reference that exposes only E's target pose and twist (no joint path, no preview of its own)."""
+
+    inner: Reference | None = None
+
+    def target(self, t: float):
+        assert self.inner is not None
+        return self.inner.target(t)
+
+    def twist(self, t: float):
+        assert self.inner is not None
+        return self.inner.twist(t)
+
+
+def _opaque(task: Task, speedup: float) -> tuple[Task, _Opaque]:
+    fast = dataclasses.replace(task, duration=task.duration * speedup)
+    inner = fast.reference(ARM)
+    return fast, _Opaque(duration=inner.duration, gain=inner.gain, inner=inner)
+
+
+@pytest.mark.parametrize("index", [9, 12])
+def test_opaque_references_are_slowed_not_relaxed(index):
+    """The feasible paths given as opaque references (target and twist only), timed at 0.6 of their
+    duration so that the joint limits bind (the joint path then needs up to 1.33× the speed limits):
+    the Cartesian preview (:mod:`pnskit.planner.preview`) slows E down ahead, and E stays within 1 mm
+    of the path, conditioned, inside the envelope, finished late. Tasks 9 and 12 of the 27 (without
+    the preview: 5.1 mm and 1.2 mm off the path; 11 and 7 also leave it, by 15.8 and 2.9 mm — all
+    27 at 0.6 and at 1.0 are measured in ``benchmarks/bench_preview.py``). Without the preview
+    (``preview=None``, the default) task 9 fails here."""
+    task, ref = _opaque(TASKS[index], 0.6)
+    log = Planner(ARM, pnskit.PNS(ARM, avoid_singularities=True), rate=1000.0, monitor=None,
+                  max_delay=3.0 * task.duration, preview=PreviewOptions()).run(task.q_start, ref)
+    _envelope(log)
+    track = float(np.nanmax(log.tracking_error))
+    assert track <= 1e-3, track
+    assert float(sigma_ratios(ARM, log.q[::5], ARM.end_frame).min()) >= 1e-3
+    assert log.completed
+    # the task was slowed (the preview engaged), not only at the end
+    assert float(log.task_scale.min()) < 0.9

@@ -63,6 +63,7 @@ from ..validation import as_vector, is_clean_vector
 from .log import Log, Recorder
 from .outcome import FrozenMeasurement, RunFault, RunInterrupted, RunOutcome, StopStatus
 from .plant import Plant
+from .preview import CartesianPreview, PreviewOptions
 from .stop import braking_ramp
 from .trajectory import Point, Reference
 
@@ -231,11 +232,15 @@ class Planner:
         pause_gc: pause Python's cyclic garbage collector while the loop runs (module doc).
         frozen: when a plant's measurement counts as frozen, a plant fault
             (:class:`~pnskit.planner.outcome.FrozenMeasurement`; ``None``: not watched).
+        preview: the Cartesian preview of the path speed for references that know no joint
+            path (:mod:`pnskit.planner.preview`; ``None``, the default: off). It bounds the step's
+            task scale so that E slows down before a stretch it cannot follow at full speed.
     """
 
     def __init__(self, arm: Arm, solver, rate: float = 1000.0, monitor="default", clip_to_limits: bool = False,
                  plant: Plant | None = None, max_delay: float | None = None, record_every: int = 1,
-                 pause_gc: bool = True, frozen: FrozenMeasurement | None = DEFAULT_FROZEN) -> None:
+                 pause_gc: bool = True, frozen: FrozenMeasurement | None = DEFAULT_FROZEN,
+                 preview: PreviewOptions | None = None) -> None:
         if not np.isfinite(rate) or rate <= 0:
             raise InputError(f"rate must be a positive number of Hz, got {rate}")
         if not hasattr(solver, "step"):
@@ -250,6 +255,8 @@ class Planner:
             raise InputError(f"record_every must be a positive integer, got {record_every!r}")
         if frozen is not None and not isinstance(frozen, FrozenMeasurement):
             raise TypeError(f"frozen must be a FrozenMeasurement or None, got {type(frozen).__name__}")
+        if preview is not None and not isinstance(preview, PreviewOptions):
+            raise TypeError(f"preview must be a PreviewOptions or None, got {type(preview).__name__}")
         self.arm = arm
         self.solver = solver
         self.rate = float(rate)
@@ -261,6 +268,7 @@ class Planner:
         self.record_every = int(record_every)
         self.pause_gc = bool(pause_gc)
         self.frozen = frozen
+        self.preview = preview
 
     def check_start(self, q0) -> np.ndarray:
         """``q0`` validated and inside the joint limits (InputError naming the joints otherwise)."""
@@ -456,6 +464,9 @@ class Planner:
         stateful = _takes_state(step)
         shares_state = _takes_arm_state(self.solver)
         guided = reference is not None and _takes_preference(step)
+        cart = None  # the Cartesian preview, for a reference that knows no joint path
+        if guided and self.preview is not None and reference.joint_preference(0.0, q) is None:  # type: ignore[union-attr]
+            cart = CartesianPreview(arm, reference, fid, self.preview)  # type: ignore[arg-type]
         plant = self.plant
         # what an exception in each part of a tick is: (outcome, part)
         in_kinematics, in_reference, in_step = ((RunOutcome.STEP_FAULT, "kinematics"),
@@ -484,7 +495,7 @@ class Planner:
                 part = in_step
                 q_in = st if shares_state else q
                 if stateful:
-                    res = self._step(step, q_in, q, xdot, qdot_prev, reference if guided else None, tau)
+                    res = self._step(step, q_in, q, xdot, qdot_prev, reference if guided else None, tau, cart)
                 else:
                     res = step(q_in, xdot)
                 qdot, s = _command_of(res, arm)
@@ -585,15 +596,18 @@ class Planner:
         return _Cut(RunOutcome.PLANT_FAULT, k, tau, f"plant {name}", message, None, q_cmd, qdot)
 
     def _step(self, step, q_in, q: np.ndarray, xdot: np.ndarray, qdot_prev: np.ndarray, reference: Reference | None,
-              tau: float):
+              tau: float, cart: CartesianPreview | None = None):
         """A control step; with a reference that knows its joint path, that path to track (scaled with
-        the task) and its preview of the path speed (module doc, step 2)."""
+        the task) and its preview of the path speed (module doc, step 2); with one that knows none,
+        the Cartesian preview's bound (``cart``)."""
         if reference is None:
             return step(q_in, xdot, qdot_prev=qdot_prev, dt=self.dt)
         arm = self.arm
         s_max = reference.preview_scale(tau, arm.velocity_limit, arm.acceleration_limit)
         joint = reference.joint_preference(tau, q)
         if joint is None:
+            if cart is not None:
+                s_max = min(s_max, cart.scale(tau, q))
             return step(q_in, xdot, qdot_prev=qdot_prev, dt=self.dt, scale_max=s_max)
         return step(q_in, xdot, qdot_prev=qdot_prev, dt=self.dt, qdot_ref=joint[0], qdot_correction=joint[1],
                     scale_max=s_max)
