@@ -79,7 +79,7 @@ html_css_files = ["pnskit.css"]
 # names (no intersphinx: the build has no network) stay text. Python's builtins need no entry.
 nitpicky = True
 _EXTERNAL = re.compile(r"(numpy|np|collections\.abc|pathlib|pinocchio|pin|sympy|rich|typer|meshcat|scipy"
-                       r"|matplotlib|mujoco|ompl|toppra|coal)(\..+)?")
+                       r"|matplotlib|mujoco|ompl|toppra|coal|enum)(\..+)?")
 nitpick_ignore_regex = [(r"py:.*", _EXTERNAL.pattern)]
 
 

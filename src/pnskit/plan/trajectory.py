@@ -47,7 +47,7 @@ _FORMAT = "pnskit-trajectory-1"
 
 class PlanStatus(str, enum.Enum):
     """The outcome of :func:`~pnskit.plan.plan_motion` and :func:`~pnskit.plan.plan_path`
-    (:attr:`Trajectory.status`; :attr:`Trajectory.reason` and ``message`` say it in words).
+    (``Trajectory.status``; ``Trajectory.reason`` and ``message`` say it in words).
 
     A ``str`` enum: ``traj.status == PlanStatus.PLANNED``; its value is the stored spelling.
     """
@@ -105,7 +105,7 @@ class Trajectory(Reference):
         status: the :class:`PlanStatus` (default: :attr:`PlanStatus.PLANNED` at ``fraction == 1``,
             else the one whose value is ``reason``).
         reason: why it stops short, in words (``""`` when ``fraction == 1``), e.g. ``"start in
-            collision"`` or ``"unreachable pose"``; ``message`` says more. Test :attr:`status`, not this.
+            collision"`` or ``"unreachable pose"``; ``message`` says more. Test ``status``, not this.
         joint_names, frame: the arm's joints and the task frame.
         obstacles: the obstacles it was planned around.
         info: planner statistics (planning time, planner, seed, …; JSON-serialisable).
