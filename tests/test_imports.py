@@ -44,7 +44,7 @@ LAYERS = ("model", "map", "solver", "avoidance", "planner", "plan", "scenarios",
 #: First path component under src/pnskit (file stem or package) → layer.
 LAYER_OF = {
     "arm": "model", "errors": "model", "validation": "model", "robots": "model", "kernel": "model", "state": "model",
-    "collision": "model",
+    "collision": "model", "urdf_check": "model",
     "singularity": "map",
     "pns": "solver",
     "avoidance": "avoidance",
@@ -310,7 +310,8 @@ def test_import_pnskit_loads_no_submodule():
 def test_import_arm_loads_only_the_model():
     mods = _loaded("import pnskit.arm")
     ours = {m for m in mods if m.startswith("pnskit")}
-    assert ours <= {"pnskit", "pnskit._lazy", "pnskit.arm", "pnskit.errors", "pnskit.validation"}, sorted(ours)
+    assert ours <= {"pnskit", "pnskit._lazy", "pnskit.arm", "pnskit.errors", "pnskit.urdf_check",
+                    "pnskit.validation"}, sorted(ours)
     assert "scipy" not in mods and "scipy.linalg" not in mods
 
 

@@ -6,8 +6,10 @@ import re
 import subprocess
 import sys
 import textwrap
+import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import pnskit
@@ -132,3 +134,97 @@ def test_valid_files_pass_the_check():
     erd = pytest.importorskip("example_robot_data.robots_loader")
     for loader in (erd.UR5Loader, erd.PandaLoader):
         check_urdf(Path(loader().df_path))
+
+
+# ------------------------------------------------------------ checked before Pinocchio
+#: A link ('b') that is the child of two joints ('j1', 'ja') while j1, j2, jb close a cycle
+#: through the root 'a': urdfdom (Pinocchio 4.1) dies of a segmentation fault on it.
+LOOP = _robot("abcd", _joint("j1", "a", "b"), _joint("j2", "b", "c"), _joint("ja", "d", "b"),
+              _joint("jb", "c", "a"))
+
+
+def test_loop_is_refused_before_pinocchio_parses_it(tmp_path):
+    """In fresh processes: load_arm raises one URDFError naming the file, the link and both joints
+    (exit 1, not a signal), and ``pnskit map --robot`` refuses it in one line (exit 2); Pinocchio
+    given the same file does not load it (on 4.1 it crashes: the reason for the pre-check)."""
+    path = tmp_path / "loop.urdf"
+    path.write_text(LOOP)
+    code = "import sys, pnskit; pnskit.load_arm(sys.argv[1])"
+    proc = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 1, (proc.returncode, proc.stderr)
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith("pnskit.errors.URDFError: URDF ") and str(path) in last, last
+    assert "link 'b' is the child of two joints ('j1', 'ja')" in last, last
+    cli = Path(sys.executable).with_name("pnskit")
+    res = subprocess.run([str(cli), "map", "--robot", str(path)], capture_output=True, text=True, timeout=120,
+                         stdin=subprocess.DEVNULL)
+    assert res.returncode == 2 and res.stdout == "", (res.returncode, res.stdout, res.stderr)
+    assert res.stderr.splitlines() == [f"pnskit map: error: URDF {path} is not valid: link 'b' is the child "
+                                       "of two joints ('j1', 'ja')"], res.stderr
+    raw = subprocess.run([sys.executable, "-c", "import sys, pinocchio; pinocchio.buildModelFromUrdf(sys.argv[1])",
+                          str(path)], capture_output=True, text=True, timeout=120)
+    assert raw.returncode != 0
+
+
+def test_structure_check_reads_only_the_robots_own_joints(tmp_path):
+    """A <transmission>'s <joint> is not a joint of the tree (no false 'child of two joints')."""
+    text = _robot("ab", _joint("j1", "a", "b")).replace(
+        "</robot>", '<transmission name="t"><joint name="j1"><hardwareInterface>x</hardwareInterface>'
+                    "</joint></transmission></robot>")
+    path = tmp_path / "transmission.urdf"
+    path.write_text(text)
+    assert pnskit.load_arm(path).joint_names == ("j1",)
+
+
+# ------------------------------------------------------------------ mimic joints
+def _mimic(leader, multiplier="2", offset="0"):
+    return f'<axis xyz="0 0 1"/>{LIMIT}<mimic joint="{leader}" multiplier="{multiplier}" offset="{offset}"/>'
+
+
+def _gripper_arm():
+    """j1 j2 j3 in series to 'hand', which carries two fingers: f1 and f2 = −1·f1 (mimic)."""
+    return _robot(["a", "b", "c", "hand", "l", "r"], _joint("j1", "a", "b"), _joint("j2", "b", "c"),
+                  _joint("j3", "c", "hand"), _joint("f1", "hand", "l", kind="prismatic"),
+                  _joint("f2", "hand", "r", kind="prismatic", extra=_mimic("f1", "-1")))
+
+
+def test_mimic_joint_in_the_chain_is_refused_with_the_way_out(tmp_path):
+    """j3 = 2·j2 on a serial chain: a ModelError naming j3, its leader and locked_joints; with
+    j3 locked the arm loads (2 joints) and equals Pinocchio's model of the file with j3 held at 0."""
+    import pinocchio as pin
+
+    path = tmp_path / "coupled.urdf"
+    path.write_text(_robot("abcd", _joint("j1", "a", "b"), _joint("j2", "b", "c"),
+                           _joint("j3", "c", "d", extra=_mimic("j2"))))
+    with pytest.raises(pnskit.ModelError, match=r"joint 'j3' mimics 'j2' \(j3 = 2·j2 \+ 0\).*"
+                                                r"locked_joints=\['j3'\]") as info:
+        pnskit.load_arm(path)
+    assert str(path) in str(info.value)
+    arm = pnskit.load_arm(path, locked_joints=["j3"])
+    assert arm.joint_names == ("j1", "j2")
+    full = pin.buildModelFromUrdf(str(path))  # Pinocchio's own reading: j3 an independent joint
+    q = np.array([0.3, -0.7])
+    data = full.createData()
+    pin.framesForwardKinematics(full, data, np.array([0.3, -0.7, 0.0]))
+    d = full.getFrameId("d")
+    assert np.allclose(arm.placement(q, "d").homogeneous, data.oMf[d].homogeneous, atol=1e-12)
+
+
+def test_mimic_fingers_below_the_chain_are_locked_with_a_note(tmp_path):
+    path = tmp_path / "gripper.urdf"
+    path.write_text(_gripper_arm())
+    with pytest.warns(URDFWarning, match=r"joint 'f2' mimics 'f1' \(f2 = -1·f1 \+ 0\).*locked at 0") as rec:
+        arm = pnskit.load_arm(path, locked_joints=["f1"])
+    assert arm.joint_names == ("j1", "j2", "j3") and len(rec) == 1
+    with pytest.warns(URDFWarning, match="its leader 'f1' stays free"):
+        assert pnskit.load_arm(path).joint_names == ("j1", "j2", "j3", "f1")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # locked by the caller: no note
+        assert pnskit.load_arm(path, locked_joints=["f1", "f2"]).nq == 3
+
+
+def test_mimic_naming_no_joint_is_a_urdf_error(tmp_path):
+    path = tmp_path / "bad_mimic.urdf"
+    path.write_text(_robot("abc", _joint("j1", "a", "b"), _joint("j2", "b", "c", extra=_mimic("nope"))))
+    with pytest.raises(URDFError, match="joint 'j2' mimics 'nope', which is not a joint"):
+        pnskit.load_arm(path)

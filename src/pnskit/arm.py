@@ -20,11 +20,8 @@ Units: metres, radians, seconds. Joint vectors are in the model's joint order
 from __future__ import annotations
 
 import math
-import os
-import sys
 import warnings
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -38,8 +35,16 @@ from .errors import (
     UnknownFrameError,
     UnknownJointError,
     URDFError,
-    URDFNotFoundError,
     URDFWarning,
+)
+from .urdf_check import (
+    Mimic,
+    branch_joints,
+    captured_stderr,
+    check_structure,
+    check_urdf,
+    mimic_joints,
+    urdfdom_messages,
 )
 from .validation import as_configuration, as_vector
 
@@ -320,53 +325,84 @@ def load_arm(
             URDF's; the range is a software limit that the envelope then keeps.
 
     A broken file gives one :class:`URDFError` naming the file and the problem, and
-    nothing on stderr: urdfdom (the C++ parser under Pinocchio) writes its errors to
-    the process's stderr, which is captured while it parses; when it fails,
-    :func:`check_urdf` (yourdfpy) names the problem, else urdfdom's own words are
-    quoted in the message. A file that parses costs no yourdfpy import (0.6 s); what
-    urdfdom says about a file it still accepts (e.g. an ``<inertial>`` without mass)
-    becomes a :class:`URDFWarning`.
+    nothing on stderr. Before Pinocchio sees the file, :func:`~pnskit.urdf_check.check_structure`
+    checks its tree on the XML (one parent per link, one root, no cycle, known joint types,
+    joints between links that exist): urdfdom, the C++ parser under Pinocchio, crashes the
+    interpreter on some broken trees. urdfdom writes its errors to the process's stderr, which
+    is captured while it parses; when it fails, :func:`check_urdf` (yourdfpy) names the
+    problem, else urdfdom's own words are quoted in the message. A file that parses costs no
+    yourdfpy import (0.6 s); what urdfdom says about a file it still accepts (e.g. an
+    ``<inertial>`` without mass) becomes a :class:`URDFWarning`.
+
+    ``<mimic>`` joints (``q_j = multiplier · q_leader + offset``) are not coupled: pnskit moves
+    every joint of the chain on its own. A mimic joint on the trunk of the tree (above its first
+    branching, where an arm's joints are) is refused (:class:`ModelError` naming it and the way
+    out: ``locked_joints=[...]``); one below it (a gripper's mimic fingers) is locked at 0 like a
+    ``locked_joints`` entry, with a :class:`URDFWarning` saying so.
 
     Raises:
         URDFNotFoundError: the file does not exist (a ``FileNotFoundError``; the message names it).
         URDFError: the file is not a valid URDF (the message names it and the problem).
-        ModelError: the model is not a serial chain of 1-DOF joints.
+        ModelError: the model is not a serial chain of 1-DOF joints, or a mimic joint is in it.
         UnknownJointError: a name in ``locked_joints`` is not a joint of the model.
     """
     path = default_urdf_path() if urdf_path is None else Path(urdf_path)
-    if not path.is_file():
-        raise URDFNotFoundError(f"URDF file not found: {path}")
+    root = check_structure(path)  # before urdfdom, which can crash on a broken tree
+    locked = list(locked_joints)
+    for mimic in _mimics_to_lock(path, root, locked):
+        locked.append(mimic.joint)
     failure: Exception | None = None
-    with _captured_stderr() as urdfdom:
+    with captured_stderr() as urdfdom:
         try:
             model = pin.buildModelFromUrdf(str(path))
         except Exception as exc:  # Pinocchio raises ValueError/RuntimeError from C++
             failure = exc
     if failure is not None:
         check_urdf(path)  # names the problem (URDFError) where yourdfpy sees it
-        detail = _urdfdom_messages(urdfdom.text) or str(failure)
+        detail = urdfdom_messages(urdfdom.text) or str(failure)
         raise URDFError(f"could not parse URDF {path}: {detail}") from failure
     if _has_continuous(model):
         if not (math.isfinite(continuous_range) and continuous_range > 0):
             raise InputError(f"continuous_range must be a positive number of radians, got {continuous_range!r}")
-        with _captured_stderr():
+        with captured_stderr():
             model = pin.buildModelFromXML(_continuous_as_revolute(path, float(continuous_range)))
     if urdfdom.text.strip():  # complaints about a file urdfdom still accepted
         warnings.warn(f"URDF {path}: urdfdom reported (the model was built regardless): "
-                      f"{_urdfdom_messages(urdfdom.text)}", URDFWarning, stacklevel=2)
+                      f"{urdfdom_messages(urdfdom.text)}", URDFWarning, stacklevel=2)
     if model.njoints <= 1:
         raise URDFError(f"URDF {path} defines no movable joint")
-    if locked_joints:
+    if locked:
         ids = []
-        for name in locked_joints:
+        for name in locked:
             if not model.existJointName(name):
                 raise UnknownJointError(name, model.names[1:], "in locked_joints")
             ids.append(model.getJointId(name))
         model = pin.buildReducedModel(model, ids, pin.neutral(model))
-    if acceleration_limit is None and not locked_joints and _is_bundled(path):
+    if acceleration_limit is None and not locked and _is_bundled(path):
         acceleration_limit = RTR6_ACCELERATION_LIMIT
     return Arm(model, source=str(path), wrist_centre=wrist_centre, end_frame=end_frame,
                acceleration_limit=acceleration_limit)
+
+
+def _mimics_to_lock(path: Path, root, locked: Sequence[str]) -> list[Mimic]:
+    """The mimic joints below the tree's first branching that ``locked`` leaves free (each with a
+    URDFWarning); a free mimic joint on the trunk is refused (load_arm's doc)."""
+    mimics = [m for m in mimic_joints(root, path) if m.joint not in locked]
+    if not mimics:
+        return []
+    branch = branch_joints(root)
+    for m in mimics:
+        if m.joint not in branch:
+            raise ModelError(
+                f"URDF {path}: joint {m.joint!r} mimics {m.leader!r} ({m}) and is in the arm's chain; "
+                "pnskit moves each joint on its own and does not couple them: lock it with "
+                f"load_arm(..., locked_joints=[{m.joint!r}]) (held at 0), or remove its <mimic> to move it freely")
+    for m in mimics:
+        free = "" if m.leader in locked else (f"; its leader {m.leader!r} stays free (add it to locked_joints "
+                                              "if it is not one of the arm's joints)")
+        warnings.warn(f"URDF {path}: joint {m.joint!r} mimics {m.leader!r} ({m}) below the arm's chain "
+                      f"(a gripper's finger): locked at 0, as in locked_joints{free}", URDFWarning, stacklevel=3)
+    return mimics
 
 
 def _has_continuous(model: pin.Model) -> bool:
@@ -381,7 +417,7 @@ def _continuous_as_revolute(path: Path, half_range: float) -> str:
     import xml.etree.ElementTree as ET
 
     root = ET.parse(path).getroot()
-    for joint in root.iter("joint"):
+    for joint in root.findall("joint"):  # the robot's joints (a <transmission> has <joint> elements too)
         if joint.get("type") != "continuous":
             continue
         joint.set("type", "revolute")
@@ -391,192 +427,6 @@ def _continuous_as_revolute(path: Path, half_range: float) -> str:
         limit.set("lower", repr(-half_range))
         limit.set("upper", repr(half_range))
     return ET.tostring(root, encoding="unicode")
-
-
-# ------------------------------------------------------------- URDF check
-#: Joint types of the URDF specification (urdfdom rejects any other).
-URDF_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
-
-
-def check_urdf(path: str | Path) -> None:
-    """Check that ``path`` holds a URDF that Pinocchio's parser (urdfdom) accepts.
-
-    Checks, in order, each failure raising :class:`URDFError` naming the file and the
-    problem: the file exists (:class:`URDFNotFoundError`); it is well-formed XML (with
-    the line and column of the first error); its root is a named ``<robot>``; link and
-    joint names are unique; every joint has a known type and a parent and child link
-    that exist; revolute and prismatic joints have a ``<limit>`` with ``effort`` and
-    ``velocity``; every number parses; the links form one tree (one root link, no link
-    with two parent joints, no cycle). Meshes are neither resolved nor loaded.
-
-    A valid URDF need not be a serial chain; that is :class:`Arm`'s check
-    (:class:`ModelError`), since ``load_arm(..., locked_joints=...)`` can make it one.
-    """
-    from lxml import etree  # yourdfpy's XML library, imported only here (load time)
-
-    path = Path(path)
-    if not path.is_file():
-        raise URDFNotFoundError(f"URDF file not found: {path}")
-    try:
-        root = etree.parse(str(path), parser=etree.XMLParser(remove_blank_text=True)).getroot()
-    except etree.XMLSyntaxError as exc:
-        raise URDFError(f"URDF {path} is not well-formed XML: {exc.msg}") from None
-    except OSError as exc:
-        raise URDFError(f"URDF {path} cannot be read: {exc}") from None
-    if root.tag != "robot":
-        raise URDFError(f"URDF {path}: the root element is <{root.tag}>, not <robot>")
-    if not root.get("name"):
-        raise URDFError(f"URDF {path}: the <robot> element has no name attribute")
-    robot = _parse_with_yourdfpy(path, root)
-    problems = _tree_problems(robot)
-    if problems:
-        raise URDFError(f"URDF {path} is not valid: " + "; ".join(problems))
-
-
-def _parse_with_yourdfpy(path: Path, root) -> object:
-    """yourdfpy's model of the already parsed XML (no scene graph, no meshes)."""
-    import io
-
-    import yourdfpy
-    from lxml import etree
-
-    try:
-        urdf = yourdfpy.URDF.load(
-            io.BytesIO(etree.tostring(root)),
-            build_scene_graph=False, load_meshes=False,
-            build_collision_scene_graph=False, load_collision_meshes=False,
-        )
-    except Exception as exc:  # yourdfpy reads untrusted text: any error is the file's
-        # yourdfpy converts every number as it reads: locate the element it stopped at.
-        where = _first_bad_number(root) or "yourdfpy cannot read it"
-        raise URDFError(f"URDF {path}: {where}: {type(exc).__name__}: {exc}") from None
-    return urdf.robot
-
-
-def _first_bad_number(root) -> str:
-    """``"<tag> of <joint|link> NAME"`` for the first numeric attribute that does not parse."""
-    numeric = {"xyz", "rpy", "lower", "upper", "effort", "velocity", "value", "damping",
-               "friction", "radius", "length", "size", "scale", "multiplier", "offset",
-               "ixx", "ixy", "ixz", "iyy", "iyz", "izz", "rising", "falling",
-               "soft_lower_limit", "soft_upper_limit", "k_position", "k_velocity"}
-    for owner in root:
-        if owner.tag not in ("joint", "link"):
-            continue
-        for element in owner.iter():
-            for key, text in element.attrib.items():
-                if key not in numeric:
-                    continue
-                try:
-                    [float(x) for x in text.split()]
-                except ValueError:
-                    return f"<{element.tag} {key}={text!r}> of {owner.tag} {owner.get('name')!r}"
-    return ""
-
-
-def _tree_problems(robot) -> list[str]:
-    """What urdfdom would reject in the links and joints of a yourdfpy ``Robot``."""
-    problems = _name_problems(robot)
-    links = {link.name for link in robot.links}
-    parent_of: dict[str, str] = {}  # link -> the joint whose child it is
-    for j in robot.joints:
-        problems += _joint_problems(j, links)
-        if j.child in links:
-            if j.child in parent_of:
-                problems.append(f"link {j.child!r} is the child of two joints ({parent_of[j.child]!r}, {j.name!r})")
-            else:
-                parent_of[j.child] = j.name
-    return problems or _topology_problems(robot, parent_of)
-
-
-def _name_problems(robot) -> list[str]:
-    problems = []
-    if not robot.links:
-        problems.append("no <link>")
-    for kind, names in (("link", [lk.name for lk in robot.links]), ("joint", [j.name for j in robot.joints])):
-        if any(not n for n in names):
-            problems.append(f"a <{kind}> has no name")
-        dup = sorted({n for n in names if n and names.count(n) > 1})
-        if dup:
-            problems.append(f"{kind} names used more than once: {', '.join(dup)}")
-    return problems
-
-
-def _joint_problems(j, links: set[str]) -> list[str]:
-    problems = []
-    if j.type not in URDF_JOINT_TYPES:
-        problems.append(f"joint {j.name!r} has type {j.type!r}, not one of {', '.join(URDF_JOINT_TYPES)}")
-    for role, link in (("parent", j.parent), ("child", j.child)):
-        if not link:
-            problems.append(f"joint {j.name!r} has no <{role} link=...>")
-        elif link not in links:
-            problems.append(f"joint {j.name!r}: {role} link {link!r} is not defined")
-    if j.type in ("revolute", "prismatic"):
-        if j.limit is None:
-            problems.append(f"{j.type} joint {j.name!r} has no <limit>")
-        else:
-            missing = [a for a in ("effort", "velocity") if getattr(j.limit, a) is None]
-            if missing:
-                problems.append(f"the <limit> of joint {j.name!r} lacks {' and '.join(missing)}")
-    return problems
-
-
-def _topology_problems(robot, parent_of: dict[str, str]) -> list[str]:
-    """One root link, and every link reaches it through its parents (no cycle)."""
-    links = [lk.name for lk in robot.links]
-    roots = [n for n in links if n not in parent_of]
-    if len(roots) != 1:
-        return [f"{len(roots)} root links ({', '.join(roots)}); a URDF is one tree with one root"
-                if roots else "no root link: the joints form a cycle"]
-    parent_link = {j.child: j.parent for j in robot.joints}
-    for link in links:
-        seen = {link}
-        while link in parent_link:
-            link = parent_link[link]
-            if link in seen:
-                return [f"the joints form a cycle through link {link!r}"]
-            seen.add(link)
-    return []
-
-
-class _Captured:
-    """What was written to file descriptor 2 inside :func:`_captured_stderr` (``text``)."""
-
-    text = ""
-
-
-@contextmanager
-def _captured_stderr() -> Iterator[_Captured]:
-    """Redirect the process's stderr (file descriptor 2, where C++ code writes) to a
-    temporary file for the block; the text is in the yielded object's ``text`` after it.
-
-    The redirection is process-wide: what another thread writes to stderr during the
-    block (a Pinocchio parse: well under a millisecond) is captured too. Without a
-    file descriptor 2 (closed), nothing is redirected."""
-    import tempfile  # only when a URDF is parsed (import time of pnskit.arm)
-
-    captured = _Captured()
-    sys.stderr.flush()
-    try:
-        saved = os.dup(2)
-    except OSError:
-        yield captured
-        return
-    with tempfile.TemporaryFile(mode="w+b") as tmp:
-        os.dup2(tmp.fileno(), 2)
-        try:
-            yield captured
-        finally:
-            os.dup2(saved, 2)
-            os.close(saved)
-            tmp.seek(0)
-            captured.text = tmp.read().decode("utf-8", "replace")
-
-
-def _urdfdom_messages(text: str) -> str:
-    """urdfdom's error lines without their C++ source locations, joined by ``; ``."""
-    lines = [ln.strip() for ln in text.splitlines()]
-    keep = [ln.removeprefix("Error:").strip() for ln in lines if ln and not ln.startswith("at line ")]
-    return "; ".join(keep)
 
 
 # ----------------------------------------------------------------- helpers
