@@ -39,7 +39,7 @@ import pinocchio as pin
 from .errors import InputError, ModelError
 from .validation import as_vector
 
-__all__ = ["Obstacle", "CollisionModel", "PairDistance", "collision_model", "DISTANCE_TOLERANCE"]
+__all__ = ["Obstacle", "as_obstacles", "CollisionModel", "PairDistance", "collision_model", "DISTANCE_TOLERANCE"]
 
 #: [m] GJK/EPA tolerance of the distance queries (coal's default is 1e-6).
 DISTANCE_TOLERANCE = 1e-10
@@ -62,18 +62,28 @@ def _positive(value: float, name: str) -> float:
     return v
 
 
+#: Obstacle kinds and the number of values of their ``size``.
+OBSTACLE_SIZES = {"box": 3, "sphere": 1, "cylinder": 2, "mesh": 3}
+_SIZE_WORDS = {"box": "three edge lengths (x, y, z)", "sphere": "(radius,)", "cylinder": "(radius, length)",
+               "mesh": "a scale (sx, sy, sz)"}
+
+
 @dataclass(frozen=True)
 class Obstacle:
     """A fixed body in world coordinates: build one with :meth:`box`, :meth:`sphere`,
-    :meth:`cylinder` or :meth:`mesh`.
+    :meth:`cylinder` or :meth:`mesh` (or the constructor; every way is validated).
 
     Attributes:
         kind: ``"box"``, ``"sphere"``, ``"cylinder"`` or ``"mesh"``.
         name: unique name in a :class:`CollisionModel` (``obstacle_<i>`` if empty).
         placement: world placement of the body's centre (cylinders along their local z).
         size: box edge lengths (3,) [m]; sphere ``(radius,)``; cylinder ``(radius, length)``;
-            mesh ``(sx, sy, sz)`` scale.
+            mesh ``(sx, sy, sz)`` scale; every value positive and finite.
         vertices, triangles: a mesh's (V, 3) vertices [m] (before scale) and (T, 3) indices.
+
+    Raises:
+        InputError: an unknown kind, a size of the wrong length or not positive, a placement that
+            is not a finite ``pinocchio.SE3``, a mesh without valid vertices and triangles.
     """
 
     kind: str
@@ -83,11 +93,32 @@ class Obstacle:
     vertices: np.ndarray | None = None
     triangles: np.ndarray | None = None
 
+    def __post_init__(self) -> None:
+        if self.kind not in OBSTACLE_SIZES:
+            raise InputError(f"unknown obstacle kind {self.kind!r}; valid: {', '.join(OBSTACLE_SIZES)}")
+        what = f"{self.kind} size"
+        try:
+            size = tuple(float(x) for x in np.atleast_1d(np.asarray(self.size, dtype=float)))
+        except (TypeError, ValueError):
+            raise InputError(f"{what} must be numbers, got {self.size!r}") from None
+        if len(size) != OBSTACLE_SIZES[self.kind]:
+            raise InputError(f"{what} must be {_SIZE_WORDS[self.kind]} [m], got {self.size!r}")
+        object.__setattr__(self, "size", tuple(_positive(x, what) for x in size))
+        if not isinstance(self.placement, pin.SE3) or not np.isfinite(self.placement.homogeneous).all():
+            raise InputError(f"obstacle placement must be a finite pinocchio.SE3, got {self.placement!r}")
+        if not isinstance(self.name, str):
+            raise InputError(f"obstacle name must be a str, got {self.name!r}")
+        if self.kind == "mesh":
+            V, T = _mesh_arrays(self.vertices, self.triangles)
+            object.__setattr__(self, "vertices", V)
+            object.__setattr__(self, "triangles", T)
+        elif self.vertices is not None or self.triangles is not None:
+            raise InputError(f"a {self.kind} has no vertices or triangles (only a mesh)")
+
     @classmethod
     def box(cls, size: Sequence[float], position: Sequence[float], rotation=None, name: str = "") -> Obstacle:
         """A box of edge lengths ``size`` (3,) [m] centred at ``position`` [m]."""
-        s = as_vector(size, 3, "size")
-        return cls("box", tuple(_positive(x, "box size") for x in s), _placement(position, rotation), name)
+        return cls("box", tuple(as_vector(size, 3, "size")), _placement(position, rotation), name)
 
     @classmethod
     def sphere(cls, radius: float, position: Sequence[float], name: str = "") -> Obstacle:
@@ -111,17 +142,10 @@ class Obstacle:
         if path is not None:
             if vertices is not None or triangles is not None:
                 raise InputError("give either path= or vertices and triangles, not both")
-            V, T = _read_mesh(Path(path))
-        else:
-            if vertices is None or triangles is None:
-                raise InputError("a mesh needs vertices (V, 3) and triangles (T, 3), or path=")
-            V = np.asarray(vertices, dtype=float)
-            T = np.asarray(triangles)
-        if V.ndim != 2 or V.shape[1] != 3 or len(V) < 3 or not np.isfinite(V).all():
-            raise InputError(f"mesh vertices must be a finite (V ≥ 3, 3) array, got shape {V.shape}")
-        if T.ndim != 2 or T.shape[1] != 3 or len(T) < 1 or T.min() < 0 or T.max() >= len(V):
-            raise InputError(f"mesh triangles must be (T ≥ 1, 3) indices into the {len(V)} vertices")
-        return cls("mesh", sc, _placement(position, rotation), name, V.copy(), np.asarray(T, dtype=int).copy())
+            vertices, triangles = _read_mesh(Path(path))
+        elif vertices is None or triangles is None:
+            raise InputError("a mesh needs vertices (V, 3) and triangles (T, 3), or path=")
+        return cls("mesh", sc, _placement(position, rotation), name, vertices, triangles)
 
     def geometry(self):
         """The coal collision geometry (in the body's own frame)."""
@@ -172,6 +196,40 @@ class Obstacle:
         raise InputError(f"unknown obstacle kind {kind!r}; valid: box, sphere, cylinder, mesh")
 
 
+def _mesh_arrays(vertices, triangles) -> tuple[np.ndarray, np.ndarray]:
+    """A mesh's vertices (V ≥ 3, 3) float and triangles (T ≥ 1, 3) int, copied; InputError otherwise."""
+    if vertices is None or triangles is None:
+        raise InputError("a mesh needs vertices (V, 3) and triangles (T, 3)")
+    try:
+        V = np.array(vertices, dtype=float)
+        T = np.array(triangles)
+    except (TypeError, ValueError):
+        raise InputError("mesh vertices and triangles must be numeric arrays") from None
+    if V.ndim != 2 or V.shape[1] != 3 or len(V) < 3 or not np.isfinite(V).all():
+        raise InputError(f"mesh vertices must be a finite (V ≥ 3, 3) array, got shape {V.shape}")
+    if (T.ndim != 2 or T.shape[1] != 3 or len(T) < 1 or not np.issubdtype(T.dtype, np.number)
+            or not np.array_equal(T, np.round(T)) or T.min() < 0 or T.max() >= len(V)):
+        raise InputError(f"mesh triangles must be (T ≥ 1, 3) integer indices into the {len(V)} vertices")
+    return V, T.astype(int)
+
+
+def as_obstacles(obstacles: Obstacle | Iterable[Obstacle] | None) -> tuple[Obstacle, ...]:
+    """The obstacles of a planner or checker argument: one :class:`Obstacle`, or a list (any iterable)
+    of them, or ``None`` (none). InputError naming what else was given."""
+    if obstacles is None:
+        return ()
+    if isinstance(obstacles, Obstacle):
+        return (obstacles,)
+    if isinstance(obstacles, (str, bytes, dict)) or not isinstance(obstacles, Iterable):
+        raise InputError(f"obstacles must be a list of Obstacle (or one Obstacle), got a {type(obstacles).__name__}")
+    out = tuple(obstacles)
+    for i, ob in enumerate(out):
+        if not isinstance(ob, Obstacle):
+            raise InputError(f"obstacles must be a list of Obstacle: obstacles[{i}] is a {type(ob).__name__} "
+                             "(Obstacle.box / sphere / cylinder / mesh)")
+    return out
+
+
 def _read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """Vertices and triangles of a mesh file, through coal's loader (assimp)."""
     import coal
@@ -210,7 +268,7 @@ class CollisionModel:
 
     Args:
         arm: the arm.
-        obstacles: :class:`Obstacle` objects in world coordinates.
+        obstacles: :class:`Obstacle` objects in world coordinates (or one; :func:`as_obstacles`).
         self_collision: check the arm's bodies against each other.
         allowed_pairs: extra link (or body) name pairs never to check, e.g. ``[("link5", "link7")]``.
         srdf: an SRDF whose ``<disable_collisions>`` apply; default: the one beside the URDF
@@ -229,7 +287,7 @@ class CollisionModel:
             an unknown name in ``allowed_pairs``.
     """
 
-    def __init__(self, arm, obstacles: Iterable[Obstacle] = (), *, self_collision: bool = True,
+    def __init__(self, arm, obstacles: Obstacle | Iterable[Obstacle] = (), *, self_collision: bool = True,
                  allowed_pairs: Iterable[tuple[str, str]] = (), srdf: str | Path | None = None,
                  geometry_model=None) -> None:
         self.arm = arm
@@ -281,13 +339,10 @@ class CollisionModel:
 
     # ----------------------------------------------------------------- build
     @staticmethod
-    def _named(obstacles: Iterable[Obstacle]) -> list[Obstacle]:
+    def _named(obstacles: Obstacle | Iterable[Obstacle]) -> list[Obstacle]:
         out: list[Obstacle] = []
         seen: set[str] = set()
-        for i, ob in enumerate(obstacles):
-            if not isinstance(ob, Obstacle):
-                raise InputError(f"obstacles[{i}] is a {type(ob).__name__}, not a pnskit Obstacle "
-                                 "(Obstacle.box / sphere / cylinder / mesh)")
+        for i, ob in enumerate(as_obstacles(obstacles)):
             name = ob.name or f"obstacle_{i}"
             if name in seen:
                 raise InputError(f"two obstacles are named {name!r}; names must be unique")

@@ -54,7 +54,7 @@ import pinocchio as pin
 
 from ..arm import Arm
 from ..avoidance.guard import DEFAULT_RATIO_MIN
-from ..collision import Obstacle
+from ..collision import Obstacle, as_obstacles
 from ..errors import InputError
 from .ik import BatchIK, rotation_log
 from .path import CartesianPath
@@ -445,6 +445,7 @@ def plan_path(arm: Arm, q0, path, obstacles: Iterable[Obstacle] = (), *, ratio_m
         raise InputError(f"rate must be a positive number of Hz, got {rate!r}")
     if arm.nq < 6:
         raise InputError(f"plan_path needs an arm with ≥ 6 joints for a 6-D pose path; this one has {arm.nq}")
+    obstacles = as_obstacles(obstacles)  # one Obstacle or a list of them
     checker = validity if validity is not None else ValidityChecker(arm, obstacles, ratio_min=ratio_min,
                                                                    clearance=clearance)
     start_pose = None if q0 is None else arm.placement(arm.check_q(q0, "q0"), checker.frame)

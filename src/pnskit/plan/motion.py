@@ -37,7 +37,7 @@ import numpy as np
 from ..arm import Arm
 from ..avoidance.defaults import DEFAULT_D_CIRC
 from ..avoidance.guard import DEFAULT_RATIO_MIN
-from ..collision import Obstacle
+from ..collision import Obstacle, as_obstacles
 from ..errors import InputError
 from .timing import Timed, TimingError, time_optimal
 from .trajectory import Trajectory
@@ -101,6 +101,7 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Iterable[Obstacle] = (), *
             raise InputError(f"{name} must be in (0, 1], got {value!r}")
     if not (math.isfinite(resolution) and resolution > 0):
         raise InputError(f"resolution must be a positive step [rad], got {resolution!r}")
+    obstacles = as_obstacles(obstacles)  # one Obstacle or a list of them
     checker = validity if validity is not None else ValidityChecker(
         arm, obstacles, ratio_min=ratio_min, singular=singular, d_circ=d_circ, clearance=clearance)
     dt = 1.0 / rate

@@ -23,6 +23,7 @@ from __future__ import annotations
 import bisect
 import json
 import math
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -214,10 +215,19 @@ class Trajectory(Reference):
         if not path.is_file():
             raise InputError(f"trajectory file not found: {path}")
         try:
-            with np.load(path, allow_pickle=False) as f:
+            f = np.load(path, allow_pickle=False)  # a text or pickle file is a ValueError here
+            if not isinstance(f, np.lib.npyio.NpzFile):
+                raise ValueError("one .npy array")
+            with f:
                 arrays = {k: f[k] for k in f.files}
-        except (OSError, ValueError) as exc:
+        except (ValueError, EOFError, zipfile.BadZipFile):  # numpy's words speak of pickles: not the point here
+            raise InputError(f"{path} is not a pnskit trajectory (not an .npz of plain arrays, as "
+                             "Trajectory.save writes)") from None
+        except OSError as exc:
             raise InputError(f"cannot read trajectory {path}: {exc}") from None
+        missing = sorted({"t", "q", "qdot", "qddot", "tau", "target_position", "target_rotation"} - set(arrays))
+        if missing and "meta" in arrays:
+            raise InputError(f"{path} is not a pnskit trajectory (no {', '.join(missing)})")
         try:
             meta = json.loads(str(arrays.pop("meta")))
         except (KeyError, ValueError) as exc:

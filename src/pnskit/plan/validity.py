@@ -38,7 +38,7 @@ import numpy as np
 from ..arm import Arm
 from ..avoidance.defaults import DEFAULT_D_CIRC
 from ..avoidance.guard import DEFAULT_RATIO_MIN
-from ..collision import CollisionModel, Obstacle
+from ..collision import CollisionModel, Obstacle, as_obstacles
 from ..errors import InputError
 from ..kernel import ChainKernel, singular_values, singular_values_batch
 from ..singularity.manifolds import Manifold
@@ -93,7 +93,7 @@ class ValidityChecker:
 
     Args:
         arm: the arm.
-        obstacles: :class:`~pnskit.collision.Obstacle` objects (world coordinates).
+        obstacles: :class:`~pnskit.collision.Obstacle` objects (world coordinates), or one.
         collision: a prebuilt :class:`~pnskit.collision.CollisionModel` (then ``obstacles`` must be empty);
             ``False``: no collision checking.
         ratio_min: r_min on σ_min/σ_max.
@@ -106,8 +106,9 @@ class ValidityChecker:
             manifolds); default the arm's own (:func:`~pnskit.avoidance.map_for_arm`).
     """
 
-    def __init__(self, arm: Arm, obstacles: Iterable[Obstacle] = (), *, collision: CollisionModel | bool | None = None,
-                 ratio_min: float = DEFAULT_RATIO_MIN, singular: str = "ratio", d_circ: float = DEFAULT_D_CIRC,
+    def __init__(self, arm: Arm, obstacles: Obstacle | Iterable[Obstacle] = (), *,
+                 collision: CollisionModel | bool | None = None, ratio_min: float = DEFAULT_RATIO_MIN,
+                 singular: str = "ratio", d_circ: float = DEFAULT_D_CIRC,
                  clearance: float = 0.0, frame: str | None = None, limit_tolerance: float = 1e-9,
                  manifolds=None) -> None:
         if singular not in SINGULAR_CRITERIA:
@@ -119,7 +120,7 @@ class ValidityChecker:
         if not (math.isfinite(clearance) and clearance >= 0):
             raise InputError(f"clearance must be a distance ≥ 0 [m], got {clearance!r}")
         self.arm = arm
-        obstacles = tuple(obstacles)
+        obstacles = as_obstacles(obstacles)
         if collision is None or collision is True:
             self.collision: CollisionModel | None = CollisionModel(arm, obstacles)
         elif collision is False:

@@ -1,0 +1,92 @@
+"""Bad input to the planning API as a newcomer writes it: an Obstacle built by hand, one obstacle
+where a list is expected, a file that is not a trajectory. Each is refused (or accepted) in words."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+pytest.importorskip("ompl")
+pytest.importorskip("toppra")
+
+from pnskit.collision import Obstacle, as_obstacles  # noqa: E402
+from pnskit.errors import InputError  # noqa: E402
+from pnskit.plan import Trajectory, ValidityChecker, plan_motion, plan_path  # noqa: E402
+
+FAR = pin.SE3(np.eye(3), np.array([5.0, 5.0, 5.0]))  # nowhere near the arm
+
+
+@pytest.mark.parametrize("args, words", [
+    (("sphere", (-0.1,), FAR), "sphere size must be a positive finite length"),
+    (("sphere", (0.0,), FAR), "sphere size must be a positive"),
+    (("sphere", (float("nan"),), FAR), "sphere size must be a positive"),
+    (("sphere", (0.1, 0.2), FAR), r"sphere size must be \(radius,\)"),
+    (("box", (0.1, 0.1), FAR), "box size must be three edge lengths"),
+    (("cylinder", (0.1,), FAR), r"cylinder size must be \(radius, length\)"),
+    (("cone", (0.1,), FAR), "unknown obstacle kind 'cone'; valid: box, sphere, cylinder, mesh"),
+    (("box", (0.1, 0.1, 0.1), "here"), "placement must be a finite pinocchio.SE3"),
+    (("mesh", (1.0, 1.0, 1.0), FAR), "a mesh needs vertices"),
+    (("sphere", (0.1,), FAR, "", np.zeros((3, 3)), np.zeros((1, 3), int)), "only a mesh"),
+])
+def test_obstacle_constructor_validates(args, words):
+    with pytest.raises(InputError, match=words):
+        Obstacle(*args)
+
+
+def test_obstacle_constructor_normalises_what_it_accepts():
+    ob = Obstacle("cylinder", [np.float32(0.1), 2], FAR)
+    assert ob.size == (pytest.approx(0.1), 2.0) and all(type(x) is float for x in ob.size)
+    assert ob == Obstacle.cylinder(float(np.float32(0.1)), 2.0, [5.0, 5.0, 5.0])
+    tri = Obstacle("mesh", (1, 1, 1), FAR, "t", [[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])
+    assert tri.vertices.shape == (3, 3) and tri.triangles.dtype.kind == "i"
+
+
+def test_one_obstacle_is_a_list_of_one(arm):
+    ball = Obstacle.sphere(0.05, [5.0, 5.0, 5.0], name="ball")
+    assert as_obstacles(ball) == (ball,) and as_obstacles(None) == () and as_obstacles([ball]) == (ball,)
+    assert ValidityChecker(arm, ball).obstacles == (ball,)
+    checker = ValidityChecker(arm)
+    rng = np.random.default_rng(4)
+    q = next(q for q in arm.random_configuration(rng, 200) if checker.is_valid(q))
+    traj = plan_motion(arm, q, q, ball)  # start = goal: answered without a search
+    assert traj.success and traj.obstacles == (ball,)
+
+
+@pytest.mark.parametrize("bad, words", [
+    (0.05, "obstacles must be a list of Obstacle (or one Obstacle), got a float"),
+    ("sphere", "got a str"),
+    ([Obstacle.sphere(0.05, [5, 5, 5]), (0.1, [0, 0, 0])], "obstacles[1] is a tuple"),
+])
+def test_not_obstacles_are_refused_by_both_planners(arm, bad, words):
+    q = arm.neutral()
+    with pytest.raises(InputError, match=re.escape(words)):
+        plan_motion(arm, q, q, bad)
+    with pytest.raises(InputError, match="obstacles must be a list of Obstacle"):
+        plan_path(arm, None, None, bad)  # refused before the path is looked at
+
+
+@pytest.mark.parametrize("content", [
+    b"just some text\n",
+    b"",
+    b"PK\x03\x04 not really a zip",
+])
+def test_a_file_that_is_not_a_trajectory(tmp_path, content):
+    path = tmp_path / "garbage.npz"
+    path.write_bytes(content)
+    with pytest.raises(InputError, match=r"garbage\.npz is not a pnskit trajectory") as info:
+        Trajectory.load(path)
+    assert "pickle" not in str(info.value)
+
+
+def test_npz_with_object_arrays_or_one_array_is_not_a_trajectory(tmp_path):
+    objects = tmp_path / "objects.npz"
+    np.savez(objects, meta=np.array([{"format": "x"}], dtype=object))
+    single = tmp_path / "single.npz"
+    with open(single, "wb") as f:
+        np.save(f, np.arange(3.0))
+    for path in (objects, single):
+        with pytest.raises(InputError, match=f"{path.name} is not a pnskit trajectory"):
+            Trajectory.load(path)
