@@ -90,3 +90,18 @@ def test_npz_with_object_arrays_or_one_array_is_not_a_trajectory(tmp_path):
     for path in (objects, single):
         with pytest.raises(InputError, match=f"{path.name} is not a pnskit trajectory"):
             Trajectory.load(path)
+
+
+def test_toppra_is_imported_without_pyplot():
+    """In a fresh process: pnskit's import of TOPP-RA loads no matplotlib, its plotting helpers hold a
+    proxy of pyplot (imported on first use), and matplotlib is not left shadowed afterwards."""
+    import subprocess
+    import sys
+
+    code = ("import sys\nfrom pnskit.plan._extras import import_toppra\nimport_toppra()\n"
+            "assert 'matplotlib' not in sys.modules and 'matplotlib.pyplot' not in sys.modules\n"
+            "import toppra.algorithm.algorithm as a, toppra.parametrizer as p\n"
+            "assert repr(a.plt) == repr(p.plt) == \"<lazy module 'matplotlib.pyplot'>\"\n"
+            "import matplotlib\nassert matplotlib.__file__.endswith('__init__.py')\nprint('ok')")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr

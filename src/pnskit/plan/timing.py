@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ._extras import import_toppra
 
 __all__ = ["Timed", "time_optimal", "envelope_ratios", "TimingError", "DEFAULT_SAFETY"]
 
@@ -113,6 +114,7 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
     Raises:
         TimingError: TOPP-RA failed, or no factor passed the envelope (the message has the ratios).
     """
+    import_toppra()  # without matplotlib.pyplot (_extras)
     import toppra as ta
     import toppra.algorithm as algo
     import toppra.constraint as constraint
