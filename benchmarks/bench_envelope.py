@@ -101,7 +101,7 @@ def run_pnskit(method: str, q0, twist, duration: float, rate: float) -> dict:
     target_end = ref.target(duration)[0]
     position_end = arm.position(log.q[-1] + dt * log.qdot[-1])
     return _metrics(arm, log.t, log.q, log.qdot, dt, target_end, position_end, log.sigma_ratio, us,
-                    scaled=log.summary(arm)["time_scaled"])
+                    scaled=log.summary(arm)["time_scaled_s"])
 
 
 def run_pink(method: str, q0, twist, duration: float, rate: float) -> dict:

@@ -87,7 +87,7 @@ def child(mode: str, duration: float, rate: float) -> dict:
             "log_in_memory_MB": (0 if mode == "spool" else log.nbytes) / 1e6,
             "bytes_per_recorded_step": (0 if mode == "spool" else log.nbytes) / max(1, len(log)),
             "on_disk_MB": on_disk / 1e6,
-            "max_tracking_error_mm": 1e3 * summary["max_tracking_error"],
+            "max_tracking_error_mm": 1e3 * summary["max_tracking_error_m"],
             "envelope_violations": summary.get("envelope_violations"),
         }
         del log

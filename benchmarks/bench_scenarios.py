@@ -33,12 +33,12 @@ def main(scenarios=None, methods=None) -> str:
         rows.append({
             "scenario": scenario, "method": method,
             "max |q̇|/limit": f"{m['max_qdot_over_limit']:.3f}",
-            "max |q̈| [rad/s²]": f"{m['max_qddot']:.3g}",
+            "max |q̈| [rad/s²]": f"{m['max_qddot_rad_s2']:.3g}",
             "RMS task err": f"{m['rms_task_error']:.1e}",
             "max task err": f"{m['max_task_error']:.1e}",
-            "max tracking err [m]": f"{m['max_tracking_error']:.1e}",
+            "max tracking err [m]": f"{m['max_tracking_error_m']:.1e}",
             "min σmin/σmax": f"{m['min_sigma_ratio']:.1e}",
-            "min d [rad]": f"{m['min_distance']:.3g}",
+            "min d [rad]": f"{m['min_distance_rad']:.3g}",
             "nearest": str(log.nearest_manifold[int(log.distance.argmin())]),
             "limit violations": m["limit_violations"],
         })

@@ -208,3 +208,25 @@ def test_the_loop_pauses_the_cyclic_collector_and_creates_no_cycles(arm):
     with pytest.raises(RuntimeError, match="failing tick"):
         Planner(arm, _GcProbe(solver, fail_at=10), monitor=None).run(q0, ref)
     assert gc.isenabled()
+
+
+def test_summary_keys_carry_their_units(arm):
+    """Log.summary's dimensional keys end in their unit; the older names still read the same value;
+    the values agree with the log's own arrays (max |q̈|, max tracking error, time scaled, delay)."""
+    from pnskit.planner.log import SUMMARY_ALIASES, Summary
+
+    q0 = np.array([0.1, 0.3, 0.3, 0.4, 0.8, 0.2, 0.6, 0.1])
+    start = arm.placement(q0)
+    line = StraightLine(duration=0.1, start=start, end=start.translation + [0.0, 0.0, 0.01])
+    log = Planner(arm, pnskit.PseudoInverse(arm), rate=200.0).run(q0, line)
+    s = log.summary(arm)
+    assert isinstance(s, Summary)
+    assert {"max_qddot_rad_s2", "max_tracking_error_m", "min_distance_rad", "time_scaled_s", "delay_s"} <= set(s)
+    assert not set(SUMMARY_ALIASES) & set(s)  # old names are read, not listed
+    for old, new in SUMMARY_ALIASES.items():
+        assert old in s and s[old] == s[new] and s.get(old) == s[new]
+    assert s["max_qddot_rad_s2"] == np.abs(log.qddot).max()
+    assert s["max_tracking_error_m"] == np.nanmax(log.tracking_error)
+    assert s["delay_s"] == max(0.0, log.t[-1] - log.duration)
+    with pytest.raises(KeyError):
+        s["duration"]

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["Labels", "Log", "Recorder", "SPOOL_CHUNK_ROWS"]
+__all__ = ["Labels", "Log", "Recorder", "Summary", "SUMMARY_ALIASES", "SPOOL_CHUNK_ROWS"]
 
 #: Steps per chunk of a spooled log (the rows a spooling run keeps in memory).
 SPOOL_CHUNK_ROWS = 16384
@@ -105,6 +105,31 @@ class Labels(Sequence[str]):
         head = ", ".join(repr(v) for v in list(self[:4]))
         return f"Labels([{head}{', …' if len(self) > 4 else ''}], n={len(self)}, distinct={len(self.table)})"
 
+
+
+#: The names :meth:`Log.summary`'s keys had before they carried units: still read (not listed).
+SUMMARY_ALIASES = {"max_qddot": "max_qddot_rad_s2", "max_tracking_error": "max_tracking_error_m",
+                   "min_distance": "min_distance_rad", "time_scaled": "time_scaled_s", "delay": "delay_s"}
+
+
+class Summary(dict):
+    """:meth:`Log.summary`'s metrics: a ``dict`` whose keys carry their units (``delay_s``); the
+    older names of :data:`SUMMARY_ALIASES` are still read (``summary["delay"]``), not listed."""
+
+    def __missing__(self, key):
+        new = SUMMARY_ALIASES.get(key)
+        if new is not None and new in self:
+            return self[new]
+        raise KeyError(key)
+
+    def get(self, key, default=None):
+        try:
+            return self[key]
+        except KeyError:
+            return default
+
+    def __contains__(self, key) -> bool:
+        return dict.__contains__(self, key) or dict.__contains__(self, SUMMARY_ALIASES.get(key, ""))
 
 @dataclass
 class Log:
@@ -243,39 +268,40 @@ class Log:
         kw["joint_names"] = tuple(str(j) for j in kw.get("joint_names", ()))
         return cls(**kw)
 
-    def summary(self, arm=None) -> dict[str, float]:
-        """The comparison metrics of the scenario tables.
+    def summary(self, arm=None) -> Summary:
+        """The comparison metrics of the scenario tables (a :class:`Summary`: keys carry their units).
 
-        Keys: max |q̇_i|/limit, max |q̈_i|, RMS and max task error, max tracking error,
-        min σ_min/σ_max, min d, and joint-limit violations (samples outside the limits,
-        when ``arm`` is given); the envelope (``max_qddot_over_limit``,
-        ``envelope_violations``: samples over a speed, acceleration or position limit,
-        with ``arm``); the task scale (``time_scaled`` [s] spent with s < 1,
-        ``min_task_scale``) and the ``delay`` [s] by which the run ends after the
-        reference's duration (``inf`` if it never completed).
+        Keys: ``max_qdot_over_limit`` (max |q̇_i|/limit, with ``arm``), ``max_qddot_rad_s2`` (max |q̈_i|
+        [rad/s², m/s² for a prismatic joint]), ``rms_task_error`` and ``max_task_error`` (‖J q̇ − ẋ‖
+        of the twist [m/s and rad/s]), ``max_tracking_error_m`` [m], ``min_sigma_ratio`` (σ_min/σ_max),
+        ``min_distance_rad`` (eq. 9) [rad], and ``limit_violations`` (samples outside the limits,
+        with ``arm``); the envelope (``max_qddot_over_limit``, ``envelope_violations``: samples over
+        a speed, acceleration or position limit, with ``arm``); the task scale (``time_scaled_s``
+        [s] spent with s < 1, ``min_task_scale``) and ``delay_s`` [s] by which the run ends after the
+        reference's duration (``inf`` if it never completed). Ratios and counts have no unit.
         """
         qddot = np.asarray(self.qddot)
-        out = {
+        out = Summary({
             "max_qdot_over_limit": float("nan"),
-            "max_qddot": float(np.abs(qddot).max()),
+            "max_qddot_rad_s2": float(np.abs(qddot).max()),
             "rms_task_error": float(np.sqrt(np.mean(self.task_error**2))),
             "max_task_error": float(self.task_error.max()),
-            "max_tracking_error": (
+            "max_tracking_error_m": (
                 float(np.nanmax(self.tracking_error)) if np.isfinite(self.tracking_error).any() else float("nan")
             ),
             "min_sigma_ratio": float(self.sigma_ratio.min()),
-            "min_distance": float(np.nanmin(self.distance)) if np.isfinite(self.distance).any() else float("nan"),
+            "min_distance_rad": float(np.nanmin(self.distance)) if np.isfinite(self.distance).any() else float("nan"),
             "limit_violations": float("nan"),
-        }
+        })
         scale = self.task_scale if len(self.task_scale) == len(self.t) else np.ones(len(self.t))
         dt = 1.0 / self.rate if np.isfinite(self.rate) and self.rate > 0 else (
             float(np.median(np.diff(self.t))) if len(self.t) > 1 else 0.0)
-        out["time_scaled"] = float(np.sum(scale < 1.0 - 1e-9) * dt)
+        out["time_scaled_s"] = float(np.sum(scale < 1.0 - 1e-9) * dt)
         out["min_task_scale"] = float(scale.min()) if len(scale) else 1.0
         if np.isfinite(self.duration):
-            out["delay"] = max(0.0, float(self.t[-1] - self.duration)) if self.completed else float("inf")
+            out["delay_s"] = max(0.0, float(self.t[-1] - self.duration)) if self.completed else float("inf")
         else:
-            out["delay"] = 0.0
+            out["delay_s"] = 0.0
         if arm is not None:
             out["max_qdot_over_limit"] = float((np.abs(self.qdot) / arm.velocity_limit).max())
             tol = 1e-9
