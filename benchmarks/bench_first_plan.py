@@ -12,6 +12,10 @@ Two ways of importing TOPP-RA, alternating sample by sample:
   proxy imported on first use: TOPP-RA plots nothing while pnskit plans);
 * ``toppra as is``: ``import toppra`` as the package does it (matplotlib.pyplot at import).
 
+The processes run as an installed pnskit does: with Python's bytecode cache (a private
+``PYTHONPYCACHEPREFIX``, filled by one unrecorded process per way first; ``PYTHONDONTWRITEBYTECODE``
+is dropped), else every import would compile its modules from source again.
+
 Reported per way: p50, p99 and max over the samples of the first and the second call [s] (wall
 clock; the first also in CPU time of the process, less sensitive to a loaded machine), and whether
 matplotlib was imported by the end of the first. The machine is shared: the load
@@ -25,8 +29,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -70,11 +76,15 @@ def main() -> None:
 
     qa, qb = crossing_pairs(pnskit.load_arm(), 1, seed=17)[0]
     runs: dict[str, list[dict]] = {w: [] for w in WAYS}
-    for _ in range(args.samples):
+    cache = tempfile.mkdtemp(prefix="pnskit-pycache-")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["PYTHONPYCACHEPREFIX"] = cache
+    for k in range(args.samples + 1):  # the first round fills the bytecode cache: not recorded
         for way in WAYS:
             out = subprocess.run([sys.executable, __file__, "--child", way, json.dumps([qa.tolist(), qb.tolist()])],
-                                 capture_output=True, text=True, check=True, timeout=600)
-            runs[way].append(json.loads(out.stdout.strip().splitlines()[-1]))
+                                 capture_output=True, text=True, check=True, timeout=600, env=env)
+            if k:
+                runs[way].append(json.loads(out.stdout.strip().splitlines()[-1]))
     rows = []
     for way in WAYS:
         row: dict = {"way": way, "samples": len(runs[way])}
@@ -88,7 +98,8 @@ def main() -> None:
     columns = ["way", "samples", "import p50 [s]", "first p50 [s]", "first p99 [s]", "first max [s]",
                "first CPU p50 [s]", "first CPU max [s]", "second p50 [s]", "second max [s]", "pyplot imported"]
     print(write_results("bench_first_plan", rows, "The first plan_motion of a process", columns,
-                        {"samples": args.samples, "pair": "crossing_pairs(arm, 1, seed=17)[0]"}))
+                        {"samples": args.samples, "pair": "crossing_pairs(arm, 1, seed=17)[0]",
+                         "bytecode": "cached (PYTHONPYCACHEPREFIX, one warm-up process per way)"}))
 
 
 if __name__ == "__main__":

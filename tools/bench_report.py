@@ -90,8 +90,9 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
     Section("bench_planning_motion", "bench_planning.py", "Joint-space motions around the map",
             "plan_motion between seeded pairs whose straight joint line crosses the map"),
     Section("bench_first_plan", "bench_first_plan.py", "The first plan_motion of a process",
-            "fresh processes, the same crossing pair; the first call pays for OMPL's, TOPP-RA's and scipy's imports, "
-            "the second is the plan alone; TOPP-RA with its matplotlib.pyplot deferred against as it imports itself"),
+            "fresh processes with a warm bytecode cache, the same crossing pair; the first call pays for OMPL's, "
+            "TOPP-RA's and scipy's imports, the second is the plan alone; TOPP-RA with its matplotlib.pyplot deferred "
+            "against as it imports itself"),
     Section("map_arms", "map_arms.py", "map_arm on five arms",
             "default search, seed 0; an independent singular set (other seeds, scipy least squares) and uniform "
             "random configurations as oracles"),
