@@ -57,10 +57,10 @@ def envelope(arm, t, Q) -> tuple[float, float, bool]:
 class Collisions:
     """Coal through Pinocchio, built from the URDF's <collision> elements and the SRDF, plus obstacles."""
 
-    def __init__(self, arm, obstacles=()) -> None:
+    def __init__(self, arm, obstacles=(), urdf=None) -> None:
         import coal
 
-        urdf = ROOT / "robot" / "rtr6.urdf"
+        urdf = ROOT / "robot" / "rtr6.urdf" if urdf is None else urdf
         self.model = arm.model
         self.data = arm.model.createData()
         gm = pin.buildGeomFromUrdf(self.model, str(urdf), pin.GeometryType.COLLISION)
@@ -82,6 +82,11 @@ class Collisions:
                     cp.second < n_arm):
                 gm.removeCollisionPair(cp)
         self.gm, self.gd = gm, gm.createData()
+
+    def min_distance(self, q) -> float:
+        """The smallest distance [m] over the checked pairs at q (coal's distance query)."""
+        pin.computeDistances(self.model, self.data, self.gm, self.gd, q)
+        return float(min(r.min_distance for r in self.gd.distanceResults))
 
     def first_hit(self, Q) -> int:
         """Index of the first row of Q in collision (−1: none)."""

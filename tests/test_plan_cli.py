@@ -52,13 +52,14 @@ def test_bad_input_is_one_line_and_exit_2(args, words):
 
 
 def test_a_plan_that_did_not_plan_exits_1(tmp_path):
-    """The home pose is on the map (σ_min = 0): the table says so, with its legend, and the exit code is 1;
-    the trajectory is still written."""
+    """A ball around the wrist centre C of the start: the start is in collision, the table says so,
+    with its legend, and the exit code is 1; the trajectory is still written."""
     out = tmp_path / "failed.npz"
-    res = runner.invoke(app, ["plan", "motion", "--start", "0,0,0,0,0,0,0,0", "--goal", "0.1,0.1,0,0,0,0,0,0",
+    res = runner.invoke(app, ["plan", "motion", "--start", "0.1,0.3,0.3,0.4,0.8,0.2,0.6,0.1",
+                              "--goal", "0.2,0.3,0.3,0.4,0.8,0.2,0.6,0.1", "--obstacle", "sphere:0.1@0.23,0.011,1.697",
                               "--no-mujoco", "--out", str(out)])
     assert res.exit_code == 1, res.output
-    assert "start on the singular map" in res.stdout and "0.000" in res.stdout
+    assert "start in collision" in res.stdout and "0.000" in res.stdout
     assert "duration [s]" in res.stdout and "(s)" not in res.stdout and "—" not in res.stdout
     assert "  fraction [–]: share of the request planned" in res.stdout  # the legend
     assert not Trajectory.load(out).success

@@ -18,7 +18,7 @@ pytest.importorskip("toppra")
 
 from oracles import Collisions, envelope, sigma_ratios, with_midpoints  # noqa: E402
 from pnskit import InputError  # noqa: E402
-from pnskit.plan import Obstacle, ValidityChecker, plan_motion  # noqa: E402
+from pnskit.plan import Obstacle, PlanStatus, ValidityChecker, plan_motion  # noqa: E402
 from pnskit.plan.tasks import crossing_pairs  # noqa: E402
 
 RATIO_MIN = 5e-3
@@ -46,7 +46,8 @@ def test_plan_motion_goes_around_the_map(arm, pairs):
     """Seeded start/goal pairs whose straight joint line passes through a manifold of Table 1:
     planned on ≥ 95 %, conditioned all along."""
     assert len(pairs) == 10
-    done = 0
+    done, slow = 0, []
+    v, a = arm.velocity_limit, arm.acceleration_limit
     for i, (qa, qb) in enumerate(pairs):
         line = qa + np.linspace(0.0, 1.0, 801)[:, None] * (qb - qa)
         assert sigma_ratios(arm, line).min() < RATIO_MIN  # the direct motion does cross the map
@@ -54,7 +55,13 @@ def test_plan_motion_goes_around_the_map(arm, pairs):
         if traj.success:
             _check_trajectory(arm, traj, qa, qb)
             done += 1
+            d = np.abs(qb - qa)  # no motion is faster than the slowest joint's bang-bang over its |Δq|
+            bound = np.where(d < v * v / a, 2.0 * np.sqrt(d / a), d / v + v / a).max()
+            assert traj.duration >= bound - 1e-3
+            slow.append(traj.duration / bound)
     assert done >= math.ceil(0.95 * len(pairs)), f"{done}/{len(pairs)}"
+    # the path is pulled taut toward the straight line before it is timed (plan.shorten)
+    assert np.median(slow) <= 1.5, np.round(slow, 2)
 
 
 def test_plan_motion_goes_around_an_obstacle(arm, pairs):
@@ -89,21 +96,23 @@ def test_degenerate_requests_are_reported(arm, pairs):
             break
     assert folded is not None
     bad_start = plan_motion(arm, folded, qb)
-    assert bad_start.fraction == 0.0 and bad_start.reason == "start in collision", bad_start.reason
+    assert bad_start.fraction == 0.0 and bad_start.status is PlanStatus.START_INVALID, bad_start.status
+    assert bad_start.reason == "start in collision"
     assert "in collision" in bad_start.message
     singular = qa.copy()
     singular[arm.joint_index("SH")] = 0.0
     singular[arm.joint_index("UA")] = 0.0
     singular[arm.joint_index("EL")] = 0.0  # L2 of Table 1
     if col.first_hit(singular[None]) == -1:
-        on_map = plan_motion(arm, qa, singular)
-        assert on_map.fraction == 0.0 and on_map.reason == "goal on the singular map"
+        on_map = plan_motion(arm, qa, singular, escape_radius=0.0)  # no escape allowed
+        assert on_map.fraction == 0.0 and on_map.status is PlanStatus.GOAL_INVALID
+        assert on_map.reason == "goal on the singular map"
     # the map distance as the criterion names it (d = 0 on L2)
     assert "map distance 0.000 rad" in ValidityChecker(arm, singular="map").describe(singular)
     nowhere = plan_motion(arm, qa, qb, time_limit=1e-7)
-    assert nowhere.fraction == 0.0 and nowhere.reason == "no path found"
+    assert nowhere.fraction == 0.0 and nowhere.status is PlanStatus.NO_PATH_IN_TIME
     same = plan_motion(arm, qa, qa)
-    assert same.success and len(same) == 1
+    assert same.success and len(same) == 1 and same.status is PlanStatus.PLANNED
     outside = qa.copy()
     outside[0] = 4.0
     with pytest.raises(InputError, match="outside the joint limits"):
@@ -154,7 +163,7 @@ def test_start_and_goal_that_no_conditioned_path_joins_are_reported_before_any_s
         checker = (ValidityChecker(arm, clearance=0.005) if key == "det" else
                    ValidityChecker(arm, singular="map", clearance=0.005, manifolds=ur5_map))
         traj = plan_motion(arm, qs, qg, validity=checker, time_limit=30.0)
-        assert traj.fraction == 0.0 and traj.reason == "separated by the singular map", (key, traj.reason)
+        assert traj.fraction == 0.0 and traj.status is PlanStatus.SEPARATED_BY_MAP, (key, traj.status)
         assert ("det J" in traj.message) == (key == "det"), traj.message
         if key == "wall":
             assert "elbow_joint" in traj.message or "wrist_2_joint" in traj.message

@@ -93,6 +93,16 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
             "fresh processes with a warm bytecode cache, the same crossing pair; the first call pays for OMPL's, "
             "TOPP-RA's and scipy's imports, the second is the plan alone; TOPP-RA with its matplotlib.pyplot deferred "
             "against as it imports itself"),
+    Section("bench_singular_starts", "bench_singular_starts.py", "plan_motion from singular starts",
+            "the bundled arm's home pose and one seeded member of each Table 1 family to seeded goals (5 s search); "
+            "the escape is the straight segment that leaves the map, σ_min/σ_max rising monotonically"),
+    Section("bench_timing_quality", "bench_singular_starts.py", "Durations against the rest-to-rest bound",
+            "plan_motion on seeded pairs whose straight joint line crosses the map (bench_planning.py's, seed 101); "
+            "bound = max over joints of the "
+            "bang-bang time of that joint alone over its |Δq| (no motion between the two is faster)"),
+    Section("bench_mbm", "bench_mbm.py", "MotionBenchMaker's Panda set: plan_motion against OMPL + coal by hand",
+            "the vendored MotionBenchMaker problems (benchmarks/data/mbm, the Panda with VAMP's 59 spheres), one run; "
+            "wall time per problem end to end; the targets: every problem solved, median ≤ 20 ms, p95 ≤ 200 ms"),
     Section("map_arms", "map_arms.py", "map_arm on five arms",
             "default search, seed 0; an independent singular set (other seeds, scipy least squares) and uniform "
             "random configurations as oracles"),

@@ -1,0 +1,182 @@
+"""The compiled sphere checks (pnskit.kernel.sphere_collision) against coal, in MotionBenchMaker scenes.
+
+Oracle: coal through Pinocchio (:class:`pnskit.collision.CollisionModel`: its collision query and
+its distances), on the vendored Panda with VAMP's 59 spheres and the obstacles of each MBM scene.
+Configurations whose distance lies within ``TOL`` of the clearance are excluded (and counted):
+there the verdict rests on rounding, not on geometry.
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("ompl")
+
+from pnskit import load_arm  # noqa: E402
+from pnskit.collision import CollisionModel  # noqa: E402
+from pnskit.plan.scene import load_scene  # noqa: E402
+from pnskit.plan.sphere_model import compiled_validity, sphere_model  # noqa: E402
+from pnskit.plan.validity import RATIO_MARGIN, ValidityChecker  # noqa: E402
+
+DATA = Path(__file__).resolve().parents[1] / "benchmarks" / "data" / "mbm"
+#: [m] band about the clearance where a verdict is not compared.
+TOL = 1e-6
+#: Random configurations per scene (7 scenes: 10,500 in all).
+PER_SCENE = 1500
+
+
+@pytest.fixture(scope="module")
+def mbm():
+    arm = load_arm(DATA / "panda_spherized.urdf")
+    problems = json.load(gzip.open(DATA / "mbm_panda.json.gz", "rt"))["problems"]
+    first = {}
+    for p in problems:
+        first.setdefault(p["scene"], p)
+    return arm, list(first.values())
+
+
+def test_sphere_model_reads_the_urdf_and_the_srdf(mbm):
+    arm, problems = mbm
+    cm = CollisionModel(arm)
+    model = sphere_model(cm)
+    assert model is not None and model.n_spheres == 59 == cm.n_arm
+    assert len(model.pairs) == len(cm.pairs)
+    # the SRDF's disabled link pairs are not checked (the URDF has 59 spheres on 9 links)
+    from pnskit.collision import read_srdf_disabled
+
+    disabled = read_srdf_disabled(DATA / "panda_spherized.srdf")
+    link = [cm.model.frames[g.parentFrame].name for g in cm.geometry_model.geometryObjects[:59]]
+    checked = {frozenset((link[i], link[j])) for i, j in model.pairs}
+    assert len(disabled) > 20 and not checked & disabled and len(checked) >= 5
+    # centres against Pinocchio's geometry placements
+    q = arm.random_configuration(np.random.default_rng(3))
+    placements = cm.body_placements(q)
+    assert np.abs(model.centres(q) - np.array([M.translation for M in placements[:59]])).max() < 1e-12
+
+
+def test_compiled_verdicts_agree_with_coal_on_10500_configurations(mbm):
+    """Every verdict at clearance 0 (10,500 configurations, uniform in the limits) and at 1 cm
+    (2,100 of them) equals coal's collision query."""
+    arm, problems = mbm
+    rng = np.random.default_rng(20261223)
+    compared = excluded = collided = 0
+    for p in problems:
+        cm = CollisionModel(arm, load_scene(p).obstacles)
+        model = sphere_model(cm)
+        assert model is not None
+        Q = arm.random_configuration(rng, PER_SCENE)  # uniform in the limits
+        d = model.min_distances(Q)
+        for clearance, every in ((0.0, 1), (0.01, 5)):  # the second clearance on a fifth of them
+            near = np.abs(d - clearance) < TOL
+            fast = d < clearance
+            near[np.arange(len(d)) % every != 0] = True  # not compared
+            for i in np.flatnonzero(~near):
+                assert cm.in_collision(Q[i], clearance) == fast[i], (p["scene"], clearance, d[i])
+            compared += int((~near).sum())
+            excluded += int((np.abs(d - clearance) < TOL)[::every].sum())
+            collided += int(fast[~near].sum())
+    assert compared >= 12_000
+    assert excluded <= compared // 1000  # the tolerance band holds (almost) nothing
+    assert 0.1 * compared < collided < 0.9 * compared  # both verdicts well represented
+
+
+def test_pair_distances_equal_coal_distances(mbm):
+    arm, problems = mbm
+    rng = np.random.default_rng(7)
+    worst = 0.0
+    for p in problems:
+        cm = CollisionModel(arm, load_scene(p).obstacles)
+        model = sphere_model(cm)
+        for q in arm.random_configuration(rng, 15):
+            d_coal = cm.distances(q)
+            d_fast = model.distances(q)
+            outside = d_coal > 0  # coal's penetration depth (EPA) is its own approximation
+            worst = max(worst, float(np.abs(d_coal - d_fast)[outside].max()))
+            assert ((d_fast <= 1e-9) | outside).all()
+    assert worst < 1e-7
+
+
+def test_state_and_motion_checks_equal_the_validity_checker(mbm):
+    """σ ratio floor and the joint limits too: the compiled state check against
+    ValidityChecker.reasons (coal + the SVD), the edge check against its samples one by one."""
+    arm, problems = mbm
+    rng = np.random.default_rng(11)
+    p = problems[3]
+    checker = ValidityChecker(arm, load_scene(p).obstacles, clearance=0.005, ratio_min=0.02)
+    fast = compiled_validity(checker)
+    assert fast is not None
+    Q = arm.random_configuration(rng, 400)
+    Q[:20] = 1.1 * arm.upper  # outside the limits
+    model = fast.model
+    far = np.abs(model.min_distances(Q) - checker.clearance) > TOL
+    ratio = checker.ratio(Q)
+    far &= np.abs(ratio - RATIO_MARGIN * checker.ratio_min) > 1e-9
+    ref = np.array([r is None for r in checker.reasons(Q, floor=RATIO_MARGIN)])
+    got = fast.valid(Q, floor=RATIO_MARGIN)
+    assert (ref[far] == got[far]).all() and far.sum() > 350
+    assert got[far].any() and not got[far].all()
+    assert all(fast.is_valid(Q[i]) == got[i] for i in range(0, 400, 7))
+    # the planners' verification (coal on the pairs near contact): the same reasons as the checker's
+    assert fast.reasons(Q, floor=RATIO_MARGIN) == checker.reasons(Q, floor=RATIO_MARGIN)
+    # edges: from valid states to random targets 0.3 rad away
+    starts = Q[got & far][:40]
+    res = 0.01
+    n_ok = 0
+    for q0 in starts:
+        step = rng.normal(size=arm.nq)
+        q1 = np.clip(q0 + 0.3 * step / np.linalg.norm(step), arm.lower, arm.upper)
+        n = int(np.ceil(np.linalg.norm(q1 - q0) / res))
+        S = q0 + np.linspace(0, 1, n + 1)[1:, None] * (q1 - q0)
+        if (np.abs(model.min_distances(S) - checker.clearance) < TOL).any():
+            continue
+        expected = all(r is None for r in checker.reasons(S, floor=RATIO_MARGIN))
+        assert fast.motion_valid(q0, q1, res) == expected
+        n_ok += expected
+    assert 0 < n_ok < len(starts)
+
+
+def test_plan_motion_in_an_mbm_scene_uses_the_compiled_checks(mbm):
+    """One MBM problem end to end: the compiled path is taken, and the trajectory is checked by the
+    oracles (coal at every control sample, numpy's SVD at every sample and midpoint, finite differences)."""
+    pytest.importorskip("toppra")
+    from oracles import Collisions, envelope, sigma_ratios, with_midpoints
+    from pnskit.plan import plan_motion
+
+    arm, problems = mbm
+    p = next(p for p in problems if p["scene"] == "box_panda")
+    obstacles = load_scene(p).obstacles
+    traj = plan_motion(arm, p["q_start"], p["q_goal"], obstacles, seed=0)
+    assert traj.success, traj.message
+    assert traj.info["validity"] == "compiled spheres"
+    for key in ("search_time", "simplify_time", "timing_time"):
+        assert traj.info[key] >= 0.0
+    assert np.allclose(traj.q[[0, -1]], [p["q_start"], p["q_goal"]], atol=1e-9)
+    rv, ra, inside = envelope(arm, traj.t, traj.q)
+    assert rv <= 1 + 1e-9 and ra <= 1 + 1e-9 and inside
+    Q = with_midpoints(traj.q)
+    assert sigma_ratios(arm, Q, arm.end_frame).min() >= 5e-3
+    assert Collisions(arm, obstacles, urdf=DATA / "panda_spherized.urdf").first_hit(traj.q) == -1
+
+
+def test_the_cholesky_conditioning_test_never_accepts_below_the_floor():
+    """well_conditioned(J, r) ⇒ σ_min/σ_max ≥ r by numpy's SVD, on 1000 random wide, nearly singular J."""
+    from pnskit.kernel.sphere_collision import well_conditioned
+
+    rng = np.random.default_rng(5)
+    accepted = 0
+    for k in range(1000):
+        J = rng.normal(size=(6, 7))
+        U, s, Vt = np.linalg.svd(J, full_matrices=False)
+        s[-1] *= 10.0 ** rng.uniform(-4, 0)  # ratios spread across the floors
+        J = np.ascontiguousarray((U * s) @ Vt)
+        ratio = s.min() / s.max()
+        for floor in (5e-3, 6e-3, 0.05):
+            if well_conditioned(J, floor):
+                accepted += 1
+                assert ratio >= floor, (k, ratio, floor)
+    assert 300 < accepted < 2700  # both outcomes met
