@@ -39,7 +39,7 @@ import numpy as np
 from ..arm import Arm
 from ..avoidance.defaults import DEFAULT_D_CIRC
 from ..avoidance.guard import DEFAULT_RATIO_MIN
-from ..collision import Obstacle
+from ..collision import Obstacle, as_obstacles
 from ..errors import InputError
 from .escape import DEFAULT_ESCAPE_RADIUS, escapes
 from .shorten import shortened
@@ -117,6 +117,7 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Iterable[Obstacle] = (), *
         raise InputError(f"resolution must be a positive step [rad], got {resolution!r}")
     if not (math.isfinite(escape_radius) and escape_radius >= 0):
         raise InputError(f"escape_radius must be a distance ≥ 0 [rad], got {escape_radius!r}")
+    obstacles = as_obstacles(obstacles)  # one Obstacle or a list of them
     checker = validity if validity is not None else ValidityChecker(
         arm, obstacles, ratio_min=ratio_min, singular=singular, d_circ=d_circ, clearance=clearance)
     dt = 1.0 / rate
