@@ -452,8 +452,9 @@ def reach_bound(arm: Arm, frame: str) -> tuple[np.ndarray, float]:
     return origin, R
 
 
-def plan_path(arm: Arm, q0, path, obstacles: Iterable[Obstacle] = (), *, ratio_min: float = DEFAULT_RATIO_MIN,
-              clearance: float = 0.005, seed: int = 0, rate: float = 1000.0, velocity_scale: float = 1.0,
+def plan_path(arm: Arm, q0, path, obstacles: Obstacle | Iterable[Obstacle] = (), *,
+              ratio_min: float = DEFAULT_RATIO_MIN, clearance: float = 0.005, seed: int = 0, rate: float = 1000.0,
+              velocity_scale: float = 1.0,
               acceleration_scale: float = 1.0, options: PathOptions | None = None,
               validity: ValidityChecker | None = None, progress: bool = False,
               escape_radius: float = DEFAULT_ESCAPE_RADIUS) -> Trajectory:
@@ -464,7 +465,7 @@ def plan_path(arm: Arm, q0, path, obstacles: Iterable[Obstacle] = (), *, ratio_m
         q0: the start configuration (E at the path's start within the tolerances), or ``None``
             to let the planner choose it too.
         path: a pnskit Reference or a list of poses (:class:`~pnskit.plan.path.CartesianPath`).
-        obstacles: :class:`~pnskit.collision.Obstacle` objects in world coordinates.
+        obstacles: :class:`~pnskit.collision.Obstacle` objects in world coordinates (or one).
         ratio_min, clearance: the validity criteria (σ_min/σ_max floor; [m] distance of every pair).
         seed: for the random restarts (``q0=None`` and the failure diagnosis).
         rate: control rate [Hz] of the samples.

@@ -78,8 +78,9 @@ def _check_inputs(arm: Arm, q_start, q_goal, planner: str, time_limit: float, se
     return np.clip(qs, arm.lower, arm.upper), np.clip(qg, arm.lower, arm.upper)
 
 
-def plan_motion(arm: Arm, q_start, q_goal, obstacles: Iterable[Obstacle] = (), *, planner: str = "RRTConnect",
-                seed: int = 0, time_limit: float = 10.0, ratio_min: float = DEFAULT_RATIO_MIN,
+def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstacle] = (), *,
+                planner: str = "RRTConnect", seed: int = 0, time_limit: float = 10.0,
+                ratio_min: float = DEFAULT_RATIO_MIN,
                 singular: str = "ratio", d_circ: float = DEFAULT_D_CIRC, clearance: float = 0.005,
                 resolution: float = MOTION_RESOLUTION, rate: float = 1000.0, velocity_scale: float = 1.0,
                 acceleration_scale: float = 1.0, validity: ValidityChecker | None = None,
@@ -89,7 +90,7 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Iterable[Obstacle] = (), *
     Args:
         arm: the arm.
         q_start, q_goal: (n,) configurations inside the joint limits.
-        obstacles: :class:`~pnskit.collision.Obstacle` objects in world coordinates.
+        obstacles: :class:`~pnskit.collision.Obstacle` objects in world coordinates (or one).
         planner: an OMPL planner of :data:`PLANNERS`.
         seed: OMPL's random seed (OMPL is given ``seed + 1``: it refuses 0).
         time_limit: [s] for the search.
