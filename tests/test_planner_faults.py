@@ -197,7 +197,7 @@ def test_a_frozen_measurement_is_a_plant_fault_after_the_stated_ticks(arm, clean
     assert len(log) == at + watch.ticks
     n = at + 1  # the rows before the first frozen measurement is used are the clean run's
     for name in ("q", "qdot", "q_command"):
-        np.testing.assert_array_equal(log.__dict__[name][:n], getattr(clean, name)[:n], err_msg=name)
+        np.testing.assert_array_equal(getattr(log, name)[:n], getattr(clean, name)[:n], err_msg=name)
     assert_stopped_in_envelope(arm, log, plant)
     # the watch off, the same plant runs to the end (on a frozen q: the solver does not know)
     plant = FaultyPlant(arm.nq, "frozen", at)

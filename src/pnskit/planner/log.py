@@ -3,11 +3,19 @@
 Memory: a run keeps a fixed number of float64 values per recorded step and nothing
 else that grows with its duration (:class:`Recorder`); strings per step
 (the active rows, the nearest manifold) are :class:`Labels`, one small integer code
-per step into a table of the distinct values. ``qddot`` of a log that kept every
-step is not stored: it is exactly ``(qdot[k] − qdot[k−1]) · rate`` and is derived on
-access. ``record_every`` decimates; ``Planner.run(..., log_path=DIR)`` spools the
-arrays to disk in chunks (:data:`SPOOL_CHUNK_ROWS` steps each) and returns the log
-memory-mapped from there (:meth:`Log.load` reads it back).
+per step into a table of the distinct values. A column that is an exact function of
+others is kept as that function (:class:`Derived`), not as an array, and rebuilt, bit
+for bit, on each access: ``qddot`` of a log that kept every step is
+``(qdot[k] − qdot[k−1]) · rate``; ``t`` is ``(k · every) · dt``; ``reference_time`` of a
+run that kept every step is ``τ[k] = τ[k−1] + s[k−1] · dt``; and ``q`` of a run on the
+ideal plant (no ``plant``, no clipping, every step kept) is the planner's own
+integration ``q[k] = q[k−1] + dt · q̇[k−1]`` from ``q[0]``. ``t`` and ``τ`` are checked
+against their rule at every step (a run that breaks it keeps the array); ``q``'s rule is
+the planner's (it says when it holds). That leaves 219 B per step on the bundled arm
+(8 joints) instead of 299. ``record_every`` decimates; ``Planner.run(..., log_path=DIR)``
+spools the arrays to disk in chunks (:data:`SPOOL_CHUNK_ROWS` steps each; every column
+stored) and returns the log memory-mapped from there (:meth:`Log.load` reads it back).
+Saved logs (:meth:`Log.save`) hold every column as an array, so the file format is the same.
 
 A run cut short by a fault keeps every tick before it, with ``outcome``, ``fault``
 (:mod:`pnskit.planner.outcome`) and the stop that was commanded after it (``stop_*``).
@@ -16,6 +24,7 @@ A run cut short by a fault keeps every tick before it, with ``outcome``, ``fault
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 from collections.abc import Iterator, Sequence
@@ -28,7 +37,7 @@ import numpy as np
 from ..errors import InputError
 from .outcome import RunFault, RunOutcome
 
-__all__ = ["Labels", "Log", "Recorder", "SPOOL_CHUNK_ROWS"]
+__all__ = ["Derived", "Integral", "Labels", "Log", "Recorder", "SPOOL_CHUNK_ROWS", "Ticks"]
 
 #: Steps per chunk of a spooled log (the rows a spooling run keeps in memory).
 SPOOL_CHUNK_ROWS = 16384
@@ -112,16 +121,97 @@ class Labels(Sequence[str]):
         return f"Labels([{head}{', …' if len(self) > 4 else ''}], n={len(self)}, distinct={len(self.table)})"
 
 
+def _integral(x0, rates: np.ndarray, dt: float) -> np.ndarray:
+    """``x[0] = x0``, ``x[k] = x[k−1] + rates[k−1] · dt``: sequential sums, the planner's own
+    operations in its order (``numpy.add.accumulate`` adds row after row), so bit-identical to it."""
+    rates = np.asarray(rates, dtype=float)
+    out = np.empty(rates.shape)
+    if len(rates):
+        out[0] = x0
+        np.multiply(rates[:-1], dt, out=out[1:])
+        np.add.accumulate(out, axis=0, out=out)
+    return out
+
+
+def _integral_blocks(x0, rates: np.ndarray, dt: float, size: int) -> Iterator[tuple[int, np.ndarray]]:
+    """:func:`_integral` in consecutive blocks of ``size`` rows, ``(first row, block)``: the same
+    values, one block in memory at a time."""
+    n = len(rates)
+    last = None
+    for a in range(0, n, size):
+        b = min(n, a + size)
+        out = np.empty((b - a, *rates.shape[1:]))
+        out[0] = x0 if last is None else last + rates[a - 1] * dt
+        np.multiply(rates[a:b - 1], dt, out=out[1:])
+        np.add.accumulate(out, axis=0, out=out)
+        last = out[-1].copy()
+        yield a, out
+
+
+class Derived:
+    """A column of a :class:`Log` kept as the exact rule that rebuilds it from other columns."""
+
+    __slots__ = ()
+
+    def of(self, log: Log) -> np.ndarray:
+        """The column of ``log``."""
+        raise NotImplementedError
+
+    @property
+    def nbytes(self) -> int:
+        return 0
+
+
+class Ticks(Derived):
+    """``t[k] = (k · every) · dt``: the time of a log's k-th row, as the planner computes it."""
+
+    __slots__ = ("dt", "every")
+
+    def __init__(self, dt: float, every: int = 1) -> None:
+        self.dt, self.every = float(dt), int(every)
+
+    def of(self, log: Log) -> np.ndarray:
+        return (np.arange(len(log)) * self.every) * self.dt
+
+    def __repr__(self) -> str:
+        return f"Ticks(dt={self.dt!r}, every={self.every})"
+
+
+class Integral(Derived):
+    """``x[0] = x0``, ``x[k] = x[k−1] + dt · r[k−1]`` with ``r`` the log's column ``source``
+    (``q`` from ``qdot`` on the ideal plant; ``reference_time`` from ``task_scale``)."""
+
+    __slots__ = ("x0", "source", "dt")
+
+    def __init__(self, x0, source: str, dt: float) -> None:
+        self.x0, self.source, self.dt = np.array(x0, dtype=float), source, float(dt)
+
+    def of(self, log: Log) -> np.ndarray:
+        return _integral(self.x0, getattr(log, self.source), self.dt)
+
+    def blocks(self, log: Log, size: int) -> Iterator[tuple[int, np.ndarray]]:
+        """The column in consecutive blocks of ``size`` rows (:func:`_integral_blocks`)."""
+        return _integral_blocks(self.x0, getattr(log, self.source), self.dt, size)
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.x0.nbytes)
+
+    def __repr__(self) -> str:
+        return f"Integral(x0={self.x0!r}, source={self.source!r}, dt={self.dt!r})"
+
+
 @dataclass
 class Log:
     """Arrays of a run at the planner's rate (N samples, nq joints).
 
     Attributes:
-        t: (N,) time [s].
+        t: (N,) time [s] (a :class:`Ticks` rule builds it on access: what a run stores).
         q, qdot, qddot: (N, nq) joint positions [rad|m], velocities, accelerations
             (``qddot[k] = (qdot[k] − qdot[k−1]) · rate``, from rest: ``qdot[−1] = 0``);
             ``qddot=None`` derives it so from ``qdot`` and ``rate`` on access (what a
-            run that keeps every step stores).
+            run that keeps every step stores); ``q`` may be an :class:`Integral` of ``qdot``
+            (a run on the ideal plant), built on access.
         singular_values: (N, 6) unmodified singular values of J at E.
         nearest_manifold: (N,) name of the nearest manifold of the map ("" without a map).
         distance: (N,) d of eq. (9) to it [rad] (NaN when the arm has no analytic map).
@@ -135,7 +225,8 @@ class Log:
         method: the solver's name; joint_names: the joint order.
         task_scale: (N,) s ∈ [0, 1] at which the solver followed the task (1: fully).
         reference_time: (N,) τ, the reference's own time [s]; it advances by s·dt,
-            so ``t − τ`` is how late the run is.
+            so ``t − τ`` is how late the run is (an :class:`Integral` of ``task_scale``
+            when every step was kept).
         duration: the reference's duration [s]; completed: whether τ reached it.
         outcome: how the run ended (:class:`~pnskit.planner.outcome.RunOutcome`; ``completed`` is
             ``outcome is COMPLETED``).
@@ -153,6 +244,9 @@ class Log:
 
     ``task_error`` is ``‖J q̇ − s ẋ‖``: how far the step is from following the path
     at the reported scale (the scale itself is the time the run loses, not an error).
+
+    A derived column (``t``, ``q``, ``reference_time``, ``qddot``) is a new array at each
+    access: bind it once (``q = log.q``) before indexing it in a loop.
     """
 
     t: np.ndarray
@@ -207,15 +301,20 @@ class Log:
             self.fault.raise_error(self)
 
     def __len__(self) -> int:
-        return len(self.t)
+        return len(self.qdot)
+
+    def stored(self, name: str):
+        """A field as the log holds it: an array, or the :class:`Derived` rule (``None`` for a
+        derived ``qddot``) of a column built on access."""
+        return self.__dict__["_" + name] if name in DERIVABLE_FIELDS else getattr(self, name)
 
     @property
     def nbytes(self) -> int:
-        """Bytes the log's arrays hold (a derived ``qddot`` counts nothing)."""
+        """Bytes the log holds for its arrays (a derived column counts only its rule's start)."""
         total = 0
         for f in fields(self):
-            v = self.__dict__["_qddot"] if f.name == "qddot" else getattr(self, f.name)
-            if isinstance(v, (np.ndarray, Labels)):
+            v = self.stored(f.name)
+            if isinstance(v, (np.ndarray, Labels, Derived)):
                 total += int(v.nbytes)
         return total
 
@@ -353,11 +452,33 @@ def _set_qddot(self: Log, value) -> None:
     self.__dict__["_qddot"] = value
 
 
-# A property over the dataclass field: ``Log(qddot=None)`` keeps no array and derives it.
-# (mypy sees the field's array type; the property stands in for it)
+def _column_property(name: str, doc: str) -> property:
+    """A property over the dataclass field ``name``: the array it holds, or its :class:`Derived` rule's."""
+    key = "_" + name
+
+    def get(self: Log) -> np.ndarray:
+        v = self.__dict__[key]
+        return v.of(self) if isinstance(v, Derived) else v
+
+    def set_(self: Log, value) -> None:
+        self.__dict__[key] = value
+
+    return property(get, set_, doc=doc)
+
+
+#: Fields that may be kept as a rule instead of an array (:meth:`Log.stored` gives what is kept).
+DERIVABLE_FIELDS = ("t", "q", "reference_time", "qddot")
+
+# Properties over the dataclass fields: ``Log(qddot=None)`` keeps no array and derives it, and
+# ``t``, ``q``, ``reference_time`` may be given as a Derived rule. (mypy sees the fields' array
+# types; the properties stand in for them)
 Log.qddot = property(  # type: ignore[assignment]
     _get_qddot, _set_qddot, doc="(N, nq) joint accelerations (derived when not stored)."
 )
+Log.t = _column_property("t", "(N,) time [s].")  # type: ignore[assignment]
+Log.q = _column_property("q", "(N, nq) joint positions [rad | m].")  # type: ignore[assignment]
+Log.reference_time = _column_property(  # type: ignore[assignment]
+    "reference_time", "(N,) the reference's own time τ [s].")
 
 
 # ----------------------------------------------------------------------------- recording
@@ -386,12 +507,25 @@ class Recorder:
             ``effort``, ``saturated``).
         store_qddot: keep q̈ per step (needed when steps are skipped); otherwise it is
             derived from q̇ on access, exactly.
+        dt, every: the planner's tick [s] and how many ticks a row is apart (``record_every``).
+            With ``dt``, in memory, ``t`` is kept as its rule ``(k · every) · dt`` and, when
+            ``every`` is 1, ``reference_time`` as ``τ[k] = τ[k−1] + s[k−1] · dt`` (:class:`Derived`);
+            each is checked at every step and kept as an array from the first step that breaks it.
+        integrate_q: ``q[k] = q[k−1] + dt · q̇[k−1]`` holds (the ideal plant, no clipping) — then,
+            with ``dt``, in memory and ``every`` 1, only ``q[0]`` is kept.
     """
 
     def __init__(self, rows: int, nq: int, sv: int, *, plant: bool = False, store_qddot: bool = False,
-                 path: str | Path | None = None, chunk_rows: int | None = None) -> None:
+                 path: str | Path | None = None, chunk_rows: int | None = None, dt: float | None = None,
+                 every: int = 1, integrate_q: bool = False) -> None:
         widths = {"nq": nq, "sv": sv}
+        derive = path is None and dt is not None
+        derived = {"t"} if derive else set()
+        if derive and every == 1:
+            derived |= {"reference_time", "q"} if integrate_q else {"reference_time"}
+        self.dt, self.every = (float(dt) if dt is not None else math.nan), int(every)
         cols = list(_COLUMNS) + ([("qddot", "nq")] if store_qddot else []) + (list(_PLANT_COLUMNS) if plant else [])
+        cols = [(name, w) for name, w in cols if name not in derived]
         self.widths: dict[str, int] = {name: widths[w] if isinstance(w, str) else w for name, w in cols}
         self.plant = plant
         self.path = None if path is None else _prepare_spool(Path(path))
@@ -413,7 +547,10 @@ class Recorder:
         self._i = 0  # row in the current buffer
         self._chunks = 0
         c = self.columns
-        self._t, self._tau, self._q, self._qd = c["t"], c["reference_time"], c["q"], c["qdot"]
+        self._t, self._tau, self._q, self._qd = c.get("t"), c.get("reference_time"), c.get("q"), c["qdot"]
+        self._nq = nq
+        self._q0: np.ndarray | None = None  # q[0] of an integrated q
+        self._tau_next = self._tau_before = 0.0  # τ the rule gives the next row, and gave the last one
         self._sv, self._xd, self._te, self._s = c["singular_values"], c["xdot"], c["task_error"], c["task_scale"]
         self._pos, self._track = c["position"], c["tracking_error"]
         self._qdd = c.get("qddot")
@@ -429,9 +566,22 @@ class Recorder:
                 raise IndexError("Recorder is full: more steps than the rows it was made for")
             self._flush()
             i = 0
-        self._t[i] = t
-        self._tau[i] = tau
-        self._q[i] = q
+        if self._t is not None:
+            self._t[i] = t
+        elif t != (self.rows * self.every) * self.dt or (t == 0.0 and math.copysign(1.0, t) < 0.0):
+            self._materialize("t")[i] = t
+        if self._tau is not None:
+            self._tau[i] = tau
+        else:
+            pred = self._tau_next
+            if tau != pred or (tau == 0.0 and math.copysign(1.0, tau) != math.copysign(1.0, pred)):
+                self._materialize("reference_time")[i] = tau
+            else:
+                self._tau_before, self._tau_next = pred, tau + task_scale * self.dt
+        if self._q is not None:
+            self._q[i] = q
+        elif i == 0:
+            self._q0 = np.array(q, dtype=float)
         self._qd[i] = qdot
         if self._qdd is not None:
             self._qdd[i] = qddot
@@ -458,6 +608,20 @@ class Recorder:
         self._i = i + 1
         self.rows += 1
 
+    def _materialize(self, name: str) -> np.ndarray:
+        """The column ``name`` (``t`` or ``reference_time``) as an array from now on, its rows so far
+        filled by the rule they followed."""
+        i = self._i
+        col = self.columns[name] = np.empty(self.capacity)
+        if name == "t":
+            col[:i] = (np.arange(i) * self.every) * self.dt
+            self._t = col
+        else:
+            col[:i] = _integral(0.0, self._s[:i], self.dt)
+            self._tau = col
+        self.widths[name] = 1
+        return col
+
     def _new_code(self, name: str, labels: tuple) -> int:
         """The next code of a string field; its codes widen (uint8 → uint16 → int32) when it needs more."""
         table = self.tables[name]
@@ -475,6 +639,7 @@ class Recorder:
             self._i -= 1
             self.rows -= 1
             self.plant_rows = min(self.plant_rows, self.rows)
+            self._tau_next = self._tau_before
 
     def complete_plant_row(self, q_command) -> None:
         """The plant's columns of the last row, if they were never (or only partly) written: the
@@ -513,7 +678,7 @@ class Recorder:
         for k, chunk in enumerate(chunks):
             with np.load(chunk) as z:
                 q = z["q"]
-            dist, codes = _monitor(monitor, q, near_table)
+            dist, codes = _monitor(monitor, len(q), _row_blocks(q), near_table)
             np.savez(self.path / f"monitor-{k:06d}.npz", distance=dist, nearest_manifold__codes=codes)
         buffers = {**self._buffers(), "distance": np.zeros(0), "nearest_manifold__codes": np.zeros(0, np.int32)}
         # codes of a field are written with the widest dtype its chunks used
@@ -561,11 +726,24 @@ class Recorder:
         for a in (*cols.values(), *self.codes.values()):  # give back the rows never reached (in place)
             if len(a) != n:
                 a.resize((n, *a.shape[1:]), refcheck=False)
+        derived_q = self._q is None
         self._t = self._tau = self._q = self._qd = self._sv = self._xd = self._te = self._s = None  # type: ignore[assignment]
         self._pos = self._track = self._qdd = None  # type: ignore[assignment]
+        kw: dict[str, Any] = {}
+        if "t" not in cols:
+            kw["t"] = Ticks(self.dt, self.every)
+        if "reference_time" not in cols:
+            kw["reference_time"] = Integral(0.0, "task_scale", self.dt)
         near = {"": 0}
-        dist, near_codes = _monitor(monitor, cols["q"], near)
-        kw: dict[str, Any] = {name: Labels(self.codes[name], label_tables[name]) for name in self.codes}
+        if derived_q and self._q0 is not None:  # the monitor reads q block by block as it is rebuilt
+            kw["q"] = Integral(self._q0, "qdot", self.dt)
+            blocks = _integral_blocks(self._q0, cols["qdot"], self.dt, MONITOR_CHUNK_ROWS)
+        else:
+            if derived_q:  # no row at all
+                cols["q"] = np.empty((0, self._nq))
+            blocks = _row_blocks(cols["q"])
+        dist, near_codes = _monitor(monitor, n, blocks, near)
+        kw.update({name: Labels(self.codes[name], label_tables[name]) for name in self.codes})
         kw["nearest_manifold"] = Labels(near_codes, sorted(near, key=near.__getitem__))
         self.codes = {}
         kw["qddot"] = cols.pop("qddot", None)
@@ -584,17 +762,23 @@ def _jsonable(v):
     return v
 
 
-def _monitor(monitor, Q, table: dict[str, int]) -> tuple[np.ndarray, np.ndarray]:
-    """Distance and nearest manifold (codes into ``table``, which grows) of every row of ``Q``,
-    in blocks of :data:`MONITOR_CHUNK_ROWS` rows."""
-    n = len(Q)
+def _row_blocks(Q: np.ndarray) -> Iterator[tuple[int, np.ndarray]]:
+    """``Q`` in consecutive blocks of :data:`MONITOR_CHUNK_ROWS` rows, ``(first row, block)``."""
+    for a in range(0, len(Q), MONITOR_CHUNK_ROWS):
+        yield a, np.asarray(Q[a:a + MONITOR_CHUNK_ROWS])
+
+
+def _monitor(monitor, n: int, blocks: Iterator[tuple[int, np.ndarray]],
+             table: dict[str, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Distance and nearest manifold (codes into ``table``, which grows) of the ``n`` rows of q
+    given in ``blocks`` (``(first row, rows)``, :data:`MONITOR_CHUNK_ROWS` rows each)."""
     dist = np.full(n, np.nan)
     codes = np.zeros(n, dtype=np.int32 if len(table) > 200 else np.uint8)  # a map has a few families
     if monitor is None or n == 0:
         return dist, codes
-    for a in range(0, n, MONITOR_CHUNK_ROWS):
-        b = min(n, a + MONITOR_CHUNK_ROWS)
-        names, d, _ = monitor.nearest_batch(np.asarray(Q[a:b]))
+    for a, Q in blocks:
+        b = a + len(Q)
+        names, d, _ = monitor.nearest_batch(Q)
         dist[a:b] = d
         for j, name in enumerate(names):
             code = table.get(name)

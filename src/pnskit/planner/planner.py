@@ -323,8 +323,10 @@ class Planner:
         fid = self.arm.frame_id(getattr(self.solver, "frame", None) or self.arm.end_frame)
         if self.plant is not None:
             q = self._reset_plant(q)
+        # q of the ideal plant unclipped is q + q̇ dt, tick after tick (_loop): kept as that rule
         rec = Recorder(n_rec, nq, min(6, nq), plant=self.plant is not None, store_qddot=self.record_every != 1,
-                       path=log_path)
+                       path=log_path, dt=self.dt, every=self.record_every,
+                       integrate_q=self.plant is None and not self.clip_to_limits)
         bar, task = self._progress_bar(n_nominal) if progress else (None, None)
         collecting = gc.isenabled()
         if self.pause_gc:
