@@ -92,6 +92,57 @@ def test_guard_keeps_the_ratio_on_an_approach():
     assert guarded.sigma_ratio.min() >= 0.02 * (1 - 1e-3)
 
 
+def test_guard_row_is_emitted_exactly_where_a_command_of_the_box_could_violate_it():
+    """In a control step the guard's row (from the step's own SVD) is ∇r/‖∇r‖ by central differences
+    of numpy's σ, its bound is :meth:`ConditioningGuard.bound`, and above r_min it is emitted
+    if and only if some command of the step's envelope box violates it (the box's worst vertex,
+    numpy); below r_min the no-deeper safety row (down to floor·r_min) and the soft escape."""
+    from pnskit.pns.constraint import SAFETY, SOFT
+
+    rng = np.random.default_rng(21)
+    for arm in (ARM, __import__("pnskit").load_robot("xarm7")):
+        solver = PNS(arm, constraints=[ConditioningGuard(arm)])
+        guard = solver.constraints[0]
+        seen = set()
+        for i in range(60):
+            q = SINGULAR[i % len(SINGULAR)] + rng.normal(0, 0.05, 8) if arm is ARM and i % 3 == 0 \
+                else arm.random_configuration(rng)
+            q = np.clip(q, arm.lower, arm.upper)
+            qdot_prev = rng.uniform(-1, 1, arm.nq) * arm.velocity_limit * rng.uniform(0, 0.8)
+            pr = solver.build_problem(q, np.zeros(6), qdot_prev=qdot_prev, dt=DT)
+            lo, hi = pr.box.lower, pr.box.upper
+            rows = guard.evaluate(pr.state, pr.qdot_unconstrained)
+            rows = [] if rows is None else (rows if isinstance(rows, list) else [rows])
+            s = np.linalg.svd(arm.jacobian(q), compute_uv=False)
+            r = s[-1] / s[0]
+            fd = np.zeros(arm.nq)
+            for k in range(arm.nq):
+                e = np.zeros(arm.nq)
+                e[k] = 1e-6
+                s1, s0 = arm.singular_values(q + e), arm.singular_values(q - e)
+                fd[k] = (s1[-1] / s1[0] - s0[-1] / s0[0]) / 2e-6
+            ghat = fd / np.linalg.norm(fd)
+            b = guard.bound(r, fd, DT)
+            worst = float(np.sum(np.maximum(-ghat * lo, -ghat * hi)))  # max −ĝ·q̇ over the box
+            if r >= guard.ratio_min:
+                in_zone = r < guard.zone * guard.ratio_min
+                if abs(worst + b) > 1e-6 or in_zone:  # not on the edge (rounding of the differences)
+                    assert (len(rows) == 1) == (in_zone or worst > -b), (i, r, worst, b)
+                kinds = [(rw.labels, rw.level) for rw in rows]
+                assert kinds in ([], [(("guard:sigma_ratio",), SAFETY)])
+            else:
+                want = [(("guard:escape",), SOFT)]
+                if r >= guard.floor * guard.ratio_min:
+                    want = [(("guard:no_deeper",), SAFETY)] + want
+                assert [(rw.labels, rw.level) for rw in rows] == want
+            for rw in rows:
+                np.testing.assert_allclose(rw.A[0], ghat, atol=1e-5)
+                if rw.labels != ("guard:no_deeper",):
+                    assert rw.lower[0] == pytest.approx(b, rel=1e-5, abs=1e-9)
+            seen.add(len(rows))
+        assert {0, 1, 2} <= seen  # no row, the row, the ratchet with the escape
+
+
 # ------------------------------------------------------------------ the solver's envelope
 OPTIONS = (
     {},

@@ -7,9 +7,10 @@ the same :class:`ArmState` to every term — objectives, constraints, the
 envelope, the planner's logging. Nothing is recomputed and nothing is cached
 across configurations behind the user's back: a new ``q`` is a new state.
 
-The state also carries what the step knows of time: the control period ``dt`` [s] and the
-previous command ``qdot_prev`` (``None`` for a kinematic query), set once per step by the
-solver, so every term reads the same period (nothing is configured per term). Terms report
+The state also carries what the step knows of time: the control period ``dt`` [s], the
+previous command ``qdot_prev`` (``None`` for a kinematic query) and the envelope box of this
+step's command ``box`` (``None`` without an envelope), set once per step by the solver, so every
+term reads the same period and limits (nothing is configured per term). Terms report
 per-step findings in :attr:`ArmState.diagnostics` (e.g. the manifolds q lies on); the step's
 result carries them — nothing per step is stored on long-lived objects.
 
@@ -47,11 +48,13 @@ class ArmState:
         memo: per-configuration results of higher layers, keyed by their owner.
         dt: the control period of the step [s], or ``None`` (a kinematic query).
         qdot_prev: the previous command [rad/s, m/s], or ``None`` (at rest / a query).
+        box: ``(lower, upper)``, the envelope box of this step's command [rad/s, m/s], or ``None``
+            (no envelope: a kinematic query, the paper's step).
         diagnostics: per-step findings of the terms, ``{name: value}`` (reported in the result).
     """
 
-    __slots__ = ("arm", "q", "frame_id", "memo", "dt", "qdot_prev", "diagnostics", "_jacobian", "_translation",
-                 "_rotation", "_sigma")
+    __slots__ = ("arm", "q", "frame_id", "memo", "dt", "qdot_prev", "box", "diagnostics", "_jacobian",
+                 "_translation", "_rotation", "_sigma", "_vectors")
 
     def __init__(self, arm: Arm, q: np.ndarray, frame_id: int | None = None,
                  jacobian: np.ndarray | None = None) -> None:
@@ -61,11 +64,13 @@ class ArmState:
         self.memo: dict[Any, Any] = {}
         self.dt: float | None = None
         self.qdot_prev: np.ndarray | None = None
+        self.box: tuple[np.ndarray, np.ndarray] | None = None
         self.diagnostics: dict[str, Any] = {}
         self._jacobian = jacobian
         self._translation: np.ndarray | None = None
         self._rotation: np.ndarray | None = None
         self._sigma: np.ndarray | None = None
+        self._vectors: tuple[np.ndarray, np.ndarray] | None = None
 
     @classmethod
     def of(cls, arm: Arm, q: Any, frame: str | None = None) -> ArmState:
@@ -123,9 +128,18 @@ class ArmState:
             self._sigma = np.linalg.svd(self.jacobian, compute_uv=False)
         return self._sigma
 
-    def set_singular_values(self, sigma: np.ndarray) -> None:
-        """Record σ(J) computed elsewhere on this state's J (the solver's SVD), to share it."""
+    @property
+    def singular_vectors(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(U (6, 6), V (m, m))`` of the SVD ``J = U Σ Vᵀ`` that gave :attr:`singular_values`, when
+        the solver recorded them (``None`` otherwise: σ alone was computed)."""
+        return self._vectors
+
+    def set_singular_values(self, sigma: np.ndarray, u: np.ndarray | None = None,
+                            v: np.ndarray | None = None) -> None:
+        """Record σ(J) computed elsewhere on this state's J (the solver's SVD), to share it; with
+        its full ``U`` (6, 6) and ``V`` (m, m) when given."""
         self._sigma = sigma
+        self._vectors = None if u is None or v is None else (u, v)
 
     def __repr__(self) -> str:
         return f"ArmState(q={np.array2string(self.q, precision=4)}, frame_id={self.frame_id})"

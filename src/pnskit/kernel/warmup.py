@@ -11,12 +11,12 @@ from ._common import SIGMA_FLOOR
 from .batch import gram_lambda_min_batch, jacobians_batch, min_singular_values_batch, singular_values_batch
 from .chain import ROW
 from .chain_kernel import ChainKernel
-from .conditioning import sigma_ratio_gradient_into
+from .conditioning import guard_bound, guard_kind, guard_row_into, sigma_ratio_gradient_into
 from .control_step import STEP_INFO_SIZE, assemble_step, control_step_into, prepare_step, report_step_into, unsound_row
 from .distance import stacked_distances
 from .envelope import envelope_box_into
-from .jacobian_derivative import jacobian_derivative_into
-from .linalg import singular_values, small_svd
+from .jacobian_derivative import jacobian_derivative_into, revolute_mask
+from .linalg import singular_values, small_svd, svd_into
 from .map_query import map_query_into
 from .pns_core import handle_singular_values, modify_singular_values, pns_core
 from .rank_projection import rank_distance_into
@@ -168,5 +168,13 @@ def _warm_distances(ck: ChainKernel) -> None:
     J = np.empty((6, 8))
     jacobian_derivative_into(q, ck.chain, J, np.empty((8, 6, 8)))
     sigma_ratio_gradient_into(q, ck.chain, np.empty(8))
+    U, s, V = np.empty((6, 6)), np.empty(6), np.empty((8, 8))
+    svd_into(J, True, U, s, V)
+    rev, ones, row, box = revolute_mask(ck.chain, 8), np.ones(8), np.empty(8), np.ones(8)
+    for has_box in (True, False):
+        guard_row_into(J, U, s, V, rev, -box, box, has_box, False, 5e-3, 0.2, 5.0, 1e-3, 0.1, 0.5, ones, row,
+                       np.empty(2))
+    guard_kind(0.01, -0.1, row, -box, box, True, False, 5e-3, 0.2)
+    guard_bound(0.01, 1.0, row, 5e-3, 5.0, -1.0, 0.1, 0.5, ones)
 
 

@@ -608,12 +608,13 @@ class PNS:
         p = self.p
         s = out[lay["s"]]
         v = out[lay["V"]].reshape(self._vshape)
-        ut = out[lay["U"]].reshape(self.n_task, self.n_task)[:, :p].T
+        u = out[lay["U"]].reshape(self.n_task, self.n_task)
+        ut = u[:, :p].T
         if s.item(p - 1) >= 2.0 * sc:
             smod, mask = s, self._no_mod
         else:
             smod, mask = out[lay["smod"]], out[lay["mask"]] > 0.5
-        state.set_singular_values(s)
+        state.set_singular_values(s, u, v)
         h = HandledStage(ut, v, s, smod, mask, sc)
         N = v[:, p:]
         H: np.ndarray | None
@@ -651,7 +652,9 @@ class PNS:
         state.qdot_prev = qdot_prev
         if self.envelope.empty:
             return None
-        return self.envelope.box(q, qdot_prev, float(dt))
+        box = self.envelope.box(q, qdot_prev, float(dt))
+        state.box = (box.lower, box.upper)
+        return box
 
     # ------------------------------------------------------------- stages 5–7
     def _solve(self, pr: Problem) -> StepResult:
