@@ -79,7 +79,7 @@ html_css_files = ["pnskit.css"]
 # names (no intersphinx: the build has no network) stay text. Python's builtins need no entry.
 nitpicky = True
 _EXTERNAL = re.compile(r"(numpy|np|collections\.abc|pathlib|pinocchio|pin|sympy|rich|typer|meshcat|scipy"
-                       r"|matplotlib|mujoco|ompl|toppra|coal|enum)(\..+)?")
+                       r"|matplotlib|mujoco|ompl|toppra|coal|enum|xml)(\..+)?")
 nitpick_ignore_regex = [(r"py:.*", _EXTERNAL.pattern)]
 
 
@@ -555,7 +555,17 @@ def _copy_notebook_exports(app, exc) -> None:
             shutil.copy2(page, target / page.name)
 
 
+def _column_properties(app, what, name, obj, skip, options):
+    """Skip the Log's column properties (``_column_property``): its class docstring's Attributes
+    section documents those columns already (two entries of one name are a duplicate)."""
+    fget = getattr(obj, "fget", None)
+    if isinstance(obj, property) and "_column_property" in getattr(fget, "__qualname__", ""):
+        return True
+    return None
+
+
 def setup(app):
+    app.connect("autodoc-skip-member", _column_properties)
     from sphinx.ext.napoleon.docstring import GoogleDocstring
 
     GoogleDocstring._parse_attribute_docstring = _prose_attribute

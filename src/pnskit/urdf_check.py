@@ -31,8 +31,8 @@ from pathlib import Path
 
 from .errors import URDFError, URDFNotFoundError
 
-__all__ = ["URDF_JOINT_TYPES", "Mimic", "check_structure", "check_urdf", "structure_problems", "mimic_joints",
-           "branch_joints", "captured_stderr", "urdfdom_messages"]
+__all__ = ["URDF_JOINT_TYPES", "Captured", "Mimic", "check_structure", "check_urdf", "structure_problems",
+           "mimic_joints", "branch_joints", "captured_stderr", "urdfdom_messages"]
 
 #: Joint types of the URDF specification (urdfdom rejects any other).
 URDF_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
@@ -293,7 +293,7 @@ def captured_stderr() -> Iterator[Captured]:
 
 
 def urdfdom_messages(text: str) -> str:
-    """urdfdom's error lines without their C++ source locations, joined by ``; ``."""
+    """urdfdom's error lines without their C++ source locations, joined by a semicolon."""
     lines = [ln.strip() for ln in text.splitlines()]
     keep = [ln.removeprefix("Error:").strip() for ln in lines if ln and not ln.startswith("at line ")]
     return "; ".join(keep)

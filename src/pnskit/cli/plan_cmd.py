@@ -12,7 +12,7 @@
 
 Bad input, and an option of the other kind (``plan motion --task 3``), is one line on stderr and
 exit code 2; a plan that did not plan the whole request (fraction < 1: its table, its reason) exits
-with :data:`~pnskit.cli.app.EXIT_FAILURE` (1).
+with ``EXIT_FAILURE`` (1, of ``pnskit.cli.app``).
 """
 
 from __future__ import annotations
