@@ -223,6 +223,18 @@ def test_mimic_fingers_below_the_chain_are_locked_with_a_note(tmp_path):
         assert pnskit.load_arm(path, locked_joints=["f1", "f2"]).nq == 3
 
 
+def test_a_fixed_joint_with_mimic_is_no_coupling(tmp_path):
+    """A ``fixed`` joint that carries a ``<mimic>`` (MotionBenchMaker's spherized Panda: both
+    fingers fixed, the second "mimicking" the first) moves nothing: it loads, no note, no lock."""
+    path = tmp_path / "fixed_mimic.urdf"
+    path.write_text(_robot(["a", "b", "c", "hand", "l", "r"], _joint("j1", "a", "b"), _joint("j2", "b", "c"),
+                           _joint("j3", "c", "hand"), _joint("f1", "hand", "l", kind="fixed"),
+                           _joint("f2", "hand", "r", kind="fixed", extra='<mimic joint="f1"/>')))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert pnskit.load_arm(path).joint_names == ("j1", "j2", "j3")
+
+
 def test_mimic_naming_no_joint_is_a_urdf_error(tmp_path):
     path = tmp_path / "bad_mimic.urdf"
     path.write_text(_robot("abc", _joint("j1", "a", "b"), _joint("j2", "b", "c", extra=_mimic("nope"))))

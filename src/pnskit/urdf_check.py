@@ -151,11 +151,14 @@ def _topology_problems(root: ET.Element, links: list[str], parent_of: dict[str, 
 
 # ----------------------------------------------------------------- mimic joints
 def mimic_joints(root: ET.Element, path: str | Path = "") -> tuple[Mimic, ...]:
-    """The ``<mimic joint= multiplier= offset=>`` joints of a checked ``<robot>`` (URDF defaults 1 and 0)."""
+    """The ``<mimic joint= multiplier= offset=>`` joints of a checked ``<robot>`` (URDF defaults 1 and 0).
+
+    A ``fixed`` joint's ``<mimic>`` is no coupling (nothing moves; Pinocchio drops the joint) and is
+    not listed (MotionBenchMaker's spherized Panda has one)."""
     out = []
     for j in _joints(root):
         el = j.find("mimic")
-        if el is None:
+        if el is None or j.get("type") == "fixed":
             continue
         values = []
         for key, default in (("multiplier", 1.0), ("offset", 0.0)):
