@@ -239,9 +239,10 @@ def main() -> None:
             f"search, simplification, timing, verification); {TIME_LIMIT:g} s limit, seed 0. plan_motion: "
             "clearance 5 mm, σ floor 5·10⁻³, timed trajectory; its samples checked afterwards by coal at clearance "
             "0 and by finite differences. OMPL + coal: a geometric path, no σ criterion, no clearance, checked by "
-            f"coal at 0.01 rad. \"refused\": plan_motion declined the start or goal (below the σ floor: "
-            f"singular starts and goals are not yet accepted). {pyro} The machine is shared (2 cores, load average "
-            f"{'/'.join(f'{x:.1f}' for x in load)} at the end): times are inflated and noisy.")
+            f"coal at 0.01 rad. \"refused\": plan_motion declined the start or goal (START_INVALID / "
+            "GOAL_INVALID: in contact, or no monotone escape within escape_radius). min σ ratio: over every "
+            "sample, with the escape neighbourhoods of starts and goals below the floor. "
+            f"{pyro} 2 cores, load average {'/'.join(f'{x:.1f}' for x in load)} at the end.")
     meta = run_metadata(subset=subset, vamp=VAMP)
     all_pm = groups["all"][0]
     meta["targets"] = {"solved_all": all_pm["solved"] == all_pm["problems"], "median_le_20ms": all_pm["p50"] <= 0.02,
