@@ -24,24 +24,9 @@ from _common import write_results
 from pnskit.planner import Planner
 from pnskit.planner.preview import PreviewOptions
 from pnskit.planner.tasks import Task
-from pnskit.planner.trajectory import Reference
+from pnskit.planner.trajectory import PosesOnly
 
 DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "tasks_rtr6.json"
-
-
-@dataclasses.dataclass
-class Opaque(Reference):
-    """Only the target pose and the twist of another reference."""
-
-    inner: Reference | None = None
-
-    def target(self, t: float):
-        assert self.inner is not None
-        return self.inner.target(t)
-
-    def twist(self, t: float):
-        assert self.inner is not None
-        return self.inner.twist(t)
 
 
 def main() -> None:
@@ -54,7 +39,7 @@ def main() -> None:
             for i, task in enumerate(tasks):
                 fast = dataclasses.replace(task, duration=task.duration * speedup)
                 inner = fast.reference(arm)
-                ref = Opaque(duration=inner.duration, gain=inner.gain, inner=inner)
+                ref = PosesOnly.of(inner)
                 kw = {"preview": PreviewOptions()} if preview else {}
                 log = Planner(arm, pnskit.PNS(arm, avoid_singularities=True), rate=1000.0, monitor=None,
                               max_delay=3.0 * fast.duration, **kw).run(fast.q_start, ref)

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +31,7 @@ from oracles import sigma_ratios
 from pnskit.planner import Planner
 from pnskit.planner.preview import PreviewOptions
 from pnskit.planner.tasks import Task
-from pnskit.planner.trajectory import Reference
+from pnskit.planner.trajectory import PosesOnly
 
 ARM = pnskit.load_arm()
 TASKS = [Task.from_dict(d) for d in json.loads(
@@ -86,25 +85,10 @@ def test_the_default_controllers_keep_every_feasible_path(chunk, avoid):
     print("(max path error [mm], min σ ratio, delay [s]):", worst)
 
 
-@dataclass
-class _Opaque(Reference):
-    """A reference that exposes only E's target pose and twist (no joint path, no preview of its own)."""
-
-    inner: Reference | None = None
-
-    def target(self, t: float):
-        assert self.inner is not None
-        return self.inner.target(t)
-
-    def twist(self, t: float):
-        assert self.inner is not None
-        return self.inner.twist(t)
-
-
-def _opaque(task: Task, speedup: float) -> tuple[Task, _Opaque]:
+def _opaque(task: Task, speedup: float) -> tuple[Task, PosesOnly]:
     fast = dataclasses.replace(task, duration=task.duration * speedup)
     inner = fast.reference(ARM)
-    return fast, _Opaque(duration=inner.duration, gain=inner.gain, inner=inner)
+    return fast, PosesOnly.of(inner)
 
 
 @pytest.mark.parametrize("index", [9, 12])

@@ -230,3 +230,25 @@ def test_summary_keys_carry_their_units(arm):
     assert s["delay_s"] == max(0.0, log.t[-1] - log.duration)
     with pytest.raises(KeyError):
         s["duration"]
+
+
+def test_poses_only_shows_the_pose_and_twist_and_hides_the_joint_path(arm):
+    """PosesOnly.of(a JointPath): the same target and twist at every time, no joint preference and
+    no preview of its own; without a reference to show it says so."""
+    from pnskit.errors import InputError
+    from pnskit.planner.trajectory import JointPath, PosesOnly
+
+    q0 = np.r_[0.1, 0.35, 0.4, 0.6, -0.9, 0.3, 0.8, 0.2]
+    inner = JointPath(duration=1.0, gain=5.0, arm=arm, q_start=q0, q_end=q0 + 0.3)
+    assert inner.joint_preference(0.5, q0) is not None  # the inner reference has a joint path
+    shown = PosesOnly.of(inner)
+    assert (shown.duration, shown.gain) == (1.0, 5.0)
+    for t in (0.0, 0.37, 1.0):
+        p, R = shown.target(t)
+        p_i, R_i = inner.target(t)
+        assert np.array_equal(p, p_i) and np.array_equal(R, R_i)
+        assert np.array_equal(shown.twist(t), inner.twist(t))
+        assert shown.joint_preference(t, q0) is None
+        assert shown.preview_scale(t, arm.velocity_limit, arm.acceleration_limit) == 1.0
+    with pytest.raises(InputError, match="PosesOnly needs the reference"):
+        PosesOnly(duration=1.0).twist(0.0)

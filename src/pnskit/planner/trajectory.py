@@ -31,7 +31,8 @@ from ..validation import as_vector
 if TYPE_CHECKING:
     from ..arm import Arm
 
-__all__ = ["Reference", "StraightLine", "Circle", "PoseTarget", "JointPath", "ConstantTwist", "quintic", "pose_error"]
+__all__ = ["Reference", "StraightLine", "Circle", "PoseTarget", "JointPath", "ConstantTwist", "PosesOnly", "quintic",
+           "pose_error"]
 
 #: A desired position of E [m]: a (3,) array, or three floats (the straight line's hot path).
 Point = np.ndarray | tuple[float, float, float]
@@ -273,6 +274,30 @@ class PoseTarget(Reference):
             if n > cap:
                 xdot[sl] *= cap / n
         return xdot, p_d
+
+
+@dataclass
+class PosesOnly(Reference):
+    """Another reference seen through E's target pose and twist only: no joint path, no preview
+    of its own (what a reference from outside pnskit gives). Build with :meth:`of`."""
+
+    inner: Reference | None = None
+
+    @classmethod
+    def of(cls, reference: Reference) -> PosesOnly:
+        """``reference`` with its duration and gain, the rest hidden."""
+        return cls(duration=reference.duration, gain=reference.gain, inner=reference)
+
+    def _inner(self) -> Reference:
+        if self.inner is None:
+            raise InputError("PosesOnly needs the reference it shows (PosesOnly.of(reference))")
+        return self.inner
+
+    def target(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        return self._inner().target(t)
+
+    def twist(self, t: float) -> np.ndarray:
+        return self._inner().twist(t)
 
 
 @dataclass
