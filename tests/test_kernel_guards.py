@@ -93,3 +93,16 @@ def test_a_zero_period_gives_no_nan_in_the_box():
     lim = np.ones(n)
     envelope_box_into(q, np.empty(0), 0.0, lim, lim, -lim, lim, True, False, True, lo, hi)
     assert not np.isnan(lo).any() and not np.isnan(hi).any() and np.all(lo <= hi)
+
+
+def test_a_zero_period_in_the_guard_bound_is_no_period():
+    """guard_bound at dt = 0 (raised ZeroDivisionError in 0.5/dt): γ uncapped, as dt < 0 (no
+    period), finite, and equal to the continuous bound."""
+    from pnskit.kernel.conditioning import guard_bound
+
+    ghat = np.array([0.6, 0.8, 0.0])
+    inv_acc = np.array([0.1, 0.1, 0.1])
+    for r in (0.02, 0.004):
+        at_zero = guard_bound(r, 2.0, ghat, 5e-3, 5.0, 0.0, 0.1, 0.5, inv_acc)
+        continuous = guard_bound(r, 2.0, ghat, 5e-3, 5.0, -1.0, 0.1, 0.5, inv_acc)
+        assert np.isfinite(at_zero) and at_zero == continuous

@@ -82,9 +82,9 @@ def guard_bound(r, norm, ghat, r_min, rate, dt, max_escape, kappa, inv_acc):
     """The guard's bound on ĝ·q̇ [rad/s] at ratio r with ‖∇r‖ = ``norm`` > 0 and ĝ = ∇r/‖∇r‖
     (:meth:`pnskit.avoidance.guard.ConditioningGuard.bound`): with h = (r − r_min)/‖∇r‖ [rad],
     ``−min(γh, v_brake(h; κ/max_i(|ĝ_i|/a_i)))`` for h > 0 (``kappa`` ≤ 0: no braking term),
-    ``min(−γh, max_escape)`` for h ≤ 0; γ = min(rate, 1/(2dt)) (dt < 0: no control period)."""
+    ``min(−γh, max_escape)`` for h ≤ 0; γ = min(rate, 1/(2dt)) (dt ≤ 0: no control period)."""
     room = (r - r_min) / norm
-    g = rate if dt < 0.0 else min(rate, 0.5 / dt)
+    g = min(rate, 0.5 / dt) if dt > 0.0 else rate  # dt ≤ 0: no control period (no 1/(2dt) cap, no 0 division)
     if room <= 0.0:
         return min(-g * room, max_escape)
     allowed = g * room
