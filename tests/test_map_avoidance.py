@@ -160,3 +160,38 @@ def test_a_stale_cache_file_is_replaced(tmp_path):
     path.write_text(json.dumps({"format": "pnskit-singular-map", "version": 0}))
     m = ma.map_for(arm, cache_dir=tmp_path, starts=20, max_rounds=1, closed_forms=False)
     assert json.loads(path.read_text())["version"] == 1 and len(m.families) >= 1
+
+
+class _Terminal:
+    """A stand-in stderr that says it is a terminal and keeps what is written to it."""
+
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+
+    def isatty(self) -> bool:
+        return True
+
+    def write(self, s: str) -> int:
+        self.lines.append(s)
+        return len(s)
+
+    def flush(self) -> None:
+        pass
+
+
+def test_first_use_mapping_tells_a_terminal(tmp_path, monkeypatch):
+    """map_for's minute of work shows progress on a terminal (what, where it is kept, each round);
+    on a pipe (the case of every other test) it stays quiet."""
+    import sys
+
+    import pnskit.singularity.mapper as ma
+
+    arm = pnskit.load_robot("ur5")
+    term = _Terminal()
+    monkeypatch.setattr(sys, "stderr", term)
+    ma.map_for(arm, cache_dir=tmp_path, starts=20, max_rounds=1, closed_forms=False)
+    text = "".join(term.lines)
+    assert "mapping the singular set of 'ur5'" in text and str(tmp_path) in text and "round 1" in text
+    term.lines.clear()
+    ma.map_for(arm, cache_dir=tmp_path, starts=20, max_rounds=1, closed_forms=False)  # from the cache: nothing
+    assert term.lines == []

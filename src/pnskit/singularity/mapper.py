@@ -41,6 +41,7 @@ import itertools
 import json
 import math
 import re
+import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -597,6 +598,16 @@ def _progress_sink(progress: bool | Callable[[str], None]) -> Callable[[str], No
     return lambda s: None
 
 
+def _terminal_progress(arm: Arm, frame: str, path: Path) -> bool | Callable[[str], None]:
+    """:func:`map_for`'s default progress: lines on stderr when it is a terminal (long work shows
+    progress), nothing otherwise (logs and tests stay quiet)."""
+    if not (hasattr(sys.stderr, "isatty") and sys.stderr.isatty()):
+        return False
+    print(f"pnskit: mapping the singular set of {arm.model.name!r} at frame {frame!r} (first use; "
+          f"seconds to a minute), to be kept in {path}", file=sys.stderr, flush=True)
+    return lambda line: print(f"pnskit:   {line}", file=sys.stderr, flush=True)
+
+
 def _full_configurations(arm: Arm, Qr: np.ndarray, keep, locked: Sequence[str], lock_values) -> np.ndarray:
     """Configurations of the reduced arm as full ones, the locked joints at their values."""
     Qf = np.zeros((len(Qr), arm.nq))
@@ -633,7 +644,10 @@ def map_for(arm: Arm, frame: str | None = None, cache_dir=None, refresh: bool = 
     The file is :func:`map_cache_path` (``cache_dir`` default
     :func:`~.singular_map.default_cache_dir`: ``$PNSKIT_MAP_CACHE`` or ``~/.cache/pnskit/maps``);
     ``kwargs`` go to :func:`map_arm` (``seed`` and ``starts`` are part of the file name). A file
-    of another format version, or one that cannot be read, is replaced."""
+    of another format version, or one that cannot be read, is replaced.
+
+    Mapping takes seconds to a minute: unless ``progress`` is given, a terminal (stderr a tty) is
+    told what is being mapped and where it is kept, then one line per round; elsewhere it is quiet."""
     frame = frame or arm.end_frame
     path = map_cache_path(arm, frame, cache_dir, **kwargs)
     if path.is_file() and not refresh:
@@ -641,7 +655,8 @@ def map_for(arm: Arm, frame: str | None = None, cache_dir=None, refresh: bool = 
             return SingularMap.load(path, arm)
         except (ValueError, KeyError, json.JSONDecodeError):  # another version or a damaged file: remap
             pass
-    kwargs.setdefault("progress", False)
+    if "progress" not in kwargs:
+        kwargs["progress"] = _terminal_progress(arm, frame, path)
     m = map_arm(arm, frame=frame, **kwargs)
     m.save(path)
     return m
