@@ -44,6 +44,30 @@ def test_obstacle_constructor_normalises_what_it_accepts():
     assert tri.vertices.shape == (3, 3) and tri.triangles.dtype.kind == "i"
 
 
+def test_obstacle_factories_take_a_placement_or_a_file_name(tmp_path):
+    """A Pinocchio user passes an SE3 (or a 4 × 4 matrix) where a position is asked, and a mesh's file
+    name as its first argument: both mean what they say; a contradiction is refused in words."""
+    R = pin.rpy.rpyToMatrix(0.1, -0.2, 0.3)
+    M = pin.SE3(R, np.array([0.4, -0.1, 0.9]))
+    by_parts = Obstacle.box((0.1, 0.2, 0.3), M.translation, R)
+    for placed in (Obstacle.box((0.1, 0.2, 0.3), M), Obstacle.box((0.1, 0.2, 0.3), M.homogeneous)):
+        assert np.allclose(placed.placement.homogeneous, by_parts.placement.homogeneous, atol=0, rtol=0)
+    assert np.allclose(Obstacle.sphere(0.1, M).placement.translation, M.translation)
+    with pytest.raises(InputError, match="not both"):
+        Obstacle.cylinder(0.1, 0.2, M, R)
+    bad = M.homogeneous.copy()
+    bad[3, 0] = 1.0
+    with pytest.raises(InputError, match="homogeneous"):
+        Obstacle.box((0.1, 0.1, 0.1), bad)
+    stl = tmp_path / "tri.stl"
+    stl.write_text("solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\n"
+                   "endloop\nendfacet\nendsolid t\n")
+    a, b = Obstacle.mesh(stl), Obstacle.mesh(path=stl)
+    assert a.vertices.shape == b.vertices.shape == (3, 3) and np.array_equal(a.vertices, b.vertices)
+    with pytest.raises(InputError, match="not found|cannot read|no such"):
+        Obstacle.mesh(str(tmp_path / "missing.stl"))
+
+
 def test_one_obstacle_is_a_list_of_one(arm):
     ball = Obstacle.sphere(0.05, [5.0, 5.0, 5.0], name="ball")
     assert as_obstacles(ball) == (ball,) and as_obstacles(None) == () and as_obstacles([ball]) == (ball,)

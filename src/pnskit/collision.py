@@ -46,6 +46,15 @@ DISTANCE_TOLERANCE = 1e-10
 
 
 def _placement(position, rotation) -> pin.SE3:
+    """The obstacle's placement from ``position`` (3,) [m] and ``rotation`` (3 × 3, default identity),
+    or from ``position`` given as a whole placement (a ``pinocchio.SE3`` or a 4 × 4 homogeneous matrix)."""
+    if isinstance(position, pin.SE3) or np.shape(position) == (4, 4):
+        if rotation is not None:
+            raise InputError("give the rotation inside the placement or as rotation=, not both")
+        M = position.homogeneous if isinstance(position, pin.SE3) else np.asarray(position, dtype=float)
+        if not np.allclose(M[3], (0.0, 0.0, 0.0, 1.0)):
+            raise InputError("a 4 × 4 placement must be homogeneous (last row 0 0 0 1)")
+        position, rotation = M[:3, 3], M[:3, :3]
     p = as_vector(position, 3, "position")
     R = np.eye(3) if rotation is None else np.asarray(rotation, dtype=float)
     if R.shape != (3, 3) or not np.isfinite(R).all():
@@ -116,19 +125,21 @@ class Obstacle:
             raise InputError(f"a {self.kind} has no vertices or triangles (only a mesh)")
 
     @classmethod
-    def box(cls, size: Sequence[float], position: Sequence[float], rotation=None, name: str = "") -> Obstacle:
-        """A box of edge lengths ``size`` (3,) [m] centred at ``position`` [m]."""
+    def box(cls, size: Sequence[float], position: Sequence[float] | pin.SE3, rotation=None, name: str = "") -> Obstacle:
+        """A box of edge lengths ``size`` (3,) [m] centred at ``position`` [m] (or placed by a
+        ``pinocchio.SE3`` / 4 × 4 matrix given as ``position``), its edges along ``rotation``'s axes."""
         return cls("box", tuple(as_vector(size, 3, "size")), _placement(position, rotation), name)
 
     @classmethod
-    def sphere(cls, radius: float, position: Sequence[float], name: str = "") -> Obstacle:
-        """A sphere of ``radius`` [m] centred at ``position`` [m]."""
+    def sphere(cls, radius: float, position: Sequence[float] | pin.SE3, name: str = "") -> Obstacle:
+        """A sphere of ``radius`` [m] centred at ``position`` [m] (or at a placement's origin)."""
         return cls("sphere", (_positive(radius, "radius"),), _placement(position, None), name)
 
     @classmethod
-    def cylinder(cls, radius: float, length: float, position: Sequence[float], rotation=None,
+    def cylinder(cls, radius: float, length: float, position: Sequence[float] | pin.SE3, rotation=None,
                  name: str = "") -> Obstacle:
-        """A cylinder of ``radius`` and ``length`` [m] along its local z, centred at ``position``."""
+        """A cylinder of ``radius`` and ``length`` [m] along its local z, centred at ``position``
+        (or placed by a ``pinocchio.SE3`` / 4 × 4 matrix)."""
         return cls("cylinder", (_positive(radius, "radius"), _positive(length, "length")),
                    _placement(position, rotation), name)
 
@@ -137,8 +148,11 @@ class Obstacle:
              position: Sequence[float] = (0.0, 0.0, 0.0), rotation=None, scale: Sequence[float] = (1, 1, 1),
              name: str = "") -> Obstacle:
         """A triangle mesh: ``vertices`` (V, 3) [m] and ``triangles`` (T, 3), or a mesh file
-        (``path``: STL, OBJ, DAE, … read by coal/assimp), scaled by ``scale`` and placed."""
+        (``path``, or the file's name as the first argument: STL, OBJ, DAE, … read by coal/assimp),
+        scaled by ``scale`` and placed."""
         sc = tuple(_positive(x, "scale") for x in as_vector(scale, 3, "scale"))
+        if isinstance(vertices, (str, Path)) and path is None and triangles is None:
+            vertices, path = None, vertices  # Obstacle.mesh("part.stl", ...): the file's name, not vertices
         if path is not None:
             if vertices is not None or triangles is not None:
                 raise InputError("give either path= or vertices and triangles, not both")
@@ -240,7 +254,7 @@ def _read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
         bvh = coal.MeshLoader().load(str(path), np.ones(3))
     except Exception as exc:  # coal/assimp raise RuntimeError (or worse) on a file they cannot read
         raise InputError(f"cannot read mesh {path}: {exc}") from None
-    V = np.array([bvh.vertices(i) for i in range(bvh.num_vertices)], dtype=float)
+    V = np.array([bvh.vertex(i) for i in range(bvh.num_vertices)], dtype=float)  # vertices(i) is deprecated
     T = np.array([[t[0], t[1], t[2]] for t in (bvh.tri_indices(i) for i in range(bvh.num_tris))], dtype=int)
     return V, T
 
