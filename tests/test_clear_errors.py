@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 import pnskit
-from pnskit.avoidance.defaults import avoidance_option_names
+from pnskit.avoidance import AvoidanceOptions
 from pnskit.errors import InputError
 from pnskit.singularity.singular_map import SingularMap
 
@@ -57,11 +58,11 @@ def test_unknown_avoidance_option_lists_the_valid_keys(arm):
     assert msg.startswith("unknown avoidance option 'dsafe'; valid keys: mode, d_safe, d_circ")
     assert "singularity_avoidance()" not in msg  # not the internal function's TypeError
     for key in ("braking", "ratio_min", "floor"):
-        assert key in avoidance_option_names() and key in msg
+        assert key in AvoidanceOptions.names() and key in msg
 
 
 def test_avoidance_options_must_be_a_mapping(arm):
-    with pytest.raises(InputError, match="avoidance_options must be a dict of options, got list"):
+    with pytest.raises(InputError, match="avoidance_options must be an AvoidanceOptions or a dict of options, got list"):
         pnskit.PNS(arm, avoid_singularities=True, avoidance_options=["d_safe"])
 
 
@@ -70,15 +71,32 @@ def test_valid_avoidance_options_still_work(arm):
     assert solver.avoid_singularities
 
 
-def test_a_wrapper_taking_any_keyword_is_not_second_guessed(arm, monkeypatch):
-    import pnskit.avoidance.defaults as defaults
+def test_avoidance_is_terms_passed_in(arm):
+    """avoid_singularities=True is sugar over exactly the terms of pnskit.avoidance.terms: one class,
+    the same rows and preferences (types, order, parameters) and the same steps, bit for bit."""
+    from pnskit.avoidance import terms
 
-    seen = {}
-
-    def wrapper(arm, **kw):
-        seen.update(kw)
-        return (), ()
-
-    monkeypatch.setattr(defaults, "singularity_avoidance", wrapper)
-    pnskit.PNS(arm, avoid_singularities=True, avoidance_options={"anything": 1})
-    assert seen == {"anything": 1}
+    options = AvoidanceOptions(d_safe=0.25, d_circ=0.08)
+    sugar = pnskit.PNS(arm, avoid_singularities=True, avoidance_options=options)
+    t = terms(arm, options)
+    explicit = pnskit.PNS(arm, preferences=t.preferences, constraints=t.constraints)
+    as_dict = pnskit.PNS(arm, avoid_singularities=True, avoidance_options={"d_safe": 0.25, "d_circ": 0.08})
+    assert type(sugar) is type(explicit) is pnskit.pns.PNS is pnskit.avoidance.PNS is pnskit.PNS
+    for s in (sugar, as_dict):
+        assert [type(c) for c in s.constraints] == [type(c) for c in explicit.constraints]
+        assert [type(p) for p in s.preferences] == [type(p) for p in explicit.preferences]
+        assert s.constraints[0].d_safe == 0.25 and s.constraints[0].d_circ == 0.08
+    q = np.r_[0.0, 0.3, 0.05, 0.4, 0.02, 0.3, 0.05, 0.1]  # near the map: force, sphere and guard act
+    xdot = np.array([0.05, -0.02, 0.03, 0.0, 0.1, 0.0])
+    qd = np.zeros(arm.nq)
+    for _ in range(5):
+        a = sugar.step(q, xdot, qdot_prev=qd, dt=1e-3).qdot
+        b = explicit.step(q, xdot, qdot_prev=qd, dt=1e-3).qdot
+        assert np.array_equal(a, b)
+        qd, q = a, q + 1e-3 * a
+    with pytest.raises(InputError, match="gain must be a positive"):
+        AvoidanceOptions(gain=0.0)
+    with pytest.raises(InputError, match="braking must be a fraction"):
+        AvoidanceOptions(braking="yes")
+    paper = AvoidanceOptions.paper()
+    assert paper.braking is None and paper.ratio_min is None and AvoidanceOptions.paper(options) is options

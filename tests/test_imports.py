@@ -50,7 +50,7 @@ LAYER_OF = {
     "avoidance": "avoidance",
     "planner": "planner", "sim": "planner",
     "plan": "plan",
-    "scenarios": "scenarios", "_lazy": "model",
+    "scenarios": "scenarios", "_lazy": "model", "_extension": "model",
     "viewer": "top", "figures": "top", "cli": "top", "__init__": "top", "__main__": "top",
 }
 
@@ -304,13 +304,14 @@ def _loaded(statement: str) -> set[str]:
 
 def test_import_pnskit_loads_no_submodule():
     mods = {m for m in _loaded("import pnskit") if m.startswith("pnskit")}
-    assert mods == {"pnskit", "pnskit._lazy"}
+    assert mods == {"pnskit", "pnskit._lazy", "pnskit._extension"}
 
 
 def test_import_arm_loads_only_the_model():
     mods = _loaded("import pnskit.arm")
     ours = {m for m in mods if m.startswith("pnskit")}
-    assert ours <= {"pnskit", "pnskit._lazy", "pnskit.arm", "pnskit.errors", "pnskit.urdf_check",
+    assert ours <= {"pnskit", "pnskit._lazy", "pnskit._extension", "pnskit.arm", "pnskit.errors",
+                    "pnskit.urdf_check",
                     "pnskit.validation"}, sorted(ours)
     assert "scipy" not in mods and "scipy.linalg" not in mods
 

@@ -334,29 +334,33 @@ def test_huge_but_finite_input_gives_finite_velocity():
 
 
 def test_avoid_singularities_appends_the_avoidance_layer(monkeypatch):
+    """The sugar calls the installed builder with the options as given and appends what it returns
+    after the solver's own terms."""
+    import pnskit._extension as extension
+
     calls = {}
 
-    def fake(arm, **kw):
-        calls["kw"] = kw
+    def fake(arm, options, paper):
+        calls["options"], calls["paper"] = options, paper
         return (lambda q: np.full(arm.nq, 0.1),), (RandomRows(np.eye(1, arm.nq), 0.05),)
 
-    import pnskit.avoidance.defaults as defaults
-
-    monkeypatch.setattr(defaults, "singularity_avoidance", fake)
+    monkeypatch.setattr(extension, "_builder", fake)
     solver = PNS(ARM, avoid_singularities=True, avoidance_options={"d_safe": 0.2})
-    assert calls["kw"] == {"d_safe": 0.2}
+    assert calls == {"options": {"d_safe": 0.2}, "paper": False} and solver.avoid_singularities
     assert len(solver.preferences) == 1 and len(solver.constraints) == 1
     r = solver.step(ARM.random_configuration(0), np.zeros(6))
     assert r.active_constraints == ("r0",) and abs(r.qdot[0] - 0.05) < 1e-8
+    PNS.paper(ARM, avoid_singularities=True)
+    assert calls == {"options": None, "paper": True}
 
 
-def test_the_solver_core_has_no_avoidance_layer():
-    """``pnskit.pns.PNS`` (the core) knows nothing of maps: the option lives one layer up."""
+def test_the_solver_core_imports_no_avoidance_layer():
+    """``pnskit.pns.PNS`` knows nothing of maps: its avoid_singularities= goes through the extension
+    point the package root fills (the import-direction test checks the imports themselves)."""
     import pnskit.pns
 
-    with pytest.raises(TypeError, match="avoid_singularities"):
-        pnskit.pns.PNS(ARM, avoid_singularities=True)
-    with pytest.raises(ValueError, match="avoidance_options"):
+    assert pnskit.pns.PNS is PNS and not PNS(ARM).avoid_singularities
+    with pytest.raises(ValueError, match="avoidance_options are given but avoid_singularities is False"):
         PNS(ARM, avoidance_options={"d_safe": 0.2})
 
 

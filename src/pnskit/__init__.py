@@ -6,19 +6,22 @@ constraints (:mod:`pnskit.pns`) → singularity-distance layer (:mod:`pnskit.avo
 → planner (:mod:`pnskit.planner`) → scenarios, viewer, CLI.
 
 The names below are loaded on first use (PEP 562): ``import pnskit`` imports
-none of the submodules, ``import pnskit.arm`` only the model.
+none of the submodules but :mod:`pnskit._extension` (the solver core's one extension point,
+which it fills: ``PNS(arm, avoid_singularities=True)`` builds :func:`pnskit.avoidance.terms`),
+``import pnskit.arm`` only the model.
 """
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from . import _extension
 from ._lazy import lazy_exports
 
 if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from _LAZY
     from .arm import Arm, Decomposition, default_urdf_path, load_arm
     from .avoidance import (
-        PNS,
+        AvoidanceOptions,
         ConditioningGuard,
         ManipulabilityGradient,
         RepulsiveForce,
@@ -53,6 +56,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from
         Rows,
         StepResult,
     )
+    from .pns.solver import PNS
     from .robots import load_robot
     from .state import ArmState
 
@@ -75,8 +79,8 @@ _LAZY = {
     "UnknownJointError": ".errors",
     "SolverError": ".errors",
     "SimulationError": ".errors",
-    # PNS solver (paper, section 4); pnskit.PNS carries the avoidance layer's option
-    "PNS": ".avoidance.solver",
+    # PNS solver (paper, section 4); its avoid_singularities= builds the avoidance layer's terms
+    "PNS": ".pns.solver",
     "StepResult": ".pns.solver",
     "Objective": ".pns.objective",
     "CallableObjective": ".pns.objective",
@@ -95,6 +99,7 @@ _LAZY = {
     "SafetySphere": ".avoidance.sphere",
     "SingularityDistance": ".avoidance.distance",
     "singularity_avoidance": ".avoidance.defaults",
+    "AvoidanceOptions": ".avoidance.options",
     "virtual_joint_limits": ".avoidance.virtual_limits",
 }
 
@@ -109,6 +114,7 @@ __all__ = [
     "SafetySphere",
     "SingularityDistance",
     "singularity_avoidance",
+    "AvoidanceOptions",
     "virtual_joint_limits",
     "PNS",
     "StepResult",
@@ -141,3 +147,14 @@ __version__ = "0.1.0"
 
 
 __getattr__, __dir__ = lazy_exports(__name__, _LAZY, __all__)
+
+
+def _avoidance_terms(arm, options, paper: bool):
+    """``PNS(..., avoid_singularities=True)``'s builder: the distance layer's terms (loaded on first use).
+    The root composes the layers, so the solver core never imports the layer above it."""
+    from .avoidance.defaults import solver_terms
+
+    return solver_terms(arm, options, paper)
+
+
+_extension.install_avoidance(_avoidance_terms)

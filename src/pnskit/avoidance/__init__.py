@@ -12,9 +12,11 @@
 * :mod:`.manipulability` — analytic ∂J/∂q and the gradients of log det(JJᵀ)
   and σ_min; :func:`sigma_ratio_gradient` (σ_min/σ_max and its gradient, compiled);
   :class:`ManipulabilityGradient` for arms without a map.
-* :mod:`.defaults` — :func:`singularity_avoidance`, used by
-  ``PNS(arm, avoid_singularities=True)``.
-* :mod:`.solver` — :class:`PNS`: the solver core with ``avoid_singularities=`` (``pnskit.PNS``).
+* :mod:`.options` — :class:`AvoidanceOptions`, the layer's typed options.
+* :mod:`.defaults` — :func:`terms` (and :func:`singularity_avoidance`, its keyword form): the
+  preferences and constraints that ``PNS(arm, avoid_singularities=True)`` adds.
+* ``PNS`` here is :class:`pnskit.pns.PNS` itself (one solver class; ``avoid_singularities=`` is in its
+  signature).
 
 The scenarios that use this layer (the L2 path of Fig. 7) are in :mod:`pnskit.scenarios`,
 above the planner: nothing here imports them.
@@ -30,8 +32,17 @@ from typing import TYPE_CHECKING
 from .._lazy import lazy_exports
 
 if TYPE_CHECKING:
+    from ..pns.solver import PNS
     from .collision import CollisionAvoidance
-    from .defaults import DEFAULT_D_CIRC, DEFAULT_D_SAFE, DEFAULT_GAIN, map_for_arm, singularity_avoidance
+    from .defaults import (
+        DEFAULT_D_CIRC,
+        DEFAULT_D_SAFE,
+        DEFAULT_GAIN,
+        AvoidanceTerms,
+        map_for_arm,
+        singularity_avoidance,
+        terms,
+    )
     from .distance import ON_SINGULARITY, Nearest, SingularityDistance, default_manifolds
     from .force import RepulsiveForce
     from .guard import DEFAULT_RATIO_MIN, ConditioningGuard
@@ -43,8 +54,8 @@ if TYPE_CHECKING:
         sigma_min_gradient,
         sigma_ratio_gradient,
     )
+    from .options import AvoidanceOptions
     from .profiles import radial_scaling, repulsion
-    from .solver import PNS
     from .sphere import SafetySphere
     from .virtual_limits import VirtualLimits, pinned_values, virtual_joint_limits
 
@@ -56,6 +67,9 @@ _LAZY = {
     "DEFAULT_GAIN": ".defaults",
     "map_for_arm": ".defaults",
     "singularity_avoidance": ".defaults",
+    "terms": ".defaults",
+    "AvoidanceTerms": ".defaults",
+    "AvoidanceOptions": ".options",
     "ON_SINGULARITY": ".distance",
     "Nearest": ".distance",
     "SingularityDistance": ".distance",
@@ -72,7 +86,7 @@ _LAZY = {
     "radial_scaling": ".profiles",
     "repulsion": ".profiles",
     "SafetySphere": ".sphere",
-    "PNS": ".solver",
+    "PNS": "..pns.solver",
     "VirtualLimits": ".virtual_limits",
     "pinned_values": ".virtual_limits",
     "virtual_joint_limits": ".virtual_limits",
@@ -80,6 +94,9 @@ _LAZY = {
 
 __all__ = [
     "PNS",
+    "AvoidanceOptions",
+    "AvoidanceTerms",
+    "terms",
     "CollisionAvoidance",
     "DEFAULT_D_CIRC",
     "DEFAULT_D_SAFE",

@@ -1,8 +1,10 @@
 """Default singularity avoidance for the PNS solver: ``PNS(arm, avoid_singularities=True)``.
 
-:func:`singularity_avoidance` returns the motion preferences (summed into the
-criterion's z_r, eq. 6) and the constraints (rows of eq. 7) that the solver
-adds. The defaults come from the L2 scenario (:mod:`.scenarios`; Fig. 7):
+:func:`terms` returns the motion preferences (summed into the criterion's z_r, eq. 6) and the
+constraints (rows of eq. 7) that the solver adds, built from an
+:class:`~.options.AvoidanceOptions`; ``avoid_singularities=True`` is sugar over exactly that
+(``PNS(arm, preferences=t.preferences, constraints=t.constraints)`` gives the same solver).
+The defaults come from the L2 scenario (:mod:`.scenarios`; Fig. 7):
 
 * ``d_safe = 0.3 rad`` — the zone where force and sphere act. Smaller than
   half the distance between two branches of any Table 1 manifold
@@ -34,30 +36,19 @@ these options.
 
 from __future__ import annotations
 
-import inspect
-from collections.abc import Mapping, Sequence
-from typing import Any
-
-import numpy as np
+from collections.abc import Mapping
+from typing import Any, NamedTuple
 
 from ..arm import Arm
-from ..errors import InputError
 from .distance import SingularityDistance, default_manifolds
 from .force import RepulsiveForce
-from .guard import DEFAULT_RATIO_MIN, ConditioningGuard
+from .guard import ConditioningGuard
 from .manipulability import ManipulabilityGradient
-from .profiles import check_radii
+from .options import DEFAULT_BRAKING, DEFAULT_D_CIRC, DEFAULT_D_SAFE, DEFAULT_GAIN, AvoidanceOptions
 from .sphere import SafetySphere
 
-__all__ = ["singularity_avoidance", "avoidance_option_names", "check_avoidance_options",
-           "DEFAULT_D_SAFE", "DEFAULT_D_CIRC", "DEFAULT_GAIN", "DEFAULT_BRAKING",
-           "map_for_arm"]
-
-DEFAULT_D_SAFE = 0.3
-DEFAULT_D_CIRC = 0.1
-DEFAULT_GAIN = 0.5
-#: κ of the braking-aware sphere and of the conditioning guard's braking bound (every arm).
-DEFAULT_BRAKING = 0.5
+__all__ = ["terms", "AvoidanceTerms", "singularity_avoidance", "solver_terms", "DEFAULT_D_SAFE", "DEFAULT_D_CIRC",
+           "DEFAULT_GAIN", "DEFAULT_BRAKING", "map_for_arm"]
 
 _MAP_JOINTS = ("SH", "UA", "EL", "LA", "WT")
 
@@ -103,104 +94,66 @@ def map_for_arm(arm: Arm, cache_dir=None):
     return default_manifolds() if same else published_manifolds(arm)
 
 
-def singularity_avoidance(
-    arm: Arm,
-    mode: str = "both",
-    d_safe: float = DEFAULT_D_SAFE,
-    d_circ: float = DEFAULT_D_CIRC,
-    gain: float = DEFAULT_GAIN,
-    manifolds: Sequence | None = None,
-    k_out: float = 5.0,
-    smooth_speed: float = 0.05,
-    urgency_offset: float = -1.0,
-    sigma_safe: float = 0.05,
-    frame: str | None = None,
-    ratio_min: float | None = DEFAULT_RATIO_MIN,
-    braking: float | None = DEFAULT_BRAKING,
-    speed_cap: bool = True,
-    floor: float = 0.9,
-) -> tuple[tuple, tuple]:
-    """Preferences and constraints for singularity avoidance (paper, section 4, eqs. 9–11).
+class AvoidanceTerms(NamedTuple):
+    """What the layer adds to a :class:`~pnskit.pns.PNS`: ``PNS(arm, preferences=t.preferences,
+    constraints=t.constraints)`` (or ``PNS(arm, avoid_singularities=True)``, which adds exactly these)."""
+
+    #: Joint-velocity preferences summed into criterion (6)'s z_r: the repulsive force (eq. 10), or
+    #: the manipulability gradient on an arm without a map.
+    preferences: tuple
+    #: Rows of eq. (7): the safety sphere (eq. 11) and the conditioning guard.
+    constraints: tuple
+
+
+def terms(arm: Arm, options: AvoidanceOptions | Mapping[str, Any] | None = None) -> AvoidanceTerms:
+    """The preferences and constraints of singularity avoidance (paper, section 4, eqs. 9–11) for ``arm``.
 
     Args:
         arm: the arm.
-        mode: ``"force"`` (repulsive preference), ``"sphere"`` (radial
-            safety-sphere rows, eq. 11) or ``"both"``.
-        d_safe, d_circ: zone radius and circumvention distance [rad], 0 < d_circ < d_safe.
-        gain: f(0) of the repulsion [rad/s].
-        manifolds: the map (default :func:`map_for_arm`).
-        k_out: outward rate inside d_circ [1/s] (:class:`SafetySphere`).
-        smooth_speed: ε of the sphere's C¹ switch-off blend [rad/s] (0: literal row).
-        urgency_offset: sphere-row urgency offset (−1: joint limits first).
-        sigma_safe: activation threshold of the manipulability fallback (units of J).
-        frame: task frame for the fallback and the guard (default ``arm.end_frame``).
-        ratio_min: bound on σ_min/σ_max kept by the :class:`~.guard.ConditioningGuard`
-            (on every arm, with or without a map); ``None`` leaves the guard out.
-        braking: κ of the braking-aware sphere and guard (:class:`SafetySphere`, the share of the
-            joint acceleration limits granted to the radial stop), ``None`` for the paper's row
-            (eq. 11) and the guard's first-order barrier.
-        speed_cap: with ``braking``, the sphere's speed cap (the invariant d ≥ floor·d_circ).
-        floor: the fraction of d_circ the speed cap keeps.
+        options: an :class:`~.options.AvoidanceOptions` (or a dict of its fields; default: the defaults).
 
     Returns:
-        ``(preferences, constraints)``: tuples of callables ``pref(q) -> (nq,)``
-        and of :class:`~pnskit.pns.constraint.Constraint` objects.
+        :class:`AvoidanceTerms`: with a map (``options.manifolds``, else :func:`map_for_arm`) the
+        repulsive force (modes ``"force"``/``"both"``) and the safety sphere (``"sphere"``/``"both"``);
+        without one the manipulability gradient; and the conditioning guard unless ``ratio_min`` is None.
     """
-    if mode not in ("force", "sphere", "both"):
-        raise InputError(f"mode must be 'force', 'sphere' or 'both', got {mode!r}")
-    check_radii(d_safe, d_circ)
-    if not (np.isfinite(gain) and gain > 0):
-        raise InputError(f"gain must be a positive finite speed [rad/s], got {gain!r}")
+    o = AvoidanceOptions.from_mapping(options)
+    manifolds = map_for_arm(arm) if o.manifolds is None else o.manifolds
+    guard: tuple = () if o.ratio_min is None else (
+        ConditioningGuard(arm, frame=o.frame, ratio_min=o.ratio_min, braking=o.braking),)
     if manifolds is None:
-        manifolds = map_for_arm(arm)
-    if braking is not None and (isinstance(braking, str) or not 0.0 < float(braking) <= 1.0):
-        raise InputError(f"braking must be a fraction in (0, 1] or None, got {braking!r}")
-    guard: tuple = () if ratio_min is None else (
-        ConditioningGuard(arm, frame=frame, ratio_min=ratio_min, braking=braking),)
-    if manifolds is None:
-        return (ManipulabilityGradient(arm, sigma_safe=sigma_safe, gain=gain, frame=frame),), guard
+        return AvoidanceTerms((ManipulabilityGradient(arm, sigma_safe=o.sigma_safe, gain=o.gain, frame=o.frame),),
+                              guard)
     sd = SingularityDistance(manifolds, joint_names=arm.joint_names)
     prefs: tuple = ()
     cons: tuple = ()
     sphere = SafetySphere(
-        sd, d_safe=d_safe, d_circ=d_circ, k_out=k_out, urgency_offset=urgency_offset, smooth_speed=smooth_speed,
-        braking=braking, acceleration=None if braking is None else arm.acceleration_limit,
-        speed_cap=speed_cap, floor=floor,
+        sd, d_safe=o.d_safe, d_circ=o.d_circ, k_out=o.k_out, urgency_offset=o.urgency_offset,
+        smooth_speed=o.smooth_speed, braking=o.braking,
+        acceleration=None if o.braking is None else arm.acceleration_limit, speed_cap=o.speed_cap, floor=o.floor,
     )
-    if mode in ("sphere", "both"):
+    if o.mode in ("sphere", "both"):
         cons = (sphere,)
-    if mode in ("force", "both"):
+    if o.mode in ("force", "both"):
         # the sphere's radius (its speed cap's zone), so that force and sphere share one query per step
-        prefs = (RepulsiveForce(sd, d_safe=d_safe, gain=gain,
-                                query_radius=sphere.state_radius if mode == "both" else None),)
-    return prefs, cons + guard
+        prefs = (RepulsiveForce(sd, d_safe=o.d_safe, gain=o.gain,
+                                query_radius=sphere.state_radius if o.mode == "both" else None),)
+    return AvoidanceTerms(prefs, cons + guard)
 
 
-def avoidance_option_names() -> tuple[str, ...]:
-    """The keyword arguments :func:`singularity_avoidance` takes besides ``arm``, in signature order:
-    the valid keys of ``PNS(..., avoidance_options={...})``."""
-    return tuple(name for name in inspect.signature(singularity_avoidance).parameters if name != "arm")
-
-
-def check_avoidance_options(options: Mapping[str, Any] | None) -> dict[str, Any]:
-    """``options`` as a dict of keyword arguments for :func:`singularity_avoidance`.
+def singularity_avoidance(arm: Arm, **options: Any) -> AvoidanceTerms:
+    """:func:`terms` with the options as keywords (the fields of :class:`~.options.AvoidanceOptions`:
+    ``mode``, ``d_safe``, ``d_circ``, ``gain``, ``braking``, ``ratio_min``, …).
 
     Raises:
-        InputError: ``options`` is not a mapping, or has a key that
-            :func:`singularity_avoidance` does not take; the message names the
-            unknown keys and lists the valid ones.
+        InputError: a keyword that is not an option, or a value out of its range.
     """
-    if options is None:
-        return {}
-    if not isinstance(options, Mapping):
-        raise InputError(f"avoidance_options must be a dict of options, got {type(options).__name__}; "
-                         f"valid keys: {', '.join(avoidance_option_names())}")
-    params = inspect.signature(singularity_avoidance).parameters.values()
-    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):  # a wrapper that takes any keyword
-        return dict(options)
-    valid = avoidance_option_names()
-    unknown = [str(k) for k in options if k not in valid]
-    if unknown:
-        raise InputError(f"unknown avoidance option{'s' if len(unknown) > 1 else ''} "
-                         f"{', '.join(repr(k) for k in unknown)}; valid keys: {', '.join(valid)}")
-    return dict(options)
+    return terms(arm, AvoidanceOptions.from_mapping(options))
+
+
+def solver_terms(arm: Arm, options: Any, paper: bool) -> AvoidanceTerms:
+    """What ``PNS(arm, avoid_singularities=True, avoidance_options=options)`` adds (:func:`terms`); for
+    :meth:`PNS.paper <pnskit.pns.PNS.paper>` (``paper``) the paper's own layer,
+    :meth:`AvoidanceOptions.paper <.options.AvoidanceOptions.paper>`. The package root installs
+    this as the solver core's builder (:mod:`pnskit.pns.extension`)."""
+    return terms(arm, AvoidanceOptions.paper(options) if paper else AvoidanceOptions.from_mapping(options))

@@ -58,6 +58,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
+from .._extension import avoidance_builder
 from ..arm import Arm
 from ..errors import InputError, ModelError
 from ..kernel import SIGMA_FLOOR, ChainKernel, chain_step_into, pns_buffer_into, step_layout
@@ -276,7 +277,7 @@ class StepResult:
 _Solver = TypeVar("_Solver", bound="PNS")
 
 class PNS:
-    """Inverse differential kinematics by Parameterization through Null Space.
+    r"""Inverse differential kinematics by Parameterization through Null Space.
 
     Args:
         arm: the arm (:func:`pnskit.load_arm`).
@@ -300,9 +301,20 @@ class PNS:
         qp: the solver of the step QP (:data:`~.step_qp.BACKENDS`: ``"active_set"`` (default),
             ``"proxqp"``, ``"daqp"``).
         qp_max_iter: the step QP's iteration cap (default: :class:`~.step_qp.StepQP`'s).
+        avoid_singularities: append the singularity-distance layer's preferences and constraints
+            (paper, eqs. 9–11, and the conditioning guard) after the ones given — exactly
+            :func:`pnskit.avoidance.terms`\ ``(arm, avoidance_options)``, so that
+            ``PNS(arm, preferences=t.preferences, constraints=t.constraints)`` is the same solver.
+        avoidance_options: an :class:`~pnskit.avoidance.AvoidanceOptions` (or a dict of its fields)
+            for that layer; only with ``avoid_singularities``.
 
-    The singularity-distance layer (paper, eqs. 9–11) is composed on top of this class in
-    :class:`pnskit.avoidance.PNS` (``pnskit.PNS``), which adds ``avoid_singularities=``.
+    Behaviour comes from the objects passed in (as Pink's ``solve_ik`` takes its limits): this
+    class knows nothing of singular maps; the layer above it builds the terms
+    (:mod:`pnskit._extension`).
+
+    Raises:
+        InputError: a parameter out of range; ``avoidance_options`` with an unknown key (named, with
+            the valid ones), or given without ``avoid_singularities``.
     """
 
     def __init__(
@@ -320,6 +332,8 @@ class PNS:
         position_limits: bool | tuple[Sequence[float], Sequence[float]] | None = None,
         qp: str = DEFAULT_BACKEND,
         qp_max_iter: int | None = None,
+        avoid_singularities: bool = False,
+        avoidance_options: Any = None,
     ) -> None:
         self.arm = arm
         m = arm.nq
@@ -383,6 +397,23 @@ class PNS:
         self._qshape = (m,)
         self._eye_k = np.eye(self.k)
         self._inf_box = (np.full(m, -np.inf), np.full(m, np.inf))
+        #: Whether the singularity-distance layer's terms were added (``avoid_singularities``).
+        self.avoid_singularities = False
+        self._add_avoidance(avoid_singularities, avoidance_options, paper=False)
+
+    def _add_avoidance(self, avoid: bool, options: Any, paper: bool) -> None:
+        """Append the distance layer's preferences and constraints (``avoid_singularities=True``:
+        :func:`pnskit.avoidance.terms` of ``options``, through :mod:`pnskit._extension`)."""
+        if not avoid:
+            if options:
+                raise InputError("avoidance_options are given but avoid_singularities is False")
+            return
+        builder = avoidance_builder()
+        if builder is None:  # pragma: no cover - only if pnskit's root package was bypassed
+            raise InputError("avoid_singularities=True needs the singularity-distance layer (import pnskit)")
+        preferences, constraints = builder(self.arm, options, paper)
+        self.add(preferences=preferences, constraints=constraints)
+        self.avoid_singularities = True
 
     def add(self, preferences: Iterable[Any] = (), constraints: Iterable[Any] = ()) -> None:
         """Append objectives and constraints (as the constructor's arguments) to the solver."""
@@ -392,10 +423,17 @@ class PNS:
     @classmethod
     def paper(cls: type[_Solver], arm: Arm, **kwargs: Any) -> _Solver:
         """The paper's method as published (eqs. 6–8, 12–13): no speed, acceleration or
-        position envelope, even in a control loop. Keyword arguments as for :class:`PNS`."""
+        position envelope, even in a control loop. Keyword arguments as for :class:`PNS`; with
+        ``avoid_singularities=True`` the paper's own avoidance layer, the repulsive force (eq. 10)
+        and the safety-sphere row of eq. (11) — not the braking rows, the speed cap or the
+        conditioning guard, which are pnskit's (``avoidance_options`` may ask for them:
+        :meth:`AvoidanceOptions.paper <pnskit.avoidance.AvoidanceOptions.paper>`)."""
         for key in ("velocity_limits", "acceleration_limits", "position_limits"):
             kwargs.setdefault(key, False)
-        return cls(arm, **kwargs)
+        avoid, options = kwargs.pop("avoid_singularities", False), kwargs.pop("avoidance_options", None)
+        solver = cls(arm, **kwargs)
+        solver._add_avoidance(avoid, options, paper=True)
+        return solver
 
     # ------------------------------------------------------------------ API
     def jacobian(self, q: Any) -> np.ndarray:
