@@ -1,8 +1,8 @@
 """Sphinx configuration of pnskit's documentation (``make docs``; built with warnings as errors).
 
-Sources: the Markdown pages of ``docs/`` (MyST), the notebooks of ``notebooks/`` (through the
-``docs/notebooks`` link, executed at build time by myst-nb), the API from the docstrings
-(autodoc + napoleon, Google style), and the benchmark page rendered from
+Sources: the Markdown pages of ``docs/`` (MyST), the notebooks of ``notebooks/`` (MyST Markdown
+notebooks, read through the ``docs/notebooks`` link and executed at build time by myst-nb), the API
+from the docstrings (autodoc + napoleon, Google style), and the benchmark page rendered from
 ``benchmarks/results/`` by ``tools/bench_report.py``. Math is typeset by MathJax served from
 the build itself (sphinx-mathjax-offline): the site needs no network.
 """
@@ -36,10 +36,11 @@ extensions = [
     "sphinx.ext.viewcode",
 ]
 
-source_suffix = {".rst": "restructuredtext", ".md": "myst-nb", ".ipynb": "myst-nb"}
+# The notebooks are Markdown (a page whose header names ``format_name: myst`` is a notebook to
+# myst-nb); an ``.ipynb`` that jupytext writes beside one is not read (one page per notebook).
+source_suffix = {".rst": "restructuredtext", ".md": "myst-nb"}
 root_doc = "index"
-exclude_patterns = ["_build", "_generated", "notebooks/out", "notebooks/.ipynb_checkpoints", "notebooks/*.py",
-                    "figures/*.py"]
+exclude_patterns = ["_build", "_generated", "notebooks/out", "notebooks/.ipynb_checkpoints", "figures/*.py"]
 templates_path = ["_templates"]
 
 # MyST: $…$ and $$…$$ math, ::: fences, definition lists; headings get anchors for links.

@@ -135,7 +135,7 @@ def test_math_and_figures_render(chromium, site, page):
     assert min(found["widths"]) >= 100, found  # real figures, not broken-image icons
 
 
-# The table notebook 02 prints of σ, σ_mod and σ_crit along a line into L2 (notebooks/build_notebooks.py).
+# The table notebook 02 prints of σ, σ_mod and σ_crit along a line into L2 (notebooks/02_pns_detection_handling.md).
 SIGMA_TABLE = ["q", "σ", "σ_mod", "# critical", "σ_crit", "‖J⁺_mod‖₂", "1/σ_crit"]
 
 
