@@ -6,7 +6,7 @@ constraints (:mod:`pnskit.pns`) → singularity-distance layer (:mod:`pnskit.avo
 → planner (:mod:`pnskit.planner`) → scenarios, viewer, CLI.
 
 The names below are loaded on first use (PEP 562): ``import pnskit`` imports
-none of the submodules but :mod:`pnskit._extension` (the solver core's one extension point,
+none of the submodules but ``pnskit._extension`` (the solver core's one extension point,
 which it fills: ``PNS(arm, avoid_singularities=True)`` builds :func:`pnskit.avoidance.terms`),
 ``import pnskit.arm`` only the model.
 """

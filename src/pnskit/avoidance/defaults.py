@@ -155,5 +155,5 @@ def solver_terms(arm: Arm, options: Any, paper: bool) -> AvoidanceTerms:
     """What ``PNS(arm, avoid_singularities=True, avoidance_options=options)`` adds (:func:`terms`); for
     :meth:`PNS.paper <pnskit.pns.PNS.paper>` (``paper``) the paper's own layer,
     :meth:`AvoidanceOptions.paper <.options.AvoidanceOptions.paper>`. The package root installs
-    this as the solver core's builder (:mod:`pnskit.pns.extension`)."""
+    this as the solver core's builder (``pnskit._extension``)."""
     return terms(arm, AvoidanceOptions.paper(options) if paper else AvoidanceOptions.from_mapping(options))

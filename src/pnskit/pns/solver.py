@@ -310,7 +310,7 @@ class PNS:
 
     Behaviour comes from the objects passed in (as Pink's ``solve_ik`` takes its limits): this
     class knows nothing of singular maps; the layer above it builds the terms
-    (:mod:`pnskit._extension`).
+    (``pnskit._extension``).
 
     Raises:
         InputError: a parameter out of range; ``avoidance_options`` with an unknown key (named, with
@@ -403,7 +403,7 @@ class PNS:
 
     def _add_avoidance(self, avoid: bool, options: Any, paper: bool) -> None:
         """Append the distance layer's preferences and constraints (``avoid_singularities=True``:
-        :func:`pnskit.avoidance.terms` of ``options``, through :mod:`pnskit._extension`)."""
+        :func:`pnskit.avoidance.terms` of ``options``, through ``pnskit._extension``)."""
         if not avoid:
             if options:
                 raise InputError("avoidance_options are given but avoid_singularities is False")
