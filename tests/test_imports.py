@@ -377,7 +377,8 @@ def test_lazy_packages_match_their_tables(package):
 def test_lazy_facade_matches_its_table():
     import pnskit
 
-    assert LAZY_PACKAGES == ["pnskit", "pnskit.avoidance", "pnskit.pns", "pnskit.singularity"]
+    assert LAZY_PACKAGES == ["pnskit", "pnskit.avoidance", "pnskit.plan", "pnskit.planner", "pnskit.pns",
+                             "pnskit.singularity"]
     assert set(pnskit.__all__) == set(lazy_table("pnskit"))
     assert pnskit.avoidance.PNS is pnskit.PNS  # a subpackage is an attribute on first use, as it was when eager
     assert issubclass(pnskit.PNS, pnskit.pns.PNS)  # the core, with the avoidance layer's option

@@ -92,16 +92,66 @@ def test_npz_with_object_arrays_or_one_array_is_not_a_trajectory(tmp_path):
             Trajectory.load(path)
 
 
-def test_toppra_is_imported_without_pyplot():
-    """In a fresh process: pnskit's import of TOPP-RA loads no matplotlib, its plotting helpers hold a
-    proxy of pyplot (imported on first use), and matplotlib is not left shadowed afterwards."""
+#: What neither ``import pnskit.plan`` nor a ``plan_motion`` call may import: the optional extras
+#: (figures, viewer, simulation, the mapper's cluster, the CLI) and the parts of pnskit a joint-space
+#: plan does not use (the control loop, Cartesian planning, scene files).
+NOT_ON_THE_PLAN_PATH = ("matplotlib", "matplotlib.pyplot", "meshcat", "mujoco", "dask", "typer", "rich",
+                        "pnskit.viewer", "pnskit.sim", "pnskit.cli", "pnskit.figures", "pnskit.planner.planner",
+                        "pnskit.plan.cartesian", "pnskit.plan.scene")
+
+_FRESH = """
+import json, sys
+import numpy as np
+import pnskit
+from pnskit.plan import ValidityChecker, plan_motion
+names = NAMES
+after_import = [m for m in names if m in sys.modules]
+arm = pnskit.load_arm()
+checker = ValidityChecker(arm)
+near = lambda q: np.clip(q + 0.05, arm.lower, arm.upper)
+q0 = next(q for q in arm.random_configuration(np.random.default_rng(4), 200)
+          if checker.is_valid(q) and checker.is_valid(near(q)))
+traj = plan_motion(arm, q0, near(q0), seed=0)
+after_plan = [m for m in names if m in sys.modules]
+used = "ompl" in sys.modules and "toppra" in sys.modules
+import toppra.algorithm.algorithm as a, toppra.parametrizer as p
+proxies = [repr(a.plt), repr(p.plt)]
+import matplotlib
+print(json.dumps({"after_import": after_import, "after_plan": after_plan, "success": traj.success, "used": used,
+                  "timing": traj.info.get("timing_method"), "proxies": proxies,
+                  "real_matplotlib": matplotlib.__file__.endswith("__init__.py")}))
+"""
+
+
+@pytest.fixture(scope="module")
+def fresh_plan():
+    """What a fresh process imported: after ``import pnskit.plan``, after a first ``plan_motion`` (search
+    and TOPP-RA), and TOPP-RA's pyplot and the real matplotlib imported after that (one process for the
+    tests below: a fresh interpreter costs seconds)."""
+    import json
+    import os
     import subprocess
     import sys
+    from pathlib import Path
 
-    code = ("import sys\nfrom pnskit.plan._extras import import_toppra\nimport_toppra()\n"
-            "assert 'matplotlib' not in sys.modules and 'matplotlib.pyplot' not in sys.modules\n"
-            "import toppra.algorithm.algorithm as a, toppra.parametrizer as p\n"
-            "assert repr(a.plt) == repr(p.plt) == \"<lazy module 'matplotlib.pyplot'>\"\n"
-            "import matplotlib\nassert matplotlib.__file__.endswith('__init__.py')\nprint('ok')")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    env = dict(os.environ, PYTHONPATH=src + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    code = _FRESH.replace("NAMES", repr(NOT_ON_THE_PLAN_PATH))
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=env)
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def test_toppra_is_imported_without_pyplot(fresh_plan):
+    """pnskit's import of TOPP-RA loads no matplotlib, its plotting helpers hold a proxy of pyplot
+    (imported on first use), and matplotlib is not left shadowed afterwards."""
+    assert "matplotlib" not in fresh_plan["after_plan"] and "matplotlib.pyplot" not in fresh_plan["after_plan"]
+    assert fresh_plan["proxies"] == ["<lazy module 'matplotlib.pyplot'>"] * 2
+    assert fresh_plan["real_matplotlib"]
+
+
+def test_a_first_plan_imports_nothing_optional(fresh_plan):
+    """``import pnskit.plan`` and a first ``plan_motion`` load none of :data:`NOT_ON_THE_PLAN_PATH`;
+    the plan did use OMPL and TOPP-RA."""
+    assert fresh_plan["after_import"] == [] and fresh_plan["after_plan"] == [], fresh_plan
+    assert fresh_plan["success"] and fresh_plan["used"] and fresh_plan["timing"] == "toppra", fresh_plan

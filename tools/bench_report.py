@@ -90,9 +90,14 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
     Section("bench_planning_motion", "bench_planning.py", "Joint-space motions around the map",
             "plan_motion between seeded pairs whose straight joint line crosses the map"),
     Section("bench_first_plan", "bench_first_plan.py", "The first plan_motion of a process",
-            "fresh processes with a warm bytecode cache, the same crossing pair; the first call pays for OMPL's, "
-            "TOPP-RA's and scipy's imports, the second is the plan alone; TOPP-RA with its matplotlib.pyplot deferred "
-            "against as it imports itself"),
+            "fresh processes with a warm bytecode cache, the same crossing pair; import = import pnskit, "
+            "pnskit.plan and load_arm(); the first call pays once for numba's compiler context, the plan path's "
+            "cached kernels, scipy.interpolate with TOPP-RA and OMPL, the second is the plan alone; target: a first "
+            "call ≤ 0.5 s; blocks read and involuntary context switches of the first call tell disk reads from a "
+            "busy machine"),
+    Section("bench_first_plan_parts", "bench_first_plan.py", "The first plan_motion taken apart",
+            "fresh processes that load each part on its own, in the order the first plan needs them; p50 over the "
+            "processes; the CPU time is the process's (on a loaded machine the wall clock is a multiple of it)"),
     Section("bench_singular_starts", "bench_singular_starts.py", "plan_motion from singular starts",
             "the bundled arm's home pose and one seeded member of each Table 1 family to seeded goals (5 s search); "
             "the escape is the straight segment that leaves the map, σ_min/σ_max rising monotonically"),

@@ -39,11 +39,21 @@ from .validity import MOTION_RESOLUTION, RATIO_MARGIN, ValidityChecker  # noqa: 
 __all__ = ["CollisionModel", "DEFAULT_ESCAPE_RADIUS", "Escape", "MOTION_RESOLUTION", "Obstacle", "PLANNERS",
            "PlanStatus", "RATIO_MARGIN", "TimingError", "Trajectory", "ValidityChecker", "plan_motion", "time_optimal"]
 
-from .cartesian import PathOptions, plan_path  # noqa: E402
-from .path import CartesianPath  # noqa: E402
+# Cartesian planning and scene files are loaded on first use (PEP 562): plan_motion needs neither.
+from typing import TYPE_CHECKING  # noqa: E402
+
+from .._lazy import lazy_exports  # noqa: E402
+
+if TYPE_CHECKING:
+    from .cartesian import PathOptions, plan_path
+    from .path import CartesianPath
+    from .scene import Scene, load_scene
+
+#: Public name → the module that defines it (relative to this package).
+_LAZY = {"PathOptions": ".cartesian", "plan_path": ".cartesian", "CartesianPath": ".path", "Scene": ".scene",
+         "load_scene": ".scene"}
 
 __all__ += ["CartesianPath", "PathOptions", "plan_path"]
-
-from .scene import Scene, load_scene  # noqa: E402
-
 __all__ += ["Scene", "load_scene"]
+
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY, __all__)
