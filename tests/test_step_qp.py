@@ -9,15 +9,24 @@ feasibility, complementarity) for larger problems with ill-conditioned Hessians.
 from __future__ import annotations
 
 import itertools
+import json
+from pathlib import Path
 
 import numpy as np
+import pytest
 from scipy.optimize import linprog
 
-from pnskit import PNS, JointLimits, load_arm
+import pnskit.pns.step_qp as step_qp_module
+from oracles import envelope
+from pnskit import PNS, InputError, JointLimits, load_arm
+from pnskit.kernel.control_step import FLAG_YIELDED, _tighten
 from pnskit.kernel.qp import QP_INFEASIBLE, QP_ITERATION_CAP, QP_OPTIMAL, active_set_qp
-from pnskit.pns.step_qp import TASK_TOLERANCE, StepQP, stack_rows, tighten_box
+from pnskit.planner import Planner
+from pnskit.planner.tasks import Task
+from pnskit.pns.step_qp import TASK_TOLERANCE, StepQP, available_backends, library_solve, proxsuite_solve, stack_rows
 
 ARM = load_arm()
+DATA = Path(__file__).parent / "data" / "tasks_rtr6.json"
 
 
 def _brute_force(H, g, C, b, meq):
@@ -106,17 +115,26 @@ def test_active_set_qp_meets_kkt_on_ill_conditioned_box_and_row_problems():
 
 
 def test_tighten_box_keeps_the_outer_box_and_is_never_empty():
+    """The compiled step's box tightening (``kernel.control_step._tighten``, called as compiled) by one
+    single-joint row per joint, ``t_lo ≤ a q̇_i ≤ t_hi`` with a coefficient a of either sign."""
     rng = np.random.default_rng(2)
+    joint = np.arange(5, dtype=np.int64)
+    level = np.zeros(5, np.int64)  # hard rows
     for _ in range(500):
         lo = rng.normal(size=5)
         hi = lo + rng.uniform(0, 1, 5)
         a, b = rng.normal(size=5), rng.normal(size=5)
         t_lo, t_hi = np.minimum(a, b), np.maximum(a, b)
-        new_lo, new_hi = tighten_box(lo, hi, t_lo, t_hi)
+        coef = rng.choice([-1.0, 1.0], 5) * 2.0 ** rng.integers(-3, 4, 5)  # powers of 2: a·t/a is t exactly
+        # the row a q̇_i ∈ [r_lo, r_hi] that is q̇_i ∈ [t_lo, t_hi]
+        r_lo, r_hi = np.where(coef > 0, coef * t_lo, coef * t_hi), np.where(coef > 0, coef * t_hi, coef * t_lo)
+        new_lo, new_hi, flags = lo.copy(), hi.copy(), np.zeros(5, np.int64)
+        _tighten(new_lo, new_hi, np.diag(coef), r_lo, r_hi, level, joint, 0, flags)
         assert np.all(lo <= new_lo) and np.all(new_lo <= new_hi) and np.all(new_hi <= hi)
         meet = (t_lo <= hi) & (t_hi >= lo)
         np.testing.assert_array_equal(new_lo[meet], np.maximum(lo, t_lo)[meet])
         np.testing.assert_array_equal(new_hi[meet], np.minimum(hi, t_hi)[meet])
+        np.testing.assert_array_equal(flags & FLAG_YIELDED != 0, ~meet)  # a row the box overrides yields
 
 
 def _control_problems(n, seed):
@@ -158,50 +176,183 @@ def _held_task_feasible(J, xdot, lo, hi, rows) -> bool:
     return res.status == 0
 
 
+def _args(pr, rows):
+    return (pr.state.jacobian, pr.xdot, pr.qdot_unconstrained, pr.z_r, float(pr.handled.sigma[0]),
+            pr.box.lower, pr.box.upper, rows, not pr.handled.modified.any())
+
+
 def test_step_qp_keeps_the_task_exactly_when_highs_finds_it_feasible_and_daqp_agrees_where_it_solves():
     """The held task (phase 0) is used exactly when an independent LP (HiGHS) says it is feasible;
-    DAQP (a dual active-set method in C) on the same problems gives the same command wherever it
-    also holds the task (it reports some feasible problems infeasible, and runs into its iteration
-    cap on others: counted, not hidden)."""
+    DAQP (a dual active-set method in C, through qpsolvers) on the same problems gives the same
+    command and the same binding rows wherever it holds the task at the same level (it reports some
+    feasible problems infeasible, or finds no solution at all: counted, not hidden; its command then
+    stays finite and inside the box)."""
     ours, theirs = StepQP(np.ones(8)), StepQP(np.ones(8), backend="daqp")
-    agree = daqp_false_infeasible = daqp_capped = 0
+    agree = daqp_false_infeasible = daqp_none = 0
     for pr, rows in _control_problems(60, seed=3):
-        args = (pr.state.jacobian, pr.xdot, pr.qdot_unconstrained, pr.z_r, float(pr.handled.sigma[0]),
-                pr.box.lower, pr.box.upper, rows, not pr.handled.modified.any())
-        a, b = ours.solve(*args), theirs.solve(*args)
+        a, b = ours.solve(*_args(pr, rows)), theirs.solve(*_args(pr, rows))
         assert a.status in ("closed_form", "active_set")
-        assert b.status in ("closed_form", "daqp", "daqp:iteration_cap")
+        assert b.status in ("closed_form", "daqp", "daqp:infeasible")
+        assert np.isfinite(b.qdot).all() and np.all(b.qdot >= b.lower) and np.all(b.qdot <= b.upper)
         if a.status == "closed_form":
-            continue
-        if b.status == "daqp:iteration_cap":
-            daqp_capped += 1
             continue
         feasible = _held_task_feasible(pr.state.jacobian, pr.xdot, a.lower, a.upper, rows)
         assert (a.relaxation == 0) == feasible
+        if b.status == "daqp:infeasible":  # no solution even with every row relaxed
+            assert b.relaxation >= 2
+            daqp_none += 1
+            continue
         if a.relaxation == b.relaxation:
             # DAQP's primal tolerance (10⁻⁶ per row) is wider than the task band (4·10⁻⁷): within
             # it the command may move by ~tolerance/σ_min
             np.testing.assert_allclose(a.qdot, b.qdot, atol=2e-5 * (1 + np.abs(a.qdot).max()))
+            assert a.active == b.active
             agree += 1
         else:
             assert feasible and b.relaxation > a.relaxation
             daqp_false_infeasible += 1
-    assert agree >= 30, (agree, daqp_false_infeasible, daqp_capped)
+    assert agree >= 45, (agree, daqp_false_infeasible, daqp_none)
+
+
+def _seeded_qps(n_problems, seed):
+    """Seeded QPs in the step's form ``C y ≥ b`` (:func:`pnskit.kernel.step_qp.step_constraints`): equalities
+    first (general rows, sometimes a fixed variable), then a box (``owner = −1``) and general rows."""
+    rng = np.random.default_rng(seed)
+    for _ in range(n_problems):
+        n = int(rng.integers(2, 10))
+        M = rng.normal(size=(n, n))
+        H = M @ M.T + 0.5 * np.eye(n)
+        g = rng.normal(size=n) * 3.0
+        lo, hi = -rng.uniform(0.1, 2, n), rng.uniform(0.1, 2, n)
+        fixed = int(rng.integers(0, n)) if rng.random() < 0.2 else -1
+        k, meq_rows = int(rng.integers(0, 8)), int(rng.integers(0, 3))
+        E, e = rng.normal(size=(meq_rows, n)), rng.normal(size=meq_rows) * 0.2
+        A, bl = rng.normal(size=(k, n)), -rng.uniform(0, 1, k)
+        box_C, box_b = [], []
+        for i in range(n):
+            if i != fixed:
+                box_C += [np.eye(n)[i], -np.eye(n)[i]]
+                box_b += [lo[i], -hi[i]]
+        fix_C = [np.eye(n)[fixed]] if fixed >= 0 else []
+        C = np.vstack([*E, *fix_C, *box_C, *A]).reshape(-1, n)
+        b = np.concatenate([e, [0.3 * lo[fixed]] if fixed >= 0 else [], box_b, bl])
+        meq = meq_rows + len(fix_C)
+        owner = np.concatenate([np.arange(meq_rows), -np.ones(len(fix_C) + len(box_C), np.int64),
+                                meq_rows + np.arange(k)]).astype(np.int64)
+        yield H, g, C, b, meq, owner
+
+
+def test_library_backends_return_the_compiled_methods_solution_and_multipliers():
+    """qpsolvers' DAQP and ProxQP (and ProxQP by proxsuite's own API) on seeded QPs with a box, general
+    rows and equalities: the same optimum as the compiled active-set method, its multipliers mapped to
+    its convention (``H y + g = Cᵀ lam``, lam ≥ 0 on the inequalities) and the same active rows; KKT
+    stationarity of the mapped multipliers checked on its own (the signs of z, z_box, y). A feasible
+    problem a library calls infeasible is counted (ProxQP with the box as bounds, through qpsolvers,
+    does so on one of these), not hidden."""
+    solvers = {"daqp": lambda *a: library_solve("daqp", *a), "proxqp": lambda *a: library_solve("proxqp", *a, 200),
+               "proxsuite": lambda *a: proxsuite_solve(*a, 200)}
+    solved = {k: 0 for k in solvers}
+    missed = {k: 0 for k in solvers}
+    infeasible = 0
+    for H, g, C, b, meq, owner in _seeded_qps(200, seed=6):
+        x, lam = np.empty(len(g)), np.empty(len(b))
+        status, _ = active_set_qp(H, g, C, b, meq, 200, x, lam)
+        if status == QP_INFEASIBLE:
+            infeasible += 1
+            assert not library_solve("daqp", H, g, C, b, meq, owner).found
+            continue
+        assert status == QP_OPTIMAL
+        scale = 1.0 + np.abs(lam).max()
+        for name, solve in solvers.items():
+            sol = solve(H, g, C, b, meq, owner)
+            if not sol.found:
+                assert sol.x is None and sol.status == ":infeasible" and not sol.lam.any(), name
+                missed[name] += 1
+                continue
+            assert np.abs(H @ sol.x + g - C.T @ sol.lam).max() <= 1e-5 * scale, name  # stationarity, our signs
+            assert sol.lam[meq:].min() >= -1e-6 * scale, name
+            np.testing.assert_allclose(sol.x, x, atol=1e-5 * (1 + np.abs(x).max()), err_msg=name)
+            np.testing.assert_allclose(sol.lam, lam, atol=1e-4 * scale, err_msg=name)
+            on = lam[meq:] > 1e-3 * scale
+            np.testing.assert_array_equal(sol.lam[meq:] > 1e-3 * scale, on, err_msg=name)
+            solved[name] += 1
+    assert infeasible >= 5 and min(solved.values()) >= 100, (infeasible, solved)
+    assert missed["daqp"] == missed["proxsuite"] == 0 and missed["proxqp"] <= 2, missed
+
+
+def test_an_unknown_or_missing_backend_is_refused_when_the_solver_is_built():
+    installed = available_backends()
+    assert installed[0] == "active_set" and {"daqp", "proxqp"} <= set(installed)
+    assert step_qp_module.BACKENDS == installed
+    import qpsolvers.solvers
+
+    known = sorted(n[: -len("_solve_problem")] for n in dir(qpsolvers.solvers) if n.endswith("_solve_problem"))
+    missing = [n for n in known if n not in installed]
+    for name in ["simplex_of_mine", *missing[:1]]:
+        with pytest.raises(InputError, match=name) as err:
+            StepQP(np.ones(8), backend=name)
+        assert "daqp" in str(err.value) and "active_set" in str(err.value)
+        with pytest.raises(InputError, match=name):
+            PNS(ARM, qp=name)
+    with pytest.raises(InputError, match="backend"):
+        StepQP(np.ones(8), backend=3)  # type: ignore[arg-type]
+
+
+def test_a_library_that_finds_no_solution_gives_a_finite_command_in_the_box():
+    """DAQP stopped after one iteration (qp_max_iter=1) finds no solution at any stage: the status says
+    ``:infeasible``, every level counts as relaxed (the task at least), and the command is the closed form clamped into the
+    box — finite, inside the envelope, no NaN."""
+    theirs = StepQP(np.ones(8), backend="daqp", max_iter=1)
+    none = 0
+    for pr, rows in _control_problems(10, seed=7):
+        b = theirs.solve(*_args(pr, rows))
+        assert np.isfinite(b.qdot).all() and np.all(b.qdot >= b.lower) and np.all(b.qdot <= b.upper)
+        assert np.isfinite([b.task_scale, b.path_error, b.slack]).all()
+        if b.status == "daqp:infeasible":
+            np.testing.assert_array_equal(b.qdot, np.clip(pr.qdot_unconstrained, b.lower, b.upper))
+            assert b.relaxation >= 2  # the last stage: every row relaxed, the task too
+            none += 1
+    assert none >= 5
 
 
 def test_proxqp_reports_its_budget_and_the_command_stays_in_the_box():
-    """ProxQP (the design card's default) within a bounded iteration count: on these problems it
-    reaches its budget (the speed term's weight spreads H's diagonal over ~10⁸; the active-set
-    methods are exact on it) — said in the status, and the command is still inside the box."""
-    theirs = StepQP(np.ones(8), backend="proxqp")
-    capped = 0
-    for pr, rows in _control_problems(10, seed=4):
-        b = theirs.solve(pr.state.jacobian, pr.xdot, pr.qdot_unconstrained, pr.z_r, float(pr.handled.sigma[0]),
-                         pr.box.lower, pr.box.upper, rows, not pr.handled.modified.any())
-        assert b.status in ("closed_form", "proxqp", "proxqp:iteration_cap", "proxqp:infeasible")
-        capped += b.status == "proxqp:iteration_cap"
-        assert np.all(b.qdot >= b.lower) and np.all(b.qdot <= b.upper)
-    assert capped >= 1
+    """ProxQP within a bounded iteration count, by proxsuite's API and through qpsolvers: on these
+    problems it reaches its budget (the speed term's weight spreads H's diagonal over ~10⁸; the
+    active-set methods are exact on it) — said in the status, and the command is still inside the box."""
+    for qp in (StepQP(np.ones(8), backend="proxqp"), StepQP(np.ones(8), backend="proxqp", via_qpsolvers=True)):
+        capped = 0
+        for pr, rows in _control_problems(10, seed=4):
+            b = qp.solve(*_args(pr, rows))
+            assert b.status in ("closed_form", "proxqp", "proxqp:iteration_cap", "proxqp:infeasible")
+            capped += b.status == "proxqp:iteration_cap"
+            assert np.isfinite(b.qdot).all() and np.all(b.qdot >= b.lower) and np.all(b.qdot <= b.upper)
+        assert capped >= 1
+
+
+def test_a_planner_run_with_daqp_through_qpsolvers_stays_inside_the_envelope():
+    """300 ticks of a stored approach task (near the map) with ``PNS(arm, avoid_singularities=True,
+    qp="daqp")``: the step QPs are solved by DAQP (counted), and the logged motion meets the envelope by
+    finite differences of q (oracles.envelope) and the commanded speeds and accelerations."""
+    task = Task.from_dict(json.loads(DATA.read_text())["approach"][0])
+    solver = PNS(ARM, avoid_singularities=True, qp="daqp")
+    statuses = []
+    solve = solver.step_qp.solve
+
+    def counted(*a, **k):
+        sol = solve(*a, **k)
+        statuses.append(sol.status)
+        return sol
+
+    solver.step_qp.solve = counted
+    log = Planner(ARM, solver, monitor=None).run(task.q_start, task.reference(ARM), duration=0.3)
+    assert len(log) >= 300 and log.completed
+    assert sum(s.startswith("daqp") for s in statuses) >= 30, set(statuses)
+    assert np.isfinite(log.q).all() and np.isfinite(log.qdot).all()
+    v, a, inside = envelope(ARM, log.t, log.q)
+    assert v <= 1 + 1e-9 and a <= 1 + 1e-6 and inside
+    assert np.all(np.abs(log.qdot) <= ARM.velocity_limit * (1 + 1e-12))
+    qdd = np.diff(log.qdot, axis=0) / (log.t[1] - log.t[0])
+    assert np.all(np.abs(qdd) <= ARM.acceleration_limit * (1 + 1e-9) + 1e-9)
 
 
 def test_no_step_of_a_control_run_reaches_the_iteration_cap():

@@ -50,12 +50,13 @@ README reports which meets the real-time bound and why.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, SolverError
 from ..kernel.control_step import (
     FLAG_ACTIVE,
     FLAG_RELAXED,
@@ -72,8 +73,10 @@ from ..kernel.qp import QP_INFEASIBLE, QP_ITERATION_CAP, QP_NOT_CONVEX, QP_OPTIM
 from ..kernel.step_qp import relaxed_objective, step_constraints
 from .constraint import HARD, SAFETY, SOFT, Rows
 
-__all__ = ["StepQP", "StepSolution", "Tracking", "BACKENDS", "DEFAULT_BACKEND", "WEIGHT_SPEED", "WEIGHT_PATH",
-           "WEIGHT_SAFETY", "WEIGHT_HARD", "WEIGHT_SOFT", "RELAXATIONS", "tighten_box", "stack_rows"]
+# (BACKENDS too, on first use: module ``__getattr__``)
+__all__ = ["StepQP", "StepSolution", "Tracking", "LibrarySolution", "DEFAULT_BACKEND", "available_backends",
+           "library_solve", "proxsuite_solve", "WEIGHT_SPEED", "WEIGHT_PATH", "WEIGHT_SAFETY", "WEIGHT_HARD",
+           "WEIGHT_SOFT", "RELAXATIONS", "stack_rows"]
 
 #: Weight W_s of the speed term ½W_s(1 − s)² (× b̄²(1 + reach), reach = ‖q̇_unc‖² + ‖box‖²; module doc).
 WEIGHT_SPEED = 1e8
@@ -97,9 +100,7 @@ SPEED_FLOOR = 1e-4
 TASK_TOLERANCE = 4e-7
 #: E slower than commanded by less than this [m/s] counts as the full task (s = 1).
 SCALE_ATOL = 1e-7
-#: Solvers of the step QP.
-BACKENDS = ("active_set", "proxqp", "daqp")
-#: The default solver (see the module doc and the README's real-time table).
+#: The compiled solver of the step QP, and the default (the 1 kHz path; module doc, README's real-time table).
 DEFAULT_BACKEND = "active_set"
 #: What :attr:`StepSolution.relaxation` means: nothing relaxed, the soft rows, the task too (E left
 #: the path), the safety rows too, every row.
@@ -159,13 +160,36 @@ class StepSolution:
     upper: np.ndarray
 
 
-def tighten_box(lo: np.ndarray, hi: np.ndarray, t_lo: np.ndarray, t_hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``[lo, hi] ∩ [t_lo, t_hi]`` per joint, the nearest point of ``[lo, hi]`` where they do not meet
-    (the outer box outranks the tightening; the rule the compiled step applies). Never empty when
-    ``lo ≤ hi``."""
-    new_lo = np.minimum(np.maximum(lo, t_lo), hi)
-    new_hi = np.maximum(np.minimum(hi, t_hi), new_lo)
-    return new_lo, new_hi
+@functools.cache
+def available_backends() -> tuple[str, ...]:
+    """The step QP's solvers in this environment: :data:`DEFAULT_BACKEND` (compiled), then every QP solver
+    qpsolvers finds installed (``qpsolvers.available_solvers``, its order). ``BACKENDS`` is this tuple.
+
+    qpsolvers is imported here, not with the module: it loads every installed solver's interface (~0.7 s)."""
+    import qpsolvers
+
+    return (DEFAULT_BACKEND, *(str(name) for name in qpsolvers.available_solvers))
+
+
+def __getattr__(name: str) -> tuple[str, ...]:
+    if name == "BACKENDS":  # on first use (PEP 562): listing qpsolvers' solvers imports it
+        return available_backends()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _check_backend(backend: object) -> str:
+    """``backend`` if this environment has it, else an :class:`InputError` naming it and the installed ones."""
+    if backend == DEFAULT_BACKEND:
+        return DEFAULT_BACKEND
+    installed = available_backends()
+    if isinstance(backend, str) and backend in installed:
+        return backend
+    import qpsolvers.solvers
+
+    known = {n[: -len("_solve_problem")] for n in dir(qpsolvers.solvers) if n.endswith("_solve_problem")}
+    why = (f"qpsolvers supports {backend!r} but it is not installed (pip install qpsolvers[{backend}])"
+           if backend in known else f"{backend!r} is neither the compiled solver nor a qpsolvers solver")
+    raise InputError(f"step QP backend {backend!r} is not available: {why}; installed here: {', '.join(installed)}")
 
 
 def _unsound(labels: Sequence[str], lower: np.ndarray, upper: np.ndarray, k: int) -> None:
@@ -198,20 +222,25 @@ class StepQP:
 
     Args:
         weights: (m,) diagonal of B (criterion 6).
-        backend: one of :data:`BACKENDS`.
+        backend: the solver, one of :func:`available_backends`: ``"active_set"`` (compiled, default) or a
+            qpsolvers solver by name (``"daqp"``, ``"osqp"``, …; ``"proxqp"`` by proxsuite's own API). Anything
+            else, or a solver that is not installed, raises :class:`InputError` here, not in a step.
         max_iter: iteration cap of the solver per solve (default: 4·(m + 1 + 2·rows), a guard for the
-            active-set methods; ProxQP's iteration budget).
+            active-set methods; ProxQP's iteration budget; other libraries keep their own).
+        via_qpsolvers: send ``"proxqp"`` through qpsolvers too (by default it calls proxsuite's dense API:
+            the same solver, less overhead per solve; ``benchmarks/bench_step_qp.py`` measures both).
     """
 
-    def __init__(self, weights: np.ndarray, backend: str = DEFAULT_BACKEND, max_iter: int | None = None) -> None:
-        if backend not in BACKENDS:
-            raise InputError(f"unknown step QP backend {backend!r}; valid: {', '.join(BACKENDS)}")
+    def __init__(self, weights: np.ndarray, backend: str = DEFAULT_BACKEND, max_iter: int | None = None,
+                 via_qpsolvers: bool = False) -> None:
+        backend = _check_backend(backend)
         if max_iter is not None and not (isinstance(max_iter, int) and max_iter > 0):
             raise InputError(f"max_iter must be a positive integer, got {max_iter!r}")
         self._w = np.ascontiguousarray(np.asarray(weights, dtype=float))
         self.m = int(self._w.shape[0])
         self.backend = backend
         self.max_iter = max_iter
+        self._direct = backend == "proxqp" and not via_qpsolvers
         self._consts = np.array([WEIGHT_SPEED, WEIGHT_PATH, WEIGHT_SOFT, WEIGHT_SAFETY, WEIGHT_HARD, PATH_OVER_SPEED,
                                  SPEED_FLOOR, SCALE_ATOL, float(max_iter or 0), TASK_TOLERANCE])
 
@@ -256,7 +285,7 @@ class StepQP:
                             active, relaxed, yielded, lo, hi)
 
     def _library(self, args: tuple, qdot, info, flags, lo_out, hi_out) -> str:
-        """ProxQP or DAQP on the problem the compiled step builds, relaxed in the same stages."""
+        """A library backend on the problem the compiled step builds, relaxed in the same stages."""
         (J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, A, lo_r, hi_r, level, exact, scale_max,
          tw, tv, tc, consts) = args
         closed, lo, hi, joint, order, counts, fl = prepare_step(A, lo_r, hi_r, level, lo_env, hi_env, qdot_unc, exact,
@@ -273,51 +302,168 @@ class StepQP:
         n, r = H.shape[0], len(l_y)
         max_iter = self.max_iter or 4 * (n + 2 * r)
         iters = 0
+        last = len(stages) - 1
         for p, relax_from in enumerate(stages.tolist()):
             n_slack = r - relax_from
             Hy, gy = (H, g) if n_slack == 0 else relaxed_objective(H_rel, g_rel, w_slack, relax_from)
             C, b, meq, owner = step_constraints(lo_y, hi_y, A_y, l_y, u_y, relax_from, n + n_slack, n)
-            y, lam, ok, it, code = self._solve_library(Hy, gy, C, b, meq, max_iter)
-            iters += it
-            if ok or p == len(stages) - 1:
-                row_on = np.zeros(r)
-                tol = 1e-12 * (1.0 + float(np.abs(lam).max(initial=0.0)))
-                for i, j in enumerate(owner):
-                    if j >= 0 and (i < meq or lam[i] > tol):
-                        row_on[j] = 1.0
+            if self._direct:  # proxsuite's dense API: measured cheaper than through qpsolvers (module doc)
+                sol = proxsuite_solve(Hy, gy, C, b, meq, owner, max_iter)
+            else:  # ProxQP gets the same budget either way; the others keep their own unless max_iter is given
+                budget = max_iter if self.backend == "proxqp" else self.max_iter
+                sol = library_solve(self.backend, Hy, gy, C, b, meq, owner, budget)
+            iters += sol.iterations
+            if not (sol.found or p == last):
+                continue  # the next stage relaxes the next level
+            row_on = np.zeros(r)
+            if sol.found and sol.x is not None:
+                y = sol.x
+                tol = 1e-12 * (1.0 + float(np.abs(sol.lam).max(initial=0.0)))
+                on = owner[(np.arange(len(b)) < meq) | (sol.lam > tol)]
+                row_on[on[on >= 0]] = 1.0
                 slack = float(y[n:].max()) if n_slack else 0.0
-                report_step_into(J, xdot, y, lo, hi, A, lo_r, hi_r, level, joint, order, counts, row_on, relax_from,
-                                 0.0 if ok else 1.0, float(iters), slack, consts, qdot, info, fl)
-                flags[:] = fl
-                return self.backend + ("" if ok else code)
+            else:
+                # no solution even with every row relaxed: the closed form, clamped into the box (the
+                # envelope holds; the report names the rows it does not meet)
+                q = np.clip(qdot_unc, lo, hi)
+                v, nx2 = J @ q, float(xdot @ xdot)
+                s = min(max(float(xdot @ v) / nx2, 0.0), 1.0) if nx2 > 1e-300 else 0.0  # E's share of ẋ
+                y = np.concatenate([q, [s], np.zeros(n_slack)])
+                slack = _largest_violation(A_y, l_y, u_y, y[:n])
+            report_step_into(J, xdot, y, lo, hi, A, lo_r, hi_r, level, joint, order, counts, row_on, relax_from,
+                             0.0 if sol.found else 1.0, float(iters), slack, consts, qdot, info, fl)
+            flags[:] = fl
+            return self.backend + sol.status
         raise AssertionError("unreachable")  # pragma: no cover
 
-    def _solve_library(self, H, g, C, b, meq, max_iter):
-        """(y, multipliers of C y ≥ b, solved, iterations, status suffix) from ProxQP or DAQP."""
-        if self.backend == "proxqp":
-            import proxsuite
 
-            res = proxsuite.proxqp.dense.solve(
-                H, g, C[:meq] if meq else None, b[:meq] if meq else None, C[meq:], b[meq:],
-                np.full(len(b) - meq, 1e20), eps_abs=1e-9, eps_rel=0.0, max_iter=max_iter,
-                initial_guess=proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS)
-            st = res.info.status
-            ok = st == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
-            code = "" if ok else (":iteration_cap" if st == proxsuite.proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED
-                                  else ":infeasible")
-            lam = np.concatenate([res.y, -res.z]) if meq else -res.z  # ProxQP: z ≤ 0 on an active lower bound
-            return res.x, lam, ok, int(res.info.iter), code
-        import daqp
+def _largest_violation(A: np.ndarray, lower: np.ndarray, upper: np.ndarray, y: np.ndarray) -> float:
+    """``max_j dist(A_j y, [lower_j, upper_j])`` (0 with no rows)."""
+    v = A @ y
+    return float(np.maximum(lower - v, v - upper).max(initial=0.0))
 
-        sense = np.zeros(len(b), dtype=np.int32)
-        sense[:meq] = 5  # equality: active and immutable
-        upper = np.full(len(b), 1e30)
-        upper[:meq] = b[:meq]
-        x, _, flag, info = daqp.solve(H, g, C, upper, b, sense)
-        ok = flag >= 1
-        lam = -np.asarray(info.get("lam", np.zeros(len(b))), dtype=float)
-        return np.asarray(x, dtype=float), lam, ok, int(info.get("iterations", 0)), \
-            "" if ok else (":infeasible" if flag == -1 else ":iteration_cap")
+
+@dataclass(frozen=True, slots=True)
+class LibrarySolution:
+    """One QP ``min ½ yᵀH y + gᵀy s.t. C y ≥ b`` (the first ``meq`` rows equalities) solved by a library.
+
+    Attributes:
+        found: the solver reached its optimum (``Solution.found`` through qpsolvers) with finite values.
+        x: the solution (``None`` when not found: nothing of it is used).
+        lam: multipliers of ``C y ≥ b`` in the compiled method's convention (:func:`pnskit.kernel.qp.active_set_qp`):
+            ``H y + g = Cᵀ lam``, ``lam ≥ 0`` on the inequalities, positive on an active row (zeros when not found).
+        iterations: the solver's iterations where it reports them (ProxQP), else 0.
+        status: ``""`` at the optimum, else ``":iteration_cap"`` (the solver says so) or ``":infeasible"``
+            (no solution: DAQP through qpsolvers does not say whether it proved infeasibility or stopped at its cap).
+    """
+
+    found: bool
+    x: np.ndarray | None
+    lam: np.ndarray
+    iterations: int
+    status: str
+
+
+def library_solve(backend: str, H: np.ndarray, g: np.ndarray, C: np.ndarray, b: np.ndarray, meq: int,
+                  owner: np.ndarray, max_iter: int | None = None) -> LibrarySolution:
+    """One stage of the step QP (:func:`pnskit.kernel.step_qp.step_constraints`' form ``C y ≥ b``) by a library.
+
+    ``owner[i] < 0`` marks a bound on one variable (the box, ``σ ≥ 0``): those go to qpsolvers' ``lb ≤ x ≤ ub``
+    (``A x = b`` where one is fixed), the other inequalities to ``G x ≤ h`` with ``G = −C_i``, ``h = −b_i``, the
+    other equalities to ``A x = b``. qpsolvers' multipliers (``P x + q + Gᵀz + Aᵀy + z_box = 0``; ``z ≥ 0``;
+    ``z_box < 0`` on an active lower bound) map back to ``lam`` of ``C y ≥ b``: ``z`` on a G row, ``−z_box`` on a
+    lower bound, ``+z_box`` on an upper one, ``−y`` on an equality. ``max_iter``: the solver's iteration cap
+    (DAQP's ``iter_limit``, ProxQP's ``max_iter``; ``None``: the solver's default).
+    """
+    import qpsolvers
+
+    nv = H.shape[0]
+    total = len(b)
+    eq = np.arange(total) < meq
+    box = (owner < 0) & ~eq
+    lin = ~box & ~eq
+    col = np.abs(C[box]).argmax(axis=1)  # the bound's variable (a unit row)
+    sign = C[box, col]
+    lb, ub = np.full(nv, -np.inf), np.full(nv, np.inf)
+    low = sign > 0
+    lb[col[low]] = b[box][low]
+    ub[col[~low]] = -b[box][~low]
+    has_box = bool(box.any())
+    G, h = -C[lin], -b[lin]
+    problem = qpsolvers.Problem(H, g, G if len(h) else None, h if len(h) else None,
+                                C[eq] if meq else None, b[eq] if meq else None,
+                                lb if has_box else None, ub if has_box else None)
+    try:
+        sol = qpsolvers.solve_problem(problem, solver=backend, **_settings(backend, max_iter))
+    except Exception as exc:  # a library's own failure (e.g. ProblemError, ValueError): name it
+        raise SolverError(f"step QP backend {backend!r} raised {type(exc).__name__}: {exc}") from exc
+    iterations, capped = _library_info(backend, sol)
+    x = sol.x
+    found = bool(sol.found) and x is not None and bool(np.isfinite(x).all())
+    lam = np.zeros(total)
+    if not found:
+        return LibrarySolution(False, None, lam, iterations, ":iteration_cap" if capped else ":infeasible")
+    x = np.asarray(x, dtype=float)
+    if (sol.z is None and len(h)) or (sol.z_box is None and has_box) or (sol.y is None and meq):
+        # a solver without duals: the rows it holds with equality to rounding count as active
+        s = C @ x - b
+        lam[(s <= 1e-9 * (1.0 + np.abs(b))) & ~eq] = 1.0
+    else:
+        if len(h):
+            lam[lin] = np.asarray(sol.z, dtype=float)
+        if has_box:
+            zb = np.asarray(sol.z_box, dtype=float)[col]
+            lam[box] = np.maximum(np.where(low, -zb, zb), 0.0)  # the other side's bound: 0
+        if meq:
+            lam[eq] = -np.asarray(sol.y, dtype=float)
+    if not np.isfinite(lam).all():
+        return LibrarySolution(False, None, np.zeros(total), iterations, ":infeasible")
+    return LibrarySolution(True, x, lam, iterations, "")
+
+
+def _settings(backend: str, max_iter: int | None) -> dict:
+    """The solver options the step QP sets: for ProxQP tolerances tight enough for the task band
+    (:data:`TASK_TOLERANCE`) and no warm start; the iteration cap where given; others keep their defaults."""
+    if backend == "proxqp":
+        import proxsuite
+
+        opts = {"eps_abs": 1e-9, "eps_rel": 0.0, "backend": "dense",
+                "initial_guess": proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS}
+        return opts if max_iter is None else {**opts, "max_iter": max_iter}
+    if backend == "daqp" and max_iter is not None:
+        return {"iter_limit": max_iter}
+    return {}
+
+
+def _library_info(backend: str, sol) -> tuple[int, bool]:
+    """(iterations, whether the iteration cap stopped it) where the solver reports them (ProxQP), else (0, False)."""
+    info = sol.extras.get("info") if isinstance(sol.extras, dict) else None
+    if backend == "proxqp" and info is not None:
+        import proxsuite
+
+        return int(info.iter), info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED
+    return 0, False
+
+
+def proxsuite_solve(H: np.ndarray, g: np.ndarray, C: np.ndarray, b: np.ndarray, meq: int, owner: np.ndarray,
+                    max_iter: int) -> LibrarySolution:
+    """ProxQP's dense solve on ``C y ≥ b`` as ``b ≤ C y ≤ 10²⁰`` (ProxQP: ``H x + g + Aᵀy + Cᵀz = 0``, ``z ≤ 0``
+    on an active lower bound: ``lam = (−y, −z)``)."""
+    import proxsuite
+
+    res = proxsuite.proxqp.dense.solve(
+        H, g, C[:meq] if meq else None, b[:meq] if meq else None, C[meq:], b[meq:],
+        np.full(len(b) - meq, 1e20), eps_abs=1e-9, eps_rel=0.0, max_iter=max_iter,
+        initial_guess=proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS)
+    st = res.info.status
+    x = np.asarray(res.x, dtype=float)
+    ok = st == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED and bool(np.isfinite(x).all())
+    it = int(res.info.iter)
+    if not ok:
+        capped = st == proxsuite.proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED
+        return LibrarySolution(False, None, np.zeros(len(b)), it, ":iteration_cap" if capped else ":infeasible")
+    lam = np.concatenate([-np.asarray(res.y, dtype=float), -np.asarray(res.z, dtype=float)])
+    return LibrarySolution(True, x, lam, it, "")
 
 
 def _labelled(labels: tuple[str, ...], flags: np.ndarray) -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:
