@@ -80,7 +80,7 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
             "seeded approach tasks through the map, 1 kHz through the Planner, wall time per tick, the median of "
             "three passes (their range in brackets: the machine is a shared VM); the goal: "
             "p99 ≤ Pink's p50 and max ≤ 5× Pink's p50 on the same arm"),
-    Section("bench_step_qp", "bench_step_qp.py", "The step QP's three solvers on the same problems",
+    Section("bench_step_qp", "bench_step_qp.py", "The step QP's solvers on the same problems, through the gateway",
             "every QP step of seeded approach runs near the map; thread-CPU time per solve, what each returned"),
     Section("bench_distance", "bench_distance.py", "Distance to the map and the conditioning gradient",
             "the control loop's query against the previous implementation, µs per call"),
