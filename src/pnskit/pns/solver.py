@@ -199,8 +199,8 @@ class StepResult:
         drop_reasons: one reason per dropped label: ``"budget"``, ``"dependent"``,
             ``"no_null_space_effect"``, ``"relaxed"`` or ``"yielded"``.
         qp_status: ``"closed_form"`` (no QP), or the solver: ``"kkt"`` (the paper's equality
-            rows), ``"active_set"``, ``"proxqp"``, ``"daqp"`` (the step QP), with a suffix when it
-            did not reach the optimum (``":infeasible"``, ``":iteration_cap"``).
+            rows), or the step QP's backend (``"active_set"``, ``"daqp"``, ``"proxqp"``, …: ``PNS(qp=…)``), with a
+            suffix when it did not reach the optimum (``":infeasible"``: no solution, ``":iteration_cap"``).
         qp_iterations: the step QP's iterations.
         infeasible: the rows or the task had to give way: hard rows over the paper's budget, the
             task or rows above it relaxed (E left the commanded path).
@@ -297,8 +297,10 @@ class PNS:
         max_rows: the paper's row budget (default and maximum ``k = m − p``).
         rank_tol: a paper row is dropped as dependent when the part of its ``A N`` row
             orthogonal to the rows already kept is below ``rank_tol ·‖A_j‖``.
-        qp: the solver of the step QP (:data:`~.step_qp.BACKENDS`: ``"active_set"`` (default),
-            ``"proxqp"``, ``"daqp"``).
+        qp: the solver of the step QP: ``"active_set"`` (compiled, default) or any QP solver qpsolvers
+            has installed, by its name (``"daqp"``, ``"proxqp"``, ``"osqp"``, …), as Pink's ``solver=``
+            (:func:`~.step_qp.available_backends`). An unknown or missing one raises
+            :class:`~pnskit.errors.InputError` here.
         qp_max_iter: the step QP's iteration cap (default: :class:`~.step_qp.StepQP`'s).
 
     The singularity-distance layer (paper, eqs. 9–11) is composed on top of this class in

@@ -40,12 +40,27 @@ relaxed. A row on one joint never enters the QP: it tightens the box, hard rows 
 clamped into what the levels above it leave (the envelope outranks a hard row, a hard row a
 safety row), so the box stays non-empty.
 
-Solvers (``backend``): ``"active_set"`` (default) — the compiled Goldfarb–Idnani method of
-:mod:`pnskit.kernel.qp`, assembly and solve in one call, finite termination, no warm start;
-``"proxqp"`` — proxsuite's dense ProxQP on the same problem, a fresh solve each step with at most
-``max_iter`` iterations and no initial guess carried over; ``"daqp"`` — DAQP's dual active-set
-method (C). ``benchmarks/bench_step_qp.py`` measures the three on the steps of seeded runs; the
-README reports which meets the real-time bound and why.
+Solvers (``backend``, ``PNS(arm, qp=…)``). ``"active_set"`` (default) — the compiled Goldfarb–Idnani
+method of :mod:`pnskit.kernel.qp`, assembly and solve in one call, finite termination, no warm start:
+the 1 kHz path. Any other name is a QP solver reached through **qpsolvers**, the gateway Pink uses
+(``pink.solve_ik(..., solver="osqp")``): each stage's problem ``C y ≥ b``
+(:func:`pnskit.kernel.step_qp.step_constraints`) goes to ``qpsolvers.solve_problem(qpsolvers.Problem(P, q,
+G, h, A, b, lb, ub), solver=name)`` — single-variable rows as the bounds ``lb ≤ y ≤ ub``, the other
+inequalities as ``G y ≤ h``, the equalities as ``A y = b`` — and its multipliers ``Solution.z``,
+``z_box``, ``y`` are mapped back to those of ``C y ≥ b`` (:func:`library_solve`), which say which rows
+bind. :func:`available_backends` (also ``BACKENDS``) lists the compiled solver and every solver
+qpsolvers finds installed; an unknown name or a solver that is not installed is an
+:class:`~pnskit.errors.InputError` when the :class:`StepQP` (the ``PNS``) is built, naming both. A stage
+whose solver finds no solution (``Solution.found`` false) is relaxed further like an infeasible one;
+if even the last stage (every row relaxed) has none, the command is the closed form clamped into the
+box, with the status ``"<name>:infeasible"`` and the rows it misses reported as relaxed — no NaN goes on.
+``"proxqp"`` calls proxsuite's dense ProxQP directly (:func:`proxsuite_solve`): the same solver, with
+less overhead per solve than through qpsolvers (``via_qpsolvers=True``) and, with the box as rows
+rather than bounds, more steps where it holds the task (``benchmarks/bench_step_qp.py``); a fresh
+solve each step, at most ``max_iter`` iterations, no initial guess carried over. DAQP (a dual
+active-set method in C, ``"daqp"``) goes through qpsolvers with its defaults. The benchmark measures
+every backend on the steps of seeded runs; the README reports which meets the real-time bound and why
+(the compiled one: the library solvers are slower per solve and do badly on this problem's scaling).
 """
 
 from __future__ import annotations
