@@ -23,6 +23,7 @@ from pnskit.kernel.control_step import FLAG_YIELDED, _tighten
 from pnskit.kernel.qp import QP_INFEASIBLE, QP_ITERATION_CAP, QP_OPTIMAL, active_set_qp
 from pnskit.planner import Planner
 from pnskit.planner.tasks import Task
+from pnskit.pns.constraint import Rows
 from pnskit.pns.step_qp import TASK_TOLERANCE, StepQP, available_backends, library_solve, proxsuite_solve, stack_rows
 
 ARM = load_arm()
@@ -294,8 +295,28 @@ def test_an_unknown_or_missing_backend_is_refused_when_the_solver_is_built():
         assert "daqp" in str(err.value) and "active_set" in str(err.value)
         with pytest.raises(InputError, match=name):
             PNS(ARM, qp=name)
-    with pytest.raises(InputError, match="backend"):
-        StepQP(np.ones(8), backend=3)  # type: ignore[arg-type]
+    for bad in (3, ["daqp"], None):
+        with pytest.raises(InputError, match="backend"):
+            StepQP(np.ones(8), backend=bad)  # type: ignore[arg-type]
+
+
+def test_daqp_without_a_box_matches_the_compiled_method():
+    """The paper's step sends its inequality rows to the step QP with no box (±∞ bounds): through
+    qpsolvers DAQP then gets no bound on q̇ and the same command and binding row as the compiled
+    method (a seeded row ``a q̇ ≤ u`` that the closed form violates)."""
+    rng = np.random.default_rng(8)
+    ours, theirs = StepQP(np.ones(8)), StepQP(np.ones(8), backend="daqp")
+    free = (np.full(8, -np.inf), np.full(8, np.inf))
+    for pr, _ in _control_problems(20, seed=8):
+        a = rng.normal(size=(1, 8))
+        v = float((a @ pr.qdot_unconstrained)[0])
+        cut = Rows.at_most(a, np.array([v - 0.05 * abs(v) - 1e-3]), ("cut",), level="safety")
+        args = (pr.state.jacobian, pr.xdot, pr.qdot_unconstrained, pr.z_r, float(pr.handled.sigma[0]), *free,
+                [cut], False)
+        x, y = ours.solve(*args), theirs.solve(*args)
+        assert x.status == "active_set" and y.status == "daqp" and x.relaxation == y.relaxation == 0
+        assert x.active == y.active == ("cut",)
+        np.testing.assert_allclose(y.qdot, x.qdot, atol=1e-9 * (1 + np.abs(x.qdot).max()))
 
 
 def test_a_library_that_finds_no_solution_gives_a_finite_command_in_the_box():

@@ -203,7 +203,8 @@ def _check_backend(backend: object) -> str:
 
     known = {n[: -len("_solve_problem")] for n in dir(qpsolvers.solvers) if n.endswith("_solve_problem")}
     why = (f"qpsolvers supports {backend!r} but it is not installed (pip install qpsolvers[{backend}])"
-           if backend in known else f"{backend!r} is neither the compiled solver nor a qpsolvers solver")
+           if isinstance(backend, str) and backend in known
+           else f"{backend!r} is neither the compiled solver nor a qpsolvers solver")
     raise InputError(f"step QP backend {backend!r} is not available: {why}; installed here: {', '.join(installed)}")
 
 
