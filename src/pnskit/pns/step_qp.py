@@ -149,8 +149,10 @@ class StepSolution:
         path_error: ‖J q̇ − s ẋ‖, E's twist off the scaled command [m/s, rad/s mixed]; at most the
             task tolerance (:data:`TASK_TOLERANCE` per row, < 10⁻⁶ in norm) where the task held.
         status: ``"closed_form"`` (no solve), else the backend's name, with ``":infeasible"``,
-            ``":iteration_cap"`` or ``":not_convex"`` appended when it did not reach the optimum.
-        iterations: the solver's iterations (active-set changes for the active-set methods).
+            ``":iteration_cap"`` or ``":not_convex"`` appended when it did not reach the optimum (a library
+            with ``":infeasible"`` found no solution at any stage: the command is the clamped closed form).
+        iterations: the solver's iterations (active-set changes for the compiled method; 0 where a library
+            does not report them, as DAQP through qpsolvers).
         relaxation: index into :data:`RELAXATIONS` — 0: every row held; 1: the soft rows relaxed;
             2: the task too (E left the path); 3: the safety rows too; 4: the hard rows too.
         slack: the largest row violation the relaxation allowed [row units].
@@ -194,7 +196,7 @@ def __getattr__(name: str) -> tuple[str, ...]:
 
 def _check_backend(backend: object) -> str:
     """``backend`` if this environment has it, else an :class:`InputError` naming it and the installed ones."""
-    if backend == DEFAULT_BACKEND:
+    if isinstance(backend, str) and backend == DEFAULT_BACKEND:
         return DEFAULT_BACKEND
     installed = available_backends()
     if isinstance(backend, str) and backend in installed:
