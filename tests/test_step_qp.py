@@ -352,28 +352,35 @@ def test_proxqp_reports_its_budget_and_the_command_stays_in_the_box():
 
 def test_a_planner_run_with_daqp_through_qpsolvers_stays_inside_the_envelope():
     """300 ticks of a stored approach task (near the map) with ``PNS(arm, avoid_singularities=True,
-    qp="daqp")``: the step QPs are solved by DAQP (counted), and the logged motion meets the envelope by
-    finite differences of q (oracles.envelope) and the commanded speeds and accelerations."""
+    qp="daqp")``: the step QPs are solved by DAQP (counted), the logged motion meets the envelope by
+    finite differences of q (oracles.envelope) and the commanded speeds and accelerations, and the run
+    follows the compiled solver's run of the same task (the same q to 10⁻⁶ rad)."""
     task = Task.from_dict(json.loads(DATA.read_text())["approach"][0])
-    solver = PNS(ARM, avoid_singularities=True, qp="daqp")
-    statuses = []
-    solve = solver.step_qp.solve
+    logs, statuses = {}, {}
+    for qp in ("daqp", "active_set"):
+        solver = PNS(ARM, avoid_singularities=True, qp=qp)
+        seen: list[str] = []
+        solve = solver.step_qp.solve
 
-    def counted(*a, **k):
-        sol = solve(*a, **k)
-        statuses.append(sol.status)
-        return sol
+        def counted(*a, solve=solve, seen=seen, **k):
+            sol = solve(*a, **k)
+            seen.append(sol.status)
+            return sol
 
-    solver.step_qp.solve = counted
-    log = Planner(ARM, solver, monitor=None).run(task.q_start, task.reference(ARM), duration=0.3)
+        solver.step_qp.solve = counted
+        logs[qp] = Planner(ARM, solver, monitor=None).run(task.q_start, task.reference(ARM), duration=0.3)
+        statuses[qp] = seen
+    log = logs["daqp"]
     assert len(log) >= 300 and log.completed
-    assert sum(s.startswith("daqp") for s in statuses) >= 30, set(statuses)
+    assert sum(s.startswith("daqp") for s in statuses["daqp"]) >= 100, set(statuses["daqp"])
     assert np.isfinite(log.q).all() and np.isfinite(log.qdot).all()
     v, a, inside = envelope(ARM, log.t, log.q)
     assert v <= 1 + 1e-9 and a <= 1 + 1e-6 and inside
     assert np.all(np.abs(log.qdot) <= ARM.velocity_limit * (1 + 1e-12))
     qdd = np.diff(log.qdot, axis=0) / (log.t[1] - log.t[0])
     assert np.all(np.abs(qdd) <= ARM.acceleration_limit * (1 + 1e-9) + 1e-9)
+    assert len(logs["active_set"]) == len(log)
+    assert np.abs(log.q - logs["active_set"].q).max() <= 1e-6
 
 
 def test_no_step_of_a_control_run_reaches_the_iteration_cap():
