@@ -466,7 +466,8 @@ def _library_info(backend: str, sol) -> tuple[int, bool]:
 def proxsuite_solve(H: np.ndarray, g: np.ndarray, C: np.ndarray, b: np.ndarray, meq: int, owner: np.ndarray,
                     max_iter: int) -> LibrarySolution:
     """ProxQP's dense solve on ``C y ≥ b`` as ``b ≤ C y ≤ 10²⁰`` (ProxQP: ``H x + g + Aᵀy + Cᵀz = 0``, ``z ≤ 0``
-    on an active lower bound: ``lam = (−y, −z)``)."""
+    on an active lower bound: ``lam = (−y, −z)``). :func:`library_solve`'s signature (``owner`` is not needed:
+    every row, the box too, is a row here)."""
     import proxsuite
 
     res = proxsuite.proxqp.dense.solve(
