@@ -2,7 +2,7 @@
 
 :func:`terms` returns the motion preferences (summed into the criterion's z_r, eq. 6) and the
 constraints (rows of eq. 7) that the solver adds, built from an
-:class:`~.options.AvoidanceOptions`; ``avoid_singularities=True`` is sugar over exactly that
+:class:`~pnskit.avoidance.AvoidanceOptions`; ``avoid_singularities=True`` is sugar over exactly that
 (``PNS(arm, preferences=t.preferences, constraints=t.constraints)`` gives the same solver).
 The defaults come from the L2 scenario (:mod:`.scenarios`; Fig. 7):
 
@@ -110,7 +110,7 @@ def terms(arm: Arm, options: AvoidanceOptions | Mapping[str, Any] | None = None)
 
     Args:
         arm: the arm.
-        options: an :class:`~.options.AvoidanceOptions` (or a dict of its fields; default: the defaults).
+        options: an :class:`~pnskit.avoidance.AvoidanceOptions` (or a dict of its fields; default: the defaults).
 
     Returns:
         :class:`AvoidanceTerms`: with a map (``options.manifolds``, else :func:`map_for_arm`) the
@@ -142,7 +142,7 @@ def terms(arm: Arm, options: AvoidanceOptions | Mapping[str, Any] | None = None)
 
 
 def singularity_avoidance(arm: Arm, **options: Any) -> AvoidanceTerms:
-    """:func:`terms` with the options as keywords (the fields of :class:`~.options.AvoidanceOptions`:
+    """:func:`terms` with the options as keywords (the fields of :class:`~pnskit.avoidance.AvoidanceOptions`:
     ``mode``, ``d_safe``, ``d_circ``, ``gain``, ``braking``, ``ratio_min``, …).
 
     Raises:
@@ -154,6 +154,6 @@ def singularity_avoidance(arm: Arm, **options: Any) -> AvoidanceTerms:
 def solver_terms(arm: Arm, options: Any, paper: bool) -> AvoidanceTerms:
     """What ``PNS(arm, avoid_singularities=True, avoidance_options=options)`` adds (:func:`terms`); for
     :meth:`PNS.paper <pnskit.pns.PNS.paper>` (``paper``) the paper's own layer,
-    :meth:`AvoidanceOptions.paper <.options.AvoidanceOptions.paper>`. The package root installs
+    :meth:`AvoidanceOptions.paper <pnskit.avoidance.AvoidanceOptions.paper>`. The package root installs
     this as the solver core's builder (``pnskit._extension``)."""
     return terms(arm, AvoidanceOptions.paper(options) if paper else AvoidanceOptions.from_mapping(options))
