@@ -7,7 +7,11 @@
    crosses the map (``crossing_pairs``): the duration against the rest-to-rest bound
    ``max_i T_i``, ``T_i`` the bang-bang (trapezoid) time of joint i alone over |Δq_i| under its
    speed and acceleration limits (no motion between the two can be faster). Target: ≥ 95 % of
-   the motions within 1.5 × the bound.
+   the motions within 1.5 × the bound. Beside it, in units of the bound: the path the search and
+   the shortening left, its time estimated (``info["detour"]["before"]``), whether
+   :mod:`pnskit.plan.detour` replaced it; the timed path's length against the straight line's,
+   and its own lower bound (each joint's bang-bang time over its total variation on the path:
+   no timing of that path is faster); the timing method, and the timing and detour times.
 
 Wall-clock times on a shared machine are noisy. Writes ``results/bench_singular_starts.{json,md}``.
 Usage: ``python bench_singular_starts.py [--pairs N] [--goals N] [--seed S] [--skip-starts]``
@@ -17,6 +21,7 @@ Usage: ``python bench_singular_starts.py [--pairs N] [--goals N] [--seed S] [--s
 from __future__ import annotations
 
 import argparse
+import math
 import time
 
 import numpy as np
@@ -80,10 +85,20 @@ def main() -> None:
             quality.append({"pair": k, "status": traj.status.name})
             continue
         bound = rest_to_rest_bound(qb - qa, arm.velocity_limit, arm.acceleration_limit)
+        # the timed path's own lower bound: each joint's bang-bang time over its total variation on it
+        path_bound = rest_to_rest_bound(np.abs(np.diff(traj.q, axis=0)).sum(axis=0), arm.velocity_limit,
+                                        arm.acceleration_limit)
+        length = float(np.linalg.norm(np.diff(traj.q, axis=0), axis=1).sum() / np.linalg.norm(qb - qa))
+        detour = traj.info.get("detour", {})
         quality.append({"pair": k, "status": traj.status.name, "duration [s]": f"{traj.duration:.3f}",
                         "bound [s]": f"{bound:.3f}", "ratio": f"{traj.duration / bound:.2f}",
+                        "searched path (est.)": f"{detour.get('before', math.nan) / bound:.2f}",
+                        "detour": "yes" if detour.get("replaced") else "no",
+                        "length / line": f"{length:.2f}", "path bound": f"{path_bound / bound:.2f}",
                         "timing": traj.info.get("timing_method", ""),
-                        "refinements": str(traj.info.get("spline_refinements", ""))})
+                        "refinements": str(traj.info.get("spline_refinements", "")),
+                        "timing [ms]": f"{1e3 * traj.info.get('timing_time', math.nan):.0f}",
+                        "detour [ms]": f"{1e3 * traj.info.get('detour_time', math.nan):.0f}"})
         print(quality[-1], flush=True)
     ratios = [float(r["ratio"]) for r in quality if "ratio" in r]
     within = sum(r <= 1.5 for r in ratios)
@@ -95,8 +110,9 @@ def main() -> None:
                             ["start", "planned", "statuses", "escape [rad] max", "time [s] p50 / max"]))
     quality.append({"pair": "all", "status": summary})
     print(write_results("bench_timing_quality", quality, f"plan_motion's durations against the rest-to-rest bound: "
-                        f"{summary}", ["pair", "status", "duration [s]", "bound [s]", "ratio", "timing",
-                                       "refinements"], extra={"summary": summary}))
+                        f"{summary}", ["pair", "status", "duration [s]", "bound [s]", "ratio", "searched path (est.)",
+                                       "detour", "length / line", "path bound", "timing", "refinements",
+                                       "timing [ms]", "detour [ms]"], extra={"summary": summary}))
 
 
 if __name__ == "__main__":

@@ -1,8 +1,10 @@
 """Timing never discards a path: where TOPP-RA finds no parametrisation, ``time_path`` falls back to
-the conservative trapezoid of the same spline.
+the conservative trapezoid of the same spline. TOPP-RA's grid holds the knots (a path of uneven knot
+intervals keeps the first safety factor), and the duration estimate that ranks detours.
 
 Oracles: finite differences of the sampled positions (at rest before and after) for the envelope,
-scipy's own cubic spline through the samples for the geometry.
+scipy's own cubic spline through the samples for the geometry, a simulated bang-bang profile for the
+rest-to-rest times (and, over each joint's total variation, a lower bound of any timing of a path).
 """
 
 from __future__ import annotations
@@ -14,7 +16,19 @@ pytest.importorskip("toppra")
 
 from scipy.interpolate import CubicSpline  # noqa: E402
 
-from pnskit.plan.timing import TimingError, conservative, time_optimal, time_path  # noqa: E402
+from pnskit import InputError  # noqa: E402
+from pnskit.plan.timing import (  # noqa: E402
+    DEFAULT_SAFETY,
+    MIN_PER_KNOT,
+    TimingError,
+    conservative,
+    estimate_duration,
+    knot_grid,
+    rest_to_rest_bound,
+    rest_to_rest_times,
+    time_optimal,
+    time_path,
+)
 
 DT = 1e-3
 
@@ -63,3 +77,64 @@ def test_the_conservative_timing_holds_the_limits_on_random_paths():
         rv, ra = _envelope(out.q, v, a)
         assert rv <= 1.0 and ra <= 1.0, (rv, ra)
         assert out.duration >= time_optimal(s, Q, v, a, DT).duration * 0.97  # never faster than time-optimal
+
+
+def test_the_rest_to_rest_bound_is_toppras_time_of_one_joint_and_bad_limits_are_named():
+    v, a = np.array([1.0, 0.25, 2.0]), np.array([2.0, 0.5, 8.0])
+    d = np.array([0.1, 0.9, 0.3])  # a triangle, a trapezoid, a triangle
+    T = rest_to_rest_times(-d, v, a)
+    for i in range(3):  # TOPP-RA on joint i's straight segment alone: the fastest rest-to-rest time
+        out = time_optimal(np.array([0.0, d[i]]), np.array([[0.0], [d[i]]]), v[i:i + 1], a[i:i + 1], DT)
+        assert T[i] <= out.duration <= T[i] / DEFAULT_SAFETY + DT, (i, T[i], out.duration)
+    assert rest_to_rest_bound(d, v, a) == T.max()
+    with pytest.raises(InputError, match="limits"):
+        rest_to_rest_bound(d, np.array([1.0, 0.0, 1.0]), a)
+    with pytest.raises(InputError, match="limits"):
+        estimate_duration(np.array([0.0, 1.0]), np.zeros((2, 3)), v, np.array([1.0, np.inf, 1.0]))
+
+
+def test_the_grid_holds_every_knot_and_refines_short_knot_intervals():
+    s = np.array([0.0, 0.6, 0.615, 1.2, 1.8])
+    g = knot_grid(s, 200)
+    assert np.all(np.diff(g) > 0) and g[0] == s[0] and g[-1] == s[-1]
+    assert np.isin(s, g).all()
+    per = np.histogram(g[:-1], bins=s)[0]  # steps starting in each knot interval
+    assert per.min() >= MIN_PER_KNOT and abs(per.sum() - 200) <= len(s) * MIN_PER_KNOT
+
+
+def _uneven_path(rng, K: int = 14, n: int = 8):
+    """A path with short and long knot intervals (as the polyline refinement leaves them)."""
+    steps = np.where(rng.random(K - 1) < 0.3, rng.uniform(0.01, 0.03, K - 1), rng.uniform(0.2, 0.6, K - 1))
+    s = np.concatenate([[0.0], np.cumsum(steps)])
+    Q = np.cumsum(np.vstack([np.zeros(n), rng.normal(0.0, 1.0, (K - 1, n)) * steps[:, None]]), axis=0)
+    return s, Q
+
+
+def test_toppra_on_a_path_of_uneven_knots_holds_the_limits_at_the_first_safety_factor():
+    rng = np.random.default_rng(3)
+    v = np.array([1.0, 0.25, 1.5, 1.5, 1.5, 1.5, 2.0, 2.0])
+    a = 2.0 * v * np.array([1.0, 1.0, 4 / 3, 4 / 3, 4 / 3, 4 / 3, 2.0, 2.0])
+    for _ in range(2):
+        s, Q = _uneven_path(rng)
+        out = time_optimal(s, Q, v, a, DT)
+        rv, ra = _envelope(out.q, v, a)  # finite differences at 1 ms, at rest before and after
+        assert rv <= 1.0 and ra <= 1.0, (rv, ra)
+        assert out.factor == DEFAULT_SAFETY  # the knot grid, not a lowered factor, holds the envelope
+        assert np.allclose(out.q, CubicSpline(s, Q, bc_type="not-a-knot")(out.s), atol=1e-12)  # the same path
+        # no timing of the path is faster than each joint's bang-bang time over its total variation
+        fine = CubicSpline(s, Q, bc_type="not-a-knot")(np.linspace(s[0], s[-1], 20001))
+        tv = np.abs(np.diff(fine, axis=0)).sum(axis=0)
+        assert out.duration >= rest_to_rest_bound(tv, v, a) - 1e-9
+        # the estimate converges to TOPP-RA's time as its grid is refined (this path turns within a
+        # few steps of the default grid, where the estimate is slower)
+        fine_estimate = estimate_duration(s, Q, v, a, n=1024)
+        assert fine_estimate == pytest.approx(out.duration, rel=0.02)
+        assert estimate_duration(s, Q, v, a) >= 0.99 * fine_estimate
+
+
+def test_the_estimate_of_a_straight_segment_is_the_rest_to_rest_bound():
+    v, a = np.array([1.0, 0.25, 2.0]), np.array([2.0, 0.5, 8.0])
+    for dq in (np.array([0.4, -0.05, 0.9]), np.array([0.05, 0.6, -0.2])):
+        Q = np.vstack([np.zeros(3), 0.3 * dq, dq])  # three knots on one line
+        s = np.array([0.0, 0.3, 1.0]) * np.linalg.norm(dq)
+        assert estimate_duration(s, Q, v, a) == pytest.approx(rest_to_rest_bound(dq, v, a), rel=0.01)

@@ -99,7 +99,10 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
     Section("bench_timing_quality", "bench_singular_starts.py", "Durations against the rest-to-rest bound",
             "plan_motion on seeded pairs whose straight joint line crosses the map (bench_planning.py's, seed 101); "
             "bound = max over joints of the "
-            "bang-bang time of that joint alone over its |Δq| (no motion between the two is faster)"),
+            "bang-bang time of that joint alone over its |Δq| (no motion between the two is faster); "
+            "searched path (est.) = the estimated time of the path the search and shortening left, before "
+            "plan.detour; path bound = the same bound over each joint's total variation on the timed path "
+            "(no timing of that path is faster), both in units of the bound"),
     Section("bench_mbm", "bench_mbm.py", "MotionBenchMaker's Panda set: plan_motion against OMPL + coal by hand",
             "the vendored MotionBenchMaker problems (benchmarks/data/mbm, the Panda with VAMP's 59 spheres), one run; "
             "wall time per problem end to end; the targets: every problem solved, median ≤ 20 ms, p95 ≤ 200 ms"),

@@ -13,7 +13,9 @@ obstacles of the configuration space):
 3. **Simplification**: OMPL's ``PathSimplifier.simplifyMax`` (vertex reduction and shortcuts,
    iteration-bounded, hence deterministic), then :func:`~pnskit.plan.shorten.shortened` pulls the
    polyline taut toward the straight line (subdivide, Laplacian pull, reduce; every segment
-   checked as the motion validator does).
+   checked as the motion validator does); :func:`~pnskit.plan.detour.faster_detour` replaces a path
+   whose estimated time exceeds the rest-to-rest bound by a valid one via point displaced in the
+   joints with time to spare, where that is faster.
 4. **Geometric path**: a cubic spline through the waypoints (chord-length parameter s). Where it
    leaves the valid set between the waypoints (checked at ``resolution/2``), the polyline is
    subdivided there and the spline rebuilt; if that does not settle in
@@ -41,6 +43,7 @@ from ..avoidance.defaults import DEFAULT_D_CIRC
 from ..avoidance.guard import DEFAULT_RATIO_MIN
 from ..collision import Obstacle, as_obstacles
 from ..errors import InputError
+from .detour import faster_detour
 from .escape import DEFAULT_ESCAPE_RADIUS, escapes
 from .shorten import shortened
 from .sphere_model import EDGE_PLANNERS, compiled_validity
@@ -154,6 +157,10 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
     info["shorten_time"], info["waypoints"] = time.perf_counter() - t0, len(waypoints)
     v = arm.velocity_limit * velocity_scale
     a = arm.acceleration_limit * acceleration_scale
+    t0 = time.perf_counter()
+    waypoints, detour = faster_detour(waypoints, checker, resolution, v, a, seed=seed)  # step 3c
+    info["detour"] = detour.as_dict()
+    info["detour_time"] = time.perf_counter() - t0
     timed = _timed_path(waypoints, checker, resolution, v, a, dt, arm, info)
     if esc_s is not None or esc_g is not None:  # the escapes, each timed rest to rest (a straight segment)
         parts = [] if esc_s is None else [_segment(qs, qs_e, v, a, dt, arm)]

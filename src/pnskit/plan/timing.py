@@ -7,16 +7,21 @@ fastest ``s(t)`` from rest to rest with, at its grid points,
     |q'(s) ṡ| ≤ f · v,     |q'(s) s̈ + q''(s) ṡ²| ≤ f · a,
 
 with ``s̈`` constant between grid points (``ParametrizeConstAccel``: ṡ² is linear in s there,
-Δt = 2 Δs / (ṡᵢ + ṡᵢ₊₁)). The constraints hold at the grid points only, so the joint
-acceleration between them, and the sampled trajectory at the control period ``dt``, can
+Δt = 2 Δs / (ṡᵢ + ṡᵢ₊₁)). The grid (:func:`knot_grid`) holds every knot of the spline and
+at least :data:`MIN_PER_KNOT` steps in each knot interval: q'' of a cubic spline turns fastest
+on short knot intervals, and a uniform grid of 200 steps had put one step on such an interval
+(on a 14-knot path the envelope then failed until f had fallen to 0.79: 2.25 × the
+rest-to-rest bound instead of 1.95 ×). The constraints hold at the grid points only, so the
+joint acceleration between them, and the sampled trajectory at the control period ``dt``, can
 exceed the limits slightly. :func:`time_optimal` therefore samples the result at ``dt`` and
 *verifies* the envelope by finite differences of the sampled positions (the arm at rest before
 the first and after the last sample),
 
     |Δq/dt| ≤ v,   |Δ²q/dt²| ≤ a,   lower ≤ q ≤ upper,
 
-starting from the safety factor ``f = 0.97`` and re-timing with a smaller one while a check
-fails (each retry: ``f ← f · min(0.95, 0.99 / worst ratio)``), at most ``attempts`` times.
+starting from the safety factor ``f = 0.99``; while a check fails the grid is doubled (at most
+:data:`GRID_REFINEMENTS` times: the excess lies between grid points), then f lowered
+(each retry: ``f ← f · min(0.95, 0.99 / worst ratio)``), at most ``attempts`` timings in all.
 
 :func:`time_path` never discards a path for its timing: where TOPP-RA fails it is retried on a
 grid four times as fine, then the *same* spline is timed by :func:`conservative` (where that
@@ -43,10 +48,17 @@ import numpy as np
 from ..errors import InputError
 from ._extras import import_toppra
 
-__all__ = ["Timed", "time_optimal", "conservative", "time_path", "envelope_ratios", "TimingError", "DEFAULT_SAFETY"]
+__all__ = ["Timed", "time_optimal", "knot_grid", "rest_to_rest_bound", "rest_to_rest_times", "estimate_duration",
+           "conservative", "time_path", "envelope_ratios", "TimingError", "DEFAULT_SAFETY", "GRID_POINTS",
+           "MIN_PER_KNOT", "GRID_REFINEMENTS"]
 
 #: First safety factor f on the limits (module doc).
-DEFAULT_SAFETY = 0.97
+DEFAULT_SAFETY = 0.99
+#: TOPP-RA grid intervals (at least; :func:`knot_grid`), and the fewest in one knot interval.
+GRID_POINTS = 200
+MIN_PER_KNOT = 8
+#: Grid doublings tried on an envelope failure before the safety factor is lowered.
+GRID_REFINEMENTS = 2
 
 
 class TimingError(RuntimeError):
@@ -87,6 +99,73 @@ def envelope_ratios(q: np.ndarray, dt: float, velocity: np.ndarray, acceleration
     return float(rv.max(initial=0.0)), float(ra.max(initial=0.0))
 
 
+def _limits(velocity, acceleration) -> tuple[np.ndarray, np.ndarray]:
+    v = np.asarray(velocity, dtype=float)
+    a = np.asarray(acceleration, dtype=float)
+    if not (np.isfinite(v).all() and np.isfinite(a).all() and (v > 0).all() and (a > 0).all()):
+        raise InputError(f"the speed and acceleration limits must be finite and > 0, got {v!r}, {a!r}")
+    return v, a
+
+
+def rest_to_rest_times(dq, velocity, acceleration) -> np.ndarray:
+    """(n,) Tᵢ [s]: joint i's fastest rest-to-rest time over dᵢ = |Δqᵢ| under |q̇ᵢ| ≤ vᵢ, |q̈ᵢ| ≤ aᵢ
+    (bang-bang): Tᵢ = 2 √(dᵢ/aᵢ) when dᵢ < vᵢ²/aᵢ (a triangle), dᵢ/vᵢ + vᵢ/aᵢ otherwise (a trapezoid)."""
+    v, a = _limits(velocity, acceleration)
+    d = np.abs(np.asarray(dq, dtype=float))
+    if d.shape != v.shape or not np.isfinite(d).all():
+        raise InputError(f"dq must be finite with the limits' shape {v.shape}, got {d!r}")
+    return np.where(d < v * v / a, 2.0 * np.sqrt(d / a), d / v + v / a)
+
+
+def rest_to_rest_bound(dq, velocity, acceleration) -> float:
+    """maxᵢ Tᵢ of :func:`rest_to_rest_times` [s]: no motion between two configurations at rest is
+    faster, whatever its path."""
+    return float(rest_to_rest_times(dq, velocity, acceleration).max(initial=0.0))
+
+
+def estimate_duration(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray,
+                      n: int = 64) -> float:
+    """The time-optimal rest-to-rest duration [s] of the not-a-knot spline through ``(s, Q)``, estimated
+    without TOPP-RA: a ranking of candidate paths, never a timing (within 1.5 % of TOPP-RA's on the
+    crossing pairs' paths at the default ``n``, ~1 ms against TOPP-RA's ~20 ms; slower where the path
+    turns within a few grid steps — a random 14-knot path: +20 % at n = 64, within 1 % at n = 1024).
+
+    With x = ṡ², u = s̈ at the points sₖ of :func:`knot_grid` (``n`` steps), p = q'(sₖ), c = q''(sₖ):
+    |pᵢ u + cᵢ x| ≤ aᵢ gives u ∈ [βᵢ x − hᵢ, βᵢ x + hᵢ] with βᵢ = −cᵢ/pᵢ, hᵢ = aᵢ/|pᵢ|; these
+    intervals meet iff (βᵢ − βⱼ) x ≤ hᵢ + hⱼ for all i, j, which with |pᵢ| √x ≤ vᵢ bounds x by the
+    maximum velocity curve. A forward pass xₖ₊₁ = min(MVC, xₖ + 2 Δs u_max(xₖ)) from rest and a
+    backward one xₖ = min(xₖ, xₖ₊₁ − 2 Δs u_min(xₖ₊₁)) to rest (explicit Euler in s), then
+    T = Σ 2 Δs / (√xₖ + √xₖ₊₁)."""
+    from scipy.interpolate import CubicSpline
+
+    v, a = _limits(velocity, acceleration)
+    s = np.asarray(s, dtype=float)
+    if len(s) < 2 or np.any(np.diff(s) <= 0):
+        raise InputError("the path parameter must have ≥ 2 strictly increasing samples")
+    spline = CubicSpline(s, np.asarray(Q, dtype=float), bc_type="not-a-knot")
+    g = knot_grid(s, n)
+    p, c = spline(g, 1), spline(g, 2)
+    ap = np.maximum(np.abs(p), 1e-12)  # q'ᵢ = 0: the limit of the bound below is |cᵢ| x ≤ aᵢ
+    beta = -c / np.where(p < 0, -ap, ap)
+    half = a / ap
+    den = beta[:, :, None] - beta[:, None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        meet = np.where(den > 0, (half[:, :, None] + half[:, None, :]) / den, np.inf).min(axis=(1, 2))
+    mvc = np.minimum(np.min((v / ap) ** 2, axis=1), meet)
+    ds = np.diff(g)
+    x = np.zeros(len(g))
+    for k in range(len(g) - 1):
+        x[k + 1] = min(mvc[k + 1], max(0.0, x[k] + 2.0 * ds[k] * float((half[k] + beta[k] * x[k]).min())))
+    x[-1] = 0.0
+    for k in range(len(g) - 2, -1, -1):
+        x[k] = min(x[k], max(0.0, x[k + 1] - 2.0 * ds[k] * float((beta[k + 1] * x[k + 1] - half[k + 1]).max())))
+    r = np.sqrt(x)
+    rsum = r[:-1] + r[1:]
+    if np.any(rsum <= 0):
+        return math.inf  # a stretch the estimate cannot cross (TOPP-RA would fail there too)
+    return float(np.sum(2.0 * ds / rsum))
+
+
 def _sample(path, gridpoints: np.ndarray, sd: np.ndarray, dt: float):
     """Samples at k·dt of the const-acceleration parametrisation (module doc), vectorised."""
     ds = np.diff(gridpoints)
@@ -112,6 +191,16 @@ def _sample(path, gridpoints: np.ndarray, sd: np.ndarray, dt: float):
     return t, s, q, qdot, qddot, T
 
 
+def knot_grid(s: np.ndarray, n: int) -> np.ndarray:
+    """TOPP-RA's grid on [s₀, s_K]: every knot sᵢ, and each knot interval cut into
+    max(:data:`MIN_PER_KNOT`, ⌈n Δsᵢ / (s_K − s₀)⌉) equal steps (about ``n`` in all, never fewer
+    than :data:`MIN_PER_KNOT` on a short interval, where the spline's q'' changes fastest)."""
+    span = float(s[-1] - s[0])
+    parts = [np.linspace(s[j], s[j + 1], max(MIN_PER_KNOT, int(math.ceil(n * (s[j + 1] - s[j]) / span))) + 1)[:-1]
+             for j in range(len(s) - 1)]
+    return np.concatenate(parts + [s[-1:]])
+
+
 def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray, dt: float,
                  lower: np.ndarray | None = None, upper: np.ndarray | None = None, *,
                  safety: float = DEFAULT_SAFETY, attempts: int = 8, grid_step: float | None = None,
@@ -124,7 +213,8 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
         dt: control period [s] at which the result is sampled and verified.
         lower, upper: (n,) joint limits the samples must respect (optional).
         safety: first factor f; attempts: re-timings allowed.
-        grid_step: TOPP-RA grid spacing in s (default: (s₁ − s₀)/max(200, 2K)).
+        grid_step: TOPP-RA grid spacing in s (default: (s₁ − s₀)/max(200, 2K)), refined at the knots
+            (:func:`knot_grid`).
 
     Raises:
         TimingError: TOPP-RA failed, or no factor passed the envelope (the message has the ratios).
@@ -142,13 +232,14 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
         raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
     path = ta.SplineInterpolator(s, Q, bc_type=bc_type)
     span = s[-1] - s[0]
-    n_grid = int(max(200, 2 * len(s))) if grid_step is None else int(math.ceil(span / grid_step))
-    gridpoints = np.linspace(s[0], s[-1], n_grid + 1)
+    n_grid = int(max(GRID_POINTS, 2 * len(s))) if grid_step is None else int(math.ceil(span / grid_step))
+    gridpoints = knot_grid(s, n_grid)
     v = np.asarray(velocity, dtype=float)
     a = np.asarray(acceleration, dtype=float)
     big = 1e6  # toppra needs finite bounds; "no limit" becomes a bound never reached
     factor = float(safety)
     last = (math.inf, math.inf)
+    refined = 0
     for _ in range(max(1, attempts)):
         vl = np.where(np.isfinite(v), v * factor, big)
         al = np.where(np.isfinite(a), a * factor, big)
@@ -169,7 +260,12 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
         if not inside:
             raise TimingError("the timed path leaves the joint limits (the geometric path does)")
         last = ratios
-        factor *= min(0.95, 0.99 / max(ratios))
+        if refined < GRID_REFINEMENTS:  # the excess lies between grid points: a finer grid first
+            refined += 1
+            n_grid *= 2
+            gridpoints = knot_grid(s, n_grid)
+        else:
+            factor *= min(0.95, 0.99 / max(ratios))
     raise TimingError(f"no timing passed the envelope after {attempts} attempts "
                       f"(worst |q̇|/v = {last[0]:.4f}, |q̈|/a = {last[1]:.4f})")
 
