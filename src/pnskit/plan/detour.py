@@ -15,7 +15,7 @@ single via point displaced only in the other joints brought most of them to ≈ 
 3. candidates w = q_a + λ (q_b − q_a) + ρ · (σ ⊙ u)/‖σ ⊙ u‖, u ~ N(0, I) and λ ~ U(0.1, 0.9) from
    ``seed``, at the radii ρ of :data:`RADII` [rad], :data:`PER_RADIUS` each (smallest first): w valid,
    and both segments q_a → w → q_b valid as the motion validator checks them
-   (:func:`~pnskit.plan.shorten.segment_valid`);
+   (:func:`~pnskit.plan.shorten.segment_valid`; screened at :data:`SCREEN` × the step first);
 4. of the first :data:`EVALUATIONS` valid candidates the one with the shortest estimated time
    replaces the path if it is faster by :data:`GAIN` (stop early once within (1 + GOOD) T₀).
 
@@ -35,7 +35,7 @@ from .sphere_model import compiled_validity
 from .timing import estimate_duration, rest_to_rest_times
 from .validity import RATIO_MARGIN, ValidityChecker
 
-__all__ = ["faster_detour", "Detour", "RADII", "PER_RADIUS", "EVALUATIONS", "GOOD", "GAIN"]
+__all__ = ["faster_detour", "Detour", "RADII", "PER_RADIUS", "EVALUATIONS", "GOOD", "GAIN", "SCREEN"]
 
 #: Via-point displacements tried [rad], smallest first.
 RADII = (0.1, 0.2, 0.4, 0.6, 0.8)
@@ -47,6 +47,8 @@ EVALUATIONS = 4
 GOOD = 0.05
 #: A candidate replaces the path only if its estimated time is below (1 − GAIN) × the path's.
 GAIN = 0.02
+#: Candidates' segments are screened at SCREEN × the motion resolution before the full check.
+SCREEN = 8
 
 
 @dataclass(frozen=True)
@@ -115,9 +117,14 @@ def faster_detour(W: np.ndarray, checker: ValidityChecker, resolution: float, ve
                 continue
             tried += 1
             w = np.clip(qa + lam * (qb - qa) + (radius / norm) * u, checker.lower, checker.upper)
-            if not state.is_valid(np.ascontiguousarray(w), floor=RATIO_MARGIN):
+            # w, then the middle, a quarter and three quarters of both segments (a few µs each; the
+            # ends q_a, q_b are valid against r_min itself, not necessarily against the margin)
+            probes = [w] + [x + f * (y - x) for f in (0.5, 0.25, 0.75) for x, y in ((qa, w), (w, qb))]
+            if not all(state.is_valid(np.ascontiguousarray(x), floor=RATIO_MARGIN) for x in probes):
                 continue
-            if not (segment_valid(checker, qa, w, resolution) and segment_valid(checker, w, qb, resolution)):
+            # a screen at 8 × the step first (most failing candidates fail it at an eighth of the cost)
+            if not all(segment_valid(checker, x, y, r) for r in (SCREEN * resolution, resolution)
+                       for x, y in ((qa, w), (w, qb))):
                 continue
             valid += 1
             C = np.array([qa, w, qb])
