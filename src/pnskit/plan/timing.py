@@ -343,7 +343,7 @@ def time_path(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleration: 
     """:func:`time_optimal`, retried on a grid four times as fine, then :func:`conservative` of the same
     spline, then of the shape-preserving interpolant (module doc); ``Timed.method`` says which. Raises
     :class:`TimingError` only if even that leaves the joint limits (samples outside them)."""
-    grid = (float(s[-1]) - float(s[0])) / (4 * max(200, 2 * len(s)))
+    grid = (float(s[-1]) - float(s[0])) / (4 * max(GRID_POINTS, 2 * len(s)))
     for step in (None, grid):
         try:
             out = time_optimal(s, Q, velocity, acceleration, dt, lower, upper, grid_step=step)
