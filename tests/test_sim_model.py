@@ -155,3 +155,20 @@ def test_bad_input_is_named(arm, tmp_path):
                      '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>')
     with pytest.raises(ModelError, match="not movable joints"):
         SimModel(arm, urdf=other)
+
+
+def test_a_bad_urdf_gets_the_same_words_as_load_arm(tmp_path):
+    """The MuJoCo model reads the URDF through the same checks as load_arm (one reader, one message)."""
+    import pnskit
+    from pnskit.errors import URDFError, URDFNotFoundError
+
+    for text in ("<robot name='r'><link name='a'></robot>", "<sdf version='1.6'/>"):
+        bad = tmp_path / "bad.urdf"
+        bad.write_text(text)
+        with pytest.raises(URDFError) as sim_error:
+            mujoco_urdf(bad, ())
+        with pytest.raises(URDFError) as arm_error:
+            pnskit.load_arm(bad)
+        assert str(sim_error.value) == str(arm_error.value) and str(bad) in str(sim_error.value)
+    with pytest.raises(URDFNotFoundError, match="URDF file not found"):
+        mujoco_urdf(tmp_path / "missing.urdf", ())

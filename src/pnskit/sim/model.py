@@ -36,6 +36,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InputError, ModelError, URDFError
+from ..urdf_check import read_xml
 from ..validation import as_vector
 from .servo import ServoGains, effort_limits
 
@@ -81,18 +82,11 @@ def mujoco_urdf(path: str | Path, keep_joints) -> str:
     movable joints outside ``keep_joints`` fixed.
 
     Raises:
-        FileNotFoundError, URDFError: the file is missing or not a URDF.
+        URDFNotFoundError (a FileNotFoundError), URDFError: the file is missing or not a URDF
+            (:func:`pnskit.urdf_check.read_xml`).
         ModelError: a joint of ``keep_joints`` is not a movable joint of the URDF.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"URDF file not found: {path}")
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as exc:
-        raise URDFError(f"could not parse URDF {path}: {exc}") from exc
-    if root.tag != "robot":
-        raise URDFError(f"{path} is not a URDF (root element <{root.tag}>, expected <robot>)")
+    root = read_xml(path)  # the same checks and words as load_arm's
     for link in root.iter("link"):
         for tag in ("visual", "collision"):
             for el in link.findall(tag):
