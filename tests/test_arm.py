@@ -281,3 +281,29 @@ def test_kinova_with_continuous_joints_loads_and_runs_inside_the_envelope():
     assert np.all(np.abs(log.qdot) <= arm.velocity_limit * (1 + 1e-9))
     qdd = np.diff(np.vstack([np.zeros(arm.nq), log.qdot]), axis=0) * 500.0
     assert np.all(np.abs(qdd) <= arm.acceleration_limit * (1 + 1e-6))
+
+
+def test_check_within_limits_is_the_one_start_check():
+    """One check for every planner's start (Planner.run, plan_motion, plan_path): each joint outside its
+    limits named with its value and range; rounding within the tolerance clipped back inside."""
+
+    from pnskit.errors import InputError
+    from pnskit.plan import plan_motion
+    from pnskit.planner import Planner
+
+    arm = pnskit.load_arm()
+    q = arm.neutral()
+    q[0] = arm.upper[0] + 1e-12
+    inside = arm.check_within_limits(q)
+    assert inside[0] == arm.upper[0] and np.array_equal(inside[1:], q[1:])
+    q[0], q[3] = arm.upper[0] + 0.1, arm.lower[3] - 0.2
+    with pytest.raises(InputError) as info:
+        arm.check_within_limits(q, "q_goal")
+    msg = str(info.value)
+    assert msg.startswith("q_goal is outside the joint limits: TR=") and "UA=" in msg and "SH" not in msg
+    assert f"[{arm.lower[0]:.6g}, {arm.upper[0]:.6g}]" in msg
+    words = "is outside the joint limits: TR="
+    with pytest.raises(InputError, match="q0 " + words):
+        Planner(arm, pnskit.PNS(arm)).check_start(q)
+    with pytest.raises(InputError, match="q_start " + words):
+        plan_motion(arm, q, arm.neutral())

@@ -66,6 +66,9 @@ RTR6_ACCELERATION_LIMIT = (2.0, 0.5, 4.0, 4.0, 4.0, 4.0, 8.0, 8.0)
 #: the arm's datasheet values through ``acceleration_limit`` where they are known.
 DEFAULT_ACCELERATION_FACTOR = 2.0
 
+#: [rad | m] Rounding accepted outside the joint limits by :meth:`Arm.check_within_limits`.
+LIMIT_TOLERANCE = 1e-9
+
 
 def default_urdf_path() -> Path:
     """Path of the bundled URDF of the paper's 8-DOF arm (``robot/rtr6.urdf``)."""
@@ -197,6 +200,21 @@ class Arm:
         """Validate a configuration: shape ``(nq,)``, finite; returns a float array. Errors call it
         ``name`` (e.g. ``"q_goal"``)."""
         return as_configuration(q, self.nq, self.joint_names, name)
+
+    def check_within_limits(self, q, name: str = "q", tolerance: float = LIMIT_TOLERANCE) -> np.ndarray:
+        """:meth:`check_q`, then inside the joint limits to ``tolerance`` [rad | m]: the configuration
+        clipped into them (rounding stays out of the limits). Errors call it ``name``.
+
+        Raises:
+            InputError: as :meth:`check_q`, or a joint outside its limits (each named, with its range).
+        """
+        q = self.check_q(q, name)
+        out = (q < self.lower - tolerance) | (q > self.upper + tolerance)
+        if out.any():
+            bad = ", ".join(f"{self.joint_names[i]}={q[i]:.6g} not in [{self.lower[i]:.6g}, {self.upper[i]:.6g}]"
+                            for i in np.flatnonzero(out))
+            raise InputError(f"{name} is outside the joint limits: {bad}")
+        return np.clip(q, self.lower, self.upper)
 
     def neutral(self) -> np.ndarray:
         """The zero pose (all joints at 0; TL at its lower limit clipped into range)."""

@@ -413,12 +413,7 @@ def _check_start(arm: Arm, q0, path: CartesianPath, checker: ValidityChecker, op
     """``q0`` validated: inside the limits and with E on the path's start (InputError otherwise)."""
     if q0 is None:
         return None
-    q = arm.check_q(q0, "q0").copy()
-    out = (q < arm.lower - 1e-9) | (q > arm.upper + 1e-9)
-    if out.any():
-        bad = ", ".join(f"{arm.joint_names[i]}={q[i]:.4g}" for i in np.flatnonzero(out))
-        raise InputError(f"q0 is outside the joint limits: {bad}")
-    q = np.clip(q, arm.lower, arm.upper)
+    q = arm.check_within_limits(q0, "q0")
     M = arm.placement(q, checker.frame)
     P, R = path.poses(np.array([0.0]))
     ep = float(np.linalg.norm(P[0] - M.translation))

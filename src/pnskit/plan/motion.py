@@ -63,13 +63,7 @@ _KIND = {SINGULARITY: "on the singular map", COLLISION: "in collision", LIMIT: "
 
 
 def _check_inputs(arm: Arm, q_start, q_goal, planner: str, time_limit: float, seed: int, rate: float):
-    qs, qg = arm.check_q(q_start, "q_start").copy(), arm.check_q(q_goal, "q_goal").copy()
-    for name, q in (("q_start", qs), ("q_goal", qg)):
-        out = (q < arm.lower - 1e-9) | (q > arm.upper + 1e-9)
-        if out.any():
-            bad = ", ".join(f"{arm.joint_names[i]}={q[i]:.4g} not in [{arm.lower[i]:.4g}, {arm.upper[i]:.4g}]"
-                            for i in np.flatnonzero(out))
-            raise InputError(f"{name} is outside the joint limits: {bad}")
+    qs, qg = arm.check_within_limits(q_start, "q_start"), arm.check_within_limits(q_goal, "q_goal")
     if planner not in PLANNERS:
         raise InputError(f"unknown planner {planner!r}; valid: {', '.join(PLANNERS)}")
     if not (math.isfinite(time_limit) and time_limit > 0):

@@ -272,14 +272,7 @@ class Planner:
 
     def check_start(self, q0) -> np.ndarray:
         """``q0`` validated and inside the joint limits (InputError naming the joints otherwise)."""
-        arm = self.arm
-        q = arm.check_q(q0, "q0").copy()
-        out = (q < arm.lower - START_TOLERANCE) | (q > arm.upper + START_TOLERANCE)
-        if out.any():
-            bad = ", ".join(f"{arm.joint_names[i]}={q[i]:.6g} not in [{arm.lower[i]:.6g}, {arm.upper[i]:.6g}]"
-                            for i in np.flatnonzero(out))
-            raise InputError(f"q0 is outside the joint limits: {bad}")
-        return np.clip(q, arm.lower, arm.upper)
+        return self.arm.check_within_limits(q0, "q0", START_TOLERANCE)
 
     def run(self, q0, twist: TwistSource, duration: float | None = None, progress: bool = False,
             log_path=None) -> Log:
