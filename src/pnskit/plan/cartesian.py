@@ -681,7 +681,7 @@ def _result(arm: Arm, search: _Search, tau: np.ndarray, Q: np.ndarray, fraction:
     dt = 1.0 / rate
     timed, tau, Q = _verified_timing(arm, search, tau, Q, dt, vs, as_, poses is None)
     if timed is None:
-        timed = _at_rest(tau[:1], Q[:1])
+        timed = Timed.at_rest(Q[0], tau[0])
         fraction, reason = 0.0, reason or "timing"
         message = message or "TOPP-RA found no timing of the planned path"
     P, R = search.path.poses(timed.s) if poses is None else (np.repeat(poses[0], len(timed.t), axis=0),
@@ -764,14 +764,8 @@ def _sample_problem(search: _Search, timed: Timed, poses) -> tuple[int, str] | N
 
 def _time(arm: Arm, tau: np.ndarray, Q: np.ndarray, dt: float, vs: float, as_: float) -> Timed | None:
     if len(tau) < 2 or np.abs(Q[-1] - Q[0]).max() < 1e-12 and np.abs(np.diff(Q, axis=0)).max() < 1e-12:
-        return _at_rest(tau[:1], Q[:1])
+        return Timed.at_rest(Q[0], tau[0])
     try:
         return time_path(tau, Q, arm.velocity_limit * vs, arm.acceleration_limit * as_, dt, arm.lower, arm.upper)
     except TimingError:  # only a path outside the joint limits has no timing at all
         return None
-
-
-def _at_rest(tau: np.ndarray, Q: np.ndarray) -> Timed:
-    z = np.zeros_like(Q[:1])
-    return Timed(np.zeros(1), tau[:1].copy(), Q[:1].copy(), z, z.copy(), 0.0, 1.0, (0.0, 0.0))
-

@@ -51,7 +51,7 @@ from .timing import Timed, TimingError, time_optimal, time_path
 from .trajectory import PlanStatus, Trajectory
 from .validity import COLLISION, LIMIT, MOTION_RESOLUTION, RATIO_MARGIN, SINGULARITY, ValidityChecker
 
-__all__ = ["plan_motion", "PLANNERS", "MAX_REFINEMENTS", "joint_path_trajectory"]
+__all__ = ["plan_motion", "PLANNERS", "MAX_REFINEMENTS"]
 
 #: OMPL geometric planners by name (``planner=``).
 PLANNERS = ("RRTConnect", "RRT", "RRTstar", "PRM", "PRMstar", "KPIECE1", "BKPIECE1", "LBKPIECE1", "BITstar",
@@ -129,7 +129,7 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
             return _failure(arm, qs, checker, status, reason, message, info, started)
         ends.append(found)
     if np.array_equal(qs, qg):
-        return _finish(arm, checker, joint_path_trajectory(qs[None, :]), 1.0, "", "", info, started, dt,
+        return _finish(arm, checker, Timed.at_rest(qs), 1.0, "", "", info, started, dt,
                        np.array([qs]))
     chosen, apart = _unseparated(checker, qs, qg, ends[0], ends[1])
     if chosen is None:
@@ -348,12 +348,6 @@ def _concatenated(parts: list[Timed]) -> Timed:
                  min(p.factor for p in parts), (max(p.ratios[0] for p in parts), max(p.ratios[1] for p in parts)))
 
 
-def joint_path_trajectory(Q: np.ndarray) -> Timed:
-    """A single-sample (at rest) :class:`Timed` at ``Q[0]`` (start equals goal)."""
-    z = np.zeros_like(Q[:1])
-    return Timed(np.zeros(1), np.zeros(1), Q[:1].copy(), z, z.copy(), 0.0, 1.0, (0.0, 0.0))
-
-
 def _poses(arm: Arm, Q: np.ndarray, frame: str) -> tuple[np.ndarray, np.ndarray]:
     from .ik import BatchIK
 
@@ -379,5 +373,5 @@ def _finish(arm: Arm, checker: ValidityChecker, timed: Timed, fraction: float, r
 
 def _failure(arm: Arm, q: np.ndarray, checker: ValidityChecker, status: PlanStatus, reason: str, message: str,
              info: dict, started: float) -> Trajectory:
-    timed = joint_path_trajectory(q[None, :])
+    timed = Timed.at_rest(q)
     return _finish(arm, checker, timed, 0.0, reason, message, info, started, 0.0, q[None, :], status)

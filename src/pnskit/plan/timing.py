@@ -87,6 +87,14 @@ class Timed:
     ratios: tuple[float, float]
     method: str = "toppra"
 
+    @classmethod
+    def at_rest(cls, q: np.ndarray, s: float = 0.0) -> Timed:
+        """One sample, at rest at ``q`` (n,) [rad | m], path parameter ``s``: what a plan that does not
+        move is (start equals goal, or a failure that keeps its start)."""
+        q = np.asarray(q, dtype=float).reshape(1, -1).copy()
+        z = np.zeros_like(q)
+        return cls(np.zeros(1), np.array([float(s)]), q, z, z.copy(), 0.0, 1.0, (0.0, 0.0), method="at rest")
+
 
 def envelope_ratios(q: np.ndarray, dt: float, velocity: np.ndarray, acceleration: np.ndarray) -> tuple[float, float]:
     """Worst ``|Δq/dt|/v`` and ``|Δ²q/dt²|/a`` of sampled positions ``q`` (N, n), at rest before and after."""
