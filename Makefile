@@ -51,11 +51,12 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks
 	$(VENV)/bin/mypy src
 
-# The notebooks run once, in the docs build (an error in a cell fails it); the suite then checks the built site.
+# The notebooks run once, in the docs build (an error in a cell fails it); the suite then checks the built site
+# and lists its 15 slowest tests (the suite has a 10-minute budget on 2 cores).
 # lint and docs side by side (the docs' notebooks run one at a time and leave a core to mypy).
 test: $(STAMP) browser
 	$(MAKE) --no-print-directory -j2 --output-sync=target lint docs
-	PNSKIT_REQUIRE_DOCS=1 $(PY) -m pytest -n 2 --dist worksteal -q tests
+	PNSKIT_REQUIRE_DOCS=1 $(PY) -m pytest -n 2 --dist worksteal -q --durations=15 tests
 
 bench: $(STAMP)
 	@for f in benchmarks/bench_*.py benchmarks/map_search.py benchmarks/map_arms.py benchmarks/fig13_joint_limit.py; do echo "== $$f"; (cd benchmarks && ../$(PY) $$(basename $$f)) || exit 1; done
