@@ -1,7 +1,7 @@
 # pnskit — two commands do everything on a fresh machine:
 #   make demo   build .venv if needed, then run the main job
 #   make test   build .venv if needed, then lint and run the whole test suite
-#   make lint   ruff + mypy (configured in pyproject.toml)
+#   make lint   ruff + mypy (configured in pyproject.toml); ruff also on the notebooks' code cells
 #   make docs   the documentation site (Sphinx, warnings as errors, notebooks executed) → build/docs/html
 PYTHON ?= python3
 VENV   ?= .venv
@@ -47,8 +47,10 @@ browser:
 	      || echo "note: chromium could not be installed; the browser test will be skipped"; \
 	  else echo "note: no chromium and no apt-get as root; the browser test will be skipped"; fi; }
 
+# The notebooks are Markdown: tools/lint_notebooks.py hands their code cells to ruff as a notebook.
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks
+	$(PY) tools/lint_notebooks.py
 	$(VENV)/bin/mypy src
 
 # The notebooks run once, in the docs build (an error in a cell fails it); the suite then checks the built site.
