@@ -49,7 +49,7 @@ browser:
 
 # The notebooks are Markdown: tools/lint_notebooks.py hands their code cells to ruff as a notebook.
 lint: $(STAMP)
-	$(VENV)/bin/ruff check src tests benchmarks
+	$(VENV)/bin/ruff check src tests benchmarks tools
 	$(PY) tools/lint_notebooks.py
 	$(VENV)/bin/mypy src
 
