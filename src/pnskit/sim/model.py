@@ -82,8 +82,8 @@ def mujoco_urdf(path: str | Path, keep_joints) -> str:
     movable joints outside ``keep_joints`` fixed.
 
     Raises:
-        URDFNotFoundError (a FileNotFoundError), URDFError: the file is missing or not a URDF
-            (:func:`pnskit.urdf_check.read_xml`).
+        URDFError: the file is missing (``URDFNotFoundError``, also a ``FileNotFoundError``) or not a URDF
+            (the checks and words of ``load_arm``).
         ModelError: a joint of ``keep_joints`` is not a movable joint of the URDF.
     """
     root = read_xml(path)  # the same checks and words as load_arm's
