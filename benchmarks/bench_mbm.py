@@ -42,6 +42,10 @@ from pnskit.plan import ValidityChecker, load_scene, plan_motion
 DATA = Path(__file__).resolve().parent / "data" / "mbm"
 TIME_LIMIT = 10.0
 RESOLUTION = 0.01
+#: plan_motion's parts [s] as the rows hold them: the checker's build (timed here), info's parts, the rest.
+PARTS = ("build_time", "endpoints_time", "search_time", "simplify_time", "shorten_time", "timing_time",
+         "verify_time", "other_time")
+PART_NAMES = ("build", "endpoints", "search", "simplification", "shortening", "timing", "verification", "rest")
 VAMP = {"solved": "699/700", "median_ms": 0.099, "p95_ms": 0.442, "max_ms": 1.2,
         "machine": "AMD Ryzen 9 7950X, one core, RRT-Connect + simplification"}
 
@@ -62,13 +66,16 @@ def path_length(Q: np.ndarray) -> float:
 def run_plan_motion(arm, p: dict, obstacles) -> dict:
     t0 = time.perf_counter()
     checker = ValidityChecker(arm, obstacles, clearance=0.005)
+    built = time.perf_counter() - t0
     traj = plan_motion(arm, p["q_start"], p["q_goal"], validity=checker, time_limit=TIME_LIMIT)
     seconds = time.perf_counter() - t0
     row = {"method": "plan_motion", "ok": bool(traj.success), "time": seconds, "reason": traj.reason}
     info = traj.info
-    for k in ("search_time", "simplify_time", "timing_time", "verify_time"):
+    for k in PARTS[1:-1]:
         row[k] = float(info.get(k, 0.0))
-    row["build_time"] = seconds - float(info.get("planning_time", seconds))
+    row["build_time"] = built
+    # the rest: input checks, the result's poses, σ ratios and feed-forward twists
+    row["other_time"] = seconds - sum(row[k] for k in PARTS[:-1])
     if traj.success:
         row.update(verify(arm, checker, traj))
     return row
@@ -158,8 +165,8 @@ def summary(rows: list[dict], label: str) -> dict:
         if "duration" in ok[0]:
             out["duration"] = float(np.median([r["duration"] for r in ok]))
             out["within_limits"] = int(sum(r["within_limits"] for r in ok))
-            for k in ("search_time", "simplify_time", "timing_time", "verify_time", "build_time"):
-                out[k] = float(np.median([r[k] for r in ok]))
+            for k in PARTS:
+                out[k] = float(np.median([r.get(k, math.nan) for r in ok]))
     return out
 
 
@@ -192,9 +199,10 @@ def markdown(meta: dict, groups: dict, note: str) -> str:
               f"p95 ≤ 200 ms — {ms(pm['p95'])} ms ({'met' if pm['p95'] <= 0.2 else 'not met'}); "
               f"every trajectory collision-free by coal and timed within the limits — "
               f"{pm.get('collisions', 0)} collisions, {pm.get('within_limits', 0)}/{pm['solved']} within the limits. "
-              f"Median parts of plan_motion's solved problems [ms]: build {ms(pm.get('build_time', math.nan))}, "
-              f"search {ms(pm.get('search_time', math.nan))}, simplification {ms(pm.get('simplify_time', math.nan))}, "
-              f"timing {ms(pm.get('timing_time', math.nan))}, verification {ms(pm.get('verify_time', math.nan))}."]
+              "Median parts of plan_motion's solved problems [ms]: "
+              + ", ".join(f"{name} {ms(pm.get(k, math.nan))}" for name, k in zip(PART_NAMES, PARTS, strict=True))
+              + " (endpoints: their checks and escapes; rest: input checks, the result's poses, σ ratios and "
+                "feed-forward twists)."]
     return "\n".join(lines) + "\n"
 
 

@@ -123,6 +123,10 @@ def test_state_and_motion_checks_equal_the_validity_checker(mbm):
     assert all(fast.is_valid(Q[i]) == got[i] for i in range(0, 400, 7))
     # the planners' verification (coal on the pairs near contact): the same reasons as the checker's
     assert fast.reasons(Q, floor=RATIO_MARGIN) == checker.reasons(Q, floor=RATIO_MARGIN)
+    # its collision part alone (the escapes' check), against coal's query over every pair
+    free = fast.collision_free(Q)
+    coal_free = np.array([not checker.collision.in_collision(q, checker.clearance) for q in Q])
+    assert (free[far] == coal_free[far]).all() and free[far].any() and not free[far].all()
     # edges: from valid states to random targets 0.3 rad away
     starts = Q[got & far][:40]
     res = 0.01
@@ -161,6 +165,38 @@ def test_plan_motion_in_an_mbm_scene_uses_the_compiled_checks(mbm):
     Q = with_midpoints(traj.q)
     assert sigma_ratios(arm, Q, arm.end_frame).min() >= 5e-3
     assert Collisions(arm, obstacles, urdf=DATA / "panda_spherized.urdf").first_hit(traj.q) == -1
+
+
+def test_a_goal_just_above_the_floor_is_reached_along_a_falling_escape(mbm):
+    """MBM table_under_pick #8: the goal's σ_min/σ_max (5.2e-3) holds r_min = 5e-3 but not the
+    search's RATIO_MARGIN · r_min, and no edge reaches it (RRTConnect ran out of 10 s). Its escape:
+    r rises monotonically from the goal to ≥ ESCAPE_FLOOR · r_min (numpy's SVD at every sample), no
+    collision (coal), and plan_motion arrives along it, reversed."""
+    pytest.importorskip("toppra")
+    from oracles import Collisions, sigma_ratios
+    from pnskit.plan import plan_motion
+    from pnskit.plan.escape import ESCAPE_FLOOR, escapes
+
+    arm = mbm[0]
+    problems = json.load(gzip.open(DATA / "mbm_panda.json.gz", "rt"))["problems"]
+    p = next(p for p in problems if p["scene"] == "table_under_pick_panda" and p["index"] == 8)
+    obstacles = load_scene(p).obstacles
+    checker = ValidityChecker(arm, obstacles, clearance=0.005)
+    qg = np.array(p["q_goal"])
+    r = sigma_ratios(arm, qg[None, :], arm.end_frame)[0]
+    assert checker.ratio_min <= r < RATIO_MARGIN * checker.ratio_min
+    assert checker.describe(qg) == "" and escapes(checker, qg) == []  # valid: nothing to escape at r_min
+    found = escapes(checker, qg, floor=RATIO_MARGIN)
+    assert found
+    e = found[0]
+    ratios = sigma_ratios(arm, e.q, arm.end_frame)
+    assert (np.diff(ratios) >= 0).all() and ratios[-1] >= ESCAPE_FLOOR * checker.ratio_min
+    collisions = Collisions(arm, obstacles, urdf=DATA / "panda_spherized.urdf")
+    assert collisions.first_hit(e.q) == -1
+    traj = plan_motion(arm, p["q_start"], qg, validity=checker, time_limit=10.0)
+    assert traj.success, traj.message
+    assert "goal_escape" in traj.info and np.allclose(traj.q[-1], qg, atol=1e-9)
+    assert collisions.first_hit(traj.q) == -1
 
 
 def test_the_cholesky_conditioning_test_never_accepts_below_the_floor():

@@ -251,6 +251,16 @@ class Arm:
         compiled call when the arm is a serial chain of 1-DOF joints
         (:class:`pnskit.kernel.ChainKernel`, equal to Pinocchio's to rounding), Pinocchio otherwise.
         No validation (as :meth:`frame_jacobian`)."""
+        chain = self._chain(frame_id)
+        if chain is not None:
+            return chain.kinematics(q)
+        J = pin.computeFrameJacobian(self.model, self.data, q, frame_id, self._ref)
+        oMf = self.data.oMf[frame_id]
+        return J, oMf.translation.copy(), oMf.rotation.copy()
+
+
+    def _chain(self, frame_id: int):
+        """The compiled chain of a frame (read and checked once per arm), or None where the arm is not a chain."""
         chain = self._chains.get(frame_id, False)
         if chain is False:
             try:
@@ -258,12 +268,16 @@ class Arm:
             except ModelError:
                 chain = None
             self._chains[frame_id] = chain
-        if chain is not None:
-            return chain.kinematics(q)  # type: ignore[attr-defined]
-        J = pin.computeFrameJacobian(self.model, self.data, q, frame_id, self._ref)
-        oMf = self.data.oMf[frame_id]
-        return J, oMf.translation.copy(), oMf.rotation.copy()
+        return chain
 
+    def chain_kernel(self, frame_id: int):
+        """The :class:`pnskit.kernel.ChainKernel` of a frame index, read from the model (and checked
+        against Pinocchio) once per arm and kept: the planners build their checkers from it on every
+        call. Raises :class:`~pnskit.errors.ModelError` where the arm is not a serial chain of 1-DOF joints."""
+        chain = self._chain(frame_id)
+        if chain is None:
+            return kernel.ChainKernel.from_model(self.model, frame_id)  # raises the ModelError saying why
+        return chain
 
     def singular_values(self, q, frame: str | None = None) -> np.ndarray:
         """Singular values of the ``(6, nq)`` Jacobian, descending, shape ``(min(6, nq),)``."""

@@ -29,6 +29,7 @@ convex bodies; tests compare it with central differences of the distance).
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -291,39 +292,26 @@ class CollisionModel:
                  allowed_pairs: Iterable[tuple[str, str]] = (), srdf: str | Path | None = None,
                  geometry_model=None) -> None:
         self.arm = arm
-        gm = _arm_geometry(arm) if geometry_model is None else geometry_model.copy()
-        if gm.ngeoms == 0:
-            raise ModelError(f"arm {arm.model.name!r} has no collision geometry (no <collision> in its URDF); "
-                             "pass geometry_model=pinocchio.GeometryModel")
         self.model = arm.model
         self.data = arm.model.createData()
-        self.n_arm = gm.ngeoms
         self.obstacles: tuple[Obstacle, ...] = tuple(self._named(obstacles))
-        parent_of = {k: int(self.model.parents[k]) for k in range(self.model.njoints)}
-        body_joint = [int(g.parentJoint) for g in gm.geometryObjects]
-        link_of = [self.model.frames[g.parentFrame].name for g in gm.geometryObjects]
-        disabled = self._disabled(arm, srdf, allowed_pairs, link_of, [g.name for g in gm.geometryObjects])
+        if geometry_model is None:  # the arm's bodies and self-collision pairs: once per arm (_arm_bodies)
+            base, self_pairs, body_joint = _arm_bodies(arm, srdf, allowed_pairs, self_collision)
+        else:
+            base, self_pairs, body_joint = _bodies(arm, geometry_model.copy(), srdf, allowed_pairs, self_collision)
+        gm = base.copy()  # the arm's bodies with the self-collision pairs; the obstacles are added to a copy
+        self.n_arm = gm.ngeoms
         for ob in self.obstacles:
             go = pin.GeometryObject(ob.name, 0, 0, pin.SE3(ob.placement), ob.geometry())
             gm.addGeometryObject(go)
-        pairs = []
-        if self_collision:
-            for i in range(self.n_arm):
-                for j in range(i + 1, self.n_arm):
-                    ji, jj = body_joint[i], body_joint[j]
-                    if ji == jj or parent_of[ji] == jj or parent_of[jj] == ji:
-                        continue
-                    if frozenset((link_of[i], link_of[j])) in disabled or frozenset(
-                            (gm.geometryObjects[i].name, gm.geometryObjects[j].name)) in disabled:
-                        continue
-                    pairs.append((i, j))
+        pairs = list(self_pairs)
         self._fixed = [i for i in range(self.n_arm) if body_joint[i] == 0]
         for k in range(len(self.obstacles)):
             o = self.n_arm + k
-            pairs.extend((i, o) for i in range(self.n_arm) if body_joint[i] != 0)
-        gm.removeAllCollisionPairs()
-        for i, j in pairs:
-            gm.addCollisionPair(pin.CollisionPair(i, j))
+            obstacle_pairs = [(i, o) for i in range(self.n_arm) if body_joint[i] != 0]
+            for i, j in obstacle_pairs:
+                gm.addCollisionPair(pin.CollisionPair(i, j))
+            pairs.extend(obstacle_pairs)
         self.geometry_model = gm
         self.geometry_data = gm.createData()
         for req in self.geometry_data.distanceRequests:
@@ -334,7 +322,7 @@ class CollisionModel:
         self.names: tuple[str, ...] = tuple(g.name for g in gm.geometryObjects)
         self.pairs: tuple[tuple[str, str], ...] = tuple((self.names[i], self.names[j]) for i, j in pairs)
         self._pair_index = pairs
-        self._joint = body_joint + [0] * len(self.obstacles)
+        self._joint = list(body_joint) + [0] * len(self.obstacles)
         self._check_fixed_bodies()
 
     # ----------------------------------------------------------------- build
@@ -515,6 +503,59 @@ def _srdf_beside(arm) -> Path | None:
         return None  # example-robot-data's model already has its SRDF applied
     path = Path(src).with_suffix(".srdf") if src else None
     return path if path is not None and path.is_file() else None
+
+
+#: Per arm: ``{key: (geometry model with its self-collision pairs, the pairs, each body's joint)}``
+#: (:func:`_arm_bodies`); an entry lives as long as its arm.
+_ARM_BODIES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _arm_bodies(arm, srdf, allowed_pairs, self_collision: bool):
+    """:func:`_bodies` of the arm's own collision geometry, cached per arm and per (SRDF file with its
+    modification time and size, allowed pairs, self-collision): reading the URDF's geometry and
+    filtering the pairs cost milliseconds that every :class:`CollisionModel` of that arm would
+    repeat. The arm's model is not expected to change after it is built (as its compiled chains)."""
+    path = Path(srdf) if srdf is not None else _srdf_beside(arm)
+    stamp: tuple[str, int | None, int | None] | None = None
+    if path is not None:
+        try:
+            st = path.stat()
+            stamp = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+        except OSError:
+            stamp = (str(path), None, None)  # unreadable: not cached (read_srdf_disabled raises)
+    allowed = tuple(tuple(p) for p in allowed_pairs)
+    key = (stamp, allowed, bool(self_collision))
+    per_arm = _ARM_BODIES.setdefault(arm, {})
+    if key not in per_arm or (stamp is not None and stamp[1] is None):
+        per_arm[key] = _bodies(arm, _arm_geometry(arm), srdf, allowed, self_collision)
+    return per_arm[key]
+
+
+def _bodies(arm, gm, srdf, allowed_pairs, self_collision: bool):
+    """``(gm with its self-collision pairs, those pairs (i, j), each body's joint)`` (module doc)."""
+    if gm.ngeoms == 0:
+        raise ModelError(f"arm {arm.model.name!r} has no collision geometry (no <collision> in its URDF); "
+                         "pass geometry_model=pinocchio.GeometryModel")
+    model = arm.model
+    parent_of = {k: int(model.parents[k]) for k in range(model.njoints)}
+    body_joint = [int(g.parentJoint) for g in gm.geometryObjects]
+    link_of = [model.frames[g.parentFrame].name for g in gm.geometryObjects]
+    names = [g.name for g in gm.geometryObjects]
+    disabled = CollisionModel._disabled(arm, srdf, allowed_pairs, link_of, names)
+    pairs = []
+    if self_collision:
+        for i in range(gm.ngeoms):
+            for j in range(i + 1, gm.ngeoms):
+                ji, jj = body_joint[i], body_joint[j]
+                if ji == jj or parent_of[ji] == jj or parent_of[jj] == ji:
+                    continue
+                if frozenset((link_of[i], link_of[j])) in disabled or frozenset((names[i], names[j])) in disabled:
+                    continue
+                pairs.append((i, j))
+    gm.removeAllCollisionPairs()
+    for i, j in pairs:
+        gm.addCollisionPair(pin.CollisionPair(i, j))
+    return gm, tuple(pairs), tuple(body_joint)
 
 
 def _arm_geometry(arm):

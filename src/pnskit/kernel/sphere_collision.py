@@ -336,3 +336,72 @@ def motion_valid(q0, q1, step, lower, upper, chain, jchain, spheres, obstacles, 
             j += stride
         stride //= 2
     return True
+
+
+@njit(cache=True)
+def _mark_near(C, geom, obstacles, pairs, order, groups, threshold, near):
+    """``near[order[k]] = True`` for every grouped pair k closer than ``threshold`` [m], with the broad
+    phase of :func:`_collides` (a bound at ≥ threshold: every pair of its group is at ≥ threshold, since
+    a sphere inside a bound is no closer to anything than the bound — the distances are 1-Lipschitz in
+    the centre); returns how many."""
+    G = geom.shape[0]
+    count = 0
+    for g in range(groups.shape[0]):
+        bi = groups[g, 2]
+        bj = groups[g, 3]
+        if _pair_distance(C, geom, obstacles, bi, bj) >= threshold:
+            continue
+        k = groups[g, 0]
+        end = groups[g, 1]
+        if bj >= G:
+            for kk in range(k, end):
+                if _pair_distance(C, geom, obstacles, pairs[kk, 0], pairs[kk, 1]) < threshold:
+                    near[order[kk]] = True
+                    count += 1
+            continue
+        while k < end:
+            i = pairs[k, 0]
+            e = k + 1
+            while e < end and pairs[e, 0] == i:
+                e += 1
+            if _pair_distance(C, geom, obstacles, i, bj) < threshold:
+                for kk in range(k, e):
+                    if _pair_distance(C, geom, obstacles, i, pairs[kk, 1]) < threshold:
+                        near[order[kk]] = True
+                        count += 1
+            k = e
+    return count
+
+
+@njit(cache=True)
+def screen_states(Q, lower, upper, chain, jchain, spheres, obstacles, pairs, order, groups, threshold, ratio_floor,
+                  code, near):
+    """Per row n of ``Q`` (N, m): ``code[n]`` 1 outside ``[lower, upper]``, else 2 where σ_min/σ_max <
+    ``ratio_floor`` (0: not checked; the test of :func:`state_valid`), else 0; and for a code-0 row
+    ``near[n, p]`` (zeroed by the caller) for every pair p (``order``: the grouped rows' indices in the
+    collision model's order) closer than ``threshold`` [m] — the pairs an exact check must decide."""
+    m = Q.shape[1]
+    F = np.empty((chain.shape[0], 12))
+    C = np.empty((spheres.shape[0], 3))
+    J = np.empty((6, m))
+    sv = np.empty(min(6, m))
+    pos = np.empty(3)
+    rot = np.empty((3, 3))
+    for n in range(Q.shape[0]):
+        q = Q[n]
+        code[n] = 0
+        for i in range(m):
+            if not (lower[i] <= q[i] <= upper[i]):  # also for NaN
+                code[n] = 1
+                break
+        if code[n] != 0:
+            continue
+        if ratio_floor > 0.0:
+            fk_into(q, jchain, J, pos, rot)
+            if not _well_conditioned(J, ratio_floor):
+                singular_values_into(J, sv)
+                if sv[sv.shape[0] - 1] < ratio_floor * sv[0]:
+                    code[n] = 2
+                    continue
+        sphere_centres_into(q, chain, spheres, F, C)
+        _mark_near(C, spheres, obstacles, pairs, order, groups, threshold, near[n])

@@ -26,6 +26,7 @@ from .sphere_collision import (
     motion_valid,
     near_pairs,
     pair_distances_into,
+    screen_states,
     sphere_centres_into,
     states_valid,
     well_conditioned,
@@ -177,6 +178,8 @@ def _warm_spheres(ck: ChainKernel) -> None:
     states_valid(q[None], lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3,
                  np.empty(1, np.bool_))
     well_conditioned(np.eye(6, 8), 1e-3)
+    screen_states(q[None], lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, np.arange(4), groups, 0.02, 1e-3,
+                  np.empty(1, np.int8), np.zeros((1, 4), np.bool_))
     motion_valid(q, q1, 0.01, lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3, 1e-3)
 
 

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..avoidance.manipulability import sigma_ratio_gradient
+from .sphere_model import compiled_validity
 from .validity import ValidityChecker
 
 __all__ = ["Escape", "escapes", "self_motion_escapes", "needs_escape", "DEFAULT_ESCAPE_RADIUS", "ESCAPE_STEP",
@@ -51,6 +52,8 @@ ESCAPE_FLOOR = 1.5
 ESCAPE_ROOM = 1e-3
 #: Seeded random directions tried besides the gradients and the joint axes.
 RANDOM_DIRECTIONS = 24
+#: Samples per direction evaluated at a time (the directions that are done stop being evaluated).
+ESCAPE_BLOCK = 32
 
 
 @dataclass(frozen=True)
@@ -78,9 +81,9 @@ class Escape:
         return self.q[-1]
 
 
-def needs_escape(checker: ValidityChecker, q: np.ndarray) -> tuple[bool, bool]:
-    """``(below the singular floor, inside the clearance margin)`` at ``q``."""
-    singular = not bool(checker.conditioned(q[None, :], 1.0)[0])
+def needs_escape(checker: ValidityChecker, q: np.ndarray, floor: float = 1.0) -> tuple[bool, bool]:
+    """``(below the singular floor (``floor`` × its bounds), inside the clearance margin)`` at ``q``."""
+    singular = not bool(checker.conditioned(q[None, :], floor)[0])
     margin = checker.collision is not None and checker.clearance > 0 and checker.collision.in_collision(
         np.ascontiguousarray(q, dtype=float), checker.clearance)
     return singular, bool(margin)
@@ -110,42 +113,68 @@ def _directions(checker: ValidityChecker, q: np.ndarray, seed: int) -> np.ndarra
 
 
 def escapes(checker: ValidityChecker, q0: np.ndarray, radius: float = DEFAULT_ESCAPE_RADIUS, *, seed: int = 0,
-            limit: int = 8) -> list[Escape]:
+            limit: int = 8, floor: float = 1.0) -> list[Escape]:
     """Up to ``limit`` verified escape segments from ``q0`` (module doc), shortest first; ``[]`` if none.
 
     ``q0`` must be inside the limits and not in contact (the caller checks); for a valid ``q0``
-    there is nothing to escape and this returns ``[]`` too."""
+    there is nothing to escape and this returns ``[]`` too. ``floor`` > 1: a ``q0`` that holds the
+    singular criterion but not ``floor`` × its bounds (the band the search's motion checks exclude,
+    :data:`~pnskit.plan.validity.RATIO_MARGIN`) is escaped as a singular one is (r never decreasing)."""
     q0 = np.ascontiguousarray(q0, dtype=float)
-    singular, margin = needs_escape(checker, q0)
+    singular, margin = needs_escape(checker, q0, floor)
     if not (singular or margin):
         return []
     D = _directions(checker, q0, seed)
     lam = np.arange(0.0, radius + 1e-12, ESCAPE_STEP)
-    m = len(lam)
-    Q = q0[None, None, :] + lam[None, :, None] * D[:, None, :]  # (k, m, n)
-    flat = Q.reshape(-1, len(q0))
-    inside = ((flat >= checker.lower) & (flat <= checker.upper)).all(axis=1).reshape(len(D), m)
-    r = checker.ratio(flat).reshape(len(D), m)
-    if singular:
-        ok_r = np.concatenate([np.ones((len(D), 1), dtype=bool), np.diff(r, axis=1) >= 0.0], axis=1)
-    else:
-        ok_r = r >= checker.ratio_min
-    prefix = np.cumprod(inside & ok_r, axis=1).astype(bool)  # every sample up to k is fine
-    target = checker.conditioned(flat, ESCAPE_FLOOR if singular else 1.0).reshape(len(D), m)
-    found: list[tuple[int, int]] = []
-    for i in range(len(D)):
-        hits = np.flatnonzero(prefix[i] & target[i])
-        if hits.size:
-            found.append((int(hits[0]), i))
+    m, nd = len(lam), len(D)
+    r = np.zeros((nd, m))
+    prefix = np.zeros((nd, m), dtype=bool)  # every sample up to k is fine (inside, r as required)
+    first = np.full(nd, -1)  # the first sample where the singular criterion is met with room
+    alive = np.ones(nd, dtype=bool)
+    at = 0
+    # block by block, only the directions still alive: a direction whose prefix broke is done, and
+    # (outside the margin, where only the samples up to the first hit matter) one that has its hit
+    while at < m and alive.any():
+        end = min(m, at + ESCAPE_BLOCK)
+        idx = np.flatnonzero(alive)
+        Qb = q0[None, None, :] + lam[None, at:end, None] * D[idx, None, :]  # (k, b, n)
+        flat = Qb.reshape(-1, len(q0))
+        inside = ((flat >= checker.lower) & (flat <= checker.upper)).all(axis=1).reshape(len(idx), end - at)
+        rb = checker.ratio(flat).reshape(len(idx), end - at)
+        r[idx, at:end] = rb
+        if singular:
+            before = rb[:, :1] if at == 0 else r[idx, at - 1:at]
+            ok_r = np.diff(np.concatenate([before, rb], axis=1), axis=1) >= 0.0
+        else:
+            ok_r = rb >= checker.ratio_min
+        ok = inside & ok_r
+        if at > 0:
+            ok[:, 0] &= prefix[idx, at - 1]
+        pb = np.cumprod(ok, axis=1).astype(bool)
+        prefix[idx, at:end] = pb
+        level = ESCAPE_FLOOR if singular else 1.0
+        if checker.singular == "ratio":  # the criterion is r itself (ValidityChecker.conditioned)
+            target = rb >= level * checker.ratio_min
+        else:
+            target = checker.conditioned(flat, level).reshape(len(idx), end - at)
+        for row, d in enumerate(idx):
+            if first[d] < 0:
+                hits = np.flatnonzero(pb[row] & target[row])
+                if hits.size:
+                    first[d] = at + int(hits[0])
+        alive[idx] = pb[:, -1] & (margin | (first[idx] < 0))
+        at = end
+    found = [(int(first[i]), i) for i in range(nd) if first[i] >= 0]
     found.sort()
     out: list[Escape] = []
     for k, i in found:
         if len(out) >= limit:
             break
         last = int(np.flatnonzero(prefix[i])[-1])
-        end, dist = _distance_end(checker, Q[i, :last + 1], k, margin)
+        Qi = q0[None, :] + lam[:last + 1, None] * D[i][None, :]
+        end, dist = _distance_end(checker, Qi, k, margin)
         if end >= 0:
-            out.append(Escape(Q[i, :end + 1].copy(), D[i].copy(), float(lam[end]), r[i, :end + 1].copy(), dist))
+            out.append(Escape(Qi[:end + 1].copy(), D[i].copy(), float(lam[end]), r[i, :end + 1].copy(), dist))
     out.sort(key=lambda e: e.length)
     return out
 
@@ -158,6 +187,9 @@ def _distance_end(checker: ValidityChecker, samples: np.ndarray, k: int, margin:
         return k, np.zeros(0)
     c = checker.clearance
     if not margin:  # d ≥ clearance all along: coal's collision query with that margin (cheaper)
+        fast = compiled_validity(checker)
+        if fast is not None:  # coal on the pairs near contact only (CompiledValidity.collision_free)
+            return (k if bool(fast.collision_free(samples[:k + 1]).all()) else -1), np.zeros(0)
         for q in samples[:k + 1]:
             if cm.in_collision(q, c):
                 return -1, np.zeros(0)

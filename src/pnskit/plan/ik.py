@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..arm import Arm
-from ..kernel import ChainKernel, jacobians_batch
+from ..kernel import jacobians_batch
 
 __all__ = ["BatchIK", "rotation_log", "IKResult"]
 
@@ -81,7 +81,7 @@ class BatchIK:
     def __init__(self, arm: Arm, frame: str | None = None) -> None:
         self.arm = arm
         self.frame = frame or arm.end_frame
-        self.kernel = ChainKernel.from_model(arm.model, arm.frame_id(self.frame))
+        self.kernel = arm.chain_kernel(arm.frame_id(self.frame))
         self.n = arm.nq
         self._axes = self._axis_chains()
 

@@ -105,7 +105,8 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
     Returns:
         A :class:`~pnskit.plan.Trajectory` (``fraction`` 1, or 0; its ``status`` a
         :class:`~pnskit.plan.PlanStatus`, ``reason`` and ``message`` in words);
-        ``info`` times the parts [s]: ``search_time``, ``simplify_time``, ``timing_time``,
+        ``info`` times the parts [s]: ``endpoints_time`` (from the call to the search: the endpoints'
+        checks and escapes), ``search_time``, ``simplify_time``, ``shorten_time``, ``timing_time``,
         ``verify_time`` (the spline's checks), and names the ``validity`` path (``"compiled spheres"``:
         :mod:`~pnskit.plan.sphere_model`, or ``"coal"``).
     """
@@ -139,6 +140,7 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
         return _failure(arm, qs, checker, PlanStatus.SEPARATED_BY_MAP, "separated by the singular map", apart, info,
                         started)
     esc_s, esc_g = chosen
+    info["endpoints_time"] = time.perf_counter() - started
     qs_e = qs if esc_s is None else esc_s.end
     qg_e = qg if esc_g is None else esc_g.end
     for which, esc in (("start", esc_s), ("goal", esc_g)):
@@ -167,10 +169,16 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
 
 def _escapes(checker: ValidityChecker, q: np.ndarray, which: str, radius: float, seed: int):
     """``(escapes, status, reason, message)`` of an endpoint: ``[None]`` (valid: nothing to escape) or its
-    escape segments (:mod:`.escape`); a status where it is in contact or has no escape."""
+    escape segments (:mod:`.escape`); a status where it is in contact or has no escape. A valid endpoint
+    below ``RATIO_MARGIN`` · r_min, which the search's motion checks cannot reach or leave where σ does
+    not rise fast enough around it, gets its rising escapes first and itself last."""
     why = checker.describe(q)
     if not why:
-        return [None], None, "", ""
+        if checker.conditioned(q[None, :], RATIO_MARGIN)[0]:
+            return [None], None, "", ""
+        # valid, but inside the band [r_min, RATIO_MARGIN · r_min) the search's motion checks exclude
+        # around it: leave it along a rising escape where one exists, else try it as it is
+        return escapes(checker, q, radius, seed=seed, floor=RATIO_MARGIN) + [None], None, "", ""
     status = PlanStatus.START_INVALID if which == "start" else PlanStatus.GOAL_INVALID
     reason = f"{which} {_KIND[checker.reasons(q[None, :], floor=1.0)[0] or LIMIT]}"
     if checker.collision is not None and checker.collision.in_collision(q, 0.0):

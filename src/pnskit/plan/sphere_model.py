@@ -22,7 +22,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..collision import CollisionModel
-from ..kernel import ChainKernel
 from ..kernel import sphere_collision as sc
 from .validity import COLLISION, LIMIT, RATIO_MARGIN, SINGULARITY, ValidityChecker
 
@@ -48,11 +47,13 @@ class SphereModel:
         pairs: (P, 2) the collision model's pairs in its order (``(i, G + k)``: sphere i, obstacle k).
         grouped, groups: the same pairs grouped by link pair (obstacle groups first) and the groups
             ``[start, end, bound_i, bound_j]`` of the broad phase.
+        order: (P,) int64: row k of ``grouped`` is pair ``order[k]`` of :attr:`pairs`.
         chain: the flat chain up to the last joint carrying a sphere.
     """
 
     def __init__(self, collision: CollisionModel, spheres: np.ndarray, n_spheres: int, obstacles: np.ndarray,
-                 pairs: np.ndarray, grouped: np.ndarray, groups: np.ndarray, chain: np.ndarray) -> None:
+                 pairs: np.ndarray, grouped: np.ndarray, groups: np.ndarray, chain: np.ndarray,
+                 order: np.ndarray) -> None:
         self.collision = collision
         self.spheres = spheres
         self.n_spheres = n_spheres
@@ -61,6 +62,7 @@ class SphereModel:
         self.grouped = grouped
         self.groups = groups
         self.chain = chain
+        self.order = order
         self._F = np.empty((chain.shape[0], 12))
         self._C = np.empty((len(spheres), 3))
 
@@ -135,16 +137,18 @@ def sphere_model(collision: CollisionModel) -> SphereModel | None:
     keys = sorted(buckets, key=lambda key: (key[1] < G, key))  # obstacle groups first
     grouped = np.zeros((len(pairs), 2), dtype=np.int64)
     groups = np.zeros((len(keys), 4), dtype=np.int64)
+    order = np.zeros(len(pairs), dtype=np.int64)
     at = 0
     for g, key in enumerate(keys):
         ks = sorted(buckets[key], key=lambda k: (int(pairs[k, 0]), int(pairs[k, 1])))
         grouped[at:at + len(ks)] = pairs[ks]
+        order[at:at + len(ks)] = ks
         groups[g] = (at, at + len(ks), key[0], key[1])
         at += len(ks)
     last = int(joint.max()) if S else 0
     frame = next(i for i, f in enumerate(arm.model.frames) if int(f.parentJoint) == max(last, 1))
-    chain = ChainKernel.from_model(arm.model, frame).chain
-    return SphereModel(collision, spheres, S, obstacles, pairs, grouped, groups, chain)
+    chain = arm.chain_kernel(frame).chain
+    return SphereModel(collision, spheres, S, obstacles, pairs, grouped, groups, chain, order)
 
 
 class CompiledValidity:
@@ -180,33 +184,58 @@ class CompiledValidity:
 
     def reasons(self, Q: np.ndarray, floor: float = 1.0) -> list[str | None]:
         """:meth:`ValidityChecker.reasons` with coal as the judge of every pair within :data:`NEAR`
-        of the clearance: the compiled distances (equal to coal's to 1e-7 m, tests) select the pairs,
-        coal's collision query decides each of them; a pair farther than that is cleared by its
-        compiled distance."""
+        of the clearance: one compiled pass (:func:`~pnskit.kernel.sphere_collision.screen_states`:
+        the limits, σ_min/σ_max ≥ floor · r_min, and the pairs whose compiled distance — equal to
+        coal's to 1e-7 m, tests — is below clearance + NEAR, found through the broad phase) selects
+        them, coal's collision query (Pinocchio's placements) decides each; a pair farther than that
+        is cleared by its compiled distance."""
+        Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=float)
+        code, near = self._screen(Q, floor)
+        hits = self._coal_hits(Q, np.flatnonzero((code == 0) & near.any(axis=1)), near)
+        out: list[str | None] = [None] * len(Q)
+        for j in np.flatnonzero(code):
+            out[j] = LIMIT if code[j] == 1 else SINGULARITY
+        for i in hits:
+            out[i] = COLLISION
+        return out
+
+    def collision_free(self, Q: np.ndarray) -> np.ndarray:
+        """(N,) bool: no pair closer than the clearance at each row of ``Q`` (the collision part of
+        :meth:`reasons`: coal decides every pair within :data:`NEAR`), limits and σ not checked."""
+        Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=float)
+        m = self.model
+        code = np.empty(len(Q), dtype=np.int8)
+        near = np.zeros((len(Q), len(m.pairs)), dtype=np.bool_)
+        inf = np.full(len(self.lower), np.inf)
+        sc.screen_states(Q, -inf, inf, m.chain, self.jchain, m.spheres, m.obstacles, m.grouped, m.order, m.groups,
+                         self.clearance + NEAR, 0.0, code, near)
+        out = code == 0  # a NaN row is not free
+        out[self._coal_hits(Q, np.flatnonzero(near.any(axis=1)), near)] = False
+        return out
+
+    def _screen(self, Q: np.ndarray, floor: float) -> tuple[np.ndarray, np.ndarray]:
+        m = self.model
+        code = np.empty(len(Q), dtype=np.int8)
+        near = np.zeros((len(Q), len(m.pairs)), dtype=np.bool_)
+        sc.screen_states(Q, self.lower, self.upper, m.chain, self.jchain, m.spheres, m.obstacles, m.grouped, m.order,
+                         m.groups, self.clearance + NEAR, floor * self.r_min, code, near)
+        return code, near
+
+    def _coal_hits(self, Q: np.ndarray, rows: np.ndarray, near: np.ndarray) -> list[int]:
+        """The rows (of ``rows``) where coal finds one of the row's ``near`` pairs closer than the clearance."""
         import pinocchio as pin
 
-        Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=float)
-        checker, cm, m = self.checker, self.model.collision, self.model
-        out: list[str | None] = [None] * len(Q)
-        inside = ((Q >= checker.lower) & (Q <= checker.upper)).all(axis=1)
-        conditioned = checker.conditioned(Q, floor)
+        cm = self.model.collision
         cm._set_margin(self.clearance)
-        gm, gd = cm.geometry_model, cm.geometry_data
-        close = np.empty((len(Q), len(m.pairs)), dtype=np.bool_)
-        sc.near_pairs(Q, m.chain, m.spheres, m.obstacles, m.pairs, self.clearance + NEAR, close)
-        for i in range(len(Q)):
-            if not inside[i]:
-                out[i] = LIMIT
-            elif not conditioned[i]:
-                out[i] = SINGULARITY
-            else:
-                near = np.flatnonzero(close[i])
-                if near.size:
-                    pin.forwardKinematics(cm.model, cm.data, Q[i])
-                    pin.updateGeometryPlacements(cm.model, cm.data, gm, gd)
-                    if any(pin.computeCollision(gm, gd, int(k)) for k in near):
-                        out[i] = COLLISION
-        return out
+        model, data, gm, gd = cm.model, cm.data, cm.geometry_model, cm.geometry_data
+        forward, place, collide = pin.forwardKinematics, pin.updateGeometryPlacements, pin.computeCollision
+        hits = []
+        for i in rows:
+            forward(model, data, Q[i])
+            place(model, data, gm, gd)
+            if any(collide(gm, gd, int(k)) for k in np.flatnonzero(near[i])):
+                hits.append(int(i))
+        return hits
 
     def motion_valid(self, q0: np.ndarray, q1: np.ndarray, resolution: float, floor: float = RATIO_MARGIN,
                      end_floor: float | None = None) -> bool:

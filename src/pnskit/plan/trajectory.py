@@ -243,9 +243,9 @@ class Trajectory(Reference):
         """Compute the feed-forward twists ``J(q_k) q̇_k`` of the samples for ``arm`` (returns self)."""
         if self.joint_names and tuple(arm.joint_names) != self.joint_names:
             raise InputError(f"the trajectory is for joints {self.joint_names}, the arm has {arm.joint_names}")
-        from ..kernel import ChainKernel, jacobians_batch
+        from ..kernel import jacobians_batch
 
-        kernel = ChainKernel.from_model(arm.model, arm.frame_id(self.frame))
+        kernel = arm.chain_kernel(arm.frame_id(self.frame))
         J = jacobians_batch(self.q, kernel.chain, False)[0]
         self._twists = np.einsum("kij,kj->ki", J, self.qdot)
         return self

@@ -40,7 +40,7 @@ from ..avoidance.defaults import DEFAULT_D_CIRC
 from ..avoidance.guard import DEFAULT_RATIO_MIN
 from ..collision import CollisionModel, Obstacle, as_obstacles
 from ..errors import InputError
-from ..kernel import ChainKernel, singular_values, singular_values_batch
+from ..kernel import singular_values, singular_values_batch
 from ..singularity.manifolds import Manifold
 from ..singularity.singular_map import MapFamily
 
@@ -136,7 +136,7 @@ class ValidityChecker:
         self.d_circ = float(d_circ)
         self.clearance = float(clearance)
         self.frame = frame or arm.end_frame
-        self.kernel = ChainKernel.from_model(arm.model, arm.frame_id(self.frame))
+        self.kernel = arm.chain_kernel(arm.frame_id(self.frame))
         self.lower = arm.lower - limit_tolerance
         self.upper = arm.upper + limit_tolerance
         self._distance = self._map_distance(manifolds) if singular in ("map", "both") else None
