@@ -216,3 +216,19 @@ def test_the_cholesky_conditioning_test_never_accepts_below_the_floor():
                 accepted += 1
                 assert ratio >= floor, (k, ratio, floor)
     assert 300 < accepted < 2700  # both outcomes met
+
+
+def test_the_screened_min_ratio_equals_the_svd_minimum(mbm):
+    """ValidityChecker.min_ratio (the SVD on a stride, a Cholesky test excluding the other rows) against
+    numpy's SVD of every row, on random rows and on a path through a singular configuration."""
+    from oracles import sigma_ratios
+
+    arm = mbm[0]
+    checker = ValidityChecker(arm, collision=False)
+    rng = np.random.default_rng(21)
+    Q = arm.random_configuration(rng, 300)
+    q_sing = np.zeros(arm.nq)  # the zero pose: elbow straight, singular
+    line = q_sing + np.linspace(-0.3, 0.3, 97)[:, None] * rng.normal(size=arm.nq)
+    for rows in (Q, line, np.vstack([Q[:50], line, Q[50:]]), Q[:1]):
+        ref = sigma_ratios(arm, rows, arm.end_frame).min()
+        assert checker.min_ratio(rows) == pytest.approx(ref, rel=1e-9, abs=1e-15)

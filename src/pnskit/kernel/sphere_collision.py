@@ -405,3 +405,38 @@ def screen_states(Q, lower, upper, chain, jchain, spheres, obstacles, pairs, ord
                     continue
         sphere_centres_into(q, chain, spheres, F, C)
         _mark_near(C, spheres, obstacles, pairs, order, groups, threshold, near[n])
+
+
+@njit(cache=True)
+def min_ratio(Q, jchain, stride):
+    """min over the rows of ``Q`` (N, m) of σ_min/σ_max of the task Jacobian of ``jchain``, equal to the
+    minimum of every row's SVD ratio (to rounding) at a fraction of the cost: the SVD at every
+    ``stride``-th row gives a bound b; a row that passes :func:`_well_conditioned` at b has a ratio > b
+    (it cannot be the minimum), the others get their SVD (and lower b)."""
+    N = Q.shape[0]
+    m = Q.shape[1]
+    J = np.empty((6, m))
+    sv = np.empty(min(6, m))
+    pos = np.empty(3)
+    rot = np.empty((3, 3))
+    best = np.inf
+    last = sv.shape[0] - 1
+    for n in range(0, N, stride):
+        fk_into(Q[n], jchain, J, pos, rot)
+        singular_values_into(J, sv)
+        r = sv[last] / max(sv[0], 1e-300)
+        if r < best:
+            best = r
+    if not best > 0.0:  # 0 (nothing is lower) or NaN
+        return best
+    for n in range(N):
+        if n % stride == 0:
+            continue
+        fk_into(Q[n], jchain, J, pos, rot)
+        if _well_conditioned(J, best):
+            continue
+        singular_values_into(J, sv)
+        r = sv[last] / max(sv[0], 1e-300)
+        if r < best:
+            best = r
+    return best

@@ -23,6 +23,7 @@ from .rank_projection import rank_distance_into
 from .relations import relation_distance_into
 from .sphere_collision import (
     min_distances,
+    min_ratio,
     motion_valid,
     near_pairs,
     pair_distances_into,
@@ -178,6 +179,7 @@ def _warm_spheres(ck: ChainKernel) -> None:
     states_valid(q[None], lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3,
                  np.empty(1, np.bool_))
     well_conditioned(np.eye(6, 8), 1e-3)
+    min_ratio(np.zeros((3, 8)), ck.chain, 2)
     screen_states(q[None], lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, np.arange(4), groups, 0.02, 1e-3,
                   np.empty(1, np.int8), np.zeros((1, 4), np.bool_))
     motion_valid(q, q1, 0.01, lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3, 1e-3)

@@ -8,10 +8,12 @@ obstacles of the configuration space):
    distance; see that module for the choice). Motions are checked by OMPL's discrete motion
    validator at ``resolution`` [rad] (Euclidean in q) with the stricter floor
    :data:`~pnskit.plan.validity.RATIO_MARGIN` · r_min.
-2. **Search**: an OMPL sampling planner (``planner=``, RRTConnect by default) in the box of the
-   joint limits, seeded (``ompl.util.RNG.setSeed``) so equal inputs give equal paths.
+2. **Search**: an OMPL sampling planner (``planner=``, RRTConnect by default; on the compiled checks
+   with the range :data:`RANGE_COMPILED`) in the box of the joint limits, seeded
+   (``ompl.util.RNG.setSeed``) so equal inputs give equal paths.
 3. **Simplification**: OMPL's ``PathSimplifier.simplifyMax`` (vertex reduction and shortcuts,
-   iteration-bounded, hence deterministic), then :func:`~pnskit.plan.shorten.shortened` pulls the
+   iteration-bounded, hence deterministic) — on the compiled checks (:mod:`.sphere_model`) its
+   ``reduceVertices`` only (:data:`SIMPLIFY_COMPILED`) — then :func:`~pnskit.plan.shorten.shortened` pulls the
    polyline taut toward the straight line (subdivide, Laplacian pull, reduce; every segment
    checked as the motion validator does).
 4. **Geometric path**: a cubic spline through the waypoints (chord-length parameter s). Where it
@@ -53,6 +55,14 @@ __all__ = ["plan_motion", "PLANNERS", "MAX_REFINEMENTS", "joint_path_trajectory"
 #: OMPL geometric planners by name (``planner=``).
 PLANNERS = ("RRTConnect", "RRT", "RRTstar", "PRM", "PRMstar", "KPIECE1", "BKPIECE1", "LBKPIECE1", "BITstar",
             "InformedRRTstar", "FMT", "BFMT", "AORRTC")
+#: The simplification on the compiled checks: OMPL's ``reduceVertices`` alone, then :func:`shortened`. On
+#: 19 MBM problems (3 per scene, bench_mbm's quick set) it took 35 % less time than ``simplifyMax`` and
+#: :func:`shortened` together, for motions 6 % shorter in duration in sum (paths 3.5 % longer in length).
+SIMPLIFY_COMPILED = "reduceVertices"
+#: [rad] RRTConnect's range (longest edge) on the compiled checks (OMPL's default: 0.2 × the joint box's
+#: diagonal, 2.6 rad on the Panda). On the same 21 MBM problems: search median 27 ms against 64 ms,
+#: 6.2 s in all against 25 s, the slowest 3.5 s against 9.6 s (0.5, 1.0 and 2.0 rad were tried too).
+RANGE_COMPILED = 0.7
 #: Rounds of polyline subdivision before falling back to stopping at the waypoints (module doc, step 4).
 MAX_REFINEMENTS = 6
 #: An invalid endpoint's kind in a reason's words ("start on the singular map").
@@ -246,7 +256,10 @@ def _search(arm: Arm, qs: np.ndarray, qg: np.ndarray, checker: ValidityChecker, 
         start[0:n] = ends[0]
         goal[0:n] = ends[1]
         ss.setStartAndGoalStates(start, goal)
-        ss.setPlanner(getattr(og, planner)(si))
+        search = getattr(og, planner)(si)
+        if fast is not None and planner == "RRTConnect":
+            search.setRange(RANGE_COMPILED)
+        ss.setPlanner(search)
         t0 = time.perf_counter()
         ss.solve(float(time_limit))
         info["search_time"] = time.perf_counter() - t0
@@ -255,7 +268,8 @@ def _search(arm: Arm, qs: np.ndarray, qg: np.ndarray, checker: ValidityChecker, 
         path = ss.getSolutionPath()
         info["raw_waypoints"] = int(path.getStateCount())
         t0 = time.perf_counter()
-        og.PathSimplifier(si).simplifyMax(path)
+        # on the compiled checks vertex reduction only: shortened() pulls the rest (SIMPLIFY_COMPILED)
+        getattr(og.PathSimplifier(si), SIMPLIFY_COMPILED if fast is not None else "simplifyMax")(path)
         info["simplify_time"] = time.perf_counter() - t0
         W = np.array([path.getState(k)[0:n] for k in range(path.getStateCount())], dtype=float)
         info["waypoints"] = len(W)
@@ -372,10 +386,10 @@ def _finish(arm: Arm, checker: ValidityChecker, timed: Timed, fraction: float, r
             info: dict, started: float, dt: float, waypoints: np.ndarray,
             status: PlanStatus = PlanStatus.PLANNED) -> Trajectory:
     P, R = _poses(arm, timed.q, checker.frame)
-    ratio = checker.ratio(timed.q)
+    min_ratio = checker.min_ratio(timed.q)
     info.update({"duration": timed.duration, "timing_factor": timed.factor, "timing_method": timed.method,
                  "speed_ratio": timed.ratios[0],
-                 "acceleration_ratio": timed.ratios[1], "min_ratio": float(ratio.min()),
+                 "acceleration_ratio": timed.ratios[1], "min_ratio": min_ratio,
                  "waypoint_q": waypoints.tolist(), "planning_time": time.perf_counter() - started, "dt": dt})
     traj = Trajectory(timed.t, timed.q, timed.qdot, timed.qddot, timed.s, P, R, fraction=fraction, status=status,
                       reason=reason,

@@ -162,6 +162,14 @@ class ValidityChecker:
         s = singular_values_batch(Q, self.kernel.chain)
         return s[:, -1] / np.maximum(s[:, 0], 1e-300)
 
+    def min_ratio(self, Q) -> float:
+        """min over the rows of ``Q`` (N, n) of :meth:`ratio` (to rounding), the SVD only where a
+        Cholesky test cannot exclude the row (:func:`~pnskit.kernel.sphere_collision.min_ratio`)."""
+        from ..kernel.sphere_collision import min_ratio
+
+        Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, dtype=float)))
+        return float(min_ratio(Q, self.kernel.chain, 16)) if len(Q) else math.inf
+
     def map_distance(self, Q) -> np.ndarray:
         """Distance to the nearest manifold of the map (eq. 9) [rad] per row of ``Q`` (``"map"``/``"both"``)."""
         if self._distance is None:
