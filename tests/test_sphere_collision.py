@@ -232,3 +232,23 @@ def test_the_screened_min_ratio_equals_the_svd_minimum(mbm):
     for rows in (Q, line, np.vstack([Q[:50], line, Q[50:]]), Q[:1]):
         ref = sigma_ratios(arm, rows, arm.end_frame).min()
         assert checker.min_ratio(rows) == pytest.approx(ref, rel=1e-9, abs=1e-15)
+
+
+def test_the_proven_self_pair_bounds_hold_against_coal(mbm):
+    """self_pair_bounds (a grid over the ≤ 2 joints a self pair depends on, less a Lipschitz bound):
+    every bounded pair's coal distance at seeded configurations is ≥ its bound, and the link5/link7
+    spheres of the Panda (15 mm apart whatever q6, q7) are proven clear of a 5 mm clearance."""
+    from pnskit.plan.sphere_model import self_pair_bounds
+
+    arm = mbm[0]
+    checker = ValidityChecker(arm, clearance=0.005)
+    fast = compiled_validity(checker)
+    assert fast is not None
+    bounds = self_pair_bounds(fast.model, fast.lower, fast.upper)
+    bounded = np.flatnonzero(np.isfinite(bounds))
+    assert len(bounded) > 100
+    Q = arm.random_configuration(np.random.default_rng(8), 150)
+    D = np.array([checker.collision.distances(q) for q in Q])  # coal
+    assert (D[:, bounded] >= bounds[bounded] - 1e-9).all()
+    k = checker.collision.pairs.index(("panda_link5_0", "panda_link7_0"))
+    assert bounds[k] > 0.005 + 1e-3 and D[:, k].min() < 0.005 + 0.02  # near, so coal was asked before

@@ -339,11 +339,11 @@ def motion_valid(q0, q1, step, lower, upper, chain, jchain, spheres, obstacles, 
 
 
 @njit(cache=True)
-def _mark_near(C, geom, obstacles, pairs, order, groups, threshold, near):
+def _mark_near(C, geom, obstacles, pairs, order, groups, threshold, skip, near):
     """``near[order[k]] = True`` for every grouped pair k closer than ``threshold`` [m], with the broad
     phase of :func:`_collides` (a bound at ≥ threshold: every pair of its group is at ≥ threshold, since
     a sphere inside a bound is no closer to anything than the bound — the distances are 1-Lipschitz in
-    the centre); returns how many."""
+    the centre), except the pairs ``skip[p]``; returns how many."""
     G = geom.shape[0]
     count = 0
     for g in range(groups.shape[0]):
@@ -355,7 +355,7 @@ def _mark_near(C, geom, obstacles, pairs, order, groups, threshold, near):
         end = groups[g, 1]
         if bj >= G:
             for kk in range(k, end):
-                if _pair_distance(C, geom, obstacles, pairs[kk, 0], pairs[kk, 1]) < threshold:
+                if not skip[order[kk]] and _pair_distance(C, geom, obstacles, pairs[kk, 0], pairs[kk, 1]) < threshold:
                     near[order[kk]] = True
                     count += 1
             continue
@@ -366,7 +366,7 @@ def _mark_near(C, geom, obstacles, pairs, order, groups, threshold, near):
                 e += 1
             if _pair_distance(C, geom, obstacles, i, bj) < threshold:
                 for kk in range(k, e):
-                    if _pair_distance(C, geom, obstacles, i, pairs[kk, 1]) < threshold:
+                    if not skip[order[kk]] and _pair_distance(C, geom, obstacles, i, pairs[kk, 1]) < threshold:
                         near[order[kk]] = True
                         count += 1
             k = e
@@ -375,11 +375,12 @@ def _mark_near(C, geom, obstacles, pairs, order, groups, threshold, near):
 
 @njit(cache=True)
 def screen_states(Q, lower, upper, chain, jchain, spheres, obstacles, pairs, order, groups, threshold, ratio_floor,
-                  code, near):
+                  skip, code, near):
     """Per row n of ``Q`` (N, m): ``code[n]`` 1 outside ``[lower, upper]``, else 2 where σ_min/σ_max <
     ``ratio_floor`` (0: not checked; the test of :func:`state_valid`), else 0; and for a code-0 row
     ``near[n, p]`` (zeroed by the caller) for every pair p (``order``: the grouped rows' indices in the
-    collision model's order) closer than ``threshold`` [m] — the pairs an exact check must decide."""
+    collision model's order) closer than ``threshold`` [m] — the pairs an exact check must decide —
+    but those of ``skip`` (P,) bool (proven far from contact everywhere in the box)."""
     m = Q.shape[1]
     F = np.empty((chain.shape[0], 12))
     C = np.empty((spheres.shape[0], 3))
@@ -404,7 +405,7 @@ def screen_states(Q, lower, upper, chain, jchain, spheres, obstacles, pairs, ord
                     code[n] = 2
                     continue
         sphere_centres_into(q, chain, spheres, F, C)
-        _mark_near(C, spheres, obstacles, pairs, order, groups, threshold, near[n])
+        _mark_near(C, spheres, obstacles, pairs, order, groups, threshold, skip, near[n])
 
 
 @njit(cache=True)
@@ -440,3 +441,18 @@ def min_ratio(Q, jchain, stride):
         if r < best:
             best = r
     return best
+
+
+@njit(cache=True)
+def pair_minima(Q, chain, spheres, obstacles, pairs, out):
+    """``out[k]`` = the smallest signed distance [m] of pair k over the rows of ``Q`` (N, m)."""
+    F = np.empty((chain.shape[0], 12))
+    C = np.empty((spheres.shape[0], 3))
+    for k in range(pairs.shape[0]):
+        out[k] = np.inf
+    for n in range(Q.shape[0]):
+        sphere_centres_into(Q[n], chain, spheres, F, C)
+        for k in range(pairs.shape[0]):
+            d = _pair_distance(C, spheres, obstacles, pairs[k, 0], pairs[k, 1])
+            if d < out[k]:
+                out[k] = d

@@ -27,6 +27,7 @@ from .sphere_collision import (
     motion_valid,
     near_pairs,
     pair_distances_into,
+    pair_minima,
     screen_states,
     sphere_centres_into,
     states_valid,
@@ -180,8 +181,9 @@ def _warm_spheres(ck: ChainKernel) -> None:
                  np.empty(1, np.bool_))
     well_conditioned(np.eye(6, 8), 1e-3)
     min_ratio(np.zeros((3, 8)), ck.chain, 2)
+    pair_minima(q[None], ck.chain, spheres, obstacles, pairs, np.empty(4))
     screen_states(q[None], lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, np.arange(4), groups, 0.02, 1e-3,
-                  np.empty(1, np.int8), np.zeros((1, 4), np.bool_))
+                  np.zeros(4, np.bool_), np.empty(1, np.int8), np.zeros((1, 4), np.bool_))
     motion_valid(q, q1, 0.01, lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3, 1e-3)
 
 

@@ -19,17 +19,30 @@ does on the coal path).
 
 from __future__ import annotations
 
+import math
+import weakref
+
 import numpy as np
 
 from ..collision import CollisionModel
 from ..kernel import sphere_collision as sc
 from .validity import COLLISION, LIMIT, RATIO_MARGIN, SINGULARITY, ValidityChecker
 
-__all__ = ["SphereModel", "CompiledValidity", "compiled_validity", "sphere_model", "EDGE_PLANNERS", "NEAR"]
+__all__ = ["SphereModel", "CompiledValidity", "compiled_validity", "sphere_model", "self_pair_bounds", "EDGE_PLANNERS",
+           "NEAR", "PROOF_STEP", "PROOF_JOINTS", "PROOF_GUARD"]
 
 #: [m] :meth:`CompiledValidity.reasons` asks coal about every pair whose compiled distance is below
 #: clearance + NEAR (``math.inf``: every pair, as :meth:`ValidityChecker.reasons`).
 NEAR = 0.02
+
+#: [rad] Grid step of :func:`self_pair_bounds`.
+PROOF_STEP = 0.05
+#: Joints a self pair may span (revolute, between its two spheres' joints) for :func:`self_pair_bounds`.
+PROOF_JOINTS = 2
+#: [m] A pair is left to its compiled distance when its proven bound exceeds the clearance by this.
+PROOF_GUARD = 1e-6
+#: Per arm: the proven bounds of :func:`self_pair_bounds` by (spheres, pairs, joint box).
+_BOUNDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 #: OMPL planners that check edges with ``checkMotion(s1, s2)`` only (the compiled motion validator's case).
 EDGE_PLANNERS = ("RRTConnect", "RRT", "RRTstar", "PRM", "PRMstar")
@@ -151,6 +164,64 @@ def sphere_model(collision: CollisionModel) -> SphereModel | None:
     return SphereModel(collision, spheres, S, obstacles, pairs, grouped, groups, chain, order)
 
 
+def self_pair_bounds(model: SphereModel, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """(P,) a lower bound [m] on each pair's distance over the whole joint box ``[lower, upper]``
+    (``-inf`` where none is proven), computed once per arm and box.
+
+    For a self pair of spheres on joints a < b whose relative placement depends on ≤
+    :data:`PROOF_JOINTS` revolute joints a+1 … b only (a rigid motion of frame a changes no distance):
+    the box of those joints is cut into cells of width h_l ≤ :data:`PROOF_STEP`, the distance d is
+    evaluated at every cell centre g (the compiled distances), and for every q of a cell
+
+        d(q) ≥ d(g) − Σ_l (h_l / 2) R_l,   R_l = |c_local| + Σ_{l' = l+1 … b} |t_l'|,
+
+    since d is 1-Lipschitz in the moving centre c (on joint b), |∂c/∂q_l| = |ω_l × (c − o_l)| ≤
+    |c − o_l|, and |c − o_l| ≤ R_l (t_l': the joint placements' translations, c_local: c in frame b).
+    Such a pair — e.g. the Panda's link5 and link7 spheres at a constant 15 mm — is never closer than
+    the bound, so the verification need not ask coal about it (:meth:`CompiledValidity.reasons`)."""
+    arm = model.collision.arm
+    S = model.n_spheres
+    key = (model.spheres[:S].tobytes(), model.pairs.tobytes(), np.asarray(lower).tobytes(),
+           np.asarray(upper).tobytes())
+    per_arm = _BOUNDS.setdefault(arm, {})
+    if key in per_arm:
+        return per_arm[key]
+    G = len(model.spheres)
+    out = np.full(len(model.pairs), -np.inf)
+    joint = model.spheres[:, 0].astype(int)
+    spans: dict[tuple[int, int], list[int]] = {}
+    for k, (i, j) in enumerate(model.pairs):
+        if j >= G:
+            continue
+        a, b = sorted((int(joint[i]), int(joint[j])))
+        if 0 < b - a <= PROOF_JOINTS and all(arm.joint_types[m - 1] == "revolute" for m in range(a + 1, b + 1)):
+            spans.setdefault((a, b), []).append(k)
+    placements = arm.model.jointPlacements
+    for (a, b), ks in spans.items():
+        cols = list(range(a, b))  # the q indices of pinocchio joints a+1 … b
+        axes, half = [], []
+        for c in cols:
+            cells = max(1, math.ceil((upper[c] - lower[c]) / PROOF_STEP))
+            h = (upper[c] - lower[c]) / cells
+            axes.append(lower[c] + (np.arange(cells) + 0.5) * h)
+            half.append(0.5 * h)
+        mesh = np.meshgrid(*axes, indexing="ij")
+        Q = np.zeros((mesh[0].size, arm.nq))
+        for c, g in zip(cols, mesh, strict=True):
+            Q[:, c] = g.ravel()
+        mins = np.empty(len(ks))
+        sc.pair_minima(Q, model.chain, model.spheres, model.obstacles, np.ascontiguousarray(model.pairs[ks]), mins)
+        for row, k in enumerate(ks):
+            i, j = model.pairs[k]
+            moving = int(j) if joint[j] == b else int(i)
+            local = float(np.linalg.norm(model.spheres[moving, 1:4]))
+            loss = sum(hh * (local + sum(float(np.linalg.norm(placements[m].translation)) for m in range(l + 1, b + 1)))
+                       for l, hh in zip(range(a + 1, b + 1), half, strict=True))
+            out[k] = mins[row] - loss
+    per_arm[key] = out
+    return out
+
+
 class CompiledValidity:
     """A :class:`ValidityChecker`'s criteria on its :class:`SphereModel` (module doc).
 
@@ -201,24 +272,25 @@ class CompiledValidity:
 
     def collision_free(self, Q: np.ndarray) -> np.ndarray:
         """(N,) bool: no pair closer than the clearance at each row of ``Q`` (the collision part of
-        :meth:`reasons`: coal decides every pair within :data:`NEAR`), limits and σ not checked."""
+        :meth:`reasons`: coal decides every pair within :data:`NEAR`; a row outside the joint box, where
+        the proven bounds do not hold, by coal over every pair), σ not checked."""
         Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=float)
-        m = self.model
-        code = np.empty(len(Q), dtype=np.int8)
-        near = np.zeros((len(Q), len(m.pairs)), dtype=np.bool_)
-        inf = np.full(len(self.lower), np.inf)
-        sc.screen_states(Q, -inf, inf, m.chain, self.jchain, m.spheres, m.obstacles, m.grouped, m.order, m.groups,
-                         self.clearance + NEAR, 0.0, code, near)
-        out = code == 0  # a NaN row is not free
-        out[self._coal_hits(Q, np.flatnonzero(near.any(axis=1)), near)] = False
+        code, near = self._screen(Q, 0.0)
+        out = code == 0
+        out[self._coal_hits(Q, np.flatnonzero(out & near.any(axis=1)), near)] = False
+        cm = self.model.collision
+        for i in np.flatnonzero(code):  # outside the box (a NaN row stays not free)
+            out[i] = bool(np.isfinite(Q[i]).all()) and not cm.in_collision(Q[i], self.clearance)
         return out
 
     def _screen(self, Q: np.ndarray, floor: float) -> tuple[np.ndarray, np.ndarray]:
         m = self.model
+        if not hasattr(self, "_proven"):  # pairs farther than the clearance all over the box (self_pair_bounds)
+            self._proven = self_pair_bounds(m, self.lower, self.upper) > self.clearance + PROOF_GUARD
         code = np.empty(len(Q), dtype=np.int8)
         near = np.zeros((len(Q), len(m.pairs)), dtype=np.bool_)
         sc.screen_states(Q, self.lower, self.upper, m.chain, self.jchain, m.spheres, m.obstacles, m.grouped, m.order,
-                         m.groups, self.clearance + NEAR, floor * self.r_min, code, near)
+                         m.groups, self.clearance + NEAR, floor * self.r_min, self._proven, code, near)
         return code, near
 
     def _coal_hits(self, Q: np.ndarray, rows: np.ndarray, near: np.ndarray) -> list[int]:
