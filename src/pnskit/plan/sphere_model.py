@@ -143,21 +143,22 @@ def sphere_model(collision: CollisionModel) -> SphereModel | None:
     pairs = np.array(collision._pair_index, dtype=np.int64).reshape(-1, 2)
     pairs[pairs[:, 1] >= S, 1] += G - S
     joint = arm_spheres[:, 0].astype(int)
-    buckets: dict[tuple[int, int], list[int]] = {}
-    for k, (i, j) in enumerate(pairs):
-        other = int(j) if j >= G else bound_of[int(joint[j])]
-        buckets.setdefault((bound_of[int(joint[i])], other), []).append(k)
-    keys = sorted(buckets, key=lambda key: (key[1] < G, key))  # obstacle groups first
-    grouped = np.zeros((len(pairs), 2), dtype=np.int64)
-    groups = np.zeros((len(keys), 4), dtype=np.int64)
-    order = np.zeros(len(pairs), dtype=np.int64)
-    at = 0
-    for g, key in enumerate(keys):
-        ks = sorted(buckets[key], key=lambda k: (int(pairs[k, 0]), int(pairs[k, 1])))
-        grouped[at:at + len(ks)] = pairs[ks]
-        order[at:at + len(ks)] = ks
-        groups[g] = (at, at + len(ks), key[0], key[1])
-        at += len(ks)
+    # groups by (link bound, link bound or obstacle), the obstacle groups first; in a group by (i, j)
+    bmap = np.zeros(int(joint.max()) + 1 if S else 1, dtype=np.int64)
+    for j, g in bound_of.items():
+        bmap[j] = g
+    obstacle = pairs[:, 1] >= G
+    if len(pairs):
+        k1 = bmap[joint[pairs[:, 0]]]
+        k2 = np.where(obstacle, pairs[:, 1], bmap[joint[np.where(obstacle, 0, pairs[:, 1])]])
+        order = np.lexsort((pairs[:, 1], pairs[:, 0], k2, k1, ~obstacle)).astype(np.int64)
+        s1, s2 = k1[order], k2[order]
+        starts = np.flatnonzero(np.r_[True, (s1[1:] != s1[:-1]) | (s2[1:] != s2[:-1])])
+        ends = np.r_[starts[1:], len(pairs)]
+        groups = np.ascontiguousarray(np.column_stack([starts, ends, s1[starts], s2[starts]]), dtype=np.int64)
+    else:
+        order, groups = np.zeros(0, dtype=np.int64), np.zeros((0, 4), dtype=np.int64)
+    grouped = np.ascontiguousarray(pairs[order])
     last = int(joint.max()) if S else 0
     frame = next(i for i, f in enumerate(arm.model.frames) if int(f.parentJoint) == max(last, 1))
     chain = arm.chain_kernel(frame).chain
