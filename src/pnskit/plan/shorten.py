@@ -55,8 +55,19 @@ def segment_valid(checker: ValidityChecker, a: np.ndarray, b: np.ndarray, resolu
 
 def shortened(W: np.ndarray, checker: ValidityChecker, resolution: float, rounds: int = SHORTEN_ROUNDS,
               max_points: int = SHORTEN_POINTS) -> np.ndarray:
-    """The valid polyline ``W`` (K, n) pulled taut (module doc); the same ends."""
+    """The valid polyline ``W`` (K, n) pulled taut (module doc); the same ends.
+
+    A segment's verdict is kept by its two ends' exact values: once the polyline settles, the sweeps
+    ask the same segments again (on MBM problems 50–90 % of the checked samples were repeats)."""
     P = [np.array(w, dtype=float) for w in W]
+    seen: dict[tuple[bytes, bytes], bool] = {}
+
+    def valid(a: np.ndarray, b: np.ndarray) -> bool:
+        key = (a.tobytes(), b.tobytes())
+        if key not in seen:
+            seen[key] = segment_valid(checker, a, b, resolution)
+        return seen[key]
+
     for _ in range(rounds):
         if len(P) < max_points:
             out = [P[0]]
@@ -68,13 +79,12 @@ def shortened(W: np.ndarray, checker: ValidityChecker, resolution: float, rounds
                 target = 0.5 * (P[k - 1] + P[k + 1])
                 for lam in (1.0, 0.5, 0.25):
                     w = P[k] + lam * (target - P[k])
-                    if segment_valid(checker, P[k - 1], w, resolution) and segment_valid(checker, w, P[k + 1],
-                                                                                         resolution):
+                    if valid(P[k - 1], w) and valid(w, P[k + 1]):
                         P[k] = w
                         break
         k = 1
         while k < len(P) - 1:
-            if segment_valid(checker, P[k - 1], P[k + 1], resolution):
+            if valid(P[k - 1], P[k + 1]):
                 del P[k]
             else:
                 k += 1
