@@ -336,3 +336,123 @@ def motion_valid(q0, q1, step, lower, upper, chain, jchain, spheres, obstacles, 
             j += stride
         stride //= 2
     return True
+
+
+@njit(cache=True)
+def _mark_near(C, geom, obstacles, pairs, order, groups, threshold, skip, near):
+    """``near[order[k]] = True`` for every grouped pair k closer than ``threshold`` [m], with the broad
+    phase of :func:`_collides` (a bound at ≥ threshold: every pair of its group is at ≥ threshold, since
+    a sphere inside a bound is no closer to anything than the bound — the distances are 1-Lipschitz in
+    the centre), except the pairs ``skip[p]``; returns how many."""
+    G = geom.shape[0]
+    count = 0
+    for g in range(groups.shape[0]):
+        bi = groups[g, 2]
+        bj = groups[g, 3]
+        if _pair_distance(C, geom, obstacles, bi, bj) >= threshold:
+            continue
+        k = groups[g, 0]
+        end = groups[g, 1]
+        if bj >= G:
+            for kk in range(k, end):
+                if not skip[order[kk]] and _pair_distance(C, geom, obstacles, pairs[kk, 0], pairs[kk, 1]) < threshold:
+                    near[order[kk]] = True
+                    count += 1
+            continue
+        while k < end:
+            i = pairs[k, 0]
+            e = k + 1
+            while e < end and pairs[e, 0] == i:
+                e += 1
+            if _pair_distance(C, geom, obstacles, i, bj) < threshold:
+                for kk in range(k, e):
+                    if not skip[order[kk]] and _pair_distance(C, geom, obstacles, i, pairs[kk, 1]) < threshold:
+                        near[order[kk]] = True
+                        count += 1
+            k = e
+    return count
+
+
+@njit(cache=True)
+def screen_states(Q, lower, upper, chain, jchain, spheres, obstacles, pairs, order, groups, threshold, ratio_floor,
+                  skip, code, near):
+    """Per row n of ``Q`` (N, m): ``code[n]`` 1 outside ``[lower, upper]``, else 2 where σ_min/σ_max <
+    ``ratio_floor`` (0: not checked; the test of :func:`state_valid`), else 0; and for a code-0 row
+    ``near[n, p]`` (zeroed by the caller) for every pair p (``order``: the grouped rows' indices in the
+    collision model's order) closer than ``threshold`` [m] — the pairs an exact check must decide —
+    but those of ``skip`` (P,) bool (proven far from contact everywhere in the box)."""
+    m = Q.shape[1]
+    F = np.empty((chain.shape[0], 12))
+    C = np.empty((spheres.shape[0], 3))
+    J = np.empty((6, m))
+    sv = np.empty(min(6, m))
+    pos = np.empty(3)
+    rot = np.empty((3, 3))
+    for n in range(Q.shape[0]):
+        q = Q[n]
+        code[n] = 0
+        for i in range(m):
+            if not (lower[i] <= q[i] <= upper[i]):  # also for NaN
+                code[n] = 1
+                break
+        if code[n] != 0:
+            continue
+        if ratio_floor > 0.0:
+            fk_into(q, jchain, J, pos, rot)
+            if not _well_conditioned(J, ratio_floor):
+                singular_values_into(J, sv)
+                if sv[sv.shape[0] - 1] < ratio_floor * sv[0]:
+                    code[n] = 2
+                    continue
+        sphere_centres_into(q, chain, spheres, F, C)
+        _mark_near(C, spheres, obstacles, pairs, order, groups, threshold, skip, near[n])
+
+
+@njit(cache=True)
+def min_ratio(Q, jchain, stride):
+    """min over the rows of ``Q`` (N, m) of σ_min/σ_max of the task Jacobian of ``jchain``, equal to the
+    minimum of every row's SVD ratio (to rounding) at a fraction of the cost: the SVD at every
+    ``stride``-th row gives a bound b; a row that passes :func:`_well_conditioned` at b has a ratio > b
+    (it cannot be the minimum), the others get their SVD (and lower b)."""
+    N = Q.shape[0]
+    m = Q.shape[1]
+    J = np.empty((6, m))
+    sv = np.empty(min(6, m))
+    pos = np.empty(3)
+    rot = np.empty((3, 3))
+    best = np.inf
+    last = sv.shape[0] - 1
+    for n in range(0, N, stride):
+        fk_into(Q[n], jchain, J, pos, rot)
+        singular_values_into(J, sv)
+        r = sv[last] / max(sv[0], 1e-300)
+        if r < best:
+            best = r
+    if not best > 0.0:  # 0 (nothing is lower) or NaN
+        return best
+    for n in range(N):
+        if n % stride == 0:
+            continue
+        fk_into(Q[n], jchain, J, pos, rot)
+        if _well_conditioned(J, best):
+            continue
+        singular_values_into(J, sv)
+        r = sv[last] / max(sv[0], 1e-300)
+        if r < best:
+            best = r
+    return best
+
+
+@njit(cache=True)
+def pair_minima(Q, chain, spheres, obstacles, pairs, out):
+    """``out[k]`` = the smallest signed distance [m] of pair k over the rows of ``Q`` (N, m)."""
+    F = np.empty((chain.shape[0], 12))
+    C = np.empty((spheres.shape[0], 3))
+    for k in range(pairs.shape[0]):
+        out[k] = np.inf
+    for n in range(Q.shape[0]):
+        sphere_centres_into(Q[n], chain, spheres, F, C)
+        for k in range(pairs.shape[0]):
+            d = _pair_distance(C, spheres, obstacles, pairs[k, 0], pairs[k, 1])
+            if d < out[k]:
+                out[k] = d

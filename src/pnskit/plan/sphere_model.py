@@ -19,18 +19,30 @@ does on the coal path).
 
 from __future__ import annotations
 
+import math
+import weakref
+
 import numpy as np
 
 from ..collision import CollisionModel
-from ..kernel import ChainKernel
 from ..kernel import sphere_collision as sc
 from .validity import COLLISION, LIMIT, RATIO_MARGIN, SINGULARITY, ValidityChecker
 
-__all__ = ["SphereModel", "CompiledValidity", "compiled_validity", "sphere_model", "EDGE_PLANNERS", "NEAR"]
+__all__ = ["SphereModel", "CompiledValidity", "compiled_validity", "sphere_model", "self_pair_bounds", "EDGE_PLANNERS",
+           "NEAR", "PROOF_STEP", "PROOF_JOINTS", "PROOF_GUARD"]
 
 #: [m] :meth:`CompiledValidity.reasons` asks coal about every pair whose compiled distance is below
 #: clearance + NEAR (``math.inf``: every pair, as :meth:`ValidityChecker.reasons`).
 NEAR = 0.02
+
+#: [rad] Grid step of :func:`self_pair_bounds`.
+PROOF_STEP = 0.05
+#: Joints a self pair may span (revolute, between its two spheres' joints) for :func:`self_pair_bounds`.
+PROOF_JOINTS = 2
+#: [m] A pair is left to its compiled distance when its proven bound exceeds the clearance by this.
+PROOF_GUARD = 1e-6
+#: Per arm: the proven bounds of :func:`self_pair_bounds` by (spheres, pairs, joint box).
+_BOUNDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 #: OMPL planners that check edges with ``checkMotion(s1, s2)`` only (the compiled motion validator's case).
 EDGE_PLANNERS = ("RRTConnect", "RRT", "RRTstar", "PRM", "PRMstar")
@@ -48,11 +60,13 @@ class SphereModel:
         pairs: (P, 2) the collision model's pairs in its order (``(i, G + k)``: sphere i, obstacle k).
         grouped, groups: the same pairs grouped by link pair (obstacle groups first) and the groups
             ``[start, end, bound_i, bound_j]`` of the broad phase.
+        order: (P,) int64: row k of ``grouped`` is pair ``order[k]`` of :attr:`pairs`.
         chain: the flat chain up to the last joint carrying a sphere.
     """
 
     def __init__(self, collision: CollisionModel, spheres: np.ndarray, n_spheres: int, obstacles: np.ndarray,
-                 pairs: np.ndarray, grouped: np.ndarray, groups: np.ndarray, chain: np.ndarray) -> None:
+                 pairs: np.ndarray, grouped: np.ndarray, groups: np.ndarray, chain: np.ndarray,
+                 order: np.ndarray) -> None:
         self.collision = collision
         self.spheres = spheres
         self.n_spheres = n_spheres
@@ -61,6 +75,7 @@ class SphereModel:
         self.grouped = grouped
         self.groups = groups
         self.chain = chain
+        self.order = order
         self._F = np.empty((chain.shape[0], 12))
         self._C = np.empty((len(spheres), 3))
 
@@ -128,23 +143,84 @@ def sphere_model(collision: CollisionModel) -> SphereModel | None:
     pairs = np.array(collision._pair_index, dtype=np.int64).reshape(-1, 2)
     pairs[pairs[:, 1] >= S, 1] += G - S
     joint = arm_spheres[:, 0].astype(int)
-    buckets: dict[tuple[int, int], list[int]] = {}
-    for k, (i, j) in enumerate(pairs):
-        other = int(j) if j >= G else bound_of[int(joint[j])]
-        buckets.setdefault((bound_of[int(joint[i])], other), []).append(k)
-    keys = sorted(buckets, key=lambda key: (key[1] < G, key))  # obstacle groups first
-    grouped = np.zeros((len(pairs), 2), dtype=np.int64)
-    groups = np.zeros((len(keys), 4), dtype=np.int64)
-    at = 0
-    for g, key in enumerate(keys):
-        ks = sorted(buckets[key], key=lambda k: (int(pairs[k, 0]), int(pairs[k, 1])))
-        grouped[at:at + len(ks)] = pairs[ks]
-        groups[g] = (at, at + len(ks), key[0], key[1])
-        at += len(ks)
+    # groups by (link bound, link bound or obstacle), the obstacle groups first; in a group by (i, j)
+    bmap = np.zeros(int(joint.max()) + 1 if S else 1, dtype=np.int64)
+    for j, g in bound_of.items():
+        bmap[j] = g
+    obstacle = pairs[:, 1] >= G
+    if len(pairs):
+        k1 = bmap[joint[pairs[:, 0]]]
+        k2 = np.where(obstacle, pairs[:, 1], bmap[joint[np.where(obstacle, 0, pairs[:, 1])]])
+        order = np.lexsort((pairs[:, 1], pairs[:, 0], k2, k1, ~obstacle)).astype(np.int64)
+        s1, s2 = k1[order], k2[order]
+        starts = np.flatnonzero(np.r_[True, (s1[1:] != s1[:-1]) | (s2[1:] != s2[:-1])])
+        ends = np.r_[starts[1:], len(pairs)]
+        groups = np.ascontiguousarray(np.column_stack([starts, ends, s1[starts], s2[starts]]), dtype=np.int64)
+    else:
+        order, groups = np.zeros(0, dtype=np.int64), np.zeros((0, 4), dtype=np.int64)
+    grouped = np.ascontiguousarray(pairs[order])
     last = int(joint.max()) if S else 0
     frame = next(i for i, f in enumerate(arm.model.frames) if int(f.parentJoint) == max(last, 1))
-    chain = ChainKernel.from_model(arm.model, frame).chain
-    return SphereModel(collision, spheres, S, obstacles, pairs, grouped, groups, chain)
+    chain = arm.chain_kernel(frame).chain
+    return SphereModel(collision, spheres, S, obstacles, pairs, grouped, groups, chain, order)
+
+
+def self_pair_bounds(model: SphereModel, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """(P,) a lower bound [m] on each pair's distance over the whole joint box ``[lower, upper]``
+    (``-inf`` where none is proven), computed once per arm and box.
+
+    For a self pair of spheres on joints a < b whose relative placement depends on ≤
+    :data:`PROOF_JOINTS` revolute joints a+1 … b only (a rigid motion of frame a changes no distance):
+    the box of those joints is cut into cells of width h_l ≤ :data:`PROOF_STEP`, the distance d is
+    evaluated at every cell centre g (the compiled distances), and for every q of a cell
+
+        d(q) ≥ d(g) − Σ_l (h_l / 2) R_l,   R_l = |c_local| + Σ_{l' = l+1 … b} |t_l'|,
+
+    since d is 1-Lipschitz in the moving centre c (on joint b), |∂c/∂q_l| = |ω_l × (c − o_l)| ≤
+    |c − o_l|, and |c − o_l| ≤ R_l (t_l': the joint placements' translations, c_local: c in frame b).
+    Such a pair — e.g. the Panda's link5 and link7 spheres at a constant 15 mm — is never closer than
+    the bound, so the verification need not ask coal about it (:meth:`CompiledValidity.reasons`)."""
+    arm = model.collision.arm
+    S = model.n_spheres
+    key = (model.spheres[:S].tobytes(), model.pairs.tobytes(), np.asarray(lower).tobytes(),
+           np.asarray(upper).tobytes())
+    per_arm = _BOUNDS.setdefault(arm, {})
+    if key in per_arm:
+        return per_arm[key]
+    G = len(model.spheres)
+    out = np.full(len(model.pairs), -np.inf)
+    joint = model.spheres[:, 0].astype(int)
+    spans: dict[tuple[int, int], list[int]] = {}
+    for k, (i, j) in enumerate(model.pairs):
+        if j >= G:
+            continue
+        a, b = sorted((int(joint[i]), int(joint[j])))
+        if 0 < b - a <= PROOF_JOINTS and all(arm.joint_types[m - 1] == "revolute" for m in range(a + 1, b + 1)):
+            spans.setdefault((a, b), []).append(k)
+    placements = arm.model.jointPlacements
+    for (a, b), ks in spans.items():
+        cols = list(range(a, b))  # the q indices of pinocchio joints a+1 … b
+        axes, half = [], []
+        for c in cols:
+            cells = max(1, math.ceil((upper[c] - lower[c]) / PROOF_STEP))
+            h = (upper[c] - lower[c]) / cells
+            axes.append(lower[c] + (np.arange(cells) + 0.5) * h)
+            half.append(0.5 * h)
+        mesh = np.meshgrid(*axes, indexing="ij")
+        Q = np.zeros((mesh[0].size, arm.nq))
+        for c, g in zip(cols, mesh, strict=True):
+            Q[:, c] = g.ravel()
+        mins = np.empty(len(ks))
+        sc.pair_minima(Q, model.chain, model.spheres, model.obstacles, np.ascontiguousarray(model.pairs[ks]), mins)
+        for row, k in enumerate(ks):
+            i, j = model.pairs[k]
+            moving = int(j) if joint[j] == b else int(i)
+            local = float(np.linalg.norm(model.spheres[moving, 1:4]))
+            loss = sum(hh * (local + sum(float(np.linalg.norm(placements[m].translation)) for m in range(l + 1, b + 1)))
+                       for l, hh in zip(range(a + 1, b + 1), half, strict=True))
+            out[k] = mins[row] - loss
+    per_arm[key] = out
+    return out
 
 
 class CompiledValidity:
@@ -180,33 +256,59 @@ class CompiledValidity:
 
     def reasons(self, Q: np.ndarray, floor: float = 1.0) -> list[str | None]:
         """:meth:`ValidityChecker.reasons` with coal as the judge of every pair within :data:`NEAR`
-        of the clearance: the compiled distances (equal to coal's to 1e-7 m, tests) select the pairs,
-        coal's collision query decides each of them; a pair farther than that is cleared by its
-        compiled distance."""
+        of the clearance: one compiled pass (:func:`~pnskit.kernel.sphere_collision.screen_states`:
+        the limits, σ_min/σ_max ≥ floor · r_min, and the pairs whose compiled distance — equal to
+        coal's to 1e-7 m, tests — is below clearance + NEAR, found through the broad phase) selects
+        them, coal's collision query (Pinocchio's placements) decides each; a pair farther than that
+        is cleared by its compiled distance."""
+        Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=float)
+        code, near = self._screen(Q, floor)
+        hits = self._coal_hits(Q, np.flatnonzero((code == 0) & near.any(axis=1)), near)
+        out: list[str | None] = [None] * len(Q)
+        for j in np.flatnonzero(code):
+            out[j] = LIMIT if code[j] == 1 else SINGULARITY
+        for i in hits:
+            out[i] = COLLISION
+        return out
+
+    def collision_free(self, Q: np.ndarray) -> np.ndarray:
+        """(N,) bool: no pair closer than the clearance at each row of ``Q`` (the collision part of
+        :meth:`reasons`: coal decides every pair within :data:`NEAR`; a row outside the joint box, where
+        the proven bounds do not hold, by coal over every pair), σ not checked."""
+        Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=float)
+        code, near = self._screen(Q, 0.0)
+        out = code == 0
+        out[self._coal_hits(Q, np.flatnonzero(out & near.any(axis=1)), near)] = False
+        cm = self.model.collision
+        for i in np.flatnonzero(code):  # outside the box (a NaN row stays not free)
+            out[i] = bool(np.isfinite(Q[i]).all()) and not cm.in_collision(Q[i], self.clearance)
+        return out
+
+    def _screen(self, Q: np.ndarray, floor: float) -> tuple[np.ndarray, np.ndarray]:
+        m = self.model
+        if not hasattr(self, "_proven"):  # pairs farther than the clearance all over the box (self_pair_bounds)
+            self._proven = self_pair_bounds(m, self.lower, self.upper) > self.clearance + PROOF_GUARD
+        code = np.empty(len(Q), dtype=np.int8)
+        near = np.zeros((len(Q), len(m.pairs)), dtype=np.bool_)
+        sc.screen_states(Q, self.lower, self.upper, m.chain, self.jchain, m.spheres, m.obstacles, m.grouped, m.order,
+                         m.groups, self.clearance + NEAR, floor * self.r_min, self._proven, code, near)
+        return code, near
+
+    def _coal_hits(self, Q: np.ndarray, rows: np.ndarray, near: np.ndarray) -> list[int]:
+        """The rows (of ``rows``) where coal finds one of the row's ``near`` pairs closer than the clearance."""
         import pinocchio as pin
 
-        Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=float)
-        checker, cm, m = self.checker, self.model.collision, self.model
-        out: list[str | None] = [None] * len(Q)
-        inside = ((Q >= checker.lower) & (Q <= checker.upper)).all(axis=1)
-        conditioned = checker.conditioned(Q, floor)
+        cm = self.model.collision
         cm._set_margin(self.clearance)
-        gm, gd = cm.geometry_model, cm.geometry_data
-        close = np.empty((len(Q), len(m.pairs)), dtype=np.bool_)
-        sc.near_pairs(Q, m.chain, m.spheres, m.obstacles, m.pairs, self.clearance + NEAR, close)
-        for i in range(len(Q)):
-            if not inside[i]:
-                out[i] = LIMIT
-            elif not conditioned[i]:
-                out[i] = SINGULARITY
-            else:
-                near = np.flatnonzero(close[i])
-                if near.size:
-                    pin.forwardKinematics(cm.model, cm.data, Q[i])
-                    pin.updateGeometryPlacements(cm.model, cm.data, gm, gd)
-                    if any(pin.computeCollision(gm, gd, int(k)) for k in near):
-                        out[i] = COLLISION
-        return out
+        model, data, gm, gd = cm.model, cm.data, cm.geometry_model, cm.geometry_data
+        forward, place, collide = pin.forwardKinematics, pin.updateGeometryPlacements, pin.computeCollision
+        hits = []
+        for i in rows:
+            forward(model, data, Q[i])
+            place(model, data, gm, gd)
+            if any(collide(gm, gd, int(k)) for k in np.flatnonzero(near[i])):
+                hits.append(int(i))
+        return hits
 
     def motion_valid(self, q0: np.ndarray, q1: np.ndarray, resolution: float, floor: float = RATIO_MARGIN,
                      end_floor: float | None = None) -> bool:

@@ -40,7 +40,7 @@ from ..avoidance.defaults import DEFAULT_D_CIRC
 from ..avoidance.guard import DEFAULT_RATIO_MIN
 from ..collision import CollisionModel, Obstacle, as_obstacles
 from ..errors import InputError
-from ..kernel import ChainKernel, singular_values, singular_values_batch
+from ..kernel import singular_values, singular_values_batch
 from ..singularity.manifolds import Manifold
 from ..singularity.singular_map import MapFamily
 
@@ -136,7 +136,7 @@ class ValidityChecker:
         self.d_circ = float(d_circ)
         self.clearance = float(clearance)
         self.frame = frame or arm.end_frame
-        self.kernel = ChainKernel.from_model(arm.model, arm.frame_id(self.frame))
+        self.kernel = arm.chain_kernel(arm.frame_id(self.frame))
         self.lower = arm.lower - limit_tolerance
         self.upper = arm.upper + limit_tolerance
         self._distance = self._map_distance(manifolds) if singular in ("map", "both") else None
@@ -161,6 +161,14 @@ class ValidityChecker:
         Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, dtype=float)))
         s = singular_values_batch(Q, self.kernel.chain)
         return s[:, -1] / np.maximum(s[:, 0], 1e-300)
+
+    def min_ratio(self, Q) -> float:
+        """min over the rows of ``Q`` (N, n) of :meth:`ratio` (to rounding), the SVD only where a
+        Cholesky test cannot exclude the row (:func:`~pnskit.kernel.sphere_collision.min_ratio`)."""
+        from ..kernel.sphere_collision import min_ratio
+
+        Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, dtype=float)))
+        return float(min_ratio(Q, self.kernel.chain, 16)) if len(Q) else math.inf
 
     def map_distance(self, Q) -> np.ndarray:
         """Distance to the nearest manifold of the map (eq. 9) [rad] per row of ``Q`` (``"map"``/``"both"``)."""
