@@ -56,6 +56,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from
         Rows,
         StepResult,
     )
+    from .pns.outcome import StepAlgorithm, StepStatus
     from .pns.solver import PNS
     from .robots import load_robot
     from .state import ArmState
@@ -82,6 +83,8 @@ _LAZY = {
     # PNS solver (paper, section 4); its avoid_singularities= builds the avoidance layer's terms
     "PNS": ".pns.solver",
     "StepResult": ".pns.solver",
+    "StepAlgorithm": ".pns.outcome",
+    "StepStatus": ".pns.outcome",
     "Objective": ".pns.objective",
     "CallableObjective": ".pns.objective",
     "Constraint": ".pns.constraint",
@@ -118,6 +121,8 @@ __all__ = [
     "virtual_joint_limits",
     "PNS",
     "StepResult",
+    "StepAlgorithm",
+    "StepStatus",
     "Objective",
     "CallableObjective",
     "Constraint",

@@ -2,6 +2,7 @@
 
 * :mod:`.handling` — SVD, detection (eq. 12) and handling (eq. 13) of singular values.
 * :mod:`.solver` — :class:`PNS` (``build_problem`` → ``solve``) and :class:`StepResult` (Figs. 11, 14).
+* :mod:`.outcome` — the named step algorithms, the step status and the diagnostics record.
 * :mod:`.objective` — the base class of joint-space objectives of criterion (6).
 * :mod:`.configuration_control` — saturated P-controllers (Fig. 10).
 * :mod:`.joint_limits` — safety zones, condition (8), scaling of Fig. 12.
@@ -28,6 +29,7 @@ if TYPE_CHECKING:
     from .handling import HandledSVD, critical_sigma, handled_svd, modify_singular_values
     from .joint_limits import JointLimits, quadratic_scaling
     from .objective import CallableObjective, Objective
+    from .outcome import StepAlgorithm, StepDiagnostics, StepStatus
     from .solver import PNS, HandledStage, Problem, RowSelection, StepResult
     from .step_qp import StepQP, StepSolution
 
@@ -56,6 +58,9 @@ _LAZY = {
     "StepQP": ".step_qp",
     "StepSolution": ".step_qp",
     "PNS": ".solver",
+    "StepAlgorithm": ".outcome",
+    "StepStatus": ".outcome",
+    "StepDiagnostics": ".outcome",
     "StepResult": ".solver",
     "Problem": ".solver",
     "HandledStage": ".solver",
@@ -65,6 +70,9 @@ _LAZY = {
 __all__ = [
     "PNS",
     "StepResult",
+    "StepAlgorithm",
+    "StepStatus",
+    "StepDiagnostics",
     "ConfigurationControl",
     "Constraint",
     "ConstraintRows",

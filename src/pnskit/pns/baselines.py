@@ -4,7 +4,7 @@ All three share ``step(q, xdot, z_r=None, constraints=()) -> StepResult`` with
 :class:`~pnskit.pns.solver.PNS` and differ only in the inverse used. They
 *cannot enforce* constraint rows: rows proposed by constraints are evaluated
 on the result and reported in ``dropped_constraints`` (reason
-``"unsupported"``), so a comparison shows what PNS enforces and they do not.
+``"unsupported"``, status ``ROWS_DROPPED``), so a comparison shows what PNS enforces and they do not.
 
 * :class:`PseudoInverse` — ``q̇ = J⁺ ẋ``, Moore–Penrose from the SVD with the
   raw reciprocals ``1/σ`` (``rcond = 0`` by default: no truncation, which is the
@@ -45,6 +45,7 @@ from ..errors import InputError
 from ..validation import as_vector, fast_norm, is_clean_vector
 from .constraint import Constraint, as_constraint, rows_of
 from .handling import _SVDWorkspace
+from .outcome import DropReason, StepDiagnostics, step_status
 from .solver import Preference, StepResult
 
 __all__ = ["PseudoInverse", "DampedLeastSquares", "GradientProjection"]
@@ -103,11 +104,12 @@ class _Baseline:
         for c in map(as_constraint, constraints):
             for rows in rows_of(c.rows(q, qdot), self._m, c):
                 dropped.extend(rows.labels)
+        d = StepDiagnostics(solver=self.name, drop_reasons=(DropReason.UNSUPPORTED,) * len(dropped))
         return StepResult(
             qdot=qdot, qdot_particular=qp_, qdot_unconstrained=qdot, null_space_basis=N, t=t,
             singular_values=s, singular_values_modified=s, modified=np.zeros(p, dtype=bool),
-            sigma_crit=0.0, jacobian=J, xdot=xdot, dropped_constraints=tuple(dropped),
-            drop_reasons=tuple("unsupported" for _ in dropped), qp_status=self.name,
+            sigma_crit=0.0, jacobian=J, xdot=xdot, status=step_status(d, 1.0), dropped_constraints=tuple(dropped),
+            diagnostics=d,
         )
 
 

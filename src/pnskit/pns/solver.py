@@ -14,10 +14,13 @@ call (:mod:`pnskit.kernel`):
    Fig. 10), solved in closed form: ``q̇_unc = q̇_p + N t*``.
 
 Then the constraints (:mod:`.constraint`) are evaluated once on ``(state, q̇_unc)`` and the step
-ends in one of two ways:
+ends by one of two named algorithms (:class:`~.outcome.StepAlgorithm`), resolved once per step in
+:meth:`PNS.build_problem` by :func:`~.outcome.resolve_algorithm` (``Problem.algorithm``): the one
+pinned by ``PNS(algorithm=…)``, else the control step where an envelope box applies, else the
+paper's step.
 
-* **The paper's step** (no envelope: :meth:`PNS.paper`, or a bare kinematic query
-  ``step(q, ẋ)``): eq. (7) as published — where q̇_unc violates a row that carries an urgency
+* **The paper's step** (:attr:`~.outcome.StepAlgorithm.PAPER`; no envelope: :meth:`PNS.paper`, or a
+  bare kinematic query ``step(q, ẋ)``): eq. (7) as published — where q̇_unc violates a row that carries an urgency
   (joint limits, eq. 8; the paper's sphere, eq. 11), the row is held as an equality
   ``(A N) t = b − A q̇_p`` in the null space, rows taken by decreasing urgency while they add
   rank and the budget ``k`` lasts (the others reported in :attr:`StepResult.dropped_constraints`),
@@ -25,12 +28,15 @@ ends in one of two ways:
   are re-tested on the constrained q̇; dropped hard rows ``q̇_i = b`` are enforced by override.
   Inequality rows beyond the paper (the conditioning guard) are met, if q̇ violates them, by
   the step QP below without a box.
-* **A control step** (``step(q, ẋ, qdot_prev=…, dt=…)`` with the envelope on, as the
-  :class:`~pnskit.planner.Planner` calls it): one small QP (:mod:`.step_qp`) — the envelope box
-  (:mod:`.envelope`), tightened by the single-joint rows; the hard and safety rows as
-  inequalities; the task time-scaled before it is left; criterion (6) about q̇_unc — or no QP at
-  all when q̇_unc already meets everything (``qp_status="closed_form"``). The returned q̇ is
-  inside the envelope box exactly.
+* **A control step** (:attr:`~.outcome.StepAlgorithm.CONTROL`; ``step(q, ẋ, qdot_prev=…, dt=…)``
+  with the envelope on, as the :class:`~pnskit.planner.Planner` calls it): one small QP
+  (:mod:`.step_qp`) — the envelope box (:mod:`.envelope`), tightened by the single-joint rows; the hard
+  and safety rows as inequalities; the task time-scaled before it is left; criterion (6) about
+  q̇_unc — or no QP at all when q̇_unc already meets everything (:attr:`~.outcome.StepStatus.CLOSED_FORM`). The
+  returned q̇ is inside the envelope box exactly.
+
+How the step ended is :attr:`StepResult.status` (:class:`~.outcome.StepStatus`), derived from
+:attr:`StepResult.diagnostics` (:class:`~.outcome.StepDiagnostics`) by :func:`~.outcome.step_status`.
 
 What the criterion means. When J is regular, ``{q̇_p + N t}`` is exactly the solution set of
 ``J q̇ = ẋ``, so step 4 returns the KKT solution of ``min ½‖Bq̇ − z_r‖² s.t. J q̇ = ẋ`` for any
@@ -43,7 +49,7 @@ Bad input (NaN, inf, wrong shapes) raises :class:`~pnskit.errors.InputError` (a 
 naming the argument. Huge but finite ``ẋ``/``z_r`` may overflow in ``Σ_mod⁻¹``; the step is then
 re-solved on inputs scaled by ``1/c`` and the result multiplied by ``c`` (exact for rows that are
 homogeneous in q̇, such as the joint-limit rows), and finally saturated at ±``float max`` if it
-still overflows (``scaled`` / ``saturated`` flags).
+still overflows (``diagnostics.scaled`` / ``diagnostics.saturated``).
 
 Nothing of a step is kept on the solver or its terms: a step's result depends only on its
 arguments (no warm start, no cache), so identical runs give identical logs.
@@ -53,7 +59,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, TypeVar
 
 import numpy as np
@@ -67,9 +73,23 @@ from ..validation import as_configuration, as_vector, fast_norm, is_clean_vector
 from .constraint import HARD, Constraint, Rows, as_constraint, check_stacked, rows_of
 from .envelope import Envelope, EnvelopeBox
 from .objective import Objective, as_objective
+from .outcome import (
+    SCALE_EPS,
+    DropReason,
+    EnvelopeStage,
+    QPOutcome,
+    Relaxation,
+    StepAlgorithm,
+    StepDiagnostics,
+    StepStatus,
+    as_algorithm,
+    resolve_algorithm,
+    step_status,
+)
 from .step_qp import DEFAULT_BACKEND, StepQP, StepSolution, Tracking
 
-__all__ = ["PNS", "StepResult", "Problem", "HandledStage", "RowSelection"]
+__all__ = ["PNS", "StepResult", "StepAlgorithm", "StepStatus", "StepDiagnostics", "Problem", "HandledStage",
+           "RowSelection"]
 
 #: A joint-velocity preference: an :class:`~.objective.Objective` or a plain callable ``pref(q)``.
 Preference = Callable[[np.ndarray], np.ndarray]
@@ -84,8 +104,8 @@ _MODERATE = 1e100
 #: rather than left for a faster null-space motion.
 TRACK_WEIGHT = 1e4
 #: A control step whose task was relaxed and whose E twist leaves the commanded direction by more
-#: than this share of ‖ẋ‖ (plus an absolute 1e-9) reports ``envelope="least_squares"`` (the path
-#: was not kept).
+#: than this share of ‖ẋ‖ (plus an absolute 1e-9) reports :attr:`~.outcome.EnvelopeStage.LEAST_SQUARES`
+#: (the path was not kept).
 PATH_TOLERANCE = 1e-4
 
 
@@ -120,7 +140,8 @@ class RowSelection:
 
     Attributes:
         A_t, b_t: the kept rows on t, ``(A N) t = b − A q̇_p`` (``None``: none kept).
-        active, dropped, reasons: labels of the kept and dropped rows, one reason per drop.
+        active, dropped, reasons: labels of the kept and dropped rows, one :class:`~.outcome.DropReason`
+            per drop.
         forced: ``(joint, velocity)`` of dropped hard rows ``q̇_i = b`` (enforced by override).
         A, b: the kept rows on q̇; exact: ``(joint, velocity)`` of kept hard rows, set exactly.
     """
@@ -129,7 +150,7 @@ class RowSelection:
     b_t: np.ndarray | None = None
     active: tuple[str, ...] = _NO_LABELS
     dropped: tuple[str, ...] = _NO_LABELS
-    reasons: tuple[str, ...] = _NO_LABELS
+    reasons: tuple[DropReason, ...] = ()
     forced: tuple[tuple[int, float], ...] = ()
     A: np.ndarray | None = None
     b: np.ndarray | None = None
@@ -158,6 +179,7 @@ class Problem:
         t, qdot_unconstrained: the unconstrained optimum ``t*`` and ``q̇_p + N t*``.
         tracking: the joint path the step tracks (``qdot_ref`` of :meth:`PNS.step`), or ``None``.
         scale_max: the largest task scale the step may take (``scale_max`` of :meth:`PNS.step`).
+        algorithm: the step algorithm :meth:`PNS.solve` runs (:func:`~.outcome.resolve_algorithm`).
     """
 
     state: ArmState
@@ -177,51 +199,47 @@ class Problem:
     scale: float = 1.0
     tracking: Tracking | None = None
     scale_max: float = 1.0
+    algorithm: StepAlgorithm = StepAlgorithm.PAPER
 
 
 @dataclass(slots=True, kw_only=True)
 class StepResult:
-    """Everything one PNS step computed.
+    """Everything one PNS step computed: the command, how the step ended, and the paper's quantities.
+
+    A caller reads :attr:`qdot`, :attr:`status`, :attr:`task_scale` and the rows
+    (:attr:`active_constraints`, :attr:`dropped_constraints`: the planner's log records both per
+    step); the detail of how the step was computed is in :attr:`diagnostics`.
 
     Attributes:
         qdot: (m,) joint velocity [rad/s, m/s for prismatic joints].
-        qdot_particular: (m,) ``q̇_p = J⁺_mod ẋ``.
-        qdot_unconstrained: (m,) ``q̇_p + N t*`` before constraint rows and boxes.
+        status: how the step ended (:class:`~.outcome.StepStatus`).
+        algorithm: the step algorithm that ran (:class:`~.outcome.StepAlgorithm`; ``None``: a
+            baseline solver, not a PNS step).
+        task_scale: s ∈ [0, 1] of the time-scaled task (the share of ẋ that E follows along ẋ).
+        active_constraints: labels of the rows enforced (that bind).
+        dropped_constraints: labels of the rows not enforced: over the paper's budget or
+            dependent (eq. 7), relaxed (a control step whose rows contradict the box) or
+            yielded (a single-joint row clamped by a higher level); the reasons are
+            ``diagnostics.drop_reasons``.
+        diagnostics: :class:`~.outcome.StepDiagnostics` — the QP backend and iterations, the
+            relaxation level, the envelope stage, the drop reasons, the path error, the box, the
+            huge-input flags, and the terms' per-step findings (``diagnostics.terms``).
+        qdot_particular: (m,) ``q̇_p = J⁺_mod ẋ`` (stage 3).
+        qdot_unconstrained: (m,) ``q̇_p + N t*`` before constraint rows and boxes (stage 4).
         null_space_basis: (m, k) ``N``.
         t: (k,) null-space coordinates of the returned ``qdot`` (``Nᵀ q̇``).
         singular_values: (p,) singular values of J (unmodified), descending.
         singular_values_modified: (p,) after eq. (13).
         modified: (p,) bool mask, ``σ_a < 2σ_crit`` (eq. 12).
         sigma_crit: ``ε σ_max``.
-        active_constraints: labels of the rows enforced (that bind).
-        dropped_constraints: labels of the rows not enforced: over the paper's budget or
-            dependent (eq. 7), relaxed (a control step whose rows contradict the box) or
-            yielded (a single-joint row clamped by a higher level).
-        drop_reasons: one reason per dropped label: ``"budget"``, ``"dependent"``,
-            ``"no_null_space_effect"``, ``"relaxed"`` or ``"yielded"``.
-        qp_status: ``"closed_form"`` (no QP), or the solver: ``"kkt"`` (the paper's equality
-            rows), or the step QP's backend (``"active_set"``, ``"daqp"``, ``"proxqp"``, …: ``PNS(qp=…)``), with a
-            suffix when it did not reach the optimum (``":infeasible"``: no solution, ``":iteration_cap"``).
-        qp_iterations: the step QP's iterations.
-        infeasible: the rows or the task had to give way: hard rows over the paper's budget, the
-            task or rows above it relaxed (E left the commanded path).
-        box_violation: 0 — the returned q̇ is clipped into the envelope box (kept for
-            compatibility; an inconsistent state shows in ``envelope``'s ``+repaired``).
-        scaled, saturated: the huge-input path was taken / the result was saturated.
         jacobian, xdot: the inputs of the step (for :attr:`task_error`).
-        rows: ``(A, b)`` of the paper's equality rows enforced, or ``None``.
-        task_scale: s ∈ [0, 1] of the time-scaled task (the share of ẋ that E follows along ẋ).
-        path_error: ``‖(I − x̂x̂ᵀ) J q̇‖``, E's twist off the commanded direction [m/s, rad/s mixed].
-        relaxation: 0 — every row held; 1 — the soft rows relaxed; 2 — the task too (E left the
-            path); 3 — the safety rows too; 4 — the hard rows too (:data:`~.step_qp.RELAXATIONS`).
-        envelope: ``""`` (no envelope), ``"inside"`` (the closed form met it), ``"null_space"``
-            (the QP kept the full task), ``"scaled"`` (time-scaled, on the path) or
-            ``"least_squares"`` (E left the path); ``"+relaxed"`` (safety or hard rows relaxed),
-            ``"+repaired"`` (the state was outside the envelope already) appended.
-        bounds: ``(lo, hi)`` of the box the command lies in (the envelope tightened by the
-            single-joint rows), or ``None``.
-        diagnostics: per-step findings of the terms (``{name: value}``, e.g. the manifolds q lies on).
         state: the step's :class:`~pnskit.state.ArmState` (q, J, the task frame's placement).
+
+    The stage outputs (q̇_p, N, t, the singular values) stay on the result: they are the paper's
+    quantities its users read (Figs. 11 and 14). The names ``qp_status``, ``qp_iterations``,
+    ``relaxation``, ``envelope``, ``infeasible``, ``drop_reasons``, ``rows``, ``bounds``,
+    ``path_error``, ``scaled`` and ``saturated`` are deprecated aliases that read
+    :attr:`diagnostics` (kept for one release).
 
     Fields may share memory (e.g. ``qdot is qdot_particular`` for the plain
     minimum-norm step): copy an array before modifying it in place.
@@ -238,22 +256,12 @@ class StepResult:
     sigma_crit: float
     jacobian: np.ndarray
     xdot: np.ndarray
+    status: StepStatus = StepStatus.CLOSED_FORM
+    algorithm: StepAlgorithm | None = None
+    task_scale: float = 1.0
     active_constraints: tuple[str, ...] = _NO_LABELS
     dropped_constraints: tuple[str, ...] = _NO_LABELS
-    drop_reasons: tuple[str, ...] = _NO_LABELS
-    qp_status: str = "closed_form"
-    qp_iterations: int = 0
-    infeasible: bool = False
-    box_violation: float = 0.0
-    scaled: bool = False
-    saturated: bool = False
-    rows: tuple[np.ndarray, np.ndarray] | None = None
-    task_scale: float = 1.0
-    path_error: float = 0.0
-    relaxation: int = 0
-    envelope: str = ""
-    bounds: tuple[np.ndarray, np.ndarray] | None = None
-    diagnostics: dict[str, Any] = field(default_factory=dict)
+    diagnostics: StepDiagnostics = field(default_factory=StepDiagnostics)
     state: ArmState | None = field(default=None, repr=False)
 
     @property
@@ -266,11 +274,82 @@ class StepResult:
         """Whether any singular value was propped up (the arm is near a singularity)."""
         return bool(self.modified.any())
 
+    # ------------------------------------------------ deprecated aliases (one release)
+    @property
+    def qp_status(self) -> str:
+        """Deprecated alias: the solver chain as one string (``"closed_form"``, ``"kkt"``, the QP's
+        backend with ``":infeasible"``/``":iteration_cap"``/``":not_convex"``, or the paper's
+        stages joined by ``"->"``); read :attr:`status` and :attr:`diagnostics` instead."""
+        d = self.diagnostics
+        qp = d.solver + d.qp_outcome.suffix
+        if self.algorithm is not StepAlgorithm.PAPER:
+            return qp  # a control step's QP (or its closed form), or a baseline's name
+        out = "kkt" if d.kkt else "closed_form"
+        if d.hard_rows_forced:
+            out += "->hard_rows_enforced"
+        return out if d.qp_outcome is QPOutcome.NOT_RUN else out + "->" + qp
+
+    @property
+    def qp_iterations(self) -> int:
+        """Deprecated alias of ``diagnostics.qp_iterations``."""
+        return self.diagnostics.qp_iterations
+
+    @property
+    def relaxation(self) -> int:
+        """Deprecated alias of ``diagnostics.relaxation`` (0–4, :class:`~.outcome.Relaxation`)."""
+        return self.diagnostics.relaxation
+
+    @property
+    def envelope(self) -> str:
+        """Deprecated alias: ``diagnostics.envelope``'s value, with ``"+relaxed"`` (safety or hard
+        rows relaxed) and ``"+repaired"`` (``diagnostics.box_repaired``) appended."""
+        d = self.diagnostics
+        out = d.envelope.value
+        if d.envelope is not EnvelopeStage.NONE and d.relaxation >= Relaxation.SAFETY:
+            out += "+relaxed"
+        return out + "+repaired" if d.box_repaired else out
+
+    @property
+    def infeasible(self) -> bool:
+        """Deprecated alias of ``diagnostics.infeasible``."""
+        return self.diagnostics.infeasible
+
+    @property
+    def drop_reasons(self) -> tuple[str, ...]:
+        """Deprecated alias of ``diagnostics.drop_reasons`` (as strings)."""
+        return tuple(r.value for r in self.diagnostics.drop_reasons)
+
+    @property
+    def rows(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Deprecated alias of ``diagnostics.rows``."""
+        return self.diagnostics.rows
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Deprecated alias of ``diagnostics.bounds``."""
+        return self.diagnostics.bounds
+
+    @property
+    def path_error(self) -> float:
+        """Deprecated alias of ``diagnostics.path_error``."""
+        return self.diagnostics.path_error
+
+    @property
+    def scaled(self) -> bool:
+        """Deprecated alias of ``diagnostics.scaled``."""
+        return self.diagnostics.scaled
+
+    @property
+    def saturated(self) -> bool:
+        """Deprecated alias of ``diagnostics.saturated``."""
+        return self.diagnostics.saturated
+
     def __repr__(self) -> str:
         return (
-            f"StepResult(max|qdot|={float(np.abs(self.qdot).max()):.4g}, sigma_min={self.singular_values[-1]:.3g}, "
-            f"modified={int(self.modified.sum())}, active={list(self.active_constraints)}, "
-            f"dropped={list(self.dropped_constraints)}, qp={self.qp_status!r}, s={self.task_scale:.3g})"
+            f"StepResult(status={self.status.name}, max|qdot|={float(np.abs(self.qdot).max()):.4g}, "
+            f"sigma_min={self.singular_values[-1]:.3g}, modified={int(self.modified.sum())}, "
+            f"active={list(self.active_constraints)}, dropped={list(self.dropped_constraints)}, "
+            f"solver={self.diagnostics.solver!r}, s={self.task_scale:.3g})"
         )
 
 
@@ -309,6 +388,11 @@ class PNS:
             ``PNS(arm, preferences=t.preferences, constraints=t.constraints)`` is the same solver.
         avoidance_options: an :class:`~pnskit.avoidance.AvoidanceOptions` (or a dict of its fields)
             for that layer; only with ``avoid_singularities``.
+        algorithm: the step algorithm (:class:`~.outcome.StepAlgorithm` or its name). ``None``
+            (default): per step by :func:`~.outcome.resolve_algorithm` — the control step where an
+            envelope box applies, else the paper's step. ``"paper"``: always the paper's step (no
+            envelope: limits left ``None`` are off, explicit ones are an error). ``"control"``: always
+            the control step (the step QP; without an envelope box, in an unbounded one).
 
     Behaviour comes from the objects passed in (as Pink's ``solve_ik`` takes its limits): this
     class knows nothing of singular maps; the layer above it builds the terms
@@ -336,8 +420,11 @@ class PNS:
         qp_max_iter: int | None = None,
         avoid_singularities: bool = False,
         avoidance_options: Any = None,
+        algorithm: StepAlgorithm | str | None = None,
     ) -> None:
         self.arm = arm
+        #: The step algorithm pinned by ``algorithm=`` (``None``: :func:`~.outcome.resolve_algorithm`'s rule).
+        self.algorithm = as_algorithm(algorithm)
         m = arm.nq
         if not (isinstance(epsilon, (int, float)) and math.isfinite(epsilon) and 0 < epsilon < 0.5):
             raise InputError(f"epsilon must be a finite number in (0, 0.5), got {epsilon!r}")
@@ -359,6 +446,12 @@ class PNS:
         self.preferences: list[Objective] = [as_objective(p) for p in preferences]
         flags = {"velocity_limits": velocity_limits, "acceleration_limits": acceleration_limits,
                  "position_limits": position_limits}
+        if self.algorithm is StepAlgorithm.PAPER:
+            asked = sorted(k for k, v in flags.items() if v is not None and v is not False)
+            if asked:
+                raise InputError(f"the paper's step has no envelope: {', '.join(asked)} cannot be used with "
+                                 "algorithm='paper'")
+            velocity_limits = acceleration_limits = position_limits = False
         #: The envelope of a step that gives ``dt`` (:mod:`.envelope`; ``None`` means on).
         self.envelope = Envelope(
             arm,
@@ -399,6 +492,7 @@ class PNS:
         self._qshape = (m,)
         self._eye_k = np.eye(self.k)
         self._inf_box = (np.full(m, -np.inf), np.full(m, np.inf))
+        self._no_box = EnvelopeBox(*self._inf_box)  # a pinned control step without an envelope
         #: Whether the singularity-distance layer's terms were added (``avoid_singularities``).
         self.avoid_singularities = False
         self._add_avoidance(avoid_singularities, avoidance_options, paper=False)
@@ -429,9 +523,9 @@ class PNS:
         ``avoid_singularities=True`` the paper's own avoidance layer, the repulsive force (eq. 10)
         and the safety-sphere row of eq. (11) — not the braking rows, the speed cap or the
         conditioning guard, which are pnskit's (``avoidance_options`` may ask for them:
-        :meth:`AvoidanceOptions.paper <pnskit.avoidance.AvoidanceOptions.paper>`)."""
-        for key in ("velocity_limits", "acceleration_limits", "position_limits"):
-            kwargs.setdefault(key, False)
+        :meth:`AvoidanceOptions.paper <pnskit.avoidance.AvoidanceOptions.paper>`). Every step runs
+        :attr:`StepAlgorithm.PAPER <.outcome.StepAlgorithm.PAPER>`."""
+        kwargs.setdefault("algorithm", StepAlgorithm.PAPER)
         avoid, options = kwargs.pop("avoid_singularities", False), kwargs.pop("avoidance_options", None)
         solver = cls(arm, **kwargs)
         solver._add_avoidance(avoid, options, paper=True)
@@ -532,6 +626,9 @@ class PNS:
         if not (isinstance(scale_max, (int, float)) and 0.0 <= scale_max <= 1.0):
             raise InputError(f"scale_max must be a number in [0, 1], got {scale_max!r}")
         box = self._box(state, qdot_prev, dt)  # first: it records dt and q̇_prev, which the terms read
+        algorithm = resolve_algorithm(self.algorithm, box is not None)
+        if algorithm is StepAlgorithm.CONTROL and box is None:
+            box = self._no_box
         if self.preferences:
             zb = self._preference(state)
             zr = zb if zr is None else zr + zb
@@ -541,6 +638,7 @@ class PNS:
             cons = cons + tuple(as_constraint(c) for c in constraints)
         pr = self._problem(state, xdot, zr, cons, box, self._scale_of(xdot, zr) if huge else 1.0, tracking)
         pr.scale_max = float(scale_max)
+        pr.algorithm = algorithm
         return pr
 
     def solve(self, problem: Problem) -> StepResult:
@@ -556,14 +654,15 @@ class PNS:
             res.qdot_unconstrained = res.qdot_unconstrained * c
             res.t = res.t * c
         res.xdot = problem.command
-        res.scaled = True
-        if not np.isfinite(res.qdot).all():
+        saturated = not np.isfinite(res.qdot).all()
+        if saturated:
             res.qdot = np.nan_to_num(res.qdot, nan=0.0, posinf=_FMAX, neginf=-_FMAX)
-            res.saturated = True
         box = problem.box
+        bounds = res.diagnostics.bounds
         if box is not None:
             res.qdot = box.clip(res.qdot)  # the product by c must not round out of the box
-            res.bounds = (box.lower, box.upper)
+            bounds = (box.lower, box.upper)
+        res.diagnostics = replace(res.diagnostics, scaled=True, saturated=saturated, bounds=bounds)
         return res
 
     # ------------------------------------------------------------- stages 1–4
@@ -606,6 +705,7 @@ class PNS:
         pr = self._problem(problem.state, problem.command, problem.z_r, problem.constraints,
                            problem.box, self._scale_of(problem.command, problem.z_r), problem.tracking)
         pr.scale_max = problem.scale_max
+        pr.algorithm = problem.algorithm
         return pr
 
     def _problem(self, state: ArmState, xdot: np.ndarray, zr: np.ndarray | None,
@@ -698,7 +798,7 @@ class PNS:
 
     # ------------------------------------------------------------- stages 5–7
     def _solve(self, pr: Problem) -> StepResult:
-        if pr.box is None:
+        if pr.algorithm is StepAlgorithm.PAPER:
             return self._paper_step(pr, self._evaluate(pr.constraints, pr.state, pr.qdot_unconstrained, True))
         return self._control_step(pr, self._evaluate(pr.constraints, pr.state, pr.qdot_unconstrained))
 
@@ -716,13 +816,16 @@ class PNS:
             out.extend(parts)
         return out
 
-    def _result(self, pr: Problem, qdot: np.ndarray, t: np.ndarray, **fields: Any) -> StepResult:
+    def _result(self, pr: Problem, qdot: np.ndarray, t: np.ndarray, d: StepDiagnostics, task_scale: float,
+                active: tuple[str, ...], dropped: tuple[str, ...]) -> StepResult:
         h = pr.handled
         return StepResult(
             qdot=qdot, qdot_particular=pr.qdot_particular, qdot_unconstrained=pr.qdot_unconstrained,
             null_space_basis=pr.null_space_basis, t=t, singular_values=h.sigma,
             singular_values_modified=h.sigma_modified, modified=h.modified, sigma_crit=h.sigma_crit,
-            jacobian=pr.state.jacobian, xdot=pr.xdot, diagnostics=pr.state.diagnostics, state=pr.state, **fields)
+            jacobian=pr.state.jacobian, xdot=pr.xdot, status=step_status(d, task_scale), algorithm=pr.algorithm,
+            task_scale=task_scale, active_constraints=active, dropped_constraints=dropped, diagnostics=d,
+            state=pr.state)
 
     # ------------------------------------------------------------- a control step
     def _control_step(self, pr: Problem, rows: list[Rows]) -> StepResult:
@@ -734,19 +837,15 @@ class PNS:
         sol = self.step_qp.solve(pr.state.jacobian, pr.xdot, pr.qdot_unconstrained, pr.z_r, float(h.sigma[0]), lo, hi,
                                  rows, exact=not bool(h.modified.any()), tracking=pr.tracking,
                                  scale_max=pr.scale_max)
-        envelope = _envelope_status(sol, pr.xdot)
-        if sol.relaxation >= 3:
-            envelope += "+relaxed"
-        if not box.consistent:
-            envelope += "+repaired"
-        dropped = sol.relaxed + sol.yielded
-        reasons = ("relaxed",) * len(sol.relaxed) + ("yielded",) * len(sol.yielded)
+        reasons = (DropReason.RELAXED,) * len(sol.relaxed) + (DropReason.YIELDED,) * len(sol.yielded)
+        d = StepDiagnostics(
+            solver=sol.backend, qp_outcome=sol.outcome, qp_iterations=sol.iterations,
+            relaxation=Relaxation(sol.relaxation), envelope=_envelope_stage(sol, pr.xdot),
+            box_repaired=not box.consistent, drop_reasons=reasons, path_error=sol.path_error,
+            bounds=(sol.lower, sol.upper), terms=pr.state.diagnostics)
         qdot = sol.qdot
-        return self._result(
-            pr, qdot, pr.null_space_basis.T @ qdot, active_constraints=sol.active, dropped_constraints=dropped,
-            drop_reasons=reasons, qp_status=sol.status, qp_iterations=sol.iterations,
-            infeasible=sol.relaxation >= 2, task_scale=sol.task_scale,
-            path_error=sol.path_error, relaxation=sol.relaxation, envelope=envelope, bounds=(sol.lower, sol.upper))
+        return self._result(pr, qdot, pr.null_space_basis.T @ qdot, d, sol.task_scale, sol.active,
+                            sol.relaxed + sol.yielded)
 
     # ------------------------------------------------------------- the paper's step
     def _paper_step(self, pr: Problem, rows: list[Rows]) -> StepResult:
@@ -754,39 +853,37 @@ class PNS:
         the paper) by the step QP without a box, if the paper's q̇ violates them."""
         paper = [r for r in rows if r.urgency is not None]
         ineq = [r for r in rows if r.urgency is None]
-        qdot, t, sel, status, infeasible = self._equality_rows(pr, paper)
-        fields: dict[str, Any] = {}
-        active = sel.active
-        if ineq and not _rows_met(ineq, qdot):
-            held = [] if sel.A is None or sel.b is None else [Rows.equal(sel.A, sel.b, sel.active, HARD)]
-            sol = self.step_qp.solve(pr.state.jacobian, pr.xdot, qdot, pr.z_r, float(pr.handled.sigma[0]),
-                                     *self._inf_box, ineq + held, exact=False, tracking=pr.tracking,
-                                     scale_max=pr.scale_max)
-            qdot, t = sol.qdot, pr.null_space_basis.T @ sol.qdot
-            status += "->" + sol.status
-            active = tuple(dict.fromkeys(active + sol.active))
-            infeasible = infeasible or sol.relaxation >= 2
-            fields = {"task_scale": sol.task_scale, "path_error": sol.path_error, "relaxation": sol.relaxation,
-                      "qp_iterations": sol.iterations}
-        return self._result(pr, qdot, t, active_constraints=active, dropped_constraints=sel.dropped,
-                            drop_reasons=sel.reasons, qp_status=status, infeasible=infeasible,
-                            rows=None if sel.A is None or sel.b is None else (sel.A, sel.b), **fields)
+        qdot, t, sel, forced = self._equality_rows(pr, paper)
+        kkt = sel.A_t is not None
+        held_rows = None if sel.A is None or sel.b is None else (sel.A, sel.b)
+        if not ineq or _rows_met(ineq, qdot):
+            d = StepDiagnostics(solver="kkt" if kkt else "closed_form", kkt=kkt, hard_rows_forced=forced,
+                                drop_reasons=sel.reasons, rows=held_rows, terms=pr.state.diagnostics)
+            return self._result(pr, qdot, t, d, 1.0, sel.active, sel.dropped)
+        held = [] if held_rows is None else [Rows.equal(sel.A, sel.b, sel.active, HARD)]
+        sol = self.step_qp.solve(pr.state.jacobian, pr.xdot, qdot, pr.z_r, float(pr.handled.sigma[0]),
+                                 *self._inf_box, ineq + held, exact=False, tracking=pr.tracking,
+                                 scale_max=pr.scale_max)
+        d = StepDiagnostics(solver=sol.backend, qp_outcome=sol.outcome, qp_iterations=sol.iterations, kkt=kkt,
+                            hard_rows_forced=forced, relaxation=Relaxation(sol.relaxation), drop_reasons=sel.reasons,
+                            path_error=sol.path_error, rows=held_rows, terms=pr.state.diagnostics)
+        return self._result(pr, sol.qdot, pr.null_space_basis.T @ sol.qdot, d, sol.task_scale,
+                            tuple(dict.fromkeys(sel.active + sol.active)), sel.dropped)
 
     def _equality_rows(self, pr: Problem, paper: list[Rows]
-                       ) -> tuple[np.ndarray, np.ndarray, RowSelection, str, bool]:
+                       ) -> tuple[np.ndarray, np.ndarray, RowSelection, bool]:
         """Eq. (7): the paper's rows violated by q̇_unc held as equalities in the null space, chosen
         by urgency within the budget, the criterion solved in closed form (KKT); ``recheck``
         constraints re-tested on the constrained q̇; hard rows set exactly or by override.
-        Returns ``(q̇, t, selection, status, infeasible)``."""
+        Returns ``(q̇, t, selection, forced)``, ``forced``: hard rows set over the budget by override."""
         qp_, N, t, qdot = pr.qdot_particular, pr.null_space_basis, pr.t, pr.qdot_unconstrained
-        status, infeasible, sel = "closed_form", False, _NO_ROWS
+        sel = _NO_ROWS
         cands = _candidates(paper, qdot, set())
         if cands is not None:
             sel = self._select(cands, N, qp_)
         if sel.A_t is not None:
             t = self._kkt(pr, sel)
             qdot = qp_ + t.dot(N.T)
-            status = "kkt"
             # Beyond the paper's single pass: the rows redistribute motion in the null space and
             # may push *another* joint into its zone, which (8) tested on q̇_unc could not see.
             recheck = [c for c in pr.constraints if c.recheck]
@@ -807,15 +904,13 @@ class PNS:
             qdot = qdot.copy()
             for i, bi in sel.forced:
                 qdot[i] = bi
-            infeasible = True
-            status += "->hard_rows_enforced"
         if sel.exact:
             # Kept hard rows q̇_i = b hold to rounding; set them exactly so a joint at its limit
             # does not creep out.
             qdot = qdot.copy()
             for i, bi in sel.exact:
                 qdot[i] = bi
-        return qdot, t, sel, status, infeasible
+        return qdot, t, sel, bool(sel.forced)
 
     def _kkt(self, pr: Problem, sel: RowSelection) -> np.ndarray:
         """``argmin ½tᵀHt + gᵀt`` s.t. ``A_t t = b_t`` (independent rows, at most k): the KKT system."""
@@ -841,7 +936,7 @@ class PNS:
         kept: list[int] = []
         basis: list[list[float]] = []
         dropped: list[str] = []
-        reasons: list[str] = []
+        reasons: list[DropReason] = []
         tol = self.rank_tol
         # Gram–Schmidt on the (k-vector) rows of A N, in plain Python: k = m − p is tiny.
         for j in order:
@@ -849,11 +944,11 @@ class PNS:
             r = AN_rows[j]
             if math.hypot(*r) <= tol * scale:
                 dropped.append(labels[j])
-                reasons.append("no_null_space_effect")
+                reasons.append(DropReason.NO_NULL_SPACE_EFFECT)
                 continue
             if len(kept) >= self.max_rows:
                 dropped.append(labels[j])
-                reasons.append("budget")
+                reasons.append(DropReason.BUDGET)
                 continue
             for e in basis:
                 cj = math.fsum(ri * ei for ri, ei in zip(r, e, strict=True))
@@ -861,7 +956,7 @@ class PNS:
             nr = math.hypot(*r)
             if nr <= tol * scale:
                 dropped.append(labels[j])
-                reasons.append("dependent")
+                reasons.append(DropReason.DEPENDENT)
             else:
                 kept.append(int(j))
                 basis.append([ri / nr for ri in r])
@@ -927,13 +1022,13 @@ def _rows_met(rows: Sequence[Rows], qdot: np.ndarray) -> bool:
     return True
 
 
-def _envelope_status(sol: StepSolution, xdot: np.ndarray) -> str:
-    """``"inside"``, ``"null_space"``, ``"scaled"`` or ``"least_squares"`` (StepResult.envelope)."""
-    if sol.status == "closed_form":
-        return "inside"
+def _envelope_stage(sol: StepSolution, xdot: np.ndarray) -> EnvelopeStage:
+    """The stage of a control step that met the envelope (``StepDiagnostics.envelope``)."""
+    if sol.outcome is QPOutcome.NOT_RUN:
+        return EnvelopeStage.INSIDE
     if sol.relaxation >= 2 and sol.path_error > PATH_TOLERANCE * float(np.linalg.norm(xdot)) + 1e-9:
-        return "least_squares"
-    return "scaled" if sol.task_scale < 1.0 - 1e-9 else "null_space"
+        return EnvelopeStage.LEAST_SQUARES
+    return EnvelopeStage.SCALED if sol.task_scale < 1.0 - SCALE_EPS else EnvelopeStage.NULL_SPACE
 
 
 def _compiled_chain(arm: Arm, frame_id: int) -> np.ndarray | None:

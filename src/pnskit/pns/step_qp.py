@@ -87,6 +87,7 @@ from ..kernel.control_step import (
 from ..kernel.qp import QP_INFEASIBLE, QP_ITERATION_CAP, QP_NOT_CONVEX, QP_OPTIMAL
 from ..kernel.step_qp import relaxed_objective, step_constraints
 from .constraint import HARD, SAFETY, SOFT, Rows
+from .outcome import QPOutcome
 
 # (BACKENDS too, on first use: module ``__getattr__``)
 __all__ = ["StepQP", "StepSolution", "Tracking", "LibrarySolution", "DEFAULT_BACKEND", "available_backends",
@@ -122,8 +123,10 @@ DEFAULT_BACKEND = "active_set"
 RELAXATIONS = ("none", "soft", "task", "safety", "hard")
 
 _LEVEL_CODE = {HARD: 0, SAFETY: 1, SOFT: 2}
-_STATUS = {QP_OPTIMAL: "", QP_INFEASIBLE: ":infeasible", QP_ITERATION_CAP: ":iteration_cap",
-           QP_NOT_CONVEX: ":not_convex"}
+_OUTCOME = {QP_OPTIMAL: QPOutcome.OPTIMAL, QP_INFEASIBLE: QPOutcome.INFEASIBLE,
+            QP_ITERATION_CAP: QPOutcome.ITERATION_CAP, QP_NOT_CONVEX: QPOutcome.NOT_CONVEX}
+#: A library stage's status tag → the outcome (:attr:`LibrarySolution.status`).
+_OF_SUFFIX = {o.suffix: o for o in _OUTCOME.values()}
 _NO_LABELS: tuple[str, ...] = ()
 _EMPTY = np.zeros(0)
 
@@ -161,6 +164,9 @@ class StepSolution:
         relaxed: labels of the rows the command does not meet (after a relaxation).
         yielded: labels of single-joint rows clamped by a higher level (envelope or hard rows).
         lower, upper: (m,) the box after the single-joint rows.
+        backend: the solver that produced q̇ (``"closed_form"``: no solve, else the backend's name).
+        outcome: how its solve ended (:class:`~.outcome.QPOutcome`; ``NOT_RUN`` for the closed form);
+            ``status`` is ``backend`` with the outcome's tag.
     """
 
     qdot: np.ndarray
@@ -175,6 +181,8 @@ class StepSolution:
     yielded: tuple[str, ...]
     lower: np.ndarray
     upper: np.ndarray
+    backend: str
+    outcome: QPOutcome
 
 
 @functools.cache
@@ -292,18 +300,20 @@ class StepQP:
             control_step_into(*args, qdot, info, flags, lo, hi)
             if info[0] == STATUS_UNSOUND:
                 _unsound(labels, lo_r, hi_r, int(info[1]))
-            status = "closed_form" if info[0] < 0 else "active_set" + _STATUS[int(info[0])]
+            outcome = QPOutcome.NOT_RUN if info[0] < 0 else _OUTCOME[int(info[0])]
         else:
             bad = unsound_row(A, lo_r, hi_r)
             if bad >= 0:
                 _unsound(labels, lo_r, hi_r, bad)
-            status = self._library(args, qdot, info, flags, lo, hi)
+            outcome = self._library(args, qdot, info, flags, lo, hi)
+        backend = "closed_form" if outcome is QPOutcome.NOT_RUN else self.backend
         active, relaxed, yielded = _labelled(labels, flags)
-        return StepSolution(qdot, float(info[4]), float(info[5]), status, int(info[1]), int(info[2]), float(info[3]),
-                            active, relaxed, yielded, lo, hi)
+        return StepSolution(qdot, float(info[4]), float(info[5]), backend + outcome.suffix, int(info[1]),
+                            int(info[2]), float(info[3]), active, relaxed, yielded, lo, hi, backend, outcome)
 
-    def _library(self, args: tuple, qdot, info, flags, lo_out, hi_out) -> str:
-        """A library backend on the problem the compiled step builds, relaxed in the same stages."""
+    def _library(self, args: tuple, qdot, info, flags, lo_out, hi_out) -> QPOutcome:
+        """A library backend on the problem the compiled step builds, relaxed in the same stages
+        (``NOT_RUN``: the closed form is the command)."""
         (J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, A, lo_r, hi_r, level, exact, scale_max,
          tw, tv, tc, consts) = args
         closed, lo, hi, joint, order, counts, fl = prepare_step(A, lo_r, hi_r, level, lo_env, hi_env, qdot_unc, exact,
@@ -313,7 +323,7 @@ class StepQP:
             report_step_into(J, xdot, qdot_unc, lo, hi, A, lo_r, hi_r, level, joint, order, counts, _EMPTY, 0, -1.0,
                              0.0, 0.0, consts, qdot, info, fl)
             flags[:] = fl
-            return "closed_form"
+            return QPOutcome.NOT_RUN
         H, g, H_rel, g_rel, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack = assemble_step(
             J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, lo, hi, A, lo_r, hi_r, order, counts,
             scale_max, tw, tv, tc, consts)
@@ -351,7 +361,7 @@ class StepQP:
             report_step_into(J, xdot, y, lo, hi, A, lo_r, hi_r, level, joint, order, counts, row_on, relax_from,
                              0.0 if sol.found else 1.0, float(iters), slack, consts, qdot, info, fl)
             flags[:] = fl
-            return self.backend + sol.status
+            return _OF_SUFFIX[sol.status]
         raise AssertionError("unreachable")  # pragma: no cover
 
 
