@@ -129,6 +129,8 @@ def test_relaxed_hard_and_the_order_of_the_status_rule():
         is StepStatus.SOLVER_LIMIT
     assert step_status(StepDiagnostics(qp_outcome=QPOutcome.OPTIMAL, relaxation=Relaxation.SOFT), 0.5) \
         is StepStatus.ROWS_DROPPED
+    assert step_status(StepDiagnostics(qp_outcome=QPOutcome.OPTIMAL, relaxation=Relaxation.SOFT,
+                                       hard_rows_forced=True), 1.0) is StepStatus.LEFT_PATH
     assert step_status(StepDiagnostics(drop_reasons=(DropReason.RELAXED,)), 1.0) is StepStatus.CLOSED_FORM
     assert step_status(StepDiagnostics(kkt=True), 1.0) is StepStatus.CONSTRAINED
 

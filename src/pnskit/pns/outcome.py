@@ -199,19 +199,24 @@ class StepDiagnostics:
 
 def step_status(d: StepDiagnostics, task_scale: float) -> StepStatus:
     """The :class:`StepStatus` of a step from its diagnostics and task scale s (the first that
-    applies, worst first)."""
-    if d.qp_outcome not in (QPOutcome.NOT_RUN, QPOutcome.OPTIMAL):
+    applies, worst first; identity tests: this runs every step)."""
+    o = d.qp_outcome
+    if o is not QPOutcome.NOT_RUN and o is not QPOutcome.OPTIMAL:
         return StepStatus.SOLVER_LIMIT
-    if d.relaxation >= Relaxation.HARD:
-        return StepStatus.RELAXED_HARD
-    if d.relaxation >= Relaxation.SAFETY:
-        return StepStatus.RELAXED_SAFETY
-    if d.infeasible:
+    r = d.relaxation
+    if r is not Relaxation.NONE and r is not Relaxation.SOFT:
+        return _BY_RELAXATION[r]
+    if d.hard_rows_forced:
         return StepStatus.LEFT_PATH
-    if d.relaxation >= Relaxation.SOFT or any(r in _DROPPED for r in d.drop_reasons):
+    if r is Relaxation.SOFT or (d.drop_reasons and any(why in _DROPPED for why in d.drop_reasons)):
         return StepStatus.ROWS_DROPPED
     if task_scale < 1.0 - SCALE_EPS:
         return StepStatus.TIME_SCALED
-    if d.kkt or d.qp_outcome is QPOutcome.OPTIMAL:
+    if d.kkt or o is QPOutcome.OPTIMAL:
         return StepStatus.CONSTRAINED
     return StepStatus.CLOSED_FORM
+
+
+#: The status of a step whose QP relaxed the task or a level above it.
+_BY_RELAXATION = {Relaxation.TASK: StepStatus.LEFT_PATH, Relaxation.SAFETY: StepStatus.RELAXED_SAFETY,
+                  Relaxation.HARD: StepStatus.RELAXED_HARD}

@@ -107,6 +107,7 @@ TRACK_WEIGHT = 1e4
 #: than this share of ‖ẋ‖ (plus an absolute 1e-9) reports :attr:`~.outcome.EnvelopeStage.LEAST_SQUARES`
 #: (the path was not kept).
 PATH_TOLERANCE = 1e-4
+_RELAXATION = tuple(Relaxation)  # by level index (StepSolution.relaxation)
 
 
 def _frozen_false(n: int) -> np.ndarray:
@@ -840,7 +841,7 @@ class PNS:
         reasons = (DropReason.RELAXED,) * len(sol.relaxed) + (DropReason.YIELDED,) * len(sol.yielded)
         d = StepDiagnostics(
             solver=sol.backend, qp_outcome=sol.outcome, qp_iterations=sol.iterations,
-            relaxation=Relaxation(sol.relaxation), envelope=_envelope_stage(sol, pr.xdot),
+            relaxation=_RELAXATION[sol.relaxation], envelope=_envelope_stage(sol, pr.xdot),
             box_repaired=not box.consistent, drop_reasons=reasons, path_error=sol.path_error,
             bounds=(sol.lower, sol.upper), terms=pr.state.diagnostics)
         qdot = sol.qdot
@@ -865,7 +866,7 @@ class PNS:
                                  *self._inf_box, ineq + held, exact=False, tracking=pr.tracking,
                                  scale_max=pr.scale_max)
         d = StepDiagnostics(solver=sol.backend, qp_outcome=sol.outcome, qp_iterations=sol.iterations, kkt=kkt,
-                            hard_rows_forced=forced, relaxation=Relaxation(sol.relaxation), drop_reasons=sel.reasons,
+                            hard_rows_forced=forced, relaxation=_RELAXATION[sol.relaxation], drop_reasons=sel.reasons,
                             path_error=sol.path_error, rows=held_rows, terms=pr.state.diagnostics)
         return self._result(pr, sol.qdot, pr.null_space_basis.T @ sol.qdot, d, sol.task_scale,
                             tuple(dict.fromkeys(sel.active + sol.active)), sel.dropped)
