@@ -87,8 +87,9 @@ class StepStatus(Enum):
     RELAXED_SAFETY = "relaxed_safety"
     #: Every row was relaxed, the hard rows too; only the envelope box held.
     RELAXED_HARD = "relaxed_hard"
-    #: The step QP stopped short of its optimum (iteration cap, a non-convex stage, or a library
-    #: that found no solution at any stage: the closed form clamped into the box). q̇ is in the box.
+    #: The step QP stopped short of its optimum: the iteration cap, a non-convex stage, or no
+    #: solution declared at the last stage (every row relaxed; a library backend then returns the
+    #: closed form clamped into the box). q̇ is in the box.
     SOLVER_LIMIT = "solver_limit"
 
 
@@ -128,7 +129,9 @@ class QPOutcome(Enum):
 
     NOT_RUN = ""
     OPTIMAL = "optimal"
-    INFEASIBLE = "infeasible"  #: no solution even with every row relaxed (a library backend)
+    #: the last stage (every row relaxed) declared infeasible; a library backend then returns the
+    #: closed form clamped into the box
+    INFEASIBLE = "infeasible"
     ITERATION_CAP = "iteration_cap"
     NOT_CONVEX = "not_convex"
 
