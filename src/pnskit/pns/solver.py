@@ -172,7 +172,8 @@ class Problem:
         xdot, z_r: the twist and the motion preference of criterion (6) the stages use
             (``command/scale`` and ``z_r/scale``; ``z_r`` ``None``: minimum norm).
         constraints: the step's constraints (solver's and the step's own).
-        box: the envelope box (``None``: no envelope).
+        box: the envelope box (``None``: no envelope; unbounded for a control step pinned by
+            ``PNS(algorithm="control")`` where no envelope applies).
         scale: the inputs were divided by this (huge-input path; 1 normally).
         handled: stage 2. qdot_particular: ``q̇_p = V_p Σ_mod⁻¹ Uᵀ ẋ``; ux: ``Uᵀẋ``.
         null_space_basis: ``N = V[:, p:]`` (m × k).
