@@ -179,3 +179,23 @@ def test_a_first_plan_imports_nothing_optional(fresh_plan):
     the plan did use OMPL and TOPP-RA."""
     assert fresh_plan["after_import"] == [] and fresh_plan["after_plan"] == [], fresh_plan
     assert fresh_plan["success"] and fresh_plan["used"] and fresh_plan["timing"] == "toppra", fresh_plan
+
+
+def test_a_start_in_self_contact_names_the_way_out():
+    """Z1's home pose (example-robot-data's SRDF state "home", all zeros) has two of its collision meshes
+    overlapping by 8 mm: the refusal names the pair and how to allow it, and the hint, followed as
+    written, gets the start past the collision check."""
+    pytest.importorskip("example_robot_data")
+    import pnskit
+    from pnskit.collision import CollisionModel
+    from pnskit.plan import PlanStatus
+
+    z1 = pnskit.load_robot("z1")
+    home, goal = np.zeros(z1.nq), np.array([0.3, 1.0, -1.0, 0.2, 0.3, 0.1])
+    refused = plan_motion(z1, home, goal, time_limit=1.0)
+    assert refused.status is PlanStatus.START_INVALID and "in contact" in refused.message
+    pair = re.search(r"allowed_pairs=\[\('([^']+)', '([^']+)'\)\]", refused.message)
+    assert pair is not None, refused.message
+    checker = ValidityChecker(z1, collision=CollisionModel(z1, allowed_pairs=[pair.groups()]), clearance=0.005)
+    assert not checker.collision.in_collision(home, 0.0)  # (another pair lies inside the margin: escaped)
+    assert plan_motion(z1, home, goal, time_limit=1.0, validity=checker).status is not PlanStatus.START_INVALID

@@ -193,12 +193,26 @@ def _escapes(checker: ValidityChecker, q: np.ndarray, which: str, radius: float,
     status = PlanStatus.START_INVALID if which == "start" else PlanStatus.GOAL_INVALID
     reason = f"{which} {_KIND[checker.reasons(q[None, :], floor=1.0)[0] or LIMIT]}"
     if checker.collision is not None and checker.collision.in_collision(q, 0.0):
-        return [], status, reason, f"the {which} is {why} (in contact)"
+        return [], status, reason, f"the {which} is {why} (in contact){_allow_hint(checker, q)}"
     found = escapes(checker, q, radius, seed=seed)
     if not found:
         return [], status, reason, (f"the {which} is {why}, and no straight escape of ≤ {radius:g} rad leaves it "
                                     "monotonically (escape_radius)")
     return found, None, "", ""
+
+
+def _allow_hint(checker: ValidityChecker, q: np.ndarray) -> str:
+    """The way out where the contact is between two of the arm's own bodies: a parked pose whose collision
+    meshes overlap (Z1's home pose; a model without an SRDF) is a fact of the model, not of the arm."""
+    cm = checker.collision
+    assert cm is not None
+    _, k = cm.min_distance(q)
+    a, b = cm.pairs[k]
+    obstacles = {o.name for o in cm.obstacles}
+    if a in obstacles or b in obstacles:
+        return ""
+    return (f"; if that contact exists only in the model, allow the pair: ValidityChecker(arm, "
+            f"collision=CollisionModel(arm, obstacles, allowed_pairs=[({a!r}, {b!r})])) as validity=")
 
 
 def _unseparated(checker: ValidityChecker, qs: np.ndarray, qg: np.ndarray, starts: list, goals: list):
