@@ -176,3 +176,25 @@ def test_plan_path_leaves_the_home_pose_by_a_self_motion(arm):
     rv, ra, inside = envelope(arm, traj.t, traj.q)
     assert rv <= 1.0 + 1e-9 and ra <= 1.0 + 1e-9 and inside
     assert Collisions(arm).first_hit(with_midpoints(traj.q)) == -1
+
+
+def test_every_escape_region_of_a_multiply_singular_start_is_reached():
+    """UR5 stretched out (q = 0: elbow and wrist singular) and upright ([0, −π/2, 0, −π/2, 0, 0]: shoulder,
+    elbow and wrist): their escapes lead into regions the singular set cuts apart, and det J (the only
+    proof for n = 6) does not tell them apart. A goal beyond any escape is planned to — the search gets
+    every unseparated escape as a start state — where taking the shortest unseparated one failed
+    (3 of these 3 goals: 'no path found' in 3 s). Checked by numpy's SVD, the envelope and the ends."""
+    pytest.importorskip("example_robot_data")
+    import pnskit
+
+    ur5 = pnskit.load_robot("ur5")
+    checker = ValidityChecker(ur5, clearance=0.005)
+    cases = [(np.zeros(6), (3, 4)), (np.array([0.0, -np.pi / 2, 0.0, -np.pi / 2, 0.0, 0.0]), (1,))]
+    for q0, which in cases:
+        assert sigma_ratios(ur5, q0[None], ur5.end_frame)[0] < 1e-12
+        found = escapes(checker, q0)
+        for k in which:
+            goal = found[k].end + 0.4 * found[k].direction  # beyond escape k, on its side
+            assert checker.describe(goal) == ""
+            traj = plan_motion(ur5, q0, goal, seed=0, time_limit=3.0, validity=checker)
+            _check(ur5, traj, q0, goal, ur5.end_frame)

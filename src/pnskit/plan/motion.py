@@ -146,18 +146,20 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
     if chosen is None:
         return _failure(arm, qs, checker, PlanStatus.SEPARATED_BY_MAP, "separated by the singular map", apart, info,
                         started)
-    esc_s, esc_g = chosen
     info["endpoints_time"] = time.perf_counter() - started
-    qs_e = qs if esc_s is None else esc_s.end
-    qg_e = qg if esc_g is None else esc_g.end
+    starts = [qs if e is None else e.end for e in chosen[0]]
+    goals = [qg if e is None else e.end for e in chosen[1]]
+    found = _search(arm, starts, goals, checker, planner, seed, time_limit, resolution, info)
+    if found is None:
+        return _failure(arm, qs, checker, PlanStatus.NO_PATH_IN_TIME, "no path found",
+                        f"{planner} found no valid path in {time_limit:g} s", info, started)
+    waypoints, i_s, i_g = found
+    esc_s, esc_g = chosen[0][i_s], chosen[1][i_g]  # the escapes the path begins and ends with
+    qs_e, qg_e = starts[i_s], goals[i_g]
     for which, esc in (("start", esc_s), ("goal", esc_g)):
         if esc is not None:
             info[f"{which}_escape"] = {"length": esc.length, "ratio": [float(esc.ratio[0]), float(esc.ratio[-1])],
                                        "q": esc.end.tolist()}
-    waypoints = _search(arm, qs_e, qg_e, checker, planner, seed, time_limit, resolution, info)
-    if waypoints is None:
-        return _failure(arm, qs, checker, PlanStatus.NO_PATH_IN_TIME, "no path found",
-                        f"{planner} found no valid path in {time_limit:g} s", info, started)
     t0 = time.perf_counter()
     waypoints = shortened(waypoints, checker, resolution)  # step 3b: pulled taut toward the straight line
     info["shorten_time"], info["waypoints"] = time.perf_counter() - t0, len(waypoints)
@@ -216,25 +218,37 @@ def _allow_hint(checker: ValidityChecker, q: np.ndarray) -> str:
 
 
 def _unseparated(checker: ValidityChecker, qs: np.ndarray, qg: np.ndarray, starts: list, goals: list):
-    """The first (start escape, goal escape) pair — shortest first — whose ends no singular set separates
-    (:meth:`ValidityChecker.separation` on the escaped ends), and the first proof found otherwise."""
+    """``((start escapes, goal escapes), "")``: every start escape and every goal escape that is part of a
+    pair no singular set separates (:meth:`ValidityChecker.separation` on the escaped ends), shortest first;
+    ``(None, proof)`` with the first proof found where every pair is separated.
+
+    All of them go to the search (several start and goal states): an endpoint on several families
+    (UR5 upright: shoulder, elbow and wrist) has escapes into several regions the map's walls cut apart,
+    and a proof on det J alone (n = 6) cannot tell which one reaches the goal; the search finds it."""
     first = ""
+    keep_s: list = []
+    keep_g: list = []
     for es in starts:
         for eg in goals:
             apart = checker.separation(qs if es is None else es.end, qg if eg is None else eg.end)
             if not apart:
-                return (es, eg), ""
+                keep_s += [es] if not any(es is k for k in keep_s) else []
+                keep_g += [eg] if not any(eg is k for k in keep_g) else []
             first = first or apart
-    return None, first
+    if not keep_s:
+        return None, first
+    return (keep_s, keep_g), ""
 
 
 def _segment(q0: np.ndarray, q1: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float, arm: Arm) -> Timed:
     return time_path(np.array([0.0, 1.0]), np.vstack([q0, q1]), v, a, dt, arm.lower, arm.upper)
 
 
-def _search(arm: Arm, qs: np.ndarray, qg: np.ndarray, checker: ValidityChecker, planner: str, seed: int,
-            time_limit: float, resolution: float, info: dict) -> np.ndarray | None:
-    """OMPL: the simplified waypoints (K, n) from qs to qg, or None (module doc, steps 2–3).
+def _search(arm: Arm, starts: list[np.ndarray], goals: list[np.ndarray], checker: ValidityChecker, planner: str,
+            seed: int, time_limit: float, resolution: float, info: dict) -> tuple[np.ndarray, int, int] | None:
+    """OMPL: ``(waypoints (K, n), i, j)`` — the simplified path from ``starts[i]`` to ``goals[j]`` — or None
+    (module doc, steps 2–3). One start and one goal in the common case; several where an endpoint escapes
+    into several regions (:func:`_unseparated`): OMPL's start states and a set of goal states.
 
     Every OMPL object lives in this frame only and the validity callback holds none of them (no
     reference cycle), so nothing of OMPL outlives the call (nanobind would report it as leaked at exit)."""
@@ -251,7 +265,7 @@ def _search(arm: Arm, qs: np.ndarray, qg: np.ndarray, checker: ValidityChecker, 
         for i in range(n):
             space.addDimension(float(arm.lower[i]), float(arm.upper[i]))
         ss = og.SimpleSetup(space)
-        ends = (qs.tolist(), qg.tolist())
+        ends = [q.tolist() for q in (*starts, *goals)]
         is_valid = checker.is_valid
 
         def valid(state) -> bool:
@@ -266,11 +280,23 @@ def _search(arm: Arm, qs: np.ndarray, qg: np.ndarray, checker: ValidityChecker, 
         fast = compiled_validity(checker)  # spheres against primitives: the compiled checks
         info["validity"] = "compiled spheres" if fast is not None else "coal"
         if fast is not None:
-            fast.attach(si, (qs, qg), resolution, motion=planner in EDGE_PLANNERS)
-        start, goal = space.allocState(), space.allocState()
-        start[0:n] = ends[0]
-        goal[0:n] = ends[1]
-        ss.setStartAndGoalStates(start, goal)
+            fast.attach(si, (*starts, *goals), resolution, motion=planner in EDGE_PLANNERS)
+        if len(starts) == 1 and len(goals) == 1:
+            start, goal = space.allocState(), space.allocState()
+            start[0:n] = ends[0]
+            goal[0:n] = ends[1]
+            ss.setStartAndGoalStates(start, goal)
+        else:
+            target = ob.GoalStates(si)
+            for q in starts:
+                state = space.allocState()
+                state[0:n] = q.tolist()
+                ss.addStartState(state)
+            for q in goals:
+                state = space.allocState()
+                state[0:n] = q.tolist()
+                target.addState(state)
+            ss.setGoal(target)
         search = getattr(og, planner)(si)
         if fast is not None and planner == "RRTConnect":
             search.setRange(RANGE_COMPILED)
@@ -288,7 +314,10 @@ def _search(arm: Arm, qs: np.ndarray, qg: np.ndarray, checker: ValidityChecker, 
         info["simplify_time"] = time.perf_counter() - t0
         W = np.array([path.getState(k)[0:n] for k in range(path.getStateCount())], dtype=float)
         info["waypoints"] = len(W)
-        return W
+        i = int(np.argmin([np.abs(W[0] - q).max() for q in starts]))  # the ends are states the path keeps
+        j = int(np.argmin([np.abs(W[-1] - q).max() for q in goals]))
+        W[0], W[-1] = starts[i], goals[j]
+        return W, i, j
     finally:
         ou.setLogLevel(level)
 

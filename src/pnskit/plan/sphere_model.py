@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import weakref
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -318,7 +319,7 @@ class CompiledValidity:
         ef = fl if end_floor is None else end_floor * self.r_min
         return bool(sc.motion_valid(q0, q1, float(resolution), lo, up, ch, jc, sp, ob, pa, gr, cl, fl, ef))
 
-    def attach(self, space_information, ends: tuple[np.ndarray, np.ndarray], resolution: float,
+    def attach(self, space_information, ends: Sequence[np.ndarray], resolution: float,
                motion: bool = True) -> None:
         """Set OMPL's state validity checker and (``motion``) motion validator of ``space_information``
         (module doc). Only for planners that ask ``checkMotion(s1, s2)`` (:data:`EDGE_PLANNERS`), not
