@@ -252,3 +252,20 @@ def test_the_proven_self_pair_bounds_hold_against_coal(mbm):
     assert (D[:, bounded] >= bounds[bounded] - 1e-9).all()
     k = checker.collision.pairs.index(("panda_link5_0", "panda_link7_0"))
     assert bounds[k] > 0.005 + 1e-3 and D[:, k].min() < 0.005 + 0.02  # near, so coal was asked before
+
+
+def test_a_via_point_at_a_joint_limit_is_timed(mbm):
+    """MBM bookshelf_tall #82: the detour's via point was clipped to the checker's bounds (the limits
+    widened by their 1e-9 rounding tolerance), landed 1.0000000008e-9 below a lower limit, and every
+    timing, the stops at waypoints last, refused the path: plan_motion raised TimingError. Now the
+    via point stays in the arm's own limits; the plan is timed inside them (checked on every sample)."""
+    pytest.importorskip("toppra")
+    from pnskit.plan import PlanStatus, plan_motion
+
+    arm = mbm[0]
+    problems = json.load(gzip.open(DATA / "mbm_panda.json.gz", "rt"))["problems"]
+    p = next(p for p in problems if p["scene"] == "bookshelf_tall_panda" and p["index"] == 82)
+    checker = ValidityChecker(arm, load_scene(p).obstacles, clearance=0.005)
+    traj = plan_motion(arm, p["q_start"], p["q_goal"], validity=checker, time_limit=10.0)
+    assert traj.status is PlanStatus.PLANNED, traj.message
+    assert ((traj.q >= arm.lower - 1e-9) & (traj.q <= arm.upper + 1e-9)).all()  # the limits, to their rounding

@@ -116,7 +116,8 @@ def faster_detour(W: np.ndarray, checker: ValidityChecker, resolution: float, ve
             if not math.isfinite(norm) or norm <= 0:
                 continue
             tried += 1
-            w = np.clip(qa + lam * (qb - qa) + (radius / norm) * u, checker.lower, checker.upper)
+            # the arm's own limits, not the checker's (they admit rounding): timing holds the arm's
+            w = np.clip(qa + lam * (qb - qa) + (radius / norm) * u, checker.arm.lower, checker.arm.upper)
             # w, then the middle, a quarter and three quarters of both segments (a few µs each; the
             # ends q_a, q_b are valid against r_min itself, not necessarily against the margin)
             probes = [w] + [x + f * (y - x) for f in (0.5, 0.25, 0.75) for x, y in ((qa, w), (w, qb))]

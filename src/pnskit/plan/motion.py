@@ -169,7 +169,13 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
     waypoints, detour = faster_detour(waypoints, checker, resolution, v, a, seed=seed)  # step 3c
     info["detour"] = detour.as_dict()
     info["detour_time"] = time.perf_counter() - t0
-    timed = _timed_path(waypoints, checker, resolution, v, a, dt, arm, info)
+    # valid waypoints lie in the limits to the checker's rounding (1e-9): inside them exactly for the timing
+    waypoints = np.clip(waypoints, arm.lower, arm.upper)
+    try:
+        timed = _timed_path(waypoints, checker, resolution, v, a, dt, arm, info)
+    except TimingError as exc:  # not expected (every fallback ends at stops at waypoints): reported, not raised
+        return _failure(arm, qs, checker, PlanStatus.TIMING, "timing", f"the path found could not be timed: {exc}",
+                        info, started)
     if esc_s is not None or esc_g is not None:  # the escapes, each timed rest to rest (a straight segment)
         parts = [] if esc_s is None else [_segment(qs, qs_e, v, a, dt, arm)]
         parts.append(timed)
