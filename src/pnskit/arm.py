@@ -171,7 +171,10 @@ class Arm:
         for fid, frame in enumerate(model.frames):
             self._frame_ids.setdefault(frame.name, fid)
         self.frame_names: tuple[str, ...] = tuple(self._frame_ids)
-        self.end_frame = end_frame or ("E" if "E" in self._frame_ids else model.frames[-1].name)
+        # the default end frame hangs off the chain's last joint: the file's last frame need not
+        # (Fetch's spherized URDF lists a torso collision link last, whose J has rank 1)
+        tip = [f.name for f in model.frames if f.parentJoint == model.njoints - 1]
+        self.end_frame = end_frame or ("E" if "E" in self._frame_ids else (tip or [model.frames[-1].name])[-1])
         self.wrist_centre = wrist_centre or ("C" if "C" in self._frame_ids else None)
         self._ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         self._chains: dict[int, object] = {}  # frame id -> its compiled chain (or None: not a chain)
@@ -314,7 +317,7 @@ def load_arm(
             would otherwise make the model a tree).
         wrist_centre, end_frame: frame names used by :meth:`Arm.decomposition`
             and as the default frame (defaults ``"C"`` and ``"E"`` when present,
-            else the last frame).
+            else the last frame attached to the chain's last joint).
         acceleration_limit: (nq,) [rad/s², m/s²]. Default: for the bundled arm
             the spec's column (:data:`RTR6_ACCELERATION_LIMIT`), for any other
             :data:`DEFAULT_ACCELERATION_FACTOR` × the URDF's velocity limits.
