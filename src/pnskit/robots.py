@@ -73,7 +73,8 @@ def load_robot(name: str, acceleration_limit=None) -> Arm:
 
 def robot_end_frame(name: str) -> str:
     """Default end frame of a named robot (``E`` for RTR⁶, ``tool0`` UR5/UR10, ``panda_hand_tcp`` Panda,
-    ``link_eef`` xArm7, ``gripperStator`` Z1); for a URDF path the arm's own end frame (last frame)."""
+    ``link_eef`` xArm7, ``gripperStator`` Z1); for a URDF path the arm's own end frame (the last frame
+    on its last joint)."""
     key = str(name).lower()
     if key in ROBOTS:
         return ROBOTS[key][1]
