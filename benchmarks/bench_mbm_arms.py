@@ -134,16 +134,29 @@ def ur5_signs(arm, q: np.ndarray) -> tuple[int, int, int]:
 
 
 def ur5_regions(arm, checker: ValidityChecker, qs: np.ndarray, qg: np.ndarray, traj) -> dict:
-    """Outside the timing: whether some escape of the start (the start if valid) lies in the goal's region
-    of UR5's singular factors, and whether the one plan_motion took does (:func:`ur5_signs`)."""
+    """Outside the timing (:func:`ur5_signs`):
+
+    * ``separated``: proven — the goal's sign differs from the start's in a factor that is not zero at the
+      start (sin q₃ or sin q₅ at a singular start; any of the three at a regular one), so every joint path
+      between them meets det J = 0;
+    * ``goal_region_reachable``: some straight escape of the start (the start if valid) lies in the region of
+      the goal (or of one of its escapes), and ``taken_in_goal_region``: the one plan_motion took does.
+    """
     ends = []
     for q in (qs, qg):
         ends.append([q] if not checker.describe(q) else [e.end for e in escapes(checker, q, DEFAULT_ESCAPE_RADIUS)])
     goal_signs = {ur5_signs(arm, q) for q in ends[1]}
-    reachable = any(ur5_signs(arm, q) in goal_signs for q in ends[0])
+    g = ur5_signs(arm, qg)
+    if checker.ratio(qs)[0] < checker.ratio_min:
+        fixed = [(k, int(np.sign(math.sin(qs[i])))) for k, i in ((0, 2), (1, 4)) if abs(math.sin(qs[i])) > 1e-9]
+        separated = any(sign != g[k] for k, sign in fixed)
+    else:
+        separated = ur5_signs(arm, qs) != g
     esc = traj.info.get("start_escape")
     taken = ur5_signs(arm, np.asarray(esc["q"]) if esc is not None else qs)
-    return {"goal_region_reachable": bool(reachable), "taken_in_goal_region": taken in goal_signs}
+    reachable = any(ur5_signs(arm, q) in goal_signs for q in ends[0])
+    return {"separated": bool(separated), "goal_region_reachable": reachable,
+            "taken_in_goal_region": taken in goal_signs}
 
 
 def run(arm, robot: str, p: dict, seed: int = 0) -> dict:
@@ -181,7 +194,7 @@ def summary(rows: list[dict]) -> dict:
                  "max": max(t) if t else math.nan, "status": dict(Counter(r["status"] for r in rows)),
                  "moved_onto_limits": sum(r["moved_onto_limits"] > 0 for r in rows)}
     if rows and "goal_region_reachable" in rows[0]:
-        out["separated"] = sum(not r["goal_region_reachable"] for r in rows)
+        out["separated"] = sum(r["separated"] for r in rows)
         out["wrong_escape"] = sum(r["goal_region_reachable"] and not r["taken_in_goal_region"] for r in rows)
     for kind in ("singular", "margin", "contact"):
         ends = [(r, w) for r in rows for w in ("start", "goal") if r[w] == kind]
@@ -213,10 +226,11 @@ def markdown(groups: dict, note: str) -> str:
                      f"{s['margin']} ({s['margin_escaped']}) | {ratio} | {s.get('collisions', '–')} | {within} |")
     ur5 = [(scene, s) for (robot, scene), s in groups.items() if robot == "ur5" and "separated" in s]
     if ur5:
-        lines += ["", "UR5's singular factors (det J = c · sin q₃ · sin q₅ · s(q): elbow, wrist, shoulder; a joint "
-                  "path between ends that differ in one sign meets det J = 0): per scene, problems whose goal lies "
-                  "in a region no start escape reaches (separated by the map, whatever the status says) / problems "
-                  "where one escape reaches the goal's region but plan_motion took another (det J of the same sign): "
+        lines += ["", "UR5's singular factors (det J = c · sin q₃ · sin q₅ · s(q): elbow, wrist, shoulder). Per "
+                  "scene: problems proven separated by the map (the goal's sign differs from the start's in a "
+                  "factor not zero at the start: every joint path meets det J = 0, whatever the status says) / "
+                  "problems where a straight escape of the start lies in the goal's region but plan_motion took "
+                  "another (det J of the same sign): "
                   + ", ".join(f"{scene} {s['separated']}/{s['wrong_escape']}" for scene, s in ur5) + "."]
     return "\n".join(lines) + "\n"
 
