@@ -111,6 +111,11 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
     Section("bench_mbm", "bench_mbm.py", "MotionBenchMaker's Panda set: plan_motion against OMPL + coal by hand",
             "the vendored MotionBenchMaker problems (benchmarks/data/mbm, the Panda with VAMP's 59 spheres), one run; "
             "wall time per problem end to end; the targets: every problem solved, median ≤ 20 ms, p95 ≤ 200 ms"),
+    Section("bench_mbm_arms", "bench_mbm_arms.py", "MotionBenchMaker's UR5 and Fetch sets: plan_motion from their "
+            "standard starts",
+            "the vendored problems (benchmarks/data/mbm, converted by tools/mbm_convert.py; VAMP's sphere models), "
+            "one run; UR5's standard start is singular (elbow straight) and left along an escape; wall time per "
+            "problem end to end"),
     Section("map_arms", "map_arms.py", "map_arm on five arms",
             "default search, seed 0; an independent singular set (other seeds, scipy least squares) and uniform "
             "random configurations as oracles"),
