@@ -192,9 +192,11 @@ def markdown(meta: dict, groups: dict, note: str) -> str:
     lines.append(f"| all | VAMP (its authors' numbers: {VAMP['machine']}) | {VAMP['solved']} | "
                  f"{VAMP['median_ms']} / – / p95 {VAMP['p95_ms']} / {VAMP['max_ms']} | – | – | – | – | – |")
     pm = groups["all"][0]
-    valid = pm["problems"] - pm["refused"]
-    lines += ["", f"Targets for plan_motion: every valid problem solved — {pm['solved']}/{valid} "
-              f"({'met' if pm['solved'] == valid else 'not met'}); median ≤ 20 ms — {ms(pm['p50'])} ms "
+    # every MBM problem is valid (collision-free ends, by VAMP's own model): a refusal is pnskit's to answer for
+    total = pm["problems"]
+    refusals = f", {pm['refused']} of the misses refused starts or goals" if pm["refused"] else ""
+    lines += ["", f"Targets for plan_motion: every problem solved — {pm['solved']}/{total} "
+              f"({'met' if pm['solved'] == total else 'not met' + refusals}); median ≤ 20 ms — {ms(pm['p50'])} ms "
               f"({'met' if pm['p50'] <= 0.02 else 'not met, ' + format(pm['p50'] / 0.02, '.0f') + '×'}); "
               f"p95 ≤ 200 ms — {ms(pm['p95'])} ms ({'met' if pm['p95'] <= 0.2 else 'not met'}); "
               f"every trajectory collision-free by coal and timed within the limits — "
@@ -211,6 +213,7 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="the first 3 problems of each scene (21)")
     ap.add_argument("--per-scene", type=int, default=None, help="the first N problems of each scene")
     ap.add_argument("--no-baseline", action="store_true", help="plan_motion only")
+    ap.add_argument("--name", default="bench_mbm", help="the results' file name (benchmarks/results/NAME.{json,md})")
     args = ap.parse_args()
     per_scene = 3 if args.quick else args.per_scene
     todo = problems(per_scene)
@@ -256,9 +259,9 @@ def main() -> None:
     meta["targets"] = {"solved_all": all_pm["solved"] == all_pm["problems"], "median_le_20ms": all_pm["p50"] <= 0.02,
                        "p95_le_200ms": all_pm["p95"] <= 0.2}
     RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "bench_mbm.json").write_text(json.dumps({"meta": meta, "summary": groups, "rows": rows}, indent=1))
+    (RESULTS / f"{args.name}.json").write_text(json.dumps({"meta": meta, "summary": groups, "rows": rows}, indent=1))
     md = markdown(meta, groups, note)
-    (RESULTS / "bench_mbm.md").write_text(md)
+    (RESULTS / f"{args.name}.md").write_text(md)
     print(md)
 
 

@@ -116,6 +116,9 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
             "the vendored problems (benchmarks/data/mbm, converted by tools/mbm_convert.py; VAMP's sphere models), "
             "one run; UR5's standard start is singular (elbow straight) and left along an escape; wall time per "
             "problem end to end"),
+    Section("bench_mbm_all", "bench_mbm.py", "MotionBenchMaker's Panda set, all 700 problems: plan_motion",
+            "`bench_mbm.py --no-baseline --name bench_mbm_all`: every problem of the 7 scenes, plan_motion alone "
+            "(the hand-assembled OMPL + coal takes up to 10 s a problem: see the table above for it), one run"),
     Section("map_arms", "map_arms.py", "map_arm on five arms",
             "default search, seed 0; an independent singular set (other seeds, scipy least squares) and uniform "
             "random configurations as oracles"),
