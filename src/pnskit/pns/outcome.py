@@ -125,7 +125,7 @@ class DropReason(str, Enum):
 
 
 class QPOutcome(Enum):
-    """How the step QP's last solve ended (:attr:`NOT_RUN`: no QP was solved in the step)."""
+    """How the step QP's last solve ended (``NOT_RUN``: no QP was solved in the step)."""
 
     NOT_RUN = ""
     OPTIMAL = "optimal"
@@ -152,7 +152,7 @@ class StepDiagnostics:
     Attributes:
         solver: what produced q̇ by name: ``"closed_form"``, ``"kkt"`` (the paper's equality rows,
             eq. 7), the step QP's backend (``"active_set"``, ``"daqp"``, …) or a baseline's name.
-        qp_outcome: how the step QP's solve ended (:attr:`QPOutcome.NOT_RUN`: none ran).
+        qp_outcome: how the step QP's solve ended (``QPOutcome.NOT_RUN``: none ran).
         qp_iterations: the step QP's iterations.
         kkt: the paper's step held rows as equalities (eq. 7, the KKT system).
         hard_rows_forced: the paper's step set hard rows over its budget by override (the task gave way).
