@@ -110,6 +110,15 @@ def line(arm, cls=StraightLine, **kw):
     return cls(duration=1.0, start=arm.placement(Q0), end=arm.position(Q0) + [0.0, 0.16, 0.0], gain=50.0, **kw)
 
 
+@pytest.fixture(autouse=True)
+def python_sigint():
+    """Ctrl-C as Python sets it up. A process started in the background of a shell inherits SIGINT
+    ignored; the Planner then (rightly) leaves it alone, and these tests would test nothing."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
 @pytest.fixture(scope="module")
 def clean(arm):
     """The run without a fault (its rows are what a faulted run must keep)."""
@@ -379,3 +388,10 @@ def test_mujoco_follows_the_stop(arm):
     gap = np.abs(log.stop_q_measured - log.stop_q_command).max()
     assert gap < 1e-3, gap
     assert np.abs(plant.data.qvel).max() < 5e-3, plant.data.qvel  # at rest (from 0.28 rad/s), within the servo lag
+
+
+def test_a_program_that_ignores_ctrl_c_keeps_it_ignored(arm):
+    """A program's own SIGINT disposition (here: ignored) is left alone by the run, and given back as it was."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    log = Planner(arm, pnskit.PNS(arm)).run(Q0, line(arm))
+    assert log.outcome is RunOutcome.COMPLETED and signal.getsignal(signal.SIGINT) is signal.SIG_IGN
