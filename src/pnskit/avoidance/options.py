@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, fields
 from typing import Any
 
 from ..errors import InputError
@@ -125,18 +125,9 @@ class AvoidanceOptions:
         """The paper's own layer (eqs. 10–11): the defaults without pnskit's braking rows, speed cap and
         conditioning guard (``braking=None``, ``ratio_min=None``), unless ``options`` sets them. A record
         passed in is taken as it is: its fields were chosen."""
-        if isinstance(options, AvoidanceOptions):
-            return options
-        given = dict(options) if isinstance(options, Mapping) else {}
         if options is not None and not isinstance(options, Mapping):
-            return cls.from_mapping(options)  # raises, naming the type
-        given.setdefault("braking", None)
-        given.setdefault("ratio_min", None)
-        return cls.from_mapping(given)
-
-    def replace(self, **changes: Any) -> AvoidanceOptions:
-        """A copy with ``changes`` (validated again)."""
-        return replace(self, **changes)
+            return cls.from_mapping(options)  # a record as it is; anything else is refused, by its type
+        return cls.from_mapping({"braking": None, "ratio_min": None, **(options or {})})
 
 
 def _is_number(x: Any) -> bool:

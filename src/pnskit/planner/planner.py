@@ -71,8 +71,6 @@ __all__ = ["Planner"]
 
 TwistSource = Reference | Callable[[float], np.ndarray]
 
-#: Tolerance [rad | m] for "inside the joint limits" at the start of a run.
-START_TOLERANCE = 1e-9
 
 #: The default watch on a plant's measurement: 10 ticks unchanged while the set-points move.
 DEFAULT_FROZEN = FrozenMeasurement()
@@ -272,7 +270,7 @@ class Planner:
 
     def check_start(self, q0) -> np.ndarray:
         """``q0`` validated and inside the joint limits (InputError naming the joints otherwise)."""
-        return self.arm.check_within_limits(q0, "q0", START_TOLERANCE)
+        return self.arm.check_within_limits(q0, "q0")  # to the arm's rounding tolerance
 
     def run(self, q0, twist: TwistSource, duration: float | None = None, progress: bool = False,
             log_path=None) -> Log:
