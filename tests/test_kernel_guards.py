@@ -13,41 +13,48 @@ from pathlib import Path
 import numpy as np
 
 from pnskit.kernel import envelope_box_into, pns_core
-from pnskit.kernel.control_step import STEP_INFO_SIZE, control_step_into
+from pnskit.kernel.control_step import control_step_into
 from pnskit.kernel.sphere_rows import braking_speed
+from pnskit.kernel.step_records import StepBuffers, StepConstants, StepProblem
 
 DATA = Path(__file__).parent / "data" / "step_degenerate_home.npz"
-ARGS = ("J", "xdot", "qdot_unc", "zr", "has_zr", "w", "sigma_max", "lo_env", "hi_env", "A", "lo_r", "hi_r", "level",
-        "exact", "scale_max", "track_w", "track_v", "track_c", "consts")
+#: The stored inputs' names → the problem record's fields (``has_zr`` is the length of ``zr``).
+FIELDS = {"J": "jacobian", "xdot": "xdot", "qdot_unc": "qdot_unc", "zr": "z_r", "w": "weights",
+          "sigma_max": "sigma_max", "lo_env": "lower", "hi_env": "upper", "A": "A", "lo_r": "row_lower",
+          "hi_r": "row_upper", "level": "level", "exact": "exact", "scale_max": "scale_max", "track_w": "track_weight",
+          "track_v": "track_velocity", "track_c": "track_correction"}
 
 
 def _step(args: dict):
     m = args["J"].shape[1]
-    qdot, info = np.empty(m), np.empty(STEP_INFO_SIZE)
-    flags, lo, hi = np.empty(len(args["lo_r"]), np.int64), np.empty(m), np.empty(m)
-    vals = [args[k] for k in ARGS]
-    vals = [v.item() if isinstance(v, np.ndarray) and v.ndim == 0 else v for v in vals]
-    control_step_into(*vals, qdot, info, flags, lo, hi)
-    return qdot, info, lo, hi
+    assert bool(args.get("has_zr", len(args["zr"]) > 0)) == (len(args["zr"]) > 0)
+    vals = {f: args[k].item() if isinstance(args[k], np.ndarray) and args[k].ndim == 0 else args[k]
+            for k, f in FIELDS.items()}
+    problem = StepProblem(**vals)
+    c = np.asarray(args["consts"], dtype=float)  # stored in the record's field order
+    consts = StepConstants(*(int(v) if f == "max_iter" else float(v) for f, v in zip(StepConstants._fields, c)))
+    out = StepBuffers(np.empty(m), np.empty(len(args["lo_r"]), np.int64), np.empty(m), np.empty(m))
+    report = control_step_into(tuple(problem), tuple(consts), tuple(out))
+    return out.qdot, report, out.lower, out.upper
 
 
 def test_the_step_that_divided_by_zero_at_the_home_pose():
     """Tick 139 of issue 21's reproduction: the QP met a violated row whose normal lies, to
     rounding, in the span of the active ones (nᵀz = 0 with ‖z‖² = 1.2e-31 > ε²): a dual step now."""
     args = dict(np.load(DATA))
-    qdot, info, lo, hi = _step(args)
-    assert np.isfinite(qdot).all() and np.isfinite(info).all()
-    assert info[0] == 0  # the QP's optimum (after relaxing), not an error status
+    qdot, report, lo, hi = _step(args)
+    assert np.isfinite(qdot).all() and np.isfinite(report).all()
+    assert report.status == 0  # the QP's optimum (after relaxing), not an error status
     assert np.all(qdot >= lo) and np.all(qdot <= hi)
     assert np.all(lo >= args["lo_env"] - 1e-15) and np.all(hi <= args["hi_env"] + 1e-15)
     # the rows kept hard (level 0) hold unless the report says hard rows were relaxed (4)
     A, lo_r, hi_r, level = args["A"], args["lo_r"], args["hi_r"], args["level"]
     v = A @ qdot
     hard = level == 0
-    if info[2] < 4:
+    if report.relaxation < 4:
         assert np.all(v[hard] >= lo_r[hard] - 1e-9) and np.all(v[hard] <= hi_r[hard] + 1e-9)
     # the reported path error is ‖J q̇ − s ẋ‖ at the reported scale (numpy)
-    assert abs(np.linalg.norm(args["J"] @ qdot - info[4] * args["xdot"]) - info[5]) <= 1e-12
+    assert abs(np.linalg.norm(args["J"] @ qdot - report.task_scale * args["xdot"]) - report.path_error) <= 1e-12
 
 
 def test_a_zero_row_neither_divides_nor_blocks_the_step():
@@ -65,13 +72,13 @@ def test_a_zero_row_neither_divides_nor_blocks_the_step():
     for exact in (True, False):
         for lo0, hi0 in ((-1.0, 1.0), (0.5, np.inf)):
             a["lo_r"], a["hi_r"], a["exact"] = np.array([-2.0, lo0]), np.array([2.0, hi0]), exact
-            qdot, info, lo, hi = _step(a)
-            assert np.isfinite(qdot).all() and np.isfinite(info).all()
+            qdot, report, lo, hi = _step(a)
+            assert np.isfinite(qdot).all() and np.isfinite(report).all()
             assert np.all(qdot >= lo) and np.all(qdot <= hi)
             if lo0 <= 0.0 and exact:  # met: the closed form (the other row does not bind either)
                 np.testing.assert_allclose(qdot, qdot_unc, atol=1e-12)
             elif lo0 <= 0.0:  # met: the QP keeps the task (to its band of ±4e-7 per row) at full speed
-                assert info[4] == 1.0 and np.abs(J @ qdot - xdot).max() <= 1e-6
+                assert report.task_scale == 1.0 and np.abs(J @ qdot - xdot).max() <= 1e-6
 
 
 def test_braking_without_deceleration_is_a_stop():

@@ -29,7 +29,8 @@ Contents
 
 The disk cache does not follow a call into another module: a kernel is recompiled when its own
 file changes, not when a kernel it calls does. An edit of one module must therefore also change
-every module whose kernels call into it (:mod:`.qp` → :mod:`.step_qp` → :mod:`.control_step`;
+every module whose kernels call into it (:mod:`.qp` → :mod:`.step_qp` → :mod:`.control_step`, and
+:mod:`.step_records`, whose records are in their signatures;
 :mod:`.pns_core` → :mod:`.step`), or a cached caller keeps the old code; or clear the cache
 (``*.nbi``/``*.nbc`` under ``__pycache__``).
 
@@ -53,6 +54,10 @@ Modules (one concern each; this package re-exports their public entries)
 * :mod:`.chain_kernel` — :class:`ChainKernel`, a Pinocchio chain read once.
 * :mod:`.qp` — a dense strictly convex QP by the dual active-set method (:func:`active_set_qp`).
 * :mod:`.step_qp` — the control step's QP assembled and solved in one call (:func:`solve_step_qp`).
+* :mod:`.control_step` — the whole control step from the rows to the command in one call
+  (:func:`~.control_step.control_step_into`), and its stages for the library backends.
+* :mod:`.step_records` — the named records the step reads and returns (:class:`~.step_records.StepProblem`,
+  :class:`~.step_records.StepConstants`, :class:`~.step_records.StepReport`, …), by name in compiled code and in Python.
 * :mod:`.envelope` — the envelope box (:func:`envelope_box_into`).
 * :mod:`.distance` — distances to a stacked map (:func:`stacked_distances`).
 * :mod:`.map_query` — the control loop's query of a whole map, stacked and wrist members (:func:`map_query_into`).

@@ -1,7 +1,8 @@
 """One control step of :mod:`pnskit.pns.step_qp`, from the rows to the command, in one compiled call.
 
-Given the envelope box, the constraint rows (``lo ≤ A q̇ ≤ hi`` with a level each: 0 hard,
-1 safety, 2 soft) and the closed-form PNS solution, :func:`control_step_into`
+Given the step's problem (:class:`~.step_records.StepProblem`: the envelope box, the constraint
+rows ``lo ≤ A q̇ ≤ hi`` with a level each — 0 hard, 1 safety, 2 soft — and the closed-form PNS
+solution), :func:`control_step_into`
 
 1. tightens the box by the single-joint hard rows, then the single-joint safety rows, each
    clamped into what the levels above leave (the box stays non-empty; clamped rows "yield");
@@ -9,13 +10,15 @@ Given the envelope box, the constraint rows (``lo ≤ A q̇ ≤ hi`` with a leve
    modified (and the path speed may be 1);
 3. else assembles the step QP in ``y = (q̇, s)`` — criterion (6) (with a tracked joint path, if
    any), the speed term, the rows hard, safety, the task ``|J q̇ − s ẋ| ≤ tol`` (per row), soft —
-   and solves it
-   by the dual active-set method, relaxing the lowest levels first (:mod:`.step_qp`);
-4. reports the command, the scale, the path error, the relaxation and, per row, whether it binds,
-   is not met or yielded.
+   and solves it by the dual active-set method, relaxing the lowest levels first (:mod:`.step_qp`);
+4. writes the command, the tightened box and, per row, whether it binds, is not met or yielded
+   (:class:`~.step_records.StepBuffers`), and returns the status, the scale, the path error and
+   the relaxation (:class:`~.step_records.StepReport`).
 
-:func:`assemble_step` returns the same QP for the library backends (ProxQP, DAQP).
-The weights are those of :mod:`pnskit.pns.step_qp` (passed in ``consts``).
+The stages are also compiled one by one for the library backends (ProxQP, DAQP, …), which read the
+same problem: :func:`prepare_step` (1–2), :func:`assemble_step` (the QP of 3,
+:class:`~.step_records.StepQPData`), :func:`report_step_into` (4). The weights are those of
+:mod:`pnskit.pns.step_qp` (:class:`~.step_records.StepConstants`).
 """
 
 from __future__ import annotations
@@ -25,20 +28,28 @@ import math
 import numpy as np
 from numba import njit
 
-from .step_qp import INFO_SIZE, solve_step_qp
+from .step_qp import solve_step_qp
+from .step_records import (
+    NO_ROW,
+    STATUS_CLOSED_FORM,
+    STATUS_UNSOUND,
+    PreparedStep,
+    QPReport,
+    StepBuffers,
+    StepConstants,
+    StepProblem,
+    StepQPData,
+    StepReport,
+)
 
-__all__ = ["control_step_into", "prepare_step", "assemble_step", "report_step_into", "STEP_INFO_SIZE", "FLAG_ACTIVE",
-           "FLAG_RELAXED", "FLAG_YIELDED", "CONSTS"]
+__all__ = ["control_step_into", "prepare_step", "assemble_step", "report_step_into", "unsound_row", "FLAG_ACTIVE",
+           "FLAG_RELAXED", "FLAG_YIELDED", "STATUS_UNSOUND", "STATUS_CLOSED_FORM"]
 
-#: ``info`` of :func:`control_step_into`: status (−1 closed form, else the QP's), iterations, the
-#: relaxation (0 none … 4 hard), the largest slack, s, the path error.
-STEP_INFO_SIZE = 6
+#: Bits of :attr:`~.step_records.StepBuffers.flags`: the row binds, is not met after a relaxation,
+#: yielded (a single-joint row clamped by a higher level).
 FLAG_ACTIVE = 1
 FLAG_RELAXED = 2
 FLAG_YIELDED = 4
-#: Layout of ``consts``: the weights of the step QP and its cap.
-CONSTS = ("speed", "path", "soft", "safety", "hard", "path_over_speed", "speed_floor", "scale_atol", "max_iter",
-          "task_tol")
 
 _HARD, _SAFETY, _SOFT = 0, 1, 2
 _INF = math.inf
@@ -154,42 +165,53 @@ def _reach(qdot_unc, lo, hi):
 
 
 @njit(cache=True)
-def _objective(w, zr, has_zr, qdot_unc, lo_env, hi_env, xdot, sigma_max, track_w, track_v, track_c, consts):
-    """``(H, g, H_relaxed, g_relaxed, w_path, scale)`` on y = (q̇, s) (module doc of the step QP)."""
+def _add_tracking(H, g, p):
+    """Criterion (6)'s tracked joint path ``½W‖q̇ − s v − c‖²`` added to H, g on y = (q̇, s)."""
+    m = p.weights.shape[0]
+    tw, tv, tc = p.track_weight, p.track_velocity, p.track_correction
+    vv = 0.0
+    vc = 0.0
+    for k in range(m):
+        H[k, k] += tw
+        H[k, m] = H[m, k] = -tw * tv[k]
+        g[k] -= tw * tc[k]
+        vv += tv[k] * tv[k]
+        vc += tv[k] * tc[k]
+    H[m, m] += tw * vv
+    g[m] += tw * vc
+
+
+@njit(cache=True)
+def _objective(p, c):
+    """``(H, g, H_relaxed, g_relaxed, w_path, scale)`` on y = (q̇, s) (module doc of the step QP)
+    for the problem ``p`` (:class:`~.step_records.StepProblem`) and the constants ``c``."""
+    w = p.weights
     m = w.shape[0]
     b2 = 0.0
     for k in range(m):
         b2 += w[k] * w[k]
     b2 /= m  # m ≥ 1 joints
-    reach = _reach(qdot_unc, lo_env, hi_env)
+    reach = _reach(p.qdot_unc, p.lower, p.upper)
     scale = b2 * (1.0 + reach)
-    w_speed = consts[0] * scale
-    sig = max(sigma_max, 1e-12)  # the floor: J = 0 (σ_max = 0) must not divide by zero
-    w_path = consts[1] * scale / (sig * sig)
+    w_speed = c.w_speed * scale
+    sig = max(p.sigma_max, 1e-12)  # the floor: J = 0 (σ_max = 0) must not divide by zero
+    w_path = c.w_path * scale / (sig * sig)
     nx = 0.0
-    for i in range(xdot.shape[0]):
-        nx += xdot[i] * xdot[i]
+    for i in range(p.xdot.shape[0]):
+        nx += p.xdot[i] * p.xdot[i]
     nx = math.sqrt(nx)
     H = np.zeros((m + 1, m + 1))
     g = np.zeros(m + 1)
+    has_zr = p.z_r.shape[0] > 0
     for k in range(m):
         H[k, k] = w[k] * w[k]
         if has_zr:
-            g[k] = -w[k] * zr[k]
+            g[k] = -w[k] * p.z_r[k]
     H[m, m] = w_speed
     g[m] = -w_speed
-    if track_w > 0.0:  # ½W‖q̇ − s v − c‖²
-        vv = 0.0
-        vc = 0.0
-        for k in range(m):
-            H[k, k] += track_w
-            H[k, m] = H[m, k] = -track_w * track_v[k]
-            g[k] -= track_w * track_c[k]
-            vv += track_v[k] * track_v[k]
-            vc += track_v[k] * track_c[k]
-        H[m, m] += track_w * vv
-        g[m] += track_w * vc
-    w_speed_relaxed = w_path * max(nx, consts[6]) ** 2 / consts[5]  # PATH_OVER_SPEED, a positive constant
+    if p.track_weight > 0.0:
+        _add_tracking(H, g, p)
+    w_speed_relaxed = w_path * max(nx, c.speed_floor) ** 2 / c.path_over_speed  # a positive constant
     H_rel = H.copy()
     g_rel = g.copy()
     H_rel[m, m] += w_speed_relaxed - w_speed
@@ -198,30 +220,45 @@ def _objective(w, zr, has_zr, qdot_unc, lo_env, hi_env, xdot, sigma_max, track_w
 
 
 @njit(cache=True)
-def assemble_step(J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, lo, hi, A, lo_r, hi_r, order,
-                  counts, scale_max, track_w, track_v, track_c, consts):
-    """The step QP on y = (q̇, s) for the tightened box ``lo, hi`` and the general rows ``order``:
-    ``(H, g, H_relaxed, g_relaxed, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack)``."""
+def _stages(n_rows, n_held, n_hard):
+    """The ``relax_from`` of each stage: r (none relaxed), then from the soft rows, the task rows, the
+    safety rows, every row — decreasing, without repeats."""
+    cand = np.array([n_rows, n_held, n_hard, 0], np.int64)
+    stages = np.empty(4, np.int64)
+    ns = 0
+    for v in cand:
+        if ns == 0 or v < stages[ns - 1]:
+            stages[ns] = v
+            ns += 1
+    return stages[:ns]
+
+
+@njit(cache=True)
+def assemble_step(p, prep, c):
+    """The step QP on y = (q̇, s) (:class:`~.step_records.StepQPData`) of the problem ``p``
+    (:class:`~.step_records.StepProblem`) with its rows prepared (``prep``,
+    :class:`~.step_records.PreparedStep`: the tightened box and the general rows) and the
+    constants ``c`` (:class:`~.step_records.StepConstants`)."""
+    J, xdot, A = p.jacobian, p.xdot, p.A
+    order, counts = prep.order, prep.counts
     m = J.shape[1]
     n_task = J.shape[0]
-    H, g, H_rel, g_rel, w_path, scale = _objective(w, zr, has_zr, qdot_unc, lo_env, hi_env, xdot, sigma_max,
-                                                   track_w, track_v, track_c, consts)
+    H, g, H_rel, g_rel, w_path, scale = _objective(p, c)
     n_hs = counts[_HARD] + counts[_SAFETY]
-    n_soft = counts[_SOFT]
-    r = n_hs + n_task + n_soft
+    r = n_hs + n_task + counts[_SOFT]
     A_y = np.zeros((r, m + 1))
     l_y = np.zeros(r)
     u_y = np.zeros(r)
     w_slack = np.zeros(r)
-    weights = (consts[4] * scale, consts[3] * scale, consts[2] * scale)
+    weights = (c.w_hard * scale, c.w_safety * scale, c.w_soft * scale)
     for n in range(order.shape[0]):
         j = order[n]
         row = n if n < n_hs else n + n_task
         nrm = _row_norm(A, j)
         for k in range(m):
             A_y[row, k] = A[j, k] / nrm
-        l_y[row] = lo_r[j] / nrm
-        u_y[row] = hi_r[j] / nrm
+        l_y[row] = p.row_lower[j] / nrm
+        u_y[row] = p.row_upper[j] / nrm
         lev = _HARD if n < counts[_HARD] else (_SAFETY if n < n_hs else _SOFT)
         w_slack[row] = weights[lev]
     nx2 = 0.0
@@ -230,23 +267,17 @@ def assemble_step(J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, l
         for k in range(m):
             A_y[n_hs + i, k] = J[i, k]
         A_y[n_hs + i, m] = -xdot[i]
-        l_y[n_hs + i] = -consts[9]  # |J q̇ − s ẋ| ≤ tol per row: room along a direction J has (nearly) lost
-        u_y[n_hs + i] = consts[9]
+        l_y[n_hs + i] = -c.task_tolerance  # |J q̇ − s ẋ| ≤ tol per row: room along a direction J has (nearly) lost
+        u_y[n_hs + i] = c.task_tolerance
         w_slack[n_hs + i] = w_path
     lo_y = np.empty(m + 1)
     hi_y = np.empty(m + 1)
-    lo_y[:m] = lo
-    hi_y[:m] = hi
+    lo_y[:m] = prep.lower
+    hi_y[:m] = prep.upper
     lo_y[m] = 0.0
-    hi_y[m] = 0.0 if nx2 == 0.0 else min(max(scale_max, 0.0), 1.0)
-    cand = np.array([r, n_hs + n_task, counts[_HARD], 0], np.int64)
-    stages = np.empty(4, np.int64)
-    ns = 0
-    for v in cand:  # decreasing, without repeats
-        if ns == 0 or v < stages[ns - 1]:
-            stages[ns] = v
-            ns += 1
-    return H, g, H_rel, g_rel, lo_y, hi_y, A_y, l_y, u_y, stages[:ns], w_slack
+    hi_y[m] = 0.0 if nx2 == 0.0 else min(max(p.scale_max, 0.0), 1.0)
+    stages = _stages(r, n_hs + n_task, counts[_HARD])
+    return StepQPData(H, g, H_rel, g_rel, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack)
 
 
 @njit(cache=True)
@@ -294,45 +325,58 @@ def _path_at_scale(J, xdot, qdot, s, atol):
 
 
 @njit(cache=True)
-def _row_flags(qdot, lo, hi, A, lo_r, hi_r, joint, level, order, counts, row_on, relaxation, n_task, flags):
-    """Per row: binds (multiplier > 0, or the command on its bound), not met (after a relaxation)."""
+def _flag_general_rows(p, prep, qdot, row_on, relaxation, flags):
+    """Per general row (the QP's): binds (multiplier > 0), not met (after a relaxation of 1, 3 or 4)."""
+    A, lo_r, hi_r, order, counts = p.A, p.row_lower, p.row_upper, prep.order, prep.counts
     m = qdot.shape[0]
+    n_task = p.jacobian.shape[0]
     n_hs = counts[_HARD] + counts[_SAFETY]
+    check = relaxation in (1, 3, 4)
     for n in range(order.shape[0]):
         j = order[n]
         row = n if n < n_hs else n + n_task
         if row_on.shape[0] > row and row_on[row] > 0.5:
             flags[j] |= FLAG_ACTIVE
-        if relaxation in (1, 3, 4):
-            v = 0.0
-            for k in range(m):
-                v += A[j, k] * qdot[k]
-            bnd = 0.0
-            if math.isfinite(lo_r[j]):
-                bnd = abs(lo_r[j])
-            if math.isfinite(hi_r[j]):
-                bnd = max(bnd, abs(hi_r[j]))
-            tol = 1e-9 * (1.0 + bnd)
-            if v < lo_r[j] - tol or v > hi_r[j] + tol:
-                flags[j] |= FLAG_RELAXED
-    for j in range(lo_r.shape[0]):
-        i = joint[j]
-        if i < 0 or level[j] == _SOFT:
+        if not check:
             continue
-        b_lo, b_hi = _joint_bounds(A[j, i], lo_r[j], hi_r[j])
+        v = 0.0
+        for k in range(m):
+            v += A[j, k] * qdot[k]
+        bnd = 0.0
+        if math.isfinite(lo_r[j]):
+            bnd = abs(lo_r[j])
+        if math.isfinite(hi_r[j]):
+            bnd = max(bnd, abs(hi_r[j]))
+        tol = 1e-9 * (1.0 + bnd)
+        if v < lo_r[j] - tol or v > hi_r[j] + tol:
+            flags[j] |= FLAG_RELAXED
+
+
+@njit(cache=True)
+def _flag_joint_rows(p, prep, qdot, flags):
+    """Per single-joint hard or safety row (a box tightening): binds where the command sits on its
+    bound and that bound is inside the tightened box."""
+    lo, hi, joint = prep.lower, prep.upper, prep.joint
+    for j in range(p.row_lower.shape[0]):
+        i = joint[j]
+        if i < 0 or p.level[j] == _SOFT:
+            continue
+        b_lo, b_hi = _joint_bounds(p.A[j, i], p.row_lower[j], p.row_upper[j])
         tol = 1e-9 * (1.0 + abs(qdot[i]))
         if (abs(qdot[i] - b_hi) <= tol and b_hi <= hi[i] + tol) or (abs(qdot[i] - b_lo) <= tol and b_lo >= lo[i] - tol):
             flags[j] |= FLAG_ACTIVE
 
 
 @njit(cache=True)
-def prepare_step(A, lo_r, hi_r, level, lo_env, hi_env, qdot_unc, exact, scale_max):
-    """Stages 1–2 of the module doc: ``(closed, lo, hi, joint, order, counts, flags)`` — whether the
-    closed form is the command, the tightened box, each row's single joint (−1: none), the general
-    rows in priority order and their counts per level, and the rows' flags so far (yielded)."""
+def prepare_step(p):
+    """Stages 1–2 of the module doc for the problem ``p`` (:class:`~.step_records.StepProblem`):
+    the :class:`~.step_records.PreparedStep` — whether the closed form is the command, the
+    tightened box, each row's single joint (−1: none), the general rows in priority order and
+    their counts per level, and the rows' flags so far (yielded)."""
+    A, lo_r, hi_r, level = p.A, p.row_lower, p.row_upper, p.level
     r = lo_r.shape[0]
-    lo = lo_env.copy()
-    hi = hi_env.copy()
+    lo = p.lower.copy()
+    hi = p.upper.copy()
     flags = np.zeros(r, np.int64)
     joint = np.empty(r, np.int64)
     for j in range(r):
@@ -340,45 +384,48 @@ def prepare_step(A, lo_r, hi_r, level, lo_env, hi_env, qdot_unc, exact, scale_ma
     _tighten(lo, hi, A, lo_r, hi_r, level, joint, _HARD, flags)
     _tighten(lo, hi, A, lo_r, hi_r, level, joint, _SAFETY, flags)
     order, counts = _general_order(level, joint)
-    closed = exact and scale_max >= 1.0 and _meets(qdot_unc, lo, hi, A, lo_r, hi_r, order)
-    return closed, lo, hi, joint, order, counts, flags
+    closed = p.exact and p.scale_max >= 1.0 and _meets(p.qdot_unc, lo, hi, A, lo_r, hi_r, order)
+    return PreparedStep(closed, lo, hi, joint, order, counts, flags)
 
 
 @njit(cache=True)
-def report_step_into(J, xdot, y, lo, hi, A, lo_r, hi_r, level, joint, order, counts, row_on, relax_from, status,
-                     iterations, slack, consts, qdot, info, flags):
-    """Stage 4 of the module doc from a QP solution ``y`` (or the closed form, ``status`` −1)."""
-    m = J.shape[1]
-    n_task = J.shape[0]
-    for k in range(m):
-        qdot[k] = min(max(y[k], lo[k]), hi[k])
+def _relaxation(counts, n_task, qp):
+    """The relaxation (0 none, 1 soft, 2 task, 3 safety, 4 hard) of the stage ``qp.relax_from``."""
     n_hs = counts[_HARD] + counts[_SAFETY]
-    n_rows = n_hs + n_task + counts[_SOFT]
-    if status < 0 or relax_from >= n_rows:
-        relaxation = 0
-    elif relax_from >= n_hs + n_task:
-        relaxation = 1
-    elif relax_from >= n_hs:
-        relaxation = 2
-    else:
-        relaxation = 3 if relax_from >= counts[_HARD] else 4
-    if status < 0:
+    if qp.status < 0 or qp.relax_from >= n_hs + n_task + counts[_SOFT]:
+        return 0
+    if qp.relax_from >= n_hs + n_task:
+        return 1
+    if qp.relax_from >= n_hs:
+        return 2
+    return 3 if qp.relax_from >= counts[_HARD] else 4
+
+
+@njit(cache=True)
+def report_step_into(p, prep, y, row_on, qp, c, out):
+    """Stage 4 of the module doc: the command from a QP solution ``y`` = (q̇, s, …) (or the closed
+    form, ``qp.status`` = :data:`~.step_records.STATUS_CLOSED_FORM`) written into ``out``
+    (:class:`~.step_records.StepBuffers`: q̇ clamped into the tightened box, the box, the rows'
+    flags), and the :class:`~.step_records.StepReport`. ``row_on``: 1.0 per QP row that binds;
+    ``qp``: the solve's :class:`~.step_records.QPReport`."""
+    m = p.jacobian.shape[1]
+    qdot = out.qdot
+    for k in range(m):
+        qdot[k] = min(max(y[k], prep.lower[k]), prep.upper[k])
+    out.lower[:] = prep.lower
+    out.upper[:] = prep.upper
+    relaxation = _relaxation(prep.counts, p.jacobian.shape[0], qp)
+    if qp.status < 0:
         s, path = 1.0, 0.0
     elif relaxation < 2:  # the task rows held: s is the QP's own scale (J q̇ ≈ s ẋ within the tolerance)
-        s, path = _path_at_scale(J, xdot, qdot, min(max(y[m], 0.0), 1.0), consts[7])
+        s, path = _path_at_scale(p.jacobian, p.xdot, qdot, min(max(y[m], 0.0), 1.0), c.scale_atol)
     else:
-        s, path = _scale_and_path(J, xdot, qdot, consts[7])
-    info[0] = status
-    info[1] = iterations
-    info[2] = relaxation
-    info[3] = slack
-    info[4] = s
-    info[5] = path
-    _row_flags(qdot, lo, hi, A, lo_r, hi_r, joint, level, order, counts, row_on, relaxation, n_task, flags)
-
-
-#: ``info[0]`` of :func:`control_step_into` when a row is not sound (``info[1]``: its index).
-STATUS_UNSOUND = -2.0
+        s, path = _scale_and_path(p.jacobian, p.xdot, qdot, c.scale_atol)
+    flags = out.flags
+    flags[:] = prep.flags
+    _flag_general_rows(p, prep, qdot, row_on, relaxation, flags)
+    _flag_joint_rows(p, prep, qdot, flags)
+    return StepReport(qp.status, NO_ROW, qp.iterations, relaxation, qp.slack, s, path)
 
 
 @njit(cache=True)
@@ -397,36 +444,34 @@ def unsound_row(A, lo_r, hi_r):
 
 
 @njit(cache=True)
-def control_step_into(J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, A, lo_r, hi_r, level, exact,
-                      scale_max, track_w, track_v, track_c, consts, qdot, info, flags_out, lo_out, hi_out):
-    """The whole control step of the module doc (the compiled active-set method). Outputs: ``qdot``
-    (m,), ``info`` (:data:`STEP_INFO_SIZE`,), ``flags_out`` (r,) per row (:data:`FLAG_ACTIVE`,
-    :data:`FLAG_RELAXED`, :data:`FLAG_YIELDED`), the tightened box ``lo_out``, ``hi_out`` (m,).
-    A row that is not sound (``unsound_row``) stops the step: ``info[0]`` = :data:`STATUS_UNSOUND`,
-    ``info[1]`` its index."""
-    m = J.shape[1]
-    bad = unsound_row(A, lo_r, hi_r)
+def control_step_into(problem, constants, out):
+    """The whole control step of the module doc (the compiled active-set method).
+
+    Args:
+        problem: the :class:`~.step_records.StepProblem`, as a plain tuple of its fields
+            (``tuple(problem)``: cheaper to dispatch, :mod:`.step_records`) or the record itself.
+        constants: the :class:`~.step_records.StepConstants`, likewise.
+        out: the :class:`~.step_records.StepBuffers` written (q̇ (m,), the rows' flags (r,), the
+            tightened box (m,)), likewise.
+
+    Returns:
+        The :class:`~.step_records.StepReport`. A row that is not sound (:func:`unsound_row`) stops
+        the step: status :data:`~.step_records.STATUS_UNSOUND`, ``unsound_row`` its index, ``out``
+        not written.
+    """
+    p = StepProblem(*problem)
+    c = StepConstants(*constants)
+    o = StepBuffers(*out)
+    bad = unsound_row(p.A, p.row_lower, p.row_upper)
     if bad >= 0:
-        info[0] = STATUS_UNSOUND
-        info[1] = bad
-        return
-    closed, lo, hi, joint, order, counts, flags = prepare_step(A, lo_r, hi_r, level, lo_env, hi_env, qdot_unc, exact,
-                                                               scale_max)
-    lo_out[:] = lo
-    hi_out[:] = hi
-    if closed:
-        report_step_into(J, xdot, qdot_unc, lo, hi, A, lo_r, hi_r, level, joint, order, counts, np.zeros(0), 0, -1.0,
-                         0.0, 0.0, consts, qdot, info, flags)
-        flags_out[:] = flags
-        return
-    H, g, H_rel, g_rel, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack = assemble_step(
-        J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, lo, hi, A, lo_r, hi_r, order, counts,
-        scale_max, track_w, track_v, track_c, consts)
+        return StepReport(STATUS_UNSOUND, bad, 0, 0, 0.0, 0.0, 0.0)
+    prep = prepare_step(p)
+    if prep.closed:
+        return report_step_into(p, prep, p.qdot_unc, np.zeros(0), QPReport(STATUS_CLOSED_FORM, 0, 0, 0.0), c, o)
+    qp = assemble_step(p, prep, c)
+    m = p.jacobian.shape[1]
     y = np.empty(m + 1)
-    qinfo = np.empty(INFO_SIZE)
-    row_on = np.empty(l_y.shape[0])
-    max_iter = int(consts[8]) if consts[8] > 0 else 4 * (m + 1 + 2 * l_y.shape[0])
-    solve_step_qp(H, g, H_rel, g_rel, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack, max_iter, y, qinfo, row_on)
-    report_step_into(J, xdot, y, lo, hi, A, lo_r, hi_r, level, joint, order, counts, row_on, stages[int(qinfo[2])],
-                     qinfo[0], qinfo[1], qinfo[3], consts, qdot, info, flags)
-    flags_out[:] = flags
+    row_on = np.empty(qp.l.shape[0])
+    max_iter = c.max_iter if c.max_iter > 0 else 4 * (m + 1 + 2 * qp.l.shape[0])
+    res = solve_step_qp(qp, max_iter, y, row_on)
+    return report_step_into(p, prep, y, row_on, res, c, o)

@@ -10,7 +10,8 @@ variable σ_j ≥ 0 weighted ``½ w_j σ_j²``:
 
     l_j ≤ A_j q̇ + σ_j,    A_j q̇ − σ_j ≤ u_j        (an equality row: |A_j q̇ − b_j| ≤ σ_j).
 
-With the box non-empty the last stage (every row relaxed) is always feasible.
+With the box non-empty the last stage (every row relaxed) is always feasible. The QP arrives as
+one record (:class:`~.step_records.StepQPData`), the outcome leaves as one (:class:`~.step_records.QPReport`).
 
 No division here; those of :mod:`.qp` are guarded (a normal numerically in the active span takes
 a dual step, never ``−s/0``).
@@ -24,11 +25,9 @@ import numpy as np
 from numba import njit
 
 from .qp import QP_INFEASIBLE, QP_OPTIMAL, active_set_qp
+from .step_records import QPReport
 
-__all__ = ["step_constraints", "relaxed_objective", "solve_step_qp", "INFO_SIZE"]
-
-#: Length of the ``info`` array of :func:`solve_step_qp`: status, iterations, stage, max slack.
-INFO_SIZE = 4
+__all__ = ["step_constraints", "relaxed_objective", "solve_step_qp"]
 
 
 @njit(cache=True)
@@ -146,26 +145,27 @@ def _solve_stage(H, g, lo, hi, A, l, u, relax_from, w_slack, max_iter, y):
 
 
 @njit(cache=True)
-def solve_step_qp(H, g, H_relaxed, g_relaxed, lo, hi, A, l, u, stages, w_slack, max_iter, qdot, info, row_active):
+def solve_step_qp(qp, max_iter, qdot, row_active):
     """Solve the QP of the module doc, relaxing rows by priority until it is feasible.
 
     Args:
-        H, g: (m, m) positive definite, (m,).
-        H_relaxed, g_relaxed: the objective of the stages after the first (the caller's objective
-            may weigh its terms differently once rows are relaxed).
-        lo, hi: (m,) the box, ``lo ≤ hi`` (never relaxed).
-        A, l, u: (r, m), (r,), (r,) rows ``l ≤ A q̇ ≤ u``, highest priority first.
-        stages: the ``relax_from`` of each stage, decreasing, starting with r (nothing relaxed)
-            and ending with 0 (every row relaxed) when r > 0.
-        w_slack: (r,) slack weight of each row when relaxed.
+        qp: the QP (:class:`~.step_records.StepQPData`): ``H, g`` ((n, n) positive definite, (n,)); the
+            objective of the stages after the first ``H_relaxed, g_relaxed`` (the caller's objective may
+            weigh its terms differently once rows are relaxed); the box ``lower, upper`` (n,), never
+            relaxed; the rows ``l ≤ A y ≤ u`` ((r, n), highest priority first); ``stages``, the
+            ``relax_from`` of each stage, decreasing, from r (nothing relaxed) to 0 (every row relaxed)
+            when r > 0; ``w_slack`` (r,), each row's slack weight when relaxed.
         max_iter: iteration cap per solve (a guard; see :mod:`.qp`).
-        qdot: (m,) output. info: (:data:`INFO_SIZE`,) output: status (0 optimal, 1 infeasible,
-            2 iteration cap, 3 not convex), total iterations, the stage index used, the largest
-            slack used.
+        qdot: (n,) output, the solution.
         row_active: (r,) output, 1.0 where the row binds (positive multiplier or an equality held).
+
+    Returns:
+        :class:`~.step_records.QPReport`: the status (0 optimal, 1 infeasible, 2 iteration cap,
+        3 not convex), the total iterations, the ``relax_from`` of the stage used, its largest slack.
     """
-    m = H.shape[0]
-    r = l.shape[0]
+    m = qp.H.shape[0]
+    r = qp.l.shape[0]
+    stages = qp.stages
     y = np.empty(m + r)
     total = 0
     status = QP_INFEASIBLE
@@ -174,8 +174,9 @@ def solve_step_qp(H, g, H_relaxed, g_relaxed, lo, hi, A, l, u, stages, w_slack, 
     stage = 0
     for p in range(stages.shape[0]):
         ys = y[: m + (r - stages[p])]
-        Hp, gp = (H, g) if p == 0 else (H_relaxed, g_relaxed)
-        status, it, lam, owner = _solve_stage(Hp, gp, lo, hi, A, l, u, stages[p], w_slack, max_iter, ys)
+        Hp, gp = (qp.H, qp.g) if p == 0 else (qp.H_relaxed, qp.g_relaxed)
+        status, it, lam, owner = _solve_stage(Hp, gp, qp.lower, qp.upper, qp.A, qp.l, qp.u, stages[p], qp.w_slack,
+                                              max_iter, ys)
         total += it
         stage = p
         if status != QP_INFEASIBLE:
@@ -191,7 +192,4 @@ def solve_step_qp(H, g, H_relaxed, g_relaxed, lo, hi, A, l, u, stages, w_slack, 
         for i in range(owner.shape[0]):
             if owner[i] >= 0 and lam[i] > 0.0:
                 row_active[owner[i]] = 1.0
-    info[0] = status
-    info[1] = total
-    info[2] = stage
-    info[3] = slack
+    return QPReport(status, total, stages[stage], slack)

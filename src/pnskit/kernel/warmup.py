@@ -12,7 +12,7 @@ from .batch import gram_lambda_min_batch, jacobians_batch, min_singular_values_b
 from .chain import ROW
 from .chain_kernel import ChainKernel
 from .conditioning import guard_bound, guard_kind, guard_row_into, sigma_ratio_gradient_into
-from .control_step import STEP_INFO_SIZE, assemble_step, control_step_into, prepare_step, report_step_into, unsound_row
+from .control_step import assemble_step, control_step_into, prepare_step, report_step_into, unsound_row
 from .distance import stacked_distances
 from .envelope import envelope_box_into
 from .jacobian_derivative import jacobian_derivative_into, revolute_mask
@@ -36,7 +36,8 @@ from .sphere_collision import (
 from .sphere_collision import state_valid as sphere_state_valid
 from .sphere_rows import braking_speed, sphere_rows_into
 from .step import pns_buffer_into, step_layout
-from .step_qp import INFO_SIZE, solve_step_qp
+from .step_qp import solve_step_qp
+from .step_records import STATUS_CLOSED_FORM, QPReport, StepBuffers, StepConstants, StepProblem, StepQPData
 
 
 def _demo_chain() -> ChainKernel:
@@ -62,25 +63,27 @@ def _demo_chain() -> ChainKernel:
 
 
 def _warm_control_step(J: np.ndarray, x: np.ndarray, w: np.ndarray) -> None:
-    """Both ends of :func:`control_step_into` (the closed form and the QP), and its library path."""
-    consts = np.array([1e8, 1e12, 1e10, 1e16, 1e20, 1e6, 1e-4, 1e-7, 0.0, 1e-6])
+    """Both ends of :func:`control_step_into` (the closed form and the QP), and its library path,
+    with the records' types :class:`~pnskit.pns.step_qp.StepQP` passes (plain tuples into the
+    compiled call, the records themselves into the stages)."""
+    consts = StepConstants(1e8, 1e12, 1e10, 1e16, 1e20, 1e6, 1e-4, 1e-7, 0, 1e-6)
     A = np.vstack([np.eye(8)[:1], np.ones((1, 8)) / math.sqrt(8.0)])
     lo_r, hi_r, level = np.array([-0.1, -0.1]), np.array([0.1, np.inf]), np.array([0, 1], np.int64)
     none = np.empty(0)
+    out = StepBuffers(np.empty(8), np.empty(2, np.int64), np.empty(8), np.empty(8))
     for lim in (10.0, 1e-3):
         box = np.full(8, lim)
-        qd, info, flags, lo, hi = np.empty(8), np.empty(STEP_INFO_SIZE), np.empty(2, np.int64), np.empty(8), np.empty(8)
-        control_step_into(J, x, np.zeros(8), none, False, w, 1.0, -box, box, A, lo_r, hi_r, level, True, 1.0, 0.0,
-                          none, none, consts, qd, info, flags, lo, hi)
-        control_step_into(J, x, np.zeros(8), w, True, w, 1.0, -box, box, A, lo_r, hi_r, level, False, 0.5, 1.0,
-                          w, w, consts, qd, info, flags, lo, hi)
+        closed = StepProblem(J, x, np.zeros(8), none, w, 1.0, -box, box, A, lo_r, hi_r, level, True, 1.0, 0.0, none,
+                             none)
+        qp = closed._replace(z_r=w, exact=False, scale_max=0.5, track_weight=1.0, track_velocity=w,
+                             track_correction=w)
+        for problem in (closed, qp):
+            control_step_into(tuple(problem), tuple(consts), tuple(out))
     unsound_row(A, lo_r, hi_r)
-    closed, lo, hi, joint, order, counts, flags = prepare_step(A, lo_r, hi_r, level, -box, box, np.zeros(8), True,
-                                                               1.0)
-    assemble_step(J, x, np.zeros(8), none, False, w, 1.0, -box, box, lo, hi, A, lo_r, hi_r, order, counts, 1.0, 0.0,
-                  none, none, consts)
-    report_step_into(J, x, np.zeros(9), lo, hi, A, lo_r, hi_r, level, joint, order, counts, np.zeros(8), 8, 0.0, 0.0,
-                     0.0, consts, qd, info, flags)
+    prep = prepare_step(closed)
+    assemble_step(closed, prep, consts)
+    report_step_into(closed, prep, np.zeros(9), np.zeros(8), QPReport(0, 0, 8, 0.0), consts, out)
+    report_step_into(closed, prep, np.zeros(8), none, QPReport(STATUS_CLOSED_FORM, 0, 0, 0.0), consts, out)
 
 
 _WARM = False
@@ -135,8 +138,8 @@ def _warm_step() -> None:
     ck.step_into(q, x, 1e-3, none, w, True, np.empty(step_layout(8)["size"][0]))
     pns_buffer_into(ck.jacobian(q), x, 1e-3, SIGMA_FLOOR, none, w, True, np.empty(step_layout(8)["size"][0]))
     rows = np.ones((1, 8)) / math.sqrt(8.0)
-    solve_step_qp(np.eye(8), -w, np.eye(8), -w, -w, w, rows, np.full(1, -0.1), np.full(1, np.inf),
-                  np.array([1, 0]), np.ones(1), 100, np.empty(8), np.empty(INFO_SIZE), np.empty(1))
+    solve_step_qp(StepQPData(np.eye(8), -w, np.eye(8), -w, -w, w, rows, np.full(1, -0.1), np.full(1, np.inf),
+                             np.array([1, 0]), np.ones(1)), 100, np.empty(8), np.empty(1))
     _warm_control_step(J, x, w)
 
 

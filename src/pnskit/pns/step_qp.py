@@ -76,8 +76,6 @@ from ..kernel.control_step import (
     FLAG_ACTIVE,
     FLAG_RELAXED,
     FLAG_YIELDED,
-    STATUS_UNSOUND,
-    STEP_INFO_SIZE,
     assemble_step,
     control_step_into,
     prepare_step,
@@ -86,6 +84,17 @@ from ..kernel.control_step import (
 )
 from ..kernel.qp import QP_INFEASIBLE, QP_ITERATION_CAP, QP_NOT_CONVEX, QP_OPTIMAL
 from ..kernel.step_qp import relaxed_objective, step_constraints
+from ..kernel.step_records import (
+    STATUS_CLOSED_FORM,
+    STATUS_UNSOUND,
+    PreparedStep,
+    QPReport,
+    StepBuffers,
+    StepConstants,
+    StepProblem,
+    StepQPData,
+    StepReport,
+)
 from .constraint import HARD, SAFETY, SOFT, Rows
 from .outcome import QPOutcome
 
@@ -129,6 +138,8 @@ _OUTCOME = {QP_OPTIMAL: QPOutcome.OPTIMAL, QP_INFEASIBLE: QPOutcome.INFEASIBLE,
 _OF_SUFFIX = {o.suffix: o for o in _OUTCOME.values()}
 _NO_LABELS: tuple[str, ...] = ()
 _EMPTY = np.zeros(0)
+#: The report of "no QP ran" (:func:`~pnskit.kernel.control_step.report_step_into` of the closed form).
+_CLOSED_FORM = QPReport(status=STATUS_CLOSED_FORM, iterations=0, relax_from=0, slack=0.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -267,8 +278,12 @@ class StepQP:
         self.backend = backend
         self.max_iter = max_iter
         self._direct = backend == "proxqp" and not via_qpsolvers
-        self._consts = np.array([WEIGHT_SPEED, WEIGHT_PATH, WEIGHT_SOFT, WEIGHT_SAFETY, WEIGHT_HARD, PATH_OVER_SPEED,
-                                 SPEED_FLOOR, SCALE_ATOL, float(max_iter or 0), TASK_TOLERANCE])
+        #: The weights and caps the kernel reads (:class:`~pnskit.kernel.step_records.StepConstants`).
+        self.constants = StepConstants(
+            w_speed=WEIGHT_SPEED, w_path=WEIGHT_PATH, w_soft=WEIGHT_SOFT, w_safety=WEIGHT_SAFETY, w_hard=WEIGHT_HARD,
+            path_over_speed=PATH_OVER_SPEED, speed_floor=SPEED_FLOOR, scale_atol=SCALE_ATOL, max_iter=max_iter or 0,
+            task_tolerance=TASK_TOLERANCE)
+        self._constants_fields = tuple(self.constants)  # what the compiled call takes (kernel.step_records)
 
     def solve(self, jacobian: np.ndarray, xdot: np.ndarray, qdot_unc: np.ndarray, z_r: np.ndarray | None,
               sigma_max: float, lower: np.ndarray, upper: np.ndarray, rows: Sequence[Rows],
@@ -286,83 +301,89 @@ class StepQP:
         """
         m = self.m
         A, lo_r, hi_r, level, labels = stack_rows(rows, m)
-        zr = _EMPTY if z_r is None else z_r
-        tw, tv, tc = (0.0, _EMPTY, _EMPTY) if tracking is None else (tracking.weight, tracking.velocity,
+        tw, tv, tc = (0.0, _EMPTY, _EMPTY) if tracking is None else (float(tracking.weight), tracking.velocity,
                                                                      tracking.correction)
-        qdot = np.empty(m)
-        info = np.empty(STEP_INFO_SIZE)
-        flags = np.empty(len(lo_r), np.int64)
-        lo, hi = np.empty(m), np.empty(m)
-        args = (jacobian, xdot, qdot_unc, zr, z_r is not None, self._w, float(sigma_max),
-                np.ascontiguousarray(lower), np.ascontiguousarray(upper), A, lo_r, hi_r, level, bool(exact),
-                float(scale_max), tw, tv, tc, self._consts)
-        if self.backend == "active_set":
-            control_step_into(*args, qdot, info, flags, lo, hi)
-            if info[0] == STATUS_UNSOUND:
-                _unsound(labels, lo_r, hi_r, int(info[1]))
-            outcome = QPOutcome.NOT_RUN if info[0] < 0 else _OUTCOME[int(info[0])]
+        # the records in their fields' order (by keyword costs ~1 µs more per step)
+        problem = StepProblem(jacobian, xdot, qdot_unc, _EMPTY if z_r is None else z_r, self._w, float(sigma_max),
+                              np.ascontiguousarray(lower), np.ascontiguousarray(upper), A, lo_r, hi_r, level,
+                              bool(exact), float(scale_max), tw, tv, tc)
+        out = StepBuffers(np.empty(m), np.empty(len(lo_r), np.int64), np.empty(m), np.empty(m))
+        if self.backend == DEFAULT_BACKEND:
+            report = control_step_into(tuple(problem), self._constants_fields, tuple(out))
+            if report.status == STATUS_UNSOUND:
+                _unsound(labels, lo_r, hi_r, report.unsound_row)
+            outcome = QPOutcome.NOT_RUN if report.status < 0 else _OUTCOME[report.status]
         else:
             bad = unsound_row(A, lo_r, hi_r)
             if bad >= 0:
                 _unsound(labels, lo_r, hi_r, bad)
-            outcome = self._library(args, qdot, info, flags, lo, hi)
+            report, outcome = self._library(problem, out)
         backend = "closed_form" if outcome is QPOutcome.NOT_RUN else self.backend
-        active, relaxed, yielded = _labelled(labels, flags)
-        return StepSolution(qdot, float(info[4]), float(info[5]), backend + outcome.suffix, int(info[1]),
-                            int(info[2]), float(info[3]), active, relaxed, yielded, lo, hi, backend, outcome)
+        active, relaxed, yielded = _labelled(labels, out.flags)
+        return StepSolution(out.qdot, report.task_scale, report.path_error, backend + outcome.suffix,
+                            report.iterations, report.relaxation, report.slack, active, relaxed, yielded, out.lower,
+                            out.upper, backend, outcome)
 
-    def _library(self, args: tuple, qdot, info, flags, lo_out, hi_out) -> QPOutcome:
+    def _library(self, problem: StepProblem, out: StepBuffers) -> tuple[StepReport, QPOutcome]:
         """A library backend on the problem the compiled step builds, relaxed in the same stages
         (``NOT_RUN``: the closed form is the command)."""
-        (J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, A, lo_r, hi_r, level, exact, scale_max,
-         tw, tv, tc, consts) = args
-        closed, lo, hi, joint, order, counts, fl = prepare_step(A, lo_r, hi_r, level, lo_env, hi_env, qdot_unc, exact,
-                                                                scale_max)
-        lo_out[:], hi_out[:] = lo, hi
-        if closed:
-            report_step_into(J, xdot, qdot_unc, lo, hi, A, lo_r, hi_r, level, joint, order, counts, _EMPTY, 0, -1.0,
-                             0.0, 0.0, consts, qdot, info, fl)
-            flags[:] = fl
-            return QPOutcome.NOT_RUN
-        H, g, H_rel, g_rel, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack = assemble_step(
-            J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, lo, hi, A, lo_r, hi_r, order, counts,
-            scale_max, tw, tv, tc, consts)
-        n, r = H.shape[0], len(l_y)
+        prep = prepare_step(problem)
+        if prep.closed:
+            return (report_step_into(problem, prep, problem.qdot_unc, _EMPTY, _CLOSED_FORM, self.constants, out),
+                    QPOutcome.NOT_RUN)
+        qp = assemble_step(problem, prep, self.constants)
+        n, r = qp.H.shape[0], len(qp.l)
         max_iter = self.max_iter or 4 * (n + 2 * r)
         iters = 0
-        last = len(stages) - 1
-        for p, relax_from in enumerate(stages.tolist()):
-            n_slack = r - relax_from
-            Hy, gy = (H, g) if n_slack == 0 else relaxed_objective(H_rel, g_rel, w_slack, relax_from)
-            C, b, meq, owner = step_constraints(lo_y, hi_y, A_y, l_y, u_y, relax_from, n + n_slack, n)
-            if self._direct:  # proxsuite's dense API: measured cheaper than through qpsolvers (module doc)
-                sol = proxsuite_solve(Hy, gy, C, b, meq, owner, max_iter)
-            else:  # ProxQP gets the same budget either way; the others keep their own unless max_iter is given
-                budget = max_iter if self.backend == "proxqp" else self.max_iter
-                sol = library_solve(self.backend, Hy, gy, C, b, meq, owner, budget)
+        last = len(qp.stages) - 1
+        for p, relax_from in enumerate(qp.stages.tolist()):
+            sol, meq, owner = self._library_stage(qp, relax_from, max_iter)
             iters += sol.iterations
-            if not (sol.found or p == last):
-                continue  # the next stage relaxes the next level
-            row_on = np.zeros(r)
-            if sol.found and sol.x is not None:
-                y = sol.x
-                tol = 1e-12 * (1.0 + float(np.abs(sol.lam).max(initial=0.0)))
-                on = owner[(np.arange(len(b)) < meq) | (sol.lam > tol)]
-                row_on[on[on >= 0]] = 1.0
-                slack = float(y[n:].max()) if n_slack else 0.0
-            else:
-                # no solution even with every row relaxed: the closed form, clamped into the box (the
-                # envelope holds; the report names the rows it does not meet)
-                q = np.clip(qdot_unc, lo, hi)
-                v, nx2 = J @ q, float(xdot @ xdot)
-                s = min(max(float(xdot @ v) / nx2, 0.0), 1.0) if nx2 > 1e-300 else 0.0  # E's share of ẋ
-                y = np.concatenate([q, [s], np.zeros(n_slack)])
-                slack = _largest_violation(A_y, l_y, u_y, y[:n])
-            report_step_into(J, xdot, y, lo, hi, A, lo_r, hi_r, level, joint, order, counts, row_on, relax_from,
-                             0.0 if sol.found else 1.0, float(iters), slack, consts, qdot, info, fl)
-            flags[:] = fl
-            return _OF_SUFFIX[sol.status]
+            if sol.found or p == last:
+                y, row_on, slack = _library_solution(problem, prep, qp, relax_from, sol, meq, owner)
+                report = report_step_into(problem, prep, y, row_on,
+                                          QPReport(QP_OPTIMAL if sol.found else QP_INFEASIBLE, iters, relax_from,
+                                                   slack), self.constants, out)
+                return report, _OF_SUFFIX[sol.status]
+            # else the next stage relaxes the next level
         raise AssertionError("unreachable")  # pragma: no cover
+
+    def _library_stage(self, qp: StepQPData, relax_from: int, max_iter: int
+                       ) -> tuple[LibrarySolution, int, np.ndarray]:
+        """One stage of :meth:`_library`, the rows from ``relax_from`` on relaxed, in ``C y ≥ b`` form
+        (:func:`~pnskit.kernel.step_qp.step_constraints`): the library's solution, and ``meq`` and
+        ``owner`` of that form (which rows its multipliers belong to)."""
+        n, r = qp.H.shape[0], len(qp.l)
+        n_slack = r - relax_from
+        Hy, gy = (qp.H, qp.g) if n_slack == 0 else relaxed_objective(qp.H_relaxed, qp.g_relaxed, qp.w_slack,
+                                                                     relax_from)
+        C, b, meq, owner = step_constraints(qp.lower, qp.upper, qp.A, qp.l, qp.u, relax_from, n + n_slack, n)
+        if self._direct:  # proxsuite's dense API: measured cheaper than through qpsolvers (module doc)
+            return proxsuite_solve(Hy, gy, C, b, meq, owner, max_iter), meq, owner
+        # ProxQP gets the same budget either way; the others keep their own unless max_iter is given
+        budget = max_iter if self.backend == "proxqp" else self.max_iter
+        return library_solve(self.backend, Hy, gy, C, b, meq, owner, budget), meq, owner
+
+
+def _library_solution(problem: StepProblem, prep: PreparedStep, qp: StepQPData, relax_from: int,
+                      sol: LibrarySolution, meq: int, owner: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """``(y, rows on, slack)`` of a library's last stage: its solution and the rows that bind, or, with
+    no solution even with every row relaxed, the closed form clamped into the box (the envelope
+    holds; the report names the rows it does not meet)."""
+    n, r = qp.H.shape[0], len(qp.l)
+    n_slack = r - relax_from
+    row_on = np.zeros(r)
+    if sol.found and sol.x is not None:
+        tol = 1e-12 * (1.0 + float(np.abs(sol.lam).max(initial=0.0)))
+        on = owner[(np.arange(len(owner)) < meq) | (sol.lam > tol)]
+        row_on[on[on >= 0]] = 1.0
+        return sol.x, row_on, float(sol.x[n:].max()) if n_slack else 0.0
+    J, xdot = problem.jacobian, problem.xdot
+    q = np.clip(problem.qdot_unc, prep.lower, prep.upper)
+    v, nx2 = J @ q, float(xdot @ xdot)
+    s = min(max(float(xdot @ v) / nx2, 0.0), 1.0) if nx2 > 1e-300 else 0.0  # E's share of ẋ
+    y = np.concatenate([q, [s], np.zeros(n_slack)])
+    return y, row_on, _largest_violation(qp.A, qp.l, qp.u, y[:n])
 
 
 def _largest_violation(A: np.ndarray, lower: np.ndarray, upper: np.ndarray, y: np.ndarray) -> float:
