@@ -18,7 +18,9 @@ solution), :func:`control_step_into`
 The stages are also compiled one by one for the library backends (ProxQP, DAQP, …), which read the
 same problem: :func:`prepare_step` (1–2), :func:`assemble_step` (the QP of 3,
 :class:`~.step_records.StepQPData`), :func:`report_step_into` (4). The weights are those of
-:mod:`pnskit.pns.step_qp` (:class:`~.step_records.StepConstants`).
+:mod:`pnskit.pns.step_qp` (:class:`~.step_records.StepConstants`). The stages that pass the
+records on are inlined into :func:`control_step_into` (``inline="always"``): as calls they cost
+≈ 0.4 µs per step more than the separate arguments did (measured, the closed form's path).
 """
 
 from __future__ import annotations
@@ -324,7 +326,7 @@ def _path_at_scale(J, xdot, qdot, s, atol):
     return s, math.sqrt(path)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _flag_general_rows(p, prep, qdot, row_on, relaxation, flags):
     """Per general row (the QP's): binds (multiplier > 0), not met (after a relaxation of 1, 3 or 4)."""
     A, lo_r, hi_r, order, counts = p.A, p.row_lower, p.row_upper, prep.order, prep.counts
@@ -352,7 +354,7 @@ def _flag_general_rows(p, prep, qdot, row_on, relaxation, flags):
             flags[j] |= FLAG_RELAXED
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _flag_joint_rows(p, prep, qdot, flags):
     """Per single-joint hard or safety row (a box tightening): binds where the command sits on its
     bound and that bound is inside the tightened box."""
@@ -367,7 +369,7 @@ def _flag_joint_rows(p, prep, qdot, flags):
             flags[j] |= FLAG_ACTIVE
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def prepare_step(p):
     """Stages 1–2 of the module doc for the problem ``p`` (:class:`~.step_records.StepProblem`):
     the :class:`~.step_records.PreparedStep` — whether the closed form is the command, the
@@ -388,7 +390,7 @@ def prepare_step(p):
     return PreparedStep(closed, lo, hi, joint, order, counts, flags)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _relaxation(counts, n_task, qp):
     """The relaxation (0 none, 1 soft, 2 task, 3 safety, 4 hard) of the stage ``qp.relax_from``."""
     n_hs = counts[_HARD] + counts[_SAFETY]
@@ -401,7 +403,7 @@ def _relaxation(counts, n_task, qp):
     return 3 if qp.relax_from >= counts[_HARD] else 4
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def report_step_into(p, prep, y, row_on, qp, c, out):
     """Stage 4 of the module doc: the command from a QP solution ``y`` = (q̇, s, …) (or the closed
     form, ``qp.status`` = :data:`~.step_records.STATUS_CLOSED_FORM`) written into ``out``

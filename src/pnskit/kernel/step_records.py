@@ -43,171 +43,160 @@ NO_ROW = -1
 
 
 class StepProblem(NamedTuple):
-    """One control step's problem, as every QP backend reads it (m joints, n task rows, r rows).
+    """One control step's problem, as every QP backend reads it (m joints, n task rows, r rows)."""
 
-    Attributes:
-        jacobian: (n, m) J, the true task Jacobian (n = 6).
-        xdot: (n,) ẋ, the commanded twist [m/s, rad/s].
-        qdot_unc: (m,) q̇_unc = q̇_p + N t*, the closed-form PNS command (eqs. 12–13 and criterion 6).
-        z_r: (m,) the motion preference of criterion (6), or (0,) for none (minimum norm).
-        weights: (m,) the diagonal of B (criterion 6).
-        sigma_max: σ_max of J (scales the path weight; floored at 10⁻¹² where it divides).
-        lower, upper: (m,) the envelope box, ``lower ≤ upper``.
-        A: (r, m) the rows ``row_lower ≤ A q̇ ≤ row_upper``.
-        row_lower, row_upper: (r,) their bounds (±inf for a one-sided row).
-        level: (r,) int64 each row's level: 0 hard, 1 safety, 2 soft.
-        exact: ``J q̇_unc = ẋ`` (eq. 13 modified no singular value): the closed form may be the command.
-        scale_max: the largest task scale s the step may take (≤ 1; the path preview's).
-        track_weight: W of the tracked joint path ``½W‖q̇ − s·v − c‖²`` [(rad/s)⁻²]; 0 for none.
-        track_velocity, track_correction: (m,) v (at full speed) and c [rad/s] of that path, or (0,).
-    """
-
+    #: (n, m) J, the true task Jacobian (n = 6).
     jacobian: np.ndarray
+    #: (n,) ẋ, the commanded twist [m/s, rad/s].
     xdot: np.ndarray
+    #: (m,) q̇_unc = q̇_p + N t*, the closed-form PNS command (eqs. 12–13 and criterion 6).
     qdot_unc: np.ndarray
+    #: (m,) the motion preference of criterion (6), or (0,) for none (minimum norm).
     z_r: np.ndarray
+    #: (m,) the diagonal of B (criterion 6).
     weights: np.ndarray
+    #: σ_max of J (scales the path weight; floored at 10⁻¹² where it divides).
     sigma_max: float
+    #: (m,) the envelope box's lower bound [rad/s], ≤ ``upper``.
     lower: np.ndarray
+    #: (m,) the envelope box's upper bound [rad/s].
     upper: np.ndarray
+    #: (r, m) the rows ``row_lower ≤ A q̇ ≤ row_upper``.
     A: np.ndarray
+    #: (r,) the rows' lower bounds (−inf for a row bounded above only).
     row_lower: np.ndarray
+    #: (r,) the rows' upper bounds (+inf for a row bounded below only).
     row_upper: np.ndarray
+    #: (r,) int64 each row's level: 0 hard, 1 safety, 2 soft.
     level: np.ndarray
+    #: ``J q̇_unc = ẋ`` (eq. 13 modified no singular value): the closed form may be the command.
     exact: bool
+    #: the largest task scale s the step may take (≤ 1; the path preview's).
     scale_max: float
+    #: W of the tracked joint path ``½W‖q̇ − s·v − c‖²`` [(rad/s)⁻²]; 0 for none.
     track_weight: float
+    #: (m,) v, the tracked path's joint velocity at full speed [rad/s], or (0,).
     track_velocity: np.ndarray
+    #: (m,) c, the tracked path's correction [rad/s], or (0,).
     track_correction: np.ndarray
 
 
 class StepConstants(NamedTuple):
-    """The step QP's weights and caps (:mod:`pnskit.pns.step_qp` defines their values and meaning).
+    """The step QP's weights and caps (:mod:`pnskit.pns.step_qp` defines their values and meaning)."""
 
-    Attributes:
-        w_speed: weight of the speed term ½W_s(1 − s)², × b̄²(1 + reach).
-        w_path: slack weight of a relaxed task row, × b̄²(1 + reach)/σ_max², per (m/s)².
-        w_soft, w_safety, w_hard: slack weights of a relaxed soft, safety, hard row, × b̄²(1 + reach),
-            per (rad/s)² of a unit-norm row.
-        path_over_speed: with the task relaxed, how much more a path error costs than a speed shortfall.
-        speed_floor: floor of ‖ẋ‖ [m/s] in the relaxed speed weight.
-        scale_atol: E slower than commanded by less than this [m/s] counts as the full task (s = 1).
-        max_iter: the QP's iteration cap per solve; 0 for the default 4·(m + 1 + 2·rows).
-        task_tolerance: the task rows hold ``|J q̇ − s ẋ| ≤ task_tolerance`` per row [m/s, rad/s].
-    """
-
+    #: weight of the speed term ½W_s(1 − s)², × b̄²(1 + reach).
     w_speed: float
+    #: slack weight of a relaxed task row, × b̄²(1 + reach)/σ_max², per (m/s)².
     w_path: float
+    #: slack weight of a relaxed soft row, × b̄²(1 + reach), per (rad/s)² of a unit-norm row.
     w_soft: float
+    #: slack weight of a relaxed safety row, likewise.
     w_safety: float
+    #: slack weight of a relaxed hard row, likewise.
     w_hard: float
+    #: with the task relaxed, how much more a path error costs than a speed shortfall.
     path_over_speed: float
+    #: floor of ‖ẋ‖ [m/s] in the relaxed speed weight.
     speed_floor: float
+    #: E slower than commanded by less than this [m/s] counts as the full task (s = 1).
     scale_atol: float
+    #: the QP's iteration cap per solve; 0 for the default 4·(m + 1 + 2·rows).
     max_iter: int
+    #: the task rows hold ``|J q̇ − s ẋ| ≤ task_tolerance`` per row [m/s, rad/s].
     task_tolerance: float
 
 
 class StepBuffers(NamedTuple):
-    """Where a control step writes its command (m joints, r rows).
+    """Where a control step writes its command (m joints, r rows)."""
 
-    Attributes:
-        qdot: (m,) the command [rad/s], inside the tightened box exactly.
-        flags: (r,) int64 per row: ``FLAG_ACTIVE`` (binds), ``FLAG_RELAXED`` (not met after a
-            relaxation), ``FLAG_YIELDED`` (a single-joint row clamped by a higher level), or'ed.
-        lower, upper: (m,) the envelope box tightened by the single-joint hard and safety rows.
-    """
-
+    #: (m,) the command [rad/s], inside the tightened box exactly.
     qdot: np.ndarray
+    #: (r,) int64 per row: ``FLAG_ACTIVE`` (binds), ``FLAG_RELAXED`` (not met after a relaxation),
+    #: ``FLAG_YIELDED`` (a single-joint row clamped by a higher level), or'ed.
     flags: np.ndarray
+    #: (m,) the lower bound of the envelope box tightened by the single-joint hard and safety rows.
     lower: np.ndarray
+    #: (m,) its upper bound.
     upper: np.ndarray
 
 
 class StepReport(NamedTuple):
-    """How a control step ended.
+    """How a control step ended."""
 
-    Attributes:
-        status: :data:`STATUS_UNSOUND` (no command), :data:`STATUS_CLOSED_FORM` (no QP), else the QP's
-            status (``QP_OPTIMAL`` 0, ``QP_INFEASIBLE`` 1, ``QP_ITERATION_CAP`` 2, ``QP_NOT_CONVEX`` 3 of
-            :mod:`.qp`).
-        unsound_row: the index of the first row that is not sound, or :data:`NO_ROW`.
-        iterations: the solver's iterations (active-set changes for the compiled method).
-        relaxation: 0 every row held, 1 the soft rows relaxed, 2 the task too (E left the path),
-            3 the safety rows too, 4 every row.
-        slack: the largest row violation the relaxation allowed [row units].
-        task_scale: s ∈ [0, 1], the share of ẋ E follows along its direction.
-        path_error: ‖J q̇ − s ẋ‖ [m/s, rad/s mixed].
-    """
-
+    #: :data:`STATUS_UNSOUND` (no command), :data:`STATUS_CLOSED_FORM` (no QP), else the QP's status
+    #: (``QP_OPTIMAL`` 0, ``QP_INFEASIBLE`` 1, ``QP_ITERATION_CAP`` 2, ``QP_NOT_CONVEX`` 3 of :mod:`.qp`).
     status: int
+    #: the index of the first row that is not sound, or :data:`NO_ROW`.
     unsound_row: int
+    #: the solver's iterations (active-set changes for the compiled method).
     iterations: int
+    #: 0 every row held, 1 the soft rows relaxed, 2 the task too (E left the path), 3 the safety rows too, 4
+    #: every row.
     relaxation: int
+    #: the largest row violation the relaxation allowed [row units].
     slack: float
+    #: s ∈ [0, 1], the share of ẋ E follows along its direction.
     task_scale: float
+    #: ‖J q̇ − s ẋ‖ [m/s, rad/s mixed].
     path_error: float
 
 
 class PreparedStep(NamedTuple):
-    """The rows of a step sorted for the QP (stages 1–2 of :mod:`.control_step`; r rows, m joints).
+    """The rows of a step sorted for the QP (stages 1–2 of :mod:`.control_step`; r rows, m joints)."""
 
-    Attributes:
-        closed: the closed form q̇_unc is the command (exact, full speed allowed, meets the box and the rows).
-        lower, upper: (m,) the envelope box tightened by the single-joint hard, then safety rows.
-        joint: (r,) int64 the one joint each row acts on, −1 for a row on several (or none).
-        order: the rows that enter the QP as rows (not box tightenings): hard, safety, then soft.
-        counts: (3,) int64 how many of ``order`` are hard, safety, soft.
-        flags: (r,) int64 the rows' flags so far (``FLAG_YIELDED``).
-    """
-
+    #: the closed form q̇_unc is the command (exact, full speed allowed, meets the box and the rows).
     closed: bool
+    #: (m,) the lower bound of the envelope box tightened by the single-joint hard, then safety rows.
     lower: np.ndarray
+    #: (m,) its upper bound.
     upper: np.ndarray
+    #: (r,) int64 the one joint each row acts on, −1 for a row on several (or none).
     joint: np.ndarray
+    #: the rows that enter the QP as rows (not box tightenings): hard, safety, then soft.
     order: np.ndarray
+    #: (3,) int64 how many of ``order`` are hard, safety, soft.
     counts: np.ndarray
+    #: (r,) int64 the rows' flags so far (``FLAG_YIELDED``).
     flags: np.ndarray
 
 
 class StepQPData(NamedTuple):
     """The QP of :mod:`.step_qp` in ``y`` (n variables, r rows in priority order):
-    ``min ½ yᵀH y + gᵀy  s.t.  lower ≤ y ≤ upper,  l ≤ A y ≤ u``.
+    ``min ½ yᵀH y + gᵀy  s.t.  lower ≤ y ≤ upper,  l ≤ A y ≤ u``."""
 
-    Attributes:
-        H, g: (n, n), (n,) the objective while no row is relaxed.
-        H_relaxed, g_relaxed: the objective of the stages after the first (the weights change once rows give way).
-        lower, upper: (n,) the box (never relaxed; non-empty).
-        A, l, u: (r, n), (r,), (r,) the rows, highest priority first.
-        stages: int64 the ``relax_from`` of each stage, decreasing from r (nothing relaxed) to 0 (every row).
-        w_slack: (r,) the slack weight of each row when relaxed.
-    """
-
+    #: (n, n) positive definite, the objective's Hessian while no row is relaxed.
     H: np.ndarray
+    #: (n,) its linear term.
     g: np.ndarray
+    #: (n, n) the Hessian of the stages after the first (the weights change once rows give way).
     H_relaxed: np.ndarray
+    #: (n,) their linear term.
     g_relaxed: np.ndarray
+    #: (n,) the box's lower bound (never relaxed; ≤ ``upper``).
     lower: np.ndarray
+    #: (n,) the box's upper bound.
     upper: np.ndarray
+    #: (r, n) the rows, highest priority first.
     A: np.ndarray
+    #: (r,) their lower bounds.
     l: np.ndarray
+    #: (r,) their upper bounds.
     u: np.ndarray
+    #: int64 the ``relax_from`` of each stage, decreasing from r (nothing relaxed) to 0 (every row).
     stages: np.ndarray
+    #: (r,) the slack weight of each row when relaxed.
     w_slack: np.ndarray
 
 
 class QPReport(NamedTuple):
-    """How a solve of :class:`StepQPData` ended (:func:`~.step_qp.solve_step_qp`, or a library's).
+    """How a solve of :class:`StepQPData` ended (:func:`~.step_qp.solve_step_qp`, or a library's)."""
 
-    Attributes:
-        status: ``QP_OPTIMAL`` 0, ``QP_INFEASIBLE`` 1, ``QP_ITERATION_CAP`` 2, ``QP_NOT_CONVEX`` 3
-            (:mod:`.qp`); :data:`STATUS_CLOSED_FORM` when no QP ran.
-        iterations: the total over the stages.
-        relax_from: the first relaxed row of the stage that gave the solution (r: none relaxed).
-        slack: the largest slack that stage used [row units].
-    """
-
+    #: ``QP_OPTIMAL`` 0, ``QP_INFEASIBLE`` 1, ``QP_ITERATION_CAP`` 2, ``QP_NOT_CONVEX`` 3 (:mod:`.qp`);
+    #: :data:`STATUS_CLOSED_FORM` when no QP ran.
     status: int
+    #: the total over the stages.
     iterations: int
+    #: the first relaxed row of the stage that gave the solution (r: none relaxed).
     relax_from: int
+    #: the largest slack that stage used [row units].
     slack: float
