@@ -60,7 +60,10 @@ test: $(STAMP) browser
 	$(MAKE) --no-print-directory -j2 --output-sync=target lint docs
 	PNSKIT_REQUIRE_DOCS=1 $(PY) -m pytest -n 2 --dist worksteal -q --durations=15 tests
 
+# pyroboplan, a baseline of bench_mbm.py: its RRT needs numpy, Pinocchio and meshcat only, while its wheel pins drake
+# and exact Pinocchio/matplotlib versions, so it goes in without its dependencies.
 bench: $(STAMP)
+	$(PY) -m pip install --quiet --no-deps "pyroboplan==1.3.1"
 	@for f in benchmarks/bench_*.py benchmarks/map_search.py benchmarks/map_arms.py benchmarks/fig13_joint_limit.py; do echo "== $$f"; (cd benchmarks && ../$(PY) $$(basename $$f)) || exit 1; done
 	$(PY) tools/bench_report.py
 

@@ -13,7 +13,12 @@ call, wall time end to end:
   validity callback on Pinocchio/coal (``pin.computeCollisions`` over the same spheres and pairs),
   OMPL's discrete motion validator at the same 0.01 rad, ``simplifySolution``; no σ criterion,
   no clearance, no timing (a geometric path). 10 s.
-* ``pyroboplan`` where it is installed (RRT-Connect + shortcutting), else reported as not installed.
+* ``pyroboplan`` where it is installed (``make bench`` installs it; its RRT-Connect needs only numpy,
+  Pinocchio and meshcat, while its declared dependencies pin drake and exact versions of Pinocchio and
+  matplotlib, so it is installed without them): bidirectional RRT-Connect on the same Pinocchio/coal
+  collision model (its ``check_collisions_at_state``: ``pin.computeCollisions``), its default 0.05 rad
+  edge step, then its ``shortcut_path``; no σ criterion, no clearance, no timing. 10 s. Run on the
+  quick set and ``--per-scene`` ≤ 10 only (its median is seconds: on all 700 it would take hours).
 * VAMP: its authors' numbers (not measured here).
 
 Usage::
@@ -138,14 +143,41 @@ def run_ompl_coal(arm, p: dict, obstacles, seed: int = 0) -> dict:
     seconds = time.perf_counter() - t0
     row = {"method": "OMPL + coal", "ok": ok, "time": seconds}
     if W is not None:
-        row["length"] = path_length(W)
-        S = np.vstack([W[0]] + [W[k] + np.linspace(0, 1, max(2, int(np.ceil(np.linalg.norm(W[k + 1] - W[k]) /
-                                                                            RESOLUTION)) + 1))[1:, None]
-                                * (W[k + 1] - W[k]) for k in range(len(W) - 1)])
-        row["collisions"] = int(sum(cm.in_collision(q, 0.0) for q in S))
-        row["min_ratio"] = float(ValidityChecker(arm, collision=False).ratio(S).min())
+        row.update(_geometric_checks(arm, cm, W))
     del ss, si, space, start, goal
     return row
+
+
+def run_pyroboplan(arm, p: dict, obstacles, seed: int = 0) -> dict:
+    """pyroboplan's RRT-Connect + shortcutting by its own API (module doc)."""
+    from pyroboplan.planning.path_shortcutting import shortcut_path
+    from pyroboplan.planning.rrt import RRTPlanner, RRTPlannerOptions
+
+    t0 = time.perf_counter()
+    cm = CollisionModel(arm, obstacles)
+    options = RRTPlannerOptions(max_step_size=0.05, max_connection_dist=0.5, rrt_connect=True, bidirectional_rrt=True,
+                                max_planning_time=TIME_LIMIT, rng_seed=seed, fast_return=True,
+                                goal_biasing_probability=0.15)
+    planner = RRTPlanner(cm.model, cm.geometry_model, options=options)
+    path = planner.plan(np.asarray(p["q_start"], dtype=float), np.asarray(p["q_goal"], dtype=float))
+    ok = path is not None
+    W = None
+    if ok:
+        W = np.array(shortcut_path(cm.model, cm.geometry_model, path, max_iters=100, max_step_size=0.05))
+    seconds = time.perf_counter() - t0
+    row = {"method": "pyroboplan", "ok": ok, "time": seconds}
+    if W is not None:
+        row.update(_geometric_checks(arm, cm, W))
+    return row
+
+
+def _geometric_checks(arm, cm: CollisionModel, W: np.ndarray) -> dict:
+    """A geometric path's length, coal collisions at 0.01 rad along it, and its min σ ratio."""
+    S = np.vstack([W[0]] + [W[k] + np.linspace(0, 1, max(2, int(np.ceil(np.linalg.norm(W[k + 1] - W[k]) /
+                                                                        RESOLUTION)) + 1))[1:, None]
+                            * (W[k + 1] - W[k]) for k in range(len(W) - 1)])
+    return {"length": path_length(W), "collisions": int(sum(cm.in_collision(q, 0.0) for q in S)),
+            "min_ratio": float(ValidityChecker(arm, collision=False).ratio(S).min())}
 
 
 def pct(x: list[float], q: float) -> float:
@@ -208,11 +240,25 @@ def markdown(meta: dict, groups: dict, note: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _pyroboplan_note(args, per_scene: int | None) -> str:
+    """``""`` when pyroboplan runs, else why not (for the table's note)."""
+    if args.no_baseline or args.no_pyroboplan:
+        return "pyroboplan not run (--no-baseline / --no-pyroboplan)."
+    if per_scene is None or per_scene > 10:
+        return "pyroboplan not run on more than 10 problems a scene (its median is seconds)."
+    try:
+        import pyroboplan  # noqa: F401
+    except ImportError:
+        return "pyroboplan is not installed here (not run; make bench installs it)."
+    return ""
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="the first 3 problems of each scene (21)")
     ap.add_argument("--per-scene", type=int, default=None, help="the first N problems of each scene")
     ap.add_argument("--no-baseline", action="store_true", help="plan_motion only")
+    ap.add_argument("--no-pyroboplan", action="store_true", help="skip pyroboplan even where installed")
     ap.add_argument("--name", default="bench_mbm", help="the results' file name (benchmarks/results/NAME.{json,md})")
     args = ap.parse_args()
     per_scene = 3 if args.quick else args.per_scene
@@ -221,6 +267,8 @@ def main() -> None:
     # compile, import and load once before timing (OMPL, TOPP-RA, the kernels)
     warm = todo[0]
     run_plan_motion(arm, warm, load_scene(warm).obstacles)
+    pyro = _pyroboplan_note(args, per_scene)
+    with_pyro = pyro == ""
     rows = []
     for k, p in enumerate(todo):
         obstacles = load_scene(p).obstacles
@@ -233,17 +281,21 @@ def main() -> None:
             b.update(scene=p["scene"], index=p["index"])
             rows.append(b)
             line += f", OMPL + coal {b['ok']} {b['time']:.3f} s"
+        if with_pyro:
+            r3 = run_pyroboplan(arm, p, obstacles, seed=0)
+            r3.update(scene=p["scene"], index=p["index"])
+            rows.append(r3)
+            line += f", pyroboplan {r3['ok']} {r3['time']:.3f} s"
         print(line, flush=True)
-    methods = ["plan_motion"] + ([] if args.no_baseline else ["OMPL + coal"])
+    methods = (["plan_motion"] + ([] if args.no_baseline else ["OMPL + coal"])
+               + (["pyroboplan"] if with_pyro else []))
     scenes = sorted({r["scene"] for r in rows})
     groups = {s.replace("_panda", ""): [summary([r for r in rows if r["scene"] == s and r["method"] == m], m)
                                         for m in methods] for s in scenes}
     groups["all"] = [summary([r for r in rows if r["method"] == m], m) for m in methods]
-    try:
-        import pyroboplan  # noqa: F401
-        pyro = "pyroboplan is installed but not yet wired in."
-    except ImportError:
-        pyro = "pyroboplan is not installed here (not run)."
+    pyro = pyro or ("pyroboplan (its RRT-Connect, bidirectional, 0.05 rad edge step, then its shortcut_path, on "
+                    "the same collision model): a geometric path, no σ criterion, no clearance, checked by coal at "
+                    "0.01 rad.")
     subset = "all 700 problems" if per_scene is None else f"the first {per_scene} problems of each scene"
     load = run_metadata()["load_average"]
     note = (f"{subset}; one fresh call per problem, wall time end to end (plan_motion: building the checker, "
