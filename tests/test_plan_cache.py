@@ -15,6 +15,7 @@ import pytest
 
 from pnskit import load_arm
 from pnskit.collision import CollisionModel, Obstacle, _arm_geometry, read_srdf_disabled
+from pnskit.errors import UnknownFrameError
 from pnskit.kernel import ChainKernel
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -70,3 +71,11 @@ def test_the_compiled_chain_is_read_once_and_equals_a_fresh_one(arm):
     a, b = arm.chain_kernel(fid), arm.chain_kernel(fid)
     assert a is b
     assert np.array_equal(a.chain, ChainKernel.from_model(arm.model, fid).chain)
+
+
+def test_the_compiled_chain_is_found_by_name_index_or_default_and_bad_frames_are_named(arm):
+    fid = arm.frame_id(arm.end_frame)
+    assert arm.chain_kernel() is arm.chain_kernel(arm.end_frame) is arm.chain_kernel(np.int64(fid))
+    for bad in (arm.frame_id, -1, arm.model.nframes, "no such frame", True, 1.5):
+        with pytest.raises(UnknownFrameError, match="unknown frame"):
+            arm.chain_kernel(bad)

@@ -291,10 +291,17 @@ class Arm:
             self._chains[frame_id] = chain
         return chain
 
-    def chain_kernel(self, frame_id: int):
-        """The :class:`pnskit.kernel.ChainKernel` of a frame index, read from the model (and checked
-        against Pinocchio) once per arm and kept: the planners build their checkers from it on every
-        call. Raises :class:`~pnskit.errors.ModelError` where the arm is not a serial chain of 1-DOF joints."""
+    def chain_kernel(self, frame: int | str | None = None):
+        """The :class:`pnskit.kernel.ChainKernel` of a frame (its index or name; default the end frame),
+        read from the model (and checked against Pinocchio) once per arm and kept: the planners build
+        their checkers from it on every call. Raises :class:`~pnskit.errors.ModelError` where the arm is
+        not a serial chain of 1-DOF joints, :class:`UnknownFrameError` for a frame the arm does not have."""
+        if frame is None or isinstance(frame, str):
+            frame_id = self.frame_id(self.end_frame if frame is None else frame)
+        elif isinstance(frame, (int, np.integer)) and not isinstance(frame, bool) and 0 <= frame < self.model.nframes:
+            frame_id = int(frame)
+        else:
+            raise UnknownFrameError(frame, self.frame_names)
         chain = self._chain(frame_id)
         if chain is None:
             return kernel.ChainKernel.from_model(self.model, frame_id)  # raises the ModelError saying why
