@@ -4,17 +4,20 @@
 constraining the configuration space and a suitable planner can guide the robot around them."*
 
 * :func:`plan_motion` — joint space, OMPL (RRTConnect by default) around obstacles and the map,
-  simplified, then TOPP-RA under the speed and acceleration limits (:mod:`.motion`).
+  simplified, then TOPP-RA under the speed and acceleration limits (:mod:`.motion`); its options a
+  :class:`MotionOptions` (the OMPL search a :class:`Planner`).
 * :func:`plan_path` — a Cartesian path of E with look-ahead over the redundancy (dynamic
   programming over self-motion samples at stations along the path, then local refinement),
-  then TOPP-RA along the path parameter (:mod:`.cartesian`).
+  then TOPP-RA along the path parameter (:mod:`.cartesian`); its options a :class:`PathOptions`.
+* :class:`ValidityOptions` — the validity criteria both share (σ floor, the :class:`SingularCriterion`,
+  map distance, clearance): ``MotionOptions(validity=…)``, ``PathOptions(validity=…)``, and
+  :meth:`ValidityChecker.from_options`.
 * :class:`Trajectory` — their result: samples at the control rate, ``fraction``, ``status`` (a
   :class:`PlanStatus`), ``reason`` and ``message`` in words;
   a :class:`~pnskit.planner.trajectory.Reference` the :class:`~pnskit.planner.Planner` tracks
   with PNS, which ``MujocoPlant`` executes (:mod:`.trajectory`).
 * Starts and goals on the map or inside the clearance margin are left (reached) along a short
   straight escape of ≤ ``escape_radius`` on which σ_min/σ_max rises (falls) monotonically (:mod:`.escape`).
-* :class:`ValidityChecker` — joint limits, collisions (:mod:`pnskit.collision`), the map (:mod:`.validity`).
 * :class:`ValidityChecker` — joint limits, collisions (:mod:`pnskit.collision`), the map (:mod:`.validity`);
   compiled for arms made of spheres (:mod:`.sphere_model`).
 * :func:`load_scene` — a MoveIt planning-scene file as obstacles (:mod:`.scene`).
@@ -31,13 +34,20 @@ require_plan_extra()
 
 from ..collision import CollisionModel, Obstacle  # noqa: E402
 from .escape import DEFAULT_ESCAPE_RADIUS, Escape  # noqa: E402
-from .motion import PLANNERS, plan_motion  # noqa: E402
+from .motion import PLANNERS, MotionOptions, Planner, plan_motion  # noqa: E402
 from .timing import TimingError, time_optimal  # noqa: E402
 from .trajectory import PlanStatus, Trajectory  # noqa: E402
-from .validity import MOTION_RESOLUTION, RATIO_MARGIN, ValidityChecker  # noqa: E402
+from .validity import (  # noqa: E402
+    MOTION_RESOLUTION,
+    RATIO_MARGIN,
+    SingularCriterion,
+    ValidityChecker,
+    ValidityOptions,
+)
 
-__all__ = ["CollisionModel", "DEFAULT_ESCAPE_RADIUS", "Escape", "MOTION_RESOLUTION", "Obstacle", "PLANNERS",
-           "PlanStatus", "RATIO_MARGIN", "TimingError", "Trajectory", "ValidityChecker", "plan_motion", "time_optimal"]
+__all__ = ["CollisionModel", "DEFAULT_ESCAPE_RADIUS", "Escape", "MOTION_RESOLUTION", "MotionOptions", "Obstacle",
+           "PLANNERS", "PlanStatus", "Planner", "RATIO_MARGIN", "SingularCriterion", "TimingError", "Trajectory",
+           "ValidityChecker", "ValidityOptions", "plan_motion", "time_optimal"]
 
 # Cartesian planning and scene files are loaded on first use (PEP 562): plan_motion needs neither.
 from typing import TYPE_CHECKING  # noqa: E402

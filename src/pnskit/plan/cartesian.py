@@ -54,21 +54,21 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 import pinocchio as pin
 
 from ..arm import Arm
-from ..avoidance.guard import DEFAULT_RATIO_MIN
 from ..collision import Obstacle, as_obstacles
 from ..errors import InputError
+from ._options import checked_integer, checked_number, merged_options
 from .escape import DEFAULT_ESCAPE_RADIUS, Escape, self_motion_escapes
 from .ik import BatchIK, rotation_log
 from .path import CartesianPath
 from .timing import Timed, TimingError, time_path
 from .trajectory import PlanStatus, Trajectory
-from .validity import COLLISION, LIMIT, MOTION_RESOLUTION, RATIO_MARGIN, SINGULARITY, ValidityChecker
+from .validity import COLLISION, LIMIT, MOTION_RESOLUTION, RATIO_MARGIN, SINGULARITY, ValidityChecker, ValidityOptions
 
 __all__ = ["plan_path", "UNREACHABLE", "SINGULAR", "COLLIDES", "JOINT_LIMIT", "PathOptions", "reach_bound"]
 
@@ -88,7 +88,31 @@ SUBDIVISIONS = 3
 
 @dataclass(frozen=True)
 class PathOptions:
-    """Tuning of :func:`plan_path` (module doc); the defaults are the tested ones."""
+    """Options of :func:`plan_path` (module doc); the defaults are the tested ones.
+
+    Checked on construction: a bad field raises :class:`~pnskit.errors.InputError` naming it.
+
+    Attributes:
+        step_length: [m] the longest move of E between two stations (step 1; > 0).
+        step_angle: [rad] the largest turn of E between two stations (step 1; > 0).
+        beam: nodes kept per layer (step 2; integer ≥ 1).
+        offset: [rad] the null-space displacement of the IK pulls (step 2; > 0).
+        merge: [rad] the ∞-norm distance under which two children merge (step 2; > 0).
+        max_joint_step: [rad] the largest joint step between two stations (step 2; > 0).
+        smoothing_sweeps: the sweeps of the local refinement (step 4; integer ≥ 0).
+        resolution: [rad] the spacing of the fine samples in q (step 5; > 0).
+        position_tolerance: [m] E's position error at every control sample (> 0).
+        orientation_tolerance: [rad] E's orientation error at every control sample (> 0).
+        restarts: the random-restart IK starts (``q0=None``, diagnosis; integer ≥ 1).
+        seed: for the random restarts (``q0=None`` and the failure diagnosis), an integer ≥ 0.
+        rate: [Hz] the control rate of the samples (> 0).
+        velocity_scale, acceleration_scale: fractions in (0, 1] of the arm's limits.
+        escape_radius: [rad | m] the longest self-motion (E at the path's start pose) that leaves a ``q0``
+            on the map or inside the clearance margin, σ_min/σ_max rising monotonically along it
+            (:func:`~pnskit.plan.escape.self_motion_escapes`; ≥ 0; 0: refuse such a ``q0``).
+        validity: the validity criteria (:class:`~pnskit.plan.validity.ValidityOptions`), shared with
+            :func:`~pnskit.plan.plan_motion`.
+    """
 
     step_length: float = 0.01
     step_angle: float = 0.05
@@ -101,19 +125,43 @@ class PathOptions:
     position_tolerance: float = 1e-4
     orientation_tolerance: float = 1e-3
     restarts: int = 48
+    seed: int = 0
+    rate: float = 1000.0
+    velocity_scale: float = 1.0
+    acceleration_scale: float = 1.0
+    escape_radius: float = DEFAULT_ESCAPE_RADIUS
+    validity: ValidityOptions = field(default_factory=ValidityOptions)
+
+    def __post_init__(self) -> None:
+        def positive(x: float) -> bool:
+            return x > 0
+
+        checks = {"step_length": ("a positive length [m]", positive),
+                  "step_angle": ("a positive angle [rad]", positive),
+                  "offset": ("a positive distance [rad]", positive), "merge": ("a positive distance [rad]", positive),
+                  "max_joint_step": ("a positive distance [rad]", positive),
+                  "resolution": ("a positive step [rad]", positive),
+                  "position_tolerance": ("a positive length [m]", positive),
+                  "orientation_tolerance": ("a positive angle [rad]", positive),
+                  "rate": ("a positive number of Hz", positive),
+                  "velocity_scale": ("in (0, 1]", lambda x: 0 < x <= 1),
+                  "acceleration_scale": ("in (0, 1]", lambda x: 0 < x <= 1),
+                  "escape_radius": ("a distance ≥ 0 [rad]", lambda x: x >= 0)}
+        for name, (what, ok) in checks.items():
+            object.__setattr__(self, name, checked_number(name, getattr(self, name), what, ok))
+        for name, minimum in (("beam", 1), ("smoothing_sweeps", 0), ("restarts", 1), ("seed", 0)):
+            object.__setattr__(self, name, checked_integer(name, getattr(self, name), minimum))
+        if not isinstance(self.validity, ValidityOptions):
+            raise InputError(f"validity must be a ValidityOptions, got {type(self.validity).__name__}")
 
     def check(self) -> None:
-        for name in ("step_length", "step_angle", "offset", "merge", "max_joint_step", "resolution",
-                     "position_tolerance", "orientation_tolerance"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise InputError(f"{name} must be a positive number, got {v!r}")
-        for name in ("beam", "restarts"):
-            v = getattr(self, name)
-            if int(v) != v or v < 1:
-                raise InputError(f"{name} must be a positive integer, got {v!r}")
-        if int(self.smoothing_sweeps) != self.smoothing_sweeps or self.smoothing_sweeps < 0:
-            raise InputError(f"smoothing_sweeps must be an integer ≥ 0, got {self.smoothing_sweeps!r}")
+        """Nothing left to check: the fields are checked on construction (kept for callers of 0.1)."""
+
+    def as_dict(self) -> dict:
+        """The fields as plain JSON values (a Trajectory's ``info``)."""
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "validity"}
+        out["validity"] = self.validity.as_dict()
+        return out
 
 
 @dataclass
@@ -447,12 +495,8 @@ def reach_bound(arm: Arm, frame: str) -> tuple[np.ndarray, float]:
     return origin, R
 
 
-def plan_path(arm: Arm, q0, path, obstacles: Obstacle | Iterable[Obstacle] = (), *,
-              ratio_min: float = DEFAULT_RATIO_MIN, clearance: float = 0.005, seed: int = 0, rate: float = 1000.0,
-              velocity_scale: float = 1.0,
-              acceleration_scale: float = 1.0, options: PathOptions | None = None,
-              validity: ValidityChecker | None = None, progress: bool = False,
-              escape_radius: float = DEFAULT_ESCAPE_RADIUS) -> Trajectory:
+def plan_path(arm: Arm, q0, path, obstacles: Obstacle | Iterable[Obstacle] = (), options: PathOptions | None = None,
+              *, validity: ValidityChecker | None = None, progress: bool = False, **deprecated) -> Trajectory:
     """E along ``path`` with the redundancy planned over the whole path (module doc).
 
     Args:
@@ -461,41 +505,32 @@ def plan_path(arm: Arm, q0, path, obstacles: Obstacle | Iterable[Obstacle] = (),
             to let the planner choose it too.
         path: a pnskit Reference or a list of poses (:class:`~pnskit.plan.path.CartesianPath`).
         obstacles: :class:`~pnskit.collision.Obstacle` objects in world coordinates (or one).
-        ratio_min, clearance: the validity criteria (σ_min/σ_max floor; [m] distance of every pair).
-        seed: for the random restarts (``q0=None`` and the failure diagnosis).
-        rate: control rate [Hz] of the samples.
-        velocity_scale, acceleration_scale: fractions (0, 1] of the arm's limits.
-        options: :class:`PathOptions` (stations, beam, tolerances).
-        validity: a prebuilt :class:`ValidityChecker` (its obstacles and criteria then apply).
+        options: :class:`PathOptions` (seed, rate, speed scales, escape radius, stations, beam, tolerances,
+            and the validity criteria as :class:`~pnskit.plan.validity.ValidityOptions`); default
+            ``PathOptions()``.
+        validity: a prebuilt :class:`ValidityChecker` (then ``obstacles`` and ``options.validity`` are its).
         progress: show a progress bar over the stations (rich).
-        escape_radius: [rad | m] longest self-motion (E at the path's start pose) that leaves a ``q0``
-            on the map or inside the clearance margin, σ_min/σ_max rising monotonically along it
-            (:func:`~pnskit.plan.escape.self_motion_escapes`); 0: refuse such a ``q0``.
+        **deprecated: the flat keywords of the previous release (``seed=``, ``ratio_min=``, ``clearance=``,
+            …), merged into ``options`` with a DeprecationWarning (a keyword that contradicts a field
+            ``options`` sets: :class:`~pnskit.errors.InputError`); removed in the next release.
 
     Returns:
         A :class:`~pnskit.plan.Trajectory`; ``fraction`` < 1 with ``reason`` where it stops short.
     """
     started = time.perf_counter()
-    opts = options or PathOptions()
-    opts.check()
-    for name, value in (("velocity_scale", velocity_scale), ("acceleration_scale", acceleration_scale)):
-        if not (math.isfinite(value) and 0 < value <= 1):
-            raise InputError(f"{name} must be in (0, 1], got {value!r}")
-    if not (math.isfinite(rate) and rate > 0):
-        raise InputError(f"rate must be a positive number of Hz, got {rate!r}")
+    opts = merged_options("plan_path", PathOptions, options, deprecated)
+    seed, rate, velocity_scale, acceleration_scale = opts.seed, opts.rate, opts.velocity_scale, opts.acceleration_scale
+    escape_radius = opts.escape_radius
     if arm.nq < 6:
         raise InputError(f"plan_path needs an arm with ≥ 6 joints for a 6-D pose path; this one has {arm.nq}")
     obstacles = as_obstacles(obstacles)  # one Obstacle or a list of them
-    checker = validity if validity is not None else ValidityChecker(arm, obstacles, ratio_min=ratio_min,
-                                                                   clearance=clearance)
+    checker = validity if validity is not None else ValidityChecker.from_options(arm, obstacles, opts.validity)
     start_pose = None if q0 is None else arm.placement(arm.check_q(q0, "q0"), checker.frame)
     cpath = CartesianPath(path, start=start_pose)
     q_start = _check_start(arm, q0, cpath, checker, opts)
     search = _Search(arm, cpath, checker, opts, np.random.default_rng(seed))
-    info: dict = {"seed": int(seed), "ratio_min": checker.ratio_min, "clearance": checker.clearance,
-                  "path_duration": cpath.duration, "options": opts.__dict__.copy()}
-    if not (math.isfinite(escape_radius) and escape_radius >= 0):
-        raise InputError(f"escape_radius must be a distance ≥ 0 [rad], got {escape_radius!r}")
+    info: dict = {"seed": seed, "ratio_min": checker.ratio_min, "clearance": checker.clearance,
+                  "path_duration": cpath.duration, "options": opts.as_dict()}
     if q_start is not None:
         why = checker.describe(q_start)
         in_contact = checker.collision is not None and checker.collision.in_collision(q_start, 0.0)
@@ -503,9 +538,7 @@ def plan_path(arm: Arm, q0, path, obstacles: Obstacle | Iterable[Obstacle] = (),
             p_start, R_start = cpath.poses(np.array([0.0]))
             for esc in self_motion_escapes(checker, search.ik, q_start, p_start[0], R_start[0], escape_radius,
                                            seed=seed, tol=IK_TOL):
-                main = plan_path(arm, esc.end, path, ratio_min=ratio_min, clearance=clearance, seed=seed,
-                                 rate=rate, velocity_scale=velocity_scale, acceleration_scale=acceleration_scale,
-                                 options=opts, validity=checker, escape_radius=0.0)
+                main = plan_path(arm, esc.end, path, options=replace(opts, escape_radius=0.0), validity=checker)
                 out = _escaped(arm, search, esc, main, rate, velocity_scale, acceleration_scale, started)
                 if out is not None:
                     return out

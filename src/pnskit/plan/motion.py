@@ -37,27 +37,25 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Iterable
+from dataclasses import dataclass, field
+from enum import Enum
 
 import numpy as np
 
 from ..arm import Arm
-from ..avoidance.defaults import DEFAULT_D_CIRC
-from ..avoidance.guard import DEFAULT_RATIO_MIN
 from ..collision import Obstacle, as_obstacles
 from ..errors import InputError
+from ._options import checked_number, merged_options
 from .detour import faster_detour
 from .escape import DEFAULT_ESCAPE_RADIUS, escapes
 from .shorten import shortened
 from .sphere_model import EDGE_PLANNERS, compiled_validity
 from .timing import Timed, TimingError, time_optimal, time_path
 from .trajectory import PlanStatus, Trajectory
-from .validity import COLLISION, LIMIT, MOTION_RESOLUTION, RATIO_MARGIN, SINGULARITY, ValidityChecker
+from .validity import COLLISION, LIMIT, MOTION_RESOLUTION, RATIO_MARGIN, SINGULARITY, ValidityChecker, ValidityOptions
 
-__all__ = ["plan_motion", "PLANNERS", "MAX_REFINEMENTS"]
+__all__ = ["plan_motion", "MotionOptions", "Planner", "PLANNERS", "MAX_REFINEMENTS"]
 
-#: OMPL geometric planners by name (``planner=``).
-PLANNERS = ("RRTConnect", "RRT", "RRTstar", "PRM", "PRMstar", "KPIECE1", "BKPIECE1", "LBKPIECE1", "BITstar",
-            "InformedRRTstar", "FMT", "BFMT", "AORRTC")
 #: The simplification on the compiled checks: OMPL's ``reduceVertices`` alone, then :func:`shortened`. On
 #: 19 MBM problems (3 per scene, bench_mbm's quick set) it took 35 % less time than ``simplifyMax`` and
 #: :func:`shortened` together, for motions 6 % shorter in duration in sum (paths 3.5 % longer in length).
@@ -72,42 +70,93 @@ MAX_REFINEMENTS = 6
 _KIND = {SINGULARITY: "on the singular map", COLLISION: "in collision", LIMIT: "outside the joint limits"}
 
 
-def _check_inputs(arm: Arm, q_start, q_goal, planner: str, time_limit: float, seed: int, rate: float):
-    qs, qg = arm.check_within_limits(q_start, "q_start"), arm.check_within_limits(q_goal, "q_goal")
-    if planner not in PLANNERS:
-        raise InputError(f"unknown planner {planner!r}; valid: {', '.join(PLANNERS)}")
-    if not (math.isfinite(time_limit) and time_limit > 0):
-        raise InputError(f"time_limit must be a positive number of seconds, got {time_limit!r}")
-    if not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise InputError(f"seed must be an integer ≥ 0, got {seed!r}")
-    if not (math.isfinite(rate) and rate > 0):
-        raise InputError(f"rate must be a positive number of Hz, got {rate!r}")
-    return np.clip(qs, arm.lower, arm.upper), np.clip(qg, arm.lower, arm.upper)
+class Planner(str, Enum):
+    """The OMPL geometric planners :func:`plan_motion` can search with (``MotionOptions.planner``;
+    a string of the same value is accepted too)."""
+
+    RRT_CONNECT = "RRTConnect"
+    RRT = "RRT"
+    RRT_STAR = "RRTstar"
+    PRM = "PRM"
+    PRM_STAR = "PRMstar"
+    KPIECE1 = "KPIECE1"
+    BKPIECE1 = "BKPIECE1"
+    LBKPIECE1 = "LBKPIECE1"
+    BIT_STAR = "BITstar"
+    INFORMED_RRT_STAR = "InformedRRTstar"
+    FMT = "FMT"
+    BFMT = "BFMT"
+    AORRTC = "AORRTC"
 
 
-def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstacle] = (), *,
-                planner: str = "RRTConnect", seed: int = 0, time_limit: float = 10.0,
-                ratio_min: float = DEFAULT_RATIO_MIN,
-                singular: str = "ratio", d_circ: float = DEFAULT_D_CIRC, clearance: float = 0.005,
-                resolution: float = MOTION_RESOLUTION, rate: float = 1000.0, velocity_scale: float = 1.0,
-                acceleration_scale: float = 1.0, validity: ValidityChecker | None = None,
-                escape_radius: float = DEFAULT_ESCAPE_RADIUS) -> Trajectory:
+#: The OMPL planners' names (:class:`Planner`'s values).
+PLANNERS: tuple[str, ...] = tuple(p.value for p in Planner)
+
+
+@dataclass(frozen=True)
+class MotionOptions:
+    """Options of :func:`plan_motion` (module doc); the defaults are the tested ones.
+
+    Checked on construction: a bad field raises :class:`~pnskit.errors.InputError` naming it.
+
+    Attributes:
+        planner: the OMPL search, a :class:`Planner` (or its name; default RRTConnect).
+        seed: OMPL's random seed, an integer ≥ 0 (OMPL is given ``seed + 1``: it refuses 0).
+        time_limit: [s] for the search (> 0).
+        resolution: [rad] the motion-check step, Euclidean in q (> 0; :data:`~pnskit.plan.validity.MOTION_RESOLUTION`).
+        rate: [Hz] the control rate: the trajectory's sample rate (> 0).
+        velocity_scale, acceleration_scale: fractions in (0, 1] of the arm's limits to plan with.
+        escape_radius: [rad | m] the longest straight escape from a start (to a goal) on the map or inside
+            the clearance margin (:mod:`.escape`), along which σ_min/σ_max rises (falls) monotonically (≥ 0;
+            0: refuse such endpoints).
+        validity: the validity criteria (:class:`~pnskit.plan.validity.ValidityOptions`: σ floor,
+            singularity criterion, map distance, clearance), shared with :func:`~pnskit.plan.plan_path`.
+    """
+
+    planner: Planner = Planner.RRT_CONNECT
+    seed: int = 0
+    time_limit: float = 10.0
+    resolution: float = MOTION_RESOLUTION
+    rate: float = 1000.0
+    velocity_scale: float = 1.0
+    acceleration_scale: float = 1.0
+    escape_radius: float = DEFAULT_ESCAPE_RADIUS
+    validity: ValidityOptions = field(default_factory=ValidityOptions)
+
+    def __post_init__(self) -> None:
+        if self.planner not in PLANNERS:
+            raise InputError(f"unknown planner {self.planner!r}; valid: {', '.join(PLANNERS)}")
+        object.__setattr__(self, "planner", Planner(self.planner))
+        if not isinstance(self.seed, (int, np.integer)) or isinstance(self.seed, bool) or self.seed < 0:
+            raise InputError(f"seed must be an integer ≥ 0, got {self.seed!r}")
+        object.__setattr__(self, "seed", int(self.seed))
+        for name, what, ok in (("time_limit", "a positive number of seconds", lambda x: x > 0),
+                               ("resolution", "a positive step [rad]", lambda x: x > 0),
+                               ("rate", "a positive number of Hz", lambda x: x > 0),
+                               ("velocity_scale", "in (0, 1]", lambda x: 0 < x <= 1),
+                               ("acceleration_scale", "in (0, 1]", lambda x: 0 < x <= 1),
+                               ("escape_radius", "a distance ≥ 0 [rad]", lambda x: x >= 0)):
+            object.__setattr__(self, name, checked_number(name, getattr(self, name), what, ok))
+        if not isinstance(self.validity, ValidityOptions):
+            raise InputError(f"validity must be a ValidityOptions, got {type(self.validity).__name__}")
+
+
+def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstacle] = (),
+                options: MotionOptions | None = None, *, validity: ValidityChecker | None = None,
+                **deprecated) -> Trajectory:
     """A collision-free, conditioned, time-optimal joint trajectory from ``q_start`` to ``q_goal`` (module doc).
 
     Args:
         arm: the arm.
         q_start, q_goal: (n,) configurations inside the joint limits.
         obstacles: :class:`~pnskit.collision.Obstacle` objects in world coordinates (or one).
-        planner: an OMPL planner of :data:`PLANNERS`.
-        seed: OMPL's random seed (OMPL is given ``seed + 1``: it refuses 0).
-        time_limit: [s] for the search.
-        ratio_min, singular, d_circ, clearance: the validity criteria (:class:`ValidityChecker`).
-        resolution: [rad] motion-check step.
-        rate: control rate [Hz]: the trajectory's sample rate.
-        velocity_scale, acceleration_scale: fractions (0, 1] of the arm's limits to plan with.
-        validity: a prebuilt :class:`ValidityChecker` (then ``obstacles`` and the criteria are its).
-        escape_radius: [rad | m] longest straight escape from a start (to a goal) on the map or inside
-            the clearance margin (:mod:`.escape`): along it σ_min/σ_max rises (falls) monotonically.
+        options: :class:`MotionOptions` (planner, seed, time limit, resolution, rate, speed scales, escape
+            radius, and the validity criteria as :class:`~pnskit.plan.validity.ValidityOptions`); default
+            ``MotionOptions()``.
+        validity: a prebuilt :class:`ValidityChecker` (then ``obstacles`` and ``options.validity`` are its).
+        **deprecated: the flat keywords of the previous release (``seed=``, ``clearance=``, …), merged into
+            ``options`` with a DeprecationWarning (a keyword that contradicts a field ``options`` sets:
+            :class:`~pnskit.errors.InputError`); removed in the next release.
 
     Returns:
         A :class:`~pnskit.plan.Trajectory` (``fraction`` 1, or 0; its ``status`` a
@@ -118,19 +167,16 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
         :mod:`~pnskit.plan.sphere_model`, or ``"coal"``).
     """
     started = time.perf_counter()
-    qs, qg = _check_inputs(arm, q_start, q_goal, planner, time_limit, seed, rate)
-    for name, value in (("velocity_scale", velocity_scale), ("acceleration_scale", acceleration_scale)):
-        if not (math.isfinite(value) and 0 < value <= 1):
-            raise InputError(f"{name} must be in (0, 1], got {value!r}")
-    if not (math.isfinite(resolution) and resolution > 0):
-        raise InputError(f"resolution must be a positive step [rad], got {resolution!r}")
-    if not (math.isfinite(escape_radius) and escape_radius >= 0):
-        raise InputError(f"escape_radius must be a distance ≥ 0 [rad], got {escape_radius!r}")
+    o = merged_options("plan_motion", MotionOptions, options, deprecated)
+    planner, seed, time_limit, resolution = o.planner.value, o.seed, o.time_limit, o.resolution
+    rate, velocity_scale, acceleration_scale, escape_radius = o.rate, o.velocity_scale, o.acceleration_scale, \
+        o.escape_radius
+    qs, qg = arm.check_within_limits(q_start, "q_start"), arm.check_within_limits(q_goal, "q_goal")
+    qs, qg = np.clip(qs, arm.lower, arm.upper), np.clip(qg, arm.lower, arm.upper)
     obstacles = as_obstacles(obstacles)  # one Obstacle or a list of them
-    checker = validity if validity is not None else ValidityChecker(
-        arm, obstacles, ratio_min=ratio_min, singular=singular, d_circ=d_circ, clearance=clearance)
+    checker = validity if validity is not None else ValidityChecker.from_options(arm, obstacles, o.validity)
     dt = 1.0 / rate
-    info: dict = {"planner": planner, "seed": int(seed), "resolution": resolution, "singular": checker.singular,
+    info: dict = {"planner": planner, "seed": seed, "resolution": resolution, "singular": checker.singular.value,
                   "ratio_min": checker.ratio_min, "clearance": checker.clearance}
     info["escape_radius"] = escape_radius
     ends: list = []

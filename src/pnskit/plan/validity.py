@@ -32,6 +32,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
+from dataclasses import dataclass
+from enum import Enum
 
 import numpy as np
 
@@ -43,9 +45,10 @@ from ..errors import InputError
 from ..kernel import singular_values, singular_values_batch
 from ..singularity.manifolds import Manifold
 from ..singularity.singular_map import MapFamily
+from ._options import checked_number
 
-__all__ = ["ValidityChecker", "walls", "WALL_RATIO", "MOTION_RESOLUTION", "RATIO_MARGIN", "LIMIT", "SINGULARITY",
-           "COLLISION", "SINGULAR_CRITERIA"]
+__all__ = ["ValidityChecker", "ValidityOptions", "SingularCriterion", "walls", "WALL_RATIO", "MOTION_RESOLUTION",
+           "RATIO_MARGIN", "LIMIT", "SINGULARITY", "COLLISION", "SINGULAR_CRITERIA", "DEFAULT_CLEARANCE"]
 
 #: [rad | m] Distance between two checked configurations along a motion (Euclidean in q).
 MOTION_RESOLUTION = 0.01
@@ -53,11 +56,62 @@ MOTION_RESOLUTION = 0.01
 RATIO_MARGIN = 1.2
 #: Why a configuration is invalid.
 LIMIT, SINGULARITY, COLLISION = "joint limit", "singularity", "collision"
+
+
+class SingularCriterion(str, Enum):
+    """What "away from the map" means (module doc, item 3); a string of the same value is accepted too."""
+
+    #: σ_min/σ_max ≥ r_min (the default: any arm, µs a check).
+    RATIO = "ratio"
+    #: The map distance d ≥ d_circ (eq. 9): the arm's map, ms a check.
+    MAP = "map"
+    #: Both of them.
+    BOTH = "both"
+    #: No singularity criterion (limits and collisions only).
+    NONE = "none"
+
+
 #: Accepted values of ``singular``.
-SINGULAR_CRITERIA = ("ratio", "map", "both", "none")
+SINGULAR_CRITERIA: tuple[str, ...] = tuple(c.value for c in SingularCriterion)
+#: [m] The planners' clearance (every checked pair at least this far apart).
+DEFAULT_CLEARANCE = 0.005
 #: σ_min/σ_max below which a wall's crossing point on the start–goal line counts as singular (the
 #: numerical confirmation of a wall, :meth:`ValidityChecker.separation`).
 WALL_RATIO = 1e-6
+
+
+@dataclass(frozen=True)
+class ValidityOptions:
+    """The validity criteria a :class:`ValidityChecker` is built from (:meth:`ValidityChecker.from_options`),
+    shared by :func:`~pnskit.plan.plan_motion` and :func:`~pnskit.plan.plan_path` (module doc).
+
+    Checked on construction: a bad field raises :class:`~pnskit.errors.InputError` naming it.
+
+    Attributes:
+        ratio_min: r_min, the floor on σ_min/σ_max, in (0, 1) (default the conditioning guard's 5·10⁻³).
+        singular: a :class:`SingularCriterion` (or its string: ``"ratio"``, ``"map"``, ``"both"``, ``"none"``).
+        d_circ: [rad] the map distance bound of ``"map"`` / ``"both"`` (> 0).
+        clearance: [m] the minimum distance of every checked pair (≥ 0; default :data:`DEFAULT_CLEARANCE`).
+    """
+
+    ratio_min: float = DEFAULT_RATIO_MIN
+    singular: SingularCriterion = SingularCriterion.RATIO
+    d_circ: float = DEFAULT_D_CIRC
+    clearance: float = DEFAULT_CLEARANCE
+
+    def __post_init__(self) -> None:
+        if self.singular not in SINGULAR_CRITERIA:
+            raise InputError(f"singular must be one of {', '.join(SINGULAR_CRITERIA)}; got {self.singular!r}")
+        object.__setattr__(self, "singular", SingularCriterion(self.singular))
+        for name, what, ok in (("ratio_min", "in (0, 1) (a floor on σ_min/σ_max)", lambda x: 0 < x < 1),
+                               ("d_circ", "a positive distance [rad]", lambda x: x > 0),
+                               ("clearance", "a distance ≥ 0 [m]", lambda x: x >= 0)):
+            object.__setattr__(self, name, checked_number(name, getattr(self, name), what, ok))
+
+    def as_dict(self) -> dict:
+        """The fields as plain JSON values (a Trajectory's ``info``)."""
+        return {"ratio_min": self.ratio_min, "singular": self.singular.value, "d_circ": self.d_circ,
+                "clearance": self.clearance}
 
 
 def walls(manifolds, arm: Arm) -> list[tuple[str, np.ndarray, float, bool]]:
@@ -97,9 +151,11 @@ class ValidityChecker:
         collision: a prebuilt :class:`~pnskit.collision.CollisionModel` (then ``obstacles`` must be empty);
             ``False``: no collision checking.
         ratio_min: r_min on σ_min/σ_max.
-        singular: ``"ratio"`` (default), ``"map"``, ``"both"`` or ``"none"`` (module doc).
+        singular: a :class:`SingularCriterion` or its string, ``"ratio"`` (default), ``"map"``, ``"both"``
+            or ``"none"`` (module doc).
         d_circ: [rad] the map distance bound of ``"map"``/``"both"``.
-        clearance: [m] minimum distance of every checked pair.
+        clearance: [m] minimum distance of every checked pair (0 here; the planners' default, through
+            :class:`ValidityOptions` and :meth:`from_options`, is :data:`DEFAULT_CLEARANCE`).
         frame: task frame of J (default ``arm.end_frame``).
         limit_tolerance: [rad | m] slack on the joint limits (rounding of interpolated paths).
         manifolds: the map of ``"map"``/``"both"`` (a :class:`~pnskit.singularity.SingularMap` or
@@ -108,17 +164,11 @@ class ValidityChecker:
 
     def __init__(self, arm: Arm, obstacles: Obstacle | Iterable[Obstacle] = (), *,
                  collision: CollisionModel | bool | None = None, ratio_min: float = DEFAULT_RATIO_MIN,
-                 singular: str = "ratio", d_circ: float = DEFAULT_D_CIRC,
+                 singular: SingularCriterion | str = SingularCriterion.RATIO, d_circ: float = DEFAULT_D_CIRC,
                  clearance: float = 0.0, frame: str | None = None, limit_tolerance: float = 1e-9,
                  manifolds=None) -> None:
-        if singular not in SINGULAR_CRITERIA:
-            raise InputError(f"singular must be one of {', '.join(SINGULAR_CRITERIA)}; got {singular!r}")
-        if not (math.isfinite(ratio_min) and 0 < ratio_min < 1):
-            raise InputError(f"ratio_min must be in (0, 1), got {ratio_min!r}")
-        if not (math.isfinite(d_circ) and d_circ > 0):
-            raise InputError(f"d_circ must be a positive distance [rad], got {d_circ!r}")
-        if not (math.isfinite(clearance) and clearance >= 0):
-            raise InputError(f"clearance must be a distance ≥ 0 [m], got {clearance!r}")
+        criteria = ValidityOptions(ratio_min=ratio_min, singular=singular,  # type: ignore[arg-type]
+                                   d_circ=d_circ, clearance=clearance)  # checked there, once
         self.arm = arm
         obstacles = as_obstacles(obstacles)
         if collision is None or collision is True:
@@ -131,15 +181,32 @@ class ValidityChecker:
             if obstacles:
                 raise InputError("give either obstacles or a prebuilt collision model, not both")
             self.collision = collision
-        self.ratio_min = float(ratio_min)
-        self.singular = singular
-        self.d_circ = float(d_circ)
-        self.clearance = float(clearance)
+        self.ratio_min = criteria.ratio_min
+        self.singular = criteria.singular
+        self.d_circ = criteria.d_circ
+        self.clearance = criteria.clearance
         self.frame = frame or arm.end_frame
         self.kernel = arm.chain_kernel(arm.frame_id(self.frame))
         self.lower = arm.lower - limit_tolerance
         self.upper = arm.upper + limit_tolerance
         self._distance = self._map_distance(manifolds) if singular in ("map", "both") else None
+
+    @classmethod
+    def from_options(cls, arm: Arm, obstacles: Obstacle | Iterable[Obstacle] = (),
+                     options: ValidityOptions | None = None, **kwargs) -> ValidityChecker:
+        """The checker of ``options`` (default ``ValidityOptions()``) around ``obstacles``;
+        ``kwargs``: the other arguments of the constructor (``collision``, ``frame``, ``limit_tolerance``,
+        ``manifolds``)."""
+        o = ValidityOptions() if options is None else options
+        if not isinstance(o, ValidityOptions):
+            raise InputError(f"options must be a ValidityOptions, got {type(o).__name__}")
+        return cls(arm, obstacles, ratio_min=o.ratio_min, singular=o.singular, d_circ=o.d_circ,
+                   clearance=o.clearance, **kwargs)
+
+    @property
+    def options(self) -> ValidityOptions:
+        """The criteria this checker applies, as :class:`ValidityOptions`."""
+        return ValidityOptions(self.ratio_min, self.singular, self.d_circ, self.clearance)
 
     def _map_distance(self, manifolds=None):
         from ..avoidance.defaults import map_for_arm

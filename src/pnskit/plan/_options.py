@@ -1,0 +1,79 @@
+"""What the planners' options classes share: the check of one numeric field, and the flat keywords of
+the release before the options classes, merged into an options object with a DeprecationWarning."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["checked_number", "checked_integer", "merged_options"]
+
+T = TypeVar("T")
+
+
+def checked_number(name: str, value: Any, what: str, ok: Callable[[float], bool]) -> float:
+    """``value`` as a float if it is a finite real number for which ``ok`` holds; else an
+    :class:`~pnskit.errors.InputError` "``name`` must be ``what``, got …"."""
+    real = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+    if not (real and math.isfinite(value) and ok(float(value))):
+        raise InputError(f"{name} must be {what}, got {value!r}")
+    return float(value)
+
+
+def checked_integer(name: str, value: Any, minimum: int) -> int:
+    """``value`` as an int if it is an integer ≥ ``minimum`` (a float of integral value is accepted)."""
+    integral = isinstance(value, (int, np.integer)) or (isinstance(value, (float, np.floating))
+                                                         and math.isfinite(value) and int(value) == value)
+    if isinstance(value, (bool, np.bool_)) or not integral or value < minimum:
+        raise InputError(f"{name} must be an integer ≥ {minimum}, got {value!r}")
+    return int(value)
+
+
+def merged_options(caller: str, cls: type[T], options: T | None, keywords: dict[str, Any]) -> T:
+    """``options`` (default ``cls()``) with the deprecated flat ``keywords`` of ``caller`` merged in.
+
+    ``cls`` is a dataclass whose field ``validity`` is a :class:`~pnskit.plan.validity.ValidityOptions`;
+    a keyword names a field of ``cls`` or of its ``validity``. One DeprecationWarning per call names the
+    options fields to use instead. A keyword that contradicts a field ``options`` sets to other than its
+    default raises :class:`~pnskit.errors.InputError`; an unknown keyword raises TypeError, as Python does.
+    """
+    if options is not None and not isinstance(options, cls):
+        raise InputError(f"{caller}: options must be a {cls.__name__}, got {type(options).__name__}")
+    base = cls() if options is None else options
+    if not keywords:
+        return base
+    top = {f.name for f in dataclasses.fields(cls)} - {"validity"}  # type: ignore[arg-type]
+    validity = base.validity  # type: ignore[attr-defined]
+    inner = {f.name for f in dataclasses.fields(validity)}
+    defaults, inner_defaults = cls(), type(validity)()
+    outer: dict[str, Any] = {}
+    nested: dict[str, Any] = {}
+    paths = []
+    for key, value in keywords.items():
+        if key in top:
+            target, current, default = outer, getattr(base, key), getattr(defaults, key)
+            path = f"{cls.__name__}.{key}"
+        elif key in inner:
+            target, current, default = nested, getattr(validity, key), getattr(inner_defaults, key)
+            path = f"{cls.__name__}.validity.{key}"
+        else:
+            raise TypeError(f"{caller}() got an unexpected keyword argument {key!r}")
+        if options is not None and current != default and current != value:
+            raise InputError(f"{caller}(): {key}={value!r} given as a keyword and {path} = {current!r} in "
+                             "options=; set it in the options only")
+        target[key] = value
+        paths.append(path)
+    plural = len(paths) > 1
+    warnings.warn(f"{caller}(): the keyword{'s' if plural else ''} {', '.join(f'{k}=' for k in keywords)} "
+                  f"{'are' if plural else 'is'} deprecated (removed in the next release): set "
+                  f"{', '.join(paths)} and pass options=", DeprecationWarning, stacklevel=3)
+    if nested:
+        outer["validity"] = dataclasses.replace(validity, **nested)
+    return dataclasses.replace(base, **outer)  # type: ignore[type-var]
