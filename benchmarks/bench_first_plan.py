@@ -69,11 +69,11 @@ def child_plan(qa: list[float], qb: list[float]) -> dict:
     arm = pnskit.load_arm()
     w1, c1 = _clock()
     r1 = resource.getrusage(resource.RUSAGE_SELF)
-    first = plan_motion(arm, qa, qb, seed=0)
+    first = plan_motion(arm, qa, qb)  # seed 0
     w2, c2 = _clock()
     r2 = resource.getrusage(resource.RUSAGE_SELF)
     optional = [m for m in OPTIONAL if m in sys.modules]
-    second = plan_motion(arm, qa, qb, seed=0)
+    second = plan_motion(arm, qa, qb)
     w3, c3 = _clock()
     assert first.success and second.success, (first.reason, second.reason)
     return {"import": w1 - w0, "first": w2 - w1, "first CPU": c2 - c1, "second": w3 - w2,
@@ -107,7 +107,7 @@ def _parts(arm_box: dict, qa: list[float], qb: list[float]) -> list[tuple[str, o
     def plan() -> None:
         from pnskit.plan import plan_motion
 
-        assert plan_motion(arm_box["arm"], qa, qb, seed=0).success
+        assert plan_motion(arm_box["arm"], qa, qb).success
 
     def imp(*names: str):
         return lambda: [importlib.import_module(n) for n in names]

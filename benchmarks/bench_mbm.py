@@ -37,7 +37,7 @@ import numpy as np
 from _common import RESULTS, run_metadata
 from pnskit import load_arm
 from pnskit.collision import CollisionModel
-from pnskit.plan import ValidityChecker, load_scene, plan_motion
+from pnskit.plan import MotionOptions, ValidityChecker, load_scene, plan_motion
 
 DATA = Path(__file__).resolve().parent / "data" / "mbm"
 TIME_LIMIT = 10.0
@@ -65,9 +65,9 @@ def path_length(Q: np.ndarray) -> float:
 
 def run_plan_motion(arm, p: dict, obstacles) -> dict:
     t0 = time.perf_counter()
-    checker = ValidityChecker(arm, obstacles, clearance=0.005)
+    checker = ValidityChecker.from_options(arm, obstacles)  # ValidityOptions(): clearance 5 mm, σ floor 5e-3
     built = time.perf_counter() - t0
-    traj = plan_motion(arm, p["q_start"], p["q_goal"], validity=checker, time_limit=TIME_LIMIT)
+    traj = plan_motion(arm, p["q_start"], p["q_goal"], options=MotionOptions(time_limit=TIME_LIMIT), validity=checker)
     seconds = time.perf_counter() - t0
     row = {"method": "plan_motion", "ok": bool(traj.success), "time": seconds, "reason": traj.reason}
     info = traj.info

@@ -48,7 +48,7 @@ from _common import RESULTS, run_metadata
 from bench_mbm import ms, pct, verify
 from pnskit import load_arm
 from pnskit.collision import CollisionModel
-from pnskit.plan import DEFAULT_ESCAPE_RADIUS, PlanStatus, ValidityChecker, load_scene, plan_motion
+from pnskit.plan import DEFAULT_ESCAPE_RADIUS, MotionOptions, PlanStatus, ValidityChecker, load_scene, plan_motion
 from pnskit.plan.escape import escapes
 
 DATA = Path(__file__).resolve().parent / "data" / "mbm"
@@ -166,7 +166,7 @@ def run(arm, robot: str, p: dict, seed: int = 0) -> dict:
     t0 = time.perf_counter()
     cm = CollisionModel(arm, obstacles, allowed_pairs=CONSTANT_PAIRS[robot])
     checker = ValidityChecker(arm, collision=cm, clearance=CLEARANCE)
-    traj = plan_motion(arm, qs, qg, validity=checker, time_limit=TIME_LIMIT, seed=seed)
+    traj = plan_motion(arm, qs, qg, options=MotionOptions(time_limit=TIME_LIMIT, seed=seed), validity=checker)
     seconds = time.perf_counter() - t0
     info = traj.info
     row = {"scene": p["scene"].rsplit("_", 1)[0], "index": p["index"], "ok": bool(traj.success),

@@ -81,11 +81,11 @@ def _row(arm, cm, ref, Q, tau, done: bool, seconds: float, duration: float, cpu:
 
 
 def run_plan_path(arm, cm, task) -> dict:
-    from pnskit.plan import plan_path
+    from pnskit.plan import PathOptions, plan_path
 
     ref = task.reference(arm)
     w0, c0 = time.perf_counter(), time.process_time()
-    traj = plan_path(arm, task.q0, ref, seed=task.index)
+    traj = plan_path(arm, task.q0, ref, options=PathOptions(seed=task.index))
     wall, cpu = time.perf_counter() - w0, time.process_time() - c0
     return _row(arm, cm, ref, traj.q, traj.tau, traj.success, wall, traj.duration, cpu)
 
@@ -148,13 +148,13 @@ def summarise(method: str, rows: list[dict]) -> dict:
 
 
 def motion_rows(arm, n: int) -> list[dict]:
-    from pnskit.plan import plan_motion
+    from pnskit.plan import MotionOptions, plan_motion
     from pnskit.plan.tasks import crossing_pairs
 
     rows = []
     for i, (qa, qb) in enumerate(crossing_pairs(arm, n, seed=101)):
         w0, c0 = time.perf_counter(), time.process_time()
-        traj = plan_motion(arm, qa, qb, seed=i)
+        traj = plan_motion(arm, qa, qb, options=MotionOptions(seed=i))
         rows.append({"ok": traj.success, "time": time.perf_counter() - w0, "cpu": time.process_time() - c0,
                      "duration": traj.duration, "ratio": float(_ratios(arm, traj.q[::2]).min()),
                      "line_ratio": float(_ratios(arm, qa + np.linspace(0, 1, 200)[:, None] * (qb - qa)).min())})

@@ -44,7 +44,7 @@ def main() -> None:
     ap.add_argument("--skip-starts", action="store_true", help="only the timing quality")
     args = ap.parse_args()
     import pnskit
-    from pnskit.plan import PlanStatus, plan_motion
+    from pnskit.plan import MotionOptions, PlanStatus, plan_motion
     from pnskit.plan.tasks import crossing_pairs
     from pnskit.singularity import PUBLISHED
 
@@ -61,13 +61,13 @@ def main() -> None:
         inside = [q for q in Q if ((q >= arm.lower) & (q <= arm.upper)).all()]
         if inside:
             starts.append((m.name, inside[0]))
-    plan_motion(arm, goals[0], goals[1], time_limit=5.0)  # warm-up
+    plan_motion(arm, goals[0], goals[1], options=MotionOptions(time_limit=5.0))  # warm-up
     for name, qs in ([] if args.skip_starts else starts):
         done, times, lengths = 0, [], []
         statuses: dict[str, int] = {}
         for k, qg in enumerate(goals):
             t0 = time.perf_counter()
-            traj = plan_motion(arm, qs, qg, seed=k, time_limit=5.0)
+            traj = plan_motion(arm, qs, qg, options=MotionOptions(seed=k, time_limit=5.0))
             times.append(time.perf_counter() - t0)
             statuses[traj.status.name] = statuses.get(traj.status.name, 0) + 1
             if traj.status is PlanStatus.PLANNED:
@@ -80,7 +80,7 @@ def main() -> None:
         print(rows[-1], flush=True)
     quality = []
     for k, (qa, qb) in enumerate(crossing_pairs(arm, args.pairs, seed=args.seed)):
-        traj = plan_motion(arm, qa, qb, seed=k)
+        traj = plan_motion(arm, qa, qb, options=MotionOptions(seed=k))
         if traj.status is not PlanStatus.PLANNED:
             quality.append({"pair": k, "status": traj.status.name})
             continue

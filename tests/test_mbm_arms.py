@@ -140,7 +140,7 @@ def test_default_end_frame_is_on_the_last_joint():
 def test_ur5_standard_start_is_singular_and_plans_through_the_escape():
     pytest.importorskip("ompl")
     from pnskit.collision import CollisionModel
-    from pnskit.plan import PlanStatus, ValidityChecker, load_scene, plan_motion
+    from pnskit.plan import MotionOptions, PlanStatus, ValidityChecker, load_scene, plan_motion
 
     problems = _problems("ur5")["problems"]
     arm = load_arm(DATA / "ur5_spherized.urdf")
@@ -156,7 +156,7 @@ def test_ur5_standard_start_is_singular_and_plans_through_the_escape():
     # base_link_0 and upper_arm_link_4 stay 2.49 mm apart in every configuration (benchmarks/bench_mbm_arms.py)
     cm = CollisionModel(arm, load_scene(p).obstacles, allowed_pairs=[("base_link_0", "upper_arm_link_4")])
     checker = ValidityChecker(arm, collision=cm, clearance=0.005)
-    traj = plan_motion(arm, qs, p["q_goal"], validity=checker, time_limit=5.0, seed=0)
+    traj = plan_motion(arm, qs, p["q_goal"], options=MotionOptions(time_limit=5.0, seed=0), validity=checker)
     assert traj.status == PlanStatus.PLANNED, traj.message
     esc = traj.info["start_escape"]
     assert 0 < esc["length"] <= 0.3 and esc["ratio"][0] < 1e-12 <= 5e-3 <= esc["ratio"][1]

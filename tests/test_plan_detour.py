@@ -15,7 +15,7 @@ pytest.importorskip("toppra")
 
 from oracles import Collisions, envelope, sigma_ratios  # noqa: E402
 from pnskit import InputError  # noqa: E402
-from pnskit.plan import ValidityChecker, plan_motion  # noqa: E402
+from pnskit.plan import MotionOptions, ValidityChecker, plan_motion  # noqa: E402
 from pnskit.plan.detour import faster_detour  # noqa: E402
 from pnskit.plan.tasks import crossing_pairs  # noqa: E402
 from pnskit.plan.validity import MOTION_RESOLUTION  # noqa: E402
@@ -32,7 +32,7 @@ def test_a_crossing_pair_whose_search_detour_was_slow_is_timed_near_the_bound(ar
     """Pair 7 of the timing-quality benchmark: the searched path went around the map through the
     joint that sets the time (1.86 × the rest-to-rest bound before plan.detour)."""
     qa, qb = crossing_pairs(arm, 8, seed=101)[7]
-    traj = plan_motion(arm, qa, qb, seed=7)
+    traj = plan_motion(arm, qa, qb, options=MotionOptions(seed=7))
     assert traj.success, traj.message
     assert traj.info["detour"]["replaced"]
     v, a = arm.velocity_limit, arm.acceleration_limit

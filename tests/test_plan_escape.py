@@ -15,7 +15,15 @@ pytest.importorskip("ompl")
 pytest.importorskip("toppra")
 
 from oracles import Collisions, envelope, pose_errors, sigma_ratios, with_midpoints  # noqa: E402
-from pnskit.plan import DEFAULT_ESCAPE_RADIUS, Obstacle, PlanStatus, ValidityChecker, plan_motion, plan_path  # noqa: E402
+from pnskit.plan import (  # noqa: E402
+    DEFAULT_ESCAPE_RADIUS,
+    MotionOptions,
+    Obstacle,
+    PlanStatus,
+    ValidityChecker,
+    plan_motion,
+    plan_path,
+)
 from pnskit.plan.escape import escapes  # noqa: E402
 from pnskit.plan.tasks import crossing_pairs  # noqa: E402
 from pnskit.singularity import PUBLISHED  # noqa: E402
@@ -64,10 +72,10 @@ def test_the_home_pose_is_left_and_reached(arm):
     assert sigma_ratios(arm, HOME[None])[0] < 1e-12
     qa, qb = crossing_pairs(arm, 2, seed=17)[1]
     col = Collisions(arm)
-    out = plan_motion(arm, HOME, qa, seed=1, time_limit=5.0)
+    out = plan_motion(arm, HOME, qa, options=MotionOptions(seed=1, time_limit=5.0))
     r = _check(arm, out, HOME, qa, collisions=col)
     assert r[0] < 1e-12 and "start_escape" in out.info
-    back = plan_motion(arm, qb, HOME, seed=1, time_limit=5.0)
+    back = plan_motion(arm, qb, HOME, options=MotionOptions(seed=1, time_limit=5.0))
     r = _check(arm, back, qb, HOME, collisions=col)
     assert r[-1] < 1e-12 and "goal_escape" in back.info
 
@@ -108,7 +116,8 @@ def test_ur5_elbow_straight_start_plans():
     q1 = np.array([0.8, -1.2, 1.2, -1.4, 1.2, 0.3])
     assert sigma_ratios(ur5, q0[None], ur5.end_frame)[0] < 1e-12
     checker = ValidityChecker(ur5, clearance=0.005)  # plan_motion's defaults, built once
-    assert plan_motion(ur5, q0, q1, escape_radius=0.0, validity=checker).status is PlanStatus.START_INVALID
+    refused = plan_motion(ur5, q0, q1, options=MotionOptions(escape_radius=0.0), validity=checker)
+    assert refused.status is PlanStatus.START_INVALID
     # a goal with det J of the other sign: the separation proof applies to the escaped ends, so the
     # planner takes an escape on the goal's side, not the shortest one (Pinocchio's det as the oracle)
     import pinocchio as pin
@@ -124,7 +133,7 @@ def test_ur5_elbow_straight_start_plans():
     q2 = first_other.end + 0.3 * first_other.direction  # a goal beyond it, on its side
     assert checker.describe(q2) == ""
     assert det(shortest.end) * det(q2) < 0 < det(first_other.end) * det(q2)
-    traj = plan_motion(ur5, q0, q2, seed=0, time_limit=5.0, validity=checker)
+    traj = plan_motion(ur5, q0, q2, options=MotionOptions(seed=0, time_limit=5.0), validity=checker)
     _check(ur5, traj, q0, q2, ur5.end_frame)
     assert det(np.array(traj.info["start_escape"]["q"])) * det(q2) > 0
     # q = 0 (elbow straight, the arm stretched out level): escapes exist, σ rising along each (numpy SVD)
@@ -146,7 +155,7 @@ def test_a_start_inside_the_clearance_margin_is_left_with_the_distance_rising(ar
     ball = Obstacle.sphere(0.05 + d0 - 0.002, centre, name="ball")  # a sphere's distance is linear in its radius
     col = Collisions(arm, [ball])
     assert 0.0015 < col.min_distance(qa) < 0.0025
-    traj = plan_motion(arm, qa, qb, [ball], seed=2, time_limit=5.0)
+    traj = plan_motion(arm, qa, qb, [ball], options=MotionOptions(seed=2, time_limit=5.0))
     _check(arm, traj, qa, qb, collisions=col)
     assert "start_escape" in traj.info
     end = _escape_end(traj, np.array(traj.info["start_escape"]["q"]), True)
@@ -196,5 +205,5 @@ def test_every_escape_region_of_a_multiply_singular_start_is_reached():
         for k in which:
             goal = found[k].end + 0.4 * found[k].direction  # beyond escape k, on its side
             assert checker.describe(goal) == ""
-            traj = plan_motion(ur5, q0, goal, seed=0, time_limit=3.0, validity=checker)
+            traj = plan_motion(ur5, q0, goal, options=MotionOptions(seed=0, time_limit=3.0), validity=checker)
             _check(ur5, traj, q0, goal, ur5.end_frame)

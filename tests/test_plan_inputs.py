@@ -14,7 +14,7 @@ pytest.importorskip("toppra")
 
 from pnskit.collision import Obstacle, as_obstacles  # noqa: E402
 from pnskit.errors import InputError  # noqa: E402
-from pnskit.plan import Trajectory, ValidityChecker, plan_motion, plan_path  # noqa: E402
+from pnskit.plan import MotionOptions, Trajectory, ValidityChecker, plan_motion, plan_path  # noqa: E402
 
 FAR = pin.SE3(np.eye(3), np.array([5.0, 5.0, 5.0]))  # nowhere near the arm
 
@@ -127,7 +127,7 @@ _FRESH = """
 import json, sys
 import numpy as np
 import pnskit
-from pnskit.plan import ValidityChecker, plan_motion
+from pnskit.plan import MotionOptions, ValidityChecker, plan_motion
 names = NAMES
 after_import = [m for m in names if m in sys.modules]
 arm = pnskit.load_arm()
@@ -135,7 +135,7 @@ checker = ValidityChecker(arm)
 near = lambda q: np.clip(q + 0.05, arm.lower, arm.upper)
 q0 = next(q for q in arm.random_configuration(np.random.default_rng(4), 200)
           if checker.is_valid(q) and checker.is_valid(near(q)))
-traj = plan_motion(arm, q0, near(q0), seed=0)
+traj = plan_motion(arm, q0, near(q0), options=MotionOptions(seed=0))
 after_plan = [m for m in names if m in sys.modules]
 used = "ompl" in sys.modules and "toppra" in sys.modules
 import toppra.algorithm.algorithm as a, toppra.parametrizer as p
@@ -192,10 +192,11 @@ def test_a_start_in_self_contact_names_the_way_out():
 
     z1 = pnskit.load_robot("z1")
     home, goal = np.zeros(z1.nq), np.array([0.3, 1.0, -1.0, 0.2, 0.3, 0.1])
-    refused = plan_motion(z1, home, goal, time_limit=1.0)
+    refused = plan_motion(z1, home, goal, options=MotionOptions(time_limit=1.0))
     assert refused.status is PlanStatus.START_INVALID and "in contact" in refused.message
     pair = re.search(r"allowed_pairs=\[\('([^']+)', '([^']+)'\)\]", refused.message)
     assert pair is not None, refused.message
     checker = ValidityChecker(z1, collision=CollisionModel(z1, allowed_pairs=[pair.groups()]), clearance=0.005)
     assert not checker.collision.in_collision(home, 0.0)  # (another pair lies inside the margin: escaped)
-    assert plan_motion(z1, home, goal, time_limit=1.0, validity=checker).status is not PlanStatus.START_INVALID
+    allowed = plan_motion(z1, home, goal, options=MotionOptions(time_limit=1.0), validity=checker)
+    assert allowed.status is not PlanStatus.START_INVALID

@@ -18,7 +18,7 @@ pytest.importorskip("toppra")
 
 from oracles import Collisions, envelope, sigma_ratios, with_midpoints  # noqa: E402
 from pnskit import InputError  # noqa: E402
-from pnskit.plan import Obstacle, PlanStatus, ValidityChecker, plan_motion  # noqa: E402
+from pnskit.plan import MotionOptions, Obstacle, PlanStatus, ValidityChecker, plan_motion  # noqa: E402
 from pnskit.plan.tasks import crossing_pairs  # noqa: E402
 
 RATIO_MIN = 5e-3
@@ -51,7 +51,7 @@ def test_plan_motion_goes_around_the_map(arm, pairs):
     for i, (qa, qb) in enumerate(pairs):
         line = qa + np.linspace(0.0, 1.0, 801)[:, None] * (qb - qa)
         assert sigma_ratios(arm, line).min() < RATIO_MIN  # the direct motion does cross the map
-        traj = plan_motion(arm, qa, qb, seed=i)
+        traj = plan_motion(arm, qa, qb, options=MotionOptions(seed=i))
         if traj.success:
             _check_trajectory(arm, traj, qa, qb)
             done += 1
@@ -70,17 +70,17 @@ def test_plan_motion_goes_around_an_obstacle(arm, pairs):
     # a sphere where E passes halfway along the direct motion
     ball = Obstacle.sphere(0.06, arm.position(line[100]), name="ball")
     assert Collisions(arm, [ball]).first_hit(line) >= 0
-    traj = plan_motion(arm, qa, qb, [ball], seed=3)
+    traj = plan_motion(arm, qa, qb, [ball], options=MotionOptions(seed=3))
     _check_trajectory(arm, traj, qa, qb, [ball])
     assert traj.obstacles == (ball,)
 
 
 def test_plan_motion_is_reproducible_and_the_planner_selectable(arm, pairs):
     qa, qb = pairs[1]
-    a = plan_motion(arm, qa, qb, seed=5)
-    b = plan_motion(arm, qa, qb, seed=5)
+    a = plan_motion(arm, qa, qb, options=MotionOptions(seed=5))
+    b = plan_motion(arm, qa, qb, options=MotionOptions(seed=5))
     assert np.array_equal(a.q, b.q) and np.array_equal(a.t, b.t)
-    other = plan_motion(arm, qa, qb, seed=5, planner="KPIECE1")
+    other = plan_motion(arm, qa, qb, options=MotionOptions(seed=5, planner="KPIECE1"))
     _check_trajectory(arm, other, qa, qb)
     assert other.info["planner"] == "KPIECE1"
 
@@ -104,12 +104,12 @@ def test_degenerate_requests_are_reported(arm, pairs):
     singular[arm.joint_index("UA")] = 0.0
     singular[arm.joint_index("EL")] = 0.0  # L2 of Table 1
     if col.first_hit(singular[None]) == -1:
-        on_map = plan_motion(arm, qa, singular, escape_radius=0.0)  # no escape allowed
+        on_map = plan_motion(arm, qa, singular, options=MotionOptions(escape_radius=0.0))  # no escape allowed
         assert on_map.fraction == 0.0 and on_map.status is PlanStatus.GOAL_INVALID
         assert on_map.reason == "goal on the singular map"
     # the map distance as the criterion names it (d = 0 on L2)
     assert "map distance 0.000 rad" in ValidityChecker(arm, singular="map").describe(singular)
-    nowhere = plan_motion(arm, qa, qb, time_limit=1e-7)
+    nowhere = plan_motion(arm, qa, qb, options=MotionOptions(time_limit=1e-7))
     assert nowhere.fraction == 0.0 and nowhere.status is PlanStatus.NO_PATH_IN_TIME
     same = plan_motion(arm, qa, qa)
     assert same.success and len(same) == 1 and same.status is PlanStatus.PLANNED
@@ -118,7 +118,7 @@ def test_degenerate_requests_are_reported(arm, pairs):
     with pytest.raises(InputError, match="outside the joint limits"):
         plan_motion(arm, outside, qb)
     with pytest.raises(InputError, match="unknown planner"):
-        plan_motion(arm, qa, qb, planner="Dijkstra")
+        plan_motion(arm, qa, qb, options=MotionOptions(planner="Dijkstra"))
     with pytest.raises(InputError, match="q_start has non-finite"):
         plan_motion(arm, qa * np.nan, qb)
     with pytest.raises(InputError, match=r"q_goal must have shape"):
@@ -162,7 +162,7 @@ def test_start_and_goal_that_no_conditioned_path_joins_are_reported_before_any_s
             assert sigma_ratios(arm, Q, arm.end_frame).min() < 1e-2
         checker = (ValidityChecker(arm, clearance=0.005) if key == "det" else
                    ValidityChecker(arm, singular="map", clearance=0.005, manifolds=ur5_map))
-        traj = plan_motion(arm, qs, qg, validity=checker, time_limit=30.0)
+        traj = plan_motion(arm, qs, qg, options=MotionOptions(time_limit=30.0), validity=checker)
         assert traj.fraction == 0.0 and traj.status is PlanStatus.SEPARATED_BY_MAP, (key, traj.status)
         assert ("det J" in traj.message) == (key == "det"), traj.message
         if key == "wall":

@@ -24,7 +24,7 @@ from oracles import (  # noqa: E402
     with_midpoints,
 )
 from pnskit import InputError  # noqa: E402
-from pnskit.plan import Obstacle, PlanStatus, plan_path  # noqa: E402
+from pnskit.plan import Obstacle, PathOptions, PlanStatus, plan_path  # noqa: E402
 from pnskit.plan.tasks import load_walking_tasks, outward_lines  # noqa: E402
 from pnskit.planner import StraightLine  # noqa: E402
 
@@ -70,7 +70,7 @@ def test_plan_path_keeps_e_on_the_path_and_the_arm_off_the_map(arm, walking):
     """Lines of E that walk the pseudo-inverse into the map but have a conditioned joint path: fraction 1 on all."""
     for task in walking:
         ref = task.reference(arm)
-        traj = plan_path(arm, task.q0, ref, seed=task.index)
+        traj = plan_path(arm, task.q0, ref, options=PathOptions(seed=task.index))
         assert traj.success, (task.index, traj.reason, traj.message)
         assert traj.tau[-1] == pytest.approx(ref.duration)
         check_on_path(arm, traj, ref, task.q0)
@@ -180,7 +180,7 @@ def test_plan_path_reports_bad_requests(arm, walking):
     singular[arm.joint_index("EL")] = 0.0  # L2
     M = arm.placement(singular)
     on_map = plan_path(arm, singular, StraightLine(duration=1.0, start=M, end=M.translation + [0.05, 0, 0]),
-                       escape_radius=0.0)  # no self-motion escape allowed
+                       options=PathOptions(escape_radius=0.0))  # no self-motion escape allowed
     assert on_map.fraction == 0.0 and on_map.status is PlanStatus.START_INVALID
     assert on_map.reason == "unavoidable singularity" and "singular map" in on_map.message
     # a pose 10 m away: refused by the reach bound before any search (Pinocchio's FK of random

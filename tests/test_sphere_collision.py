@@ -149,12 +149,12 @@ def test_plan_motion_in_an_mbm_scene_uses_the_compiled_checks(mbm):
     oracles (coal at every control sample, numpy's SVD at every sample and midpoint, finite differences)."""
     pytest.importorskip("toppra")
     from oracles import Collisions, envelope, sigma_ratios, with_midpoints
-    from pnskit.plan import plan_motion
+    from pnskit.plan import MotionOptions, plan_motion
 
     arm, problems = mbm
     p = next(p for p in problems if p["scene"] == "box_panda")
     obstacles = load_scene(p).obstacles
-    traj = plan_motion(arm, p["q_start"], p["q_goal"], obstacles, seed=0)
+    traj = plan_motion(arm, p["q_start"], p["q_goal"], obstacles, options=MotionOptions(seed=0))
     assert traj.success, traj.message
     assert traj.info["validity"] == "compiled spheres"
     for key in ("search_time", "simplify_time", "timing_time"):
@@ -174,7 +174,7 @@ def test_a_goal_just_above_the_floor_is_reached_along_a_falling_escape(mbm):
     collision (coal), and plan_motion arrives along it, reversed."""
     pytest.importorskip("toppra")
     from oracles import Collisions, sigma_ratios
-    from pnskit.plan import plan_motion
+    from pnskit.plan import MotionOptions, plan_motion
     from pnskit.plan.escape import ESCAPE_FLOOR, escapes
 
     arm = mbm[0]
@@ -193,7 +193,7 @@ def test_a_goal_just_above_the_floor_is_reached_along_a_falling_escape(mbm):
     assert (np.diff(ratios) >= 0).all() and ratios[-1] >= ESCAPE_FLOOR * checker.ratio_min
     collisions = Collisions(arm, obstacles, urdf=DATA / "panda_spherized.urdf")
     assert collisions.first_hit(e.q) == -1
-    traj = plan_motion(arm, p["q_start"], qg, validity=checker, time_limit=10.0)
+    traj = plan_motion(arm, p["q_start"], qg, options=MotionOptions(time_limit=10.0), validity=checker)
     assert traj.success, traj.message
     assert "goal_escape" in traj.info and np.allclose(traj.q[-1], qg, atol=1e-9)
     assert collisions.first_hit(traj.q) == -1
@@ -260,12 +260,12 @@ def test_a_via_point_at_a_joint_limit_is_timed(mbm):
     timing, the stops at waypoints last, refused the path: plan_motion raised TimingError. Now the
     via point stays in the arm's own limits; the plan is timed inside them (checked on every sample)."""
     pytest.importorskip("toppra")
-    from pnskit.plan import PlanStatus, plan_motion
+    from pnskit.plan import MotionOptions, PlanStatus, plan_motion
 
     arm = mbm[0]
     problems = json.load(gzip.open(DATA / "mbm_panda.json.gz", "rt"))["problems"]
     p = next(p for p in problems if p["scene"] == "bookshelf_tall_panda" and p["index"] == 82)
     checker = ValidityChecker(arm, load_scene(p).obstacles, clearance=0.005)
-    traj = plan_motion(arm, p["q_start"], p["q_goal"], validity=checker, time_limit=10.0)
+    traj = plan_motion(arm, p["q_start"], p["q_goal"], options=MotionOptions(time_limit=10.0), validity=checker)
     assert traj.status is PlanStatus.PLANNED, traj.message
     assert ((traj.q >= arm.lower - 1e-9) & (traj.q <= arm.upper + 1e-9)).all()  # the limits, to their rounding

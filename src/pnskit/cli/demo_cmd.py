@@ -120,7 +120,7 @@ def demo_command(
 def _planned_path(console, arm, out: Path, rate: float) -> list[Path]:
     """Section 4: a stored walking task, local PNS with avoidance against plan_path (extra [plan])."""
     try:
-        from ..plan import plan_path
+        from ..plan import PathOptions, plan_path
         from ..plan.tasks import load_walking_tasks
     except ImportError as exc:
         console.print(f"[yellow]skipped the planned path:[/yellow] {exc}")
@@ -132,7 +132,7 @@ def _planned_path(console, arm, out: Path, rate: float) -> list[Path]:
 
     task = load_walking_tasks()[2]
     line = task.reference(arm)
-    plan = plan_path(arm, task.q0, line, rate=rate)
+    plan = plan_path(arm, task.q0, line, options=PathOptions(rate=rate))
     line.gain = 50.0
     rows = [("line of E", "pns+avoidance (local)",
              Planner(arm, PNS(arm, avoid_singularities=True), rate=rate).run(task.q0, line).summary(arm)),

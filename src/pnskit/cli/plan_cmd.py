@@ -76,7 +76,7 @@ def _request(kind: str, arm, task: int, pair: int, q0: str | None, line: str | N
              start: str | None, goal: str | None, seed: int, planner: str, time_limit: float):
     """The planning request: ``(description, obstacles -> Trajectory)``."""
     from ..errors import InputError
-    from ..plan import plan_motion, plan_path
+    from ..plan import MotionOptions, PathOptions, plan_motion, plan_path
     from ..plan.tasks import crossing_pairs, load_walking_tasks
     from ..planner import StraightLine
 
@@ -89,14 +89,15 @@ def _request(kind: str, arm, task: int, pair: int, q0: str | None, line: str | N
             end = M.translation + parse_vector(line, "--line", 3)
             straight = StraightLine(duration=duration, start=M, end=end, profile="constant")
             return f"E along a line by {line} m in {duration:g} s", (
-                lambda obs: plan_path(arm, q, straight, obs, seed=seed, progress=True))
+                lambda obs: plan_path(arm, q, straight, obs, PathOptions(seed=seed), progress=True))
         tasks = load_walking_tasks()
         if not 0 <= task < len(tasks):
             raise InputError(f"--task must be in 0…{len(tasks) - 1}, got {task}")
         wt = tasks[task]
         twist = wt.reference(arm)
         return (f"walking task {task} (the pseudo-inverse reaches σ ratio {wt.walk_min_ratio:.1e} near "
-                f"{wt.manifold})", lambda obs: plan_path(arm, wt.q0, twist, obs, seed=seed, progress=True))
+                f"{wt.manifold})", lambda obs: plan_path(arm, wt.q0, twist, obs, PathOptions(seed=seed),
+                                                         progress=True))
     if (start is None) != (goal is None):
         raise InputError("--start and --goal go together")
     if start is not None and goal is not None:
@@ -107,7 +108,8 @@ def _request(kind: str, arm, task: int, pair: int, q0: str | None, line: str | N
             raise InputError(f"--pair must be in 0…19, got {pair}")
         qa, qb = crossing_pairs(arm, pair + 1, seed=17)[pair]
         text = f"crossing pair {pair} (its straight joint line passes through the map)"
-    return text, lambda obs: plan_motion(arm, qa, qb, obs, seed=seed, planner=planner, time_limit=time_limit)
+    options = MotionOptions(planner=planner, seed=seed, time_limit=time_limit)  # type: ignore[arg-type]
+    return text, lambda obs: plan_motion(arm, qa, qb, obs, options)
 
 
 @command("plan")

@@ -36,14 +36,20 @@ def checked_integer(name: str, value: Any, minimum: int) -> int:
     return int(value)
 
 
-def merged_options(caller: str, cls: type[T], options: T | None, keywords: dict[str, Any]) -> T:
+def merged_options(caller: str, cls: type[T], options: T | None, keywords: dict[str, Any],
+                   accepted: frozenset[str], obstacles: Any = ()) -> T:
     """``options`` (default ``cls()``) with the deprecated flat ``keywords`` of ``caller`` merged in.
 
     ``cls`` is a dataclass whose field ``validity`` is a :class:`~pnskit.plan.validity.ValidityOptions`;
-    a keyword names a field of ``cls`` or of its ``validity``. One DeprecationWarning per call names the
+    a keyword (one of ``accepted``, the caller's keywords of that release) names a field of ``cls`` or
+    of its ``validity``. ``obstacles``: the caller's argument before ``options``, where an options
+    object given positionally lands by mistake (an InputError that says so). One DeprecationWarning per call names the
     options fields to use instead. A keyword that contradicts a field ``options`` sets to other than its
     default raises :class:`~pnskit.errors.InputError`; an unknown keyword raises TypeError, as Python does.
     """
+    if isinstance(obstacles, cls):
+        raise InputError(f"{caller}(): a {cls.__name__} where the obstacles go (the 4th argument); pass it "
+                         f"as options= or after the obstacles ({caller}(arm, …, (), options))")
     if options is not None and not isinstance(options, cls):
         raise InputError(f"{caller}: options must be a {cls.__name__}, got {type(options).__name__}")
     base = cls() if options is None else options
@@ -57,6 +63,8 @@ def merged_options(caller: str, cls: type[T], options: T | None, keywords: dict[
     nested: dict[str, Any] = {}
     paths = []
     for key, value in keywords.items():
+        if key not in accepted:
+            raise TypeError(f"{caller}() got an unexpected keyword argument {key!r}")
         if key in top:
             target, current, default = outer, getattr(base, key), getattr(defaults, key)
             path = f"{cls.__name__}.{key}"

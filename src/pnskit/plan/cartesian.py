@@ -78,6 +78,8 @@ _STATUS = {UNREACHABLE: PlanStatus.UNREACHABLE, SINGULAR: PlanStatus.UNAVOIDABLE
            COLLIDES: PlanStatus.COLLISION, JOINT_LIMIT: PlanStatus.JOINT_LIMIT, "timing": PlanStatus.TIMING}
 #: The reason for a start that the validity check refuses, by the check's verdict.
 _START_REASON = {SINGULARITY: SINGULAR, COLLISION: COLLIDES, LIMIT: JOINT_LIMIT}
+#: plan_path's keywords of 0.1, now fields of PathOptions (and of its ValidityOptions).
+_FLAT = frozenset({"ratio_min", "clearance", "seed", "rate", "velocity_scale", "acceleration_scale", "escape_radius"})
 #: σ ratio above which the cost has no conditioning penalty (module doc, step 2).
 RATIO_COMFORT = 0.05
 #: IK convergence for stations and fine samples [m, rad] (far below the path tolerances).
@@ -518,7 +520,7 @@ def plan_path(arm: Arm, q0, path, obstacles: Obstacle | Iterable[Obstacle] = (),
         A :class:`~pnskit.plan.Trajectory`; ``fraction`` < 1 with ``reason`` where it stops short.
     """
     started = time.perf_counter()
-    opts = merged_options("plan_path", PathOptions, options, deprecated)
+    opts = merged_options("plan_path", PathOptions, options, deprecated, _FLAT, obstacles)
     seed, rate, velocity_scale, acceleration_scale = opts.seed, opts.rate, opts.velocity_scale, opts.acceleration_scale
     escape_radius = opts.escape_radius
     if arm.nq < 6:

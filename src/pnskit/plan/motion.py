@@ -66,6 +66,9 @@ SIMPLIFY_COMPILED = "reduceVertices"
 RANGE_COMPILED = 0.7
 #: Rounds of polyline subdivision before falling back to stopping at the waypoints (module doc, step 4).
 MAX_REFINEMENTS = 6
+#: plan_motion's keywords of 0.1, now fields of MotionOptions (and of its ValidityOptions).
+_FLAT = frozenset({"planner", "seed", "time_limit", "ratio_min", "singular", "d_circ", "clearance", "resolution",
+                   "rate", "velocity_scale", "acceleration_scale", "escape_radius"})
 #: An invalid endpoint's kind in a reason's words ("start on the singular map").
 _KIND = {SINGULARITY: "on the singular map", COLLISION: "in collision", LIMIT: "outside the joint limits"}
 
@@ -167,7 +170,7 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
         :mod:`~pnskit.plan.sphere_model`, or ``"coal"``).
     """
     started = time.perf_counter()
-    o = merged_options("plan_motion", MotionOptions, options, deprecated)
+    o = merged_options("plan_motion", MotionOptions, options, deprecated, _FLAT, obstacles)
     planner, seed, time_limit, resolution = o.planner.value, o.seed, o.time_limit, o.resolution
     rate, velocity_scale, acceleration_scale, escape_radius = o.rate, o.velocity_scale, o.acceleration_scale, \
         o.escape_radius
