@@ -125,6 +125,10 @@ def test_a_keyword_that_contradicts_the_options_is_an_error(arm):
         plan_motion(arm, q, q, options=PathOptions())
     with pytest.raises(InputError, match="a MotionOptions where the obstacles go"):
         plan_motion(arm, q, q, MotionOptions())
+    q0, _ = _cheap_pair(arm)  # start = goal: answered without a search
+    with pytest.warns(DeprecationWarning, match="MotionOptions.seed"):  # 0.1's options= beside a keyword
+        merged = plan_motion(arm, q0, q0, options=MotionOptions(time_limit=5.0, seed=2), seed=2)
+    assert merged.success and merged.info["seed"] == 2
 
 
 def test_one_validity_options_reaches_both_planners(arm):

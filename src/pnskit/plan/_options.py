@@ -42,16 +42,17 @@ def merged_options(caller: str, cls: type[T], options: T | None, keywords: dict[
 
     ``cls`` is a dataclass whose field ``validity`` is a :class:`~pnskit.plan.validity.ValidityOptions`;
     a keyword (one of ``accepted``, the caller's keywords of that release) names a field of ``cls`` or
-    of its ``validity``. ``obstacles``: the caller's argument before ``options``, where an options
-    object given positionally lands by mistake (an InputError that says so). One DeprecationWarning per call names the
-    options fields to use instead. A keyword that contradicts a field ``options`` sets to other than its
-    default raises :class:`~pnskit.errors.InputError`; an unknown keyword raises TypeError, as Python does.
+    of its ``validity``. One DeprecationWarning per call names the options fields to set instead. A
+    keyword that contradicts a field ``options`` sets to other than its default raises
+    :class:`~pnskit.errors.InputError`; an unknown keyword raises TypeError, as Python does.
+    ``obstacles``: the caller's argument before ``options``, where an options object given
+    positionally lands by mistake (an InputError that says so).
     """
     if isinstance(obstacles, cls):
         raise InputError(f"{caller}(): a {cls.__name__} where the obstacles go (the 4th argument); pass it "
                          f"as options= or after the obstacles ({caller}(arm, …, (), options))")
     if options is not None and not isinstance(options, cls):
-        raise InputError(f"{caller}: options must be a {cls.__name__}, got {type(options).__name__}")
+        raise InputError(f"{caller}(): options must be a {cls.__name__}, got {type(options).__name__}")
     base = cls() if options is None else options
     if not keywords:
         return base
@@ -68,11 +69,10 @@ def merged_options(caller: str, cls: type[T], options: T | None, keywords: dict[
         if key in top:
             target, current, default = outer, getattr(base, key), getattr(defaults, key)
             path = f"{cls.__name__}.{key}"
-        elif key in inner:
+        else:
+            assert key in inner, key  # every accepted keyword is a field of cls or of its validity
             target, current, default = nested, getattr(validity, key), getattr(inner_defaults, key)
             path = f"{cls.__name__}.validity.{key}"
-        else:
-            raise TypeError(f"{caller}() got an unexpected keyword argument {key!r}")
         if options is not None and current != default and current != value:
             raise InputError(f"{caller}(): {key}={value!r} given as a keyword and {path} = {current!r} in "
                              "options=; set it in the options only")
