@@ -1,0 +1,353 @@
+"""The step QP in null-space coordinates (``q̇ = s q̇_p + N t``) against independent oracles.
+
+Oracles: numpy's SVD and pseudo-inverse for N and J⁺ẋ; the full step QP in y = (q̇, s) with the
+task as the equality ``J q̇ = s ẋ`` — a KKT certificate solved in the full space by numpy (the active
+set read off the optimum, stationarity with multipliers of the right sign by scipy's bounded least
+squares) and the q̇-space compiled solve with a zero task band; HiGHS for the feasibility of the held
+task; recorded steps of a control run compared with today's q̇-space solve.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.linalg import null_space
+from scipy.optimize import linprog, lsq_linear
+
+import pnskit.pns.step_qp as step_qp_module
+from pnskit import PNS, InputError, load_arm
+from pnskit.kernel.control_step import assemble_step, prepare_step
+from pnskit.kernel.nullspace_qp import exact_particular
+from pnskit.kernel.nullspace_qp import null_space as ns_basis
+from pnskit.kernel.pns_core import pns_core
+from pnskit.kernel.step_qp import INFO_SIZE, solve_step_qp
+from pnskit.planner import Planner
+from pnskit.planner.tasks import Task
+from pnskit.pns.nullspace_qp import ReducedOutcome, reduce_step, solve_reduced, solve_step_nullspace
+from pnskit.pns.step_qp import (
+    PATH_OVER_SPEED,
+    SCALE_ATOL,
+    SPEED_FLOOR,
+    TASK_TOLERANCE,
+    WEIGHT_HARD,
+    WEIGHT_PATH,
+    WEIGHT_SAFETY,
+    WEIGHT_SOFT,
+    WEIGHT_SPEED,
+)
+
+ARM = load_arm()
+DATA = Path(__file__).parent / "data" / "tasks_rtr6.json"
+#: ``consts`` of the compiled step (``kernel.control_step.CONSTS``), as ``StepQP`` builds them.
+CONSTS = np.array([WEIGHT_SPEED, WEIGHT_PATH, WEIGHT_SOFT, WEIGHT_SAFETY, WEIGHT_HARD, PATH_OVER_SPEED, SPEED_FLOOR,
+                   SCALE_ATOL, 0.0, TASK_TOLERANCE])
+
+
+def _assembled(J, xdot, qdot_unc, zr, w, lo_env, hi_env, A, lo_r, hi_r, level, scale_max=1.0, track=None,
+               consts=CONSTS):
+    """``(prepare_step's box and counts, assemble_step's problem)`` of one step (the closed form refused)."""
+    tw, tv, tc = (0.0, np.zeros(0), np.zeros(0)) if track is None else track
+    _, lo, hi, _, order, counts, _ = prepare_step(A, lo_r, hi_r, level, lo_env, hi_env, qdot_unc, False, scale_max)
+    sv = np.linalg.svd(J, compute_uv=False)
+    asm = assemble_step(J, xdot, qdot_unc, zr, zr.shape[0] > 0, w, float(sv[0]), lo_env, hi_env, lo, hi, A, lo_r,
+                        hi_r, order, counts, scale_max, tw, tv, tc, consts)
+    return counts, asm
+
+
+def _reduced(J, xdot, qdot_p, counts, asm):
+    H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, _, w_slack = asm
+    return solve_step_nullspace(J, xdot, qdot_p, H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, w_slack,
+                                int(counts[0] + counts[1]), J.shape[0])
+
+
+def _qspace(asm, m):
+    """Today's compiled q̇-space solve of an assembled problem: ``(y, info)``."""
+    H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack = asm
+    y, info, on = np.empty(m + 1), np.empty(INFO_SIZE), np.empty(len(l_y))
+    solve_step_qp(H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack, 4 * (m + 1 + 2 * len(l_y)), y, info, on)
+    return y, info
+
+
+def _random_problem(rng, infeasible_box=False):
+    """A random well-posed step: J (6 × m, σ ratio ≥ 0.05), B, z_r, a feasible point y0 = (s0 q̇_p + N t0, s0)
+    of the held task inside the box and the general rows (hard, safety, soft), sometimes a tracked path
+    and s_max < 1. ``infeasible_box``: the box of q̇_prev ± a·dt instead (q̇_prev random), which may miss
+    the task's subspace at every s."""
+    m = int(rng.choice([7, 8]))
+    while True:
+        J = rng.normal(size=(6, m))
+        sv = np.linalg.svd(J, compute_uv=False)
+        if sv[-1] > 0.05 * sv[0]:
+            break
+    xdot = rng.normal(size=6) * 0.3
+    w = rng.uniform(0.5, 2.0, m)
+    zr = rng.normal(size=m) * 0.5 if rng.random() < 0.6 else np.zeros(0)
+    qdot_unc = pns_core(J, xdot, 1e-3, 1e-300, zr, w, False)[9]
+    qp = np.linalg.pinv(J) @ xdot
+    N = np.linalg.svd(J)[2][6:].T
+    scale_max = 1.0 if rng.random() < 0.7 else float(rng.uniform(0.3, 1.0))
+    s0 = float(rng.uniform(0.05, scale_max))
+    q0 = s0 * qp + N @ rng.normal(size=m - 6) * 0.3
+    if infeasible_box:
+        centre = q0 + rng.normal(size=m) * rng.choice([0.05, 0.3])
+        half = rng.uniform(0.02, 0.2, m)
+        lo_env, hi_env = centre - half, centre + half
+    else:
+        lo_env, hi_env = q0 - rng.uniform(0.0, 0.4, m), q0 + rng.uniform(0.0, 0.4, m)
+    r = int(rng.integers(0, 5))
+    A = rng.normal(size=(r, m))
+    v = A @ q0
+    lo_r, hi_r = v - rng.uniform(0.0, 0.3, r), v + rng.uniform(0.0, 0.3, r)
+    lo_r[rng.random(r) < 0.3] = -np.inf
+    level = rng.integers(0, 3, r).astype(np.int64)
+    track = (float(rng.uniform(0.1, 2.0)), rng.normal(size=m), rng.normal(size=m) * 0.1) if rng.random() < 0.3 \
+        else None
+    return J, xdot, qdot_unc, zr, w, lo_env, hi_env, A, lo_r, hi_r, level, scale_max, track
+
+
+def _constraints_on_y(asm, n_hs, n_task):
+    """The box and the non-task rows of the assembled problem as ``C y ≥ b``."""
+    _, _, _, _, lo_y, hi_y, A_y, l_y, u_y, _, _ = asm
+    keep = np.r_[np.arange(n_hs), np.arange(n_hs + n_task, len(l_y))].astype(int)
+    eye = np.eye(len(lo_y))
+    C = np.vstack([eye, -eye, A_y[keep], -A_y[keep]])
+    b = np.concatenate([lo_y, -hi_y, l_y[keep], -u_y[keep]])
+    fin = np.isfinite(b)
+    return C[fin], b[fin]
+
+
+def _kkt_certificate(asm, J, xdot, y, n_hs):
+    """The full QP ``min ½yᵀHy + gᵀy, [J −ẋ] y = 0, C y ≥ b``: its equality-constrained QP with the constraints
+    active at ``y`` as equalities, solved in y by scipy (the affine set ``M y = r`` as ``y_p + Z w`` from
+    lstsq and ``null_space`` of the stacked M, then ``(ZᵀHZ) w = −Zᵀ(H y_p + g)``), then the multipliers of
+    stationarity with μ ≥ 0 (bounded least squares). Returns ``(ŷ, stationarity residual / scale, min slack
+    of C ŷ ≥ b, the conditioning bound ε‖∇f‖/λ_min(ZᵀHZ), max |Zᵀ∇f(y)| / scale at the given y)``."""
+    H, g = asm[0], asm[1]
+    C, b = _constraints_on_y(asm, n_hs, J.shape[0])
+    E = np.hstack([J, -xdot[:, None]])
+    act = C @ y - b <= 1e-12 * (1.0 + np.abs(b))
+    Ca, ba = C[act], b[act]
+    ne, na = len(E), int(act.sum())
+    M = np.vstack([E, Ca])
+    rhs = np.concatenate([np.zeros(ne), ba])
+    y_p = np.linalg.lstsq(M, rhs, rcond=None)[0]
+    Z = null_space(M, rcond=1e-12)
+    y_hat = y_p
+    for _ in range(3):  # Newton steps on the affine set: refine where ZᵀHZ spans the speed weight's ~10⁸
+        if Z.shape[1]:
+            y_hat = y_hat - Z @ np.linalg.solve(Z.T @ H @ Z, Z.T @ (H @ y_hat + g))
+    grad = H @ y_hat + g
+    # the optimum is defined to ε‖∇f‖/λ_min(ZᵀHZ) by any method (∇f carries the speed weight's ~10⁸)
+    lam_min = float(np.linalg.eigvalsh(Z.T @ H @ Z).min()) if Z.shape[1] else np.inf
+    cond = float(np.finfo(float).eps * np.linalg.norm(grad) / lam_min)
+    scale = 1.0 + np.abs(g).max() + np.abs(H).max() * np.abs(y_hat).max()
+    proj = float(np.abs(Z.T @ (H @ y + g)).max(initial=0.0) / scale)
+    Mt = np.hstack([E.T, Ca.T])
+    lb = np.r_[np.full(ne, -np.inf), np.zeros(na)]
+    mult = lsq_linear(Mt, grad, bounds=(lb, np.full(ne + na, np.inf)), method="bvls", tol=1e-14).x
+    return (y_hat, float(np.abs(Mt @ mult - grad).max() / scale), float((C @ y_hat - b).min(initial=0.0)), cond,
+            proj)
+
+
+def test_null_space_and_particular_solution_match_numpy_also_rank_deficient_and_zero():
+    """N (orthonormal, J N = 0, dimension m − rank) and J⁺ẋ against numpy's SVD and pinv, with a
+    rank-deficient J (a repeated row, a zero column) and J = 0 (σ_max = 0: rank 0, N = I, J⁺ẋ = 0,
+    nothing divides by zero)."""
+    rng = np.random.default_rng(11)
+    for case in range(60):
+        m = int(rng.integers(6, 10))
+        J = rng.normal(size=(6, m))
+        if case % 3 == 1:
+            J[5] = J[4]  # rank 5
+        if case % 3 == 2:
+            J[:, 0] = 0.0
+            J[3] = 2.0 * J[1] - J[2]
+        xdot = rng.normal(size=6)
+        rtol = 1e-10
+        _, s, V, rank = ns_basis(J, rtol)
+        assert rank == np.linalg.matrix_rank(J, tol=rtol * np.linalg.svd(J, compute_uv=False)[0])
+        N = V[:, rank:]
+        np.testing.assert_allclose(N.T @ N, np.eye(m - rank), atol=1e-13)
+        assert np.abs(J @ N).max(initial=0.0) <= 1e-12 * np.abs(J).max()
+        np.testing.assert_allclose(exact_particular(J, xdot, rtol), np.linalg.pinv(J, rcond=rtol) @ xdot,
+                                   atol=1e-10 * (1 + np.abs(np.linalg.pinv(J, rcond=rtol) @ xdot).max()))
+    Z = np.zeros((6, 8))
+    _, s, V, rank = ns_basis(Z, 1e-10)
+    assert rank == 0 and np.all(s == 0.0)
+    np.testing.assert_allclose(V.T @ V, np.eye(8), atol=1e-15)
+    assert np.all(exact_particular(Z, np.ones(6), 1e-10) == 0.0)
+
+
+def test_reduced_optimum_is_the_full_qps_optimum_on_240_random_problems():
+    """On 240 seeded well-posed steps (m = 7 or 8, box, hard/safety/soft rows, a tracked path and
+    s_max < 1 on some): the reduced optimum lifted to q̇ = s q̇_p + N t holds J q̇ = s ẋ (to 1e-10), and
+    in the full space (m + 1 variables, the task as an equality) it satisfies the KKT conditions — its
+    projected gradient is at rounding (≤ 1e-14 of the scale), the equality QP of its active set solved by
+    scipy returns it to 1e-8 or to that QP's own conditioning ε‖∇f‖/λ_min(ZᵀHZ) where larger (the speed
+    weight's gradient ~10⁸: up to ~5e-8), stationarity holds with μ ≥ 0 to 1e-12 of the scale, the
+    constraints to 1e-12 — and the q̇-space compiled solve with a zero task band returns the same (q̇, s)
+    to the same level. DAQP solves every one and agrees to 1e-8; ProxQP holds the task on about half and
+    there agrees in s and the objective, not in t (its tolerance barely resolves the criterion)."""
+    rng = np.random.default_rng(21)
+    worst = {"kkt": 0.0, "zero band": 0.0, "stationarity": 0.0, "projected gradient": 0.0, "daqp": 0.0, "proxqp": 0.0}
+    solved = {"daqp": 0, "proxqp": 0}
+    binding = 0
+    for _ in range(240):
+        J, xdot, qdot_unc, zr, w, lo_env, hi_env, A, lo_r, hi_r, level, smax, track = _random_problem(rng)
+        m = J.shape[1]
+        counts, asm = _assembled(J, xdot, qdot_unc, zr, w, lo_env, hi_env, A, lo_r, hi_r, level, smax, track)
+        n_hs = int(counts[0] + counts[1])
+        red = _reduced(J, xdot, qdot_unc, counts, asm)
+        assert red.outcome is ReducedOutcome.HELD and red.qdot is not None
+        y = np.r_[red.qdot, red.task_scale]
+        assert np.abs(J @ red.qdot - red.task_scale * xdot).max() <= 1e-10 * (1 + np.abs(xdot).max())
+        y_hat, stat, slack, cond, proj = _kkt_certificate(asm, J, xdot, y, n_hs)
+        worst["kkt"] = max(worst["kkt"], float(np.abs(y_hat - y).max()))
+        assert np.abs(y_hat - y).max() <= max(1e-8, cond)
+        worst["stationarity"] = max(worst["stationarity"], stat)
+        worst["projected gradient"] = max(worst["projected gradient"], proj)
+        assert slack >= -1e-12
+        zero = CONSTS.copy()
+        zero[9] = 0.0
+        y0, info0 = _qspace(_assembled(J, xdot, qdot_unc, zr, w, lo_env, hi_env, A, lo_r, hi_r, level, smax, track,
+                                       zero)[1], m)
+        assert info0[0] == 0 and info0[2] == 0
+        worst["zero band"] = max(worst["zero band"], float(np.abs(y0 - y).max()))
+        binding += int((np.abs(red.qdot - asm[4][:m]) < 1e-9).any() or (np.abs(red.qdot - asm[5][:m]) < 1e-9).any())
+        problem = reduce_step(J, xdot, qdot_unc, *asm[:9], asm[10], n_hs, 6)
+        same = solve_reduced(problem)
+        assert same.qdot is not None
+        np.testing.assert_allclose(same.qdot, red.qdot, atol=1e-12)
+        for b in solved:
+            sol = solve_reduced(problem, b)
+            if sol.outcome is ReducedOutcome.HELD and sol.qdot is not None and sol.z is not None:
+                solved[b] += 1
+                worst[b] = max(worst[b], float(np.abs(sol.qdot - red.qdot).max()))
+                f_ref, f = 0.5 * y @ asm[0] @ y + asm[1] @ y, 0.5 * sol.z @ problem.H @ sol.z + problem.g @ sol.z
+                worst[b + " objective"] = max(worst.get(b + " objective", 0.0), (f - f_ref) / abs(f_ref))
+                worst[b + " s"] = max(worst.get(b + " s", 0.0), abs(sol.task_scale - red.task_scale))
+    assert worst["kkt"] <= 5e-8 and worst["stationarity"] <= 1e-12 and worst["projected gradient"] <= 1e-14, worst
+    assert worst["zero band"] <= 5e-8, worst
+    assert binding >= 150  # the box binds on most: the problems are not the unconstrained optimum
+    assert solved["daqp"] == 240 and worst["daqp"] <= 1e-8, (solved, worst)
+    # ProxQP declares many of these infeasible (the speed weight ~10⁸ on s stays in the reduced H): counted.
+    # Where it solves, s and the objective agree, but t only to ~1e-2: within its tolerance (10⁻⁹ on the
+    # scaled problem) the criterion, ~10⁻⁸ of the objective, is barely resolved
+    assert solved["proxqp"] >= 100 and worst["proxqp s"] <= 1e-8 and worst["proxqp objective"] <= 1e-10, worst
+    assert worst["daqp objective"] <= 1e-11, worst  # y- against z-space evaluation of f ~ 10⁸: rounding
+
+
+def _largest_scale(J, xdot, lo_y, hi_y, A, lo_r, hi_r, rows):
+    """HiGHS: max s over (q̇, s) with J q̇ = s ẋ, the box on y and the selected rows (status 2: none)."""
+    m = J.shape[1]
+    Ay = np.hstack([A[rows], np.zeros((int(rows.sum()), 1))])
+    A_ub, b_ub = np.vstack([Ay, -Ay]), np.r_[hi_r[rows], -lo_r[rows]]
+    fin = np.isfinite(b_ub)
+    c = np.zeros(m + 1)
+    c[m] = -1.0
+    return linprog(c, A_ub=A_ub[fin] if fin.any() else None, b_ub=b_ub[fin] if fin.any() else None,
+                   A_eq=np.hstack([J, -xdot[:, None]]), b_eq=np.zeros(6), bounds=list(zip(lo_y, hi_y, strict=True)),
+                   method="highs")
+
+
+def test_an_infeasible_held_task_is_reported_exactly_where_highs_finds_none():
+    """Boxes of q̇_prev ± a·dt around a random q̇_prev (the start under acceleration limits): the reduced
+    solve says INFEASIBLE (the caller's fallback) exactly where HiGHS finds no (q̇, s) with J q̇ = s ẋ,
+    0 ≤ s ≤ s_max, the box and the hard and safety rows; where every row holds, the reduced s is HiGHS's
+    largest s with every row to 1e-6 (the speed weight ~10⁸ keeps s at its largest feasible value)."""
+    rng = np.random.default_rng(31)
+    infeasible = feasible = 0
+    for _ in range(150):
+        J, xdot, qdot_unc, zr, w, lo_env, hi_env, A, lo_r, hi_r, level, smax, track = _random_problem(rng, True)
+        counts, asm = _assembled(J, xdot, qdot_unc, zr, w, lo_env, hi_env, A, lo_r, hi_r, level, smax, track)
+        red = _reduced(J, xdot, qdot_unc, counts, asm)
+        lp = _largest_scale(J, xdot, asm[4], asm[5], A, lo_r, hi_r, level < 2)  # never relaxed: hard, safety
+        assert lp.status in (0, 2)
+        if lp.status == 2:
+            assert red.outcome is ReducedOutcome.INFEASIBLE and red.outcome.fallback and red.qdot is None
+            infeasible += 1
+            continue
+        assert not red.outcome.fallback
+        feasible += 1
+        if red.outcome is ReducedOutcome.HELD:  # every row held: the largest s with the soft rows too
+            lp = _largest_scale(J, xdot, asm[4], asm[5], A, lo_r, hi_r, level >= 0)
+            assert lp.status == 0 and abs(red.task_scale - (-lp.fun)) <= 1e-6
+    assert infeasible >= 30 and feasible >= 30, (infeasible, feasible)
+
+
+def _recorded_steps(monkeypatch, task_index=0, duration=0.3):
+    """The inputs of every compiled control step of a stored approach run (near the map), recorded by
+    wrapping the kernel entry the step QP calls (the kernel is not edited)."""
+    recorded = []
+    original = step_qp_module.control_step_into
+
+    def record(*a):
+        recorded.append(tuple(np.array(x, copy=True) if isinstance(x, np.ndarray) else x for x in a[:19]))
+        return original(*a)
+
+    monkeypatch.setattr(step_qp_module, "control_step_into", record)
+    task = Task.from_dict(json.loads(DATA.read_text())["approach"][task_index])
+    Planner(ARM, PNS(ARM, avoid_singularities=True), monitor=None).run(task.q_start, task.reference(ARM),
+                                                                        duration=duration)
+    monkeypatch.undo()
+    return recorded
+
+
+def test_recorded_control_steps_reduced_against_todays_q_space_solve(monkeypatch):
+    """Every QP step of 0.3 s of a stored approach run near the map: the reduced solve holds the task
+    wherever today's q̇-space solve does. Against today's solve (the task as a ±4·10⁻⁷ band) the command
+    differs by up to ~10⁻⁵ rad/s on every step, because today's optimum sits on the band's edge (it uses
+    the band to raise s); against the same q̇-space solve with a zero band it is the same to 1e-9."""
+    steps = _recorded_steps(monkeypatch)
+    n = held = differ = 0
+    worst_dq = worst_ds = worst_zero = 0.0
+    for (J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, A, lo_r, hi_r, level, exact, scale_max,
+         tw, tv, tc, consts) in steps:
+        closed, lo, hi, _, order, counts, _ = prepare_step(A, lo_r, hi_r, level, lo_env, hi_env, qdot_unc, exact,
+                                                           scale_max)
+        if closed:
+            continue
+        n += 1
+        m = J.shape[1]
+        args = (J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, lo, hi, A, lo_r, hi_r, order, counts,
+                scale_max, tw, tv, tc)
+        asm = assemble_step(*args, consts)
+        y, info = _qspace(asm, m)
+        red = _reduced(J, xdot, qdot_unc, counts, asm)
+        today_held = info[0] == 0 and int(asm[9][int(info[2])]) >= int(counts[0] + counts[1]) + J.shape[0]
+        assert red.outcome.fallback == (not today_held)
+        if not (today_held and y[m] > 0 and red.task_scale > 0):
+            continue
+        held += 1
+        assert red.qdot is not None and red.path_error <= 1e-9
+        assert abs(np.abs(J @ y[:m] - y[m] * xdot).max() - TASK_TOLERANCE) <= 1e-12  # today's: on the band edge
+        dq = float(np.abs(red.qdot - y[:m]).max())
+        worst_dq, worst_ds = max(worst_dq, dq), max(worst_ds, abs(red.task_scale - y[m]))
+        differ += dq > 1e-6
+        zero = consts.copy()
+        zero[9] = 0.0
+        y0, _ = _qspace(assemble_step(*args, zero), m)
+        worst_zero = max(worst_zero, float(np.abs(y0 - np.r_[red.qdot, red.task_scale]).max()))
+    assert n >= 100 and held >= 100, (n, held)
+    assert worst_zero <= 1e-9, worst_zero
+    assert worst_dq <= 1e-4 and worst_ds <= 1e-4, (worst_dq, worst_ds)
+    assert differ >= held // 2  # the band's effect is on (nearly) every step, not an outlier
+
+
+def test_bad_options_are_refused_with_the_name():
+    J = np.random.default_rng(0).normal(size=(6, 8))
+    problem = reduce_step(J, np.ones(6), np.zeros(8), np.eye(9), np.zeros(9), np.eye(9), np.zeros(9), -np.ones(9),
+                          np.ones(9), np.zeros((0, 9)), np.zeros(0), np.zeros(0), np.zeros(0), 0, 0)
+    assert problem.T.shape == (9, 3) and problem.rank == 6
+    with pytest.raises(InputError, match="rank_rtol"):
+        reduce_step(J, np.ones(6), np.zeros(8), np.eye(9), np.zeros(9), np.eye(9), np.zeros(9), -np.ones(9),
+                    np.ones(9), np.zeros((0, 9)), np.zeros(0), np.zeros(0), np.zeros(0), 0, 0, rank_rtol=0.0)
+    with pytest.raises(InputError, match="simplex_of_mine"):
+        solve_reduced(problem, "simplex_of_mine")
+    with pytest.raises(InputError, match="simplex_of_mine"):
+        solve_reduced(problem, "simplex_of_mine", via_qpsolvers=True)
+    with pytest.raises(InputError, match="max_iter"):
+        solve_reduced(problem, "daqp", max_iter=0)
