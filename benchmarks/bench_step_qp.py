@@ -13,11 +13,21 @@ apply — the steps that need a QP. Each is solved again by every backend this e
   qpsolvers (``via_qpsolvers=True``) — the measurement behind that choice,
 
 all on the problem the compiled step assembles (:mod:`pnskit.pns.step_qp`), relaxed in the same
-stages. Reported per solver: thread-CPU µs per solve of the whole step (p50, p99, max), how often
-it reached the optimum of the held task, how often it ended at its iteration cap or with no
-solution at all (the closed form clamped into the box is then the command), how often it relaxed
-more than the active-set method, and its largest difference in q̇ from the active-set solution
-where both held the task.
+stages. Reported per solver: thread-CPU µs per solve of the whole step (p50, p99, max), its
+iterations (p50/max; DAQP through qpsolvers reports none), how often it reached the optimum of the
+held task, how often it ended at its iteration cap or with no solution at all (the closed form
+clamped into the box is then the command), how often it relaxed more than the active-set method,
+and its largest difference in q̇ from the active-set solution where both held the task.
+
+Beside them, the same steps in the paper's coordinates (:mod:`pnskit.pns.nullspace_qp`: q̇ = s q̇_p + N t,
+k + 1 = 3 variables on this arm, q̇_p the step's handled closed form), from the problem the step
+assembles (recorded by wrapping the kernel entry the step calls): ``q̇ kernel`` is today's compiled
+solve alone on those arrays (no gateway), ``null space: active_set`` the reduction (with its own SVD
+of J) and the compiled solve in one call, ``…, the step's SVD`` the same given V of J (the step has
+it: the PNS core's; full rank here), the libraries the reduction (compiled) plus their own API or qpsolvers. Their
+"no solution" counts the steps they hand back to the full q̇ problem (infeasible, cap, none); Δq̇
+and Δs are against today's active-set command where both hold the task with s > 0 (today's uses
+its ±4·10⁻⁷ task band, on whose edge its optimum sits: tests/test_nullspace_qp.py).
 
 Usage: ``.venv/bin/python benchmarks/bench_step_qp.py [--tasks 3]``.
 """
@@ -59,6 +69,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     import pnskit
+    import pnskit.pns.step_qp as step_qp_module
     from pnskit.avoidance.defaults import map_for_arm
     from pnskit.avoidance.distance import SingularityDistance
     from pnskit.kernel import warmup
@@ -70,10 +81,22 @@ def main() -> None:
     arm = pnskit.load_arm()
     sd = SingularityDistance(map_for_arm(arm), joint_names=arm.joint_names)
     problems = []
-    for task in approach_tasks(arm, sd, args.tasks, seed=args.seed):
-        rec = Recorder(pnskit.PNS(arm, avoid_singularities=True))
-        Planner(arm, rec, rate=1000.0, monitor=None).run(task.q_start, task.reference(arm))
-        problems += rec.problems
+    kernel_args: list[tuple] = []
+    original = step_qp_module.control_step_into
+
+    def record(*a):
+        kernel_args.append(tuple(np.array(x, copy=True) if isinstance(x, np.ndarray) else x for x in a[:19]))
+        return original(*a)
+
+    step_qp_module.control_step_into = record
+    try:
+        for task in approach_tasks(arm, sd, args.tasks, seed=args.seed):
+            rec = Recorder(pnskit.PNS(arm, avoid_singularities=True))
+            Planner(arm, rec, rate=1000.0, monitor=None).run(task.q_start, task.reference(arm))
+            problems += rec.problems
+    finally:
+        step_qp_module.control_step_into = original
+    assert len(kernel_args) == len(problems)  # one kernel call per step QP solve (the compiled backend)
     solvers = {b: StepQP(np.ones(arm.nq), backend=b) for b in available_backends()}
     if "proxqp" in solvers:
         solvers["proxqp (qpsolvers)"] = StepQP(np.ones(arm.nq), backend="proxqp", via_qpsolvers=True)
@@ -85,6 +108,7 @@ def main() -> None:
             sol = qp.solve(*a, **k)
             results[b].append((clk() - t0, sol))
     keep = [i for i, (_, s) in enumerate(results["active_set"]) if s.status != "closed_form"]
+    reduced = _reduced_rows([kernel_args[i] for i in keep], [results["active_set"][i][1] for i in keep], clk)
     rows = []
     for b in solvers:
         t = np.array([results[b][i][0] for i in keep]) / 1e3
@@ -96,18 +120,99 @@ def main() -> None:
         false_inf = sum(s.relaxation > r.relaxation for s, r in zip(sols, ref, strict=True))
         diff = max((float(np.abs(s.qdot - r.qdot).max()) for s, r in zip(sols, ref, strict=True)
                     if s.relaxation == r.relaxation == 0), default=float("nan"))
-        rows.append({"solver": b, "solves": len(keep), "p50 [µs]": f"{np.percentile(t, 50):.1f}",
-                     "p99 [µs]": f"{np.percentile(t, 99):.1f}", "max [µs]": f"{t.max():.1f}",
+        it = np.array([s.iterations for s in sols])
+        rows.append({"solver": b, "problem": "q̇, s (m + 1 = 9)", "solves": len(keep),
+                     "p50 [µs]": f"{np.percentile(t, 50):.1f}", "p99 [µs]": f"{np.percentile(t, 99):.1f}",
+                     "max [µs]": f"{t.max():.1f}", "iterations p50/max": f"{np.median(it):.0f}/{it.max()}",
                      "task held": f"{sum(held)}/{len(keep)}", "iteration cap": capped, "no solution": none,
                      "relaxed more than active_set": false_inf, "max |Δq̇| vs active_set [rad/s]": f"{diff:.1e}"})
         print(rows[-1], flush=True)
+    rows += reduced
     md = write_results("bench_step_qp", rows,
                        f"The step QP's solvers on the same {len(keep)} problems (every QP step of {args.tasks} "
-                       "approach runs near the map, bundled arm)",
-                       ["solver", "solves", "p50 [µs]", "p99 [µs]", "max [µs]", "task held", "iteration cap",
-                        "no solution", "relaxed more than active_set", "max |Δq̇| vs active_set [rad/s]"],
+                       "approach runs near the map, bundled arm), in q̇ and in the paper's null-space coordinates",
+                       ["solver", "problem", "solves", "p50 [µs]", "p99 [µs]", "max [µs]", "iterations p50/max",
+                        "task held", "iteration cap", "no solution", "relaxed more than active_set",
+                        "max |Δq̇| vs active_set [rad/s]", "max |Δs| vs active_set"],
                        extra={"args": vars(args)})
     print(md)
+
+
+def _reduced_rows(kernel_args: list[tuple], today: list, clk) -> list[dict]:
+    """The rows of the null-space problem (module doc) on the recorded kernel inputs of the QP steps."""
+    from pnskit.kernel.control_step import assemble_step, prepare_step
+    from pnskit.kernel.linalg import small_svd
+    from pnskit.kernel.nullspace_qp import NS_INFO_SIZE, solve_nullspace_basis_into
+    from pnskit.kernel.step_qp import INFO_SIZE, solve_step_qp
+    from pnskit.pns.nullspace_qp import ReducedOutcome, reduce_step, solve_reduced, solve_step_nullspace
+    from pnskit.pns.step_qp import available_backends
+
+    libraries = [(b, False) for b in ("proxqp", "daqp") if b in available_backends()]
+    libraries += [(b, True) for b in available_backends()[1:]]
+    names = ["q̇ kernel: active_set", "null space: active_set", "null space: active_set, the step's SVD"] + [
+        f"null space: {b}" + (" (qpsolvers)" if v else "") for b, v in libraries]
+    out: dict[str, list] = {n: [] for n in names}
+    # the first step twice: its first pass loads each solver's code and is dropped
+    for k, (args, ref) in enumerate([(kernel_args[0], today[0]), *zip(kernel_args, today, strict=True)]):
+        (J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, A, lo_r, hi_r, level, exact, scale_max,
+         tw, tv, tc, consts) = args
+        _, lo, hi, _, order, counts, _ = prepare_step(A, lo_r, hi_r, level, lo_env, hi_env, qdot_unc, exact,
+                                                      scale_max)
+        H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack = assemble_step(
+            J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, lo, hi, A, lo_r, hi_r, order, counts,
+            scale_max, tw, tv, tc, consts)
+        m, n_hs, n_task = J.shape[1], int(counts[0] + counts[1]), J.shape[0]
+        y, qinfo, on = np.empty(m + 1), np.empty(INFO_SIZE), np.empty(len(l_y))
+        t0 = clk()
+        solve_step_qp(H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack, 4 * (m + 1 + 2 * len(l_y)), y, qinfo,
+                      on)
+        dt = clk() - t0
+        held = qinfo[0] == 0 and int(stages[int(qinfo[2])]) >= n_hs + n_task
+        if k:
+            out[names[0]].append((dt, y[:m].copy(), float(y[m]), held, int(qinfo[1]), "", ref))
+        t0 = clk()
+        sol = solve_step_nullspace(J, xdot, qdot_unc, H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, w_slack, n_hs, n_task)
+        dt = clk() - t0
+        if k:
+            out[names[1]].append((dt, sol.qdot, sol.task_scale, sol.outcome is ReducedOutcome.HELD, sol.iterations,
+                                  sol.outcome.value, ref))
+        V = small_svd(J)[2]  # the SVD the step has computed already (the PNS core's), not timed
+        qd, info = np.empty(m), np.empty(NS_INFO_SIZE)
+        t0 = clk()
+        solve_nullspace_basis_into(J, xdot, V, J.shape[0], qdot_unc, H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, w_slack,
+                                   n_hs, n_task, 0, qd, info)
+        dt = clk() - t0
+        if k:
+            ok = info[0] == 0
+            out[names[2]].append((dt, qd if ok else None, float(info[4]), ok and info[2] == 0, int(info[1]),
+                                  "", ref))
+        for name, (b, via) in zip(names[3:], libraries, strict=True):
+            t0 = clk()
+            problem = reduce_step(J, xdot, qdot_unc, H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, w_slack, n_hs, n_task)
+            sol = solve_reduced(problem, b, via_qpsolvers=via)
+            dt = clk() - t0
+            if k:
+                out[name].append((dt, sol.qdot, sol.task_scale, sol.outcome is ReducedOutcome.HELD,
+                                  sol.iterations, sol.outcome.value, ref))
+    rows = []
+    for name in names:
+        res = out[name]
+        t = np.array([r[0] for r in res]) / 1e3
+        it = np.array([r[4] for r in res])
+        both = [r for r in res if r[1] is not None and r[6].relaxation < 2 and r[2] > 0 and r[6].task_scale > 0]
+        dq = max((float(np.abs(r[1] - r[6].qdot).max()) for r in both), default=float("nan"))
+        ds = max((abs(r[2] - r[6].task_scale) for r in both), default=float("nan"))
+        relaxed_more = sum(r[6].relaxation == 0 and not r[3] for r in res)
+        rows.append({"solver": name, "problem": "q̇, s (m + 1 = 9)" if name.startswith("q̇") else "t, s (k + 1 = 3)",
+                     "solves": len(res), "p50 [µs]": f"{np.percentile(t, 50):.1f}",
+                     "p99 [µs]": f"{np.percentile(t, 99):.1f}", "max [µs]": f"{t.max():.1f}",
+                     "iterations p50/max": f"{np.median(it):.0f}/{it.max()}",
+                     "task held": f"{sum(r[3] for r in res)}/{len(res)}",
+                     "iteration cap": sum(r[5] == "iteration_cap" for r in res),
+                     "no solution": sum(r[1] is None for r in res), "relaxed more than active_set": relaxed_more,
+                     "max |Δq̇| vs active_set [rad/s]": f"{dq:.1e}", "max |Δs| vs active_set": f"{ds:.1e}"})
+        print(rows[-1], flush=True)
+    return rows
 
 
 if __name__ == "__main__":

@@ -20,7 +20,8 @@ from scipy.optimize import linprog, lsq_linear
 import pnskit.pns.step_qp as step_qp_module
 from pnskit import PNS, InputError, load_arm
 from pnskit.kernel.control_step import assemble_step, prepare_step
-from pnskit.kernel.nullspace_qp import exact_particular
+from pnskit.kernel.linalg import small_svd
+from pnskit.kernel.nullspace_qp import NS_INFO_SIZE, exact_particular, solve_nullspace_basis_into
 from pnskit.kernel.nullspace_qp import null_space as ns_basis
 from pnskit.kernel.pns_core import pns_core
 from pnskit.kernel.step_qp import INFO_SIZE, solve_step_qp
@@ -317,6 +318,11 @@ def test_recorded_control_steps_reduced_against_todays_q_space_solve(monkeypatch
         asm = assemble_step(*args, consts)
         y, info = _qspace(asm, m)
         red = _reduced(J, xdot, qdot_unc, counts, asm)
+        qd, inf = np.empty(m), np.empty(NS_INFO_SIZE)  # given the SVD (the PNS core's V): the same
+        solve_nullspace_basis_into(J, xdot, small_svd(J)[2], 6, qdot_unc, *asm[:9], asm[10],
+                                   int(counts[0] + counts[1]), 6, 0, qd, inf)
+        if red.qdot is not None:
+            assert inf[0] == 0 and np.abs(qd - red.qdot).max() <= 1e-12
         today_held = info[0] == 0 and int(asm[9][int(info[2])]) >= int(counts[0] + counts[1]) + J.shape[0]
         assert red.outcome.fallback == (not today_held)
         if not (today_held and y[m] > 0 and red.task_scale > 0):

@@ -29,7 +29,7 @@ Contents
 
 The disk cache does not follow a call into another module: a kernel is recompiled when its own
 file changes, not when a kernel it calls does. An edit of one module must therefore also change
-every module whose kernels call into it (:mod:`.qp` → :mod:`.step_qp` → :mod:`.control_step`;
+every module whose kernels call into it (:mod:`.qp` → :mod:`.step_qp` → :mod:`.control_step` and :mod:`.nullspace_qp`;
 :mod:`.pns_core` → :mod:`.step`), or a cached caller keeps the old code; or clear the cache
 (``*.nbi``/``*.nbc`` under ``__pycache__``).
 
@@ -53,6 +53,7 @@ Modules (one concern each; this package re-exports their public entries)
 * :mod:`.chain_kernel` — :class:`ChainKernel`, a Pinocchio chain read once.
 * :mod:`.qp` — a dense strictly convex QP by the dual active-set method (:func:`active_set_qp`).
 * :mod:`.step_qp` — the control step's QP assembled and solved in one call (:func:`solve_step_qp`).
+* :mod:`.nullspace_qp` — the step QP in null-space coordinates q̇ = s q̇_p + N t (``solve_nullspace_into``).
 * :mod:`.envelope` — the envelope box (:func:`envelope_box_into`).
 * :mod:`.distance` — distances to a stacked map (:func:`stacked_distances`).
 * :mod:`.map_query` — the control loop's query of a whole map, stacked and wrist members (:func:`map_query_into`).

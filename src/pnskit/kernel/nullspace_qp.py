@@ -46,8 +46,8 @@ from numba import njit
 from .linalg import svd_into
 from .step_qp import INFO_SIZE, solve_step_qp
 
-__all__ = ["null_space", "exact_particular", "nullspace_problem", "reduce_objective", "without_task_rows",
-           "solve_nullspace_into", "NS_INFO_SIZE"]
+__all__ = ["null_space", "exact_particular", "nullspace_problem", "nullspace_problem_basis", "reduce_objective",
+           "without_task_rows", "solve_nullspace_into", "solve_nullspace_basis_into", "NS_INFO_SIZE"]
 
 #: ``info`` of :func:`solve_nullspace_into`: status (:mod:`.qp`), iterations, relaxation (0 none, 1 the
 #: soft rows), the largest slack, s, ‖J q̇ − s ẋ‖, rank J.
@@ -131,8 +131,15 @@ def nullspace_problem(J, qdot_p, H, g, lo_y, hi_y, A_y, l_y, u_y, rank_rtol):
         ``(T, Hz, gz, lo_z, hi_z, A_z, l_z, u_z, rank)``: y = T z; the objective on z; the bounds on z
         (t free, s as on y); the rows on z — the m box rows first, then ``A_y T`` in the given order.
     """
-    m = J.shape[1]
-    U, sv, V, rank = null_space(J, rank_rtol)
+    _, _, V, rank = null_space(J, rank_rtol)
+    return nullspace_problem_basis(V, rank, qdot_p, H, g, lo_y, hi_y, A_y, l_y, u_y)
+
+
+@njit(cache=True)
+def nullspace_problem_basis(V, rank, qdot_p, H, g, lo_y, hi_y, A_y, l_y, u_y):
+    """:func:`nullspace_problem` with J's right singular vectors ``V`` (m, m) and rank given (N = ``V[:, rank:]``):
+    for a caller that has the SVD already (the PNS core's, when no singular value is below the rank tolerance)."""
+    m = V.shape[0]
     k = m - rank
     nz = k + 1
     T = np.zeros((m + 1, nz))
@@ -194,6 +201,15 @@ def without_task_rows(A_y, l_y, u_y, w_slack, n_hs, n_task):
 @njit(cache=True)
 def solve_nullspace_into(J, xdot, qdot_p, H, g, H_rel, g_rel, lo_y, hi_y, A_y, l_y, u_y, w_slack, n_hs, n_task,
                          rank_rtol, max_iter, qdot, info):
+    """:func:`solve_nullspace_basis_into` with N from the SVD of J (:func:`null_space`)."""
+    _, _, V, rank = null_space(J, rank_rtol)
+    solve_nullspace_basis_into(J, xdot, V, rank, qdot_p, H, g, H_rel, g_rel, lo_y, hi_y, A_y, l_y, u_y, w_slack, n_hs,
+                               n_task, max_iter, qdot, info)
+
+
+@njit(cache=True)
+def solve_nullspace_basis_into(J, xdot, V, rank, qdot_p, H, g, H_rel, g_rel, lo_y, hi_y, A_y, l_y, u_y, w_slack,
+                               n_hs, n_task, max_iter, qdot, info):
     """Reduce (:func:`nullspace_problem`) and solve by the dual active-set method (:mod:`.qp`), in one call.
 
     ``A_y … w_slack`` are ``assemble_step``'s rows with their slack weights, the task rows at
@@ -205,10 +221,11 @@ def solve_nullspace_into(J, xdot, qdot_p, H, g, H_rel, g_rel, lo_y, hi_y, A_y, l
 
     Outputs: ``qdot`` (m,) = ``s q̇_p + N t`` (not clamped: it meets the box to the solver's rounding,
     ~1e-12 relative), ``info`` (:data:`NS_INFO_SIZE`,): status, iterations, relaxation (0 or 1), the
-    largest slack, s, ‖J q̇ − s ẋ‖, rank J. ``max_iter ≤ 0``: 4·(variables + 2·rows)."""
+    largest slack, s, ‖J q̇ − s ẋ‖, rank J. ``max_iter ≤ 0``: 4·(variables + 2·rows). ``V`` (m, m), ``rank``:
+    J's right singular vectors and rank (N = ``V[:, rank:]``; :func:`solve_nullspace_into` computes them)."""
     m = J.shape[1]
     A, l, u, w = without_task_rows(A_y, l_y, u_y, w_slack, n_hs, n_task)
-    T, Hz, gz, lo_z, hi_z, A_z, l_z, u_z, rank = nullspace_problem(J, qdot_p, H, g, lo_y, hi_y, A, l, u, rank_rtol)
+    T, Hz, gz, lo_z, hi_z, A_z, l_z, u_z, rank = nullspace_problem_basis(V, rank, qdot_p, H, g, lo_y, hi_y, A, l, u)
     Hr, gr = reduce_objective(T, H_rel, g_rel)
     nz = T.shape[1]
     n_rows = l_z.shape[0]
