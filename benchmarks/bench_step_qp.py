@@ -133,7 +133,7 @@ def main() -> None:
                        "approach runs near the map, bundled arm), in q̇ and in the paper's null-space coordinates",
                        ["solver", "problem", "solves", "p50 [µs]", "p99 [µs]", "max [µs]", "iterations p50/max",
                         "task held", "iteration cap", "no solution", "relaxed more than active_set",
-                        "max |Δq̇| vs active_set [rad/s]", "max |Δs| vs active_set"],
+                        "max |Δq̇| vs active_set [rad/s]", "max |Δs| vs active_set", "|Δq̇| > 1e-6"],
                        extra={"args": vars(args)})
     print(md)
 
@@ -200,7 +200,8 @@ def _reduced_rows(kernel_args: list[tuple], today: list, clk) -> list[dict]:
         t = np.array([r[0] for r in res]) / 1e3
         it = np.array([r[4] for r in res])
         both = [r for r in res if r[1] is not None and r[6].relaxation < 2 and r[2] > 0 and r[6].task_scale > 0]
-        dq = max((float(np.abs(r[1] - r[6].qdot).max()) for r in both), default=float("nan"))
+        dqs = [float(np.abs(r[1] - r[6].qdot).max()) for r in both]
+        dq = max(dqs, default=float("nan"))
         ds = max((abs(r[2] - r[6].task_scale) for r in both), default=float("nan"))
         relaxed_more = sum(r[6].relaxation == 0 and not r[3] for r in res)
         rows.append({"solver": name, "problem": "q̇, s (m + 1 = 9)" if name.startswith("q̇") else "t, s (k + 1 = 3)",
@@ -210,7 +211,8 @@ def _reduced_rows(kernel_args: list[tuple], today: list, clk) -> list[dict]:
                      "task held": f"{sum(r[3] for r in res)}/{len(res)}",
                      "iteration cap": sum(r[5] == "iteration_cap" for r in res),
                      "no solution": sum(r[1] is None for r in res), "relaxed more than active_set": relaxed_more,
-                     "max |Δq̇| vs active_set [rad/s]": f"{dq:.1e}", "max |Δs| vs active_set": f"{ds:.1e}"})
+                     "max |Δq̇| vs active_set [rad/s]": f"{dq:.1e}", "max |Δs| vs active_set": f"{ds:.1e}",
+                     "|Δq̇| > 1e-6": f"{sum(d > 1e-6 for d in dqs)}/{len(dqs)}"})
         print(rows[-1], flush=True)
     return rows
 
