@@ -357,3 +357,29 @@ def test_bad_options_are_refused_with_the_name():
         solve_reduced(problem, "simplex_of_mine", via_qpsolvers=True)
     with pytest.raises(InputError, match="max_iter"):
         solve_reduced(problem, "daqp", max_iter=0)
+
+
+def test_degenerate_steps_divide_by_nothing():
+    """The tick of issue 21's home-pose reproduction that once divided by zero (stored kernel inputs), a
+    zero constraint row, and J = 0 (σ_max = 0: rank 0, N = I, q̇_p = 0): the reduced solve raises nothing and
+    returns a finite command or a fallback."""
+    data = dict(np.load(Path(__file__).parent / "data" / "step_degenerate_home.npz"))
+    d = {k: (v.item() if v.ndim == 0 else v) for k, v in data.items()}
+    m = d["J"].shape[1]
+    cases = [d]
+    zero_row = dict(d, A=np.vstack([d["A"], np.zeros((1, m))]), lo_r=np.r_[d["lo_r"], -1.0],
+                    hi_r=np.r_[d["hi_r"], 1.0], level=np.r_[d["level"], 1].astype(np.int64))
+    cases += [zero_row, dict(d, J=np.zeros_like(d["J"]), qdot_unc=np.zeros(m))]
+    for c in cases:
+        _, lo, hi, _, order, counts, _ = prepare_step(c["A"], c["lo_r"], c["hi_r"], c["level"], c["lo_env"],
+                                                      c["hi_env"], c["qdot_unc"], False, c["scale_max"])
+        asm = assemble_step(c["J"], c["xdot"], c["qdot_unc"], c["zr"], c["has_zr"], c["w"], max(c["sigma_max"], 0.0),
+                            c["lo_env"], c["hi_env"], lo, hi, c["A"], c["lo_r"], c["hi_r"], order, counts,
+                            c["scale_max"], c["track_w"], c["track_v"], c["track_c"], c["consts"])
+        for qp in (c["qdot_unc"], exact_particular(c["J"], c["xdot"], 1e-12)):
+            red = _reduced(c["J"], c["xdot"], qp, counts, asm)
+            if red.outcome.fallback:
+                assert red.qdot is None
+                continue
+            assert red.qdot is not None and np.isfinite(red.qdot).all() and np.isfinite(red.task_scale)
+            assert np.all(red.qdot >= lo - 1e-9) and np.all(red.qdot <= hi + 1e-9)
