@@ -24,7 +24,9 @@ k + 1 = 3 variables on this arm, q̇_p the step's handled closed form), from the
 assembles (recorded by wrapping the kernel entry the step calls): ``q̇ kernel`` is today's compiled
 solve alone on those arrays (no gateway), ``null space: active_set`` the reduction (with its own SVD
 of J) and the compiled solve in one call, ``…, the step's SVD`` the same given V of J (the step has
-it: the PNS core's; full rank here), the libraries the reduction (compiled) plus their own API or qpsolvers. Their
+it: the PNS core's; full rank here), ``…, in compiled code`` the mean of 50 solves in a compiled loop
+(no call from Python: what a step that is one compiled call pays; p50/p99/max over the problems of that
+mean), the libraries the reduction (compiled) plus their own API or qpsolvers. Their
 "no solution" counts the steps they hand back to the full q̇ problem (infeasible, cap, none); Δq̇
 and Δs are against today's active-set command where both hold the task with s > 0 (today's uses
 its ±4·10⁻⁷ task band, on whose edge its optimum sits: tests/test_nullspace_qp.py).
@@ -138,6 +140,31 @@ def main() -> None:
     print(md)
 
 
+_REPEAT = 50  # solves per problem in the compiled loops (the mean of these is that problem's time)
+
+
+def _compiled_loops():
+    """Loops in compiled code over today's solve and the null-space solve: the cost without the call from Python
+    (what a step that is one compiled call would pay)."""
+    from numba import njit
+
+    from pnskit.kernel.nullspace_qp import solve_nullspace_basis_into
+    from pnskit.kernel.step_qp import solve_step_qp
+
+    @njit
+    def q_loop(n, H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack, cap, y, qinfo, on):
+        for _ in range(n):
+            solve_step_qp(H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack, cap, y, qinfo, on)
+
+    @njit
+    def ns_loop(n, J, xdot, V, rank, qp, H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, w_slack, n_hs, n_task, q, info):
+        for _ in range(n):
+            solve_nullspace_basis_into(J, xdot, V, rank, qp, H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, w_slack, n_hs,
+                                       n_task, 0, q, info)
+
+    return q_loop, ns_loop
+
+
 def _reduced_rows(kernel_args: list[tuple], today: list, clk) -> list[dict]:
     """The rows of the null-space problem (module doc) on the recorded kernel inputs of the QP steps."""
     from pnskit.kernel.control_step import assemble_step, prepare_step
@@ -149,7 +176,9 @@ def _reduced_rows(kernel_args: list[tuple], today: list, clk) -> list[dict]:
 
     libraries = [(b, False) for b in ("proxqp", "daqp") if b in available_backends()]
     libraries += [(b, True) for b in available_backends()[1:]]
-    names = ["q̇ kernel: active_set", "null space: active_set", "null space: active_set, the step's SVD"] + [
+    q_loop, ns_loop = _compiled_loops()
+    names = ["q̇ kernel: active_set", "null space: active_set", "null space: active_set, the step's SVD",
+             "q̇ kernel: active_set, in compiled code", "null space: active_set, the step's SVD, in compiled code"] + [
         f"null space: {b}" + (" (qpsolvers)" if v else "") for b, v in libraries]
     out: dict[str, list] = {n: [] for n in names}
     # the first step twice: its first pass loads each solver's code and is dropped
@@ -184,9 +213,23 @@ def _reduced_rows(kernel_args: list[tuple], today: list, clk) -> list[dict]:
         dt = clk() - t0
         if k:
             ok = info[0] == 0
-            out[names[2]].append((dt, qd if ok else None, float(info[4]), ok and info[2] == 0, int(info[1]),
+            out[names[2]].append((dt, qd.copy() if ok else None, float(info[4]), ok and info[2] == 0, int(info[1]),
                                   "", ref))
-        for name, (b, via) in zip(names[3:], libraries, strict=True):
+        cap = 4 * (m + 1 + 2 * len(l_y))
+        t0 = clk()
+        q_loop(_REPEAT, H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack, cap, y, qinfo, on)
+        dt = (clk() - t0) / _REPEAT
+        if k:
+            out[names[3]].append((dt, y[:m].copy(), float(y[m]), held, int(qinfo[1]), "", ref))
+        t0 = clk()
+        ns_loop(_REPEAT, J, xdot, V, J.shape[0], qdot_unc, H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, w_slack, n_hs,
+                n_task, qd, info)
+        dt = (clk() - t0) / _REPEAT
+        if k:
+            ok = info[0] == 0
+            out[names[4]].append((dt, qd.copy() if ok else None, float(info[4]), ok and info[2] == 0, int(info[1]),
+                                  "", ref))
+        for name, (b, via) in zip(names[5:], libraries, strict=True):
             t0 = clk()
             problem = reduce_step(J, xdot, qdot_unc, H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, w_slack, n_hs, n_task)
             sol = solve_reduced(problem, b, via_qpsolvers=via)
