@@ -383,3 +383,56 @@ def test_degenerate_steps_divide_by_nothing():
                 continue
             assert red.qdot is not None and np.isfinite(red.qdot).all() and np.isfinite(red.task_scale)
             assert np.all(red.qdot >= lo - 1e-9) and np.all(red.qdot <= hi + 1e-9)
+
+
+def test_the_fallback_is_reported_where_highs_finds_the_held_task_infeasible_at_the_singular_home_pose(monkeypatch):
+    """Control steps leaving the bundled arm's singular home pose (issue 21's reproduction, two directions
+    of E at 5 cm/s, 0.1 s of reference each (longer runs: the reference waits while s < 1); rank J = 5 at
+    the start; ≤ ~300 of the steps): with q̇_p = J⁺ẋ, the reduced solve reports the fallback exactly where
+    HiGHS finds no (q̇, s) with J q̇ = s J J⁺ẋ, the box and the hard and safety rows — except on near-singular
+    steps (σ_min/σ_max < 10⁻⁵, |J⁺ẋ| ~ 10⁴ rad/s: the feasible set is s ≈ 0 without interior, which HiGHS
+    accepts at its 10⁻⁷ tolerance): counted, at most 1 %."""
+    from pnskit.planner.trajectory import ConstantTwist
+
+    recorded = []
+    original = step_qp_module.control_step_into
+
+    def record(*a):
+        recorded.append(tuple(np.array(x, copy=True) if isinstance(x, np.ndarray) else x for x in a[:19]))
+        return original(*a)
+
+    monkeypatch.setattr(step_qp_module, "control_step_into", record)
+    qh = np.r_[0.0, 0.3, np.zeros(6)]
+    for a in (np.pi / 4, np.pi):
+        v = 0.05 * np.array([np.cos(a) * np.cos(0.5), np.sin(a) * np.cos(0.5), -np.sin(0.5)])
+        ref = ConstantTwist(start=ARM.placement(qh), twist_value=np.r_[v, 0, 0, 0], duration=0.1)
+        Planner(ARM, PNS(ARM, avoid_singularities=True), monitor=None).run(qh, ref)
+    monkeypatch.undo()
+    agree = near_singular = fallback = 0
+    for (J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, A, lo_r, hi_r, level, exact, scale_max,
+         tw, tv, tc, consts) in recorded[:: max(1, len(recorded) // 300)]:  # ≤ ~300 steps: one LP each
+        closed, lo, hi, _, order, counts, _ = prepare_step(A, lo_r, hi_r, level, lo_env, hi_env, qdot_unc, exact,
+                                                           scale_max)
+        if closed:
+            continue
+        asm = assemble_step(J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, lo, hi, A, lo_r, hi_r, order,
+                            counts, scale_max, tw, tv, tc, consts)
+        n_hs = int(counts[0] + counts[1])
+        qp = exact_particular(J, xdot, 1e-12)
+        red = solve_step_nullspace(J, xdot, qp, *asm[:9], asm[10], n_hs, 6, rank_rtol=1e-12)
+        A_h = np.vstack([asm[6][:n_hs], -asm[6][:n_hs]])
+        b_h = np.r_[asm[8][:n_hs], -asm[7][:n_hs]]
+        fin = np.isfinite(b_h)
+        lp = linprog(np.zeros(9), A_ub=A_h[fin] if fin.any() else None, b_ub=b_h[fin] if fin.any() else None,
+                     A_eq=np.hstack([J, -(J @ qp)[:, None]]), b_eq=np.zeros(6),
+                     bounds=list(zip(asm[4], asm[5], strict=True)), method="highs")
+        assert lp.status in (0, 2)
+        fallback += red.outcome.fallback
+        if red.outcome.fallback == (lp.status == 2):
+            agree += 1
+            continue
+        sv = np.linalg.svd(J, compute_uv=False)
+        assert red.outcome.fallback and sv[-1] < 1e-5 * sv[0], (red.outcome, sv[-1] / sv[0])
+        near_singular += 1
+    assert agree >= 150 and fallback >= 10 and near_singular <= 0.01 * (agree + near_singular), \
+        (agree, fallback, near_singular)
