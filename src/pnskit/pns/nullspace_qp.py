@@ -20,6 +20,14 @@ criterion (6) with the speed term on that subspace, ``Tᵀ H T``. This module gi
 
 Stages as in :mod:`.step_qp`: every row held; where that is infeasible, the soft rows relaxed (their
 slack weights, the relaxed objective). The box and the hard and safety rows are never relaxed here.
+
+Against today's q̇ problem. Where the task holds, the two differ only by today's task band
+(``|J q̇ − s ẋ| ≤ TASK_TOLERANCE`` per row): today's optimum sits on the band's edge, using it to raise s;
+with a zero band both give the same command (``tests/test_nullspace_qp.py``). The band also gives
+today's problem room along a direction J has nearly lost (σ ≈ 0, the escape from a singular
+configuration); here such a direction is free only when its σ ≤ ``rank_rtol``·σ_max (it then joins N):
+a wiring into the step chooses ``rank_rtol`` (and which q̇_p: the handled one holds ``J q̇ = s J J_mod⁺ ẋ``,
+eq. 13's inaccuracy, J⁺ẋ the true task) for that regime, or falls back there.
 """
 
 from __future__ import annotations
