@@ -3,7 +3,7 @@
 Tasks (seeded): regular starts (σ_min/σ_max > 0.02, 0.1 from every joint limit), constant
 twists of E with 4–10 cm/s and up to 0.3 rad/s of rotation, 3 s at 1 kHz — the tasks on which
 the pseudo-inverse walks into the singular map (mostly L4). Each task is a
-:class:`~pnskit.planner.ConstantTwist` reference (closed loop, K = 10 /s), so every method
+:class:`~pnskit.control.ConstantTwist` reference (closed loop, K = 10 /s), so every method
 follows the same path; pnskit's planner slows the reference down when the envelope scales the
 task (path, not clock), Pink follows the clock.
 
@@ -82,7 +82,7 @@ def _metrics(arm, t, q, qdot, dt, target_end, position_end, sigma, us, failures=
 def run_pnskit(method: str, q0, twist, duration: float, rate: float) -> dict:
     import pnskit
     from pnskit import PNS, JointLimits, load_arm
-    from pnskit.planner import ConstantTwist, Planner
+    from pnskit.control import ConstantTwist, Planner
 
     arm = load_arm()
     dt = 1.0 / rate

@@ -53,7 +53,7 @@ def child(mode: str, duration: float, rate: float) -> dict:
     import numpy as np
 
     import pnskit
-    from pnskit.planner import Circle, Planner
+    from pnskit.control import Circle, Planner
 
     arm = pnskit.load_arm()
     q0 = np.array([0.1, 0.3, 0.3, 0.4, 0.8, 0.2, 0.6, 0.1])

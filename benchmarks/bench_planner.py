@@ -16,7 +16,7 @@ import pinocchio as pin
 
 import pnskit
 from _common import median_time, write_results
-from pnskit.planner import Planner
+from pnskit.control import Planner
 from pnskit.scenarios import make_solver, straight_line_through
 
 

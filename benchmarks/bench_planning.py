@@ -9,7 +9,7 @@ Methods, on the same lines from the same start:
 
 * ``plan_path`` — :func:`pnskit.plan.plan_path` (look-ahead over the redundancy, TOPP-RA); its
   planning time is the call's wall time (and CPU time) after one untimed warm-up call;
-* ``pns+avoid`` — the local :class:`~pnskit.planner.Planner` at 1 kHz with
+* ``pns+avoid`` — the local :class:`~pnskit.control.Planner` at 1 kHz with
   ``pnskit.PNS(arm, avoid_singularities=True)`` (path, not clock; feedback K = 50/s);
 * ``pinv`` — the Planner with :class:`pnskit.PseudoInverse` (K = 50/s);
 * ``pink`` — Pink's ``solve_ik`` (FrameTask, configuration and velocity limits, ProxQP) at 1 kHz,
@@ -92,7 +92,7 @@ def run_plan_path(arm, cm, task) -> dict:
 
 def run_local(arm, cm, task, method: str) -> dict:
     import pnskit
-    from pnskit.planner import Planner
+    from pnskit.control import Planner
 
     ref = task.reference(arm, gain=50.0)
     solver = pnskit.PNS(arm, avoid_singularities=True) if method == "pns+avoid" else pnskit.PseudoInverse(arm)

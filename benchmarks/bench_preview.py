@@ -1,5 +1,5 @@
 """Feasible paths as opaque references (E's target pose and twist only): path error with and without
-the Cartesian preview (:mod:`pnskit.planner.preview`).
+the Cartesian preview (:mod:`pnskit.control.preview`).
 
 Every feasible path of ``tests/data/tasks_rtr6.json`` (27), given to ``PNS(arm,
 avoid_singularities=True)`` through the Planner at 1 kHz as a reference that exposes only
@@ -21,10 +21,10 @@ import numpy as np
 
 import pnskit
 from _common import write_results
-from pnskit.planner import Planner
-from pnskit.planner.preview import PreviewOptions
-from pnskit.planner.tasks import Task
-from pnskit.planner.trajectory import PosesOnly
+from pnskit.control import Planner
+from pnskit.control.preview import PreviewOptions
+from pnskit.control.reference import PosesOnly
+from pnskit.control.tasks import Task
 
 DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "tasks_rtr6.json"
 

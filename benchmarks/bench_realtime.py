@@ -1,6 +1,6 @@
 """Real-time cost of a control step near the singular map: percentiles per step, against Pink.
 
-Tasks (seeded, :func:`pnskit.planner.tasks.approach_tasks`): E follows the motion of a straight
+Tasks (seeded, :func:`pnskit.control.tasks.approach_tasks`): E follows the motion of a straight
 joint line through a singular point of the arm's map, starting ≥ d_safe = 0.3 rad away — the
 steps where the singularity layer works hardest. Per arm, the same tasks run through
 
@@ -69,7 +69,7 @@ def load(name: str):
 
 def run_pnskit(arm, task, rate: float):
     import pnskit
-    from pnskit.planner import Planner
+    from pnskit.control import Planner
 
     clock = TickClock(pnskit.PNS(arm, avoid_singularities=True))
     log = Planner(arm, clock, rate=rate, monitor=None).run(task.q_start, task.reference(arm))
@@ -191,8 +191,8 @@ def main() -> None:
     args = ap.parse_args()
     from pnskit.avoidance.defaults import map_for_arm
     from pnskit.avoidance.distance import SingularityDistance
+    from pnskit.control.tasks import approach_tasks
     from pnskit.kernel import warmup
-    from pnskit.planner.tasks import approach_tasks
 
     warmup()
     rows = []

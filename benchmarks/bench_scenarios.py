@@ -15,7 +15,7 @@ from rich.progress import track
 
 import pnskit
 from _common import write_results
-from pnskit.planner import Planner
+from pnskit.control import Planner
 from pnskit.scenarios import SCENARIOS, make_scenario, make_solver
 
 OUT = Path(__file__).resolve().parents[1] / "out" / "logs"

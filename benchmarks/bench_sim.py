@@ -37,7 +37,7 @@ from rich.progress import track
 
 import pnskit
 from _common import write_results
-from pnskit.planner import Planner, StraightLine
+from pnskit.control import Planner, StraightLine
 from pnskit.scenarios import SCENARIOS, TRACKING_GAIN, make_scenario, make_solver
 
 RANDOM_METHODS = ("pinv", "dls", "pns")

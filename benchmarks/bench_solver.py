@@ -33,7 +33,7 @@ import scipy.linalg.lapack as lapack
 import pnskit
 from _common import median_us as _median_us
 from _common import write_results
-from pnskit.planner import Planner
+from pnskit.control import Planner
 from pnskit.scenarios import straight_line_through
 from pnskit.state import ArmState
 

@@ -61,9 +61,9 @@ def main() -> None:
     import pnskit
     from pnskit.avoidance.defaults import map_for_arm
     from pnskit.avoidance.distance import SingularityDistance
+    from pnskit.control import Planner
+    from pnskit.control.tasks import approach_tasks
     from pnskit.kernel import warmup
-    from pnskit.planner import Planner
-    from pnskit.planner.tasks import approach_tasks
     from pnskit.pns.step_qp import StepQP, available_backends
 
     warmup()

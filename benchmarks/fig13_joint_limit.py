@@ -22,7 +22,7 @@ import numpy as np
 
 from _common import run_metadata
 from pnskit import PNS, JointLimits, figures, load_arm
-from pnskit.planner import Planner
+from pnskit.control import Planner
 
 RESULTS = Path(__file__).resolve().parent / "results"
 Q0 = np.array([0.2, 0.2, 0.5, 0.3, 0.8, 0.2, 0.6, 0.1])

@@ -1,6 +1,6 @@
 """Seeded tasks near the singular map, written to ``tests/data/tasks_<arm>.json`` (for the tests
 and the benchmarks): approach tasks through the map and feasible paths (conditioned straight joint
-paths on which the pseudo-inverse is driven below σ_min/σ_max = 1e-3); :mod:`pnskit.planner.tasks`.
+paths on which the pseudo-inverse is driven below σ_min/σ_max = 1e-3); :mod:`pnskit.control.tasks`.
 
 Feasible paths are rare (about 1 in 100–300 candidates): minutes per arm. The files are data, not
 answers: the tests re-check every task's qualifying property with their own oracle before using it.
@@ -18,7 +18,7 @@ from pathlib import Path
 import pnskit
 from pnskit.avoidance.defaults import map_for_arm
 from pnskit.avoidance.distance import SingularityDistance
-from pnskit.planner.tasks import approach_tasks, feasible_paths
+from pnskit.control.tasks import approach_tasks, feasible_paths
 
 OUT = Path(__file__).resolve().parents[1] / "tests" / "data"
 

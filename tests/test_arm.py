@@ -272,7 +272,7 @@ def test_kinova_with_continuous_joints_loads_and_runs_inside_the_envelope():
     path = Path(erd.getModelPath("kinova_description/robots/kinova.urdf")) / "kinova_description/robots/kinova.urdf"
     arm = pnskit.load_arm(path)
     assert arm.nq == 6 and arm.joint_types == ("revolute",) * 6
-    from pnskit.planner import ConstantTwist, Planner
+    from pnskit.control import ConstantTwist, Planner
 
     q0 = 0.5 * (arm.lower + arm.upper)
     ref = ConstantTwist(duration=0.3, start=arm.placement(q0), twist_value=[0.05, 0, 0, 0, 0, 0.2])
@@ -287,9 +287,9 @@ def test_check_within_limits_is_the_one_start_check():
     """One check for every planner's start (Planner.run, plan_motion, plan_path): each joint outside its
     limits named with its value and range; rounding within the tolerance clipped back inside."""
 
+    from pnskit.control import Planner
     from pnskit.errors import InputError
     from pnskit.plan import plan_motion
-    from pnskit.planner import Planner
 
     arm = pnskit.load_arm()
     q = arm.neutral()

@@ -33,8 +33,8 @@ def scenario(arm):
 
 
 def _run(arm, solver, scenario, sd):
-    """The scenario through :class:`pnskit.planner.Planner` (1 kHz, closed loop K), with the metrics of the tests."""
-    from pnskit.planner import Planner
+    """The scenario through :class:`pnskit.control.Planner` (1 kHz, closed loop K), with the metrics of the tests."""
+    from pnskit.control import Planner
 
     q0, line, duration = scenario
     line.gain = K

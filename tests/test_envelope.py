@@ -80,7 +80,7 @@ def test_guard_gradient_matches_central_differences():
 
 def test_guard_keeps_the_ratio_on_an_approach():
     """A twist that drives the minimum-norm solution into L2: with the guard, σ_min/σ_max ≥ r_min."""
-    from pnskit.planner import Planner
+    from pnskit.control import Planner
     from pnskit.scenarios import straight_line_through_L2
 
     q0, line, duration = straight_line_through_L2(ARM)

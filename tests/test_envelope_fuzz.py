@@ -20,7 +20,7 @@ import pnskit
 from oracles import sigma_ratios
 from pnskit import PNS, ConfigurationControl, JointLimits, load_arm
 from pnskit.avoidance import DEFAULT_D_CIRC, DEFAULT_D_SAFE, DEFAULT_RATIO_MIN, SingularityDistance
-from pnskit.planner import Circle, Planner, PoseTarget, StraightLine
+from pnskit.control import Circle, Planner, PoseTarget, StraightLine
 from pnskit.singularity import COMPLETE, PUBLISHED
 
 ARM = load_arm()
@@ -168,7 +168,7 @@ def test_a_start_outside_the_limits_is_a_clear_error():
 
 
 def test_log_load_of_a_non_log_names_the_file(tmp_path):
-    from pnskit.planner import Log
+    from pnskit.control import Log
 
     bad = tmp_path / "notes.npz"
     bad.write_text("not a log")

@@ -1,8 +1,8 @@
 """Feasible paths: E motions that a conditioned joint path realises, on which the pseudo-inverse fails.
 
 The tasks (``tests/data/tasks_rtr6.json``, written by ``benchmarks/make_tasks.py`` with a seeded
-search, :func:`pnskit.planner.tasks.feasible_paths`): E follows the motion of a straight joint
-path q_a → q_b (a :class:`~pnskit.planner.JointPath`, timed within 0.8 of the arm's limits). The
+search, :func:`pnskit.control.tasks.feasible_paths`): E follows the motion of a straight joint
+path q_a → q_b (a :class:`~pnskit.control.JointPath`, timed within 0.8 of the arm's limits). The
 file is data, not an answer: every task's qualifying property is checked again here with oracles
 of its own —
 
@@ -28,10 +28,10 @@ import pytest
 
 import pnskit
 from oracles import sigma_ratios
-from pnskit.planner import Planner
-from pnskit.planner.preview import PreviewOptions
-from pnskit.planner.tasks import Task
-from pnskit.planner.trajectory import PosesOnly
+from pnskit.control import Planner
+from pnskit.control.preview import PreviewOptions
+from pnskit.control.reference import PosesOnly
+from pnskit.control.tasks import Task
 
 ARM = pnskit.load_arm()
 TASKS = [Task.from_dict(d) for d in json.loads(
@@ -95,7 +95,7 @@ def _opaque(task: Task, speedup: float) -> tuple[Task, PosesOnly]:
 def test_opaque_references_are_slowed_not_relaxed(index):
     """The feasible paths given as opaque references (target and twist only), timed at 0.6 of their
     duration so that the joint limits bind (the joint path then needs up to 1.33× the speed limits):
-    the Cartesian preview (:mod:`pnskit.planner.preview`) slows E down ahead, and E stays within 1 mm
+    the Cartesian preview (:mod:`pnskit.control.preview`) slows E down ahead, and E stays within 1 mm
     of the path, conditioned, inside the envelope, finished late. Tasks 9 and 12 of the 27 (without
     the preview: 5.1 mm and 1.2 mm off the path; 11 and 7 also leave it, by 15.8 and 2.9 mm — all
     27 at 0.6 and at 1.0 are measured in ``benchmarks/bench_preview.py``). Without the preview

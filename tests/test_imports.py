@@ -7,7 +7,7 @@ higher one — not even inside a function):
     map         singularity/
     solver      pns/
     avoidance   avoidance/
-    planner     planner/, sim/ (a plant)
+    control     control/ (the local control loop), sim/ (a plant); planner/ (its old path, deprecated)
     plan        plan/ (global planning: OMPL, TOPP-RA)
     scenarios   scenarios
     top         viewer/, figures, cli/, and the package facade ``pnskit/__init__.py``
@@ -39,7 +39,7 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "src"
 ROOT = SRC / "pnskit"
 
-LAYERS = ("model", "map", "solver", "avoidance", "planner", "plan", "scenarios", "top")
+LAYERS = ("model", "map", "solver", "avoidance", "control", "plan", "scenarios", "top")
 
 #: First path component under src/pnskit (file stem or package) → layer.
 LAYER_OF = {
@@ -48,9 +48,9 @@ LAYER_OF = {
     "singularity": "map",
     "pns": "solver",
     "avoidance": "avoidance",
-    "planner": "planner", "sim": "planner",
+    "control": "control", "sim": "control", "planner": "control",  # planner/: the old path of control/
     "plan": "plan",
-    "scenarios": "scenarios", "_lazy": "model", "_extension": "model",
+    "scenarios": "scenarios", "_lazy": "model", "_extension": "model", "_moved": "model",
     "viewer": "top", "figures": "top", "cli": "top", "__init__": "top", "__main__": "top",
 }
 
@@ -270,14 +270,14 @@ def test_the_checker_sees_function_level_relative_and_lazy_imports():
     # module level, relative
     assert ("pnskit.arm", "pnskit.validation") in pairs
     # inside a function (planner.py's _default_monitor), relative, two levels up; package init included
-    assert ("pnskit.planner.planner", "pnskit.avoidance.distance") in pairs
-    assert ("pnskit.planner.planner", "pnskit.avoidance") in pairs
+    assert ("pnskit.control.planner", "pnskit.avoidance.distance") in pairs
+    assert ("pnskit.control.planner", "pnskit.avoidance") in pairs
     # the root facade's lazy table
     assert ("pnskit", "pnskit.pns.solver") in pairs
     # a synthetic upward function-level import is caught
-    tree = ast.parse("def f():\n    from ..planner.planner import Planner\n")
+    tree = ast.parse("def f():\n    from ..control.planner import Planner\n")
     node = next(_imports(tree))
-    assert set(_targets("pnskit.pns.step_qp", node)) == {"pnskit.planner", "pnskit.planner.planner"}
+    assert set(_targets("pnskit.pns.step_qp", node)) == {"pnskit.control", "pnskit.control.planner"}
     # a name of a lazy package resolves to the module that defines it
     tree = ast.parse("from ..avoidance import SafetySphere\n")
     assert set(_targets("pnskit.pns.step_qp", next(_imports(tree)))) == {"pnskit.avoidance", "pnskit.avoidance.sphere"}
@@ -326,7 +326,7 @@ def test_importing_the_map_parses_no_urdf():
         "    f = getattr(pin, name)\n"
         "    setattr(pin, name, lambda *a, _f=f, **k: (calls.append(1), _f(*a, **k))[1])\n"
         "import pnskit, pnskit.singularity as s, pnskit.singularity.complete as c\n"
-        "import pnskit.avoidance, pnskit.pns, pnskit.planner, pnskit.scenarios, pnskit.figures\n"
+        "import pnskit.avoidance, pnskit.pns, pnskit.control, pnskit.scenarios, pnskit.figures\n"
         "import pnskit.viewer, pnskit.cli\n"
         "from pnskit import PNS, SafetySphere, SingularityDistance\n"
         "print(len(calls))\n"
@@ -378,7 +378,7 @@ def test_lazy_packages_match_their_tables(package):
 def test_lazy_facade_matches_its_table():
     import pnskit
 
-    assert LAZY_PACKAGES == ["pnskit", "pnskit.avoidance", "pnskit.plan", "pnskit.planner", "pnskit.pns",
+    assert LAZY_PACKAGES == ["pnskit", "pnskit.avoidance", "pnskit.control", "pnskit.plan", "pnskit.pns",
                              "pnskit.singularity"]
     assert set(pnskit.__all__) == set(lazy_table("pnskit"))
     assert pnskit.avoidance.PNS is pnskit.PNS  # a subpackage is an attribute on first use, as it was when eager

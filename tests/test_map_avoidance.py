@@ -35,7 +35,7 @@ import pytest
 
 import pnskit
 from pnskit.avoidance import DEFAULT_D_CIRC, DEFAULT_D_SAFE
-from pnskit.planner import JointPath, Planner
+from pnskit.control import JointPath, Planner
 
 RATE = 500.0
 HALF_LENGTH = 0.4  # rad, q_s ∓ HALF_LENGTH along the normal

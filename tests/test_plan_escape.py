@@ -157,7 +157,7 @@ def test_a_start_inside_the_clearance_margin_is_left_with_the_distance_rising(ar
 def test_plan_path_leaves_the_home_pose_by_a_self_motion(arm):
     """plan_path from the home pose: E stays at the path's start (Pinocchio FK) while the arm leaves
     the map (σ rising monotonically, numpy SVD), then follows the line with the floor held."""
-    from pnskit.planner import StraightLine
+    from pnskit.control import StraightLine
 
     M = arm.placement(HOME)
     line = StraightLine(duration=1.0, start=M, end=M.translation + [0.0, 0.05, -0.05])

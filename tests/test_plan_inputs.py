@@ -120,7 +120,7 @@ def test_npz_with_object_arrays_or_one_array_is_not_a_trajectory(tmp_path):
 #: (figures, viewer, simulation, the mapper's cluster, the CLI) and the parts of pnskit a joint-space
 #: plan does not use (the control loop, Cartesian planning, scene files).
 NOT_ON_THE_PLAN_PATH = ("matplotlib", "matplotlib.pyplot", "meshcat", "mujoco", "dask", "typer", "rich",
-                        "pnskit.viewer", "pnskit.sim", "pnskit.cli", "pnskit.figures", "pnskit.planner.planner",
+                        "pnskit.viewer", "pnskit.sim", "pnskit.cli", "pnskit.figures", "pnskit.control.planner",
                         "pnskit.plan.cartesian", "pnskit.plan.scene")
 
 _FRESH = """

@@ -24,9 +24,9 @@ from oracles import (  # noqa: E402
     with_midpoints,
 )
 from pnskit import InputError  # noqa: E402
+from pnskit.control import StraightLine  # noqa: E402
 from pnskit.plan import Obstacle, PlanStatus, plan_path  # noqa: E402
 from pnskit.plan.tasks import load_walking_tasks, outward_lines  # noqa: E402
-from pnskit.planner import StraightLine  # noqa: E402
 
 RATIO_MIN = 5e-3
 POSITION_TOL, ORIENTATION_TOL = 1e-4, 1e-3
@@ -146,7 +146,7 @@ def test_plan_path_takes_a_list_of_poses(arm, walking):
 
 def test_plan_path_follows_every_kind_of_reference(arm, walking):
     """Circle, PoseTarget (a straight line to its goal), JointPath, and a Trajectory itself."""
-    from pnskit.planner import Circle, JointPath, PoseTarget
+    from pnskit.control import Circle, JointPath, PoseTarget
 
     q0 = walking[0].q0
     M0 = arm.placement(q0)

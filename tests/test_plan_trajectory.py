@@ -15,9 +15,9 @@ pytest.importorskip("toppra")
 
 import pnskit  # noqa: E402
 from oracles import envelope, pose_errors, sigma_ratios  # noqa: E402
+from pnskit.control import Planner  # noqa: E402
 from pnskit.plan import Obstacle, Trajectory, plan_path, time_optimal  # noqa: E402
 from pnskit.plan.tasks import load_walking_tasks  # noqa: E402
-from pnskit.planner import Planner  # noqa: E402
 
 
 @pytest.fixture(scope="module")

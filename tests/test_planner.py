@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 
 import pnskit
-from pnskit.planner import Circle, JointPath, Log, Planner, PoseTarget, StraightLine, pose_error
+from pnskit.control import Circle, JointPath, Log, Planner, PoseTarget, StraightLine, pose_error
 from pnskit.scenarios import METHODS, SCENARIOS, make_scenario, make_solver
 
 Q0 = np.array([0.1, 0.3, 0.3, 0.4, 0.8, 0.2, 0.6, 0.1])
@@ -213,7 +213,7 @@ def test_the_loop_pauses_the_cyclic_collector_and_creates_no_cycles(arm):
 def test_summary_keys_carry_their_units(arm):
     """Log.summary's dimensional keys end in their unit; the older names still read the same value;
     the values agree with the log's own arrays (max |q̈|, max tracking error, time scaled, delay)."""
-    from pnskit.planner.log import SUMMARY_ALIASES, Summary
+    from pnskit.control.log import SUMMARY_ALIASES, Summary
 
     q0 = np.array([0.1, 0.3, 0.3, 0.4, 0.8, 0.2, 0.6, 0.1])
     start = arm.placement(q0)
@@ -235,8 +235,8 @@ def test_summary_keys_carry_their_units(arm):
 def test_poses_only_shows_the_pose_and_twist_and_hides_the_joint_path(arm):
     """PosesOnly.of(a JointPath): the same target and twist at every time, no joint preference and
     no preview of its own; without a reference to show it says so."""
+    from pnskit.control.reference import JointPath, PosesOnly
     from pnskit.errors import InputError
-    from pnskit.planner.trajectory import JointPath, PosesOnly
 
     q0 = np.r_[0.1, 0.35, 0.4, 0.6, -0.9, 0.3, 0.8, 0.2]
     inner = JointPath(duration=1.0, gain=5.0, arm=arm, q_start=q0, q_end=q0 + 0.3)

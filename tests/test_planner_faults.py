@@ -17,10 +17,10 @@ import pytest
 
 import pnskit
 from oracles import envelope
-from pnskit.planner import Log, Planner, StraightLine
-from pnskit.planner.outcome import FrozenMeasurement, RunFaultError, RunInterrupted, RunOutcome, StopStatus
-from pnskit.planner.plant import KinematicPlant
-from pnskit.planner.stop import braking_ramp
+from pnskit.control import Log, Planner, StraightLine
+from pnskit.control.outcome import FrozenMeasurement, RunFaultError, RunInterrupted, RunOutcome, StopStatus
+from pnskit.control.plant import KinematicPlant
+from pnskit.control.stop import braking_ramp
 
 Q0 = np.array([0.1, 0.3, 0.3, 0.4, 0.8, 0.2, 0.6, 0.1])
 RATE = 1000.0
@@ -323,7 +323,7 @@ def test_braking_ramp_brakes_a_joint_near_its_limit_alone():
 def test_an_interrupt_between_the_calls_stops_after_the_last_command_executed(arm, clean, monkeypatch):
     """A KeyboardInterrupt in the loop's own bookkeeping (no SIGINT handler of the planner's: here
     in the recorder, after the plant executed the tick's command) still stops from that command."""
-    import pnskit.planner.log as log_module
+    import pnskit.control.log as log_module
 
     at = TICKS["kbd"]
     calls = []

@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import pnskit
-from pnskit.planner import Planner
+from pnskit.control import Planner
 
 ARM = pnskit.load_arm()
 ZONE = 0.1

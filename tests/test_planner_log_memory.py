@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import pnskit
-import pnskit.planner.log as log_module
-from pnskit.planner import Log, Planner
-from pnskit.planner.log import Labels
+import pnskit.control.log as log_module
+from pnskit.control import Log, Planner
+from pnskit.control.log import Labels
 from pnskit.scenarios import make_scenario, make_solver
 
 Q0 = np.array([0.1, 0.3, 0.3, 0.4, 0.8, 0.2, 0.6, 0.1])
@@ -150,7 +150,7 @@ def test_labels_behave_as_a_sequence_of_str():
 
 @pytest.mark.parametrize("spool", [False, True])
 def test_recorder_widens_codes_past_256_distinct_labels(tmp_path, small_blocks, spool):
-    from pnskit.planner.log import Recorder
+    from pnskit.control.log import Recorder
 
     n = 700
     rec = Recorder(n, 2, 2, path=tmp_path / "s" if spool else None)
@@ -175,7 +175,7 @@ class _IdealPlant:
 
     @staticmethod
     def _state(q, qdot):
-        from pnskit.planner.plant import PlantState
+        from pnskit.control.plant import PlantState
 
         return PlantState(q=q, qdot=qdot, effort=np.zeros(len(q)), saturated=np.zeros(len(q), dtype=bool))
 
@@ -184,7 +184,7 @@ def test_columns_kept_as_rules_are_the_recorded_ones_bit_for_bit(arm, tmp_path):
     """t, τ and q of a run in memory (rules) against the same run spooled (every column stored) and
     on a plant that measures the set-point (q stored): the same bytes, on a run whose task scale
     varies (the envelope slows a 1 m/s line down) so that τ is not t."""
-    from pnskit.planner import StraightLine
+    from pnskit.control import StraightLine
 
     line = StraightLine(duration=0.3, start=arm.placement(Q0), end=arm.position(Q0) + [0.0, 0.3, 0.0], gain=10.0)
 
@@ -215,7 +215,7 @@ def test_columns_kept_as_rules_are_the_recorded_ones_bit_for_bit(arm, tmp_path):
 def test_recorder_keeps_an_array_from_the_step_that_breaks_a_rule():
     """t off its tick, τ off τ + s·dt (and a −0.0 where the rule gives +0.0): from that step on the
     column is an array, holding exactly what was recorded; before it, what the rule gave."""
-    from pnskit.planner.log import Recorder
+    from pnskit.control.log import Recorder
 
     dt, n = 1e-3, 12
     t = np.arange(n) * dt

@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 import pnskit
-from pnskit.planner import Planner, StraightLine
-from pnskit.planner.tasks import Task
+from pnskit.control import Planner, StraightLine
+from pnskit.control.tasks import Task
 
 DATA = Path(__file__).parent / "data" / "tasks_rtr6.json"
 
@@ -90,8 +90,8 @@ import importlib, json, pkgutil
 import numpy as np
 from numba.core.registry import CPUDispatcher
 import pnskit, pnskit.kernel as K
-from pnskit.planner import Planner
-from pnskit.planner.tasks import Task
+from pnskit.control import Planner
+from pnskit.control.tasks import Task
 
 def signatures():
     out = {}

@@ -44,8 +44,8 @@ from pnskit.avoidance import (
     SingularityDistance,
     sigma_ratio_gradient,
 )
-from pnskit.planner import Planner
-from pnskit.planner.trajectory import ConstantTwist
+from pnskit.control import Planner
+from pnskit.control.reference import ConstantTwist
 
 ARMS = ["rtr6", "ur5", "panda", "xarm7"]
 RATE = 1000.0

@@ -15,7 +15,7 @@ def test_without_mujoco_the_error_names_the_extra():
     r = _python("""
         import sys
         sys.modules["mujoco"] = None  # as if not installed
-        import pnskit, pnskit.planner.plant  # the core and the plant protocol do not need it
+        import pnskit, pnskit.control.plant  # the core and the plant protocol do not need it
         try:
             import pnskit.sim
         except ImportError as exc:
@@ -27,7 +27,7 @@ def test_without_mujoco_the_error_names_the_extra():
 
 def test_import_pnskit_does_not_import_mujoco():
     r = _python("""
-        import sys, pnskit, pnskit.planner
+        import sys, pnskit, pnskit.control
         print("mujoco" in sys.modules)
     """)
     assert r.returncode == 0, r.stderr

@@ -7,7 +7,7 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco", reason="pnskit.sim needs the optional extra pnskit[sim]")
 
-from pnskit.planner.plant import KinematicPlant, Plant, PlantState  # noqa: E402
+from pnskit.control.plant import KinematicPlant, Plant, PlantState  # noqa: E402
 from pnskit.sim import MujocoPlant, RecordingPlant, ServoGains, SimulationError  # noqa: E402
 
 DT = 1e-3  # the planner's 1 kHz
@@ -180,7 +180,7 @@ def test_planner_run_in_mujoco_tracks_the_kinematic_run(arm):
     import inspect
 
     import pnskit
-    from pnskit.planner import Planner, StraightLine
+    from pnskit.control import Planner, StraightLine
 
     if "plant" not in inspect.signature(Planner).parameters:
         pytest.skip("the Planner has no plant= keyword yet")
@@ -200,7 +200,7 @@ def test_simulated_run_replays_beside_its_plan(arm):
     import inspect
 
     import pnskit
-    from pnskit.planner import Planner, StraightLine
+    from pnskit.control import Planner, StraightLine
     from pnskit.viewer import ArmViewer
 
     if "plant" not in inspect.signature(Planner).parameters:
@@ -223,7 +223,7 @@ def test_compare_gives_kinematic_and_simulated_rows(arm, tmp_path, monkeypatch):
     import inspect
 
     import pnskit
-    from pnskit.planner import Planner, StraightLine
+    from pnskit.control import Planner, StraightLine
     from pnskit.sim import compare
 
     if "plant" not in inspect.signature(Planner).parameters:

@@ -19,10 +19,10 @@ from scipy.optimize import linprog
 import pnskit.pns.step_qp as step_qp_module
 from oracles import envelope
 from pnskit import PNS, InputError, JointLimits, load_arm
+from pnskit.control import Planner
+from pnskit.control.tasks import Task
 from pnskit.kernel.control_step import FLAG_YIELDED, _tighten
 from pnskit.kernel.qp import QP_INFEASIBLE, QP_ITERATION_CAP, QP_OPTIMAL, active_set_qp
-from pnskit.planner import Planner
-from pnskit.planner.tasks import Task
 from pnskit.pns.constraint import Rows
 from pnskit.pns.step_qp import TASK_TOLERANCE, StepQP, available_backends, library_solve, proxsuite_solve, stack_rows
 

@@ -5,7 +5,7 @@ QP divided by ``nᵀz = 0`` for a row whose normal lay, to rounding, in the span
 ones; :func:`pnskit.kernel.qp._in_active_span`). Here, from the home pose and one member of
 every Table 1 family of the bundled arm (all singular: σ_min/σ_max ≈ 0, checked by numpy's SVD of
 Pinocchio's J), E is commanded along 64 directions (8 azimuths × 8 elevations, both signs of z) at
-5 cm/s through the :class:`~pnskit.planner.Planner` with the default controller
+5 cm/s through the :class:`~pnskit.control.Planner` with the default controller
 ``PNS(arm, avoid_singularities=True)``. Every run: no exception, every command finite and inside
 the envelope (|q̇| ≤ v, |q̈| ≤ a from rest, q + q̇ dt in the limits: the log and the arm's limits
 only), and E — Pinocchio's FK of every logged q and of the last one commanded — within 5 mm of
@@ -27,8 +27,8 @@ import pytest
 
 import pnskit
 from oracles import sigma_ratios
-from pnskit.planner import Planner
-from pnskit.planner.trajectory import ConstantTwist
+from pnskit.control import Planner
+from pnskit.control.reference import ConstantTwist
 from pnskit.singularity import PUBLISHED
 
 ARM = pnskit.load_arm()

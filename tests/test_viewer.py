@@ -338,7 +338,7 @@ def test_replay_single_sample_and_nan_distance_from_a_log(viewer):
 
 
 def test_replay_of_a_planner_log(viewer, arm):
-    planner = pytest.importorskip("pnskit.planner")
+    planner = pytest.importorskip("pnskit.control")
     t, Q = _trajectory(8)
     n = len(t)
     sv = np.array([np.linalg.svd(arm.jacobian(q), compute_uv=False) for q in Q])

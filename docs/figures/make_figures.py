@@ -39,7 +39,7 @@ def main() -> None:
     except ImportError:
         pass
     try:  # figures from real planner runs (the planner is optional for this script)
-        from pnskit.planner import Planner
+        from pnskit.control import Planner
         from pnskit.scenarios import make_scenario, make_solver
 
         sc = make_scenario("joint_limit", arm)

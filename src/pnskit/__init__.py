@@ -3,7 +3,7 @@
 Pipeline (one module per concept): model and kinematics (:mod:`pnskit.arm`) →
 singularity map and detection (:mod:`pnskit.singularity`) → PNS solver and
 constraints (:mod:`pnskit.pns`) → singularity-distance layer (:mod:`pnskit.avoidance`)
-→ planner (:mod:`pnskit.planner`) → scenarios, viewer, CLI.
+→ control loop (:mod:`pnskit.control`) → global planning (:mod:`pnskit.plan`) → scenarios, viewer, CLI.
 
 The names below are loaded on first use (PEP 562): ``import pnskit`` imports
 none of the submodules but ``pnskit._extension`` (the solver core's one extension point,

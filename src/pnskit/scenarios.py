@@ -60,8 +60,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .arm import Arm
+from .control.reference import Reference, StraightLine
 from .errors import InputError, ModelError, UnknownNameError
-from .planner.trajectory import Reference, StraightLine
 from .validation import as_vector
 
 __all__ = ["Scenario", "SCENARIOS", "METHODS", "TRACKING_GAIN", "L2_CROSSING", "make_scenario", "make_solver",
@@ -169,7 +169,7 @@ def straight_line_through_L2(
 
     Returns:
         ``(q0, line, duration)``: start configuration (nq,), the reference
-        (a constant-speed :class:`~pnskit.planner.StraightLine`: ``line(t)`` is the
+        (a constant-speed :class:`~pnskit.control.StraightLine`: ``line(t)`` is the
         twist, ``line.pose(t)`` the desired placement), and the duration [s].
     """
     missing = {"SH", "UA", "EL"} - set(arm.joint_names)

@@ -32,7 +32,7 @@ def demo_command(
 ) -> None:
     """Scenario (a): pinv walks through L2; PNS with avoidance goes around it, tracking exactly."""
     from .. import PNS, figures, load_arm
-    from ..planner import Planner
+    from ..control import Planner
     from ..scenarios import make_scenario, make_solver
     from ..singularity import COMPLETE
     from .map_cmd import verify_table
@@ -63,7 +63,7 @@ def demo_command(
     # 2. From the home pose (on L2, A1, A5, W0, WE0 at once): the paper's method against the envelope.
     home = arm.neutral()
     home[arm.joint_index("TL")] = 0.3
-    from ..planner import StraightLine
+    from ..control import StraightLine
 
     line = StraightLine(duration=2.0, start=arm.placement(home), end=arm.position(home) + [0.1, 0.0, 0.0],
                         gain=10.0, profile="constant")
@@ -126,7 +126,7 @@ def _planned_path(console, arm, out: Path, rate: float) -> list[Path]:
         console.print(f"[yellow]skipped the planned path:[/yellow] {exc}")
         return []
     from .. import PNS
-    from ..planner import Planner
+    from ..control import Planner
     from ..viewer import ArmViewer, show_plan
     from .tables import metrics_table
 

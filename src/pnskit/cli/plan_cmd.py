@@ -75,10 +75,10 @@ def parse_obstacle(text: str, index: int):
 def _request(kind: str, arm, task: int, pair: int, q0: str | None, line: str | None, duration: float,
              start: str | None, goal: str | None, seed: int, planner: str, time_limit: float):
     """The planning request: ``(description, obstacles -> Trajectory)``."""
+    from ..control import StraightLine
     from ..errors import InputError
     from ..plan import plan_motion, plan_path
     from ..plan.tasks import crossing_pairs, load_walking_tasks
-    from ..planner import StraightLine
 
     if kind == "path":
         if (q0 is None) != (line is None):

@@ -31,7 +31,7 @@ def run_command(
     check_choice(plant, PLANTS, "plant")
     check_rate(rate)
     from .. import load_arm
-    from ..planner import Planner
+    from ..control import Planner
     from ..scenarios import make_scenario, make_solver
 
     console = make_console()

@@ -77,7 +77,7 @@ def legend(columns: Sequence[Column]) -> Text:
     return Text("\n".join(f"  {c.header}: {c.meaning}" for c in columns if c.meaning))
 
 
-#: Columns of :func:`metrics_table` after the name columns, with the :meth:`pnskit.planner.Log.summary` key of each.
+#: Columns of :func:`metrics_table` after the name columns, with the :meth:`pnskit.control.Log.summary` key of each.
 METRIC_COLUMNS: tuple[tuple[Column, str, str], ...] = (
     (Column("max |q̇|/v [–]", "largest joint speed over its speed limit, over the run"),
      "max_qdot_over_limit", "{:.3f}"),
@@ -109,7 +109,7 @@ def _cell(value: Any, fmt: str) -> str:
 
 
 def metrics_table(rows: Sequence[tuple[str, str, dict]], title: str, width: int | None = None) -> tuple[Table, Text]:
-    """The table of :meth:`pnskit.planner.Log.summary` rows ``(scenario, method, metrics)`` and its legend.
+    """The table of :meth:`pnskit.control.Log.summary` rows ``(scenario, method, metrics)`` and its legend.
 
     The scenario column is left out when every row has the same scenario (the title names it);
     ``width``: the terminal's, to print the table transposed when it would not fit (:func:`table`).

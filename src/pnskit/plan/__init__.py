@@ -10,7 +10,7 @@ constraining the configuration space and a suitable planner can guide the robot 
   then TOPP-RA along the path parameter (:mod:`.cartesian`).
 * :class:`Trajectory` — their result: samples at the control rate, ``fraction``, ``status`` (a
   :class:`PlanStatus`), ``reason`` and ``message`` in words;
-  a :class:`~pnskit.planner.trajectory.Reference` the :class:`~pnskit.planner.Planner` tracks
+  a :class:`~pnskit.control.reference.Reference` the :class:`~pnskit.control.Planner` tracks
   with PNS, which ``MujocoPlant`` executes (:mod:`.trajectory`).
 * Starts and goals on the map or inside the clearance margin are left (reached) along a short
   straight escape of ≤ ``escape_radius`` on which σ_min/σ_max rises (falls) monotonically (:mod:`.escape`).

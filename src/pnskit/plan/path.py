@@ -2,7 +2,7 @@
 
 :class:`CartesianPath` gives the pose of E at the path parameter τ ∈ [0, duration]:
 
-* a :class:`~pnskit.planner.trajectory.Reference` (``StraightLine``, ``Circle``,
+* a :class:`~pnskit.control.reference.Reference` (``StraightLine``, ``Circle``,
   ``ConstantTwist``, ``JointPath``, a planned ``Trajectory``, …): its ``target(τ)``, τ its own
   time [s]; a ``PoseTarget`` (closed-loop IK toward a fixed pose has no path of its own)
   becomes the straight line — position linear, rotation geodesic — from E's start pose to
@@ -23,8 +23,8 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
+from ..control.reference import ConstantTwist, PoseTarget, Reference, StraightLine
 from ..errors import InputError
-from ..planner.trajectory import ConstantTwist, PoseTarget, Reference, StraightLine
 from .ik import rotation_log
 
 __all__ = ["CartesianPath", "ROTATION_LENGTH"]

@@ -32,8 +32,8 @@ import pinocchio as pin
 
 from ..arm import Arm
 from ..avoidance.guard import DEFAULT_RATIO_MIN, ConditioningGuard
+from ..control.reference import ConstantTwist, StraightLine
 from ..errors import InputError
-from ..planner.trajectory import ConstantTwist, StraightLine
 from .ik import BatchIK, rotation_log
 from .validity import ValidityChecker
 
@@ -68,7 +68,7 @@ class WalkingTask:
     index: int
 
     def reference(self, arm: Arm, gain: float = 0.0) -> ConstantTwist:
-        """The line as a :class:`~pnskit.planner.trajectory.ConstantTwist` from FK(q0)."""
+        """The line as a :class:`~pnskit.control.reference.ConstantTwist` from FK(q0)."""
         return ConstantTwist(duration=self.duration, gain=gain, start=arm.placement(self.q0),
                              twist_value=np.array(self.twist, dtype=float))
 

@@ -4,11 +4,11 @@
 :func:`~pnskit.plan.plan_path` return — ``t``, ``q``, ``q̇``, ``q̈`` sampled at the
 control period, the path parameter ``tau`` of each sample, the planned ``fraction`` of the
 request and its :class:`PlanStatus` (below 1, also the ``reason`` in words) — and is a
-:class:`~pnskit.planner.trajectory.Reference`:
+:class:`~pnskit.control.reference.Reference`:
 
 * ``target(t)`` / ``twist(t)``: the planned placement of E (for :func:`~pnskit.plan.plan_path` the
   *requested* path's pose at ``tau(t)``) and its feed-forward twist ``J(q(t)) q̇(t)``, so the
-  :class:`~pnskit.planner.Planner` tracks it with task feedback (``gain`` [1/s]);
+  :class:`~pnskit.control.Planner` tracks it with task feedback (``gain`` [1/s]);
 * ``joint_preference(t, q) = (q̇_d(t), k_q (q_d(t) − q))``: the joint feed-forward and a joint
   feedback (``joint_gain`` [1/s]), which the Planner passes to PNS as the joint path to track
   (``qdot_ref``, ``qdot_correction``: followed at the task's scale, with priority over speed and
@@ -33,8 +33,8 @@ import pinocchio as pin
 
 from ..arm import Arm
 from ..collision import Obstacle
+from ..control.reference import Reference
 from ..errors import InputError
-from ..planner.trajectory import Reference
 
 __all__ = ["Trajectory", "PlanStatus", "DEFAULT_TASK_GAIN", "DEFAULT_JOINT_GAIN"]
 
@@ -205,7 +205,7 @@ class Trajectory(Reference):
 
     def joint_preference(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(q̇_d(t), k_q (q_d(t) − q))`` [rad/s]: the planned joint path for the controller to track
-        (:meth:`pnskit.planner.trajectory.Reference.joint_preference`; PNS follows it at the task's
+        (:meth:`pnskit.control.reference.Reference.joint_preference`; PNS follows it at the task's
         scale, with priority over speed and criterion 6). The trajectory is time-optimal inside the
         limits already (TOPP-RA), so it needs no preview of the path speed."""
         return self.joint_velocity(t), self.joint_gain * (self.joint_position(t) - q)

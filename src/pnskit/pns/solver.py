@@ -29,7 +29,7 @@ paper's step.
   Inequality rows beyond the paper (the conditioning guard) are met, if q̇ violates them, by
   the step QP below without a box.
 * **A control step** (:attr:`~.outcome.StepAlgorithm.CONTROL`; ``step(q, ẋ, qdot_prev=…, dt=…)``
-  with the envelope on, as the :class:`~pnskit.planner.Planner` calls it): one small QP
+  with the envelope on, as the :class:`~pnskit.control.Planner` calls it): one small QP
   (:mod:`.step_qp`) — the envelope box (:mod:`.envelope`), tightened by the single-joint rows; the hard
   and safety rows as inequalities; the task time-scaled before it is left; criterion (6) about
   q̇_unc — or no QP at all when q̇_unc already meets everything (:attr:`~.outcome.StepStatus.CLOSED_FORM`). The
@@ -573,13 +573,13 @@ class PNS:
                 envelope applies (module doc); omitted, the step is a kinematic query.
             qdot_ref, qdot_correction: a joint path to track in this step [rad/s, m/s], (m,) each:
                 its velocity at full speed and a feedback toward it (the planner passes
-                :meth:`~pnskit.planner.trajectory.Reference.joint_preference` of a reference that
+                :meth:`~pnskit.control.reference.Reference.joint_preference` of a reference that
                 knows a joint path). With priority over the task's speed and over criterion (6)'s
                 preferences, the step follows ``s·q̇_ref + q̇_correction`` at the task's scale s:
                 criterion (6) becomes ``½‖Bq̇ − z_r‖² + ½ W b̄² ‖q̇ − s q̇_ref − q̇_correction‖²``
                 (W = :data:`TRACK_WEIGHT`; the closed form takes it at s = 1).
             scale_max: the largest task scale s ∈ [0, 1] this step may take: the planner's preview
-                of the path ahead (:meth:`~pnskit.planner.trajectory.Reference.preview_scale`), so
+                of the path ahead (:meth:`~pnskit.control.reference.Reference.preview_scale`), so
                 that E slows down before the limits would force it off the path. Below 1 the step
                 is a QP (the closed form is s = 1).
 

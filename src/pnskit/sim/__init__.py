@@ -7,7 +7,7 @@ those set-points on a dynamic arm before a real one sees them:
   or any ``load_arm``/``load_robot`` arm), joints in Pinocchio's order, with
   position/velocity servos whose total force is clamped at the URDF effort limits;
 * :class:`ServoGains` — the servo law and its stated gains;
-* :class:`MujocoPlant` — the :class:`pnskit.planner.plant.Plant` that steps it;
+* :class:`MujocoPlant` — the :class:`pnskit.control.plant.Plant` that steps it;
 * :class:`RecordingPlant` — keeps what a run measured, and its metrics;
 * :func:`compare` — a plan and its execution in MuJoCo, as side-by-side rows.
 

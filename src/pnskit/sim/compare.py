@@ -19,7 +19,7 @@ from .plant import MujocoPlant, SimulationError
 from .recording import RecordingPlant
 
 if TYPE_CHECKING:
-    from ..planner.log import Log
+    from ..control.log import Log
 
 __all__ = ["Comparison", "compare"]
 
@@ -29,7 +29,7 @@ class Comparison:
     """A kinematic plan and the same task executed in the simulator.
 
     Attributes:
-        plan: the kinematic run's :class:`~pnskit.planner.Log`.
+        plan: the kinematic run's :class:`~pnskit.control.Log`.
         sim: the simulated run's log (its ``q`` is the measured configuration), or
             ``None`` when the simulation diverged (``error`` says when).
         recorder: the :class:`RecordingPlant` of the simulated run (E in the simulator).
@@ -97,14 +97,14 @@ def compare(arm, make_solver: Callable[[], object], q0, reference, *, rate: floa
     Args:
         arm: the arm.
         make_solver: returns a fresh solver (one per run, so no state is shared).
-        q0, reference: the start and the reference of E (a :class:`~pnskit.planner.Reference`).
+        q0, reference: the start and the reference of E (a :class:`~pnskit.control.Reference`).
         rate: the planner's rate [Hz].
         plant: the simulated plant (default ``MujocoPlant(arm, **plant_kwargs)``).
 
     Returns:
         A :class:`Comparison`; a diverging simulation is reported in it, not raised.
     """
-    from ..planner import Planner
+    from ..control import Planner
 
     if not callable(make_solver):
         raise TypeError("make_solver must be a callable returning a fresh solver, e.g. lambda: pnskit.PNS(arm)")

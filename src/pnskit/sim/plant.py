@@ -1,6 +1,6 @@
 """The MuJoCo plant: the planner's set-points executed on a dynamic arm.
 
-:class:`MujocoPlant` implements :class:`pnskit.planner.plant.Plant`. Each
+:class:`MujocoPlant` implements :class:`pnskit.control.plant.Plant`. Each
 control period of length ``dt`` (a whole number ``n`` of MuJoCo steps of
 length ``h``) it runs ``n`` substeps; in substep ``j`` (time ``t_j = j h``
 into the period) the servos of :mod:`pnskit.sim.servo` track
@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..control.plant import PlantState
 from ..errors import InputError, SimulationError
-from ..planner.plant import PlantState
 from ..validation import as_vector
 from .model import SimModel
 
@@ -29,7 +29,7 @@ __all__ = ["MujocoPlant", "SimulationError"]
 
 
 class MujocoPlant:
-    """A :class:`~pnskit.planner.plant.Plant` simulated in MuJoCo.
+    """A :class:`~pnskit.control.plant.Plant` simulated in MuJoCo.
 
     Args:
         arm: the :class:`~pnskit.arm.Arm`.

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..control.plant import PlantState
 from ..errors import InputError
-from ..planner.plant import PlantState
 from ..validation import as_matrix
 
 __all__ = ["RecordingPlant"]

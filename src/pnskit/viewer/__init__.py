@@ -17,9 +17,9 @@ from .ellipsoid import Ellipsoid, ellipsoid_transform, translational_ellipsoid
 from .gallery import GalleryEntry, singular_gallery
 from .nearness import default_manifolds, manifold_distance, nearness_colours, sigma_ratio
 from .planning import draw_obstacles, show_plan
+from .playback import Trajectory, as_trajectory
 from .scene import OfflineWindow, standalone_html
 from .screenshot import find_chromium, screenshot
-from .trajectory import Trajectory, as_trajectory
 
 __all__ = [
     "ArmViewer",

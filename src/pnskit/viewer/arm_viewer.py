@@ -27,8 +27,8 @@ from ..errors import InputError
 from ..validation import as_vector
 from .ellipsoid import ellipsoid_transform, translational_ellipsoid
 from .nearness import manifold_distance, nearness_colours
+from .playback import Trajectory, as_trajectory
 from .scene import OfflineWindow, html_from_static, standalone_html
-from .trajectory import Trajectory, as_trajectory
 
 __all__ = ["ArmViewer"]
 

@@ -13,7 +13,7 @@ Two kinds, built so that what each allows is known:
   a conditioned joint path realises (feasible by construction), on which the minimum-norm
   solution fails. What it allows: E on the path, conditioned, inside the envelope — all at once.
 
-Both return :class:`Task` objects (start, :class:`~.trajectory.JointPath` reference and the
+Both return :class:`Task` objects (start, :class:`~.reference.JointPath` reference and the
 oracle values that qualified it). The search is seeded and deterministic; feasible paths are rare
 (≈ 1 in 100–300 random candidates near the map), so :func:`feasible_paths` screens candidates
 with a coarse pseudo-inverse run first.
@@ -29,7 +29,7 @@ import numpy as np
 from ..arm import Arm
 from ..errors import InputError, ModelError
 from ..kernel import ChainKernel, small_svd
-from .trajectory import JointPath
+from .reference import JointPath
 
 __all__ = ["Task", "approach_tasks", "feasible_paths", "paced_duration", "sigma_ratio", "pinv_min_ratio"]
 
@@ -41,7 +41,7 @@ class Task:
     Attributes:
         kind: ``"approach"`` or ``"feasible"``.
         q_start, q_end: the joint path's ends [rad, m]; the run starts at rest at ``q_start``.
-        duration, gain: of the :class:`~.trajectory.JointPath` reference [s, 1/s].
+        duration, gain: of the :class:`~.reference.JointPath` reference [s, 1/s].
         family: the map family the task was built near.
         oracle: the values that qualified it (e.g. ``path_min_ratio``, ``pinv_min_ratio``).
     """
@@ -123,7 +123,7 @@ def _kinematics(arm: Arm, frame: str | None) -> Callable[[np.ndarray], tuple[np.
 
 def paced_duration(arm: Arm, q0: np.ndarray, q1: np.ndarray, share: float = 0.8, minimum: float = 1.0) -> float:
     """The duration [s] (a multiple of 0.5 s, ≥ ``minimum``) at which the straight joint path's
-    quintic timing (:class:`~.trajectory.JointPath`: peak speed 1.875 L/T, peak acceleration
+    quintic timing (:class:`~.reference.JointPath`: peak speed 1.875 L/T, peak acceleration
     5.774 L/T², L the joint's travel) stays within ``share`` of every joint's speed and acceleration
     limit: the task itself is executable; what a controller adds near the map is its own."""
     if not 0.0 < share <= 1.0:

@@ -18,7 +18,7 @@ stored) and returns the log memory-mapped from there (:meth:`Log.load` reads it 
 Saved logs (:meth:`Log.save`) hold every column as an array, so the file format is the same.
 
 A run cut short by a fault keeps every tick before it, with ``outcome``, ``fault``
-(:mod:`pnskit.planner.outcome`) and the stop that was commanded after it (``stop_*``).
+(:mod:`pnskit.control.outcome`) and the stop that was commanded after it (``stop_*``).
 """
 
 from __future__ import annotations
@@ -255,12 +255,12 @@ class Log:
             so ``t − τ`` is how late the run is (an :class:`Integral` of ``task_scale``
             when every step was kept).
         duration: the reference's duration [s]; completed: whether τ reached it.
-        outcome: how the run ended (:class:`~pnskit.planner.outcome.RunOutcome`; ``completed`` is
+        outcome: how the run ended (:class:`~pnskit.control.outcome.RunOutcome`; ``completed`` is
             ``outcome is COMPLETED``).
-        fault: what cut the run short (:class:`~pnskit.planner.outcome.RunFault`), ``None`` if
+        fault: what cut the run short (:class:`~pnskit.control.outcome.RunFault`), ``None`` if
             nothing did; the rows are the ticks before ``fault.tick``.
         stop_t, stop_q_command, stop_qdot_command: (n,), (n, nq), (n, nq) after a fault: the
-            braking ramp commanded (:mod:`pnskit.planner.stop`): each stop tick's time [s], set-point
+            braking ramp commanded (:mod:`pnskit.control.stop`): each stop tick's time [s], set-point
             and velocity, continuing the last command the plant accepted (empty without a fault or
             when the arm was at rest). stop_q_measured: (n, nq) what a plant measured meanwhile (not
             fed back; empty without a plant).
@@ -322,7 +322,7 @@ class Log:
             self.outcome = RunOutcome(self.outcome)
 
     def raise_for_fault(self) -> None:
-        """Raise :class:`~pnskit.planner.outcome.RunFaultError` (with this log attached, chained to
+        """Raise :class:`~pnskit.control.outcome.RunFaultError` (with this log attached, chained to
         the original exception) if a fault cut the run short; nothing otherwise."""
         if self.fault is not None:
             self.fault.raise_error(self)

@@ -1,7 +1,7 @@
 """A preview of the path speed for references that give only poses and twists of E.
 
-A :class:`~.trajectory.JointPath` knows its joint path and tabulates its own time-optimal scaling
-(:meth:`~.trajectory.JointPath.preview_scale`). A task-space reference (a line, a circle, an opaque
+A :class:`~.reference.JointPath` knows its joint path and tabulates its own time-optimal scaling
+(:meth:`~.reference.JointPath.preview_scale`). A task-space reference (a line, a circle, an opaque
 reference exposing only ``target``/``twist``) knows none: the controller meets a stretch it cannot
 follow at full speed only when it is there, and then relaxes the task (E leaves the path) instead
 of having slowed down before. This module previews the Cartesian path ahead instead.
@@ -45,7 +45,7 @@ import numpy as np
 from ..arm import Arm
 from ..errors import InputError, ModelError
 from ..kernel import ChainKernel, small_svd
-from .trajectory import Reference
+from .reference import Reference
 
 __all__ = ["CartesianPreview", "PreviewOptions"]
 

@@ -3,7 +3,7 @@
 A run ends in one of the :class:`RunOutcome` values. On a fault — the plant, the reference or the
 solver's step raised or returned something unusable, the plant's measurement froze, or the run was
 interrupted — the planner does not lose the run: it commands a stop inside the envelope
-(:mod:`pnskit.planner.stop`) while the plant still takes commands, and hands back the log of every
+(:mod:`pnskit.control.stop`) while the plant still takes commands, and hands back the log of every
 tick before the fault with a :class:`RunFault` (what, where, when, the original exception, how the
 stop went) in ``Log.fault``.
 

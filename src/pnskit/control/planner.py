@@ -22,14 +22,14 @@ At each tick (rate f, dt = 1/f):
 The loop keeps no per-step Jacobian: its memory is the log's arrays, a fixed
 number of floats per step (``record_every`` decimates them for long runs).
 
-Faults (:mod:`pnskit.planner.outcome`): when the plant, the reference or the step raises or
+Faults (:mod:`pnskit.control.outcome`): when the plant, the reference or the step raises or
 returns something unusable (a non-finite or mis-shaped q, twist or q̇), when the plant's
-measurement freezes while the set-points move (:class:`~pnskit.planner.outcome.FrozenMeasurement`),
+measurement freezes while the set-points move (:class:`~pnskit.control.outcome.FrozenMeasurement`),
 or on Ctrl-C, the loop stops at that tick and commands a braking ramp inside the envelope from the
-last command the plant accepted (:mod:`pnskit.planner.stop`), open loop, while the plant takes
+last command the plant accepted (:mod:`pnskit.control.stop`), open loop, while the plant takes
 commands. The log of every tick before the fault is returned with ``outcome``, ``fault`` (the kind,
 tick, time, source, message, the original exception) and the stop's commands; on Ctrl-C
-:class:`~pnskit.planner.outcome.RunInterrupted` (a ``KeyboardInterrupt``) is raised after the stop
+:class:`~pnskit.control.outcome.RunInterrupted` (a ``KeyboardInterrupt``) is raised after the stop
 with the log attached. A plant step that raises counts as not executed. A fault at the very first
 tick, before any command, raises the original exception instead (the run did not start). In the main thread, under
 Python's default SIGINT handler, the loop catches Ctrl-C itself and stops at the next tick boundary
@@ -64,8 +64,8 @@ from .log import Log, Recorder
 from .outcome import FrozenMeasurement, RunFault, RunInterrupted, RunOutcome, StopStatus
 from .plant import Plant
 from .preview import CartesianPreview, PreviewOptions
+from .reference import Point, Reference
 from .stop import braking_ramp
-from .trajectory import Point, Reference
 
 __all__ = ["Planner"]
 
@@ -150,7 +150,7 @@ class _Cut:
 
 
 class _FreezeWatch:
-    """Counts frozen ticks in a row (:class:`~pnskit.planner.outcome.FrozenMeasurement`)."""
+    """Counts frozen ticks in a row (:class:`~pnskit.control.outcome.FrozenMeasurement`)."""
 
     __slots__ = ("options", "count")
 
@@ -222,16 +222,16 @@ class Planner:
             gives the logged distance); default: the arm's analytic map if it has one.
         clip_to_limits: also clip q to the joint limits after integration (off
             by default: the planner reports violations instead of hiding them).
-        plant: what executes the set-points (:class:`~pnskit.planner.plant.Plant`);
+        plant: what executes the set-points (:class:`~pnskit.control.plant.Plant`);
             ``None``: the ideal kinematic arm, ``q ← q + q̇ dt``.
         max_delay: how long [s] a reference may run late before the run stops
             (default: the reference's duration, at least 1 s).
         record_every: keep every n-th sample in the log (1: all).
         pause_gc: pause Python's cyclic garbage collector while the loop runs (module doc).
         frozen: when a plant's measurement counts as frozen, a plant fault
-            (:class:`~pnskit.planner.outcome.FrozenMeasurement`; ``None``: not watched).
+            (:class:`~pnskit.control.outcome.FrozenMeasurement`; ``None``: not watched).
         preview: the Cartesian preview of the path speed for references that know no joint
-            path (:mod:`pnskit.planner.preview`; ``None``, the default: off). It bounds the step's
+            path (:mod:`pnskit.control.preview`; ``None``, the default: off). It bounds the step's
             task scale so that E slows down before a stretch it cannot follow at full speed.
     """
 
@@ -278,7 +278,7 @@ class Planner:
 
         Args:
             q0: initial configuration (nq,), inside the joint limits.
-            twist: a :class:`~pnskit.planner.trajectory.Reference` (closed loop when
+            twist: a :class:`~pnskit.control.reference.Reference` (closed loop when
                 its gain > 0; its time follows the task scale, module doc) or a
                 callable ``t -> (6,)`` twist of E [m/s; rad/s], world-aligned,
                 linear first (wall-clock time: a bare twist cannot wait).
@@ -290,7 +290,7 @@ class Planner:
 
         Returns:
             The log. ``log.outcome`` says how the run ended
-            (:class:`~pnskit.planner.outcome.RunOutcome`): ``COMPLETED``, ``LATE`` (the reference
+            (:class:`~pnskit.control.outcome.RunOutcome`): ``COMPLETED``, ``LATE`` (the reference
             had not ended ``max_delay`` after its duration), or a fault of the plant, the
             reference or the step — then ``log.completed`` is false, ``log.fault`` says what,
             when and how the stop went, the rows are the ticks before the fault and ``log.stop_*``

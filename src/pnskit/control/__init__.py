@@ -1,7 +1,9 @@
-"""Local motion planning (Fig. 11): references for E, the planner loop, its log, scenarios.
+"""The local control loop (Fig. 11): references for E, the :class:`Planner` loop, its log, its outcome.
 
-The names below are loaded on first use (PEP 562): ``pnskit.plan`` needs the references
-(:mod:`.trajectory`) only, not the control loop, so importing it does not import the loop.
+Global planning (OMPL, TOPP-RA) is :mod:`pnskit.plan`, one layer above. The names below are loaded
+on first use (PEP 562): ``pnskit.plan`` needs the references (:mod:`.reference`) only, not the
+control loop, so importing it does not import the loop. (The old path ``pnskit.planner`` still
+imports, with a :class:`DeprecationWarning`, for one release.)
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from
     from .log import Log
     from .outcome import FrozenMeasurement, RunFault, RunFaultError, RunInterrupted, RunOutcome, StopStatus
     from .planner import Planner
-    from .trajectory import Circle, ConstantTwist, JointPath, PoseTarget, Reference, StraightLine, pose_error, quintic
+    from .reference import Circle, ConstantTwist, JointPath, PoseTarget, Reference, StraightLine, pose_error, quintic
 
 #: Public name → the module that defines it (relative to this package).
 _LAZY = {
@@ -26,14 +28,14 @@ _LAZY = {
     "RunOutcome": ".outcome",
     "StopStatus": ".outcome",
     "Planner": ".planner",
-    "Circle": ".trajectory",
-    "ConstantTwist": ".trajectory",
-    "JointPath": ".trajectory",
-    "PoseTarget": ".trajectory",
-    "Reference": ".trajectory",
-    "StraightLine": ".trajectory",
-    "pose_error": ".trajectory",
-    "quintic": ".trajectory",
+    "Circle": ".reference",
+    "ConstantTwist": ".reference",
+    "JointPath": ".reference",
+    "PoseTarget": ".reference",
+    "Reference": ".reference",
+    "StraightLine": ".reference",
+    "pose_error": ".reference",
+    "quintic": ".reference",
 }
 
 __all__ = ["Circle", "ConstantTwist", "FrozenMeasurement", "JointPath", "Log", "Planner", "PoseTarget", "Reference",
