@@ -92,17 +92,22 @@ nitpick_ignore_regex = [(r"py:.*", _EXTERNAL.pattern)]
 # as ``pnskit.plan.trajectory.Trajectory``) resolve to that one entry (``_resolve_public``).
 
 
-def _walk_pnskit() -> dict[str, object]:
-    """Every module of pnskit, imported (autodoc imports them all anyway)."""
+def _walk_pnskit() -> tuple[dict[str, object], list[str]]:
+    """Every module of pnskit, imported (autodoc imports them all anyway), and the old paths of
+    moved modules (shims with a ``MOVED_TO``, which warn on import): those have no page."""
     import importlib
     import pkgutil
+    import warnings
 
     import pnskit
 
     modules: dict[str, object] = {"pnskit": pnskit}
-    for info in pkgutil.walk_packages(pnskit.__path__, "pnskit."):
-        modules[info.name] = importlib.import_module(info.name)
-    return modules
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        for info in pkgutil.walk_packages(pnskit.__path__, "pnskit."):
+            modules[info.name] = importlib.import_module(info.name)
+    moved = sorted(name for name, module in modules.items() if hasattr(module, "MOVED_TO"))
+    return {n: m for n, m in modules.items() if n not in moved}, moved
 
 
 def _public_api() -> tuple[dict[str, str], dict[str, list[str]], dict[str, list[str]]]:
@@ -232,9 +237,9 @@ def _source(module_name: str) -> str:
         return ""
 
 
-_MODULES = _walk_pnskit()
+_MODULES, _OLD_PATHS = _walk_pnskit()
 _CANONICAL, _MOVED, _SUMMARY = _public_api()
-autosummary_context = {"moved": _MOVED, "summary": _SUMMARY, "constants": _constants()}
+autosummary_context = {"moved": _MOVED, "summary": _SUMMARY, "constants": _constants(), "old_paths": _OLD_PATHS}
 
 
 def _object_path(module: str, dotted: str) -> str | None:
