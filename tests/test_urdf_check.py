@@ -124,9 +124,10 @@ def test_accepted_file_with_urdfdom_complaints_warns(tmp_path):
     )
     path = tmp_path / "no_mass.urdf"
     path.write_text(text)
-    with pytest.warns(URDFWarning, match=r"no_mass\.urdf.*must have a mass element"):
+    with pytest.warns(URDFWarning, match=r"no_mass\.urdf.*must have a mass element") as rec:
         arm = pnskit.load_arm(path)
     assert arm.joint_names == ("j1",)
+    assert [w.filename for w in rec] == [__file__]  # said at the line that called load_arm
 
 
 def test_valid_files_pass_the_check():
@@ -216,6 +217,7 @@ def test_mimic_fingers_below_the_chain_are_locked_with_a_note(tmp_path):
     with pytest.warns(URDFWarning, match=r"joint 'f2' mimics 'f1' \(f2 = -1·f1 \+ 0\).*locked at 0") as rec:
         arm = pnskit.load_arm(path, locked_joints=["f1"])
     assert arm.joint_names == ("j1", "j2", "j3") and len(rec) == 1
+    assert rec[0].filename == __file__  # said at the line that called load_arm
     with pytest.warns(URDFWarning, match="its leader 'f1' stays free"):
         assert pnskit.load_arm(path).joint_names == ("j1", "j2", "j3", "f1")
     with warnings.catch_warnings():

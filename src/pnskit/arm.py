@@ -20,7 +20,6 @@ Units: metres, radians, seconds. Joint vectors are in the model's joint order
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,16 +34,14 @@ from .errors import (
     UnknownFrameError,
     UnknownJointError,
     URDFError,
-    URDFWarning,
 )
 from .urdf_check import (
-    Mimic,
-    branch_joints,
     captured_stderr,
     check_structure,
     check_urdf,
-    mimic_joints,
-    urdfdom_messages,
+    mimics_to_lock,
+    urdfdom_failure,
+    warn_urdfdom_complaints,
 )
 from .validation import as_configuration, as_vector
 
@@ -367,13 +364,13 @@ def load_arm(
     is captured while it parses; when it fails, :func:`check_urdf` (yourdfpy) names the
     problem, else urdfdom's own words are quoted in the message. A file that parses costs no
     yourdfpy import (0.6 s); what urdfdom says about a file it still accepts (e.g. an
-    ``<inertial>`` without mass) becomes a :class:`URDFWarning`.
+    ``<inertial>`` without mass) becomes a :class:`~pnskit.errors.URDFWarning`.
 
     ``<mimic>`` joints (``q_j = multiplier · q_leader + offset``) are not coupled: pnskit moves
     every joint of the chain on its own. A mimic joint on the trunk of the tree (above its first
     branching, where an arm's joints are) is refused (:class:`ModelError` naming it and the way
     out: ``locked_joints=[...]``); one below it (a gripper's mimic fingers) is locked at 0 like a
-    ``locked_joints`` entry, with a :class:`URDFWarning` saying so.
+    ``locked_joints`` entry, with a :class:`~pnskit.errors.URDFWarning` saying so.
 
     Raises:
         URDFNotFoundError: the file does not exist (a ``FileNotFoundError``; the message names it).
@@ -384,7 +381,7 @@ def load_arm(
     path = default_urdf_path() if urdf_path is None else Path(urdf_path)
     root = check_structure(path)  # before urdfdom, which can crash on a broken tree
     locked = list(locked_joints)
-    for mimic in _mimics_to_lock(path, root, locked):
+    for mimic in mimics_to_lock(path, root, locked):
         locked.append(mimic.joint)
     failure: Exception | None = None
     with captured_stderr() as urdfdom:
@@ -393,17 +390,13 @@ def load_arm(
         except Exception as exc:  # Pinocchio raises ValueError/RuntimeError from C++
             failure = exc
     if failure is not None:
-        check_urdf(path)  # names the problem (URDFError) where yourdfpy sees it
-        detail = urdfdom_messages(urdfdom.text) or str(failure)
-        raise URDFError(f"could not parse URDF {path}: {detail}") from failure
+        raise urdfdom_failure(path, urdfdom.text, failure) from failure
     if _has_continuous(model):
         if not (math.isfinite(continuous_range) and continuous_range > 0):
             raise InputError(f"continuous_range must be a positive number of radians, got {continuous_range!r}")
         with captured_stderr():
             model = pin.buildModelFromXML(_continuous_as_revolute(path, float(continuous_range)))
-    if urdfdom.text.strip():  # complaints about a file urdfdom still accepted
-        warnings.warn(f"URDF {path}: urdfdom reported (the model was built regardless): "
-                      f"{urdfdom_messages(urdfdom.text)}", URDFWarning, stacklevel=2)
+    warn_urdfdom_complaints(path, urdfdom.text)  # about a file urdfdom still accepted
     if model.njoints <= 1:
         raise URDFError(f"URDF {path} defines no movable joint")
     if locked:
@@ -417,27 +410,6 @@ def load_arm(
         acceleration_limit = RTR6_ACCELERATION_LIMIT
     return Arm(model, source=str(path), wrist_centre=wrist_centre, end_frame=end_frame,
                acceleration_limit=acceleration_limit)
-
-
-def _mimics_to_lock(path: Path, root, locked: Sequence[str]) -> list[Mimic]:
-    """The mimic joints below the tree's first branching that ``locked`` leaves free (each with a
-    URDFWarning); a free mimic joint on the trunk is refused (load_arm's doc)."""
-    mimics = [m for m in mimic_joints(root, path) if m.joint not in locked]
-    if not mimics:
-        return []
-    branch = branch_joints(root)
-    for m in mimics:
-        if m.joint not in branch:
-            raise ModelError(
-                f"URDF {path}: joint {m.joint!r} mimics {m.leader!r} ({m}) and is in the arm's chain; "
-                "pnskit moves each joint on its own and does not couple them: lock it with "
-                f"load_arm(..., locked_joints=[{m.joint!r}]) (held at 0), or remove its <mimic> to move it freely")
-    for m in mimics:
-        free = "" if m.leader in locked else (f"; its leader {m.leader!r} stays free (add it to locked_joints "
-                                              "if it is not one of the arm's joints)")
-        warnings.warn(f"URDF {path}: joint {m.joint!r} mimics {m.leader!r} ({m}) below the arm's chain "
-                      f"(a gripper's finger): locked at 0, as in locked_joints{free}", URDFWarning, stacklevel=3)
-    return mimics
 
 
 def _has_continuous(model: pin.Model) -> bool:

@@ -15,24 +15,28 @@ refuses, with one :class:`~pnskit.errors.URDFError` naming the file and the link
 :func:`check_urdf` adds what only a full read finds (yourdfpy: numbers that do not parse,
 ``<limit>`` without ``effort``/``velocity``); ``load_arm`` runs it only when urdfdom fails.
 :func:`mimic_joints` and :func:`branch_joints` say which joints a ``<mimic>`` couples and which
-lie below the first branching of the tree (a gripper's fingers), for ``load_arm``'s mimic rule.
-:func:`captured_stderr` keeps urdfdom's words off the terminal and returns them.
+lie below the first branching of the tree (a gripper's fingers); :func:`mimics_to_lock` applies
+``load_arm``'s mimic rule with them. :func:`captured_stderr` keeps urdfdom's words off the terminal
+and returns them; :func:`urdfdom_failure` and :func:`warn_urdfdom_complaints` turn them into the
+error of a file urdfdom refused and the warning about one it accepted.
 """
 
 from __future__ import annotations
 
 import os
 import sys
+import warnings
 import xml.etree.ElementTree as ET
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import URDFError, URDFNotFoundError
+from .errors import ModelError, URDFError, URDFNotFoundError, URDFWarning
 
 __all__ = ["URDF_JOINT_TYPES", "Captured", "Mimic", "check_structure", "check_urdf", "structure_problems",
-           "mimic_joints", "branch_joints", "captured_stderr", "urdfdom_messages"]
+           "mimic_joints", "branch_joints", "mimics_to_lock", "captured_stderr", "urdfdom_messages", "urdfdom_failure",
+           "warn_urdfdom_complaints"]
 
 #: Joint types of the URDF specification (urdfdom rejects any other).
 URDF_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
@@ -203,6 +207,32 @@ def branch_joints(root: ET.Element) -> frozenset[str]:
     return frozenset(j.get("name") or "" for j in _joints(root)) - trunk
 
 
+def mimics_to_lock(path: str | Path, root: ET.Element, locked: Sequence[str]) -> list[Mimic]:
+    """The mimic joints below the tree's first branching that ``locked`` leaves free, for
+    :func:`~pnskit.arm.load_arm` to lock (each with a :class:`~pnskit.errors.URDFWarning`).
+
+    Raises:
+        ModelError: a free mimic joint on the trunk (above the first branching, where an arm's
+            joints are): pnskit does not couple joints; the message names ``locked_joints``.
+    """
+    mimics = [m for m in mimic_joints(root, path) if m.joint not in locked]
+    if not mimics:
+        return []
+    branch = branch_joints(root)
+    for m in mimics:
+        if m.joint not in branch:
+            raise ModelError(
+                f"URDF {path}: joint {m.joint!r} mimics {m.leader!r} ({m}) and is in the arm's chain; "
+                "pnskit moves each joint on its own and does not couple them: lock it with "
+                f"load_arm(..., locked_joints=[{m.joint!r}]) (held at 0), or remove its <mimic> to move it freely")
+    for m in mimics:
+        free = "" if m.leader in locked else (f"; its leader {m.leader!r} stays free (add it to locked_joints "
+                                              "if it is not one of the arm's joints)")
+        warnings.warn(f"URDF {path}: joint {m.joint!r} mimics {m.leader!r} ({m}) below the arm's chain "
+                      f"(a gripper's finger): locked at 0, as in locked_joints{free}", URDFWarning, stacklevel=3)
+    return mimics
+
+
 # -------------------------------------------------------------- the full check
 def check_urdf(path: str | Path) -> None:
     """Check that ``path`` holds a URDF that Pinocchio's parser (urdfdom) accepts.
@@ -300,3 +330,21 @@ def urdfdom_messages(text: str) -> str:
     lines = [ln.strip() for ln in text.splitlines()]
     keep = [ln.removeprefix("Error:").strip() for ln in lines if ln and not ln.startswith("at line ")]
     return "; ".join(keep)
+
+
+def urdfdom_failure(path: str | Path, text: str, failure: Exception) -> URDFError:
+    """The error of a file urdfdom refused (``text``: what it wrote to stderr, ``failure``: what
+    Pinocchio raised): :func:`check_urdf` raises its own :class:`URDFError` where yourdfpy sees the
+    problem; else the one returned quotes urdfdom's words (or the exception's, when it wrote none)."""
+    check_urdf(path)
+    detail = urdfdom_messages(text) or str(failure)
+    return URDFError(f"could not parse URDF {path}: {detail}")
+
+
+def warn_urdfdom_complaints(path: str | Path, text: str) -> None:
+    """A :class:`~pnskit.errors.URDFWarning` (at the caller of :func:`~pnskit.arm.load_arm`) quoting
+    what urdfdom wrote about a file it still accepted (e.g. an ``<inertial>`` without mass); none
+    when it wrote nothing."""
+    if text.strip():
+        warnings.warn(f"URDF {path}: urdfdom reported (the model was built regardless): "
+                      f"{urdfdom_messages(text)}", URDFWarning, stacklevel=3)
