@@ -18,6 +18,7 @@ pytest.importorskip("toppra")
 
 from oracles import sigma_ratios  # noqa: E402
 from pnskit import InputError  # noqa: E402
+from pnskit.control import StraightLine  # noqa: E402
 from pnskit.plan import (  # noqa: E402
     MotionOptions,
     PathOptions,
@@ -30,7 +31,6 @@ from pnskit.plan import (  # noqa: E402
     plan_path,
 )
 from pnskit.plan.tasks import load_walking_tasks  # noqa: E402
-from pnskit.planner import StraightLine  # noqa: E402
 
 
 @pytest.mark.parametrize("cls, field, value", [
