@@ -131,12 +131,13 @@ SEARCHED = ("src", "tests", "benchmarks", "docs", "notebooks", "tools")
 
 
 def _project_files():
-    for top in SEARCHED:
-        for path in sorted((ROOT / top).rglob("*")):
-            generated = {"generated", "_generated", "build", "out", ".ipynb_checkpoints", "__pycache__"}
-            if path.suffix in (".py", ".md", ".rst", ".txt", ".toml", ".cfg") and path.is_file() and not (
-                    generated & set(path.relative_to(ROOT).parts)):
-                yield path
+    # the files under version control (a checkout also holds build output: egg-info, generated API pages)
+    tracked = subprocess.run(["git", "ls-files", "--", *SEARCHED], cwd=ROOT, capture_output=True, text=True,
+                             check=True).stdout.split()
+    for name in sorted(tracked):
+        path = ROOT / name
+        if path.suffix in (".py", ".md", ".rst", ".txt", ".toml", ".cfg") and path.is_file():
+            yield path
     yield ROOT / "README.md"
     yield ROOT / "Makefile"
     yield ROOT / "pyproject.toml"

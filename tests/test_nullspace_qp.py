@@ -19,14 +19,14 @@ from scipy.optimize import linprog, lsq_linear
 
 import pnskit.pns.step_qp as step_qp_module
 from pnskit import PNS, InputError, load_arm
+from pnskit.control import Planner
+from pnskit.control.tasks import Task
 from pnskit.kernel.control_step import assemble_step, prepare_step
 from pnskit.kernel.linalg import small_svd
 from pnskit.kernel.nullspace_qp import NS_INFO_SIZE, exact_particular, solve_nullspace_basis_into
 from pnskit.kernel.nullspace_qp import null_space as ns_basis
 from pnskit.kernel.pns_core import pns_core
 from pnskit.kernel.step_qp import INFO_SIZE, solve_step_qp
-from pnskit.planner import Planner
-from pnskit.planner.tasks import Task
 from pnskit.pns.nullspace_qp import ReducedOutcome, reduce_step, solve_reduced, solve_step_nullspace
 from pnskit.pns.step_qp import (
     PATH_OVER_SPEED,
@@ -392,7 +392,7 @@ def test_the_fallback_is_reported_where_highs_finds_the_held_task_infeasible_at_
     HiGHS finds no (q̇, s) with J q̇ = s J J⁺ẋ, the box and the hard and safety rows — except on near-singular
     steps (σ_min/σ_max < 10⁻⁵, |J⁺ẋ| ~ 10⁴ rad/s: the feasible set is s ≈ 0 without interior, which HiGHS
     accepts at its 10⁻⁷ tolerance): counted, at most 1 %."""
-    from pnskit.planner.trajectory import ConstantTwist
+    from pnskit.control.reference import ConstantTwist
 
     recorded = []
     original = step_qp_module.control_step_into

@@ -21,8 +21,8 @@ from pnskit import InputError  # noqa: E402
 from pnskit.control import StraightLine  # noqa: E402
 from pnskit.plan import (  # noqa: E402
     MotionOptions,
+    OMPLPlanner,
     PathOptions,
-    Planner,
     PlanStatus,
     SingularCriterion,
     ValidityChecker,
@@ -52,7 +52,7 @@ def test_each_bad_field_is_refused_by_name(cls, field, value):
 
 
 def test_strings_become_enums_and_the_checker_is_built_from_the_options(arm):
-    assert MotionOptions(planner="KPIECE1").planner is Planner.KPIECE1
+    assert MotionOptions(planner="KPIECE1").planner is OMPLPlanner.KPIECE1
     assert ValidityOptions(singular="none").singular is SingularCriterion.NONE
     assert PathOptions(beam=12.0).beam == 12 and isinstance(PathOptions(beam=12.0).beam, int)
     criteria = ValidityOptions(ratio_min=0.02, singular="none", clearance=0.01)

@@ -5,7 +5,7 @@ constraining the configuration space and a suitable planner can guide the robot 
 
 * :func:`plan_motion` — joint space, OMPL (RRTConnect by default) around obstacles and the map,
   simplified, then TOPP-RA under the speed and acceleration limits (:mod:`.motion`); its options a
-  :class:`MotionOptions` (the OMPL search a :class:`Planner`).
+  :class:`MotionOptions` (the OMPL search a :class:`OMPLPlanner`).
 * :func:`plan_path` — a Cartesian path of E with look-ahead over the redundancy (dynamic
   programming over self-motion samples at stations along the path, then local refinement),
   then TOPP-RA along the path parameter (:mod:`.cartesian`); its options a :class:`PathOptions`.
@@ -34,7 +34,7 @@ require_plan_extra()
 
 from ..collision import CollisionModel, Obstacle  # noqa: E402
 from .escape import DEFAULT_ESCAPE_RADIUS, Escape  # noqa: E402
-from .motion import PLANNERS, MotionOptions, Planner, plan_motion  # noqa: E402
+from .motion import PLANNERS, MotionOptions, OMPLPlanner, plan_motion  # noqa: E402
 from .timing import TimingError, time_optimal  # noqa: E402
 from .trajectory import PlanStatus, Trajectory  # noqa: E402
 from .validity import (  # noqa: E402
@@ -46,7 +46,7 @@ from .validity import (  # noqa: E402
 )
 
 __all__ = ["CollisionModel", "DEFAULT_ESCAPE_RADIUS", "Escape", "MOTION_RESOLUTION", "MotionOptions", "Obstacle",
-           "PLANNERS", "PlanStatus", "Planner", "RATIO_MARGIN", "SingularCriterion", "TimingError", "Trajectory",
+           "OMPLPlanner", "PLANNERS", "PlanStatus", "RATIO_MARGIN", "SingularCriterion", "TimingError", "Trajectory",
            "ValidityChecker", "ValidityOptions", "plan_motion", "time_optimal"]
 
 # Cartesian planning and scene files are loaded on first use (PEP 562): plan_motion needs neither.

@@ -54,7 +54,7 @@ from .timing import Timed, TimingError, time_optimal, time_path
 from .trajectory import PlanStatus, Trajectory
 from .validity import COLLISION, LIMIT, MOTION_RESOLUTION, RATIO_MARGIN, SINGULARITY, ValidityChecker, ValidityOptions
 
-__all__ = ["plan_motion", "MotionOptions", "Planner", "PLANNERS", "MAX_REFINEMENTS"]
+__all__ = ["plan_motion", "MotionOptions", "OMPLPlanner", "PLANNERS", "MAX_REFINEMENTS"]
 
 #: The simplification on the compiled checks: OMPL's ``reduceVertices`` alone, then :func:`shortened`. On
 #: 19 MBM problems (3 per scene, bench_mbm's quick set) it took 35 % less time than ``simplifyMax`` and
@@ -73,7 +73,7 @@ _FLAT = frozenset({"planner", "seed", "time_limit", "ratio_min", "singular", "d_
 _KIND = {SINGULARITY: "on the singular map", COLLISION: "in collision", LIMIT: "outside the joint limits"}
 
 
-class Planner(str, Enum):
+class OMPLPlanner(str, Enum):
     """The OMPL geometric planners :func:`plan_motion` can search with (``MotionOptions.planner``;
     a string of the same value is accepted too)."""
 
@@ -92,8 +92,8 @@ class Planner(str, Enum):
     AORRTC = "AORRTC"
 
 
-#: The OMPL planners' names (:class:`Planner`'s values).
-PLANNERS: tuple[str, ...] = tuple(p.value for p in Planner)
+#: The OMPL planners' names (:class:`OMPLPlanner`'s values).
+PLANNERS: tuple[str, ...] = tuple(p.value for p in OMPLPlanner)
 
 
 @dataclass(frozen=True)
@@ -103,7 +103,7 @@ class MotionOptions:
     Checked on construction: a bad field raises :class:`~pnskit.errors.InputError` naming it.
 
     Attributes:
-        planner: the OMPL search, a :class:`Planner` (or its name; default RRTConnect).
+        planner: the OMPL search, a :class:`OMPLPlanner` (or its name; default RRTConnect).
         seed: OMPL's random seed, an integer ≥ 0 (OMPL is given ``seed + 1``: it refuses 0).
         time_limit: [s] for the search (> 0).
         resolution: [rad] the motion-check step, Euclidean in q (> 0; :data:`~pnskit.plan.validity.MOTION_RESOLUTION`).
@@ -116,7 +116,7 @@ class MotionOptions:
             singularity criterion, map distance, clearance), shared with :func:`~pnskit.plan.plan_path`.
     """
 
-    planner: Planner = Planner.RRT_CONNECT
+    planner: OMPLPlanner = OMPLPlanner.RRT_CONNECT
     seed: int = 0
     time_limit: float = 10.0
     resolution: float = MOTION_RESOLUTION
@@ -129,7 +129,7 @@ class MotionOptions:
     def __post_init__(self) -> None:
         if self.planner not in PLANNERS:
             raise InputError(f"unknown planner {self.planner!r}; valid: {', '.join(PLANNERS)}")
-        object.__setattr__(self, "planner", Planner(self.planner))
+        object.__setattr__(self, "planner", OMPLPlanner(self.planner))
         if not isinstance(self.seed, (int, np.integer)) or isinstance(self.seed, bool) or self.seed < 0:
             raise InputError(f"seed must be an integer ≥ 0, got {self.seed!r}")
         object.__setattr__(self, "seed", int(self.seed))
