@@ -133,9 +133,12 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
     info: dict = {"planner": planner, "seed": int(seed), "resolution": resolution, "singular": checker.singular,
                   "ratio_min": checker.ratio_min, "clearance": checker.clearance}
     info["escape_radius"] = escape_radius
+    # ends proven apart as they are skip the escapes (seconds) and end in _unseparated's proof (ms)
+    apart = _apart(checker, qs, qg)
     ends: list = []
     for which, q in (("start", qs), ("goal", qg)):
-        found, status, reason, message = _escapes(checker, q, which, escape_radius, seed)
+        found, status, reason, message = (_escapes(checker, q, which, escape_radius, seed) if not apart
+                                          else ([None], None, "", ""))
         if status is not None:
             return _failure(arm, qs, checker, status, reason, message, info, started)
         ends.append(found)
@@ -223,6 +226,16 @@ def _allow_hint(checker: ValidityChecker, q: np.ndarray) -> str:
             f"collision=CollisionModel(arm, obstacles, allowed_pairs=[({a!r}, {b!r})])) as validity=")
 
 
+def _apart(checker: ValidityChecker, qs: np.ndarray, qg: np.ndarray) -> str:
+    """:meth:`ValidityChecker.separation` of the ends themselves: every path from ``qs`` to ``qg``, an escape
+    included, crosses the set it names (it claims nothing where an end lies on it). Not where an end is in
+    contact: that end's own status comes first."""
+    cm = checker.collision
+    if cm is not None and (cm.in_collision(qs, 0.0) or cm.in_collision(qg, 0.0)):
+        return ""
+    return checker.separation(qs, qg)
+
+
 def _unseparated(checker: ValidityChecker, qs: np.ndarray, qg: np.ndarray, starts: list, goals: list):
     """``((start escapes, goal escapes), "")``: every start escape and every goal escape that is part of a
     pair no singular set separates (:meth:`ValidityChecker.separation` on the escaped ends), shortest first;
@@ -242,7 +255,9 @@ def _unseparated(checker: ValidityChecker, qs: np.ndarray, qg: np.ndarray, start
                 keep_g += [eg] if not any(eg is k for k in keep_g) else []
             first = first or apart
     if not keep_s:
-        return None, first
+        pairs = len(starts) * len(goals)
+        return None, (first if pairs == 1 else
+                      f"each of the {pairs} pairs of an escaped start and goal is separated; the first: {first}")
     return (keep_s, keep_g), ""
 
 

@@ -43,6 +43,7 @@ from ..errors import InputError
 from ..kernel import singular_values, singular_values_batch
 from ..singularity.manifolds import Manifold
 from ..singularity.singular_map import MapFamily
+from .joint_walls import ON_WALL, joint_walls
 
 __all__ = ["ValidityChecker", "walls", "WALL_RATIO", "MOTION_RESOLUTION", "RATIO_MARGIN", "LIMIT", "SINGULARITY",
            "COLLISION", "SINGULAR_CRITERIA"]
@@ -220,24 +221,47 @@ class ValidityChecker:
 
     def separation(self, q_start: np.ndarray, q_goal: np.ndarray) -> str:
         """Why no conditioned joint path from ``q_start`` to ``q_goal`` can exist, in words
-        (``""`` when none of these tests proves it; both ends valid):
+        (``""`` when none of these tests proves it). The ends need not be valid: a test claims nothing
+        where an end is on its set (det J's sign is read only where σ_min/σ_max ≥ :data:`WALL_RATIO` at both
+        ends, a joint wall only where both ends are off its values). Each test is a set on which
+        σ_min = 0 that every joint path inside the box of the joint limits between them must cross
+        (intermediate value theorem), so it holds whatever the ``singular`` criterion (every one forbids
+        σ_min = 0):
 
-        * a square Jacobian (n = 6) whose determinant has opposite signs at the two ends: every
-          path meets det J = 0 on the way (intermediate value theorem);
+        * a square Jacobian (n = 6) whose determinant has opposite signs at the two ends;
+        * a joint wall of the arm (:func:`~pnskit.plan.joint_walls.joint_walls`: a joint value at which
+          σ_min = 0 whatever the other joints, found on the Jacobian once per arm, only when the det J
+          test did not decide) between the ends' values of that joint, confirmed singular
+          (σ ratio < :data:`WALL_RATIO`) where the straight line meets it. On n = 6 this covers the
+          factorisation det J = Π f_k · (det J / Π f_k) too: the quotient's sign is det J's times the
+          factors', so it differs only where one of these two tests already proves it (:mod:`.joint_walls`);
         * with the map loaded (``singular="map"`` or ``"both"``), a wall of the map (:func:`walls`)
-          between them, confirmed singular (σ ratio < :data:`WALL_RATIO`) where the straight
-          line meets it.
+          between them, confirmed the same way.
         """
         qs, qg = self.arm.check_q(q_start, "q_start"), self.arm.check_q(q_goal, "q_goal")
-        if self.arm.nq == 6:
+        if self.arm.nq == 6 and (self.ratio(np.vstack([qs, qg])) >= WALL_RATIO).all():  # signs beyond rounding
             ds, dg = (float(np.linalg.det(self.kernel.jacobian(q))) for q in (qs, qg))
             if ds * dg < 0.0:
                 return (f"det J changes sign between the start ({ds:+.3g}) and the goal ({dg:+.3g}): "
                         "every joint path between them crosses det J = 0")
+        for wall in joint_walls(self.arm, self.kernel.chain):
+            j = wall.joint
+            x = wall.crossing(float(qs[j]), float(qg[j]))
+            if x is None:
+                continue
+            q_cross = qs + (x - qs[j]) / (qg[j] - qs[j]) * (qg - qs)
+            if self.ratio(q_cross)[0] < WALL_RATIO:
+                return (f"{wall.name} = {qs[j]:.4g} at the start and {qg[j]:.4g} at the goal lie on opposite "
+                        f"sides of {wall.name} = {x:.4g}, on the family {wall.family()} (the factor "
+                        f"{wall.factor()} of det J, σ_min = 0 whatever the other joints): every joint path "
+                        "crosses it")
         if self._distance is None:
             return ""
         for name, c, v, periodic in walls(self._distance.manifolds, self.arm):
             gs, gg = float(c @ qs) - v, float(c @ qg) - v
+            off = [abs(math.remainder(g, 2 * math.pi)) if periodic else abs(g) for g in (gs, gg)]
+            if min(off) < ON_WALL:
+                continue  # an end on the wall: nothing proved
             if periodic:
                 ks, kg = math.floor(gs / (2 * math.pi)), math.floor(gg / (2 * math.pi))
                 if ks == kg:
