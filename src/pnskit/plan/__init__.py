@@ -16,7 +16,8 @@ constraining the configuration space and a suitable planner can guide the robot 
   straight escape of ≤ ``escape_radius`` on which σ_min/σ_max rises (falls) monotonically (:mod:`.escape`).
 * :class:`ValidityChecker` — joint limits, collisions (:mod:`pnskit.collision`), the map (:mod:`.validity`).
 * :class:`ValidityChecker` — joint limits, collisions (:mod:`pnskit.collision`), the map (:mod:`.validity`);
-  compiled for arms made of spheres (:mod:`.sphere_model`).
+  compiled for arms made of spheres (:mod:`.sphere_model`); its separation proof uses det J's sign and the
+  arm's joint walls, joint values where σ_min = 0 whatever the other joints (:mod:`.joint_walls`).
 * :func:`load_scene` — a MoveIt planning-scene file as obstacles (:mod:`.scene`).
 
 Needs the optional extra ``pnskit[plan]`` (``ompl``, ``toppra``); importing this package without

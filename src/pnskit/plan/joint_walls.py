@@ -16,7 +16,7 @@ for one value mod 2π) divide det J (n = 6), the quotient det J / Π f_k is cont
 the remaining families (UR5's shoulder s(q) = 0). Its sign gives no proof beyond the tests here: on a
 path that avoids det J = 0 every factor and det J keep their signs, and sign(det J / Π f_k) = sign(det J) ·
 Π sign(f_k) — so its sign differs between the ends only if det J's or a wall's does, which
-:meth:`~pnskit.plan.validity.ValidityChecker.separation` tests directly.
+:meth:`~pnskit.plan.ValidityChecker.separation` tests directly.
 
 How walls are found (:func:`joint_walls`, once per arm and frame, ≈ 10⁴ compiled Jacobians): per joint,
 the volume Π σ_i(J) (|det J| for n = 6), scaled by its largest value on the grid, on a grid of the joint's
@@ -235,8 +235,9 @@ def _scan_joint(arm: Arm, chain: np.ndarray, j: int, lo: np.ndarray, hi: np.ndar
 
 
 def joint_walls(arm: Arm, chain: np.ndarray) -> tuple[JointWall, ...]:
-    """The arm's joint walls (module doc) for the Jacobian of the compiled ``chain``
-    (:attr:`~pnskit.kernel.ChainKernel.chain`): one :class:`JointWall` per joint that has any.
+    """The arm's joint walls (module doc) for the Jacobian of the compiled ``chain`` (a
+    ``ChainKernel``'s ``chain`` array, :meth:`~pnskit.arm.Arm.chain_kernel`): one :class:`JointWall` per
+    joint that has any.
 
     Computed once per chain and joint limits (kept for the process); seeded, so deterministic. A
     redundant arm (n > 6) generically has none (its singular set has codimension ≥ 2)."""

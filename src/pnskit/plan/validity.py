@@ -252,9 +252,8 @@ class ValidityChecker:
             q_cross = qs + (x - qs[j]) / (qg[j] - qs[j]) * (qg - qs)
             if self.ratio(q_cross)[0] < WALL_RATIO:
                 return (f"{wall.name} = {qs[j]:.4g} at the start and {qg[j]:.4g} at the goal lie on opposite "
-                        f"sides of {wall.name} = {x:.4g}, on the family {wall.family()} (the factor "
-                        f"{wall.factor()} of det J, σ_min = 0 whatever the other joints): every joint path "
-                        "crosses it")
+                        f"sides of {wall.name} = {x:.4g}, on the family {wall.family()} (factor {wall.factor()}; "
+                        "σ_min = 0 whatever the other joints): every joint path crosses it")
         if self._distance is None:
             return ""
         for name, c, v, periodic in walls(self._distance.manifolds, self.arm):
