@@ -166,3 +166,19 @@ def test_redundant_arms_have_no_walls_and_no_det_proof(robot):
     for _ in range(50):
         qs, qg = (rng.uniform(arm.lower, arm.upper) for _ in range(2))
         assert checker.separation(qs, qg) == ""
+
+
+def test_no_proof_where_sigma_min_zero_is_allowed_or_everywhere(mbm_ur5):
+    """``singular="none"`` forbids no singular set: nothing is separated; a frame on the upper arm (J of rank
+    ≤ 2 everywhere, numpy's SVD) has no walls (every value of every joint is singular there)."""
+    arm = mbm_ur5
+    qs = np.array([0.3, -1.0, 1.0, -1.2, 1.0, 0.2])
+    qg = qs.copy()
+    qg[ELBOW] = qg[WRIST] = -1.0  # two factors change sign: det J does not
+    assert _det(arm, qs) * _det(arm, qg) > 0
+    assert "elbow_joint ≡ 0 (mod π)" in ValidityChecker(arm, collision=False).separation(qs, qg)
+    assert ValidityChecker(arm, collision=False, singular="none").separation(qs, qg) == ""
+    frame = "upper_arm_link"
+    assert np.linalg.svd(arm.jacobian(qs, frame), compute_uv=False)[2] < 1e-12
+    checker = ValidityChecker(arm, collision=False, frame=frame)
+    assert joint_walls(arm, checker.kernel.chain) == () and checker.separation(qs, qg) == ""

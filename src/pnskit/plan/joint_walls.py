@@ -40,7 +40,8 @@ from ..arm import Arm
 from ..kernel import singular_values_batch
 from ..kernel.batch import jacobians_batch
 
-__all__ = ["JointWall", "joint_walls", "GRID", "SCAN_SAMPLES", "CONFIRM_SAMPLES", "CONFIRM_RATIO", "SNAP", "ON_WALL"]
+__all__ = ["JointWall", "joint_walls", "GRID", "SCAN_SAMPLES", "CONFIRM_SAMPLES", "CONFIRM_RATIO", "SNAP", "ON_WALL",
+           "GENERIC_RATIO"]
 
 #: Grid points over one period of a revolute joint (or the limits of a prismatic one).
 GRID = 720
@@ -50,6 +51,8 @@ SCAN_SAMPLES = 2
 CONFIRM_SAMPLES = 16
 #: σ_min/σ_max below which a candidate counts as singular (rounding at an exact wall: ≈ 1e-16).
 CONFIRM_RATIO = 1e-9
+#: σ_min/σ_max below which a random configuration shows a Jacobian singular everywhere (then no walls).
+GENERIC_RATIO = 1e-6
 #: [rad | m] A refined value this close to a multiple of π/12 is put on it (then confirmed there).
 SNAP = 1e-7
 #: [rad | m] An end this close to a wall value counts as on it (:meth:`JointWall.crossing` proves nothing).
@@ -246,7 +249,10 @@ def joint_walls(arm: Arm, chain: np.ndarray) -> tuple[JointWall, ...]:
     if found is None:
         lo, hi = _box(arm)
         rng = np.random.default_rng(20261223)
-        walls = (_scan_joint(arm, chain, j, lo, hi, rng) for j in range(arm.nq))
-        found = tuple(w for w in walls if w is not None)
+        if _ratio(lo + (hi - lo) * rng.random((CONFIRM_SAMPLES, arm.nq)), chain).min() < GENERIC_RATIO:
+            found = ()  # singular at random configurations: rank-deficient everywhere, no wall sets it apart
+        else:
+            walls = (_scan_joint(arm, chain, j, lo, hi, rng) for j in range(arm.nq))
+            found = tuple(w for w in walls if w is not None)
         _cache[key] = found
     return found

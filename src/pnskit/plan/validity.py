@@ -225,8 +225,8 @@ class ValidityChecker:
         where an end is on its set (det J's sign is read only where σ_min/σ_max ≥ :data:`WALL_RATIO` at both
         ends, a joint wall only where both ends are off its values). Each test is a set on which
         σ_min = 0 that every joint path inside the box of the joint limits between them must cross
-        (intermediate value theorem), so it holds whatever the ``singular`` criterion (every one forbids
-        σ_min = 0):
+        (intermediate value theorem), so it holds whatever the ``singular`` criterion that forbids σ_min = 0
+        (all but ``"none"``, which gets ``""``):
 
         * a square Jacobian (n = 6) whose determinant has opposite signs at the two ends;
         * a joint wall of the arm (:func:`~pnskit.plan.joint_walls.joint_walls`: a joint value at which
@@ -239,6 +239,8 @@ class ValidityChecker:
           between them, confirmed the same way.
         """
         qs, qg = self.arm.check_q(q_start, "q_start"), self.arm.check_q(q_goal, "q_goal")
+        if self.singular == "none":
+            return ""  # σ_min = 0 is allowed: nothing separates
         if self.arm.nq == 6 and (self.ratio(np.vstack([qs, qg])) >= WALL_RATIO).all():  # signs beyond rounding
             ds, dg = (float(np.linalg.det(self.kernel.jacobian(q))) for q in (qs, qg))
             if ds * dg < 0.0:
