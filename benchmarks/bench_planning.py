@@ -9,7 +9,7 @@ Methods, on the same lines from the same start:
 
 * ``plan_path`` — :func:`pnskit.plan.plan_path` (look-ahead over the redundancy, TOPP-RA); its
   planning time is the call's wall time (and CPU time) after one untimed warm-up call;
-* ``pns+avoid`` — the local :class:`~pnskit.planner.Planner` at 1 kHz with
+* ``pns+avoid`` — the local :class:`~pnskit.control.Planner` at 1 kHz with
   ``pnskit.PNS(arm, avoid_singularities=True)`` (path, not clock; feedback K = 50/s);
 * ``pinv`` — the Planner with :class:`pnskit.PseudoInverse` (K = 50/s);
 * ``pink`` — Pink's ``solve_ik`` (FrameTask, configuration and velocity limits, ProxQP) at 1 kHz,
@@ -81,18 +81,18 @@ def _row(arm, cm, ref, Q, tau, done: bool, seconds: float, duration: float, cpu:
 
 
 def run_plan_path(arm, cm, task) -> dict:
-    from pnskit.plan import plan_path
+    from pnskit.plan import PathOptions, plan_path
 
     ref = task.reference(arm)
     w0, c0 = time.perf_counter(), time.process_time()
-    traj = plan_path(arm, task.q0, ref, seed=task.index)
+    traj = plan_path(arm, task.q0, ref, options=PathOptions(seed=task.index))
     wall, cpu = time.perf_counter() - w0, time.process_time() - c0
     return _row(arm, cm, ref, traj.q, traj.tau, traj.success, wall, traj.duration, cpu)
 
 
 def run_local(arm, cm, task, method: str) -> dict:
     import pnskit
-    from pnskit.planner import Planner
+    from pnskit.control import Planner
 
     ref = task.reference(arm, gain=50.0)
     solver = pnskit.PNS(arm, avoid_singularities=True) if method == "pns+avoid" else pnskit.PseudoInverse(arm)
@@ -148,13 +148,13 @@ def summarise(method: str, rows: list[dict]) -> dict:
 
 
 def motion_rows(arm, n: int) -> list[dict]:
-    from pnskit.plan import plan_motion
+    from pnskit.plan import MotionOptions, plan_motion
     from pnskit.plan.tasks import crossing_pairs
 
     rows = []
     for i, (qa, qb) in enumerate(crossing_pairs(arm, n, seed=101)):
         w0, c0 = time.perf_counter(), time.process_time()
-        traj = plan_motion(arm, qa, qb, seed=i)
+        traj = plan_motion(arm, qa, qb, options=MotionOptions(seed=i))
         rows.append({"ok": traj.success, "time": time.perf_counter() - w0, "cpu": time.process_time() - c0,
                      "duration": traj.duration, "ratio": float(_ratios(arm, traj.q[::2]).min()),
                      "line_ratio": float(_ratios(arm, qa + np.linspace(0, 1, 200)[:, None] * (qb - qa)).min())})

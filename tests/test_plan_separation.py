@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from pnskit import load_arm
-from pnskit.plan import PlanStatus, ValidityChecker, plan_motion
+from pnskit.plan import MotionOptions, PlanStatus, ValidityChecker, plan_motion
 from pnskit.plan.joint_walls import joint_walls
 
 DATA = Path(__file__).resolve().parents[1] / "benchmarks" / "data" / "mbm"
@@ -80,7 +80,7 @@ def test_mbm_ur5_problems_end_separated_in_the_proof(mbm_ur5):
         qs, qg = np.clip(p["q_start"], arm.lower, arm.upper), np.clip(p["q_goal"], arm.lower, arm.upper)
         fixed = [j for j in (ELBOW, WRIST) if abs(math.sin(qs[j])) > 1e-9]
         assert any(math.sin(qs[j]) * math.sin(qg[j]) < 0 for j in fixed)  # the oracle: separated
-        traj = plan_motion(arm, qs, qg, validity=checker, time_limit=10.0)
+        traj = plan_motion(arm, qs, qg, options=MotionOptions(time_limit=10.0), validity=checker)
         assert traj.status is PlanStatus.SEPARATED_BY_MAP, traj.message
         name = arm.joint_names[next(j for j in fixed if math.sin(qs[j]) * math.sin(qg[j]) < 0)]
         assert f"{name} ≡ 0 (mod π)" in traj.message and f"sin({name})" in traj.message
@@ -126,7 +126,7 @@ def test_planned_pairs_were_never_separated(mbm_ur5):
         qg = qs + rng.uniform(-0.5, 0.5, 6)
         if checker.describe(qs) or checker.describe(np.clip(qg, arm.lower, arm.upper)):
             continue
-        traj = plan_motion(arm, qs, qg, validity=checker, time_limit=1.0, seed=0)
+        traj = plan_motion(arm, qs, qg, options=MotionOptions(time_limit=1.0, seed=0), validity=checker)
         if traj.status is not PlanStatus.PLANNED:
             continue
         planned += 1

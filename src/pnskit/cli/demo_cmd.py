@@ -32,7 +32,7 @@ def demo_command(
 ) -> None:
     """Scenario (a): pinv walks through L2; PNS with avoidance goes around it, tracking exactly."""
     from .. import PNS, figures, load_arm
-    from ..planner import Planner
+    from ..control import Planner
     from ..scenarios import make_scenario, make_solver
     from ..singularity import COMPLETE
     from .map_cmd import verify_table
@@ -63,7 +63,7 @@ def demo_command(
     # 2. From the home pose (on L2, A1, A5, W0, WE0 at once): the paper's method against the envelope.
     home = arm.neutral()
     home[arm.joint_index("TL")] = 0.3
-    from ..planner import StraightLine
+    from ..control import StraightLine
 
     line = StraightLine(duration=2.0, start=arm.placement(home), end=arm.position(home) + [0.1, 0.0, 0.0],
                         gain=10.0, profile="constant")
@@ -120,19 +120,19 @@ def demo_command(
 def _planned_path(console, arm, out: Path, rate: float) -> list[Path]:
     """Section 4: a stored walking task, local PNS with avoidance against plan_path (extra [plan])."""
     try:
-        from ..plan import plan_path
+        from ..plan import PathOptions, plan_path
         from ..plan.tasks import load_walking_tasks
     except ImportError as exc:
         console.print(f"[yellow]skipped the planned path:[/yellow] {exc}")
         return []
     from .. import PNS
-    from ..planner import Planner
+    from ..control import Planner
     from ..viewer import ArmViewer, show_plan
     from .tables import metrics_table
 
     task = load_walking_tasks()[2]
     line = task.reference(arm)
-    plan = plan_path(arm, task.q0, line, rate=rate)
+    plan = plan_path(arm, task.q0, line, options=PathOptions(rate=rate))
     line.gain = 50.0
     rows = [("line of E", "pns+avoidance (local)",
              Planner(arm, PNS(arm, avoid_singularities=True), rate=rate).run(task.q0, line).summary(arm)),

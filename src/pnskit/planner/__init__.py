@@ -1,43 +1,38 @@
-"""Local motion planning (Fig. 11): references for E, the planner loop, its log, scenarios.
+"""Deprecated: the local control loop moved to :mod:`pnskit.control` (this path works for one release).
 
-The names below are loaded on first use (PEP 562): ``pnskit.plan`` needs the references
-(:mod:`.trajectory`) only, not the control loop, so importing it does not import the loop.
+``import pnskit.planner`` warns once (:class:`DeprecationWarning`); its names are those of
+:mod:`pnskit.control`, the same objects, loaded on first use as there. The old submodules
+(``pnskit.planner.planner``, ``.log``, ``.plant``, ``.preview``, ``.stop``, ``.outcome``, ``.tasks``;
+``.trajectory``, now :mod:`pnskit.control.reference`) are shims of the same kind.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+import importlib
+from typing import Any
 
-from .._lazy import lazy_exports
+import pnskit.control as _control
 
-if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from _LAZY
-    from .log import Log
-    from .outcome import FrozenMeasurement, RunFault, RunFaultError, RunInterrupted, RunOutcome, StopStatus
-    from .planner import Planner
-    from .trajectory import Circle, ConstantTwist, JointPath, PoseTarget, Reference, StraightLine, pose_error, quintic
+from .._moved import warn_moved
 
-#: Public name → the module that defines it (relative to this package).
-_LAZY = {
-    "Log": ".log",
-    "FrozenMeasurement": ".outcome",
-    "RunFault": ".outcome",
-    "RunFaultError": ".outcome",
-    "RunInterrupted": ".outcome",
-    "RunOutcome": ".outcome",
-    "StopStatus": ".outcome",
-    "Planner": ".planner",
-    "Circle": ".trajectory",
-    "ConstantTwist": ".trajectory",
-    "JointPath": ".trajectory",
-    "PoseTarget": ".trajectory",
-    "Reference": ".trajectory",
-    "StraightLine": ".trajectory",
-    "pose_error": ".trajectory",
-    "quintic": ".trajectory",
-}
+MOVED_TO = "pnskit.control"
 
-__all__ = ["Circle", "ConstantTwist", "FrozenMeasurement", "JointPath", "Log", "Planner", "PoseTarget", "Reference",
-           "RunFault", "RunFaultError", "RunInterrupted", "RunOutcome", "StopStatus", "StraightLine", "pose_error",
-           "quintic"]
+warn_moved(__name__, MOVED_TO)
 
-__getattr__, __dir__ = lazy_exports(__name__, _LAZY, __all__)
+__all__ = list(_control.__all__)
+
+
+#: The old submodules, each a shim of its new module.
+_SUBMODULES = ("log", "outcome", "planner", "plant", "preview", "stop", "tasks", "trajectory")
+
+
+def __getattr__(name: str) -> Any:
+    if name in __all__:
+        return getattr(_control, name)  # loaded on first use, as pnskit.control does
+    if name in _SUBMODULES:
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
