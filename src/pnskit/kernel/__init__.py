@@ -29,8 +29,8 @@ Contents
 
 The disk cache does not follow a call into another module: a kernel is recompiled when its own
 file changes, not when a kernel it calls does. An edit of one module must therefore also change
-every module whose kernels call into it (:mod:`.qp` → :mod:`.step_qp` → :mod:`.control_step`, and
-:mod:`.step_records`, whose records are in their signatures;
+every module whose kernels call into it (:mod:`.qp` → :mod:`.step_qp` → :mod:`.control_step` and
+:mod:`.nullspace_qp`, and :mod:`.step_records`, whose records are in their signatures;
 :mod:`.pns_core` → :mod:`.step`), or a cached caller keeps the old code; or clear the cache
 (``*.nbi``/``*.nbc`` under ``__pycache__``).
 
@@ -58,6 +58,7 @@ Modules (one concern each; this package re-exports their public entries)
   (:func:`~.control_step.control_step_into`), and its stages for the library backends.
 * :mod:`.step_records` — the named records the step reads and returns (:class:`~.step_records.StepProblem`,
   :class:`~.step_records.StepConstants`, :class:`~.step_records.StepReport`, …), by name in compiled code and in Python.
+* :mod:`.nullspace_qp` — the step QP in null-space coordinates q̇ = s q̇_p + N t (``solve_nullspace_into``).
 * :mod:`.envelope` — the envelope box (:func:`envelope_box_into`).
 * :mod:`.distance` — distances to a stacked map (:func:`stacked_distances`).
 * :mod:`.map_query` — the control loop's query of a whole map, stacked and wrist members (:func:`map_query_into`).
