@@ -238,19 +238,42 @@ def check_rows(rows: Rows | ConstraintRows, m: int, constraint: Constraint) -> R
     declares ``hard``. Raises :class:`~pnskit.errors.InputError` naming the constraint.
     """
     name = constraint.name
+    rows = _as_rows(rows, name)
+    A, lo, hi = _float_arrays(rows.A, rows.lower, rows.upper)
+    urg = _checked_arrays(A, lo, hi, rows.urgency, m, name)
+    level = HARD if (constraint.hard or rows.level == HARD) else rows.level
+    if level not in _LEVELS:
+        raise InputError(f"constraint {name!r} returned level {rows.level!r}; expected one of {_LEVELS}")
+    labels = rows.labels
+    if len(labels) != lo.shape[0]:
+        if labels:
+            raise InputError(f"constraint {name!r} returned {len(labels)} labels for {lo.shape[0]} rows")
+        labels = tuple(f"{name}[{i}]" for i in range(lo.shape[0]))
+    if A is rows.A and lo is rows.lower and hi is rows.upper and labels is rows.labels and level == rows.level \
+            and urg is rows.urgency:
+        return rows
+    return Rows(A, lo, hi, tuple(labels), level, urg)
+
+
+def _as_rows(rows: object, name: str) -> Rows:
+    """What a constraint returned as :class:`Rows` (the earlier :class:`ConstraintRows` converted)."""
     if isinstance(rows, ConstraintRows):
         try:
-            rows = rows.to_rows()
+            return rows.to_rows()
         except InputError as exc:
             raise InputError(f"constraint {name!r} returned {exc}") from None
-    elif not isinstance(rows, Rows):
+    if not isinstance(rows, Rows):
         raise InputError(f"constraint {name!r} returned {type(rows).__name__}; expected pnskit.pns.Rows or None")
-    A, lo, hi = _float_arrays(rows.A, rows.lower, rows.upper)
+    return rows
+
+
+def _checked_arrays(A: np.ndarray, lo: np.ndarray, hi: np.ndarray, urgency, m: int, name: str):
+    """Shapes, finiteness and bounds of a constraint's rows; returns the urgency as floats (or None)."""
     k = lo.shape[0] if lo.ndim == 1 else -1
     if A.shape != (k, m) or hi.shape != (k,):
         raise InputError(f"constraint {name!r} returned rows with A {A.shape}, lower {lo.shape}, upper {hi.shape}; "
                          f"expected A (k, {m}), lower (k,), upper (k,)")
-    urg = rows.urgency
+    urg = urgency
     if urg is not None:
         urg = np.asarray(urg, dtype=float)
         if urg.shape != (k,):
@@ -261,18 +284,7 @@ def check_rows(rows: Rows | ConstraintRows, m: int, constraint: Constraint) -> R
     if not bool(np.all((lo <= hi) & (lo < _INF) & (hi > -_INF))):
         raise InputError(f"constraint {name!r} returned bounds that are NaN, empty (lower > upper) or infinite "
                          f"on the wrong side: lower {lo!r}, upper {hi!r}")
-    level = HARD if (constraint.hard or rows.level == HARD) else rows.level
-    if level not in _LEVELS:
-        raise InputError(f"constraint {name!r} returned level {rows.level!r}; expected one of {_LEVELS}")
-    labels = rows.labels
-    if len(labels) != k:
-        if labels:
-            raise InputError(f"constraint {name!r} returned {len(labels)} labels for {k} rows")
-        labels = tuple(f"{name}[{i}]" for i in range(k))
-    if A is rows.A and lo is rows.lower and hi is rows.upper and labels is rows.labels and level == rows.level \
-            and urg is rows.urgency:
-        return rows
-    return Rows(A, lo, hi, tuple(labels), level, urg)
+    return urg
 
 
 def check_stacked(A: np.ndarray, lower: np.ndarray, upper: np.ndarray, labels: Sequence[str]) -> None:
