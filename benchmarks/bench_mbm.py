@@ -160,7 +160,7 @@ def run_pyroboplan(arm, p: dict, obstacles, seed: int = 0) -> dict:
                                 goal_biasing_probability=0.15)
     planner = RRTPlanner(cm.model, cm.geometry_model, options=options)
     path = planner.plan(np.asarray(p["q_start"], dtype=float), np.asarray(p["q_goal"], dtype=float))
-    ok = path is not None
+    ok = path is not None and len(path) > 0  # on its time limit it returns an empty path
     W = None
     if ok:
         W = np.array(shortcut_path(cm.model, cm.geometry_model, path, max_iters=100, max_step_size=0.05))

@@ -105,42 +105,56 @@ def _cholesky_solve(H, rhs, x):
 def _null_space_optimum(V, p, qp, zr, weights, unit, t, H, g):
     """Criterion (6) in null-space coordinates t (N = V[:, p:]): ``H``, ``g`` of
     ``½ tᵀHt + gᵀt`` and its minimiser ``t`` (formulas in :func:`pns_core`)."""
-    m = V.shape[0]
-    k = m - p
-    has_zr = zr.shape[0] > 0
+    k = V.shape[0] - p
     for i in range(k):
         t[i] = 0.0
         for j in range(k):
             H[i, j] = 0.0
     if unit:
-        for i in range(k):
-            H[i, i] = 1.0
-            acc = 0.0
-            if has_zr:
-                for r in range(m):
-                    acc += V[r, p + i] * zr[r]
-                t[i] = acc  # t* = Nᵀ z_r
-                g[i] = -acc
-            else:
-                for r in range(m):
-                    acc += V[r, p + i] * qp[r]
-                g[i] = acc  # Nᵀ q̇_p (0 up to rounding); t* = 0
+        _unit_optimum(V, p, qp, zr, t, H, g)
     else:
-        for i in range(k):
+        _weighted_optimum(V, p, qp, zr, weights, H, g)
+        if k > 0:
+            _cholesky_solve(H, -g, t)  # t* = −H⁻¹ g
+
+
+@njit(cache=True)
+def _unit_optimum(V, p, qp, zr, t, H, g):
+    """B = I: H = I, and t* = Nᵀ z_r (g = −t*), or without z_r g = Nᵀ q̇_p (0 up to rounding), t* = 0."""
+    m = V.shape[0]
+    has_zr = zr.shape[0] > 0
+    for i in range(m - p):
+        H[i, i] = 1.0
+        acc = 0.0
+        if has_zr:
+            for r in range(m):
+                acc += V[r, p + i] * zr[r]
+            t[i] = acc  # t* = Nᵀ z_r
+            g[i] = -acc
+        else:
+            for r in range(m):
+                acc += V[r, p + i] * qp[r]
+            g[i] = acc  # Nᵀ q̇_p (0 up to rounding); t* = 0
+
+
+@njit(cache=True)
+def _weighted_optimum(V, p, qp, zr, weights, H, g):
+    """B = diag(weights): g = NᵀB²q̇_p − NᵀB z_r and H = NᵀB²N (symmetric)."""
+    m = V.shape[0]
+    has_zr = zr.shape[0] > 0
+    for i in range(m - p):
+        acc = 0.0
+        for r in range(m):
+            w = weights[r]
+            acc += V[r, p + i] * (w * w * qp[r] - (w * zr[r] if has_zr else 0.0))
+        g[i] = acc  # NᵀB²q̇_p − NᵀB z_r
+        for j in range(i, m - p):
             acc = 0.0
             for r in range(m):
                 w = weights[r]
-                acc += V[r, p + i] * (w * w * qp[r] - (w * zr[r] if has_zr else 0.0))
-            g[i] = acc  # NᵀB²q̇_p − NᵀB z_r
-            for j in range(i, k):
-                acc = 0.0
-                for r in range(m):
-                    w = weights[r]
-                    acc += V[r, p + i] * w * w * V[r, p + j]
-                H[i, j] = acc  # NᵀB²N
-                H[j, i] = acc
-        if k > 0:
-            _cholesky_solve(H, -g, t)  # t* = −H⁻¹ g
+                acc += V[r, p + i] * w * w * V[r, p + j]
+            H[i, j] = acc  # NᵀB²N
+            H[j, i] = acc
 
 
 @njit(cache=True)

@@ -160,7 +160,6 @@ def _add_constraint(R, J, d, iq, r_norm):
 def _delete_constraint(R, J, active, u, meq, iq, drop):
     """Remove constraint ``drop`` from the active set (positions ≥ meq); restore R's triangle
     by Givens rotations (applied to J's columns too). Returns the new ``iq``."""
-    n = J.shape[0]
     qq = -1
     for i in range(meq, iq):
         if active[i] == drop:
@@ -168,6 +167,16 @@ def _delete_constraint(R, J, active, u, meq, iq, drop):
             break
     if qq < 0:
         return iq
+    _shift_out(R, active, u, J.shape[0], qq, iq)
+    iq -= 1
+    if iq > 0:
+        _restore_triangle(R, J, qq, iq)
+    return iq
+
+
+@njit(cache=True)
+def _shift_out(R, active, u, n, qq, iq):
+    """Active position ``qq`` removed: the later ones (and R's columns) move one to the left."""
     for i in range(qq, iq - 1):
         active[i] = active[i + 1]
         u[i] = u[i + 1]
@@ -179,9 +188,13 @@ def _delete_constraint(R, J, active, u, meq, iq, drop):
     u[iq] = 0.0
     for j in range(iq):
         R[j, iq - 1] = 0.0
-    iq -= 1
-    if iq == 0:
-        return iq
+
+
+@njit(cache=True)
+def _restore_triangle(R, J, qq, iq):
+    """Givens rotations on rows j, j+1 of R (columns j, j+1 of J) for j = qq … iq−1: R upper
+    triangular again after a column was removed (no division by a zero norm: such a pair is skipped)."""
+    n = J.shape[0]
     for j in range(qq, iq):
         cc = R[j, j]
         ss = R[j + 1, j]
@@ -208,7 +221,6 @@ def _delete_constraint(R, J, active, u, meq, iq, drop):
             t2 = J[k, j + 1]
             J[k, j] = t1 * cc + t2 * ss
             J[k, j + 1] = xny * (J[k, j] + t1) - t2
-    return iq
 
 
 @njit(cache=True)
