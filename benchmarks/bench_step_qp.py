@@ -11,6 +11,9 @@ apply — the steps that need a QP. Each is solved again by every backend this e
   and bounded iteration budget (no warm start carried from one solve to the next);
 * ``proxqp`` is listed twice: by proxsuite's own dense API (what ``qp="proxqp"`` calls) and through
   qpsolvers (``via_qpsolvers=True``) — the measurement behind that choice,
+* ``active_set, null space first`` — the compiled step as the Planner runs it (``NULLSPACE_FIRST``):
+  the null-space solve where it is the same problem, the q̇ solve otherwise (``active_set`` alone is
+  the q̇ solve, the reference of the Δ columns),
 
 all on the problem the compiled step assembles (:mod:`pnskit.pns.step_qp`), relaxed in the same
 stages. Reported per solver: thread-CPU µs per solve of the whole step (p50, p99, max), its
@@ -52,8 +55,10 @@ class Recorder:
         qp = solver.step_qp
         original = qp.solve
 
-        def solve(*a, **k):
-            self.problems.append((a, k))
+        def solve(*a, **k):  # copies: V is a view of the solver's buffer, rewritten every step
+            self.problems.append((tuple(np.array(x, copy=True) if isinstance(x, np.ndarray) else x for x in a),
+                                  {n: np.array(x, copy=True) if isinstance(x, np.ndarray) else x
+                                   for n, x in k.items()}))
             return original(*a, **k)
 
         qp.solve = solve
@@ -77,6 +82,7 @@ def main() -> None:
     from pnskit.control import Planner
     from pnskit.control.tasks import approach_tasks
     from pnskit.kernel import warmup
+    from pnskit.kernel.step_records import StepConstants, StepProblem
     from pnskit.pns.step_qp import StepQP, available_backends
 
     warmup()
@@ -86,9 +92,10 @@ def main() -> None:
     kernel_args: list[tuple] = []
     original = step_qp_module.control_step_into
 
-    def record(*a):
-        kernel_args.append(tuple(np.array(x, copy=True) if isinstance(x, np.ndarray) else x for x in a[:19]))
-        return original(*a)
+    def record(problem, constants, out):
+        kernel_args.append((StepProblem(*(np.array(x, copy=True) if isinstance(x, np.ndarray) else x
+                                          for x in problem)), StepConstants(*constants)))
+        return original(problem, constants, out)
 
     step_qp_module.control_step_into = record
     try:
@@ -99,7 +106,9 @@ def main() -> None:
     finally:
         step_qp_module.control_step_into = original
     assert len(kernel_args) == len(problems)  # one kernel call per step QP solve (the compiled backend)
-    solvers = {b: StepQP(np.ones(arm.nq), backend=b) for b in available_backends()}
+    solvers = {b: StepQP(np.ones(arm.nq), backend=b, nullspace_first=False) for b in available_backends()}
+    # the compiled step as it runs: the null-space solve first where it is the same problem, else the above
+    solvers["active_set, null space first"] = StepQP(np.ones(arm.nq), nullspace_first=True)
     if "proxqp" in solvers:
         solvers["proxqp (qpsolvers)"] = StepQP(np.ones(arm.nq), backend="proxqp", via_qpsolvers=True)
     results: dict[str, list] = {b: [] for b in solvers}
@@ -152,9 +161,9 @@ def _compiled_loops():
     from pnskit.kernel.step_qp import solve_step_qp
 
     @njit
-    def q_loop(n, H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack, cap, y, qinfo, on):
+    def q_loop(n, qp, cap, y, on):
         for _ in range(n):
-            solve_step_qp(H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack, cap, y, qinfo, on)
+            solve_step_qp(qp, cap, y, on)
 
     @njit
     def ns_loop(n, J, xdot, V, rank, qp, H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, w_slack, n_hs, n_task, q, info):
@@ -170,7 +179,7 @@ def _reduced_rows(kernel_args: list[tuple], today: list, clk) -> list[dict]:
     from pnskit.kernel.control_step import assemble_step, prepare_step
     from pnskit.kernel.linalg import small_svd
     from pnskit.kernel.nullspace_qp import NS_INFO_SIZE, solve_nullspace_basis_into
-    from pnskit.kernel.step_qp import INFO_SIZE, solve_step_qp
+    from pnskit.kernel.step_qp import solve_step_qp
     from pnskit.pns.nullspace_qp import ReducedOutcome, reduce_step, solve_reduced, solve_step_nullspace
     from pnskit.pns.step_qp import available_backends
 
@@ -183,22 +192,20 @@ def _reduced_rows(kernel_args: list[tuple], today: list, clk) -> list[dict]:
     out: dict[str, list] = {n: [] for n in names}
     # the first step twice: its first pass loads each solver's code and is dropped
     for k, (args, ref) in enumerate([(kernel_args[0], today[0]), *zip(kernel_args, today, strict=True)]):
-        (J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, A, lo_r, hi_r, level, exact, scale_max,
-         tw, tv, tc, consts) = args
-        _, lo, hi, _, order, counts, _ = prepare_step(A, lo_r, hi_r, level, lo_env, hi_env, qdot_unc, exact,
-                                                      scale_max)
-        H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack = assemble_step(
-            J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, lo, hi, A, lo_r, hi_r, order, counts,
-            scale_max, tw, tv, tc, consts)
+        problem, consts = args
+        J, xdot, qdot_unc = problem.jacobian, problem.xdot, problem.qdot_unc
+        prep = prepare_step(problem)
+        qp = assemble_step(problem, prep, consts)
+        H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack = qp
+        counts = prep.counts
         m, n_hs, n_task = J.shape[1], int(counts[0] + counts[1]), J.shape[0]
-        y, qinfo, on = np.empty(m + 1), np.empty(INFO_SIZE), np.empty(len(l_y))
+        y, on = np.empty(m + 1), np.empty(len(l_y))
         t0 = clk()
-        solve_step_qp(H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack, 4 * (m + 1 + 2 * len(l_y)), y, qinfo,
-                      on)
+        rep = solve_step_qp(qp, 4 * (m + 1 + 2 * len(l_y)), y, on)
         dt = clk() - t0
-        held = qinfo[0] == 0 and int(stages[int(qinfo[2])]) >= n_hs + n_task
+        held = rep.status == 0 and rep.relax_from >= n_hs + n_task
         if k:
-            out[names[0]].append((dt, y[:m].copy(), float(y[m]), held, int(qinfo[1]), "", ref))
+            out[names[0]].append((dt, y[:m].copy(), float(y[m]), held, rep.iterations, "", ref))
         t0 = clk()
         sol = solve_step_nullspace(J, xdot, qdot_unc, H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, w_slack, n_hs, n_task)
         dt = clk() - t0
@@ -217,10 +224,10 @@ def _reduced_rows(kernel_args: list[tuple], today: list, clk) -> list[dict]:
                                   "", ref))
         cap = 4 * (m + 1 + 2 * len(l_y))
         t0 = clk()
-        q_loop(_REPEAT, H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack, cap, y, qinfo, on)
+        q_loop(_REPEAT, qp, cap, y, on)
         dt = (clk() - t0) / _REPEAT
         if k:
-            out[names[3]].append((dt, y[:m].copy(), float(y[m]), held, int(qinfo[1]), "", ref))
+            out[names[3]].append((dt, y[:m].copy(), float(y[m]), held, rep.iterations, "", ref))
         t0 = clk()
         ns_loop(_REPEAT, J, xdot, V, J.shape[0], qdot_unc, H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, w_slack, n_hs,
                 n_task, qd, info)

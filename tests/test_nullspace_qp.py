@@ -21,12 +21,13 @@ import pnskit.pns.step_qp as step_qp_module
 from pnskit import PNS, InputError, load_arm
 from pnskit.control import Planner
 from pnskit.control.tasks import Task
-from pnskit.kernel.control_step import assemble_step, prepare_step
+from pnskit.kernel.control_step import assemble_step, control_step_into, prepare_step
 from pnskit.kernel.linalg import small_svd
 from pnskit.kernel.nullspace_qp import NS_INFO_SIZE, exact_particular, solve_nullspace_basis_into
 from pnskit.kernel.nullspace_qp import null_space as ns_basis
 from pnskit.kernel.pns_core import pns_core
-from pnskit.kernel.step_qp import INFO_SIZE, solve_step_qp
+from pnskit.kernel.step_qp import solve_step_qp
+from pnskit.kernel.step_records import StepBuffers, StepConstants, StepProblem
 from pnskit.pns.nullspace_qp import ReducedOutcome, reduce_step, solve_reduced, solve_step_nullspace
 from pnskit.pns.step_qp import (
     PATH_OVER_SPEED,
@@ -42,20 +43,25 @@ from pnskit.pns.step_qp import (
 
 ARM = load_arm()
 DATA = Path(__file__).parent / "data" / "tasks_rtr6.json"
-#: ``consts`` of the compiled step (``kernel.control_step.CONSTS``), as ``StepQP`` builds them.
-CONSTS = np.array([WEIGHT_SPEED, WEIGHT_PATH, WEIGHT_SOFT, WEIGHT_SAFETY, WEIGHT_HARD, PATH_OVER_SPEED, SPEED_FLOOR,
-                   SCALE_ATOL, 0.0, TASK_TOLERANCE])
+#: The compiled step's constants as ``StepQP`` builds them (the null-space solve off: these tests call it).
+CONSTS = StepConstants(WEIGHT_SPEED, WEIGHT_PATH, WEIGHT_SOFT, WEIGHT_SAFETY, WEIGHT_HARD, PATH_OVER_SPEED,
+                       SPEED_FLOOR, SCALE_ATOL, 0, TASK_TOLERANCE)
+#: The stored inputs' names → the problem record's fields (as ``tests/test_kernel_guards.py``).
+FIELDS = {"J": "jacobian", "xdot": "xdot", "qdot_unc": "qdot_unc", "zr": "z_r", "w": "weights",
+          "sigma_max": "sigma_max", "lo_env": "lower", "hi_env": "upper", "A": "A", "lo_r": "row_lower",
+          "hi_r": "row_upper", "level": "level", "exact": "exact", "scale_max": "scale_max", "track_w": "track_weight",
+          "track_v": "track_velocity", "track_c": "track_correction"}
 
 
 def _assembled(J, xdot, qdot_unc, zr, w, lo_env, hi_env, A, lo_r, hi_r, level, scale_max=1.0, track=None,
                consts=CONSTS):
-    """``(prepare_step's box and counts, assemble_step's problem)`` of one step (the closed form refused)."""
+    """``(prepare_step's counts, assemble_step's problem)`` of one step (the closed form refused)."""
     tw, tv, tc = (0.0, np.zeros(0), np.zeros(0)) if track is None else track
-    _, lo, hi, _, order, counts, _ = prepare_step(A, lo_r, hi_r, level, lo_env, hi_env, qdot_unc, False, scale_max)
     sv = np.linalg.svd(J, compute_uv=False)
-    asm = assemble_step(J, xdot, qdot_unc, zr, zr.shape[0] > 0, w, float(sv[0]), lo_env, hi_env, lo, hi, A, lo_r,
-                        hi_r, order, counts, scale_max, tw, tv, tc, consts)
-    return counts, asm
+    p = StepProblem(J, xdot, qdot_unc, zr, w, float(sv[0]), lo_env, hi_env, A, lo_r, hi_r, level, False,
+                    float(scale_max), float(tw), tv, tc)
+    prep = prepare_step(p)
+    return prep.counts, assemble_step(p, prep, consts)
 
 
 def _reduced(J, xdot, qdot_p, counts, asm):
@@ -65,11 +71,9 @@ def _reduced(J, xdot, qdot_p, counts, asm):
 
 
 def _qspace(asm, m):
-    """Today's compiled q̇-space solve of an assembled problem: ``(y, info)``."""
-    H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack = asm
-    y, info, on = np.empty(m + 1), np.empty(INFO_SIZE), np.empty(len(l_y))
-    solve_step_qp(H, g, Hr, gr, lo_y, hi_y, A_y, l_y, u_y, stages, w_slack, 4 * (m + 1 + 2 * len(l_y)), y, info, on)
-    return y, info
+    """Today's compiled q̇-space solve of an assembled problem: ``(y, QPReport)``."""
+    y, on = np.empty(m + 1), np.empty(len(asm.l))
+    return y, solve_step_qp(asm, 4 * (m + 1 + 2 * len(asm.l)), y, on)
 
 
 def _random_problem(rng, infeasible_box=False):
@@ -211,11 +215,10 @@ def test_reduced_optimum_is_the_full_qps_optimum_on_240_random_problems():
         worst["stationarity"] = max(worst["stationarity"], stat)
         worst["projected gradient"] = max(worst["projected gradient"], proj)
         assert slack >= -1e-12
-        zero = CONSTS.copy()
-        zero[9] = 0.0
-        y0, info0 = _qspace(_assembled(J, xdot, qdot_unc, zr, w, lo_env, hi_env, A, lo_r, hi_r, level, smax, track,
-                                       zero)[1], m)
-        assert info0[0] == 0 and info0[2] == 0
+        zero = CONSTS._replace(task_tolerance=0.0)
+        asm0 = _assembled(J, xdot, qdot_unc, zr, w, lo_env, hi_env, A, lo_r, hi_r, level, smax, track, zero)[1]
+        y0, info0 = _qspace(asm0, m)
+        assert info0.status == 0 and info0.relax_from == len(asm0.l)
         worst["zero band"] = max(worst["zero band"], float(np.abs(y0 - y).max()))
         binding += int((np.abs(red.qdot - asm[4][:m]) < 1e-9).any() or (np.abs(red.qdot - asm[5][:m]) < 1e-9).any())
         problem = reduce_step(J, xdot, qdot_unc, *asm[:9], asm[10], n_hs, 6)
@@ -285,9 +288,10 @@ def _recorded_steps(monkeypatch, task_index=0, duration=0.3):
     recorded = []
     original = step_qp_module.control_step_into
 
-    def record(*a):
-        recorded.append(tuple(np.array(x, copy=True) if isinstance(x, np.ndarray) else x for x in a[:19]))
-        return original(*a)
+    def record(problem, constants, out):
+        recorded.append((StepProblem(*(np.array(x, copy=True) if isinstance(x, np.ndarray) else x
+                                       for x in problem)), StepConstants(*constants)))
+        return original(problem, constants, out)
 
     monkeypatch.setattr(step_qp_module, "control_step_into", record)
     task = Task.from_dict(json.loads(DATA.read_text())["approach"][task_index])
@@ -305,17 +309,14 @@ def test_recorded_control_steps_reduced_against_todays_q_space_solve(monkeypatch
     steps = _recorded_steps(monkeypatch)
     n = held = differ = 0
     worst_dq = worst_ds = worst_zero = 0.0
-    for (J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, A, lo_r, hi_r, level, exact, scale_max,
-         tw, tv, tc, consts) in steps:
-        closed, lo, hi, _, order, counts, _ = prepare_step(A, lo_r, hi_r, level, lo_env, hi_env, qdot_unc, exact,
-                                                           scale_max)
-        if closed:
+    for p, consts in steps:
+        prep = prepare_step(p)
+        if prep.closed:
             continue
         n += 1
+        J, xdot, qdot_unc, counts = p.jacobian, p.xdot, p.qdot_unc, prep.counts
         m = J.shape[1]
-        args = (J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, lo, hi, A, lo_r, hi_r, order, counts,
-                scale_max, tw, tv, tc)
-        asm = assemble_step(*args, consts)
+        asm = assemble_step(p, prep, consts)
         y, info = _qspace(asm, m)
         red = _reduced(J, xdot, qdot_unc, counts, asm)
         qd, inf = np.empty(m), np.empty(NS_INFO_SIZE)  # given the SVD (the PNS core's V): the same
@@ -323,7 +324,7 @@ def test_recorded_control_steps_reduced_against_todays_q_space_solve(monkeypatch
                                    int(counts[0] + counts[1]), 6, 0, qd, inf)
         if red.qdot is not None:
             assert inf[0] == 0 and np.abs(qd - red.qdot).max() <= 1e-12
-        today_held = info[0] == 0 and int(asm[9][int(info[2])]) >= int(counts[0] + counts[1]) + J.shape[0]
+        today_held = info.status == 0 and info.relax_from >= int(counts[0] + counts[1]) + J.shape[0]
         assert red.outcome.fallback == (not today_held)
         if not (today_held and y[m] > 0 and red.task_scale > 0):
             continue
@@ -333,9 +334,7 @@ def test_recorded_control_steps_reduced_against_todays_q_space_solve(monkeypatch
         dq = float(np.abs(red.qdot - y[:m]).max())
         worst_dq, worst_ds = max(worst_dq, dq), max(worst_ds, abs(red.task_scale - y[m]))
         differ += dq > 1e-6
-        zero = consts.copy()
-        zero[9] = 0.0
-        y0, _ = _qspace(assemble_step(*args, zero), m)
+        y0, _ = _qspace(assemble_step(p, prep, consts._replace(task_tolerance=0.0)), m)
         worst_zero = max(worst_zero, float(np.abs(y0 - np.r_[red.qdot, red.task_scale]).max()))
     assert n >= 100 and held >= 100, (n, held)
     assert worst_zero <= 1e-9, worst_zero
@@ -371,11 +370,13 @@ def test_degenerate_steps_divide_by_nothing():
                     hi_r=np.r_[d["hi_r"], 1.0], level=np.r_[d["level"], 1].astype(np.int64))
     cases += [zero_row, dict(d, J=np.zeros_like(d["J"]), qdot_unc=np.zeros(m))]
     for c in cases:
-        _, lo, hi, _, order, counts, _ = prepare_step(c["A"], c["lo_r"], c["hi_r"], c["level"], c["lo_env"],
-                                                      c["hi_env"], c["qdot_unc"], False, c["scale_max"])
-        asm = assemble_step(c["J"], c["xdot"], c["qdot_unc"], c["zr"], c["has_zr"], c["w"], max(c["sigma_max"], 0.0),
-                            c["lo_env"], c["hi_env"], lo, hi, c["A"], c["lo_r"], c["hi_r"], order, counts,
-                            c["scale_max"], c["track_w"], c["track_v"], c["track_c"], c["consts"])
+        p = StepProblem(**{f: c[k] for k, f in FIELDS.items()})._replace(exact=False,
+                                                                         sigma_max=max(c["sigma_max"], 0.0))
+        prep = prepare_step(p)
+        lo, hi, counts = prep.lower, prep.upper, prep.counts
+        consts = StepConstants(*(int(v) if f == "max_iter" else float(v)
+                                 for f, v in zip(StepConstants._fields, c["consts"])))  # stored: the first 10
+        asm = assemble_step(p, prep, consts)
         for qp in (c["qdot_unc"], exact_particular(c["J"], c["xdot"], 1e-12)):
             red = _reduced(c["J"], c["xdot"], qp, counts, asm)
             if red.outcome.fallback:
@@ -397,9 +398,10 @@ def test_the_fallback_is_reported_where_highs_finds_the_held_task_infeasible_at_
     recorded = []
     original = step_qp_module.control_step_into
 
-    def record(*a):
-        recorded.append(tuple(np.array(x, copy=True) if isinstance(x, np.ndarray) else x for x in a[:19]))
-        return original(*a)
+    def record(problem, constants, out):
+        recorded.append((StepProblem(*(np.array(x, copy=True) if isinstance(x, np.ndarray) else x
+                                       for x in problem)), StepConstants(*constants)))
+        return original(problem, constants, out)
 
     monkeypatch.setattr(step_qp_module, "control_step_into", record)
     qh = np.r_[0.0, 0.3, np.zeros(6)]
@@ -409,14 +411,12 @@ def test_the_fallback_is_reported_where_highs_finds_the_held_task_infeasible_at_
         Planner(ARM, PNS(ARM, avoid_singularities=True), monitor=None).run(qh, ref)
     monkeypatch.undo()
     agree = near_singular = fallback = 0
-    for (J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, A, lo_r, hi_r, level, exact, scale_max,
-         tw, tv, tc, consts) in recorded[:: max(1, len(recorded) // 300)]:  # ≤ ~300 steps: one LP each
-        closed, lo, hi, _, order, counts, _ = prepare_step(A, lo_r, hi_r, level, lo_env, hi_env, qdot_unc, exact,
-                                                           scale_max)
-        if closed:
+    for p, consts in recorded[:: max(1, len(recorded) // 300)]:  # ≤ ~300 steps: one LP each
+        prep = prepare_step(p)
+        if prep.closed:
             continue
-        asm = assemble_step(J, xdot, qdot_unc, zr, has_zr, w, sigma_max, lo_env, hi_env, lo, hi, A, lo_r, hi_r, order,
-                            counts, scale_max, tw, tv, tc, consts)
+        J, xdot, counts = p.jacobian, p.xdot, prep.counts
+        asm = assemble_step(p, prep, consts)
         n_hs = int(counts[0] + counts[1])
         qp = exact_particular(J, xdot, 1e-12)
         red = solve_step_nullspace(J, xdot, qp, *asm[:9], asm[10], n_hs, 6, rank_rtol=1e-12)
@@ -436,3 +436,59 @@ def test_the_fallback_is_reported_where_highs_finds_the_held_task_infeasible_at_
         near_singular += 1
     assert agree >= 150 and fallback >= 10 and near_singular <= 0.01 * (agree + near_singular), \
         (agree, fallback, near_singular)
+
+
+def _both(p, consts):
+    """The compiled step with the null-space solve off and on: ``[(q̇, flags, box, report)] × 2``."""
+    res = []
+    for first in (False, True):
+        m, r = p.jacobian.shape[1], len(p.row_lower)
+        out = StepBuffers(np.empty(m), np.empty(r, np.int64), np.empty(m), np.empty(m))
+        rep = control_step_into(tuple(p), tuple(consts._replace(nullspace_first=first)), tuple(out))
+        res.append((out.qdot.copy(), out.flags.copy(), (out.lower.copy(), out.upper.copy()), rep))
+    return res
+
+
+def test_the_step_wired_null_space_first_holds_the_task_exactly_and_falls_back_unchanged(monkeypatch):
+    """The compiled control step with ``nullspace_first`` on every recorded step of 0.3 s of an approach run
+    (the PNS core's V passed through the problem): where no singular value was modified and the reduced
+    problem holds the task with s > 0, the command holds J q̇ = s ẋ to 1e-9 (today's: on its ±4·10⁻⁷ band),
+    lies in the tightened box exactly, differs from today's by ≤ 1e-4 rad/s in q̇ and s, with the same
+    relaxation and the same rows flagged; every other step (closed form, modified σ, fallback) is today's
+    to the bit. Then random steps whose box misses the held task (q̇_prev ± a·dt): the reduced problem is
+    infeasible and the command is today's q̇-space one, bit for bit."""
+    steps = _recorded_steps(monkeypatch)
+    reduced = same = flags_differ = 0
+    worst = 0.0
+    for p, consts in steps:
+        assert p.right_vectors.shape == (p.jacobian.shape[1],) * 2
+        (q0, f0, box0, r0), (q1, f1, box1, r1) = _both(p, consts)
+        np.testing.assert_array_equal(box0[0], box1[0])
+        assert np.all(q1 >= box1[0]) and np.all(q1 <= box1[1])
+        if np.array_equal(q0, q1) and r0 == r1 and np.array_equal(f0, f1):
+            same += 1
+            continue
+        assert p.exact and r1.status == 0 and r1.task_scale > 0
+        reduced += 1
+        assert r1.path_error <= 1e-9 * (1 + np.abs(p.xdot).max()), r1
+        assert np.abs(p.jacobian @ q1 - r1.task_scale * p.xdot).max() <= 1e-9
+        assert r1.relaxation == r0.relaxation and r0.relaxation < 2
+        worst = max(worst, float(np.abs(q1 - q0).max()), abs(r1.task_scale - r0.task_scale))
+        flags_differ += not np.array_equal(f0, f1)
+    assert reduced >= 100 and worst <= 1e-4, (reduced, same, worst)
+    assert flags_differ == 0, flags_differ
+    rng = np.random.default_rng(41)
+    fallback = 0
+    for _ in range(60):
+        J, xdot, qdot_unc, zr, w, lo_env, hi_env, A, lo_r, hi_r, level, smax, track = _random_problem(rng, True)
+        tw, tv, tc = (0.0, np.zeros(0), np.zeros(0)) if track is None else track
+        sv = np.linalg.svd(J, compute_uv=False)
+        p = StepProblem(J, xdot, qdot_unc, zr, w, float(sv[0]), lo_env, hi_env, A, lo_r, hi_r, level, True,
+                        float(smax), float(tw), tv, tc, np.ascontiguousarray(np.linalg.svd(J)[2].T))
+        counts, asm = _assembled(J, xdot, qdot_unc, zr, w, lo_env, hi_env, A, lo_r, hi_r, level, smax, track)
+        if not _reduced(J, xdot, qdot_unc, counts, asm).outcome.fallback:
+            continue
+        fallback += 1
+        (q0, f0, _, r0), (q1, f1, _, r1) = _both(p, CONSTS)
+        assert np.array_equal(q0, q1) and np.array_equal(f0, f1) and r0 == r1
+    assert fallback >= 10, fallback

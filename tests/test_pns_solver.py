@@ -229,12 +229,15 @@ def test_velocity_limits_hold_and_the_task_is_time_scaled_not_bent():
         assert np.all(np.abs(r.qdot) <= lim * (1 + 1e-12))
         J = ARM.jacobian(q)
         # independent oracle: the largest s with some q̇ in the box and |J q̇ − s ẋ| ≤ the task
-        # tolerance per row (the step QP's task rows), by HiGHS on (q̇, s)
+        # tolerance per row (the step QP's task rows), by HiGHS on (q̇, s); and with the task held exactly
+        # (J q̇ = s ẋ, the null-space solve's problem): the command's s lies between the two, to 1e-7
         task = np.hstack([J, -xdot[:, None]])
+        box = [(-v, v) for v in lim] + [(0.0, 1.0)]
         lp = linprog(np.r_[np.zeros(8), -1.0], A_ub=np.vstack([task, -task]), b_ub=np.full(12, TASK_TOLERANCE),
-                     bounds=[(-v, v) for v in lim] + [(0.0, 1.0)], method="highs")
-        assert lp.status == 0
-        assert r.task_scale == pytest.approx(lp.x[-1], abs=1e-7)
+                     bounds=box, method="highs")
+        exact = linprog(np.r_[np.zeros(8), -1.0], A_eq=task, b_eq=np.zeros(6), bounds=box, method="highs")
+        assert lp.status == 0 and exact.status == 0
+        assert exact.x[-1] - 1e-7 <= r.task_scale <= lp.x[-1] + 1e-7
         if r.modified.any():
             continue
         assert np.linalg.norm(J @ r.qdot - r.task_scale * xdot) < 1e-6  # √6 × the per-row band

@@ -58,7 +58,8 @@ Modules (one concern each; this package re-exports their public entries)
   (:func:`~.control_step.control_step_into`), and its stages for the library backends.
 * :mod:`.step_records` — the named records the step reads and returns (:class:`~.step_records.StepProblem`,
   :class:`~.step_records.StepConstants`, :class:`~.step_records.StepReport`, …), by name in compiled code and in Python.
-* :mod:`.nullspace_qp` — the step QP in null-space coordinates q̇ = s q̇_p + N t (``solve_nullspace_into``).
+* :mod:`.nullspace_qp` — the step QP in null-space coordinates q̇ = s q̇_p + N t (``solve_nullspace_into``;
+  ``solve_nullspace_step``, the control step's first attempt).
 * :mod:`.envelope` — the envelope box (:func:`envelope_box_into`).
 * :mod:`.distance` — distances to a stacked map (:func:`stacked_distances`).
 * :mod:`.map_query` — the control loop's query of a whole map, stacked and wrist members (:func:`map_query_into`).

@@ -10,10 +10,24 @@ solution), :func:`control_step_into`
    modified (and the path speed may be 1);
 3. else assembles the step QP in ``y = (q̇, s)`` — criterion (6) (with a tracked joint path, if
    any), the speed term, the rows hard, safety, the task ``|J q̇ − s ẋ| ≤ tol`` (per row), soft —
-   and solves it by the dual active-set method, relaxing the lowest levels first (:mod:`.step_qp`);
+   and solves it by the dual active-set method, relaxing the lowest levels first (:mod:`.step_qp`) —
+   first, with :attr:`~.step_records.StepConstants.nullspace_first`, restricted to the task's
+   solutions ``q̇ = s q̇_p + N t`` (:func:`~.nullspace_qp.solve_nullspace_step`, k + 1 variables, N from
+   the PNS core's V), where that is the same problem (below), the q̇ problem where it is not;
 4. writes the command, the tightened box and, per row, whether it binds, is not met or yielded
    (:class:`~.step_records.StepBuffers`), and returns the status, the scale, the path error and
    the relaxation (:class:`~.step_records.StepReport`).
+
+Where the null-space solve is the command. It holds the task exactly (``J q̇ = s ẋ``) where the q̇
+problem holds it within the band ``|J q̇ − s ẋ| ≤ tol``; the two agree to ~1e-5 rad/s (today's optimum
+sits on the band's edge). It is tried only where no singular value was modified (``exact``: every
+σ ≥ 2σ_crit, so rank J = n, q̇_p = J⁺ẋ is the handled q̇_p and no direction is nearly lost — there the
+band's room, the escape from a singular configuration, is the q̇ problem's, kept) and ẋ ≠ 0, and its
+command is taken only where it held the task with s > 0 (its only relaxation: the soft rows); an
+infeasible reduced problem (the box or the hard and safety rows exclude the task at every s), an
+iteration cap, or s = 0 leave the step to the q̇ problem's stages, unchanged. Its rows' ``row_on``
+(the box, the hard and safety rows, the soft rows) are mapped onto the q̇ problem's rows, so the flags
+and the report are the same kind either way; the command is clamped into the tightened box as always.
 
 The stages are also compiled one by one for the library backends (ProxQP, DAQP, …), which read the
 same problem: :func:`prepare_step` (1–2), :func:`assemble_step` (the QP of 3,
@@ -30,6 +44,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .nullspace_qp import solve_nullspace_step
+from .qp import QP_OPTIMAL
 from .step_qp import solve_step_qp
 from .step_records import (
     NO_ROW,
@@ -471,9 +487,14 @@ def control_step_into(problem, constants, out):
     if prep.closed:
         return report_step_into(p, prep, p.qdot_unc, np.zeros(0), QPReport(STATUS_CLOSED_FORM, 0, 0, 0.0), c, o)
     qp = assemble_step(p, prep, c)
-    m = p.jacobian.shape[1]
+    n, m = p.jacobian.shape
     y = np.empty(m + 1)
     row_on = np.empty(qp.l.shape[0])
+    if c.nullspace_first and p.exact and n <= m and p.right_vectors.shape[0] == m and qp.upper[m] > 0.0:
+        n_hs = prep.counts[_HARD] + prep.counts[_SAFETY]
+        res = solve_nullspace_step(qp, n_hs, n, p.right_vectors, n, p.qdot_unc, c.max_iter, y, row_on)
+        if res.status == QP_OPTIMAL and y[m] > 0.0:
+            return report_step_into(p, prep, y, row_on, res, c, o)
     max_iter = c.max_iter if c.max_iter > 0 else 4 * (m + 1 + 2 * qp.l.shape[0])
     res = solve_step_qp(qp, max_iter, y, row_on)
     return report_step_into(p, prep, y, row_on, res, c, o)

@@ -44,10 +44,12 @@ import numpy as np
 from numba import njit
 
 from .linalg import svd_into
-from .step_qp import INFO_SIZE, solve_step_qp
+from .step_qp import solve_step_qp
+from .step_records import QPReport, StepQPData
 
 __all__ = ["null_space", "exact_particular", "nullspace_problem", "nullspace_problem_basis", "reduce_objective",
-           "without_task_rows", "solve_nullspace_into", "solve_nullspace_basis_into", "NS_INFO_SIZE"]
+           "without_task_rows", "solve_nullspace_into", "solve_nullspace_basis_into", "solve_nullspace_step",
+           "NS_INFO_SIZE"]
 
 #: ``info`` of :func:`solve_nullspace_into`: status (:mod:`.qp`), iterations, relaxation (0 none, 1 the
 #: soft rows), the largest slack, s, ‖J q̇ − s ẋ‖, rank J.
@@ -208,6 +210,55 @@ def solve_nullspace_into(J, xdot, qdot_p, H, g, H_rel, g_rel, lo_y, hi_y, A_y, l
 
 
 @njit(cache=True)
+def solve_nullspace_step(qp, n_hs, n_task, V, rank, qdot_p, max_iter, y, row_on):
+    """The step QP ``qp`` (:class:`~.step_records.StepQPData` of ``assemble_step``: the hard and safety rows
+    first (``n_hs``), the ``n_task`` task rows, the soft rows) restricted to ``q̇ = s q̇_p + N t``
+    (N = ``V[:, rank:]``) and solved by the dual active-set method, written back in the q̇ problem's terms.
+
+    Stage 0 holds every row; where it is infeasible, stage 1 relaxes the soft rows (their slack weights,
+    the objective ``H_relaxed, g_relaxed``). The box and the hard and safety rows are never relaxed: where
+    stage 1 is infeasible too the status is :data:`~.qp.QP_INFEASIBLE` (the task cannot be held; the
+    caller solves the q̇ problem).
+
+    Outputs: ``y`` (m + 1,) = (s q̇_p + N t, s) (not clamped: it meets the box to the solver's rounding,
+    ~1e-12 relative); ``row_on`` (rows of ``qp``,) 1.0 where a row binds (the reduced solve's rows
+    ``[m, m + n_hs)`` and ``[m + n_hs, …)`` mapped past the task rows; the task rows, held as an identity:
+    1.0). Returns the :class:`~.step_records.QPReport` with ``relax_from`` in ``qp``'s rows (all of them:
+    nothing relaxed; ``n_hs + n_task``: the soft rows relaxed). ``max_iter ≤ 0``: 4·(variables + 2·rows)."""
+    m = V.shape[0]
+    A, l, u, w = without_task_rows(qp.A, qp.l, qp.u, qp.w_slack, n_hs, n_task)
+    T, Hz, gz, lo_z, hi_z, A_z, l_z, u_z, rank = nullspace_problem_basis(V, rank, qdot_p, qp.H, qp.g, qp.lower,
+                                                                         qp.upper, A, l, u)
+    Hr, gr = reduce_objective(T, qp.H_relaxed, qp.g_relaxed)
+    nz = T.shape[1]
+    n_rows = l_z.shape[0]
+    w_z = np.zeros(n_rows)
+    for j in range(l.shape[0]):
+        w_z[m + j] = w[j]
+    fixed = m + n_hs  # rows never relaxed: the box rows, the hard and safety rows
+    stages = np.array([n_rows, fixed], np.int64)[: (2 if fixed < n_rows else 1)]
+    z = np.empty(nz)
+    on_z = np.empty(n_rows)
+    cap = max_iter if max_iter > 0 else 4 * (nz + 2 * n_rows)
+    rep = solve_step_qp(StepQPData(Hz, gz, Hr, gr, lo_z, hi_z, A_z, l_z, u_z, stages, w_z), cap, z, on_z)
+    for r in range(m + 1):
+        acc = 0.0
+        for c in range(nz):
+            acc += T[r, c] * z[c]
+        y[r] = acc
+    r_y = qp.l.shape[0]
+    for j in range(r_y):
+        if j < n_hs:
+            row_on[j] = on_z[m + j]
+        elif j < n_hs + n_task:
+            row_on[j] = 1.0 if rep.status == 0 else 0.0
+        else:
+            row_on[j] = on_z[m + j - n_task]
+    relax_from = r_y if rep.relax_from >= n_rows else n_hs + n_task
+    return QPReport(rep.status, rep.iterations, relax_from, rep.slack)
+
+
+@njit(cache=True)
 def solve_nullspace_basis_into(J, xdot, V, rank, qdot_p, H, g, H_rel, g_rel, lo_y, hi_y, A_y, l_y, u_y, w_slack,
                                n_hs, n_task, max_iter, qdot, info):
     """Reduce (:func:`nullspace_problem`) and solve by the dual active-set method (:mod:`.qp`), in one call.
@@ -224,37 +275,23 @@ def solve_nullspace_basis_into(J, xdot, V, rank, qdot_p, H, g, H_rel, g_rel, lo_
     largest slack, s, ‖J q̇ − s ẋ‖, rank J. ``max_iter ≤ 0``: 4·(variables + 2·rows). ``V`` (m, m), ``rank``:
     J's right singular vectors and rank (N = ``V[:, rank:]``; :func:`solve_nullspace_into` computes them)."""
     m = J.shape[1]
-    A, l, u, w = without_task_rows(A_y, l_y, u_y, w_slack, n_hs, n_task)
-    T, Hz, gz, lo_z, hi_z, A_z, l_z, u_z, rank = nullspace_problem_basis(V, rank, qdot_p, H, g, lo_y, hi_y, A, l, u)
-    Hr, gr = reduce_objective(T, H_rel, g_rel)
-    nz = T.shape[1]
-    n_rows = l_z.shape[0]
-    w_z = np.zeros(n_rows)
-    for j in range(l.shape[0]):
-        w_z[m + j] = w[j]
-    fixed = m + n_hs  # rows never relaxed: the box rows, the hard and safety rows
-    stages = np.array([n_rows, fixed], np.int64)[: (2 if fixed < n_rows else 1)]
-    z = np.empty(nz)
-    qinfo = np.empty(INFO_SIZE)
-    row_on = np.empty(n_rows)
-    cap = max_iter if max_iter > 0 else 4 * (nz + 2 * n_rows)
-    solve_step_qp(Hz, gz, Hr, gr, lo_z, hi_z, A_z, l_z, u_z, stages, w_z, cap, z, qinfo, row_on)
+    qp = StepQPData(H, g, H_rel, g_rel, lo_y, hi_y, A_y, l_y, u_y, np.zeros(1, np.int64), w_slack)
+    y = np.empty(m + 1)
+    row_on = np.empty(l_y.shape[0])
+    rep = solve_nullspace_step(qp, n_hs, n_task, V, rank, qdot_p, max_iter, y, row_on)
     for r in range(m):
-        acc = 0.0
-        for c in range(nz):
-            acc += T[r, c] * z[c]
-        qdot[r] = acc
-    s = z[nz - 1]
+        qdot[r] = y[r]
+    s = y[m]
     path = 0.0
     for i in range(J.shape[0]):
         e = -s * xdot[i]
         for c in range(m):
             e += J[i, c] * qdot[c]
         path += e * e
-    info[0] = qinfo[0]
-    info[1] = qinfo[1]
-    info[2] = qinfo[2]
-    info[3] = qinfo[3]
+    info[0] = rep.status
+    info[1] = rep.iterations
+    info[2] = 1.0 if rep.relax_from < l_y.shape[0] else 0.0
+    info[3] = rep.slack
     info[4] = s
     info[5] = math.sqrt(path)
     info[6] = rank

@@ -79,6 +79,9 @@ class StepProblem(NamedTuple):
     track_velocity: np.ndarray
     #: (m,) c, the tracked path's correction [rad/s], or (0,).
     track_correction: np.ndarray
+    #: (m, m) V of the PNS core's SVD ``J = U Σ Vᵀ`` (**not** Vᵀ; N = ``V[:, n:]``), for the null-space
+    #: solve (:attr:`StepConstants.nullspace_first`); (0, 0) for none (the q̇ problem only).
+    right_vectors: np.ndarray = np.empty((0, 0))
 
 
 class StepConstants(NamedTuple):
@@ -104,6 +107,9 @@ class StepConstants(NamedTuple):
     max_iter: int
     #: the task rows hold ``|J q̇ − s ẋ| ≤ task_tolerance`` per row [m/s, rad/s].
     task_tolerance: float
+    #: try the step QP in null-space coordinates first (:func:`~.nullspace_qp.solve_nullspace_step`) where it
+    #: is the same problem (:mod:`.control_step`), the q̇ problem as its fallback.
+    nullspace_first: bool = False
 
 
 class StepBuffers(NamedTuple):

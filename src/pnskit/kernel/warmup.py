@@ -18,6 +18,7 @@ from .envelope import envelope_box_into
 from .jacobian_derivative import jacobian_derivative_into, revolute_mask
 from .linalg import singular_values, small_svd, svd_into
 from .map_query import map_query_into
+from .nullspace_qp import solve_nullspace_basis_into, solve_nullspace_step
 from .pns_core import handle_singular_values, modify_singular_values, pns_core
 from .rank_projection import rank_distance_into
 from .relations import relation_distance_into
@@ -66,7 +67,8 @@ def _warm_control_step(J: np.ndarray, x: np.ndarray, w: np.ndarray) -> None:
     """Both ends of :func:`control_step_into` (the closed form and the QP), and its library path,
     with the records' types :class:`~pnskit.pns.step_qp.StepQP` passes (plain tuples into the
     compiled call, the records themselves into the stages)."""
-    consts = StepConstants(1e8, 1e12, 1e10, 1e16, 1e20, 1e6, 1e-4, 1e-7, 0, 1e-6)
+    consts = StepConstants(1e8, 1e12, 1e10, 1e16, 1e20, 1e6, 1e-4, 1e-7, 0, 1e-6, True)
+    V = small_svd(J)[2]
     A = np.vstack([np.eye(8)[:1], np.ones((1, 8)) / math.sqrt(8.0)])
     lo_r, hi_r, level = np.array([-0.1, -0.1]), np.array([0.1, np.inf]), np.array([0, 1], np.int64)
     none = np.empty(0)
@@ -74,14 +76,19 @@ def _warm_control_step(J: np.ndarray, x: np.ndarray, w: np.ndarray) -> None:
     for lim in (10.0, 1e-3):
         box = np.full(8, lim)
         closed = StepProblem(J, x, np.zeros(8), none, w, 1.0, -box, box, A, lo_r, hi_r, level, True, 1.0, 0.0, none,
-                             none)
+                             none, V)
         qp = closed._replace(z_r=w, exact=False, scale_max=0.5, track_weight=1.0, track_velocity=w,
                              track_correction=w)
-        for problem in (closed, qp):
+        for problem in (closed, qp, qp._replace(exact=True, right_vectors=np.zeros((0, 0)))):
             control_step_into(tuple(problem), tuple(consts), tuple(out))
     unsound_row(A, lo_r, hi_r)
     prep = prepare_step(closed)
-    assemble_step(closed, prep, consts)
+    data = assemble_step(closed, prep, consts)
+    y, on = np.empty(9), np.empty(data.l.shape[0])
+    solve_nullspace_step(data, 1, 6, V, 6, closed.qdot_unc, 0, y, on)
+    solve_nullspace_basis_into(J, x, V, 6, closed.qdot_unc, data.H, data.g, data.H_relaxed, data.g_relaxed,
+                               data.lower, data.upper, data.A, data.l, data.u, data.w_slack, 1, 6, 0, np.empty(8),
+                               np.empty(7))
     report_step_into(closed, prep, np.zeros(9), np.zeros(8), QPReport(0, 0, 8, 0.0), consts, out)
     report_step_into(closed, prep, np.zeros(8), none, QPReport(STATUS_CLOSED_FORM, 0, 0, 0.0), consts, out)
 

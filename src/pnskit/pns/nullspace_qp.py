@@ -16,7 +16,7 @@ criterion (6) with the speed term on that subspace, ``Tᵀ H T``. This module gi
 * :class:`ReducedOutcome` — how it ended. :attr:`ReducedOutcome.INFEASIBLE` (and any outcome with
   :attr:`ReducedOutcome.fallback`) says the task cannot be held within the box and the hard and
   safety rows at any s ∈ [0, s_max]: the caller then solves the full q̇ problem, whose task rows it
-  may relax (not wired into the step here).
+  may relax (the compiled step does: :mod:`pnskit.kernel.control_step`).
 
 Stages as in :mod:`.step_qp`: every row held; where that is infeasible, the soft rows relaxed (their
 slack weights, the relaxed objective). The box and the hard and safety rows are never relaxed here.
@@ -26,8 +26,9 @@ Against today's q̇ problem. Where the task holds, the two differ only by today'
 with a zero band both give the same command (``tests/test_nullspace_qp.py``). The band also gives
 today's problem room along a direction J has nearly lost (σ ≈ 0, the escape from a singular
 configuration); here such a direction is free only when its σ ≤ ``rank_rtol``·σ_max (it then joins N):
-a wiring into the step chooses ``rank_rtol`` (and which q̇_p: the handled one holds ``J q̇ = s J J_mod⁺ ẋ``,
-eq. 13's inaccuracy, J⁺ẋ the true task) for that regime, or falls back there.
+the compiled step (:mod:`pnskit.kernel.control_step`) falls back there: it tries the reduced solve only where no
+singular value was modified (rank J = 6 and the handled q̇_p is J⁺ẋ, the true task; the handled one would hold
+``J q̇ = s J J_mod⁺ ẋ``, eq. 13's inaccuracy), and keeps the q̇ problem and its band near a singularity.
 """
 
 from __future__ import annotations
@@ -46,7 +47,8 @@ from ..kernel.nullspace_qp import (
     without_task_rows,
 )
 from ..kernel.qp import QP_INFEASIBLE, QP_ITERATION_CAP, QP_NOT_CONVEX, QP_OPTIMAL
-from ..kernel.step_qp import INFO_SIZE, solve_step_qp
+from ..kernel.step_qp import solve_step_qp
+from ..kernel.step_records import StepQPData
 
 __all__ = ["ReducedOutcome", "ReducedProblem", "ReducedSolution", "reduce_step", "solve_reduced",
            "solve_step_nullspace",
@@ -229,12 +231,13 @@ def _from_info(qdot: np.ndarray, info: np.ndarray, z: np.ndarray | None) -> Redu
 def _active_set(p: ReducedProblem, max_iter: int | None) -> ReducedSolution:
     nz, r = p.T.shape[1], len(p.l)
     stages = np.array([r, p.fixed] if p.fixed < r else [r], np.int64)
-    z, qinfo, row_on = np.empty(nz), np.empty(INFO_SIZE), np.empty(r)
-    solve_step_qp(p.H, p.g, p.H_relaxed, p.g_relaxed, p.lower, p.upper, p.A, p.l, p.u, stages, p.w_slack,
-                  max_iter or 4 * (nz + 2 * r), z, qinfo, row_on)
+    z, row_on = np.empty(nz), np.empty(r)
+    rep = solve_step_qp(StepQPData(p.H, p.g, p.H_relaxed, p.g_relaxed, p.lower, p.upper, p.A, p.l, p.u, stages,
+                                   p.w_slack), max_iter or 4 * (nz + 2 * r), z, row_on)
     y = p.T @ z
     q, s = y[:-1], float(y[-1])
-    info = np.array([qinfo[0], qinfo[1], qinfo[2], qinfo[3], s, float(np.linalg.norm(p.J @ q - s * p.xdot)), p.rank])
+    info = np.array([rep.status, rep.iterations, float(rep.relax_from < r), rep.slack, s,
+                     float(np.linalg.norm(p.J @ q - s * p.xdot)), p.rank])
     return _from_info(q, info, z)
 
 

@@ -838,7 +838,7 @@ class PNS:
         h = pr.handled
         sol = self.step_qp.solve(pr.state.jacobian, pr.xdot, pr.qdot_unconstrained, pr.z_r, float(h.sigma[0]), lo, hi,
                                  rows, exact=not bool(h.modified.any()), tracking=pr.tracking,
-                                 scale_max=pr.scale_max)
+                                 scale_max=pr.scale_max, right_vectors=h.v)
         reasons = (DropReason.RELAXED,) * len(sol.relaxed) + (DropReason.YIELDED,) * len(sol.yielded)
         d = StepDiagnostics(
             solver=sol.backend, qp_outcome=sol.outcome, qp_iterations=sol.iterations,

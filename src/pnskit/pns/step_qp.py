@@ -101,7 +101,7 @@ from .outcome import QPOutcome
 # (BACKENDS too, on first use: module ``__getattr__``)
 __all__ = ["StepQP", "StepSolution", "Tracking", "LibrarySolution", "DEFAULT_BACKEND", "available_backends",
            "library_solve", "proxsuite_solve", "WEIGHT_SPEED", "WEIGHT_PATH", "WEIGHT_SAFETY", "WEIGHT_HARD",
-           "WEIGHT_SOFT", "RELAXATIONS", "stack_rows"]
+           "WEIGHT_SOFT", "RELAXATIONS", "stack_rows", "NULLSPACE_FIRST"]
 
 #: Weight W_s of the speed term ½W_s(1 − s)² (× b̄²(1 + reach), reach = ‖q̇_unc‖² + ‖box‖²; module doc).
 WEIGHT_SPEED = 1e8
@@ -125,6 +125,9 @@ SPEED_FLOOR = 1e-4
 TASK_TOLERANCE = 4e-7
 #: E slower than commanded by less than this [m/s] counts as the full task (s = 1).
 SCALE_ATOL = 1e-7
+#: The compiled step tries the QP in null-space coordinates first (``q̇ = s q̇_p + N t``, the task held
+#: exactly; :mod:`pnskit.kernel.control_step` says where), the q̇ problem as its fallback.
+NULLSPACE_FIRST = True
 #: The compiled solver of the step QP, and the default (the 1 kHz path; module doc, README's real-time table).
 DEFAULT_BACKEND = "active_set"
 #: What :attr:`StepSolution.relaxation` means: nothing relaxed, the soft rows, the task too (E left
@@ -138,6 +141,7 @@ _OUTCOME = {QP_OPTIMAL: QPOutcome.OPTIMAL, QP_INFEASIBLE: QPOutcome.INFEASIBLE,
 _OF_SUFFIX = {o.suffix: o for o in _OUTCOME.values()}
 _NO_LABELS: tuple[str, ...] = ()
 _EMPTY = np.zeros(0)
+_NO_V = np.zeros((0, 0))
 #: The report of "no QP ran" (:func:`~pnskit.kernel.control_step.report_step_into` of the closed form).
 _CLOSED_FORM = QPReport(status=STATUS_CLOSED_FORM, iterations=0, relax_from=0, slack=0.0)
 
@@ -266,10 +270,12 @@ class StepQP:
             active-set methods; ProxQP's iteration budget; other libraries keep their own).
         via_qpsolvers: send ``"proxqp"`` through qpsolvers too (by default it calls proxsuite's dense API:
             the same solver, less overhead per solve; ``benchmarks/bench_step_qp.py`` measures both).
+        nullspace_first: the compiled backend tries the QP in null-space coordinates first where it is the
+            same problem (:data:`NULLSPACE_FIRST` by default; the library backends solve the q̇ problem).
     """
 
     def __init__(self, weights: np.ndarray, backend: str = DEFAULT_BACKEND, max_iter: int | None = None,
-                 via_qpsolvers: bool = False) -> None:
+                 via_qpsolvers: bool = False, nullspace_first: bool | None = None) -> None:
         backend = _check_backend(backend)
         if max_iter is not None and not (isinstance(max_iter, int) and max_iter > 0):
             raise InputError(f"max_iter must be a positive integer, got {max_iter!r}")
@@ -282,12 +288,14 @@ class StepQP:
         self.constants = StepConstants(
             w_speed=WEIGHT_SPEED, w_path=WEIGHT_PATH, w_soft=WEIGHT_SOFT, w_safety=WEIGHT_SAFETY, w_hard=WEIGHT_HARD,
             path_over_speed=PATH_OVER_SPEED, speed_floor=SPEED_FLOOR, scale_atol=SCALE_ATOL, max_iter=max_iter or 0,
-            task_tolerance=TASK_TOLERANCE)
+            task_tolerance=TASK_TOLERANCE,
+            nullspace_first=NULLSPACE_FIRST if nullspace_first is None else bool(nullspace_first))
         self._constants_fields = tuple(self.constants)  # what the compiled call takes (kernel.step_records)
 
     def solve(self, jacobian: np.ndarray, xdot: np.ndarray, qdot_unc: np.ndarray, z_r: np.ndarray | None,
               sigma_max: float, lower: np.ndarray, upper: np.ndarray, rows: Sequence[Rows],
-              exact: bool, tracking: Tracking | None = None, scale_max: float = 1.0) -> StepSolution:
+              exact: bool, tracking: Tracking | None = None, scale_max: float = 1.0,
+              right_vectors: np.ndarray | None = None) -> StepSolution:
         """The command of one control step (module doc).
 
         Args:
@@ -298,6 +306,8 @@ class StepQP:
             exact: ``J q̇_unc = ẋ`` (no singular value was modified by eq. 13).
             tracking: a joint path to follow at the task's scale (:class:`Tracking`), or ``None``.
             scale_max: the largest task scale s the step may take (≤ 1; a preview of the path ahead).
+            right_vectors: (m, m) V of J's SVD (the PNS core's, C-contiguous), for the null-space solve;
+                ``None``: the q̇ problem only.
         """
         m = self.m
         A, lo_r, hi_r, level, labels = stack_rows(rows, m)
@@ -306,7 +316,8 @@ class StepQP:
         # the records in their fields' order (by keyword costs ~1 µs more per step)
         problem = StepProblem(jacobian, xdot, qdot_unc, _EMPTY if z_r is None else z_r, self._w, float(sigma_max),
                               np.ascontiguousarray(lower), np.ascontiguousarray(upper), A, lo_r, hi_r, level,
-                              bool(exact), float(scale_max), tw, tv, tc)
+                              bool(exact), float(scale_max), tw, tv, tc,
+                              _NO_V if right_vectors is None else right_vectors)
         out = StepBuffers(np.empty(m), np.empty(len(lo_r), np.int64), np.empty(m), np.empty(m))
         if self.backend == DEFAULT_BACKEND:
             report = control_step_into(tuple(problem), self._constants_fields, tuple(out))
