@@ -62,12 +62,9 @@ class Recorder:
             return original(*a, **k)
 
         qp.solve = solve
-
-    def build_problem(self, *a, **k):
-        return self.solver.build_problem(*a, **k)
-
-    def step(self, *a, **k):
-        return self.solver.step(*a, **k)
+        # the solver's own methods, so the Planner reads their signatures (qdot_prev, dt, qdot_ref: the
+        # envelope and the tracked path; a ``*a, **k`` proxy got neither, and PNS ran the paper's step)
+        self.build_problem, self.step = solver.build_problem, solver.step
 
 
 def main() -> None:
