@@ -142,9 +142,24 @@ def nullspace_problem_basis(V, rank, qdot_p, H, g, lo_y, hi_y, A_y, l_y, u_y):
     """:func:`nullspace_problem` with J's right singular vectors ``V`` (m, m) and rank given (N = ``V[:, rank:]``):
     for a caller that has the SVD already (the PNS core's, when no singular value is below the rank tolerance)."""
     m = V.shape[0]
+    nz = m - rank + 1
+    T = _lift(V, rank, qdot_p)
+    Hz, gz = reduce_objective(T, H, g)
+    lo_z = np.full(nz, -_INF)
+    hi_z = np.full(nz, _INF)
+    lo_z[nz - 1] = lo_y[m]
+    hi_z[nz - 1] = hi_y[m]
+    A_z, l_z, u_z = _reduced_rows(T, lo_y, hi_y, A_y, l_y, u_y)
+    return T, Hz, gz, lo_z, hi_z, A_z, l_z, u_z, rank
+
+
+@njit(cache=True)
+def _lift(V, rank, qdot_p):
+    """T (m + 1, k + 1) of y = (q̇, s) = T z, z = (t, s): N = ``V[:, rank:]`` and the particular
+    solution's column, ``qdot_p`` with its part along N projected out (the same set of q̇), then s."""
+    m = V.shape[0]
     k = m - rank
-    nz = k + 1
-    T = np.zeros((m + 1, nz))
+    T = np.zeros((m + 1, k + 1))
     for r in range(m):
         for c in range(k):
             T[r, c] = V[r, rank + c]
@@ -158,11 +173,15 @@ def nullspace_problem_basis(V, rank, qdot_p, H, g, lo_y, hi_y, A_y, l_y, u_y):
     for r in range(m):
         T[r, k] = qp[r]
     T[m, k] = 1.0
-    Hz, gz = reduce_objective(T, H, g)
-    lo_z = np.full(nz, -_INF)
-    hi_z = np.full(nz, _INF)
-    lo_z[k] = lo_y[m]
-    hi_z[k] = hi_y[m]
+    return T
+
+
+@njit(cache=True)
+def _reduced_rows(T, lo_y, hi_y, A_y, l_y, u_y):
+    """The box on q̇ (rows [0, m)) and the rows ``l_y ≤ A_y y ≤ u_y`` as general rows in z:
+    ``(A_z, l_z, u_z)`` with A_z = [T[:m]; A_y T]."""
+    m = T.shape[0] - 1
+    nz = T.shape[1]
     r = l_y.shape[0]
     A_z = np.zeros((m + r, nz))
     l_z = np.empty(m + r)
@@ -180,7 +199,7 @@ def nullspace_problem_basis(V, rank, qdot_p, H, g, lo_y, hi_y, A_y, l_y, u_y):
             A_z[m + j, c] = acc
         l_z[m + j] = l_y[j]
         u_z[m + j] = u_y[j]
-    return T, Hz, gz, lo_z, hi_z, A_z, l_z, u_z, rank
+    return A_z, l_z, u_z
 
 
 @njit(cache=True)
