@@ -13,7 +13,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["checked_number", "checked_integer", "merged_options"]
+__all__ = ["checked_number", "checked_integer", "check_shared_fields", "merged_options"]
 
 T = TypeVar("T")
 
@@ -34,6 +34,25 @@ def checked_integer(name: str, value: Any, minimum: int) -> int:
     if isinstance(value, (bool, np.bool_)) or not integral or value < minimum:
         raise InputError(f"{name} must be an integer ≥ {minimum}, got {value!r}")
     return int(value)
+
+
+#: The fields both planners' options have: (name, what a valid value is, the test).
+SHARED_FIELDS: tuple[tuple[str, str, Callable[[float], bool]], ...] = (
+    ("resolution", "a positive step [rad]", lambda x: x > 0),
+    ("rate", "a positive number of Hz", lambda x: x > 0),
+    ("velocity_scale", "in (0, 1]", lambda x: 0 < x <= 1),
+    ("acceleration_scale", "in (0, 1]", lambda x: 0 < x <= 1),
+    ("escape_radius", "a distance ≥ 0 [rad]", lambda x: x >= 0),
+)
+
+
+def check_shared_fields(options: Any, validity_class: type) -> None:
+    """Check (and store as floats) the :data:`SHARED_FIELDS` of a frozen options dataclass, and that
+    its ``validity`` is a ``validity_class``; :class:`~pnskit.errors.InputError` naming the field."""
+    for name, what, ok in SHARED_FIELDS:
+        object.__setattr__(options, name, checked_number(name, getattr(options, name), what, ok))
+    if not isinstance(options.validity, validity_class):
+        raise InputError(f"validity must be a {validity_class.__name__}, got {type(options.validity).__name__}")
 
 
 def merged_options(caller: str, cls: type[T], options: T | None, keywords: dict[str, Any],

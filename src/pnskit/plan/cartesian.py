@@ -62,7 +62,7 @@ import pinocchio as pin
 from ..arm import Arm
 from ..collision import Obstacle, as_obstacles
 from ..errors import InputError
-from ._options import checked_integer, checked_number, merged_options
+from ._options import check_shared_fields, checked_integer, checked_number, merged_options
 from .escape import DEFAULT_ESCAPE_RADIUS, Escape, self_motion_escapes
 from .ik import BatchIK, rotation_log
 from .path import CartesianPath
@@ -142,19 +142,13 @@ class PathOptions:
                   "step_angle": ("a positive angle [rad]", positive),
                   "offset": ("a positive distance [rad]", positive), "merge": ("a positive distance [rad]", positive),
                   "max_joint_step": ("a positive distance [rad]", positive),
-                  "resolution": ("a positive step [rad]", positive),
                   "position_tolerance": ("a positive length [m]", positive),
-                  "orientation_tolerance": ("a positive angle [rad]", positive),
-                  "rate": ("a positive number of Hz", positive),
-                  "velocity_scale": ("in (0, 1]", lambda x: 0 < x <= 1),
-                  "acceleration_scale": ("in (0, 1]", lambda x: 0 < x <= 1),
-                  "escape_radius": ("a distance ≥ 0 [rad]", lambda x: x >= 0)}
+                  "orientation_tolerance": ("a positive angle [rad]", positive)}
         for name, (what, ok) in checks.items():
             object.__setattr__(self, name, checked_number(name, getattr(self, name), what, ok))
         for name, minimum in (("beam", 1), ("smoothing_sweeps", 0), ("restarts", 1), ("seed", 0)):
             object.__setattr__(self, name, checked_integer(name, getattr(self, name), minimum))
-        if not isinstance(self.validity, ValidityOptions):
-            raise InputError(f"validity must be a ValidityOptions, got {type(self.validity).__name__}")
+        check_shared_fields(self, ValidityOptions)
 
     def check(self) -> None:
         """Nothing left to check: the fields are checked on construction (kept for callers of 0.1)."""

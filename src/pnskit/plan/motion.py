@@ -45,7 +45,7 @@ import numpy as np
 from ..arm import Arm
 from ..collision import Obstacle, as_obstacles
 from ..errors import InputError
-from ._options import checked_number, merged_options
+from ._options import check_shared_fields, checked_number, merged_options
 from .detour import faster_detour
 from .escape import DEFAULT_ESCAPE_RADIUS, escapes
 from .shorten import shortened
@@ -133,15 +133,9 @@ class MotionOptions:
         if not isinstance(self.seed, (int, np.integer)) or isinstance(self.seed, bool) or self.seed < 0:
             raise InputError(f"seed must be an integer ≥ 0, got {self.seed!r}")
         object.__setattr__(self, "seed", int(self.seed))
-        for name, what, ok in (("time_limit", "a positive number of seconds", lambda x: x > 0),
-                               ("resolution", "a positive step [rad]", lambda x: x > 0),
-                               ("rate", "a positive number of Hz", lambda x: x > 0),
-                               ("velocity_scale", "in (0, 1]", lambda x: 0 < x <= 1),
-                               ("acceleration_scale", "in (0, 1]", lambda x: 0 < x <= 1),
-                               ("escape_radius", "a distance ≥ 0 [rad]", lambda x: x >= 0)):
-            object.__setattr__(self, name, checked_number(name, getattr(self, name), what, ok))
-        if not isinstance(self.validity, ValidityOptions):
-            raise InputError(f"validity must be a ValidityOptions, got {type(self.validity).__name__}")
+        object.__setattr__(self, "time_limit", checked_number("time_limit", self.time_limit,
+                                                             "a positive number of seconds", lambda x: x > 0))
+        check_shared_fields(self, ValidityOptions)
 
 
 def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstacle] = (),
