@@ -282,10 +282,10 @@ def test_an_infeasible_held_task_is_reported_exactly_where_highs_finds_none():
     assert infeasible >= 30 and feasible >= 30, (infeasible, feasible)
 
 
-def _recorded_steps(monkeypatch, task_index=0, duration=0.3):
-    """The inputs of every compiled control step of a stored approach run (near the map), recorded by
-    wrapping the kernel entry the step QP calls (the kernel is not edited)."""
-    recorded = []
+def _record_kernel_inputs(monkeypatch) -> list:
+    """A list that fills with ``(StepProblem, StepConstants)`` copies of every call of the compiled control
+    step the step QP makes, until ``monkeypatch.undo()`` (the entry is wrapped; the kernel is not edited)."""
+    recorded: list = []
     original = step_qp_module.control_step_into
 
     def record(problem, constants, out):
@@ -294,6 +294,13 @@ def _recorded_steps(monkeypatch, task_index=0, duration=0.3):
         return original(problem, constants, out)
 
     monkeypatch.setattr(step_qp_module, "control_step_into", record)
+    return recorded
+
+
+def _recorded_steps(monkeypatch, task_index=0, duration=0.3):
+    """The inputs of every compiled control step of a stored approach run (near the map), recorded by
+    wrapping the kernel entry the step QP calls (the kernel is not edited)."""
+    recorded = _record_kernel_inputs(monkeypatch)
     task = Task.from_dict(json.loads(DATA.read_text())["approach"][task_index])
     Planner(ARM, PNS(ARM, avoid_singularities=True), monitor=None).run(task.q_start, task.reference(ARM),
                                                                         duration=duration)
@@ -395,15 +402,7 @@ def test_the_fallback_is_reported_where_highs_finds_the_held_task_infeasible_at_
     accepts at its 10⁻⁷ tolerance): counted, at most 1 %."""
     from pnskit.control.reference import ConstantTwist
 
-    recorded = []
-    original = step_qp_module.control_step_into
-
-    def record(problem, constants, out):
-        recorded.append((StepProblem(*(np.array(x, copy=True) if isinstance(x, np.ndarray) else x
-                                       for x in problem)), StepConstants(*constants)))
-        return original(problem, constants, out)
-
-    monkeypatch.setattr(step_qp_module, "control_step_into", record)
+    recorded = _record_kernel_inputs(monkeypatch)
     qh = np.r_[0.0, 0.3, np.zeros(6)]
     for a in (np.pi / 4, np.pi):
         v = 0.05 * np.array([np.cos(a) * np.cos(0.5), np.sin(a) * np.cos(0.5), -np.sin(0.5)])
