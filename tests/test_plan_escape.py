@@ -8,6 +8,8 @@ envelope, coal at every sample and midpoint.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -15,6 +17,7 @@ pytest.importorskip("ompl")
 pytest.importorskip("toppra")
 
 from oracles import Collisions, envelope, pose_errors, sigma_ratios, with_midpoints  # noqa: E402
+from pnskit import load_arm  # noqa: E402
 from pnskit.plan import (  # noqa: E402
     DEFAULT_ESCAPE_RADIUS,
     MotionOptions,
@@ -24,11 +27,12 @@ from pnskit.plan import (  # noqa: E402
     plan_motion,
     plan_path,
 )
-from pnskit.plan.escape import escapes  # noqa: E402
+from pnskit.plan.escape import BENT_CHORDS, ESCAPE_FLOOR, ESCAPE_STEP, bent_escapes, escapes  # noqa: E402
 from pnskit.plan.tasks import crossing_pairs  # noqa: E402
 from pnskit.singularity import PUBLISHED  # noqa: E402
 
 RATIO_MIN = 5e-3
+ROOT = Path(__file__).resolve().parents[1]
 HOME = np.array([0.0, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
 
 
@@ -207,3 +211,45 @@ def test_every_escape_region_of_a_multiply_singular_start_is_reached():
             assert checker.describe(goal) == ""
             traj = plan_motion(ur5, q0, goal, options=MotionOptions(seed=0, time_limit=3.0), validity=checker)
             _check(ur5, traj, q0, goal, ur5.end_frame)
+
+
+MBM = ROOT / "benchmarks" / "data" / "mbm"
+
+
+def _mbm_problem(scene: str, index: int) -> dict:
+    import gzip
+    import json
+
+    found = [p for p in json.load(gzip.open(MBM / "mbm_panda.json.gz", "rt"))["problems"]
+             if p["scene"] == scene and p["index"] == index]
+    assert len(found) == 1
+    return found[0]
+
+
+def test_a_goal_whose_straight_escapes_all_collide_is_reached_by_a_bent_one():
+    """MotionBenchMaker's table_pick #80: the goal (σ ratio 2.1e-3, 15 mm from the arm's own links) has no
+    straight escape — every direction along which σ rises meets the 5 mm clearance first. The bent escape:
+    σ rises monotonically along its fine samples (numpy SVD), coal's smallest distance (the oracle's model,
+    built from the spherized URDF and SRDF) stays ≥ the clearance, the samples are ≤ ESCAPE_STEP apart
+    along ≤ BENT_CHORDS chords; and plan_motion reaches the goal along it, σ falling monotonically there
+    and the floor held everywhere else, collision-free at every sample and midpoint."""
+    from pnskit.plan import load_scene
+
+    arm = load_arm(MBM / "panda_spherized.urdf")
+    p = _mbm_problem("table_pick_panda", 80)
+    obstacles = load_scene(p).obstacles
+    checker = ValidityChecker.from_options(arm, obstacles)
+    qs, qg = np.array(p["q_start"]), np.array(p["q_goal"])
+    r_goal = sigma_ratios(arm, qg[None], arm.end_frame)[0]
+    assert r_goal < RATIO_MIN and escapes(checker, qg) == []
+    (bent,) = bent_escapes(checker, qg)
+    r = sigma_ratios(arm, bent.q, arm.end_frame)
+    assert np.all(np.diff(r) >= -1e-12) and r[-1] >= ESCAPE_FLOOR * RATIO_MIN * (1 - 1e-9), r[-1]
+    assert np.allclose(bent.q[0], qg) and np.allclose(bent.q[-1], bent.vertices[-1])
+    assert 2 <= len(bent.vertices) <= BENT_CHORDS + 1 and bent.length <= DEFAULT_ESCAPE_RADIUS
+    assert np.linalg.norm(np.diff(bent.q, axis=0), axis=1).max() <= ESCAPE_STEP * (1 + 1e-9)
+    col = Collisions(arm, obstacles, urdf=MBM / "panda_spherized.urdf")
+    assert min(col.min_distance(q) for q in bent.q[::4]) >= checker.clearance
+    traj = plan_motion(arm, qs, qg, options=MotionOptions(seed=0, time_limit=10.0), validity=checker)
+    _check(arm, traj, qs, qg, frame=arm.end_frame, collisions=col)
+    assert "goal_escape" in traj.info and np.allclose(traj.info["goal_escape"]["q"], bent.end)

@@ -1,4 +1,4 @@
-"""Leaving a start on the singular map, or inside the clearance margin, along a monotone segment.
+"""Leaving a start on the singular map, or inside the clearance margin, along monotone segments.
 
 Robots are parked in singular poses (the bundled arm's home pose lies on five families of
 Table 1; UR5's elbow-straight pose on its elbow family) and sometimes closer to something than
@@ -25,7 +25,10 @@ defined where σ_min is a multiple singular value, so others follow), ±∇d of 
 :data:`RANDOM_DIRECTIONS` seeded random unit vectors. :func:`escapes` returns the valid segments,
 shortest first; the planners time a segment rest to rest (a straight line, so r and d are
 monotone in time as in λ) and put it before the planned motion (reversed after it, at a goal),
-and test "separated by the singular map" on the escaped ends.
+and test "separated by the singular map" on the escaped ends. Where no straight segment qualifies
+(near an obstacle the directions along which σ rises lead into it), :func:`bent_escapes` gives a
+chain of at most :data:`BENT_CHORDS` straight chords that meets the same conditions chord after
+chord; the planners time each chord rest to rest.
 """
 
 from __future__ import annotations
@@ -39,8 +42,8 @@ from ..avoidance.manipulability import sigma_ratio_gradient
 from .sphere_model import compiled_validity
 from .validity import ValidityChecker
 
-__all__ = ["Escape", "escapes", "self_motion_escapes", "needs_escape", "DEFAULT_ESCAPE_RADIUS", "ESCAPE_STEP",
-           "ESCAPE_FLOOR", "ESCAPE_ROOM", "RANDOM_DIRECTIONS"]
+__all__ = ["Escape", "escapes", "bent_escapes", "self_motion_escapes", "needs_escape", "DEFAULT_ESCAPE_RADIUS",
+           "ESCAPE_STEP", "ESCAPE_FLOOR", "ESCAPE_ROOM", "RANDOM_DIRECTIONS", "BENT_CHORDS", "BENT_BAND"]
 
 #: [rad | m] Longest escape segment by default (``escape_radius`` of the planners).
 DEFAULT_ESCAPE_RADIUS = 0.3
@@ -68,6 +71,7 @@ class Escape:
         distance: (m,) smallest pair distance [m] at the samples (capped at clearance + 2·ESCAPE_ROOM)
             where the start was inside the margin (empty otherwise: there every sample was checked
             d ≥ clearance by coal's collision query).
+        corners: (c, n) the chords' ends of a bent escape (:func:`bent_escapes`); None for a straight one.
     """
 
     q: np.ndarray
@@ -75,10 +79,17 @@ class Escape:
     length: float
     ratio: np.ndarray
     distance: np.ndarray
+    corners: np.ndarray | None = None
 
     @property
     def end(self) -> np.ndarray:
         return self.q[-1]
+
+    @property
+    def vertices(self) -> np.ndarray:
+        """(c, n) the ends of the escape's straight chords, from the endpoint to the escaped
+        configuration: the two ends of a straight escape, more for a bent one (:func:`bent_escapes`)."""
+        return np.vstack([self.q[0], self.q[-1]]) if self.corners is None else self.corners
 
 
 def needs_escape(checker: ValidityChecker, q: np.ndarray, floor: float = 1.0) -> tuple[bool, bool]:
@@ -179,6 +190,192 @@ def escapes(checker: ValidityChecker, q0: np.ndarray, radius: float = DEFAULT_ES
     return out
 
 
+#: Most straight chords a bent escape is made of (the planners time each rest to rest).
+BENT_CHORDS = 6
+#: [m] Pairs closer than ``clearance`` + this constrain each step of a bent escape (∇d · u ≥ 0).
+BENT_BAND = 0.01
+
+
+def bent_escapes(checker: ValidityChecker, q0: np.ndarray, radius: float = DEFAULT_ESCAPE_RADIUS, *,
+                 floor: float = 1.0) -> list[Escape]:
+    """A bent escape from ``q0`` where no straight one exists: ``[]`` or one :class:`Escape` of at most
+    :data:`BENT_CHORDS` straight chords (``corners``), each verified as a straight escape is (module doc).
+
+    Near an obstacle the directions along which σ_min/σ_max rises lead into it (a goal a few mm
+    above a table). The escape first traces the projected steepest ascent, steps of
+    :data:`ESCAPE_STEP`,
+
+        u = argmin ‖u − g‖²  s.t.  ∇d_k · u ≥ 0 for the pairs k closer than clearance + :data:`BENT_BAND`,
+                                   u_i ≥ 0 (≤ 0) at a lower (upper) joint limit,
+
+    with g = ∇r/‖∇r‖ (+ ∇d/‖∇d‖ of the closest pair inside the margin) — the projection onto a
+    polyhedral cone, solved as the non-negative least squares of its dual (λ = argmin_{λ≥0}
+    ‖Aᵀλ + g‖², u = g + Aᵀλ; scipy's NNLS) — until the escaped end's conditions hold; then it
+    replaces the trace by the fewest straight chords between its samples that pass the straight
+    escape's checks at :data:`ESCAPE_STEP` (r never decreasing from chord to chord, d as the module
+    doc says). Total length ≤ ``radius`` (the trace's arc length bounds the chords')."""
+    q0 = np.ascontiguousarray(q0, dtype=float)
+    singular, margin = needs_escape(checker, q0, floor)
+    if not (singular or margin):
+        return []
+    trace = _ascent(checker, q0, radius, singular, margin)
+    if trace is None:
+        return []
+    chords = _chords(checker, trace, singular, margin)
+    if chords is None:
+        return []
+    corners, parts = chords
+    Q = np.vstack([parts[0][0][:1]] + [p[0][1:] for p in parts])  # each chord from its second sample on
+    ratio = np.concatenate([parts[0][1][:1]] + [p[1][1:] for p in parts])
+    dist = np.concatenate([parts[0][2][:1]] + [p[2][1:] for p in parts]) if margin else np.zeros(0)
+    first = corners[1] - corners[0]
+    length = float(np.linalg.norm(np.diff(corners, axis=0), axis=1).sum())
+    return [Escape(Q, first / np.linalg.norm(first), length, ratio, dist, corners)]
+
+
+def _free(checker: ValidityChecker, Q: np.ndarray) -> bool:
+    """No pair closer than the clearance at any row of ``Q``: the compiled checks where they apply (coal on
+    the pairs near contact only), else coal's collision query over every pair."""
+    fast = compiled_validity(checker)
+    if fast is not None:
+        return bool(fast.collision_free(Q).all())
+    assert checker.collision is not None
+    return not any(checker.collision.in_collision(q, checker.clearance) for q in Q)
+
+
+def _closest(checker: ValidityChecker, q: np.ndarray) -> float:
+    """The smallest pair distance [m] at ``q``, capped at clearance + 2·ESCAPE_ROOM (as :class:`Escape`'s)."""
+    below = checker.clearance + 2 * ESCAPE_ROOM
+    assert checker.collision is not None
+    return min((w.distance for w in checker.collision.witnesses(q, below)), default=below)
+
+
+def _near(checker: ValidityChecker, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(d (k,) [m], ∇d (k, n))`` of the pairs closer than clearance + :data:`BENT_BAND` at ``q`` (one coal
+    query at one margin: it also decides d ≥ clearance, every other pair being farther than the band)."""
+    if checker.collision is None:
+        return np.zeros(0), np.zeros((0, len(q)))
+    _, d, G = checker.collision.distance_gradients(q, below=checker.clearance + BENT_BAND)
+    return d, G
+
+
+def _ascent_direction(checker: ValidityChecker, q: np.ndarray, d: np.ndarray, G: np.ndarray, singular: bool,
+                      margin: bool) -> np.ndarray | None:
+    """The projected ascent direction u of :func:`bent_escapes` at ``q`` (unit), given the near pairs'
+    ``(d, ∇d)`` there (:func:`_near`); None where it vanishes."""
+    from scipy.optimize import nnls  # the fallback's own solver: only bent escapes need it
+
+    n = len(q)
+    g = np.zeros(n)
+    if singular:
+        _, gr = sigma_ratio_gradient(checker.kernel, q)
+        norm = float(np.linalg.norm(gr))
+        if not math.isfinite(norm) or norm < 1e-12:
+            return None
+        g += gr / norm
+    if margin and len(d):
+        gd = G[int(np.argmin(d))]
+        norm = float(np.linalg.norm(gd))
+        if math.isfinite(norm) and norm > 1e-12:
+            g += gd / norm
+    eye = np.eye(n)
+    rows = list(G) + [eye[i] for i in np.flatnonzero(q - checker.lower < ESCAPE_STEP)]
+    rows += [-eye[i] for i in np.flatnonzero(checker.upper - q < ESCAPE_STEP)]
+    u = g
+    if rows:
+        A = np.array(rows)
+        if not np.isfinite(A).all():
+            return None
+        lam, _ = nnls(A.T, -g)
+        u = g + A.T @ lam
+    norm = float(np.linalg.norm(u))
+    return u / norm if math.isfinite(norm) and norm > 1e-9 else None
+
+
+def _ascent(checker: ValidityChecker, q0: np.ndarray, radius: float, singular: bool,
+            margin: bool) -> np.ndarray | None:
+    """The trace of :func:`bent_escapes`: (m, n) samples from ``q0`` to an end that meets the escaped
+    end's conditions, each sample checked (inside, r as required, d as required); None where it stops."""
+    c = checker.clearance
+    cap = c + 2 * ESCAPE_ROOM  # as _closest's
+    level = ESCAPE_FLOOR if singular else 1.0
+    Q = [q0]
+    r_prev = float(checker.ratio(q0[None, :])[0])
+    d, G = _near(checker, q0)
+    d_prev = min(float(d.min()) if len(d) else cap, cap)
+    for _ in range(int(radius / ESCAPE_STEP + 1e-9)):
+        u = _ascent_direction(checker, Q[-1], d, G, singular, margin)
+        if u is None:
+            return None
+        q = Q[-1] + ESCAPE_STEP * u
+        if not bool(((q >= checker.lower) & (q <= checker.upper)).all()):
+            return None
+        r = float(checker.ratio(q[None, :])[0])
+        if (r < r_prev) if singular else (r < checker.ratio_min):
+            return None
+        d, G = _near(checker, q)
+        closest = min(float(d.min()) if len(d) else cap, cap)
+        if (closest < d_prev) if margin else (closest < c):
+            return None
+        Q.append(q)
+        r_prev, d_prev = r, closest
+        if bool(checker.conditioned(q[None, :], level)[0]) and (not margin or closest >= c + ESCAPE_ROOM):
+            return np.array(Q)
+    return None
+
+
+def _chord(checker: ValidityChecker, a: np.ndarray, b: np.ndarray, r_a: float, d_a: float, singular: bool,
+           margin: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The straight chord from ``a`` to ``b`` sampled at ≤ :data:`ESCAPE_STEP`: ``(samples, r, d)`` where
+    every sample passes the straight escape's checks continuing from ``(r_a, d_a)`` at ``a``, else None."""
+    steps = max(1, math.ceil(float(np.linalg.norm(b - a)) / ESCAPE_STEP))
+    S = a[None, :] + np.linspace(0.0, 1.0, steps + 1)[:, None] * (b - a)[None, :]
+    if not bool(((S >= checker.lower) & (S <= checker.upper)).all()):
+        return None
+    r = checker.ratio(S)
+    if singular:
+        if r[0] < r_a or (np.diff(r) < 0.0).any():
+            return None
+    elif (r < checker.ratio_min).any():
+        return None
+    d = np.zeros(0)
+    if checker.collision is not None:
+        if margin:
+            d = np.array([_closest(checker, q) for q in S])
+            if d[0] < d_a or (np.diff(d) < 0.0).any():
+                return None
+        elif not _free(checker, S):
+            return None
+    return S, r, d
+
+
+def _chords(checker: ValidityChecker, trace: np.ndarray, singular: bool,
+            margin: bool) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] | None:
+    """The fewest chords between the trace's samples, greedily (the farthest sample a chord from the
+    last corner reaches, tried at 8 fractions of what is left), at most :data:`BENT_CHORDS`; None if more."""
+    m = len(trace) - 1
+    i, corners = 0, [trace[0]]
+    parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    r_a = float(checker.ratio(trace[:1])[0])
+    d_a = _closest(checker, trace[0]) if margin else math.inf
+    while i < m:
+        if len(parts) == BENT_CHORDS:
+            return None
+        left = m - i
+        for j in sorted({i + max(1, (left * k) // 8) for k in range(8, 0, -1)}, reverse=True):
+            found = _chord(checker, trace[i], trace[j], r_a, d_a, singular, margin)
+            if found is not None:
+                break
+        else:
+            return None
+        parts.append(found)
+        corners.append(trace[j])
+        r_a = float(found[1][-1])
+        d_a = float(found[2][-1]) if margin else math.inf
+        i = j
+    return np.array(corners), parts
+
+
 def _distance_end(checker: ValidityChecker, samples: np.ndarray, k: int, margin: bool) -> tuple[int, np.ndarray]:
     """The first index ≥ ``k`` (where the singular criterion is met) at which the distance condition of
     the module doc is met, with the distances up to it; ``(−1, …)`` where it fails before."""
@@ -187,13 +384,7 @@ def _distance_end(checker: ValidityChecker, samples: np.ndarray, k: int, margin:
         return k, np.zeros(0)
     c = checker.clearance
     if not margin:  # d ≥ clearance all along: coal's collision query with that margin (cheaper)
-        fast = compiled_validity(checker)
-        if fast is not None:  # coal on the pairs near contact only (CompiledValidity.collision_free)
-            return (k if bool(fast.collision_free(samples[:k + 1]).all()) else -1), np.zeros(0)
-        for q in samples[:k + 1]:
-            if cm.in_collision(q, c):
-                return -1, np.zeros(0)
-        return k, np.zeros(0)
+        return (k if _free(checker, samples[:k + 1]) else -1), np.zeros(0)
     dist: list[float] = []
     below = c + 2 * ESCAPE_ROOM  # pairs farther than this cannot be the closest one that matters
     for j, q in enumerate(samples):

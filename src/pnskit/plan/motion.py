@@ -47,7 +47,7 @@ from ..collision import Obstacle, as_obstacles
 from ..errors import InputError
 from ._options import check_shared_fields, checked_number, merged_options
 from .detour import faster_detour
-from .escape import DEFAULT_ESCAPE_RADIUS, escapes
+from .escape import DEFAULT_ESCAPE_RADIUS, bent_escapes, escapes
 from .shorten import shortened
 from .sphere_model import EDGE_PLANNERS, compiled_validity
 from .timing import Timed, TimingError, time_optimal, time_path
@@ -201,7 +201,6 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
                         f"{planner} found no valid path in {time_limit:g} s", info, started)
     waypoints, i_s, i_g = found
     esc_s, esc_g = chosen[0][i_s], chosen[1][i_g]  # the escapes the path begins and ends with
-    qs_e, qg_e = starts[i_s], goals[i_g]
     for which, esc in (("start", esc_s), ("goal", esc_g)):
         if esc is not None:
             info[f"{which}_escape"] = {"length": esc.length, "ratio": [float(esc.ratio[0]), float(esc.ratio[-1])],
@@ -222,13 +221,14 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
     except TimingError as exc:  # not expected (every fallback ends at stops at waypoints): reported, not raised
         return _failure(arm, qs, checker, PlanStatus.TIMING, "timing", f"the path found could not be timed: {exc}",
                         info, started)
-    if esc_s is not None or esc_g is not None:  # the escapes, each timed rest to rest (a straight segment)
-        parts = [] if esc_s is None else [_segment(qs, qs_e, v, a, dt, arm)]
+    if esc_s is not None or esc_g is not None:  # the escapes, each chord timed rest to rest (a straight segment)
+        parts = [] if esc_s is None else _chords_timed(esc_s.vertices, v, a, dt, arm)
         parts.append(timed)
         if esc_g is not None:
-            parts.append(_segment(qg_e, qg, v, a, dt, arm))
+            parts += _chords_timed(esc_g.vertices[::-1], v, a, dt, arm)
         timed = _concatenated(parts)
-        waypoints = np.vstack([qs[None, :]] * (esc_s is not None) + [waypoints] + [qg[None, :]] * (esc_g is not None))
+        waypoints = np.vstack(([] if esc_s is None else [esc_s.vertices[:-1]]) + [waypoints]
+                              + ([] if esc_g is None else [esc_g.vertices[::-1][1:]]))
     return _finish(arm, checker, timed, 1.0, "", "", info, started, dt, waypoints)
 
 
@@ -243,15 +243,17 @@ def _escapes(checker: ValidityChecker, q: np.ndarray, which: str, radius: float,
             return [None], None, "", ""
         # valid, but inside the band [r_min, RATIO_MARGIN · r_min) the search's motion checks exclude
         # around it: leave it along a rising escape where one exists, else try it as it is
-        return escapes(checker, q, radius, seed=seed, floor=RATIO_MARGIN) + [None], None, "", ""
+        rising = escapes(checker, q, radius, seed=seed, floor=RATIO_MARGIN) or bent_escapes(checker, q, radius,
+                                                                                             floor=RATIO_MARGIN)
+        return rising + [None], None, "", ""
     status = PlanStatus.START_INVALID if which == "start" else PlanStatus.GOAL_INVALID
     reason = f"{which} {_KIND[checker.reasons(q[None, :], floor=1.0)[0] or LIMIT]}"
     if checker.collision is not None and checker.collision.in_collision(q, 0.0):
         return [], status, reason, f"the {which} is {why} (in contact){_allow_hint(checker, q)}"
-    found = escapes(checker, q, radius, seed=seed)
+    found = escapes(checker, q, radius, seed=seed) or bent_escapes(checker, q, radius)
     if not found:
-        return [], status, reason, (f"the {which} is {why}, and no straight escape of ≤ {radius:g} rad leaves it "
-                                    "monotonically (escape_radius)")
+        return [], status, reason, (f"the {which} is {why}, and no escape of ≤ {radius:g} rad (straight, or bent "
+                                    "around the obstacles) leaves it monotonically (escape_radius)")
     return found, None, "", ""
 
 
@@ -306,6 +308,12 @@ def _unseparated(checker: ValidityChecker, qs: np.ndarray, qg: np.ndarray, start
 
 def _segment(q0: np.ndarray, q1: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float, arm: Arm) -> Timed:
     return time_path(np.array([0.0, 1.0]), np.vstack([q0, q1]), v, a, dt, arm.lower, arm.upper)
+
+
+def _chords_timed(vertices: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float, arm: Arm) -> list[Timed]:
+    """An escape's chords (:attr:`.escape.Escape.vertices`, in the order travelled), each timed rest to rest:
+    along a straight segment so timed, r and d are monotone in time as in the escape's λ."""
+    return [_segment(vertices[k], vertices[k + 1], v, a, dt, arm) for k in range(len(vertices) - 1)]
 
 
 def _search(arm: Arm, starts: list[np.ndarray], goals: list[np.ndarray], checker: ValidityChecker, planner: str,
