@@ -110,14 +110,18 @@ def on_segment(Q: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float = 1e-7) -
 
 
 def outside_escapes(traj, qs: np.ndarray, qg: np.ndarray) -> np.ndarray:
-    """(N,) bool: the samples not on the leading start escape or the trailing goal escape."""
+    """(N,) bool: the samples not on the leading start escape or the trailing goal escape (their chords,
+    ``info[...]["vertices"]``, from the endpoint on: one for a straight escape, more for a bent one)."""
     keep = np.ones(len(traj.q), dtype=bool)
-    for which, end, rows in (("start", qs, traj.q), ("goal", qg, traj.q[::-1])):
+    for which, rows in (("start", traj.q), ("goal", traj.q[::-1])):
         esc = traj.info.get(f"{which}_escape")
         if esc is None:
             continue
-        on = on_segment(rows, end, np.asarray(esc["q"]))
-        k = int(np.argmin(on)) if not on.all() else len(on)  # the leading run of samples on the segment
+        V = np.asarray(esc["vertices"])
+        k = 0  # the leading run of samples on the chords, chord after chord
+        for a, b in zip(V[:-1], V[1:], strict=True):
+            on = on_segment(rows[k:], a, b)
+            k += int(np.argmin(on)) if not on.all() else len(on)
         if which == "start":
             keep[:k] = False
         else:

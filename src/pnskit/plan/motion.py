@@ -161,7 +161,9 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
         ``info`` times the parts [s]: ``endpoints_time`` (from the call to the search: the endpoints'
         checks and escapes), ``search_time``, ``simplify_time``, ``shorten_time``, ``timing_time``,
         ``verify_time`` (the spline's checks), and names the ``validity`` path (``"compiled spheres"``:
-        :mod:`~pnskit.plan.sphere_model`, or ``"coal"``).
+        :mod:`~pnskit.plan.sphere_model`, or ``"coal"``); where an endpoint was escaped,
+        ``start_escape`` / ``goal_escape``: its ``length`` [rad | m], ``ratio`` (σ_min/σ_max at both ends),
+        ``q`` (the escaped configuration) and ``vertices`` (the chords' ends from the endpoint on).
     """
     started = time.perf_counter()
     o = merged_options("plan_motion", MotionOptions, options, deprecated, _FLAT, obstacles)
@@ -204,7 +206,7 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
     for which, esc in (("start", esc_s), ("goal", esc_g)):
         if esc is not None:
             info[f"{which}_escape"] = {"length": esc.length, "ratio": [float(esc.ratio[0]), float(esc.ratio[-1])],
-                                       "q": esc.end.tolist()}
+                                       "q": esc.end.tolist(), "vertices": esc.vertices.tolist()}
     t0 = time.perf_counter()
     waypoints = shortened(waypoints, checker, resolution)  # step 3b: pulled taut toward the straight line
     info["shorten_time"], info["waypoints"] = time.perf_counter() - t0, len(waypoints)
