@@ -14,7 +14,10 @@ Per problem, one fresh call, wall time end to end, as ``bench_mbm.py`` times the
   contact ("margin"), and how many of them the planned trajectories left (reached) along an escape;
 * on the solved ones, ``bench_mbm.verify``: every control sample by coal at clearance 0, inside the
   limits, speed and acceleration by finite differences; and the smallest σ ratio over the samples
-  outside the escape segments (which start or end below the floor by construction).
+  outside the escape segments (which start or end below the floor by construction);
+* beside it (``--no-baseline`` skips it), ``bench_mbm.run_ompl_coal`` on the same problem: OMPL's
+  RRTConnect with a Python validity callback on Pinocchio/coal over the same spheres, 0.01 rad
+  edge checks, ``simplifySolution``, 10 s, no σ criterion, no clearance, no timing.
 
 Two things of the data are handled, and stated in the table:
 
@@ -45,7 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from _common import RESULTS, run_metadata
-from bench_mbm import ms, pct, verify
+from bench_mbm import ms, pct, run_ompl_coal, verify
 from pnskit import load_arm
 from pnskit.collision import CollisionModel
 from pnskit.plan import DEFAULT_ESCAPE_RADIUS, MotionOptions, PlanStatus, ValidityChecker, load_scene, plan_motion
@@ -197,6 +200,10 @@ def summary(rows: list[dict]) -> dict:
     out: dict = {"problems": len(rows), "solved": len(ok), "p50": pct(t, 50), "p90": pct(t, 90),
                  "max": max(t) if t else math.nan, "status": dict(Counter(r["status"] for r in rows)),
                  "moved_onto_limits": sum(r["moved_onto_limits"] > 0 for r in rows)}
+    base = [r["baseline"] for r in rows if "baseline" in r]
+    if base:
+        out["baseline_solved"] = sum(b["ok"] for b in base)
+        out["baseline_p50"] = pct([b["time"] for b in base], 50)
     if rows and "goal_region_reachable" in rows[0]:
         out["separated"] = sum(r["separated"] for r in rows)
         out["wrong_escape"] = sum(r["goal_region_reachable"] and not r["taken_in_goal_region"] for r in rows)
@@ -219,15 +226,18 @@ STATUS_SHORT = {"PLANNED": "planned", "START_INVALID": "start invalid", "GOAL_IN
 def markdown(groups: dict, note: str) -> str:
     lines = ["### MotionBenchMaker UR5 and Fetch sets", "", note, "",
              "| arm | scene | solved | statuses | time p50 / p90 / max [ms] | singular starts+goals (escaped) | "
-             "in the margin (escaped) | min σ ratio outside escapes | coal collisions | timed within limits |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "in the margin (escaped) | min σ ratio outside escapes | coal collisions | timed within limits | "
+             "OMPL + coal solved | OMPL + coal p50 [ms] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for (robot, scene), s in groups.items():
         statuses = ", ".join(f"{STATUS_SHORT.get(k, k)} {v}" for k, v in sorted(s["status"].items()))
         within = f"{s['within_limits']}/{s['solved']}" if s["solved"] else "–"
         ratio = f"{s['min_ratio_outside']:.1e}" if s["solved"] else "–"
         lines.append(f"| {robot} | {scene} | {s['solved']}/{s['problems']} | {statuses} | {ms(s['p50'])} / "
                      f"{ms(s['p90'])} / {ms(s['max'])} | {s['singular']} ({s['singular_escaped']}) | "
-                     f"{s['margin']} ({s['margin_escaped']}) | {ratio} | {s.get('collisions', '–')} | {within} |")
+                     f"{s['margin']} ({s['margin_escaped']}) | {ratio} | {s.get('collisions', '–')} | {within} | "
+                     + (f"{s['baseline_solved']}/{s['problems']} | {ms(s['baseline_p50'])} |" if "baseline_solved" in s
+                        else "– | – |"))
     ur5 = [(scene, s) for (robot, scene), s in groups.items() if robot == "ur5" and "separated" in s]
     if ur5:
         lines += ["", "UR5's singular factors (det J = c · sin q₃ · sin q₅ · s(q): elbow, wrist, shoulder). Per "
@@ -244,6 +254,7 @@ def main() -> None:
     ap.add_argument("--per-scene", type=int, default=3, help="the first N problems of each scene (default 3)")
     ap.add_argument("--arms", nargs="+", default=list(ARMS), choices=ARMS)
     ap.add_argument("--keep-ur5-pair", action="store_true", help="check UR5's constant-distance pair too")
+    ap.add_argument("--no-baseline", action="store_true", help="plan_motion only (no OMPL + coal beside it)")
     args = ap.parse_args()
     if args.keep_ur5_pair:
         CONSTANT_PAIRS["ur5"] = []
@@ -258,9 +269,16 @@ def main() -> None:
         for k, p in enumerate(todo):
             r = run(arm, robot, p)
             r["arm"] = robot
+            if not args.no_baseline:
+                ends = {"q_start": onto_limits(arm, p["q_start"])[0].tolist(),
+                        "q_goal": onto_limits(arm, p["q_goal"])[0].tolist()}
+                b = run_ompl_coal(arm, dict(p, **ends), load_scene(p).obstacles)
+                r["baseline"] = {"ok": b["ok"], "time": b["time"], "collisions": b.get("collisions")}
             rows.append(r)
             print(f"[{robot} {k + 1}/{len(todo)}] {r['scene']} {r['index']}: {r['status']} {r['time']:.3f} s "
-                  f"start {r['start']} goal {r['goal']}", flush=True)
+                  f"start {r['start']} goal {r['goal']}"
+                  + (f"; OMPL + coal {r['baseline']['ok']} {r['baseline']['time']:.3f} s" if "baseline" in r else ""),
+                  flush=True)
     groups: dict = {}
     for robot in args.arms:
         mine = [r for r in rows if r["arm"] == robot]
@@ -280,6 +298,9 @@ def main() -> None:
                if "ur5" in args.arms and CONSTANT_PAIRS["ur5"] else "")
             + "Starts/goals moved onto a limit (≤ 1e-5 rad; Fetch's roll joints bounded by ±3.14159): "
             + ", ".join(f"{r} {n}" for r, n in moved.items())
+            + (". OMPL + coal: bench_mbm's hand-assembled baseline (RRTConnect, a Pinocchio/coal callback over the "
+               "same spheres, 0.01 rad edges, simplifySolution, 10 s; no σ criterion, no clearance, no timing)"
+               if not args.no_baseline else "")
             + f". 2 cores shared, load average {'/'.join(f'{x:.1f}' for x in load)} at the end.")
     meta = run_metadata(subset=f"first {args.per_scene} per scene", models=models)
     RESULTS.mkdir(parents=True, exist_ok=True)
