@@ -55,6 +55,8 @@ def test_strings_become_enums_and_the_checker_is_built_from_the_options(arm):
     assert MotionOptions(planner="KPIECE1").planner is OMPLPlanner.KPIECE1
     assert ValidityOptions(singular="none").singular is SingularCriterion.NONE
     assert PathOptions(beam=12.0).beam == 12 and isinstance(PathOptions(beam=12.0).beam, int)
+    for cls in (MotionOptions, PathOptions):  # both seeds take an integral float, as an int
+        assert cls(seed=3.0).seed == 3 and isinstance(cls(seed=3.0).seed, int)
     criteria = ValidityOptions(ratio_min=0.02, singular="none", clearance=0.01)
     checker = ValidityChecker.from_options(arm, (), criteria)
     assert checker.options == criteria and checker.singular is SingularCriterion.NONE

@@ -45,7 +45,7 @@ import numpy as np
 from ..arm import Arm
 from ..collision import Obstacle, as_obstacles
 from ..errors import InputError
-from ._options import check_shared_fields, checked_number, merged_options
+from ._options import check_shared_fields, checked_integer, checked_number, merged_options
 from .detour import faster_detour
 from .escape import DEFAULT_ESCAPE_RADIUS, bent_escapes, escapes
 from .shorten import shortened
@@ -130,9 +130,7 @@ class MotionOptions:
         if self.planner not in PLANNERS:
             raise InputError(f"unknown planner {self.planner!r}; valid: {', '.join(PLANNERS)}")
         object.__setattr__(self, "planner", OMPLPlanner(self.planner))
-        if not isinstance(self.seed, (int, np.integer)) or isinstance(self.seed, bool) or self.seed < 0:
-            raise InputError(f"seed must be an integer ≥ 0, got {self.seed!r}")
-        object.__setattr__(self, "seed", int(self.seed))
+        object.__setattr__(self, "seed", checked_integer("seed", self.seed, 0))  # as PathOptions' seed
         object.__setattr__(self, "time_limit", checked_number("time_limit", self.time_limit,
                                                              "a positive number of seconds", lambda x: x > 0))
         check_shared_fields(self, ValidityOptions)
