@@ -286,7 +286,10 @@ def _ascent_direction(checker: ValidityChecker, q: np.ndarray, d: np.ndarray, G:
         A = np.array(rows)
         if not np.isfinite(A).all():
             return None
-        lam, _ = nnls(A.T, -g)
+        try:
+            lam, _ = nnls(A.T, -g)
+        except RuntimeError:  # NNLS did not converge in its iterations: no direction here
+            return None
         u = g + A.T @ lam
     norm = float(np.linalg.norm(u))
     return u / norm if math.isfinite(norm) and norm > 1e-9 else None
