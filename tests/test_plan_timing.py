@@ -138,3 +138,26 @@ def test_the_estimate_of_a_straight_segment_is_the_rest_to_rest_bound():
         Q = np.vstack([np.zeros(3), 0.3 * dq, dq])  # three knots on one line
         s = np.array([0.0, 0.3, 1.0]) * np.linalg.norm(dq)
         assert estimate_duration(s, Q, v, a) == pytest.approx(rest_to_rest_bound(dq, v, a), rel=0.01)
+
+
+def test_the_compiled_speed_passes_equal_the_numpy_loops_bit_for_bit():
+    """speed_passes_into (estimate_duration's two passes) against the numpy expressions it replaced, on
+    random bounds with a finite and an infinite maximum velocity curve: the same x, bit for bit."""
+    from pnskit.kernel.speed_passes import speed_passes_into
+
+    rng = np.random.default_rng(9)
+    for K, n in ((2, 1), (65, 7), (300, 3)):
+        half = rng.uniform(0.1, 5.0, (K, n))
+        beta = rng.normal(0.0, 3.0, (K, n))
+        ds = rng.uniform(1e-3, 0.05, K - 1)
+        for mvc in (rng.uniform(0.0, 4.0, K), np.full(K, np.inf)):
+            ref = np.zeros(K)
+            for k in range(K - 1):
+                ref[k + 1] = min(mvc[k + 1], max(0.0, ref[k] + 2.0 * ds[k] * float((half[k] + beta[k] * ref[k]).min())))
+            ref[-1] = 0.0
+            for k in range(K - 2, -1, -1):
+                ref[k] = min(ref[k], max(0.0, ref[k + 1] - 2.0 * ds[k]
+                                         * float((beta[k + 1] * ref[k + 1] - half[k + 1]).max())))
+            x = np.zeros(K)
+            speed_passes_into(mvc, half, beta, ds, x)
+            assert np.array_equal(x, ref) and x[0] == x[-1] == 0.0 and (K == 2 or x[1:-1].max() > 0)

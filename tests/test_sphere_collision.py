@@ -234,6 +234,33 @@ def test_the_screened_min_ratio_equals_the_svd_minimum(mbm):
         assert checker.min_ratio(rows) == pytest.approx(ref, rel=1e-9, abs=1e-15)
 
 
+def test_the_trajectory_kinematics_in_one_pass_equal_their_separate_computations(mbm):
+    """min_ratio_kinematics (plan_motion's result: J, pose and min σ ratio of every sample from one forward
+    kinematics per row) against ValidityChecker.min_ratio (bit for bit), the batched Jacobians (bit for bit),
+    and Pinocchio's frame placement (to 1e-12), on random rows and a path through a singular pose."""
+    import pinocchio as pin
+
+    from pnskit.kernel import jacobians_batch
+    from pnskit.kernel.sphere_collision import min_ratio_kinematics
+
+    arm = mbm[0]
+    checker = ValidityChecker(arm, collision=False)
+    rng = np.random.default_rng(22)
+    line = np.linspace(-0.3, 0.3, 41)[:, None] * rng.normal(size=arm.nq)  # through the zero pose (singular)
+    data, fid = arm.model.createData(), arm.model.getFrameId(arm.end_frame)
+    for rows in (arm.random_configuration(rng, 37), line, line[:1]):
+        Q = np.ascontiguousarray(rows)
+        J, P, R = np.empty((len(Q), 6, arm.nq)), np.empty((len(Q), 3)), np.empty((len(Q), 3, 3))
+        ratio = min_ratio_kinematics(Q, checker.kernel.chain, 16, J, P, R)
+        assert ratio == checker.min_ratio(Q)
+        J_ref, P_ref = jacobians_batch(Q, checker.kernel.chain, False)
+        assert np.array_equal(J, J_ref) and np.array_equal(P, P_ref)
+        for q, p, Rk in zip(Q, P, R, strict=True):
+            pin.framesForwardKinematics(arm.model, data, q)
+            M = data.oMf[fid]
+            assert np.abs(p - M.translation).max() < 1e-12 and np.abs(Rk - M.rotation).max() < 1e-12
+
+
 def test_the_proven_self_pair_bounds_hold_against_coal(mbm):
     """self_pair_bounds (a grid over the ≤ 2 joints a self pair depends on, less a Lipschitz bound):
     every bounded pair's coal distance at seeded configurations is ≥ its bound, and the link5/link7

@@ -444,6 +444,36 @@ def min_ratio(Q, jchain, stride):
 
 
 @njit(cache=True)
+def min_ratio_kinematics(Q, jchain, stride, J, P, R):
+    """:func:`min_ratio` of the rows of ``Q`` (N, m), the same value, and, from the same forward kinematics
+    (one pass per row), the task frame's Jacobian ``J`` (N, 6, m), position ``P`` (N, 3) [m] and rotation
+    ``R`` (N, 3, 3) at every row: what a planned trajectory needs of its samples."""
+    N = Q.shape[0]
+    m = Q.shape[1]
+    sv = np.empty(min(6, m))
+    best = np.inf
+    last = sv.shape[0] - 1
+    for n in range(0, N, stride):
+        fk_into(Q[n], jchain, J[n], P[n], R[n])
+        singular_values_into(J[n], sv)
+        r = sv[last] / max(sv[0], 1e-300)
+        if r < best:
+            best = r
+    decided = best > 0.0  # else 0 (nothing is lower) or NaN: the kinematics only
+    for n in range(N):
+        if n % stride == 0:
+            continue
+        fk_into(Q[n], jchain, J[n], P[n], R[n])
+        if not decided or _well_conditioned(J[n], best):
+            continue
+        singular_values_into(J[n], sv)
+        r = sv[last] / max(sv[0], 1e-300)
+        if r < best:
+            best = r
+    return best
+
+
+@njit(cache=True)
 def pair_minima(Q, chain, spheres, obstacles, pairs, out):
     """``out[k]`` = the smallest signed distance [m] of pair k over the rows of ``Q`` (N, m)."""
     F = np.empty((chain.shape[0], 12))

@@ -22,9 +22,11 @@ from .nullspace_qp import solve_nullspace_basis_into, solve_nullspace_step
 from .pns_core import handle_singular_values, modify_singular_values, pns_core
 from .rank_projection import rank_distance_into
 from .relations import relation_distance_into
+from .speed_passes import speed_passes_into
 from .sphere_collision import (
     min_distances,
     min_ratio,
+    min_ratio_kinematics,
     motion_valid,
     near_pairs,
     pair_distances_into,
@@ -167,6 +169,7 @@ def _warm_map() -> None:
     gram_lambda_min_batch(np.eye(6)[None])
     _warm_distances(ck)
     _warm_spheres(ck)
+    speed_passes_into(np.full(3, 1.0), np.ones((3, 2)), np.ones((3, 2)), np.full(2, 0.5), np.zeros(3))
 
 
 def _warm_spheres(ck: ChainKernel) -> None:
@@ -191,6 +194,7 @@ def _warm_spheres(ck: ChainKernel) -> None:
                  np.empty(1, np.bool_))
     well_conditioned(np.eye(6, 8), 1e-3)
     min_ratio(np.zeros((3, 8)), ck.chain, 2)
+    min_ratio_kinematics(np.zeros((3, 8)), ck.chain, 2, np.empty((3, 6, 8)), np.empty((3, 3)), np.empty((3, 3, 3)))
     pair_minima(q[None], ck.chain, spheres, obstacles, pairs, np.empty(4))
     screen_states(q[None], lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, np.arange(4), groups, 0.02, 1e-3,
                   np.zeros(4, np.bool_), np.empty(1, np.int8), np.zeros((1, 4), np.bool_))

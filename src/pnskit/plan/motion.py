@@ -477,18 +477,23 @@ def _concatenated(parts: list[Timed]) -> Timed:
                  min(p.factor for p in parts), (max(p.ratios[0] for p in parts), max(p.ratios[1] for p in parts)))
 
 
-def _poses(arm: Arm, Q: np.ndarray, frame: str) -> tuple[np.ndarray, np.ndarray]:
-    from .ik import BatchIK
+def _kinematics(checker: ValidityChecker, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """``(J (N, 6, n), p (N, 3), R (N, 3, 3), min σ_min/σ_max)`` of the task frame at the samples, one compiled
+    pass (:func:`~pnskit.kernel.sphere_collision.min_ratio_kinematics`; the ratio as
+    :meth:`ValidityChecker.min_ratio`)."""
+    from ..kernel.sphere_collision import min_ratio_kinematics
 
-    _, P, R = BatchIK(arm, frame).kinematics(np.ascontiguousarray(Q))
-    return P, R
+    Q = np.ascontiguousarray(Q, dtype=float)
+    N, n = Q.shape
+    J, P, R = np.empty((N, 6, n)), np.empty((N, 3)), np.empty((N, 3, 3))
+    ratio = float(min_ratio_kinematics(Q, checker.kernel.chain, 16, J, P, R)) if N else math.inf
+    return J, P, R, ratio
 
 
 def _finish(arm: Arm, checker: ValidityChecker, timed: Timed, fraction: float, reason: str, message: str,
             info: dict, started: float, dt: float, waypoints: np.ndarray,
             status: PlanStatus = PlanStatus.PLANNED) -> Trajectory:
-    P, R = _poses(arm, timed.q, checker.frame)
-    min_ratio = checker.min_ratio(timed.q)
+    J, P, R, min_ratio = _kinematics(checker, timed.q)
     info.update({"duration": timed.duration, "timing_factor": timed.factor, "timing_method": timed.method,
                  "speed_ratio": timed.ratios[0],
                  "acceleration_ratio": timed.ratios[1], "min_ratio": min_ratio,
@@ -497,7 +502,7 @@ def _finish(arm: Arm, checker: ValidityChecker, timed: Timed, fraction: float, r
                       reason=reason,
                       message=message, joint_names=arm.joint_names, frame=checker.frame,
                       obstacles=checker.obstacles, info=info)
-    return traj.bind(arm)
+    return traj.bind(arm, jacobians=J)
 
 
 def _failure(arm: Arm, q: np.ndarray, checker: ValidityChecker, status: PlanStatus, reason: str, message: str,

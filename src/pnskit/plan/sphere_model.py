@@ -302,13 +302,20 @@ class CompiledValidity:
         cm = self.model.collision
         cm._set_margin(self.clearance)
         model, data, gm, gd = cm.model, cm.data, cm.geometry_model, cm.geometry_data
-        forward, place, collide = pin.forwardKinematics, pin.updateGeometryPlacements, pin.computeCollision
-        hits = []
-        for i in rows:
-            forward(model, data, Q[i])
-            place(model, data, gm, gd)
-            if any(collide(gm, gd, int(k)) for k in np.flatnonzero(near[i])):
-                hits.append(int(i))
+        place, collide = pin.updateGeometryPlacements, pin.computeCollision
+        hits: list[int] = []
+        if not len(rows):
+            return hits
+        # the near pairs of all the rows in one pass (row-major: by row, then pair, as flatnonzero per row)
+        r, k = np.nonzero(near[rows])
+        cuts = np.searchsorted(r, np.arange(len(rows) + 1)).tolist()
+        ks = k.tolist()
+        for a, i in enumerate(rows.tolist()):
+            place(model, data, gm, gd, Q[i])  # the forward kinematics, then every body's placement
+            for kk in ks[cuts[a]:cuts[a + 1]]:
+                if collide(gm, gd, kk):
+                    hits.append(i)
+                    break
         return hits
 
     def motion_valid(self, q0: np.ndarray, q1: np.ndarray, resolution: float, floor: float = RATIO_MARGIN,

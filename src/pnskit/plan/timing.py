@@ -46,6 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..kernel.speed_passes import speed_passes_into
 from ._extras import import_toppra
 
 __all__ = ["Timed", "time_optimal", "knot_grid", "rest_to_rest_bound", "rest_to_rest_times", "estimate_duration",
@@ -162,11 +163,8 @@ def estimate_duration(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, accele
     mvc = np.minimum(np.min((v / ap) ** 2, axis=1), meet)
     ds = np.diff(g)
     x = np.zeros(len(g))
-    for k in range(len(g) - 1):
-        x[k + 1] = min(mvc[k + 1], max(0.0, x[k] + 2.0 * ds[k] * float((half[k] + beta[k] * x[k]).min())))
-    x[-1] = 0.0
-    for k in range(len(g) - 2, -1, -1):
-        x[k] = min(x[k], max(0.0, x[k + 1] - 2.0 * ds[k] * float((beta[k + 1] * x[k + 1] - half[k + 1]).max())))
+    # the two passes, compiled (:func:`~pnskit.kernel.speed_passes.speed_passes_into`)
+    speed_passes_into(np.ascontiguousarray(mvc), np.ascontiguousarray(half), np.ascontiguousarray(beta), ds, x)
     r = np.sqrt(x)
     rsum = r[:-1] + r[1:]
     if np.any(rsum <= 0):

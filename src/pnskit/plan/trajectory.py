@@ -239,14 +239,18 @@ class Trajectory(Reference):
         i, _, x = self._locate(t)
         return (1 - x) * self._twists[i] + x * self._twists[i + 1]
 
-    def bind(self, arm: Arm) -> Trajectory:
-        """Compute the feed-forward twists ``J(q_k) q̇_k`` of the samples for ``arm`` (returns self)."""
+    def bind(self, arm: Arm, jacobians: np.ndarray | None = None) -> Trajectory:
+        """Compute the feed-forward twists ``J(q_k) q̇_k`` of the samples for ``arm`` (returns self);
+        ``jacobians``: the task frame's J (N, 6, n) at the samples where the caller has them (the planners)."""
         if self.joint_names and tuple(arm.joint_names) != self.joint_names:
             raise InputError(f"the trajectory is for joints {self.joint_names}, the arm has {arm.joint_names}")
         from ..kernel import jacobians_batch
 
-        kernel = arm.chain_kernel(arm.frame_id(self.frame))
-        J = jacobians_batch(self.q, kernel.chain, False)[0]
+        if jacobians is not None and np.shape(jacobians) != (len(self.q), 6, self.q.shape[1]):
+            raise InputError(f"jacobians must be (N, 6, n) = {(len(self.q), 6, self.q.shape[1])}, got "
+                             f"{np.shape(jacobians)}")
+        J = jacobians if jacobians is not None else jacobians_batch(self.q, arm.chain_kernel(
+            arm.frame_id(self.frame)).chain, False)[0]
         self._twists = np.einsum("kij,kj->ki", J, self.qdot)
         return self
 
