@@ -60,3 +60,68 @@ def test_a_path_near_the_bound_is_left_alone_and_bad_limits_are_named(arm):
     assert what.before == pytest.approx(_bound(qb - qa, arm.velocity_limit, arm.acceleration_limit), rel=0.01)
     with pytest.raises(InputError, match="limits"):
         faster_detour(W, checker, MOTION_RESOLUTION, 0.0 * arm.velocity_limit, arm.acceleration_limit)
+
+
+def test_the_shortening_skips_only_pulls_that_do_not_move_and_gives_the_same_polyline(arm):
+    """plan.shorten.shortened (a pull whose vertex would not move checks nothing) against the loop without
+    that shortcut, on seeded polylines around the σ floor (the checks of the bundled arm: σ and limits):
+    the same polyline bit for bit, with fewer segment checks."""
+    from pnskit.plan import shorten
+
+    checker = ValidityChecker(arm, collision=False, ratio_min=0.05)
+    calls = {"n": 0}
+    segment_valid = shorten.segment_valid
+
+    def counted(*args):
+        calls["n"] += 1
+        return segment_valid(*args)
+
+    def reference(W, rounds=shorten.SHORTEN_ROUNDS, max_points=shorten.SHORTEN_POINTS):
+        P = [np.array(w, dtype=float) for w in W]
+        seen: dict = {}
+
+        def valid(a, b):
+            key = (a.tobytes(), b.tobytes())
+            if key not in seen:
+                seen[key] = counted(checker, a, b, MOTION_RESOLUTION)
+            return seen[key]
+
+        for _ in range(rounds):
+            if len(P) < max_points:
+                out = [P[0]]
+                for i in range(1, len(P)):
+                    out += [0.5 * (P[i - 1] + P[i]), P[i]]
+                P = out
+            for _sweep in range(3):
+                for k in range(1, len(P) - 1):
+                    target = 0.5 * (P[k - 1] + P[k + 1])
+                    for lam in (1.0, 0.5, 0.25):
+                        w = P[k] + lam * (target - P[k])
+                        if valid(P[k - 1], w) and valid(w, P[k + 1]):
+                            P[k] = w
+                            break
+            k = 1
+            while k < len(P) - 1:
+                if valid(P[k - 1], P[k + 1]):
+                    del P[k]
+                else:
+                    k += 1
+        return np.array(P)
+
+    rng = np.random.default_rng(4)
+    saved = 0
+    for _ in range(3):
+        W = np.clip(rng.normal(0.0, 0.8, (4, arm.nq)), arm.lower, arm.upper)
+        calls["n"] = 0
+        ref = reference(W)
+        n_ref = calls["n"]
+        calls["n"] = 0
+        shorten.segment_valid = counted
+        try:
+            got = shorten.shortened(W, checker, MOTION_RESOLUTION)
+        finally:
+            shorten.segment_valid = segment_valid
+        assert np.array_equal(got, ref)
+        assert calls["n"] <= n_ref
+        saved += n_ref - calls["n"]
+    assert saved > 0

@@ -58,7 +58,8 @@ def shortened(W: np.ndarray, checker: ValidityChecker, resolution: float, rounds
     """The valid polyline ``W`` (K, n) pulled taut (module doc); the same ends.
 
     A segment's verdict is kept by its two ends' exact values: once the polyline settles, the sweeps
-    ask the same segments again (on MBM problems 50–90 % of the checked samples were repeats)."""
+    ask the same segments again (on MBM problems 50–90 % of the checked samples were repeats); a pull that
+    would not move its vertex (a midpoint just inserted: its target is itself) checks nothing."""
     P = [np.array(w, dtype=float) for w in W]
     seen: dict[tuple[bytes, bytes], bool] = {}
 
@@ -79,6 +80,8 @@ def shortened(W: np.ndarray, checker: ValidityChecker, resolution: float, rounds
                 target = 0.5 * (P[k - 1] + P[k + 1])
                 for lam in (1.0, 0.5, 0.25):
                     w = P[k] + lam * (target - P[k])
+                    if np.array_equal(w, P[k]):
+                        break  # no move (a midpoint just inserted; then none for a smaller λ): valid or not, P stays
                     if valid(P[k - 1], w) and valid(w, P[k + 1]):
                         P[k] = w
                         break

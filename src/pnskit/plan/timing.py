@@ -207,6 +207,29 @@ def knot_grid(s: np.ndarray, n: int) -> np.ndarray:
     return np.concatenate(parts + [s[-1:]])
 
 
+#: TOPP-RA's constraint objects by their limits (:func:`_constraints`), at most :data:`_CONSTRAINTS_KEPT`.
+_CONSTRAINTS: dict[bytes, list] = {}
+_CONSTRAINTS_KEPT = 64
+
+
+def _constraints(vl: np.ndarray, al: np.ndarray) -> list:
+    """TOPP-RA's joint speed and acceleration constraints (|q̇| ≤ vl, |q̈| ≤ al, interpolation scheme), built
+    once per pair of limits: they hold their limits only (their parameters come from the path at each
+    use), and building one formats every limit into a string (~1 ms a timing)."""
+    import toppra.constraint as constraint
+
+    key = vl.tobytes() + al.tobytes()
+    found = _CONSTRAINTS.get(key)
+    if found is None:
+        found = [constraint.JointVelocityConstraint(np.column_stack([-vl, vl])),
+                 constraint.JointAccelerationConstraint(
+                     np.column_stack([-al, al]), discretization_scheme=constraint.DiscretizationType.Interpolation)]
+        if len(_CONSTRAINTS) >= _CONSTRAINTS_KEPT:
+            _CONSTRAINTS.pop(next(iter(_CONSTRAINTS)))  # the oldest
+        _CONSTRAINTS[key] = found
+    return found
+
+
 def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray, dt: float,
                  lower: np.ndarray | None = None, upper: np.ndarray | None = None, *,
                  safety: float = DEFAULT_SAFETY, attempts: int = 8, grid_step: float | None = None,
@@ -228,7 +251,6 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
     import_toppra()  # without matplotlib.pyplot (_extras)
     import toppra as ta
     import toppra.algorithm as algo
-    import toppra.constraint as constraint
 
     s = np.asarray(s, dtype=float)
     Q = np.asarray(Q, dtype=float)
@@ -249,9 +271,7 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
     for _ in range(max(1, attempts)):
         vl = np.where(np.isfinite(v), v * factor, big)
         al = np.where(np.isfinite(a), a * factor, big)
-        cons = [constraint.JointVelocityConstraint(np.column_stack([-vl, vl])),
-                constraint.JointAccelerationConstraint(
-                    np.column_stack([-al, al]), discretization_scheme=constraint.DiscretizationType.Interpolation)]
+        cons = _constraints(vl, al)
         inst = algo.TOPPRA(cons, path, gridpoints=gridpoints, parametrizer="ParametrizeConstAccel")
         _, sd, _, _ = inst.compute_parameterization(0.0, 0.0, return_data=True)
         if sd is None or not np.isfinite(sd).all():
