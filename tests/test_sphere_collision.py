@@ -281,6 +281,33 @@ def test_the_proven_self_pair_bounds_hold_against_coal(mbm):
     assert bounds[k] > 0.005 + 1e-3 and D[:, k].min() < 0.005 + 0.02  # near, so coal was asked before
 
 
+def test_the_checks_without_the_proven_self_pairs_give_the_same_verdicts(mbm):
+    """The state and motion checks leave out the self pairs proven clear over the whole box
+    (self_pair_bounds): on 3000 random states of two scenes and 150 edges from the valid ones, the same
+    verdicts as with every pair (the SphereModel's own grouping), with fewer pairs evaluated."""
+    from pnskit.kernel import sphere_collision as sc
+
+    arm, problems = mbm
+    rng = np.random.default_rng(30)
+    for p in (problems[0], problems[4]):
+        checker = ValidityChecker(arm, load_scene(p).obstacles, clearance=0.005)
+        fast = compiled_validity(checker)
+        assert fast is not None
+        m = fast.model
+        lo, up, ch, jc, sp, ob, grouped, groups, cl, fl = fast._args(RATIO_MARGIN)
+        assert len(grouped) < len(m.pairs) and fast._proven.sum() == len(m.pairs) - len(grouped) > 100
+        Q = arm.random_configuration(rng, 1500)
+        mine, every = np.empty(len(Q), np.bool_), np.empty(len(Q), np.bool_)
+        sc.states_valid(Q, lo, up, ch, jc, sp, ob, grouped, groups, cl, fl, mine)
+        sc.states_valid(Q, lo, up, ch, jc, sp, ob, m.grouped, m.groups, cl, fl, every)
+        assert np.array_equal(mine, every) and mine.any() and not mine.all()
+        for q0 in Q[mine][:75]:
+            step = rng.normal(size=arm.nq)
+            q1 = np.clip(q0 + 0.5 * step / np.linalg.norm(step), arm.lower, arm.upper)
+            assert (sc.motion_valid(q0, q1, 0.01, lo, up, ch, jc, sp, ob, grouped, groups, cl, fl, fl)
+                    == sc.motion_valid(q0, q1, 0.01, lo, up, ch, jc, sp, ob, m.grouped, m.groups, cl, fl, fl))
+
+
 def test_a_via_point_at_a_joint_limit_is_timed(mbm):
     """MBM bookshelf_tall #82: the detour's via point was clipped to the checker's bounds (the limits
     widened by their 1e-9 rounding tolerance), landed 1.0000000008e-9 below a lower limit, and every

@@ -30,7 +30,7 @@ from ..kernel import sphere_collision as sc
 from .validity import COLLISION, LIMIT, RATIO_MARGIN, SINGULARITY, ValidityChecker
 
 __all__ = ["SphereModel", "CompiledValidity", "compiled_validity", "sphere_model", "self_pair_bounds", "EDGE_PLANNERS",
-           "NEAR", "PROOF_STEP", "PROOF_JOINTS", "PROOF_GUARD"]
+           "NEAR", "PROOF_STEP", "PROOF_JOINTS", "PROOF_GUARD", "grouping"]
 
 #: [m] :meth:`CompiledValidity.reasons` asks coal about every pair whose compiled distance is below
 #: clearance + NEAR (``math.inf``: every pair, as :meth:`ValidityChecker.reasons`).
@@ -117,13 +117,11 @@ def sphere_model(collision: CollisionModel) -> SphereModel | None:
     arm_spheres = np.array(rows, dtype=float).reshape(-1, 5)
     S = len(arm_spheres)
     links = sorted({int(j) for j in arm_spheres[:, 0]})
-    bound_of: dict[int, int] = {}
     bounds: list[list[float]] = []
     for j in links:  # the smallest sphere about the link's centroid enclosing its spheres
         mine = arm_spheres[arm_spheres[:, 0] == j]
         c = mine[:, 1:4].mean(axis=0)
         r = float((np.linalg.norm(mine[:, 1:4] - c, axis=1) + mine[:, 4]).max()) * (1 + 1e-12) + 1e-12
-        bound_of[j] = S + len(bounds)
         bounds.append([float(j), *c, r])
     spheres = np.vstack([arm_spheres, np.array(bounds).reshape(-1, 5)])
     G = len(spheres)
@@ -144,10 +142,25 @@ def sphere_model(collision: CollisionModel) -> SphereModel | None:
     pairs = np.array(collision._pair_index, dtype=np.int64).reshape(-1, 2)
     pairs[pairs[:, 1] >= S, 1] += G - S
     joint = arm_spheres[:, 0].astype(int)
-    # groups by (link bound, link bound or obstacle), the obstacle groups first; in a group by (i, j)
-    bmap = np.zeros(int(joint.max()) + 1 if S else 1, dtype=np.int64)
-    for j, g in bound_of.items():
-        bmap[j] = g
+    order, groups = grouping(spheres, pairs)
+    grouped = np.ascontiguousarray(pairs[order])
+    last = int(joint.max()) if S else 0
+    frame = next(i for i, f in enumerate(arm.model.frames) if int(f.parentJoint) == max(last, 1))
+    chain = arm.chain_kernel(frame).chain
+    return SphereModel(collision, spheres, S, obstacles, pairs, grouped, groups, chain, order)
+
+
+def grouping(spheres: np.ndarray, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(order, groups)`` of the broad phase (:func:`~pnskit.kernel.sphere_collision._collides`): the pairs
+    (P, 2) grouped by (link bound, link bound or obstacle), the obstacle groups first, in a group by (i, j) —
+    ``pairs[order]`` in that order, ``groups`` (g, 4) ``[start, end, bound_i, bound_j]`` — for the spheres
+    (G, 5) of a :class:`SphereModel` (the arm's, then one bound per link, in the links' order)."""
+    G = len(spheres)
+    joint = spheres[:, 0].astype(int)
+    S = G - len(set(joint.tolist()))  # one bound per link, after the arm's spheres
+    bmap = np.zeros(int(joint.max()) + 1 if G else 1, dtype=np.int64)
+    for g in range(S, G):
+        bmap[joint[g]] = g
     obstacle = pairs[:, 1] >= G
     if len(pairs):
         k1 = bmap[joint[pairs[:, 0]]]
@@ -159,11 +172,7 @@ def sphere_model(collision: CollisionModel) -> SphereModel | None:
         groups = np.ascontiguousarray(np.column_stack([starts, ends, s1[starts], s2[starts]]), dtype=np.int64)
     else:
         order, groups = np.zeros(0, dtype=np.int64), np.zeros((0, 4), dtype=np.int64)
-    grouped = np.ascontiguousarray(pairs[order])
-    last = int(joint.max()) if S else 0
-    frame = next(i for i, f in enumerate(arm.model.frames) if int(f.parentJoint) == max(last, 1))
-    chain = arm.chain_kernel(frame).chain
-    return SphereModel(collision, spheres, S, obstacles, pairs, grouped, groups, chain, order)
+    return order, groups
 
 
 def self_pair_bounds(model: SphereModel, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
@@ -180,16 +189,20 @@ def self_pair_bounds(model: SphereModel, lower: np.ndarray, upper: np.ndarray) -
     since d is 1-Lipschitz in the moving centre c (on joint b), |∂c/∂q_l| = |ω_l × (c − o_l)| ≤
     |c − o_l|, and |c − o_l| ≤ R_l (t_l': the joint placements' translations, c_local: c in frame b).
     Such a pair — e.g. the Panda's link5 and link7 spheres at a constant 15 mm — is never closer than
-    the bound, so the verification need not ask coal about it (:meth:`CompiledValidity.reasons`)."""
+    the bound, so the verification need not ask coal about it (:meth:`CompiledValidity.reasons`), and
+    the state and motion checks, which test the limits first, need not evaluate it. Cached per arm by
+    the self pairs and the box (not the obstacles)."""
     arm = model.collision.arm
     S = model.n_spheres
-    key = (model.spheres[:S].tobytes(), model.pairs.tobytes(), np.asarray(lower).tobytes(),
+    G = len(model.spheres)
+    mine = model.pairs[:, 1] < G  # the self pairs: their bounds do not depend on the obstacles
+    key = (model.spheres[:S].tobytes(), model.pairs[mine].tobytes(), np.asarray(lower).tobytes(),
            np.asarray(upper).tobytes())
     per_arm = _BOUNDS.setdefault(arm, {})
-    if key in per_arm:
-        return per_arm[key]
-    G = len(model.spheres)
     out = np.full(len(model.pairs), -np.inf)
+    if key in per_arm:
+        out[mine] = per_arm[key]
+        return out
     joint = model.spheres[:, 0].astype(int)
     spans: dict[tuple[int, int], list[int]] = {}
     for k, (i, j) in enumerate(model.pairs):
@@ -220,7 +233,7 @@ def self_pair_bounds(model: SphereModel, lower: np.ndarray, upper: np.ndarray) -
             loss = sum(hh * (local + sum(float(np.linalg.norm(placements[m].translation)) for m in range(l + 1, b + 1)))
                        for l, hh in zip(range(a + 1, b + 1), half, strict=True))
             out[k] = mins[row] - loss
-    per_arm[key] = out
+    per_arm[key] = out[mine].copy()
     return out
 
 
@@ -238,10 +251,17 @@ class CompiledValidity:
         self.jchain = checker.kernel.chain
         self.clearance = float(checker.clearance)
         self.r_min = float(checker.ratio_min) if checker.singular == "ratio" else 0.0
+        # pairs farther than the clearance all over the box (self_pair_bounds): the verification asks coal
+        # about none of them, and the state and motion checks (inside the box: the limits come first)
+        # leave them out of their groups — the same verdicts, e.g. 250 of the Panda's 324 link5–link7 pairs
+        self._proven = self_pair_bounds(model, self.lower, self.upper) > self.clearance + PROOF_GUARD
+        kept = np.flatnonzero(~self._proven)
+        order, self.groups = grouping(model.spheres, model.pairs[kept])
+        self.grouped = np.ascontiguousarray(model.pairs[kept[order]])
 
     def _args(self, floor: float):
         m = self.model
-        return (self.lower, self.upper, m.chain, self.jchain, m.spheres, m.obstacles, m.grouped, m.groups,
+        return (self.lower, self.upper, m.chain, self.jchain, m.spheres, m.obstacles, self.grouped, self.groups,
                 self.clearance, floor * self.r_min)
 
     def is_valid(self, q: np.ndarray, floor: float = RATIO_MARGIN) -> bool:
@@ -287,8 +307,6 @@ class CompiledValidity:
 
     def _screen(self, Q: np.ndarray, floor: float) -> tuple[np.ndarray, np.ndarray]:
         m = self.model
-        if not hasattr(self, "_proven"):  # pairs farther than the clearance all over the box (self_pair_bounds)
-            self._proven = self_pair_bounds(m, self.lower, self.upper) > self.clearance + PROOF_GUARD
         code = np.empty(len(Q), dtype=np.int8)
         near = np.zeros((len(Q), len(m.pairs)), dtype=np.bool_)
         sc.screen_states(Q, self.lower, self.upper, m.chain, self.jchain, m.spheres, m.obstacles, m.grouped, m.order,
