@@ -129,6 +129,23 @@ def test_distance_gradient_matches_central_differences(arm):
     assert worst < 2e-4
 
 
+def test_the_distance_tolerances_are_set_before_the_first_distance_query_and_the_pairs_named(arm):
+    """The GJK/EPA tolerances (DISTANCE_TOLERANCE) are set at the first distance query, on every pair, by
+    either query (distances, witnesses); the pairs' names follow the geometry indices."""
+    from pnskit.collision import DISTANCE_TOLERANCE
+
+    q = arm.neutral()
+    for first in ("distances", "witnesses"):
+        cm = CollisionModel(arm, [Obstacle.sphere(0.1, [0.3, -0.4, 1.0], name="ball")])
+        cm.in_collision(q, 0.01)  # a collision query leaves the distance requests alone
+        getattr(cm, first)(q)
+        reqs = cm.geometry_data.distanceRequests
+        assert len(reqs) == len(cm.pairs) > 0
+        assert all(r.gjk_tolerance == DISTANCE_TOLERANCE == r.epa_tolerance for r in reqs)
+        assert cm.pairs == tuple((cm.names[i], cm.names[j]) for i, j in cm._pair_index)
+        assert cm.pairs[-1][1] == "ball"
+
+
 def test_witness_query_with_a_broad_phase_agrees_with_all_pairs(arm):
     cm = CollisionModel(arm, [Obstacle.cylinder(0.05, 0.6, [0.4, 0.0, 1.0], name="post")])
     for q in arm.random_configuration(np.random.default_rng(1), 40):

@@ -328,13 +328,11 @@ class CollisionModel:
             pairs.extend(obstacle_pairs)
         self.geometry_model = gm
         self.geometry_data = gm.createData()
-        for req in self.geometry_data.distanceRequests:
-            # GJK to 1e-10 m: the default 1e-6 makes central differences of d (the tests' oracle)
-            # and the gradient of the avoidance rows disagree by up to ~0.5 on flat faces
-            req.gjk_tolerance = DISTANCE_TOLERANCE
-            req.epa_tolerance = DISTANCE_TOLERANCE
+        self._tolerances_set = False  # the distance queries' tolerances: at the first one (_distance_ready)
         self.names: tuple[str, ...] = tuple(g.name for g in gm.geometryObjects)
-        self.pairs: tuple[tuple[str, str], ...] = tuple((self.names[i], self.names[j]) for i, j in pairs)
+        first, second = zip(*pairs, strict=True) if pairs else ((), ())
+        self.pairs: tuple[tuple[str, str], ...] = tuple(zip(map(self.names.__getitem__, first),
+                                                            map(self.names.__getitem__, second), strict=True))
         self._pair_index = pairs
         self._joint = list(body_joint) + [0] * len(self.obstacles)
         self._check_fixed_bodies()
@@ -386,6 +384,16 @@ class CollisionModel:
                     raise InputError(f"obstacle {ob.name!r} intersects {self.names[i]!r}, a body fixed to the "
                                      "world: every configuration would be in collision")
 
+    def _distance_ready(self) -> None:
+        """Before a distance query: GJK and EPA to 1e-10 m (the default 1e-6 makes central differences of d,
+        the tests' oracle, and the gradient of the avoidance rows disagree by up to ~0.5 on flat faces); set
+        once, at the first distance query (the collision queries do not use them)."""
+        if not self._tolerances_set:
+            for req in self.geometry_data.distanceRequests:
+                req.gjk_tolerance = DISTANCE_TOLERANCE
+                req.epa_tolerance = DISTANCE_TOLERANCE
+            self._tolerances_set = True
+
     # --------------------------------------------------------------- queries
     def __len__(self) -> int:
         return len(self._pair_index)
@@ -419,6 +427,7 @@ class CollisionModel:
         q = self.arm.check_q(q)
         if not self._pair_index:
             return np.zeros(0)
+        self._distance_ready()
         pin.computeDistances(self.model, self.data, self.geometry_model, self.geometry_data, q)
         return np.array([r.min_distance for r in self.geometry_data.distanceResults])
 
@@ -439,6 +448,7 @@ class CollisionModel:
         if not self._pair_index:
             return []
         gm, gd = self.geometry_model, self.geometry_data
+        self._distance_ready()
         if math.isfinite(below):
             self._set_margin(below)
             pin.computeCollisions(self.model, self.data, gm, gd, q, False)
