@@ -46,6 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..kernel.speed_passes import speed_passes_into
 from ._extras import import_toppra
 
 __all__ = ["Timed", "time_optimal", "knot_grid", "rest_to_rest_bound", "rest_to_rest_times", "estimate_duration",
@@ -162,11 +163,8 @@ def estimate_duration(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, accele
     mvc = np.minimum(np.min((v / ap) ** 2, axis=1), meet)
     ds = np.diff(g)
     x = np.zeros(len(g))
-    for k in range(len(g) - 1):
-        x[k + 1] = min(mvc[k + 1], max(0.0, x[k] + 2.0 * ds[k] * float((half[k] + beta[k] * x[k]).min())))
-    x[-1] = 0.0
-    for k in range(len(g) - 2, -1, -1):
-        x[k] = min(x[k], max(0.0, x[k + 1] - 2.0 * ds[k] * float((beta[k + 1] * x[k + 1] - half[k + 1]).max())))
+    # the two passes, compiled (:func:`~pnskit.kernel.speed_passes.speed_passes_into`)
+    speed_passes_into(np.ascontiguousarray(mvc), np.ascontiguousarray(half), np.ascontiguousarray(beta), ds, x)
     r = np.sqrt(x)
     rsum = r[:-1] + r[1:]
     if np.any(rsum <= 0):
@@ -209,6 +207,29 @@ def knot_grid(s: np.ndarray, n: int) -> np.ndarray:
     return np.concatenate(parts + [s[-1:]])
 
 
+#: TOPP-RA's constraint objects by their limits (:func:`_constraints`), at most :data:`_CONSTRAINTS_KEPT`.
+_CONSTRAINTS: dict[bytes, list] = {}
+_CONSTRAINTS_KEPT = 64
+
+
+def _constraints(vl: np.ndarray, al: np.ndarray) -> list:
+    """TOPP-RA's joint speed and acceleration constraints (|q̇| ≤ vl, |q̈| ≤ al, interpolation scheme), built
+    once per pair of limits: they hold their limits only (their parameters come from the path at each
+    use), and building one formats every limit into a string (~1 ms a timing)."""
+    import toppra.constraint as constraint
+
+    key = vl.tobytes() + al.tobytes()
+    found = _CONSTRAINTS.get(key)
+    if found is None:
+        found = [constraint.JointVelocityConstraint(np.column_stack([-vl, vl])),
+                 constraint.JointAccelerationConstraint(
+                     np.column_stack([-al, al]), discretization_scheme=constraint.DiscretizationType.Interpolation)]
+        if len(_CONSTRAINTS) >= _CONSTRAINTS_KEPT:
+            _CONSTRAINTS.pop(next(iter(_CONSTRAINTS)))  # the oldest
+        _CONSTRAINTS[key] = found
+    return found
+
+
 def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray, dt: float,
                  lower: np.ndarray | None = None, upper: np.ndarray | None = None, *,
                  safety: float = DEFAULT_SAFETY, attempts: int = 8, grid_step: float | None = None,
@@ -230,7 +251,6 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
     import_toppra()  # without matplotlib.pyplot (_extras)
     import toppra as ta
     import toppra.algorithm as algo
-    import toppra.constraint as constraint
 
     s = np.asarray(s, dtype=float)
     Q = np.asarray(Q, dtype=float)
@@ -251,9 +271,7 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
     for _ in range(max(1, attempts)):
         vl = np.where(np.isfinite(v), v * factor, big)
         al = np.where(np.isfinite(a), a * factor, big)
-        cons = [constraint.JointVelocityConstraint(np.column_stack([-vl, vl])),
-                constraint.JointAccelerationConstraint(
-                    np.column_stack([-al, al]), discretization_scheme=constraint.DiscretizationType.Interpolation)]
+        cons = _constraints(vl, al)
         inst = algo.TOPPRA(cons, path, gridpoints=gridpoints, parametrizer="ParametrizeConstAccel")
         _, sd, _, _ = inst.compute_parameterization(0.0, 0.0, return_data=True)
         if sd is None or not np.isfinite(sd).all():
