@@ -138,3 +138,25 @@ def test_the_estimate_of_a_straight_segment_is_the_rest_to_rest_bound():
         Q = np.vstack([np.zeros(3), 0.3 * dq, dq])  # three knots on one line
         s = np.array([0.0, 0.3, 1.0]) * np.linalg.norm(dq)
         assert estimate_duration(s, Q, v, a) == pytest.approx(rest_to_rest_bound(dq, v, a), rel=0.01)
+
+
+def test_a_timing_longer_than_the_sample_cap_is_refused_before_its_arrays_are_built():
+    """Speed scales of 1e-6 made a 0.2 rad motion last 8·10⁵ s: 8·10⁸ samples, which took every byte of
+    the machine before anything was returned. Both timings refuse it (a SolverError naming the cap),
+    and plan_motion reports it as its TIMING outcome."""
+    from pnskit import SolverError, load_arm
+    from pnskit.plan import MotionOptions, PlanStatus, plan_motion
+    from pnskit.plan.timing import MAX_SAMPLES
+
+    s, Q = np.array([0.0, 1.0]), np.array([[0.0, 0.0], [0.2, -0.1]])
+    v, a = np.array([1e-6, 1e-6]), np.array([1e-6, 1e-6])
+    for timing in (time_optimal, conservative, time_path):
+        with pytest.raises(SolverError, match=f"more than {MAX_SAMPLES}"):
+            timing(s, Q, v, a, DT)
+    assert issubclass(TimingError, RuntimeError)
+    arm = load_arm()
+    q = np.array([0.1, 0.3, 0.3, 0.4, 0.8, 0.2, 0.6, 0.1])
+    plan = plan_motion(arm, q, q + 0.2, [], MotionOptions(seed=0, time_limit=2.0, velocity_scale=1e-6,
+                                                          acceleration_scale=1e-6))
+    assert plan.status is PlanStatus.TIMING and f"more than {MAX_SAMPLES}" in plan.message
+    assert len(plan.q) == 1

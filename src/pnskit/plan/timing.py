@@ -45,12 +45,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, SolverError
 from ._extras import import_toppra
 
 __all__ = ["Timed", "time_optimal", "knot_grid", "rest_to_rest_bound", "rest_to_rest_times", "estimate_duration",
            "conservative", "time_path", "envelope_ratios", "TimingError", "DEFAULT_SAFETY", "GRID_POINTS",
-           "MIN_PER_KNOT", "GRID_REFINEMENTS"]
+           "MIN_PER_KNOT", "GRID_REFINEMENTS", "MAX_SAMPLES"]
 
 #: First safety factor f on the limits (module doc).
 DEFAULT_SAFETY = 0.99
@@ -59,10 +59,24 @@ GRID_POINTS = 200
 MIN_PER_KNOT = 8
 #: Grid doublings tried on an envelope failure before the safety factor is lowered.
 GRID_REFINEMENTS = 2
+#: The most samples a timed path may have (33 min at 1 kHz): a timing that needs more (tiny speed
+#: scales, a huge rate) is refused before its arrays are built, which would not fit in memory.
+MAX_SAMPLES = 2_000_000
 
 
-class TimingError(RuntimeError):
-    """TOPP-RA found no parametrisation, or none passed the envelope within the attempts."""
+class TimingError(SolverError):
+    """TOPP-RA found no parametrisation, none passed the envelope within the attempts, or the timed
+    path would have more than :data:`MAX_SAMPLES` samples (a :class:`~pnskit.errors.SolverError`,
+    so also a ``RuntimeError``)."""
+
+
+def _sample_count(T: float, dt: float) -> int:
+    """The control periods in [0, T] (samples at k·dt, k = 0 … n); TimingError past :data:`MAX_SAMPLES`."""
+    n = math.ceil(T / dt - 1e-9) if math.isfinite(T / dt) else math.inf
+    if not n < MAX_SAMPLES:
+        raise TimingError(f"the timed path lasts {T:.6g} s: {n} samples at dt = {dt:g} s, more than "
+                          f"{MAX_SAMPLES}; raise the velocity/acceleration scales or lower the rate")
+    return int(n)
 
 
 @dataclass(frozen=True)
@@ -183,7 +197,7 @@ def _sample(path, gridpoints: np.ndarray, sd: np.ndarray, dt: float):
     ts = np.concatenate([[0.0], np.cumsum(2.0 * ds / vsum)])
     us = (sd[1:] ** 2 - sd[:-1] ** 2) / (2.0 * ds)
     T = float(ts[-1])
-    n = int(math.ceil(T / dt - 1e-9))
+    n = _sample_count(T, dt)
     t = np.arange(n + 1) * dt
     tc = np.minimum(t, T)
     i = np.clip(np.searchsorted(ts, tc, side="right") - 1, 0, len(us) - 1)
@@ -334,7 +348,7 @@ def _trapezoid(L: float, V: float, A: float, dt: float):
     else:
         tc = (L - A * ta * ta) / V
     T = 2 * ta + tc
-    n = int(math.ceil(T / dt - 1e-9))
+    n = _sample_count(T, dt)
     t = np.arange(n + 1) * dt
     tt = np.minimum(t, T)
     up, cruise = tt < ta, (tt >= ta) & (tt < ta + tc)
