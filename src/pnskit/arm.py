@@ -153,6 +153,10 @@ class Arm:
         self.nq: int = model.nq
         self.lower = np.array(model.lowerPositionLimit, dtype=float)
         self.upper = np.array(model.upperPositionLimit, dtype=float)
+        if not np.all(self.lower <= self.upper):  # NaN too: no configuration would be inside the limits
+            crossed = ", ".join(f"{self.joint_names[i]} [{self.lower[i]:g}, {self.upper[i]:g}]"
+                                for i in np.flatnonzero(~(self.lower <= self.upper)))
+            raise ModelError(f"{source or model.name}: joint limits with lower > upper: {crossed}")
         self.velocity_limit = np.array(model.velocityLimit, dtype=float)
         if acceleration_limit is None:
             v = self.velocity_limit
@@ -253,7 +257,8 @@ class Arm:
         """
         fid = self.frame_id(frame or self.end_frame)
         q = self.check_q(q)
-        return pin.computeFrameJacobian(self.model, self.data, q, fid, self._ref)
+        # Pinocchio returns a 1-D (6,) array for a one-joint model: always (6, nv)
+        return pin.computeFrameJacobian(self.model, self.data, q, fid, self._ref).reshape(6, -1)
 
     def frame_jacobian(self, q: np.ndarray, frame_id: int) -> np.ndarray:
         """Hot-path Jacobian of eq. (1), ``(6, nq)``, world-aligned, linear rows first.
@@ -262,7 +267,7 @@ class Arm:
         :meth:`check_q`) and ``frame_id`` an index from :meth:`frame_id`. Also leaves
         the frame's placement in ``data.oMf[frame_id]`` (see :class:`pnskit.state.ArmState`).
         """
-        return pin.computeFrameJacobian(self.model, self.data, q, frame_id, self._ref)
+        return pin.computeFrameJacobian(self.model, self.data, q, frame_id, self._ref).reshape(6, -1)
 
     def frame_kinematics(self, q: np.ndarray, frame_id: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Hot-path ``(J (6, nq), position (3,), rotation (3, 3))`` of a frame, world-aligned: one
@@ -272,7 +277,7 @@ class Arm:
         chain = self._chain(frame_id)
         if chain is not None:
             return chain.kinematics(q)
-        J = pin.computeFrameJacobian(self.model, self.data, q, frame_id, self._ref)
+        J = pin.computeFrameJacobian(self.model, self.data, q, frame_id, self._ref).reshape(6, -1)
         oMf = self.data.oMf[frame_id]
         return J, oMf.translation.copy(), oMf.rotation.copy()
 

@@ -476,7 +476,7 @@ class CollisionModel:
         joint = self._joint[body]
         if joint == 0:
             return np.zeros((3, self.arm.nq))
-        Jj = pin.getJointJacobian(self.model, self.data, joint, pin.LOCAL_WORLD_ALIGNED)
+        Jj = pin.getJointJacobian(self.model, self.data, joint, pin.LOCAL_WORLD_ALIGNED).reshape(6, -1)
         r = p - self.data.oMi[joint].translation
         return Jj[:3] - _skew(r) @ Jj[3:]
 

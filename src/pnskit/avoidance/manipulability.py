@@ -106,7 +106,7 @@ def jacobian_derivatives(arm: Arm, q, frame: str | None = None) -> tuple[np.ndar
     pin.computeJointJacobians(m, d, q)
     pin.computeJointKinematicHessians(m, d, q)
     pin.updateFramePlacements(m, d)
-    J = pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED)
+    J = pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED).reshape(6, -1)
     raw = np.array(pin.getFrameKinematicHessian(m, d, fid, pin.LOCAL_WORLD_ALIGNED))
     H = raw.reshape(-1).reshape((6, arm.nq, arm.nq), order=layout)  # H[:, j, k] = ∂J_j/∂q_k
     return np.array(J), np.ascontiguousarray(H.transpose(2, 0, 1))

@@ -555,6 +555,7 @@ class Recorder:
         cols = list(_COLUMNS) + ([("qddot", "nq")] if store_qddot else []) + (list(_PLANT_COLUMNS) if plant else [])
         cols = [(name, w) for name, w in cols if name not in derived]
         self.widths: dict[str, int] = {name: widths[w] if isinstance(w, str) else w for name, w in cols}
+        vectors = {name for name, w in cols if isinstance(w, str) or w > 1}  # (n, 1) on a one-joint arm
         self.plant = plant
         self.path = None if path is None else _prepare_spool(Path(path))
         if self.path is None:
@@ -564,7 +565,7 @@ class Recorder:
             self.capacity = max(1, round(int(chunk_rows or SPOOL_CHUNK_ROWS) / block)) * block
         n = self.capacity
         self.columns: dict[str, np.ndarray] = {
-            name: np.empty(n) if w == 1 else np.empty((n, w)) for name, w in self.widths.items()}
+            name: np.empty((n, w)) if name in vectors else np.empty(n) for name, w in self.widths.items()}
         if plant:
             self.columns["saturated"] = np.zeros((n, nq), dtype=bool)
         self.codes: dict[str, np.ndarray] = {

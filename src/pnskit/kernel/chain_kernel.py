@@ -61,12 +61,15 @@ class ChainKernel:
         chain = np.zeros((parent + 1, ROW))
         for k in range(1, parent + 1):
             jm = model.joints[k]
-            S = np.array(pin.getJointJacobian(model, data, k, pin.LOCAL)[:, jm.idx_v])
+            S = np.array(pin.getJointJacobian(model, data, k, pin.LOCAL).reshape(6, -1)[:, jm.idx_v])  # (6,) if nv = 1
             lin, ang = S[:3], S[3:]
             if np.linalg.norm(lin) < 1e-12 and abs(np.linalg.norm(ang) - 1.0) < 1e-9:
                 kind, a = 0, ang / np.linalg.norm(ang)
             elif np.linalg.norm(ang) < 1e-12 and abs(np.linalg.norm(lin) - 1.0) < 1e-9:
                 kind, a = 1, lin / np.linalg.norm(lin)
+            elif np.linalg.norm(S) < 1e-12:
+                raise ModelError(f"joint {model.names[k]!r} ({jm.shortname()}) has a zero axis: it moves nothing "
+                                 "(the URDF's <axis xyz> must be a non-zero vector)")
             else:
                 raise ModelError(f"joint {model.names[k]!r} ({jm.shortname()}) is neither revolute nor "
                                  "prismatic (its motion subspace mixes translation and rotation)")
@@ -99,7 +102,7 @@ class ChainKernel:
         rng = np.random.default_rng(12345)
         for _ in range(3):
             q = rng.uniform(-np.pi, np.pi, self.m)
-            Jp = pin.computeFrameJacobian(model, data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
+            Jp = pin.computeFrameJacobian(model, data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED).reshape(6, -1)
             pin.updateFramePlacements(model, data)
             J, pos, rot = self.kinematics(q)
             oMf = data.oMf[self.frame_id]
