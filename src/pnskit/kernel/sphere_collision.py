@@ -33,7 +33,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .chain import fk_into
+from .chain import fk_core, fk_into, sincos_into
 from .linalg import singular_values_into
 
 #: ``kind`` codes of the obstacle layout.
@@ -222,7 +222,7 @@ def well_conditioned(J, floor):
 
 @njit(cache=True)
 def _state_ok(q, lower, upper, chain, jchain, spheres, obstacles, pairs, groups, clearance, ratio_floor, F, C, J,
-              pos, rot, sv):
+              pos, rot, sv, cq, sq):
     for i in range(q.shape[0]):
         if not (lower[i] <= q[i] <= upper[i]):  # also False for NaN
             return False
@@ -230,7 +230,8 @@ def _state_ok(q, lower, upper, chain, jchain, spheres, obstacles, pairs, groups,
     if _collides(C, spheres, obstacles, pairs, groups, clearance):
         return False
     if ratio_floor > 0.0:
-        fk_into(q, jchain, J, pos, rot)
+        sincos_into(q, sq, cq)  # fk_into without its two allocations
+        fk_core(q, cq, sq, jchain, J, pos, rot)
         if _well_conditioned(J, ratio_floor):
             return True
         singular_values_into(J, sv)
@@ -250,7 +251,7 @@ def state_valid(q, lower, upper, chain, jchain, spheres, obstacles, pairs, group
     J = np.empty((6, m))
     sv = np.empty(min(6, m))
     return _state_ok(q, lower, upper, chain, jchain, spheres, obstacles, pairs, groups, clearance, ratio_floor, F, C, J,
-                     np.empty(3), np.empty((3, 3)), sv)
+                     np.empty(3), np.empty((3, 3)), sv, np.empty(m), np.empty(m))
 
 
 @njit(cache=True)
@@ -263,9 +264,11 @@ def states_valid(Q, lower, upper, chain, jchain, spheres, obstacles, pairs, grou
     sv = np.empty(min(6, m))
     pos = np.empty(3)
     rot = np.empty((3, 3))
+    cq = np.empty(m)
+    sq = np.empty(m)
     for n in range(Q.shape[0]):
         out[n] = _state_ok(Q[n], lower, upper, chain, jchain, spheres, obstacles, pairs, groups, clearance,
-                           ratio_floor, F, C, J, pos, rot, sv)
+                           ratio_floor, F, C, J, pos, rot, sv, cq, sq)
 
 
 @njit(cache=True)
@@ -316,9 +319,11 @@ def motion_valid(q0, q1, step, lower, upper, chain, jchain, spheres, obstacles, 
     sv = np.empty(min(6, m))
     pos = np.empty(3)
     rot = np.empty((3, 3))
+    cq = np.empty(m)
+    sq = np.empty(m)
     q = np.empty(m)
     if not _state_ok(q1, lower, upper, chain, jchain, spheres, obstacles, pairs, groups, clearance, end_floor, F, C,
-                     J, pos, rot, sv):
+                     J, pos, rot, sv, cq, sq):
         return False
     stride = 1
     while stride * 2 < n:
@@ -331,7 +336,7 @@ def motion_valid(q0, q1, step, lower, upper, chain, jchain, spheres, obstacles, 
                 for i in range(m):
                     q[i] = q0[i] + t * (q1[i] - q0[i])
                 if not _state_ok(q, lower, upper, chain, jchain, spheres, obstacles, pairs, groups, clearance,
-                                 ratio_floor, F, C, J, pos, rot, sv):
+                                 ratio_floor, F, C, J, pos, rot, sv, cq, sq):
                     return False
             j += stride
         stride //= 2
