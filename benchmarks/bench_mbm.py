@@ -48,9 +48,10 @@ DATA = Path(__file__).resolve().parent / "data" / "mbm"
 TIME_LIMIT = 10.0
 RESOLUTION = 0.01
 #: plan_motion's parts [s] as the rows hold them: the checker's build (timed here), info's parts, the rest.
-PARTS = ("build_time", "endpoints_time", "search_time", "simplify_time", "shorten_time", "timing_time",
+PARTS = ("build_time", "endpoints_time", "search_time", "simplify_time", "shorten_time", "detour_time", "timing_time",
          "verify_time", "other_time")
-PART_NAMES = ("build", "endpoints", "search", "simplification", "shortening", "timing", "verification", "rest")
+PART_NAMES = ("build", "endpoints", "search", "simplification", "shortening", "detour", "timing", "verification",
+              "rest")
 VAMP = {"solved": "699/700", "median_ms": 0.099, "p95_ms": 0.442, "max_ms": 1.2,
         "machine": "AMD Ryzen 9 7950X, one core, RRT-Connect + simplification"}
 
@@ -235,8 +236,8 @@ def markdown(meta: dict, groups: dict, note: str) -> str:
               f"{pm.get('collisions', 0)} collisions, {pm.get('within_limits', 0)}/{pm['solved']} within the limits. "
               "Median parts of plan_motion's solved problems [ms]: "
               + ", ".join(f"{name} {ms(pm.get(k, math.nan))}" for name, k in zip(PART_NAMES, PARTS, strict=True))
-              + " (endpoints: their checks and escapes; rest: input checks, the result's poses, σ ratios and "
-                "feed-forward twists)."]
+              + " (endpoints: their checks and escapes; detour: the faster via point, plan.detour; rest: input "
+                "checks, the result's poses, σ ratios and feed-forward twists)."]
     return "\n".join(lines) + "\n"
 
 

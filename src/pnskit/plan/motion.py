@@ -442,10 +442,9 @@ def _dedupe(W: np.ndarray) -> np.ndarray:
 
 def _subdivide(P: np.ndarray, s: np.ndarray, s_bad: np.ndarray) -> np.ndarray:
     """Insert the midpoints of the polyline segments that hold (or neighbour) an invalid spline sample."""
-    seg: set[int] = set()
-    for x in s_bad:
-        i = int(np.clip(np.searchsorted(s, x) - 1, 0, len(P) - 2))
-        seg.update(j for j in (i - 1, i, i + 1) if 0 <= j < len(P) - 1)
+    held = np.clip(np.searchsorted(s, s_bad) - 1, 0, len(P) - 2)
+    around = np.concatenate([held - 1, held, held + 1])
+    seg = set(around[(around >= 0) & (around < len(P) - 1)].tolist())
     out = [P[0]]
     for i in range(len(P) - 1):
         if i in seg:
