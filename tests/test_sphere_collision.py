@@ -308,6 +308,27 @@ def test_the_checks_without_the_proven_self_pairs_give_the_same_verdicts(mbm):
                     == sc.motion_valid(q0, q1, 0.01, lo, up, ch, jc, sp, ob, m.grouped, m.groups, cl, fl, fl))
 
 
+def test_plan_motions_endpoint_checks_on_the_compiled_path_equal_coals(mbm):
+    """plan_motion's endpoint checks (motion._valid, motion._in_contact: the compiled verdicts first) against
+    ValidityChecker.reasons and coal's contact query over every pair, on 400 random states of an MBM scene
+    (in contact, inside the 5 mm margin, free) and a few outside the limits."""
+    from pnskit.plan.motion import _in_contact, _valid
+
+    arm, problems = mbm
+    checker = ValidityChecker(arm, load_scene(problems[2]).obstacles, clearance=0.005)
+    rng = np.random.default_rng(31)
+    Q = arm.random_configuration(rng, 400)
+    Q[:5] = 1.05 * arm.upper
+    d = compiled_validity(checker).model.min_distances(Q)
+    keep = np.abs(d) > 1e-6  # not on the verdict's rounding edge
+    contact = [_in_contact(checker, q) for q in Q[keep]]
+    assert contact == [checker.collision.in_collision(q, 0.0) for q in Q[keep]]
+    assert any(contact) and not all(contact)
+    valid = [_valid(checker, q) for q in Q]
+    assert valid == [r is None for r in checker.reasons(Q, floor=1.0)] and any(valid) and not all(valid)
+    assert ((d > 0) & (d < 0.005) & ~np.array(valid)).any()  # free of contact, inside the margin: invalid
+
+
 def test_a_via_point_at_a_joint_limit_is_timed(mbm):
     """MBM bookshelf_tall #82: the detour's via point was clipped to the checker's bounds (the limits
     widened by their 1e-9 rounding tolerance), landed 1.0000000008e-9 below a lower limit, and every

@@ -237,7 +237,7 @@ def _escapes(checker: ValidityChecker, q: np.ndarray, which: str, radius: float,
     escape segments (:mod:`.escape`); a status where it is in contact or has no escape. A valid endpoint
     below ``RATIO_MARGIN`` · r_min, which the search's motion checks cannot reach or leave where σ does
     not rise fast enough around it, gets its rising escapes first and itself last."""
-    why = checker.describe(q)
+    why = "" if _valid(checker, q) else checker.describe(q)
     if not why:
         if checker.conditioned(q[None, :], RATIO_MARGIN)[0]:
             return [None], None, "", ""
@@ -274,9 +274,27 @@ def _apart(checker: ValidityChecker, qs: np.ndarray, qg: np.ndarray) -> str:
     included, crosses the set it names (it claims nothing where an end lies on it). Not where an end is in
     contact: that end's own status comes first."""
     cm = checker.collision
-    if cm is not None and (cm.in_collision(qs, 0.0) or cm.in_collision(qg, 0.0)):
+    if cm is not None and (_in_contact(checker, qs) or _in_contact(checker, qg)):
         return ""
     return checker.separation(qs, qg)
+
+
+def _valid(checker: ValidityChecker, q: np.ndarray) -> bool:
+    """``checker.reasons(q, floor=1)`` is None: on the compiled checks where they apply (the same verdict:
+    coal decides every pair near contact, :meth:`~pnskit.plan.sphere_model.CompiledValidity.reasons`)."""
+    fast = compiled_validity(checker)
+    return (fast or checker).reasons(q[None, :], floor=1.0)[0] is None
+
+
+def _in_contact(checker: ValidityChecker, q: np.ndarray) -> bool:
+    """coal's contact query at clearance 0; first, on the compiled checks, their collision verdict at the
+    clearance (coal on the pairs near contact): free there is free at 0 (the common case, without a query
+    of every pair)."""
+    fast = compiled_validity(checker)
+    if fast is not None and fast.collision_free(q[None, :])[0]:
+        return False
+    assert checker.collision is not None
+    return checker.collision.in_collision(q, 0.0)
 
 
 def _unseparated(checker: ValidityChecker, qs: np.ndarray, qg: np.ndarray, starts: list, goals: list):
