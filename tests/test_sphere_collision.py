@@ -281,11 +281,13 @@ def test_the_proven_self_pair_bounds_hold_against_coal(mbm):
     assert bounds[k] > 0.005 + 1e-3 and D[:, k].min() < 0.005 + 0.02  # near, so coal was asked before
 
 
-def test_the_checks_without_the_proven_self_pairs_give_the_same_verdicts(mbm):
-    """The state and motion checks leave out the self pairs proven clear over the whole box
-    (self_pair_bounds): on 3000 random states of two scenes and 150 edges from the valid ones, the same
-    verdicts as with every pair (the SphereModel's own grouping), with fewer pairs evaluated."""
+def test_the_checks_without_the_proven_pairs_give_the_same_verdicts(mbm):
+    """The state and motion checks leave out the pairs proven clear over the whole box (self_pair_bounds;
+    out_of_reach: a link that cannot reach an obstacle): coal's distances of the unreachable pairs at the
+    random states above their clearance, and on 3000 random states of two scenes and 150 edges from the
+    valid ones, the same verdicts as with every pair (the SphereModel's own grouping)."""
     from pnskit.kernel import sphere_collision as sc
+    from pnskit.plan.sphere_model import out_of_reach
 
     arm, problems = mbm
     rng = np.random.default_rng(30)
@@ -295,8 +297,12 @@ def test_the_checks_without_the_proven_self_pairs_give_the_same_verdicts(mbm):
         assert fast is not None
         m = fast.model
         lo, up, ch, jc, sp, ob, grouped, groups, cl, fl = fast._args(RATIO_MARGIN)
-        assert len(grouped) < len(m.pairs) and fast._proven.sum() == len(m.pairs) - len(grouped) > 100
+        far = out_of_reach(m, fast.lower, fast.upper, checker.clearance)
+        assert far.sum() > 50 and not (far & fast._proven).any()
+        assert (fast._proven | far).sum() == len(m.pairs) - len(grouped)
         Q = arm.random_configuration(rng, 1500)
+        D = np.array([checker.collision.distances(q)[far] for q in Q[:60]])  # coal
+        assert D.min() > checker.clearance
         mine, every = np.empty(len(Q), np.bool_), np.empty(len(Q), np.bool_)
         sc.states_valid(Q, lo, up, ch, jc, sp, ob, grouped, groups, cl, fl, mine)
         sc.states_valid(Q, lo, up, ch, jc, sp, ob, m.grouped, m.groups, cl, fl, every)

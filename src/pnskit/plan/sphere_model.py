@@ -30,7 +30,7 @@ from ..kernel import sphere_collision as sc
 from .validity import COLLISION, LIMIT, RATIO_MARGIN, SINGULARITY, ValidityChecker
 
 __all__ = ["SphereModel", "CompiledValidity", "compiled_validity", "sphere_model", "self_pair_bounds", "EDGE_PLANNERS",
-           "NEAR", "PROOF_STEP", "PROOF_JOINTS", "PROOF_GUARD", "grouping"]
+           "NEAR", "PROOF_STEP", "PROOF_JOINTS", "PROOF_GUARD", "grouping", "out_of_reach"]
 
 #: [m] :meth:`CompiledValidity.reasons` asks coal about every pair whose compiled distance is below
 #: clearance + NEAR (``math.inf``: every pair, as :meth:`ValidityChecker.reasons`).
@@ -237,6 +237,44 @@ def self_pair_bounds(model: SphereModel, lower: np.ndarray, upper: np.ndarray) -
     return out
 
 
+def out_of_reach(model: SphereModel, lower: np.ndarray, upper: np.ndarray, clearance: float) -> np.ndarray:
+    """(P,) bool: the obstacle pairs (sphere i, obstacle k) farther than ``clearance`` + :data:`PROOF_GUARD`
+    apart for every q in the joint box ``[lower, upper]``, proven by the reach of i's link.
+
+    The bounding sphere (centre c, radius r_b) of a link on pinocchio joint k (a serial chain 1 … k) keeps
+    |c − o₁| ≤ R = |c_k| + Σ_{m = 2 … k} (|t_m| + |q_m| if m is prismatic) (+ |q₁| if joint 1 is), o₁ = t₁
+    the first joint's origin in the world (fixed), c_k the centre in frame k, t_m joint m's placement
+    translation; the signed distance to a convex obstacle is 1-Lipschitz, so every sphere of the link is
+    at ≥ sdf_k(o₁) − R − r_b from obstacle k. Where that exceeds the clearance, no state inside the box
+    (the state and motion checks test the limits first) has the pair in collision."""
+    S, G = model.n_spheres, len(model.spheres)
+    out = np.zeros(len(model.pairs), dtype=bool)
+    if not len(model.obstacles) or not len(model.pairs):
+        return out
+    chain = model.chain
+    qabs = np.maximum(np.abs(np.asarray(lower, dtype=float)), np.abs(np.asarray(upper, dtype=float)))
+    o = chain[0, 0:3]
+    far = np.zeros((G, len(model.obstacles)), dtype=bool)  # by the link's bound row
+    for b in range(S, G):
+        k = int(model.spheres[b, 0])
+        if k < 1:
+            continue  # fixed to the world: its pairs are not checked against obstacles
+        R = float(np.linalg.norm(model.spheres[b, 1:4]))
+        for m in range(k, 0, -1):
+            row = chain[m - 1]
+            prismatic = row[33] != 0.0
+            R += (float(np.linalg.norm(row[0:3])) if m > 1 else 0.0) + (float(qabs[int(row[34])]) if prismatic else 0.0)
+        for ob in range(len(model.obstacles)):
+            far[b, ob] = (sc.sphere_obstacle_distance(float(o[0]), float(o[1]), float(o[2]), R + model.spheres[b, 4],
+                                                      model.obstacles, ob) > clearance + PROOF_GUARD)
+    bound = np.zeros(int(model.spheres[:, 0].max()) + 1, dtype=np.int64)
+    bound[model.spheres[S:, 0].astype(int)] = np.arange(S, G)
+    obstacle = model.pairs[:, 1] >= G
+    i, k = model.pairs[obstacle, 0], model.pairs[obstacle, 1] - G
+    out[obstacle] = far[bound[model.spheres[i, 0].astype(int)], k]
+    return out
+
+
 class CompiledValidity:
     """A :class:`ValidityChecker`'s criteria on its :class:`SphereModel` (module doc).
 
@@ -255,7 +293,8 @@ class CompiledValidity:
         # about none of them, and the state and motion checks (inside the box: the limits come first)
         # leave them out of their groups — the same verdicts, e.g. 250 of the Panda's 324 link5–link7 pairs
         self._proven = self_pair_bounds(model, self.lower, self.upper) > self.clearance + PROOF_GUARD
-        kept = np.flatnonzero(~self._proven)
+        # and the link–obstacle pairs whose link cannot reach the obstacle from anywhere in the box
+        kept = np.flatnonzero(~(self._proven | out_of_reach(model, self.lower, self.upper, self.clearance)))
         order, self.groups = grouping(model.spheres, model.pairs[kept])
         self.grouped = np.ascontiguousarray(model.pairs[kept[order]])
 
