@@ -456,10 +456,13 @@ def min_ratio_kinematics(Q, jchain, stride, J, P, R):
     N = Q.shape[0]
     m = Q.shape[1]
     sv = np.empty(min(6, m))
+    S = np.empty_like(Q)  # every row's sines and cosines at once (as jacobians_batch: the same values)
+    Cq = np.empty_like(Q)
+    sincos_into(Q.reshape(-1), S.reshape(-1), Cq.reshape(-1))
     best = np.inf
     last = sv.shape[0] - 1
     for n in range(0, N, stride):
-        fk_into(Q[n], jchain, J[n], P[n], R[n])
+        fk_core(Q[n], Cq[n], S[n], jchain, J[n], P[n], R[n])
         singular_values_into(J[n], sv)
         r = sv[last] / max(sv[0], 1e-300)
         if r < best:
@@ -468,7 +471,7 @@ def min_ratio_kinematics(Q, jchain, stride, J, P, R):
     for n in range(N):
         if n % stride == 0:
             continue
-        fk_into(Q[n], jchain, J[n], P[n], R[n])
+        fk_core(Q[n], Cq[n], S[n], jchain, J[n], P[n], R[n])
         if not decided or _well_conditioned(J[n], best):
             continue
         singular_values_into(J[n], sv)
