@@ -281,11 +281,13 @@ def test_the_proven_self_pair_bounds_hold_against_coal(mbm):
     assert bounds[k] > 0.005 + 1e-3 and D[:, k].min() < 0.005 + 0.02  # near, so coal was asked before
 
 
-def test_the_checks_without_the_proven_self_pairs_give_the_same_verdicts(mbm):
-    """The state and motion checks leave out the self pairs proven clear over the whole box
-    (self_pair_bounds): on 3000 random states of two scenes and 150 edges from the valid ones, the same
-    verdicts as with every pair (the SphereModel's own grouping), with fewer pairs evaluated."""
+def test_the_checks_without_the_proven_pairs_give_the_same_verdicts(mbm):
+    """The state and motion checks leave out the pairs proven clear over the whole box (self_pair_bounds;
+    out_of_reach: a link that cannot reach an obstacle): coal's distances of the unreachable pairs at the
+    random states above their clearance, and on 3000 random states of two scenes and 150 edges from the
+    valid ones, the same verdicts as with every pair (the SphereModel's own grouping)."""
     from pnskit.kernel import sphere_collision as sc
+    from pnskit.plan.sphere_model import out_of_reach
 
     arm, problems = mbm
     rng = np.random.default_rng(30)
@@ -295,8 +297,12 @@ def test_the_checks_without_the_proven_self_pairs_give_the_same_verdicts(mbm):
         assert fast is not None
         m = fast.model
         lo, up, ch, jc, sp, ob, grouped, groups, cl, fl = fast._args(RATIO_MARGIN)
-        assert len(grouped) < len(m.pairs) and fast._proven.sum() == len(m.pairs) - len(grouped) > 100
+        far = out_of_reach(m, fast.lower, fast.upper, checker.clearance)
+        assert far.sum() > 50 and not (far & fast._proven).any()
+        assert (fast._proven | far).sum() == len(m.pairs) - len(grouped)
         Q = arm.random_configuration(rng, 1500)
+        D = np.array([checker.collision.distances(q)[far] for q in Q[:60]])  # coal
+        assert D.min() > checker.clearance
         mine, every = np.empty(len(Q), np.bool_), np.empty(len(Q), np.bool_)
         sc.states_valid(Q, lo, up, ch, jc, sp, ob, grouped, groups, cl, fl, mine)
         sc.states_valid(Q, lo, up, ch, jc, sp, ob, m.grouped, m.groups, cl, fl, every)
@@ -306,6 +312,27 @@ def test_the_checks_without_the_proven_self_pairs_give_the_same_verdicts(mbm):
             q1 = np.clip(q0 + 0.5 * step / np.linalg.norm(step), arm.lower, arm.upper)
             assert (sc.motion_valid(q0, q1, 0.01, lo, up, ch, jc, sp, ob, grouped, groups, cl, fl, fl)
                     == sc.motion_valid(q0, q1, 0.01, lo, up, ch, jc, sp, ob, m.grouped, m.groups, cl, fl, fl))
+
+
+def test_plan_motions_endpoint_checks_on_the_compiled_path_equal_coals(mbm):
+    """plan_motion's endpoint checks (motion._valid, motion._in_contact: the compiled verdicts first) against
+    ValidityChecker.reasons and coal's contact query over every pair, on 400 random states of an MBM scene
+    (in contact, inside the 5 mm margin, free) and a few outside the limits."""
+    from pnskit.plan.motion import _in_contact, _valid
+
+    arm, problems = mbm
+    checker = ValidityChecker(arm, load_scene(problems[2]).obstacles, clearance=0.005)
+    rng = np.random.default_rng(31)
+    Q = arm.random_configuration(rng, 400)
+    Q[:5] = 1.05 * arm.upper
+    d = compiled_validity(checker).model.min_distances(Q)
+    keep = np.abs(d) > 1e-6  # not on the verdict's rounding edge
+    contact = [_in_contact(checker, q) for q in Q[keep]]
+    assert contact == [checker.collision.in_collision(q, 0.0) for q in Q[keep]]
+    assert any(contact) and not all(contact)
+    valid = [_valid(checker, q) for q in Q]
+    assert valid == [r is None for r in checker.reasons(Q, floor=1.0)] and any(valid) and not all(valid)
+    assert ((d > 0) & (d < 0.005) & ~np.array(valid)).any()  # free of contact, inside the margin: invalid
 
 
 def test_a_via_point_at_a_joint_limit_is_timed(mbm):
