@@ -180,7 +180,11 @@ class SafetySphere(Constraint):
         self._radius_key = (id(self), "state_radius")
         self._row_labels = tuple(f"sphere:{n}" for n in self.distance.names)
         self._escape_labels = tuple(f"sphere_escape:{n}" for n in self.distance.names)
+        # the lower bound of every braking row (−inf), shared read-only by the rows of every step
+        self._no_lower = np.full(2 * len(self.distance.names), -math.inf)
+        self._no_lower.flags.writeable = False
         self._radius: dict[tuple[bytes, float | None], float] = {}  # cap_radius per (limits, dt): pure
+        self._cap_targets: dict[float | None, float] = {}  # cap_target per dt: pure
 
     def _union_of_subspaces(self) -> np.ndarray:
         """Indices of the joints the map's distance depends on (M of the module doc)."""
@@ -220,10 +224,17 @@ class SafetySphere(Constraint):
         v = self.escape_speed
         return self.floor * self.d_circ + v * v / (2.0 * self._cap_a) + v * (dt or 0.0)
 
+    def _target(self, dt: float | None) -> float:
+        """:meth:`cap_target`, kept per ``dt`` (a pure function of the sphere's constants)."""
+        target = self._cap_targets.get(dt)
+        if target is None:
+            target = self._cap_targets[dt] = self.cap_target(dt)
+        return target
+
     def joint_cap(self, d: float, dt: float | None = None) -> float:
         """c(d) [rad/s]: the cap on every joint of the map at distance d (module doc)."""
         n = max(len(self._map_joints), 1)
-        brake = braking_speed(d - self.cap_target(dt), self._cap_a, dt)
+        brake = braking_speed(d - self._target(dt), self._cap_a, dt)
         return max(self.escape_speed, brake) / math.sqrt(n)
 
     def cap_radius(self, velocity_limit: np.ndarray | None, dt: float | None) -> float:
@@ -273,7 +284,7 @@ class SafetySphere(Constraint):
             lim = float(v_lim[j])
             v2 += (reach if reach < lim else lim) ** 2
         v = math.sqrt(v2)
-        need = self.cap_target(dt) + v2 / (2.0 * self._cap_a) + v * dt
+        need = self._target(dt) + v2 / (2.0 * self._cap_a) + v * dt
         return max(self.d_safe, min(need, vmax))
 
     def scaling(self, d) -> np.ndarray:
@@ -385,14 +396,18 @@ class SafetySphere(Constraint):
                              A, b, kind, family)
         if r == 0:
             return []
-        out = []
         fam = idx[family[:r]].tolist()
         kinds = kind[:r].tolist()
+        lower = self._no_lower[:r] if r <= len(self._no_lower) else np.full(r, -math.inf)
+        first = kinds[0]
+        if kinds.count(first) == r:  # one level (the common case): the kernel's rows as they are
+            level, names = (SAFETY, self._row_labels) if first == ROW_SAFETY else (SOFT, self._escape_labels)
+            return [Rows(A[:r], lower, b[:r], tuple([names[f] for f in fam]), level)]
+        out = []
         for code, level, names in ((ROW_SAFETY, SAFETY, self._row_labels), (ROW_SOFT, SOFT, self._escape_labels)):
             rows = [i for i in range(r) if kinds[i] == code]
             if rows:
-                out.append(Rows(A[rows], np.full(len(rows), -math.inf), b[rows], tuple(names[fam[i]] for i in rows),
-                                level))
+                out.append(Rows(A[rows], lower[: len(rows)], b[rows], tuple([names[fam[i]] for i in rows]), level))
         return out
 
     def _cap_rows(self, d: float, dt: float | None) -> Rows | None:
@@ -401,7 +416,9 @@ class SafetySphere(Constraint):
         n = len(self._map_joints)
         if not (n and math.isfinite(c)):
             return None
-        return Rows(self._cap_A, np.full(n, -c), np.full(n, c), self._cap_labels, SAFETY)
+        upper = np.empty(n)
+        upper.fill(c)
+        return Rows(self._cap_A, -upper, upper, self._cap_labels, SAFETY)
 
     #: Rows whose directions d_S meet at |cos| above this are one approach, not two:
     #: nested manifolds (A3 ⊂ W0) give nearly parallel d_S, and two such rows would

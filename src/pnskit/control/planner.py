@@ -64,7 +64,7 @@ from .log import Log, Recorder
 from .outcome import FrozenMeasurement, RunFault, RunInterrupted, RunOutcome, StopStatus
 from .plant import Plant
 from .preview import CartesianPreview, PreviewOptions
-from .reference import Point, Reference
+from .reference import JointPath, Point, Reference
 from .stop import braking_ramp
 
 __all__ = ["Planner"]
@@ -184,6 +184,19 @@ def _twist_of(reference: Reference | None, twist: TwistSource, tau: float, t: fl
     if not is_clean_vector(xdot, (6,)):
         xdot = as_vector(xdot, 6, f"its twist at τ = {tau:.4f} s")
     return xdot, p_d
+
+
+def _tick_of(reference: Reference | None, twist: TwistSource, tau: float, t: float, st: ArmState, fused: bool
+             ) -> tuple[np.ndarray, Point | None, tuple[np.ndarray, np.ndarray] | None]:
+    """:func:`_twist_of`, and with ``fused`` (a :class:`~.reference.JointPath` whose tick is one
+    compiled call) the joint path to track as well (``None`` otherwise: the step asks for it)."""
+    if not fused:
+        return (*_twist_of(reference, twist, tau, t, st), None)
+    assert isinstance(reference, JointPath)
+    xdot, p_d, joint = reference.sample(tau, st.q, st.translation, st.rotation)
+    if not is_clean_vector(xdot, (6,)):
+        xdot = as_vector(xdot, 6, f"its twist at τ = {tau:.4f} s")
+    return xdot, p_d, joint
 
 
 def _command_of(res, arm: Arm) -> tuple[np.ndarray, float]:
@@ -457,6 +470,8 @@ class Planner:
         stateful = _takes_state(step)
         shares_state = _takes_arm_state(self.solver)
         guided = reference is not None and _takes_preference(step)
+        # a joint path whose tick (twist and joint preference) is one compiled call
+        fused = guided and isinstance(reference, JointPath) and reference.fused
         cart = None  # the Cartesian preview, for a reference that knows no joint path
         if guided and self.preview is not None and reference.joint_preference(0.0, q) is None:  # type: ignore[union-attr]
             cart = CartesianPreview(arm, reference, fid, self.preview)  # type: ignore[arg-type]
@@ -484,11 +499,11 @@ class Planner:
                 # reference, the solver and the log.
                 st = ArmState(arm, q, fid)
                 part = in_reference
-                xdot, p_d = _twist_of(reference, twist, tau, k * dt, st)
+                xdot, p_d, joint = _tick_of(reference, twist, tau, k * dt, st, fused)
                 part = in_step
                 q_in = st if shares_state else q
                 if stateful:
-                    res = self._step(step, q_in, q, xdot, qdot_prev, reference if guided else None, tau, cart)
+                    res = self._step(step, q_in, q, xdot, qdot_prev, reference if guided else None, tau, cart, joint)
                 else:
                     res = step(q_in, xdot)
                 qdot, s = _command_of(res, arm)
@@ -589,15 +604,18 @@ class Planner:
         return _Cut(RunOutcome.PLANT_FAULT, k, tau, f"plant {name}", message, None, q_cmd, qdot)
 
     def _step(self, step, q_in, q: np.ndarray, xdot: np.ndarray, qdot_prev: np.ndarray, reference: Reference | None,
-              tau: float, cart: CartesianPreview | None = None):
+              tau: float, cart: CartesianPreview | None = None,
+              joint: tuple[np.ndarray, np.ndarray] | None = None):
         """A control step; with a reference that knows its joint path, that path to track (scaled with
         the task) and its preview of the path speed (module doc, step 2); with one that knows none,
-        the Cartesian preview's bound (``cart``)."""
+        the Cartesian preview's bound (``cart``). ``joint``: the path's sample of this tick when the
+        reference gave it with the twist (:meth:`JointPath.sample <.reference.JointPath.sample>`)."""
         if reference is None:
             return step(q_in, xdot, qdot_prev=qdot_prev, dt=self.dt)
         arm = self.arm
         s_max = reference.preview_scale(tau, arm.velocity_limit, arm.acceleration_limit)
-        joint = reference.joint_preference(tau, q)
+        if joint is None:
+            joint = reference.joint_preference(tau, q)
         if joint is None:
             if cart is not None:
                 s_max = min(s_max, cart.scale(tau, q))

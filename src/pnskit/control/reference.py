@@ -26,6 +26,7 @@ import pinocchio as pin
 
 from ..errors import InputError, ModelError
 from ..kernel import ChainKernel
+from ..kernel.joint_path import joint_path_sample_into, sample_layout
 from ..validation import as_vector
 
 if TYPE_CHECKING:
@@ -322,11 +323,16 @@ class JointPath(Reference):
         self._delta = self.q_end - self.q_start
         self._preview: dict[tuple[bytes, bytes], np.ndarray] = {}  # a pure function of τ and the limits
         fid = self._arm.frame_id(self._arm.end_frame)
+        self._chain: np.ndarray | None = None  # the compiled chain of E (None: Pinocchio)
         try:
             ck = ChainKernel.from_model(self._arm.model, fid)
             self._kinematics: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]] = ck.kinematics
+            self._chain = ck.chain
         except ModelError:  # not a serial chain: Pinocchio
             self._kinematics = self._pinocchio_kinematics
+        m = len(self.q_start)
+        self._layout = sample_layout(m)
+        self._size = self._layout["size"].start
 
     def _pinocchio_kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         M = self._arm.placement(q)
@@ -405,6 +411,32 @@ class JointPath(Reference):
         _, ds = quintic(t, self.duration)
         J = self._kinematics(self.joint_position(t))[0]
         return J @ (ds * self._delta)
+
+    @property
+    def fused(self) -> bool:
+        """Whether :meth:`sample` is one compiled call: E's chain is compiled and neither
+        :meth:`command_at` nor :meth:`joint_preference` is overridden (a subclass's own are called)."""
+        cls = type(self)
+        return (self._chain is not None and cls.command_at is JointPath.command_at
+                and cls.joint_preference is JointPath.joint_preference)
+
+    def sample(self, t: float, q: np.ndarray, position: np.ndarray, rotation: np.ndarray
+               ) -> tuple[np.ndarray, Point, tuple[np.ndarray, np.ndarray]]:
+        """A control tick's reference in one compiled call (:mod:`pnskit.kernel.joint_path`):
+        ``(ẋ, p_d, (q̇(t), K (q(t) − q)))`` — :meth:`command_at` and :meth:`joint_preference` at ``t``,
+        the same values bit for bit (Pinocchio's chain where the arm is not a serial one)."""
+        if not self.fused:
+            xdot, p_d = self.command_at(t, position, rotation)
+            return xdot, p_d, self.joint_preference(t, q)
+        s, ds = quintic(t, self.duration)
+        out = np.empty(self._size)
+        joint_path_sample_into(s, ds, self.q_start, self._delta, float(self.gain),
+                               self._chain, q, np.ascontiguousarray(position), np.ascontiguousarray(rotation), out)
+        lay = self._layout
+        xdot = out[lay["xdot"]]
+        if self.gain:
+            xdot[3:] += self.gain * pin.log3(out[lay["rotation_error"]].reshape(3, 3))
+        return xdot, out[lay["p_d"]], (out[lay["qdot_ref"]], out[lay["correction"]])
 
     def command_at(self, t: float, position: np.ndarray, rotation: np.ndarray) -> tuple[np.ndarray, Point]:
         s, ds = quintic(t, self.duration)

@@ -444,6 +444,7 @@ class PNS:
         self._w2 = w * w
         self._track_weight = TRACK_WEIGHT * float(self._w2.mean())  # the tracking term's weight (per step: a constant)
         self._unit = bool(np.all(w == 1.0))
+        self._track_w = np.sqrt(self._w2 + self._track_weight)  # √(B² + W) of the tracking term (_problem)
         self.constraints: list[Constraint] = [as_constraint(c) for c in constraints]
         self.preferences: list[Objective] = [as_objective(p) for p in preferences]
         flags = {"velocity_limits": velocity_limits, "acceleration_limits": acceleration_limits,
@@ -727,9 +728,11 @@ class PNS:
         if tracking is not None:  # the closed form at s = 1: B'² = B² + W, B'z' = B z_r + W (q̇_ref + c)
             if scale != 1.0:
                 tracking = Tracking(tracking.weight, tracking.velocity / scale, tracking.correction / scale)
-            w = np.sqrt(self._w2 + tracking.weight)
+            # √(B² + W): the weight is the solver's constant (:meth:`_tracking`), so is this
+            w = self._track_w if tracking.weight == self._track_weight else np.sqrt(self._w2 + tracking.weight)
             bz = tracking.weight * (tracking.velocity + tracking.correction)
-            zr_arg = (bz if zr is None else self.weights * zr + bz) / w
+            # B z_r + W(q̇_ref + c): with B = I the product is z_r itself, bit for bit
+            zr_arg = (bz if zr is None else (zr if self._unit else self.weights * zr) + bz) / w
             unit = False
         if self._chain is not None and not state.has_jacobian:
             sc = chain_step_into(state.q, self._chain, xdot, self.epsilon, SIGMA_FLOOR, zr_arg, w, unit, out)
