@@ -632,6 +632,7 @@ class Planner:
         else:
             track = math.nan
         qddot = (qdot - qdot_prev) * self.rate if self.record_every != 1 else None
-        rec.record(t, tau, q, qdot, qddot, res.singular_values, xdot,
-                   float(np.linalg.norm(res.jacobian.dot(qdot) - s * xdot)), s, position, track,
-                   res.active_constraints, res.dropped_constraints)
+        e_task = res.jacobian.dot(qdot) - s * xdot
+        # ‖e‖ as numpy's norm computes it for a vector (√(e·e)), without its dispatch
+        rec.record(t, tau, q, qdot, qddot, res.singular_values, xdot, math.sqrt(float(e_task.dot(e_task))), s,
+                   position, track, res.active_constraints, res.dropped_constraints)

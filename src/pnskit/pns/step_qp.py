@@ -313,14 +313,14 @@ class StepQP:
         A, lo_r, hi_r, level, labels = stack_rows(rows, m)
         tw, tv, tc = (0.0, _EMPTY, _EMPTY) if tracking is None else (float(tracking.weight), tracking.velocity,
                                                                      tracking.correction)
-        # the records in their fields' order (by keyword costs ~1 µs more per step)
-        problem = StepProblem(jacobian, xdot, qdot_unc, _EMPTY if z_r is None else z_r, self._w, float(sigma_max),
-                              np.ascontiguousarray(lower), np.ascontiguousarray(upper), A, lo_r, hi_r, level,
-                              bool(exact), float(scale_max), tw, tv, tc,
-                              _NO_V if right_vectors is None else right_vectors)
-        out = StepBuffers(np.empty(m), np.empty(len(lo_r), np.int64), np.empty(m), np.empty(m))
+        # the records' fields in their order, as the plain tuples the compiled call takes
+        fields = (jacobian, xdot, qdot_unc, _EMPTY if z_r is None else z_r, self._w, float(sigma_max),
+                  np.ascontiguousarray(lower), np.ascontiguousarray(upper), A, lo_r, hi_r, level,
+                  bool(exact), float(scale_max), tw, tv, tc, _NO_V if right_vectors is None else right_vectors)
+        buffers = (np.empty(m), np.empty(len(lo_r), np.int64), np.empty(m), np.empty(m))
+        out = StepBuffers(*buffers)
         if self.backend == DEFAULT_BACKEND:
-            report = control_step_into(tuple(problem), self._constants_fields, tuple(out))
+            report = control_step_into(fields, self._constants_fields, buffers)
             if report.status == STATUS_UNSOUND:
                 _unsound(labels, lo_r, hi_r, report.unsound_row)
             outcome = QPOutcome.NOT_RUN if report.status < 0 else _OUTCOME[report.status]
@@ -328,7 +328,7 @@ class StepQP:
             bad = unsound_row(A, lo_r, hi_r)
             if bad >= 0:
                 _unsound(labels, lo_r, hi_r, bad)
-            report, outcome = self._library(problem, out)
+            report, outcome = self._library(StepProblem(*fields), out)
         backend = "closed_form" if outcome is QPOutcome.NOT_RUN else self.backend
         active, relaxed, yielded = _labelled(labels, out.flags)
         return StepSolution(out.qdot, report.task_scale, report.path_error, backend + outcome.suffix,
