@@ -486,15 +486,15 @@ class SingularityDistance:
         One compiled pass (:func:`pnskit.kernel.map_query_into`) covers the stacked members and
         the wrist-relation families; the other families (a SingularMap's, generic ones) follow,
         each only where its pinned lower bound from that pass is below the limit."""
+        key = (self, radius, nearest_only)
+        if memo is not None:  # first: a result of this step is the answer (an empty one too, below)
+            hit = memo.get(key)
+            if hit is not None:
+                return hit
         if not nearest_only and self._ref_q is not None and self._ref_d - radius > 0.0:
             dq = q - self._ref_q
             if math.sqrt(float(dq @ dq)) < self._ref_d - radius - LIPSCHITZ_MARGIN:
                 return _EMPTY_INT, _EMPTY_F, self._empty_off, _EMPTY_INT  # nothing can be within radius
-        key = (self, radius, nearest_only)
-        if memo is not None:
-            hit = memo.get(key)
-            if hit is not None:
-                return hit
         self.evaluations += 1
         M = len(self.manifolds)
         idx = np.empty(M, dtype=np.int64)
