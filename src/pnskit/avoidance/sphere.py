@@ -81,7 +81,7 @@ import math
 import numpy as np
 
 from ..errors import InputError
-from ..kernel.sphere_rows import ROW_SAFETY, ROW_SOFT, sphere_rows_into
+from ..kernel.sphere_rows import ROW_SAFETY, ROW_SOFT, sphere_step_into
 from ..pns.constraint import SAFETY, SOFT, Constraint, Rows
 from ..state import ArmState
 from ..validation import as_vector, is_clean_vector
@@ -349,8 +349,8 @@ class SafetySphere(Constraint):
         on = tuple(names[i] for i, dk in zip(idx.tolist(), d.tolist(), strict=True) if dk <= ON_SINGULARITY)
         if self.braking is None:
             return self._paper_rows(qdot, idx, d, off), on
-        parts = self._braking_rows(qdot, dt, idx, d, off)
-        cap = self._cap_rows(float(d.min()), dt) if self.speed_cap else None
+        parts, c = self._braking_rows(qdot, dt, idx, d, off)
+        cap = self._cap_of(c) if self.speed_cap else None
         if cap is not None:
             parts.append(cap)
         return (parts or None), on
@@ -384,16 +384,25 @@ class SafetySphere(Constraint):
                 urg = [urg[k] for k in keep]
         return Rows.at_most(A, np.array(b), tuple(f"sphere:{names[idx[k]]}" for k in hit), SAFETY, np.array(urg))
 
-    def _braking_rows(self, qdot: np.ndarray, dt: float | None, idx, d, off) -> list[Rows]:
+    def _braking_rows(self, qdot: np.ndarray, dt: float | None, idx, d, off) -> tuple[list[Rows], float]:
         """``d_Sᵀq̇ ≤ min(v_brake, b_paper)`` for every family within d_safe; inside d_circ the soft
-        outward push, and ``d_Sᵀq̇ ≤ 0`` from f·d_circ on (module doc; one compiled pass,
-        :func:`pnskit.kernel.sphere_rows.sphere_rows_into`)."""
+        outward push, and ``d_Sᵀq̇ ≤ 0`` from f·d_circ on (module doc) — and the speed cap c(d_min)
+        of :meth:`joint_cap` (NaN without the cap): one compiled pass,
+        :func:`pnskit.kernel.sphere_rows.sphere_step_into`."""
         k, n = off.shape
         A, b = np.empty((2 * k, n)), np.empty(2 * k)
         kind, family = np.empty(2 * k, np.int64), np.empty(2 * k, np.int64)
-        r = sphere_rows_into(d, off, qdot, self._inv_acc, ON_SINGULARITY, self.d_safe, self.d_circ, self.floor,
+        cap = np.empty(1)
+        n_cap = len(self._map_joints) if self.speed_cap else 0
+        r = sphere_step_into(d, off, qdot, self._inv_acc, ON_SINGULARITY, self.d_safe, self.d_circ, self.floor,
                              self.k_out, self.braking, self.smooth_speed, -1.0 if dt is None else float(dt),
-                             A, b, kind, family)
+                             self._target(dt) if n_cap else 0.0, self._cap_a, self.escape_speed, n_cap,
+                             A, b, kind, family, cap)
+        return self._grouped(r, idx, A, b, kind, family), float(cap[0])
+
+    def _grouped(self, r: int, idx: np.ndarray, A: np.ndarray, b: np.ndarray, kind: np.ndarray,
+                 family: np.ndarray) -> list[Rows]:
+        """The kernel's ``r`` radial rows as :class:`Rows`, one per level (safety, then soft)."""
         if r == 0:
             return []
         fam = idx[family[:r]].tolist()
@@ -410,9 +419,9 @@ class SafetySphere(Constraint):
                 out.append(Rows(A[rows], lower[: len(rows)], b[rows], tuple([names[fam[i]] for i in rows]), level))
         return out
 
-    def _cap_rows(self, d: float, dt: float | None) -> Rows | None:
-        """``−c(d) ≤ q̇_j ≤ c(d)`` for the joints of the map (box tightenings; module doc)."""
-        c = self.joint_cap(d, dt)
+    def _cap_of(self, c: float) -> Rows | None:
+        """``−c ≤ q̇_j ≤ c`` for the joints of the map (box tightenings; module doc), c = c(d_min) of
+        :meth:`joint_cap`; ``None`` for no joints or a non-finite c."""
         n = len(self._map_joints)
         if not (n and math.isfinite(c)):
             return None

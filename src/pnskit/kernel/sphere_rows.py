@@ -98,3 +98,27 @@ def sphere_rows_into(d, off, qdot, inv_acc, on_map, d_safe, d_circ, floor, k_out
         family_out[r] = i
         r += 1
     return r
+
+
+@njit(cache=True)
+def sphere_step_into(d, off, qdot, inv_acc, on_map, d_safe, d_circ, floor, k_out, kappa, smooth, dt, cap_target,
+                     cap_a, escape, n_map, A_out, b_out, kind_out, family_out, cap_out):
+    """:func:`sphere_rows_into` and the speed cap of the same step in one call: ``cap_out[0]`` =
+    ``c(d_min) = max(v_esc, v_brake(d_min − d_f; a_c)) / √n`` [rad/s] on each of the map's ``n_map``
+    joints (the sphere's ``joint_cap`` at the nearest family's d; NaN with ``n_map = 0``: no cap).
+    ``cap_target`` d_f [rad], ``cap_a`` a_c [rad/s²], ``escape`` v_esc [rad/s]. d_min is numpy's
+    minimum of ``d`` (NaN if one is NaN); k ≥ 1. Returns the number of radial rows."""
+    r = sphere_rows_into(d, off, qdot, inv_acc, on_map, d_safe, d_circ, floor, k_out, kappa, smooth, dt, A_out,
+                         b_out, kind_out, family_out)
+    if n_map <= 0:
+        cap_out[0] = math.nan
+        return r
+    d_min = d[0]
+    for i in range(1, d.shape[0]):
+        if math.isnan(d_min):
+            break
+        if math.isnan(d[i]) or d[i] < d_min:
+            d_min = d[i]
+    brake = braking_speed(d_min - cap_target, cap_a, dt)
+    cap_out[0] = (brake if brake > escape else escape) / math.sqrt(n_map)  # n_map ≥ 1: no division by zero
+    return r

@@ -36,7 +36,7 @@ from .sphere_collision import (
     well_conditioned,
 )
 from .sphere_collision import state_valid as sphere_state_valid
-from .sphere_rows import braking_speed, sphere_rows_into
+from .sphere_rows import braking_speed, sphere_rows_into, sphere_step_into
 from .step import pns_buffer_into, step_layout
 from .step_qp import solve_step_qp
 from .step_records import STATUS_CLOSED_FORM, QPReport, StepBuffers, StepConstants, StepProblem, StepQPData
@@ -159,6 +159,9 @@ def _warm_map() -> None:
     braking_speed(0.1, 1.0, 1e-3)
     sphere_rows_into(np.array([0.05, 0.095, 0.2]), np.ones((3, 8)) * 0.05, np.ones(8), e8, 1e-12, 0.3, 0.1, 0.9, 5.0,
                      0.5, 0.05, 1e-3, np.empty((6, 8)), np.empty(6), np.empty(6, np.int64), np.empty(6, np.int64))
+    sphere_step_into(np.array([0.05, 0.095, 0.2]), np.ones((3, 8)) * 0.05, np.ones(8), e8, 1e-12, 0.3, 0.1, 0.9, 5.0,
+                     0.5, 0.05, 1e-3, 0.05, 2.0, 0.02, 3, np.empty((6, 8)), np.empty(6), np.empty(6, np.int64),
+                     np.empty(6, np.int64), np.empty(1))
     stacked_distances(np.zeros(8), np.ones((2, 8)), np.zeros(2), np.ones((1, 2)), np.zeros((1, 1), np.int64),
                       np.empty(2), np.empty(1), np.empty(1, np.int64))
     envelope_box_into(np.zeros(8), np.empty(0), 1e-3, e8, e8, -e8, e8, True, True, True, np.empty(8), np.empty(8))

@@ -1,0 +1,51 @@
+"""How often a control tick enters compiled code (the step is to become one compiled call).
+
+Every numba dispatcher a pnskit module outside the kernel holds is wrapped by a counter; a seeded
+approach task near the map runs through the Planner with the default avoidance. Today a tick makes
+at most eight entries: E's kinematics, the joint path's tick, the envelope box, the PNS core, the
+distance query, the sphere's rows with its cap, the guard's row and the step QP — each at most once.
+"""
+
+from __future__ import annotations
+
+import collections
+import json
+import sys
+from pathlib import Path
+
+from numba.core.registry import CPUDispatcher
+
+import pnskit
+from pnskit.control import Planner
+from pnskit.control.tasks import Task
+
+DATA = Path(__file__).parent / "data" / "tasks_rtr6.json"
+
+
+def test_a_tick_near_the_map_enters_compiled_code_at_most_once_per_part(arm, monkeypatch):
+    task = Task.from_dict(json.loads(DATA.read_text())["approach"][3])
+    solver = pnskit.PNS(arm, avoid_singularities=True)  # imports every module a step uses
+    counts: collections.Counter[str] = collections.Counter()
+
+    def counted(name, f):
+        def call(*a, **k):
+            counts[name] += 1
+            return f(*a, **k)
+        return call
+
+    for modname, mod in list(sys.modules.items()):
+        if modname.startswith("pnskit.") and not modname.startswith("pnskit.kernel.") or modname == \
+                "pnskit.kernel.chain_kernel":
+            for name, obj in list(vars(mod).items()):
+                if isinstance(obj, CPUDispatcher):
+                    monkeypatch.setattr(mod, name, counted(name, obj))
+    log = Planner(arm, solver, monitor=None).run(task.q_start, task.reference(arm), duration=None)
+    ticks = len(log.t)
+    assert ticks > 100 and log.fault is None  # an approach task may end late (it stops before the map)
+    per_tick = {name: n / ticks for name, n in counts.items()}
+    # a few calls outside the ticks (the run's start and its end)
+    assert all(n <= ticks + 10 for n in counts.values()), per_tick
+    for part in ("joint_path_sample_into", "control_step_into", "pns_buffer_into", "envelope_box_into"):
+        assert counts[part] == ticks, per_tick
+    assert 0 < counts["sphere_step_into"] <= ticks  # only where a family is within the query's radius
+    assert sum(counts.values()) <= 8 * ticks + 20, per_tick
