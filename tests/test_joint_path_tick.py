@@ -2,8 +2,9 @@
 
 The fused tick must give the twist, E's desired position and the joint path to track exactly as
 :meth:`JointPath.command_at` and :meth:`JointPath.joint_preference` do (bit for bit: the seeded
-logs do not change), those must agree with Pinocchio's kinematics, and the Planner must make one
-compiled call per tick for the reference — and none where a subclass overrides the two methods.
+logs do not change; with the state's kinematics in the same call, those too), those must agree
+with Pinocchio's kinematics, and the Planner must make one compiled call per tick for the
+reference and E's kinematics — and none where a subclass overrides the two methods.
 """
 
 from __future__ import annotations
@@ -54,7 +55,10 @@ def test_sample_is_command_at_and_joint_preference_bit_for_bit_and_pinocchio_to_
         xdot, p_d, (v, c) = ref.sample(t, q, st.translation, st.rotation)
         x1, p1 = ref.command_at(t, st.translation, st.rotation)
         v1, c1 = ref.joint_preference(t, q)
-        for a, b in ((xdot, x1), (p_d, p1), (v, v1), (c, c1)):
+        fresh = ArmState(arm, q, fid)  # its kinematics computed in the same compiled call
+        x2, p2, (v2, c2) = ref.sample_state(t, fresh)
+        for a, b in ((xdot, x1), (p_d, p1), (v, v1), (c, c1), (x2, x1), (p2, p1), (v2, v1), (c2, c1),
+                     (fresh.jacobian, st.jacobian), (fresh.translation, st.translation), (fresh.rotation, st.rotation)):
             assert a.tobytes() == b.tobytes()
         # independent: Pinocchio's J and placements at q(t), the quintic's rate by central differences
         qt = ref.joint_position(t)
@@ -87,12 +91,12 @@ def test_the_planner_makes_one_compiled_call_per_tick_for_a_joint_path(arm, monk
     q0 = arm.neutral() + 0.3
     ref = JointPath(duration=0.2, gain=10.0, arm=arm, q_start=q0, q_end=q0 + 0.05)
     counts: dict[str, int] = {}
-    _counting(monkeypatch, reference_module, "joint_path_sample_into", counts)
+    _counting(monkeypatch, reference_module, "joint_path_state_sample_into", counts)
     for name in ("command_at", "joint_preference"):
         _counting(monkeypatch, JointPath, name, counts)
     log = Planner(arm, pnskit.PNS(arm, avoid_singularities=True), monitor=None).run(q0, ref)
     assert log.completed
-    assert counts == {"joint_path_sample_into": len(log.t)}
+    assert counts == {"joint_path_state_sample_into": len(log.t)}
 
 
 def test_a_subclass_that_overrides_the_reference_is_called_not_fused(arm):

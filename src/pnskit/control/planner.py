@@ -193,7 +193,7 @@ def _tick_of(reference: Reference | None, twist: TwistSource, tau: float, t: flo
     if not fused:
         return (*_twist_of(reference, twist, tau, t, st), None)
     assert isinstance(reference, JointPath)
-    xdot, p_d, joint = reference.sample(tau, st.q, st.translation, st.rotation)
+    xdot, p_d, joint = reference.sample_state(tau, st)  # E's kinematics at q in the same call
     if not is_clean_vector(xdot, (6,)):
         xdot = as_vector(xdot, 6, f"its twist at τ = {tau:.4f} s")
     return xdot, p_d, joint

@@ -26,11 +26,12 @@ import pinocchio as pin
 
 from ..errors import InputError, ModelError
 from ..kernel import ChainKernel
-from ..kernel.joint_path import joint_path_sample_into, sample_layout
+from ..kernel.joint_path import joint_path_sample_into, joint_path_state_sample_into, sample_layout
 from ..validation import as_vector
 
 if TYPE_CHECKING:
     from ..arm import Arm
+    from ..state import ArmState
 
 __all__ = ["Reference", "StraightLine", "Circle", "PoseTarget", "JointPath", "ConstantTwist", "PosesOnly", "quintic",
            "pose_error"]
@@ -322,7 +323,7 @@ class JointPath(Reference):
         self.q_end = self._arm.check_q(self.q_end)
         self._delta = self.q_end - self.q_start
         self._preview: dict[tuple[bytes, bytes], np.ndarray] = {}  # a pure function of τ and the limits
-        fid = self._arm.frame_id(self._arm.end_frame)
+        fid = self._fid = self._arm.frame_id(self._arm.end_frame)
         self._chain: np.ndarray | None = None  # the compiled chain of E (None: Pinocchio)
         try:
             ck = ChainKernel.from_model(self._arm.model, fid)
@@ -432,6 +433,25 @@ class JointPath(Reference):
         out = np.empty(self._size)
         joint_path_sample_into(s, ds, self.q_start, self._delta, float(self.gain),
                                self._chain, q, np.ascontiguousarray(position), np.ascontiguousarray(rotation), out)
+        return self._unpacked(out)
+
+    def sample_state(self, t: float, state: ArmState) -> tuple[np.ndarray, Point, tuple[np.ndarray, np.ndarray]]:
+        """:meth:`sample` at the configuration of ``state`` (its E placement); where the state's
+        kinematics are not computed yet and its frame is E, they are computed in the same compiled
+        call (as the state would compute them) and recorded on it."""
+        if not (self.fused and state.frame_id == self._fid and not state.has_jacobian and state.arm is self._arm):
+            return self.sample(t, state.q, state.translation, state.rotation)
+        s, ds = quintic(t, self.duration)
+        m = len(self.q_start)
+        J, pos, rot = np.empty((6, m)), np.empty(3), np.empty((3, 3))
+        out = np.empty(self._size)
+        joint_path_state_sample_into(s, ds, self.q_start, self._delta, float(self.gain), self._chain, state.q, J, pos,
+                                     rot, out)
+        state.set_kinematics(J, pos, rot)
+        return self._unpacked(out)
+
+    def _unpacked(self, out: np.ndarray) -> tuple[np.ndarray, Point, tuple[np.ndarray, np.ndarray]]:
+        """:meth:`sample`'s result from the kernel's buffer (the orientation feedback added here)."""
         lay = self._layout
         xdot = out[lay["xdot"]]
         if self.gain:

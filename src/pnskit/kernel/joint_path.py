@@ -21,7 +21,7 @@ from numba import njit
 
 from .chain import fk_into
 
-__all__ = ["joint_path_sample_into", "sample_layout"]
+__all__ = ["joint_path_sample_into", "joint_path_state_sample_into", "sample_layout"]
 
 
 def sample_layout(m: int) -> dict[str, slice]:
@@ -44,6 +44,20 @@ def joint_path_sample_into(s, ds, q_start, delta, gain, chain, q, position, rota
     ``ẋ_ff + K[(p_d − p); 0]`` (6), ``p_d`` (3), ``R_d Rᵀ`` row-major (9), ``u̇ Δ`` (m) and
     ``K (q(τ) − q)`` (m). ``chain``: the compiled chain of E (:class:`~.chain_kernel.ChainKernel`).
     No division or root of its own."""
+    _sample(s, ds, q_start, delta, gain, chain, q, position, rotation, out)
+
+
+@njit(cache=True)
+def joint_path_state_sample_into(s, ds, q_start, delta, gain, chain, q, J, position, rotation, out):
+    """:func:`joint_path_sample_into` with E's kinematics at ``q`` computed first, in the same call:
+    ``J`` (6, m), ``position`` (3,) and ``rotation`` (3, 3) are written (as
+    :func:`~.chain.chain_kinematics` computes them) and the tick is taken at that placement."""
+    fk_into(q, chain, J, position, rotation)
+    _sample(s, ds, q_start, delta, gain, chain, q, position, rotation, out)
+
+
+@njit(cache=True, inline="always")
+def _sample(s, ds, q_start, delta, gain, chain, q, position, rotation, out):
     m = q_start.shape[0]
     q_t = np.empty(m)
     v = np.empty(m)

@@ -16,7 +16,7 @@ from .control_step import assemble_step, control_step_into, prepare_step, report
 from .distance import stacked_distances
 from .envelope import envelope_box_into
 from .jacobian_derivative import jacobian_derivative_into, revolute_mask
-from .joint_path import joint_path_sample_into, sample_layout
+from .joint_path import joint_path_sample_into, joint_path_state_sample_into, sample_layout
 from .linalg import singular_values, small_svd, svd_into
 from .map_query import map_query_into
 from .nullspace_qp import solve_nullspace_basis_into, solve_nullspace_step
@@ -147,6 +147,8 @@ def _warm_step() -> None:
     pns_buffer_into(ck.jacobian(q), x, 1e-3, SIGMA_FLOOR, none, w, True, np.empty(step_layout(8)["size"][0]))
     joint_path_sample_into(0.5, 1.0, q, w, 1.0, ck.chain, q, np.zeros(3), np.eye(3),
                            np.empty(sample_layout(8)["size"].start))
+    joint_path_state_sample_into(0.5, 1.0, q, w, 1.0, ck.chain, q, np.empty((6, 8)), np.empty(3), np.empty((3, 3)),
+                                 np.empty(sample_layout(8)["size"].start))
     rows = np.ones((1, 8)) / math.sqrt(8.0)
     solve_step_qp(StepQPData(np.eye(8), -w, np.eye(8), -w, -w, w, rows, np.full(1, -0.1), np.full(1, np.inf),
                              np.array([1, 0]), np.ones(1)), 100, np.empty(8), np.empty(1))
