@@ -15,7 +15,10 @@ steps where the singularity layer works hardest. Per arm, the same tasks run thr
 
 A step's cost is the wall time from one control tick to the next (reference, kinematics, the
 solver, logging/integration: the whole loop body), measured with ``perf_counter_ns``; the first
-50 ticks of every run are left out (imports, first calls). Reported per arm and method: p50,
+50 ticks of every run are left out (imports, first calls). Beside it the same interval in the
+thread's CPU time (``thread_time_ns``), for every method alike: on a shared machine the wall
+clock's tail is mostly the scheduler's (a preempted tick waits a time slice, ~4 ms), the CPU time's
+is the step's own. Reported per arm and method: p50,
 p90, p99 and max [µs] over all ticks of all tasks, and the pnskit/Pink ratios the issue asks for
 (p99 ≤ Pink's median, max ≤ 5× Pink's median). Also: the smallest distance to the map and
 σ_min/σ_max along the pnskit runs (numpy's SVD of Pinocchio's J), as a check that the runs were
@@ -47,6 +50,7 @@ class TickClock:
         self.frame = solver.frame
         self.name = getattr(solver, "name", type(solver).__name__)
         self.stamps: list[int] = []
+        self.cpu: list[int] = []
 
     def build_problem(self, *a, **k):  # the planner shares its ArmState with solvers that have this
         return self.solver.build_problem(*a, **k)
@@ -54,11 +58,15 @@ class TickClock:
     def step(self, q, xdot, qdot_prev=None, dt=None, qdot_ref=None, qdot_correction=None, scale_max=1.0):
         # the Planner passes the reference's joint path and preview to a step that takes them
         self.stamps.append(time.perf_counter_ns())
+        self.cpu.append(time.thread_time_ns())
         return self.solver.step(q, xdot, qdot_prev=qdot_prev, dt=dt, qdot_ref=qdot_ref,
                                 qdot_correction=qdot_correction, scale_max=scale_max)
 
     def ticks_us(self) -> np.ndarray:
         return np.diff(np.array(self.stamps, dtype=np.int64))[WARMUP_TICKS:] / 1e3
+
+    def cpu_us(self) -> np.ndarray:
+        return np.diff(np.array(self.cpu, dtype=np.int64))[WARMUP_TICKS:] / 1e3
 
 
 def load(name: str):
@@ -73,10 +81,10 @@ def run_pnskit(arm, task, rate: float):
 
     clock = TickClock(pnskit.PNS(arm, avoid_singularities=True))
     log = Planner(arm, clock, rate=rate, monitor=None).run(task.q_start, task.reference(arm))
-    return clock.ticks_us(), log
+    return (clock.ticks_us(), clock.cpu_us()), log
 
 
-def run_pink(arm, task, rate: float) -> np.ndarray:
+def run_pink(arm, task, rate: float) -> tuple[np.ndarray, np.ndarray]:
     import pink
     from pink.limits import AccelerationLimit, ConfigurationLimit, VelocityLimit
     from pink.tasks import FrameTask
@@ -90,9 +98,11 @@ def run_pink(arm, task, rate: float) -> np.ndarray:
     dt = 1.0 / rate
     n = int(round(ref.duration * rate)) + 1
     stamps = np.empty(n + 1, dtype=np.int64)
+    cpu = np.empty(n + 1, dtype=np.int64)
     vprev = np.zeros(arm.nq)
     for k in range(n):
         stamps[k] = time.perf_counter_ns()
+        cpu[k] = time.thread_time_ns()
         ftask.set_target(ref.pose(min((k + 1) * dt, ref.duration)))
         acc.set_last_integration(vprev, dt)
         try:
@@ -102,7 +112,8 @@ def run_pink(arm, task, rate: float) -> np.ndarray:
         conf.integrate_inplace(vel, dt)
         vprev = vel
     stamps[n] = time.perf_counter_ns()
-    return np.diff(stamps)[WARMUP_TICKS:] / 1e3
+    cpu[n] = time.thread_time_ns()
+    return np.diff(stamps)[WARMUP_TICKS:] / 1e3, np.diff(cpu)[WARMUP_TICKS:] / 1e3
 
 
 def mink_model(arm):
@@ -119,7 +130,7 @@ def mink_model(arm):
     return sim.spec.compile(), sim.qpos_adr
 
 
-def run_mink(arm, task, rate: float) -> np.ndarray | None:
+def run_mink(arm, task, rate: float) -> tuple[np.ndarray, np.ndarray] | None:
     """mink's ``solve_ik`` (DAQP, the solver its examples use) with its configuration and velocity
     limits (mink has no acceleration limit), tracking the same reference pose at the clock's time."""
     try:
@@ -138,8 +149,10 @@ def run_mink(arm, task, rate: float) -> np.ndarray | None:
     dt = 1.0 / rate
     n = int(round(ref.duration * rate)) + 1
     stamps = np.empty(n + 1, dtype=np.int64)
+    cpu = np.empty(n + 1, dtype=np.int64)
     for k in range(n):
         stamps[k] = time.perf_counter_ns()
+        cpu[k] = time.thread_time_ns()
         M = ref.pose(min((k + 1) * dt, ref.duration))
         ftask.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(M.rotation), M.translation))
         try:
@@ -148,12 +161,15 @@ def run_mink(arm, task, rate: float) -> np.ndarray | None:
             vel = np.zeros(model.nv)
         conf.integrate_inplace(vel, dt)
     stamps[n] = time.perf_counter_ns()
-    return np.diff(stamps)[WARMUP_TICKS:] / 1e3
+    cpu[n] = time.thread_time_ns()
+    return np.diff(stamps)[WARMUP_TICKS:] / 1e3, np.diff(cpu)[WARMUP_TICKS:] / 1e3
 
 
-def percentiles(t: np.ndarray) -> dict:
+def percentiles(t: np.ndarray, cpu: np.ndarray) -> dict:
     return {"p50": float(np.percentile(t, 50)), "p90": float(np.percentile(t, 90)),
-            "p99": float(np.percentile(t, 99)), "max": float(t.max()), "ticks": int(t.size)}
+            "p99": float(np.percentile(t, 99)), "max": float(t.max()), "ticks": int(t.size),
+            "cpu_p50": float(np.percentile(cpu, 50)), "cpu_p99": float(np.percentile(cpu, 99)),
+            "cpu_max": float(cpu.max())}
 
 
 def conditioning(arm, log) -> tuple[float, float]:
@@ -175,7 +191,8 @@ def conditioning(arm, log) -> tuple[float, float]:
 
 def _summary(runs: list[dict]) -> dict:
     """Each statistic's median over the repeats, and its range (the machine is a shared VM)."""
-    out = {c: float(np.median([r[c] for r in runs])) for c in ("p50", "p90", "p99", "max")}
+    out = {c: float(np.median([r[c] for r in runs])) for c in ("p50", "p90", "p99", "max", "cpu_p50", "cpu_p99",
+                                                               "cpu_max")}
     out["range"] = {c: (min(r[c] for r in runs), max(r[c] for r in runs)) for c in ("p50", "p99", "max")}
     out["ticks"] = int(sum(r["ticks"] for r in runs))
     return out
@@ -208,6 +225,7 @@ def main() -> None:
             for i, task in enumerate(tasks):
                 t, log = run_pnskit(arm, task, args.rate)
                 ours.append(t)
+                t = t[0]
                 theirs.append(run_pink(arm, task, args.rate))
                 m = run_mink(arm, task, args.rate)
                 if m is not None:
@@ -215,13 +233,13 @@ def main() -> None:
                 if rep == 0:  # the runs are bit-identical across repeats (tests/test_reproducible.py)
                     d, r = conditioning(arm, log)
                     dmin, rmin = min(dmin, d), min(rmin, r)
-                peer = "" if m is None else f", mink p50 {np.percentile(m, 50):.0f} µs"
+                peer = "" if m is None else f", mink p50 {np.percentile(m[0], 50):.0f} µs"
                 print(f"{name} pass {rep} task {i}: pnskit p99 {np.percentile(t, 99):.0f} µs, pink p50 "
-                      f"{np.percentile(theirs[-1], 50):.0f} µs{peer}", flush=True)
-            passes["pnskit"].append(percentiles(np.concatenate(ours)))
-            passes["pink"].append(percentiles(np.concatenate(theirs)))
-            if minks:
-                passes["mink"].append(percentiles(np.concatenate(minks)))
+                      f"{np.percentile(theirs[-1][0], 50):.0f} µs{peer}", flush=True)
+            for method, runs in (("pnskit", ours), ("pink", theirs), ("mink", minks)):
+                if runs:
+                    passes[method].append(percentiles(np.concatenate([w for w, _ in runs]),
+                                                      np.concatenate([c for _, c in runs])))
         p, k = _summary(passes["pnskit"]), _summary(passes["pink"])
         peers = [("Pink (limits: q, v, a)", k)]
         if passes["mink"]:
@@ -231,11 +249,13 @@ def main() -> None:
             mlo, mhi = st["range"]["max"]
             rows.append({"arm": name, "method": method, "p50": f"{st['p50']:.0f}", "p90": f"{st['p90']:.0f}",
                          "p99": f"{st['p99']:.0f} ({lo:.0f}–{hi:.0f})", "max": f"{st['max']:.0f} ({mlo:.0f}–{mhi:.0f})",
-                         "ticks": st["ticks"]})
+                         "CPU p50": f"{st['cpu_p50']:.0f}", "CPU p99": f"{st['cpu_p99']:.0f}",
+                         "CPU max": f"{st['cpu_max']:.0f}", "ticks": st["ticks"]})
         all_passes[name] = passes
         ours_row = rows[-1 - len(peers)]
         ours_row["p99 / Pink p50"] = f"{p['p99'] / k['p50']:.2f}"
         ours_row["max / Pink p50"] = f"{p['max'] / k['p50']:.2f}"
+        ours_row["CPU p99 / Pink CPU p50"] = f"{p['cpu_p99'] / k['cpu_p50']:.2f}"
         if passes["mink"]:
             ours_row["p99 / mink p50"] = f"{p['p99'] / peers[1][1]['p50']:.2f}"
         ours_row["min d [rad]"] = f"{dmin:.3f}"
@@ -248,8 +268,9 @@ def main() -> None:
                        f"Cost of a control step near the map [µs per tick], {args.tasks} approach tasks per arm at "
                        f"{args.rate:g} Hz, the median of {args.repeats} passes (their range in brackets; goal: "
                        f"p99 ≤ Pink's p50, max ≤ 5× Pink's p50)",
-                       ["arm", "method", "p50", "p90", "p99", "max", "ticks", "p99 / Pink p50", "max / Pink p50",
-                        "p99 / mink p50", "min d [rad]", "min σ ratio"],
+                       ["arm", "method", "p50", "p90", "p99", "max", "CPU p50", "CPU p99", "CPU max", "ticks",
+                        "p99 / Pink p50", "max / Pink p50", "CPU p99 / Pink CPU p50", "p99 / mink p50", "min d [rad]",
+                        "min σ ratio"],
                        extra={"commit": commit, "args": vars(args), "passes": all_passes})
     print(md)
 

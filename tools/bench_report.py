@@ -77,7 +77,8 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
     Section("map_search", "map_search.py", "The numerical map against Table 1 and the complete map",
             "random-start search onto rank J < 6, every member checked by the SVD"),
     Section("bench_realtime", "bench_realtime.py", "Cost of a control step near the map, against Pink and mink",
-            "seeded approach tasks through the map, 1 kHz through the Planner, wall time per tick, the median of "
+            "seeded approach tasks through the map, 1 kHz through the Planner, wall time per tick (and the "
+            "thread's CPU time, which leaves out the scheduler's preemptions), the median of "
             "three passes (their range in brackets: the machine is a shared VM); the goal: "
             "p99 ≤ Pink's p50 and max ≤ 5× Pink's p50 on the same arm"),
     Section("bench_step_qp", "bench_step_qp.py", "The step QP's solvers on the same problems, through the gateway",
