@@ -16,6 +16,7 @@ from .control_step import assemble_step, control_step_into, prepare_step, report
 from .distance import stacked_distances
 from .envelope import envelope_box_into
 from .jacobian_derivative import jacobian_derivative_into, revolute_mask
+from .joint_path import joint_path_sample_into, joint_path_state_sample_into, sample_layout
 from .linalg import singular_values, small_svd, svd_into
 from .map_query import map_query_into
 from .nullspace_qp import solve_nullspace_basis_into, solve_nullspace_step
@@ -37,7 +38,7 @@ from .sphere_collision import (
     well_conditioned,
 )
 from .sphere_collision import state_valid as sphere_state_valid
-from .sphere_rows import braking_speed, sphere_rows_into
+from .sphere_rows import braking_speed, sphere_rows_into, sphere_step_into
 from .step import pns_buffer_into, step_layout
 from .step_qp import solve_step_qp
 from .step_records import STATUS_CLOSED_FORM, QPReport, StepBuffers, StepConstants, StepProblem, StepQPData
@@ -146,6 +147,10 @@ def _warm_step() -> None:
     ck.step_core(q, x, 1e-3, none, w, True)
     ck.step_into(q, x, 1e-3, none, w, True, np.empty(step_layout(8)["size"][0]))
     pns_buffer_into(ck.jacobian(q), x, 1e-3, SIGMA_FLOOR, none, w, True, np.empty(step_layout(8)["size"][0]))
+    joint_path_sample_into(0.5, 1.0, q, w, 1.0, ck.chain, q, np.zeros(3), np.eye(3),
+                           np.empty(sample_layout(8)["size"].start))
+    joint_path_state_sample_into(0.5, 1.0, q, w, 1.0, ck.chain, q, np.empty((6, 8)), np.empty(3), np.empty((3, 3)),
+                                 np.empty(sample_layout(8)["size"].start))
     rows = np.ones((1, 8)) / math.sqrt(8.0)
     solve_step_qp(StepQPData(np.eye(8), -w, np.eye(8), -w, -w, w, rows, np.full(1, -0.1), np.full(1, np.inf),
                              np.array([1, 0]), np.ones(1)), 100, np.empty(8), np.empty(1))
@@ -158,6 +163,9 @@ def _warm_map() -> None:
     braking_speed(0.1, 1.0, 1e-3)
     sphere_rows_into(np.array([0.05, 0.095, 0.2]), np.ones((3, 8)) * 0.05, np.ones(8), e8, 1e-12, 0.3, 0.1, 0.9, 5.0,
                      0.5, 0.05, 1e-3, np.empty((6, 8)), np.empty(6), np.empty(6, np.int64), np.empty(6, np.int64))
+    sphere_step_into(np.array([0.05, 0.095, 0.2]), np.ones((3, 8)) * 0.05, np.ones(8), e8, 1e-12, 0.3, 0.1, 0.9, 5.0,
+                     0.5, 0.05, 1e-3, 0.05, 2.0, 0.02, 3, np.empty((6, 8)), np.empty(6), np.empty(6, np.int64),
+                     np.empty(6, np.int64), np.empty(1))
     stacked_distances(np.zeros(8), np.ones((2, 8)), np.zeros(2), np.ones((1, 2)), np.zeros((1, 1), np.int64),
                       np.empty(2), np.empty(1), np.empty(1, np.int64))
     envelope_box_into(np.zeros(8), np.empty(0), 1e-3, e8, e8, -e8, e8, True, True, True, np.empty(8), np.empty(8))
