@@ -93,6 +93,11 @@ def test_object_pose_fixed_frames_lists_meshes_and_the_acm():
     (lambda d: d["world"]["collision_objects"][0]["primitives"][0].update(dimensions=[0.1]), "2 finite numbers"),
     (lambda d: d["world"]["collision_objects"][0]["primitives"][0].update(dimensions=[-1, 0.1]), "positive"),
     (lambda d: d["world"]["collision_objects"][0]["header"].update(frame_id="camera"), "'camera' is neither"),
+    # a header that is not a mapping was an AttributeError ('float' object has no attribute 'get')
+    (lambda d: d["world"]["collision_objects"][2].update(header=3.5),
+     r"world.collision_objects\[2\].header must be a mapping"),
+    (lambda d: d["fixed_frame_transforms"][0].update(header="world"),
+     r"fixed_frame_transforms\[0\].header must be a mapping"),
     (lambda d: d["world"]["collision_objects"][0].update(operation=1), "only ADD"),
     (lambda d: d["world"]["collision_objects"][0]["primitive_poses"].clear(), "1 primitives but 0"),
     (lambda d: d["world"]["collision_objects"][0]["primitive_poses"][0].update(

@@ -184,6 +184,14 @@ def _pose(value, where: str) -> pin.SE3:
     return pin.SE3(_rotation(q, f"{where}.orientation"), p)
 
 
+def _frame_id(obj: Mapping, where: str) -> str:
+    """``obj.header.frame_id`` ("" without a header); InputError if the header is not a mapping."""
+    header = obj.get("header") or {}
+    if not isinstance(header, Mapping):
+        raise InputError(f"{where}.header must be a mapping (frame_id), got {header!r}")
+    return str(header.get("frame_id", ""))
+
+
 def _frames(data: Mapping, extra: Mapping[str, pin.SE3] | None) -> dict[str, pin.SE3]:
     known = {f: pin.SE3.Identity() for f in WORLD_FRAMES}
     for name, M in (extra or {}).items():
@@ -197,7 +205,7 @@ def _frames(data: Mapping, extra: Mapping[str, pin.SE3] | None) -> dict[str, pin
             where = f"fixed_frame_transforms[{i}]"
             if not isinstance(t, Mapping) or "child_frame_id" not in t:
                 raise InputError(f"{where} needs header.frame_id, child_frame_id and transform")
-            parent = str((t.get("header") or {}).get("frame_id", ""))
+            parent = _frame_id(t, where)
             if parent not in known:
                 left.append((i, t))
                 continue
@@ -210,7 +218,7 @@ def _frames(data: Mapping, extra: Mapping[str, pin.SE3] | None) -> dict[str, pin
         if len(left) == len(pending):
             i, t = left[0]
             raise InputError(f"fixed_frame_transforms[{i}]: parent frame "
-                             f"{(t.get('header') or {}).get('frame_id')!r} is not the world nor a known frame")
+                             f"{_frame_id(t, f'fixed_frame_transforms[{i}]')!r} is not the world nor a known frame")
         pending = left
     return known
 
@@ -250,7 +258,7 @@ def _collision_object(obj, where: str, frames: dict[str, pin.SE3]) -> list[Obsta
         raise InputError(f"{where} ({oid}): operation {obj.get('operation')!r} is not supported (only ADD)")
     if obj.get("planes"):
         raise InputError(f"{where} ({oid}): planes are not supported (use a thin box)")
-    frame = str((obj.get("header") or {}).get("frame_id", ""))
+    frame = _frame_id(obj, where)
     if frame not in frames:
         raise InputError(f"{where} ({oid}): frame_id {frame!r} is neither the world nor a known fixed frame "
                          f"({', '.join(repr(f) for f in frames if f)}); pass frames={{{frame!r}: placement}}")
