@@ -49,7 +49,15 @@ lapack = LazyModule("scipy.linalg.lapack")  # scipy costs ~0.3 s to import: on f
 resources = LazyModule("importlib.resources")  # only default_urdf_path needs it
 kernel = LazyModule("pnskit.kernel")  # numba: on the first compiled kinematics only (import pnskit.arm stays light)
 
-__all__ = ["Arm", "Decomposition", "load_arm", "check_urdf", "default_urdf_path"]
+__all__ = ["Arm", "Decomposition", "load_arm", "check_urdf", "default_urdf_path", "enforced_limit"]
+
+
+def enforced_limit(limit) -> np.ndarray:
+    """A speed or acceleration limit as the envelope enforces it: a value a URDF does not state
+    (0, negative or not finite) is no limit, ``inf`` (:class:`~pnskit.pns.envelope.Envelope` reads
+    them so); use it wherever a ratio |q̇|/v or a path speed is taken from the arm's limits."""
+    v = np.asarray(limit, dtype=float)
+    return np.where(np.isfinite(v) & (v > 0), v, np.inf)
 
 #: Joint names of the paper's RTR⁶ arm, in chain order (Fig. 1).
 RTR6_JOINTS = ("TR", "TL", "SH", "UA", "EL", "LA", "WT", "WP")

@@ -21,6 +21,8 @@ from typing import TYPE_CHECKING, Any
 from rich.table import Table
 from rich.text import Text
 
+from ..arm import enforced_limit
+
 if TYPE_CHECKING:
     from ..sim.compare import Comparison
 
@@ -146,7 +148,7 @@ def plan_and_sim_table(cmp: Comparison, arm, title: str, width: int | None = Non
     if sim is not None and measured is not None and len(measured):
         import numpy as np
 
-        sim["max_qdot_over_limit"] = float((np.abs(measured) / arm.velocity_limit).max())
+        sim["max_qdot_over_limit"] = float((np.abs(measured) / enforced_limit(arm.velocity_limit)).max())
     body = [
         ["kinematic plan", f"{1e3 * m['plan_tracking_error']:.3f}", f"{plan['max_qdot_over_limit']:.3f}",
          str(plan["limit_violations"]), "", "", "yes" if m["plan_completed"] else "no"],

@@ -34,6 +34,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ..arm import enforced_limit
 from ..errors import InputError
 from .outcome import RunFault, RunOutcome
 
@@ -429,13 +430,14 @@ class Log:
             out["delay_s"] = max(0.0, float(self.t[-1] - self.duration)) if self.completed else float("inf")
         else:
             out["delay_s"] = 0.0
-        if arm is not None:
-            out["max_qdot_over_limit"] = float((np.abs(self.qdot) / arm.velocity_limit).max())
+        if arm is not None:  # over the limits the envelope enforces (a speed the URDF does not state: none)
+            v, a = enforced_limit(arm.velocity_limit), enforced_limit(arm.acceleration_limit)
+            out["max_qdot_over_limit"] = float((np.abs(self.qdot) / v).max())
             tol = 1e-9
             out["limit_violations"] = int(((self.q < arm.lower - tol) | (self.q > arm.upper + tol)).any(axis=1).sum())
-            acc = np.abs(qddot) / arm.acceleration_limit
+            acc = np.abs(qddot) / a
             out["max_qddot_over_limit"] = float(acc.max())
-            speed = np.abs(self.qdot) / arm.velocity_limit
+            speed = np.abs(self.qdot) / v
             over = (speed > 1.0 + tol).any(axis=1) | (acc > 1.0 + 1e-6).any(axis=1)
             over |= ((self.q < arm.lower - tol) | (self.q > arm.upper + tol)).any(axis=1)
             out["envelope_violations"] = int(over.sum())

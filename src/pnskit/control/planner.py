@@ -55,7 +55,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..arm import Arm
+from ..arm import Arm, enforced_limit
 from ..errors import InputError
 from ..kernel import warmup
 from ..state import ArmState
@@ -267,6 +267,7 @@ class Planner:
         self.pause_gc = bool(pause_gc)
         self.frozen = frozen
         self.preview = preview
+        self._limits = (enforced_limit(arm.velocity_limit), enforced_limit(arm.acceleration_limit))
 
     def check_start(self, q0) -> np.ndarray:
         """``q0`` validated and inside the joint limits (InputError naming the joints otherwise)."""
@@ -309,8 +310,10 @@ class Planner:
         duration = self._run_duration(twist, duration)
         warmup()  # every kernel loaded before the first tick, not during the run
         reference = twist if isinstance(twist, Reference) else None
+        # the limits the envelope enforces (a speed the URDF does not state is none): the preview's too
+        self._limits = (enforced_limit(self.arm.velocity_limit), enforced_limit(self.arm.acceleration_limit))
         if reference is not None:  # its preview is tabulated now, not in a tick (JointPath: ~3 ms)
-            reference.preview_scale(0.0, self.arm.velocity_limit, self.arm.acceleration_limit)
+            reference.preview_scale(0.0, *self._limits)
         n_nominal = int(round(duration * self.rate)) + 1
         max_delay = 0.0
         if reference is not None:
@@ -595,8 +598,7 @@ class Planner:
         the Cartesian preview's bound (``cart``)."""
         if reference is None:
             return step(q_in, xdot, qdot_prev=qdot_prev, dt=self.dt)
-        arm = self.arm
-        s_max = reference.preview_scale(tau, arm.velocity_limit, arm.acceleration_limit)
+        s_max = reference.preview_scale(tau, *self._limits)
         joint = reference.joint_preference(tau, q)
         if joint is None:
             if cart is not None:

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..arm import Arm
+from ..arm import Arm, enforced_limit
 from ..errors import InputError, ModelError
 from ..kernel import ChainKernel, small_svd
 from .reference import Reference
@@ -131,7 +131,7 @@ class CartesianPreview:
             lam = o.damping * float(s[0])
             qd[j] = V[:, : len(s)] @ ((U.T @ xd) * (s / (s * s + lam * lam)))
             q = np.clip(q + h * qd[j], arm.lower, arm.upper)
-        v, a = arm.velocity_limit, arm.acceleration_limit
+        v, a = enforced_limit(arm.velocity_limit), enforced_limit(arm.acceleration_limit)  # unstated: none
         speed = np.max(np.abs(qd) / v, axis=1)  # 1/s_v,j
         qdd = np.abs(np.diff(qd, axis=0)) / h
         accel = np.max(qdd / a, axis=1)  # 1/s_a,j², j < n − 1

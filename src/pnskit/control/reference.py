@@ -388,7 +388,10 @@ class JointPath(Reference):
         out = np.empty(n + 1)
         for k in range(n + 1):
             ahead = slice(k, min(k + span, n) + 1)
-            out[k] = np.sqrt(np.min(s_b2[ahead] + 2.0 * a_s * (tau[ahead] - tau[k])))
+            with np.errstate(invalid="ignore"):
+                room = 2.0 * a_s * (tau[ahead] - tau[k])
+            room[0] = 0.0  # τ' = τ: no braking distance (∞ · 0 where no joint states an acceleration limit)
+            out[k] = np.sqrt(np.min(s_b2[ahead] + room))
         return np.minimum(out, 1.0)
 
     def joint_preference(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..arm import enforced_limit
 from .plant import MujocoPlant, SimulationError
 from .recording import RecordingPlant
 
@@ -65,7 +66,8 @@ class Comparison:
         sim = self.sim.summary(arm) if self.sim is not None else None
         measured = getattr(self.sim, "qdot_measured", None)
         if sim is not None and measured is not None and np.size(measured):
-            sim["max_qdot_over_limit"] = float((np.abs(measured) / arm.velocity_limit).max())  # measured, not commanded
+            v = enforced_limit(arm.velocity_limit)
+            sim["max_qdot_over_limit"] = float((np.abs(measured) / v).max())  # measured, not commanded
 
         def row(name, summary, tracking, effort, saturated, completed):
             return {

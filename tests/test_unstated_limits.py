@@ -1,0 +1,62 @@
+"""A joint whose URDF states no speed (velocity="0") has no speed limit in the envelope (README, *The
+envelope*); the previews and the log's summary read it the same way.
+
+Found by probing: with the bundled arm's TR given velocity="0", a JointPath that turns TR never
+started (the reference's preview took the speed 0 as a limit: s = 0 throughout, the run LATE), and
+every logged sample counted as an envelope violation (|q̇|/0). Oracle: the finite differences of the
+logged commands against the limits that are stated.
+"""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+
+import pnskit
+from pnskit.arm import default_urdf_path, enforced_limit
+from pnskit.control import Planner, StraightLine
+from pnskit.control.preview import PreviewOptions
+from pnskit.control.reference import JointPath
+from pnskit.control.outcome import RunOutcome
+
+Q0 = np.array([0.1, 0.3, 0.3, 0.4, 0.8, 0.2, 0.6, 0.1])
+
+
+def _arm_without_turret_speed(tmp_path):
+    src = default_urdf_path()
+    text = src.read_text()
+    assert text.count('velocity="1"') == 1  # TR's
+    (tmp_path / "rtr6.urdf").write_text(text.replace('velocity="1"', 'velocity="0"'))
+    shutil.copy(src.with_suffix(".srdf"), tmp_path / "rtr6.srdf")
+    return pnskit.load_arm(tmp_path / "rtr6.urdf", acceleration_limit=[2, .5, 4, 4, 4, 4, 8, 8])
+
+
+def _inside_stated_limits(arm, log):
+    v, a = enforced_limit(arm.velocity_limit), enforced_limit(arm.acceleration_limit)
+    assert np.isinf(v[0]) and np.isfinite(v[1:]).all()
+    assert np.all(np.abs(log.qdot) <= v * (1 + 1e-12))
+    qdd = np.diff(np.vstack([np.zeros(arm.nq), log.qdot]), axis=0) * log.rate
+    assert np.all(np.abs(qdd) <= a * (1 + 1e-9) + 1e-9)
+    s = log.summary(arm)
+    assert s["envelope_violations"] == 0 and np.isfinite(s["max_qdot_over_limit"])
+
+
+def test_a_joint_path_through_a_joint_without_a_speed_limit_is_followed(tmp_path):
+    arm = _arm_without_turret_speed(tmp_path)
+    q1 = Q0 + np.array([0.5, 0.05, 0.2, -0.2, 0.2, 0.1, 0.1, 0.1])
+    log = Planner(arm, pnskit.PNS(arm), monitor=None).run(Q0, JointPath(arm=arm, q_start=Q0, q_end=q1, duration=1.5,
+                                                                        gain=50.0))
+    assert log.outcome is RunOutcome.COMPLETED
+    assert np.abs(log.q[-1] - q1).max() < 1e-3  # TR turned its 0.5 rad
+    assert np.nanmax(log.tracking_error) < 1e-4
+    _inside_stated_limits(arm, log)
+
+
+def test_the_cartesian_preview_reads_an_unstated_speed_as_no_limit(tmp_path):
+    arm = _arm_without_turret_speed(tmp_path)
+    line = StraightLine(start=arm.placement(Q0), end=arm.placement(Q0).translation + [0.1, 0.1, 0.0], duration=1.5,
+                        gain=50.0)
+    log = Planner(arm, pnskit.PNS(arm), monitor=None, preview=PreviewOptions()).run(Q0, line)
+    assert log.outcome is RunOutcome.COMPLETED
+    _inside_stated_limits(arm, log)
