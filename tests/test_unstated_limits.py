@@ -16,9 +16,9 @@ import numpy as np
 import pnskit
 from pnskit.arm import default_urdf_path, enforced_limit
 from pnskit.control import Planner, StraightLine
+from pnskit.control.outcome import RunOutcome
 from pnskit.control.preview import PreviewOptions
 from pnskit.control.reference import JointPath
-from pnskit.control.outcome import RunOutcome
 
 Q0 = np.array([0.1, 0.3, 0.3, 0.4, 0.8, 0.2, 0.6, 0.1])
 
