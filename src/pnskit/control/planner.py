@@ -74,6 +74,9 @@ TwistSource = Reference | Callable[[float], np.ndarray]
 
 #: The default watch on a plant's measurement: 10 ticks unchanged while the set-points move.
 DEFAULT_FROZEN = FrozenMeasurement()
+#: The most samples a log kept in memory is allocated for (2.8 h at 1 kHz, ≈ 3 GB on an 8-joint arm);
+#: a longer run is refused before it starts unless it keeps fewer (``record_every``) or spools (``log_path``).
+MAX_LOG_ROWS = 10_000_000
 
 
 def _default_monitor(arm: Arm):
@@ -299,7 +302,8 @@ class Planner:
 
         Raises:
             InputError: ``q0`` not finite, of the wrong shape, or outside the joint limits;
-                no usable duration; a plant whose ``reset`` gives an unusable q.
+                no usable duration; a plant whose ``reset`` gives an unusable q; a log in memory of more
+                than :data:`MAX_LOG_ROWS` samples.
             Exception: what the plant, the reference or the step raised at the first tick (before
                 any command: the run did not start, there is nothing to stop or keep), as it was;
                 ``InputError`` for a non-finite or mis-shaped twist or q̇ there.
@@ -320,6 +324,10 @@ class Planner:
             max_delay = max(float(duration), 1.0) if self.max_delay is None else self.max_delay
         n_max = n_nominal + int(round(max_delay * self.rate))
         n_rec = (n_max - 1) // self.record_every + 1
+        if log_path is None and n_rec > MAX_LOG_ROWS:
+            raise InputError(f"the run would keep {n_rec} samples in memory ({duration:g} s + {max_delay:g} s of "
+                             f"delay at {self.rate:g} Hz), more than {MAX_LOG_ROWS}: lower the rate, keep fewer "
+                             "(record_every=) or spool the log (log_path=)")
         nq = self.arm.nq
         # E is the solver's task frame: the reference commands its twist.
         fid = self.arm.frame_id(getattr(self.solver, "frame", None) or self.arm.end_frame)
