@@ -222,6 +222,9 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
     except TimingError as exc:  # not expected (every fallback ends at stops at waypoints): reported, not raised
         return _failure(arm, qs, checker, PlanStatus.TIMING, "timing", f"the path found could not be timed: {exc}",
                         info, started)
+    except _Unverified as exc:  # the search's motion checks were coarser than the verification
+        return _failure(arm, qs, checker, PlanStatus.COLLISION, "invalid between motion checks", str(exc), info,
+                        started)
     if esc_s is not None or esc_g is not None:  # the escapes, each timed rest to rest (a straight segment)
         parts = [] if esc_s is None else [_segment(qs, qs_e, v, a, dt, arm)]
         parts.append(timed)
@@ -408,14 +411,39 @@ def _timed_path(W: np.ndarray, checker: ValidityChecker, resolution: float, v: n
         info["timing_time"] = time.perf_counter() - t0 - info.get("verify_time", 0.0)
 
 
+class _Unverified(Exception):
+    """The found path is invalid between the search's motion checks (a ``resolution`` coarser than
+    :data:`~pnskit.plan.validity.MOTION_RESOLUTION`): reported as :attr:`PlanStatus.COLLISION`."""
+
+
+def _verified_polyline(W: np.ndarray, checker: ValidityChecker, resolution: float) -> np.ndarray:
+    """``W`` if its segments are valid every MOTION_RESOLUTION / 2 (checked only where the search's own
+    ``resolution`` was coarser: at ≤ MOTION_RESOLUTION the search's motion validator checked them); else
+    :class:`_Unverified` naming the first invalid sample."""
+    if resolution <= MOTION_RESOLUTION:
+        return W
+    fast = compiled_validity(checker)
+    for i in range(len(W) - 1):
+        m = max(2, int(math.ceil(np.linalg.norm(W[i + 1] - W[i]) / (MOTION_RESOLUTION / 2))) + 1)
+        S = W[i] + np.linspace(0.0, 1.0, m)[:, None] * (W[i + 1] - W[i])
+        why = [r for r in (fast or checker).reasons(S, floor=1.0) if r is not None]
+        if why:
+            raise _Unverified(f"segment {i} of the path found is invalid between the motion checks of resolution "
+                              f"{resolution:g} rad ({why[0]}); lower MotionOptions.resolution "
+                              f"(default {MOTION_RESOLUTION:g})")
+    return W
+
+
 def _checked_timed_path(W: np.ndarray, checker: ValidityChecker, resolution: float, v: np.ndarray, a: np.ndarray,
                         dt: float, arm: Arm, info: dict) -> Timed:
-    P = _dedupe(W)
+    W = _verified_polyline(_dedupe(W), checker, resolution)
+    P = W
+    step = min(resolution, MOTION_RESOLUTION) / 2  # a coarse search does not coarsen the spline's verification
     for round_ in range(MAX_REFINEMENTS + 1):
         s = _chord(P)
         if len(P) == 2:
-            break  # a straight segment: its spline is the segment itself
-        S = _spline_samples(s, P, resolution / 2)
+            break  # a straight segment (verified above): its spline is the segment itself
+        S = _spline_samples(s, P, step)
         t0 = time.perf_counter()
         fast = compiled_validity(checker)  # coal decides every pair near contact (sphere_model.NEAR)
         bad = [i for i, r in enumerate((fast or checker).reasons(S, floor=1.0)) if r is not None]
