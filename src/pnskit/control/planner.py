@@ -55,7 +55,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..arm import Arm
+from ..arm import Arm, enforced_limit
 from ..errors import InputError
 from ..kernel import warmup
 from ..state import ArmState
@@ -74,6 +74,9 @@ TwistSource = Reference | Callable[[float], np.ndarray]
 
 #: The default watch on a plant's measurement: 10 ticks unchanged while the set-points move.
 DEFAULT_FROZEN = FrozenMeasurement()
+#: The most samples a log kept in memory is allocated for (2.8 h at 1 kHz, ≈ 3 GB on an 8-joint arm);
+#: a longer run is refused before it starts unless it keeps fewer (``record_every``) or spools (``log_path``).
+MAX_LOG_ROWS = 10_000_000
 
 
 def _default_monitor(arm: Arm):
@@ -280,6 +283,7 @@ class Planner:
         self.pause_gc = bool(pause_gc)
         self.frozen = frozen
         self.preview = preview
+        self._limits = (enforced_limit(arm.velocity_limit), enforced_limit(arm.acceleration_limit))
 
     def check_start(self, q0) -> np.ndarray:
         """``q0`` validated and inside the joint limits (InputError naming the joints otherwise)."""
@@ -311,7 +315,8 @@ class Planner:
 
         Raises:
             InputError: ``q0`` not finite, of the wrong shape, or outside the joint limits;
-                no usable duration; a plant whose ``reset`` gives an unusable q.
+                no usable duration; a plant whose ``reset`` gives an unusable q; a log in memory of more
+                than :data:`MAX_LOG_ROWS` samples.
             Exception: what the plant, the reference or the step raised at the first tick (before
                 any command: the run did not start, there is nothing to stop or keep), as it was;
                 ``InputError`` for a non-finite or mis-shaped twist or q̇ there.
@@ -322,14 +327,20 @@ class Planner:
         duration = self._run_duration(twist, duration)
         warmup()  # every kernel loaded before the first tick, not during the run
         reference = twist if isinstance(twist, Reference) else None
+        # the limits the envelope enforces (a speed the URDF does not state is none): the preview's too
+        self._limits = (enforced_limit(self.arm.velocity_limit), enforced_limit(self.arm.acceleration_limit))
         if reference is not None:  # its preview is tabulated now, not in a tick (JointPath: ~3 ms)
-            reference.preview_scale(0.0, self.arm.velocity_limit, self.arm.acceleration_limit)
+            reference.preview_scale(0.0, *self._limits)
         n_nominal = int(round(duration * self.rate)) + 1
         max_delay = 0.0
         if reference is not None:
             max_delay = max(float(duration), 1.0) if self.max_delay is None else self.max_delay
         n_max = n_nominal + int(round(max_delay * self.rate))
         n_rec = (n_max - 1) // self.record_every + 1
+        if log_path is None and n_rec > MAX_LOG_ROWS:
+            raise InputError(f"the run would keep {n_rec} samples in memory ({duration:g} s + {max_delay:g} s of "
+                             f"delay at {self.rate:g} Hz), more than {MAX_LOG_ROWS}: lower the rate, keep fewer "
+                             "(record_every=) or spool the log (log_path=)")
         nq = self.arm.nq
         # E is the solver's task frame: the reference commands its twist.
         fid = self.arm.frame_id(getattr(self.solver, "frame", None) or self.arm.end_frame)
@@ -612,8 +623,7 @@ class Planner:
         reference gave it with the twist (:meth:`JointPath.sample <.reference.JointPath.sample>`)."""
         if reference is None:
             return step(q_in, xdot, qdot_prev=qdot_prev, dt=self.dt)
-        arm = self.arm
-        s_max = reference.preview_scale(tau, arm.velocity_limit, arm.acceleration_limit)
+        s_max = reference.preview_scale(tau, *self._limits)
         if joint is None:
             joint = reference.joint_preference(tau, q)
         if joint is None:
