@@ -448,6 +448,12 @@ def _both(p, consts):
     return res
 
 
+def _same(r0, r1):
+    """Two step reports alike but for the iterations (the null-space solve, and where it proves the band
+    infeasible the stages it skips, change their count, not the outcome)."""
+    return r0._replace(iterations=0) == r1._replace(iterations=0)
+
+
 def test_the_step_wired_null_space_first_holds_the_task_exactly_and_falls_back_unchanged(monkeypatch):
     """The compiled control step with ``nullspace_first`` on every recorded step of 0.3 s of an approach run
     (the PNS core's V passed through the problem): where no singular value was modified and the reduced
@@ -455,7 +461,7 @@ def test_the_step_wired_null_space_first_holds_the_task_exactly_and_falls_back_u
     lies in the tightened box exactly, differs from today's by ≤ 1e-4 rad/s in q̇ and s, with the same
     relaxation and the same rows flagged; every other step (closed form, modified σ, fallback) is today's
     to the bit. Then random steps whose box misses the held task (q̇_prev ± a·dt): the reduced problem is
-    infeasible and the command is today's q̇-space one, bit for bit."""
+    infeasible and the command is today's q̇-space one, bit for bit (the iterations aside)."""
     steps = _recorded_steps(monkeypatch)
     reduced = same = flags_differ = 0
     worst = 0.0
@@ -464,7 +470,7 @@ def test_the_step_wired_null_space_first_holds_the_task_exactly_and_falls_back_u
         (q0, f0, box0, r0), (q1, f1, box1, r1) = _both(p, consts)
         np.testing.assert_array_equal(box0[0], box1[0])
         assert np.all(q1 >= box1[0]) and np.all(q1 <= box1[1])
-        if np.array_equal(q0, q1) and r0 == r1 and np.array_equal(f0, f1):
+        if np.array_equal(q0, q1) and _same(r0, r1) and np.array_equal(f0, f1):
             same += 1
             continue
         assert p.exact and r1.status == 0 and r1.task_scale > 0
@@ -489,5 +495,5 @@ def test_the_step_wired_null_space_first_holds_the_task_exactly_and_falls_back_u
             continue
         fallback += 1
         (q0, f0, _, r0), (q1, f1, _, r1) = _both(p, CONSTS)
-        assert np.array_equal(q0, q1) and np.array_equal(f0, f1) and r0 == r1
+        assert np.array_equal(q0, q1) and np.array_equal(f0, f1) and _same(r0, r1)
     assert fallback >= 10, fallback

@@ -25,7 +25,12 @@ sits on the band's edge). It is tried only where no singular value was modified 
 band's room, the escape from a singular configuration, is the q̇ problem's, kept) and ẋ ≠ 0, and its
 command is taken only where it held the task with s > 0 (its only relaxation: the soft rows); an
 infeasible reduced problem (the box or the hard and safety rows exclude the task at every s), an
-iteration cap, or s = 0 leave the step to the q̇ problem's stages, unchanged. Its rows' ``row_on``
+iteration cap, or s = 0 leave the step to the q̇ problem's stages, unchanged. Where the null-space
+problem was infeasible, the same problem with the box and the hard and safety rows widened by the band's
+reach (:func:`_band_excluded`, one more solve in k + 1 variables) proves, where it is infeasible too, that
+every q̇ stage holding the task rows is: those stages are not solved (:func:`.step_qp.solve_step_qp_skipping`;
+the stage chosen and its solution are those of the stages in order, only the iterations spent proving the
+first ones infeasible are saved). Its rows' ``row_on``
 (the box, the hard and safety rows, the soft rows) are mapped onto the q̇ problem's rows, so the flags
 and the report are the same kind either way; the command is clamped into the tightened box as always.
 
@@ -45,8 +50,8 @@ import numpy as np
 from numba import njit
 
 from .nullspace_qp import solve_nullspace_step
-from .qp import QP_OPTIMAL
-from .step_qp import solve_step_qp
+from .qp import QP_INFEASIBLE, QP_OPTIMAL
+from .step_qp import solve_step_qp_skipping
 from .step_records import (
     NO_ROW,
     STATUS_CLOSED_FORM,
@@ -461,6 +466,66 @@ def unsound_row(A, lo_r, hi_r):
     return -1
 
 
+
+@njit(cache=True)
+def _band_excluded(qp, n_hs, with_soft, p, c):
+    """Whether the box and the hard and safety rows (and the soft rows, ``with_soft``) exclude the task
+    band ``|J q̇ − s ẋ| ≤ tol`` at every s — then every q̇ stage holding the task rows and those is
+    infeasible: ``(proven, iterations)``.
+
+    A q̇ in the band is ``s J⁺ẋ + N t + δ`` with ``δ = J⁺e``, ``|e_i| ≤ tol`` (plus the solver's
+    violation tolerance, :mod:`.qp`), so ``‖δ‖ ≤ √n (tol + ε)/σ_min = ρ``. The rows are normalised
+    (‖A_j‖ = 1) and the box rows are unit rows, so each moves by at most ρ along δ: where the null-space
+    problem (k + 1 variables, the task exact) with the box and those rows widened by ρ (and by 1e-9
+    relative, for rounding) is infeasible, so is the band. σ_min = min ‖J v_i‖ over J's right singular
+    vectors i < n (``exact``: each ≥ 2σ_crit > 0; none positive: nothing proven, no division)."""
+    J, V, xdot = p.jacobian, p.right_vectors, p.xdot
+    n, m = J.shape
+    smin = _INF
+    jn = 0.0
+    for i in range(n):
+        acc = 0.0
+        for a in range(n):
+            v = 0.0
+            for k in range(m):
+                v += J[a, k] * V[k, i]
+            acc += v * v
+        smin = min(smin, math.sqrt(acc))
+        for k in range(m):
+            jn += J[i, k] * J[i, k]
+    if not smin > 0.0:
+        return False, 0
+    xn = 0.0
+    for i in range(n):
+        xn += xdot[i] * xdot[i]
+    tol = c.task_tolerance
+    rho = math.sqrt(n) * (tol + 1e-12 * (1.0 + math.sqrt(jn) + math.sqrt(xn) + tol)) / smin
+    lo = qp.lower.copy()
+    hi = qp.upper.copy()
+    for i in range(m):
+        lo[i] -= rho + 1e-9 * (1.0 + abs(lo[i]))
+        hi[i] += rho + 1e-9 * (1.0 + abs(hi[i]))
+    n_soft = qp.l.shape[0] - n_hs - n if with_soft else 0
+    n_rows = n_hs + n_soft  # the rows widened, first; the task rows after them (one stage: none relaxed)
+    r = n_rows + n
+    A = np.empty((r, m + 1))
+    l = np.empty(r)
+    u = np.empty(r)
+    for j in range(r):
+        src = j if j < n_hs else (j + n if j < n_rows else j - n_soft)
+        A[j] = qp.A[src]
+        l[j] = qp.l[src]
+        u[j] = qp.u[src]
+        if j < n_rows:
+            l[j] -= rho + 1e-9 * (1.0 + abs(l[j]))
+            u[j] += rho + 1e-9 * (1.0 + abs(u[j]))
+    wide = StepQPData(qp.H, qp.g, qp.H_relaxed, qp.g_relaxed, lo, hi, A, l, u, qp.stages, np.zeros(r))
+    y = np.empty(m + 1)
+    row_on = np.empty(r)
+    rep = solve_nullspace_step(wide, n_rows, n, V, n, p.qdot_unc, c.max_iter, y, row_on)
+    return rep.status == QP_INFEASIBLE, rep.iterations
+
+
 @njit(cache=True)
 def control_step_into(problem, constants, out):
     """The whole control step of the module doc (the compiled active-set method).
@@ -490,11 +555,22 @@ def control_step_into(problem, constants, out):
     n, m = p.jacobian.shape
     y = np.empty(m + 1)
     row_on = np.empty(qp.l.shape[0])
+    n_hs = prep.counts[_HARD] + prep.counts[_SAFETY]
+    skip_from = qp.l.shape[0] + 1  # the q̇ stages known infeasible: none yet
+    spent = 0
     if c.nullspace_first and p.exact and n <= m and p.right_vectors.shape[0] == m and qp.upper[m] > 0.0:
-        n_hs = prep.counts[_HARD] + prep.counts[_SAFETY]
         res = solve_nullspace_step(qp, n_hs, n, p.right_vectors, n, p.qdot_unc, c.max_iter, y, row_on)
         if res.status == QP_OPTIMAL and y[m] > 0.0:
             return report_step_into(p, prep, y, row_on, res, c, o)
+        r = qp.l.shape[0]
+        if res.status == QP_INFEASIBLE:  # the rows above the task exclude it (held exactly)
+            excluded, spent = _band_excluded(qp, n_hs, False, p, c)
+            if excluded:  # and its band: the stages that hold the task and the rows above it are infeasible
+                skip_from = n_hs + n
+        elif res.relax_from < r:  # every row excludes the exact task
+            excluded, spent = _band_excluded(qp, n_hs, True, p, c)
+            if excluded:  # and its band: the first stage (every row held) is infeasible
+                skip_from = r
     max_iter = c.max_iter if c.max_iter > 0 else 4 * (m + 1 + 2 * qp.l.shape[0])
-    res = solve_step_qp(qp, max_iter, y, row_on)
+    res = solve_step_qp_skipping(qp, max_iter, y, row_on, skip_from, spent)
     return report_step_into(p, prep, y, row_on, res, c, o)

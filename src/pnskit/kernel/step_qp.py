@@ -13,8 +13,11 @@ variable σ_j ≥ 0 weighted ``½ w_j σ_j²``:
 With the box non-empty the last stage (every row relaxed) is always feasible. The QP arrives as
 one record (:class:`~.step_records.StepQPData`), the outcome leaves as one (:class:`~.step_records.QPReport`).
 
-No division here; those of :mod:`.qp` are guarded (a normal numerically in the active span takes
-a dual step, never ``−s/0``).
+A stage's feasibility depends on the rows it holds only (its slacks are free), and each stage holds
+fewer rows than the one before: where a stage is infeasible, so is every stage before it. A caller
+that has proven the stages from some ``relax_from`` on infeasible by a cheaper problem
+(:func:`~.control_step.control_step_into` does, for the task band) skips them
+(:func:`solve_step_qp_skipping`): the stage chosen and its solution are those of the stages in order.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ from numba import njit
 from .qp import QP_INFEASIBLE, QP_OPTIMAL, active_set_qp
 from .step_records import QPReport
 
-__all__ = ["step_constraints", "relaxed_objective", "solve_step_qp"]
+__all__ = ["step_constraints", "relaxed_objective", "solve_step_qp", "solve_step_qp_skipping"]
 
 
 @njit(cache=True)
@@ -146,6 +149,12 @@ def _solve_stage(H, g, lo, hi, A, l, u, relax_from, w_slack, max_iter, y):
 
 @njit(cache=True)
 def solve_step_qp(qp, max_iter, qdot, row_active):
+    """:func:`solve_step_qp_skipping` with no stage known infeasible: every stage in order."""
+    return solve_step_qp_skipping(qp, max_iter, qdot, row_active, qp.l.shape[0] + 1, 0)
+
+
+@njit(cache=True)
+def solve_step_qp_skipping(qp, max_iter, qdot, row_active, infeasible_from, spent):
     """Solve the QP of the module doc, relaxing rows by priority until it is feasible.
 
     Args:
@@ -158,6 +167,10 @@ def solve_step_qp(qp, max_iter, qdot, row_active):
         max_iter: iteration cap per solve (a guard; see :mod:`.qp`).
         qdot: (n,) output, the solution.
         row_active: (r,) output, 1.0 where the row binds (positive multiplier or an equality held).
+        infeasible_from: the stages with ``relax_from ≥ infeasible_from`` are known infeasible (the rows
+            before it exclude the box: :func:`rows_exclude_box`) and are not solved; the last stage is
+            always solved. ``r + 1``: none known.
+        spent: iterations spent before (the certificate's), added to the report's.
 
     Returns:
         :class:`~.step_records.QPReport`: the status (0 optimal, 1 infeasible, 2 iteration cap,
@@ -167,12 +180,15 @@ def solve_step_qp(qp, max_iter, qdot, row_active):
     r = qp.l.shape[0]
     stages = qp.stages
     y = np.empty(m + r)
-    total = 0
+    total = spent
     status = QP_INFEASIBLE
     lam = np.empty(0)
     owner = np.empty(0, np.int64)
     stage = 0
+    last = stages.shape[0] - 1
     for p in range(stages.shape[0]):
+        if stages[p] >= infeasible_from and p < last:
+            continue
         ys = y[: m + (r - stages[p])]
         Hp, gp = (qp.H, qp.g) if p == 0 else (qp.H_relaxed, qp.g_relaxed)
         status, it, lam, owner = _solve_stage(Hp, gp, qp.lower, qp.upper, qp.A, qp.l, qp.u, stages[p], qp.w_slack,
