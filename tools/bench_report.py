@@ -83,6 +83,9 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
             "p99 ≤ Pink's p50 and max ≤ 5× Pink's p50 on the same arm"),
     Section("bench_step_qp", "bench_step_qp.py", "The step QP's solvers on the same problems, through the gateway",
             "every QP step of seeded approach runs near the map; thread-CPU time per solve, what each returned"),
+    Section("bench_step_tail", "bench_step_tail.py", "The compiled control step alone, by how the step ended",
+            "every compiled step of seeded approach runs near the map, replayed; thread-CPU time per call, the "
+            "minimum of four; relaxation 3: the safety rows and the task relaxed (the tail)"),
     Section("bench_distance", "bench_distance.py", "Distance to the map and the conditioning gradient",
             "the control loop's query against the previous implementation, µs per call"),
     Section("bench_planning", "bench_planning.py", "Planning a line of E on the map",
