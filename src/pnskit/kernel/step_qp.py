@@ -168,8 +168,8 @@ def solve_step_qp_skipping(qp, max_iter, qdot, row_active, infeasible_from, spen
         qdot: (n,) output, the solution.
         row_active: (r,) output, 1.0 where the row binds (positive multiplier or an equality held).
         infeasible_from: the stages with ``relax_from ≥ infeasible_from`` are known infeasible (the rows
-            before it exclude the box: :func:`rows_exclude_box`) and are not solved; the last stage is
-            always solved. ``r + 1``: none known.
+            before it cannot hold the task: the caller's certificate, ``control_step._band_excluded``) and
+            are not solved; the last stage is always solved. ``r + 1``: none known.
         spent: iterations spent before (the certificate's), added to the report's.
 
     Returns:
