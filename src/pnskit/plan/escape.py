@@ -244,7 +244,8 @@ def _free(checker: ValidityChecker, Q: np.ndarray) -> bool:
 
 
 def _closest(checker: ValidityChecker, q: np.ndarray) -> float:
-    """The smallest pair distance [m] at ``q``, capped at clearance + 2·ESCAPE_ROOM (as :class:`Escape`'s)."""
+    """The smallest pair distance [m] at ``q``, capped at clearance + 2·ESCAPE_ROOM (as :class:`Escape`'s): pairs
+    farther than that cannot be the closest one that matters, so only the nearer ones get coal's distance query."""
     below = checker.clearance + 2 * ESCAPE_ROOM
     assert checker.collision is not None
     return min((w.distance for w in checker.collision.witnesses(q, below)), default=below)
@@ -389,9 +390,8 @@ def _distance_end(checker: ValidityChecker, samples: np.ndarray, k: int, margin:
     if not margin:  # d ≥ clearance all along: coal's collision query with that margin (cheaper)
         return (k if _free(checker, samples[:k + 1]) else -1), np.zeros(0)
     dist: list[float] = []
-    below = c + 2 * ESCAPE_ROOM  # pairs farther than this cannot be the closest one that matters
     for j, q in enumerate(samples):
-        d = min((w.distance for w in cm.witnesses(q, below)), default=below)
+        d = _closest(checker, q)
         if dist and d < dist[-1]:
             return -1, np.array(dist)
         dist.append(d)
@@ -429,7 +429,7 @@ def self_motion_escapes(checker: ValidityChecker, ik, q0: np.ndarray, position: 
     ratios = [[float(checker.ratio(q0)[0])] for _ in range(B)]
     dists: list[list[float]] = [[] for _ in range(B)]
     if margin and cm is not None:
-        d0 = min((w.distance for w in cm.witnesses(q0, c + 2 * ESCAPE_ROOM)), default=c + 2 * ESCAPE_ROOM)
+        d0 = _closest(checker, q0)
         dists = [[d0] for _ in range(B)]
     length = np.zeros(B)
     alive = np.ones(B, dtype=bool)
@@ -449,7 +449,7 @@ def self_motion_escapes(checker: ValidityChecker, ik, q0: np.ndarray, position: 
             ok = ok and (r[j] >= ratios[b][-1] if singular else r[j] >= checker.ratio_min)
             if ok and cm is not None:
                 if margin:
-                    d = min((w.distance for w in cm.witnesses(q, c + 2 * ESCAPE_ROOM)), default=c + 2 * ESCAPE_ROOM)
+                    d = _closest(checker, q)
                     ok = d >= dists[b][-1]
                     if ok:
                         dists[b].append(d)
