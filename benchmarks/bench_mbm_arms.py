@@ -166,10 +166,9 @@ def ur5_regions(arm, checker: ValidityChecker, qs: np.ndarray, qg: np.ndarray, t
             "taken_in_goal_region": taken in goal_signs}
 
 
-def run(arm, robot: str, p: dict, seed: int = 0) -> dict:
+def run(arm, robot: str, p: dict, obstacles: list, seed: int = 0) -> dict:
     qs, moved_s = onto_limits(arm, p["q_start"])
     qg, moved_g = onto_limits(arm, p["q_goal"])
-    obstacles = load_scene(p).obstacles
     t0 = time.perf_counter()
     cm = CollisionModel(arm, obstacles, allowed_pairs=CONSTANT_PAIRS[robot])
     checker = ValidityChecker(arm, collision=cm, clearance=CLEARANCE)
@@ -265,14 +264,15 @@ def main() -> None:
         arm, locked = arm_for(robot, todo[0]["joint_names"])
         models[robot] = {"nq": arm.nq, "joints": list(arm.joint_names), "locked": locked, "end_frame": arm.end_frame,
                          "allowed_pairs": CONSTANT_PAIRS[robot]}
-        run(arm, robot, todo[0])  # compile, import and load once before timing
+        run(arm, robot, todo[0], load_scene(todo[0]).obstacles)  # compile, import and load once before timing
         for k, p in enumerate(todo):
-            r = run(arm, robot, p)
+            obstacles = load_scene(p).obstacles  # read once, for both methods
+            r = run(arm, robot, p, obstacles)
             r["arm"] = robot
             if not args.no_baseline:
                 ends = {"q_start": onto_limits(arm, p["q_start"])[0].tolist(),
                         "q_goal": onto_limits(arm, p["q_goal"])[0].tolist()}
-                b = run_ompl_coal(arm, dict(p, **ends), load_scene(p).obstacles)
+                b = run_ompl_coal(arm, dict(p, **ends), obstacles)
                 r["baseline"] = {"ok": b["ok"], "time": b["time"], "collisions": b.get("collisions")}
             rows.append(r)
             print(f"[{robot} {k + 1}/{len(todo)}] {r['scene']} {r['index']}: {r['status']} {r['time']:.3f} s "
