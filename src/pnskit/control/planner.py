@@ -283,6 +283,7 @@ class Planner:
         self.pause_gc = bool(pause_gc)
         self.frozen = frozen
         self.preview = preview
+        # the limits the envelope enforces (a speed the URDF does not state is none): the preview's too
         self._limits = (enforced_limit(arm.velocity_limit), enforced_limit(arm.acceleration_limit))
 
     def check_start(self, q0) -> np.ndarray:
@@ -327,8 +328,6 @@ class Planner:
         duration = self._run_duration(twist, duration)
         warmup()  # every kernel loaded before the first tick, not during the run
         reference = twist if isinstance(twist, Reference) else None
-        # the limits the envelope enforces (a speed the URDF does not state is none): the preview's too
-        self._limits = (enforced_limit(self.arm.velocity_limit), enforced_limit(self.arm.acceleration_limit))
         if reference is not None:  # its preview is tabulated now, not in a tick (JointPath: ~3 ms)
             reference.preview_scale(0.0, *self._limits)
         n_nominal = int(round(duration * self.rate)) + 1
