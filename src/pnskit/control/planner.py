@@ -486,6 +486,7 @@ class Planner:
         if guided and self.preview is not None and reference.joint_preference(0.0, q) is None:  # type: ignore[union-attr]
             cart = CartesianPreview(arm, reference, fid, self.preview)  # type: ignore[arg-type]
         plant = self.plant
+        call = self._step_call(step, stateful, fused, reference if guided else None, cart)
         # what an exception in each part of a tick is: (outcome, part)
         in_kinematics, in_reference, in_step = ((RunOutcome.STEP_FAULT, "kinematics"),
                                                 (RunOutcome.REFERENCE_FAULT, type(twist).__name__),
@@ -512,10 +513,7 @@ class Planner:
                 xdot, p_d, joint = _tick_of(reference, twist, tau, k * dt, st, fused)
                 part = in_step
                 q_in = st if shares_state else q
-                if stateful:
-                    res = self._step(step, q_in, q, xdot, qdot_prev, reference if guided else None, tau, cart, joint)
-                else:
-                    res = step(q_in, xdot)
+                res = call(q_in, q, xdot, qdot_prev, tau, joint)
                 qdot, s = _command_of(res, arm)
             except KeyboardInterrupt as exc:
                 return tau, self._fault(RunOutcome.INTERRUPTED, k, tau, exc, q_cmd, qdot_prev, part[1] or "step")
@@ -613,16 +611,38 @@ class Planner:
                    f"while the set-points moved, up to t = {k * self.dt:.4f} s (tick {k})")
         return _Cut(RunOutcome.PLANT_FAULT, k, tau, f"plant {name}", message, None, q_cmd, qdot)
 
+    def _step_call(self, step, stateful: bool, fused: bool, reference: Reference | None,
+                   cart: CartesianPreview | None) -> Callable:
+        """The tick's call of the solver, ``(q_in, q, ẋ, q̇_prev, τ, joint) -> result``, chosen once per
+        run: :meth:`_step` (with the reference's preview at the envelope's limits read as a function of
+        τ, :meth:`~.reference.Reference.preview_reader`); for a fused joint path (its tick gives the
+        joint path with the twist) the step itself, as :meth:`_step` would call it; ``step(q, ẋ)`` for a
+        solver without the envelope's arguments."""
+        if not stateful:
+            return lambda q_in, q, xdot, qdot_prev, tau, joint: step(q_in, xdot)
+        preview = None if reference is None else reference.preview_reader(*self._limits)
+        if fused and preview is not None:
+            dt = self.dt
+
+            def direct(q_in, q, xdot, qdot_prev, tau, joint):
+                return step(q_in, xdot, qdot_prev=qdot_prev, dt=dt, qdot_ref=joint[0], qdot_correction=joint[1],
+                            scale_max=preview(tau))
+
+            return direct
+        return lambda q_in, q, xdot, qdot_prev, tau, joint: self._step(step, q_in, q, xdot, qdot_prev, reference,
+                                                                       tau, cart, joint, preview)
+
     def _step(self, step, q_in, q: np.ndarray, xdot: np.ndarray, qdot_prev: np.ndarray, reference: Reference | None,
               tau: float, cart: CartesianPreview | None = None,
-              joint: tuple[np.ndarray, np.ndarray] | None = None):
+              joint: tuple[np.ndarray, np.ndarray] | None = None, preview: Callable[[float], float] | None = None):
         """A control step; with a reference that knows its joint path, that path to track (scaled with
         the task) and its preview of the path speed (module doc, step 2); with one that knows none,
         the Cartesian preview's bound (``cart``). ``joint``: the path's sample of this tick when the
-        reference gave it with the twist (:meth:`JointPath.sample <.reference.JointPath.sample>`)."""
+        reference gave it with the twist (:meth:`JointPath.sample <.reference.JointPath.sample>`).
+        ``preview``: the reference's :meth:`~.reference.Reference.preview_reader` at the envelope's limits."""
         if reference is None:
             return step(q_in, xdot, qdot_prev=qdot_prev, dt=self.dt)
-        s_max = reference.preview_scale(tau, *self._limits)
+        s_max = preview(tau) if preview is not None else reference.preview_scale(tau, *self._limits)
         if joint is None:
             joint = reference.joint_preference(tau, q)
         if joint is None:
@@ -635,9 +655,11 @@ class Planner:
     def _record(self, rec: Recorder, t: float, tau: float, q: np.ndarray, qdot: np.ndarray, qdot_prev: np.ndarray,
                 xdot: np.ndarray, s: float, res, position: np.ndarray, p_d: Point | None) -> None:
         """One kept sample of the log (step 5); ``p_d`` is the reference's desired position (None: a bare twist)."""
-        if p_d is not None:
-            e = p_d - position
-            track = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+        if p_d is not None:  # on Python floats: numpy's p_d − p, then the same sum
+            a0, a1, a2 = p_d.tolist() if isinstance(p_d, np.ndarray) else p_d
+            b0, b1, b2 = position.tolist()
+            e0, e1, e2 = a0 - b0, a1 - b1, a2 - b2
+            track = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
         else:
             track = math.nan
         qddot = (qdot - qdot_prev) * self.rate if self.record_every != 1 else None

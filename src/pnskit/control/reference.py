@@ -110,6 +110,12 @@ class Reference:
         preview) for references that know no joint path."""
         return 1.0
 
+    def preview_reader(self, velocity_limit: np.ndarray, acceleration_limit: np.ndarray) -> Callable[[float], float]:
+        """:meth:`preview_scale` for these limits as a function of t alone (the planner reads it every
+        tick): the same values; a reference that tabulates its preview reads the table directly."""
+        preview = self.preview_scale
+        return lambda t: preview(t, velocity_limit, acceleration_limit)
+
     def __call__(self, t: float) -> np.ndarray:
         return self.twist(t)
 
@@ -372,6 +378,24 @@ class JointPath(Reference):
         k = min(int(x), n - 1)
         return float(min(table[k], table[k + 1]))
 
+    def preview_reader(self, velocity_limit: np.ndarray, acceleration_limit: np.ndarray) -> Callable[[float], float]:
+        """:meth:`preview_scale` at these limits as a function of t: its table, tabulated now, read as
+        :meth:`preview_scale` reads it (the same floats; a subclass's own ``preview_scale`` is called)."""
+        if type(self).preview_scale is not JointPath.preview_scale:
+            return super().preview_reader(velocity_limit, acceleration_limit)
+        self.preview_scale(0.0, velocity_limit, acceleration_limit)  # tabulated here, not in a tick
+        table = self._preview[(velocity_limit.tobytes(), acceleration_limit.tobytes())].tolist()
+        n = len(table) - 1
+        duration = self.duration
+
+        def read(t: float) -> float:
+            x = min(max(t / duration, 0.0), 1.0) * n
+            k = min(int(x), n - 1)
+            a, b = table[k], table[k + 1]
+            return b if b < a else a  # min(a, b) as numpy's floats compare
+
+        return read
+
     def _preview_table(self, velocity_limit: np.ndarray, acceleration_limit: np.ndarray) -> np.ndarray:
         """:meth:`preview_scale` on the grid τ_k = k·T/n."""
         n = self.PREVIEW_SAMPLES
@@ -457,8 +481,11 @@ class JointPath(Reference):
         """:meth:`sample`'s result from the kernel's buffer (the orientation feedback added here)."""
         lay = self._layout
         xdot = out[lay["xdot"]]
-        if self.gain:
-            xdot[3:] += self.gain * pin.log3(out[lay["rotation_error"]].reshape(3, 3))
+        g = self.gain
+        if g:  # on Python floats, as numpy's ``xdot[3:] += g * w`` computes them (a third of its cost)
+            w0, w1, w2 = pin.log3(out[lay["rotation_error"]].reshape(3, 3)).tolist()
+            x3, x4, x5 = xdot[3:].tolist()
+            xdot[3], xdot[4], xdot[5] = x3 + g * w0, x4 + g * w1, x5 + g * w2
         return xdot, out[lay["p_d"]], (out[lay["qdot_ref"]], out[lay["correction"]])
 
     def command_at(self, t: float, position: np.ndarray, rotation: np.ndarray) -> tuple[np.ndarray, Point]:
