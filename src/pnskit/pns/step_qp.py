@@ -140,6 +140,8 @@ _OUTCOME = {QP_OPTIMAL: QPOutcome.OPTIMAL, QP_INFEASIBLE: QPOutcome.INFEASIBLE,
 #: A library stage's status tag → the outcome (:attr:`LibrarySolution.status`).
 _OF_SUFFIX = {o.suffix: o for o in _OUTCOME.values()}
 _NO_LABELS: tuple[str, ...] = ()
+#: The flags of a row the step did not hold as given (:func:`_labelled`).
+_NOT_MET = FLAG_RELAXED | FLAG_YIELDED
 _EMPTY = np.zeros(0)
 _NO_V = np.zeros((0, 0))
 #: The report of "no QP ran" (:func:`~pnskit.kernel.control_step.report_step_into` of the closed form).
@@ -531,14 +533,10 @@ def _labelled(labels: tuple[str, ...], flags: np.ndarray) -> tuple[tuple[str, ..
     """The labels of the rows that bind, are not met and yielded (from the compiled step's flags)."""
     if not labels:
         return _NO_LABELS, _NO_LABELS, _NO_LABELS
-    active: list[str] = []
-    relaxed: list[str] = []
-    yielded: list[str] = []
-    for lab, f in zip(labels, flags.tolist(), strict=True):
-        if f & FLAG_ACTIVE:
-            active.append(lab)
-        if f & FLAG_RELAXED:
-            relaxed.append(lab)
-        if f & FLAG_YIELDED:
-            yielded.append(lab)
-    return tuple(active), tuple(relaxed), tuple(yielded)
+    fl = flags.tolist()
+    active = tuple([lab for lab, f in zip(labels, fl, strict=True) if f & FLAG_ACTIVE])
+    if not any(f & _NOT_MET for f in fl):  # every row met (the common case): one pass
+        return active, _NO_LABELS, _NO_LABELS
+    return (active, tuple([lab for lab, f in zip(labels, fl, strict=True) if f & FLAG_RELAXED]),
+            tuple([lab for lab, f in zip(labels, fl, strict=True) if f & FLAG_YIELDED]))
+
