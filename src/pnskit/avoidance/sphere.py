@@ -346,7 +346,7 @@ class SafetySphere(Constraint):
         if not idx.size:
             return None, ()
         names = self.distance.names
-        on = tuple(names[i] for i, dk in zip(idx.tolist(), d.tolist(), strict=True) if dk <= ON_SINGULARITY)
+        on = tuple([names[i] for i, dk in zip(idx.tolist(), d.tolist(), strict=True) if dk <= ON_SINGULARITY])
         if self.braking is None:
             return self._paper_rows(qdot, idx, d, off), on
         parts, c = self._braking_rows(qdot, dt, idx, d, off)

@@ -411,9 +411,9 @@ class MapFamily:
         kin = self._kin
         d = np.empty(1)
         br = np.empty(1, dtype=np.int64)
-        rank_distance_into(q.reshape(1, -1), np.full(1, radius), kin.chain, self._keep64, kin.revolute, self._pin64,
-                           self._combo_k, self._rel64, self.codim, PROJECT_ITERS, 0.25, REFINE, TANGENT_TOL, -1, d,
-                           off.reshape(1, -1), br, np.empty((1, kin.n)))
+        rank_distance_into(q.reshape(1, -1), np.array((float(radius),)), kin.chain, self._keep64, kin.revolute,
+                           self._pin64, self._combo_k, self._rel64, self.codim, PROJECT_ITERS, 0.25, REFINE,
+                           TANGENT_TOL, -1, d, off.reshape(1, -1), br, np.empty((1, kin.n)))
         return float(d[0]), int(br[0])
 
     def distance(self, Q, radius=np.inf) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
