@@ -656,7 +656,7 @@ class Planner:
                 xdot: np.ndarray, s: float, res, position: np.ndarray, p_d: Point | None) -> None:
         """One kept sample of the log (step 5); ``p_d`` is the reference's desired position (None: a bare twist)."""
         if p_d is not None:  # on Python floats: numpy's p_d − p, then the same sum
-            a0, a1, a2 = p_d.tolist() if isinstance(p_d, np.ndarray) else p_d
+            a0, a1, a2 = p_d.tolist() if isinstance(p_d, np.ndarray) else map(float, p_d)
             b0, b1, b2 = position.tolist()
             e0, e1, e2 = a0 - b0, a1 - b1, a2 - b2
             track = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
