@@ -116,3 +116,34 @@ def test_a_subclass_that_overrides_the_reference_is_called_not_fused(arm):
     assert xdot[2] == JointPath.command_at(ref, 0.05, st.translation, st.rotation)[0][2] + 0.01
     log = Planner(arm, pnskit.PNS(arm), monitor=None).run(q0, ref)
     assert len(calls) == 1 + len(log.t)
+
+
+def test_the_preview_reader_is_preview_scale_bit_for_bit_and_an_override_is_read(arm):
+    """The Planner reads the preview through :meth:`JointPath.preview_reader` (its table as floats):
+    the same values as :meth:`JointPath.preview_scale` on and between the grid's points, before and
+    past the path; a subclass's own ``preview_scale`` is what the reader and the Planner call."""
+    rng = np.random.default_rng(5)
+    q0 = arm.neutral() + 0.2
+    ref = JointPath(duration=0.9, gain=10.0, arm=arm, q_start=q0, q_end=q0 + rng.uniform(-0.6, 0.6, arm.nq))
+    v = np.where(np.isfinite(arm.velocity_limit) & (arm.velocity_limit > 0), arm.velocity_limit, np.inf)
+    a = np.asarray(arm.acceleration_limit, dtype=float)
+    read = ref.preview_reader(v, a)
+    grid = np.linspace(0.0, ref.duration, ref.PREVIEW_SAMPLES + 1)
+    ts = np.concatenate([grid, rng.uniform(0.0, ref.duration, 200), [-0.3, 1.5 * ref.duration]])
+    values = [read(float(t)) for t in ts]
+    assert [ref.preview_scale(float(t), v, a) for t in ts] == values
+    assert min(values) < 1.0  # the limits bind somewhere on this path: the table is not all ones
+
+    calls = []
+
+    class Slow(JointPath):
+        def preview_scale(self, t, velocity_limit, acceleration_limit):
+            calls.append(t)
+            return 0.5 * super().preview_scale(t, velocity_limit, acceleration_limit)
+
+    slow = Slow(duration=0.1, gain=10.0, arm=arm, q_start=q0, q_end=q0 + 0.05)
+    assert slow.preview_reader(v, a)(0.05) == 0.5 * JointPath.preview_scale(slow, 0.05, v, a)
+    calls.clear()
+    log = Planner(arm, pnskit.PNS(arm), monitor=None, max_delay=0.2).run(q0, slow)  # late: s ≈ 0.06
+    assert len(calls) == 1 + len(log.t)  # the run's start, then every tick
+    assert log.task_scale[1:].max() <= 0.5  # the first tick, at rest (ẋ = 0), reports s = 1
