@@ -96,6 +96,7 @@ Preference = Callable[[np.ndarray], np.ndarray]
 
 _NO_LABELS: tuple[str, ...] = ()
 _FMAX = np.finfo(float).max
+_F64 = np.dtype(np.float64)
 _XSHAPE = (6,)
 #: Inputs with all |entries| below this take the direct path (no overflow possible there).
 _MODERATE = 1e100
@@ -355,6 +356,35 @@ class StepResult:
         )
 
 
+#: ``StepResult.diagnostics``'s slot, which :class:`_QueryResult`'s property stands in front of.
+_DIAGNOSTICS_SLOT = StepResult.__dict__["diagnostics"]
+#: "Not made yet": the diagnostics of a :class:`_QueryResult` until first read.
+_LAZY: Any = object()
+
+
+class _QueryResult(StepResult):
+    """The :class:`StepResult` of a bare kinematic query (:meth:`PNS._bare_step`): its diagnostics are
+    the defaults (closed form, nothing dropped, the state's empty ``terms``), made when first read
+    (a query that reads only ``qdot`` does not pay for them). Reads and writes as a StepResult."""
+
+    __slots__ = ()
+
+    @property
+    def diagnostics(self) -> StepDiagnostics:
+        try:
+            return _DIAGNOSTICS_SLOT.__get__(self)
+        except AttributeError:
+            assert self.state is not None
+            d = StepDiagnostics(terms=self.state.diagnostics)
+            _DIAGNOSTICS_SLOT.__set__(self, d)
+            return d
+
+    @diagnostics.setter
+    def diagnostics(self, value: StepDiagnostics) -> None:
+        if value is not _LAZY:
+            _DIAGNOSTICS_SLOT.__set__(self, value)
+
+
 _Solver = TypeVar("_Solver", bound="PNS")
 
 class PNS:
@@ -496,6 +526,9 @@ class PNS:
         self._eye_k = np.eye(self.k)
         self._inf_box = (np.full(m, -np.inf), np.full(m, np.inf))
         self._no_box = EnvelopeBox(*self._inf_box)  # a pinned control step without an envelope
+        #: The bare query's fast path (:meth:`_bare_step`): a compiled chain and no limit that applies without dt.
+        self._bare_layout = (None if self._chain is None or self._explicit or self._query_envelope is not None
+                             else _bare_layout(layout, m, self.n_task))
         #: Whether the singularity-distance layer's terms were added (``avoid_singularities``).
         self.avoid_singularities = False
         self._add_avoidance(avoid_singularities, avoidance_options, paper=False)
@@ -559,7 +592,9 @@ class PNS:
         """One PNS step: joint velocity for the twist ``xdot`` of the task frame at ``q``.
 
         ``step(...)`` is ``solve(build_problem(...))``, with the huge-input path of the
-        module doc when the direct solve overflows.
+        module doc when the direct solve overflows. A bare kinematic query (``step(q, ẋ)`` with no
+        rows, preferences or envelope, float64 inputs below 1e100) returns the same result from one
+        compiled call without building the :class:`Problem`; its diagnostics are made when first read.
 
         Args:
             q: configuration (m,), or an :class:`~pnskit.state.ArmState` of this solver's arm
@@ -589,6 +624,12 @@ class PNS:
                 ``qdot_prev``; a non-positive ``dt``; explicit acceleration or
                 position limits without ``dt``.
         """
+        if (dt is None and z_r is None and qdot_prev is None and qdot_ref is None
+                and isinstance(scale_max, float) and scale_max == 1.0
+                and not constraints and not self.constraints and not self.preferences):
+            res = self._bare_step(q, xdot)
+            if res is not None:
+                return res
         problem = self.build_problem(q, xdot, z_r, constraints, qdot_prev=qdot_prev, dt=dt, qdot_ref=qdot_ref,
                                      qdot_correction=qdot_correction, scale_max=scale_max)
         if problem.scale == 1.0:
@@ -599,6 +640,45 @@ class PNS:
                 return res
             problem = self._rescaled(problem)
         return self.solve(problem)
+
+    def _bare_step(self, q: Any, xdot: Any) -> StepResult | None:
+        """A bare kinematic query (no rows, preferences, envelope or tracking) on clean inputs: stages
+        1–4 in one compiled call and the paper's step without rows, ``q̇ = q̇_unc`` — what
+        ``solve(build_problem(q, ẋ))`` returns, bit for bit, without building the :class:`Problem`.
+        ``None``: anything else (an :class:`~pnskit.state.ArmState`, inputs to validate or convert,
+        huge entries, an overflow, a pinned control step, an explicit limit, Pinocchio kinematics)
+        takes the general path, which validates and reports."""
+        lay = self._bare_layout
+        # one bound for both: finite, and ẋ below the huge-input threshold (a huge q goes the general way too)
+        if (lay is None or self.algorithm is StepAlgorithm.CONTROL or type(q) is not np.ndarray
+                or type(xdot) is not np.ndarray or q.dtype is not _F64 or xdot.dtype is not _F64
+                or q.shape != self._qshape or xdot.shape != _XSHAPE
+                or not math.hypot(*q.tolist(), *xdot.tolist()) < _MODERATE):
+            return None
+        out = np.empty(self._size)
+        sc = chain_step_into(q, self._chain, xdot, self.epsilon, SIGMA_FLOOR, self._no_zr, self.weights,
+                             self._unit, out)
+        (j0, j1, jshape, p0, p1, r0, r1, u0, u1, ushape, s0, s1, v0, v1, vshape, sm0, sm1, mk0, mk1,
+         qp0, qp1, t0, t1, qu0, qu1, p) = lay
+        qdot = out[qu0:qu1]
+        if not math.isfinite(fast_norm(qdot)):
+            return None  # overflow: the general path re-solves on scaled inputs
+        J = out[j0:j1].reshape(jshape)
+        s = out[s0:s1]
+        v = out[v0:v1].reshape(vshape)
+        if s.item(p - 1) >= 2.0 * sc:
+            smod, mask = s, self._no_mod
+        else:
+            smod, mask = out[sm0:sm1], out[mk0:mk1] > 0.5
+        state = ArmState(self.arm, q, self._fid)
+        state.set_kinematics(J, out[p0:p1], out[r0:r1].reshape(3, 3))
+        state.set_singular_values(s, out[u0:u1].reshape(ushape), v)
+        # no rows, no QP, s = 1: step_status gives CLOSED_FORM for the default diagnostics
+        return _QueryResult(
+            qdot=qdot, qdot_particular=out[qp0:qp1], qdot_unconstrained=qdot, null_space_basis=v[:, p:],
+            t=out[t0:t1], singular_values=s, singular_values_modified=smod, modified=mask, sigma_crit=sc,
+            jacobian=J, xdot=xdot, status=StepStatus.CLOSED_FORM, algorithm=StepAlgorithm.PAPER,
+            diagnostics=_LAZY, state=state)
 
     def build_problem(
         self,
@@ -973,6 +1053,16 @@ class PNS:
         exact = _forced_rows(A_rows, b, hard, labels, {labels[j] for j in kept}) if any(hard) else ()
         return RowSelection(AN[kept], b[kept] - A[kept].dot(qp_), tuple(labels[i] for i in kept),
                             tuple(dropped), tuple(reasons), forced, A[kept], b[kept], exact)
+
+
+def _bare_layout(layout: dict[str, tuple[int, tuple[int, ...]]], m: int, n: int) -> tuple | None:
+    """The buffer offsets :meth:`PNS._bare_step` slices (from :func:`~pnskit.kernel.step_layout`)."""
+    def span(name: str) -> tuple[int, int]:
+        o, shape = layout[name]
+        return o, o + int(np.prod(shape))
+    p = min(n, m)
+    return (*span("J"), (n, m), *span("pos"), *span("rot"), *span("U"), (n, n), *span("s"), *span("V"), (m, m),
+            *span("smod"), *span("mask"), *span("qdot_p"), *span("t"), *span("qdot_unc"), p)
 
 
 #: The selection of a step without equality rows.
