@@ -17,8 +17,9 @@ regular configuration of the bundled RTR⁶ arm (σ_min > 0.02). Rows:
 * the stages of a bare PNS step, each timed alone, and the compiled floor: the Jacobian and
   the 6 × 8 SVD alone (Pinocchio + LAPACK; the compiled kernel when it is there).
 
-Timings are medians of per-call ``perf_counter_ns`` samples; the machine has 2 cores and other
-work may run on it, so compare rows of one run, not runs.
+Timings are medians of per-call ``perf_counter_ns`` samples (the per-call rows' p99 and max are
+printed and kept in the JSON, ``per_call_us``); the machine has 2 cores and other work may run on
+it, so compare rows of one run, not runs.
 """
 
 from __future__ import annotations
@@ -41,6 +42,24 @@ from pnskit.state import ArmState
 def median_us(fn, args_list, repeat: int = 1) -> float:
     """:func:`_common.median_us` after 100 warm-up calls."""
     return _median_us(fn, args_list, repeat, warmup=100)
+
+
+def percentiles_us(fn, args_list, repeat: int = 1) -> tuple[float, float, float]:
+    """``(p50, p99, max)`` wall time per call [µs] of ``fn(*args)`` over ``args_list``, each call timed
+    on its own with ``perf_counter_ns`` after 100 warm-up calls (the median is :func:`median_us`'s)."""
+    for a in args_list[:100]:
+        fn(*a)
+    times = np.empty(len(args_list) * repeat)
+    clock = time.perf_counter_ns
+    i = 0
+    for _ in range(repeat):
+        for a in args_list:
+            t0 = clock()
+            fn(*a)
+            times[i] = clock() - t0
+            i += 1
+    times /= 1e3
+    return float(np.median(times)), float(np.percentile(times, 99)), float(times.max())
 
 
 def requests(arm, n: int, seed: int = 0):
@@ -139,14 +158,17 @@ def main(steps: int = 3000) -> None:
     bare = pnskit.pns.PNS.paper(arm)
     safe = pnskit.PNS(arm, avoid_singularities=True)
     dt = 1e-3
-    t_bare = median_us(bare.step, list(zip(Q, X, strict=True)))
+    p_bare = percentiles_us(bare.step, list(zip(Q, X, strict=True)))
     # mid-trajectory: the previous command is the paper's solution of the same request
     prev = [bare.step(q, x).qdot for q, x in zip(Q, X, strict=True)]
-    t_safe = median_us(lambda q, x, p: safe.step(q, x, qdot_prev=p, dt=dt), list(zip(Q, X, prev, strict=True)))
+    p_safe = percentiles_us(lambda q, x, p: safe.step(q, x, qdot_prev=p, dt=dt), list(zip(Q, X, prev, strict=True)))
     free, limited, pink_cases, failures, pink_version = pink_steppers(arm, Q, X, dt)
     n_pink = max(500, steps // 3)
-    t_pink = median_us(free, pink_cases[:n_pink])
-    t_pink_lim = median_us(limited, pink_cases[:n_pink])
+    p_pink = percentiles_us(free, pink_cases[:n_pink])
+    p_pink_lim = percentiles_us(limited, pink_cases[:n_pink])
+    (t_bare, t_safe, t_pink, t_pink_lim) = (p_bare[0], p_safe[0], p_pink[0], p_pink_lim[0])
+    tails = {"bare PNS": p_bare, "PNS + avoidance + envelope": p_safe, "Pink (no limits)": p_pink,
+             "Pink (default limits)": p_pink_lim}
     stages = stage_breakdown(arm, Q, X)
     runs = planner_runs(arm)
     floor = stages["floor: computeFrameJacobian"] + stages["floor: LAPACK dgesvd 6×8"]
@@ -167,12 +189,17 @@ def main(steps: int = 3000) -> None:
     md = write_results("bench_solver", rows, "Solver stack: pnskit against Pink and the compiled floor",
                        ["comparison", "pnskit [µs]", "other [µs]", "ratio", "goal", "met"],
                        extra={"stages_us": stages, "runs_s": runs, "pink_version": pink_version,
+                              "per_call_us": {k: dict(zip(("p50", "p99", "max"), v, strict=True))
+                                              for k, v in tails.items()},
                               "pink_default_limits_failures": failures["n"], "steps": steps})
     stage_rows = [{"stage": k, "median µs": f"{v:.2f}"} for k, v in stages.items()]
     md2 = write_results("bench_solver_stages", stage_rows, "Stages of a bare PNS step (each timed alone)",
                         ["stage", "median µs"])
     print(md)
     print(md2)
+    print("per call [µs]:  p50 / p99 / max (one process; the machine is shared: the tails are noisy)")
+    for k, (p50, p99, mx) in tails.items():
+        print(f"  {k:30s} {p50:8.1f} {p99:8.1f} {mx:9.1f}")
 
 
 if __name__ == "__main__":

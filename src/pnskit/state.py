@@ -54,7 +54,7 @@ class ArmState:
     """
 
     __slots__ = ("arm", "q", "frame_id", "memo", "dt", "qdot_prev", "box", "diagnostics", "_jacobian",
-                 "_translation", "_rotation", "_sigma", "_vectors")
+                 "_translation", "_rotation", "_sigma", "_vectors", "_buffer")
 
     def __init__(self, arm: Arm, q: np.ndarray, frame_id: int | None = None,
                  jacobian: np.ndarray | None = None) -> None:
@@ -71,6 +71,8 @@ class ArmState:
         self._rotation: np.ndarray | None = None
         self._sigma: np.ndarray | None = None
         self._vectors: tuple[np.ndarray, np.ndarray] | None = None
+        #: ``(buffer, offsets, V)`` of :meth:`set_step_buffer`: placement and U still to be read from it.
+        self._buffer: tuple[np.ndarray, tuple[int, ...], np.ndarray] | None = None
 
     @classmethod
     def of(cls, arm: Arm, q: Any, frame: str | None = None) -> ArmState:
@@ -95,9 +97,32 @@ class ArmState:
     def set_kinematics(self, jacobian: np.ndarray, translation: np.ndarray, rotation: np.ndarray) -> None:
         """Record J and the frame placement computed elsewhere for this ``q`` (the solver's
         compiled kinematics), so every term of the step shares them."""
+        if self._buffer is not None:
+            self._unbuffer()
         self._jacobian, self._translation, self._rotation = jacobian, translation, rotation
 
+    def set_step_buffer(self, jacobian: np.ndarray, sigma: np.ndarray, v: np.ndarray, buffer: np.ndarray,
+                        offsets: tuple[int, ...]) -> None:
+        """Record J, σ and V of the solver's compiled step, and its buffer, from which the frame
+        placement and U are read when first asked for (``offsets``: the translation's, the
+        rotation's and U's ``(start, stop)`` in ``buffer``, U 6 × 6 C-ordered; a bare query
+        that reads neither does not make those views). As :meth:`set_kinematics` and
+        :meth:`set_singular_values` with all of them."""
+        self._jacobian, self._sigma, self._buffer = jacobian, sigma, (buffer, offsets, v)
+        self._translation = self._rotation = None
+        self._vectors = None
+
+    def _unbuffer(self) -> None:
+        """The views :meth:`set_step_buffer` deferred."""
+        assert self._buffer is not None
+        buf, (p0, p1, r0, r1, u0, u1), v = self._buffer
+        self._buffer = None
+        self._translation, self._rotation = buf[p0:p1], buf[r0:r1].reshape(3, 3)
+        self._vectors = (buf[u0:u1].reshape(6, 6), v)
+
     def _place(self) -> None:
+        if self._buffer is not None:
+            self._unbuffer()
         if self._translation is None:
             if self._jacobian is None:
                 self.jacobian  # noqa: B018 - one pass gives J and the placement
@@ -132,12 +157,16 @@ class ArmState:
     def singular_vectors(self) -> tuple[np.ndarray, np.ndarray] | None:
         """``(U (6, 6), V (m, m))`` of the SVD ``J = U Σ Vᵀ`` that gave :attr:`singular_values`, when
         the solver recorded them (``None`` otherwise: σ alone was computed)."""
+        if self._buffer is not None:
+            self._unbuffer()
         return self._vectors
 
     def set_singular_values(self, sigma: np.ndarray, u: np.ndarray | None = None,
                             v: np.ndarray | None = None) -> None:
         """Record σ(J) computed elsewhere on this state's J (the solver's SVD), to share it; with
         its full ``U`` (6, 6) and ``V`` (m, m) when given."""
+        if self._buffer is not None:
+            self._unbuffer()
         self._sigma = sigma
         self._vectors = None if u is None or v is None else (u, v)
 

@@ -276,12 +276,13 @@ class SafetySphere(Constraint):
         vmax = self.cap_radius(arm.velocity_limit, dt)
         if not self.speed_cap or dt is None or self.acceleration is None:
             return max(self.d_safe, vmax if self.speed_cap else 0.0)
-        v_lim = arm.velocity_limit
+        v_lim = arm.velocity_limit.tolist()
         prev = state.qdot_prev
+        was = prev.tolist() if prev is not None else None
         v2 = 0.0
         for j, a in zip(self._map_joints_list, self._map_acc_list, strict=True):  # a few joints: plain floats
-            reach = a * dt + (abs(float(prev[j])) if prev is not None else 0.0)
-            lim = float(v_lim[j])
+            reach = a * dt + (abs(was[j]) if was is not None else 0.0)
+            lim = v_lim[j]
             v2 += (reach if reach < lim else lim) ** 2
         v = math.sqrt(v2)
         need = self._target(dt) + v2 / (2.0 * self._cap_a) + v * dt

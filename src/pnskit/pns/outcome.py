@@ -18,7 +18,7 @@ stage, the dropped rows' reasons, the huge-input flags, the path error, the box)
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from enum import Enum, IntEnum
 from typing import Any
 
@@ -198,6 +198,48 @@ class StepDiagnostics:
     def get(self, key: str, default: Any = None) -> Any:
         """Deprecated alias of ``terms.get(key, default)``."""
         return self.terms.get(key, default)
+
+
+class _Factory:
+    """The default of ``StepDiagnostics(terms=…)``: a new dict (the dataclass's ``default_factory``)."""
+
+    def __repr__(self) -> str:
+        return "<factory>"
+
+
+_FACTORY: Any = _Factory()
+(_s_solver, _s_qp_outcome, _s_qp_iterations, _s_kkt, _s_hard_rows_forced, _s_relaxation, _s_envelope, _s_box_repaired,
+ _s_drop_reasons, _s_path_error, _s_rows, _s_bounds, _s_scaled, _s_saturated, _s_terms) = (
+    StepDiagnostics.__dict__[f.name].__set__ for f in fields(StepDiagnostics))
+
+
+def _diagnostics_init(self: StepDiagnostics, solver: str = "closed_form", qp_outcome: QPOutcome = QPOutcome.NOT_RUN,
+                      qp_iterations: int = 0, kkt: bool = False, hard_rows_forced: bool = False,
+                      relaxation: Relaxation = Relaxation.NONE, envelope: EnvelopeStage = EnvelopeStage.NONE,
+                      box_repaired: bool = False, drop_reasons: tuple[DropReason, ...] = (), path_error: float = 0.0,
+                      rows: tuple[np.ndarray, np.ndarray] | None = None,
+                      bounds: tuple[np.ndarray, np.ndarray] | None = None, scaled: bool = False,
+                      saturated: bool = False, terms: dict[str, Any] = _FACTORY) -> None:
+    """The dataclass's ``__init__`` (same fields, order and defaults), storing through the slots'
+    descriptors: about half the cost of the generated frozen one, which every step pays once."""
+    _s_solver(self, solver)
+    _s_qp_outcome(self, qp_outcome)
+    _s_qp_iterations(self, qp_iterations)
+    _s_kkt(self, kkt)
+    _s_hard_rows_forced(self, hard_rows_forced)
+    _s_relaxation(self, relaxation)
+    _s_envelope(self, envelope)
+    _s_box_repaired(self, box_repaired)
+    _s_drop_reasons(self, drop_reasons)
+    _s_path_error(self, path_error)
+    _s_rows(self, rows)
+    _s_bounds(self, bounds)
+    _s_scaled(self, scaled)
+    _s_saturated(self, saturated)
+    _s_terms(self, {} if terms is _FACTORY else terms)
+
+
+StepDiagnostics.__init__ = _diagnostics_init  # type: ignore[method-assign]
 
 
 def step_status(d: StepDiagnostics, task_scale: float) -> StepStatus:

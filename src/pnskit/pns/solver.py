@@ -658,8 +658,7 @@ class PNS:
         out = np.empty(self._size)
         sc = chain_step_into(q, self._chain, xdot, self.epsilon, SIGMA_FLOOR, self._no_zr, self.weights,
                              self._unit, out)
-        (j0, j1, jshape, p0, p1, r0, r1, u0, u1, ushape, s0, s1, v0, v1, vshape, sm0, sm1, mk0, mk1,
-         qp0, qp1, t0, t1, qu0, qu1, p) = lay
+        j0, j1, jshape, s0, s1, v0, v1, vshape, sm0, sm1, mk0, mk1, qp0, qp1, t0, t1, qu0, qu1, p, deferred = lay
         qdot = out[qu0:qu1]
         if not math.isfinite(fast_norm(qdot)):
             return None  # overflow: the general path re-solves on scaled inputs
@@ -671,8 +670,7 @@ class PNS:
         else:
             smod, mask = out[sm0:sm1], out[mk0:mk1] > 0.5
         state = ArmState(self.arm, q, self._fid)
-        state.set_kinematics(J, out[p0:p1], out[r0:r1].reshape(3, 3))
-        state.set_singular_values(s, out[u0:u1].reshape(ushape), v)
+        state.set_step_buffer(J, s, v, out, deferred)
         # no rows, no QP, s = 1: step_status gives CLOSED_FORM for the default diagnostics
         return _QueryResult(
             qdot=qdot, qdot_particular=out[qp0:qp1], qdot_unconstrained=qdot, null_space_basis=v[:, p:],
@@ -920,7 +918,7 @@ class PNS:
         lo, hi = (box.lower, box.upper) if pr.scale == 1.0 else (box.lower / pr.scale, box.upper / pr.scale)
         h = pr.handled
         sol = self.step_qp.solve(pr.state.jacobian, pr.xdot, pr.qdot_unconstrained, pr.z_r, float(h.sigma[0]), lo, hi,
-                                 rows, exact=not bool(h.modified.any()), tracking=pr.tracking,
+                                 rows, exact=h.modified is self._no_mod or not h.modified.any(), tracking=pr.tracking,
                                  scale_max=pr.scale_max, right_vectors=h.v)
         reasons = (DropReason.RELAXED,) * len(sol.relaxed) + (DropReason.YIELDED,) * len(sol.yielded)
         d = StepDiagnostics(
@@ -1061,8 +1059,8 @@ def _bare_layout(layout: dict[str, tuple[int, tuple[int, ...]]], m: int, n: int)
         o, shape = layout[name]
         return o, o + int(np.prod(shape))
     p = min(n, m)
-    return (*span("J"), (n, m), *span("pos"), *span("rot"), *span("U"), (n, n), *span("s"), *span("V"), (m, m),
-            *span("smod"), *span("mask"), *span("qdot_p"), *span("t"), *span("qdot_unc"), p)
+    return (*span("J"), (n, m), *span("s"), *span("V"), (m, m), *span("smod"), *span("mask"), *span("qdot_p"),
+            *span("t"), *span("qdot_unc"), p, (*span("pos"), *span("rot"), *span("U")))
 
 
 #: The selection of a step without equality rows.

@@ -1,0 +1,105 @@
+"""The bare kinematic query's direct path (``PNS.step(q, ẋ)``: one compiled call, no Problem) against
+the general path ``solve(build_problem(q, ẋ))`` — bit for bit, field by field — and its input errors."""
+
+from __future__ import annotations
+
+import pickle
+
+import numpy as np
+import pytest
+
+import pnskit
+from pnskit.errors import InputError
+from pnskit.pns import PNS, StepStatus
+
+ARM = pnskit.load_arm()
+SOLVERS = {
+    "paper": PNS.paper(ARM),
+    "default": PNS(ARM),
+    "weighted": PNS(ARM, weights=np.linspace(0.5, 2.0, ARM.nq)),
+    "epsilon": PNS.paper(ARM, epsilon=0.05),
+}
+
+
+def _requests(n: int, seed: int):
+    """Seeded configurations (any: near-singular ones too, where eq. 13 modifies σ) and twists,
+    plus the home pose and a pose on a singularity."""
+    rng = np.random.default_rng(seed)
+    Q = [ARM.random_configuration(rng) for _ in range(n)]
+    Q += [np.zeros(ARM.nq), np.r_[0.0, 0.3, np.zeros(ARM.nq - 2)]]
+    return [(q, rng.normal(size=6) * rng.uniform(0.01, 3.0)) for q in Q]
+
+
+def _fields(r) -> list:
+    st = r.state
+    arrays = [r.qdot, r.qdot_particular, r.qdot_unconstrained, r.null_space_basis, r.t, r.singular_values,
+              r.singular_values_modified, r.modified, r.jacobian, r.xdot, st.translation, st.rotation,
+              st.singular_values, *st.singular_vectors]
+    return ([(a.dtype, a.shape, a.tobytes()) for a in arrays]
+            + [r.sigma_crit, r.status, r.algorithm, r.task_scale, r.active_constraints, r.dropped_constraints,
+               repr(r.diagnostics), r.qp_status, r.envelope, repr(r), st.dt, st.qdot_prev, st.box])
+
+
+@pytest.mark.parametrize("name", list(SOLVERS))
+def test_the_direct_path_returns_the_general_paths_result_bit_for_bit(name):
+    solver = SOLVERS[name]
+    modified = 0
+    for q, x in _requests(60, seed=11):
+        direct = solver.step(q, x)
+        general = solver.solve(solver.build_problem(q, x))
+        assert _fields(direct) == _fields(general)
+        assert direct.diagnostics.terms is direct.state.diagnostics
+        modified += bool(direct.modified.any())
+    assert modified > 0  # the handled (eq. 13) branch is among the requests
+
+
+def test_the_direct_result_reads_and_writes_as_a_step_result():
+    q, x = _requests(1, seed=3)[0]
+    r = SOLVERS["paper"].step(q, x)
+    assert r.status is StepStatus.CLOSED_FORM and r.diagnostics.solver == "closed_form"
+    back = pickle.loads(pickle.dumps(r))
+    assert _fields(back) == _fields(r)
+    d = r.diagnostics
+    r.diagnostics = type(d)(solver="x")
+    assert r.diagnostics.solver == "x"
+
+
+def test_inputs_the_direct_path_does_not_take_get_the_general_paths_errors_and_results():
+    solver = SOLVERS["paper"]
+    q, x = _requests(1, seed=5)[0]
+    with pytest.raises(InputError, match="q"):
+        solver.step(np.full(ARM.nq, np.nan), x)
+    with pytest.raises(InputError, match="xdot"):
+        solver.step(q, np.r_[x[:5], np.inf])
+    with pytest.raises(InputError, match="xdot"):
+        solver.step(q, x[:5])
+    # huge twists: the scaled path (diagnostics.scaled), as before
+    huge = solver.step(q, x * 1e120)
+    assert huge.diagnostics.scaled and np.all(np.isfinite(huge.qdot))
+    # a list and float32 are converted; the same command as the float64 array
+    assert np.array_equal(solver.step(list(q), x).qdot, solver.step(q, x).qdot)
+    assert np.array_equal(solver.step(q.astype(np.float32), x).qdot,
+                          solver.step(q.astype(np.float32).astype(float), x).qdot)
+
+
+def test_step_diagnostics_init_keeps_the_dataclass_fields_order_and_defaults():
+    """StepDiagnostics' hand-written __init__ (outcome.py) against its dataclass fields."""
+    import dataclasses
+    import inspect
+
+    from pnskit.pns.outcome import StepDiagnostics
+
+    params = list(inspect.signature(StepDiagnostics.__init__).parameters.values())[1:]
+    fs = dataclasses.fields(StepDiagnostics)
+    assert [p.name for p in params] == [f.name for f in fs]
+    for p, f in zip(params, fs, strict=True):
+        if f.default is not dataclasses.MISSING:
+            assert p.default == f.default
+    d = StepDiagnostics()
+    assert d.terms == {} and d.terms is not StepDiagnostics().terms
+    values = {f.name: object() for f in fs}
+    made = StepDiagnostics(**values)
+    assert all(getattr(made, k) is v for k, v in values.items())
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        made.solver = "x"  # type: ignore[misc]
+    assert dataclasses.replace(made, solver="y").solver == "y"
