@@ -103,3 +103,17 @@ def test_step_diagnostics_init_keeps_the_dataclass_fields_order_and_defaults():
     with pytest.raises(dataclasses.FrozenInstanceError):
         made.solver = "x"  # type: ignore[misc]
     assert dataclasses.replace(made, solver="y").solver == "y"
+
+
+def test_every_step_result_field_is_set_on_the_direct_result():
+    """The direct path stores StepResult's fields one by one: none may be left unset."""
+    import dataclasses
+
+    from pnskit.pns import StepResult
+
+    q, x = _requests(1, seed=9)[0]
+    direct = SOLVERS["default"].step(q, x)
+    general = SOLVERS["default"].solve(SOLVERS["default"].build_problem(q, x))
+    for f in dataclasses.fields(StepResult):
+        a, b = getattr(direct, f.name), getattr(general, f.name)
+        assert type(a) is type(b), f.name

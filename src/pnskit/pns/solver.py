@@ -360,6 +360,7 @@ class StepResult:
 _DIAGNOSTICS_SLOT = StepResult.__dict__["diagnostics"]
 #: "Not made yet": the diagnostics of a :class:`_QueryResult` until first read.
 _LAZY: Any = object()
+_new_result = object.__new__
 
 
 class _QueryResult(StepResult):
@@ -671,12 +672,25 @@ class PNS:
             smod, mask = out[sm0:sm1], out[mk0:mk1] > 0.5
         state = ArmState(self.arm, q, self._fid)
         state.set_step_buffer(J, s, v, out, deferred)
-        # no rows, no QP, s = 1: step_status gives CLOSED_FORM for the default diagnostics
-        return _QueryResult(
-            qdot=qdot, qdot_particular=out[qp0:qp1], qdot_unconstrained=qdot, null_space_basis=v[:, p:],
-            t=out[t0:t1], singular_values=s, singular_values_modified=smod, modified=mask, sigma_crit=sc,
-            jacobian=J, xdot=xdot, status=StepStatus.CLOSED_FORM, algorithm=StepAlgorithm.PAPER,
-            diagnostics=_LAZY, state=state)
+        # Every field but the lazy diagnostics, stored directly (the keyword __init__ costs several
+        # times more); no rows, no QP, s = 1: step_status gives CLOSED_FORM for the default diagnostics.
+        r = _new_result(_QueryResult)
+        r.qdot = r.qdot_unconstrained = qdot
+        r.qdot_particular = out[qp0:qp1]
+        r.null_space_basis = v[:, p:]
+        r.t = out[t0:t1]
+        r.singular_values = s
+        r.singular_values_modified = smod
+        r.modified = mask
+        r.sigma_crit = sc
+        r.jacobian = J
+        r.xdot = xdot
+        r.status = StepStatus.CLOSED_FORM
+        r.algorithm = StepAlgorithm.PAPER
+        r.task_scale = 1.0
+        r.active_constraints = r.dropped_constraints = _NO_LABELS
+        r.state = state
+        return r
 
     def build_problem(
         self,
