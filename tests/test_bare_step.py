@@ -117,3 +117,16 @@ def test_every_step_result_field_is_set_on_the_direct_result():
     for f in dataclasses.fields(StepResult):
         a, b = getattr(direct, f.name), getattr(general, f.name)
         assert type(a) is type(b), f.name
+
+
+def test_every_step_result_field_is_set_on_a_control_steps_result():
+    """PNS._result stores StepResult's fields one by one too."""
+    import dataclasses
+
+    from pnskit.pns import StepResult
+
+    q, x = _requests(1, seed=10)[0]
+    r = SOLVERS["default"].step(q, x, qdot_prev=np.zeros(ARM.nq), dt=1e-3)
+    assert type(r) is StepResult
+    for f in dataclasses.fields(StepResult):
+        getattr(r, f.name)

@@ -916,13 +916,27 @@ class PNS:
     def _result(self, pr: Problem, qdot: np.ndarray, t: np.ndarray, d: StepDiagnostics, task_scale: float,
                 active: tuple[str, ...], dropped: tuple[str, ...]) -> StepResult:
         h = pr.handled
-        return StepResult(
-            qdot=qdot, qdot_particular=pr.qdot_particular, qdot_unconstrained=pr.qdot_unconstrained,
-            null_space_basis=pr.null_space_basis, t=t, singular_values=h.sigma,
-            singular_values_modified=h.sigma_modified, modified=h.modified, sigma_crit=h.sigma_crit,
-            jacobian=pr.state.jacobian, xdot=pr.xdot, status=step_status(d, task_scale), algorithm=pr.algorithm,
-            task_scale=task_scale, active_constraints=active, dropped_constraints=dropped, diagnostics=d,
-            state=pr.state)
+        # every field stored directly: StepResult's keyword __init__ costs several times more
+        r = _new_result(StepResult)
+        r.qdot = qdot
+        r.qdot_particular = pr.qdot_particular
+        r.qdot_unconstrained = pr.qdot_unconstrained
+        r.null_space_basis = pr.null_space_basis
+        r.t = t
+        r.singular_values = h.sigma
+        r.singular_values_modified = h.sigma_modified
+        r.modified = h.modified
+        r.sigma_crit = h.sigma_crit
+        r.jacobian = pr.state.jacobian
+        r.xdot = pr.xdot
+        r.status = step_status(d, task_scale)
+        r.algorithm = pr.algorithm
+        r.task_scale = task_scale
+        r.active_constraints = active
+        r.dropped_constraints = dropped
+        r.diagnostics = d
+        r.state = pr.state
+        return r
 
     # ------------------------------------------------------------- a control step
     def _control_step(self, pr: Problem, rows: list[Rows]) -> StepResult:
