@@ -96,6 +96,7 @@ Preference = Callable[[np.ndarray], np.ndarray]
 
 _NO_LABELS: tuple[str, ...] = ()
 _FMAX = np.finfo(float).max
+_F64 = np.dtype(np.float64)
 _XSHAPE = (6,)
 #: Inputs with all |entries| below this take the direct path (no overflow possible there).
 _MODERATE = 1e100
@@ -355,6 +356,36 @@ class StepResult:
         )
 
 
+#: ``StepResult.diagnostics``'s slot, which :class:`_QueryResult`'s property stands in front of.
+_DIAGNOSTICS_SLOT = StepResult.__dict__["diagnostics"]
+#: "Not made yet": the diagnostics of a :class:`_QueryResult` until first read.
+_LAZY: Any = object()
+_new_result = object.__new__
+
+
+class _QueryResult(StepResult):
+    """The :class:`StepResult` of a bare kinematic query (:meth:`PNS._bare_step`): its diagnostics are
+    the defaults (closed form, nothing dropped, the state's empty ``terms``), made when first read
+    (a query that reads only ``qdot`` does not pay for them). Reads and writes as a StepResult."""
+
+    __slots__ = ()
+
+    @property
+    def diagnostics(self) -> StepDiagnostics:
+        try:
+            return _DIAGNOSTICS_SLOT.__get__(self)
+        except AttributeError:
+            assert self.state is not None
+            d = StepDiagnostics(terms=self.state.diagnostics)
+            _DIAGNOSTICS_SLOT.__set__(self, d)
+            return d
+
+    @diagnostics.setter
+    def diagnostics(self, value: StepDiagnostics) -> None:
+        if value is not _LAZY:
+            _DIAGNOSTICS_SLOT.__set__(self, value)
+
+
 _Solver = TypeVar("_Solver", bound="PNS")
 
 class PNS:
@@ -496,6 +527,9 @@ class PNS:
         self._eye_k = np.eye(self.k)
         self._inf_box = (np.full(m, -np.inf), np.full(m, np.inf))
         self._no_box = EnvelopeBox(*self._inf_box)  # a pinned control step without an envelope
+        #: The bare query's fast path (:meth:`_bare_step`): a compiled chain and no limit that applies without dt.
+        self._bare_layout = (None if self._chain is None or self._explicit or self._query_envelope is not None
+                             else _bare_layout(layout, m, self.n_task))
         #: Whether the singularity-distance layer's terms were added (``avoid_singularities``).
         self.avoid_singularities = False
         self._add_avoidance(avoid_singularities, avoidance_options, paper=False)
@@ -559,7 +593,9 @@ class PNS:
         """One PNS step: joint velocity for the twist ``xdot`` of the task frame at ``q``.
 
         ``step(...)`` is ``solve(build_problem(...))``, with the huge-input path of the
-        module doc when the direct solve overflows.
+        module doc when the direct solve overflows. A bare kinematic query (``step(q, ẋ)`` with no
+        rows, preferences or envelope, float64 inputs below 1e100) returns the same result from one
+        compiled call without building the :class:`Problem`; its diagnostics are made when first read.
 
         Args:
             q: configuration (m,), or an :class:`~pnskit.state.ArmState` of this solver's arm
@@ -589,6 +625,12 @@ class PNS:
                 ``qdot_prev``; a non-positive ``dt``; explicit acceleration or
                 position limits without ``dt``.
         """
+        if (dt is None and z_r is None and qdot_prev is None and qdot_ref is None
+                and isinstance(scale_max, float) and scale_max == 1.0
+                and not constraints and not self.constraints and not self.preferences):
+            res = self._bare_step(q, xdot)
+            if res is not None:
+                return res
         problem = self.build_problem(q, xdot, z_r, constraints, qdot_prev=qdot_prev, dt=dt, qdot_ref=qdot_ref,
                                      qdot_correction=qdot_correction, scale_max=scale_max)
         if problem.scale == 1.0:
@@ -599,6 +641,56 @@ class PNS:
                 return res
             problem = self._rescaled(problem)
         return self.solve(problem)
+
+    def _bare_step(self, q: Any, xdot: Any) -> StepResult | None:
+        """A bare kinematic query (no rows, preferences, envelope or tracking) on clean inputs: stages
+        1–4 in one compiled call and the paper's step without rows, ``q̇ = q̇_unc`` — what
+        ``solve(build_problem(q, ẋ))`` returns, bit for bit, without building the :class:`Problem`.
+        ``None``: anything else (an :class:`~pnskit.state.ArmState`, inputs to validate or convert,
+        huge entries, an overflow, a pinned control step, an explicit limit, Pinocchio kinematics)
+        takes the general path, which validates and reports."""
+        lay = self._bare_layout
+        # one bound for both: finite, and ẋ below the huge-input threshold (a huge q goes the general way too)
+        if (lay is None or self.algorithm is StepAlgorithm.CONTROL or type(q) is not np.ndarray
+                or type(xdot) is not np.ndarray or q.dtype is not _F64 or xdot.dtype is not _F64
+                or q.shape != self._qshape or xdot.shape != _XSHAPE
+                or not math.hypot(*q.tolist(), *xdot.tolist()) < _MODERATE):
+            return None
+        out = np.empty(self._size)
+        sc = chain_step_into(q, self._chain, xdot, self.epsilon, SIGMA_FLOOR, self._no_zr, self.weights,
+                             self._unit, out)
+        j0, j1, jshape, s0, s1, v0, v1, vshape, sm0, sm1, mk0, mk1, qp0, qp1, t0, t1, qu0, qu1, p, deferred = lay
+        qdot = out[qu0:qu1]
+        if not math.isfinite(fast_norm(qdot)):
+            return None  # overflow: the general path re-solves on scaled inputs
+        J = out[j0:j1].reshape(jshape)
+        s = out[s0:s1]
+        v = out[v0:v1].reshape(vshape)
+        if s.item(p - 1) >= 2.0 * sc:
+            smod, mask = s, self._no_mod
+        else:
+            smod, mask = out[sm0:sm1], out[mk0:mk1] > 0.5
+        state = ArmState(self.arm, q, self._fid)
+        state.set_step_buffer(J, s, v, out, deferred)
+        # Every field but the lazy diagnostics, stored directly (the keyword __init__ costs several
+        # times more); no rows, no QP, s = 1: step_status gives CLOSED_FORM for the default diagnostics.
+        r = _new_result(_QueryResult)
+        r.qdot = r.qdot_unconstrained = qdot
+        r.qdot_particular = out[qp0:qp1]
+        r.null_space_basis = v[:, p:]
+        r.t = out[t0:t1]
+        r.singular_values = s
+        r.singular_values_modified = smod
+        r.modified = mask
+        r.sigma_crit = sc
+        r.jacobian = J
+        r.xdot = xdot
+        r.status = StepStatus.CLOSED_FORM
+        r.algorithm = StepAlgorithm.PAPER
+        r.task_scale = 1.0
+        r.active_constraints = r.dropped_constraints = _NO_LABELS
+        r.state = state
+        return r
 
     def build_problem(
         self,
@@ -824,13 +916,27 @@ class PNS:
     def _result(self, pr: Problem, qdot: np.ndarray, t: np.ndarray, d: StepDiagnostics, task_scale: float,
                 active: tuple[str, ...], dropped: tuple[str, ...]) -> StepResult:
         h = pr.handled
-        return StepResult(
-            qdot=qdot, qdot_particular=pr.qdot_particular, qdot_unconstrained=pr.qdot_unconstrained,
-            null_space_basis=pr.null_space_basis, t=t, singular_values=h.sigma,
-            singular_values_modified=h.sigma_modified, modified=h.modified, sigma_crit=h.sigma_crit,
-            jacobian=pr.state.jacobian, xdot=pr.xdot, status=step_status(d, task_scale), algorithm=pr.algorithm,
-            task_scale=task_scale, active_constraints=active, dropped_constraints=dropped, diagnostics=d,
-            state=pr.state)
+        # every field stored directly: StepResult's keyword __init__ costs several times more
+        r = _new_result(StepResult)
+        r.qdot = qdot
+        r.qdot_particular = pr.qdot_particular
+        r.qdot_unconstrained = pr.qdot_unconstrained
+        r.null_space_basis = pr.null_space_basis
+        r.t = t
+        r.singular_values = h.sigma
+        r.singular_values_modified = h.sigma_modified
+        r.modified = h.modified
+        r.sigma_crit = h.sigma_crit
+        r.jacobian = pr.state.jacobian
+        r.xdot = pr.xdot
+        r.status = step_status(d, task_scale)
+        r.algorithm = pr.algorithm
+        r.task_scale = task_scale
+        r.active_constraints = active
+        r.dropped_constraints = dropped
+        r.diagnostics = d
+        r.state = pr.state
+        return r
 
     # ------------------------------------------------------------- a control step
     def _control_step(self, pr: Problem, rows: list[Rows]) -> StepResult:
@@ -840,7 +946,7 @@ class PNS:
         lo, hi = (box.lower, box.upper) if pr.scale == 1.0 else (box.lower / pr.scale, box.upper / pr.scale)
         h = pr.handled
         sol = self.step_qp.solve(pr.state.jacobian, pr.xdot, pr.qdot_unconstrained, pr.z_r, float(h.sigma[0]), lo, hi,
-                                 rows, exact=not bool(h.modified.any()), tracking=pr.tracking,
+                                 rows, exact=h.modified is self._no_mod or not h.modified.any(), tracking=pr.tracking,
                                  scale_max=pr.scale_max, right_vectors=h.v)
         reasons = (DropReason.RELAXED,) * len(sol.relaxed) + (DropReason.YIELDED,) * len(sol.yielded)
         d = StepDiagnostics(
@@ -973,6 +1079,16 @@ class PNS:
         exact = _forced_rows(A_rows, b, hard, labels, {labels[j] for j in kept}) if any(hard) else ()
         return RowSelection(AN[kept], b[kept] - A[kept].dot(qp_), tuple(labels[i] for i in kept),
                             tuple(dropped), tuple(reasons), forced, A[kept], b[kept], exact)
+
+
+def _bare_layout(layout: dict[str, tuple[int, tuple[int, ...]]], m: int, n: int) -> tuple | None:
+    """The buffer offsets :meth:`PNS._bare_step` slices (from :func:`~pnskit.kernel.step_layout`)."""
+    def span(name: str) -> tuple[int, int]:
+        o, shape = layout[name]
+        return o, o + int(np.prod(shape))
+    p = min(n, m)
+    return (*span("J"), (n, m), *span("s"), *span("V"), (m, m), *span("smod"), *span("mask"), *span("qdot_p"),
+            *span("t"), *span("qdot_unc"), p, (*span("pos"), *span("rot"), *span("U")))
 
 
 #: The selection of a step without equality rows.
