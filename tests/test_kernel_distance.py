@@ -28,6 +28,7 @@ import pnskit
 from pnskit.avoidance import ConditioningGuard, SingularityDistance, sigma_ratio_gradient
 from pnskit.avoidance.manipulability import jacobian_derivatives
 from pnskit.kernel import ChainKernel, jacobian_derivative_into, rank_distance_into, sigma_ratio_gradient_into
+from pnskit.kernel.rank_projection import SEED_PROJECTIONS
 from pnskit.singularity import relative_min_singular_values, wrap_angle
 from pnskit.singularity.complete import COMPLETE, MISSING
 
@@ -325,10 +326,12 @@ def test_the_projection_has_a_bounded_cost(singular_map):
     Q = np.random.default_rng(0).uniform(-np.pi, np.pi, size=(40, arm.nq))
     for i in range(len(Q)):
         d, off, b = np.empty(1), np.empty((1, arm.nq)), np.empty(1, np.int64)
-        evals = rank_distance_into(Q[i : i + 1], np.full(1, np.inf), kin.chain, f._keep64, kin.revolute, f._pin64,
-                                   f._combo_k, f._rel64, f.codim, 40, 0.25, 12, 1e-6, -1, d, off, b,
-                                   np.empty((1, kin.n)))
-        assert evals <= len(f._combo_k) * (2 * 41 + 12)
+        # from q alone; then with the other starts: 2R screening evaluations and SEED_PROJECTIONS more projections
+        for seed_radius, projections, screens in ((0.0, 1, 0), (0.3, 1 + SEED_PROJECTIONS, 2 * len(f._rel64))):
+            evals = rank_distance_into(Q[i : i + 1], np.full(1, np.inf), kin.chain, f._keep64, kin.revolute,
+                                       f._pin64, f._combo_k, f._rel64, f.codim, 40, 0.25, 12, 1e-6, seed_radius, -1,
+                                       d, off, b, np.empty((1, kin.n)))
+            assert evals <= len(f._combo_k) * (projections * (2 * 41 + 12) + screens)
 
 
 # ----------------------------------------------------------------------------- ∂J/∂q and ∇(σ_min/σ_max)

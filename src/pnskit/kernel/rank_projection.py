@@ -37,11 +37,30 @@ dependent it also froze a tangent direction of the family). Measured against the
 implementation: never farther by more than 3.3e-9 rad, nearer where its corrections stopped
 early (up to 0.013 rad on xArm7).
 
-Cost is bounded: per branch at most 2 (iters + 1) + refine evaluations of J + SVD (in
+**Several starts.** A projection from q alone finds *a* locally nearest point, and where the
+family folds it can be far from the nearest one: on Z1 (its map's F2, a closed-form condition in
+three joints) the projection from q reported 0.60–0.69 rad along an approach whose nearest
+point was 0.18–0.40 rad away, until it jumped to the near part at 1.3 rad/s, too fast for the
+braking rows (d fell to 0.061 rad < 0.9 d_circ). Its first step was no better a guide: the
+first-order distance σ_min / ‖∇_R σ_min‖ exceeded the true one up to 6× on Z1 and 16× on UR5
+(seeded configurations within 0.5 rad). So with ``seed_radius`` ρ > 0 every branch also looks
+from the 2R starts q ± ρ e_r (e_r the related joints' axes), each at the cost of one evaluation:
+its first-order foot point (one uncapped Gauss–Newton step from the start). The
+``SEED_PROJECTIONS`` starts whose first-order feet are nearest to q — among those nearer than
+``SEED_GATE`` × the nearest distance so far (or the radius) — are projected in full (the tangent
+corrections aim at q), and the nearest foot point of all is kept: still an upper bound of the true
+distance (every foot point is singular), never above the single start's, and a function of q
+alone. Measured on seeded configurations 0.05–0.6 rad from members of the Z1, UR5, Panda and
+xArm7 maps whose nearest singular point (a dense multi-start search) is within 0.27 rad: the
+single start reported > 0.3 rad (outside the avoidance zone) on 10 of 976, this search on 1
+(xArm7); the control loop's query costs ≈ 35–65 µs more (p50, ``bench_distance``).
+
+Cost is bounded: per projection and branch at most 2 (iters + 1) + refine evaluations of J + SVD (in
 practice 3–12, ≤ 25 per query along the benchmark's lines). Branches are visited by
 increasing pinned residual (a lower bound of their distance) and skipped once it reaches the
 nearest distance found so far or the row's ``radius``; the first step's bail at
-2 · min(best, radius) ends hopeless branches after one SVD.
+2 · min(best, radius) ends hopeless branches after one SVD; the other starts add 2R evaluations
+and ``SEED_PROJECTIONS`` projections per branch.
 """
 
 from __future__ import annotations
@@ -56,6 +75,10 @@ from .jacobian_derivative import bilinear_dj_into
 from .linalg import svd_into
 from .relations import wrap
 
+#: Of the other starts, those whose first-order foot is nearer than this × the nearest distance so far ...
+SEED_GATE = 0.95
+#: ... are projected, the nearest this many of them.
+SEED_PROJECTIONS = 2
 #: Directions of D whose singular value is below this fraction of the largest are dropped (rounding).
 STEP_RCOND = 1e-8
 #: Gauss–Newton succeeds once σ_min ≤ this · σ_max ...
@@ -308,9 +331,11 @@ def _workspace(n, nr):
 
 @njit(cache=True)
 def _project(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, bail, refine, tangent_tol,
-             P, ws, hist):
+             P, ws, hist, seed_joint=-1, seed_step=0.0):
     """Foot point of full configuration ``q`` on branch ``b`` into ``P`` (mapped joints); returns
-    whether it converged (module docstring, steps 1–3)."""
+    whether it converged (module docstring, steps 1–3). With ``seed_joint`` r ≥ 0 the
+    Gauss–Newton phase starts from the snapped q moved by ``seed_step`` [rad] along related joint
+    ``rel[r]`` (a start of the multi-start search); the tangent corrections still aim at q."""
     n = keep.shape[0]
     for i in range(n):
         P[i] = q[keep[i]]
@@ -319,6 +344,8 @@ def _project(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_ste
         P[i] -= wrap(P[i] - combos[b, j])
     if rel.shape[0] == 0:
         return True  # the pins alone were verified singular
+    if seed_joint >= 0:
+        P[rel[seed_joint]] += seed_step
     ok, kept = _onto(P, chain, rev, rel, codim, iters, max_step, bail, ws, hist)
     if ok and refine > 0:
         target = np.empty(n)
@@ -326,6 +353,65 @@ def _project(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_ste
             target[i] = q[keep[i]]
         _refine(P, target, chain, rev, rel, codim, iters, max_step, refine, tangent_tol, kept, ws, hist)
     return ok
+
+
+@njit(cache=True)
+def _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine, tangent_tol,
+                  seed_radius, lim, lb, P, ws, hist, row):
+    """The multi-start search on branch ``b`` (module docstring, "Several starts"): the first-order
+    foot point (one Gauss–Newton step, uncapped) of each start q ± ``seed_radius`` e_r, then the
+    whole projection from the SEED_PROJECTIONS starts whose first-order feet are nearest to q,
+    those nearer than SEED_GATE · ``lim`` (the nearest distance so far, or the radius). Returns the
+    nearest converged foot point's distance [rad] (inf if none), its foot point in ``P`` and its
+    offset in ``row``."""
+    out = np.inf
+    if lb >= lim:
+        return out
+    n = keep.shape[0]
+    nr = rel.shape[0]
+    step = ws[13]
+    keys = np.full(SEED_PROJECTIONS, np.inf)
+    picks = np.full(SEED_PROJECTIONS, -1, np.int64)
+    for k in range(2 * nr):
+        for i in range(n):
+            P[i] = q[keep[i]]
+        for j in range(pin_red.shape[0]):
+            i = pin_red[j]
+            P[i] -= wrap(P[i] - combos[b, j])
+        P[rel[k // 2]] += seed_radius if k % 2 == 0 else -seed_radius
+        _, _, kept = _newton(P, chain, rev, rel, codim, ws)
+        if kept == 0:
+            continue
+        for r in range(nr):
+            P[rel[r]] += step[r]
+        e = _foot_distance(q, P, keep, rev, row)
+        if not e < SEED_GATE * lim:
+            continue
+        j = SEED_PROJECTIONS - 1  # insert into the short list of the nearest first-order feet
+        if not e < keys[j]:
+            continue
+        while j > 0 and e < keys[j - 1]:
+            keys[j] = keys[j - 1]
+            picks[j] = picks[j - 1]
+            j -= 1
+        keys[j] = e
+        picks[j] = k
+    X = np.empty(n)
+    o = np.empty(row.shape[0])
+    for j in range(SEED_PROJECTIONS):
+        k = picks[j]
+        if k < 0:
+            break
+        cap = min(lim, out)
+        bail = 2.0 * cap if math.isfinite(cap) else np.inf
+        if _project(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, bail, refine, tangent_tol,
+                    X, ws, hist, k // 2, seed_radius if k % 2 == 0 else -seed_radius):
+            dist = _foot_distance(q, X, keep, rev, o)
+            if dist < out:
+                out = dist
+                P[:] = X
+                row[:] = o
+    return out
 
 
 @njit(cache=True)
@@ -366,7 +452,7 @@ def _foot_distance(q, P, keep, rev, off_row):
 
 @njit(cache=True)
 def rank_distance_into(Q, radius, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine,
-                       tangent_tol, only, d, off, branch, foot):
+                       tangent_tol, seed_radius, only, d, off, branch, foot):
     """Distance of eq. (9) from each row of ``Q`` (N, nq) to one mapped family (module docstring).
 
     Args:
@@ -381,8 +467,12 @@ def rank_distance_into(Q, radius, chain, keep, rev, pin_red, combos, rel, codim,
             within its pinned slice.
         iters, max_step, refine, tangent_tol: Gauss–Newton steps per projection, their cap
             [rad], tangent corrections, their stopping tolerance [rad].
-        only: −1 for the nearest branch; b ≥ 0 projects onto branch b alone (no radius, no
-            bail; the mapper's projection).
+        seed_radius: [rad] > 0: the multi-start search (module docstring, "Several starts"):
+            on each branch the starts q ± seed_radius along each related joint are screened by
+            their first-order foot points, the most promising projected, and the nearest foot
+            point of all is kept; 0: from q alone.
+        only: −1 for the nearest branch; b ≥ 0 projects onto branch b alone from q (no radius,
+            no bail, no other starts; the mapper's projection).
 
     Writes d (N,) [rad], ``off`` (N, nq) = q_foot − q (wrapped on revolute joints, zero outside
     the mapped joints), ``branch`` (N,) and ``foot`` (N, n), the foot point in mapped joints
@@ -420,14 +510,23 @@ def rank_distance_into(Q, radius, chain, keep, rev, pin_red, combos, rel, codim,
             if lb[b] >= lim:
                 break
             bail = 2.0 * lim if math.isfinite(lim) else np.inf
-            if not _project(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, bail, refine,
-                            tangent_tol, P, ws, hist):
-                continue
-            dist = _foot_distance(q, P, keep, rev, row)
-            if dist < best:
-                best = dist
-                d[i] = dist
-                off[i] = row
-                branch[i] = b
-                foot[i] = P
+            ok = _project(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, bail, refine,
+                          tangent_tol, P, ws, hist)
+            if ok:
+                dist = _foot_distance(q, P, keep, rev, row)
+                if dist < best:
+                    best = dist
+                    d[i] = dist
+                    off[i] = row
+                    branch[i] = b
+                    foot[i] = P
+            if seed_radius > 0.0 and rel.shape[0] > 0:
+                dist = _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine,
+                                     tangent_tol, seed_radius, min(best, radius[i]), lb[b], P, ws, hist, row)
+                if dist < best:
+                    best = dist
+                    d[i] = dist
+                    off[i] = row
+                    branch[i] = b
+                    foot[i] = P
     return ws[14][0]

@@ -221,7 +221,7 @@ def _warm_distances(ck: ChainKernel) -> None:
                            np.array([False, True, True, True]), np.array([2, 6], i64), np.zeros((1, 2)),
                            np.ones(8, np.bool_), 100, 0.25, 32, d, off, b)
     rank_distance_into(Q, np.full(1, 0.3), ck.chain, np.arange(8, dtype=i64), np.ones(8, np.bool_),
-                       np.array([0], i64), np.zeros((1, 1)), np.array([2, 3], i64), 1, 40, 0.25, 12, 1e-6, -1,
+                       np.array([0], i64), np.zeros((1, 1)), np.array([2, 3], i64), 1, 40, 0.25, 12, 1e-6, 0.3, -1,
                        d, off, b, np.empty((1, 8)))
     rel_int = np.array([[1, 1, 0, 2, 3, 4, 5, 0, 1, 1, 1, 1, 2, 2, 6]], i64)
     out = (np.empty(2, i64), np.empty(2), np.empty((2, 8)), np.empty(2, i64))

@@ -34,8 +34,10 @@ condition (the minimum-norm steps of ``_Kin.newton``, q_R ← q_R − σ_min ∇
 each, move the related joints onto σ_min = 0; then tangent corrections (Gauss–Newton steps of
 the nearest-point problem toward the nearest point of the family's linearisation; the nearest
 iterate on the family is kept) make q − q_foot normal to the family — the first-order
-condition of the nearest point. So d = ‖wrap(q_foot − q)‖ is the distance to a locally
-nearest point (an upper bound of the global one) and d_S = (q_foot − q)/d = −∇d. The foot
+condition of the nearest point. The same projection is repeated from q ± :data:`SEED_RADIUS`
+along each related joint and the nearest foot point is kept (a single start can settle on a far
+fold of the family: the kernel's "Several starts"). So d = ‖wrap(q_foot − q)‖ is the distance to a
+locally nearest point (an upper bound of the global one) and d_S = (q_foot − q)/d = −∇d. The foot
 point is always a singular configuration (σ_min/σ_max ≤ 1e-10 is checked, ≤ 1e-12 in
 practice), possibly of another family that crosses the slice; for avoidance that is what
 matters. Every loop has a fixed cap, and the answer is a function of q alone: no state is
@@ -74,6 +76,7 @@ __all__ = [
     "model_fingerprint",
     "default_cache_dir",
     "ROLE_TOL",
+    "SEED_RADIUS",
 ]
 
 MAP_FORMAT = "pnskit-singular-map"
@@ -88,6 +91,8 @@ PROJECT_ITERS = 40
 REFINE = 12
 #: Tangent corrections stop once the tangential part of the offset is below this [rad].
 TANGENT_TOL = 1e-6
+#: The distance's other starts, q ± this along each related joint [rad] (the kernel's "Several starts").
+SEED_RADIUS = 0.3
 
 
 @dataclass(frozen=True)
@@ -388,11 +393,12 @@ class MapFamily:
         q = np.ascontiguousarray(q, dtype=float).reshape(1, self.nq)
         radius = np.array([0.5 * bail])
         foot = np.empty((1, self._kin.n))
-        d = self._run(q, radius, iters, max_step, refine, tangent_tol, int(b), foot)[0]
+        d = self._run(q, radius, iters, max_step, refine, tangent_tol, int(b), foot, seed_radius=0.0)[0]
         return foot[0], bool(np.isfinite(d[0]))
 
     def _run(self, Q: np.ndarray, radius: np.ndarray, iters: int, max_step: float, refine: int, tangent_tol: float,
-             only: int, foot: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+             only: int, foot: np.ndarray | None = None, seed_radius: float = SEED_RADIUS
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One call of the compiled projection for validated ``Q`` (N, nq): (d, offset, branch)."""
         kin = self._kin
         N = len(Q)
@@ -402,7 +408,7 @@ class MapFamily:
         if foot is None:
             foot = np.empty((N, kin.n))
         rank_distance_into(Q, radius, kin.chain, self._keep64, kin.revolute, self._pin64, self._combo_k, self._rel64,
-                           self.codim, iters, max_step, refine, tangent_tol, only, d, off, br, foot)
+                           self.codim, iters, max_step, refine, tangent_tol, seed_radius, only, d, off, br, foot)
         return d, off, br
 
     def distance_into(self, q: np.ndarray, radius: float, off: np.ndarray) -> tuple[float, int]:
@@ -412,7 +418,8 @@ class MapFamily:
         d = np.empty(1)
         br = np.empty(1, dtype=np.int64)
         rank_distance_into(q.reshape(1, -1), np.full(1, radius), kin.chain, self._keep64, kin.revolute, self._pin64,
-                           self._combo_k, self._rel64, self.codim, PROJECT_ITERS, 0.25, REFINE, TANGENT_TOL, -1, d,
+                           self._combo_k, self._rel64, self.codim, PROJECT_ITERS, 0.25, REFINE, TANGENT_TOL,
+                           SEED_RADIUS, -1, d,
                            off.reshape(1, -1), br, np.empty((1, kin.n)))
         return float(d[0]), int(br[0])
 
@@ -421,8 +428,9 @@ class MapFamily:
         zero outside P ∪ R), the nearest branch. ``radius`` [rad] (a number or one per row):
         branches whose pinned residual alone is ≥ the best distance so far (or ≥ ``radius``) are
         skipped, and a branch whose first Gauss–Newton step is longer than twice that gives up;
-        d = inf where no branch converged within reach. A function of each row alone (module
-        docstring)."""
+        the nearest foot point of the 1 + 2R starts (q, and q ± :data:`SEED_RADIUS` along each
+        related joint); d = inf where no start converged within reach. A function of each row
+        alone (module docstring)."""
         Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, float)))
         radius = np.ascontiguousarray(np.broadcast_to(np.asarray(radius, dtype=float), (len(Q),)))
         d, off, br = self._run(Q, radius, PROJECT_ITERS, 0.25, REFINE, TANGENT_TOL, -1)
