@@ -52,7 +52,8 @@ def sigma_ratio_gradient_svd_into(J, U, s, V, revolute, grad):
     g_max = np.empty(n)
     bilinear_dj_into(J, np.ascontiguousarray(U[:, p]), np.ascontiguousarray(V[:, p]), revolute, g_min)
     bilinear_dj_into(J, np.ascontiguousarray(U[:, 0]), np.ascontiguousarray(V[:, 0]), revolute, g_max)
-    inv2 = 1.0 / (smax * smax)
+    inv = 1.0 / smax  # smax > 0 here; smax * smax could underflow to 0 (smax < 1e-162)
+    inv2 = inv * inv
     for k in range(n):
         grad[k] = (g_min[k] * smax - smin * g_max[k]) * inv2
     return smin / smax

@@ -26,9 +26,10 @@ def braking_speed(room, a, dt):
         return 0.0
     if not math.isfinite(a):
         return math.inf
-    if dt < 0.0:
+    den = math.sqrt(dt * dt + 2.0 * room / a) + dt
+    if dt < 0.0 or not den > 0.0:  # continuous, or dt = 0 with 2h/a underflowed to 0
         return math.sqrt(2.0 * a * room)
-    return 2.0 * room / (math.sqrt(dt * dt + 2.0 * room / a) + dt)
+    return 2.0 * room / den
 
 
 @njit(cache=True)
