@@ -47,13 +47,14 @@ first-order distance σ_min / ‖∇_R σ_min‖ exceeded the true one up to 6×
 from the 2R starts q ± ρ e_r (e_r the related joints' axes), each at the cost of one evaluation:
 its first-order foot point (one uncapped Gauss–Newton step from the start). The
 ``SEED_PROJECTIONS`` starts whose first-order feet are nearest to q — among those nearer than
-``SEED_GATE`` × the nearest distance so far (or the radius) — are projected in full (the tangent
+``SEED_GATE`` × the nearest distance so far and than twice the radius — are projected in full (the tangent
 corrections aim at q), and the nearest foot point of all is kept: still an upper bound of the true
 distance (every foot point is singular), never above the single start's, and a function of q
 alone. Measured on seeded configurations 0.05–0.6 rad from members of the Z1, UR5, Panda and
 xArm7 maps whose nearest singular point (a dense multi-start search) is within 0.27 rad: the
 single start reported > 0.3 rad (outside the avoidance zone) on 10 of 976, this search on 1
-(xArm7); the control loop's query costs ≈ 35–65 µs more (p50, ``bench_distance``).
+(xArm7). Z1's approach tasks (the one above and the 24 of ``approach_tasks`` seeds 0–7) keep
+d ≥ d_circ. The control loop's query costs about 40–80 µs more at its median (``bench_distance``).
 
 Cost is bounded: per projection and branch at most 2 (iters + 1) + refine evaluations of J + SVD (in
 practice 3–12, ≤ 25 per query along the benchmark's lines). Branches are visited by
@@ -357,16 +358,19 @@ def _project(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_ste
 
 @njit(cache=True)
 def _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine, tangent_tol,
-                  seed_radius, lim, lb, P, ws, hist, row):
+                  seed_radius, best, radius, lb, P, ws, hist, row):
     """The multi-start search on branch ``b`` (module docstring, "Several starts"): the first-order
     foot point (one Gauss–Newton step, uncapped) of each start q ± ``seed_radius`` e_r, then the
     whole projection from the SEED_PROJECTIONS starts whose first-order feet are nearest to q,
-    those nearer than SEED_GATE · ``lim`` (the nearest distance so far, or the radius). Returns the
-    nearest converged foot point's distance [rad] (inf if none), its foot point in ``P`` and its
-    offset in ``row``."""
+    of those nearer than SEED_GATE · ``best`` (the nearest distance so far) and than 2 ``radius``
+    (as the first step's bail: a first-order foot beyond it is out of reach). Returns the nearest
+    converged foot point's distance [rad] (inf if none), its foot point in ``P`` and its offset in
+    ``row``."""
     out = np.inf
+    lim = min(best, radius)
     if lb >= lim:
         return out
+    gate = min(SEED_GATE * best, 2.0 * radius)
     n = keep.shape[0]
     nr = rel.shape[0]
     step = ws[13]
@@ -385,7 +389,7 @@ def _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, ma
         for r in range(nr):
             P[rel[r]] += step[r]
         e = _foot_distance(q, P, keep, rev, row)
-        if not e < SEED_GATE * lim:
+        if not e < gate:
             continue
         j = SEED_PROJECTIONS - 1  # insert into the short list of the nearest first-order feet
         if not e < keys[j]:
@@ -522,7 +526,7 @@ def rank_distance_into(Q, radius, chain, keep, rev, pin_red, combos, rel, codim,
                     foot[i] = P
             if seed_radius > 0.0 and rel.shape[0] > 0:
                 dist = _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine,
-                                     tangent_tol, seed_radius, min(best, radius[i]), lb[b], P, ws, hist, row)
+                                     tangent_tol, seed_radius, best, radius[i], lb[b], P, ws, hist, row)
                 if dist < best:
                     best = dist
                     d[i] = dist
