@@ -396,8 +396,8 @@ def test_degenerate_steps_divide_by_nothing():
 def test_the_fallback_is_reported_where_highs_finds_the_held_task_infeasible_at_the_singular_home_pose(monkeypatch):
     """Control steps leaving the bundled arm's singular home pose (issue 21's reproduction, two directions
     of E at 5 cm/s, 0.1 s of reference each (longer runs: the reference waits while s < 1); rank J = 5 at
-    the start; ≤ ~300 of the steps): with q̇_p = J⁺ẋ, the reduced solve reports the fallback exactly where
-    HiGHS finds no (q̇, s) with J q̇ = s J J⁺ẋ, the box and the hard and safety rows — except on near-singular
+    the start; ≤ ~300 of the steps and every one it hands back): with q̇_p = J⁺ẋ, the reduced solve reports
+    the fallback exactly where HiGHS finds no (q̇, s) with J q̇ = s J J⁺ẋ, the box and the hard and safety rows — except on near-singular
     steps (σ_min/σ_max < 10⁻⁵, |J⁺ẋ| ~ 10⁴ rad/s: the feasible set is s ≈ 0 without interior, which HiGHS
     accepts at its 10⁻⁷ tolerance): counted, at most 1 %."""
     from pnskit.control.reference import ConstantTwist
@@ -410,7 +410,8 @@ def test_the_fallback_is_reported_where_highs_finds_the_held_task_infeasible_at_
         Planner(ARM, PNS(ARM, avoid_singularities=True), monitor=None).run(qh, ref)
     monkeypatch.undo()
     agree = near_singular = fallback = 0
-    for p, consts in recorded[:: max(1, len(recorded) // 300)]:  # ≤ ~300 steps: one LP each
+    every = max(1, len(recorded) // 300)
+    for k, (p, consts) in enumerate(recorded):  # ≤ ~300 steps and every fallback: one LP each
         prep = prepare_step(p)
         if prep.closed:
             continue
@@ -419,6 +420,8 @@ def test_the_fallback_is_reported_where_highs_finds_the_held_task_infeasible_at_
         n_hs = int(counts[0] + counts[1])
         qp = exact_particular(J, xdot, 1e-12)
         red = solve_step_nullspace(J, xdot, qp, *asm[:9], asm[10], n_hs, 6, rank_rtol=1e-12)
+        if k % every and not red.outcome.fallback:
+            continue
         A_h = np.vstack([asm[6][:n_hs], -asm[6][:n_hs]])
         b_h = np.r_[asm[8][:n_hs], -asm[7][:n_hs]]
         fin = np.isfinite(b_h)

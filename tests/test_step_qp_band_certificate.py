@@ -7,8 +7,8 @@ may miss the task's subspace: (1) every proof is right — HiGHS finds no (q̇, 
 rows, ``|J q̇ − s ẋ| ≤ tol`` and ``0 ≤ s ≤ s_max``; (2) the proof is not idle — it settles most steps
 HiGHS finds infeasible; (3) where the null-space solve hands the step back (its Python
 twin says so), the compiled step's command, flags, box and report (the iterations aside) are those of the
-stages solved in order (:func:`~pnskit.kernel.step_qp.solve_step_qp` on the same
-assembled problem, written back by the same report), bit for bit.
+stages solved in order (:func:`~pnskit.kernel.control_step.solve_stages` on the same
+assembled problem, no stage skipped, written back by the same report), bit for bit.
 """
 
 from __future__ import annotations
@@ -16,8 +16,14 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linprog
 
-from pnskit.kernel.control_step import _band_excluded, assemble_step, control_step_into, prepare_step, report_step_into
-from pnskit.kernel.step_qp import solve_step_qp
+from pnskit.kernel.control_step import (
+    _band_excluded,
+    assemble_step,
+    control_step_into,
+    prepare_step,
+    report_step_into,
+    solve_stages,
+)
 from pnskit.kernel.step_records import StepBuffers, StepProblem
 from pnskit.pns.step_qp import TASK_TOLERANCE
 from test_nullspace_qp import CONSTS, _random_problem, _reduced
@@ -53,7 +59,8 @@ def _in_order(p, consts):
     qp = assemble_step(p, prep, consts)
     m, r = p.jacobian.shape[1], len(p.row_lower)
     y, on = np.empty(m + 1), np.empty(len(qp.l))
-    rep = solve_step_qp(qp, 4 * (m + 1 + 2 * len(qp.l)), y, on)
+    n_held = int(prep.counts[0] + prep.counts[1]) + p.jacobian.shape[0]
+    rep = solve_stages(qp, n_held, 4 * (m + 1 + 2 * len(qp.l)), y, on, len(qp.l) + 1, 0)
     out = StepBuffers(np.empty(m), np.empty(r, np.int64), np.empty(m), np.empty(m))
     return out, report_step_into(p, prep, y, on, rep, consts, out)
 

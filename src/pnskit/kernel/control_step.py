@@ -10,7 +10,8 @@ solution), :func:`control_step_into`
    modified (and the path speed may be 1);
 3. else assembles the step QP in ``y = (q̇, s)`` — criterion (6) (with a tracked joint path, if
    any), the speed term, the rows hard, safety, the task ``|J q̇ − s ẋ| ≤ tol`` (per row), soft —
-   and solves it by the dual active-set method, relaxing the lowest levels first (:mod:`.step_qp`) —
+   and solves it by the dual active-set method, relaxing the lowest levels first (:mod:`.step_qp`; the soft
+   rows, below the task, left out of the stages that relax the task: :func:`solve_stages`) —
    first, with :attr:`~.step_records.StepConstants.nullspace_first`, restricted to the task's
    solutions ``q̇ = s q̇_p + N t`` (:func:`~.nullspace_qp.solve_nullspace_step`, k + 1 variables, N from
    the PNS core's V), where that is the same problem (below), the q̇ problem where it is not;
@@ -65,8 +66,8 @@ from .step_records import (
     StepReport,
 )
 
-__all__ = ["control_step_into", "prepare_step", "assemble_step", "report_step_into", "unsound_row", "FLAG_ACTIVE",
-           "FLAG_RELAXED", "FLAG_YIELDED", "STATUS_UNSOUND", "STATUS_CLOSED_FORM"]
+__all__ = ["control_step_into", "prepare_step", "assemble_step", "report_step_into", "unsound_row", "solve_stages",
+           "without_soft_rows", "FLAG_ACTIVE", "FLAG_RELAXED", "FLAG_YIELDED", "STATUS_UNSOUND", "STATUS_CLOSED_FORM"]
 
 #: Bits of :attr:`~.step_records.StepBuffers.flags`: the row binds, is not met after a relaxation,
 #: yielded (a single-joint row clamped by a higher level).
@@ -319,14 +320,12 @@ def _scale_and_path(J, xdot, qdot, atol):
     if not nx2 > _TWIST2_FLOOR:  # no direction to scale (and xv/nx2 could overflow): as ẋ = 0
         return 1.0, math.sqrt(np.sum(v * v))
     s = xv / nx2
+    s = 1.0 if (1.0 - s) * math.sqrt(nx2) <= atol else min(max(s, 0.0), 1.0)
     path = 0.0
-    for i in range(n):
+    for i in range(n):  # at the scale reported (a projection s < 0 clipped to 0 moves E off, not back along, ẋ)
         e = v[i] - s * xdot[i]
         path += e * e
-    path = math.sqrt(path)
-    if (1.0 - s) * math.sqrt(nx2) <= atol:
-        return 1.0, path
-    return min(max(s, 0.0), 1.0), path
+    return s, math.sqrt(path)
 
 
 @njit(cache=True)
@@ -349,12 +348,12 @@ def _path_at_scale(J, xdot, qdot, s, atol):
 
 @njit(cache=True, inline="always")
 def _flag_general_rows(p, prep, qdot, row_on, relaxation, flags):
-    """Per general row (the QP's): binds (multiplier > 0), not met (after a relaxation of 1, 3 or 4)."""
+    """Per general row (the QP's): binds (multiplier > 0), not met (after any relaxation)."""
     A, lo_r, hi_r, order, counts = p.A, p.row_lower, p.row_upper, prep.order, prep.counts
     m = qdot.shape[0]
     n_task = p.jacobian.shape[0]
     n_hs = counts[_HARD] + counts[_SAFETY]
-    check = relaxation in (1, 3, 4)
+    check = relaxation >= 1  # a relaxed stage: the rows it may not meet (the soft rows left out at 2–4 too)
     for n in range(order.shape[0]):
         j = order[n]
         row = n if n < n_hs else n + n_task
@@ -527,6 +526,62 @@ def _band_excluded(qp, n_hs, with_soft, p, c):
 
 
 @njit(cache=True)
+def _task_held_stages(qp):
+    """``qp`` with only its first two stages: every row held, then the soft rows relaxed (the task held)."""
+    return StepQPData(qp.H, qp.g, qp.H_relaxed, qp.g_relaxed, qp.lower, qp.upper, qp.A, qp.l, qp.u,
+                      qp.stages[:2].copy(), qp.w_slack)
+
+
+@njit(cache=True)
+def without_soft_rows(qp, n_held):
+    """The step QP of the stages that relax the task: the rows before ``n_held`` (hard, safety, task),
+    the soft rows left out, and the stages ``(n_held, those of qp below n_held)`` — the first one, every
+    held row held, is the stage that relaxes only the soft rows (known infeasible by the caller: pass
+    ``infeasible_from = n_held``).
+
+    A soft row (the sphere's and the guard's escape) ranks below the task: where the task must be
+    relaxed, a soft row kept with its slack would trade its slack against the path error
+    (w_soft σ² against w_path‖J q̇ − s ẋ‖², comparable at an exact singularity: 10⁻² m/s of E for
+    10⁻¹ rad/s of escape, measured) and move E off the path to escape. Left out, the task's slack is
+    only what the box and the hard and safety rows force."""
+    k = 1
+    for v in qp.stages:
+        if v < n_held:
+            k += 1
+    stages = np.empty(k, np.int64)
+    stages[0] = n_held
+    i = 1
+    for v in qp.stages:
+        if v < n_held:
+            stages[i] = v
+            i += 1
+    return StepQPData(qp.H, qp.g, qp.H_relaxed, qp.g_relaxed, qp.lower, qp.upper, qp.A[:n_held].copy(),
+                      qp.l[:n_held].copy(), qp.u[:n_held].copy(), stages, qp.w_slack[:n_held].copy())
+
+
+@njit(cache=True)
+def solve_stages(qp, n_held, max_iter, y, row_on, infeasible_from, spent):
+    """The q̇ problem's stages in order (:func:`.step_qp.solve_step_qp_skipping`, the same arguments), the
+    soft rows (the rows from ``n_held`` on: after the hard, safety and task rows) left out of the stages
+    that relax the task (:func:`without_soft_rows`); ``row_on`` is 0 on them there. Returns the
+    :class:`~.step_records.QPReport` (``relax_from`` in ``qp``'s rows)."""
+    r = qp.l.shape[0]
+    if r == n_held:  # no soft rows: the stages as they are
+        return solve_step_qp_skipping(qp, max_iter, y, row_on, infeasible_from, spent)
+    if infeasible_from > n_held:  # the stages that hold the task (the soft rows relaxed) first
+        res = solve_step_qp_skipping(_task_held_stages(qp), max_iter, y, row_on, infeasible_from, spent)
+        if res.status != QP_INFEASIBLE:
+            return res
+        spent = res.iterations
+    # the task must give: without the soft rows (below the task, they never move E off the path)
+    row_held = np.empty(n_held)
+    res = solve_step_qp_skipping(without_soft_rows(qp, n_held), max_iter, y, row_held, n_held, spent)
+    for j in range(r):
+        row_on[j] = row_held[j] if j < n_held else 0.0
+    return res
+
+
+@njit(cache=True)
 def control_step_into(problem, constants, out):
     """The whole control step of the module doc (the compiled active-set method).
 
@@ -572,5 +627,5 @@ def control_step_into(problem, constants, out):
             if excluded:  # and its band: the first stage (every row held) is infeasible
                 skip_from = r
     max_iter = c.max_iter if c.max_iter > 0 else 4 * (m + 1 + 2 * qp.l.shape[0])
-    res = solve_step_qp_skipping(qp, max_iter, y, row_on, skip_from, spent)
+    res = solve_stages(qp, n_hs + n, max_iter, y, row_on, skip_from, spent)
     return report_step_into(p, prep, y, row_on, res, c, o)

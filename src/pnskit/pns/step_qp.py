@@ -36,7 +36,11 @@ lowest level is relaxed first, each of its rows with a slack variable (:mod:`pns
 first the task rows (E leaves the path in least squares, weight ``w_path = 10¹⁰ b̄²/σ_max²`` per
 (m/s)², and the speed weight drops to ``w_path ‖ẋ‖²/10⁶``: the path outranks speed), then the safety rows
 (weight 10¹⁴ b̄² per (rad/s)², unit-norm rows), then the hard rows (10¹⁸ b̄²). The box is never
-relaxed. A row on one joint never enters the QP: it tightens the box, hard rows first, each
+relaxed. The soft rows (the escapes from the map and from low conditioning: below the task) are
+relaxed first and, in every stage that relaxes the task, left out: an escape is made in the task's
+solutions only, it never trades its slack against the path (kept with its slack, it moved E by
+1–3 cm/s while the task waited at an exact singularity; :func:`pnskit.kernel.control_step.without_soft_rows`).
+A row on one joint never enters the QP: it tightens the box, hard rows first, each
 clamped into what the levels above it leave (the envelope outranks a hard row, a hard row a
 safety row), so the box stays non-empty.
 
@@ -81,6 +85,7 @@ from ..kernel.control_step import (
     prepare_step,
     report_step_into,
     unsound_row,
+    without_soft_rows,
 )
 from ..kernel.qp import QP_INFEASIBLE, QP_ITERATION_CAP, QP_NOT_CONVEX, QP_OPTIMAL
 from ..kernel.step_qp import relaxed_objective, step_constraints
@@ -108,7 +113,8 @@ WEIGHT_SPEED = 1e8
 #: Slack weight of the task rows J q̇ − s ẋ = 0 when the path must be left
 #: (× b̄²(1 + reach)/σ_max², per (m/s)²).
 WEIGHT_PATH = 1e12
-#: Slack weight of a relaxed soft row (× b̄²(1 + reach), per (rad/s)²): below the path, above the speed.
+#: Slack weight of a relaxed soft row (× b̄²(1 + reach), per (rad/s)²): above the speed, in the stage that
+#: relaxes only the soft rows (the stages that relax the task leave them out).
 WEIGHT_SOFT = 1e10
 #: Slack weight of a relaxed safety row (× b̄²(1 + reach), unit-norm rows, per (rad/s)²).
 WEIGHT_SAFETY = 1e16
@@ -347,11 +353,15 @@ class StepQP:
         max_iter = self.max_iter or 4 * (n + 2 * r)
         iters = 0
         last = len(qp.stages) - 1
+        n_held = int(prep.counts[0] + prep.counts[1]) + problem.jacobian.shape[0]  # the rows above the soft ones
+        held = qp if r == n_held else without_soft_rows(qp, n_held)
         for p, relax_from in enumerate(qp.stages.tolist()):
-            sol, meq, owner = self._library_stage(qp, relax_from, max_iter)
+            stage_qp = qp if relax_from >= n_held else held  # the task relaxed: the soft rows left out (as compiled)
+            sol, meq, owner = self._library_stage(stage_qp, relax_from, max_iter)
             iters += sol.iterations
             if sol.found or p == last:
-                y, row_on, slack = _library_solution(problem, prep, qp, relax_from, sol, meq, owner)
+                y, row_on, slack = _library_solution(problem, prep, stage_qp, relax_from, sol, meq, owner)
+                row_on = np.concatenate([row_on, np.zeros(r - len(row_on))])
                 report = report_step_into(problem, prep, y, row_on,
                                           QPReport(QP_OPTIMAL if sol.found else QP_INFEASIBLE, iters, relax_from,
                                                    slack), self.constants, out)
