@@ -16,8 +16,8 @@ with independent evidence only — Pinocchio's FK of every logged q and the arm'
 of the segment, E's speed from consecutive FK positions ≤ 10⁻⁴ m/s on every tick with s = 0, and
 the envelope. The bare ``PNS`` has no escape rows; its lines that left the path (the greedy time
 scale carried the arm fast along a nearly lost direction into a joint-limit brake) stay on it with
-the planner's Cartesian preview, which the last test runs on the bare and the guarded controller.
-≈ 9 000 ticks in all (~6 s single core).
+the planner's Cartesian preview, which a test runs on the bare and the guarded controller.
+≈ 13 000 ticks in all, and 150 random steps (~10 s single core).
 """
 
 from __future__ import annotations
@@ -105,3 +105,41 @@ def test_with_the_preview_both_controllers_keep_the_path(avoid, line):
     off, wait_speed = _run(line, pnskit.PNS(ARM, avoid_singularities=avoid), PreviewOptions())
     assert off <= PATH_TOL, (line, off)
     assert wait_speed <= WAIT_SPEED, (line, wait_speed)
+
+
+def test_a_soft_row_never_moves_a_command_that_relaxes_the_task():
+    """On seeded random steps whose box (q̇_prev ± a·dt) may miss the task (``test_nullspace_qp``'s
+    generator): wherever the task is relaxed (relaxation ≥ 2) the command, the scale and the path
+    error are those of the same step with its soft rows deleted, bit for bit — the soft rows rank
+    below the task and have no say once it gives; where they do not bind they change nothing."""
+    from pnskit.kernel.control_step import control_step_into
+    from pnskit.kernel.step_records import StepBuffers, StepProblem
+    from test_nullspace_qp import CONSTS, _random_problem
+
+    def step(p):
+        m, r = p.jacobian.shape[1], len(p.row_lower)
+        out = StepBuffers(np.empty(m), np.empty(r, np.int64), np.empty(m), np.empty(m))
+        return control_step_into(tuple(p), tuple(CONSTS), tuple(out)), out.qdot
+
+    rng = np.random.default_rng(22)
+    compared = 0
+    for _ in range(150):
+        J, xdot, qdot_unc, zr, w, lo, hi, A, lo_r, hi_r, level, smax, track = _random_problem(rng, True)
+        soft = level == 2
+        if not soft.any():
+            continue
+        tw, tv, tc = (0.0, np.zeros(0), np.zeros(0)) if track is None else track
+        sigma_max = float(np.linalg.svd(J, compute_uv=False)[0])
+        p = StepProblem(J, xdot, qdot_unc, zr, w, sigma_max, lo, hi, A, lo_r, hi_r, level, False, float(smax),
+                        float(tw), tv, tc, np.zeros((0, 0)))
+        rep, qdot = step(p)
+        if rep.relaxation < 2:
+            continue
+        keep = ~soft
+        rep_hard, qdot_hard = step(p._replace(A=np.ascontiguousarray(A[keep]), row_lower=lo_r[keep],
+                                              row_upper=hi_r[keep], level=level[keep]))
+        assert np.array_equal(qdot, qdot_hard)
+        assert (rep.relaxation, rep.task_scale, rep.path_error) == (rep_hard.relaxation, rep_hard.task_scale,
+                                                                    rep_hard.path_error)
+        compared += 1
+    assert compared >= 20, compared  # seed 22: 43 of the 150
