@@ -92,7 +92,7 @@ def test_the_shortening_skips_only_pulls_that_do_not_move_and_gives_the_same_pol
                 for i in range(1, len(P)):
                     out += [0.5 * (P[i - 1] + P[i]), P[i]]
                 P = out
-            for _sweep in range(3):
+            for _sweep in range(shorten.SHORTEN_SWEEPS):
                 for k in range(1, len(P) - 1):
                     target = 0.5 * (P[k - 1] + P[k + 1])
                     for lam in (1.0, 0.5, 0.25):

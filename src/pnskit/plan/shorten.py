@@ -12,7 +12,7 @@ than the rest-to-rest bound of the straight line. :func:`shortened` pulls the pa
    the polyline and stops where the map or an obstacle holds it);
 3. **reduce**: a vertex whose neighbours see each other validly is removed;
 
-``rounds`` times. A segment is valid as OMPL's motion validator checks it: samples ≤
+``rounds`` times (step 2 ``sweeps`` times a round). A segment is valid as OMPL's motion validator checks it: samples ≤
 ``resolution`` apart (Euclidean in q) inside the limits, σ_min/σ_max ≥ RATIO_MARGIN · r_min and
 no pair closer than the clearance (:class:`~pnskit.plan.validity.ValidityChecker`). The ends never
 move, so every step keeps the path valid; the spline and timing checks that follow are unchanged.
@@ -27,12 +27,16 @@ import numpy as np
 from .sphere_model import compiled_validity
 from .validity import RATIO_MARGIN, ValidityChecker
 
-__all__ = ["shortened", "segment_valid", "SHORTEN_ROUNDS", "SHORTEN_POINTS"]
+__all__ = ["shortened", "segment_valid", "SHORTEN_ROUNDS", "SHORTEN_POINTS", "SHORTEN_SWEEPS"]
 
-#: Rounds of subdivide–pull–reduce.
-SHORTEN_ROUNDS = 4
+#: Rounds of subdivide–pull–reduce. On 42 MBM problems (6 per scene) 2 rounds took 0.43 s of CPU in all
+#: against 0.73 s for 4, for motions 3 % shorter in duration in sum (97.1 s against 99.9 s; the spline and
+#: the detour that follow decide the time more than the last few percent of length).
+SHORTEN_ROUNDS = 2
 #: Vertices beyond which no more midpoints are inserted.
 SHORTEN_POINTS = 17
+#: Pull sweeps (over every interior vertex) per round.
+SHORTEN_SWEEPS = 3
 
 
 def segment_valid(checker: ValidityChecker, a: np.ndarray, b: np.ndarray, resolution: float) -> bool:
@@ -54,7 +58,7 @@ def segment_valid(checker: ValidityChecker, a: np.ndarray, b: np.ndarray, resolu
 
 
 def shortened(W: np.ndarray, checker: ValidityChecker, resolution: float, rounds: int = SHORTEN_ROUNDS,
-              max_points: int = SHORTEN_POINTS) -> np.ndarray:
+              max_points: int = SHORTEN_POINTS, sweeps: int = SHORTEN_SWEEPS) -> np.ndarray:
     """The valid polyline ``W`` (K, n) pulled taut (module doc); the same ends.
 
     A segment's verdict is kept by its two ends' exact values: once the polyline settles, the sweeps
@@ -75,7 +79,7 @@ def shortened(W: np.ndarray, checker: ValidityChecker, resolution: float, rounds
             for i in range(1, len(P)):
                 out += [0.5 * (P[i - 1] + P[i]), P[i]]
             P = out
-        for _sweep in range(3):
+        for _sweep in range(sweeps):
             for k in range(1, len(P) - 1):
                 target = 0.5 * (P[k - 1] + P[k + 1])
                 for lam in (1.0, 0.5, 0.25):

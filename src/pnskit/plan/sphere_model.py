@@ -33,8 +33,12 @@ __all__ = ["SphereModel", "CompiledValidity", "compiled_validity", "sphere_model
            "NEAR", "PROOF_STEP", "PROOF_JOINTS", "PROOF_GUARD", "grouping", "out_of_reach"]
 
 #: [m] :meth:`CompiledValidity.reasons` asks coal about every pair whose compiled distance is below
-#: clearance + NEAR (``math.inf``: every pair, as :meth:`ValidityChecker.reasons`).
-NEAR = 0.02
+#: clearance + NEAR (``math.inf``: every pair, as :meth:`ValidityChecker.reasons`). The compiled distance
+#: of a pair is coal's, of the same two shapes at the same placements, to < 1e-7 m (the sphere centres
+#: Pinocchio's to 1e-12 m; tests/test_sphere_collision.py), so a pair it places 1 mm beyond the clearance
+#: is free by coal's query too, with 10⁴ × that disagreement to spare; coal decides every pair nearer
+#: (it was 2 cm: 2–4 × the coal queries, half the verification's time on MBM problems).
+NEAR = 0.001
 
 #: [rad] Grid step of :func:`self_pair_bounds`.
 PROOF_STEP = 0.05
