@@ -21,6 +21,7 @@ from pnskit.plan.timing import (  # noqa: E402
     DEFAULT_SAFETY,
     MIN_PER_KNOT,
     TimingError,
+    ToppSolver,
     conservative,
     estimate_duration,
     knot_grid,
@@ -50,12 +51,17 @@ def _envelope(q: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple[float, float
 
 
 def test_a_path_toppra_rejects_is_timed_conservatively():
+    """toppra's TOPPRA finds no parametrisation of the dwelling path (its q' ~10⁻⁵ there): time_path falls
+    back to the conservative timing. The compiled passes time it within the limits."""
     s, Q = _dwelling_path()
     v, a = np.array([1.0, 0.8]), np.array([5.0, 3.0])
     with pytest.raises(TimingError):
-        time_optimal(s, Q, v, a, DT)
-    out = time_path(s, Q, v, a, DT)
+        time_optimal(s, Q, v, a, DT, solver=ToppSolver.TOPPRA)
+    compiled = time_optimal(s, Q, v, a, DT)
+    assert max(_envelope(compiled.q, v, a)) <= 1.0 and compiled.method == "toppra"
+    out = time_path(s, Q, v, a, DT, solver="toppra")
     assert out.method == "conservative"
+    assert out.duration >= compiled.duration  # never faster than time-optimal
     rv, ra = _envelope(out.q, v, a)
     assert rv <= 1.0 and ra <= 1.0, (rv, ra)
     assert np.all(np.diff(out.s) >= 0.0) and out.s[0] == s[0] and out.s[-1] == pytest.approx(s[-1], abs=1e-12)
@@ -183,3 +189,33 @@ def test_a_timing_longer_than_the_sample_cap_is_refused_before_its_arrays_are_bu
                                                           acceleration_scale=1e-6))
     assert plan.status is PlanStatus.TIMING and f"more than {MAX_SAMPLES}" in plan.message
     assert len(plan.q) == 1
+
+
+def test_the_compiled_toppra_passes_equal_toppras():
+    """The compiled controllable sets and forward pass (ToppSolver.COMPILED) against the toppra package's
+    TOPPRA on the same grid, seeded paths of uneven knots and of 7 joints: the same ṡ at every grid point
+    (to 1e-6 of its largest), the same duration and samples; an unknown solver is named."""
+    from pnskit.plan.timing import _constraints, _reachability, import_toppra
+
+    import_toppra()
+    import toppra as ta
+    import toppra.algorithm as algo
+
+    rng = np.random.default_rng(12)
+    v = np.array([1.0, 0.25, 1.5, 1.5, 1.5, 1.5, 2.0, 2.0])
+    a = 2.0 * v
+    for k in range(4):
+        s, Q = _uneven_path(rng, K=int(rng.integers(3, 15)), n=8 if k % 2 else 7)
+        vv, aa = v[:Q.shape[1]], a[:Q.shape[1]]
+        g = knot_grid(s, 200)
+        inst = algo.TOPPRA(_constraints(vv, aa), ta.SplineInterpolator(s, Q), gridpoints=g,
+                           parametrizer="ParametrizeConstAccel")
+        _, ref, _, _ = inst.compute_parameterization(0.0, 0.0, return_data=True)
+        spline = CubicSpline(s, Q, bc_type="not-a-knot")
+        got = _reachability(spline(g, 1), spline(g, 2), vv, aa, g)
+        assert got is not None and np.abs(got - ref).max() <= 1e-6 * ref.max(), np.abs(got - ref).max()
+        fast, slow = time_optimal(s, Q, vv, aa, DT), time_optimal(s, Q, vv, aa, DT, solver="toppra")
+        assert fast.duration == pytest.approx(slow.duration, rel=1e-6) and len(fast.t) == len(slow.t)
+        assert np.abs(fast.q - slow.q).max() < 1e-6
+    with pytest.raises(InputError, match="solver"):
+        time_optimal(s, Q, vv, aa, DT, solver="seidel")

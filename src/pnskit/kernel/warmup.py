@@ -23,7 +23,7 @@ from .nullspace_qp import solve_nullspace_basis_into, solve_nullspace_step
 from .pns_core import handle_singular_values, modify_singular_values, pns_core
 from .rank_projection import rank_distance_into
 from .relations import relation_distance_into
-from .speed_passes import speed_passes_into
+from .speed_passes import reachability_into, speed_passes_into
 from .sphere_collision import (
     min_distances,
     min_ratio,
@@ -178,6 +178,8 @@ def _warm_map() -> None:
     _warm_distances(ck)
     _warm_spheres(ck)
     speed_passes_into(np.full(3, 1.0), np.ones((3, 2)), np.ones((3, 2)), np.full(2, 0.5), np.zeros(3))
+    reachability_into(np.ones((3, 2)), np.zeros((3, 2)), np.ones(2), np.ones(3), np.full(2, 0.5), np.zeros((3, 2)),
+                      np.zeros(3))
 
 
 def _warm_spheres(ck: ChainKernel) -> None:

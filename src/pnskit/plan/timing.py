@@ -1,8 +1,8 @@
 """Time-optimal parametrisation of a geometric joint path under the speed and acceleration limits.
 
-A path ``q(s)``, ``s ∈ [s₀, s₁]``, is a cubic spline through given samples (TOPP-RA's
-``SplineInterpolator``). TOPP-RA (Pham & Pham 2018, the ``toppra`` package) finds the
-fastest ``s(t)`` from rest to rest with, at its grid points,
+A path ``q(s)``, ``s ∈ [s₀, s₁]``, is a cubic spline through given samples (what TOPP-RA's
+``SplineInterpolator`` builds). TOPP-RA (Pham & Pham 2018) finds the fastest ``s(t)`` from rest
+to rest with, at its grid points,
 
     |q'(s) ṡ| ≤ f · v,     |q'(s) s̈ + q''(s) ṡ²| ≤ f · a,
 
@@ -11,7 +11,10 @@ with ``s̈`` constant between grid points (``ParametrizeConstAccel``: ṡ² is l
 at least :data:`MIN_PER_KNOT` steps in each knot interval: q'' of a cubic spline turns fastest
 on short knot intervals, and a uniform grid of 200 steps had put one step on such an interval
 (on a 14-knot path the envelope then failed until f had fallen to 0.79: 2.25 × the
-rest-to-rest bound instead of 1.95 ×). The constraints hold at the grid points only, so the
+rest-to-rest bound instead of 1.95 ×). Its two passes (the controllable sets backward, the
+greedy step forward) run compiled (:class:`ToppSolver`,
+:func:`~pnskit.kernel.speed_passes.reachability_into`; the ``toppra`` package's ``TOPPRA``, the
+reference, gives the same ṡ to ~10⁻⁷). The constraints hold at the grid points only, so the
 joint acceleration between them, and the sampled trajectory at the control period ``dt``, can
 exceed the limits slightly. :func:`time_optimal` therefore samples the result at ``dt`` and
 *verifies* the envelope by finite differences of the sampled positions (the arm at rest before
@@ -42,14 +45,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import Enum
 
 import numpy as np
 
 from ..errors import InputError, SolverError
-from ..kernel.speed_passes import speed_passes_into
+from ..kernel.speed_passes import reachability_into, speed_passes_into
 from ._extras import import_toppra
 
-__all__ = ["Timed", "time_optimal", "knot_grid", "rest_to_rest_bound", "rest_to_rest_times", "estimate_duration",
+__all__ = ["Timed", "ToppSolver", "TOPP_SOLVERS", "time_optimal",
+           "knot_grid", "rest_to_rest_bound", "rest_to_rest_times", "estimate_duration",
            "conservative", "time_path", "envelope_ratios", "TimingError", "DEFAULT_SAFETY", "GRID_POINTS",
            "MIN_PER_KNOT", "GRID_REFINEMENTS", "MAX_SAMPLES"]
 
@@ -221,6 +226,36 @@ def knot_grid(s: np.ndarray, n: int) -> np.ndarray:
     return np.concatenate(parts + [s[-1:]])
 
 
+class ToppSolver(str, Enum):
+    """Who solves TOPP-RA's passes in :func:`time_optimal` (a string of the same value is accepted too)."""
+
+    #: :func:`~pnskit.kernel.speed_passes.reachability_into`: both passes in one compiled call (~0.1 ms
+    #: on 200 grid points, where toppra's Python loop over the grid takes ~8 ms).
+    COMPILED = "compiled"
+    #: ``toppra.algorithm.TOPPRA`` with its joint speed and acceleration constraints (the reference).
+    TOPPRA = "toppra"
+
+
+#: The values of :class:`ToppSolver`.
+TOPP_SOLVERS: tuple[str, ...] = tuple(x.value for x in ToppSolver)
+
+
+def _reachability(d1: np.ndarray, d2: np.ndarray, vl: np.ndarray, al: np.ndarray,
+                  gridpoints: np.ndarray) -> np.ndarray | None:
+    """ṡ at the grid points by the compiled TOPP-RA (:class:`ToppSolver`), or None where it finds no
+    parametrisation; ``d1``, ``d2``: q', q'' at the grid points, ``vl``, ``al`` (n,) > 0 the limits.
+
+    The speed bound on x = ṡ² is minⱼ (vⱼ/|q'ⱼ|)² where q'ⱼ ≠ 0 (toppra's ``JointVelocityConstraint``)."""
+    ap = np.abs(d1)
+    with np.errstate(divide="ignore", over="ignore"):
+        xmax = np.where(ap > 0.0, (vl / np.where(ap > 0.0, ap, 1.0)) ** 2, np.inf).min(axis=1)
+    K = np.empty((len(gridpoints), 2))
+    x = np.empty(len(gridpoints))
+    if reachability_into(d1, d2, np.ascontiguousarray(al), np.ascontiguousarray(xmax), np.diff(gridpoints), K, x):
+        return None
+    return np.sqrt(np.maximum(x, 0.0))
+
+
 #: TOPP-RA's constraint objects by their limits (:func:`_constraints`), at most :data:`_CONSTRAINTS_KEPT`.
 _CONSTRAINTS: dict[bytes, list] = {}
 _CONSTRAINTS_KEPT = 64
@@ -247,7 +282,7 @@ def _constraints(vl: np.ndarray, al: np.ndarray) -> list:
 def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray, dt: float,
                  lower: np.ndarray | None = None, upper: np.ndarray | None = None, *,
                  safety: float = DEFAULT_SAFETY, attempts: int = 8, grid_step: float | None = None,
-                 bc_type: str = "not-a-knot") -> Timed:
+                 bc_type: str = "not-a-knot", solver: ToppSolver | str = ToppSolver.COMPILED) -> Timed:
     """Fastest rest-to-rest timing of the spline through ``(s, Q)`` (module doc).
 
     Args:
@@ -258,21 +293,31 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
         safety: first factor f; attempts: re-timings allowed.
         grid_step: TOPP-RA grid spacing in s (default: (s₁ − s₀)/max(200, 2K)), refined at the knots
             (:func:`knot_grid`).
+        solver: :class:`ToppSolver` — the compiled passes (default) or the ``toppra`` package's
+            ``TOPPRA`` (the reference: the same ṡ to ~10⁻⁷ relative, tests).
 
     Raises:
         TimingError: TOPP-RA failed, or no factor passed the envelope (the message has the ratios).
     """
-    import_toppra()  # without matplotlib.pyplot (_extras)
-    import toppra as ta
-    import toppra.algorithm as algo
-
     s = np.asarray(s, dtype=float)
     Q = np.asarray(Q, dtype=float)
     if len(s) < 2 or np.any(np.diff(s) <= 0):
         raise InputError("the path parameter must have ≥ 2 strictly increasing samples")
     if not (math.isfinite(dt) and dt > 0):
         raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
-    path = ta.SplineInterpolator(s, Q, bc_type=bc_type)
+    if solver not in TOPP_SOLVERS:
+        raise InputError(f"unknown solver {solver!r}; valid: {', '.join(TOPP_SOLVERS)}")
+    compiled = ToppSolver(solver) == ToppSolver.COMPILED
+    if compiled:
+        from scipy.interpolate import CubicSpline
+
+        path = CubicSpline(s, Q, bc_type=bc_type)  # what toppra's SplineInterpolator builds
+    else:
+        import_toppra()  # without matplotlib.pyplot (_extras)
+        import toppra as ta
+        import toppra.algorithm as algo
+
+        path = ta.SplineInterpolator(s, Q, bc_type=bc_type)
     span = s[-1] - s[0]
     n_grid = int(max(GRID_POINTS, 2 * len(s))) if grid_step is None else int(math.ceil(span / grid_step))
     gridpoints = knot_grid(s, n_grid)
@@ -282,12 +327,17 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
     factor = float(safety)
     last = (math.inf, math.inf)
     refined = 0
+    derivatives = None
     for _ in range(max(1, attempts)):
         vl = np.where(np.isfinite(v), v * factor, big)
         al = np.where(np.isfinite(a), a * factor, big)
-        cons = _constraints(vl, al)
-        inst = algo.TOPPRA(cons, path, gridpoints=gridpoints, parametrizer="ParametrizeConstAccel")
-        _, sd, _, _ = inst.compute_parameterization(0.0, 0.0, return_data=True)
+        if compiled:
+            if derivatives is None or len(derivatives[0]) != len(gridpoints):  # per grid
+                derivatives = (np.ascontiguousarray(path(gridpoints, 1)), np.ascontiguousarray(path(gridpoints, 2)))
+            sd = _reachability(*derivatives, vl, al, gridpoints)
+        else:
+            inst = algo.TOPPRA(_constraints(vl, al), path, gridpoints=gridpoints, parametrizer="ParametrizeConstAccel")
+            _, sd, _, _ = inst.compute_parameterization(0.0, 0.0, return_data=True)
         if sd is None or not np.isfinite(sd).all():
             raise TimingError("TOPP-RA found no feasible parametrisation of the path")
         t, ss, q, qdot, qddot, T = _sample(path, gridpoints, np.maximum(sd, 0.0), dt)
@@ -379,14 +429,15 @@ def _trapezoid(L: float, V: float, A: float, dt: float):
 
 
 def time_path(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray, dt: float,
-                  lower: np.ndarray | None = None, upper: np.ndarray | None = None) -> Timed:
-    """:func:`time_optimal`, retried on a grid four times as fine, then :func:`conservative` of the same
-    spline, then of the shape-preserving interpolant (module doc); ``Timed.method`` says which. Raises
-    :class:`TimingError` only if even that leaves the joint limits (samples outside them)."""
+                  lower: np.ndarray | None = None, upper: np.ndarray | None = None, *,
+                  solver: ToppSolver | str = ToppSolver.COMPILED) -> Timed:
+    """:func:`time_optimal` (by ``solver``), retried on a grid four times as fine, then :func:`conservative`
+    of the same spline, then of the shape-preserving interpolant (module doc); ``Timed.method`` says which.
+    Raises :class:`TimingError` only if even that leaves the joint limits (samples outside them)."""
     grid = (float(s[-1]) - float(s[0])) / (4 * max(GRID_POINTS, 2 * len(s)))
     for step in (None, grid):
         try:
-            out = time_optimal(s, Q, velocity, acceleration, dt, lower, upper, grid_step=step)
+            out = time_optimal(s, Q, velocity, acceleration, dt, lower, upper, grid_step=step, solver=solver)
             return out if step is None else Timed(**{**out.__dict__, "method": "toppra (fine grid)"})
         except TimingError:
             continue
