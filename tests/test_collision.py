@@ -244,3 +244,22 @@ def test_collision_rows_are_checked_inequalities(arm):
     assert np.allclose(np.linalg.norm(rows.A, axis=1), 1.0)
     with pytest.raises(InputError):
         CollisionAvoidance(cm, d_min=0.1, d_detect=0.05)
+
+
+def test_the_geometry_data_is_built_at_the_first_query_and_the_fixed_bodies_checked_without_it(arm):
+    """A model builds Pinocchio's GeometryData at its first coal query (not in the constructor); its
+    verdicts equal a model's whose data was built at once; the check of the bodies fixed to the world
+    reads their placements, which are their world poses (oMg) at any q."""
+    box = Obstacle.box([0.3, 0.3, 0.3], [0.45, 0.0, 0.5])
+    lazy, eager = CollisionModel(arm, [box]), CollisionModel(arm, [box])
+    assert lazy._geometry_data is None
+    assert eager.geometry_data is eager.geometry_data  # built once
+    Q = arm.random_configuration(np.random.default_rng(8), 40)
+    verdicts = [lazy.in_collision(q, 0.01) for q in Q]
+    assert verdicts == [eager.in_collision(q, 0.01) for q in Q] and any(verdicts) and not all(verdicts)
+    assert lazy._fixed
+    for q in Q[:3]:
+        placements = lazy.body_placements(q)
+        for i in lazy._fixed:
+            assert np.allclose(placements[i].homogeneous, lazy.geometry_model.geometryObjects[i].placement.homogeneous,
+                               atol=1e-15)

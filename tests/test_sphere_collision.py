@@ -350,3 +350,35 @@ def test_a_via_point_at_a_joint_limit_is_timed(mbm):
     traj = plan_motion(arm, p["q_start"], p["q_goal"], options=MotionOptions(time_limit=10.0), validity=checker)
     assert traj.status is PlanStatus.PLANNED, traj.message
     assert ((traj.q >= arm.lower - 1e-9) & (traj.q <= arm.upper + 1e-9)).all()  # the limits, to their rounding
+
+
+def test_the_verifications_coal_queries_equal_pinocchios_and_build_no_geometry_data(mbm):
+    """CompiledValidity's coal queries of the pairs near contact (coal.collide on Pinocchio's placements)
+    against Pinocchio's computeCollision of the same pairs at the same clearance, on every pair within 3 cm
+    of it at 300 random states of an MBM scene; a verification with no pair near contact leaves the
+    collision model's GeometryData unbuilt."""
+    import pinocchio as pin
+
+    arm, problems = mbm
+    checker = ValidityChecker(arm, load_scene(problems[2]).obstacles, clearance=0.005)
+    fast = compiled_validity(checker)
+    assert fast is not None
+    cm = checker.collision
+    Q = arm.random_configuration(np.random.default_rng(41), 300)
+    D = np.array([fast.model.distances(q) for q in Q])
+    clear = [q for q, d in zip(Q, D, strict=True) if d.min() > checker.clearance + 0.01
+             and checker.conditioned(q[None, :])[0]]
+    assert len(clear) >= 3 and cm._geometry_data is None
+    assert fast.reasons(np.array(clear[:3])) == [None] * 3 and cm._geometry_data is None
+    near = (D < checker.clearance + 0.03) & (np.abs(D - checker.clearance) > TOL)
+    mine = np.zeros(len(Q), dtype=bool)
+    for i in range(len(Q)):  # one near pair at a time: each pair's verdict
+        for k in np.flatnonzero(near[i]):
+            one = np.zeros_like(near)
+            one[i, k] = True
+            hit = fast._coal_hits(Q, np.array([i]), one) == [i]
+            cm._set_margin(checker.clearance)
+            pin.updateGeometryPlacements(cm.model, cm.data, cm.geometry_model, cm.geometry_data, Q[i])
+            assert hit == pin.computeCollision(cm.geometry_model, cm.geometry_data, int(k)), (i, k, D[i, k])
+            mine[i] |= hit
+    assert mine.any() and not mine.all() and near.sum() > 300

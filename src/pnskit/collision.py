@@ -327,7 +327,7 @@ class CollisionModel:
                 gm.addCollisionPair(pin.CollisionPair(i, j))
             pairs.extend(obstacle_pairs)
         self.geometry_model = gm
-        self.geometry_data = gm.createData()
+        self._geometry_data = None  # built at the first coal query (geometry_data): ~2.5 µs a pair
         self._tolerances_set = False  # the distance queries' tolerances: at the first one (_distance_ready)
         self.names: tuple[str, ...] = tuple(g.name for g in gm.geometryObjects)
         first, second = zip(*pairs, strict=True) if pairs else ((), ())
@@ -336,6 +336,16 @@ class CollisionModel:
         self._pair_index = pairs
         self._joint = list(body_joint) + [0] * len(self.obstacles)
         self._check_fixed_bodies()
+
+    @property
+    def geometry_data(self):
+        """Pinocchio's ``GeometryData`` of :attr:`geometry_model` (coal's requests and results, one per pair),
+        built at its first use: the compiled sphere checks (:mod:`pnskit.plan.sphere_model`) ask coal only
+        about pairs near contact, and a scene whose pairs never come near skips its cost (~5 ms for an MBM
+        scene's 1,900 pairs)."""
+        if self._geometry_data is None:
+            self._geometry_data = self.geometry_model.createData()
+        return self._geometry_data
 
     # ----------------------------------------------------------------- build
     @staticmethod
@@ -372,14 +382,14 @@ class CollisionModel:
             return
         import coal
 
-        gd = self.geometry_data
-        pin.updateGeometryPlacements(self.model, self.data, self.geometry_model, gd, self.arm.neutral())
+        bodies = self.geometry_model.geometryObjects
+        # both on joint 0 (the world, identity): their placements are their world poses (oMg), at any q
         for i in self._fixed:
             for k, ob in enumerate(self.obstacles):
                 o = self.n_arm + k
                 req, res = coal.DistanceRequest(), coal.DistanceResult()
-                d = coal.distance(self.geometry_model.geometryObjects[i].geometry, gd.oMg[i],
-                                  self.geometry_model.geometryObjects[o].geometry, gd.oMg[o], req, res)
+                d = coal.distance(bodies[i].geometry, bodies[i].placement, bodies[o].geometry, bodies[o].placement,
+                                  req, res)
                 if d <= 0:
                     raise InputError(f"obstacle {ob.name!r} intersects {self.names[i]!r}, a body fixed to the "
                                      "world: every configuration would be in collision")

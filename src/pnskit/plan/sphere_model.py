@@ -292,6 +292,7 @@ class CompiledValidity:
         self.upper = np.ascontiguousarray(checker.upper, dtype=float)
         self.jchain = checker.kernel.chain
         self.clearance = float(checker.clearance)
+        self._body_list: list | None = None  # _bodies()
         self.r_min = float(checker.ratio_min) if checker.singular == "ratio" else 0.0
         # pairs farther than the clearance all over the box (self_pair_bounds): the verification asks coal
         # about none of them, and the state and motion checks (inside the box: the limits come first)
@@ -357,27 +358,46 @@ class CompiledValidity:
         return code, near
 
     def _coal_hits(self, Q: np.ndarray, rows: np.ndarray, near: np.ndarray) -> list[int]:
-        """The rows (of ``rows``) where coal finds one of the row's ``near`` pairs closer than the clearance."""
+        """The rows (of ``rows``) where coal finds one of the row's ``near`` pairs closer than the clearance.
+
+        Pinocchio's forward kinematics places each body (oMg = oMi[parent joint] · placement, as
+        ``pin.updateGeometryPlacements``), ``coal.collide`` decides each pair with the request Pinocchio's
+        ``computeCollision`` uses (no contacts, security margin = the clearance): the same verdicts without
+        the collision model's ``GeometryData``, which is not built for it (~5 ms on an MBM scene)."""
+        import coal
         import pinocchio as pin
 
-        cm = self.model.collision
-        cm._set_margin(self.clearance)
-        model, data, gm, gd = cm.model, cm.data, cm.geometry_model, cm.geometry_data
-        place, collide = pin.updateGeometryPlacements, pin.computeCollision
         hits: list[int] = []
         if not len(rows):
             return hits
+        cm = self.model.collision
+        model, data = cm.model, cm.data
+        bodies, pairs = self._bodies(), cm._pair_index
+        request = coal.CollisionRequest(coal.CollisionRequestFlag.NO_REQUEST, 1)
+        request.security_margin = self.clearance
+        fk, collide, Result = pin.forwardKinematics, coal.collide, coal.CollisionResult
         # the near pairs of all the rows in one pass (row-major: by row, then pair, as flatnonzero per row)
         r, k = np.nonzero(near[rows])
         cuts = np.searchsorted(r, np.arange(len(rows) + 1)).tolist()
         ks = k.tolist()
         for a, i in enumerate(rows.tolist()):
-            place(model, data, gm, gd, Q[i])  # the forward kinematics, then every body's placement
+            fk(model, data, Q[i])
+            oMi = data.oMi
             for kk in ks[cuts[a]:cuts[a + 1]]:
-                if collide(gm, gd, kk):
+                g1, g2 = pairs[kk]
+                j1, M1, s1 = bodies[g1]
+                j2, M2, s2 = bodies[g2]
+                if collide(s1, oMi[j1] * M1, s2, oMi[j2] * M2, request, Result()):
                     hits.append(i)
                     break
         return hits
+
+    def _bodies(self) -> list:
+        """``(parent joint, placement, coal geometry)`` of every body of the collision model, read once."""
+        if self._body_list is None:
+            self._body_list = [(int(g.parentJoint), g.placement, g.geometry)
+                               for g in self.model.collision.geometry_model.geometryObjects]
+        return self._body_list
 
     def motion_valid(self, q0: np.ndarray, q1: np.ndarray, resolution: float, floor: float = RATIO_MARGIN,
                      end_floor: float | None = None) -> bool:
