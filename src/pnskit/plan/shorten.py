@@ -35,8 +35,10 @@ __all__ = ["shortened", "segment_valid", "SHORTEN_ROUNDS", "SHORTEN_POINTS", "SH
 SHORTEN_ROUNDS = 2
 #: Vertices beyond which no more midpoints are inserted.
 SHORTEN_POINTS = 17
-#: Pull sweeps (over every interior vertex) per round.
-SHORTEN_SWEEPS = 3
+#: Pull sweeps (over every interior vertex) per round. On the same 42 problems 2 sweeps (3 before) took
+#: 0.38 s against 0.49 s of CPU (median 7.6 ms against 10.2 ms), the motions' durations 97.18 s against
+#: 97.10 s in sum.
+SHORTEN_SWEEPS = 2
 
 
 def segment_valid(checker: ValidityChecker, a: np.ndarray, b: np.ndarray, resolution: float) -> bool:
