@@ -26,6 +26,7 @@ Usage::
     python bench_mbm.py            # all 700 (make bench)
     python bench_mbm.py --quick    # the first 3 problems of each scene (21)
     python bench_mbm.py --per-scene 10
+    python bench_mbm.py --quick --no-baseline --cpu-parts   # plan_motion alone, its parts in CPU time
 """
 
 from __future__ import annotations
@@ -70,12 +71,13 @@ def path_length(Q: np.ndarray) -> float:
 
 
 def run_plan_motion(arm, p: dict, obstacles) -> dict:
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     checker = ValidityChecker.from_options(arm, obstacles)  # ValidityOptions(): clearance 5 mm, σ floor 5e-3
     built = time.perf_counter() - t0
     traj = plan_motion(arm, p["q_start"], p["q_goal"], options=MotionOptions(time_limit=TIME_LIMIT), validity=checker)
     seconds = time.perf_counter() - t0
-    row = {"method": "plan_motion", "ok": bool(traj.success), "time": seconds, "reason": traj.reason}
+    row = {"method": "plan_motion", "ok": bool(traj.success), "time": seconds, "reason": traj.reason,
+           "cpu_time": time.process_time() - c0}  # the process's CPU time: less noisy on a shared machine
     info = traj.info
     for k in PARTS[1:-1]:
         row[k] = float(info.get(k, 0.0))
@@ -191,6 +193,9 @@ def summary(rows: list[dict], label: str) -> dict:
     refused = [r for r in rows if str(r.get("reason", "")).startswith(("start", "goal"))]
     out = {"problems": len(rows), "solved": len(ok), "label": label, "refused": len(refused),
            "p50": pct(t, 50), "p90": pct(t, 90), "p95": pct(t, 95), "p99": pct(t, 99), "max": max(t) if t else math.nan}
+    cpu = [r["cpu_time"] for r in rows if "cpu_time" in r]
+    if cpu:
+        out.update(cpu_p50=pct(cpu, 50), cpu_p95=pct(cpu, 95), cpu_max=max(cpu))
     if ok:
         out["length"] = float(np.median([r["length"] for r in ok]))
         out["collisions"] = int(sum(r.get("collisions", 0) for r in ok))
@@ -232,6 +237,9 @@ def markdown(meta: dict, groups: dict, note: str) -> str:
               f"({'met' if pm['solved'] == total else 'not met' + refusals}); median ≤ 20 ms — {ms(pm['p50'])} ms "
               f"({'met' if pm['p50'] <= 0.02 else 'not met, ' + format(pm['p50'] / 0.02, '.0f') + '×'}); "
               f"p95 ≤ 200 ms — {ms(pm['p95'])} ms ({'met' if pm['p95'] <= 0.2 else 'not met'}); "
+              f"CPU time of the calls (the process's; less noisy on the shared machine) p50 / p95 / max "
+              f"{ms(pm.get('cpu_p50', math.nan))} / {ms(pm.get('cpu_p95', math.nan))} / "
+              f"{ms(pm.get('cpu_max', math.nan))} ms; "
               f"every trajectory collision-free by coal and timed within the limits — "
               f"{pm.get('collisions', 0)} collisions, {pm.get('within_limits', 0)}/{pm['solved']} within the limits. "
               "Median parts of plan_motion's solved problems [ms]: "
@@ -261,7 +269,12 @@ def main() -> None:
     ap.add_argument("--no-baseline", action="store_true", help="plan_motion only")
     ap.add_argument("--no-pyroboplan", action="store_true", help="skip pyroboplan even where installed")
     ap.add_argument("--name", default="bench_mbm", help="the results' file name (benchmarks/results/NAME.{json,md})")
+    ap.add_argument("--cpu-parts", action="store_true",
+                    help="every time (the parts in info too) in the process's CPU time: time.perf_counter is "
+                         "time.process_time for the run (a shared machine's load inflates wall times)")
     args = ap.parse_args()
+    if args.cpu_parts:
+        time.perf_counter = time.process_time  # plan_motion's parts read time.perf_counter
     per_scene = 3 if args.quick else args.per_scene
     todo = problems(per_scene)
     arm = load_arm(DATA / "panda_spherized.urdf")
@@ -299,7 +312,8 @@ def main() -> None:
                     "0.01 rad.")
     subset = "all 700 problems" if per_scene is None else f"the first {per_scene} problems of each scene"
     load = run_metadata()["load_average"]
-    note = (f"{subset}; one fresh call per problem, wall time end to end (plan_motion: building the checker, "
+    clock = "CPU time of the process (--cpu-parts)" if args.cpu_parts else "wall time"
+    note = (f"{subset}; one fresh call per problem, {clock} end to end (plan_motion: building the checker, "
             f"search, simplification, timing, verification); {TIME_LIMIT:g} s limit, seed 0. plan_motion: "
             "clearance 5 mm, σ floor 5·10⁻³, timed trajectory; its samples checked afterwards by coal at clearance "
             "0 and by finite differences. OMPL + coal: a geometric path, no σ criterion, no clearance, checked by "
