@@ -133,7 +133,7 @@ def reachability_into(p, c, amax, xmax, deltas, K, x):
     ``xmax`` (N + 1,) the speed bound on x = ṡ² (minⱼ (vⱼ/|q'ⱼ|)²; ``inf`` for none); ``deltas`` (N,) > 0.
 
     Backward: K[N] = [0, 0] and K[i] = {x ∈ [0, xmax_i] : ∃u, every row of stage i holds}
-    (:func:`_stage_rows`), the projection on x of a polygon in (u, x), exact (:func:`_projection`).
+    (``_stage_rows``), the projection on x of a polygon in (u, x), exact (``_projection``).
     Forward: x₀ = 0, u = the largest s̈ the rows allow at xᵢ, xᵢ₊₁ = xᵢ + 2Δᵢ u shrunk by toppra's
     max(y − 10⁻⁸, 0.9999 y) and clipped into K[i + 1] (an infeasible step, rounding: xᵢ lowered by 0.1 %,
     at most 10 times, as toppra does). Fills ``K`` (N + 1, 2) and ``x`` (N + 1,); returns 0, or 1 (a
