@@ -182,22 +182,24 @@ def _collides(C, geom, obstacles, pairs, groups, clearance):
 @njit(cache=True, inline="always")
 def _well_conditioned(J, floor):
     """A sufficient test of σ_min/σ_max ≥ floor for a wide J (6 × m, m ≥ 6): with G = J Jᵀ,
-    λ_max(G) ≤ tr G, so G − floor² tr(G) I positive definite (its Cholesky factorisation
-    succeeds) gives σ_min² = λ_min(G) > floor² tr G ≥ floor² σ_max². False: undecided (the SVD decides)."""
+    λ_max(G) ≤ ‖G‖_F (= √Σλ², ≤ tr G), so G − floor² ‖G‖_F I positive definite (its Cholesky
+    factorisation succeeds) gives σ_min² = λ_min(G) > floor² ‖G‖_F ≥ floor² σ_max². False: undecided (the
+    SVD decides). (With tr G in place of ‖G‖_F, twice as many of a timed trajectory's samples near its
+    smallest ratio were left to the SVD.)"""
     n = J.shape[0]
     m = J.shape[1]
     if m < n:
         return False
     G = np.empty((n, n))
-    tr = 0.0
+    fro2 = 0.0
     for i in range(n):
         for j in range(i + 1):
             acc = 0.0
             for k in range(m):
                 acc += J[i, k] * J[j, k]
             G[i, j] = acc
-        tr += G[i, i]
-    shift = floor * floor * tr
+            fro2 += acc * acc if i == j else 2.0 * acc * acc
+    shift = floor * floor * math.sqrt(fro2)  # a sum of squares: ≥ 0 (NaN fails the test below)
     for j in range(n):  # Cholesky in place (lower triangle) of G − shift·I
         d = G[j, j] - shift
         for k in range(j):
