@@ -219,20 +219,3 @@ def test_the_compiled_toppra_passes_equal_toppras():
         assert np.abs(fast.q - slow.q).max() < 1e-6
     with pytest.raises(InputError, match="solver"):
         time_optimal(s, Q, vv, aa, DT, solver="seidel")
-
-
-def test_the_not_a_knot_spline_is_scipys():
-    """plan.spline.not_a_knot against scipy's CubicSpline(bc_type="not-a-knot") on seeded samples of
-    2, 3, 4 and 12 knots and 7 joints: values and the first three derivatives, at the knots and between
-    them, equal to 1e-12 of their scale."""
-    from pnskit.plan.spline import not_a_knot
-
-    rng = np.random.default_rng(21)
-    for K in (2, 3, 4, 12):
-        s = np.cumsum(np.concatenate([[0.0], rng.uniform(0.01, 1.0, K - 1)]))
-        Q = rng.normal(0.0, 1.0, (K, 7))
-        ref, got = CubicSpline(s, Q, bc_type="not-a-knot"), not_a_knot(s, Q)
-        x = np.union1d(s, np.linspace(s[0], s[-1], 301))
-        for nu in range(4):
-            scale = max(1.0, float(np.abs(ref(x, nu)).max()))
-            assert np.abs(got(x, nu) - ref(x, nu)).max() <= 1e-12 * scale, (K, nu)

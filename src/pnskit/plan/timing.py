@@ -52,7 +52,6 @@ import numpy as np
 from ..errors import InputError, SolverError
 from ..kernel.speed_passes import reachability_into, speed_passes_into
 from ._extras import import_toppra
-from .spline import not_a_knot
 
 __all__ = ["Timed", "ToppSolver", "TOPP_SOLVERS", "time_optimal",
            "knot_grid", "rest_to_rest_bound", "rest_to_rest_times", "estimate_duration",
@@ -171,8 +170,7 @@ def estimate_duration(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, accele
     s = np.asarray(s, dtype=float)
     if len(s) < 2 or np.any(np.diff(s) <= 0):
         raise InputError("the path parameter must have ≥ 2 strictly increasing samples")
-    Q = np.asarray(Q, dtype=float)
-    spline = not_a_knot(s, Q) if Q.ndim == 2 and np.isfinite(Q).all() else CubicSpline(s, Q, bc_type="not-a-knot")
+    spline = CubicSpline(s, np.asarray(Q, dtype=float), bc_type="not-a-knot")
     g = knot_grid(s, n)
     p, c = spline(g, 1), spline(g, 2)
     ap = np.maximum(np.abs(p), 1e-12)  # q'ᵢ = 0: the limit of the bound below is |cᵢ| x ≤ aᵢ
@@ -313,9 +311,7 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
     if compiled:
         from scipy.interpolate import CubicSpline
 
-        # what toppra's SplineInterpolator builds (scipy's CubicSpline; the not-a-knot one without its checks)
-        path = (not_a_knot(s, Q) if bc_type == "not-a-knot" and Q.ndim == 2 and np.isfinite(Q).all()
-                else CubicSpline(s, Q, bc_type=bc_type))
+        path = CubicSpline(s, Q, bc_type=bc_type)  # what toppra's SplineInterpolator builds
     else:
         import_toppra()  # without matplotlib.pyplot (_extras)
         import toppra as ta
