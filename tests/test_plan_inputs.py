@@ -137,11 +137,15 @@ q0 = next(q for q in arm.random_configuration(np.random.default_rng(4), 200)
           if checker.is_valid(q) and checker.is_valid(near(q)))
 traj = plan_motion(arm, q0, near(q0), options=MotionOptions(seed=0))
 after_plan = [m for m in names if m in sys.modules]
-used = "ompl" in sys.modules and "toppra" in sys.modules
+used = "ompl" in sys.modules
+toppra_on_the_path = "toppra" in sys.modules
+from pnskit.plan._extras import import_toppra
+import_toppra()  # as time_optimal(solver=ToppSolver.TOPPRA) imports it
 import toppra.algorithm.algorithm as a, toppra.parametrizer as p
 proxies = [repr(a.plt), repr(p.plt)]
 import matplotlib
 print(json.dumps({"after_import": after_import, "after_plan": after_plan, "success": traj.success, "used": used,
+                  "toppra_on_the_path": toppra_on_the_path,
                   "timing": traj.info.get("timing_method"), "proxies": proxies,
                   "real_matplotlib": matplotlib.__file__.endswith("__init__.py")}))
 """
@@ -150,8 +154,8 @@ print(json.dumps({"after_import": after_import, "after_plan": after_plan, "succe
 @pytest.fixture(scope="module")
 def fresh_plan():
     """What a fresh process imported: after ``import pnskit.plan``, after a first ``plan_motion`` (search
-    and TOPP-RA), and TOPP-RA's pyplot and the real matplotlib imported after that (one process for the
-    tests below: a fresh interpreter costs seconds)."""
+    and the compiled TOPP-RA passes), and, after pnskit's import of the toppra package, TOPP-RA's pyplot
+    and the real matplotlib (one process for the tests below: a fresh interpreter costs seconds)."""
     import json
     import os
     import subprocess
@@ -176,9 +180,10 @@ def test_toppra_is_imported_without_pyplot(fresh_plan):
 
 def test_a_first_plan_imports_nothing_optional(fresh_plan):
     """``import pnskit.plan`` and a first ``plan_motion`` load none of :data:`NOT_ON_THE_PLAN_PATH`;
-    the plan did use OMPL and TOPP-RA."""
+    the plan did use OMPL and TOPP-RA (the compiled passes: the toppra package is not imported)."""
     assert fresh_plan["after_import"] == [] and fresh_plan["after_plan"] == [], fresh_plan
     assert fresh_plan["success"] and fresh_plan["used"] and fresh_plan["timing"] == "toppra", fresh_plan
+    assert not fresh_plan["toppra_on_the_path"], fresh_plan
 
 
 def test_a_start_in_self_contact_names_the_way_out():
