@@ -84,9 +84,9 @@ def write_results(name: str, rows: list[dict], title: str, columns: list[str], e
     return md
 
 
-def median_us(fn: Callable[..., object], args_list: list, repeat: int = 1, warmup: int = 50) -> float:
-    """Median wall time per call [µs] of ``fn(*args)`` over ``args_list``, each call timed on its own
-    with ``perf_counter_ns`` (after ``warmup`` calls)."""
+def call_times_us(fn: Callable[..., object], args_list: list, repeat: int = 1, warmup: int = 50):
+    """Wall time of every call [µs] of ``fn(*args)`` over ``args_list`` (``repeat`` passes), each call
+    timed on its own with ``perf_counter_ns`` (after ``warmup`` calls); a numpy array."""
     import numpy as np
 
     for a in args_list[:warmup]:
@@ -100,4 +100,11 @@ def median_us(fn: Callable[..., object], args_list: list, repeat: int = 1, warmu
             fn(*a)
             times[i] = clock() - t0
             i += 1
-    return float(np.median(times) / 1e3)
+    return times / 1e3
+
+
+def median_us(fn: Callable[..., object], args_list: list, repeat: int = 1, warmup: int = 50) -> float:
+    """Median wall time per call [µs] of ``fn(*args)`` over ``args_list`` (:func:`call_times_us`)."""
+    import numpy as np
+
+    return float(np.median(call_times_us(fn, args_list, repeat, warmup)))

@@ -32,8 +32,8 @@ import pinocchio as pin
 import scipy.linalg.lapack as lapack
 
 import pnskit
+from _common import call_times_us, write_results
 from _common import median_us as _median_us
-from _common import write_results
 from pnskit.control import Planner
 from pnskit.scenarios import straight_line_through
 from pnskit.state import ArmState
@@ -47,18 +47,7 @@ def median_us(fn, args_list, repeat: int = 1) -> float:
 def percentiles_us(fn, args_list, repeat: int = 1) -> tuple[float, float, float]:
     """``(p50, p99, max)`` wall time per call [µs] of ``fn(*args)`` over ``args_list``, each call timed
     on its own with ``perf_counter_ns`` after 100 warm-up calls (the median is :func:`median_us`'s)."""
-    for a in args_list[:100]:
-        fn(*a)
-    times = np.empty(len(args_list) * repeat)
-    clock = time.perf_counter_ns
-    i = 0
-    for _ in range(repeat):
-        for a in args_list:
-            t0 = clock()
-            fn(*a)
-            times[i] = clock() - t0
-            i += 1
-    times /= 1e3
+    times = call_times_us(fn, args_list, repeat, warmup=100)
     return float(np.median(times)), float(np.percentile(times, 99)), float(times.max())
 
 

@@ -517,20 +517,21 @@ def rank_distance_into(Q, radius, chain, keep, rev, pin_red, combos, rel, codim,
             ok = _project(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, bail, refine,
                           tangent_tol, P, ws, hist)
             if ok:
-                dist = _foot_distance(q, P, keep, rev, row)
-                if dist < best:
-                    best = dist
-                    d[i] = dist
-                    off[i] = row
-                    branch[i] = b
-                    foot[i] = P
+                best = _keep_nearer(_foot_distance(q, P, keep, rev, row), best, i, b, P, row, d, off, branch, foot)
             if seed_radius > 0.0 and rel.shape[0] > 0:
                 dist = _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine,
                                      tangent_tol, seed_radius, best, radius[i], lb[b], P, ws, hist, row)
-                if dist < best:
-                    best = dist
-                    d[i] = dist
-                    off[i] = row
-                    branch[i] = b
-                    foot[i] = P
+                best = _keep_nearer(dist, best, i, b, P, row, d, off, branch, foot)
     return ws[14][0]
+
+
+@njit(cache=True, inline="always")
+def _keep_nearer(dist, best, i, b, P, row, d, off, branch, foot):
+    """Row i's answer becomes (dist, row, b, P) where dist < best; returns the nearest distance so far."""
+    if not dist < best:
+        return best
+    d[i] = dist
+    off[i] = row
+    branch[i] = b
+    foot[i] = P
+    return dist
