@@ -339,7 +339,7 @@ class CollisionModel:
 
     @property
     def geometry_data(self):
-        """Pinocchio's ``GeometryData`` of :attr:`geometry_model` (coal's requests and results, one per pair),
+        """Pinocchio's ``GeometryData`` of ``geometry_model`` (coal's requests and results, one per pair),
         built at its first use: the compiled sphere checks (:mod:`pnskit.plan.sphere_model`) ask coal only
         about pairs near contact, and a scene whose pairs never come near skips its cost (~5 ms for an MBM
         scene's 1,900 pairs)."""
