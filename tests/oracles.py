@@ -31,6 +31,17 @@ def with_midpoints(Q: np.ndarray) -> np.ndarray:
     return np.vstack([Q, 0.5 * (Q[1:] + Q[:-1])])
 
 
+def positions(arm, Q, frame: str = "E") -> np.ndarray:
+    """The frame's position [m] by Pinocchio's FK of each row of Q, (N, 3)."""
+    model, data = arm.model, arm.model.createData()
+    fid = model.getFrameId(frame)
+    P = np.empty((len(Q), 3))
+    for i, q in enumerate(Q):
+        pin.framesForwardKinematics(model, data, q)
+        P[i] = data.oMf[fid].translation
+    return P
+
+
 def pose_errors(arm, Q, P, R, frame: str = "E") -> tuple[np.ndarray, np.ndarray]:
     """Position [m] and orientation [rad] error of Pinocchio's FK of each row of Q against (P, R)."""
     model, data = arm.model, arm.model.createData()

@@ -23,11 +23,10 @@ the planner's Cartesian preview, which a test runs on the bare and the guarded c
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 import pnskit
-from oracles import envelope, sigma_ratios
+from oracles import envelope, positions, sigma_ratios
 from pnskit.control import Planner, StraightLine
 from pnskit.control.preview import PreviewOptions
 from pnskit.singularity import COMPLETE
@@ -59,16 +58,6 @@ def _lines() -> dict[str, tuple[np.ndarray, np.ndarray]]:
 LINES = _lines()
 
 
-def _positions(Q: np.ndarray) -> np.ndarray:
-    model, data = ARM.model, ARM.model.createData()
-    fid = model.getFrameId(ARM.end_frame)
-    P = np.empty((len(Q), 3))
-    for i, q in enumerate(Q):
-        pin.framesForwardKinematics(model, data, q)
-        P[i] = data.oMf[fid].translation
-    return P
-
-
 def _run(line: str, solver, preview: PreviewOptions | None = None) -> tuple[float, float]:
     """(E's largest distance from the segment [m], E's largest speed while s = 0 [m/s])."""
     q0, d = LINES[line]
@@ -81,7 +70,7 @@ def _run(line: str, solver, preview: PreviewOptions | None = None) -> tuple[floa
     vmax, amax, inside = envelope(ARM, log.t, log.q)
     assert inside and vmax <= 1.0 + 1e-9 and amax <= 1.0 + 1e-6, (line, vmax, amax)
     Q = np.vstack([log.q, log.q[-1] + dt * log.qdot[-1]])
-    P = _positions(Q) - p0
+    P = positions(ARM, Q, ARM.end_frame) - p0
     along = np.clip(P @ d, 0.0, LENGTH)
     off = float(np.max(np.linalg.norm(P - np.outer(along, d), axis=1)))
     speed = np.linalg.norm(np.diff(P, axis=0), axis=1) / dt  # tick k's command moves E from P[k] to P[k + 1]

@@ -22,11 +22,10 @@ nominal duration even where the task scale (and so the reference's time) lags.
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 import pnskit
-from oracles import sigma_ratios
+from oracles import positions, sigma_ratios
 from pnskit.control import Planner
 from pnskit.control.reference import ConstantTwist
 from pnskit.singularity import PUBLISHED
@@ -59,17 +58,6 @@ def _member(family, rng) -> np.ndarray:
     raise AssertionError(f"no member of {family.name} inside the limits in 200 draws")
 
 
-def _positions(Q: np.ndarray) -> np.ndarray:
-    """E's position [m] by Pinocchio's FK of each row of Q (independent of the solver)."""
-    model, data = ARM.model, ARM.model.createData()
-    fid = model.getFrameId(ARM.end_frame)
-    P = np.empty((len(Q), 3))
-    for i, q in enumerate(Q):
-        pin.framesForwardKinematics(model, data, q)
-        P[i] = data.oMf[fid].translation
-    return P
-
-
 def _check(log, p0: np.ndarray, v: np.ndarray, duration: float, dt: float = 1e-3) -> float:
     """The envelope on every command and E's largest distance [m] from the twist's segment."""
     vmax, amax = ARM.velocity_limit, ARM.acceleration_limit
@@ -79,7 +67,7 @@ def _check(log, p0: np.ndarray, v: np.ndarray, duration: float, dt: float = 1e-3
     assert np.all(np.abs(qdd) <= amax * (1 + 1e-9) + 1e-9)
     q_next = log.q + dt * log.qdot
     assert np.all(q_next >= ARM.lower - 1e-12) and np.all(q_next <= ARM.upper + 1e-12)
-    P = _positions(np.vstack([log.q, q_next[-1:]])) - p0
+    P = positions(ARM, np.vstack([log.q, q_next[-1:]]), ARM.end_frame) - p0
     length = float(np.linalg.norm(v)) * duration
     u = v / np.linalg.norm(v)
     along = np.clip(P @ u, 0.0, length)
