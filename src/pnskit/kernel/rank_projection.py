@@ -330,6 +330,19 @@ def _workspace(n, nr):
             np.zeros(max(nr, 1)), np.zeros(1, np.int64))
 
 
+@njit(cache=True, inline="always")
+def _start(q, b, keep, pin_red, combos, rel, seed_joint, seed_step, P):
+    """A projection's start in ``P`` (mapped joints): q with branch ``b``'s pins snapped and, for
+    ``seed_joint`` r ≥ 0 (and related joints), moved by ``seed_step`` [rad] along ``rel[r]``."""
+    for i in range(keep.shape[0]):
+        P[i] = q[keep[i]]
+    for j in range(pin_red.shape[0]):
+        i = pin_red[j]
+        P[i] -= wrap(P[i] - combos[b, j])
+    if seed_joint >= 0 and rel.shape[0] > 0:
+        P[rel[seed_joint]] += seed_step
+
+
 @njit(cache=True)
 def _project(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, bail, refine, tangent_tol,
              P, ws, hist, seed_joint=-1, seed_step=0.0):
@@ -338,15 +351,9 @@ def _project(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_ste
     Gauss–Newton phase starts from the snapped q moved by ``seed_step`` [rad] along related joint
     ``rel[r]`` (a start of the multi-start search); the tangent corrections still aim at q."""
     n = keep.shape[0]
-    for i in range(n):
-        P[i] = q[keep[i]]
-    for j in range(pin_red.shape[0]):
-        i = pin_red[j]
-        P[i] -= wrap(P[i] - combos[b, j])
+    _start(q, b, keep, pin_red, combos, rel, seed_joint, seed_step, P)
     if rel.shape[0] == 0:
         return True  # the pins alone were verified singular
-    if seed_joint >= 0:
-        P[rel[seed_joint]] += seed_step
     ok, kept = _onto(P, chain, rev, rel, codim, iters, max_step, bail, ws, hist)
     if ok and refine > 0:
         target = np.empty(n)
@@ -377,12 +384,7 @@ def _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, ma
     keys = np.full(SEED_PROJECTIONS, np.inf)
     picks = np.full(SEED_PROJECTIONS, -1, np.int64)
     for k in range(2 * nr):
-        for i in range(n):
-            P[i] = q[keep[i]]
-        for j in range(pin_red.shape[0]):
-            i = pin_red[j]
-            P[i] -= wrap(P[i] - combos[b, j])
-        P[rel[k // 2]] += seed_radius if k % 2 == 0 else -seed_radius
+        _start(q, b, keep, pin_red, combos, rel, k // 2, seed_radius if k % 2 == 0 else -seed_radius, P)
         _, _, kept = _newton(P, chain, rev, rel, codim, ws)
         if kept == 0:
             continue
