@@ -18,6 +18,7 @@ from oracles import (  # noqa: E402
     Collisions,
     envelope,
     pose_errors,
+    positions,
     pseudo_inverse_min_ratio,
     reachable,
     sigma_ratios,
@@ -195,3 +196,55 @@ def test_plan_path_reports_bad_requests(arm, walking):
     far = plan_path(arm, task.q0, [M0, pin.SE3(M0.rotation, M0.translation + [10.0, 0.0, 0.0])])
     assert far.fraction == 0.0 and far.status is PlanStatus.UNREACHABLE and far.reason == "unreachable pose"
     assert "beyond the arm's reach" in far.message and "stations" not in far.info
+
+
+def _point_to_polyline(p: np.ndarray, P: np.ndarray) -> float:
+    """Distance [m] from ``p`` to the polyline through the rows of ``P``."""
+    a, b = P[:-1], P[1:]
+    ab = b - a
+    s = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0.0, 1.0)
+    return float(np.linalg.norm(a + s[:, None] * ab - p, axis=1).min())
+
+
+def test_plan_path_through_a_cluttered_scene_plans_as_in_an_empty_one():
+    """A MotionBenchMaker shelf (benchmarks/data/mbm): E's poses along a seeded straight joint segment from
+    the problem's goal (a grasp among the shelves) that is valid at every sample, so a conditioned,
+    collision-free joint path for it exists. plan_path plans all of it in the scene, as it does with no
+    obstacle; every sample on E's polyline by Pinocchio's FK, conditioned by numpy's SVD, inside the
+    envelope by finite differences and free of collision by coal (built here from the URDF)."""
+    import gzip
+    import json
+    from pathlib import Path
+
+    from pnskit import load_arm
+    from pnskit.plan import ValidityChecker, load_scene
+
+    data = Path(__file__).resolve().parents[1] / "benchmarks" / "data" / "mbm"
+    arm = load_arm(str(data / "panda_spherized.urdf"))
+    p = json.load(gzip.open(data / "mbm_panda.json.gz", "rt"))["problems"][0]
+    assert p["scene"].startswith("bookshelf_small")
+    obstacles = load_scene(p).obstacles
+    checker = ValidityChecker.from_options(arm, obstacles)
+    rng = np.random.default_rng(3)
+    s = np.linspace(0.0, 1.0, 40)
+    for _ in range(40):
+        d = rng.normal(size=arm.nq)
+        Q = np.asarray(p["q_goal"])[None, :] + s[:, None] * (0.3 / np.linalg.norm(d) * d)[None, :]
+        if all(r is None for r in checker.reasons(Q, floor=2.0)):
+            break
+    else:
+        pytest.fail("no valid segment from the goal in 40 seeded directions")
+    poses = [arm.placement(q) for q in Q]
+    P = np.array([M.translation for M in poses])
+    oracle = Collisions(arm, obstacles, urdf=data / "panda_spherized.urdf")
+    assert oracle.first_hit(Q) == -1  # the premise, by coal
+    for obs in (obstacles, ()):
+        traj = plan_path(arm, Q[0], poses, obs, PathOptions(seed=0))
+        assert traj.status is PlanStatus.PLANNED and traj.fraction == 1.0, traj.message
+        E = positions(arm, traj.q, arm.end_frame)
+        assert max(_point_to_polyline(e, P) for e in E) <= POSITION_TOL
+        assert np.linalg.norm(E[-1] - P[-1]) <= POSITION_TOL
+        assert sigma_ratios(arm, with_midpoints(traj.q), arm.end_frame).min() >= RATIO_MIN
+        rv, ra, inside = envelope(arm, traj.t, traj.q)
+        assert rv <= 1.0 + 1e-9 and ra <= 1.0 + 1e-9 and inside, (rv, ra)
+        assert oracle.first_hit(with_midpoints(traj.q)) == -1

@@ -123,6 +123,11 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
     Section("bench_mbm_all", "bench_mbm.py", "MotionBenchMaker's Panda set, all 700 problems: plan_motion",
             "`bench_mbm.py --no-baseline --name bench_mbm_all`: every problem of the 7 scenes, plan_motion alone "
             "(the hand-assembled OMPL + coal takes up to 10 s a problem: see the table above for it), one run"),
+    Section("bench_mbm_path", "bench_mbm_path.py", "plan_path through MotionBenchMaker's Panda scenes, against the "
+            "same lines with no obstacle",
+            "E's poses along a seeded, valid joint segment from each problem's goal (a feasible path by construction), "
+            "planned in the scene and with no obstacle, one fresh call each; checked by Pinocchio's FK, numpy's SVD "
+            "and coal"),
     Section("map_arms", "map_arms.py", "map_arm on five arms",
             "default search, seed 0; an independent singular set (other seeds, scipy least squares) and uniform "
             "random configurations as oracles"),
