@@ -218,6 +218,27 @@ def test_the_cholesky_conditioning_test_never_accepts_below_the_floor():
     assert 300 < accepted < 2700  # both outcomes met
 
 
+def test_the_margin_test_never_accepts_a_margin_the_svd_does_not_have():
+    """_margin_holds(J, f, e) ⇒ σ_min ≥ f σ_max + e by numpy's SVD (the proof of motion_valid_bounded's
+    conditioning neighbourhoods), on 1000 random wide J; e = 0 is well_conditioned's test."""
+    from pnskit.kernel.sphere_collision import _margin_holds, well_conditioned
+
+    rng = np.random.default_rng(6)
+    G = np.empty((6, 6))
+    accepted = 0
+    for k in range(1000):
+        J = rng.normal(size=(6, 7))
+        U, s, Vt = np.linalg.svd(J, full_matrices=False)
+        s[-1] *= 10.0 ** rng.uniform(-3, 0)
+        J = np.ascontiguousarray((U * s) @ Vt)
+        assert _margin_holds(J, 6e-3, 0.0, G) == well_conditioned(J, 6e-3)
+        for extra in (1e-3, 0.01, 0.1, 0.5):
+            if _margin_holds(J, 6e-3, extra, G):
+                accepted += 1
+                assert s.min() >= 6e-3 * s.max() + extra, (k, extra)
+    assert 300 < accepted < 3700
+
+
 def test_the_screened_min_ratio_equals_the_svd_minimum(mbm):
     """ValidityChecker.min_ratio (the SVD on a stride, a Cholesky test excluding the other rows) against
     numpy's SVD of every row, on random rows and on a path through a singular configuration."""
@@ -382,3 +403,79 @@ def test_the_verifications_coal_queries_equal_pinocchios_and_build_no_geometry_d
             assert hit == pin.computeCollision(cm.geometry_model, cm.geometry_data, int(k)), (i, k, D[i, k])
             mine[i] |= hit
     assert mine.any() and not mine.all() and near.sum() > 300
+
+
+def test_the_edge_rates_bound_how_fast_the_spheres_and_the_jacobian_move(mbm):
+    """sphere_rates_into and jacobian_rates_into against Pinocchio: on 300 random states and directions, the
+    displacement of every sphere centre (the geometry placements) and the change of the task Jacobian
+    (pin.computeFrameJacobian, LOCAL_WORLD_ALIGNED) over a step h stay within h Σ_l |Δq_l| · rate; and the
+    bounds are not vacuous (the hand's spheres move at ≥ 30 % of their bound somewhere)."""
+    import pinocchio as pin
+
+    from pnskit.kernel import sphere_collision as sc
+
+    arm, problems = mbm
+    checker = ValidityChecker(arm, load_scene(problems[0]).obstacles, clearance=0.005)
+    fast = compiled_validity(checker)
+    assert fast is not None
+    m, cm = fast.model, checker.collision
+    S, nj = m.n_spheres, len(m.chain) - 1
+    col = m.chain[:nj, 34].astype(int)
+    fid = arm.frame_id(checker.frame)
+    model, data = arm.model, arm.model.createData()
+
+    def jac(q):
+        return pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+
+    rng = np.random.default_rng(40)
+    Q = arm.random_configuration(rng, 300)
+    worst_c, worst_j, best_c = 0.0, 0.0, 0.0
+    for q in Q:
+        dq = rng.normal(size=arm.nq)
+        dq /= np.linalg.norm(dq)
+        h = 1e-3
+        q2 = q + h * dq
+        c1 = np.array([M.translation for M in cm.body_placements(q)[:S]])
+        c2 = np.array([M.translation for M in cm.body_placements(q2)[:S]])
+        bound = h * (fast.rates[:S] * np.abs(dq[col])[None, :]).sum(axis=1) + 1e-12
+        moved = np.linalg.norm(c2 - c1, axis=1)
+        worst_c = max(worst_c, float((moved / bound).max()))
+        best_c = max(best_c, float((moved / bound)[-10:].max()))
+        dJ = np.linalg.norm(jac(q2) - jac(q))
+        worst_j = max(worst_j, dJ / (h * float(np.abs(dq) @ fast.jrates)))
+    assert worst_c <= 1.0 and worst_j <= 1.0 and best_c > 0.3
+    # the bound spheres' rates cover their link's spheres (each is a rigid part of the link)
+    R = np.empty_like(fast.rates)
+    sc.sphere_rates_into(m.chain, m.spheres, fast.lower, fast.upper, R)
+    assert np.array_equal(R, fast.rates)
+
+
+@pytest.mark.parametrize("floor", [RATIO_MARGIN, 16.0])
+def test_the_bounded_edge_check_gives_the_sampled_edge_checks_verdicts(mbm, floor):
+    """motion_valid_bounded (the samples its bounds prove are not evaluated) against motion_valid (every
+    sample) on 700 edges of 0.02–1.5 rad from valid states in the 7 MBM scenes: the same verdict on every
+    edge, both verdicts met; at the floor 16 · r_min (0.08) the σ criterion decides many of them (an end floor
+    of 0: the endpoint unchecked for σ, as the interior is not)."""
+    from pnskit.kernel import sphere_collision as sc
+
+    arm, problems = mbm
+    rng = np.random.default_rng(41)
+    verdicts = []
+    for p in problems:
+        checker = ValidityChecker(arm, load_scene(p).obstacles, clearance=0.005)
+        fast = compiled_validity(checker)
+        assert fast is not None
+        lo, up, ch, jc, sp, ob, pa, gr, cl, fl = fast._args(floor)
+        Q = arm.random_configuration(rng, 400)
+        Q = Q[fast.valid(Q, floor=floor)][:100]
+        for q0 in Q:
+            step = rng.normal(size=arm.nq)
+            q1 = np.clip(q0 + rng.choice([0.02, 0.1, 0.3, 0.7, 1.5]) * step / np.linalg.norm(step), arm.lower,
+                         arm.upper)
+            for end in (fl, 0.0):
+                every = sc.motion_valid(q0, q1, 0.01, lo, up, ch, jc, sp, ob, pa, gr, cl, fl, end)
+                bounded = sc.motion_valid_bounded(q0, q1, 0.01, lo, up, ch, jc, sp, ob, pa, gr, cl, fl, end,
+                                                  fast.rates, fast.jrates)
+                assert every == bounded, (p["scene"], q0.tolist(), q1.tolist())
+                verdicts.append(every)
+    assert 0.2 < np.mean(verdicts) < 0.9

@@ -16,7 +16,9 @@ A pair is *in collision* when its distance is below the clearance (coal's collis
 :func:`state_valid` adds the joint limits and the floor on σ_min/σ_max of the chain's Jacobian
 (:func:`_well_conditioned`, a Cholesky test on J Jᵀ, decides most states; the SVD the rest);
 :func:`motion_valid` checks a straight joint segment at a resolution in one call, endpoint first,
-then by bisection (the coarse samples first: a colliding segment is found early).
+then by bisection (the coarse samples first: a colliding segment is found early);
+:func:`motion_valid_bounded` gives the same verdict evaluating fewer states (a checked state proves its
+neighbours on the edge by bounds on how fast the distances and J can change).
 
 Layouts (float64 unless said): ``spheres`` (G, 5) ``[joint, cx, cy, cz, r]``, the centre in the
 frame of pinocchio joint ``joint`` (0: the world) — the arm's spheres, then the bounding spheres of
@@ -496,3 +498,352 @@ def pair_minima(Q, chain, spheres, obstacles, pairs, out):
             d = _pair_distance(C, spheres, obstacles, pairs[k, 0], pairs[k, 1])
             if d < out[k]:
                 out[k] = d
+
+
+#: [m] Slack kept below every proven distance of :func:`motion_valid_bounded` (rounding of the distances,
+#: ~1e-15 m, is far below it).
+COVER_GUARD = 1e-9
+
+
+@njit(cache=True)
+def sphere_rates_into(chain, spheres, lower, upper, out):
+    """``out[s, l − 1]`` (G, nj): a bound on ``|∂c_s/∂q|`` along pinocchio joint l's coordinate over the joint
+    box — ``|c_s − o_l|`` for a revolute joint l that carries sphere s (its centre turns about l's axis
+    through the origin o_l), 1 for a prismatic one, 0 for a joint not between the world and the sphere —
+    with ``|c_s − o_l| ≤ |c_local| + Σ_{m = l+1 … K} (|t_m| + |q_m| if m is prismatic)`` (K: the sphere's
+    joint, t_m: joint m's placement translation; as :func:`~pnskit.plan.sphere_model.out_of_reach`)."""
+    nj = chain.shape[0] - 1
+    for s in range(spheres.shape[0]):
+        for j in range(nj):
+            out[s, j] = 0.0
+        K = int(spheres[s, 0])
+        r = math.sqrt(spheres[s, 1] ** 2 + spheres[s, 2] ** 2 + spheres[s, 3] ** 2)
+        for j in range(min(K, nj), 0, -1):
+            row = chain[j - 1]
+            prismatic = row[33] != 0.0
+            out[s, j - 1] = 1.0 if prismatic else r
+            col = int(row[34])
+            r += math.sqrt(row[0] ** 2 + row[1] ** 2 + row[2] ** 2)
+            if prismatic:
+                r += max(abs(lower[col]), abs(upper[col]))
+
+
+@njit(cache=True)
+def jacobian_rates_into(jchain, lower, upper, out):
+    """``out[i]`` (m,): a bound on ``‖∂J/∂q_i‖_F`` over the joint box for the 6 × m Jacobian of eq. (1) of
+    ``jchain`` (columns ``[â_l × (p_E − o_l); â_l]`` revolute, ``[â_l; 0]`` prismatic). For joint k:
+    a column l > k turns with joint k (revolute; a prismatic k translates it: no change), ``‖∂col_l‖² ≤
+    |p_E − o_l|² + 1`` (1 for a prismatic l); a revolute column l ≤ k changes with p_E only,
+    ``‖â_l × ∂p_E/∂q_k‖ ≤ |p_E − o_k|`` (1 for a prismatic k); ``|p_E − o_l|`` bounded as in
+    :func:`sphere_rates_into`. Along a straight edge ``‖J(t) − J(t')‖₂ ≤ ‖·‖_F ≤ |t − t'| Σ_i |Δq_i| out[i]``."""
+    nj = jchain.shape[0] - 1
+    for i in range(out.shape[0]):
+        out[i] = 0.0
+    reach = np.empty(nj)  # reach[l - 1]: |p_E − o_l|
+    f = jchain[nj]
+    r = math.sqrt(f[0] ** 2 + f[1] ** 2 + f[2] ** 2)
+    for j in range(nj, 0, -1):
+        row = jchain[j - 1]
+        reach[j - 1] = r
+        r += math.sqrt(row[0] ** 2 + row[1] ** 2 + row[2] ** 2)
+        if row[33] != 0.0:
+            col = int(row[34])
+            r += max(abs(lower[col]), abs(upper[col]))
+    for k in range(1, nj + 1):
+        pk = jchain[k - 1, 33] != 0.0
+        acc = 0.0
+        for j in range(1, nj + 1):
+            pj = jchain[j - 1, 33] != 0.0
+            if j > k:
+                if not pk:
+                    acc += 1.0 if pj else reach[j - 1] ** 2 + 1.0
+            elif not pj:
+                acc += 1.0 if pk else reach[k - 1] ** 2
+        out[int(jchain[k - 1, 34])] = math.sqrt(acc)
+
+
+@njit(cache=True, inline="always")
+def _pair_rate(VP, geom, i, j):
+    """Bound on the rate [m per unit t] of pair (i, j)'s distance along the edge: sphere i's own for an
+    obstacle; for two spheres the motion of the one on the later joint in the frame of the other's joint
+    (a rigid motion of both changes no distance)."""
+    G = geom.shape[0]
+    if j >= G:
+        return VP[i, 0]
+    a = int(geom[i, 0])
+    b = int(geom[j, 0])
+    if a == b:
+        return 0.0
+    return VP[j, a] if a < b else VP[i, b]
+
+
+@njit(cache=True, inline="always")
+def _cover(slack, rate):
+    s = slack - COVER_GUARD
+    if not s > 0.0:
+        return 0.0
+    return s / rate if rate > 0.0 else np.inf
+
+
+@njit(cache=True)
+def _collision_cover(C, geom, obstacles, pairs, groups, clearance, VP):
+    """:func:`_collides` that also proves a neighbourhood: −1 where a pair is closer than ``clearance``; else
+    ρ ≥ 0 such that no pair comes closer than it within |t − t₀| ≤ ρ along the edge (each distance moves at
+    most at its :func:`_pair_rate`; a bound cleared at t₀ clears its group as long as it stays clear)."""
+    G = geom.shape[0]
+    rho = np.inf
+    for g in range(groups.shape[0]):
+        bi = groups[g, 2]
+        bj = groups[g, 3]
+        d = _pair_distance(C, geom, obstacles, bi, bj) - clearance
+        if d >= 0.0:
+            rho = min(rho, _cover(d, _pair_rate(VP, geom, bi, bj)))
+            continue
+        k = groups[g, 0]
+        end = groups[g, 1]
+        if bj >= G:
+            for kk in range(k, end):
+                i = pairs[kk, 0]
+                d = _pair_distance(C, geom, obstacles, i, pairs[kk, 1]) - clearance
+                if d < 0.0:
+                    return -1.0
+                rho = min(rho, _cover(d, VP[i, 0]))
+            continue
+        while k < end:
+            i = pairs[k, 0]
+            e = k + 1
+            while e < end and pairs[e, 0] == i:
+                e += 1
+            d = _pair_distance(C, geom, obstacles, i, bj) - clearance
+            if d >= 0.0:
+                rho = min(rho, _cover(d, _pair_rate(VP, geom, i, bj)))
+            else:
+                for kk in range(k, e):
+                    j = pairs[kk, 1]
+                    d = _pair_distance(C, geom, obstacles, i, j) - clearance
+                    if d < 0.0:
+                        return -1.0
+                    rho = min(rho, _cover(d, _pair_rate(VP, geom, i, j)))
+            k = e
+    return rho
+
+
+@njit(cache=True)
+def _gram_into(J, G):
+    """``G`` (n, n) lower triangle = J Jᵀ; returns ‖J Jᵀ‖_F²."""
+    n = J.shape[0]
+    m = J.shape[1]
+    fro2 = 0.0
+    for i in range(n):
+        for j in range(i + 1):
+            acc = 0.0
+            for k in range(m):
+                acc += J[i, k] * J[j, k]
+            G[i, j] = acc
+            fro2 += acc * acc if i == j else 2.0 * acc * acc
+    return fro2
+
+
+@njit(cache=True)
+def _cholesky_into(G, shift, L):
+    """The Cholesky factor ``L`` (lower) of G − shift · I (G: its lower triangle); False where G − shift · I is
+    not positive definite (or NaN)."""
+    n = G.shape[0]
+    for j in range(n):
+        d = G[j, j] - shift
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > 0.0:
+            return False
+        d = math.sqrt(d)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            acc = G[i, j]
+            for k in range(j):
+                acc -= L[i, k] * L[j, k]
+            L[i, j] = acc / d
+    return True
+
+
+@njit(cache=True)
+def _margin_holds(J, floor, extra, G):
+    """σ_min(J) ≥ floor · σ_max(J) + extra, proven by a Cholesky factorisation of J Jᵀ − s I with
+    s = (floor · ‖J Jᵀ‖_F^½ + extra)² (σ_max² ≤ ‖J Jᵀ‖_F; as :func:`_well_conditioned`, which is extra = 0);
+    False: not proven. ``G``: an (n, n) buffer."""
+    if J.shape[1] < J.shape[0]:
+        return False
+    root = floor * math.sqrt(math.sqrt(_gram_into(J, G))) + extra
+    return _cholesky_into(G, root * root * (1.0 + 1e-12) + 1e-300, np.empty_like(G))
+
+
+@njit(cache=True)
+def _lambda_min_estimate(G, L, x, y):
+    """An estimate (from above: 1/‖G⁻¹x‖ for a unit x) of λ_min(G), three steps of inverse iteration on
+    the Cholesky factor ``L`` of G; a guess to try, proven or not by :func:`_cholesky_into`."""
+    n = G.shape[0]
+    for i in range(n):
+        x[i] = 1.0 if i % 2 == 0 else -1.0
+    x /= math.sqrt(n)
+    norm = 1.0
+    for _ in range(3):
+        for i in range(n):  # L y = x
+            acc = x[i]
+            for k in range(i):
+                acc -= L[i, k] * y[k]
+            y[i] = acc / L[i, i]
+        for i in range(n - 1, -1, -1):  # Lᵀ x = y
+            acc = y[i]
+            for k in range(i + 1, n):
+                acc -= L[k, i] * x[k]
+            x[i] = acc / L[i, i]
+        norm = 0.0
+        for i in range(n):
+            norm += x[i] * x[i]
+        norm = math.sqrt(norm)
+        if not norm > 0.0:
+            return 0.0
+        x /= norm
+    return 1.0 / norm
+
+
+@njit(cache=True)
+def _sigma_cover(J, floor, own, per_sample, cap, sv, B):
+    """−1 where σ_min/σ_max < ``own`` at this state (the Cholesky test, else the SVD, as :func:`_state_ok`); else
+    r ≥ 0: σ_min/σ_max ≥ ``floor`` is proven at every state within r samples along the edge, from
+    σ_min ≥ floor · σ_max + (1 + floor) · r · ``per_sample`` (the Jacobian's change per sample, Weyl's
+    inequality; :func:`motion_valid_bounded`). r ≤ ``cap``, largest first from an estimate of λ_min(J Jᵀ).
+    ``B``: (3, 6, 6) buffers."""
+    n = J.shape[0]
+    r = 0
+    if J.shape[1] >= n and cap >= 1 and per_sample > 0.0:
+        G = B[0]
+        Lf = B[1]
+        fro2 = _gram_into(J, G)
+        if _cholesky_into(G, 0.0, Lf):
+            lam = _lambda_min_estimate(G, Lf, B[2, 0], B[2, 1])
+            base = floor * math.sqrt(math.sqrt(fro2))
+            guess = (math.sqrt(0.98 * lam) - base) / ((1.0 + floor) * per_sample)
+            r = int(min(guess, float(cap))) if guess > 0.0 else 0
+            while r >= 1:
+                root = base + (1.0 + floor) * per_sample * r
+                if _cholesky_into(G, root * root * (1.0 + 1e-12) + 1e-300, Lf):
+                    break
+                r //= 2
+    if r >= 1 and own <= floor:
+        return r
+    if own > 0.0 and not _well_conditioned(J, own):
+        singular_values_into(J, sv)
+        if sv[sv.shape[0] - 1] < own * sv[0]:
+            return -1
+    return r
+
+
+@njit(cache=True)
+def _edge_rates_into(q0, q1, chain, rates, jrates, VP):
+    """``VP[s, a]`` = Σ_{l > a} |Δq_l| rates[s, l − 1] (sphere s's rate per unit t beyond joint a, for
+    :func:`_pair_rate`) along q0 → q1; returns the Jacobian's rate Σ_i |Δq_i| jrates[i]."""
+    nj = chain.shape[0] - 1
+    for s in range(VP.shape[0]):
+        acc = 0.0
+        VP[s, nj] = 0.0
+        for j in range(nj, 0, -1):
+            col = int(chain[j - 1, 34])
+            acc += abs(q1[col] - q0[col]) * rates[s, j - 1]
+            VP[s, j - 1] = acc
+    L = 0.0
+    for i in range(q0.shape[0]):
+        L += abs(q1[i] - q0[i]) * jrates[i]
+    return L
+
+
+@njit(cache=True)
+def _inside(q0, q1, lower, upper):
+    """Both ends inside the box by 1e-12 (the straight segment's rounded samples then are too)."""
+    for i in range(q0.shape[0]):
+        lo = lower[i] + 1e-12
+        up = upper[i] - 1e-12
+        if not (lo <= q0[i] <= up and lo <= q1[i] <= up):
+            return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def _mark(flags, j, r, n):
+    for jj in range(max(1, j - r), min(n, j + r) + 1):
+        flags[jj] = True
+
+
+@njit(cache=True)
+def motion_valid_bounded(q0, q1, step, lower, upper, chain, jchain, spheres, obstacles, pairs, groups, clearance,
+                         ratio_floor, end_floor, rates, jrates):
+    """:func:`motion_valid`'s verdict (the same samples, the same tests) with fewer states evaluated: a state
+    checked at t₀ also proves the samples within a radius of it, by the rates of :func:`sphere_rates_into`
+    (``rates`` (G, nj)) and :func:`jacobian_rates_into` (``jrates`` (m,)) along this edge —
+
+    * collision: every pair distance d(t) ≥ d(t₀) − ρ_pair |t − t₀| (1-Lipschitz in the centres), so the
+      samples with |t − t₀| ≤ min (d − clearance)/ρ_pair are clear (:func:`_collision_cover`);
+    * conditioning: ``‖J(t) − J(t₀)‖₂ ≤ L |t − t₀|`` with ``L = Σ_i |Δq_i| jrates[i]``, and by Weyl's
+      inequality σ_min(t) ≥ σ_min(t₀) − L|t − t₀|, σ_max(t) ≤ σ_max(t₀) + L|t − t₀|: a state with
+      σ_min ≥ f σ_max + (1 + f) L r (:func:`_sigma_cover`) proves the ratio ≥ f within |t − t₀| ≤ r;
+
+    a sample proven both ways is not evaluated (nor one proven clear by its collision part). The limits: a
+    straight segment between two states inside the box stays inside (the proofs hold in the box; an end
+    within 1e-12 of the box's faces turns the proofs off). Order as :func:`motion_valid`: the endpoint,
+    then bisection."""
+    m = q0.shape[0]
+    dist = 0.0
+    for i in range(m):
+        dist += (q1[i] - q0[i]) ** 2
+    dist = math.sqrt(dist)
+    if not math.isfinite(dist) or not step > 0.0:
+        return False
+    n = max(1, int(math.ceil(dist / step)))
+    F = np.empty((chain.shape[0], 12))
+    C = np.empty((spheres.shape[0], 3))
+    J = np.empty((6, m))
+    B = np.empty((3, 6, 6))
+    sv = np.empty(min(6, m))
+    pos = np.empty(3)
+    rot = np.empty((3, 3))
+    cq = np.empty(m)
+    sq = np.empty(m)
+    q = np.empty(m)
+    VP = np.empty((spheres.shape[0], chain.shape[0]))
+    per_sample = _edge_rates_into(q0, q1, chain, rates, jrates, VP) / n
+    cap = n if _inside(q0, q1, lower, upper) else 0
+    clear = np.zeros(n + 1, dtype=np.bool_)  # proven collision-free
+    cond = np.zeros(n + 1, dtype=np.bool_)  # proven conditioned at ratio_floor
+    if not ratio_floor > 0.0:
+        cond[:] = True
+    stride = 1
+    while stride * 2 < n:
+        stride *= 2
+    j = n
+    while stride >= 1:
+        if not (clear[j] and cond[j]):
+            t = j / n
+            for i in range(m):
+                q[i] = q1[i] if j == n else q0[i] + t * (q1[i] - q0[i])
+                if not (lower[i] <= q[i] <= upper[i]):  # also False for NaN
+                    return False
+            if not clear[j]:
+                sphere_centres_into(q, chain, spheres, F, C)
+                rho = _collision_cover(C, spheres, obstacles, pairs, groups, clearance, VP)
+                if rho < 0.0:
+                    return False
+                _mark(clear, j, int(min(rho, 2.0) * n) if cap else 0, n)
+            own = end_floor if j == n else ratio_floor
+            if not cond[j] or (j == n and own > 0.0):
+                sincos_into(q, sq, cq)
+                fk_core(q, cq, sq, jchain, J, pos, rot)
+                r = _sigma_cover(J, ratio_floor, own, per_sample, cap, sv, B)
+                if r < 0:
+                    return False
+                if ratio_floor > 0.0:
+                    _mark(cond, j, r, n)
+        # the next sample in bisection order: the odd multiples of the stride
+        j = stride if j == n else j + 2 * stride
+        while j >= n and stride >= 1:
+            stride //= 2
+            j = stride
+    return True

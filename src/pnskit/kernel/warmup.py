@@ -25,15 +25,18 @@ from .rank_projection import rank_distance_into
 from .relations import relation_distance_into
 from .speed_passes import reachability_into, speed_passes_into
 from .sphere_collision import (
+    jacobian_rates_into,
     min_distances,
     min_ratio,
     min_ratio_kinematics,
     motion_valid,
+    motion_valid_bounded,
     near_pairs,
     pair_distances_into,
     pair_minima,
     screen_states,
     sphere_centres_into,
+    sphere_rates_into,
     states_valid,
     well_conditioned,
 )
@@ -209,6 +212,11 @@ def _warm_spheres(ck: ChainKernel) -> None:
     screen_states(q[None], lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, np.arange(4), groups, 0.02, 1e-3,
                   np.zeros(4, np.bool_), np.empty(1, np.int8), np.zeros((1, 4), np.bool_))
     motion_valid(q, q1, 0.01, lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3, 1e-3)
+    rates, jrates = np.empty((len(spheres), len(ck.chain) - 1)), np.empty(8)
+    sphere_rates_into(ck.chain, spheres, lo, hi, rates)
+    jacobian_rates_into(ck.chain, lo, hi, jrates)
+    motion_valid_bounded(q, q1, 0.01, lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3, 1e-3,
+                         rates, jrates)
 
 
 def _warm_distances(ck: ChainKernel) -> None:

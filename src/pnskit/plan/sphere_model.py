@@ -302,6 +302,11 @@ class CompiledValidity:
         kept = np.flatnonzero(~(self._proven | out_of_reach(model, self.lower, self.upper, self.clearance)))
         order, self.groups = grouping(model.spheres, model.pairs[kept])
         self.grouped = np.ascontiguousarray(model.pairs[kept[order]])
+        # the rates of the edge check's proofs (sc.motion_valid_bounded): per sphere and joint, per joint of J
+        self.rates = np.empty((len(model.spheres), len(model.chain) - 1))
+        sc.sphere_rates_into(model.chain, model.spheres, self.lower, self.upper, self.rates)
+        self.jrates = np.empty(len(self.lower))
+        sc.jacobian_rates_into(self.jchain, self.lower, self.upper, self.jrates)
 
     def _args(self, floor: float):
         m = self.model
@@ -402,10 +407,12 @@ class CompiledValidity:
     def motion_valid(self, q0: np.ndarray, q1: np.ndarray, resolution: float, floor: float = RATIO_MARGIN,
                      end_floor: float | None = None) -> bool:
         """The straight segment q0 → q1 at ``resolution`` [rad]
-        (:func:`~pnskit.kernel.sphere_collision.motion_valid`)."""
+        (:func:`~pnskit.kernel.sphere_collision.motion_valid`'s verdict, by
+        :func:`~pnskit.kernel.sphere_collision.motion_valid_bounded`)."""
         lo, up, ch, jc, sp, ob, pa, gr, cl, fl = self._args(floor)
         ef = fl if end_floor is None else end_floor * self.r_min
-        return bool(sc.motion_valid(q0, q1, float(resolution), lo, up, ch, jc, sp, ob, pa, gr, cl, fl, ef))
+        return bool(sc.motion_valid_bounded(q0, q1, float(resolution), lo, up, ch, jc, sp, ob, pa, gr, cl, fl, ef,
+                                            self.rates, self.jrates))
 
     def attach(self, space_information, ends: Sequence[np.ndarray], resolution: float,
                motion: bool = True) -> None:
@@ -419,7 +426,8 @@ class CompiledValidity:
         f_end = self.r_min
         ends_ = [list(map(float, e)) for e in ends]
         res = float(resolution)
-        state_valid, motion_valid, asarray = sc.state_valid, sc.motion_valid, np.asarray
+        state_valid, motion_valid, asarray = sc.state_valid, sc.motion_valid_bounded, np.asarray
+        rates, jrates = self.rates, self.jrates
 
         # the start and the goal are checked against r_min itself (list equality: cheaper than arrays)
         def valid(state) -> bool:
@@ -430,7 +438,7 @@ class CompiledValidity:
         def check(s1, s2) -> bool:
             x = s2[0:n]
             return bool(motion_valid(asarray(s1[0:n], dtype=float), asarray(x, dtype=float), res, lo, up, ch, jc,
-                                     sp, ob, pa, gr, cl, fl, f_end if x in ends_ else fl))
+                                     sp, ob, pa, gr, cl, fl, f_end if x in ends_ else fl, rates, jrates))
 
         space_information.setStateValidityChecker(valid)
         if motion:
