@@ -118,10 +118,39 @@ def test_the_shortening_skips_only_pulls_that_do_not_move_and_gives_the_same_pol
         calls["n"] = 0
         shorten.segment_valid = counted
         try:
-            got = shorten.shortened(W, checker, MOTION_RESOLUTION)
+            got = shorten.shortened(W, checker, MOTION_RESOLUTION, gain=0.0)  # every sweep, as the reference
         finally:
             shorten.segment_valid = segment_valid
         assert np.array_equal(got, ref)
         assert calls["n"] <= n_ref
         saved += n_ref - calls["n"]
     assert saved > 0
+
+
+def test_the_shortening_sweeps_again_only_while_a_sweep_gains(arm):
+    """shortened's gain: 0 makes every sweep, ∞ one sweep a round (the same polylines as sweeps=1); the default
+    gives, from a valid polyline, one with the same ends, no longer, and valid on every segment (the checker's
+    sampled test: σ and the limits, collision=False)."""
+    from pnskit.plan import shorten
+
+    checker = ValidityChecker(arm, collision=False, ratio_min=0.05)
+    rng = np.random.default_rng(5)
+
+    def length(P):
+        return float(np.linalg.norm(np.diff(P, axis=0), axis=1).sum())
+
+    for _ in range(3):
+        W = [np.zeros(arm.nq)]
+        while not checker.is_valid(W[0], floor=1.2):
+            W[0] = np.clip(rng.normal(0.0, 0.8, arm.nq), arm.lower, arm.upper)
+        while len(W) < 4:  # a valid polyline (shortened's input), segment by segment
+            w = np.clip(rng.normal(0.0, 0.8, arm.nq), arm.lower, arm.upper)
+            if shorten.segment_valid(checker, W[-1], w, MOTION_RESOLUTION):
+                W.append(w)
+        W = np.array(W)
+        one = shorten.shortened(W, checker, MOTION_RESOLUTION, sweeps=1)
+        assert np.array_equal(shorten.shortened(W, checker, MOTION_RESOLUTION, gain=np.inf), one)
+        got = shorten.shortened(W, checker, MOTION_RESOLUTION)
+        assert np.array_equal(got[0], W[0]) and np.array_equal(got[-1], W[-1])
+        assert length(got) <= length(W) + 1e-12
+        assert all(shorten.segment_valid(checker, a, b, MOTION_RESOLUTION) for a, b in zip(got[:-1], got[1:]))
