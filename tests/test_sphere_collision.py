@@ -409,7 +409,8 @@ def test_the_edge_rates_bound_how_fast_the_spheres_and_the_jacobian_move(mbm):
     """sphere_rates_into and jacobian_rates_into against Pinocchio: on 300 random states and directions, the
     displacement of every sphere centre (the geometry placements) and the change of the task Jacobian
     (pin.computeFrameJacobian, LOCAL_WORLD_ALIGNED) over a step h stay within h Σ_l |Δq_l| · rate; and the
-    bounds are not vacuous (the hand's spheres move at ≥ 30 % of their bound somewhere)."""
+    bounds are not vacuous (the hand's spheres move at ≥ 30 % of their bound somewhere). The state-dependent
+    bound of the Jacobian's change (its rate at t0 and the growth of that rate) holds along random edges."""
     import pinocchio as pin
 
     from pnskit.kernel import sphere_collision as sc
@@ -444,6 +445,22 @@ def test_the_edge_rates_bound_how_fast_the_spheres_and_the_jacobian_move(mbm):
         dJ = np.linalg.norm(jac(q2) - jac(q))
         worst_j = max(worst_j, dJ / (h * float(np.abs(dq) @ fast.jrates)))
     assert worst_c <= 1.0 and worst_j <= 1.0 and best_c > 0.3
+    # the state's own rate and its growth (_jacobian_speed, _jacobian_curvature): along 200 random edges of up
+    # to 1 rad, Pinocchio's J at t0 + τ within D1 τ + A τ² / 2 of J(t0), and D1 below the box's rate
+    worst, tighter = 0.0, 0
+    for q0 in Q[:200]:
+        d = rng.normal(size=arm.nq)
+        q1 = q0 + rng.uniform(0.05, 1.0) * d / np.linalg.norm(d)
+        J0 = jac(q0)
+        d1 = sc._jacobian_speed(np.ascontiguousarray(J0), fast.jchain, q0, q1)
+        A = sc._jacobian_curvature(fast.jchain, fast.lower, fast.upper, q0, q1)
+        box = float(np.abs(q1 - q0) @ fast.jrates)
+        assert d1 <= box * (1 + 1e-12)
+        tighter += d1 < 0.5 * box
+        for tau in (1e-3, 0.01, 0.05, 0.2, 0.5):
+            change = np.linalg.norm(jac(q0 + tau * (q1 - q0)) - J0)
+            worst = max(worst, change / (d1 * tau + 0.5 * A * tau * tau))
+    assert worst <= 1.0 and tighter > 100
     # the bound spheres' rates cover their link's spheres (each is a rigid part of the link)
     R = np.empty_like(fast.rates)
     sc.sphere_rates_into(m.chain, m.spheres, fast.lower, fast.upper, R)

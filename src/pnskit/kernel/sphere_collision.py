@@ -706,26 +706,38 @@ def _lambda_min_estimate(G, L, x, y):
     return 1.0 / norm
 
 
+@njit(cache=True, inline="always")
+def _change(r, lin, lin2, quad):
+    """The proven bound on ‖J(t) − J(t₀)‖₂ at r samples from t₀: the better of ``lin`` · r (the box's rates)
+    and ``lin2`` · r + ``quad`` · r² (the rate at t₀ and its bounded change, :func:`_jacobian_speed`)."""
+    return min(lin * r, lin2 * r + quad * r * r)
+
+
 @njit(cache=True)
-def _sigma_cover(J, floor, own, per_sample, cap, sv, B):
+def _sigma_cover(J, floor, own, lin, lin2, quad, cap, sv, B):
     """−1 where σ_min/σ_max < ``own`` at this state (the Cholesky test, else the SVD, as :func:`_state_ok`); else
     r ≥ 0: σ_min/σ_max ≥ ``floor`` is proven at every state within r samples along the edge, from
-    σ_min ≥ floor · σ_max + (1 + floor) · r · ``per_sample`` (the Jacobian's change per sample, Weyl's
-    inequality; :func:`motion_valid_bounded`). r ≤ ``cap``, largest first from an estimate of λ_min(J Jᵀ).
+    σ_min ≥ floor · σ_max + (1 + floor) · δ(r), δ(r) ≥ ‖J(t) − J(t₀)‖₂ (:func:`_change`, per sample; Weyl's
+    inequality, :func:`motion_valid_bounded`). r ≤ ``cap``, largest first from an estimate of λ_min(J Jᵀ).
     ``B``: (3, 6, 6) buffers."""
     n = J.shape[0]
     r = 0
-    if J.shape[1] >= n and cap >= 1 and per_sample > 0.0:
+    if J.shape[1] >= n and cap >= 1 and lin > 0.0:
         G = B[0]
         Lf = B[1]
         fro2 = _gram_into(J, G)
         if _cholesky_into(G, 0.0, Lf):
             lam = _lambda_min_estimate(G, Lf, B[2, 0], B[2, 1])
             base = floor * math.sqrt(math.sqrt(fro2))
-            guess = (math.sqrt(0.98 * lam) - base) / ((1.0 + floor) * per_sample)
-            r = int(min(guess, float(cap))) if guess > 0.0 else 0
+            c = (math.sqrt(0.98 * lam) - base) / (1.0 + floor)  # the δ the estimate would allow
+            if c > 0.0:
+                guess = c / lin
+                den = lin2 + math.sqrt(lin2 * lin2 + 4.0 * quad * c)  # the root of quad r² + lin2 r = c
+                if den > 0.0:
+                    guess = max(guess, 2.0 * c / den)
+                r = int(min(guess, float(cap)))
             while r >= 1:
-                root = base + (1.0 + floor) * per_sample * r
+                root = base + (1.0 + floor) * _change(float(r), lin, lin2, quad)
                 if _cholesky_into(G, root * root * (1.0 + 1e-12) + 1e-300, Lf):
                     break
                 r //= 2
@@ -736,6 +748,67 @@ def _sigma_cover(J, floor, own, per_sample, cap, sv, B):
         if sv[sv.shape[0] - 1] < own * sv[0]:
             return -1
     return r
+
+
+@njit(cache=True)
+def _jacobian_speed(J, jchain, q0, q1):
+    """A bound [per unit t] on ‖dJ/dt‖_F at this state along q0 → q1 (Δq = q1 − q0), from J itself: column l
+    changes by ``dcol_l/dt = ω_l × col_l + [â_l × v_l; 0]`` (revolute l; prismatic: the first term), ω_l =
+    Σ_{revolute k < l} Δq_k â_k the rotation of the joints before l, v_l = Σ_{k ≥ l} Δq_k ∂_k p_E the motion
+    of p_E by l and the joints after (J's linear columns), so ‖dJ/dt‖_F² ≤ Σ_l (|ω_l| |col_l| + |v_l|)²."""
+    nj = jchain.shape[0] - 1
+    wx = 0.0
+    wy = 0.0
+    wz = 0.0
+    vx = 0.0
+    vy = 0.0
+    vz = 0.0
+    for k in range(nj):  # v_1: every joint's share of p_E's motion
+        col = int(jchain[k, 34])
+        d = q1[col] - q0[col]
+        vx += d * J[0, col]
+        vy += d * J[1, col]
+        vz += d * J[2, col]
+    acc = 0.0
+    for k in range(nj):
+        col = int(jchain[k, 34])
+        d = q1[col] - q0[col]
+        c2 = 0.0
+        for i in range(6):
+            c2 += J[i, col] * J[i, col]
+        a = math.sqrt((wx * wx + wy * wy + wz * wz) * c2)
+        if jchain[k, 33] == 0.0:
+            a += math.sqrt(vx * vx + vy * vy + vz * vz)
+            wx += d * J[3, col]
+            wy += d * J[4, col]
+            wz += d * J[5, col]
+        acc += a * a
+        vx -= d * J[0, col]  # v_{l+1}
+        vy -= d * J[1, col]
+        vz -= d * J[2, col]
+    return math.sqrt(acc)
+
+
+@njit(cache=True)
+def _jacobian_curvature(jchain, lower, upper, q0, q1):
+    """A bound [per unit t²] on how fast :func:`_jacobian_speed`'s bound can grow along the edge: each term
+    ``|ω_l| |col_l| + |v_l|`` changes at most at S² (3 C + 2 R') (S = Σ|Δq_i|, R ≥ |p_E − o_l| over the box as
+    in :func:`jacobian_rates_into`, C = √(R² + 1) ≥ |col_l|, R' = max(R, 1) ≥ |∂_k p_E|; |dω_l/dt| ≤ S²,
+    |dcol_l/dt| ≤ S C + S R', |dv_l/dt| ≤ S (S C + S R')), and the root of their squares' sum by √nj that."""
+    nj = jchain.shape[0] - 1
+    f = jchain[nj]
+    r = math.sqrt(f[0] ** 2 + f[1] ** 2 + f[2] ** 2)
+    for j in range(nj, 0, -1):
+        row = jchain[j - 1]
+        if j > 1:
+            r += math.sqrt(row[0] ** 2 + row[1] ** 2 + row[2] ** 2)
+        if row[33] != 0.0:
+            col = int(row[34])
+            r += max(abs(lower[col]), abs(upper[col]))
+    S = 0.0
+    for i in range(q0.shape[0]):
+        S += abs(q1[i] - q0[i])
+    return math.sqrt(nj) * S * S * (3.0 * math.sqrt(r * r + 1.0) + 2.0 * max(r, 1.0))
 
 
 @njit(cache=True)
@@ -810,6 +883,7 @@ def motion_valid_bounded(q0, q1, step, lower, upper, chain, jchain, spheres, obs
     q = np.empty(m)
     VP = np.empty((spheres.shape[0], chain.shape[0]))
     per_sample = _edge_rates_into(q0, q1, chain, rates, jrates, VP) / n
+    quad = 0.5 * _jacobian_curvature(jchain, lower, upper, q0, q1) / (n * n)
     cap = n if _inside(q0, q1, lower, upper) else 0
     clear = np.zeros(n + 1, dtype=np.bool_)  # proven collision-free
     cond = np.zeros(n + 1, dtype=np.bool_)  # proven conditioned at ratio_floor
@@ -836,7 +910,8 @@ def motion_valid_bounded(q0, q1, step, lower, upper, chain, jchain, spheres, obs
             if not cond[j] or (j == n and own > 0.0):
                 sincos_into(q, sq, cq)
                 fk_core(q, cq, sq, jchain, J, pos, rot)
-                r = _sigma_cover(J, ratio_floor, own, per_sample, cap, sv, B)
+                lin2 = _jacobian_speed(J, jchain, q0, q1) / n
+                r = _sigma_cover(J, ratio_floor, own, per_sample, lin2, quad, cap, sv, B)
                 if r < 0:
                     return False
                 if ratio_floor > 0.0:
