@@ -496,3 +496,43 @@ def test_the_bounded_edge_check_gives_the_sampled_edge_checks_verdicts(mbm, floo
                 assert every == bounded, (p["scene"], q0.tolist(), q1.tolist())
                 verdicts.append(every)
     assert 0.2 < np.mean(verdicts) < 0.9
+
+
+def test_the_bounded_edge_check_on_an_arm_with_a_prismatic_joint():
+    """Fetch (MBM's spherized model: a prismatic torso, 8 joints): motion_valid_bounded against motion_valid on
+    160 edges of 0.05–1.5 rad in two of its scenes at two floors (the prismatic joint's rate: 1 per unit, its
+    travel in the reach of the joints after it), the same verdicts, both met; and its sphere rates bound the
+    spheres' motion (Pinocchio's placements)."""
+    from pnskit.kernel import sphere_collision as sc
+
+    arm = load_arm(DATA / "fetch_spherized.urdf")
+    assert "prismatic" in arm.joint_types
+    problems = json.load(gzip.open(DATA / "mbm_fetch.json.gz", "rt"))["problems"]
+    first: dict = {}
+    for p in problems:
+        first.setdefault(p["scene"], p)
+    rng = np.random.default_rng(42)
+    verdicts = []
+    for p in list(first.values())[:2]:
+        fast = compiled_validity(ValidityChecker(arm, load_scene(p).obstacles, clearance=0.005))
+        assert fast is not None
+        for floor in (RATIO_MARGIN, 16.0):
+            lo, up, ch, jc, sp, ob, pa, gr, cl, fl = fast._args(floor)
+            Q = arm.random_configuration(rng, 200)
+            for q0 in Q[fast.valid(Q, floor=floor)][:40]:
+                d = rng.normal(size=arm.nq)
+                q1 = np.clip(q0 + rng.choice([0.05, 0.3, 0.7, 1.5]) * d / np.linalg.norm(d), arm.lower, arm.upper)
+                every = sc.motion_valid(q0, q1, 0.01, lo, up, ch, jc, sp, ob, pa, gr, cl, fl, fl)
+                assert every == sc.motion_valid_bounded(q0, q1, 0.01, lo, up, ch, jc, sp, ob, pa, gr, cl, fl, fl,
+                                                        fast.rates, fast.jrates)
+                verdicts.append(every)
+    assert len(verdicts) == 160 and 0.2 < np.mean(verdicts) < 0.95
+    # the sphere rates against Pinocchio's placements over small steps (the torso's included)
+    m, cm = fast.model, fast.model.collision
+    S, col = m.n_spheres, m.chain[:-1, 34].astype(int)
+    for q in arm.random_configuration(rng, 100):
+        step = 1e-4 * rng.normal(size=arm.nq)
+        q2 = np.clip(q + step, arm.lower, arm.upper)
+        moved = np.linalg.norm(np.array([M.translation for M in cm.body_placements(q2)[:S]])
+                               - np.array([M.translation for M in cm.body_placements(q)[:S]]), axis=1)
+        assert (moved <= (fast.rates[:S] * np.abs(q2 - q)[col][None, :]).sum(axis=1) * (1 + 1e-9) + 1e-15).all()
