@@ -291,7 +291,6 @@ class CollisionModel:
         geometry_model: the arm's ``pinocchio.GeometryModel`` to use instead of its URDF's.
 
     Attributes:
-        pairs: ``(name_1, name_2)`` per checked pair (arm body names are the URDF's ``link_k``).
         names: every body name (arm bodies, then obstacles).
 
     Not thread-safe (one Pinocchio data per model); use one per thread.
@@ -310,9 +309,10 @@ class CollisionModel:
         self.data = arm.model.createData()
         self.obstacles: tuple[Obstacle, ...] = tuple(self._named(obstacles))
         if geometry_model is None:  # the arm's bodies and self-collision pairs: once per arm (_arm_bodies)
-            base, self_pairs, body_joint = _arm_bodies(arm, srdf, allowed_pairs, self_collision)
+            base, self_pairs, body_joint, arm_names = _arm_bodies(arm, srdf, allowed_pairs, self_collision)
         else:
-            base, self_pairs, body_joint = _bodies(arm, geometry_model.copy(), srdf, allowed_pairs, self_collision)
+            base, self_pairs, body_joint, arm_names = _bodies(arm, geometry_model.copy(), srdf, allowed_pairs,
+                                                              self_collision)
         gm = base.copy()  # the arm's bodies with the self-collision pairs; the obstacles are added to a copy
         self.n_arm = gm.ngeoms
         for ob in self.obstacles:
@@ -320,22 +320,48 @@ class CollisionModel:
             gm.addGeometryObject(go)
         pairs = list(self_pairs)
         self._fixed = [i for i in range(self.n_arm) if body_joint[i] == 0]
+        moving = [i for i in range(self.n_arm) if body_joint[i] != 0]
         for k in range(len(self.obstacles)):
             o = self.n_arm + k
-            obstacle_pairs = [(i, o) for i in range(self.n_arm) if body_joint[i] != 0]
-            for i, j in obstacle_pairs:
-                gm.addCollisionPair(pin.CollisionPair(i, j))
-            pairs.extend(obstacle_pairs)
-        self.geometry_model = gm
+            pairs.extend((i, o) for i in moving)
+        self._gm = gm
+        # the obstacle pairs enter the GeometryModel at its first use (geometry_model): ~1.5 µs a pair, and
+        # the compiled sphere checks (pnskit.plan.sphere_model) read the bodies and _pair_index only
+        self._pending = len(self_pairs)
         self._geometry_data = None  # built at the first coal query (geometry_data): ~2.5 µs a pair
         self._tolerances_set = False  # the distance queries' tolerances: at the first one (_distance_ready)
-        self.names: tuple[str, ...] = tuple(g.name for g in gm.geometryObjects)
-        first, second = zip(*pairs, strict=True) if pairs else ((), ())
-        self.pairs: tuple[tuple[str, str], ...] = tuple(zip(map(self.names.__getitem__, first),
-                                                            map(self.names.__getitem__, second), strict=True))
+        self.names: tuple[str, ...] = arm_names + tuple(o.name for o in self.obstacles)
         self._pair_index = pairs
+        # the arm's cached bodies (one object per arm and SRDF, _arm_bodies), None for a given geometry_model:
+        # what per-arm caches of derived data (pnskit.plan.sphere_model) may key on
+        self._arm_token = self_pairs if geometry_model is None else None
+        self._pair_names: tuple[tuple[str, str], ...] | None = None  # pairs, at its first read
         self._joint = list(body_joint) + [0] * len(self.obstacles)
         self._check_fixed_bodies()
+
+    @property
+    def geometry_model(self):
+        """Pinocchio's ``GeometryModel``: the arm's bodies, then the obstacles, with every checked pair
+        (:attr:`pairs`' order; the obstacle pairs added at the first read)."""
+        if self._pending < len(self._pair_index):
+            for i, j in self._pair_index[self._pending:]:
+                self._gm.addCollisionPair(pin.CollisionPair(i, j))
+            self._pending = len(self._pair_index)
+        return self._gm
+
+    @property
+    def geometry_objects(self):
+        """The ``GeometryObject`` list of :attr:`geometry_model` (the arm's bodies, then the obstacles),
+        without adding the pending collision pairs."""
+        return self._gm.geometryObjects
+
+    @property
+    def pairs(self) -> tuple[tuple[str, str], ...]:
+        """``(name_1, name_2)`` per checked pair (arm body names are the URDF's ``link_k``)."""
+        if self._pair_names is None:
+            names = self.names
+            self._pair_names = tuple((names[i], names[j]) for i, j in self._pair_index)
+        return self._pair_names
 
     @property
     def geometry_data(self):
@@ -382,7 +408,7 @@ class CollisionModel:
             return
         import coal
 
-        bodies = self.geometry_model.geometryObjects
+        bodies = self.geometry_objects
         # both on joint 0 (the world, identity): their placements are their world poses (oMg), at any q
         for i in self._fixed:
             for k, ob in enumerate(self.obstacles):
@@ -539,7 +565,7 @@ def _srdf_beside(arm) -> Path | None:
     return path if path is not None and path.is_file() else None
 
 
-#: Per arm: ``{key: (geometry model with its self-collision pairs, the pairs, each body's joint)}``
+#: Per arm: ``{key: (geometry model with its self-collision pairs, the pairs, each body's joint, their names)}``
 #: (:func:`_arm_bodies`); an entry lives as long as its arm.
 _ARM_BODIES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -566,7 +592,7 @@ def _arm_bodies(arm, srdf, allowed_pairs, self_collision: bool):
 
 
 def _bodies(arm, gm, srdf, allowed_pairs, self_collision: bool):
-    """``(gm with its self-collision pairs, those pairs (i, j), each body's joint)`` (module doc)."""
+    """``(gm with its self-collision pairs, those pairs (i, j), each body's joint, each body's name)`` (module doc)."""
     if gm.ngeoms == 0:
         raise ModelError(f"arm {arm.model.name!r} has no collision geometry (no <collision> in its URDF); "
                          "pass geometry_model=pinocchio.GeometryModel")
@@ -589,7 +615,7 @@ def _bodies(arm, gm, srdf, allowed_pairs, self_collision: bool):
     gm.removeAllCollisionPairs()
     for i, j in pairs:
         gm.addCollisionPair(pin.CollisionPair(i, j))
-    return gm, tuple(pairs), tuple(body_joint)
+    return gm, tuple(pairs), tuple(body_joint), tuple(names)
 
 
 def _arm_geometry(arm):

@@ -106,22 +106,26 @@ def faster_detour(W: np.ndarray, checker: ValidityChecker, resolution: float, ve
         return W, Detour(False, bound, before, before)
     slack = 1.0 - times / bound
     rng = np.random.default_rng(seed)
-    state = compiled_validity(checker) or checker
+    fast = compiled_validity(checker)
     best, best_t, tried, valid = None, before, 0, 0
     for radius in RADII:
-        for _ in range(PER_RADIUS):
-            u = slack * rng.normal(size=len(qa))
-            lam = rng.uniform(0.1, 0.9)
-            norm = float(np.linalg.norm(u))
-            if not math.isfinite(norm) or norm <= 0:
-                continue
+        # one radius's candidates drawn in the loop's order (the same stream as one at a time), their probes
+        # checked in one compiled call: the verdicts of the one-by-one checks, ~60 Python calls fewer
+        U = np.empty((PER_RADIUS, len(qa)))
+        lam = np.empty(PER_RADIUS)
+        for k in range(PER_RADIUS):
+            U[k] = slack * rng.normal(size=len(qa))
+            lam[k] = rng.uniform(0.1, 0.9)
+        norms = np.array([math.sqrt(float(u.dot(u))) for u in U])  # np.linalg.norm's arithmetic: the same bits
+        keep = np.isfinite(norms) & (norms > 0)
+        # the arm's own limits, not the checker's (they admit rounding): timing holds the arm's
+        ws = np.clip(qa + lam[keep, None] * (qb - qa) + (radius / norms[keep])[:, None] * U[keep],
+                     checker.arm.lower, checker.arm.upper)
+        ok = _probes_valid(ws, qa, qb, checker, fast)
+        done = False
+        for w, w_ok in zip(ws, ok, strict=True):
             tried += 1
-            # the arm's own limits, not the checker's (they admit rounding): timing holds the arm's
-            w = np.clip(qa + lam * (qb - qa) + (radius / norm) * u, checker.arm.lower, checker.arm.upper)
-            # w, then the middle, a quarter and three quarters of both segments (a few µs each; the
-            # ends q_a, q_b are valid against r_min itself, not necessarily against the margin)
-            probes = [w] + [x + f * (y - x) for f in (0.5, 0.25, 0.75) for x, y in ((qa, w), (w, qb))]
-            if not all(state.is_valid(np.ascontiguousarray(x), floor=RATIO_MARGIN) for x in probes):
+            if not w_ok:
                 continue
             # a screen at 8 × the step first (most failing candidates fail it at an eighth of the cost)
             if not all(segment_valid(checker, x, y, r) for r in (SCREEN * resolution, resolution)
@@ -133,10 +137,34 @@ def faster_detour(W: np.ndarray, checker: ValidityChecker, resolution: float, ve
             if t < best_t:
                 best, best_t = C, t
             if valid >= EVALUATIONS or best_t <= (1.0 + GOOD) * bound:
+                done = True
                 break
-        else:
-            continue
-        break
+        if done:
+            break
     if best is None or best_t > (1.0 - GAIN) * before:
         return W, Detour(False, bound, before, before, tried, valid)
     return best, Detour(True, bound, before, best_t, tried, valid)
+
+
+#: Where a candidate via point w is probed before its segments are checked: w, then the middle, a quarter and
+#: three quarters of q_a → w and of w → q_b (a few µs each; the ends q_a, q_b are valid against r_min itself,
+#: not necessarily against the margin).
+_PROBES = (0.5, 0.25, 0.75)
+
+
+def _probes_valid(ws: np.ndarray, qa: np.ndarray, qb: np.ndarray, checker: ValidityChecker, fast) -> np.ndarray:
+    """(M,) bool: each candidate ``ws[k]`` and its probes (:data:`_PROBES`) valid at ``RATIO_MARGIN`` · r_min
+    — the candidates first, the probes of those that pass after, each set in one call on the compiled checks
+    (``fast``; else :meth:`ValidityChecker.is_valid` one by one)."""
+    def valid(X: np.ndarray) -> np.ndarray:
+        if fast is not None:
+            return fast.valid(X, floor=RATIO_MARGIN)
+        return np.array([checker.is_valid(np.ascontiguousarray(x), floor=RATIO_MARGIN) for x in X], dtype=bool)
+
+    ok = valid(ws) if len(ws) else np.zeros(0, dtype=bool)
+    keep = np.flatnonzero(ok)
+    if len(keep):
+        W = ws[keep]
+        probes = np.concatenate([x + f * (y - x) for f in _PROBES for x, y in ((qa, W), (W, qb))])
+        ok[keep] = valid(probes).reshape(2 * len(_PROBES), len(keep)).all(axis=0)
+    return ok

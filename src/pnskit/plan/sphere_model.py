@@ -108,26 +108,10 @@ class SphereModel:
 def sphere_model(collision: CollisionModel) -> SphereModel | None:
     """The :class:`SphereModel` of ``collision``, or ``None`` when an arm body is not a sphere or
     an obstacle is a mesh (those stay with coal)."""
-    import coal
-
-    arm = collision.arm
-    gm = collision.geometry_model
-    rows = []
-    for g in list(gm.geometryObjects)[:collision.n_arm]:
-        if not isinstance(g.geometry, coal.Sphere):
-            return None
-        # pinocchio: oMg = oMi[parentJoint] · placement; a sphere's centre is the placement's origin
-        rows.append([float(g.parentJoint), *np.asarray(g.placement.translation, dtype=float), g.geometry.radius])
-    arm_spheres = np.array(rows, dtype=float).reshape(-1, 5)
-    S = len(arm_spheres)
-    links = sorted({int(j) for j in arm_spheres[:, 0]})
-    bounds: list[list[float]] = []
-    for j in links:  # the smallest sphere about the link's centroid enclosing its spheres
-        mine = arm_spheres[arm_spheres[:, 0] == j]
-        c = mine[:, 1:4].mean(axis=0)
-        r = float((np.linalg.norm(mine[:, 1:4] - c, axis=1) + mine[:, 4]).max()) * (1 + 1e-12) + 1e-12
-        bounds.append([float(j), *c, r])
-    spheres = np.vstack([arm_spheres, np.array(bounds).reshape(-1, 5)])
+    part = _arm_part(collision)
+    if part is None:
+        return None
+    spheres, S, chain, self_pairs, moving, order_s, groups_s = part
     G = len(spheres)
     obstacles = np.zeros((len(collision.obstacles), 16))
     for k, ob in enumerate(collision.obstacles):
@@ -142,16 +126,73 @@ def sphere_model(collision: CollisionModel) -> SphereModel | None:
             row[0], row[13] = sc.SPHERE, ob.size[0]
         else:
             return None
-    # the collision model's geometry indices: the arm bodies (= the S spheres), then the obstacles
-    pairs = np.array(collision._pair_index, dtype=np.int64).reshape(-1, 2)
-    pairs[pairs[:, 1] >= S, 1] += G - S
-    joint = arm_spheres[:, 0].astype(int)
-    order, groups = grouping(spheres, pairs)
+    # the collision model's geometry indices: the arm bodies (= the S spheres), then the obstacles; its pairs
+    # are its self pairs, then per obstacle k every moving body (CollisionModel)
+    K, n_self = len(collision.obstacles), len(self_pairs)
+    if len(collision._pair_index) == n_self + K * len(moving):
+        obstacle_pairs = np.column_stack([np.tile(moving, K), np.repeat(G + np.arange(K, dtype=np.int64), len(moving))])
+    else:  # not the layout above: read them
+        obstacle_pairs = np.array(collision._pair_index[n_self:], dtype=np.int64).reshape(-1, 2)
+        obstacle_pairs[obstacle_pairs[:, 1] >= S, 1] += G - S
+    pairs = np.ascontiguousarray(np.vstack([self_pairs, obstacle_pairs]), dtype=np.int64)
+    # grouping() puts the obstacle groups first: the obstacle pairs' grouping, then the self pairs' (per arm)
+    order_o, groups_o = grouping(spheres, obstacle_pairs)
+    order = np.concatenate([order_o + n_self, order_s])
+    groups = np.ascontiguousarray(np.vstack([groups_o, groups_s + np.array([len(obstacle_pairs)] * 2 + [0, 0])]),
+                                  dtype=np.int64)
     grouped = np.ascontiguousarray(pairs[order])
+    return SphereModel(collision, spheres, S, obstacles, pairs, grouped, groups, chain, order)
+
+
+#: Per arm: the arm's part of a :class:`SphereModel` (:func:`_arm_part`) by its collision model's arm bodies.
+_ARM_PARTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _arm_part(collision: CollisionModel):
+    """``(spheres (G, 5), S, chain, self pairs (n, 2), moving bodies, order, groups)`` of ``collision``'s arm —
+    its spheres and link bounds, the flat chain, the self pairs with their grouping (:func:`grouping`) and the
+    bodies not fixed to the world — or ``None`` when a body is not a sphere. It depends on the arm's bodies
+    only: cached per arm for the collision models built on the arm's cached bodies (``_arm_token``)."""
+    token = collision._arm_token
+    per_arm = _ARM_PARTS.setdefault(collision.arm, {}) if token is not None else {}
+    hit = per_arm.get(id(token))
+    if hit is not None and hit[0] is token:  # the entry holds its token: an id is not reused while it lives
+        return hit[1]
+    part = _arm_part_of(collision)
+    if token is not None:
+        per_arm[id(token)] = (token, part)
+    return part
+
+
+def _arm_part_of(collision: CollisionModel):
+    import coal
+
+    arm = collision.arm
+    rows = []
+    for g in list(collision.geometry_objects)[:collision.n_arm]:
+        if not isinstance(g.geometry, coal.Sphere):
+            return None
+        # pinocchio: oMg = oMi[parentJoint] · placement; a sphere's centre is the placement's origin
+        rows.append([float(g.parentJoint), *np.asarray(g.placement.translation, dtype=float), g.geometry.radius])
+    arm_spheres = np.array(rows, dtype=float).reshape(-1, 5)
+    S = len(arm_spheres)
+    links = sorted({int(j) for j in arm_spheres[:, 0]})
+    bounds: list[list[float]] = []
+    for j in links:  # the smallest sphere about the link's centroid enclosing its spheres
+        mine = arm_spheres[arm_spheres[:, 0] == j]
+        c = mine[:, 1:4].mean(axis=0)
+        r = float((np.linalg.norm(mine[:, 1:4] - c, axis=1) + mine[:, 4]).max()) * (1 + 1e-12) + 1e-12
+        bounds.append([float(j), *c, r])
+    spheres = np.vstack([arm_spheres, np.array(bounds).reshape(-1, 5)])
+    joint = arm_spheres[:, 0].astype(int)
+    n_self = sum(1 for _, j in collision._pair_index if j < S)  # the self pairs come first (CollisionModel)
+    self_pairs = np.array(collision._pair_index[:n_self], dtype=np.int64).reshape(-1, 2)
+    order, groups = grouping(spheres, self_pairs)
+    moving = np.array([i for i in range(S) if collision._joint[i] != 0], dtype=np.int64)
     last = int(joint.max()) if S else 0
     frame = next(i for i, f in enumerate(arm.model.frames) if int(f.parentJoint) == max(last, 1))
     chain = arm.chain_kernel(frame).chain
-    return SphereModel(collision, spheres, S, obstacles, pairs, grouped, groups, chain, order)
+    return spheres, S, chain, self_pairs, moving, order, groups
 
 
 def grouping(spheres: np.ndarray, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -302,6 +343,7 @@ class CompiledValidity:
         kept = np.flatnonzero(~(self._proven | out_of_reach(model, self.lower, self.upper, self.clearance)))
         order, self.groups = grouping(model.spheres, model.pairs[kept])
         self.grouped = np.ascontiguousarray(model.pairs[kept[order]])
+        self._kept_order = np.ascontiguousarray(kept[order], dtype=np.int64)  # grouped row → the model's pair
 
     def _args(self, floor: float):
         m = self.model
@@ -350,11 +392,15 @@ class CompiledValidity:
         return out
 
     def _screen(self, Q: np.ndarray, floor: float) -> tuple[np.ndarray, np.ndarray]:
+        # the pairs the state checks keep: a proven bound (self_pair_bounds, out_of_reach: the compiled distance
+        # > clearance + PROOF_GUARD everywhere in the box, 10 × the compiled distance's disagreement with coal)
+        # clears the others inside the box, where a row that is not of code 1 lies
         m = self.model
         code = np.empty(len(Q), dtype=np.int8)
         near = np.zeros((len(Q), len(m.pairs)), dtype=np.bool_)
-        sc.screen_states(Q, self.lower, self.upper, m.chain, self.jchain, m.spheres, m.obstacles, m.grouped, m.order,
-                         m.groups, self.clearance + NEAR, floor * self.r_min, self._proven, code, near)
+        sc.screen_states(Q, self.lower, self.upper, m.chain, self.jchain, m.spheres, m.obstacles, self.grouped,
+                         self._kept_order, self.groups, self.clearance + NEAR, floor * self.r_min, self._proven, code,
+                         near)
         return code, near
 
     def _coal_hits(self, Q: np.ndarray, rows: np.ndarray, near: np.ndarray) -> list[int]:
@@ -396,7 +442,7 @@ class CompiledValidity:
         """``(parent joint, placement, coal geometry)`` of every body of the collision model, read once."""
         if self._body_list is None:
             self._body_list = [(int(g.parentJoint), g.placement, g.geometry)
-                               for g in self.model.collision.geometry_model.geometryObjects]
+                               for g in self.model.collision.geometry_objects]
         return self._body_list
 
     def motion_valid(self, q0: np.ndarray, q1: np.ndarray, resolution: float, floor: float = RATIO_MARGIN,

@@ -53,7 +53,7 @@ from ..errors import InputError, SolverError
 from ..kernel.speed_passes import reachability_into, speed_passes_into
 from ._extras import import_toppra
 
-__all__ = ["Timed", "ToppSolver", "TOPP_SOLVERS", "time_optimal",
+__all__ = ["Timed", "ToppSolver", "TOPP_SOLVERS", "time_optimal", "not_a_knot",
            "knot_grid", "rest_to_rest_bound", "rest_to_rest_times", "estimate_duration",
            "conservative", "time_path", "envelope_ratios", "TimingError", "DEFAULT_SAFETY", "GRID_POINTS",
            "MIN_PER_KNOT", "GRID_REFINEMENTS", "MAX_SAMPLES"]
@@ -164,13 +164,14 @@ def estimate_duration(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, accele
     maximum velocity curve. A forward pass xₖ₊₁ = min(MVC, xₖ + 2 Δs u_max(xₖ)) from rest and a
     backward one xₖ = min(xₖ, xₖ₊₁ − 2 Δs u_min(xₖ₊₁)) to rest (explicit Euler in s), then
     T = Σ 2 Δs / (√xₖ + √xₖ₊₁)."""
-    from scipy.interpolate import CubicSpline
-
     v, a = _limits(velocity, acceleration)
     s = np.asarray(s, dtype=float)
     if len(s) < 2 or np.any(np.diff(s) <= 0):
         raise InputError("the path parameter must have ≥ 2 strictly increasing samples")
-    spline = CubicSpline(s, np.asarray(Q, dtype=float), bc_type="not-a-knot")
+    Q = np.asarray(Q, dtype=float)
+    if not (np.isfinite(s).all() and np.isfinite(Q).all()):
+        raise InputError("the path's samples must be finite")
+    spline = not_a_knot(s, Q)
     g = knot_grid(s, n)
     p, c = spline(g, 1), spline(g, 2)
     ap = np.maximum(np.abs(p), 1e-12)  # q'ᵢ = 0: the limit of the bound below is |cᵢ| x ≤ aᵢ
@@ -189,6 +190,46 @@ def estimate_duration(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, accele
     if np.any(rsum <= 0):
         return math.inf  # a stretch the estimate cannot cross (TOPP-RA would fail there too)
     return float(np.sum(2.0 * ds / rsum))
+
+
+def not_a_knot(s: np.ndarray, Q: np.ndarray):
+    """scipy's ``CubicSpline(s, Q, bc_type="not-a-knot")`` for a strictly increasing, finite ``s`` (K,) and
+    finite ``Q`` (K, n) — the same arithmetic (its tridiagonal system for q' at the knots, LAPACK's gtsv as
+    its ``solve_banded``, then the Hermite coefficients), so the same coefficients bit for bit (tests), as a
+    ``scipy.interpolate.PPoly`` without CubicSpline's input checks and array-API dispatch (~0.3 ms a build,
+    three or more per planned path). K < 4 (a line, a parabola): CubicSpline itself."""
+    from scipy.interpolate import CubicSpline, PPoly
+    from scipy.linalg import get_lapack_funcs
+
+    x = np.asarray(s, dtype=float)
+    y = np.asarray(Q, dtype=float)
+    n = len(x)
+    if n < 4 or y.ndim != 2:
+        return CubicSpline(x, y, bc_type="not-a-knot")
+    dx = np.diff(x)
+    dxr = dx.reshape(-1, 1)
+    slope = np.diff(y, axis=0) / dxr
+    A = np.zeros((3, n))  # banded: the upper diagonal, the diagonal, the lower diagonal
+    b = np.empty((n, y.shape[1]))
+    A[1, 1:-1] = 2 * (dx[:-1] + dx[1:])
+    A[0, 2:] = dx[:-1]
+    A[-1, :-2] = dx[1:]
+    b[1:-1] = 3 * (dxr[1:] * slope[:-1] + dxr[:-1] * slope[1:])
+    A[1, 0] = dx[1]
+    A[0, 1] = x[2] - x[0]
+    d = x[2] - x[0]
+    b[0] = ((dxr[0] + 2 * d) * dxr[1] * slope[0] + dxr[0] ** 2 * slope[1]) / d
+    A[1, -1] = dx[-2]
+    A[-1, -2] = x[-1] - x[-3]
+    d = x[-1] - x[-3]
+    b[-1] = (dxr[-1] ** 2 * slope[-2] + (2 * d + dxr[-1]) * dxr[-2] * slope[-1]) / d
+    gtsv, = get_lapack_funcs(("gtsv",), (A, b))
+    _, _, _, m, info = gtsv(A[2, :-1], A[1, :], A[0, 1:], b, True, True, True, True)
+    if info != 0:  # a singular system (not for increasing s): scipy's own path and its error
+        return CubicSpline(x, y, bc_type="not-a-knot")
+    t = (m[:-1] + m[1:] - 2 * slope) / dxr
+    c = np.stack((t / dxr, (slope - m[:-1]) / dxr - t, m[:-1], y[:-1]))
+    return PPoly.construct_fast(c, x)
 
 
 def _sample(path, gridpoints: np.ndarray, sd: np.ndarray, dt: float):
@@ -311,7 +352,9 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
     if compiled:
         from scipy.interpolate import CubicSpline
 
-        path = CubicSpline(s, Q, bc_type=bc_type)  # what toppra's SplineInterpolator builds
+        # what toppra's SplineInterpolator builds
+        finite = bool(np.isfinite(s).all() and np.isfinite(Q).all())
+        path = not_a_knot(s, Q) if bc_type == "not-a-knot" and finite else CubicSpline(s, Q, bc_type=bc_type)
     else:
         import_toppra()  # without matplotlib.pyplot (_extras)
         import toppra as ta
