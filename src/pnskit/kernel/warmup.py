@@ -22,6 +22,8 @@ from .map_query import map_query_into
 from .nullspace_qp import solve_nullspace_basis_into, solve_nullspace_step
 from .pns_core import handle_singular_values, modify_singular_values, pns_core
 from .rank_projection import rank_distance_into
+from .ratio_bound import min_ratio_kinematics as sharp_min_ratio_kinematics
+from .ratio_bound import ratio_at_least
 from .relations import relation_distance_into
 from .speed_passes import reachability_into, speed_passes_into
 from .sphere_collision import (
@@ -205,6 +207,9 @@ def _warm_spheres(ck: ChainKernel) -> None:
     well_conditioned(np.eye(6, 8), 1e-3)
     min_ratio(np.zeros((3, 8)), ck.chain, 2)
     min_ratio_kinematics(np.zeros((3, 8)), ck.chain, 2, np.empty((3, 6, 8)), np.empty((3, 3)), np.empty((3, 3, 3)))
+    ratio_at_least(np.eye(6, 8), 1e-3)
+    sharp_min_ratio_kinematics(np.zeros((3, 8)), ck.chain, 2, np.empty((3, 6, 8)), np.empty((3, 3)),
+                               np.empty((3, 3, 3)))
     pair_minima(q[None], ck.chain, spheres, obstacles, pairs, np.empty(4))
     screen_states(q[None], lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, np.arange(4), groups, 0.02, 1e-3,
                   np.zeros(4, np.bool_), np.empty(1, np.int8), np.zeros((1, 4), np.bool_))

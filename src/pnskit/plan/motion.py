@@ -530,14 +530,14 @@ def _concatenated(parts: list[Timed]) -> Timed:
 
 def _kinematics(checker: ValidityChecker, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """``(J (N, 6, n), p (N, 3), R (N, 3, 3), min σ_min/σ_max)`` of the task frame at the samples, one compiled
-    pass (:func:`~pnskit.kernel.sphere_collision.min_ratio_kinematics`; the ratio as
-    :meth:`ValidityChecker.min_ratio`)."""
-    from ..kernel.sphere_collision import min_ratio_kinematics
+    pass (:func:`~pnskit.kernel.ratio_bound.min_ratio_kinematics`: the SVD's minimum, as
+    :meth:`ValidityChecker.min_ratio`; the SVD at every 32nd sample and where its sharp test cannot exclude one)."""
+    from ..kernel.ratio_bound import min_ratio_kinematics
 
     Q = np.ascontiguousarray(Q, dtype=float)
     N, n = Q.shape
     J, P, R = np.empty((N, 6, n)), np.empty((N, 3)), np.empty((N, 3, 3))
-    ratio = float(min_ratio_kinematics(Q, checker.kernel.chain, 16, J, P, R)) if N else math.inf
+    ratio = float(min_ratio_kinematics(Q, checker.kernel.chain, 32, J, P, R)) if N else math.inf
     return J, P, R, ratio
 
 

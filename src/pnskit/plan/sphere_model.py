@@ -34,11 +34,15 @@ __all__ = ["SphereModel", "CompiledValidity", "compiled_validity", "sphere_model
 
 #: [m] :meth:`CompiledValidity.reasons` asks coal about every pair whose compiled distance is below
 #: clearance + NEAR (``math.inf``: every pair, as :meth:`ValidityChecker.reasons`). The compiled distance
-#: of a pair is coal's, of the same two shapes at the same placements, to < 1e-7 m (the sphere centres
-#: Pinocchio's to 1e-12 m; tests/test_sphere_collision.py), so a pair it places 1 mm beyond the clearance
-#: is free by coal's query too, with 10⁴ × that disagreement to spare; coal decides every pair nearer
-#: (it was 2 cm: 2–4 × the coal queries, half the verification's time on MBM problems).
-NEAR = 0.001
+#: of a pair is the exact distance of the two shapes (closed forms; the sphere centres Pinocchio's to
+#: 1e-12 m) and coal's to < 1e-7 m (tests/test_sphere_collision.py; coal's GJK tolerance is 1e-6 m), so a
+#: pair it places 10 µm beyond the clearance is free by the geometry and by coal's query, with 100 × the
+#: measured disagreement to spare: its verdict rests on that bound; coal decides every pair nearer. Every
+#: pair of every verified sample is thus decided by coal or by the compiled distance with that margin (or
+#: by a proven bound over the joint box: self_pair_bounds, out_of_reach). (It was 2 cm, then 1 mm: on MBM
+#: problems 50–200 samples of a path had a pair within 1 mm, each a forward kinematics and coal queries
+#: in Python, a third of the verification's time.)
+NEAR = 1e-5
 
 #: [rad] Grid step of :func:`self_pair_bounds`.
 PROOF_STEP = 0.05
