@@ -1,6 +1,6 @@
 """The parts of plan_motion around its search, made cheaper, against what they replaced or an oracle.
 
-Oracles: scipy's CubicSpline (bit for bit), numpy's SVD, coal through Pinocchio (ValidityChecker.reasons
+Oracles: scipy's CubicSpline and PPoly evaluation (bit for bit), numpy's SVD, coal through Pinocchio (ValidityChecker.reasons
 on the coal path), the collision model's own pair list, and a one-candidate-at-a-time faster_detour
 written out here (the loop before its probes were batched). On the vendored MotionBenchMaker Panda
 (59 spheres) and its scenes.
@@ -56,6 +56,25 @@ def test_not_a_knot_is_scipys_cubic_spline_bit_for_bit():
             assert np.array_equal(ours.c, ref.c) and np.array_equal(ours.x, ref.x)
             for nu in range(3):
                 assert np.array_equal(ours(x, nu), ref(x, nu))
+
+
+def test_the_compiled_spline_values_are_scipys_bit_for_bit():
+    """q, q', q'' of plan.timing's one-pass evaluation (kernel.spline_eval) against PPoly.__call__ at 0, 1, 2,
+    on seeded splines (CubicSpline's and not_a_knot's), at random points, the knots and beyond both ends."""
+    from scipy.interpolate import CubicSpline
+
+    from pnskit.plan.timing import _values
+
+    rng = np.random.default_rng(3)
+    for K in range(2, 20):
+        Q = rng.normal(size=(K, 7))
+        s = np.concatenate([[0.0], np.cumsum(rng.uniform(1e-3, 2.0, size=K - 1))])
+        x = np.concatenate([rng.uniform(s[0], s[-1], 300), s, [s[0] - 0.1, s[-1] + 0.1]])
+        for spline in (not_a_knot(s, Q), CubicSpline(s, Q, bc_type="not-a-knot")):
+            for ours, nu in zip(_values(spline, x), range(3), strict=True):
+                assert np.array_equal(ours, spline(x, nu))
+    nan = _values(not_a_knot(s, Q), np.array([np.nan, s[1]]))
+    assert np.isnan(nan[0][0]).all() and np.isfinite(nan[2][1]).all()
 
 
 def test_the_sharp_ratio_test_never_accepts_at_or_below_the_ratio_and_decides_more():

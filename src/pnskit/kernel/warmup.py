@@ -41,6 +41,7 @@ from .sphere_collision import (
 )
 from .sphere_collision import state_valid as sphere_state_valid
 from .sphere_rows import braking_speed, sphere_rows_into, sphere_step_into
+from .spline_eval import cubic_values_into
 from .step import pns_buffer_into, step_layout
 from .step_qp import solve_step_qp
 from .step_records import STATUS_CLOSED_FORM, QPReport, StepBuffers, StepConstants, StepProblem, StepQPData
@@ -208,6 +209,8 @@ def _warm_spheres(ck: ChainKernel) -> None:
     min_ratio(np.zeros((3, 8)), ck.chain, 2)
     min_ratio_kinematics(np.zeros((3, 8)), ck.chain, 2, np.empty((3, 6, 8)), np.empty((3, 3)), np.empty((3, 3, 3)))
     ratio_at_least(np.eye(6, 8), 1e-3)
+    cubic_values_into(np.zeros((4, 1, 2)), np.array([0.0, 1.0]), np.array([0.5]), np.empty((1, 2)), np.empty((1, 2)),
+                      np.empty((1, 2)))
     sharp_min_ratio_kinematics(np.zeros((3, 8)), ck.chain, 2, np.empty((3, 6, 8)), np.empty((3, 3)),
                                np.empty((3, 3, 3)))
     pair_minima(q[None], ck.chain, spheres, obstacles, pairs, np.empty(4))

@@ -250,11 +250,29 @@ def _sample(path, gridpoints: np.ndarray, sd: np.ndarray, dt: float):
     sdot = np.maximum(sd[i] + us[i] * tau, 0.0)
     sddot = np.where(t <= T, us[i], 0.0)
     sdot = np.where(t <= T, sdot, 0.0)
-    q = path(s)
-    d1 = path(s, 1)
+    q, d1, d2 = _values(path, s)
     qdot = d1 * sdot[:, None]
-    qddot = path(s, 2) * (sdot * sdot)[:, None] + d1 * sddot[:, None]
+    qddot = d2 * (sdot * sdot)[:, None] + d1 * sddot[:, None]
     return t, s, q, qdot, qddot, T
+
+
+def _values(path, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``path(s)``, ``path(s, 1)``, ``path(s, 2)``: for a piecewise cubic of scipy's layout (CubicSpline,
+    :func:`not_a_knot`) in one compiled pass with scipy's arithmetic
+    (:func:`~pnskit.kernel.spline_eval.cubic_values_into`: the same values bit for bit), else three calls."""
+    from scipy.interpolate import PPoly
+
+    c = getattr(path, "c", None)
+    if isinstance(path, PPoly) and c is not None and c.ndim == 3 and c.shape[0] == 4 and c.dtype == np.float64 \
+            and path.extrapolate is True:
+        from ..kernel.spline_eval import cubic_values_into
+
+        S = np.ascontiguousarray(s, dtype=float)
+        n = c.shape[2]
+        q, d1, d2 = np.empty((len(S), n)), np.empty((len(S), n)), np.empty((len(S), n))
+        cubic_values_into(np.ascontiguousarray(c), np.ascontiguousarray(path.x, dtype=float), S, q, d1, d2)
+        return q, d1, d2
+    return path(s), path(s, 1), path(s, 2)
 
 
 def knot_grid(s: np.ndarray, n: int) -> np.ndarray:
