@@ -63,7 +63,7 @@ def test_the_compiled_spline_values_are_scipys_bit_for_bit():
     on seeded splines (CubicSpline's and not_a_knot's), at random points, the knots and beyond both ends."""
     from scipy.interpolate import CubicSpline
 
-    from pnskit.plan.timing import _values
+    from pnskit.plan.timing import spline_values
 
     rng = np.random.default_rng(3)
     for K in range(2, 20):
@@ -71,9 +71,9 @@ def test_the_compiled_spline_values_are_scipys_bit_for_bit():
         s = np.concatenate([[0.0], np.cumsum(rng.uniform(1e-3, 2.0, size=K - 1))])
         x = np.concatenate([rng.uniform(s[0], s[-1], 300), s, [s[0] - 0.1, s[-1] + 0.1]])
         for spline in (not_a_knot(s, Q), CubicSpline(s, Q, bc_type="not-a-knot")):
-            for ours, nu in zip(_values(spline, x), range(3), strict=True):
+            for ours, nu in zip(spline_values(spline, x), range(3), strict=True):
                 assert np.array_equal(ours, spline(x, nu))
-    nan = _values(not_a_knot(s, Q), np.array([np.nan, s[1]]))
+    nan = spline_values(not_a_knot(s, Q), np.array([np.nan, s[1]]))
     assert np.isnan(nan[0][0]).all() and np.isfinite(nan[2][1]).all()
 
 

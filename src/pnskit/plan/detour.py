@@ -108,38 +108,35 @@ def faster_detour(W: np.ndarray, checker: ValidityChecker, resolution: float, ve
     rng = np.random.default_rng(seed)
     fast = compiled_validity(checker)
     best, best_t, tried, valid = None, before, 0, 0
-    for radius in RADII:
-        # one radius's candidates drawn in the loop's order (the same stream as one at a time), their probes
-        # checked in one compiled call: the verdicts of the one-by-one checks, ~60 Python calls fewer
-        U = np.empty((PER_RADIUS, len(qa)))
-        lam = np.empty(PER_RADIUS)
-        for k in range(PER_RADIUS):
-            U[k] = slack * rng.normal(size=len(qa))
-            lam[k] = rng.uniform(0.1, 0.9)
-        norms = np.array([math.sqrt(float(u.dot(u))) for u in U])  # np.linalg.norm's arithmetic: the same bits
-        keep = np.isfinite(norms) & (norms > 0)
-        # the arm's own limits, not the checker's (they admit rounding): timing holds the arm's
-        ws = np.clip(qa + lam[keep, None] * (qb - qa) + (radius / norms[keep])[:, None] * U[keep],
-                     checker.arm.lower, checker.arm.upper)
-        ok = _probes_valid(ws, qa, qb, checker, fast)
-        done = False
-        for w, w_ok in zip(ws, ok, strict=True):
-            tried += 1
-            if not w_ok:
-                continue
-            # a screen at 8 × the step first (most failing candidates fail it at an eighth of the cost)
-            if not all(segment_valid(checker, x, y, r) for r in (SCREEN * resolution, resolution)
-                       for x, y in ((qa, w), (w, qb))):
-                continue
-            valid += 1
-            C = np.array([qa, w, qb])
-            t = _estimate(C, v, a)
-            if t < best_t:
-                best, best_t = C, t
-            if valid >= EVALUATIONS or best_t <= (1.0 + GOOD) * bound:
-                done = True
-                break
-        if done:
+    # every candidate drawn in the loop's order (the same stream as one at a time: a candidate's draws do not
+    # depend on the verdicts before it), the probes of all of them checked in two compiled calls — the
+    # verdicts of the one-by-one checks, ~100 Python calls fewer; the loop below stops where it stopped
+    radius = np.repeat(np.asarray(RADII, dtype=float), PER_RADIUS)
+    U = np.empty((len(radius), len(qa)))
+    lam = np.empty(len(radius))
+    for k in range(len(radius)):
+        U[k] = slack * rng.normal(size=len(qa))
+        lam[k] = rng.uniform(0.1, 0.9)
+    norms = np.array([math.sqrt(float(u.dot(u))) for u in U])  # np.linalg.norm's arithmetic: the same bits
+    keep = np.isfinite(norms) & (norms > 0)
+    # the arm's own limits, not the checker's (they admit rounding): timing holds the arm's
+    ws = np.clip(qa + lam[keep, None] * (qb - qa) + (radius[keep] / norms[keep])[:, None] * U[keep],
+                 checker.arm.lower, checker.arm.upper)
+    ok = _probes_valid(ws, qa, qb, checker, fast)
+    for w, w_ok in zip(ws, ok, strict=True):
+        tried += 1
+        if not w_ok:
+            continue
+        # a screen at 8 × the step first (most failing candidates fail it at an eighth of the cost)
+        if not all(segment_valid(checker, x, y, r) for r in (SCREEN * resolution, resolution)
+                   for x, y in ((qa, w), (w, qb))):
+            continue
+        valid += 1
+        C = np.array([qa, w, qb])
+        t = _estimate(C, v, a)
+        if t < best_t:
+            best, best_t = C, t
+        if valid >= EVALUATIONS or best_t <= (1.0 + GOOD) * bound:
             break
     if best is None or best_t > (1.0 - GAIN) * before:
         return W, Detour(False, bound, before, before, tried, valid)

@@ -50,7 +50,7 @@ from .detour import faster_detour
 from .escape import DEFAULT_ESCAPE_RADIUS, bent_escapes, escapes
 from .shorten import shortened
 from .sphere_model import EDGE_PLANNERS, compiled_validity
-from .timing import Timed, TimingError, not_a_knot, time_optimal, time_path
+from .timing import Timed, TimingError, not_a_knot, spline_values, time_optimal, time_path
 from .trajectory import PlanStatus, Trajectory
 from .validity import COLLISION, LIMIT, MOTION_RESOLUTION, RATIO_MARGIN, SINGULARITY, ValidityChecker, ValidityOptions
 
@@ -418,7 +418,7 @@ def _search(arm: Arm, starts: list[np.ndarray], goals: list[np.ndarray], checker
 def _spline_samples(s: np.ndarray, W: np.ndarray, step: float) -> np.ndarray:
     """The not-a-knot cubic spline through (s, W) (the one TOPP-RA times) at spacing ≤ step."""
     m = max(2, int(math.ceil((s[-1] - s[0]) / step)) + 1)
-    return not_a_knot(s, W)(np.linspace(s[0], s[-1], m))
+    return spline_values(not_a_knot(s, W), np.linspace(s[0], s[-1], m))[0]
 
 
 def _chord(W: np.ndarray) -> np.ndarray:

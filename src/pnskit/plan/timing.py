@@ -53,7 +53,7 @@ from ..errors import InputError, SolverError
 from ..kernel.speed_passes import reachability_into, speed_passes_into
 from ._extras import import_toppra
 
-__all__ = ["Timed", "ToppSolver", "TOPP_SOLVERS", "time_optimal", "not_a_knot",
+__all__ = ["Timed", "ToppSolver", "TOPP_SOLVERS", "time_optimal", "not_a_knot", "spline_values",
            "knot_grid", "rest_to_rest_bound", "rest_to_rest_times", "estimate_duration",
            "conservative", "time_path", "envelope_ratios", "TimingError", "DEFAULT_SAFETY", "GRID_POINTS",
            "MIN_PER_KNOT", "GRID_REFINEMENTS", "MAX_SAMPLES"]
@@ -250,13 +250,13 @@ def _sample(path, gridpoints: np.ndarray, sd: np.ndarray, dt: float):
     sdot = np.maximum(sd[i] + us[i] * tau, 0.0)
     sddot = np.where(t <= T, us[i], 0.0)
     sdot = np.where(t <= T, sdot, 0.0)
-    q, d1, d2 = _values(path, s)
+    q, d1, d2 = spline_values(path, s)
     qdot = d1 * sdot[:, None]
     qddot = d2 * (sdot * sdot)[:, None] + d1 * sddot[:, None]
     return t, s, q, qdot, qddot, T
 
 
-def _values(path, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def spline_values(path, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``path(s)``, ``path(s, 1)``, ``path(s, 2)``: for a piecewise cubic of scipy's layout (CubicSpline,
     :func:`not_a_knot`) in one compiled pass with scipy's arithmetic
     (:func:`~pnskit.kernel.spline_eval.cubic_values_into`: the same values bit for bit), else three calls."""
