@@ -306,7 +306,7 @@ class CollisionModel:
                  geometry_model=None) -> None:
         self.arm = arm
         self.model = arm.model
-        self.data = arm.model.createData()
+        self._data = None  # Pinocchio's Data of the arm's model, at its first use (data)
         self.obstacles: tuple[Obstacle, ...] = tuple(self._named(obstacles))
         if geometry_model is None:  # the arm's bodies and self-collision pairs: once per arm (_arm_bodies)
             base, self_pairs, body_joint, arm_names = _arm_bodies(arm, srdf, allowed_pairs, self_collision)
@@ -338,6 +338,14 @@ class CollisionModel:
         self._pair_names: tuple[tuple[str, str], ...] | None = None  # pairs, at its first read
         self._joint = list(body_joint) + [0] * len(self.obstacles)
         self._check_fixed_bodies()
+
+    @property
+    def data(self):
+        """Pinocchio's ``Data`` of the arm's model for this collision model's queries (built at the first
+        use: the compiled sphere checks need it only for the pairs near contact)."""
+        if self._data is None:
+            self._data = self.model.createData()
+        return self._data
 
     @property
     def geometry_model(self):
