@@ -26,7 +26,7 @@ from pnskit.plan import motion as motion_module  # noqa: E402
 from pnskit.plan.scene import load_scene  # noqa: E402
 from pnskit.plan.shorten import segment_valid  # noqa: E402
 from pnskit.plan.sphere_model import compiled_validity, grouping, sphere_model  # noqa: E402
-from pnskit.plan.timing import not_a_knot, rest_to_rest_times  # noqa: E402
+from pnskit.plan.timing import MIN_PER_KNOT, estimate_duration, knot_grid, not_a_knot, rest_to_rest_times  # noqa: E402
 from pnskit.plan.validity import RATIO_MARGIN  # noqa: E402
 
 DATA = Path(__file__).resolve().parents[1] / "benchmarks" / "data" / "mbm"
@@ -75,6 +75,46 @@ def test_the_compiled_spline_values_are_scipys_bit_for_bit():
                 assert np.array_equal(ours, spline(x, nu))
     nan = spline_values(not_a_knot(s, Q), np.array([np.nan, s[1]]))
     assert np.isnan(nan[0][0]).all() and np.isfinite(nan[2][1]).all()
+
+
+def _estimate_by_numpy(s, Q, v, a, n):
+    """estimate_duration's curve as numpy expressions (before the compiled velocity_curve_into), its passes."""
+    from scipy.interpolate import CubicSpline
+
+    from pnskit.kernel.speed_passes import speed_passes_into
+
+    spline = CubicSpline(s, Q, bc_type="not-a-knot")
+    span = float(s[-1] - s[0])
+    g = np.concatenate([np.linspace(s[j], s[j + 1], max(MIN_PER_KNOT, int(math.ceil(n * (s[j + 1] - s[j]) / span)))
+                                    + 1)[:-1] for j in range(len(s) - 1)] + [s[-1:]])
+    p, c = spline(g, 1), spline(g, 2)
+    ap = np.maximum(np.abs(p), 1e-12)
+    beta = -c / np.where(p < 0, -ap, ap)
+    half = a / ap
+    den = beta[:, :, None] - beta[:, None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        meet = np.where(den > 0, (half[:, :, None] + half[:, None, :]) / den, np.inf).min(axis=(1, 2))
+    mvc = np.minimum(np.min((v / ap) ** 2, axis=1), meet)
+    ds = np.diff(g)
+    x = np.zeros(len(g))
+    speed_passes_into(np.ascontiguousarray(mvc), np.ascontiguousarray(half), np.ascontiguousarray(beta), ds, x)
+    r = np.sqrt(x)
+    return g, float(np.sum(2.0 * ds / (r[:-1] + r[1:])))
+
+
+def test_the_knot_grid_and_the_duration_estimate_equal_their_numpy_forms_bit_for_bit(mbm):
+    """knot_grid (one vectorised pass) against the per-interval np.linspace it replaces, estimate_duration
+    (its curve compiled) against the numpy expressions, on seeded paths of 2–13 knots at the Panda's limits."""
+    arm = mbm[0]
+    v, a = arm.velocity_limit, arm.acceleration_limit
+    rng = np.random.default_rng(9)
+    for K in range(2, 14):
+        Q = np.cumsum(rng.normal(size=(K, arm.nq)) * 0.3, axis=0)
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(Q, axis=0), axis=1))])
+        for n in (64, 200):
+            g, t = _estimate_by_numpy(s, Q, v, a, n)
+            assert np.array_equal(knot_grid(s, n), g)
+            assert estimate_duration(s, Q, v, a, n=n) == t
 
 
 def test_the_sharp_ratio_test_never_accepts_at_or_below_the_ratio_and_decides_more():

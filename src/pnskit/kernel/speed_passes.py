@@ -37,6 +37,39 @@ def speed_passes_into(mvc, half, beta, ds, x):
         x[k] = y if y < x[k] else x[k]
 
 
+@njit(cache=True)
+def velocity_curve_into(p, c, v, a, mvc, half, beta):
+    """The maximum velocity curve of :func:`pnskit.plan.timing.estimate_duration` from q' = ``p`` and
+    q'' = ``c`` (K, n) at its grid points and the limits ``v``, ``a`` (n,) — with |pᵢ| floored at 1e-12,
+    βᵢ = −cᵢ/pᵢ, hᵢ = aᵢ/|pᵢ| (into ``beta``, ``half``), ``mvc[k]`` = min(minᵢ (vᵢ/|pᵢ|)², min over the
+    pairs with βᵢ − βⱼ > 0 of (hᵢ + hⱼ)/(βᵢ − βⱼ)) — the same operations as the numpy expressions they
+    replace (a minimum is exact in any order). Finite inputs (the caller checks); the floor keeps every
+    division finite."""
+    K = p.shape[0]
+    n = p.shape[1]
+    ap = np.empty(n)
+    for k in range(K):
+        best = np.inf
+        for i in range(n):
+            x = abs(p[k, i])
+            x = x if x > 1e-12 else 1e-12
+            ap[i] = x
+            beta[k, i] = -c[k, i] / (-x if p[k, i] < 0 else x)
+            half[k, i] = a[i] / x
+            q = v[i] / x
+            q = q * q
+            if q < best:
+                best = q
+        for i in range(n):
+            for j in range(n):
+                den = beta[k, i] - beta[k, j]
+                if den > 0:
+                    w = (half[k, i] + half[k, j]) / den
+                    if w < best:
+                        best = w
+        mvc[k] = best
+
+
 #: toppra's numerical constants (``toppra.constants``): the forward step's shrink of x, its tolerance on
 #: the start's controllability, and the retries of a forward step that rounding made infeasible.
 _TINY = 1e-8

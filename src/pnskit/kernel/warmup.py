@@ -25,7 +25,7 @@ from .rank_projection import rank_distance_into
 from .ratio_bound import min_ratio_kinematics as sharp_min_ratio_kinematics
 from .ratio_bound import ratio_at_least
 from .relations import relation_distance_into
-from .speed_passes import reachability_into, speed_passes_into
+from .speed_passes import reachability_into, speed_passes_into, velocity_curve_into
 from .sphere_collision import (
     min_distances,
     min_ratio,
@@ -209,6 +209,8 @@ def _warm_spheres(ck: ChainKernel) -> None:
     min_ratio(np.zeros((3, 8)), ck.chain, 2)
     min_ratio_kinematics(np.zeros((3, 8)), ck.chain, 2, np.empty((3, 6, 8)), np.empty((3, 3)), np.empty((3, 3, 3)))
     ratio_at_least(np.eye(6, 8), 1e-3)
+    velocity_curve_into(np.ones((2, 2)), np.ones((2, 2)), np.ones(2), np.ones(2), np.empty(2), np.empty((2, 2)),
+                        np.empty((2, 2)))
     cubic_values_into(np.zeros((4, 1, 2)), np.array([0.0, 1.0]), np.array([0.5]), np.empty((1, 2)), np.empty((1, 2)),
                       np.empty((1, 2)))
     sharp_min_ratio_kinematics(np.zeros((3, 8)), ck.chain, 2, np.empty((3, 6, 8)), np.empty((3, 3)),

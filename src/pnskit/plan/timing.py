@@ -50,7 +50,7 @@ from enum import Enum
 import numpy as np
 
 from ..errors import InputError, SolverError
-from ..kernel.speed_passes import reachability_into, speed_passes_into
+from ..kernel.speed_passes import reachability_into, speed_passes_into, velocity_curve_into
 from ._extras import import_toppra
 
 __all__ = ["Timed", "ToppSolver", "TOPP_SOLVERS", "time_optimal", "not_a_knot", "spline_values",
@@ -173,18 +173,16 @@ def estimate_duration(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, accele
         raise InputError("the path's samples must be finite")
     spline = not_a_knot(s, Q)
     g = knot_grid(s, n)
-    p, c = spline(g, 1), spline(g, 2)
-    ap = np.maximum(np.abs(p), 1e-12)  # q'ᵢ = 0: the limit of the bound below is |cᵢ| x ≤ aᵢ
-    beta = -c / np.where(p < 0, -ap, ap)
-    half = a / ap
-    den = beta[:, :, None] - beta[:, None, :]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        meet = np.where(den > 0, (half[:, :, None] + half[:, None, :]) / den, np.inf).min(axis=(1, 2))
-    mvc = np.minimum(np.min((v / ap) ** 2, axis=1), meet)
+    _, p, c = spline_values(spline, g)
+    # |q'ᵢ| floored at 1e-12 (q'ᵢ = 0: the limit of the bound is |cᵢ| x ≤ aᵢ), β, h and the curve, compiled
+    # (:func:`~pnskit.kernel.speed_passes.velocity_curve_into`)
+    mvc, half, beta = np.empty(len(g)), np.empty(p.shape), np.empty(p.shape)
+    velocity_curve_into(np.ascontiguousarray(p), np.ascontiguousarray(c), np.ascontiguousarray(v),
+                        np.ascontiguousarray(a), mvc, half, beta)
     ds = np.diff(g)
     x = np.zeros(len(g))
     # the two passes, compiled (:func:`~pnskit.kernel.speed_passes.speed_passes_into`)
-    speed_passes_into(np.ascontiguousarray(mvc), np.ascontiguousarray(half), np.ascontiguousarray(beta), ds, x)
+    speed_passes_into(mvc, half, beta, ds, x)
     r = np.sqrt(x)
     rsum = r[:-1] + r[1:]
     if np.any(rsum <= 0):
@@ -280,9 +278,12 @@ def knot_grid(s: np.ndarray, n: int) -> np.ndarray:
     max(:data:`MIN_PER_KNOT`, ⌈n Δsᵢ / (s_K − s₀)⌉) equal steps (about ``n`` in all, never fewer
     than :data:`MIN_PER_KNOT` on a short interval, where the spline's q'' changes fastest)."""
     span = float(s[-1] - s[0])
-    parts = [np.linspace(s[j], s[j + 1], max(MIN_PER_KNOT, int(math.ceil(n * (s[j + 1] - s[j]) / span))) + 1)[:-1]
-             for j in range(len(s) - 1)]
-    return np.concatenate(parts + [s[-1:]])
+    steps = np.array([max(MIN_PER_KNOT, int(math.ceil(n * (s[j + 1] - s[j]) / span))) for j in range(len(s) - 1)])
+    # each interval's np.linspace(s_j, s_j+1, m + 1)[:-1] at once, with linspace's arithmetic (k · Δ/m + s_j)
+    j = np.repeat(np.arange(len(s) - 1), steps)
+    k = np.arange(len(j)) - np.repeat(np.cumsum(steps) - steps, steps)
+    step = (s[1:] - s[:-1]) / steps
+    return np.concatenate([k.astype(float) * step[j] + s[:-1][j], s[-1:]])
 
 
 class ToppSolver(str, Enum):
@@ -394,7 +395,8 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
         al = np.where(np.isfinite(a), a * factor, big)
         if compiled:
             if derivatives is None or len(derivatives[0]) != len(gridpoints):  # per grid
-                derivatives = (np.ascontiguousarray(path(gridpoints, 1)), np.ascontiguousarray(path(gridpoints, 2)))
+                _, d1g, d2g = spline_values(path, gridpoints)
+                derivatives = (np.ascontiguousarray(d1g), np.ascontiguousarray(d2g))
             sd = _reachability(*derivatives, vl, al, gridpoints)
         else:
             inst = algo.TOPPRA(_constraints(vl, al), path, gridpoints=gridpoints, parametrizer="ParametrizeConstAccel")
