@@ -130,3 +130,27 @@ def test_every_step_result_field_is_set_on_a_control_steps_result():
     assert type(r) is StepResult
     for f in dataclasses.fields(StepResult):
         getattr(r, f.name)
+
+
+def test_the_direct_results_deferred_fields_are_the_same_whichever_is_read_or_written_first():
+    """The fields made from the buffer on first read (PNS._bare_step): any first access, a write
+    before any read, copy and dataclasses.replace give the general path's values."""
+    import copy
+    import dataclasses
+
+    solver = SOLVERS["weighted"]
+    q, x = _requests(1, seed=12)[0]
+    general = _fields(solver.solve(solver.build_problem(q, x)))
+    assert _fields(solver.step(q, x)) == general
+    for name in ("state", "t", "modified", "diagnostics", "status"):
+        r = solver.step(q, x)
+        getattr(r, name)
+        assert _fields(r) == general, name
+    r = solver.step(q, x)
+    t_new = np.arange(float(solver.k))
+    r.t = t_new  # written before anything was made: kept, the others made as before
+    assert r.t is t_new and r.qdot_particular.tobytes() == general[1][2]
+    r = solver.step(q, x)
+    assert _fields(copy.copy(r)) == general
+    replaced = dataclasses.replace(r, task_scale=0.5)
+    assert replaced.task_scale == 0.5 and _fields(replaced)[:10] == general[:10]

@@ -59,7 +59,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, TypeVar
 
 import numpy as np
@@ -361,22 +361,56 @@ _DIAGNOSTICS_SLOT = StepResult.__dict__["diagnostics"]
 #: "Not made yet": the diagnostics of a :class:`_QueryResult` until first read.
 _LAZY: Any = object()
 _new_result = object.__new__
+#: The fields of a bare query's result made from its buffer when first read (:class:`_QueryResult`).
+_DEFERRED = ("qdot_particular", "null_space_basis", "t", "singular_values", "singular_values_modified", "modified",
+             "jacobian", "status", "algorithm", "task_scale", "active_constraints", "dropped_constraints", "state")
+_FIELDS = tuple(f.name for f in fields(StepResult))
 
 
 class _QueryResult(StepResult):
-    """The :class:`StepResult` of a bare kinematic query (:meth:`PNS._bare_step`): its diagnostics are
-    the defaults (closed form, nothing dropped, the state's empty ``terms``), made when first read
-    (a query that reads only ``qdot`` does not pay for them). Reads and writes as a StepResult."""
+    """The :class:`StepResult` of a bare kinematic query (:meth:`PNS._bare_step`). ``qdot``,
+    ``qdot_unconstrained``, ``xdot`` and ``sigma_crit`` are stored by the step; the other fields
+    (:data:`_DEFERRED`: the views of the kernel's buffer, the state, the constant outcome) are made
+    from the buffer all at once when one of them is first read, and the diagnostics (the defaults:
+    closed form, nothing dropped, the state's empty ``terms``) when first read — a query that reads
+    only ``qdot`` does not pay for them. The values are the same whenever they are made (views of a
+    buffer nothing else writes). Reads, writes and pickles as a StepResult."""
 
-    __slots__ = ()
+    __slots__ = ("_source",)
+    _source: tuple[PNS, np.ndarray, np.ndarray]  # (solver, buffer, q) until the deferred fields are made
+
+    def _fill(self) -> None:
+        """Make the deferred fields from ``_source = (solver, buffer, q)`` (:meth:`PNS._bare_step`)."""
+        pns, out, q = self._source
+        lay = pns._bare_layout
+        assert lay is not None
+        j0, j1, jshape, s0, s1, v0, v1, vshape, sm0, sm1, mk0, mk1, qp0, qp1, t0, t1, p, deferred = lay[:-2]
+        J = out[j0:j1].reshape(jshape)
+        s = out[s0:s1]
+        v = out[v0:v1].reshape(vshape)
+        if s.item(p - 1) >= 2.0 * self.sigma_crit:
+            smod, mask = s, pns._no_mod
+        else:
+            smod, mask = out[sm0:sm1], out[mk0:mk1] > 0.5
+        state = ArmState(pns.arm, q, pns._fid)
+        state.set_step_buffer(J, s, v, out, deferred)
+        # no rows, no QP, s = 1: step_status gives CLOSED_FORM for the default diagnostics
+        for name, value in (("qdot_particular", out[qp0:qp1]), ("null_space_basis", v[:, p:]), ("t", out[t0:t1]),
+                            ("singular_values", s), ("singular_values_modified", smod), ("modified", mask),
+                            ("jacobian", J), ("status", StepStatus.CLOSED_FORM), ("algorithm", StepAlgorithm.PAPER),
+                            ("task_scale", 1.0), ("active_constraints", _NO_LABELS),
+                            ("dropped_constraints", _NO_LABELS), ("state", state)):
+            _SLOTS[name].__set__(self, value)
+        del self._source
 
     @property
     def diagnostics(self) -> StepDiagnostics:
         try:
             return _DIAGNOSTICS_SLOT.__get__(self)
         except AttributeError:
-            assert self.state is not None
-            d = StepDiagnostics(terms=self.state.diagnostics)
+            state = self.state
+            assert state is not None
+            d = StepDiagnostics(terms=state.diagnostics)
             _DIAGNOSTICS_SLOT.__set__(self, d)
             return d
 
@@ -384,6 +418,41 @@ class _QueryResult(StepResult):
     def diagnostics(self, value: StepDiagnostics) -> None:
         if value is not _LAZY:
             _DIAGNOSTICS_SLOT.__set__(self, value)
+
+    def __getstate__(self) -> tuple[None, dict[str, Any]]:
+        # the fields only (every one made), not the solver the deferred ones are read through
+        return None, {name: getattr(self, name) for name in _FIELDS}
+
+
+#: StepResult's slots, which :class:`_QueryResult`'s deferred properties stand in front of.
+_SLOTS = {name: StepResult.__dict__[name] for name in _DEFERRED}
+
+
+def _deferred(name: str) -> property:
+    """The property of a deferred field of :class:`_QueryResult`: the slot, made first if need be."""
+    slot = _SLOTS[name]
+    get, put = slot.__get__, slot.__set__
+
+    def read(self: _QueryResult) -> Any:
+        try:
+            return get(self)
+        except AttributeError:
+            self._fill()
+            return get(self)
+
+    def write(self: _QueryResult, value: Any) -> None:
+        try:
+            get(self)
+        except AttributeError:
+            if hasattr(self, "_source"):  # else being built field by field (unpickled, replace)
+                self._fill()  # the others first: a written field is not overwritten later
+        put(self, value)
+
+    return property(read, write, doc=f"StepResult.{name} (made from the step's buffer when first read).")
+
+
+for _name in _DEFERRED:
+    setattr(_QueryResult, _name, _deferred(_name))
 
 
 _Solver = TypeVar("_Solver", bound="PNS")
@@ -659,37 +728,18 @@ class PNS:
         out = np.empty(self._size)
         sc = chain_step_into(q, self._chain, xdot, self.epsilon, SIGMA_FLOOR, self._no_zr, self.weights,
                              self._unit, out)
-        j0, j1, jshape, s0, s1, v0, v1, vshape, sm0, sm1, mk0, mk1, qp0, qp1, t0, t1, qu0, qu1, p, deferred = lay
-        qdot = out[qu0:qu1]
-        if not math.isfinite(fast_norm(qdot)):
+        qdot = out[lay[-2]:lay[-1]]
+        # B = I, no z_r: q̇ = q̇_p (t* = 0), ‖q̇_p‖ ≤ ‖ẋ‖/σ_crit < 1e100/σ_crit is finite whenever
+        # σ_crit > 1e-200 (as in step), so the overflow check is only needed otherwise
+        if not (self._unit and sc > 1e-200) and not math.isfinite(fast_norm(qdot)):
             return None  # overflow: the general path re-solves on scaled inputs
-        J = out[j0:j1].reshape(jshape)
-        s = out[s0:s1]
-        v = out[v0:v1].reshape(vshape)
-        if s.item(p - 1) >= 2.0 * sc:
-            smod, mask = s, self._no_mod
-        else:
-            smod, mask = out[sm0:sm1], out[mk0:mk1] > 0.5
-        state = ArmState(self.arm, q, self._fid)
-        state.set_step_buffer(J, s, v, out, deferred)
-        # Every field but the lazy diagnostics, stored directly (the keyword __init__ costs several
-        # times more); no rows, no QP, s = 1: step_status gives CLOSED_FORM for the default diagnostics.
+        # qdot, xdot and σ_crit stored directly (the keyword __init__ costs several times more); the
+        # other fields are made from the buffer when first read (_QueryResult)
         r = _new_result(_QueryResult)
         r.qdot = r.qdot_unconstrained = qdot
-        r.qdot_particular = out[qp0:qp1]
-        r.null_space_basis = v[:, p:]
-        r.t = out[t0:t1]
-        r.singular_values = s
-        r.singular_values_modified = smod
-        r.modified = mask
-        r.sigma_crit = sc
-        r.jacobian = J
         r.xdot = xdot
-        r.status = StepStatus.CLOSED_FORM
-        r.algorithm = StepAlgorithm.PAPER
-        r.task_scale = 1.0
-        r.active_constraints = r.dropped_constraints = _NO_LABELS
-        r.state = state
+        r.sigma_crit = sc
+        r._source = (self, out, q)
         return r
 
     def build_problem(
@@ -1088,7 +1138,7 @@ def _bare_layout(layout: dict[str, tuple[int, tuple[int, ...]]], m: int, n: int)
         return o, o + int(np.prod(shape))
     p = min(n, m)
     return (*span("J"), (n, m), *span("s"), *span("V"), (m, m), *span("smod"), *span("mask"), *span("qdot_p"),
-            *span("t"), *span("qdot_unc"), p, (*span("pos"), *span("rot"), *span("U")))
+            *span("t"), p, (*span("pos"), *span("rot"), *span("U")), *span("qdot_unc"))
 
 
 #: The selection of a step without equality rows.
