@@ -154,3 +154,16 @@ def test_the_direct_results_deferred_fields_are_the_same_whichever_is_read_or_wr
     assert _fields(copy.copy(r)) == general
     replaced = dataclasses.replace(r, task_scale=0.5)
     assert replaced.task_scale == 0.5 and _fields(replaced)[:10] == general[:10]
+
+
+def test_every_problem_field_is_set_by_build_problem():
+    """PNS._from_buffer stores Problem's fields one by one: none may be left unset."""
+    import dataclasses
+
+    from pnskit.pns import Problem
+
+    q, x = _requests(1, seed=13)[0]
+    for solver in SOLVERS.values():
+        pr = solver.build_problem(q, x)
+        for f in dataclasses.fields(Problem):
+            getattr(pr, f.name)

@@ -97,6 +97,17 @@ _EMPTY_F.flags.writeable = False
 #: distances is ~1e-15 rad): within it the map is evaluated in full.
 LIPSCHITZ_MARGIN = 1e-9
 
+
+def _smallest(a: np.ndarray) -> float:
+    """``float(a.min())`` of a short float array, by Python's ``min`` on its list (a fraction of numpy's
+    reduction on the query's ~10 entries); NaN if any entry is (as numpy's), ``inf`` if empty."""
+    if not len(a):
+        return math.inf
+    values = a.tolist()
+    total = sum(values)  # NaN iff an entry is (the entries are distances, ≥ 0: no inf − inf)
+    return min(values) if total == total else math.nan
+
+
 #: Below this distance [rad] a configuration counts as lying *on* a manifold:
 #: d_S is undefined there and reported as the zero vector.
 ON_SINGULARITY = 1e-12
@@ -522,7 +533,7 @@ class SingularityDistance:
                 k += 1
         # reference for the Lipschitz skip: a lower bound of every member's distance
         self._ref_q = q.copy()
-        self._ref_d = (float(dm.min()) if len(dm) else np.inf) if self._all_bounded else 0.0
+        self._ref_d = _smallest(dm) if self._all_bounded else 0.0
         out = (idx[:k], d[:k], off[:k], br[:k]) if k else (_EMPTY_INT, _EMPTY_F, self._empty_off, _EMPTY_INT)
         if memo is not None:
             memo[key] = out

@@ -184,6 +184,7 @@ class SafetySphere(Constraint):
         self._no_lower = np.full(2 * len(self.distance.names), -math.inf)
         self._no_lower.flags.writeable = False
         self._radius: dict[tuple[bytes, float | None], float] = {}  # cap_radius per (limits, dt): pure
+        self._limits_memo: dict[tuple[bytes, float | None], tuple[float, list[float]]] = {}
         self._cap_targets: dict[float | None, float] = {}  # cap_target per dt: pure
 
     def _union_of_subspaces(self) -> np.ndarray:
@@ -255,6 +256,17 @@ class SafetySphere(Constraint):
         a = self.cap_deceleration()
         return self.cap_target(dt) + vm * vm / (2.0 * a) + vm * (dt or 0.0)
 
+    def _state_limits(self, velocity_limit: np.ndarray, dt: float | None) -> tuple[float, list[float]]:
+        """``(cap_radius(velocity_limit, dt), the map joints' speed limits as floats)`` for
+        :meth:`_state_radius`, kept per (limits, dt) (pure functions of them)."""
+        vl = np.asarray(velocity_limit, dtype=float)
+        key = (vl.tobytes(), dt)
+        hit = self._limits_memo.get(key)
+        if hit is None:
+            v = vl.tolist()
+            hit = self._limits_memo[key] = (self.cap_radius(vl, dt), [v[j] for j in self._map_joints_list])
+        return hit
+
     def query_radius(self, velocity_limit: np.ndarray | None, dt: float | None = None) -> float:
         """The radius the distance is queried with for any state [rad]: d_safe, or the speed cap's
         whole zone."""
@@ -272,16 +284,14 @@ class SafetySphere(Constraint):
         return radius
 
     def _state_radius(self, state: ArmState) -> float:
-        arm, dt = state.arm, state.dt
-        vmax = self.cap_radius(arm.velocity_limit, dt)
+        dt = state.dt
+        vmax, v_lim = self._state_limits(state.arm.velocity_limit, dt)
         if not self.speed_cap or dt is None or self.acceleration is None:
             return max(self.d_safe, vmax if self.speed_cap else 0.0)
-        v_lim = np.asarray(arm.velocity_limit, dtype=float).tolist()
         prev = None if state.qdot_prev is None else state.qdot_prev.tolist()
         v2 = 0.0
-        for j, a in zip(self._map_joints_list, self._map_acc_list, strict=True):  # a few joints: plain floats
+        for j, a, lim in zip(self._map_joints_list, self._map_acc_list, v_lim, strict=True):  # plain floats
             reach = a * dt + (abs(prev[j]) if prev is not None else 0.0)
-            lim = v_lim[j]
             v2 += (reach if reach < lim else lim) ** 2
         v = math.sqrt(v2)
         need = self._target(dt) + v2 / (2.0 * self._cap_a) + v * dt

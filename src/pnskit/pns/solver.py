@@ -910,8 +910,27 @@ class PNS:
             g = None if zr is None else out[lay["g"]]
         else:
             H, g = out[lay["H"]].reshape(self.k, self.k), out[lay["g"]]
-        return Problem(state, command, xdot, zr, cons, box, h, out[lay["ux"]], out[lay["qdot_p"]], N, H, g,
-                       out[lay["t"]], out[lay["qdot_unc"]], scale)
+        # every field stored directly, as in _result (the keyword __init__ costs several times more)
+        pr = _new_result(Problem)
+        pr.state = state
+        pr.command = command
+        pr.xdot = xdot
+        pr.z_r = zr
+        pr.constraints = cons
+        pr.box = box
+        pr.handled = h
+        pr.ux = out[lay["ux"]]
+        pr.qdot_particular = out[lay["qdot_p"]]
+        pr.null_space_basis = N
+        pr.hessian = H
+        pr.gradient = g
+        pr.t = out[lay["t"]]
+        pr.qdot_unconstrained = out[lay["qdot_unc"]]
+        pr.scale = scale
+        pr.tracking = None
+        pr.scale_max = 1.0
+        pr.algorithm = StepAlgorithm.PAPER
+        return pr
 
     def _check_q(self, q: Any) -> np.ndarray:
         if is_clean_vector(q, self._qshape):

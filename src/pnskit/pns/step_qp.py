@@ -299,6 +299,9 @@ class StepQP:
             task_tolerance=TASK_TOLERANCE,
             nullspace_first=NULLSPACE_FIRST if nullspace_first is None else bool(nullspace_first))
         self._constants_fields = tuple(self.constants)  # what the compiled call takes (kernel.step_records)
+        # a step without rows: stack_rows' empty arrays, made once (nothing is written into a 0-row array)
+        self._no_rows = stack_rows((), self.m)
+        self._no_flags = np.empty(0, np.int64)
 
     def solve(self, jacobian: np.ndarray, xdot: np.ndarray, qdot_unc: np.ndarray, z_r: np.ndarray | None,
               sigma_max: float, lower: np.ndarray, upper: np.ndarray, rows: Sequence[Rows],
@@ -318,14 +321,14 @@ class StepQP:
                 ``None``: the q̇ problem only.
         """
         m = self.m
-        A, lo_r, hi_r, level, labels = stack_rows(rows, m)
+        A, lo_r, hi_r, level, labels = stack_rows(rows, m) if rows else self._no_rows
         tw, tv, tc = (0.0, _EMPTY, _EMPTY) if tracking is None else (float(tracking.weight), tracking.velocity,
                                                                      tracking.correction)
         # the records' fields in their order, as the plain tuples the compiled call takes
         fields = (jacobian, xdot, qdot_unc, _EMPTY if z_r is None else z_r, self._w, float(sigma_max),
                   np.ascontiguousarray(lower), np.ascontiguousarray(upper), A, lo_r, hi_r, level,
                   bool(exact), float(scale_max), tw, tv, tc, _NO_V if right_vectors is None else right_vectors)
-        buffers = (np.empty(m), np.empty(len(lo_r), np.int64), np.empty(m), np.empty(m))
+        buffers = (np.empty(m), np.empty(len(lo_r), np.int64) if rows else self._no_flags, np.empty(m), np.empty(m))
         out = StepBuffers(*buffers)
         if self.backend == DEFAULT_BACKEND:
             report = control_step_into(fields, self._constants_fields, buffers)
