@@ -87,21 +87,21 @@ def main() -> None:
     sd = SingularityDistance(map_for_arm(arm), joint_names=arm.joint_names)
     problems = []
     kernel_args: list[tuple] = []
-    original = step_qp_module.control_step_into
+    original = step_qp_module.control_step_fields_into
 
     def record(problem, constants, out):
         kernel_args.append((StepProblem(*(np.array(x, copy=True) if isinstance(x, np.ndarray) else x
                                           for x in problem)), StepConstants(*constants)))
         return original(problem, constants, out)
 
-    step_qp_module.control_step_into = record
+    step_qp_module.control_step_fields_into = record
     try:
         for task in approach_tasks(arm, sd, args.tasks, seed=args.seed):
             rec = Recorder(pnskit.PNS(arm, avoid_singularities=True))
             Planner(arm, rec, rate=1000.0, monitor=None).run(task.q_start, task.reference(arm))
             problems += rec.problems
     finally:
-        step_qp_module.control_step_into = original
+        step_qp_module.control_step_fields_into = original
     assert len(kernel_args) == len(problems)  # one kernel call per step QP solve (the compiled backend)
     solvers = {b: StepQP(np.ones(arm.nq), backend=b, nullspace_first=False) for b in available_backends()}
     # the compiled step as it runs: the null-space solve first where it is the same problem, else the above

@@ -33,20 +33,20 @@ def record(arm, n_tasks: int, seed: int) -> list:
 
     sd = SingularityDistance(map_for_arm(arm), joint_names=arm.joint_names)
     calls: list = []
-    original = step_qp_module.control_step_into
+    original = step_qp_module.control_step_fields_into
 
     def wrapped(problem, constants, out):
         calls.append((tuple(np.array(x, copy=True) if isinstance(x, np.ndarray) else x for x in problem),
                       tuple(constants), tuple(np.array(x, copy=True) for x in out)))
         return original(problem, constants, out)
 
-    step_qp_module.control_step_into = wrapped
+    step_qp_module.control_step_fields_into = wrapped
     try:
         for task in approach_tasks(arm, sd, n_tasks, seed=seed):
             Planner(arm, pnskit.PNS(arm, avoid_singularities=True), rate=1000.0, monitor=None).run(
                 task.q_start, task.reference(arm))
     finally:
-        step_qp_module.control_step_into = original
+        step_qp_module.control_step_fields_into = original
     return calls
 
 

@@ -127,9 +127,39 @@ def test_every_step_result_field_is_set_on_a_control_steps_result():
 
     q, x = _requests(1, seed=10)[0]
     r = SOLVERS["default"].step(q, x, qdot_prev=np.zeros(ARM.nq), dt=1e-3)
-    assert type(r) is StepResult
+    assert isinstance(r, StepResult)
     for f in dataclasses.fields(StepResult):
         getattr(r, f.name)
+
+
+def test_a_control_steps_diagnostics_and_status_are_the_same_whichever_is_read_or_written_first():
+    """A control step's diagnostics and status are made when first read (PNS._control_step): any
+    order of access, a diagnostics written before either is read, and a pickle give the same values,
+    and the status is step_status of the step's own diagnostics — on steps that hit the envelope."""
+    import copy
+
+    from pnskit.pns.outcome import step_status
+
+    solver = PNS(ARM, avoid_singularities=True)
+    seen = set()
+    for q, x in _requests(12, seed=14):
+        x = x * 20.0  # fast: the box and the rows bind, the task is scaled or relaxed on some
+        args = dict(qdot_prev=np.zeros(ARM.nq), dt=1e-3)
+        first = solver.step(q, x, **args)
+        status, diag = first.status, repr(first.diagnostics)
+        assert status is step_status(first.diagnostics, first.task_scale)
+        second = solver.step(q, x, **args)
+        assert repr(second.diagnostics) == diag and second.status is status
+        third = solver.step(q, x, **args)
+        third.diagnostics = type(third.diagnostics)(solver="x")  # written before the status is read
+        assert third.status is status and third.diagnostics.solver == "x"
+        assert copy.copy(solver.step(q, x, **args)).status is status
+        # pickled (on a solver without the distance layer: its state's memo holds the map's closures)
+        plain = SOLVERS["default"].step(q, x, **args)
+        back = pickle.loads(pickle.dumps(SOLVERS["default"].step(q, x, **args)))
+        assert back.status is plain.status and repr(back.diagnostics) == repr(plain.diagnostics)
+        seen.add(status)
+    assert len(seen) > 1, seen
 
 
 def test_the_direct_results_deferred_fields_are_the_same_whichever_is_read_or_written_first():

@@ -286,14 +286,14 @@ def _record_kernel_inputs(monkeypatch) -> list:
     """A list that fills with ``(StepProblem, StepConstants)`` copies of every call of the compiled control
     step the step QP makes, until ``monkeypatch.undo()`` (the entry is wrapped; the kernel is not edited)."""
     recorded: list = []
-    original = step_qp_module.control_step_into
+    original = step_qp_module.control_step_fields_into
 
     def record(problem, constants, out):
         recorded.append((StepProblem(*(np.array(x, copy=True) if isinstance(x, np.ndarray) else x
                                        for x in problem)), StepConstants(*constants)))
         return original(problem, constants, out)
 
-    monkeypatch.setattr(step_qp_module, "control_step_into", record)
+    monkeypatch.setattr(step_qp_module, "control_step_fields_into", record)
     return recorded
 
 

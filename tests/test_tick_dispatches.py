@@ -3,7 +3,8 @@
 Every numba dispatcher a pnskit module outside the kernel holds is wrapped by a counter; a seeded
 approach task near the map runs through the Planner with the default avoidance. Today a tick makes
 at most seven entries: E's kinematics with the joint path's tick, the envelope box, the PNS core, the
-distance query, the sphere's rows with its cap, the guard's row and the step QP — each at most once.
+distance query, the sphere's rows with its cap, the guard's row and the step QP
+(``control_step_fields_into``) — each at most once.
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ def test_a_tick_near_the_map_enters_compiled_code_at_most_once_per_part(arm, mon
     per_tick = {name: n / ticks for name, n in counts.items()}
     # a few calls outside the ticks (the run's start and its end)
     assert all(n <= ticks + 10 for n in counts.values()), per_tick
-    for part in ("joint_path_state_sample_into", "control_step_into", "pns_buffer_into", "envelope_box_into"):
+    for part in ("joint_path_state_sample_into", "control_step_fields_into", "pns_buffer_into", "envelope_box_into"):
         assert counts[part] == ticks, per_tick
     assert 0 < counts["sphere_step_into"] <= ticks  # only where a family is within the query's radius
     assert sum(counts.values()) <= 7 * ticks + 20, per_tick

@@ -15,7 +15,9 @@ records travel as plain tuples (``tuple(problem)``) and the kernel names them ag
 arrays and scalars in C, but a named tuple field by field in Python — measured (thread CPU time,
 a call that does nothing) ≈ 1.8 µs more per call for the problem as a record, ≈ 1.3 µs for the
 constants and ≈ 1 µs for the buffers, while the three plain tuples cost ≈ 0.1 µs more than 24
-separate arguments. The field order is the class's, defined here once.
+separate arguments. The report comes back the same way (:func:`~.control_step.control_step_fields_into`
+returns a plain tuple of :class:`StepReport`'s fields: numba boxes a named tuple through a Python
+call per return, ≈ 2 µs). The field order is the class's, defined here once.
 
 Units: joint velocities [rad/s] (or [m/s] for a prismatic joint), twists [m/s, rad/s]; the
 weights are those of :mod:`pnskit.pns.step_qp` (its module doc).

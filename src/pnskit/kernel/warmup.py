@@ -12,7 +12,14 @@ from .batch import gram_lambda_min_batch, jacobians_batch, min_singular_values_b
 from .chain import ROW
 from .chain_kernel import ChainKernel
 from .conditioning import guard_bound, guard_kind, guard_row_into, sigma_ratio_gradient_into
-from .control_step import assemble_step, control_step_into, prepare_step, report_step_into, unsound_row
+from .control_step import (
+    assemble_step,
+    control_step_fields_into,
+    control_step_into,
+    prepare_step,
+    report_step_into,
+    unsound_row,
+)
 from .distance import stacked_distances
 from .envelope import envelope_box_into
 from .jacobian_derivative import jacobian_derivative_into, revolute_mask
@@ -84,6 +91,7 @@ def _warm_control_step(J: np.ndarray, x: np.ndarray, w: np.ndarray) -> None:
                              track_correction=w)
         for problem in (closed, qp, qp._replace(exact=True, right_vectors=np.zeros((0, 0)))):
             control_step_into(tuple(problem), tuple(consts), tuple(out))
+            control_step_fields_into(tuple(problem), tuple(consts), tuple(out))
     unsound_row(A, lo_r, hi_r)
     prep = prepare_step(closed)
     data = assemble_step(closed, prep, consts)

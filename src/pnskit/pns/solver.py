@@ -454,6 +454,62 @@ def _deferred(name: str) -> property:
 for _name in _DEFERRED:
     setattr(_QueryResult, _name, _deferred(_name))
 
+#: ``StepResult.status``'s slot, which :class:`_ControlResult`'s property stands in front of.
+_STATUS_SLOT = StepResult.__dict__["status"]
+
+
+def _control_diagnostics(sol: StepSolution, xdot: np.ndarray, repaired: bool, terms: dict[str, Any]
+                         ) -> StepDiagnostics:
+    """The :class:`~.outcome.StepDiagnostics` of a control step from its step QP's solution."""
+    reasons = (DropReason.RELAXED,) * len(sol.relaxed) + (DropReason.YIELDED,) * len(sol.yielded)
+    return StepDiagnostics(
+        solver=sol.backend, qp_outcome=sol.outcome, qp_iterations=sol.iterations,
+        relaxation=_RELAXATION[sol.relaxation], envelope=_envelope_stage(sol, xdot),
+        box_repaired=repaired, drop_reasons=reasons, path_error=sol.path_error,
+        bounds=(sol.lower, sol.upper), terms=terms)
+
+
+class _ControlResult(StepResult):
+    """The :class:`StepResult` of a control step (:meth:`PNS._control_step`): its ``diagnostics`` and
+    ``status`` — which the control loop does not read — made from the step QP's solution when first
+    read (``_solution = (solution, ẋ, box repaired, the state's terms)``); the values are those the
+    step had when it returned (the status is made before a diagnostics written over the step's own).
+    Reads, writes and pickles as a StepResult."""
+
+    __slots__ = ("_solution",)
+    _solution: tuple[StepSolution, np.ndarray, bool, dict[str, Any]]
+
+    @property
+    def diagnostics(self) -> StepDiagnostics:
+        try:
+            return _DIAGNOSTICS_SLOT.__get__(self)
+        except AttributeError:
+            d = _control_diagnostics(*self._solution)
+            _DIAGNOSTICS_SLOT.__set__(self, d)
+            return d
+
+    @diagnostics.setter
+    def diagnostics(self, value: StepDiagnostics) -> None:
+        if hasattr(self, "_solution"):  # else being built field by field (unpickled, replace)
+            self.status  # noqa: B018 - from the step's own diagnostics, before they are written over
+        _DIAGNOSTICS_SLOT.__set__(self, value)
+
+    @property
+    def status(self) -> StepStatus:
+        try:
+            return _STATUS_SLOT.__get__(self)
+        except AttributeError:
+            status = step_status(self.diagnostics, self._solution[0].task_scale)
+            _STATUS_SLOT.__set__(self, status)
+            return status
+
+    @status.setter
+    def status(self, value: StepStatus) -> None:
+        _STATUS_SLOT.__set__(self, value)
+
+    def __getstate__(self) -> tuple[None, dict[str, Any]]:
+        return None, {name: getattr(self, name) for name in _FIELDS}
+
 
 _Solver = TypeVar("_Solver", bound="PNS")
 
@@ -984,9 +1040,11 @@ class PNS:
 
     def _result(self, pr: Problem, qdot: np.ndarray, t: np.ndarray, d: StepDiagnostics, task_scale: float,
                 active: tuple[str, ...], dropped: tuple[str, ...]) -> StepResult:
+        """The step's result, every field stored directly (StepResult's keyword __init__ costs several
+        times more); ``d`` :data:`_LAZY`: a :class:`_ControlResult`, its diagnostics and status made
+        when first read (the caller stores their source)."""
         h = pr.handled
-        # every field stored directly: StepResult's keyword __init__ costs several times more
-        r = _new_result(StepResult)
+        r = _new_result(StepResult if d is not _LAZY else _ControlResult)
         r.qdot = qdot
         r.qdot_particular = pr.qdot_particular
         r.qdot_unconstrained = pr.qdot_unconstrained
@@ -998,12 +1056,13 @@ class PNS:
         r.sigma_crit = h.sigma_crit
         r.jacobian = pr.state.jacobian
         r.xdot = pr.xdot
-        r.status = step_status(d, task_scale)
+        if d is not _LAZY:
+            r.status = step_status(d, task_scale)
+            r.diagnostics = d
         r.algorithm = pr.algorithm
         r.task_scale = task_scale
         r.active_constraints = active
         r.dropped_constraints = dropped
-        r.diagnostics = d
         r.state = pr.state
         return r
 
@@ -1017,15 +1076,11 @@ class PNS:
         sol = self.step_qp.solve(pr.state.jacobian, pr.xdot, pr.qdot_unconstrained, pr.z_r, float(h.sigma[0]), lo, hi,
                                  rows, exact=h.modified is self._no_mod or not h.modified.any(), tracking=pr.tracking,
                                  scale_max=pr.scale_max, right_vectors=h.v)
-        reasons = (DropReason.RELAXED,) * len(sol.relaxed) + (DropReason.YIELDED,) * len(sol.yielded)
-        d = StepDiagnostics(
-            solver=sol.backend, qp_outcome=sol.outcome, qp_iterations=sol.iterations,
-            relaxation=_RELAXATION[sol.relaxation], envelope=_envelope_stage(sol, pr.xdot),
-            box_repaired=not box.consistent, drop_reasons=reasons, path_error=sol.path_error,
-            bounds=(sol.lower, sol.upper), terms=pr.state.diagnostics)
         qdot = sol.qdot
-        return self._result(pr, qdot, pr.null_space_basis.T @ qdot, d, sol.task_scale, sol.active,
-                            sol.relaxed + sol.yielded)
+        r = self._result(pr, qdot, pr.null_space_basis.T @ qdot, _LAZY, sol.task_scale, sol.active,
+                         sol.relaxed + sol.yielded)
+        r._solution = (sol, pr.xdot, not box.consistent, pr.state.diagnostics)  # type: ignore[attr-defined]
+        return r
 
     # ------------------------------------------------------------- the paper's step
     def _paper_step(self, pr: Problem, rows: list[Rows]) -> StepResult:

@@ -81,7 +81,7 @@ from ..kernel.control_step import (
     FLAG_RELAXED,
     FLAG_YIELDED,
     assemble_step,
-    control_step_into,
+    control_step_fields_into,
     prepare_step,
     report_step_into,
     unsound_row,
@@ -331,7 +331,7 @@ class StepQP:
         buffers = (np.empty(m), np.empty(len(lo_r), np.int64) if rows else self._no_flags, np.empty(m), np.empty(m))
         out = StepBuffers(*buffers)
         if self.backend == DEFAULT_BACKEND:
-            report = control_step_into(fields, self._constants_fields, buffers)
+            report = StepReport(*control_step_fields_into(fields, self._constants_fields, buffers))
             if report.status == STATUS_UNSOUND:
                 _unsound(labels, lo_r, hi_r, report.unsound_row)
             outcome = QPOutcome.NOT_RUN if report.status < 0 else _OUTCOME[report.status]
