@@ -310,3 +310,21 @@ def test_nearest_batch_pruning_changes_nothing():
     np.testing.assert_allclose(d, D[np.arange(len(Q)), k], atol=1e-14)
     assert list(names) == [full.names[i] for i in k]
     assert {n for n in names} >= {"W0", "W90", "WE0", "WEπ"}  # the families were not all skipped
+
+
+def test_the_lipschitz_references_smallest_distance_is_numpys_minimum():
+    """distance._smallest (Python's min on the list) against numpy's reduction: random distances,
+    infinite entries, a NaN anywhere, no entries."""
+    import math
+
+    from pnskit.avoidance.distance import _smallest
+
+    rng = np.random.default_rng(21)
+    for n in (1, 2, 7, 14):
+        a = rng.uniform(0.0, 3.0, n)
+        assert _smallest(a) == float(a.min())
+        a[rng.integers(n)] = np.inf
+        assert _smallest(a) == float(a.min())
+        a[rng.integers(n)] = np.nan
+        assert math.isnan(_smallest(a)) and math.isnan(float(a.min()))
+    assert _smallest(np.zeros(0)) == math.inf
