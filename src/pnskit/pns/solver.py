@@ -59,7 +59,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, TypeVar
 
 import numpy as np
@@ -361,22 +361,56 @@ _DIAGNOSTICS_SLOT = StepResult.__dict__["diagnostics"]
 #: "Not made yet": the diagnostics of a :class:`_QueryResult` until first read.
 _LAZY: Any = object()
 _new_result = object.__new__
+#: The fields of a bare query's result made from its buffer when first read (:class:`_QueryResult`).
+_DEFERRED = ("qdot_particular", "null_space_basis", "t", "singular_values", "singular_values_modified", "modified",
+             "jacobian", "status", "algorithm", "task_scale", "active_constraints", "dropped_constraints", "state")
+_FIELDS = tuple(f.name for f in fields(StepResult))
 
 
 class _QueryResult(StepResult):
-    """The :class:`StepResult` of a bare kinematic query (:meth:`PNS._bare_step`): its diagnostics are
-    the defaults (closed form, nothing dropped, the state's empty ``terms``), made when first read
-    (a query that reads only ``qdot`` does not pay for them). Reads and writes as a StepResult."""
+    """The :class:`StepResult` of a bare kinematic query (:meth:`PNS._bare_step`). ``qdot``,
+    ``qdot_unconstrained``, ``xdot`` and ``sigma_crit`` are stored by the step; the other fields
+    (:data:`_DEFERRED`: the views of the kernel's buffer, the state, the constant outcome) are made
+    from the buffer all at once when one of them is first read, and the diagnostics (the defaults:
+    closed form, nothing dropped, the state's empty ``terms``) when first read — a query that reads
+    only ``qdot`` does not pay for them. The values are the same whenever they are made (views of a
+    buffer nothing else writes). Reads, writes and pickles as a StepResult."""
 
-    __slots__ = ()
+    __slots__ = ("_source",)
+    _source: tuple[PNS, np.ndarray, np.ndarray]  # (solver, buffer, q) until the deferred fields are made
+
+    def _fill(self) -> None:
+        """Make the deferred fields from ``_source = (solver, buffer, q)`` (:meth:`PNS._bare_step`)."""
+        pns, out, q = self._source
+        lay = pns._bare_layout
+        assert lay is not None
+        j0, j1, jshape, s0, s1, v0, v1, vshape, sm0, sm1, mk0, mk1, qp0, qp1, t0, t1, p, deferred = lay[:-2]
+        J = out[j0:j1].reshape(jshape)
+        s = out[s0:s1]
+        v = out[v0:v1].reshape(vshape)
+        if s.item(p - 1) >= 2.0 * self.sigma_crit:
+            smod, mask = s, pns._no_mod
+        else:
+            smod, mask = out[sm0:sm1], out[mk0:mk1] > 0.5
+        state = ArmState(pns.arm, q, pns._fid)
+        state.set_step_buffer(J, s, v, out, deferred)
+        # no rows, no QP, s = 1: step_status gives CLOSED_FORM for the default diagnostics
+        for name, value in (("qdot_particular", out[qp0:qp1]), ("null_space_basis", v[:, p:]), ("t", out[t0:t1]),
+                            ("singular_values", s), ("singular_values_modified", smod), ("modified", mask),
+                            ("jacobian", J), ("status", StepStatus.CLOSED_FORM), ("algorithm", StepAlgorithm.PAPER),
+                            ("task_scale", 1.0), ("active_constraints", _NO_LABELS),
+                            ("dropped_constraints", _NO_LABELS), ("state", state)):
+            _SLOTS[name].__set__(self, value)
+        del self._source
 
     @property
     def diagnostics(self) -> StepDiagnostics:
         try:
             return _DIAGNOSTICS_SLOT.__get__(self)
         except AttributeError:
-            assert self.state is not None
-            d = StepDiagnostics(terms=self.state.diagnostics)
+            state = self.state
+            assert state is not None
+            d = StepDiagnostics(terms=state.diagnostics)
             _DIAGNOSTICS_SLOT.__set__(self, d)
             return d
 
@@ -384,6 +418,97 @@ class _QueryResult(StepResult):
     def diagnostics(self, value: StepDiagnostics) -> None:
         if value is not _LAZY:
             _DIAGNOSTICS_SLOT.__set__(self, value)
+
+    def __getstate__(self) -> tuple[None, dict[str, Any]]:
+        # the fields only (every one made), not the solver the deferred ones are read through
+        return None, {name: getattr(self, name) for name in _FIELDS}
+
+
+#: StepResult's slots, which :class:`_QueryResult`'s deferred properties stand in front of.
+_SLOTS = {name: StepResult.__dict__[name] for name in _DEFERRED}
+
+
+def _deferred(name: str) -> property:
+    """The property of a deferred field of :class:`_QueryResult`: the slot, made first if need be."""
+    slot = _SLOTS[name]
+    get, put = slot.__get__, slot.__set__
+
+    def read(self: _QueryResult) -> Any:
+        try:
+            return get(self)
+        except AttributeError:
+            self._fill()
+            return get(self)
+
+    def write(self: _QueryResult, value: Any) -> None:
+        try:
+            get(self)
+        except AttributeError:
+            if hasattr(self, "_source"):  # else being built field by field (unpickled, replace)
+                self._fill()  # the others first: a written field is not overwritten later
+        put(self, value)
+
+    return property(read, write, doc=f"StepResult.{name} (made from the step's buffer when first read).")
+
+
+for _name in _DEFERRED:
+    setattr(_QueryResult, _name, _deferred(_name))
+
+#: ``StepResult.status``'s slot, which :class:`_ControlResult`'s property stands in front of.
+_STATUS_SLOT = StepResult.__dict__["status"]
+
+
+def _control_diagnostics(sol: StepSolution, xdot: np.ndarray, repaired: bool, terms: dict[str, Any]
+                         ) -> StepDiagnostics:
+    """The :class:`~.outcome.StepDiagnostics` of a control step from its step QP's solution."""
+    reasons = (DropReason.RELAXED,) * len(sol.relaxed) + (DropReason.YIELDED,) * len(sol.yielded)
+    return StepDiagnostics(
+        solver=sol.backend, qp_outcome=sol.outcome, qp_iterations=sol.iterations,
+        relaxation=_RELAXATION[sol.relaxation], envelope=_envelope_stage(sol, xdot),
+        box_repaired=repaired, drop_reasons=reasons, path_error=sol.path_error,
+        bounds=(sol.lower, sol.upper), terms=terms)
+
+
+class _ControlResult(StepResult):
+    """The :class:`StepResult` of a control step (:meth:`PNS._control_step`): its ``diagnostics`` and
+    ``status`` — which the control loop does not read — made from the step QP's solution when first
+    read (``_solution = (solution, ẋ, box repaired, the state's terms)``); the values are those the
+    step had when it returned (the status is made before a diagnostics written over the step's own).
+    Reads, writes and pickles as a StepResult."""
+
+    __slots__ = ("_solution",)
+    _solution: tuple[StepSolution, np.ndarray, bool, dict[str, Any]]
+
+    @property
+    def diagnostics(self) -> StepDiagnostics:
+        try:
+            return _DIAGNOSTICS_SLOT.__get__(self)
+        except AttributeError:
+            d = _control_diagnostics(*self._solution)
+            _DIAGNOSTICS_SLOT.__set__(self, d)
+            return d
+
+    @diagnostics.setter
+    def diagnostics(self, value: StepDiagnostics) -> None:
+        if hasattr(self, "_solution"):  # else being built field by field (unpickled, replace)
+            self.status  # noqa: B018 - from the step's own diagnostics, before they are written over
+        _DIAGNOSTICS_SLOT.__set__(self, value)
+
+    @property
+    def status(self) -> StepStatus:
+        try:
+            return _STATUS_SLOT.__get__(self)
+        except AttributeError:
+            status = step_status(self.diagnostics, self._solution[0].task_scale)
+            _STATUS_SLOT.__set__(self, status)
+            return status
+
+    @status.setter
+    def status(self, value: StepStatus) -> None:
+        _STATUS_SLOT.__set__(self, value)
+
+    def __getstate__(self) -> tuple[None, dict[str, Any]]:
+        return None, {name: getattr(self, name) for name in _FIELDS}
 
 
 _Solver = TypeVar("_Solver", bound="PNS")
@@ -659,37 +784,18 @@ class PNS:
         out = np.empty(self._size)
         sc = chain_step_into(q, self._chain, xdot, self.epsilon, SIGMA_FLOOR, self._no_zr, self.weights,
                              self._unit, out)
-        j0, j1, jshape, s0, s1, v0, v1, vshape, sm0, sm1, mk0, mk1, qp0, qp1, t0, t1, qu0, qu1, p, deferred = lay
-        qdot = out[qu0:qu1]
-        if not math.isfinite(fast_norm(qdot)):
+        qdot = out[lay[-2]:lay[-1]]
+        # B = I, no z_r: q̇ = q̇_p (t* = 0), ‖q̇_p‖ ≤ ‖ẋ‖/σ_crit < 1e100/σ_crit is finite whenever
+        # σ_crit > 1e-200 (as in step), so the overflow check is only needed otherwise
+        if not (self._unit and sc > 1e-200) and not math.isfinite(fast_norm(qdot)):
             return None  # overflow: the general path re-solves on scaled inputs
-        J = out[j0:j1].reshape(jshape)
-        s = out[s0:s1]
-        v = out[v0:v1].reshape(vshape)
-        if s.item(p - 1) >= 2.0 * sc:
-            smod, mask = s, self._no_mod
-        else:
-            smod, mask = out[sm0:sm1], out[mk0:mk1] > 0.5
-        state = ArmState(self.arm, q, self._fid)
-        state.set_step_buffer(J, s, v, out, deferred)
-        # Every field but the lazy diagnostics, stored directly (the keyword __init__ costs several
-        # times more); no rows, no QP, s = 1: step_status gives CLOSED_FORM for the default diagnostics.
+        # qdot, xdot and σ_crit stored directly (the keyword __init__ costs several times more); the
+        # other fields are made from the buffer when first read (_QueryResult)
         r = _new_result(_QueryResult)
         r.qdot = r.qdot_unconstrained = qdot
-        r.qdot_particular = out[qp0:qp1]
-        r.null_space_basis = v[:, p:]
-        r.t = out[t0:t1]
-        r.singular_values = s
-        r.singular_values_modified = smod
-        r.modified = mask
-        r.sigma_crit = sc
-        r.jacobian = J
         r.xdot = xdot
-        r.status = StepStatus.CLOSED_FORM
-        r.algorithm = StepAlgorithm.PAPER
-        r.task_scale = 1.0
-        r.active_constraints = r.dropped_constraints = _NO_LABELS
-        r.state = state
+        r.sigma_crit = sc
+        r._source = (self, out, q)
         return r
 
     def build_problem(
@@ -860,8 +966,27 @@ class PNS:
             g = None if zr is None else out[lay["g"]]
         else:
             H, g = out[lay["H"]].reshape(self.k, self.k), out[lay["g"]]
-        return Problem(state, command, xdot, zr, cons, box, h, out[lay["ux"]], out[lay["qdot_p"]], N, H, g,
-                       out[lay["t"]], out[lay["qdot_unc"]], scale)
+        # every field stored directly, as in _result (the keyword __init__ costs several times more)
+        pr = _new_result(Problem)
+        pr.state = state
+        pr.command = command
+        pr.xdot = xdot
+        pr.z_r = zr
+        pr.constraints = cons
+        pr.box = box
+        pr.handled = h
+        pr.ux = out[lay["ux"]]
+        pr.qdot_particular = out[lay["qdot_p"]]
+        pr.null_space_basis = N
+        pr.hessian = H
+        pr.gradient = g
+        pr.t = out[lay["t"]]
+        pr.qdot_unconstrained = out[lay["qdot_unc"]]
+        pr.scale = scale
+        pr.tracking = None
+        pr.scale_max = 1.0
+        pr.algorithm = StepAlgorithm.PAPER
+        return pr
 
     def _check_q(self, q: Any) -> np.ndarray:
         if is_clean_vector(q, self._qshape):
@@ -915,9 +1040,11 @@ class PNS:
 
     def _result(self, pr: Problem, qdot: np.ndarray, t: np.ndarray, d: StepDiagnostics, task_scale: float,
                 active: tuple[str, ...], dropped: tuple[str, ...]) -> StepResult:
+        """The step's result, every field stored directly (StepResult's keyword __init__ costs several
+        times more); ``d`` :data:`_LAZY`: a :class:`_ControlResult`, its diagnostics and status made
+        when first read (the caller stores their source)."""
         h = pr.handled
-        # every field stored directly: StepResult's keyword __init__ costs several times more
-        r = _new_result(StepResult)
+        r = _new_result(StepResult if d is not _LAZY else _ControlResult)
         r.qdot = qdot
         r.qdot_particular = pr.qdot_particular
         r.qdot_unconstrained = pr.qdot_unconstrained
@@ -929,12 +1056,13 @@ class PNS:
         r.sigma_crit = h.sigma_crit
         r.jacobian = pr.state.jacobian
         r.xdot = pr.xdot
-        r.status = step_status(d, task_scale)
+        if d is not _LAZY:
+            r.status = step_status(d, task_scale)
+            r.diagnostics = d
         r.algorithm = pr.algorithm
         r.task_scale = task_scale
         r.active_constraints = active
         r.dropped_constraints = dropped
-        r.diagnostics = d
         r.state = pr.state
         return r
 
@@ -948,15 +1076,11 @@ class PNS:
         sol = self.step_qp.solve(pr.state.jacobian, pr.xdot, pr.qdot_unconstrained, pr.z_r, float(h.sigma[0]), lo, hi,
                                  rows, exact=h.modified is self._no_mod or not h.modified.any(), tracking=pr.tracking,
                                  scale_max=pr.scale_max, right_vectors=h.v)
-        reasons = (DropReason.RELAXED,) * len(sol.relaxed) + (DropReason.YIELDED,) * len(sol.yielded)
-        d = StepDiagnostics(
-            solver=sol.backend, qp_outcome=sol.outcome, qp_iterations=sol.iterations,
-            relaxation=_RELAXATION[sol.relaxation], envelope=_envelope_stage(sol, pr.xdot),
-            box_repaired=not box.consistent, drop_reasons=reasons, path_error=sol.path_error,
-            bounds=(sol.lower, sol.upper), terms=pr.state.diagnostics)
         qdot = sol.qdot
-        return self._result(pr, qdot, pr.null_space_basis.T @ qdot, d, sol.task_scale, sol.active,
-                            sol.relaxed + sol.yielded)
+        r = self._result(pr, qdot, pr.null_space_basis.T @ qdot, _LAZY, sol.task_scale, sol.active,
+                         sol.relaxed + sol.yielded)
+        r._solution = (sol, pr.xdot, not box.consistent, pr.state.diagnostics)  # type: ignore[attr-defined]
+        return r
 
     # ------------------------------------------------------------- the paper's step
     def _paper_step(self, pr: Problem, rows: list[Rows]) -> StepResult:
@@ -1088,7 +1212,7 @@ def _bare_layout(layout: dict[str, tuple[int, tuple[int, ...]]], m: int, n: int)
         return o, o + int(np.prod(shape))
     p = min(n, m)
     return (*span("J"), (n, m), *span("s"), *span("V"), (m, m), *span("smod"), *span("mask"), *span("qdot_p"),
-            *span("t"), *span("qdot_unc"), p, (*span("pos"), *span("rot"), *span("U")))
+            *span("t"), p, (*span("pos"), *span("rot"), *span("U")), *span("qdot_unc"))
 
 
 #: The selection of a step without equality rows.
