@@ -133,14 +133,16 @@ def test_the_sharp_ratio_test_never_accepts_at_or_below_the_ratio_and_decides_mo
 
 def test_the_trajectory_kinematics_with_the_sharp_test_equal_the_svd_minimum(mbm):
     """min_ratio_kinematics of kernel.ratio_bound: the minimum equal to ValidityChecker.min_ratio (bit for bit)
-    and to numpy's SVD (1e-12), J and p bit for bit the batched Jacobians', R the other kernel's, on random
+    and to numpy's SVD (1e-12), J and p bit for bit the batched Jacobians', R Pinocchio's (1e-12), on random
     rows, a line through a singular pose and a planned MBM trajectory, at several strides."""
+    import pinocchio as pin
+
     from pnskit.kernel import jacobians_batch
-    from pnskit.kernel import sphere_collision as sc
     from pnskit.kernel.ratio_bound import min_ratio_kinematics
 
     arm, problems = mbm
     checker = ValidityChecker(arm, collision=False)
+    data, fid = arm.model.createData(), arm.model.getFrameId(arm.end_frame)
     rng = np.random.default_rng(23)
     line = np.linspace(-0.3, 0.3, 41)[:, None] * rng.normal(size=arm.nq)  # through the zero pose (singular)
     traj = plan_motion(arm, problems[3]["q_start"], problems[3]["q_goal"], load_scene(problems[3]).obstacles)
@@ -148,15 +150,17 @@ def test_the_trajectory_kinematics_with_the_sharp_test_equal_the_svd_minimum(mbm
     for rows in (arm.random_configuration(rng, 300), line, line[:1], traj.q):
         Q = np.ascontiguousarray(rows)
         J_ref, P_ref = jacobians_batch(Q, checker.kernel.chain, False)
-        J0, P0, R0 = np.empty((len(Q), 6, arm.nq)), np.empty((len(Q), 3)), np.empty((len(Q), 3, 3))
-        sc.min_ratio_kinematics(Q, checker.kernel.chain, 16, J0, P0, R0)
+        R0 = np.empty((len(Q), 3, 3))
+        for n, q in enumerate(Q):
+            pin.framesForwardKinematics(arm.model, data, q)
+            R0[n] = data.oMf[fid].rotation
         s = np.linalg.svd(J_ref, compute_uv=False)
         for stride in (1, 7, 32, 10_000):
             J, P, R = np.empty((len(Q), 6, arm.nq)), np.empty((len(Q), 3)), np.empty((len(Q), 3, 3))
             ratio = min_ratio_kinematics(Q, checker.kernel.chain, stride, J, P, R)
             assert ratio == checker.min_ratio(Q)
             assert abs(ratio - (s[:, -1] / s[:, 0]).min()) <= 1e-12 * max(ratio, 1e-3)
-            assert np.array_equal(J, J_ref) and np.array_equal(P, P_ref) and np.array_equal(R, R0)
+            assert np.array_equal(J, J_ref) and np.array_equal(P, P_ref) and np.abs(R - R0).max() < 1e-12
     assert math.isclose(traj.info["min_ratio"], checker.min_ratio(traj.q), rel_tol=0, abs_tol=0)
 
 

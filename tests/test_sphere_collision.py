@@ -262,7 +262,7 @@ def test_the_trajectory_kinematics_in_one_pass_equal_their_separate_computations
     import pinocchio as pin
 
     from pnskit.kernel import jacobians_batch
-    from pnskit.kernel.sphere_collision import min_ratio_kinematics
+    from pnskit.kernel.ratio_bound import min_ratio_kinematics
 
     arm = mbm[0]
     checker = ValidityChecker(arm, collision=False)

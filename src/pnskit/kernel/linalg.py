@@ -1,4 +1,5 @@
-"""Small dense SVD (Householder QR with column pivoting, then one-sided Jacobi): ``J = U diag(s) Vᵀ``."""
+"""Small dense SVD (Householder QR with column pivoting, then one-sided Jacobi): ``J = U diag(s) Vᵀ``; the
+Gram matrix J Jᵀ and a shifted Cholesky test on it (the sufficient σ-ratio tests of the validity checks)."""
 
 from __future__ import annotations
 
@@ -330,3 +331,42 @@ def singular_values(J: np.ndarray) -> np.ndarray:
     return s
 
 
+
+
+# --------------------------------------------------------------------------- Gram matrix, shifted Cholesky
+@njit(cache=True, inline="always")
+def gram_into(J, G):
+    """``G`` (n, n) = J Jᵀ (both triangles) for ``J`` (n, m); returns ‖J Jᵀ‖_F² (≥ λ_max(J Jᵀ)²)."""
+    n = J.shape[0]
+    m = J.shape[1]
+    fro2 = 0.0
+    for i in range(n):
+        for j in range(i + 1):
+            acc = 0.0
+            for k in range(m):
+                acc += J[i, k] * J[j, k]
+            G[i, j] = acc
+            G[j, i] = acc
+            fro2 += acc * acc if i == j else 2.0 * acc * acc
+    return fro2
+
+
+@njit(cache=True, inline="always")
+def cholesky_shifted_into(G, shift, L):
+    """Whether G − shift · I (symmetric, its lower triangle read) is positive definite: its Cholesky
+    factorisation succeeds, into ``L``'s lower triangle (``L`` may be ``G``: in place). False also for NaN."""
+    n = G.shape[0]
+    for j in range(n):
+        d = G[j, j] - shift
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > 0.0:
+            return False
+        d = math.sqrt(d)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            acc = G[i, j]
+            for k in range(j):
+                acc -= L[i, k] * L[j, k]
+            L[i, j] = acc / d
+    return True

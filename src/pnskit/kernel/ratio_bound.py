@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit
 
 from .chain import fk_core, sincos_into
-from .linalg import singular_values_into
+from .linalg import cholesky_shifted_into, gram_into, singular_values_into
 
 __all__ = ["ratio_at_least", "min_ratio_kinematics", "SQUARINGS"]
 
@@ -47,26 +47,6 @@ def _square_into(A, B):
             B[j, i] = acc
 
 
-@njit(cache=True, inline="always")
-def _cholesky_shifted(G, shift, L):
-    """Whether the Cholesky factorisation of G − shift·I (k × k) succeeds (into ``L``'s lower triangle)."""
-    k = G.shape[0]
-    for j in range(k):
-        d = G[j, j] - shift
-        for t in range(j):
-            d -= L[j, t] * L[j, t]
-        if not d > 0.0:  # also False for NaN
-            return False
-        d = math.sqrt(d)
-        L[j, j] = d
-        for i in range(j + 1, k):
-            acc = G[i, j]
-            for t in range(j):
-                acc -= L[i, t] * L[j, t]
-            L[i, j] = acc / d
-    return True
-
-
 @njit(cache=True)
 def _ratio_at_least(J, floor, G, H, W):
     """True only if σ_min(J)/σ_max(J) > ``floor`` (module doc); False: undecided (also for m < k, a zero
@@ -76,20 +56,13 @@ def _ratio_at_least(J, floor, G, H, W):
     m = J.shape[1]
     if m < k:
         return False
+    fro2 = gram_into(J, G)
     tr = 0.0
-    fro2 = 0.0
     for i in range(k):
-        for j in range(i + 1):
-            acc = 0.0
-            for t in range(m):
-                acc += J[i, t] * J[j, t]
-            G[i, j] = acc
-            G[j, i] = acc
-            fro2 += acc * acc if i == j else 2.0 * acc * acc
         tr += G[i, i]
     if not (tr > 0.0 and tr < math.inf):  # a zero J or NaN / inf: the SVD decides
         return False
-    if _cholesky_shifted(G, floor * floor * math.sqrt(fro2), W):
+    if cholesky_shifted_into(G, floor * floor * math.sqrt(fro2), W):
         return True
     for i in range(k):
         for j in range(k):
@@ -104,7 +77,7 @@ def _ratio_at_least(J, floor, G, H, W):
         for j in range(k):
             s += H[i, j] * H[i, j]
     upper = tr * s ** (1.0 / 2.0 ** (SQUARINGS + 1)) * (1.0 + 1e-12)  # ≥ λ_max (s ≥ k^(1 − 2^p) > 0)
-    return _cholesky_shifted(G, floor * floor * upper, W)
+    return cholesky_shifted_into(G, floor * floor * upper, W)
 
 
 @njit(cache=True)
@@ -121,8 +94,8 @@ def min_ratio_kinematics(Q, jchain, stride, J, P, R):
     ``stride``-th row gives a bound b, a row that passes :func:`_ratio_at_least` at b cannot be the minimum,
     the others get their SVD (and lower b): the minimum of every row's SVD ratio — and, from the same
     forward kinematics (one per row), the task frame's Jacobian ``J`` (N, 6, m), position ``P`` (N, 3) [m]
-    and rotation ``R`` (N, 3, 3) at every row. (As :func:`~pnskit.kernel.sphere_collision.min_ratio_kinematics`,
-    with the sharper test.)"""
+    and rotation ``R`` (N, 3, 3) at every row (the value of
+    :func:`~pnskit.kernel.sphere_collision.min_ratio`, with the sharper test)."""
     N = Q.shape[0]
     m = Q.shape[1]
     k = 6 if m >= 6 else m

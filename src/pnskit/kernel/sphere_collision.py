@@ -36,7 +36,7 @@ import numpy as np
 from numba import njit
 
 from .chain import fk_core, fk_into, sincos_into
-from .linalg import singular_values_into
+from .linalg import cholesky_shifted_into, gram_into, singular_values_into
 
 #: ``kind`` codes of the obstacle layout.
 BOX, CYLINDER, SPHERE = 0, 1, 2
@@ -189,33 +189,11 @@ def _well_conditioned(J, floor):
     SVD decides). (With tr G in place of ‖G‖_F, twice as many of a timed trajectory's samples near its
     smallest ratio were left to the SVD.)"""
     n = J.shape[0]
-    m = J.shape[1]
-    if m < n:
+    if J.shape[1] < n:
         return False
     G = np.empty((n, n))
-    fro2 = 0.0
-    for i in range(n):
-        for j in range(i + 1):
-            acc = 0.0
-            for k in range(m):
-                acc += J[i, k] * J[j, k]
-            G[i, j] = acc
-            fro2 += acc * acc if i == j else 2.0 * acc * acc
-    shift = floor * floor * math.sqrt(fro2)  # a sum of squares: ≥ 0 (NaN fails the test below)
-    for j in range(n):  # Cholesky in place (lower triangle) of G − shift·I
-        d = G[j, j] - shift
-        for k in range(j):
-            d -= G[j, k] * G[j, k]
-        if not d > 0.0:  # also False for NaN
-            return False
-        d = math.sqrt(d)
-        G[j, j] = d
-        for i in range(j + 1, n):
-            acc = G[i, j]
-            for k in range(j):
-                acc -= G[i, k] * G[j, k]
-            G[i, j] = acc / d
-    return True
+    fro2 = gram_into(J, G)  # a sum of squares: ≥ 0 (NaN fails the test below)
+    return cholesky_shifted_into(G, floor * floor * math.sqrt(fro2), G)
 
 
 @njit(cache=True)
@@ -453,39 +431,6 @@ def min_ratio(Q, jchain, stride):
 
 
 @njit(cache=True)
-def min_ratio_kinematics(Q, jchain, stride, J, P, R):
-    """:func:`min_ratio` of the rows of ``Q`` (N, m), the same value, and, from the same forward kinematics
-    (one pass per row), the task frame's Jacobian ``J`` (N, 6, m), position ``P`` (N, 3) [m] and rotation
-    ``R`` (N, 3, 3) at every row: what a planned trajectory needs of its samples."""
-    N = Q.shape[0]
-    m = Q.shape[1]
-    sv = np.empty(min(6, m))
-    S = np.empty_like(Q)  # every row's sines and cosines at once (as jacobians_batch: the same values)
-    Cq = np.empty_like(Q)
-    sincos_into(Q.reshape(-1), S.reshape(-1), Cq.reshape(-1))
-    best = np.inf
-    last = sv.shape[0] - 1
-    for n in range(0, N, stride):
-        fk_core(Q[n], Cq[n], S[n], jchain, J[n], P[n], R[n])
-        singular_values_into(J[n], sv)
-        r = sv[last] / max(sv[0], 1e-300)
-        if r < best:
-            best = r
-    decided = best > 0.0  # else 0 (nothing is lower) or NaN: the kinematics only
-    for n in range(N):
-        if n % stride == 0:
-            continue
-        fk_core(Q[n], Cq[n], S[n], jchain, J[n], P[n], R[n])
-        if not decided or _well_conditioned(J[n], best):
-            continue
-        singular_values_into(J[n], sv)
-        r = sv[last] / max(sv[0], 1e-300)
-        if r < best:
-            best = r
-    return best
-
-
-@njit(cache=True)
 def pair_minima(Q, chain, spheres, obstacles, pairs, out):
     """``out[k]`` = the smallest signed distance [m] of pair k over the rows of ``Q`` (N, m)."""
     F = np.empty((chain.shape[0], 12))
@@ -629,57 +574,21 @@ def _collision_cover(C, geom, obstacles, pairs, groups, clearance, VP):
 
 
 @njit(cache=True)
-def _gram_into(J, G):
-    """``G`` (n, n) lower triangle = J Jᵀ; returns ‖J Jᵀ‖_F²."""
-    n = J.shape[0]
-    m = J.shape[1]
-    fro2 = 0.0
-    for i in range(n):
-        for j in range(i + 1):
-            acc = 0.0
-            for k in range(m):
-                acc += J[i, k] * J[j, k]
-            G[i, j] = acc
-            fro2 += acc * acc if i == j else 2.0 * acc * acc
-    return fro2
-
-
-@njit(cache=True)
-def _cholesky_into(G, shift, L):
-    """The Cholesky factor ``L`` (lower) of G − shift · I (G: its lower triangle); False where G − shift · I is
-    not positive definite (or NaN)."""
-    n = G.shape[0]
-    for j in range(n):
-        d = G[j, j] - shift
-        for k in range(j):
-            d -= L[j, k] * L[j, k]
-        if not d > 0.0:
-            return False
-        d = math.sqrt(d)
-        L[j, j] = d
-        for i in range(j + 1, n):
-            acc = G[i, j]
-            for k in range(j):
-                acc -= L[i, k] * L[j, k]
-            L[i, j] = acc / d
-    return True
-
-
-@njit(cache=True)
 def _margin_holds(J, floor, extra, G):
     """σ_min(J) ≥ floor · σ_max(J) + extra, proven by a Cholesky factorisation of J Jᵀ − s I with
     s = (floor · ‖J Jᵀ‖_F^½ + extra)² (σ_max² ≤ ‖J Jᵀ‖_F; as :func:`_well_conditioned`, which is extra = 0);
     False: not proven. ``G``: an (n, n) buffer."""
     if J.shape[1] < J.shape[0]:
         return False
-    root = floor * math.sqrt(math.sqrt(_gram_into(J, G))) + extra
-    return _cholesky_into(G, root * root * (1.0 + 1e-12) + 1e-300, np.empty_like(G))
+    root = floor * math.sqrt(math.sqrt(gram_into(J, G))) + extra
+    return cholesky_shifted_into(G, root * root * (1.0 + 1e-12) + 1e-300, np.empty_like(G))
 
 
 @njit(cache=True)
 def _lambda_min_estimate(G, L, x, y):
     """An estimate (from above: 1/‖G⁻¹x‖ for a unit x) of λ_min(G), three steps of inverse iteration on
-    the Cholesky factor ``L`` of G; a guess to try, proven or not by :func:`_cholesky_into`."""
+    the Cholesky factor ``L`` of G; a guess to try, proven or not by
+    :func:`~pnskit.kernel.linalg.cholesky_shifted_into`."""
     n = G.shape[0]
     for i in range(n):
         x[i] = 1.0 if i % 2 == 0 else -1.0
@@ -725,8 +634,8 @@ def _sigma_cover(J, floor, own, lin, lin2, quad, cap, sv, B):
     if J.shape[1] >= n and cap >= 1 and lin > 0.0:
         G = B[0]
         Lf = B[1]
-        fro2 = _gram_into(J, G)
-        if _cholesky_into(G, 0.0, Lf):
+        fro2 = gram_into(J, G)
+        if cholesky_shifted_into(G, 0.0, Lf):
             lam = _lambda_min_estimate(G, Lf, B[2, 0], B[2, 1])
             base = floor * math.sqrt(math.sqrt(fro2))
             c = (math.sqrt(0.98 * lam) - base) / (1.0 + floor)  # the δ the estimate would allow
@@ -738,7 +647,7 @@ def _sigma_cover(J, floor, own, lin, lin2, quad, cap, sv, B):
                 r = int(min(guess, float(cap)))
             while r >= 1:
                 root = base + (1.0 + floor) * _change(float(r), lin, lin2, quad)
-                if _cholesky_into(G, root * root * (1.0 + 1e-12) + 1e-300, Lf):
+                if cholesky_shifted_into(G, root * root * (1.0 + 1e-12) + 1e-300, Lf):
                     break
                 r //= 2
     if r >= 1 and own <= floor:

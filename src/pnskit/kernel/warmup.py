@@ -29,15 +29,13 @@ from .map_query import map_query_into
 from .nullspace_qp import solve_nullspace_basis_into, solve_nullspace_step
 from .pns_core import handle_singular_values, modify_singular_values, pns_core
 from .rank_projection import rank_distance_into
-from .ratio_bound import min_ratio_kinematics as sharp_min_ratio_kinematics
-from .ratio_bound import ratio_at_least
+from .ratio_bound import min_ratio_kinematics, ratio_at_least
 from .relations import relation_distance_into
 from .speed_passes import reachability_into, speed_passes_into, velocity_curve_into
 from .sphere_collision import (
     jacobian_rates_into,
     min_distances,
     min_ratio,
-    min_ratio_kinematics,
     motion_valid,
     motion_valid_bounded,
     near_pairs,
@@ -218,14 +216,12 @@ def _warm_spheres(ck: ChainKernel) -> None:
                  np.empty(1, np.bool_))
     well_conditioned(np.eye(6, 8), 1e-3)
     min_ratio(np.zeros((3, 8)), ck.chain, 2)
-    min_ratio_kinematics(np.zeros((3, 8)), ck.chain, 2, np.empty((3, 6, 8)), np.empty((3, 3)), np.empty((3, 3, 3)))
     ratio_at_least(np.eye(6, 8), 1e-3)
     velocity_curve_into(np.ones((2, 2)), np.ones((2, 2)), np.ones(2), np.ones(2), np.empty(2), np.empty((2, 2)),
                         np.empty((2, 2)))
     cubic_values_into(np.zeros((4, 1, 2)), np.array([0.0, 1.0]), np.array([0.5]), np.empty((1, 2)), np.empty((1, 2)),
                       np.empty((1, 2)))
-    sharp_min_ratio_kinematics(np.zeros((3, 8)), ck.chain, 2, np.empty((3, 6, 8)), np.empty((3, 3)),
-                               np.empty((3, 3, 3)))
+    min_ratio_kinematics(np.zeros((3, 8)), ck.chain, 2, np.empty((3, 6, 8)), np.empty((3, 3)), np.empty((3, 3, 3)))
     pair_minima(q[None], ck.chain, spheres, obstacles, pairs, np.empty(4))
     screen_states(q[None], lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, np.arange(4), groups, 0.02, 1e-3,
                   np.zeros(4, np.bool_), np.empty(1, np.int8), np.zeros((1, 4), np.bool_))
