@@ -382,3 +382,68 @@ def test_the_verifications_coal_queries_equal_pinocchios_and_build_no_geometry_d
             assert hit == pin.computeCollision(cm.geometry_model, cm.geometry_data, int(k)), (i, k, D[i, k])
             mine[i] |= hit
     assert mine.any() and not mine.all() and near.sum() > 300
+
+
+def test_fetchs_bodies_on_one_joint_get_one_bound_each_and_the_verdicts_stay_coals():
+    """Fetch's spherized model carries several URDF links on one joint (head, torso, bellows on the torso
+    joint; gripper and fingers on the wrist roll): one broad-phase bound per link (bound_of), each enclosing
+    its link's spheres, and the compiled collision verdicts at the 5 mm clearance — broad phase and proven
+    pairs included — equal coal's collision query over every pair on 300 seeded random states of an MBM
+    scene, and the brute-force minimum over every pair's compiled distance on 3000 (none within TOL)."""
+    from pnskit.kernel import sphere_collision as sc
+
+    urdf = DATA / "fetch_spherized.urdf"
+    arm = load_arm(urdf)
+    p = next(p for p in json.load(gzip.open(DATA / "mbm_fetch.json.gz", "rt"))["problems"]
+             if p["scene"].startswith("bookshelf_small"))
+    if list(arm.joint_names) != p["joint_names"]:
+        arm = load_arm(urdf, locked_joints=[j for j in arm.joint_names if j not in p["joint_names"]])
+    checker = ValidityChecker(arm, load_scene(p).obstacles, clearance=0.005)
+    fast = compiled_validity(checker)
+    assert fast is not None
+    m = fast.model
+    S = m.n_spheres
+    link = [int(g.parentFrame) for g in checker.collision.geometry_model.geometryObjects[:S]]
+    assert len(m.spheres) - S == len(set(link)) > len(set(m.spheres[:S, 0].tolist()))
+    for b in range(S, len(m.spheres)):  # a bound holds every sphere of its link, in the same joint frame
+        mine = np.flatnonzero(m.bound_of == b)
+        assert len({link[i] for i in mine}) == 1 and (m.spheres[mine, 0] == m.spheres[b, 0]).all()
+        reach = np.linalg.norm(m.spheres[mine, 1:4] - m.spheres[b, 1:4], axis=1) + m.spheres[mine, 4]
+        assert (reach <= m.spheres[b, 4]).all()
+    Q = arm.random_configuration(np.random.default_rng(41), 3000)
+    lo, up, ch, jc, sp, ob, grouped, groups, cl, _ = fast._args(RATIO_MARGIN)
+    mine_ = np.empty(len(Q), np.bool_)
+    sc.states_valid(Q, lo, up, ch, jc, sp, ob, grouped, groups, cl, 0.0, mine_)
+    d = m.min_distances(Q)
+    keep = np.abs(d - cl) > TOL
+    assert keep.sum() > 2900
+    assert np.array_equal(mine_[keep], d[keep] >= cl) and mine_.any() and not mine_.all()
+    coal_free = np.array([not checker.collision.in_collision(q, cl) for q in Q[:300]])
+    assert np.array_equal(mine_[:300][keep[:300]], coal_free[keep[:300]])
+
+
+def test_the_balanced_rrt_connect_returns_a_coal_valid_seeded_path():
+    """CompiledValidity.search (pnskit.kernel.rrt_connect) on an MBM Fetch problem: the path runs from the
+    start to the goal, every state along its straight edges (every 0.005 rad) valid by coal and numpy's SVD
+    (ValidityChecker.reasons at the search's floor RATIO_MARGIN · r_min, the ends at r_min), and the same
+    seed gives the same path."""
+    urdf = DATA / "fetch_spherized.urdf"
+    arm = load_arm(urdf)
+    p = next(p for p in json.load(gzip.open(DATA / "mbm_fetch.json.gz", "rt"))["problems"]
+             if p["scene"].startswith("box"))
+    qs = np.clip(np.asarray(p["q_start"]), arm.lower, arm.upper)
+    qg = np.clip(np.asarray(p["q_goal"]), arm.lower, arm.upper)
+    checker = ValidityChecker(arm, load_scene(p).obstacles, clearance=0.005)
+    fast = compiled_validity(checker)
+    assert fast is not None and fast.is_valid(qs, 1.0) and fast.is_valid(qg, 1.0)
+    W = fast.search([qs], [qg], 0.01, seed=3, time_limit=20.0)
+    assert W is not None and len(W) >= 2
+    assert np.array_equal(W[0], qs) and np.array_equal(W[-1], qg)
+    assert np.array_equal(W, fast.search([qs], [qg], 0.01, seed=3, time_limit=20.0))
+    S = []
+    for a, b in zip(W[:-1], W[1:], strict=True):
+        m = max(2, int(np.ceil(np.linalg.norm(b - a) / 0.005)) + 1)
+        S.append(a + np.linspace(0.0, 1.0, m)[1:-1, None] * (b - a))
+    S = np.vstack(S)
+    assert checker.reasons(S, floor=RATIO_MARGIN) == [None] * len(S)
+    assert checker.reasons(W[[0, -1]], floor=1.0) == [None, None]

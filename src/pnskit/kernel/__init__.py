@@ -31,7 +31,8 @@ The disk cache does not follow a call into another module: a kernel is recompile
 file changes, not when a kernel it calls does. An edit of one module must therefore also change
 every module whose kernels call into it (:mod:`.qp` → :mod:`.step_qp` → :mod:`.control_step` and
 :mod:`.nullspace_qp`, and :mod:`.step_records`, whose records are in their signatures;
-:mod:`.pns_core` → :mod:`.step`), or a cached caller keeps the old code; or clear the cache
+:mod:`.pns_core` → :mod:`.step`, :mod:`.sphere_collision` → :mod:`.rrt_connect`), or a cached caller keeps
+the old code; or clear the cache
 (``*.nbi``/``*.nbc`` under ``__pycache__``).
 
 Division and the square root meet no zero or negative argument on the control path: each
@@ -68,6 +69,8 @@ Modules (one concern each; this package re-exports their public entries)
 * :mod:`.sphere_rows` — the braking-aware safety sphere's radial rows of a step (:func:`sphere_rows_into`).
 * :mod:`.jacobian_derivative` — ∂J/∂q_k of a chain from J (:func:`jacobian_derivative_into`).
 * :mod:`.conditioning` — σ_min/σ_max of a chain's J and its gradient (:func:`sigma_ratio_gradient_into`).
+* :mod:`.rrt_connect` — a balanced RRT-Connect on the sphere checks of :mod:`.sphere_collision`
+  (:func:`~.rrt_connect.grow`; ``plan_motion``'s search on the compiled checks).
 * :mod:`.warmup` — compile or load every kernel (:func:`warmup`).
 """
 

@@ -8,9 +8,11 @@ obstacles of the configuration space):
    distance; see that module for the choice). Motions are checked by OMPL's discrete motion
    validator at ``resolution`` [rad] (Euclidean in q) with the stricter floor
    :data:`~pnskit.plan.validity.RATIO_MARGIN` · r_min.
-2. **Search**: an OMPL sampling planner (``planner=``, RRTConnect by default; on the compiled checks
-   with the range :data:`RANGE_COMPILED`) in the box of the joint limits, seeded
-   (``ompl.util.RNG.setSeed``) so equal inputs give equal paths.
+2. **Search**: an OMPL sampling planner (``planner=``, RRTConnect by default) in the box of the joint
+   limits, seeded (``ompl.util.RNG.setSeed``) so equal inputs give equal paths; on the compiled checks
+   RRTConnect is the balanced, compiled RRT-Connect of :mod:`pnskit.kernel.rrt_connect`
+   (:meth:`~pnskit.plan.sphere_model.CompiledValidity.search`, seeded by ``seed``: the smaller tree grows,
+   where OMPL's alternates and spends its time growing the free tree while the other one is stuck).
 3. **Simplification**: OMPL's ``PathSimplifier.simplifyMax`` (vertex reduction and shortcuts,
    iteration-bounded, hence deterministic) — on the compiled checks (:mod:`.sphere_model`) its
    ``reduceVertices`` only (:data:`SIMPLIFY_COMPILED`) — then :func:`~pnskit.plan.shorten.shortened` pulls the
@@ -60,10 +62,6 @@ __all__ = ["plan_motion", "MotionOptions", "OMPLPlanner", "PLANNERS", "MAX_REFIN
 #: 19 MBM problems (3 per scene, bench_mbm's quick set) it took 35 % less time than ``simplifyMax`` and
 #: :func:`shortened` together, for motions 6 % shorter in duration in sum (paths 3.5 % longer in length).
 SIMPLIFY_COMPILED = "reduceVertices"
-#: [rad] RRTConnect's range (longest edge) on the compiled checks (OMPL's default: 0.2 × the joint box's
-#: diagonal, 2.6 rad on the Panda). On the same 21 MBM problems: search median 27 ms against 64 ms,
-#: 6.2 s in all against 25 s, the slowest 3.5 s against 9.6 s (0.5, 1.0 and 2.0 rad were tried too).
-RANGE_COMPILED = 0.7
 #: Rounds of polyline subdivision before falling back to stopping at the waypoints (module doc, step 4).
 MAX_REFINEMENTS = 6
 #: plan_motion's keywords of 0.1, now fields of MotionOptions (and of its ValidityOptions).
@@ -339,7 +337,8 @@ def _chords_timed(vertices: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float,
 
 def _search(arm: Arm, starts: list[np.ndarray], goals: list[np.ndarray], checker: ValidityChecker, planner: str,
             seed: int, time_limit: float, resolution: float, info: dict) -> tuple[np.ndarray, int, int] | None:
-    """OMPL: ``(waypoints (K, n), i, j)`` — the simplified path from ``starts[i]`` to ``goals[j]`` — or None
+    """OMPL (or, RRTConnect on the compiled checks, :meth:`~.sphere_model.CompiledValidity.search`):
+    ``(waypoints (K, n), i, j)`` — the simplified path from ``starts[i]`` to ``goals[j]`` — or None
     (module doc, steps 2–3). One start and one goal in the common case; several where an endpoint escapes
     into several regions (:func:`_unseparated`): OMPL's start states and a set of goal states.
 
@@ -390,16 +389,25 @@ def _search(arm: Arm, starts: list[np.ndarray], goals: list[np.ndarray], checker
                 state[0:n] = q.tolist()
                 target.addState(state)
             ss.setGoal(target)
-        search = getattr(og, planner)(si)
-        if fast is not None and planner == "RRTConnect":
-            search.setRange(RANGE_COMPILED)
-        ss.setPlanner(search)
         t0 = time.perf_counter()
-        ss.solve(float(time_limit))
-        info["search_time"] = time.perf_counter() - t0
-        if not ss.haveExactSolutionPath():
-            return None
-        path = ss.getSolutionPath()
+        if fast is not None and planner == "RRTConnect":  # the balanced RRT-Connect, compiled (sphere_model)
+            info["search"] = "balanced RRT-Connect (compiled)"
+            found = fast.search(starts, goals, resolution, seed, float(time_limit))
+            info["search_time"] = time.perf_counter() - t0
+            if found is None:
+                return None
+            si.setup()  # for the simplifier (ss.solve sets it up on OMPL's own search)
+            path, state = og.PathGeometric(si), space.allocState()
+            for q in found:
+                state[0:n] = q.tolist()
+                path.append(state)  # a copy
+        else:
+            ss.setPlanner(getattr(og, planner)(si))
+            ss.solve(float(time_limit))
+            info["search_time"] = time.perf_counter() - t0
+            if not ss.haveExactSolutionPath():
+                return None
+            path = ss.getSolutionPath()
         info["raw_waypoints"] = int(path.getStateCount())
         t0 = time.perf_counter()
         # on the compiled checks vertex reduction only: shortened() pulls the rest (SIMPLIFY_COMPILED)

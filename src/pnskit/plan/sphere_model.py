@@ -15,22 +15,28 @@ their final path with the :class:`ValidityChecker` itself.
 motion resolution [rad] (Euclidean in q), the intermediate states at the floor
 ``RATIO_MARGIN · r_min`` and the start and goal at r_min itself (as :func:`~pnskit.plan.plan_motion`
 does on the coal path).
+
+:meth:`CompiledValidity.search` is the balanced RRT-Connect of :mod:`pnskit.kernel.rrt_connect` on the
+same checks, the whole search in compiled code (:func:`~pnskit.plan.plan_motion`'s RRTConnect here).
 """
 
 from __future__ import annotations
 
 import math
+import time
 import weakref
 from collections.abc import Sequence
 
 import numpy as np
 
 from ..collision import CollisionModel
+from ..kernel import rrt_connect as rrt
 from ..kernel import sphere_collision as sc
 from .validity import COLLISION, LIMIT, RATIO_MARGIN, SINGULARITY, ValidityChecker
 
 __all__ = ["SphereModel", "CompiledValidity", "compiled_validity", "sphere_model", "self_pair_bounds", "EDGE_PLANNERS",
-           "NEAR", "PROOF_STEP", "PROOF_JOINTS", "PROOF_GUARD", "grouping", "out_of_reach"]
+           "NEAR", "PROOF_STEP", "PROOF_JOINTS", "PROOF_GUARD", "grouping", "out_of_reach", "BALANCED_RANGE",
+           "SEARCH_CHUNK"]
 
 #: [m] :meth:`CompiledValidity.reasons` asks coal about every pair whose compiled distance is below
 #: clearance + NEAR (``math.inf``: every pair, as :meth:`ValidityChecker.reasons`). The compiled distance
@@ -49,6 +55,12 @@ PROOF_GUARD = 1e-6
 #: Per arm: the proven bounds of :func:`self_pair_bounds` by (spheres, pairs, joint box).
 _BOUNDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
+#: [rad] The balanced RRT-Connect's longest step (:meth:`CompiledValidity.search`). On MBM's quick sets
+#: (search alone, seed 0): Fetch median 29 ms at 1.5 against 62 ms at 0.7, Panda 2.8 ms against 3.3 ms.
+BALANCED_RANGE = 1.5
+#: Iterations of :func:`~pnskit.kernel.rrt_connect.grow` between two looks at the clock.
+SEARCH_CHUNK = 256
+
 #: OMPL planners that check edges with ``checkMotion(s1, s2)`` only (the compiled motion validator's case).
 EDGE_PLANNERS = ("RRTConnect", "RRT", "RRTstar", "PRM", "PRMstar")
 
@@ -59,8 +71,11 @@ class SphereModel:
 
     Attributes:
         spheres: (G, 5) ``[joint, centre in the joint frame (3) [m], radius [m]]``: the arm's S
-            spheres (the collision model's bodies, in its order), then one bounding sphere per link.
+            spheres (the collision model's bodies, in its order), then one bounding sphere per body (the
+            URDF link a sphere belongs to: several links on one joint, Fetch's head, torso and bellows on its
+            torso joint, get one each; one bound around them all would be too wide to clear anything).
         n_spheres: S.
+        bound_of: (S,) int64: the row of ``spheres`` bounding each arm sphere (its body's bound).
         obstacles: (O, 16) the obstacle rows.
         pairs: (P, 2) the collision model's pairs in its order (``(i, G + k)``: sphere i, obstacle k).
         grouped, groups: the same pairs grouped by link pair (obstacle groups first) and the groups
@@ -71,8 +86,9 @@ class SphereModel:
 
     def __init__(self, collision: CollisionModel, spheres: np.ndarray, n_spheres: int, obstacles: np.ndarray,
                  pairs: np.ndarray, grouped: np.ndarray, groups: np.ndarray, chain: np.ndarray,
-                 order: np.ndarray) -> None:
+                 order: np.ndarray, bound_of: np.ndarray) -> None:
         self.collision = collision
+        self.bound_of = bound_of
         self.spheres = spheres
         self.n_spheres = n_spheres
         self.obstacles = obstacles
@@ -112,21 +128,23 @@ def sphere_model(collision: CollisionModel) -> SphereModel | None:
 
     arm = collision.arm
     gm = collision.geometry_model
-    rows = []
+    rows, body = [], []
     for g in list(gm.geometryObjects)[:collision.n_arm]:
         if not isinstance(g.geometry, coal.Sphere):
             return None
         # pinocchio: oMg = oMi[parentJoint] · placement; a sphere's centre is the placement's origin
         rows.append([float(g.parentJoint), *np.asarray(g.placement.translation, dtype=float), g.geometry.radius])
+        body.append((int(g.parentJoint), int(g.parentFrame)))  # the URDF link it belongs to
     arm_spheres = np.array(rows, dtype=float).reshape(-1, 5)
     S = len(arm_spheres)
-    links = sorted({int(j) for j in arm_spheres[:, 0]})
+    bodies = sorted(set(body))
+    bound_of = np.array([S + bodies.index(b) for b in body], dtype=np.int64)
     bounds: list[list[float]] = []
-    for j in links:  # the smallest sphere about the link's centroid enclosing its spheres
-        mine = arm_spheres[arm_spheres[:, 0] == j]
+    for b in range(len(bodies)):  # the smallest sphere about the body's centroid enclosing its spheres
+        mine = arm_spheres[bound_of == S + b]
         c = mine[:, 1:4].mean(axis=0)
         r = float((np.linalg.norm(mine[:, 1:4] - c, axis=1) + mine[:, 4]).max()) * (1 + 1e-12) + 1e-12
-        bounds.append([float(j), *c, r])
+        bounds.append([float(bodies[b][0]), *c, r])
     spheres = np.vstack([arm_spheres, np.array(bounds).reshape(-1, 5)])
     G = len(spheres)
     obstacles = np.zeros((len(collision.obstacles), 16))
@@ -146,29 +164,25 @@ def sphere_model(collision: CollisionModel) -> SphereModel | None:
     pairs = np.array(collision._pair_index, dtype=np.int64).reshape(-1, 2)
     pairs[pairs[:, 1] >= S, 1] += G - S
     joint = arm_spheres[:, 0].astype(int)
-    order, groups = grouping(spheres, pairs)
+    order, groups = grouping(spheres, pairs, bound_of)
     grouped = np.ascontiguousarray(pairs[order])
     last = int(joint.max()) if S else 0
     frame = next(i for i, f in enumerate(arm.model.frames) if int(f.parentJoint) == max(last, 1))
     chain = arm.chain_kernel(frame).chain
-    return SphereModel(collision, spheres, S, obstacles, pairs, grouped, groups, chain, order)
+    return SphereModel(collision, spheres, S, obstacles, pairs, grouped, groups, chain, order, bound_of)
 
 
-def grouping(spheres: np.ndarray, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def grouping(spheres: np.ndarray, pairs: np.ndarray, bound_of: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(order, groups)`` of the broad phase (:func:`~pnskit.kernel.sphere_collision._collides`): the pairs
-    (P, 2) grouped by (link bound, link bound or obstacle), the obstacle groups first, in a group by (i, j) —
+    (P, 2) grouped by (body bound, body bound or obstacle), the obstacle groups first, in a group by (i, j) —
     ``pairs[order]`` in that order, ``groups`` (g, 4) ``[start, end, bound_i, bound_j]`` — for the spheres
-    (G, 5) of a :class:`SphereModel` (the arm's, then one bound per link, in the links' order)."""
+    (G, 5) of a :class:`SphereModel` (the arm's, then one bound per body) and its ``bound_of`` (S,) (each arm
+    sphere's bound row)."""
     G = len(spheres)
-    joint = spheres[:, 0].astype(int)
-    S = G - len(set(joint.tolist()))  # one bound per link, after the arm's spheres
-    bmap = np.zeros(int(joint.max()) + 1 if G else 1, dtype=np.int64)
-    for g in range(S, G):
-        bmap[joint[g]] = g
     obstacle = pairs[:, 1] >= G
     if len(pairs):
-        k1 = bmap[joint[pairs[:, 0]]]
-        k2 = np.where(obstacle, pairs[:, 1], bmap[joint[np.where(obstacle, 0, pairs[:, 1])]])
+        k1 = bound_of[pairs[:, 0]]
+        k2 = np.where(obstacle, pairs[:, 1], bound_of[np.where(obstacle, 0, pairs[:, 1])])
         order = np.lexsort((pairs[:, 1], pairs[:, 0], k2, k1, ~obstacle)).astype(np.int64)
         s1, s2 = k1[order], k2[order]
         starts = np.flatnonzero(np.r_[True, (s1[1:] != s1[:-1]) | (s2[1:] != s2[:-1])])
@@ -258,7 +272,7 @@ def out_of_reach(model: SphereModel, lower: np.ndarray, upper: np.ndarray, clear
     chain = model.chain
     qabs = np.maximum(np.abs(np.asarray(lower, dtype=float)), np.abs(np.asarray(upper, dtype=float)))
     o = chain[0, 0:3]
-    far = np.zeros((G, len(model.obstacles)), dtype=bool)  # by the link's bound row
+    far = np.zeros((G, len(model.obstacles)), dtype=bool)  # by the body's bound row
     for b in range(S, G):
         k = int(model.spheres[b, 0])
         if k < 1:
@@ -271,11 +285,9 @@ def out_of_reach(model: SphereModel, lower: np.ndarray, upper: np.ndarray, clear
         for ob in range(len(model.obstacles)):
             far[b, ob] = (sc.sphere_obstacle_distance(float(o[0]), float(o[1]), float(o[2]), R + model.spheres[b, 4],
                                                       model.obstacles, ob) > clearance + PROOF_GUARD)
-    bound = np.zeros(int(model.spheres[:, 0].max()) + 1, dtype=np.int64)
-    bound[model.spheres[S:, 0].astype(int)] = np.arange(S, G)
     obstacle = model.pairs[:, 1] >= G
     i, k = model.pairs[obstacle, 0], model.pairs[obstacle, 1] - G
-    out[obstacle] = far[bound[model.spheres[i, 0].astype(int)], k]
+    out[obstacle] = far[model.bound_of[i], k]
     return out
 
 
@@ -300,7 +312,7 @@ class CompiledValidity:
         self._proven = self_pair_bounds(model, self.lower, self.upper) > self.clearance + PROOF_GUARD
         # and the link–obstacle pairs whose link cannot reach the obstacle from anywhere in the box
         kept = np.flatnonzero(~(self._proven | out_of_reach(model, self.lower, self.upper, self.clearance)))
-        order, self.groups = grouping(model.spheres, model.pairs[kept])
+        order, self.groups = grouping(model.spheres, model.pairs[kept], model.bound_of)
         self.grouped = np.ascontiguousarray(model.pairs[kept[order]])
 
     def _args(self, floor: float):
@@ -406,6 +418,41 @@ class CompiledValidity:
         lo, up, ch, jc, sp, ob, pa, gr, cl, fl = self._args(floor)
         ef = fl if end_floor is None else end_floor * self.r_min
         return bool(sc.motion_valid(q0, q1, float(resolution), lo, up, ch, jc, sp, ob, pa, gr, cl, fl, ef))
+
+    def search(self, starts: Sequence[np.ndarray], goals: Sequence[np.ndarray], resolution: float, seed: int,
+               time_limit: float, step_range: float = BALANCED_RANGE) -> np.ndarray | None:
+        """The balanced RRT-Connect (:mod:`pnskit.kernel.rrt_connect`) from the ``starts`` to the ``goals``
+        (valid states, checked by the caller), every motion at ``resolution`` and the floor
+        ``RATIO_MARGIN · r_min``: the path's states (K, n) from a start to a goal, or ``None`` after
+        ``time_limit`` [s]. Seeded by ``seed`` (equal inputs, equal path)."""
+        n = len(self.lower)
+        lo, up, ch, jc, sp, ob, pa, gr, cl, fl = self._args(RATIO_MARGIN)
+        cap = 4096
+        nodes = np.zeros((2, cap, n))
+        parents = np.full((2, cap), -1, dtype=np.int64)
+        sizes = np.array([len(starts), len(goals)], dtype=np.int64)
+        nodes[0, :len(starts)] = starts
+        nodes[1, :len(goals)] = goals
+        link = np.zeros(2, dtype=np.int64)
+        rrt.seed(int(seed))
+        t0 = time.perf_counter()
+        while time.perf_counter() - t0 < time_limit:
+            out = rrt.grow(nodes, parents, sizes, link, SEARCH_CHUNK, float(step_range), float(resolution), lo, up,
+                           ch, jc, sp, ob, pa, gr, cl, fl)
+            if out == rrt.CONNECTED:
+                ways = []
+                for t in (0, 1):
+                    k, way = int(link[t]), []
+                    while k >= 0:
+                        way.append(nodes[t, k].copy())
+                        k = int(parents[t, k])
+                    ways.append(way)
+                return np.array(ways[0][::-1] + ways[1])
+            if out == rrt.FULL:  # twice the room, the trees as they are
+                cap *= 2
+                nodes = np.concatenate([nodes, np.zeros_like(nodes)], axis=1)
+                parents = np.concatenate([parents, np.full_like(parents, -1)], axis=1)
+        return None
 
     def attach(self, space_information, ends: Sequence[np.ndarray], resolution: float,
                motion: bool = True) -> None:
