@@ -23,6 +23,8 @@ from .nullspace_qp import solve_nullspace_basis_into, solve_nullspace_step
 from .pns_core import handle_singular_values, modify_singular_values, pns_core
 from .rank_projection import rank_distance_into
 from .relations import relation_distance_into
+from .rrt_connect import grow as rrt_grow
+from .rrt_connect import seed as rrt_seed
 from .speed_passes import reachability_into, speed_passes_into
 from .sphere_collision import (
     min_distances,
@@ -209,6 +211,11 @@ def _warm_spheres(ck: ChainKernel) -> None:
     screen_states(q[None], lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, np.arange(4), groups, 0.02, 1e-3,
                   np.zeros(4, np.bool_), np.empty(1, np.int8), np.zeros((1, 4), np.bool_))
     motion_valid(q, q1, 0.01, lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3, 1e-3)
+    rrt_seed(0)
+    nodes = np.zeros((2, 4, 8))
+    nodes[1, 0] = q1
+    rrt_grow(nodes, np.full((2, 4), -1, np.int64), np.ones(2, np.int64), np.zeros(2, np.int64), 1, 1.5, 0.01, lo, hi,
+             ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3)
 
 
 def _warm_distances(ck: ChainKernel) -> None:
