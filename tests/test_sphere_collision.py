@@ -447,3 +447,24 @@ def test_the_balanced_rrt_connect_returns_a_coal_valid_seeded_path():
     S = np.vstack(S)
     assert checker.reasons(S, floor=RATIO_MARGIN) == [None] * len(S)
     assert checker.reasons(W[[0, -1]], floor=1.0) == [None, None]
+
+
+def test_the_escapes_closest_distance_on_the_compiled_checks_equals_coals():
+    """escape._closest on the sphere model (every pair's compiled distance, capped) against coal's witnesses
+    (the same cap) at 40 seeded states within 0.1 rad of an MBM Fetch cage goal inside the 5 mm margin."""
+    from pnskit.plan import escape
+
+    urdf = DATA / "fetch_spherized.urdf"
+    arm = load_arm(urdf)
+    p = next(p for p in json.load(gzip.open(DATA / "mbm_fetch.json.gz", "rt"))["problems"]
+             if p["scene"].startswith("cage"))
+    qg = np.clip(np.asarray(p["q_goal"]), arm.lower, arm.upper)
+    checker = ValidityChecker(arm, load_scene(p).obstacles, clearance=0.005)
+    assert compiled_validity(checker) is not None
+    below = checker.clearance + 2 * escape.ESCAPE_ROOM
+    rng = np.random.default_rng(43)
+    Q = np.clip(qg + 0.1 * rng.uniform(-1.0, 1.0, (40, arm.nq)), arm.lower, arm.upper)
+    mine = np.array([escape._closest(checker, q) for q in Q])
+    coal = np.array([min((w.distance for w in checker.collision.witnesses(q, below)), default=below) for q in Q])
+    assert (mine < below).sum() > 20  # near pairs, not only the cap
+    assert np.abs(mine - coal).max() < 1e-7

@@ -245,8 +245,14 @@ def _free(checker: ValidityChecker, Q: np.ndarray) -> bool:
 
 def _closest(checker: ValidityChecker, q: np.ndarray) -> float:
     """The smallest pair distance [m] at ``q``, capped at clearance + 2·ESCAPE_ROOM (as :class:`Escape`'s): pairs
-    farther than that cannot be the closest one that matters, so only the nearer ones get coal's distance query."""
+    farther than that cannot be the closest one that matters, so only the nearer ones get coal's distance query.
+    On the compiled checks the sphere model's distances of every pair (coal's to 1e-7 m,
+    tests/test_sphere_collision.py): coal's broad phase alone, a Python pass over every pair's result, took ≈ 5 ms
+    a sample on MBM Fetch's 3,200 pairs (a cage goal inside the margin: 900 samples, 5 s)."""
     below = checker.clearance + 2 * ESCAPE_ROOM
+    fast = compiled_validity(checker)
+    if fast is not None:
+        return min(float(fast.model.min_distances(q[None, :])[0]), below)
     assert checker.collision is not None
     return min((w.distance for w in checker.collision.witnesses(q, below)), default=below)
 
