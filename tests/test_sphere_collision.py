@@ -386,10 +386,11 @@ def test_the_verifications_coal_queries_equal_pinocchios_and_build_no_geometry_d
 
 def test_fetchs_bodies_on_one_joint_get_one_bound_each_and_the_verdicts_stay_coals():
     """Fetch's spherized model carries several URDF links on one joint (head, torso, bellows on the torso
-    joint; gripper and fingers on the wrist roll): one broad-phase bound per link (bound_of), each enclosing
-    its link's spheres, and the compiled collision verdicts at the 5 mm clearance — broad phase and proven
-    pairs included — equal coal's collision query over every pair on 300 seeded random states of an MBM
-    scene, and the brute-force minimum over every pair's compiled distance on 3000 (none within TOL)."""
+    joint; gripper and fingers on the wrist roll): those joints get one broad-phase bound per link (bound_of;
+    the Panda's overlapping hand and link 7 keep one per joint), each enclosing its spheres, and the compiled
+    collision verdicts at the 5 mm clearance — broad phase and proven pairs included — equal coal's collision
+    query over every pair on 300 seeded random states of an MBM scene, and the brute-force minimum over every
+    pair's compiled distance on 3000 (none within TOL)."""
     from pnskit.kernel import sphere_collision as sc
 
     urdf = DATA / "fetch_spherized.urdf"
@@ -404,12 +405,19 @@ def test_fetchs_bodies_on_one_joint_get_one_bound_each_and_the_verdicts_stay_coa
     m = fast.model
     S = m.n_spheres
     link = [int(g.parentFrame) for g in checker.collision.geometry_model.geometryObjects[:S]]
-    assert len(m.spheres) - S == len(set(link)) > len(set(m.spheres[:S, 0].tolist()))
-    for b in range(S, len(m.spheres)):  # a bound holds every sphere of its link, in the same joint frame
+    joints = m.spheres[:S, 0]
+    head = link.index(next(i for i, f in enumerate(arm.model.frames) if f.name == "head_pan_link"))
+    assert len(set(joints.tolist())) < len(m.spheres) - S < len(set(link))
+    for b in range(S, len(m.spheres)):  # a bound holds one link's spheres or its joint's, in that joint's frame
         mine = np.flatnonzero(m.bound_of == b)
-        assert len({link[i] for i in mine}) == 1 and (m.spheres[mine, 0] == m.spheres[b, 0]).all()
+        assert (joints[mine] == m.spheres[b, 0]).all()
+        assert len({link[i] for i in mine}) == 1 or set(mine) == set(np.flatnonzero(joints == m.spheres[b, 0]))
         reach = np.linalg.norm(m.spheres[mine, 1:4] - m.spheres[b, 1:4], axis=1) + m.spheres[mine, 4]
         assert (reach <= m.spheres[b, 4]).all()
+    on_head = np.flatnonzero(m.bound_of == m.bound_of[head])
+    assert {link[i] for i in on_head} == {link[head]} and len(on_head) == 28  # the head alone
+    panda = sphere_model(CollisionModel(load_arm(DATA / "panda_spherized.urdf")))
+    assert panda is not None and len(panda.spheres) - panda.n_spheres == len(set(panda.spheres[:59, 0].tolist()))
     Q = arm.random_configuration(np.random.default_rng(41), 3000)
     lo, up, ch, jc, sp, ob, grouped, groups, cl, _ = fast._args(RATIO_MARGIN)
     mine_ = np.empty(len(Q), np.bool_)

@@ -36,7 +36,7 @@ from .validity import COLLISION, LIMIT, RATIO_MARGIN, SINGULARITY, ValidityCheck
 
 __all__ = ["SphereModel", "CompiledValidity", "compiled_validity", "sphere_model", "self_pair_bounds", "EDGE_PLANNERS",
            "NEAR", "PROOF_STEP", "PROOF_JOINTS", "PROOF_GUARD", "grouping", "out_of_reach", "BALANCED_RANGE",
-           "SEARCH_CHUNK"]
+           "SEARCH_CHUNK", "SPLIT_VOLUME"]
 
 #: [m] :meth:`CompiledValidity.reasons` asks coal about every pair whose compiled distance is below
 #: clearance + NEAR (``math.inf``: every pair, as :meth:`ValidityChecker.reasons`). The compiled distance
@@ -61,6 +61,10 @@ BALANCED_RANGE = 1.5
 #: Iterations of :func:`~pnskit.kernel.rrt_connect.grow` between two looks at the clock.
 SEARCH_CHUNK = 256
 
+#: A joint's spheres get one broad-phase bound per body where one bound for them all would have more than this
+#: times their bounds' volume (:func:`_bounds`).
+SPLIT_VOLUME = 2.0
+
 #: OMPL planners that check edges with ``checkMotion(s1, s2)`` only (the compiled motion validator's case).
 EDGE_PLANNERS = ("RRTConnect", "RRT", "RRTstar", "PRM", "PRMstar")
 
@@ -71,9 +75,10 @@ class SphereModel:
 
     Attributes:
         spheres: (G, 5) ``[joint, centre in the joint frame (3) [m], radius [m]]``: the arm's S
-            spheres (the collision model's bodies, in its order), then one bounding sphere per body (the
-            URDF link a sphere belongs to: several links on one joint, Fetch's head, torso and bellows on its
-            torso joint, get one each; one bound around them all would be too wide to clear anything).
+            spheres (the collision model's bodies, in its order), then the bounding spheres of the broad phase:
+            one per joint, or one per body (the URDF link a sphere belongs to) where the joint's bodies lie far
+            apart (:func:`_bounds`: Fetch's head, torso and bellows on its torso joint; one bound around them
+            all would be too wide to clear anything).
         n_spheres: S.
         bound_of: (S,) int64: the row of ``spheres`` bounding each arm sphere (its body's bound).
         obstacles: (O, 16) the obstacle rows.
@@ -137,15 +142,8 @@ def sphere_model(collision: CollisionModel) -> SphereModel | None:
         body.append((int(g.parentJoint), int(g.parentFrame)))  # the URDF link it belongs to
     arm_spheres = np.array(rows, dtype=float).reshape(-1, 5)
     S = len(arm_spheres)
-    bodies = sorted(set(body))
-    bound_of = np.array([S + bodies.index(b) for b in body], dtype=np.int64)
-    bounds: list[list[float]] = []
-    for b in range(len(bodies)):  # the smallest sphere about the body's centroid enclosing its spheres
-        mine = arm_spheres[bound_of == S + b]
-        c = mine[:, 1:4].mean(axis=0)
-        r = float((np.linalg.norm(mine[:, 1:4] - c, axis=1) + mine[:, 4]).max()) * (1 + 1e-12) + 1e-12
-        bounds.append([float(bodies[b][0]), *c, r])
-    spheres = np.vstack([arm_spheres, np.array(bounds).reshape(-1, 5)])
+    bounds, bound_of = _bounds(arm_spheres, body)
+    spheres = np.vstack([arm_spheres, bounds])
     G = len(spheres)
     obstacles = np.zeros((len(collision.obstacles), 16))
     for k, ob in enumerate(collision.obstacles):
@@ -170,6 +168,37 @@ def sphere_model(collision: CollisionModel) -> SphereModel | None:
     frame = next(i for i, f in enumerate(arm.model.frames) if int(f.parentJoint) == max(last, 1))
     chain = arm.chain_kernel(frame).chain
     return SphereModel(collision, spheres, S, obstacles, pairs, grouped, groups, chain, order, bound_of)
+
+
+def _enclosing(spheres: np.ndarray) -> tuple[np.ndarray, float]:
+    """The sphere about the centroid of ``spheres`` (k, 5) enclosing them all: ``(centre (3,), radius)``."""
+    c = spheres[:, 1:4].mean(axis=0)
+    return c, float((np.linalg.norm(spheres[:, 1:4] - c, axis=1) + spheres[:, 4]).max()) * (1 + 1e-12) + 1e-12
+
+
+def _bounds(arm_spheres: np.ndarray, body: list[tuple[int, int]]) -> tuple[np.ndarray, np.ndarray]:
+    """``(bounds (B, 5), bound_of (S,))``: the broad phase's bounding spheres (:class:`SphereModel`) — one per
+    joint, or one per body (URDF link) of a joint whose bound's volume exceeds :data:`SPLIT_VOLUME` × the sum of
+    its bodies' bounds' volumes (a joint carrying bodies far apart: Fetch's torso joint, head, torso and bellows,
+    5.4 ×; its wrist roll, gripper and fingers, 12 ×; the Panda's hand and fingers overlap its link 7: 0.86 ×)."""
+    S = len(arm_spheres)
+    joint = arm_spheres[:, 0].astype(int)
+    key = np.array([b[1] for b in body], dtype=np.int64)  # the body (frame) of each sphere
+    bound_of = np.empty(S, dtype=np.int64)
+    rows: list[list[float]] = []
+    for j in sorted(set(joint.tolist())):
+        on_j = np.flatnonzero(joint == j)
+        parts = [on_j[key[on_j] == f] for f in sorted(set(key[on_j].tolist()))]
+        whole = _enclosing(arm_spheres[on_j])
+        each = [_enclosing(arm_spheres[i]) for i in parts]
+        if len(parts) > 1 and whole[1] ** 3 > SPLIT_VOLUME * sum(r ** 3 for _, r in each):
+            for i, (c, r) in zip(parts, each, strict=True):
+                bound_of[i] = S + len(rows)
+                rows.append([float(j), *c, r])
+        else:
+            bound_of[on_j] = S + len(rows)
+            rows.append([float(j), *whole[0], whole[1]])
+    return np.array(rows, dtype=float).reshape(-1, 5), bound_of
 
 
 def grouping(spheres: np.ndarray, pairs: np.ndarray, bound_of: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
