@@ -55,9 +55,12 @@ PROOF_GUARD = 1e-6
 #: Per arm: the proven bounds of :func:`self_pair_bounds` by (spheres, pairs, joint box).
 _BOUNDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
-#: [rad] The balanced RRT-Connect's longest step (:meth:`CompiledValidity.search`). On MBM's quick sets
-#: (search alone, seed 0): Fetch median 29 ms at 1.5 against 62 ms at 0.7, Panda 2.8 ms against 3.3 ms.
-BALANCED_RANGE = 1.5
+#: [rad] The balanced RRT-Connect's longest step (:meth:`CompiledValidity.search`; OMPL's RRTConnect had 0.7
+#: here too). On MBM Fetch's quick set (21, the search alone, seeds 0 and 1): 21/21 solved, median 51 / 48 ms,
+#: against 20/21, 65 / 96 ms at 1.5 rad (bookshelf_small #2 not found in 10 s; 4.0 / 6.2 s at 0.7). On the Panda's
+#: (bench_mbm --quick, plan_motion end to end): median 36 ms, p95 99 ms at 0.7; paths 7 % longer than at 1.5
+#: (5.24 against 4.91 rad in the median; OMPL's: 4.87).
+BALANCED_RANGE = 0.7
 #: Iterations of :func:`~pnskit.kernel.rrt_connect.grow` between two looks at the clock.
 SEARCH_CHUNK = 256
 
