@@ -127,6 +127,73 @@ def test_every_step_result_field_is_set_on_a_control_steps_result():
 
     q, x = _requests(1, seed=10)[0]
     r = SOLVERS["default"].step(q, x, qdot_prev=np.zeros(ARM.nq), dt=1e-3)
-    assert type(r) is StepResult
+    assert isinstance(r, StepResult)
     for f in dataclasses.fields(StepResult):
         getattr(r, f.name)
+
+
+def test_a_control_steps_diagnostics_and_status_are_the_same_whichever_is_read_or_written_first():
+    """A control step's diagnostics and status are made when first read (PNS._control_step): any
+    order of access, a diagnostics written before either is read, and a pickle give the same values,
+    and the status is step_status of the step's own diagnostics — on steps that hit the envelope."""
+    import copy
+
+    from pnskit.pns.outcome import step_status
+
+    solver = PNS(ARM, avoid_singularities=True)
+    seen = set()
+    for q, x in _requests(12, seed=14):
+        x = x * 20.0  # fast: the box and the rows bind, the task is scaled or relaxed on some
+        args = dict(qdot_prev=np.zeros(ARM.nq), dt=1e-3)
+        first = solver.step(q, x, **args)
+        status, diag = first.status, repr(first.diagnostics)
+        assert status is step_status(first.diagnostics, first.task_scale)
+        second = solver.step(q, x, **args)
+        assert repr(second.diagnostics) == diag and second.status is status
+        third = solver.step(q, x, **args)
+        third.diagnostics = type(third.diagnostics)(solver="x")  # written before the status is read
+        assert third.status is status and third.diagnostics.solver == "x"
+        assert copy.copy(solver.step(q, x, **args)).status is status
+        # pickled (on a solver without the distance layer: its state's memo holds the map's closures)
+        plain = SOLVERS["default"].step(q, x, **args)
+        back = pickle.loads(pickle.dumps(SOLVERS["default"].step(q, x, **args)))
+        assert back.status is plain.status and repr(back.diagnostics) == repr(plain.diagnostics)
+        seen.add(status)
+    assert len(seen) > 1, seen
+
+
+def test_the_direct_results_deferred_fields_are_the_same_whichever_is_read_or_written_first():
+    """The fields made from the buffer on first read (PNS._bare_step): any first access, a write
+    before any read, copy and dataclasses.replace give the general path's values."""
+    import copy
+    import dataclasses
+
+    solver = SOLVERS["weighted"]
+    q, x = _requests(1, seed=12)[0]
+    general = _fields(solver.solve(solver.build_problem(q, x)))
+    assert _fields(solver.step(q, x)) == general
+    for name in ("state", "t", "modified", "diagnostics", "status"):
+        r = solver.step(q, x)
+        getattr(r, name)
+        assert _fields(r) == general, name
+    r = solver.step(q, x)
+    t_new = np.arange(float(solver.k))
+    r.t = t_new  # written before anything was made: kept, the others made as before
+    assert r.t is t_new and r.qdot_particular.tobytes() == general[1][2]
+    r = solver.step(q, x)
+    assert _fields(copy.copy(r)) == general
+    replaced = dataclasses.replace(r, task_scale=0.5)
+    assert replaced.task_scale == 0.5 and _fields(replaced)[:10] == general[:10]
+
+
+def test_every_problem_field_is_set_by_build_problem():
+    """PNS._from_buffer stores Problem's fields one by one: none may be left unset."""
+    import dataclasses
+
+    from pnskit.pns import Problem
+
+    q, x = _requests(1, seed=13)[0]
+    for solver in SOLVERS.values():
+        pr = solver.build_problem(q, x)
+        for f in dataclasses.fields(Problem):
+            getattr(pr, f.name)

@@ -12,7 +12,14 @@ from .batch import gram_lambda_min_batch, jacobians_batch, min_singular_values_b
 from .chain import ROW
 from .chain_kernel import ChainKernel
 from .conditioning import guard_bound, guard_kind, guard_row_into, sigma_ratio_gradient_into
-from .control_step import assemble_step, control_step_into, prepare_step, report_step_into, unsound_row
+from .control_step import (
+    assemble_step,
+    control_step_fields_into,
+    control_step_into,
+    prepare_step,
+    report_step_into,
+    unsound_row,
+)
 from .distance import stacked_distances
 from .envelope import envelope_box_into
 from .jacobian_derivative import jacobian_derivative_into, revolute_mask
@@ -22,25 +29,31 @@ from .map_query import map_query_into
 from .nullspace_qp import solve_nullspace_basis_into, solve_nullspace_step
 from .pns_core import handle_singular_values, modify_singular_values, pns_core
 from .rank_projection import rank_distance_into
+from .ratio_bound import min_ratio_kinematics as sharp_min_ratio_kinematics
+from .ratio_bound import ratio_at_least
 from .relations import relation_distance_into
 from .rrt_connect import grow as rrt_grow
 from .rrt_connect import seed as rrt_seed
-from .speed_passes import reachability_into, speed_passes_into
+from .speed_passes import reachability_into, speed_passes_into, velocity_curve_into
 from .sphere_collision import (
+    jacobian_rates_into,
     min_distances,
     min_ratio,
     min_ratio_kinematics,
     motion_valid,
+    motion_valid_bounded,
     near_pairs,
     pair_distances_into,
     pair_minima,
     screen_states,
     sphere_centres_into,
+    sphere_rates_into,
     states_valid,
     well_conditioned,
 )
 from .sphere_collision import state_valid as sphere_state_valid
 from .sphere_rows import braking_speed, sphere_rows_into, sphere_step_into
+from .spline_eval import cubic_values_into
 from .step import pns_buffer_into, step_layout
 from .step_qp import solve_step_qp
 from .step_records import STATUS_CLOSED_FORM, QPReport, StepBuffers, StepConstants, StepProblem, StepQPData
@@ -86,6 +99,7 @@ def _warm_control_step(J: np.ndarray, x: np.ndarray, w: np.ndarray) -> None:
                              track_correction=w)
         for problem in (closed, qp, qp._replace(exact=True, right_vectors=np.zeros((0, 0)))):
             control_step_into(tuple(problem), tuple(consts), tuple(out))
+            control_step_fields_into(tuple(problem), tuple(consts), tuple(out))
     unsound_row(A, lo_r, hi_r)
     prep = prepare_step(closed)
     data = assemble_step(closed, prep, consts)
@@ -207,15 +221,27 @@ def _warm_spheres(ck: ChainKernel) -> None:
     well_conditioned(np.eye(6, 8), 1e-3)
     min_ratio(np.zeros((3, 8)), ck.chain, 2)
     min_ratio_kinematics(np.zeros((3, 8)), ck.chain, 2, np.empty((3, 6, 8)), np.empty((3, 3)), np.empty((3, 3, 3)))
+    ratio_at_least(np.eye(6, 8), 1e-3)
+    velocity_curve_into(np.ones((2, 2)), np.ones((2, 2)), np.ones(2), np.ones(2), np.empty(2), np.empty((2, 2)),
+                        np.empty((2, 2)))
+    cubic_values_into(np.zeros((4, 1, 2)), np.array([0.0, 1.0]), np.array([0.5]), np.empty((1, 2)), np.empty((1, 2)),
+                      np.empty((1, 2)))
+    sharp_min_ratio_kinematics(np.zeros((3, 8)), ck.chain, 2, np.empty((3, 6, 8)), np.empty((3, 3)),
+                               np.empty((3, 3, 3)))
     pair_minima(q[None], ck.chain, spheres, obstacles, pairs, np.empty(4))
     screen_states(q[None], lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, np.arange(4), groups, 0.02, 1e-3,
                   np.zeros(4, np.bool_), np.empty(1, np.int8), np.zeros((1, 4), np.bool_))
     motion_valid(q, q1, 0.01, lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3, 1e-3)
+    rates, jrates = np.empty((len(spheres), len(ck.chain) - 1)), np.empty(8)
+    sphere_rates_into(ck.chain, spheres, lo, hi, rates)
+    jacobian_rates_into(ck.chain, lo, hi, jrates)
+    motion_valid_bounded(q, q1, 0.01, lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3, 1e-3,
+                         rates, jrates)
     rrt_seed(0)
     nodes = np.zeros((2, 4, 8))
     nodes[1, 0] = q1
     rrt_grow(nodes, np.full((2, 4), -1, np.int64), np.ones(2, np.int64), np.zeros(2, np.int64), 1, 1.5, 0.01, lo, hi,
-             ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3)
+             ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3, rates, jrates)
 
 
 def _warm_distances(ck: ChainKernel) -> None:

@@ -52,7 +52,7 @@ from .detour import faster_detour
 from .escape import DEFAULT_ESCAPE_RADIUS, bent_escapes, escapes
 from .shorten import shortened
 from .sphere_model import EDGE_PLANNERS, compiled_validity
-from .timing import Timed, TimingError, time_optimal, time_path
+from .timing import Timed, TimingError, spline_values, time_optimal, time_path
 from .trajectory import PlanStatus, Trajectory
 from .validity import COLLISION, LIMIT, MOTION_RESOLUTION, RATIO_MARGIN, SINGULARITY, ValidityChecker, ValidityOptions
 
@@ -425,10 +425,10 @@ def _search(arm: Arm, starts: list[np.ndarray], goals: list[np.ndarray], checker
 
 def _spline_samples(s: np.ndarray, W: np.ndarray, step: float) -> np.ndarray:
     """The not-a-knot cubic spline through (s, W) (the one TOPP-RA times) at spacing ≤ step."""
+    m = max(2, int(math.ceil((s[-1] - s[0]) / step)) + 1)
     from scipy.interpolate import CubicSpline
 
-    m = max(2, int(math.ceil((s[-1] - s[0]) / step)) + 1)
-    return CubicSpline(s, W, bc_type="not-a-knot")(np.linspace(s[0], s[-1], m))
+    return spline_values(CubicSpline(s, W, bc_type="not-a-knot"), np.linspace(s[0], s[-1], m))[0]
 
 
 def _chord(W: np.ndarray) -> np.ndarray:
@@ -540,14 +540,14 @@ def _concatenated(parts: list[Timed]) -> Timed:
 
 def _kinematics(checker: ValidityChecker, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """``(J (N, 6, n), p (N, 3), R (N, 3, 3), min σ_min/σ_max)`` of the task frame at the samples, one compiled
-    pass (:func:`~pnskit.kernel.sphere_collision.min_ratio_kinematics`; the ratio as
-    :meth:`ValidityChecker.min_ratio`)."""
-    from ..kernel.sphere_collision import min_ratio_kinematics
+    pass (:func:`~pnskit.kernel.ratio_bound.min_ratio_kinematics`: the SVD's minimum, as
+    :meth:`ValidityChecker.min_ratio`; the SVD at every 32nd sample and where its sharp test cannot exclude one)."""
+    from ..kernel.ratio_bound import min_ratio_kinematics
 
     Q = np.ascontiguousarray(Q, dtype=float)
     N, n = Q.shape
     J, P, R = np.empty((N, 6, n)), np.empty((N, 3)), np.empty((N, 3, 3))
-    ratio = float(min_ratio_kinematics(Q, checker.kernel.chain, 16, J, P, R)) if N else math.inf
+    ratio = float(min_ratio_kinematics(Q, checker.kernel.chain, 32, J, P, R)) if N else math.inf
     return J, P, R, ratio
 
 

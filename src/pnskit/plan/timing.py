@@ -50,10 +50,10 @@ from enum import Enum
 import numpy as np
 
 from ..errors import InputError, SolverError
-from ..kernel.speed_passes import reachability_into, speed_passes_into
+from ..kernel.speed_passes import reachability_into, speed_passes_into, velocity_curve_into
 from ._extras import import_toppra
 
-__all__ = ["Timed", "ToppSolver", "TOPP_SOLVERS", "time_optimal",
+__all__ = ["Timed", "ToppSolver", "TOPP_SOLVERS", "time_optimal", "spline_values",
            "knot_grid", "rest_to_rest_bound", "rest_to_rest_times", "estimate_duration",
            "conservative", "time_path", "envelope_ratios", "TimingError", "DEFAULT_SAFETY", "GRID_POINTS",
            "MIN_PER_KNOT", "GRID_REFINEMENTS", "MAX_SAMPLES"]
@@ -170,20 +170,21 @@ def estimate_duration(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, accele
     s = np.asarray(s, dtype=float)
     if len(s) < 2 or np.any(np.diff(s) <= 0):
         raise InputError("the path parameter must have ≥ 2 strictly increasing samples")
-    spline = CubicSpline(s, np.asarray(Q, dtype=float), bc_type="not-a-knot")
+    Q = np.asarray(Q, dtype=float)
+    if not (np.isfinite(s).all() and np.isfinite(Q).all()):
+        raise InputError("the path's samples must be finite")
+    spline = CubicSpline(s, Q, bc_type="not-a-knot")
     g = knot_grid(s, n)
-    p, c = spline(g, 1), spline(g, 2)
-    ap = np.maximum(np.abs(p), 1e-12)  # q'ᵢ = 0: the limit of the bound below is |cᵢ| x ≤ aᵢ
-    beta = -c / np.where(p < 0, -ap, ap)
-    half = a / ap
-    den = beta[:, :, None] - beta[:, None, :]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        meet = np.where(den > 0, (half[:, :, None] + half[:, None, :]) / den, np.inf).min(axis=(1, 2))
-    mvc = np.minimum(np.min((v / ap) ** 2, axis=1), meet)
+    _, p, c = spline_values(spline, g)
+    # |q'ᵢ| floored at 1e-12 (q'ᵢ = 0: the limit of the bound is |cᵢ| x ≤ aᵢ), β, h and the curve, compiled
+    # (:func:`~pnskit.kernel.speed_passes.velocity_curve_into`)
+    mvc, half, beta = np.empty(len(g)), np.empty(p.shape), np.empty(p.shape)
+    velocity_curve_into(np.ascontiguousarray(p), np.ascontiguousarray(c), np.ascontiguousarray(v),
+                        np.ascontiguousarray(a), mvc, half, beta)
     ds = np.diff(g)
     x = np.zeros(len(g))
     # the two passes, compiled (:func:`~pnskit.kernel.speed_passes.speed_passes_into`)
-    speed_passes_into(np.ascontiguousarray(mvc), np.ascontiguousarray(half), np.ascontiguousarray(beta), ds, x)
+    speed_passes_into(mvc, half, beta, ds, x)
     r = np.sqrt(x)
     rsum = r[:-1] + r[1:]
     if np.any(rsum <= 0):
@@ -209,11 +210,29 @@ def _sample(path, gridpoints: np.ndarray, sd: np.ndarray, dt: float):
     sdot = np.maximum(sd[i] + us[i] * tau, 0.0)
     sddot = np.where(t <= T, us[i], 0.0)
     sdot = np.where(t <= T, sdot, 0.0)
-    q = path(s)
-    d1 = path(s, 1)
+    q, d1, d2 = spline_values(path, s)
     qdot = d1 * sdot[:, None]
-    qddot = path(s, 2) * (sdot * sdot)[:, None] + d1 * sddot[:, None]
+    qddot = d2 * (sdot * sdot)[:, None] + d1 * sddot[:, None]
     return t, s, q, qdot, qddot, T
+
+
+def spline_values(path, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``path(s)``, ``path(s, 1)``, ``path(s, 2)``: for a piecewise cubic of scipy's layout (CubicSpline)
+    in one compiled pass with scipy's arithmetic
+    (:func:`~pnskit.kernel.spline_eval.cubic_values_into`: the same values bit for bit), else three calls."""
+    from scipy.interpolate import PPoly
+
+    c = getattr(path, "c", None)
+    if isinstance(path, PPoly) and c is not None and c.ndim == 3 and c.shape[0] == 4 and c.dtype == np.float64 \
+            and path.extrapolate is True:
+        from ..kernel.spline_eval import cubic_values_into
+
+        S = np.ascontiguousarray(s, dtype=float)
+        n = c.shape[2]
+        q, d1, d2 = np.empty((len(S), n)), np.empty((len(S), n)), np.empty((len(S), n))
+        cubic_values_into(np.ascontiguousarray(c), np.ascontiguousarray(path.x, dtype=float), S, q, d1, d2)
+        return q, d1, d2
+    return path(s), path(s, 1), path(s, 2)
 
 
 def knot_grid(s: np.ndarray, n: int) -> np.ndarray:
@@ -221,9 +240,12 @@ def knot_grid(s: np.ndarray, n: int) -> np.ndarray:
     max(:data:`MIN_PER_KNOT`, ⌈n Δsᵢ / (s_K − s₀)⌉) equal steps (about ``n`` in all, never fewer
     than :data:`MIN_PER_KNOT` on a short interval, where the spline's q'' changes fastest)."""
     span = float(s[-1] - s[0])
-    parts = [np.linspace(s[j], s[j + 1], max(MIN_PER_KNOT, int(math.ceil(n * (s[j + 1] - s[j]) / span))) + 1)[:-1]
-             for j in range(len(s) - 1)]
-    return np.concatenate(parts + [s[-1:]])
+    steps = np.array([max(MIN_PER_KNOT, int(math.ceil(n * (s[j + 1] - s[j]) / span))) for j in range(len(s) - 1)])
+    # each interval's np.linspace(s_j, s_j+1, m + 1)[:-1] at once, with linspace's arithmetic (k · Δ/m + s_j)
+    j = np.repeat(np.arange(len(s) - 1), steps)
+    k = np.arange(len(j)) - np.repeat(np.cumsum(steps) - steps, steps)
+    step = (s[1:] - s[:-1]) / steps
+    return np.concatenate([k.astype(float) * step[j] + s[:-1][j], s[-1:]])
 
 
 class ToppSolver(str, Enum):
@@ -311,7 +333,8 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
     if compiled:
         from scipy.interpolate import CubicSpline
 
-        path = CubicSpline(s, Q, bc_type=bc_type)  # what toppra's SplineInterpolator builds
+        # what toppra's SplineInterpolator builds
+        path = CubicSpline(s, Q, bc_type=bc_type)
     else:
         import_toppra()  # without matplotlib.pyplot (_extras)
         import toppra as ta
@@ -333,7 +356,8 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
         al = np.where(np.isfinite(a), a * factor, big)
         if compiled:
             if derivatives is None or len(derivatives[0]) != len(gridpoints):  # per grid
-                derivatives = (np.ascontiguousarray(path(gridpoints, 1)), np.ascontiguousarray(path(gridpoints, 2)))
+                _, d1g, d2g = spline_values(path, gridpoints)
+                derivatives = (np.ascontiguousarray(d1g), np.ascontiguousarray(d2g))
             sd = _reachability(*derivatives, vl, al, gridpoints)
         else:
             inst = algo.TOPPRA(_constraints(vl, al), path, gridpoints=gridpoints, parametrizer="ParametrizeConstAccel")
