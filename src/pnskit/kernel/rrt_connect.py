@@ -2,7 +2,7 @@
 
 RRT-Connect (Kuffner & LaValle 2000) grows a tree from the start states and one from the goal states:
 a uniform sample of the joint box, the nearest node of one tree (Euclidean in q), a step of at most
-``step_range`` toward the sample, checked as :func:`~.sphere_collision.motion_valid` does; from the new node
+``step_range`` toward the sample, checked by :func:`~.sphere_collision.motion_valid`; from the new node
 the other tree is pulled toward it by such steps until it reaches it (a path) or a step fails.
 One thing differs from OMPL's ``RRTConnect``, **balance**: the tree with fewer nodes grows (OMPL
 alternates). Where an endpoint sits in a pocket
@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .sphere_collision import motion_valid_bounded
+from .sphere_collision import motion_valid
 
 __all__ = ["seed", "grow", "CONNECTED", "RUNNING", "FULL"]
 
@@ -78,11 +78,12 @@ def _toward(a, x, step_range, out):
 
 @njit(cache=True)
 def grow(nodes, parents, sizes, link, iterations, step_range, resolution, lower, upper, chain, jchain, spheres,
-         obstacles, pairs, groups, clearance, floor, rates, jrates):
+         obstacles, pairs, groups, clearance, floor):
     """``iterations`` rounds of the balanced RRT-Connect (module doc). Every node added is valid and joined to
-    its parent by a valid straight motion (:func:`~.sphere_collision.motion_valid`'s verdict at ``resolution``,
-    every state at σ_min/σ_max ≥ ``floor``, pairs at ≥ ``clearance``; by
-    :func:`~.sphere_collision.motion_valid_bounded` with the edge rates ``rates``, ``jrates``). Returns
+    its parent by a valid straight motion (:func:`~.sphere_collision.motion_valid` at ``resolution``, every
+    state at σ_min/σ_max ≥ ``floor``, pairs at ≥ ``clearance``: the step's end first, so the many failing
+    steps of a stuck tree cost about one state each; :func:`~.sphere_collision.motion_valid_bounded`, which
+    walks from the start, made the search on MBM Fetch's bookshelves 1.5–2 × slower). Returns
     :data:`CONNECTED` (``link[t]``: the node of tree t where they meet), :data:`RUNNING` or :data:`FULL`."""
     m = lower.shape[0]
     cap = nodes.shape[1]
@@ -98,8 +99,8 @@ def grow(nodes, parents, sizes, link, iterations, step_range, resolution, lower,
             x[i] = lower[i] + np.random.random() * (upper[i] - lower[i])
         k = _nearest(nodes[t], sizes[t], x)
         _toward(nodes[t, k], x, step_range, y)
-        if not motion_valid_bounded(nodes[t, k], y, resolution, lower, upper, chain, jchain, spheres, obstacles,
-                                    pairs, groups, clearance, floor, floor, rates, jrates):
+        if not motion_valid(nodes[t, k], y, resolution, lower, upper, chain, jchain, spheres, obstacles,
+                                    pairs, groups, clearance, floor, floor):
             continue
         n = sizes[t]
         nodes[t, n] = y
@@ -108,8 +109,8 @@ def grow(nodes, parents, sizes, link, iterations, step_range, resolution, lower,
         j = _nearest(nodes[o], sizes[o], y)  # connect: pull the other tree to y
         while True:
             reached = _toward(nodes[o, j], y, step_range, z)
-            if not motion_valid_bounded(nodes[o, j], z, resolution, lower, upper, chain, jchain, spheres, obstacles,
-                                        pairs, groups, clearance, floor, floor, rates, jrates):
+            if not motion_valid(nodes[o, j], z, resolution, lower, upper, chain, jchain, spheres, obstacles,
+                                        pairs, groups, clearance, floor, floor):
                 break
             if reached:
                 link[t] = n

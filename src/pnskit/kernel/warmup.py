@@ -241,7 +241,7 @@ def _warm_spheres(ck: ChainKernel) -> None:
     nodes = np.zeros((2, 4, 8))
     nodes[1, 0] = q1
     rrt_grow(nodes, np.full((2, 4), -1, np.int64), np.ones(2, np.int64), np.zeros(2, np.int64), 1, 1.5, 0.01, lo, hi,
-             ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3, rates, jrates)
+             ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3)
 
 
 def _warm_distances(ck: ChainKernel) -> None:

@@ -528,7 +528,7 @@ class CompiledValidity:
         t0 = time.perf_counter()
         while time.perf_counter() - t0 < time_limit:
             out = rrt.grow(nodes, parents, sizes, link, SEARCH_CHUNK, float(step_range), float(resolution), lo, up,
-                           ch, jc, sp, ob, pa, gr, cl, fl, self.rates, self.jrates)
+                           ch, jc, sp, ob, pa, gr, cl, fl)
             if out == rrt.CONNECTED:
                 ways = []
                 for t in (0, 1):
