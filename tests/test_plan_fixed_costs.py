@@ -205,7 +205,7 @@ def test_the_sphere_model_cached_per_arm_equals_the_model_read_afresh(mbm):
         S, G = cached.n_spheres, len(cached.spheres)
         pairs = np.array(fresh_cm._pair_index, dtype=np.int64)
         pairs[pairs[:, 1] >= S, 1] += G - S
-        order, groups = grouping(cached.spheres, pairs)
+        order, groups = grouping(cached.spheres, pairs, cached.bound_of)
         assert np.array_equal(cached.pairs, pairs) and np.array_equal(cached.order, order)
         assert np.array_equal(cached.groups, groups) and np.array_equal(cached.grouped, pairs[order])
 

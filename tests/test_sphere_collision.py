@@ -536,3 +536,97 @@ def test_the_bounded_edge_check_on_an_arm_with_a_prismatic_joint():
         moved = np.linalg.norm(np.array([M.translation for M in cm.body_placements(q2)[:S]])
                                - np.array([M.translation for M in cm.body_placements(q)[:S]]), axis=1)
         assert (moved <= (fast.rates[:S] * np.abs(q2 - q)[col][None, :]).sum(axis=1) * (1 + 1e-9) + 1e-15).all()
+
+
+def test_fetchs_bodies_on_one_joint_get_one_bound_each_and_the_verdicts_stay_coals():
+    """Fetch's spherized model carries several URDF links on one joint (head, torso, bellows on the torso
+    joint; gripper and fingers on the wrist roll): those joints get one broad-phase bound per link (bound_of;
+    the Panda's overlapping hand and link 7 keep one per joint), each enclosing its spheres, and the compiled
+    collision verdicts at the 5 mm clearance — broad phase and proven pairs included — equal coal's collision
+    query over every pair on 300 seeded random states of an MBM scene, and the brute-force minimum over every
+    pair's compiled distance on 3000 (none within TOL)."""
+    from pnskit.kernel import sphere_collision as sc
+
+    urdf = DATA / "fetch_spherized.urdf"
+    arm = load_arm(urdf)
+    p = next(p for p in json.load(gzip.open(DATA / "mbm_fetch.json.gz", "rt"))["problems"]
+             if p["scene"].startswith("bookshelf_small"))
+    if list(arm.joint_names) != p["joint_names"]:
+        arm = load_arm(urdf, locked_joints=[j for j in arm.joint_names if j not in p["joint_names"]])
+    checker = ValidityChecker(arm, load_scene(p).obstacles, clearance=0.005)
+    fast = compiled_validity(checker)
+    assert fast is not None
+    m = fast.model
+    S = m.n_spheres
+    link = [int(g.parentFrame) for g in checker.collision.geometry_model.geometryObjects[:S]]
+    joints = m.spheres[:S, 0]
+    head = link.index(next(i for i, f in enumerate(arm.model.frames) if f.name == "head_pan_link"))
+    assert len(set(joints.tolist())) < len(m.spheres) - S < len(set(link))
+    for b in range(S, len(m.spheres)):  # a bound holds one link's spheres or its joint's, in that joint's frame
+        mine = np.flatnonzero(m.bound_of == b)
+        assert (joints[mine] == m.spheres[b, 0]).all()
+        assert len({link[i] for i in mine}) == 1 or set(mine) == set(np.flatnonzero(joints == m.spheres[b, 0]))
+        reach = np.linalg.norm(m.spheres[mine, 1:4] - m.spheres[b, 1:4], axis=1) + m.spheres[mine, 4]
+        assert (reach <= m.spheres[b, 4]).all()
+    on_head = np.flatnonzero(m.bound_of == m.bound_of[head])
+    assert {link[i] for i in on_head} == {link[head]} and len(on_head) == 28  # the head alone
+    panda = sphere_model(CollisionModel(load_arm(DATA / "panda_spherized.urdf")))
+    assert panda is not None and len(panda.spheres) - panda.n_spheres == len(set(panda.spheres[:59, 0].tolist()))
+    Q = arm.random_configuration(np.random.default_rng(41), 3000)
+    lo, up, ch, jc, sp, ob, grouped, groups, cl, _ = fast._args(RATIO_MARGIN)
+    mine_ = np.empty(len(Q), np.bool_)
+    sc.states_valid(Q, lo, up, ch, jc, sp, ob, grouped, groups, cl, 0.0, mine_)
+    d = m.min_distances(Q)
+    keep = np.abs(d - cl) > TOL
+    assert keep.sum() > 2900
+    assert np.array_equal(mine_[keep], d[keep] >= cl) and mine_.any() and not mine_.all()
+    coal_free = np.array([not checker.collision.in_collision(q, cl) for q in Q[:300]])
+    assert np.array_equal(mine_[:300][keep[:300]], coal_free[keep[:300]])
+
+
+def test_the_balanced_rrt_connect_returns_a_coal_valid_seeded_path():
+    """CompiledValidity.search (pnskit.kernel.rrt_connect) on an MBM Fetch problem: the path runs from the
+    start to the goal, every state along its straight edges (every 0.005 rad) valid by coal and numpy's SVD
+    (ValidityChecker.reasons at the search's floor RATIO_MARGIN · r_min, the ends at r_min), and the same
+    seed gives the same path."""
+    urdf = DATA / "fetch_spherized.urdf"
+    arm = load_arm(urdf)
+    p = next(p for p in json.load(gzip.open(DATA / "mbm_fetch.json.gz", "rt"))["problems"]
+             if p["scene"].startswith("box"))
+    qs = np.clip(np.asarray(p["q_start"]), arm.lower, arm.upper)
+    qg = np.clip(np.asarray(p["q_goal"]), arm.lower, arm.upper)
+    checker = ValidityChecker(arm, load_scene(p).obstacles, clearance=0.005)
+    fast = compiled_validity(checker)
+    assert fast is not None and fast.is_valid(qs, 1.0) and fast.is_valid(qg, 1.0)
+    W = fast.search([qs], [qg], 0.01, seed=3, time_limit=20.0)
+    assert W is not None and len(W) >= 2
+    assert np.array_equal(W[0], qs) and np.array_equal(W[-1], qg)
+    assert np.array_equal(W, fast.search([qs], [qg], 0.01, seed=3, time_limit=20.0))
+    S = []
+    for a, b in zip(W[:-1], W[1:], strict=True):
+        m = max(2, int(np.ceil(np.linalg.norm(b - a) / 0.005)) + 1)
+        S.append(a + np.linspace(0.0, 1.0, m)[1:-1, None] * (b - a))
+    S = np.vstack(S)
+    assert checker.reasons(S, floor=RATIO_MARGIN) == [None] * len(S)
+    assert checker.reasons(W[[0, -1]], floor=1.0) == [None, None]
+
+
+def test_the_escapes_closest_distance_on_the_compiled_checks_equals_coals():
+    """escape._closest on the sphere model (every pair's compiled distance, capped) against coal's witnesses
+    (the same cap) at 40 seeded states within 0.1 rad of an MBM Fetch cage goal inside the 5 mm margin."""
+    from pnskit.plan import escape
+
+    urdf = DATA / "fetch_spherized.urdf"
+    arm = load_arm(urdf)
+    p = next(p for p in json.load(gzip.open(DATA / "mbm_fetch.json.gz", "rt"))["problems"]
+             if p["scene"].startswith("cage"))
+    qg = np.clip(np.asarray(p["q_goal"]), arm.lower, arm.upper)
+    checker = ValidityChecker(arm, load_scene(p).obstacles, clearance=0.005)
+    assert compiled_validity(checker) is not None
+    below = checker.clearance + 2 * escape.ESCAPE_ROOM
+    rng = np.random.default_rng(43)
+    Q = np.clip(qg + 0.1 * rng.uniform(-1.0, 1.0, (40, arm.nq)), arm.lower, arm.upper)
+    mine = np.array([escape._closest(checker, q) for q in Q])
+    coal = np.array([min((w.distance for w in checker.collision.witnesses(q, below)), default=below) for q in Q])
+    assert (mine < below).sum() > 20  # near pairs, not only the cap
+    assert np.abs(mine - coal).max() < 1e-7

@@ -31,6 +31,8 @@ from .pns_core import handle_singular_values, modify_singular_values, pns_core
 from .rank_projection import rank_distance_into
 from .ratio_bound import min_ratio_kinematics, ratio_at_least
 from .relations import relation_distance_into
+from .rrt_connect import grow as rrt_grow
+from .rrt_connect import seed as rrt_seed
 from .speed_passes import reachability_into, speed_passes_into, velocity_curve_into
 from .sphere_collision import (
     jacobian_rates_into,
@@ -231,6 +233,11 @@ def _warm_spheres(ck: ChainKernel) -> None:
     jacobian_rates_into(ck.chain, lo, hi, jrates)
     motion_valid_bounded(q, q1, 0.01, lo, hi, ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3, 1e-3,
                          rates, jrates)
+    rrt_seed(0)
+    nodes = np.zeros((2, 4, 8))
+    nodes[1, 0] = q1
+    rrt_grow(nodes, np.full((2, 4), -1, np.int64), np.ones(2, np.int64), np.zeros(2, np.int64), 1, 1.5, 0.01, lo, hi,
+             ck.chain, ck.chain, spheres, obstacles, pairs, groups, 0.0, 1e-3)
 
 
 def _warm_distances(ck: ChainKernel) -> None:

@@ -15,22 +15,28 @@ their final path with the :class:`ValidityChecker` itself.
 motion resolution [rad] (Euclidean in q), the intermediate states at the floor
 ``RATIO_MARGIN · r_min`` and the start and goal at r_min itself (as :func:`~pnskit.plan.plan_motion`
 does on the coal path).
+
+:meth:`CompiledValidity.search` is the balanced RRT-Connect of :mod:`pnskit.kernel.rrt_connect` on the
+same checks, the whole search in compiled code (:func:`~pnskit.plan.plan_motion`'s RRTConnect here).
 """
 
 from __future__ import annotations
 
 import math
+import time
 import weakref
 from collections.abc import Sequence
 
 import numpy as np
 
 from ..collision import CollisionModel
+from ..kernel import rrt_connect as rrt
 from ..kernel import sphere_collision as sc
 from .validity import COLLISION, LIMIT, RATIO_MARGIN, SINGULARITY, ValidityChecker
 
 __all__ = ["SphereModel", "CompiledValidity", "compiled_validity", "sphere_model", "self_pair_bounds", "EDGE_PLANNERS",
-           "NEAR", "PROOF_STEP", "PROOF_JOINTS", "PROOF_GUARD", "grouping", "out_of_reach"]
+           "NEAR", "PROOF_STEP", "PROOF_JOINTS", "PROOF_GUARD", "grouping", "out_of_reach", "BALANCED_RANGE",
+           "SEARCH_CHUNK", "SPLIT_VOLUME"]
 
 #: [m] :meth:`CompiledValidity.reasons` asks coal about every pair whose compiled distance is below
 #: clearance + NEAR (``math.inf``: every pair, as :meth:`ValidityChecker.reasons`). The compiled distance
@@ -53,6 +59,19 @@ PROOF_GUARD = 1e-6
 #: Per arm: the proven bounds of :func:`self_pair_bounds` by (spheres, pairs, joint box).
 _BOUNDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
+#: [rad] The balanced RRT-Connect's longest step (:meth:`CompiledValidity.search`; OMPL's RRTConnect had 0.7
+#: here too). On MBM Fetch's quick set (21, the search alone, seeds 0 and 1): 21/21 solved, median 51 / 48 ms,
+#: against 20/21, 65 / 96 ms at 1.5 rad (bookshelf_small #2 not found in 10 s; 4.0 / 6.2 s at 0.7). On the Panda's
+#: (bench_mbm --quick, plan_motion end to end): median 36 ms, p95 99 ms at 0.7; paths 7 % longer than at 1.5
+#: (5.24 against 4.91 rad in the median; OMPL's: 4.87).
+BALANCED_RANGE = 0.7
+#: Iterations of :func:`~pnskit.kernel.rrt_connect.grow` between two looks at the clock.
+SEARCH_CHUNK = 256
+
+#: A joint's spheres get one broad-phase bound per body where one bound for them all would have more than this
+#: times their bounds' volume (:func:`_bounds`).
+SPLIT_VOLUME = 2.0
+
 #: OMPL planners that check edges with ``checkMotion(s1, s2)`` only (the compiled motion validator's case).
 EDGE_PLANNERS = ("RRTConnect", "RRT", "RRTstar", "PRM", "PRMstar")
 
@@ -63,8 +82,12 @@ class SphereModel:
 
     Attributes:
         spheres: (G, 5) ``[joint, centre in the joint frame (3) [m], radius [m]]``: the arm's S
-            spheres (the collision model's bodies, in its order), then one bounding sphere per link.
+            spheres (the collision model's bodies, in its order), then the bounding spheres of the broad phase:
+            one per joint, or one per body (the URDF link a sphere belongs to) where the joint's bodies lie far
+            apart (:func:`_bounds`: Fetch's head, torso and bellows on its torso joint; one bound around them
+            all would be too wide to clear anything).
         n_spheres: S.
+        bound_of: (S,) int64: the row of ``spheres`` bounding each arm sphere (its body's bound).
         obstacles: (O, 16) the obstacle rows.
         pairs: (P, 2) the collision model's pairs in its order (``(i, G + k)``: sphere i, obstacle k).
         grouped, groups: the same pairs grouped by link pair (obstacle groups first) and the groups
@@ -75,8 +98,9 @@ class SphereModel:
 
     def __init__(self, collision: CollisionModel, spheres: np.ndarray, n_spheres: int, obstacles: np.ndarray,
                  pairs: np.ndarray, grouped: np.ndarray, groups: np.ndarray, chain: np.ndarray,
-                 order: np.ndarray) -> None:
+                 order: np.ndarray, bound_of: np.ndarray) -> None:
         self.collision = collision
+        self.bound_of = bound_of
         self.spheres = spheres
         self.n_spheres = n_spheres
         self.obstacles = obstacles
@@ -115,7 +139,7 @@ def sphere_model(collision: CollisionModel) -> SphereModel | None:
     part = _arm_part(collision)
     if part is None:
         return None
-    spheres, S, chain, self_pairs, moving, order_s, groups_s = part
+    spheres, S, chain, self_pairs, moving, order_s, groups_s, bound_of = part
     G = len(spheres)
     obstacles = np.zeros((len(collision.obstacles), 16))
     for k, ob in enumerate(collision.obstacles):
@@ -140,12 +164,12 @@ def sphere_model(collision: CollisionModel) -> SphereModel | None:
         obstacle_pairs[obstacle_pairs[:, 1] >= S, 1] += G - S
     pairs = np.ascontiguousarray(np.vstack([self_pairs, obstacle_pairs]), dtype=np.int64)
     # grouping() puts the obstacle groups first: the obstacle pairs' grouping, then the self pairs' (per arm)
-    order_o, groups_o = grouping(spheres, obstacle_pairs)
+    order_o, groups_o = grouping(spheres, obstacle_pairs, bound_of)
     order = np.concatenate([order_o + n_self, order_s])
     groups = np.ascontiguousarray(np.vstack([groups_o, groups_s + np.array([len(obstacle_pairs)] * 2 + [0, 0])]),
                                   dtype=np.int64)
     grouped = np.ascontiguousarray(pairs[order])
-    return SphereModel(collision, spheres, S, obstacles, pairs, grouped, groups, chain, order)
+    return SphereModel(collision, spheres, S, obstacles, pairs, grouped, groups, chain, order, bound_of)
 
 
 #: Per arm: the arm's part of a :class:`SphereModel` (:func:`_arm_part`) by its collision model's arm bodies.
@@ -153,10 +177,11 @@ _ARM_PARTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _arm_part(collision: CollisionModel):
-    """``(spheres (G, 5), S, chain, self pairs (n, 2), moving bodies, order, groups)`` of ``collision``'s arm —
-    its spheres and link bounds, the flat chain, the self pairs with their grouping (:func:`grouping`) and the
-    bodies not fixed to the world — or ``None`` when a body is not a sphere. It depends on the arm's bodies
-    only: cached per arm for the collision models built on the arm's cached bodies (``_arm_token``)."""
+    """``(spheres (G, 5), S, chain, self pairs (n, 2), moving bodies, order, groups, bound_of)`` of ``collision``'s
+    arm — its spheres and their bounds (:func:`_bounds`), the flat chain, the self pairs with their grouping
+    (:func:`grouping`) and the bodies not fixed to the world — or ``None`` when a body is not a sphere. It
+    depends on the arm's bodies only: cached per arm for the collision models built on the arm's cached bodies
+    (``_arm_token``)."""
     token = collision._arm_token
     per_arm = _ARM_PARTS.setdefault(collision.arm, {}) if token is not None else {}
     hit = per_arm.get(id(token))
@@ -172,48 +197,70 @@ def _arm_part_of(collision: CollisionModel):
     import coal
 
     arm = collision.arm
-    rows = []
+    rows, body = [], []
     for g in list(collision.geometry_objects)[:collision.n_arm]:
         if not isinstance(g.geometry, coal.Sphere):
             return None
         # pinocchio: oMg = oMi[parentJoint] · placement; a sphere's centre is the placement's origin
         rows.append([float(g.parentJoint), *np.asarray(g.placement.translation, dtype=float), g.geometry.radius])
+        body.append((int(g.parentJoint), int(g.parentFrame)))  # the URDF link it belongs to
     arm_spheres = np.array(rows, dtype=float).reshape(-1, 5)
     S = len(arm_spheres)
-    links = sorted({int(j) for j in arm_spheres[:, 0]})
-    bounds: list[list[float]] = []
-    for j in links:  # the smallest sphere about the link's centroid enclosing its spheres
-        mine = arm_spheres[arm_spheres[:, 0] == j]
-        c = mine[:, 1:4].mean(axis=0)
-        r = float((np.linalg.norm(mine[:, 1:4] - c, axis=1) + mine[:, 4]).max()) * (1 + 1e-12) + 1e-12
-        bounds.append([float(j), *c, r])
-    spheres = np.vstack([arm_spheres, np.array(bounds).reshape(-1, 5)])
+    bounds, bound_of = _bounds(arm_spheres, body)
+    spheres = np.vstack([arm_spheres, bounds])
     joint = arm_spheres[:, 0].astype(int)
     n_self = sum(1 for _, j in collision._pair_index if j < S)  # the self pairs come first (CollisionModel)
     self_pairs = np.array(collision._pair_index[:n_self], dtype=np.int64).reshape(-1, 2)
-    order, groups = grouping(spheres, self_pairs)
+    order, groups = grouping(spheres, self_pairs, bound_of)
     moving = np.array([i for i in range(S) if collision._joint[i] != 0], dtype=np.int64)
     last = int(joint.max()) if S else 0
     frame = next(i for i, f in enumerate(arm.model.frames) if int(f.parentJoint) == max(last, 1))
     chain = arm.chain_kernel(frame).chain
-    return spheres, S, chain, self_pairs, moving, order, groups
+    return spheres, S, chain, self_pairs, moving, order, groups, bound_of
 
 
-def grouping(spheres: np.ndarray, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _enclosing(spheres: np.ndarray) -> tuple[np.ndarray, float]:
+    """The sphere about the centroid of ``spheres`` (k, 5) enclosing them all: ``(centre (3,), radius)``."""
+    c = spheres[:, 1:4].mean(axis=0)
+    return c, float((np.linalg.norm(spheres[:, 1:4] - c, axis=1) + spheres[:, 4]).max()) * (1 + 1e-12) + 1e-12
+
+
+def _bounds(arm_spheres: np.ndarray, body: list[tuple[int, int]]) -> tuple[np.ndarray, np.ndarray]:
+    """``(bounds (B, 5), bound_of (S,))``: the broad phase's bounding spheres (:class:`SphereModel`) — one per
+    joint, or one per body (URDF link) of a joint whose bound's volume exceeds :data:`SPLIT_VOLUME` × the sum of
+    its bodies' bounds' volumes (a joint carrying bodies far apart: Fetch's torso joint, head, torso and bellows,
+    5.4 ×; its wrist roll, gripper and fingers, 12 ×; the Panda's hand and fingers overlap its link 7: 0.86 ×)."""
+    S = len(arm_spheres)
+    joint = arm_spheres[:, 0].astype(int)
+    key = np.array([b[1] for b in body], dtype=np.int64)  # the body (frame) of each sphere
+    bound_of = np.empty(S, dtype=np.int64)
+    rows: list[list[float]] = []
+    for j in sorted(set(joint.tolist())):
+        on_j = np.flatnonzero(joint == j)
+        parts = [on_j[key[on_j] == f] for f in sorted(set(key[on_j].tolist()))]
+        whole = _enclosing(arm_spheres[on_j])
+        each = [_enclosing(arm_spheres[i]) for i in parts]
+        if len(parts) > 1 and whole[1] ** 3 > SPLIT_VOLUME * sum(r ** 3 for _, r in each):
+            for i, (c, r) in zip(parts, each, strict=True):
+                bound_of[i] = S + len(rows)
+                rows.append([float(j), *c, r])
+        else:
+            bound_of[on_j] = S + len(rows)
+            rows.append([float(j), *whole[0], whole[1]])
+    return np.array(rows, dtype=float).reshape(-1, 5), bound_of
+
+
+def grouping(spheres: np.ndarray, pairs: np.ndarray, bound_of: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(order, groups)`` of the broad phase (:func:`~pnskit.kernel.sphere_collision._collides`): the pairs
-    (P, 2) grouped by (link bound, link bound or obstacle), the obstacle groups first, in a group by (i, j) —
+    (P, 2) grouped by (body bound, body bound or obstacle), the obstacle groups first, in a group by (i, j) —
     ``pairs[order]`` in that order, ``groups`` (g, 4) ``[start, end, bound_i, bound_j]`` — for the spheres
-    (G, 5) of a :class:`SphereModel` (the arm's, then one bound per link, in the links' order)."""
+    (G, 5) of a :class:`SphereModel` (the arm's, then one bound per body) and its ``bound_of`` (S,) (each arm
+    sphere's bound row)."""
     G = len(spheres)
-    joint = spheres[:, 0].astype(int)
-    S = G - len(set(joint.tolist()))  # one bound per link, after the arm's spheres
-    bmap = np.zeros(int(joint.max()) + 1 if G else 1, dtype=np.int64)
-    for g in range(S, G):
-        bmap[joint[g]] = g
     obstacle = pairs[:, 1] >= G
     if len(pairs):
-        k1 = bmap[joint[pairs[:, 0]]]
-        k2 = np.where(obstacle, pairs[:, 1], bmap[joint[np.where(obstacle, 0, pairs[:, 1])]])
+        k1 = bound_of[pairs[:, 0]]
+        k2 = np.where(obstacle, pairs[:, 1], bound_of[np.where(obstacle, 0, pairs[:, 1])])
         order = np.lexsort((pairs[:, 1], pairs[:, 0], k2, k1, ~obstacle)).astype(np.int64)
         s1, s2 = k1[order], k2[order]
         starts = np.flatnonzero(np.r_[True, (s1[1:] != s1[:-1]) | (s2[1:] != s2[:-1])])
@@ -303,7 +350,7 @@ def out_of_reach(model: SphereModel, lower: np.ndarray, upper: np.ndarray, clear
     chain = model.chain
     qabs = np.maximum(np.abs(np.asarray(lower, dtype=float)), np.abs(np.asarray(upper, dtype=float)))
     o = chain[0, 0:3]
-    far = np.zeros((G, len(model.obstacles)), dtype=bool)  # by the link's bound row
+    far = np.zeros((G, len(model.obstacles)), dtype=bool)  # by the body's bound row
     for b in range(S, G):
         k = int(model.spheres[b, 0])
         if k < 1:
@@ -316,11 +363,9 @@ def out_of_reach(model: SphereModel, lower: np.ndarray, upper: np.ndarray, clear
         for ob in range(len(model.obstacles)):
             far[b, ob] = (sc.sphere_obstacle_distance(float(o[0]), float(o[1]), float(o[2]), R + model.spheres[b, 4],
                                                       model.obstacles, ob) > clearance + PROOF_GUARD)
-    bound = np.zeros(int(model.spheres[:, 0].max()) + 1, dtype=np.int64)
-    bound[model.spheres[S:, 0].astype(int)] = np.arange(S, G)
     obstacle = model.pairs[:, 1] >= G
     i, k = model.pairs[obstacle, 0], model.pairs[obstacle, 1] - G
-    out[obstacle] = far[bound[model.spheres[i, 0].astype(int)], k]
+    out[obstacle] = far[model.bound_of[i], k]
     return out
 
 
@@ -345,7 +390,7 @@ class CompiledValidity:
         self._proven = self_pair_bounds(model, self.lower, self.upper) > self.clearance + PROOF_GUARD
         # and the link–obstacle pairs whose link cannot reach the obstacle from anywhere in the box
         kept = np.flatnonzero(~(self._proven | out_of_reach(model, self.lower, self.upper, self.clearance)))
-        order, self.groups = grouping(model.spheres, model.pairs[kept])
+        order, self.groups = grouping(model.spheres, model.pairs[kept], model.bound_of)
         self.grouped = np.ascontiguousarray(model.pairs[kept[order]])
         # the rates of the edge check's proofs (sc.motion_valid_bounded): per sphere and joint, per joint of J
         self.rates = np.empty((len(model.spheres), len(model.chain) - 1))
@@ -463,6 +508,41 @@ class CompiledValidity:
         ef = fl if end_floor is None else end_floor * self.r_min
         return bool(sc.motion_valid_bounded(q0, q1, float(resolution), lo, up, ch, jc, sp, ob, pa, gr, cl, fl, ef,
                                             self.rates, self.jrates))
+
+    def search(self, starts: Sequence[np.ndarray], goals: Sequence[np.ndarray], resolution: float, seed: int,
+               time_limit: float, step_range: float = BALANCED_RANGE) -> np.ndarray | None:
+        """The balanced RRT-Connect (:mod:`pnskit.kernel.rrt_connect`) from the ``starts`` to the ``goals``
+        (valid states, checked by the caller), every motion at ``resolution`` and the floor
+        ``RATIO_MARGIN · r_min``: the path's states (K, n) from a start to a goal, or ``None`` after
+        ``time_limit`` [s]. Seeded by ``seed`` (equal inputs, equal path)."""
+        n = len(self.lower)
+        lo, up, ch, jc, sp, ob, pa, gr, cl, fl = self._args(RATIO_MARGIN)
+        cap = 4096
+        nodes = np.zeros((2, cap, n))
+        parents = np.full((2, cap), -1, dtype=np.int64)
+        sizes = np.array([len(starts), len(goals)], dtype=np.int64)
+        nodes[0, :len(starts)] = starts
+        nodes[1, :len(goals)] = goals
+        link = np.zeros(2, dtype=np.int64)
+        rrt.seed(int(seed))
+        t0 = time.perf_counter()
+        while time.perf_counter() - t0 < time_limit:
+            out = rrt.grow(nodes, parents, sizes, link, SEARCH_CHUNK, float(step_range), float(resolution), lo, up,
+                           ch, jc, sp, ob, pa, gr, cl, fl)
+            if out == rrt.CONNECTED:
+                ways = []
+                for t in (0, 1):
+                    k, way = int(link[t]), []
+                    while k >= 0:
+                        way.append(nodes[t, k].copy())
+                        k = int(parents[t, k])
+                    ways.append(way)
+                return np.array(ways[0][::-1] + ways[1])
+            if out == rrt.FULL:  # twice the room, the trees as they are
+                cap *= 2
+                nodes = np.concatenate([nodes, np.zeros_like(nodes)], axis=1)
+                parents = np.concatenate([parents, np.full_like(parents, -1)], axis=1)
+        return None
 
     def attach(self, space_information, ends: Sequence[np.ndarray], resolution: float,
                motion: bool = True) -> None:
