@@ -255,7 +255,7 @@ def markdown(meta: dict, groups: dict, note: str) -> str:
                + ", ".join(pm["invalid"]) + ")") if pm["invalid"] else ""
     lines += ["", f"Targets for plan_motion: every valid problem solved — {pm['solved']}/{total}{invalid} "
               f"({'met' if pm['solved'] == total else 'not met' + refusals}); median ≤ 20 ms — {ms(pm['p50'])} ms "
-              f"({'met' if pm['p50'] <= 0.02 else 'not met, ' + format(pm['p50'] / 0.02, '.0f') + '×'}); "
+              f"({'met' if pm['p50'] <= 0.02 else 'not met, ' + format(pm['p50'] / 0.02, '.1f') + '×'}); "
               f"p95 ≤ 200 ms — {ms(pm['p95'])} ms ({'met' if pm['p95'] <= 0.2 else 'not met'}); "
               f"CPU time of the calls (the process's; less noisy on the shared machine) p50 / p95 / max "
               f"{ms(pm.get('cpu_p50', math.nan))} / {ms(pm.get('cpu_p95', math.nan))} / "

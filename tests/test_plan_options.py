@@ -37,7 +37,7 @@ from pnskit.plan.tasks import load_walking_tasks  # noqa: E402
     (ValidityOptions, "ratio_min", 0.0), (ValidityOptions, "ratio_min", 1.0), (ValidityOptions, "ratio_min", "0.1"),
     (ValidityOptions, "singular", "sigma"), (ValidityOptions, "d_circ", 0.0), (ValidityOptions, "clearance", -1e-3),
     (ValidityOptions, "clearance", float("nan")),
-    (MotionOptions, "planner", "Dijkstra"), (MotionOptions, "seed", -1), (MotionOptions, "seed", 1.5),
+    (MotionOptions, "planner", "Dijkstra"), (MotionOptions, "compiled_search", 1), (MotionOptions, "seed", -1), (MotionOptions, "seed", 1.5),
     (MotionOptions, "time_limit", 0.0), (MotionOptions, "resolution", float("inf")), (MotionOptions, "rate", -5.0),
     (MotionOptions, "velocity_scale", 1.5), (MotionOptions, "acceleration_scale", 0.0),
     (MotionOptions, "escape_radius", -0.1), (MotionOptions, "validity", {"clearance": 0.01}),

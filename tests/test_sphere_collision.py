@@ -611,6 +611,22 @@ def test_the_balanced_rrt_connect_returns_a_coal_valid_seeded_path():
     assert checker.reasons(W[[0, -1]], floor=1.0) == [None, None]
 
 
+def test_plan_motion_searches_with_the_balanced_rrt_connect_or_with_ompls():
+    """On the compiled checks RRTConnect is the balanced compiled search unless compiled_search=False (then
+    OMPL's): both plan an MBM Panda problem, say which search ran, and the plans are collision-free by coal."""
+    from pnskit.plan import MotionOptions, plan_motion
+
+    arm = load_arm(DATA / "panda_spherized.urdf")
+    p = json.load(gzip.open(DATA / "mbm_panda.json.gz", "rt"))["problems"][1]
+    obstacles = load_scene(p).obstacles
+    checker = ValidityChecker(arm, obstacles, clearance=0.005)
+    for compiled, name in ((True, "balanced RRT-Connect (compiled)"), (False, "OMPL RRTConnect")):
+        traj = plan_motion(arm, p["q_start"], p["q_goal"], options=MotionOptions(compiled_search=compiled),
+                           validity=checker)
+        assert traj.success and traj.info["search"] == name and traj.info["validity"] == "compiled spheres"
+        assert checker.reasons(traj.q, floor=0.0, clearance=0.0) == [None] * len(traj.q)
+
+
 def test_the_escapes_closest_distance_on_the_compiled_checks_equals_coals():
     """escape._closest on the sphere model (every pair's compiled distance, capped) against coal's witnesses
     (the same cap) at 40 seeded states within 0.1 rad of an MBM Fetch cage goal inside the 5 mm margin."""
