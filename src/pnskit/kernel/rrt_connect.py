@@ -6,8 +6,8 @@ a uniform sample of the joint box, the nearest node of one tree (Euclidean in q)
 the other tree is pulled toward it by such steps until it reaches it (a path) or a step fails.
 One thing differs from OMPL's ``RRTConnect``, **balance**: the tree with fewer nodes grows (OMPL
 alternates). Where an endpoint sits in a pocket
-  (an arm tucked against its own body, a gripper inside a shelf) nearly every step of its tree fails,
-  cheaply (the step's end is checked first), while every step of the other tree succeeds at full
+(an arm tucked against its own body, a gripper inside a shelf) nearly every step of its tree fails,
+cheaply (the step's end is checked first), while every step of the other tree succeeds at full
 price (each of its ⌈range/resolution⌉ states is checked). Alternating spends the time growing the
 free tree (MBM Fetch bookshelf: 7,000 nodes against 800, 4 s); balanced, the stuck tree gets the
 attempts. (Tried and dropped, both slower on MBM Fetch: retrying a failed step at half its length, and
