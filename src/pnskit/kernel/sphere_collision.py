@@ -280,6 +280,19 @@ def near_pairs(Q, chain, spheres, obstacles, pairs, threshold, out):
             out[n, k] = _pair_distance(C, spheres, obstacles, pairs[k, 0], pairs[k, 1]) < threshold
 
 
+@njit(cache=True, inline="always")
+def _sample_count(q0, q1, step):
+    """``n = max(1, ⌈‖q1 − q0‖ / step⌉)``, the samples of the straight segment q0 → q1 at spacing ≤ ``step``;
+    0 for a non-finite segment or a step that is not > 0 (no division by it)."""
+    dist = 0.0
+    for i in range(q0.shape[0]):
+        dist += (q1[i] - q0[i]) ** 2
+    dist = math.sqrt(dist)
+    if not math.isfinite(dist) or not step > 0.0:
+        return 0
+    return max(1, int(math.ceil(dist / step)))
+
+
 @njit(cache=True)
 def motion_valid(q0, q1, step, lower, upper, chain, jchain, spheres, obstacles, pairs, groups, clearance, ratio_floor,
                  end_floor):
@@ -288,13 +301,9 @@ def motion_valid(q0, q1, step, lower, upper, chain, jchain, spheres, obstacles, 
     (:func:`state_valid`; the endpoint at ``end_floor``, the others at ``ratio_floor``). Order:
     the endpoint, then j by bisection (odd multiples of the largest power of two first)."""
     m = q0.shape[0]
-    dist = 0.0
-    for i in range(m):
-        dist += (q1[i] - q0[i]) ** 2
-    dist = math.sqrt(dist)
-    if not math.isfinite(dist) or not step > 0.0:
+    n = _sample_count(q0, q1, step)
+    if n == 0:
         return False
-    n = max(1, int(math.ceil(dist / step)))
     F = np.empty((chain.shape[0], 12))
     C = np.empty((spheres.shape[0], 3))
     J = np.empty((6, m))
@@ -773,13 +782,9 @@ def motion_valid_bounded(q0, q1, step, lower, upper, chain, jchain, spheres, obs
     within 1e-12 of the box's faces turns the proofs off). Order as :func:`motion_valid`: the endpoint,
     then bisection."""
     m = q0.shape[0]
-    dist = 0.0
-    for i in range(m):
-        dist += (q1[i] - q0[i]) ** 2
-    dist = math.sqrt(dist)
-    if not math.isfinite(dist) or not step > 0.0:
+    n = _sample_count(q0, q1, step)
+    if n == 0:
         return False
-    n = max(1, int(math.ceil(dist / step)))
     F = np.empty((chain.shape[0], 12))
     C = np.empty((spheres.shape[0], 3))
     J = np.empty((6, m))
