@@ -294,6 +294,8 @@ def _record_kernel_inputs(monkeypatch) -> list:
         return original(problem, constants, out)
 
     monkeypatch.setattr(step_qp_module, "control_step_fields_into", record)
+    # the composed step (the one-call step poses the same problems: tests/test_avoidance_step.py)
+    monkeypatch.setattr(PNS, "_fused_step", lambda self, *a: None)
     return recorded
 
 

@@ -1,10 +1,10 @@
-"""How often a control tick enters compiled code (the step is to become one compiled call).
+"""How often a control tick enters compiled code: the step is one compiled call.
 
 Every numba dispatcher a pnskit module outside the kernel holds is wrapped by a counter; a seeded
-approach task near the map runs through the Planner with the default avoidance. Today a tick makes
-at most seven entries: E's kinematics with the joint path's tick, the envelope box, the PNS core, the
-distance query, the sphere's rows with its cap, the guard's row and the step QP
-(``control_step_fields_into``) — each at most once.
+approach task near the map runs through the Planner with the default avoidance. A tick makes two
+entries: E's kinematics with the joint path's tick (``joint_path_state_sample_into``: the reference
+needs E's pose before the step), and the whole step — envelope box, distance query, force, PNS core,
+sphere rows, guard row, step QP — in ``avoidance_step_into``.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from pnskit.control.tasks import Task
 DATA = Path(__file__).parent / "data" / "tasks_rtr6.json"
 
 
-def test_a_tick_near_the_map_enters_compiled_code_at_most_once_per_part(arm, monkeypatch):
+def test_a_tick_near_the_map_enters_compiled_code_twice_the_step_once(arm, monkeypatch):
     task = Task.from_dict(json.loads(DATA.read_text())["approach"][3])
     solver = pnskit.PNS(arm, avoid_singularities=True)  # imports every module a step uses
     counts: collections.Counter[str] = collections.Counter()
@@ -46,7 +46,6 @@ def test_a_tick_near_the_map_enters_compiled_code_at_most_once_per_part(arm, mon
     per_tick = {name: n / ticks for name, n in counts.items()}
     # a few calls outside the ticks (the run's start and its end)
     assert all(n <= ticks + 10 for n in counts.values()), per_tick
-    for part in ("joint_path_state_sample_into", "control_step_fields_into", "pns_buffer_into", "envelope_box_into"):
+    for part in ("joint_path_state_sample_into", "avoidance_step_into"):
         assert counts[part] == ticks, per_tick
-    assert 0 < counts["sphere_step_into"] <= ticks  # only where a family is within the query's radius
-    assert sum(counts.values()) <= 7 * ticks + 20, per_tick
+    assert sum(counts.values()) <= 2 * ticks + 20, per_tick

@@ -162,4 +162,12 @@ def _avoidance_terms(arm, options, paper: bool):
     return solver_terms(arm, options, paper)
 
 
+def _fused_terms(preferences, constraints, frame_id: int, m: int):
+    """The one-call control step's pack of the distance layer's terms, or None (loaded on first use)."""
+    from .avoidance.fused import fused_terms
+
+    return fused_terms(preferences, constraints, frame_id, m)
+
+
 _extension.install_avoidance(_avoidance_terms)
+_extension.install_fused(_fused_terms)

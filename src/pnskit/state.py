@@ -107,9 +107,11 @@ class ArmState:
         placement and U are read when first asked for (``offsets``: the translation's, the
         rotation's and U's ``(start, stop)`` in ``buffer``, U 6 × 6 C-ordered; a bare query
         that reads neither does not make those views). As :meth:`set_kinematics` and
-        :meth:`set_singular_values` with all of them."""
+        :meth:`set_singular_values` with all of them. A translation offset below 0: the buffer holds no
+        placement, the state keeps its own (its J was given, not computed with the buffer)."""
         self._jacobian, self._sigma, self._buffer = jacobian, sigma, (buffer, offsets, v)
-        self._translation = self._rotation = None
+        if offsets[0] >= 0:
+            self._translation = self._rotation = None
         self._vectors = None
 
     def _unbuffer(self) -> None:
@@ -117,7 +119,8 @@ class ArmState:
         assert self._buffer is not None
         buf, (p0, p1, r0, r1, u0, u1), v = self._buffer
         self._buffer = None
-        self._translation, self._rotation = buf[p0:p1], buf[r0:r1].reshape(3, 3)
+        if p0 >= 0:
+            self._translation, self._rotation = buf[p0:p1], buf[r0:r1].reshape(3, 3)
         self._vectors = (buf[u0:u1].reshape(6, 6), v)
 
     def _place(self) -> None:

@@ -15,6 +15,8 @@
 * :mod:`.options` — :class:`AvoidanceOptions`, the layer's typed options.
 * :mod:`.defaults` — :func:`terms` (and :func:`singularity_avoidance`, its keyword form): the
   preferences and constraints that ``PNS(arm, avoid_singularities=True)`` adds.
+* :mod:`.fused` — those terms packed for the one-call control step (``fused_terms``):
+  ``PNS.step`` runs envelope, query, force, core, rows and QP in one compiled call.
 * ``PNS`` here is :class:`pnskit.pns.PNS` itself (one solver class; ``avoid_singularities=`` is in its
   signature).
 

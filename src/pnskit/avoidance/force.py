@@ -27,12 +27,12 @@ gap at a single point, not a blow-up.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import numpy as np
 
 from ..errors import InputError
+from ..kernel.repulsion import repulsion_into
 from ..pns.objective import Objective
 from ..state import ArmState
 from .distance import ON_SINGULARITY, SingularityDistance, fast_configuration
@@ -103,26 +103,22 @@ class RepulsiveForce(Objective):
             return np.zeros(sd.nq), (), ()
         names = sd.names
         d_safe = self.d_safe
-        # −Σ f(d) d_S = −Σ (f(d)/d) · offset, with f of :meth:`magnitude`, on Python floats
-        # (a handful of manifolds at most in the loop; the query may reach beyond d_safe)
-        coeff, on, active = [], [], []
+        # −Σ f(d) d_S = −Σ (f(d)/d) · offset, with f of :meth:`magnitude`, capped at the gain: one compiled
+        # pass (the one-call control step makes the same one); the names on Python floats
+        v = np.empty(sd.nq)
+        if not repulsion_into(d, off, d_safe, self.gain, ON_SINGULARITY, v):
+            on = tuple([names[i] for i, dk in zip(idx.tolist(), d.tolist(), strict=True) if dk <= ON_SINGULARITY])
+            return v, (), on
+        near: list[str] = []
+        touching: list[str] = []
         for i, dk in zip(idx.tolist(), d.tolist(), strict=True):
             if dk >= d_safe:
-                coeff.append(0.0)
-            elif dk <= ON_SINGULARITY:
-                on.append(names[i])
-                coeff.append(0.0)
+                continue
+            if dk <= ON_SINGULARITY:
+                touching.append(names[i])
             else:
-                active.append(names[i])
-                x = 1.0 - dk / d_safe
-                coeff.append(-self.gain * x * x / dk)
-        if not active:
-            return np.zeros(sd.nq), (), tuple(on)
-        v = np.array(coeff) @ off
-        n = math.hypot(*v.tolist())
-        if n > self.gain:
-            v *= self.gain / n
-        return v, tuple(active), tuple(on)
+                near.append(names[i])
+        return v, tuple(near), tuple(touching)
 
     def __repr__(self) -> str:
         return f"RepulsiveForce(d_safe={self.d_safe}, gain={self.gain}, manifolds={len(self.distance.names)})"

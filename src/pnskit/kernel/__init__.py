@@ -69,6 +69,9 @@ Modules (one concern each; this package re-exports their public entries)
 * :mod:`.sphere_rows` — the braking-aware safety sphere's radial rows of a step (:func:`sphere_rows_into`).
 * :mod:`.jacobian_derivative` — ∂J/∂q_k of a chain from J (:func:`jacobian_derivative_into`).
 * :mod:`.conditioning` — σ_min/σ_max of a chain's J and its gradient (:func:`sigma_ratio_gradient_into`).
+* :mod:`.repulsion` — the repulsive force of eq. (10) from one distance query (``repulsion_into``).
+* :mod:`.avoidance_step` — a control step with the singularity-distance layer in one call (envelope box,
+  distance query, force, PNS core, sphere and guard rows, step QP: ``avoidance_step_into``).
 * :mod:`.rrt_connect` — a balanced RRT-Connect on the sphere checks of :mod:`.sphere_collision`
   (:func:`~.rrt_connect.grow`; ``plan_motion``'s search on the compiled checks).
 * :mod:`.warmup` — compile or load every kernel (:func:`warmup`).

@@ -8,6 +8,7 @@ import time
 import numpy as np
 
 from ._common import SIGMA_FLOOR
+from .avoidance_step import avoidance_step_into
 from .batch import gram_lambda_min_batch, jacobians_batch, min_singular_values_batch, singular_values_batch
 from .chain import ROW
 from .chain_kernel import ChainKernel
@@ -169,6 +170,43 @@ def _warm_step() -> None:
     solve_step_qp(StepQPData(np.eye(8), -w, np.eye(8), -w, -w, w, rows, np.full(1, -0.1), np.full(1, np.inf),
                              np.array([1, 0]), np.ones(1)), 100, np.empty(8), np.empty(1))
     _warm_control_step(J, x, w)
+    _warm_avoidance_step(ck)
+
+
+def _warm_avoidance_step(ck: ChainKernel) -> None:
+    """The one-call control step (:mod:`.avoidance_step`) with the argument types
+    :class:`pnskit.avoidance.fused.FusedTerms` and the solver pass (a map of one stacked member far from q,
+    no mapped family, the guard on; from q alone and from a given J, with and without a tracked path).
+    ``tests/test_reproducible.py`` checks that a run compiles no other signature."""
+    m, M = 8, 1
+    e = np.ones(m)
+    i64 = np.int64
+    consts = (1e8, 1e12, 1e10, 1e16, 1e20, 1e6, 1e-4, 1e-7, 0, 4e-7, True)
+    C = np.zeros((1, m))
+    C[0, 1] = 1.0
+    query = (True, C, np.array([2.5]), np.ones((1, 1)), np.zeros((1, 1), i64), np.zeros(1, i64), 1,
+             np.zeros((0, 15), i64), np.zeros((0, 11)), np.ones(m, np.bool_), 30, 0.25, 32, True, 1e-9, np.zeros(m + 2))
+    families = (np.ascontiguousarray(ck.chain), np.zeros(0, i64), np.zeros(0, np.bool_), np.zeros(0, i64), np.zeros(0),
+                np.zeros(0, i64), np.zeros((0, 11), i64), 40, 0.25, 12, 1e-6, 0.3)
+    joints = np.array([1, 2], i64)
+    sphere = (e.copy(), 0.3, 0.1, 0.9, 5.0, 0.5, 0.05, 0.2, True, 1.0, 0.1, 2.0, joints, np.ones(2), np.ones(2), M,
+              1e-12)
+    guard = (True, np.ones(m, np.bool_), 3.0, 5e-3, 0.2, 5.0, 0.1, 0.5, e.copy())
+    terms = (sphere, (0.3, 0.5), guard)
+    rows = 2 * M + len(joints) + 2
+    size = step_layout(m)["size"][0]
+    q = np.full(m, 0.3)
+    x = np.array([0.05, 0.0, 0.0, 0.0, 0.0, 0.0])
+    for J, track in ((np.zeros((0, 0)), (0.0, np.zeros(0), np.zeros(0), e.copy())),
+                     (ck.jacobian(q), (1.0, np.zeros(m), np.zeros(m), e * math.sqrt(2.0)))):
+        work = (np.empty(size), np.empty(m), np.empty(m), np.empty(1), np.empty(M, i64), np.empty(M), np.empty((M, m)),
+                np.empty(M, i64), np.empty(m), np.empty((rows, m)), np.empty(rows), np.empty(rows), np.empty(rows, i64),
+                np.empty(rows, i64), np.empty(m), np.empty(rows, i64), np.empty(m), np.empty(m), np.empty((2 * M, m)),
+                np.empty(2 * M), np.empty(2 * M, i64), np.empty(2 * M, i64), np.empty(1), np.empty(m), np.empty(2),
+                np.empty(2 * rows, i64))
+        avoidance_step_into(q, np.ascontiguousarray(J), np.ascontiguousarray(ck.chain), x, np.zeros(m), 1e-3, 1.0,
+                            track, (1e-3, SIGMA_FLOOR, e.copy(), True), (e.copy(), e.copy(), -e, e.copy(), True, True,
+                                                                         True), query, families, terms, consts, work)
 
 
 def _warm_map() -> None:

@@ -64,10 +64,12 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from .._extension import avoidance_builder
+from .._extension import avoidance_builder, fused_builder
 from ..arm import Arm
 from ..errors import InputError, ModelError
 from ..kernel import SIGMA_FLOOR, ChainKernel, chain_step_into, pns_buffer_into, step_layout
+from ..kernel.avoidance_step import STATUS_NOT_CLEAN, avoidance_step_into
+from ..kernel.step_records import STATUS_UNSOUND
 from ..state import ArmState
 from ..validation import as_configuration, as_vector, fast_norm, is_clean_vector
 from .constraint import HARD, Constraint, Rows, as_constraint, check_stacked, rows_of
@@ -86,7 +88,7 @@ from .outcome import (
     resolve_algorithm,
     step_status,
 )
-from .step_qp import DEFAULT_BACKEND, StepQP, StepSolution, Tracking
+from .step_qp import _OUTCOME, DEFAULT_BACKEND, StepQP, StepSolution, Tracking
 
 __all__ = ["PNS", "StepResult", "StepAlgorithm", "StepStatus", "StepDiagnostics", "Problem", "HandledStage",
            "RowSelection"]
@@ -109,6 +111,18 @@ TRACK_WEIGHT = 1e4
 #: (the path was not kept).
 PATH_TOLERANCE = 1e-4
 _RELAXATION = tuple(Relaxation)  # by level index (StepSolution.relaxation)
+#: "J from the solver's chain" for the one-call step (:meth:`PNS._fused_step`).
+_NO_J = np.zeros((0, 0))
+
+
+def _f64(a: Any, shape: tuple[int, ...]) -> np.ndarray | None:
+    """``a`` as the one-call step's kernel takes it: a writable C-contiguous float64 array of ``shape`` (``a``
+    itself when it is one, else a copy); ``None`` when ``a`` is not a float array of that shape."""
+    if type(a) is not np.ndarray or a.shape != shape:
+        return None
+    if a.dtype == _F64 and a.flags.c_contiguous and a.flags.writeable:
+        return a
+    return np.array(a, dtype=float, order="C") if a.dtype.kind == "f" else None
 
 
 def _frozen_false(n: int) -> np.ndarray:
@@ -511,6 +525,76 @@ class _ControlResult(StepResult):
         return None, {name: getattr(self, name) for name in _FIELDS}
 
 
+#: The fields of a one-call control step's result made when first read (:class:`_FusedResult`).
+_FUSED_DEFERRED = ("qdot_particular", "qdot_unconstrained", "null_space_basis", "t", "singular_values_modified",
+                   "modified")
+_FUSED_SLOTS = {name: StepResult.__dict__[name] for name in _FUSED_DEFERRED}
+_SOLUTION_SLOT = _ControlResult.__dict__["_solution"]
+
+
+class _FusedResult(_ControlResult):
+    """The :class:`StepResult` of a one-call control step (:meth:`PNS._fused_step`): the fields the control
+    loop reads (q̇, the scale, J, σ, the rows' labels, the state) are stored by the step; the views of the
+    kernel's buffer it does not read (:data:`_FUSED_DEFERRED`), the step QP's solution and from it the
+    diagnostics and status are made when first read, all at once, from ``_fused`` (the buffers nothing
+    else writes). Reads, writes and pickles as a StepResult."""
+
+    __slots__ = ("_fused",)
+    _fused: tuple
+
+    def _fill(self) -> None:
+        pns, work, v, repaired, status, iterations, relaxation, slack, path_error, active, relaxed, yielded, unit = \
+            self._fused
+        lay = pns._fused_layout
+        out = work[0]
+        p = pns.p
+        s = self.singular_values
+        if s.item(p - 1) >= 2.0 * self.sigma_crit:
+            smod, mask = s, pns._no_mod
+        else:
+            smod, mask = out[lay[8]:lay[9]], out[lay[10]:lay[11]] > 0.5
+        qdot = self.qdot
+        N = v[:, p:]
+        for name, value in (("qdot_particular", out[lay[12]:lay[13]]), ("qdot_unconstrained", out[lay[18]:lay[19]]),
+                            ("null_space_basis", N), ("t", N.T @ qdot), ("singular_values_modified", smod),
+                            ("modified", mask)):
+            _FUSED_SLOTS[name].__set__(self, value)
+        outcome = QPOutcome.NOT_RUN if status < 0 else _OUTCOME[status]
+        backend = "closed_form" if outcome is QPOutcome.NOT_RUN else DEFAULT_BACKEND
+        sol = StepSolution(qdot, self.task_scale, path_error, backend + outcome.suffix, iterations, relaxation, slack,
+                           active, relaxed, yielded, work[16], work[17], backend, outcome)
+        state = self.state
+        assert state is not None
+        _SOLUTION_SLOT.__set__(self, (sol, self.xdot, repaired, state.diagnostics))
+        del self._fused
+
+    def __getstate__(self) -> tuple[None, dict[str, Any]]:
+        return None, {name: getattr(self, name) for name in _FIELDS}
+
+
+def _fused_deferred(name: str, slot: Any) -> property:
+    """A deferred field of :class:`_FusedResult`: the slot, made first if need be."""
+    get, put = slot.__get__, slot.__set__
+
+    def read(self: _FusedResult) -> Any:
+        try:
+            return get(self)
+        except AttributeError:
+            self._fill()
+            return get(self)
+
+    def write(self: _FusedResult, value: Any) -> None:
+        if hasattr(self, "_fused"):  # the others first: a written field is not overwritten later
+            self._fill()
+        put(self, value)
+
+    return property(read, write, doc=f"StepResult.{name} (made from the step's buffers when first read).")
+
+
+for _name, _slot in (*_FUSED_SLOTS.items(), ("_solution", _SOLUTION_SLOT)):
+    setattr(_FusedResult, _name, _fused_deferred(_name, _slot))
+
+
 _Solver = TypeVar("_Solver", bound="PNS")
 
 class PNS:
@@ -657,6 +741,20 @@ class PNS:
                              else _bare_layout(layout, m, self.n_task))
         #: Whether the singularity-distance layer's terms were added (``avoid_singularities``).
         self.avoid_singularities = False
+        #: The one-call control step (:meth:`_fused_step`): ``(terms it was packed for, pack or None)``.
+        self._fused: tuple[tuple, Any] = ((), None)
+        env = self.envelope
+        self._box_args = (env._v, env._a, env._lower, env._upper, env.velocity is not None,
+                          env.acceleration is not None, env.lower is not None)
+        self._core_args = (self.epsilon, SIGMA_FLOOR, self.weights, self._unit)
+        self._no_track = (0.0, np.zeros(0), np.zeros(0), self._track_w)
+        self._control_algorithm = resolve_algorithm(self.algorithm, True)
+        self._zero_correction = np.zeros(m)
+        # the offsets of the PNS buffer the one-call step reads (and its state's deferred views: with the
+        # placement for a J of the buffer, without it for a J given with the state)
+        fl = _layout_offsets(layout, m, self.n_task)
+        self._fused_layout = (*fl, (-1, -1, -1, -1, *fl[17][4:]))
+        self._chain_arg = self._chain if self._chain is not None else np.zeros((1, 1))
         self._add_avoidance(avoid_singularities, avoidance_options, paper=False)
 
     def _add_avoidance(self, avoid: bool, options: Any, paper: bool) -> None:
@@ -756,6 +854,10 @@ class PNS:
             res = self._bare_step(q, xdot)
             if res is not None:
                 return res
+        if dt is not None and z_r is None and not constraints and self.preferences:
+            res = self._fused_step(q, xdot, qdot_prev, dt, qdot_ref, qdot_correction, scale_max)
+            if res is not None:
+                return res
         problem = self.build_problem(q, xdot, z_r, constraints, qdot_prev=qdot_prev, dt=dt, qdot_ref=qdot_ref,
                                      qdot_correction=qdot_correction, scale_max=scale_max)
         if problem.scale == 1.0:
@@ -797,6 +899,113 @@ class PNS:
         r.sigma_crit = sc
         r._source = (self, out, q)
         return r
+
+    def _fused_pack(self) -> Any:
+        """The pack of the one-call step for the solver's present terms (``pnskit._extension``), or
+        ``None``: remade when the terms change, ``None`` for the paper's step, a library QP backend,
+        no envelope or terms that are not exactly the distance layer's."""
+        key = (tuple(self.preferences), tuple(self.constraints))
+        built, pack = self._fused
+        if built == key:
+            return pack
+        builder = fused_builder()
+        pack = None
+        if (builder is not None and self.algorithm is not StepAlgorithm.PAPER and not self.envelope.empty
+                and self.step_qp.backend == DEFAULT_BACKEND and self.n_task == 6):
+            pack = builder(list(self.preferences), list(self.constraints), self._fid, self._m)
+        self._fused = (key, pack)
+        return pack
+
+    def _fused_step(self, q: Any, xdot: Any, qdot_prev: Any, dt: Any, qdot_ref: Any, qdot_correction: Any,
+                    scale_max: Any) -> StepResult | None:
+        """A control step of the distance layer's terms in one compiled call
+        (:func:`pnskit.kernel.avoidance_step.avoidance_step_into`): what the composed step
+        (``solve(build_problem(...))``) returns, bit for bit, for clean inputs; the fields the control
+        loop does not read are made when first read (:class:`_FusedResult`). ``None``: anything else
+        (inputs to validate or convert, other terms, huge entries, a command that overflowed) takes the
+        composed path, which validates and reports."""
+        pack = self._fused_pack()
+        if pack is None:
+            return None
+        qs = self._qshape
+        # types, shapes and layouts here (another dtype or layout would compile another signature: a copy
+        # is passed instead); finiteness and size in the kernel
+        if type(q) is np.ndarray:
+            qq = _f64(q, qs)
+            if qq is None:
+                return None
+            state = ArmState(self.arm, q, self._fid)
+        elif isinstance(q, ArmState) and q.arm is self.arm and q.frame_id == self._fid and q.dt is None:
+            state = q
+            qq = _f64(q.q, qs)
+            if qq is None:
+                return None
+        else:
+            return None
+        x = _f64(xdot, _XSHAPE)
+        prev = self.envelope._no_prev if qdot_prev is None else _f64(qdot_prev, qs)
+        if x is None or prev is None:
+            return None
+        if not (type(dt) is float and 0.0 < dt < math.inf and type(scale_max) is float and 0.0 <= scale_max <= 1.0):
+            return None
+        if qdot_ref is None:
+            track = self._no_track
+        else:
+            tv = _f64(qdot_ref, qs)
+            tc = self._zero_correction if qdot_correction is None else _f64(qdot_correction, qs)
+            if tv is None or tc is None:
+                return None
+            track = (self._track_weight, tv, tc, self._track_w)
+        if state.has_jacobian or self._chain is None:
+            J = _f64(state.jacobian, self._jshape)
+            if J is None:
+                return None
+        else:
+            J = _NO_J
+        terms, query, families = pack.arguments(dt, self.arm.velocity_limit)
+        work = pack.work(self._size)
+        (sc, consistent, radius, k, n_force, n_on, r, na, nr, ny, status, unsound, iterations, relaxation, slack,
+         task_scale, path_error) = avoidance_step_into(qq, J, self._chain_arg, x, prev, dt, scale_max, track,
+                                           self._core_args, self._box_args, query, families, terms,
+                                           self.step_qp._constants_fields, work)
+        if status <= STATUS_NOT_CLEAN:
+            return None  # not finite, huge or overflowed: the composed path validates or re-solves scaled
+        if status == STATUS_UNSOUND:
+            bad = pack.labels[int(work[13][unsound])]
+            raise InputError(f"row {bad!r} of this step is not sound (non-finite coefficients, or bounds that are "
+                             f"NaN, empty or infinite on the wrong side): lower {work[10][unsound]!r}, upper "
+                             f"{work[11][unsound]!r}")
+        out = work[0]
+        state.dt = dt
+        state.qdot_prev = None if qdot_prev is None else prev
+        state.box = (work[1], work[2])
+        state.memo[pack.sphere._radius_key] = radius
+        pack.finish(state, radius, work, k, n_force, n_on)
+        j0, j1, jshape, s0, s1, v0, v1, vshape = self._fused_layout[:8]
+        sv = out[s0:s1]
+        v = out[v0:v1].reshape(vshape)
+        if J is _NO_J:
+            J = out[j0:j1].reshape(jshape)
+            state.set_step_buffer(J, sv, v, out, self._fused_layout[17])
+        else:
+            state.set_step_buffer(J, sv, v, out, self._fused_layout[20])
+        active = pack.row_labels(work, na) if na else _NO_LABELS
+        relaxed = pack.row_labels(work, nr, na) if nr else _NO_LABELS
+        yielded = pack.row_labels(work, ny, na + nr) if ny else _NO_LABELS
+        res = _new_result(_FusedResult)
+        res.qdot = work[14]
+        res.xdot = x
+        res.sigma_crit = sc
+        res.task_scale = task_scale
+        res.active_constraints = active
+        res.dropped_constraints = relaxed + yielded if relaxed or yielded else _NO_LABELS
+        res.jacobian = J
+        res.singular_values = sv
+        res.algorithm = self._control_algorithm
+        res.state = state
+        res._fused = (self, work, v, not consistent, status, iterations, relaxation, slack, path_error, active,
+                      relaxed, yielded, self._unit and qdot_ref is None)
+        return res
 
     def build_problem(
         self,
@@ -1206,7 +1415,13 @@ class PNS:
 
 
 def _bare_layout(layout: dict[str, tuple[int, tuple[int, ...]]], m: int, n: int) -> tuple | None:
-    """The buffer offsets :meth:`PNS._bare_step` slices (from :func:`~pnskit.kernel.step_layout`)."""
+    """The buffer offsets :meth:`PNS._bare_step` slices (:func:`_layout_offsets`)."""
+    return _layout_offsets(layout, m, n)
+
+
+def _layout_offsets(layout: dict[str, tuple[int, tuple[int, ...]]], m: int, n: int) -> tuple:
+    """The buffer offsets :meth:`PNS._bare_step` and :meth:`PNS._fused_step` slice (from
+    :func:`~pnskit.kernel.step_layout`)."""
     def span(name: str) -> tuple[int, int]:
         o, shape = layout[name]
         return o, o + int(np.prod(shape))
