@@ -442,23 +442,23 @@ class _QueryResult(StepResult):
 _SLOTS = {name: StepResult.__dict__[name] for name in _DEFERRED}
 
 
-def _deferred(name: str) -> property:
-    """The property of a deferred field of :class:`_QueryResult`: the slot, made first if need be."""
-    slot = _SLOTS[name]
+def _deferred(name: str, slot: Any, source: str = "_source") -> property:
+    """The property of a deferred field of a result made when first read (:class:`_QueryResult`,
+    :class:`_FusedResult`): the slot, made first (``_fill``, from the attribute ``source``) if need be."""
     get, put = slot.__get__, slot.__set__
 
-    def read(self: _QueryResult) -> Any:
+    def read(self: Any) -> Any:
         try:
             return get(self)
         except AttributeError:
             self._fill()
             return get(self)
 
-    def write(self: _QueryResult, value: Any) -> None:
+    def write(self: Any, value: Any) -> None:
         try:
             get(self)
         except AttributeError:
-            if hasattr(self, "_source"):  # else being built field by field (unpickled, replace)
+            if hasattr(self, source):  # else being built field by field (unpickled, replace)
                 self._fill()  # the others first: a written field is not overwritten later
         put(self, value)
 
@@ -466,7 +466,7 @@ def _deferred(name: str) -> property:
 
 
 for _name in _DEFERRED:
-    setattr(_QueryResult, _name, _deferred(_name))
+    setattr(_QueryResult, _name, _deferred(_name, _SLOTS[_name]))
 
 #: ``StepResult.status``'s slot, which :class:`_ControlResult`'s property stands in front of.
 _STATUS_SLOT = StepResult.__dict__["status"]
@@ -572,27 +572,8 @@ class _FusedResult(_ControlResult):
         return None, {name: getattr(self, name) for name in _FIELDS}
 
 
-def _fused_deferred(name: str, slot: Any) -> property:
-    """A deferred field of :class:`_FusedResult`: the slot, made first if need be."""
-    get, put = slot.__get__, slot.__set__
-
-    def read(self: _FusedResult) -> Any:
-        try:
-            return get(self)
-        except AttributeError:
-            self._fill()
-            return get(self)
-
-    def write(self: _FusedResult, value: Any) -> None:
-        if hasattr(self, "_fused"):  # the others first: a written field is not overwritten later
-            self._fill()
-        put(self, value)
-
-    return property(read, write, doc=f"StepResult.{name} (made from the step's buffers when first read).")
-
-
 for _name, _slot in (*_FUSED_SLOTS.items(), ("_solution", _SOLUTION_SLOT)):
-    setattr(_FusedResult, _name, _fused_deferred(_name, _slot))
+    setattr(_FusedResult, _name, _deferred(_name, _slot, "_fused"))
 
 
 _Solver = TypeVar("_Solver", bound="PNS")
