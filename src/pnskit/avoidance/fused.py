@@ -22,7 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from ..kernel.avoidance_step import LABEL_GUARD_ESCAPE, LABEL_GUARD_NO_DEEPER, LABEL_GUARD_SAFETY
+from ..kernel.avoidance_step import LABEL_GUARD_ESCAPE, LABEL_GUARD_NO_DEEPER, LABEL_GUARD_SAFETY, buffer_sizes
+from ..kernel.step import step_layout
 from ..singularity.complete import GN_ITERS as RELATION_ITERS
 from ..singularity.complete import REFINE as RELATION_REFINE
 from ..singularity.singular_map import PROJECT_ITERS, REFINE, SEED_RADIUS, TANGENT_TOL, MapFamily
@@ -91,12 +92,22 @@ class FusedTerms:
         lab[base + LABEL_GUARD_NO_DEEPER] = "guard:no_deeper"
         self.labels = tuple(lab)
         self._per_dt: dict[tuple[float, bytes], tuple] = {}
+        kept, kept_i, scratch, scratch_i = buffer_sizes(m, M, len(cap_joints), self._query[4].shape[0])
+        self._sizes = (kept, kept_i)
+        self._scratch = (np.empty(scratch), np.empty(scratch_i, np.int64))
+        size = step_layout(m)["size"][0]
+        # views of the kept buffer (kernel.avoidance_step._views): box, distances, offsets, command, tightened box
+        o = size
+        self.box_at = (o, o + m, o + 2 * m)
+        self.d_at = (o + 2 * m, o + 2 * m + M)
+        self.off_at = (o + 2 * m + M, o + 2 * m + M + M * m)
+        q0 = o + 2 * m + M + M * m
+        self.qdot_at = (q0, q0 + m)
+        self.tightened_at = (q0 + m, q0 + 2 * m, q0 + 3 * m)
         rows = 2 * M + len(cap_joints) + 2
-        self._scratch = (np.empty((rows, m)), np.empty(rows), np.empty(rows), np.empty(rows, np.int64),
-                         np.empty(rows, np.int64), np.empty(rows, np.int64), np.empty((2 * M, m)), np.empty(2 * M),
-                         np.empty(2 * M, np.int64), np.empty(2 * M, np.int64), np.empty(1), np.empty(m), np.empty(2),
-                         np.empty(2 * rows, np.int64))
-        self._n_pad = self._query[4].shape[0]
+        self._label_at = 3 * rows + 4 * M  # label_out in the int scratch
+        self._row_at = (rows, 2 * rows)  # row labels and row bounds in the scratch (a row that is not sound)
+        self._bounds_at = (self._query[4].shape[0] + m + rows * m, rows)
         self._empty = (_EMPTY_INT, _EMPTY_F, sd._empty_off, _EMPTY_INT)  # the composed query's empty result
 
     # ------------------------------------------------------------------ packing
@@ -157,15 +168,10 @@ class FusedTerms:
         """``(terms, query, families)`` of the kernel for this period."""
         return self._terms(dt, velocity_limit)
 
-    def work(self, size: int) -> tuple:
-        """The kernel's ``work``: fresh arrays for what the step's result keeps (the PNS buffer, the box,
-        the query, the command, the tightened box), the pack's scratch for the rest."""
-        m = self.m
-        M = self._n_members
-        A, lo, hi, level, label, flags, s_A, s_b, s_kind, s_family, cap, g_row, g_out, label_out = self._scratch
-        return (np.empty(size), np.empty(m), np.empty(m), np.empty(self._n_pad), np.empty(M, np.int64), np.empty(M),
-                np.empty((M, m)), np.empty(M, np.int64), np.empty(m), A, lo, hi, level, label, np.empty(m), flags,
-                np.empty(m), np.empty(m), s_A, s_b, s_kind, s_family, cap, g_row, g_out, label_out)
+    def work(self) -> tuple:
+        """The kernel's ``work``: fresh arrays for what the step's result keeps, the pack's scratch for the rest."""
+        kept, kept_i = self._sizes
+        return (np.empty(kept), np.empty(kept_i, np.int64), *self._scratch)
 
     # ------------------------------------------------------------------ results
     def finish(self, state: ArmState, radius: float, work: tuple, k: int, n_force: int, n_on: int) -> None:
@@ -179,8 +185,11 @@ class FusedTerms:
         if k == 0:
             state.memo[(sd, radius, False)] = self._empty
             return
-        idx, d = work[4][:k], work[5][:k]
-        state.memo[(sd, radius, False)] = (idx, d, work[6][:k], work[7][:k])
+        kept = work[0]
+        M = self._n_members
+        idx, d = work[1][:k], kept[self.d_at[0]:self.d_at[0] + k]
+        off = kept[self.off_at[0]:self.off_at[1]].reshape(M, self.m)[:k]
+        state.memo[(sd, radius, False)] = (idx, d, off, work[1][M:M + k])
         if not (n_force or n_on):
             return
         names = self._names
@@ -195,9 +204,17 @@ class FusedTerms:
             diag[ON_KEY] = on
 
     def row_labels(self, work: tuple, n: int, start: int = 0) -> tuple[str, ...]:
-        """The labels of ``n`` rows the kernel listed from ``start`` on (its last ``work`` array)."""
+        """The labels of ``n`` rows the kernel listed from ``start`` on."""
         labels = self.labels
-        return tuple([labels[i] for i in work[-1][start:start + n].tolist()])
+        o = self._label_at + start
+        return tuple([labels[i] for i in work[3][o:o + n].tolist()])
+
+    def unsound(self, work: tuple, row: int) -> str:
+        """What to say of row ``row`` the step QP found not sound."""
+        f0, rows = self._bounds_at
+        label = self.labels[int(work[3][self._row_at[0] + row])]
+        return (f"row {label!r} of this step is not sound (non-finite coefficients, or bounds that are NaN, empty "
+                f"or infinite on the wrong side): lower {work[2][f0 + row]!r}, upper {work[2][f0 + rows + row]!r}")
 
 
 def fused_terms(preferences: list, constraints: list, frame_id: int, m: int) -> FusedTerms | None:

@@ -152,9 +152,9 @@ def avoidance_step_into(q, jacobian, chain, xdot, qdot_prev, dt, scale_max, trac
         query, families: the distance query's stacked members and mapped families (:func:`_query`).
         terms: ``(sphere, force, guard)`` constants (:mod:`pnskit.avoidance.fused` documents each).
         constants: the step QP's :class:`~.step_records.StepConstants` as a plain tuple.
-        work: the outputs (:mod:`pnskit.avoidance.fused`): the PNS buffer, the box, the query's
-            arrays, the force, the rows and their label indices, the command and its flags and
-            tightened box.
+        work: ``(kept, kept_int, scratch, scratch_int)``, float64 and int64 arrays of the lengths
+            :func:`buffer_sizes` gives, laid out as :func:`_views` reads them: what the result keeps (written
+            fresh each step) and the step's scratch (the pack's own).
 
     Returns (a status below 0 other than the closed form's: :data:`STATUS_NOT_CLEAN`, :data:`STATUS_OVERFLOW`,
     ``STATUS_UNSOUND``: no command; the composed step validates, scales or reports):
@@ -162,9 +162,12 @@ def avoidance_step_into(q, jacobian, chain, xdot, qdot_prev, dt, scale_max, trac
         on, rows, active rows, relaxed rows, yielded rows (their labels in ``work``'s last array),
         status, unsound row, iterations, relaxation, slack, task scale, path error)``.
     """
-    (out, lo, hi, dm, idx, d, off, br, force, A, row_lo, row_hi, level, label, qdot, flags, t_lo, t_hi,
-     s_A, s_b, s_kind, s_family, cap, g_row, g_out, label_out) = work
     sphere, (f_d_safe, f_gain), guard = terms
+    (out, lo, hi, dm, idx, d, off, br, force, A, row_lo, row_hi, level, label, qdot, flags, t_lo, t_hi, s_A, s_b,
+     s_kind, s_family, cap, g_row, g_out, label_out) = _views(q.shape[0], sphere[15], sphere[12].shape[0],
+                                                              query[4].shape[0], work)
+    f_d_safe, f_gain = terms[1]
+    guard = terms[2]
     d_safe, speed_cap, cap_radius, cap_target, cap_a, cap_joints, cap_acc, cap_vlim, on_map = (
         sphere[1], sphere[8], sphere[9], sphere[10], sphere[11], sphere[12], sphere[13], sphere[14], sphere[16])
     epsilon, sigma_floor, weights, unit = core
@@ -222,6 +225,70 @@ def avoidance_step_into(q, jacobian, chain, xdot, qdot_prev, dt, scale_max, trac
         na, nr, ny = _listed(flags[:r], label[:r], label_out)
     return (sc, consistent, radius, k, n_force, n_on, r, na, nr, ny, status, rep.unsound_row, rep.iterations,
             rep.relaxation, rep.slack, rep.task_scale, rep.path_error)
+
+
+def buffer_sizes(m: int, n_members: int, n_cap: int, n_pad: int) -> tuple[int, int, int, int]:
+    """The lengths of :func:`avoidance_step_into`'s four ``work`` arrays (:func:`_views`) for m joints, a map of
+    ``n_members`` members and ``n_pad`` stacked rows, ``n_cap`` joints under the sphere's cap."""
+    p = min(6, m)
+    k = m - p
+    size = 6 * m + 12 + 36 + 3 * p + m * m + 1 + p + 2 * m + k + k * k + k
+    rows = 2 * n_members + n_cap + 2
+    kept = size + 5 * m + n_members + n_members * m
+    scratch = n_pad + m + rows * m + 2 * rows + 2 * n_members * m + 2 * n_members + 1 + m + 2
+    return kept, 2 * n_members, scratch, 3 * rows + 4 * n_members + 2 * rows
+
+
+@njit(cache=True)
+def _views(m, n_members, n_cap, n_pad, work):
+    """The step's arrays as views of ``work = (kept, kept_int, scratch, scratch_int)``: what the result keeps
+    (the PNS buffer of :func:`.step.step_layout`, the box, the query's distances and offsets, the command and
+    its tightened box; the query's members and branches) and the step's scratch (sizes: :func:`buffer_sizes`)."""
+    kept, kept_i, scratch, scratch_i = work
+    p = m if m < 6 else 6
+    k = m - p
+    size = 6 * m + 12 + 36 + 3 * p + m * m + 1 + p + 2 * m + k + k * k + k
+    rows = 2 * n_members + n_cap + 2
+    o = size
+    out = kept[:size]
+    lo = kept[o:o + m]
+    hi = kept[o + m:o + 2 * m]
+    o += 2 * m
+    d = kept[o:o + n_members]
+    o += n_members
+    off = kept[o:o + n_members * m].reshape((n_members, m))
+    o += n_members * m
+    qdot = kept[o:o + m]
+    t_lo = kept[o + m:o + 2 * m]
+    t_hi = kept[o + 2 * m:o + 3 * m]
+    idx = kept_i[:n_members]
+    br = kept_i[n_members:2 * n_members]
+    o = 0
+    dm = scratch[o:o + n_pad]
+    o += n_pad
+    force = scratch[o:o + m]
+    o += m
+    A = scratch[o:o + rows * m].reshape((rows, m))
+    o += rows * m
+    row_lo = scratch[o:o + rows]
+    row_hi = scratch[o + rows:o + 2 * rows]
+    o += 2 * rows
+    s_A = scratch[o:o + 2 * n_members * m].reshape((2 * n_members, m))
+    o += 2 * n_members * m
+    s_b = scratch[o:o + 2 * n_members]
+    o += 2 * n_members
+    cap = scratch[o:o + 1]
+    g_row = scratch[o + 1:o + 1 + m]
+    g_out = scratch[o + 1 + m:o + 3 + m]
+    level = scratch_i[:rows]
+    label = scratch_i[rows:2 * rows]
+    flags = scratch_i[2 * rows:3 * rows]
+    o = 3 * rows
+    s_kind = scratch_i[o:o + 2 * n_members]
+    s_family = scratch_i[o + 2 * n_members:o + 4 * n_members]
+    label_out = scratch_i[o + 4 * n_members:o + 4 * n_members + 2 * rows]
+    return (out, lo, hi, dm, idx, d, off, br, force, A, row_lo, row_hi, level, label, qdot, flags, t_lo, t_hi, s_A,
+            s_b, s_kind, s_family, cap, g_row, g_out, label_out)
 
 
 @njit(cache=True)

@@ -8,7 +8,7 @@ import time
 import numpy as np
 
 from ._common import SIGMA_FLOOR
-from .avoidance_step import avoidance_step_into
+from .avoidance_step import avoidance_step_into, buffer_sizes
 from .batch import gram_lambda_min_batch, jacobians_batch, min_singular_values_batch, singular_values_batch
 from .chain import ROW
 from .chain_kernel import ChainKernel
@@ -193,17 +193,12 @@ def _warm_avoidance_step(ck: ChainKernel) -> None:
               1e-12)
     guard = (True, np.ones(m, np.bool_), 3.0, 5e-3, 0.2, 5.0, 0.1, 0.5, e.copy())
     terms = (sphere, (0.3, 0.5), guard)
-    rows = 2 * M + len(joints) + 2
-    size = step_layout(m)["size"][0]
     q = np.full(m, 0.3)
     x = np.array([0.05, 0.0, 0.0, 0.0, 0.0, 0.0])
     for J, track in ((np.zeros((0, 0)), (0.0, np.zeros(0), np.zeros(0), e.copy())),
                      (ck.jacobian(q), (1.0, np.zeros(m), np.zeros(m), e * math.sqrt(2.0)))):
-        work = (np.empty(size), np.empty(m), np.empty(m), np.empty(1), np.empty(M, i64), np.empty(M), np.empty((M, m)),
-                np.empty(M, i64), np.empty(m), np.empty((rows, m)), np.empty(rows), np.empty(rows), np.empty(rows, i64),
-                np.empty(rows, i64), np.empty(m), np.empty(rows, i64), np.empty(m), np.empty(m), np.empty((2 * M, m)),
-                np.empty(2 * M), np.empty(2 * M, i64), np.empty(2 * M, i64), np.empty(1), np.empty(m), np.empty(2),
-                np.empty(2 * rows, i64))
+        kept, kept_i, scratch, scratch_i = buffer_sizes(m, M, len(joints), 1)
+        work = (np.empty(kept), np.empty(kept_i, i64), np.empty(scratch), np.empty(scratch_i, i64))
         avoidance_step_into(q, np.ascontiguousarray(J), np.ascontiguousarray(ck.chain), x, np.zeros(m), 1e-3, 1.0,
                             track, (1e-3, SIGMA_FLOOR, e.copy(), True), (e.copy(), e.copy(), -e, e.copy(), True, True,
                                                                          True), query, families, terms, consts, work)

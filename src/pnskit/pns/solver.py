@@ -543,10 +543,9 @@ class _FusedResult(_ControlResult):
     _fused: tuple
 
     def _fill(self) -> None:
-        pns, work, v, repaired, status, iterations, relaxation, slack, path_error, active, relaxed, yielded, unit = \
-            self._fused
+        (pns, out, tightened_at, v, repaired, status, iterations, relaxation, slack, path_error, active, relaxed,
+         yielded) = self._fused
         lay = pns._fused_layout
-        out = work[0]
         p = pns.p
         s = self.singular_values
         if s.item(p - 1) >= 2.0 * self.sigma_crit:
@@ -562,7 +561,8 @@ class _FusedResult(_ControlResult):
         outcome = QPOutcome.NOT_RUN if status < 0 else _OUTCOME[status]
         backend = "closed_form" if outcome is QPOutcome.NOT_RUN else DEFAULT_BACKEND
         sol = StepSolution(qdot, self.task_scale, path_error, backend + outcome.suffix, iterations, relaxation, slack,
-                           active, relaxed, yielded, work[16], work[17], backend, outcome)
+                           active, relaxed, yielded, out[tightened_at[0]:tightened_at[1]],
+                           out[tightened_at[1]:tightened_at[2]], backend, outcome)
         state = self.state
         assert state is not None
         _SOLUTION_SLOT.__set__(self, (sol, self.xdot, repaired, state.diagnostics))
@@ -944,7 +944,7 @@ class PNS:
         else:
             J = _NO_J
         terms, query, families = pack.arguments(dt, self.arm.velocity_limit)
-        work = pack.work(self._size)
+        work = pack.work()
         (sc, consistent, radius, k, n_force, n_on, r, na, nr, ny, status, unsound, iterations, relaxation, slack,
          task_scale, path_error) = avoidance_step_into(qq, J, self._chain_arg, x, prev, dt, scale_max, track,
                                            self._core_args, self._box_args, query, families, terms,
@@ -952,14 +952,12 @@ class PNS:
         if status <= STATUS_NOT_CLEAN:
             return None  # not finite, huge or overflowed: the composed path validates or re-solves scaled
         if status == STATUS_UNSOUND:
-            bad = pack.labels[int(work[13][unsound])]
-            raise InputError(f"row {bad!r} of this step is not sound (non-finite coefficients, or bounds that are "
-                             f"NaN, empty or infinite on the wrong side): lower {work[10][unsound]!r}, upper "
-                             f"{work[11][unsound]!r}")
+            raise InputError(pack.unsound(work, unsound))
         out = work[0]
+        b0, b1, b2 = pack.box_at
         state.dt = dt
         state.qdot_prev = None if qdot_prev is None else prev
-        state.box = (work[1], work[2])
+        state.box = (out[b0:b1], out[b1:b2])
         state.memo[pack.sphere._radius_key] = radius
         pack.finish(state, radius, work, k, n_force, n_on)
         j0, j1, jshape, s0, s1, v0, v1, vshape = self._fused_layout[:8]
@@ -974,7 +972,8 @@ class PNS:
         relaxed = pack.row_labels(work, nr, na) if nr else _NO_LABELS
         yielded = pack.row_labels(work, ny, na + nr) if ny else _NO_LABELS
         res = _new_result(_FusedResult)
-        res.qdot = work[14]
+        c0, c1 = pack.qdot_at
+        res.qdot = out[c0:c1]
         res.xdot = x
         res.sigma_crit = sc
         res.task_scale = task_scale
@@ -984,8 +983,8 @@ class PNS:
         res.singular_values = sv
         res.algorithm = self._control_algorithm
         res.state = state
-        res._fused = (self, work, v, not consistent, status, iterations, relaxation, slack, path_error, active,
-                      relaxed, yielded, self._unit and qdot_ref is None)
+        res._fused = (self, out, pack.tightened_at, v, not consistent, status, iterations, relaxation, slack,
+                      path_error, active, relaxed, yielded)
         return res
 
     def build_problem(
