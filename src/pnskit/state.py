@@ -124,7 +124,7 @@ class ArmState:
         self._vectors = (buf[u0:u1].reshape(6, 6), v)
 
     def _place(self) -> None:
-        if self._buffer is not None:
+        if self._buffer is not None and self._translation is None:  # else the state kept its own placement
             self._unbuffer()
         if self._translation is None:
             if self._jacobian is None:

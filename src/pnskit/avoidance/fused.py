@@ -4,12 +4,13 @@
 ``PNS(arm, avoid_singularities=True)`` — envelope box, distance query (eq. 9), repulsive force
 (eq. 10), PNS core (eqs. 12–13), the braking-aware sphere's rows (eq. 11 and its speed cap), the
 conditioning guard's row and the step QP — in one compiled call. :func:`fused_terms` recognises that
-layer's terms on a solver (:class:`RepulsiveForce` sharing the query of a braking
-:class:`SafetySphere`, optionally a :class:`ConditioningGuard` at the solver's frame, maps whose
-members are all compiled) and packs their constants once (:class:`FusedTerms`); anything else (other
-terms, a paper-style sphere, a map with a Python member) returns ``None`` and the solver composes the
-step term by term. The terms are read when packed: their parameters are taken as fixed from then on
-(their own caches — the sphere's cap radii, the query's stacks — assume the same).
+layer's terms on a solver (:class:`~pnskit.avoidance.RepulsiveForce` sharing the query of a braking
+:class:`~pnskit.avoidance.SafetySphere`, optionally a :class:`~pnskit.avoidance.ConditioningGuard` at the
+solver's frame, maps whose members are all compiled) and packs their constants once
+(:class:`FusedTerms`); anything else (other terms, a paper-style sphere, a map with a Python member)
+returns ``None`` and the solver composes the step term by term. The terms are read when packed:
+their parameters are taken as fixed from then on (their own caches — the sphere's cap radii, the
+query's stacks — assume the same).
 
 What the pack hands back to Python per step (:meth:`FusedTerms.finish`): the query's result in the
 state's memo (so the log and a monitor reuse it, as in the composed step), the terms' diagnostics

@@ -41,9 +41,11 @@ from .step_records import STATUS_UNSOUND
 LABEL_GUARD_SAFETY, LABEL_GUARD_ESCAPE, LABEL_GUARD_NO_DEEPER = 0, 1, 2
 #: The rows' level codes (:data:`pnskit.pns.step_qp._LEVEL_CODE`).
 _SAFETY, _SOFT = 1, 2
-#: Statuses of :func:`avoidance_step_into` besides the step QP's: an input not finite (or a twist or tracked
-#: path of entries ≥ 10⁹⁹: the composed step scales those), nothing done; the command overflowed.
-STATUS_NOT_CLEAN, STATUS_OVERFLOW = -10, -11
+#: A status of :func:`avoidance_step_into` besides the step QP's: an input not finite (or a twist or tracked
+#: path of entries ≥ 10⁹⁹: the composed step scales those), nothing done.
+STATUS_NOT_CLEAN = -10
+#: A status of :func:`avoidance_step_into`: the command overflowed (the composed step re-solves it scaled).
+STATUS_OVERFLOW = -11
 #: ``meta`` columns of a mapped family (:func:`avoidance_step_into`'s ``families``).
 F_MEMBER, F_LB_ROW, F_KEEP, F_N, F_PIN, F_P, F_COMBOS, F_B, F_REL, F_R, F_CODIM = range(11)
 
@@ -149,25 +151,24 @@ def avoidance_step_into(q, jacobian, chain, xdot, qdot_prev, dt, scale_max, trac
         track: ``(W, v, c, √(B² + W))`` of a tracked joint path (W = 0 and (0,) arrays: none).
         core: ``(ε, σ floor, B's diagonal, B = I)`` of the PNS core (eqs. 12–13).
         box: the envelope's ``(v, a, lower, upper, use_v, use_a, use_p)`` (:func:`.envelope_box_into`).
-        query, families: the distance query's stacked members and mapped families (:func:`_query`).
+        query, families: the distance query's stacked members and mapped families (``_query``).
         terms: ``(sphere, force, guard)`` constants (:mod:`pnskit.avoidance.fused` documents each).
         constants: the step QP's :class:`~.step_records.StepConstants` as a plain tuple.
         work: ``(kept, kept_int, scratch, scratch_int)``, float64 and int64 arrays of the lengths
-            :func:`buffer_sizes` gives, laid out as :func:`_views` reads them: what the result keeps (written
+            :func:`buffer_sizes` gives, laid out as ``_views`` reads them: what the result keeps (written
             fresh each step) and the step's scratch (the pack's own).
 
-    Returns (a status below 0 other than the closed form's: :data:`STATUS_NOT_CLEAN`, :data:`STATUS_OVERFLOW`,
-    ``STATUS_UNSOUND``: no command; the composed step validates, scales or reports):
+    Returns:
         ``(σ_crit, box consistent, query radius [rad], query count (−1: skipped), force families, families q is
-        on, rows, active rows, relaxed rows, yielded rows (their labels in ``work``'s last array),
-        status, unsound row, iterations, relaxation, slack, task scale, path error)``.
+        on, rows, active rows, relaxed rows, yielded rows (their labels listed in the int scratch), status,
+        unsound row, iterations, relaxation, slack, task scale, path error)``. A status below 0 other than the
+        closed form's (:data:`STATUS_NOT_CLEAN`, :data:`STATUS_OVERFLOW`, ``STATUS_UNSOUND``) means no command:
+        the composed step validates, scales or reports.
     """
     sphere, (f_d_safe, f_gain), guard = terms
     (out, lo, hi, dm, idx, d, off, br, force, A, row_lo, row_hi, level, label, qdot, flags, t_lo, t_hi, s_A, s_b,
      s_kind, s_family, cap, g_row, g_out, label_out) = _views(q.shape[0], sphere[15], sphere[12].shape[0],
                                                               query[4].shape[0], work)
-    f_d_safe, f_gain = terms[1]
-    guard = terms[2]
     d_safe, speed_cap, cap_radius, cap_target, cap_a, cap_joints, cap_acc, cap_vlim, on_map = (
         sphere[1], sphere[8], sphere[9], sphere[10], sphere[11], sphere[12], sphere[13], sphere[14], sphere[16])
     epsilon, sigma_floor, weights, unit = core
@@ -228,7 +229,7 @@ def avoidance_step_into(q, jacobian, chain, xdot, qdot_prev, dt, scale_max, trac
 
 
 def buffer_sizes(m: int, n_members: int, n_cap: int, n_pad: int) -> tuple[int, int, int, int]:
-    """The lengths of :func:`avoidance_step_into`'s four ``work`` arrays (:func:`_views`) for m joints, a map of
+    """The lengths of :func:`avoidance_step_into`'s four ``work`` arrays (``_views``) for m joints, a map of
     ``n_members`` members and ``n_pad`` stacked rows, ``n_cap`` joints under the sphere's cap."""
     p = min(6, m)
     k = m - p
