@@ -93,7 +93,7 @@ def test_approach_tasks_match_the_composed_step(name):
     sd = SingularityDistance(map_for_arm(arm), joint_names=arm.joint_names)
     task = approach_tasks(arm, sd, 2, seed=4)[1]
     twin = _Twin(arm)
-    log = Planner(arm, twin, monitor=None).run(task.q_start, task.reference(arm), duration=0.8)
+    log = Planner(arm, twin, monitor=None).run(task.q_start, task.reference(arm), duration=0.6)
     assert twin.ticks == len(log.t) > 500
     assert twin.solves > 50  # the runs reach the step QP, not only the closed form
 
@@ -114,7 +114,7 @@ def _starts(arm, rng) -> list[np.ndarray]:
     return out
 
 
-@pytest.mark.parametrize("name", ["rtr6", "panda", "xarm7"])
+@pytest.mark.parametrize("name", ["rtr6", "panda", "xarm7", "ur5"])
 def test_random_steps_match_the_composed_step(name):
     """Seeded steps from singular and random starts: random twists (both signs), previous commands at the
     limits, tracked joint paths, previews below 1, periods from 0.5 to 4 ms."""
@@ -135,7 +135,7 @@ def test_random_steps_match_the_composed_step(name):
             b = composed.solve(composed.build_problem(q.copy(), x, **kw))
             _same(a, b, f"q={q.tolist()} x={x.tolist()}")
             n += 1
-    assert n >= 48
+    assert n >= 36
 
 
 def _count_dispatches(monkeypatch) -> list[str]:

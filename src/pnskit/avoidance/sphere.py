@@ -292,7 +292,8 @@ class SafetySphere(Constraint):
         v2 = 0.0
         for j, a, lim in zip(self._map_joints_list, self._map_acc_list, v_lim, strict=True):  # plain floats
             reach = a * dt + (abs(prev[j]) if prev is not None else 0.0)
-            v2 += (reach if reach < lim else lim) ** 2
+            c = reach if reach < lim else lim
+            v2 += c * c  # correctly rounded (x ** 2 is libm's pow), as the one-call step computes it
         v = math.sqrt(v2)
         need = self._target(dt) + v2 / (2.0 * self._cap_a) + v * dt
         return max(self.d_safe, min(need, vmax))
