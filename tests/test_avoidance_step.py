@@ -25,6 +25,7 @@ from pnskit.control import Planner
 from pnskit.control.tasks import approach_tasks
 from pnskit.errors import InputError
 from pnskit.pns.constraint import Rows
+from pnskit.pns.envelope import Envelope
 from pnskit.state import ArmState
 
 ARRAYS = ("qdot", "qdot_particular", "qdot_unconstrained", "null_space_basis", "t", "singular_values",
@@ -211,6 +212,14 @@ def test_other_inputs_and_terms_take_the_composed_path():
     assert type(solver.step(q, x, qdot_prev=prev, dt=1e-3)).__name__ != "_FusedResult"
     solver.constraints.pop()
     assert type(solver.step(q, x, qdot_prev=prev, dt=1e-3)).__name__ == "_FusedResult"
+    # an envelope replaced after construction: the step packs anew and matches the composed step with it
+    # (fresh twins: a new pack's query has no last evaluation for its Lipschitz skip)
+    twins = [pnskit.PNS(arm, avoid_singularities=True) for _ in range(2)]
+    for s_ in twins:
+        s_.step(q, x, qdot_prev=prev, dt=1e-3)
+        s_.envelope = Envelope(arm, velocity=True, acceleration=False, position=True)
+    want = twins[1].solve(twins[1].build_problem(q + 0.5, x, qdot_prev=prev, dt=1e-3))
+    _same(twins[0].step(q + 0.5, x, qdot_prev=prev, dt=1e-3), want, "replaced envelope")
     # a library QP backend, the paper's step: composed
     assert pnskit.PNS(arm, avoid_singularities=True, qp="proxqp")._fused_pack() is None
     assert pnskit.PNS.paper(arm, avoid_singularities=True)._fused_pack() is None

@@ -722,12 +722,9 @@ class PNS:
                              else _bare_layout(layout, m, self.n_task))
         #: Whether the singularity-distance layer's terms were added (``avoid_singularities``).
         self.avoid_singularities = False
-        #: The one-call control step (:meth:`_fused_step`): ``(terms it was packed for, pack or None)``.
-        self._fused: tuple[tuple, Any] = ((), None)
-        env = self.envelope
-        self._box_args = (env._v, env._a, env._lower, env._upper, env.velocity is not None,
-                          env.acceleration is not None, env.lower is not None)
-        self._core_args = (self.epsilon, SIGMA_FLOOR, self.weights, self._unit)
+        #: The one-call control step (:meth:`_fused_step`): ``(terms it was packed for, pack or None, the
+        #: envelope, step QP, weights, ε and algorithm it was made with)``.
+        self._fused: tuple[tuple, Any, tuple] = ((None,), None, (None,) * 5)
         self._no_track = (0.0, np.zeros(0), np.zeros(0), self._track_w)
         self._control_algorithm = resolve_algorithm(self.algorithm, True)
         self._zero_correction = np.zeros(m)
@@ -885,16 +882,24 @@ class PNS:
         """The pack of the one-call step for the solver's present terms (``pnskit._extension``), or
         ``None``: remade when the terms change, ``None`` for the paper's step, a library QP backend,
         no envelope or terms that are not exactly the distance layer's."""
-        key = (tuple(self.preferences), tuple(self.constraints))
-        built, pack = self._fused
-        if built == key:
+        # the terms, and what else the step reads (an attribute replaced after construction remakes it)
+        terms = (tuple(self.preferences), tuple(self.constraints))
+        built, pack, others = self._fused
+        env, qp, w, eps, alg = others
+        if (built == terms and env is self.envelope and qp is self.step_qp and w is self.weights
+                and eps == self.epsilon and alg is self.algorithm):
             return pack
+        env = self.envelope
+        self._box_args = (env._v, env._a, env._lower, env._upper, env.velocity is not None,
+                          env.acceleration is not None, env.lower is not None)
+        self._core_args = (float(self.epsilon), SIGMA_FLOOR, np.ascontiguousarray(self.weights, dtype=float),
+                           self._unit)
         builder = fused_builder()
         pack = None
         if (builder is not None and self.algorithm is not StepAlgorithm.PAPER and not self.envelope.empty
                 and self.step_qp.backend == DEFAULT_BACKEND and self.n_task == 6):
             pack = builder(list(self.preferences), list(self.constraints), self._fid, self._m)
-        self._fused = (key, pack)
+        self._fused = (terms, pack, (self.envelope, self.step_qp, self.weights, self.epsilon, self.algorithm))
         return pack
 
     def _fused_step(self, q: Any, xdot: Any, qdot_prev: Any, dt: Any, qdot_ref: Any, qdot_correction: Any,
