@@ -878,29 +878,30 @@ class PNS:
         r._source = (self, out, q)
         return r
 
-    def _fused_pack(self) -> Any:
-        """The pack of the one-call step for the solver's present terms (``pnskit._extension``), or
-        ``None``: remade when the terms change, ``None`` for the paper's step, a library QP backend,
-        no envelope or terms that are not exactly the distance layer's."""
-        # the terms, and what else the step reads (an attribute replaced after construction remakes it)
+    def _fused_pack(self) -> tuple | None:
+        """``(pack, the envelope's arguments, the core's)`` of the one-call step for the solver's present terms
+        (the pack: ``pnskit._extension``), or ``None``: remade when the terms change (or the envelope, the step
+        QP, the weights, ε or the algorithm is replaced), ``None`` for the paper's step, a library QP backend, no
+        envelope or terms that are not exactly the distance layer's."""
         terms = (tuple(self.preferences), tuple(self.constraints))
-        built, pack, others = self._fused
+        built, made, others = self._fused
         env, qp, w, eps, alg = others
         if (built == terms and env is self.envelope and qp is self.step_qp and w is self.weights
                 and eps == self.epsilon and alg is self.algorithm):
-            return pack
-        env = self.envelope
-        self._box_args = (env._v, env._a, env._lower, env._upper, env.velocity is not None,
-                          env.acceleration is not None, env.lower is not None)
-        self._core_args = (float(self.epsilon), SIGMA_FLOOR, np.ascontiguousarray(self.weights, dtype=float),
-                           self._unit)
+            return made
         builder = fused_builder()
-        pack = None
-        if (builder is not None and self.algorithm is not StepAlgorithm.PAPER and not self.envelope.empty
+        made = None
+        env = self.envelope
+        if (builder is not None and self.algorithm is not StepAlgorithm.PAPER and not env.empty
                 and self.step_qp.backend == DEFAULT_BACKEND and self.n_task == 6):
             pack = builder(list(self.preferences), list(self.constraints), self._fid, self._m)
-        self._fused = (terms, pack, (self.envelope, self.step_qp, self.weights, self.epsilon, self.algorithm))
-        return pack
+            if pack is not None:
+                made = (pack, (env._v, env._a, env._lower, env._upper, env.velocity is not None,
+                               env.acceleration is not None, env.lower is not None),
+                        (float(self.epsilon), SIGMA_FLOOR, np.ascontiguousarray(self.weights, dtype=float),
+                         self._unit))
+        self._fused = (terms, made, (self.envelope, self.step_qp, self.weights, self.epsilon, self.algorithm))
+        return made
 
     def _fused_step(self, q: Any, xdot: Any, qdot_prev: Any, dt: Any, qdot_ref: Any, qdot_correction: Any,
                     scale_max: Any) -> StepResult | None:
@@ -910,9 +911,10 @@ class PNS:
         loop does not read are made when first read (:class:`_FusedResult`). ``None``: anything else
         (inputs to validate or convert, other terms, huge entries, a command that overflowed) takes the
         composed path, which validates and reports."""
-        pack = self._fused_pack()
-        if pack is None:
+        made = self._fused_pack()
+        if made is None:
             return None
+        pack, box_args, core_args = made
         qs = self._qshape
         # types, shapes and layouts here (another dtype or layout would compile another signature: a copy
         # is passed instead); finiteness and size in the kernel
@@ -952,7 +954,7 @@ class PNS:
         work = pack.work()
         (sc, consistent, radius, k, n_force, n_on, r, na, nr, ny, status, unsound, iterations, relaxation, slack,
          task_scale, path_error) = avoidance_step_into(qq, J, self._chain_arg, x, prev, dt, scale_max, track,
-                                           self._core_args, self._box_args, query, families, terms,
+                                           core_args, box_args, query, families, terms,
                                            self.step_qp._constants_fields, work)
         if status <= STATUS_NOT_CLEAN:
             return None  # not finite, huge or overflowed: the composed path validates or re-solves scaled
