@@ -1,4 +1,5 @@
 """Small dense SVD (Householder QR with column pivoting, then one-sided Jacobi): ``J = U diag(s) Vᵀ``; the
+same SVD of a 6 × m Jacobian without allocation (:func:`svd6_into`, bit for bit :func:`svd_into`); the
 Gram matrix J Jᵀ and a shifted Cholesky test on it (the sufficient σ-ratio tests of the validity checks)."""
 
 from __future__ import annotations
@@ -331,6 +332,253 @@ def singular_values(J: np.ndarray) -> np.ndarray:
     return s
 
 
+
+# --------------------------------------------------------------------------- SVD of a 6 × m Jacobian, no allocation
+#: The Jacobi test's tolerance² of :func:`_svd_wide` for 6 rows, (n ε)².
+_TOL2_6 = (6 * EPS) ** 2
+
+
+@njit(cache=True)
+def _pivot6(X, j, piv):
+    """:func:`_pivot` of 6 columns: the same operations in the same order."""
+    m = X.shape[0]
+    best = -1.0
+    bj = j
+    for c in range(j, 6):
+        acc = 0.0
+        for r in range(j, m):
+            acc += X[r, c] * X[r, c]
+        if acc > best:
+            best = acc
+            bj = c
+    if bj != j:
+        for r in range(m):
+            tmp = X[r, j]
+            X[r, j] = X[r, bj]
+            X[r, bj] = tmp
+        ti = piv[j]
+        piv[j] = piv[bj]
+        piv[bj] = ti
+
+
+@njit(cache=True)
+def _reflect6(X, j, tau):
+    """:func:`_reflect_column` of 6 columns: the same operations in the same order; returns β."""
+    m = X.shape[0]
+    xnorm = 0.0
+    for r in range(j + 1, m):
+        xnorm += X[r, j] * X[r, j]
+    alpha = X[j, j]
+    if xnorm == 0.0:
+        tau[j] = 0.0
+        return alpha
+    beta = -math.copysign(math.sqrt(alpha * alpha + xnorm), alpha)
+    tau[j] = (beta - alpha) / beta
+    scale = 1.0 / (alpha - beta)
+    for r in range(j + 1, m):
+        X[r, j] *= scale
+    for c in range(j + 1, 6):
+        d = X[j, c]
+        for r in range(j + 1, m):
+            d += X[r, j] * X[r, c]
+        d *= tau[j]
+        X[j, c] -= d
+        for r in range(j + 1, m):
+            X[r, c] -= d * X[r, j]
+    return beta
+
+
+@njit(cache=True)
+def _qr6(A, X, piv, tau, Y):
+    """:func:`_qr_pivoted` of a 6-row A: the same operations in the same order, with 6 as a
+    constant so that the loops unroll."""
+    m = A.shape[1]
+    for i in range(6):
+        piv[i] = i
+        for j in range(m):
+            X[j, i] = A[i, j]
+    for j in range(6):
+        _pivot6(X, j, piv)
+        Y[j, j] = _reflect6(X, j, tau)
+    for j in range(6):
+        for c in range(j + 1, 6):
+            Y[c, j] = X[j, c]
+        for c in range(j):
+            Y[c, j] = 0.0
+
+
+@njit(cache=True)
+def _sweep6(Y, Vr, nrm):
+    """:func:`_jacobi_sweep` of a 6 × 6 Y with vectors: the same operations in the same order."""
+    tol2 = _TOL2_6
+    for i in range(6):
+        acc = 0.0
+        for r in range(6):
+            acc += Y[r, i] * Y[r, i]
+        nrm[i] = acc
+    rotated = False
+    for i in range(5):
+        for k in range(i + 1, 6):
+            a = nrm[i]
+            b = nrm[k]
+            if a == 0.0 or b == 0.0:
+                continue
+            g = 0.0
+            for r in range(6):
+                g += Y[r, i] * Y[r, k]
+            if g * g <= tol2 * a * b:
+                continue
+            rotated = True
+            zeta = (b - a) / (2.0 * g)
+            if abs(zeta) > 1e150:
+                t = 0.5 / zeta
+            else:
+                t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+            c = 1.0 / math.sqrt(1.0 + t * t)
+            sn = c * t
+            for r in range(6):
+                yi = Y[r, i]
+                yk = Y[r, k]
+                Y[r, i] = c * yi - sn * yk
+                Y[r, k] = sn * yi + c * yk
+            for r in range(6):
+                yi = Vr[r, i]
+                yk = Vr[r, k]
+                Vr[r, i] = c * yi - sn * yk
+                Vr[r, k] = sn * yi + c * yk
+            nrm[i] = a - t * g
+            nrm[k] = b + t * g
+    return rotated
+
+
+@njit(cache=True)
+def _orth6(u, Q, ncols):
+    """:func:`_orthogonalise` for 6-vectors: the same operations in the same order."""
+    for _rep in range(2):
+        for c in range(ncols):
+            d = 0.0
+            for r in range(6):
+                d += Q[r, c] * u[r]
+            for r in range(6):
+                u[r] -= d * Q[r, c]
+    un = 0.0
+    for r in range(6):
+        un += u[r] * u[r]
+    return math.sqrt(un)
+
+
+@njit(cache=True)
+def svd6_workspace(m):
+    """Scratch of :func:`svd6_into` for a 6 × m matrix (m ≥ 6): views of two buffers (two allocations)."""
+    f = np.zeros(6 * m + 4 * 36 + 3 * 6)
+    i = np.empty(12, np.int64)
+    o = 6 * m
+    return (f[:o].reshape((m, 6)), i[:6], f[o:o + 6], f[o + 6:o + 42].reshape((6, 6)),
+            f[o + 42:o + 78].reshape((6, 6)), f[o + 78:o + 84], f[o + 84:o + 90], i[6:],
+            f[o + 90:o + 126].reshape((6, 6)), f[o + 126:o + 132])
+
+
+@njit(cache=True)
+def _eye6(Vr):
+    """Vr ← I (6 × 6)."""
+    for r in range(6):
+        for c in range(6):
+            Vr[r, c] = 1.0 if r == c else 0.0
+
+
+@njit(cache=True)
+def _sorted6(Y, sv, order, s):
+    """:func:`_sorted_norms` of 6 columns: the same operations in the same order."""
+    for i in range(6):
+        acc = 0.0
+        for r in range(6):
+            acc += Y[r, i] * Y[r, i]
+        sv[i] = math.sqrt(acc)
+        order[i] = i
+    for i in range(6):
+        bi = i
+        for k in range(i + 1, 6):
+            if sv[order[k]] > sv[order[bi]]:
+                bi = k
+        tmp = order[i]
+        order[i] = order[bi]
+        order[bi] = tmp
+    for i in range(6):
+        s[i] = sv[order[i]]
+
+
+@njit(cache=True)
+def _columns6(Y, sv, order, Ut, u):
+    """:func:`_normalised_columns` of a 6 × 6 Y (scratch vector ``u``): the same operations in the same order."""
+    for jj in range(6):
+        col = order[jj]
+        inv = 1.0 / sv[col] if sv[col] > 0.0 else 0.0
+        for r in range(6):
+            u[r] = Y[r, col] * inv
+        un = _orth6(u, Ut, jj)
+        if un < 0.5:
+            best = -1.0
+            be = 0
+            for e in range(6):
+                res = 1.0
+                for c in range(jj):
+                    res -= Ut[e, c] * Ut[e, c]
+                if res > best:
+                    best = res
+                    be = e
+            for r in range(6):
+                u[r] = 0.0
+            u[be] = 1.0
+            un = _orth6(u, Ut, jj)
+        for r in range(6):
+            Ut[r, jj] = u[r] / un
+
+
+@njit(cache=True)
+def _right6(X, tau, Vr, order, first, V):
+    """V's columns ``first``: of :func:`_svd_wide` (Q · diag(V_r, I), :func:`_apply_reflectors` on
+    those columns alone, which it treats one by one): the same operations in the same order."""
+    m = V.shape[0]
+    for c in range(first, m):
+        for r in range(m):
+            V[r, c] = 0.0
+        if c < 6:
+            for r in range(6):
+                V[r, c] = Vr[r, order[c]]
+        else:
+            V[c, c] = 1.0
+    for j in range(5, -1, -1):
+        tj = tau[j]
+        if tj == 0.0:
+            continue
+        for c in range(first, m):
+            d = V[j, c]
+            for r in range(j + 1, m):
+                d += X[r, j] * V[r, c]
+            d *= tj
+            V[j, c] -= d
+            for r in range(j + 1, m):
+                V[r, c] -= d * X[r, j]
+
+
+@njit(cache=True)
+def svd6_into(A, first, ws, U, s, V):
+    """:func:`svd_into` (A, True, U, s, V) of a 6 × m matrix A (m ≥ 6), bit for bit (the same
+    operations in the same order as :func:`_svd_wide`), but only V's columns ``first``: are
+    written (the others are left as they were) and no array is allocated: the scratch is ``ws``
+    (:func:`svd6_workspace`). Fixed row count so that the loops unroll: about 25 % faster."""
+    X, piv, tau, Y, Vr, nrm, sv, order, Ut, u = ws
+    _qr6(A, X, piv, tau, Y)
+    _eye6(Vr)
+    for _sweep in range(_MAX_SWEEPS):
+        if not _sweep6(Y, Vr, nrm):
+            break
+    _sorted6(Y, sv, order, s)
+    _columns6(Y, sv, order, Ut, u)
+    for i in range(6):
+        for c in range(6):
+            U[piv[i], c] = Ut[i, c]
+    _right6(X, tau, Vr, order, first, V)
 
 
 # --------------------------------------------------------------------------- Gram matrix, shifted Cholesky

@@ -61,7 +61,10 @@ practice 3–12, ≤ 25 per query along the benchmark's lines). Branches are vis
 increasing pinned residual (a lower bound of their distance) and skipped once it reaches the
 nearest distance found so far or the row's ``radius``; the first step's bail at
 2 · min(best, radius) ends hopeless branches after one SVD; the other starts add 2R evaluations
-and ``SEED_PROJECTIONS`` projections per branch.
+and ``SEED_PROJECTIONS`` projections per branch. The SVD of J (n ≥ 6) is :func:`.linalg.svd6_into`:
+:func:`.linalg.svd_into`'s numbers bit for bit, without allocation and only the columns V[:, k:]
+that step 2 reads; a picked start's projection reuses its screening evaluation (the same point),
+and the polish after the corrections the last correction's.
 """
 
 from __future__ import annotations
@@ -73,7 +76,7 @@ from numba import njit
 
 from .chain import fk_into
 from .jacobian_derivative import bilinear_dj_into
-from .linalg import svd_into
+from .linalg import svd6_into, svd6_workspace, svd_into
 from .relations import wrap
 
 #: Of the other starts, those whose first-order foot is nearer than this × the nearest distance so far ...
@@ -97,12 +100,15 @@ def _newton(P, chain, rev, rel, codim, ws):
     step 2): writes the truncated minimum-norm step into ``step`` (R,) and leaves the SVD of D
     in Ud, sd, Vd (for the tangent plane); returns (σ_min, σ_max, number of kept directions).
     Counts itself in ``count[0]``."""
-    J, pos, rot, U, s, V, ucol, wcol, G, D, Ud, sd, Vd, step, count = ws
+    J, pos, rot, U, s, V, ucol, wcol, G, D, Ud, sd, Vd, step, count, sws = ws
     count[0] += 1
     n = P.shape[0]
     fk_into(P, chain, J, pos, rot)
-    svd_into(J, True, U, s, V)
     k = min(6, n) - 1
+    if n >= 6:
+        svd6_into(J, k, sws, U, s, V)  # svd_into's numbers; only the columns V[:, k:] are read below
+    else:
+        svd_into(J, True, U, s, V)
     m = n - k
     nr = rel.shape[0]
     for i in range(6):
@@ -203,14 +209,19 @@ def _length(x):
 
 
 @njit(cache=True)
-def _onto(P, chain, rev, rel, codim, iters, max_step, bail, ws, hist):
+def _onto(P, chain, rev, rel, codim, iters, max_step, bail, ws, hist, given_smin=-1.0, given_smax=0.0, given_kept=0):
     """Damped Gauss–Newton of ``P[rel]`` onto the rank condition (module docstring, step 2), in
     place; returns (converged, kept directions). ``ws`` holds the scratch of :func:`_newton`,
-    evaluated at the returned P."""
+    evaluated at the returned P. With ``given_smin`` ≥ 0, ``ws`` already holds the evaluation at
+    the initial P (its step and Vd) and (given_smin, given_smax, given_kept) its returns: the
+    first one is not repeated."""
     step = ws[13]
     nr = rel.shape[0]
     for it in range(iters):
-        smin, smax, kept = _newton(P, chain, rev, rel, codim, ws)
+        if it == 0 and given_smin >= 0.0:
+            smin, smax, kept = given_smin, given_smax, given_kept
+        else:
+            smin, smax, kept = _newton(P, chain, rev, rel, codim, ws)
         if smin <= RATIO_STOP * smax:
             return True, kept
         hist[it] = smin / smax
@@ -283,6 +294,8 @@ def _refine(P, target, chain, rev, rel, codim, iters, max_step, refine, tangent_
     best = _offset2(target, P, rel, rev, o)
     on = True  # the rank condition at X holds to RATIO_STOP (X = P, from the Gauss–Newton phase)
     moved = False
+    smin = 0.0
+    smax = 0.0
     for it in range(refine):
         _offset2(target, X, rel, rev, o)
         nt = _tangent(o, Vd, kept, t)
@@ -314,20 +327,48 @@ def _refine(P, target, chain, rev, rel, codim, iters, max_step, refine, tangent_
             if oo < best:
                 best = oo
                 P[:] = X
-    if moved and not on:  # the last iterate: back onto the family, then compared too
-        ok, _ = _onto(X, chain, rev, rel, codim, iters, max_step, np.inf, ws, hist)
+    if moved and not on:  # the last iterate: back onto the family (ws holds its evaluation), then compared too
+        ok, _ = _onto(X, chain, rev, rel, codim, iters, max_step, np.inf, ws, hist, smin, smax, kept)
         if ok and _offset2(target, X, rel, rev, o) < best:
             P[:] = X
 
 
 @njit(cache=True)
 def _workspace(n, nr):
-    """Scratch of :func:`_newton` for n mapped and nr related joints (see its arguments)."""
+    """Scratch of :func:`_newton` for n mapped and nr related joints (see its arguments): views of one
+    zeroed buffer (few allocations: the query is called every control tick)."""
     m = n - (min(6, n) - 1)
-    return (np.empty((6, n)), np.empty(3), np.empty((3, 3)), np.empty((6, 6)), np.empty(min(6, n)),
-            np.empty((n, n)), np.empty(6), np.empty(n), np.empty(n), np.zeros((max(m, 1), max(nr, 1))),
-            np.zeros((max(m, 1), max(m, 1))), np.zeros(max(min(m, nr), 1)), np.zeros((max(nr, 1), max(nr, 1))),
-            np.zeros(max(nr, 1)), np.zeros(1, np.int64))
+    a = max(m, 1)
+    r = max(nr, 1)
+    f = np.zeros(6 * n + 12 + 36 + min(6, n) + n * n + 6 + 2 * n + a * r + a * a + max(min(m, nr), 1) + r * r + r)
+    J, o = _mat(f, 0, 6, n)
+    pos, o = _vec(f, o, 3)
+    rot, o = _mat(f, o, 3, 3)
+    U, o = _mat(f, o, 6, 6)
+    s, o = _vec(f, o, min(6, n))
+    V, o = _mat(f, o, n, n)
+    ucol, o = _vec(f, o, 6)
+    wcol, o = _vec(f, o, n)
+    G, o = _vec(f, o, n)
+    D, o = _mat(f, o, a, r)
+    Ud, o = _mat(f, o, a, a)
+    sd, o = _vec(f, o, max(min(m, nr), 1))
+    Vd, o = _mat(f, o, r, r)
+    step, o = _vec(f, o, r)
+    return (J, pos, rot, U, s, V, ucol, wcol, G, D, Ud, sd, Vd, step, np.zeros(1, np.int64),
+            svd6_workspace(max(n, 6)))
+
+
+@njit(cache=True, inline="always")
+def _mat(f, o, rows, cols):
+    """The (rows, cols) block of buffer ``f`` from offset ``o``, and the offset after it."""
+    return f[o:o + rows * cols].reshape((rows, cols)), o + rows * cols
+
+
+@njit(cache=True, inline="always")
+def _vec(f, o, k):
+    """The k entries of buffer ``f`` from offset ``o``, and the offset after them."""
+    return f[o:o + k], o + k
 
 
 @njit(cache=True, inline="always")
@@ -345,16 +386,17 @@ def _start(q, b, keep, pin_red, combos, rel, seed_joint, seed_step, P):
 
 @njit(cache=True)
 def _project(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, bail, refine, tangent_tol,
-             P, ws, hist, seed_joint=-1, seed_step=0.0):
+             P, ws, hist, seed_joint=-1, seed_step=0.0, given_smin=-1.0, given_smax=0.0, given_kept=0):
     """Foot point of full configuration ``q`` on branch ``b`` into ``P`` (mapped joints); returns
     whether it converged (module docstring, steps 1–3). With ``seed_joint`` r ≥ 0 the
     Gauss–Newton phase starts from the snapped q moved by ``seed_step`` [rad] along related joint
-    ``rel[r]`` (a start of the multi-start search); the tangent corrections still aim at q."""
+    ``rel[r]`` (a start of the multi-start search); the tangent corrections still aim at q. The
+    ``given_*`` arguments: the start's evaluation is already in ``ws`` (:func:`_onto`)."""
     n = keep.shape[0]
     _start(q, b, keep, pin_red, combos, rel, seed_joint, seed_step, P)
     if rel.shape[0] == 0:
         return True  # the pins alone were verified singular
-    ok, kept = _onto(P, chain, rev, rel, codim, iters, max_step, bail, ws, hist)
+    ok, kept = _onto(P, chain, rev, rel, codim, iters, max_step, bail, ws, hist, given_smin, given_smax, given_kept)
     if ok and refine > 0:
         target = np.empty(n)
         for i in range(n):
@@ -380,12 +422,17 @@ def _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, ma
     gate = min(SEED_GATE * best, 2.0 * radius)
     n = keep.shape[0]
     nr = rel.shape[0]
+    Vd = ws[12]
     step = ws[13]
     keys = np.full(SEED_PROJECTIONS, np.inf)
     picks = np.full(SEED_PROJECTIONS, -1, np.int64)
+    # the picks' evaluations at their starts (σ_min, σ_max, kept; step; Vd): their projections reuse them
+    ev = np.empty((SEED_PROJECTIONS, 3))
+    ev_step = np.empty((SEED_PROJECTIONS, step.shape[0]))
+    ev_vd = np.empty((SEED_PROJECTIONS, Vd.shape[0], Vd.shape[1]))
     for k in range(2 * nr):
         _start(q, b, keep, pin_red, combos, rel, k // 2, seed_radius if k % 2 == 0 else -seed_radius, P)
-        _, _, kept = _newton(P, chain, rev, rel, codim, ws)
+        smin, smax, kept = _newton(P, chain, rev, rel, codim, ws)
         if kept == 0:
             continue
         for r in range(nr):
@@ -399,9 +446,17 @@ def _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, ma
         while j > 0 and e < keys[j - 1]:
             keys[j] = keys[j - 1]
             picks[j] = picks[j - 1]
+            ev[j] = ev[j - 1]
+            ev_step[j] = ev_step[j - 1]
+            ev_vd[j] = ev_vd[j - 1]
             j -= 1
         keys[j] = e
         picks[j] = k
+        ev[j, 0] = smin
+        ev[j, 1] = smax
+        ev[j, 2] = kept
+        ev_step[j] = step
+        ev_vd[j] = Vd
     X = np.empty(n)
     o = np.empty(row.shape[0])
     for j in range(SEED_PROJECTIONS):
@@ -410,8 +465,11 @@ def _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, ma
             break
         cap = min(lim, out)
         bail = 2.0 * cap if math.isfinite(cap) else np.inf
+        step[:] = ev_step[j]
+        Vd[:, :] = ev_vd[j]
         if _project(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, bail, refine, tangent_tol,
-                    X, ws, hist, k // 2, seed_radius if k % 2 == 0 else -seed_radius):
+                    X, ws, hist, k // 2, seed_radius if k % 2 == 0 else -seed_radius, ev[j, 0], ev[j, 1],
+                    int(ev[j, 2])):
             dist = _foot_distance(q, X, keep, rev, o)
             if dist < out:
                 out = dist
