@@ -22,6 +22,7 @@ point there), so a lower layer never needs to know about them.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -53,19 +54,22 @@ class ArmState:
         diagnostics: per-step findings of the terms, ``{name: value}`` (reported in the result).
     """
 
-    __slots__ = ("arm", "q", "frame_id", "memo", "dt", "qdot_prev", "box", "diagnostics", "_jacobian",
-                 "_translation", "_rotation", "_sigma", "_vectors", "_buffer")
+    __slots__ = ("arm", "q", "frame_id", "_memo", "dt", "qdot_prev", "box", "_diagnostics", "_jacobian",
+                 "_translation", "_rotation", "_sigma", "_vectors", "_buffer", "_pending")
 
     def __init__(self, arm: Arm, q: np.ndarray, frame_id: int | None = None,
                  jacobian: np.ndarray | None = None) -> None:
         self.arm = arm
         self.q = q
         self.frame_id = arm.frame_id(arm.end_frame) if frame_id is None else frame_id
-        self.memo: dict[Any, Any] = {}
+        self._memo: dict[Any, Any] = {}
         self.dt: float | None = None
         self.qdot_prev: np.ndarray | None = None
         self.box: tuple[np.ndarray, np.ndarray] | None = None
-        self.diagnostics: dict[str, Any] = {}
+        self._diagnostics: dict[str, Any] = {}
+        #: ``(finish, args)``: ``finish(self, *args)`` writes ``memo`` and ``diagnostics`` when first read
+        #: (:meth:`defer`), or None.
+        self._pending: tuple[Callable[..., None], tuple] | None = None
         self._jacobian = jacobian
         self._translation: np.ndarray | None = None
         self._rotation: np.ndarray | None = None
@@ -73,6 +77,51 @@ class ArmState:
         self._vectors: tuple[np.ndarray, np.ndarray] | None = None
         #: ``(buffer, offsets, V)`` of :meth:`set_step_buffer`: placement and U still to be read from it.
         self._buffer: tuple[np.ndarray, tuple[int, ...], np.ndarray] | None = None
+
+    @property
+    def memo(self) -> dict[Any, Any]:
+        """Per-configuration results of higher layers, keyed by their owner."""
+        if self._pending is not None:
+            self._settle()
+        return self._memo
+
+    @memo.setter
+    def memo(self, value: dict[Any, Any]) -> None:
+        if self._pending is not None:
+            self._settle()
+        self._memo = value
+
+    @property
+    def diagnostics(self) -> dict[str, Any]:
+        """Per-step findings of the terms, ``{name: value}`` (reported in the result)."""
+        if self._pending is not None:
+            self._settle()
+        return self._diagnostics
+
+    @diagnostics.setter
+    def diagnostics(self, value: dict[str, Any]) -> None:
+        if self._pending is not None:
+            self._settle()
+        self._diagnostics = value
+
+    def defer(self, finish: Callable[..., None], *args: Any) -> None:
+        """Let ``finish(self, *args)`` write this state's :attr:`memo` and :attr:`diagnostics` when one of
+        them is first read (a compiled step's findings, which a control loop that does not read them need
+        not turn into Python objects); the entries are the same whenever they are made."""
+        if self._pending is not None:
+            self._settle()
+        self._pending = (finish, args)
+
+    def _settle(self) -> None:
+        pending = self._pending
+        assert pending is not None
+        self._pending = None
+        pending[0](self, *pending[1])
+
+    def __getstate__(self) -> tuple[None, dict[str, Any]]:
+        if self._pending is not None:
+            self._settle()
+        return None, {name: getattr(self, name) for name in self.__slots__ if hasattr(self, name)}
 
     @classmethod
     def of(cls, arm: Arm, q: Any, frame: str | None = None) -> ArmState:

@@ -177,12 +177,13 @@ class FusedTerms:
     # ------------------------------------------------------------------ results
     def finish(self, state: ArmState, radius: float, work: tuple, k: int, n_force: int, n_on: int) -> None:
         """Record the step's query in ``state.memo`` (as ``SingularityDistance.query`` would: not where the
-        Lipschitz bound skipped it, ``k < 0``) and the terms' findings in ``state.diagnostics`` (as the
-        force and the sphere would: ``n_force`` families push, q is on ``n_on``)."""
+        Lipschitz bound skipped it, ``k < 0``; and the sphere's query radius) and the terms' findings in
+        ``state.diagnostics`` (as the force and the sphere would: ``n_force`` families push, q is on ``n_on``).
+        The step defers it to the state's first read of either (:meth:`~pnskit.state.ArmState.defer`)."""
+        state.memo[self.sphere._radius_key] = radius
         if k < 0:  # the Lipschitz skip: nothing within the radius, nothing evaluated
             return
         sd = self.distance
-        sd.evaluations += 1
         if k == 0:
             state.memo[(sd, radius, False)] = self._empty
             return

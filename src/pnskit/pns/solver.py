@@ -960,13 +960,24 @@ class PNS:
             return None  # not finite, huge or overflowed: the composed path validates or re-solves scaled
         if status == STATUS_UNSOUND:
             raise InputError(pack.unsound(work, unsound))
+        return self._fused_result(pack, work, state, J, x, dt, None if qdot_prev is None else prev, sc, consistent,
+                                  radius, k, n_force, n_on, na, nr, ny, status, iterations, relaxation, slack,
+                                  task_scale, path_error)
+
+    def _fused_result(self, pack: Any, work: tuple, state: ArmState, J: np.ndarray, x: np.ndarray, dt: float,
+                      qdot_prev: np.ndarray | None, sc: float, consistent: bool, radius: float, k: int,
+                      n_force: int, n_on: int, na: int, nr: int, ny: int, status: int, iterations: int,
+                      relaxation: int, slack: float, task_scale: float, path_error: float) -> _FusedResult:
+        """The one-call step's result and state from the kernel's outputs (:meth:`_fused_step`): the fields the
+        control loop reads now, the rest (:class:`_FusedResult`, the state's memo and terms) when first read."""
         out = work[0]
         b0, b1, b2 = pack.box_at
         state.dt = dt
-        state.qdot_prev = None if qdot_prev is None else prev
+        state.qdot_prev = qdot_prev
         state.box = (out[b0:b1], out[b1:b2])
-        state.memo[pack.sphere._radius_key] = radius
-        pack.finish(state, radius, work, k, n_force, n_on)
+        if k >= 0:
+            pack.distance.evaluations += 1
+        state.defer(pack.finish, radius, work, k, n_force, n_on)
         j0, j1, jshape, s0, s1, v0, v1, vshape = self._fused_layout[:8]
         sv = out[s0:s1]
         v = out[v0:v1].reshape(vshape)
