@@ -46,12 +46,14 @@ class ArmState:
 
     Attributes:
         arm, q, frame_id: as given (``q`` is not copied; do not modify it).
-        memo: per-configuration results of higher layers, keyed by their owner.
         dt: the control period of the step [s], or ``None`` (a kinematic query).
         qdot_prev: the previous command [rad/s, m/s], or ``None`` (at rest / a query).
         box: ``(lower, upper)``, the envelope box of this step's command [rad/s, m/s], or ``None``
             (no envelope: a kinematic query, the paper's step).
-        diagnostics: per-step findings of the terms, ``{name: value}`` (reported in the result).
+
+    :attr:`memo` (per-configuration results of higher layers, keyed by their owner) and
+    :attr:`diagnostics` (per-step findings of the terms, ``{name: value}``, reported in the result) are
+    properties: a compiled step may leave them to be written when first read (:meth:`defer`).
     """
 
     __slots__ = ("arm", "q", "frame_id", "_memo", "dt", "qdot_prev", "box", "_diagnostics", "_jacobian",

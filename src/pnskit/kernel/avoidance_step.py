@@ -34,7 +34,7 @@ from .map_query import map_query_into
 from .rank_projection import rank_distance_into
 from .repulsion import repulsion_into
 from .sphere_rows import ROW_SAFETY, sphere_step_into
-from .step import _pns_buffer
+from .step import _pns_buffer, buffer_size, buffer_views
 from .step_records import STATUS_UNSOUND
 
 #: Offsets of the guard's labels after the sphere's ``2M + n_cap`` in the label table.
@@ -190,26 +190,17 @@ def avoidance_step_into(q, jacobian, chain, xdot, qdot_prev, dt, scale_max, trac
             for j in range(m):
                 out[i * m + j] = jacobian[i, j]
     sc = _pns_buffer(m, xdot, epsilon, sigma_floor, zr_arg, w, u, out, chain, use_chain, q)
-    p = 6 if m > 6 else m
-    o_u = 6 * m + 12  # the offsets of step_layout (kernel.step): J, pos, rot, then U, s, V, smod, mask, ...
-    o_s = o_u + 36
-    o_v = o_s + p
-    o_mask = o_v + m * m + p
-    o_unc = o_mask + p + 1 + p + m + (m - p)
-    J = out[:6 * m].reshape((6, m))
-    s = out[o_s:o_v]
-    V = out[o_v:o_v + m * m].reshape((m, m))
-    qdot_unc = out[o_unc:o_unc + m]
+    J, _, _, U, s, V, _, maskf, _, _, _, _, qdot_unc, _, _ = buffer_views(out, m)
     exact = True
-    for a in range(p):
-        if out[o_mask + a] > 0.5:
+    for a in range(maskf.shape[0]):
+        if maskf[a] > 0.5:
             exact = False
     r = 0
     if kk > 0:
         r = _sphere_rows(d[:kk], off[:kk], idx, qdot_unc, dt, sphere, A, row_lo, row_hi, level, label, s_A, s_b,
                          s_kind, s_family, cap)
     if guard[0]:
-        r = _guard_rows(J, out[o_u:o_s].reshape((6, 6)), s, V, lo, hi, dt, guard, 2 * sphere[15] + cap_joints.shape[0],
+        r = _guard_rows(J, U, s, V, lo, hi, dt, guard, 2 * sphere[15] + cap_joints.shape[0],
                         r, A, row_lo, row_hi, level, label, g_row, g_out)
     problem = (J, xdot, qdot_unc, zr, weights, s[0], lo, hi, A[:r], row_lo[:r], row_hi[:r], level[:r], exact,
                scale_max, tw, tv, tc, V)
@@ -231,9 +222,7 @@ def avoidance_step_into(q, jacobian, chain, xdot, qdot_prev, dt, scale_max, trac
 def buffer_sizes(m: int, n_members: int, n_cap: int, n_pad: int) -> tuple[int, int, int, int]:
     """The lengths of :func:`avoidance_step_into`'s four ``work`` arrays (``_views``) for m joints, a map of
     ``n_members`` members and ``n_pad`` stacked rows, ``n_cap`` joints under the sphere's cap."""
-    p = min(6, m)
-    k = m - p
-    size = 6 * m + 12 + 36 + 3 * p + m * m + 1 + p + 2 * m + k + k * k + k
+    size = buffer_size(m)
     rows = 2 * n_members + n_cap + 2
     kept = size + 5 * m + n_members + n_members * m
     scratch = n_pad + m + rows * m + 2 * rows + 2 * n_members * m + 2 * n_members + 1 + m + 2
@@ -246,9 +235,7 @@ def _views(m, n_members, n_cap, n_pad, work):
     (the PNS buffer of :func:`.step.step_layout`, the box, the query's distances and offsets, the command and
     its tightened box; the query's members and branches) and the step's scratch (sizes: :func:`buffer_sizes`)."""
     kept, kept_i, scratch, scratch_i = work
-    p = m if m < 6 else 6
-    k = m - p
-    size = 6 * m + 12 + 36 + 3 * p + m * m + 1 + p + 2 * m + k + k * k + k
+    size = buffer_size(m)
     rows = 2 * n_members + n_cap + 2
     o = size
     out = kept[:size]

@@ -1,6 +1,7 @@
 """Small dense SVD (Householder QR with column pivoting, then one-sided Jacobi): ``J = U diag(s) Vᵀ``; the
-same SVD of a 6 × m Jacobian without allocation (:func:`svd6_into`, bit for bit :func:`svd_into`); the
-Gram matrix J Jᵀ and a shifted Cholesky test on it (the sufficient σ-ratio tests of the validity checks)."""
+same SVD of a 6 × m Jacobian without allocation (:func:`~pnskit.kernel.linalg.svd6_into`, bit for bit
+:func:`svd_into`); the Gram matrix J Jᵀ and a shifted Cholesky test on it (the sufficient σ-ratio tests of
+the validity checks)."""
 
 from __future__ import annotations
 

@@ -57,10 +57,9 @@ class StepBuffer:
 
 
 @njit(cache=True)
-def _pns_buffer(m, xdot, epsilon, sigma_floor, zr, weights, unit, out, chain, use_chain, q):
-    """The body of :func:`chain_step_into` and :func:`pns_buffer_into`: views of ``out``
-    (layout :func:`step_layout`, n = 6), the chain's kinematics into them if ``use_chain``
-    (else J is already in ``out``), then :func:`pns_into`. Returns σ_crit."""
+def buffer_views(out, m):
+    """The named views of a buffer laid out as :func:`step_layout` (n = 6) for m joints:
+    ``(J, pos, rot, U, s, V, smod, mask, σ_crit's index, ux, qdot_p, t, qdot_unc, H, g)`` (the mask as 0/1 floats)."""
     n = 6
     p = min(n, m)
     k = m - p
@@ -94,7 +93,24 @@ def _pns_buffer(m, xdot, epsilon, sigma_floor, zr, weights, unit, out, chain, us
     H = out[o:o + k * k].reshape((k, k))
     o += k * k
     g = out[o:o + k]
-    o += k
+    return J, pos, rot, U, s, V, smod, maskf, sco, ux, qp, t, qu, H, g
+
+
+@njit(cache=True)
+def buffer_size(m):
+    """The length of a :func:`step_layout` buffer (n = 6) for m joints."""
+    p = min(6, m)
+    k = m - p
+    return 6 * m + 12 + 36 + 4 * p + m * m + 1 + 2 * m + 2 * k + k * k
+
+
+@njit(cache=True)
+def _pns_buffer(m, xdot, epsilon, sigma_floor, zr, weights, unit, out, chain, use_chain, q):
+    """The body of :func:`chain_step_into` and :func:`pns_buffer_into`: views of ``out``
+    (layout :func:`step_layout`, n = 6), the chain's kinematics into them if ``use_chain``
+    (else J is already in ``out``), then :func:`pns_into`. Returns σ_crit."""
+    p = min(6, m)
+    J, pos, rot, U, s, V, smod, maskf, sco, ux, qp, t, qu, H, g = buffer_views(out, m)
     if use_chain:
         fk_into(q, chain, J, pos, rot)
     mask = np.empty(p, np.bool_)
