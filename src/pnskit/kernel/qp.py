@@ -34,6 +34,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .linalg import cholesky_shifted_into
+
 __all__ = ["QP_OPTIMAL", "QP_INFEASIBLE", "QP_ITERATION_CAP", "QP_NOT_CONVEX", "active_set_qp"]
 
 QP_OPTIMAL = 0
@@ -43,28 +45,6 @@ QP_NOT_CONVEX = 3
 
 _EPS = float(np.finfo(float).eps)
 _INF = math.inf
-
-
-@njit(cache=True)
-def _cholesky(H, L):
-    """Lower-triangular ``L`` with ``H = L Lᵀ``; False when H is not (numerically) positive definite."""
-    n = H.shape[0]
-    for j in range(n):
-        acc = H[j, j]
-        for k in range(j):
-            acc -= L[j, k] * L[j, k]
-        if not acc > 0.0:
-            return False
-        d = math.sqrt(acc)
-        L[j, j] = d
-        for i in range(j + 1, n):
-            acc = H[i, j]
-            for k in range(j):
-                acc -= L[i, k] * L[j, k]
-            L[i, j] = acc / d
-        for i in range(j):
-            L[i, j] = 0.0
-    return True
 
 
 @njit(cache=True)
@@ -413,7 +393,7 @@ def active_set_qp(H, g, C, b, meq, max_iter, x, lam):
     q = C.shape[0]
     L = np.zeros((n, n))
     lam[:] = 0.0
-    if not _cholesky(H, L):
+    if not cholesky_shifted_into(H, 0.0, L):  # L's upper triangle stays the zeros it starts as
         x[:] = 0.0
         return QP_NOT_CONVEX, 0
     J = np.zeros((n, n))
