@@ -330,58 +330,79 @@ class RelationFamily:
         return rev if len(rev) == len(self.joint_names) else np.zeros(len(self.joint_names), bool)
 
 
-def _relations(names: Sequence[str], d3: float, d4: float, d5: float) -> dict[str, Relation]:
-    """Closed forms of the four wrist relations and their gradients (see module docstring)."""
-    ix = {j: i for i, j in enumerate(names)}
-    SH, UA, EL, LA = ix["SH"], ix["UA"], ix["EL"], ix["LA"]
-    nq = len(names)
+class _WristForms:
+    """The closed forms of the four wrist relations and their gradients (module docstring) at the
+    joint indices SH, UA, EL, LA of q (nq,) and the lengths d3, d4, d5 [m]: module-level methods, so
+    that a :class:`Relation` made of them (and a solver holding the map) pickles."""
 
-    def g_parts(Q):
+    def __init__(self, nq: int, SH: int, UA: int, EL: int, LA: int, d3: float, d4: float, d5: float) -> None:
+        self.nq, self.SH, self.UA, self.EL, self.LA = nq, SH, UA, EL, LA
+        self.d3, self.d4, self.d5 = d3, d4, d5
+
+    def _parts(self, Q):
+        UA, EL, LA = self.UA, self.EL, self.LA
         su, cu = np.sin(Q[:, UA]), np.cos(Q[:, UA])
         se, ce = np.sin(Q[:, EL]), np.cos(Q[:, EL])
         sl, cl = np.sin(Q[:, LA]), np.cos(Q[:, LA])
         g = sl * cu + su * ce * cl
-        dg = np.zeros((len(Q), nq))
+        dg = np.zeros((len(Q), self.nq))
         dg[:, UA] = -sl * su + cu * ce * cl
         dg[:, EL] = -su * se * cl
         dg[:, LA] = cl * cu - su * ce * sl
         return g, dg, se, ce, sl, cl
 
-    def f_w0(Q):
-        return g_parts(Q)[0]
+    def f_w0(self, Q):
+        return self._parts(Q)[0]
 
-    def d_w0(Q):
-        return g_parts(Q)[1]
+    def d_w0(self, Q):
+        return self._parts(Q)[1]
 
-    def f_w90(Q):
-        g, _, se, _, _, cl = g_parts(Q)
-        return d3 * g + d4 * se * cl
+    def f_w90(self, Q):
+        g, _, se, _, _, cl = self._parts(Q)
+        return self.d3 * g + self.d4 * se * cl
 
-    def d_w90(Q):
-        g, dg, se, ce, sl, cl = g_parts(Q)
-        out = d3 * dg
-        out[:, EL] += d4 * ce * cl
-        out[:, LA] += -d4 * se * sl
+    def d_w90(self, Q):
+        g, dg, se, ce, sl, cl = self._parts(Q)
+        out = self.d3 * dg
+        out[:, self.EL] += self.d4 * ce * cl
+        out[:, self.LA] += -self.d4 * se * sl
         return out
 
-    def make_el(sign: float, k: float):
-        # d3 d5 sin UA sin(UA + sign·LA) − k sin SH cos SH sin LA, k = d4 (d4 + sign·d5)
-        def f(Q):
-            u, l, s = Q[:, UA], Q[:, LA], Q[:, SH]
-            return d3 * d5 * np.sin(u) * np.sin(u + sign * l) - k * 0.5 * np.sin(2 * s) * np.sin(l)
+    # WE0 / WEπ: d3 d5 sin UA sin(UA + sign·LA) − k sin SH cos SH sin LA, k = d4 (d4 + sign·d5)
+    def _f_el(self, Q, sign: float, k: float):
+        d3, d5 = self.d3, self.d5
+        u, l, s = Q[:, self.UA], Q[:, self.LA], Q[:, self.SH]
+        return d3 * d5 * np.sin(u) * np.sin(u + sign * l) - k * 0.5 * np.sin(2 * s) * np.sin(l)
 
-        def df(Q):
-            u, l, s = Q[:, UA], Q[:, LA], Q[:, SH]
-            out = np.zeros((len(Q), nq))
-            out[:, UA] = d3 * d5 * (np.cos(u) * np.sin(u + sign * l) + np.sin(u) * np.cos(u + sign * l))
-            out[:, LA] = d3 * d5 * np.sin(u) * np.cos(u + sign * l) * sign - k * 0.5 * np.sin(2 * s) * np.cos(l)
-            out[:, SH] = -k * np.cos(2 * s) * np.sin(l)
-            return out
+    def _d_el(self, Q, sign: float, k: float):
+        d3, d5 = self.d3, self.d5
+        u, l, s = Q[:, self.UA], Q[:, self.LA], Q[:, self.SH]
+        out = np.zeros((len(Q), self.nq))
+        out[:, self.UA] = d3 * d5 * (np.cos(u) * np.sin(u + sign * l) + np.sin(u) * np.cos(u + sign * l))
+        out[:, self.LA] = d3 * d5 * np.sin(u) * np.cos(u + sign * l) * sign - k * 0.5 * np.sin(2 * s) * np.cos(l)
+        out[:, self.SH] = -k * np.cos(2 * s) * np.sin(l)
+        return out
 
-        return f, df
+    def f_we0(self, Q):
+        return self._f_el(Q, 1.0, self.d4 * (self.d4 + self.d5))
 
-    fe0, de0 = make_el(1.0, d4 * (d4 + d5))
-    fep, dep = make_el(-1.0, d4 * (d4 - d5))
+    def d_we0(self, Q):
+        return self._d_el(Q, 1.0, self.d4 * (self.d4 + self.d5))
+
+    def f_wepi(self, Q):
+        return self._f_el(Q, -1.0, self.d4 * (self.d4 - self.d5))
+
+    def d_wepi(self, Q):
+        return self._d_el(Q, -1.0, self.d4 * (self.d4 - self.d5))
+
+
+def _relations(names: Sequence[str], d3: float, d4: float, d5: float) -> dict[str, Relation]:
+    """Closed forms of the four wrist relations and their gradients (see module docstring)."""
+    ix = {j: i for i, j in enumerate(names)}
+    SH, UA, EL, LA = ix["SH"], ix["UA"], ix["EL"], ix["LA"]
+    forms = _WristForms(len(names), SH, UA, EL, LA, d3, d4, d5)
+    f_w0, d_w0, f_w90, d_w90 = forms.f_w0, forms.d_w0, forms.f_w90, forms.d_w90
+    fe0, de0, fep, dep = forms.f_we0, forms.d_we0, forms.f_wepi, forms.d_wepi
     lengths = (float(d3), float(d4), float(d5))
     angles = (SH, UA, EL, LA)
     return {
