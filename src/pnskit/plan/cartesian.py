@@ -8,8 +8,9 @@ collision-free and inside the joint limits where a local method walks into the m
 1. **Stations** τ₀ = 0 < τ₁ < … < τ_M along the path, E moving ≤ ``step_length`` and turning
    ≤ ``step_angle`` between two (:meth:`CartesianPath.stations`).
 2. **Layers of self-motion samples** (a beam, dynamic programming). Layer 0 is ``q0`` (or, with
-   ``q0=None``, IK solutions from random starts). Each node of layer k has children at τ_{k+1}:
-   IK from the node toward the next pose with the null-space pull toward the node displaced by
+   ``q0=None``, IK solutions from random starts; where none is inside the joint limits, the same
+   starts again with the IK inside them, :meth:`~.ik.BatchIK.solve_within`). Each node of layer k
+   has children at τ_{k+1}: IK from the node toward the next pose with the null-space pull toward the node displaced by
    ``offset`` [rad] along each of the unit directions of its Jacobian's null space (8 for two
    redundant DOF; 2 for one; none without redundancy) and by nothing. A child is kept if IK
    converged, it is inside the limits, σ_min/σ_max ≥ RATIO_MARGIN · r_min, the joint step is
@@ -29,7 +30,9 @@ collision-free and inside the joint limits where a local method walks into the m
    (smaller, smoother joint motion).
 5. **Fine samples**: IK at sub-stations, ≤ ``resolution`` [rad] apart in q, seeded on the
    chord; all checked (limits, conditioning with the margin, collision, continuity). A cubic
-   spline q(τ) through them is checked for the pose error at the midpoints and refined there.
+   spline q(τ) through them is checked for the pose error at the midpoints and refined there
+   (a station the IK takes out of the joint limits is solved again inside them:
+   :meth:`~.ik.BatchIK.solve_within`, a proxsuite QP a Newton step).
 6. **Timing**: TOPP-RA along τ (:func:`~pnskit.plan.timing.time_path`: retried on a finer grid, then
    the conservative trapezoid of the same spline — a found path is not discarded); every control
    sample is verified: pose error, σ ratio ≥ r_min, collisions (at ≤ resolution/4 spacing).
@@ -84,6 +87,9 @@ _FLAT = frozenset({"ratio_min", "clearance", "seed", "rate", "velocity_scale", "
 RATIO_COMFORT = 0.05
 #: IK convergence for stations and fine samples [m, rad] (far below the path tolerances).
 IK_TOL = 1e-10
+#: Newton steps of the IK inside the joint limits (:meth:`~.ik.BatchIK.solve_within`: one proxsuite QP a step
+#: and row), the last resort of a layer or a refinement station the unconstrained IK took out of the limits.
+LIMITED_IK_ITERS = 30
 #: Halvings of a station interval tried where a layer has no valid child (``_advance``).
 SUBDIVISIONS = 3
 
@@ -238,6 +244,10 @@ class _Search:
         seeds = self.arm.random_configuration(self.rng, self.opts.restarts)
         res = self.ik.solve(seeds, P0, R0, iterations=60, tol=IK_TOL)
         keep = self._accept(res.q, res.J, res.converged, fail)
+        if not keep.size and fail.counts[JOINT_LIMIT]:  # the same starts, every iterate inside the limits
+            res = self.ik.solve_within(seeds, P0, R0, self.arm.lower, self.arm.upper, iterations=LIMITED_IK_ITERS,
+                                       tol=IK_TOL)
+            keep = self._accept(res.q, res.J, res.converged, _Failure())  # the failure stays the first one
         if not keep.size:
             return None, fail
         Q = _merged(res.q[keep], np.zeros(keep.size), self.opts.merge)[0]
@@ -433,6 +443,10 @@ class _Search:
         res = self.ik.solve(seeds, P[0], R[0], iterations=60, tol=IK_TOL)
         fail = _Failure()
         found = self._accept(res.q, res.J, res.converged, fail)
+        if not found.size and fail.counts[JOINT_LIMIT]:
+            res = self.ik.solve_within(seeds, P[0], R[0], self.arm.lower, self.arm.upper,
+                                       iterations=LIMITED_IK_ITERS, tol=IK_TOL)
+            found = self._accept(res.q, res.J, res.converged, _Failure())
         if found.size:
             return (f"random-restart IK finds {found.size} valid configurations at τ = {tau:.4g}, "
                     "but none continues the planned ones")
@@ -760,6 +774,12 @@ def _verified_timing(arm: Arm, search: _Search, tau: np.ndarray, Q: np.ndarray, 
         seed = np.array([np.interp(extra, tau, Q[:, j]) for j in range(Q.shape[1])]).T
         res = search.ik.solve(seed, P, R, q_pref=seed, iterations=12, tol=IK_TOL)
         ok = res.converged & search.inside(res.q)
+        if not ok.all():  # stations the iteration took out of the limits: again, inside them
+            lost = np.flatnonzero(~ok)
+            again = search.ik.solve_within(seed[lost], P[lost], R[lost], arm.lower, arm.upper,
+                                           iterations=LIMITED_IK_ITERS, tol=IK_TOL)
+            res.q[lost[again.converged]] = again.q[again.converged]
+            ok[lost[again.converged]] = True
         tau = np.concatenate([tau, extra[ok]])
         Q = np.vstack([Q, res.q[ok]])
         order = np.argsort(tau, kind="stable")

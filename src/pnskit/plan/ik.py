@@ -18,6 +18,19 @@ frames, E displaced by 1 m along its own x and y axes, minus p (the third is the
 product) — three batched calls instead of one call per row. The auxiliary chains are checked
 against the per-row kinematics when built (else the per-row path is used). Everything else
 is vectorised over the batch.
+
+**Inside the joint limits** (:meth:`BatchIK.solve_within`): the same Newton iteration with each
+step the box-constrained least-squares problem
+
+    min_Δ ½‖J Δ − e‖² + ½ ρ ‖Δ‖²   s.t.  max(q_lo − q, −max_step) ≤ Δ ≤ min(q_hi − q, max_step),
+
+ρ = 1e-12 · tr(JᵀJ) (keeps H = JᵀJ + ρI definite on a wide J), solved by proxsuite's dense
+ProxQP with its native box constraints, one QP a row and step (≈ 130–170 µs of CPU each, 5–8 ProxQP
+iterations at the median: ``benchmarks/bench_ik_limits.py``; the planners call
+it only on rows the unconstrained iteration took out of the limits, a path refinement's or a
+layer's last resort; on a square J near a singularity ProxQP can run to its cap of 1000 iterations,
+about 5 ms on UR5, and the step is then 0). The QP's x is clipped to the box afterwards (ProxQP meets it to its
+tolerance, the limits must hold exactly), so every iterate is inside the limits.
 """
 
 from __future__ import annotations
@@ -25,6 +38,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..arm import Arm
+from ..errors import InputError
 from ..kernel import jacobians_batch
 
 __all__ = ["BatchIK", "rotation_log", "IKResult"]
@@ -181,7 +195,74 @@ class BatchIK:
         ok = (ep <= max(tol, 1e-12) * 10) & (er <= max(tol, 1e-12) * 10) & np.isfinite(Q).all(axis=1)
         return IKResult(Q, ep, er, ok, J, P, R)
 
+    def solve_within(self, Q0: np.ndarray, p_d: np.ndarray, R_d: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                     iterations: int = 30, tol: float = 1e-10, max_step: float = 0.3) -> IKResult:
+        """IK from the rows of ``Q0`` (N, n), clipped into [``lower``, ``upper``] (n,) first, toward the poses
+        ``p_d`` (N, 3) | (3,), ``R_d`` (N, 3, 3) | (3, 3), every iterate inside the limits: each Newton step
+        is the box-constrained least-squares QP of the module doc, solved by proxsuite. No null-space
+        preference (the box decides where the redundancy goes). ``converged`` as :meth:`solve`'s."""
+        lower = np.asarray(lower, dtype=float).reshape(-1)
+        upper = np.asarray(upper, dtype=float).reshape(-1)
+        if lower.shape != (self.n,) or upper.shape != (self.n,) or not (lower <= upper).all():
+            raise InputError(f"solve_within needs lower ≤ upper, both ({self.n},)")
+        Q = np.clip(np.array(Q0, dtype=float, copy=True), lower, upper)
+        N = len(Q)
+        p_d = np.broadcast_to(np.asarray(p_d, dtype=float), (N, 3))
+        R_d = np.broadcast_to(np.asarray(R_d, dtype=float), (N, 3, 3))
+        e, J, P, R = self.errors(Q, p_d, R_d)
+        qp = _BoxStepQP(self.n)
+        for _ in range(iterations):
+            ep = np.linalg.norm(e[:, :3], axis=1)
+            er = np.linalg.norm(e[:, 3:], axis=1)
+            active = np.flatnonzero((ep > tol) | (er > tol))
+            if not active.size:
+                break
+            for i in active:
+                lo = np.maximum(lower - Q[i], -max_step)
+                hi = np.minimum(upper - Q[i], max_step)
+                Q[i] = np.clip(Q[i] + qp.step(J[i], e[i], lo, hi), lower, upper)
+            e_a, J_a, P_a, R_a = self.errors(Q[active], p_d[active], R_d[active])
+            e[active], J[active], P[active], R[active] = e_a, J_a, P_a, R_a
+        ep = np.linalg.norm(e[:, :3], axis=1)
+        er = np.linalg.norm(e[:, 3:], axis=1)
+        ok = (ep <= max(tol, 1e-12) * 10) & (er <= max(tol, 1e-12) * 10) & np.isfinite(Q).all(axis=1)
+        return IKResult(Q, ep, er, ok, J, P, R)
+
     def null_space(self, J: np.ndarray) -> np.ndarray:
         """Orthonormal null-space bases (N, n, n − 6) of a batch of (N, 6, n) Jacobians (by SVD)."""
         _, _, Vt = np.linalg.svd(J)
         return np.transpose(Vt[:, 6:, :], (0, 2, 1))
+
+
+class _BoxStepQP:
+    """The step QP of :meth:`BatchIK.solve_within` on proxsuite's dense ProxQP with box constraints:
+    ``min ½ Δᵀ(JᵀJ + ρI)Δ − (Jᵀe)ᵀΔ`` s.t. ``lo ≤ Δ ≤ hi`` (module doc); Δ [rad | m] clipped into the box.
+    A step ProxQP does not solve is 0 (the iterate stays; the row then does not converge)."""
+
+    #: ProxQP's absolute KKT tolerance: the Newton iteration corrects a step's residual (the clip keeps the box).
+    EPS_ABS = 1e-10
+
+    def __init__(self, n: int) -> None:
+        import proxsuite
+
+        px = self._px = proxsuite.proxqp
+        self.n = n
+        qp = self._qp = px.dense.QP(n, 0, 0, True)  # one problem, re-initialised per step
+        qp.settings.eps_abs = self.EPS_ABS
+        qp.settings.eps_rel = 0.0
+        qp.settings.max_iter = 1000
+        qp.settings.initial_guess = px.InitialGuess.NO_INITIAL_GUESS
+
+    def step(self, J: np.ndarray, e: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        H = J.T @ J
+        H[np.diag_indices_from(H)] += 1e-12 * max(float(np.trace(H)), 1e-300)
+        g = -(J.T @ e)
+        if not (np.isfinite(H).all() and np.isfinite(g).all()):
+            return np.zeros(self.n)
+        px, qp = self._px, self._qp
+        qp.init(H, g, None, None, None, None, None, lo, hi)
+        qp.solve()
+        x = np.asarray(qp.results.x, dtype=float)
+        if qp.results.info.status != px.QPSolverOutput.PROXQP_SOLVED or not np.isfinite(x).all():
+            return np.zeros(self.n)
+        return np.clip(x, lo, hi)
