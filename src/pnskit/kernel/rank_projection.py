@@ -53,11 +53,23 @@ distance (every foot point is singular), never above the single start's, and a f
 alone. Measured on seeded configurations 0.05–0.6 rad from members of the Z1, UR5, Panda and
 xArm7 maps whose nearest singular point (a dense multi-start search) is within 0.27 rad: the
 single start reported > 0.3 rad (outside the avoidance zone) on 10 of 976, this search on 1
-(xArm7). Z1's approach tasks (the one above and the 24 of ``approach_tasks`` seeds 0–7) keep
-d ≥ d_circ. The control loop's query costs about 40–80 µs more at its median (``bench_distance``).
+(xArm7) (``benchmarks/bench_map_starts.py``). Z1's approach tasks (the one above and the 24 of
+``approach_tasks`` seeds 0–7) keep d ≥ d_circ. The control loop's query costs about 40–80 µs more at
+its median (``bench_distance``). A pick whose Gauss–Newton foot point (before the corrections) is not
+nearer than ``SEED_KEEP`` = 1.05 × the nearest distance so far is dropped there (measured, not a
+bound): of the 871 picks of that measurement and of the Panda's and xArm7's approach tasks, every one
+that ended nearer than the nearest so far was nearer already there (≤ 0.92 ×; the corrections then
+gained up to 0.3 ×), while 90 % of the others were at ≥ 1.002 × and their corrections, up to 13
+evaluations, led back to the same point or to a farther one. Dropping them changed no distance of
+the measurement by more than 6.1e-10 rad (nor its misses, 1 of 976).
 
 Cost is bounded: per projection and branch at most 2 (iters + 1) + refine evaluations of J + SVD (in
-practice 3–12, ≤ 25 per query along the benchmark's lines). Branches are visited by
+practice 3–12). Per query (the count :func:`rank_distance_into` returns), p50 / p90 / max: on the
+measurement's 1 800 configurations (radius 0.35) 14 / 21 / 47 (14 / 22 / 61 before picks were
+dropped); along the Panda's two approach tasks of ``approach_tasks(seed=0)`` (every 5th of 6 000 ticks,
+radius 0.5) its F1 (2 branches, 4 related joints) 15 / 24 / 33 (15 / 28 / 47 before), F2 11 / 11 / 13,
+along the xArm7's its F1 (5 related joints) 18 / 19 / 21 (both unchanged; of the xArm7's 18 the
+screening's 2R = 10, no start picked). One evaluation ≈ 4–5 µs, 3.5 µs of it the SVD. Branches are visited by
 increasing pinned residual (a lower bound of their distance) and skipped once it reaches the
 nearest distance found so far or the row's ``radius``; the first step's bail at
 2 · min(best, radius) ends hopeless branches after one SVD; the other starts add 2R evaluations
@@ -83,6 +95,9 @@ from .relations import wrap
 SEED_GATE = 0.95
 #: ... are projected, the nearest this many of them.
 SEED_PROJECTIONS = 2
+#: ... and a pick is dropped before its tangent corrections where its Gauss–Newton foot point is not nearer
+#: than this × the nearest distance so far (module docstring, "Several starts": measured, not a bound).
+SEED_KEEP = 1.05
 #: Directions of D whose singular value is below this fraction of the largest are dropped (rounding).
 STEP_RCOND = 1e-8
 #: Gauss–Newton succeeds once σ_min ≤ this · σ_max ...
@@ -386,17 +401,28 @@ def _start(q, b, keep, pin_red, combos, rel, seed_joint, seed_step, P):
 
 @njit(cache=True)
 def _project(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, bail, refine, tangent_tol,
-             P, ws, hist, seed_joint=-1, seed_step=0.0, given_smin=-1.0, given_smax=0.0, given_kept=0):
+             P, ws, hist, seed_joint=-1, seed_step=0.0, given_smin=-1.0, given_smax=0.0, given_kept=0, drop=np.inf):
     """Foot point of full configuration ``q`` on branch ``b`` into ``P`` (mapped joints); returns
     whether it converged (module docstring, steps 1–3). With ``seed_joint`` r ≥ 0 the
     Gauss–Newton phase starts from the snapped q moved by ``seed_step`` [rad] along related joint
     ``rel[r]`` (a start of the multi-start search); the tangent corrections still aim at q. The
-    ``given_*`` arguments: the start's evaluation is already in ``ws`` (:func:`_onto`)."""
+    ``given_*`` arguments: the start's evaluation is already in ``ws`` (:func:`_onto`). Also not
+    converged where the Gauss–Newton foot point is ``drop`` [rad] or farther from q (a picked
+    start that cannot win: dropped before its tangent corrections)."""
     n = keep.shape[0]
     _start(q, b, keep, pin_red, combos, rel, seed_joint, seed_step, P)
     if rel.shape[0] == 0:
         return True  # the pins alone were verified singular
     ok, kept = _onto(P, chain, rev, rel, codim, iters, max_step, bail, ws, hist, given_smin, given_smax, given_kept)
+    if ok and drop < np.inf:
+        acc = 0.0
+        for i in range(n):
+            e = P[i] - q[keep[i]]
+            if rev[i]:
+                e = wrap(e)
+            acc += e * e
+        if not math.sqrt(acc) < drop:
+            return False
     if ok and refine > 0:
         target = np.empty(n)
         for i in range(n):
@@ -412,7 +438,8 @@ def _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, ma
     foot point (one Gauss–Newton step, uncapped) of each start q ± ``seed_radius`` e_r, then the
     whole projection from the SEED_PROJECTIONS starts whose first-order feet are nearest to q,
     of those nearer than SEED_GATE · ``best`` (the nearest distance so far) and than 2 ``radius``
-    (as the first step's bail: a first-order foot beyond it is out of reach). Returns the nearest
+    (as the first step's bail: a first-order foot beyond it is out of reach); a pick is dropped where
+    its Gauss–Newton foot is not nearer than SEED_KEEP × the nearest so far. Returns the nearest
     converged foot point's distance [rad] (inf if none), its foot point in ``P`` and its offset in
     ``row``."""
     out = np.inf
@@ -469,7 +496,7 @@ def _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, ma
         Vd[:, :] = ev_vd[j]
         if _project(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, bail, refine, tangent_tol,
                     X, ws, hist, k // 2, seed_radius if k % 2 == 0 else -seed_radius, ev[j, 0], ev[j, 1],
-                    int(ev[j, 2])):
+                    int(ev[j, 2]), SEED_KEEP * min(best, out)):
             dist = _foot_distance(q, X, keep, rev, o)
             if dist < out:
                 out = dist
