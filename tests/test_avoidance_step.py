@@ -200,10 +200,13 @@ def test_other_inputs_and_terms_take_the_composed_path():
     bad[3] = np.nan
     with pytest.raises(InputError, match="UA"):
         solver.step(bad, x, qdot_prev=prev, dt=1e-3)
-    # a huge twist: the composed path's scaled solve
+    # a huge twist: a control step solves the same direction slower (pns.solver.TWIST_CAP), in one call
+    # as in the composed step, and reports the scale of the twist as given
     huge = x * 1e120
+    want = reference.solve(reference.build_problem(q, huge, qdot_prev=prev, dt=1e-3))
     got = solver.step(q, huge, qdot_prev=prev, dt=1e-3)
-    assert type(got).__name__ != "_FusedResult" and np.isfinite(got.qdot).all()
+    _same(got, want, "huge twist")
+    assert np.isfinite(got.qdot).all() and got.xdot is huge and 0.0 < got.task_scale < 1e-120
     # extra rows for one step, an explicit z_r, or a solver whose terms changed: composed
     extra = _Extra()
     assert type(solver.step(q, x, constraints=[extra], qdot_prev=prev, dt=1e-3)).__name__ != "_FusedResult"

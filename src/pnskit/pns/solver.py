@@ -49,7 +49,13 @@ Bad input (NaN, inf, wrong shapes) raises :class:`~pnskit.errors.InputError` (a 
 naming the argument. Huge but finite ``ẋ``/``z_r`` may overflow in ``Σ_mod⁻¹``; the step is then
 re-solved on inputs scaled by ``1/c`` and the result multiplied by ``c`` (exact for rows that are
 homogeneous in q̇, such as the joint-limit rows), and finally saturated at ±``float max`` if it
-still overflows (``diagnostics.scaled`` / ``diagnostics.saturated``).
+still overflows (``diagnostics.scaled`` / ``diagnostics.saturated``). That rescaling is for the
+paper's step; a control step's task is time-scaled instead: a twist with an entry beyond
+:data:`TWIST_CAP` is solved as the same direction at ``f·ẋ`` (``f = TWIST_CAP / max|ẋᵢ|``), the tracked
+joint velocity and the largest scale alike, and the scale reported is ``s·f`` (so ``J q̇ ≈ s ẋ`` of the
+twist as given). Exact: no arm moves E at 10⁴ m/s in one period, so s ≤ 1 does not bind on either side.
+Without it the step QP, whose task column is −ẋ, lost the task from ≈ 10¹⁴ on (q̇ = 0 at
+``SOLVER_LIMIT``), and the rescaling by 1/c (box and rows not homogeneous in q̇) let E move against ẋ.
 
 Nothing of a step is kept on the solver or its terms: a step's result depends only on its
 arguments (no warm start, no cache), so identical runs give identical logs.
@@ -102,6 +108,18 @@ _F64 = np.dtype(np.float64)
 _XSHAPE = (6,)
 #: Inputs with all |entries| below this take the direct path (no overflow possible there).
 _MODERATE = 1e100
+#: A control step's twist is solved at most this large per entry [m/s, rad/s], direction kept and the
+#: factor moved into the task scale (module doc): far beyond any arm, far inside the step QP's range.
+TWIST_CAP = 1e4
+
+
+def _twist_factor(xdot: np.ndarray) -> float:
+    """``f = TWIST_CAP / max|ẋᵢ|`` where a finite twist has an entry beyond :data:`TWIST_CAP`, else 1.0
+    (also for a non-finite one: it is validated where it is used)."""
+    if not fast_norm(xdot) > TWIST_CAP:
+        return 1.0
+    big = max(abs(v) for v in xdot.tolist())
+    return TWIST_CAP / big if TWIST_CAP < big < math.inf else 1.0
 #: Weight of a tracked joint velocity (``step(..., qdot_ref=…)``), × the mean of B²: far above the
 #: task's speed term (``step_qp.WEIGHT_SPEED``), so a reference's joint path is followed (time-scaled)
 #: rather than left for a faster null-space motion.
@@ -190,6 +208,8 @@ class Problem:
         box: the envelope box (``None``: no envelope; unbounded for a control step pinned by
             ``PNS(algorithm="control")`` where no envelope applies).
         scale: the inputs were divided by this (huge-input path; 1 normally).
+        twist_factor: a control step's twist (and tracked velocity) was multiplied by this
+            (:data:`TWIST_CAP`; 1 normally): ``xdot = f·command``, the reported scale is the QP's × f.
         handled: stage 2. qdot_particular: ``q̇_p = V_p Σ_mod⁻¹ Uᵀ ẋ``; ux: ``Uᵀẋ``.
         null_space_basis: ``N = V[:, p:]`` (m × k).
         hessian, gradient: criterion (6) on t, ``½tᵀHt + gᵀt`` (``None``: H = I, g unset).
@@ -217,6 +237,7 @@ class Problem:
     tracking: Tracking | None = None
     scale_max: float = 1.0
     algorithm: StepAlgorithm = StepAlgorithm.PAPER
+    twist_factor: float = 1.0
 
 
 @dataclass(slots=True, kw_only=True)
@@ -544,7 +565,7 @@ class _FusedResult(_ControlResult):
 
     def _fill(self) -> None:
         (pns, out, tightened_at, v, repaired, status, iterations, relaxation, slack, path_error, active, relaxed,
-         yielded) = self._fused
+         yielded, solved) = self._fused
         lay = pns._fused_layout
         p = pns.p
         s = self.singular_values
@@ -565,7 +586,7 @@ class _FusedResult(_ControlResult):
                            out[tightened_at[1]:tightened_at[2]], backend, outcome)
         state = self.state
         assert state is not None
-        _SOLUTION_SLOT.__set__(self, (sol, self.xdot, repaired, state.diagnostics))
+        _SOLUTION_SLOT.__set__(self, (sol, solved, repaired, state.diagnostics))
         del self._fused
 
     def __getstate__(self) -> tuple[None, dict[str, Any]]:
@@ -936,14 +957,14 @@ class PNS:
             return None
         if not (type(dt) is float and 0.0 < dt < math.inf and type(scale_max) is float and 0.0 <= scale_max <= 1.0):
             return None
-        if qdot_ref is None:
-            track = self._no_track
-        else:
-            tv = _f64(qdot_ref, qs)
-            tc = self._zero_correction if qdot_correction is None else _f64(qdot_correction, qs)
-            if tv is None or tc is None:
-                return None
-            track = (self._track_weight, tv, tc, self._track_w)
+        command = x
+        f = _twist_factor(x)
+        if f != 1.0:  # the same direction, slower (module doc; as build_problem does)
+            x = x * f
+            scale_max = min(1.0, scale_max / f)
+        track = self._fused_track(qdot_ref, qdot_correction, f)
+        if track is None:
+            return None
         if state.has_jacobian or self._chain is None:
             J = _f64(state.jacobian, self._jshape)
             if J is None:
@@ -960,9 +981,25 @@ class PNS:
             return None  # not finite, huge or overflowed: the composed path validates or re-solves scaled
         if status == STATUS_UNSOUND:
             raise InputError(pack.unsound(work, unsound))
-        return self._fused_result(pack, work, state, J, x, dt, None if qdot_prev is None else prev, sc, consistent,
-                                  radius, k, n_force, n_on, na, nr, ny, status, iterations, relaxation, slack,
-                                  task_scale, path_error)
+        res = self._fused_result(pack, work, state, J, x, dt, None if qdot_prev is None else prev, sc, consistent,
+                                 radius, k, n_force, n_on, na, nr, ny, status, iterations, relaxation, slack,
+                                 task_scale, path_error)
+        if f != 1.0:
+            res.xdot = command
+            res.task_scale = task_scale * f
+        return res
+
+    def _fused_track(self, qdot_ref: Any, qdot_correction: Any, f: float) -> tuple | None:
+        """The one-call step's tracking arguments (the velocity × the twist's factor ``f``), or ``None``
+        for inputs the composed path converts or validates."""
+        if qdot_ref is None:
+            return self._no_track
+        qs = self._qshape
+        tv = _f64(qdot_ref, qs)
+        tc = self._zero_correction if qdot_correction is None else _f64(qdot_correction, qs)
+        if tv is None or tc is None:
+            return None
+        return (self._track_weight, tv if f == 1.0 else tv * f, tc, self._track_w)
 
     def _fused_result(self, pack: Any, work: tuple, state: ArmState, J: np.ndarray, x: np.ndarray, dt: float,
                       qdot_prev: np.ndarray | None, sc: float, consistent: bool, radius: float, k: int,
@@ -1002,7 +1039,7 @@ class PNS:
         res.algorithm = self._control_algorithm
         res.state = state
         res._fused = (self, out, pack.tightened_at, v, not consistent, status, iterations, relaxation, slack,
-                      path_error, active, relaxed, yielded)
+                      path_error, active, relaxed, yielded, x)
         return res
 
     def build_problem(
@@ -1044,15 +1081,33 @@ class PNS:
         cons: tuple[Constraint, ...] = tuple(self.constraints)
         if constraints:
             cons = cons + tuple(as_constraint(c) for c in constraints)
+        command = xdot
+        f = _twist_factor(xdot) if algorithm is StepAlgorithm.CONTROL else 1.0
+        if f != 1.0:  # a control step's huge twist: the same direction, slower (module doc)
+            xdot = xdot * f
+            scale_max = min(1.0, scale_max / f)
+            huge = huge and not fast_norm(xdot) < _MODERATE
+            if tracking is not None:
+                tracking = Tracking(tracking.weight, tracking.velocity * f, tracking.correction)
         pr = self._problem(state, xdot, zr, cons, box, self._scale_of(xdot, zr) if huge else 1.0, tracking)
         pr.scale_max = float(scale_max)
         pr.algorithm = algorithm
+        if f != 1.0:
+            pr.command = command
+            pr.twist_factor = f
         return pr
 
     def solve(self, problem: Problem) -> StepResult:
         """Stages 5–7: row selection (eq. 7) → QP or closed form → envelope; the scaled
         results are multiplied back (``Problem.scale``)."""
         res = self._solve(problem)
+        f = problem.twist_factor
+        if f != 1.0:  # the scale of the twist as given (module doc)
+            res.task_scale = res.task_scale * f
+            res.xdot = problem.command
+            if isinstance(res, _ControlResult):
+                sol, solved, repaired, found = res._solution
+                res._solution = (replace(sol, task_scale=res.task_scale), solved, repaired, found)
         c = problem.scale
         if c == 1.0:
             return res
@@ -1193,6 +1248,7 @@ class PNS:
         pr.tracking = None
         pr.scale_max = 1.0
         pr.algorithm = StepAlgorithm.PAPER
+        pr.twist_factor = 1.0
         return pr
 
     def _check_q(self, q: Any) -> np.ndarray:
