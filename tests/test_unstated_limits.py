@@ -60,3 +60,27 @@ def test_the_cartesian_preview_reads_an_unstated_speed_as_no_limit(tmp_path):
     log = Planner(arm, pnskit.PNS(arm), monitor=None, preview=PreviewOptions()).run(Q0, line)
     assert log.outcome is RunOutcome.COMPLETED
     _inside_stated_limits(arm, log)
+
+
+def test_paced_duration_reads_an_unstated_speed_as_no_limit(tmp_path):
+    """``paced_duration`` (the timing of the seeded tasks) divided by the speed 0: an infinite duration
+    and a RuntimeWarning for any path that turns the joint (found on example-robot-data's Bravo 7,
+    three ``continuous`` joints without a velocity). Oracle: the quintic's peaks against the stated
+    limits only, and the same duration as with TR given a speed far above what the path needs."""
+    import warnings
+
+    from pnskit.control.tasks import paced_duration
+
+    arm = _arm_without_turret_speed(tmp_path)
+    q1 = Q0 + np.array([2.0, 0.05, 0.2, -0.2, 0.2, 0.1, 0.1, 0.1])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        T = paced_duration(arm, Q0, q1)
+    v, a = enforced_limit(arm.velocity_limit), enforced_limit(arm.acceleration_limit)
+    travel = np.abs(q1 - Q0)
+    assert np.isfinite(T) and T >= 1.0
+    assert np.all(1.875 * travel / T <= 0.8 * v) and np.all(5.774 * travel / T**2 <= 0.8 * a)
+    fast = pnskit.load_arm(tmp_path / "rtr6.urdf", acceleration_limit=[2, .5, 4, 4, 4, 4, 8, 8])
+    fast.velocity_limit = fast.velocity_limit.copy()
+    fast.velocity_limit[0] = 1e6
+    assert paced_duration(fast, Q0, q1) == T

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..arm import Arm
+from ..arm import Arm, enforced_limit
 from ..errors import InputError, ModelError
 from ..kernel import ChainKernel, small_svd
 from .reference import JointPath
@@ -125,12 +125,13 @@ def paced_duration(arm: Arm, q0: np.ndarray, q1: np.ndarray, share: float = 0.8,
     """The duration [s] (a multiple of 0.5 s, ≥ ``minimum``) at which the straight joint path's
     quintic timing (:class:`~.reference.JointPath`: peak speed 1.875 L/T, peak acceleration
     5.774 L/T², L the joint's travel) stays within ``share`` of every joint's speed and acceleration
-    limit: the task itself is executable; what a controller adds near the map is its own."""
+    limit: the task itself is executable; what a controller adds near the map is its own. A limit the
+    URDF does not state (speed 0) is no limit (:func:`~pnskit.arm.enforced_limit`, as the envelope reads it)."""
     if not 0.0 < share <= 1.0:
         raise InputError(f"share must be in (0, 1], got {share!r}")
     travel = np.abs(np.asarray(q1, dtype=float) - np.asarray(q0, dtype=float))
-    t_speed = float(np.max(1.875 * travel / (share * arm.velocity_limit)))
-    t_accel = float(np.sqrt(np.max(10.0 / np.sqrt(3.0) * travel / (share * arm.acceleration_limit))))
+    t_speed = float(np.max(1.875 * travel / (share * enforced_limit(arm.velocity_limit))))
+    t_accel = float(np.sqrt(np.max(10.0 / np.sqrt(3.0) * travel / (share * enforced_limit(arm.acceleration_limit)))))
     return max(float(minimum), float(np.ceil(2.0 * max(t_speed, t_accel)) / 2.0))
 
 
