@@ -48,7 +48,7 @@ from .options import DEFAULT_BRAKING, DEFAULT_D_CIRC, DEFAULT_D_SAFE, DEFAULT_GA
 from .sphere import SafetySphere
 
 __all__ = ["terms", "AvoidanceTerms", "singularity_avoidance", "solver_terms", "DEFAULT_D_SAFE", "DEFAULT_D_CIRC",
-           "DEFAULT_GAIN", "DEFAULT_BRAKING", "map_for_arm"]
+           "DEFAULT_GAIN", "DEFAULT_BRAKING", "map_for_arm", "avoidance_locks"]
 
 _MAP_JOINTS = ("SH", "UA", "EL", "LA", "WT")
 
@@ -67,12 +67,14 @@ def map_for_arm(arm: Arm, cache_dir=None):
       :func:`~pnskit.singularity.mapper.map_arm` on first use (seconds to a
       minute) and stored there. ``None`` if the arm cannot be mapped or its map
       has no family (the caller then falls back to the manipulability gradient).
+      The map is of the Jacobian the controller uses: only joints that do not move the end
+      frame are locked (:func:`avoidance_locks`), not the ones the mapper locks by name.
     """
     if not set(_MAP_JOINTS) <= set(arm.joint_names):
         from ..singularity.mapper import map_for
 
         try:
-            smap = map_for(arm, cache_dir=cache_dir)
+            smap = map_for(arm, cache_dir=cache_dir, **avoidance_locks(arm))
         except (ValueError, TypeError, RuntimeError):
             return None
         return smap if smap.families else None
@@ -92,6 +94,24 @@ def map_for_arm(arm: Arm, cache_dir=None):
     except Exception:
         same = False
     return default_manifolds() if same else published_manifolds(arm)
+
+
+def avoidance_locks(arm: Arm) -> dict[str, Any]:
+    """The ``locked_joints`` keyword of the map used for ``arm``'s avoidance (``{}``: the mapper's own choice).
+
+    The mapper locks the joints that do not move the end frame and, by name, end-effector joints
+    (``grip``, ``finger``, ``jaw``: :func:`~pnskit.singularity.mapper.task_joints`). A controller moves
+    every joint of the arm, so a joint locked by name that moves the frame makes the map describe
+    another Jacobian: its families are singular for the arm without that joint, not for the arm the
+    controller drives (example-robot-data's ``talos_left_arm.urdf``: σ_min/σ_max 0.023 on its
+    "family", where the sphere stopped a conditioned joint path). Such an arm is mapped with only
+    the joints that do not move the frame locked; any other keeps the default (and its cached map).
+    """
+    from ..singularity.mapper import task_joints
+
+    auto, _ = task_joints(arm, arm.end_frame)
+    still, _ = task_joints(arm, arm.end_frame, by_name=False)
+    return {} if auto == still else {"locked_joints": still}
 
 
 class AvoidanceTerms(NamedTuple):

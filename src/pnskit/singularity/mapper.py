@@ -65,12 +65,12 @@ END_EFFECTOR_PATTERN = re.compile(r"grip|finger|jaw", re.IGNORECASE)
 
 
 def task_joints(arm: Arm, frame: str, locked_joints: Sequence[str] | None = None,
-                samples: int = 5, seed: int = 0) -> tuple[tuple[str, ...], list[str]]:
+                samples: int = 5, seed: int = 0, by_name: bool = True) -> tuple[tuple[str, ...], list[str]]:
     """Joints to lock for mapping ``frame`` and the reasons, as ``(locked, notes)``.
 
     With ``locked_joints=None``: the joints with a zero Jacobian column (‖J_k‖ < 1e-12 at
-    ``samples`` random configurations) and the joints matching :data:`END_EFFECTOR_PATTERN`.
-    Otherwise exactly ``locked_joints`` (each must be a joint of the arm).
+    ``samples`` random configurations) and, with ``by_name``, the joints matching
+    :data:`END_EFFECTOR_PATTERN`. Otherwise exactly ``locked_joints`` (each must be a joint of the arm).
     """
     if locked_joints is not None:
         locked = tuple(locked_joints)
@@ -93,7 +93,7 @@ def task_joints(arm: Arm, frame: str, locked_joints: Sequence[str] | None = None
         if norms[k] < 1e-12:
             auto.append(j)
             notes.append(f"{j} does not move {frame}: locked")
-        elif END_EFFECTOR_PATTERN.search(j):
+        elif by_name and END_EFFECTOR_PATTERN.search(j):
             auto.append(j)
             notes.append(f"{j} looks like an end-effector joint: locked (pass locked_joints=[] to keep it)")
     return tuple(auto), notes

@@ -712,6 +712,10 @@ def _read_map_json(path: Path) -> dict:
     return data
 
 
+#: Appended for the reduction to the name of a frame that a locked joint shares (:func:`reduce_arm`).
+_CLASH_TAG = "#locked-joint-name"
+
+
 def reduce_arm(arm: Arm, locked: Sequence[str], values: Sequence[float], frame: str) -> tuple[Arm, np.ndarray]:
     """The arm with ``locked`` joints frozen at ``values`` and the indices of the kept joints."""
     if not locked:
@@ -724,7 +728,21 @@ def reduce_arm(arm: Arm, locked: Sequence[str], values: Sequence[float], frame: 
         k = arm.joint_index(j)
         q0[k] = v
         ids.append(arm.model.getJointId(j))
-    model = pin.buildReducedModel(arm.model, ids, q0)
+    model = arm.model
+    # A link named as a locked joint (so_arm100's link and joint "gripper"): Pinocchio's reduction looks
+    # the joint's frame up by name and raises "Several frames match". Renamed in a copy, restored after.
+    clash = [i for i, f in enumerate(model.frames) if f.name in set(locked) and f.type != pin.FrameType.JOINT]
+    if clash:
+        model = pin.Model(model)
+        for i in clash:
+            f = model.frames[i]
+            f.name += _CLASH_TAG
+            model.frames[i] = f
+    model = pin.buildReducedModel(model, ids, q0)
+    for i, f in enumerate(model.frames):
+        if f.name.endswith(_CLASH_TAG):
+            f.name = f.name[: -len(_CLASH_TAG)]
+            model.frames[i] = f
     mapped = Arm.from_model(model, source=arm.source, end_frame=frame)
     keep = np.array([arm.joint_index(j) for j in mapped.joint_names], dtype=int)
     return mapped, keep
