@@ -84,3 +84,28 @@ def test_paced_duration_reads_an_unstated_speed_as_no_limit(tmp_path):
     fast.velocity_limit = fast.velocity_limit.copy()
     fast.velocity_limit[0] = 1e6
     assert paced_duration(fast, Q0, q1) == T
+
+
+def test_a_joint_without_any_limit_but_its_range_gets_a_finite_command(tmp_path):
+    """TR without a speed and an acceleration limit is bounded by room/dt alone: for a tiny dt, or a q
+    far outside its range, beyond 10¹⁵⁰ rad/s — and the step QP, which scales its weights by ‖box‖²,
+    returned q̇ = NaN (found on example-robot-data's Bravo 7). The box is clamped at
+    ``kernel.envelope.BOX_CAP``; oracle: the stated limits and the range, from the command itself."""
+    src = default_urdf_path()
+    (tmp_path / "rtr6.urdf").write_text(src.read_text().replace('velocity="1"', 'velocity="0"'))
+    shutil.copy(src.with_suffix(".srdf"), tmp_path / "rtr6.srdf")
+    arm = pnskit.load_arm(tmp_path / "rtr6.urdf")  # default accelerations: 2/s × speed, none for TR
+    assert arm.velocity_limit[0] == 0.0 and np.isinf(arm.acceleration_limit[0])
+    x = np.array([0.02, 0.0, 0.01, 0.0, 0.0, 0.1])
+    far = Q0.copy()
+    far[0] = 1e200  # TR far beyond +170°: only motion back inside is admitted
+    v, a = enforced_limit(arm.velocity_limit), enforced_limit(arm.acceleration_limit)
+    for solver in (pnskit.PNS(arm), pnskit.PNS(arm, avoid_singularities=True)):
+        for q, dt in ((Q0, 1e-300), (Q0, 1e-200), (far, 1e-3)):
+            r = solver.step(q, x, qdot_prev=np.zeros(8), dt=dt)
+            assert np.isfinite(r.qdot).all(), (dt, r.qdot)
+            assert np.all(np.abs(r.qdot) <= v) and np.all(np.abs(r.qdot) <= a * dt * (1 + 1e-12))
+            q_next = q + dt * r.qdot
+            inside = (q >= arm.lower) & (q <= arm.upper)
+            assert np.all((q_next >= arm.lower - 1e-12) & (q_next <= arm.upper + 1e-12) | ~inside)
+            assert r.qdot[0] <= 0.0 if q[0] > arm.upper[0] else True  # back inside, not further out

@@ -9,6 +9,10 @@ from numba import njit
 
 #: Floor of the period [s] the box divides by (the smallest positive normal float).
 _DT_FLOOR = float(np.finfo(float).tiny)
+#: The largest finite bound of the box [rad/s, m/s]. A joint without a speed and an acceleration limit
+#: is bounded by room/dt alone, beyond 10¹⁵⁰ for dt → 0 or a q far outside its range: the step QP
+#: scales its weights by ‖box‖², which overflowed there (q̇ = NaN). No command needs more; ±inf stays.
+BOX_CAP = 1e100
 
 
 @njit(cache=True)
@@ -25,7 +29,8 @@ def envelope_box_into(q, qdot_prev, dt, velocity, acceleration, lower, upper, us
     * acceleration (``use_a``): ``|q̇_i − q̇_prev,i| ≤ a_i dt``; where that interval misses the
       box, acceleration gives way (nearest admissible value; repaired).
 
-    ``qdot_prev`` may be empty (at rest). Returns False when the box was repaired.
+    ``qdot_prev`` may be empty (at rest). Returns False when the box was repaired. A finite bound
+    beyond :data:`BOX_CAP` is clamped to ±BOX_CAP (inside it: the box only shrinks, lo ≤ hi kept).
     """
     n = q.shape[0]
     consistent = True
@@ -66,6 +71,10 @@ def envelope_box_into(q, qdot_prev, dt, velocity, acceleration, lower, upper, us
             else:
                 lo_i = max(lo_i, a_lo)
                 hi_i = min(hi_i, a_hi)
+        if math.isfinite(lo_i):
+            lo_i = min(max(lo_i, -BOX_CAP), BOX_CAP)
+        if math.isfinite(hi_i):
+            hi_i = max(min(hi_i, BOX_CAP), -BOX_CAP)
         lo[i] = lo_i
         hi[i] = hi_i
     return consistent
