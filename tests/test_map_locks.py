@@ -56,3 +56,22 @@ def test_a_joint_locked_beside_a_link_of_the_same_name_reduces():
     for q in arm.random_configuration(rng, 4):
         q[5] = 0.3
         np.testing.assert_allclose(mapped.jacobian(q[:5]), arm.jacobian(q)[:, :5], atol=1e-12)
+
+
+def test_a_failed_mapping_is_reported(monkeypatch, tmp_path):
+    """Where the mapper raises, ``map_for_arm`` says so (a MapWarning naming the arm and the error)
+    before the avoidance layer falls back to the manipulability gradient."""
+    import pnskit.singularity.mapper as mapper
+    from pnskit.avoidance import map_for_arm
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("the mapper broke")
+
+    monkeypatch.setattr(mapper, "map_for", broken)
+    arm = pnskit.load_robot("ur5")
+    with pytest.warns(pnskit.MapWarning, match="the mapper broke"):
+        assert map_for_arm(arm, cache_dir=tmp_path) is None
+    with pytest.warns(pnskit.MapWarning):
+        solver = pnskit.PNS(arm, avoid_singularities=True)
+    res = solver.step(arm.neutral() + 0.3, np.r_[0.01, 0, 0, 0, 0, 0], qdot_prev=np.zeros(arm.nq), dt=1e-3)
+    assert np.isfinite(res.qdot).all()

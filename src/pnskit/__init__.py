@@ -32,6 +32,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from
     )
     from .errors import (
         InputError,
+        MapWarning,
         ModelError,
         PnskitError,
         SimulationError,
@@ -75,6 +76,7 @@ _LAZY = {
     "URDFError": ".errors",
     "URDFNotFoundError": ".errors",
     "URDFWarning": ".errors",
+    "MapWarning": ".errors",
     "UnknownNameError": ".errors",
     "UnknownFrameError": ".errors",
     "UnknownJointError": ".errors",
@@ -139,6 +141,7 @@ __all__ = [
     "URDFError",
     "URDFNotFoundError",
     "URDFWarning",
+    "MapWarning",
     "UnknownNameError",
     "UnknownFrameError",
     "UnknownJointError",

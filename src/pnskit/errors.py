@@ -141,3 +141,9 @@ class URDFWarning(UserWarning):
     """urdfdom (Pinocchio's URDF parser) complained about elements of a file it still
     turned into a model, e.g. an ``<inertial>`` without ``<mass>`` or a ``<box>``
     without ``size``; the message names the file and quotes urdfdom."""
+
+
+class MapWarning(UserWarning):
+    """An arm could not be given a singular map (:func:`pnskit.avoidance.map_for_arm`: the mapper
+    raised); its avoidance layer falls back to the manipulability gradient. The message names the
+    arm and the mapper's error."""

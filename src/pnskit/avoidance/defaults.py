@@ -36,10 +36,12 @@ these options.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from typing import Any, NamedTuple
 
 from ..arm import Arm
+from ..errors import MapWarning
 from .distance import SingularityDistance, default_manifolds
 from .force import RepulsiveForce
 from .guard import ConditioningGuard
@@ -65,7 +67,8 @@ def map_for_arm(arm: Arm, cache_dir=None):
       for its end frame, from the disk cache (``cache_dir``, default
       ``$PNSKIT_MAP_CACHE`` or ``~/.cache/pnskit/maps``) or computed by
       :func:`~pnskit.singularity.mapper.map_arm` on first use (seconds to a
-      minute) and stored there. ``None`` if the arm cannot be mapped or its map
+      minute) and stored there. ``None`` if the arm cannot be mapped (with a
+      :class:`~pnskit.errors.MapWarning` naming the mapper's error) or its map
       has no family (the caller then falls back to the manipulability gradient).
       The map is of the Jacobian the controller uses: only joints that do not move the end
       frame are locked (:func:`avoidance_locks`), not the ones the mapper locks by name.
@@ -75,7 +78,10 @@ def map_for_arm(arm: Arm, cache_dir=None):
 
         try:
             smap = map_for(arm, cache_dir=cache_dir, **avoidance_locks(arm))
-        except (ValueError, TypeError, RuntimeError):
+        except (ValueError, TypeError, RuntimeError) as exc:  # reported, not silent: the fallback is weaker
+            name = arm.source or arm.model.name
+            warnings.warn(f"no singular map for the arm of {name!r} ({type(exc).__name__}: {exc}); its avoidance "
+                          "layer falls back to the manipulability gradient", MapWarning, stacklevel=2)
             return None
         return smap if smap.families else None
     from ..singularity import PUBLISHED
