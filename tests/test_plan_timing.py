@@ -219,3 +219,22 @@ def test_the_compiled_toppra_passes_equal_toppras():
         assert np.abs(fast.q - slow.q).max() < 1e-6
     with pytest.raises(InputError, match="solver"):
         time_optimal(s, Q, vv, aa, DT, solver="seidel")
+
+
+@pytest.mark.parametrize("timing", [time_optimal, conservative])
+def test_the_timed_samples_meet_the_path_ends_and_the_limits_exactly(timing):
+    """The first and last samples are the path's end knots bit for bit, and no sample leaves the limits
+    by rounding: the spline evaluated at its end parameter differs from its knot by a few ulp (the goal
+    missed by 2e-16; a goal on its upper limit overshot it by 9e-16, UR5 in plan_motion)."""
+    rng = np.random.default_rng(4)
+    lower, upper = np.full(3, -1.0), np.full(3, 1.0)
+    v, a = np.array([1.0, 1.5, 2.0]), np.array([2.0, 3.0, 4.0])
+    for k in range(8):
+        Q = rng.uniform(-0.3, 0.3, size=(4 + k % 3, 3))
+        if k % 2:  # a straight segment from one corner of the box to the other
+            Q = np.vstack([lower, upper]) * (0.7 + 0.3 * rng.random())
+            Q[-1, 1] = upper[1]
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(Q, axis=0), axis=1))])
+        out = timing(s, Q, v, a, DT, lower, upper)
+        assert np.array_equal(out.q[0], Q[0]) and np.array_equal(out.q[-1], Q[-1])
+        assert (out.q >= lower).all() and (out.q <= upper).all()

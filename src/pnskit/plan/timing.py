@@ -25,6 +25,8 @@ the first and after the last sample),
 starting from the safety factor ``f = 0.99``; while a check fails the grid is doubled (at most
 :data:`GRID_REFINEMENTS` times: the excess lies between grid points), then f lowered
 (each retry: ``f ← f · min(0.95, 0.99 / worst ratio)``), at most ``attempts`` timings in all.
+The samples at the path's ends are its end knots bit for bit (the spline evaluated there is off by
+a few ulp: a goal missed by 2·10⁻¹⁶), and samples within 10⁻⁹ of a limit are put on it.
 
 :func:`time_path` never discards a path for its timing: where TOPP-RA fails it is retried on a
 grid four times as fine, then the *same* spline is timed by :func:`conservative` (where that
@@ -365,10 +367,8 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
         if sd is None or not np.isfinite(sd).all():
             raise TimingError("TOPP-RA found no feasible parametrisation of the path")
         t, ss, q, qdot, qddot, T = _sample(path, gridpoints, np.maximum(sd, 0.0), dt)
+        inside = _pinned(q, ss, s, Q, lower, upper)
         ratios = envelope_ratios(q, dt, v, a)
-        inside = True
-        if lower is not None and upper is not None:
-            inside = bool(((q >= lower - 1e-9) & (q <= upper + 1e-9)).all())
         if ratios[0] <= 1.0 and ratios[1] <= 1.0 and inside:
             return Timed(t, ss, q, qdot, qddot, T, factor, ratios)
         if not inside:
@@ -420,7 +420,7 @@ def conservative(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
         d1 = path(ss, 1)
         qdot = d1 * sd[:, None]
         qddot = path(ss, 2) * (sd * sd)[:, None] + d1 * sdd[:, None]
-        if lower is not None and upper is not None and not ((q >= lower - 1e-9) & (q <= upper + 1e-9)).all():
+        if not _pinned(q, ss, s, Q, lower, upper):
             raise TimingError("the timed path leaves the joint limits (the geometric path does)")
         ratios = envelope_ratios(q, dt, v, a)
         if ratios[0] <= 1.0 and ratios[1] <= 1.0:
@@ -428,6 +428,22 @@ def conservative(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
                          method="conservative (pchip)" if shape_preserving else "conservative")
         V, A = 0.9 * V, 0.9 * A
     raise TimingError(f"no conservative timing passed the envelope after {attempts} attempts")
+
+
+def _pinned(q: np.ndarray, ss: np.ndarray, s: np.ndarray, Q: np.ndarray, lower: np.ndarray | None,
+            upper: np.ndarray | None) -> bool:
+    """Make the samples ``q`` (N, n) at path parameters ``ss`` meet the path's ends and limits exactly, in place:
+    the rows at ``s[0]`` / ``s[-1]`` become ``Q[0]`` / ``Q[-1]`` (the spline evaluated there differs from its
+    end knots by rounding, a few ulp), and, with limits given, rows within 1e-9 of a limit are put on it.
+    Returns False where a row leaves the limits by more (the geometric path does)."""
+    q[ss <= s[0]] = Q[0]
+    q[ss >= s[-1]] = Q[-1]
+    if lower is None or upper is None:
+        return True
+    if not ((q >= lower - 1e-9) & (q <= upper + 1e-9)).all():
+        return False
+    np.clip(q, lower, upper, out=q)
+    return True
 
 
 def _trapezoid(L: float, V: float, A: float, dt: float):
