@@ -205,3 +205,27 @@ def test_a_start_in_self_contact_names_the_way_out():
     assert not checker.collision.in_collision(home, 0.0)  # (another pair lies inside the margin: escaped)
     allowed = plan_motion(z1, home, goal, options=MotionOptions(time_limit=1.0), validity=checker)
     assert allowed.status is not PlanStatus.START_INVALID
+
+
+def test_an_endpoint_on_the_map_and_in_contact_is_refused_for_its_contact():
+    """UR5 at its lower limits is both singular (σ ratio 1e-25) and in contact (forearm on the base):
+    no escape leaves a contact, so both planners refuse it as a collision and say so, where the reason
+    was "start on the singular map" / "unavoidable singularity" beside a message "(in contact)"."""
+    pytest.importorskip("example_robot_data")
+    import pnskit
+    from pnskit.plan import PlanStatus
+
+    ur5 = pnskit.load_robot("ur5")
+    q, free = ur5.lower.copy(), np.array([0.3, -1.2, 1.4, -1.7, -1.5, 0.2])
+    checker = ValidityChecker(ur5, clearance=0.005)
+    assert checker.ratio(q)[0] < checker.ratio_min and checker.collision.in_collision(q, 0.0)
+    for start, goal, which in ((q, free, "start"), (free, q, "goal")):
+        out = plan_motion(ur5, start, goal, options=MotionOptions(time_limit=1.0), validity=checker)
+        assert out.status is (PlanStatus.START_INVALID if which == "start" else PlanStatus.GOAL_INVALID)
+        assert out.reason == f"{which} in collision", out.reason
+        assert out.message.startswith(f"the {which} is in collision: ") and "singular map" in out.message
+    M = ur5.placement(q)
+    line = [M, pin.SE3(M.rotation, M.translation + np.array([0.0, 0.0, 0.02]))]
+    path = plan_path(ur5, q, line, validity=checker)
+    assert path.status is PlanStatus.START_INVALID and path.reason == "collision", path.reason
+    assert path.message.startswith("the start is in collision: ") and "singular map" in path.message

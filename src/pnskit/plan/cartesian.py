@@ -540,7 +540,13 @@ def plan_path(arm: Arm, q0, path, obstacles: Obstacle | Iterable[Obstacle] = (),
                     return out
             why += f"; no self-motion of ≤ {escape_radius:g} rad leaves it monotonically (escape_radius)"
         if why:
-            reason = _START_REASON[checker.reasons(q_start[None, :], floor=1.0)[0] or LIMIT]
+            # in contact: the contact refuses it (no escape is tried), whatever the first failed check
+            reason = COLLIDES if in_contact else _START_REASON[checker.reasons(q_start[None, :], floor=1.0)[0] or LIMIT]
+            cm = checker.collision
+            if cm is not None and in_contact and not why.startswith("in collision"):
+                d, k = cm.min_distance(q_start)
+                a, b = cm.pairs[k]
+                why = f"in collision: {a} and {b} at {d * 1e3:.1f} mm (in contact); {why}"
             return _result(arm, search, np.array([0.0]), q_start[None, :], 0.0, reason,
                            f"the start is {why}", info, started, rate, velocity_scale, acceleration_scale,
                            status=PlanStatus.START_INVALID)

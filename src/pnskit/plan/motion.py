@@ -261,12 +261,24 @@ def _escapes(checker: ValidityChecker, q: np.ndarray, which: str, radius: float,
     status = PlanStatus.START_INVALID if which == "start" else PlanStatus.GOAL_INVALID
     reason = f"{which} {_KIND[checker.reasons(q[None, :], floor=1.0)[0] or LIMIT]}"
     if checker.collision is not None and checker.collision.in_collision(q, 0.0):
-        return [], status, reason, f"the {which} is {why} (in contact){_allow_hint(checker, q)}"
+        # the contact is what refuses it (no escape leaves a contact), whatever the first failed check
+        return [], status, f"{which} {_KIND[COLLISION]}", (f"the {which} is {_contact(checker, q)} (in contact)"
+                                                          f"{'' if why.startswith('in collision') else '; ' + why}"
+                                                          f"{_allow_hint(checker, q)}")
     found = escapes(checker, q, radius, seed=seed) or bent_escapes(checker, q, radius)
     if not found:
         return [], status, reason, (f"the {which} is {why}, and no escape of ≤ {radius:g} rad (straight, or bent "
                                     "around the obstacles) leaves it monotonically (escape_radius)")
     return found, None, "", ""
+
+
+def _contact(checker: ValidityChecker, q: np.ndarray) -> str:
+    """The closest pair at ``q`` in words (as :meth:`ValidityChecker.describe` says a collision)."""
+    cm = checker.collision
+    assert cm is not None
+    d, k = cm.min_distance(q)
+    a, b = cm.pairs[k]
+    return f"in collision: {a} and {b} at {d * 1e3:.1f} mm (clearance {checker.clearance * 1e3:.1f} mm)"
 
 
 def _allow_hint(checker: ValidityChecker, q: np.ndarray) -> str:
