@@ -92,6 +92,11 @@ def test_object_pose_fixed_frames_lists_meshes_and_the_acm():
     (lambda d: d["world"]["collision_objects"][0]["primitives"][0].update(type=4), "cone is not supported"),
     (lambda d: d["world"]["collision_objects"][0]["primitives"][0].update(dimensions=[0.1]), "2 finite numbers"),
     (lambda d: d["world"]["collision_objects"][0]["primitives"][0].update(dimensions=[-1, 0.1]), "positive"),
+    # YAML's true read as 1 m (a cylinder 1 m high), and as primitive type 1 (a box)
+    (lambda d: d["world"]["collision_objects"][0]["primitives"][0].update(dimensions=[True, 0.1]), "not a number"),
+    (lambda d: d["world"]["collision_objects"][0]["primitive_poses"][0].update(position=[0, False, 0]),
+     "not a number"),
+    (lambda d: d["world"]["collision_objects"][0]["primitives"][0].update(type=True), "True is not supported"),
     (lambda d: d["world"]["collision_objects"][0]["header"].update(frame_id="camera"), "'camera' is neither"),
     # a header that is not a mapping was an AttributeError ('float' object has no attribute 'get')
     (lambda d: d["world"]["collision_objects"][2].update(header=3.5),

@@ -157,6 +157,9 @@ def _numbers(value, n: int, where: str, keys: str) -> np.ndarray:
         if missing:
             raise InputError(f"{where} lacks {', '.join(missing)}")
         value = [value[k] for k in keys]
+    items = value if isinstance(value, (list, tuple)) else [value]
+    if any(isinstance(x, (bool, np.bool_)) for x in items):  # YAML's true/false would read as 1 m / 0 m
+        raise InputError(f"{where} must be {n} numbers, got {value!r} (true/false is not a number)")
     try:
         out = np.array(value, dtype=float).reshape(-1)
     except (TypeError, ValueError):
@@ -241,7 +244,7 @@ def _primitive(p, where: str) -> tuple[str, np.ndarray]:
     if not isinstance(p, Mapping) or "type" not in p:
         raise InputError(f"{where} must be a SolidPrimitive (type, dimensions), got {p!r}")
     t = p["type"]
-    kind = _PRIMITIVES.get(t) if isinstance(t, int) else str(t).lower()
+    kind = _PRIMITIVES.get(t) if isinstance(t, int) and not isinstance(t, bool) else str(t).lower()
     if kind not in _DIMS:
         shown = kind if kind == "cone" else repr(t)
         raise InputError(f"{where}: primitive type {shown} is not supported (box, sphere, cylinder)")
