@@ -263,3 +263,19 @@ def test_the_geometry_data_is_built_at_the_first_query_and_the_fixed_bodies_chec
         for i in lazy._fixed:
             assert np.allclose(placements[i].homogeneous, lazy.geometry_model.geometryObjects[i].placement.homogeneous,
                                atol=1e-15)
+
+
+@pytest.mark.parametrize("urdf", ["so_arm_description/urdf/so100.urdf", "talos_data/robots/talos_left_arm.urdf"])
+def test_a_urdf_loaded_by_path_finds_its_package_meshes(urdf):
+    """example-robot-data's URDFs name their meshes ``package://example-robot-data/robots/…``: an arm
+    loaded by its path finds them under the URDF's ancestors (a ModelError "could not be found" before),
+    and coal measures its pairs."""
+    erd = pytest.importorskip("example_robot_data")
+    import pnskit
+
+    path = Path(erd.getModelPath(urdf)) / urdf
+    arm = pnskit.load_robot(str(path))
+    cm = CollisionModel(arm)
+    assert cm.n_arm > 1 and len(cm.pairs) > 0
+    d, _ = cm.min_distance(arm.random_configuration(np.random.default_rng(0)))
+    assert np.isfinite(d)

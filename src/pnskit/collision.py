@@ -40,7 +40,8 @@ import pinocchio as pin
 from .errors import InputError, ModelError
 from .validation import as_vector
 
-__all__ = ["Obstacle", "as_obstacles", "CollisionModel", "PairDistance", "collision_model", "DISTANCE_TOLERANCE"]
+__all__ = ["Obstacle", "as_obstacles", "CollisionModel", "PairDistance", "collision_model", "DISTANCE_TOLERANCE",
+           "urdf_package_dirs"]
 
 #: [m] GJK/EPA tolerance of the distance queries (coal's default is 1e-6).
 DISTANCE_TOLERANCE = 1e-10
@@ -626,6 +627,14 @@ def _bodies(arm, gm, srdf, allowed_pairs, self_collision: bool):
     return gm, tuple(pairs), tuple(body_joint), tuple(names)
 
 
+def urdf_package_dirs(urdf: str | Path) -> list[str]:
+    """The directories where a URDF's ``package://pkg/…`` meshes are looked for (as ``dir/pkg/…``): the
+    URDF's own ancestors (a ROS package holds its URDFs, so one ancestor holds the package; e.g.
+    example-robot-data's ``share/example-robot-data/robots/<robot>/urdf/<robot>.urdf`` names its meshes
+    ``package://example-robot-data/robots/<robot>/meshes/…``, found under ``share``)."""
+    return [str(d) for d in Path(urdf).resolve().parents]
+
+
 def _arm_geometry(arm):
     """The arm's collision ``GeometryModel`` from its source, reduced like the arm's model."""
     src = getattr(arm, "source", None) or ""
@@ -637,7 +646,7 @@ def _arm_geometry(arm):
     elif src and Path(src).is_file():
         full = pin.buildModelFromUrdf(src)
         try:
-            gm = pin.buildGeomFromUrdf(full, src, pin.GeometryType.COLLISION)
+            gm = pin.buildGeomFromUrdf(full, src, pin.GeometryType.COLLISION, package_dirs=urdf_package_dirs(src))
         except (ValueError, RuntimeError) as exc:
             raise ModelError(f"cannot read the collision geometry of {src}: {exc}") from None
     else:

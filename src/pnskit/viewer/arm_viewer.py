@@ -97,6 +97,8 @@ class ArmViewer:
         import pinocchio as pin
         from pinocchio.visualize import MeshcatVisualizer
 
+        from ..collision import urdf_package_dirs
+
         for name, value in (("ellipsoid_scale", ellipsoid_scale), ("distance_scale", distance_scale)):
             if not (np.isfinite(value) and value > 0):
                 raise InputError(f"{name} must be a positive finite number, got {value!r}")
@@ -104,7 +106,8 @@ class ArmViewer:
         if visual_model is None:
             if not arm.source:
                 raise InputError("this arm has no URDF source; pass visual_model=pinocchio.GeometryModel")
-            visual_model = pin.buildGeomFromUrdf(arm.model, arm.source, pin.GeometryType.VISUAL)
+            visual_model = pin.buildGeomFromUrdf(arm.model, arm.source, pin.GeometryType.VISUAL,
+                                                 package_dirs=urdf_package_dirs(arm.source))
         self.visual_model = visual_model
         self.ellipsoid_scale = float(ellipsoid_scale)
         self.distance_scale = float(distance_scale)
