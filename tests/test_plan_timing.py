@@ -238,3 +238,8 @@ def test_the_timed_samples_meet_the_path_ends_and_the_limits_exactly(timing):
         out = timing(s, Q, v, a, DT, lower, upper)
         assert np.array_equal(out.q[0], Q[0]) and np.array_equal(out.q[-1], Q[-1])
         assert (out.q >= lower).all() and (out.q <= upper).all()
+    # UR5's escape onto its elbow-straight goal (q₃ = 0): the last sample fell a rounding short of the path's
+    # end and ended at q₃ = 1.4e-17
+    Q = np.array([[0.3, -1.2, 0.09, -1.7, -1.5, 0.2], [0.3, -1.2, 0.0, -1.7, -1.5, 0.2]])
+    out = timing(np.array([0.0, 1.0]), Q, np.array([3.15] * 3 + [3.2] * 3), np.array([6.3] * 3 + [6.4] * 3), DT)
+    assert np.array_equal(out.q[-1], Q[-1]) and out.s[-1] == 1.0

@@ -433,11 +433,14 @@ def conservative(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
 def _pinned(q: np.ndarray, ss: np.ndarray, s: np.ndarray, Q: np.ndarray, lower: np.ndarray | None,
             upper: np.ndarray | None) -> bool:
     """Make the samples ``q`` (N, n) at path parameters ``ss`` meet the path's ends and limits exactly, in place:
-    the rows at ``s[0]`` / ``s[-1]`` become ``Q[0]`` / ``Q[-1]`` (the spline evaluated there differs from its
-    end knots by rounding, a few ulp), and, with limits given, rows within 1e-9 of a limit are put on it.
-    Returns False where a row leaves the limits by more (the geometric path does)."""
+    the first and last rows and those at ``s[0]`` / ``s[-1]`` become ``Q[0]`` / ``Q[-1]`` (the spline evaluated
+    there differs from its end knots by rounding, a few ulp; the last sample, at ⌈T/dt − 10⁻⁹⌉·dt, may fall a
+    rounding short of T and of ``s[-1]``, which ``ss[-1]`` then becomes), and, with limits given, rows within
+    1e-9 of a limit are put on it. Returns False where a row leaves the limits by more (the geometric path does)."""
+    ss[-1] = s[-1]
     q[ss <= s[0]] = Q[0]
     q[ss >= s[-1]] = Q[-1]
+    q[0] = Q[0]
     if lower is None or upper is None:
         return True
     if not ((q >= lower - 1e-9) & (q <= upper + 1e-9)).all():
