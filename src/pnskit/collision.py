@@ -3,8 +3,9 @@
 Model layer: what the planners (:mod:`pnskit.plan`) and the local collision-avoidance
 rows (:class:`pnskit.avoidance.CollisionAvoidance`) ask of the geometry.
 
-* The arm's bodies are its URDF's ``<collision>`` elements (``pinocchio.buildGeomFromUrdf``);
-  an arm from example-robot-data uses that package's collision model. The bundled arm's
+* The arm's bodies are its URDF's ``<collision>`` elements (``pinocchio.buildGeomFromUrdf``; a
+  ``package://pkg/…`` mesh is looked for under the URDF's ancestor directories, :func:`urdf_package_dirs`);
+  an arm from example-robot-data by name uses that package's collision model. The bundled arm's
   bodies are its visual cylinders grown by 1 cm (``tools/make_urdf.py``).
 * Self-collision pairs: every pair of bodies on joints that are neither equal nor
   parent and child (adjacent links touch at their joint by construction), minus the pairs
