@@ -229,3 +229,29 @@ def test_an_endpoint_on_the_map_and_in_contact_is_refused_for_its_contact():
     path = plan_path(ur5, q, line, validity=checker)
     assert path.status is PlanStatus.START_INVALID and path.reason == "collision", path.reason
     assert path.message.startswith("the start is in collision: ") and "singular map" in path.message
+
+
+def test_obstacles_or_criteria_beside_a_prebuilt_checker_are_refused_not_ignored(arm):
+    """plan_motion / plan_path with validity= used the checker alone: a ball passed beside it, or a 5 cm
+    clearance in the options, was silently dropped (never checked). Now an InputError
+    says so; the checker's own obstacles and criteria beside it are accepted."""
+    from pnskit.plan import PathOptions, ValidityOptions
+
+    q = np.clip(arm.neutral() + 0.2, arm.lower, arm.upper)
+    ball = Obstacle.sphere(0.1, arm.position(q) + np.array([0.0, 0.0, 0.3]))
+    bare = ValidityChecker(arm, clearance=0.005)
+    with pytest.raises(InputError, match="does not hold"):
+        plan_motion(arm, q, q, [ball], validity=bare)
+    with pytest.raises(InputError, match="differ from those of the checker"):
+        plan_motion(arm, q, q, options=MotionOptions(validity=ValidityOptions(clearance=0.05)), validity=bare)
+    M = arm.placement(q)
+    line = [M, pin.SE3(M.rotation, M.translation + np.array([0.0, 0.0, 0.01]))]
+    with pytest.raises(InputError, match="does not hold"):
+        plan_path(arm, q, line, [ball], validity=bare)
+    with pytest.raises(InputError, match="validity must be a ValidityChecker"):
+        plan_path(arm, q, line, validity=ValidityOptions())
+    held = ValidityChecker.from_options(arm, [ball], ValidityOptions(clearance=0.005))
+    same = plan_motion(arm, q, q, [Obstacle.sphere(0.1, ball.placement.translation)],
+                       MotionOptions(validity=ValidityOptions(clearance=0.005)), validity=held)
+    assert same.success and same.obstacles == held.obstacles
+    assert plan_path(arm, q, line, validity=held, options=PathOptions(step_length=0.005)).info["clearance"] == 0.005

@@ -504,7 +504,8 @@ def plan_path(arm: Arm, q0, path, obstacles: Obstacle | Iterable[Obstacle] = (),
         options: :class:`PathOptions` (seed, rate, speed scales, escape radius, stations, beam, tolerances,
             and the validity criteria as :class:`~pnskit.plan.validity.ValidityOptions`); default
             ``PathOptions()``.
-        validity: a prebuilt :class:`ValidityChecker` (then ``obstacles`` and ``options.validity`` are its).
+        validity: a prebuilt :class:`ValidityChecker` (then ``obstacles`` and ``options.validity`` are its:
+            other obstacles or non-default criteria beside it raise :class:`~pnskit.errors.InputError`).
         progress: show a progress bar over the stations (rich).
         **deprecated: the flat keywords of the previous release (``seed=``, ``ratio_min=``, ``clearance=``,
             …), merged into ``options`` with a DeprecationWarning (a keyword that contradicts a field
@@ -520,7 +521,7 @@ def plan_path(arm: Arm, q0, path, obstacles: Obstacle | Iterable[Obstacle] = (),
     if arm.nq < 6:
         raise InputError(f"plan_path needs an arm with ≥ 6 joints for a 6-D pose path; this one has {arm.nq}")
     obstacles = as_obstacles(obstacles)  # one Obstacle or a list of them
-    checker = validity if validity is not None else ValidityChecker.from_options(arm, obstacles, opts.validity)
+    checker = ValidityChecker.for_planner("plan_path", arm, obstacles, opts.validity, validity)
     start_pose = None if q0 is None else arm.placement(arm.check_q(q0, "q0"), checker.frame)
     cpath = CartesianPath(path, start=start_pose)
     q_start = _check_start(arm, q0, cpath, checker, opts)

@@ -157,7 +157,8 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
         options: :class:`MotionOptions` (planner, seed, time limit, resolution, rate, speed scales, escape
             radius, and the validity criteria as :class:`~pnskit.plan.validity.ValidityOptions`); default
             ``MotionOptions()``.
-        validity: a prebuilt :class:`ValidityChecker` (then ``obstacles`` and ``options.validity`` are its).
+        validity: a prebuilt :class:`ValidityChecker` (then ``obstacles`` and ``options.validity`` are its:
+            other obstacles or non-default criteria beside it raise :class:`~pnskit.errors.InputError`).
         **deprecated: the flat keywords of the previous release (``seed=``, ``clearance=``, …), merged into
             ``options`` with a DeprecationWarning (a keyword that contradicts a field ``options`` sets:
             :class:`~pnskit.errors.InputError`); removed in the next release.
@@ -180,7 +181,7 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
     qs, qg = arm.check_within_limits(q_start, "q_start"), arm.check_within_limits(q_goal, "q_goal")
     qs, qg = np.clip(qs, arm.lower, arm.upper), np.clip(qg, arm.lower, arm.upper)
     obstacles = as_obstacles(obstacles)  # one Obstacle or a list of them
-    checker = validity if validity is not None else ValidityChecker.from_options(arm, obstacles, o.validity)
+    checker = ValidityChecker.for_planner("plan_motion", arm, obstacles, o.validity, validity)
     dt = 1.0 / rate
     info: dict = {"planner": planner, "seed": seed, "resolution": resolution, "singular": checker.singular.value,
                   "ratio_min": checker.ratio_min, "clearance": checker.clearance}

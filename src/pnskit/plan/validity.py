@@ -193,6 +193,28 @@ class ValidityChecker:
         self._distance = self._map_distance(manifolds) if singular in ("map", "both") else None
 
     @classmethod
+    def for_planner(cls, caller: str, arm: Arm, obstacles: tuple[Obstacle, ...], options: ValidityOptions,
+                    validity: ValidityChecker | None) -> ValidityChecker:
+        """The checker a planner uses: ``validity`` (a prebuilt checker) or the one of ``options`` around
+        ``obstacles``. With ``validity`` given, obstacles other than its own or ``options`` other than the
+        defaults and its criteria raise :class:`~pnskit.errors.InputError` (they would be ignored)."""
+        if validity is None:
+            return cls.from_options(arm, obstacles, options)
+        if not isinstance(validity, ValidityChecker):
+            raise InputError(f"{caller}(): validity must be a ValidityChecker, got {type(validity).__name__}")
+
+        def shapes(obs) -> list[dict]:  # names aside: unnamed obstacles are named when a model is built
+            return [{k: v for k, v in o.to_dict().items() if k != "name"} for o in obs]
+
+        if obstacles and shapes(obstacles) != shapes(validity.obstacles):
+            raise InputError(f"{caller}(): obstacles given beside validity= that the checker does not hold; "
+                             "build the ValidityChecker around them, or pass the obstacles only")
+        if options != ValidityOptions() and options != validity.options:
+            raise InputError(f"{caller}(): the options' validity criteria {options.as_dict()} differ from those of "
+                             f"the checker given as validity= {validity.options.as_dict()}; set them in one place")
+        return validity
+
+    @classmethod
     def from_options(cls, arm: Arm, obstacles: Obstacle | Iterable[Obstacle] = (),
                      options: ValidityOptions | None = None, **kwargs) -> ValidityChecker:
         """The checker of ``options`` (default ``ValidityOptions()``) around ``obstacles``;
