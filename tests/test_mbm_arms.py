@@ -167,3 +167,41 @@ def test_ur5_standard_start_is_singular_and_plans_through_the_escape():
     ratio = np.array([(lambda v: v[-1] / v[0])(np.linalg.svd(arm.jacobian(q), compute_uv=False)) for q in traj.q[::5]])
     k = int(np.argmax(ratio >= 5e-3))
     assert k > 0 and (ratio[k:] >= 5e-3 * (1 - 1e-9)).all()
+
+
+def test_an_escaped_start_is_not_reported_separated_while_an_escape_into_the_goals_region_exists():
+    """UR5's upright start lies on its elbow and shoulder families at once; the goal of bookshelf_tall #72
+    lies in the region where both signs are negative, which no direction of the first escapes reaches (all
+    their pairs with the goal separated: "separated by the singular map" was reported, a proof of nothing
+    for an end on the map). An escape along e₂ − e₃ does reach it (the ratio rising, σ by numpy's SVD), and
+    the plan goes through it: every control sample free by coal, the ratio ≥ the floor after the escape."""
+    pytest.importorskip("ompl")
+    from pnskit.collision import CollisionModel
+    from pnskit.plan import MotionOptions, PlanStatus, ValidityChecker, load_scene, plan_motion
+
+    p = next(p for p in _problems("ur5")["problems"] if p["scene"] == "bookshelf_tall_ur5" and p["index"] == 72)
+    arm = load_arm(DATA / "ur5_spherized.urdf")
+    cm = CollisionModel(arm, load_scene(p).obstacles, allowed_pairs=[("base_link_0", "upper_arm_link_4")])
+    checker = ValidityChecker(arm, collision=cm, clearance=0.005)
+    qs, qg = np.array(p["q_start"]), np.array(p["q_goal"])
+
+    def ratio(q):
+        s = np.linalg.svd(arm.jacobian(q), compute_uv=False)
+        return s[-1] / s[0]
+
+    def signs(q):  # UR5: det J = c · sin q₃ · sin q₅ · shoulder factor
+        d = np.linalg.det(arm.jacobian(q))
+        return np.sign(np.sin(q[2])), np.sign(np.sin(q[4])), np.sign(d * np.sin(q[2]) * np.sin(q[4]))
+
+    d = np.array([0.0, 1.0, -1.0, 0.0, 0.0, 0.0]) / np.sqrt(2.0)
+    line = qs + np.arange(0.0, 0.3, 1e-3)[:, None] * d
+    r = np.array([ratio(q) for q in line])
+    k = int(np.argmax(r >= 7.5e-3))
+    assert k > 0 and (np.diff(r[:k + 1]) >= 0).all() and signs(line[k]) == signs(qg)
+    traj = plan_motion(arm, qs, qg, options=MotionOptions(time_limit=5.0, seed=0), validity=checker)
+    assert traj.status == PlanStatus.PLANNED, traj.message
+    assert np.array_equal(traj.q[0], qs) and np.array_equal(traj.q[-1], qg)
+    assert not any(cm.in_collision(q, 0.0) for q in traj.q[::5])
+    rq = np.array([ratio(q) for q in traj.q[::5]])
+    j = int(np.argmax(rq >= 5e-3))
+    assert j > 0 and (rq[j:] >= 5e-3 * (1 - 1e-9)).all()

@@ -100,7 +100,7 @@ def needs_escape(checker: ValidityChecker, q: np.ndarray, floor: float = 1.0) ->
     return singular, bool(margin)
 
 
-def _directions(checker: ValidityChecker, q: np.ndarray, seed: int) -> np.ndarray:
+def _directions(checker: ValidityChecker, q: np.ndarray, seed: int, extra: np.ndarray | None = None) -> np.ndarray:
     n = len(q)
     cands = []
     _, g = sigma_ratio_gradient(checker.kernel, np.ascontiguousarray(q, dtype=float))
@@ -113,6 +113,8 @@ def _directions(checker: ValidityChecker, q: np.ndarray, seed: int) -> np.ndarra
     eye = np.eye(n)
     cands += list(eye) + list(-eye)
     cands += list(np.random.default_rng(seed).standard_normal((RANDOM_DIRECTIONS, n)))
+    if extra is not None:
+        cands += list(np.asarray(extra, dtype=float).reshape(-1, n))
     out: list[np.ndarray] = []
     for c in cands:
         norm = float(np.linalg.norm(c))
@@ -124,18 +126,19 @@ def _directions(checker: ValidityChecker, q: np.ndarray, seed: int) -> np.ndarra
 
 
 def escapes(checker: ValidityChecker, q0: np.ndarray, radius: float = DEFAULT_ESCAPE_RADIUS, *, seed: int = 0,
-            limit: int = 8, floor: float = 1.0) -> list[Escape]:
+            limit: int = 8, floor: float = 1.0, directions: np.ndarray | None = None) -> list[Escape]:
     """Up to ``limit`` verified escape segments from ``q0`` (module doc), shortest first; ``[]`` if none.
 
     ``q0`` must be inside the limits and not in contact (the caller checks); for a valid ``q0``
     there is nothing to escape and this returns ``[]`` too. ``floor`` > 1: a ``q0`` that holds the
     singular criterion but not ``floor`` × its bounds (the band the search's motion checks exclude,
-    :data:`~pnskit.plan.validity.RATIO_MARGIN`) is escaped as a singular one is (r never decreasing)."""
+    :data:`~pnskit.plan.validity.RATIO_MARGIN`) is escaped as a singular one is (r never decreasing).
+    ``directions``: (k, n) more directions to try (any length; normalised) after the module doc's."""
     q0 = np.ascontiguousarray(q0, dtype=float)
     singular, margin = needs_escape(checker, q0, floor)
     if not (singular or margin):
         return []
-    D = _directions(checker, q0, seed)
+    D = _directions(checker, q0, seed, directions)
     lam = np.arange(0.0, radius + 1e-12, ESCAPE_STEP)
     m, nd = len(lam), len(D)
     r = np.zeros((nd, m))

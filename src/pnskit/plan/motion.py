@@ -34,7 +34,9 @@ obstacles of the configuration space):
 Planning failures are *reported* (``fraction = 0`` and ``reason``): an invalid start or goal
 (``"start in collision"``, ``"goal on the singular map"``, …), start and goal on opposite sides
 of a singular set that every joint path must cross (``"separated by the singular map"``, proved
-before any search: :meth:`~pnskit.plan.validity.ValidityChecker.separation`) or no path within
+before any search: :meth:`~pnskit.plan.validity.ValidityChecker.separation`; where an endpoint on the map was
+escaped and every pair of escaped ends is separated, more escapes are tried first — toward the other end and
+along every ±eᵢ ± eⱼ, :func:`_wider_escapes` — since an end on the map borders every region around it) or no path within
 ``time_limit`` (``"no path found"``); malformed input raises :class:`~pnskit.errors.InputError`.
 """
 
@@ -68,6 +70,8 @@ __all__ = ["plan_motion", "MotionOptions", "OMPLPlanner", "PLANNERS", "MAX_REFIN
 SIMPLIFY_COMPILED = "reduceVertices"
 #: Rounds of polyline subdivision before falling back to stopping at the waypoints (module doc, step 4).
 MAX_REFINEMENTS = 6
+#: Escape segments per endpoint tried where every pair of the first ones is separated (:func:`_wider_escapes`).
+WIDER_ESCAPES = 32
 #: plan_motion's keywords of 0.1, now fields of MotionOptions (and of its ValidityOptions).
 _FLAT = frozenset({"planner", "seed", "time_limit", "ratio_min", "singular", "d_circ", "clearance", "resolution",
                    "rate", "velocity_scale", "acceleration_scale", "escape_radius"})
@@ -199,6 +203,10 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
         return _finish(arm, checker, Timed.at_rest(qs), 1.0, "", "", info, started, dt,
                        np.array([qs]))
     chosen, apart = _unseparated(checker, qs, qg, ends[0], ends[1])
+    if chosen is None and any(e is not None for end in ends for e in end):  # the escapes tried, not the ends
+        ends = [_wider_escapes(checker, qs, qg, ends[0], escape_radius, seed),
+                _wider_escapes(checker, qg, qs, ends[1], escape_radius, seed)]
+        chosen, apart = _unseparated(checker, qs, qg, ends[0], ends[1])
     if chosen is None:
         return _failure(arm, qs, checker, PlanStatus.SEPARATED_BY_MAP, "separated by the singular map", apart, info,
                         started)
@@ -280,6 +288,29 @@ def _contact(checker: ValidityChecker, q: np.ndarray) -> str:
     d, k = cm.min_distance(q)
     a, b = cm.pairs[k]
     return f"in collision: {a} and {b} at {d * 1e3:.1f} mm (clearance {checker.clearance * 1e3:.1f} mm)"
+
+
+def _wider_escapes(checker: ValidityChecker, q: np.ndarray, other: np.ndarray, found: list, radius: float,
+                   seed: int) -> list:
+    """``found`` (an endpoint's escapes, :func:`_escapes`) and more, where every pair of the first ones was
+    separated: a separation of escaped ends proves nothing of an endpoint on the map, which borders every
+    region around it, and the first escapes (the shortest :data:`WIDER_ESCAPES` of the module's directions)
+    can miss the region of the other end — UR5's upright start lies on its elbow and shoulder families, and
+    the region of elbow and shoulder signs both negative begins along e₂ − e₃, no direction tried there
+    (MBM bookshelf_thin #71). Tried: the direction toward ``other`` and every ±eᵢ ± eⱼ, up to
+    :data:`WIDER_ESCAPES` segments."""
+    if all(e is None for e in found):
+        return found  # valid as it is: nothing escaped
+    n = len(q)
+    pairs = [s * np.eye(n)[i] + t * np.eye(n)[j] for i in range(n) for j in range(i + 1, n)
+             for s in (1.0, -1.0) for t in (1.0, -1.0)]
+    floor = RATIO_MARGIN if any(e is None for e in found) else 1.0  # a valid end in the band: rising escapes
+    more = escapes(checker, q, radius, seed=seed, floor=floor, limit=WIDER_ESCAPES,
+                   directions=np.array([other - q] + pairs))
+    have = [e.end for e in found if e is not None]
+    new = [e for e in more if not any(np.array_equal(e.end, h) for h in have)]
+    keep_valid = [None] if any(e is None for e in found) else []
+    return [e for e in found if e is not None] + new + keep_valid
 
 
 def _allow_hint(checker: ValidityChecker, q: np.ndarray) -> str:
