@@ -205,3 +205,53 @@ def test_a_start_in_self_contact_names_the_way_out():
     assert not checker.collision.in_collision(home, 0.0)  # (another pair lies inside the margin: escaped)
     allowed = plan_motion(z1, home, goal, options=MotionOptions(time_limit=1.0), validity=checker)
     assert allowed.status is not PlanStatus.START_INVALID
+
+
+def test_an_endpoint_on_the_map_and_in_contact_is_refused_for_its_contact():
+    """UR5 at its lower limits is both singular (σ ratio 1e-25) and in contact (forearm on the base):
+    no escape leaves a contact, so both planners refuse it as a collision and say so, where the reason
+    was "start on the singular map" / "unavoidable singularity" beside a message "(in contact)"."""
+    pytest.importorskip("example_robot_data")
+    import pnskit
+    from pnskit.plan import PlanStatus
+
+    ur5 = pnskit.load_robot("ur5")
+    q, free = ur5.lower.copy(), np.array([0.3, -1.2, 1.4, -1.7, -1.5, 0.2])
+    checker = ValidityChecker(ur5, clearance=0.005)
+    assert checker.ratio(q)[0] < checker.ratio_min and checker.collision.in_collision(q, 0.0)
+    for start, goal, which in ((q, free, "start"), (free, q, "goal")):
+        out = plan_motion(ur5, start, goal, options=MotionOptions(time_limit=1.0), validity=checker)
+        assert out.status is (PlanStatus.START_INVALID if which == "start" else PlanStatus.GOAL_INVALID)
+        assert out.reason == f"{which} in collision", out.reason
+        assert out.message.startswith(f"the {which} is in collision: ") and "singular map" in out.message
+    M = ur5.placement(q)
+    line = [M, pin.SE3(M.rotation, M.translation + np.array([0.0, 0.0, 0.02]))]
+    path = plan_path(ur5, q, line, validity=checker)
+    assert path.status is PlanStatus.START_INVALID and path.reason == "collision", path.reason
+    assert path.message.startswith("the start is in collision: ") and "singular map" in path.message
+
+
+def test_obstacles_or_criteria_beside_a_prebuilt_checker_are_refused_not_ignored(arm):
+    """plan_motion / plan_path with validity= used the checker alone: a ball passed beside it, or a 5 cm
+    clearance in the options, was silently dropped (never checked). Now an InputError
+    says so; the checker's own obstacles and criteria beside it are accepted."""
+    from pnskit.plan import PathOptions, ValidityOptions
+
+    q = np.clip(arm.neutral() + 0.2, arm.lower, arm.upper)
+    ball = Obstacle.sphere(0.1, arm.position(q) + np.array([0.0, 0.0, 0.3]))
+    bare = ValidityChecker(arm, clearance=0.005)
+    with pytest.raises(InputError, match="does not hold"):
+        plan_motion(arm, q, q, [ball], validity=bare)
+    with pytest.raises(InputError, match="differ from those of the checker"):
+        plan_motion(arm, q, q, options=MotionOptions(validity=ValidityOptions(clearance=0.05)), validity=bare)
+    M = arm.placement(q)
+    line = [M, pin.SE3(M.rotation, M.translation + np.array([0.0, 0.0, 0.01]))]
+    with pytest.raises(InputError, match="does not hold"):
+        plan_path(arm, q, line, [ball], validity=bare)
+    with pytest.raises(InputError, match="validity must be a ValidityChecker"):
+        plan_path(arm, q, line, validity=ValidityOptions())
+    held = ValidityChecker.from_options(arm, [ball], ValidityOptions(clearance=0.005))
+    same = plan_motion(arm, q, q, [Obstacle.sphere(0.1, ball.placement.translation)],
+                       MotionOptions(validity=ValidityOptions(clearance=0.005)), validity=held)
+    assert same.success and same.obstacles == held.obstacles
+    assert plan_path(arm, q, line, validity=held, options=PathOptions(step_length=0.005)).info["clearance"] == 0.005

@@ -3,8 +3,9 @@
 Model layer: what the planners (:mod:`pnskit.plan`) and the local collision-avoidance
 rows (:class:`pnskit.avoidance.CollisionAvoidance`) ask of the geometry.
 
-* The arm's bodies are its URDF's ``<collision>`` elements (``pinocchio.buildGeomFromUrdf``);
-  an arm from example-robot-data uses that package's collision model. The bundled arm's
+* The arm's bodies are its URDF's ``<collision>`` elements (``pinocchio.buildGeomFromUrdf``; a
+  ``package://pkg/…`` mesh is looked for under the URDF's ancestor directories, :func:`urdf_package_dirs`);
+  an arm from example-robot-data by name uses that package's collision model. The bundled arm's
   bodies are its visual cylinders grown by 1 cm (``tools/make_urdf.py``).
 * Self-collision pairs: every pair of bodies on joints that are neither equal nor
   parent and child (adjacent links touch at their joint by construction), minus the pairs
@@ -40,7 +41,8 @@ import pinocchio as pin
 from .errors import InputError, ModelError
 from .validation import as_vector
 
-__all__ = ["Obstacle", "as_obstacles", "CollisionModel", "PairDistance", "collision_model", "DISTANCE_TOLERANCE"]
+__all__ = ["Obstacle", "as_obstacles", "CollisionModel", "PairDistance", "collision_model", "DISTANCE_TOLERANCE",
+           "urdf_package_dirs"]
 
 #: [m] GJK/EPA tolerance of the distance queries (coal's default is 1e-6).
 DISTANCE_TOLERANCE = 1e-10
@@ -626,6 +628,14 @@ def _bodies(arm, gm, srdf, allowed_pairs, self_collision: bool):
     return gm, tuple(pairs), tuple(body_joint), tuple(names)
 
 
+def urdf_package_dirs(urdf: str | Path) -> list[str]:
+    """The directories where a URDF's ``package://pkg/…`` meshes are looked for (as ``dir/pkg/…``): the
+    URDF's own ancestors (a ROS package holds its URDFs, so one ancestor holds the package; e.g.
+    example-robot-data's ``share/example-robot-data/robots/<robot>/urdf/<robot>.urdf`` names its meshes
+    ``package://example-robot-data/robots/<robot>/meshes/…``, found under ``share``)."""
+    return [str(d) for d in Path(urdf).resolve().parents]
+
+
 def _arm_geometry(arm):
     """The arm's collision ``GeometryModel`` from its source, reduced like the arm's model."""
     src = getattr(arm, "source", None) or ""
@@ -637,7 +647,7 @@ def _arm_geometry(arm):
     elif src and Path(src).is_file():
         full = pin.buildModelFromUrdf(src)
         try:
-            gm = pin.buildGeomFromUrdf(full, src, pin.GeometryType.COLLISION)
+            gm = pin.buildGeomFromUrdf(full, src, pin.GeometryType.COLLISION, package_dirs=urdf_package_dirs(src))
         except (ValueError, RuntimeError) as exc:
             raise ModelError(f"cannot read the collision geometry of {src}: {exc}") from None
     else:

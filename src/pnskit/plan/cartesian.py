@@ -518,7 +518,8 @@ def plan_path(arm: Arm, q0, path, obstacles: Obstacle | Iterable[Obstacle] = (),
         options: :class:`PathOptions` (seed, rate, speed scales, escape radius, stations, beam, tolerances,
             and the validity criteria as :class:`~pnskit.plan.validity.ValidityOptions`); default
             ``PathOptions()``.
-        validity: a prebuilt :class:`ValidityChecker` (then ``obstacles`` and ``options.validity`` are its).
+        validity: a prebuilt :class:`ValidityChecker` (then ``obstacles`` and ``options.validity`` are its:
+            other obstacles or non-default criteria beside it raise :class:`~pnskit.errors.InputError`).
         progress: show a progress bar over the stations (rich).
         **deprecated: the flat keywords of the previous release (``seed=``, ``ratio_min=``, ``clearance=``,
             …), merged into ``options`` with a DeprecationWarning (a keyword that contradicts a field
@@ -534,7 +535,7 @@ def plan_path(arm: Arm, q0, path, obstacles: Obstacle | Iterable[Obstacle] = (),
     if arm.nq < 6:
         raise InputError(f"plan_path needs an arm with ≥ 6 joints for a 6-D pose path; this one has {arm.nq}")
     obstacles = as_obstacles(obstacles)  # one Obstacle or a list of them
-    checker = validity if validity is not None else ValidityChecker.from_options(arm, obstacles, opts.validity)
+    checker = ValidityChecker.for_planner("plan_path", arm, obstacles, opts.validity, validity)
     start_pose = None if q0 is None else arm.placement(arm.check_q(q0, "q0"), checker.frame)
     cpath = CartesianPath(path, start=start_pose)
     q_start = _check_start(arm, q0, cpath, checker, opts)
@@ -554,7 +555,13 @@ def plan_path(arm: Arm, q0, path, obstacles: Obstacle | Iterable[Obstacle] = (),
                     return out
             why += f"; no self-motion of ≤ {escape_radius:g} rad leaves it monotonically (escape_radius)"
         if why:
-            reason = _START_REASON[checker.reasons(q_start[None, :], floor=1.0)[0] or LIMIT]
+            # in contact: the contact refuses it (no escape is tried), whatever the first failed check
+            reason = COLLIDES if in_contact else _START_REASON[checker.reasons(q_start[None, :], floor=1.0)[0] or LIMIT]
+            cm = checker.collision
+            if cm is not None and in_contact and not why.startswith("in collision"):
+                d, k = cm.min_distance(q_start)
+                a, b = cm.pairs[k]
+                why = f"in collision: {a} and {b} at {d * 1e3:.1f} mm (in contact); {why}"
             return _result(arm, search, np.array([0.0]), q_start[None, :], 0.0, reason,
                            f"the start is {why}", info, started, rate, velocity_scale, acceleration_scale,
                            status=PlanStatus.START_INVALID)
