@@ -123,6 +123,11 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
     Section("bench_mbm_all", "bench_mbm.py", "MotionBenchMaker's Panda set, all 700 problems: plan_motion",
             "`bench_mbm.py --no-baseline --name bench_mbm_all`: every problem of the 7 scenes, plan_motion alone "
             "(the hand-assembled OMPL + coal takes up to 10 s a problem: see the table above for it), one run"),
+    Section("bench_ik_limits", "bench_ik_limits.py", "IK inside the joint limits (proxsuite) against the unconstrained "
+            "iteration",
+            "BatchIK.solve_within (one ProxQP box-constrained least-squares QP a Newton step) and BatchIK.solve from "
+            "the same 200 seeded starts toward 200 seeded poses; usable: converged and inside the limits; one step per "
+            "start also solved by scipy's BVLS"),
     Section("bench_mbm_path", "bench_mbm_path.py", "plan_path through MotionBenchMaker's Panda scenes, against the "
             "same lines with no obstacle",
             "E's poses along a seeded, valid joint segment from each problem's goal (a feasible path by construction), "
