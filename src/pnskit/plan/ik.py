@@ -188,12 +188,8 @@ class BatchIK:
             big = np.abs(dq).max(axis=1)
             scale = np.where(big > max_step, max_step / np.maximum(big, 1e-300), 1.0)
             Q[idx] += dq * scale[:, None]
-            e_a, J_a, P_a, R_a = self.errors(Q[idx], p_d[idx], R_d[idx])
-            e[idx], J[idx], P[idx], R[idx] = e_a, J_a, P_a, R_a
-        ep = np.linalg.norm(e[:, :3], axis=1)
-        er = np.linalg.norm(e[:, 3:], axis=1)
-        ok = (ep <= max(tol, 1e-12) * 10) & (er <= max(tol, 1e-12) * 10) & np.isfinite(Q).all(axis=1)
-        return IKResult(Q, ep, er, ok, J, P, R)
+            self._update(Q, idx, p_d, R_d, e, J, P, R)
+        return _result(Q, e, J, P, R, tol)
 
     def solve_within(self, Q0: np.ndarray, p_d: np.ndarray, R_d: np.ndarray, lower: np.ndarray, upper: np.ndarray,
                      iterations: int = 30, tol: float = 1e-10, max_step: float = 0.3) -> IKResult:
@@ -221,17 +217,26 @@ class BatchIK:
                 lo = np.maximum(lower - Q[i], -max_step)
                 hi = np.minimum(upper - Q[i], max_step)
                 Q[i] = np.clip(Q[i] + qp.step(J[i], e[i], lo, hi), lower, upper)
-            e_a, J_a, P_a, R_a = self.errors(Q[active], p_d[active], R_d[active])
-            e[active], J[active], P[active], R[active] = e_a, J_a, P_a, R_a
-        ep = np.linalg.norm(e[:, :3], axis=1)
-        er = np.linalg.norm(e[:, 3:], axis=1)
-        ok = (ep <= max(tol, 1e-12) * 10) & (er <= max(tol, 1e-12) * 10) & np.isfinite(Q).all(axis=1)
-        return IKResult(Q, ep, er, ok, J, P, R)
+            self._update(Q, active, p_d, R_d, e, J, P, R)
+        return _result(Q, e, J, P, R, tol)
+
+    def _update(self, Q, idx, p_d, R_d, e, J, P, R) -> None:
+        """The pose error and kinematics of the rows ``idx`` of ``Q`` after a step, into ``e, J, P, R``."""
+        e_a, J_a, P_a, R_a = self.errors(Q[idx], p_d[idx], R_d[idx])
+        e[idx], J[idx], P[idx], R[idx] = e_a, J_a, P_a, R_a
 
     def null_space(self, J: np.ndarray) -> np.ndarray:
         """Orthonormal null-space bases (N, n, n − 6) of a batch of (N, 6, n) Jacobians (by SVD)."""
         _, _, Vt = np.linalg.svd(J)
         return np.transpose(Vt[:, 6:, :], (0, 2, 1))
+
+
+def _result(Q, e, J, P, R, tol: float) -> IKResult:
+    """The :class:`IKResult` of final rows: converged where both errors are within 10 × ``tol`` and q is finite."""
+    ep = np.linalg.norm(e[:, :3], axis=1)
+    er = np.linalg.norm(e[:, 3:], axis=1)
+    ok = (ep <= max(tol, 1e-12) * 10) & (er <= max(tol, 1e-12) * 10) & np.isfinite(Q).all(axis=1)
+    return IKResult(Q, ep, er, ok, J, P, R)
 
 
 class _BoxStepQP:
