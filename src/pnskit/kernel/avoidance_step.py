@@ -27,6 +27,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .buffers import matrix_at, vector_at
 from .conditioning import GUARD_NONE, GUARD_RATCHET_ESCAPE, GUARD_SAFETY, guard_row_into
 from .control_step import FLAG_ACTIVE, FLAG_RELAXED, FLAG_YIELDED, control_step_into
 from .envelope import envelope_box_into
@@ -235,46 +236,33 @@ def _views(m, n_members, n_cap, n_pad, work):
     (the PNS buffer of :func:`.step.step_layout`, the box, the query's distances and offsets, the command and
     its tightened box; the query's members and branches) and the step's scratch (sizes: :func:`buffer_sizes`)."""
     kept, kept_i, scratch, scratch_i = work
-    size = buffer_size(m)
     rows = 2 * n_members + n_cap + 2
-    o = size
-    out = kept[:size]
-    lo = kept[o:o + m]
-    hi = kept[o + m:o + 2 * m]
-    o += 2 * m
-    d = kept[o:o + n_members]
-    o += n_members
-    off = kept[o:o + n_members * m].reshape((n_members, m))
-    o += n_members * m
-    qdot = kept[o:o + m]
-    t_lo = kept[o + m:o + 2 * m]
-    t_hi = kept[o + 2 * m:o + 3 * m]
-    idx = kept_i[:n_members]
-    br = kept_i[n_members:2 * n_members]
-    o = 0
-    dm = scratch[o:o + n_pad]
-    o += n_pad
-    force = scratch[o:o + m]
-    o += m
-    A = scratch[o:o + rows * m].reshape((rows, m))
-    o += rows * m
-    row_lo = scratch[o:o + rows]
-    row_hi = scratch[o + rows:o + 2 * rows]
-    o += 2 * rows
-    s_A = scratch[o:o + 2 * n_members * m].reshape((2 * n_members, m))
-    o += 2 * n_members * m
-    s_b = scratch[o:o + 2 * n_members]
-    o += 2 * n_members
-    cap = scratch[o:o + 1]
-    g_row = scratch[o + 1:o + 1 + m]
-    g_out = scratch[o + 1 + m:o + 3 + m]
-    level = scratch_i[:rows]
-    label = scratch_i[rows:2 * rows]
-    flags = scratch_i[2 * rows:3 * rows]
-    o = 3 * rows
-    s_kind = scratch_i[o:o + 2 * n_members]
-    s_family = scratch_i[o + 2 * n_members:o + 4 * n_members]
-    label_out = scratch_i[o + 4 * n_members:o + 4 * n_members + 2 * rows]
+    out, o = vector_at(kept, 0, buffer_size(m))
+    lo, o = vector_at(kept, o, m)
+    hi, o = vector_at(kept, o, m)
+    d, o = vector_at(kept, o, n_members)
+    off, o = matrix_at(kept, o, n_members, m)
+    qdot, o = vector_at(kept, o, m)
+    t_lo, o = vector_at(kept, o, m)
+    t_hi, o = vector_at(kept, o, m)
+    idx, o = vector_at(kept_i, 0, n_members)
+    br, o = vector_at(kept_i, o, n_members)
+    dm, o = vector_at(scratch, 0, n_pad)
+    force, o = vector_at(scratch, o, m)
+    A, o = matrix_at(scratch, o, rows, m)
+    row_lo, o = vector_at(scratch, o, rows)
+    row_hi, o = vector_at(scratch, o, rows)
+    s_A, o = matrix_at(scratch, o, 2 * n_members, m)
+    s_b, o = vector_at(scratch, o, 2 * n_members)
+    cap, o = vector_at(scratch, o, 1)
+    g_row, o = vector_at(scratch, o, m)
+    g_out, o = vector_at(scratch, o, 2)
+    level, o = vector_at(scratch_i, 0, rows)
+    label, o = vector_at(scratch_i, o, rows)
+    flags, o = vector_at(scratch_i, o, rows)
+    s_kind, o = vector_at(scratch_i, o, 2 * n_members)
+    s_family, o = vector_at(scratch_i, o, 2 * n_members)
+    label_out, o = vector_at(scratch_i, o, 2 * rows)
     return (out, lo, hi, dm, idx, d, off, br, force, A, row_lo, row_hi, level, label, qdot, flags, t_lo, t_hi, s_A,
             s_b, s_kind, s_family, cap, g_row, g_out, label_out)
 

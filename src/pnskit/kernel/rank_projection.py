@@ -86,6 +86,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .buffers import matrix_at, vector_at
 from .chain import fk_into
 from .jacobian_derivative import bilinear_dj_into
 from .linalg import svd6_into, svd6_workspace, svd_into
@@ -356,34 +357,22 @@ def _workspace(n, nr):
     a = max(m, 1)
     r = max(nr, 1)
     f = np.zeros(6 * n + 12 + 36 + min(6, n) + n * n + 6 + 2 * n + a * r + a * a + max(min(m, nr), 1) + r * r + r)
-    J, o = _mat(f, 0, 6, n)
-    pos, o = _vec(f, o, 3)
-    rot, o = _mat(f, o, 3, 3)
-    U, o = _mat(f, o, 6, 6)
-    s, o = _vec(f, o, min(6, n))
-    V, o = _mat(f, o, n, n)
-    ucol, o = _vec(f, o, 6)
-    wcol, o = _vec(f, o, n)
-    G, o = _vec(f, o, n)
-    D, o = _mat(f, o, a, r)
-    Ud, o = _mat(f, o, a, a)
-    sd, o = _vec(f, o, max(min(m, nr), 1))
-    Vd, o = _mat(f, o, r, r)
-    step, o = _vec(f, o, r)
+    J, o = matrix_at(f, 0, 6, n)
+    pos, o = vector_at(f, o, 3)
+    rot, o = matrix_at(f, o, 3, 3)
+    U, o = matrix_at(f, o, 6, 6)
+    s, o = vector_at(f, o, min(6, n))
+    V, o = matrix_at(f, o, n, n)
+    ucol, o = vector_at(f, o, 6)
+    wcol, o = vector_at(f, o, n)
+    G, o = vector_at(f, o, n)
+    D, o = matrix_at(f, o, a, r)
+    Ud, o = matrix_at(f, o, a, a)
+    sd, o = vector_at(f, o, max(min(m, nr), 1))
+    Vd, o = matrix_at(f, o, r, r)
+    step, o = vector_at(f, o, r)
     return (J, pos, rot, U, s, V, ucol, wcol, G, D, Ud, sd, Vd, step, np.zeros(1, np.int64),
             svd6_workspace(max(n, 6)))
-
-
-@njit(cache=True, inline="always")
-def _mat(f, o, rows, cols):
-    """The (rows, cols) block of buffer ``f`` from offset ``o``, and the offset after it."""
-    return f[o:o + rows * cols].reshape((rows, cols)), o + rows * cols
-
-
-@njit(cache=True, inline="always")
-def _vec(f, o, k):
-    """The k entries of buffer ``f`` from offset ``o``, and the offset after them."""
-    return f[o:o + k], o + k
 
 
 @njit(cache=True, inline="always")

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .buffers import matrix_at, vector_at
 from .chain import chain_jacobian, fk_into
 from .pns_core import pns_core, pns_into
 
@@ -63,36 +64,21 @@ def buffer_views(out, m):
     n = 6
     p = min(n, m)
     k = m - p
-    o = 0
-    J = out[o:o + n * m].reshape((n, m))
-    o += n * m
-    pos = out[o:o + 3]
-    o += 3
-    rot = out[o:o + 9].reshape((3, 3))
-    o += 9
-    U = out[o:o + n * n].reshape((n, n))
-    o += n * n
-    s = out[o:o + p]
-    o += p
-    V = out[o:o + m * m].reshape((m, m))
-    o += m * m
-    smod = out[o:o + p]
-    o += p
-    maskf = out[o:o + p]
-    o += p
+    J, o = matrix_at(out, 0, n, m)
+    pos, o = vector_at(out, o, 3)
+    rot, o = matrix_at(out, o, 3, 3)
+    U, o = matrix_at(out, o, n, n)
+    s, o = vector_at(out, o, p)
+    V, o = matrix_at(out, o, m, m)
+    smod, o = vector_at(out, o, p)
+    maskf, o = vector_at(out, o, p)
     sco = o
-    o += 1
-    ux = out[o:o + p]
-    o += p
-    qp = out[o:o + m]
-    o += m
-    t = out[o:o + k]
-    o += k
-    qu = out[o:o + m]
-    o += m
-    H = out[o:o + k * k].reshape((k, k))
-    o += k * k
-    g = out[o:o + k]
+    ux, o = vector_at(out, o + 1, p)
+    qp, o = vector_at(out, o, m)
+    t, o = vector_at(out, o, k)
+    qu, o = vector_at(out, o, m)
+    H, o = matrix_at(out, o, k, k)
+    g, o = vector_at(out, o, k)
     return J, pos, rot, U, s, V, smod, maskf, sco, ux, qp, t, qu, H, g
 
 
