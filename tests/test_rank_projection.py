@@ -131,3 +131,71 @@ def test_control_loop_foot_points_are_singular_normal_and_locally_nearest(name, 
                     assert np.linalg.norm(y - q) >= d - 1e-9, (fam.name, np.linalg.norm(y - q), d)
     assert checked >= 8 * len(smap.families)
     assert neighbours >= (40 if name == "panda" else 0)
+
+
+def _numpy_step(chain, P, rel, codim, h=1e-6):
+    """The Gauss–Newton step −D⁺F of the module docstring from numpy's SVD of the kernel's J at ``P``,
+    with D_jr = uᵀ(∂J/∂q_r)w_j by central differences of J (truncated as the kernel truncates)."""
+    from pnskit.kernel.chain import fk_into
+
+    def jac(x):
+        J = np.empty((6, len(x)))
+        fk_into(np.ascontiguousarray(x), chain, J, np.empty(3), np.empty((3, 3)))
+        return J
+
+    U, s, Vt = np.linalg.svd(jac(P))
+    u, W = U[:, 5], Vt[5:].T
+    D = np.empty((W.shape[1], len(rel)))
+    for c, r in enumerate(rel):
+        e = np.zeros(len(P))
+        e[r] = h
+        dJ = (jac(P + e) - jac(P - e)) / (2 * h)
+        D[:, c] = u @ dJ @ W
+    Ud, sd, Vdt = np.linalg.svd(D, full_matrices=False)
+    kept = [i for i in range(min(codim, len(sd))) if sd[i] > 1e-8 * sd[0]]
+    F = np.zeros(W.shape[1])
+    F[0] = s[5]
+    return -sum(Vdt[i] * (Ud[:, i] @ F) / sd[i] for i in kept), s[5], s[0]
+
+
+@pytest.mark.parametrize("name", ["panda", "xarm7", "ur5"])
+def test_gram_evaluation_is_the_svd_evaluation(name, singular_map):
+    """The rank condition's evaluation from J Jᵀ (``_gram_newton``, away from the family) is the SVD's:
+    σ_min and σ_max against numpy's SVD of the same J, the Gauss–Newton step against the SVD path
+    (``_svd_newton``) and against numpy's SVD with D by central differences; nearer the family than
+    GRAM_RATIO it declines, and the evaluation is the SVD's."""
+    from pnskit.kernel import rank_projection as rp
+    from pnskit.kernel.chain import fk_into
+
+    arm, smap = singular_map(name)
+    rng = np.random.default_rng(5)
+    used = declined = families = 0
+    for fam in smap.families:
+        if not len(fam._rel64):
+            continue
+        families += 1
+        kin = fam._kin
+        n = len(fam._keep64)
+        ws = rp._workspace(n, len(fam._rel64))
+        for trial in range(40):
+            p = fam.members[rng.integers(len(fam.members))][fam._keep64]
+            P = np.ascontiguousarray(p + rng.normal(size=n) * (1e-7, 1e-3, 0.05, 0.3)[trial % 4])
+            rp._newton(P + 0.01, kin.chain, kin.revolute, fam._rel64, fam.codim, ws)  # a previous evaluation
+            fk_into(P, kin.chain, ws[0], ws[1], ws[2])
+            ok, smin, smax, kept = rp._gram_newton(fam._rel64, fam.codim, kin.revolute, ws, ws[16])
+            gram_step = ws[13].copy()
+            s = np.linalg.svd(ws[0], compute_uv=False)
+            e_min, e_max, e_kept = rp._svd_newton(fam._rel64, fam.codim, kin.revolute, ws)
+            if not ok:
+                assert s[5] < 1.01 * rp.GRAM_RATIO * s[0] or trial % 4 == 0, (fam.name, s[5] / s[0])
+                declined += 1
+                continue
+            used += 1
+            assert s[5] >= 0.99 * rp.GRAM_RATIO * s[0]
+            assert smin == pytest.approx(s[5], rel=1e-9) and smax == pytest.approx(s[0], rel=1e-12)
+            assert kept == e_kept
+            scale = np.linalg.norm(ws[13])
+            assert np.linalg.norm(gram_step - ws[13]) <= 1e-7 * scale, (fam.name, s[5] / s[0])
+            ref, _smin, _smax = _numpy_step(kin.chain, P, fam._rel64, fam.codim)
+            assert np.linalg.norm(gram_step - ref) <= 1e-5 * scale + 1e-9, (fam.name, s[5] / s[0])
+    assert used >= 25 * families and declined >= 5

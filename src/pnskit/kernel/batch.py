@@ -125,6 +125,31 @@ def _gram_lambda_min(G, A, v, max_steps, rtol):
 
 
 @njit(cache=True)
+def gram_extremes(G, A, v, max_steps, rtol):
+    """``(λ_min, λ_max, converged)`` of a symmetric positive semi-definite k×k G (lower triangle read):
+    :func:`_gram_lambda_min`'s λ_min, and λ_max = tr G · (1 − λ_min(I − T)) by the same Laguerre
+    iteration on the reflected tridiagonal I − T (positive semi-definite: T = G/tr G has trace 1), so
+    both are found from one reduction. ``A`` (k, k), ``v`` (k,): workspaces."""
+    k = G.shape[0]
+    tr = 0.0
+    for i in range(k):
+        tr += G[i, i]
+    if not tr > 0.0:
+        return 0.0, 0.0, True
+    inv_tr = 1.0 / tr
+    for i in range(k):
+        for j in range(i + 1):
+            A[i, j] = G[i, j] * inv_tr
+            A[j, i] = A[i, j]
+    _tridiagonalise(A, v)
+    lo, ok_lo = _laguerre_tridiagonal(A, max_steps, rtol)
+    for i in range(k):
+        A[i, i] = 1.0 - A[i, i]  # I − T: the off-diagonal enters squared
+    hi, ok_hi = _laguerre_tridiagonal(A, max_steps, rtol)
+    return lo * tr, (1.0 - hi) * tr, ok_lo and ok_hi
+
+
+@njit(cache=True)
 def _sigma_min_row(q, cq, sq, chain, J, G, L, M, pos, rot, sv):
     """σ_min of J(q): Gram + Laguerre where accurate, else the SVD of J (see
     :func:`min_singular_values_batch`)."""

@@ -619,3 +619,20 @@ def cholesky_shifted_into(G, shift, L):
                 acc -= L[i, k] * L[j, k]
             L[i, j] = acc / d
     return True
+
+
+@njit(cache=True, inline="always")
+def cholesky_solve_into(L, b, x):
+    """x = (L Lᵀ)⁻¹ b for the lower-triangular factor ``L`` (n, n) of :func:`cholesky_shifted_into`
+    (``x`` may be ``b``: in place): a forward and a back substitution."""
+    n = L.shape[0]
+    for i in range(n):
+        acc = b[i]
+        for k in range(i):
+            acc -= L[i, k] * x[k]
+        x[i] = acc / L[i, i]
+    for i in range(n - 1, -1, -1):
+        acc = x[i]
+        for k in range(i + 1, n):
+            acc -= L[k, i] * x[k]
+        x[i] = acc / L[i, i]

@@ -69,7 +69,13 @@ measurement's 1 800 configurations (radius 0.35) 14 / 21 / 47 (14 / 22 / 61 befo
 dropped); along the Panda's two approach tasks of ``approach_tasks(seed=0)`` (every 5th of 6 000 ticks,
 radius 0.5) its F1 (2 branches, 4 related joints) 15 / 24 / 33 (15 / 28 / 47 before), F2 11 / 11 / 13,
 along the xArm7's its F1 (5 related joints) 18 / 19 / 21 (both unchanged; of the xArm7's 18 the
-screening's 2R = 10, no start picked). One evaluation ≈ 4–5 µs, 3.5 µs of it the SVD. Branches are visited by
+screening's 2R = 10, no start picked). An evaluation by the SVD of J costs ≈ 4–5 µs, 3.5 µs of it the SVD;
+on 6- and 7-joint chains one where σ_min ≥ GRAM_RATIO σ_max is made from J Jᵀ instead (:func:`_gram_newton`,
+≈ 2.4 µs, the same step to 10⁻⁸ relative): 72 % of the xArm7's evaluations along its approach tasks,
+63 % and 56 % of the Panda's F1 and F2 (the screening's almost all; the ones that decide convergence stay
+the SVD's), and the xArm7's F1 query fell from 87 to 70 µs at its median. On the 1 800 configurations of
+the measurement the misses and the evaluation counts are unchanged; 1 081 distances moved, all but two by
+≤ 2e-12 rad, one (xArm7) by 3.0e-11 rad and one (Panda F1) by 3.4e-7 rad. Branches are visited by
 increasing pinned residual (a lower bound of their distance) and skipped once it reaches the
 nearest distance found so far or the row's ``radius``; the first step's bail at
 2 · min(best, radius) ends hopeless branches after one SVD; the other starts add 2R evaluations
@@ -86,10 +92,11 @@ import math
 import numpy as np
 from numba import njit
 
+from .batch import gram_extremes
 from .buffers import matrix_at, vector_at
 from .chain import fk_into
 from .jacobian_derivative import bilinear_dj_into
-from .linalg import svd6_into, svd6_workspace, svd_into
+from .linalg import cholesky_shifted_into, cholesky_solve_into, gram_into, svd6_into, svd6_workspace, svd_into
 from .relations import wrap
 
 #: Of the other starts, those whose first-order foot is nearer than this × the nearest distance so far ...
@@ -108,6 +115,15 @@ RATIO_OK = 1e-10
 #: A Gauss–Newton step shorter than this [rad] ends the iteration (converged, or stuck at a
 #: non-zero stationary point of σ_min, which the old stagnation test caught 1–3 steps later).
 STATIONARY_STEP = 1e-10
+#: An evaluation on a 6- or 7-joint chain is first made from G = J Jᵀ (:func:`_gram_newton`) and kept where
+#: σ_min ≥ this · σ_max (there G's accuracy suffices); nearer the family the SVD of J makes it.
+GRAM_RATIO = 1e-6
+#: The Gram evaluation's inverse iteration stops once its unit iterate moves by at most this (max-norm) ...
+GRAM_TOL = 1e-10
+#: ... and gives way to the SVD after this many iterations. Its shift is λ_min(G) less this × tr G (λ_min by
+#: Laguerre's method, a lower bound; the gap keeps G − shift positive definite despite rounding).
+GRAM_ITERS = 8
+GRAM_SHIFT_GAP = 1e-10
 
 
 @njit(cache=True)
@@ -115,11 +131,24 @@ def _newton(P, chain, rev, rel, codim, ws):
     """One evaluation of the rank condition at the mapped configuration ``P`` (module docstring,
     step 2): writes the truncated minimum-norm step into ``step`` (R,) and leaves the SVD of D
     in Ud, sd, Vd (for the tangent plane); returns (σ_min, σ_max, number of kept directions).
-    Counts itself in ``count[0]``."""
-    J, pos, rot, U, s, V, ucol, wcol, G, D, Ud, sd, Vd, step, count, sws = ws
-    count[0] += 1
+    Counts itself in ``count[0]``. On a 6- or 7-joint chain from J Jᵀ where σ_min ≥ GRAM_RATIO σ_max
+    (:func:`_gram_newton`), else from the SVD of J."""
+    ws[14][0] += 1
     n = P.shape[0]
-    fk_into(P, chain, J, pos, rot)
+    fk_into(P, chain, ws[0], ws[1], ws[2])
+    if n == 6 or n == 7:
+        ok, smin, smax, kept = _gram_newton(rel, codim, rev, ws, ws[16])
+        if ok:
+            return smin, smax, kept
+    return _svd_newton(rel, codim, rev, ws)
+
+
+@njit(cache=True)
+def _svd_newton(rel, codim, rev, ws):
+    """:func:`_newton` at the J in ``ws`` from its SVD (:func:`.linalg.svd6_into`, n ≥ 6, or
+    :func:`.linalg.svd_into`)."""
+    J, pos, rot, U, s, V, ucol, wcol, G, D, Ud, sd, Vd, step, count, sws, gws = ws
+    n = J.shape[1]
     k = min(6, n) - 1
     if n >= 6:
         svd6_into(J, k, sws, U, s, V)  # svd_into's numbers; only the columns V[:, k:] are read below
@@ -136,6 +165,13 @@ def _newton(P, chain, rev, rel, codim, ws):
         for r in range(nr):
             D[j, r] = G[rel[r]]
     smin = s[k]
+    return smin, s[0], _truncated_step(D, m, nr, codim, smin, Ud, sd, Vd, step)
+
+
+@njit(cache=True)
+def _truncated_step(D, m, nr, codim, smin, Ud, sd, Vd, step):
+    """The step −D⁺F of step 2 into ``step`` along D's kept normal directions (:func:`_normal_directions`,
+    whose SVD of D stays in Ud, sd, Vd; ``nr`` related joints); returns how many were kept."""
     kept = _normal_directions(D, m, codim, Ud, sd, Vd)
     for r in range(nr):
         step[r] = 0.0
@@ -144,7 +180,181 @@ def _newton(P, chain, rev, rel, codim, ws):
         c = Ud[0, i] * smin / sd[i]
         for r in range(nr):
             step[r] -= Vd[r, i] * c
-    return smin, s[0], kept
+    return kept
+
+
+@njit(cache=True)
+def _gram_workspace(n):
+    """Scratch of :func:`_gram_newton`: G and its shifted and plain Cholesky factors (6 × 6), the
+    iterates (6,) and the null vector (n,), views of one buffer."""
+    f = np.zeros(108 + 12 + n)
+    G, o = matrix_at(f, 0, 6, 6)
+    L, o = matrix_at(f, o, 6, 6)
+    M, o = matrix_at(f, o, 6, 6)
+    x, o = vector_at(f, o, 6)
+    y, o = vector_at(f, o, 6)
+    e, o = vector_at(f, o, n)
+    return G, L, M, x, y, e
+
+
+@njit(cache=True)
+def _inverse_iteration(L, U, k, x, y):
+    """u into ``x``: inverse iteration with the factor ``L`` (L Lᵀ = G − shift I) from ``U[:, k]``
+    ((1, …, 1)/√6 if zero), until the unit iterate moves by ≤ GRAM_TOL (max-norm, sign aligned);
+    whether that happened within GRAM_ITERS. ``y``: scratch."""
+    nrm = 0.0
+    for i in range(6):
+        x[i] = U[i, k]
+        nrm += x[i] * x[i]
+    if not nrm > 0.0:
+        for i in range(6):
+            x[i] = 1.0
+        nrm = 6.0
+    nrm = math.sqrt(nrm)
+    for i in range(6):
+        x[i] /= nrm
+    for _it in range(GRAM_ITERS):
+        cholesky_solve_into(L, x, y)
+        ny = 0.0
+        dot = 0.0
+        for i in range(6):
+            ny += y[i] * y[i]
+            dot += y[i] * x[i]
+        ny = math.sqrt(ny)
+        sign = 1.0 if dot >= 0.0 else -1.0
+        change = 0.0
+        for i in range(6):
+            yi = sign * y[i] / ny
+            change = max(change, abs(yi - x[i]))
+            x[i] = yi
+        if change <= GRAM_TOL:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _null_vector(J, M, V, e, y):
+    """The null vector of a 6 × 7 J into ``e``: the null projector's column j, (I − Zᵀ Z) e_j with
+    Z = M⁻¹J (M Mᵀ = J Jᵀ), at the j of its largest diagonal entry 1 − ‖Z_j‖² (≥ 1/7: the projector's
+    trace is 1), then once more for the rounding, normalised. Z is kept in ``V``'s first 6 rows
+    (scratch); ``y`` (6,): scratch."""
+    n = J.shape[1]
+    jbest = 0
+    dbest = -1.0
+    for c in range(n):
+        acc = 0.0
+        for i in range(6):
+            z = J[i, c]
+            for kk in range(i):
+                z -= M[i, kk] * V[kk, c]
+            z /= M[i, i]
+            V[i, c] = z
+            acc += z * z
+        if 1.0 - acc > dbest:
+            dbest = 1.0 - acc
+            jbest = c
+    for c in range(n):
+        e[c] = 0.0
+    e[jbest] = 1.0
+    for _rep in range(2):
+        for i in range(6):
+            acc = 0.0
+            for c in range(n):
+                acc += V[i, c] * e[c]
+            y[i] = acc
+        ne = 0.0
+        for c in range(n):
+            acc = 0.0
+            for i in range(6):
+                acc += V[i, c] * y[i]
+            e[c] -= acc
+            ne += e[c] * e[c]
+        ne = math.sqrt(ne)
+        for c in range(n):
+            e[c] /= ne
+
+
+@njit(cache=True)
+def _gram_newton(rel, codim, rev, ws, gws):
+    """:func:`_newton` at the J in ``ws`` (6 × n, n = 6 or 7) without its SVD; returns (ok, σ_min,
+    σ_max, kept directions), ``ok`` false (and nothing written but scratch) where σ_min < GRAM_RATIO
+    σ_max or G = J Jᵀ does not serve (then the SVD does).
+
+    λ_min and λ_max of G by Laguerre's method on its tridiagonal form (:func:`.batch.gram_extremes`);
+    u (J's left vector of σ_min) by inverse iteration on G − (λ_min − GRAM_SHIFT_GAP tr G) I from
+    ``U[:, k]`` (the previous evaluation's, of the same query row; (1, …, 1)/√6 for its first: the
+    shift makes the iteration's ratio ≈ 10⁻¹⁰ tr G / λ₂, so it ends in 1–3 iterations, once the
+    iterate moves by ≤ GRAM_TOL; ``U[:, k]`` becomes u);
+    σ_min = ‖Jᵀu‖ and v = Jᵀu/σ_min (the SVD's v); σ_max = √λ_max; on a 7-joint chain the null
+    vector w = (I − J⁺J) e_j, j the largest diagonal entry of that projector (≥ 1/7), from the
+    Cholesky factor of G, twice. D, its normal directions and the step are then :func:`_newton`'s:
+    none depends on the vectors' signs.
+
+    Why G suffices there: its λ_min has an absolute error ≈ ε λ_max, which near the family
+    (σ_min → 0) is the SVD's whole relative accuracy, but u's error is ≈ ε λ_max / λ₂ and σ_min =
+    ‖Jᵀu‖ is second order in it; measured at seeded points of the Z1, UR5, Panda and xArm7 maps
+    the steps agree with the SVD's to 7e-9 relative, σ_min and σ_max to 4e-11
+    (``tests/test_rank_projection.py`` checks them against numpy's SVD and central differences).
+    At ≈ 2.4 µs on the xArm7 against ≈ 4.3 µs (the SVD of J is ≈ 3.5 µs of it), every evaluation
+    away from the family is cheaper; the ones that decide convergence (σ_min ≤ RATIO_STOP σ_max)
+    are the SVD's."""
+    J = ws[0]
+    U = ws[3]
+    ucol = ws[6]
+    wcol = ws[7]
+    G_dj = ws[8]
+    D = ws[9]
+    Ud = ws[10]
+    sd = ws[11]
+    Vd = ws[12]
+    step = ws[13]
+    V = ws[5]
+    G, L, M, x, y, e = gws
+    n = J.shape[1]
+    gram_into(J, G)
+    tr = 0.0
+    for i in range(6):
+        tr += G[i, i]
+    lam_min, lam_max, ok = gram_extremes(G, L, y, 12, 1e-14)  # L, y: scratch here
+    if not ok or not lam_min >= GRAM_RATIO * GRAM_RATIO * lam_max:
+        return False, 0.0, 0.0, 0
+    shift = lam_min - GRAM_SHIFT_GAP * tr
+    if not shift > 0.0:
+        shift = 0.0
+    if not cholesky_shifted_into(G, shift, L):
+        return False, 0.0, 0.0, 0
+    k = 5
+    if not _inverse_iteration(L, U, k, x, y):
+        return False, 0.0, 0.0, 0
+    smin2 = 0.0
+    for c in range(n):
+        acc = 0.0
+        for r in range(6):
+            acc += J[r, c] * x[r]
+        wcol[c] = acc
+        smin2 += acc * acc
+    smin = math.sqrt(smin2)
+    smax = math.sqrt(lam_max)
+    if not smin >= GRAM_RATIO * smax:
+        return False, 0.0, 0.0, 0
+    m = n - k
+    if m == 2 and not cholesky_shifted_into(G, 0.0, M):
+        return False, 0.0, 0.0, 0
+    for c in range(n):
+        wcol[c] /= smin
+    for i in range(6):
+        ucol[i] = x[i]
+        U[i, k] = x[i]  # the next evaluation's start
+    nr = rel.shape[0]
+    bilinear_dj_into(J, ucol, wcol, rev, G_dj)
+    for r in range(nr):
+        D[0, r] = G_dj[rel[r]]
+    if m == 2:
+        _null_vector(J, M, V, e, y)
+        bilinear_dj_into(J, ucol, e, rev, G_dj)
+        for r in range(nr):
+            D[1, r] = G_dj[rel[r]]
+    return True, smin, smax, _truncated_step(D, m, nr, codim, smin, Ud, sd, Vd, step)
 
 
 @njit(cache=True)
@@ -372,7 +582,7 @@ def _workspace(n, nr):
     Vd, o = matrix_at(f, o, r, r)
     step, o = vector_at(f, o, r)
     return (J, pos, rot, U, s, V, ucol, wcol, G, D, Ud, sd, Vd, step, np.zeros(1, np.int64),
-            svd6_workspace(max(n, 6)))
+            svd6_workspace(max(n, 6)), _gram_workspace(n))
 
 
 @njit(cache=True, inline="always")
@@ -568,8 +778,11 @@ def rank_distance_into(Q, radius, chain, keep, rev, pin_red, combos, rel, codim,
     order = np.empty(nb, np.int64)
     P = np.empty(n)
     row = np.empty(off.shape[1])
+    U = ws[3]
     for i in range(N):
         q = Q[i]
+        for r in range(6):  # the Gram evaluation's first start (its warm vector): each row's answer is its own
+            U[r, 5] = 0.0
         d[i] = np.inf
         branch[i] = 0
         for c in range(off.shape[1]):
