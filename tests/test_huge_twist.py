@@ -61,3 +61,38 @@ def test_a_planner_run_on_a_huge_constant_twist_keeps_the_line_and_the_envelope(
     along = P @ v
     assert along[-1] > 1e-4  # E moved (0.05 s from rest)
     assert float(np.max(np.linalg.norm(P - np.outer(along, v), axis=1))) < 1e-6  # on the line
+
+
+def test_a_huge_tracked_joint_velocity_is_the_same_path_slowed_down():
+    """A joint path's velocity (``qdot_ref``) beyond the cap is time-scaled with the twist: with
+    ẋ = λ J d and q̇_ref = λ d, the command is the same for every λ ≥ 1e6 (it was q̇ = 0 at
+    ``SOLVER_LIMIT`` for a huge q̇_ref), E along ẋ (J q̇ = s ẋ), inside the envelope; the composed step
+    agrees. A huge q̇_ref beside a moderate twist: a finite command inside the envelope."""
+    J = ARM.jacobian(Q)
+    d = RNG.normal(size=8)
+    d /= np.abs(d).max()
+    prev = np.zeros(8)
+    base = None
+    for e in (6, 10, 20, 50, 100, 200, 300):
+        lam = 10.0**e
+        for alone in (False, True):  # alone: the twist stays at λ = 1 (an inconsistent, huge q̇_ref)
+            x = J @ d * (1.0 if alone else lam)
+            solver = pnskit.PNS(ARM, avoid_singularities=True)
+            r = solver.step(Q, x, qdot_prev=prev, dt=1e-3, qdot_ref=d * lam)
+            assert np.isfinite(r.qdot).all() and np.isfinite(r.task_scale), (e, alone)
+            assert np.all(np.abs(r.qdot) <= ARM.velocity_limit * (1 + 1e-12)), (e, alone)
+            assert np.all(np.abs(r.qdot - prev) <= ARM.acceleration_limit * 1e-3 * (1 + 1e-9) + 1e-12), (e, alone)
+            assert r.status is not pnskit.StepStatus.SOLVER_LIMIT, (e, alone)
+            assert float(np.linalg.norm(r.qdot)) > 0.0, (e, alone)
+            if alone:
+                continue
+            v = J @ r.qdot  # E moves along the path's twist (the box shapes the joints' share)
+            big = float(np.abs(x).max())
+            u = x / big
+            assert float(v @ u) / (np.linalg.norm(v) * np.linalg.norm(u)) > 1.0 - 1e-9, e
+            assert float(np.linalg.norm(v - (r.task_scale * big) * u)) <= 1e-6 * float(np.linalg.norm(v)), e
+            base = r.qdot if base is None else base
+            assert np.abs(r.qdot - base).max() <= 1e-9 * np.abs(base).max(), e
+            c = pnskit.PNS(ARM, avoid_singularities=True)
+            rc = c.solve(c.build_problem(Q, x, qdot_prev=prev, dt=1e-3, qdot_ref=d * lam))
+            assert np.abs(rc.qdot - r.qdot).max() <= 1e-9 * np.abs(r.qdot).max(), e

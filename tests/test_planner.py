@@ -79,6 +79,16 @@ def test_plain_callable_twist_and_bad_input(arm):
         Planner(arm, pnskit.PNS(arm)).run(np.full(8, np.inf), lambda t: np.zeros(6), 0.01)
 
 
+@pytest.mark.parametrize("duration", [0.0, -1.0, np.inf, np.nan, True, "1"])
+def test_a_constant_twist_without_a_positive_duration_is_refused_where_it_is_made(arm, duration):
+    from pnskit.control.reference import ConstantTwist
+    from pnskit.errors import InputError
+
+    with pytest.raises(InputError, match="ConstantTwist: duration must be a positive, finite number"):
+        ConstantTwist(duration=duration, start=arm.placement(Q0), twist_value=np.r_[0.01, 0, 0, 0, 0, 0])
+    ConstantTwist(duration=np.float64(0.5), start=arm.placement(Q0), twist_value=np.zeros(6))  # numpy floats serve
+
+
 def test_log_round_trip(arm, tmp_path):
     sc = make_scenario("joint_limit", arm)
     log = Planner(arm, make_solver("pns", arm, sc.q0), rate=250.0).run(sc.q0, sc.reference)

@@ -193,6 +193,10 @@ class ConstantTwist(Reference):
     twist_value: np.ndarray = field(default_factory=lambda: np.zeros(6))
 
     def __post_init__(self) -> None:
+        d = self.duration
+        if isinstance(d, bool) or not isinstance(d, (int, float, np.floating, np.integer)) or not (0.0 < d < math.inf):
+            # a constant twist for no time (or forever) is no path: refused here, not at the run
+            raise InputError(f"ConstantTwist: duration must be a positive, finite number of seconds, got {d!r}")
         self.twist_value = as_vector(self.twist_value, 6, "twist_value")
         self._zero = np.zeros(6)
 

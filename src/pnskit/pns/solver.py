@@ -53,7 +53,9 @@ still overflows (``diagnostics.scaled`` / ``diagnostics.saturated``). That resca
 paper's step; a control step's task is time-scaled instead: a twist with an entry beyond
 :data:`TWIST_CAP` is solved as the same direction at ``f·ẋ`` (``f = TWIST_CAP / max|ẋᵢ|``), the tracked
 joint velocity and the largest scale alike, and the scale reported is ``s·f`` (so ``J q̇ ≈ s ẋ`` of the
-twist as given). Exact: no arm moves E at 10⁴ m/s in one period, so s ≤ 1 does not bind on either side.
+twist as given); a tracked joint velocity (``qdot_ref``) with an entry beyond the cap is slowed the same
+way, f from the larger of the two. Exact: no arm moves E at 10⁴ m/s (or a joint at 10⁴ rad/s) in one
+period, so s ≤ 1 does not bind on either side.
 Without it the step QP, whose task column is −ẋ, lost the task from ≈ 10¹⁴ on (q̇ = 0 at
 ``SOLVER_LIMIT``), and the rescaling by 1/c (box and rows not homogeneous in q̇) let E move against ẋ.
 
@@ -113,13 +115,22 @@ _MODERATE = 1e100
 TWIST_CAP = 1e4
 
 
-def _twist_factor(xdot: np.ndarray) -> float:
-    """``f = TWIST_CAP / max|ẋᵢ|`` where a finite twist has an entry beyond :data:`TWIST_CAP`, else 1.0
+def _cap_factor(v: np.ndarray) -> float:
+    """``TWIST_CAP / max|vᵢ|`` where a finite float vector has an entry beyond :data:`TWIST_CAP`, else 1.0
     (also for a non-finite one: it is validated where it is used)."""
-    if not fast_norm(xdot) > TWIST_CAP:
+    if not fast_norm(v) > TWIST_CAP:
         return 1.0
-    big = max(abs(v) for v in xdot.tolist())
+    big = max(abs(x) for x in v.tolist())
     return TWIST_CAP / big if TWIST_CAP < big < math.inf else 1.0
+
+
+def _twist_factor(xdot: np.ndarray, qdot_ref: Any = None) -> float:
+    """The time scaling ``f`` of a control step (module doc): :func:`_cap_factor` of the twist, and of the
+    tracked joint velocity (a float array) where it is the larger one; 1.0 where neither passes the cap."""
+    f = _cap_factor(xdot)
+    if type(qdot_ref) is np.ndarray and qdot_ref.dtype.kind == "f":
+        f = min(f, _cap_factor(qdot_ref))
+    return f
 #: Weight of a tracked joint velocity (``step(..., qdot_ref=…)``), × the mean of B²: far above the
 #: task's speed term (``step_qp.WEIGHT_SPEED``), so a reference's joint path is followed (time-scaled)
 #: rather than left for a faster null-space motion.
@@ -958,7 +969,7 @@ class PNS:
         if not (type(dt) is float and 0.0 < dt < math.inf and type(scale_max) is float and 0.0 <= scale_max <= 1.0):
             return None
         command = x
-        f = _twist_factor(x)
+        f = _twist_factor(x, qdot_ref)
         if f != 1.0:  # the same direction, slower (module doc; as build_problem does)
             x = x * f
             scale_max = min(1.0, scale_max / f)
@@ -1082,7 +1093,8 @@ class PNS:
         if constraints:
             cons = cons + tuple(as_constraint(c) for c in constraints)
         command = xdot
-        f = _twist_factor(xdot) if algorithm is StepAlgorithm.CONTROL else 1.0
+        f = (_twist_factor(xdot, None if tracking is None else tracking.velocity)
+             if algorithm is StepAlgorithm.CONTROL else 1.0)
         if f != 1.0:  # a control step's huge twist: the same direction, slower (module doc)
             xdot = xdot * f
             scale_max = min(1.0, scale_max / f)
