@@ -199,3 +199,25 @@ def test_gram_evaluation_is_the_svd_evaluation(name, singular_map):
             ref, _smin, _smax = _numpy_step(kin.chain, P, fam._rel64, fam.codim)
             assert np.linalg.norm(gram_step - ref) <= 1e-5 * scale + 1e-9, (fam.name, s[5] / s[0])
     assert used >= 25 * families and declined >= 5
+
+
+def test_gram_evaluation_declines_degenerate_jacobians_instead_of_raising():
+    """Where J Jᵀ cannot serve (J zero, a zero row, rank-deficient, overflowed, NaN) the Gram evaluation
+    returns ``ok`` false — compiled code raises on a division by zero or a √ of a negative, numpy does
+    not — and the evaluation is the SVD's."""
+    from pnskit.kernel import rank_projection as rp
+
+    rng = np.random.default_rng(9)
+    rel = np.arange(7, dtype=np.int64)
+    rev = np.ones(7, np.bool_)
+    base = rng.normal(size=(6, 7))
+    cases = [np.zeros((6, 7)), base.copy(), base.copy(), base * 1e200, base * 1e-200, np.full((6, 7), np.nan)]
+    cases[1][3] = 0.0
+    cases[2][:, 1] = 0.0
+    cases[2][5] = cases[2][4]
+    for n in (6, 7):
+        for J in cases:
+            ws = rp._workspace(n, n)
+            ws[0][:, :] = J[:, :n]
+            ok, _smin, _smax, _kept = rp._gram_newton(rel[:n], 1, rev[:n], ws, ws[16])
+            assert not ok, (n, J[0, 0])

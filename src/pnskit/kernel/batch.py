@@ -108,45 +108,47 @@ def _gram_lambda_min(G, A, v, max_steps, rtol):
     p(x) ≤ 0 (x reached λ_min to rounding) counts as converged. ``A`` (k, k), ``v`` (k,):
     workspaces.
     """
-    k = G.shape[0]
-    tr = 0.0
-    for i in range(k):
-        tr += G[i, i]
+    tr = _trace_tridiagonal(G, A, v)
     if not tr > 0.0:
         return 0.0, True
-    inv_tr = 1.0 / tr
-    for i in range(k):
-        for j in range(i + 1):
-            A[i, j] = G[i, j] * inv_tr
-            A[j, i] = A[i, j]
-    _tridiagonalise(A, v)
     x, ok = _laguerre_tridiagonal(A, max_steps, rtol)
     return x * tr, ok
 
 
 @njit(cache=True)
-def gram_extremes(G, A, v, max_steps, rtol):
-    """``(λ_min, λ_max, converged)`` of a symmetric positive semi-definite k×k G (lower triangle read):
-    :func:`_gram_lambda_min`'s λ_min, and λ_max = tr G · (1 − λ_min(I − T)) by the same Laguerre
-    iteration on the reflected tridiagonal I − T (positive semi-definite: T = G/tr G has trace 1), so
-    both are found from one reduction. ``A`` (k, k), ``v`` (k,): workspaces."""
+def _trace_tridiagonal(G, A, v):
+    """tr G, and where it is positive G/tr G reduced to its tridiagonal form in ``A``
+    (:func:`_tridiagonalise`; G's lower triangle read, ``v`` (k,) scratch)."""
     k = G.shape[0]
     tr = 0.0
     for i in range(k):
         tr += G[i, i]
     if not tr > 0.0:
-        return 0.0, 0.0, True
+        return tr
     inv_tr = 1.0 / tr
     for i in range(k):
         for j in range(i + 1):
             A[i, j] = G[i, j] * inv_tr
             A[j, i] = A[i, j]
     _tridiagonalise(A, v)
+    return tr
+
+
+@njit(cache=True)
+def gram_extremes(G, A, v, max_steps, rtol):
+    """``(λ_min, λ_max, tr G, converged)`` of a symmetric positive semi-definite k×k G (lower triangle
+    read): :func:`_gram_lambda_min`'s λ_min, and λ_max = tr G · (1 − λ_min(I − T)) by the same Laguerre
+    iteration on the reflected tridiagonal I − T (positive semi-definite: T = G/tr G has trace 1), so
+    both are found from one reduction (:func:`_trace_tridiagonal`). ``A`` (k, k), ``v`` (k,): workspaces."""
+    k = G.shape[0]
+    tr = _trace_tridiagonal(G, A, v)
+    if not tr > 0.0:
+        return 0.0, 0.0, tr, True
     lo, ok_lo = _laguerre_tridiagonal(A, max_steps, rtol)
     for i in range(k):
         A[i, i] = 1.0 - A[i, i]  # I − T: the off-diagonal enters squared
     hi, ok_hi = _laguerre_tridiagonal(A, max_steps, rtol)
-    return lo * tr, (1.0 - hi) * tr, ok_lo and ok_hi
+    return lo * tr, (1.0 - hi) * tr, tr, ok_lo and ok_hi
 
 
 @njit(cache=True)

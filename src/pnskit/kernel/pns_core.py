@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .linalg import svd_into
+from .linalg import cholesky_solve_into, svd_into
 
 
 @njit(cache=True)
@@ -89,16 +89,7 @@ def _cholesky_solve(H, rhs, x):
             for c_ in range(j):
                 v -= L[i, c_] * L[j, c_]
             L[i, j] = v / d
-    for i in range(k):
-        v = rhs[i]
-        for c_ in range(i):
-            v -= L[i, c_] * x[c_]
-        x[i] = v / L[i, i]
-    for i in range(k - 1, -1, -1):
-        v = x[i]
-        for c_ in range(i + 1, k):
-            v -= L[c_, i] * x[c_]
-        x[i] = v / L[i, i]
+    cholesky_solve_into(L, rhs, x)
 
 
 @njit(cache=True)

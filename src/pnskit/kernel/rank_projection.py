@@ -206,7 +206,7 @@ def _inverse_iteration(L, U, k, x, y):
     for i in range(6):
         x[i] = U[i, k]
         nrm += x[i] * x[i]
-    if not nrm > 0.0:
+    if not 0.0 < nrm < math.inf:
         for i in range(6):
             x[i] = 1.0
         nrm = 6.0
@@ -221,6 +221,8 @@ def _inverse_iteration(L, U, k, x, y):
             ny += y[i] * y[i]
             dot += y[i] * x[i]
         ny = math.sqrt(ny)
+        if not 0.0 < ny < math.inf:
+            return False
         sign = 1.0 if dot >= 0.0 else -1.0
         change = 0.0
         for i in range(6):
@@ -236,7 +238,8 @@ def _inverse_iteration(L, U, k, x, y):
 def _null_vector(J, M, V, e, y):
     """The null vector of a 6 × 7 J into ``e``: the null projector's column j, (I − Zᵀ Z) e_j with
     Z = M⁻¹J (M Mᵀ = J Jᵀ), at the j of its largest diagonal entry 1 − ‖Z_j‖² (≥ 1/7: the projector's
-    trace is 1), then once more for the rounding, normalised. Z is kept in ``V``'s first 6 rows
+    trace is 1), then once more for the rounding, normalised; whether it is (false where rounding left
+    that entry ≤ 0.1 or a norm not positive: the SVD serves). Z is kept in ``V``'s first 6 rows
     (scratch); ``y`` (6,): scratch."""
     n = J.shape[1]
     jbest = 0
@@ -253,6 +256,8 @@ def _null_vector(J, M, V, e, y):
         if 1.0 - acc > dbest:
             dbest = 1.0 - acc
             jbest = c
+    if not dbest > 0.1:
+        return False
     for c in range(n):
         e[c] = 0.0
     e[jbest] = 1.0
@@ -270,8 +275,11 @@ def _null_vector(J, M, V, e, y):
             e[c] -= acc
             ne += e[c] * e[c]
         ne = math.sqrt(ne)
+        if not 0.0 < ne < math.inf:
+            return False
         for c in range(n):
             e[c] /= ne
+    return True
 
 
 @njit(cache=True)
@@ -312,12 +320,9 @@ def _gram_newton(rel, codim, rev, ws, gws):
     G, L, M, x, y, e = gws
     n = J.shape[1]
     gram_into(J, G)
-    tr = 0.0
-    for i in range(6):
-        tr += G[i, i]
-    lam_min, lam_max, ok = gram_extremes(G, L, y, 12, 1e-14)  # L, y: scratch here
-    if not ok or not lam_min >= GRAM_RATIO * GRAM_RATIO * lam_max:
-        return False, 0.0, 0.0, 0
+    lam_min, lam_max, tr, ok = gram_extremes(G, L, y, 12, 1e-14)  # L, y: scratch here
+    if not ok or not lam_max > 0.0 or not lam_min >= GRAM_RATIO * GRAM_RATIO * lam_max:
+        return False, 0.0, 0.0, 0  # (also NaN, and a J that is zero or overflowed: √, ÷ below need λ_max > 0)
     shift = lam_min - GRAM_SHIFT_GAP * tr
     if not shift > 0.0:
         shift = 0.0
@@ -350,7 +355,8 @@ def _gram_newton(rel, codim, rev, ws, gws):
     for r in range(nr):
         D[0, r] = G_dj[rel[r]]
     if m == 2:
-        _null_vector(J, M, V, e, y)
+        if not _null_vector(J, M, V, e, y):
+            return False, 0.0, 0.0, 0
         bilinear_dj_into(J, ucol, e, rev, G_dj)
         for r in range(nr):
             D[1, r] = G_dj[rel[r]]
