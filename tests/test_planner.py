@@ -84,7 +84,7 @@ def test_a_constant_twist_without_a_positive_duration_is_refused_where_it_is_mad
     from pnskit.control.reference import ConstantTwist
     from pnskit.errors import InputError
 
-    with pytest.raises(InputError, match="ConstantTwist: duration must be a positive, finite number"):
+    with pytest.raises(InputError, match=r"ConstantTwist: duration \[s\] must be"):
         ConstantTwist(duration=duration, start=arm.placement(Q0), twist_value=np.r_[0.01, 0, 0, 0, 0, 0])
     ConstantTwist(duration=np.float64(0.5), start=arm.placement(Q0), twist_value=np.zeros(6))  # numpy floats serve
 

@@ -13,17 +13,28 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["as_vector", "as_configuration", "as_matrix", "fast_norm", "is_clean_vector"]
+__all__ = ["as_vector", "as_configuration", "as_matrix", "as_real", "as_flag", "fast_norm", "is_clean_vector"]
 
 _F64 = np.dtype(np.float64)
+
+
+def _float_array(value, name: str) -> np.ndarray:
+    """``value`` as a float array; a complex one is refused (numpy would drop its imaginary part with a
+    warning). Raises TypeError or ValueError for what numpy cannot convert."""
+    arr = np.asarray(value)
+    if arr.dtype.kind == "c":
+        raise InputError(f"{name} must be real, got complex entries (dtype {arr.dtype})")
+    return np.asarray(arr, dtype=float)
 
 
 def as_vector(value, size: int, name: str, labels: Sequence[str] | None = None) -> np.ndarray:
     """Return ``value`` as a float array of shape ``(size,)`` or raise
     :class:`~pnskit.errors.InputError` (a ``ValueError``)."""
     try:
-        arr = np.asarray(value, dtype=float)
+        arr = _float_array(value, name)
     except (TypeError, ValueError) as exc:
+        if isinstance(exc, InputError):
+            raise
         raise InputError(f"{name} must be a numeric array of length {size}: {exc}") from None
     if arr.shape != (size,):
         raise InputError(f"{name} must have shape ({size},), got shape {arr.shape}")
@@ -44,8 +55,10 @@ def as_configuration(q, nq: int, joint_names: Sequence[str] | None = None, name:
 def as_matrix(value, ncols: int, name: str) -> np.ndarray:
     """Return ``value`` as a finite float array of shape ``(N, ncols)``."""
     try:
-        arr = np.asarray(value, dtype=float)
+        arr = _float_array(value, name)
     except (TypeError, ValueError) as exc:
+        if isinstance(exc, InputError):
+            raise
         raise InputError(f"{name} must be a numeric array of shape (N, {ncols}): {exc}") from None
     if arr.ndim != 2 or arr.shape[1] != ncols:
         raise InputError(f"{name} must have shape (N, {ncols}), got shape {arr.shape}")
@@ -55,6 +68,31 @@ def as_matrix(value, ncols: int, name: str) -> np.ndarray:
             f"{name} has non-finite entries (NaN or infinite) in {rows.size} row(s), first rows: {rows[:8].tolist()}"
         )
     return arr
+
+
+def as_real(value, name: str, low: float = -math.inf, high: float = math.inf, low_open: bool = False) -> float:
+    """``value`` as a float: a real number (not a bool, a string or an array; numpy scalars are), finite and in
+    [``low``, ``high``] (``low_open``: above ``low``), or an :class:`~pnskit.errors.InputError` naming it."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(f"{name} must be a real number, got {type(value).__name__} {value!r}")
+    x = float(value)
+    if not math.isfinite(x) or x < low or x > high or (low_open and x == low):
+        if low_open and high == math.inf:
+            want = f"a finite number > {low:g}"
+        elif high == math.inf:
+            want = f"a finite number ≥ {low:g}" if low > -math.inf else "finite"
+        else:
+            want = f"in {'(' if low_open else '['}{low:g}, {high:g}]"
+        raise InputError(f"{name} must be {want}, got {value!r}")
+    return x
+
+
+def as_flag(value, name: str) -> bool:
+    """``value`` as a bool: True or False (numpy's too), or an :class:`~pnskit.errors.InputError` naming it (a
+    string such as ``"yes"`` is refused, not read as true)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise InputError(f"{name} must be True or False, got {type(value).__name__} {value!r}")
+    return bool(value)
 
 
 def fast_norm(a: np.ndarray) -> float:

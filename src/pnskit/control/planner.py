@@ -59,7 +59,7 @@ from ..arm import Arm, enforced_limit
 from ..errors import InputError
 from ..kernel import warmup
 from ..state import ArmState
-from ..validation import as_vector, is_clean_vector
+from ..validation import as_flag, as_real, as_vector, is_clean_vector
 from .log import Log, Recorder
 from .outcome import FrozenMeasurement, RunFault, RunInterrupted, RunOutcome, StopStatus
 from .plant import Plant
@@ -255,16 +255,17 @@ class Planner:
                  plant: Plant | None = None, max_delay: float | None = None, record_every: int = 1,
                  pause_gc: bool = True, frozen: FrozenMeasurement | None = DEFAULT_FROZEN,
                  preview: PreviewOptions | None = None) -> None:
-        if not np.isfinite(rate) or rate <= 0:
-            raise InputError(f"rate must be a positive number of Hz, got {rate}")
+        rate = as_real(rate, "rate [Hz]", 0.0, low_open=True)
+        clip_to_limits = as_flag(clip_to_limits, "clip_to_limits")
+        pause_gc = as_flag(pause_gc, "pause_gc")
         if not hasattr(solver, "step"):
             raise TypeError(f"solver must have a step(q, xdot) method, got {type(solver).__name__}")
         if plant is not None and not isinstance(plant, Plant):
             raise TypeError(
                 f"plant must have reset(q0) and step(q_cmd, qdot_cmd, dt) methods, got {type(plant).__name__}"
             )
-        if max_delay is not None and not (np.isfinite(max_delay) and max_delay >= 0):
-            raise InputError(f"max_delay must be a number of seconds ≥ 0, got {max_delay!r}")
+        if max_delay is not None:
+            max_delay = as_real(max_delay, "max_delay [s]", 0.0)
         if int(record_every) != record_every or record_every < 1:
             raise InputError(f"record_every must be a positive integer, got {record_every!r}")
         if frozen is not None and not isinstance(frozen, FrozenMeasurement):
@@ -454,10 +455,11 @@ class Planner:
             duration = getattr(twist, "duration", None)
             if duration is None:
                 raise InputError("duration is required when twist is a plain callable")
-        if not np.isfinite(duration) or duration <= 0:
-            raise InputError(f"duration must be a positive number of seconds, got {duration}")
+        duration = as_real(duration, "duration [s]", 0.0, low_open=True)
         if not callable(twist):  # a Reference is callable too
-            raise TypeError("twist must be a Reference or a callable t -> 6-vector")
+            hint = " (for a constant twist: ConstantTwist(start=arm.placement(q0), twist_value=...))" if isinstance(
+                twist, (np.ndarray, list, tuple)) else ""
+            raise TypeError(f"twist must be a Reference or a callable t -> 6-vector, got {type(twist).__name__}{hint}")
         return duration
 
     def _progress_bar(self, n_nominal: int):

@@ -27,7 +27,7 @@ import pinocchio as pin
 from ..errors import InputError, ModelError
 from ..kernel import ChainKernel
 from ..kernel.joint_path import joint_path_sample_into, joint_path_state_sample_into, sample_layout
-from ..validation import as_vector
+from ..validation import as_real, as_vector
 
 if TYPE_CHECKING:
     from ..arm import Arm
@@ -50,6 +50,20 @@ def quintic(t: float, duration: float) -> tuple[float, float]:
     return s, ds
 
 
+def as_placement(value, name: str) -> pin.SE3:
+    """``value`` if it is a placement E can take: a :class:`pinocchio.SE3` with a finite translation and a
+    rotation matrix (orthonormal, det +1, to 1e-6); else an :class:`~pnskit.errors.InputError` naming it."""
+    if not isinstance(value, pin.SE3):
+        raise InputError(f"{name} must be a pinocchio.SE3 placement (e.g. arm.placement(q0)), "
+                         f"got {type(value).__name__}")
+    p, R = value.translation, value.rotation
+    if not (np.isfinite(p).all() and np.isfinite(R).all()):
+        raise InputError(f"{name} has non-finite entries: translation {p.tolist()}, rotation {R.tolist()}")
+    if not (np.abs(R.T @ R - np.eye(3)).max() <= 1e-6 and np.linalg.det(R) > 0.0):
+        raise InputError(f"{name}.rotation is not a rotation matrix (RᵀR ≠ I or det R ≤ 0): {R.tolist()}")
+    return value
+
+
 def pose_error(desired: pin.SE3, current: pin.SE3) -> np.ndarray:
     """``[p_d − p ; log3(R_d Rᵀ)]`` (6,), world axes [m, rad]."""
     return np.concatenate([
@@ -68,6 +82,17 @@ class Reference:
 
     duration: float
     gain: float = 0.0
+
+    def __post_init__(self) -> None:
+        self._check_timing()
+
+    def _check_timing(self) -> None:
+        """``duration`` a positive, finite number of seconds and ``gain`` a finite K ≥ 0 [1/s] (a negative
+        gain is positive feedback), as floats; an :class:`~pnskit.errors.InputError` naming the field
+        otherwise, where the reference is made rather than at its first tick."""
+        kind = type(self).__name__
+        self.duration = as_real(self.duration, f"{kind}: duration [s]", 0.0, low_open=True)
+        self.gain = as_real(self.gain, f"{kind}: gain [1/s]", 0.0)
 
     def target(self, t: float) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - abstract
         """Desired ``(position (3,), rotation (3, 3))`` of E at time t."""
@@ -138,6 +163,8 @@ class StraightLine(Reference):
     profile: str = "quintic"
 
     def __post_init__(self) -> None:
+        self._check_timing()
+        self.start = as_placement(self.start, "StraightLine: start")
         self.end = as_vector(self.end, 3, "end")
         if self.profile not in ("quintic", "constant"):
             raise InputError(f"profile must be 'quintic' or 'constant', got {self.profile!r}")
@@ -193,10 +220,8 @@ class ConstantTwist(Reference):
     twist_value: np.ndarray = field(default_factory=lambda: np.zeros(6))
 
     def __post_init__(self) -> None:
-        d = self.duration
-        if isinstance(d, bool) or not isinstance(d, (int, float, np.floating, np.integer)) or not (0.0 < d < math.inf):
-            # a constant twist for no time (or forever) is no path: refused here, not at the run
-            raise InputError(f"ConstantTwist: duration must be a positive, finite number of seconds, got {d!r}")
+        self._check_timing()  # a constant twist for no time (or forever) is no path: refused here, not at the run
+        self.start = as_placement(self.start, "ConstantTwist: start")
         self.twist_value = as_vector(self.twist_value, 6, "twist_value")
         self._zero = np.zeros(6)
 
@@ -226,6 +251,9 @@ class Circle(Reference):
     turns: float = 1.0
 
     def __post_init__(self) -> None:
+        self._check_timing()
+        self.start = as_placement(self.start, "Circle: start")
+        self.turns = as_real(self.turns, "Circle: turns")
         self.centre = as_vector(self.centre, 3, "centre")
         n = as_vector(self.normal, 3, "normal")
         if np.linalg.norm(n) == 0:
@@ -269,8 +297,12 @@ class PoseTarget(Reference):
     max_angular: float = 1.0
 
     def __post_init__(self) -> None:
+        self._check_timing()
         if not self.gain:
             self.gain = 2.0
+        self.goal = as_placement(self.goal, "PoseTarget: goal")
+        self.max_linear = as_real(self.max_linear, "PoseTarget: max_linear [m/s]", 0.0, low_open=True)
+        self.max_angular = as_real(self.max_angular, "PoseTarget: max_angular [rad/s]", 0.0, low_open=True)
 
     def target(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         return self.goal.translation, self.goal.rotation
@@ -326,6 +358,7 @@ class JointPath(Reference):
     q_end: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self) -> None:
+        self._check_timing()
         if self.arm is None:
             raise InputError("JointPath needs the arm")
         self._arm: Arm = self.arm

@@ -37,31 +37,31 @@ dependent it also froze a tangent direction of the family). Measured against the
 implementation: never farther by more than 3.3e-9 rad, nearer where its corrections stopped
 early (up to 0.013 rad on xArm7).
 
-**Several starts.** A projection from q alone finds *a* locally nearest point, and where the
-family folds it can be far from the nearest one: on Z1 (its map's F2, a closed-form condition in
-three joints) the projection from q reported 0.60–0.69 rad along an approach whose nearest
-point was 0.18–0.40 rad away, until it jumped to the near part at 1.3 rad/s, too fast for the
-braking rows (d fell to 0.061 rad < 0.9 d_circ). Its first step was no better a guide: the
-first-order distance σ_min / ‖∇_R σ_min‖ exceeded the true one up to 6× on Z1 and 16× on UR5
-(seeded configurations within 0.5 rad). So with ``seed_radius`` ρ > 0 every branch also looks
-from the 2R starts q ± ρ e_r (e_r the related joints' axes), each at the cost of one evaluation:
-its first-order foot point (one uncapped Gauss–Newton step from the start). The
+**Several starts.** A projection from q alone finds *a* locally nearest point, and where the family folds
+it can be far from the nearest one: on Z1 (its map's F2, a closed-form condition in three joints) the
+projection from q reported 0.60–0.69 rad along an approach whose nearest point was 0.18–0.40 rad away,
+until it jumped to the near part at 1.3 rad/s, too fast for the braking rows (d fell to 0.061 rad < 0.9
+d_circ). Its first step was no better a guide: the first-order distance σ_min / ‖∇_R σ_min‖ exceeded the
+true one up to 6× on Z1 and 16× on UR5 (seeded configurations within 0.5 rad). So with ``seed_radius`` ρ
+> 0 every branch also looks from the 2R starts q ± ρ e_r (e_r the related joints' axes), each at the cost
+of one evaluation: its first-order foot point (one uncapped Gauss–Newton step from the start). The
 ``SEED_PROJECTIONS`` starts whose first-order feet are nearest to q — among those nearer than
-``SEED_GATE`` × the nearest distance so far and than twice the radius — are projected in full (the tangent
-corrections aim at q), and the nearest foot point of all is kept: still an upper bound of the true
-distance (every foot point is singular), never above the single start's, and a function of q
-alone. Measured on seeded configurations 0.05–0.6 rad from members of the Z1, UR5, Panda and
-xArm7 maps whose nearest singular point (a dense multi-start search) is within 0.27 rad: the
-single start reported > 0.3 rad (outside the avoidance zone) on 10 of 976, this search on 1
-(xArm7) (``benchmarks/bench_map_starts.py``). Z1's approach tasks (the one above and the 24 of
-``approach_tasks`` seeds 0–7) keep d ≥ d_circ. The control loop's query costs about 40–80 µs more at
-its median (``bench_distance``). A pick whose Gauss–Newton foot point (before the corrections) is not
-nearer than ``SEED_KEEP`` = 1.05 × the nearest distance so far is dropped there (measured, not a
-bound): of the 871 picks of that measurement and of the Panda's and xArm7's approach tasks, every one
-that ended nearer than the nearest so far was nearer already there (≤ 0.92 ×; the corrections then
-gained up to 0.3 ×), while 90 % of the others were at ≥ 1.002 × and their corrections, up to 13
-evaluations, led back to the same point or to a farther one. Dropping them changed no distance of
-the measurement by more than 6.1e-10 rad (nor its misses, 1 of 976).
+``SEED_GATE`` × the nearest distance so far and than twice the radius — are projected in full (the
+tangent corrections aim at q), and the nearest foot point of all is kept: still an upper bound of the
+true distance (every foot point is singular), never above the single start's, and a function of q alone.
+Measured on seeded configurations 0.05–0.6 rad from members of the Z1, UR5, Panda and xArm7 maps whose
+nearest singular point (a dense multi-start search) is within 0.27 rad: the single start reported > 0.3
+rad (outside the avoidance zone) on 10 of 976, this search on 1 (xArm7)
+(``benchmarks/bench_map_starts.py``). Z1's approach tasks (the one above and the 24 of ``approach_tasks``
+seeds 0–7) keep d ≥ d_circ. The search costs the control loop's query about 30–40 µs more at its median
+and 60–100 µs at its p99 (measured along the approach tasks' ticks: xArm7 F1 45 → 85 µs, Panda F1 39 → 70
+µs at the median, from q alone → with the other starts). A pick whose Gauss–Newton foot point (before the
+corrections) is not nearer than ``SEED_KEEP`` = 1.05 × the nearest distance so far is dropped there
+(measured, not a bound): of the 871 picks of that measurement and of the Panda's and xArm7's approach
+tasks, every one that ended nearer than the nearest so far was nearer already there (≤ 0.92 ×; the
+corrections then gained up to 0.3 ×), while 90 % of the others were at ≥ 1.002 × and their corrections,
+up to 13 evaluations, led back to the same point or to a farther one. Dropping them changed no distance
+of the measurement by more than 6.1e-10 rad (nor its misses, 1 of 976).
 
 Cost is bounded: per projection and branch at most 2 (iters + 1) + refine evaluations of J + SVD (in
 practice 3–12). Per query (the count :func:`rank_distance_into` returns), p50 / p90 / max: on the

@@ -35,6 +35,7 @@ from ..arm import Arm
 from ..collision import Obstacle
 from ..control.reference import Reference
 from ..errors import InputError
+from ..validation import as_real
 
 __all__ = ["Trajectory", "PlanStatus", "DEFAULT_TASK_GAIN", "DEFAULT_JOINT_GAIN"]
 
@@ -154,6 +155,11 @@ class Trajectory(Reference):
         self.joint_gain = float(joint_gain)
         self._t_list = self.t.tolist()
         self._twists: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        """The span of the samples is the duration, 0 for a single sample (a planner refuses to run
+        that); only the gain is checked (a finite K ≥ 0, :meth:`Reference._check_timing`)."""
+        self.gain = as_real(self.gain, "Trajectory: gain [1/s]", 0.0)
 
     # ----------------------------------------------------------------- basics
     @property

@@ -79,7 +79,7 @@ from ..kernel import SIGMA_FLOOR, ChainKernel, chain_step_into, pns_buffer_into,
 from ..kernel.avoidance_step import STATUS_NOT_CLEAN, avoidance_step_into
 from ..kernel.step_records import STATUS_UNSOUND
 from ..state import ArmState
-from ..validation import as_configuration, as_vector, fast_norm, is_clean_vector
+from ..validation import as_configuration, as_flag, as_vector, fast_norm, is_clean_vector
 from .constraint import HARD, Constraint, Rows, as_constraint, check_stacked, rows_of
 from .envelope import Envelope, EnvelopeBox
 from .objective import Objective, as_objective
@@ -770,7 +770,7 @@ class PNS:
     def _add_avoidance(self, avoid: bool, options: Any, paper: bool) -> None:
         """Append the distance layer's preferences and constraints (``avoid_singularities=True``:
         :func:`pnskit.avoidance.terms` of ``options``, through ``pnskit._extension``)."""
-        if not avoid:
+        if not as_flag(avoid, "avoid_singularities"):
             if options:
                 raise InputError("avoidance_options are given but avoid_singularities is False")
             return
