@@ -27,13 +27,21 @@ def checked_number(name: str, value: Any, what: str, ok: Callable[[float], bool]
     return float(value)
 
 
-def checked_integer(name: str, value: Any, minimum: int) -> int:
-    """``value`` as an int if it is an integer ≥ ``minimum`` (a float of integral value is accepted)."""
+def checked_integer(name: str, value: Any, minimum: int, maximum: int | None = None) -> int:
+    """``value`` as an int if it is an integer in [``minimum``, ``maximum``] (a float of integral value is
+    accepted)."""
     integral = isinstance(value, (int, np.integer)) or (isinstance(value, (float, np.floating))
                                                          and math.isfinite(value) and int(value) == value)
-    if isinstance(value, (bool, np.bool_)) or not integral or value < minimum:
-        raise InputError(f"{name} must be an integer ≥ {minimum}, got {value!r}")
+    if isinstance(value, (bool, np.bool_)) or not integral or value < minimum or (maximum is not None
+                                                                                  and value > maximum):
+        bound = f"≥ {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
+        raise InputError(f"{name} must be an integer {bound}, got {value!r}")
     return int(value)
+
+
+#: The largest seed a planner takes: OMPL's RNG is seeded with ``seed + 1`` (it refuses 0) as an unsigned 64-bit
+#: integer, numpy's generators take it too.
+MAX_SEED = 2**64 - 2
 
 
 #: The fields both planners' options have: (name, what a valid value is, the test).

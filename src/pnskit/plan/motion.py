@@ -53,7 +53,7 @@ import numpy as np
 from ..arm import Arm
 from ..collision import Obstacle, as_obstacles
 from ..errors import InputError
-from ._options import check_shared_fields, checked_integer, checked_number, merged_options
+from ._options import MAX_SEED, check_shared_fields, checked_integer, checked_number, merged_options
 from .detour import faster_detour
 from .escape import DEFAULT_ESCAPE_RADIUS, bent_escapes, escapes
 from .shorten import shortened
@@ -143,7 +143,7 @@ class MotionOptions:
         object.__setattr__(self, "planner", OMPLPlanner(self.planner))
         if not isinstance(self.compiled_search, bool):
             raise InputError(f"compiled_search must be True or False, got {self.compiled_search!r}")
-        object.__setattr__(self, "seed", checked_integer("seed", self.seed, 0))  # as PathOptions' seed
+        object.__setattr__(self, "seed", checked_integer("seed", self.seed, 0, MAX_SEED))  # as PathOptions' seed
         object.__setattr__(self, "time_limit", checked_number("time_limit", self.time_limit,
                                                              "a positive number of seconds", lambda x: x > 0))
         check_shared_fields(self, ValidityOptions)
@@ -200,7 +200,14 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
             return _failure(arm, qs, checker, status, reason, message, info, started)
         ends.append(found)
     if np.array_equal(qs, qg):
-        return _finish(arm, checker, Timed.at_rest(qs), 1.0, "", "", info, started, dt,
+        message = ""
+        if ends[0] != [None]:  # on the map (or below the search's margin): the arm stays where its escapes begin
+            r = float(checker.ratio(qs[None, :])[0])
+            stay = {"length": 0.0, "ratio": [r, r], "q": qs.tolist(), "vertices": [qs.tolist()]}
+            info["start_escape"] = info["goal_escape"] = stay
+            where = checker.describe(qs) or f"within the search's margin of the floor (σ_min/σ_max {r:.3g})"
+            message = f"the start is the goal and is {where}: the arm stays there, at rest (a zero-length escape)"
+        return _finish(arm, checker, Timed.at_rest(qs), 1.0, "", message, info, started, dt,
                        np.array([qs]))
     chosen, apart = _unseparated(checker, qs, qg, ends[0], ends[1])
     if chosen is None and any(e is not None for end in ends for e in end):  # the escapes tried, not the ends

@@ -18,9 +18,9 @@ reference, gives the same ṡ to ~10⁻⁷). The constraints hold at the grid po
 joint acceleration between them, and the sampled trajectory at the control period ``dt``, can
 exceed the limits slightly. :func:`time_optimal` therefore samples the result at ``dt`` and
 *verifies* the envelope by finite differences of the sampled positions (the arm at rest before
-the first and after the last sample),
+the first and after the last sample) and on the velocities and accelerations it reports with them,
 
-    |Δq/dt| ≤ v,   |Δ²q/dt²| ≤ a,   lower ≤ q ≤ upper,
+    |Δq/dt| ≤ v,   |Δ²q/dt²| ≤ a,   |q̇| ≤ v,   |q̈| ≤ a,   lower ≤ q ≤ upper,
 
 starting from the safety factor ``f = 0.99``; while a check fails the grid is doubled (at most
 :data:`GRID_REFINEMENTS` times: the excess lies between grid points), then f lowered
@@ -118,15 +118,23 @@ class Timed:
         return cls(np.zeros(1), np.array([float(s)]), q, z, z.copy(), 0.0, 1.0, (0.0, 0.0), method="at rest")
 
 
-def envelope_ratios(q: np.ndarray, dt: float, velocity: np.ndarray, acceleration: np.ndarray) -> tuple[float, float]:
-    """Worst ``|Δq/dt|/v`` and ``|Δ²q/dt²|/a`` of sampled positions ``q`` (N, n), at rest before and after."""
+def envelope_ratios(q: np.ndarray, dt: float, velocity: np.ndarray, acceleration: np.ndarray,
+                    qdot: np.ndarray | None = None, qddot: np.ndarray | None = None) -> tuple[float, float]:
+    """Worst ``|Δq/dt|/v`` and ``|Δ²q/dt²|/a`` of sampled positions ``q`` (N, n), at rest before and after;
+    with ``qdot`` and ``qddot`` (N, n) also their own worst ``|q̇|/v`` and ``|q̈|/a``: the samples a trajectory
+    reports are commands too (between TOPP-RA's grid points its q̈ can pass the limit where the differences
+    of q do not: 1.0012 × a measured on a plan_path line)."""
     padded = np.vstack([q[:1], q, q[-1:]])
     v = np.abs(np.diff(padded, axis=0)) / dt
     a = np.abs(np.diff(padded, 2, axis=0)) / (dt * dt)
     with np.errstate(divide="ignore", invalid="ignore"):
-        rv = np.where(np.isfinite(velocity), v / velocity, 0.0)
-        ra = np.where(np.isfinite(acceleration), a / acceleration, 0.0)
-    return float(rv.max(initial=0.0)), float(ra.max(initial=0.0))
+        rv = np.where(np.isfinite(velocity), v / velocity, 0.0).max(initial=0.0)
+        ra = np.where(np.isfinite(acceleration), a / acceleration, 0.0).max(initial=0.0)
+        if qdot is not None:
+            rv = max(rv, np.where(np.isfinite(velocity), np.abs(qdot) / velocity, 0.0).max(initial=0.0))
+        if qddot is not None:
+            ra = max(ra, np.where(np.isfinite(acceleration), np.abs(qddot) / acceleration, 0.0).max(initial=0.0))
+    return float(rv), float(ra)
 
 
 def _limits(velocity, acceleration) -> tuple[np.ndarray, np.ndarray]:
@@ -368,7 +376,7 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
             raise TimingError("TOPP-RA found no feasible parametrisation of the path")
         t, ss, q, qdot, qddot, T = _sample(path, gridpoints, np.maximum(sd, 0.0), dt)
         inside = _pinned(q, ss, s, Q, lower, upper)
-        ratios = envelope_ratios(q, dt, v, a)
+        ratios = envelope_ratios(q, dt, v, a, qdot, qddot)
         if ratios[0] <= 1.0 and ratios[1] <= 1.0 and inside:
             return Timed(t, ss, q, qdot, qddot, T, factor, ratios)
         if not inside:
@@ -422,7 +430,7 @@ def conservative(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
         qddot = path(ss, 2) * (sd * sd)[:, None] + d1 * sdd[:, None]
         if not _pinned(q, ss, s, Q, lower, upper):
             raise TimingError("the timed path leaves the joint limits (the geometric path does)")
-        ratios = envelope_ratios(q, dt, v, a)
+        ratios = envelope_ratios(q, dt, v, a, qdot, qddot)
         if ratios[0] <= 1.0 and ratios[1] <= 1.0:
             return Timed(t, ss, q, qdot, qddot, T, 1.0, ratios,
                          method="conservative (pchip)" if shape_preserving else "conservative")
