@@ -46,14 +46,33 @@ def commit() -> str:
     return head + ("+dirty" if dirty else "")
 
 
+#: The packages a result depends on (pnskit's stack and the libraries it is compared with), by distribution name.
+VERSIONED = ("pin", "numpy", "numba", "proxsuite", "daqp", "pin-pink", "mink", "mujoco", "ompl", "toppra")
+
+
+def versions() -> dict[str, str]:
+    """The installed version of each of :data:`VERSIONED` (those not installed are left out): Pink's median,
+    for one, moved from 236 to 101–181 µs between two environments of this machine."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {}
+    for name in VERSIONED:
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            continue
+    return out
+
+
 def run_metadata(**extra) -> dict:
-    """What every result file records about its run: ``measured`` (UTC), ``machine``, ``commit``, ``load_average``."""
+    """What every result file records about its run: ``measured`` (UTC), ``machine``, ``commit``, ``load_average``,
+    ``versions`` (:func:`versions`)."""
     try:
         load = [round(x, 2) for x in os.getloadavg()]
     except OSError:
         load = []
     return {"measured": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"), "machine": machine(),
-            "commit": commit(), "load_average": load, **extra}
+            "commit": commit(), "load_average": load, "versions": versions(), **extra}
 
 
 def median_time(fn: Callable[[], object], repeat: int = 2000, warmup: int = 200, batch: int = 10) -> float:

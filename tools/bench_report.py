@@ -186,8 +186,10 @@ def stamp(name: str) -> dict[str, str]:
     if not commit:
         committed = _committed_in(name)
         commit = "not recorded" + (f" (the result was committed in {committed})" if committed else "")
+    versions = meta.get("versions") or {}
     return {"date": str(date), "machine": str(machine or "machine not recorded"), "commit": str(commit),
-            "load": "/".join(f"{x:.2f}" for x in load) if load else ""}
+            "load": "/".join(f"{x:.2f}" for x in load) if load else "",
+            "versions": ", ".join(f"{k} {v}" for k, v in versions.items()) if isinstance(versions, dict) else ""}
 
 
 def _committed_in(name: str) -> str:
@@ -254,6 +256,8 @@ def render(name: str, titled: bool = True) -> str:
     where = f"Measured {st['date']} on {st['machine']}, commit {st['commit']}"
     if st["load"]:
         where += f"; load average {st['load']} (a shared machine: compare rows of one table, not tables)"
+    if st["versions"]:
+        where += f"; packages {st['versions']}"
     what = f"**{s.title}** (`benchmarks/{s.script}`; {s.about})." if titled else f"`benchmarks/{s.script}`: {s.about}."
     return f"{what}\n\n{where}.\n\n{table(name)}\n"
 
