@@ -52,7 +52,7 @@ VERSIONED = ("pin", "numpy", "numba", "proxsuite", "daqp", "pin-pink", "mink", "
 
 def versions() -> dict[str, str]:
     """The installed version of each of :data:`VERSIONED` (those not installed are left out): Pink's median,
-    for one, moved from 236 to 101–181 µs between two environments of this machine."""
+    for one, moved from 236 to 101–181 µs between two environments of this machine on one day."""
     from importlib.metadata import PackageNotFoundError, version
 
     out = {}
