@@ -13,7 +13,7 @@ import pinocchio as pin
 import pytest
 
 import pnskit
-from pnskit import ModelError
+from pnskit import ModelError, URDFError
 from pnskit.control import Planner
 
 JOINT = ('<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>'
@@ -55,6 +55,5 @@ def test_a_one_joint_arm_has_a_6_by_1_jacobian_and_runs_in_the_envelope(tmp_path
 def test_crossed_limits_and_a_zero_axis_are_refused_naming_the_joint(tmp_path):
     with pytest.raises(ModelError, match=r"lower > upper: j0 \[1, -1\]"):
         pnskit.load_arm(_urdf(tmp_path, [("0 0 0", "0 0 1", 1, -1), ("0.3 0 0", "0 1 0", -1, 1)]))
-    arm = pnskit.load_arm(_urdf(tmp_path, [("0 0 0", "0 0 0", -1, 1), ("0.3 0 0", "0 1 0", -1, 1)]))
-    with pytest.raises(ModelError, match="'j0'.*zero axis"):
-        arm.chain_kernel()
+    with pytest.raises(URDFError, match="'j0' has a zero axis"):  # at load (it was at the first compiled chain)
+        pnskit.load_arm(_urdf(tmp_path, [("0 0 0", "0 0 0", -1, 1), ("0.3 0 0", "0 1 0", -1, 1)]))

@@ -9,6 +9,7 @@ import pnskit
 from pnskit import errors
 from pnskit.errors import (
     InputError,
+    LogNotFoundError,
     ModelError,
     PnskitError,
     SimulationError,
@@ -22,6 +23,7 @@ from pnskit.errors import (
 
 ALSO = {
     InputError: (ValueError,),
+    LogNotFoundError: (InputError, ValueError, FileNotFoundError),
     UnknownNameError: (InputError, ValueError, KeyError),
     UnknownFrameError: (UnknownNameError, ValueError, KeyError),
     UnknownJointError: (UnknownNameError, ValueError, KeyError),

@@ -32,6 +32,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from
     )
     from .errors import (
         InputError,
+        LogNotFoundError,
         MapWarning,
         ModelError,
         PnskitError,
@@ -75,6 +76,7 @@ _LAZY = {
     "InputError": ".errors",
     "URDFError": ".errors",
     "URDFNotFoundError": ".errors",
+    "LogNotFoundError": ".errors",
     "URDFWarning": ".errors",
     "MapWarning": ".errors",
     "UnknownNameError": ".errors",
@@ -140,6 +142,7 @@ __all__ = [
     "InputError",
     "URDFError",
     "URDFNotFoundError",
+    "LogNotFoundError",
     "URDFWarning",
     "MapWarning",
     "UnknownNameError",

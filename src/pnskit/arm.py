@@ -154,6 +154,8 @@ class Arm:
         acceleration_limit: Sequence[float] | None = None,
     ) -> None:
         _check_serial(model, source)
+        if model.nq == 0:
+            raise ModelError(f"{source or model.name}: the model has no joint to move (nq = 0)")
         self.model = model
         self.data = model.createData()
         self.source = source
@@ -186,6 +188,9 @@ class Arm:
         # the default end frame hangs off the chain's last joint: the file's last frame need not
         # (Fetch's spherized URDF lists a torso collision link last, whose J has rank 1)
         tip = [f.name for f in model.frames if f.parentJoint == model.njoints - 1]
+        for given, what in ((end_frame, "end_frame"), (wrist_centre, "wrist_centre")):
+            if given is not None and given not in self._frame_ids:  # refused here, not at the first Jacobian
+                raise UnknownFrameError(str(given), self.frame_names, f"as {what}")
         self.end_frame = end_frame or ("E" if "E" in self._frame_ids else (tip or [model.frames[-1].name])[-1])
         self.wrist_centre = wrist_centre or ("C" if "C" in self._frame_ids else None)
         self._ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -424,7 +429,11 @@ def load_arm(
         for name in locked:
             if not model.existJointName(name):
                 raise UnknownJointError(name, model.names[1:], "in locked_joints")
+            if model.getJointId(name) in ids:
+                raise InputError(f"locked_joints names {name!r} twice: {list(locked_joints)}")
             ids.append(model.getJointId(name))
+        if len(ids) >= model.njoints - 1:
+            raise ModelError(f"URDF {path}: locked_joints {list(locked_joints)} lock every joint: no joint would move")
         model = pin.buildReducedModel(model, ids, pin.neutral(model))
     if acceleration_limit is None and not locked and _is_bundled(path):
         acceleration_limit = RTR6_ACCELERATION_LIMIT

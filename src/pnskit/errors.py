@@ -8,9 +8,10 @@ caught before the family existed, so ``except ValueError`` keeps working)::
 
     PnskitError                         (Exception)
     ├── InputError                      (ValueError)   bad argument value
-    │   └── UnknownNameError            (KeyError)     a name the model does not have
-    │       ├── UnknownFrameError
-    │       └── UnknownJointError
+    │   ├── UnknownNameError            (KeyError)     a name the model does not have
+    │   │   ├── UnknownFrameError
+    │   │   └── UnknownJointError
+    │   └── LogNotFoundError            (FileNotFoundError) no log at the path given
     ├── URDFError                       (ValueError)   URDF file cannot be used
     │   └── URDFNotFoundError           (FileNotFoundError)
     ├── ModelError                      (ValueError)   model outside what pnskit handles
@@ -36,6 +37,7 @@ __all__ = [
     "UnknownJointError",
     "URDFError",
     "URDFNotFoundError",
+    "LogNotFoundError",
     "ModelError",
     "SolverError",
     "SimulationError",
@@ -115,6 +117,11 @@ class URDFError(PnskitError, ValueError):
     """A URDF file cannot be used: not well-formed XML, not a ``<robot>``, links or
     joints missing or inconsistent, no movable joint. The message names the file and
     the problem."""
+
+
+class LogNotFoundError(InputError, FileNotFoundError):
+    """No log (an ``.npz`` of ``Log.save``, or a spooled run's folder) at the path given (also a
+    ``FileNotFoundError``); the message names the path."""
 
 
 class URDFNotFoundError(URDFError, FileNotFoundError):

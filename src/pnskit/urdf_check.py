@@ -23,6 +23,7 @@ error of a file urdfdom refused and the warning about one it accepted.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import warnings
@@ -124,6 +125,7 @@ def structure_problems(root: ET.Element) -> list[str]:
                 missing = [a for a in ("effort", "velocity") if limit.get(a) is None]
                 if missing:
                     problems.append(f"the <limit> of joint {name!r} lacks {' and '.join(missing)}")
+        problems += _axis_problems(j, name, jtype)
         mimic = j.find("mimic")
         if mimic is not None and mimic.get("joint") not in names:
             problems.append(f"joint {name!r} mimics {mimic.get('joint')!r}, which is not a joint of the file")
@@ -134,6 +136,22 @@ def structure_problems(root: ET.Element) -> list[str]:
             else:
                 parent_of[child] = name
     return problems or _topology_problems(root, links, parent_of)
+
+
+def _axis_problems(joint: ET.Element, name: str, jtype: str | None) -> list[str]:
+    """A moving joint's ``<axis xyz>``: three finite numbers, not all zero (Pinocchio takes a zero axis: a joint
+    that moves nothing, a zero column of J)."""
+    axis = joint.find("axis")
+    if jtype not in ("revolute", "prismatic", "continuous") or axis is None or axis.get("xyz") is None:
+        return []
+    text = str(axis.get("xyz"))
+    try:
+        xyz = [float(x) for x in text.split()]
+    except ValueError:
+        xyz = []
+    if len(xyz) != 3 or not all(math.isfinite(x) for x in xyz):
+        return [f"joint {name!r} has <axis xyz={text!r}>, not three finite numbers"]
+    return [f"joint {name!r} has a zero axis (<axis xyz={text!r}>)"] if math.hypot(*xyz) == 0.0 else []
 
 
 def _topology_problems(root: ET.Element, links: list[str], parent_of: dict[str, str]) -> list[str]:

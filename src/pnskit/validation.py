@@ -13,7 +13,8 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["as_vector", "as_configuration", "as_matrix", "as_real", "as_flag", "fast_norm", "is_clean_vector"]
+__all__ = ["as_vector", "as_configuration", "as_matrix", "as_real", "as_flag", "as_count", "fast_norm",
+           "is_clean_vector"]
 
 _F64 = np.dtype(np.float64)
 
@@ -85,6 +86,14 @@ def as_real(value, name: str, low: float = -math.inf, high: float = math.inf, lo
             want = f"in {'(' if low_open else '['}{low:g}, {high:g}]"
         raise InputError(f"{name} must be {want}, got {value!r}")
     return x
+
+
+def as_count(value, name: str, minimum: int = 0) -> int:
+    """``value`` as an int: an integer (numpy's too; not a bool, not a float such as 10.5) ≥ ``minimum``, or an
+    :class:`~pnskit.errors.InputError` naming it."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise InputError(f"{name} must be an integer ≥ {minimum}, got {type(value).__name__} {value!r}")
+    return int(value)
 
 
 def as_flag(value, name: str) -> bool:

@@ -97,6 +97,9 @@ class PnskitCommand(TyperCommand):
             raise BadInput(str(exc), ctx=ctx) from exc
         except PnskitError as exc:
             raise Failure(f"{type(exc).__name__}: {exc}") from exc
+        except OSError as exc:  # a path given that cannot be written or read (--out into a missing folder, …)
+            where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
+            raise BadInput(f"cannot use{where}: {exc.strerror or exc}", ctx=ctx) from exc
 
 
 class PnskitGroup(TyperGroup):

@@ -35,7 +35,7 @@ from typing import Any, Literal
 import numpy as np
 
 from ..arm import enforced_limit
-from ..errors import InputError
+from ..errors import InputError, LogNotFoundError
 from .outcome import RunFault, RunOutcome
 
 __all__ = ["Derived", "Integral", "Labels", "Log", "Recorder", "Summary", "SUMMARY_ALIASES", "SPOOL_CHUNK_ROWS",
@@ -379,7 +379,8 @@ class Log:
         if path.is_dir():
             return _load_spool(cls, path, mmap)
         if not path.is_file():
-            raise FileNotFoundError(f"log file not found: {path}")
+            raise LogNotFoundError(f"{path}: no such log file (expected an .npz written by Log.save or a spooled "
+                                   "run's directory)")
         try:
             z = np.load(path, allow_pickle=False)
         except Exception as exc:  # not an .npz at all (text, pickle, truncated zip, ...)
@@ -394,6 +395,10 @@ class Log:
             for name in LABEL_FIELDS:
                 if name + "__codes" in z.files:
                     kw[name] = Labels(z[name + "__codes"], z[name].tolist())
+        steps = {name: len(kw[name]) for name in cls.REQUIRED if np.ndim(kw[name]) >= 1}
+        if len(set(steps.values())) > 1:  # a truncated or edited archive: refused here, not in a later summary
+            raise InputError(f"{path} is not a consistent pnskit log: its per-step arrays have different lengths "
+                             f"({', '.join(f'{k} {v}' for k, v in steps.items())})")
         return cls(**_scalars_of_npz(kw))
 
     def summary(self, arm=None) -> Summary:

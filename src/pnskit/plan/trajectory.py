@@ -301,14 +301,20 @@ class Trajectory(Reference):
             meta = json.loads(str(arrays.pop("meta")))
         except (KeyError, ValueError) as exc:
             raise InputError(f"{path} is not a pnskit trajectory (no header)") from exc
-        if meta.get("format") != _FORMAT:
-            raise InputError(f"{path} is not a pnskit trajectory (format {meta.get('format')!r})")
-        traj = cls(arrays["t"], arrays["q"], arrays["qdot"], arrays["qddot"], arrays["tau"],
-                   arrays["target_position"], arrays["target_rotation"], fraction=meta["fraction"],
-                   status=meta.get("status"), reason=meta["reason"], message=meta.get("message", ""),
-                   joint_names=tuple(meta["joint_names"]), frame=meta["frame"],
-                   obstacles=tuple(Obstacle.from_dict(o) for o in meta["obstacles"]), info=meta.get("info", {}),
-                   gain=meta.get("gain", DEFAULT_TASK_GAIN), joint_gain=meta.get("joint_gain", DEFAULT_JOINT_GAIN))
+        if not isinstance(meta, dict) or meta.get("format") != _FORMAT:
+            found = meta.get("format") if isinstance(meta, dict) else type(meta).__name__
+            raise InputError(f"{path} is not a pnskit trajectory (format {found!r})")
+        try:
+            traj = cls(arrays["t"], arrays["q"], arrays["qdot"], arrays["qddot"], arrays["tau"],
+                       arrays["target_position"], arrays["target_rotation"], fraction=meta["fraction"],
+                       status=meta.get("status"), reason=meta["reason"], message=meta.get("message", ""),
+                       joint_names=tuple(meta["joint_names"]), frame=meta["frame"],
+                       obstacles=tuple(Obstacle.from_dict(o) for o in meta["obstacles"]), info=meta.get("info", {}),
+                       gain=meta.get("gain", DEFAULT_TASK_GAIN), joint_gain=meta.get("joint_gain", DEFAULT_JOINT_GAIN))
+        except KeyError as exc:
+            raise InputError(f"{path} is not a complete pnskit trajectory: its header lacks {exc}") from None
+        except (TypeError, AttributeError) as exc:
+            raise InputError(f"{path} is not a pnskit trajectory: a header field is malformed ({exc})") from None
         return traj.bind(arm) if arm is not None else traj
 
     # ----------------------------------------------------------- execution

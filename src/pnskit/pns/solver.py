@@ -315,8 +315,19 @@ class StepResult:
 
     @property
     def task_error(self) -> float:
-        """``‖J q̇ − ẋ‖`` (computed on access) [m/s and rad/s mixed, Euclidean]."""
-        return float(np.linalg.norm(self.jacobian @ self.qdot - self.xdot))
+        """``‖J q̇ − ẋ‖`` (computed on access) [m/s and rad/s mixed, Euclidean]; for entries near the float
+        range (a twist of 1e308 answered literally) computed on the inputs scaled by their largest entry, so
+        that it is a number (or ``inf``), not the NaN of an overflowed product."""
+        J, qdot, xdot = self.jacobian, self.qdot, self.xdot
+        with np.errstate(over="ignore", invalid="ignore"):
+            err = float(np.linalg.norm(J @ qdot - xdot))
+            if math.isfinite(err):
+                return err
+            big = max(float(np.abs(qdot).max(initial=0.0)), float(np.abs(xdot).max(initial=0.0)))
+            if not (math.isfinite(big) and big > 0.0):
+                return err
+            scaled = float(np.linalg.norm(J @ (qdot / big) - xdot / big))
+        return scaled * big if scaled < math.inf else math.inf
 
     @property
     def any_modified(self) -> bool:

@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..arm import Arm
-from ..errors import InputError
+from ..validation import as_count
 from .batch import _check, batch_jacobians
 from .manifolds import angle_text, wrap_angle
 
@@ -457,8 +457,7 @@ def discover(
     """
     _check(arm, np.zeros((1, arm.nq)), frame)
     if configurations is None:
-        if starts < 1:
-            raise InputError(f"starts must be ≥ 1, got {starts}")
+        starts, seed, workers = as_count(starts, "starts", 1), as_count(seed, "seed"), as_count(workers, "workers", 1)
         from .search import run_search, search_starts
 
         if robot is not None and (workers > 1 or scheduler is not None):

@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError, UnknownJointError
+from ..validation import as_count
 
 __all__ = ["Condition", "Branch", "Manifold", "wrap_angle", "ZERO_OR_PI", "PLUS_MINUS_HALF_PI"]
 
@@ -248,6 +249,9 @@ class Manifold:
         With ``branch=None`` branches are used in turn, so every sign variant
         appears; with an index only that branch is sampled.
         """
+        n = as_count(n, "n")
+        if not (rng is None or isinstance(rng, np.random.Generator)):
+            rng = as_count(rng, "rng (a seed)")
         rng = np.random.default_rng(rng)
         Q = rng.uniform(self.free_lower, self.free_upper, size=(n, len(self.joint_names)))
         for i in range(n):

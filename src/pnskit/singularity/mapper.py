@@ -50,6 +50,7 @@ import numpy as np
 
 from ..arm import Arm
 from ..errors import InputError, UnknownJointError
+from ..validation import as_count, as_real
 from .discover import _circle_clusters, _circular_mean, analyse_members
 from .manifolds import wrap_angle
 from .singular_map import FOOT_RATIO, MapFamily, SingularMap, _Kin, default_cache_dir, model_fingerprint, reduce_arm
@@ -509,6 +510,8 @@ def map_arm(
         >>> print(smap.describe()); smap.save("xarm7-map.json")
     """
     frame = _check_map_arguments(arm, frame, starts, target_coverage, max_rounds)
+    seed, min_members, workers, targeted = (as_count(seed, "seed"), as_count(min_members, "min_members", 1),
+                                            as_count(workers, "workers", 1), as_count(targeted, "targeted"))
     say = _progress_sink(progress)
     t0 = time.perf_counter()
     locked, notes = task_joints(arm, frame, locked_joints)
@@ -580,12 +583,9 @@ def _check_map_arguments(arm, frame: str | None, starts: int, target_coverage: f
         raise TypeError(f"arm must be a pnskit Arm, got {type(arm).__name__}")
     frame = frame or arm.end_frame
     arm.frame_id(frame)
-    if int(starts) < 5:
-        raise InputError(f"starts must be ≥ 5 (every fifth start is held out), got {starts}")
-    if not 0.0 < target_coverage <= 1.0:
-        raise InputError(f"target_coverage must be in (0, 1], got {target_coverage}")
-    if max_rounds < 1:
-        raise InputError(f"max_rounds must be ≥ 1, got {max_rounds}")
+    as_count(starts, "starts (every fifth start is held out)", 5)
+    as_real(target_coverage, "target_coverage", 0.0, 1.0, low_open=True)
+    as_count(max_rounds, "max_rounds", 1)
     return frame
 
 

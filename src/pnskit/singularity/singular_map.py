@@ -63,7 +63,7 @@ import numpy as np
 from scipy.linalg.lapack import dgesdd as _dgesdd
 
 from ..arm import Arm
-from ..errors import InputError
+from ..errors import InputError, PnskitError
 from ..kernel import rank_distance_into
 from .manifolds import angle_text, wrap_angle
 from .rank_condition import bilinear_dJ
@@ -570,7 +570,8 @@ class SingularMap:
             best[sel], off[sel], who[sel] = d[better], o[better], k
         safe = np.where(best > 1e-12, best, 1.0)
         D = np.where((best > 1e-12)[:, None] & np.isfinite(best)[:, None], off / safe[:, None], 0.0)
-        return np.array(self.names, dtype=object)[who], best, D
+        names = np.array(self.names, dtype=object)[who] if self.families else np.full(N, "", dtype=object)
+        return names, best, D  # a map without families: no name, d = inf
 
     # ----------------------------------------------------------- text
     def rows(self, short: bool = True) -> list[tuple[str, ...]]:
@@ -670,23 +671,44 @@ class SingularMap:
             raise InputError(f"{path}: map version {data.get('version')!r} is not supported "
                              f"(this pnskit reads {MAP_VERSION})")
         if arm is None:
-            if not data.get("robot"):
+            robot = data.get("robot")
+            if not robot:
                 raise InputError(f"{path} names no robot; pass arm=")
+            if not isinstance(robot, str):
+                raise InputError(f"{path}: its robot must be a robot name or a URDF path, got {robot!r}")
             from ..robots import load_robot
 
-            arm = load_robot(data["robot"])
+            arm = load_robot(robot)
         missing = [k for k in _MAP_FIELDS if k not in data]
         if missing:
             raise InputError(f"{path}: map file lacks the field(s) {', '.join(missing)} "
                              f"(a {MAP_FORMAT} file of version {MAP_VERSION} has {', '.join(_MAP_FIELDS)})")
         if model_fingerprint(arm) != data["fingerprint"]:
             raise InputError(f"{path} was made for another model ({data['model']!r}, fingerprint "
-                             f"{data['fingerprint'][:12]}), not {arm.model.name!r} ({model_fingerprint(arm)[:12]})")
-        mapped, keep = reduce_arm(arm, data["locked_joints"], data["lock_values"], data["frame"])
-        kin = _Kin(mapped, data["frame"], keep, arm.nq)
-        fams = [MapFamily.from_dict(f, kin, arm.joint_names) for f in data["families"]]
-        return cls(arm, mapped, data["frame"], fams, data["locked_joints"], data["lock_values"], data["meta"],
-                   data.get("robot"))
+                             f"{str(data['fingerprint'])[:12]}), not {arm.model.name!r} "
+                             f"({model_fingerprint(arm)[:12]})")
+        families = data["families"]
+        if not isinstance(families, list):
+            raise InputError(f"{path}: its families must be a list of family objects, got {families!r:.80}")
+        where = "its locked joints, lock values or frame"
+        try:
+            mapped, keep = reduce_arm(arm, data["locked_joints"], data["lock_values"], data["frame"])
+            kin = _Kin(mapped, data["frame"], keep, arm.nq)
+            fams = []
+            for i, f in enumerate(families):
+                where = f"family {i} ({f.get('name', '?') if isinstance(f, dict) else f!r:.40})"
+                fams.append(MapFamily.from_dict(f, kin, arm.joint_names))
+            where = "the map"
+            return cls(arm, mapped, data["frame"], fams, data["locked_joints"], data["lock_values"], data["meta"],
+                       data.get("robot"))
+        except PnskitError:
+            raise
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+            what = (f"lacks the field {exc}" if isinstance(exc, KeyError)
+                    else f"is malformed ({type(exc).__name__}: {exc})")
+            raise InputError(f"{path}: {where} {what} "
+                             f"(expected a {MAP_FORMAT} file of version {MAP_VERSION} as SingularMap.save "
+                             "writes it)") from None
 
 
 #: The fields :meth:`SingularMap.load` reads besides ``format``, ``version`` and ``robot``.
@@ -727,7 +749,11 @@ def reduce_arm(arm: Arm, locked: Sequence[str], values: Sequence[float], frame: 
     for j, v in zip(locked, values, strict=True):
         k = arm.joint_index(j)
         q0[k] = v
+        if arm.model.getJointId(j) in ids:
+            raise InputError(f"the locked joints name {j!r} twice: {list(locked)}")
         ids.append(arm.model.getJointId(j))
+    if len(ids) >= arm.nq:
+        raise InputError(f"the locked joints {list(locked)} are every joint of the arm: none would be mapped")
     model = arm.model
     # A link named as a locked joint (so_arm100's link and joint "gripper"): Pinocchio's reduction looks
     # the joint's frame up by name and raises "Several frames match". Renamed in a copy, restored after.
