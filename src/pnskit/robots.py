@@ -32,6 +32,10 @@ ROBOTS: dict[str, tuple[str | None, str, tuple[str, ...]]] = {
 }
 
 
+#: The source of an arm loaded from example-robot-data: this prefix and the robot's name there.
+_ERD_SOURCE = "example-robot-data:"
+
+
 def _example_robot_data():
     try:
         import example_robot_data
@@ -67,8 +71,25 @@ def load_robot(name: str, acceleration_limit=None) -> Arm:
     if locked:
         ids = [model.getJointId(j) for j in locked]
         model = pin.buildReducedModel(model, ids, pin.neutral(model))
-    return Arm.from_model(model, source=f"example-robot-data:{erd_name}", end_frame=end,
+    return Arm.from_model(model, source=f"{_ERD_SOURCE}{erd_name}", end_frame=end,
                           acceleration_limit=acceleration_limit)
+
+
+def visual_model(arm: Arm):
+    """The visual :class:`pinocchio.GeometryModel` of an arm :func:`load_robot` built from example-robot-data
+    (its source ``"example-robot-data:<name>"`` is no file a URDF parser can read), reduced as its model was;
+    ``None`` for another arm."""
+    source = str(arm.source or "")
+    if not source.startswith(_ERD_SOURCE):
+        return None
+    erd_name = source[len(_ERD_SOURCE):]
+    locked = next((lk for erd, _, lk in ROBOTS.values() if erd == erd_name), ())
+    robot = _example_robot_data().load(erd_name)
+    geometry = robot.visual_model
+    if locked:
+        ids = [robot.model.getJointId(j) for j in locked]
+        _, geometry = pin.buildReducedModel(robot.model, robot.visual_model, ids, pin.neutral(robot.model))
+    return geometry
 
 
 def robot_end_frame(name: str) -> str:

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import gzip
 import json
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -85,6 +86,9 @@ def load_scene(source: str | Path | Mapping, *, frames: Mapping[str, pin.SE3] | 
     if isinstance(source, Mapping):
         data: object = source
     else:
+        if not isinstance(source, (str, Path)):
+            raise InputError(f"a planning scene is a path or a mapping (PlanningScene fields), got "
+                             f"{type(source).__name__}")
         path = Path(source)
         data, name = _read(path), path.name.split(".")[0]
     if not isinstance(data, Mapping):
@@ -170,10 +174,12 @@ def _numbers(value, n: int, where: str, keys: str) -> np.ndarray:
 
 
 def _rotation(quat_xyzw: np.ndarray, where: str) -> np.ndarray:
-    norm = float(np.linalg.norm(quat_xyzw))
+    big = float(np.abs(quat_xyzw).max())
+    scaled = quat_xyzw / big if big > 0.0 else quat_xyzw  # a norm of 1e300-entries overflows to inf, its unit to 0
+    norm = float(np.linalg.norm(scaled)) * big if big > 0.0 else 0.0
     if not norm > 1e-9:
         raise InputError(f"{where} is not a rotation (quaternion of norm {norm:.3g})")
-    x, y, z, w = quat_xyzw / norm
+    x, y, z, w = scaled / float(np.linalg.norm(scaled))
     return np.array(pin.Quaternion(w, x, y, z).toRotationMatrix())
 
 
@@ -301,14 +307,22 @@ def _mesh(m, where: str) -> tuple[np.ndarray, np.ndarray]:
     tris = []
     for i, t in enumerate(_list(m, "triangles")):
         idx = t.get("vertex_indices") if isinstance(t, Mapping) else t
-        try:
-            tri = [int(x) for x in idx]  # type: ignore[union-attr]
-        except (TypeError, ValueError):
-            raise InputError(f"{where}.triangles[{i}] must be 3 vertex indices, got {t!r}") from None
-        if len(tri) != 3:
-            raise InputError(f"{where}.triangles[{i}] must be 3 vertex indices, got {t!r}")
+        if not (isinstance(idx, (list, tuple, np.ndarray)) and all(_is_index(x) for x in idx)):
+            raise InputError(f"{where}.triangles[{i}] must be 3 integer vertex indices, got {t!r}")
+        tri = [int(x) for x in idx]
+        if len(tri) != 3 or not all(0 <= x < len(V) for x in tri):
+            raise InputError(f"{where}.triangles[{i}] must be 3 indices of its {len(V)} vertices, got {t!r}")
         tris.append(tri)
     return V.reshape(-1, 3), np.array(tris, dtype=int).reshape(-1, 3)
+
+
+def _is_index(x) -> bool:
+    """An integer (or a float of integral value, as YAML may write it), not a bool and not a string."""
+    if isinstance(x, (bool, np.bool_)):
+        return False
+    if isinstance(x, (int, np.integer)):
+        return True
+    return isinstance(x, (float, np.floating)) and math.isfinite(x) and float(x).is_integer()
 
 
 def _mbm_obstacle(o, where: str) -> Obstacle:

@@ -37,7 +37,7 @@ import pinocchio as pin
 
 from ..errors import InputError, ModelError, URDFError
 from ..urdf_check import read_xml
-from ..validation import as_vector
+from ..validation import as_flag, as_vector
 from .servo import ServoGains, effort_limits
 
 __all__ = ["SimModel", "mujoco_urdf", "urdf_path"]
@@ -178,8 +178,8 @@ class SimModel:
         for label, v in (("damping", self.damping), ("armature", self.armature)):
             if (v < 0).any():
                 raise InputError(f"{label} must be ≥ 0, got {v}")
-        self.gravity = bool(gravity)
-        self.gravity_compensation = bool(gravity_compensation)
+        self.gravity = as_flag(gravity, "gravity")
+        self.gravity_compensation = as_flag(gravity_compensation, "gravity_compensation")
         self.timestep = float(timestep)
 
         text = mujoco_urdf(self.urdf, names)

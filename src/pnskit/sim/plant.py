@@ -28,6 +28,10 @@ from .model import SimModel
 __all__ = ["MujocoPlant", "SimulationError"]
 
 
+#: The longest control period [s] :meth:`MujocoPlant.step` takes (60 000 MuJoCo steps at 1 ms, about a second).
+MAX_PERIOD = 60.0
+
+
 class MujocoPlant:
     """A :class:`~pnskit.control.plant.Plant` simulated in MuJoCo.
 
@@ -127,6 +131,8 @@ class MujocoPlant:
         h = self.model.opt.timestep
         if not (np.isfinite(dt) and dt > 0):
             raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
+        if dt > MAX_PERIOD:  # 1e9 s ran 1e12 MuJoCo steps: a hang, not a control period
+            raise InputError(f"dt = {dt!r} s is longer than a control period can be here (≤ {MAX_PERIOD:g} s)")
         n = int(round(dt / h))
         if n < 1 or abs(n * h - dt) > 1e-9:
             raise InputError(f"dt = {dt!r} s is not a whole multiple of the MuJoCo timestep {h!r} s "

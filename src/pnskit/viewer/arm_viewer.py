@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..validation import as_vector
+from ..robots import visual_model as robot_visual_model
+from ..validation import as_flag, as_vector
 from .ellipsoid import ellipsoid_transform, translational_ellipsoid
 from .nearness import manifold_distance, nearness_colours
 from .playback import Trajectory, as_trajectory
@@ -103,9 +104,13 @@ class ArmViewer:
             if not (np.isfinite(value) and value > 0):
                 raise InputError(f"{name} must be a positive finite number, got {value!r}")
         self.arm = arm
+        serve = as_flag(serve, "serve")
         if visual_model is None:
-            if not arm.source:
-                raise InputError("this arm has no URDF source; pass visual_model=pinocchio.GeometryModel")
+            visual_model = robot_visual_model(arm)  # a load_robot arm: example-robot-data's geometry
+        if visual_model is None:
+            if not arm.source or not Path(arm.source).is_file():
+                raise InputError(f"this arm has no URDF file to read its visuals from (source {arm.source!r}); "
+                                 "pass visual_model=pinocchio.GeometryModel")
             visual_model = pin.buildGeomFromUrdf(arm.model, arm.source, pin.GeometryType.VISUAL,
                                                  package_dirs=urdf_package_dirs(arm.source))
         self.visual_model = visual_model
@@ -450,6 +455,8 @@ class ArmViewer:
     def export_html(self, path, title: str | None = None) -> Path:
         """Write :meth:`html` to ``path`` (parents created); returns the path."""
         path = Path(path)
+        if path.is_dir():
+            raise InputError(f"{path} is a directory: export_html writes one .html file")
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(self.html(title or path.stem), encoding="utf-8")
         return path
