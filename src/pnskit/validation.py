@@ -13,8 +13,8 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["as_vector", "as_configuration", "as_matrix", "as_real", "as_flag", "as_count", "fast_norm",
-           "is_clean_vector"]
+__all__ = ["as_vector", "as_configuration", "as_matrix", "as_real", "as_flag", "as_count", "check_rigid",
+           "fast_norm", "is_clean_vector"]
 
 _F64 = np.dtype(np.float64)
 
@@ -88,12 +88,23 @@ def as_real(value, name: str, low: float = -math.inf, high: float = math.inf, lo
     return x
 
 
-def as_count(value, name: str, minimum: int = 0) -> int:
-    """``value`` as an int: an integer (numpy's too; not a bool, not a float such as 10.5) ≥ ``minimum``, or an
-    :class:`~pnskit.errors.InputError` naming it."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise InputError(f"{name} must be an integer ≥ {minimum}, got {type(value).__name__} {value!r}")
+def as_count(value, name: str, minimum: int = 0, maximum: int | None = None) -> int:
+    """``value`` as an int: an integer (numpy's too; not a bool, not a float such as 10.5) in [``minimum``,
+    ``maximum``], or an :class:`~pnskit.errors.InputError` naming it."""
+    integer = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+    if not integer or value < minimum or (maximum is not None and value > maximum):
+        bound = f"≥ {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
+        raise InputError(f"{name} must be an integer {bound}, got {type(value).__name__} {value!r}")
     return int(value)
+
+
+def check_rigid(p: np.ndarray, R: np.ndarray, name: str) -> None:
+    """A rigid placement: ``p`` a finite (3,) position and ``R`` a finite (3, 3) rotation matrix (orthonormal to
+    1e-6, det +1); else an :class:`~pnskit.errors.InputError` naming it."""
+    if p.shape != (3,) or R.shape != (3, 3) or not (np.isfinite(p).all() and np.isfinite(R).all()):
+        raise InputError(f"{name}: position must be (3,) and rotation (3, 3), finite; got {p.tolist()}, {R.tolist()}")
+    if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
+        raise InputError(f"{name}: the rotation is not a rotation matrix (orthonormal, det +1): {R.tolist()}")
 
 
 def as_flag(value, name: str) -> bool:

@@ -27,7 +27,7 @@ import pinocchio as pin
 from ..errors import InputError, ModelError
 from ..kernel import ChainKernel
 from ..kernel.joint_path import joint_path_sample_into, joint_path_state_sample_into, sample_layout
-from ..validation import as_real, as_vector
+from ..validation import as_real, as_vector, check_rigid
 
 if TYPE_CHECKING:
     from ..arm import Arm
@@ -51,16 +51,12 @@ def quintic(t: float, duration: float) -> tuple[float, float]:
 
 
 def as_placement(value, name: str) -> pin.SE3:
-    """``value`` if it is a placement E can take: a :class:`pinocchio.SE3` with a finite translation and a
-    rotation matrix (orthonormal, det +1, to 1e-6); else an :class:`~pnskit.errors.InputError` naming it."""
+    """``value`` if it is a placement E can take: a :class:`pinocchio.SE3` that passes
+    ``pnskit.validation.check_rigid``; else an :class:`~pnskit.errors.InputError` naming it."""
     if not isinstance(value, pin.SE3):
         raise InputError(f"{name} must be a pinocchio.SE3 placement (e.g. arm.placement(q0)), "
                          f"got {type(value).__name__}")
-    p, R = value.translation, value.rotation
-    if not (np.isfinite(p).all() and np.isfinite(R).all()):
-        raise InputError(f"{name} has non-finite entries: translation {p.tolist()}, rotation {R.tolist()}")
-    if not (np.abs(R.T @ R - np.eye(3)).max() <= 1e-6 and np.linalg.det(R) > 0.0):
-        raise InputError(f"{name}.rotation is not a rotation matrix (RᵀR ≠ I or det R ≤ 0): {R.tolist()}")
+    check_rigid(value.translation, value.rotation, name)
     return value
 
 

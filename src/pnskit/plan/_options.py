@@ -12,6 +12,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from ..errors import InputError
+from ..validation import as_count
 
 __all__ = ["checked_number", "checked_integer", "check_shared_fields", "merged_options"]
 
@@ -28,15 +29,11 @@ def checked_number(name: str, value: Any, what: str, ok: Callable[[float], bool]
 
 
 def checked_integer(name: str, value: Any, minimum: int, maximum: int | None = None) -> int:
-    """``value`` as an int if it is an integer in [``minimum``, ``maximum``] (a float of integral value is
-    accepted)."""
-    integral = isinstance(value, (int, np.integer)) or (isinstance(value, (float, np.floating))
-                                                         and math.isfinite(value) and int(value) == value)
-    if isinstance(value, (bool, np.bool_)) or not integral or value < minimum or (maximum is not None
-                                                                                  and value > maximum):
-        bound = f"≥ {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
-        raise InputError(f"{name} must be an integer {bound}, got {value!r}")
-    return int(value)
+    """``pnskit.validation.as_count``, where a float of integral value is accepted too (options read
+    from JSON or YAML)."""
+    if isinstance(value, (float, np.floating)) and math.isfinite(value) and float(value).is_integer():
+        value = int(value)
+    return as_count(value, name, minimum, maximum)
 
 
 #: The largest seed a planner takes: OMPL's RNG is seeded with ``seed + 1`` (it refuses 0) as an unsigned 64-bit

@@ -25,6 +25,7 @@ import pinocchio as pin
 
 from ..control.reference import ConstantTwist, PoseTarget, Reference, StraightLine
 from ..errors import InputError
+from ..validation import check_rigid
 from .ik import rotation_log
 
 __all__ = ["CartesianPath", "ROTATION_LENGTH"]
@@ -48,10 +49,7 @@ def _as_pose(item, i: int) -> tuple[np.ndarray, np.ndarray]:
         except (TypeError, ValueError):
             raise InputError(f"pose {i} must be a pinocchio.SE3, a 4 × 4 matrix or a (position, rotation) "
                              "pair") from None
-    if p.shape != (3,) or R.shape != (3, 3) or not (np.isfinite(p).all() and np.isfinite(R).all()):
-        raise InputError(f"pose {i}: position must be (3,) and rotation (3, 3), finite")
-    if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
-        raise InputError(f"pose {i}: the rotation is not a rotation matrix (orthonormal, det +1)")
+    check_rigid(p, R, f"pose {i}")
     return p, R
 
 
