@@ -9,6 +9,7 @@ import pnskit
 from pnskit import errors
 from pnskit.errors import (
     InputError,
+    InputTypeError,
     LogNotFoundError,
     ModelError,
     PnskitError,
@@ -24,6 +25,7 @@ from pnskit.errors import (
 ALSO = {
     InputError: (ValueError,),
     LogNotFoundError: (InputError, ValueError, FileNotFoundError),
+    InputTypeError: (InputError, ValueError, TypeError),
     UnknownNameError: (InputError, ValueError, KeyError),
     UnknownFrameError: (UnknownNameError, ValueError, KeyError),
     UnknownJointError: (UnknownNameError, ValueError, KeyError),

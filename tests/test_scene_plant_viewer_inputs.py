@@ -75,3 +75,56 @@ def test_a_plant_step_longer_than_a_control_period_is_refused(arm):
         plant.step(q, np.zeros(8), 1e9)  # 1e12 MuJoCo steps: it ran for minutes
     with pytest.raises(InputError, match="gravity must be True or False"):
         MujocoPlant(arm, gravity="yes")
+
+
+def test_a_plant_refuses_a_start_outside_the_joint_limits(arm):
+    pytest.importorskip("mujoco")
+    from pnskit.sim import MujocoPlant
+
+    plant = MujocoPlant(arm, gravity=False)
+    q = np.clip(np.zeros(arm.nq), arm.lower, arm.upper)
+    plant.reset(q)  # inside: accepted
+    q[3] = arm.upper[3] + 1.0
+    with pytest.raises(InputError, match=f"outside the joint limits.*{arm.joint_names[3]}"):
+        plant.reset(q)  # MuJoCo placed it there and its joint range pushed it back
+
+
+def test_the_viewer_shows_only_parts_it_has(arm):
+    from pnskit.viewer import ArmViewer
+
+    viewer = ArmViewer(arm, serve=False)
+    viewer.show("ellipsoid", False)
+    with pytest.raises(InputError, match="no part 'nosuch'.*ellipsoid"):
+        viewer.show("nosuch")  # it did nothing
+    with pytest.raises(InputError, match="visible"):
+        viewer.show("arm", "no")
+    viewer.draw_path(np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0]]), name="mine")
+    viewer.show("mine", False)  # a drawn path is a part
+    q = np.clip(np.zeros(arm.nq), arm.lower, arm.upper)
+    for bad in ("x", -1.0, float("nan"), [0.1]):
+        with pytest.raises(InputError, match="distance"):
+            viewer.display(q, distance=bad)  # "x" raised numpy's ValueError
+    viewer.display(q, distance=float("inf"))  # a map without a family: far from every one
+
+
+def test_a_constraint_without_rows_is_a_pnskit_error(arm):
+    for bad in (3, "limits", None):
+        with pytest.raises(pnskit.InputTypeError, match="no rows"):
+            pnskit.PNS(arm, constraints=[bad])
+    assert issubclass(pnskit.InputTypeError, TypeError)  # callers that caught the TypeError still do
+
+
+@pytest.mark.parametrize("field", ["obstacles", "world"])
+def test_a_scene_with_two_obstacles_of_one_id_is_refused(field):
+    two = [{**BOX, "id": "shelf"}, {**BOX, "id": "shelf", "position": [1.0, 0.0, 0.0]}]
+    if field == "world":
+        prim = {"type": "box", "dimensions": [0.1, 0.2, 0.3]}
+        pose = {"position": [0, 0, 0], "orientation": [0, 0, 0, 1]}
+        scene = {"world": {"collision_objects": [{"id": "shelf", "primitives": [prim], "primitive_poses": [pose]},
+                                                 {"id": "shelf", "primitives": [prim], "primitive_poses": [pose]}]}}
+    else:
+        scene = {"obstacles": two}
+    with pytest.raises(InputError, match="duplicate id 'shelf'"):
+        load_scene(scene)
+    unnamed = [{k: v for k, v in o.items() if k != "id"} for o in two]
+    assert len(load_scene({"obstacles": unnamed}).obstacles) == 2  # no id: named by index later

@@ -32,6 +32,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from
     )
     from .errors import (
         InputError,
+        InputTypeError,
         LogNotFoundError,
         MapWarning,
         ModelError,
@@ -77,6 +78,7 @@ _LAZY = {
     "URDFError": ".errors",
     "URDFNotFoundError": ".errors",
     "LogNotFoundError": ".errors",
+    "InputTypeError": ".errors",
     "URDFWarning": ".errors",
     "MapWarning": ".errors",
     "UnknownNameError": ".errors",
@@ -143,6 +145,7 @@ __all__ = [
     "URDFError",
     "URDFNotFoundError",
     "LogNotFoundError",
+    "InputTypeError",
     "URDFWarning",
     "MapWarning",
     "UnknownNameError",

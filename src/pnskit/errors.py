@@ -11,7 +11,8 @@ caught before the family existed, so ``except ValueError`` keeps working)::
     │   ├── UnknownNameError            (KeyError)     a name the model does not have
     │   │   ├── UnknownFrameError
     │   │   └── UnknownJointError
-    │   └── LogNotFoundError            (FileNotFoundError) no log at the path given
+    │   ├── LogNotFoundError            (FileNotFoundError) no log at the path given
+    │   └── InputTypeError              (TypeError)    an argument of the wrong kind
     ├── URDFError                       (ValueError)   URDF file cannot be used
     │   └── URDFNotFoundError           (FileNotFoundError)
     ├── ModelError                      (ValueError)   model outside what pnskit handles
@@ -38,6 +39,7 @@ __all__ = [
     "URDFError",
     "URDFNotFoundError",
     "LogNotFoundError",
+    "InputTypeError",
     "ModelError",
     "SolverError",
     "SimulationError",
@@ -122,6 +124,11 @@ class URDFError(PnskitError, ValueError):
 class LogNotFoundError(InputError, FileNotFoundError):
     """No log (an ``.npz`` of ``Log.save``, or a spooled run's folder) at the path given (also a
     ``FileNotFoundError``); the message names the path."""
+
+
+class InputTypeError(InputError, TypeError):
+    """An argument of the wrong kind where an object with a given interface is expected (also a
+    ``TypeError``), e.g. a constraint without a ``rows`` method; the message names it."""
 
 
 class URDFNotFoundError(URDFError, FileNotFoundError):

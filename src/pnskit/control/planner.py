@@ -56,7 +56,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ..arm import Arm, enforced_limit
-from ..errors import InputError
+from ..errors import InputError, InputTypeError
 from ..kernel import warmup
 from ..state import ArmState
 from ..validation import as_flag, as_real, as_vector, is_clean_vector
@@ -259,9 +259,9 @@ class Planner:
         clip_to_limits = as_flag(clip_to_limits, "clip_to_limits")
         pause_gc = as_flag(pause_gc, "pause_gc")
         if not hasattr(solver, "step"):
-            raise TypeError(f"solver must have a step(q, xdot) method, got {type(solver).__name__}")
+            raise InputTypeError(f"solver must have a step(q, xdot) method, got {type(solver).__name__}")
         if plant is not None and not isinstance(plant, Plant):
-            raise TypeError(
+            raise InputTypeError(
                 f"plant must have reset(q0) and step(q_cmd, qdot_cmd, dt) methods, got {type(plant).__name__}"
             )
         if max_delay is not None:
@@ -269,9 +269,9 @@ class Planner:
         if int(record_every) != record_every or record_every < 1:
             raise InputError(f"record_every must be a positive integer, got {record_every!r}")
         if frozen is not None and not isinstance(frozen, FrozenMeasurement):
-            raise TypeError(f"frozen must be a FrozenMeasurement or None, got {type(frozen).__name__}")
+            raise InputTypeError(f"frozen must be a FrozenMeasurement or None, got {type(frozen).__name__}")
         if preview is not None and not isinstance(preview, PreviewOptions):
-            raise TypeError(f"preview must be a PreviewOptions or None, got {type(preview).__name__}")
+            raise InputTypeError(f"preview must be a PreviewOptions or None, got {type(preview).__name__}")
         self.arm = arm
         self.solver = solver
         self.rate = float(rate)
@@ -459,7 +459,8 @@ class Planner:
         if not callable(twist):  # a Reference is callable too
             hint = " (for a constant twist: ConstantTwist(start=arm.placement(q0), twist_value=...))" if isinstance(
                 twist, (np.ndarray, list, tuple)) else ""
-            raise TypeError(f"twist must be a Reference or a callable t -> 6-vector, got {type(twist).__name__}{hint}")
+            raise InputTypeError(
+                f"twist must be a Reference or a callable t -> 6-vector, got {type(twist).__name__}{hint}")
         return duration
 
     def _progress_bar(self, n_nominal: int):

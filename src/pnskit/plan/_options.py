@@ -11,7 +11,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, InputTypeError
 from ..validation import as_count
 
 __all__ = ["checked_number", "checked_integer", "check_shared_fields", "merged_options"]
@@ -89,7 +89,7 @@ def merged_options(caller: str, cls: type[T], options: T | None, keywords: dict[
     paths = []
     for key, value in keywords.items():
         if key not in accepted:
-            raise TypeError(f"{caller}() got an unexpected keyword argument {key!r}")
+            raise InputTypeError(f"{caller}() got an unexpected keyword argument {key!r}")
         if key in top:
             target, current, default = outer, getattr(base, key), getattr(defaults, key)
             path = f"{cls.__name__}.{key}"

@@ -95,7 +95,9 @@ def load_scene(source: str | Path | Mapping, *, frames: Mapping[str, pin.SE3] | 
         raise InputError(f"a planning scene must be a mapping (PlanningScene fields), got {type(data).__name__}")
     name = str(data.get("name") or name or "scene")
     if "obstacles" in data and "world" not in data:
-        return Scene(name, tuple(_mbm_obstacle(o, f"obstacles[{i}]") for i, o in enumerate(_list(data, "obstacles"))))
+        listed = tuple(_mbm_obstacle(o, f"obstacles[{i}]") for i, o in enumerate(_list(data, "obstacles")))
+        _check_unique([o.name for o in listed], "obstacles")
+        return Scene(name, listed)
     known = _frames(data, frames)
     state = data.get("robot_state")
     if isinstance(state, Mapping) and state.get("attached_collision_objects"):
@@ -109,11 +111,18 @@ def load_scene(source: str | Path | Mapping, *, frames: Mapping[str, pin.SE3] | 
     for i, obj in enumerate(_list(world, "collision_objects")):
         obstacles.extend(_collision_object(obj, f"world.collision_objects[{i}]", known))
     names = [o.name for o in obstacles]
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise InputError(f"world.collision_objects: duplicate id {dup[0]!r}")
+    _check_unique(names, "world.collision_objects")
     allowed = _allowed(data.get("allowed_collision_matrix"), set(names))
     return Scene(name, tuple(obstacles), allowed)
+
+
+def _check_unique(names: list[str], where: str) -> None:
+    """An obstacle's id names it in the collision pairs and the allowed-collision matrix: one each."""
+    seen: set[str] = set()
+    for n in names:
+        if n and n in seen:  # an obstacle without an id is named by its index later (CollisionChecker)
+            raise InputError(f"{where}: duplicate id {n!r}")
+        seen.add(n)
 
 
 # ------------------------------------------------------------------ reading

@@ -40,7 +40,7 @@ from typing import TYPE_CHECKING, Union
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, InputTypeError
 from ..validation import fast_norm
 
 if TYPE_CHECKING:
@@ -202,7 +202,7 @@ class ConstraintAdapter(Constraint):
     def __init__(self, wrapped: object) -> None:
         rows = getattr(wrapped, "rows", None)
         if not callable(rows):
-            raise TypeError(
+            raise InputTypeError(
                 f"constraint {wrapped!r} has no rows(q, qdot_unconstrained) method; "
                 "subclass pnskit.pns.Constraint"
             )

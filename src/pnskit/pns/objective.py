@@ -20,6 +20,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..errors import InputTypeError
+
 if TYPE_CHECKING:
     from ..state import ArmState
 
@@ -50,7 +52,7 @@ class CallableObjective(Objective):
 
     def __init__(self, function: Callable[[np.ndarray], np.ndarray]) -> None:
         if not callable(function):
-            raise TypeError(f"preference {function!r} is not callable (pref(q) -> (nq,) joint velocity)")
+            raise InputTypeError(f"preference {function!r} is not callable (pref(q) -> (nq,) joint velocity)")
         self.function = function
         self.name = str(getattr(function, "name", getattr(function, "__name__", type(function).__name__)))
 

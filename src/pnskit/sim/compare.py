@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..arm import enforced_limit
+from ..errors import InputTypeError
 from .plant import MujocoPlant, SimulationError
 from .recording import RecordingPlant
 
@@ -109,7 +110,7 @@ def compare(arm, make_solver: Callable[[], object], q0, reference, *, rate: floa
     from ..control import Planner
 
     if not callable(make_solver):
-        raise TypeError("make_solver must be a callable returning a fresh solver, e.g. lambda: pnskit.PNS(arm)")
+        raise InputTypeError("make_solver must be a callable returning a fresh solver, e.g. lambda: pnskit.PNS(arm)")
     plan = Planner(arm, make_solver(), rate=rate).run(q0, reference)
     recorder = RecordingPlant(plant if plant is not None else MujocoPlant(arm, **plant_kwargs))
     sim: Log | None

@@ -75,9 +75,14 @@ class MujocoPlant:
 
     # ----------------------------------------------------------- protocol
     def reset(self, q0, qdot0=None) -> PlantState:
-        """Place the arm at ``q0`` [rad | m] with velocity ``qdot0`` (default 0), servos holding ``q0``."""
+        """Place the arm at ``q0`` [rad | m] with velocity ``qdot0`` (default 0), servos holding ``q0``.
+
+        Raises:
+            InputError: ``q0`` of the wrong shape, not finite or outside the joint limits (each
+                joint named, beyond the arm's rounding tolerance); ``qdot0`` of the wrong shape or not finite.
+        """
         mj, sim = self._mj, self.sim
-        q0 = as_vector(q0, self.nq, "q0", self.arm.joint_names)
+        q0 = self.arm.check_within_limits(q0, "q0")  # MuJoCo would place it there and push it back hard
         qdot0 = np.zeros(self.nq) if qdot0 is None else as_vector(qdot0, self.nq, "qdot0", self.arm.joint_names)
         mj.mj_resetData(self.model, self.data)
         sim.set_state(self.data, q0, qdot0)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..control.plant import PlantState
-from ..errors import InputError
+from ..errors import InputError, InputTypeError
 from ..validation import as_matrix
 
 __all__ = ["RecordingPlant"]
@@ -32,7 +32,7 @@ class RecordingPlant:
     def __init__(self, plant) -> None:
         for name in ("reset", "step", "end_position", "effort_limit"):
             if not hasattr(plant, name):
-                raise TypeError(f"plant must have {name}, got {type(plant).__name__}")
+                raise InputTypeError(f"plant must have {name}, got {type(plant).__name__}")
         self.plant = plant
         self._clear()
 

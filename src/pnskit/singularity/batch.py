@@ -49,6 +49,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..arm import Arm
+from ..errors import InputTypeError
 from ..kernel import ACCURATE_BELOW, ChainKernel, gram_lambda_min_batch
 from ..validation import as_matrix
 
@@ -111,7 +112,7 @@ def chain_kinematics(arm: Arm) -> ChainKinematics:
 
 def _check(arm: Arm, Q, frame: str) -> np.ndarray:
     if not isinstance(arm, Arm):
-        raise TypeError(f"arm must be a pnskit Arm, got {type(arm).__name__}")
+        raise InputTypeError(f"arm must be a pnskit Arm, got {type(arm).__name__}")
     arm.frame_id(frame)  # UnknownFrameError (a ValueError) listing the valid frames
     Q = np.asarray(Q, dtype=float) if not isinstance(Q, np.ndarray) else Q
     if Q.ndim == 1 and Q.shape[0] == arm.nq:

@@ -49,7 +49,7 @@ from pathlib import Path
 import numpy as np
 
 from ..arm import Arm
-from ..errors import InputError, UnknownJointError
+from ..errors import InputError, InputTypeError, UnknownJointError
 from ..validation import as_count, as_real
 from .discover import _circle_clusters, _circular_mean, analyse_members
 from .manifolds import wrap_angle
@@ -580,7 +580,7 @@ def map_arm(
 def _check_map_arguments(arm, frame: str | None, starts: int, target_coverage: float, max_rounds: int) -> str:
     """The task frame (default ``arm.end_frame``) after checking :func:`map_arm`'s arguments."""
     if not isinstance(arm, Arm):
-        raise TypeError(f"arm must be a pnskit Arm, got {type(arm).__name__}")
+        raise InputTypeError(f"arm must be a pnskit Arm, got {type(arm).__name__}")
     frame = frame or arm.end_frame
     arm.frame_id(frame)
     as_count(starts, "starts (every fifth start is held out)", 5)

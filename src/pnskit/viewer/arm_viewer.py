@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..robots import visual_model as robot_visual_model
-from ..validation import as_flag, as_vector
+from ..validation import as_flag, as_real, as_vector
 from .ellipsoid import ellipsoid_transform, translational_ellipsoid
 from .nearness import manifold_distance, nearness_colours
 from .playback import Trajectory, as_trajectory
@@ -82,6 +82,9 @@ class ArmViewer:
             (default 0.5 rad, for :func:`manifold_distance` values).
     """
 
+    #: The parts :meth:`show` can show or hide (besides the paths :meth:`draw_path` drew).
+    PARTS = frozenset({"arm", "marker", "ellipsoid", "path", "ghost", "ghost_path", "gallery", "obstacles"})
+
     def __init__(
         self,
         arm,
@@ -122,6 +125,7 @@ class ArmViewer:
             self.vis = meshcat.Visualizer(window=OfflineWindow())
         self.root = self.vis[root]
         self._robots: dict[str, MeshcatVisualizer] = {}
+        self._drawn: set[str] = set()
         self.robot = self._add_robot("arm", self.root)
         q0 = arm.neutral()
         if centre is None:
@@ -175,8 +179,17 @@ class ArmViewer:
 
     def show(self, name: str, visible: bool = True) -> None:
         """Show or hide a part of the scene: ``arm``, ``marker``, ``ellipsoid``, ``path``,
-        ``ghost``, ``ghost_path``, ``gallery``."""
-        self.root[name].set_property("visible", bool(visible))
+        ``ghost``, ``ghost_path``, ``gallery``, ``obstacles`` or a path drawn by
+        :meth:`draw_path` under its name.
+
+        Raises:
+            InputError: ``name`` is no part of the scene, or ``visible`` is not a bool.
+        """
+        visible = as_flag(visible, "visible")
+        parts = self.PARTS | self._drawn
+        if not isinstance(name, str) or name not in parts:
+            raise InputError(f"no part {name!r} in the scene; the parts are {', '.join(sorted(parts))}")
+        self.root[name].set_property("visible", visible)
 
     # --------------------------------------------------------------- drawing
     def display(self, q, distance: float | None = None) -> None:
@@ -189,6 +202,8 @@ class ArmViewer:
                 when the arm has its joints, else σ_min/σ_max.
         """
         q = self.arm.check_q(q)
+        if distance is not None and not (isinstance(distance, (float, np.floating)) and distance == np.inf):
+            distance = as_real(distance, "distance", 0.0)  # inf is a map's "no family"
         self.robot.display(q)
         T_ell, rgb = self._markers_at(q, distance)
         self.root["ellipsoid"].set_transform(T_ell)
@@ -242,6 +257,9 @@ class ArmViewer:
         C = as_matrix(colours, 3, "colours")
         if len(C) != len(P):
             raise InputError(f"colours must have one row per point ({len(P)}), got {len(C)}")
+        if not isinstance(name, str) or not name or "/" in name:
+            raise InputError(f"a path's name must be a non-empty string without '/', got {name!r}")
+        self._drawn.add(name)
         node = self.root[name]
         node["line"].set_object(mg.Line(mg.PointsGeometry(P.T.astype(np.float32)),
                                         mg.LineBasicMaterial(color=colour)))

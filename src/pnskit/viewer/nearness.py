@@ -77,14 +77,15 @@ def nearness_colours(values, scale: float) -> np.ndarray:
     """RGB colours (N, 3) in [0, 1]: red at 0, amber at scale/2, green at ≥ scale.
 
     Args:
-        values: (N,) non-negative nearness measure (a distance [rad] or σ ratio).
+        values: (N,) non-negative nearness measure (a distance [rad] or σ ratio; +inf is far).
         scale: value at and beyond which the colour is fully green (> 0).
     """
     v = np.asarray(values, dtype=float)
     if v.ndim != 1:
         raise InputError(f"nearness values must be a 1-D array, got shape {v.shape}")
-    if not np.isfinite(v).all():
-        raise InputError(f"nearness values have non-finite entries at {np.flatnonzero(~np.isfinite(v))[:8].tolist()}")
+    bad = np.isnan(v) | (v == -np.inf)  # +inf is "no family anywhere": as far as can be, green
+    if bad.any():
+        raise InputError(f"nearness values have NaN or -inf entries at {np.flatnonzero(bad)[:8].tolist()}")
     if not (np.isfinite(scale) and scale > 0):
         raise InputError(f"scale must be a positive finite number, got {scale}")
     x = np.clip(v / scale, 0.0, 1.0)[:, None]
