@@ -6,7 +6,7 @@ map. The escape rows (the sphere's ``sphere_escape`` and the guard's ``guard:esc
 the task. They were kept, with their slack, in the QP stages that relax the task, and there traded
 their slack against the path error: E moved at 1–3 cm/s while s = 0 and left 5 cm lines by up to
 8.7 mm (A6). Now the stages that relax the task leave the soft rows out
-(:func:`pnskit.kernel.control_step.without_soft_rows`).
+(:func:`pnskit.kernel.control_step.task_penalised`).
 
 The lines are the worst of the seeded sweep of the limitations page (14 starts: the home pose and the
 first in-limit member of each family's ``sample(60, rng=3)``; 4 directions each from

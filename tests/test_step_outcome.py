@@ -99,8 +99,9 @@ def test_each_status_is_reached_and_matches_what_the_step_did():
         StepStatus.ROWS_DROPPED: (PNS(ARM), np.full(6, 0.1), three, None),
         StepStatus.LEFT_PATH: (free, SLOW, Rows.at_least(ahead, [0.01], ("ahead",), HARD), DT),
         StepStatus.RELAXED_SAFETY: (PNS(ARM), SLOW, Rows.at_least(np.ones((1, ARM.nq)), [1.0], ("sum",), SAFETY), DT),
+        # two hard rows against the task: one iteration does not settle even the penalised stage
         StepStatus.SOLVER_LIMIT: (PNS(ARM, acceleration_limits=False, qp_max_iter=1), SLOW,
-                                  Rows.at_least(ahead, [0.01], ("ahead",), HARD), DT),
+                                  Rows.at_least(J[:2], [0.01, 0.01], ("ahead", "up"), HARD), DT),
     }
     for want, (solver, xdot, part, dt) in cases.items():
         rows = [] if part is None else [part]

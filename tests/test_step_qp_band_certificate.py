@@ -59,8 +59,8 @@ def _in_order(p, consts):
     qp = assemble_step(p, prep, consts)
     m, r = p.jacobian.shape[1], len(p.row_lower)
     y, on = np.empty(m + 1), np.empty(len(qp.l))
-    n_held = int(prep.counts[0] + prep.counts[1]) + p.jacobian.shape[0]
-    rep = solve_stages(qp, n_held, 4 * (m + 1 + 2 * len(qp.l)), y, on, len(qp.l) + 1, 0)
+    n_hs = int(prep.counts[0] + prep.counts[1])
+    rep = solve_stages(qp, n_hs, n_hs + p.jacobian.shape[0], 4 * (m + 1 + 2 * len(qp.l)), y, on, len(qp.l) + 1, 0)
     out = StepBuffers(np.empty(m), np.empty(r, np.int64), np.empty(m), np.empty(m))
     return out, report_step_into(p, prep, y, on, rep, consts, out)
 

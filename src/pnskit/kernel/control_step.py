@@ -11,7 +11,8 @@ solution), :func:`control_step_into`
 3. else assembles the step QP in ``y = (q̇, s)`` — criterion (6) (with a tracked joint path, if
    any), the speed term, the rows hard, safety, the task ``|J q̇ − s ẋ| ≤ tol`` (per row), soft —
    and solves it by the dual active-set method, relaxing the lowest levels first (:mod:`.step_qp`; the soft
-   rows, below the task, left out of the stages that relax the task: :func:`solve_stages`) —
+   rows, below the task, left out of the stages that relax the task, and the task rows there in the
+   objective as the least-squares path error: :func:`solve_stages`, :func:`task_penalised`) —
    first, with :attr:`~.step_records.StepConstants.nullspace_first`, restricted to the task's
    solutions ``q̇ = s q̇_p + N t`` (:func:`~.nullspace_qp.solve_nullspace_step`, k + 1 variables, N from
    the PNS core's V), where that is the same problem (below), the q̇ problem where it is not;
@@ -68,7 +69,8 @@ from .step_records import (
 
 __all__ = ["control_step_into", "control_step_fields_into",
            "prepare_step", "assemble_step", "report_step_into", "unsound_row", "solve_stages",
-           "without_soft_rows", "FLAG_ACTIVE", "FLAG_RELAXED", "FLAG_YIELDED", "STATUS_UNSOUND", "STATUS_CLOSED_FORM"]
+           "task_penalised", "task_violation", "FLAG_ACTIVE", "FLAG_RELAXED", "FLAG_YIELDED", "STATUS_UNSOUND",
+           "STATUS_CLOSED_FORM"]
 
 #: Bits of :attr:`~.step_records.StepBuffers.flags`: the row binds, is not met after a relaxation,
 #: yielded (a single-joint row clamped by a higher level).
@@ -527,57 +529,132 @@ def _band_excluded(qp, n_hs, with_soft, p, c):
 
 
 @njit(cache=True)
-def _task_held_stages(qp):
-    """``qp`` with only its first two stages: every row held, then the soft rows relaxed (the task held)."""
+def _task_held_stages(qp, n_held):
+    """``qp`` with only its stages that hold the task (``relax_from ≥ n_held``: every row held, then the soft
+    rows relaxed)."""
+    k = 0
+    for v in qp.stages:
+        if v >= n_held:
+            k += 1
     return StepQPData(qp.H, qp.g, qp.H_relaxed, qp.g_relaxed, qp.lower, qp.upper, qp.A, qp.l, qp.u,
-                      qp.stages[:2].copy(), qp.w_slack)
+                      qp.stages[:k].copy(), qp.w_slack)
 
 
 @njit(cache=True)
-def without_soft_rows(qp, n_held):
-    """The step QP of the stages that relax the task: the rows before ``n_held`` (hard, safety, task),
-    the soft rows left out, and the stages ``(n_held, those of qp below n_held)`` — the first one, every
-    held row held, is the stage that relaxes only the soft rows (known infeasible by the caller: pass
-    ``infeasible_from = n_held``).
+def task_penalised(qp, n_hs, n_held):
+    """The step QP of the stages that relax the task: the soft rows left out and the task rows moved into the
+    objective, in ``y = (q̇, s)`` and the slacks of the hard and safety rows only.
 
     A soft row (the sphere's and the guard's escape) ranks below the task: where the task must be
     relaxed, a soft row kept with its slack would trade its slack against the path error
     (w_soft σ² against w_path‖J q̇ − s ẋ‖², comparable at an exact singularity: 10⁻² m/s of E for
-    10⁻¹ rad/s of escape, measured) and move E off the path to escape. Left out, the task's slack is
-    only what the box and the hard and safety rows force."""
-    k = 1
+    10⁻¹ rad/s of escape, measured) and move E off the path to escape. Left out, the path error is
+    only what the box and the hard and safety rows force.
+
+    A relaxed task row j (``l_j ≤ a_j y + σ_j``, ``a_j y − σ_j ≤ u_j``, cost ``½ w_j σ_j²``) has the
+    optimal slack ``σ_j = dist(a_j y, [l_j, u_j])``; its band is the task tolerance (±4·10⁻⁷ m/s), so
+    with ``c_j`` the band's centre the term is ``½ w_j (a_j y − c_j)²`` up to that band:
+
+        H = H_relaxed + Σ_j w_j a_jᵀ a_j,    g = g_relaxed − Σ_j w_j c_j a_j           (j: the task rows)
+
+    — the least-squares path error of the relaxed stages (``pnskit.pns.step_qp``) without its n slack
+    variables and 3n constraints (on the bundled arm 8 + 8 variables and 40 constraints become 8 + 2
+    and 20). The rows are the hard and safety rows (``qp.A[:n_hs]``), the stages those of ``qp`` below
+    ``n_held`` (each ≤ n_hs: ``relax_from`` = n_hs relaxes the task alone, smaller values the safety and
+    hard rows too, with their slacks as before). Measured on the 136 relaxed steps of the bundled arm's
+    approach tasks (``approach_tasks`` seed 0): 31 → 10 iterations and 47 → 15 µs for these stages (the
+    step's p99 96 → 62–87 µs), the command within 1.5·10⁻⁴ rad/s of the slack form's (the band's room,
+    ~tol/σ_min). On seeded random steps (``tests/test_step_qp_task_penalised.py``) its solution meets an
+    independent KKT certificate, and the slack form's solve was the less optimal one where they differ."""
+    H = qp.H_relaxed.copy()
+    g = qp.g_relaxed.copy()
+    nv = H.shape[0]
+    for j in range(n_hs, n_held):
+        w = qp.w_slack[j]
+        c = 0.5 * (qp.l[j] + qp.u[j])
+        for a in range(nv):
+            wa = w * qp.A[j, a]
+            if wa == 0.0:
+                continue
+            g[a] -= wa * c
+            for b in range(nv):
+                H[a, b] += wa * qp.A[j, b]
+    k = 0
     for v in qp.stages:
         if v < n_held:
             k += 1
     stages = np.empty(k, np.int64)
-    stages[0] = n_held
-    i = 1
+    i = 0
+    for v in qp.stages:
+        if v < n_held:
+            stages[i] = min(v, n_hs)
+            i += 1
+    return StepQPData(H, g, H, g, qp.lower, qp.upper, qp.A[:n_hs].copy(), qp.l[:n_hs].copy(),
+                      qp.u[:n_hs].copy(), stages, qp.w_slack[:n_hs].copy())
+
+
+@njit(cache=True)
+def task_violation(qp, n_hs, n_held, y):
+    """``max_j dist(a_j y, [l_j, u_j])`` over the task rows ``n_hs ≤ j < n_held`` of ``qp`` (0 with none): their
+    slack in the relaxed stages, which :func:`task_penalised` does not carry as variables."""
+    worst = 0.0
+    for j in range(n_hs, n_held):
+        v = 0.0
+        for a in range(qp.A.shape[1]):
+            v += qp.A[j, a] * y[a]
+        worst = max(worst, qp.l[j] - v, v - qp.u[j])
+    return worst
+
+
+@njit(cache=True)
+def solve_stages(qp, n_hs, n_held, max_iter, y, row_on, infeasible_from, spent):
+    """The q̇ problem's stages in order (:func:`.step_qp.solve_step_qp_skipping`, the same arguments): those that
+    hold the task (``relax_from ≥ n_held``, the rows from ``n_hs`` to ``n_held`` the task's) on ``qp``, then those
+    that relax it on :func:`task_penalised` (the soft rows left out; ``row_on`` is 0 on them and on the task rows
+    there). Returns the :class:`~.step_records.QPReport` (``relax_from`` in ``qp``'s
+    rows; ``slack`` with the task rows' violation, :func:`task_violation`)."""
+    r = qp.l.shape[0]
+    lowest_held = r
+    for v in qp.stages:
+        if v >= n_held:
+            lowest_held = min(lowest_held, v)
+    if infeasible_from > lowest_held:  # a stage that holds the task may be feasible: those first
+        res = solve_step_qp_skipping(_task_held_stages(qp, n_held), max_iter, y, row_on, infeasible_from, spent)
+        if res.status != QP_INFEASIBLE:
+            return res
+        spent = res.iterations
+    # the task must give: in the objective, without the soft rows (below the task, they never move E off the path)
+    row_held = np.empty(n_hs)
+    res = solve_step_qp_skipping(task_penalised(qp, n_hs, n_held), max_iter, y, row_held, n_hs + 1, spent)
+    if res.status == QP_INFEASIBLE:  # even its last stage "infeasible": a numerical failure (weights to 10²⁰)
+        return _slack_stages(qp, n_held, max_iter, y, row_on, res.iterations)
+    for j in range(r):
+        row_on[j] = row_held[j] if j < n_hs else 0.0
+    slack = max(res.slack, task_violation(qp, n_hs, n_held, y))
+    return QPReport(res.status, res.iterations, res.relax_from, slack)
+
+
+@njit(cache=True)
+def _slack_stages(qp, n_held, max_iter, y, row_on, spent):
+    """The stages that relax the task with a slack variable per task row (the soft rows left out): the form
+    :func:`task_penalised` replaces, kept as the fallback where its last stage fails. The dual active-set method
+    with weights up to 10²⁰ can call a feasible last stage infeasible in either form, rarely in both (seeded
+    random steps: 3 and 5 of 1,200 in one form only, ``tests/test_step_qp_task_penalised.py``)."""
+    k = 0
+    for v in qp.stages:
+        if v < n_held:
+            k += 1
+    stages = np.empty(k, np.int64)
+    i = 0
     for v in qp.stages:
         if v < n_held:
             stages[i] = v
             i += 1
-    return StepQPData(qp.H, qp.g, qp.H_relaxed, qp.g_relaxed, qp.lower, qp.upper, qp.A[:n_held].copy(),
-                      qp.l[:n_held].copy(), qp.u[:n_held].copy(), stages, qp.w_slack[:n_held].copy())
-
-
-@njit(cache=True)
-def solve_stages(qp, n_held, max_iter, y, row_on, infeasible_from, spent):
-    """The q̇ problem's stages in order (:func:`.step_qp.solve_step_qp_skipping`, the same arguments), the
-    soft rows (the rows from ``n_held`` on: after the hard, safety and task rows) left out of the stages
-    that relax the task (:func:`without_soft_rows`); ``row_on`` is 0 on them there. Returns the
-    :class:`~.step_records.QPReport` (``relax_from`` in ``qp``'s rows)."""
-    r = qp.l.shape[0]
-    if r == n_held:  # no soft rows: the stages as they are
-        return solve_step_qp_skipping(qp, max_iter, y, row_on, infeasible_from, spent)
-    if infeasible_from > n_held:  # the stages that hold the task (the soft rows relaxed) first
-        res = solve_step_qp_skipping(_task_held_stages(qp), max_iter, y, row_on, infeasible_from, spent)
-        if res.status != QP_INFEASIBLE:
-            return res
-        spent = res.iterations
-    # the task must give: without the soft rows (below the task, they never move E off the path)
+    slack_form = StepQPData(qp.H, qp.g, qp.H_relaxed, qp.g_relaxed, qp.lower, qp.upper, qp.A[:n_held].copy(),
+                            qp.l[:n_held].copy(), qp.u[:n_held].copy(), stages, qp.w_slack[:n_held].copy())
     row_held = np.empty(n_held)
-    res = solve_step_qp_skipping(without_soft_rows(qp, n_held), max_iter, y, row_held, n_held, spent)
-    for j in range(r):
+    res = solve_step_qp_skipping(slack_form, max_iter, y, row_held, n_held + 1, spent)
+    for j in range(qp.l.shape[0]):
         row_on[j] = row_held[j] if j < n_held else 0.0
     return res
 
@@ -628,7 +705,7 @@ def control_step_into(problem, constants, out):
             if excluded:  # and its band: the first stage (every row held) is infeasible
                 skip_from = r
     max_iter = c.max_iter if c.max_iter > 0 else 4 * (m + 1 + 2 * qp.l.shape[0])
-    res = solve_stages(qp, n_hs + n, max_iter, y, row_on, skip_from, spent)
+    res = solve_stages(qp, n_hs, n_hs + n, max_iter, y, row_on, skip_from, spent)
     return report_step_into(p, prep, y, row_on, res, c, o)
 
 

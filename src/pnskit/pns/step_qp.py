@@ -34,12 +34,14 @@ Priorities and relaxation. Everything above is held exactly when it can be. When
 contradict each other within the box (the dual active-set method proves infeasibility), the
 lowest level is relaxed first, each of its rows with a slack variable (:mod:`pnskit.kernel.step_qp`):
 first the task rows (E leaves the path in least squares, weight ``w_path = 10¹⁰ b̄²/σ_max²`` per
-(m/s)², and the speed weight drops to ``w_path ‖ẋ‖²/10⁶``: the path outranks speed), then the safety rows
+(m/s)², and the speed weight drops to ``w_path ‖ẋ‖²/10⁶``: the path outranks speed; the task rows' slacks are
+the path error itself, so they enter the objective as ``½ w_path ‖J q̇ − s ẋ‖²`` instead, up to the band of
+±4·10⁻⁷ m/s: :func:`pnskit.kernel.control_step.task_penalised`), then the safety rows
 (weight 10¹⁴ b̄² per (rad/s)², unit-norm rows), then the hard rows (10¹⁸ b̄²). The box is never
 relaxed. The soft rows (the escapes from the map and from low conditioning: below the task) are
 relaxed first and, in every stage that relaxes the task, left out: an escape is made in the task's
 solutions only, it never trades its slack against the path (kept with its slack, it moved E by
-1–3 cm/s while the task waited at an exact singularity; :func:`pnskit.kernel.control_step.without_soft_rows`).
+1–3 cm/s while the task waited at an exact singularity; :func:`pnskit.kernel.control_step.task_penalised`).
 A row on one joint never enters the QP: it tightens the box, hard rows first, each
 clamped into what the levels above it leave (the envelope outranks a hard row, a hard row a
 safety row), so the box stays non-empty.
@@ -84,8 +86,9 @@ from ..kernel.control_step import (
     control_step_fields_into,
     prepare_step,
     report_step_into,
+    task_penalised,
+    task_violation,
     unsound_row,
-    without_soft_rows,
 )
 from ..kernel.qp import QP_INFEASIBLE, QP_ITERATION_CAP, QP_NOT_CONVEX, QP_OPTIMAL
 from ..kernel.step_qp import relaxed_objective, step_constraints
@@ -358,14 +361,18 @@ class StepQP:
         max_iter = self.max_iter or 4 * (n + 2 * r)
         iters = 0
         last = len(qp.stages) - 1
-        n_held = int(prep.counts[0] + prep.counts[1]) + problem.jacobian.shape[0]  # the rows above the soft ones
-        held = qp if r == n_held else without_soft_rows(qp, n_held)
+        n_hs = int(prep.counts[0] + prep.counts[1])
+        n_held = n_hs + problem.jacobian.shape[0]  # the rows above the soft ones
+        relaxed = task_penalised(qp, n_hs, n_held)
         for p, relax_from in enumerate(qp.stages.tolist()):
-            stage_qp = qp if relax_from >= n_held else held  # the task relaxed: the soft rows left out (as compiled)
-            sol, meq, owner = self._library_stage(stage_qp, relax_from, max_iter)
+            # the task relaxed: in the objective, the soft rows left out (as compiled)
+            stage_qp, stage_from = (qp, relax_from) if relax_from >= n_held else (relaxed, min(relax_from, n_hs))
+            sol, meq, owner = self._library_stage(stage_qp, stage_from, max_iter)
             iters += sol.iterations
             if sol.found or p == last:
-                y, row_on, slack = _library_solution(problem, prep, stage_qp, relax_from, sol, meq, owner)
+                y, row_on, slack = _library_solution(problem, prep, stage_qp, stage_from, sol, meq, owner)
+                if stage_qp is relaxed:
+                    slack = max(slack, float(task_violation(qp, n_hs, n_held, y)))
                 row_on = np.concatenate([row_on, np.zeros(r - len(row_on))])
                 report = report_step_into(problem, prep, y, row_on,
                                           QPReport(QP_OPTIMAL if sol.found else QP_INFEASIBLE, iters, relax_from,
