@@ -30,6 +30,16 @@ def test_modified_values_never_below_sigma_crit(sigma, eps):
     assert np.all(s_mod[mask] >= s[mask])
 
 
+@pytest.mark.parametrize("sigma", [4.21836885e-308, 1e-160, 2.2250738585072014e-308, 5e-324])
+def test_a_modified_value_is_not_below_its_value_where_its_square_underflows(sigma):
+    """Hypothesis found σ = 4.2e-308: σ² underflowed to 0 and σ_mod = σ_crit fell below σ."""
+    s = np.array([sigma])
+    for eps in (0.3, 0.26, 1e-8):
+        sc = critical_sigma(s, eps)
+        s_mod, mask = modify_singular_values(s, sc)
+        assert np.all(s_mod[mask] >= s[mask]) and np.all(s_mod >= sc * (1 - 1e-15))
+
+
 def test_eq13_formula_and_minimum():
     sc = 0.01
     s = np.array([0.0, 0.005, 0.0199, 0.02, 0.5])

@@ -20,14 +20,15 @@ def critical_sigma(s, epsilon, sigma_floor):
 
 @njit(cache=True)
 def _modify_into(s, sc, smod, mask):
-    """Eq. (13) into ``smod``/``mask``: σ_a < 2σ_crit → σ_a²/(4σ_crit) + σ_crit."""
+    """Eq. (13) into ``smod``/``mask``: σ_a < 2σ_crit → σ_a²/(4σ_crit) + σ_crit (never below σ_a)."""
     two = 2.0 * sc
     q4 = 4.0 * sc
     for a in range(s.shape[0]):
         sa = s[a]
         if sa < two:  # then sc > 0 (σ ≥ 0), so q4 > 0
             mask[a] = True
-            smod[a] = sa * sa / q4 + sc
+            # ≥ σ_a exactly ((σ_a − 2σ_crit)²/(4σ_crit) ≥ 0), also where σ_a² underflows (σ_a ~ 1e-308)
+            smod[a] = max(sa * sa / q4 + sc, sa)
         else:
             mask[a] = False
             smod[a] = sa
