@@ -52,7 +52,7 @@ import numpy as np
 from numba import njit
 
 from .nullspace_qp import solve_nullspace_step
-from .qp import QP_INFEASIBLE, QP_OPTIMAL
+from .qp import QP_INFEASIBLE, QP_NOT_CONVEX, QP_OPTIMAL
 from .step_qp import solve_step_qp_skipping
 from .step_records import (
     NO_ROW,
@@ -626,7 +626,9 @@ def solve_stages(qp, n_hs, n_held, max_iter, y, row_on, infeasible_from, spent):
     # the task must give: in the objective, without the soft rows (below the task, they never move E off the path)
     row_held = np.empty(n_hs)
     res = solve_step_qp_skipping(task_penalised(qp, n_hs, n_held), max_iter, y, row_held, n_hs + 1, spent)
-    if res.status == QP_INFEASIBLE:  # even its last stage "infeasible": a numerical failure (weights to 10²⁰)
+    if res.status == QP_INFEASIBLE or res.status == QP_NOT_CONVEX:
+        # even its last stage "infeasible", or H + w_path AᵀA not positive definite in floating point (a twist
+        # of 10³ puts w_path‖ẋ‖² ~ 10¹⁸ beside B² ~ 1): a numerical failure; the slack form keeps H diagonal
         return _slack_stages(qp, n_held, max_iter, y, row_on, res.iterations)
     for j in range(r):
         row_on[j] = row_held[j] if j < n_hs else 0.0
@@ -639,7 +641,8 @@ def _slack_stages(qp, n_held, max_iter, y, row_on, spent):
     """The stages that relax the task with a slack variable per task row (the soft rows left out): the form
     :func:`task_penalised` replaces, kept as the fallback where its last stage fails. The dual active-set method
     with weights up to 10²⁰ can call a feasible last stage infeasible in either form, rarely in both (seeded
-    random steps: 3 and 5 of 1,200 in one form only, ``tests/test_step_qp_task_penalised.py``)."""
+    random steps: 3 and 5 of 1,200 in one form only, ``tests/test_step_qp_task_penalised.py``), and with a
+    twist of 10³ the penalised H is not positive definite in floating point (73 of 9,000 seeded steps)."""
     k = 0
     for v in qp.stages:
         if v < n_held:
