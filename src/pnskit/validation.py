@@ -21,10 +21,12 @@ _F64 = np.dtype(np.float64)
 
 def _float_array(value, name: str) -> np.ndarray:
     """``value`` as a float array; a complex one is refused (numpy would drop its imaginary part with a
-    warning). Raises TypeError or ValueError for what numpy cannot convert."""
+    warning), and so is a boolean one. Raises TypeError or ValueError for what numpy cannot convert."""
     arr = np.asarray(value)
     if arr.dtype.kind == "c":
         raise InputError(f"{name} must be real, got complex entries (dtype {arr.dtype})")
+    if arr.dtype.kind == "b":  # True/False read as 1/0 [rad, m/s]: a mask passed for the values
+        raise InputError(f"{name} must be numbers, got booleans (dtype {arr.dtype})")
     return np.asarray(arr, dtype=float)
 
 

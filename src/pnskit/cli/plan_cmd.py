@@ -30,6 +30,8 @@ KINDS = ("path", "motion")
 
 #: Options of each kind (parameter names), besides the shared ones.
 PATH_OPTIONS = ("task", "q0", "line", "duration")
+#: The longest --line per axis [m] and --duration [s] a request takes (far beyond any arm's reach and task).
+MAX_LINE, MAX_DURATION = 100.0, 3600.0
 MOTION_OPTIONS = ("pair", "start", "goal", "planner", "time_limit")
 SHARED_OPTIONS = ("kind", "obstacle", "seed", "out", "html", "mujoco")
 
@@ -86,8 +88,12 @@ def _request(kind: str, arm, task: int, pair: int, q0: str | None, line: str | N
         if q0 is not None and line is not None:
             q = arm.check_q(parse_vector(q0, "--q0", arm.nq), "--q0")
             M = arm.placement(q)
-            end = M.translation + parse_vector(line, "--line", 3)
-            straight = StraightLine(duration=duration, start=M, end=end, profile="constant")
+            offset = parse_vector(line, "--line", 3)
+            if not all(abs(x) <= MAX_LINE for x in offset):  # 1e300 overflowed the path's stations
+                raise InputError(f"--line must be finite and within ±{MAX_LINE:g} m per axis, got {line!r}")
+            if not 0.0 < duration <= MAX_DURATION:  # 1e300 s left TOPP-RA's spline no finite slope
+                raise InputError(f"--duration must be in (0, {MAX_DURATION:g}] s, got {duration!r}")
+            straight = StraightLine(duration=duration, start=M, end=M.translation + offset, profile="constant")
             return f"E along a line by {line} m in {duration:g} s", (
                 lambda obs: plan_path(arm, q, straight, obs, PathOptions(seed=seed), progress=True))
         tasks = load_walking_tasks()

@@ -35,7 +35,7 @@ from typing import Any, Literal
 import numpy as np
 
 from ..arm import enforced_limit
-from ..errors import InputError, LogNotFoundError
+from ..errors import InputError, InputTypeError, LogNotFoundError
 from .outcome import RunFault, RunOutcome
 
 __all__ = ["Derived", "Integral", "Labels", "Log", "Recorder", "Summary", "SUMMARY_ALIASES", "SPOOL_CHUNK_ROWS",
@@ -375,7 +375,21 @@ class Log:
         ``mmap``: for a spooled log, map its arrays read-only from disk instead of
         reading them into memory.
         """
+        if not isinstance(path, (str, Path)):
+            raise InputTypeError(f"a log's path must be a str or a Path, got {type(path).__name__}")
         path = Path(path)
+        try:
+            return cls._load(path, mmap)
+        except InputError:
+            raise
+        except (ValueError, TypeError, KeyError, AttributeError, IndexError, OverflowError, OSError) as exc:
+            # an edited or half-written archive or spool: what is wrong with it, not where numpy tripped
+            if isinstance(exc, FileNotFoundError) and not path.exists():
+                raise LogNotFoundError(f"{path}: no such log") from None
+            raise InputError(f"{path} is not a readable pnskit log: {type(exc).__name__}: {exc}") from None
+
+    @classmethod
+    def _load(cls, path: Path, mmap: bool) -> Log:
         if path.is_dir():
             return _load_spool(cls, path, mmap)
         if not path.is_file():

@@ -52,6 +52,7 @@ import math
 import signal
 import threading
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -59,7 +60,7 @@ from ..arm import Arm, enforced_limit
 from ..errors import InputError, InputTypeError
 from ..kernel import warmup
 from ..state import ArmState
-from ..validation import as_flag, as_real, as_vector, is_clean_vector
+from ..validation import as_count, as_flag, as_real, as_vector, is_clean_vector
 from .log import Log, Recorder
 from .outcome import FrozenMeasurement, RunFault, RunInterrupted, RunOutcome, StopStatus
 from .plant import Plant
@@ -178,6 +179,17 @@ def _check_measured(arm: Arm, q) -> None:
     raise InputError(f"q must be a float64 array of shape ({arm.nq},), got {np.asarray(q).dtype} {np.shape(q)}")
 
 
+def _check_reported(state, nq: int) -> None:
+    """The plant's measured q̇ and effort: (nq,) and finite (a NaN velocity is as unusable as a NaN q),
+    else an InputError naming the field and the joints."""
+    for name in ("qdot", "effort"):
+        v = np.asarray(getattr(state, name), dtype=float)
+        if v.shape != (nq,):
+            raise InputError(f"its {name} has shape {v.shape}, not ({nq},)")
+        if not np.isfinite(v).all():
+            raise InputError(f"its {name} has non-finite entries at joints {np.flatnonzero(~np.isfinite(v)).tolist()}")
+
+
 def _twist_of(reference: Reference | None, twist: TwistSource, tau: float, t: float,
               st: ArmState) -> tuple[np.ndarray, Point | None]:
     """The commanded twist of E and the desired position (step 1), checked finite (InputError)."""
@@ -255,6 +267,8 @@ class Planner:
                  plant: Plant | None = None, max_delay: float | None = None, record_every: int = 1,
                  pause_gc: bool = True, frozen: FrozenMeasurement | None = DEFAULT_FROZEN,
                  preview: PreviewOptions | None = None) -> None:
+        if not isinstance(arm, Arm):
+            raise InputTypeError(f"arm must be a pnskit Arm (pnskit.load_arm, load_robot), got {type(arm).__name__}")
         rate = as_real(rate, "rate [Hz]", 0.0, low_open=True)
         clip_to_limits = as_flag(clip_to_limits, "clip_to_limits")
         pause_gc = as_flag(pause_gc, "pause_gc")
@@ -266,8 +280,7 @@ class Planner:
             )
         if max_delay is not None:
             max_delay = as_real(max_delay, "max_delay [s]", 0.0)
-        if int(record_every) != record_every or record_every < 1:
-            raise InputError(f"record_every must be a positive integer, got {record_every!r}")
+        record_every = as_count(record_every, "record_every", 1, MAX_LOG_ROWS)  # True, "x", NaN, 1e30: refused
         if frozen is not None and not isinstance(frozen, FrozenMeasurement):
             raise InputTypeError(f"frozen must be a FrozenMeasurement or None, got {type(frozen).__name__}")
         if preview is not None and not isinstance(preview, PreviewOptions):
@@ -276,7 +289,12 @@ class Planner:
         self.solver = solver
         self.rate = float(rate)
         self.dt = 1.0 / self.rate
-        self.monitor = _default_monitor(arm) if monitor == "default" else monitor
+        if isinstance(monitor, str) and monitor == "default":
+            monitor = _default_monitor(arm)
+        elif monitor is not None and not callable(getattr(monitor, "nearest_batch", None)):
+            raise InputTypeError(f"monitor must be 'default', None or a distance with nearest_batch (e.g. "
+                                 f"pnskit.SingularityDistance), got {type(monitor).__name__} {monitor!r:.40}")
+        self.monitor = monitor
         self.clip_to_limits = clip_to_limits
         self.plant = plant
         self.max_delay = max_delay
@@ -325,6 +343,10 @@ class Planner:
             RunInterrupted: Ctrl-C (a ``KeyboardInterrupt``), raised after the arm was stopped,
                 with the log in its ``log`` attribute.
         """
+        progress = as_flag(progress, "progress")  # "yes" showed a bar, "no" too
+        if log_path is not None and not isinstance(log_path, (str, Path)):
+            raise InputTypeError(f"log_path must be a str or a Path (a directory to spool to), got "
+                                 f"{type(log_path).__name__}")
         q = self.check_start(q0)
         duration = self._run_duration(twist, duration)
         warmup()  # every kernel loaded before the first tick, not during the run
@@ -409,7 +431,7 @@ class Planner:
         state = self.plant.reset(q.copy())  # type: ignore[union-attr]
         try:
             return self.arm.check_q(np.array(state.q, dtype=float))
-        except (InputError, TypeError, ValueError) as exc:
+        except (InputError, TypeError, ValueError, AttributeError) as exc:  # AttributeError: no state (None)
             raise InputError(f"the plant ({type(self.plant).__name__}) reset to an unusable q: {exc}") from exc
 
     def _stop(self, cut: _Cut, has_reference: bool) -> tuple[RunFault, dict[str, np.ndarray]]:
@@ -451,17 +473,16 @@ class Planner:
     @staticmethod
     def _run_duration(twist, duration: float | None) -> float:
         """The run's duration [s]: ``duration``, else the reference's (InputError if neither is usable)."""
-        if duration is None:
-            duration = getattr(twist, "duration", None)
-            if duration is None:
-                raise InputError("duration is required when twist is a plain callable")
-        duration = as_real(duration, "duration [s]", 0.0, low_open=True)
-        if not callable(twist):  # a Reference is callable too
+        if not callable(twist):  # a Reference is callable too; checked first: its message is the one that helps
             hint = " (for a constant twist: ConstantTwist(start=arm.placement(q0), twist_value=...))" if isinstance(
                 twist, (np.ndarray, list, tuple)) else ""
             raise InputTypeError(
                 f"twist must be a Reference or a callable t -> 6-vector, got {type(twist).__name__}{hint}")
-        return duration
+        if duration is None:
+            duration = getattr(twist, "duration", None)
+            if duration is None:
+                raise InputError("duration is required when twist is a plain callable")
+        return as_real(duration, "duration [s]", 0.0, low_open=True)
 
     def _progress_bar(self, n_nominal: int):
         """A started rich progress bar over the nominal steps and its task id."""
@@ -575,6 +596,7 @@ class Planner:
                 rec.record_plant(q_next, state.qdot, state.effort, state.saturated)
             if not is_clean_vector(q_measured, (self.arm.nq,)):
                 _check_measured(self.arm, q_measured)
+            _check_reported(state, self.arm.nq)
         except Exception as exc:
             if keep:  # a state it could not record: the set-point, and NaN for what it measured
                 rec.complete_plant_row(q_next)

@@ -43,12 +43,16 @@ MAX_SEED = 2**64 - 2
 
 #: The fields both planners' options have: (name, what a valid value is, the test).
 SHARED_FIELDS: tuple[tuple[str, str, Callable[[float], bool]], ...] = (
-    ("resolution", "a positive step [rad]", lambda x: x > 0),
-    ("rate", "a positive number of Hz", lambda x: x > 0),
+    # a finer check step than 1e-4 rad is 10⁴ checks a radian per edge (1e-12 hung); beyond 1 rad it checks nothing
+    ("resolution", "a step in [1e-4, 1] [rad]", lambda x: 1e-4 <= x <= 1.0),
+    ("rate", "a positive number of Hz (at most 1e6)", lambda x: 0 < x <= 1e6),
     ("velocity_scale", "in (0, 1]", lambda x: 0 < x <= 1),
     ("acceleration_scale", "in (0, 1]", lambda x: 0 < x <= 1),
-    ("escape_radius", "a distance ≥ 0 [rad]", lambda x: x >= 0),
+    # the escape's search grid spans the radius: 1e300 asked numpy for an array beyond its range
+    ("escape_radius", "a distance in [0, 2π] [rad]", lambda x: 0 <= x <= 2 * math.pi),
 )
+#: [s] The longest time_limit a planner takes (a day): OMPL's timer overflows far below 1e300 s.
+MAX_TIME_LIMIT = 86400.0
 
 
 def check_shared_fields(options: Any, validity_class: type) -> None:

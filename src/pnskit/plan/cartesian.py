@@ -65,7 +65,7 @@ import pinocchio as pin
 from ..arm import Arm
 from ..collision import Obstacle, as_obstacles
 from ..errors import InputError
-from ._options import check_shared_fields, checked_integer, checked_number, merged_options
+from ._options import MAX_SEED, check_shared_fields, checked_integer, checked_number, merged_options
 from .escape import DEFAULT_ESCAPE_RADIUS, Escape, self_motion_escapes
 from .ik import BatchIK, rotation_log
 from .path import CartesianPath
@@ -144,16 +144,21 @@ class PathOptions:
         def positive(x: float) -> bool:
             return x > 0
 
-        checks = {"step_length": ("a positive length [m]", positive),
-                  "step_angle": ("a positive angle [rad]", positive),
+        def station_step(x: float) -> bool:  # 1e-300 asked numpy for more stations than it can hold
+            return 1e-6 <= x <= 10.0
+
+        checks = {"step_length": ("a length in [1e-6, 10] [m]", station_step),
+                  "step_angle": ("an angle in [1e-6, π] [rad]", lambda x: 1e-6 <= x <= math.pi),
                   "offset": ("a positive distance [rad]", positive), "merge": ("a positive distance [rad]", positive),
                   "max_joint_step": ("a positive distance [rad]", positive),
                   "position_tolerance": ("a positive length [m]", positive),
                   "orientation_tolerance": ("a positive angle [rad]", positive)}
         for name, (what, ok) in checks.items():
             object.__setattr__(self, name, checked_number(name, getattr(self, name), what, ok))
-        for name, minimum in (("beam", 1), ("smoothing_sweeps", 0), ("restarts", 1), ("seed", 0)):
-            object.__setattr__(self, name, checked_integer(name, getattr(self, name), minimum))
+        # counts a run does not outgrow (10**12 smoothing sweeps hung); the seed as MotionOptions' seed
+        for name, minimum, maximum in (("beam", 1, 10_000), ("smoothing_sweeps", 0, 10_000), ("restarts", 1, 10_000),
+                                       ("seed", 0, MAX_SEED)):
+            object.__setattr__(self, name, checked_integer(name, getattr(self, name), minimum, maximum))
         check_shared_fields(self, ValidityOptions)
 
     def check(self) -> None:

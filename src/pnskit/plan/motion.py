@@ -53,7 +53,7 @@ import numpy as np
 from ..arm import Arm
 from ..collision import Obstacle, as_obstacles
 from ..errors import InputError
-from ._options import MAX_SEED, check_shared_fields, checked_integer, checked_number, merged_options
+from ._options import MAX_SEED, MAX_TIME_LIMIT, check_shared_fields, checked_integer, checked_number, merged_options
 from .detour import faster_detour
 from .escape import DEFAULT_ESCAPE_RADIUS, bent_escapes, escapes
 from .shorten import shortened
@@ -144,8 +144,9 @@ class MotionOptions:
         if not isinstance(self.compiled_search, bool):
             raise InputError(f"compiled_search must be True or False, got {self.compiled_search!r}")
         object.__setattr__(self, "seed", checked_integer("seed", self.seed, 0, MAX_SEED))  # as PathOptions' seed
-        object.__setattr__(self, "time_limit", checked_number("time_limit", self.time_limit,
-                                                             "a positive number of seconds", lambda x: x > 0))
+        what = f"a positive number of seconds (at most {MAX_TIME_LIMIT:g})"
+        object.__setattr__(self, "time_limit", checked_number("time_limit", self.time_limit, what,
+                                                             lambda x: 0 < x <= MAX_TIME_LIMIT))
         check_shared_fields(self, ValidityOptions)
 
 

@@ -351,7 +351,10 @@ def _allowed(acm, obstacles: set[str]) -> tuple[tuple[str, str], ...]:
         return ()
     if not isinstance(acm, Mapping):
         raise InputError("allowed_collision_matrix must be a mapping (entry_names, entry_values)")
-    if any(bool(v) for v in _list(acm, "default_entry_values")):
+    defaults = _list(acm, "default_entry_values")
+    if not all(isinstance(v, (bool, np.bool_)) for v in defaults):
+        raise InputError("allowed_collision_matrix.default_entry_values must be booleans (true/false)")
+    if any(defaults):
         raise InputError("allowed_collision_matrix.default_entry_values: default-allowed entries are not supported")
     names = [str(n) for n in _list(acm, "entry_names")]
     rows = _list(acm, "entry_values")
@@ -360,8 +363,10 @@ def _allowed(acm, obstacles: set[str]) -> tuple[tuple[str, str], ...]:
     table = []
     for i, row in enumerate(rows):
         enabled = row.get("enabled") if isinstance(row, Mapping) else row
-        if not isinstance(enabled, Sequence) or isinstance(enabled, str) or len(enabled) != len(names):
-            raise InputError(f"allowed_collision_matrix.entry_values[{i}].enabled must be {len(names)} booleans")
+        if (not isinstance(enabled, Sequence) or isinstance(enabled, str) or len(enabled) != len(names)
+                or not all(isinstance(x, (bool, np.bool_)) for x in enabled)):  # "false" would read as True
+            raise InputError(f"allowed_collision_matrix.entry_values[{i}].enabled must be {len(names)} booleans "
+                             f"(true/false), got {enabled!r:.80}")
         table.append([bool(x) for x in enabled])
     out: list[tuple[str, str]] = []
     for i in range(len(names)):

@@ -34,7 +34,7 @@ import pinocchio as pin
 from ..arm import Arm
 from ..collision import Obstacle
 from ..control.reference import Reference
-from ..errors import InputError
+from ..errors import InputError, InputTypeError
 from ..validation import as_real
 
 __all__ = ["Trajectory", "PlanStatus", "DEFAULT_TASK_GAIN", "DEFAULT_JOINT_GAIN"]
@@ -152,7 +152,7 @@ class Trajectory(Reference):
         self.frame = frame
         self.obstacles = tuple(obstacles)
         self.info = dict(info or {})
-        self.joint_gain = float(joint_gain)
+        self.joint_gain = as_real(joint_gain, "Trajectory: joint_gain [1/s]", 0.0)
         self._t_list = self.t.tolist()
         self._twists: np.ndarray | None = None
 
@@ -280,6 +280,8 @@ class Trajectory(Reference):
     @classmethod
     def load(cls, path, arm: Arm | None = None) -> Trajectory:
         """Read a file written by :meth:`save` (bound to ``arm`` when given)."""
+        if not isinstance(path, (str, Path)):
+            raise InputTypeError(f"a trajectory's path must be a str or a Path, got {type(path).__name__}")
         path = Path(path)
         if not path.is_file():
             raise InputError(f"trajectory file not found: {path}")
@@ -311,10 +313,15 @@ class Trajectory(Reference):
                        joint_names=tuple(meta["joint_names"]), frame=meta["frame"],
                        obstacles=tuple(Obstacle.from_dict(o) for o in meta["obstacles"]), info=meta.get("info", {}),
                        gain=meta.get("gain", DEFAULT_TASK_GAIN), joint_gain=meta.get("joint_gain", DEFAULT_JOINT_GAIN))
+        except InputError as exc:
+            raise InputError(f"{path}: {exc}") from None
         except KeyError as exc:
             raise InputError(f"{path} is not a complete pnskit trajectory: its header lacks {exc}") from None
-        except (TypeError, AttributeError) as exc:
+        except (TypeError, AttributeError, ValueError, IndexError) as exc:
             raise InputError(f"{path} is not a pnskit trajectory: a header field is malformed ({exc})") from None
+        bad = [name for name in ("t", "tau", "target_rotation") if not np.isfinite(getattr(traj, name)).all()]
+        if bad:  # the constructor checks q, q̇, q̈ and the target position; an edited file may break the rest
+            raise InputError(f"{path} is not a usable pnskit trajectory: {', '.join(bad)} has non-finite entries")
         return traj.bind(arm) if arm is not None else traj
 
     # ----------------------------------------------------------- execution

@@ -74,12 +74,12 @@ import numpy as np
 
 from .._extension import avoidance_builder, fused_builder
 from ..arm import Arm
-from ..errors import InputError, ModelError
+from ..errors import InputError, InputTypeError, ModelError
 from ..kernel import SIGMA_FLOOR, ChainKernel, chain_step_into, pns_buffer_into, step_layout
 from ..kernel.avoidance_step import STATUS_NOT_CLEAN, avoidance_step_into
 from ..kernel.step_records import STATUS_UNSOUND
 from ..state import ArmState
-from ..validation import as_configuration, as_flag, as_vector, fast_norm, is_clean_vector
+from ..validation import as_configuration, as_count, as_flag, as_real, as_vector, fast_norm, is_clean_vector
 from .constraint import HARD, Constraint, Rows, as_constraint, check_stacked, rows_of
 from .envelope import Envelope, EnvelopeBox
 from .objective import Objective, as_objective
@@ -110,6 +110,8 @@ _F64 = np.dtype(np.float64)
 _XSHAPE = (6,)
 #: Inputs with all |entries| below this take the direct path (no overflow possible there).
 _MODERATE = 1e100
+#: A joint weight of B (criterion 6) is in [1/MAX_WEIGHT, MAX_WEIGHT]: B² stays finite and non-zero.
+MAX_WEIGHT = 1e100
 #: A control step's twist is solved at most this large per entry [m/s, rad/s], direction kept and the
 #: factor moved into the task scale (module doc): far beyond any arm, far inside the step QP's range.
 TWIST_CAP = 1e4
@@ -688,11 +690,14 @@ class PNS:
         avoidance_options: Any = None,
         algorithm: StepAlgorithm | str | None = None,
     ) -> None:
+        if not isinstance(arm, Arm):
+            raise InputTypeError(f"arm must be a pnskit Arm (pnskit.load_arm, load_robot), got {type(arm).__name__}")
         self.arm = arm
         #: The step algorithm pinned by ``algorithm=`` (``None``: :func:`~.outcome.resolve_algorithm`'s rule).
         self.algorithm = as_algorithm(algorithm)
         m = arm.nq
-        if not (isinstance(epsilon, (int, float)) and math.isfinite(epsilon) and 0 < epsilon < 0.5):
+        if not (isinstance(epsilon, (int, float, np.integer, np.floating)) and not isinstance(epsilon, (bool, np.bool_))
+                and math.isfinite(epsilon) and 0 < epsilon < 0.5):
             raise InputError(f"epsilon must be a finite number in (0, 0.5), got {epsilon!r}")
         self.epsilon = float(epsilon)
         self.frame = arm.end_frame if frame is None else frame
@@ -701,14 +706,19 @@ class PNS:
             w = np.ones(m)
         else:
             w = as_vector(weights, m, "weights", arm.joint_names)
-            if np.any(w <= 0):
-                bad = [arm.joint_names[i] for i in np.flatnonzero(w <= 0)]
-                raise InputError(f"weights must be positive (B = diag(weights) full rank); not for {bad}")
+            bad_w = (w <= 0) | (w > MAX_WEIGHT) | (w < 1.0 / MAX_WEIGHT)  # B² must not overflow nor underflow
+            if np.any(bad_w):
+                bad = [arm.joint_names[i] for i in np.flatnonzero(bad_w)]
+                raise InputError(f"weights must be positive and in [1e-100, 1e100] (B = diag(weights) full rank, "
+                                 f"B² finite); not for {bad}")
         self.weights = w
         self._w2 = w * w
         self._track_weight = TRACK_WEIGHT * float(self._w2.mean())  # the tracking term's weight (per step: a constant)
         self._unit = bool(np.all(w == 1.0))
         self._track_w = np.sqrt(self._w2 + self._track_weight)  # √(B² + W) of the tracking term (_problem)
+        for name, given in (("constraints", constraints), ("preferences", preferences)):
+            if isinstance(given, (str, bytes)) or not hasattr(given, "__iter__"):  # 5 raised "'int' is not iterable"
+                raise InputTypeError(f"{name} must be a list (or another iterable) of them, got {type(given).__name__}")
         self.constraints: list[Constraint] = [as_constraint(c) for c in constraints]
         self.preferences: list[Objective] = [as_objective(p) for p in preferences]
         flags = {"velocity_limits": velocity_limits, "acceleration_limits": acceleration_limits,
@@ -738,12 +748,9 @@ class PNS:
         self.n_task = 6
         self.p = min(self.n_task, m)
         self.k = m - self.p
-        if max_rows is None:
-            max_rows = self.k
-        if not (0 <= int(max_rows) <= self.k):
-            raise InputError(f"max_rows must be in [0, {self.k}] (the redundancy m − p), got {max_rows}")
-        self.max_rows = int(max_rows)
-        self.rank_tol = float(rank_tol)
+        self.max_rows = self.k if max_rows is None else as_count(max_rows, "max_rows (the redundancy m − p at most)",
+                                                                  0, self.k)
+        self.rank_tol = as_real(rank_tol, "rank_tol", 0.0, 1.0, low_open=True)  # it divides (the kept rows' test)
         #: The step QP of a control step (:mod:`.step_qp`).
         self.step_qp = StepQP(w, backend=qp, max_iter=qp_max_iter)
         #: The arm's compiled chain kinematics (None: J from Pinocchio, e.g. a branched model).
@@ -867,8 +874,10 @@ class PNS:
         Raises:
             ValueError: non-finite or wrongly shaped ``q``, ``xdot``, ``z_r``,
                 ``qdot_prev``; a non-positive ``dt``; explicit acceleration or
-                position limits without ``dt``.
+                position limits without ``dt``; ``qdot_correction`` without ``qdot_ref``.
         """
+        if qdot_ref is None and qdot_correction is not None:  # it was dropped without a word
+            raise InputError("qdot_correction is a feedback toward a tracked joint path: pass qdot_ref with it")
         if (dt is None and z_r is None and qdot_prev is None and qdot_ref is None
                 and isinstance(scale_max, float) and scale_max == 1.0
                 and not constraints and not self.constraints and not self.preferences):
@@ -1090,8 +1099,8 @@ class PNS:
         if zr is not None and not is_clean_vector(zr, self._qshape, _MODERATE):
             zr = as_vector(zr, self._m, "z_r")
             huge = huge or not fast_norm(zr) < _MODERATE
-        if not (isinstance(scale_max, (int, float)) and 0.0 <= scale_max <= 1.0):
-            raise InputError(f"scale_max must be a number in [0, 1], got {scale_max!r}")
+        if type(scale_max) is not float or not 0.0 <= scale_max <= 1.0:
+            scale_max = as_real(scale_max, "scale_max", 0.0, 1.0)
         box = self._box(state, qdot_prev, dt)  # first: it records dt and q̇_prev, which the terms read
         algorithm = resolve_algorithm(self.algorithm, box is not None)
         if algorithm is StepAlgorithm.CONTROL and box is None:
@@ -1291,7 +1300,9 @@ class PNS:
             if qdot_prev is not None:
                 raise InputError("qdot_prev is given without dt: the acceleration limit needs the period dt")
             return None if self._query_envelope is None else self._query_envelope.box(q)
-        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+        if type(dt) is not float:  # a bool is no period (True ran 1 s); numpy's floats are periods
+            dt = as_real(dt, "dt (the control period [s])", 0.0, low_open=True)
+        if not (math.isfinite(dt) and dt > 0):
             raise InputError(f"dt must be a positive, finite number of seconds, got {dt!r}")
         if qdot_prev is not None:
             if not is_clean_vector(qdot_prev, self._qshape):

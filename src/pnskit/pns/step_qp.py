@@ -288,8 +288,10 @@ class StepQP:
     def __init__(self, weights: np.ndarray, backend: str = DEFAULT_BACKEND, max_iter: int | None = None,
                  via_qpsolvers: bool = False, nullspace_first: bool | None = None) -> None:
         backend = _check_backend(backend)
-        if max_iter is not None and not (isinstance(max_iter, int) and max_iter > 0):
+        if max_iter is not None and not (isinstance(max_iter, (int, np.integer)) and not isinstance(max_iter, bool)
+                                         and max_iter > 0):
             raise InputError(f"max_iter must be a positive integer, got {max_iter!r}")
+        max_iter = None if max_iter is None else int(max_iter)
         self._w = np.ascontiguousarray(np.asarray(weights, dtype=float))
         self.m = int(self._w.shape[0])
         self.backend = backend

@@ -35,9 +35,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..errors import InputError, ModelError, URDFError
+from ..arm import Arm
+from ..errors import InputError, InputTypeError, ModelError, URDFError
 from ..urdf_check import read_xml
-from ..validation import as_flag, as_vector
+from ..validation import as_flag, as_real, as_vector
 from .servo import ServoGains, effort_limits
 
 __all__ = ["SimModel", "mujoco_urdf", "urdf_path"]
@@ -121,6 +122,9 @@ def _set_scalar(element, name: str, value: float) -> None:
         setattr(element, name, coeffs)
 
 
+#: [s] The MuJoCo timesteps a SimModel takes: from 1 µs (a control period of 1 ms is then 1,000 steps) to 10 ms.
+MIN_TIMESTEP, MAX_TIMESTEP = 1e-6, 1e-2
+
 class SimModel:
     """MuJoCo model of an arm with joint servos, indexed in the arm's joint order.
 
@@ -132,7 +136,8 @@ class SimModel:
         effort_limit: (nq,) effort limits τ_max [N·m | N] (default the URDF's).
         gravity: simulate gravity (the Pinocchio model's, −9.81 m/s² along world z by default).
         gravity_compensation: add g(q) to the servo torque, inside the effort clamp.
-        timestep: MuJoCo's integration step h [s] (implicit-in-velocity integrator).
+        timestep: MuJoCo's integration step h [s] (implicit-in-velocity integrator), in
+            [:data:`MIN_TIMESTEP`, :data:`MAX_TIMESTEP`].
         damping, armature: (nq,) joint damping [N·m·s/rad | N·s/m] and armature
             (reflected rotor inertia) [kg·m² | kg]; defaults: the Pinocchio model's
             (zero for the bundled arm and the example-robot-data arms). Joint friction
@@ -160,8 +165,10 @@ class SimModel:
         armature=None,
     ) -> None:
         mujoco = _mujoco()
-        if not (np.isfinite(timestep) and timestep > 0):
-            raise InputError(f"timestep must be a positive number of seconds, got {timestep!r}")
+        # a bool or a string is no timestep (True ran 1 s steps); below 1 µs a control period is millions of steps
+        timestep = as_real(timestep, "timestep", MIN_TIMESTEP, MAX_TIMESTEP)
+        if not isinstance(arm, Arm):
+            raise InputTypeError(f"arm must be a pnskit Arm, got {type(arm).__name__}")
         self.arm = arm
         names = tuple(arm.joint_names)
         self.joint_names = names

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..control.plant import PlantState
 from ..errors import InputError, SimulationError
-from ..validation import as_vector
+from ..validation import as_real, as_vector
 from .model import SimModel
 
 __all__ = ["MujocoPlant", "SimulationError"]
@@ -30,6 +30,20 @@ __all__ = ["MujocoPlant", "SimulationError"]
 
 #: The longest control period [s] :meth:`MujocoPlant.step` takes (60 000 MuJoCo steps at 1 ms, about a second).
 MAX_PERIOD = 60.0
+#: |set-point|, |velocity| above this [rad, m, /s] are refused: MuJoCo's own control limit (it resets
+#: the simulation beyond it, with a warning only).
+MAX_COMMAND = 1e10
+#: The most MuJoCo steps one control period takes (60 s at the default 0.5 ms: 120 000).
+MAX_SUBSTEPS = 200_000
+
+
+def _bounded(value, n: int, name: str, labels) -> np.ndarray:
+    v = as_vector(value, n, name, labels)
+    big = np.abs(v) > MAX_COMMAND
+    if big.any():
+        bad = ", ".join(f"{labels[i]}={v[i]:g}" for i in np.flatnonzero(big))
+        raise InputError(f"{name} has entries beyond {MAX_COMMAND:g} (MuJoCo would reset the simulation): {bad}")
+    return v
 
 
 class MujocoPlant:
@@ -67,7 +81,10 @@ class MujocoPlant:
         from ._mujoco import require_mujoco as _require_mujoco
 
         self._mj = _require_mujoco()
-        self._warn_badqacc = int(self._mj.mjtWarning.mjWARN_BADQACC)
+        w = self._mj.mjtWarning
+        # MuJoCo resets the state on each of these and only prints a warning: each is a divergence here
+        self._diverged_on = tuple(int(k) for k in (w.mjWARN_BADQACC, w.mjWARN_BADQVEL, w.mjWARN_BADQPOS,
+                                                   w.mjWARN_BADCTRL))
 
     def __repr__(self) -> str:
         return (f"MujocoPlant({self.arm.model.name!r}, {self.gains.mode} servo, "
@@ -83,14 +100,14 @@ class MujocoPlant:
         """
         mj, sim = self._mj, self.sim
         q0 = self.arm.check_within_limits(q0, "q0")  # MuJoCo would place it there and push it back hard
-        qdot0 = np.zeros(self.nq) if qdot0 is None else as_vector(qdot0, self.nq, "qdot0", self.arm.joint_names)
+        qdot0 = np.zeros(self.nq) if qdot0 is None else _bounded(qdot0, self.nq, "qdot0", self.arm.joint_names)
         mj.mj_resetData(self.model, self.data)
         sim.set_state(self.data, q0, qdot0)
         self._set_ctrl(q0, qdot0)
         mj.mj_forward(self.model, self.data)
         self.time = 0.0
         self.saturated_time = np.zeros(self.nq)
-        self._warnings = int(self.data.warning[self._warn_badqacc].number)
+        self._warnings = self._warning_counts()
         self._ready = True
         return self._state(self._saturated_now())
 
@@ -105,8 +122,8 @@ class MujocoPlant:
         """
         if not self._ready:
             raise SimulationError("call reset(q0) before step()")
-        q_cmd = as_vector(q_cmd, self.nq, "q_cmd", self.arm.joint_names)
-        qdot_cmd = as_vector(qdot_cmd, self.nq, "qdot_cmd", self.arm.joint_names)
+        q_cmd = _bounded(q_cmd, self.nq, "q_cmd", self.arm.joint_names)
+        qdot_cmd = _bounded(qdot_cmd, self.nq, "qdot_cmd", self.arm.joint_names)
         n = self.substeps(dt)
         mj, m, d = self._mj, self.model, self.data
         h = m.opt.timestep
@@ -120,25 +137,26 @@ class MujocoPlant:
             substeps_saturated += now
         self.time += n * h
         self.saturated_time += substeps_saturated * h
-        if d.warning[self._warn_badqacc].number != self._warnings or not (
+        if self._warning_counts() != self._warnings or not (
                 np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
             self._ready = False
-            raise SimulationError(f"the simulation diverged at t = {self.time:.4f} s (bad accelerations); "
-                                  "lower the gains or the timestep")
+            raise SimulationError(f"the simulation diverged at t = {self.time:.4f} s (MuJoCo reset a bad "
+                                  "acceleration, velocity, position or control); lower the gains or the timestep")
         return self._state(saturated)
+
+    def _warning_counts(self) -> tuple[int, ...]:
+        return tuple(int(self.data.warning[k].number) for k in self._diverged_on)
 
     def substeps(self, dt: float) -> int:
         """Number of MuJoCo steps in a control period ``dt`` [s] (InputError unless a whole number)."""
-        try:
-            dt = float(dt)
-        except (TypeError, ValueError):
-            raise InputError(f"dt must be a number of seconds, got {dt!r}") from None
+        dt = as_real(dt, "dt", 0.0, low_open=True)  # a string, a bool (True ran 1 s) or NaN is no period
         h = self.model.opt.timestep
-        if not (np.isfinite(dt) and dt > 0):
-            raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
         if dt > MAX_PERIOD:  # 1e9 s ran 1e12 MuJoCo steps: a hang, not a control period
             raise InputError(f"dt = {dt!r} s is longer than a control period can be here (≤ {MAX_PERIOD:g} s)")
         n = int(round(dt / h))
+        if n > MAX_SUBSTEPS:  # a 1 µs timestep with a 60 s period: 6e7 steps, minutes in one call
+            raise InputError(f"dt = {dt!r} s is {n} MuJoCo timesteps of {h!r} s; a period takes at most "
+                             f"{MAX_SUBSTEPS}")
         if n < 1 or abs(n * h - dt) > 1e-9:
             raise InputError(f"dt = {dt!r} s is not a whole multiple of the MuJoCo timestep {h!r} s "
                              "(within 1e-9 s); choose the planner rate or SimModel(timestep=...) to match")

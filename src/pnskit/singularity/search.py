@@ -243,7 +243,15 @@ def run_search(
         from distributed import Client
         from distributed import as_completed as dask_completed
 
-        client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+        client: Client
+        if isinstance(scheduler, Client):
+            client = scheduler
+        else:
+            try:
+                client = Client(scheduler)
+            except ValueError as exc:  # dask's parse of the address ("missing port number", unknown protocol)
+                raise InputError(f"scheduler {scheduler!r} is not a Dask scheduler address "
+                                 f"(e.g. tcp://host:8786): {exc}") from None
         try:
             futures = [client.submit(_chunk_task, robot, ids, seed, frame, jt, pure=False) for ids in chunks]
             for fut in dask_completed(futures):

@@ -63,7 +63,7 @@ import numpy as np
 from scipy.linalg.lapack import dgesdd as _dgesdd
 
 from ..arm import Arm
-from ..errors import InputError, PnskitError
+from ..errors import InputError, InputTypeError, PnskitError
 from ..kernel import rank_distance_into
 from .manifolds import angle_text, wrap_angle
 from .rank_condition import bilinear_dJ
@@ -452,9 +452,20 @@ class MapFamily:
 
     @classmethod
     def from_dict(cls, d: dict, kin: _Kin, joint_names: Sequence[str]) -> MapFamily:
-        return cls(d["name"], kin, joint_names, {j: tuple(v) for j, v in d["pinned"].items()},
-                   [tuple(c) for c in d["branches"]], d["related"], d["dimension"],
-                   np.array(d["members"], dtype=float).reshape(-1, len(joint_names)), d.get("closed_form"),
+        pinned = {j: tuple(float(x) for x in v) for j, v in d["pinned"].items()}
+        branches = [tuple(float(x) for x in c) for c in d["branches"]]
+        members = np.array(d["members"], dtype=float).reshape(-1, len(joint_names))
+        name = d["name"]
+        # a NaN pin or branch made every distance comparison false (another family was reported nearest)
+        for what, values in (("pinned", [x for v in pinned.values() for x in v]),
+                             ("branches", [x for c in branches for x in c]), ("members", members.ravel().tolist())):
+            if not all(math.isfinite(x) for x in values):
+                raise InputError(f"family {name!r}: its {what} have non-finite entries")
+        dimension = d["dimension"]
+        if isinstance(dimension, bool) or not isinstance(dimension, int) or not 0 <= dimension < len(joint_names):
+            raise InputError(f"family {name!r}: dimension must be an integer in [0, {len(joint_names) - 1}], "
+                             f"got {dimension!r}")
+        return cls(name, kin, joint_names, pinned, branches, d["related"], dimension, members, d.get("closed_form"),
                    d.get("role_patterns", ()))
 
 
@@ -663,6 +674,8 @@ class SingularMap:
                 version or lacks a field, or ``arm`` is not the arm it was made for. The
                 message names the file and what was expected.
         """
+        if not isinstance(path, (str, Path)):
+            raise InputTypeError(f"a map's path must be a str or a Path, got {type(path).__name__}")
         path = Path(path)
         data = _read_map_json(path)
         if data.get("format") != MAP_FORMAT:
@@ -697,7 +710,10 @@ class SingularMap:
             fams = []
             for i, f in enumerate(families):
                 where = f"family {i} ({f.get('name', '?') if isinstance(f, dict) else f!r:.40})"
-                fams.append(MapFamily.from_dict(f, kin, arm.joint_names))
+                try:
+                    fams.append(MapFamily.from_dict(f, kin, arm.joint_names))
+                except InputError as exc:  # a value the family refuses: name the file too
+                    raise InputError(f"{path}: {exc}") from None
             where = "the map"
             return cls(arm, mapped, data["frame"], fams, data["locked_joints"], data["lock_values"], data["meta"],
                        data.get("robot"))
@@ -725,6 +741,8 @@ def _read_map_json(path: Path) -> dict:
         raise InputError(f"{path}: cannot read the map file ({exc})") from None
     try:
         data = json.loads(text)
+    except RecursionError:
+        raise InputError(f"{path} nests its JSON too deeply to be a {MAP_FORMAT} file") from None
     except json.JSONDecodeError as exc:
         raise InputError(f"{path} is not JSON (line {exc.lineno}, column {exc.colno}: {exc.msg}); expected "
                          f"a {MAP_FORMAT} file written by SingularMap.save") from None

@@ -23,9 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..arm import Arm
+from ..errors import InputError, InputTypeError
 from ..robots import visual_model as robot_visual_model
-from ..validation import as_flag, as_real, as_vector
+from ..validation import as_count, as_flag, as_real, as_vector
 from .ellipsoid import ellipsoid_transform, translational_ellipsoid
 from .nearness import manifold_distance, nearness_colours
 from .playback import Trajectory, as_trajectory
@@ -103,9 +104,14 @@ class ArmViewer:
 
         from ..collision import urdf_package_dirs
 
+        if not isinstance(arm, Arm):
+            raise InputTypeError(f"arm must be a pnskit Arm (pnskit.load_arm, load_robot), got {type(arm).__name__}")
         for name, value in (("ellipsoid_scale", ellipsoid_scale), ("distance_scale", distance_scale)):
-            if not (np.isfinite(value) and value > 0):
-                raise InputError(f"{name} must be a positive finite number, got {value!r}")
+            as_real(value, name, 0.0, low_open=True)
+        if not isinstance(root, str) or not root or "/" in root:
+            raise InputError(f"root must be a non-empty scene-tree name without '/', got {root!r}")
+        if visual_model is not None and not isinstance(visual_model, pin.GeometryModel):
+            raise InputTypeError(f"visual_model must be a pinocchio.GeometryModel, got {type(visual_model).__name__}")
         self.arm = arm
         serve = as_flag(serve, "serve")
         if visual_model is None:
@@ -251,14 +257,20 @@ class ArmViewer:
         P = as_matrix(points, 3, "points")
         if len(P) < 2:
             raise InputError("a path needs at least 2 points")
+        colour = as_count(colour, "colour (0xRRGGBB)", 0, 0xFFFFFF)  # -1 and 2**40 were masked, "red" a TypeError
+        point_size = as_real(point_size, "point_size [m]", 0.0, low_open=True)
         if colours is None:
             rgb = np.array([(colour >> 16) & 255, (colour >> 8) & 255, colour & 255]) / 255.0
             colours = np.tile(rgb, (len(P), 1))
         C = as_matrix(colours, 3, "colours")
         if len(C) != len(P):
             raise InputError(f"colours must have one row per point ({len(P)}), got {len(C)}")
+        if ((C < 0) | (C > 1)).any():
+            raise InputError("colours must be RGB in [0, 1]")
         if not isinstance(name, str) or not name or "/" in name:
             raise InputError(f"a path's name must be a non-empty string without '/', got {name!r}")
+        if name in self.PARTS - {"path", "ghost_path"}:  # under "marker" it moved with E's transform
+            raise InputError(f"a path cannot be named {name!r}: the scene's part of that name is not a path")
         self._drawn.add(name)
         node = self.root[name]
         node["line"].set_object(mg.Line(mg.PointsGeometry(P.T.astype(np.float32)),
@@ -309,8 +321,9 @@ class ArmViewer:
         from meshcat.animation import Animation
 
         traj = as_trajectory(t, q, nq=self.arm.nq, distance=distance, singular_values=singular_values)
-        if max_frames < 1:
-            raise InputError(f"max_frames must be ≥ 1, got {max_frames}")
+        max_frames = as_count(max_frames, "max_frames", 1)
+        repetitions = as_count(repetitions, "repetitions", 1)
+        ellipsoid, path, play = (as_flag(v, k) for k, v in (("ellipsoid", ellipsoid), ("path", path), ("play", play)))
         ghost_traj = None
         if ghost is not None:
             if isinstance(ghost, tuple):
@@ -471,12 +484,24 @@ class ArmViewer:
         return html_from_static(self.vis.static_html(), title=title)
 
     def export_html(self, path, title: str | None = None) -> Path:
-        """Write :meth:`html` to ``path`` (parents created); returns the path."""
+        """Write :meth:`html` to ``path`` (parents created); returns the path.
+
+        Raises:
+            InputError: ``path`` is not a str or a Path, is a directory or cannot be written there (the
+                OS's reason named), or ``title`` is not a str.
+        """
+        if not isinstance(path, (str, Path)):
+            raise InputTypeError(f"path must be a str or a Path, got {type(path).__name__}")
+        if title is not None and not isinstance(title, str):
+            raise InputTypeError(f"title must be a str, got {type(title).__name__}")
         path = Path(path)
         if path.is_dir():
             raise InputError(f"{path} is a directory: export_html writes one .html file")
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(self.html(title or path.stem), encoding="utf-8")
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(self.html(title or path.stem), encoding="utf-8")
+        except OSError as exc:  # a parent that is a file, a read-only place
+            raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
         return path
 
     def serve_forever(self, poll: float = 0.5) -> None:
