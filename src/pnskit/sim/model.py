@@ -137,7 +137,7 @@ class SimModel:
         gravity: simulate gravity (the Pinocchio model's, −9.81 m/s² along world z by default).
         gravity_compensation: add g(q) to the servo torque, inside the effort clamp.
         timestep: MuJoCo's integration step h [s] (implicit-in-velocity integrator), in
-            [:data:`MIN_TIMESTEP`, :data:`MAX_TIMESTEP`].
+            [``MIN_TIMESTEP``, ``MAX_TIMESTEP``] = [1e-6, 1e-2] s.
         damping, armature: (nq,) joint damping [N·m·s/rad | N·s/m] and armature
             (reflected rotor inertia) [kg·m² | kg]; defaults: the Pinocchio model's
             (zero for the bundled arm and the example-robot-data arms). Joint friction
