@@ -266,3 +266,27 @@ def test_terms_that_are_not_lists_and_a_plant_that_resets_to_nothing_are_named(a
 
     with pytest.raises(InputError, match="reset to an unusable q"):
         Planner(arm, pnskit.PNS(arm), monitor=None, plant=NoState(arm.nq)).run(Q0, _line(arm))
+
+
+def test_logs_and_trajectories_name_where_they_cannot_be_written_and_a_newer_format(tmp_path, arm):
+    from pnskit.plan import plan_motion
+
+    log = Planner(arm, pnskit.PNS(arm), monitor=None).run(Q0, _line(arm, 0.02))
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(InputError, match="cannot write the log"):
+        log.save(blocker / "x.npz")  # FileExistsError
+    with pytest.raises(InputTypeError, match="path"):
+        log.save(None)
+    with pytest.raises(InputError, match="cannot write the trajectory"):
+        plan_motion(arm, Q0, Q0 + 0.05).save(blocker / "t.npz")
+    good = log.save(tmp_path / "good.npz")
+    for field, value, match in (("format", "pnskit-log/99", "not one this pnskit reads"),
+                                ("joint_names", np.array([["a", "b"], ["c", "d"]]), "joint_names")):
+        arrays = dict(np.load(good))
+        arrays[field] = np.array(value)
+        bad = tmp_path / f"bad_{field}.npz"
+        np.savez(bad, **arrays)
+        with pytest.raises(InputError, match=match):
+            Log.load(bad)  # both were read
+    assert np.array_equal(Log.load(good).q, log.q)

@@ -352,9 +352,14 @@ class Log:
         return self.singular_values[:, -1] / self.singular_values[:, 0]
 
     def save(self, path: str | Path) -> Path:
-        """Write the log to a compressed ``.npz`` file; returns the path."""
+        """Write the log to a compressed ``.npz`` file; returns the path (InputError where it cannot be written)."""
+        if not isinstance(path, (str, Path)):
+            raise InputTypeError(f"a log's path must be a str or a Path, got {type(path).__name__}")
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:  # a parent that is a file, a read-only place
+            raise InputError(f"cannot write the log to {path}: {exc.strerror or exc}") from None
         arrays = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in LABEL_FIELDS + _META_FIELDS}
         arrays["outcome"] = np.array(self.outcome.value if self.outcome is not None else "")
         arrays["fault"] = np.array("" if self.fault is None else json.dumps(self.fault.to_dict(), allow_nan=True))
@@ -364,7 +369,7 @@ class Log:
             arrays[name + "__codes"] = labels.codes
         arrays["method"] = np.array(self.method)
         arrays["joint_names"] = np.array(self.joint_names)
-        arrays["format"] = np.array("pnskit-log/3")
+        arrays["format"] = np.array(f"pnskit-log/{NPZ_FORMAT_VERSION}")
         np.savez_compressed(path, **arrays)
         return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
 
@@ -405,6 +410,10 @@ class Log:
             missing = set(cls.REQUIRED) - set(z.files)
             if missing:
                 raise InputError(f"{path} is not a pnskit log: missing {sorted(missing)}")
+            if "format" in z.files:
+                _check_format(str(z["format"]), path)
+            if "joint_names" in z.files and z["joint_names"].ndim != 1:
+                raise InputError(f"{path} is not a pnskit log: its joint_names are not a list of names")
             kw = {f.name: z[f.name] for f in fields(cls) if f.name in z.files}
             for name in LABEL_FIELDS:
                 if name + "__codes" in z.files:
@@ -461,6 +470,18 @@ class Log:
             over |= ((self.q < arm.lower - tol) | (self.q > arm.upper + tol)).any(axis=1)
             out["envelope_violations"] = int(over.sum())
         return out
+
+
+#: The newest ``.npz`` format :meth:`Log.save` writes (``"pnskit-log/<n>"``); older ones read too.
+NPZ_FORMAT_VERSION = 3
+
+
+def _check_format(found: str, path: Path) -> None:
+    """An ``.npz`` log's format: ``pnskit-log/<n>`` with n ≤ ``NPZ_FORMAT_VERSION``, else an InputError."""
+    name, _, version = found.partition("/")
+    if name != "pnskit-log" or not version.isdigit() or int(version) > NPZ_FORMAT_VERSION:
+        raise InputError(f"{path}: log format {found!r} is not one this pnskit reads "
+                         f"(pnskit-log/1 … pnskit-log/{NPZ_FORMAT_VERSION})")
 
 
 def _scalars_of_npz(kw: dict[str, Any]) -> dict[str, Any]:

@@ -262,11 +262,17 @@ class Trajectory(Reference):
 
     # -------------------------------------------------------------- storage
     def save(self, path) -> Path:
-        """Write an ``.npz`` (arrays plus a JSON header with fraction, status, reason, obstacles, info)."""
+        """Write an ``.npz`` (arrays plus a JSON header with fraction, status, reason, obstacles, info); InputError
+        where it cannot be written."""
+        if not isinstance(path, (str, Path)):
+            raise InputTypeError(f"a trajectory's path must be a str or a Path, got {type(path).__name__}")
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_suffix(".npz")
-        path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:  # a parent that is a file, a read-only place
+            raise InputError(f"cannot write the trajectory to {path}: {exc.strerror or exc}") from None
         meta = {"format": _FORMAT, "fraction": self.fraction, "status": self.status.value, "reason": self.reason,
                 "message": self.message,
                 "joint_names": list(self.joint_names), "frame": self.frame, "gain": self.gain,
