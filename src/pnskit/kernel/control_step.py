@@ -541,6 +541,12 @@ def _task_held_stages(qp, n_held):
 
 
 @njit(cache=True)
+def _stages_below(stages, n_held):
+    """The stages (``relax_from`` values, in order) below ``n_held``: those that relax the task."""
+    return stages[stages < n_held].copy()
+
+
+@njit(cache=True)
 def task_penalised(qp, n_hs, n_held):
     """The step QP of the stages that relax the task: the soft rows left out and the task rows moved into the
     objective, in ``y = (q̇, s)`` and the slacks of the hard and safety rows only.
@@ -579,16 +585,7 @@ def task_penalised(qp, n_hs, n_held):
             g[a] -= wa * c
             for b in range(nv):
                 H[a, b] += wa * qp.A[j, b]
-    k = 0
-    for v in qp.stages:
-        if v < n_held:
-            k += 1
-    stages = np.empty(k, np.int64)
-    i = 0
-    for v in qp.stages:
-        if v < n_held:
-            stages[i] = min(v, n_hs)
-            i += 1
+    stages = np.minimum(_stages_below(qp.stages, n_held), n_hs)
     return StepQPData(H, g, H, g, qp.lower, qp.upper, qp.A[:n_hs].copy(), qp.l[:n_hs].copy(),
                       qp.u[:n_hs].copy(), stages, qp.w_slack[:n_hs].copy())
 
@@ -643,18 +640,9 @@ def _slack_stages(qp, n_held, max_iter, y, row_on, spent):
     with weights up to 10²⁰ can call a feasible last stage infeasible in either form, rarely in both (seeded
     random steps: 3 and 5 of 1,200 in one form only, ``tests/test_step_qp_task_penalised.py``), and with a
     twist of 10³ the penalised H is not positive definite in floating point (73 of 9,000 seeded steps)."""
-    k = 0
-    for v in qp.stages:
-        if v < n_held:
-            k += 1
-    stages = np.empty(k, np.int64)
-    i = 0
-    for v in qp.stages:
-        if v < n_held:
-            stages[i] = v
-            i += 1
     slack_form = StepQPData(qp.H, qp.g, qp.H_relaxed, qp.g_relaxed, qp.lower, qp.upper, qp.A[:n_held].copy(),
-                            qp.l[:n_held].copy(), qp.u[:n_held].copy(), stages, qp.w_slack[:n_held].copy())
+                            qp.l[:n_held].copy(), qp.u[:n_held].copy(), _stages_below(qp.stages, n_held),
+                            qp.w_slack[:n_held].copy())
     row_held = np.empty(n_held)
     res = solve_step_qp_skipping(slack_form, max_iter, y, row_held, n_held + 1, spent)
     for j in range(qp.l.shape[0]):
