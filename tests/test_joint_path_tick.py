@@ -17,6 +17,7 @@ import pytest
 
 import pnskit
 import pnskit.control.reference as reference_module
+import pnskit.pns.solver as solver_module
 from pnskit.control import JointPath, Planner
 from pnskit.state import ArmState
 
@@ -92,9 +93,14 @@ def test_the_planner_makes_one_compiled_call_per_tick_for_a_joint_path(arm, monk
     ref = JointPath(duration=0.2, gain=10.0, arm=arm, q_start=q0, q_end=q0 + 0.05)
     counts: dict[str, int] = {}
     _counting(monkeypatch, reference_module, "joint_path_state_sample_into", counts)
+    _counting(monkeypatch, solver_module, "joint_path_tick_into", counts)
     for name in ("command_at", "joint_preference"):
         _counting(monkeypatch, JointPath, name, counts)
     log = Planner(arm, pnskit.PNS(arm, avoid_singularities=True), monitor=None).run(q0, ref)
+    assert log.completed
+    assert counts == {"joint_path_tick_into": len(log.t)}  # the path's sample and the step in one call
+    counts.clear()
+    log = Planner(arm, pnskit.PNS(arm), monitor=None).run(q0, ref)  # no one-call step: the sample's own call
     assert log.completed
     assert counts == {"joint_path_state_sample_into": len(log.t)}
 

@@ -296,6 +296,7 @@ def _record_kernel_inputs(monkeypatch) -> list:
     monkeypatch.setattr(step_qp_module, "control_step_fields_into", record)
     # the composed step (the one-call step poses the same problems: tests/test_avoidance_step.py)
     monkeypatch.setattr(PNS, "_fused_step", lambda self, *a: None)
+    monkeypatch.setattr(PNS, "path_step", lambda self, *a: None)  # and the one-call tick, which is the same step
     return recorded
 
 

@@ -511,6 +511,8 @@ class Planner:
             cart = CartesianPreview(arm, reference, fid, self.preview)  # type: ignore[arg-type]
         plant = self.plant
         call = self._step_call(step, stateful, fused, reference if guided else None, cart)
+        tick = (self._path_tick(reference, step)
+                if fused and stateful and shares_state and isinstance(reference, JointPath) else None)
         # what an exception in each part of a tick is: (outcome, part)
         in_kinematics, in_reference, in_step = ((RunOutcome.STEP_FAULT, "kinematics"),
                                                 (RunOutcome.REFERENCE_FAULT, type(twist).__name__),
@@ -533,11 +535,15 @@ class Planner:
                 # One kinematics pass per tick: the state's J and E's placement serve the
                 # reference, the solver and the log.
                 st = ArmState(arm, q, fid)
-                part = in_reference
-                xdot, p_d, joint = _tick_of(reference, twist, tau, k * dt, st, fused)
-                part = in_step
-                q_in = st if shares_state else q
-                res = call(q_in, q, xdot, qdot_prev, tau, joint)
+                if tick is not None:  # the path's sample and the step in one compiled call
+                    part = in_step
+                    xdot, p_d, res = tick(st, tau, qdot_prev)
+                else:
+                    part = in_reference
+                    xdot, p_d, joint = _tick_of(reference, twist, tau, k * dt, st, fused)
+                    part = in_step
+                    q_in = st if shares_state else q
+                    res = call(q_in, q, xdot, qdot_prev, tau, joint)
                 qdot, s = _command_of(res, arm)
             except KeyboardInterrupt as exc:
                 return tau, self._fault(RunOutcome.INTERRUPTED, k, tau, exc, q_cmd, qdot_prev, part[1] or "step")
@@ -656,6 +662,35 @@ class Planner:
             return direct
         return lambda q_in, q, xdot, qdot_prev, tau, joint: self._step(step, q_in, q, xdot, qdot_prev, reference,
                                                                        tau, cart, joint, preview)
+
+    def _path_tick(self, reference: JointPath, step: Callable) -> Callable | None:
+        """The tick ``(state, τ, q̇_prev) -> (ẋ, p_d, result)`` of a fused joint path for a solver with a one-call
+        tick (:meth:`PNS.path_step <pnskit.pns.solver.PNS.path_step>`: the path's sample and the step in one
+        compiled call), or ``None``. A tick the one call does not serve samples the path and calls ``step``
+        as :meth:`_step_call`'s call for a fused path does (the preview read once a tick either way)."""
+        path_step = getattr(self.solver, "path_step", None)
+        if path_step is None:
+            return None
+        dt = self.dt
+        size = reference.sample_size
+        preview = reference.preview_reader(*self._limits)
+
+        def tick(st: ArmState, tau: float, qdot_prev: np.ndarray):
+            s_max = preview(tau)
+            path = reference.tick_arguments(tau, st)
+            if path is not None:
+                sample = np.empty(size)
+                res = path_step(st, path, sample, qdot_prev, dt, s_max)
+                if res is not None:
+                    xdot, p_d, _ = reference.unpack_tick(sample)
+                    return xdot, p_d, res
+            xdot, p_d, joint = reference.sample_state(tau, st)
+            if not is_clean_vector(xdot, (6,)):
+                xdot = as_vector(xdot, 6, f"its twist at τ = {tau:.4f} s")
+            return xdot, p_d, step(st, xdot, qdot_prev=qdot_prev, dt=dt, qdot_ref=joint[0], qdot_correction=joint[1],
+                                   scale_max=s_max)
+
+        return tick
 
     def _step(self, step, q_in, q: np.ndarray, xdot: np.ndarray, qdot_prev: np.ndarray, reference: Reference | None,
               tau: float, cart: CartesianPreview | None = None,

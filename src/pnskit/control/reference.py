@@ -27,6 +27,7 @@ import pinocchio as pin
 from ..errors import InputError, ModelError
 from ..kernel import ChainKernel
 from ..kernel.joint_path import joint_path_sample_into, joint_path_state_sample_into, sample_layout
+from ..kernel.rotation import log3_row_major
 from ..validation import as_real, as_vector, check_rigid
 
 if TYPE_CHECKING:
@@ -510,13 +511,35 @@ class JointPath(Reference):
         state.set_kinematics(J, pos, rot)
         return self._unpacked(out)
 
+    def tick_arguments(self, t: float, state: ArmState) -> tuple | None:
+        """The path's part of a control tick in one compiled call (:mod:`pnskit.kernel.control_tick`) at τ = ``t``
+        from ``state``: ``(u(τ), u̇(τ), q_a, Δ, K, E's chain)``, or ``None`` where :meth:`sample_state` would
+        not compute E's kinematics itself (the path is not :attr:`fused`, or the state's frame, arm or
+        kinematics differ). Its sample is then read with :meth:`unpack_tick`."""
+        if not (self.fused and state.frame_id == self._fid and not state.has_jacobian and state.arm is self._arm):
+            return None
+        s, ds = quintic(t, self.duration)
+        return (s, ds, self.q_start, self._delta, float(self.gain), self._chain)
+
+    @property
+    def sample_size(self) -> int:
+        """The length of a sample's buffer (:func:`pnskit.kernel.joint_path.sample_layout`)."""
+        return self._size
+
+    def unpack_tick(self, out: np.ndarray) -> tuple[np.ndarray, Point, tuple[np.ndarray, np.ndarray]]:
+        """:meth:`sample`'s result from a tick's buffer whose twist has its orientation feedback already
+        (:func:`pnskit.kernel.control_tick.joint_path_tick_into`)."""
+        lay = self._layout
+        return out[lay["xdot"]], out[lay["p_d"]], (out[lay["qdot_ref"]], out[lay["correction"]])
+
     def _unpacked(self, out: np.ndarray) -> tuple[np.ndarray, Point, tuple[np.ndarray, np.ndarray]]:
-        """:meth:`sample`'s result from the kernel's buffer (the orientation feedback added here)."""
+        """:meth:`sample`'s result from the kernel's buffer (the orientation feedback added here, as
+        :func:`pnskit.kernel.control_tick.joint_path_tick_into` adds it)."""
         lay = self._layout
         xdot = out[lay["xdot"]]
         g = self.gain
-        if g:  # on Python floats, as numpy's ``xdot[3:] += g * w`` computes them (a third of its cost)
-            w0, w1, w2 = pin.log3(out[lay["rotation_error"]].reshape(3, 3)).tolist()
+        if g:  # on Python floats, as the compiled tick's ``x + g * w`` computes them
+            w0, w1, w2 = log3_row_major(out[lay["rotation_error"]])
             x3, x4, x5 = xdot[3:].tolist()
             xdot[3], xdot[4], xdot[5] = x3 + g * w0, x4 + g * w1, x5 + g * w2
         return xdot, out[lay["p_d"]], (out[lay["qdot_ref"]], out[lay["correction"]])
@@ -525,7 +548,8 @@ class JointPath(Reference):
         s, ds = quintic(t, self.duration)
         J, p_d, R_d = self._kinematics(self.q_start + s * self._delta)
         xdot = J @ (ds * self._delta)
-        if self.gain:
-            xdot = xdot + self.gain * np.concatenate((p_d - position, pin.log3(R_d @ rotation.T)))
+        if self.gain:  # log(R_d Rᵀ) as the compiled tick computes it
+            w = np.array(log3_row_major(np.ascontiguousarray(R_d @ rotation.T).reshape(9)))
+            xdot = xdot + self.gain * np.concatenate((p_d - position, w))
         return xdot, p_d
 

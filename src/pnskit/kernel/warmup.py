@@ -21,6 +21,7 @@ from .control_step import (
     report_step_into,
     unsound_row,
 )
+from .control_tick import joint_path_tick_into
 from .distance import stacked_distances
 from .envelope import envelope_box_into
 from .jacobian_derivative import jacobian_derivative_into, revolute_mask
@@ -32,6 +33,7 @@ from .pns_core import handle_singular_values, modify_singular_values, pns_core
 from .rank_projection import rank_distance_into
 from .ratio_bound import min_ratio_kinematics, ratio_at_least
 from .relations import relation_distance_into
+from .rotation import log3_row_major
 from .rrt_connect import grow as rrt_grow
 from .rrt_connect import seed as rrt_seed
 from .speed_passes import reachability_into, speed_passes_into, velocity_curve_into
@@ -199,9 +201,14 @@ def _warm_avoidance_step(ck: ChainKernel) -> None:
                      (ck.jacobian(q), (1.0, np.zeros(m), np.zeros(m), e * math.sqrt(2.0)))):
         kept, kept_i, scratch, scratch_i = buffer_sizes(m, M, len(joints), 1)
         work = (np.empty(kept), np.empty(kept_i, i64), np.empty(scratch), np.empty(scratch_i, i64))
+        core, box = (1e-3, SIGMA_FLOOR, e.copy(), True), (e.copy(), e.copy(), -e, e.copy(), True, True, True)
         avoidance_step_into(q, np.ascontiguousarray(J), np.ascontiguousarray(ck.chain), x, np.zeros(m), 1e-3, 1.0,
-                            track, (1e-3, SIGMA_FLOOR, e.copy(), True), (e.copy(), e.copy(), -e, e.copy(), True, True,
-                                                                         True), query, families, terms, consts, work)
+                            track, core, box, query, families, terms, consts, work)
+    sample = np.empty(sample_layout(m)["size"].start)
+    joint_path_tick_into((0.5, 1.0, q, e.copy(), 1.0, ck.chain), q, np.empty((6, m)), np.empty(3), np.empty((3, 3)),
+                         sample, 1e4, (1.0, e * math.sqrt(2.0)), np.ascontiguousarray(ck.chain), np.zeros(m), 1e-3, 1.0,
+                         core, box, query, families, terms, consts, work)
+    log3_row_major(sample[9:18])
 
 
 def _warm_map() -> None:

@@ -77,6 +77,7 @@ from ..arm import Arm
 from ..errors import InputError, InputTypeError, ModelError
 from ..kernel import SIGMA_FLOOR, ChainKernel, chain_step_into, pns_buffer_into, step_layout
 from ..kernel.avoidance_step import STATUS_NOT_CLEAN, avoidance_step_into
+from ..kernel.control_tick import joint_path_tick_into
 from ..kernel.step_records import STATUS_UNSOUND
 from ..state import ArmState
 from ..validation import as_configuration, as_count, as_flag, as_real, as_vector, fast_norm, is_clean_vector
@@ -1031,6 +1032,59 @@ class PNS:
         if tv is None or tc is None:
             return None
         return (self._track_weight, tv if f == 1.0 else tv * f, tc, self._track_w)
+
+    def path_step(self, state: ArmState, path: tuple, sample: np.ndarray, qdot_prev: np.ndarray, dt: float,
+                  scale_max: float) -> StepResult | None:
+        """A control tick on a straight joint path in one compiled call (:mod:`pnskit.kernel.control_tick`): the
+        path's sample at ``state`` (E's kinematics recorded on it), then :meth:`step` at its twist, tracking its
+        joint path — ``step(state, ẋ, qdot_prev=, dt=, qdot_ref=, qdot_correction=, scale_max=)`` of that
+        sample, bit for bit.
+
+        Args:
+            state: a fresh :class:`~pnskit.state.ArmState` of this solver's arm and frame (no kinematics yet).
+            path: :meth:`JointPath.tick_arguments <pnskit.control.reference.JointPath.tick_arguments>`.
+            sample: the path's sample buffer (:func:`pnskit.kernel.joint_path.sample_layout`), written.
+            qdot_prev: the previous command [rad/s]; ``dt`` [s]; ``scale_max`` ∈ [0, 1]: as :meth:`step`'s.
+
+        Returns the step's result, or ``None`` with nothing computed where the one-call tick does not serve
+        (other terms, a solver whose :meth:`step` is not this class's, inputs the step would convert): the
+        caller samples the path and calls :meth:`step`. Where the sample is outside the one-call step's
+        range (a twist the step scales, entries not finite) it is stepped by :meth:`step` itself.
+        """
+        if type(self).step is not PNS.step or type(self)._fused_step is not PNS._fused_step:
+            return None
+        made = self._fused_pack()
+        if made is None:
+            return None
+        if not (state.arm is self.arm and state.frame_id == self._fid and state.dt is None
+                and not state.has_jacobian):
+            return None
+        qs = self._qshape
+        qq = _f64(state.q, qs)
+        prev = _f64(qdot_prev, qs)
+        if qq is None or prev is None or sample.shape != (18 + 2 * self._m,):
+            return None
+        if not (type(dt) is float and 0.0 < dt < math.inf and type(scale_max) is float and 0.0 <= scale_max <= 1.0):
+            return None
+        pack, box_args, core_args = made
+        J, position, rotation = np.empty(self._jshape), np.empty(3), np.empty((3, 3))
+        terms, query, families = pack.arguments(dt, self.arm.velocity_limit)
+        work = pack.work()
+        (sc, consistent, radius, k, n_force, n_on, r, na, nr, ny, status, unsound, iterations, relaxation, slack,
+         task_scale, path_error) = joint_path_tick_into(path, qq, J, position, rotation, sample, TWIST_CAP,
+                                                        (self._track_weight, self._track_w), self._chain_arg, prev,
+                                                        dt, scale_max, core_args, box_args, query, families, terms,
+                                                        self.step_qp._constants_fields, work)
+        state.set_kinematics(J, position, rotation)
+        m = self._m
+        x = sample[0:6]
+        if status <= STATUS_NOT_CLEAN:  # scaled, not finite or overflowed: as step() takes this sample
+            return self.step(state, x, qdot_prev=qdot_prev, dt=dt, qdot_ref=sample[18:18 + m],
+                             qdot_correction=sample[18 + m:18 + 2 * m], scale_max=scale_max)
+        if status == STATUS_UNSOUND:
+            raise InputError(pack.unsound(work, unsound))
+        return self._fused_result(pack, work, state, J, x, dt, prev, sc, consistent, radius, k, n_force, n_on, na,
+                                  nr, ny, status, iterations, relaxation, slack, task_scale, path_error)
 
     def _fused_result(self, pack: Any, work: tuple, state: ArmState, J: np.ndarray, x: np.ndarray, dt: float,
                       qdot_prev: np.ndarray | None, sc: float, consistent: bool, radius: float, k: int,
