@@ -290,3 +290,36 @@ def test_logs_and_trajectories_name_where_they_cannot_be_written_and_a_newer_for
         with pytest.raises(InputError, match=match):
             Log.load(bad)  # both were read
     assert np.array_equal(Log.load(good).q, log.q)
+
+
+def test_limits_terms_spools_plants_and_scenes_that_are_not_what_they_claim_are_named(tmp_path, arm):
+    """The last probe's raw errors: a one-element position pair unpacked (ValueError), a preference returning a
+    string converted by numpy, a constraint returning an int measured by len(), a spool under a file or in /proc
+    (OSError), an unknown MuJoCo option (SimModel's TypeError), a list of frames (read as a mapping)."""
+    with pytest.raises(InputError, match="pair"):
+        pnskit.PNS(arm, position_limits=(arm.lower,))
+    with pytest.raises(InputError, match="numbers"):
+        pnskit.PNS(arm, position_limits=(arm.lower, ["x"] * arm.nq))
+    assert pnskit.PNS(arm, position_limits=np.vstack([arm.lower, arm.upper])).envelope.lower is not None
+    with pytest.raises(InputError, match="preference 'text' returned str"):
+        def text(q):
+            return "abc"
+        pnskit.PNS(arm, preferences=[text]).step(Q0, X)
+
+    class Five:
+        def rows(self, *a, **k):
+            return 5
+
+    with pytest.raises(InputError, match="returned int"):
+        pnskit.PNS(arm, constraints=[Five()]).step(Q0, X, qdot_prev=np.zeros(arm.nq), dt=1e-3)
+    (tmp_path / "afile").write_text("x")
+    for place in (tmp_path / "afile" / "log", "/proc/no-such/log"):
+        with pytest.raises(InputError, match="cannot be made a directory"):
+            Planner(arm, pnskit.PNS(arm), monitor=None).run(Q0, _line(arm), log_path=place)
+    with pytest.raises(InputTypeError, match="frames must be a mapping"):
+        load_scene({"obstacles": []}, frames=[1])
+    pytest.importorskip("mujoco")
+    from pnskit.sim import MujocoPlant
+
+    with pytest.raises(InputTypeError, match=r"unknown option\(s\) \['nosuch'\]"):
+        MujocoPlant(arm, nosuch=1)

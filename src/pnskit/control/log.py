@@ -870,7 +870,10 @@ def _prepare_spool(path: Path) -> Path:
         if entries and not (path / "meta.json").is_file() and not all(e.name.startswith("chunk-") for e in entries):
             raise InputError(f"log_path {path} is a non-empty directory that is not a spooled pnskit log")
         shutil.rmtree(path)
-    path.mkdir(parents=True)
+    try:
+        path.mkdir(parents=True)
+    except OSError as exc:  # a parent that is a file, a read-only place, /proc
+        raise InputError(f"log_path {path} cannot be made a directory to spool to: {exc.strerror or exc}") from None
     return path
 
 

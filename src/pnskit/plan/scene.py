@@ -39,7 +39,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..collision import Obstacle
-from ..errors import InputError
+from ..errors import InputError, InputTypeError
 
 __all__ = ["Scene", "load_scene", "WORLD_FRAMES"]
 
@@ -93,6 +93,9 @@ def load_scene(source: str | Path | Mapping, *, frames: Mapping[str, pin.SE3] | 
         data, name = _read(path), path.name.split(".")[0]
     if not isinstance(data, Mapping):
         raise InputError(f"a planning scene must be a mapping (PlanningScene fields), got {type(data).__name__}")
+    if frames is not None and not isinstance(frames, Mapping):
+        raise InputTypeError(f"frames must be a mapping of frame names to pinocchio.SE3 placements, got "
+                             f"{type(frames).__name__}")
     name = str(data.get("name") or name or "scene")
     if "obstacles" in data and "world" not in data:
         listed = tuple(_mbm_obstacle(o, f"obstacles[{i}]") for i, o in enumerate(_list(data, "obstacles")))

@@ -307,4 +307,7 @@ def rows_of(result: RowsLike, m: int, constraint: Constraint) -> list[Rows]:
     parts = result if isinstance(result, (list, tuple)) else (result,)
     if constraint.trusted:
         return [r for r in parts if len(r)]
+    for r in parts:  # before len(): a constraint's own mistake is named, not a TypeError of len()
+        if not isinstance(r, (Rows, ConstraintRows)):
+            _as_rows(r, constraint.name)
     return [check_rows(r, m, constraint) for r in parts if len(r)]

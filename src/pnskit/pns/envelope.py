@@ -34,7 +34,7 @@ leave that joint unbounded in that respect; ``Envelope.unbounded`` names them.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,6 +45,19 @@ from ..kernel import envelope_box_into
 from ..validation import as_vector
 
 __all__ = ["Envelope", "EnvelopeBox"]
+
+
+def _pair(position: object, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """A ``(lower, upper)`` pair of position limits as two float arrays (InputError naming what it is not)."""
+    if isinstance(position, (str, bytes)) or not isinstance(position, Collection) or len(position) != 2:
+        size = f" of {len(position)}" if isinstance(position, Collection) else ""
+        raise InputError(f"position limits must be True, False or a (lower, upper) pair of ({n},) arrays, "
+                         f"got a {type(position).__name__}{size}")
+    try:
+        lo, hi = (np.array(x, dtype=float) for x in position)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"position limits must be two ({n},) arrays of numbers: {exc}") from None
+    return lo, hi
 
 
 @dataclass(frozen=True, slots=True)
@@ -107,9 +120,7 @@ class Envelope:
         if position is False or position is None:
             self.lower = self.upper = None
         else:
-            lo, hi = (arm.lower, arm.upper) if position is True else position
-            lo = np.array(lo, dtype=float)
-            hi = np.array(hi, dtype=float)
+            lo, hi = (arm.lower, arm.upper) if position is True else _pair(position, n)
             if lo.shape != (n,) or hi.shape != (n,) or np.any(np.isnan(lo)) or np.any(np.isnan(hi)):
                 raise InputError(f"position limits must be two ({n},) arrays without NaN")
             if np.any(hi < lo):

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import InputTypeError
+from ..errors import InputError, InputTypeError
 
 if TYPE_CHECKING:
     from ..state import ArmState
@@ -57,7 +57,12 @@ class CallableObjective(Objective):
         self.name = str(getattr(function, "name", getattr(function, "__name__", type(function).__name__)))
 
     def __call__(self, q: np.ndarray) -> np.ndarray:
-        return np.asarray(self.function(q), dtype=float)
+        v = self.function(q)
+        try:
+            return np.asarray(v, dtype=float)
+        except (TypeError, ValueError) as exc:  # named here: the step validates numbers, not their kind
+            raise InputError(f"preference {self.name!r} returned {type(v).__name__}, not (nq,) joint velocities: "
+                             f"{exc}") from None
 
     def __repr__(self) -> str:
         return f"CallableObjective({self.function!r})"

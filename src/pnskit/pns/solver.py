@@ -1237,7 +1237,7 @@ class PNS:
         for pref in self.preferences:
             pv = pref.velocity(state)
             if not is_clean_vector(pv, self._qshape):
-                pv = as_vector(np.asarray(pv, dtype=float), self._m, f"preference {pref.name!r} output")
+                pv = as_vector(pv, self._m, f"preference {pref.name!r} output")
             v = pv if v is None else v + pv
         assert v is not None
         return v if self._unit else self.weights * v

@@ -18,12 +18,17 @@ state) raises :class:`SimulationError` instead of MuJoCo's silent reset.
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 
 from ..control.plant import PlantState
-from ..errors import InputError, SimulationError
+from ..errors import InputError, InputTypeError, SimulationError
 from ..validation import as_real, as_vector
 from .model import SimModel
+
+#: The keyword arguments :class:`MujocoPlant` passes on to :class:`~pnskit.sim.model.SimModel`.
+_SIM_OPTIONS = frozenset(inspect.signature(SimModel.__init__).parameters) - {"self", "arm"}
 
 __all__ = ["MujocoPlant", "SimulationError"]
 
@@ -68,6 +73,10 @@ class MujocoPlant:
     def __init__(self, arm, sim: SimModel | None = None, **kwargs) -> None:
         if sim is not None and (kwargs or sim.arm is not arm):
             raise InputError("pass either sim= (a SimModel of this arm) or SimModel keyword arguments, not both")
+        unknown = sorted(set(kwargs) - _SIM_OPTIONS)
+        if unknown:
+            raise InputTypeError(f"MujocoPlant got unknown option(s) {unknown}; its SimModel options are "
+                                 f"{sorted(_SIM_OPTIONS)}")
         self.arm = arm
         self.sim = sim if sim is not None else SimModel(arm, **kwargs)
         self.model = self.sim.model
