@@ -311,26 +311,38 @@ def _level(rows, level="safety"):
     return parts[0]
 
 
-def test_braking_rows_are_the_stricter_bound_and_inequalities(arm, sd):
+def test_braking_rows_are_a_safety_bound_and_the_papers_profile_a_soft_one(arm, sd):
+    """Outside d_circ the braking bound is a safety row (the invariant); the paper's profile (eq. 11), where
+    it is the stricter, a soft row below the task (the paper's sphere takes only the redundancy, eq. 7)."""
     dt = 1e-3
     sph = SafetySphere(sd, braking=0.5, acceleration=arm.acceleration_limit, speed_cap=False)
     paper = SafetySphere(sd)
     toward = np.zeros(8)
     away = np.zeros(8)
+    profiled = 0
     for d, speed in ((0.29, 0.2), (0.2, 0.2), (0.2, 3.0), (0.12, 1.0)):
         toward[4], away[4] = -speed, speed
         q = _q_at(d)
-        rows = _level(sph.rows(q, toward, dt))
+        found = sph.rows(q, toward, dt)
+        rows = _level(found)
         assert rows.urgency is None and rows.labels == ("sphere:L2",)  # an inequality in every mode
         assert rows.A[0, 4] == pytest.approx(-1.0) and rows.lower[0] == -np.inf  # d_Sᵀq̇ ≤ b
         a = 0.5 * arm.acceleration_limit[4]
         brake = a * (math.sqrt(dt * dt + 2 * (d - 0.1) / a) - dt)
         b_paper = paper.rows(q, toward).upper[0]  # the paper's target for this approach
-        assert rows.upper[0] == pytest.approx(min(brake, b_paper))
+        assert rows.upper[0] == pytest.approx(brake)
+        soft = [r for r in (found if isinstance(found, list) else [found]) if r.level == "soft"]
+        if b_paper < brake:
+            profiled += 1
+            assert len(soft) == 1 and soft[0].labels == ("sphere_profile:L2",)
+            assert soft[0].upper[0] == pytest.approx(b_paper) and soft[0].A[0, 4] == pytest.approx(-1.0)
+        else:
+            assert soft == []
         # moving away inside the sphere: still a bound (the command may differ from q̇_unc), the braking one
         rows = _level(sph.rows(q, away, dt))
         assert rows.upper[0] == pytest.approx(brake)
         assert paper.rows(q, away) is None  # (11) is false: the paper has no row
+    assert profiled >= 2  # both cases met
     assert sph.rows(_q_at(0.35), toward, dt) is None  # outside the sphere: nothing
     # the bound does not change a step that already meets it: q̇_unc satisfies it when moving away
     rows = _level(sph.rows(_q_at(0.2), away, dt))

@@ -23,6 +23,7 @@ from pnskit.plan.timing import (  # noqa: E402
     TimingError,
     ToppSolver,
     conservative,
+    envelope_ratios,
     estimate_duration,
     knot_grid,
     rest_to_rest_bound,
@@ -243,3 +244,17 @@ def test_the_timed_samples_meet_the_path_ends_and_the_limits_exactly(timing):
     Q = np.array([[0.3, -1.2, 0.09, -1.7, -1.5, 0.2], [0.3, -1.2, 0.0, -1.7, -1.5, 0.2]])
     out = timing(np.array([0.0, 1.0]), Q, np.array([3.15] * 3 + [3.2] * 3), np.array([6.3] * 3 + [6.4] * 3), DT)
     assert np.array_equal(out.q[-1], Q[-1]) and out.s[-1] == 1.0
+
+
+def test_envelope_ratios_count_the_differences_of_the_reported_velocities():
+    """A controller commanding a trajectory's q̇ samples accelerates by their differences: a sample pair whose q̇
+    jumps by 1.001 a·dt is over the limit although q's second differences and the reported q̈ are not (a Panda
+    plan_path line reached 1.00063 × a that way)."""
+    dt, a = 1e-3, np.array([10.0])
+    qdot = np.zeros((5, 1))
+    qdot[3] = 1.001 * a * dt  # one jump
+    q = np.zeros((5, 1))  # positions at rest: their differences say nothing
+    qddot = np.zeros((5, 1))
+    v = np.array([1.0])
+    assert envelope_ratios(q, dt, v, a)[1] == 0.0
+    assert envelope_ratios(q, dt, v, a, qdot, qddot)[1] == pytest.approx(1.001)

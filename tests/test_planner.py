@@ -168,7 +168,7 @@ def test_avoidance_goes_around_where_pinv_goes_through(arm, scenario):
     assert log.task_error[on_path].max() <= 1e-6
     assert np.nanmax(log.tracking_error[on_path]) <= 1e-6
     assert log.summary(arm)["envelope_violations"] == 0
-    assert any(a.startswith("sphere:") for a in log.active_constraints)
+    assert any(a.startswith(("sphere:", "sphere_profile:")) for a in log.active_constraints)
     assert (np.abs(log.qdot) <= arm.velocity_limit).all()
 
 
@@ -249,7 +249,8 @@ def test_poses_only_shows_the_pose_and_twist_and_hides_the_joint_path(arm):
     from pnskit.errors import InputError
 
     q0 = np.r_[0.1, 0.35, 0.4, 0.6, -0.9, 0.3, 0.8, 0.2]
-    inner = JointPath(duration=1.0, gain=5.0, arm=arm, q_start=q0, q_end=q0 + 0.3)
+    step = np.r_[0.3, 0.2, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3]  # TL ends inside its [0, 0.6]
+    inner = JointPath(duration=1.0, gain=5.0, arm=arm, q_start=q0, q_end=q0 + step)
     assert inner.joint_preference(0.5, q0) is not None  # the inner reference has a joint path
     shown = PosesOnly.of(inner)
     assert (shown.duration, shown.gain) == (1.0, 5.0)

@@ -95,8 +95,9 @@ def test_path_step_is_step_of_its_sample(arm):
     speed: the step scales time, by its own path)."""
     rng = np.random.default_rng(11)
     solver = PNS(arm, avoid_singularities=True)
-    q_a = arm.neutral() + rng.uniform(-0.4, 0.4, arm.nq)
-    path = JointPath(arm=arm, q_start=q_a, q_end=q_a + rng.uniform(-0.3, 0.3, arm.nq), duration=1.0)
+    inside = (arm.lower + 0.05, arm.upper - 0.05)
+    q_a = np.clip(arm.neutral() + rng.uniform(-0.4, 0.4, arm.nq), *inside)
+    path = JointPath(arm=arm, q_start=q_a, q_end=np.clip(q_a + rng.uniform(-0.3, 0.3, arm.nq), *inside), duration=1.0)
     for rate_factor in (1.0, 1e5):
         st = ArmState(arm, q_a + 0.01, solver._fid)
         args = path.tick_arguments(0.4, st)

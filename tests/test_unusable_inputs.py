@@ -323,3 +323,17 @@ def test_limits_terms_spools_plants_and_scenes_that_are_not_what_they_claim_are_
 
     with pytest.raises(InputTypeError, match=r"unknown option\(s\) \['nosuch'\]"):
         MujocoPlant(arm, nosuch=1)
+
+
+def test_a_joint_path_of_another_arm_or_outside_the_limits_is_named(arm):
+    """A JointPath made for the bundled arm run on a UR5 raised numpy's IndexError deep in the step; one whose end
+    lies 10 rad outside the limits ran LATE without a word."""
+    from pnskit.control import JointPath
+
+    ur5 = pnskit.load_robot("ur5")
+    path = JointPath(duration=1.0, arm=arm, q_start=Q0, q_end=Q0 + 0.1)
+    with pytest.raises(InputError, match="made for another arm"):
+        Planner(ur5, pnskit.PNS(ur5, avoid_singularities=True), monitor=None).run(
+            np.array([0.3, -1.0, 0.5, 0.5, 1.0, 0.2]), path)
+    with pytest.raises(InputError, match="q_end is outside the joint limits: TR=10.1"):
+        JointPath(duration=1.0, arm=arm, q_start=Q0, q_end=Q0 + 10.0)

@@ -82,11 +82,11 @@ class FusedTerms:
             assert guard._revolute is not None
             self._guard = (True, _c(guard._revolute, bool), guard.zone, guard.ratio_min, guard.floor, guard.rate,
                            guard.max_escape_speed, float(guard._kappa), _c(guard._inv_acc))
-        #: Each row's label by its index (the kernel's ``label``): the sphere's rows, its escape rows, its cap
-        #: rows, then the guard's.
-        self.labels: tuple[str, ...] = (sphere._row_labels + sphere._escape_labels + sphere._cap_labels
-                                        + ("", "", ""))
-        base = 2 * M + len(cap_joints)
+        #: Each row's label by its index (the kernel's ``label``): the sphere's rows, its escape rows, its
+        #: profile rows, its cap rows, then the guard's.
+        self.labels: tuple[str, ...] = (sphere._row_labels + sphere._escape_labels + sphere._profile_labels
+                                        + sphere._cap_labels + ("", "", ""))
+        base = 3 * M + len(cap_joints)
         lab = list(self.labels)
         lab[base + LABEL_GUARD_SAFETY] = "guard:sigma_ratio"
         lab[base + LABEL_GUARD_ESCAPE] = "guard:escape"

@@ -33,12 +33,18 @@ the envelope makes the joint range invariant:
 
 1. **Radial braking rows** (one per family within d_safe, inequalities of the step QP):
 
-       d_Sᵀq̇ ≤ min(v_brake(d − d_circ; a_r), b(d, v)),
+       d_Sᵀq̇ ≤ v_brake(d − d_circ; a_r)                    (safety),
+       d_Sᵀq̇ ≤ b(d, v)   where b(d, v) < v_brake            (soft, ``sphere_profile:<family>``),
        v_brake(h; a) = a (√(dt² + 2h/a) − dt),    a_r = κ · min_i a_i/|d_S,i|,
 
-   the discrete stopping bound of the envelope's position limits (:mod:`pnskit.pns.envelope`):
+   the first the discrete stopping bound of the envelope's position limits (:mod:`pnskit.pns.envelope`):
    from a radial speed below it, decelerations ≤ a_r stop the approach before d_circ, with the
-   command held for dt. They let the arm slide around the map at speed. Inside d_circ (a start
+   command held for dt. They let the arm slide around the map at speed. The second is the paper's
+   profile, below the task as the paper's sphere rows take only the redundancy (eq. 7's budget): b is
+   relative to the unconstrained command's radial speed v, and where the speed cap made the step differ
+   from that command, a safety row of it outranked the task (a Panda path never nearer than 0.37 rad to
+   the map was left by 19.7 mm; 0.023 mm as a soft row). The invariance argument needs the braking row
+   and the cap only. Inside d_circ (a start
    there, e.g. the singular home pose) the outward push ``d_Sᵀq̇ ≤ −k_out (d_circ − d)`` is a
    *soft* row, below the task: the null space leaves the map while the task waits, and E is not
    pushed off its path to do it (near d = 0 the direction d_S is not even defined). From
@@ -81,7 +87,7 @@ import math
 import numpy as np
 
 from ..errors import InputError
-from ..kernel.sphere_rows import ROW_SAFETY, ROW_SOFT, sphere_step_into
+from ..kernel.sphere_rows import ROW_SAFETY, sphere_step_into
 from ..pns.constraint import SAFETY, SOFT, Constraint, Rows
 from ..state import ArmState
 from ..validation import as_vector, is_clean_vector
@@ -180,6 +186,7 @@ class SafetySphere(Constraint):
         self._radius_key = (id(self), "state_radius")
         self._row_labels = tuple(f"sphere:{n}" for n in self.distance.names)
         self._escape_labels = tuple(f"sphere_escape:{n}" for n in self.distance.names)
+        self._profile_labels = tuple(f"sphere_profile:{n}" for n in self.distance.names)
         # the lower bound of every braking row (−inf), shared read-only by the rows of every step
         self._no_lower = np.full(2 * len(self.distance.names), -math.inf)
         self._no_lower.flags.writeable = False
@@ -419,15 +426,17 @@ class SafetySphere(Constraint):
         fam = idx[family[:r]].tolist()
         kinds = kind[:r].tolist()
         lower = self._no_lower[:r] if r <= len(self._no_lower) else np.full(r, -math.inf)
+        names = (self._row_labels, self._escape_labels, self._profile_labels)  # by kind (ROW_SAFETY, …)
         first = kinds[0]
-        if kinds.count(first) == r:  # one level (the common case): the kernel's rows as they are
-            level, names = (SAFETY, self._row_labels) if first == ROW_SAFETY else (SOFT, self._escape_labels)
-            return [Rows(A[:r], lower, b[:r], tuple([names[f] for f in fam]), level)]
+        if kinds.count(first) == r:  # one kind (the common case): the kernel's rows as they are
+            return [Rows(A[:r], lower, b[:r], tuple([names[first][f] for f in fam]),
+                         SAFETY if first == ROW_SAFETY else SOFT)]
         out = []
-        for code, level, names in ((ROW_SAFETY, SAFETY, self._row_labels), (ROW_SOFT, SOFT, self._escape_labels)):
-            rows = [i for i in range(r) if kinds[i] == code]
+        for safety, level in ((True, SAFETY), (False, SOFT)):  # the soft kinds in the kernel's order
+            rows = [i for i in range(r) if (kinds[i] == ROW_SAFETY) == safety]
             if rows:
-                out.append(Rows(A[rows], lower[: len(rows)], b[rows], tuple([names[fam[i]] for i in rows]), level))
+                out.append(Rows(A[rows], lower[: len(rows)], b[rows], tuple([names[kinds[i]][fam[i]] for i in rows]),
+                                level))
         return out
 
     def _cap_of(self, c: float) -> Rows | None:

@@ -179,6 +179,17 @@ def _check_measured(arm: Arm, q) -> None:
     raise InputError(f"q must be a float64 array of shape ({arm.nq},), got {np.asarray(q).dtype} {np.shape(q)}")
 
 
+def _check_reference_arm(reference: Reference | None, arm: Arm) -> None:
+    """A reference made for an arm (a :class:`~.reference.JointPath`, a planned trajectory) must be made for this
+    one: its joints by name (InputError naming both; a path of another arm failed deep in numpy)."""
+    own = getattr(reference, "arm", None)
+    if own is None or own is arm or not isinstance(own, Arm):
+        return
+    if tuple(own.joint_names) != tuple(arm.joint_names):
+        raise InputError(f"the reference {type(reference).__name__} was made for another arm (joints "
+                         f"{list(own.joint_names)}), not this one ({list(arm.joint_names)})")
+
+
 def _check_reported(state, nq: int) -> None:
     """The plant's measured q̇ and effort: (nq,) and finite (a NaN velocity is as unusable as a NaN q),
     else an InputError naming the field and the joints."""
@@ -351,6 +362,7 @@ class Planner:
         duration = self._run_duration(twist, duration)
         warmup()  # every kernel loaded before the first tick, not during the run
         reference = twist if isinstance(twist, Reference) else None
+        _check_reference_arm(reference, self.arm)
         if reference is not None:  # its preview is tabulated now, not in a tick (JointPath: ~3 ms)
             reference.preview_scale(0.0, *self._limits)
         n_nominal = int(round(duration * self.rate)) + 1

@@ -361,6 +361,8 @@ class JointPath(Reference):
         self._arm: Arm = self.arm
         self.q_start = self._arm.check_q(self.q_start)
         self.q_end = self._arm.check_q(self.q_end)
+        for name, q in (("q_start", self.q_start), ("q_end", self.q_end)):  # then the whole path is (a box)
+            self._arm.check_within_limits(q, f"the joint path's {name}")
         self._delta = self.q_end - self.q_start
         self._preview: dict[tuple[bytes, bytes], np.ndarray] = {}  # a pure function of τ and the limits
         fid = self._fid = self._arm.frame_id(self._arm.end_frame)

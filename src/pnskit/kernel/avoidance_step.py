@@ -34,7 +34,7 @@ from .envelope import envelope_box_into
 from .map_query import map_query_into
 from .rank_projection import rank_distance_into
 from .repulsion import repulsion_into
-from .sphere_rows import ROW_SAFETY, sphere_step_into
+from .sphere_rows import ROW_SAFETY, ROW_SOFT, sphere_step_into
 from .step import _pns_buffer, buffer_size, buffer_views
 from .step_records import STATUS_UNSOUND
 
@@ -201,7 +201,7 @@ def avoidance_step_into(q, jacobian, chain, xdot, qdot_prev, dt, scale_max, trac
         r = _sphere_rows(d[:kk], off[:kk], idx, qdot_unc, dt, sphere, A, row_lo, row_hi, level, label, s_A, s_b,
                          s_kind, s_family, cap)
     if guard[0]:
-        r = _guard_rows(J, U, s, V, lo, hi, dt, guard, 2 * sphere[15] + cap_joints.shape[0],
+        r = _guard_rows(J, U, s, V, lo, hi, dt, guard, 3 * sphere[15] + cap_joints.shape[0],
                         r, A, row_lo, row_hi, level, label, g_row, g_out)
     problem = (J, xdot, qdot_unc, zr, weights, s[0], lo, hi, A[:r], row_lo[:r], row_hi[:r], level[:r], exact,
                scale_max, tw, tv, tc, V)
@@ -308,7 +308,7 @@ def _sphere_rows(d, off, idx, qdot_unc, dt, sphere, A, row_lo, row_hi, level, la
             row_lo[r] = -math.inf
             row_hi[r] = s_b[i]
             level[r] = _SAFETY if safety else _SOFT
-            label[r] = idx[s_family[i]] + (0 if safety else n_members)
+            label[r] = idx[s_family[i]] + (0 if safety else (n_members if s_kind[i] == ROW_SOFT else 2 * n_members))
             r += 1
     c = cap[0]
     if n_cap and math.isfinite(c):
@@ -319,7 +319,7 @@ def _sphere_rows(d, off, idx, qdot_unc, dt, sphere, A, row_lo, row_hi, level, la
             row_lo[r] = -c
             row_hi[r] = c
             level[r] = _SAFETY
-            label[r] = 2 * n_members + i
+            label[r] = 3 * n_members + i
             r += 1
     return r
 

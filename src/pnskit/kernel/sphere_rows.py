@@ -1,9 +1,10 @@
 """The braking-aware safety sphere's radial rows for one step (:mod:`pnskit.avoidance.sphere`).
 
 One compiled pass over the families a distance query returned: per family within d_safe, the
-bound on its radial speed d_Sᵀq̇ [rad/s] — the stricter of the braking bound and the paper's
-profile (eq. 11) outside d_circ; inside it the soft outward push, and no deeper (a safety row)
-from f·d_circ on. The sphere's module doc states the rows and the invariance argument.
+bound on its radial speed d_Sᵀq̇ [rad/s] — outside d_circ the braking bound (a safety row) and, where
+it is stricter, the paper's profile (eq. 11; a soft row, below the task); inside it the soft outward
+push, and no deeper (a safety row) from f·d_circ on. The sphere's module doc states the rows and the
+invariance argument.
 """
 
 from __future__ import annotations
@@ -12,9 +13,11 @@ import math
 
 from numba import njit
 
-#: ``kind`` of a row of :func:`sphere_rows_into`.
+#: ``kind`` of a row of :func:`sphere_rows_into`: the braking bound and the ratchet (safety rows), the outward
+#: push inside d_circ (soft), the paper's profile where it is stricter than the braking bound (soft).
 ROW_SAFETY = 0
 ROW_SOFT = 1
+ROW_PROFILE = 2
 
 
 @njit(cache=True)
@@ -53,8 +56,9 @@ def sphere_rows_into(d, off, qdot, inv_acc, on_map, d_safe, d_circ, floor, k_out
     at the unconstrained command ``qdot`` (n,); ``inv_acc`` (n,) = 1/a (0 for unbounded joints);
     families with d ≤ ``on_map`` (q on them: d_S undefined) have no row.
 
-    Writes rows ``d_Sᵀq̇ ≤ b`` (A_out[r] = d_S, b_out[r] = b, kind_out[r] = :data:`ROW_SAFETY` or
-    :data:`ROW_SOFT`, family_out[r] the family's index into ``d``); returns the number of rows.
+    Writes rows ``d_Sᵀq̇ ≤ b`` (A_out[r] = d_S, b_out[r] = b, kind_out[r] = :data:`ROW_SAFETY`,
+    :data:`ROW_SOFT` or :data:`ROW_PROFILE`, family_out[r] the family's index into ``d``); returns the number
+    of rows (at most two a family: the braking row and the profile's, or the push and the ratchet).
     The outputs need room for 2k rows."""
     k, n = off.shape
     r = 0
@@ -87,17 +91,23 @@ def sphere_rows_into(d, off, qdot, inv_acc, on_map, d_safe, d_circ, floor, k_out
             radial += off[i, j] * qdot[j]
         a_r = math.inf if reach == 0.0 else kappa * di / reach  # κ / max_j |d_S,j|/a_j (a_r = 0: braking_speed 0)
         b = braking_speed(di - d_circ, a_r, dt)
+        if math.isfinite(b):  # the invariant: a safety row
+            for j in range(n):
+                A_out[r, j] = off[i, j] / di
+            b_out[r] = b
+            kind_out[r] = ROW_SAFETY
+            family_out[r] = i
+            r += 1
         v = radial / di
         if v > 0.0:
-            b = min(b, _paper_bound(di, v, d_safe, d_circ, smooth))
-        if not math.isfinite(b):
-            continue
-        for j in range(n):
-            A_out[r, j] = off[i, j] / di
-        b_out[r] = b
-        kind_out[r] = ROW_SAFETY
-        family_out[r] = i
-        r += 1
+            p = _paper_bound(di, v, d_safe, d_circ, smooth)
+            if p < b:  # the paper's slow-down, where stricter: a soft row, below the task (eq. 7's budget)
+                for j in range(n):
+                    A_out[r, j] = off[i, j] / di
+                b_out[r] = p
+                kind_out[r] = ROW_PROFILE
+                family_out[r] = i
+                r += 1
     return r
 
 

@@ -121,9 +121,10 @@ class Timed:
 def envelope_ratios(q: np.ndarray, dt: float, velocity: np.ndarray, acceleration: np.ndarray,
                     qdot: np.ndarray | None = None, qddot: np.ndarray | None = None) -> tuple[float, float]:
     """Worst ``|Δq/dt|/v`` and ``|Δ²q/dt²|/a`` of sampled positions ``q`` (N, n), at rest before and after;
-    with ``qdot`` and ``qddot`` (N, n) also their own worst ``|q̇|/v`` and ``|q̈|/a``: the samples a trajectory
-    reports are commands too (between TOPP-RA's grid points its q̈ can pass the limit where the differences
-    of q do not: 1.0012 × a measured on a plan_path line)."""
+    with ``qdot`` and ``qddot`` (N, n) also their own worst ``|q̇|/v`` and ``|q̈|/a``, and ``|Δq̇/dt|/a``: the
+    samples a trajectory reports are commands too (between TOPP-RA's grid points its q̈ can pass the limit
+    where the differences of q do not: 1.0012 × a measured on a plan_path line; a controller commanding its
+    q̇ samples accelerates by their differences: 1.00063 × a on a Panda plan_path line)."""
     padded = np.vstack([q[:1], q, q[-1:]])
     v = np.abs(np.diff(padded, axis=0)) / dt
     a = np.abs(np.diff(padded, 2, axis=0)) / (dt * dt)
@@ -132,6 +133,8 @@ def envelope_ratios(q: np.ndarray, dt: float, velocity: np.ndarray, acceleration
         ra = np.where(np.isfinite(acceleration), a / acceleration, 0.0).max(initial=0.0)
         if qdot is not None:
             rv = max(rv, np.where(np.isfinite(velocity), np.abs(qdot) / velocity, 0.0).max(initial=0.0))
+            dv = np.abs(np.diff(qdot, axis=0)) / dt
+            ra = max(ra, np.where(np.isfinite(acceleration), dv / acceleration, 0.0).max(initial=0.0))
         if qddot is not None:
             ra = max(ra, np.where(np.isfinite(acceleration), np.abs(qddot) / acceleration, 0.0).max(initial=0.0))
     return float(rv), float(ra)
