@@ -110,3 +110,43 @@ def test_opaque_references_are_slowed_not_relaxed(index):
     assert log.completed
     # the task was slowed (the preview engaged), not only at the end
     assert float(log.task_scale.min()) < 0.9
+
+
+def test_a_bent_opaque_path_on_the_panda_keeps_e_within_a_millimetre():
+    """A conditioned, bent joint curve of the Panda (σ ratio ≥ 0.03 along it, never nearer than 0.37 rad to the
+    map, timed within 0.6 of the limits), shown to the controller as poses and twists only (a probe's seed):
+    its self-motion brings the arm to 0.275 rad of the map, inside d_safe. The paper's radial profile there
+    is a soft row (below the task); as a safety row it had made the step leave the path by 19.7 mm."""
+    from pnskit.control.reference import Reference, quintic
+
+    panda = pnskit.load_robot("panda")
+    qa = np.array([1.290328780566142, -0.3754482101804064, 2.2684623473945007, -2.1363158916842666,
+                   -0.7194827134333455, 2.839741357887632, -0.12486616797702554])
+    qb = np.array([2.185437478523321, -0.3417505286585016, 1.3031051498153858, -2.507207910287931,
+                   -0.9577102128372265, 3.0659706329915464, -0.22584727038931124])
+    bend = np.array([-0.004437007858719054, -0.18898761628142594, 0.24669302033499133, 0.1993533388505364,
+                     0.1103487437870342, 0.011963648032064789, -0.08514643536266103])
+    duration = 2.6701541429904205
+
+    def curve(t):
+        s, ds = quintic(t, duration)
+        return (qa + s * (qb - qa) + np.sin(np.pi * s) * bend,
+                ds * ((qb - qa) + np.pi * np.cos(np.pi * s) * bend))
+
+    @dataclasses.dataclass
+    class Opaque(Reference):
+        def target(self, t):
+            M = panda.placement(curve(t)[0])
+            return M.translation.copy(), M.rotation.copy()
+
+        def twist(self, t):
+            q, qd = curve(t)
+            return panda.jacobian(q, panda.end_frame) @ qd
+
+    Q = np.array([curve(t)[0] for t in np.linspace(0.0, duration, 600)])
+    assert sigma_ratios(panda, Q, panda.end_frame).min() >= 0.03  # the curve qualifies, by numpy's SVD
+    log = Planner(panda, pnskit.PNS(panda, avoid_singularities=True), max_delay=3 * duration, monitor=None).run(
+        qa, Opaque(duration=duration, gain=20.0))
+    assert log.completed
+    assert np.nanmax(log.tracking_error) <= 1e-3
+    assert sigma_ratios(panda, log.q[::5], panda.end_frame).min() >= 1e-3
