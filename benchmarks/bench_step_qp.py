@@ -97,8 +97,9 @@ def main() -> None:
     step_qp_module.control_step_fields_into = record
     # the composed step, whose step QP calls the entry recorded here (the one-call step poses the same
     # problems inside its compiled call: tests/test_avoidance_step.py)
-    fused_step = pnskit.PNS._fused_step
+    fused_step, path_step = pnskit.PNS._fused_step, pnskit.PNS.path_step
     pnskit.PNS._fused_step = lambda self, *a: None  # type: ignore[method-assign]
+    pnskit.PNS.path_step = lambda self, *a: None  # type: ignore[method-assign]  # the one-call tick, too
     try:
         for task in approach_tasks(arm, sd, args.tasks, seed=args.seed):
             rec = Recorder(pnskit.PNS(arm, avoid_singularities=True))
@@ -107,6 +108,7 @@ def main() -> None:
     finally:
         step_qp_module.control_step_fields_into = original
         pnskit.PNS._fused_step = fused_step  # type: ignore[method-assign]
+        pnskit.PNS.path_step = path_step  # type: ignore[method-assign]
     assert len(kernel_args) == len(problems)  # one kernel call per step QP solve (the compiled backend)
     solvers = {b: StepQP(np.ones(arm.nq), backend=b, nullspace_first=False) for b in available_backends()}
     # the compiled step as it runs: the null-space solve first where it is the same problem, else the above

@@ -43,8 +43,9 @@ def record(arm, n_tasks: int, seed: int) -> list:
     step_qp_module.control_step_fields_into = wrapped
     # the composed step, whose step QP calls the entry recorded here (the one-call step poses the same
     # problems inside its compiled call: tests/test_avoidance_step.py)
-    fused_step = pnskit.PNS._fused_step
+    fused_step, path_step = pnskit.PNS._fused_step, pnskit.PNS.path_step
     pnskit.PNS._fused_step = lambda self, *a: None  # type: ignore[method-assign]
+    pnskit.PNS.path_step = lambda self, *a: None  # type: ignore[method-assign]  # the one-call tick, too
     try:
         for task in approach_tasks(arm, sd, n_tasks, seed=seed):
             Planner(arm, pnskit.PNS(arm, avoid_singularities=True), rate=1000.0, monitor=None).run(
@@ -52,6 +53,7 @@ def record(arm, n_tasks: int, seed: int) -> list:
     finally:
         step_qp_module.control_step_fields_into = original
         pnskit.PNS._fused_step = fused_step  # type: ignore[method-assign]
+        pnskit.PNS.path_step = path_step  # type: ignore[method-assign]
     return calls
 
 

@@ -268,4 +268,14 @@ def test_planner_logs_match_with_and_without_the_one_call_step(monkeypatch):
 
     fused = run()
     monkeypatch.setattr(solver_module.PNS, "_fused_step", lambda self, *a: None)
+    monkeypatch.setattr(solver_module.PNS, "path_step", lambda self, *a: None)  # the one-call tick is one too
+    calls = []
+    composed_entry = solver_module.StepQP.solve
+
+    def counted(self, *a, **k):
+        calls.append(1)
+        return composed_entry(self, *a, **k)
+
+    monkeypatch.setattr(solver_module.StepQP, "solve", counted)
     assert np.array_equal(fused, run())
+    assert len(calls) > 100  # the second run took the composed step
