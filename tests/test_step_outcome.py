@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import pnskit
 from pnskit import PNS, JointLimits, load_arm
 from pnskit.errors import InputError
 from pnskit.pns import StepAlgorithm, StepDiagnostics, StepStatus
@@ -199,3 +200,28 @@ def test_the_algorithm_is_resolved_by_one_rule_and_can_be_pinned():
         PNS(ARM, algorithm="paper", velocity_limits=True)
     with pytest.raises(InputError, match="algorithm must be"):
         PNS(ARM, algorithm="fast")
+
+
+class _Against:
+    """A soft row of the user's against the task's own joint motion: ``a·q̇ ≤ 0`` with a = J⁻¹ẋ."""
+
+    def __init__(self, a: np.ndarray) -> None:
+        self.a = a
+
+    def rows(self, q, qdot):
+        return Rows.at_most(self.a[None, :], [0.0], ("against",), "soft")
+
+
+def test_a_soft_row_yields_to_the_task_where_there_is_no_null_space():
+    """On a 6-joint arm J q̇ = s ẋ leaves only s free: a soft row against the task's motion could only be met by
+    s = 0, and held the task there (a UR10 plan from a singular start stalled for good on two escape rows).
+    It yields: the full speed, the row reported among the dropped ones."""
+    ur5 = pnskit.load_robot("ur5")
+    q = np.array([0.3, -1.2, 1.1, -1.4, 1.2, 0.4])
+    x = np.array([0.02, -0.01, 0.015, 0.0, 0.05, 0.0])
+    a = np.linalg.solve(ur5.jacobian(q), x)
+    solver = pnskit.PNS(ur5, constraints=[_Against(a / np.linalg.norm(a))])
+    r = solver.step(q, x, qdot_prev=np.linalg.solve(ur5.jacobian(q), x), dt=1e-3)
+    assert r.task_scale == pytest.approx(1.0)
+    assert "against" in r.dropped_constraints
+    assert np.abs(ur5.jacobian(q) @ r.qdot - x).max() <= 1e-6

@@ -133,13 +133,16 @@ def _tighten(lo, hi, A, lo_r, hi_r, level, joint, which, flags):
 
 
 @njit(cache=True)
-def _general_order(level, joint):
-    """Indices of the rows that are not box tightenings: hard, safety, then soft; and the counts."""
+def _general_order(level, joint, with_soft):
+    """Indices of the rows that are not box tightenings: hard, safety, then soft (``with_soft``); and the
+    counts."""
     r = level.shape[0]
     order = np.empty(r, np.int64)
     n = 0
     counts = np.zeros(3, np.int64)
     for lev in (_HARD, _SAFETY, _SOFT):
+        if lev == _SOFT and not with_soft:
+            break
         for j in range(r):
             if level[j] == lev and (joint[j] < 0 or lev == _SOFT):
                 order[n] = j
@@ -408,7 +411,15 @@ def prepare_step(p):
         joint[j] = _single_joint(A, j)
     _tighten(lo, hi, A, lo_r, hi_r, level, joint, _HARD, flags)
     _tighten(lo, hi, A, lo_r, hi_r, level, joint, _SAFETY, flags)
-    order, counts = _general_order(level, joint)
+    # Soft rows sit below the task and take only what the null space leaves (eq. 7's redundancy budget).
+    # Without a null space (m ≤ n: J q̇ = s ẋ fixes q̇ but for s) they could only slow the task, and
+    # where the task heads against one (a path near the map) hold it at s = 0 for good: they yield.
+    redundant = p.jacobian.shape[1] > p.jacobian.shape[0]
+    if not redundant:
+        for j in range(r):
+            if level[j] == _SOFT:
+                flags[j] |= FLAG_YIELDED
+    order, counts = _general_order(level, joint, redundant)
     closed = p.exact and p.scale_max >= 1.0 and _meets(p.qdot_unc, lo, hi, A, lo_r, hi_r, order)
     return PreparedStep(closed, lo, hi, joint, order, counts, flags)
 
