@@ -15,9 +15,10 @@ The Python side (:mod:`pnskit.avoidance.fused`) packs the terms' constants once
 are clean, and the composed path everywhere else.
 
 Row order (as the composed step stacks them): the sphere's radial rows (its safety rows, then its
-soft escape rows), its speed cap (one row per joint of the map: box tightenings), then the guard's
-(``guard:no_deeper`` before ``guard:escape`` where both are made). Each row's label is an index
-into the terms' label table (:data:`LABEL_GUARD_SAFETY` and the others at its end).
+soft rows — the escape pushes and the profile rows — in the kernel's order), its speed cap (one row per
+joint of the map: box tightenings), then the guard's (``guard:no_deeper`` before ``guard:escape`` where
+both are made). Each row's label is an index into the terms' label table: the M members' safety,
+escape and profile labels, the cap's, then :data:`LABEL_GUARD_SAFETY` and the others at its end.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ from .sphere_rows import ROW_SAFETY, ROW_SOFT, sphere_step_into
 from .step import _pns_buffer, buffer_size, buffer_views
 from .step_records import STATUS_UNSOUND
 
-#: Offsets of the guard's labels after the sphere's ``2M + n_cap`` in the label table.
+#: Offsets of the guard's labels after the sphere's ``3M + n_cap`` in the label table.
 LABEL_GUARD_SAFETY, LABEL_GUARD_ESCAPE, LABEL_GUARD_NO_DEEPER = 0, 1, 2
 #: The rows' level codes (:data:`pnskit.pns.step_qp._LEVEL_CODE`).
 _SAFETY, _SOFT = 1, 2
