@@ -52,3 +52,10 @@ def test_log_agrees_with_pinocchio_and_meets_no_zero_division():
         w = _log(half_turn)
         assert np.all(np.isfinite(w)) and abs(np.linalg.norm(w) - math.pi) < 1e-12
         assert np.allclose(np.abs(w), math.pi * axis, atol=1e-7)
+
+
+def test_a_matrix_that_is_not_a_rotation_gives_zero_not_a_division_by_zero():
+    """θ ≥ 10⁻⁵ with sin θ = 0 (the zero matrix: c = −1/2), and no positive diagonal near π (−I): numba would
+    raise ZeroDivisionError or a domain error where numpy would not."""
+    for E in (np.zeros((3, 3)), -np.eye(3), np.diag([-1.0, -1.0, -1.5])):
+        assert np.array_equal(_log(E), np.zeros(3))

@@ -10,7 +10,9 @@ w = ½ (E₃₂ − E₂₃, E₁₃ − E₃₁, E₂₁ − E₁₂) = sin θ 
   ½ (E + Eᵀ) − c I = (1 − c) a aᵀ: its largest diagonal entry (≥ (1 − c)/3 > 0) gives a's largest entry, its
   row the others, and the sign is w's (a · w = sin θ ≥ 0).
 
-Every division meets a denominator bounded away from zero in its branch. Agrees with Pinocchio's
+Every division meets a denominator bounded away from zero in its branch; a matrix that is not a rotation
+(sin θ = 0 at θ ≥ 10⁻⁵, or no positive diagonal of the symmetric part near π) gives 0 instead of a division
+by zero. Agrees with Pinocchio's
 ``log3`` to rounding (``tests/test_rotation_log.py``: random rotations, θ near 0 and near π).
 """
 
@@ -46,10 +48,14 @@ def log3_row_major(E):
         f = 1.0 + theta * theta / 6.0
         return f * w0, f * w1, f * w2
     if c >= NEAR_PI_COS:
-        f = theta / s  # s = sin θ ≥ sin(10⁻⁵) on this branch
+        if not s > 0.0:  # θ ≥ 10⁻⁵ with sin θ = 0: not a rotation (a rotation's s = sin θ > 0 here)
+            return 0.0, 0.0, 0.0
+        f = theta / s
         return f * w0, f * w1, f * w2
     one_c = 1.0 - c  # ≥ 1.9
     d0, d1, d2 = E[0] - c, E[4] - c, E[8] - c
+    if not max(d0, d1, d2) > 0.0:  # a rotation's largest is ≥ (1 − c)/3 > 0
+        return 0.0, 0.0, 0.0
     if d0 >= d1 and d0 >= d2:
         a0 = math.sqrt(d0 / one_c)  # d0 ≥ (1 − c)/3 up to rounding
         a1 = 0.5 * (E[1] + E[3]) / (one_c * a0)

@@ -68,19 +68,9 @@ def sphere_rows_into(d, off, qdot, inv_acc, on_map, d_safe, d_circ, floor, k_out
         if not (di > on_map and di > 0.0 and di < d_safe):
             continue
         if di < d_circ:
-            for j in range(n):
-                A_out[r, j] = off[i, j] / di
-            b_out[r] = -k_out * (d_circ - di)
-            kind_out[r] = ROW_SOFT
-            family_out[r] = i
-            r += 1
+            r = _row(off, i, di, -k_out * (d_circ - di), ROW_SOFT, r, A_out, b_out, kind_out, family_out)
             if di >= floor * d_circ:  # the ratchet: no deeper
-                for j in range(n):
-                    A_out[r, j] = off[i, j] / di
-                b_out[r] = 0.0
-                kind_out[r] = ROW_SAFETY
-                family_out[r] = i
-                r += 1
+                r = _row(off, i, di, 0.0, ROW_SAFETY, r, A_out, b_out, kind_out, family_out)
             continue
         reach = 0.0
         radial = 0.0
@@ -92,23 +82,24 @@ def sphere_rows_into(d, off, qdot, inv_acc, on_map, d_safe, d_circ, floor, k_out
         a_r = math.inf if reach == 0.0 else kappa * di / reach  # κ / max_j |d_S,j|/a_j (a_r = 0: braking_speed 0)
         b = braking_speed(di - d_circ, a_r, dt)
         if math.isfinite(b):  # the invariant: a safety row
-            for j in range(n):
-                A_out[r, j] = off[i, j] / di
-            b_out[r] = b
-            kind_out[r] = ROW_SAFETY
-            family_out[r] = i
-            r += 1
+            r = _row(off, i, di, b, ROW_SAFETY, r, A_out, b_out, kind_out, family_out)
         v = radial / di
         if v > 0.0:
             p = _paper_bound(di, v, d_safe, d_circ, smooth)
             if p < b:  # the paper's slow-down, where stricter: a soft row, below the task (eq. 7's budget)
-                for j in range(n):
-                    A_out[r, j] = off[i, j] / di
-                b_out[r] = p
-                kind_out[r] = ROW_PROFILE
-                family_out[r] = i
-                r += 1
+                r = _row(off, i, di, p, ROW_PROFILE, r, A_out, b_out, kind_out, family_out)
     return r
+
+
+@njit(cache=True, inline="always")
+def _row(off, i, di, b, kind, r, A_out, b_out, kind_out, family_out):
+    """Row ``r``: ``d_Sᵀq̇ ≤ b`` with d_S = off[i]/d_i (d_i > 0), of ``kind`` for family i; returns r + 1."""
+    for j in range(off.shape[1]):
+        A_out[r, j] = off[i, j] / di
+    b_out[r] = b
+    kind_out[r] = kind
+    family_out[r] = i
+    return r + 1
 
 
 @njit(cache=True)
