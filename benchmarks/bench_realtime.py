@@ -51,14 +51,29 @@ class TickClock:
         self.name = getattr(solver, "name", type(solver).__name__)
         self.stamps: list[int] = []
         self.cpu: list[int] = []
+        self.path_ticks = 0
+        self._declined = False  # the last path_step declined: the step that follows is the same tick
 
     def build_problem(self, *a, **k):  # the planner shares its ArmState with solvers that have this
         return self.solver.build_problem(*a, **k)
 
-    def step(self, q, xdot, qdot_prev=None, dt=None, qdot_ref=None, qdot_correction=None, scale_max=1.0):
-        # the Planner passes the reference's joint path and preview to a step that takes them
+    def _stamp(self) -> None:
         self.stamps.append(time.perf_counter_ns())
         self.cpu.append(time.thread_time_ns())
+
+    def path_step(self, state, path, sample, qdot_prev, dt, scale_max):
+        # the one-call tick of a joint path (PNS.path_step), as the Planner calls it on the bare solver
+        self._stamp()
+        res = self.solver.path_step(state, path, sample, qdot_prev, dt, scale_max)
+        self._declined = res is None
+        self.path_ticks += res is not None
+        return res
+
+    def step(self, q, xdot, qdot_prev=None, dt=None, qdot_ref=None, qdot_correction=None, scale_max=1.0):
+        # the Planner passes the reference's joint path and preview to a step that takes them
+        if not self._declined:
+            self._stamp()
+        self._declined = False
         return self.solver.step(q, xdot, qdot_prev=qdot_prev, dt=dt, qdot_ref=qdot_ref,
                                 qdot_correction=qdot_correction, scale_max=scale_max)
 
@@ -81,6 +96,9 @@ def run_pnskit(arm, task, rate: float):
 
     clock = TickClock(pnskit.PNS(arm, avoid_singularities=True))
     log = Planner(arm, clock, rate=rate, monitor=None).run(task.q_start, task.reference(arm))
+    if not clock.path_ticks:
+        raise RuntimeError("the Planner never called the one-call tick (PNS.path_step): the benchmark would time "
+                           "the two-call tick users do not run")
     return (clock.ticks_us(), clock.cpu_us()), log
 
 
