@@ -2,7 +2,7 @@
 
 Each run is planned twice with the same solver and reference: on the default
 (kinematic) plant and on ``MujocoPlant(arm)`` (gravity on, default servo:
-PD + velocity feed-forward + gravity compensation, 30 Hz, ζ = 1, clamped at
+PD + velocity feed-forward + gravity compensation + the joints' damping fed forward, 30 Hz, ζ = 1, clamped at
 the URDF effort limits; see ``pnskit.sim.servo``). The plant is wrapped in
 ``pnskit.sim.RecordingPlant`` (``pnskit.sim.compare`` runs both):
 

@@ -28,7 +28,7 @@ def _symmetric_crba(arm, q):
 def test_joints_and_ranges_are_the_urdf_ones(robot):
     arm, sim = robot
     m = sim.model
-    assert m.nq == m.nv == arm.nq and m.nu == 2 * arm.nq
+    assert m.nq == m.nv == arm.nq and m.nu == 3 * arm.nq  # position, velocity and damping feed-forward actuators
     assert [m.joint(int(j)).name for j in sim.joint_ids] == list(arm.joint_names)
     assert np.allclose(m.jnt_range[sim.joint_ids], np.c_[arm.lower, arm.upper], atol=1e-12)
     assert np.allclose(sim.effort_limit, arm.model.effortLimit)

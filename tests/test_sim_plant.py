@@ -245,3 +245,43 @@ def test_compare_gives_kinematic_and_simulated_rows(arm, tmp_path, monkeypatch):
                    gains=ServoGains(kp=np.full(arm.nq, 1e9), kv=np.full(arm.nq, 1e3)),
                    effort_limit=np.full(arm.nq, 1e12))
     assert wild.sim is None and "diverged" in wild.error and wild.rows(arm)[1]["run"] == "MuJoCo (diverged)"
+
+
+def _ramp_lag(plant, q0, joint, speed=0.5, ticks=400):
+    """The largest |q_cmd − q| [rad] of ``joint`` while its set-point ramps at ``speed`` [rad/s] from rest."""
+    plant.reset(q0)
+    v = np.zeros(len(q0))
+    v[joint] = speed
+    q_cmd, lag = q0.copy(), 0.0
+    for _ in range(ticks):
+        q_cmd = q_cmd + v * DT
+        st = plant.step(q_cmd, v, DT)
+        lag = max(lag, abs(q_cmd[joint] - st.q[joint]))
+    return lag, st
+
+
+def test_damping_is_fed_forward_inside_the_clamp():
+    """A joint whose URDF damping dwarfs its servo gains (xArm7's last: b = 2 N·m·s/rad, kv ≈ 0.05) follows
+    its set-point with the damping fed forward and lags far behind without it; the feed-forward
+    counts in the effort clamp and its saturation flag."""
+    from pnskit import load_robot
+
+    arm = load_robot("xarm7")
+    q0 = np.array([0.3, 0.2, -0.1, 0.9, 0.2, 0.7, 0.78])
+    on, off = MujocoPlant(arm), MujocoPlant(arm, damping_compensation=False)
+    assert on.sim.joint_damping[6] == 2.0 and on.gains.kv[6] < 0.1  # the case: damping ≫ kv
+    lag_on, st = _ramp_lag(on, q0, 6)
+    lag_off, _ = _ramp_lag(off, q0, 6)
+    # measured 8.8 and 129 mrad: what is left is MuJoCo's soft dry friction (not fed forward)
+    assert lag_on < 0.015 and lag_off > 0.1
+    assert abs(st.qdot[6] - 0.5) < 0.02
+    # damping only, no friction: the feed-forward is the damping's torque exactly
+    bare = MujocoPlant(arm)
+    bare.model.dof_frictionloss[:] = 0.0
+    lag_exact, st = _ramp_lag(bare, q0, 6)
+    assert lag_exact < 1e-4 and abs(st.effort[6] - 2.0 * 0.5) < 1e-2
+    # inside the clamp: with 0.5 N·m allowed, the 1 N·m of b·v saturates and is flagged
+    weak = MujocoPlant(arm, effort_limit=np.r_[np.full(6, 50.0), 0.5])
+    weak.model.dof_frictionloss[:] = 0.0
+    _, st = _ramp_lag(weak, q0, 6, ticks=50)
+    assert st.saturated[6] and abs(st.effort[6]) <= 0.5 + 1e-12

@@ -13,8 +13,8 @@ given:
   Panda's fingers, locked by ``load_robot``) turned into fixed joints, which
   weld their links at joint value 0 (checked against Pinocchio).
 
-:class:`SimModel` then adds one position and one velocity actuator per
-joint (:mod:`pnskit.sim.servo`), gravity compensation through the
+:class:`SimModel` then adds one position, one velocity and one feed-forward
+actuator per joint (:mod:`pnskit.sim.servo`), gravity compensation through the
 actuators, and clamps each joint's total actuator force at its effort
 limit. It maps MuJoCo's joint order and ``qpos``/``qvel`` addresses to the
 arm's (Pinocchio's) joint order by name and evaluates any Pinocchio frame
@@ -139,15 +139,19 @@ class SimModel:
         timestep: MuJoCo's integration step h [s] (implicit-in-velocity integrator), in
             [``MIN_TIMESTEP``, ``MAX_TIMESTEP``] = [1e-6, 1e-2] s.
         damping, armature: (nq,) joint damping [N·m·s/rad | N·s/m] and armature
-            (reflected rotor inertia) [kg·m² | kg]; defaults: the Pinocchio model's
-            (zero for the bundled arm and the example-robot-data arms). Joint friction
-            is the URDF's ``<dynamics friction>`` as MuJoCo imports it; the URDF's joint
-            ranges are MuJoCo limit constraints.
+            (reflected rotor inertia) [kg·m² | kg]; defaults: the Pinocchio model's, i.e. the
+            URDF's ``<dynamics damping>`` (zero for the bundled arm and UR5/UR10, 10–2 N·m·s/rad
+            on the xArm7, 1–2 on the Z1) and zero armature. Joint friction is the URDF's
+            ``<dynamics friction>`` as MuJoCo imports it (dry friction, 1–2 N·m on the xArm7
+            and the Z1); the URDF's joint ranges are MuJoCo limit constraints.
+        damping_compensation: add the torque of the joint's own damping at the commanded
+            velocity, b q̇_cmd, to the servo torque, inside the effort clamp (:mod:`pnskit.sim.servo`).
 
     Attributes:
         model: the compiled ``mujoco.MjModel``; spec: the ``mujoco.MjSpec`` it came from.
         qpos_adr, dof_adr: (nq,) indices into ``qpos`` / ``qvel`` of the arm's joints.
-        position_actuators, velocity_actuators: (nq,) actuator ids per joint.
+        position_actuators, velocity_actuators, feedforward_actuators: (nq,) actuator ids per joint.
+        joint_damping: (nq,) the compiled model's joint damping b [N·m·s/rad | N·s/m] (``dof_damping``).
         effort_limit: (nq,) τ_max; gains: the servo gains.
     """
 
@@ -163,6 +167,7 @@ class SimModel:
         timestep: float = 5e-4,
         damping=None,
         armature=None,
+        damping_compensation: bool = True,
     ) -> None:
         mujoco = _mujoco()
         # a bool or a string is no timestep (True ran 1 s steps); below 1 µs a control period is millions of steps
@@ -187,6 +192,7 @@ class SimModel:
                 raise InputError(f"{label} must be ≥ 0, got {v}")
         self.gravity = as_flag(gravity, "gravity")
         self.gravity_compensation = as_flag(gravity_compensation, "gravity_compensation")
+        self.damping_compensation = as_flag(damping_compensation, "damping_compensation")
         self.timestep = float(timestep)
 
         text = mujoco_urdf(self.urdf, names)
@@ -223,6 +229,11 @@ class SimModel:
             v.biastype = mujoco.mjtBias.mjBIAS_AFFINE
             v.gainprm[0] = kv[i]          # force = kv·ctrl − kv·q̇
             v.biasprm[:3] = [0.0, 0.0, -kv[i]]
+            f = spec.add_actuator(name=f"{name}_feedforward", target=name,
+                                  trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            f.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+            f.biastype = mujoco.mjtBias.mjBIAS_NONE
+            f.gainprm[0] = 1.0            # force = ctrl: the damping's torque at q̇_cmd
         try:
             self.model = spec.compile()
         except ValueError as exc:
@@ -243,6 +254,8 @@ class SimModel:
         self.joint_body = m.jnt_bodyid[jid].copy()
         self.position_actuators = np.array([m.actuator(f"{n}_position").id for n in names])
         self.velocity_actuators = np.array([m.actuator(f"{n}_velocity").id for n in names])
+        self.feedforward_actuators = np.array([m.actuator(f"{n}_feedforward").id for n in names])
+        self.joint_damping = m.dof_damping[self.dof_adr].copy()
         self._check_against_pinocchio()
 
     # ------------------------------------------------------------ state

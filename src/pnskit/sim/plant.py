@@ -59,7 +59,7 @@ class MujocoPlant:
         sim: an already built :class:`~pnskit.sim.model.SimModel` of ``arm`` to reuse.
         **kwargs: otherwise passed to :class:`~pnskit.sim.model.SimModel` (``urdf``, ``gains``,
             ``effort_limit``, ``gravity`` (default on), ``gravity_compensation``,
-            ``timestep``, ``damping``, ``armature``).
+            ``damping_compensation`` (default on), ``timestep``, ``damping``, ``armature``).
 
     Attributes:
         sim: the :class:`SimModel`; model, data: MuJoCo's ``MjModel`` and ``MjData``.
@@ -84,6 +84,7 @@ class MujocoPlant:
         self.nq = arm.nq
         self.effort_limit = self.sim.effort_limit.copy()
         self.gains = self.sim.gains
+        self._damping = self.sim.joint_damping if self.sim.damping_compensation else np.zeros(self.nq)
         self.time = 0.0
         self.saturated_time = np.zeros(self.nq)
         self._ready = False
@@ -184,14 +185,17 @@ class MujocoPlant:
 
     # ------------------------------------------------------------ helpers
     def _set_ctrl(self, q_ref: np.ndarray, qdot_ref: np.ndarray) -> None:
+        sim = self.sim
         ctrl = self.data.ctrl
-        ctrl[self.sim.position_actuators] = q_ref
-        ctrl[self.sim.velocity_actuators] = qdot_ref
+        ctrl[sim.position_actuators] = q_ref
+        ctrl[sim.velocity_actuators] = qdot_ref
+        ctrl[sim.feedforward_actuators] = self._damping * qdot_ref  # b q̇_cmd (pnskit.sim.servo)
 
     def _saturated_now(self) -> np.ndarray:
-        """Joints whose unclamped actuator force (servo + gravity compensation) exceeds τ_max."""
+        """Joints whose unclamped actuator force (servo + damping feed-forward + gravity compensation) exceeds τ_max."""
         d, sim = self.data, self.sim
-        total = d.actuator_force[sim.position_actuators] + d.actuator_force[sim.velocity_actuators]
+        total = (d.actuator_force[sim.position_actuators] + d.actuator_force[sim.velocity_actuators]
+                 + d.actuator_force[sim.feedforward_actuators])
         if sim.gravity_compensation:
             total = total + d.qfrc_gravcomp[sim.dof_adr]
         return np.abs(total) > self.effort_limit

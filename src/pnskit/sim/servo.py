@@ -1,13 +1,23 @@
 """The joint servo of the simulated arm: its control law, gains and effort limits.
 
-Each joint ``i`` is driven by a PD position servo with velocity feed-forward
-and gravity compensation (mode ``"position"``)::
+Each joint ``i`` is driven by a PD position servo with velocity feed-forward,
+gravity compensation and compensation of the joint's own damping (mode ``"position"``)::
 
-    τ_i = sat_i( kp_i (q_ref,i − q_i) + kv_i (q̇_cmd,i − q̇_i) + g_i(q) )
+    τ_i = sat_i( kp_i (q_ref,i − q_i) + kv_i (q̇_cmd,i − q̇_i) + g_i(q) + b_i q̇_cmd,i )
 
 or by a velocity servo (mode ``"velocity"``, ``kp = 0``)::
 
-    τ_i = sat_i( kv_i (q̇_cmd,i − q̇_i) + g_i(q) )
+    τ_i = sat_i( kv_i (q̇_cmd,i − q̇_i) + g_i(q) + b_i q̇_cmd,i )
+
+with ``b_i`` the joint's viscous damping (the URDF's ``<dynamics damping>``; the term is off with
+``damping_compensation=False``). Without it a joint whose damping dwarfs its servo gains lags far
+behind: the xArm7's last joint (M̄ ≈ 1.4·10⁻⁴ kg·m², so kp ≈ 5 N·m/rad and kv ≈ 0.05 N·m·s/rad at
+30 Hz, against b = 2 N·m·s/rad) lagged a 0.5 rad/s ramp by 129 mrad after 0.4 s (8.8 mrad with it,
+0.01 mrad with MuJoCo's friction removed) and a planned motion by 168 mrad (4.4 mrad). The URDF's
+dry friction (``<dynamics friction>``, MuJoCo's ``frictionloss``) is not fed forward: MuJoCo makes
+it a soft constraint whose force on so light a joint is far below f (0.06 of the xArm7's 1 N·m at
+0.5 rad/s), so feeding f forward drove that joint 188 mrad ahead; what it leaves is a lag of
+≈ 13 mrad there.
 
 where ``q_ref`` is the set-point interpolated inside the control period
 (``q_ref(t) = q_cmd − q̇_cmd (t_end − t)``), ``g(q)`` the gravity torque of
