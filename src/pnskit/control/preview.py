@@ -24,14 +24,20 @@ bounded by ``s ≤ min_j √(s_b,j² + 2 a_s (τ_j − τ))`` — the same rule 
 on the predicted joints. The task is then *slowed* (the step's ``scale_max``), not relaxed: the
 path is kept, the timing delayed.
 
-The prediction costs ``H/h`` kinematics and small SVDs; it is refreshed every ``every`` ticks and
-the bound evaluated at the current τ in between (a few µs). Where the bound is ≥ 1 the step gets
-``scale_max = 1`` exactly, as without the preview.
+The prediction costs ``H/h`` kinematics and 6 × 6 Cholesky solves. On a chain of 1-DOF joints it is
+compiled (:mod:`pnskit.kernel.cartesian_preview`) and spread over the ticks, ⌈n/``every``⌉ samples a tick
+(:class:`CartesianPreview`); the reference's target and twist are sampled once per run on a grid of
+spacing h and interpolated to each prediction's own times. Measured on the bundled arm (a StraightLine
+at 1 kHz, 2026-12-25): the preview's share of a tick p50 / p99 9.6 / 29 µs, where the Python prediction
+refreshed in full every 10 ticks cost 1.2 ms on every tenth tick (141 µs a tick on average). Where the
+bound is ≥ 1 the step gets ``scale_max = 1`` exactly, as without the preview.
 
-The preview is opt-in (``Planner(..., preview=PreviewOptions())``): refreshed every 10 ticks its
-bound moves in steps, and where it engages on task-space references the joint accelerations are
-less smooth (Fig. 13's joint-limit line reaches |q̈| 7.2 rad/s² with it against < 2 without);
-the JointPath preview, tabulated once, is unaffected.
+The preview is opt-in (``Planner(..., preview=PreviewOptions())``). It predicts the joints by the damped
+pseudo-inverse, which knows neither the controller's null-space motion nor its joint-limit rows: a joint
+driven into its limit is predicted to stop there at once (the prediction is clipped), so the path is slowed
+for an acceleration the controller does not need. On Fig. 13's joint-limit line (E 0.3 m down in 4 s) the
+run then takes 13.5 s instead of 4.0 s (task scale down to 0.14) and its peak |q̈| rises from 3.0 to
+7.3 rad/s²; the JointPath preview, tabulated once, is unaffected.
 """
 
 from __future__ import annotations
@@ -45,7 +51,8 @@ import numpy as np
 from ..arm import Arm, enforced_limit
 from ..errors import InputError, ModelError
 from ..kernel import ChainKernel, small_svd
-from .reference import Reference
+from ..kernel.cartesian_preview import bound_at, bound_table_into, rollout_into
+from .reference import Reference, StraightLine
 
 __all__ = ["CartesianPreview", "PreviewOptions"]
 
@@ -82,15 +89,30 @@ class PreviewOptions:
 
 
 class CartesianPreview:
-    """The path-speed bound of a task-space reference ahead of τ (module doc), for one run."""
+    """The path-speed bound of a task-space reference ahead of τ (module doc), for one run.
+
+    On a serial chain of 1-DOF joints (:class:`~pnskit.kernel.ChainKernel`) and a reference whose command is
+    the standard ``twist + gain × pose error`` (:meth:`.Reference.command_at`, also :class:`.StraightLine`'s),
+    the prediction is compiled (:mod:`pnskit.kernel.cartesian_preview`) and spread over the ticks: a
+    prediction of n = ⌈H/h⌉ + 1 samples starts at the measured τ and q, advances ⌈n/``every``⌉ samples
+    a tick, and when it ends its bounds replace the previous ones. The reference's target and twist are
+    sampled once per run on the grid g h (≤ its duration), when a prediction first needs them, and
+    interpolated to the prediction's times (:func:`~pnskit.kernel.cartesian_preview.rollout_into`). The
+    first tick predicts in full. Otherwise (another chain, another command) the prediction is Python's,
+    refreshed every ``every`` ticks."""
 
     def __init__(self, arm: Arm, reference: Reference, fid: int, options: PreviewOptions | None = None) -> None:
         self.arm = arm
         self.reference = reference
-        self.options = options or PreviewOptions()
+        self.options = o = options or PreviewOptions()
+        self._vlim = enforced_limit(arm.velocity_limit)  # unstated: none
+        self._alim = enforced_limit(arm.acceleration_limit)
+        self._chain: np.ndarray | None = None
         try:
             ck = ChainKernel.from_model(arm.model, fid)
             self._kinematics: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]] = ck.kinematics
+            if type(reference).command_at in (Reference.command_at, StraightLine.command_at):
+                self._chain = np.ascontiguousarray(ck.chain)
         except ModelError:
             def pinocchio(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
                 J = arm.frame_jacobian(q, fid)
@@ -98,23 +120,90 @@ class CartesianPreview:
                 return J, M.translation.copy(), M.rotation.copy()
 
             self._kinematics = pinocchio
-        self._tau = np.zeros(0)  # the predicted samples' τ_j, s_b,j² and a_s
+        self._tau = np.zeros(0)  # the predicted samples' τ_j, s_b,j² and a_s (the Python prediction)
         self._sb2 = np.zeros(0)
         self._a_s = math.inf
         self._ticks = 0
+        if self._chain is not None:
+            h = o.spacing
+            self._n = max(2, int(math.ceil(o.horizon / h)) + 1)
+            self._per_tick = int(math.ceil(self._n / o.every))
+            grid = int(math.floor(reference.duration / h)) + 4  # grid times g h up to beyond the end
+            self._P = np.zeros((grid, 3))
+            self._R = np.zeros((grid, 3, 3))
+            self._X = np.zeros((grid, 6))
+            self._sampled = np.zeros(grid, dtype=bool)
+            self._q = np.empty(arm.nq)
+            self._qd = np.empty((self._n, arm.nq))
+            self._lower = np.ascontiguousarray(arm.lower, dtype=float)
+            self._upper = np.ascontiguousarray(arm.upper, dtype=float)
+            self._g0 = 0  # the running prediction: its first grid index, length and samples done
+            self._len = 0
+            self._done = 0
+            self._alpha = self._tau0 = 0.0  # its start τ₀ = (g0 + α) h
+            self._table: tuple[float, int, np.ndarray, float] = (0.0, 0, np.zeros(0), math.inf)  # (τ₀, n, s_b², a_s)
 
     def scale(self, tau: float, q: np.ndarray) -> float:
-        """The bound on the path speed at τ from the measured ``q``, in [0, 1]; the prediction is
-        refreshed every ``options.every`` calls."""
-        if self._ticks % self.options.every == 0:
-            self._predict(tau, q)
+        """The bound on the path speed at τ from the measured ``q``, in [0, 1] (class doc: compiled and spread
+        over the ticks; otherwise refreshed every ``options.every`` calls)."""
+        if self._chain is None:
+            if self._ticks % self.options.every == 0:
+                self._predict(tau, q)
+            self._ticks += 1
+            ahead = self._tau >= tau
+            if not ahead.any():
+                return 1.0
+            dtau = self._tau[ahead] - tau
+            b2 = self._sb2[ahead] + np.where(dtau > 0.0, 2.0 * self._a_s * dtau, 0.0)  # a_s may be ∞
+            return min(1.0, math.sqrt(float(b2.min())))
+        if self._done >= self._len:  # none running: start one here
+            self._start(tau, q)
+        self._advance(self._len if self._ticks == 0 else self._per_tick)
         self._ticks += 1
-        ahead = self._tau >= tau
-        if not ahead.any():
-            return 1.0
-        dtau = self._tau[ahead] - tau
-        b2 = self._sb2[ahead] + np.where(dtau > 0.0, 2.0 * self._a_s * dtau, 0.0)  # a_s may be ∞
-        return min(1.0, math.sqrt(float(b2.min())))
+        t0, n, sb2, a_s = self._table
+        return bound_at(tau, t0, self.options.spacing, n, sb2, a_s)
+
+    def _start(self, tau: float, q: np.ndarray) -> None:
+        h = self.options.spacing
+        grid = len(self._sampled)
+        g0 = min(max(int(math.floor(tau / h)), 0), grid - 3)
+        self._alpha = min(max(tau / h - g0, 0.0), 1.0)  # τ = (g0 + α) h
+        self._tau0 = (g0 + self._alpha) * h
+        n = max(2, int(math.ceil(min(self.options.horizon, self.reference.duration - tau) / h)) + 1)  # to the end
+        self._g0, self._len, self._done = g0, min(n, grid - 1 - g0), 0
+        self._q[:] = q
+
+    def _advance(self, count: int) -> None:
+        """``count`` more samples of the running prediction (its reference samples first); its table when done."""
+        o = self.options
+        count = min(count, self._len - self._done)
+        lo, hi = self._g0 + self._done, self._g0 + self._done + count + 1  # each sample between two grid rows
+        if not self._sampled[lo:hi].all():
+            self._sample(lo, hi)
+        rollout_into(self._q, self._chain, self._P, self._R, self._X, self._g0, self._alpha, self._done, count,
+                     float(self.reference.gain), o.spacing, o.damping, self._lower, self._upper, self._qd)
+        self._done += count
+        if self._done == self._len:
+            sb2 = np.full(self._len, math.inf)
+            a_s = bound_table_into(self._qd, self._len, o.spacing, self._vlim, self._alim, o.braking, sb2)
+            self._table = (self._tau0, self._len - 1, sb2, a_s)
+
+    def _sample(self, lo: int, hi: int) -> None:
+        """The reference's target and twist at the grid times g h, g ∈ [lo, hi), not sampled yet (clamped to
+        its duration)."""
+        ref, h = self.reference, self.options.spacing
+        for g in range(lo, hi):
+            if self._sampled[g]:
+                continue
+            t = min(g * h, ref.duration)
+            p, R = ref.target(t)
+            self._P[g] = p
+            self._R[g] = R
+            self._X[g] = ref.twist(t)
+            if not (np.isfinite(self._P[g]).all() and np.isfinite(self._R[g]).all() and np.isfinite(self._X[g]).all()):
+                raise InputError(f"the reference's target or twist at τ = {t:.4f} s is not finite (the Cartesian "
+                                 "preview samples it ahead)")
+            self._sampled[g] = True
 
     def _predict(self, tau0: float, q0: np.ndarray) -> None:
         """Predict the joint motion at full path speed over the horizon (module doc)."""

@@ -72,6 +72,8 @@ Modules (one concern each; this package re-exports their public entries)
 * :mod:`.repulsion` — the repulsive force of eq. (10) from one distance query (``repulsion_into``).
 * :mod:`.avoidance_step` — a control step with the singularity-distance layer in one call (envelope box,
   distance query, force, PNS core, sphere and guard rows, step QP: ``avoidance_step_into``).
+* :mod:`.cartesian_preview` — the Cartesian preview's prediction of a task-space reference, a few samples a
+  call, and its speed bounds (:func:`~.cartesian_preview.rollout_into`; :mod:`pnskit.control.preview`).
 * :mod:`.rrt_connect` — a balanced RRT-Connect on the sphere checks of :mod:`.sphere_collision`
   (:func:`~.rrt_connect.grow`; ``plan_motion``'s search on the compiled checks).
 * :mod:`.warmup` — compile or load every kernel (:func:`warmup`).

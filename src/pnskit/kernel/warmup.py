@@ -10,6 +10,7 @@ import numpy as np
 from ._common import SIGMA_FLOOR
 from .avoidance_step import avoidance_step_into, buffer_sizes
 from .batch import gram_lambda_min_batch, jacobians_batch, min_singular_values_batch, singular_values_batch
+from .cartesian_preview import bound_at, bound_table_into, rollout_into
 from .chain import ROW
 from .chain_kernel import ChainKernel
 from .conditioning import guard_bound, guard_kind, guard_row_into, sigma_ratio_gradient_into
@@ -173,6 +174,11 @@ def _warm_step() -> None:
                              np.array([1, 0]), np.ones(1)), 100, np.empty(8), np.empty(1))
     _warm_control_step(J, x, w)
     _warm_avoidance_step(ck)
+    qd = np.zeros((2, 8))
+    rollout_into(q.copy(), np.ascontiguousarray(ck.chain), np.zeros((2, 3)), np.tile(np.eye(3), (2, 1, 1)),
+                 np.zeros((2, 6)), 0, 0.0, 0, 1, 1.0, 0.01, 5e-3, -w, w, qd)
+    sb2 = np.empty(2)
+    bound_at(0.0, 0.0, 0.01, 1, sb2, bound_table_into(qd, 2, 0.01, w, w, 0.5, sb2))
 
 
 def _warm_avoidance_step(ck: ChainKernel) -> None:
