@@ -395,3 +395,46 @@ def test_a_program_that_ignores_ctrl_c_keeps_it_ignored(arm):
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     log = Planner(arm, pnskit.PNS(arm)).run(Q0, line(arm))
     assert log.outcome is RunOutcome.COMPLETED and signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+
+
+def _assert_stop_inside_envelope(arm, log, plant=None):
+    V = np.asarray(log.stop_qdot_command)
+    Q = np.asarray(log.stop_q_command)
+    v0 = log.qdot[-1]
+    assert len(V) and not V[-1].any()  # at rest at the end
+    assert (np.abs(V) <= arm.velocity_limit * (1 + 1e-9)).all()
+    dV = np.abs(np.diff(np.vstack([v0, V]), axis=0)) / DT
+    assert (dV <= arm.acceleration_limit * (1 + 1e-9)).all()
+    assert (Q >= arm.lower - 1e-12).all() and (Q <= arm.upper + 1e-12).all()
+    if plant is not None:  # the plant executed the ramp after the run's last command
+        np.testing.assert_array_equal(np.array([a for a, _ in plant.accepted[-len(V):]]), Q)
+
+
+def test_a_run_that_ends_late_and_moving_brakes_inside_the_envelope(arm):
+    """``max_delay`` runs out while the arm moves (a line too fast to finish): the run ends ``LATE`` with no fault,
+    and the braking ramp from its last command is commanded and logged (it used to end at speed)."""
+    plant = FaultyPlant(arm.nq, "none", -1)
+    M = arm.placement(Q0)
+    fast = StraightLine(duration=0.2, start=M, end=M.translation + np.array([0.0, 0.3, -0.1]), gain=10.0)
+    log = Planner(arm, pnskit.PNS(arm, avoid_singularities=True), plant=plant, max_delay=0.1).run(Q0, fast)
+    assert log.outcome is RunOutcome.LATE and log.fault is None
+    assert np.abs(log.qdot[-1]).max() > 0.05  # it was moving
+    assert log.stop_t[0] == pytest.approx(log.t[-1] + DT, abs=1e-12)
+    _assert_stop_inside_envelope(arm, log, plant)
+
+
+def test_the_stop_after_a_command_over_the_speed_limits_starts_inside_them():
+    """After a baseline's command at many times the speed limit the ramp starts from it scaled into the speed box
+    (the direction kept) and brakes at the acceleration limit from there: inside the speed limits on every stop
+    tick, the tick count of a stop from the speed limit (it braked for seconds at the old speed before)."""
+    a, v = np.array([2.0, 4.0]), np.array([1.0, 0.5])
+    v0 = np.array([31.0, -4.0])  # 31× and 8× the limits
+    Q, V = braking_ramp(np.zeros(2), v0, DT, a, -np.full(2, 100.0), np.full(2, 100.0), velocity_limit=v)
+    assert (np.abs(V) <= v * (1 + 1e-12)).all() and not V[-1].any()
+    np.testing.assert_allclose(V[0] / np.linalg.norm(V[0]), v0 / np.linalg.norm(v0))  # the direction kept
+    assert len(Q) == math.ceil(31.0 / 31.0 / (2.0 * DT))  # joint 0 from 1 rad/s at 2 rad/s²: 0.5 s
+    dV = np.abs(np.diff(V, axis=0))
+    assert (dV <= a * DT * (1 + 1e-9)).all()  # after the first tick, the acceleration limits
+    inside = np.array([0.5, -0.25])
+    np.testing.assert_array_equal(braking_ramp(np.zeros(2), inside, DT, a, -np.ones(2), np.ones(2), velocity_limit=v)[1],
+                                  braking_ramp(np.zeros(2), inside, DT, a, -np.ones(2), np.ones(2))[1])

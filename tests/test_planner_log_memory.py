@@ -61,7 +61,8 @@ def test_bytes_per_recorded_step_are_the_fields(arm, every):
         v = log.stored(f.name)
         v = v.codes if isinstance(v, Labels) else v
         if isinstance(v, np.ndarray) and v.size:
-            assert len(v) == n and (v.base is None or v.base.nbytes == v.nbytes), f.name
+            rows = len(log.stop_t) if f.name.startswith("stop_") else n  # the stop's own ticks (the arm was moving)
+            assert len(v) == rows and (v.base is None or v.base.nbytes == v.nbytes), f.name
     # a derived q̈ is the planner's (q̇[k] − q̇[k−1])·rate from rest
     qd = np.vstack([np.zeros(arm.nq), log.qdot])
     if every == 1:
@@ -209,7 +210,8 @@ def test_columns_kept_as_rules_are_the_recorded_ones_bit_for_bit(arm, tmp_path):
     assert isinstance(back.stored("q"), np.ndarray)
     _assert_logs_equal(mem, back)
     # the bytes kept per step: qdot, sv, xdot, position, 5 scalars and 3 codes (not t, τ, q)
-    assert mem.nbytes <= len(mem) * (8 * (arm.nq + 6 + 6 + 3 + 5) + 3) + 8 * arm.nq + 200
+    stop_bytes = mem.stop_t.nbytes + mem.stop_q_command.nbytes + mem.stop_qdot_command.nbytes  # it ended moving
+    assert mem.nbytes <= len(mem) * (8 * (arm.nq + 6 + 6 + 3 + 5) + 3) + 8 * arm.nq + 200 + stop_bytes
 
 
 def test_recorder_keeps_an_array_from_the_step_that_breaks_a_rule():

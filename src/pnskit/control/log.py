@@ -260,10 +260,11 @@ class Log:
             ``outcome is COMPLETED``).
         fault: what cut the run short (:class:`~pnskit.control.outcome.RunFault`), ``None`` if
             nothing did; the rows are the ticks before ``fault.tick``.
-        stop_t, stop_q_command, stop_qdot_command: (n,), (n, nq), (n, nq) after a fault: the
+        stop_t, stop_q_command, stop_qdot_command: (n,), (n, nq), (n, nq) after a fault, or after a
+            run that ended with the arm moving (``LATE``, or a reference whose last twist is not zero): the
             braking ramp commanded (:mod:`pnskit.control.stop`): each stop tick's time [s], set-point
-            and velocity, continuing the last command the plant accepted (empty without a fault or
-            when the arm was at rest). stop_q_measured: (n, nq) what a plant measured meanwhile (not
+            and velocity, continuing the last command the plant accepted (empty when the arm was at
+            rest). stop_q_measured: (n, nq) what a plant measured meanwhile (not
             fed back; empty without a plant).
         rate: samples per second of the log [Hz].
         q_command, qdot_measured, effort, saturated: (N, nq) with a plant: the
@@ -403,7 +404,8 @@ class Log:
         try:
             z = np.load(path, allow_pickle=False)
         except Exception as exc:  # not an .npz at all (text, pickle, truncated zip, ...)
-            raise InputError(f"{path} is not a pnskit log (.npz written by Log.save): {exc}") from None
+            raise InputError(f"{path} is not a pnskit log (.npz written by Log.save): numpy cannot read it as an "
+                             f"archive of arrays ({type(exc).__name__})") from None
         if not hasattr(z, "files"):
             raise InputError(f"{path} is not a pnskit log: it holds a single array, not a Log.save archive")
         with z:

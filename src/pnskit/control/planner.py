@@ -30,10 +30,12 @@ last command the plant accepted (:mod:`pnskit.control.stop`), open loop, while t
 commands. The log of every tick before the fault is returned with ``outcome``, ``fault`` (the kind,
 tick, time, source, message, the original exception) and the stop's commands; on Ctrl-C
 :class:`~pnskit.control.outcome.RunInterrupted` (a ``KeyboardInterrupt``) is raised after the stop
-with the log attached. A plant step that raises counts as not executed. A fault at the very first
-tick, before any command, raises the original exception instead (the run did not start). In the main thread, under
-Python's default SIGINT handler, the loop catches Ctrl-C itself and stops at the next tick boundary
-(a second Ctrl-C ends the ramp early); elsewhere a ``KeyboardInterrupt`` raised in the plant, the
+with the log attached. A run that ends without a fault but with the arm moving (a reference whose
+last twist is not zero, or one still running when ``max_delay`` ran out: ``LATE``) brakes the same way
+from its last command, into the same stop arrays. A plant step that raises counts as not executed. A fault at
+the very first tick, before any command, raises the original exception instead (the run did not start).
+In the main thread, under Python's default SIGINT handler, the loop catches Ctrl-C itself and stops at
+the next tick boundary (a second Ctrl-C ends the ramp early); elsewhere a ``KeyboardInterrupt`` raised in the plant, the
 reference or the step is handled the same way.
 
 Real time: Python's cyclic garbage collector is paused while the loop runs (``pause_gc``, on by
@@ -51,6 +53,7 @@ import inspect
 import math
 import signal
 import threading
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
@@ -183,11 +186,36 @@ def _check_reference_arm(reference: Reference | None, arm: Arm) -> None:
     """A reference made for an arm (a :class:`~.reference.JointPath`, a planned trajectory) must be made for this
     one: its joints by name (InputError naming both; a path of another arm failed deep in numpy)."""
     own = getattr(reference, "arm", None)
-    if own is None or own is arm or not isinstance(own, Arm):
-        return
-    if tuple(own.joint_names) != tuple(arm.joint_names):
+    names = tuple(own.joint_names) if isinstance(own, Arm) and own is not arm else tuple(
+        getattr(reference, "joint_names", ()) or ())  # a planned Trajectory keeps its arm's joint names
+    if names and names != tuple(arm.joint_names):
         raise InputError(f"the reference {type(reference).__name__} was made for another arm (joints "
-                         f"{list(own.joint_names)}), not this one ({list(arm.joint_names)})")
+                         f"{list(names)}), not this one ({list(arm.joint_names)})")
+    q = getattr(reference, "q", None)  # a trajectory without names: its joint samples' width
+    if isinstance(q, np.ndarray) and q.ndim == 2 and q.shape[1] != arm.nq:
+        raise InputError(f"the reference {type(reference).__name__} has {q.shape[1]} joints per sample, the arm "
+                         f"has {arm.nq} ({list(arm.joint_names)})")
+
+
+#: A run whose q0 is farther than this [rad | m] (max over the joints) from its joint path's first sample warns.
+FAR_START = 0.05
+
+
+def _warn_far_start(reference: Reference | None, q: np.ndarray, arm: Arm) -> None:
+    """A joint path (a :class:`~.reference.JointPath`, a planned trajectory) started far from its first sample is
+    probably started from the wrong q (a plan's goal): it then ran, ``LATE``, without a word."""
+    first = getattr(reference, "q_start", None)
+    if first is None:
+        samples = getattr(reference, "q", None)
+        first = samples[0] if isinstance(samples, np.ndarray) and samples.ndim == 2 and len(samples) else None
+    if not isinstance(first, np.ndarray) or first.shape != q.shape:
+        return
+    gap = np.abs(q - first)
+    worst = int(np.argmax(gap))
+    if gap[worst] > FAR_START:
+        warnings.warn(f"q0 is {gap[worst]:.3g} {'m' if arm.joint_types[worst] == 'prismatic' else 'rad'} from the "
+                      f"reference's first joint sample at {arm.joint_names[worst]} (more than {FAR_START:g}): the "
+                      f"run starts off its path", RuntimeWarning, stacklevel=3)
 
 
 def _check_reported(state, nq: int) -> None:
@@ -283,8 +311,18 @@ class Planner:
         rate = as_real(rate, "rate [Hz]", 0.0, low_open=True)
         clip_to_limits = as_flag(clip_to_limits, "clip_to_limits")
         pause_gc = as_flag(pause_gc, "pause_gc")
+        if isinstance(solver, type):  # PNS, not PNS(arm): its unbound step failed at run with a missing 'xdot'
+            raise InputTypeError(f"solver must be a solver object, got the class {solver.__name__}: pass "
+                                 f"{solver.__name__}(arm, ...)")
         if not hasattr(solver, "step"):
             raise InputTypeError(f"solver must have a step(q, xdot) method, got {type(solver).__name__}")
+        own = getattr(solver, "arm", None)
+        if isinstance(own, Arm) and own is not arm:  # it failed at run() on an ArmState or a frame it did not know
+            same = tuple(own.joint_names) == tuple(arm.joint_names)
+            raise InputError(
+                f"the solver {type(solver).__name__} was made for another Arm than the planner's"
+                + (" (another Arm object with the same joints: load the arm once and pass it to both)" if same else
+                   f" (joints {list(own.joint_names)}, the planner's {list(arm.joint_names)})"))
         if plant is not None and not isinstance(plant, Plant):
             raise InputTypeError(
                 f"plant must have reset(q0) and step(q_cmd, qdot_cmd, dt) methods, got {type(plant).__name__}"
@@ -363,6 +401,7 @@ class Planner:
         warmup()  # every kernel loaded before the first tick, not during the run
         reference = twist if isinstance(twist, Reference) else None
         _check_reference_arm(reference, self.arm)
+        _warn_far_start(reference, q, self.arm)
         if reference is not None:  # its preview is tabulated now, not in a tick (JointPath: ~3 ms)
             reference.preview_scale(0.0, *self._limits)
         n_nominal = int(round(duration * self.rate)) + 1
@@ -403,6 +442,8 @@ class Planner:
                 raise cut.exception  # nothing was commanded yet: the run did not start
             if cut is not None:
                 fault, stop = self._stop(cut, reference is not None)
+            else:
+                stop = self._stop_at_end()
         finally:
             if sigint is not None:
                 sigint.restore()
@@ -449,8 +490,31 @@ class Planner:
     def _stop(self, cut: _Cut, has_reference: bool) -> tuple[RunFault, dict[str, np.ndarray]]:
         """Command the braking ramp from the last accepted command (module doc); the fault record
         and the stop's arrays for the log."""
+        dt = self.dt
+        status, sent, stop = self._command_ramp(cut.q_cmd, cut.qdot, cut.tick)
+        exc = cut.exception
+        fault = RunFault(outcome=cut.outcome, tick=cut.tick, time=cut.tick * dt,
+                         reference_time=cut.tau if has_reference else math.nan, source=cut.source,
+                         message=cut.message, exception_type="" if exc is None else type(exc).__name__,
+                         stop=status, stop_duration=sent * dt, exception=exc)
+        return fault, stop
+
+    def _stop_at_end(self) -> dict[str, np.ndarray]:
+        """A run that ended with the arm moving (its reference done, or late by ``max_delay``) brakes too: the
+        ramp from its last command (module doc, "Faults"), in the log's stop arrays; nothing at rest."""
+        assert self._last is not None
+        k, q_cmd, qdot = self._last
+        if not np.any(qdot):
+            return {}
+        return self._command_ramp(q_cmd, qdot, k + 1)[2]
+
+    def _command_ramp(self, q_cmd: np.ndarray, qdot: np.ndarray,
+                      tick: int) -> tuple[StopStatus, int, dict[str, np.ndarray]]:
+        """The braking ramp from the command (``q_cmd``, ``qdot``) sent to the plant from ``tick`` on
+        (:func:`~.stop.braking_ramp`); how it ended, how many ticks were sent and the log's stop arrays."""
         arm, dt, plant = self.arm, self.dt, self.plant
-        Q, V = braking_ramp(cut.q_cmd, cut.qdot, dt, arm.acceleration_limit, arm.lower, arm.upper)
+        Q, V = braking_ramp(q_cmd, qdot, dt, arm.acceleration_limit, arm.lower, arm.upper,
+                            velocity_limit=arm.velocity_limit)
         if self.clip_to_limits:
             np.clip(Q, arm.lower, arm.upper, out=Q)
         status = StopStatus.STOPPED if len(Q) else StopStatus.AT_REST
@@ -467,16 +531,11 @@ class Planner:
                     status, sent = StopStatus.PLANT_UNRESPONSIVE, j
                     break
                 measured.append(_measured_row(state, arm.nq))
-        stop = {"stop_t": (cut.tick + np.arange(sent)) * dt, "stop_q_command": Q[:sent].copy(),
+        stop = {"stop_t": (tick + np.arange(sent)) * dt, "stop_q_command": Q[:sent].copy(),
                 "stop_qdot_command": V[:sent].copy()}
         if plant is not None:
             stop["stop_q_measured"] = np.array(measured).reshape(sent, arm.nq)
-        exc = cut.exception
-        fault = RunFault(outcome=cut.outcome, tick=cut.tick, time=cut.tick * dt,
-                         reference_time=cut.tau if has_reference else math.nan, source=cut.source,
-                         message=cut.message, exception_type="" if exc is None else type(exc).__name__,
-                         stop=status, stop_duration=sent * dt, exception=exc)
-        return fault, stop
+        return status, sent, stop
 
     def _solver_name(self) -> str:
         """The solver's name for the log and the progress bar (its class name if it has none)."""

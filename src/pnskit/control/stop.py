@@ -11,6 +11,12 @@ E leaves along the tangent of its path and stops). Each step changes the velocit
 ``|v₀,i|/n ≤ a_i Δt`` and never raises a speed, so the ramp keeps the speed and acceleration limits
 whenever ``v₀`` kept the speed limits.
 
+Speed limits: after a command over them (a baseline solver outside the envelope) the ramp starts from
+``v₀`` scaled into the speed box, ``v₀ · min(1, min_i v_i/|v₀,i|)`` (the direction kept): a stop is
+inside the speed limits from its first tick (that tick's change of velocity exceeds the acceleration
+limit by what the last command exceeded the speed limit; a PseudoInverse run on the UR5 at 31× the
+speed limit braked for 15.6 s at up to 14.9× before).
+
 Position limits: a joint whose proportional ramp would end beyond its limit brakes alone at its own
 limit ``a_i`` (``n_i = ⌈|v₀,i| / (a_i Δt)⌉`` ticks). Its distance, ``Δt v₀,i (n_i − 1)/2``, is below
 the continuous braking distance ``v₀,i² / (2 a_i)`` that PNS's envelope keeps free ahead of every
@@ -38,7 +44,8 @@ def _ticks(v0: np.ndarray, acceleration_limit: np.ndarray, dt: float) -> np.ndar
     return np.where(np.abs(v0) > 0, np.maximum(1, np.ceil(x * (1.0 - _ROUND))), 0).astype(np.int64)
 
 
-def braking_ramp(q0, v0, dt: float, acceleration_limit, lower, upper) -> tuple[np.ndarray, np.ndarray]:
+def braking_ramp(q0, v0, dt: float, acceleration_limit, lower, upper,
+                 velocity_limit=None) -> tuple[np.ndarray, np.ndarray]:
     """The set-points and velocities of the stop (module doc), one row per tick.
 
     Args:
@@ -46,6 +53,8 @@ def braking_ramp(q0, v0, dt: float, acceleration_limit, lower, upper) -> tuple[n
         dt: the control period [s].
         acceleration_limit: (nq,) a_i > 0 [rad/s² | m/s²] (``inf``: brakes in one tick).
         lower, upper: (nq,) the joint limits.
+        velocity_limit: (nq,) v_i > 0 [rad/s | m/s] (``inf`` or ``None``: none): a ``v0`` over them is
+            scaled into them first (module doc).
 
     Returns:
         ``(Q, V)``, each (n, nq): the set-point at the end of stop tick j and the velocity commanded
@@ -54,6 +63,12 @@ def braking_ramp(q0, v0, dt: float, acceleration_limit, lower, upper) -> tuple[n
     q0 = np.asarray(q0, dtype=float)
     v0 = np.asarray(v0, dtype=float)
     acc = np.asarray(acceleration_limit, dtype=float)
+    if velocity_limit is not None:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            over = np.abs(v0) / np.asarray(velocity_limit, dtype=float)
+        worst = float(np.nanmax(over, initial=0.0))
+        if worst > 1.0:  # only after a command outside the envelope
+            v0 = v0 / worst
     nq = len(q0)
     own = _ticks(v0, acc, dt)
     n = int(own.max()) if nq else 0
