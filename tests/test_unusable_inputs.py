@@ -337,3 +337,65 @@ def test_a_joint_path_of_another_arm_or_outside_the_limits_is_named(arm):
             np.array([0.3, -1.0, 0.5, 0.5, 1.0, 0.2]), path)
     with pytest.raises(InputError, match="q_end is outside the joint limits: TR=10.1"):
         JointPath(duration=1.0, arm=arm, q_start=Q0, q_end=Q0 + 10.0)
+
+
+def test_a_planned_trajectory_of_another_arm_is_named():
+    """A Trajectory keeps its arm's joint names, not the arm: the Panda's plan ran silently on the xArm7 (LATE,
+    0.29 m off) and failed in a numpy broadcast on the UR5. Without names, its samples' width decides."""
+    from pnskit.plan.trajectory import Trajectory
+
+    panda, xarm, ur5 = (pnskit.load_robot(n) for n in ("panda", "xarm7", "ur5"))
+    q = 0.5 * (panda.lower + panda.upper)
+    N = 3
+    t = np.arange(N) * 1e-3
+    M = panda.placement(q)
+    kw = dict(t=t, q=np.tile(q, (N, 1)), qdot=np.zeros((N, 7)), qddot=np.zeros((N, 7)), tau=t,
+              target_position=np.tile(M.translation, (N, 1)), target_rotation=np.tile(M.rotation, (N, 1, 1)))
+    named = Trajectory(**kw, joint_names=tuple(panda.joint_names), frame=panda.end_frame)
+    for other in (xarm, ur5):
+        q0 = 0.5 * (other.lower + other.upper)
+        with pytest.raises(InputError, match="made for another arm"):
+            Planner(other, pnskit.PNS(other), monitor=None).run(q0, named)
+    with pytest.raises(InputError, match="has 7 joints per sample, the arm has 6"):
+        Planner(ur5, pnskit.PNS(ur5), monitor=None).run(0.5 * (ur5.lower + ur5.upper), Trajectory(**kw))
+    log = Planner(panda, pnskit.PNS(panda), monitor=None).run(q, named.bind(panda))  # its own arm: runs
+    assert log.completed
+
+
+def test_solvers_and_terms_of_another_arm_are_named(arm):
+    """Terms made for another arm were accepted and failed in numpy broadcasts when their rows fired; a solver of
+    another Arm object failed at run() on an ArmState or a frame it did not know; a solver class (not an
+    object) failed at run() with a missing 'xdot'."""
+    from pnskit.pns import ConfigurationControl, JointLimits
+
+    panda = pnskit.load_robot("panda")
+    with pytest.raises(InputError, match=r"joint_limits was made for another arm \(joints \['panda_joint1'"):
+        pnskit.PNS(arm, constraints=[JointLimits(panda)])
+    with pytest.raises(InputError, match="configuration_control was made for an arm of 7 joints, not this one of 8"):
+        pnskit.PNS(arm, preferences=[ConfigurationControl(panda)])
+    solver = pnskit.PNS(arm)
+    with pytest.raises(InputError, match="joint_limits was made for another arm"):
+        solver.add(constraints=[JointLimits(panda)])
+    pnskit.PNS(arm, constraints=[JointLimits(arm, joints=["UA", "EL"])], preferences=[ConfigurationControl(arm)])
+    with pytest.raises(InputError, match="another Arm object with the same joints"):
+        Planner(panda, pnskit.PNS(pnskit.load_robot("panda")))
+    with pytest.raises(InputError, match=r"made for another Arm than the planner's \(joints \['panda_joint1'"):
+        Planner(pnskit.load_robot("xarm7"), pnskit.PNS(panda))
+    with pytest.raises(InputTypeError, match="got the class PNS: pass PNS"):
+        Planner(arm, pnskit.PNS)
+
+
+def test_a_plan_executed_on_nothing_or_started_far_from_its_path_is_named(arm):
+    from pnskit.control import JointPath
+    from pnskit.plan.trajectory import Trajectory
+
+    N = 3
+    t = np.arange(N) * 1e-3
+    M = arm.placement(Q0)
+    plan = Trajectory(t=t, q=np.tile(Q0, (N, 1)), qdot=np.zeros((N, 8)), qddot=np.zeros((N, 8)), tau=t,
+                      target_position=np.tile(M.translation, (N, 1)), target_rotation=np.tile(M.rotation, (N, 1, 1)))
+    with pytest.raises(InputTypeError, match=r"plant must have reset\(q0\) and step"):
+        plan.execute(None)
+    path = JointPath(duration=0.05, arm=arm, q_start=Q0, q_end=Q0 + 0.01)
+    with pytest.warns(RuntimeWarning, match="q0 is 0.2 rad from the reference's first joint sample at SH"):
+        Planner(arm, pnskit.PNS(arm), monitor=None).run(Q0 + np.r_[0, 0, 0.2, 0, 0, 0, 0, 0], path)

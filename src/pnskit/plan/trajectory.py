@@ -336,6 +336,9 @@ class Trajectory(Reference):
 
         Returns the measured ``t``, ``q``, ``qdot``, ``effort`` (N, n) and ``saturated`` per sample,
         and ``error``: the largest |q_measured − q_planned| per sample [rad | m]."""
+        if not (callable(getattr(plant, "reset", None)) and callable(getattr(plant, "step", None))):
+            raise InputTypeError(f"plant must have reset(q0) and step(q_cmd, qdot_cmd, dt) methods (e.g. "
+                                 f"pnskit.sim.MujocoPlant(arm)), got {type(plant).__name__}")
         if len(self.t) < 2:
             raise InputError("a trajectory with one sample has nothing to execute")
         dt = self.dt

@@ -624,6 +624,24 @@ for _name, _slot in (*_FUSED_SLOTS.items(), ("_solution", _SOLUTION_SLOT)):
 
 _Solver = TypeVar("_Solver", bound="PNS")
 
+
+def _of_this_arm(term: Any, arm: Arm) -> Any:
+    """``term`` if it was made for ``arm`` as far as it says (its ``joint_names`` / ``indices``, or ``nq``): a
+    constraint or preference built for another arm was accepted and failed in a numpy broadcast when its rows
+    first fired (InputError naming the term and both arms' joints otherwise)."""
+    names = getattr(term, "joint_names", None)
+    label = getattr(term, "name", type(term).__name__)
+    own = tuple(arm.joint_names)
+    if isinstance(names, tuple) and names:
+        idx = getattr(term, "indices", None)
+        fits = set(names) <= set(own) and (idx is None or [own.index(n) for n in names] == list(np.asarray(idx)))
+        if not fits:
+            raise InputError(f"{label} was made for another arm (joints {list(names)}), not this one ({list(own)})")
+    nq = getattr(term, "nq", None)
+    if isinstance(nq, (int, np.integer)) and not isinstance(nq, bool) and nq != arm.nq:
+        raise InputError(f"{label} was made for an arm of {nq} joints, not this one of {arm.nq} ({list(own)})")
+    return term
+
 class PNS:
     r"""Inverse differential kinematics by Parameterization through Null Space.
 
@@ -720,8 +738,8 @@ class PNS:
         for name, given in (("constraints", constraints), ("preferences", preferences)):
             if isinstance(given, (str, bytes)) or not hasattr(given, "__iter__"):  # 5 raised "'int' is not iterable"
                 raise InputTypeError(f"{name} must be a list (or another iterable) of them, got {type(given).__name__}")
-        self.constraints: list[Constraint] = [as_constraint(c) for c in constraints]
-        self.preferences: list[Objective] = [as_objective(p) for p in preferences]
+        self.constraints: list[Constraint] = [as_constraint(_of_this_arm(c, arm)) for c in constraints]
+        self.preferences: list[Objective] = [as_objective(_of_this_arm(p, arm)) for p in preferences]
         flags = {"velocity_limits": velocity_limits, "acceleration_limits": acceleration_limits,
                  "position_limits": position_limits}
         if self.algorithm is StepAlgorithm.PAPER:
@@ -802,8 +820,8 @@ class PNS:
 
     def add(self, preferences: Iterable[Any] = (), constraints: Iterable[Any] = ()) -> None:
         """Append objectives and constraints (as the constructor's arguments) to the solver."""
-        self.preferences.extend(as_objective(p) for p in preferences)
-        self.constraints.extend(as_constraint(c) for c in constraints)
+        self.preferences.extend(as_objective(_of_this_arm(p, self.arm)) for p in preferences)
+        self.constraints.extend(as_constraint(_of_this_arm(c, self.arm)) for c in constraints)
 
     @classmethod
     def paper(cls: type[_Solver], arm: Arm, **kwargs: Any) -> _Solver:
