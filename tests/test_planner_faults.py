@@ -438,3 +438,26 @@ def test_the_stop_after_a_command_over_the_speed_limits_starts_inside_them():
     inside = np.array([0.5, -0.25])
     np.testing.assert_array_equal(braking_ramp(np.zeros(2), inside, DT, a, -np.ones(2), np.ones(2), velocity_limit=v)[1],
                                   braking_ramp(np.zeros(2), inside, DT, a, -np.ones(2), np.ones(2))[1])
+
+
+def test_a_baselines_fault_at_many_times_the_speed_limit_stops_inside_it():
+    """The probe's case: a PseudoInverse run (no envelope) driven past the speed limits by a fast line, its plant
+    failing mid-run: the stop is inside the speed limits from its first tick and brakes at the acceleration
+    limits after it (before: 19.6 s of ramp from this 39x command; the probe's case braked 15.6 s at up to 14.9x)."""
+    ur5 = pnskit.load_robot("ur5")
+    q0 = np.array([3.0836, -0.6182, 1.205, 3.2603, -3.681, -2.1124])  # the probe's seeded start (5700)
+    d = np.array([-0.4225, -0.583, -0.694])
+    M = ur5.placement(q0)
+    fast = StraightLine(duration=1.0, start=M, end=M.translation + 0.5 * d, gain=100.0)
+    plant = FaultyPlant(ur5.nq, "raise", 600)
+    log = Planner(ur5, pnskit.PseudoInverse(ur5), plant=plant).run(q0, fast)
+    assert log.outcome is RunOutcome.PLANT_FAULT
+    assert (np.abs(log.qdot[-1]) / ur5.velocity_limit).max() > 2.0  # the case: the last command far over them
+    V = np.asarray(log.stop_qdot_command)
+    assert len(V) and not V[-1].any()
+    assert (np.abs(V) <= ur5.velocity_limit * (1 + 1e-9)).all()
+    # no longer than a stop from the speed limits (from the 39x command: 19 646 ticks, 19.6 s, before)
+    assert len(V) <= int(np.ceil(np.max(ur5.velocity_limit / (ur5.acceleration_limit * DT))))
+    dV = np.abs(np.diff(V, axis=0)) / DT
+    over = ~((np.asarray(log.stop_q_command) > ur5.lower) & (np.asarray(log.stop_q_command) < ur5.upper)).all(axis=1)
+    assert (dV[~over[1:]] <= ur5.acceleration_limit * (1 + 1e-9)).all()  # clamped ticks aside (a joint out of range)
