@@ -134,9 +134,14 @@ def _twist_factor(xdot: np.ndarray, qdot_ref: Any = None) -> float:
     if type(qdot_ref) is np.ndarray and qdot_ref.dtype.kind == "f":
         f = min(f, _cap_factor(qdot_ref))
     return f
-#: Weight of a tracked joint velocity (``step(..., qdot_ref=…)``), × the mean of B²: far above the
-#: task's speed term (``step_qp.WEIGHT_SPEED``), so a reference's joint path is followed (time-scaled)
-#: rather than left for a faster null-space motion.
+#: Weight of a tracked joint velocity (``step(..., qdot_ref=…)``), × the mean of B²: 10⁴ above criterion (6)'s
+#: preferences (the force), so the joint path, not the force, decides the null-space motion. It is *below* the
+#: task's speed term (``step_qp.WEIGHT_SPEED`` = 10⁸ × b̄²(1 + reach)): where a row binds, the step keeps its
+#: speed by moving in the null space rather than slowing along the path. That lets feasible paths through the
+#: sphere's zones make progress; it is also what moves a planned trajectory's joints off its path near the map
+#: (docs/limitations.md). Measured 2026-12-25 with the tracking above the speed (10⁹–10¹⁰): 2 of 8 seeded xArm7
+#: plans left their path by more than 1 mm instead of 6, but 4 of the feasible-path tests with the avoidance
+#: layer stopped for good at a ratchet (``LATE``), and 10⁷, 10⁸, 10¹¹, 10¹² were no better on both at once.
 TRACK_WEIGHT = 1e4
 #: A control step whose task was relaxed and whose E twist leaves the commanded direction by more
 #: than this share of ‖ẋ‖ (plus an absolute 1e-9) reports :attr:`~.outcome.EnvelopeStage.LEAST_SQUARES`
