@@ -162,3 +162,26 @@ def test_other_commands_keep_the_python_prediction_and_bad_samples_are_named():
     assert pre._chain is not None
     with pytest.raises(InputError, match="not finite"):
         pre.scale(0.0, q0)
+
+
+def test_a_long_reference_keeps_a_window_of_samples_with_the_same_bounds():
+    """The reference's samples are kept in a window of 2(n + 1) grid rows that slides as τ advances, not for the
+    whole run: the bounds along a 60 s line are those of a preview that keeps every row, bit for bit."""
+    arm = pnskit.load_arm()
+    q0 = np.array([0.0, 0.3, 0.4, 0.5, -0.8, 0.6, 0.7, 0.2])
+    M = arm.placement(q0)
+    ref = StraightLine(start=M, end=M.translation + np.array([0.25, 0.1, -0.15]), duration=60.0, gain=20.0)
+    fid = arm.frame_id(arm.end_frame)
+    sliding = CartesianPreview(arm, ref, fid)
+    whole = CartesianPreview(arm, ref, fid)
+    grid = whole._grid
+    whole._P, whole._R, whole._X = np.zeros((grid, 3)), np.zeros((grid, 3, 3)), np.zeros((grid, 6))
+    whole._sampled = np.zeros(grid, dtype=bool)
+    assert len(sliding._sampled) == 2 * (sliding._n + 1) < grid
+    rng = np.random.default_rng(5103)
+    tau = 0.0
+    for _ in range(3000):
+        tau += float(rng.uniform(0.0, 0.02))  # faster than 1 kHz at s = 1: the window slides often
+        q = q0 + 0.05 * rng.normal(size=arm.nq)
+        assert sliding.scale(tau, q) == whole.scale(tau, q)
+    assert sliding._base > 0

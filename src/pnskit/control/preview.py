@@ -96,10 +96,10 @@ class CartesianPreview:
     the prediction is compiled (:mod:`pnskit.kernel.cartesian_preview`) and spread over the ticks: a
     prediction of n = ⌈H/h⌉ + 1 samples starts at the measured τ and q, advances ⌈n/``every``⌉ samples
     a tick, and when it ends its bounds replace the previous ones. The reference's target and twist are
-    sampled once per run on the grid g h (≤ its duration), when a prediction first needs them, and
-    interpolated to the prediction's times (:func:`~pnskit.kernel.cartesian_preview.rollout_into`). The
-    first tick predicts in full. Otherwise (another chain, another command) the prediction is Python's,
-    refreshed every ``every`` ticks."""
+    sampled once per run on the grid g h (≤ its duration), when a prediction first needs them (a window of
+    2(n + 1) grid rows is kept: τ only advances), and interpolated to the prediction's times
+    (:func:`~pnskit.kernel.cartesian_preview.rollout_into`). The first tick predicts in full. Otherwise
+    (another chain, another command) the prediction is Python's, refreshed every ``every`` ticks."""
 
     def __init__(self, arm: Arm, reference: Reference, fid: int, options: PreviewOptions | None = None) -> None:
         self.arm = arm
@@ -120,19 +120,20 @@ class CartesianPreview:
                 return J, M.translation.copy(), M.rotation.copy()
 
             self._kinematics = pinocchio
-        self._tau = np.zeros(0)  # the predicted samples' τ_j, s_b,j² and a_s (the Python prediction)
-        self._sb2 = np.zeros(0)
-        self._a_s = math.inf
+        self._table: tuple[float, int, np.ndarray, float] = (0.0, 0, np.zeros(0), math.inf)  # (τ₀, n, s_b², a_s)
         self._ticks = 0
         if self._chain is not None:
             h = o.spacing
             self._n = max(2, int(math.ceil(o.horizon / h)) + 1)
             self._per_tick = int(math.ceil(self._n / o.every))
-            grid = int(math.floor(reference.duration / h)) + 4  # grid times g h up to beyond the end
-            self._P = np.zeros((grid, 3))
-            self._R = np.zeros((grid, 3, 3))
-            self._X = np.zeros((grid, 6))
-            self._sampled = np.zeros(grid, dtype=bool)
+            self._grid = int(math.floor(reference.duration / h)) + 4  # grid times g h up to beyond the end
+            # the reference's samples kept: a window of grid rows from _base (τ only advances), not the whole run
+            size = min(self._grid, 2 * (self._n + 1))
+            self._base = 0
+            self._P = np.zeros((size, 3))
+            self._R = np.zeros((size, 3, 3))
+            self._X = np.zeros((size, 6))
+            self._sampled = np.zeros(size, dtype=bool)
             self._q = np.empty(arm.nq)
             self._qd = np.empty((self._n, arm.nq))
             self._lower = np.ascontiguousarray(arm.lower, dtype=float)
@@ -141,7 +142,6 @@ class CartesianPreview:
             self._len = 0
             self._done = 0
             self._alpha = self._tau0 = 0.0  # its start τ₀ = (g0 + α) h
-            self._table: tuple[float, int, np.ndarray, float] = (0.0, 0, np.zeros(0), math.inf)  # (τ₀, n, s_b², a_s)
 
     def scale(self, tau: float, q: np.ndarray) -> float:
         """The bound on the path speed at τ from the measured ``q``, in [0, 1] (class doc: compiled and spread
@@ -149,39 +149,40 @@ class CartesianPreview:
         if self._chain is None:
             if self._ticks % self.options.every == 0:
                 self._predict(tau, q)
-            self._ticks += 1
-            ahead = self._tau >= tau
-            if not ahead.any():
-                return 1.0
-            dtau = self._tau[ahead] - tau
-            b2 = self._sb2[ahead] + np.where(dtau > 0.0, 2.0 * self._a_s * dtau, 0.0)  # a_s may be ∞
-            return min(1.0, math.sqrt(float(b2.min())))
-        if self._done >= self._len:  # none running: start one here
-            self._start(tau, q)
-        self._advance(self._len if self._ticks == 0 else self._per_tick)
+        else:
+            if self._done >= self._len:  # none running: start one here
+                self._start(tau, q)
+            self._advance(self._len if self._ticks == 0 else self._per_tick)
         self._ticks += 1
         t0, n, sb2, a_s = self._table
         return bound_at(tau, t0, self.options.spacing, n, sb2, a_s)
 
     def _start(self, tau: float, q: np.ndarray) -> None:
         h = self.options.spacing
-        grid = len(self._sampled)
+        grid = self._grid
         g0 = min(max(int(math.floor(tau / h)), 0), grid - 3)
         self._alpha = min(max(tau / h - g0, 0.0), 1.0)  # τ = (g0 + α) h
         self._tau0 = (g0 + self._alpha) * h
         n = max(2, int(math.ceil(min(self.options.horizon, self.reference.duration - tau) / h)) + 1)  # to the end
         self._g0, self._len, self._done = g0, min(n, grid - 1 - g0), 0
         self._q[:] = q
+        size = len(self._sampled)
+        if g0 < self._base or g0 + self._len + 1 > self._base + size:  # slide the window to start at g0
+            keep = max(self._base + size - g0, 0) if g0 >= self._base else 0  # what it still holds
+            for a in (self._P, self._R, self._X, self._sampled):
+                a[:keep] = a[size - keep:].copy()
+            self._sampled[keep:] = False
+            self._base = g0
 
     def _advance(self, count: int) -> None:
         """``count`` more samples of the running prediction (its reference samples first); its table when done."""
         o = self.options
         count = min(count, self._len - self._done)
         lo, hi = self._g0 + self._done, self._g0 + self._done + count + 1  # each sample between two grid rows
-        if not self._sampled[lo:hi].all():
+        if not self._sampled[lo - self._base:hi - self._base].all():
             self._sample(lo, hi)
-        rollout_into(self._q, self._chain, self._P, self._R, self._X, self._g0, self._alpha, self._done, count,
-                     float(self.reference.gain), o.spacing, o.damping, self._lower, self._upper, self._qd)
+        rollout_into(self._q, self._chain, self._P, self._R, self._X, self._g0 - self._base, self._alpha, self._done,
+                     count, float(self.reference.gain), o.spacing, o.damping, self._lower, self._upper, self._qd)
         self._done += count
         if self._done == self._len:
             sb2 = np.full(self._len, math.inf)
@@ -190,20 +191,21 @@ class CartesianPreview:
 
     def _sample(self, lo: int, hi: int) -> None:
         """The reference's target and twist at the grid times g h, g ∈ [lo, hi), not sampled yet (clamped to
-        its duration)."""
+        its duration), into the window's rows g − base."""
         ref, h = self.reference, self.options.spacing
         for g in range(lo, hi):
-            if self._sampled[g]:
+            w = g - self._base
+            if self._sampled[w]:
                 continue
             t = min(g * h, ref.duration)
             p, R = ref.target(t)
-            self._P[g] = p
-            self._R[g] = R
-            self._X[g] = ref.twist(t)
-            if not (np.isfinite(self._P[g]).all() and np.isfinite(self._R[g]).all() and np.isfinite(self._X[g]).all()):
+            self._P[w] = p
+            self._R[w] = R
+            self._X[w] = ref.twist(t)
+            if not (np.isfinite(self._P[w]).all() and np.isfinite(self._R[w]).all() and np.isfinite(self._X[w]).all()):
                 raise InputError(f"the reference's target or twist at τ = {t:.4f} s is not finite (the Cartesian "
                                  "preview samples it ahead)")
-            self._sampled[g] = True
+            self._sampled[w] = True
 
     def _predict(self, tau0: float, q0: np.ndarray) -> None:
         """Predict the joint motion at full path speed over the horizon (module doc)."""
@@ -220,14 +222,6 @@ class CartesianPreview:
             lam = o.damping * float(s[0])
             qd[j] = V[:, : len(s)] @ ((U.T @ xd) * (s / (s * s + lam * lam)))
             q = np.clip(q + h * qd[j], arm.lower, arm.upper)
-        v, a = enforced_limit(arm.velocity_limit), enforced_limit(arm.acceleration_limit)  # unstated: none
-        speed = np.max(np.abs(qd) / v, axis=1)  # 1/s_v,j
-        qdd = np.abs(np.diff(qd, axis=0)) / h
-        accel = np.max(qdd / a, axis=1)  # 1/s_a,j², j < n − 1
-        need2 = speed[:-1] ** 2
-        need2 = np.maximum(need2, accel / (1.0 - o.braking))
-        with np.errstate(divide="ignore"):
-            self._sb2 = np.where(need2 > 0.0, 1.0 / np.where(need2 > 0.0, need2, 1.0), np.inf)
-        self._tau = taus[:-1]
-        top = float(np.max(np.abs(qd) / a))  # 1 / min_j,i a_i/|q̇_j,i|
-        self._a_s = math.inf if top == 0.0 else o.braking / top
+        sb2 = np.full(n, math.inf)
+        a_s = bound_table_into(qd, n, h, self._vlim, self._alim, o.braking, sb2)
+        self._table = (tau0, n - 1, sb2, a_s)
