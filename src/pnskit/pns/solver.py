@@ -647,6 +647,7 @@ def _of_this_arm(term: Any, arm: Arm) -> Any:
         raise InputError(f"{label} was made for an arm of {nq} joints, not this one of {arm.nq} ({list(own)})")
     return term
 
+
 class PNS:
     r"""Inverse differential kinematics by Parameterization through Null Space.
 
