@@ -88,6 +88,9 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
             "minimum of four; relaxation 3: the safety rows and the task relaxed (the tail)"),
     Section("bench_distance", "bench_distance.py", "Distance to the map and the conditioning gradient",
             "the control loop's query against the previous implementation, µs per call"),
+    Section("bench_map_tracking", "bench_map_tracking.py", "The tracked distance query against the query from q",
+            "every tick of seeded approach runs, each family at radius 0.5 rad: thread-CPU µs per query, and where "
+            "the two answers differ (farther: the rotation's delay; nearer: a foot point the query from q lost)"),
     Section("bench_planning", "bench_planning.py", "Planning a line of E on the map",
             "the 30 stored walking tasks: 3 s lines of E along which the pseudo-inverse walks into the map; success = "
             "E within 1 mm at every sample, σ_min/σ_max ≥ 5·10⁻³, no collision, the whole line"),

@@ -56,9 +56,14 @@ to 0.5 % / 8.5 % (WEπ) above at d ≤ 0.18 rad and up to 17 % at 0.2–0.6 rad.
 evaluation costs a few µs (≈ 5–80 evaluations of the closed form, every loop capped),
 and the pruning keeps most of them out of the loop: in the L2 scenario the W
 families are never evaluated (WT stays ≥ 0.75 rad from its singular values).
-Every answer is a function of q alone: nothing is carried from one query to the
-next but the Lipschitz skip's reference, which only skips queries whose full
-evaluation provably returns nothing.
+Every answer of the map's own queries is a function of q alone: nothing is carried from
+one query to the next but the Lipschitz skip's reference, which only skips queries whose
+full evaluation provably returns nothing. The one exception is the step's query
+(:meth:`SingularityDistance.query` with the step's state): there a SingularMap's families
+are *tracked* over the run (:func:`pnskit.kernel.tracked_distance_into`): each starts from
+its foot point of the previous step, and screens its other starts a few a step in
+rotation, at about a third of the cost; :meth:`SingularityDistance.forget` (the Planner's
+start of a run) clears what is carried.
 
 This module stacks the conditions of all branches of all manifolds into one
 matrix, so the nearest point over the whole map costs one matrix–vector
@@ -230,7 +235,19 @@ class SingularityDistance:
         self._empty_off.flags.writeable = False
         #: per member, its compiled single-configuration distance (``distance_into``) or None
         self._hot = [getattr(m, "distance_into", None) for m in manifolds]
+        #: per member, its tracked distance of the step's query (``tracked_distance_into``) or None, and its
+        #: part of ``_track``: what each carries from one step to the next (zeros: nothing; :meth:`forget`)
+        self._tracked = [getattr(m, "tracked_distance_into", None) for m in manifolds]
+        sizes = [int(m.track_size) if t is not None else 0 for m, t in zip(manifolds, self._tracked, strict=True)]
+        self._track = np.zeros(sum(sizes))
+        self._track_at = np.concatenate(([0], np.cumsum(sizes))).astype(np.int64)
         self._build_stack()
+
+    def forget(self) -> None:
+        """Clear what the step's query carries from one step to the next (the tracked families' foot
+        points): the next step's query starts from its configuration alone. The Planner calls it at the
+        start of every run, so that a run's result does not depend on the runs before it."""
+        self._track[:] = 0.0
 
     # ------------------------------------------------------------ fast path
     def _build_stack(self) -> None:
@@ -520,12 +537,13 @@ class SingularityDistance:
                                      RELATION_ITERS, 0.25, RELATION_REFINE, dm, idx, d, off, br)
         else:
             dm = _EMPTY_F
+        tracked = memo is not None and not nearest_only  # the step's query (the fused step's, too)
         for mi in self._py_slow:
             limit = min(radius, best) if nearest_only else radius
             row = self._lb_row.get(mi)
             if row is not None and not dm[row] < limit:
                 continue
-            dmi, omi, bmi = self._evaluate(mi, q, limit)[:3]
+            dmi, omi, bmi = self._evaluate(mi, q, limit, tracked)[:3]
             if nearest_only:
                 best = min(best, dmi)
             if dmi < radius:
@@ -539,13 +557,19 @@ class SingularityDistance:
             memo[key] = out
         return out
 
-    def _evaluate(self, mi: int, q: np.ndarray, limit: float) -> tuple:
+    def _evaluate(self, mi: int, q: np.ndarray, limit: float, tracked: bool = False) -> tuple:
         """Distance of one configuration to slow member ``mi``: (d, offset, branch[, limit]) — the
         limit is kept for members that stop early beyond it (``accepts_radius``). Members with a
-        compiled single-configuration entry (``distance_into``) are called through it."""
+        compiled single-configuration entry (``distance_into``) are called through it; with
+        ``tracked`` (the step's query) those that track it over a run through ``tracked_distance_into``."""
         m = self.manifolds[mi]
         hot = self._hot[mi]
         radius_aware = getattr(m, "accepts_radius", False)
+        track = self._tracked[mi]
+        if tracked and track is not None:
+            off = np.empty(self.nq)
+            d, b = track(q, limit, off, self._track[self._track_at[mi]:self._track_at[mi + 1]])
+            return (d, off, b, limit) if radius_aware else (d, off, b)
         if hot is not None:
             off = np.empty(self.nq)
             d, b = hot(q, limit, off)

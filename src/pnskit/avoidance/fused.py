@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..kernel.avoidance_step import LABEL_GUARD_ESCAPE, LABEL_GUARD_NO_DEEPER, LABEL_GUARD_SAFETY, buffer_sizes
+from ..kernel.rank_projection import TRACK_SCREENS
 from ..kernel.step import step_layout
 from ..singularity.complete import GN_ITERS as RELATION_ITERS
 from ..singularity.complete import REFINE as RELATION_REFINE
@@ -128,14 +129,15 @@ class FusedTerms:
     def _family_args(sd: SingularityDistance) -> tuple:
         fams = [(mi, sd.manifolds[mi]) for mi in sd._py_slow]
         chain = fams[0][1]._kin.chain if fams else np.zeros((1, 1))
-        meta = np.zeros((len(fams), 11), np.int64)
+        meta = np.zeros((len(fams), 12), np.int64)
         keep, rev, pins, combos, rel = [], [], [], [], []
         o = [0, 0, 0, 0]
         for f, (mi, fam) in enumerate(fams):
             n, P, R = len(fam._keep64), len(fam._pin64), len(fam._rel64)
             B = fam._combo_k.shape[0]
             row = sd._lb_row.get(mi)
-            meta[f] = (mi, -1 if row is None else row, o[0], n, o[1], P, o[2], B, o[3], R, fam.codim)
+            meta[f] = (mi, -1 if row is None else row, o[0], n, o[1], P, o[2], B, o[3], R, fam.codim,
+                       sd._track_at[mi])
             keep.append(fam._keep64)
             rev.append(np.asarray(fam._kin.revolute, bool))
             pins.append(fam._pin64)
@@ -148,7 +150,7 @@ class FusedTerms:
 
         return (_c(chain), cat(keep, np.int64), cat(rev, bool), cat(pins, np.int64), cat(combos, float),
                 cat(rel, np.int64), meta, int(PROJECT_ITERS), 0.25, int(REFINE), float(TANGENT_TOL),
-                float(SEED_RADIUS))
+                float(SEED_RADIUS), sd._track, int(TRACK_SCREENS))  # the track: the composed query's own buffer
 
     def _terms(self, dt: float, velocity_limit: np.ndarray) -> tuple:
         """The kernel's ``terms`` for a period ``dt`` (the sphere's cap radius and target depend on it)."""

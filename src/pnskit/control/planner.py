@@ -419,6 +419,7 @@ class Planner:
         fid = self.arm.frame_id(getattr(self.solver, "frame", None) or self.arm.end_frame)
         if self.plant is not None:
             q = self._reset_plant(q)
+        self._reset_solver()
         # q of the ideal plant unclipped is q + q̇ dt, tick after tick (_loop): kept as that rule
         rec = Recorder(n_rec, nq, min(6, nq), plant=self.plant is not None, store_qddot=self.record_every != 1,
                        path=log_path, dt=self.dt, every=self.record_every,
@@ -562,6 +563,14 @@ class Planner:
         bar = Progress(transient=True)
         bar.start()
         return bar, bar.add_task(f"planning ({self._solver_name()})", total=n_nominal)
+
+    def _reset_solver(self) -> None:
+        """Clear what the solver carries over from the run before (:meth:`PNS.reset <pnskit.pns.solver.PNS.reset>`:
+        the distance query's tracked foot points), where it has a ``reset()``: a run's log is a function of its
+        own inputs."""
+        reset = getattr(self.solver, "reset", None)
+        if callable(reset):
+            reset()
 
     def _loop(self, q: np.ndarray, fid: int, twist: TwistSource, reference: Reference | None, duration: float,
               n_nominal: int, n_max: int, rec: Recorder, bar, task,

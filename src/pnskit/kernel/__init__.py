@@ -65,7 +65,8 @@ Modules (one concern each; this package re-exports their public entries)
 * :mod:`.distance` — distances to a stacked map (:func:`stacked_distances`).
 * :mod:`.map_query` — the control loop's query of a whole map, stacked and wrist members (:func:`map_query_into`).
 * :mod:`.relations` — distances to the RTR⁶ wrist relations W0, W90, WE0, WEπ (:func:`relation_distance_into`).
-* :mod:`.rank_projection` — distances to a mapped family, σ_min(J) = 0 (:func:`rank_distance_into`).
+* :mod:`.rank_projection` — distances to a mapped family, σ_min(J) = 0 (:func:`rank_distance_into`; the control
+  loop's, tracked over a run: :func:`tracked_distance_into`).
 * :mod:`.sphere_rows` — the braking-aware safety sphere's radial rows of a step (:func:`sphere_rows_into`).
 * :mod:`.jacobian_derivative` — ∂J/∂q_k of a chain from J (:func:`jacobian_derivative_into`).
 * :mod:`.conditioning` — σ_min/σ_max of a chain's J and its gradient (:func:`sigma_ratio_gradient_into`).
@@ -91,7 +92,7 @@ from .linalg import singular_values, small_svd, svd_into
 from .map_query import map_query_into
 from .pns_core import critical_sigma, handle_singular_values, modify_singular_values, pns_core, pns_into
 from .qp import active_set_qp
-from .rank_projection import rank_distance_into
+from .rank_projection import rank_distance_into, track_size, tracked_distance_into
 from .relations import relation_distance_into
 from .sphere_rows import sphere_rows_into
 from .step import StepBuffer, chain_step_core, chain_step_into, pns_buffer_into, step_layout
@@ -117,6 +118,8 @@ __all__ = [
     "relation_distance_into",
     "map_query_into",
     "rank_distance_into",
+    "tracked_distance_into",
+    "track_size",
     "jacobian_derivative_into",
     "sigma_ratio_gradient_into",
     "ChainKernel",

@@ -33,7 +33,7 @@ from .conditioning import GUARD_NONE, GUARD_RATCHET_ESCAPE, GUARD_SAFETY, guard_
 from .control_step import FLAG_ACTIVE, FLAG_RELAXED, FLAG_YIELDED, control_step_into
 from .envelope import envelope_box_into
 from .map_query import map_query_into
-from .rank_projection import rank_distance_into
+from .rank_projection import tracked_distance_into
 from .repulsion import repulsion_into
 from .sphere_rows import ROW_SAFETY, ROW_SOFT, sphere_step_into
 from .step import _pns_buffer, buffer_size, buffer_views
@@ -49,7 +49,7 @@ STATUS_NOT_CLEAN = -10
 #: A status of :func:`avoidance_step_into`: the command overflowed (the composed step re-solves it scaled).
 STATUS_OVERFLOW = -11
 #: ``meta`` columns of a mapped family (:func:`avoidance_step_into`'s ``families``).
-F_MEMBER, F_LB_ROW, F_KEEP, F_N, F_PIN, F_P, F_COMBOS, F_B, F_REL, F_R, F_CODIM = range(11)
+F_MEMBER, F_LB_ROW, F_KEEP, F_N, F_PIN, F_P, F_COMBOS, F_B, F_REL, F_R, F_CODIM, F_TRACK = range(12)
 
 
 @njit(cache=True)
@@ -86,10 +86,12 @@ def _query(q, radius, query, families, dm, idx, d, off, br):
     distances, offsets q_sing − q and branches into ``idx``, ``d``, ``off``, ``br``; returns their
     number, or −1 where the Lipschitz bound of the last evaluation proves none is within ``radius``
     (nothing evaluated). ``query[-1]`` (nq + 2,) holds that evaluation's q, its smallest lower bound
-    and whether it exists (updated here)."""
+    and whether it exists (updated here). The mapped families are tracked over the run
+    (:func:`.rank_projection.tracked_distance_into`: ``families``' ``track`` buffer, the family's part from
+    its ``F_TRACK`` column, updated here; ``screens`` starts a query)."""
     (has_stack, C, v, S2, pad, row_member, n_fast, rel_int, rel_float, rel_rev, iters, max_step, refine,
      all_bounded, margin, ref) = query
-    (chain, keep, rev, pins, combos, rel, meta, p_iters, p_step, p_refine, p_tol, p_seed) = families
+    (chain, keep, rev, pins, combos, rel, meta, p_iters, p_step, p_refine, p_tol, p_seed, track, screens) = families
     nq = q.shape[0]
     if ref[nq + 1] > 0.5 and ref[nq] - radius > 0.0:
         s = 0.0
@@ -103,11 +105,6 @@ def _query(q, radius, query, families, dm, idx, d, off, br):
         k, _ = map_query_into(q, radius, False, C, v, S2, pad, row_member, n_fast, rel_int, rel_float, rel_rev,
                               iters, max_step, refine, dm, idx, d, off, br)
     if meta.shape[0]:
-        Q = q.reshape((1, nq))
-        rad = np.empty(1)
-        rad[0] = radius
-        dd = np.empty(1)
-        bb = np.empty(1, np.int64)
         for f in range(meta.shape[0]):
             row = meta[f, F_LB_ROW]
             if row >= 0 and not dm[row] < radius:
@@ -116,13 +113,15 @@ def _query(q, radius, query, families, dm, idx, d, off, br):
             po, P = meta[f, F_PIN], meta[f, F_P]
             co, B = meta[f, F_COMBOS], meta[f, F_B]
             ro, R = meta[f, F_REL], meta[f, F_R]
-            rank_distance_into(Q, rad, chain, keep[o:o + n], rev[o:o + n], pins[po:po + P],
-                               combos[co:co + B * P].reshape((B, P)), rel[ro:ro + R], meta[f, F_CODIM], p_iters,
-                               p_step, p_refine, p_tol, p_seed, -1, dd, off[k:k + 1], bb, np.empty((1, n)))
-            if dd[0] < radius:
+            to = meta[f, F_TRACK]
+            df, bf, _ = tracked_distance_into(q, radius, chain, keep[o:o + n], rev[o:o + n], pins[po:po + P],
+                                              combos[co:co + B * P].reshape((B, P)), rel[ro:ro + R],
+                                              meta[f, F_CODIM], p_iters, p_step, p_refine, p_tol, p_seed, screens,
+                                              track[to:to + nq + 1 + B * (n + 2)], off[k])  # rank_projection.track_size
+            if df < radius:
                 idx[k] = meta[f, F_MEMBER]
-                d[k] = dd[0]
-                br[k] = bb[0]
+                d[k] = df
+                br[k] = bf
                 k += 1
     for j in range(nq):
         ref[j] = q[j]

@@ -63,6 +63,21 @@ corrections then gained up to 0.3 ×), while 90 % of the others were at ≥ 1.00
 up to 13 evaluations, led back to the same point or to a farther one. Dropping them changed no distance
 of the measurement by more than 6.1e-10 rad (nor its misses, 1 of 976).
 
+**Tracking.** The control loop's query (:func:`tracked_distance_into`) is asked at a configuration a
+control period from the last one, and repeats there what the last query did. It carries over, per branch,
+the foot point X⁻ found at q⁻: where ‖q − q⁻‖ ≤ ``TRACK_REACH`` its projection starts at
+q + wrap(X⁻ − q⁻) (the last offset carried to q, already on the family to second order), the tangent
+corrections follow as above, and of the 2R + 1 starts (the 2R others and q itself) ``TRACK_SCREENS`` are
+screened a query, the next ones in a rotation, picks projected as above. The nearest foot point of a
+branch is carried on; a branch out of reach forgets its own, and a run starts from nothing
+(:meth:`pnskit.avoidance.SingularityDistance.forget`). Every answer is still the distance to a foot point
+on the family, an upper bound of the true one; a nearer part that only another start reaches is found
+within ⌈(2R + 1) / TRACK_SCREENS⌉ queries of the rotation instead of at once, and kept from then on
+where the query from q alone loses it again. Measured along the approach tasks of
+``approach_tasks(seed=0)`` (the Planner's runs at 1 kHz, each family queried at radius 0.5 on every tick,
+against :func:`rank_distance_into` on the same configurations; ``benchmarks/bench_map_tracking.py``):
+see that benchmark's table in the README.
+
 Cost is bounded: per projection and branch at most 2 (iters + 1) + refine evaluations of J + SVD (in
 practice 3–12). Per query (the count :func:`rank_distance_into` returns), p50 / p90 / max: on the
 measurement's 1 800 configurations (radius 0.35) 14 / 21 / 47 (14 / 22 / 61 before picks were
@@ -106,6 +121,11 @@ SEED_PROJECTIONS = 2
 #: ... and a pick is dropped before its tangent corrections where its Gauss–Newton foot point is not nearer
 #: than this × the nearest distance so far (module docstring, "Several starts": measured, not a bound).
 SEED_KEEP = 1.05
+#: The tracked query (:func:`tracked_distance_into`) carries a foot point over from a query at most this far
+#: from q [rad] (a control period's motion is ≤ 3 mrad at 1 kHz on the arms here; farther: a query from q alone) ...
+TRACK_REACH = 0.05
+#: ... and screens this many of the 2R + 1 starts per query, in rotation (module docstring, "Tracking").
+TRACK_SCREENS = 2
 #: Directions of D whose singular value is below this fraction of the largest are dropped (rounding).
 STEP_RCOND = 1e-8
 #: Gauss–Newton succeeds once σ_min ≤ this · σ_max ...
@@ -636,11 +656,27 @@ def _project(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_ste
     return ok
 
 
+@njit(cache=True, inline="always")
+def _seed_joint(k, nr):
+    """The related joint (index into ``rel``) start ``k`` of :func:`_other_starts` moves, −1 for q itself (k = 2R)."""
+    return k // 2 if k < 2 * nr else -1
+
+
+@njit(cache=True, inline="always")
+def _seed_step(k, nr, seed_radius):
+    """Start ``k``'s move along its joint [rad]: +ρ for even k, −ρ for odd k, 0 for q itself (k = 2R)."""
+    if k >= 2 * nr:
+        return 0.0
+    return seed_radius if k % 2 == 0 else -seed_radius
+
+
 @njit(cache=True)
 def _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine, tangent_tol,
-                  seed_radius, best, radius, lb, P, ws, hist, row):
+                  seed_radius, best, radius, lb, P, ws, hist, row, first=0, count=-1):
     """The multi-start search on branch ``b`` (module docstring, "Several starts"): the first-order
-    foot point (one Gauss–Newton step, uncapped) of each start q ± ``seed_radius`` e_r, then the
+    foot point (one Gauss–Newton step, uncapped) of each start q ± ``seed_radius`` e_r (starts 0 … 2R − 1:
+    2r + 0 is +, 2r + 1 is − along ``rel[r]``; start 2R is q itself, snapped; ``count`` of them from ``first``
+    on, cyclically over the 2R + 1; ``count`` < 0: the 2R others), then the
     whole projection from the SEED_PROJECTIONS starts whose first-order feet are nearest to q,
     of those nearer than SEED_GATE · ``best`` (the nearest distance so far) and than 2 ``radius``
     (as the first step's bail: a first-order foot beyond it is out of reach); a pick is dropped where
@@ -662,8 +698,10 @@ def _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, ma
     ev = np.empty((SEED_PROJECTIONS, 3))
     ev_step = np.empty((SEED_PROJECTIONS, step.shape[0]))
     ev_vd = np.empty((SEED_PROJECTIONS, Vd.shape[0], Vd.shape[1]))
-    for k in range(2 * nr):
-        _start(q, b, keep, pin_red, combos, rel, k // 2, seed_radius if k % 2 == 0 else -seed_radius, P)
+    n_starts = 2 * nr + 1
+    for kk in range(2 * nr if count < 0 else count):
+        k = (first + kk) % n_starts
+        _start(q, b, keep, pin_red, combos, rel, _seed_joint(k, nr), _seed_step(k, nr, seed_radius), P)
         smin, smax, kept = _newton(P, chain, rev, rel, codim, ws)
         if kept == 0:
             continue
@@ -700,7 +738,7 @@ def _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, ma
         step[:] = ev_step[j]
         Vd[:, :] = ev_vd[j]
         if _project(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, bail, refine, tangent_tol,
-                    X, ws, hist, k // 2, seed_radius if k % 2 == 0 else -seed_radius, ev[j, 0], ev[j, 1],
+                    X, ws, hist, _seed_joint(k, nr), _seed_step(k, nr, seed_radius), ev[j, 0], ev[j, 1],
                     int(ev[j, 2]), SEED_KEEP * min(best, out)):
             dist = _foot_distance(q, X, keep, rev, o)
             if dist < out:
@@ -818,6 +856,153 @@ def rank_distance_into(Q, radius, chain, keep, rev, pin_red, combos, rel, codim,
                                      tangent_tol, seed_radius, best, radius[i], lb[b], P, ws, hist, row)
                 best = _keep_nearer(dist, best, i, b, P, row, d, off, branch, foot)
     return ws[14][0]
+
+
+def track_size(nq: int, n_branches: int, n: int) -> int:
+    """Length of :func:`tracked_distance_into`'s ``track`` buffer for nq joints, a family of ``n_branches``
+    branches on n mapped joints: the last query's q and whether there is one, then per branch (whether it
+    holds a foot point, the next start of its rotation, the foot point)."""
+    return nq + 1 + n_branches * (n + 2)
+
+
+@njit(cache=True)
+def tracked_distance_into(q, radius, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine,
+                          tangent_tol, seed_radius, screens, track, off):
+    """The control loop's distance of one configuration ``q`` (nq,) to one mapped family, tracked from the
+    previous query of the same run (module docstring, "Tracking"); :func:`rank_distance_into`'s query of
+    that row (arguments as there) where ``track`` holds nothing near ``q``.
+
+    Per branch visited (as :func:`rank_distance_into`: by increasing pinned residual, until it reaches the
+    nearest distance so far or ``radius``), with a foot point X⁻ of the previous query at q⁻,
+    ‖q − q⁻‖ ≤ TRACK_REACH: the start q[keep] + wrap(X⁻ − q⁻[keep]) (the previous offset, carried to q;
+    pins snapped), Gauss–Newton onto the family, the tangent corrections toward q; then ``screens`` of the
+    2R + 1 starts of :func:`_other_starts` (q ± ρ e_r and q itself), the next ones of a rotation over
+    the run's queries, picked and projected as there (:func:`_tracked_branch`). A branch without one is
+    projected from q and screened in full (:func:`_cold_branch`). The nearest converged foot point of each
+    branch is kept in ``track`` (:func:`track_size`), a branch skipped or without one forgets its own, and
+    ``q`` becomes q⁻.
+
+    Writes ``off`` (nq,) = q_foot − q of the nearest; returns (d [rad], its branch, J + SVD evaluations):
+    d is the distance to a foot point on the family (an upper bound of the true distance, as
+    :func:`rank_distance_into`'s), inf where none converged.
+    """
+    nq = q.shape[0]
+    n = keep.shape[0]
+    nb = combos.shape[0]
+    nr = rel.shape[0]
+    ws = _workspace(n, nr)
+    hist = np.empty(max(iters, 1))
+    lb = np.empty(nb)
+    order = np.empty(nb, np.int64)
+    bufs = (np.empty(n), np.empty(n), np.empty(nq), np.empty(nq), np.empty(n))  # P, its branch's foot, rows, target
+    U = ws[3]
+    for r in range(6):  # the Gram evaluation's first start: the answer depends on q and track alone
+        U[r, 5] = 0.0
+    for c in range(nq):
+        off[c] = 0.0
+    near = track[nq] > 0.5 and _within_reach(q, track)
+    target = bufs[4]
+    for i in range(n):
+        target[i] = q[keep[i]]
+    _branch_order(q, keep, pin_red, combos, lb, order)
+    best = np.inf
+    branch = 0
+    for bi in range(nb):
+        b = order[bi]
+        o = nq + 1 + b * (n + 2)
+        lim = min(best, radius)
+        if lb[b] >= lim:
+            for bj in range(bi, nb):
+                track[nq + 1 + order[bj] * (n + 2)] = 0.0
+            break
+        d_b = np.inf
+        tracked = False
+        if near and track[o] > 0.5 and nr > 0:
+            tracked, d_b = _tracked_branch(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step,
+                                           refine, tangent_tol, seed_radius, screens, best, radius, lb[b], track, o,
+                                           ws, hist, bufs)
+        if not tracked:
+            d_b = _cold_branch(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine,
+                               tangent_tol, seed_radius, best, radius, lim, lb[b], ws, hist, bufs)
+            track[o + 1] = 0.0
+        track[o] = 1.0 if d_b < np.inf else 0.0
+        if d_b < np.inf:
+            track[o + 2:o + 2 + n] = bufs[1]
+        if d_b < best:
+            best = d_b
+            branch = b
+            off[:] = bufs[3]
+    for j in range(nq):
+        track[j] = q[j]
+    track[nq] = 1.0
+    return best, branch, ws[14][0]
+
+
+@njit(cache=True, inline="always")
+def _within_reach(q, track):
+    """‖q − q⁻‖ ≤ TRACK_REACH, q⁻ the first q.shape[0] entries of ``track``."""
+    acc = 0.0
+    for j in range(q.shape[0]):
+        e = q[j] - track[j]
+        acc += e * e
+    return math.sqrt(acc) <= TRACK_REACH
+
+
+@njit(cache=True)
+def _tracked_branch(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine, tangent_tol,
+                    seed_radius, screens, best, radius, lb, track, o, ws, hist, bufs):
+    """Branch ``b`` of :func:`tracked_distance_into` from its foot point carried in ``track[o + 2:]``: whether
+    the carried start converged onto the family, and the branch's nearest distance; its foot point and
+    offset in ``bufs``' second and fourth arrays. Advances the branch's rotation (``track[o + 1]``)."""
+    P, foot, row, row_b, target = bufs
+    n = keep.shape[0]
+    nq = q.shape[0]
+    for i in range(n):  # the previous offset carried to q
+        e = track[o + 2 + i] - track[keep[i]]
+        P[i] = q[keep[i]] + (wrap(e) if rev[i] else e)
+    for j in range(pin_red.shape[0]):
+        i = pin_red[j]
+        P[i] -= wrap(P[i] - combos[b, j])
+    ok, kept = _onto(P, chain, rev, rel, codim, iters, max_step, np.inf, ws, hist)
+    if not (ok and kept > 0):
+        return False, np.inf
+    if refine > 0:
+        _refine(P, target, chain, rev, rel, codim, iters, max_step, refine, tangent_tol, kept, ws, hist)
+    d_b = _foot_distance(q, P, keep, rev, row_b)
+    foot[:] = P
+    n_starts = 2 * rel.shape[0] + 1
+    first = int(track[o + 1])
+    dist = _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine, tangent_tol,
+                         seed_radius, min(best, d_b), radius, lb, P, ws, hist, row, first, min(screens, n_starts))
+    track[o + 1] = (first + screens) % n_starts
+    if dist < d_b:
+        d_b = dist
+        foot[:] = P
+        for c in range(nq):
+            row_b[c] = row[c]
+    return True, d_b
+
+
+@njit(cache=True)
+def _cold_branch(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine, tangent_tol,
+                 seed_radius, best, radius, lim, lb, ws, hist, bufs):
+    """Branch ``b`` of :func:`tracked_distance_into` from q alone, as :func:`rank_distance_into` visits it: its
+    nearest distance, the foot point and offset in ``bufs``' second and fourth arrays."""
+    P, foot, row, row_b, _ = bufs
+    d_b = np.inf
+    bail = 2.0 * lim if math.isfinite(lim) else np.inf
+    if _project(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, bail, refine, tangent_tol,
+                P, ws, hist):
+        d_b = _foot_distance(q, P, keep, rev, row_b)
+        foot[:] = P
+    if seed_radius > 0.0 and rel.shape[0] > 0:
+        dist = _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine,
+                             tangent_tol, seed_radius, min(best, d_b), radius, lb, P, ws, hist, row)
+        if dist < d_b:
+            d_b = dist
+            foot[:] = P
+            row_b[:] = row
+    return d_b
 
 
 @njit(cache=True, inline="always")

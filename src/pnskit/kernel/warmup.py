@@ -31,7 +31,7 @@ from .linalg import singular_values, small_svd, svd_into
 from .map_query import map_query_into
 from .nullspace_qp import solve_nullspace_basis_into, solve_nullspace_step
 from .pns_core import handle_singular_values, modify_singular_values, pns_core
-from .rank_projection import rank_distance_into
+from .rank_projection import rank_distance_into, track_size, tracked_distance_into
 from .ratio_bound import min_ratio_kinematics, ratio_at_least
 from .relations import relation_distance_into
 from .rotation import log3_row_major
@@ -195,7 +195,7 @@ def _warm_avoidance_step(ck: ChainKernel) -> None:
     query = (True, C, np.array([2.5]), np.ones((1, 1)), np.zeros((1, 1), i64), np.zeros(1, i64), 1,
              np.zeros((0, 15), i64), np.zeros((0, 11)), np.ones(m, np.bool_), 30, 0.25, 32, True, 1e-9, np.zeros(m + 2))
     families = (np.ascontiguousarray(ck.chain), np.zeros(0, i64), np.zeros(0, np.bool_), np.zeros(0, i64), np.zeros(0),
-                np.zeros(0, i64), np.zeros((0, 11), i64), 40, 0.25, 12, 1e-6, 0.3)
+                np.zeros(0, i64), np.zeros((0, 12), i64), 40, 0.25, 12, 1e-6, 0.3, np.zeros(0), 2)
     joints = np.array([1, 2], i64)
     sphere = (e.copy(), 0.3, 0.1, 0.9, 5.0, 0.5, 0.05, 0.2, True, 1.0, 0.1, 2.0, joints, np.ones(2), np.ones(2), M,
               1e-12)
@@ -300,6 +300,9 @@ def _warm_distances(ck: ChainKernel) -> None:
     rank_distance_into(Q, np.full(1, 0.3), ck.chain, np.arange(8, dtype=i64), np.ones(8, np.bool_),
                        np.array([0], i64), np.zeros((1, 1)), np.array([2, 3], i64), 1, 40, 0.25, 12, 1e-6, 0.3, -1,
                        d, off, b, np.empty((1, 8)))
+    tracked_distance_into(q, 0.3, ck.chain, np.arange(8, dtype=i64), np.ones(8, np.bool_), np.array([0], i64),
+                          np.zeros((1, 1)), np.array([2, 3], i64), 1, 40, 0.25, 12, 1e-6, 0.3, 2,
+                          np.zeros(track_size(8, 1, 8)), np.empty(8))
     rel_int = np.array([[1, 1, 0, 2, 3, 4, 5, 0, 1, 1, 1, 1, 2, 2, 6]], i64)
     out = (np.empty(2, i64), np.empty(2), np.empty((2, 8)), np.empty(2, i64))
     for nearest in (False, True):

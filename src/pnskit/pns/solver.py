@@ -1057,6 +1057,19 @@ class PNS:
             return None
         return (self._track_weight, tv if f == 1.0 else tv * f, tc, self._track_w)
 
+    def reset(self) -> None:
+        """Start a new run: forget what the steps carry from one to the next — the distance layer's tracked
+        foot points (:meth:`SingularityDistance.forget <pnskit.avoidance.SingularityDistance.forget>`), so
+        that the next step's distance query starts from its configuration alone. The Planner calls it at the
+        start of every run; a loop of one's own calls it where its run starts."""
+        seen: set[int] = set()
+        for term in (*self.preferences, *self.constraints):
+            distance = getattr(term, "distance", None)
+            forget = getattr(distance, "forget", None)
+            if callable(forget) and id(distance) not in seen:
+                seen.add(id(distance))
+                forget()
+
     def path_step(self, state: ArmState, path: tuple, sample: np.ndarray, qdot_prev: np.ndarray, dt: float,
                   scale_max: float) -> StepResult | None:
         """A control tick on a straight joint path in one compiled call (:mod:`pnskit.kernel.control_tick`): the

@@ -64,7 +64,8 @@ from scipy.linalg.lapack import dgesdd as _dgesdd
 
 from ..arm import Arm
 from ..errors import InputError, InputTypeError, PnskitError
-from ..kernel import rank_distance_into
+from ..kernel import rank_distance_into, track_size, tracked_distance_into
+from ..kernel.rank_projection import TRACK_SCREENS
 from .manifolds import angle_text, wrap_angle
 from .rank_condition import bilinear_dJ
 
@@ -421,6 +422,23 @@ class MapFamily:
                            self._pin64, self._combo_k, self._rel64, self.codim, PROJECT_ITERS, 0.25, REFINE,
                            TANGENT_TOL, SEED_RADIUS, -1, d, off.reshape(1, -1), br, np.empty((1, kin.n)))
         return float(d[0]), int(br[0])
+
+    @property
+    def track_size(self) -> int:
+        """Length of the buffer :meth:`tracked_distance_into` carries from one query to the next."""
+        return track_size(self.nq, self._combo_k.shape[0], self._kin.n)
+
+    def tracked_distance_into(self, q: np.ndarray, radius: float, off: np.ndarray, track: np.ndarray
+                              ) -> tuple[float, int]:
+        """:meth:`distance_into` tracked over a run (:func:`pnskit.kernel.tracked_distance_into`): the foot
+        points of the previous query, kept in ``track`` (:attr:`track_size`, float64, zeros at the start of a
+        run), start this one's near q; the other starts are screened :data:`TRACK_SCREENS` a query, in
+        rotation. Writes the offset into ``off`` (nq,), returns (d, branch)."""
+        kin = self._kin
+        d, b, _ = tracked_distance_into(q, float(radius), kin.chain, self._keep64, kin.revolute, self._pin64,
+                                        self._combo_k, self._rel64, self.codim, PROJECT_ITERS, 0.25, REFINE,
+                                        TANGENT_TOL, SEED_RADIUS, TRACK_SCREENS, track, off)
+        return float(d), int(b)
 
     def distance(self, Q, radius=np.inf) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(d, offset, branch)`` per row of ``Q`` (N, nq): d [rad], offset = q_foot − q (wrapped,
