@@ -65,18 +65,18 @@ of the measurement by more than 6.1e-10 rad (nor its misses, 1 of 976).
 
 **Tracking.** The control loop's query (:func:`tracked_distance_into`) is asked at a configuration a
 control period from the last one, and repeats there what the last query did. It carries over, per branch,
-the foot point X⁻ found at q⁻: where ‖q − q⁻‖ ≤ ``TRACK_REACH`` its projection starts at
-q + wrap(X⁻ − q⁻) (the last offset carried to q, already on the family to second order), the tangent
-corrections follow as above, and of the 2R + 1 starts (the 2R others and q itself) ``TRACK_SCREENS`` are
-screened a query, the next ones in a rotation, picks projected as above. The nearest foot point of a
-branch is carried on; a branch out of reach forgets its own, and a run starts from nothing
-(:meth:`pnskit.avoidance.SingularityDistance.forget`). Every answer is still the distance to a foot point
-on the family, an upper bound of the true one; a nearer part that only another start reaches is found
-within ⌈(2R + 1) / TRACK_SCREENS⌉ queries of the rotation instead of at once, and kept from then on
-where the query from q alone loses it again. Measured along the approach tasks of
-``approach_tasks(seed=0)`` (the Planner's runs at 1 kHz, each family queried at radius 0.5 on every tick,
-against :func:`rank_distance_into` on the same configurations; ``benchmarks/bench_map_tracking.py``):
-see that benchmark's table in the README.
+the foot point X⁻ found for a q⁻: where ‖q − q⁻‖ ≤ ``TRACK_REACH`` the branch's projection starts at
+q + wrap(X⁻ − q⁻) (that offset carried to q, on the family to second order), the tangent corrections
+follow as above, and of the 2R + 1 starts (the 2R others and q itself) ``TRACK_SCREENS`` are screened a
+query, the next ones in a rotation, picks projected as above. The nearest foot point of each branch
+visited is carried on with its q; a run starts from nothing
+(:meth:`pnskit.avoidance.SingularityDistance.forget`), and a branch with nothing within reach is
+projected from q alone. Every answer is still the distance to a foot point on the family, an upper bound
+of the true one; a nearer part that only another start reaches is found within ⌈(2R + 1) /
+TRACK_SCREENS⌉ queries of the rotation instead of at once, and kept from then on where the query from q
+alone loses it again. Measured along seeded approach runs against :func:`rank_distance_into` on the same
+configurations (cost, and where and how long the answers differ): ``benchmarks/bench_map_tracking.py``,
+its table in the README.
 
 Cost is bounded: per projection and branch at most 2 (iters + 1) + refine evaluations of J + SVD (in
 practice 3–12). Per query (the count :func:`rank_distance_into` returns), p50 / p90 / max: on the
@@ -860,9 +860,9 @@ def rank_distance_into(Q, radius, chain, keep, rev, pin_red, combos, rel, codim,
 
 def track_size(nq: int, n_branches: int, n: int) -> int:
     """Length of :func:`tracked_distance_into`'s ``track`` buffer for nq joints, a family of ``n_branches``
-    branches on n mapped joints: the last query's q and whether there is one, then per branch (whether it
-    holds a foot point, the next start of its rotation, the foot point)."""
-    return nq + 1 + n_branches * (n + 2)
+    branches on n mapped joints: per branch, whether it holds a foot point, the next start of its rotation,
+    the foot point (n) and the q it was found for (nq)."""
+    return n_branches * (n + nq + 2)
 
 
 @njit(cache=True)
@@ -873,14 +873,14 @@ def tracked_distance_into(q, radius, chain, keep, rev, pin_red, combos, rel, cod
     that row (arguments as there) where ``track`` holds nothing near ``q``.
 
     Per branch visited (as :func:`rank_distance_into`: by increasing pinned residual, until it reaches the
-    nearest distance so far or ``radius``), with a foot point X⁻ of the previous query at q⁻,
-    ‖q − q⁻‖ ≤ TRACK_REACH: the start q[keep] + wrap(X⁻ − q⁻[keep]) (the previous offset, carried to q;
-    pins snapped), Gauss–Newton onto the family, the tangent corrections toward q; then ``screens`` of the
-    2R + 1 starts of :func:`_other_starts` (q ± ρ e_r and q itself), the next ones of a rotation over
-    the run's queries, picked and projected as there (:func:`_tracked_branch`). A branch without one is
-    projected from q and screened in full (:func:`_cold_branch`). The nearest converged foot point of each
-    branch is kept in ``track`` (:func:`track_size`), a branch skipped or without one forgets its own, and
-    ``q`` becomes q⁻.
+    nearest distance so far or ``radius``), with a foot point X⁻ found for a q⁻ with ‖q − q⁻‖ ≤ TRACK_REACH:
+    the start q[keep] + wrap(X⁻ − q⁻[keep]) (that offset, carried to q; pins snapped), Gauss–Newton onto
+    the family, the tangent corrections toward q; then ``screens`` of the 2R + 1 starts of
+    :func:`_other_starts` (q ± ρ e_r and q itself), the next ones of a rotation over the run's queries,
+    picked and projected as there (:func:`_tracked_branch`). A branch without one is projected from q and
+    screened in full (:func:`_cold_branch`). The nearest converged foot point of each branch visited is
+    kept in ``track`` (:func:`track_size`) with its q (a branch visited without one forgets its own; a
+    branch not visited keeps what it had).
 
     Writes ``off`` (nq,) = q_foot − q of the nearest; returns (d [rad], its branch, J + SVD evaluations):
     d is the distance to a foot point on the family (an upper bound of the true distance, as
@@ -900,7 +900,6 @@ def tracked_distance_into(q, radius, chain, keep, rev, pin_red, combos, rel, cod
         U[r, 5] = 0.0
     for c in range(nq):
         off[c] = 0.0
-    near = track[nq] > 0.5 and _within_reach(q, track)
     target = bufs[4]
     for i in range(n):
         target[i] = q[keep[i]]
@@ -909,15 +908,13 @@ def tracked_distance_into(q, radius, chain, keep, rev, pin_red, combos, rel, cod
     branch = 0
     for bi in range(nb):
         b = order[bi]
-        o = nq + 1 + b * (n + 2)
+        o = b * (n + nq + 2)
         lim = min(best, radius)
         if lb[b] >= lim:
-            for bj in range(bi, nb):
-                track[nq + 1 + order[bj] * (n + 2)] = 0.0
             break
         d_b = np.inf
         tracked = False
-        if near and track[o] > 0.5 and nr > 0:
+        if track[o] > 0.5 and nr > 0 and _within_reach(q, track[o + 2 + n:o + 2 + n + nq]):
             tracked, d_b = _tracked_branch(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step,
                                            refine, tangent_tol, seed_radius, screens, best, radius, lb[b], track, o,
                                            ws, hist, bufs)
@@ -928,22 +925,20 @@ def tracked_distance_into(q, radius, chain, keep, rev, pin_red, combos, rel, cod
         track[o] = 1.0 if d_b < np.inf else 0.0
         if d_b < np.inf:
             track[o + 2:o + 2 + n] = bufs[1]
+            track[o + 2 + n:o + 2 + n + nq] = q
         if d_b < best:
             best = d_b
             branch = b
             off[:] = bufs[3]
-    for j in range(nq):
-        track[j] = q[j]
-    track[nq] = 1.0
     return best, branch, ws[14][0]
 
 
 @njit(cache=True, inline="always")
-def _within_reach(q, track):
-    """‖q − q⁻‖ ≤ TRACK_REACH, q⁻ the first q.shape[0] entries of ``track``."""
+def _within_reach(q, q_prev):
+    """‖q − q⁻‖ ≤ TRACK_REACH."""
     acc = 0.0
     for j in range(q.shape[0]):
-        e = q[j] - track[j]
+        e = q[j] - q_prev[j]
         acc += e * e
     return math.sqrt(acc) <= TRACK_REACH
 
@@ -957,8 +952,9 @@ def _tracked_branch(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, 
     P, foot, row, row_b, target = bufs
     n = keep.shape[0]
     nq = q.shape[0]
-    for i in range(n):  # the previous offset carried to q
-        e = track[o + 2 + i] - track[keep[i]]
+    q0 = o + 2 + n  # the q the carried foot point was found for
+    for i in range(n):  # its offset carried to q
+        e = track[o + 2 + i] - track[q0 + keep[i]]
         P[i] = q[keep[i]] + (wrap(e) if rev[i] else e)
     for j in range(pin_red.shape[0]):
         i = pin_red[j]
