@@ -11,7 +11,8 @@ Reported per arm and family: the thread-CPU time per query [µs] (p50/p99/max, t
 run left out: compilation), and how the two answers compare where either is finite: ticks where the tracked
 one is farther than the query from q by more than 1e-6 rad (and by how much at most, and for how many
 consecutive ticks at most: the rotation's delay), ticks where it is nearer (a foot point the query from q lost
-again) and by how much at most. Every tracked answer's foot point is checked on the family: σ_min/σ_max of
+again) and by how much at most, both where both found a foot point; and the ticks where only one of the two
+found one within the radius. Every tracked answer's foot point is checked on the family: σ_min/σ_max of
 numpy's SVD of Pinocchio's J at q + offset (the largest over the run is reported; a foot point is singular at
 ≤ 1e-10).
 
@@ -79,10 +80,12 @@ def compare(arm, family, configurations: list[np.ndarray]) -> dict:
             longest = max(longest, run)
     tc, tt = np.array(t_cold) / 1e3, np.array(t_tracked) / 1e3
     dc, dt = np.array(d_cold), np.array(d_tracked)
-    either = np.isfinite(dc) | np.isfinite(dt)
-    diff = np.where(either, np.nan_to_num(dt, posinf=1e9) - np.nan_to_num(dc, posinf=1e9), 0.0)
+    both = np.isfinite(dc) & np.isfinite(dt)
+    diff = np.where(both, dt - dc, 0.0)
     farther = diff > 1e-6
     nearer = diff < -1e-6
+    only_tracked = (dt < RADIUS) & ~(dc < RADIUS)  # within the radius for one of the two only
+    only_from_q = (dc < RADIUS) & ~(dt < RADIUS)
     def pct(x: np.ndarray, p: float) -> float:
         return round(float(np.percentile(x, p)), 1)
 
@@ -93,6 +96,7 @@ def compare(arm, family, configurations: list[np.ndarray]) -> dict:
         "farther_ticks": int(farther.sum()), "farther_max_rad": f"{diff[farther].max():.2e}" if farther.any() else "0",
         "farther_longest_ticks": longest,
         "nearer_ticks": int(nearer.sum()), "nearer_max_rad": f"{-diff[nearer].min():.2e}" if nearer.any() else "0",
+        "within_radius_tracked_only": int(only_tracked.sum()), "within_radius_from_q_only": int(only_from_q.sum()),
         "max_foot_ratio": f"{worst_ratio:.1e}",
     }
 
@@ -116,7 +120,8 @@ def main() -> None:
             print(row, flush=True)
     columns = ["arm", "family", "ticks", "within_radius", "from_q_p50_us", "from_q_p99_us", "from_q_max_us",
                "tracked_p50_us", "tracked_p99_us", "tracked_max_us", "farther_ticks", "farther_max_rad",
-               "farther_longest_ticks", "nearer_ticks", "nearer_max_rad", "max_foot_ratio"]
+               "farther_longest_ticks", "nearer_ticks", "nearer_max_rad", "within_radius_tracked_only",
+               "within_radius_from_q_only", "max_foot_ratio"]
     print(write_results("bench_map_tracking", rows,
                         f"The tracked distance query against the query from q alone, {args.tasks} approach tasks per "
                         f"arm at 1 kHz (seed {args.seed}), radius {RADIUS} rad, every tick", columns))
