@@ -245,6 +245,30 @@ class SafetySphere(Constraint):
         brake = braking_speed(d - self._target(dt), self._cap_a, dt)
         return max(self.escape_speed, brake) / math.sqrt(n)
 
+    def joint_speed_caps(self, Q, velocity_limit: np.ndarray, dt: float | None = None) -> np.ndarray:
+        """The speed cap along configurations: (N, nq) [rad/s], ``c(d(q))`` (:meth:`joint_cap`) on the map's
+        joints where the nearest family is within :meth:`cap_radius` (there the cap can bind), ``inf``
+        elsewhere and on the other joints (all ``inf`` without the cap). For a planner to time a path
+        inside what this sphere lets a step do (``pnskit.plan.plan_motion``'s ``speed_cap``).
+
+        Args:
+            Q: (N, nq) configurations.
+            velocity_limit: (nq,) the joints' speed limits (the cap's zone depends on them).
+            dt: the control period [s] the cap is evaluated at (None: continuous time).
+        """
+        Q = np.asarray(Q, dtype=float)
+        if Q.ndim != 2 or Q.shape[1] != self.distance.nq:
+            raise InputError(f"Q must have shape (N, {self.distance.nq}), got {Q.shape}")
+        caps = np.full(Q.shape, np.inf)
+        if not self.speed_cap or not len(self._map_joints):
+            return caps
+        radius = self.cap_radius(velocity_limit, dt)
+        for i, q in enumerate(Q):
+            _, d, _ = self.distance.query(q, radius)
+            if len(d):
+                caps[i, self._map_joints] = self.joint_cap(float(np.min(d)), dt)
+        return caps
+
     def cap_radius(self, velocity_limit: np.ndarray | None, dt: float | None) -> float:
         """Distance below which the cap can bind [rad]: where c(d)·√n falls below ‖v_M‖."""
         if not self.speed_cap:

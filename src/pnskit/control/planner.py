@@ -56,6 +56,7 @@ import threading
 import warnings
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -216,6 +217,20 @@ def _warn_far_start(reference: Reference | None, q: np.ndarray, arm: Arm) -> Non
         warnings.warn(f"q0 is {gap[worst]:.3g} {'m' if arm.joint_types[worst] == 'prismatic' else 'rad'} from the "
                       f"reference's first joint sample at {arm.joint_names[worst]} (more than {FAR_START:g}): the "
                       f"run starts off its path", RuntimeWarning, stacklevel=3)
+
+
+def _warn_uncapped_plan(reference: Reference | None, solver: Any) -> None:
+    """A plan timed at the limits without the speed cap (``MotionOptions(speed_cap=False)``, its default) run by
+    a solver whose terms cap the speed near the map (the avoiding PNS): where the cap binds, the controller
+    cannot slow along the plan and E leaves it. Said once, with the fix."""
+    info = getattr(reference, "info", None)
+    if not isinstance(info, dict) or info.get("speed_cap", True):
+        return
+    terms = (*getattr(solver, "constraints", ()), *getattr(solver, "preferences", ()))
+    if any(getattr(t, "speed_cap", False) and hasattr(t, "joint_speed_caps") for t in terms):
+        warnings.warn("this plan was timed without the avoiding controller's speed cap: where the cap binds near "
+                      "the map the controller cannot follow it (E leaves the path); plan with "
+                      "MotionOptions(speed_cap=True) to time it within the cap", RuntimeWarning, stacklevel=3)
 
 
 def _check_reported(state, nq: int) -> None:
@@ -402,6 +417,7 @@ class Planner:
         reference = twist if isinstance(twist, Reference) else None
         _check_reference_arm(reference, self.arm)
         _warn_far_start(reference, q, self.arm)
+        _warn_uncapped_plan(reference, self.solver)
         if reference is not None:  # its preview is tabulated now, not in a tick (JointPath: ~3 ms)
             reference.preview_scale(0.0, *self._limits)
         n_nominal = int(round(duration * self.rate)) + 1

@@ -44,13 +44,15 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from enum import Enum
 
 import numpy as np
 
 from ..arm import Arm
+from ..avoidance.defaults import terms
+from ..avoidance.sphere import SafetySphere
 from ..collision import Obstacle, as_obstacles
 from ..errors import InputError
 from ._options import MAX_SEED, MAX_TIME_LIMIT, check_shared_fields, checked_integer, checked_number, merged_options
@@ -124,6 +126,17 @@ class MotionOptions:
             0: refuse such endpoints).
         validity: the validity criteria (:class:`~pnskit.plan.validity.ValidityOptions`: σ floor,
             singularity criterion, map distance, clearance), shared with :func:`~pnskit.plan.plan_path`.
+        speed_cap: time the path inside the speed cap of the avoiding controller too
+            (``PNS(arm, avoid_singularities=True)``'s default safety sphere, at ``rate``: near the arm's map it
+            bounds the map's joints, :meth:`SafetySphere.joint_speed_caps
+            <pnskit.avoidance.SafetySphere.joint_speed_caps>`), so that controller can follow the plan
+            without slowing it: where the cap binds, a plan timed at the limits leaves no acceleration to slow
+            along the path, and E leaves it (a probe's 352 plans: 24 above 1 mm, up to 25 mm; all 24 within
+            0.48 mm timed with the cap). The price: slower plans wherever they pass near the map (crossing
+            pairs of the bundled arm: 2.8 × the rest-to-rest bound at the median instead of 1.5 ×) and the
+            distance query at the timing's grid points (6–147 ms a plan there). Default ``False``:
+            the speed and acceleration limits alone (the fastest plan; the bare controller's). An arm
+            without a map has no cap; the Planner warns when a solver with a cap runs a plan timed without.
     """
 
     planner: OMPLPlanner = OMPLPlanner.RRT_CONNECT
@@ -135,6 +148,7 @@ class MotionOptions:
     velocity_scale: float = 1.0
     acceleration_scale: float = 1.0
     escape_radius: float = DEFAULT_ESCAPE_RADIUS
+    speed_cap: bool = False
     validity: ValidityOptions = field(default_factory=ValidityOptions)
 
     def __post_init__(self) -> None:
@@ -143,6 +157,8 @@ class MotionOptions:
         object.__setattr__(self, "planner", OMPLPlanner(self.planner))
         if not isinstance(self.compiled_search, bool):
             raise InputError(f"compiled_search must be True or False, got {self.compiled_search!r}")
+        if not isinstance(self.speed_cap, bool):
+            raise InputError(f"speed_cap must be True or False, got {self.speed_cap!r}")
         object.__setattr__(self, "seed", checked_integer("seed", self.seed, 0, MAX_SEED))  # as PathOptions' seed
         what = f"a positive number of seconds (at most {MAX_TIME_LIMIT:g})"
         object.__setattr__(self, "time_limit", checked_number("time_limit", self.time_limit, what,
@@ -242,8 +258,10 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
     info["detour_time"] = time.perf_counter() - t0
     # valid waypoints lie in the limits to the checker's rounding (1e-9): inside them exactly for the timing
     waypoints = np.clip(waypoints, arm.lower, arm.upper)
+    cap = _controller_cap(arm, dt) if o.speed_cap else None
+    info["speed_cap"] = cap is not None
     try:
-        timed = _timed_path(waypoints, checker, resolution, v, a, dt, arm, info)
+        timed = _timed_path(waypoints, checker, resolution, v, a, dt, arm, info, cap)
     except TimingError as exc:  # not expected (every fallback ends at stops at waypoints): reported, not raised
         return _failure(arm, qs, checker, PlanStatus.TIMING, "timing", f"the path found could not be timed: {exc}",
                         info, started)
@@ -501,12 +519,23 @@ def _chord(W: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(W, axis=0), axis=1))])
 
 
+def _controller_cap(arm: Arm, dt: float) -> Callable[[np.ndarray], np.ndarray] | None:
+    """The default avoiding controller's speed cap along configurations (``MotionOptions.speed_cap``), or
+    None for an arm without a map."""
+    sphere = next((c for c in terms(arm).constraints if isinstance(c, SafetySphere)), None)
+    if sphere is None or not sphere.speed_cap:
+        return None
+    limit = arm.velocity_limit
+    return lambda Q: sphere.joint_speed_caps(Q, limit, dt)
+
+
 def _timed_path(W: np.ndarray, checker: ValidityChecker, resolution: float, v: np.ndarray, a: np.ndarray,
-                dt: float, arm: Arm, info: dict) -> Timed:
-    """Steps 4–5 of the module doc: a valid spline (or the polyline with stops), timed."""
+                dt: float, arm: Arm, info: dict, cap: Callable[[np.ndarray], np.ndarray] | None = None) -> Timed:
+    """Steps 4–5 of the module doc: a valid spline (or the polyline with stops), timed (within ``cap`` too:
+    ``MotionOptions.speed_cap``)."""
     t0 = time.perf_counter()
     try:
-        return _checked_timed_path(W, checker, resolution, v, a, dt, arm, info)
+        return _checked_timed_path(W, checker, resolution, v, a, dt, arm, info, cap)
     finally:
         info["timing_time"] = time.perf_counter() - t0 - info.get("verify_time", 0.0)
 
@@ -535,7 +564,8 @@ def _verified_polyline(W: np.ndarray, checker: ValidityChecker, resolution: floa
 
 
 def _checked_timed_path(W: np.ndarray, checker: ValidityChecker, resolution: float, v: np.ndarray, a: np.ndarray,
-                        dt: float, arm: Arm, info: dict) -> Timed:
+                        dt: float, arm: Arm, info: dict, cap: Callable[[np.ndarray], np.ndarray] | None = None
+                        ) -> Timed:
     W = _verified_polyline(_dedupe(W), checker, resolution)
     P = W
     step = min(resolution, MOTION_RESOLUTION) / 2  # a coarse search does not coarsen the spline's verification
@@ -557,7 +587,7 @@ def _checked_timed_path(W: np.ndarray, checker: ValidityChecker, resolution: flo
         info["spline_refinements"] = "fallback: stop at each waypoint"
         return _stop_at_waypoints(_dedupe(W), v, a, dt, arm)
     try:
-        return time_optimal(_chord(P), P, v, a, dt, arm.lower, arm.upper)
+        return time_optimal(_chord(P), P, v, a, dt, arm.lower, arm.upper, velocity_cap=cap)
     except TimingError:
         info["spline_refinements"] = "fallback: stop at each waypoint (timing failed)"
         return _stop_at_waypoints(_dedupe(W), v, a, dt, arm)

@@ -46,6 +46,7 @@ infeasible for a path inside the limits.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
 
@@ -278,7 +279,8 @@ TOPP_SOLVERS: tuple[str, ...] = tuple(x.value for x in ToppSolver)
 def _reachability(d1: np.ndarray, d2: np.ndarray, vl: np.ndarray, al: np.ndarray,
                   gridpoints: np.ndarray) -> np.ndarray | None:
     """ṡ at the grid points by the compiled TOPP-RA (:class:`ToppSolver`), or None where it finds no
-    parametrisation; ``d1``, ``d2``: q', q'' at the grid points, ``vl``, ``al`` (n,) > 0 the limits.
+    parametrisation; ``d1``, ``d2``: q', q'' at the grid points, ``vl`` (n,) or (grid points, n) and ``al``
+    (n,) > 0 the limits.
 
     The speed bound on x = ṡ² is minⱼ (vⱼ/|q'ⱼ|)² where q'ⱼ ≠ 0 (toppra's ``JointVelocityConstraint``)."""
     ap = np.abs(d1)
@@ -289,6 +291,15 @@ def _reachability(d1: np.ndarray, d2: np.ndarray, vl: np.ndarray, al: np.ndarray
     if reachability_into(d1, d2, np.ascontiguousarray(al), np.ascontiguousarray(xmax), np.diff(gridpoints), K, x):
         return None
     return np.sqrt(np.maximum(x, 0.0))
+
+
+def _grid_caps(velocity_cap: Callable[[np.ndarray], np.ndarray], qg: np.ndarray, n: int) -> np.ndarray:
+    """``velocity_cap`` at the grid points' configurations, checked: (G, n), positive or ``inf``."""
+    caps = np.asarray(velocity_cap(np.ascontiguousarray(qg)), dtype=float)
+    if caps.shape != (len(qg), n) or np.isnan(caps).any() or (caps <= 0.0).any():
+        raise InputError(f"velocity_cap must return ({len(qg)}, {n}) positive speeds (inf: none), got shape "
+                         f"{caps.shape}")
+    return caps
 
 
 #: TOPP-RA's constraint objects by their limits (:func:`_constraints`), at most :data:`_CONSTRAINTS_KEPT`.
@@ -317,7 +328,8 @@ def _constraints(vl: np.ndarray, al: np.ndarray) -> list:
 def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray, dt: float,
                  lower: np.ndarray | None = None, upper: np.ndarray | None = None, *,
                  safety: float = DEFAULT_SAFETY, attempts: int = 8, grid_step: float | None = None,
-                 bc_type: str = "not-a-knot", solver: ToppSolver | str = ToppSolver.COMPILED) -> Timed:
+                 bc_type: str = "not-a-knot", solver: ToppSolver | str = ToppSolver.COMPILED,
+                 velocity_cap: Callable[[np.ndarray], np.ndarray] | None = None) -> Timed:
     """Fastest rest-to-rest timing of the spline through ``(s, Q)`` (module doc).
 
     Args:
@@ -330,6 +342,11 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
             (:func:`knot_grid`).
         solver: :class:`ToppSolver` — the compiled passes (default) or the ``toppra`` package's
             ``TOPPRA`` (the reference: the same ṡ to ~10⁻⁷ relative, tests).
+        velocity_cap: ``Q (G, n) -> (G, n)`` speed limits [rad/s | m/s] that depend on the configuration
+            (``inf``: none), applied with v at TOPP-RA's grid points, f times as v (e.g.
+            :meth:`SafetySphere.joint_speed_caps <pnskit.avoidance.SafetySphere.joint_speed_caps>`: the
+            avoiding controller's speed cap near the map); compiled solver only. Not verified on the samples
+            (v and a are): between grid points the timing can exceed it by what the grid misses.
 
     Raises:
         TimingError: TOPP-RA failed, or no factor passed the envelope (the message has the ratios).
@@ -343,6 +360,8 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
     if solver not in TOPP_SOLVERS:
         raise InputError(f"unknown solver {solver!r}; valid: {', '.join(TOPP_SOLVERS)}")
     compiled = ToppSolver(solver) == ToppSolver.COMPILED
+    if velocity_cap is not None and not compiled:
+        raise InputError("velocity_cap needs the compiled solver (ToppSolver.COMPILED)")
     if compiled:
         from scipy.interpolate import CubicSpline
 
@@ -364,14 +383,17 @@ def time_optimal(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleratio
     last = (math.inf, math.inf)
     refined = 0
     derivatives = None
+    caps = None
     for _ in range(max(1, attempts)):
         vl = np.where(np.isfinite(v), v * factor, big)
         al = np.where(np.isfinite(a), a * factor, big)
         if compiled:
             if derivatives is None or len(derivatives[0]) != len(gridpoints):  # per grid
-                _, d1g, d2g = spline_values(path, gridpoints)
+                qg, d1g, d2g = spline_values(path, gridpoints)
                 derivatives = (np.ascontiguousarray(d1g), np.ascontiguousarray(d2g))
-            sd = _reachability(*derivatives, vl, al, gridpoints)
+                caps = None if velocity_cap is None else _grid_caps(velocity_cap, qg, len(v))
+            vg = vl if caps is None else np.minimum(vl, np.where(np.isfinite(caps), caps * factor, big))
+            sd = _reachability(*derivatives, vg, al, gridpoints)
         else:
             inst = algo.TOPPRA(_constraints(vl, al), path, gridpoints=gridpoints, parametrizer="ParametrizeConstAccel")
             _, sd, _, _ = inst.compute_parameterization(0.0, 0.0, return_data=True)
