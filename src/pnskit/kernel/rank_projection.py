@@ -68,12 +68,15 @@ control period from the last one, and repeats there what the last query did. It 
 the foot point X⁻ found for a q⁻: where ‖q − q⁻‖ ≤ ``TRACK_REACH`` the branch's projection starts at
 q + wrap(X⁻ − q⁻) (that offset carried to q, on the family to second order), the tangent corrections
 follow as above, and of the 2R + 1 starts (the 2R others and q itself) ``TRACK_SCREENS`` are screened a
-query, the next ones in a rotation, picks projected as above. The nearest foot point of each branch
-visited is carried on with its q; a run starts from nothing
+query, the next ones in a rotation, picks projected as above (a start whose pick was projected for nothing,
+not nearer, is left out of the rotation until q has moved ``FUTILE_REACH`` from where it was: the rotation
+came back to such starts every few steps and paid a projection for nothing again). The nearest foot point of
+each branch visited is carried on with its q; a run starts from nothing
 (:meth:`pnskit.avoidance.SingularityDistance.forget`), and a branch with nothing within reach is
 projected from q alone. Every answer is still the distance to a foot point on the family, an upper bound
 of the true one; a nearer part that only another start reaches is found within ⌈(2R + 1) /
-TRACK_SCREENS⌉ queries of the rotation instead of at once, and kept from then on where the query from q
+TRACK_SCREENS⌉ queries of the rotation instead of at once (or, where its start was projected for nothing
+just before, once q has moved FUTILE_REACH), and kept from then on where the query from q
 alone loses it again. Measured along seeded approach runs against :func:`rank_distance_into` on the same
 configurations (cost, and where and how long the answers differ): ``benchmarks/bench_map_tracking.py``,
 its table in the README.
@@ -124,8 +127,10 @@ SEED_KEEP = 1.05
 #: The tracked query (:func:`tracked_distance_into`) carries a foot point over from a query at most this far
 #: from q [rad] (a control period's motion is ≤ 3 mrad at 1 kHz on the arms here; farther: a query from q alone) ...
 TRACK_REACH = 0.05
-#: ... and screens this many of the 2R + 1 starts per query, in rotation (module docstring, "Tracking").
+#: ... and screens this many of the 2R + 1 starts per query, in rotation (module docstring, "Tracking"); a start
+#: whose pick was projected for nothing is not screened again until q has moved this far [rad].
 TRACK_SCREENS = 2
+FUTILE_REACH = 0.01
 #: Directions of D whose singular value is below this fraction of the largest are dropped (rounding).
 STEP_RCOND = 1e-8
 #: Gauss–Newton succeeds once σ_min ≤ this · σ_max ...
@@ -672,21 +677,24 @@ def _seed_step(k, nr, seed_radius):
 
 @njit(cache=True)
 def _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine, tangent_tol,
-                  seed_radius, best, radius, lb, P, ws, hist, row, first=0, count=-1):
+                  seed_radius, best, radius, lb, P, ws, hist, row, first=0, count=-1, skip=0):
     """The multi-start search on branch ``b`` (module docstring, "Several starts"): the first-order
     foot point (one Gauss–Newton step, uncapped) of each start q ± ``seed_radius`` e_r (starts 0 … 2R − 1:
     2r + 0 is +, 2r + 1 is − along ``rel[r]``; start 2R is q itself, snapped; ``count`` of them from ``first``
-    on, cyclically over the 2R + 1; ``count`` < 0: the 2R others), then the
+    on, cyclically over the 2R + 1; ``count`` < 0: the 2R others; the starts of bit mask ``skip`` not
+    screened), then the
     whole projection from the SEED_PROJECTIONS starts whose first-order feet are nearest to q,
     of those nearer than SEED_GATE · ``best`` (the nearest distance so far) and than 2 ``radius``
     (as the first step's bail: a first-order foot beyond it is out of reach); a pick is dropped where
     its Gauss–Newton foot is not nearer than SEED_KEEP × the nearest so far. Returns the nearest
     converged foot point's distance [rad] (inf if none), its foot point in ``P`` and its offset in
-    ``row``."""
+    ``row``, and the bit mask of the picks projected for nothing (dropped, not converged or not nearer than
+    ``best``)."""
     out = np.inf
+    futile = 0
     lim = min(best, radius)
     if lb >= lim:
-        return out
+        return out, futile
     gate = min(SEED_GATE * best, 2.0 * radius)
     n = keep.shape[0]
     nr = rel.shape[0]
@@ -701,6 +709,8 @@ def _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, ma
     n_starts = 2 * nr + 1
     for kk in range(2 * nr if count < 0 else count):
         k = (first + kk) % n_starts
+        if (skip >> k) & 1:
+            continue
         _start(q, b, keep, pin_red, combos, rel, _seed_joint(k, nr), _seed_step(k, nr, seed_radius), P)
         smin, smax, kept = _newton(P, chain, rev, rel, codim, ws)
         if kept == 0:
@@ -745,7 +755,11 @@ def _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, ma
                 out = dist
                 P[:] = X
                 row[:] = o
-    return out
+            if not dist < best:
+                futile |= 1 << k
+        else:
+            futile |= 1 << k  # projected for nothing
+    return out, futile
 
 
 @njit(cache=True)
@@ -852,7 +866,7 @@ def rank_distance_into(Q, radius, chain, keep, rev, pin_red, combos, rel, codim,
             if ok:
                 best = _keep_nearer(_foot_distance(q, P, keep, rev, row), best, i, b, P, row, d, off, branch, foot)
             if seed_radius > 0.0 and rel.shape[0] > 0:
-                dist = _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine,
+                dist, _ = _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine,
                                      tangent_tol, seed_radius, best, radius[i], lb[b], P, ws, hist, row)
                 best = _keep_nearer(dist, best, i, b, P, row, d, off, branch, foot)
     return ws[14][0]
@@ -861,8 +875,9 @@ def rank_distance_into(Q, radius, chain, keep, rev, pin_red, combos, rel, codim,
 def track_size(nq: int, n_branches: int, n: int) -> int:
     """Length of :func:`tracked_distance_into`'s ``track`` buffer for nq joints, a family of ``n_branches``
     branches on n mapped joints: per branch, whether it holds a foot point, the next start of its rotation,
-    the foot point (n) and the q it was found for (nq)."""
-    return n_branches * (n + nq + 2)
+    the foot point (n), the q it was found for (nq), the starts projected for nothing (a bit mask of the
+    2R + 1) and the q of the first of them (nq)."""
+    return n_branches * (n + 2 * nq + 3)
 
 
 @njit(cache=True)
@@ -908,7 +923,7 @@ def tracked_distance_into(q, radius, chain, keep, rev, pin_red, combos, rel, cod
     branch = 0
     for bi in range(nb):
         b = order[bi]
-        o = b * (n + nq + 2)
+        o = b * (n + 2 * nq + 3)
         lim = min(best, radius)
         if lb[b] >= lim:
             break
@@ -936,11 +951,17 @@ def tracked_distance_into(q, radius, chain, keep, rev, pin_red, combos, rel, cod
 @njit(cache=True, inline="always")
 def _within_reach(q, q_prev):
     """‖q − q⁻‖ ≤ TRACK_REACH."""
+    return _within(q, q_prev, TRACK_REACH)
+
+
+@njit(cache=True, inline="always")
+def _within(q, q_prev, reach):
+    """‖q − q⁻‖ ≤ reach."""
     acc = 0.0
     for j in range(q.shape[0]):
         e = q[j] - q_prev[j]
         acc += e * e
-    return math.sqrt(acc) <= TRACK_REACH
+    return math.sqrt(acc) <= reach
 
 
 @njit(cache=True)
@@ -948,7 +969,10 @@ def _tracked_branch(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, 
                     seed_radius, screens, best, radius, lb, track, o, ws, hist, bufs):
     """Branch ``b`` of :func:`tracked_distance_into` from its foot point carried in ``track[o + 2:]``: whether
     the carried start converged onto the family, and the branch's nearest distance; its foot point and
-    offset in ``bufs``' second and fourth arrays. Advances the branch's rotation (``track[o + 1]``)."""
+    offset in ``bufs``' second and fourth arrays. Advances the branch's rotation (``track[o + 1]``). The
+    starts whose picks were projected for nothing are not screened again until q has moved FUTILE_REACH from
+    where the first of them was (the rotation came back to each every ⌈(2R + 1)/screens⌉ steps and projected
+    it for nothing again: up to 22 evaluations a step on the Panda's F1)."""
     P, foot, row, row_b, target = bufs
     n = keep.shape[0]
     nq = q.shape[0]
@@ -968,9 +992,16 @@ def _tracked_branch(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, 
     foot[:] = P
     n_starts = 2 * rel.shape[0] + 1
     first = int(track[o + 1])
-    dist = _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine, tangent_tol,
-                         seed_radius, min(best, d_b), radius, lb, P, ws, hist, row, first, min(screens, n_starts))
+    fo = q0 + nq  # the starts projected for nothing (a bit mask) and where: not screened again near there
+    skip = int(track[fo]) if _within(q, track[fo + 1:fo + 1 + nq], FUTILE_REACH) else 0
+    dist, futile = _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine,
+                                 tangent_tol, seed_radius, min(best, d_b), radius, lb, P, ws, hist, row, first,
+                                 min(screens, n_starts), skip)
     track[o + 1] = (first + screens) % n_starts
+    if futile:
+        if not skip:  # the mask's q: where its first start was projected for nothing
+            track[fo + 1:fo + 1 + nq] = q
+        track[fo] = skip | futile
     if dist < d_b:
         d_b = dist
         foot[:] = P
@@ -992,7 +1023,7 @@ def _cold_branch(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max
         d_b = _foot_distance(q, P, keep, rev, row_b)
         foot[:] = P
     if seed_radius > 0.0 and rel.shape[0] > 0:
-        dist = _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine,
+        dist, _ = _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine,
                              tangent_tol, seed_radius, min(best, d_b), radius, lb, P, ws, hist, row)
         if dist < d_b:
             d_b = dist
