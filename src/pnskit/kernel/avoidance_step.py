@@ -117,7 +117,7 @@ def _query(q, radius, query, families, dm, idx, d, off, br):
             df, bf, _ = tracked_distance_into(q, radius, chain, keep[o:o + n], rev[o:o + n], pins[po:po + P],
                                               combos[co:co + B * P].reshape((B, P)), rel[ro:ro + R],
                                               meta[f, F_CODIM], p_iters, p_step, p_refine, p_tol, p_seed, screens,
-                                              track[to:to + B * (n + 2 * nq + 3)], off[k])  # rank_projection.track_size
+                                              track[to:], off[k])
             if df < radius:
                 idx[k] = meta[f, F_MEMBER]
                 d[k] = df

@@ -835,7 +835,7 @@ def rank_distance_into(Q, radius, chain, keep, rev, pin_red, combos, rel, codim,
     lb = np.empty(nb)
     order = np.empty(nb, np.int64)
     P = np.empty(n)
-    row = np.empty(off.shape[1])
+    bufs = (P, np.empty(n), np.empty(off.shape[1]), np.empty(off.shape[1]), np.empty(0))  # as _cold_branch's
     U = ws[3]
     for i in range(N):
         q = Q[i]
@@ -860,15 +860,9 @@ def rank_distance_into(Q, radius, chain, keep, rev, pin_red, combos, rel, codim,
             lim = min(best, radius[i])
             if lb[b] >= lim:
                 break
-            bail = 2.0 * lim if math.isfinite(lim) else np.inf
-            ok = _project(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, bail, refine,
-                          tangent_tol, P, ws, hist)
-            if ok:
-                best = _keep_nearer(_foot_distance(q, P, keep, rev, row), best, i, b, P, row, d, off, branch, foot)
-            if seed_radius > 0.0 and rel.shape[0] > 0:
-                dist, _ = _other_starts(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine,
-                                     tangent_tol, seed_radius, best, radius[i], lb[b], P, ws, hist, row)
-                best = _keep_nearer(dist, best, i, b, P, row, d, off, branch, foot)
+            d_b = _cold_branch(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine,
+                               tangent_tol, seed_radius, best, radius[i], lim, lb[b], ws, hist, bufs)
+            best = _keep_nearer(d_b, best, i, b, bufs[1], bufs[3], d, off, branch, foot)
     return ws[14][0]
 
 
@@ -929,7 +923,7 @@ def tracked_distance_into(q, radius, chain, keep, rev, pin_red, combos, rel, cod
             break
         d_b = np.inf
         tracked = False
-        if track[o] > 0.5 and nr > 0 and _within_reach(q, track[o + 2 + n:o + 2 + n + nq]):
+        if track[o] > 0.5 and nr > 0 and _within(q, track[o + 2 + n:o + 2 + n + nq], TRACK_REACH):
             tracked, d_b = _tracked_branch(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step,
                                            refine, tangent_tol, seed_radius, screens, best, radius, lb[b], track, o,
                                            ws, hist, bufs)
@@ -946,12 +940,6 @@ def tracked_distance_into(q, radius, chain, keep, rev, pin_red, combos, rel, cod
             branch = b
             off[:] = bufs[3]
     return best, branch, ws[14][0]
-
-
-@njit(cache=True, inline="always")
-def _within_reach(q, q_prev):
-    """‖q − q⁻‖ ≤ TRACK_REACH."""
-    return _within(q, q_prev, TRACK_REACH)
 
 
 @njit(cache=True, inline="always")
@@ -1013,8 +1001,9 @@ def _tracked_branch(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, 
 @njit(cache=True)
 def _cold_branch(q, b, chain, keep, rev, pin_red, combos, rel, codim, iters, max_step, refine, tangent_tol,
                  seed_radius, best, radius, lim, lb, ws, hist, bufs):
-    """Branch ``b`` of :func:`tracked_distance_into` from q alone, as :func:`rank_distance_into` visits it: its
-    nearest distance, the foot point and offset in ``bufs``' second and fourth arrays."""
+    """Branch ``b`` from q alone (:func:`rank_distance_into`'s visit of a branch, and :func:`tracked_distance_into`'s
+    without a carried foot point): its nearest distance, the foot point and offset in ``bufs``' second and
+    fourth arrays (the first and third: scratch)."""
     P, foot, row, row_b, _ = bufs
     d_b = np.inf
     bail = 2.0 * lim if math.isfinite(lim) else np.inf
