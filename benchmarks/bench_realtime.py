@@ -16,13 +16,24 @@ steps where the singularity layer works hardest. Per arm, the same tasks run thr
 A step's cost is the wall time from one control tick to the next (reference, kinematics, the
 solver, logging/integration: the whole loop body), measured with ``perf_counter_ns``; the first
 50 ticks of every run are left out (imports, first calls). Beside it the same interval in the
-thread's CPU time (``thread_time_ns``), for every method alike: on a shared machine the wall
-clock's tail is mostly the scheduler's (a preempted tick waits a time slice, ~4 ms), the CPU time's
-is the step's own. Reported per arm and method: p50,
+thread's CPU time (``thread_time_ns``), for every method alike: a tick preempted by another process
+waits a time slice (~4 ms) on the wall clock only. Reported per arm and method: p50,
 p90, p99 and max [µs] over all ticks of all tasks, and the pnskit/Pink ratios the issue asks for
 (p99 ≤ Pink's median, max ≤ 5× Pink's median). Also: the smallest distance to the map and
 σ_min/σ_max along the pnskit runs (numpy's SVD of Pinocchio's J), as a check that the runs were
-the hard ones. Results: ``results/bench_realtime.{json,md}``.
+the hard ones.
+
+The machine's own tail, measured beside them:
+
+* **constant work**: the compiled call of one recorded tick (the middle tick of the middle task) on copies of
+  the same inputs, and one Pink ``solve_ik`` at that task's middle configuration, each ``IDENTICAL_CALLS``
+  times (the rows "the same inputs"): what the p99 of work that does not vary is here;
+* **interruptions** (:func:`machine_gaps`, ``results/bench_realtime_machine``): a loop that only reads the
+  clock for 2 s before and after the runs; every gap over 5 µs is time the process did not run. In this VM
+  the thread's CPU clock counts those gaps too (the guest does not see the host's work), which is why the CPU
+  columns do not remove them.
+
+Results: ``results/bench_realtime.{json,md}``, ``results/bench_realtime_machine.{json,md}``.
 
 Usage: ``.venv/bin/python benchmarks/bench_realtime.py [--tasks 4] [--arms rtr6,panda,xarm7]``.
 Run it on a quiet machine: the percentiles are wall-clock.
@@ -31,6 +42,7 @@ Run it on a quiet machine: the percentiles are wall-clock.
 from __future__ import annotations
 
 import argparse
+import math
 import subprocess
 import time
 from pathlib import Path
@@ -183,6 +195,107 @@ def run_mink(arm, task, rate: float) -> tuple[np.ndarray, np.ndarray] | None:
     return np.diff(stamps)[WARMUP_TICKS:] / 1e3, np.diff(cpu)[WARMUP_TICKS:] / 1e3
 
 
+IDENTICAL_CALLS = 2000
+#: A gap of the clock-reading loop longer than this is an interruption of the process [µs].
+GAP_THRESHOLD_US = 5.0
+
+
+def machine_gaps(seconds: float = 2.0) -> dict:
+    """The interruptions this process sees on this machine: a loop that only reads ``perf_counter_ns`` for
+    ``seconds``, every gap between two readings over :data:`GAP_THRESHOLD_US` counted (the host's and the
+    kernel's work, invisible to the thread's CPU clock in a VM). Their rate, durations [µs], median period and
+    the share of the time they took."""
+    threshold = int(GAP_THRESHOLD_US * 1e3)
+    start = last = time.perf_counter_ns()
+    end = start + int(seconds * 1e9)
+    at: list[int] = []
+    length: list[int] = []
+    while last < end:
+        now = time.perf_counter_ns()
+        if now - last > threshold:
+            at.append(last)
+            length.append(now - last)
+        last = now
+    dur = np.array(length, dtype=float) / 1e3
+    total = (last - start) / 1e3
+    if not dur.size:
+        return {"per_s": 0.0, "p50": 0.0, "p90": 0.0, "p99": 0.0, "max": 0.0, "period": math.inf, "lost": 0.0}
+    return {"per_s": dur.size / (total * 1e-6), "p50": float(np.median(dur)), "p90": float(np.percentile(dur, 90)),
+            "p99": float(np.percentile(dur, 99)), "max": float(dur.max()),
+            "period": float(np.median(np.diff(at))) / 1e3 if len(at) > 1 else math.inf,
+            "lost": float(dur.sum() / total)}
+
+
+def _copied(a):
+    """A copy of a compiled call's argument (arrays and the tuples and lists that hold them)."""
+    if isinstance(a, np.ndarray):
+        return a.copy()
+    if isinstance(a, (tuple, list)):
+        return type(a)(_copied(x) for x in a)
+    return a
+
+
+def _timed_calls(fn, make_args, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Wall and thread-CPU time [µs] of ``fn(*make_args())`` ``n`` times, the arguments made (untimed) before
+    each call, after 50 untimed calls."""
+    wall, cpu = np.empty(n), np.empty(n)
+    for i in range(-WARMUP_TICKS, n):
+        a = make_args()
+        t0, c0 = time.perf_counter_ns(), time.thread_time_ns()
+        fn(*a)
+        c1, t1 = time.thread_time_ns(), time.perf_counter_ns()
+        if i >= 0:
+            wall[i], cpu[i] = (t1 - t0) / 1e3, (c1 - c0) / 1e3
+    return wall, cpu
+
+
+def identical_pnskit(arm, task, rate: float) -> tuple[np.ndarray, np.ndarray]:
+    """The machine's own tail on constant work: the compiled call of the run's middle tick
+    (``kernel.control_tick.joint_path_tick_into``, its arguments recorded) on copies of the same inputs."""
+    import pnskit
+    import pnskit.pns.solver as solver_module
+    from pnskit.control import Planner
+
+    original = solver_module.joint_path_tick_into
+    calls: list = []
+
+    def recorded(*a):
+        calls.append(_copied(a))
+        return original(*a)
+
+    solver_module.joint_path_tick_into = recorded
+    try:
+        Planner(arm, pnskit.PNS(arm, avoid_singularities=True), rate=rate, monitor=None).run(
+            task.q_start, task.reference(arm))
+    finally:
+        solver_module.joint_path_tick_into = original
+    if not calls:
+        raise RuntimeError("the Planner never called the one-call tick: nothing to replay")
+    middle = calls[len(calls) // 2]
+    return _timed_calls(original, lambda: _copied(middle), IDENTICAL_CALLS)
+
+
+def identical_pink(arm, task, rate: float) -> tuple[np.ndarray, np.ndarray]:
+    """Pink's ``solve_ik`` (as :func:`run_pink` calls it) at the task's middle configuration and target, the
+    same call ``IDENTICAL_CALLS`` times."""
+    import pink
+    from pink.limits import AccelerationLimit, ConfigurationLimit, VelocityLimit
+    from pink.tasks import FrameTask
+
+    model = arm.model
+    ref = task.reference(arm)
+    q = ref.joint_position(0.5 * ref.duration)
+    conf = pink.Configuration(model, model.createData(), np.array(q, dtype=float))
+    ftask = FrameTask(arm.end_frame, position_cost=1.0, orientation_cost=1.0)
+    dt = 1.0 / rate
+    ftask.set_target(ref.pose(0.5 * ref.duration + dt))
+    acc = AccelerationLimit(model, arm.acceleration_limit)
+    acc.set_last_integration(np.zeros(arm.nq), dt)
+    limits = [ConfigurationLimit(model), VelocityLimit(model), acc]
+    return _timed_calls(lambda: pink.solve_ik(conf, [ftask], dt, solver="proxqp", limits=limits), tuple,
+                        IDENTICAL_CALLS)
+
+
 def percentiles(t: np.ndarray, cpu: np.ndarray) -> dict:
     return {"p50": float(np.percentile(t, 50)), "p90": float(np.percentile(t, 90)),
             "p99": float(np.percentile(t, 99)), "max": float(t.max()), "ticks": int(t.size),
@@ -230,13 +343,14 @@ def main() -> None:
     from pnskit.kernel import warmup
 
     warmup()
+    gaps = [("before the runs", machine_gaps())]
     rows = []
     all_passes: dict[str, dict] = {}
     for name in args.arms.split(","):
         arm = load(name)
         sd = SingularityDistance(map_for_arm(arm), joint_names=arm.joint_names)
         tasks = approach_tasks(arm, sd, args.tasks, seed=args.seed)
-        passes: dict[str, list[dict]] = {"pnskit": [], "pink": [], "mink": []}
+        passes: dict[str, list[dict]] = {"pnskit": [], "pink": [], "mink": [], "pnskit_same": [], "pink_same": []}
         dmin, rmin = np.inf, np.inf
         for rep in range(args.repeats):
             ours, theirs, minks = [], [], []
@@ -254,7 +368,11 @@ def main() -> None:
                 peer = "" if m is None else f", mink p50 {np.percentile(m[0], 50):.0f} µs"
                 print(f"{name} pass {rep} task {i}: pnskit p99 {np.percentile(t, 99):.0f} µs, pink p50 "
                       f"{np.percentile(theirs[-1][0], 50):.0f} µs{peer}", flush=True)
-            for method, runs in (("pnskit", ours), ("pink", theirs), ("mink", minks)):
+            # the machine's tail on constant work: one tick's call, the same inputs again and again
+            same = tasks[len(tasks) // 2]
+            for method, runs in (("pnskit", ours), ("pink", theirs), ("mink", minks),
+                                 ("pnskit_same", [identical_pnskit(arm, same, args.rate)]),
+                                 ("pink_same", [identical_pink(arm, same, args.rate)])):
                 if runs:
                     passes[method].append(percentiles(np.concatenate([w for w, _ in runs]),
                                                       np.concatenate([c for _, c in runs])))
@@ -262,15 +380,20 @@ def main() -> None:
         peers = [("Pink (limits: q, v, a)", k)]
         if passes["mink"]:
             peers.append(("mink (limits: q, v)", _summary(passes["mink"])))
-        for method, st in (("pnskit PNS + avoidance", p), *peers):
+        times = f"the same inputs ×{IDENTICAL_CALLS}"
+        same = [(f"pnskit, one tick's compiled call, {times}", _summary(passes["pnskit_same"])),
+                (f"Pink, one solve_ik, {times}", _summary(passes["pink_same"]))]
+        first = len(rows)
+        for method, st in (("pnskit PNS + avoidance", p), *peers, *same):
             lo, hi = st["range"]["p99"]
             mlo, mhi = st["range"]["max"]
             rows.append({"arm": name, "method": method, "p50": f"{st['p50']:.0f}", "p90": f"{st['p90']:.0f}",
                          "p99": f"{st['p99']:.0f} ({lo:.0f}–{hi:.0f})", "max": f"{st['max']:.0f} ({mlo:.0f}–{mhi:.0f})",
+                         "p99 / p50": f"{st['p99'] / st['p50']:.2f}",
                          "CPU p50": f"{st['cpu_p50']:.0f}", "CPU p99": f"{st['cpu_p99']:.0f}",
                          "CPU max": f"{st['cpu_max']:.0f}", "ticks": st["ticks"]})
         all_passes[name] = passes
-        ours_row = rows[-1 - len(peers)]
+        ours_row = rows[first]
         ours_row["p99 / Pink p50"] = f"{p['p99'] / k['p50']:.2f}"
         ours_row["max / Pink p50"] = f"{p['max'] / k['p50']:.2f}"
         ours_row["CPU p99 / Pink CPU p50"] = f"{p['cpu_p99'] / k['cpu_p50']:.2f}"
@@ -280,15 +403,25 @@ def main() -> None:
         ours_row["min σ ratio"] = f"{rmin:.1e}"
         if not passes["mink"]:
             rows.append({"arm": name, "method": "mink", "p50": "not run (not installed)"})
+    gaps.append(("after the runs", machine_gaps()))
+    gap_rows = [{"when": when, "interruptions per s": f"{g['per_s']:.0f}", "median period [µs]": f"{g['period']:.0f}",
+                 "duration p50 [µs]": f"{g['p50']:.1f}", "p90": f"{g['p90']:.1f}", "p99": f"{g['p99']:.1f}",
+                 "max": f"{g['max']:.1f}", "time lost": f"{100 * g['lost']:.1f} %"} for when, g in gaps]
+    gap_md = write_results("bench_realtime_machine", gap_rows,
+                           f"The machine's interruptions: gaps over {GAP_THRESHOLD_US:g} µs in a loop that only reads "
+                           "the clock, 2 s before and after the runs",
+                           ["when", "interruptions per s", "median period [µs]", "duration p50 [µs]", "p90", "p99",
+                            "max", "time lost"], extra={"gaps": dict(gaps)})
+    print(gap_md)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
                             cwd=Path(__file__).parent).stdout.strip()
     md = write_results("bench_realtime", rows,
                        f"Cost of a control step near the map [µs per tick], {args.tasks} approach tasks per arm at "
                        f"{args.rate:g} Hz, the median of {args.repeats} passes (their range in brackets; goal: "
                        f"p99 ≤ Pink's p50, max ≤ 5× Pink's p50)",
-                       ["arm", "method", "p50", "p90", "p99", "max", "CPU p50", "CPU p99", "CPU max", "ticks",
-                        "p99 / Pink p50", "max / Pink p50", "CPU p99 / Pink CPU p50", "p99 / mink p50", "min d [rad]",
-                        "min σ ratio"],
+                       ["arm", "method", "p50", "p90", "p99", "max", "p99 / p50", "CPU p50", "CPU p99", "CPU max",
+                        "ticks", "p99 / Pink p50", "max / Pink p50", "CPU p99 / Pink CPU p50", "p99 / mink p50",
+                        "min d [rad]", "min σ ratio"],
                        extra={"commit": commit, "args": vars(args), "passes": all_passes})
     print(md)
 
