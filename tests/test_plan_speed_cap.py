@@ -85,3 +85,71 @@ def test_a_velocity_cap_is_checked(ur10):
     half = time_optimal(s, Q, v, a, 1e-3, velocity_cap=lambda X: np.tile(0.5 * v, (len(X), 1)))
     assert np.max(np.abs(half.qdot) / (0.5 * v)) <= 1.0 + 1e-6
     assert half.duration > full.duration
+
+
+# A Cartesian path (plan_path) on the UR10 from a start 0.41 rad from its map (a seeded probe's case): timed at
+# the limits alone, E leaves it by 1.5 mm where the cap binds; timed within the cap, the same controller keeps it.
+Q0_PATH = np.array([4.50104840739303, -2.82685854675813, -0.4589862715014652, 1.5748422584397037,
+                    -0.40970922138304466, -0.3072543659031508])
+DP_PATH = np.array([0.021143521861575653, -0.06422445133135003, -0.18639356472241375])
+DW_PATH = np.array([0.32388359519240434, -0.2093910180330105, -0.07045246207879531])
+
+
+def test_a_cartesian_path_timed_within_the_cap_is_kept(ur10):
+    import pinocchio as pin
+
+    from pnskit.plan import PathOptions, plan_path
+
+    M = ur10.placement(Q0_PATH)
+    poses = [M, pin.SE3(M.rotation @ pin.exp3(DW_PATH), M.translation + DP_PATH)]
+    fast = plan_path(ur10, Q0_PATH, poses, options=PathOptions(seed=137))
+    capped = plan_path(ur10, Q0_PATH, poses, options=PathOptions(seed=137, speed_cap=True))
+    assert fast.success and capped.success
+    assert not fast.info["speed_cap"] and capped.info["speed_cap"]
+    assert capped.duration > fast.duration
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        runs = [Planner(ur10, pnskit.PNS(ur10, avoid_singularities=True), monitor=None).run(Q0_PATH, t)
+                for t in (fast, capped)]
+    assert np.nanmax(runs[0].tracking_error) > 1e-3  # the cap binds: E leaves the path timed without it
+    assert np.nanmax(runs[1].tracking_error) <= 1e-3
+    assert runs[1].completed and runs[1].t[-1] <= capped.duration + 0.05
+    sphere = next(c for c in terms(ur10).constraints if isinstance(c, SafetySphere))
+    caps = sphere.joint_speed_caps(capped.q[::5], ur10.velocity_limit, 1e-3)
+    assert np.isfinite(caps).any()
+    assert np.max(np.abs(capped.qdot[::5]) / caps) <= 1.02
+    with pytest.warns(RuntimeWarning, match="speed_cap=True"):  # the default plan, run by the capped solver
+        Planner(ur10, pnskit.PNS(ur10, avoid_singularities=True), monitor=None).run(Q0_PATH, fast, 0.01)
+
+
+def test_path_options_check_speed_cap():
+    from pnskit.plan import PathOptions
+
+    with pytest.raises(InputError, match="speed_cap must be True or False"):
+        PathOptions(speed_cap="yes")
+
+
+def test_time_path_keeps_the_cap_in_its_conservative_fallback(ur10, monkeypatch):
+    from pnskit.plan import timing
+    from pnskit.plan.timing import TimingError, time_path
+
+    s = np.array([0.0, 1.0])
+    Q = np.vstack([QA, QA + 1.5])
+    v, a = ur10.velocity_limit, ur10.acceleration_limit
+    cap = np.linspace(0.3, 0.6, len(v)) * v
+
+    def half(X):
+        return np.tile(cap, (len(X), 1))
+
+    with pytest.raises(InputError, match="compiled solver"):
+        time_path(s, Q, v, a, 1e-3, solver="toppra", velocity_cap=half)
+    free = time_path(s, Q, v, a, 1e-3)
+    assert np.max(np.abs(free.qdot) / cap) > 1.2  # the cap matters on this motion
+
+    def fails(*args, **kwargs):
+        raise TimingError("forced")
+
+    monkeypatch.setattr(timing, "time_optimal", fails)  # TOPP-RA fails: the conservative trapezoid times it
+    slow = time_path(s, Q, v, a, 1e-3, velocity_cap=half)
+    assert slow.method.startswith("conservative")
+    assert np.max(np.abs(slow.qdot) / cap) <= 1.0 + 1e-9

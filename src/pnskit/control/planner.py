@@ -220,17 +220,17 @@ def _warn_far_start(reference: Reference | None, q: np.ndarray, arm: Arm) -> Non
 
 
 def _warn_uncapped_plan(reference: Reference | None, solver: Any) -> None:
-    """A plan timed at the limits without the speed cap (``MotionOptions(speed_cap=False)``, its default) run by
-    a solver whose terms cap the speed near the map (the avoiding PNS): where the cap binds, the controller
-    cannot slow along the plan and E leaves it. Said once, with the fix."""
+    """A plan timed at the limits without the speed cap (``speed_cap=False`` of ``MotionOptions`` or
+    ``PathOptions``, their default) run by a solver whose terms cap the speed near the map (the avoiding PNS):
+    where the cap binds, the controller cannot slow along the plan and E leaves it. Said once, with the fix."""
     info = getattr(reference, "info", None)
     if not isinstance(info, dict) or info.get("speed_cap", True):
         return
     terms = (*getattr(solver, "constraints", ()), *getattr(solver, "preferences", ()))
     if any(getattr(t, "speed_cap", False) and hasattr(t, "joint_speed_caps") for t in terms):
         warnings.warn("this plan was timed without the avoiding controller's speed cap: where the cap binds near "
-                      "the map the controller cannot follow it (E leaves the path); plan with "
-                      "MotionOptions(speed_cap=True) to time it within the cap", RuntimeWarning, stacklevel=3)
+                      "the map the controller cannot follow it (E leaves the path); plan with speed_cap=True "
+                      "(MotionOptions or PathOptions) to time it within the cap", RuntimeWarning, stacklevel=3)
 
 
 def _check_reported(state, nq: int) -> None:

@@ -56,7 +56,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
@@ -69,6 +69,7 @@ from ._options import MAX_SEED, check_shared_fields, checked_integer, checked_nu
 from .escape import DEFAULT_ESCAPE_RADIUS, Escape, self_motion_escapes
 from .ik import BatchIK, rotation_log
 from .path import CartesianPath
+from .speed_cap import controller_speed_cap
 from .timing import Timed, TimingError, time_path
 from .trajectory import PlanStatus, Trajectory
 from .validity import COLLISION, LIMIT, MOTION_RESOLUTION, RATIO_MARGIN, SINGULARITY, ValidityChecker, ValidityOptions
@@ -120,6 +121,10 @@ class PathOptions:
             (:func:`~pnskit.plan.escape.self_motion_escapes`; ≥ 0; 0: refuse such a ``q0``).
         validity: the validity criteria (:class:`~pnskit.plan.validity.ValidityOptions`), shared with
             :func:`~pnskit.plan.plan_motion`.
+        speed_cap: time the path (and a start's self-motion escape) inside the avoiding controller's speed cap
+            too, as :class:`~pnskit.plan.MotionOptions`' ``speed_cap`` (:mod:`~pnskit.plan.speed_cap`): slower
+            near the map, followed there by ``PNS(arm, avoid_singularities=True)`` without leaving the path.
+            Default ``False``: the speed and acceleration limits alone.
     """
 
     step_length: float = 0.01
@@ -139,8 +144,12 @@ class PathOptions:
     acceleration_scale: float = 1.0
     escape_radius: float = DEFAULT_ESCAPE_RADIUS
     validity: ValidityOptions = field(default_factory=ValidityOptions)
+    speed_cap: bool = False
 
     def __post_init__(self) -> None:
+        if not isinstance(self.speed_cap, bool):
+            raise InputError(f"speed_cap must be True or False, got {self.speed_cap!r}")
+
         def positive(x: float) -> bool:
             return x > 0
 
@@ -205,6 +214,8 @@ class _Search:
         self.v = np.where(np.isfinite(arm.velocity_limit) & (arm.velocity_limit > 0), arm.velocity_limit, 1.0)
         self.floor = RATIO_MARGIN * checker.ratio_min
         self.r = arm.nq - 6
+        #: the avoiding controller's speed cap the timing keeps (``PathOptions.speed_cap``), or None
+        self.speed_cap = controller_speed_cap(arm, 1.0 / opts.rate) if opts.speed_cap else None
 
     # --------------------------------------------------------------- helpers
     def _directions(self) -> np.ndarray:
@@ -546,7 +557,7 @@ def plan_path(arm: Arm, q0, path, obstacles: Obstacle | Iterable[Obstacle] = (),
     q_start = _check_start(arm, q0, cpath, checker, opts)
     search = _Search(arm, cpath, checker, opts, np.random.default_rng(seed))
     info: dict = {"seed": seed, "ratio_min": checker.ratio_min, "clearance": checker.clearance,
-                  "path_duration": cpath.duration, "options": opts.as_dict()}
+                  "path_duration": cpath.duration, "options": opts.as_dict(), "speed_cap": search.speed_cap is not None}
     if q_start is not None:
         why = checker.describe(q_start)
         in_contact = checker.collision is not None and checker.collision.in_collision(q_start, 0.0)
@@ -598,7 +609,7 @@ def _escaped(arm: Arm, search: _Search, esc: Escape, main: Trajectory, rate: flo
     chord = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(esc.q, axis=0), axis=1))])
     try:
         part = time_path(chord, esc.q, arm.velocity_limit * vs, arm.acceleration_limit * as_, dt, arm.lower,
-                         arm.upper)
+                         arm.upper, velocity_cap=search.speed_cap)
     except TimingError:
         return None
     part_q = part.q.copy()
@@ -770,7 +781,7 @@ def _verified_timing(arm: Arm, search: _Search, tau: np.ndarray, Q: np.ndarray, 
     """TOPP-RA, then the pose error at every control sample; where it exceeds the tolerances, IK samples
     are added at those path parameters and the path is timed again (``rounds`` times at most)."""
     o = search.opts
-    timed = _time(arm, tau, Q, dt, vs, as_)
+    timed = _time(arm, tau, Q, dt, vs, as_, search.speed_cap)
     for _ in range(rounds):
         if timed is None or len(timed.t) < 2 or not check_pose:
             break
@@ -796,7 +807,7 @@ def _verified_timing(arm: Arm, search: _Search, tau: np.ndarray, Q: np.ndarray, 
         Q = np.vstack([Q, res.q[ok]])
         order = np.argsort(tau, kind="stable")
         tau, Q = tau[order], Q[order]
-        timed = _time(arm, tau, Q, dt, vs, as_)
+        timed = _time(arm, tau, Q, dt, vs, as_, search.speed_cap)
     return timed, tau, Q
 
 
@@ -823,10 +834,12 @@ def _sample_problem(search: _Search, timed: Timed, poses) -> tuple[int, str] | N
     return first
 
 
-def _time(arm: Arm, tau: np.ndarray, Q: np.ndarray, dt: float, vs: float, as_: float) -> Timed | None:
+def _time(arm: Arm, tau: np.ndarray, Q: np.ndarray, dt: float, vs: float, as_: float,
+          cap: Callable[[np.ndarray], np.ndarray] | None = None) -> Timed | None:
     if len(tau) < 2 or np.abs(Q[-1] - Q[0]).max() < 1e-12 and np.abs(np.diff(Q, axis=0)).max() < 1e-12:
         return Timed.at_rest(Q[0], tau[0])
     try:
-        return time_path(tau, Q, arm.velocity_limit * vs, arm.acceleration_limit * as_, dt, arm.lower, arm.upper)
+        return time_path(tau, Q, arm.velocity_limit * vs, arm.acceleration_limit * as_, dt, arm.lower, arm.upper,
+                         velocity_cap=cap)
     except TimingError:  # only a path outside the joint limits has no timing at all
         return None

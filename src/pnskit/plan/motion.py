@@ -51,14 +51,13 @@ from enum import Enum
 import numpy as np
 
 from ..arm import Arm
-from ..avoidance.defaults import terms
-from ..avoidance.sphere import SafetySphere
 from ..collision import Obstacle, as_obstacles
 from ..errors import InputError
 from ._options import MAX_SEED, MAX_TIME_LIMIT, check_shared_fields, checked_integer, checked_number, merged_options
 from .detour import faster_detour
 from .escape import DEFAULT_ESCAPE_RADIUS, bent_escapes, escapes
 from .shorten import shortened
+from .speed_cap import controller_speed_cap
 from .sphere_model import EDGE_PLANNERS, compiled_validity
 from .timing import Timed, TimingError, spline_values, time_optimal, time_path
 from .trajectory import PlanStatus, Trajectory
@@ -258,7 +257,7 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
     info["detour_time"] = time.perf_counter() - t0
     # valid waypoints lie in the limits to the checker's rounding (1e-9): inside them exactly for the timing
     waypoints = np.clip(waypoints, arm.lower, arm.upper)
-    cap = _controller_cap(arm, dt) if o.speed_cap else None
+    cap = controller_speed_cap(arm, dt) if o.speed_cap else None
     info["speed_cap"] = cap is not None
     try:
         timed = _timed_path(waypoints, checker, resolution, v, a, dt, arm, info, cap)
@@ -269,10 +268,10 @@ def plan_motion(arm: Arm, q_start, q_goal, obstacles: Obstacle | Iterable[Obstac
         return _failure(arm, qs, checker, PlanStatus.COLLISION, "invalid between motion checks", str(exc), info,
                         started)
     if esc_s is not None or esc_g is not None:  # the escapes, each chord timed rest to rest (a straight segment)
-        parts = [] if esc_s is None else _chords_timed(esc_s.vertices, v, a, dt, arm)
+        parts = [] if esc_s is None else _chords_timed(esc_s.vertices, v, a, dt, arm, cap)
         parts.append(timed)
         if esc_g is not None:
-            parts += _chords_timed(esc_g.vertices[::-1], v, a, dt, arm)
+            parts += _chords_timed(esc_g.vertices[::-1], v, a, dt, arm, cap)
         timed = _concatenated(parts)
         waypoints = np.vstack(([] if esc_s is None else [esc_s.vertices[:-1]]) + [waypoints]
                               + ([] if esc_g is None else [esc_g.vertices[::-1][1:]]))
@@ -406,14 +405,17 @@ def _unseparated(checker: ValidityChecker, qs: np.ndarray, qg: np.ndarray, start
     return (keep_s, keep_g), ""
 
 
-def _segment(q0: np.ndarray, q1: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float, arm: Arm) -> Timed:
-    return time_path(np.array([0.0, 1.0]), np.vstack([q0, q1]), v, a, dt, arm.lower, arm.upper)
+def _segment(q0: np.ndarray, q1: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float, arm: Arm,
+             cap: Callable[[np.ndarray], np.ndarray] | None = None) -> Timed:
+    return time_path(np.array([0.0, 1.0]), np.vstack([q0, q1]), v, a, dt, arm.lower, arm.upper, velocity_cap=cap)
 
 
-def _chords_timed(vertices: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float, arm: Arm) -> list[Timed]:
-    """An escape's chords (:attr:`.escape.Escape.vertices`, in the order travelled), each timed rest to rest:
-    along a straight segment so timed, r and d are monotone in time as in the escape's λ."""
-    return [_segment(vertices[k], vertices[k + 1], v, a, dt, arm) for k in range(len(vertices) - 1)]
+def _chords_timed(vertices: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float, arm: Arm,
+                  cap: Callable[[np.ndarray], np.ndarray] | None = None) -> list[Timed]:
+    """An escape's chords (:attr:`.escape.Escape.vertices`, in the order travelled), each timed rest to rest
+    (within ``cap`` too: ``MotionOptions.speed_cap``): along a straight segment so timed, r and d are monotone
+    in time as in the escape's λ."""
+    return [_segment(vertices[k], vertices[k + 1], v, a, dt, arm, cap) for k in range(len(vertices) - 1)]
 
 
 def _search(arm: Arm, starts: list[np.ndarray], goals: list[np.ndarray], checker: ValidityChecker, planner: str,
@@ -519,16 +521,6 @@ def _chord(W: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(W, axis=0), axis=1))])
 
 
-def _controller_cap(arm: Arm, dt: float) -> Callable[[np.ndarray], np.ndarray] | None:
-    """The default avoiding controller's speed cap along configurations (``MotionOptions.speed_cap``), or
-    None for an arm without a map."""
-    sphere = next((c for c in terms(arm).constraints if isinstance(c, SafetySphere)), None)
-    if sphere is None or not sphere.speed_cap:
-        return None
-    limit = arm.velocity_limit
-    return lambda Q: sphere.joint_speed_caps(Q, limit, dt)
-
-
 def _timed_path(W: np.ndarray, checker: ValidityChecker, resolution: float, v: np.ndarray, a: np.ndarray,
                 dt: float, arm: Arm, info: dict, cap: Callable[[np.ndarray], np.ndarray] | None = None) -> Timed:
     """Steps 4–5 of the module doc: a valid spline (or the polyline with stops), timed (within ``cap`` too:
@@ -585,12 +577,12 @@ def _checked_timed_path(W: np.ndarray, checker: ValidityChecker, resolution: flo
         P = _subdivide(P, s, np.linspace(s[0], s[-1], len(S))[bad])
     else:
         info["spline_refinements"] = "fallback: stop at each waypoint"
-        return _stop_at_waypoints(_dedupe(W), v, a, dt, arm)
+        return _stop_at_waypoints(_dedupe(W), v, a, dt, arm, cap)
     try:
         return time_optimal(_chord(P), P, v, a, dt, arm.lower, arm.upper, velocity_cap=cap)
     except TimingError:
         info["spline_refinements"] = "fallback: stop at each waypoint (timing failed)"
-        return _stop_at_waypoints(_dedupe(W), v, a, dt, arm)
+        return _stop_at_waypoints(_dedupe(W), v, a, dt, arm, cap)
 
 
 def _dedupe(W: np.ndarray) -> np.ndarray:
@@ -611,9 +603,11 @@ def _subdivide(P: np.ndarray, s: np.ndarray, s_bad: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
-def _stop_at_waypoints(W: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float, arm: Arm) -> Timed:
-    """Each straight segment timed on its own from rest to rest, concatenated (exactly the polyline)."""
-    return _concatenated([_segment(W[i], W[i + 1], v, a, dt, arm) for i in range(len(W) - 1)])
+def _stop_at_waypoints(W: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float, arm: Arm,
+                       cap: Callable[[np.ndarray], np.ndarray] | None = None) -> Timed:
+    """Each straight segment timed on its own from rest to rest (within ``cap`` too), concatenated (exactly the
+    polyline)."""
+    return _concatenated([_segment(W[i], W[i + 1], v, a, dt, arm, cap) for i in range(len(W) - 1)])
 
 
 def _concatenated(parts: list[Timed]) -> Timed:

@@ -506,18 +506,28 @@ def _trapezoid(L: float, V: float, A: float, dt: float):
 
 def time_path(s: np.ndarray, Q: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray, dt: float,
                   lower: np.ndarray | None = None, upper: np.ndarray | None = None, *,
-                  solver: ToppSolver | str = ToppSolver.COMPILED) -> Timed:
+                  solver: ToppSolver | str = ToppSolver.COMPILED,
+                  velocity_cap: Callable[[np.ndarray], np.ndarray] | None = None) -> Timed:
     """:func:`time_optimal` (by ``solver``), retried on a grid four times as fine, then :func:`conservative`
     of the same spline, then of the shape-preserving interpolant (module doc); ``Timed.method`` says which.
-    Raises :class:`TimingError` only if even that leaves the joint limits (samples outside them)."""
+    Raises :class:`TimingError` only if even that leaves the joint limits (samples outside them).
+
+    ``velocity_cap``: as :func:`time_optimal`'s (compiled solver only). The conservative fallbacks take
+    its smallest value over the samples ``Q`` as a constant limit of each joint (one speed for the whole
+    path: slower, inside the cap wherever the samples are)."""
     grid = (float(s[-1]) - float(s[0])) / (4 * max(GRID_POINTS, 2 * len(s)))
     for step in (None, grid):
         try:
-            out = time_optimal(s, Q, velocity, acceleration, dt, lower, upper, grid_step=step, solver=solver)
+            out = time_optimal(s, Q, velocity, acceleration, dt, lower, upper, grid_step=step, solver=solver,
+                               velocity_cap=velocity_cap)
             return out if step is None else Timed(**{**out.__dict__, "method": "toppra (fine grid)"})
         except TimingError:
             continue
+    v = np.asarray(velocity, dtype=float)
+    if velocity_cap is not None:
+        caps = _grid_caps(velocity_cap, np.asarray(Q, dtype=float), len(v))
+        v = np.minimum(v, caps.min(axis=0))
     try:
-        return conservative(s, Q, velocity, acceleration, dt, lower, upper)
+        return conservative(s, Q, v, acceleration, dt, lower, upper)
     except TimingError:  # the spline overshoots a limit between samples that touch it
-        return conservative(s, Q, velocity, acceleration, dt, lower, upper, shape_preserving=True)
+        return conservative(s, Q, v, acceleration, dt, lower, upper, shape_preserving=True)
