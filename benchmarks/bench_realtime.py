@@ -28,6 +28,9 @@ The machine's own tail, measured beside them:
 * **constant work**: the compiled call of one recorded tick (the middle tick of the middle task) on copies of
   the same inputs, and one Pink ``solve_ik`` at that task's middle configuration, each ``IDENTICAL_CALLS``
   times (the rows "the same inputs"): what the p99 of work that does not vary is here;
+* **the slowest ticks replayed** (:func:`replayed_slowest`, ``results/bench_realtime_replay``): the slowest 1 %
+  of one run's compiled calls, each replayed on copies of its own inputs, against ordinary calls replayed alike:
+  slow work stays slow when replayed, a slow machine does not;
 * **interruptions** (:func:`machine_gaps`, ``results/bench_realtime_machine``): a loop that only reads the
   clock for 2 s before and after the runs; every gap over 5 µs is time the process did not run. In this VM
   the thread's CPU clock counts those gaps too (the guest does not see the host's work), which is why the CPU
@@ -275,6 +278,56 @@ def identical_pnskit(arm, task, rate: float) -> tuple[np.ndarray, np.ndarray]:
     return _timed_calls(original, lambda: _copied(middle), IDENTICAL_CALLS)
 
 
+def replayed_slowest(arm, task, rate: float, share: float = 0.01, repeats: int = 5) -> dict:
+    """Whether the slowest ticks are slow work or a slow machine: one run of ``task`` with every tick's compiled
+    call timed and its inputs kept for the slowest ``share`` of calls (and every 50th call), then each kept call
+    replayed ``repeats`` times on copies of its inputs (the median of those). Returns the medians [µs] of the
+    slowest calls as run and as replayed, and of the ordinary calls replayed."""
+    import heapq
+
+    import pnskit
+    import pnskit.pns.solver as solver_module
+    from pnskit.control import Planner
+
+    original = solver_module.joint_path_tick_into
+    n_ticks = int(round(task.duration * rate)) + 1
+    keep = max(1, int(share * n_ticks))
+    slowest: list = []  # a heap of (time, index, inputs): the slowest ``keep`` calls so far
+    ordinary: list = []
+    count = [0]
+
+    def recorded(*a):
+        saved = _copied(a)
+        t0 = time.perf_counter_ns()
+        out = original(*a)
+        t = (time.perf_counter_ns() - t0) / 1e3
+        i = count[0] = count[0] + 1
+        if i > WARMUP_TICKS:
+            item = (t, i, saved)
+            if len(slowest) < keep:
+                heapq.heappush(slowest, item)
+            elif t > slowest[0][0]:
+                heapq.heapreplace(slowest, item)
+            if i % 50 == 0:
+                ordinary.append(item)
+        return out
+
+    solver_module.joint_path_tick_into = recorded
+    try:
+        Planner(arm, pnskit.PNS(arm, avoid_singularities=True), rate=rate, monitor=None).run(
+            task.q_start, task.reference(arm))
+    finally:
+        solver_module.joint_path_tick_into = original
+
+    def replay(saved) -> float:
+        return float(np.median(_timed_calls(original, lambda: _copied(saved), repeats)[0]))
+
+    return {"slowest_as_run": float(np.median([t for t, _, _ in slowest])),
+            "slowest_replayed": float(np.median([replay(s) for _, _, s in slowest])),
+            "ordinary_replayed": float(np.median([replay(s) for _, _, s in ordinary])),
+            "slowest_calls": len(slowest), "ordinary_calls": len(ordinary)}
+
+
 def identical_pink(arm, task, rate: float) -> tuple[np.ndarray, np.ndarray]:
     """Pink's ``solve_ik`` (as :func:`run_pink` calls it) at the task's middle configuration and target, the
     same call ``IDENTICAL_CALLS`` times."""
@@ -345,6 +398,7 @@ def main() -> None:
     warmup()
     gaps = [("before the runs", machine_gaps())]
     rows = []
+    replay_rows = []
     all_passes: dict[str, dict] = {}
     for name in args.arms.split(","):
         arm = load(name)
@@ -376,6 +430,11 @@ def main() -> None:
                 if runs:
                     passes[method].append(percentiles(np.concatenate([w for w, _ in runs]),
                                                       np.concatenate([c for _, c in runs])))
+        slow = replayed_slowest(arm, tasks[len(tasks) // 2], args.rate)
+        replay_rows.append({"arm": name, "slowest 1 % as run [µs]": f"{slow['slowest_as_run']:.1f}",
+                            "the same, replayed [µs]": f"{slow['slowest_replayed']:.1f}",
+                            "every 50th, replayed [µs]": f"{slow['ordinary_replayed']:.1f}",
+                            "calls": f"{slow['slowest_calls']} / {slow['ordinary_calls']}"})
         p, k = _summary(passes["pnskit"]), _summary(passes["pink"])
         peers = [("Pink (limits: q, v, a)", k)]
         if passes["mink"]:
@@ -413,6 +472,11 @@ def main() -> None:
                            ["when", "interruptions per s", "median period [µs]", "duration p50 [µs]", "p90", "p99",
                             "max", "time lost"], extra={"gaps": dict(gaps)})
     print(gap_md)
+    print(write_results("bench_realtime_replay", replay_rows,
+                        "The slowest ticks replayed: one run of the middle task per arm, the slowest 1 % of its "
+                        "compiled calls (and every 50th) replayed 5 times each on copies of their inputs (medians)",
+                        ["arm", "slowest 1 % as run [µs]", "the same, replayed [µs]", "every 50th, replayed [µs]",
+                         "calls"]))
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
                             cwd=Path(__file__).parent).stdout.strip()
     md = write_results("bench_realtime", rows,

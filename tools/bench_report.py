@@ -81,6 +81,12 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
             "thread's CPU time, which leaves out the scheduler's preemptions), the median of "
             "three passes (their range in brackets: the machine is a shared VM); the goal: "
             "p99 ≤ Pink's p50 and max ≤ 5× Pink's p50 on the same arm"),
+    Section("bench_realtime_machine", "bench_realtime.py", "The machine's own interruptions",
+            "a loop that only reads the clock, 2 s before and after bench_realtime's runs: every gap over 5 µs is "
+            "time the process did not run (the host's work in this VM, counted by the thread's CPU clock too)"),
+    Section("bench_realtime_replay", "bench_realtime.py", "The slowest ticks, replayed",
+            "one run of the middle approach task per arm; the slowest 1 % of its compiled calls and every 50th, each "
+            "replayed 5 times on copies of its inputs: whether the tail is the step's work or the machine"),
     Section("bench_step_qp", "bench_step_qp.py", "The step QP's solvers on the same problems, through the gateway",
             "every QP step of seeded approach runs near the map; thread-CPU time per solve, what each returned"),
     Section("bench_step_tail", "bench_step_tail.py", "The compiled control step alone, by how the step ended",
