@@ -252,30 +252,38 @@ def _timed_calls(fn, make_args, n: int) -> tuple[np.ndarray, np.ndarray]:
     return wall, cpu
 
 
-def identical_pnskit(arm, task, rate: float) -> tuple[np.ndarray, np.ndarray]:
-    """The machine's own tail on constant work: the compiled call of the run's middle tick
-    (``kernel.control_tick.joint_path_tick_into``, its arguments recorded) on copies of the same inputs."""
+def _run_with_tick_hook(arm, task, rate: float, hook):
+    """One run of ``task`` through the Planner (``PNS(arm, avoid_singularities=True)``) with the one-call tick's
+    compiled entry (``kernel.control_tick.joint_path_tick_into``) called through ``hook(entry, *arguments)``;
+    returns the entry."""
     import pnskit
     import pnskit.pns.solver as solver_module
     from pnskit.control import Planner
 
-    original = solver_module.joint_path_tick_into
-    calls: list = []
-
-    def recorded(*a):
-        calls.append(_copied(a))
-        return original(*a)
-
-    solver_module.joint_path_tick_into = recorded
+    entry = solver_module.joint_path_tick_into
+    solver_module.joint_path_tick_into = lambda *a: hook(entry, *a)
     try:
         Planner(arm, pnskit.PNS(arm, avoid_singularities=True), rate=rate, monitor=None).run(
             task.q_start, task.reference(arm))
     finally:
-        solver_module.joint_path_tick_into = original
+        solver_module.joint_path_tick_into = entry
+    return entry
+
+
+def identical_pnskit(arm, task, rate: float) -> tuple[np.ndarray, np.ndarray]:
+    """The machine's own tail on constant work: the compiled call of the run's middle tick (its arguments
+    recorded) on copies of the same inputs."""
+    calls: list = []
+
+    def recorded(entry, *a):
+        calls.append(_copied(a))
+        return entry(*a)
+
+    entry = _run_with_tick_hook(arm, task, rate, recorded)
     if not calls:
         raise RuntimeError("the Planner never called the one-call tick: nothing to replay")
     middle = calls[len(calls) // 2]
-    return _timed_calls(original, lambda: _copied(middle), IDENTICAL_CALLS)
+    return _timed_calls(entry, lambda: _copied(middle), IDENTICAL_CALLS)
 
 
 def replayed_slowest(arm, task, rate: float, share: float = 0.01, repeats: int = 5) -> dict:
@@ -285,21 +293,15 @@ def replayed_slowest(arm, task, rate: float, share: float = 0.01, repeats: int =
     slowest calls as run and as replayed, and of the ordinary calls replayed."""
     import heapq
 
-    import pnskit
-    import pnskit.pns.solver as solver_module
-    from pnskit.control import Planner
-
-    original = solver_module.joint_path_tick_into
-    n_ticks = int(round(task.duration * rate)) + 1
-    keep = max(1, int(share * n_ticks))
+    keep = max(1, int(share * (int(round(task.duration * rate)) + 1)))
     slowest: list = []  # a heap of (time, index, inputs): the slowest ``keep`` calls so far
     ordinary: list = []
     count = [0]
 
-    def recorded(*a):
+    def timed(entry, *a):
         saved = _copied(a)
         t0 = time.perf_counter_ns()
-        out = original(*a)
+        out = entry(*a)
         t = (time.perf_counter_ns() - t0) / 1e3
         i = count[0] = count[0] + 1
         if i > WARMUP_TICKS:
@@ -312,15 +314,10 @@ def replayed_slowest(arm, task, rate: float, share: float = 0.01, repeats: int =
                 ordinary.append(item)
         return out
 
-    solver_module.joint_path_tick_into = recorded
-    try:
-        Planner(arm, pnskit.PNS(arm, avoid_singularities=True), rate=rate, monitor=None).run(
-            task.q_start, task.reference(arm))
-    finally:
-        solver_module.joint_path_tick_into = original
+    entry = _run_with_tick_hook(arm, task, rate, timed)
 
     def replay(saved) -> float:
-        return float(np.median(_timed_calls(original, lambda: _copied(saved), repeats)[0]))
+        return float(np.median(_timed_calls(entry, lambda: _copied(saved), repeats)[0]))
 
     return {"slowest_as_run": float(np.median([t for t, _, _ in slowest])),
             "slowest_replayed": float(np.median([replay(s) for _, _, s in slowest])),
