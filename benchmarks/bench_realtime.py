@@ -72,6 +72,9 @@ class TickClock:
     def build_problem(self, *a, **k):  # the planner shares its ArmState with solvers that have this
         return self.solver.build_problem(*a, **k)
 
+    def reset(self, q=None, dt=None) -> None:  # the Planner primes the first step's query here (PNS.reset)
+        self.solver.reset(q, dt)
+
     def _stamp(self) -> None:
         self.stamps.append(time.perf_counter_ns())
         self.cpu.append(time.thread_time_ns())

@@ -118,3 +118,58 @@ def test_forget_clears_what_the_step_query_carries():
     assert np.any(sd._track != 0.0)  # the step's query tracked the family
     solver.reset()
     assert not np.any(sd._track != 0.0)
+
+
+def test_reset_at_the_first_configuration_primes_the_first_query():
+    """``reset(q, dt)`` leaves the tracked buffer exactly as a step at rest at q from nothing does (the run's
+    first tick then starts tracked); without dt it is refused; at an unusable q it forgets and does not raise."""
+    arm = pnskit.load_robot("xarm7")
+    q = np.ascontiguousarray(map_for_arm(arm).families[0].members[0] + 0.05)
+    primed = pnskit.PNS(arm, avoid_singularities=True)
+    stepped = pnskit.PNS(arm, avoid_singularities=True)
+    sd_primed = next(t.distance for t in primed.constraints if hasattr(t, "distance"))
+    sd_stepped = next(t.distance for t in stepped.constraints if hasattr(t, "distance"))
+    primed.reset(q=q, dt=1e-3)
+    stepped.step(q, np.zeros(6), qdot_prev=np.zeros(arm.nq), dt=1e-3)
+    assert np.any(sd_primed._track != 0.0)
+    assert np.array_equal(sd_primed._track, sd_stepped._track)
+    with pytest.raises(pnskit.errors.InputError, match="dt"):
+        primed.reset(q=q)
+    primed.reset(q=np.full(arm.nq, np.nan), dt=1e-3)
+    assert not np.any(sd_primed._track != 0.0)
+
+
+class _Unprimed(pnskit.PNS):
+    """The avoiding PNS whose reset takes no configuration: the Planner only clears what it carries."""
+
+    def reset(self) -> None:  # type: ignore[override]
+        super().reset()
+
+
+def test_a_primed_run_is_the_unprimed_run_to_rounding():
+    """The Planner primes the first step's query at q0 (PNS.reset(q, dt)); the run's log is the unprimed run's to
+    rounding and a repeat of it bit for bit."""
+    arm = pnskit.load_robot("xarm7")
+    sd = SingularityDistance(map_for_arm(arm), joint_names=arm.joint_names)
+    for task in approach_tasks(arm, sd, 2, seed=0):
+        ref = task.reference(arm)
+        logs = [Planner(arm, s, rate=1000.0, monitor=None).run(task.q_start, ref)
+                for s in (pnskit.PNS(arm, avoid_singularities=True), pnskit.PNS(arm, avoid_singularities=True),
+                          _Unprimed(arm, avoid_singularities=True))]
+        assert np.array_equal(np.asarray(logs[0].q), np.asarray(logs[1].q))
+        assert np.abs(np.asarray(logs[0].q) - np.asarray(logs[2].q)).max() <= 1e-9
+
+
+def test_the_planner_primes_at_the_runs_first_configuration():
+    arm = pnskit.load_robot("xarm7")
+    calls = []
+
+    class Spy(pnskit.PNS):
+        def reset(self, q=None, dt=None):
+            calls.append((None if q is None else np.array(q), dt))
+            super().reset(q, dt)
+
+    sd = SingularityDistance(map_for_arm(arm), joint_names=arm.joint_names)
+    q0 = approach_tasks(arm, sd, 1, seed=1)[0].q_start
+    Planner(arm, Spy(arm, avoid_singularities=True), rate=500.0, monitor=None).run(q0, lambda t: np.zeros(6), 0.01)
+    assert len(calls) == 1 and np.array_equal(calls[0][0], q0) and calls[0][1] == 1 / 500.0

@@ -435,7 +435,7 @@ class Planner:
         fid = self.arm.frame_id(getattr(self.solver, "frame", None) or self.arm.end_frame)
         if self.plant is not None:
             q = self._reset_plant(q)
-        self._reset_solver()
+        self._reset_solver(q)
         # q of the ideal plant unclipped is q + q̇ dt, tick after tick (_loop): kept as that rule
         rec = Recorder(n_rec, nq, min(6, nq), plant=self.plant is not None, store_qddot=self.record_every != 1,
                        path=log_path, dt=self.dt, every=self.record_every,
@@ -580,12 +580,21 @@ class Planner:
         bar.start()
         return bar, bar.add_task(f"planning ({self._solver_name()})", total=n_nominal)
 
-    def _reset_solver(self) -> None:
+    def _reset_solver(self, q: np.ndarray) -> None:
         """Clear what the solver carries over from the run before (:meth:`PNS.reset <pnskit.pns.solver.PNS.reset>`:
         the distance query's tracked foot points), where it has a ``reset()``: a run's log is a function of its
-        own inputs."""
+        own inputs. Where its ``reset`` takes the run's first configuration and period, the first step's query
+        is primed there too (outside the loop, so that the first tick costs what the others do)."""
         reset = getattr(self.solver, "reset", None)
-        if callable(reset):
+        if not callable(reset):
+            return
+        try:
+            takes = {"q", "dt"} <= set(inspect.signature(reset).parameters)
+        except (TypeError, ValueError):  # a builtin or a callable without a signature
+            takes = False
+        if takes:
+            reset(q=q, dt=self.dt)
+        else:
             reset()
 
     def _loop(self, q: np.ndarray, fid: int, twist: TwistSource, reference: Reference | None, duration: float,
