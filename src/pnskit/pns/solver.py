@@ -1070,7 +1070,7 @@ class PNS:
         first tick would miss. The run's log is then a function of its inputs as before; it differs from the
         unprimed run's by rounding (≤ 10⁻¹³ rad on the xArm7's approach tasks). A prime that fails (an
         unusable ``q``) is forgotten: the run's first step meets the input and reports it."""
-        distances = []
+        distances: list[Any] = []
         for term in (*self.preferences, *self.constraints):
             distance = getattr(term, "distance", None)
             forget = getattr(distance, "forget", None)
